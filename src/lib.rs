@@ -1,0 +1,1 @@
+//! asperity: a Vulkan renderer and measurement lab for rough-surface techniques.
