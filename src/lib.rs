@@ -1,1 +1,6 @@
 //! asperity: a Vulkan renderer and measurement lab for rough-surface techniques.
+
+pub mod gpu;
+pub mod io;
+pub mod selftest;
+pub mod shader;

@@ -1,1 +1,207 @@
-fn main() {}
+//! The asperity command line: a thin shell over the library.
+//!
+//! Exit codes: 0 success, 2 bad input (scene, flag, file), 1 internal failure.
+
+use anyhow::Context as _;
+use asperity::gpu::{Context, ContextDesc};
+use asperity::shader::{ShaderCompiler, default_glsl_root};
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "asperity",
+    version,
+    about = "Rough-surface techniques, rendered and measured"
+)]
+struct Cli {
+    /// Pick the first Vulkan device whose name contains this (also ASPERITY_ADAPTER).
+    #[arg(long, global = true)]
+    adapter: Option<String>,
+    /// Enable the Vulkan validation layer; any validation error fails the command.
+    #[arg(long, global = true)]
+    validation: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Which device was chosen, why, and the features and limits that matter.
+    Info {
+        #[arg(long)]
+        json: bool,
+    },
+    /// Render the engine self-test (a tessellated triangle) to a PNG.
+    Selftest {
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Image size, WxH.
+        #[arg(long, default_value = "256x256", value_parser = parse_size)]
+        size: (u32, u32),
+        /// Tessellation level (clamped to the device limit).
+        #[arg(long, default_value_t = 8.0)]
+        level: f32,
+        #[arg(long)]
+        wireframe: bool,
+    },
+}
+
+/// A user mistake: printed as one line, exit code 2.
+#[derive(Debug)]
+struct UserError(String);
+
+impl std::fmt::Display for UserError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for UserError {}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("'{s}': expected WxH, e.g. 256x256"))?;
+    let w: u32 = w
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}': width is not a whole number"))?;
+    let h: u32 = h
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}': height is not a whole number"))?;
+    if w == 0 || h == 0 {
+        return Err(format!("'{s}': width and height must be at least 1"));
+    }
+    Ok((w, h))
+}
+
+fn context(cli: &Cli) -> anyhow::Result<Context> {
+    Context::new(&ContextDesc {
+        validation: cli.validation,
+        adapter: cli.adapter.clone(),
+    })
+    .context("creating the Vulkan context")
+}
+
+fn check_validation(ctx: &Context) -> anyhow::Result<()> {
+    let report = ctx.validation_report();
+    if report.errors > 0 {
+        anyhow::bail!(
+            "{} validation error(s):\n{}",
+            report.errors,
+            report.messages.join("\n")
+        );
+    }
+    Ok(())
+}
+
+fn run(cli: &Cli) -> anyhow::Result<()> {
+    match &cli.command {
+        Command::Info { json } => {
+            let ctx = context(cli)?;
+            let info = ctx.info();
+            if *json {
+                println!("{}", serde_json::to_string_pretty(info)?);
+            } else {
+                println!("device:        {} ({})", info.name, info.device_type);
+                println!("driver:        {} {}", info.driver_name, info.driver_info);
+                println!("Vulkan:        {}", info.api_version);
+                println!("chosen:        {}", info.chosen_because);
+                for c in &info.candidates {
+                    println!("  candidate:   {c}");
+                }
+                let missing = info.features.missing();
+                println!(
+                    "features:      {}",
+                    if missing.is_empty() {
+                        "tessellation, pipeline statistics, wireframe, anisotropy, dynamic rendering, synchronization2".to_string()
+                    } else {
+                        format!("MISSING {}", missing.join(", "))
+                    }
+                );
+                println!(
+                    "max tess level:{:>6}",
+                    info.max_tessellation_generation_level
+                );
+                println!("max patch size:{:>6}", info.max_tessellation_patch_size);
+                println!("push constants:{:>6} bytes", info.max_push_constants_size);
+                println!(
+                    "timestamps:    {} ns period, {} valid bits",
+                    info.timestamp_period_ns, info.timestamp_valid_bits
+                );
+            }
+            check_validation(&ctx)
+        }
+        Command::Selftest {
+            output,
+            size,
+            level,
+            wireframe,
+        } => {
+            let ctx = context(cli)?;
+            let shaders = ShaderCompiler::new(default_glsl_root())?;
+            let max = ctx.info().max_tessellation_generation_level as f32;
+            if !level.is_finite() || *level < 1.0 {
+                return Err(UserError(format!("--level {level}: allowed 1..={max}")).into());
+            }
+            let clamped = level.min(max);
+            if clamped < *level {
+                eprintln!("--level {level} clamped to the device limit {max}");
+            }
+            let max_dim = ctx.info().max_image_dimension_2d;
+            if size.0 > max_dim || size.1 > max_dim {
+                return Err(UserError(format!(
+                    "--size {}x{}: the device allows at most {max_dim} on a side",
+                    size.0, size.1
+                ))
+                .into());
+            }
+            // Warm up once: the first submission pays llvmpipe's JIT.
+            asperity::selftest::render_triangle(
+                &ctx, &shaders, size.0, size.1, clamped, *wireframe,
+            )?;
+            let r = asperity::selftest::render_triangle(
+                &ctx, &shaders, size.0, size.1, clamped, *wireframe,
+            )?;
+            asperity::io::write_png_atomic(output, &r.image)?;
+            println!(
+                "wrote {} ({}x{}, level {clamped}): GPU {:.3} ms, wall {:.3} ms",
+                output.display(),
+                size.0,
+                size.1,
+                r.gpu_time.as_secs_f64() * 1e3,
+                r.wall_time.as_secs_f64() * 1e3
+            );
+            for (name, value) in &r.statistics {
+                println!("  {name:<44} {value}");
+            }
+            check_validation(&ctx)
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    match run(&cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            if e.downcast_ref::<UserError>().is_some() {
+                eprintln!("error: {e}");
+                ExitCode::from(2)
+            } else {
+                eprintln!("error: {e:#}");
+                ExitCode::from(1)
+            }
+        }
+    }
+}

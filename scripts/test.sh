@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# Set up, then run the whole suite (release profile, validation on in every GPU test).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh
+source scripts/env.sh
+echo "test: LP_NUM_THREADS=$LP_NUM_THREADS commit $(git rev-parse --short HEAD 2>/dev/null || echo none)"
+start=$(date +%s)
+cargo build --release --all-targets
+built=$(date +%s)
+echo "test: build took $((built - start)) s"
+if cargo nextest --version >/dev/null 2>&1; then
+  cargo nextest run --release --profile ci "$@"
+else
+  cargo test --release "$@"
+fi
+echo "test: suite took $(( $(date +%s) - built )) s after the build"

@@ -1,0 +1,469 @@
+//! One-shot command recording: the only place draws and copies reach ash.
+
+use super::context::DeviceShared;
+use super::map::ImageLayout;
+use super::memory::{Buffer, Image, subresource_range};
+use super::pipeline::{ComputePipeline, DescriptorSet, GraphicsPipeline};
+use super::query::{PipelineStatisticsPool, TimestampPool};
+use super::{Context, GpuResult, vk_err};
+use ash::vk;
+use std::sync::Arc;
+
+/// A primary command buffer being recorded. Submit it with
+/// [`Context::submit_and_wait`]; dropping it unsubmitted frees it.
+pub struct Commands {
+    raw: vk::CommandBuffer,
+    shared: Arc<DeviceShared>,
+    submitted: bool,
+}
+
+/// What a colour attachment starts with.
+#[derive(Clone, Copy, Debug)]
+pub enum ClearValue {
+    Color([f32; 4]),
+    Depth(f32),
+    /// Keep the previous contents (multi-pass techniques).
+    Load,
+}
+
+/// One attachment of a dynamic-rendering pass.
+pub struct RenderTarget<'a> {
+    pub image: &'a Image,
+    pub clear: ClearValue,
+}
+
+pub struct RenderingDesc<'a> {
+    pub color: Vec<RenderTarget<'a>>,
+    pub depth: Option<RenderTarget<'a>>,
+    pub width: u32,
+    pub height: u32,
+}
+
+fn access_for(layout: ImageLayout) -> (vk::AccessFlags2, vk::PipelineStageFlags2) {
+    match layout {
+        ImageLayout::Undefined => (vk::AccessFlags2::NONE, vk::PipelineStageFlags2::TOP_OF_PIPE),
+        _ => (
+            vk::AccessFlags2::MEMORY_READ | vk::AccessFlags2::MEMORY_WRITE,
+            vk::PipelineStageFlags2::ALL_COMMANDS,
+        ),
+    }
+}
+
+fn attachment<'a>(
+    target: &RenderTarget<'_>,
+    layout: vk::ImageLayout,
+) -> vk::RenderingAttachmentInfo<'a> {
+    let (load, clear) = match target.clear {
+        ClearValue::Color(c) => (
+            vk::AttachmentLoadOp::CLEAR,
+            vk::ClearValue {
+                color: vk::ClearColorValue { float32: c },
+            },
+        ),
+        ClearValue::Depth(d) => (
+            vk::AttachmentLoadOp::CLEAR,
+            vk::ClearValue {
+                depth_stencil: vk::ClearDepthStencilValue {
+                    depth: d,
+                    stencil: 0,
+                },
+            },
+        ),
+        ClearValue::Load => (vk::AttachmentLoadOp::LOAD, vk::ClearValue::default()),
+    };
+    vk::RenderingAttachmentInfo::default()
+        .image_view(target.image.view)
+        .image_layout(layout)
+        .load_op(load)
+        .store_op(vk::AttachmentStoreOp::STORE)
+        .clear_value(clear)
+}
+
+impl Commands {
+    pub(crate) fn begin(ctx: &Context) -> GpuResult<Commands> {
+        let device = ctx.device();
+        let pool = *ctx
+            .shared
+            .command_pool
+            .lock()
+            .map_err(|_| super::GpuError::Invalid("command pool lock poisoned".into()))?;
+        let info = vk::CommandBufferAllocateInfo::default()
+            .command_pool(pool)
+            .level(vk::CommandBufferLevel::PRIMARY)
+            .command_buffer_count(1);
+        // SAFETY: the pool is locked only for allocation; recording uses the buffer alone.
+        let raw = unsafe { device.allocate_command_buffers(&info) }
+            .map_err(vk_err("vkAllocateCommandBuffers"))?[0];
+        let begin = vk::CommandBufferBeginInfo::default()
+            .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
+        unsafe { device.begin_command_buffer(raw, &begin) }
+            .map_err(vk_err("vkBeginCommandBuffer"))?;
+        Ok(Commands {
+            raw,
+            shared: ctx.shared.clone(),
+            submitted: false,
+        })
+    }
+
+    pub(crate) fn finish(mut self) -> GpuResult<vk::CommandBuffer> {
+        self.submitted = true;
+        // SAFETY: recording is complete.
+        unsafe { self.shared.device.end_command_buffer(self.raw) }
+            .map_err(vk_err("vkEndCommandBuffer"))?;
+        Ok(self.raw)
+    }
+
+    fn device(&self) -> &ash::Device {
+        &self.shared.device
+    }
+
+    /// A full barrier moving every mip of `image` from one layout to another.
+    pub fn transition(&mut self, image: &Image, from: ImageLayout, to: ImageLayout) {
+        let (src_access, src_stage) = access_for(from);
+        let (dst_access, dst_stage) = access_for(to);
+        let barrier = [vk::ImageMemoryBarrier2::default()
+            .src_stage_mask(src_stage)
+            .src_access_mask(src_access)
+            .dst_stage_mask(dst_stage)
+            .dst_access_mask(dst_access)
+            .old_layout(from.vk())
+            .new_layout(to.vk())
+            .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+            .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+            .image(image.raw)
+            .subresource_range(subresource_range(image.format(), image.desc().mip_levels))];
+        let dep = vk::DependencyInfo::default().image_memory_barriers(&barrier);
+        // SAFETY: recording into our own command buffer.
+        unsafe { self.device().cmd_pipeline_barrier2(self.raw, &dep) };
+    }
+
+    /// Makes earlier writes (transfers, shaders) visible to later reads of any kind.
+    pub fn memory_barrier(&mut self) {
+        let barrier = [vk::MemoryBarrier2::default()
+            .src_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
+            .src_access_mask(vk::AccessFlags2::MEMORY_WRITE)
+            .dst_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
+            .dst_access_mask(vk::AccessFlags2::MEMORY_READ | vk::AccessFlags2::MEMORY_WRITE)];
+        let dep = vk::DependencyInfo::default().memory_barriers(&barrier);
+        unsafe { self.device().cmd_pipeline_barrier2(self.raw, &dep) };
+    }
+
+    fn region(image: &Image, level: u32) -> vk::BufferImageCopy {
+        vk::BufferImageCopy {
+            buffer_offset: 0,
+            buffer_row_length: 0,
+            buffer_image_height: 0,
+            image_subresource: vk::ImageSubresourceLayers {
+                aspect_mask: image.format().aspect(),
+                mip_level: level,
+                base_array_layer: 0,
+                layer_count: 1,
+            },
+            image_offset: vk::Offset3D::default(),
+            image_extent: vk::Extent3D {
+                width: image.width(),
+                height: image.height(),
+                depth: 1,
+            },
+        }
+    }
+
+    /// Copies a tightly packed buffer into mip 0 (image in `TransferDst`).
+    pub fn copy_buffer_to_image(&mut self, buffer: &Buffer, image: &Image) {
+        let region = [Self::region(image, 0)];
+        unsafe {
+            self.device().cmd_copy_buffer_to_image(
+                self.raw,
+                buffer.raw,
+                image.raw,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &region,
+            )
+        };
+    }
+
+    /// Copies mip 0 into a buffer, tightly packed (image in `TransferSrc`).
+    pub fn copy_image_to_buffer(&mut self, image: &Image, buffer: &Buffer) {
+        let region = [Self::region(image, 0)];
+        unsafe {
+            self.device().cmd_copy_image_to_buffer(
+                self.raw,
+                image.raw,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                buffer.raw,
+                &region,
+            )
+        };
+    }
+
+    /// Fills mips 1.. by successive linear blits from mip 0 (every level in
+    /// `TransferDst` on entry); leaves the whole chain in `ShaderRead`.
+    pub fn generate_mips(&mut self, image: &Image) {
+        let levels = image.desc().mip_levels;
+        let (mut w, mut h) = (image.width() as i32, image.height() as i32);
+        for level in 1..levels {
+            self.level_barrier(
+                image,
+                level - 1,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+            );
+            let (nw, nh) = ((w / 2).max(1), (h / 2).max(1));
+            let sub = |mip_level| vk::ImageSubresourceLayers {
+                aspect_mask: vk::ImageAspectFlags::COLOR,
+                mip_level,
+                base_array_layer: 0,
+                layer_count: 1,
+            };
+            let blit = [vk::ImageBlit {
+                src_subresource: sub(level - 1),
+                src_offsets: [vk::Offset3D::default(), vk::Offset3D { x: w, y: h, z: 1 }],
+                dst_subresource: sub(level),
+                dst_offsets: [vk::Offset3D::default(), vk::Offset3D { x: nw, y: nh, z: 1 }],
+            }];
+            unsafe {
+                self.device().cmd_blit_image(
+                    self.raw,
+                    image.raw,
+                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                    image.raw,
+                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                    &blit,
+                    vk::Filter::LINEAR,
+                )
+            };
+            self.level_barrier(
+                image,
+                level - 1,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            );
+            (w, h) = (nw, nh);
+        }
+        self.level_barrier(
+            image,
+            levels - 1,
+            vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+            vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+        );
+    }
+
+    fn level_barrier(
+        &mut self,
+        image: &Image,
+        level: u32,
+        from: vk::ImageLayout,
+        to: vk::ImageLayout,
+    ) {
+        let all = vk::PipelineStageFlags2::ALL_COMMANDS;
+        let rw = vk::AccessFlags2::MEMORY_READ | vk::AccessFlags2::MEMORY_WRITE;
+        let barrier = [vk::ImageMemoryBarrier2::default()
+            .src_stage_mask(all)
+            .src_access_mask(rw)
+            .dst_stage_mask(all)
+            .dst_access_mask(rw)
+            .old_layout(from)
+            .new_layout(to)
+            .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+            .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+            .image(image.raw)
+            .subresource_range(vk::ImageSubresourceRange {
+                aspect_mask: vk::ImageAspectFlags::COLOR,
+                base_mip_level: level,
+                level_count: 1,
+                base_array_layer: 0,
+                layer_count: 1,
+            })];
+        let dep = vk::DependencyInfo::default().image_memory_barriers(&barrier);
+        unsafe { self.device().cmd_pipeline_barrier2(self.raw, &dep) };
+    }
+
+    /// Begins dynamic rendering; colour targets must be in `ColorAttachment`
+    /// and depth in `DepthAttachment`. Sets a full viewport and scissor.
+    pub fn begin_rendering(&mut self, desc: &RenderingDesc<'_>) {
+        let colors: Vec<vk::RenderingAttachmentInfo> = desc
+            .color
+            .iter()
+            .map(|t| attachment(t, vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL))
+            .collect();
+        let depth = desc
+            .depth
+            .as_ref()
+            .map(|t| attachment(t, vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL));
+        let area = vk::Rect2D {
+            offset: vk::Offset2D::default(),
+            extent: vk::Extent2D {
+                width: desc.width,
+                height: desc.height,
+            },
+        };
+        let mut info = vk::RenderingInfo::default()
+            .render_area(area)
+            .layer_count(1)
+            .color_attachments(&colors);
+        if let Some(d) = depth.as_ref() {
+            info = info.depth_attachment(d);
+        }
+        let viewport = [vk::Viewport {
+            x: 0.0,
+            y: 0.0,
+            width: desc.width as f32,
+            height: desc.height as f32,
+            min_depth: 0.0,
+            max_depth: 1.0,
+        }];
+        unsafe {
+            self.device().cmd_begin_rendering(self.raw, &info);
+            self.device().cmd_set_viewport(self.raw, 0, &viewport);
+            self.device().cmd_set_scissor(self.raw, 0, &[area]);
+        }
+    }
+
+    pub fn end_rendering(&mut self) {
+        unsafe { self.device().cmd_end_rendering(self.raw) };
+    }
+
+    pub fn bind_graphics_pipeline(&mut self, pipeline: &GraphicsPipeline) {
+        unsafe {
+            self.device()
+                .cmd_bind_pipeline(self.raw, vk::PipelineBindPoint::GRAPHICS, pipeline.raw)
+        };
+    }
+
+    pub fn bind_compute_pipeline(&mut self, pipeline: &ComputePipeline) {
+        unsafe {
+            self.device()
+                .cmd_bind_pipeline(self.raw, vk::PipelineBindPoint::COMPUTE, pipeline.raw)
+        };
+    }
+
+    /// Binds `set` at index `index` of a graphics pipeline's layout.
+    pub fn bind_graphics_set(
+        &mut self,
+        pipeline: &GraphicsPipeline,
+        index: u32,
+        set: &DescriptorSet,
+    ) {
+        unsafe {
+            self.device().cmd_bind_descriptor_sets(
+                self.raw,
+                vk::PipelineBindPoint::GRAPHICS,
+                pipeline.layout,
+                index,
+                &[set.raw],
+                &[],
+            )
+        };
+    }
+
+    pub fn bind_compute_set(
+        &mut self,
+        pipeline: &ComputePipeline,
+        index: u32,
+        set: &DescriptorSet,
+    ) {
+        unsafe {
+            self.device().cmd_bind_descriptor_sets(
+                self.raw,
+                vk::PipelineBindPoint::COMPUTE,
+                pipeline.layout,
+                index,
+                &[set.raw],
+                &[],
+            )
+        };
+    }
+
+    /// Push constants for the stages of the pipeline's push range.
+    pub fn push_constants(&mut self, pipeline: &GraphicsPipeline, bytes: &[u8]) {
+        let stages = pipeline.push_stages;
+        unsafe {
+            self.device()
+                .cmd_push_constants(self.raw, pipeline.layout, stages, 0, bytes)
+        };
+    }
+
+    pub fn bind_vertex_buffer(&mut self, buffer: &Buffer) {
+        unsafe {
+            self.device()
+                .cmd_bind_vertex_buffers(self.raw, 0, &[buffer.raw], &[0])
+        };
+    }
+
+    pub fn bind_index_buffer_u32(&mut self, buffer: &Buffer) {
+        unsafe {
+            self.device()
+                .cmd_bind_index_buffer(self.raw, buffer.raw, 0, vk::IndexType::UINT32)
+        };
+    }
+
+    pub fn draw(&mut self, vertex_count: u32) {
+        unsafe { self.device().cmd_draw(self.raw, vertex_count, 1, 0, 0) };
+    }
+
+    pub fn draw_indexed(&mut self, index_count: u32) {
+        unsafe {
+            self.device()
+                .cmd_draw_indexed(self.raw, index_count, 1, 0, 0, 0)
+        };
+    }
+
+    pub fn dispatch(&mut self, x: u32, y: u32, z: u32) {
+        unsafe { self.device().cmd_dispatch(self.raw, x, y, z) };
+    }
+
+    /// Resets a timestamp pool (must precede its first write in this buffer).
+    pub fn reset_timestamps(&mut self, pool: &TimestampPool) {
+        unsafe {
+            self.device()
+                .cmd_reset_query_pool(self.raw, pool.raw, 0, pool.capacity())
+        };
+    }
+
+    /// Writes timestamp `index` once all earlier work has finished (`end`) or
+    /// before any later work begins (`!end`).
+    pub fn write_timestamp(&mut self, pool: &TimestampPool, index: u32, end: bool) {
+        let stage = if end {
+            vk::PipelineStageFlags2::ALL_COMMANDS
+        } else {
+            vk::PipelineStageFlags2::NONE
+        };
+        unsafe {
+            self.device()
+                .cmd_write_timestamp2(self.raw, stage, pool.raw, index)
+        };
+    }
+
+    pub fn reset_statistics(&mut self, pool: &PipelineStatisticsPool) {
+        unsafe {
+            self.device()
+                .cmd_reset_query_pool(self.raw, pool.raw, 0, pool.capacity())
+        };
+    }
+
+    pub fn begin_statistics(&mut self, pool: &PipelineStatisticsPool, index: u32) {
+        unsafe {
+            self.device()
+                .cmd_begin_query(self.raw, pool.raw, index, vk::QueryControlFlags::empty())
+        };
+    }
+
+    pub fn end_statistics(&mut self, pool: &PipelineStatisticsPool, index: u32) {
+        unsafe { self.device().cmd_end_query(self.raw, pool.raw, index) };
+    }
+}
+
+impl Drop for Commands {
+    fn drop(&mut self) {
+        if self.submitted {
+            return;
+        }
+        if let Ok(pool) = self.shared.command_pool.lock() {
+            // SAFETY: never submitted, so the GPU never saw it.
+            unsafe {
+                let _ = self.shared.device.end_command_buffer(self.raw);
+                self.shared.device.free_command_buffers(*pool, &[self.raw]);
+            }
+        }
+    }
+}

@@ -1,0 +1,758 @@
+//! Instance, physical-device choice, device, queue and allocator.
+
+use super::validation::{ValidationCounters, ValidationReport, messenger_callback};
+use super::{GpuError, GpuResult, vk_err};
+use ash::vk;
+use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
+use serde::Serialize;
+use std::ffi::{CStr, c_char};
+use std::mem::ManuallyDrop;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
+
+/// Device extensions asperity needs beyond Vulkan 1.3 core: none, so a host
+/// engine has nothing extra to enable.
+pub const REQUIRED_DEVICE_EXTENSIONS: &[&CStr] = &[];
+
+/// How to create a context that asperity owns.
+#[derive(Clone, Debug, Default)]
+pub struct ContextDesc {
+    /// Enable `VK_LAYER_KHRONOS_validation` and count its messages.
+    pub validation: bool,
+    /// Pick the first device whose name contains this (case-insensitive).
+    /// Falls back to the `ASPERITY_ADAPTER` environment variable.
+    pub adapter: Option<String>,
+}
+
+/// The device features asperity uses; a host engine must have enabled these.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct RequiredFeatures {
+    pub tessellation_shader: bool,
+    pub pipeline_statistics_query: bool,
+    pub fill_mode_non_solid: bool,
+    pub sampler_anisotropy: bool,
+    pub dynamic_rendering: bool,
+    pub synchronization2: bool,
+}
+
+impl RequiredFeatures {
+    /// Every feature on: what asperity enables on a device it creates.
+    pub const ALL: RequiredFeatures = RequiredFeatures {
+        tessellation_shader: true,
+        pipeline_statistics_query: true,
+        fill_mode_non_solid: true,
+        sampler_anisotropy: true,
+        dynamic_rendering: true,
+        synchronization2: true,
+    };
+
+    fn named(&self) -> [(&'static str, bool); 6] {
+        [
+            ("tessellationShader", self.tessellation_shader),
+            ("pipelineStatisticsQuery", self.pipeline_statistics_query),
+            ("fillModeNonSolid", self.fill_mode_non_solid),
+            ("samplerAnisotropy", self.sampler_anisotropy),
+            ("dynamicRendering", self.dynamic_rendering),
+            ("synchronization2", self.synchronization2),
+        ]
+    }
+
+    /// Names of the required features this set lacks.
+    pub fn missing(&self) -> Vec<String> {
+        self.named()
+            .iter()
+            .filter(|(_, on)| !on)
+            .map(|(n, _)| n.to_string())
+            .collect()
+    }
+}
+
+/// What was chosen, why, and the limits that matter to rough-surface work.
+#[derive(Clone, Debug, Serialize)]
+pub struct AdapterInfo {
+    pub name: String,
+    pub device_type: String,
+    pub driver_name: String,
+    pub driver_info: String,
+    pub api_version: String,
+    pub is_lavapipe: bool,
+    pub chosen_because: String,
+    /// Every device the loader listed, with the verdict on it.
+    pub candidates: Vec<String>,
+    pub features: RequiredFeatures,
+    pub shader_float64: bool,
+    pub max_tessellation_generation_level: u32,
+    pub max_tessellation_patch_size: u32,
+    pub max_push_constants_size: u32,
+    pub max_image_dimension_2d: u32,
+    pub timestamp_period_ns: f32,
+    pub timestamp_valid_bits: u32,
+    pub timestamp_compute_and_graphics: bool,
+    pub validation: bool,
+    pub owns_device: bool,
+}
+
+/// A device created by someone else (a host engine), handed to asperity.
+pub struct ExternalDevice {
+    pub entry: ash::Entry,
+    pub instance: ash::Instance,
+    pub physical_device: vk::PhysicalDevice,
+    pub device: ash::Device,
+    pub queue_family_index: u32,
+    pub queue: vk::Queue,
+    /// What the host enabled at device creation (asperity checks, never assumes).
+    pub enabled_features: RequiredFeatures,
+}
+
+pub(crate) struct DeviceShared {
+    pub(crate) _entry: ash::Entry,
+    pub(crate) instance: ash::Instance,
+    pub(crate) physical: vk::PhysicalDevice,
+    pub(crate) device: ash::Device,
+    pub(crate) queue: vk::Queue,
+    pub(crate) queue_family: u32,
+    pub(crate) allocator: ManuallyDrop<Mutex<Allocator>>,
+    pub(crate) command_pool: Mutex<vk::CommandPool>,
+    pub(crate) queue_lock: Mutex<()>,
+    debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    counters: Arc<ValidationCounters>,
+    owns_instance: bool,
+    owns_device: bool,
+    pub(crate) info: AdapterInfo,
+}
+
+impl Drop for DeviceShared {
+    fn drop(&mut self) {
+        // SAFETY: every resource holding this record is gone (they hold Arcs),
+        // so nothing created here is still in use once the device is idle.
+        unsafe {
+            let _ = self.device.device_wait_idle();
+            if let Ok(pool) = self.command_pool.lock() {
+                self.device.destroy_command_pool(*pool, None);
+            }
+            ManuallyDrop::drop(&mut self.allocator);
+            if self.owns_device {
+                self.device.destroy_device(None);
+            }
+            if let Some((loader, messenger)) = self.debug.take() {
+                loader.destroy_debug_utils_messenger(messenger, None);
+            }
+            if self.owns_instance {
+                self.instance.destroy_instance(None);
+            }
+        }
+    }
+}
+
+/// The handle every asperity call takes. Clone it freely.
+#[derive(Clone)]
+pub struct Context {
+    pub(crate) shared: Arc<DeviceShared>,
+}
+
+/// A handle that outlives the context and reads its validation counters, so
+/// a test can check what the layer said during device destruction.
+#[derive(Clone)]
+pub struct ValidationHandle(Arc<ValidationCounters>);
+
+impl ValidationHandle {
+    pub fn report(&self) -> ValidationReport {
+        self.0.report()
+    }
+}
+
+struct Candidate {
+    physical: vk::PhysicalDevice,
+    name: String,
+    device_type: vk::PhysicalDeviceType,
+    props: vk::PhysicalDeviceProperties,
+    features: RequiredFeatures,
+    float64: bool,
+    queue_family: Option<u32>,
+    api_ok: bool,
+}
+
+fn device_type_name(t: vk::PhysicalDeviceType) -> &'static str {
+    match t {
+        vk::PhysicalDeviceType::DISCRETE_GPU => "discrete GPU",
+        vk::PhysicalDeviceType::INTEGRATED_GPU => "integrated GPU",
+        vk::PhysicalDeviceType::VIRTUAL_GPU => "virtual GPU",
+        vk::PhysicalDeviceType::CPU => "CPU",
+        _ => "other",
+    }
+}
+
+/// Lower is preferred: real GPUs before lavapipe.
+fn type_rank(t: vk::PhysicalDeviceType) -> u32 {
+    match t {
+        vk::PhysicalDeviceType::DISCRETE_GPU => 0,
+        vk::PhysicalDeviceType::INTEGRATED_GPU => 1,
+        vk::PhysicalDeviceType::VIRTUAL_GPU => 2,
+        vk::PhysicalDeviceType::CPU => 3,
+        _ => 4,
+    }
+}
+
+fn cstr_field(chars: &[c_char]) -> String {
+    // SAFETY: Vulkan guarantees these fixed arrays are NUL-terminated.
+    unsafe { CStr::from_ptr(chars.as_ptr()) }
+        .to_string_lossy()
+        .into_owned()
+}
+
+fn version_string(v: u32) -> String {
+    format!(
+        "{}.{}.{}",
+        vk::api_version_major(v),
+        vk::api_version_minor(v),
+        vk::api_version_patch(v)
+    )
+}
+
+/// # Safety
+/// `physical` must belong to `instance`.
+unsafe fn query_features(
+    instance: &ash::Instance,
+    physical: vk::PhysicalDevice,
+) -> (RequiredFeatures, bool) {
+    let mut f13 = vk::PhysicalDeviceVulkan13Features::default();
+    let mut f2 = vk::PhysicalDeviceFeatures2::default().push_next(&mut f13);
+    unsafe { instance.get_physical_device_features2(physical, &mut f2) };
+    let core = f2.features;
+    (
+        RequiredFeatures {
+            tessellation_shader: core.tessellation_shader == vk::TRUE,
+            pipeline_statistics_query: core.pipeline_statistics_query == vk::TRUE,
+            fill_mode_non_solid: core.fill_mode_non_solid == vk::TRUE,
+            sampler_anisotropy: core.sampler_anisotropy == vk::TRUE,
+            dynamic_rendering: f13.dynamic_rendering == vk::TRUE,
+            synchronization2: f13.synchronization2 == vk::TRUE,
+        },
+        core.shader_float64 == vk::TRUE,
+    )
+}
+
+/// # Safety
+/// `physical` must belong to `instance`.
+unsafe fn describe(instance: &ash::Instance, physical: vk::PhysicalDevice) -> Candidate {
+    let props = unsafe { instance.get_physical_device_properties(physical) };
+    let (features, float64) = unsafe { query_features(instance, physical) };
+    let families = unsafe { instance.get_physical_device_queue_family_properties(physical) };
+    let queue_family = families
+        .iter()
+        .position(|f| {
+            f.queue_flags
+                .contains(vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE)
+                && f.timestamp_valid_bits > 0
+        })
+        .map(|i| i as u32);
+    Candidate {
+        physical,
+        name: cstr_field(&props.device_name),
+        device_type: props.device_type,
+        props,
+        features,
+        float64,
+        queue_family,
+        api_ok: props.api_version >= vk::API_VERSION_1_3,
+    }
+}
+
+/// # Safety
+/// `physical` must belong to `instance`; `queue_family` must be valid for it.
+#[allow(clippy::too_many_arguments)]
+unsafe fn adapter_info(
+    instance: &ash::Instance,
+    physical: vk::PhysicalDevice,
+    queue_family: u32,
+    features: RequiredFeatures,
+    chosen_because: String,
+    candidates: Vec<String>,
+    validation: bool,
+    owns_device: bool,
+) -> AdapterInfo {
+    let c = unsafe { describe(instance, physical) };
+    let mut driver = vk::PhysicalDeviceDriverProperties::default();
+    let mut p2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver);
+    unsafe { instance.get_physical_device_properties2(physical, &mut p2) };
+    let families = unsafe { instance.get_physical_device_queue_family_properties(physical) };
+    let limits = c.props.limits;
+    AdapterInfo {
+        is_lavapipe: driver.driver_id == vk::DriverId::MESA_LLVMPIPE,
+        driver_name: cstr_field(&driver.driver_name),
+        driver_info: cstr_field(&driver.driver_info),
+        name: c.name,
+        device_type: device_type_name(c.device_type).to_string(),
+        api_version: version_string(c.props.api_version),
+        chosen_because,
+        candidates,
+        features,
+        shader_float64: c.float64,
+        max_tessellation_generation_level: limits.max_tessellation_generation_level,
+        max_tessellation_patch_size: limits.max_tessellation_patch_size,
+        max_push_constants_size: limits.max_push_constants_size,
+        max_image_dimension_2d: limits.max_image_dimension2_d,
+        timestamp_period_ns: limits.timestamp_period,
+        timestamp_valid_bits: families
+            .get(queue_family as usize)
+            .map_or(0, |f| f.timestamp_valid_bits),
+        timestamp_compute_and_graphics: limits.timestamp_compute_and_graphics == vk::TRUE,
+        validation,
+        owns_device,
+    }
+}
+
+impl Context {
+    /// Creates an instance and device owned by asperity.
+    pub fn new(desc: &ContextDesc) -> GpuResult<Context> {
+        // SAFETY: loading the system Vulkan loader; failure is reported.
+        let entry = unsafe { ash::Entry::load()? };
+        let counters = Arc::new(ValidationCounters::default());
+
+        let mut layers: Vec<*const c_char> = Vec::new();
+        let mut extensions: Vec<*const c_char> = Vec::new();
+        if desc.validation {
+            // SAFETY: plain enumeration calls on a loaded entry.
+            let available = unsafe { entry.enumerate_instance_layer_properties() }
+                .map_err(vk_err("vkEnumerateInstanceLayerProperties"))?;
+            let has = available
+                .iter()
+                .any(|l| l.layer_name_as_c_str().ok() == Some(VALIDATION_LAYER));
+            if !has {
+                return Err(GpuError::ValidationLayerMissing);
+            }
+            layers.push(VALIDATION_LAYER.as_ptr());
+            extensions.push(ash::ext::debug_utils::NAME.as_ptr());
+        }
+        let app = vk::ApplicationInfo::default()
+            .application_name(c"asperity")
+            .engine_name(c"asperity")
+            .api_version(vk::API_VERSION_1_3);
+        let mut messenger_info = vk::DebugUtilsMessengerCreateInfoEXT::default()
+            .message_severity(
+                vk::DebugUtilsMessageSeverityFlagsEXT::ERROR
+                    | vk::DebugUtilsMessageSeverityFlagsEXT::WARNING,
+            )
+            .message_type(
+                vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
+                    | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
+                    | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
+            )
+            .pfn_user_callback(Some(messenger_callback))
+            .user_data(Arc::as_ptr(&counters) as *mut std::ffi::c_void);
+        let mut instance_info = vk::InstanceCreateInfo::default()
+            .application_info(&app)
+            .enabled_layer_names(&layers)
+            .enabled_extension_names(&extensions);
+        if desc.validation {
+            // Also catch messages from instance creation and destruction.
+            instance_info = instance_info.push_next(&mut messenger_info);
+        }
+        // SAFETY: the create info and everything it points at live across the call.
+        let instance = unsafe { entry.create_instance(&instance_info, None) }
+            .map_err(vk_err("vkCreateInstance"))?;
+
+        let debug = if desc.validation {
+            let loader = ash::ext::debug_utils::Instance::new(&entry, &instance);
+            // SAFETY: the counters outlive the messenger (both owned by DeviceShared,
+            // and the messenger is destroyed first).
+            match unsafe { loader.create_debug_utils_messenger(&messenger_info, None) } {
+                Ok(m) => Some((loader, m)),
+                Err(e) => {
+                    unsafe { instance.destroy_instance(None) };
+                    return Err(vk_err("vkCreateDebugUtilsMessengerEXT")(e));
+                }
+            }
+        } else {
+            None
+        };
+
+        // From here on a failure must destroy what was made: wrap in a guard.
+        let guard = InstanceGuard {
+            instance: Some(instance),
+            debug,
+        };
+        let adapter = desc
+            .adapter
+            .clone()
+            .or_else(|| std::env::var("ASPERITY_ADAPTER").ok())
+            .filter(|s| !s.is_empty());
+        let instance_ref = guard
+            .instance
+            .as_ref()
+            .expect("instance present until taken");
+        let (chosen, reason, verdicts) = choose_device(instance_ref, adapter.as_deref())?;
+        let queue_family = chosen.queue_family.unwrap_or(0);
+
+        let priorities = [1.0f32];
+        let queue_info = [vk::DeviceQueueCreateInfo::default()
+            .queue_family_index(queue_family)
+            .queue_priorities(&priorities)];
+        let core = vk::PhysicalDeviceFeatures::default()
+            .tessellation_shader(true)
+            .pipeline_statistics_query(true)
+            .fill_mode_non_solid(true)
+            .sampler_anisotropy(true)
+            .shader_float64(chosen.float64);
+        let mut f13 = vk::PhysicalDeviceVulkan13Features::default()
+            .dynamic_rendering(true)
+            .synchronization2(true);
+        let ext_names: Vec<*const c_char> = REQUIRED_DEVICE_EXTENSIONS
+            .iter()
+            .map(|e| e.as_ptr())
+            .collect();
+        let device_info = vk::DeviceCreateInfo::default()
+            .queue_create_infos(&queue_info)
+            .enabled_features(&core)
+            .enabled_extension_names(&ext_names)
+            .push_next(&mut f13);
+        // SAFETY: the physical device came from this instance.
+        let device = unsafe { instance_ref.create_device(chosen.physical, &device_info, None) }
+            .map_err(vk_err("vkCreateDevice"))?;
+        // SAFETY: queue 0 of the family we created.
+        let queue = unsafe { device.get_device_queue(queue_family, 0) };
+        let (instance, debug) = guard.release();
+        // SAFETY: all handles are fresh and owned by us.
+        let info = unsafe {
+            adapter_info(
+                &instance,
+                chosen.physical,
+                queue_family,
+                chosen.features,
+                reason,
+                verdicts,
+                desc.validation,
+                true,
+            )
+        };
+        Self::assemble(
+            entry,
+            instance,
+            chosen.physical,
+            device,
+            queue_family,
+            queue,
+            debug,
+            counters,
+            true,
+            info,
+        )
+    }
+
+    /// Wraps a device created by a host engine.
+    ///
+    /// # Safety
+    /// - `external.device` was created from `external.physical_device`, which
+    ///   belongs to `external.instance`, with `enabled_features` enabled and
+    ///   Vulkan 1.3 as the API version;
+    /// - `external.queue` is a queue of `queue_family_index` on that device, and
+    ///   the host does not use it from another thread while asperity submits;
+    /// - the instance and device stay alive until the returned [`Context`] and
+    ///   every resource made from it are dropped. asperity never destroys them.
+    pub unsafe fn from_external(external: ExternalDevice) -> GpuResult<Context> {
+        let (features, _) = unsafe { query_features(&external.instance, external.physical_device) };
+        let enabled = external.enabled_features;
+        let missing = enabled.missing();
+        let name = unsafe {
+            cstr_field(
+                &external
+                    .instance
+                    .get_physical_device_properties(external.physical_device)
+                    .device_name,
+            )
+        };
+        if !missing.is_empty() {
+            return Err(GpuError::MissingFeatures {
+                device: name,
+                missing,
+            });
+        }
+        let supported_missing = features.missing();
+        if !supported_missing.is_empty() {
+            return Err(GpuError::MissingFeatures {
+                device: name,
+                missing: supported_missing,
+            });
+        }
+        let info = unsafe {
+            adapter_info(
+                &external.instance,
+                external.physical_device,
+                external.queue_family_index,
+                enabled,
+                "handed in by the host engine".to_string(),
+                vec![format!("{name}: external")],
+                false,
+                false,
+            )
+        };
+        Self::assemble(
+            external.entry,
+            external.instance,
+            external.physical_device,
+            external.device,
+            external.queue_family_index,
+            external.queue,
+            None,
+            Arc::new(ValidationCounters::default()),
+            false,
+            info,
+        )
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn assemble(
+        entry: ash::Entry,
+        instance: ash::Instance,
+        physical: vk::PhysicalDevice,
+        device: ash::Device,
+        queue_family: u32,
+        queue: vk::Queue,
+        debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+        counters: Arc<ValidationCounters>,
+        owned: bool,
+        info: AdapterInfo,
+    ) -> GpuResult<Context> {
+        let cleanup = |device: &ash::Device, instance: &ash::Instance| unsafe {
+            if owned {
+                device.destroy_device(None);
+                if let Some((loader, m)) = &debug {
+                    loader.destroy_debug_utils_messenger(*m, None);
+                }
+                instance.destroy_instance(None);
+            }
+        };
+        let allocator = match Allocator::new(&AllocatorCreateDesc {
+            instance: instance.clone(),
+            device: device.clone(),
+            physical_device: physical,
+            debug_settings: Default::default(),
+            buffer_device_address: false,
+            allocation_sizes: Default::default(),
+        }) {
+            Ok(a) => a,
+            Err(source) => {
+                cleanup(&device, &instance);
+                return Err(GpuError::Allocation {
+                    name: "allocator".into(),
+                    source,
+                });
+            }
+        };
+        let pool_info = vk::CommandPoolCreateInfo::default()
+            .queue_family_index(queue_family)
+            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
+        // SAFETY: valid device and family.
+        let command_pool = match unsafe { device.create_command_pool(&pool_info, None) } {
+            Ok(p) => p,
+            Err(e) => {
+                drop(allocator);
+                cleanup(&device, &instance);
+                return Err(vk_err("vkCreateCommandPool")(e));
+            }
+        };
+        Ok(Context {
+            shared: Arc::new(DeviceShared {
+                _entry: entry,
+                instance,
+                physical,
+                device,
+                queue,
+                queue_family,
+                allocator: ManuallyDrop::new(Mutex::new(allocator)),
+                command_pool: Mutex::new(command_pool),
+                queue_lock: Mutex::new(()),
+                debug,
+                counters,
+                owns_instance: owned,
+                owns_device: owned,
+                info,
+            }),
+        })
+    }
+
+    /// What was chosen and why, with the limits that matter.
+    pub fn info(&self) -> &AdapterInfo {
+        &self.shared.info
+    }
+
+    /// The validation messages seen so far on this context's instance.
+    pub fn validation_report(&self) -> ValidationReport {
+        self.shared.counters.report()
+    }
+
+    /// A handle that keeps reading the counters after the context is gone.
+    pub fn validation_handle(&self) -> ValidationHandle {
+        ValidationHandle(self.shared.counters.clone())
+    }
+
+    /// The physical device in use, for hosts.
+    pub fn raw_physical_device(&self) -> vk::PhysicalDevice {
+        self.shared.physical
+    }
+
+    /// The queue family asperity submits to.
+    pub fn queue_family_index(&self) -> u32 {
+        self.shared.queue_family
+    }
+
+    /// The raw ash device, for hosts that record asperity's work themselves.
+    pub fn raw_device(&self) -> &ash::Device {
+        &self.shared.device
+    }
+
+    pub(crate) fn device(&self) -> &ash::Device {
+        &self.shared.device
+    }
+
+    /// Blocks until the device is idle.
+    pub fn wait_idle(&self) -> GpuResult<()> {
+        let _q = self.shared.queue_lock.lock();
+        // SAFETY: the queue is externally synchronised by queue_lock.
+        unsafe { self.shared.device.device_wait_idle() }.map_err(vk_err("vkDeviceWaitIdle"))
+    }
+
+    /// Begins a one-shot primary command buffer.
+    pub fn commands(&self) -> GpuResult<super::Commands> {
+        super::Commands::begin(self)
+    }
+
+    /// Submits `cmds`, waits on a fence, and returns the submit-to-fence wall time.
+    pub fn submit_and_wait(&self, cmds: super::Commands) -> GpuResult<Duration> {
+        let device = &self.shared.device;
+        let raw = cmds.finish()?;
+        let fence_info = vk::FenceCreateInfo::default();
+        // SAFETY: plain object creation on a live device.
+        let fence =
+            unsafe { device.create_fence(&fence_info, None) }.map_err(vk_err("vkCreateFence"))?;
+        let buffers = [raw];
+        let submit = vk::SubmitInfo::default().command_buffers(&buffers);
+        let result = {
+            let _q = self.shared.queue_lock.lock();
+            let start = Instant::now();
+            // SAFETY: the command buffer is finished; the queue is locked.
+            unsafe {
+                device
+                    .queue_submit(self.shared.queue, &[submit], fence)
+                    .map_err(vk_err("vkQueueSubmit"))
+                    .and_then(|_| {
+                        device
+                            .wait_for_fences(&[fence], true, u64::MAX)
+                            .map_err(vk_err("vkWaitForFences"))
+                    })
+                    .map(|_| start.elapsed())
+            }
+        };
+        // SAFETY: the fence has signalled (or the submit failed); nothing uses them now.
+        unsafe {
+            device.destroy_fence(fence, None);
+            if let Ok(pool) = self.shared.command_pool.lock() {
+                device.free_command_buffers(*pool, &buffers);
+            }
+        }
+        result
+    }
+}
+
+/// Destroys a half-built instance on early return.
+struct InstanceGuard {
+    instance: Option<ash::Instance>,
+    debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+}
+
+impl InstanceGuard {
+    fn release(
+        mut self,
+    ) -> (
+        ash::Instance,
+        Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    ) {
+        let instance = self.instance.take().expect("released once");
+        (instance, self.debug.take())
+    }
+}
+
+impl Drop for InstanceGuard {
+    fn drop(&mut self) {
+        // SAFETY: only reached on an early return, before any device exists.
+        unsafe {
+            if let Some((loader, m)) = self.debug.take() {
+                loader.destroy_debug_utils_messenger(m, None);
+            }
+            if let Some(instance) = self.instance.take() {
+                instance.destroy_instance(None);
+            }
+        }
+    }
+}
+
+fn choose_device(
+    instance: &ash::Instance,
+    adapter: Option<&str>,
+) -> GpuResult<(Candidate, String, Vec<String>)> {
+    // SAFETY: enumeration on a live instance.
+    let physicals = unsafe { instance.enumerate_physical_devices() }
+        .map_err(vk_err("vkEnumeratePhysicalDevices"))?;
+    let mut candidates: Vec<Candidate> = physicals
+        .into_iter()
+        .map(|p| unsafe { describe(instance, p) })
+        .collect();
+    if candidates.is_empty() {
+        return Err(GpuError::NoAdapter(
+            "the Vulkan loader lists no device; run scripts/setup.sh (installs lavapipe, package mesa-vulkan-drivers)"
+                .into(),
+        ));
+    }
+    let mut verdicts = Vec::new();
+    let mut usable = Vec::new();
+    for (i, c) in candidates.iter().enumerate() {
+        let kind = device_type_name(c.device_type);
+        let verdict = if let Some(want) = adapter
+            && !c.name.to_lowercase().contains(&want.to_lowercase())
+        {
+            format!("name does not contain '{want}'")
+        } else if !c.api_ok {
+            format!("Vulkan {} < 1.3", version_string(c.props.api_version))
+        } else if c.queue_family.is_none() {
+            "no graphics+compute queue with timestamps".to_string()
+        } else if !c.features.missing().is_empty() {
+            format!("lacks {}", c.features.missing().join(", "))
+        } else {
+            usable.push(i);
+            "usable".to_string()
+        };
+        verdicts.push(format!("{} ({kind}): {verdict}", c.name));
+    }
+    let Some(&best) = usable
+        .iter()
+        .min_by_key(|&&i| (type_rank(candidates[i].device_type), i))
+    else {
+        // Prefer the precise message when a device was filtered only by features.
+        if let Some(c) = candidates.iter().find(|c| {
+            c.api_ok
+                && !c.features.missing().is_empty()
+                && adapter.is_none_or(|w| c.name.to_lowercase().contains(&w.to_lowercase()))
+        }) {
+            return Err(GpuError::MissingFeatures {
+                device: c.name.clone(),
+                missing: c.features.missing(),
+            });
+        }
+        return Err(GpuError::NoAdapter(verdicts.join("; ")));
+    };
+    let kind = device_type_name(candidates[best].device_type);
+    let reason = match adapter {
+        Some(want) => format!("first usable device whose name contains '{want}' ({kind})"),
+        None if usable.len() == 1 => {
+            format!("the only device with every required feature ({kind})")
+        }
+        None => format!(
+            "preferred {kind} among {} usable devices (real GPUs before CPU)",
+            usable.len()
+        ),
+    };
+    let chosen = candidates.swap_remove(best);
+    Ok((chosen, reason, verdicts))
+}

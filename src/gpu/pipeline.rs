@@ -1,0 +1,793 @@
+//! Pipelines described as plain data (`*Desc`) and built here.
+//!
+//! Techniques never touch Vulkan: they fill a [`GraphicsPipelineDesc`] (stages
+//! as SPIR-V, vertex layout, topology, raster, depth, blend, specialization
+//! constants, set layouts, push range) and `gpu/` turns it into a pipeline
+//! for dynamic rendering.
+
+use super::context::DeviceShared;
+use super::map::Format;
+use super::memory::{Buffer, Image, Sampler};
+use super::{Context, GpuError, GpuResult, vk_err};
+use ash::vk;
+use std::sync::Arc;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ShaderStage {
+    Vertex,
+    TessControl,
+    TessEvaluation,
+    Fragment,
+    Compute,
+}
+
+impl ShaderStage {
+    pub(crate) fn vk(self) -> vk::ShaderStageFlags {
+        match self {
+            ShaderStage::Vertex => vk::ShaderStageFlags::VERTEX,
+            ShaderStage::TessControl => vk::ShaderStageFlags::TESSELLATION_CONTROL,
+            ShaderStage::TessEvaluation => vk::ShaderStageFlags::TESSELLATION_EVALUATION,
+            ShaderStage::Fragment => vk::ShaderStageFlags::FRAGMENT,
+            ShaderStage::Compute => vk::ShaderStageFlags::COMPUTE,
+        }
+    }
+
+    fn mask(stages: &[ShaderStage]) -> vk::ShaderStageFlags {
+        stages
+            .iter()
+            .fold(vk::ShaderStageFlags::empty(), |acc, s| acc | s.vk())
+    }
+}
+
+/// A specialization constant: 32-bit values only (bool as 0/1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SpecConstant {
+    Bool(bool),
+    U32(u32),
+    I32(i32),
+    /// Stored as bits so the desc stays `Eq + Hash`.
+    F32Bits(u32),
+}
+
+impl SpecConstant {
+    pub fn f32(v: f32) -> SpecConstant {
+        SpecConstant::F32Bits(v.to_bits())
+    }
+    fn bytes(self) -> [u8; 4] {
+        match self {
+            SpecConstant::Bool(b) => (b as u32).to_le_bytes(),
+            SpecConstant::U32(v) | SpecConstant::F32Bits(v) => v.to_le_bytes(),
+            SpecConstant::I32(v) => v.to_le_bytes(),
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct ShaderStageDesc {
+    pub stage: ShaderStage,
+    pub spirv: Arc<[u32]>,
+    /// (constant_id, value)
+    pub specialization: Vec<(u32, SpecConstant)>,
+}
+
+/// One f32 vector attribute of an interleaved vertex.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct VertexAttribute {
+    pub location: u32,
+    pub offset: u32,
+    /// 1..=4 f32 components.
+    pub components: u32,
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Eq, Hash)]
+pub struct VertexLayout {
+    pub stride: u32,
+    pub attributes: Vec<VertexAttribute>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Topology {
+    TriangleList,
+    /// Patches for tessellation, with this many control points.
+    PatchList(u32),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum PolygonMode {
+    Fill,
+    Line,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum CullMode {
+    None,
+    Back,
+    Front,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum FrontFace {
+    CounterClockwise,
+    Clockwise,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum CompareOp {
+    Less,
+    LessOrEqual,
+    Equal,
+    Always,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct DepthDesc {
+    pub test: bool,
+    pub write: bool,
+    pub compare: CompareOp,
+}
+
+/// Fixed-function blending of one colour attachment.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum BlendMode {
+    /// Overwrite.
+    Replace,
+    /// dst + src.
+    Add,
+    /// dst - src (reverse subtract): UNORM targets cannot hold a negative
+    /// source, so a subtracted term must come from the blender.
+    Subtract,
+    /// dst * src * 2 (the classic modulate-2x).
+    Modulate2x,
+    /// dst * src.
+    Modulate,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum BindingKind {
+    UniformBuffer,
+    StorageBuffer,
+    CombinedImageSampler,
+    StorageImage,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct SetLayoutBinding {
+    pub binding: u32,
+    pub kind: BindingKind,
+    pub stages: Vec<ShaderStage>,
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Eq, Hash)]
+pub struct SetLayoutDesc {
+    pub bindings: Vec<SetLayoutBinding>,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct PushConstantRange {
+    pub stages: Vec<ShaderStage>,
+    pub size: u32,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct GraphicsPipelineDesc {
+    pub name: String,
+    pub stages: Vec<ShaderStageDesc>,
+    pub vertex: VertexLayout,
+    pub topology: Topology,
+    pub polygon_mode: PolygonMode,
+    pub cull: CullMode,
+    pub front_face: FrontFace,
+    pub depth: Option<DepthDesc>,
+    /// One entry per colour attachment.
+    pub color_formats: Vec<(Format, BlendMode)>,
+    pub depth_format: Option<Format>,
+    pub set_layouts: Vec<SetLayoutDesc>,
+    pub push_constants: Option<PushConstantRange>,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct ComputePipelineDesc {
+    pub name: String,
+    pub stage: ShaderStageDesc,
+    pub set_layouts: Vec<SetLayoutDesc>,
+    pub push_constants: Option<PushConstantRange>,
+}
+
+fn descriptor_type(kind: BindingKind) -> vk::DescriptorType {
+    match kind {
+        BindingKind::UniformBuffer => vk::DescriptorType::UNIFORM_BUFFER,
+        BindingKind::StorageBuffer => vk::DescriptorType::STORAGE_BUFFER,
+        BindingKind::CombinedImageSampler => vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+        BindingKind::StorageImage => vk::DescriptorType::STORAGE_IMAGE,
+    }
+}
+
+/// Owns a pipeline layout and its set layouts.
+struct Layout {
+    raw: vk::PipelineLayout,
+    sets: Vec<vk::DescriptorSetLayout>,
+    push_stages: vk::ShaderStageFlags,
+}
+
+fn check_push(ctx: &Context, name: &str, push: &Option<PushConstantRange>) -> GpuResult<()> {
+    if let Some(p) = push {
+        let max = ctx.info().max_push_constants_size;
+        if p.size > max || p.size % 4 != 0 {
+            return Err(GpuError::Invalid(format!(
+                "pipeline '{name}': push-constant range of {} bytes; the device allows a multiple of 4 up to {max}",
+                p.size
+            )));
+        }
+    }
+    Ok(())
+}
+
+fn create_layout(
+    ctx: &Context,
+    name: &str,
+    sets: &[SetLayoutDesc],
+    push: &Option<PushConstantRange>,
+) -> GpuResult<Layout> {
+    check_push(ctx, name, push)?;
+    let device = ctx.device();
+    let mut layouts = Vec::new();
+    let destroy = |layouts: &[vk::DescriptorSetLayout]| {
+        for l in layouts {
+            unsafe { device.destroy_descriptor_set_layout(*l, None) };
+        }
+    };
+    for set in sets {
+        let bindings: Vec<vk::DescriptorSetLayoutBinding> = set
+            .bindings
+            .iter()
+            .map(|b| {
+                vk::DescriptorSetLayoutBinding::default()
+                    .binding(b.binding)
+                    .descriptor_type(descriptor_type(b.kind))
+                    .descriptor_count(1)
+                    .stage_flags(ShaderStage::mask(&b.stages))
+            })
+            .collect();
+        let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings);
+        match unsafe { device.create_descriptor_set_layout(&info, None) } {
+            Ok(l) => layouts.push(l),
+            Err(e) => {
+                destroy(&layouts);
+                return Err(vk_err("vkCreateDescriptorSetLayout")(e));
+            }
+        }
+    }
+    let ranges: Vec<vk::PushConstantRange> = push
+        .iter()
+        .map(|p| vk::PushConstantRange {
+            stage_flags: ShaderStage::mask(&p.stages),
+            offset: 0,
+            size: p.size,
+        })
+        .collect();
+    let info = vk::PipelineLayoutCreateInfo::default()
+        .set_layouts(&layouts)
+        .push_constant_ranges(&ranges);
+    match unsafe { device.create_pipeline_layout(&info, None) } {
+        Ok(raw) => Ok(Layout {
+            raw,
+            sets: layouts,
+            push_stages: ranges
+                .first()
+                .map_or(vk::ShaderStageFlags::empty(), |r| r.stage_flags),
+        }),
+        Err(e) => {
+            destroy(&layouts);
+            Err(vk_err("vkCreatePipelineLayout")(e))
+        }
+    }
+}
+
+fn destroy_layout(device: &ash::Device, layout: &Layout) {
+    unsafe {
+        device.destroy_pipeline_layout(layout.raw, None);
+        for l in &layout.sets {
+            device.destroy_descriptor_set_layout(*l, None);
+        }
+    }
+}
+
+/// Shader modules for one pipeline build; destroyed right after.
+struct Modules<'d> {
+    device: &'d ash::Device,
+    raw: Vec<vk::ShaderModule>,
+}
+
+impl Drop for Modules<'_> {
+    fn drop(&mut self) {
+        for m in &self.raw {
+            unsafe { self.device.destroy_shader_module(*m, None) };
+        }
+    }
+}
+
+struct SpecData {
+    entries: Vec<vk::SpecializationMapEntry>,
+    data: Vec<u8>,
+}
+
+fn spec_data(stage: &ShaderStageDesc) -> SpecData {
+    let mut entries = Vec::new();
+    let mut data = Vec::new();
+    for (id, value) in &stage.specialization {
+        entries.push(vk::SpecializationMapEntry {
+            constant_id: *id,
+            offset: data.len() as u32,
+            size: 4,
+        });
+        data.extend_from_slice(&value.bytes());
+    }
+    SpecData { entries, data }
+}
+
+fn modules<'d>(device: &'d ash::Device, stages: &[&ShaderStageDesc]) -> GpuResult<Modules<'d>> {
+    let mut m = Modules {
+        device,
+        raw: Vec::new(),
+    };
+    for s in stages {
+        let info = vk::ShaderModuleCreateInfo::default().code(&s.spirv);
+        m.raw.push(
+            unsafe { device.create_shader_module(&info, None) }
+                .map_err(vk_err("vkCreateShaderModule"))?,
+        );
+    }
+    Ok(m)
+}
+
+pub struct GraphicsPipeline {
+    pub(crate) raw: vk::Pipeline,
+    pub(crate) layout: vk::PipelineLayout,
+    pub(crate) push_stages: vk::ShaderStageFlags,
+    set_layouts: Vec<vk::DescriptorSetLayout>,
+    desc: GraphicsPipelineDesc,
+    shared: Arc<DeviceShared>,
+}
+
+impl GraphicsPipeline {
+    pub fn new(ctx: &Context, desc: &GraphicsPipelineDesc) -> GpuResult<GraphicsPipeline> {
+        let device = ctx.device();
+        let has_tess = desc
+            .stages
+            .iter()
+            .any(|s| s.stage == ShaderStage::TessControl);
+        if let Topology::PatchList(n) = desc.topology {
+            let max = ctx.info().max_tessellation_patch_size;
+            if !has_tess || n == 0 || n > max {
+                return Err(GpuError::Invalid(format!(
+                    "pipeline '{}': a patch list needs tessellation stages and 1..={max} control points (got {n})",
+                    desc.name
+                )));
+            }
+        }
+        let layout = create_layout(ctx, &desc.name, &desc.set_layouts, &desc.push_constants)?;
+        let stage_refs: Vec<&ShaderStageDesc> = desc.stages.iter().collect();
+        let mods = match modules(device, &stage_refs) {
+            Ok(m) => m,
+            Err(e) => {
+                destroy_layout(device, &layout);
+                return Err(e);
+            }
+        };
+        let specs: Vec<SpecData> = desc.stages.iter().map(spec_data).collect();
+        let spec_infos: Vec<vk::SpecializationInfo> = specs
+            .iter()
+            .map(|s| {
+                vk::SpecializationInfo::default()
+                    .map_entries(&s.entries)
+                    .data(&s.data)
+            })
+            .collect();
+        let stage_infos: Vec<vk::PipelineShaderStageCreateInfo> = desc
+            .stages
+            .iter()
+            .zip(&mods.raw)
+            .zip(&spec_infos)
+            .map(|((s, m), spec)| {
+                vk::PipelineShaderStageCreateInfo::default()
+                    .stage(s.stage.vk())
+                    .module(*m)
+                    .name(c"main")
+                    .specialization_info(spec)
+            })
+            .collect();
+        let bindings = [vk::VertexInputBindingDescription {
+            binding: 0,
+            stride: desc.vertex.stride,
+            input_rate: vk::VertexInputRate::VERTEX,
+        }];
+        let attributes: Vec<vk::VertexInputAttributeDescription> = desc
+            .vertex
+            .attributes
+            .iter()
+            .map(|a| vk::VertexInputAttributeDescription {
+                location: a.location,
+                binding: 0,
+                format: match a.components {
+                    1 => vk::Format::R32_SFLOAT,
+                    2 => vk::Format::R32G32_SFLOAT,
+                    3 => vk::Format::R32G32B32_SFLOAT,
+                    _ => vk::Format::R32G32B32A32_SFLOAT,
+                },
+                offset: a.offset,
+            })
+            .collect();
+        let mut vertex_input = vk::PipelineVertexInputStateCreateInfo::default();
+        if desc.vertex.stride > 0 {
+            vertex_input = vertex_input
+                .vertex_binding_descriptions(&bindings)
+                .vertex_attribute_descriptions(&attributes);
+        }
+        let (topology, patch_points) = match desc.topology {
+            Topology::TriangleList => (vk::PrimitiveTopology::TRIANGLE_LIST, 0),
+            Topology::PatchList(n) => (vk::PrimitiveTopology::PATCH_LIST, n),
+        };
+        let input_assembly = vk::PipelineInputAssemblyStateCreateInfo::default().topology(topology);
+        let tessellation =
+            vk::PipelineTessellationStateCreateInfo::default().patch_control_points(patch_points);
+        let viewport = vk::PipelineViewportStateCreateInfo::default()
+            .viewport_count(1)
+            .scissor_count(1);
+        let raster = vk::PipelineRasterizationStateCreateInfo::default()
+            .polygon_mode(match desc.polygon_mode {
+                PolygonMode::Fill => vk::PolygonMode::FILL,
+                PolygonMode::Line => vk::PolygonMode::LINE,
+            })
+            .cull_mode(match desc.cull {
+                CullMode::None => vk::CullModeFlags::NONE,
+                CullMode::Back => vk::CullModeFlags::BACK,
+                CullMode::Front => vk::CullModeFlags::FRONT,
+            })
+            .front_face(match desc.front_face {
+                FrontFace::CounterClockwise => vk::FrontFace::COUNTER_CLOCKWISE,
+                FrontFace::Clockwise => vk::FrontFace::CLOCKWISE,
+            })
+            .line_width(1.0);
+        let multisample = vk::PipelineMultisampleStateCreateInfo::default()
+            .rasterization_samples(vk::SampleCountFlags::TYPE_1);
+        let depth = desc.depth.unwrap_or(DepthDesc {
+            test: false,
+            write: false,
+            compare: CompareOp::Always,
+        });
+        let depth_state = vk::PipelineDepthStencilStateCreateInfo::default()
+            .depth_test_enable(depth.test)
+            .depth_write_enable(depth.write)
+            .depth_compare_op(match depth.compare {
+                CompareOp::Less => vk::CompareOp::LESS,
+                CompareOp::LessOrEqual => vk::CompareOp::LESS_OR_EQUAL,
+                CompareOp::Equal => vk::CompareOp::EQUAL,
+                CompareOp::Always => vk::CompareOp::ALWAYS,
+            });
+        let blends: Vec<vk::PipelineColorBlendAttachmentState> = desc
+            .color_formats
+            .iter()
+            .map(|(_, mode)| blend_state(*mode))
+            .collect();
+        let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blends);
+        let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+        let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
+        let formats: Vec<vk::Format> = desc.color_formats.iter().map(|(f, _)| f.vk()).collect();
+        let mut rendering = vk::PipelineRenderingCreateInfo::default()
+            .color_attachment_formats(&formats)
+            .depth_attachment_format(desc.depth_format.map_or(vk::Format::UNDEFINED, |f| f.vk()));
+        let mut info = vk::GraphicsPipelineCreateInfo::default()
+            .stages(&stage_infos)
+            .vertex_input_state(&vertex_input)
+            .input_assembly_state(&input_assembly)
+            .viewport_state(&viewport)
+            .rasterization_state(&raster)
+            .multisample_state(&multisample)
+            .depth_stencil_state(&depth_state)
+            .color_blend_state(&blend)
+            .dynamic_state(&dynamic)
+            .layout(layout.raw)
+            .push_next(&mut rendering);
+        if has_tess {
+            info = info.tessellation_state(&tessellation);
+        }
+        let result =
+            unsafe { device.create_graphics_pipelines(vk::PipelineCache::null(), &[info], None) };
+        drop(mods);
+        match result {
+            Ok(p) => Ok(GraphicsPipeline {
+                raw: p[0],
+                layout: layout.raw,
+                push_stages: layout.push_stages,
+                set_layouts: layout.sets,
+                desc: desc.clone(),
+                shared: ctx.shared.clone(),
+            }),
+            Err((_, e)) => {
+                destroy_layout(device, &layout);
+                Err(vk_err("vkCreateGraphicsPipelines")(e))
+            }
+        }
+    }
+
+    pub fn desc(&self) -> &GraphicsPipelineDesc {
+        &self.desc
+    }
+
+    /// The layout of descriptor set `index`, to allocate sets from.
+    pub(crate) fn set_layout(&self, index: usize) -> Option<vk::DescriptorSetLayout> {
+        self.set_layouts.get(index).copied()
+    }
+}
+
+fn blend_state(mode: BlendMode) -> vk::PipelineColorBlendAttachmentState {
+    let base = vk::PipelineColorBlendAttachmentState::default()
+        .color_write_mask(vk::ColorComponentFlags::RGBA);
+    let (src, dst, op) = match mode {
+        BlendMode::Replace => return base,
+        BlendMode::Add => (vk::BlendFactor::ONE, vk::BlendFactor::ONE, vk::BlendOp::ADD),
+        BlendMode::Subtract => (
+            vk::BlendFactor::ONE,
+            vk::BlendFactor::ONE,
+            vk::BlendOp::REVERSE_SUBTRACT,
+        ),
+        BlendMode::Modulate2x => (
+            vk::BlendFactor::DST_COLOR,
+            vk::BlendFactor::SRC_COLOR,
+            vk::BlendOp::ADD,
+        ),
+        BlendMode::Modulate => (
+            vk::BlendFactor::DST_COLOR,
+            vk::BlendFactor::ZERO,
+            vk::BlendOp::ADD,
+        ),
+    };
+    base.blend_enable(true)
+        .src_color_blend_factor(src)
+        .dst_color_blend_factor(dst)
+        .color_blend_op(op)
+        .src_alpha_blend_factor(vk::BlendFactor::ZERO)
+        .dst_alpha_blend_factor(vk::BlendFactor::ONE)
+        .alpha_blend_op(vk::BlendOp::ADD)
+}
+
+impl Drop for GraphicsPipeline {
+    fn drop(&mut self) {
+        let device = &self.shared.device;
+        unsafe { device.destroy_pipeline(self.raw, None) };
+        destroy_layout(
+            device,
+            &Layout {
+                raw: self.layout,
+                sets: std::mem::take(&mut self.set_layouts),
+                push_stages: self.push_stages,
+            },
+        );
+    }
+}
+
+pub struct ComputePipeline {
+    pub(crate) raw: vk::Pipeline,
+    pub(crate) layout: vk::PipelineLayout,
+    set_layouts: Vec<vk::DescriptorSetLayout>,
+    shared: Arc<DeviceShared>,
+}
+
+impl ComputePipeline {
+    pub fn new(ctx: &Context, desc: &ComputePipelineDesc) -> GpuResult<ComputePipeline> {
+        let device = ctx.device();
+        let layout = create_layout(ctx, &desc.name, &desc.set_layouts, &desc.push_constants)?;
+        let mods = match modules(device, &[&desc.stage]) {
+            Ok(m) => m,
+            Err(e) => {
+                destroy_layout(device, &layout);
+                return Err(e);
+            }
+        };
+        let spec = spec_data(&desc.stage);
+        let spec_info = vk::SpecializationInfo::default()
+            .map_entries(&spec.entries)
+            .data(&spec.data);
+        let stage = vk::PipelineShaderStageCreateInfo::default()
+            .stage(vk::ShaderStageFlags::COMPUTE)
+            .module(mods.raw[0])
+            .name(c"main")
+            .specialization_info(&spec_info);
+        let info = vk::ComputePipelineCreateInfo::default()
+            .stage(stage)
+            .layout(layout.raw);
+        let result =
+            unsafe { device.create_compute_pipelines(vk::PipelineCache::null(), &[info], None) };
+        drop(mods);
+        match result {
+            Ok(p) => Ok(ComputePipeline {
+                raw: p[0],
+                layout: layout.raw,
+                set_layouts: layout.sets,
+                shared: ctx.shared.clone(),
+            }),
+            Err((_, e)) => {
+                destroy_layout(device, &layout);
+                Err(vk_err("vkCreateComputePipelines")(e))
+            }
+        }
+    }
+
+    pub(crate) fn set_layout(&self, index: usize) -> Option<vk::DescriptorSetLayout> {
+        self.set_layouts.get(index).copied()
+    }
+}
+
+impl Drop for ComputePipeline {
+    fn drop(&mut self) {
+        let device = &self.shared.device;
+        unsafe { device.destroy_pipeline(self.raw, None) };
+        destroy_layout(
+            device,
+            &Layout {
+                raw: self.layout,
+                sets: std::mem::take(&mut self.set_layouts),
+                push_stages: vk::ShaderStageFlags::empty(),
+            },
+        );
+    }
+}
+
+/// A descriptor pool sized for `max_sets` sets of up to 16 bindings each.
+pub struct DescriptorPool {
+    raw: vk::DescriptorPool,
+    shared: Arc<DeviceShared>,
+}
+
+/// A set allocated from a [`DescriptorPool`]; freed with the pool.
+pub struct DescriptorSet {
+    pub(crate) raw: vk::DescriptorSet,
+}
+
+/// What to write into one binding of a set.
+pub enum DescriptorWrite<'a> {
+    Uniform(u32, &'a Buffer),
+    Storage(u32, &'a Buffer),
+    /// Image in `ShaderRead` layout.
+    Sampled(u32, &'a Image, &'a Sampler),
+    /// Image in `General` layout.
+    StorageImage(u32, &'a Image),
+}
+
+impl DescriptorPool {
+    pub fn new(ctx: &Context, max_sets: u32) -> GpuResult<DescriptorPool> {
+        let n = max_sets.max(1) * 16;
+        let sizes = [
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::UNIFORM_BUFFER,
+                descriptor_count: n,
+            },
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::STORAGE_BUFFER,
+                descriptor_count: n,
+            },
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+                descriptor_count: n,
+            },
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::STORAGE_IMAGE,
+                descriptor_count: n,
+            },
+        ];
+        let info = vk::DescriptorPoolCreateInfo::default()
+            .max_sets(max_sets.max(1))
+            .pool_sizes(&sizes);
+        let raw = unsafe { ctx.device().create_descriptor_pool(&info, None) }
+            .map_err(vk_err("vkCreateDescriptorPool"))?;
+        Ok(DescriptorPool {
+            raw,
+            shared: ctx.shared.clone(),
+        })
+    }
+
+    fn allocate_raw(
+        &self,
+        layout: vk::DescriptorSetLayout,
+        writes: &[DescriptorWrite<'_>],
+    ) -> GpuResult<DescriptorSet> {
+        let layouts = [layout];
+        let info = vk::DescriptorSetAllocateInfo::default()
+            .descriptor_pool(self.raw)
+            .set_layouts(&layouts);
+        let device = &self.shared.device;
+        let raw = unsafe { device.allocate_descriptor_sets(&info) }
+            .map_err(vk_err("vkAllocateDescriptorSets"))?[0];
+        let buffer_infos: Vec<[vk::DescriptorBufferInfo; 1]> = writes
+            .iter()
+            .map(|w| match w {
+                DescriptorWrite::Uniform(_, b) | DescriptorWrite::Storage(_, b) => {
+                    [vk::DescriptorBufferInfo {
+                        buffer: b.raw,
+                        offset: 0,
+                        range: vk::WHOLE_SIZE,
+                    }]
+                }
+                _ => [vk::DescriptorBufferInfo::default()],
+            })
+            .collect();
+        let image_infos: Vec<[vk::DescriptorImageInfo; 1]> = writes
+            .iter()
+            .map(|w| match w {
+                DescriptorWrite::Sampled(_, img, s) => [vk::DescriptorImageInfo {
+                    sampler: s.raw,
+                    image_view: img.view,
+                    image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                }],
+                DescriptorWrite::StorageImage(_, img) => [vk::DescriptorImageInfo {
+                    sampler: vk::Sampler::null(),
+                    image_view: img.view,
+                    image_layout: vk::ImageLayout::GENERAL,
+                }],
+                _ => [vk::DescriptorImageInfo::default()],
+            })
+            .collect();
+        let vk_writes: Vec<vk::WriteDescriptorSet> = writes
+            .iter()
+            .enumerate()
+            .map(|(i, w)| {
+                let base = vk::WriteDescriptorSet::default().dst_set(raw);
+                match w {
+                    DescriptorWrite::Uniform(b, _) => base
+                        .dst_binding(*b)
+                        .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+                        .buffer_info(&buffer_infos[i]),
+                    DescriptorWrite::Storage(b, _) => base
+                        .dst_binding(*b)
+                        .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                        .buffer_info(&buffer_infos[i]),
+                    DescriptorWrite::Sampled(b, _, _) => base
+                        .dst_binding(*b)
+                        .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
+                        .image_info(&image_infos[i]),
+                    DescriptorWrite::StorageImage(b, _) => base
+                        .dst_binding(*b)
+                        .descriptor_type(vk::DescriptorType::STORAGE_IMAGE)
+                        .image_info(&image_infos[i]),
+                }
+            })
+            .collect();
+        unsafe { device.update_descriptor_sets(&vk_writes, &[]) };
+        Ok(DescriptorSet { raw })
+    }
+
+    /// Allocates and fills set `index` of a graphics pipeline's layout.
+    pub fn allocate_for_graphics(
+        &self,
+        pipeline: &GraphicsPipeline,
+        index: usize,
+        writes: &[DescriptorWrite<'_>],
+    ) -> GpuResult<DescriptorSet> {
+        let layout = pipeline.set_layout(index).ok_or_else(|| {
+            GpuError::Invalid(format!(
+                "pipeline '{}' has no set {index}",
+                pipeline.desc.name
+            ))
+        })?;
+        self.allocate_raw(layout, writes)
+    }
+
+    /// Allocates and fills set `index` of a compute pipeline's layout.
+    pub fn allocate_for_compute(
+        &self,
+        pipeline: &ComputePipeline,
+        index: usize,
+        writes: &[DescriptorWrite<'_>],
+    ) -> GpuResult<DescriptorSet> {
+        let layout = pipeline
+            .set_layout(index)
+            .ok_or_else(|| GpuError::Invalid(format!("compute pipeline has no set {index}")))?;
+        self.allocate_raw(layout, writes)
+    }
+}
+
+impl Drop for DescriptorPool {
+    fn drop(&mut self) {
+        unsafe { self.shared.device.destroy_descriptor_pool(self.raw, None) };
+    }
+}

@@ -1,0 +1,387 @@
+//! The shaderc front end: GLSL from `glsl/` to SPIR-V for Vulkan 1.3.
+//!
+//! - `#include "x.glsl"` resolves relative to the including file, and
+//!   `#include <common/x.glsl>` relative to the `glsl/` root; every file read
+//!   is recorded as a dependency of the stage.
+//! - Defines are per variant. Options that merely switch code on or off are
+//!   specialization constants (see `gpu::SpecConstant`), not new compiles.
+//! - Compiled SPIR-V is cached per compiler (one per process is typical),
+//!   keyed by stage path, defines and the contents of every dependency, so an
+//!   edited include is rebuilt and an unchanged one is not.
+//! - A compile error names the file and line (shaderc's `file:line: error`),
+//!   and the caller's label (a technique name) when it gives one.
+
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::hash::{DefaultHasher, Hash, Hasher};
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use crate::gpu::ShaderStage;
+
+#[derive(Debug, thiserror::Error)]
+pub enum ShaderError {
+    #[error("shaderc could not start: {0}")]
+    Init(String),
+    #[error("{label}: cannot read shader {path}: {source}")]
+    Read {
+        label: String,
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{label}: {path}: unknown stage extension (allowed: .vert .tesc .tese .frag .comp)")]
+    Stage { label: String, path: String },
+    #[error("{label}: bad define '{name}': names are identifiers, values have no NUL")]
+    Define { label: String, name: String },
+    #[error("{label}: GLSL compile failed:\n{message}")]
+    Compile { label: String, message: String },
+}
+
+/// One compiled stage.
+#[derive(Clone, Debug)]
+pub struct CompiledShader {
+    pub stage: ShaderStage,
+    pub spirv: Arc<[u32]>,
+    /// Every file read, the stage itself first (paths relative to the root).
+    pub dependencies: Vec<String>,
+    pub compile_time: Duration,
+}
+
+struct CacheEntry {
+    shader: CompiledShader,
+    /// Hash of each dependency's contents when compiled.
+    fingerprint: u64,
+}
+
+/// Counts of real compiles and cache hits, for `--explain` and tests.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct CompileStats {
+    pub compiles: u32,
+    pub cache_hits: u32,
+    /// Stage paths compiled, in order, with their defines.
+    pub compiled: Vec<String>,
+}
+
+pub struct ShaderCompiler {
+    root: PathBuf,
+    compiler: shaderc::Compiler,
+    cache: Mutex<HashMap<u64, CacheEntry>>,
+    stats: Mutex<CompileStats>,
+}
+
+/// The `glsl/` folder: `ASPERITY_GLSL_DIR` if set, else the crate's own.
+pub fn default_glsl_root() -> PathBuf {
+    std::env::var_os("ASPERITY_GLSL_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("glsl"))
+}
+
+fn stage_of(path: &str) -> Option<(ShaderStage, shaderc::ShaderKind)> {
+    let ext = Path::new(path).extension()?.to_str()?;
+    Some(match ext {
+        "vert" => (ShaderStage::Vertex, shaderc::ShaderKind::Vertex),
+        "tesc" => (ShaderStage::TessControl, shaderc::ShaderKind::TessControl),
+        "tese" => (
+            ShaderStage::TessEvaluation,
+            shaderc::ShaderKind::TessEvaluation,
+        ),
+        "frag" => (ShaderStage::Fragment, shaderc::ShaderKind::Fragment),
+        "comp" => (ShaderStage::Compute, shaderc::ShaderKind::Compute),
+        _ => return None,
+    })
+}
+
+fn valid_define(name: &str, value: &str) -> bool {
+    let mut chars = name.chars();
+    chars
+        .next()
+        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+        && !value.contains('\0')
+}
+
+fn hash_of(parts: &[&[u8]]) -> u64 {
+    let mut h = DefaultHasher::new();
+    for p in parts {
+        p.hash(&mut h);
+    }
+    h.finish()
+}
+
+impl ShaderCompiler {
+    pub fn new(root: impl Into<PathBuf>) -> Result<ShaderCompiler, ShaderError> {
+        let compiler = shaderc::Compiler::new().map_err(|e| ShaderError::Init(e.to_string()))?;
+        Ok(ShaderCompiler {
+            root: root.into(),
+            compiler,
+            cache: Mutex::new(HashMap::new()),
+            stats: Mutex::new(CompileStats::default()),
+        })
+    }
+
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    pub fn stats(&self) -> CompileStats {
+        self.stats.lock().map(|s| s.clone()).unwrap_or_default()
+    }
+
+    fn read(&self, label: &str, rel: &str) -> Result<String, ShaderError> {
+        let path = self.root.join(rel);
+        std::fs::read_to_string(&path).map_err(|source| ShaderError::Read {
+            label: label.to_string(),
+            path,
+            source,
+        })
+    }
+
+    /// Contents hash of the dependencies a cached entry recorded.
+    fn fingerprint(&self, deps: &[String]) -> Option<u64> {
+        let mut h = DefaultHasher::new();
+        for d in deps {
+            std::fs::read(self.root.join(d)).ok()?.hash(&mut h);
+        }
+        Some(h.finish())
+    }
+
+    /// Compiles `path` (relative to the root, e.g. `pixel-lit/main.frag`)
+    /// with `defines`. `label` prefixes errors (a technique name).
+    pub fn compile(
+        &self,
+        label: &str,
+        path: &str,
+        defines: &[(&str, &str)],
+    ) -> Result<CompiledShader, ShaderError> {
+        let (stage, kind) = stage_of(path).ok_or_else(|| ShaderError::Stage {
+            label: label.to_string(),
+            path: path.to_string(),
+        })?;
+        for (n, v) in defines {
+            if !valid_define(n, v) {
+                return Err(ShaderError::Define {
+                    label: label.to_string(),
+                    name: n.to_string(),
+                });
+            }
+        }
+        let mut sorted: Vec<(&str, &str)> = defines.to_vec();
+        sorted.sort();
+        let key_text = format!("{path}|{sorted:?}");
+        let key = hash_of(&[key_text.as_bytes()]);
+        if let Ok(cache) = self.cache.lock()
+            && let Some(entry) = cache.get(&key)
+            && self.fingerprint(&entry.shader.dependencies) == Some(entry.fingerprint)
+        {
+            if let Ok(mut s) = self.stats.lock() {
+                s.cache_hits += 1;
+            }
+            return Ok(entry.shader.clone());
+        }
+
+        let start = Instant::now();
+        let source = self.read(label, path)?;
+        let (spirv, dependencies) = self.compile_text(label, path, &source, kind, &sorted)?;
+        let shader = CompiledShader {
+            stage,
+            spirv,
+            dependencies,
+            compile_time: start.elapsed(),
+        };
+        if let Ok(mut s) = self.stats.lock() {
+            s.compiles += 1;
+            s.compiled.push(if sorted.is_empty() {
+                path.to_string()
+            } else {
+                format!("{path} {sorted:?}")
+            });
+        }
+        if let Some(fingerprint) = self.fingerprint(&shader.dependencies)
+            && let Ok(mut cache) = self.cache.lock()
+        {
+            cache.insert(
+                key,
+                CacheEntry {
+                    shader: shader.clone(),
+                    fingerprint,
+                },
+            );
+        }
+        Ok(shader)
+    }
+
+    /// Compiles an include file on its own (inside an empty fragment shader),
+    /// so every `.glsl` under the root is checked even before a stage uses it.
+    pub fn check_include(&self, path: &str) -> Result<(), ShaderError> {
+        let source = format!("#version 450\n#include <{path}>\nvoid main() {{}}\n");
+        self.compile_text(
+            path,
+            "include-check.frag",
+            &source,
+            shaderc::ShaderKind::Fragment,
+            &[],
+        )
+        .map(|_| ())
+    }
+
+    fn compile_text(
+        &self,
+        label: &str,
+        path: &str,
+        source: &str,
+        kind: shaderc::ShaderKind,
+        defines: &[(&str, &str)],
+    ) -> Result<(Arc<[u32]>, Vec<String>), ShaderError> {
+        let root = self.root.clone();
+        let deps = RefCell::new(vec![path.to_string()]);
+        let mut options =
+            shaderc::CompileOptions::new().map_err(|e| ShaderError::Init(e.to_string()))?;
+        options.set_target_env(
+            shaderc::TargetEnv::Vulkan,
+            shaderc::EnvVersion::Vulkan1_3 as u32,
+        );
+        options.set_source_language(shaderc::SourceLanguage::GLSL);
+        options.set_generate_debug_info();
+        for (n, v) in defines {
+            options.add_macro_definition(n, Some(v));
+        }
+        options.set_include_callback(|requested, ty, requesting, depth| {
+            if depth > 32 {
+                return Err(format!("#include nested deeper than 32 at {requested}"));
+            }
+            let rel = match ty {
+                shaderc::IncludeType::Standard => PathBuf::from(requested),
+                shaderc::IncludeType::Relative => Path::new(requesting)
+                    .parent()
+                    .unwrap_or(Path::new(""))
+                    .join(requested),
+            };
+            let rel_str = normalise(&rel);
+            let content = std::fs::read_to_string(root.join(&rel_str))
+                .map_err(|e| format!("cannot include {rel_str} (from {requesting}): {e}"))?;
+            deps.borrow_mut().push(rel_str.clone());
+            Ok(shaderc::ResolvedInclude {
+                resolved_name: rel_str,
+                content,
+            })
+        });
+        let result = self
+            .compiler
+            .compile_into_spirv(source, kind, path, "main", Some(&options));
+        drop(options);
+        let artifact = result.map_err(|e| ShaderError::Compile {
+            label: label.to_string(),
+            message: e.to_string(),
+        })?;
+        let mut dependencies = deps.into_inner();
+        dependencies.dedup();
+        Ok((Arc::from(artifact.as_binary()), dependencies))
+    }
+
+    /// Every `.glsl`/stage file under the root, relative, sorted.
+    pub fn list_sources(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        walk(&self.root, &self.root, &mut out);
+        out.sort();
+        out
+    }
+}
+
+/// Joins path components with '/', folding `.` and `..`.
+fn normalise(p: &Path) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    for c in p.components() {
+        match c {
+            std::path::Component::ParentDir => {
+                parts.pop();
+            }
+            std::path::Component::Normal(s) => parts.push(s.to_string_lossy().into_owned()),
+            _ => {}
+        }
+    }
+    parts.join("/")
+}
+
+fn walk(root: &Path, dir: &Path, out: &mut Vec<String>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            walk(root, &p, out);
+        } else if let Ok(rel) = p.strip_prefix(root) {
+            let rel = normalise(rel);
+            if rel.ends_with(".glsl") || stage_of(&rel).is_some() {
+                out.push(rel);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir =
+            std::env::temp_dir().join(format!("asperity-shader-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(dir.join("common")).unwrap();
+        std::fs::create_dir_all(dir.join("t")).unwrap();
+        dir
+    }
+
+    #[test]
+    fn include_is_recorded_and_edit_invalidates_cache() {
+        let dir = scratch("inc");
+        std::fs::write(dir.join("common/k.glsl"), "const float K = 1.0;\n").unwrap();
+        std::fs::write(
+            dir.join("t/a.frag"),
+            "#version 450\n#include <common/k.glsl>\nlayout(location=0) out vec4 c;\nvoid main(){ c = vec4(K * float(V)); }\n",
+        )
+        .unwrap();
+        let sc = ShaderCompiler::new(&dir).unwrap();
+        let a = sc.compile("t", "t/a.frag", &[("V", "2")]).unwrap();
+        assert_eq!(a.dependencies, vec!["t/a.frag", "common/k.glsl"]);
+        sc.compile("t", "t/a.frag", &[("V", "2")]).unwrap();
+        assert_eq!(sc.stats().compiles, 1);
+        assert_eq!(sc.stats().cache_hits, 1);
+        sc.compile("t", "t/a.frag", &[("V", "3")]).unwrap();
+        assert_eq!(sc.stats().compiles, 2, "a new define is a new variant");
+        std::fs::write(dir.join("common/k.glsl"), "const float K = 2.0;\n").unwrap();
+        sc.compile("t", "t/a.frag", &[("V", "2")]).unwrap();
+        assert_eq!(sc.stats().compiles, 3, "an edited include recompiles");
+    }
+
+    #[test]
+    fn compile_error_names_technique_file_and_line() {
+        let dir = scratch("err");
+        std::fs::write(
+            dir.join("t/bad.frag"),
+            "#version 450\nvoid main() {\n  float x = ;\n}\n",
+        )
+        .unwrap();
+        let sc = ShaderCompiler::new(&dir).unwrap();
+        let e = sc
+            .compile("my-technique", "t/bad.frag", &[])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("my-technique"), "{e}");
+        assert!(e.contains("t/bad.frag:3"), "{e}");
+    }
+
+    #[test]
+    fn bad_define_and_stage_are_refused() {
+        let sc = ShaderCompiler::new(scratch("def")).unwrap();
+        assert!(matches!(
+            sc.compile("t", "t/x.frag", &[("1BAD", "1")]),
+            Err(ShaderError::Define { .. })
+        ));
+        assert!(matches!(
+            sc.compile("t", "t/x.txt", &[]),
+            Err(ShaderError::Stage { .. })
+        ));
+    }
+}

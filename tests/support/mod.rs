@@ -1,0 +1,38 @@
+//! Shared test set-up: every GPU test runs with the validation layer on and
+//! fails on any validation error it caused.
+#![allow(dead_code)]
+
+use asperity::gpu::{Context, ContextDesc};
+use asperity::shader::{ShaderCompiler, default_glsl_root};
+
+/// A validated context; pair it with [`assert_clean`] at the end of the test.
+pub fn context() -> Context {
+    Context::new(&ContextDesc {
+        validation: true,
+        adapter: None,
+    })
+    .expect("a Vulkan 1.3 device with validation (run scripts/setup.sh)")
+}
+
+pub fn shaders() -> ShaderCompiler {
+    ShaderCompiler::new(default_glsl_root()).expect("shaderc starts")
+}
+
+/// Fails the test if the validation layer reported any error on `ctx`.
+pub fn assert_clean(ctx: &Context) {
+    let report = ctx.validation_report();
+    assert_eq!(
+        report.errors,
+        0,
+        "validation errors:\n{}",
+        report.messages.join("\n")
+    );
+}
+
+/// A scratch folder under target/ for this test's outputs.
+pub fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    dir
+}
