@@ -1,0 +1,3 @@
+//! Scene geometry: the analytic base surfaces every technique approximates.
+
+pub mod surface;

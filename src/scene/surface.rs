@@ -1,0 +1,720 @@
+//! Analytic base surfaces `P(u, v)` in object space, evaluated in f64.
+//!
+//! Every technique approximates the relief `P' = P + s (h - z0) n` over one of
+//! these surfaces, so this module is the single definition of `P`, `n`, the
+//! frame and the curvature that both the CPU ground truth and the GPU
+//! (`glsl/common/surface.glsl`, the float twin) use.
+//!
+//! # Conventions
+//! - **Axes**: object space is right-handed and y-up.
+//! - **Derivatives**: `pu`, `pv` are the *unnormalised* `dP/du`, `dP/dv` in
+//!   world units per uv unit, because the uv Jacobian `[P_u P_v n]` must map
+//!   world-unit heights to uv faithfully under tiling and non-square texels.
+//! - **Frame**: `T = normalize(pu)`, `B = w * cross(n, T)`, where the
+//!   handedness `w = ±1` is chosen so that `B` points along the component of
+//!   `pv` orthogonal to `T` ("B points along +v"). Equivalently
+//!   `n = w * normalize(cross(pu, pv))`. Every surface here has `w = +1`
+//!   except the mirrored plane (`w = -1`).
+//! - **Orientation of uv**: seen from outside, on every surface at `w = +1`,
+//!   u increases to the right and v upwards, so a texture reads unmirrored.
+//! - **Normal**: unit, outward (the plane's is +y).
+//! - **Shape**: `shape = (k_TT, k_TB, k_BB)` is the second fundamental form in
+//!   the orthonormal `(T, B)` basis with the sign **positive for a surface
+//!   convex towards the outward normal** (a sphere gives `1/r`). In that sign
+//!   the Weingarten map is `dn(t) = S t` without a minus sign, and the normal
+//!   curvature along the unit tangent `a T + b B` is
+//!   `a² k_TT + 2ab k_TB + b² k_BB`.
+//! - **Singularities**: the sphere's poles (`v = 0`, `v = 1`) have `pu = 0`;
+//!   `T` is only defined there as a limit (see `mesh`), and shipped scenes keep
+//!   the poles out of view.
+
+use std::f64::consts::{PI, TAU};
+
+use glam::{DVec2, DVec3};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// One analytic base surface, as written in a scene file.
+///
+/// Fields are documented with their valid range; [`BaseSurface::validate`]
+/// enforces it, so nothing downstream divides by zero or meshes a NaN.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum BaseSurface {
+    /// The rectangle y = 0, normal +y, centred on the origin.
+    ///
+    /// `P(u, v) = ((a - 0.5) size_x, 0, -(v / tile_v - 0.5) size_z)` with
+    /// `a = u / tile_u`, or `a = 1 - u / tile_u` when `mirror_u` is set. Without
+    /// mirroring `T = +x`, `B = -z`, `w = +1`; mirrored `T = -x`, `w = -1`,
+    /// which exercises the tangent-sign path of every technique.
+    Plane {
+        /// World extent along x and z, each finite and > 0.
+        size: [f64; 2],
+        /// uv repeats across the plane (uv spans `[0, tile]`), each finite and > 0.
+        #[serde(default = "unit_tile")]
+        tile: [f64; 2],
+        /// Mirror u (`u -> 1 - u`), flipping the handedness to `w = -1`.
+        #[serde(default)]
+        mirror_u: bool,
+    },
+    /// The sphere of `radius` about the origin.
+    ///
+    /// u in [0, 1] is one turn of azimuth `phi = 2 pi u` (phi = 0 on +z, going
+    /// towards +x), v in [0, 1] runs from the south pole to the north pole
+    /// (latitude `pi (v - 0.5)`). `w = +1`, shape `(1/r, 0, 1/r)`.
+    Sphere {
+        /// Finite and > 0.
+        radius: f64,
+    },
+    /// The open cylinder about the y axis, from `y = -height/2` to `+height/2`.
+    ///
+    /// u is the azimuth as on the sphere, v runs along +y
+    /// (`y = (v - 0.5) height`), so `B = +y` and `w = +1`; shape `(1/r, 0, 0)`.
+    Cylinder {
+        /// Finite and > 0.
+        radius: f64,
+        /// Finite and > 0.
+        height: f64,
+    },
+    /// The ring torus about the y axis.
+    ///
+    /// u goes around the main axis (azimuth as on the sphere), v around the
+    /// tube: `psi = 2 pi v`, 0 at the outer equator, rising over the top
+    /// (`y = minor sin psi`), the inner equator at `v = 0.5`. `w = +1`; shape
+    /// `(cos psi / (R + r cos psi), 0, 1/r)`, negative along u on the inner side.
+    Torus {
+        /// Distance from the axis to the tube's centre, finite and > minor_radius.
+        major_radius: f64,
+        /// Tube radius, finite and in (0, major_radius).
+        minor_radius: f64,
+    },
+}
+
+fn unit_tile() -> [f64; 2] {
+    [1.0, 1.0]
+}
+
+/// The base surface and its first and second derivatives at one uv.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfacePoint {
+    /// Position in object space.
+    pub p: DVec3,
+    /// Unit outward normal.
+    pub n: DVec3,
+    /// Unnormalised `dP/du`, world units per uv unit.
+    pub pu: DVec3,
+    /// Unnormalised `dP/dv`, world units per uv unit.
+    pub pv: DVec3,
+    /// Handedness: `B = w * cross(n, T)`.
+    pub w: f64,
+    /// Second fundamental form `(k_TT, k_TB, k_BB)` in the `(T, B)` basis,
+    /// positive for convex (see the module docs).
+    pub shape: [f64; 3],
+}
+
+impl SurfacePoint {
+    /// `T = normalize(pu)`; undefined where `pu` vanishes (the sphere's poles).
+    pub fn tangent(&self) -> DVec3 {
+        self.pu.normalize()
+    }
+
+    /// `B = w * cross(n, T)`, the unit direction of +v orthogonal to `T`.
+    pub fn bitangent(&self) -> DVec3 {
+        self.w * self.n.cross(self.tangent())
+    }
+
+    /// The normal curvature along the unit tangent `a T + b B`
+    /// (positive where the surface bends away from its outward normal).
+    pub fn normal_curvature(&self, a: f64, b: f64) -> f64 {
+        let [k_tt, k_tb, k_bb] = self.shape;
+        a * a * k_tt + 2.0 * a * b * k_tb + b * b * k_bb
+    }
+}
+
+/// A surface parameter outside its allowed range.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum SurfaceError {
+    /// `key` (as spelled in the scene file) holds `value`, outside `allowed`.
+    #[error("{key} = {value} is out of range: must be {allowed}")]
+    OutOfRange {
+        key: &'static str,
+        value: f64,
+        allowed: &'static str,
+    },
+}
+
+/// GPU surface kinds, matching the `ASP_SURFACE_*` defines in `surface.glsl`.
+pub const GPU_PLANE: i32 = 0;
+/// See [`GPU_PLANE`].
+pub const GPU_SPHERE: i32 = 1;
+/// See [`GPU_PLANE`].
+pub const GPU_CYLINDER: i32 = 2;
+/// See [`GPU_PLANE`].
+pub const GPU_TORUS: i32 = 3;
+
+const POSITIVE: &str = "finite and > 0";
+
+fn positive(key: &'static str, value: f64) -> Result<(), SurfaceError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(SurfaceError::OutOfRange {
+            key,
+            value,
+            allowed: POSITIVE,
+        })
+    }
+}
+
+impl BaseSurface {
+    /// Checks every parameter, naming the first offending key and its range.
+    pub fn validate(&self) -> Result<(), SurfaceError> {
+        match *self {
+            BaseSurface::Plane { size, tile, .. } => {
+                positive("plane.size[0]", size[0])?;
+                positive("plane.size[1]", size[1])?;
+                positive("plane.tile[0]", tile[0])?;
+                positive("plane.tile[1]", tile[1])
+            }
+            BaseSurface::Sphere { radius } => positive("sphere.radius", radius),
+            BaseSurface::Cylinder { radius, height } => {
+                positive("cylinder.radius", radius)?;
+                positive("cylinder.height", height)
+            }
+            BaseSurface::Torus {
+                major_radius,
+                minor_radius,
+            } => {
+                positive("torus.major_radius", major_radius)?;
+                positive("torus.minor_radius", minor_radius)?;
+                // A horn or spindle torus self-intersects and has a singular
+                // normal on the axis, which no technique can ride.
+                if minor_radius < major_radius {
+                    Ok(())
+                } else {
+                    Err(SurfaceError::OutOfRange {
+                        key: "torus.minor_radius",
+                        value: minor_radius,
+                        allowed: "finite and in (0, major_radius)",
+                    })
+                }
+            }
+        }
+    }
+
+    /// Evaluates `P`, `n`, `P_u`, `P_v`, `w` and the shape at `uv`.
+    ///
+    /// Periodic surfaces accept any u (and the torus any v); the formulas are
+    /// written in the same order as `asp_surface_eval` in `surface.glsl`.
+    pub fn eval(&self, uv: DVec2) -> SurfacePoint {
+        let (u, v) = (uv.x, uv.y);
+        match *self {
+            BaseSurface::Plane {
+                size,
+                tile,
+                mirror_u,
+            } => {
+                let a = if mirror_u {
+                    1.0 - u / tile[0]
+                } else {
+                    u / tile[0]
+                };
+                let b = v / tile[1];
+                let w = if mirror_u { -1.0 } else { 1.0 };
+                SurfacePoint {
+                    p: DVec3::new((a - 0.5) * size[0], 0.0, -(b - 0.5) * size[1]),
+                    n: DVec3::Y,
+                    pu: DVec3::new(w * size[0] / tile[0], 0.0, 0.0),
+                    pv: DVec3::new(0.0, 0.0, -size[1] / tile[1]),
+                    w,
+                    shape: [0.0; 3],
+                }
+            }
+            BaseSurface::Sphere { radius } => {
+                let phi = TAU * u;
+                let theta = PI * (v - 0.5);
+                let (sp, cp) = phi.sin_cos();
+                let (st, ct) = theta.sin_cos();
+                let n = DVec3::new(ct * sp, st, ct * cp);
+                let k = 1.0 / radius;
+                SurfacePoint {
+                    p: radius * n,
+                    n,
+                    pu: (TAU * radius * ct) * DVec3::new(cp, 0.0, -sp),
+                    pv: (PI * radius) * DVec3::new(-st * sp, ct, -st * cp),
+                    w: 1.0,
+                    shape: [k, 0.0, k],
+                }
+            }
+            BaseSurface::Cylinder { radius, height } => {
+                let phi = TAU * u;
+                let (sp, cp) = phi.sin_cos();
+                let n = DVec3::new(sp, 0.0, cp);
+                SurfacePoint {
+                    p: DVec3::new(radius * sp, (v - 0.5) * height, radius * cp),
+                    n,
+                    pu: (TAU * radius) * DVec3::new(cp, 0.0, -sp),
+                    pv: DVec3::new(0.0, height, 0.0),
+                    w: 1.0,
+                    shape: [1.0 / radius, 0.0, 0.0],
+                }
+            }
+            BaseSurface::Torus {
+                major_radius,
+                minor_radius,
+            } => {
+                let phi = TAU * u;
+                let psi = TAU * v;
+                let (sp, cp) = phi.sin_cos();
+                let (ss, cs) = psi.sin_cos();
+                let rho = major_radius + minor_radius * cs;
+                SurfacePoint {
+                    p: DVec3::new(rho * sp, minor_radius * ss, rho * cp),
+                    n: DVec3::new(cs * sp, ss, cs * cp),
+                    pu: (TAU * rho) * DVec3::new(cp, 0.0, -sp),
+                    pv: (TAU * minor_radius) * DVec3::new(-ss * sp, cs, -ss * cp),
+                    w: 1.0,
+                    shape: [cs / rho, 0.0, 1.0 / minor_radius],
+                }
+            }
+        }
+    }
+
+    /// The uv rectangle `(min, max)` the surface is parameterised over:
+    /// `[0, tile]` for the plane, the unit square otherwise.
+    pub fn uv_bounds(&self) -> ([f64; 2], [f64; 2]) {
+        match *self {
+            BaseSurface::Plane { tile, .. } => ([0.0, 0.0], tile),
+            _ => ([0.0, 0.0], [1.0, 1.0]),
+        }
+    }
+
+    /// Whether `u = max` meets `u = min` (the mesh then duplicates the seam).
+    pub fn closed_u(&self) -> bool {
+        !matches!(self, BaseSurface::Plane { .. })
+    }
+
+    /// Whether `v = max` meets `v = min` (only the torus's tube).
+    pub fn closed_v(&self) -> bool {
+        matches!(self, BaseSurface::Torus { .. })
+    }
+
+    /// The handedness `w`, constant over each of these surfaces.
+    pub fn handedness(&self) -> f64 {
+        match *self {
+            BaseSurface::Plane { mirror_u: true, .. } => -1.0,
+            _ => 1.0,
+        }
+    }
+
+    /// Radius of a sphere about the object origin enclosing the base surface
+    /// (relief displacement not included: add `s * max(z0, 1 - z0)`).
+    pub fn bounding_radius(&self) -> f64 {
+        match *self {
+            BaseSurface::Plane { size, .. } => 0.5 * size[0].hypot(size[1]),
+            BaseSurface::Sphere { radius } => radius,
+            BaseSurface::Cylinder { radius, height } => radius.hypot(0.5 * height),
+            BaseSurface::Torus {
+                major_radius,
+                minor_radius,
+            } => major_radius + minor_radius,
+        }
+    }
+
+    /// The `(kind, params)` pair `asp_surface_eval` takes.
+    ///
+    /// Packing: plane `(size_x, size_z, ±tile_u, tile_v)` with a negative
+    /// `tile_u` meaning `mirror_u`; sphere `(radius, 0, 0, 0)`; cylinder
+    /// `(radius, height, 0, 0)`; torus `(major_radius, minor_radius, 0, 0)`.
+    pub fn gpu_params(&self) -> (i32, [f32; 4]) {
+        match *self {
+            BaseSurface::Plane {
+                size,
+                tile,
+                mirror_u,
+            } => {
+                let tile_u = if mirror_u { -tile[0] } else { tile[0] };
+                (
+                    GPU_PLANE,
+                    [
+                        size[0] as f32,
+                        size[1] as f32,
+                        tile_u as f32,
+                        tile[1] as f32,
+                    ],
+                )
+            }
+            BaseSurface::Sphere { radius } => (GPU_SPHERE, [radius as f32, 0.0, 0.0, 0.0]),
+            BaseSurface::Cylinder { radius, height } => {
+                (GPU_CYLINDER, [radius as f32, height as f32, 0.0, 0.0])
+            }
+            BaseSurface::Torus {
+                major_radius,
+                minor_radius,
+            } => (
+                GPU_TORUS,
+                [major_radius as f32, minor_radius as f32, 0.0, 0.0],
+            ),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn all_surfaces() -> Vec<BaseSurface> {
+        vec![
+            BaseSurface::Plane {
+                size: [4.0, 3.0],
+                tile: [2.0, 3.0],
+                mirror_u: false,
+            },
+            BaseSurface::Plane {
+                size: [4.0, 3.0],
+                tile: [2.0, 0.5],
+                mirror_u: true,
+            },
+            BaseSurface::Sphere { radius: 1.5 },
+            BaseSurface::Cylinder {
+                radius: 0.7,
+                height: 2.5,
+            },
+            BaseSurface::Torus {
+                major_radius: 2.0,
+                minor_radius: 0.6,
+            },
+        ]
+    }
+
+    /// uv samples over the surface's bounds, kept off the sphere's poles
+    /// where the frame is singular.
+    fn samples(s: &BaseSurface) -> Vec<DVec2> {
+        let (lo, hi) = s.uv_bounds();
+        let mut out = Vec::new();
+        for i in 0..=8 {
+            for j in 1..8 {
+                let fu = i as f64 / 8.0;
+                let fv = j as f64 / 8.0;
+                out.push(DVec2::new(
+                    lo[0] + fu * (hi[0] - lo[0]),
+                    lo[1] + fv * (hi[1] - lo[1]),
+                ));
+            }
+        }
+        out
+    }
+
+    const H: f64 = 1e-5;
+
+    fn central<F: Fn(DVec2) -> DVec3>(f: F, uv: DVec2, d: DVec2) -> DVec3 {
+        (f(uv + d * H) - f(uv - d * H)) / (2.0 * H)
+    }
+
+    #[test]
+    fn derivatives_match_central_differences_of_p() {
+        let mut worst = 0.0_f64;
+        for s in all_surfaces() {
+            for uv in samples(&s) {
+                let e = s.eval(uv);
+                let du = central(|x| s.eval(x).p, uv, DVec2::X);
+                let dv = central(|x| s.eval(x).p, uv, DVec2::Y);
+                let scale = e.pu.length().max(e.pv.length());
+                worst = worst
+                    .max((du - e.pu).length() / scale)
+                    .max((dv - e.pv).length() / scale);
+            }
+        }
+        assert!(worst < 1e-8, "relative derivative error {worst:e}");
+    }
+
+    #[test]
+    fn normal_is_unit_outward_and_matches_the_handed_cross_product() {
+        for s in all_surfaces() {
+            for uv in samples(&s) {
+                let e = s.eval(uv);
+                assert!((e.n.length() - 1.0).abs() < 1e-14, "{s:?} {uv}");
+                let from_cross = e.w * e.pu.cross(e.pv).normalize();
+                assert!((from_cross - e.n).length() < 1e-12, "{s:?} {uv}");
+                // Outward: away from the nearest point of the surface's core
+                // (origin, axis or the torus's central ring).
+                let core = match s {
+                    BaseSurface::Plane { .. } => e.p - DVec3::Y,
+                    BaseSurface::Sphere { .. } => DVec3::ZERO,
+                    BaseSurface::Cylinder { .. } => DVec3::new(0.0, e.p.y, 0.0),
+                    BaseSurface::Torus { major_radius, .. } => {
+                        DVec3::new(e.p.x, 0.0, e.p.z).normalize() * major_radius
+                    }
+                };
+                assert!(e.n.dot(e.p - core) > 0.0, "{s:?} {uv}");
+            }
+        }
+    }
+
+    #[test]
+    fn bitangent_follows_plus_v_and_frame_is_orthonormal() {
+        for s in all_surfaces() {
+            for uv in samples(&s) {
+                let e = s.eval(uv);
+                let (t, b) = (e.tangent(), e.bitangent());
+                let pv_perp = e.pv - e.pv.dot(t) * t;
+                assert!(b.dot(pv_perp.normalize()) > 1.0 - 1e-12, "{s:?} {uv}");
+                assert!(t.dot(b).abs() < 1e-14 && t.dot(e.n).abs() < 1e-14);
+            }
+        }
+    }
+
+    /// Weingarten in the positive-for-convex sign: `dn/du = S(P_u)` and
+    /// `dn/dv = S(P_v)`, with S given by `shape` in the (T, B) basis.
+    #[test]
+    fn shape_matches_finite_differences_of_the_normal() {
+        let mut worst = 0.0_f64;
+        for s in all_surfaces() {
+            for uv in samples(&s) {
+                let e = s.eval(uv);
+                let (t, b) = (e.tangent(), e.bitangent());
+                let [k_tt, k_tb, k_bb] = e.shape;
+                let apply = |x: DVec3| {
+                    let (a, c) = (x.dot(t), x.dot(b));
+                    (k_tt * a + k_tb * c) * t + (k_tb * a + k_bb * c) * b
+                };
+                let dn_du = central(|x| s.eval(x).n, uv, DVec2::X);
+                let dn_dv = central(|x| s.eval(x).n, uv, DVec2::Y);
+                let scale = e.pu.length().max(e.pv.length()) * e.shape[2].abs().max(1.0);
+                worst = worst
+                    .max((dn_du - apply(e.pu)).length() / scale)
+                    .max((dn_dv - apply(e.pv)).length() / scale);
+            }
+        }
+        assert!(worst < 1e-8, "Weingarten residual {worst:e}");
+    }
+
+    /// Normal curvature along a diagonal tangent, from the second derivative
+    /// of P along the uv line whose image has that tangent direction.
+    #[test]
+    fn normal_curvature_along_a_diagonal_matches_second_differences() {
+        let s = BaseSurface::Torus {
+            major_radius: 2.0,
+            minor_radius: 0.6,
+        };
+        for uv in samples(&s) {
+            let e = s.eval(uv);
+            // Direction in uv whose image is (T + B)/sqrt(2): pu, pv are
+            // orthogonal here, so step each by the inverse of its length.
+            let d = DVec2::new(1.0 / e.pu.length(), 1.0 / e.pv.length());
+            let p2 = (s.eval(uv + d * 1e-4).p - 2.0 * e.p + s.eval(uv - d * 1e-4).p) / 1e-8;
+            // |dP/dt|² = 2 along d; curvature = -P''·n / |P'|² (convex > 0).
+            let k_fd = -p2.dot(e.n) / 2.0;
+            let s2 = std::f64::consts::FRAC_1_SQRT_2;
+            let k = e.normal_curvature(s2, s2);
+            assert!((k - k_fd).abs() < 1e-5, "{uv}: {k} vs {k_fd}");
+        }
+    }
+
+    #[test]
+    fn sphere_closed_forms() {
+        let s = BaseSurface::Sphere { radius: 1.5 };
+        for uv in samples(&s) {
+            let e = s.eval(uv);
+            assert!((e.p.length() - 1.5).abs() < 1e-14);
+            assert_eq!(e.shape, [1.0 / 1.5, 0.0, 1.0 / 1.5]);
+            assert_eq!(e.w, 1.0);
+        }
+        let e = s.eval(DVec2::new(0.0, 0.5));
+        assert!((e.p - DVec3::new(0.0, 0.0, 1.5)).length() < 1e-15);
+        assert!((e.tangent() - DVec3::X).length() < 1e-15);
+        assert!((e.bitangent() - DVec3::Y).length() < 1e-15);
+        let north = s.eval(DVec2::new(0.3, 1.0));
+        assert!((north.p - DVec3::new(0.0, 1.5, 0.0)).length() < 1e-15);
+    }
+
+    #[test]
+    fn torus_closed_forms_and_negative_curvature_inside() {
+        let (big, small) = (2.0, 0.6);
+        let s = BaseSurface::Torus {
+            major_radius: big,
+            minor_radius: small,
+        };
+        let outer = s.eval(DVec2::new(0.1, 0.0));
+        assert!((outer.shape[0] - 1.0 / (big + small)).abs() < 1e-15);
+        assert!((outer.shape[2] - 1.0 / small).abs() < 1e-15);
+        let inner = s.eval(DVec2::new(0.1, 0.5));
+        assert!((inner.shape[0] + 1.0 / (big - small)).abs() < 1e-14);
+        assert!((inner.p.length() - (big - small)).abs() < 1e-14);
+        let gauss = inner.shape[0] * inner.shape[2] - inner.shape[1] * inner.shape[1];
+        assert!(
+            (gauss + 1.0 / ((big - small) * small)).abs() < 1e-13,
+            "{gauss}"
+        );
+        let top = s.eval(DVec2::new(0.1, 0.25));
+        assert!((top.p.y - small).abs() < 1e-15 && top.shape[0].abs() < 1e-15);
+    }
+
+    #[test]
+    fn plane_frame_and_mirror() {
+        let plain = BaseSurface::Plane {
+            size: [4.0, 2.0],
+            tile: [2.0, 1.0],
+            mirror_u: false,
+        };
+        let e = plain.eval(DVec2::new(0.0, 0.0));
+        assert_eq!(e.p, DVec3::new(-2.0, 0.0, 1.0));
+        assert_eq!(e.pu, DVec3::new(2.0, 0.0, 0.0));
+        assert_eq!(e.pv, DVec3::new(0.0, 0.0, -2.0));
+        assert_eq!(
+            (e.w, e.tangent(), e.bitangent()),
+            (1.0, DVec3::X, -DVec3::Z)
+        );
+        assert_eq!(
+            plain.eval(DVec2::new(2.0, 1.0)).p,
+            DVec3::new(2.0, 0.0, -1.0)
+        );
+
+        let mirrored = BaseSurface::Plane {
+            size: [4.0, 2.0],
+            tile: [2.0, 1.0],
+            mirror_u: true,
+        };
+        let m = mirrored.eval(DVec2::new(0.0, 0.0));
+        assert_eq!(m.p, DVec3::new(2.0, 0.0, 1.0));
+        assert_eq!(
+            (m.w, m.tangent(), m.bitangent()),
+            (-1.0, -DVec3::X, -DVec3::Z)
+        );
+        assert_eq!(m.n, DVec3::Y);
+        assert_eq!(mirrored.handedness(), -1.0);
+    }
+
+    #[test]
+    fn handedness_matches_eval() {
+        for s in all_surfaces() {
+            for uv in samples(&s) {
+                assert_eq!(s.eval(uv).w, s.handedness());
+            }
+        }
+    }
+
+    #[test]
+    fn validate_names_the_key_and_range() {
+        for s in all_surfaces() {
+            assert_eq!(s.validate(), Ok(()));
+        }
+        let cases = [
+            (
+                BaseSurface::Plane {
+                    size: [1.0, f64::NAN],
+                    tile: [1.0, 1.0],
+                    mirror_u: false,
+                },
+                "plane.size[1]",
+            ),
+            (
+                BaseSurface::Plane {
+                    size: [1.0, 1.0],
+                    tile: [0.0, 1.0],
+                    mirror_u: false,
+                },
+                "plane.tile[0]",
+            ),
+            (
+                BaseSurface::Sphere {
+                    radius: f64::INFINITY,
+                },
+                "sphere.radius",
+            ),
+            (
+                BaseSurface::Cylinder {
+                    radius: 1.0,
+                    height: -2.0,
+                },
+                "cylinder.height",
+            ),
+            (
+                BaseSurface::Torus {
+                    major_radius: 1.0,
+                    minor_radius: 1.0,
+                },
+                "torus.minor_radius",
+            ),
+        ];
+        for (s, key) in cases {
+            let err = s.validate().unwrap_err();
+            let SurfaceError::OutOfRange { key: got, .. } = &err;
+            assert_eq!(*got, key);
+            assert!(err.to_string().starts_with(key), "{err}");
+        }
+        let msg = BaseSurface::Torus {
+            major_radius: 1.0,
+            minor_radius: 1.5,
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
+        assert_eq!(
+            msg,
+            "torus.minor_radius = 1.5 is out of range: must be finite and in (0, major_radius)"
+        );
+    }
+
+    #[test]
+    fn gpu_params_packing() {
+        let mirrored = BaseSurface::Plane {
+            size: [4.0, 3.0],
+            tile: [2.0, 0.5],
+            mirror_u: true,
+        };
+        assert_eq!(mirrored.gpu_params(), (GPU_PLANE, [4.0, 3.0, -2.0, 0.5]));
+        let torus = BaseSurface::Torus {
+            major_radius: 2.0,
+            minor_radius: 0.6,
+        };
+        assert_eq!(torus.gpu_params(), (GPU_TORUS, [2.0, 0.6, 0.0, 0.0]));
+        let cyl = BaseSurface::Cylinder {
+            radius: 0.7,
+            height: 2.5,
+        };
+        assert_eq!(cyl.gpu_params(), (GPU_CYLINDER, [0.7, 2.5, 0.0, 0.0]));
+        assert_eq!(
+            BaseSurface::Sphere { radius: 1.5 }.gpu_params(),
+            (GPU_SPHERE, [1.5, 0.0, 0.0, 0.0])
+        );
+    }
+
+    #[test]
+    fn scene_syntax_round_trips_and_rejects_unknown_keys() {
+        let plane: BaseSurface = toml::from_str("kind = \"plane\"\nsize = [4.0, 2.0]\n").unwrap();
+        assert_eq!(
+            plane,
+            BaseSurface::Plane {
+                size: [4.0, 2.0],
+                tile: [1.0, 1.0],
+                mirror_u: false,
+            }
+        );
+        let torus: BaseSurface =
+            toml::from_str("kind = \"torus\"\nmajor_radius = 2.0\nminor_radius = 0.5\n").unwrap();
+        let text = toml::to_string(&torus).unwrap();
+        assert_eq!(toml::from_str::<BaseSurface>(&text).unwrap(), torus);
+        let bad = toml::from_str::<BaseSurface>("kind = \"sphere\"\nradius = 1.0\nradus = 2.0\n");
+        assert!(bad.unwrap_err().to_string().contains("radus"));
+    }
+
+    #[test]
+    fn bounds_and_closure() {
+        let plane = &all_surfaces()[0];
+        assert_eq!(plane.uv_bounds(), ([0.0, 0.0], [2.0, 3.0]));
+        assert!(!plane.closed_u() && !plane.closed_v());
+        assert!((plane.bounding_radius() - 2.5).abs() < 1e-15);
+        let torus = &all_surfaces()[4];
+        assert!(torus.closed_u() && torus.closed_v());
+        assert_eq!(torus.bounding_radius(), 2.6);
+        let cyl = &all_surfaces()[3];
+        assert!(cyl.closed_u() && !cyl.closed_v());
+        // Every sampled point lies inside the bounding sphere.
+        for s in all_surfaces() {
+            for uv in samples(&s) {
+                assert!(s.eval(uv).p.length() <= s.bounding_radius() + 1e-12);
+            }
+        }
+    }
+}
