@@ -1,3 +1,5 @@
-//! Scene geometry: the analytic base surfaces every technique approximates.
+//! Scene geometry: the analytic base surfaces every technique approximates,
+//! and their tessellation into meshes.
 
+pub mod mesh;
 pub mod surface;

@@ -1,0 +1,568 @@
+//! Tessellation of a [`BaseSurface`] into an indexed triangle mesh, and the
+//! chord error of that mesh against the analytic surface.
+//!
+//! # Layout
+//! A density `(nu, nv)` is a grid of `nu x nv` uv quads over
+//! [`BaseSurface::uv_bounds`], two triangles each, on `(nu + 1) x (nv + 1)`
+//! vertices stored row by row (`index = j (nu + 1) + i`, `i` along u). Vertex
+//! data is in **object space**; the renderer applies the transform.
+//!
+//! # Seams
+//! Where the surface is closed in u (and the torus in v), the last column
+//! (row) duplicates the first with the *unwrapped* uv (`u = 1`), so texture
+//! lookups do not run backwards across the seam, but it is evaluated at the
+//! canonical uv (`u = 0`): positions, normals, frames and shapes are
+//! bit-identical on both sides and the seam cannot crack.
+//!
+//! # Sphere poles
+//! The pole rows collapse to one point with `pu = 0`, so `T` has no value
+//! there; those vertices carry the exact pole position and normal but the
+//! frame (`pu`, `pv`, `w`, `shape`) of the same meridian a distance
+//! [`POLE_FRAME_DV`] in v away, which is the limit of `T` along that meridian
+//! and keeps every value finite and normalisable in f32. Half the pole quads'
+//! triangles have zero area; they are kept because a tessellation stage,
+//! evaluating `P` at interpolated uv, still covers real surface with them.
+//! Shipped scenes keep the poles out of view.
+//!
+//! # Winding
+//! Front faces are counter-clockwise seen from outside (looking against the
+//! outward normal) in the right-handed, y-up object space. The pipeline
+//! assumes a Vulkan projection that flips y exactly once (negative `[1][1]`
+//! in the projection, or a negative-height viewport), so that view-space up
+//! is framebuffer up: the picture is not mirrored and outside faces are
+//! `VK_FRONT_FACE_COUNTER_CLOCKWISE`. With no y flip (a GL projection as is)
+//! the image is mirrored and they would be `CLOCKWISE`. The mirrored plane
+//! reverses its index order, so the rule holds whatever the handedness.
+
+use glam::{DVec2, DVec3};
+use thiserror::Error;
+
+use super::surface::{BaseSurface, SurfaceError};
+
+/// Most quads along either side of the grid.
+pub const MAX_QUADS_PER_SIDE: u32 = 4096;
+/// Most triangles in one mesh (16 Mi), well past any shipped scene.
+pub const MAX_TRIANGLES: u64 = 1 << 24;
+/// The v offset from a sphere pole at which the pole vertices' frame is taken.
+pub const POLE_FRAME_DV: f64 = 1e-4;
+
+/// One mesh vertex: everything the techniques read per vertex, all f32.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Vertex {
+    /// Object-space position.
+    pub position: [f32; 3],
+    /// Unit outward normal.
+    pub normal: [f32; 3],
+    /// Unnormalised `dP/du` (world units per uv unit).
+    pub pu: [f32; 3],
+    /// Unnormalised `dP/dv` (world units per uv unit).
+    pub pv: [f32; 3],
+    /// Handedness: `B = w * cross(n, normalize(pu))`.
+    pub w: f32,
+    /// Unwrapped uv (1.0 on the far side of a seam).
+    pub uv: [f32; 2],
+    /// Second fundamental form `(k_TT, k_TB, k_BB)`, positive for convex.
+    pub shape: [f32; 3],
+}
+
+/// One vertex input attribute: `components` consecutive f32 at `offset`,
+/// bound to shader `location` (so `gpu/` can build the Vulkan description).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct VertexAttribute {
+    pub location: u32,
+    pub offset: u32,
+    pub components: u32,
+}
+
+const fn attribute(location: u32, offset: usize, components: u32) -> VertexAttribute {
+    VertexAttribute {
+        location,
+        offset: offset as u32,
+        components,
+    }
+}
+
+impl Vertex {
+    /// Bytes between consecutive vertices.
+    pub const STRIDE: u32 = size_of::<Vertex>() as u32;
+    /// Shader locations 0..=6 in field order.
+    pub const ATTRIBUTES: [VertexAttribute; 7] = [
+        attribute(0, std::mem::offset_of!(Vertex, position), 3),
+        attribute(1, std::mem::offset_of!(Vertex, normal), 3),
+        attribute(2, std::mem::offset_of!(Vertex, pu), 3),
+        attribute(3, std::mem::offset_of!(Vertex, pv), 3),
+        attribute(4, std::mem::offset_of!(Vertex, w), 1),
+        attribute(5, std::mem::offset_of!(Vertex, uv), 2),
+        attribute(6, std::mem::offset_of!(Vertex, shape), 3),
+    ];
+}
+
+/// Why a surface could not be tessellated at the asked density.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum MeshError {
+    #[error(transparent)]
+    Surface(#[from] SurfaceError),
+    /// Fewer quads than the surface needs to close into a solid.
+    #[error("density {nu}x{nv} is too coarse for this surface: at least {min_u}x{min_v} quads")]
+    TooCoarse {
+        nu: u32,
+        nv: u32,
+        min_u: u32,
+        min_v: u32,
+    },
+    /// More than [`MAX_QUADS_PER_SIDE`] or [`MAX_TRIANGLES`].
+    #[error(
+        "density {nu}x{nv} would make {triangles} triangles; the limits are \
+         {side} quads per side and {limit} triangles",
+        side = MAX_QUADS_PER_SIDE,
+        limit = MAX_TRIANGLES
+    )]
+    TooDense { nu: u32, nv: u32, triangles: u64 },
+}
+
+/// An indexed triangle list (u32 indices, counter-clockwise seen from outside).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mesh {
+    pub vertices: Vec<Vertex>,
+    pub indices: Vec<u32>,
+}
+
+/// The quad grid shared by [`Mesh::tessellate`] and [`chord_error`], so the
+/// error is measured on exactly the topology that ships.
+struct Grid<'a> {
+    surface: &'a BaseSurface,
+    nu: u32,
+    nv: u32,
+    lo: DVec2,
+    hi: DVec2,
+}
+
+impl<'a> Grid<'a> {
+    fn new(surface: &'a BaseSurface, nu: u32, nv: u32) -> Result<Self, MeshError> {
+        surface.validate()?;
+        let min_u = if surface.closed_u() { 3 } else { 1 };
+        let min_v = match surface {
+            BaseSurface::Torus { .. } => 3,
+            BaseSurface::Sphere { .. } => 2,
+            _ => 1,
+        };
+        if nu < min_u || nv < min_v {
+            return Err(MeshError::TooCoarse {
+                nu,
+                nv,
+                min_u,
+                min_v,
+            });
+        }
+        let triangles = 2 * u64::from(nu) * u64::from(nv);
+        if nu > MAX_QUADS_PER_SIDE || nv > MAX_QUADS_PER_SIDE || triangles > MAX_TRIANGLES {
+            return Err(MeshError::TooDense { nu, nv, triangles });
+        }
+        let (lo, hi) = surface.uv_bounds();
+        Ok(Grid {
+            surface,
+            nu,
+            nv,
+            lo: DVec2::from(lo),
+            hi: DVec2::from(hi),
+        })
+    }
+
+    /// The unwrapped uv of grid vertex `(i, j)`.
+    fn uv(&self, i: u32, j: u32) -> DVec2 {
+        let f = DVec2::new(
+            f64::from(i) / f64::from(self.nu),
+            f64::from(j) / f64::from(self.nv),
+        );
+        self.lo + (self.hi - self.lo) * f
+    }
+
+    /// The uv the surface is evaluated at for vertex `(i, j)`: the seam's far
+    /// side folds back onto the canonical first column (row).
+    fn eval_uv(&self, i: u32, j: u32) -> DVec2 {
+        let mut uv = self.uv(i, j);
+        if i == self.nu && self.surface.closed_u() {
+            uv.x = self.lo.x;
+        }
+        if j == self.nv && self.surface.closed_v() {
+            uv.y = self.lo.y;
+        }
+        uv
+    }
+
+    /// Grid corners of the two triangles of quad `(i, j)`, each listed
+    /// counter-clockwise seen from outside: with `w = +1`, (pu, pv, n) is
+    /// right-handed so uv order is CCW; with `w = -1` the order reverses.
+    fn quad_triangles(&self, i: u32, j: u32) -> [[(u32, u32); 3]; 2] {
+        let (a, b, c, d) = ((i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1));
+        if self.surface.handedness() > 0.0 {
+            [[a, b, c], [a, c, d]]
+        } else {
+            [[a, c, b], [a, d, c]]
+        }
+    }
+}
+
+fn f32x3(v: DVec3) -> [f32; 3] {
+    v.as_vec3().to_array()
+}
+
+impl Mesh {
+    /// Tessellates `surface` into `nu x nv` quads (see the module docs for
+    /// layout, seams, poles and winding).
+    pub fn tessellate(surface: &BaseSurface, nu: u32, nv: u32) -> Result<Mesh, MeshError> {
+        let grid = Grid::new(surface, nu, nv)?;
+        let row = nu + 1;
+        let mut vertices = Vec::with_capacity(row as usize * (nv as usize + 1));
+        for j in 0..=nv {
+            for i in 0..=nu {
+                let uv = grid.uv(i, j);
+                let canonical = grid.eval_uv(i, j);
+                let at = surface.eval(canonical);
+                let frame = match surface {
+                    BaseSurface::Sphere { .. } if j == 0 || j == nv => {
+                        let v = canonical.y.clamp(POLE_FRAME_DV, 1.0 - POLE_FRAME_DV);
+                        surface.eval(DVec2::new(canonical.x, v))
+                    }
+                    _ => at,
+                };
+                vertices.push(Vertex {
+                    position: f32x3(at.p),
+                    normal: f32x3(at.n),
+                    pu: f32x3(frame.pu),
+                    pv: f32x3(frame.pv),
+                    w: frame.w as f32,
+                    uv: uv.as_vec2().to_array(),
+                    shape: frame.shape.map(|k| k as f32),
+                });
+            }
+        }
+        let mut indices = Vec::with_capacity(6 * nu as usize * nv as usize);
+        for j in 0..nv {
+            for i in 0..nu {
+                for tri in grid.quad_triangles(i, j) {
+                    indices.extend(tri.map(|(ci, cj)| cj * row + ci));
+                }
+            }
+        }
+        Ok(Mesh { vertices, indices })
+    }
+
+    /// Number of triangles (`indices.len() / 3`), degenerate pole ones included.
+    pub fn triangle_count(&self) -> usize {
+        self.indices.len() / 3
+    }
+}
+
+/// Chord error of a tessellation, in object-space world units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ChordError {
+    /// Largest distance over all samples.
+    pub max: f64,
+    /// Root mean square over all samples, every triangle weighing the same
+    /// (the same as weighing by uv area, since every triangle has equal uv area).
+    pub rms: f64,
+}
+
+/// Barycentric sample points per triangle: the three edge midpoints, the
+/// centroid and the three points halfway between the centroid and a vertex
+/// side (`(4, 1, 1) / 6`). The vertices themselves lie on the surface.
+const CHORD_SAMPLES: [[f64; 3]; 7] = [
+    [0.5, 0.5, 0.0],
+    [0.0, 0.5, 0.5],
+    [0.5, 0.0, 0.5],
+    [1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0],
+    [4.0 / 6.0, 1.0 / 6.0, 1.0 / 6.0],
+    [1.0 / 6.0, 4.0 / 6.0, 1.0 / 6.0],
+    [1.0 / 6.0, 1.0 / 6.0, 4.0 / 6.0],
+];
+
+/// How far the `(nu, nv)` mesh strays from the analytic surface.
+///
+/// At each sample, the distance between the triangle's linear interpolation
+/// of its vertex positions and `P` evaluated at the same linearly
+/// interpolated (unwrapped) uv, i.e. the error a per-pixel technique riding
+/// the polygon makes against a tessellated or analytic base at the uv it
+/// sees. Vertex positions are the f64 analytic ones, so the figure is the
+/// geometric chord error alone, without the f32 rounding of [`Vertex`]. This
+/// is not the distance to the nearest surface point: uv also slides along
+/// the surface, so on a sphere it is of the order of the sagitta
+/// `r (1 - cos(dtheta / 2))` of the quad's diagonal.
+pub fn chord_error(surface: &BaseSurface, nu: u32, nv: u32) -> Result<ChordError, MeshError> {
+    let grid = Grid::new(surface, nu, nv)?;
+    let row_positions = |j: u32| -> Vec<DVec3> {
+        (0..=nu)
+            .map(|i| surface.eval(grid.eval_uv(i, j)).p)
+            .collect()
+    };
+    let mut max = 0.0_f64;
+    let mut sum_sq = 0.0;
+    let mut count = 0_u64;
+    let mut lower = row_positions(0);
+    for j in 0..nv {
+        let upper = row_positions(j + 1);
+        for i in 0..nu {
+            for tri in grid.quad_triangles(i, j) {
+                let corner = tri.map(|(ci, cj)| {
+                    let p = if cj == j {
+                        lower[ci as usize]
+                    } else {
+                        upper[ci as usize]
+                    };
+                    (grid.uv(ci, cj), p)
+                });
+                for bary in CHORD_SAMPLES {
+                    let mut uv = DVec2::ZERO;
+                    let mut linear = DVec3::ZERO;
+                    for (weight, (cuv, cp)) in bary.iter().zip(corner) {
+                        uv += *weight * cuv;
+                        linear += *weight * cp;
+                    }
+                    let d = (linear - surface.eval(uv).p).length();
+                    max = max.max(d);
+                    sum_sq += d * d;
+                    count += 1;
+                }
+            }
+        }
+        lower = upper;
+    }
+    Ok(ChordError {
+        max,
+        rms: (sum_sq / count as f64).sqrt(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn surfaces() -> Vec<BaseSurface> {
+        vec![
+            BaseSurface::Plane {
+                size: [4.0, 3.0],
+                tile: [2.0, 3.0],
+                mirror_u: false,
+            },
+            BaseSurface::Plane {
+                size: [4.0, 3.0],
+                tile: [1.0, 1.0],
+                mirror_u: true,
+            },
+            BaseSurface::Sphere { radius: 1.5 },
+            BaseSurface::Cylinder {
+                radius: 0.7,
+                height: 2.5,
+            },
+            BaseSurface::Torus {
+                major_radius: 2.0,
+                minor_radius: 0.6,
+            },
+        ]
+    }
+
+    fn pos(v: &Vertex) -> DVec3 {
+        DVec3::from(v.position.map(f64::from))
+    }
+
+    #[test]
+    fn vertex_layout_is_packed_f32() {
+        assert_eq!(Vertex::STRIDE, 72);
+        let offsets: Vec<_> = Vertex::ATTRIBUTES.iter().map(|a| a.offset).collect();
+        assert_eq!(offsets, [0, 12, 24, 36, 48, 52, 60]);
+        let floats: u32 = Vertex::ATTRIBUTES.iter().map(|a| a.components).sum();
+        assert_eq!(floats * 4, Vertex::STRIDE);
+        for (k, a) in Vertex::ATTRIBUTES.iter().enumerate() {
+            assert_eq!(a.location, k as u32);
+        }
+    }
+
+    #[test]
+    fn counts_and_index_range() {
+        for s in surfaces() {
+            let m = Mesh::tessellate(&s, 12, 7).unwrap();
+            assert_eq!(m.vertices.len(), 13 * 8);
+            assert_eq!(m.triangle_count(), 2 * 12 * 7);
+            assert!(m.indices.iter().all(|&k| (k as usize) < m.vertices.len()));
+        }
+    }
+
+    /// Every triangle with area faces outward: its geometric normal agrees
+    /// with the surface normal, for both handednesses.
+    #[test]
+    fn triangles_are_counter_clockwise_seen_from_outside() {
+        for s in surfaces() {
+            let m = Mesh::tessellate(&s, 16, 9).unwrap();
+            let mut faced = 0;
+            for t in m.indices.chunks_exact(3) {
+                let [a, b, c] = [0, 1, 2].map(|k| &m.vertices[t[k] as usize]);
+                let face = (pos(b) - pos(a)).cross(pos(c) - pos(a));
+                if face.length() < 1e-9 {
+                    continue;
+                }
+                let n: DVec3 = [a, b, c]
+                    .iter()
+                    .map(|v| DVec3::from(v.normal.map(f64::from)))
+                    .sum();
+                assert!(face.dot(n) > 0.0, "{s:?}: triangle {t:?} faces inward");
+                faced += 1;
+            }
+            let degenerate = if matches!(s, BaseSurface::Sphere { .. }) {
+                2 * 16
+            } else {
+                0
+            };
+            assert_eq!(faced, m.triangle_count() - degenerate, "{s:?}");
+        }
+    }
+
+    #[test]
+    fn seams_are_bit_identical_with_unwrapped_uv() {
+        for s in surfaces().into_iter().filter(BaseSurface::closed_u) {
+            let (nu, nv) = (10, 6);
+            let m = Mesh::tessellate(&s, nu, nv).unwrap();
+            let row = nu as usize + 1;
+            for j in 0..=nv as usize {
+                let (first, last) = (&m.vertices[j * row], &m.vertices[j * row + nu as usize]);
+                assert_eq!((first.uv[0], last.uv[0]), (0.0, 1.0));
+                let strip = |v: &Vertex| Vertex { uv: [0.0; 2], ..*v };
+                assert_eq!(strip(first), strip(last), "{s:?} row {j}");
+            }
+            if s.closed_v() {
+                for i in 0..row {
+                    let (first, last) = (&m.vertices[i], &m.vertices[nv as usize * row + i]);
+                    assert_eq!((first.uv[1], last.uv[1]), (0.0, 1.0));
+                    assert_eq!(first.position, last.position);
+                    assert_eq!(
+                        (first.normal, first.pu, first.pv),
+                        (last.normal, last.pu, last.pv)
+                    );
+                    assert_eq!(first.shape, last.shape);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn sphere_pole_frames_are_finite_limits() {
+        let s = BaseSurface::Sphere { radius: 1.5 };
+        let (nu, nv) = (8, 4);
+        let m = Mesh::tessellate(&s, nu, nv).unwrap();
+        let row = nu as usize + 1;
+        for (j, y) in [(0, -1.5_f32), (nv as usize, 1.5)] {
+            for i in 0..row {
+                let v = &m.vertices[j * row + i];
+                assert_eq!(v.position[1], y);
+                let pu = glam::Vec3::from(v.pu);
+                assert!(pu.length() > 1e-4 && pu.is_finite(), "{pu}");
+                // T is the meridian's limit direction (cos phi, 0, -sin phi).
+                let phi = std::f32::consts::TAU * v.uv[0];
+                let expected = glam::Vec3::new(phi.cos(), 0.0, -phi.sin());
+                assert!((pu.normalize() - expected).length() < 1e-5, "{i}: {pu}");
+                assert!(glam::Vec3::from(v.normal).dot(pu).abs() < 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn mirrored_plane_has_negative_handedness_everywhere() {
+        let s = BaseSurface::Plane {
+            size: [2.0, 2.0],
+            tile: [3.0, 1.0],
+            mirror_u: true,
+        };
+        let m = Mesh::tessellate(&s, 9, 5).unwrap();
+        assert_eq!(m.vertices.len(), 60);
+        assert!(m.vertices.iter().all(|v| v.w == -1.0));
+        assert!(m.vertices.iter().all(|v| v.pu == [-2.0 / 3.0, 0.0, 0.0]));
+        let plain = BaseSurface::Plane {
+            size: [2.0, 2.0],
+            tile: [3.0, 1.0],
+            mirror_u: false,
+        };
+        let plain = Mesh::tessellate(&plain, 9, 5).unwrap();
+        assert!(plain.vertices.iter().all(|v| v.w == 1.0));
+    }
+
+    #[test]
+    fn absurd_densities_are_refused_with_the_estimate() {
+        let s = BaseSurface::Sphere { radius: 1.0 };
+        let err = Mesh::tessellate(&s, 4097, 2).unwrap_err();
+        assert_eq!(
+            err,
+            MeshError::TooDense {
+                nu: 4097,
+                nv: 2,
+                triangles: 16388
+            }
+        );
+        let err = Mesh::tessellate(&s, 4096, 4096).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "density 4096x4096 would make 33554432 triangles; the limits are 4096 quads per \
+             side and 16777216 triangles"
+        );
+        assert_eq!(
+            Mesh::tessellate(&s, 2, 2).unwrap_err(),
+            MeshError::TooCoarse {
+                nu: 2,
+                nv: 2,
+                min_u: 3,
+                min_v: 2
+            }
+        );
+        let bad = BaseSurface::Sphere { radius: -1.0 };
+        assert!(matches!(
+            chord_error(&bad, 8, 8),
+            Err(MeshError::Surface(SurfaceError::OutOfRange {
+                key: "sphere.radius",
+                ..
+            }))
+        ));
+    }
+
+    #[test]
+    fn plane_chord_error_vanishes() {
+        for s in &surfaces()[..2] {
+            let e = chord_error(s, 7, 5).unwrap();
+            assert!(e.max < 1e-12, "{e:?}");
+        }
+    }
+
+    #[test]
+    fn sphere_chord_error_follows_the_sagitta() {
+        let r = 1.5;
+        let s = BaseSurface::Sphere { radius: r };
+        let coarse = chord_error(&s, 32, 16).unwrap();
+        let fine = chord_error(&s, 64, 32).unwrap();
+        // Quads span 2 pi / 32 in azimuth and pi / 16 in latitude: equal
+        // angles d, the diagonal sqrt(2) d at the equator.
+        let d = std::f64::consts::TAU / 32.0;
+        let sagitta = r * (1.0 - (std::f64::consts::SQRT_2 * d / 2.0).cos());
+        let ratio = coarse.max / sagitta;
+        assert!(
+            (0.5..2.0).contains(&ratio),
+            "max {} vs sagitta {sagitta}: {ratio}",
+            coarse.max
+        );
+        let shrink = coarse.max / fine.max;
+        assert!((3.6..4.4).contains(&shrink), "max shrinks {shrink}x");
+        let shrink_rms = coarse.rms / fine.rms;
+        assert!(
+            (3.6..4.4).contains(&shrink_rms),
+            "rms shrinks {shrink_rms}x"
+        );
+        assert!(coarse.rms < coarse.max);
+    }
+
+    #[test]
+    fn curved_chord_errors_shrink_quadratically() {
+        for s in &surfaces()[3..] {
+            let coarse = chord_error(s, 24, 12).unwrap();
+            let fine = chord_error(s, 48, 24).unwrap();
+            let shrink = coarse.max / fine.max;
+            assert!((3.6..4.4).contains(&shrink), "{s:?}: {shrink}");
+        }
+    }
+}
