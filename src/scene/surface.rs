@@ -699,6 +699,62 @@ mod tests {
         assert!(bad.unwrap_err().to_string().contains("radus"));
     }
 
+    const GLSL_TWIN: &str = include_str!("../../glsl/common/surface.glsl");
+
+    #[test]
+    fn glsl_twin_kinds_match_gpu_params() {
+        for (name, kind) in [
+            ("PLANE", GPU_PLANE),
+            ("SPHERE", GPU_SPHERE),
+            ("CYLINDER", GPU_CYLINDER),
+            ("TORUS", GPU_TORUS),
+        ] {
+            let define = format!("#define ASP_SURFACE_{name} {kind}\n");
+            assert!(GLSL_TWIN.contains(&define), "missing {define:?}");
+        }
+    }
+
+    /// The include compiles for Vulkan 1.3, twice in one unit (include guard).
+    #[test]
+    fn glsl_twin_compiles() {
+        let source = "#version 460\n\
+            #include \"common/surface.glsl\"\n\
+            #include \"common/surface.glsl\"\n\
+            layout(push_constant) uniform Push { vec4 params; int kind; } pc;\n\
+            layout(location = 0) in vec2 uv;\n\
+            layout(location = 0) out vec3 frame;\n\
+            void main() {\n\
+                AspSurfacePoint s = asp_surface_eval(pc.kind, pc.params, uv);\n\
+                frame = s.n + s.pu + s.pv + s.shape + vec3(s.w);\n\
+                gl_Position = vec4(s.p, 1.0);\n\
+            }\n";
+        let compiler = shaderc::Compiler::new().unwrap();
+        let mut options = shaderc::CompileOptions::new().unwrap();
+        options.set_target_env(
+            shaderc::TargetEnv::Vulkan,
+            shaderc::EnvVersion::Vulkan1_3 as u32,
+        );
+        options.set_warnings_as_errors();
+        options.set_include_callback(|name, _, _, _| {
+            assert_eq!(name, "common/surface.glsl");
+            Ok(shaderc::ResolvedInclude {
+                resolved_name: name.to_string(),
+                content: GLSL_TWIN.to_string(),
+            })
+        });
+        let spirv = compiler
+            .compile_into_spirv(
+                source,
+                shaderc::ShaderKind::Vertex,
+                "surface_twin.vert",
+                "main",
+                Some(&options),
+            )
+            .unwrap();
+        assert_eq!(spirv.get_num_warnings(), 0);
+        assert_eq!(spirv.as_binary()[0], 0x0723_0203, "SPIR-V magic");
+    }
+
     #[test]
     fn bounds_and_closure() {
         let plane = &all_surfaces()[0];
