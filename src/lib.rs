@@ -2,5 +2,6 @@
 
 pub mod gpu;
 pub mod io;
+pub mod scene;
 pub mod selftest;
 pub mod shader;
