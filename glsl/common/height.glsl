@@ -1,0 +1,90 @@
+// Measurement-mode map reconstruction: bilinear over four texelFetch at mip 0.
+//
+// Twin of src/surface/sample.rs (sample_bilinear_f32, gradient_bilinear_f32):
+// the same float operations in the same order, so CPU and GPU agree bit for
+// bit. Every arithmetic result is `precise` so no compiler or driver fuses a
+// multiply and an add into an fma the Rust side does not perform.
+//
+// Conventions: texel centres at (i + 0.5) / W; uv (0, 0) is the outer corner
+// of the first texel of the first PNG row, v grows down the rows; no flips.
+// Derivatives are per uv unit (one full-unit rise over one texel = W).
+// Valid while |uv * textureSize| < 2^31 (float-to-int conversion limit).
+
+#ifndef ASP_HEIGHT_GLSL
+#define ASP_HEIGHT_GLSL
+
+#define ASP_ADDRESS_REPEAT 0
+#define ASP_ADDRESS_CLAMP 1
+#define ASP_ADDRESS_MIRROR_REPEAT 2
+
+// i modulo n into 0..n-1 for any sign of i. GLSL leaves % undefined for
+// negative operands, so only non-negative values are ever divided.
+int asp_wrap(int i, int n) {
+    int r = abs(i) % n;
+    return (i < 0 && r != 0) ? n - r : r;
+}
+
+// Integer texel index i brought into 0..n-1 by the address mode.
+int asp_address(int i, int n, int mode) {
+    if (mode == ASP_ADDRESS_CLAMP) {
+        return clamp(i, 0, n - 1);
+    }
+    if (mode == ASP_ADDRESS_MIRROR_REPEAT) {
+        int r = asp_wrap(i, 2 * n);
+        return r < n ? r : 2 * n - 1 - r;
+    }
+    return asp_wrap(i, n);
+}
+
+// The four texels around uv and the fractions inside their cell.
+struct AspBilinearCell {
+    vec4 h00;
+    vec4 h10;
+    vec4 h01;
+    vec4 h11;
+    vec2 t;
+    vec2 size;
+};
+
+AspBilinearCell asp_bilinear_cell(sampler2D tex, vec2 uv, int address_mode) {
+    ivec2 n = textureSize(tex, 0);
+    vec2 size = vec2(n);
+    precise vec2 x = uv * size - 0.5;
+    vec2 f = floor(x);
+    ivec2 i0 = ivec2(f);
+    precise vec2 t = x - f;
+    int ia = asp_address(i0.x, n.x, address_mode);
+    int ib = asp_address(i0.x + 1, n.x, address_mode);
+    int ja = asp_address(i0.y, n.y, address_mode);
+    int jb = asp_address(i0.y + 1, n.y, address_mode);
+    AspBilinearCell c;
+    c.h00 = texelFetch(tex, ivec2(ia, ja), 0);
+    c.h10 = texelFetch(tex, ivec2(ib, ja), 0);
+    c.h01 = texelFetch(tex, ivec2(ia, jb), 0);
+    c.h11 = texelFetch(tex, ivec2(ib, jb), 0);
+    c.t = t;
+    c.size = size;
+    return c;
+}
+
+// Bilinear reconstruction of every channel at uv.
+vec4 asp_bilinear(sampler2D tex, vec2 uv, int address_mode) {
+    AspBilinearCell c = asp_bilinear_cell(tex, uv, address_mode);
+    precise vec2 s = 1.0 - c.t;
+    precise vec4 top = c.h00 * s.x + c.h10 * c.t.x;
+    precise vec4 bottom = c.h01 * s.x + c.h11 * c.t.x;
+    precise vec4 r = top * s.y + bottom * c.t.y;
+    return r;
+}
+
+// (dh/du, dh/dv) of the red channel's bilinear patch at uv, per uv unit.
+// On a line through texel centres this is the +u / +v side's derivative.
+vec2 asp_height_gradient(sampler2D tex, vec2 uv, int address_mode) {
+    AspBilinearCell c = asp_bilinear_cell(tex, uv, address_mode);
+    precise vec2 s = 1.0 - c.t;
+    precise float du = ((c.h10.r - c.h00.r) * s.y + (c.h11.r - c.h01.r) * c.t.y) * c.size.x;
+    precise float dv = ((c.h01.r - c.h00.r) * s.x + (c.h11.r - c.h10.r) * c.t.x) * c.size.y;
+    return vec2(du, dv);
+}
+
+#endif // ASP_HEIGHT_GLSL
