@@ -280,6 +280,17 @@ impl HeightMap {
         })
     }
 
+    /// For generators whose sizes were validated already: no second check.
+    pub(crate) fn from_parts(width: u32, height: u32, bits: BitDepth, data: Vec<u16>) -> Self {
+        debug_assert_eq!(data.len(), width as usize * height as usize);
+        HeightMap {
+            width,
+            height,
+            bits,
+            data,
+        }
+    }
+
     /// Loads an 8- or 16-bit PNG; see the module doc for how colour input is
     /// reduced to one height.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, MapError> {

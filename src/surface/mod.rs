@@ -21,8 +21,10 @@
 //!   the per-texel difference); world slopes need the height scale `s` and
 //!   the world length per uv `|P_u|`, `|P_v|` of the base surface.
 
+pub mod generators;
 pub mod height_map;
 pub mod sample;
 
+pub use generators::{GeneratorDesc, MapSize};
 pub use height_map::{BitDepth, HeightMap, MapError};
 pub use sample::{AddressMode, TexelSource};
