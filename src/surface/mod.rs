@@ -23,8 +23,10 @@
 
 pub mod generators;
 pub mod height_map;
+pub mod normal_map;
 pub mod sample;
 
 pub use generators::{GeneratorDesc, MapSize};
 pub use height_map::{BitDepth, HeightMap, MapError};
+pub use normal_map::{NormalMap, NormalParams};
 pub use sample::{AddressMode, TexelSource};
