@@ -153,8 +153,10 @@ fn cell_f32<M: TexelSource + ?Sized>(map: &M, uv: Vec2, mode: AddressMode) -> Ce
         mode.resolve(i64::from(j0), h),
         mode.resolve(i64::from(j0) + 1, h),
     );
-    // A UNORM texelFetch returns the correctly rounded f32 of v / max; the
-    // f64 quotient rounded to f32 is the same number (tested exhaustively).
+    // Vulkan defines a UNORM fetch as v / max. The f64 quotient rounded to
+    // f32 is the correctly rounded f32 quotient (tested exhaustively), so
+    // this matches any driver that divides exactly; one that multiplies by
+    // a rounded reciprocal may differ by an ulp in the fetch itself.
     let fetch = |i, j| map.fetch(i, j) as f32;
     CellF32 {
         h00: fetch(ia, ja),
