@@ -5,3 +5,4 @@ pub mod io;
 pub mod scene;
 pub mod selftest;
 pub mod shader;
+pub mod surface;
