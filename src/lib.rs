@@ -2,7 +2,9 @@
 
 pub mod gpu;
 pub mod io;
+pub mod render;
 pub mod scene;
 pub mod selftest;
 pub mod shader;
 pub mod surface;
+pub mod technique;

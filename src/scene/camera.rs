@@ -215,7 +215,15 @@ mod tests {
 
     #[test]
     fn relative_view_matrix_matches_f64_at_1e4_units() {
-        let c = Camera::orbit(DVec3::splat(1e4), 20.0, 10.0, 3.0, 45.0, (64, 64), (0.1, 10.0));
+        let c = Camera::orbit(
+            DVec3::splat(1e4),
+            20.0,
+            10.0,
+            3.0,
+            45.0,
+            (64, 64),
+            (0.1, 10.0),
+        );
         let origin = DVec3::splat(1e4) + DVec3::new(0.25, 0.0, -0.125);
         let m = c.view_from_offset(origin).as_mat4();
         let q = glam::Vec3::new(0.001, 0.0, 0.002);

@@ -1,0 +1,234 @@
+//! The plan: what a scene needs, decided before anything is built.
+//!
+//! From the materials' techniques the plan derives which height maps are
+//! loaded or generated, which normal maps are derived or loaded, which albedo
+//! maps are decoded, which shader variants compile, and which meshes are
+//! tessellated. Nothing outside the plan is computed, compiled or uploaded;
+//! the renderer records what each item cost, and `--explain` prints both.
+
+use crate::scene::desc::{LoadedScene, ObjectDesc, Sampling};
+use crate::scene::surface::BaseSurface;
+use crate::technique::{self, MapKind, TechniqueInfo};
+use serde::Serialize;
+use std::time::Duration;
+
+/// Default mesh density per surface kind [along u, along v]: per-pixel
+/// techniques ride these polygons, so curved bases get enough of them for a
+/// small chord error.
+pub fn default_density(surface: &BaseSurface) -> [u32; 2] {
+    match surface {
+        BaseSurface::Plane { .. } => [1, 1],
+        BaseSurface::Sphere { .. } => [96, 48],
+        BaseSurface::Cylinder { .. } => [96, 8],
+        BaseSurface::Torus { .. } => [96, 48],
+    }
+}
+
+pub fn object_density(o: &ObjectDesc) -> [u32; 2] {
+    o.density.unwrap_or_else(|| default_density(&o.surface))
+}
+
+/// Where a material's normal map comes from, if its technique needs one.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NormalSource {
+    Derived,
+    Loaded(std::path::PathBuf),
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct PlannedMaterial {
+    pub name: String,
+    pub technique: &'static str,
+    /// The height map is loaded/generated and uploaded.
+    pub height: bool,
+    pub normal: Option<NormalSource>,
+    pub albedo_map: bool,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct PlannedObject {
+    pub name: String,
+    pub material: String,
+    pub surface: String,
+    pub density: [u32; 2],
+    pub triangles: u64,
+}
+
+/// One pipeline variant: a technique's stages with this scene's defines.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize)]
+pub struct Variant {
+    pub technique: &'static str,
+    pub analysis: bool,
+}
+
+/// What one plan item cost when the renderer built it.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Cost {
+    pub item: String,
+    pub millis: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Plan {
+    pub sampling: Sampling,
+    pub materials: Vec<PlannedMaterial>,
+    pub objects: Vec<PlannedObject>,
+    pub variants: Vec<Variant>,
+    /// Filled by the renderer: shader compiles, derived maps, meshes, uploads.
+    pub costs: Vec<Cost>,
+    /// Chord error per object (max, rms), world units; filled when built.
+    pub chord_errors: Vec<(String, f64, f64)>,
+    /// Shader files actually compiled this render (cache misses).
+    pub compiled: Vec<String>,
+}
+
+impl Plan {
+    /// Plans `scene`; `analysis` adds the analysis variant of each technique.
+    pub fn new(scene: &LoadedScene, analysis: bool) -> Plan {
+        let desc = &scene.desc;
+        let used: Vec<&String> = {
+            let mut v: Vec<&String> = desc.objects.iter().map(|o| &o.material).collect();
+            v.sort();
+            v.dedup();
+            v
+        };
+        let mut materials = Vec::new();
+        let mut variants: Vec<Variant> = Vec::new();
+        for name in used {
+            let Some(m) = desc.materials.get(name) else {
+                continue;
+            };
+            let Some(t) = technique::find(&m.technique) else {
+                continue;
+            };
+            let needs_height = t.uses(MapKind::Height) || t.uses(MapKind::Displacement);
+            let normal = t.uses(MapKind::Normal).then(|| match &m.normal_map {
+                Some(p) => NormalSource::Loaded(scene.resolve(p)),
+                None => NormalSource::Derived,
+            });
+            let height = needs_height || matches!(normal, Some(NormalSource::Derived));
+            materials.push(PlannedMaterial {
+                name: name.clone(),
+                technique: t.name,
+                height,
+                normal,
+                albedo_map: m.albedo_map.is_some(),
+            });
+            let v = Variant {
+                technique: t.name,
+                analysis,
+            };
+            if !variants.contains(&v) {
+                variants.push(v);
+            }
+        }
+        let objects = desc
+            .objects
+            .iter()
+            .enumerate()
+            .map(|(i, o)| {
+                let density = object_density(o);
+                PlannedObject {
+                    name: o.name.clone().unwrap_or_else(|| format!("object{i}")),
+                    material: o.material.clone(),
+                    surface: surface_kind(&o.surface).to_string(),
+                    density,
+                    triangles: 2 * density[0] as u64 * density[1] as u64,
+                }
+            })
+            .collect();
+        Plan {
+            sampling: desc.image.sampling,
+            materials,
+            objects,
+            variants,
+            costs: Vec::new(),
+            chord_errors: Vec::new(),
+            compiled: Vec::new(),
+        }
+    }
+
+    pub fn techniques(&self) -> Vec<&'static TechniqueInfo> {
+        let mut out: Vec<&'static TechniqueInfo> = Vec::new();
+        for v in &self.variants {
+            if let Some(t) = technique::find(v.technique)
+                && !out.iter().any(|o| o.name == t.name)
+            {
+                out.push(t);
+            }
+        }
+        out
+    }
+
+    pub fn record(&mut self, item: impl Into<String>, took: Duration) {
+        self.costs.push(Cost {
+            item: item.into(),
+            millis: took.as_secs_f64() * 1e3,
+        });
+    }
+
+    /// The human-readable plan, with costs once built.
+    pub fn explain(&self) -> String {
+        let mut s = String::new();
+        s.push_str(&format!("plan (sampling: {:?})\n", self.sampling));
+        s.push_str("  objects:\n");
+        for o in &self.objects {
+            let chord = self
+                .chord_errors
+                .iter()
+                .find(|(n, _, _)| n == &o.name)
+                .map(|(_, max, rms)| format!(", chord error max {max:.3e} rms {rms:.3e}"))
+                .unwrap_or_default();
+            s.push_str(&format!(
+                "    {}: {} [{}x{}] = {} triangles, material {}{chord}\n",
+                o.name, o.surface, o.density[0], o.density[1], o.triangles, o.material
+            ));
+        }
+        s.push_str("  materials:\n");
+        for m in &self.materials {
+            let normal = match &m.normal {
+                None => "none".to_string(),
+                Some(NormalSource::Derived) => "derived from height".to_string(),
+                Some(NormalSource::Loaded(p)) => format!("loaded {}", p.display()),
+            };
+            s.push_str(&format!(
+                "    {}: technique {}, height map {}, normal map {normal}, albedo map {}\n",
+                m.name,
+                m.technique,
+                if m.height { "yes" } else { "no" },
+                if m.albedo_map { "yes" } else { "no" },
+            ));
+        }
+        s.push_str("  variants:\n");
+        for v in &self.variants {
+            s.push_str(&format!(
+                "    {}{}\n",
+                v.technique,
+                if v.analysis { " +analysis" } else { "" }
+            ));
+        }
+        if !self.compiled.is_empty() {
+            s.push_str("  compiled:\n");
+            for c in &self.compiled {
+                s.push_str(&format!("    {c}\n"));
+            }
+        }
+        if !self.costs.is_empty() {
+            s.push_str("  costs:\n");
+            for c in &self.costs {
+                s.push_str(&format!("    {:<48} {:>9.2} ms\n", c.item, c.millis));
+            }
+        }
+        s
+    }
+}
+
+pub fn surface_kind(s: &BaseSurface) -> &'static str {
+    match s {
+        BaseSurface::Plane { .. } => "plane",
+        BaseSurface::Sphere { .. } => "sphere",
+        BaseSurface::Cylinder { .. } => "cylinder",
+        BaseSurface::Torus { .. } => "torus",
+    }
+}

@@ -1,0 +1,58 @@
+//! The std140 blocks of `glsl/common/bindings.glsl`, written field by field
+//! (every member is a vec4, ivec4 or mat4, so std140 adds no hidden padding).
+
+use glam::{DMat4, Mat4};
+
+/// Appends std140 members in declaration order.
+#[derive(Default)]
+pub struct Std140 {
+    bytes: Vec<u8>,
+}
+
+impl Std140 {
+    pub fn vec4(&mut self, v: [f32; 4]) -> &mut Self {
+        for x in v {
+            self.bytes.extend_from_slice(&x.to_le_bytes());
+        }
+        self
+    }
+    pub fn ivec4(&mut self, v: [i32; 4]) -> &mut Self {
+        for x in v {
+            self.bytes.extend_from_slice(&x.to_le_bytes());
+        }
+        self
+    }
+    /// Column-major, as GLSL reads a `mat4`.
+    pub fn mat4(&mut self, m: Mat4) -> &mut Self {
+        for x in m.to_cols_array() {
+            self.bytes.extend_from_slice(&x.to_le_bytes());
+        }
+        self
+    }
+    pub fn dmat4(&mut self, m: DMat4) -> &mut Self {
+        self.mat4(m.as_mat4())
+    }
+    pub fn bytes(&self) -> &[u8] {
+        &self.bytes
+    }
+}
+
+/// Size of the frame block for `max_lights` lights.
+pub fn frame_block_size(max_lights: usize) -> usize {
+    64 + 16 * 3 + 32 * max_lights
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn members_pack_without_padding() {
+        let mut w = Std140::default();
+        w.mat4(Mat4::IDENTITY).vec4([1.0; 4]).ivec4([2; 4]);
+        assert_eq!(w.bytes().len(), 64 + 16 + 16);
+        assert_eq!(&w.bytes()[0..4], &1.0f32.to_le_bytes());
+        assert_eq!(&w.bytes()[80..84], &2i32.to_le_bytes());
+        assert_eq!(frame_block_size(4), 240);
+    }
+}

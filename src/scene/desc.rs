@@ -1,0 +1,767 @@
+//! The scene format (`assets/scenes/*.toml`): parsing, `--set` overrides and
+//! validation, with one-line errors that name the file, the key, the line
+//! (where the TOML has one) and what is allowed.
+//!
+//! A scene is `[image]`, `[camera]`, `[[lights]]`, `[materials.NAME]` and
+//! `[[objects]]`; see `assets/scenes/bricks-plane.toml` for every key. File
+//! paths inside a scene are relative to the scene file.
+//!
+//! `--set KEY=VALUE` (VALUE is a TOML value; a bare word is a string):
+//! - a bare key applies to every material (`height_scale=0`);
+//! - a key whose first part names a technique sets that technique's tunable
+//!   in every material (`pom.max_layers=64` → `materials.*.params.pom.max_layers`);
+//! - any other dotted key is a path from the top (`camera.elevation_deg=15`,
+//!   `objects.0.density=[4,4]`, `materials.bricks.z0=0.5`).
+
+use crate::scene::surface::BaseSurface;
+use crate::surface::{AddressMode, GeneratorDesc};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Largest image side a scene may ask for before the device is consulted.
+pub const MAX_IMAGE_SIDE: u32 = 16384;
+/// Most objects a scene may hold.
+pub const MAX_OBJECTS: usize = 1024;
+/// Most lights (the shaders' fixed array).
+pub const MAX_LIGHTS: usize = 4;
+
+/// A bad scene, flag or file: one line, exit code 2 at the CLI.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}{}: {key}: {message}", file.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
+pub struct SceneError {
+    pub file: PathBuf,
+    pub key: String,
+    pub line: Option<usize>,
+    pub message: String,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Sampling {
+    /// Four `texelFetch`es at mip 0 with float weights: the ground truth's formula.
+    #[default]
+    Measurement,
+    /// Hardware filtering with mips and anisotropy, for the gallery and users.
+    Hardware,
+}
+
+fn default_size() -> [u32; 2] {
+    [256, 256]
+}
+fn default_background() -> [f64; 3] {
+    [0.02, 0.02, 0.025]
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImageSettings {
+    /// [width, height] in pixels.
+    #[serde(default = "default_size")]
+    pub size: [u32; 2],
+    #[serde(default)]
+    pub sampling: Sampling,
+    /// Linear RGB behind the objects.
+    #[serde(default = "default_background")]
+    pub background: [f64; 3],
+}
+
+impl Default for ImageSettings {
+    fn default() -> Self {
+        ImageSettings {
+            size: default_size(),
+            sampling: Sampling::default(),
+            background: default_background(),
+        }
+    }
+}
+
+fn default_fov() -> f64 {
+    45.0
+}
+fn default_up() -> [f64; 3] {
+    [0.0, 1.0, 0.0]
+}
+fn one() -> f64 {
+    1.0
+}
+fn white() -> [f64; 3] {
+    [1.0, 1.0, 1.0]
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum CameraDesc {
+    Orbit {
+        elevation_deg: f64,
+        #[serde(default)]
+        azimuth_deg: f64,
+        distance: f64,
+        #[serde(default)]
+        target: [f64; 3],
+        #[serde(default = "default_fov")]
+        fov_deg: f64,
+    },
+    LookAt {
+        eye: [f64; 3],
+        target: [f64; 3],
+        #[serde(default = "default_up")]
+        up: [f64; 3],
+        #[serde(default = "default_fov")]
+        fov_deg: f64,
+    },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum LightDesc {
+    /// `direction` points from the surface towards the light.
+    Directional {
+        direction: [f64; 3],
+        #[serde(default = "white")]
+        color: [f64; 3],
+        #[serde(default = "one")]
+        intensity: f64,
+    },
+    /// Inverse-square falloff.
+    Point {
+        position: [f64; 3],
+        #[serde(default = "white")]
+        color: [f64; 3],
+        #[serde(default = "one")]
+        intensity: f64,
+    },
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TransformDesc {
+    #[serde(default)]
+    pub translation: [f64; 3],
+    /// Euler angles in degrees, applied x, then y, then z.
+    #[serde(default)]
+    pub rotation_deg: [f64; 3],
+    /// Uniform scale (so normals need no inverse-transpose); default 1.
+    #[serde(default)]
+    pub scale: Option<f64>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectDesc {
+    #[serde(default)]
+    pub name: Option<String>,
+    pub surface: BaseSurface,
+    /// Key into `[materials]`.
+    pub material: String,
+    #[serde(default)]
+    pub transform: TransformDesc,
+    /// Mesh quads [along u, along v]; default per surface kind.
+    #[serde(default)]
+    pub density: Option<[u32; 2]>,
+}
+
+fn default_technique() -> String {
+    "pixel-lit".into()
+}
+fn default_albedo() -> [f64; 3] {
+    [0.8, 0.8, 0.8]
+}
+fn default_z0() -> f64 {
+    1.0
+}
+fn default_specular() -> f64 {
+    0.25
+}
+fn default_shininess() -> f64 {
+    32.0
+}
+fn default_ambient() -> f64 {
+    0.05
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialDesc {
+    #[serde(default = "default_technique")]
+    pub technique: String,
+    /// sRGB-encoded base colour, used where there is no `albedo_map`.
+    #[serde(default = "default_albedo")]
+    pub albedo: [f64; 3],
+    /// sRGB PNG (8-bit RGB/RGBA/grey), decoded to linear for shading.
+    #[serde(default)]
+    pub albedo_map: Option<PathBuf>,
+    /// A procedural height map.
+    #[serde(default)]
+    pub height: Option<GeneratorDesc>,
+    /// An 8- or 16-bit greyscale PNG height map (instead of `height`).
+    #[serde(default)]
+    pub height_map: Option<PathBuf>,
+    /// World units between h = 0 and h = 1.
+    #[serde(default)]
+    pub height_scale: f64,
+    /// Reference level in [0, 1]: 1 carves below the base polygon.
+    #[serde(default = "default_z0")]
+    pub z0: f64,
+    /// A tangent-space normal map PNG; derived from the height map when absent.
+    #[serde(default)]
+    pub normal_map: Option<PathBuf>,
+    #[serde(default = "one")]
+    pub normal_strength: f64,
+    #[serde(default)]
+    pub address: AddressMode,
+    /// Specular weight k_s of the normalised Blinn-Phong BRDF.
+    #[serde(default = "default_specular")]
+    pub specular: f64,
+    /// Blinn-Phong exponent.
+    #[serde(default = "default_shininess")]
+    pub shininess: f64,
+    /// Ambient term (fraction of albedo).
+    #[serde(default = "default_ambient")]
+    pub ambient: f64,
+    /// Technique tunables: `[materials.NAME.params.TECHNIQUE] key = value`.
+    #[serde(default)]
+    pub params: BTreeMap<String, BTreeMap<String, toml::Value>>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneDesc {
+    #[serde(default)]
+    pub image: ImageSettings,
+    pub camera: CameraDesc,
+    #[serde(default)]
+    pub lights: Vec<LightDesc>,
+    pub materials: BTreeMap<String, MaterialDesc>,
+    pub objects: Vec<ObjectDesc>,
+}
+
+/// What `--set` and validation need to know about techniques.
+pub trait TechniqueCatalog {
+    /// Every registered technique name.
+    fn names(&self) -> Vec<&'static str>;
+    /// Checks one tunable; `Err` says what is allowed.
+    fn check_param(&self, technique: &str, key: &str, value: &toml::Value) -> Result<(), String>;
+}
+
+/// A parsed, overridden and validated scene, with where it came from.
+#[derive(Clone, Debug)]
+pub struct LoadedScene {
+    pub desc: SceneDesc,
+    pub file: PathBuf,
+    /// Folder that relative paths in the scene resolve against.
+    pub base_dir: PathBuf,
+}
+
+impl LoadedScene {
+    pub fn resolve(&self, p: &Path) -> PathBuf {
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.base_dir.join(p)
+        }
+    }
+}
+
+/// 1-based line of byte offset `pos` in `text`.
+fn line_at(text: &str, pos: usize) -> usize {
+    text[..pos.min(text.len())].matches('\n').count() + 1
+}
+
+/// Converts a serde path (`objects[0].surface.radius`) to segments.
+fn segments(path: &str) -> Vec<String> {
+    path.replace('[', ".")
+        .replace(']', "")
+        .split('.')
+        .filter(|s| !s.is_empty())
+        .map(str::to_string)
+        .collect()
+}
+
+/// Line of the key at `path` in the original text, if the text has it.
+fn line_of_key(text: &str, path: &str) -> Option<usize> {
+    use toml_edit::{Item, TableLike, Value};
+    let doc: toml_edit::ImDocument<&str> = toml_edit::ImDocument::parse(text).ok()?;
+    let segs = segments(path);
+    let mut table: &dyn TableLike = doc.as_table();
+    let mut line = None;
+    let mut i = 0;
+    let at = |span: Option<std::ops::Range<usize>>| span.map(|s| line_at(text, s.start));
+    while i < segs.len() {
+        let (key, item) = table.get_key_value(&segs[i])?;
+        line = at(key.span()).or(line);
+        i += 1;
+        let index = segs.get(i).and_then(|s| s.parse::<usize>().ok());
+        let next: Option<&dyn TableLike> = match item {
+            Item::Table(t) => Some(t),
+            Item::Value(Value::InlineTable(t)) => Some(t),
+            Item::ArrayOfTables(a) => {
+                i += 1;
+                let t = a.get(index?)?;
+                line = at(t.span()).or(line);
+                Some(t)
+            }
+            Item::Value(Value::Array(a)) => {
+                let v = a.get(index?)?;
+                i += 1;
+                line = at(v.span()).or(line);
+                match v {
+                    Value::InlineTable(t) => Some(t),
+                    _ => None,
+                }
+            }
+            _ => None,
+        };
+        match next {
+            Some(t) => table = t,
+            None => break,
+        }
+    }
+    line
+}
+
+/// Parses a `--set` value: a TOML value, or else a bare string.
+fn parse_value(raw: &str) -> toml::Value {
+    toml::from_str::<toml::Table>(&format!("v = {raw}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(raw.to_string()))
+}
+
+const SECTIONS: [&str; 5] = ["image", "camera", "lights", "materials", "objects"];
+
+impl SceneDesc {
+    /// Reads, overrides and validates a scene file.
+    pub fn load(
+        file: &Path,
+        overrides: &[String],
+        catalog: &dyn TechniqueCatalog,
+    ) -> Result<LoadedScene, SceneError> {
+        let err = |key: &str, line: Option<usize>, message: String| SceneError {
+            file: file.to_path_buf(),
+            key: key.to_string(),
+            line,
+            message,
+        };
+        let text = std::fs::read(file)
+            .map_err(|e| err("(file)", None, format!("cannot read scene: {e}")))?;
+        if text.len() > 4 << 20 {
+            return Err(err(
+                "(file)",
+                None,
+                "scene files are limited to 4 MiB".into(),
+            ));
+        }
+        let text = String::from_utf8(text)
+            .map_err(|_| err("(file)", None, "scene is not UTF-8 text".into()))?;
+        let desc = Self::parse_str(&text, file, overrides, catalog)?;
+        let base_dir = file
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."))
+            .to_path_buf();
+        Ok(LoadedScene {
+            desc,
+            file: file.to_path_buf(),
+            base_dir,
+        })
+    }
+
+    /// Parses scene text (`file` names it in errors).
+    pub fn parse_str(
+        text: &str,
+        file: &Path,
+        overrides: &[String],
+        catalog: &dyn TechniqueCatalog,
+    ) -> Result<SceneDesc, SceneError> {
+        let err = |key: &str, line: Option<usize>, message: String| SceneError {
+            file: file.to_path_buf(),
+            key: key.to_string(),
+            line,
+            message,
+        };
+        // First as written, so type and key errors carry the file's line.
+        let de = toml::Deserializer::new(text);
+        let parsed: Result<SceneDesc, _> = serde_path_to_error::deserialize(de);
+        if let Err(e) = parsed {
+            let path = e.path().to_string();
+            let inner = e.into_inner();
+            let line = inner.span().map(|s| line_at(text, s.start));
+            let key = if path == "." || path.is_empty() {
+                "(syntax)".to_string()
+            } else {
+                path
+            };
+            return Err(err(&key, line, inner.message().replace('\n', " ")));
+        }
+        let mut table: toml::Table = toml::from_str(text)
+            .map_err(|e: toml::de::Error| err("(syntax)", None, e.message().to_string()))?;
+        let names = catalog.names();
+        for o in overrides {
+            apply_override(&mut table, o, &names)
+                .map_err(|m| err(&format!("--set {o}"), None, m))?;
+        }
+        let desc: SceneDesc = if overrides.is_empty() {
+            toml::Value::Table(table)
+                .try_into()
+                .map_err(|e: toml::de::Error| err("(scene)", None, e.message().to_string()))?
+        } else {
+            serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+                let path = e.path().to_string();
+                err(
+                    &format!("--set ({path})"),
+                    None,
+                    e.into_inner().message().replace('\n', " "),
+                )
+            })?
+        };
+        desc.validate(catalog).map_err(|(key, message)| {
+            let line = line_of_key(text, &key);
+            err(&key, line, message)
+        })?;
+        Ok(desc)
+    }
+
+    /// Range and consistency checks; `Err((key path, what is allowed))`.
+    pub fn validate(&self, catalog: &dyn TechniqueCatalog) -> Result<(), (String, String)> {
+        let finite = |key: &str, v: &[f64]| -> Result<(), (String, String)> {
+            if v.iter().all(|x| x.is_finite()) {
+                Ok(())
+            } else {
+                Err((key.to_string(), "must be finite (no nan or inf)".into()))
+            }
+        };
+        let [w, h] = self.image.size;
+        if w == 0 || h == 0 || w > MAX_IMAGE_SIDE || h > MAX_IMAGE_SIDE {
+            return Err((
+                "image.size".into(),
+                format!("{w}x{h}: each side must be in 1..={MAX_IMAGE_SIDE}"),
+            ));
+        }
+        finite("image.background", &self.image.background)?;
+        if self.image.background.iter().any(|c| *c < 0.0) {
+            return Err(("image.background".into(), "components must be >= 0".into()));
+        }
+        match &self.camera {
+            CameraDesc::Orbit {
+                elevation_deg,
+                azimuth_deg,
+                distance,
+                target,
+                fov_deg,
+            } => {
+                finite("camera.elevation_deg", &[*elevation_deg])?;
+                finite("camera.azimuth_deg", &[*azimuth_deg])?;
+                finite("camera.target", target)?;
+                if !(-90.0..=90.0).contains(elevation_deg) {
+                    return Err((
+                        "camera.elevation_deg".into(),
+                        format!("{elevation_deg}: allowed -90..=90"),
+                    ));
+                }
+                if !(distance.is_finite() && *distance > 0.0) {
+                    return Err((
+                        "camera.distance".into(),
+                        format!("{distance}: must be finite and > 0"),
+                    ));
+                }
+                check_fov(*fov_deg)?;
+            }
+            CameraDesc::LookAt {
+                eye,
+                target,
+                up,
+                fov_deg,
+            } => {
+                finite("camera.eye", eye)?;
+                finite("camera.target", target)?;
+                finite("camera.up", up)?;
+                let d: f64 = eye.iter().zip(target).map(|(a, b)| (a - b).powi(2)).sum();
+                if d < 1e-24 {
+                    return Err(("camera.target".into(), "must differ from camera.eye".into()));
+                }
+                if up.iter().map(|x| x * x).sum::<f64>() < 1e-24 {
+                    return Err(("camera.up".into(), "must be a non-zero vector".into()));
+                }
+                check_fov(*fov_deg)?;
+            }
+        }
+        if self.lights.len() > MAX_LIGHTS {
+            return Err((
+                "lights".into(),
+                format!("{} lights: at most {MAX_LIGHTS}", self.lights.len()),
+            ));
+        }
+        for (i, l) in self.lights.iter().enumerate() {
+            let (v, color, intensity, what) = match l {
+                LightDesc::Directional {
+                    direction,
+                    color,
+                    intensity,
+                } => (direction, color, intensity, "direction"),
+                LightDesc::Point {
+                    position,
+                    color,
+                    intensity,
+                } => (position, color, intensity, "position"),
+            };
+            finite(&format!("lights[{i}].{what}"), v)?;
+            finite(&format!("lights[{i}].color"), color)?;
+            if what == "direction" && v.iter().map(|x| x * x).sum::<f64>() < 1e-24 {
+                return Err((
+                    format!("lights[{i}].direction"),
+                    "must be a non-zero vector".into(),
+                ));
+            }
+            if color.iter().any(|c| *c < 0.0) {
+                return Err((
+                    format!("lights[{i}].color"),
+                    "components must be >= 0".into(),
+                ));
+            }
+            if !(intensity.is_finite() && *intensity >= 0.0) {
+                return Err((
+                    format!("lights[{i}].intensity"),
+                    format!("{intensity}: must be finite and >= 0"),
+                ));
+            }
+        }
+        if self.objects.is_empty() {
+            return Err((
+                "objects".into(),
+                "the scene has no objects; add at least one [[objects]]".into(),
+            ));
+        }
+        if self.objects.len() > MAX_OBJECTS {
+            return Err((
+                "objects".into(),
+                format!("{} objects: at most {MAX_OBJECTS}", self.objects.len()),
+            ));
+        }
+        if self.materials.is_empty() {
+            return Err((
+                "materials".into(),
+                "no materials; add a [materials.NAME] table".into(),
+            ));
+        }
+        let names = catalog.names();
+        for (name, m) in &self.materials {
+            let k = |key: &str| format!("materials.{name}.{key}");
+            if !names.contains(&m.technique.as_str()) {
+                return Err((
+                    k("technique"),
+                    format!(
+                        "unknown technique '{}'; allowed: {}",
+                        m.technique,
+                        names.join(", ")
+                    ),
+                ));
+            }
+            finite(&k("albedo"), &m.albedo)?;
+            if m.albedo.iter().any(|c| !(0.0..=1.0).contains(c)) {
+                return Err((
+                    k("albedo"),
+                    "components must be in 0..=1 (sRGB-encoded)".into(),
+                ));
+            }
+            if m.height.is_some() && m.height_map.is_some() {
+                return Err((
+                    k("height_map"),
+                    "give either `height` (a generator) or `height_map` (a PNG), not both".into(),
+                ));
+            }
+            if let Some(g) = &m.height {
+                g.validate().map_err(|e| (k("height"), e.to_string()))?;
+            }
+            if !m.height_scale.is_finite() || m.height_scale < 0.0 {
+                return Err((
+                    k("height_scale"),
+                    format!("{}: must be finite and >= 0 (world units)", m.height_scale),
+                ));
+            }
+            if !(0.0..=1.0).contains(&m.z0) {
+                return Err((k("z0"), format!("{}: allowed 0..=1", m.z0)));
+            }
+            if !(m.normal_strength.is_finite() && (0.0..=100.0).contains(&m.normal_strength)) {
+                return Err((
+                    k("normal_strength"),
+                    format!("{}: allowed 0..=100", m.normal_strength),
+                ));
+            }
+            if !(m.specular.is_finite() && (0.0..=1.0).contains(&m.specular)) {
+                return Err((k("specular"), format!("{}: allowed 0..=1", m.specular)));
+            }
+            if !(m.shininess.is_finite() && (1.0..=4096.0).contains(&m.shininess)) {
+                return Err((k("shininess"), format!("{}: allowed 1..=4096", m.shininess)));
+            }
+            if !(m.ambient.is_finite() && (0.0..=1.0).contains(&m.ambient)) {
+                return Err((k("ambient"), format!("{}: allowed 0..=1", m.ambient)));
+            }
+            for (tech, params) in &m.params {
+                if !names.contains(&tech.as_str()) {
+                    return Err((
+                        format!("materials.{name}.params.{tech}"),
+                        format!("unknown technique; allowed: {}", names.join(", ")),
+                    ));
+                }
+                for (key, value) in params {
+                    catalog
+                        .check_param(tech, key, value)
+                        .map_err(|e| (format!("materials.{name}.params.{tech}.{key}"), e))?;
+                }
+            }
+        }
+        for (i, o) in self.objects.iter().enumerate() {
+            let k = |key: &str| format!("objects[{i}].{key}");
+            if !self.materials.contains_key(&o.material) {
+                let known: Vec<&str> = self.materials.keys().map(String::as_str).collect();
+                return Err((
+                    k("material"),
+                    format!(
+                        "unknown material '{}'; defined: {}",
+                        o.material,
+                        known.join(", ")
+                    ),
+                ));
+            }
+            o.surface
+                .validate()
+                .map_err(|e| (k("surface"), e.to_string()))?;
+            let t = &o.transform;
+            finite(&k("transform.translation"), &t.translation)?;
+            finite(&k("transform.rotation_deg"), &t.rotation_deg)?;
+            if let Some(s) = t.scale
+                && !(s.is_finite() && s > 0.0)
+            {
+                return Err((k("transform.scale"), format!("{s}: must be finite and > 0")));
+            }
+            if let Some([nu, nv]) = o.density {
+                let tris = 2 * nu as u64 * nv as u64;
+                if nu == 0 || nv == 0 || tris > crate::scene::mesh::MAX_TRIANGLES {
+                    return Err((
+                        k("density"),
+                        format!(
+                            "[{nu}, {nv}] gives {tris} triangles; each side >= 1 and at most {} triangles",
+                            crate::scene::mesh::MAX_TRIANGLES
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn check_fov(fov: f64) -> Result<(), (String, String)> {
+    if fov.is_finite() && fov > 1.0 && fov < 170.0 {
+        Ok(())
+    } else {
+        Err((
+            "camera.fov_deg".into(),
+            format!("{fov}: allowed between 1 and 170 degrees"),
+        ))
+    }
+}
+
+/// Applies one `KEY=VALUE` to the raw table.
+fn apply_override(table: &mut toml::Table, raw: &str, techniques: &[&str]) -> Result<(), String> {
+    let (key, value) = raw
+        .split_once('=')
+        .ok_or_else(|| "expected KEY=VALUE".to_string())?;
+    let key = key.trim();
+    let value = parse_value(value.trim());
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err("empty key segment".into());
+    }
+    let materials: Vec<String> = table
+        .get("materials")
+        .and_then(|m| m.as_table())
+        .map(|m| m.keys().cloned().collect())
+        .unwrap_or_default();
+    let targets: Vec<Vec<String>> = if parts.len() == 1 {
+        if SECTIONS.contains(&parts[0]) {
+            return Err(format!("'{}' is a section; set one of its keys", parts[0]));
+        }
+        materials
+            .iter()
+            .map(|m| vec!["materials".into(), m.clone(), parts[0].into()])
+            .collect()
+    } else if techniques.contains(&parts[0]) {
+        if parts.len() != 2 {
+            return Err(format!("technique tunables are '{}.KEY'", parts[0]));
+        }
+        materials
+            .iter()
+            .map(|m| {
+                vec![
+                    "materials".into(),
+                    m.clone(),
+                    "params".into(),
+                    parts[0].into(),
+                    parts[1].into(),
+                ]
+            })
+            .collect()
+    } else if SECTIONS.contains(&parts[0]) {
+        vec![parts.iter().map(|s| s.to_string()).collect()]
+    } else {
+        return Err(format!(
+            "unknown key '{}'; use a material key, TECHNIQUE.KEY (techniques: {}), or a path under {}",
+            parts[0],
+            techniques.join(", "),
+            SECTIONS.join(", ")
+        ));
+    };
+    for path in targets {
+        set_path(table, &path, value.clone())?;
+    }
+    Ok(())
+}
+
+fn set_path(table: &mut toml::Table, path: &[String], value: toml::Value) -> Result<(), String> {
+    let (last, init) = path.split_last().ok_or("empty key")?;
+    let mut cur: &mut toml::Value = table
+        .entry(init.first().cloned().unwrap_or_else(|| last.clone()))
+        .or_insert_with(|| toml::Value::Table(Default::default()));
+    if init.is_empty() {
+        *cur = value;
+        return Ok(());
+    }
+    for seg in &init[1..] {
+        cur = step(cur, seg)?;
+    }
+    match cur {
+        toml::Value::Table(t) => {
+            t.insert(last.clone(), value);
+            Ok(())
+        }
+        toml::Value::Array(a) => {
+            let i: usize = last
+                .parse()
+                .map_err(|_| format!("'{last}' is not an index"))?;
+            let len = a.len();
+            *a.get_mut(i)
+                .ok_or(format!("index {i} out of range (0..{len})"))? = value;
+            Ok(())
+        }
+        _ => Err(format!("cannot set '{last}' inside a value")),
+    }
+}
+
+fn step<'a>(cur: &'a mut toml::Value, seg: &str) -> Result<&'a mut toml::Value, String> {
+    match cur {
+        toml::Value::Table(t) => Ok(t
+            .entry(seg.to_string())
+            .or_insert_with(|| toml::Value::Table(Default::default()))),
+        toml::Value::Array(a) => {
+            let len = a.len();
+            let i: usize = seg
+                .parse()
+                .map_err(|_| format!("'{seg}' is not an index into a list"))?;
+            a.get_mut(i)
+                .ok_or(format!("index {i} out of range (0..{len})"))
+        }
+        _ => Err(format!("'{seg}': the key above it is a value, not a table")),
+    }
+}

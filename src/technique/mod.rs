@@ -1,0 +1,309 @@
+//! The technique registry: one Rust file and one `glsl/<name>/` folder per
+//! technique, each registered by one line in [`REGISTRY`].
+//!
+//! Each entry records what the survey's Figure 1 classifies (per-vertex or
+//! per-pixel processing, view-dependent or not, the maps consumed), its
+//! tunables with defaults and ranges, the stages it compiles and the device
+//! features it needs. The renderer builds only what a scene's materials name.
+
+use serde::Serialize;
+
+mod bump;
+mod normal;
+mod pixel_lit;
+mod vertex_lit;
+
+/// Every technique asperity ships. Adding one is one line here.
+pub static REGISTRY: &[&TechniqueInfo] = &[
+    &vertex_lit::INFO,
+    &pixel_lit::INFO,
+    &bump::INFO,
+    &normal::INFO,
+];
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Processing {
+    PerVertex,
+    PerPixel,
+}
+
+/// Maps a technique consumes (the survey's third axis).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MapKind {
+    /// The height map, sampled by the shader.
+    Height,
+    /// A tangent-space normal map (loaded, or derived from the height map).
+    Normal,
+    /// A displacement map moving vertices (tessellation, dense mesh).
+    Displacement,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(tag = "type", rename_all = "kebab-case")]
+pub enum ParamKind {
+    Int { min: i64, max: i64 },
+    Float { min: f64, max: f64 },
+    Bool,
+}
+
+/// How a tunable reaches the shaders.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ParamBinding {
+    /// Slot `i` of the material's `tunables` (vec4[4] → 16 floats): numbers
+    /// that vary per material without a new pipeline.
+    Uniform(u32),
+    /// Specialization constant id: switches whose off value compiles out.
+    Specialization(u32),
+}
+
+/// One tunable, set as `[materials.M.params.TECHNIQUE] name = value` or
+/// `--set TECHNIQUE.name=value`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ParamSpec {
+    pub name: &'static str,
+    #[serde(flatten)]
+    pub kind: ParamKind,
+    pub default: f64,
+    pub binding: ParamBinding,
+    pub doc: &'static str,
+}
+
+/// The shader files of one technique, relative to `glsl/`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Stages {
+    pub vertex: &'static str,
+    pub tess_control: Option<&'static str>,
+    pub tess_evaluation: Option<&'static str>,
+    pub fragment: &'static str,
+}
+
+/// What the analysis targets record for a technique.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AnalysisOutput {
+    /// Landed uv, ray distance and status (RGBA32F).
+    LandedUv,
+    /// The rasterised base uv (RGBA32F).
+    BaseUv,
+}
+
+#[derive(Debug, Serialize)]
+pub struct TechniqueInfo {
+    pub name: &'static str,
+    pub summary: &'static str,
+    /// Where the survey (or the paper it cites) defines it.
+    pub source: &'static str,
+    pub processing: Processing,
+    pub view_dependent: bool,
+    pub maps: &'static [MapKind],
+    pub params: &'static [ParamSpec],
+    pub stages: Stages,
+    /// Device features beyond what every technique needs.
+    pub features: &'static [&'static str],
+    pub analysis: &'static [AnalysisOutput],
+}
+
+/// The analysis outputs every single-pass technique supports.
+pub const STANDARD_ANALYSIS: &[AnalysisOutput] =
+    &[AnalysisOutput::LandedUv, AnalysisOutput::BaseUv];
+
+impl TechniqueInfo {
+    pub fn uses(&self, map: MapKind) -> bool {
+        self.maps.contains(&map)
+    }
+
+    pub fn param(&self, name: &str) -> Option<&ParamSpec> {
+        self.params.iter().find(|p| p.name == name)
+    }
+
+    /// Every shader file this technique compiles.
+    pub fn stage_files(&self) -> Vec<&'static str> {
+        let s = &self.stages;
+        [
+            Some(s.vertex),
+            s.tess_control,
+            s.tess_evaluation,
+            Some(s.fragment),
+        ]
+        .into_iter()
+        .flatten()
+        .collect()
+    }
+}
+
+/// Looks a technique up by name.
+pub fn find(name: &str) -> Option<&'static TechniqueInfo> {
+    REGISTRY.iter().copied().find(|t| t.name == name)
+}
+
+/// Every registered name, in registry order.
+pub fn names() -> Vec<&'static str> {
+    REGISTRY.iter().map(|t| t.name).collect()
+}
+
+/// Checks a tunable's value against its spec; `Err` says what is allowed.
+pub fn check_param(technique: &str, key: &str, value: &toml::Value) -> Result<f64, String> {
+    let t = find(technique).ok_or_else(|| format!("unknown technique '{technique}'"))?;
+    let spec = t.param(key).ok_or_else(|| {
+        let known: Vec<&str> = t.params.iter().map(|p| p.name).collect();
+        if known.is_empty() {
+            format!("'{technique}' has no tunables")
+        } else {
+            format!(
+                "'{technique}' has no tunable '{key}'; allowed: {}",
+                known.join(", ")
+            )
+        }
+    })?;
+    match spec.kind {
+        ParamKind::Bool => value
+            .as_bool()
+            .map(|b| b as u8 as f64)
+            .ok_or_else(|| "expected true or false".to_string()),
+        ParamKind::Int { min, max } => {
+            let v = value
+                .as_integer()
+                .ok_or_else(|| format!("expected a whole number in {min}..={max}"))?;
+            if v < min || v > max {
+                Err(format!("{v}: allowed {min}..={max}"))
+            } else {
+                Ok(v as f64)
+            }
+        }
+        ParamKind::Float { min, max } => {
+            let v = value
+                .as_float()
+                .or_else(|| value.as_integer().map(|i| i as f64))
+                .ok_or_else(|| format!("expected a number in {min}..={max}"))?;
+            if !v.is_finite() || v < min || v > max {
+                Err(format!("{v}: allowed {min}..={max}"))
+            } else {
+                Ok(v)
+            }
+        }
+    }
+}
+
+/// The registry as the scene parser sees it.
+pub struct Catalog;
+
+impl crate::scene::desc::TechniqueCatalog for Catalog {
+    fn names(&self) -> Vec<&'static str> {
+        names()
+    }
+    fn check_param(&self, technique: &str, key: &str, value: &toml::Value) -> Result<(), String> {
+        check_param(technique, key, value).map(|_| ())
+    }
+}
+
+/// The survey's Figure 1 as a table, generated from the registry.
+pub fn classification_table() -> String {
+    let mut rows = vec![[
+        "technique".to_string(),
+        "processing".to_string(),
+        "view-dependent".to_string(),
+        "maps".to_string(),
+        "tunables".to_string(),
+        "source".to_string(),
+    ]];
+    for t in REGISTRY {
+        let maps: Vec<String> = t
+            .maps
+            .iter()
+            .map(|m| {
+                serde_json::to_value(m)
+                    .ok()
+                    .and_then(|v| v.as_str().map(str::to_string))
+                    .unwrap_or_default()
+            })
+            .collect();
+        rows.push([
+            t.name.to_string(),
+            match t.processing {
+                Processing::PerVertex => "per-vertex".into(),
+                Processing::PerPixel => "per-pixel".into(),
+            },
+            if t.view_dependent {
+                "yes".into()
+            } else {
+                "no".into()
+            },
+            if maps.is_empty() {
+                "-".into()
+            } else {
+                maps.join(", ")
+            },
+            if t.params.is_empty() {
+                "-".into()
+            } else {
+                t.params
+                    .iter()
+                    .map(|p| p.name)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            },
+            t.source.to_string(),
+        ]);
+    }
+    let widths: Vec<usize> = (0..6)
+        .map(|c| rows.iter().map(|r| r[c].chars().count()).max().unwrap_or(0))
+        .collect();
+    let mut out = String::new();
+    for (i, r) in rows.iter().enumerate() {
+        let line: Vec<String> = r
+            .iter()
+            .zip(&widths)
+            .map(|(cell, w)| format!("{cell:<w$}"))
+            .collect();
+        out.push_str(line.join("  ").trim_end());
+        out.push('\n');
+        if i == 0 {
+            let rule: Vec<String> = widths.iter().map(|w| "-".repeat(*w)).collect();
+            out.push_str(&rule.join("  "));
+            out.push('\n');
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_are_unique_and_folders_match() {
+        let mut seen = std::collections::HashSet::new();
+        for t in REGISTRY {
+            assert!(seen.insert(t.name), "duplicate {}", t.name);
+            for f in t.stage_files() {
+                assert!(
+                    f.starts_with(&format!("{}/", t.name)),
+                    "{} uses {f}",
+                    t.name
+                );
+            }
+            for p in t.params {
+                let ok = match p.kind {
+                    ParamKind::Int { min, max } => (min as f64..=max as f64).contains(&p.default),
+                    ParamKind::Float { min, max } => (min..=max).contains(&p.default),
+                    ParamKind::Bool => p.default == 0.0 || p.default == 1.0,
+                };
+                assert!(ok, "{}.{} default out of range", t.name, p.name);
+            }
+        }
+    }
+
+    #[test]
+    fn tunable_values_are_range_checked() {
+        let t = REGISTRY.iter().find(|t| !t.params.is_empty());
+        if let Some(t) = t {
+            let p = &t.params[0];
+            assert!(check_param(t.name, p.name, &toml::Value::Float(f64::NAN)).is_err());
+        }
+        assert!(check_param("pixel-lit", "nope", &toml::Value::Integer(1)).is_err());
+        assert!(check_param("no-such", "x", &toml::Value::Integer(1)).is_err());
+    }
+}

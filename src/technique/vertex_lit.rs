@@ -1,0 +1,22 @@
+//! Per-vertex (Gouraud) lighting, no relief: the survey's baseline. A pixel
+//! inside a triangle can never be brighter than its brightest vertex.
+
+use super::{Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
+
+pub static INFO: TechniqueInfo = TechniqueInfo {
+    name: "vertex-lit",
+    summary: "Gouraud shading: the BRDF evaluated per vertex and interpolated",
+    source: "survey: per-vertex vs per-pixel lighting",
+    processing: Processing::PerVertex,
+    view_dependent: false,
+    maps: &[],
+    params: &[],
+    stages: Stages {
+        vertex: "vertex-lit/main.vert",
+        tess_control: None,
+        tess_evaluation: None,
+        fragment: "vertex-lit/main.frag",
+    },
+    features: &[],
+    analysis: STANDARD_ANALYSIS,
+};
