@@ -1,0 +1,3 @@
+//! Rendering: shading shared by every technique and the CPU reference.
+
+pub mod lighting;
