@@ -2,6 +2,7 @@
 
 pub mod gpu;
 pub mod io;
+pub mod metrics;
 pub mod render;
 pub mod scene;
 pub mod selftest;
