@@ -1,5 +1,7 @@
 //! From a scene to pixels: the plan, the GPU resources it names, pipelines,
-//! frame recording and the analysis outputs.
+//! frame recording, the analysis outputs, and the shading shared with the
+//! CPU reference.
 
+pub mod lighting;
 pub mod plan;
 pub mod uniforms;
