@@ -33,6 +33,29 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Render a scene to a PNG.
+    Render {
+        scene: PathBuf,
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Override every material's technique.
+        #[arg(long)]
+        technique: Option<String>,
+        /// Image size, WxH (overrides image.size).
+        #[arg(long, value_parser = parse_size)]
+        size: Option<(u32, u32)>,
+        /// Override a scene key: KEY=VALUE (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Print the plan: objects, maps derived, variants compiled, chord errors, costs.
+        #[arg(long)]
+        explain: bool,
+    },
+    /// The technique registry as the survey classifies it (its Figure 1).
+    Techniques {
+        #[arg(long)]
+        json: bool,
+    },
     /// Render the engine self-test (a tessellated triangle) to a PNG.
     Selftest {
         #[arg(short, long)]
@@ -98,8 +121,77 @@ fn check_validation(ctx: &Context) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Parses a scene with the CLI's overrides; errors are user errors.
+fn load_scene(
+    path: &std::path::Path,
+    technique: &Option<String>,
+    size: &Option<(u32, u32)>,
+    set: &[String],
+) -> anyhow::Result<asperity::scene::desc::LoadedScene> {
+    let mut overrides = Vec::new();
+    if let Some(t) = technique {
+        if asperity::technique::find(t).is_none() {
+            return Err(UserError(format!(
+                "--technique {t}: unknown; allowed: {}",
+                asperity::technique::names().join(", ")
+            ))
+            .into());
+        }
+        overrides.push(format!("technique=\"{t}\""));
+    }
+    if let Some((w, h)) = size {
+        overrides.push(format!("image.size=[{w},{h}]"));
+    }
+    overrides.extend(set.iter().cloned());
+    asperity::scene::desc::SceneDesc::load(path, &overrides, &asperity::technique::Catalog)
+        .map_err(|e| UserError(e.to_string()).into())
+}
+
 fn run(cli: &Cli) -> anyhow::Result<()> {
     match &cli.command {
+        Command::Render {
+            scene,
+            output,
+            technique,
+            size,
+            set,
+            explain,
+        } => {
+            let loaded = load_scene(scene, technique, size, set)?;
+            let ctx = context(cli)?;
+            let renderer = asperity::render::renderer::Renderer::new(
+                ctx.clone(),
+                ShaderCompiler::new(default_glsl_root())?,
+            );
+            let out =
+                renderer
+                    .render(&loaded, &Default::default())
+                    .map_err(|e| -> anyhow::Error {
+                        if e.is_user_error() {
+                            UserError(e.to_string()).into()
+                        } else {
+                            e.into()
+                        }
+                    })?;
+            asperity::io::write_png_atomic(output, &out.color)?;
+            if *explain {
+                print!("{}", out.plan.explain());
+            }
+            println!("wrote {}", output.display());
+            check_validation(&ctx)
+        }
+        Command::Techniques { json } => {
+            if *json {
+                let list: Vec<serde_json::Value> = asperity::technique::REGISTRY
+                    .iter()
+                    .map(|t| serde_json::to_value(t))
+                    .collect::<Result<_, _>>()?;
+                println!("{}", serde_json::to_string_pretty(&list)?);
+            } else {
+                print!("{}", asperity::technique::classification_table());
+            }
+            Ok(())
+        }
         Command::Info { json } => {
             let ctx = context(cli)?;
             let info = ctx.info();

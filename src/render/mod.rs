@@ -4,4 +4,5 @@
 
 pub mod lighting;
 pub mod plan;
+pub mod renderer;
 pub mod uniforms;

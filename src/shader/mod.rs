@@ -211,18 +211,26 @@ impl ShaderCompiler {
         Ok(shader)
     }
 
-    /// Compiles an include file on its own (inside an empty fragment shader),
-    /// so every `.glsl` under the root is checked even before a stage uses it.
+    /// Compiles an include file on its own (inside an empty shader), so every
+    /// `.glsl` under the root is checked even before a stage uses it. The
+    /// stage is a fragment shader unless the file's first line says
+    /// `// stage: vert` (or tesc, tese, comp).
     pub fn check_include(&self, path: &str) -> Result<(), ShaderError> {
+        let text = self.read(path, path)?;
+        let ext = text
+            .lines()
+            .next()
+            .and_then(|l| l.trim().strip_prefix("// stage:"))
+            .map(str::trim)
+            .unwrap_or("frag");
+        let wrapper = format!("include-check.{ext}");
+        let (_, kind) = stage_of(&wrapper).ok_or_else(|| ShaderError::Stage {
+            label: path.to_string(),
+            path: wrapper.clone(),
+        })?;
         let source = format!("#version 450\n#include <{path}>\nvoid main() {{}}\n");
-        self.compile_text(
-            path,
-            "include-check.frag",
-            &source,
-            shaderc::ShaderKind::Fragment,
-            &[],
-        )
-        .map(|_| ())
+        self.compile_text(path, &wrapper, &source, kind, &[])
+            .map(|_| ())
     }
 
     fn compile_text(

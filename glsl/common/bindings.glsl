@@ -1,0 +1,57 @@
+// The fixed binding model every technique shares (ARCHITECTURE.md "Bindings"):
+//   set 0: per-frame uniforms (projection, lights in view space)
+//   set 1: per-material uniforms and maps
+//   set 2: per-object uniforms (camera-relative model-view, base surface)
+// Layouts are std140; the Rust twins live in src/render/uniforms.rs.
+#ifndef ASP_BINDINGS_GLSL
+#define ASP_BINDINGS_GLSL
+
+#include <common/lighting.glsl>
+
+layout(std140, set = 0, binding = 0) uniform AspFrame {
+    mat4 proj;
+    // rgb: linear background; a: unused
+    vec4 background;
+    // x: unused, y: sampling (0 measurement, 1 hardware), z, w: unused
+    ivec4 counts;
+    // width, height, 1/width, 1/height
+    vec4 viewport;
+    // positions and directions in view space
+    AspLightSet lights;
+} frame;
+
+layout(std140, set = 1, binding = 0) uniform AspMaterialBlock {
+    AspMaterial brdf;
+    // x: height scale s (world units), y: z0, z: normal_strength, w: unused
+    vec4 relief;
+    // x: address mode, y: has albedo map, z: height map width, w: height map height
+    ivec4 maps;
+    // xy: reference |P_u|, |P_v| of a derived normal map (0: loaded map, no
+    // rescale); zw: normal map size
+    vec4 normal_ref;
+    // technique tunables (ParamBinding::Uniform slots 0..15)
+    vec4 tunables[4];
+} material;
+
+layout(set = 1, binding = 1) uniform sampler2D height_map;
+layout(set = 1, binding = 2) uniform sampler2D normal_map;
+layout(set = 1, binding = 3) uniform sampler2D albedo_map;
+
+layout(std140, set = 2, binding = 0) uniform AspObject {
+    mat4 model_view;
+    // rotation (and uniform scale, normalised away) of model_view
+    mat4 normal_view;
+    // x: surface kind (ASP_SURFACE_*), y: object id, z: handedness, w: unused
+    ivec4 surface;
+    vec4 surface_params;
+    // u_min, v_min, u_max, v_max
+    vec4 uv_bounds;
+    // x: uniform scale of the object, yzw: unused
+    vec4 scale;
+} object;
+
+float asp_tunable(int slot) {
+    return material.tunables[slot / 4][slot % 4];
+}
+
+#endif

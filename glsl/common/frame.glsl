@@ -1,0 +1,41 @@
+// The tangent frame and the maps, in the conventions of ARCHITECTURE.md.
+#ifndef ASP_FRAME_GLSL
+#define ASP_FRAME_GLSL
+
+#include <common/bindings.glsl>
+#include <common/height.glsl>
+
+// Unit T along P_u, B = w (n x T); false where P_u is degenerate.
+bool asp_tangent_frame(vec3 n, vec3 pu, float w, out vec3 t, out vec3 b) {
+    vec3 tt = pu - n * dot(n, pu);
+    float len = length(tt);
+    if (!(len > 1e-12)) {
+        t = vec3(1.0, 0.0, 0.0);
+        b = vec3(0.0, 1.0, 0.0);
+        return false;
+    }
+    t = tt / len;
+    b = w * cross(n, t);
+    return true;
+}
+
+// Linear albedo at uv: the map (decoded from sRGB by the format) or the constant.
+vec3 asp_albedo(vec2 uv) {
+    if (material.maps.y == 0) {
+        return material.brdf.albedo_ks.rgb;
+    }
+    if (frame.counts.y == 1) {
+        return texture(albedo_map, uv).rgb;
+    }
+    return asp_bilinear(albedo_map, uv, material.maps.x).rgb;
+}
+
+// Height in [0, 1] at uv, by the sampling mode.
+float asp_height(vec2 uv) {
+    if (frame.counts.y == 1) {
+        return texture(height_map, uv).r;
+    }
+    return asp_bilinear(height_map, uv, material.maps.x).r;
+}
+
+#endif

@@ -1,0 +1,30 @@
+// Fragment outputs: colour (sRGB8 target: write linear) and, in the analysis
+// variant (ASP_ANALYSIS defined), the two RGBA32F measurement targets.
+#ifndef ASP_OUTPUTS_GLSL
+#define ASP_OUTPUTS_GLSL
+
+// Status codes of the analysis target (alpha of location 1).
+#define ASP_STATUS_HIT 1.0
+#define ASP_STATUS_MISS 2.0
+#define ASP_STATUS_CLAMPED 3.0
+#define ASP_STATUS_FADED 4.0
+#define ASP_STATUS_FALLBACK 5.0
+#define ASP_STATUS_NO_TANGENT 6.0
+
+layout(location = 0) out vec4 o_color;
+#ifdef ASP_ANALYSIS
+layout(location = 1) out vec4 o_landed;
+layout(location = 2) out vec4 o_base;
+#endif
+
+// landed_uv: unwrapped uv of the surface point the pixel shows;
+// distance: camera to that point, world units; status: ASP_STATUS_*.
+void asp_write(vec3 linear_rgb, vec2 landed_uv, float distance, float status, vec2 base_uv) {
+    o_color = vec4(linear_rgb, 1.0);
+#ifdef ASP_ANALYSIS
+    o_landed = vec4(landed_uv, distance, status);
+    o_base = vec4(base_uv, 0.0, 0.0);
+#endif
+}
+
+#endif

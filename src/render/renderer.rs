@@ -1,0 +1,881 @@
+//! The renderer: builds what the plan names, records one frame, reads it back.
+//!
+//! Per render: height maps are generated or loaded only for materials whose
+//! technique samples them, normal maps derived or loaded only where the
+//! technique uses one, albedo maps decoded only where the material has one,
+//! shader variants compiled only for the techniques the materials name (the
+//! compiler caches SPIR-V across renders), meshes tessellated per object.
+//! Every item's cost lands in the returned [`Plan`].
+
+use crate::gpu::{
+    BindingKind, BlendMode, Buffer, BufferUsage, ClearValue, CompareOp, Context, CullMode,
+    DepthDesc, DescriptorPool, DescriptorSet, DescriptorWrite, FilterGpu, Format, FrontFace,
+    GpuError, GraphicsPipeline, GraphicsPipelineDesc, Image, ImageDesc, ImageLayout, ImageUsage,
+    PipelineStatisticsPool, PolygonMode, RenderTarget, RenderingDesc, Sampler, SamplerDesc,
+    SetLayoutBinding, SetLayoutDesc, ShaderStage, ShaderStageDesc, TimestampPool, Topology,
+    VertexAttribute, VertexLayout,
+};
+use crate::render::lighting::{self, Light, LightSet};
+use crate::render::plan::{NormalSource, Plan, object_density};
+use crate::render::uniforms::Std140;
+use crate::scene::camera::Camera;
+use crate::scene::desc::{LightDesc, LoadedScene, MaterialDesc, Sampling};
+use crate::scene::mesh::{Mesh, MeshError, Vertex, chord_error};
+use crate::shader::{ShaderCompiler, ShaderError};
+use crate::surface::{AddressMode, BitDepth, HeightMap, MapError, NormalMap, NormalParams};
+use crate::technique::{self, ParamBinding};
+use glam::{DMat4, DVec2, DVec3};
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// A bad input file or value the scene points at (exit code 2).
+    #[error("{0}")]
+    Input(String),
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    #[error(transparent)]
+    Shader(#[from] ShaderError),
+}
+
+impl RenderError {
+    pub fn is_user_error(&self) -> bool {
+        matches!(self, RenderError::Input(_))
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RenderOptions {
+    /// Also write the RGBA32F analysis targets (landed uv, distance, status; base uv).
+    pub analysis: bool,
+    /// Timed frames after one warm-up frame (0: render once, untimed warm-up).
+    pub timed_frames: u32,
+}
+
+/// Timestamps and wall times of the timed frames.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct FrameTiming {
+    pub gpu_ms: Vec<f64>,
+    pub wall_ms: Vec<f64>,
+}
+
+fn median(v: &[f64]) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    Some(if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    })
+}
+
+impl FrameTiming {
+    pub fn median_gpu_ms(&self) -> Option<f64> {
+        median(&self.gpu_ms)
+    }
+    pub fn median_wall_ms(&self) -> Option<f64> {
+        median(&self.wall_ms)
+    }
+}
+
+pub struct RenderOutput {
+    pub plan: Plan,
+    pub color: image::RgbaImage,
+    /// Per pixel: landed uv (xy), ray distance (z), status (w; 0 = background).
+    pub landed: Option<Vec<[f32; 4]>>,
+    /// Per pixel: rasterised base uv.
+    pub base_uv: Option<Vec<[f32; 4]>>,
+    pub timing: FrameTiming,
+    /// Pipeline statistics of the last frame, flag-bit order.
+    pub statistics: Vec<(&'static str, u64)>,
+    pub camera: Camera,
+}
+
+/// Compiled pipelines are kept per (technique, analysis) across renders.
+type PipelineKey = (&'static str, bool);
+
+pub struct Renderer {
+    ctx: Context,
+    shaders: ShaderCompiler,
+    pipelines: Mutex<HashMap<PipelineKey, Arc<GraphicsPipeline>>>,
+}
+
+/// The three set layouts every technique shares (glsl/common/bindings.glsl).
+pub fn shared_set_layouts() -> Vec<SetLayoutDesc> {
+    let all = vec![
+        ShaderStage::Vertex,
+        ShaderStage::TessControl,
+        ShaderStage::TessEvaluation,
+        ShaderStage::Fragment,
+    ];
+    let ubo = |binding| SetLayoutBinding {
+        binding,
+        kind: BindingKind::UniformBuffer,
+        stages: all.clone(),
+    };
+    let tex = |binding| SetLayoutBinding {
+        binding,
+        kind: BindingKind::CombinedImageSampler,
+        stages: all.clone(),
+    };
+    vec![
+        SetLayoutDesc {
+            bindings: vec![ubo(0)],
+        },
+        SetLayoutDesc {
+            bindings: vec![ubo(0), tex(1), tex(2), tex(3)],
+        },
+        SetLayoutDesc {
+            bindings: vec![ubo(0)],
+        },
+    ]
+}
+
+fn vertex_layout() -> VertexLayout {
+    VertexLayout {
+        stride: Vertex::STRIDE,
+        attributes: Vertex::ATTRIBUTES
+            .iter()
+            .map(|a| VertexAttribute {
+                location: a.location,
+                offset: a.offset,
+                components: a.components,
+            })
+            .collect(),
+    }
+}
+
+/// GPU-side maps of one material.
+struct MaterialGpu {
+    ubo: Buffer,
+    height: Option<Image>,
+    normal: Option<Image>,
+    albedo: Option<Image>,
+    technique: &'static str,
+}
+
+struct ObjectGpu {
+    vertices: Buffer,
+    indices: Buffer,
+    index_count: u32,
+    ubo: Buffer,
+    material: usize,
+}
+
+fn input(e: impl std::fmt::Display) -> RenderError {
+    RenderError::Input(e.to_string())
+}
+
+fn mesh_error(object: &str, e: MeshError) -> RenderError {
+    RenderError::Input(format!("{object}: {e}"))
+}
+
+/// The height map a material describes (None: flat, h = 0 everywhere).
+pub fn material_height(
+    scene: &LoadedScene,
+    name: &str,
+    m: &MaterialDesc,
+) -> Result<Option<HeightMap>, RenderError> {
+    let ctx = |e: MapError| RenderError::Input(format!("materials.{name}: {e}"));
+    if let Some(g) = &m.height {
+        return g.generate().map(Some).map_err(ctx);
+    }
+    if let Some(p) = &m.height_map {
+        return HeightMap::load(scene.resolve(p)).map(Some).map_err(ctx);
+    }
+    Ok(None)
+}
+
+/// Decodes an sRGB albedo map to RGBA8 texels.
+fn load_albedo(
+    scene: &LoadedScene,
+    name: &str,
+    path: &std::path::Path,
+) -> Result<image::RgbaImage, RenderError> {
+    let full = scene.resolve(path);
+    let reader = image::ImageReader::open(&full)
+        .map_err(|e| {
+            input(format!(
+                "materials.{name}.albedo_map: {}: cannot open: {e}",
+                full.display()
+            ))
+        })?
+        .with_guessed_format()
+        .map_err(|e| {
+            input(format!(
+                "materials.{name}.albedo_map: {}: {e}",
+                full.display()
+            ))
+        })?;
+    let (w, h) = reader.into_dimensions().map_err(|e| {
+        input(format!(
+            "materials.{name}.albedo_map: {}: not a readable image ({e})",
+            full.display()
+        ))
+    })?;
+    if w == 0 || h == 0 || w > 16384 || h > 16384 {
+        return Err(input(format!(
+            "materials.{name}.albedo_map: {}: {w}x{h}; each side must be 1..=16384",
+            full.display()
+        )));
+    }
+    let img = image::open(&full).map_err(|e| {
+        input(format!(
+            "materials.{name}.albedo_map: {}: not a readable image ({e})",
+            full.display()
+        ))
+    })?;
+    Ok(img.to_rgba8())
+}
+
+/// World length per uv of the first object using `material`, at its uv centre:
+/// the reference Jacobian a derived normal map is baked for.
+fn reference_jacobian(scene: &LoadedScene, material: &str) -> DVec2 {
+    for o in &scene.desc.objects {
+        if o.material == material {
+            let (lo, hi) = o.surface.uv_bounds();
+            let mid = DVec2::new(0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]));
+            let p = o.surface.eval(mid);
+            let s = o.transform.scale.unwrap_or(1.0);
+            return DVec2::new(p.pu.length() * s, p.pv.length() * s);
+        }
+    }
+    DVec2::ONE
+}
+
+fn height_texels(map: &HeightMap) -> (Format, Vec<u8>) {
+    match map.bits() {
+        BitDepth::Eight => (
+            Format::R8Unorm,
+            map.texels().iter().map(|v| *v as u8).collect(),
+        ),
+        BitDepth::Sixteen => (
+            Format::R16Unorm,
+            map.texels().iter().flat_map(|v| v.to_le_bytes()).collect(),
+        ),
+    }
+}
+
+impl Renderer {
+    pub fn new(ctx: Context, shaders: ShaderCompiler) -> Renderer {
+        Renderer {
+            ctx,
+            shaders,
+            pipelines: Mutex::new(HashMap::new()),
+        }
+    }
+
+    pub fn context(&self) -> &Context {
+        &self.ctx
+    }
+
+    pub fn shaders(&self) -> &ShaderCompiler {
+        &self.shaders
+    }
+
+    fn texture(
+        &self,
+        name: &str,
+        format: Format,
+        w: u32,
+        h: u32,
+        bytes: &[u8],
+        mips: bool,
+    ) -> Result<Image, RenderError> {
+        let mut desc = ImageDesc::new_2d(format, w, h)
+            .usage(ImageUsage::SAMPLED | ImageUsage::TRANSFER_DST | ImageUsage::TRANSFER_SRC)
+            .name(name);
+        if mips {
+            desc = desc.full_mip_chain();
+        }
+        let image = Image::new(&self.ctx, &desc)?;
+        self.ctx.upload_image(&image, bytes)?;
+        Ok(image)
+    }
+
+    fn pipeline(
+        &self,
+        technique_name: &'static str,
+        analysis: bool,
+        plan: &mut Plan,
+    ) -> Result<Arc<GraphicsPipeline>, RenderError> {
+        let key = (technique_name, analysis);
+        if let Ok(cache) = self.pipelines.lock()
+            && let Some(p) = cache.get(&key)
+        {
+            return Ok(p.clone());
+        }
+        let t = technique::find(technique_name)
+            .ok_or_else(|| input(format!("unknown technique '{technique_name}'")))?;
+        let defines: Vec<(&str, &str)> = if analysis {
+            vec![("ASP_ANALYSIS", "1")]
+        } else {
+            vec![]
+        };
+        let mut stages = Vec::new();
+        for file in t.stage_files() {
+            let before = self.shaders.stats().compiles;
+            let compiled = self.shaders.compile(t.name, file, &defines)?;
+            if self.shaders.stats().compiles > before {
+                plan.record(
+                    format!("compile {file}{}", if analysis { " +analysis" } else { "" }),
+                    compiled.compile_time,
+                );
+                plan.compiled.push(file.to_string());
+            }
+            stages.push(ShaderStageDesc {
+                stage: compiled.stage,
+                spirv: compiled.spirv,
+                specialization: Vec::new(),
+            });
+        }
+        let mut color_formats = vec![(Format::Rgba8Srgb, BlendMode::Replace)];
+        if analysis {
+            color_formats.push((Format::Rgba32Float, BlendMode::Replace));
+            color_formats.push((Format::Rgba32Float, BlendMode::Replace));
+        }
+        let tess = t.stages.tess_control.is_some();
+        let desc = GraphicsPipelineDesc {
+            name: format!("{}{}", t.name, if analysis { "+analysis" } else { "" }),
+            stages,
+            vertex: vertex_layout(),
+            topology: if tess {
+                Topology::PatchList(3)
+            } else {
+                Topology::TriangleList
+            },
+            polygon_mode: PolygonMode::Fill,
+            cull: CullMode::Back,
+            front_face: FrontFace::CounterClockwise,
+            depth: Some(DepthDesc {
+                test: true,
+                write: true,
+                compare: CompareOp::Less,
+            }),
+            color_formats,
+            depth_format: Some(Format::D32Float),
+            set_layouts: shared_set_layouts(),
+            push_constants: None,
+        };
+        let start = Instant::now();
+        let pipeline = Arc::new(GraphicsPipeline::new(&self.ctx, &desc)?);
+        plan.record(format!("pipeline {}", desc.name), start.elapsed());
+        if let Ok(mut cache) = self.pipelines.lock() {
+            cache.insert(key, pipeline.clone());
+        }
+        Ok(pipeline)
+    }
+
+    /// Renders `scene` as planned.
+    pub fn render(
+        &self,
+        scene: &LoadedScene,
+        options: &RenderOptions,
+    ) -> Result<RenderOutput, RenderError> {
+        let desc = &scene.desc;
+        let mut plan = Plan::new(scene, options.analysis);
+        let [width, height] = desc.image.size;
+        let max = self.ctx.info().max_image_dimension_2d;
+        if width > max || height > max {
+            return Err(input(format!(
+                "{}: image.size {width}x{height}: this device allows at most {max} on a side",
+                scene.file.display()
+            )));
+        }
+        let camera = crate::scene::camera(desc);
+        let hardware = desc.image.sampling == Sampling::Hardware;
+
+        // Pipelines first: a shader error stops before any map is built.
+        let mut pipelines: HashMap<&'static str, Arc<GraphicsPipeline>> = HashMap::new();
+        for v in plan.variants.clone() {
+            let p = self.pipeline(v.technique, v.analysis, &mut plan)?;
+            pipelines.insert(v.technique, p);
+        }
+        let Some(layout_source) = pipelines.values().next().cloned() else {
+            return Err(input("the scene's objects name no usable material"));
+        };
+
+        let dummy = self.texture("dummy", Format::Rgba8Unorm, 1, 1, &[0, 0, 0, 0], false)?;
+        let sampler = Sampler::new(
+            &self.ctx,
+            &SamplerDesc {
+                filter: if hardware {
+                    FilterGpu::Linear
+                } else {
+                    FilterGpu::Nearest
+                },
+                mipmaps: hardware,
+                address: crate::gpu::AddressModeGpu::Repeat,
+                anisotropy: hardware.then_some(16.0),
+            },
+        )?;
+
+        let mut materials: Vec<MaterialGpu> = Vec::new();
+        let mut material_index: HashMap<String, usize> = HashMap::new();
+        for pm in plan.materials.clone() {
+            let m = &desc.materials[&pm.name];
+            let mut height_map = None;
+            if pm.height {
+                let start = Instant::now();
+                height_map = material_height(scene, &pm.name, m)?;
+                plan.record(format!("height map {}", pm.name), start.elapsed());
+            }
+            let flat;
+            let h_ref = match &height_map {
+                Some(h) => h,
+                None => {
+                    flat =
+                        HeightMap::from_fn(1, 1, BitDepth::Sixteen, |_, _| 0.0).map_err(input)?;
+                    &flat
+                }
+            };
+            let height = if pm.height {
+                let (fmt, bytes) = height_texels(h_ref);
+                Some(self.texture(
+                    &format!("{}-height", pm.name),
+                    fmt,
+                    h_ref.width(),
+                    h_ref.height(),
+                    &bytes,
+                    hardware,
+                )?)
+            } else {
+                None
+            };
+            let jacobian = reference_jacobian(scene, &pm.name);
+            let mut normal_ref = [0.0f32; 4];
+            let normal = match &pm.normal {
+                None => None,
+                Some(source) => {
+                    let start = Instant::now();
+                    let map = match source {
+                        NormalSource::Derived => {
+                            normal_ref[0] = jacobian.x as f32;
+                            normal_ref[1] = jacobian.y as f32;
+                            NormalMap::from_height(
+                                h_ref,
+                                &NormalParams {
+                                    height_scale: m.height_scale,
+                                    world_per_uv: jacobian,
+                                    address: m.address,
+                                },
+                            )
+                        }
+                        NormalSource::Loaded(path) => NormalMap::load(path, m.normal_strength),
+                    }
+                    .map_err(|e| input(format!("materials.{}: {e}", pm.name)))?;
+                    plan.record(
+                        format!(
+                            "normal map {} ({})",
+                            pm.name,
+                            if matches!(source, NormalSource::Derived) {
+                                "derived"
+                            } else {
+                                "loaded"
+                            }
+                        ),
+                        start.elapsed(),
+                    );
+                    normal_ref[2] = map.width() as f32;
+                    normal_ref[3] = map.height() as f32;
+                    let bytes: Vec<u8> = map
+                        .texels()
+                        .iter()
+                        .flat_map(|[x, y]| x.to_le_bytes().into_iter().chain(y.to_le_bytes()))
+                        .collect();
+                    Some(self.texture(
+                        &format!("{}-normal", pm.name),
+                        Format::Rg16Snorm,
+                        map.width(),
+                        map.height(),
+                        &bytes,
+                        hardware,
+                    )?)
+                }
+            };
+            let albedo = match &m.albedo_map {
+                Some(path) if pm.albedo_map => {
+                    let start = Instant::now();
+                    let img = load_albedo(scene, &pm.name, path)?;
+                    plan.record(format!("albedo map {}", pm.name), start.elapsed());
+                    Some(self.texture(
+                        &format!("{}-albedo", pm.name),
+                        Format::Rgba8Srgb,
+                        img.width(),
+                        img.height(),
+                        img.as_raw(),
+                        hardware,
+                    )?)
+                }
+                _ => None,
+            };
+            let ubo = self.material_ubo(
+                &pm.name,
+                m,
+                pm.technique,
+                height.as_ref().map(|_| h_ref),
+                albedo.is_some(),
+                normal_ref,
+            )?;
+            material_index.insert(pm.name.clone(), materials.len());
+            materials.push(MaterialGpu {
+                ubo,
+                height,
+                normal,
+                albedo,
+                technique: pm.technique,
+            });
+        }
+
+        let mut objects = Vec::new();
+        for (i, o) in desc.objects.iter().enumerate() {
+            let name = plan.objects[i].name.clone();
+            let [nu, nv] = object_density(o);
+            let start = Instant::now();
+            let mesh = Mesh::tessellate(&o.surface, nu, nv).map_err(|e| mesh_error(&name, e))?;
+            let chord = chord_error(&o.surface, nu, nv).map_err(|e| mesh_error(&name, e))?;
+            let s = o.transform.scale.unwrap_or(1.0);
+            plan.chord_errors
+                .push((name.clone(), chord.max * s, chord.rms * s));
+            plan.record(format!("mesh {name}"), start.elapsed());
+            let vbytes: Vec<u8> = mesh.vertices.iter().flat_map(vertex_bytes).collect();
+            let ibytes: Vec<u8> = mesh.indices.iter().flat_map(|i| i.to_le_bytes()).collect();
+            let vertices = Buffer::with_data(
+                &self.ctx,
+                &vbytes,
+                BufferUsage::VERTEX,
+                &format!("{name}-vertices"),
+            )?;
+            let indices = Buffer::with_data(
+                &self.ctx,
+                &ibytes,
+                BufferUsage::INDEX,
+                &format!("{name}-indices"),
+            )?;
+            let ubo = self.object_ubo(&camera, o, i as i32, &name)?;
+            let Some(&material) = material_index.get(&o.material) else {
+                return Err(input(format!(
+                    "objects[{i}].material: unknown material '{}'",
+                    o.material
+                )));
+            };
+            objects.push(ObjectGpu {
+                vertices,
+                indices,
+                index_count: mesh.indices.len() as u32,
+                ubo,
+                material,
+            });
+        }
+
+        let frame_ubo = self.frame_ubo(scene, &camera)?;
+        let pool = DescriptorPool::new(&self.ctx, (1 + materials.len() + objects.len()) as u32)?;
+        let frame_set = pool.allocate_for_graphics(
+            &layout_source,
+            0,
+            &[DescriptorWrite::Uniform(0, &frame_ubo)],
+        )?;
+        let material_sets: Vec<DescriptorSet> = materials
+            .iter()
+            .map(|m| {
+                pool.allocate_for_graphics(
+                    &layout_source,
+                    1,
+                    &[
+                        DescriptorWrite::Uniform(0, &m.ubo),
+                        DescriptorWrite::Sampled(1, m.height.as_ref().unwrap_or(&dummy), &sampler),
+                        DescriptorWrite::Sampled(2, m.normal.as_ref().unwrap_or(&dummy), &sampler),
+                        DescriptorWrite::Sampled(3, m.albedo.as_ref().unwrap_or(&dummy), &sampler),
+                    ],
+                )
+            })
+            .collect::<Result<_, _>>()?;
+        let object_sets: Vec<DescriptorSet> = objects
+            .iter()
+            .map(|o| {
+                pool.allocate_for_graphics(
+                    &layout_source,
+                    2,
+                    &[DescriptorWrite::Uniform(0, &o.ubo)],
+                )
+            })
+            .collect::<Result<_, _>>()?;
+
+        let target = |format, name: &str| {
+            Image::new(
+                &self.ctx,
+                &ImageDesc::new_2d(format, width, height)
+                    .usage(ImageUsage::COLOR_ATTACHMENT | ImageUsage::TRANSFER_SRC)
+                    .name(name),
+            )
+        };
+        let color = target(Format::Rgba8Srgb, "color")?;
+        let landed = if options.analysis {
+            Some(target(Format::Rgba32Float, "landed")?)
+        } else {
+            None
+        };
+        let base = if options.analysis {
+            Some(target(Format::Rgba32Float, "base-uv")?)
+        } else {
+            None
+        };
+        let depth = Image::new(
+            &self.ctx,
+            &ImageDesc::new_2d(Format::D32Float, width, height)
+                .usage(ImageUsage::DEPTH_ATTACHMENT)
+                .name("depth"),
+        )?;
+        let timestamps = TimestampPool::new(&self.ctx, 2)?;
+        let stats = PipelineStatisticsPool::new(&self.ctx, 1)?;
+        let bg = desc.image.background;
+
+        let frames = 1 + options.timed_frames;
+        let mut timing = FrameTiming::default();
+        for frame in 0..frames {
+            let mut cmds = self.ctx.commands()?;
+            cmds.reset_timestamps(&timestamps);
+            cmds.reset_statistics(&stats);
+            for img in [Some(&color), landed.as_ref(), base.as_ref()]
+                .into_iter()
+                .flatten()
+            {
+                cmds.transition(img, ImageLayout::Undefined, ImageLayout::ColorAttachment);
+            }
+            cmds.transition(&depth, ImageLayout::Undefined, ImageLayout::DepthAttachment);
+            cmds.write_timestamp(&timestamps, 0, false);
+            cmds.begin_statistics(&stats, 0);
+            let mut color_targets = vec![RenderTarget {
+                image: &color,
+                clear: ClearValue::Color([bg[0] as f32, bg[1] as f32, bg[2] as f32, 1.0]),
+            }];
+            for img in [landed.as_ref(), base.as_ref()].into_iter().flatten() {
+                color_targets.push(RenderTarget {
+                    image: img,
+                    clear: ClearValue::Color([0.0; 4]),
+                });
+            }
+            cmds.begin_rendering(&RenderingDesc {
+                color: color_targets,
+                depth: Some(RenderTarget {
+                    image: &depth,
+                    clear: ClearValue::Depth(1.0),
+                }),
+                width,
+                height,
+            });
+            for (o, set) in objects.iter().zip(&object_sets) {
+                let m = &materials[o.material];
+                let pipeline = &pipelines[m.technique];
+                cmds.bind_graphics_pipeline(pipeline);
+                cmds.bind_graphics_set(pipeline, 0, &frame_set);
+                cmds.bind_graphics_set(pipeline, 1, &material_sets[o.material]);
+                cmds.bind_graphics_set(pipeline, 2, set);
+                cmds.bind_vertex_buffer(&o.vertices);
+                cmds.bind_index_buffer_u32(&o.indices);
+                cmds.draw_indexed(o.index_count);
+            }
+            cmds.end_rendering();
+            cmds.end_statistics(&stats, 0);
+            cmds.write_timestamp(&timestamps, 1, true);
+            let wall = self.ctx.submit_and_wait(cmds)?;
+            if frame > 0 {
+                timing.gpu_ms.push(timestamps.interval_ns(0, 1)? * 1e-6);
+                timing.wall_ms.push(wall.as_secs_f64() * 1e3);
+            }
+        }
+        let statistics = stats.read(0)?;
+        let color_img = self.ctx.read_rgba8(&color, ImageLayout::ColorAttachment)?;
+        let landed_px = match &landed {
+            Some(img) => Some(self.ctx.read_rgba32f(img, ImageLayout::ColorAttachment)?),
+            None => None,
+        };
+        let base_px = match &base {
+            Some(img) => Some(self.ctx.read_rgba32f(img, ImageLayout::ColorAttachment)?),
+            None => None,
+        };
+        Ok(RenderOutput {
+            plan,
+            color: color_img,
+            landed: landed_px,
+            base_uv: base_px,
+            timing,
+            statistics,
+            camera,
+        })
+    }
+
+    fn material_ubo(
+        &self,
+        name: &str,
+        m: &MaterialDesc,
+        technique_name: &'static str,
+        height: Option<&HeightMap>,
+        has_albedo_map: bool,
+        normal_ref: [f32; 4],
+    ) -> Result<Buffer, RenderError> {
+        let albedo = DVec3::from(m.albedo.map(lighting::decode_srgb));
+        let brdf = lighting::Material::new(albedo, m.specular, m.shininess, m.ambient)
+            .map_err(|e| input(format!("materials.{name}: {e}")))?;
+        let mut tunables = [0.0f32; 16];
+        if let Some(t) = technique::find(technique_name) {
+            for p in t.params {
+                let value = m
+                    .params
+                    .get(t.name)
+                    .and_then(|params| params.get(p.name))
+                    .map(|v| technique::check_param(t.name, p.name, v))
+                    .transpose()
+                    .map_err(|e| {
+                        input(format!(
+                            "materials.{name}.params.{}.{}: {e}",
+                            t.name, p.name
+                        ))
+                    })?
+                    .unwrap_or(p.default);
+                if let ParamBinding::Uniform(slot) = p.binding {
+                    tunables[slot as usize] = value as f32;
+                }
+            }
+        }
+        let mut w = Std140::default();
+        let b = brdf.std140_bytes();
+        let f = |i: usize| f32::from_le_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
+        w.vec4([f(0), f(4), f(8), f(12)])
+            .vec4([f(16), f(20), f(24), f(28)]);
+        w.vec4([
+            m.height_scale as f32,
+            m.z0 as f32,
+            m.normal_strength as f32,
+            0.0,
+        ]);
+        let (hw, hh) = height.map_or((1, 1), |h| (h.width() as i32, h.height() as i32));
+        w.ivec4([address_id(m.address), has_albedo_map as i32, hw, hh]);
+        w.vec4(normal_ref);
+        for chunk in tunables.chunks(4) {
+            w.vec4([chunk[0], chunk[1], chunk[2], chunk[3]]);
+        }
+        Ok(Buffer::with_data(
+            &self.ctx,
+            w.bytes(),
+            BufferUsage::UNIFORM,
+            &format!("{name}-material"),
+        )?)
+    }
+
+    fn object_ubo(
+        &self,
+        camera: &Camera,
+        o: &crate::scene::desc::ObjectDesc,
+        id: i32,
+        name: &str,
+    ) -> Result<Buffer, RenderError> {
+        let rotation = crate::scene::rotation(&o.transform);
+        let scale = o.transform.scale.unwrap_or(1.0);
+        let model_view = camera.view_from_offset(DVec3::from(o.transform.translation))
+            * DMat4::from_mat3(rotation)
+            * DMat4::from_scale(DVec3::splat(scale));
+        let normal_view = DMat4::from_mat3(camera.view_rotation * rotation);
+        let (kind, params) = o.surface.gpu_params();
+        let (lo, hi) = o.surface.uv_bounds();
+        let mut w = Std140::default();
+        w.dmat4(model_view)
+            .dmat4(normal_view)
+            .ivec4([kind, id, o.surface.handedness() as i32, 0])
+            .vec4(params)
+            .vec4([lo[0] as f32, lo[1] as f32, hi[0] as f32, hi[1] as f32])
+            .vec4([scale as f32, 0.0, 0.0, 0.0]);
+        Ok(Buffer::with_data(
+            &self.ctx,
+            w.bytes(),
+            BufferUsage::UNIFORM,
+            &format!("{name}-object"),
+        )?)
+    }
+
+    fn frame_ubo(&self, scene: &LoadedScene, camera: &Camera) -> Result<Buffer, RenderError> {
+        let desc = &scene.desc;
+        let lights = view_lights(&desc.lights, camera);
+        let set = LightSet::new(&lights).map_err(input)?;
+        let bg = desc.image.background;
+        let mut w = Std140::default();
+        w.dmat4(camera.projection())
+            .vec4([bg[0] as f32, bg[1] as f32, bg[2] as f32, 1.0])
+            .ivec4([0, (desc.image.sampling == Sampling::Hardware) as i32, 0, 0])
+            .vec4([
+                camera.width as f32,
+                camera.height as f32,
+                1.0 / camera.width as f32,
+                1.0 / camera.height as f32,
+            ]);
+        let mut bytes = w.bytes().to_vec();
+        bytes.extend_from_slice(&set.std140_bytes());
+        Ok(Buffer::with_data(
+            &self.ctx,
+            &bytes,
+            BufferUsage::UNIFORM,
+            "frame",
+        )?)
+    }
+}
+
+/// The scene's lights in view space, as the shaders receive them.
+pub fn view_lights(lights: &[LightDesc], camera: &Camera) -> Vec<Light> {
+    lights
+        .iter()
+        .map(|l| match l {
+            LightDesc::Directional {
+                direction,
+                color,
+                intensity,
+            } => Light::directional(
+                camera.dir_to_view(DVec3::from(*direction).normalize()),
+                DVec3::from(*color),
+                *intensity,
+            ),
+            LightDesc::Point {
+                position,
+                color,
+                intensity,
+            } => Light::point(
+                camera.to_view(DVec3::from(*position)),
+                DVec3::from(*color),
+                *intensity,
+            ),
+        })
+        .collect()
+}
+
+fn address_id(a: AddressMode) -> i32 {
+    a.shader_id()
+}
+
+fn vertex_bytes(v: &Vertex) -> Vec<u8> {
+    let mut out = Vec::with_capacity(Vertex::STRIDE as usize);
+    let floats = v
+        .position
+        .iter()
+        .chain(&v.normal)
+        .chain(&v.pu)
+        .chain(&v.pv)
+        .chain(std::iter::once(&v.w))
+        .chain(&v.uv)
+        .chain(&v.shape);
+    for f in floats {
+        out.extend_from_slice(&f.to_le_bytes());
+    }
+    out
+}
+
+/// How long `f` took.
+pub fn timed<T>(f: impl FnOnce() -> T) -> (T, Duration) {
+    let start = Instant::now();
+    let out = f();
+    (out, start.elapsed())
+}
