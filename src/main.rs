@@ -184,7 +184,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             if *json {
                 let list: Vec<serde_json::Value> = asperity::technique::REGISTRY
                     .iter()
-                    .map(|t| serde_json::to_value(t))
+                    .map(serde_json::to_value)
                     .collect::<Result<_, _>>()?;
                 println!("{}", serde_json::to_string_pretty(&list)?);
             } else {

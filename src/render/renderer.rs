@@ -27,7 +27,7 @@ use crate::technique::{self, ParamBinding};
 use glam::{DMat4, DVec2, DVec3};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
@@ -871,11 +871,4 @@ fn vertex_bytes(v: &Vertex) -> Vec<u8> {
         out.extend_from_slice(&f.to_le_bytes());
     }
     out
-}
-
-/// How long `f` took.
-pub fn timed<T>(f: impl FnOnce() -> T) -> (T, Duration) {
-    let start = Instant::now();
-    let out = f();
-    (out, start.elapsed())
 }
