@@ -1,7 +1,12 @@
 // Fragment outputs: colour (sRGB8 target: write linear) and, in the analysis
-// variant (ASP_ANALYSIS defined), the two RGBA32F measurement targets.
+// variant (ASP_ANALYSIS defined), the two RGBA32F measurement targets:
+//   location 1: landed uv (xy), ray distance in world units (z), status (w)
+//   location 2: rasterised base uv (xy), object id + 1 (z), 0 (w)
+// A cleared pixel (0, 0, 0, 0) is background: status 0, object 0.
 #ifndef ASP_OUTPUTS_GLSL
 #define ASP_OUTPUTS_GLSL
+
+#include <common/bindings.glsl>
 
 // Status codes of the analysis target (alpha of location 1).
 #define ASP_STATUS_HIT 1.0
@@ -23,7 +28,7 @@ void asp_write(vec3 linear_rgb, vec2 landed_uv, float distance, float status, ve
     o_color = vec4(linear_rgb, 1.0);
 #ifdef ASP_ANALYSIS
     o_landed = vec4(landed_uv, distance, status);
-    o_base = vec4(base_uv, 0.0, 0.0);
+    o_base = vec4(base_uv, float(object.surface.y + 1), 0.0);
 #endif
 }
 
