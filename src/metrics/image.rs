@@ -73,6 +73,8 @@ pub struct ImageMetrics {
 pub struct ImageComparison {
     pub metrics: ImageMetrics,
     pub flip_map: RgbaImage,
+    /// Per-pixel FLIP values, row-major (for binned statistics).
+    pub flip_values: Vec<f32>,
 }
 
 fn psnr_out<S: Serializer>(psnr: &f64, s: S) -> Result<S::Ok, S::Error> {
@@ -178,6 +180,7 @@ pub fn compare(
             pixels_over_1lsb,
         },
         flip_map: flip_values.visual,
+        flip_values: flip_values.values,
     })
 }
 

@@ -1,0 +1,329 @@
+//! Geometric error of a technique against the ground truth, read from the
+//! analysis targets (never from the 8-bit colour).
+//!
+//! - uv landing error in texels: `|(uv_gpu - uv_gt) * (W, H)|`, over pixels
+//!   where both hit the same object;
+//! - uv landing error in screen pixels: both landed points (the exact relief
+//!   point `P'(uv)` at each landed uv) reprojected by the camera, distance in
+//!   pixels;
+//! - hit/miss disagreement: pixels where exactly one of the two hits, over the
+//!   pixels where either hits;
+//! - ray-distance error: `|d_gpu - d_gt|` in world units, same pixels as uv;
+//! - everything also binned by the ground truth's incidence angle
+//!   `acos(V·n)` in 10° bins, since one curved frame holds every angle.
+
+use crate::scene::camera::Camera;
+use glam::{DVec2, DVec3};
+use serde::{Deserialize, Serialize};
+
+/// p50, p95, p99 and max of a sample (nearest rank); all 0 for no samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Percentiles {
+    pub p50: f64,
+    pub p95: f64,
+    pub p99: f64,
+    pub max: f64,
+    pub count: u64,
+}
+
+impl Percentiles {
+    pub fn of(mut v: Vec<f64>) -> Percentiles {
+        if v.is_empty() {
+            return Percentiles::default();
+        }
+        v.sort_by(f64::total_cmp);
+        let rank = |p: f64| {
+            let i = ((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1;
+            v[i]
+        };
+        Percentiles {
+            p50: rank(0.5),
+            p95: rank(0.95),
+            p99: rank(0.99),
+            max: v[v.len() - 1],
+            count: v.len() as u64,
+        }
+    }
+}
+
+/// What the ground truth saw at one pixel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TruthSample {
+    pub object: u32,
+    pub uv: DVec2,
+    pub distance: f64,
+    pub position: DVec3,
+    pub incidence_deg: f64,
+}
+
+/// What a technique wrote at one pixel (decoded analysis targets).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TechniqueSample {
+    pub object: u32,
+    pub uv: DVec2,
+    pub distance: f64,
+    pub status: u32,
+}
+
+/// Status codes of the analysis target (`glsl/common/outputs.glsl`).
+pub mod status {
+    pub const BACKGROUND: u32 = 0;
+    pub const HIT: u32 = 1;
+    pub const MISS: u32 = 2;
+    pub const CLAMPED: u32 = 3;
+    pub const FADED: u32 = 4;
+    pub const FALLBACK: u32 = 5;
+    pub const NO_TANGENT: u32 = 6;
+
+    /// Statuses that put a surface point in the pixel.
+    pub fn is_hit(s: u32) -> bool {
+        !matches!(s, BACKGROUND | MISS)
+    }
+}
+
+/// Decodes the two analysis targets into per-pixel samples (None: no surface).
+pub fn decode_analysis(landed: &[[f32; 4]], base: &[[f32; 4]]) -> Vec<Option<TechniqueSample>> {
+    landed
+        .iter()
+        .zip(base)
+        .map(|(l, b)| {
+            let st = l[3].round().max(0.0) as u32;
+            let object = b[2].round() as i64 - 1;
+            (status::is_hit(st) && object >= 0).then(|| TechniqueSample {
+                object: object as u32,
+                uv: DVec2::new(l[0] as f64, l[1] as f64),
+                distance: l[2] as f64,
+                status: st,
+            })
+        })
+        .collect()
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct IncidenceBin {
+    pub from_deg: f64,
+    pub to_deg: f64,
+    pub uv_error_texels: Percentiles,
+    pub uv_error_pixels: Percentiles,
+    /// FLIP mean over the bin's compared pixels (filled by the caller that has FLIP values).
+    pub flip_mean: Option<f64>,
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct GeometryMetrics {
+    pub uv_error_texels: Percentiles,
+    pub uv_error_pixels: Percentiles,
+    pub hit_miss_disagreement: f64,
+    pub distance_error: Percentiles,
+    /// Pixels where both hit the same object.
+    pub compared_pixels: u64,
+    /// Pixels where either hits.
+    pub covered_pixels: u64,
+    pub by_incidence: Vec<IncidenceBin>,
+}
+
+/// Per-object facts the metrics need.
+pub trait ObjectGeometry {
+    /// Height-map texels per uv unit (W, H) of the object's material.
+    fn texels_per_uv(&self, object: u32) -> DVec2;
+    /// The exact relief point P'(uv) in world space.
+    fn relief_point(&self, object: u32, uv: DVec2) -> DVec3;
+}
+
+/// Compares a technique's analysis samples with the ground truth.
+/// `flip` (optional, row-major) fills each incidence bin's FLIP mean.
+pub fn geometry_metrics(
+    camera: &Camera,
+    truth: &[Option<TruthSample>],
+    technique: &[Option<TechniqueSample>],
+    objects: &dyn ObjectGeometry,
+    flip: Option<&[f32]>,
+) -> GeometryMetrics {
+    let mut texels = Vec::new();
+    let mut pixels = Vec::new();
+    let mut dist = Vec::new();
+    let mut covered = 0u64;
+    let mut disagree = 0u64;
+    const BINS: usize = 9;
+    let mut bin_texels: Vec<Vec<f64>> = vec![Vec::new(); BINS];
+    let mut bin_pixels: Vec<Vec<f64>> = vec![Vec::new(); BINS];
+    let mut bin_flip: Vec<(f64, u64)> = vec![(0.0, 0); BINS];
+    for (i, (gt, tq)) in truth.iter().zip(technique).enumerate() {
+        match (gt, tq) {
+            (None, None) => continue,
+            (Some(_), None) | (None, Some(_)) => {
+                covered += 1;
+                disagree += 1;
+                continue;
+            }
+            (Some(g), Some(t)) => {
+                covered += 1;
+                if g.object != t.object {
+                    disagree += 1;
+                    continue;
+                }
+                let scale = objects.texels_per_uv(g.object);
+                let e_tex = ((t.uv - g.uv) * scale).length();
+                let p_gt = camera.project(g.position).map(|(p, _)| p);
+                let p_t = camera
+                    .project(objects.relief_point(t.object, t.uv))
+                    .map(|(p, _)| p);
+                let e_px = match (p_gt, p_t) {
+                    (Some(a), Some(b)) => (a - b).length(),
+                    _ => f64::INFINITY,
+                };
+                texels.push(e_tex);
+                pixels.push(e_px);
+                dist.push((t.distance - g.distance).abs());
+                let bin = ((g.incidence_deg / 10.0).floor() as usize).min(BINS - 1);
+                bin_texels[bin].push(e_tex);
+                bin_pixels[bin].push(e_px);
+                if let Some(f) = flip {
+                    bin_flip[bin].0 += f[i] as f64;
+                    bin_flip[bin].1 += 1;
+                }
+            }
+        }
+    }
+    let by_incidence = (0..BINS)
+        .map(|b| IncidenceBin {
+            from_deg: 10.0 * b as f64,
+            to_deg: 10.0 * (b + 1) as f64,
+            uv_error_texels: Percentiles::of(std::mem::take(&mut bin_texels[b])),
+            uv_error_pixels: Percentiles::of(std::mem::take(&mut bin_pixels[b])),
+            flip_mean: (bin_flip[b].1 > 0).then(|| bin_flip[b].0 / bin_flip[b].1 as f64),
+        })
+        .collect();
+    GeometryMetrics {
+        compared_pixels: texels.len() as u64,
+        uv_error_texels: Percentiles::of(texels),
+        uv_error_pixels: Percentiles::of(pixels),
+        hit_miss_disagreement: if covered == 0 {
+            0.0
+        } else {
+            disagree as f64 / covered as f64
+        },
+        distance_error: Percentiles::of(dist),
+        covered_pixels: covered,
+        by_incidence,
+    }
+}
+
+/// Pixels where the ground truth hits and every pixel within `margin`
+/// (Chebyshev distance) hits the same object: away from silhouettes.
+pub fn interior_mask(
+    truth: &[Option<TruthSample>],
+    width: u32,
+    height: u32,
+    margin: u32,
+) -> Vec<bool> {
+    let (w, h, m) = (width as i64, height as i64, margin as i64);
+    let id = |x: i64, y: i64| -> Option<u32> {
+        if x < 0 || y < 0 || x >= w || y >= h {
+            return None;
+        }
+        truth[(y * w + x) as usize].map(|s| s.object)
+    };
+    let mut mask = vec![false; truth.len()];
+    for y in 0..h {
+        for x in 0..w {
+            let Some(me) = id(x, y) else { continue };
+            let mut ok = true;
+            'n: for dy in -m..=m {
+                for dx in -m..=m {
+                    if id(x + dx, y + dy) != Some(me) {
+                        ok = false;
+                        break 'n;
+                    }
+                }
+            }
+            mask[(y * w + x) as usize] = ok;
+        }
+    }
+    mask
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Flat;
+    impl ObjectGeometry for Flat {
+        fn texels_per_uv(&self, _: u32) -> DVec2 {
+            DVec2::new(100.0, 50.0)
+        }
+        fn relief_point(&self, _: u32, uv: DVec2) -> DVec3 {
+            DVec3::new(uv.x, 0.0, -uv.y)
+        }
+    }
+
+    #[test]
+    fn percentiles_use_nearest_rank() {
+        let p = Percentiles::of((1..=100).map(|i| i as f64).collect());
+        assert_eq!(
+            (p.p50, p.p95, p.p99, p.max, p.count),
+            (50.0, 95.0, 99.0, 100.0, 100)
+        );
+        assert_eq!(Percentiles::of(vec![]), Percentiles::default());
+    }
+
+    #[test]
+    fn uv_error_is_in_texels_and_disagreement_counts_one_sided_hits() {
+        let cam = Camera::look_at(
+            DVec3::new(0.5, 2.0, -0.5),
+            DVec3::new(0.5, 0.0, -0.5),
+            DVec3::NEG_Z,
+            45.0,
+            (4, 1),
+            (0.1, 10.0),
+        );
+        let g = |u: f64| {
+            Some(TruthSample {
+                object: 0,
+                uv: DVec2::new(u, 0.5),
+                distance: 2.0,
+                position: DVec3::new(u, 0.0, -0.5),
+                incidence_deg: 5.0,
+            })
+        };
+        let t = |u: f64| {
+            Some(TechniqueSample {
+                object: 0,
+                uv: DVec2::new(u, 0.5),
+                distance: 2.5,
+                status: status::HIT,
+            })
+        };
+        let truth = vec![g(0.5), g(0.5), None, g(0.5)];
+        let tech = vec![t(0.5), t(0.52), t(0.5), None];
+        let m = geometry_metrics(&cam, &truth, &tech, &Flat, None);
+        assert_eq!(m.compared_pixels, 2);
+        assert_eq!(m.covered_pixels, 4);
+        assert!((m.hit_miss_disagreement - 0.5).abs() < 1e-12);
+        assert!(
+            (m.uv_error_texels.max - 2.0).abs() < 1e-9,
+            "{:?}",
+            m.uv_error_texels
+        );
+        assert!((m.distance_error.max - 0.5).abs() < 1e-12);
+        assert!(m.uv_error_pixels.max > 0.0);
+        assert_eq!(m.by_incidence[0].uv_error_texels.count, 2);
+    }
+
+    #[test]
+    fn interior_mask_drops_pixels_near_silhouettes() {
+        let s = Some(TruthSample {
+            object: 0,
+            uv: DVec2::ZERO,
+            distance: 1.0,
+            position: DVec3::ZERO,
+            incidence_deg: 0.0,
+        });
+        let mut truth = vec![s; 7 * 7];
+        truth[0] = None;
+        let mask = interior_mask(&truth, 7, 7, 2);
+        assert!(!mask[0] && !mask[1] && !mask[2 * 7 + 2]);
+        assert!(mask[3 * 7 + 3] && mask[4 * 7 + 4]);
+        assert!(!mask[6], "the frame edge counts as a silhouette");
+    }
+}
