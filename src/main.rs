@@ -117,7 +117,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 println!(
                     "features:      {}",
                     if missing.is_empty() {
-                        "tessellation, pipeline statistics, wireframe, anisotropy, dynamic rendering, synchronization2".to_string()
+                        "tessellation, pipeline statistics, wireframe, anisotropy, dynamic rendering, synchronization2, maintenance4".to_string()
                     } else {
                         format!("MISSING {}", missing.join(", "))
                     }

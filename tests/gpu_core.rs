@@ -204,7 +204,8 @@ fn external_device_is_used_and_never_destroyed() {
             .sampler_anisotropy(true);
         let mut f13 = vk::PhysicalDeviceVulkan13Features::default()
             .dynamic_rendering(true)
-            .synchronization2(true);
+            .synchronization2(true)
+            .maintenance4(true);
         let device = instance
             .create_device(
                 physical,

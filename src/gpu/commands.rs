@@ -148,6 +148,19 @@ impl Commands {
         unsafe { self.device().cmd_pipeline_barrier2(self.raw, &dep) };
     }
 
+    /// Makes earlier device writes (shader stores, copies) visible to the host,
+    /// so a [`Buffer::read`] after the submit sees them. A fence alone makes
+    /// writes available only within the device domain.
+    pub fn host_read_barrier(&mut self) {
+        let barrier = [vk::MemoryBarrier2::default()
+            .src_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
+            .src_access_mask(vk::AccessFlags2::MEMORY_WRITE)
+            .dst_stage_mask(vk::PipelineStageFlags2::HOST)
+            .dst_access_mask(vk::AccessFlags2::HOST_READ)];
+        let dep = vk::DependencyInfo::default().memory_barriers(&barrier);
+        unsafe { self.device().cmd_pipeline_barrier2(self.raw, &dep) };
+    }
+
     fn region(image: &Image, level: u32) -> vk::BufferImageCopy {
         vk::BufferImageCopy {
             buffer_offset: 0,

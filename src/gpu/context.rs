@@ -35,6 +35,10 @@ pub struct RequiredFeatures {
     pub sampler_anisotropy: bool,
     pub dynamic_rendering: bool,
     pub synchronization2: bool,
+    /// Core in Vulkan 1.3 and always supported there; compute shaders compiled
+    /// for Vulkan 1.3 (SPIR-V 1.6) declare their workgroup size with
+    /// `LocalSizeId`, which needs it.
+    pub maintenance4: bool,
 }
 
 impl RequiredFeatures {
@@ -46,9 +50,10 @@ impl RequiredFeatures {
         sampler_anisotropy: true,
         dynamic_rendering: true,
         synchronization2: true,
+        maintenance4: true,
     };
 
-    fn named(&self) -> [(&'static str, bool); 6] {
+    fn named(&self) -> [(&'static str, bool); 7] {
         [
             ("tessellationShader", self.tessellation_shader),
             ("pipelineStatisticsQuery", self.pipeline_statistics_query),
@@ -56,6 +61,7 @@ impl RequiredFeatures {
             ("samplerAnisotropy", self.sampler_anisotropy),
             ("dynamicRendering", self.dynamic_rendering),
             ("synchronization2", self.synchronization2),
+            ("maintenance4", self.maintenance4),
         ]
     }
 
@@ -229,6 +235,7 @@ unsafe fn query_features(
             sampler_anisotropy: core.sampler_anisotropy == vk::TRUE,
             dynamic_rendering: f13.dynamic_rendering == vk::TRUE,
             synchronization2: f13.synchronization2 == vk::TRUE,
+            maintenance4: f13.maintenance4 == vk::TRUE,
         },
         core.shader_float64 == vk::TRUE,
     )
@@ -398,7 +405,8 @@ impl Context {
             .shader_float64(chosen.float64);
         let mut f13 = vk::PhysicalDeviceVulkan13Features::default()
             .dynamic_rendering(true)
-            .synchronization2(true);
+            .synchronization2(true)
+            .maintenance4(true);
         let ext_names: Vec<*const c_char> = REQUIRED_DEVICE_EXTENSIONS
             .iter()
             .map(|e| e.as_ptr())
