@@ -35,8 +35,9 @@ pub struct RequiredFeatures {
     pub sampler_anisotropy: bool,
     pub dynamic_rendering: bool,
     pub synchronization2: bool,
-    /// Compute shaders: glslang's SPIR-V 1.6 (the Vulkan 1.3 target) declares
-    /// the workgroup size with `LocalSizeId`, which needs `maintenance4`.
+    /// Core in Vulkan 1.3 and always supported there; compute shaders compiled
+    /// for Vulkan 1.3 (SPIR-V 1.6) declare their workgroup size with
+    /// `LocalSizeId`, which needs it.
     pub maintenance4: bool,
 }
 
