@@ -50,6 +50,9 @@ enum Command {
         /// Print the plan: objects, maps derived, variants compiled, chord errors, costs.
         #[arg(long)]
         explain: bool,
+        /// Print the frame's pipeline statistics (patches, TES invocations, primitives, fragments).
+        #[arg(long)]
+        stats: bool,
     },
     /// The technique registry as the survey classifies it (its Figure 1).
     Techniques {
@@ -156,6 +159,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             size,
             set,
             explain,
+            stats,
         } => {
             let loaded = load_scene(scene, technique, size, set)?;
             let ctx = context(cli)?;
@@ -176,6 +180,11 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             asperity::io::write_png_atomic(output, &out.color)?;
             if *explain {
                 print!("{}", out.plan.explain());
+            }
+            if *stats {
+                for (name, value) in &out.statistics {
+                    println!("  {name:<44} {value}");
+                }
             }
             println!("wrote {}", output.display());
             check_validation(&ctx)

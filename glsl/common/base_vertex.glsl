@@ -19,9 +19,11 @@ layout(location = 6) in vec3 a_shape;
 invariant gl_Position;
 
 void asp_base_vertex() {
-    vec4 p = object.model_view * vec4(a_position, 1.0);
-    mat3 r = mat3(object.normal_view);
     float scale = object.scale.x;
+    // The outer shell of the relief, in object units (s is in world units).
+    vec3 shell = a_normal * (material.relief.w / scale);
+    vec4 p = object.model_view * vec4(a_position + shell, 1.0);
+    mat3 r = mat3(object.normal_view);
     v_position = p.xyz;
     v_normal = normalize(r * a_normal);
     // P_u, P_v scale with the object: world units per uv.

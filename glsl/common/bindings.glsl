@@ -22,7 +22,9 @@ layout(std140, set = 0, binding = 0) uniform AspFrame {
 
 layout(std140, set = 1, binding = 0) uniform AspMaterialBlock {
     AspMaterial brdf;
-    // x: height scale s (world units), y: z0, z: normal_strength, w: unused
+    // x: height scale s (world units), y: z0, z: normal_strength,
+    // w: shell offset along n (world units) for techniques that ride the
+    // relief's outer shell, s (1 - z0); 0 otherwise
     vec4 relief;
     // x: address mode, y: has albedo map, z: height map width, w: height map height
     ivec4 maps;

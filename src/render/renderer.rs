@@ -12,8 +12,8 @@ use crate::gpu::{
     DepthDesc, DescriptorPool, DescriptorSet, DescriptorWrite, FilterGpu, Format, FrontFace,
     GpuError, GraphicsPipeline, GraphicsPipelineDesc, Image, ImageDesc, ImageLayout, ImageUsage,
     PipelineStatisticsPool, PolygonMode, RenderTarget, RenderingDesc, Sampler, SamplerDesc,
-    SetLayoutBinding, SetLayoutDesc, ShaderStage, ShaderStageDesc, TimestampPool, Topology,
-    VertexAttribute, VertexLayout,
+    SetLayoutBinding, SetLayoutDesc, ShaderStage, ShaderStageDesc, SpecConstant, TimestampPool,
+    Topology, VertexAttribute, VertexLayout,
 };
 use crate::render::lighting::{self, Light, LightSet};
 use crate::render::plan::{NormalSource, Plan, object_density};
@@ -97,8 +97,33 @@ pub struct RenderOutput {
     pub camera: Camera,
 }
 
-/// Compiled pipelines are kept per (technique, analysis) across renders.
-type PipelineKey = (&'static str, bool);
+/// Compiled pipelines are kept per (technique, analysis, specialization
+/// values) across renders; the SPIR-V is shared by every specialization.
+type PipelineKey = (&'static str, bool, Vec<(u32, u32)>);
+
+/// The specialization constants a material's tunables select.
+pub fn specialization(t: &technique::TechniqueInfo, m: &MaterialDesc) -> Vec<(u32, u32)> {
+    t.params
+        .iter()
+        .filter_map(|p| match p.binding {
+            ParamBinding::Specialization(id) => {
+                let v = m
+                    .params
+                    .get(t.name)
+                    .and_then(|ps| ps.get(p.name))
+                    .and_then(|v| technique::check_param(t.name, p.name, v).ok())
+                    .unwrap_or(p.default);
+                let bits = match p.kind {
+                    technique::ParamKind::Float { .. } => (v as f32).to_bits(),
+                    technique::ParamKind::Int { .. } => v as i32 as u32,
+                    technique::ParamKind::Bool => (v != 0.0) as u32,
+                };
+                Some((id, bits))
+            }
+            ParamBinding::Uniform(_) => None,
+        })
+        .collect()
+}
 
 pub struct Renderer {
     ctx: Context,
@@ -157,7 +182,7 @@ struct MaterialGpu {
     height: Option<Image>,
     normal: Option<Image>,
     albedo: Option<Image>,
-    technique: &'static str,
+    name: String,
 }
 
 struct ObjectGpu {
@@ -303,9 +328,10 @@ impl Renderer {
         &self,
         technique_name: &'static str,
         analysis: bool,
+        spec: &[(u32, u32)],
         plan: &mut Plan,
     ) -> Result<Arc<GraphicsPipeline>, RenderError> {
-        let key = (technique_name, analysis);
+        let key = (technique_name, analysis, spec.to_vec());
         if let Ok(cache) = self.pipelines.lock()
             && let Some(p) = cache.get(&key)
         {
@@ -332,7 +358,10 @@ impl Renderer {
             stages.push(ShaderStageDesc {
                 stage: compiled.stage,
                 spirv: compiled.spirv,
-                specialization: Vec::new(),
+                specialization: spec
+                    .iter()
+                    .map(|(id, bits)| (*id, SpecConstant::U32(*bits)))
+                    .collect(),
             });
         }
         let mut color_formats = vec![(Format::Rgba8Srgb, BlendMode::Replace)];
@@ -392,10 +421,17 @@ impl Renderer {
         let hardware = desc.image.sampling == Sampling::Hardware;
 
         // Pipelines first: a shader error stops before any map is built.
-        let mut pipelines: HashMap<&'static str, Arc<GraphicsPipeline>> = HashMap::new();
-        for v in plan.variants.clone() {
-            let p = self.pipeline(v.technique, v.analysis, &mut plan)?;
-            pipelines.insert(v.technique, p);
+        // One per material: materials sharing a technique and its
+        // specialization share the pipeline through the cache.
+        let mut pipelines: HashMap<String, Arc<GraphicsPipeline>> = HashMap::new();
+        for pm in plan.materials.clone() {
+            let m = &desc.materials[&pm.name];
+            let Some(t) = technique::find(pm.technique) else {
+                continue;
+            };
+            let spec = specialization(t, m);
+            let p = self.pipeline(t.name, options.analysis, &spec, &mut plan)?;
+            pipelines.insert(pm.name.clone(), p);
         }
         let Some(layout_source) = pipelines.values().next().cloned() else {
             return Err(input("the scene's objects name no usable material"));
@@ -529,7 +565,7 @@ impl Renderer {
                 height,
                 normal,
                 albedo,
-                technique: pm.technique,
+                name: pm.name.clone(),
             });
         }
 
@@ -672,7 +708,7 @@ impl Renderer {
             });
             for (o, set) in objects.iter().zip(&object_sets) {
                 let m = &materials[o.material];
-                let pipeline = &pipelines[m.technique];
+                let pipeline = &pipelines[&m.name];
                 cmds.bind_graphics_pipeline(pipeline);
                 cmds.bind_graphics_set(pipeline, 0, &frame_set);
                 cmds.bind_graphics_set(pipeline, 1, &material_sets[o.material]);
@@ -749,11 +785,15 @@ impl Renderer {
         let f = |i: usize| f32::from_le_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
         w.vec4([f(0), f(4), f(8), f(12)])
             .vec4([f(16), f(20), f(24), f(28)]);
+        let shell = match technique::find(technique_name) {
+            Some(t) if t.rides_shell => m.height_scale * (1.0 - m.z0),
+            _ => 0.0,
+        };
         w.vec4([
             m.height_scale as f32,
             m.z0 as f32,
             m.normal_strength as f32,
-            0.0,
+            shell as f32,
         ]);
         let (hw, hh) = height.map_or((1, 1), |h| (h.width() as i32, h.height() as i32));
         w.ivec4([address_id(m.address), has_albedo_map as i32, hw, hh]);

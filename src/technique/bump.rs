@@ -21,4 +21,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     },
     features: &[],
     analysis: STANDARD_ANALYSIS,
+    rides_shell: false,
 };

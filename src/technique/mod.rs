@@ -104,6 +104,10 @@ pub struct TechniqueInfo {
     /// Device features beyond what every technique needs.
     pub features: &'static [&'static str],
     pub analysis: &'static [AnalysisOutput],
+    /// Rasterise the outer shell of the relief (the base pushed out by
+    /// `s (1 - z0)` along n) instead of the base: techniques that march the
+    /// relief from above. With `z0 = 1` the shell is the base itself.
+    pub rides_shell: bool,
 }
 
 /// The analysis outputs every single-pass technique supports.
