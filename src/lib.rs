@@ -2,6 +2,7 @@
 
 pub mod gpu;
 pub mod io;
+pub mod reference;
 pub mod render;
 pub mod scene;
 pub mod selftest;
