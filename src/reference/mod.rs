@@ -68,8 +68,10 @@
 //! `f(x) = d - s (h(u, v) - z0)`, zero exactly on `P'`. Along the unit ray
 //! `|d'| <= 1`, and `|dh/dt| <= G_u |∇u| + G_v |∇v|` with `G` the map's
 //! [`max_slope`](crate::surface::sample::max_slope) (per-uv units, attained).
-//! The parameter gradients are closed form: u is an azimuth about the y axis,
-//! `|∇u| = 1 / (2 pi rho_axis)`; v is a latitude (sphere,
+//! The parameter gradients are closed form, the inverse lengths of the
+//! offset surface's tangents `|P_u (1 + d k_TT)|`, `|P_v (1 + d k_BB)|`
+//! (base tangent length and curvature together): u is an azimuth about the
+//! y axis, `|∇u| = 1 / (2 pi rho_axis)`; v is a latitude (sphere,
 //! `1 / (pi |x|)`), a height (cylinder, `1 / height`) or a tube angle
 //! (torus, `1 / (2 pi rho_tube)`). Inside a ball of radius
 //! `delta_max = min(rho) / 2` about the current point every `rho` is at least
@@ -101,9 +103,11 @@
 //! - [`occluded`] starts the shadow ray `1e-9` of the largest object's world
 //!   size (at least `1e-9` of `|from|`) away from `from`, so a ray leaving a
 //!   hit point does not find that same point again; occluders nearer than
-//!   that are ignored. A shadow ray that starts on the wrong side of the
-//!   surface (light below the tangent plane) finds the surface on its way
-//!   out and reports occlusion, as it should.
+//!   that are ignored. `occluded` is purely geometric: a shadow ray that
+//!   starts under the relief (light below the local tangent plane) reports
+//!   occlusion when it crosses `P'` on its way out, but one that leaves
+//!   through the bounded plane's underside meets nothing; the shading's
+//!   `N · L` test owns back-facing lights.
 //!
 //! # Caching
 //! The pyramid and the maximum slope are derived once per height map

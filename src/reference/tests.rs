@@ -331,6 +331,50 @@ fn pyramid_bounds_bilinear_cells_not_texel_squares() {
     );
 }
 
+#[test]
+fn random_map_tiled_and_mirrored_matches_brute_force() {
+    let mut rng = Lcg(99);
+    let noise = map(32, 24, |_, _| rng.next());
+    let (tile, s, z0) = ([1.7, 2.3], 0.15, 0.7);
+    let mut checked = (0, 0);
+    for mode in [
+        AddressMode::Repeat,
+        AddressMode::MirrorRepeat,
+        AddressMode::Clamp,
+    ] {
+        let mut o = object(plane(1.0, tile, true), Some(noise.clone()), s, z0);
+        o.address = mode;
+        let geom = PlaneGeom::new([1.0, 1.0], tile, true, &noise);
+        let prepared = Prepared::new(&o).unwrap();
+        for (el, az) in [(12.0, 30.0), (50.0, 200.0)] {
+            let cam = camera(el, az, 1.1, 40.0, 32);
+            let image = trace_image(&scene(cam.clone(), vec![o.clone()]), false);
+            for y in 0..cam.height {
+                for x in 0..cam.width {
+                    let ray = cam.pixel_ray(x, y);
+                    let fast = image[(y * cam.width + x) as usize].map(|h| h.distance);
+                    let slow = brute_force(&prepared, &geom, &ray, tile);
+                    match (fast, slow) {
+                        (Some(a), Some(b)) => {
+                            assert!((a - b).abs() < 1e-9, "{mode:?} ({x}, {y}) {a} vs {b}");
+                            checked.0 += 1;
+                        }
+                        (None, None) => checked.1 += 1,
+                        _ => {
+                            panic!("{mode:?} ({x}, {y}): pyramid {fast:?} vs brute force {slow:?}")
+                        }
+                    }
+                }
+            }
+        }
+    }
+    println!(
+        "random 32x24 map, tile {tile:?}, mirrored u: {} hits and {} misses agree with brute force",
+        checked.0, checked.1
+    );
+    assert!(checked.0 > 4000 && checked.1 > 50);
+}
+
 /// The test's own signed height above the relief on a sphere.
 fn sphere_height(map: &HeightMap, r: f64, s: f64, z0: f64, x: DVec3) -> f64 {
     let rho = x.length();
@@ -371,44 +415,76 @@ fn curved_hits_are_roots_and_first() {
     let sc = scene(camera(0.0, 0.0, 5.0, 45.0, 8), vec![o]);
     let s_obj = s / k;
     let mut rng = Lcg(12345);
-    let (mut hits, mut worst, mut dense_steps) = (0, 0.0f64, 0u64);
-    for _ in 0..40 {
+    let (mut hits, mut misses, mut worst, mut dense) = (0, 0, 0.0f64, 0u64);
+    let to_obj = |p: DVec3| (p - centre) / k;
+    let outer = r + s_obj * (1.0 - z0);
+    let step = 2e-5 * r;
+    let rays = 200;
+    for n in 0..rays {
         let origin = centre + rng.unit() * 4.0;
-        let aim = centre + rng.unit() * (0.9 * r * k * rng.next());
-        let ray = ray_to(origin, aim);
-        let Some(hit) = trace_ray(&sc, &ray) else {
-            continue;
+        // Half the rays aim inside the sphere, half graze the limb: their
+        // closest approach to the centre lies within the relief's shell.
+        let ray = if n % 2 == 0 {
+            ray_to(origin, centre + rng.unit() * (0.9 * r * k * rng.next()))
+        } else {
+            let oc = centre - origin;
+            let to_c = oc.normalize();
+            let e = rng.unit();
+            let perp = (e - to_c * e.dot(to_c)).normalize();
+            let closest = k * (r + s_obj * (0.5 - z0) + 1.1 * s_obj * (rng.next() - 0.5));
+            let sin = closest / oc.length();
+            Ray {
+                origin,
+                dir: to_c * (1.0 - sin * sin).sqrt() + perp * sin,
+            }
         };
-        hits += 1;
-        let to_obj = |p: DVec3| (p - centre) / k;
-        let f = sphere_height(&sine, r, s_obj, z0, to_obj(hit.position));
-        worst = worst.max(f.abs() / r);
-        // Dense march in object space, from the outer shell to the hit.
         let local = Ray {
             origin: to_obj(ray.origin),
             dir: ray.dir,
         };
-        let t_hit = hit.distance / k;
-        let outer = r + s_obj * (1.0 - z0);
-        let t_start = ray_sphere(&local, DVec3::ZERO, outer).unwrap();
-        let step = 2e-5 * r;
+        let hit = trace_ray(&sc, &ray);
+        let Some(t_start) = ray_sphere(&local, DVec3::ZERO, outer) else {
+            assert!(hit.is_none());
+            continue;
+        };
+        // Dense march in object space from the outer shell to the hit, or
+        // through the whole shell chord for a miss.
+        let t_end = match hit {
+            Some(hit) => {
+                hits += 1;
+                let f = sphere_height(&sine, r, s_obj, z0, to_obj(hit.position));
+                worst = worst.max(f.abs() / r);
+                assert!(
+                    hit.geometric_normal
+                        .dot((hit.position - centre).normalize())
+                        > 0.5
+                );
+                hit.distance / k - step
+            }
+            None => {
+                misses += 1;
+                let b = local.origin.dot(local.dir);
+                -b + (b * b - local.origin.length_squared() + outer * outer).sqrt()
+            }
+        };
         let mut t = t_start;
-        while t < t_hit - step {
+        while t < t_end {
             let f = sphere_height(&sine, r, s_obj, z0, local.at(t));
-            assert!(f > 0.0, "earlier root near t = {t} (hit at {t_hit})");
+            assert!(
+                f > 0.0,
+                "ray {n}: root near t = {t} before {t_end} ({hit:?})"
+            );
             t += step;
-            dense_steps += 1;
+            dense += 1;
         }
-        assert!(
-            hit.geometric_normal
-                .dot((hit.position - centre).normalize())
-                > 0.5
-        );
     }
     println!(
-        "sphere + sine: {hits}/40 rays hit, worst |f| / r = {worst:.2e}, {dense_steps} dense-march samples found no earlier root"
+        "sphere + sine: {hits}/{rays} rays hit, worst |f| / r = {worst:.2e}; {misses} misses cross the shell; {dense} dense-march samples (step 2e-5 r) found no earlier root and no missed one"
     );
-    assert!(hits >= 25 && worst < 1e-9, "{hits} {worst}");
+    assert!(
+        hits >= 100 && misses >= 10 && worst < 1e-9,
+        "{hits} {misses} {worst}"
+    );
 
     // Cylinder and torus: the landed points are roots of the same f.
     for surface in [
@@ -425,17 +501,34 @@ fn curved_hits_are_roots_and_first() {
         let prepared = Prepared::new(&o).unwrap();
         let shape = Shape::new(&surface).unwrap();
         let sc = scene(camera(0.0, 0.0, 5.0, 45.0, 8), vec![o]);
-        let mut n = 0;
+        let (mut n, mut samples) = (0, 0u64);
         for _ in 0..30 {
             let ray = ray_to(rng.unit() * 5.0, rng.unit() * 0.7);
-            if let Some(hit) = trace_ray(&sc, &ray) {
+            let hit = trace_ray(&sc, &ray);
+            if let Some(hit) = hit {
                 let (f, p) = curved::signed_height(shape, &prepared, hit.position);
                 assert!(f.abs() < 1e-9 * prepared.size, "{surface:?} {f}");
                 assert!((p.uv - hit.uv).abs().max_element() < 1e-12);
                 n += 1;
             }
+            // No sign change of f before the hit (or anywhere, for a miss)
+            // within the outer bounds.
+            let Some((t0, t1)) = curved::bounds(shape, &prepared, &ray) else {
+                assert!(hit.is_none());
+                continue;
+            };
+            let step = 2e-5 * prepared.size;
+            let end = hit.map_or(t1, |h| h.distance - step);
+            let first = curved::signed_height(shape, &prepared, ray.at(t0.max(0.0))).0;
+            let mut t = t0.max(0.0);
+            while t < end {
+                let f = curved::signed_height(shape, &prepared, ray.at(t)).0;
+                assert!((f > 0.0) == (first > 0.0), "{surface:?}: root near {t}");
+                t += step;
+                samples += 1;
+            }
         }
-        println!("{surface:?}: {n}/30 rays hit, all roots");
+        println!("{surface:?}: {n}/30 rays hit, all roots; {samples} dense samples agree");
         assert!(n > 5);
     }
 }
@@ -550,28 +643,34 @@ fn degenerate_inputs_do_not_panic() {
 #[test]
 fn timing_note() {
     let bricks = Arc::new(GeneratorDesc::Bricks(Bricks::default()).generate().unwrap());
-    let plane_scene = scene(
-        camera(35.0, 20.0, 2.2, 45.0, 256),
-        vec![object(
-            plane(2.0, [1.0, 1.0], false),
-            Some(bricks.clone()),
-            0.05,
-            1.0,
-        )],
-    );
-    let sphere_scene = scene(
-        camera(20.0, 20.0, 3.0, 45.0, 256),
-        vec![object(
-            BaseSurface::Sphere { radius: 1.0 },
-            Some(bricks),
-            0.03,
-            1.0,
-        )],
-    );
+    let plane_at = |el: f64| {
+        scene(
+            camera(el, 20.0, 2.2, 45.0, 256),
+            vec![object(
+                plane(2.0, [1.0, 1.0], false),
+                Some(bricks.clone()),
+                0.05,
+                1.0,
+            )],
+        )
+    };
+    let sphere = |el: f64| {
+        scene(
+            camera(el, 20.0, 3.0, 45.0, 256),
+            vec![object(
+                BaseSurface::Sphere { radius: 1.0 },
+                Some(bricks.clone()),
+                0.03,
+                1.0,
+            )],
+        )
+    };
     let threads = rayon::current_num_threads();
     for (name, sc) in [
-        ("plane 512² bricks", plane_scene),
-        ("sphere 512² bricks", sphere_scene),
+        ("plane 512² bricks, 35° elevation", plane_at(35.0)),
+        ("plane 512² bricks, 8° elevation", plane_at(8.0)),
+        ("sphere 512² bricks, s = 0.03 r", sphere(20.0)),
+        ("sphere 512² bricks, pole in view", sphere(90.0)),
     ] {
         let prepared = sc.prepare();
         let start = Instant::now();
