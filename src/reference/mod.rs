@@ -328,8 +328,8 @@ impl Prepared {
         }
     }
 
-    /// The signed height of an object-space point above `P'`, curved
-    /// surfaces only (the plane solves its patches directly).
+    /// The relief's offset from the base at `uv`, `s (h - z0)`, object
+    /// space.
     fn height_at(&self, uv: DVec2) -> f64 {
         self.s * (sample_bilinear(self.map.as_ref(), uv, self.address) - self.z0)
     }

@@ -569,6 +569,21 @@ fn occluded_by_a_spike() {
 }
 
 #[test]
+fn map_cache_never_confuses_a_new_map_with_a_dropped_one() {
+    let ray = ray_to(DVec3::new(0.1, 2.0, 0.0), DVec3::new(0.1, 0.0, 0.0));
+    for value in [0.2, 0.8, 0.2, 0.6] {
+        let flat = map(4, 4, |_, _| value);
+        let want = 2.0 - 0.5 * (flat.value(0, 0) - 0.0);
+        let sc = scene(
+            camera(30.0, 0.0, 4.0, 45.0, 4),
+            vec![object(plane(1.0, [1.0, 1.0], false), Some(flat), 0.5, 0.0)],
+        );
+        let hit = trace_ray(&sc, &ray).unwrap();
+        assert!((hit.distance - want).abs() < 1e-12, "{value}: {hit:?}");
+    }
+}
+
+#[test]
 fn degenerate_inputs_do_not_panic() {
     let one = map(1, 1, |_, _| 0.7);
     let sine = Arc::new(
