@@ -67,7 +67,7 @@
 //! curvature). The signed height above the relief is
 //! `f(x) = d - s (h(u, v) - z0)`, zero exactly on `P'`. Along the unit ray
 //! `|d'| <= 1`, and `|dh/dt| <= G_u |∇u| + G_v |∇v|` with `G` the map's
-//! [`max_slope`](crate::surface::sample::max_slope) (per-uv units, attained).
+//! [`max_slope`] (per-uv units, attained).
 //! The parameter gradients are closed form, the inverse lengths of the
 //! offset surface's tangents `|P_u (1 + d k_TT)|`, `|P_v (1 + d k_BB)|`
 //! (base tangent length and curvature together): u is an azimuth about the
