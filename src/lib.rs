@@ -3,6 +3,7 @@
 pub mod gpu;
 pub mod io;
 pub mod metrics;
+pub mod reference;
 pub mod render;
 pub mod scene;
 pub mod selftest;
