@@ -121,6 +121,7 @@ mod curved;
 mod plane;
 #[cfg(test)]
 mod tests;
+pub mod truth;
 
 use std::collections::HashMap;
 use std::io::Write;

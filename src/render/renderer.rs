@@ -261,7 +261,7 @@ fn load_albedo(
 
 /// World length per uv of the first object using `material`, at its uv centre:
 /// the reference Jacobian a derived normal map is baked for.
-fn reference_jacobian(scene: &LoadedScene, material: &str) -> DVec2 {
+pub fn reference_jacobian(scene: &LoadedScene, material: &str) -> DVec2 {
     for o in &scene.desc.objects {
         if o.material == material {
             let (lo, hi) = o.surface.uv_bounds();

@@ -1,0 +1,556 @@
+//! The ground-truth image of a scene: the exact tracer ([`super`]) plus the
+//! shared BRDF's f64 twin, with a disk cache.
+//!
+//! Shading follows the renderer's conventions exactly: albedo decoded from
+//! sRGB per texel and reconstructed bilinearly, lights as the scene gives
+//! them, output encoded to sRGB8. The shading normal is, by default, the
+//! material's normal map (derived from the height map with the renderer's
+//! filter and reference Jacobian, or loaded) at the landed uv, so a
+//! technique's image error isolates where it lands; `exact_normals` shades
+//! with the true normal of `P'` instead. Shadows (the light ray traced
+//! against the same surfaces) are off unless asked for, so comparisons can
+//! be made with shadows off for everyone.
+//!
+//! The cache key hashes the fully resolved scene (with every material's
+//! technique and tunables removed: the truth does not depend on them), the
+//! contents of every map, the options and [`TRUTH_VERSION`].
+
+use super::{Hit, RefObject, RefScene};
+use crate::io::write_atomic;
+use crate::metrics::geometry::{ObjectGeometry, TruthSample};
+use crate::render::lighting::{self, Light, LightSet, Material};
+use crate::render::renderer::{RenderError, material_height, reference_jacobian};
+use crate::scene::desc::{LightDesc, LoadedScene, MaterialDesc};
+use crate::scene::{self, object_to_world};
+use crate::surface::sample::sample_bilinear;
+use crate::surface::{HeightMap, NormalMap, NormalParams, TexelSource};
+use glam::{DMat3, DVec2, DVec3, DVec4};
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Bump when tracing or shading changes: old cache entries stop matching.
+pub const TRUTH_VERSION: u32 = 1;
+
+#[derive(Clone, Debug, Default)]
+pub struct TruthOptions {
+    /// Trace each light ray against the scene.
+    pub shadows: bool,
+    /// Shade with the exact normal of P' instead of the normal map.
+    pub exact_normals: bool,
+    pub progress: bool,
+    /// Where cached results live; `None` disables the cache.
+    pub cache_dir: Option<PathBuf>,
+}
+
+/// The default cache folder: `ASPERITY_CACHE_DIR`, else `out/cache`.
+pub fn default_cache_dir() -> PathBuf {
+    std::env::var_os("ASPERITY_CACHE_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("out/cache"))
+}
+
+/// One pixel of the truth.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TruthPixel {
+    pub sample: TruthSample,
+    /// Shading normal used (world).
+    pub normal: DVec3,
+    /// Bit i set: light i is blocked (only with `shadows`).
+    pub shadow_mask: u8,
+}
+
+pub struct GroundTruth {
+    pub width: u32,
+    pub height: u32,
+    pub color: image::RgbaImage,
+    pub pixels: Vec<Option<TruthPixel>>,
+    pub cache_hit: bool,
+    pub key: String,
+    pub seconds: f64,
+}
+
+impl GroundTruth {
+    pub fn samples(&self) -> Vec<Option<TruthSample>> {
+        self.pixels.iter().map(|p| p.map(|p| p.sample)).collect()
+    }
+}
+
+/// Everything the truth needs per object, resolved once.
+pub struct TruthObject {
+    pub reference: RefObject,
+    pub material: MaterialDesc,
+    normal: Option<NormalMap>,
+    /// Reference Jacobian of a derived normal map (None: loaded, used as is).
+    normal_ref: Option<DVec2>,
+    albedo: Option<LinearImage>,
+    rotation: DMat3,
+    scale: f64,
+}
+
+/// Linear RGB texels decoded from an sRGB image.
+struct LinearImage {
+    width: u32,
+    height: u32,
+    rgb: Vec<[f64; 3]>,
+}
+
+struct Channel<'a>(&'a LinearImage, usize);
+
+impl TexelSource for Channel<'_> {
+    fn width(&self) -> u32 {
+        self.0.width
+    }
+    fn height(&self) -> u32 {
+        self.0.height
+    }
+    fn fetch(&self, i: u32, j: u32) -> f64 {
+        self.0.rgb[(j * self.0.width + i) as usize][self.1]
+    }
+}
+
+/// FNV-1a, 64-bit: stable across builds and platforms (unlike std's hasher).
+struct Fnv(u64);
+
+impl Fnv {
+    fn new() -> Fnv {
+        Fnv(0xcbf2_9ce4_8422_2325)
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.0 ^= *b as u64;
+            self.0 = self.0.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+}
+
+fn input(e: impl std::fmt::Display) -> RenderError {
+    RenderError::Input(e.to_string())
+}
+
+/// Resolves the scene's objects for tracing and shading, and hashes them.
+pub fn truth_objects(scene: &LoadedScene) -> Result<(Vec<TruthObject>, Fnv64Key), RenderError> {
+    let desc = &scene.desc;
+    let mut key = Fnv::new();
+    key.write(&TRUTH_VERSION.to_le_bytes());
+    let mut neutral = desc.clone();
+    for m in neutral.materials.values_mut() {
+        m.technique = String::new();
+        m.params.clear();
+    }
+    key.write(
+        serde_json::to_string(&neutral)
+            .unwrap_or_default()
+            .as_bytes(),
+    );
+    let mut heights: std::collections::HashMap<String, Option<Arc<HeightMap>>> = Default::default();
+    let mut objects = Vec::new();
+    for (i, o) in desc.objects.iter().enumerate() {
+        let Some(m) = desc.materials.get(&o.material) else {
+            return Err(input(format!(
+                "objects[{i}].material: unknown material '{}'",
+                o.material
+            )));
+        };
+        if !heights.contains_key(&o.material) {
+            let h = material_height(scene, &o.material, m)?.map(Arc::new);
+            if let Some(h) = &h {
+                for t in h.texels() {
+                    key.write(&t.to_le_bytes());
+                }
+            }
+            heights.insert(o.material.clone(), h);
+        }
+        let height = heights[&o.material].clone();
+        let (normal, normal_ref) = match &m.normal_map {
+            Some(p) => {
+                let path = scene.resolve(p);
+                let map = NormalMap::load(&path, m.normal_strength)
+                    .map_err(|e| input(format!("materials.{}: {e}", o.material)))?;
+                for t in map.texels() {
+                    key.write(&t[0].to_le_bytes());
+                    key.write(&t[1].to_le_bytes());
+                }
+                (Some(map), None)
+            }
+            None => match &height {
+                Some(h) if m.height_scale > 0.0 => {
+                    let jac = reference_jacobian(scene, &o.material);
+                    let map = NormalMap::from_height(
+                        h,
+                        &NormalParams {
+                            height_scale: m.height_scale,
+                            world_per_uv: jac,
+                            address: m.address,
+                        },
+                    )
+                    .map_err(|e| input(format!("materials.{}: {e}", o.material)))?;
+                    (Some(map), Some(jac))
+                }
+                _ => (None, None),
+            },
+        };
+        let albedo = match &m.albedo_map {
+            Some(p) => {
+                let full = scene.resolve(p);
+                let img = image::open(&full)
+                    .map_err(|e| {
+                        input(format!(
+                            "materials.{}.albedo_map: {}: {e}",
+                            o.material,
+                            full.display()
+                        ))
+                    })?
+                    .to_rgba8();
+                key.write(img.as_raw());
+                Some(LinearImage {
+                    width: img.width(),
+                    height: img.height(),
+                    rgb: img
+                        .pixels()
+                        .map(|p| [0, 1, 2].map(|c| lighting::decode_srgb(p.0[c] as f64 / 255.0)))
+                        .collect(),
+                })
+            }
+            None => None,
+        };
+        objects.push(TruthObject {
+            reference: RefObject {
+                surface: o.surface.clone(),
+                to_world: object_to_world(&o.transform),
+                height,
+                height_scale: m.height_scale,
+                z0: m.z0,
+                address: m.address,
+                id: i as u32,
+            },
+            material: m.clone(),
+            normal,
+            normal_ref,
+            albedo,
+            rotation: scene::rotation(&o.transform),
+            scale: o.transform.scale.unwrap_or(1.0),
+        });
+    }
+    Ok((objects, Fnv64Key(key.0)))
+}
+
+/// A stable 64-bit scene hash.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Fnv64Key(pub u64);
+
+impl TruthObject {
+    fn albedo_at(&self, uv: DVec2) -> DVec3 {
+        match &self.albedo {
+            Some(img) => DVec3::new(
+                sample_bilinear(&Channel(img, 0), uv, self.material.address),
+                sample_bilinear(&Channel(img, 1), uv, self.material.address),
+                sample_bilinear(&Channel(img, 2), uv, self.material.address),
+            ),
+            None => DVec3::from(self.material.albedo.map(lighting::decode_srgb)),
+        }
+    }
+
+    /// The normal-map shading normal at `uv`, world space (the f64 twin of
+    /// `glsl/normal/main.frag`).
+    fn mapped_normal(&self, uv: DVec2) -> DVec3 {
+        let base = self.reference.surface.eval(uv);
+        let n = (self.rotation * base.n).normalize();
+        let Some(map) = &self.normal else {
+            return n;
+        };
+        let pu = self.rotation * base.pu * self.scale;
+        let pv = self.rotation * base.pv * self.scale;
+        let t0 = pu - n * n.dot(pu);
+        if t0.length() <= 1e-12 {
+            return n;
+        }
+        let t = t0.normalize();
+        let b = base.w * n.cross(t);
+        let mode = self.material.address;
+        let x = sample_bilinear(&map.channel(0), uv, mode);
+        let y = sample_bilinear(&map.channel(1), uv, mode);
+        let z = (1.0 - x * x - y * y).max(0.0).sqrt();
+        match self.normal_ref {
+            Some(jac) => {
+                let slope = DVec2::new(x, y) / z.max(1e-6);
+                let slope =
+                    slope * jac / DVec2::new(pu.length().max(1e-20), pv.length().max(1e-20));
+                (slope.x * t + slope.y * b + n).normalize()
+            }
+            None => (x * t + y * b + z * n).normalize(),
+        }
+    }
+
+    fn texels_per_uv(&self) -> DVec2 {
+        match &self.reference.height {
+            Some(h) => DVec2::new(h.width() as f64, h.height() as f64),
+            None => DVec2::ONE,
+        }
+    }
+
+    /// The exact relief point P'(uv), world space.
+    pub fn relief_point(&self, uv: DVec2) -> DVec3 {
+        let base = self.reference.surface.eval(uv);
+        let h = match &self.reference.height {
+            Some(map) => sample_bilinear(map.as_ref(), uv, self.reference.address),
+            None => 0.0,
+        };
+        let offset = self.reference.height_scale / self.scale * (h - self.reference.z0);
+        let p = base.p + base.n * offset;
+        (self.reference.to_world * DVec4::new(p.x, p.y, p.z, 1.0)).truncate()
+    }
+}
+
+/// Object facts for the geometric metrics.
+pub struct TruthGeometry<'a>(pub &'a [TruthObject]);
+
+impl ObjectGeometry for TruthGeometry<'_> {
+    fn texels_per_uv(&self, object: u32) -> DVec2 {
+        self.0
+            .get(object as usize)
+            .map_or(DVec2::ONE, |o| o.texels_per_uv())
+    }
+    fn relief_point(&self, object: u32, uv: DVec2) -> DVec3 {
+        self.0
+            .get(object as usize)
+            .map_or(DVec3::ZERO, |o| o.relief_point(uv))
+    }
+}
+
+fn world_lights(lights: &[LightDesc]) -> Vec<Light> {
+    lights
+        .iter()
+        .map(|l| match l {
+            LightDesc::Directional {
+                direction,
+                color,
+                intensity,
+            } => Light::directional(
+                DVec3::from(*direction).normalize(),
+                DVec3::from(*color),
+                *intensity,
+            ),
+            LightDesc::Point {
+                position,
+                color,
+                intensity,
+            } => Light::point(DVec3::from(*position), DVec3::from(*color), *intensity),
+        })
+        .collect()
+}
+
+/// Computes (or loads from the cache) the ground truth of `scene`.
+pub fn ground_truth(
+    scene: &LoadedScene,
+    options: &TruthOptions,
+) -> Result<GroundTruth, RenderError> {
+    let start = std::time::Instant::now();
+    let (objects, key) = truth_objects(scene)?;
+    let mut k = Fnv(key.0);
+    k.write(&[options.shadows as u8, options.exact_normals as u8]);
+    let key = format!("{:016x}", k.0);
+    let camera = scene::camera(&scene.desc);
+    let (width, height) = (camera.width, camera.height);
+    if let Some(dir) = &options.cache_dir
+        && let Some(mut gt) = read_cache(&dir.join(format!("{key}.truth")), width, height)
+    {
+        gt.key = key;
+        gt.seconds = start.elapsed().as_secs_f64();
+        return Ok(gt);
+    }
+    let ref_scene = RefScene {
+        camera: camera.clone(),
+        objects: objects.iter().map(|o| o.reference.clone()).collect(),
+    };
+    let prepared = ref_scene.prepare();
+    let hits: Vec<Option<Hit>> = prepared.trace_image(options.progress);
+    let lights = world_lights(&scene.desc.lights);
+    let bg = scene.desc.image.background;
+    let bg8 = [0, 1, 2].map(|c| lighting::quantize_unorm8(lighting::encode_srgb(bg[c])));
+    let shaded: Vec<(Option<TruthPixel>, [u8; 4])> = hits
+        .par_iter()
+        .enumerate()
+        .map(|(i, hit)| {
+            let Some(h) = hit else {
+                return (None, [bg8[0], bg8[1], bg8[2], 255]);
+            };
+            let o = &objects[h.object as usize];
+            let normal = if options.exact_normals {
+                h.geometric_normal
+            } else {
+                o.mapped_normal(h.uv)
+            };
+            let mut mask = 0u8;
+            let mut lit = Vec::new();
+            for (li, l) in lights.iter().enumerate() {
+                let blocked = options.shadows && {
+                    let (dir, dist) = if l.position_or_direction[3] == 0.0 {
+                        let d = DVec3::new(
+                            l.position_or_direction[0] as f64,
+                            l.position_or_direction[1] as f64,
+                            l.position_or_direction[2] as f64,
+                        );
+                        (d.normalize(), f64::INFINITY)
+                    } else {
+                        let p = DVec3::new(
+                            l.position_or_direction[0] as f64,
+                            l.position_or_direction[1] as f64,
+                            l.position_or_direction[2] as f64,
+                        ) - h.position;
+                        (p.normalize(), p.length())
+                    };
+                    prepared.occluded(h.position, dir, dist)
+                };
+                if blocked {
+                    mask |= 1 << li;
+                } else {
+                    lit.push(*l);
+                }
+            }
+            let set = LightSet::new(&lit).unwrap_or_default();
+            let m = &o.material;
+            let c = match Material::new(o.albedo_at(h.uv), m.specular, m.shininess, m.ambient) {
+                Ok(mat) => lighting::shade(
+                    &mat,
+                    &set,
+                    h.position,
+                    normal,
+                    -camera.pixel_ray(i as u32 % width, i as u32 / width).dir,
+                ),
+                Err(_) => DVec3::ZERO,
+            };
+            let rgb = [c.x, c.y, c.z].map(|v| lighting::quantize_unorm8(lighting::encode_srgb(v)));
+            (
+                Some(TruthPixel {
+                    sample: TruthSample {
+                        object: h.object,
+                        uv: h.uv,
+                        distance: h.distance,
+                        position: h.position,
+                        incidence_deg: h.incidence_deg,
+                    },
+                    normal,
+                    shadow_mask: mask,
+                }),
+                [rgb[0], rgb[1], rgb[2], 255],
+            )
+        })
+        .collect();
+    let mut color = image::RgbaImage::new(width, height);
+    for (i, (_, px)) in shaded.iter().enumerate() {
+        color.put_pixel(i as u32 % width, i as u32 / width, image::Rgba(*px));
+    }
+    let gt = GroundTruth {
+        width,
+        height,
+        color,
+        pixels: shaded.into_iter().map(|(p, _)| p).collect(),
+        cache_hit: false,
+        key: key.clone(),
+        seconds: start.elapsed().as_secs_f64(),
+    };
+    if let Some(dir) = &options.cache_dir {
+        // A cache that cannot be written is only slower next time.
+        let _ = write_cache(&dir.join(format!("{key}.truth")), &gt);
+    }
+    Ok(gt)
+}
+
+const MAGIC: &[u8; 8] = b"ASPGT001";
+
+fn write_cache(path: &Path, gt: &GroundTruth) -> Result<(), crate::io::OutputError> {
+    let mut b = Vec::with_capacity(16 + gt.pixels.len() * 100);
+    b.extend_from_slice(MAGIC);
+    b.extend_from_slice(&gt.width.to_le_bytes());
+    b.extend_from_slice(&gt.height.to_le_bytes());
+    for p in &gt.pixels {
+        match p {
+            None => b.push(0),
+            Some(p) => {
+                b.push(1);
+                b.extend_from_slice(&p.sample.object.to_le_bytes());
+                for v in [
+                    p.sample.uv.x,
+                    p.sample.uv.y,
+                    p.sample.distance,
+                    p.sample.position.x,
+                    p.sample.position.y,
+                    p.sample.position.z,
+                    p.sample.incidence_deg,
+                    p.normal.x,
+                    p.normal.y,
+                    p.normal.z,
+                ] {
+                    b.extend_from_slice(&v.to_le_bytes());
+                }
+                b.push(p.shadow_mask);
+            }
+        }
+    }
+    b.extend_from_slice(gt.color.as_raw());
+    write_atomic(path, &b)
+}
+
+fn read_cache(path: &Path, width: u32, height: u32) -> Option<GroundTruth> {
+    let b = std::fs::read(path).ok()?;
+    let mut r = Reader { b: &b, at: 0 };
+    if r.take(8)? != MAGIC || r.u32()? != width || r.u32()? != height {
+        return None;
+    }
+    let n = width as usize * height as usize;
+    let mut pixels = Vec::with_capacity(n);
+    for _ in 0..n {
+        pixels.push(match r.take(1)?[0] {
+            0 => None,
+            _ => {
+                let object = r.u32()?;
+                let mut f = [0.0; 10];
+                for v in &mut f {
+                    *v = r.f64()?;
+                }
+                let shadow_mask = r.take(1)?[0];
+                Some(TruthPixel {
+                    sample: TruthSample {
+                        object,
+                        uv: DVec2::new(f[0], f[1]),
+                        distance: f[2],
+                        position: DVec3::new(f[3], f[4], f[5]),
+                        incidence_deg: f[6],
+                    },
+                    normal: DVec3::new(f[7], f[8], f[9]),
+                    shadow_mask,
+                })
+            }
+        });
+    }
+    let color = image::RgbaImage::from_raw(width, height, r.take(n * 4)?.to_vec())?;
+    Some(GroundTruth {
+        width,
+        height,
+        color,
+        pixels,
+        cache_hit: true,
+        key: String::new(),
+        seconds: 0.0,
+    })
+}
+
+struct Reader<'a> {
+    b: &'a [u8],
+    at: usize,
+}
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize) -> Option<&'a [u8]> {
+        let s = self.b.get(self.at..self.at + n)?;
+        self.at += n;
+        Some(s)
+    }
+    fn u32(&mut self) -> Option<u32> {
+        Some(u32::from_le_bytes(self.take(4)?.try_into().ok()?))
+    }
+    fn f64(&mut self) -> Option<f64> {
+        Some(f64::from_le_bytes(self.take(8)?.try_into().ok()?))
+    }
+}
