@@ -28,6 +28,20 @@ pub fn object_density(o: &ObjectDesc) -> [u32; 2] {
     o.density.unwrap_or_else(|| default_density(&o.surface))
 }
 
+/// `(|P_u|, |P_v|)` of an object at its uv centre, world units per uv
+/// (object scale included): the Jacobian a derived normal map is baked for.
+/// The normal shader rescales the baked slopes by the pixel's own Jacobian,
+/// which is exact at texel centres but not between them (bilinear weights
+/// act on normals, not slopes) and loses precision where the baked normals
+/// are steep, so each distinct reference Jacobian gets its own map.
+pub fn reference_jacobian(o: &ObjectDesc) -> [f64; 2] {
+    let (lo, hi) = o.surface.uv_bounds();
+    let mid = glam::DVec2::new(0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]));
+    let p = o.surface.eval(mid);
+    let s = o.transform.scale.unwrap_or(1.0);
+    [p.pu.length() * s, p.pv.length() * s]
+}
+
 /// Where a material's normal map comes from, if its technique needs one.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -40,9 +54,17 @@ pub enum NormalSource {
 pub struct PlannedMaterial {
     pub name: String,
     pub technique: &'static str,
-    /// The height map is loaded/generated and uploaded.
+    /// The height map is loaded or generated (for the shader, or only as the
+    /// source of a derived normal map).
     pub height: bool,
+    /// The technique's shaders sample the height map, so it is uploaded; a
+    /// height map that only feeds a derived normal map stays on the CPU.
+    pub height_sampled: bool,
     pub normal: Option<NormalSource>,
+    /// For a derived normal map: the distinct reference Jacobians
+    /// `(|P_u|, |P_v|)` of the objects using this material, in object order;
+    /// one map is derived for each (see [`reference_jacobian`]).
+    pub derived_for: Vec<[f64; 2]>,
     pub albedo_map: bool,
 }
 
@@ -108,11 +130,22 @@ impl Plan {
                 None => NormalSource::Derived,
             });
             let height = needs_height || matches!(normal, Some(NormalSource::Derived));
+            let mut derived_for: Vec<[f64; 2]> = Vec::new();
+            if matches!(normal, Some(NormalSource::Derived)) {
+                for o in desc.objects.iter().filter(|o| &o.material == name) {
+                    let j = reference_jacobian(o);
+                    if !derived_for.contains(&j) {
+                        derived_for.push(j);
+                    }
+                }
+            }
             materials.push(PlannedMaterial {
                 name: name.clone(),
                 technique: t.name,
                 height,
+                height_sampled: needs_height,
                 normal,
+                derived_for,
                 albedo_map: m.albedo_map.is_some(),
             });
             let v = Variant {
@@ -189,14 +222,25 @@ impl Plan {
         for m in &self.materials {
             let normal = match &m.normal {
                 None => "none".to_string(),
-                Some(NormalSource::Derived) => "derived from height".to_string(),
+                Some(NormalSource::Derived) => {
+                    let js: Vec<String> = m
+                        .derived_for
+                        .iter()
+                        .map(|[u, v]| format!("{u:.4}x{v:.4}"))
+                        .collect();
+                    format!("derived from height for |P_u|x|P_v| {}", js.join(", "))
+                }
                 Some(NormalSource::Loaded(p)) => format!("loaded {}", p.display()),
             };
             s.push_str(&format!(
                 "    {}: technique {}, height map {}, normal map {normal}, albedo map {}\n",
                 m.name,
                 m.technique,
-                if m.height { "yes" } else { "no" },
+                match (m.height, m.height_sampled) {
+                    (true, true) => "yes",
+                    (true, false) => "only as the normal map's source",
+                    _ => "no",
+                },
                 if m.albedo_map { "yes" } else { "no" },
             ));
         }

@@ -16,7 +16,7 @@ use crate::gpu::{
     VertexAttribute, VertexLayout,
 };
 use crate::render::lighting::{self, Light, LightSet};
-use crate::render::plan::{NormalSource, Plan, object_density};
+use crate::render::plan::{NormalSource, Plan, object_density, reference_jacobian};
 use crate::render::uniforms::Std140;
 use crate::scene::camera::Camera;
 use crate::scene::desc::{LightDesc, LoadedScene, MaterialDesc, Sampling};
@@ -151,13 +151,26 @@ fn vertex_layout() -> VertexLayout {
     }
 }
 
-/// GPU-side maps of one material.
+/// GPU-side maps of one material instance: a material with a derived normal
+/// map has one instance per reference Jacobian of its objects (sharing the
+/// height and albedo textures), any other material exactly one.
 struct MaterialGpu {
     ubo: Buffer,
-    height: Option<Image>,
+    height: Option<Arc<Image>>,
     normal: Option<Image>,
-    albedo: Option<Image>,
+    albedo: Option<Arc<Image>>,
     technique: &'static str,
+}
+
+/// Which instance of a material an object binds: its name and, for a
+/// derived normal map, the bits of the reference Jacobian it was baked for.
+type InstanceKey = (String, Option<[u64; 2]>);
+
+fn instance_key(name: &str, derived: bool, jacobian: [f64; 2]) -> InstanceKey {
+    (
+        name.to_string(),
+        derived.then(|| jacobian.map(f64::to_bits)),
+    )
 }
 
 struct ObjectGpu {
@@ -232,21 +245,6 @@ fn load_albedo(
         ))
     })?;
     Ok(img.to_rgba8())
-}
-
-/// World length per uv of the first object using `material`, at its uv centre:
-/// the reference Jacobian a derived normal map is baked for.
-fn reference_jacobian(scene: &LoadedScene, material: &str) -> DVec2 {
-    for o in &scene.desc.objects {
-        if o.material == material {
-            let (lo, hi) = o.surface.uv_bounds();
-            let mid = DVec2::new(0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]));
-            let p = o.surface.eval(mid);
-            let s = o.transform.scale.unwrap_or(1.0);
-            return DVec2::new(p.pu.length() * s, p.pv.length() * s);
-        }
-    }
-    DVec2::ONE
 }
 
 fn height_texels(map: &HeightMap) -> (Format, Vec<u8>) {
@@ -417,7 +415,7 @@ impl Renderer {
         )?;
 
         let mut materials: Vec<MaterialGpu> = Vec::new();
-        let mut material_index: HashMap<String, usize> = HashMap::new();
+        let mut material_index: HashMap<InstanceKey, usize> = HashMap::new();
         for pm in plan.materials.clone() {
             let m = &desc.materials[&pm.name];
             let mut height_map = None;
@@ -435,102 +433,115 @@ impl Renderer {
                     &flat
                 }
             };
-            let height = if pm.height {
+            // Uploaded only where the shaders sample it: a height map that
+            // only feeds a derived normal map stays on the CPU.
+            let height = if pm.height_sampled {
+                let start = Instant::now();
                 let (fmt, bytes) = height_texels(h_ref);
-                Some(self.texture(
+                let image = self.texture(
                     &format!("{}-height", pm.name),
                     fmt,
                     h_ref.width(),
                     h_ref.height(),
                     &bytes,
                     hardware,
-                )?)
+                )?;
+                plan.record(format!("upload height map {}", pm.name), start.elapsed());
+                Some(Arc::new(image))
             } else {
                 None
-            };
-            let jacobian = reference_jacobian(scene, &pm.name);
-            let mut normal_ref = [0.0f32; 4];
-            let normal = match &pm.normal {
-                None => None,
-                Some(source) => {
-                    let start = Instant::now();
-                    let map = match source {
-                        NormalSource::Derived => {
-                            normal_ref[0] = jacobian.x as f32;
-                            normal_ref[1] = jacobian.y as f32;
-                            NormalMap::from_height(
-                                h_ref,
-                                &NormalParams {
-                                    height_scale: m.height_scale,
-                                    world_per_uv: jacobian,
-                                    address: m.address,
-                                },
-                            )
-                        }
-                        NormalSource::Loaded(path) => NormalMap::load(path, m.normal_strength),
-                    }
-                    .map_err(|e| input(format!("materials.{}: {e}", pm.name)))?;
-                    plan.record(
-                        format!(
-                            "normal map {} ({})",
-                            pm.name,
-                            if matches!(source, NormalSource::Derived) {
-                                "derived"
-                            } else {
-                                "loaded"
-                            }
-                        ),
-                        start.elapsed(),
-                    );
-                    normal_ref[2] = map.width() as f32;
-                    normal_ref[3] = map.height() as f32;
-                    let bytes: Vec<u8> = map
-                        .texels()
-                        .iter()
-                        .flat_map(|[x, y]| x.to_le_bytes().into_iter().chain(y.to_le_bytes()))
-                        .collect();
-                    Some(self.texture(
-                        &format!("{}-normal", pm.name),
-                        Format::Rg16Snorm,
-                        map.width(),
-                        map.height(),
-                        &bytes,
-                        hardware,
-                    )?)
-                }
             };
             let albedo = match &m.albedo_map {
                 Some(path) if pm.albedo_map => {
                     let start = Instant::now();
                     let img = load_albedo(scene, &pm.name, path)?;
                     plan.record(format!("albedo map {}", pm.name), start.elapsed());
-                    Some(self.texture(
+                    Some(Arc::new(self.texture(
                         &format!("{}-albedo", pm.name),
                         Format::Rgba8Srgb,
                         img.width(),
                         img.height(),
                         img.as_raw(),
                         hardware,
-                    )?)
+                    )?))
                 }
                 _ => None,
             };
-            let ubo = self.material_ubo(
-                &pm.name,
-                m,
-                pm.technique,
-                height.as_ref().map(|_| h_ref),
-                albedo.is_some(),
-                normal_ref,
-            )?;
-            material_index.insert(pm.name.clone(), materials.len());
-            materials.push(MaterialGpu {
-                ubo,
-                height,
-                normal,
-                albedo,
-                technique: pm.technique,
-            });
+            let derived = matches!(pm.normal, Some(NormalSource::Derived));
+            // One instance per reference Jacobian for a derived normal map.
+            let jacobians: Vec<[f64; 2]> = if derived {
+                pm.derived_for.clone()
+            } else {
+                vec![[1.0, 1.0]]
+            };
+            for jacobian in jacobians {
+                let mut normal_ref = [0.0f32; 4];
+                let normal = match &pm.normal {
+                    None => None,
+                    Some(source) => {
+                        let start = Instant::now();
+                        let map = match source {
+                            NormalSource::Derived => {
+                                normal_ref[0] = jacobian[0] as f32;
+                                normal_ref[1] = jacobian[1] as f32;
+                                NormalMap::from_height(
+                                    h_ref,
+                                    &NormalParams {
+                                        height_scale: m.height_scale,
+                                        world_per_uv: DVec2::from(jacobian),
+                                        address: m.address,
+                                    },
+                                )
+                            }
+                            NormalSource::Loaded(path) => NormalMap::load(path, m.normal_strength),
+                        }
+                        .map_err(|e| input(format!("materials.{}: {e}", pm.name)))?;
+                        plan.record(
+                            match source {
+                                NormalSource::Derived => format!(
+                                    "normal map {} (derived for {:.4}x{:.4})",
+                                    pm.name, jacobian[0], jacobian[1]
+                                ),
+                                NormalSource::Loaded(_) => {
+                                    format!("normal map {} (loaded)", pm.name)
+                                }
+                            },
+                            start.elapsed(),
+                        );
+                        normal_ref[2] = map.width() as f32;
+                        normal_ref[3] = map.height() as f32;
+                        let bytes: Vec<u8> = map
+                            .texels()
+                            .iter()
+                            .flat_map(|[x, y]| x.to_le_bytes().into_iter().chain(y.to_le_bytes()))
+                            .collect();
+                        Some(self.texture(
+                            &format!("{}-normal", pm.name),
+                            Format::Rg16Snorm,
+                            map.width(),
+                            map.height(),
+                            &bytes,
+                            hardware,
+                        )?)
+                    }
+                };
+                let ubo = self.material_ubo(
+                    &pm.name,
+                    m,
+                    pm.technique,
+                    height.as_ref().map(|_| h_ref),
+                    albedo.is_some(),
+                    normal_ref,
+                )?;
+                material_index.insert(instance_key(&pm.name, derived, jacobian), materials.len());
+                materials.push(MaterialGpu {
+                    ubo,
+                    height: height.clone(),
+                    normal,
+                    albedo: albedo.clone(),
+                    technique: pm.technique,
+                });
+            }
         }
 
         let mut objects = Vec::new();
@@ -559,7 +570,11 @@ impl Renderer {
                 &format!("{name}-indices"),
             )?;
             let ubo = self.object_ubo(&camera, o, i as i32, &name)?;
-            let Some(&material) = material_index.get(&o.material) else {
+            let derived = plan.materials.iter().any(|pm| {
+                pm.name == o.material && matches!(pm.normal, Some(NormalSource::Derived))
+            });
+            let key = instance_key(&o.material, derived, reference_jacobian(o));
+            let Some(&material) = material_index.get(&key) else {
                 return Err(input(format!(
                     "objects[{i}].material: unknown material '{}'",
                     o.material
@@ -589,9 +604,17 @@ impl Renderer {
                     1,
                     &[
                         DescriptorWrite::Uniform(0, &m.ubo),
-                        DescriptorWrite::Sampled(1, m.height.as_ref().unwrap_or(&dummy), &sampler),
+                        DescriptorWrite::Sampled(
+                            1,
+                            m.height.as_deref().unwrap_or(&dummy),
+                            &sampler,
+                        ),
                         DescriptorWrite::Sampled(2, m.normal.as_ref().unwrap_or(&dummy), &sampler),
-                        DescriptorWrite::Sampled(3, m.albedo.as_ref().unwrap_or(&dummy), &sampler),
+                        DescriptorWrite::Sampled(
+                            3,
+                            m.albedo.as_deref().unwrap_or(&dummy),
+                            &sampler,
+                        ),
                     ],
                 )
             })
