@@ -51,6 +51,14 @@ enum Command {
         #[arg(long)]
         explain: bool,
     },
+    /// Every registered technique on every scene, plus a labelled contact sheet.
+    Gallery {
+        /// Output folder: <scene>__<technique>.png and contact-sheet.png.
+        #[arg(short, long, default_value = "out/gallery")]
+        output: PathBuf,
+        /// Scene files (default: every assets/scenes/*.toml).
+        scenes: Vec<PathBuf>,
+    },
     /// The technique registry as the survey classifies it (its Figure 1).
     Techniques {
         #[arg(long)]
@@ -178,6 +186,36 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 print!("{}", out.plan.explain());
             }
             println!("wrote {}", output.display());
+            check_validation(&ctx)
+        }
+        Command::Gallery { output, scenes } => {
+            let scenes = if scenes.is_empty() {
+                asperity::gallery::scenes_in(&asperity::gallery::default_scene_dir())?
+            } else {
+                scenes.clone()
+            };
+            let ctx = context(cli)?;
+            let renderer = asperity::render::renderer::Renderer::new(
+                ctx.clone(),
+                ShaderCompiler::new(default_glsl_root())?,
+            );
+            let report = asperity::gallery::render_gallery(&renderer, &scenes, output).map_err(
+                |e| -> anyhow::Error {
+                    if e.is_user_error() {
+                        UserError(e.to_string()).into()
+                    } else {
+                        e.into()
+                    }
+                },
+            )?;
+            println!(
+                "wrote {} images ({} scenes x {} techniques) to {}",
+                report.entries.len(),
+                report.scenes.len(),
+                report.techniques.len(),
+                output.display()
+            );
+            println!("contact sheet: {}", report.contact_sheet.display());
             check_validation(&ctx)
         }
         Command::Techniques { json } => {
