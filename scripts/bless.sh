@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# Re-render the stored references (tests/references/<scene>__<technique>.png)
+# on this machine, then list which ones changed. Review the images before
+# committing them: a blessed reference is what every later run must match.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+source scripts/env.sh
+export LP_NUM_THREADS=2
+ASPERITY_BLESS=1 cargo test --release --test references -- --nocapture
+echo "bless: changed references (git status --short --untracked-files=all tests/references):"
+git status --short --untracked-files=all tests/references
