@@ -275,10 +275,7 @@ bevel = 0.15"#,
     .unwrap();
     let plain_png = dir.join("bricks.png");
     let mirrored_png = dir.join("bricks-mirrored.png");
-    HeightMap::from_fn(w, map.height(), BitDepth::Sixteen, |i, j| map.value(i, j))
-        .unwrap()
-        .save(&plain_png)
-        .unwrap();
+    map.save(&plain_png).unwrap();
     mirrored.save(&mirrored_png).unwrap();
     let scene = |png: &Path, mirror: bool| {
         let text = MIRROR_SCENE

@@ -1,9 +1,11 @@
 #version 450
 // Tangent-space normal mapping. The map stores (x, y) of a unit normal in
 // (T, B, n); z is rebuilt. A derived map was baked for a reference Jacobian
-// (|P_u|, |P_v|) = material.normal_ref.xy; its slopes x/z, y/z are rescaled
-// by the pixel's own |P_u|, |P_v|, so world-unit heights hold under tiling
-// and on curved bases. A loaded map (normal_ref = 0) is used as authored.
+// (|P_u|, |P_v|) = material.normal_ref.xy, the object's own at its uv centre
+// (the renderer derives one map per distinct Jacobian, plan::reference_jacobian);
+// its slopes x/z, y/z are rescaled by the pixel's own |P_u|, |P_v|, so
+// world-unit heights hold on curved bases, where the Jacobian varies.
+// A loaded map (normal_ref = 0) is used as authored.
 #include <common/bindings.glsl>
 #include <common/frame.glsl>
 #include <common/varyings.glsl>
