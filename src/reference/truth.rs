@@ -19,7 +19,8 @@ use super::{Hit, RefObject, RefScene};
 use crate::io::write_atomic;
 use crate::metrics::geometry::{ObjectGeometry, TruthSample};
 use crate::render::lighting::{self, Light, LightSet, Material};
-use crate::render::renderer::{RenderError, material_height, reference_jacobian};
+use crate::render::plan::reference_jacobian;
+use crate::render::renderer::{RenderError, material_height};
 use crate::scene::desc::{LightDesc, LoadedScene, MaterialDesc};
 use crate::scene::{self, object_to_world};
 use crate::surface::sample::sample_bilinear;
@@ -175,7 +176,8 @@ pub fn truth_objects(scene: &LoadedScene) -> Result<(Vec<TruthObject>, Fnv64Key)
             }
             None => match &height {
                 Some(h) if m.height_scale > 0.0 => {
-                    let jac = reference_jacobian(scene, &o.material);
+                    // Baked per object for its own uv scale, as the renderer does.
+                    let jac = DVec2::from(reference_jacobian(o));
                     let map = NormalMap::from_height(
                         h,
                         &NormalParams {
