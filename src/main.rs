@@ -95,9 +95,7 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
         .trim()
         .parse()
         .map_err(|_| format!("'{s}': height is not a whole number"))?;
-    if w == 0 || h == 0 {
-        return Err(format!("'{s}': width and height must be at least 1"));
-    }
+    // The range is checked where the error can name the scene (or command).
     Ok((w, h))
 }
 
@@ -128,11 +126,13 @@ fn load_scene(
     size: &Option<(u32, u32)>,
     set: &[String],
 ) -> anyhow::Result<asperity::scene::desc::LoadedScene> {
+    use asperity::scene::desc::MAX_IMAGE_SIDE;
     let mut overrides = Vec::new();
     if let Some(t) = technique {
         if asperity::technique::find(t).is_none() {
             return Err(UserError(format!(
-                "--technique {t}: unknown; allowed: {}",
+                "{}: --technique {t}: unknown technique; allowed: {}",
+                path.display(),
                 asperity::technique::names().join(", ")
             ))
             .into());
@@ -140,6 +140,13 @@ fn load_scene(
         overrides.push(format!("technique=\"{t}\""));
     }
     if let Some((w, h)) = size {
+        if !(1..=MAX_IMAGE_SIDE).contains(w) || !(1..=MAX_IMAGE_SIDE).contains(h) {
+            return Err(UserError(format!(
+                "{}: --size {w}x{h}: each side must be in 1..={MAX_IMAGE_SIDE}",
+                path.display()
+            ))
+            .into());
+        }
         overrides.push(format!("image.size=[{w},{h}]"));
     }
     overrides.extend(set.iter().cloned());
@@ -233,6 +240,13 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             level,
             wireframe,
         } => {
+            if size.0 == 0 || size.1 == 0 {
+                return Err(UserError(format!(
+                    "selftest: --size {}x{}: width and height must be at least 1",
+                    size.0, size.1
+                ))
+                .into());
+            }
             let ctx = context(cli)?;
             let shaders = ShaderCompiler::new(default_glsl_root())?;
             let max = ctx.info().max_tessellation_generation_level as f32;
@@ -288,7 +302,14 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             if e.downcast_ref::<UserError>().is_some() {
-                eprintln!("error: {e}");
+                // One line, whatever a library message holds.
+                let text = e.to_string();
+                let parts: Vec<&str> = text
+                    .lines()
+                    .map(str::trim)
+                    .filter(|l| !l.is_empty())
+                    .collect();
+                eprintln!("error: {}", parts.join("; "));
                 ExitCode::from(2)
             } else {
                 eprintln!("error: {e:#}");

@@ -182,12 +182,17 @@ pub fn material_height(
     name: &str,
     m: &MaterialDesc,
 ) -> Result<Option<HeightMap>, RenderError> {
-    let ctx = |e: MapError| RenderError::Input(format!("materials.{name}: {e}"));
+    let ctx = |key: &str| {
+        let key = format!("materials.{name}.{key}");
+        move |e: MapError| input(scene.error(&key, e.to_string()))
+    };
     if let Some(g) = &m.height {
-        return g.generate().map(Some).map_err(ctx);
+        return g.generate().map(Some).map_err(ctx("height"));
     }
     if let Some(p) = &m.height_map {
-        return HeightMap::load(scene.resolve(p)).map(Some).map_err(ctx);
+        return HeightMap::load(scene.resolve(p))
+            .map(Some)
+            .map_err(ctx("height_map"));
     }
     Ok(None)
 }
@@ -199,38 +204,27 @@ fn load_albedo(
     path: &std::path::Path,
 ) -> Result<image::RgbaImage, RenderError> {
     let full = scene.resolve(path);
+    let key = format!("materials.{name}.albedo_map");
+    let bad = |what: String| {
+        input(scene.error(
+            &key,
+            format!(
+                "{}: {what}; expected a PNG (8-bit RGB, RGBA or grey)",
+                full.display()
+            ),
+        ))
+    };
     let reader = image::ImageReader::open(&full)
-        .map_err(|e| {
-            input(format!(
-                "materials.{name}.albedo_map: {}: cannot open: {e}",
-                full.display()
-            ))
-        })?
+        .map_err(|e| bad(format!("cannot open ({e})")))?
         .with_guessed_format()
-        .map_err(|e| {
-            input(format!(
-                "materials.{name}.albedo_map: {}: {e}",
-                full.display()
-            ))
-        })?;
-    let (w, h) = reader.into_dimensions().map_err(|e| {
-        input(format!(
-            "materials.{name}.albedo_map: {}: not a readable image ({e})",
-            full.display()
-        ))
-    })?;
+        .map_err(|e| bad(e.to_string()))?;
+    let (w, h) = reader
+        .into_dimensions()
+        .map_err(|e| bad(format!("not a readable image ({e})")))?;
     if w == 0 || h == 0 || w > 16384 || h > 16384 {
-        return Err(input(format!(
-            "materials.{name}.albedo_map: {}: {w}x{h}; each side must be 1..=16384",
-            full.display()
-        )));
+        return Err(bad(format!("{w}x{h}; each side must be 1..=16384")));
     }
-    let img = image::open(&full).map_err(|e| {
-        input(format!(
-            "materials.{name}.albedo_map: {}: not a readable image ({e})",
-            full.display()
-        ))
-    })?;
+    let img = image::open(&full).map_err(|e| bad(format!("not a readable image ({e})")))?;
     Ok(img.to_rgba8())
 }
 
@@ -383,9 +377,9 @@ impl Renderer {
         let [width, height] = desc.image.size;
         let max = self.ctx.info().max_image_dimension_2d;
         if width > max || height > max {
-            return Err(input(format!(
-                "{}: image.size {width}x{height}: this device allows at most {max} on a side",
-                scene.file.display()
+            return Err(input(scene.error(
+                "image.size",
+                format!("{width}x{height}: this device allows at most {max} on a side"),
             )));
         }
         let camera = crate::scene::camera(desc);
@@ -469,7 +463,13 @@ impl Renderer {
                         }
                         NormalSource::Loaded(path) => NormalMap::load(path, m.normal_strength),
                     }
-                    .map_err(|e| input(format!("materials.{}: {e}", pm.name)))?;
+                    .map_err(|e| {
+                        let key = match source {
+                            NormalSource::Loaded(_) => "normal_map",
+                            NormalSource::Derived => "height_scale",
+                        };
+                        input(scene.error(&format!("materials.{}.{key}", pm.name), e.to_string()))
+                    })?;
                     plan.record(
                         format!(
                             "normal map {} ({})",

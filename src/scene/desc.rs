@@ -25,6 +25,8 @@ pub const MAX_IMAGE_SIDE: u32 = 16384;
 pub const MAX_OBJECTS: usize = 1024;
 /// Most lights (the shaders' fixed array).
 pub const MAX_LIGHTS: usize = 4;
+/// Largest scene text, checked before the file is read.
+pub const MAX_SCENE_BYTES: u64 = 4 << 20;
 
 /// A bad scene, flag or file: one line, exit code 2 at the CLI.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -251,6 +253,8 @@ pub struct LoadedScene {
     pub file: PathBuf,
     /// Folder that relative paths in the scene resolve against.
     pub base_dir: PathBuf,
+    /// The scene text as read, for the line numbers of later errors.
+    source: String,
 }
 
 impl LoadedScene {
@@ -259,6 +263,17 @@ impl LoadedScene {
             p.to_path_buf()
         } else {
             self.base_dir.join(p)
+        }
+    }
+
+    /// A bad input found after parsing (a map file, a device limit), named by
+    /// the scene file, `key` and the key's line where the text has one.
+    pub fn error(&self, key: &str, message: impl Into<String>) -> SceneError {
+        SceneError {
+            file: self.file.clone(),
+            key: key.to_string(),
+            line: line_of_key(&self.source, key),
+            message: message.into(),
         }
     }
 }
@@ -288,7 +303,9 @@ fn line_of_key(text: &str, path: &str) -> Option<usize> {
     let mut i = 0;
     let at = |span: Option<std::ops::Range<usize>>| span.map(|s| line_at(text, s.start));
     while i < segs.len() {
-        let (key, item) = table.get_key_value(&segs[i])?;
+        let Some((key, item)) = table.get_key_value(&segs[i]) else {
+            break;
+        };
         line = at(key.span()).or(line);
         i += 1;
         let index = segs.get(i).and_then(|s| s.parse::<usize>().ok());
@@ -296,13 +313,15 @@ fn line_of_key(text: &str, path: &str) -> Option<usize> {
             Item::Table(t) => Some(t),
             Item::Value(Value::InlineTable(t)) => Some(t),
             Item::ArrayOfTables(a) => {
+                let Some(index) = index else { break };
                 i += 1;
-                let t = a.get(index?)?;
+                let t = a.get(index)?;
                 line = at(t.span()).or(line);
                 Some(t)
             }
             Item::Value(Value::Array(a)) => {
-                let v = a.get(index?)?;
+                let Some(index) = index else { break };
+                let v = a.get(index)?;
                 i += 1;
                 line = at(v.span()).or(line);
                 match v {
@@ -320,6 +339,129 @@ fn line_of_key(text: &str, path: &str) -> Option<usize> {
     line
 }
 
+/// Joins a multi-line message (toml's syntax errors) into one line.
+fn one_line(message: &str) -> String {
+    message
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// Counts `[[objects]]` headers without parsing, and the line of the first
+/// one past [`MAX_OBJECTS`].
+fn count_object_tables(text: &str) -> (usize, Option<usize>) {
+    let mut count = 0;
+    let mut extra = None;
+    for (i, line) in text.lines().enumerate() {
+        let header = line
+            .trim_start()
+            .strip_prefix("[[")
+            .and_then(|rest| rest.split_once("]]"))
+            .map(|(name, _)| name.trim());
+        if header == Some("objects") {
+            count += 1;
+            if count == MAX_OBJECTS + 1 {
+                extra = Some(i + 1);
+            }
+        }
+    }
+    (count, extra)
+}
+
+/// Segments back to a serde-style path: `objects[0].surface.radius`.
+fn join_path(segs: &[String]) -> String {
+    let mut out = String::new();
+    for s in segs {
+        if s.parse::<usize>().is_ok() {
+            out.push_str(&format!("[{s}]"));
+        } else {
+            if !out.is_empty() {
+                out.push('.');
+            }
+            out.push_str(s);
+        }
+    }
+    out
+}
+
+/// How serde describes an unexpected value (`string "x"`, `integer `5``).
+fn describe(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => format!("string {s:?}"),
+        toml::Value::Integer(i) => format!("integer `{i}`"),
+        toml::Value::Float(_) => "floating point".into(),
+        toml::Value::Boolean(b) => format!("boolean `{b}`"),
+        toml::Value::Array(_) => "sequence".into(),
+        toml::Value::Table(_) => "map".into(),
+        toml::Value::Datetime(_) => "datetime".into(),
+    }
+}
+
+/// The key an error is about. serde loses the field inside tagged enums
+/// (`camera`, `lights[i]`, surfaces, generators): the field is taken from
+/// the message (unknown/missing field) or found by the value it describes.
+fn refine_key(table: &toml::Table, path: &str, message: &str) -> String {
+    let mut segs = segments(path);
+    let quoted = |prefix: &str| {
+        message
+            .strip_prefix(prefix)
+            .and_then(|rest| rest.split('`').next())
+            .map(str::to_string)
+    };
+    if let Some(field) = quoted("unknown field `").or_else(|| quoted("missing field `")) {
+        if segs.last() != Some(&field) {
+            segs.push(field);
+        }
+        return join_path(&segs);
+    }
+    // Resolve the path to the value it names.
+    let mut cur: Option<&toml::Value> = None;
+    for (i, s) in segs.iter().enumerate() {
+        cur = match (i, cur) {
+            (0, _) => table.get(s),
+            (_, Some(toml::Value::Table(t))) => t.get(s),
+            (_, Some(toml::Value::Array(a))) => s.parse::<usize>().ok().and_then(|n| a.get(n)),
+            _ => None,
+        };
+    }
+    let here = match cur {
+        Some(toml::Value::Table(t)) => t,
+        None if segs.is_empty() => table,
+        _ => return join_path(&segs),
+    };
+    let unexpected = message
+        .strip_prefix("invalid type: ")
+        .or_else(|| message.strip_prefix("invalid value: "));
+    let length = message
+        .strip_prefix("invalid length ")
+        .and_then(|rest| rest.split(',').next())
+        .and_then(|n| n.parse::<usize>().ok());
+    let matches = |v: &toml::Value| match (unexpected, length, v) {
+        (Some(u), _, v) => u.starts_with(&describe(v)),
+        (None, Some(n), toml::Value::Array(a)) => a.len() == n,
+        _ => false,
+    };
+    for (k, v) in here {
+        if k == "kind" {
+            continue;
+        }
+        if matches(v) {
+            segs.push(k.clone());
+            return join_path(&segs);
+        }
+        if let toml::Value::Array(a) = v
+            && let Some(i) = a.iter().position(|e| matches(e) && unexpected.is_some())
+        {
+            segs.push(k.clone());
+            segs.push(i.to_string());
+            return join_path(&segs);
+        }
+    }
+    join_path(&segs)
+}
+
 /// Parses a `--set` value: a TOML value, or else a bare string.
 fn parse_value(raw: &str) -> toml::Value {
     toml::from_str::<toml::Table>(&format!("v = {raw}"))
@@ -331,29 +473,43 @@ fn parse_value(raw: &str) -> toml::Value {
 const SECTIONS: [&str; 5] = ["image", "camera", "lights", "materials", "objects"];
 
 impl SceneDesc {
-    /// Reads, overrides and validates a scene file.
+    /// Reads, overrides and validates a scene file. The file's size is
+    /// checked before it is read.
     pub fn load(
         file: &Path,
         overrides: &[String],
         catalog: &dyn TechniqueCatalog,
     ) -> Result<LoadedScene, SceneError> {
-        let err = |key: &str, line: Option<usize>, message: String| SceneError {
+        use std::io::Read;
+        let err = |message: String| SceneError {
             file: file.to_path_buf(),
-            key: key.to_string(),
-            line,
+            key: "(file)".to_string(),
+            line: None,
             message,
         };
-        let text = std::fs::read(file)
-            .map_err(|e| err("(file)", None, format!("cannot read scene: {e}")))?;
-        if text.len() > 4 << 20 {
-            return Err(err(
-                "(file)",
-                None,
-                "scene files are limited to 4 MiB".into(),
-            ));
+        let cannot = |e: std::io::Error| {
+            err(format!(
+                "cannot read scene ({e}); expected a TOML scene file"
+            ))
+        };
+        let too_big = |len: u64| {
+            err(format!(
+                "{len} bytes: scene files are limited to {MAX_SCENE_BYTES} bytes (4 MiB)"
+            ))
+        };
+        let len = std::fs::metadata(file).map_err(cannot)?.len();
+        if len > MAX_SCENE_BYTES {
+            return Err(too_big(len));
+        }
+        let mut text = Vec::new();
+        std::fs::File::open(file)
+            .and_then(|f| f.take(MAX_SCENE_BYTES + 1).read_to_end(&mut text))
+            .map_err(cannot)?;
+        if text.len() as u64 > MAX_SCENE_BYTES {
+            return Err(too_big(text.len() as u64));
         }
         let text = String::from_utf8(text)
-            .map_err(|_| err("(file)", None, "scene is not UTF-8 text".into()))?;
+            .map_err(|_| err("scene is not UTF-8 text; expected a TOML scene file".into()))?;
         let desc = Self::parse_str(&text, file, overrides, catalog)?;
         let base_dir = file
             .parent()
@@ -364,10 +520,15 @@ impl SceneDesc {
             desc,
             file: file.to_path_buf(),
             base_dir,
+            source: text,
         })
     }
 
-    /// Parses scene text (`file` names it in errors).
+    /// Parses, overrides and validates scene text (`file` names it in errors).
+    ///
+    /// Errors in the text carry the key's line; errors in a value an override
+    /// set name the `--set` instead. Absurd sizes (text over 4 MiB, more
+    /// `[[objects]]` than [`MAX_OBJECTS`]) are refused before parsing.
     pub fn parse_str(
         text: &str,
         file: &Path,
@@ -380,45 +541,80 @@ impl SceneDesc {
             line,
             message,
         };
-        // First as written, so type and key errors carry the file's line.
+        if text.len() as u64 > MAX_SCENE_BYTES {
+            return Err(err(
+                "(file)",
+                None,
+                format!(
+                    "{} bytes: scene files are limited to {MAX_SCENE_BYTES} bytes (4 MiB)",
+                    text.len()
+                ),
+            ));
+        }
+        let (count, first_extra) = count_object_tables(text);
+        if count > MAX_OBJECTS {
+            return Err(err(
+                "objects",
+                first_extra,
+                format!("{count} [[objects]] tables: at most {MAX_OBJECTS} objects"),
+            ));
+        }
+        let mut table: toml::Table = toml::from_str(text).map_err(|e: toml::de::Error| {
+            let line = e.span().map(|s| line_at(text, s.start));
+            err("(syntax)", line, one_line(e.message()))
+        })?;
+        // As written, so type and key errors carry the file's line.
         let de = toml::Deserializer::new(text);
-        let parsed: Result<SceneDesc, _> = serde_path_to_error::deserialize(de);
-        if let Err(e) = parsed {
+        let parsed: SceneDesc = serde_path_to_error::deserialize(de).map_err(|e| {
             let path = e.path().to_string();
             let inner = e.into_inner();
-            let line = inner.span().map(|s| line_at(text, s.start));
-            let key = if path == "." || path.is_empty() {
-                "(syntax)".to_string()
+            let message = one_line(inner.message());
+            let key = refine_key(&table, &path, &message);
+            let line = line_of_key(text, &key).or(inner.span().map(|s| line_at(text, s.start)));
+            let key = if key.is_empty() {
+                "(top level)".into()
             } else {
-                path
+                key
             };
-            return Err(err(&key, line, inner.message().replace('\n', " ")));
-        }
-        let mut table: toml::Table = toml::from_str(text)
-            .map_err(|e: toml::de::Error| err("(syntax)", None, e.message().to_string()))?;
-        let names = catalog.names();
-        for o in overrides {
-            apply_override(&mut table, o, &names)
-                .map_err(|m| err(&format!("--set {o}"), None, m))?;
-        }
-        let desc: SceneDesc = if overrides.is_empty() {
-            toml::Value::Table(table)
-                .try_into()
-                .map_err(|e: toml::de::Error| err("(scene)", None, e.message().to_string()))?
-        } else {
-            serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
-                let path = e.path().to_string();
-                err(
-                    &format!("--set ({path})"),
-                    None,
-                    e.into_inner().message().replace('\n', " "),
-                )
-            })?
-        };
-        desc.validate(catalog).map_err(|(key, message)| {
-            let line = line_of_key(text, &key);
             err(&key, line, message)
         })?;
+        let names = catalog.names();
+        let mut touched: Vec<(&str, Vec<Vec<String>>)> = Vec::new();
+        for o in overrides {
+            let paths = apply_override(&mut table, o, &names)
+                .map_err(|m| err(&format!("--set {o}"), None, m))?;
+            touched.push((o, paths));
+        }
+        // The override that set `key` (or a table above or below it), if any.
+        let from_override = |key: &str| -> Option<String> {
+            let segs = segments(key);
+            touched
+                .iter()
+                .rev()
+                .find(|(_, paths)| {
+                    paths.iter().any(|p| {
+                        let n = p.len().min(segs.len());
+                        n > 0 && p[..n] == segs[..n]
+                    })
+                })
+                .map(|(o, _)| format!("--set {o} ({key})"))
+        };
+        let desc: SceneDesc = if overrides.is_empty() {
+            parsed
+        } else {
+            serde_path_to_error::deserialize(toml::Value::Table(table.clone())).map_err(|e| {
+                let path = e.path().to_string();
+                let message = one_line(e.into_inner().message());
+                let key = refine_key(&table, &path, &message);
+                let key = from_override(&key).unwrap_or_else(|| format!("--set ({key})"));
+                err(&key, None, message)
+            })?
+        };
+        desc.validate(catalog)
+            .map_err(|(key, message)| match from_override(&key) {
+                Some(k) => err(&k, None, message),
+                None => err(&key, line_of_key(text, &key), message),
+            })?;
         Ok(desc)
     }
 
@@ -664,10 +860,15 @@ fn check_fov(fov: f64) -> Result<(), (String, String)> {
 }
 
 /// Applies one `KEY=VALUE` to the raw table.
-fn apply_override(table: &mut toml::Table, raw: &str, techniques: &[&str]) -> Result<(), String> {
+/// Returns the paths it set.
+fn apply_override(
+    table: &mut toml::Table,
+    raw: &str,
+    techniques: &[&str],
+) -> Result<Vec<Vec<String>>, String> {
     let (key, value) = raw
         .split_once('=')
-        .ok_or_else(|| "expected KEY=VALUE".to_string())?;
+        .ok_or_else(|| "expected KEY=VALUE (e.g. camera.elevation_deg=30)".to_string())?;
     let key = key.trim();
     let value = parse_value(value.trim());
     let parts: Vec<&str> = key.split('.').collect();
@@ -713,10 +914,10 @@ fn apply_override(table: &mut toml::Table, raw: &str, techniques: &[&str]) -> Re
             SECTIONS.join(", ")
         ));
     };
-    for path in targets {
-        set_path(table, &path, value.clone())?;
+    for path in &targets {
+        set_path(table, path, value.clone())?;
     }
-    Ok(())
+    Ok(targets)
 }
 
 fn set_path(table: &mut toml::Table, path: &[String], value: toml::Value) -> Result<(), String> {

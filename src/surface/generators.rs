@@ -463,11 +463,11 @@ impl GeneratorDesc {
     fn estimated_bytes(&self) -> u64 {
         let texels = self.size().texels();
         let scratch = match self {
-            GeneratorDesc::Fbm(_) => texels * 4,
+            GeneratorDesc::Fbm(_) => texels.saturating_mul(4),
             GeneratorDesc::Spikes(g) => u64::from(g.count) * 16,
             _ => 0,
         };
-        texels * 2 + scratch
+        texels.saturating_mul(2).saturating_add(scratch)
     }
 
     /// Checks every parameter; errors name the key (`kind.key`), the value
@@ -477,8 +477,24 @@ impl GeneratorDesc {
         let key = |name: &str| format!("{kind}.{name}");
         let size = self.size();
         let side = u64::from(MAX_GENERATED_SIDE);
-        check_count(&key("size[0] (width)"), size.width.into(), 1, side)?;
-        check_count(&key("size[1] (height)"), size.height.into(), 1, side)?;
+        // Out-of-range sides quote what they would have cost.
+        let estimate = format!(
+            "an integer in 1..={side} ({}x{} texels would need about {} bytes, {} MiB; \
+             the limit is {} MiB)",
+            size.width,
+            size.height,
+            self.estimated_bytes(),
+            self.estimated_bytes() >> 20,
+            MAX_GENERATOR_BYTES >> 20
+        );
+        for (name, value) in [
+            ("size[0] (width)", size.width),
+            ("size[1] (height)", size.height),
+        ] {
+            if !(1..=side).contains(&u64::from(value)) {
+                return Err(MapError::invalid(&key(name), value, &estimate));
+            }
+        }
         let (w, h) = (u64::from(size.width), u64::from(size.height));
         match self {
             GeneratorDesc::Bricks(g) => {

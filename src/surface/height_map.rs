@@ -298,6 +298,12 @@ impl HeightMap {
         Ok(Self::from_decoded(png))
     }
 
+    /// Decodes PNG `bytes` exactly as [`HeightMap::load`] decodes a file;
+    /// `name` stands for the file in errors.
+    pub fn from_png_bytes(bytes: &[u8], name: impl AsRef<Path>) -> Result<Self, MapError> {
+        decode_png(bytes, name.as_ref()).map(Self::from_decoded)
+    }
+
     fn from_decoded(png: DecodedPng) -> Self {
         let DecodedPng {
             width,

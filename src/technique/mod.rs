@@ -150,7 +150,7 @@ pub fn check_param(technique: &str, key: &str, value: &toml::Value) -> Result<f6
     let spec = t.param(key).ok_or_else(|| {
         let known: Vec<&str> = t.params.iter().map(|p| p.name).collect();
         if known.is_empty() {
-            format!("'{technique}' has no tunables")
+            format!("'{technique}' has no tunables; allowed: none")
         } else {
             format!(
                 "'{technique}' has no tunable '{key}'; allowed: {}",
