@@ -1,0 +1,655 @@
+//! Every kind of bad input the CLI can meet, through the real binary with
+//! `--validation`: exit code 2, exactly one line on stderr naming the file,
+//! the key (with `:LINE` where the TOML has one) and what is allowed, no
+//! panic, and the previous output file left byte-identical.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_asperity");
+
+/// Bytes the output file holds before each run; they must survive it.
+const PREVIOUS: &[u8] = b"\x89PNG\r\n\x1a\nprevious output, must be left untouched";
+
+/// A small valid scene; tests edit one line of it.
+const GOOD: &str = r#"[image]
+size = [32, 32]
+
+[camera]
+kind = "orbit"
+elevation_deg = 45
+distance = 2.6
+
+[[lights]]
+kind = "directional"
+direction = [0.5, 0.8, 0.3]
+
+[materials.m]
+technique = "normal"
+height = { kind = "bricks", size = 64, columns = 4, rows = 8 }
+height_scale = 0.04
+
+[[objects]]
+surface = { kind = "plane", size = [2.0, 2.0] }
+material = "m"
+"#;
+
+/// `GOOD` with `from` (which must occur exactly once) replaced by `to`.
+fn with(from: &str, to: &str) -> String {
+    assert_eq!(GOOD.matches(from).count(), 1, "{from:?} is not unique");
+    GOOD.replace(from, to)
+}
+
+fn corpus(name: &str) -> Vec<u8> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fuzz/corpus/height_map")
+        .join(name);
+    std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// A fresh scratch folder for one test.
+fn scratch(test: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("bad_input")
+        .join(test);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Writes `scene` as `<test>.toml` (and `files` beside it) into a scratch
+/// folder, pre-creates the output, renders with `args`, and checks exit
+/// code 2, one stderr line, no panic, the output untouched and no temp file
+/// left. Returns the stderr line.
+fn refuse_with(test: &str, scene: &[u8], files: &[(&str, &[u8])], args: &[&str]) -> String {
+    let dir = scratch(test);
+    let scene_path = dir.join(format!("{test}.toml"));
+    std::fs::write(&scene_path, scene).unwrap();
+    for (name, bytes) in files {
+        std::fs::write(dir.join(name), bytes).unwrap();
+    }
+    let out = dir.join("out.png");
+    std::fs::write(&out, PREVIOUS).unwrap();
+    let run = Command::new(BIN)
+        .env("LP_NUM_THREADS", "2")
+        .arg("--validation")
+        .arg("render")
+        .arg(&scene_path)
+        .arg("-o")
+        .arg(&out)
+        .args(args)
+        .output()
+        .expect("the binary runs");
+    let stderr = String::from_utf8_lossy(&run.stderr).into_owned();
+    let stdout = String::from_utf8_lossy(&run.stdout).into_owned();
+    assert!(
+        !stderr.contains("panicked") && !stdout.contains("panicked"),
+        "{stderr}"
+    );
+    assert_eq!(run.status.code(), Some(2), "stderr: {stderr}");
+    let line = stderr.trim();
+    assert_eq!(line.lines().count(), 1, "not one line: {stderr:?}");
+    assert!(
+        line.contains(&format!("{test}.toml")),
+        "no file name: {line}"
+    );
+    assert_eq!(std::fs::read(&out).unwrap(), PREVIOUS, "output changed");
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+    line.to_string()
+}
+
+fn refuse(test: &str, scene: &str, args: &[&str]) -> String {
+    refuse_with(test, scene.as_bytes(), &[], args)
+}
+
+/// Asserts `line` holds every one of `words`.
+fn says(line: &str, words: &[&str]) {
+    for w in words {
+        assert!(line.contains(w), "{w:?} missing from: {line}");
+    }
+}
+
+#[test]
+fn good_scene_renders_and_replaces_the_output() {
+    // The control: the same harness with a good scene writes a real PNG.
+    let dir = scratch("good_scene");
+    let scene = dir.join("good.toml");
+    std::fs::write(&scene, GOOD).unwrap();
+    let out = dir.join("out.png");
+    std::fs::write(&out, PREVIOUS).unwrap();
+    let run = Command::new(BIN)
+        .env("LP_NUM_THREADS", "2")
+        .args(["--validation", "render"])
+        .arg(&scene)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(0), "{run:?}");
+    let img = image::open(&out).expect("a PNG").to_rgba8();
+    assert_eq!(img.dimensions(), (32, 32));
+}
+
+#[test]
+fn malformed_toml_names_the_line_and_the_expected_tokens() {
+    let line = refuse("malformed", &with("[camera]", "[camera"), &[]);
+    says(
+        &line,
+        &["malformed.toml:4:", "(syntax)", "expected `.`, `]`"],
+    );
+}
+
+#[test]
+fn unknown_top_level_key_lists_the_sections() {
+    let line = refuse("unknown_top", &format!("bogus = 1\n{GOOD}"), &[]);
+    says(
+        &line,
+        &[
+            "unknown_top.toml:1:",
+            "bogus",
+            "unknown field",
+            "`image`, `camera`, `lights`, `materials`, `objects`",
+        ],
+    );
+}
+
+#[test]
+fn unknown_key_in_the_tagged_camera_table_names_the_key_and_its_line() {
+    let line = refuse(
+        "unknown_camera_key",
+        &with("distance = 2.6\n", "distance = 2.6\nzoom = 3\n"),
+        &[],
+    );
+    says(
+        &line,
+        &[
+            "unknown_camera_key.toml:8: camera.zoom:",
+            "`elevation_deg`, `azimuth_deg`, `distance`, `target`, `fov_deg`",
+        ],
+    );
+}
+
+#[test]
+fn unknown_key_in_a_generator_names_the_key() {
+    let line = refuse(
+        "unknown_generator_key",
+        &with("rows = 8 }", "rows = 8, foo = 1 }"),
+        &[],
+    );
+    says(
+        &line,
+        &[
+            "unknown_generator_key.toml:15: materials.m.height.foo:",
+            "`size`, `columns`, `rows`, `mortar`, `bevel`",
+        ],
+    );
+}
+
+#[test]
+fn unknown_key_in_a_surface_names_the_key() {
+    let line = refuse(
+        "unknown_surface_key",
+        &with("size = [2.0, 2.0] }", "size = [2.0, 2.0], bar = 1 }"),
+        &[],
+    );
+    says(
+        &line,
+        &[
+            "unknown_surface_key.toml:19: objects[0].surface.bar:",
+            "`size`, `tile`, `mirror_u`",
+        ],
+    );
+}
+
+#[test]
+fn wrong_type_names_the_key_and_the_expected_type() {
+    let line = refuse(
+        "wrong_type",
+        &with("height_scale = 0.04", "height_scale = \"big\""),
+        &[],
+    );
+    says(
+        &line,
+        &[
+            "wrong_type.toml:16: materials.m.height_scale:",
+            "string \"big\"",
+            "expected f64",
+        ],
+    );
+}
+
+#[test]
+fn wrong_type_inside_a_tagged_enum_still_names_the_key() {
+    let line = refuse(
+        "wrong_type_tagged",
+        &with("columns = 4", "columns = \"four\""),
+        &[],
+    );
+    says(
+        &line,
+        &[
+            "wrong_type_tagged.toml:15: materials.m.height.columns:",
+            "expected u32",
+        ],
+    );
+}
+
+#[test]
+fn nan_is_refused_as_not_finite() {
+    let line = refuse(
+        "nan_value",
+        &with("height_scale = 0.04", "height_scale = nan"),
+        &[],
+    );
+    says(
+        &line,
+        &[
+            "nan_value.toml:16: materials.m.height_scale:",
+            "NaN",
+            "must be finite",
+        ],
+    );
+}
+
+#[test]
+fn inf_is_refused_as_not_finite() {
+    let line = refuse("inf_value", &with("distance = 2.6", "distance = inf"), &[]);
+    says(
+        &line,
+        &[
+            "inf_value.toml:7: camera.distance:",
+            "inf",
+            "must be finite and > 0",
+        ],
+    );
+}
+
+#[test]
+fn negative_height_scale_is_refused() {
+    let line = refuse(
+        "negative_height_scale",
+        &with("height_scale = 0.04", "height_scale = -0.5"),
+        &[],
+    );
+    says(
+        &line,
+        &[
+            "negative_height_scale.toml:16: materials.m.height_scale:",
+            "-0.5",
+            ">= 0",
+        ],
+    );
+}
+
+#[test]
+fn z0_out_of_range_quotes_the_range() {
+    let line = refuse(
+        "z0_range",
+        &with("height_scale = 0.04\n", "height_scale = 0.04\nz0 = 1.5\n"),
+        &[],
+    );
+    says(
+        &line,
+        &["z0_range.toml:17: materials.m.z0:", "1.5", "0..=1"],
+    );
+}
+
+#[test]
+fn empty_objects_list_is_refused() {
+    let scene = format!(
+        "objects = []\n{}",
+        &GOOD[..GOOD.find("[[objects]]").unwrap()]
+    );
+    let line = refuse("empty_objects", &scene, &[]);
+    says(
+        &line,
+        &[
+            "empty_objects.toml:1: objects:",
+            "add at least one [[objects]]",
+        ],
+    );
+}
+
+#[test]
+fn zero_size_flag_names_the_flag_and_the_range() {
+    let line = refuse("zero_size_flag", GOOD, &["--size", "0x0"]);
+    says(&line, &["zero_size_flag.toml: --size 0x0:", "1..=16384"]);
+}
+
+#[test]
+fn zero_size_in_the_scene_names_the_key_and_line() {
+    let line = refuse(
+        "zero_size_scene",
+        &with("size = [32, 32]", "size = [0, 0]"),
+        &[],
+    );
+    says(
+        &line,
+        &["zero_size_scene.toml:2: image.size:", "0x0", "1..=16384"],
+    );
+}
+
+#[test]
+fn oversized_flag_is_refused_before_the_device() {
+    let line = refuse("oversized_flag", GOOD, &["--size", "20000x20000"]);
+    says(&line, &["--size 20000x20000", "1..=16384"]);
+    // The scene limit answered, not the device check.
+    assert!(!line.contains("device"), "{line}");
+}
+
+#[test]
+fn size_above_the_device_limit_is_refused() {
+    let info = Command::new(BIN)
+        .env("LP_NUM_THREADS", "2")
+        .args(["info", "--json"])
+        .output()
+        .unwrap();
+    assert!(info.status.success(), "{info:?}");
+    let json: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    let max = json["max_image_dimension_2d"].as_u64().unwrap() as u32;
+    let scene_max = asperity::scene::desc::MAX_IMAGE_SIDE;
+    if max < scene_max {
+        let size = format!("{}x1", max + 1);
+        let line = refuse("above_device", GOOD, &["--size", &size]);
+        says(
+            &line,
+            &[
+                "image.size",
+                &format!("this device allows at most {max} on a side"),
+            ],
+        );
+    } else {
+        // lavapipe allows 16384, the scene limit: no size passes the scene
+        // and fails the device, so the scene limit covers this case.
+        let line = refuse(
+            "above_device",
+            &with("size = [32, 32]", &format!("size = [{}, 1]", scene_max + 1)),
+            &[],
+        );
+        says(
+            &line,
+            &[
+                "above_device.toml:2: image.size:",
+                &format!("1..={scene_max}"),
+            ],
+        );
+    }
+}
+
+/// The scene with its generator replaced by `height_map = "NAME"`.
+fn with_height_map(name: &str) -> String {
+    with(
+        "height = { kind = \"bricks\", size = 64, columns = 4, rows = 8 }",
+        &format!("height_map = \"{name}\""),
+    )
+}
+
+#[test]
+fn missing_height_map_names_the_key_and_the_file() {
+    let line = refuse("missing_map", &with_height_map("nope.png"), &[]);
+    says(
+        &line,
+        &[
+            "missing_map.toml:15: materials.m.height_map:",
+            "nope.png: file not found",
+            "8- or 16-bit PNG",
+        ],
+    );
+}
+
+#[test]
+fn truncated_png_is_not_readable() {
+    let line = refuse_with(
+        "truncated_png",
+        with_height_map("cut.png").as_bytes(),
+        &[("cut.png", &corpus("grey16-truncated.png"))],
+        &[],
+    );
+    says(
+        &line,
+        &[
+            "truncated_png.toml:15: materials.m.height_map:",
+            "cut.png: not a readable PNG",
+            "8- or 16-bit PNG",
+        ],
+    );
+}
+
+#[test]
+fn text_named_png_is_not_an_image() {
+    let line = refuse_with(
+        "text_png",
+        with_height_map("notes.png").as_bytes(),
+        &[("notes.png", b"just some notes\n")],
+        &[],
+    );
+    says(
+        &line,
+        &[
+            "text_png.toml:15: materials.m.height_map:",
+            "notes.png: not a readable PNG (unrecognised file signature)",
+            "8- or 16-bit PNG, grey, grey+alpha, RGB or RGBA",
+        ],
+    );
+}
+
+#[test]
+fn unsupported_bit_depth_is_refused() {
+    // IHDR bit depth 3: no PNG has it. (1-, 2- and 4-bit grey and palette
+    // maps are accepted, expanded to 8 bits; see the corpus test.)
+    let line = refuse_with(
+        "bit_depth",
+        with_height_map("depth3.png").as_bytes(),
+        &[("depth3.png", &corpus("bitdepth3.png"))],
+        &[],
+    );
+    says(
+        &line,
+        &[
+            "bit_depth.toml:15: materials.m.height_map:",
+            "Invalid bit depth 3",
+            "8- or 16-bit PNG",
+        ],
+    );
+}
+
+#[test]
+fn greyscale_normal_map_is_an_unsupported_format() {
+    let line = refuse_with(
+        "grey_normal_map",
+        with(
+            "height_scale = 0.04\n",
+            "height_scale = 0.04\nnormal_map = \"n.png\"\n",
+        )
+        .as_bytes(),
+        &[("n.png", &corpus("grey16-3x2.png"))],
+        &[],
+    );
+    says(
+        &line,
+        &[
+            "grey_normal_map.toml:17: materials.m.normal_map:",
+            "unsupported pixel format",
+            "allowed: 8- or 16-bit RGB or RGBA PNG",
+        ],
+    );
+}
+
+#[test]
+fn unknown_technique_in_the_scene_lists_the_techniques() {
+    let line = refuse(
+        "unknown_technique",
+        &with("technique = \"normal\"", "technique = \"pom\""),
+        &[],
+    );
+    says(
+        &line,
+        &[
+            "unknown_technique.toml:14: materials.m.technique:",
+            "'pom'",
+            "allowed: vertex-lit, pixel-lit, bump, normal",
+        ],
+    );
+}
+
+#[test]
+fn unknown_technique_flag_lists_the_techniques() {
+    let line = refuse("technique_flag", GOOD, &["--technique", "pom"]);
+    says(
+        &line,
+        &[
+            "--technique pom",
+            "allowed: vertex-lit, pixel-lit, bump, normal",
+        ],
+    );
+}
+
+#[test]
+fn unknown_key_in_set_lists_what_may_be_set() {
+    let line = refuse("set_unknown", GOOD, &["--set", "lens.zoom=2"]);
+    says(
+        &line,
+        &[
+            "--set lens.zoom=2",
+            "unknown key 'lens'",
+            "vertex-lit, pixel-lit, bump, normal",
+            "image, camera, lights, materials, objects",
+        ],
+    );
+    let line = refuse("set_unknown_field", GOOD, &["--set", "camera.zoom=3"]);
+    says(
+        &line,
+        &["--set camera.zoom=3 (camera.zoom)", "`elevation_deg`"],
+    );
+}
+
+#[test]
+fn unknown_tunable_in_set_says_what_is_allowed() {
+    let line = refuse("set_tunable", GOOD, &["--set", "normal.foo=1"]);
+    says(
+        &line,
+        &[
+            "--set normal.foo=1 (materials.m.params.normal.foo)",
+            "'normal' has no tunables; allowed: none",
+        ],
+    );
+}
+
+#[test]
+fn set_without_equals_shows_the_form() {
+    let line = refuse("set_no_equals", GOOD, &["--set", "height_scale"]);
+    says(&line, &["--set height_scale:", "expected KEY=VALUE"]);
+}
+
+#[test]
+fn bad_value_from_set_names_the_set_not_the_file_line() {
+    let line = refuse("set_nan", GOOD, &["--set", "height_scale=nan"]);
+    says(
+        &line,
+        &[
+            "set_nan.toml: --set height_scale=nan (materials.m.height_scale):",
+            "must be finite",
+        ],
+    );
+}
+
+#[test]
+fn generator_of_a_million_texels_a_side_is_refused_with_the_estimate() {
+    let line = refuse(
+        "huge_generator",
+        &with("size = 64, columns", "size = 1000000, columns"),
+        &[],
+    );
+    says(
+        &line,
+        &[
+            "huge_generator.toml:15: materials.m.height:",
+            "size[0] (width)` = 1000000",
+            "1..=8192",
+            // 10^12 texels of 2 bytes.
+            "about 2000000000000 bytes",
+            "512 MiB",
+        ],
+    );
+}
+
+#[test]
+fn million_objects_are_refused_before_reading_the_file() {
+    // 12 bytes an object: 12 MB, refused from the file's size alone.
+    let scene = format!("{GOOD}{}", "[[objects]]\n".repeat(1_000_000));
+    let start = std::time::Instant::now();
+    let line = refuse("million_objects", &scene, &[]);
+    says(
+        &line,
+        &[
+            "million_objects.toml: (file):",
+            &format!("{} bytes", scene.len()),
+            "limited to 4194304 bytes",
+        ],
+    );
+    assert!(start.elapsed().as_secs() < 10, "{:?}", start.elapsed());
+}
+
+#[test]
+fn too_many_objects_are_counted_before_parsing() {
+    let object = "[[objects]]\nsurface = { kind = \"sphere\", radius = 1.0 }\nmaterial = \"m\"\n";
+    let scene = format!("{GOOD}{}", object.repeat(4999));
+    let line = refuse("many_objects", &scene, &[]);
+    // GOOD's object is the first; the 1025th header is appended number
+    // 1024, on line 21 + 1023 * 3.
+    says(
+        &line,
+        &[
+            &format!("many_objects.toml:{}: objects:", 21 + 1023 * 3),
+            "5000 [[objects]] tables",
+            "at most 1024",
+        ],
+    );
+}
+
+#[test]
+fn absurd_mesh_density_is_refused_with_the_triangle_count() {
+    let line = refuse(
+        "dense_mesh",
+        &with(
+            "material = \"m\"\n",
+            "material = \"m\"\ndensity = [1000000, 1000000]\n",
+        ),
+        &[],
+    );
+    says(
+        &line,
+        &[
+            "dense_mesh.toml:21: objects[0].density:",
+            "2000000000000 triangles",
+            "at most 16777216 triangles",
+        ],
+    );
+}
+
+#[test]
+fn missing_scene_file_is_bad_input() {
+    let dir = scratch("missing_scene");
+    let out = dir.join("out.png");
+    std::fs::write(&out, PREVIOUS).unwrap();
+    let run = Command::new(BIN)
+        .args(["--validation", "render"])
+        .arg(dir.join("absent.toml"))
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    says(
+        stderr.trim(),
+        &["absent.toml: (file): cannot read scene", "TOML scene file"],
+    );
+    assert_eq!(std::fs::read(&out).unwrap(), PREVIOUS);
+}
