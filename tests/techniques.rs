@@ -27,13 +27,8 @@ fn shipped(name: &str, overrides: &[&str]) -> LoadedScene {
 fn inline(name: &str, text: &str, overrides: &[&str], base_dir: &Path) -> LoadedScene {
     let file = PathBuf::from(format!("{name}.toml"));
     let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    let desc =
-        SceneDesc::parse_str(text, &file, &overrides, &Catalog).unwrap_or_else(|e| panic!("{e}"));
-    LoadedScene {
-        desc,
-        file,
-        base_dir: base_dir.to_path_buf(),
-    }
+    SceneDesc::load_str(text.to_string(), &file, base_dir, &overrides, &Catalog)
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn with_technique(scene: &LoadedScene, technique: &str) -> LoadedScene {

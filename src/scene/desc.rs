@@ -510,16 +510,28 @@ impl SceneDesc {
         }
         let text = String::from_utf8(text)
             .map_err(|_| err("scene is not UTF-8 text; expected a TOML scene file".into()))?;
-        let desc = Self::parse_str(&text, file, overrides, catalog)?;
         let base_dir = file
             .parent()
             .filter(|p| !p.as_os_str().is_empty())
             .unwrap_or(Path::new("."))
             .to_path_buf();
+        Self::load_str(text, file, &base_dir, overrides, catalog)
+    }
+
+    /// Like [`SceneDesc::load`] for text already in memory: `file` names it
+    /// in errors, relative paths resolve against `base_dir`.
+    pub fn load_str(
+        text: String,
+        file: &Path,
+        base_dir: &Path,
+        overrides: &[String],
+        catalog: &dyn TechniqueCatalog,
+    ) -> Result<LoadedScene, SceneError> {
+        let desc = Self::parse_str(&text, file, overrides, catalog)?;
         Ok(LoadedScene {
             desc,
             file: file.to_path_buf(),
-            base_dir,
+            base_dir: base_dir.to_path_buf(),
             source: text,
         })
     }
