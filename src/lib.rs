@@ -1,5 +1,6 @@
 //! asperity: a Vulkan renderer and measurement lab for rough-surface techniques.
 
+pub mod accuracy;
 pub mod gallery;
 pub mod gpu;
 pub mod io;

@@ -4,6 +4,7 @@
 
 use anyhow::Context as _;
 use asperity::gpu::{Context, ContextDesc};
+use asperity::reference::truth::TruthOptions;
 use asperity::shader::{ShaderCompiler, default_glsl_root};
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -61,6 +62,49 @@ enum Command {
         output: PathBuf,
         /// Scene files (default: every assets/scenes/*.toml).
         scenes: Vec<PathBuf>,
+    },
+    /// The exact ground truth of a scene (CPU, f64), cached on disk.
+    Reference {
+        scene: PathBuf,
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Also write per-pixel buffers (hit, object, uv, distance, normal, shadow) here.
+        #[arg(long)]
+        gbuffer: Option<PathBuf>,
+        #[arg(long, value_parser = parse_size)]
+        size: Option<(u32, u32)>,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Trace shadows toward each light.
+        #[arg(long)]
+        shadows: bool,
+        /// Shade with the exact normal of the relief instead of the normal map.
+        #[arg(long)]
+        exact_normals: bool,
+        /// Neither read nor write the cache.
+        #[arg(long)]
+        no_cache: bool,
+    },
+    /// Every error metric of a technique against the ground truth.
+    Accuracy {
+        scene: PathBuf,
+        #[arg(long)]
+        technique: Option<String>,
+        #[arg(long, value_parser = parse_size)]
+        size: Option<(u32, u32)>,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        #[arg(long)]
+        json: bool,
+        #[arg(long)]
+        shadows: bool,
+        #[arg(long)]
+        exact_normals: bool,
+        #[arg(long)]
+        no_cache: bool,
+        /// Write the technique's image, the truth and the FLIP map to this folder.
+        #[arg(long)]
+        images: Option<PathBuf>,
     },
     /// The technique registry as the survey classifies it (its Figure 1).
     Techniques {
@@ -165,8 +209,93 @@ fn load_scene(
         .map_err(|e| UserError(e.to_string()).into())
 }
 
+fn truth_options(shadows: bool, exact_normals: bool, no_cache: bool) -> TruthOptions {
+    TruthOptions {
+        shadows,
+        exact_normals,
+        progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+        cache_dir: (!no_cache).then(asperity::reference::truth::default_cache_dir),
+    }
+}
+
+fn user(e: asperity::render::renderer::RenderError) -> anyhow::Error {
+    if e.is_user_error() {
+        UserError(e.to_string()).into()
+    } else {
+        e.into()
+    }
+}
+
 fn run(cli: &Cli) -> anyhow::Result<()> {
     match &cli.command {
+        Command::Reference {
+            scene,
+            output,
+            gbuffer,
+            size,
+            set,
+            shadows,
+            exact_normals,
+            no_cache,
+        } => {
+            let loaded = load_scene(scene, &None, size, set)?;
+            let gt = asperity::reference::truth::ground_truth(
+                &loaded,
+                &truth_options(*shadows, *exact_normals, *no_cache),
+            )
+            .map_err(user)?;
+            asperity::io::write_png_atomic(output, &gt.color)?;
+            if let Some(dir) = gbuffer {
+                asperity::reference::truth::write_gbuffer(&gt, dir)?;
+            }
+            println!(
+                "wrote {} ({}, key {}, {:.2} s)",
+                output.display(),
+                if gt.cache_hit { "cache hit" } else { "traced" },
+                gt.key,
+                gt.seconds
+            );
+            Ok(())
+        }
+        Command::Accuracy {
+            scene,
+            technique,
+            size,
+            set,
+            json,
+            shadows,
+            exact_normals,
+            no_cache,
+            images,
+        } => {
+            let loaded = load_scene(scene, technique, size, set)?;
+            let ctx = context(cli)?;
+            let renderer = asperity::render::renderer::Renderer::new(
+                ctx.clone(),
+                ShaderCompiler::new(default_glsl_root())?,
+            );
+            let acc = asperity::accuracy::measure(
+                &renderer,
+                &loaded,
+                &asperity::accuracy::AccuracyOptions {
+                    truth: truth_options(*shadows, *exact_normals, *no_cache),
+                    timed_frames: 0,
+                },
+            )
+            .map_err(user)?;
+            if let Some(dir) = images {
+                asperity::io::write_png_atomic(&dir.join("technique.png"), &acc.render.color)?;
+                asperity::io::write_png_atomic(&dir.join("truth.png"), &acc.truth.color)?;
+                let flip = asperity::metrics::compare(&acc.truth.color, &acc.render.color, None)?;
+                asperity::io::write_png_atomic(&dir.join("flip.png"), &flip.flip_map)?;
+            }
+            if *json {
+                println!("{}", serde_json::to_string_pretty(&acc.report)?);
+            } else {
+                print!("{}", acc.report.text());
+            }
+            check_validation(&ctx)
+        }
         Command::Render {
             scene,
             output,

@@ -46,7 +46,7 @@ pub enum MetricsError {
 }
 
 /// Statistics of the per-pixel FLIP map (each value in [0, 1]).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct FlipStats {
     pub mean: f64,
     pub p95: f64,

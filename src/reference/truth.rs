@@ -556,3 +556,77 @@ impl<'a> Reader<'a> {
         Some(f64::from_le_bytes(self.take(8)?.try_into().ok()?))
     }
 }
+
+/// Writes the truth's per-pixel buffers as PNGs into `dir`:
+/// `hit.png` (white where a ray hits), `object.png` (object id + 1, 16-bit
+/// grey), `uv.png` (fract of the landed uv in R and G, 16-bit), `distance.png`
+/// (ray distance scaled to the frame's range, 16-bit grey), `normal.png`
+/// (shading normal as 0.5 n + 0.5), `shadow.png` (the shadow bits, grey).
+pub fn write_gbuffer(gt: &GroundTruth, dir: &Path) -> Result<(), crate::io::OutputError> {
+    use image::{ImageBuffer, Luma, Rgb};
+    let (w, h) = (gt.width, gt.height);
+    let at = |x: u32, y: u32| gt.pixels[(y * w + x) as usize];
+    let png = |name: &str,
+               bytes: Result<Vec<u8>, image::ImageError>|
+     -> Result<(), crate::io::OutputError> {
+        let path = dir.join(name);
+        let bytes = bytes.map_err(|e| crate::io::OutputError::Encode {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
+        write_atomic(&path, &bytes)
+    };
+    fn encode<
+        P: image::Pixel + image::PixelWithColorType,
+        C: std::ops::Deref<Target = [P::Subpixel]>,
+    >(
+        img: &ImageBuffer<P, C>,
+    ) -> Result<Vec<u8>, image::ImageError>
+    where
+        [P::Subpixel]: image::EncodableLayout,
+    {
+        let mut out = Vec::new();
+        img.write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png)?;
+        Ok(out)
+    }
+    let (lo, hi) = gt
+        .pixels
+        .iter()
+        .flatten()
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), p| {
+            (lo.min(p.sample.distance), hi.max(p.sample.distance))
+        });
+    let span = (hi - lo).max(1e-12);
+    let hit = ImageBuffer::<Luma<u8>, Vec<u8>>::from_fn(w, h, |x, y| {
+        Luma([if at(x, y).is_some() { 255 } else { 0 }])
+    });
+    let object = ImageBuffer::<Luma<u16>, Vec<u16>>::from_fn(w, h, |x, y| {
+        Luma([at(x, y).map_or(0, |p| (p.sample.object + 1).min(65535) as u16)])
+    });
+    let uv = ImageBuffer::<Rgb<u16>, Vec<u16>>::from_fn(w, h, |x, y| {
+        let q = |v: f64| (v.rem_euclid(1.0) * 65535.0).round() as u16;
+        at(x, y).map_or(Rgb([0, 0, 0]), |p| {
+            Rgb([q(p.sample.uv.x), q(p.sample.uv.y), 0])
+        })
+    });
+    let distance = ImageBuffer::<Luma<u16>, Vec<u16>>::from_fn(w, h, |x, y| {
+        Luma([at(x, y).map_or(0, |p| {
+            (((p.sample.distance - lo) / span) * 65535.0).round() as u16
+        })])
+    });
+    let normal = ImageBuffer::<Rgb<u8>, Vec<u8>>::from_fn(w, h, |x, y| {
+        let q = |v: f64| ((v * 0.5 + 0.5).clamp(0.0, 1.0) * 255.0).round() as u8;
+        at(x, y).map_or(Rgb([0, 0, 0]), |p| {
+            Rgb([q(p.normal.x), q(p.normal.y), q(p.normal.z)])
+        })
+    });
+    let shadow = ImageBuffer::<Luma<u8>, Vec<u8>>::from_fn(w, h, |x, y| {
+        Luma([at(x, y).map_or(0, |p| p.shadow_mask)])
+    });
+    png("hit.png", encode(&hit))?;
+    png("object.png", encode(&object))?;
+    png("uv.png", encode(&uv))?;
+    png("distance.png", encode(&distance))?;
+    png("normal.png", encode(&normal))?;
+    png("shadow.png", encode(&shadow))
+}

@@ -1,0 +1,225 @@
+//! How far a technique is from the truth, on the same scene, camera and maps.
+//!
+//! [`measure`] renders the scene with the analysis targets on, computes (or
+//! loads) the ground truth, and reports every metric: image error (FLIP,
+//! PSNR, SSIM over the whole frame and over the interior, away from
+//! silhouettes) and geometric error (uv landing error in texels and pixels,
+//! hit/miss disagreement, ray-distance error), overall and binned by
+//! incidence angle. The JSON keys of [`AccuracyReport`] are stable.
+
+use crate::metrics::geometry::{
+    GeometryMetrics, IncidenceBin, Percentiles, decode_analysis, geometry_metrics, interior_mask,
+};
+use crate::metrics::{FlipStats, compare};
+use crate::reference::truth::{
+    GroundTruth, TruthGeometry, TruthOptions, ground_truth, truth_objects,
+};
+use crate::render::renderer::{RenderError, RenderOptions, RenderOutput, Renderer};
+use crate::scene::desc::LoadedScene;
+use serde::{Deserialize, Serialize};
+
+/// Pixels a ground-truth silhouette must be away for the interior mask.
+pub const INTERIOR_MARGIN_PX: u32 = 2;
+
+#[derive(Clone, Debug, Default)]
+pub struct AccuracyOptions {
+    pub truth: TruthOptions,
+    /// Timed frames for the cost figure (0: untimed).
+    pub timed_frames: u32,
+}
+
+/// Every figure `asperity accuracy --json` prints. Keys are stable.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct AccuracyReport {
+    pub scene: String,
+    /// Technique of each material, `material=technique`.
+    pub techniques: Vec<String>,
+    pub width: u32,
+    pub height: u32,
+    pub uv_error_texels: Percentiles,
+    pub uv_error_pixels: Percentiles,
+    pub hit_miss_disagreement: f64,
+    pub distance_error: Percentiles,
+    pub compared_pixels: u64,
+    pub flip: FlipStats,
+    pub flip_interior: Option<FlipStats>,
+    /// dB; `null` when the images are identical.
+    pub psnr: Option<f64>,
+    pub psnr_interior: Option<f64>,
+    pub ssim: f64,
+    pub max_abs_lsb: u8,
+    pub interior_pixels: u64,
+    pub by_incidence: Vec<IncidenceBin>,
+    pub truth_cache_hit: bool,
+    pub truth_seconds: f64,
+    pub gpu_ms_median: Option<f64>,
+    pub wall_ms_median: Option<f64>,
+}
+
+pub struct Accuracy {
+    pub report: AccuracyReport,
+    pub render: RenderOutput,
+    pub truth: GroundTruth,
+    pub geometry: GeometryMetrics,
+}
+
+fn finite(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
+}
+
+/// Renders `scene` with analysis, traces the truth, and compares them.
+pub fn measure(
+    renderer: &Renderer,
+    scene: &LoadedScene,
+    options: &AccuracyOptions,
+) -> Result<Accuracy, RenderError> {
+    let render = renderer.render(
+        scene,
+        &RenderOptions {
+            analysis: true,
+            timed_frames: options.timed_frames,
+        },
+    )?;
+    let truth = ground_truth(scene, &options.truth)?;
+    let (objects, _) = truth_objects(scene)?;
+    let (w, h) = (truth.width, truth.height);
+    let samples = truth.samples();
+    let technique = match (&render.landed, &render.base_uv) {
+        (Some(l), Some(b)) => decode_analysis(l, b),
+        _ => {
+            return Err(RenderError::Input(
+                "the render produced no analysis targets".into(),
+            ));
+        }
+    };
+    let metrics_err = |e: crate::metrics::MetricsError| RenderError::Input(e.to_string());
+    let whole = compare(&truth.color, &render.color, None).map_err(metrics_err)?;
+    let mask = interior_mask(&samples, w, h, INTERIOR_MARGIN_PX);
+    let interior_pixels = mask.iter().filter(|m| **m).count() as u64;
+    let interior = if interior_pixels > 0 {
+        Some(compare(&truth.color, &render.color, Some(&mask)).map_err(metrics_err)?)
+    } else {
+        None
+    };
+    let geometry = geometry_metrics(
+        &render.camera,
+        &samples,
+        &technique,
+        &TruthGeometry(&objects),
+        Some(&whole.flip_values),
+    );
+    let report = AccuracyReport {
+        scene: scene.file.display().to_string(),
+        techniques: render
+            .plan
+            .materials
+            .iter()
+            .map(|m| format!("{}={}", m.name, m.technique))
+            .collect(),
+        width: w,
+        height: h,
+        uv_error_texels: geometry.uv_error_texels,
+        uv_error_pixels: geometry.uv_error_pixels,
+        hit_miss_disagreement: geometry.hit_miss_disagreement,
+        distance_error: geometry.distance_error,
+        compared_pixels: geometry.compared_pixels,
+        flip: whole.metrics.flip,
+        flip_interior: interior.as_ref().map(|c| c.metrics.flip),
+        psnr: finite(whole.metrics.psnr),
+        psnr_interior: interior.as_ref().and_then(|c| finite(c.metrics.psnr)),
+        ssim: whole.metrics.ssim,
+        max_abs_lsb: whole.metrics.max_abs_lsb,
+        interior_pixels,
+        by_incidence: geometry.by_incidence.clone(),
+        truth_cache_hit: truth.cache_hit,
+        truth_seconds: truth.seconds,
+        gpu_ms_median: render.timing.median_gpu_ms(),
+        wall_ms_median: render.timing.median_wall_ms(),
+    };
+    Ok(Accuracy {
+        report,
+        render,
+        truth,
+        geometry,
+    })
+}
+
+impl AccuracyReport {
+    /// The human-readable report.
+    pub fn text(&self) -> String {
+        let p = |x: &Percentiles| {
+            format!(
+                "p50 {:.4}  p95 {:.4}  p99 {:.4}  max {:.4}",
+                x.p50, x.p95, x.p99, x.max
+            )
+        };
+        let mut s = format!(
+            "{} ({}x{}): {}\n",
+            self.scene,
+            self.width,
+            self.height,
+            self.techniques.join(", ")
+        );
+        s.push_str(&format!(
+            "  uv error, texels:   {}\n",
+            p(&self.uv_error_texels)
+        ));
+        s.push_str(&format!(
+            "  uv error, pixels:   {}\n",
+            p(&self.uv_error_pixels)
+        ));
+        s.push_str(&format!(
+            "  distance error:     {}\n",
+            p(&self.distance_error)
+        ));
+        s.push_str(&format!(
+            "  hit/miss disagreement: {:.5} ({} pixels compared)\n",
+            self.hit_miss_disagreement, self.compared_pixels
+        ));
+        s.push_str(&format!(
+            "  FLIP mean {:.5} p95 {:.5} p99 {:.5}\n",
+            self.flip.mean, self.flip.p95, self.flip.p99
+        ));
+        if let Some(f) = &self.flip_interior {
+            s.push_str(&format!(
+                "  FLIP interior ({} px) mean {:.5} p95 {:.5} p99 {:.5}\n",
+                self.interior_pixels, f.mean, f.p95, f.p99
+            ));
+        }
+        s.push_str(&format!(
+            "  PSNR {} dB  SSIM {:.5}  max {} LSB\n",
+            self.psnr.map_or("inf".into(), |v| format!("{v:.2}")),
+            self.ssim,
+            self.max_abs_lsb
+        ));
+        s.push_str("  by incidence (deg: pixels, uv p95 texels, FLIP mean):\n");
+        for b in &self.by_incidence {
+            if b.uv_error_texels.count == 0 {
+                continue;
+            }
+            s.push_str(&format!(
+                "    {:>2}-{:<2}: {:>7}  {:.4}  {}\n",
+                b.from_deg,
+                b.to_deg,
+                b.uv_error_texels.count,
+                b.uv_error_texels.p95,
+                b.flip_mean.map_or("-".into(), |f| format!("{f:.5}"))
+            ));
+        }
+        s.push_str(&format!(
+            "  truth: {} in {:.2} s\n",
+            if self.truth_cache_hit {
+                "cache hit"
+            } else {
+                "traced"
+            },
+            self.truth_seconds
+        ));
+        if let (Some(g), Some(wl)) = (self.gpu_ms_median, self.wall_ms_median) {
+            s.push_str(&format!(
+                "  cost: GPU median {g:.3} ms, wall median {wl:.3} ms\n"
+            ));
+        }
+        s
+    }
+}
