@@ -36,12 +36,9 @@ fn object_1e4_units_away_renders_like_one_at_the_origin() {
         )
         .unwrap();
     let m = asperity::metrics::compare(&near.color, &far.color, None).unwrap();
-    // Measured: max 1 LSB, FLIP mean ~1e-5 (f32 rounding of the light and
-    // projection); a world-space f32 path shows visible jitter (mean > 1e-2).
-    eprintln!(
-        "FLIP mean {} max {} LSB",
-        m.metrics.flip.mean, m.metrics.max_abs_lsb
-    );
+    // Measured here: identical images (FLIP mean 0, 0 LSB). f32 world
+    // coordinates at 1e4 are spaced ~1e-3 units apart, so a world-space
+    // path could not promise this; the thresholds leave room for drivers.
     assert!(
         m.metrics.flip.mean < 1e-3,
         "FLIP mean {}",
