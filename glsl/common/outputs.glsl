@@ -1,4 +1,5 @@
-// Fragment outputs: colour (sRGB8 target: write linear) and, in the analysis
+// Fragment outputs: colour (linear RGBA32F target, encoded to sRGB8 on the CPU
+// after readback, exactly as the ground truth encodes) and, in the analysis
 // variant (ASP_ANALYSIS defined), the two RGBA32F measurement targets:
 //   location 1: landed uv (xy), ray distance in world units (z), status (w)
 //   location 2: rasterised base uv (xy), object id + 1 (z), 0 (w)
