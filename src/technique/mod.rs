@@ -10,7 +10,12 @@ use serde::Serialize;
 
 mod bump;
 mod normal;
+mod parallax;
+mod parallax_offset_limited;
 mod pixel_lit;
+mod pom;
+mod relief;
+mod steep_parallax;
 mod vertex_lit;
 
 /// Every technique asperity ships. Adding one is one line here.
@@ -19,6 +24,11 @@ pub static REGISTRY: &[&TechniqueInfo] = &[
     &pixel_lit::INFO,
     &bump::INFO,
     &normal::INFO,
+    &parallax::INFO,
+    &parallax_offset_limited::INFO,
+    &steep_parallax::INFO,
+    &pom::INFO,
+    &relief::INFO,
 ];
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]

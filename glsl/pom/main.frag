@@ -1,0 +1,64 @@
+#version 450
+// Parallax occlusion mapping (Brawley & Tatarchuk 2004; Tatarchuk 2006): a
+// linear search through n layers from the outer shell, then one secant
+// (line-segment) step between the last sample outside and the first inside:
+// with signed gaps g = lambda - (1 - h) (g >= 0: inside),
+//   lambda* = lambda_a + (lambda_b - lambda_a) (-g_a) / (g_b - g_a).
+// The layer count per pixel (LAYER_MODE):
+//   0 view angle (the SDK's): n = mix(max_layers, min_layers, V . n);
+//   1 texels crossed: n = ceil(steps_per_texel * texels the ray crosses over
+//     the whole slab), clamped to [min_layers, max_layers], so the step stays
+//     below 1/steps_per_texel texel wherever max_layers allows.
+// Tunables: min_layers (slot 0), max_layers (slot 1), steps_per_texel
+// (slot 2); every loop is bounded by ASP_RELIEF_MAX_STEPS. The march always
+// hits (lambda = 1 is inside); status clamped where the grazing clamp acted.
+// Tatarchuk's LOD fade to normal mapping is not implemented.
+#include <common/relief.glsl>
+
+layout(constant_id = 0) const int SHADING = ASP_RELIEF_SHADE_TEXEL_NORMALS;
+layout(constant_id = 1) const int LAYER_MODE = 0;
+
+void main() {
+    AspRelief r = asp_relief_setup();
+    if (!r.ok) {
+        asp_relief_fallback(r);
+        return;
+    }
+    bool clamped;
+    vec2 dir = asp_relief_march_dir(r, clamped);
+    int lo = clamp(int(asp_tunable(0)), 1, ASP_RELIEF_MAX_STEPS);
+    int hi = clamp(int(asp_tunable(1)), 1, ASP_RELIEF_MAX_STEPS);
+    int n_min = min(lo, hi);
+    int n_max = max(lo, hi);
+    int n;
+    if (LAYER_MODE == 1) {
+        float want = ceil(asp_tunable(2) * asp_relief_texels_crossed(dir));
+        n = int(clamp(want, float(n_min), float(n_max)));
+    } else {
+        n = int(mix(float(n_max), float(n_min), clamp(r.cos_v, 0.0, 1.0)));
+    }
+    n = clamp(n, n_min, n_max);
+    float lambda = 1.0;
+    float prev_l = 0.0;
+    float prev_g = -1.0;
+    for (int i = 0; i <= ASP_RELIEF_MAX_STEPS; ++i) {
+        if (i > n) {
+            break;
+        }
+        float l = float(i) / float(n);
+        float g = l - (1.0 - asp_relief_height(r, r.uv0 + l * dir));
+        if (g >= 0.0) {
+            if (i == 0) {
+                lambda = 0.0;
+            } else {
+                lambda = prev_l + (l - prev_l) * (-prev_g) / (g - prev_g);
+            }
+            break;
+        }
+        prev_l = l;
+        prev_g = g;
+    }
+    vec2 uv = r.uv0 + lambda * dir;
+    asp_relief_finish(r, uv, asp_relief_march_point(r, lambda),
+                      clamped ? ASP_STATUS_CLAMPED : ASP_STATUS_HIT, SHADING);
+}

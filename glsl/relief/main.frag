@@ -1,0 +1,58 @@
+#version 450
+// Relief mapping (Policarpo, Oliveira & Comba 2005): a linear search from
+// the outer shell, lambda_i = i / n_lin for i = 1..n_lin, to the first
+// sample inside the relief (lambda >= 1 - h, common/relief.glsl), then
+// binary_steps bisections of the bracket [lambda_{i-1}, lambda_i]; it lands
+// on the bracket's inner end, as the paper's shader does (late by at most
+// 1 / (n_lin 2^binary_steps) of the slab). Tunables: linear_steps (slot 0,
+// 1..256), binary_steps (slot 1, 0..32); loops bounded by
+// ASP_RELIEF_MAX_STEPS and 32. The march always hits (lambda = 1 is
+// inside); status clamped where the grazing clamp acted.
+#include <common/relief.glsl>
+
+layout(constant_id = 0) const int SHADING = ASP_RELIEF_SHADE_TEXEL_NORMALS;
+
+#define ASP_RELIEF_MAX_BINARY 32
+
+bool asp_inside(AspRelief r, vec2 dir, float l) {
+    return l >= 1.0 - asp_relief_height(r, r.uv0 + l * dir);
+}
+
+void main() {
+    AspRelief r = asp_relief_setup();
+    if (!r.ok) {
+        asp_relief_fallback(r);
+        return;
+    }
+    bool clamped;
+    vec2 dir = asp_relief_march_dir(r, clamped);
+    int n = clamp(int(asp_tunable(0)), 1, ASP_RELIEF_MAX_STEPS);
+    int nb = clamp(int(asp_tunable(1)), 0, ASP_RELIEF_MAX_BINARY);
+    float a = 0.0;
+    float b = 1.0;
+    for (int i = 1; i <= ASP_RELIEF_MAX_STEPS; ++i) {
+        if (i > n) {
+            break;
+        }
+        float l = float(i) / float(n);
+        if (asp_inside(r, dir, l)) {
+            b = l;
+            break;
+        }
+        a = l;
+    }
+    for (int j = 0; j < ASP_RELIEF_MAX_BINARY; ++j) {
+        if (j >= nb) {
+            break;
+        }
+        float m = 0.5 * (a + b);
+        if (asp_inside(r, dir, m)) {
+            b = m;
+        } else {
+            a = m;
+        }
+    }
+    vec2 uv = r.uv0 + b * dir;
+    asp_relief_finish(r, uv, asp_relief_march_point(r, b),
+                      clamped ? ASP_STATUS_CLAMPED : ASP_STATUS_HIT, SHADING);
+}

@@ -1,0 +1,37 @@
+#version 450
+// Steep parallax mapping (McGuire & McGuire 2005): n equal layers from the
+// outer shell down, lambda_i = i / n for i = 0..n, and the first sample
+// inside the relief (lambda_i >= 1 - h(uv(lambda_i)), common/relief.glsl)
+// is the answer, with no refinement: the landed depth is late by less than
+// one layer, 1/n of the slab. n = tunable slot 0 (`layers`, 1..256); the
+// loop runs at most ASP_RELIEF_MAX_STEPS + 1 times. lambda = 1 is always
+// inside, so the march always hits; status clamped where the grazing clamp
+// acted (offset <= 64 s world units).
+#include <common/relief.glsl>
+
+layout(constant_id = 0) const int SHADING = ASP_RELIEF_SHADE_TEXEL_NORMALS;
+
+void main() {
+    AspRelief r = asp_relief_setup();
+    if (!r.ok) {
+        asp_relief_fallback(r);
+        return;
+    }
+    bool clamped;
+    vec2 dir = asp_relief_march_dir(r, clamped);
+    int n = clamp(int(asp_tunable(0)), 1, ASP_RELIEF_MAX_STEPS);
+    float lambda = 1.0;
+    for (int i = 0; i <= ASP_RELIEF_MAX_STEPS; ++i) {
+        if (i >= n) {
+            break;
+        }
+        float l = float(i) / float(n);
+        if (l >= 1.0 - asp_relief_height(r, r.uv0 + l * dir)) {
+            lambda = l;
+            break;
+        }
+    }
+    vec2 uv = r.uv0 + lambda * dir;
+    asp_relief_finish(r, uv, asp_relief_march_point(r, lambda),
+                      clamped ? ASP_STATUS_CLAMPED : ASP_STATUS_HIT, SHADING);
+}

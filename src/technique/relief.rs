@@ -1,0 +1,50 @@
+//! Relief mapping (Policarpo, Oliveira & Comba 2005): `linear_steps` of a
+//! linear search from the outer shell, then `binary_steps` bisections of the
+//! bracket, landing on its inner end. See `glsl/relief/main.frag` and
+//! `glsl/common/relief.glsl`.
+
+use super::{
+    MapKind, ParamBinding, ParamKind, ParamSpec, Processing, STANDARD_ANALYSIS, Stages,
+    TechniqueInfo,
+};
+
+pub static INFO: TechniqueInfo = TechniqueInfo {
+    name: "relief",
+    summary: "relief mapping: linear search, then binary refinement",
+    source: "survey: relief mapping (Policarpo, Oliveira & Comba 2005)",
+    processing: Processing::PerPixel,
+    view_dependent: true,
+    maps: &[MapKind::Height],
+    params: &[
+        ParamSpec {
+            name: "linear_steps",
+            kind: ParamKind::Int { min: 1, max: 256 },
+            default: 32.0,
+            binding: ParamBinding::Uniform(0),
+            doc: "linear search steps through the slab (loop bound 256)",
+        },
+        ParamSpec {
+            name: "binary_steps",
+            kind: ParamKind::Int { min: 0, max: 32 },
+            default: 6.0,
+            binding: ParamBinding::Uniform(1),
+            doc: "bisections of the bracket the linear search found",
+        },
+        ParamSpec {
+            name: "shading",
+            kind: ParamKind::Int { min: 0, max: 1 },
+            default: 1.0,
+            binding: ParamBinding::Specialization(0),
+            doc: "shading normal at the landed uv: 0 the bilinear patch's gradient normal, 1 the derived normal map's filter (central differences at texel centres, as the ground truth shades)",
+        },
+    ],
+    stages: Stages {
+        vertex: "relief/main.vert",
+        tess_control: None,
+        tess_evaluation: None,
+        fragment: "relief/main.frag",
+    },
+    features: &[],
+    analysis: STANDARD_ANALYSIS,
+    rides_shell: true,
+};
