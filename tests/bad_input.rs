@@ -484,27 +484,27 @@ fn greyscale_normal_map_is_an_unsupported_format() {
 fn unknown_technique_in_the_scene_lists_the_techniques() {
     let line = refuse(
         "unknown_technique",
-        &with("technique = \"normal\"", "technique = \"pom\""),
+        &with("technique = \"normal\"", "technique = \"warp-drive\""),
         &[],
     );
     says(
         &line,
         &[
             "unknown_technique.toml:14: materials.m.technique:",
-            "'pom'",
-            "allowed: vertex-lit, pixel-lit, bump, normal",
+            "'warp-drive'",
+            "allowed: vertex-lit, pixel-lit, bump, normal, parallax, parallax-offset-limited, steep-parallax, pom, relief",
         ],
     );
 }
 
 #[test]
 fn unknown_technique_flag_lists_the_techniques() {
-    let line = refuse("technique_flag", GOOD, &["--technique", "pom"]);
+    let line = refuse("technique_flag", GOOD, &["--technique", "warp-drive"]);
     says(
         &line,
         &[
-            "--technique pom",
-            "allowed: vertex-lit, pixel-lit, bump, normal",
+            "--technique warp-drive",
+            "allowed: vertex-lit, pixel-lit, bump, normal, parallax, parallax-offset-limited, steep-parallax, pom, relief",
         ],
     );
 }
