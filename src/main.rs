@@ -105,6 +105,10 @@ enum Command {
         /// Write the technique's image, the truth and the FLIP map to this folder.
         #[arg(long)]
         images: Option<PathBuf>,
+        /// Time N frames after one warm-up and print the median GPU
+        /// timestamp interval and wall time (0: untimed).
+        #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=1000))]
+        timed: u32,
     },
     /// The technique registry as the survey classifies it (its Figure 1).
     Techniques {
@@ -267,6 +271,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             exact_normals,
             no_cache,
             images,
+            timed,
         } => {
             let loaded = load_scene(scene, technique, size, set)?;
             let ctx = context(cli)?;
@@ -279,7 +284,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 &loaded,
                 &asperity::accuracy::AccuracyOptions {
                     truth: truth_options(*shadows, *exact_normals, *no_cache),
-                    timed_frames: 0,
+                    timed_frames: *timed,
                 },
             )
             .map_err(user)?;
