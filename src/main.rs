@@ -51,9 +51,13 @@ enum Command {
         /// Print the plan: objects, maps derived, variants compiled, chord errors, costs.
         #[arg(long)]
         explain: bool,
-        /// Print the frame's pipeline statistics (patches, TES invocations, primitives, fragments).
+        /// Print the frame's pipeline statistics (patches, TES invocations, primitives,
+        /// fragments), its passes and each pass's median timestamp interval.
         #[arg(long)]
         stats: bool,
+        /// Timed frames after one warm-up (default with --stats: 9).
+        #[arg(long)]
+        frames: Option<u32>,
     },
     /// Every registered technique on every scene, plus a labelled contact sheet.
     Gallery {
@@ -304,6 +308,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             set,
             explain,
             stats,
+            frames,
         } => {
             let loaded = load_scene(scene, technique, size, set)?;
             let ctx = context(cli)?;
@@ -311,16 +316,21 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 ctx.clone(),
                 ShaderCompiler::new(default_glsl_root())?,
             );
-            let out =
-                renderer
-                    .render(&loaded, &Default::default())
-                    .map_err(|e| -> anyhow::Error {
-                        if e.is_user_error() {
-                            UserError(e.to_string()).into()
-                        } else {
-                            e.into()
-                        }
-                    })?;
+            let out = renderer
+                .render(
+                    &loaded,
+                    &asperity::render::renderer::RenderOptions {
+                        analysis: false,
+                        timed_frames: frames.unwrap_or(if *stats { 9 } else { 0 }),
+                    },
+                )
+                .map_err(|e| -> anyhow::Error {
+                    if e.is_user_error() {
+                        UserError(e.to_string()).into()
+                    } else {
+                        e.into()
+                    }
+                })?;
             asperity::io::write_png_atomic(output, &out.color)?;
             if *explain {
                 print!("{}", out.plan.explain());
@@ -329,6 +339,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 for (name, value) in &out.statistics {
                     println!("  {name:<44} {value}");
                 }
+                print!("{}", out.pass_report());
             }
             println!("wrote {}", output.display());
             check_validation(&ctx)

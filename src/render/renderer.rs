@@ -84,8 +84,28 @@ impl FrameTiming {
     }
 }
 
+/// One pass of the frame: `main` (every single-pass object, and the clears),
+/// each pass of the multi-pass techniques, and `encode` (the linear
+/// accumulation target into the sRGB colour target).
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct PassStats {
+    pub name: String,
+    /// The techniques that drew in this pass (empty for `encode`).
+    pub techniques: Vec<&'static str>,
+    /// Timestamp interval of this pass in each timed frame.
+    pub gpu_ms: Vec<f64>,
+}
+
+impl PassStats {
+    pub fn median_gpu_ms(&self) -> Option<f64> {
+        median(&self.gpu_ms)
+    }
+}
+
 pub struct RenderOutput {
     pub plan: Plan,
+    /// The frame's passes in recording order, with per-pass timestamps.
+    pub passes: Vec<PassStats>,
     pub color: image::RgbaImage,
     /// Per pixel: landed uv (xy), ray distance (z), status (w; 0 = background).
     pub landed: Option<Vec<[f32; 4]>>,
@@ -97,9 +117,103 @@ pub struct RenderOutput {
     pub camera: Camera,
 }
 
+impl RenderOutput {
+    /// How many passes of the frame `technique` drew in.
+    pub fn passes_of(&self, technique: &str) -> usize {
+        self.passes
+            .iter()
+            .filter(|p| p.techniques.contains(&technique))
+            .count()
+    }
+
+    /// The passes and their median timestamp intervals, one line each, then
+    /// the frame's median timestamp and wall time (`--stats`).
+    pub fn pass_report(&self) -> String {
+        let ms = |v: Option<f64>| v.map_or("-".to_string(), |m| format!("{m:.3} ms"));
+        let mut s = format!(
+            "  passes: {} (timed frames: {})\n",
+            self.passes.len(),
+            self.timing.gpu_ms.len()
+        );
+        for p in &self.passes {
+            s.push_str(&format!(
+                "    {:<44} {:>12}  [{}]\n",
+                p.name,
+                ms(p.median_gpu_ms()),
+                p.techniques.join(", ")
+            ));
+        }
+        let sum: f64 = self.passes.iter().filter_map(|p| p.median_gpu_ms()).sum();
+        s.push_str(&format!(
+            "  frame: timestamps {} (sum of pass medians {sum:.3} ms), wall {}\n",
+            ms(self.timing.median_gpu_ms()),
+            ms(self.timing.median_wall_ms())
+        ));
+        s
+    }
+}
+
 /// Compiled pipelines are kept per (technique, analysis, specialization
-/// values) across renders; the SPIR-V is shared by every specialization.
-type PipelineKey = (&'static str, bool, Vec<(u32, u32)>);
+/// values, pass of a multi-pass technique) across renders; the SPIR-V is
+/// shared by every specialization.
+type PipelineKey = (&'static str, bool, Vec<(u32, u32)>, Option<usize>);
+
+/// The pipelines one material draws with.
+#[derive(Clone)]
+enum MaterialPipelines {
+    Single(Arc<GraphicsPipeline>),
+    /// (pass index, pipeline) of every pass that runs for this scene.
+    Passes(Vec<(usize, Arc<GraphicsPipeline>)>),
+}
+
+impl MaterialPipelines {
+    fn any(&self) -> Option<&Arc<GraphicsPipeline>> {
+        match self {
+            MaterialPipelines::Single(p) => Some(p),
+            MaterialPipelines::Passes(v) => v.first().map(|(_, p)| p),
+        }
+    }
+}
+
+fn pass_blend(b: technique::PassBlend) -> BlendMode {
+    match b {
+        technique::PassBlend::Replace => BlendMode::Replace,
+        technique::PassBlend::Add => BlendMode::Add,
+        technique::PassBlend::Subtract => BlendMode::Subtract,
+        technique::PassBlend::Modulate => BlendMode::Modulate,
+        technique::PassBlend::Modulate2x => BlendMode::Modulate2x,
+    }
+}
+
+/// Whether a pass runs for material `m` in `scene`.
+fn pass_runs(
+    t: &technique::TechniqueInfo,
+    pass: &technique::PassDesc,
+    m: &MaterialDesc,
+    lights: &[LightDesc],
+) -> bool {
+    match pass.when {
+        technique::PassWhen::Always => true,
+        technique::PassWhen::ColoredLight => {
+            let Some(first) = lights.first() else {
+                return false;
+            };
+            let c = match first {
+                LightDesc::Directional { color, .. } | LightDesc::Point { color, .. } => *color,
+            };
+            let grey = c[0] == c[1] && c[1] == c[2];
+            let forced = t.param("colored_light").is_some_and(|p| {
+                m.params
+                    .get(t.name)
+                    .and_then(|ps| ps.get(p.name))
+                    .and_then(|v| technique::check_param(t.name, p.name, v).ok())
+                    .unwrap_or(p.default)
+                    != 0.0
+            });
+            !grey || forced
+        }
+    }
+}
 
 /// The specialization constants a material's tunables select.
 pub fn specialization(t: &technique::TechniqueInfo, m: &MaterialDesc) -> Vec<(u32, u32)> {
@@ -129,6 +243,7 @@ pub struct Renderer {
     ctx: Context,
     shaders: ShaderCompiler,
     pipelines: Mutex<HashMap<PipelineKey, Arc<GraphicsPipeline>>>,
+    encode: Mutex<Option<Arc<GraphicsPipeline>>>,
 }
 
 /// The three set layouts every technique shares (glsl/common/bindings.glsl).
@@ -286,6 +401,7 @@ impl Renderer {
             ctx,
             shaders,
             pipelines: Mutex::new(HashMap::new()),
+            encode: Mutex::new(None),
         }
     }
 
@@ -322,9 +438,10 @@ impl Renderer {
         technique_name: &'static str,
         analysis: bool,
         spec: &[(u32, u32)],
+        pass: Option<usize>,
         plan: &mut Plan,
     ) -> Result<Arc<GraphicsPipeline>, RenderError> {
-        let key = (technique_name, analysis, spec.to_vec());
+        let key = (technique_name, analysis, spec.to_vec(), pass);
         if let Ok(cache) = self.pipelines.lock()
             && let Some(p) = cache.get(&key)
         {
@@ -337,8 +454,21 @@ impl Renderer {
         } else {
             vec![]
         };
+        let pass_desc =
+            match pass {
+                Some(i) => Some(t.passes.get(i).ok_or_else(|| {
+                    input(format!("technique '{technique_name}' has no pass {i}"))
+                })?),
+                None => None,
+            };
+        // A pass runs the technique's one vertex stage (the same SPIR-V for
+        // every pass: same file, same defines) with the pass's fragment stage.
+        let files = match pass_desc {
+            Some(p) => vec![t.stages.vertex, p.fragment],
+            None => t.stage_files(),
+        };
         let mut stages = Vec::new();
-        for file in t.stage_files() {
+        for file in files {
             let before = self.shaders.stats().compiles;
             let compiled = self.shaders.compile(t.name, file, &defines)?;
             if self.shaders.stats().compiles > before {
@@ -357,14 +487,31 @@ impl Renderer {
                     .collect(),
             });
         }
-        let mut color_formats = vec![(Format::Rgba8Srgb, BlendMode::Replace)];
-        if analysis {
+        let mut color_formats = match pass_desc {
+            Some(p) => match p.target {
+                technique::PassTarget::Accumulation => {
+                    vec![(Format::Rgba8Unorm, pass_blend(p.blend))]
+                }
+            },
+            None => vec![(Format::Rgba8Srgb, BlendMode::Replace)],
+        };
+        // The analysis targets belong to the first (or only) pass.
+        if analysis && pass.unwrap_or(0) == 0 {
             color_formats.push((Format::Rgba32Float, BlendMode::Replace));
             color_formats.push((Format::Rgba32Float, BlendMode::Replace));
         }
         let tess = t.stages.tess_control.is_some();
+        let depth_equal = pass_desc.is_some_and(|p| p.depth == technique::PassDepth::Equal);
         let desc = GraphicsPipelineDesc {
-            name: format!("{}{}", t.name, if analysis { "+analysis" } else { "" }),
+            name: format!(
+                "{}{}{}",
+                t.name,
+                match pass_desc {
+                    Some(p) => format!(" pass {} ({})", pass.unwrap_or(0) + 1, p.name),
+                    None => String::new(),
+                },
+                if analysis { "+analysis" } else { "" }
+            ),
             stages,
             vertex: vertex_layout(),
             topology: if tess {
@@ -375,10 +522,18 @@ impl Renderer {
             polygon_mode: PolygonMode::Fill,
             cull: CullMode::Back,
             front_face: FrontFace::CounterClockwise,
-            depth: Some(DepthDesc {
-                test: true,
-                write: true,
-                compare: CompareOp::Less,
+            depth: Some(if depth_equal {
+                DepthDesc {
+                    test: true,
+                    write: false,
+                    compare: CompareOp::Equal,
+                }
+            } else {
+                DepthDesc {
+                    test: true,
+                    write: true,
+                    compare: CompareOp::Less,
+                }
             }),
             color_formats,
             depth_format: Some(Format::D32Float),
@@ -390,6 +545,59 @@ impl Renderer {
         plan.record(format!("pipeline {}", desc.name), start.elapsed());
         if let Ok(mut cache) = self.pipelines.lock() {
             cache.insert(key, pipeline.clone());
+        }
+        Ok(pipeline)
+    }
+
+    /// The encode pass: the linear accumulation target into the sRGB target.
+    fn encode_pipeline(&self, plan: &mut Plan) -> Result<Arc<GraphicsPipeline>, RenderError> {
+        if let Ok(cache) = self.encode.lock()
+            && let Some(p) = cache.as_ref()
+        {
+            return Ok(p.clone());
+        }
+        let mut stages = Vec::new();
+        for file in ["render/encode.vert", "render/encode.frag"] {
+            let before = self.shaders.stats().compiles;
+            let compiled = self.shaders.compile("encode", file, &[])?;
+            if self.shaders.stats().compiles > before {
+                plan.record(format!("compile {file}"), compiled.compile_time);
+                plan.compiled.push(file.to_string());
+            }
+            stages.push(ShaderStageDesc {
+                stage: compiled.stage,
+                spirv: compiled.spirv,
+                specialization: vec![],
+            });
+        }
+        let desc = GraphicsPipelineDesc {
+            name: "encode".into(),
+            stages,
+            vertex: VertexLayout {
+                stride: 0,
+                attributes: vec![],
+            },
+            topology: Topology::TriangleList,
+            polygon_mode: PolygonMode::Fill,
+            cull: CullMode::None,
+            front_face: FrontFace::CounterClockwise,
+            depth: None,
+            color_formats: vec![(Format::Rgba8Srgb, BlendMode::Replace)],
+            depth_format: None,
+            set_layouts: vec![SetLayoutDesc {
+                bindings: vec![SetLayoutBinding {
+                    binding: 0,
+                    kind: BindingKind::CombinedImageSampler,
+                    stages: vec![ShaderStage::Fragment],
+                }],
+            }],
+            push_constants: None,
+        };
+        let start = Instant::now();
+        let pipeline = Arc::new(GraphicsPipeline::new(&self.ctx, &desc)?);
+        plan.record("pipeline encode".to_string(), start.elapsed());
+        if let Ok(mut cache) = self.encode.lock() {
+            *cache = Some(pipeline.clone());
         }
         Ok(pipeline)
     }
@@ -416,18 +624,44 @@ impl Renderer {
         // Pipelines first: a shader error stops before any map is built.
         // One per material: materials sharing a technique and its
         // specialization share the pipeline through the cache.
-        let mut pipelines: HashMap<String, Arc<GraphicsPipeline>> = HashMap::new();
+        let mut pipelines: HashMap<String, MaterialPipelines> = HashMap::new();
         for pm in plan.materials.clone() {
             let m = &desc.materials[&pm.name];
             let Some(t) = technique::find(pm.technique) else {
                 continue;
             };
             let spec = specialization(t, m);
-            let p = self.pipeline(t.name, options.analysis, &spec, &mut plan)?;
+            let p = if t.is_multi_pass() {
+                let mut passes = Vec::new();
+                for (i, pass) in t.passes.iter().enumerate() {
+                    if pass_runs(t, pass, m, &desc.lights) {
+                        let p =
+                            self.pipeline(t.name, options.analysis, &spec, Some(i), &mut plan)?;
+                        passes.push((i, p));
+                    }
+                }
+                MaterialPipelines::Passes(passes)
+            } else {
+                MaterialPipelines::Single(self.pipeline(
+                    t.name,
+                    options.analysis,
+                    &spec,
+                    None,
+                    &mut plan,
+                )?)
+            };
             pipelines.insert(pm.name.clone(), p);
         }
-        let Some(layout_source) = pipelines.values().next().cloned() else {
+        let Some(layout_source) = pipelines.values().find_map(|p| p.any()).cloned() else {
             return Err(input("the scene's objects name no usable material"));
+        };
+        let multi_pass = pipelines
+            .values()
+            .any(|p| matches!(p, MaterialPipelines::Passes(_)));
+        let encode = if multi_pass {
+            Some(self.encode_pipeline(&mut plan)?)
+        } else {
+            None
         };
 
         let dummy = self.texture("dummy", Format::Rgba8Unorm, 1, 1, &[0, 0, 0, 0], false)?;
@@ -629,7 +863,7 @@ impl Renderer {
         }
 
         let frame_ubo = self.frame_ubo(scene, &camera)?;
-        let pool = DescriptorPool::new(&self.ctx, (1 + materials.len() + objects.len()) as u32)?;
+        let pool = DescriptorPool::new(&self.ctx, (2 + materials.len() + objects.len()) as u32)?;
         let frame_set = pool.allocate_for_graphics(
             &layout_source,
             0,
@@ -694,9 +928,98 @@ impl Renderer {
                 .usage(ImageUsage::DEPTH_ATTACHMENT)
                 .name("depth"),
         )?;
-        let timestamps = TimestampPool::new(&self.ctx, 2)?;
+        // Multi-pass techniques blend into a linear RGBA8 UNORM target (an
+        // sRGB attachment would blend after decoding); the encode pass
+        // writes it into the sRGB colour target where a pass drew (alpha 1).
+        let accumulation = if multi_pass {
+            Some(Image::new(
+                &self.ctx,
+                &ImageDesc::new_2d(Format::Rgba8Unorm, width, height)
+                    .usage(
+                        ImageUsage::COLOR_ATTACHMENT
+                            | ImageUsage::SAMPLED
+                            | ImageUsage::TRANSFER_SRC,
+                    )
+                    .name("accumulation"),
+            )?)
+        } else {
+            None
+        };
+        let encode_set = match (&encode, &accumulation) {
+            (Some(p), Some(acc)) => Some(pool.allocate_for_graphics(
+                p,
+                0,
+                &[DescriptorWrite::Sampled(0, acc, &sampler)],
+            )?),
+            _ => None,
+        };
+
+        // The frame's passes: main, then pass k of every multi-pass
+        // material that runs one, then encode.
+        let pass_count = pipelines
+            .values()
+            .filter_map(|p| match p {
+                MaterialPipelines::Passes(v) => v.last().map(|(i, _)| i + 1),
+                MaterialPipelines::Single(_) => None,
+            })
+            .max()
+            .unwrap_or(0);
+        let drawn_in = |pass: Option<usize>| -> Vec<&'static str> {
+            let mut names: Vec<&'static str> = Vec::new();
+            for o in &objects {
+                let m = &materials[o.material];
+                let draws = match (&pipelines[&m.name], pass) {
+                    (MaterialPipelines::Single(_), None) => true,
+                    (MaterialPipelines::Passes(v), Some(k)) => v.iter().any(|(i, _)| *i == k),
+                    _ => false,
+                };
+                if let Some(t) = plan
+                    .materials
+                    .iter()
+                    .find(|pm| pm.name == m.name)
+                    .map(|pm| pm.technique)
+                    && draws
+                    && !names.contains(&t)
+                {
+                    names.push(t);
+                }
+            }
+            names
+        };
+        let mut passes = vec![PassStats {
+            name: "main".into(),
+            techniques: drawn_in(None),
+            gpu_ms: vec![],
+        }];
+        let mut recorded_passes = Vec::new();
+        for k in 0..pass_count {
+            let techniques = drawn_in(Some(k));
+            if techniques.is_empty() {
+                continue;
+            }
+            let label: Vec<String> = techniques
+                .iter()
+                .filter_map(|t| technique::find(t))
+                .filter_map(|t| t.passes.get(k).map(|p| format!("{}: {}", t.name, p.name)))
+                .collect();
+            passes.push(PassStats {
+                name: label.join(", "),
+                techniques,
+                gpu_ms: vec![],
+            });
+            recorded_passes.push(k);
+        }
+        if multi_pass {
+            passes.push(PassStats {
+                name: "encode".into(),
+                techniques: vec![],
+                gpu_ms: vec![],
+            });
+        }
+        let timestamps = TimestampPool::new(&self.ctx, 1 + passes.len() as u32)?;
         let stats = PipelineStatisticsPool::new(&self.ctx, 1)?;
         let bg = desc.image.background;
+        let bg_clear = ClearValue::Color([bg[0] as f32, bg[1] as f32, bg[2] as f32, 1.0]);
 
         let frames = 1 + options.timed_frames;
         let mut timing = FrameTiming::default();
@@ -704,9 +1027,14 @@ impl Renderer {
             let mut cmds = self.ctx.commands()?;
             cmds.reset_timestamps(&timestamps);
             cmds.reset_statistics(&stats);
-            for img in [Some(&color), landed.as_ref(), base.as_ref()]
-                .into_iter()
-                .flatten()
+            for img in [
+                Some(&color),
+                landed.as_ref(),
+                base.as_ref(),
+                accumulation.as_ref(),
+            ]
+            .into_iter()
+            .flatten()
             {
                 cmds.transition(img, ImageLayout::Undefined, ImageLayout::ColorAttachment);
             }
@@ -715,7 +1043,7 @@ impl Renderer {
             cmds.begin_statistics(&stats, 0);
             let mut color_targets = vec![RenderTarget {
                 image: &color,
-                clear: ClearValue::Color([bg[0] as f32, bg[1] as f32, bg[2] as f32, 1.0]),
+                clear: bg_clear,
             }];
             for img in [landed.as_ref(), base.as_ref()].into_iter().flatten() {
                 color_targets.push(RenderTarget {
@@ -732,9 +1060,10 @@ impl Renderer {
                 width,
                 height,
             });
-            for (o, set) in objects.iter().zip(&object_sets) {
-                let m = &materials[o.material];
-                let pipeline = &pipelines[&m.name];
+            let draw = |cmds: &mut crate::gpu::Commands,
+                        pipeline: &GraphicsPipeline,
+                        o: &ObjectGpu,
+                        set: &DescriptorSet| {
                 cmds.bind_graphics_pipeline(pipeline);
                 cmds.bind_graphics_set(pipeline, 0, &frame_set);
                 cmds.bind_graphics_set(pipeline, 1, &material_sets[o.material]);
@@ -742,14 +1071,86 @@ impl Renderer {
                 cmds.bind_vertex_buffer(&o.vertices);
                 cmds.bind_index_buffer_u32(&o.indices);
                 cmds.draw_indexed(o.index_count);
+            };
+            for (o, set) in objects.iter().zip(&object_sets) {
+                if let MaterialPipelines::Single(p) = &pipelines[&materials[o.material].name] {
+                    draw(&mut cmds, p, o, set);
+                }
             }
             cmds.end_rendering();
-            cmds.end_statistics(&stats, 0);
             cmds.write_timestamp(&timestamps, 1, true);
+            if let (Some(acc), Some(encode), Some(encode_set)) =
+                (accumulation.as_ref(), encode.as_ref(), encode_set.as_ref())
+            {
+                for (n, &k) in recorded_passes.iter().enumerate() {
+                    // Each pass blends with (and depth-tests against) what
+                    // the previous one wrote.
+                    cmds.memory_barrier();
+                    let mut color_targets = vec![RenderTarget {
+                        image: acc,
+                        clear: if n == 0 {
+                            ClearValue::Color([bg[0] as f32, bg[1] as f32, bg[2] as f32, 0.0])
+                        } else {
+                            ClearValue::Load
+                        },
+                    }];
+                    if k == 0 {
+                        for img in [landed.as_ref(), base.as_ref()].into_iter().flatten() {
+                            color_targets.push(RenderTarget {
+                                image: img,
+                                clear: ClearValue::Load,
+                            });
+                        }
+                    }
+                    cmds.begin_rendering(&RenderingDesc {
+                        color: color_targets,
+                        depth: Some(RenderTarget {
+                            image: &depth,
+                            clear: ClearValue::Load,
+                        }),
+                        width,
+                        height,
+                    });
+                    for (o, set) in objects.iter().zip(&object_sets) {
+                        if let MaterialPipelines::Passes(v) =
+                            &pipelines[&materials[o.material].name]
+                            && let Some((_, p)) = v.iter().find(|(i, _)| *i == k)
+                        {
+                            draw(&mut cmds, p, o, set);
+                        }
+                    }
+                    cmds.end_rendering();
+                    cmds.write_timestamp(&timestamps, 2 + n as u32, true);
+                }
+                cmds.transition(acc, ImageLayout::ColorAttachment, ImageLayout::ShaderRead);
+                cmds.begin_rendering(&RenderingDesc {
+                    color: vec![RenderTarget {
+                        image: &color,
+                        clear: ClearValue::Load,
+                    }],
+                    depth: None,
+                    width,
+                    height,
+                });
+                cmds.bind_graphics_pipeline(encode);
+                cmds.bind_graphics_set(encode, 0, encode_set);
+                cmds.draw(3);
+                cmds.end_rendering();
+                cmds.write_timestamp(&timestamps, passes.len() as u32, true);
+            }
+            cmds.end_statistics(&stats, 0);
             let wall = self.ctx.submit_and_wait(cmds)?;
             if frame > 0 {
-                timing.gpu_ms.push(timestamps.interval_ns(0, 1)? * 1e-6);
+                let t = timestamps.read_ns()?;
+                let last = passes.len();
+                timing
+                    .gpu_ms
+                    .push(timestamps.interval_ns(0, last as u32)? * 1e-6);
                 timing.wall_ms.push(wall.as_secs_f64() * 1e3);
+                for (i, p) in passes.iter_mut().enumerate() {
+                    let (a, b) = (t[i], t[i + 1]);
+                    p.gpu_ms.push((b - a).max(0.0) * 1e-6);
+                }
             }
         }
         let statistics = stats.read(0)?;
@@ -764,6 +1165,7 @@ impl Renderer {
         };
         Ok(RenderOutput {
             plan,
+            passes,
             color: color_img,
             landed: landed_px,
             base_uv: base_px,

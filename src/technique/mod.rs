@@ -9,6 +9,8 @@
 use serde::Serialize;
 
 mod bump;
+mod emboss;
+mod emboss_single_pass;
 mod normal;
 mod pixel_lit;
 mod vertex_lit;
@@ -19,6 +21,8 @@ pub static REGISTRY: &[&TechniqueInfo] = &[
     &pixel_lit::INFO,
     &bump::INFO,
     &normal::INFO,
+    &emboss::INFO,
+    &emboss_single_pass::INFO,
 ];
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -90,6 +94,67 @@ pub enum AnalysisOutput {
     BaseUv,
 }
 
+/// How a pass combines its fragment colour with the target (fixed-function
+/// blending; UNORM targets clamp source and result to [0, 1]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PassBlend {
+    /// Overwrite.
+    Replace,
+    /// dst + src.
+    Add,
+    /// dst - src.
+    Subtract,
+    /// dst * src.
+    Modulate,
+    /// dst * src * 2 (DST_COLOR * SRC + SRC_COLOR * DST).
+    Modulate2x,
+}
+
+/// The depth test of a pass.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PassDepth {
+    /// LESS with depth writes: the first pass.
+    Less,
+    /// EQUAL without writes: later passes touch exactly the first pass's
+    /// fragments (the shared vertex stage declares `invariant gl_Position`).
+    Equal,
+}
+
+/// The colour target a pass draws into.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PassTarget {
+    /// The linear RGBA8 UNORM accumulation target (an sRGB attachment would
+    /// blend after decoding, changing the sum); the renderer encodes it into
+    /// the sRGB colour target after the last pass.
+    Accumulation,
+}
+
+/// When a pass runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PassWhen {
+    Always,
+    /// The scene's first light is not grey (r, g, b not all equal), or the
+    /// technique's bool tunable `colored_light` is set.
+    ColoredLight,
+}
+
+/// One pass of a multi-pass technique: the technique's vertex stage (the
+/// same SPIR-V for every pass) with this fragment stage.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct PassDesc {
+    pub name: &'static str,
+    /// Fragment stage file, relative to `glsl/`.
+    pub fragment: &'static str,
+    pub blend: PassBlend,
+    pub depth: PassDepth,
+    pub target: PassTarget,
+    pub when: PassWhen,
+}
+
 #[derive(Debug, Serialize)]
 pub struct TechniqueInfo {
     pub name: &'static str,
@@ -108,6 +173,11 @@ pub struct TechniqueInfo {
     /// `s (1 - z0)` along n) instead of the base: techniques that march the
     /// relief from above. With `z0 = 1` the shell is the base itself.
     pub rides_shell: bool,
+    /// Empty: one draw per object with `stages` into the sRGB colour
+    /// target. Otherwise one draw per object per pass, in order; the first
+    /// pass's fragment stage is `stages.fragment` and writes the analysis
+    /// targets.
+    pub passes: &'static [PassDesc],
 }
 
 /// The analysis outputs every single-pass technique supports.
@@ -126,7 +196,7 @@ impl TechniqueInfo {
     /// Every shader file this technique compiles.
     pub fn stage_files(&self) -> Vec<&'static str> {
         let s = &self.stages;
-        [
+        let mut files: Vec<&'static str> = [
             Some(s.vertex),
             s.tess_control,
             s.tess_evaluation,
@@ -134,7 +204,17 @@ impl TechniqueInfo {
         ]
         .into_iter()
         .flatten()
-        .collect()
+        .collect();
+        for p in self.passes {
+            if !files.contains(&p.fragment) {
+                files.push(p.fragment);
+            }
+        }
+        files
+    }
+
+    pub fn is_multi_pass(&self) -> bool {
+        !self.passes.is_empty()
     }
 }
 

@@ -1,0 +1,25 @@
+#version 450
+// Emboss bump mapping in one fragment stage: each pass's term quantised to
+// UNORM8 as the attachment stores it, and each blend done in the blender's
+// 8-bit arithmetic (products rounded to the nearest 1/255, sums saturated),
+// so the result matches the multi-pass `emboss` pixel for pixel.
+#include <common/emboss.glsl>
+#include <common/outputs.glsl>
+
+float q8(float x) {
+    return round(clamp(x, 0.0, 1.0) * 255.0);
+}
+
+vec3 q8(vec3 x) {
+    return round(clamp(x, 0.0, 1.0) * 255.0);
+}
+
+void main() {
+    float a = q8(asp_emboss_height_term());
+    float d = min(a + q8(asp_emboss_shifted_term()), 255.0);
+    vec3 r = min(2.0 * round(q8(asp_emboss_diffuse_term()) * d / 255.0), vec3(255.0));
+    if (asp_emboss_colored_pass()) {
+        r = round(r * q8(asp_emboss_color_term()) / 255.0);
+    }
+    asp_write(r / 255.0, v_uv, length(v_position), ASP_STATUS_HIT, v_uv);
+}

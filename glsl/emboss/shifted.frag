@@ -1,0 +1,10 @@
+#version 450
+// Emboss pass 2 (Add, depth EQUAL): the inverted height at uv shifted
+// toward the light, 128/255 - g/2 * H(uv + shift * L_t.xy / size).
+#include <common/emboss.glsl>
+
+layout(location = 0) out vec4 o_color;
+
+void main() {
+    o_color = vec4(vec3(asp_emboss_shifted_term()), 1.0);
+}

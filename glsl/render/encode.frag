@@ -1,0 +1,14 @@
+#version 450
+// The renderer's encode pass: the linear RGBA8 UNORM accumulation target of
+// the multi-pass techniques into the sRGB colour target (the attachment
+// encodes). Alpha 0 (never drawn by a pass) keeps what is there.
+layout(set = 0, binding = 0) uniform sampler2D accumulation;
+layout(location = 0) out vec4 o_color;
+
+void main() {
+    vec4 c = texelFetch(accumulation, ivec2(gl_FragCoord.xy), 0);
+    if (c.a == 0.0) {
+        discard;
+    }
+    o_color = vec4(c.rgb, 1.0);
+}
