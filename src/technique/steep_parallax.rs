@@ -40,4 +40,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     features: &[],
     analysis: STANDARD_ANALYSIS,
     rides_shell: true,
+    passes: &[],
 };
