@@ -73,6 +73,26 @@ pub fn measure(
     scene: &LoadedScene,
     options: &AccuracyOptions,
 ) -> Result<Accuracy, RenderError> {
+    let truth = ground_truth(scene, &options.truth)?;
+    let (report, render, geometry) = measure_against(renderer, scene, &truth, options)?;
+    Ok(Accuracy {
+        report,
+        render,
+        truth,
+        geometry,
+    })
+}
+
+/// [`measure`] against a truth the caller already holds (a benchmark
+/// computes it once per resolved scene and measures every technique
+/// against it); `truth` must come from [`ground_truth`] on this scene, with
+/// only techniques and tunables changed since. `options.truth` is unused.
+pub fn measure_against(
+    renderer: &Renderer,
+    scene: &LoadedScene,
+    truth: &GroundTruth,
+    options: &AccuracyOptions,
+) -> Result<(AccuracyReport, RenderOutput, GeometryMetrics), RenderError> {
     let render = renderer.render(
         scene,
         &RenderOptions {
@@ -80,7 +100,15 @@ pub fn measure(
             timed_frames: options.timed_frames,
         },
     )?;
-    let truth = ground_truth(scene, &options.truth)?;
+    if (render.color.width(), render.color.height()) != (truth.width, truth.height) {
+        return Err(RenderError::Input(format!(
+            "the truth is {}x{} but the render is {}x{}",
+            truth.width,
+            truth.height,
+            render.color.width(),
+            render.color.height()
+        )));
+    }
     let (objects, _) = truth_objects(scene)?;
     let (w, h) = (truth.width, truth.height);
     let samples = truth.samples();
@@ -136,12 +164,7 @@ pub fn measure(
         gpu_ms_median: render.timing.median_gpu_ms(),
         wall_ms_median: render.timing.median_wall_ms(),
     };
-    Ok(Accuracy {
-        report,
-        render,
-        truth,
-        geometry,
-    })
+    Ok((report, render, geometry))
 }
 
 impl AccuracyReport {

@@ -1,6 +1,7 @@
 //! asperity: a Vulkan renderer and measurement lab for rough-surface techniques.
 
 pub mod accuracy;
+pub mod bench;
 pub mod gallery;
 pub mod gpu;
 pub mod io;

@@ -106,6 +106,30 @@ enum Command {
         #[arg(long)]
         images: Option<PathBuf>,
     },
+    /// Run a benchmark sweep: cost, error and bytes of every configuration,
+    /// appended to DIR/results.csv and DIR/results.jsonl, then plots,
+    /// frontier.md and claims.md. Validation is always off here.
+    Bench {
+        /// The sweep file (e.g. assets/sweeps/tradeoff.toml).
+        sweep: PathBuf,
+        #[arg(short, long)]
+        output: PathBuf,
+        /// The sweep's [quick] variant: at most 60 configurations.
+        #[arg(long)]
+        quick: bool,
+        /// Skip configurations whose key DIR/results.jsonl already holds.
+        #[arg(long)]
+        resume: bool,
+        /// Stop after measuring N configurations (finish later with --resume).
+        #[arg(long, value_name = "N")]
+        limit: Option<usize>,
+        /// Print the configurations and exit without measuring.
+        #[arg(long)]
+        list: bool,
+        /// Neither read nor write the ground-truth cache.
+        #[arg(long)]
+        no_cache: bool,
+    },
     /// The technique registry as the survey classifies it (its Figure 1).
     Techniques {
         #[arg(long)]
@@ -362,6 +386,69 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             );
             println!("contact sheet: {}", report.contact_sheet.display());
             check_validation(&ctx)
+        }
+        Command::Bench {
+            sweep,
+            output,
+            quick,
+            resume,
+            limit,
+            list,
+            no_cache,
+        } => {
+            let sweep = asperity::bench::sweep::Sweep::load(sweep, *quick)
+                .map_err(|e| UserError(e.to_string()))?;
+            if *list {
+                for c in &sweep.configs {
+                    println!("{}", c.key);
+                }
+                for n in &sweep.notes {
+                    println!("note: {n}");
+                }
+                println!("{} configurations", sweep.configs.len());
+                return Ok(());
+            }
+            if cli.validation {
+                eprintln!("bench: --validation ignored: benchmark runs turn validation off");
+            }
+            let ctx = Context::new(&ContextDesc {
+                validation: false,
+                adapter: cli.adapter.clone(),
+            })
+            .context("creating the Vulkan context")?;
+            let renderer = asperity::render::renderer::Renderer::new(
+                ctx,
+                ShaderCompiler::new(default_glsl_root())?,
+            );
+            let summary = asperity::bench::run(
+                &renderer,
+                &sweep,
+                &asperity::bench::BenchOptions {
+                    out: output.clone(),
+                    resume: *resume,
+                    limit: *limit,
+                    truth_cache: (!no_cache).then(asperity::reference::truth::default_cache_dir),
+                    progress: true,
+                    no_report: false,
+                },
+            )
+            .map_err(|e| -> anyhow::Error {
+                if e.is_user_error() {
+                    UserError(e.to_string()).into()
+                } else {
+                    e.into()
+                }
+            })?;
+            println!(
+                "bench: {} configurations, {} measured, {} already present, {} left, {:.1} s; see {}/frontier.md and claims.md",
+                summary.configurations,
+                summary.measured,
+                summary.skipped_present,
+                summary.remaining,
+                summary.seconds,
+                output.display()
+            );
+            Ok(())
         }
         Command::Techniques { json } => {
             if *json {

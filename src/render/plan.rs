@@ -91,6 +91,28 @@ pub struct Cost {
     pub millis: f64,
 }
 
+/// What kind of device memory an upload filled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum UploadKind {
+    /// A sampled texture; with `mips` the device adds a generated chain
+    /// (about a third more memory than the bytes uploaded).
+    Texture { mips: bool },
+    /// Vertex or index data.
+    Buffer,
+    /// A uniform buffer (frame, material, object constants).
+    Uniform,
+}
+
+/// One item the renderer put on the device, and its size.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Upload {
+    pub item: String,
+    #[serde(flatten)]
+    pub kind: UploadKind,
+    pub bytes: u64,
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct Plan {
     pub sampling: Sampling,
@@ -103,6 +125,8 @@ pub struct Plan {
     pub chord_errors: Vec<(String, f64, f64)>,
     /// Shader files actually compiled this render (cache misses).
     pub compiled: Vec<String>,
+    /// Filled by the renderer: every texture and buffer uploaded, in bytes.
+    pub uploads: Vec<Upload>,
 }
 
 impl Plan {
@@ -179,6 +203,7 @@ impl Plan {
             costs: Vec::new(),
             chord_errors: Vec::new(),
             compiled: Vec::new(),
+            uploads: Vec::new(),
         }
     }
 
@@ -192,6 +217,23 @@ impl Plan {
             }
         }
         out
+    }
+
+    pub fn record_upload(&mut self, item: impl Into<String>, kind: UploadKind, bytes: u64) {
+        self.uploads.push(Upload {
+            item: item.into(),
+            kind,
+            bytes,
+        });
+    }
+
+    /// Bytes of every upload whose kind `pick` accepts.
+    pub fn bytes_of(&self, pick: impl Fn(&UploadKind) -> bool) -> u64 {
+        self.uploads
+            .iter()
+            .filter(|u| pick(&u.kind))
+            .map(|u| u.bytes)
+            .sum()
     }
 
     pub fn record(&mut self, item: impl Into<String>, took: Duration) {
@@ -256,6 +298,12 @@ impl Plan {
             s.push_str("  compiled:\n");
             for c in &self.compiled {
                 s.push_str(&format!("    {c}\n"));
+            }
+        }
+        if !self.uploads.is_empty() {
+            s.push_str("  uploads:\n");
+            for u in &self.uploads {
+                s.push_str(&format!("    {:<48} {:>9} bytes\n", u.item, u.bytes));
             }
         }
         if !self.costs.is_empty() {

@@ -16,7 +16,7 @@ use crate::gpu::{
     Topology, VertexAttribute, VertexLayout,
 };
 use crate::render::lighting::{self, Light, LightSet};
-use crate::render::plan::{NormalSource, Plan, object_density, reference_jacobian};
+use crate::render::plan::{NormalSource, Plan, UploadKind, object_density, reference_jacobian};
 use crate::render::uniforms::Std140;
 use crate::scene::camera::Camera;
 use crate::scene::desc::{LightDesc, LoadedScene, MaterialDesc, Sampling};
@@ -297,8 +297,11 @@ impl Renderer {
         &self.shaders
     }
 
+    /// Creates and fills a sampled texture, recording its bytes in the plan.
+    #[allow(clippy::too_many_arguments)]
     fn texture(
         &self,
+        plan: &mut Plan,
         name: &str,
         format: Format,
         w: u32,
@@ -306,6 +309,7 @@ impl Renderer {
         bytes: &[u8],
         mips: bool,
     ) -> Result<Image, RenderError> {
+        plan.record_upload(name, UploadKind::Texture { mips }, bytes.len() as u64);
         let mut desc = ImageDesc::new_2d(format, w, h)
             .usage(ImageUsage::SAMPLED | ImageUsage::TRANSFER_DST | ImageUsage::TRANSFER_SRC)
             .name(name);
@@ -430,7 +434,15 @@ impl Renderer {
             return Err(input("the scene's objects name no usable material"));
         };
 
-        let dummy = self.texture("dummy", Format::Rgba8Unorm, 1, 1, &[0, 0, 0, 0], false)?;
+        let dummy = self.texture(
+            &mut plan,
+            "dummy",
+            Format::Rgba8Unorm,
+            1,
+            1,
+            &[0, 0, 0, 0],
+            false,
+        )?;
         let sampler = Sampler::new(
             &self.ctx,
             &SamplerDesc {
@@ -470,6 +482,7 @@ impl Renderer {
                 let start = Instant::now();
                 let (fmt, bytes) = height_texels(h_ref);
                 let image = self.texture(
+                    &mut plan,
                     &format!("{}-height", pm.name),
                     fmt,
                     h_ref.width(),
@@ -488,6 +501,7 @@ impl Renderer {
                     let img = load_albedo(scene, &pm.name, path)?;
                     plan.record(format!("albedo map {}", pm.name), start.elapsed());
                     Some(Arc::new(self.texture(
+                        &mut plan,
                         &format!("{}-albedo", pm.name),
                         Format::Rgba8Srgb,
                         img.width(),
@@ -555,6 +569,7 @@ impl Renderer {
                             .flat_map(|[x, y]| x.to_le_bytes().into_iter().chain(y.to_le_bytes()))
                             .collect();
                         Some(self.texture(
+                            &mut plan,
                             &format!("{}-normal", pm.name),
                             Format::Rg16Snorm,
                             map.width(),
@@ -572,6 +587,11 @@ impl Renderer {
                     albedo.is_some(),
                     normal_ref,
                 )?;
+                plan.record_upload(
+                    format!("{}-material", pm.name),
+                    UploadKind::Uniform,
+                    ubo.size(),
+                );
                 material_index.insert(instance_key(&pm.name, derived, jacobian), materials.len());
                 materials.push(MaterialGpu {
                     ubo,
@@ -608,7 +628,18 @@ impl Renderer {
                 BufferUsage::INDEX,
                 &format!("{name}-indices"),
             )?;
+            plan.record_upload(
+                format!("{name}-vertices"),
+                UploadKind::Buffer,
+                vertices.size(),
+            );
+            plan.record_upload(
+                format!("{name}-indices"),
+                UploadKind::Buffer,
+                indices.size(),
+            );
             let ubo = self.object_ubo(&camera, o, i as i32, &name)?;
+            plan.record_upload(format!("{name}-object"), UploadKind::Uniform, ubo.size());
             let derived = plan.materials.iter().any(|pm| {
                 pm.name == o.material && matches!(pm.normal, Some(NormalSource::Derived))
             });
@@ -629,6 +660,7 @@ impl Renderer {
         }
 
         let frame_ubo = self.frame_ubo(scene, &camera)?;
+        plan.record_upload("frame", UploadKind::Uniform, frame_ubo.size());
         let pool = DescriptorPool::new(&self.ctx, (1 + materials.len() + objects.len()) as u32)?;
         let frame_set = pool.allocate_for_graphics(
             &layout_source,

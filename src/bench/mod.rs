@@ -1,0 +1,501 @@
+//! The benchmark sweep: every technique on the same scenes, cost against
+//! error, with the Pareto frontier and the survey's claims checked.
+//!
+//! [`run`] expands a sweep file ([`sweep`]), measures each configuration
+//! and appends its row at once ([`record`]); then [`report`] writes the
+//! plots, `frontier.md` and `claims.md` from every row in the folder.
+//!
+//! Per configuration: one render without analysis targets, one untimed
+//! warm-up frame (the first submission of a pipeline pays llvmpipe's JIT)
+//! then `timed_frames` frames, each between a top-of-pipe and a
+//! bottom-of-pipe timestamp, with the submit-to-fence wall time beside it
+//! and the pipeline statistics of the pass; then one render with analysis
+//! targets measured against the ground truth, which is computed (or read
+//! from the disk cache) once per resolved scene — every axis but technique
+//! and tunables — and held while that scene's configurations run.
+//!
+//! The context the caller passes decides validation; the CLI turns it off
+//! and `meta.json` records what the context had.
+
+pub mod claims;
+pub mod frontier;
+pub mod record;
+pub mod report;
+pub mod sweep;
+
+use crate::accuracy::{AccuracyOptions, measure_against};
+use crate::gpu::PIPELINE_STATISTICS_NAMES;
+use crate::reference::truth::{GroundTruth, TruthOptions, ground_truth};
+use crate::render::plan::UploadKind;
+use crate::render::renderer::{RenderError, RenderOptions, Renderer};
+use record::{FullRecord, RecordError, Results, Row};
+use serde::Serialize;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use sweep::{Config, ErrorMetric, Sweep, SweepError};
+
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    #[error(transparent)]
+    Sweep(#[from] SweepError),
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    #[error("{key}: {source}")]
+    Render { key: String, source: RenderError },
+    #[error("{key}: {message}")]
+    Scene { key: String, message: String },
+    #[error("{0}")]
+    Output(String),
+}
+
+impl BenchError {
+    /// A bad sweep file, scene or folder (exit code 2 at the CLI).
+    pub fn is_user_error(&self) -> bool {
+        match self {
+            BenchError::Sweep(_) | BenchError::Scene { .. } => true,
+            BenchError::Record(RecordError::Exists(_)) => true,
+            BenchError::Render { source, .. } => source.is_user_error(),
+            _ => false,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct BenchOptions {
+    pub out: PathBuf,
+    pub resume: bool,
+    /// Stop after measuring this many configurations (the rest stay for a
+    /// `--resume`).
+    pub limit: Option<usize>,
+    /// Ground-truth disk cache (`None`: compute in memory only).
+    pub truth_cache: Option<PathBuf>,
+    /// Progress lines on stderr.
+    pub progress: bool,
+    /// Skip plots, `frontier.md` and `claims.md`.
+    pub no_report: bool,
+}
+
+/// What a run did.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchSummary {
+    pub configurations: usize,
+    pub measured: usize,
+    pub skipped_present: usize,
+    /// Left for a later `--resume` (a `limit` stopped the run).
+    pub remaining: usize,
+    pub seconds: f64,
+    pub notes: Vec<String>,
+}
+
+/// Seconds one configuration is expected to take, before any is measured:
+/// fitted on lavapipe with 2 threads (two renders, metrics at the frame's
+/// size, one pipeline compile per technique).
+fn estimate_seconds(c: &Config, frames: u32) -> f64 {
+    let mpix = (c.size[0] as f64 * c.size[1] as f64) / 1e6;
+    0.25 + mpix * (1.2 + 0.01 * frames as f64)
+}
+
+/// Ground-truth tracing, estimated the same way, per distinct truth.
+fn estimate_truth_seconds(c: &Config) -> f64 {
+    let mpix = (c.size[0] as f64 * c.size[1] as f64) / 1e6;
+    1.0 + 25.0 * mpix
+}
+
+fn eta(seconds: f64) -> String {
+    let s = seconds.max(0.0).round() as u64;
+    if s >= 3600 {
+        format!("{}h{:02}m", s / 3600, (s % 3600) / 60)
+    } else if s >= 60 {
+        format!("{}m{:02}s", s / 60, s % 60)
+    } else {
+        format!("{s}s")
+    }
+}
+
+fn bar(done: usize, total: usize) -> String {
+    let width = 24;
+    let filled = (done * width)
+        .checked_div(total)
+        .unwrap_or(width)
+        .min(width);
+    format!("[{}{}]", "#".repeat(filled), ".".repeat(width - filled))
+}
+
+fn summary_stats(v: &[f64]) -> (f64, f64, f64) {
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    let med = if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    };
+    (med, s[0], s[n - 1])
+}
+
+/// The measurement of one configuration.
+pub struct Measured {
+    pub row: Row,
+    pub gpu_frames: Vec<f64>,
+    pub wall_frames: Vec<f64>,
+    pub uploads: Vec<crate::render::plan::Upload>,
+    pub accuracy: crate::accuracy::AccuracyReport,
+}
+
+/// Measures one configuration against `truth` (which must be this
+/// configuration's [`Config::truth_key`]'s).
+pub fn measure_config(
+    renderer: &Renderer,
+    c: &Config,
+    truth: &GroundTruth,
+    frames: u32,
+    metric: ErrorMetric,
+) -> Result<Measured, BenchError> {
+    let start = Instant::now();
+    let scene = c.load().map_err(|e| BenchError::Scene {
+        key: c.key.clone(),
+        message: e.to_string(),
+    })?;
+    let render_err = |source| BenchError::Render {
+        key: c.key.clone(),
+        source,
+    };
+    let cost = renderer
+        .render(
+            &scene,
+            &RenderOptions {
+                analysis: false,
+                timed_frames: frames,
+            },
+        )
+        .map_err(render_err)?;
+    let (report, _, _) = measure_against(
+        renderer,
+        &scene,
+        truth,
+        &AccuracyOptions {
+            truth: TruthOptions::default(),
+            timed_frames: 0,
+        },
+    )
+    .map_err(render_err)?;
+    let (gpu, gpu_min, gpu_max) = summary_stats(&cost.timing.gpu_ms);
+    let (wall, wall_min, wall_max) = summary_stats(&cost.timing.wall_ms);
+    let statistics: std::collections::BTreeMap<String, u64> = cost
+        .statistics
+        .iter()
+        .map(|(k, v)| (k.to_string(), *v))
+        .collect();
+    let fragments = statistics
+        .get(PIPELINE_STATISTICS_NAMES[7])
+        .copied()
+        .unwrap_or(0);
+    let plan = &cost.plan;
+    let bytes_textures = plan.bytes_of(|k| matches!(k, UploadKind::Texture { .. }));
+    let bytes_geometry = plan.bytes_of(|k| matches!(k, UploadKind::Buffer));
+    let bytes_uniforms = plan.bytes_of(|k| matches!(k, UploadKind::Uniform));
+    let error = match metric {
+        ErrorMetric::FlipMean => report.flip.mean,
+        ErrorMetric::FlipP99 => report.flip.p99,
+        ErrorMetric::UvP99Texels => report.uv_error_texels.p99,
+    };
+    let row = Row {
+        key: c.key.clone(),
+        study: match c.study {
+            sweep::Study::Main => "main".into(),
+            sweep::Study::Size => "size".into(),
+        },
+        scene: c.scene.clone(),
+        elevation_deg: c.elevation_deg,
+        width: c.size[0],
+        height: c.size[1],
+        height_scale_factor: c.height_scale_factor,
+        shadows: c.shadows,
+        technique: c.technique.to_string(),
+        params: c.params_label(),
+        preset: c.preset.clone(),
+        gpu_ms: gpu,
+        gpu_ms_min: gpu_min,
+        gpu_ms_max: gpu_max,
+        wall_ms: wall,
+        wall_ms_min: wall_min,
+        wall_ms_max: wall_max,
+        timed_frames: frames,
+        fragments,
+        ns_per_fragment: (fragments > 0).then(|| gpu * 1e6 / fragments as f64),
+        statistics,
+        bytes_textures,
+        bytes_geometry,
+        bytes_uniforms,
+        bytes_total: bytes_textures + bytes_geometry + bytes_uniforms,
+        uv_p50_texels: report.uv_error_texels.p50,
+        uv_p95_texels: report.uv_error_texels.p95,
+        uv_p99_texels: report.uv_error_texels.p99,
+        uv_max_texels: report.uv_error_texels.max,
+        uv_p99_pixels: report.uv_error_pixels.p99,
+        hit_miss_disagreement: report.hit_miss_disagreement,
+        distance_p99: report.distance_error.p99,
+        flip_mean: report.flip.mean,
+        flip_p95: report.flip.p95,
+        flip_p99: report.flip.p99,
+        flip_interior_mean: report.flip_interior.map(|f| f.mean),
+        psnr: report.psnr,
+        ssim: report.ssim,
+        max_abs_lsb: report.max_abs_lsb,
+        error,
+        error_metric: metric.name().into(),
+        truth_seconds: truth.seconds,
+        seconds: start.elapsed().as_secs_f64(),
+    };
+    Ok(Measured {
+        row,
+        gpu_frames: cost.timing.gpu_ms,
+        wall_frames: cost.timing.wall_ms,
+        uploads: cost.plan.uploads,
+        accuracy: report,
+    })
+}
+
+/// The commit the binary's sources are at (`git rev-parse`), or "unknown".
+pub fn commit() -> String {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .args(args)
+            .current_dir(dir)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    match git(&["rev-parse", "HEAD"]) {
+        Some(c) if !c.is_empty() => {
+            let dirty = git(&["status", "--porcelain", "--untracked-files=no"])
+                .is_some_and(|s| !s.is_empty());
+            if dirty { format!("{c}-dirty") } else { c }
+        }
+        _ => "unknown".into(),
+    }
+}
+
+/// UTC now as `YYYY-MM-DDTHH:MM:SSZ`.
+pub fn utc_now() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs() as i64)
+        .unwrap_or(0);
+    let (days, rem) = (secs.div_euclid(86400), secs.rem_euclid(86400));
+    // Civil from days (Howard Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let y = yoe + era * 400;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = if m <= 2 { y + 1 } else { y };
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        (rem % 3600) / 60,
+        rem % 60
+    )
+}
+
+fn write_meta(renderer: &Renderer, sweep: &Sweep, out: &Path) -> Result<(), BenchError> {
+    let info = renderer.context().info();
+    let path = out.join("meta.json");
+    let previous: Vec<serde_json::Value> = std::fs::read_to_string(&path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .map(|mut v| {
+            let mut runs = v
+                .get_mut("previous_runs")
+                .and_then(|r| r.as_array_mut())
+                .map(std::mem::take)
+                .unwrap_or_default();
+            if let Some(o) = v.as_object_mut() {
+                o.remove("previous_runs");
+            }
+            runs.push(v);
+            runs
+        })
+        .unwrap_or_default();
+    let meta = serde_json::json!({
+        "sweep": sweep.file.display().to_string(),
+        "sweep_name": sweep.name,
+        "quick": sweep.quick,
+        "validation": info.validation,
+        "device": info.name,
+        "device_type": info.device_type,
+        "driver": info.driver_name,
+        "driver_info": info.driver_info,
+        "api_version": info.api_version,
+        "timestamp_period_ns": info.timestamp_period_ns,
+        "lp_num_threads": std::env::var("LP_NUM_THREADS").ok(),
+        "commit": commit(),
+        "date": utc_now(),
+        "asperity_version": env!("CARGO_PKG_VERSION"),
+        "timed_frames": sweep.timed_frames,
+        "warmup_frames": 1,
+        "error_metric": sweep.error_metric.name(),
+        "configurations": sweep.configs.len(),
+        "notes": sweep.notes,
+        "previous_runs": previous,
+    });
+    let text =
+        serde_json::to_string_pretty(&meta).map_err(|e| BenchError::Output(e.to_string()))?;
+    crate::io::write_atomic(&path, text.as_bytes()).map_err(|e| BenchError::Output(e.to_string()))
+}
+
+/// Runs `sweep` into `options.out`, then writes the reports.
+pub fn run(
+    renderer: &Renderer,
+    sweep: &Sweep,
+    options: &BenchOptions,
+) -> Result<BenchSummary, BenchError> {
+    let start = Instant::now();
+    let mut results = Results::open(&options.out, options.resume)?;
+    write_meta(renderer, sweep, &options.out)?;
+    let todo: Vec<&Config> = sweep
+        .configs
+        .iter()
+        .filter(|c| !results.contains(&c.key))
+        .collect();
+    let skipped_present = sweep.configs.len() - todo.len();
+    let run_count = options.limit.map_or(todo.len(), |l| l.min(todo.len()));
+    let frames = sweep.timed_frames;
+    let mut truths: Vec<String> = Vec::new();
+    let mut estimate = 0.0;
+    for c in todo.iter().take(run_count) {
+        let k = c.truth_key();
+        if !truths.contains(&k) {
+            truths.push(k);
+            estimate += estimate_truth_seconds(c);
+        }
+        estimate += estimate_seconds(c, frames);
+    }
+    let say = |s: String| {
+        if options.progress {
+            let mut e = std::io::stderr();
+            let _ = writeln!(e, "{s}");
+        }
+    };
+    say(format!(
+        "bench: {} configurations in {} ({} already present, {} to measure{}), {} ground truths; ETA {}",
+        sweep.configs.len(),
+        sweep.name,
+        skipped_present,
+        run_count,
+        if run_count < todo.len() {
+            format!(", {} left for --resume", todo.len() - run_count)
+        } else {
+            String::new()
+        },
+        truths.len(),
+        eta(estimate)
+    ));
+    for n in &sweep.notes {
+        say(format!("bench: note: {n}"));
+    }
+    let mut truth: Option<(String, GroundTruth)> = None;
+    let mut done_seconds = 0.0;
+    let mut done_estimate = 0.0;
+    for (i, c) in todo.iter().take(run_count).enumerate() {
+        let t0 = Instant::now();
+        let tk = c.truth_key();
+        if truth.as_ref().is_none_or(|(k, _)| *k != tk) {
+            // The previous truth is no longer needed: free it first.
+            truth.take();
+            let scene = c.load().map_err(|e| BenchError::Scene {
+                key: c.key.clone(),
+                message: e.to_string(),
+            })?;
+            let gt = ground_truth(
+                &scene,
+                &TruthOptions {
+                    shadows: c.shadows,
+                    exact_normals: false,
+                    progress: false,
+                    cache_dir: options.truth_cache.clone(),
+                },
+            )
+            .map_err(|source| BenchError::Render {
+                key: c.key.clone(),
+                source,
+            })?;
+            say(format!(
+                "bench: truth {tk}: {} in {:.1} s",
+                if gt.cache_hit { "cache hit" } else { "traced" },
+                gt.seconds
+            ));
+            truth = Some((tk, gt));
+        }
+        let Some((_, gt)) = truth.as_ref() else {
+            continue;
+        };
+        let m = measure_config(renderer, c, gt, frames, sweep.error_metric)?;
+        results.append(&FullRecord {
+            row: &m.row,
+            overrides: &c.overrides,
+            gpu_ms_frames: &m.gpu_frames,
+            wall_ms_frames: &m.wall_frames,
+            uploads: &m.uploads,
+            accuracy: &m.accuracy,
+        })?;
+        done_seconds += t0.elapsed().as_secs_f64();
+        done_estimate += estimate_seconds(c, frames);
+        // The estimate, rescaled by how the measured ones compared.
+        let left: f64 = todo
+            .iter()
+            .take(run_count)
+            .skip(i + 1)
+            .map(|c| estimate_seconds(c, frames))
+            .sum::<f64>()
+            * (done_seconds / done_estimate.max(1e-9));
+        say(format!(
+            "{} {}/{} ETA {} | {}: {:.3} ms (wall {:.3}), {} {:.4}",
+            bar(i + 1, run_count),
+            i + 1,
+            run_count,
+            eta(left),
+            c.key,
+            m.row.gpu_ms,
+            m.row.wall_ms,
+            sweep.error_metric.name(),
+            m.row.error
+        ));
+    }
+    let measured = run_count;
+    let mut notes = sweep.notes.clone();
+    if !options.no_report {
+        let rows = record::read_rows(&options.out)?;
+        notes.extend(
+            report::write_all(&options.out, sweep, &rows)
+                .map_err(|e| BenchError::Output(e.to_string()))?,
+        );
+    }
+    let summary = BenchSummary {
+        configurations: sweep.configs.len(),
+        measured,
+        skipped_present,
+        remaining: todo.len() - run_count,
+        seconds: start.elapsed().as_secs_f64(),
+        notes,
+    };
+    say(format!(
+        "bench: measured {} configurations in {:.1} s ({} present before, {} left); results in {}",
+        summary.measured,
+        summary.seconds,
+        summary.skipped_present,
+        summary.remaining,
+        options.out.display()
+    ));
+    Ok(summary)
+}

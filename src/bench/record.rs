@@ -1,0 +1,302 @@
+//! Result rows: one per finished configuration, appended and flushed to
+//! `results.csv` and `results.jsonl` at once, so a sweep stopped at any
+//! point loses at most the configuration it was measuring.
+//!
+//! `results.jsonl` is the record `--resume` trusts: on resume every complete
+//! line is read back (a torn last line is dropped), duplicates by key are
+//! removed, and both files are rewritten atomically from what survived
+//! before appending resumes. The CSV's columns are [`CSV_COLUMNS`] followed
+//! by the pipeline statistics in flag-bit order.
+
+use crate::accuracy::AccuracyReport;
+use crate::gpu::PIPELINE_STATISTICS_NAMES;
+use crate::io::write_atomic;
+use crate::render::plan::Upload;
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, HashSet};
+use std::fs::{File, OpenOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// One configuration's figures.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Row {
+    pub key: String,
+    pub study: String,
+    pub scene: String,
+    /// None: the scene's own view.
+    pub elevation_deg: Option<f64>,
+    pub width: u32,
+    pub height: u32,
+    pub height_scale_factor: f64,
+    pub shadows: bool,
+    pub technique: String,
+    /// `a=1;b=2`, or `default`.
+    pub params: String,
+    pub preset: Option<String>,
+    /// Median timestamp interval of the measured pass, ms.
+    pub gpu_ms: f64,
+    pub gpu_ms_min: f64,
+    pub gpu_ms_max: f64,
+    /// Median submit-to-fence wall time, ms.
+    pub wall_ms: f64,
+    pub wall_ms_min: f64,
+    pub wall_ms_max: f64,
+    pub timed_frames: u32,
+    /// Fragment-shader invocations of one frame (shaded fragments).
+    pub fragments: u64,
+    /// `gpu_ms` per shaded fragment, in nanoseconds.
+    pub ns_per_fragment: Option<f64>,
+    /// Pipeline statistics of one frame, by name.
+    pub statistics: BTreeMap<String, u64>,
+    /// Bytes uploaded as textures (height, normal, albedo and derived maps).
+    pub bytes_textures: u64,
+    /// Vertex and index bytes.
+    pub bytes_geometry: u64,
+    pub bytes_uniforms: u64,
+    pub bytes_total: u64,
+    pub uv_p50_texels: f64,
+    pub uv_p95_texels: f64,
+    pub uv_p99_texels: f64,
+    pub uv_max_texels: f64,
+    pub uv_p99_pixels: f64,
+    pub hit_miss_disagreement: f64,
+    pub distance_p99: f64,
+    pub flip_mean: f64,
+    pub flip_p95: f64,
+    pub flip_p99: f64,
+    pub flip_interior_mean: Option<f64>,
+    pub psnr: Option<f64>,
+    pub ssim: f64,
+    pub max_abs_lsb: u8,
+    /// The sweep's error metric, named in `error_metric`.
+    pub error: f64,
+    pub error_metric: String,
+    pub truth_seconds: f64,
+    /// Seconds this configuration took to measure, everything included.
+    pub seconds: f64,
+}
+
+/// A JSONL line: the row plus everything behind it.
+#[derive(Debug, Serialize)]
+pub struct FullRecord<'a> {
+    #[serde(flatten)]
+    pub row: &'a Row,
+    pub overrides: &'a [String],
+    pub gpu_ms_frames: &'a [f64],
+    pub wall_ms_frames: &'a [f64],
+    pub uploads: &'a [Upload],
+    pub accuracy: &'a AccuracyReport,
+}
+
+/// The CSV's leading columns, in order (statistics follow).
+pub const CSV_COLUMNS: &[&str] = &[
+    "key",
+    "study",
+    "scene",
+    "elevation_deg",
+    "width",
+    "height",
+    "height_scale_factor",
+    "shadows",
+    "technique",
+    "params",
+    "preset",
+    "gpu_ms",
+    "gpu_ms_min",
+    "gpu_ms_max",
+    "wall_ms",
+    "wall_ms_min",
+    "wall_ms_max",
+    "timed_frames",
+    "fragments",
+    "ns_per_fragment",
+    "bytes_textures",
+    "bytes_geometry",
+    "bytes_uniforms",
+    "bytes_total",
+    "uv_p50_texels",
+    "uv_p95_texels",
+    "uv_p99_texels",
+    "uv_max_texels",
+    "uv_p99_pixels",
+    "hit_miss_disagreement",
+    "distance_p99",
+    "flip_mean",
+    "flip_p95",
+    "flip_p99",
+    "flip_interior_mean",
+    "psnr",
+    "ssim",
+    "max_abs_lsb",
+    "error",
+    "error_metric",
+    "truth_seconds",
+    "seconds",
+];
+
+pub fn csv_header() -> String {
+    let mut cols: Vec<&str> = CSV_COLUMNS.to_vec();
+    cols.extend(PIPELINE_STATISTICS_NAMES);
+    cols.join(",")
+}
+
+fn csv_cell(v: &serde_json::Value) -> String {
+    let s = match v {
+        serde_json::Value::Null => String::new(),
+        serde_json::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    };
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s
+    }
+}
+
+pub fn csv_line(row: &Row) -> String {
+    let v = serde_json::to_value(row).unwrap_or_default();
+    let mut cells: Vec<String> = CSV_COLUMNS
+        .iter()
+        .map(|c| csv_cell(v.get(*c).unwrap_or(&serde_json::Value::Null)))
+        .collect();
+    for s in PIPELINE_STATISTICS_NAMES {
+        cells.push(
+            row.statistics
+                .get(s)
+                .map(u64::to_string)
+                .unwrap_or_default(),
+        );
+    }
+    cells.join(",")
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    #[error("{path}: {message}")]
+    Io { path: PathBuf, message: String },
+    #[error("{0}: results already exist; pass --resume to continue them or choose an empty folder")]
+    Exists(PathBuf),
+}
+
+fn io(path: &Path) -> impl Fn(std::io::Error) -> RecordError + '_ {
+    move |e| RecordError::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+/// The two result files of one output folder, open for appending.
+pub struct Results {
+    pub dir: PathBuf,
+    csv: File,
+    jsonl: File,
+    /// Rows already present (from a resumed run) and appended since.
+    pub rows: Vec<Row>,
+    keys: HashSet<String>,
+}
+
+impl Results {
+    pub fn csv_path(dir: &Path) -> PathBuf {
+        dir.join("results.csv")
+    }
+    pub fn jsonl_path(dir: &Path) -> PathBuf {
+        dir.join("results.jsonl")
+    }
+
+    /// Opens `dir` for a sweep. Without `resume`, existing results are an
+    /// error; with it they are read back and cleaned (see the module doc).
+    pub fn open(dir: &Path, resume: bool) -> Result<Results, RecordError> {
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        let jsonl_path = Self::jsonl_path(dir);
+        let csv_path = Self::csv_path(dir);
+        let mut lines: Vec<String> = Vec::new();
+        let mut rows = Vec::new();
+        let mut keys = HashSet::new();
+        if jsonl_path.exists() || csv_path.exists() {
+            if !resume {
+                let has_rows = std::fs::read_to_string(&jsonl_path)
+                    .map(|t| t.lines().any(|l| !l.trim().is_empty()))
+                    .unwrap_or(false);
+                if has_rows {
+                    return Err(RecordError::Exists(dir.to_path_buf()));
+                }
+            }
+            let text = std::fs::read_to_string(&jsonl_path).unwrap_or_default();
+            for line in text.lines() {
+                if line.trim().is_empty() {
+                    continue;
+                }
+                let Ok(row) = serde_json::from_str::<Row>(line) else {
+                    // A torn line (killed mid-write) ends what we trust.
+                    continue;
+                };
+                if keys.insert(row.key.clone()) {
+                    lines.push(line.to_string());
+                    rows.push(row);
+                }
+            }
+        }
+        let mut jsonl_text = String::new();
+        for l in &lines {
+            jsonl_text.push_str(l);
+            jsonl_text.push('\n');
+        }
+        let mut csv_text = csv_header();
+        csv_text.push('\n');
+        for r in &rows {
+            csv_text.push_str(&csv_line(r));
+            csv_text.push('\n');
+        }
+        write_atomic(&jsonl_path, jsonl_text.as_bytes()).map_err(|e| RecordError::Io {
+            path: jsonl_path.clone(),
+            message: e.to_string(),
+        })?;
+        write_atomic(&csv_path, csv_text.as_bytes()).map_err(|e| RecordError::Io {
+            path: csv_path.clone(),
+            message: e.to_string(),
+        })?;
+        let open = |p: &Path| OpenOptions::new().append(true).open(p).map_err(io(p));
+        Ok(Results {
+            dir: dir.to_path_buf(),
+            csv: open(&csv_path)?,
+            jsonl: open(&jsonl_path)?,
+            rows,
+            keys,
+        })
+    }
+
+    pub fn contains(&self, key: &str) -> bool {
+        self.keys.contains(key)
+    }
+
+    /// Appends one finished configuration to both files and syncs them.
+    pub fn append(&mut self, record: &FullRecord) -> Result<(), RecordError> {
+        let json = serde_json::to_string(record).map_err(|e| RecordError::Io {
+            path: Self::jsonl_path(&self.dir),
+            message: e.to_string(),
+        })?;
+        let jp = Self::jsonl_path(&self.dir);
+        let cp = Self::csv_path(&self.dir);
+        // JSONL first: it is what a resume trusts; the CSV is rebuilt from it.
+        writeln!(self.jsonl, "{json}").map_err(io(&jp))?;
+        self.jsonl.flush().map_err(io(&jp))?;
+        self.jsonl.sync_data().map_err(io(&jp))?;
+        writeln!(self.csv, "{}", csv_line(record.row)).map_err(io(&cp))?;
+        self.csv.flush().map_err(io(&cp))?;
+        self.csv.sync_data().map_err(io(&cp))?;
+        self.keys.insert(record.row.key.clone());
+        self.rows.push(record.row.clone());
+        Ok(())
+    }
+}
+
+/// Every row of a results folder's JSONL (complete lines only).
+pub fn read_rows(dir: &Path) -> Result<Vec<Row>, RecordError> {
+    let p = Results::jsonl_path(dir);
+    let text = std::fs::read_to_string(&p).map_err(io(&p))?;
+    Ok(text
+        .lines()
+        .filter_map(|l| serde_json::from_str::<Row>(l).ok())
+        .collect())
+}

@@ -1,0 +1,614 @@
+//! What a results folder says: PNG plots, `frontier.md` and `claims.md`,
+//! written from the rows alone (so a resumed or partial sweep reports on
+//! everything it holds).
+//!
+//! Plots: error against cost with the Pareto frontier and the peers'
+//! presets marked, one per scene view (`error-vs-cost__*.png`); cost
+//! against image size (`cost-vs-size.png`, from the size study); error
+//! against elevation per technique (`error-vs-elevation__SCENE.png`); and
+//! cost against each gridded tunable (`cost-vs__TECHNIQUE.PARAM.png`, which
+//! is cost against tessellation factor for a tessellation technique).
+
+use super::claims;
+use super::frontier::{Point, distance, frontier};
+use super::record::Row;
+use super::sweep::{Sweep, elevation_label, num};
+use plotters::prelude::*;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// A scene view: the rows one frontier is drawn over.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub struct GroupKey {
+    pub scene: String,
+    pub elevation: String,
+    pub size: String,
+    pub rest: String,
+}
+
+impl GroupKey {
+    pub fn of(r: &Row) -> GroupKey {
+        let mut rest = Vec::new();
+        if r.height_scale_factor != 1.0 {
+            rest.push(format!("height scale x{}", num(r.height_scale_factor)));
+        }
+        if r.shadows {
+            rest.push("shadows on".to_string());
+        }
+        GroupKey {
+            scene: r.scene.clone(),
+            elevation: elevation_label(r.elevation_deg),
+            size: format!("{}x{}", r.width, r.height),
+            rest: rest.join(", "),
+        }
+    }
+
+    pub fn label(&self) -> String {
+        let elev = match self.elevation.strip_prefix('e') {
+            Some("-scene") => "scene view".to_string(),
+            Some(e) => format!("elevation {e} deg"),
+            None => self.elevation.clone(),
+        };
+        let mut s = format!("{}, {elev}, {}", self.scene, self.size);
+        if !self.rest.is_empty() {
+            s.push_str(", ");
+            s.push_str(&self.rest);
+        }
+        s
+    }
+
+    fn file_stem(&self) -> String {
+        let raw = format!(
+            "{}__{}__{}__{}",
+            self.scene, self.elevation, self.size, self.rest
+        );
+        raw.chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.' {
+                    c
+                } else {
+                    '-'
+                }
+            })
+            .collect::<String>()
+            .trim_end_matches(['_', '-'])
+            .to_string()
+    }
+}
+
+/// The main study's rows by scene view.
+pub fn groups(rows: &[Row]) -> BTreeMap<GroupKey, Vec<&Row>> {
+    let mut g: BTreeMap<GroupKey, Vec<&Row>> = BTreeMap::new();
+    for r in rows.iter().filter(|r| r.study == "main") {
+        g.entry(GroupKey::of(r)).or_default().push(r);
+    }
+    g
+}
+
+/// The frontier rows of one group, by increasing cost.
+pub fn frontier_rows<'a>(rows: &[&'a Row]) -> Vec<&'a Row> {
+    let pts: Vec<Point> = rows
+        .iter()
+        .enumerate()
+        .map(|(index, r)| Point {
+            cost: r.gpu_ms,
+            error: r.error,
+            index,
+        })
+        .collect();
+    frontier(&pts).into_iter().map(|i| rows[i]).collect()
+}
+
+fn point(r: &Row) -> Point {
+    Point {
+        cost: r.gpu_ms,
+        error: r.error,
+        index: 0,
+    }
+}
+
+/// A row's label: technique, then preset or tunables.
+pub fn label(r: &Row) -> String {
+    match (&r.preset, r.params.as_str()) {
+        (Some(p), _) => format!("{} [{p}]", r.technique),
+        (None, "default") => r.technique.clone(),
+        (None, p) => format!("{} {p}", r.technique),
+    }
+}
+
+/// Writes every report; returns notes on what could not be drawn.
+pub fn write_all(dir: &Path, sweep: &Sweep, rows: &[Row]) -> Result<Vec<String>, String> {
+    let mut notes = Vec::new();
+    let metric = sweep.error_metric.name();
+    let groups = groups(rows);
+    for (g, rs) in &groups {
+        let path = dir.join(format!("error-vs-cost__{}.png", g.file_stem()));
+        plot_error_vs_cost(&path, g, rs, metric)?;
+    }
+    let size_rows: Vec<&Row> = rows.iter().filter(|r| r.study == "size").collect();
+    if size_rows.is_empty() {
+        notes.push("cost-vs-size.png not drawn: the sweep has no [size_study]".into());
+    } else {
+        plot_cost_vs_size(&dir.join("cost-vs-size.png"), rows)?;
+    }
+    let mut scenes_with_elevations: Vec<&str> = rows
+        .iter()
+        .filter(|r| r.study == "main" && r.elevation_deg.is_some())
+        .map(|r| r.scene.as_str())
+        .collect();
+    scenes_with_elevations.sort();
+    scenes_with_elevations.dedup();
+    for s in scenes_with_elevations {
+        plot_error_vs_elevation(
+            &dir.join(format!("error-vs-elevation__{s}.png")),
+            s,
+            rows,
+            metric,
+        )?;
+    }
+    let params = gridded_params(rows);
+    if params.is_empty() {
+        notes.push("no cost-vs-parameter plot: no registered technique has a grid in this sweep (cost vs tessellation factor waits for a tessellation technique with a grid)".into());
+    }
+    for (t, p) in params {
+        plot_cost_vs_param(&dir.join(format!("cost-vs__{t}.{p}.png")), &t, &p, rows)?;
+    }
+    let md = frontier_markdown(sweep, rows);
+    crate::io::write_atomic(&dir.join("frontier.md"), md.as_bytes()).map_err(|e| e.to_string())?;
+    let claims_md = claims::markdown(&claims::evaluate(rows), sweep);
+    crate::io::write_atomic(&dir.join("claims.md"), claims_md.as_bytes())
+        .map_err(|e| e.to_string())?;
+    Ok(notes)
+}
+
+/// `frontier.md`: per scene view, the frontier rows, then every preset with
+/// how far it lies off the frontier.
+pub fn frontier_markdown(sweep: &Sweep, rows: &[Row]) -> String {
+    let metric = sweep.error_metric.name();
+    let mut s = format!(
+        "# Pareto frontier: {}\n\nCost: median timestamp interval of the measured pass (ms) over {} timed frames after a warm-up; wall time beside it. Error: `{metric}` against the CPU ground truth. A row is on the frontier when no other row of its scene view is at most as costly and at most as wrong.\n",
+        sweep.name, sweep.timed_frames
+    );
+    for p in &sweep.presets {
+        s.push_str(&format!(
+            "\n- preset `{}` ({}): {}",
+            p.name, p.technique, p.doc
+        ));
+    }
+    if !sweep.presets.is_empty() {
+        s.push('\n');
+    }
+    for (g, rs) in groups(rows) {
+        let f = frontier_rows(&rs);
+        s.push_str(&format!(
+            "\n## {}\n\n{} configurations, {} on the frontier.\n\n| technique | tunables | cost ms | wall ms | {metric} | uv p99 texels | bytes |\n|---|---|---:|---:|---:|---:|---:|\n",
+            g.label(),
+            rs.len(),
+            f.len()
+        ));
+        for r in &f {
+            s.push_str(&format!(
+                "| {} | {} | {:.3} | {:.3} | {:.5} | {:.3} | {} |\n",
+                r.technique,
+                r.preset
+                    .clone()
+                    .map_or(r.params.clone(), |p| format!("preset {p}")),
+                r.gpu_ms,
+                r.wall_ms,
+                r.error,
+                r.uv_p99_texels,
+                r.bytes_total
+            ));
+        }
+        let fp: Vec<Point> = f.iter().map(|r| point(r)).collect();
+        let presets: Vec<&&Row> = rs.iter().filter(|r| r.preset.is_some()).collect();
+        if !presets.is_empty() {
+            s.push_str(&format!(
+                "\nPresets against the frontier (cost ratio: the preset's cost over the cheapest frontier cost reaching its error; error excess: its {metric} minus the best frontier error at its cost or less):\n\n| preset | technique | cost ms | {metric} | on frontier | cost ratio | error excess |\n|---|---|---:|---:|---|---:|---:|\n"
+            ));
+            for r in presets {
+                let d = distance(&point(r), &fp);
+                let on = f.iter().any(|x| x.key == r.key);
+                s.push_str(&format!(
+                    "| {} | {} | {:.3} | {:.5} | {} | {:.2} | {} |\n",
+                    r.preset.as_deref().unwrap_or(""),
+                    r.technique,
+                    r.gpu_ms,
+                    r.error,
+                    if on { "yes" } else { "no" },
+                    d.cost_ratio,
+                    d.error_excess.map_or("-".into(), |e| format!("{e:.5}"))
+                ));
+            }
+        }
+    }
+    let absent: Vec<&String> = sweep
+        .notes
+        .iter()
+        .filter(|n| n.contains("not measured"))
+        .collect();
+    if !absent.is_empty() {
+        s.push_str("\n## Not measured\n\n");
+        for n in absent {
+            s.push_str(&format!("- {n}\n"));
+        }
+    }
+    s
+}
+
+fn err(e: impl std::fmt::Display) -> String {
+    e.to_string()
+}
+
+fn technique_color(names: &[String], t: &str) -> RGBColor {
+    let i = names.iter().position(|n| n == t).unwrap_or(0);
+    let c = Palette99::pick(i).to_rgba();
+    RGBColor(c.0, c.1, c.2)
+}
+
+fn padded(lo: f64, hi: f64, log: bool) -> (f64, f64) {
+    if log {
+        let (a, b) = (lo.max(1e-6), hi.max(lo.max(1e-6)));
+        if b / a < 1.5 {
+            (a / 1.3, b * 1.3)
+        } else {
+            (a / 1.1, b * 1.1)
+        }
+    } else if hi - lo < 1e-12 {
+        (lo - 0.5 * lo.abs().max(1e-3), hi + 0.5 * hi.abs().max(1e-3))
+    } else {
+        let m = 0.06 * (hi - lo);
+        (lo - m, hi + m)
+    }
+}
+
+fn plot_error_vs_cost(
+    path: &Path,
+    g: &GroupKey,
+    rows: &[&Row],
+    metric: &str,
+) -> Result<(), String> {
+    let finite: Vec<&Row> = rows
+        .iter()
+        .copied()
+        .filter(|r| r.gpu_ms.is_finite() && r.gpu_ms > 0.0 && r.error.is_finite())
+        .collect();
+    if finite.is_empty() {
+        return Ok(());
+    }
+    let mut names: Vec<String> = finite.iter().map(|r| r.technique.clone()).collect();
+    names.sort();
+    names.dedup();
+    let (xlo, xhi) = finite.iter().fold((f64::INFINITY, 0.0f64), |(a, b), r| {
+        (a.min(r.gpu_ms), b.max(r.gpu_ms))
+    });
+    let yhi = finite.iter().map(|r| r.error).fold(0.0f64, f64::max);
+    // Log cost only where it spans a decade (plotters labels decades).
+    let log = xhi / xlo > 10.0;
+    let (xlo, xhi) = padded(xlo, xhi, log);
+    let root = BitMapBackend::new(path, (1000, 680)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let mut builder = ChartBuilder::on(&root);
+    builder
+        .caption(
+            format!("{metric} vs cost: {}", g.label()),
+            ("sans-serif", 20),
+        )
+        .margin(14)
+        .x_label_area_size(46)
+        .y_label_area_size(70);
+    let y = 0.0..(yhi * 1.12).max(1e-6);
+    if log {
+        let chart = builder
+            .build_cartesian_2d((xlo..xhi).log_scale(), y)
+            .map_err(err)?;
+        draw_error_vs_cost(
+            chart,
+            &root,
+            &finite,
+            &names,
+            metric,
+            "cost: median timestamp interval (ms, log)",
+        )
+    } else {
+        let chart = builder
+            .build_cartesian_2d(xlo.max(0.0)..xhi, y)
+            .map_err(err)?;
+        draw_error_vs_cost(
+            chart,
+            &root,
+            &finite,
+            &names,
+            metric,
+            "cost: median timestamp interval (ms)",
+        )
+    }
+}
+
+fn draw_error_vs_cost<'a, X>(
+    mut chart: ChartContext<
+        'a,
+        BitMapBackend<'a>,
+        Cartesian2d<X, plotters::coord::types::RangedCoordf64>,
+    >,
+    root: &DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>,
+    finite: &[&Row],
+    names: &[String],
+    metric: &str,
+    x_desc: &str,
+) -> Result<(), String>
+where
+    X: Ranged<ValueType = f64> + plotters::coord::ranged1d::ValueFormatter<f64>,
+{
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(metric)
+        .draw()
+        .map_err(err)?;
+    for n in names {
+        let color = technique_color(names, n);
+        let pts: Vec<(f64, f64)> = finite
+            .iter()
+            .filter(|r| &r.technique == n && r.preset.is_none())
+            .map(|r| (r.gpu_ms, r.error))
+            .collect();
+        if pts.is_empty() {
+            continue;
+        }
+        chart
+            .draw_series(pts.iter().map(|&p| Circle::new(p, 5, color.filled())))
+            .map_err(err)?
+            .label(n.clone())
+            .legend(move |(x, y)| Circle::new((x, y), 5, color.filled()));
+    }
+    let f: Vec<(f64, f64)> = frontier_rows(finite)
+        .iter()
+        .map(|r| (r.gpu_ms, r.error))
+        .collect();
+    chart
+        .draw_series(LineSeries::new(f.clone(), BLACK.stroke_width(2)))
+        .map_err(err)?
+        .label("Pareto frontier")
+        .legend(|(x, y)| PathElement::new(vec![(x - 8, y), (x + 8, y)], BLACK.stroke_width(2)));
+    chart
+        .draw_series(f.iter().map(|&p| Circle::new(p, 8, BLACK.stroke_width(1))))
+        .map_err(err)?;
+    let presets: Vec<&Row> = finite
+        .iter()
+        .copied()
+        .filter(|r| r.preset.is_some())
+        .collect();
+    if !presets.is_empty() {
+        chart
+            .draw_series(
+                presets
+                    .iter()
+                    .map(|r| TriangleMarker::new((r.gpu_ms, r.error), 8, RED.filled())),
+            )
+            .map_err(err)?
+            .label("peer preset")
+            .legend(|(x, y)| TriangleMarker::new((x, y), 6, RED.filled()));
+        chart
+            .draw_series(presets.iter().map(|r| {
+                Text::new(
+                    format!(" {}", r.preset.as_deref().unwrap_or("")),
+                    (r.gpu_ms, r.error),
+                    ("sans-serif", 13).into_font().color(&RED),
+                )
+            }))
+            .map_err(err)?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(err)?;
+    root.present().map_err(err)
+}
+
+/// Draws one line per series (x sorted) with markers.
+fn plot_lines(
+    path: &Path,
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    series: &BTreeMap<String, Vec<(f64, f64)>>,
+    log_y: bool,
+) -> Result<(), String> {
+    let all: Vec<(f64, f64)> = series
+        .values()
+        .flatten()
+        .copied()
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .collect();
+    if all.is_empty() {
+        return Ok(());
+    }
+    let (xlo, xhi) = padded(
+        all.iter().map(|p| p.0).fold(f64::INFINITY, f64::min),
+        all.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max),
+        false,
+    );
+    let ylo = all.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+    let yhi = all.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
+    let names: Vec<String> = series.keys().cloned().collect();
+    let root = BitMapBackend::new(path, (1000, 680)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let mut builder = ChartBuilder::on(&root);
+    builder
+        .caption(title, ("sans-serif", 20))
+        .margin(14)
+        .x_label_area_size(46)
+        .y_label_area_size(70);
+    macro_rules! draw {
+        ($chart:expr) => {{
+            let mut chart = $chart;
+            chart
+                .configure_mesh()
+                .x_desc(x_desc)
+                .y_desc(y_desc)
+                .draw()
+                .map_err(err)?;
+            for n in &names {
+                let color = technique_color(&names, n);
+                let mut pts = series[n].clone();
+                pts.retain(|(x, y)| x.is_finite() && y.is_finite() && (!log_y || *y > 0.0));
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                chart
+                    .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+                    .map_err(err)?
+                    .label(n.clone())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x - 8, y), (x + 8, y)], color.stroke_width(2))
+                    });
+                chart
+                    .draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
+                    .map_err(err)?;
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .position(SeriesLabelPosition::UpperLeft)
+                .draw()
+                .map_err(err)?;
+        }};
+    }
+    if log_y && ylo > 0.0 {
+        let (a, b) = padded(ylo, yhi, true);
+        draw!(
+            builder
+                .build_cartesian_2d(xlo..xhi, (a..b).log_scale())
+                .map_err(err)?
+        );
+    } else {
+        draw!(
+            builder
+                .build_cartesian_2d(xlo..xhi, 0.0..(yhi * 1.12).max(1e-6))
+                .map_err(err)?
+        );
+    }
+    root.present().map_err(err)
+}
+
+fn plot_cost_vs_size(path: &Path, rows: &[Row]) -> Result<(), String> {
+    let size_rows: Vec<&Row> = rows.iter().filter(|r| r.study == "size").collect();
+    let Some(first) = size_rows.first() else {
+        return Ok(());
+    };
+    let view = (first.scene.clone(), first.elevation_deg);
+    let mut series: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+    for r in rows.iter().filter(|r| {
+        (r.scene.clone(), r.elevation_deg) == view
+            && r.preset.is_none()
+            && r.params == "default"
+            && r.height_scale_factor == 1.0
+            && !r.shadows
+    }) {
+        let mpix = r.width as f64 * r.height as f64 / 1e6;
+        let s = series.entry(r.technique.clone()).or_default();
+        if !s.iter().any(|p| p.0 == mpix) {
+            s.push((mpix, r.gpu_ms));
+        }
+    }
+    plot_lines(
+        path,
+        &format!(
+            "cost vs image size: {}, {}",
+            view.0,
+            elevation_label(view.1)
+        ),
+        "image size (megapixels)",
+        "cost: median timestamp interval (ms, log)",
+        &series,
+        true,
+    )
+}
+
+fn plot_error_vs_elevation(
+    path: &Path,
+    scene: &str,
+    rows: &[Row],
+    metric: &str,
+) -> Result<(), String> {
+    let mut series: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+    for r in rows.iter().filter(|r| {
+        r.study == "main"
+            && r.scene == scene
+            && (r.params == "default" || r.preset.is_some())
+            && r.height_scale_factor == 1.0
+            && !r.shadows
+    }) {
+        if let Some(e) = r.elevation_deg {
+            series.entry(label(r)).or_default().push((e, r.error));
+        }
+    }
+    plot_lines(
+        path,
+        &format!("{metric} vs view elevation: {scene} (defaults and presets)"),
+        "view elevation above the plane (degrees)",
+        metric,
+        &series,
+        false,
+    )
+}
+
+/// (technique, param) pairs with more than one value among the rows.
+pub fn gridded_params(rows: &[Row]) -> Vec<(String, String)> {
+    let mut values: BTreeMap<(String, String), Vec<String>> = BTreeMap::new();
+    for r in rows
+        .iter()
+        .filter(|r| r.preset.is_none() && r.params != "default")
+    {
+        for kv in r.params.split(';') {
+            if let Some((k, v)) = kv.split_once('=') {
+                let e = values
+                    .entry((r.technique.clone(), k.to_string()))
+                    .or_default();
+                if !e.iter().any(|x| x == v) {
+                    e.push(v.to_string());
+                }
+            }
+        }
+    }
+    values
+        .into_iter()
+        .filter(|(_, v)| v.len() > 1)
+        .map(|(k, _)| k)
+        .collect()
+}
+
+fn plot_cost_vs_param(path: &Path, t: &str, p: &str, rows: &[Row]) -> Result<(), String> {
+    let mut series: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+    for r in rows
+        .iter()
+        .filter(|r| r.technique == t && r.preset.is_none() && r.study == "main")
+    {
+        let mut x = None;
+        let mut others = Vec::new();
+        for kv in r.params.split(';') {
+            match kv.split_once('=') {
+                Some((k, v)) if k == p => x = v.parse::<f64>().ok(),
+                Some(_) => others.push(kv),
+                None => {}
+            }
+        }
+        let Some(x) = x else { continue };
+        let mut name = GroupKey::of(r).label();
+        if !others.is_empty() {
+            name = format!("{name} {}", others.join(";"));
+        }
+        series.entry(name).or_default().push((x, r.gpu_ms));
+    }
+    plot_lines(
+        path,
+        &format!("cost vs {t}.{p}"),
+        &format!("{t}.{p}"),
+        "cost: median timestamp interval (ms, log)",
+        &series,
+        true,
+    )
+}

@@ -1,0 +1,812 @@
+//! The sweep file and its expansion into configurations.
+//!
+//! A sweep file (`assets/sweeps/*.toml`) names scenes, the techniques to run
+//! on them, parameter grids (`[grid.TECHNIQUE] param = [values]`), peers'
+//! presets, and the axes every configuration crosses: view elevations (per
+//! scene, for planes), image sizes, height scales (multipliers of each
+//! scene's own) and shadows (on only for techniques a `[shadowing]` entry
+//! says how to switch on). `[quick]` holds top-level keys that replace the
+//! file's own under `--quick`.
+//!
+//! `techniques = "all"` means whatever [`crate::technique::REGISTRY`] holds,
+//! so a new technique joins the sweep without a code change; grids and
+//! presets for a technique not registered yet are skipped with a note. A
+//! technique named explicitly in `techniques` that is not registered is an
+//! error (under `--quick`, a note). Every configuration has a stable key
+//! built from its resolved axes, which `--resume` matches.
+
+use crate::scene::desc::{LoadedScene, SceneDesc};
+use crate::technique;
+use serde::Deserialize;
+use std::collections::{BTreeMap, HashSet};
+use std::path::{Path, PathBuf};
+
+/// The most configurations `--quick` runs; beyond it grid points and the
+/// size study are thinned (defaults and presets are kept first).
+pub const QUICK_MAX_CONFIGS: usize = 60;
+
+#[derive(Debug, thiserror::Error)]
+#[error("{file}: {key}: {message}")]
+pub struct SweepError {
+    pub file: String,
+    pub key: String,
+    pub message: String,
+}
+
+/// Which techniques a sweep (or its size study) runs.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(untagged)]
+pub enum Selection {
+    /// `"all"`: every registered technique.
+    Word(String),
+    List(Vec<String>),
+}
+
+/// The error figure the frontier trades against cost.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ErrorMetric {
+    /// Mean FLIP over the frame (every technique has one).
+    #[default]
+    FlipMean,
+    FlipP99,
+    /// p99 uv landing error in texels.
+    UvP99Texels,
+}
+
+impl ErrorMetric {
+    pub fn name(self) -> &'static str {
+        match self {
+            ErrorMetric::FlipMean => "flip_mean",
+            ErrorMetric::FlipP99 => "flip_p99",
+            ErrorMetric::UvP99Texels => "uv_p99_texels",
+        }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneEntry {
+    /// Relative to the sweep file.
+    pub path: PathBuf,
+    /// Defaults to the file stem.
+    pub name: Option<String>,
+    /// Orbit-camera elevations in degrees; empty: the scene's own view.
+    #[serde(default)]
+    pub elevations: Vec<f64>,
+}
+
+/// A peer's published default configuration, run as a named configuration.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Preset {
+    pub name: String,
+    pub technique: String,
+    #[serde(default)]
+    pub params: BTreeMap<String, toml::Value>,
+    /// Whose default this is (peers.md).
+    #[serde(default)]
+    pub doc: String,
+}
+
+/// Cost against image size: every selected technique at its defaults on one
+/// scene view, over several sizes.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SizeStudy {
+    /// A `[[scenes]]` entry's name.
+    pub scene: String,
+    pub elevation: Option<f64>,
+    pub sizes: Vec<[u32; 2]>,
+    #[serde(default)]
+    pub techniques: Option<Selection>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepFile {
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Timed frames per configuration, after one warm-up frame.
+    #[serde(default = "default_frames")]
+    pub timed_frames: u32,
+    #[serde(default)]
+    pub error_metric: ErrorMetric,
+    pub image_sizes: Vec<[u32; 2]>,
+    #[serde(default = "default_scales")]
+    pub height_scales: Vec<f64>,
+    #[serde(default = "default_shadows")]
+    pub shadows: Vec<bool>,
+    #[serde(default)]
+    pub techniques: Option<Selection>,
+    #[serde(default)]
+    pub exclude: Vec<String>,
+    pub scenes: Vec<SceneEntry>,
+    #[serde(default)]
+    pub grid: BTreeMap<String, BTreeMap<String, Vec<toml::Value>>>,
+    #[serde(default)]
+    pub presets: Vec<Preset>,
+    /// `[shadowing.TECHNIQUE] param = value`: how a technique turns its
+    /// self-shadowing on for the shadows-on configurations.
+    #[serde(default)]
+    pub shadowing: BTreeMap<String, BTreeMap<String, toml::Value>>,
+    pub size_study: Option<SizeStudy>,
+    /// Cap on the configuration count (thinning as `--quick` does).
+    pub max_configs: Option<usize>,
+    /// Replacement top-level keys for `--quick`.
+    #[serde(default)]
+    pub quick: Option<toml::Table>,
+}
+
+fn default_frames() -> u32 {
+    9
+}
+fn default_scales() -> Vec<f64> {
+    vec![1.0]
+}
+fn default_shadows() -> Vec<bool> {
+    vec![false]
+}
+
+/// Which part of the study a configuration belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Study {
+    Main,
+    Size,
+}
+
+/// One measured configuration.
+#[derive(Clone, Debug)]
+pub struct Config {
+    pub key: String,
+    pub scene: String,
+    pub scene_path: PathBuf,
+    pub elevation_deg: Option<f64>,
+    pub size: [u32; 2],
+    pub height_scale_factor: f64,
+    pub shadows: bool,
+    pub technique: &'static str,
+    /// Tunables set, sorted by name (empty: the technique's defaults).
+    pub params: Vec<(String, toml::Value)>,
+    pub preset: Option<String>,
+    pub study: Study,
+    /// `--set` overrides that resolve this configuration from the scene file.
+    pub overrides: Vec<String>,
+    /// Lower runs first when a cap thins the sweep.
+    priority: u8,
+}
+
+impl Config {
+    /// The key of the ground truth this configuration is measured against:
+    /// every axis except technique, tunables and presets.
+    pub fn truth_key(&self) -> String {
+        format!(
+            "{}/{}/{}x{}/hs{}/{}",
+            self.scene,
+            elevation_label(self.elevation_deg),
+            self.size[0],
+            self.size[1],
+            num(self.height_scale_factor),
+            if self.shadows {
+                "shadows-on"
+            } else {
+                "shadows-off"
+            }
+        )
+    }
+
+    /// The tunables as `a=1;b=2` (`default` when none are set).
+    pub fn params_label(&self) -> String {
+        params_label(&self.params)
+    }
+
+    /// Loads the scene as this configuration resolves it.
+    pub fn load(&self) -> Result<LoadedScene, crate::scene::desc::SceneError> {
+        SceneDesc::load(&self.scene_path, &self.overrides, &technique::Catalog)
+    }
+}
+
+pub fn params_label(params: &[(String, toml::Value)]) -> String {
+    if params.is_empty() {
+        "default".into()
+    } else {
+        params
+            .iter()
+            .map(|(k, v)| format!("{k}={}", value_label(v)))
+            .collect::<Vec<_>>()
+            .join(";")
+    }
+}
+
+pub fn elevation_label(e: Option<f64>) -> String {
+    match e {
+        Some(e) => format!("e{}", num(e)),
+        None => "e-scene".into(),
+    }
+}
+
+/// Numbers in keys: integers without a fraction, others in Rust's shortest
+/// round-trip form, so the same value always gives the same key.
+pub fn num(v: f64) -> String {
+    if v.fract() == 0.0 && v.abs() < 1e15 {
+        format!("{}", v as i64)
+    } else {
+        format!("{v}")
+    }
+}
+
+fn value_label(v: &toml::Value) -> String {
+    match v {
+        toml::Value::Float(f) => num(*f),
+        toml::Value::Integer(i) => i.to_string(),
+        toml::Value::Boolean(b) => b.to_string(),
+        toml::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// A loaded, expanded sweep.
+#[derive(Debug)]
+pub struct Sweep {
+    pub file: PathBuf,
+    pub name: String,
+    pub quick: bool,
+    pub timed_frames: u32,
+    pub error_metric: ErrorMetric,
+    pub configs: Vec<Config>,
+    /// What was skipped and why (unregistered techniques, thinning).
+    pub notes: Vec<String>,
+    pub presets: Vec<Preset>,
+}
+
+impl Sweep {
+    pub fn load(path: &Path, quick: bool) -> Result<Sweep, SweepError> {
+        let file = path.display().to_string();
+        let err = |key: &str, message: String| SweepError {
+            file: file.clone(),
+            key: key.to_string(),
+            message,
+        };
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| err("(file)", format!("cannot read: {e}")))?;
+        Sweep::load_str(&text, path, quick).map_err(|(key, message)| err(&key, message))
+    }
+
+    /// Parses sweep text; `path` names it and anchors relative scene paths.
+    pub fn load_str(text: &str, path: &Path, quick: bool) -> Result<Sweep, (String, String)> {
+        let mut table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| ("(syntax)".to_string(), one_line(&e.to_string())))?;
+        if quick {
+            if let Some(toml::Value::Table(q)) = table.get("quick").cloned() {
+                for (k, v) in q {
+                    if k == "quick" {
+                        return Err(("quick.quick".into(), "cannot nest [quick]".into()));
+                    }
+                    table.insert(k, v);
+                }
+            }
+        }
+        let de = toml::Value::Table(table);
+        let sweep: SweepFile = serde_path_to_error::deserialize(de).map_err(|e| {
+            let key = e.path().to_string();
+            (
+                if key == "." { "(top)".into() } else { key },
+                one_line(&e.into_inner().to_string()),
+            )
+        })?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        expand(&sweep, path, base, quick)
+    }
+}
+
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+fn selected(
+    sel: &Option<Selection>,
+    exclude: &[String],
+    key: &str,
+    quick: bool,
+    notes: &mut Vec<String>,
+) -> Result<Vec<&'static str>, (String, String)> {
+    let all = technique::names();
+    let names: Vec<&'static str> = match sel {
+        None => all.clone(),
+        Some(Selection::Word(w)) if w == "all" => all.clone(),
+        Some(Selection::Word(w)) => {
+            return Err((
+                key.into(),
+                format!("'{w}': expected \"all\" or a list of technique names"),
+            ));
+        }
+        Some(Selection::List(list)) => {
+            let mut out = Vec::new();
+            for n in list {
+                match technique::find(n) {
+                    Some(t) => out.push(t.name),
+                    None if quick => notes.push(format!(
+                        "{key}: '{n}' is not registered; skipped under --quick"
+                    )),
+                    None => {
+                        return Err((
+                            key.into(),
+                            format!(
+                                "'{n}' is not a registered technique; registered: {}",
+                                all.join(", ")
+                            ),
+                        ));
+                    }
+                }
+            }
+            out
+        }
+    };
+    for e in exclude {
+        if technique::find(e).is_none() {
+            notes.push(format!("exclude: '{e}' is not registered"));
+        }
+    }
+    Ok(names
+        .into_iter()
+        .filter(|n| !exclude.iter().any(|e| e == n))
+        .collect())
+}
+
+/// Checks `technique.param = value` against the registry.
+fn check(t: &str, param: &str, v: &toml::Value) -> Result<(), String> {
+    technique::check_param(t, param, v).map(|_| ())
+}
+
+/// Tunables of one configuration, `(name, value)`.
+pub type Params = Vec<(String, toml::Value)>;
+
+fn grid_points(
+    t: &str,
+    grid: &BTreeMap<String, Vec<toml::Value>>,
+) -> Result<Vec<Params>, (String, String)> {
+    let mut points: Vec<Params> = vec![vec![]];
+    for (param, values) in grid {
+        let key = format!("grid.{t}.{param}");
+        if values.is_empty() {
+            return Err((key, "empty list; give at least one value".into()));
+        }
+        for v in values {
+            check(t, param, v).map_err(|m| (key.clone(), m))?;
+        }
+        let mut next = Vec::new();
+        for p in &points {
+            for v in values {
+                let mut q = p.clone();
+                q.push((param.clone(), v.clone()));
+                next.push(q);
+            }
+        }
+        points = next;
+    }
+    Ok(points)
+}
+
+fn expand(
+    sweep: &SweepFile,
+    path: &Path,
+    base: &Path,
+    quick: bool,
+) -> Result<Sweep, (String, String)> {
+    let mut notes = Vec::new();
+    if sweep.scenes.is_empty() {
+        return Err((
+            "scenes".into(),
+            "no scenes; add [[scenes]] path = ...".into(),
+        ));
+    }
+    if sweep.image_sizes.is_empty() {
+        return Err(("image_sizes".into(), "empty; e.g. [[512, 512]]".into()));
+    }
+    for (i, s) in sweep.image_sizes.iter().enumerate() {
+        if s[0] == 0 || s[1] == 0 || s[0] > 16384 || s[1] > 16384 {
+            return Err((
+                format!("image_sizes[{i}]"),
+                format!("{}x{}: each side must be in 1..=16384", s[0], s[1]),
+            ));
+        }
+    }
+    if sweep.timed_frames == 0 || sweep.timed_frames > 1000 {
+        return Err((
+            "timed_frames".into(),
+            format!("{}: allowed 1..=1000", sweep.timed_frames),
+        ));
+    }
+    for (i, h) in sweep.height_scales.iter().enumerate() {
+        if !h.is_finite() || *h < 0.0 || *h > 100.0 {
+            return Err((
+                format!("height_scales[{i}]"),
+                format!("{h}: allowed 0..=100"),
+            ));
+        }
+    }
+    if sweep.shadows.is_empty() {
+        return Err(("shadows".into(), "empty; e.g. [false]".into()));
+    }
+    let techniques = selected(
+        &sweep.techniques,
+        &sweep.exclude,
+        "techniques",
+        quick,
+        &mut notes,
+    )?;
+
+    // Grids: registered techniques are checked; others wait with a note.
+    let mut grids: BTreeMap<&'static str, Vec<Vec<(String, toml::Value)>>> = BTreeMap::new();
+    for (t, grid) in &sweep.grid {
+        match technique::find(t) {
+            None => notes.push(format!(
+                "grid.{t}: not measured: technique {t} not implemented (not registered)"
+            )),
+            Some(info) if !techniques.contains(&info.name) => {
+                notes.push(format!("grid.{t}: technique not selected; grid unused"))
+            }
+            Some(info) => match grid_points(info.name, grid) {
+                Ok(p) => {
+                    grids.insert(info.name, p);
+                }
+                Err((key, m)) if quick => {
+                    notes.push(format!("{key}: {m}; grid skipped under --quick"))
+                }
+                Err(e) => return Err(e),
+            },
+        }
+    }
+    let mut presets = Vec::new();
+    let mut names = HashSet::new();
+    for (i, p) in sweep.presets.iter().enumerate() {
+        let key = format!("presets[{i}]");
+        if !names.insert(p.name.clone()) {
+            return Err((key, format!("duplicate preset name '{}'", p.name)));
+        }
+        if p.name.is_empty() || p.name.contains(['/', ';', ',', '"', '\n']) {
+            return Err((
+                format!("{key}.name"),
+                format!("'{}': use letters, digits and dashes", p.name),
+            ));
+        }
+        let Some(info) = technique::find(&p.technique) else {
+            notes.push(format!(
+                "preset {}: not measured: technique {} not implemented (not registered)",
+                p.name, p.technique
+            ));
+            continue;
+        };
+        let mut bad = None;
+        for (param, v) in &p.params {
+            if let Err(m) = check(info.name, param, v) {
+                bad = Some((format!("{key}.params.{param}"), m));
+                break;
+            }
+        }
+        match bad {
+            Some((k, m)) if quick => notes.push(format!("{k}: {m}; preset skipped under --quick")),
+            Some(e) => return Err(e),
+            None => presets.push(p.clone()),
+        }
+    }
+    let mut shadowing: BTreeMap<&'static str, Vec<(String, toml::Value)>> = BTreeMap::new();
+    for (t, params) in &sweep.shadowing {
+        let Some(info) = technique::find(t) else {
+            notes.push(format!(
+                "shadowing.{t}: not measured: technique {t} not implemented (not registered)"
+            ));
+            continue;
+        };
+        for (param, v) in params {
+            check(info.name, param, v).map_err(|m| (format!("shadowing.{t}.{param}"), m))?;
+        }
+        shadowing.insert(
+            info.name,
+            params.iter().map(|(k, v)| (k.clone(), v.clone())).collect(),
+        );
+    }
+    if sweep.shadows.contains(&true) && shadowing.is_empty() {
+        notes.push(
+            "shadows = true: no registered technique has a [shadowing] entry; no shadows-on configurations"
+                .into(),
+        );
+    }
+
+    // Scenes: each is loaded once to validate it and read its materials.
+    struct SceneInfo {
+        name: String,
+        path: PathBuf,
+        elevations: Vec<Option<f64>>,
+        scales: Vec<(String, f64)>,
+    }
+    let mut scenes = Vec::new();
+    for (i, s) in sweep.scenes.iter().enumerate() {
+        let key = format!("scenes[{i}]");
+        let full = base.join(&s.path);
+        let loaded = SceneDesc::load(&full, &[], &technique::Catalog)
+            .map_err(|e| (format!("{key}.path"), e.to_string()))?;
+        let name = s.name.clone().unwrap_or_else(|| {
+            full.file_stem()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| format!("scene{i}"))
+        });
+        if scenes.iter().any(|x: &SceneInfo| x.name == name) {
+            return Err((
+                format!("{key}.name"),
+                format!("duplicate scene name '{name}'"),
+            ));
+        }
+        for (j, e) in s.elevations.iter().enumerate() {
+            if !e.is_finite() || !(-90.0..=90.0).contains(e) {
+                return Err((
+                    format!("{key}.elevations[{j}]"),
+                    format!("{e}: allowed -90..=90"),
+                ));
+            }
+        }
+        let elevations = if s.elevations.is_empty() {
+            vec![None]
+        } else {
+            s.elevations.iter().map(|e| Some(*e)).collect()
+        };
+        let scales = loaded
+            .desc
+            .materials
+            .iter()
+            .map(|(n, m)| (n.clone(), m.height_scale))
+            .collect();
+        scenes.push(SceneInfo {
+            name,
+            path: full,
+            elevations,
+            scales,
+        });
+    }
+
+    let make = |s: &SceneInfo,
+                elevation: Option<f64>,
+                size: [u32; 2],
+                hs: f64,
+                shadows: bool,
+                t: &'static str,
+                params: Vec<(String, toml::Value)>,
+                preset: Option<String>,
+                study: Study,
+                priority: u8| {
+        let mut params = params;
+        params.sort_by(|a, b| a.0.cmp(&b.0));
+        let mut overrides = vec![
+            format!("technique=\"{t}\""),
+            format!("image.size=[{},{}]", size[0], size[1]),
+        ];
+        if let Some(e) = elevation {
+            overrides.push(format!("camera.elevation_deg={}", num(e)));
+        }
+        if hs != 1.0 {
+            for (m, scale) in &s.scales {
+                overrides.push(format!("materials.{m}.height_scale={}", scale * hs));
+            }
+        }
+        for (k, v) in &params {
+            overrides.push(format!("{t}.{k}={v}"));
+        }
+        let mut c = Config {
+            key: String::new(),
+            scene: s.name.clone(),
+            scene_path: s.path.clone(),
+            elevation_deg: elevation,
+            size,
+            height_scale_factor: hs,
+            shadows,
+            technique: t,
+            params,
+            preset,
+            study,
+            overrides,
+            priority,
+        };
+        c.key = format!(
+            "{}/{t}/{}",
+            c.truth_key(),
+            match &c.preset {
+                Some(p) => format!("preset={p}"),
+                None => c.params_label(),
+            }
+        );
+        c
+    };
+
+    let mut configs: Vec<Config> = Vec::new();
+    for s in &scenes {
+        for &elevation in &s.elevations {
+            for &size in &sweep.image_sizes {
+                for &hs in &sweep.height_scales {
+                    for &shadows in &sweep.shadows {
+                        for &t in &techniques {
+                            let extra: Vec<(String, toml::Value)> = if shadows {
+                                match shadowing.get(t) {
+                                    Some(p) => p.clone(),
+                                    None => continue,
+                                }
+                            } else {
+                                vec![]
+                            };
+                            match grids.get(t) {
+                                Some(points) => {
+                                    for p in points {
+                                        let mut all = p.clone();
+                                        all.extend(extra.iter().cloned());
+                                        configs.push(make(
+                                            s,
+                                            elevation,
+                                            size,
+                                            hs,
+                                            shadows,
+                                            t,
+                                            all,
+                                            None,
+                                            Study::Main,
+                                            2,
+                                        ));
+                                    }
+                                }
+                                None => configs.push(make(
+                                    s,
+                                    elevation,
+                                    size,
+                                    hs,
+                                    shadows,
+                                    t,
+                                    extra.clone(),
+                                    None,
+                                    Study::Main,
+                                    0,
+                                )),
+                            }
+                        }
+                        for p in &presets {
+                            let Some(info) = technique::find(&p.technique) else {
+                                continue;
+                            };
+                            if !techniques.contains(&info.name) {
+                                continue;
+                            }
+                            let mut all: Vec<(String, toml::Value)> = p
+                                .params
+                                .iter()
+                                .map(|(k, v)| (k.clone(), v.clone()))
+                                .collect();
+                            if shadows {
+                                match shadowing.get(info.name) {
+                                    Some(extra) => all.extend(extra.iter().cloned()),
+                                    None => continue,
+                                }
+                            }
+                            configs.push(make(
+                                s,
+                                elevation,
+                                size,
+                                hs,
+                                shadows,
+                                info.name,
+                                all,
+                                Some(p.name.clone()),
+                                Study::Main,
+                                1,
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    if let Some(study) = &sweep.size_study {
+        let Some(s) = scenes.iter().find(|s| s.name == study.scene) else {
+            return Err((
+                "size_study.scene".into(),
+                format!(
+                    "'{}' is not a [[scenes]] name; names: {}",
+                    study.scene,
+                    scenes
+                        .iter()
+                        .map(|s| s.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            ));
+        };
+        let ts = match &study.techniques {
+            None => techniques.clone(),
+            some => selected(
+                some,
+                &sweep.exclude,
+                "size_study.techniques",
+                quick,
+                &mut notes,
+            )?,
+        };
+        for (i, size) in study.sizes.iter().enumerate() {
+            if size[0] == 0 || size[1] == 0 || size[0] > 16384 || size[1] > 16384 {
+                return Err((
+                    format!("size_study.sizes[{i}]"),
+                    format!("{}x{}: each side must be in 1..=16384", size[0], size[1]),
+                ));
+            }
+            for &t in &ts {
+                configs.push(make(
+                    s,
+                    study.elevation,
+                    *size,
+                    1.0,
+                    false,
+                    t,
+                    vec![],
+                    None,
+                    Study::Size,
+                    3,
+                ));
+            }
+        }
+    }
+    // The size study repeats main configurations where sizes overlap.
+    let mut seen = HashSet::new();
+    configs.retain(|c| seen.insert(c.key.clone()));
+    // Grouped by truth, so each ground truth is computed (or read) once.
+    let mut order: Vec<String> = Vec::new();
+    for c in &configs {
+        let k = c.truth_key();
+        if !order.contains(&k) {
+            order.push(k);
+        }
+    }
+    configs.sort_by_key(|c| order.iter().position(|k| *k == c.truth_key()));
+
+    let cap = match (quick, sweep.max_configs) {
+        (_, Some(m)) => Some(m.min(if quick { QUICK_MAX_CONFIGS } else { usize::MAX })),
+        (true, None) => Some(QUICK_MAX_CONFIGS),
+        (false, None) => None,
+    };
+    if let Some(cap) = cap
+        && configs.len() > cap
+    {
+        let total = configs.len();
+        let mut ranked: Vec<usize> = (0..total).collect();
+        // Stable: within a priority class, spread the kept ones evenly.
+        ranked.sort_by_key(|&i| (configs[i].priority, spread_rank(i, total)));
+        let keep: HashSet<usize> = ranked.into_iter().take(cap).collect();
+        let mut i = 0;
+        configs.retain(|_| {
+            let k = keep.contains(&i);
+            i += 1;
+            k
+        });
+        notes.push(format!(
+            "{total} configurations over the cap of {cap}: {} dropped (grid points and the size study go first)",
+            total - cap
+        ));
+    }
+    Ok(Sweep {
+        file: path.to_path_buf(),
+        name: sweep.name.clone().unwrap_or_else(|| {
+            path.file_stem()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "sweep".into())
+        }),
+        quick,
+        timed_frames: sweep.timed_frames,
+        error_metric: sweep.error_metric,
+        configs,
+        notes,
+        presets,
+    })
+}
+
+/// Bit-reversed index: taking the first n of a class by this rank keeps
+/// points spread over the class instead of its first n.
+fn spread_rank(i: usize, total: usize) -> usize {
+    let bits = usize::BITS - total.max(1).leading_zeros();
+    (i.reverse_bits() >> (usize::BITS - bits)) & ((1usize << bits) - 1)
+}

@@ -1,0 +1,428 @@
+//! The benchmark sweep: resume without loss or duplicates, the frontier on
+//! hand-made rows, claims.md complete, timestamps against wall time, bytes
+//! per configuration, and the sweep file's rules (validation on).
+
+mod support;
+
+use asperity::bench::record::{Results, Row, read_rows};
+use asperity::bench::report::{frontier_markdown, frontier_rows, groups};
+use asperity::bench::sweep::{QUICK_MAX_CONFIGS, Sweep};
+use asperity::bench::{BenchOptions, claims, run};
+use asperity::render::renderer::{RenderOptions, Renderer};
+use asperity::technique;
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+fn scenes_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes")
+}
+
+/// A small sweep: two plane elevations and the sphere, two techniques.
+fn small_sweep(dir: &Path) -> PathBuf {
+    let s = scenes_dir();
+    let text = format!(
+        r#"
+name = "small"
+timed_frames = 3
+image_sizes = [[32, 32]]
+techniques = ["pixel-lit", "normal"]
+
+[[scenes]]
+path = "{}"
+elevations = [60, 30]
+
+[[scenes]]
+path = "{}"
+"#,
+        s.join("bricks-plane.toml").display(),
+        s.join("cobble-sphere.toml").display()
+    );
+    let p = dir.join("small.toml");
+    std::fs::write(&p, text).expect("write sweep");
+    p
+}
+
+fn keys(rows: &[Row]) -> Vec<String> {
+    rows.iter().map(|r| r.key.clone()).collect()
+}
+
+#[test]
+fn resumed_sweep_has_exactly_the_keys_of_an_uninterrupted_one() {
+    let dir = support::scratch("bench-resume");
+    let sweep = Sweep::load(&small_sweep(&dir), false).expect("sweep loads");
+    assert_eq!(sweep.configs.len(), 6, "3 views x 2 techniques");
+    let ctx = support::context();
+    let renderer = Renderer::new(ctx.clone(), support::shaders());
+    let options = |out: &str, resume: bool, limit: Option<usize>| BenchOptions {
+        out: dir.join(out),
+        resume,
+        limit,
+        truth_cache: Some(dir.join("cache")),
+        progress: false,
+        no_report: true,
+    };
+
+    let whole = run(&renderer, &sweep, &options("whole", false, None)).expect("runs");
+    assert_eq!((whole.measured, whole.remaining), (6, 0));
+    let expected: BTreeSet<String> = keys(&read_rows(&dir.join("whole")).unwrap())
+        .into_iter()
+        .collect();
+    assert_eq!(expected.len(), 6);
+
+    // Stopped after 2 rows, then killed mid-write of a third.
+    let first = run(&renderer, &sweep, &options("parts", false, Some(2))).expect("runs");
+    assert_eq!((first.measured, first.remaining), (2, 4));
+    let jsonl = Results::jsonl_path(&dir.join("parts"));
+    let mut text = std::fs::read_to_string(&jsonl).unwrap();
+    text.push_str("{\"key\":\"torn");
+    std::fs::write(&jsonl, text).unwrap();
+    let csv = Results::csv_path(&dir.join("parts"));
+    let mut ctext = std::fs::read_to_string(&csv).unwrap();
+    ctext.push_str("torn,line\n");
+    std::fs::write(&csv, ctext).unwrap();
+
+    // Without --resume the folder is refused, untouched.
+    let refused = run(&renderer, &sweep, &options("parts", false, None));
+    assert!(matches!(refused, Err(e) if e.is_user_error()));
+
+    let second = run(&renderer, &sweep, &options("parts", true, None)).expect("resumes");
+    assert_eq!((second.skipped_present, second.measured), (2, 4));
+    let rows = read_rows(&dir.join("parts")).unwrap();
+    let got = keys(&rows);
+    let unique: BTreeSet<String> = got.iter().cloned().collect();
+    assert_eq!(got.len(), unique.len(), "no duplicate keys: {got:?}");
+    assert_eq!(unique, expected);
+    // The CSV was rebuilt from the JSONL: header plus one line per row.
+    let csv_lines: Vec<String> = std::fs::read_to_string(&csv)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
+    assert_eq!(csv_lines.len(), 1 + 6);
+    assert!(csv_lines.iter().all(|l| !l.starts_with("torn")));
+    // A resume with nothing left measures nothing.
+    let third = run(&renderer, &sweep, &options("parts", true, None)).expect("resumes");
+    assert_eq!((third.skipped_present, third.measured), (6, 0));
+
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("parts/meta.json")).unwrap())
+            .unwrap();
+    assert_eq!(meta["validation"], serde_json::Value::Bool(true));
+    // Two earlier runs wrote meta.json; the refused one left it untouched.
+    assert_eq!(meta["previous_runs"].as_array().map(Vec::len), Some(2));
+    assert!(meta["commit"].as_str().is_some_and(|c| !c.is_empty()));
+    assert!(meta["device"].as_str().is_some_and(|c| !c.is_empty()));
+
+    // claims.md: an entry for every claim, each with a number or an honest
+    // 'not measured'.
+    let md = claims::markdown(&claims::evaluate(&rows), &sweep);
+    for c in claims::CLAIMS {
+        let head = format!("\n## {} (", c.id);
+        let at = md
+            .find(&head)
+            .unwrap_or_else(|| panic!("no entry for {}", c.id));
+        let body = &md[at + head.len()..];
+        let body = &body[..body.find("\n## ").unwrap_or(body.len())];
+        let verdict = body.split("**Verdict: ").nth(1).expect("a verdict");
+        let has_number = verdict.chars().any(|ch| ch.is_ascii_digit());
+        assert!(
+            has_number || verdict.contains("not measured"),
+            "{}: neither a number nor 'not measured': {verdict}",
+            c.id
+        );
+        for t in c.needs {
+            if technique::find(t).is_none() {
+                assert!(
+                    verdict.contains(&format!("not measured: technique {t}"))
+                        || verdict.contains("not measured: technique"),
+                    "{}: {verdict}",
+                    c.id
+                );
+            }
+        }
+    }
+    // With vertex-lit absent from these rows, its claims say so honestly.
+    assert!(
+        md.contains("not measured: no scene view of this sweep has both vertex-lit and pixel-lit")
+    );
+    // normal vs pixel-lit ran: its cost claim carries a ratio.
+    let normal = claims::evaluate(&rows)
+        .into_iter()
+        .find(|e| e.claim.id == "normal-cheap")
+        .unwrap();
+    assert_ne!(
+        normal.finding.verdict,
+        claims::Verdict::NotMeasured,
+        "{}",
+        normal.finding.evidence
+    );
+    support::assert_clean(&ctx);
+}
+
+#[test]
+fn every_claim_quotes_the_digest() {
+    let digest = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/seed/DIGEST.md");
+    let squash = |s: &str| s.split_whitespace().collect::<Vec<_>>().join(" ");
+    let ids: BTreeSet<&str> = claims::CLAIMS.iter().map(|c| c.id).collect();
+    assert_eq!(ids.len(), claims::CLAIMS.len(), "claim ids are unique");
+    // 25 claims: every method's cost, artifact and capability statement.
+    assert_eq!(claims::CLAIMS.len(), 25);
+    match std::fs::read_to_string(&digest) {
+        Ok(text) => {
+            let text = squash(&text);
+            for c in claims::CLAIMS {
+                assert!(
+                    text.contains(&squash(c.quote)),
+                    "{}: quote not in the digest: {}",
+                    c.id,
+                    c.quote
+                );
+            }
+        }
+        Err(_) => eprintln!("{} not present; quotes unchecked", digest.display()),
+    }
+}
+
+fn row(scene: &str, technique: &str, preset: Option<&str>, cost: f64, error: f64) -> Row {
+    Row {
+        key: format!(
+            "{scene}/{technique}/{}/{cost}/{error}",
+            preset.unwrap_or("default")
+        ),
+        study: "main".into(),
+        scene: scene.into(),
+        elevation_deg: Some(30.0),
+        width: 64,
+        height: 64,
+        height_scale_factor: 1.0,
+        technique: technique.into(),
+        params: "default".into(),
+        preset: preset.map(String::from),
+        gpu_ms: cost,
+        error,
+        flip_mean: error,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn frontier_of_hand_made_rows_never_holds_a_dominated_row() {
+    let rows = vec![
+        row("s", "a", None, 1.0, 0.30),
+        row("s", "b", None, 2.0, 0.10),
+        row("s", "c", None, 4.0, 0.05),
+        // Dominated in both cost and error by b.
+        row("s", "d", None, 2.5, 0.20),
+        // A preset dominated by b: 1.5x b's cost at a worse error.
+        row("s", "pom", Some("pom-fixed-48"), 3.0, 0.12),
+        // Same cost as a, worse error: dominated.
+        row("s", "e", None, 1.0, 0.40),
+        // Another scene view: its own frontier.
+        row("t", "d", None, 2.5, 0.20),
+    ];
+    let g = groups(&rows);
+    assert_eq!(g.len(), 2);
+    let (_, s_rows) = g.iter().find(|(k, _)| k.scene == "s").unwrap();
+    let f: Vec<&str> = frontier_rows(s_rows)
+        .iter()
+        .map(|r| r.technique.as_str())
+        .collect();
+    assert_eq!(f, vec!["a", "b", "c"]);
+    let (_, t_rows) = g.iter().find(|(k, _)| k.scene == "t").unwrap();
+    assert_eq!(frontier_rows(t_rows).len(), 1);
+
+    let sweep = Sweep::load_str(
+        &format!(
+            "image_sizes = [[64, 64]]\ntechniques = [\"normal\"]\n[[scenes]]\npath = \"{}\"\n",
+            scenes_dir().join("bricks-plane.toml").display()
+        ),
+        Path::new("hand.toml"),
+        false,
+    )
+    .expect("loads");
+    let md = frontier_markdown(&sweep, &rows);
+    // The preset row: cost 3.0 against b's 2.0 at b's better error, and
+    // 0.02 above the best error at its cost (b's 0.10).
+    assert!(
+        md.contains("| pom-fixed-48 | pom | 3.000 | 0.12000 | no | 1.50 | 0.02000 |"),
+        "{md}"
+    );
+    let s_section = &md[md.find("## s,").unwrap()..md.find("## t,").unwrap()];
+    assert!(
+        !s_section.contains("| d | default"),
+        "dominated row listed: {md}"
+    );
+    assert!(
+        !s_section.contains("| e | default"),
+        "dominated row listed: {md}"
+    );
+    assert!(s_section.contains("6 configurations, 3 on the frontier."));
+}
+
+#[test]
+fn sweep_file_rules_unknown_techniques_grids_presets_and_the_quick_cap() {
+    let bricks = scenes_dir().join("bricks-plane.toml");
+    let scenes = format!(
+        "[[scenes]]\npath = \"{}\"\nelevations = [45]\n",
+        bricks.display()
+    );
+    // Top-level keys first, then tables (TOML's order).
+    let load_with = |top: &str, tables: &str, quick: bool| {
+        let size = if top.contains("image_sizes") {
+            ""
+        } else {
+            "image_sizes = [[32, 32]]"
+        };
+        Sweep::load_str(
+            &format!("{size}\n{top}\n{scenes}\n{tables}"),
+            Path::new("t.toml"),
+            quick,
+        )
+    };
+    let load = |top: &str, quick: bool| load_with(top, "", quick);
+
+    let e = load("techniques = [\"no-such-technique\"]", false).unwrap_err();
+    assert_eq!(e.0, "techniques");
+    assert!(
+        e.1.contains("'no-such-technique' is not a registered technique"),
+        "{}",
+        e.1
+    );
+    let q = load("techniques = [\"no-such-technique\", \"normal\"]", true).expect("quick skips");
+    assert_eq!(q.configs.len(), 1);
+    assert!(q.notes.iter().any(|n| n.contains("no-such-technique")));
+
+    // A grid and a preset for a technique not registered: noted, not run.
+    let s = load_with(
+        "techniques = [\"normal\"]",
+        "[grid.not-yet]\nsteps = [1, 2]\n[[presets]]\nname = \"p\"\ntechnique = \"not-yet\"\n",
+        false,
+    )
+    .expect("loads");
+    assert_eq!(s.configs.len(), 1);
+    assert!(
+        s.notes
+            .iter()
+            .any(|n| n.contains("not measured: technique not-yet not implemented")),
+        "{:?}",
+        s.notes
+    );
+
+    // A tunable a registered technique does not have: an error naming it.
+    if let Some(t) = technique::REGISTRY.iter().find(|t| t.params.is_empty()) {
+        let e = load_with("", &format!("[grid.{}]\nbogus = [1]", t.name), false).unwrap_err();
+        assert_eq!(e.0, format!("grid.{}.bogus", t.name));
+    }
+    assert_eq!(
+        load("image_sizes = [[0, 5]]", false).unwrap_err().0,
+        "image_sizes[0]"
+    );
+    assert_eq!(
+        load("timed_frames = 0", false).unwrap_err().0,
+        "timed_frames"
+    );
+
+    // The shipped sweep: keys unique, the quick variant within its cap and
+    // at 256x256, every registered technique in the full one.
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/sweeps/tradeoff.toml");
+    let full = Sweep::load(&shipped, false).expect("tradeoff.toml loads");
+    let quick = Sweep::load(&shipped, true).expect("tradeoff.toml --quick loads");
+    assert!(
+        quick.configs.len() <= QUICK_MAX_CONFIGS,
+        "{}",
+        quick.configs.len()
+    );
+    assert!(
+        quick
+            .configs
+            .iter()
+            .all(|c| c.study.eq(&asperity::bench::sweep::Study::Size) || c.size == [256, 256])
+    );
+    let unique: BTreeSet<&str> = full.configs.iter().map(|c| c.key.as_str()).collect();
+    assert_eq!(unique.len(), full.configs.len());
+    for t in technique::REGISTRY {
+        assert!(
+            full.configs.iter().any(|c| c.technique == t.name),
+            "{} missing",
+            t.name
+        );
+    }
+    // 13 scene views at 512x512 (6 + 6 elevations and the sphere) per
+    // technique at its defaults.
+    let normal_main = full
+        .configs
+        .iter()
+        .filter(|c| {
+            c.technique == "normal"
+                && c.size == [512, 512]
+                && c.study == asperity::bench::sweep::Study::Main
+        })
+        .count();
+    assert_eq!(normal_main, 13);
+}
+
+#[test]
+fn timestamps_and_wall_time_agree_and_bytes_are_reported() {
+    let ctx = support::context();
+    let renderer = Renderer::new(ctx.clone(), support::shaders());
+    let mut checked = Vec::new();
+    for t in ["normal", "tess-displacement"] {
+        if technique::find(t).is_none() {
+            continue;
+        }
+        let scene = asperity::scene::desc::SceneDesc::load(
+            &scenes_dir().join("bricks-plane.toml"),
+            &[format!("technique=\"{t}\""), "image.size=[512,512]".into()],
+            &technique::Catalog,
+        )
+        .unwrap();
+        let out = renderer
+            .render(
+                &scene,
+                &RenderOptions {
+                    analysis: false,
+                    timed_frames: 9,
+                },
+            )
+            .unwrap();
+        let gpu = out.timing.median_gpu_ms().unwrap();
+        let wall = out.timing.median_wall_ms().unwrap();
+        // Measured here (lavapipe, 2 threads, validation on, a busy
+        // machine): normal at 512x512 14.5 and 21.9 ms by timestamps in two
+        // runs, wall 0.2 and 0.7 ms more (the submit and wait).
+        let allowed = (0.2 * wall).max(1.0);
+        eprintln!("{t}: timestamps {gpu:.3} ms, wall {wall:.3} ms");
+        assert!(
+            (gpu - wall).abs() <= allowed,
+            "{t}: timestamps {gpu:.3} ms vs wall {wall:.3} ms (allowed {allowed:.3})"
+        );
+        assert!(gpu > 0.0);
+        checked.push(t);
+        if t == "normal" {
+            // RG16 normal map derived at 256x256: 4 bytes a texel; the
+            // height map stays on the CPU (only the normal map samples it).
+            let n = out
+                .plan
+                .uploads
+                .iter()
+                .find(|u| u.item == "bricks-normal")
+                .expect("normal map upload");
+            assert_eq!(n.bytes, 256 * 256 * 4);
+            assert!(!out.plan.uploads.iter().any(|u| u.item == "bricks-height"));
+            let geometry: u64 = out
+                .plan
+                .uploads
+                .iter()
+                .filter(|u| u.item.ends_with("-vertices") || u.item.ends_with("-indices"))
+                .map(|u| u.bytes)
+                .sum();
+            // One plane quad: 4 vertices, 6 indices.
+            assert_eq!(
+                geometry,
+                4 * asperity::scene::mesh::Vertex::STRIDE as u64 + 6 * 4
+            );
+        }
+    }
+    assert!(checked.contains(&"normal"));
+    support::assert_clean(&ctx);
+}
