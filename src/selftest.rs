@@ -103,6 +103,7 @@ pub fn render_triangle(
     let stats = PipelineStatisticsPool::new(ctx, 1)?;
 
     let mut cmds = ctx.commands()?;
+    cmds.mark("selftest triangle");
     cmds.reset_timestamps(&timestamps);
     cmds.reset_statistics(&stats);
     cmds.transition(&color, ImageLayout::Undefined, ImageLayout::ColorAttachment);

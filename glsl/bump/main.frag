@@ -16,7 +16,7 @@ void main() {
     // dh/du, dh/dv of the measurement-mode bilinear patch (per uv unit).
     vec2 dh = asp_height_gradient(height_map, v_uv, material.maps.x);
     vec2 dF = s * dh;
-    vec3 N = length(cross(v_pu, v_pv)) * n;
+    vec3 N = asp_safe_length(cross(v_pu, v_pv)) * n;
     vec3 perturb = dF.x * cross(n, v_pv) + dF.y * cross(v_pu, n);
     vec3 shading_n = normalize(N + v_w * perturb);
     AspMaterial m = material.brdf;

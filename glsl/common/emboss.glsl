@@ -48,7 +48,7 @@ vec3 asp_emboss_light_tangent(vec3 p, vec3 n, vec3 pu, float w) {
 // >= 0 for H' = 1 in a UNORM target.
 float asp_emboss_gain() {
     vec2 size = vec2(material.maps.zw);
-    float t = sqrt((length(v_pu) / size.x) * (length(v_pv) / size.y));
+    float t = sqrt((asp_safe_length(v_pu) / size.x) * (asp_safe_length(v_pv) / size.y));
     float g = t > 0.0 ? material.relief.x / t : 0.0;
     return clamp(g, 0.0, 1.0);
 }

@@ -33,8 +33,11 @@
 // which bounds the tangent offset by s * sin / (1/64) <= 64 s world units,
 // keeps every value finite, and marks the pixel ASP_STATUS_CLAMPED.
 //
-// Degenerate frames: where |det| <= 1e-6 |P_u| |P_v| (a vanishing P_u or
-// P_v, e.g. a sphere's pole) or the frame is not finite, no offset is
+// Degenerate frames: where |det| <= 1e-6 |P_u| |P_v| (P_u and P_v nearly
+// parallel; tested on the unit vectors, so the product of the lengths never
+// overflows f32), P_u's tangent part is shorter than 1e-12 world units per
+// uv (a vanishing P_u, e.g. a sphere's pole) or the frame is not finite
+// (asp_tangent_frame), no offset is
 // applied: the fragment lands on its rasterised uv, is shaded with the base
 // normal n, and reports ASP_STATUS_NO_TANGENT (asp_relief_fallback).
 //
@@ -105,8 +108,12 @@ AspRelief asp_relief_setup() {
     vec3 pv = v_pv;
     float det = dot(r.n, cross(pu, pv));
     bool frame_ok = asp_tangent_frame(r.n, pu, v_w, r.t, r.b);
-    float scale = length(pu) * length(pv);
-    r.ok = frame_ok && abs(det) > 1e-6 * scale && !isinf(det) && !isnan(det);
+    // |det| against |P_u| |P_v| on the unit directions: the product of the
+    // lengths overflows f32 on an extreme (but valid) parameterisation.
+    float lu = asp_safe_length(pu);
+    float lv = asp_safe_length(pv);
+    float det_unit = (lu > 0.0 && lv > 0.0) ? dot(r.n, cross(pu / lu, pv / lv)) : 0.0;
+    r.ok = frame_ok && abs(det_unit) > 1e-6 && !isinf(det) && !isnan(det) && det != 0.0;
     float inv = r.ok ? 1.0 / det : 0.0;
     r.grad_u = cross(pv, r.n) * inv;
     r.grad_v = cross(r.n, pu) * inv;
@@ -173,7 +180,7 @@ vec2 asp_relief_texel_normal_xy(AspRelief r, ivec2 ij) {
     float s = material.relief.x;
     float dhdu = (asp_relief_texel(ij + ivec2(1, 0)) - asp_relief_texel(ij - ivec2(1, 0))) * size.x / 2.0;
     float dhdv = (asp_relief_texel(ij + ivec2(0, 1)) - asp_relief_texel(ij - ivec2(0, 1))) * size.y / 2.0;
-    vec3 nn = normalize(vec3(-s * dhdu / length(v_pu), -s * dhdv / length(v_pv), 1.0));
+    vec3 nn = normalize(vec3(-s * dhdu / asp_safe_length(v_pu), -s * dhdv / asp_safe_length(v_pv), 1.0));
     return nn.xy;
 }
 

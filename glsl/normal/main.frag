@@ -27,7 +27,7 @@ void main() {
     vec3 shading_n;
     if (material.normal_ref.x > 0.0) {
         vec2 slope = ts.xy / max(ts.z, 1e-6);
-        slope *= material.normal_ref.xy / vec2(max(length(v_pu), 1e-20), max(length(v_pv), 1e-20));
+        slope *= material.normal_ref.xy / vec2(max(asp_safe_length(v_pu), 1e-20), max(asp_safe_length(v_pv), 1e-20));
         shading_n = normalize(slope.x * t + slope.y * b + n);
     } else {
         shading_n = normalize(ts.x * t + ts.y * b + ts.z * n);

@@ -15,6 +15,8 @@ pub struct Commands {
     raw: vk::CommandBuffer,
     shared: Arc<DeviceShared>,
     submitted: bool,
+    /// Pass-name markers in recording order ([`Commands::mark`]).
+    marks: Vec<String>,
 }
 
 /// What a colour attachment starts with.
@@ -102,6 +104,7 @@ impl Commands {
             raw,
             shared: ctx.shared.clone(),
             submitted: false,
+            marks: Vec::new(),
         })
     }
 
@@ -115,6 +118,19 @@ impl Commands {
 
     fn device(&self) -> &ash::Device {
         &self.shared.device
+    }
+
+    /// Names the pass about to be recorded (a crash marker, as kajiya keeps
+    /// one per pass): when a submission fails with a lost device, the error
+    /// names the last pass recorded into it. Host-side only: it says what the
+    /// failed submission held, not how far the GPU got through it.
+    pub fn mark(&mut self, pass: impl Into<String>) {
+        self.marks.push(pass.into());
+    }
+
+    /// Every marker so far, in recording order.
+    pub fn marks(&self) -> &[String] {
+        &self.marks
     }
 
     /// A full barrier moving every mip of `image` from one layout to another.

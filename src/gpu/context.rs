@@ -122,6 +122,10 @@ pub(crate) struct DeviceShared {
     pub(crate) allocator: ManuallyDrop<Mutex<Allocator>>,
     pub(crate) command_pool: Mutex<vk::CommandPool>,
     pub(crate) queue_lock: Mutex<()>,
+    /// Submissions so far through [`Context::submit_and_wait`] (1-based count).
+    submissions: std::sync::atomic::AtomicU64,
+    /// The injected fault: fail this submission (1-based) as a lost device.
+    fault_at: Mutex<Option<u64>>,
     debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
     counters: Arc<ValidationCounters>,
     owns_instance: bool,
@@ -314,6 +318,7 @@ unsafe fn adapter_info(
 impl Context {
     /// Creates an instance and device owned by asperity.
     pub fn new(desc: &ContextDesc) -> GpuResult<Context> {
+        fault_from_env()?;
         // SAFETY: loading the system Vulkan loader; failure is reported.
         let entry = unsafe { ash::Entry::load()? };
         let counters = Arc::new(ValidationCounters::default());
@@ -460,6 +465,7 @@ impl Context {
     /// - the instance and device stay alive until the returned [`Context`] and
     ///   every resource made from it are dropped. asperity never destroys them.
     pub unsafe fn from_external(external: ExternalDevice) -> GpuResult<Context> {
+        fault_from_env()?;
         let (features, _) = unsafe { query_features(&external.instance, external.physical_device) };
         let enabled = external.enabled_features;
         let missing = enabled.missing();
@@ -561,6 +567,8 @@ impl Context {
                 return Err(vk_err("vkCreateCommandPool")(e));
             }
         };
+        // Checked by the public constructors before anything was created.
+        let fault_at = fault_from_env().ok().flatten();
         Ok(Context {
             shared: Arc::new(DeviceShared {
                 _entry: entry,
@@ -572,6 +580,8 @@ impl Context {
                 allocator: ManuallyDrop::new(Mutex::new(allocator)),
                 command_pool: Mutex::new(command_pool),
                 queue_lock: Mutex::new(()),
+                submissions: std::sync::atomic::AtomicU64::new(0),
+                fault_at: Mutex::new(fault_at),
                 debug,
                 counters,
                 owns_instance: owned,
@@ -627,9 +637,57 @@ impl Context {
         super::Commands::begin(self)
     }
 
+    /// Submissions made through [`Context::submit_and_wait`] so far,
+    /// including ones that failed or were failed by an injected fault.
+    pub fn submissions(&self) -> u64 {
+        self.shared
+            .submissions
+            .load(std::sync::atomic::Ordering::SeqCst)
+    }
+
+    /// Fails submission number `at` (1-based, counted from the context's
+    /// creation, as [`Context::submissions`] counts) as if the device were
+    /// lost; `None` clears it. `ASPERITY_FAULT=device_lost@pass=N` sets it
+    /// when the context is created.
+    pub fn inject_device_lost(&self, at: Option<u64>) {
+        if let Ok(mut f) = self.shared.fault_at.lock() {
+            *f = at;
+        }
+    }
+
     /// Submits `cmds`, waits on a fence, and returns the submit-to-fence wall time.
+    ///
+    /// A lost device (`VK_ERROR_DEVICE_LOST`, real or injected with
+    /// [`Context::inject_device_lost`] / `ASPERITY_FAULT`) is reported as
+    /// [`GpuError::DeviceLost`] naming the last pass marker recorded into the
+    /// submission ([`super::Commands::mark`]). An injected fault never reaches
+    /// the queue: the command buffer is freed unsubmitted and the device
+    /// stays usable.
     pub fn submit_and_wait(&self, cmds: super::Commands) -> GpuResult<Duration> {
         let device = &self.shared.device;
+        let submission = self
+            .shared
+            .submissions
+            .fetch_add(1, std::sync::atomic::Ordering::SeqCst)
+            + 1;
+        let marks = cmds.marks().to_vec();
+        let lost = |call: &'static str, injected: bool| GpuError::DeviceLost {
+            call,
+            submission,
+            injected,
+            last_pass: marks.last().cloned(),
+            passes: marks.clone(),
+        };
+        let injected = self
+            .shared
+            .fault_at
+            .lock()
+            .map(|f| *f == Some(submission))
+            .unwrap_or(false);
+        if injected {
+            drop(cmds);
+            return Err(lost("vkQueueSubmit", true));
+        }
         let raw = cmds.finish()?;
         let fence_info = vk::FenceCreateInfo::default();
         // SAFETY: plain object creation on a live device.
@@ -653,6 +711,13 @@ impl Context {
                     .map(|_| start.elapsed())
             }
         };
+        let result = result.map_err(|e| match e {
+            GpuError::Vk {
+                call,
+                result: vk::Result::ERROR_DEVICE_LOST,
+            } => lost(call, false),
+            other => other,
+        });
         // SAFETY: the fence has signalled (or the submit failed); nothing uses them now.
         unsafe {
             device.destroy_fence(fence, None);
@@ -661,6 +726,39 @@ impl Context {
             }
         }
         result
+    }
+}
+
+/// The environment variable that injects a fault into the submit wrapper.
+pub const FAULT_ENV: &str = "ASPERITY_FAULT";
+
+/// Parses `ASPERITY_FAULT`: unset or empty is no fault; `device_lost@pass=N`
+/// (N >= 1) fails the N-th submission as `VK_ERROR_DEVICE_LOST`; anything
+/// else is an error naming the variable and what is allowed.
+pub fn parse_fault(value: &str) -> GpuResult<Option<u64>> {
+    let value = value.trim();
+    if value.is_empty() {
+        return Ok(None);
+    }
+    value
+        .strip_prefix("device_lost@pass=")
+        .and_then(|n| n.parse::<u64>().ok())
+        .filter(|&n| n >= 1)
+        .map(Some)
+        .ok_or_else(|| {
+            GpuError::Invalid(format!(
+                "{FAULT_ENV}={value:?}: expected device_lost@pass=N with N >= 1 (the N-th submission)"
+            ))
+        })
+}
+
+fn fault_from_env() -> GpuResult<Option<u64>> {
+    match std::env::var(FAULT_ENV) {
+        Ok(v) => parse_fault(&v),
+        Err(std::env::VarError::NotPresent) => Ok(None),
+        Err(std::env::VarError::NotUnicode(_)) => Err(GpuError::Invalid(format!(
+            "{FAULT_ENV} is not UTF-8; expected device_lost@pass=N"
+        ))),
     }
 }
 

@@ -479,6 +479,7 @@ impl Context {
         }
         let staging = Buffer::with_data(self, texels, BufferUsage::TRANSFER_SRC, "staging")?;
         let mut cmds = self.commands()?;
+        cmds.mark(format!("upload {}", image.desc.name));
         cmds.transition(image, ImageLayout::Undefined, ImageLayout::TransferDst);
         cmds.copy_buffer_to_image(&staging, image);
         if image.desc.mip_levels > 1 {
@@ -503,6 +504,7 @@ impl Context {
             "readback",
         )?;
         let mut cmds = self.commands()?;
+        cmds.mark(format!("readback {}", image.desc.name));
         cmds.transition(image, layout, ImageLayout::TransferSrc);
         cmds.copy_image_to_buffer(image, &buffer);
         self.submit_and_wait(cmds)?;

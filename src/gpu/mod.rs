@@ -30,7 +30,8 @@ mod validation;
 
 pub use commands::{ClearValue, Commands, RenderTarget, RenderingDesc};
 pub use context::{
-    AdapterInfo, Context, ContextDesc, ExternalDevice, REQUIRED_DEVICE_EXTENSIONS, RequiredFeatures,
+    AdapterInfo, Context, ContextDesc, ExternalDevice, FAULT_ENV, REQUIRED_DEVICE_EXTENSIONS,
+    RequiredFeatures, parse_fault,
 };
 pub use map::{Format, ImageLayout};
 pub use memory::{
@@ -73,6 +74,21 @@ pub enum GpuError {
     Allocation {
         name: String,
         source: gpu_allocator::AllocationError,
+    },
+    /// `VK_ERROR_DEVICE_LOST` from a submission (or injected by
+    /// `ASPERITY_FAULT=device_lost@pass=N`), with the pass markers it held.
+    #[error(
+        "{call} failed: ERROR_DEVICE_LOST at submission {submission}{}; last pass recorded: {}{}",
+        if *injected { " (injected by ASPERITY_FAULT)" } else { "" },
+        last_pass.as_deref().map(|p| format!("'{p}'")).unwrap_or_else(|| "none (no pass marker)".into()),
+        if passes.len() > 1 { format!(" (passes in it: {})", passes.join(" > ")) } else { String::new() }
+    )]
+    DeviceLost {
+        call: &'static str,
+        submission: u64,
+        injected: bool,
+        last_pass: Option<String>,
+        passes: Vec<String>,
     },
     #[error("{0}")]
     Invalid(String),

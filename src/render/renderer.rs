@@ -1104,6 +1104,7 @@ impl Renderer {
                     clear: ClearValue::Color([0.0; 4]),
                 });
             }
+            cmds.mark("main");
             cmds.begin_rendering(&RenderingDesc {
                 color: color_targets,
                 depth: Some(RenderTarget {
@@ -1139,6 +1140,7 @@ impl Renderer {
                     // Each pass blends with (and depth-tests against) what
                     // the previous one wrote.
                     cmds.memory_barrier();
+                    cmds.mark(passes[1 + n].name.clone());
                     let mut color_targets = vec![RenderTarget {
                         image: acc,
                         clear: if n == 0 {
@@ -1176,6 +1178,7 @@ impl Renderer {
                     cmds.write_timestamp(&timestamps, 2 + n as u32, true);
                 }
                 cmds.transition(acc, ImageLayout::ColorAttachment, ImageLayout::ShaderRead);
+                cmds.mark("encode");
                 cmds.begin_rendering(&RenderingDesc {
                     color: vec![RenderTarget {
                         image: &color,
