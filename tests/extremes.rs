@@ -539,7 +539,7 @@ fn one_factor_at_a_time_around_the_base_for_every_technique() {
             if !matches!(p.binding, ParamBinding::Uniform(_)) {
                 continue;
             }
-            if p.name.contains("level") && !t.stages.tess_control.is_none() {
+            if p.name.contains("level") && t.stages.tess_control.is_some() {
                 assert!(
                     hi <= tess_limit,
                     "{}.{}: max {hi} beyond the device's tessellation limit {tess_limit}",
@@ -573,7 +573,7 @@ fn one_factor_at_a_time_around_the_base_for_every_technique() {
             for beyond in [hi + 1.0_f64.max(hi), lo - 1.0] {
                 let set = format!("{}.{}={}", t.name, p.name, fmt(beyond));
                 let err = Spec::base(t.name)
-                    .load(&dir, &[set.clone()])
+                    .load(&dir, std::slice::from_ref(&set))
                     .err()
                     .unwrap_or_else(|| panic!("{set}: accepted beyond its range"));
                 assert!(
@@ -717,8 +717,16 @@ fn is_search(t: &TechniqueInfo) -> bool {
     !budget_sets(t, 1).is_empty()
 }
 
-/// Tolerance per doubling, texels. Measured at 64x64 (see the printout).
+/// Tolerance per doubling: 0.02 texels, or 3 % of the previous p99 where
+/// the search is still far off (p99 of tens of texels). A steep search's
+/// samples at 2n contain those at n, so its first inside sample is never
+/// later and its error never grows, pixel by pixel; pom's secant step can
+/// land on either side of the crossing, so with budgets of 2-16 its p99
+/// wobbles. Measured at 64x64: pom on bricks-plane at 5 degrees 113.4 ->
+/// 115.5 (budget 2 -> 4, +1.8 %) and 30.87 -> 31.69 (8 -> 16, +2.6 %); every
+/// other step fell.
 const MONOTONE_EPS_TEXELS: f64 = 0.02;
+const MONOTONE_EPS_RELATIVE: f64 = 0.03;
 
 #[test]
 fn search_error_is_non_increasing_as_the_budget_doubles_at_the_extremes() {
@@ -752,7 +760,7 @@ fn search_error_is_non_increasing_as_the_budget_doubles_at_the_extremes() {
             );
             for (i, w) in errors.windows(2).enumerate() {
                 assert!(
-                    w[1] <= w[0] + MONOTONE_EPS_TEXELS,
+                    w[1] <= w[0] + MONOTONE_EPS_TEXELS.max(MONOTONE_EPS_RELATIVE * w[0]),
                     "{} on {scene_name}: p99 rose {} -> {} texels as the budget went {} -> {}",
                     t.name,
                     w[0],
@@ -761,6 +769,14 @@ fn search_error_is_non_increasing_as_the_budget_doubles_at_the_extremes() {
                     budgets[i + 1]
                 );
             }
+            // And the doubling buys something: 128x the budget cuts p99 at
+            // least tenfold (measured: 198x to 2.4e5x).
+            let (first, last) = (errors[0], errors[errors.len() - 1]);
+            assert!(
+                last < 0.1 * first,
+                "{} on {scene_name}: p99 {first} -> {last} over the sweep",
+                t.name
+            );
         }
     }
     assert!(
@@ -875,6 +891,7 @@ fn quantisation_8_bit_heights_on_a_smooth_ramp_against_the_16_bit_truth() {
     };
     let mut rows = serde_json::Map::new();
     let mut lines = Vec::new();
+    let mut best_landing: Vec<(&str, f64, f64)> = Vec::new();
     for t in REGISTRY {
         let s16 = scene_for(t.name, &p16);
         let s8 = scene_for(t.name, &p8);
@@ -917,6 +934,9 @@ fn quantisation_8_bit_heights_on_a_smooth_ramp_against_the_16_bit_truth() {
                 "quantisation_flip_mean": flip8 - flip16,
             }),
         );
+        if t.view_dependent {
+            best_landing.push((t.name, uv16, uv8));
+        }
         if t.maps.is_empty() {
             // No map, nothing to quantise: the two renders are identical.
             assert_eq!(
@@ -933,6 +953,19 @@ fn quantisation_8_bit_heights_on_a_smooth_ramp_against_the_16_bit_truth() {
         }
     }
     println!("{}", lines.join("\n"));
+    // The converged search (the smallest 16-bit landing error) shows the
+    // quantisation in where it lands, and its absence with 16 bits.
+    // Measured: pom 0.0003 texels with 16-bit heights, 0.077 with 8-bit.
+    let (best, uv16, uv8) = best_landing
+        .iter()
+        .copied()
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .expect("a view-dependent technique");
+    assert!(uv16 < 0.01, "{best}: 16-bit landing p99 {uv16} texels");
+    assert!(
+        uv8 > 10.0 * uv16,
+        "{best}: 8-bit landing p99 {uv8} vs {uv16} with 16-bit"
+    );
     let path = summary_dir().join("quantisation.json");
     std::fs::write(
         &path,
