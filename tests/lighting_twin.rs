@@ -10,13 +10,15 @@ use asperity::gpu::{
 };
 use asperity::render::lighting::{
     Light, LightSet, MAX_LIGHTS, Material, decode_srgb, encode_srgb, quantize_unorm8, shade,
+    shade_visible,
 };
 use glam::DVec3;
 use support::{assert_clean, context, shaders};
 
 const CASES: usize = 512;
-/// Bytes of one `TwinCase` in std430: material, light set, p, n, v_code.
-const CASE_SIZE: usize = Material::STD140_SIZE + LightSet::STD140_SIZE + 3 * 16;
+/// Bytes of one `TwinCase` in std430: material, light set, p, n, v_code,
+/// visibility.
+const CASE_SIZE: usize = Material::STD140_SIZE + LightSet::STD140_SIZE + 4 * 16;
 /// Below this radiance the relative error is taken against this floor
 /// instead (an absolute 1e-7, about 1/3000 of the darkest sRGB8 step).
 const RELATIVE_FLOOR: f64 = 1e-3;
@@ -65,6 +67,8 @@ struct Case {
     n: DVec3,
     v: DVec3,
     code: f32,
+    /// Per-light factors for `shade_visible` (exact in f32).
+    visibility: [f64; MAX_LIGHTS],
 }
 
 fn f32x3(v: DVec3) -> DVec3 {
@@ -123,6 +127,14 @@ fn make_case(rng: &mut Rng, i: usize) -> Case {
         n: f32x3(n * rng.range(0.5, 2.0)),
         v: f32x3(v * rng.range(0.5, 2.0)),
         code: (i % 256) as f32 / 255.0,
+        // Blocked, unoccluded, a penumbra value and out of range (clamped);
+        // no draw from `rng`, so the cases are those the test always had.
+        visibility: [
+            0.0,
+            1.0,
+            ((i * 37 % 101) as f32 / 100.0) as f64,
+            [1.5, -0.5][i % 2],
+        ],
     }
 }
 
@@ -133,6 +145,9 @@ fn case_bytes(c: &Case, out: &mut Vec<u8>) {
         for x in [v.x as f32, v.y as f32, v.z as f32, w] {
             out.extend_from_slice(&x.to_le_bytes());
         }
+    }
+    for x in c.visibility {
+        out.extend_from_slice(&(x as f32).to_le_bytes());
     }
 }
 
@@ -182,7 +197,7 @@ fn glsl_shade_and_srgb_match_f64_twin() {
     let input = Buffer::with_data(&ctx, &bytes, BufferUsage::STORAGE, "twin-cases").unwrap();
     let output = Buffer::new(
         &ctx,
-        (CASES * 2 * 16) as u64,
+        (CASES * 3 * 16) as u64,
         BufferUsage::STORAGE,
         MemoryKind::Readback,
         "twin-results",
@@ -208,6 +223,7 @@ fn glsl_shade_and_srgb_match_f64_twin() {
     let out = floats(output.read().unwrap());
 
     let mut max_rel = 0.0f64;
+    let mut max_rel_visible = 0.0f64;
     let mut max_lsb = 0i32;
     let mut max_decode_rel = 0.0f64;
     let mut grazing_checked = 0;
@@ -215,7 +231,7 @@ fn glsl_shade_and_srgb_match_f64_twin() {
     for (i, c) in cases.iter().enumerate() {
         let want = shade(&c.material, &c.lights, c.p, c.n, c.v);
         assert!(want.is_finite(), "case {i}: {want}");
-        let got = &out[8 * i..8 * i + 8];
+        let got = &out[12 * i..12 * i + 12];
         for ch in 0..3 {
             let (g, w) = (got[ch] as f64, want[ch]);
             let rel = (g - w).abs() / w.abs().max(RELATIVE_FLOOR);
@@ -225,6 +241,16 @@ fn glsl_shade_and_srgb_match_f64_twin() {
                 quantize_unorm8(got[4 + ch] as f64) as i32 - quantize_unorm8(encode_srgb(w)) as i32;
             assert!(lsb.abs() <= 1, "case {i} channel {ch}: {lsb} LSB");
             max_lsb = max_lsb.max(lsb.abs());
+        }
+        let want_v = shade_visible(&c.material, &c.lights, c.p, c.n, c.v, c.visibility);
+        for ch in 0..3 {
+            let (g, w) = (got[8 + ch] as f64, want_v[ch]);
+            let rel = (g - w).abs() / w.abs().max(RELATIVE_FLOOR);
+            assert!(
+                rel < 1e-4,
+                "case {i} channel {ch} (visible): gpu {g} vs f64 {w}"
+            );
+            max_rel_visible = max_rel_visible.max(rel);
         }
         let decoded = decode_srgb(c.code as f64);
         max_decode_rel =
@@ -238,7 +264,8 @@ fn glsl_shade_and_srgb_match_f64_twin() {
     }
     eprintln!(
         "lighting twin over {CASES} cases: max relative error {max_rel:.3e}, \
-         max sRGB8 difference {max_lsb} LSB, max decode relative error {max_decode_rel:.3e}"
+         max sRGB8 difference {max_lsb} LSB, max decode relative error {max_decode_rel:.3e}, \
+         shade_visible max relative error {max_rel_visible:.3e}"
     );
     assert!(max_decode_rel < 1e-5, "{max_decode_rel}");
     assert!(grazing_checked >= 64 && near_point_checked >= 64);

@@ -83,8 +83,12 @@ vec3 asp_decode_srgb(vec3 encoded) {
 }
 
 // Outgoing linear radiance at world point p with shading normal n towards the
-// viewer direction v (from the surface to the eye).
-vec3 asp_shade(AspMaterial m, AspLightSet ls, vec3 p, vec3 n_in, vec3 v_in) {
+// viewer direction v (from the surface to the eye), light i's contribution
+// scaled by visibility[i] in [0, 1] (self-shadowing: 0 blocked, 1 unoccluded;
+// the ambient term is never scaled). A factor of exactly 1 leaves the light's
+// term bit for bit as asp_shade computes it, and exactly 0 adds nothing, the
+// same as leaving the light out of the set.
+vec3 asp_shade_visible(AspMaterial m, AspLightSet ls, vec3 p, vec3 n_in, vec3 v_in, vec4 visibility) {
     vec3 n = normalize(n_in);
     vec3 v = normalize(v_in);
     vec3 albedo = m.albedo_ks.rgb;
@@ -117,9 +121,15 @@ vec3 asp_shade(AspMaterial m, AspLightSet ls, vec3 p, vec3 n_in, vec3 v_in) {
         float n_dot_h = h_len > 0.0 ? max(dot(n, h_sum / h_len), 0.0) : 0.0;
         float spec = ks * spec_norm * pow(n_dot_h, n_exp);
         vec3 f = diffuse + vec3(spec);
-        lo += f * e * n_dot_l;
+        lo += f * e * n_dot_l * clamp(visibility[i], 0.0, 1.0);
     }
     return lo;
+}
+
+// Outgoing linear radiance at world point p with shading normal n towards the
+// viewer direction v (from the surface to the eye); every light unoccluded.
+vec3 asp_shade(AspMaterial m, AspLightSet ls, vec3 p, vec3 n_in, vec3 v_in) {
+    return asp_shade_visible(m, ls, p, n_in, v_in, vec4(1.0));
 }
 
 #endif

@@ -188,6 +188,22 @@ fn xyz(v: [f32; 4]) -> DVec3 {
 /// Outgoing linear radiance at world point `p` with shading normal `n`
 /// towards `v` (from the surface to the eye); the twin of `asp_shade`.
 pub fn shade(material: &Material, lights: &LightSet, p: DVec3, n: DVec3, v: DVec3) -> DVec3 {
+    shade_visible(material, lights, p, n, v, [1.0; MAX_LIGHTS])
+}
+
+/// [`shade`] with light `i`'s contribution scaled by `visibility[i]`
+/// (clamped to [0, 1]; self-shadowing: 0 blocked, 1 unoccluded); the twin of
+/// `asp_shade_visible`. The ambient term is never scaled. A factor of exactly
+/// 1 leaves the light's term as [`shade`] computes it and exactly 0 is the
+/// same as leaving the light out of the set, bit for bit.
+pub fn shade_visible(
+    material: &Material,
+    lights: &LightSet,
+    p: DVec3,
+    n: DVec3,
+    v: DVec3,
+    visibility: [f64; MAX_LIGHTS],
+) -> DVec3 {
     let n = n.normalize();
     let v = v.normalize();
     let albedo = xyz(material.albedo_ks);
@@ -197,7 +213,7 @@ pub fn shade(material: &Material, lights: &LightSet, p: DVec3, n: DVec3, v: DVec
     let diffuse = albedo / PI;
     let spec_norm = (n_exp + 8.0) / (8.0 * PI);
     let mut lo = ambient * albedo;
-    for light in lights.active() {
+    for (light, vis) in lights.active().iter().zip(visibility) {
         let pd = light.position_or_direction;
         let mut e = xyz(light.color_intensity) * light.color_intensity[3] as f64;
         let l = if pd[3] == 0.0 {
@@ -222,7 +238,7 @@ pub fn shade(material: &Material, lights: &LightSet, p: DVec3, n: DVec3, v: DVec
         };
         let spec = ks * spec_norm * n_dot_h.powf(n_exp);
         let f = diffuse + DVec3::splat(spec);
-        lo += f * e * n_dot_l;
+        lo += f * e * n_dot_l * vis.clamp(0.0, 1.0);
     }
     lo
 }
@@ -377,6 +393,37 @@ mod tests {
         assert_eq!(f32::from_le_bytes(mb[16..20].try_into().unwrap()), 32.0);
         assert_eq!(f32::from_le_bytes(mb[20..24].try_into().unwrap()), 0.25);
         assert_eq!(std::mem::size_of::<Material>(), Material::STD140_SIZE);
+    }
+
+    #[test]
+    fn visibility_one_is_shade_and_zero_is_the_light_left_out() {
+        let m = Material::new(DVec3::new(0.6, 0.4, 0.3), 0.5, 24.0, 0.05).unwrap();
+        let a = Light::directional(DVec3::new(0.2, 1.0, 0.1), DVec3::ONE, 2.0);
+        let b = Light::point(DVec3::new(-1.0, 2.0, 0.5), DVec3::new(0.5, 0.7, 1.0), 3.0);
+        let both = LightSet::new(&[a, b]).unwrap();
+        let (p, n, v) = (
+            DVec3::ZERO,
+            DVec3::new(0.1, 1.0, 0.0),
+            DVec3::new(0.3, 0.8, 0.4),
+        );
+        let full = shade(&m, &both, p, n, v);
+        assert_eq!(shade_visible(&m, &both, p, n, v, [1.0; MAX_LIGHTS]), full);
+        let only_a = shade(&m, &LightSet::new(&[a]).unwrap(), p, n, v);
+        assert_eq!(
+            shade_visible(&m, &both, p, n, v, [1.0, 0.0, 1.0, 1.0]),
+            only_a
+        );
+        let only_b = shade(&m, &LightSet::new(&[b]).unwrap(), p, n, v);
+        assert_eq!(
+            shade_visible(&m, &both, p, n, v, [0.0, 1.0, 1.0, 1.0]),
+            only_b
+        );
+        let half = shade_visible(&m, &both, p, n, v, [1.0, 0.5, 1.0, 1.0]);
+        let want = (full + only_a) / 2.0;
+        assert!(
+            (half - want).abs().max_element() < 1e-15,
+            "{half} vs {want}"
+        );
     }
 
     const GLSL_TWIN: &str = include_str!("../../glsl/common/lighting.glsl");
