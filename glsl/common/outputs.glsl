@@ -2,8 +2,14 @@
 // after readback, exactly as the ground truth encodes) and, in the analysis
 // variant (ASP_ANALYSIS defined), the two RGBA32F measurement targets:
 //   location 1: landed uv (xy), ray distance in world units (z), status (w)
-//   location 2: rasterised base uv (xy), object id + 1 (z), 0 (w)
-// A cleared pixel (0, 0, 0, 0) is background: status 0, object 0.
+//   location 2: rasterised base uv (xy), object id + 1 (z), and (w) the
+//     fragment's loop iterations asp_iterations: the per-pixel relief family
+//     counts one per height sample its march, refinement and shadow loops
+//     take (0 for a technique that does not count; the fade's saving shows
+//     here)
+// A cleared pixel (0, 0, 0, 0) is background: status 0, object 0. A discarded
+// fragment writes nothing, so a pixel a technique discards (silhouette
+// clipping) reads as background there: status 0 is its miss.
 #ifndef ASP_OUTPUTS_GLSL
 #define ASP_OUTPUTS_GLSL
 
@@ -17,6 +23,9 @@
 #define ASP_STATUS_FALLBACK 5.0
 #define ASP_STATUS_NO_TANGENT 6.0
 
+// Loop iterations of this fragment (written to o_base.w).
+float asp_iterations = 0.0;
+
 layout(location = 0) out vec4 o_color;
 #ifdef ASP_ANALYSIS
 layout(location = 1) out vec4 o_landed;
@@ -29,7 +38,7 @@ void asp_write(vec3 linear_rgb, vec2 landed_uv, float distance, float status, ve
     o_color = vec4(linear_rgb, 1.0);
 #ifdef ASP_ANALYSIS
     o_landed = vec4(landed_uv, distance, status);
-    o_base = vec4(base_uv, float(object.surface.y + 1), 0.0);
+    o_base = vec4(base_uv, float(object.surface.y + 1), asp_iterations);
 #endif
 }
 

@@ -61,6 +61,7 @@
 #include <common/frame.glsl>
 #include <common/varyings.glsl>
 #include <common/outputs.glsl>
+#include <common/surface.glsl>
 
 // The compile-time bound of every loop in the family (also the tunables' max).
 #define ASP_RELIEF_MAX_STEPS 256
@@ -142,7 +143,9 @@ float asp_relief_texels_crossed(vec2 dir) {
 }
 
 // Height in [0, 1] at a (shifted) uv, by the sampling mode.
+// Each call counts one loop iteration (asp_iterations, analysis o_base.w).
 float asp_relief_height(AspRelief r, vec2 uv) {
+    asp_iterations += 1.0;
     if (frame.counts.y == 1) {
         return textureGrad(height_map, uv, r.duv_dx, r.duv_dy).r;
     }
@@ -217,5 +220,209 @@ void asp_relief_fallback(AspRelief r) {
     vec3 c = asp_shade(m, frame.lights, r.p0, r.n, r.v);
     asp_write(c, r.uv0, length(r.p0), ASP_STATUS_NO_TANGENT, v_uv);
 }
+
+
+#ifdef ASP_RELIEF_EXTRAS
+// ---------------------------------------------------------------------------
+// The extras of the marching techniques (steep-parallax, pom, relief; a
+// technique opts in by defining ASP_RELIEF_EXTRAS before the include). Each
+// feature is a specialization constant whose off value (the default) folds
+// its code away; the numbers are tunable slots 8..11
+// (src/technique/relief_extras.rs).
+//
+// Self-shadowing (ASP_SHADOWS, 1 hard, 2 soft), per light. The shadow ray
+// starts on the surface above (or below) the landed uv, at normalised depth
+// lambda = 1 - h(uv): a march's landed depth may lie inside the relief (by
+// up to a layer, and by much more on a steep wall for steep parallax), and a
+// start inside would shadow the point by its own error. Toward light L,
+// with cos_l = L . n and L_perp = L - cos_l n, the ray is at depth lambda - t
+// after rising t (t in [0, lambda]), at
+//     uv(t) = uv + t * s J^-1 L_perp / max(cos_l, ASP_RELIEF_MIN_COS),
+// and the relief blocks it where it is inside by more than the bias:
+// gap(t) = (lambda - t) - (1 - h(uv(t))) - ASP_RELIEF_SHADOW_BIAS > 0.
+// Samples t_k = lambda k / (N + 1), k = 1..N.
+//   hard: visibility 0 if any sample is blocked, else 1 (N = shadow_steps);
+//   soft: the penumbra estimate over its own budget N = soft_shadow_steps:
+//     visibility = 1 - clamp(max_k gap_k cos_l / t_k / softness, 0, 1),
+//     the occluder's rise over the light ray per unit of distance along it
+//     (world units: gap s over t s / cos_l), full shadow at
+//     shadow_softness; a light whose ray clears every sample keeps 1.
+// A vertical light is never blocked (gap = -t - bias: a height field does
+// not overhang).
+// A light below the base plane (cos_l <= 0) shines through the slab: 0.
+// Each light's factor scales only its own term (asp_shade_visible), so an
+// unoccluded light is never darkened; the ground truth traces the same light
+// rays against the exact surface (TruthOptions::shadows).
+//
+// Pixel depth offset (ASP_DEPTH_OFFSET): gl_FragDepth is the clip depth of
+// the landed point through frame.proj, min(max(d, gl_FragCoord.z), 1). The
+// march only descends from the rasterised shell along the view ray, so the
+// landed point is never nearer than the fragment: depth_greater is declared,
+// and the max keeps that true where the grazing clamp bends the march off
+// the ray (and for float rounding). With the option off every path writes
+// gl_FragCoord.z (the shader still declares the depth output, the offset's
+// arithmetic compiles out); faded and no-tangent fragments keep their
+// rasterised depth.
+//
+// Silhouette clipping (ASP_SILHOUETTE): a landed uv outside the object's
+// uv_bounds in a direction where the surface has an edge (the plane's u and
+// v, the cylinder's v) is discarded. A discarded fragment writes nothing: the
+// analysis targets read background there (status 0), which is its miss.
+//
+// Distance fade (ASP_FADE): footprint f = the height-map texels per pixel of
+// the rasterised uv (the larger of |duv/dx| and |duv/dy| in texels). With F =
+// fade_footprint, w = clamp((f - F) / F, 0, 1): w = 0 marches as without the
+// fade; 0 < w < 1 marches and mixes the colour towards the flat shading by w;
+// w = 1 (f >= 2F) skips the march: the normal-map-style shading at the
+// rasterised uv (the texel-normal filter there, no offset, no shadows, the
+// rasterised depth). Both fading cases report ASP_STATUS_FADED; the saved
+// height samples show in asp_iterations.
+
+layout(constant_id = 10) const int ASP_SHADOWS = 0;
+layout(constant_id = 11) const bool ASP_DEPTH_OFFSET = false;
+layout(constant_id = 12) const bool ASP_SILHOUETTE = false;
+layout(constant_id = 13) const bool ASP_FADE = false;
+
+#define ASP_SHADOWS_HARD 1
+#define ASP_SHADOWS_SOFT 2
+
+layout(depth_greater) out float gl_FragDepth;
+
+// Height-map texels per pixel of the rasterised uv.
+float asp_relief_footprint(AspRelief r) {
+    vec2 size = vec2(material.maps.zw);
+    return max(length(r.duv_dx * size), length(r.duv_dy * size));
+}
+
+// 0: march as without the fade; 1: skip the march (see above).
+float asp_relief_fade_weight(AspRelief r) {
+    if (!ASP_FADE) {
+        return 0.0;
+    }
+    float f0 = max(asp_tunable(11), 1e-6);
+    return clamp((asp_relief_footprint(r) - f0) / f0, 0.0, 1.0);
+}
+
+void asp_relief_depth(vec3 point) {
+    if (ASP_DEPTH_OFFSET) {
+        vec4 c = frame.proj * vec4(point, 1.0);
+        gl_FragDepth = min(max(c.z / c.w, gl_FragCoord.z), 1.0);
+    } else {
+        gl_FragDepth = gl_FragCoord.z;
+    }
+}
+
+bool asp_relief_outside_bounds(vec2 uv) {
+    vec4 b = object.uv_bounds;
+    int kind = object.surface.x;
+    bool clip_u = kind == ASP_SURFACE_PLANE;
+    bool clip_v = kind == ASP_SURFACE_PLANE || kind == ASP_SURFACE_CYLINDER;
+    return (clip_u && (uv.x < b.x || uv.x > b.z)) || (clip_v && (uv.y < b.y || uv.y > b.w));
+}
+
+// Normalised depth a shadow ray must be inside the relief to count blocked.
+#define ASP_RELIEF_SHADOW_BIAS (1.0 / 1024.0)
+
+// Visibility in [0, 1] of one light from the surface at uv, normalised depth
+// lambda (see above); point: the shaded point (view space).
+float asp_relief_light_visibility(AspRelief r, vec2 uv, float lambda, vec3 point, vec4 pd) {
+    vec3 l;
+    if (pd.w == 0.0) {
+        l = normalize(pd.xyz);
+    } else {
+        vec3 to_light = pd.xyz - point;
+        float d = length(to_light);
+        if (!(d > 0.0)) {
+            return 1.0;
+        }
+        l = to_light / d;
+    }
+    float cos_l = dot(l, r.n);
+    if (!(cos_l > 0.0)) {
+        return 0.0;
+    }
+    float c = max(cos_l, ASP_RELIEF_MIN_COS);
+    vec2 dir_l = material.relief.x * asp_relief_to_uv(r, l - cos_l * r.n) / c;
+    bool soft = ASP_SHADOWS == ASP_SHADOWS_SOFT;
+    int n = clamp(int(asp_tunable(soft ? 9 : 8)), 1, ASP_RELIEF_MAX_STEPS);
+    float worst = 0.0;
+    for (int k = 1; k <= ASP_RELIEF_MAX_STEPS; ++k) {
+        if (k > n) {
+            break;
+        }
+        float t = lambda * float(k) / float(n + 1);
+        float gap = (lambda - t) - (1.0 - asp_relief_height(r, uv + t * dir_l)) -
+                    ASP_RELIEF_SHADOW_BIAS;
+        if (gap > 0.0) {
+            if (!soft) {
+                return 0.0;
+            }
+            worst = max(worst, gap * c / t);
+        }
+    }
+    if (!soft) {
+        return 1.0;
+    }
+    return 1.0 - clamp(worst / max(asp_tunable(10), 1e-6), 0.0, 1.0);
+}
+
+vec4 asp_relief_visibility(AspRelief r, vec2 uv, vec3 point) {
+    vec4 vis = vec4(1.0);
+    float lambda = 1.0 - asp_relief_height(r, uv);
+    uint count = min(frame.lights.count, uint(ASP_MAX_LIGHTS));
+    for (uint i = 0u; i < uint(ASP_MAX_LIGHTS); ++i) {
+        if (i >= count) {
+            break;
+        }
+        vis[i] = asp_relief_light_visibility(r, uv, lambda, point,
+                                             frame.lights.lights[i].position_or_direction);
+    }
+    return vis;
+}
+
+// The flat (normal-map-style) colour at the rasterised uv.
+vec3 asp_relief_flat_color(AspRelief r, int shading) {
+    AspMaterial m = material.brdf;
+    m.albedo_ks.rgb = asp_relief_albedo(r, r.uv0);
+    return asp_shade(m, frame.lights, r.p0, asp_relief_normal(r, r.uv0, shading), r.v);
+}
+
+// Fully faded (fade weight 1): no march.
+void asp_relief_extras_faded(AspRelief r, int shading) {
+    gl_FragDepth = gl_FragCoord.z;
+    asp_write(asp_relief_flat_color(r, shading), r.uv0, length(r.p0), ASP_STATUS_FADED, v_uv);
+}
+
+void asp_relief_extras_fallback(AspRelief r) {
+    gl_FragDepth = gl_FragCoord.z;
+    asp_relief_fallback(r);
+}
+
+// asp_relief_finish with the extras: the march landed at normalised depth
+// lambda, uv; fade_w from asp_relief_fade_weight.
+void asp_relief_extras_finish(AspRelief r, vec2 uv, float lambda, float status, int shading,
+                              float fade_w) {
+    if (ASP_SILHOUETTE && asp_relief_outside_bounds(uv)) {
+        discard;
+    }
+    vec3 point = asp_relief_march_point(r, lambda);
+    AspMaterial m = material.brdf;
+    m.albedo_ks.rgb = asp_relief_albedo(r, uv);
+    vec3 shading_n = asp_relief_normal(r, uv, shading);
+    vec3 c;
+    if (ASP_SHADOWS != 0) {
+        vec4 vis = asp_relief_visibility(r, uv, point);
+        c = asp_shade_visible(m, frame.lights, point, shading_n, r.v, vis);
+    } else {
+        c = asp_shade(m, frame.lights, point, shading_n, r.v);
+    }
+    if (ASP_FADE && fade_w > 0.0) {
+        c = mix(c, asp_relief_flat_color(r, shading), fade_w);
+        status = ASP_STATUS_FADED;
+    }
+    asp_relief_depth(point);
+    asp_write(c, uv, length(point), status, v_uv);
+}
+#endif // ASP_RELIEF_EXTRAS
 
 #endif // ASP_RELIEF_GLSL

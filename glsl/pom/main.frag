@@ -12,7 +12,9 @@
 // Tunables: min_layers (slot 0), max_layers (slot 1), steps_per_texel
 // (slot 2); every loop is bounded by ASP_RELIEF_MAX_STEPS. The march always
 // hits (lambda = 1 is inside); status clamped where the grazing clamp acted.
-// Tatarchuk's LOD fade to normal mapping is not implemented.
+// Tatarchuk's LOD fade to normal mapping: the `fade` extra (common/relief.glsl).
+// Extras (self-shadowing, depth offset, silhouettes, fade): common/relief.glsl.
+#define ASP_RELIEF_EXTRAS
 #include <common/relief.glsl>
 
 layout(constant_id = 0) const int SHADING = ASP_RELIEF_SHADE_TEXEL_NORMALS;
@@ -21,7 +23,12 @@ layout(constant_id = 1) const int LAYER_MODE = 0;
 void main() {
     AspRelief r = asp_relief_setup();
     if (!r.ok) {
-        asp_relief_fallback(r);
+        asp_relief_extras_fallback(r);
+        return;
+    }
+    float fade_w = asp_relief_fade_weight(r);
+    if (fade_w >= 1.0) {
+        asp_relief_extras_faded(r, SHADING);
         return;
     }
     bool clamped;
@@ -59,6 +66,6 @@ void main() {
         prev_g = g;
     }
     vec2 uv = r.uv0 + lambda * dir;
-    asp_relief_finish(r, uv, asp_relief_march_point(r, lambda),
-                      clamped ? ASP_STATUS_CLAMPED : ASP_STATUS_HIT, SHADING);
+    asp_relief_extras_finish(r, uv, lambda,
+                             clamped ? ASP_STATUS_CLAMPED : ASP_STATUS_HIT, SHADING, fade_w);
 }

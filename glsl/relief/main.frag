@@ -8,6 +8,8 @@
 // 1..256), binary_steps (slot 1, 0..32); loops bounded by
 // ASP_RELIEF_MAX_STEPS and 32. The march always hits (lambda = 1 is
 // inside); status clamped where the grazing clamp acted.
+// Extras (self-shadowing, depth offset, silhouettes, fade): common/relief.glsl.
+#define ASP_RELIEF_EXTRAS
 #include <common/relief.glsl>
 
 layout(constant_id = 0) const int SHADING = ASP_RELIEF_SHADE_TEXEL_NORMALS;
@@ -21,7 +23,12 @@ bool asp_inside(AspRelief r, vec2 dir, float l) {
 void main() {
     AspRelief r = asp_relief_setup();
     if (!r.ok) {
-        asp_relief_fallback(r);
+        asp_relief_extras_fallback(r);
+        return;
+    }
+    float fade_w = asp_relief_fade_weight(r);
+    if (fade_w >= 1.0) {
+        asp_relief_extras_faded(r, SHADING);
         return;
     }
     bool clamped;
@@ -53,6 +60,6 @@ void main() {
         }
     }
     vec2 uv = r.uv0 + b * dir;
-    asp_relief_finish(r, uv, asp_relief_march_point(r, b),
-                      clamped ? ASP_STATUS_CLAMPED : ASP_STATUS_HIT, SHADING);
+    asp_relief_extras_finish(r, uv, b,
+                             clamped ? ASP_STATUS_CLAMPED : ASP_STATUS_HIT, SHADING, fade_w);
 }

@@ -7,6 +7,8 @@
 // loop runs at most ASP_RELIEF_MAX_STEPS + 1 times. lambda = 1 is always
 // inside, so the march always hits; status clamped where the grazing clamp
 // acted (offset <= 64 s world units).
+// Extras (self-shadowing, depth offset, silhouettes, fade): common/relief.glsl.
+#define ASP_RELIEF_EXTRAS
 #include <common/relief.glsl>
 
 layout(constant_id = 0) const int SHADING = ASP_RELIEF_SHADE_TEXEL_NORMALS;
@@ -14,7 +16,12 @@ layout(constant_id = 0) const int SHADING = ASP_RELIEF_SHADE_TEXEL_NORMALS;
 void main() {
     AspRelief r = asp_relief_setup();
     if (!r.ok) {
-        asp_relief_fallback(r);
+        asp_relief_extras_fallback(r);
+        return;
+    }
+    float fade_w = asp_relief_fade_weight(r);
+    if (fade_w >= 1.0) {
+        asp_relief_extras_faded(r, SHADING);
         return;
     }
     bool clamped;
@@ -32,6 +39,6 @@ void main() {
         }
     }
     vec2 uv = r.uv0 + lambda * dir;
-    asp_relief_finish(r, uv, asp_relief_march_point(r, lambda),
-                      clamped ? ASP_STATUS_CLAMPED : ASP_STATUS_HIT, SHADING);
+    asp_relief_extras_finish(r, uv, lambda,
+                             clamped ? ASP_STATUS_CLAMPED : ASP_STATUS_HIT, SHADING, fade_w);
 }

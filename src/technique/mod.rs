@@ -17,6 +17,7 @@ mod parallax_offset_limited;
 mod pixel_lit;
 mod pom;
 mod relief;
+pub mod relief_extras;
 mod steep_parallax;
 mod vertex_lit;
 

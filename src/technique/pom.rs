@@ -7,8 +7,51 @@
 
 use super::{
     MapKind, ParamBinding, ParamKind, ParamSpec, Processing, STANDARD_ANALYSIS, Stages,
-    TechniqueInfo,
+    TechniqueInfo, relief_extras,
 };
+
+/// The technique's own tunables, then the shared extras
+/// ([`relief_extras::PARAMS`]).
+static PARAMS: [ParamSpec; 5 + relief_extras::COUNT] = relief_extras::with_extras([
+    ParamSpec {
+        name: "min_layers",
+        kind: ParamKind::Int { min: 1, max: 256 },
+        default: 8.0,
+        binding: ParamBinding::Uniform(0),
+        doc: "fewest layers (head-on view, or few texels crossed)",
+    },
+    ParamSpec {
+        name: "max_layers",
+        kind: ParamKind::Int { min: 1, max: 256 },
+        default: 48.0,
+        binding: ParamBinding::Uniform(1),
+        doc: "most layers (grazing view, or many texels crossed); loop bound 256",
+    },
+    ParamSpec {
+        name: "steps_per_texel",
+        kind: ParamKind::Float {
+            min: 0.125,
+            max: 16.0,
+        },
+        default: 2.0,
+        binding: ParamBinding::Uniform(2),
+        doc: "layer_mode 1: layers per texel the ray crosses over the slab",
+    },
+    ParamSpec {
+        name: "shading",
+        kind: ParamKind::Int { min: 0, max: 1 },
+        default: 1.0,
+        binding: ParamBinding::Specialization(0),
+        doc: "shading normal at the landed uv: 0 the bilinear patch's gradient normal, 1 the derived normal map's filter (central differences at texel centres, as the ground truth shades)",
+    },
+    ParamSpec {
+        name: "layer_mode",
+        kind: ParamKind::Int { min: 0, max: 1 },
+        default: 0.0,
+        binding: ParamBinding::Specialization(1),
+        doc: "0: layers by view angle, mix(max, min, V.n); 1: by texels crossed x steps_per_texel",
+    },
+]);
 
 pub static INFO: TechniqueInfo = TechniqueInfo {
     name: "pom",
@@ -17,46 +60,7 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     processing: Processing::PerPixel,
     view_dependent: true,
     maps: &[MapKind::Height],
-    params: &[
-        ParamSpec {
-            name: "min_layers",
-            kind: ParamKind::Int { min: 1, max: 256 },
-            default: 8.0,
-            binding: ParamBinding::Uniform(0),
-            doc: "fewest layers (head-on view, or few texels crossed)",
-        },
-        ParamSpec {
-            name: "max_layers",
-            kind: ParamKind::Int { min: 1, max: 256 },
-            default: 48.0,
-            binding: ParamBinding::Uniform(1),
-            doc: "most layers (grazing view, or many texels crossed); loop bound 256",
-        },
-        ParamSpec {
-            name: "steps_per_texel",
-            kind: ParamKind::Float {
-                min: 0.125,
-                max: 16.0,
-            },
-            default: 2.0,
-            binding: ParamBinding::Uniform(2),
-            doc: "layer_mode 1: layers per texel the ray crosses over the slab",
-        },
-        ParamSpec {
-            name: "shading",
-            kind: ParamKind::Int { min: 0, max: 1 },
-            default: 1.0,
-            binding: ParamBinding::Specialization(0),
-            doc: "shading normal at the landed uv: 0 the bilinear patch's gradient normal, 1 the derived normal map's filter (central differences at texel centres, as the ground truth shades)",
-        },
-        ParamSpec {
-            name: "layer_mode",
-            kind: ParamKind::Int { min: 0, max: 1 },
-            default: 0.0,
-            binding: ParamBinding::Specialization(1),
-            doc: "0: layers by view angle, mix(max, min, V.n); 1: by texels crossed x steps_per_texel",
-        },
-    ],
+    params: &PARAMS,
     stages: Stages {
         vertex: "pom/main.vert",
         tess_control: None,

@@ -5,8 +5,27 @@
 
 use super::{
     MapKind, ParamBinding, ParamKind, ParamSpec, Processing, STANDARD_ANALYSIS, Stages,
-    TechniqueInfo,
+    TechniqueInfo, relief_extras,
 };
+
+/// The technique's own tunables, then the shared extras
+/// ([`relief_extras::PARAMS`]).
+static PARAMS: [ParamSpec; 2 + relief_extras::COUNT] = relief_extras::with_extras([
+    ParamSpec {
+        name: "layers",
+        kind: ParamKind::Int { min: 1, max: 256 },
+        default: 32.0,
+        binding: ParamBinding::Uniform(0),
+        doc: "equal layers through the slab (loop bound 256)",
+    },
+    ParamSpec {
+        name: "shading",
+        kind: ParamKind::Int { min: 0, max: 1 },
+        default: 1.0,
+        binding: ParamBinding::Specialization(0),
+        doc: "shading normal at the landed uv: 0 the bilinear patch's gradient normal, 1 the derived normal map's filter (central differences at texel centres, as the ground truth shades)",
+    },
+]);
 
 pub static INFO: TechniqueInfo = TechniqueInfo {
     name: "steep-parallax",
@@ -15,22 +34,7 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     processing: Processing::PerPixel,
     view_dependent: true,
     maps: &[MapKind::Height],
-    params: &[
-        ParamSpec {
-            name: "layers",
-            kind: ParamKind::Int { min: 1, max: 256 },
-            default: 32.0,
-            binding: ParamBinding::Uniform(0),
-            doc: "equal layers through the slab (loop bound 256)",
-        },
-        ParamSpec {
-            name: "shading",
-            kind: ParamKind::Int { min: 0, max: 1 },
-            default: 1.0,
-            binding: ParamBinding::Specialization(0),
-            doc: "shading normal at the landed uv: 0 the bilinear patch's gradient normal, 1 the derived normal map's filter (central differences at texel centres, as the ground truth shades)",
-        },
-    ],
+    params: &PARAMS,
     stages: Stages {
         vertex: "steep-parallax/main.vert",
         tess_control: None,
