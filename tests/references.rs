@@ -21,7 +21,7 @@ mod support;
 use asperity::gallery::{default_scene_dir, render_technique, scene_name, scenes_in};
 use asperity::render::renderer::Renderer;
 use std::path::{Path, PathBuf};
-use support::{assert_clean, context, shaders};
+use support::{assert_clean, context, png_bytes, shaders};
 
 const MAX_FLIP_MEAN: f64 = 0.01;
 const MAX_FLIP_P99: f64 = 0.1;
@@ -37,24 +37,6 @@ fn failure_dir() -> PathBuf {
         .parent()
         .unwrap_or(Path::new(env!("CARGO_TARGET_TMPDIR")))
         .join("reference-failures")
-}
-
-/// The PNG a reference is stored as: best compression, opaque RGB (every
-/// technique writes alpha 1), so the 20 references stay small.
-fn png_bytes(image: &image::RgbaImage) -> Vec<u8> {
-    use image::ImageEncoder;
-    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
-    let rgb = image::DynamicImage::ImageRgba8(image.clone()).to_rgb8();
-    let mut bytes = Vec::new();
-    PngEncoder::new_with_quality(&mut bytes, CompressionType::Best, FilterType::Adaptive)
-        .write_image(
-            rgb.as_raw(),
-            rgb.width(),
-            rgb.height(),
-            image::ExtendedColorType::Rgb8,
-        )
-        .expect("PNG encodes");
-    bytes
 }
 
 #[test]
