@@ -106,6 +106,11 @@ enum Command {
         #[arg(long)]
         images: Option<PathBuf>,
     },
+    /// View-dependent displacement tables (VDM, Wang et al. 2003).
+    Vdm {
+        #[command(subcommand)]
+        command: VdmCommand,
+    },
     /// The technique registry as the survey classifies it (its Figure 1).
     Techniques {
         #[arg(long)]
@@ -123,6 +128,56 @@ enum Command {
         level: f32,
         #[arg(long)]
         wireframe: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum VdmCommand {
+    /// Precompute, compress and cache the 5D table of a height map; prints
+    /// the time, sizes and reconstruction errors.
+    Build {
+        /// An 8- or 16-bit PNG height map.
+        heightmap: PathBuf,
+        /// Output table file (written atomically).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Longest side of the table's texel grid (larger maps are
+        /// box-filtered down by an integer factor), at most 256.
+        #[arg(long, default_value_t = 256)]
+        size: u32,
+        /// Polar-angle samples.
+        #[arg(long, default_value_t = 8)]
+        theta: u32,
+        /// Azimuth samples.
+        #[arg(long, default_value_t = 32)]
+        phi: u32,
+        /// Curvature samples.
+        #[arg(long, default_value_t = 16)]
+        curvatures: u32,
+        /// Curvature range MIN:MAX in texel units of the table (0 is always
+        /// a sample); default ±2π/W, a sphere carrying one tile round its
+        /// equator.
+        #[arg(long, value_name = "MIN:MAX")]
+        curvature_range: Option<String>,
+        /// Eigen-functions of the depth (1..=16).
+        #[arg(long, default_value_t = 8)]
+        k: u32,
+        /// Eigen-functions of the max-view-angle map (1..=16).
+        #[arg(long, default_value_t = 4)]
+        k_mvm: u32,
+        /// Height scale s, world units.
+        #[arg(long, default_value_t = 0.04)]
+        height_scale: f64,
+        /// World size of one texel of the input map (default 1 / width: one
+        /// world unit per tile, as on bricks-plane).
+        #[arg(long)]
+        texel_size: Option<f64>,
+        /// repeat, clamp or mirror-repeat.
+        #[arg(long, default_value = "repeat")]
+        address: String,
+        /// Neither read nor write the cache.
+        #[arg(long)]
+        no_cache: bool,
     },
 }
 
@@ -363,6 +418,37 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             println!("contact sheet: {}", report.contact_sheet.display());
             check_validation(&ctx)
         }
+        Command::Vdm { command } => match command {
+            VdmCommand::Build {
+                heightmap,
+                output,
+                size,
+                theta,
+                phi,
+                curvatures,
+                curvature_range,
+                k,
+                k_mvm,
+                height_scale,
+                texel_size,
+                address,
+                no_cache,
+            } => vdm_build(&VdmBuildArgs {
+                heightmap,
+                output,
+                size: *size,
+                theta: *theta,
+                phi: *phi,
+                curvatures: *curvatures,
+                curvature_range: curvature_range.as_deref(),
+                k: *k,
+                k_mvm: *k_mvm,
+                height_scale: *height_scale,
+                texel_size: *texel_size,
+                address,
+                no_cache: *no_cache,
+            }),
+        },
         Command::Techniques { json } => {
             if *json {
                 let list: Vec<serde_json::Value> = asperity::technique::REGISTRY
@@ -493,4 +579,143 @@ fn main() -> ExitCode {
             }
         }
     }
+}
+
+struct VdmBuildArgs<'a> {
+    heightmap: &'a std::path::Path,
+    output: &'a std::path::Path,
+    size: u32,
+    theta: u32,
+    phi: u32,
+    curvatures: u32,
+    curvature_range: Option<&'a str>,
+    k: u32,
+    k_mvm: u32,
+    height_scale: f64,
+    texel_size: Option<f64>,
+    address: &'a str,
+    no_cache: bool,
+}
+
+fn vdm_build(a: &VdmBuildArgs) -> anyhow::Result<()> {
+    use asperity::surface::vdm::{self, BuildOptions, CurvatureRange, VdmParams};
+    let bad = |m: String| -> anyhow::Error { UserError(m).into() };
+    let map = asperity::surface::HeightMap::load(a.heightmap).map_err(|e| bad(e.to_string()))?;
+    if !(1..=256).contains(&a.size) {
+        return Err(bad(format!("--size {}: allowed 1..=256", a.size)));
+    }
+    let address: asperity::surface::AddressMode =
+        serde_json::from_value(serde_json::Value::String(a.address.to_string())).map_err(|_| {
+            bad(format!(
+                "--address {}: allowed repeat, clamp, mirror-repeat",
+                a.address
+            ))
+        })?;
+    let (table_map, factor) = vdm::downsample(&map, a.size);
+    let input_texel = a.texel_size.unwrap_or(1.0 / f64::from(map.width()));
+    let world_per_texel = input_texel * f64::from(factor);
+    if factor > 1 {
+        println!(
+            "downsampled {}x{} to {}x{} (box filter, factor {factor}); a texel is now {world_per_texel} world units",
+            map.width(),
+            map.height(),
+            table_map.width(),
+            table_map.height()
+        );
+    }
+    let (lo, hi) = match a.curvature_range {
+        None => {
+            let c = std::f64::consts::TAU / f64::from(table_map.width());
+            (-c, c)
+        }
+        Some(text) => {
+            let parsed = text
+                .split_once(':')
+                .and_then(|(l, h)| {
+                    Some((l.trim().parse::<f64>().ok()?, h.trim().parse::<f64>().ok()?))
+                })
+                .filter(|(l, h)| l.is_finite() && h.is_finite() && l <= h);
+            parsed.ok_or_else(|| {
+                bad(format!(
+                    "--curvature-range {text}: expected MIN:MAX, two finite numbers with MIN <= MAX"
+                ))
+            })?
+        }
+    };
+    let params = VdmParams {
+        height_scale: a.height_scale,
+        world_per_texel,
+        address,
+        theta_samples: a.theta,
+        phi_samples: a.phi,
+        curvatures: CurvatureRange::covering(lo, hi, a.curvatures),
+        k: a.k,
+        k_mvm: a.k_mvm,
+    };
+    let options = BuildOptions {
+        cache_dir: (!a.no_cache).then(vdm::default_cache_dir),
+        progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+    };
+    let table = vdm::build(&table_map, &params, &options).map_err(|e| match e {
+        vdm::VdmError::InvalidParameter { .. } => bad(format!("{}: {e}", a.heightmap.display())),
+        e => e.into(),
+    })?;
+    table.save(a.output)?;
+    let st = &table.stats;
+    let mb = |b: u64| b as f64 / (1024.0 * 1024.0);
+    println!(
+        "table: {}x{} texels x {} theta x {} phi x {} curvatures {:?} (texel units), S = {:.4} texels",
+        table.width,
+        table.height,
+        params.theta_samples,
+        params.phi_samples,
+        params.curvatures.count,
+        params
+            .curvatures
+            .values()
+            .iter()
+            .map(|c| (c * 1e4).round() / 1e4)
+            .collect::<Vec<_>>(),
+        params.scale_texels()
+    );
+    println!(
+        "time: {:.2} s ({} threads){}",
+        st.seconds,
+        st.threads,
+        if table.cache_hit {
+            ", loaded from the cache"
+        } else {
+            ""
+        }
+    );
+    println!(
+        "raw: {} entries = {} bytes ({:.2} MB at one byte an entry) + max-view map {} bytes ({:.2} MB); {:.2} MB as f32",
+        st.entries,
+        st.raw_bytes,
+        mb(st.raw_bytes),
+        st.raw_mvm_bytes,
+        mb(st.raw_mvm_bytes),
+        mb(st.raw_f32_bytes)
+    );
+    println!(
+        "compressed: {} bytes ({:.3} MB) in RGBA16F: k = {}, k_mvm = {}; ratio {:.1}:1 against the raw bytes",
+        st.compressed_bytes,
+        mb(st.compressed_bytes),
+        table.compressed.k,
+        table.compressed.k_mvm,
+        (st.raw_bytes + st.raw_mvm_bytes) as f64 / st.compressed_bytes.max(1) as f64
+    );
+    println!("misses: {:.2} % of entries", 100.0 * st.miss_fraction);
+    for (name, r) in [("f32 factors", &st.f32), ("f16 textures", &st.f16)] {
+        println!(
+            "error ({name}): |dd| RMSE {:.4} texels, p95 {:.4}, max {:.3}; hit/miss disagreement {:.3} %; max-view RMSE {:.3} deg",
+            r.depth.rmse,
+            r.depth.p95,
+            r.depth.max,
+            100.0 * r.hit_miss_disagreement,
+            r.mvm_rmse_deg
+        );
+    }
+    println!("wrote {} (key {:016x})", a.output.display(), table.key);
+    Ok(())
 }

@@ -123,6 +123,10 @@ mod plane;
 mod tests;
 pub mod truth;
 
+/// The stable smallest root of a quadratic in a window, shared with the VDM
+/// precompute so both solve a ray against a bilinear cell the same way.
+pub(crate) use plane::smallest_root;
+
 use std::collections::HashMap;
 use std::io::Write;
 use std::sync::atomic::{AtomicUsize, Ordering};

@@ -431,7 +431,7 @@ impl PlaneRay {
 
 /// The smallest root of `a t² + b t + c` in `[lo, hi]`. An identically zero
 /// polynomial (the ray lies in the patch) touches at `max(lo, 0)`.
-fn smallest_root(a: f64, b: f64, c: f64, lo: f64, hi: f64) -> Option<f64> {
+pub(crate) fn smallest_root(a: f64, b: f64, c: f64, lo: f64, hi: f64) -> Option<f64> {
     let inside = |t: f64| (lo..=hi).contains(&t);
     if a == 0.0 {
         if b == 0.0 {

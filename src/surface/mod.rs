@@ -25,6 +25,7 @@ pub mod generators;
 pub mod height_map;
 pub mod normal_map;
 pub mod sample;
+pub mod vdm;
 
 pub use generators::{GeneratorDesc, MapSize};
 pub use height_map::{BitDepth, HeightMap, MapError};

@@ -1,0 +1,557 @@
+//! VDM precompute checks at 32x32 texels x 4 θ x 16 φ x 4 curvatures.
+
+use std::f64::consts::FRAC_PI_2;
+use std::sync::Arc;
+
+use glam::{DMat4, DVec2, DVec3};
+
+use super::*;
+use crate::reference::{RefObject, RefScene, trace_ray};
+use crate::scene::camera::{Camera, Ray};
+use crate::surface::generators::{Bricks, Cobblestones, Constant, Ramp};
+use crate::surface::sample::sample_bilinear;
+use crate::surface::{GeneratorDesc, MapSize};
+
+const N: u32 = 32;
+
+fn params(s_texels: f64, curvatures: CurvatureRange) -> VdmParams {
+    VdmParams {
+        theta_samples: 4,
+        phi_samples: 16,
+        curvatures,
+        ..VdmParams::new(s_texels, 1.0)
+    }
+}
+
+fn bricks() -> HeightMap {
+    // bricks-plane's bricks at 32 texels.
+    GeneratorDesc::Bricks(Bricks {
+        size: MapSize::square(N),
+        columns: 4,
+        rows: 8,
+        mortar: 0.12,
+        bevel: 0.15,
+    })
+    .generate()
+    .unwrap()
+}
+
+fn cobbles() -> HeightMap {
+    GeneratorDesc::Cobblestones(Cobblestones {
+        size: MapSize::square(N),
+        seed: 7,
+        cells: 8,
+        ..Cobblestones::default()
+    })
+    .generate()
+    .unwrap()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("asperity-vdm-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn constant_map_closed_forms() {
+    let h0 = 0.25;
+    let map = GeneratorDesc::Constant(Constant {
+        size: MapSize::square(8),
+        value: h0,
+    })
+    .generate()
+    .unwrap();
+    let h0 = map.value(0, 0);
+    let s = 3.0;
+    let tracer = Tracer::new(&map, AddressMode::Repeat, s);
+    let slab = s * (1.0 - h0);
+    let mut worst = 0.0f64;
+    for i in 0..8 {
+        let theta = (f64::from(i) + 0.5) * FRAC_PI_2 / 8.0;
+        for j in 0..16 {
+            let phi = f64::from(j) * 0.4;
+            // c = 0: the slab depth over cos θ.
+            let d = tracer.depth(3.0, 5.0, theta, phi, 0.0).unwrap();
+            worst = worst.max((d - slab / theta.cos()).abs() / (slab / theta.cos()));
+            // c ≠ 0: the ray against the circle of radius 1/c - D about the
+            // centre: c² t² - 2 c cosθ t + 1 - (1 - cD)² = 0.
+            for c in [0.05, -0.05, 0.12] {
+                let q = 1.0 - (1.0 - c * slab).powi(2);
+                let disc = theta.cos().powi(2) - q;
+                let want = (disc >= 0.0).then(|| q / (c * (theta.cos() + disc.sqrt())));
+                let got = tracer.depth(3.0, 5.0, theta, phi, c);
+                match (got, want) {
+                    (Some(g), Some(w)) => worst = worst.max((g - w).abs() / w),
+                    (None, None) => {}
+                    _ => panic!("θ {theta} c {c}: got {got:?}, want {want:?}"),
+                }
+            }
+        }
+    }
+    // Measured 2.4e-16 relative.
+    assert!(worst < 1e-12, "worst relative error {worst}");
+
+    // The max-view angle: cos θ_max = sqrt(1 - (1 - cD)²) for c > 0.
+    let p = VdmParams {
+        theta_samples: 8,
+        phi_samples: 4,
+        curvatures: CurvatureRange::covering(-0.12, 0.12, 3),
+        ..VdmParams::new(s, 1.0)
+    };
+    let raw = RawTable::compute(&map, &p, false).unwrap();
+    let c = p.curvatures.value(2);
+    let want = (1.0 - (1.0 - c * slab).powi(2)).sqrt().acos();
+    let got = f64::from(raw.max_view_angle(2, 2, 1, 2));
+    // 12 halvings of an 11.25° bracket: 0.003°; f32 storage.
+    assert!((got - want).abs() < 1e-4, "θ_max {got} vs {want}");
+    assert_eq!(
+        f64::from(raw.max_view_angle(2, 2, 1, 0)),
+        FRAC_PI_2 as f32 as f64
+    );
+    // Misses beyond θ_max hold the chord fill.
+    let ti = 7;
+    assert!(p.theta(ti) > want);
+    assert_eq!(raw.depth(2, 2, ti, 1, 2), None);
+    let chord = 2.0 * p.theta(ti).cos() / c;
+    assert!((f64::from(raw.filled(2, 2, ti, 1, 2)) - chord).abs() < 1e-5 * chord);
+}
+
+#[test]
+fn ramp_closed_form() {
+    // Texel i holds (i + 0.5) / W: with clamp addressing the bilinear
+    // reconstruction is h = (X + 0.5) / W between the first and last centres.
+    let map = GeneratorDesc::Ramp(Ramp {
+        size: MapSize {
+            width: N,
+            height: 4,
+        },
+        from: 0.0,
+        to: 1.0,
+    })
+    .generate()
+    .unwrap();
+    let s = 4.0;
+    let g = 1.0 / f64::from(N);
+    let tracer = Tracer::new(&map, AddressMode::Clamp, s);
+    let mut checked = 0;
+    let mut worst = 0.0f64;
+    for x in 0..N {
+        let x0 = f64::from(x);
+        let h0 = map.value(x, 1);
+        for i in 0..8 {
+            let theta = (f64::from(i) + 0.5) * FRAC_PI_2 / 8.0;
+            for phi in [0.0, 0.7, 2.0, std::f64::consts::PI] {
+                // S - t cosθ = S (h0 + g t sinθ cosφ).
+                let den = theta.cos() + s * g * theta.sin() * phi.cos();
+                let t = s * (1.0 - h0) / den;
+                let xh = x0 + t * theta.sin() * phi.cos();
+                if den <= 0.0 || !(0.0..=f64::from(N - 1)).contains(&xh) {
+                    continue;
+                }
+                let got = tracer.depth(x0, 1.0, theta, phi, 0.0).unwrap();
+                worst = worst.max((got - t).abs());
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 600, "{checked}");
+    // Measured 2.7e-15 texels (the texels are 16-bit: exactly linear?
+    // they are quantised, so allow the quantisation's slope error).
+    assert!(worst < 1e-3, "worst {worst}");
+}
+
+#[test]
+fn tracer_heights_are_the_ground_truth_reconstruction() {
+    let map = bricks();
+    let tracer = Tracer::new(&map, AddressMode::Repeat, 1.0);
+    for k in 0..500 {
+        let (x, y) = (
+            f64::from(k) * 0.173 - 7.0,
+            f64::from(k * 7 % 500) * 0.091 - 3.0,
+        );
+        let h = tracer.height(x, y);
+        let uv = DVec2::new((x + 0.5) / f64::from(N), (y + 0.5) / f64::from(N));
+        let want = sample_bilinear(&map, uv, AddressMode::Repeat);
+        assert!((h - want).abs() < 1e-12, "{x},{y}: {h} vs {want}");
+    }
+}
+
+/// Entries at c = 0 against the CPU ground truth's plane tracer: a plane of
+/// 8 x 8 tiles with 1/32 world units per texel, each entry's ray started
+/// half a unit above its reference point.
+#[test]
+fn flat_entries_match_the_ground_truth() {
+    let map = Arc::new(bricks());
+    let wpt = 1.0 / 32.0;
+    let s_world = 0.06;
+    let s = s_world / wpt;
+    let tracer = Tracer::new(&map, AddressMode::Repeat, s);
+    let scene = RefScene {
+        camera: Camera::look_at(DVec3::Y, DVec3::ZERO, DVec3::Z, 45.0, (4, 4), (0.1, 10.0)),
+        objects: vec![RefObject {
+            surface: BaseSurface::Plane {
+                size: [8.0, 8.0],
+                tile: [8.0, 8.0],
+                mirror_u: false,
+            },
+            to_world: DMat4::IDENTITY,
+            height: Some(map.clone()),
+            height_scale: s_world,
+            z0: 1.0,
+            address: AddressMode::Repeat,
+            id: 0,
+        }],
+    };
+    let prepared = scene.prepare();
+    let mut worst = 0.0f64;
+    let mut count = 0;
+    for y in 0..N {
+        for x in 0..N {
+            // Tile (3, 4) of the plane: uv = tile + texel centre.
+            let u = 3.0 + (f64::from(x) + 0.5) / f64::from(N);
+            let v = 4.0 + (f64::from(y) + 0.5) / f64::from(N);
+            let p = DVec3::new(u - 4.0, 0.0, -(v - 4.0));
+            for ti in 0..4 {
+                let theta = (f64::from(ti) + 0.5) * FRAC_PI_2 / 4.0;
+                for pj in 0..16 {
+                    let phi = (f64::from(pj) + 0.5) * std::f64::consts::TAU / 16.0;
+                    // T = +x, B = -z, N = +y.
+                    let (st, ct) = theta.sin_cos();
+                    let dir = DVec3::new(st * phi.cos(), -ct, -st * phi.sin());
+                    let ray = Ray {
+                        origin: p - 0.5 * dir,
+                        dir,
+                    };
+                    let hit = prepared.trace_ray(&ray).expect("the plane is hit");
+                    let want = (hit.distance - 0.5) / wpt;
+                    let got = tracer
+                        .depth(f64::from(x), f64::from(y), theta, phi, 0.0)
+                        .unwrap();
+                    worst = worst.max((got - want).abs());
+                    count += 1;
+                }
+            }
+        }
+    }
+    let _ = trace_ray; // the free function is the same tracer, prepared per call
+    assert_eq!(count, 32 * 32 * 64);
+    // Measured 6.3e-13 texels (the world-space trace works in other units).
+    assert!(worst < 1e-8, "worst {worst} texels");
+}
+
+#[test]
+fn curved_path_tends_to_the_straight_one() {
+    let map = cobbles();
+    let tracer = Tracer::new(&map, AddressMode::Repeat, 2.0);
+    let mut worst = 0.0f64;
+    for k in 0..400 {
+        let (x, y) = (f64::from(k % 32), f64::from(k / 32 % 32));
+        let theta = 0.1 + 1.3 * f64::from(k % 7) / 6.0;
+        let phi = f64::from(k) * 0.37;
+        let flat = tracer.depth(x, y, theta, phi, 0.0).unwrap();
+        for c in [1e-9, -1e-9] {
+            let curved = tracer.depth(x, y, theta, phi, c).unwrap();
+            worst = worst.max((curved - flat).abs());
+        }
+    }
+    // O(c t²) apart: t < 60 texels gives < 4e-6.
+    assert!(worst < 1e-5, "worst {worst}");
+}
+
+#[test]
+fn raw_table_is_deterministic_and_matches_the_tracer() {
+    let map = cobbles();
+    let p = params(1.5, CurvatureRange::covering(-0.1, 0.1, 4));
+    let a = RawTable::compute(&map, &p, false).unwrap();
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let b = one.install(|| RawTable::compute(&map, &p, false).unwrap());
+    assert!(a.depth == b.depth && a.mvm == b.mvm);
+    let tracer = Tracer::new(&map, p.address, 1.5);
+    for (x, y, ti, pj, ck) in [(0, 0, 0, 0, 0), (5, 9, 3, 11, 3), (31, 31, 2, 15, 1)] {
+        let want = tracer.depth(
+            f64::from(x),
+            f64::from(y),
+            p.theta(ti),
+            p.phi(pj),
+            p.curvatures.value(ck),
+        );
+        assert_eq!(a.depth(x, y, ti, pj, ck), want.map(|d| d as f32));
+    }
+    // The factorisation is deterministic too.
+    let fa = a.factorize(4, 2);
+    let fb = one.install(|| a.factorize(4, 2));
+    assert_eq!(fa, fb);
+}
+
+#[test]
+fn full_rank_reconstructs_exactly() {
+    let map = bricks();
+    let p = params(1.28, CurvatureRange::covering(-0.15, 0.15, 4));
+    let raw = RawTable::compute(&map, &p, false).unwrap();
+    assert!(raw.miss_fraction() > 0.01, "{}", raw.miss_fraction());
+    let full = raw.factorize(p.columns(), p.mvm_columns());
+    assert_eq!(full.k as usize, p.columns());
+    let err = measure(&raw, &full);
+    // Measured: max 3.3e-6 texels, no hit/miss disagreement.
+    assert!(err.depth.max < 1e-4, "{:?}", err.depth);
+    assert_eq!(err.hit_miss_disagreement, 0.0);
+}
+
+/// bricks-plane and cobble-sphere geometry with 32-texel maps.
+fn scene_params(map_surface: &BaseSurface, s_world: f64) -> VdmParams {
+    let wpt = world_per_texel(map_surface, 1.0, N, N);
+    VdmParams {
+        theta_samples: 4,
+        phi_samples: 16,
+        curvatures: CurvatureRange::from_surfaces(&[(map_surface.clone(), 1.0)], wpt, 4),
+        ..VdmParams::new(s_world, wpt)
+    }
+}
+
+#[test]
+fn default_k_meets_the_error_budget() {
+    let plane = BaseSurface::Plane {
+        size: [2.0, 2.0],
+        tile: [2.0, 2.0],
+        mirror_u: false,
+    };
+    let mut bricks_p = scene_params(&plane, 0.04);
+    // The plane needs no curvature: take cobble-sphere's so that four
+    // layers are exercised (the wall wrapped on a unit sphere).
+    let sphere = BaseSurface::Sphere { radius: 1.0 };
+    bricks_p.curvatures =
+        CurvatureRange::from_surfaces(&[(sphere.clone(), 1.0)], bricks_p.world_per_texel, 4);
+    let cobble_p = scene_params(&sphere, 0.03);
+    for (name, map, p) in [
+        ("bricks", bricks(), bricks_p),
+        ("cobbles", cobbles(), cobble_p),
+    ] {
+        let table = build(&map, &p, &BuildOptions::default()).unwrap();
+        let st = &table.stats;
+        eprintln!(
+            "{name}: S = {:.3} texels, c = {:?}, misses {:.3}, f32 {:?}, f16 {:?}",
+            p.scale_texels(),
+            p.curvatures.values(),
+            st.miss_fraction,
+            st.f32,
+            st.f16
+        );
+        // Measured (k = 8, k_mvm = 4): see the report.
+        assert!(st.f16.depth.p95 <= 0.5, "{name}: {:?}", st.f16);
+        assert!(st.f16.hit_miss_disagreement <= 0.01, "{name}: {:?}", st.f16);
+    }
+}
+
+/// The factors bit for bit (the singular values travel as JSON text, to
+/// within an ulp).
+fn assert_same_factors(a: &Compressed, b: &Compressed) {
+    assert_eq!((a.k, a.k_mvm), (b.k, b.k_mvm));
+    assert!(a.d_weights == b.d_weights && a.d_basis == b.d_basis);
+    assert!(a.mvm_weights == b.mvm_weights && a.mvm_basis == b.mvm_basis);
+}
+
+#[test]
+fn cache_hits_on_the_same_inputs_only() {
+    let dir = scratch("cache");
+    let map = cobbles();
+    let p = params(1.0, CurvatureRange::covering(-0.05, 0.1, 4));
+    let opts = BuildOptions {
+        cache_dir: Some(dir.clone()),
+        progress: false,
+    };
+    let first = build(&map, &p, &opts).unwrap();
+    assert!(!first.cache_hit);
+    let second = build(&map, &p, &opts).unwrap();
+    assert!(second.cache_hit);
+    assert_same_factors(&second.compressed, &first.compressed);
+    assert_eq!(second.stats.entries, first.stats.entries);
+    let changed = [
+        VdmParams {
+            height_scale: 1.1,
+            ..p
+        },
+        VdmParams {
+            world_per_texel: 0.9,
+            ..p
+        },
+        VdmParams {
+            theta_samples: 5,
+            ..p
+        },
+        VdmParams {
+            phi_samples: 8,
+            ..p
+        },
+        VdmParams {
+            curvatures: CurvatureRange::covering(-0.05, 0.12, 4),
+            ..p
+        },
+        VdmParams { k: 4, ..p },
+        VdmParams { k_mvm: 2, ..p },
+        VdmParams {
+            address: AddressMode::Clamp,
+            ..p
+        },
+    ];
+    for q in &changed {
+        assert!(!build(&map, q, &opts).unwrap().cache_hit, "{q:?}");
+    }
+    // A different map with the same parameters.
+    let mut other = cobbles().texels().to_vec();
+    other[0] ^= 1;
+    let other = HeightMap::from_fn(N, N, map.bits(), |i, j| {
+        f64::from(other[(j * N + i) as usize]) / f64::from(map.bits().max_value())
+    })
+    .unwrap();
+    assert!(!build(&other, &p, &opts).unwrap().cache_hit);
+    // A corrupt cache file is rebuilt, not trusted.
+    let path = dir.join(format!("{:016x}.vdm", first.key));
+    std::fs::write(&path, b"ASPVDM\0\x01garbage").unwrap();
+    assert!(!build(&map, &p, &opts).unwrap().cache_hit);
+    assert!(matches!(
+        VdmTable::from_bytes(b"nope", Path::new("x")),
+        Err(VdmError::Corrupt { .. })
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn gpu_layout_holds_the_f16_factors() {
+    let map = cobbles();
+    let p = VdmParams {
+        k: 6,
+        k_mvm: 3,
+        ..params(1.0, CurvatureRange::covering(-0.05, 0.1, 4))
+    };
+    let table = build(&map, &p, &BuildOptions::default()).unwrap();
+    let gpu = table.gpu_layout();
+    assert_eq!((gpu.d_weights.width, gpu.d_weights.layers), (N, 2));
+    assert_eq!(
+        (gpu.d_eigen.width, gpu.d_eigen.height, gpu.d_eigen.layers),
+        (16, 4, 8)
+    );
+    assert_eq!((gpu.mvm_eigen.height, gpu.mvm_eigen.layers), (1, 4));
+    assert_eq!(gpu.d_eigen.address_u, AddressMode::Repeat);
+    assert_eq!(gpu.d_eigen.address_v, AddressMode::Clamp);
+    let half = table.compressed.to_f16();
+    let groups = 2;
+    for (x, y, ti, pj, ck) in [(3, 4, 0, 5, 0), (31, 0, 3, 15, 3), (10, 20, 2, 7, 1)] {
+        let mut sum = 0.0f32;
+        for g in 0..groups {
+            let w = gpu.d_weights.texel(x, y, g);
+            let e = gpu.d_eigen.texel(pj, ti, ck * groups + g);
+            sum += (0..4).map(|c| w[c] * e[c]).sum::<f32>();
+        }
+        let row = (y * N + x) as usize;
+        let col = ((ck * 4 + ti) * 16 + pj) as usize;
+        let want = half.depth(row, col);
+        assert!(
+            (sum - want).abs() <= 1e-5 * want.abs().max(1.0),
+            "{sum} vs {want}"
+        );
+        // The padding channels of the last group are zero.
+        assert_eq!(gpu.d_weights.texel(x, y, 1)[2..], [0.0, 0.0]);
+    }
+    // Sizes: 8 bytes a texel.
+    assert_eq!(gpu.d_weights.bytes.len(), 32 * 32 * 2 * 8);
+    assert_eq!(gpu.total_bytes() as u64, table.stats.compressed_bytes);
+    // The file round-trips.
+    let back = VdmTable::from_bytes(&table.to_bytes(), Path::new("t")).unwrap();
+    assert_same_factors(&back.compressed, &table.compressed);
+    assert_eq!(back.params, table.params);
+}
+
+#[test]
+fn curvature_range_from_surfaces() {
+    let torus = BaseSurface::Torus {
+        major_radius: 1.0,
+        minor_radius: 0.4,
+    };
+    let sphere = BaseSurface::Sphere { radius: 0.5 };
+    let (lo, hi) = world_curvature_range(&[(torus.clone(), 2.0), (sphere.clone(), 1.0)]);
+    assert!((lo + 1.0 / (0.6 * 2.0)).abs() < 1e-12 && (hi - 2.0).abs() < 1e-12);
+    let r = CurvatureRange::from_surfaces(&[(torus, 2.0), (sphere, 1.0)], 0.01, 16);
+    let v = r.values();
+    assert_eq!(v[r.zero_index as usize], 0.0);
+    assert!(r.min() <= lo * 0.01 && r.max() >= hi * 0.01, "{v:?}");
+    assert!(r.min() < 0.0);
+    // Convex only still gets one layer below zero.
+    let r = CurvatureRange::from_surfaces(&[(BaseSurface::Sphere { radius: 1.0 }, 1.0)], 0.1, 4);
+    assert_eq!(r.zero_index, 1);
+    assert!((r.max() - 0.1).abs() < 1e-15 && r.min() < 0.0);
+    // Planes need one layer.
+    let plane = BaseSurface::Plane {
+        size: [1.0, 1.0],
+        tile: [1.0, 1.0],
+        mirror_u: false,
+    };
+    assert_eq!(
+        CurvatureRange::from_surfaces(&[(plane.clone(), 1.0)], 0.1, 8),
+        CurvatureRange::zero()
+    );
+    assert!((world_per_texel(&plane, 2.0, 4, 4) - 0.5).abs() < 1e-15);
+    let (c0, c1, f) = r.locate(0.025);
+    assert_eq!((c0, c1), (1, 2));
+    assert!((f - 0.5).abs() < 1e-12);
+}
+
+#[test]
+fn bad_parameters_are_refused() {
+    let map = cobbles();
+    let p = params(1.0, CurvatureRange::covering(-0.05, 0.1, 4));
+    let bad = [
+        VdmParams { k: 0, ..p },
+        VdmParams { k: 17, ..p },
+        VdmParams {
+            height_scale: f64::NAN,
+            ..p
+        },
+        VdmParams {
+            world_per_texel: 0.0,
+            ..p
+        },
+        VdmParams {
+            theta_samples: 0,
+            ..p
+        },
+        VdmParams {
+            curvatures: CurvatureRange::covering(-1.0, 1.0, 4),
+            ..p
+        },
+    ];
+    for q in bad {
+        assert!(matches!(
+            build(&map, &q, &BuildOptions::default()),
+            Err(VdmError::InvalidParameter { .. })
+        ));
+    }
+}
+
+#[test]
+fn downsampling_box_filters() {
+    let map = HeightMap::from_fn(10, 6, BitDepth::Sixteen, |i, j| f64::from(i + j) / 20.0).unwrap();
+    let (small, f) = downsample(&map, 4);
+    assert_eq!((f, small.width(), small.height()), (3, 4, 2));
+    // Block (0, 0): texels i, j in 0..3 -> mean (i + j) / 20 = 2 / 20.
+    assert!((small.value(0, 0) - 0.1).abs() < 1e-4);
+    // The last column averages the single texel column 9 (rows 0..3).
+    assert!((small.value(3, 0) - 10.0 / 20.0).abs() < 1e-4);
+    assert_eq!(downsample(&map, 10).1, 1);
+}
+
+#[test]
+fn direction_angles_invert_the_ray() {
+    let (theta, phi) = (0.7f64, 4.0f64);
+    let dir = DVec3::new(
+        theta.sin() * phi.cos(),
+        theta.sin() * phi.sin(),
+        -theta.cos(),
+    );
+    let (t, p) = direction_angles(dir * 3.0);
+    assert!((t - theta).abs() < 1e-12 && (p - phi).abs() < 1e-12);
+}
