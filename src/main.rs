@@ -155,8 +155,9 @@ enum VdmCommand {
         #[arg(long, default_value_t = 16)]
         curvatures: u32,
         /// Curvature range MIN:MAX in texel units of the table (0 is always
-        /// a sample); default ±2π/W, a sphere carrying one tile round its
-        /// equator.
+        /// a sample); default ±min(2π/W, 1/(5S)): a sphere carrying one
+        /// tile round its equator, with the shell at most a fifth of the
+        /// radius of curvature.
         #[arg(long, value_name = "MIN:MAX")]
         curvature_range: Option<String>,
         /// Eigen-functions of the depth (1..=16).
@@ -625,7 +626,11 @@ fn vdm_build(a: &VdmBuildArgs) -> anyhow::Result<()> {
     }
     let (lo, hi) = match a.curvature_range {
         None => {
-            let c = std::f64::consts::TAU / f64::from(table_map.width());
+            // One tile round a sphere's equator, kept to a shell of at most a
+            // fifth of the radius of curvature (the grid may reach twice it
+            // on one side, within the 1/2 that validation allows).
+            let s_texels = a.height_scale / world_per_texel;
+            let c = (std::f64::consts::TAU / f64::from(table_map.width())).min(0.2 / s_texels);
             (-c, c)
         }
         Some(text) => {

@@ -297,7 +297,8 @@ fn full_rank_reconstructs_exactly() {
     let full = raw.factorize(p.columns(), p.mvm_columns());
     assert_eq!(full.k as usize, p.columns());
     let err = measure(&raw, &full);
-    // Measured: max 3.3e-6 texels, no hit/miss disagreement.
+    // Measured: max 9.5e-7 texels (f32 rounding), RMSE 1.1e-7, no hit/miss
+    // disagreement.
     assert!(err.depth.max < 1e-4, "{:?}", err.depth);
     assert_eq!(err.hit_miss_disagreement, 0.0);
 }
@@ -341,7 +342,8 @@ fn default_k_meets_the_error_budget() {
             st.f32,
             st.f16
         );
-        // Measured (k = 8, k_mvm = 4): see the report.
+        // Measured (k = 8, k_mvm = 4, f16): bricks S = 1.28 p95 0.345 texel,
+        // no disagreement; cobbles S = 0.27 p95 0.120, disagreement 0.15 %.
         assert!(st.f16.depth.p95 <= 0.5, "{name}: {:?}", st.f16);
         assert!(st.f16.hit_miss_disagreement <= 0.01, "{name}: {:?}", st.f16);
     }
@@ -358,8 +360,13 @@ fn assert_same_factors(a: &Compressed, b: &Compressed) {
 #[test]
 fn cache_hits_on_the_same_inputs_only() {
     let dir = scratch("cache");
-    let map = cobbles();
-    let p = params(1.0, CurvatureRange::covering(-0.05, 0.1, 4));
+    // Eleven builds: a 16x16 map and 2 x 8 directions keep it short.
+    let map = downsample(&cobbles(), 16).0;
+    let p = VdmParams {
+        theta_samples: 2,
+        phi_samples: 8,
+        ..params(1.0, CurvatureRange::covering(-0.05, 0.1, 4))
+    };
     let opts = BuildOptions {
         cache_dir: Some(dir.clone()),
         progress: false,
@@ -380,11 +387,11 @@ fn cache_hits_on_the_same_inputs_only() {
             ..p
         },
         VdmParams {
-            theta_samples: 5,
+            theta_samples: 3,
             ..p
         },
         VdmParams {
-            phi_samples: 8,
+            phi_samples: 4,
             ..p
         },
         VdmParams {
@@ -402,10 +409,10 @@ fn cache_hits_on_the_same_inputs_only() {
         assert!(!build(&map, q, &opts).unwrap().cache_hit, "{q:?}");
     }
     // A different map with the same parameters.
-    let mut other = cobbles().texels().to_vec();
+    let mut other = map.texels().to_vec();
     other[0] ^= 1;
-    let other = HeightMap::from_fn(N, N, map.bits(), |i, j| {
-        f64::from(other[(j * N + i) as usize]) / f64::from(map.bits().max_value())
+    let other = HeightMap::from_fn(16, 16, map.bits(), |i, j| {
+        f64::from(other[(j * 16 + i) as usize]) / f64::from(map.bits().max_value())
     })
     .unwrap();
     assert!(!build(&other, &p, &opts).unwrap().cache_hit);
