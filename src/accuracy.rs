@@ -78,6 +78,7 @@ pub fn measure(
         &RenderOptions {
             analysis: true,
             timed_frames: options.timed_frames,
+            ..Default::default()
         },
     )?;
     let truth = ground_truth(scene, &options.truth)?;

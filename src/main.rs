@@ -54,6 +54,15 @@ enum Command {
         /// Print the frame's pipeline statistics (patches, TES invocations, primitives, fragments).
         #[arg(long)]
         stats: bool,
+        /// Overlay the edges of every drawn (tessellated) triangle.
+        #[arg(long)]
+        wireframe: bool,
+        /// Cull nothing and paint back faces magenta (a hole in a closed surface shows).
+        #[arg(long)]
+        flag_back_faces: bool,
+        /// Timed frames after a warm-up; prints the median timestamp and wall time.
+        #[arg(long, default_value_t = 0)]
+        timed: u32,
     },
     /// Every registered technique on every scene, plus a labelled contact sheet.
     Gallery {
@@ -304,6 +313,9 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             set,
             explain,
             stats,
+            wireframe,
+            flag_back_faces,
+            timed,
         } => {
             let loaded = load_scene(scene, technique, size, set)?;
             let ctx = context(cli)?;
@@ -311,16 +323,23 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 ctx.clone(),
                 ShaderCompiler::new(default_glsl_root())?,
             );
-            let out =
-                renderer
-                    .render(&loaded, &Default::default())
-                    .map_err(|e| -> anyhow::Error {
-                        if e.is_user_error() {
-                            UserError(e.to_string()).into()
-                        } else {
-                            e.into()
-                        }
-                    })?;
+            let out = renderer
+                .render(
+                    &loaded,
+                    &asperity::render::renderer::RenderOptions {
+                        timed_frames: *timed,
+                        wireframe: *wireframe,
+                        flag_back_faces: *flag_back_faces,
+                        ..Default::default()
+                    },
+                )
+                .map_err(|e| -> anyhow::Error {
+                    if e.is_user_error() {
+                        UserError(e.to_string()).into()
+                    } else {
+                        e.into()
+                    }
+                })?;
             asperity::io::write_png_atomic(output, &out.color)?;
             if *explain {
                 print!("{}", out.plan.explain());
@@ -329,6 +348,9 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 for (name, value) in &out.statistics {
                     println!("  {name:<44} {value}");
                 }
+            }
+            if let (Some(g), Some(w)) = (out.timing.median_gpu_ms(), out.timing.median_wall_ms()) {
+                println!("  median of {timed} frames: timestamps {g:.3} ms, wall {w:.3} ms");
             }
             println!("wrote {}", output.display());
             check_validation(&ctx)

@@ -81,6 +81,7 @@ pub fn render_triangle(
             write: true,
             compare: crate::gpu::CompareOp::Less,
         }),
+        depth_bias: None,
         color_formats: vec![(Format::Rgba8Unorm, crate::gpu::BlendMode::Replace)],
         depth_format: Some(Format::D32Float),
         set_layouts: Vec::new(),

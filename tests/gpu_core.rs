@@ -119,6 +119,7 @@ fn push_range_beyond_device_limit_is_refused() {
         cull: asperity::gpu::CullMode::None,
         front_face: asperity::gpu::FrontFace::CounterClockwise,
         depth: None,
+        depth_bias: None,
         color_formats: vec![],
         depth_format: None,
         set_layouts: vec![],

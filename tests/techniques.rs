@@ -45,6 +45,7 @@ fn render(r: &Renderer, scene: &LoadedScene, analysis: bool) -> RenderOutput {
         &RenderOptions {
             analysis,
             timed_frames: 0,
+            ..Default::default()
         },
     )
     .unwrap_or_else(|e| panic!("{}: {e}", scene.file.display()))

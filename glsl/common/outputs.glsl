@@ -24,11 +24,35 @@ layout(location = 2) out vec4 o_base;
 
 // landed_uv: unwrapped uv of the surface point the pixel shows;
 // distance: camera to that point, world units; status: ASP_STATUS_*.
+//
+// Renderer variants (RenderOptions): ASP_FLAG_BACK_FACES paints back faces
+// in ASP_BACK_FACE_FLAG (the pipeline then culls nothing), so a hole that
+// shows the inside of a closed surface is visible; ASP_WIREFRAME is the
+// line overlay pass, which writes its colour and adds zero to the analysis
+// targets (their blend is additive), leaving them as the fill pass wrote.
+#define ASP_BACK_FACE_FLAG vec3(1.0, 0.0, 1.0)
+#define ASP_WIREFRAME_COLOR vec3(0.0, 1.0, 0.25)
+
 void asp_write(vec3 linear_rgb, vec2 landed_uv, float distance, float status, vec2 base_uv) {
-    o_color = vec4(linear_rgb, 1.0);
+#if defined(ASP_WIREFRAME)
+    o_color = vec4(ASP_WIREFRAME_COLOR, 1.0);
+#ifdef ASP_ANALYSIS
+    o_landed = vec4(0.0);
+    o_base = vec4(0.0);
+#endif
+    return;
+#else
+    vec3 rgb = linear_rgb;
+#ifdef ASP_FLAG_BACK_FACES
+    if (!gl_FrontFacing) {
+        rgb = ASP_BACK_FACE_FLAG;
+    }
+#endif
+    o_color = vec4(rgb, 1.0);
 #ifdef ASP_ANALYSIS
     o_landed = vec4(landed_uv, distance, status);
     o_base = vec4(base_uv, float(object.surface.y + 1), 0.0);
+#endif
 #endif
 }
 

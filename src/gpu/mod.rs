@@ -38,8 +38,8 @@ pub use memory::{
     Sampler, SamplerDesc,
 };
 pub use pipeline::{
-    BindingKind, BlendMode, CompareOp, ComputePipeline, ComputePipelineDesc, CullMode, DepthDesc,
-    DescriptorPool, DescriptorSet, DescriptorWrite, FrontFace, GraphicsPipeline,
+    BindingKind, BlendMode, CompareOp, ComputePipeline, ComputePipelineDesc, CullMode, DepthBias,
+    DepthDesc, DescriptorPool, DescriptorSet, DescriptorWrite, FrontFace, GraphicsPipeline,
     GraphicsPipelineDesc, PolygonMode, PushConstantRange, SetLayoutBinding, SetLayoutDesc,
     ShaderStage, ShaderStageDesc, SpecConstant, Topology, VertexAttribute, VertexLayout,
 };

@@ -126,6 +126,30 @@ pub struct DepthDesc {
     pub compare: CompareOp,
 }
 
+/// Polygon depth offset (also applied in line polygon mode): depth +=
+/// constant * r + slope * max|dz/dx, dz/dy|. Stored as f32 bits so the desc
+/// stays `Eq + Hash`; build with [`DepthBias::new`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct DepthBias {
+    constant_bits: u32,
+    slope_bits: u32,
+}
+
+impl DepthBias {
+    pub fn new(constant: f32, slope: f32) -> DepthBias {
+        DepthBias {
+            constant_bits: constant.to_bits(),
+            slope_bits: slope.to_bits(),
+        }
+    }
+    pub fn constant(&self) -> f32 {
+        f32::from_bits(self.constant_bits)
+    }
+    pub fn slope(&self) -> f32 {
+        f32::from_bits(self.slope_bits)
+    }
+}
+
 /// Fixed-function blending of one colour attachment.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum BlendMode {
@@ -178,6 +202,8 @@ pub struct GraphicsPipelineDesc {
     pub cull: CullMode,
     pub front_face: FrontFace,
     pub depth: Option<DepthDesc>,
+    /// Depth offset of rasterised polygons (None: off).
+    pub depth_bias: Option<DepthBias>,
     /// One entry per colour attachment.
     pub color_formats: Vec<(Format, BlendMode)>,
     pub depth_format: Option<Format>,
@@ -448,6 +474,13 @@ impl GraphicsPipeline {
                 FrontFace::Clockwise => vk::FrontFace::CLOCKWISE,
             })
             .line_width(1.0);
+        let raster = match desc.depth_bias {
+            Some(b) => raster
+                .depth_bias_enable(true)
+                .depth_bias_constant_factor(b.constant())
+                .depth_bias_slope_factor(b.slope()),
+            None => raster,
+        };
         let multisample = vk::PipelineMultisampleStateCreateInfo::default()
             .rasterization_samples(vk::SampleCountFlags::TYPE_1);
         let depth = desc.depth.unwrap_or(DepthDesc {

@@ -5,4 +5,5 @@
 pub mod lighting;
 pub mod plan;
 pub mod renderer;
+pub mod tess;
 pub mod uniforms;

@@ -24,6 +24,9 @@ pub fn default_density(surface: &BaseSurface) -> [u32; 2] {
     }
 }
 
+/// The scene's mesh density of an object (techniques drawing patches or a
+/// dense displaced grid get theirs from [`crate::render::tess::base_density`];
+/// the renderer writes the density it built back into the plan).
 pub fn object_density(o: &ObjectDesc) -> [u32; 2] {
     o.density.unwrap_or_else(|| default_density(&o.surface))
 }
@@ -103,6 +106,9 @@ pub struct Plan {
     pub chord_errors: Vec<(String, f64, f64)>,
     /// Shader files actually compiled this render (cache misses).
     pub compiled: Vec<String>,
+    /// Per tessellated object: factor mode, patches, predicted factors and
+    /// how many patches clamp at the device's maximum (filled when built).
+    pub tessellation: Vec<crate::render::tess::TessReport>,
 }
 
 impl Plan {
@@ -179,6 +185,7 @@ impl Plan {
             costs: Vec::new(),
             chord_errors: Vec::new(),
             compiled: Vec::new(),
+            tessellation: Vec::new(),
         }
     }
 
@@ -217,6 +224,15 @@ impl Plan {
                 "    {}: {} [{}x{}] = {} triangles, material {}{chord}\n",
                 o.name, o.surface, o.density[0], o.density[1], o.triangles, o.material
             ));
+        }
+        if !self.tessellation.is_empty() {
+            s.push_str("  tessellation (CPU twin of the TCS factors, before culling):\n");
+            for t in &self.tessellation {
+                s.push_str(&format!(
+                    "    {}: mode {}, {} patches, edge factors {:.2}..{:.2}, {} patches clamped at the device maximum {}\n",
+                    t.object, t.mode, t.patches, t.min_factor, t.max_factor, t.clamped, t.max_level
+                ));
+            }
         }
         s.push_str("  materials:\n");
         for m in &self.materials {

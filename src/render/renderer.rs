@@ -9,14 +9,15 @@
 
 use crate::gpu::{
     BindingKind, BlendMode, Buffer, BufferUsage, ClearValue, CompareOp, Context, CullMode,
-    DepthDesc, DescriptorPool, DescriptorSet, DescriptorWrite, FilterGpu, Format, FrontFace,
-    GpuError, GraphicsPipeline, GraphicsPipelineDesc, Image, ImageDesc, ImageLayout, ImageUsage,
-    PipelineStatisticsPool, PolygonMode, RenderTarget, RenderingDesc, Sampler, SamplerDesc,
-    SetLayoutBinding, SetLayoutDesc, ShaderStage, ShaderStageDesc, SpecConstant, TimestampPool,
-    Topology, VertexAttribute, VertexLayout,
+    DepthBias, DepthDesc, DescriptorPool, DescriptorSet, DescriptorWrite, FilterGpu, Format,
+    FrontFace, GpuError, GraphicsPipeline, GraphicsPipelineDesc, Image, ImageDesc, ImageLayout,
+    ImageUsage, PipelineStatisticsPool, PolygonMode, RenderTarget, RenderingDesc, Sampler,
+    SamplerDesc, SetLayoutBinding, SetLayoutDesc, ShaderStage, ShaderStageDesc, SpecConstant,
+    TimestampPool, Topology, VertexAttribute, VertexLayout,
 };
 use crate::render::lighting::{self, Light, LightSet};
-use crate::render::plan::{NormalSource, Plan, object_density, reference_jacobian};
+use crate::render::plan::{NormalSource, Plan, reference_jacobian};
+use crate::render::tess;
 use crate::render::uniforms::Std140;
 use crate::scene::camera::Camera;
 use crate::scene::desc::{LightDesc, LoadedScene, MaterialDesc, Sampling};
@@ -52,6 +53,19 @@ pub struct RenderOptions {
     pub analysis: bool,
     /// Timed frames after one warm-up frame (0: render once, untimed warm-up).
     pub timed_frames: u32,
+    /// Diagnostic: cull nothing and paint back faces in a flag colour
+    /// (magenta, `ASP_BACK_FACE_FLAG`), so a hole in a closed surface shows.
+    pub flag_back_faces: bool,
+    /// Overlay every drawn triangle's edges (a line pass after the fill).
+    pub wireframe: bool,
+}
+
+/// Which renderer variant of a technique's pipeline.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+struct Variant {
+    analysis: bool,
+    flag_back_faces: bool,
+    wireframe: bool,
 }
 
 /// Timestamps and wall times of the timed frames.
@@ -99,7 +113,12 @@ pub struct RenderOutput {
 
 /// Compiled pipelines are kept per (technique, analysis, specialization
 /// values) across renders; the SPIR-V is shared by every specialization.
-type PipelineKey = (&'static str, bool, Vec<(u32, u32)>);
+type PipelineKey = (
+    &'static str,
+    Variant,
+    Vec<(u32, u32)>,
+    Vec<(String, String)>,
+);
 
 /// The specialization constants a material's tunables select.
 pub fn specialization(t: &technique::TechniqueInfo, m: &MaterialDesc) -> Vec<(u32, u32)> {
@@ -117,10 +136,25 @@ pub fn specialization(t: &technique::TechniqueInfo, m: &MaterialDesc) -> Vec<(u3
                     technique::ParamKind::Float { .. } => (v as f32).to_bits(),
                     technique::ParamKind::Int { .. } => v as i32 as u32,
                     technique::ParamKind::Bool => (v != 0.0) as u32,
+                    technique::ParamKind::Choice { .. } => v as u32,
                 };
                 Some((id, bits))
             }
-            ParamBinding::Uniform(_) => None,
+            ParamBinding::Uniform(_) | ParamBinding::Define(_) | ParamBinding::Host => None,
+        })
+        .collect()
+}
+
+/// The preprocessor defines a material's tunables select (`NAME=index`).
+pub fn param_defines(t: &technique::TechniqueInfo, m: &MaterialDesc) -> Vec<(String, String)> {
+    t.params
+        .iter()
+        .filter_map(|p| match p.binding {
+            ParamBinding::Define(name) => {
+                let v = tess::param(t, m, p.name);
+                Some((name.to_string(), format!("{}", v as i64)))
+            }
+            _ => None,
         })
         .collect()
 }
@@ -320,11 +354,18 @@ impl Renderer {
     fn pipeline(
         &self,
         technique_name: &'static str,
-        analysis: bool,
+        variant: Variant,
         spec: &[(u32, u32)],
+        param_defines: &[(String, String)],
         plan: &mut Plan,
     ) -> Result<Arc<GraphicsPipeline>, RenderError> {
-        let key = (technique_name, analysis, spec.to_vec());
+        let analysis = variant.analysis;
+        let key = (
+            technique_name,
+            variant,
+            spec.to_vec(),
+            param_defines.to_vec(),
+        );
         if let Ok(cache) = self.pipelines.lock()
             && let Some(p) = cache.get(&key)
         {
@@ -332,21 +373,36 @@ impl Renderer {
         }
         let t = technique::find(technique_name)
             .ok_or_else(|| input(format!("unknown technique '{technique_name}'")))?;
-        let defines: Vec<(&str, &str)> = if analysis {
-            vec![("ASP_ANALYSIS", "1")]
-        } else {
-            vec![]
-        };
+        let mut defines: Vec<(&str, &str)> = param_defines
+            .iter()
+            .map(|(n, v)| (n.as_str(), v.as_str()))
+            .collect();
+        if analysis {
+            defines.push(("ASP_ANALYSIS", "1"));
+        }
+        if variant.flag_back_faces {
+            defines.push(("ASP_FLAG_BACK_FACES", "1"));
+        }
+        if variant.wireframe {
+            defines.push(("ASP_WIREFRAME", "1"));
+        }
+        let label: String = defines
+            .iter()
+            .map(|(n, v)| {
+                if n == &"ASP_ANALYSIS" {
+                    " +analysis".to_string()
+                } else {
+                    format!(" {n}={v}")
+                }
+            })
+            .collect();
         let mut stages = Vec::new();
         for file in t.stage_files() {
             let before = self.shaders.stats().compiles;
             let compiled = self.shaders.compile(t.name, file, &defines)?;
             if self.shaders.stats().compiles > before {
-                plan.record(
-                    format!("compile {file}{}", if analysis { " +analysis" } else { "" }),
-                    compiled.compile_time,
-                );
-                plan.compiled.push(file.to_string());
+                plan.record(format!("compile {file}{label}"), compiled.compile_time);
+                plan.compiled.push(format!("{file}{label}"));
             }
             stages.push(ShaderStageDesc {
                 stage: compiled.stage,
@@ -358,13 +414,20 @@ impl Renderer {
             });
         }
         let mut color_formats = vec![(Format::Rgba8Srgb, BlendMode::Replace)];
+        // The wireframe pass adds zero to the analysis targets: they keep
+        // what the fill pass wrote.
+        let analysis_blend = if variant.wireframe {
+            BlendMode::Add
+        } else {
+            BlendMode::Replace
+        };
         if analysis {
-            color_formats.push((Format::Rgba32Float, BlendMode::Replace));
-            color_formats.push((Format::Rgba32Float, BlendMode::Replace));
+            color_formats.push((Format::Rgba32Float, analysis_blend));
+            color_formats.push((Format::Rgba32Float, analysis_blend));
         }
         let tess = t.stages.tess_control.is_some();
         let desc = GraphicsPipelineDesc {
-            name: format!("{}{}", t.name, if analysis { "+analysis" } else { "" }),
+            name: format!("{}{label}", t.name),
             stages,
             vertex: vertex_layout(),
             topology: if tess {
@@ -372,14 +435,33 @@ impl Renderer {
             } else {
                 Topology::TriangleList
             },
-            polygon_mode: PolygonMode::Fill,
-            cull: CullMode::Back,
+            polygon_mode: if variant.wireframe {
+                PolygonMode::Line
+            } else {
+                PolygonMode::Fill
+            },
+            cull: if variant.flag_back_faces {
+                CullMode::None
+            } else {
+                CullMode::Back
+            },
             front_face: FrontFace::CounterClockwise,
-            depth: Some(DepthDesc {
-                test: true,
-                write: true,
-                compare: CompareOp::Less,
+            depth: Some(if variant.wireframe {
+                DepthDesc {
+                    test: true,
+                    write: false,
+                    compare: CompareOp::LessOrEqual,
+                }
+            } else {
+                DepthDesc {
+                    test: true,
+                    write: true,
+                    compare: CompareOp::Less,
+                }
             }),
+            // Lines pulled towards the eye so the filled triangles they
+            // outline do not hide them.
+            depth_bias: variant.wireframe.then(|| DepthBias::new(-4.0, -1.0)),
             color_formats,
             depth_format: Some(Format::D32Float),
             set_layouts: shared_set_layouts(),
@@ -417,14 +499,29 @@ impl Renderer {
         // One per material: materials sharing a technique and its
         // specialization share the pipeline through the cache.
         let mut pipelines: HashMap<String, Arc<GraphicsPipeline>> = HashMap::new();
+        let mut overlays: HashMap<String, Arc<GraphicsPipeline>> = HashMap::new();
+        let variant = Variant {
+            analysis: options.analysis,
+            flag_back_faces: options.flag_back_faces,
+            wireframe: false,
+        };
         for pm in plan.materials.clone() {
             let m = &desc.materials[&pm.name];
             let Some(t) = technique::find(pm.technique) else {
                 continue;
             };
             let spec = specialization(t, m);
-            let p = self.pipeline(t.name, options.analysis, &spec, &mut plan)?;
+            let defs = param_defines(t, m);
+            let p = self.pipeline(t.name, variant, &spec, &defs, &mut plan)?;
             pipelines.insert(pm.name.clone(), p);
+            if options.wireframe {
+                let wire = Variant {
+                    wireframe: true,
+                    ..variant
+                };
+                let p = self.pipeline(t.name, wire, &spec, &defs, &mut plan)?;
+                overlays.insert(pm.name.clone(), p);
+            }
         }
         let Some(layout_source) = pipelines.values().next().cloned() else {
             return Err(input("the scene's objects name no usable material"));
@@ -447,6 +544,8 @@ impl Renderer {
 
         let mut materials: Vec<MaterialGpu> = Vec::new();
         let mut material_index: HashMap<InstanceKey, usize> = HashMap::new();
+        // Per material with a height map: its size and slope bounds.
+        let mut map_info: HashMap<String, MapInfo> = HashMap::new();
         for pm in plan.materials.clone() {
             let m = &desc.materials[&pm.name];
             let mut height_map = None;
@@ -454,6 +553,21 @@ impl Renderer {
                 let start = Instant::now();
                 height_map = material_height(scene, &pm.name, m)?;
                 plan.record(format!("height map {}", pm.name), start.elapsed());
+            }
+            if let Some(h) = &height_map {
+                let displaces = technique::find(pm.technique)
+                    .is_some_and(|t| t.uses(technique::MapKind::Displacement));
+                map_info.insert(
+                    pm.name.clone(),
+                    MapInfo {
+                        size: (h.width(), h.height()),
+                        slope: if displaces {
+                            tess::slope_bounds(h, m.height_scale)
+                        } else {
+                            [0.0; 2]
+                        },
+                    },
+                );
             }
             let flat;
             let h_ref = match &height_map {
@@ -584,9 +698,25 @@ impl Renderer {
         }
 
         let mut objects = Vec::new();
+        let max_level = self.ctx.info().max_tessellation_generation_level;
         for (i, o) in desc.objects.iter().enumerate() {
             let name = plan.objects[i].name.clone();
-            let [nu, nv] = object_density(o);
+            let m = &desc.materials[&o.material];
+            let t = technique::find(&m.technique);
+            let info = map_info.get(&o.material);
+            let [nu, nv] = match t {
+                Some(t) => tess::base_density(t, m, o, info.map(|i| i.size)),
+                None => crate::render::plan::object_density(o),
+            };
+            let triangles = 2 * nu as u64 * nv as u64;
+            if triangles > crate::scene::mesh::MAX_TRIANGLES {
+                return Err(input(format!(
+                    "{name}: [{nu}, {nv}] quads ({triangles} triangles) exceed {}; lower the technique's level",
+                    crate::scene::mesh::MAX_TRIANGLES
+                )));
+            }
+            plan.objects[i].density = [nu, nv];
+            plan.objects[i].triangles = triangles;
             let start = Instant::now();
             let mesh = Mesh::tessellate(&o.surface, nu, nv).map_err(|e| mesh_error(&name, e))?;
             let chord = chord_error(&o.surface, nu, nv).map_err(|e| mesh_error(&name, e))?;
@@ -594,6 +724,20 @@ impl Renderer {
             plan.chord_errors
                 .push((name.clone(), chord.max * s, chord.rms * s));
             plan.record(format!("mesh {name}"), start.elapsed());
+            let tessellated = t.is_some_and(|t| t.stages.tess_control.is_some());
+            let cull = if tessellated {
+                let pad = tess::cull_pad(chord.max * s, m, o.surface.bounding_radius() * s);
+                let slope = info.map_or([0.0; 2], |i| i.slope);
+                [pad as f32, slope[0] as f32, slope[1] as f32]
+            } else {
+                [0.0; 3]
+            };
+            if let (true, Some(t)) = (tessellated, t) {
+                let p = tess::FactorParams::of(t, m, info.map_or((1, 1), |i| i.size));
+                let mv = object_model_view(&camera, o);
+                plan.tessellation
+                    .push(tess::predict(&name, &p, &mesh, &mv, &camera, max_level));
+            }
             let vbytes: Vec<u8> = mesh.vertices.iter().flat_map(vertex_bytes).collect();
             let ibytes: Vec<u8> = mesh.indices.iter().flat_map(|i| i.to_le_bytes()).collect();
             let vertices = Buffer::with_data(
@@ -608,7 +752,7 @@ impl Renderer {
                 BufferUsage::INDEX,
                 &format!("{name}-indices"),
             )?;
-            let ubo = self.object_ubo(&camera, o, i as i32, &name)?;
+            let ubo = self.object_ubo(&camera, o, i as i32, &name, cull)?;
             let derived = plan.materials.iter().any(|pm| {
                 pm.name == o.material && matches!(pm.normal, Some(NormalSource::Derived))
             });
@@ -742,6 +886,13 @@ impl Renderer {
                 cmds.bind_vertex_buffer(&o.vertices);
                 cmds.bind_index_buffer_u32(&o.indices);
                 cmds.draw_indexed(o.index_count);
+                if let Some(overlay) = overlays.get(&m.name) {
+                    cmds.bind_graphics_pipeline(overlay);
+                    cmds.bind_graphics_set(overlay, 0, &frame_set);
+                    cmds.bind_graphics_set(overlay, 1, &material_sets[o.material]);
+                    cmds.bind_graphics_set(overlay, 2, set);
+                    cmds.draw_indexed(o.index_count);
+                }
             }
             cmds.end_rendering();
             cmds.end_statistics(&stats, 0);
@@ -841,12 +992,11 @@ impl Renderer {
         o: &crate::scene::desc::ObjectDesc,
         id: i32,
         name: &str,
+        cull: [f32; 3],
     ) -> Result<Buffer, RenderError> {
         let rotation = crate::scene::rotation(&o.transform);
         let scale = o.transform.scale.unwrap_or(1.0);
-        let model_view = camera.view_from_offset(DVec3::from(o.transform.translation))
-            * DMat4::from_mat3(rotation)
-            * DMat4::from_scale(DVec3::splat(scale));
+        let model_view = object_model_view(camera, o);
         let normal_view = DMat4::from_mat3(camera.view_rotation * rotation);
         let (kind, params) = o.surface.gpu_params();
         let (lo, hi) = o.surface.uv_bounds();
@@ -856,7 +1006,7 @@ impl Renderer {
             .ivec4([kind, id, o.surface.handedness() as i32, 0])
             .vec4(params)
             .vec4([lo[0] as f32, lo[1] as f32, hi[0] as f32, hi[1] as f32])
-            .vec4([scale as f32, 0.0, 0.0, 0.0]);
+            .vec4([scale as f32, cull[0], cull[1], cull[2]]);
         Ok(Buffer::with_data(
             &self.ctx,
             w.bytes(),
@@ -873,7 +1023,12 @@ impl Renderer {
         let mut w = Std140::default();
         w.dmat4(camera.projection())
             .vec4([bg[0] as f32, bg[1] as f32, bg[2] as f32, 1.0])
-            .ivec4([0, (desc.image.sampling == Sampling::Hardware) as i32, 0, 0])
+            .ivec4([
+                0,
+                (desc.image.sampling == Sampling::Hardware) as i32,
+                self.ctx.info().max_tessellation_generation_level as i32,
+                0,
+            ])
             .vec4([
                 camera.width as f32,
                 camera.height as f32,
@@ -916,6 +1071,22 @@ pub fn view_lights(lights: &[LightDesc], camera: &Camera) -> Vec<Light> {
             ),
         })
         .collect()
+}
+
+/// Camera-relative model-view of an object (f64), as its UBO holds it.
+pub fn object_model_view(camera: &Camera, o: &crate::scene::desc::ObjectDesc) -> DMat4 {
+    let rotation = crate::scene::rotation(&o.transform);
+    let scale = o.transform.scale.unwrap_or(1.0);
+    camera.view_from_offset(DVec3::from(o.transform.translation))
+        * DMat4::from_mat3(rotation)
+        * DMat4::from_scale(DVec3::splat(scale))
+}
+
+/// What the object stage needs from a material's height map.
+struct MapInfo {
+    size: (u32, u32),
+    /// `s max|dh/du|`, `s max|dh/dv|` (displacement techniques only).
+    slope: [f64; 2],
 }
 
 fn address_id(a: AddressMode) -> i32 {

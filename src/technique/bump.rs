@@ -3,7 +3,7 @@
 //! N' = N + F_u (n x P_v) + F_v (P_u x n), from the height map's analytic
 //! bilinear derivatives and the surface's unnormalised P_u, P_v.
 
-use super::{MapKind, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
+use super::{BaseMesh, MapKind, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
 
 pub static INFO: TechniqueInfo = TechniqueInfo {
     name: "bump",
@@ -22,4 +22,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     features: &[],
     analysis: STANDARD_ANALYSIS,
     rides_shell: false,
+    base_mesh: BaseMesh::Scene,
 };

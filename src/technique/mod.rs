@@ -9,8 +9,10 @@
 use serde::Serialize;
 
 mod bump;
+mod mesh_displacement;
 mod normal;
 mod pixel_lit;
+mod tess_displacement;
 mod vertex_lit;
 
 /// Every technique asperity ships. Adding one is one line here.
@@ -19,6 +21,8 @@ pub static REGISTRY: &[&TechniqueInfo] = &[
     &pixel_lit::INFO,
     &bump::INFO,
     &normal::INFO,
+    &tess_displacement::INFO,
+    &mesh_displacement::INFO,
 ];
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -43,9 +47,19 @@ pub enum MapKind {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 #[serde(tag = "type", rename_all = "kebab-case")]
 pub enum ParamKind {
-    Int { min: i64, max: i64 },
-    Float { min: f64, max: f64 },
+    Int {
+        min: i64,
+        max: i64,
+    },
+    Float {
+        min: f64,
+        max: f64,
+    },
     Bool,
+    /// One of these words, written as a string; the value is its index.
+    Choice {
+        options: &'static [&'static str],
+    },
 }
 
 /// How a tunable reaches the shaders.
@@ -57,6 +71,27 @@ pub enum ParamBinding {
     Uniform(u32),
     /// Specialization constant id: switches whose off value compiles out.
     Specialization(u32),
+    /// A preprocessor define `NAME=<value>` (a choice's index): for what
+    /// must be a layout qualifier (tessellation spacing). Only the variant
+    /// a material uses is compiled.
+    Define(&'static str),
+    /// Read by the renderer on the CPU (mesh building), not sent to shaders.
+    Host,
+}
+
+/// The base mesh a technique draws.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BaseMesh {
+    /// The scene's `density` (or the surface's default).
+    Scene,
+    /// Patches for a tessellation stage: the renderer pre-subdivides so each
+    /// patch edge spans at most [`crate::render::tess::MAX_PATCH_TEXELS`]
+    /// texels of the height map.
+    Patches,
+    /// The patch grid of [`BaseMesh::Patches`] with each patch cell cut into
+    /// `level x level` quads (the tunable named here), on the CPU.
+    DensePatches { level: &'static str },
 }
 
 /// One tunable, set as `[materials.M.params.TECHNIQUE] name = value` or
@@ -108,6 +143,8 @@ pub struct TechniqueInfo {
     /// `s (1 - z0)` along n) instead of the base: techniques that march the
     /// relief from above. With `z0 = 1` the shell is the base itself.
     pub rides_shell: bool,
+    /// Which mesh the renderer builds for it.
+    pub base_mesh: BaseMesh,
 }
 
 /// The analysis outputs every single-pass technique supports.
@@ -136,6 +173,11 @@ impl TechniqueInfo {
         .flatten()
         .collect()
     }
+}
+
+/// The words of tess-displacement's `mode`, by index.
+pub fn tess_modes() -> &'static [&'static str] {
+    tess_displacement::MODES
 }
 
 /// Looks a technique up by name.
@@ -167,6 +209,15 @@ pub fn check_param(technique: &str, key: &str, value: &toml::Value) -> Result<f6
             .as_bool()
             .map(|b| b as u8 as f64)
             .ok_or_else(|| "expected true or false".to_string()),
+        ParamKind::Choice { options } => {
+            let allowed = || format!("expected one of {}", options.join(", "));
+            let word = value.as_str().ok_or_else(allowed)?;
+            options
+                .iter()
+                .position(|o| *o == word)
+                .map(|i| i as f64)
+                .ok_or_else(|| format!("'{word}': {}", allowed()))
+        }
         ParamKind::Int { min, max } => {
             let v = value
                 .as_integer()
@@ -294,6 +345,9 @@ mod tests {
                     ParamKind::Int { min, max } => (min as f64..=max as f64).contains(&p.default),
                     ParamKind::Float { min, max } => (min..=max).contains(&p.default),
                     ParamKind::Bool => p.default == 0.0 || p.default == 1.0,
+                    ParamKind::Choice { options } => {
+                        p.default.fract() == 0.0 && (p.default as usize) < options.len()
+                    }
                 };
                 assert!(ok, "{}.{} default out of range", t.name, p.name);
             }

@@ -4,7 +4,7 @@
 //! them by the pixel's own |P_u|, |P_v|, so tiling and non-square texel
 //! footprints keep world-unit heights.
 
-use super::{MapKind, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
+use super::{BaseMesh, MapKind, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
 
 pub static INFO: TechniqueInfo = TechniqueInfo {
     name: "normal",
@@ -23,4 +23,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     features: &[],
     analysis: STANDARD_ANALYSIS,
     rides_shell: false,
+    base_mesh: BaseMesh::Scene,
 };

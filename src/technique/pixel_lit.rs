@@ -1,7 +1,7 @@
 //! Per-pixel lighting of the base surface, no relief: the proper fix the
 //! survey names for Gouraud's missed highlights.
 
-use super::{Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
+use super::{BaseMesh, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
 
 pub static INFO: TechniqueInfo = TechniqueInfo {
     name: "pixel-lit",
@@ -20,4 +20,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     features: &[],
     analysis: STANDARD_ANALYSIS,
     rides_shell: false,
+    base_mesh: BaseMesh::Scene,
 };

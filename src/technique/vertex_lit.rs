@@ -1,7 +1,7 @@
 //! Per-vertex (Gouraud) lighting, no relief: the survey's baseline. A pixel
 //! inside a triangle can never be brighter than its brightest vertex.
 
-use super::{Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
+use super::{BaseMesh, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
 
 pub static INFO: TechniqueInfo = TechniqueInfo {
     name: "vertex-lit",
@@ -20,4 +20,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     features: &[],
     analysis: STANDARD_ANALYSIS,
     rides_shell: false,
+    base_mesh: BaseMesh::Scene,
 };

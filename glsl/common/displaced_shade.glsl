@@ -1,0 +1,23 @@
+// The fragment stage both displacement techniques share: the BRDF with the
+// exact normal of the displaced surface at the landed uv (lighting follows
+// the displacement), the albedo at the same uv, and the analysis outputs
+// (landed uv = the interpolated vertex uv, distance = camera distance of the
+// displaced point, base uv = the same uv: the vertex sits over it).
+#ifndef ASP_DISPLACED_SHADE_GLSL
+#define ASP_DISPLACED_SHADE_GLSL
+
+#include <common/bindings.glsl>
+#include <common/frame.glsl>
+#include <common/displaced.glsl>
+#include <common/outputs.glsl>
+
+void asp_displaced_shade(vec3 p_view, vec2 uv) {
+    vec3 n = asp_displaced_normal(uv);
+    vec3 v = normalize(-p_view);
+    AspMaterial m = material.brdf;
+    m.albedo_ks.rgb = asp_albedo(uv);
+    vec3 c = asp_shade(m, frame.lights, p_view, n, v);
+    asp_write(c, uv, length(p_view), ASP_STATUS_HIT, uv);
+}
+
+#endif

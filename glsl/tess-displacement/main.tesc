@@ -1,0 +1,151 @@
+#version 450
+// Edge factors and culling, per patch (invocation 0 decides the levels).
+//
+// Crack-free by construction: outer level i depends only on the two
+// endpoints of the edge opposite corner i (Vulkan's triangle domain), read
+// in a canonical order (by uv), with the same `precise` arithmetic on both
+// patches sharing it; the inner level is the largest outer level. Levels
+// clamp to [1, the device's maxTessellationGenerationLevel] (frame.counts.z).
+// The CPU twin is src/render/tess.rs (it counts the clamped patches).
+layout(vertices = 3) out;
+
+#include <common/bindings.glsl>
+
+#define ASP_MODE_FIXED 0
+#define ASP_MODE_DISTANCE 1
+#define ASP_MODE_SCREEN 2
+#define ASP_MODE_TEXEL 3
+
+layout(constant_id = 0) const int MODE = ASP_MODE_SCREEN;
+layout(constant_id = 1) const bool CULL = true;
+
+layout(location = 0) in vec3 c_view[];
+layout(location = 1) in vec3 c_normal[];
+layout(location = 2) in vec2 c_jacobian[];
+layout(location = 3) in vec2 c_uv[];
+
+layout(location = 0) out vec2 t_uv[];
+
+// Tunable slots (src/technique/tess_displacement.rs).
+#define ASP_LEVEL 0
+#define ASP_NEAR 1
+#define ASP_FAR 2
+#define ASP_EDGE_PX 3
+#define ASP_TEXELS_PER_SEGMENT 4
+
+float asp_edge_factor(vec3 pa, vec3 pb, vec2 ua, vec2 ub) {
+    // Canonical endpoint order, so both patches run the same operations.
+    if (ub.x < ua.x || (ub.x == ua.x && ub.y < ua.y)) {
+        vec3 tp = pa;
+        pa = pb;
+        pb = tp;
+        vec2 tu = ua;
+        ua = ub;
+        ub = tu;
+    }
+    float max_level = float(frame.counts.z);
+    precise float f;
+    if (MODE == ASP_MODE_FIXED) {
+        f = asp_tunable(ASP_LEVEL);
+    } else if (MODE == ASP_MODE_DISTANCE) {
+        precise vec3 mid = 0.5 * (pa + pb);
+        precise float d = length(mid);
+        float near = asp_tunable(ASP_NEAR);
+        float far = asp_tunable(ASP_FAR);
+        precise float t = clamp((d - near) / max(far - near, 1e-6), 0.0, 1.0);
+        f = asp_tunable(ASP_LEVEL) + (1.0 - asp_tunable(ASP_LEVEL)) * t;
+    } else if (MODE == ASP_MODE_SCREEN) {
+        // The projected sphere with the edge as diameter (papers.md 3.9).
+        precise vec3 mid = 0.5 * (pa + pb);
+        precise float r = 0.5 * length(pb - pa);
+        if (-mid.z <= r) {
+            f = max_level + 1.0;
+        } else {
+            precise vec4 c0 = frame.proj * vec4(mid.x - r, mid.y, mid.z, 1.0);
+            precise vec4 c1 = frame.proj * vec4(mid.x + r, mid.y, mid.z, 1.0);
+            precise vec2 d = (c1.xy / c1.w - c0.xy / c0.w) * (0.5 * frame.viewport.xy);
+            f = length(d) / asp_tunable(ASP_EDGE_PX);
+        }
+    } else {
+        precise vec2 texels = (ub - ua) * vec2(material.maps.zw);
+        f = length(texels) / asp_tunable(ASP_TEXELS_PER_SEGMENT);
+    }
+    return clamp(f, 1.0, max_level);
+}
+
+float asp_angle(vec3 a, vec3 b) {
+    return acos(clamp(dot(a, b), -1.0, 1.0));
+}
+
+// True when no point of the displaced patch can be visible: outside the
+// frustum widened by the object's bound (object.scale.y: the base surface's
+// bulge beyond the flat triangle plus the largest |s (h - z0)|), or with its
+// whole normal cone facing away from every eye ray into that bound.
+bool asp_patch_culled() {
+    vec3 p0 = c_view[0];
+    vec3 p1 = c_view[1];
+    vec3 p2 = c_view[2];
+    vec3 c = (p0 + p1 + p2) / 3.0;
+    float r = max(max(distance(c, p0), distance(c, p1)), distance(c, p2)) + object.scale.y;
+    mat4 m = frame.proj;
+    vec4 row0 = vec4(m[0][0], m[1][0], m[2][0], m[3][0]);
+    vec4 row1 = vec4(m[0][1], m[1][1], m[2][1], m[3][1]);
+    vec4 row2 = vec4(m[0][2], m[1][2], m[2][2], m[3][2]);
+    vec4 row3 = vec4(m[0][3], m[1][3], m[2][3], m[3][3]);
+    vec4 planes[6] = vec4[6](row3 + row0, row3 - row0, row3 + row1, row3 - row1, row2, row3 - row2);
+    for (int i = 0; i < 6; ++i) {
+        vec4 pl = planes[i];
+        if (dot(pl, vec4(c, 1.0)) < -r * length(pl.xyz)) {
+            return true;
+        }
+    }
+    // Back-face: the cone of base normals (axis, half angle: the widest
+    // corner plus half the widest corner pair, for normals bending inside
+    // the patch), widened by atan of the steepest world slope of s h over
+    // the patch (object.scale.zw: s max|dh/du|, s max|dh/dv| per uv, over
+    // 0.9 of the smallest corner |P_u|, |P_v|).
+    float len_c = length(c);
+    if (len_c <= r) {
+        return false;
+    }
+    vec3 n0 = c_normal[0];
+    vec3 n1 = c_normal[1];
+    vec3 n2 = c_normal[2];
+    vec3 sum = n0 + n1 + n2;
+    if (length(sum) < 1e-6) {
+        return false;
+    }
+    vec3 axis = normalize(sum);
+    float spread = max(max(asp_angle(axis, n0), asp_angle(axis, n1)), asp_angle(axis, n2));
+    float pair = max(max(asp_angle(n0, n1), asp_angle(n1, n2)), asp_angle(n0, n2));
+    float min_pu = 0.9 * min(min(c_jacobian[0].x, c_jacobian[1].x), c_jacobian[2].x);
+    float min_pv = 0.9 * min(min(c_jacobian[0].y, c_jacobian[1].y), c_jacobian[2].y);
+    if (!(min_pu > 1e-20 && min_pv > 1e-20)) {
+        return false;
+    }
+    vec2 slope = object.scale.zw / vec2(min_pu, min_pv);
+    float widen = atan(length(slope));
+    float sigma = asin(clamp(r / len_c, 0.0, 1.0));
+    float theta = asp_angle(axis, c / len_c);
+    return theta + spread + 0.5 * pair + widen + sigma < 0.5 * 3.14159265 - 1e-3;
+}
+
+void main() {
+    t_uv[gl_InvocationID] = c_uv[gl_InvocationID];
+    if (gl_InvocationID == 0) {
+        if (CULL && asp_patch_culled()) {
+            gl_TessLevelOuter[0] = 0.0;
+            gl_TessLevelOuter[1] = 0.0;
+            gl_TessLevelOuter[2] = 0.0;
+            gl_TessLevelInner[0] = 0.0;
+        } else {
+            float o0 = asp_edge_factor(c_view[1], c_view[2], c_uv[1], c_uv[2]);
+            float o1 = asp_edge_factor(c_view[2], c_view[0], c_uv[2], c_uv[0]);
+            float o2 = asp_edge_factor(c_view[0], c_view[1], c_uv[0], c_uv[1]);
+            gl_TessLevelOuter[0] = o0;
+            gl_TessLevelOuter[1] = o1;
+            gl_TessLevelOuter[2] = o2;
+            gl_TessLevelInner[0] = max(max(o0, o1), o2);
+        }
+    }
+}

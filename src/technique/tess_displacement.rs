@@ -1,0 +1,119 @@
+//! True displacement mapping with the tessellation stages (the survey's
+//! displacement mapping, its Figure 4): VS → TCS → TES → FS. The TES
+//! evaluates the analytic base surface at the interpolated uv (all three
+//! `gl_TessCoord` weights) and moves it by `s (h - z0)` along n with the
+//! measurement-mode height; the FS shades with the exact normal of the
+//! displaced surface at the landed uv.
+//!
+//! Edge factors (`mode`) come from each edge's two endpoints only, with the
+//! same arithmetic on both patches, so the mesh is crack-free by
+//! construction; inner factors are the largest outer one. The TCS culls
+//! patches outside the frustum widened by the largest displacement and
+//! patches whose normal cone, widened by atan(s max|grad h|), is entirely
+//! back-facing. The CPU twin of the factors is `crate::render::tess`.
+
+use super::{
+    BaseMesh, MapKind, ParamBinding, ParamKind, ParamSpec, Processing, STANDARD_ANALYSIS, Stages,
+    TechniqueInfo,
+};
+
+/// `mode`'s words, in the order of its index (the TCS's `MODE` constant).
+pub const MODES: &[&str] = &["fixed", "distance", "screen", "texel"];
+/// `spacing`'s words, in the order of its index (`ASP_SPACING`).
+pub const SPACINGS: &[&str] = &["equal", "fractional_even", "fractional_odd"];
+
+pub static INFO: TechniqueInfo = TechniqueInfo {
+    name: "tess-displacement",
+    summary: "hardware tessellation displaced by the height map, factors per edge",
+    source: "survey: displacement mapping (Fig. 4); Niessner et al. 2015",
+    processing: Processing::PerVertex,
+    view_dependent: false,
+    maps: &[MapKind::Displacement],
+    params: &[
+        ParamSpec {
+            name: "mode",
+            kind: ParamKind::Choice { options: MODES },
+            default: 2.0,
+            binding: ParamBinding::Specialization(0),
+            doc: "edge factor: fixed level, by distance, by projected edge size, by texels per edge",
+        },
+        ParamSpec {
+            name: "spacing",
+            kind: ParamKind::Choice { options: SPACINGS },
+            default: 0.0,
+            binding: ParamBinding::Define("ASP_SPACING"),
+            doc: "tessellation spacing (a layout qualifier: one compile per spacing used)",
+        },
+        ParamSpec {
+            name: "cull",
+            kind: ParamKind::Bool,
+            default: 1.0,
+            binding: ParamBinding::Specialization(1),
+            doc: "TCS frustum and normal-cone back-face culling",
+        },
+        ParamSpec {
+            name: "level",
+            kind: ParamKind::Float {
+                min: 1.0,
+                max: 64.0,
+            },
+            default: 16.0,
+            binding: ParamBinding::Uniform(0),
+            doc: "fixed: the level; distance: the level at `near` and closer",
+        },
+        ParamSpec {
+            name: "near",
+            kind: ParamKind::Float { min: 0.0, max: 1e6 },
+            default: 1.0,
+            binding: ParamBinding::Uniform(1),
+            doc: "distance: where the level starts to fall (world units)",
+        },
+        ParamSpec {
+            name: "far",
+            kind: ParamKind::Float { min: 0.0, max: 1e6 },
+            default: 10.0,
+            binding: ParamBinding::Uniform(2),
+            doc: "distance: where the level reaches 1 (world units, > near)",
+        },
+        ParamSpec {
+            name: "edge_px",
+            kind: ParamKind::Float {
+                min: 0.25,
+                max: 4096.0,
+            },
+            default: 4.0,
+            binding: ParamBinding::Uniform(3),
+            doc: "screen: target segment length in pixels (projected edge sphere)",
+        },
+        ParamSpec {
+            name: "texels_per_segment",
+            kind: ParamKind::Float {
+                min: 0.125,
+                max: 64.0,
+            },
+            default: 1.0,
+            binding: ParamBinding::Uniform(4),
+            doc: "texel: height-map texels each segment may span",
+        },
+        ParamSpec {
+            name: "patch_texels",
+            kind: ParamKind::Float {
+                min: 2.0,
+                max: 64.0,
+            },
+            default: 16.0,
+            binding: ParamBinding::Host,
+            doc: "longest patch edge in height-map texels (the renderer's pre-subdivision, at most 64)",
+        },
+    ],
+    stages: Stages {
+        vertex: "tess-displacement/main.vert",
+        tess_control: Some("tess-displacement/main.tesc"),
+        tess_evaluation: Some("tess-displacement/main.tese"),
+        fragment: "tess-displacement/main.frag",
+    },
+    features: &["tessellationShader"],
+    analysis: STANDARD_ANALYSIS,
+    rides_shell: false,
+    base_mesh: BaseMesh::Patches,
+};
