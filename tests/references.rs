@@ -64,7 +64,7 @@ fn every_technique_on_every_shipped_scene_matches_its_stored_reference() {
     // One renderer: each technique compiles once for all scenes.
     let renderer = Renderer::new(ctx.clone(), shaders());
     let scenes = scenes_in(&default_scene_dir()).unwrap();
-    assert_eq!(scenes.len(), 5, "shipped scenes: {scenes:?}");
+    assert_eq!(scenes.len(), 6, "shipped scenes: {scenes:?}");
     let techniques = asperity::technique::names();
     let refs = reference_dir();
     let failures_at = failure_dir();

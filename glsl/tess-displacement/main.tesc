@@ -100,7 +100,7 @@ bool asp_patch_culled() {
         }
     }
     // Back-face: the cone of base normals (axis, half angle: the widest
-    // corner plus half the widest corner pair, for normals bending inside
+    // corner plus a quarter of the widest corner pair, for normals bending inside
     // the patch), widened by atan of the steepest world slope of s h over
     // the patch (object.scale.zw: s max|dh/du|, s max|dh/dv| per uv, over
     // 0.9 of the smallest corner |P_u|, |P_v|).
@@ -127,7 +127,7 @@ bool asp_patch_culled() {
     float widen = atan(length(slope));
     float sigma = asin(clamp(r / len_c, 0.0, 1.0));
     float theta = asp_angle(axis, c / len_c);
-    return theta + spread + 0.5 * pair + widen + sigma < 0.5 * 3.14159265 - 1e-3;
+    return theta + spread + 0.25 * pair + widen + sigma < 0.5 * 3.14159265 - 1e-3;
 }
 
 void main() {
