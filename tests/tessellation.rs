@@ -164,14 +164,20 @@ fn closed_and_terrain_surfaces_are_watertight_with_mixed_edge_factors() {
             "terrain distance",
             terrain(&[
                 "tess-displacement.mode=\"distance\"",
-                "tess-displacement.level=10.0",
+                "tess-displacement.level=24.0",
                 "tess-displacement.near=3.0",
-                "tess-displacement.far=6.0",
+                "tess-displacement.far=9.0",
                 "tess-displacement.cull=false",
                 "tess-displacement.spacing=\"fractional_even\"",
             ]),
         ),
     ];
+    // Factors stay high enough that the coarsest patch still follows the
+    // truth's silhouette within the 1-pixel erosion (at level ~2 on a
+    // 45-texel terrain patch the ridge sinks below the truth's and shows
+    // sky: not a crack, but this count cannot tell the two apart). A crack
+    // (an edge factor differing between the two patches sharing the edge,
+    // +3 on every other patch's first edge) shows 7 pixels on the torus.
     for (name, scene) in &cases {
         let out = render(
             &r,
@@ -332,6 +338,12 @@ height_scale = 0.05
 z0 = 1.0
 specular = 0.2
 shininess = 24
+
+[materials.m.params.tess-displacement]
+patch_texels = 16.0
+
+[materials.m.params.mesh-displacement]
+patch_texels = 16.0
 
 [[objects]]
 surface = { kind = "plane", size = [2.0, 2.0], tile = [1.0, 1.0] }

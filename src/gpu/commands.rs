@@ -421,6 +421,14 @@ impl Commands {
         };
     }
 
+    /// `index_count` indices starting at `first_index` of the bound buffer.
+    pub fn draw_indexed_range(&mut self, first_index: u32, index_count: u32) {
+        unsafe {
+            self.device()
+                .cmd_draw_indexed(self.raw, index_count, 1, first_index, 0, 0)
+        };
+    }
+
     pub fn dispatch(&mut self, x: u32, y: u32, z: u32) {
         unsafe { self.device().cmd_dispatch(self.raw, x, y, z) };
     }

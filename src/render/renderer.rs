@@ -237,6 +237,8 @@ struct ObjectGpu {
     vertices: Buffer,
     indices: Buffer,
     index_count: u32,
+    /// Patches per draw for tessellated objects (0: one draw).
+    patches_per_draw: u32,
     ubo: Buffer,
     material: usize,
 }
@@ -767,6 +769,7 @@ impl Renderer {
                 vertices,
                 indices,
                 index_count: mesh.indices.len() as u32,
+                patches_per_draw: if tessellated { PATCHES_PER_DRAW } else { 0 },
                 ubo,
                 material,
             });
@@ -885,13 +888,13 @@ impl Renderer {
                 cmds.bind_graphics_set(pipeline, 2, set);
                 cmds.bind_vertex_buffer(&o.vertices);
                 cmds.bind_index_buffer_u32(&o.indices);
-                cmds.draw_indexed(o.index_count);
+                draw_object(&mut cmds, o);
                 if let Some(overlay) = overlays.get(&m.name) {
                     cmds.bind_graphics_pipeline(overlay);
                     cmds.bind_graphics_set(overlay, 0, &frame_set);
                     cmds.bind_graphics_set(overlay, 1, &material_sets[o.material]);
                     cmds.bind_graphics_set(overlay, 2, set);
-                    cmds.draw_indexed(o.index_count);
+                    draw_object(&mut cmds, o);
                 }
             }
             cmds.end_rendering();
@@ -1071,6 +1074,30 @@ pub fn view_lights(lights: &[LightDesc], camera: &Camera) -> Vec<Light> {
             ),
         })
         .collect()
+}
+
+/// Patches per tessellated draw. lavapipe (Mesa 22.3.6) drops and garbles
+/// tessellated primitives when one draw emits many (bricks-plane at one
+/// segment per texel, 1.25 M of 1.49 M triangles drawn, holes and stray
+/// triangles, in one draw; the clipping-primitive count still moves by a
+/// few per 100 000 between 8 and 2 patches per draw and is stable from 2
+/// down to 1), and its cost per triangle grows with the draw's size (level
+/// 32 on 128 patches at 64x64 pixels: 1.9 s in draws of 64 patches, 0.32 s
+/// in draws of 8, 0.09 s in draws of 2). Small draws avoid both.
+pub const PATCHES_PER_DRAW: u32 = 2;
+
+fn draw_object(cmds: &mut crate::gpu::Commands, o: &ObjectGpu) {
+    if o.patches_per_draw == 0 {
+        cmds.draw_indexed(o.index_count);
+        return;
+    }
+    let chunk = 3 * o.patches_per_draw;
+    let mut first = 0;
+    while first < o.index_count {
+        let count = chunk.min(o.index_count - first);
+        cmds.draw_indexed_range(first, count);
+        first += count;
+    }
 }
 
 /// Camera-relative model-view of an object (f64), as its UBO holds it.

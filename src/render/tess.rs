@@ -16,12 +16,6 @@ use glam::{DMat4, DVec2, DVec3};
 use serde::Serialize;
 
 /// Longest patch edge (the quad's diagonal), in height-map texels.
-///
-/// The default `patch_texels` is smaller (16) because lavapipe's
-/// tessellator costs grow with the square of a patch's triangle count
-/// (measured on Mesa 22.3.6, bricks-plane, 64x64 pixels, culling off: per
-/// triangle 0.8 us at level 4, 2.5 us at 8, 9.7 us at 16, 30 us at 24), so
-/// many small patches at moderate levels beat few at level 64.
 pub const MAX_PATCH_TEXELS: f64 = 64.0;
 
 /// The fewest patches curved bases get, so a patch's chord (which the

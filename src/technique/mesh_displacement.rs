@@ -21,7 +21,7 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
         ParamSpec {
             name: "level",
             kind: ParamKind::Int { min: 1, max: 64 },
-            default: 4.0,
+            default: 8.0,
             binding: ParamBinding::Uniform(0),
             doc: "quads per patch edge (same triangles as tess-displacement fixed at this level)",
         },
@@ -31,7 +31,7 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
                 min: 2.0,
                 max: 64.0,
             },
-            default: 16.0,
+            default: 64.0,
             binding: ParamBinding::Host,
             doc: "longest patch edge in height-map texels (the renderer's pre-subdivision, at most 64)",
         },

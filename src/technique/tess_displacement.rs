@@ -101,7 +101,7 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
                 min: 2.0,
                 max: 64.0,
             },
-            default: 16.0,
+            default: 64.0,
             binding: ParamBinding::Host,
             doc: "longest patch edge in height-map texels (the renderer's pre-subdivision, at most 64)",
         },
