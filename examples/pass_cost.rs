@@ -64,6 +64,7 @@ fn main() -> anyhow::Result<()> {
                 &RenderOptions {
                     analysis: false,
                     timed_frames: frames,
+                    ..Default::default()
                 },
             )?;
             gpu[i].extend(&out.timing.gpu_ms);

@@ -98,6 +98,7 @@ pub fn measure_against(
         &RenderOptions {
             analysis: true,
             timed_frames: options.timed_frames,
+            ..Default::default()
         },
     )?;
     if (render.color.width(), render.color.height()) != (truth.width, truth.height) {

@@ -58,6 +58,12 @@ enum Command {
         /// Timed frames after one warm-up (default with --stats: 9).
         #[arg(long)]
         frames: Option<u32>,
+        /// Overlay the edges of every drawn (tessellated) triangle.
+        #[arg(long)]
+        wireframe: bool,
+        /// Cull nothing and paint back faces magenta (a hole in a closed surface shows).
+        #[arg(long)]
+        flag_back_faces: bool,
     },
     /// Every registered technique on every scene, plus a labelled contact sheet.
     Gallery {
@@ -394,6 +400,8 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             explain,
             stats,
             frames,
+            wireframe,
+            flag_back_faces,
         } => {
             let loaded = load_scene(scene, technique, size, set)?;
             let ctx = context(cli)?;
@@ -405,8 +413,10 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 .render(
                     &loaded,
                     &asperity::render::renderer::RenderOptions {
-                        analysis: false,
                         timed_frames: frames.unwrap_or(if *stats { 9 } else { 0 }),
+                        wireframe: *wireframe,
+                        flag_back_faces: *flag_back_faces,
+                        ..Default::default()
                     },
                 )
                 .map_err(|e| -> anyhow::Error {
@@ -425,6 +435,12 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                     println!("  {name:<44} {value}");
                 }
                 print!("{}", out.pass_report());
+            }
+            if let (Some(g), Some(w)) = (out.timing.median_gpu_ms(), out.timing.median_wall_ms()) {
+                println!(
+                    "  median of {} frames: timestamps {g:.3} ms, wall {w:.3} ms",
+                    out.timing.gpu_ms.len()
+                );
             }
             println!("wrote {}", output.display());
             check_validation(&ctx)

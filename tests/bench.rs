@@ -382,6 +382,7 @@ fn timestamps_and_wall_time_agree_and_bytes_are_reported() {
                 &RenderOptions {
                     analysis: false,
                     timed_frames: 9,
+                    ..Default::default()
                 },
             )
             .unwrap();

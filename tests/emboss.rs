@@ -35,6 +35,7 @@ fn render(r: &Renderer, scene: &LoadedScene, technique: &str, analysis: bool) ->
         &RenderOptions {
             analysis,
             timed_frames: 0,
+            ..Default::default()
         },
     )
     .unwrap_or_else(|e| panic!("{} {technique}: {e}", scene.file.display()))

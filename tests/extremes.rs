@@ -196,6 +196,7 @@ fn render(r: &Renderer, scene: &LoadedScene, what: &str) -> RenderOutput {
         &RenderOptions {
             analysis: true,
             timed_frames: 0,
+            ..Default::default()
         },
     )
     .unwrap_or_else(|e| panic!("{what}: {e}"))
@@ -1012,6 +1013,7 @@ fn fault_each_submission(
                 &RenderOptions {
                     analysis: true,
                     timed_frames: 0,
+                    ..Default::default()
                 },
             )
             .err()

@@ -59,6 +59,7 @@ fn render(r: &Renderer, scene: &LoadedScene) -> RenderOutput {
         &RenderOptions {
             analysis: true,
             timed_frames: 0,
+            ..Default::default()
         },
     )
     .unwrap_or_else(|e| panic!("{}: {e}", scene.file.display()))

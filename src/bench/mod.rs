@@ -170,6 +170,7 @@ pub fn measure_config(
             &RenderOptions {
                 analysis: false,
                 timed_frames: frames,
+                ..Default::default()
             },
         )
         .map_err(render_err)?;

@@ -24,6 +24,9 @@ pub fn default_density(surface: &BaseSurface) -> [u32; 2] {
     }
 }
 
+/// The scene's mesh density of an object (techniques drawing patches or a
+/// dense displaced grid get theirs from [`crate::render::tess::base_density`];
+/// the renderer writes the density it built back into the plan).
 pub fn object_density(o: &ObjectDesc) -> [u32; 2] {
     o.density.unwrap_or_else(|| default_density(&o.surface))
 }
@@ -127,6 +130,9 @@ pub struct Plan {
     pub compiled: Vec<String>,
     /// Filled by the renderer: every texture and buffer uploaded, in bytes.
     pub uploads: Vec<Upload>,
+    /// Per tessellated object: factor mode, patches, predicted factors and
+    /// how many patches clamp at the device's maximum (filled when built).
+    pub tessellation: Vec<crate::render::tess::TessReport>,
 }
 
 impl Plan {
@@ -204,6 +210,7 @@ impl Plan {
             chord_errors: Vec::new(),
             compiled: Vec::new(),
             uploads: Vec::new(),
+            tessellation: Vec::new(),
         }
     }
 
@@ -259,6 +266,15 @@ impl Plan {
                 "    {}: {} [{}x{}] = {} triangles, material {}{chord}\n",
                 o.name, o.surface, o.density[0], o.density[1], o.triangles, o.material
             ));
+        }
+        if !self.tessellation.is_empty() {
+            s.push_str("  tessellation (CPU twin of the TCS factors, before culling):\n");
+            for t in &self.tessellation {
+                s.push_str(&format!(
+                    "    {}: mode {}, {} patches, edge factors {:.2}..{:.2}, {} patches clamped at the device maximum {}\n",
+                    t.object, t.mode, t.patches, t.min_factor, t.max_factor, t.clamped, t.max_level
+                ));
+            }
         }
         s.push_str("  materials:\n");
         for m in &self.materials {

@@ -9,14 +9,15 @@
 
 use crate::gpu::{
     BindingKind, BlendMode, Buffer, BufferUsage, ClearValue, CompareOp, Context, CullMode,
-    DepthDesc, DescriptorPool, DescriptorSet, DescriptorWrite, FilterGpu, Format, FrontFace,
-    GpuError, GraphicsPipeline, GraphicsPipelineDesc, Image, ImageDesc, ImageLayout, ImageUsage,
-    PipelineStatisticsPool, PolygonMode, RenderTarget, RenderingDesc, Sampler, SamplerDesc,
-    SetLayoutBinding, SetLayoutDesc, ShaderStage, ShaderStageDesc, SpecConstant, TimestampPool,
-    Topology, VertexAttribute, VertexLayout,
+    DepthBias, DepthDesc, DescriptorPool, DescriptorSet, DescriptorWrite, FilterGpu, Format,
+    FrontFace, GpuError, GraphicsPipeline, GraphicsPipelineDesc, Image, ImageDesc, ImageLayout,
+    ImageUsage, PipelineStatisticsPool, PolygonMode, RenderTarget, RenderingDesc, Sampler,
+    SamplerDesc, SetLayoutBinding, SetLayoutDesc, ShaderStage, ShaderStageDesc, SpecConstant,
+    TimestampPool, Topology, VertexAttribute, VertexLayout,
 };
 use crate::render::lighting::{self, Light, LightSet};
-use crate::render::plan::{NormalSource, Plan, UploadKind, object_density, reference_jacobian};
+use crate::render::plan::{NormalSource, Plan, UploadKind, reference_jacobian};
+use crate::render::tess;
 use crate::render::uniforms::Std140;
 use crate::scene::camera::Camera;
 use crate::scene::desc::{LightDesc, LoadedScene, MaterialDesc, Sampling};
@@ -52,6 +53,19 @@ pub struct RenderOptions {
     pub analysis: bool,
     /// Timed frames after one warm-up frame (0: render once, untimed warm-up).
     pub timed_frames: u32,
+    /// Diagnostic: cull nothing and paint back faces in a flag colour
+    /// (magenta, `ASP_BACK_FACE_FLAG`), so a hole in a closed surface shows.
+    pub flag_back_faces: bool,
+    /// Overlay every drawn triangle's edges (a line pass after the fill).
+    pub wireframe: bool,
+}
+
+/// Which renderer variant of a technique's pipeline.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+struct Variant {
+    analysis: bool,
+    flag_back_faces: bool,
+    wireframe: bool,
 }
 
 /// Timestamps and wall times of the timed frames.
@@ -208,7 +222,13 @@ impl RenderOutput {
 /// Compiled pipelines are kept per (technique, analysis, specialization
 /// values, pass of a multi-pass technique) across renders; the SPIR-V is
 /// shared by every specialization.
-type PipelineKey = (&'static str, bool, Vec<(u32, u32)>, Option<usize>);
+type PipelineKey = (
+    &'static str,
+    Variant,
+    Vec<(u32, u32)>,
+    Vec<(String, String)>,
+    Option<usize>,
+);
 
 /// The pipelines one material draws with.
 #[derive(Clone)]
@@ -283,10 +303,25 @@ pub fn specialization(t: &technique::TechniqueInfo, m: &MaterialDesc) -> Vec<(u3
                     technique::ParamKind::Float { .. } => (v as f32).to_bits(),
                     technique::ParamKind::Int { .. } => v as i32 as u32,
                     technique::ParamKind::Bool => (v != 0.0) as u32,
+                    technique::ParamKind::Choice { .. } => v as u32,
                 };
                 Some((id, bits))
             }
-            ParamBinding::Uniform(_) => None,
+            ParamBinding::Uniform(_) | ParamBinding::Define(_) | ParamBinding::Host => None,
+        })
+        .collect()
+}
+
+/// The preprocessor defines a material's tunables select (`NAME=index`).
+pub fn param_defines(t: &technique::TechniqueInfo, m: &MaterialDesc) -> Vec<(String, String)> {
+    t.params
+        .iter()
+        .filter_map(|p| match p.binding {
+            ParamBinding::Define(name) => {
+                let v = tess::param(t, m, p.name);
+                Some((name.to_string(), format!("{}", v as i64)))
+            }
+            _ => None,
         })
         .collect()
 }
@@ -370,6 +405,8 @@ struct ObjectGpu {
     vertices: Buffer,
     indices: Buffer,
     index_count: u32,
+    /// Patches per draw for tessellated objects (0: one draw).
+    patches_per_draw: u32,
     ubo: Buffer,
     material: usize,
 }
@@ -492,12 +529,20 @@ impl Renderer {
     fn pipeline(
         &self,
         technique_name: &'static str,
-        analysis: bool,
+        variant: Variant,
         spec: &[(u32, u32)],
+        param_defines: &[(String, String)],
         pass: Option<usize>,
         plan: &mut Plan,
     ) -> Result<Arc<GraphicsPipeline>, RenderError> {
-        let key = (technique_name, analysis, spec.to_vec(), pass);
+        let analysis = variant.analysis;
+        let key = (
+            technique_name,
+            variant,
+            spec.to_vec(),
+            param_defines.to_vec(),
+            pass,
+        );
         if let Ok(cache) = self.pipelines.lock()
             && let Some(p) = cache.get(&key)
         {
@@ -505,11 +550,29 @@ impl Renderer {
         }
         let t = technique::find(technique_name)
             .ok_or_else(|| input(format!("unknown technique '{technique_name}'")))?;
-        let defines: Vec<(&str, &str)> = if analysis {
-            vec![("ASP_ANALYSIS", "1")]
-        } else {
-            vec![]
-        };
+        let mut defines: Vec<(&str, &str)> = param_defines
+            .iter()
+            .map(|(n, v)| (n.as_str(), v.as_str()))
+            .collect();
+        if analysis {
+            defines.push(("ASP_ANALYSIS", "1"));
+        }
+        if variant.flag_back_faces {
+            defines.push(("ASP_FLAG_BACK_FACES", "1"));
+        }
+        if variant.wireframe {
+            defines.push(("ASP_WIREFRAME", "1"));
+        }
+        let label: String = defines
+            .iter()
+            .map(|(n, v)| {
+                if n == &"ASP_ANALYSIS" {
+                    " +analysis".to_string()
+                } else {
+                    format!(" {n}={v}")
+                }
+            })
+            .collect();
         let pass_desc =
             match pass {
                 Some(i) => Some(t.passes.get(i).ok_or_else(|| {
@@ -528,11 +591,8 @@ impl Renderer {
             let before = self.shaders.stats().compiles;
             let compiled = self.shaders.compile(t.name, file, &defines)?;
             if self.shaders.stats().compiles > before {
-                plan.record(
-                    format!("compile {file}{}", if analysis { " +analysis" } else { "" }),
-                    compiled.compile_time,
-                );
-                plan.compiled.push(file.to_string());
+                plan.record(format!("compile {file}{label}"), compiled.compile_time);
+                plan.compiled.push(format!("{file}{label}"));
             }
             stages.push(ShaderStageDesc {
                 stage: compiled.stage,
@@ -551,22 +611,28 @@ impl Renderer {
             },
             None => vec![(COLOR_FORMAT, BlendMode::Replace)],
         };
+        // The wireframe pass adds zero to the analysis targets: they keep
+        // what the fill pass wrote.
+        let analysis_blend = if variant.wireframe {
+            BlendMode::Add
+        } else {
+            BlendMode::Replace
+        };
         // The analysis targets belong to the first (or only) pass.
         if analysis && pass.unwrap_or(0) == 0 {
-            color_formats.push((Format::Rgba32Float, BlendMode::Replace));
-            color_formats.push((Format::Rgba32Float, BlendMode::Replace));
+            color_formats.push((Format::Rgba32Float, analysis_blend));
+            color_formats.push((Format::Rgba32Float, analysis_blend));
         }
         let tess = t.stages.tess_control.is_some();
         let depth_equal = pass_desc.is_some_and(|p| p.depth == technique::PassDepth::Equal);
         let desc = GraphicsPipelineDesc {
             name: format!(
-                "{}{}{}",
+                "{}{}{label}",
                 t.name,
                 match pass_desc {
                     Some(p) => format!(" pass {} ({})", pass.unwrap_or(0) + 1, p.name),
                     None => String::new(),
-                },
-                if analysis { "+analysis" } else { "" }
+                }
             ),
             stages,
             vertex: vertex_layout(),
@@ -575,14 +641,28 @@ impl Renderer {
             } else {
                 Topology::TriangleList
             },
-            polygon_mode: PolygonMode::Fill,
-            cull: CullMode::Back,
+            polygon_mode: if variant.wireframe {
+                PolygonMode::Line
+            } else {
+                PolygonMode::Fill
+            },
+            cull: if variant.flag_back_faces {
+                CullMode::None
+            } else {
+                CullMode::Back
+            },
             front_face: FrontFace::CounterClockwise,
             depth: Some(if depth_equal {
                 DepthDesc {
                     test: true,
                     write: false,
                     compare: CompareOp::Equal,
+                }
+            } else if variant.wireframe {
+                DepthDesc {
+                    test: true,
+                    write: false,
+                    compare: CompareOp::LessOrEqual,
                 }
             } else {
                 DepthDesc {
@@ -591,6 +671,9 @@ impl Renderer {
                     compare: CompareOp::Less,
                 }
             }),
+            // Lines pulled towards the eye so the filled triangles they
+            // outline do not hide them.
+            depth_bias: variant.wireframe.then(|| DepthBias::new(-4.0, -1.0)),
             color_formats,
             depth_format: Some(Format::D32Float),
             set_layouts: shared_set_layouts(),
@@ -641,6 +724,7 @@ impl Renderer {
             depth: None,
             color_formats: vec![(COLOR_FORMAT, BlendMode::Replace)],
             depth_format: None,
+            depth_bias: None,
             set_layouts: vec![SetLayoutDesc {
                 bindings: vec![SetLayoutBinding {
                     binding: 0,
@@ -682,32 +766,42 @@ impl Renderer {
         // One per material: materials sharing a technique and its
         // specialization share the pipeline through the cache.
         let mut pipelines: HashMap<String, MaterialPipelines> = HashMap::new();
+        let mut overlays: HashMap<String, Arc<GraphicsPipeline>> = HashMap::new();
+        let variant = Variant {
+            analysis: options.analysis,
+            flag_back_faces: options.flag_back_faces,
+            wireframe: false,
+        };
         for pm in plan.materials.clone() {
             let m = &desc.materials[&pm.name];
             let Some(t) = technique::find(pm.technique) else {
                 continue;
             };
             let spec = specialization(t, m);
+            let defs = param_defines(t, m);
             let p = if t.is_multi_pass() {
                 let mut passes = Vec::new();
                 for (i, pass) in t.passes.iter().enumerate() {
                     if pass_runs(t, pass, m, &desc.lights) {
-                        let p =
-                            self.pipeline(t.name, options.analysis, &spec, Some(i), &mut plan)?;
+                        let p = self.pipeline(t.name, variant, &spec, &defs, Some(i), &mut plan)?;
                         passes.push((i, p));
                     }
                 }
                 MaterialPipelines::Passes(passes)
             } else {
-                MaterialPipelines::Single(self.pipeline(
-                    t.name,
-                    options.analysis,
-                    &spec,
-                    None,
-                    &mut plan,
-                )?)
+                MaterialPipelines::Single(
+                    self.pipeline(t.name, variant, &spec, &defs, None, &mut plan)?,
+                )
             };
             pipelines.insert(pm.name.clone(), p);
+            if options.wireframe {
+                let wire = Variant {
+                    wireframe: true,
+                    ..variant
+                };
+                let p = self.pipeline(t.name, wire, &spec, &defs, None, &mut plan)?;
+                overlays.insert(pm.name.clone(), p);
+            }
         }
         let Some(layout_source) = pipelines.values().find_map(|p| p.any()).cloned() else {
             return Err(input("the scene's objects name no usable material"));
@@ -746,6 +840,8 @@ impl Renderer {
 
         let mut materials: Vec<MaterialGpu> = Vec::new();
         let mut material_index: HashMap<InstanceKey, usize> = HashMap::new();
+        // Per material with a height map: its size and slope bounds.
+        let mut map_info: HashMap<String, MapInfo> = HashMap::new();
         for pm in plan.materials.clone() {
             let m = &desc.materials[&pm.name];
             let mut height_map = None;
@@ -753,6 +849,21 @@ impl Renderer {
                 let start = Instant::now();
                 height_map = material_height(scene, &pm.name, m)?;
                 plan.record(format!("height map {}", pm.name), start.elapsed());
+            }
+            if let Some(h) = &height_map {
+                let displaces = technique::find(pm.technique)
+                    .is_some_and(|t| t.uses(technique::MapKind::Displacement));
+                map_info.insert(
+                    pm.name.clone(),
+                    MapInfo {
+                        size: (h.width(), h.height()),
+                        slope: if displaces {
+                            tess::slope_bounds(h, m.height_scale)
+                        } else {
+                            [0.0; 2]
+                        },
+                    },
+                );
             }
             let flat;
             let h_ref = match &height_map {
@@ -891,9 +1002,25 @@ impl Renderer {
         }
 
         let mut objects = Vec::new();
+        let max_level = self.ctx.info().max_tessellation_generation_level;
         for (i, o) in desc.objects.iter().enumerate() {
             let name = plan.objects[i].name.clone();
-            let [nu, nv] = object_density(o);
+            let m = &desc.materials[&o.material];
+            let t = technique::find(&m.technique);
+            let info = map_info.get(&o.material);
+            let [nu, nv] = match t {
+                Some(t) => tess::base_density(t, m, o, info.map(|i| i.size)),
+                None => crate::render::plan::object_density(o),
+            };
+            let triangles = 2 * nu as u64 * nv as u64;
+            if triangles > crate::scene::mesh::MAX_TRIANGLES {
+                return Err(input(format!(
+                    "{name}: [{nu}, {nv}] quads ({triangles} triangles) exceed {}; lower the technique's level",
+                    crate::scene::mesh::MAX_TRIANGLES
+                )));
+            }
+            plan.objects[i].density = [nu, nv];
+            plan.objects[i].triangles = triangles;
             let start = Instant::now();
             let mesh = Mesh::tessellate(&o.surface, nu, nv).map_err(|e| mesh_error(&name, e))?;
             let chord = chord_error(&o.surface, nu, nv).map_err(|e| mesh_error(&name, e))?;
@@ -901,6 +1028,20 @@ impl Renderer {
             plan.chord_errors
                 .push((name.clone(), chord.max * s, chord.rms * s));
             plan.record(format!("mesh {name}"), start.elapsed());
+            let tessellated = t.is_some_and(|t| t.stages.tess_control.is_some());
+            let cull = if tessellated {
+                let pad = tess::cull_pad(chord.max * s, m, o.surface.bounding_radius() * s);
+                let slope = info.map_or([0.0; 2], |i| i.slope);
+                [pad as f32, slope[0] as f32, slope[1] as f32]
+            } else {
+                [0.0; 3]
+            };
+            if let (true, Some(t)) = (tessellated, t) {
+                let p = tess::FactorParams::of(t, m, info.map_or((1, 1), |i| i.size));
+                let mv = object_model_view(&camera, o);
+                plan.tessellation
+                    .push(tess::predict(&name, &p, &mesh, &mv, &camera, max_level));
+            }
             let vbytes: Vec<u8> = mesh.vertices.iter().flat_map(vertex_bytes).collect();
             let ibytes: Vec<u8> = mesh.indices.iter().flat_map(|i| i.to_le_bytes()).collect();
             let vertices = Buffer::with_data(
@@ -925,7 +1066,7 @@ impl Renderer {
                 UploadKind::Buffer,
                 indices.size(),
             );
-            let ubo = self.object_ubo(&camera, o, i as i32, &name)?;
+            let ubo = self.object_ubo(&camera, o, i as i32, &name, cull)?;
             plan.record_upload(format!("{name}-object"), UploadKind::Uniform, ubo.size());
             let derived = plan.materials.iter().any(|pm| {
                 pm.name == o.material && matches!(pm.normal, Some(NormalSource::Derived))
@@ -941,6 +1082,7 @@ impl Renderer {
                 vertices,
                 indices,
                 index_count: mesh.indices.len() as u32,
+                patches_per_draw: if tessellated { PATCHES_PER_DRAW } else { 0 },
                 ubo,
                 material,
             });
@@ -1156,11 +1298,15 @@ impl Renderer {
                 cmds.bind_graphics_set(pipeline, 2, set);
                 cmds.bind_vertex_buffer(&o.vertices);
                 cmds.bind_index_buffer_u32(&o.indices);
-                cmds.draw_indexed(o.index_count);
+                draw_object(cmds, o);
             };
             for (o, set) in objects.iter().zip(&object_sets) {
-                if let MaterialPipelines::Single(p) = &pipelines[&materials[o.material].name] {
+                let m = &materials[o.material];
+                if let MaterialPipelines::Single(p) = &pipelines[&m.name] {
                     draw(&mut cmds, p, o, set);
+                    if let Some(overlay) = overlays.get(&m.name) {
+                        draw(&mut cmds, overlay, o, set);
+                    }
                 }
             }
             cmds.end_rendering();
@@ -1337,12 +1483,11 @@ impl Renderer {
         o: &crate::scene::desc::ObjectDesc,
         id: i32,
         name: &str,
+        cull: [f32; 3],
     ) -> Result<Buffer, RenderError> {
         let rotation = crate::scene::rotation(&o.transform);
         let scale = o.transform.scale.unwrap_or(1.0);
-        let model_view = camera.view_from_offset(DVec3::from(o.transform.translation))
-            * DMat4::from_mat3(rotation)
-            * DMat4::from_scale(DVec3::splat(scale));
+        let model_view = object_model_view(camera, o);
         let normal_view = DMat4::from_mat3(camera.view_rotation * rotation);
         let (kind, params) = o.surface.gpu_params();
         let (lo, hi) = o.surface.uv_bounds();
@@ -1352,7 +1497,7 @@ impl Renderer {
             .ivec4([kind, id, o.surface.handedness() as i32, 0])
             .vec4(params)
             .vec4([lo[0] as f32, lo[1] as f32, hi[0] as f32, hi[1] as f32])
-            .vec4([scale as f32, 0.0, 0.0, 0.0]);
+            .vec4([scale as f32, cull[0], cull[1], cull[2]]);
         Ok(Buffer::with_data(
             &self.ctx,
             w.bytes(),
@@ -1369,7 +1514,12 @@ impl Renderer {
         let mut w = Std140::default();
         w.dmat4(camera.projection())
             .vec4([bg[0] as f32, bg[1] as f32, bg[2] as f32, 1.0])
-            .ivec4([0, (desc.image.sampling == Sampling::Hardware) as i32, 0, 0])
+            .ivec4([
+                0,
+                (desc.image.sampling == Sampling::Hardware) as i32,
+                self.ctx.info().max_tessellation_generation_level as i32,
+                0,
+            ])
             .vec4([
                 camera.width as f32,
                 camera.height as f32,
@@ -1412,6 +1562,46 @@ pub fn view_lights(lights: &[LightDesc], camera: &Camera) -> Vec<Light> {
             ),
         })
         .collect()
+}
+
+/// Patches per tessellated draw. lavapipe (Mesa 22.3.6) drops and garbles
+/// tessellated primitives when one draw emits many (bricks-plane at one
+/// segment per texel, 1.25 M of 1.49 M triangles drawn, holes and stray
+/// triangles, in one draw; the clipping-primitive count still moves by a
+/// few per 100 000 between 8 and 2 patches per draw and is stable from 2
+/// down to 1), and its cost per triangle grows with the draw's size (level
+/// 32 on 128 patches at 64x64 pixels: 1.9 s in draws of 64 patches, 0.32 s
+/// in draws of 8, 0.09 s in draws of 2). Small draws avoid both.
+pub const PATCHES_PER_DRAW: u32 = 2;
+
+fn draw_object(cmds: &mut crate::gpu::Commands, o: &ObjectGpu) {
+    if o.patches_per_draw == 0 {
+        cmds.draw_indexed(o.index_count);
+        return;
+    }
+    let chunk = 3 * o.patches_per_draw;
+    let mut first = 0;
+    while first < o.index_count {
+        let count = chunk.min(o.index_count - first);
+        cmds.draw_indexed_range(first, count);
+        first += count;
+    }
+}
+
+/// Camera-relative model-view of an object (f64), as its UBO holds it.
+pub fn object_model_view(camera: &Camera, o: &crate::scene::desc::ObjectDesc) -> DMat4 {
+    let rotation = crate::scene::rotation(&o.transform);
+    let scale = o.transform.scale.unwrap_or(1.0);
+    camera.view_from_offset(DVec3::from(o.transform.translation))
+        * DMat4::from_mat3(rotation)
+        * DMat4::from_scale(DVec3::splat(scale))
+}
+
+/// What the object stage needs from a material's height map.
+struct MapInfo {
+    size: (u32, u32),
+    /// `s max|dh/du|`, `s max|dh/dv|` (displacement techniques only).
+    slope: [f64; 2],
 }
 
 fn address_id(a: AddressMode) -> i32 {

@@ -3,7 +3,7 @@
 //! N' = N + F_u (n x P_v) + F_v (P_u x n), from the height map's analytic
 //! bilinear derivatives and the surface's unnormalised P_u, P_v.
 
-use super::{MapKind, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
+use super::{BaseMesh, MapKind, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
 
 pub static INFO: TechniqueInfo = TechniqueInfo {
     name: "bump",
@@ -23,4 +23,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     analysis: STANDARD_ANALYSIS,
     rides_shell: false,
     passes: &[],
+    base_mesh: BaseMesh::Scene,
 };

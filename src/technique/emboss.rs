@@ -103,4 +103,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
             when: PassWhen::ColoredLight,
         },
     ],
+    base_mesh: super::BaseMesh::Scene,
 };

@@ -4,7 +4,7 @@
 //! them by the pixel's own |P_u|, |P_v|, so tiling and non-square texel
 //! footprints keep world-unit heights.
 
-use super::{MapKind, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
+use super::{BaseMesh, MapKind, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
 
 pub static INFO: TechniqueInfo = TechniqueInfo {
     name: "normal",
@@ -24,4 +24,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     analysis: STANDARD_ANALYSIS,
     rides_shell: false,
     passes: &[],
+    base_mesh: BaseMesh::Scene,
 };

@@ -47,4 +47,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     analysis: STANDARD_ANALYSIS,
     rides_shell: false,
     passes: &[],
+    base_mesh: super::BaseMesh::Scene,
 };

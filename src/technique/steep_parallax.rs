@@ -45,4 +45,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     analysis: STANDARD_ANALYSIS,
     rides_shell: true,
     passes: &[],
+    base_mesh: super::BaseMesh::Scene,
 };

@@ -1,7 +1,7 @@
 //! Per-vertex (Gouraud) lighting, no relief: the survey's baseline. A pixel
 //! inside a triangle can never be brighter than its brightest vertex.
 
-use super::{Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
+use super::{BaseMesh, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
 
 pub static INFO: TechniqueInfo = TechniqueInfo {
     name: "vertex-lit",
@@ -21,4 +21,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     analysis: STANDARD_ANALYSIS,
     rides_shell: false,
     passes: &[],
+    base_mesh: BaseMesh::Scene,
 };
