@@ -76,7 +76,7 @@ use asperity::reference::truth::{TruthGeometry, TruthOptions, ground_truth, trut
 use asperity::render::renderer::{RenderError, RenderOptions, RenderOutput, Renderer};
 use asperity::scene::desc::{LoadedScene, MaterialDesc, SceneDesc};
 use asperity::surface::{BitDepth, HeightMap};
-use asperity::technique::{Catalog, ParamBinding, ParamKind, REGISTRY, TechniqueInfo};
+use asperity::technique::{BaseMesh, Catalog, ParamBinding, ParamKind, REGISTRY, TechniqueInfo};
 use glam::{DVec2, DVec3};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -406,6 +406,7 @@ fn grid_on_planes_elevation_x_height_scale_x_z0_stays_finite_bounded_and_reports
     let dir = scratch("extremes-grid");
     let mut lines = Vec::new();
     for t in REGISTRY {
+        let started = std::time::Instant::now();
         let mut drawn = 0;
         let mut clamped_at_grazing = 0;
         let mut drawn_at_grazing = 0;
@@ -423,6 +424,24 @@ fn grid_on_planes_elevation_x_height_scale_x_z0_stays_finite_bounded_and_reports
                     // so low views see it from under the eye to the horizon.
                     spec.surface =
                         r#"{ kind = "plane", size = [40.0, 40.0], tile = [40.0, 40.0] }"#.into();
+                    // This plane is 103 000 patches. The dense CPU mesh at
+                    // its default level is 6.6 M triangles (4.6 s a render
+                    // here), and in `screen` mode at s = 20 the patches
+                    // behind the eye, which the widened cull keeps, clamp
+                    // at level 64 (123 M TES invocations, 11 s). The grid
+                    // is about the numbers at the extremes, so both draw at
+                    // level 2; the one-factor design covers `screen` at
+                    // s = 20 on the small plane.
+                    spec.extra_material = match t.base_mesh {
+                        BaseMesh::Scene => String::new(),
+                        BaseMesh::DensePatches { level } => {
+                            format!("params.{:?}.{level} = 2", t.name)
+                        }
+                        BaseMesh::Patches => format!(
+                            "params.{n:?}.mode = \"fixed\"\nparams.{n:?}.level = 2",
+                            n = t.name
+                        ),
+                    };
                     let what = format!("{} el {el} s {s:e} z0 {z0}", t.name);
                     let scene = spec
                         .load(&dir, &[])
@@ -441,8 +460,9 @@ fn grid_on_planes_elevation_x_height_scale_x_z0_stays_finite_bounded_and_reports
             }
         }
         lines.push(format!(
-            "{}: {drawn} px drawn (by elevation {per_elevation:?}), worst offset/bound {worst:.3}; at <= 1 deg {clamped_at_grazing} of {drawn_at_grazing} px clamped",
-            t.name
+            "{}: {drawn} px drawn (by elevation {per_elevation:?}), worst offset/bound {worst:.3}; at <= 1 deg {clamped_at_grazing} of {drawn_at_grazing} px clamped; {:.1} s",
+            t.name,
+            started.elapsed().as_secs_f64()
         ));
         assert!(drawn > 50_000, "{}: the grid drew only {drawn} px", t.name);
         // At 1 degree and below, V.n at the base is below 0.0175: every
@@ -611,6 +631,12 @@ fn one_factor_at_a_time_around_the_base_for_every_technique() {
                 vec![],
                 Frame::Healthy,
             ));
+        }
+        {
+            // 10x the plane's size, at the technique's defaults.
+            let mut spec = Spec::base(t.name);
+            spec.height_scale = 20.0;
+            cases.push(("height scale 20".into(), spec, vec![], Frame::Healthy));
         }
         {
             let mut spec = Spec::base(t.name);
