@@ -551,18 +551,29 @@ fn blend_state(mode: BlendMode) -> vk::PipelineColorBlendAttachmentState {
         .alpha_blend_op(vk::BlendOp::ADD)
 }
 
+/// Destroys a pipeline and the layout objects it owns (both kinds share this).
+fn destroy_pipeline(
+    device: &ash::Device,
+    pipeline: vk::Pipeline,
+    layout: vk::PipelineLayout,
+    sets: Vec<vk::DescriptorSetLayout>,
+) {
+    // SAFETY: submits are synchronous, so the GPU no longer uses the pipeline.
+    unsafe { device.destroy_pipeline(pipeline, None) };
+    destroy_layout(
+        device,
+        &Layout {
+            raw: layout,
+            sets,
+            push_stages: vk::ShaderStageFlags::empty(),
+        },
+    );
+}
+
 impl Drop for GraphicsPipeline {
     fn drop(&mut self) {
-        let device = &self.shared.device;
-        unsafe { device.destroy_pipeline(self.raw, None) };
-        destroy_layout(
-            device,
-            &Layout {
-                raw: self.layout,
-                sets: std::mem::take(&mut self.set_layouts),
-                push_stages: self.push_stages,
-            },
-        );
+        let sets = std::mem::take(&mut self.set_layouts);
+        destroy_pipeline(&self.shared.device, self.raw, self.layout, sets);
     }
 }
 
@@ -620,16 +631,8 @@ impl ComputePipeline {
 
 impl Drop for ComputePipeline {
     fn drop(&mut self) {
-        let device = &self.shared.device;
-        unsafe { device.destroy_pipeline(self.raw, None) };
-        destroy_layout(
-            device,
-            &Layout {
-                raw: self.layout,
-                sets: std::mem::take(&mut self.set_layouts),
-                push_stages: vk::ShaderStageFlags::empty(),
-            },
-        );
+        let sets = std::mem::take(&mut self.set_layouts);
+        destroy_pipeline(&self.shared.device, self.raw, self.layout, sets);
     }
 }
 
