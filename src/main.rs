@@ -496,16 +496,15 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 println!("{} configurations", sweep.configs.len());
                 return Ok(());
             }
-            if cli.validation {
-                eprintln!("bench: --validation ignored: benchmark runs turn validation off");
-            }
+            // Off unless asked for: the layer's cost would be in every
+            // timing. meta.json records which it was.
             let ctx = Context::new(&ContextDesc {
-                validation: false,
+                validation: cli.validation,
                 adapter: cli.adapter.clone(),
             })
             .context("creating the Vulkan context")?;
             let renderer = asperity::render::renderer::Renderer::new(
-                ctx,
+                ctx.clone(),
                 ShaderCompiler::new(default_glsl_root())?,
             );
             let summary = asperity::bench::run(
@@ -536,7 +535,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 summary.seconds,
                 output.display()
             );
-            Ok(())
+            check_validation(&ctx)
         }
         Command::Vdm { command } => match command {
             VdmCommand::Build {

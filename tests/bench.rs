@@ -427,3 +427,94 @@ fn timestamps_and_wall_time_agree_and_bytes_are_reported() {
     assert!(checked.contains(&"normal"));
     support::assert_clean(&ctx);
 }
+
+/// Issue 13's device loss: `ASPERITY_FAULT=device_lost@pass=N` kills a CLI
+/// sweep mid-way with one line naming the configuration and the last pass;
+/// the rows measured before it stay, and `--resume` (a fresh process, as
+/// after a real loss) measures exactly the rest.
+#[test]
+fn a_sweep_killed_by_device_loss_resumes_to_the_uninterrupted_keys() {
+    let dir = support::scratch("bench-device-lost");
+    let sweep_path = small_sweep(&dir);
+    let sweep = Sweep::load(&sweep_path, false).expect("sweep loads");
+    let total = sweep.configs.len();
+    // Submissions per configuration, counted on an uninterrupted run.
+    let ctx = support::context();
+    let renderer = Renderer::new(ctx.clone(), support::shaders());
+    let before = ctx.submissions();
+    let options = |out: &str, resume: bool| BenchOptions {
+        out: dir.join(out),
+        resume,
+        limit: None,
+        truth_cache: Some(dir.join("cache")),
+        progress: false,
+        no_report: true,
+    };
+    let whole = run(&renderer, &sweep, &options("whole", false)).expect("runs");
+    assert_eq!(whole.measured, total);
+    let per_config = (ctx.submissions() - before) / total as u64;
+    assert!(per_config >= 2, "{per_config} submissions a configuration");
+    let expected: BTreeSet<String> = keys(&read_rows(&dir.join("whole")).unwrap())
+        .into_iter()
+        .collect();
+    support::assert_clean(&ctx);
+
+    // The fault lands inside the third configuration (the CLI's context
+    // makes the same submissions: validation does not change them).
+    let at = 2 * per_config + per_config / 2 + 1;
+    let out = dir.join("lost");
+    let cli = |fault: Option<u64>, resume: bool| {
+        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_asperity"));
+        c.arg("bench")
+            .arg(&sweep_path)
+            .arg("--output")
+            .arg(&out)
+            .arg("--validation");
+        if resume {
+            c.arg("--resume");
+        }
+        match fault {
+            Some(n) => c.env("ASPERITY_FAULT", format!("device_lost@pass={n}")),
+            None => c.env_remove("ASPERITY_FAULT"),
+        };
+        c.output().expect("runs asperity")
+    };
+    let lost = cli(Some(at), false);
+    let stderr = String::from_utf8_lossy(&lost.stderr);
+    assert!(!lost.status.success(), "the sweep survived the fault");
+    assert!(
+        stderr.contains("ERROR_DEVICE_LOST") && stderr.contains("injected by ASPERITY_FAULT"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("last pass recorded: '"),
+        "no pass named: {stderr}"
+    );
+    // One line, the cause not repeated.
+    assert_eq!(stderr.matches("ERROR_DEVICE_LOST").count(), 1, "{stderr}");
+    let kept = read_rows(&out).unwrap();
+    assert_eq!(kept.len(), 2, "rows before the fault: {:?}", keys(&kept));
+    // The killed configuration is named, and is not among the kept rows.
+    let line = stderr
+        .lines()
+        .find(|l| l.starts_with("error: "))
+        .unwrap_or_else(|| panic!("no error line: {stderr}"));
+    let killed: Vec<&String> = expected
+        .iter()
+        .filter(|k| line.starts_with(&format!("error: {k}: ")))
+        .collect();
+    assert_eq!(killed.len(), 1, "{line}");
+    assert!(!keys(&kept).contains(killed[0]));
+
+    let resumed = cli(None, true);
+    assert!(
+        resumed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&resumed.stderr)
+    );
+    let rows = read_rows(&out).unwrap();
+    let got = keys(&rows);
+    let unique: BTreeSet<String> = got.iter().cloned().collect();
+    assert_eq!(got.len(), unique.len(), "no duplicate keys: {got:?}");
+    assert_eq!(unique, expected);
+}

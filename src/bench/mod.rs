@@ -14,7 +14,8 @@
 //! from the disk cache) once per resolved scene — every axis but technique
 //! and tunables — and held while that scene's configurations run.
 //!
-//! The context the caller passes decides validation; the CLI turns it off
+//! The context the caller passes decides validation; the CLI has it off
+//! unless `--validation` is given
 //! and `meta.json` records what the context had.
 
 pub mod claims;
@@ -41,8 +42,9 @@ pub enum BenchError {
     Sweep(#[from] SweepError),
     #[error(transparent)]
     Record(#[from] RecordError),
-    #[error("{key}: {source}")]
-    Render { key: String, source: RenderError },
+    /// Not `source`: the line already carries the error, once.
+    #[error("{key}: {error}")]
+    Render { key: String, error: RenderError },
     #[error("{key}: {message}")]
     Scene { key: String, message: String },
     #[error("{0}")]
@@ -55,7 +57,7 @@ impl BenchError {
         match self {
             BenchError::Sweep(_) | BenchError::Scene { .. } => true,
             BenchError::Record(RecordError::Exists(_)) => true,
-            BenchError::Render { source, .. } => source.is_user_error(),
+            BenchError::Render { error, .. } => error.is_user_error(),
             _ => false,
         }
     }
@@ -160,9 +162,9 @@ pub fn measure_config(
         key: c.key.clone(),
         message: e.to_string(),
     })?;
-    let render_err = |source| BenchError::Render {
+    let render_err = |error| BenchError::Render {
         key: c.key.clone(),
-        source,
+        error,
     };
     let cost = renderer
         .render(
@@ -427,9 +429,9 @@ pub fn run(
                     cache_dir: options.truth_cache.clone(),
                 },
             )
-            .map_err(|source| BenchError::Render {
+            .map_err(|error| BenchError::Render {
                 key: c.key.clone(),
-                source,
+                error,
             })?;
             say(format!(
                 "bench: truth {tk}: {} in {:.1} s",

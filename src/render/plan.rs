@@ -271,15 +271,8 @@ impl Plan {
             s.push_str("  tessellation (CPU twin of the TCS factors, before culling):\n");
             for t in &self.tessellation {
                 s.push_str(&format!(
-                    "    {}: mode {}, {} patches, edge factors {:.2}..{:.2}, {} patches clamped at the device maximum {}, {} draws\n",
-                    t.object,
-                    t.mode,
-                    t.patches,
-                    t.min_factor,
-                    t.max_factor,
-                    t.clamped,
-                    t.max_level,
-                    t.draws
+                    "    {}: mode {}, {} patches, edge factors {:.2}..{:.2}, {} patches clamped at the device maximum {}\n",
+                    t.object, t.mode, t.patches, t.min_factor, t.max_factor, t.clamped, t.max_level
                 ));
             }
         }

@@ -405,9 +405,8 @@ struct ObjectGpu {
     vertices: Buffer,
     indices: Buffer,
     index_count: u32,
-    /// `(first index, index count)` of each draw of a tessellated object,
-    /// sized by the CPU twin's factors (`tess::draw_ranges`); empty: one draw.
-    draws: Vec<(u32, u32)>,
+    /// Patches per draw for tessellated objects (0: one draw).
+    patches_per_draw: u32,
     ubo: Buffer,
     material: usize,
 }
@@ -1037,13 +1036,11 @@ impl Renderer {
             } else {
                 [0.0; 3]
             };
-            let mut draws = Vec::new();
             if let (true, Some(t)) = (tessellated, t) {
                 let p = tess::FactorParams::of(t, m, info.map_or((1, 1), |i| i.size));
                 let mv = object_model_view(&camera, o);
-                let prediction = tess::predict(&name, &p, &mesh, &mv, &camera, max_level);
-                plan.tessellation.push(prediction.report);
-                draws = prediction.draws;
+                plan.tessellation
+                    .push(tess::predict(&name, &p, &mesh, &mv, &camera, max_level));
             }
             let vbytes: Vec<u8> = mesh.vertices.iter().flat_map(vertex_bytes).collect();
             let ibytes: Vec<u8> = mesh.indices.iter().flat_map(|i| i.to_le_bytes()).collect();
@@ -1085,7 +1082,7 @@ impl Renderer {
                 vertices,
                 indices,
                 index_count: mesh.indices.len() as u32,
-                draws,
+                patches_per_draw: if tessellated { PATCHES_PER_DRAW } else { 0 },
                 ubo,
                 material,
             });
@@ -1567,12 +1564,31 @@ pub fn view_lights(lights: &[LightDesc], camera: &Camera) -> Vec<Light> {
         .collect()
 }
 
+/// Patches per tessellated draw. lavapipe (Mesa 22.3.6) drops and garbles
+/// tessellated primitives when one draw emits many (bricks-plane at one
+/// segment per texel, 1.25 M of 1.49 M triangles drawn, holes and stray
+/// triangles, in one draw; the clipping-primitive count still moves by a
+/// few per 100 000 between 8 and 2 patches per draw and is stable from 2
+/// down to 1), and its cost per triangle grows with the draw's size (level
+/// 32 on 128 patches at 64x64 pixels: 1.9 s in draws of 64 patches, 0.32 s
+/// in draws of 8, 0.09 s in draws of 2). Small draws avoid both. The limit
+/// is in patches, not triangles: grouping low-level patches up to two
+/// level-64 patches' worth of triangles a draw (104 patches at fixed level
+/// 8 on bricks-plane) lost 5 % of the clipping primitives (25 056 of 26 462)
+/// and saved no time at 64x64.
+pub const PATCHES_PER_DRAW: u32 = 2;
+
 fn draw_object(cmds: &mut crate::gpu::Commands, o: &ObjectGpu) {
-    if o.draws.is_empty() {
+    if o.patches_per_draw == 0 {
         cmds.draw_indexed(o.index_count);
+        return;
     }
-    for &(first, count) in &o.draws {
+    let chunk = 3 * o.patches_per_draw;
+    let mut first = 0;
+    while first < o.index_count {
+        let count = chunk.min(o.index_count - first);
         cmds.draw_indexed_range(first, count);
+        first += count;
     }
 }
 

@@ -131,8 +131,6 @@ pub struct TessReport {
     pub min_factor: f64,
     pub max_factor: f64,
     pub max_level: u32,
-    /// Draws the patches are recorded in ([`MAX_LEVEL_PATCHES_PER_DRAW`]).
-    pub draws: u64,
 }
 
 /// The factor inputs of one material (its tunables), as the TCS reads them.
@@ -195,57 +193,6 @@ pub fn edge_factor(
     }
 }
 
-/// Triangles one tessellated draw may emit, as a multiple of the most one
-/// patch at the device's maximum level emits. lavapipe (Mesa 22.3.6) drops
-/// and garbles tessellated primitives when one draw emits many (bricks-plane
-/// at one segment per texel: 1.25 M of 1.49 M triangles drawn, holes and
-/// stray triangles, in one draw; the clipping-primitive count still moves by
-/// a few per 100 000 between 8 and 2 patches per draw at level ~45 and is
-/// stable from 2 down to 1), and its cost per triangle grows with the draw's
-/// size (level 32 on 128 patches at 64x64 pixels: 1.9 s in draws of 64
-/// patches, 0.32 s in draws of 8, 0.09 s in draws of 2). So draws hold two
-/// patches' worth at the maximum level; patches the CPU twin predicts at
-/// low levels share a draw (26 000 draws of 2 patches at level 2 cost more
-/// than the patches themselves).
-pub const MAX_LEVEL_PATCHES_PER_DRAW: u64 = 2;
-
-/// Upper bound on the triangles one triangle patch emits at largest edge
-/// factor `f` (inner = largest outer; fractional spacings round up to the
-/// next even or odd integer).
-pub fn patch_triangles(f: f64) -> u64 {
-    let n = f.ceil() as u64 + 1;
-    n * n
-}
-
-/// Splits `per_patch` triangle estimates into consecutive draws of at most
-/// `budget` triangles each (a patch larger than the budget draws alone), as
-/// `(first index, index count)` ranges of a 3-index patch list.
-pub fn draw_ranges(per_patch: &[u64], budget: u64) -> Vec<(u32, u32)> {
-    let mut ranges = Vec::new();
-    let (mut first, mut count, mut sum) = (0u32, 0u32, 0u64);
-    for &t in per_patch {
-        if count > 0 && sum + t > budget {
-            ranges.push((3 * first, 3 * count));
-            first += count;
-            count = 0;
-            sum = 0;
-        }
-        count += 1;
-        sum += t;
-    }
-    if count > 0 {
-        ranges.push((3 * first, 3 * count));
-    }
-    ranges
-}
-
-/// What the CPU twin predicts for one tessellated object: the `--explain`
-/// report and the draws the renderer records.
-pub struct Prediction {
-    pub report: TessReport,
-    pub draws: Vec<(u32, u32)>,
-}
-
 /// Predicts the TCS's factors for every patch of `mesh` (before culling).
 pub fn predict(
     name: &str,
@@ -254,7 +201,7 @@ pub fn predict(
     model_view: &DMat4,
     camera: &Camera,
     max_level: u32,
-) -> Prediction {
+) -> TessReport {
     let proj = camera.projection();
     let viewport = DVec2::new(camera.width as f64, camera.height as f64);
     let view: Vec<DVec3> = mesh
@@ -269,25 +216,19 @@ pub fn predict(
         .collect();
     let max = max_level as f64;
     let (mut clamped, mut lo, mut hi) = (0u64, f64::INFINITY, 0.0_f64);
-    let mut per_patch = Vec::with_capacity(mesh.indices.len() / 3);
     for tri in mesh.indices.chunks_exact(3) {
         let mut over = false;
-        let mut largest: f64 = 1.0;
         for (a, b) in [(1, 2), (2, 0), (0, 1)] {
             let (ia, ib) = (tri[a] as usize, tri[b] as usize);
             let f = edge_factor(p, &proj, viewport, view[ia], view[ib], uv[ia], uv[ib]);
             over |= f > max;
-            // NaN (a degenerate edge) draws as the maximum would.
-            let f = if f.is_nan() { max } else { f.clamp(1.0, max) };
+            let f = f.clamp(1.0, max);
             lo = lo.min(f);
             hi = hi.max(f);
-            largest = largest.max(f);
         }
         clamped += over as u64;
-        per_patch.push(patch_triangles(largest));
     }
-    let budget = MAX_LEVEL_PATCHES_PER_DRAW * patch_triangles(max);
-    let report = TessReport {
+    TessReport {
         object: name.to_string(),
         mode: tess_modes()
             .get(p.mode)
@@ -297,51 +238,5 @@ pub fn predict(
         min_factor: if lo.is_finite() { lo } else { 0.0 },
         max_factor: hi,
         max_level,
-        draws: 0,
-    };
-    let draws = draw_ranges(&per_patch, budget);
-    Prediction {
-        report: TessReport {
-            draws: draws.len() as u64,
-            ..report
-        },
-        draws,
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn draws_cover_every_patch_once_within_the_budget() {
-        // Equal spacing at level n emits n^2 triangles; the bound is (n+1)^2.
-        assert_eq!(patch_triangles(1.0), 4);
-        assert_eq!(patch_triangles(63.2), 65 * 65);
-        let budget = MAX_LEVEL_PATCHES_PER_DRAW * patch_triangles(64.0);
-        // At the maximum level: two patches a draw, as before.
-        let hot = vec![patch_triangles(64.0); 5];
-        assert_eq!(draw_ranges(&hot, budget), vec![(0, 6), (6, 6), (12, 3)]);
-        // Level 2 everywhere: 938 patches a draw (8450 / 9).
-        let cold = vec![patch_triangles(2.0); 2000];
-        let r = draw_ranges(&cold, budget);
-        assert_eq!(r.len(), 3);
-        assert_eq!(r[0], (0, 3 * 938));
-        // Mixed: contiguous, in order, every index once.
-        let mixed: Vec<u64> = (0..777)
-            .map(|i| patch_triangles((i % 64) as f64 + 1.0))
-            .collect();
-        let r = draw_ranges(&mixed, budget);
-        let mut next = 0;
-        for &(first, count) in &r {
-            assert_eq!(first, next);
-            let sum: u64 = mixed[(first / 3) as usize..((first + count) / 3) as usize]
-                .iter()
-                .sum();
-            assert!(sum <= budget || count == 3, "draw at {first} holds {sum}");
-            next = first + count;
-        }
-        assert_eq!(next, 3 * 777);
-        assert!(draw_ranges(&[], budget).is_empty());
     }
 }
