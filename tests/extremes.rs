@@ -307,7 +307,8 @@ fn check(
     let base = out.base_uv.as_ref().expect("analysis");
     let eye = out.camera.eye;
     let mut c = Check::default();
-    for (l, b) in landed.iter().zip(base) {
+    let width = out.camera.width;
+    for (k, (l, b)) in landed.iter().zip(base).enumerate() {
         assert!(
             l.iter().chain(b).all(|x| x.is_finite()),
             "{what}: non-finite analysis {l:?} {b:?}"
@@ -330,9 +331,26 @@ fn check(
         let base_uv = DVec2::new(b[0] as f64, b[1] as f64);
         let uv = DVec2::new(l[0] as f64, l[1] as f64);
         let p = o.surface.eval(base_uv);
-        let lift = if t.rides_shell { s * (1.0 - z0) } else { 0.0 };
+        // Where the technique rasterised: the outer shell for the marches,
+        // or, with the eye inside the shell (glsl/common/relief.glsl), the
+        // lowest level for a ray going down and the shell from behind for
+        // one going up, where V.n < 0 and the march divides by |V.n|.
+        let inside = t.rides_shell
+            && o.surface
+                .offset_along_normal((eye - origin) / scale)
+                .is_some_and(|d| d * scale > -s * z0 && d * scale < s * (1.0 - z0));
+        let up = inside && {
+            let ray = out.camera.pixel_ray(k as u32 % width, k as u32 / width);
+            ray.dir.dot(p.n) > 0.0
+        };
+        let lift = match (t.rides_shell, inside, up) {
+            (false, _, _) => 0.0,
+            (true, true, false) => -s * z0,
+            (true, _, _) => s * (1.0 - z0),
+        };
         let q = origin + p.p * scale + p.n * lift;
         let cos = (eye - q).normalize().dot(p.n);
+        let cos = if up { -cos } else { cos };
         let sin = (1.0 - cos * cos).max(0.0).sqrt();
         let d = uv - base_uv;
         if st == status::NO_TANGENT {
@@ -690,6 +708,74 @@ fn one_factor_at_a_time_around_the_base_for_every_technique() {
         }
     }
     println!("{}", table.join("\n"));
+    assert_clean(&ctx);
+}
+
+/// The eye inside the relief shell (z0 = 0: between the base and the shell
+/// s above it), over a field of one-texel spikes so the eye is in free air:
+/// the marching techniques draw the relief below the eye (the base facing
+/// it, marched from the eye down) and the spikes above its level (the shell
+/// from behind, marched up, the sky a miss), and converge to the truth as
+/// their budget grows. Before the inside draws they drew nothing here (the
+/// shell faces away from an eye under it).
+#[test]
+fn eye_inside_the_shell_marches_from_the_eye_and_converges_to_the_truth() {
+    let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    let dir = scratch("extremes-inside");
+    let mut lines = Vec::new();
+    for t in REGISTRY.iter().filter(|t| t.rides_shell) {
+        let mut spec = Spec::base(t.name);
+        spec.z0 = 0.0;
+        spec.height_scale = 0.2;
+        spec.height = r#"height = { kind = "spikes", size = 32, seed = 3, count = 12 }"#.into();
+        // The eye 0.08 above the base, under the shell at 0.2.
+        spec.camera =
+            "kind = \"look-at\"\neye = [0.1, 0.08, 0.9]\ntarget = [-0.2, 0.03, -0.6]".into();
+        let budget = budget_sets(t, 256);
+        let mut p99s = Vec::new();
+        for (label, sets) in [("default", vec![]), ("256 steps", budget)] {
+            let scene = spec.load(&dir, &sets).expect("scene loads");
+            let what = format!("{} inside, {label}", t.name);
+            let out = render(&renderer, &scene, &what);
+            assert_eq!(out.plan.inside_shell, vec!["object0".to_string()], "{what}");
+            check(&scene, t, &out, Frame::Healthy, &what);
+            let a = measure(&renderer, &scene, &truth_options(&dir.join("cache")))
+                .unwrap_or_else(|e| panic!("{what}: {e}"));
+            let r = &a.report;
+            lines.push(format!(
+                "{what}: {} px drawn, uv p99 {:.3} texels, hit/miss {:.3}",
+                r.compared_pixels, r.uv_error_texels.p99, r.hit_miss_disagreement
+            ));
+            // Measured at 64x64: hit/miss 0.134-0.140 at the defaults, 0.122
+            // at 256 steps: the band at the horizon whose rays leave the
+            // slab beyond the 2x2 plane's edge, where neither the base nor
+            // the shell is rasterised (a finite object's limit, as its
+            // silhouette is outside). Nothing drawn would be the truth's
+            // coverage, about 0.5 of the frame. uv p99 at the defaults
+            // 2.12 (steep), 0.44 (pom), 1.47 (relief) texels; at 256 steps
+            // 0.147, 0.009, 0.000.
+            assert!(
+                r.hit_miss_disagreement <= 0.15,
+                "{what}: hit/miss disagreement {}",
+                r.hit_miss_disagreement
+            );
+            let max_p99 = if label == "default" { 3.0 } else { 0.25 };
+            assert!(
+                r.uv_error_texels.p99 <= max_p99,
+                "{what}: uv p99 {} texels",
+                r.uv_error_texels.p99
+            );
+            p99s.push(r.uv_error_texels.p99);
+        }
+        // The larger budget lands at least 5x closer (measured 14x-inf).
+        assert!(
+            p99s[1] * 5.0 <= p99s[0],
+            "{}: uv p99 {p99s:?} does not converge",
+            t.name
+        );
+    }
+    println!("{}", lines.join("\n"));
     assert_clean(&ctx);
 }
 

@@ -43,7 +43,9 @@ layout(std140, set = 2, binding = 0) uniform AspObject {
     mat4 model_view;
     // rotation (and uniform scale, normalised away) of model_view
     mat4 normal_view;
-    // x: surface kind (ASP_SURFACE_*), y: object id, z: handedness, w: unused
+    // x: surface kind (ASP_SURFACE_*), y: object id, z: handedness,
+    // w: draw mode of a shell-riding object (0 outside; eye inside the
+    // shell: 1 the relief's lowest level, 2 the shell from behind)
     ivec4 surface;
     vec4 surface_params;
     // u_min, v_min, u_max, v_max

@@ -28,6 +28,24 @@
 // ends in a hit and never reports a miss (the flat slab has no exit; a curved
 // base's silhouette is the rasterised shell's).
 //
+// Eye inside the shell (object.surface.w, set by the renderer when the eye
+// lies between the relief's lowest level and its outer shell). The outer
+// shell then faces away and the ray may never cross it, so the object is
+// drawn twice more, both faces rasterised:
+//   mode 1: the lowest level (the base pushed by -s z0) facing the eye. The
+//     fragment is at lambda = 1; uv0 and p0 become the ray's virtual entry at
+//     lambda = 0 (one slab back along the march), and the march runs from
+//     the eye's own depth lambda_e = (p0 . n) / s (eye at the view origin)
+//     down to 1, still always ending in a hit.
+//   mode 2: the outer shell from behind (V . n < 0), the fragment at
+//     lambda = 0 where the ray leaves the slab upwards; the march runs from
+//     lambda_e up to 0, and a ray that meets no relief on the way is a miss
+//     (discarded: the sky). The clamp mirrors: |V . n| >= 1/64.
+// Every march samples lambda(t) = mix(lambda_from, lambda_to, t), t in
+// [0, 1], which is t itself outside (mode 0: 0 to 1, bit for bit as before).
+// The landed point then lies nearer than the rasterised fragment, so a pixel
+// depth offset (depth_greater) keeps the fragment's own depth there.
+//
 // Clamp. ASP_RELIEF_MIN_COS = 1/64 (the view within 0.9 degrees of grazing,
 // or a back-facing interpolated normal): the denominator is clamped there,
 // which bounds the tangent offset by s * sin / (1/64) <= 64 s world units,
@@ -94,7 +112,18 @@ struct AspRelief {
     // derivatives of the rasterised uv (hardware sampling)
     vec2 duv_dx;
     vec2 duv_dy;
+    // draw mode (object.surface.w) and the march's span in lambda
+    int mode;
+    float lambda_from;
+    float lambda_to;
 };
+
+#define ASP_DRAW_INSIDE_BASE 1
+#define ASP_DRAW_INSIDE_SHELL 2
+
+vec2 asp_relief_to_uv_rows(vec3 grad_u, vec3 grad_v, vec3 x) {
+    return vec2(dot(x, grad_u), dot(x, grad_v));
+}
 
 // Call first in main(), in uniform control flow (it takes derivatives).
 AspRelief asp_relief_setup() {
@@ -120,26 +149,63 @@ AspRelief asp_relief_setup() {
     r.grad_v = cross(r.n, pu) * inv;
     r.cos_v = dot(r.v, r.n);
     r.v_perp = r.v - r.cos_v * r.n;
+    r.mode = object.surface.w;
+    r.lambda_from = 0.0;
+    r.lambda_to = 1.0;
+    if (r.mode == ASP_DRAW_INSIDE_BASE || r.mode == ASP_DRAW_INSIDE_SHELL) {
+        // Each inside draw keeps one side of its surface.
+        if (gl_FrontFacing != (r.mode == ASP_DRAW_INSIDE_BASE)) {
+            discard;
+        }
+        float s = material.relief.x;
+        if (r.mode == ASP_DRAW_INSIDE_BASE && r.ok) {
+            float c = max(r.cos_v, ASP_RELIEF_MIN_COS);
+            r.p0 = v_position + s * (r.v_perp / c + r.n);
+            r.uv0 = v_uv + s * asp_relief_to_uv_rows(r.grad_u, r.grad_v, r.v_perp) / c;
+        } else {
+            r.lambda_to = 0.0;
+        }
+        r.lambda_from = s > 0.0 ? clamp(dot(r.p0, r.n) / s, 0.0, 1.0) : 0.0;
+    }
     return r;
+}
+
+// The march's normalised depth at t in [0, 1] of its span.
+float asp_relief_lambda(AspRelief r, float t) {
+    // The span's end exactly (lambda = 1 must test inside for any h >= 0).
+    return t >= 1.0 ? r.lambda_to : mix(r.lambda_from, r.lambda_to, t);
+}
+
+// V . n as the march divides by it: at least 1/64 (from behind the shell,
+// at most -1/64).
+float asp_relief_cos(AspRelief r) {
+    return r.mode == ASP_DRAW_INSIDE_SHELL ? min(r.cos_v, -ASP_RELIEF_MIN_COS)
+                                           : max(r.cos_v, ASP_RELIEF_MIN_COS);
+}
+
+// A march that met no relief: lambda_to is inside unless the ray leaves the
+// slab upwards (mode 2), where the relief must reach the top there.
+bool asp_relief_end_inside(AspRelief r, float h_end) {
+    return r.lambda_to >= 1.0 || r.lambda_to >= 1.0 - h_end;
 }
 
 // uv change of a world-space tangent vector x.
 vec2 asp_relief_to_uv(AspRelief r, vec3 x) {
-    return vec2(dot(x, r.grad_u), dot(x, r.grad_v));
+    return asp_relief_to_uv_rows(r.grad_u, r.grad_v, x);
 }
 
 // uv change per unit of normalised depth lambda below the shell; clamped:
 // the denominator clamp ASP_RELIEF_MIN_COS acted.
 vec2 asp_relief_march_dir(AspRelief r, out bool clamped) {
-    clamped = r.cos_v < ASP_RELIEF_MIN_COS;
-    float c = max(r.cos_v, ASP_RELIEF_MIN_COS);
-    return -material.relief.x * asp_relief_to_uv(r, r.v_perp) / c;
+    clamped = abs(r.cos_v) < ASP_RELIEF_MIN_COS ||
+              (r.mode != ASP_DRAW_INSIDE_SHELL && r.cos_v < ASP_RELIEF_MIN_COS);
+    return -material.relief.x * asp_relief_to_uv(r, r.v_perp) / asp_relief_cos(r);
 }
 
 // The point at normalised depth lambda below the shell along the march,
 // view space (on the view ray unless the clamp acted).
 vec3 asp_relief_march_point(AspRelief r, float lambda) {
-    float c = max(r.cos_v, ASP_RELIEF_MIN_COS);
+    float c = asp_relief_cos(r);
     float depth = lambda * material.relief.x;
     return r.p0 - depth * (r.v_perp / c + r.n);
 }

@@ -11,7 +11,9 @@
 //     below 1/steps_per_texel texel wherever max_layers allows.
 // Tunables: min_layers (slot 0), max_layers (slot 1), steps_per_texel
 // (slot 2); every loop is bounded by ASP_RELIEF_MAX_STEPS. The march always
-// hits (lambda = 1 is inside); status clamped where the grazing clamp acted.
+// hits (lambda = 1 is inside) except from inside the shell looking up, where
+// a ray meeting nothing is a miss (common/relief.glsl); status clamped where
+// the grazing clamp acted.
 // Tatarchuk's LOD fade to normal mapping: the `fade` extra (common/relief.glsl).
 // Extras (self-shadowing, depth offset, silhouettes, fade): common/relief.glsl.
 #define ASP_RELIEF_EXTRAS
@@ -45,25 +47,32 @@ void main() {
         n = int(mix(float(n_max), float(n_min), clamp(r.cos_v, 0.0, 1.0)));
     }
     n = clamp(n, n_min, n_max);
-    float lambda = 1.0;
-    float prev_l = 0.0;
+    float lambda = r.lambda_to;
+    bool hit = false;
+    float prev_l = r.lambda_from;
     float prev_g = -1.0;
     for (int i = 0; i <= ASP_RELIEF_MAX_STEPS; ++i) {
         if (i > n) {
             break;
         }
-        float l = float(i) / float(n);
+        float l = asp_relief_lambda(r, float(i) / float(n));
         float g = l - (1.0 - asp_relief_height(r, r.uv0 + l * dir));
         if (g >= 0.0) {
             if (i == 0) {
-                lambda = 0.0;
+                lambda = l;
             } else {
                 lambda = prev_l + (l - prev_l) * (-prev_g) / (g - prev_g);
             }
+            hit = true;
             break;
         }
         prev_l = l;
         prev_g = g;
+    }
+    // The last layer (i = n) is lambda_to itself: no hit there is a miss
+    // (only from behind the shell; below, lambda = 1 is always inside).
+    if (!hit) {
+        discard;
     }
     vec2 uv = r.uv0 + lambda * dir;
     asp_relief_extras_finish(r, uv, lambda,

@@ -35,18 +35,25 @@ void main() {
     vec2 dir = asp_relief_march_dir(r, clamped);
     int n = clamp(int(asp_tunable(0)), 1, ASP_RELIEF_MAX_STEPS);
     int nb = clamp(int(asp_tunable(1)), 0, ASP_RELIEF_MAX_BINARY);
-    float a = 0.0;
-    float b = 1.0;
+    float a = r.lambda_from;
+    float b = r.lambda_to;
+    bool hit = false;
     for (int i = 1; i <= ASP_RELIEF_MAX_STEPS; ++i) {
         if (i > n) {
             break;
         }
-        float l = float(i) / float(n);
+        float l = asp_relief_lambda(r, float(i) / float(n));
         if (asp_inside(r, dir, l)) {
             b = l;
+            hit = true;
             break;
         }
         a = l;
+    }
+    // From behind the shell a ray meeting nothing is a miss; below it the
+    // last step, lambda = 1, is always inside.
+    if (!hit) {
+        discard;
     }
     for (int j = 0; j < ASP_RELIEF_MAX_BINARY; ++j) {
         if (j >= nb) {

@@ -2,7 +2,8 @@
 // Steep parallax mapping (McGuire & McGuire 2005): n equal layers from the
 // outer shell down, lambda_i = i / n for i = 0..n, and the first sample
 // inside the relief (lambda_i >= 1 - h(uv(lambda_i)), common/relief.glsl)
-// is the answer, with no refinement: the landed depth is late by less than
+// is the answer (from inside the shell the layers span the eye's depth to
+// the base, or up to the shell, where a ray meeting nothing is a miss), with no refinement: the landed depth is late by less than
 // one layer, 1/n of the slab. n = tunable slot 0 (`layers`, 1..256); the
 // loop runs at most ASP_RELIEF_MAX_STEPS + 1 times. lambda = 1 is always
 // inside, so the march always hits; status clamped where the grazing clamp
@@ -27,16 +28,21 @@ void main() {
     bool clamped;
     vec2 dir = asp_relief_march_dir(r, clamped);
     int n = clamp(int(asp_tunable(0)), 1, ASP_RELIEF_MAX_STEPS);
-    float lambda = 1.0;
+    float lambda = r.lambda_to;
+    bool hit = false;
     for (int i = 0; i <= ASP_RELIEF_MAX_STEPS; ++i) {
         if (i >= n) {
             break;
         }
-        float l = float(i) / float(n);
+        float l = asp_relief_lambda(r, float(i) / float(n));
         if (l >= 1.0 - asp_relief_height(r, r.uv0 + l * dir)) {
             lambda = l;
+            hit = true;
             break;
         }
+    }
+    if (!hit && !asp_relief_end_inside(r, asp_relief_height(r, r.uv0 + lambda * dir))) {
+        discard;
     }
     vec2 uv = r.uv0 + lambda * dir;
     asp_relief_extras_finish(r, uv, lambda,

@@ -133,6 +133,9 @@ pub struct Plan {
     /// Per tessellated object: factor mode, patches, predicted factors and
     /// how many patches clamp at the device's maximum (filled when built).
     pub tessellation: Vec<crate::render::tess::TessReport>,
+    /// Objects of marching (shell-riding) techniques whose relief shell holds
+    /// the eye: drawn from inside (filled when built).
+    pub inside_shell: Vec<String>,
 }
 
 impl Plan {
@@ -211,6 +214,7 @@ impl Plan {
             compiled: Vec::new(),
             uploads: Vec::new(),
             tessellation: Vec::new(),
+            inside_shell: Vec::new(),
         }
     }
 
@@ -265,6 +269,12 @@ impl Plan {
             s.push_str(&format!(
                 "    {}: {} [{}x{}] = {} triangles, material {}{chord}\n",
                 o.name, o.surface, o.density[0], o.density[1], o.triangles, o.material
+            ));
+        }
+        if !self.inside_shell.is_empty() {
+            s.push_str(&format!(
+                "  eye inside the relief shell of: {} (marches start at the eye: the base drawn facing it, the shell from behind)\n",
+                self.inside_shell.join(", ")
             ));
         }
         if !self.tessellation.is_empty() {

@@ -66,6 +66,9 @@ struct Variant {
     analysis: bool,
     flag_back_faces: bool,
     wireframe: bool,
+    /// The eye is inside the relief shell: both faces rasterised, the
+    /// fragment stage keeps the side its draw mode wants.
+    inside: bool,
 }
 
 /// Timestamps and wall times of the timed frames.
@@ -408,6 +411,9 @@ struct ObjectGpu {
     /// Patches per draw for tessellated objects (0: one draw).
     patches_per_draw: u32,
     ubo: Buffer,
+    /// The eye is inside the relief shell: the object UBOs of the base and
+    /// the back of the shell, drawn with the inside pipeline after `ubo`'s.
+    inside_ubos: Vec<Buffer>,
     material: usize,
 }
 
@@ -563,7 +569,7 @@ impl Renderer {
         if variant.wireframe {
             defines.push(("ASP_WIREFRAME", "1"));
         }
-        let label: String = defines
+        let mut label: String = defines
             .iter()
             .map(|(n, v)| {
                 if n == &"ASP_ANALYSIS" {
@@ -573,6 +579,10 @@ impl Renderer {
                 }
             })
             .collect();
+        let shader_label = label.clone();
+        if variant.inside {
+            label.push_str(" (inside the shell)");
+        }
         let pass_desc =
             match pass {
                 Some(i) => Some(t.passes.get(i).ok_or_else(|| {
@@ -591,8 +601,11 @@ impl Renderer {
             let before = self.shaders.stats().compiles;
             let compiled = self.shaders.compile(t.name, file, &defines)?;
             if self.shaders.stats().compiles > before {
-                plan.record(format!("compile {file}{label}"), compiled.compile_time);
-                plan.compiled.push(format!("{file}{label}"));
+                plan.record(
+                    format!("compile {file}{shader_label}"),
+                    compiled.compile_time,
+                );
+                plan.compiled.push(format!("{file}{shader_label}"));
             }
             stages.push(ShaderStageDesc {
                 stage: compiled.stage,
@@ -646,7 +659,7 @@ impl Renderer {
             } else {
                 PolygonMode::Fill
             },
-            cull: if variant.flag_back_faces {
+            cull: if variant.flag_back_faces || variant.inside {
                 CullMode::None
             } else {
                 CullMode::Back
@@ -771,7 +784,15 @@ impl Renderer {
             analysis: options.analysis,
             flag_back_faces: options.flag_back_faces,
             wireframe: false,
+            inside: false,
         };
+        // Objects whose relief shell holds the eye (marching techniques).
+        let inside: Vec<bool> = desc
+            .objects
+            .iter()
+            .map(|o| eye_inside_shell(&camera, o, &desc.materials[&o.material]))
+            .collect();
+        let mut insides: HashMap<String, Arc<GraphicsPipeline>> = HashMap::new();
         for pm in plan.materials.clone() {
             let m = &desc.materials[&pm.name];
             let Some(t) = technique::find(pm.technique) else {
@@ -794,6 +815,19 @@ impl Renderer {
                 )
             };
             pipelines.insert(pm.name.clone(), p);
+            let held = desc
+                .objects
+                .iter()
+                .zip(&inside)
+                .any(|(o, &i)| i && o.material == pm.name);
+            if held && !t.is_multi_pass() {
+                let v = Variant {
+                    inside: true,
+                    ..variant
+                };
+                let p = self.pipeline(t.name, v, &spec, &defs, None, &mut plan)?;
+                insides.insert(pm.name.clone(), p);
+            }
             if options.wireframe {
                 let wire = Variant {
                     wireframe: true,
@@ -1066,8 +1100,21 @@ impl Renderer {
                 UploadKind::Buffer,
                 indices.size(),
             );
-            let ubo = self.object_ubo(&camera, o, i as i32, &name, cull)?;
+            let ubo = self.object_ubo(&camera, o, i as i32, &name, cull, DRAW_OUTSIDE)?;
             plan.record_upload(format!("{name}-object"), UploadKind::Uniform, ubo.size());
+            let mut inside_ubos = Vec::new();
+            if inside[i] && insides.contains_key(&o.material) {
+                plan.inside_shell.push(name.clone());
+                for mode in [DRAW_INSIDE_BASE, DRAW_INSIDE_SHELL] {
+                    let u = self.object_ubo(&camera, o, i as i32, &name, cull, mode)?;
+                    plan.record_upload(
+                        format!("{name}-object-inside-{mode}"),
+                        UploadKind::Uniform,
+                        u.size(),
+                    );
+                    inside_ubos.push(u);
+                }
+            }
             let derived = plan.materials.iter().any(|pm| {
                 pm.name == o.material && matches!(pm.normal, Some(NormalSource::Derived))
             });
@@ -1084,13 +1131,18 @@ impl Renderer {
                 index_count: mesh.indices.len() as u32,
                 patches_per_draw: if tessellated { PATCHES_PER_DRAW } else { 0 },
                 ubo,
+                inside_ubos,
                 material,
             });
         }
 
         let frame_ubo = self.frame_ubo(scene, &camera)?;
         plan.record_upload("frame", UploadKind::Uniform, frame_ubo.size());
-        let pool = DescriptorPool::new(&self.ctx, (2 + materials.len() + objects.len()) as u32)?;
+        let inside_sets: usize = objects.iter().map(|o| o.inside_ubos.len()).sum();
+        let pool = DescriptorPool::new(
+            &self.ctx,
+            (2 + materials.len() + objects.len() + inside_sets) as u32,
+        )?;
         let frame_set = pool.allocate_for_graphics(
             &layout_source,
             0,
@@ -1119,15 +1171,16 @@ impl Renderer {
                 )
             })
             .collect::<Result<_, _>>()?;
+        let object_set = |ubo: &Buffer| {
+            pool.allocate_for_graphics(&layout_source, 2, &[DescriptorWrite::Uniform(0, ubo)])
+        };
         let object_sets: Vec<DescriptorSet> = objects
             .iter()
-            .map(|o| {
-                pool.allocate_for_graphics(
-                    &layout_source,
-                    2,
-                    &[DescriptorWrite::Uniform(0, &o.ubo)],
-                )
-            })
+            .map(|o| object_set(&o.ubo))
+            .collect::<Result<_, _>>()?;
+        let inside_object_sets: Vec<Vec<DescriptorSet>> = objects
+            .iter()
+            .map(|o| o.inside_ubos.iter().map(object_set).collect())
             .collect::<Result<_, _>>()?;
 
         let target = |format, name: &str| {
@@ -1300,10 +1353,15 @@ impl Renderer {
                 cmds.bind_index_buffer_u32(&o.indices);
                 draw_object(cmds, o);
             };
-            for (o, set) in objects.iter().zip(&object_sets) {
+            for ((o, set), inside) in objects.iter().zip(&object_sets).zip(&inside_object_sets) {
                 let m = &materials[o.material];
                 if let MaterialPipelines::Single(p) = &pipelines[&m.name] {
                     draw(&mut cmds, p, o, set);
+                    if let Some(p) = insides.get(&m.name) {
+                        for set in inside {
+                            draw(&mut cmds, p, o, set);
+                        }
+                    }
                     if let Some(overlay) = overlays.get(&m.name) {
                         draw(&mut cmds, overlay, o, set);
                     }
@@ -1484,6 +1542,7 @@ impl Renderer {
         id: i32,
         name: &str,
         cull: [f32; 3],
+        draw_mode: i32,
     ) -> Result<Buffer, RenderError> {
         let rotation = crate::scene::rotation(&o.transform);
         let scale = o.transform.scale.unwrap_or(1.0);
@@ -1494,7 +1553,7 @@ impl Renderer {
         let mut w = Std140::default();
         w.dmat4(model_view)
             .dmat4(normal_view)
-            .ivec4([kind, id, o.surface.handedness() as i32, 0])
+            .ivec4([kind, id, o.surface.handedness() as i32, draw_mode])
             .vec4(params)
             .vec4([lo[0] as f32, lo[1] as f32, hi[0] as f32, hi[1] as f32])
             .vec4([scale as f32, cull[0], cull[1], cull[2]]);
@@ -1590,6 +1649,35 @@ fn draw_object(cmds: &mut crate::gpu::Commands, o: &ObjectGpu) {
         cmds.draw_indexed_range(first, count);
         first += count;
     }
+}
+
+/// `object.surface.w`, the draw mode of a shell-riding object
+/// (glsl/common/relief.glsl): the outer shell seen from outside, or, with
+/// the eye inside the shell, the base facing the eye and the shell from
+/// behind, each marched from the eye.
+const DRAW_OUTSIDE: i32 = 0;
+const DRAW_INSIDE_BASE: i32 = 1;
+const DRAW_INSIDE_SHELL: i32 = 2;
+
+/// Whether the eye lies inside the relief shell of `o` (between the lowest
+/// relief, s z0 below the base, and the outer shell, s (1 - z0) above it)
+/// and `o`'s technique marches from the shell.
+fn eye_inside_shell(
+    camera: &Camera,
+    o: &crate::scene::desc::ObjectDesc,
+    m: &crate::scene::desc::MaterialDesc,
+) -> bool {
+    if !technique::find(&m.technique).is_some_and(|t| t.rides_shell) {
+        return false;
+    }
+    let eye = object_model_view(camera, o)
+        .inverse()
+        .transform_point3(DVec3::ZERO);
+    let scale = o.transform.scale.unwrap_or(1.0);
+    o.surface.offset_along_normal(eye).is_some_and(|d| {
+        let d = d * scale;
+        d > -m.height_scale * m.z0 && d < m.height_scale * (1.0 - m.z0)
+    })
 }
 
 /// Camera-relative model-view of an object (f64), as its UBO holds it.

@@ -321,6 +321,35 @@ impl BaseSurface {
         }
     }
 
+    /// Signed distance of object-space point `p` from the base surface along
+    /// its outward normal, where `p` lies over the surface's patch (on the
+    /// normal line of a point of it); `None` beyond a plane's or cylinder's
+    /// edge, on a sphere's centre or a torus's axis circle. The renderer
+    /// asks it whether the eye is inside an object's relief shell.
+    pub fn offset_along_normal(&self, p: DVec3) -> Option<f64> {
+        match *self {
+            BaseSurface::Plane { size, .. } => {
+                (p.x.abs() <= 0.5 * size[0] && p.z.abs() <= 0.5 * size[1]).then_some(p.y)
+            }
+            BaseSurface::Sphere { radius } => {
+                let r = p.length();
+                (r > 0.0).then_some(r - radius)
+            }
+            BaseSurface::Cylinder { radius, height } => {
+                let r = p.x.hypot(p.z);
+                (r > 0.0 && p.y.abs() <= 0.5 * height).then_some(r - radius)
+            }
+            BaseSurface::Torus {
+                major_radius,
+                minor_radius,
+            } => {
+                let rho = p.x.hypot(p.z) - major_radius;
+                let d = rho.hypot(p.y);
+                (d > 0.0).then_some(d - minor_radius)
+            }
+        }
+    }
+
     /// The `(kind, params)` pair `asp_surface_eval` takes.
     ///
     /// Packing: plane `(size_x, size_z, ±tile_u, tile_v)` with a negative
@@ -385,6 +414,23 @@ mod tests {
                 minor_radius: 0.6,
             },
         ]
+    }
+
+    #[test]
+    fn offset_along_normal_inverts_the_normal_line() {
+        for s in all_surfaces() {
+            let (lo, hi) = s.uv_bounds();
+            for &(a, b) in &[(0.13, 0.37), (0.5, 0.5), (0.81, 0.66)] {
+                let uv = DVec2::new(lo[0] + a * (hi[0] - lo[0]), lo[1] + b * (hi[1] - lo[1]));
+                let sp = s.eval(uv);
+                for d in [-0.05, 0.0, 0.02, 0.3] {
+                    let got = s.offset_along_normal(sp.p + d * sp.n).unwrap();
+                    assert!((got - d).abs() < 1e-12, "{s:?} uv {uv} d {d}: {got}");
+                }
+            }
+        }
+        let plane = &all_surfaces()[0];
+        assert_eq!(plane.offset_along_normal(DVec3::new(2.5, 0.1, 0.0)), None);
     }
 
     /// uv samples over the surface's bounds, kept off the sphere's poles
