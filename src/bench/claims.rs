@@ -481,13 +481,18 @@ fn tess_geometry(rows: &[Row]) -> Finding {
 }
 
 fn tess_compression(rows: &[Row]) -> Finding {
-    let rs = defaults(rows, TESS);
+    // Any tessellated row: the texture and patch grid against the indexed
+    // mesh of the triangles it drew.
+    let rs: Vec<&Row> = rows
+        .iter()
+        .filter(|r| r.technique == TESS && !r.shadows)
+        .collect();
     let key = crate::gpu::PIPELINE_STATISTICS_NAMES[6];
     let Some(r) = rs
         .iter()
         .max_by_key(|r| r.statistics.get(key).copied().unwrap_or(0))
     else {
-        return not_measured(format!("not measured: no {TESS} rows at its defaults"));
+        return not_measured(format!("not measured: no {TESS} rows"));
     };
     let prims = r.statistics.get(key).copied().unwrap_or(0) as f64;
     // An indexed regular grid carrying the same triangles: about one vertex

@@ -2,7 +2,8 @@
 //!
 //! A sweep file (`assets/sweeps/*.toml`) names scenes, the techniques to run
 //! on them, parameter grids (`[grid.TECHNIQUE] param = [values]`), peers'
-//! presets, and the axes every configuration crosses: view elevations (per
+//! presets (both beside each technique's defaults, which always run), and
+//! the axes every configuration crosses: view elevations (per
 //! scene, for planes), image sizes, height scales (multipliers of each
 //! scene's own) and shadows (on only for techniques a `[shadowing]` entry
 //! says how to switch on). `[quick]` holds top-level keys that replace the
@@ -634,37 +635,35 @@ fn expand(
                             } else {
                                 vec![]
                             };
-                            match grids.get(t) {
-                                Some(points) => {
-                                    for p in points {
-                                        let mut all = p.clone();
-                                        all.extend(extra.iter().cloned());
-                                        configs.push(make(
-                                            s,
-                                            elevation,
-                                            size,
-                                            hs,
-                                            shadows,
-                                            t,
-                                            all,
-                                            None,
-                                            Study::Main,
-                                            2,
-                                        ));
-                                    }
-                                }
-                                None => configs.push(make(
+                            // The defaults always run: every claim compares
+                            // techniques as users get them; a grid adds to them.
+                            configs.push(make(
+                                s,
+                                elevation,
+                                size,
+                                hs,
+                                shadows,
+                                t,
+                                extra.clone(),
+                                None,
+                                Study::Main,
+                                0,
+                            ));
+                            for p in grids.get(t).into_iter().flatten() {
+                                let mut all = p.clone();
+                                all.extend(extra.iter().cloned());
+                                configs.push(make(
                                     s,
                                     elevation,
                                     size,
                                     hs,
                                     shadows,
                                     t,
-                                    extra.clone(),
+                                    all,
                                     None,
                                     Study::Main,
-                                    0,
-                                )),
+                                    2,
+                                ));
                             }
                         }
                         for p in &presets {
