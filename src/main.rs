@@ -368,7 +368,8 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             let renderer = asperity::render::renderer::Renderer::new(
                 ctx.clone(),
                 ShaderCompiler::new(default_glsl_root())?,
-            );
+            )
+            .with_vdm_cache(Some(asperity::surface::vdm::default_cache_dir()));
             let acc = asperity::accuracy::measure(
                 &renderer,
                 &loaded,
@@ -408,7 +409,8 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             let renderer = asperity::render::renderer::Renderer::new(
                 ctx.clone(),
                 ShaderCompiler::new(default_glsl_root())?,
-            );
+            )
+            .with_vdm_cache(Some(asperity::surface::vdm::default_cache_dir()));
             let out = renderer
                 .render(
                     &loaded,
@@ -455,7 +457,8 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             let renderer = asperity::render::renderer::Renderer::new(
                 ctx.clone(),
                 ShaderCompiler::new(default_glsl_root())?,
-            );
+            )
+            .with_vdm_cache(Some(asperity::surface::vdm::default_cache_dir()));
             let report = asperity::gallery::render_gallery(&renderer, &scenes, output).map_err(
                 |e| -> anyhow::Error {
                     if e.is_user_error() {
@@ -507,7 +510,8 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             let renderer = asperity::render::renderer::Renderer::new(
                 ctx,
                 ShaderCompiler::new(default_glsl_root())?,
-            );
+            )
+            .with_vdm_cache(Some(asperity::surface::vdm::default_cache_dir()));
             let summary = asperity::bench::run(
                 &renderer,
                 &sweep,

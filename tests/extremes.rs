@@ -261,11 +261,32 @@ fn clamp_eps(t: &TechniqueInfo, m: &MaterialDesc) -> Option<f64> {
 /// - parallax-offset-limited: `s max(z0, 1-z0) sin` (Welsh: no division);
 /// - marching from the shell (rides_shell: steep, pom, relief):
 ///   `s sin / max(cos, 1/64)` (glsl/common/relief.glsl: at most 64 s);
+/// - vdm (glsl/vdm/main.frag): its table's model, a reference surface bent
+///   along the view with the normal curvature `curv` there (world units):
+///   the arc length below the ray where it reaches depth `s`, or leaves a
+///   convex shell (the chord `2 cos / curv`); `s sin / max(cos, 1/64)` on a
+///   plane;
 /// - any other view-dependent technique: the family's loosest, 64 s.
-fn offset_bound(t: &TechniqueInfo, m: &MaterialDesc, cos: f64, sin: f64) -> f64 {
+fn offset_bound(t: &TechniqueInfo, m: &MaterialDesc, cos: f64, sin: f64, curv: f64) -> f64 {
     let (s, z0) = (m.height_scale, m.z0);
     let reach = s * z0.max(1.0 - z0);
-    if !t.view_dependent {
+    if t.name == "vdm" && curv.abs() > 1e-9 {
+        let c = cos.max(MARCH_MIN_COS);
+        let sn = (1.0 - c * c).sqrt();
+        let chord = if curv > 0.0 {
+            2.0 * c / curv
+        } else {
+            f64::INFINITY
+        };
+        let k = 2.0 * s - curv * s * s;
+        let disc = c * c - curv * k;
+        let tr = if disc < 0.0 {
+            chord
+        } else {
+            (k / (c + disc.sqrt())).min(chord)
+        };
+        (curv * tr * sn).atan2(1.0 - curv * tr * c) / curv
+    } else if !t.view_dependent {
         0.0
     } else if t.name == "parallax-offset-limited" {
         reach * sin
@@ -358,7 +379,16 @@ fn check(
             );
         } else {
             let offset = ((p.pu * d.x + p.pv * d.y) * scale).length();
-            let bound = offset_bound(t, m, cos, sin);
+            // The normal curvature along the view's tangent direction.
+            let to_eye = (eye - q).normalize();
+            let tangent = to_eye - to_eye.dot(p.n) * p.n;
+            let curv = if tangent.length() > 1e-9 && p.pu.length() > 0.0 {
+                let tn = tangent.normalize();
+                p.normal_curvature(tn.dot(p.tangent()), tn.dot(p.bitangent())) / scale
+            } else {
+                0.0
+            };
+            let bound = offset_bound(t, m, cos, sin, curv);
             // 1 % and 1e-5 world units for the interpolated view vector; on
             // curved bases 5 % (P_u, P_v vary across the offset).
             let slack = if frame == Frame::Curved { 1.05 } else { 1.01 };

@@ -33,6 +33,14 @@ layout(std140, set = 1, binding = 0) uniform AspMaterialBlock {
     vec4 normal_ref;
     // technique tunables (ParamBinding::Uniform slots 0..15)
     vec4 tunables[4];
+    // The VDM table (technique vdm; zero otherwise; src/render/vdm.rs):
+    // table width, height, theta samples, phi samples
+    ivec4 vdm_size;
+    // curvature samples, index of c = 0, depth groups ceil(k/4), MVM groups
+    ivec4 vdm_layers;
+    // curvature step (table texel units), world units per table texel,
+    // S = s / that (table texels), unused
+    vec4 vdm_scale;
 } material;
 
 layout(set = 1, binding = 1) uniform sampler2D height_map;

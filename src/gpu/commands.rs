@@ -147,7 +147,11 @@ impl Commands {
             .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
             .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
             .image(image.raw)
-            .subresource_range(subresource_range(image.format(), image.desc().mip_levels))];
+            .subresource_range(subresource_range(
+                image.format(),
+                image.desc().mip_levels,
+                image.layers(),
+            ))];
         let dep = vk::DependencyInfo::default().image_memory_barriers(&barrier);
         // SAFETY: recording into our own command buffer.
         unsafe { self.device().cmd_pipeline_barrier2(self.raw, &dep) };
@@ -177,7 +181,7 @@ impl Commands {
         unsafe { self.device().cmd_pipeline_barrier2(self.raw, &dep) };
     }
 
-    fn region(image: &Image, level: u32) -> vk::BufferImageCopy {
+    fn region(image: &Image, level: u32, layers: u32) -> vk::BufferImageCopy {
         vk::BufferImageCopy {
             buffer_offset: 0,
             buffer_row_length: 0,
@@ -186,7 +190,7 @@ impl Commands {
                 aspect_mask: image.format().aspect(),
                 mip_level: level,
                 base_array_layer: 0,
-                layer_count: 1,
+                layer_count: layers,
             },
             image_offset: vk::Offset3D::default(),
             image_extent: vk::Extent3D {
@@ -197,9 +201,10 @@ impl Commands {
         }
     }
 
-    /// Copies a tightly packed buffer into mip 0 (image in `TransferDst`).
+    /// Copies a tightly packed buffer into mip 0 of every layer, layer by
+    /// layer (image in `TransferDst`).
     pub fn copy_buffer_to_image(&mut self, buffer: &Buffer, image: &Image) {
-        let region = [Self::region(image, 0)];
+        let region = [Self::region(image, 0, image.layers())];
         unsafe {
             self.device().cmd_copy_buffer_to_image(
                 self.raw,
@@ -211,9 +216,10 @@ impl Commands {
         };
     }
 
-    /// Copies mip 0 into a buffer, tightly packed (image in `TransferSrc`).
+    /// Copies mip 0 of layer 0 into a buffer, tightly packed (image in
+    /// `TransferSrc`).
     pub fn copy_image_to_buffer(&mut self, image: &Image, buffer: &Buffer) {
-        let region = [Self::region(image, 0)];
+        let region = [Self::region(image, 0, 1)];
         unsafe {
             self.device().cmd_copy_image_to_buffer(
                 self.raw,

@@ -187,13 +187,17 @@ impl Drop for Buffer {
     }
 }
 
-/// Plain description of a 2D image; also its cache key.
+/// Plain description of a 2D image or 2D array image; also its cache key.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct ImageDesc {
     pub format: Format,
     pub width: u32,
     pub height: u32,
     pub mip_levels: u32,
+    /// Array layers (1 for a plain 2D image).
+    pub layers: u32,
+    /// Viewed as a 2D array (`sampler2DArray`), even with one layer.
+    pub array: bool,
     pub usage: ImageUsage,
     pub name: String,
 }
@@ -205,9 +209,27 @@ impl ImageDesc {
             width,
             height,
             mip_levels: 1,
+            layers: 1,
+            array: false,
             usage: ImageUsage::SAMPLED,
             name: String::from("image"),
         }
+    }
+    /// A 2D array of `layers` images of `width x height`, viewed as
+    /// `VK_IMAGE_VIEW_TYPE_2D_ARRAY` (a `sampler2DArray` in GLSL).
+    pub fn new_2d_array(format: Format, width: u32, height: u32, layers: u32) -> ImageDesc {
+        ImageDesc {
+            layers: layers.max(1),
+            array: true,
+            ..ImageDesc::new_2d(format, width, height)
+        }
+    }
+    /// Bytes of the tightly packed texels of mip 0 over every layer.
+    pub fn level0_bytes(&self) -> usize {
+        self.width as usize
+            * self.height as usize
+            * self.layers as usize
+            * self.format.bytes_per_texel() as usize
     }
     pub fn usage(mut self, usage: ImageUsage) -> Self {
         self.usage = usage;
@@ -244,6 +266,13 @@ impl Image {
                 desc.name, desc.width, desc.height
             )));
         }
+        // Vulkan guarantees maxImageArrayLayers >= 256.
+        if desc.layers == 0 || desc.layers > 256 || (desc.layers > 1 && !desc.array) {
+            return Err(GpuError::Invalid(format!(
+                "image '{}' has {} layers; allowed 1..=256, more than one only as an array",
+                desc.name, desc.layers
+            )));
+        }
         let device = ctx.device();
         let info = vk::ImageCreateInfo::default()
             .image_type(vk::ImageType::TYPE_2D)
@@ -254,7 +283,7 @@ impl Image {
                 depth: 1,
             })
             .mip_levels(desc.mip_levels)
-            .array_layers(1)
+            .array_layers(desc.layers)
             .samples(vk::SampleCountFlags::TYPE_1)
             .tiling(vk::ImageTiling::OPTIMAL)
             .usage(desc.usage.vk())
@@ -273,9 +302,13 @@ impl Image {
         .inspect_err(|_| unsafe { device.destroy_image(raw, None) })?;
         let view_info = vk::ImageViewCreateInfo::default()
             .image(raw)
-            .view_type(vk::ImageViewType::TYPE_2D)
+            .view_type(if desc.array {
+                vk::ImageViewType::TYPE_2D_ARRAY
+            } else {
+                vk::ImageViewType::TYPE_2D
+            })
             .format(desc.format.vk())
-            .subresource_range(subresource_range(desc.format, desc.mip_levels));
+            .subresource_range(subresource_range(desc.format, desc.mip_levels, desc.layers));
         // SAFETY: the allocation was made for this image's requirements.
         let view =
             unsafe { device.bind_image_memory(raw, allocation.memory(), allocation.offset()) }
@@ -314,6 +347,9 @@ impl Image {
     pub fn format(&self) -> Format {
         self.desc.format
     }
+    pub fn layers(&self) -> u32 {
+        self.desc.layers
+    }
 }
 
 impl Drop for Image {
@@ -327,13 +363,17 @@ impl Drop for Image {
     }
 }
 
-pub(crate) fn subresource_range(format: Format, levels: u32) -> vk::ImageSubresourceRange {
+pub(crate) fn subresource_range(
+    format: Format,
+    levels: u32,
+    layers: u32,
+) -> vk::ImageSubresourceRange {
     vk::ImageSubresourceRange {
         aspect_mask: format.aspect(),
         base_mip_level: 0,
         level_count: levels,
         base_array_layer: 0,
-        layer_count: 1,
+        layer_count: layers,
     }
 }
 
@@ -464,12 +504,17 @@ impl Drop for Sampler {
 }
 
 impl Context {
-    /// Uploads tightly packed texels into mip 0 of `image` and, when it has a
-    /// mip chain, fills the chain by linear blits. Leaves it in `ShaderRead`.
+    /// Uploads tightly packed texels into mip 0 of `image` (every layer of
+    /// an array, layer by layer) and, when it has a mip chain, fills the
+    /// chain by linear blits. Leaves it in `ShaderRead`.
     pub fn upload_image(&self, image: &Image, texels: &[u8]) -> GpuResult<()> {
-        let expected = image.width() as usize
-            * image.height() as usize
-            * image.format().bytes_per_texel() as usize;
+        let expected = image.desc.level0_bytes();
+        if image.desc.mip_levels > 1 && image.desc.layers > 1 {
+            return Err(GpuError::Invalid(format!(
+                "'{}': mip chains are generated for single-layer images only",
+                image.desc.name
+            )));
+        }
         if texels.len() != expected {
             return Err(GpuError::Invalid(format!(
                 "upload to '{}' has {} bytes, expected {expected}",

@@ -7,3 +7,4 @@ pub mod plan;
 pub mod renderer;
 pub mod tess;
 pub mod uniforms;
+pub mod vdm;

@@ -133,6 +133,9 @@ pub struct Plan {
     /// Per tessellated object: factor mode, patches, predicted factors and
     /// how many patches clamp at the device's maximum (filled when built).
     pub tessellation: Vec<crate::render::tess::TessReport>,
+    /// Per vdm material: the table built (grid, downsampling, sampling,
+    /// curvatures, bytes, cache; filled when built).
+    pub vdm: Vec<crate::render::vdm::VdmReport>,
 }
 
 impl Plan {
@@ -211,6 +214,7 @@ impl Plan {
             compiled: Vec::new(),
             uploads: Vec::new(),
             tessellation: Vec::new(),
+            vdm: Vec::new(),
         }
     }
 
@@ -274,6 +278,12 @@ impl Plan {
                     "    {}: mode {}, {} patches, edge factors {:.2}..{:.2}, {} patches clamped at the device maximum {}\n",
                     t.object, t.mode, t.patches, t.min_factor, t.max_factor, t.clamped, t.max_level
                 ));
+            }
+        }
+        if !self.vdm.is_empty() {
+            s.push_str("  vdm tables (view-dependent displacement precompute):\n");
+            for v in &self.vdm {
+                s.push_str(&format!("    {}\n", v.line()));
             }
         }
         s.push_str("  materials:\n");

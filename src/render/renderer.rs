@@ -331,6 +331,8 @@ pub struct Renderer {
     shaders: ShaderCompiler,
     pipelines: Mutex<HashMap<PipelineKey, Arc<GraphicsPipeline>>>,
     encode: Mutex<Option<Arc<GraphicsPipeline>>>,
+    /// Where VDM tables are cached on disk (None: memory cache only).
+    vdm_cache: Option<std::path::PathBuf>,
 }
 
 /// The three set layouts every technique shares (glsl/common/bindings.glsl).
@@ -355,8 +357,19 @@ pub fn shared_set_layouts() -> Vec<SetLayoutDesc> {
         SetLayoutDesc {
             bindings: vec![ubo(0)],
         },
+        // 4..7: the VDM table's arrays (written only for a vdm material;
+        // no other shader declares them).
         SetLayoutDesc {
-            bindings: vec![ubo(0), tex(1), tex(2), tex(3)],
+            bindings: vec![
+                ubo(0),
+                tex(1),
+                tex(2),
+                tex(3),
+                tex(4),
+                tex(5),
+                tex(6),
+                tex(7),
+            ],
         },
         SetLayoutDesc {
             bindings: vec![ubo(0)],
@@ -386,6 +399,9 @@ struct MaterialGpu {
     height: Option<Arc<Image>>,
     normal: Option<Image>,
     albedo: Option<Arc<Image>>,
+    /// A vdm material's table: depth weights, depth eigen-functions, MVM
+    /// weights, MVM eigen-functions (bindings 4..7).
+    vdm: Option<Arc<[Image; 4]>>,
     /// The material's name: its pipeline (technique + specialization).
     name: String,
 }
@@ -491,7 +507,35 @@ impl Renderer {
             shaders,
             pipelines: Mutex::new(HashMap::new()),
             encode: Mutex::new(None),
+            vdm_cache: None,
         }
+    }
+
+    /// Caches VDM tables in `dir` on disk (besides the per-process memory
+    /// cache); `None` (the default) keeps them in memory only.
+    pub fn with_vdm_cache(mut self, dir: Option<std::path::PathBuf>) -> Renderer {
+        self.vdm_cache = dir;
+        self
+    }
+
+    /// Creates and fills an RGBA16F 2D array texture of the VDM layout.
+    fn texture_array(
+        &self,
+        plan: &mut Plan,
+        name: &str,
+        t: &crate::surface::vdm::TextureArray,
+    ) -> Result<Image, RenderError> {
+        plan.record_upload(
+            name,
+            UploadKind::Texture { mips: false },
+            t.bytes.len() as u64,
+        );
+        let desc = ImageDesc::new_2d_array(Format::Rgba16Float, t.width, t.height, t.layers)
+            .usage(ImageUsage::SAMPLED | ImageUsage::TRANSFER_DST)
+            .name(name);
+        let image = Image::new(&self.ctx, &desc)?;
+        self.ctx.upload_image(&image, &t.bytes)?;
+        Ok(image)
     }
 
     pub fn context(&self) -> &Context {
@@ -910,6 +954,66 @@ impl Renderer {
                 }
                 _ => None,
             };
+            // The VDM table, only for a vdm material.
+            let mut vdm_uniform = None;
+            let vdm_images = match technique::find(pm.technique) {
+                Some(t) if t.name == technique::vdm::INFO.name => {
+                    let start = Instant::now();
+                    let objects: Vec<_> = desc
+                        .objects
+                        .iter()
+                        .filter(|o| o.material == pm.name)
+                        .map(|o| (o.surface.clone(), o.transform.scale.unwrap_or(1.0)))
+                        .collect();
+                    let (table, report) = crate::render::vdm::table_for(
+                        t,
+                        &pm.name,
+                        m,
+                        h_ref,
+                        &objects,
+                        self.vdm_cache.clone(),
+                    )
+                    .map_err(|e| {
+                        input(
+                            scene
+                                .error(&format!("materials.{}.params.vdm", pm.name), e.to_string()),
+                        )
+                    })?;
+                    plan.record(
+                        format!("vdm table {} ({})", pm.name, report.source),
+                        start.elapsed(),
+                    );
+                    let start = Instant::now();
+                    let layout = table.gpu_layout();
+                    let images = [
+                        self.texture_array(
+                            &mut plan,
+                            &format!("{}-vdm-d-weights", pm.name),
+                            &layout.d_weights,
+                        )?,
+                        self.texture_array(
+                            &mut plan,
+                            &format!("{}-vdm-d-eigen", pm.name),
+                            &layout.d_eigen,
+                        )?,
+                        self.texture_array(
+                            &mut plan,
+                            &format!("{}-vdm-mvm-weights", pm.name),
+                            &layout.mvm_weights,
+                        )?,
+                        self.texture_array(
+                            &mut plan,
+                            &format!("{}-vdm-mvm-eigen", pm.name),
+                            &layout.mvm_eigen,
+                        )?,
+                    ];
+                    plan.record(format!("upload vdm table {}", pm.name), start.elapsed());
+                    vdm_uniform = Some(crate::render::vdm::VdmUniform::of(&table));
+                    plan.vdm.push(report);
+                    Some(Arc::new(images))
+                }
+                _ => None,
+            };
             let derived = matches!(pm.normal, Some(NormalSource::Derived));
             // One instance per reference Jacobian for a derived normal map.
             let jacobians: Vec<[f64; 2]> = if derived {
@@ -984,6 +1088,7 @@ impl Renderer {
                     height.as_ref().map(|_| h_ref),
                     albedo.is_some(),
                     normal_ref,
+                    vdm_uniform.unwrap_or_default(),
                 )?;
                 plan.record_upload(
                     format!("{}-material", pm.name),
@@ -996,6 +1101,7 @@ impl Renderer {
                     height: height.clone(),
                     normal,
                     albedo: albedo.clone(),
+                    vdm: vdm_images.clone(),
                     name: pm.name.clone(),
                 });
             }
@@ -1099,24 +1205,30 @@ impl Renderer {
         let material_sets: Vec<DescriptorSet> = materials
             .iter()
             .map(|m| {
-                pool.allocate_for_graphics(
-                    &layout_source,
-                    1,
-                    &[
-                        DescriptorWrite::Uniform(0, &m.ubo),
-                        DescriptorWrite::Sampled(
-                            1,
-                            m.height.as_deref().unwrap_or(&dummy),
-                            &sampler,
-                        ),
-                        DescriptorWrite::Sampled(2, m.normal.as_ref().unwrap_or(&dummy), &sampler),
-                        DescriptorWrite::Sampled(
-                            3,
-                            m.albedo.as_deref().unwrap_or(&dummy),
-                            &sampler,
-                        ),
-                    ],
-                )
+                let mut writes = vec![
+                    DescriptorWrite::Uniform(0, &m.ubo),
+                    DescriptorWrite::Sampled(1, m.height.as_deref().unwrap_or(&dummy), &sampler),
+                    DescriptorWrite::Sampled(2, m.normal.as_ref().unwrap_or(&dummy), &sampler),
+                    DescriptorWrite::Sampled(3, m.albedo.as_deref().unwrap_or(&dummy), &sampler),
+                ];
+                // The VDM arrays are read with texelFetch (the sampler is
+                // not used).
+                match &m.vdm {
+                    Some(v) => {
+                        for (i, image) in v.iter().enumerate() {
+                            writes.push(DescriptorWrite::Sampled(4 + i as u32, image, &sampler));
+                        }
+                    }
+                    // lavapipe crashes binding a set with unwritten image
+                    // descriptors: the 1x1 dummy fills them (no shader but
+                    // vdm's declares 4..7, so its 2D view is never read).
+                    None => {
+                        for i in 0..4 {
+                            writes.push(DescriptorWrite::Sampled(4 + i, &dummy, &sampler));
+                        }
+                    }
+                }
+                pool.allocate_for_graphics(&layout_source, 1, &writes)
             })
             .collect::<Result<_, _>>()?;
         let object_sets: Vec<DescriptorSet> = objects
@@ -1415,6 +1527,7 @@ impl Renderer {
         })
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn material_ubo(
         &self,
         name: &str,
@@ -1423,6 +1536,7 @@ impl Renderer {
         height: Option<&HeightMap>,
         has_albedo_map: bool,
         normal_ref: [f32; 4],
+        vdm: crate::render::vdm::VdmUniform,
     ) -> Result<Buffer, RenderError> {
         let albedo = DVec3::from(m.albedo.map(lighting::decode_srgb));
         let brdf = lighting::Material::new(albedo, m.specular, m.shininess, m.ambient)
@@ -1469,6 +1583,7 @@ impl Renderer {
         for chunk in tunables.chunks(4) {
             w.vec4([chunk[0], chunk[1], chunk[2], chunk[3]]);
         }
+        w.ivec4(vdm.size).ivec4(vdm.layers).vec4(vdm.scale);
         Ok(Buffer::with_data(
             &self.ctx,
             w.bytes(),

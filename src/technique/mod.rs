@@ -21,6 +21,7 @@ mod relief;
 pub mod relief_extras;
 mod steep_parallax;
 mod tess_displacement;
+pub mod vdm;
 mod vertex_lit;
 
 /// Every technique asperity ships. Adding one is one line here.
@@ -38,6 +39,7 @@ pub static REGISTRY: &[&TechniqueInfo] = &[
     &emboss_single_pass::INFO,
     &tess_displacement::INFO,
     &mesh_displacement::INFO,
+    &vdm::INFO,
 ];
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
