@@ -136,6 +136,9 @@ pub struct Plan {
     /// Objects of marching (shell-riding) techniques whose relief shell holds
     /// the eye: drawn from inside (filled when built).
     pub inside_shell: Vec<String>,
+    /// Per vdm material: the table built (grid, downsampling, sampling,
+    /// curvatures, bytes, cache; filled when built).
+    pub vdm: Vec<crate::render::vdm::VdmReport>,
 }
 
 impl Plan {
@@ -215,6 +218,7 @@ impl Plan {
             uploads: Vec::new(),
             tessellation: Vec::new(),
             inside_shell: Vec::new(),
+            vdm: Vec::new(),
         }
     }
 
@@ -284,6 +288,12 @@ impl Plan {
                     "    {}: mode {}, {} patches, edge factors {:.2}..{:.2}, {} patches clamped at the device maximum {}\n",
                     t.object, t.mode, t.patches, t.min_factor, t.max_factor, t.clamped, t.max_level
                 ));
+            }
+        }
+        if !self.vdm.is_empty() {
+            s.push_str("  vdm tables (view-dependent displacement precompute):\n");
+            for v in &self.vdm {
+                s.push_str(&format!("    {}\n", v.line()));
             }
         }
         s.push_str("  materials:\n");

@@ -69,6 +69,7 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     features: &[],
     analysis: STANDARD_ANALYSIS,
     rides_shell: false,
+    marches_from_inside: false,
     passes: &[
         PassDesc {
             name: "height",

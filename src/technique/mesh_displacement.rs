@@ -45,6 +45,7 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     features: &[],
     analysis: STANDARD_ANALYSIS,
     rides_shell: false,
+    marches_from_inside: false,
     base_mesh: BaseMesh::DensePatches { level: "level" },
     passes: &[],
 };

@@ -21,6 +21,7 @@ mod relief;
 pub mod relief_extras;
 mod steep_parallax;
 mod tess_displacement;
+pub mod vdm;
 mod vertex_lit;
 
 /// Every technique asperity ships. Adding one is one line here.
@@ -38,6 +39,7 @@ pub static REGISTRY: &[&TechniqueInfo] = &[
     &emboss_single_pass::INFO,
     &tess_displacement::INFO,
     &mesh_displacement::INFO,
+    &vdm::INFO,
 ];
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -219,6 +221,11 @@ pub struct TechniqueInfo {
     /// `s (1 - z0)` along n) instead of the base: techniques that march the
     /// relief from above. With `z0 = 1` the shell is the base itself.
     pub rides_shell: bool,
+    /// With the eye inside the relief's shell, the renderer also draws the
+    /// relief's lowest level and the shell from behind, and the technique
+    /// marches from the eye (glsl/common/relief.glsl's draw modes). A
+    /// shell-riding technique without it draws only the shell from outside.
+    pub marches_from_inside: bool,
     /// Empty: one draw per object with `stages` into the sRGB colour
     /// target. Otherwise one draw per object per pass, in order; the first
     /// pass's fragment stage is `stages.fragment` and writes the analysis

@@ -70,6 +70,7 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     features: &[],
     analysis: STANDARD_ANALYSIS,
     rides_shell: true,
+    marches_from_inside: true,
     passes: &[],
     base_mesh: super::BaseMesh::Scene,
 };

@@ -115,6 +115,7 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     features: &["tessellationShader"],
     analysis: STANDARD_ANALYSIS,
     rides_shell: false,
+    marches_from_inside: false,
     base_mesh: BaseMesh::Patches,
     passes: &[],
 };

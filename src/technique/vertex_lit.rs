@@ -20,6 +20,7 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     features: &[],
     analysis: STANDARD_ANALYSIS,
     rides_shell: false,
+    marches_from_inside: false,
     passes: &[],
     base_mesh: BaseMesh::Scene,
 };
