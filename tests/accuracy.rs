@@ -19,31 +19,17 @@ mod support;
 
 use asperity::accuracy::{Accuracy, AccuracyOptions, measure};
 use asperity::metrics::geometry::status;
-use asperity::reference::truth::{GroundTruth, TruthOptions, ground_truth};
+use asperity::reference::truth::{GroundTruth, TruthOptions};
 use asperity::render::renderer::{Renderer, material_height};
 use asperity::scene::camera::{Camera, Ray};
-use asperity::scene::desc::{LoadedScene, SceneDesc};
+use asperity::scene::desc::LoadedScene;
 use asperity::surface::TexelSource;
-use asperity::technique::Catalog;
 use glam::{DVec2, DVec3};
-use std::path::{Path, PathBuf};
-use support::{assert_clean, context, scratch, shaders};
-
-fn scene_path(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("assets/scenes")
-        .join(format!("{name}.toml"))
-}
-
-fn shipped(name: &str, overrides: &[&str]) -> LoadedScene {
-    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    SceneDesc::load(&scene_path(name), &overrides, &Catalog).unwrap_or_else(|e| panic!("{e}"))
-}
+use std::path::Path;
+use support::{assert_clean, context, scene_path, scratch, shaders, shipped, truth};
 
 fn inline(name: &str, text: &str) -> LoadedScene {
-    let file = PathBuf::from(format!("{name}.toml"));
-    SceneDesc::load_str(text.to_string(), &file, Path::new("."), &[], &Catalog)
-        .unwrap_or_else(|e| panic!("{e}"))
+    support::inline(name, text, &[], Path::new("."))
 }
 
 fn with_technique(scene: &LoadedScene, technique: &str) -> LoadedScene {
@@ -52,17 +38,6 @@ fn with_technique(scene: &LoadedScene, technique: &str) -> LoadedScene {
         m.technique = technique.to_string();
     }
     s
-}
-
-fn truth(scene: &LoadedScene, cache: &Path) -> GroundTruth {
-    ground_truth(
-        scene,
-        &TruthOptions {
-            cache_dir: Some(cache.to_path_buf()),
-            ..TruthOptions::default()
-        },
-    )
-    .unwrap_or_else(|e| panic!("{}: {e}", scene.file.display()))
 }
 
 fn accuracy(renderer: &Renderer, scene: &LoadedScene, cache: &Path) -> Accuracy {
@@ -127,7 +102,7 @@ material = "m"
     let level = m.height_scale * (h - m.z0);
     let (size, tile) = (DVec2::new(2.0, 2.0), DVec2::new(2.0, 3.0));
     let camera = asperity::scene::camera(&scene.desc);
-    let gt = truth(&scene, &scratch("acc-constant"));
+    let gt = truth(&scene, &scratch("acc-constant"), false);
     let analytic = |ray: &Ray| -> Option<(f64, DVec2)> {
         let t = (level - ray.origin.y) / ray.dir.y;
         let uv = plane_uv(ray.at(t), size, tile);
@@ -217,7 +192,7 @@ material = "m"
         best
     };
     let camera = asperity::scene::camera(&scene.desc);
-    let gt = truth(&scene, &scratch("acc-ramp"));
+    let gt = truth(&scene, &scratch("acc-ramp"), false);
     let report = closed_form_errors(&camera, &gt, analytic, tile);
     let on_slope = gt
         .pixels
@@ -500,7 +475,7 @@ material = "m"
 "#,
     );
     let camera = asperity::scene::camera(&scene.desc);
-    let gt = truth(&scene, &scratch("acc-sphere"));
+    let gt = truth(&scene, &scratch("acc-sphere"), false);
     // Angle one pixel subtends at the image centre (smaller off-centre, so
     // this overestimates the footprint slightly).
     let pixel_angle = 2.0 * (camera.fov_y_deg.to_radians() / 2.0).tan() / camera.height as f64;
@@ -562,8 +537,8 @@ material = "m"
 fn truth_cache_hits_on_the_same_resolved_scene_whatever_the_technique() {
     let cache = scratch("acc-cache");
     let scene = shipped("bricks-plane", &["image.size=[64,64]"]);
-    let first = truth(&scene, &cache);
-    let second = truth(&scene, &cache);
+    let first = truth(&scene, &cache, false);
+    let second = truth(&scene, &cache, false);
     assert!(!first.cache_hit, "a fresh cache folder hit");
     assert!(second.cache_hit, "the same scene missed the cache");
     assert_eq!(first.key, second.key);
@@ -573,11 +548,12 @@ fn truth_cache_hits_on_the_same_resolved_scene_whatever_the_technique() {
     let steeper = truth(
         &shipped("bricks-plane", &["image.size=[64,64]", "height_scale=0.05"]),
         &cache,
+        false,
     );
     assert!(!steeper.cache_hit, "a changed height_scale hit the cache");
     assert_ne!(steeper.key, first.key);
 
-    let other_technique = truth(&with_technique(&scene, "bump"), &cache);
+    let other_technique = truth(&with_technique(&scene, "bump"), &cache, false);
     assert!(other_technique.cache_hit, "the technique changed the key");
     assert_eq!(other_technique.key, first.key);
     println!(

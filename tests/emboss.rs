@@ -8,18 +8,8 @@ use asperity::accuracy::{AccuracyOptions, measure};
 use asperity::metrics::compare;
 use asperity::reference::truth::TruthOptions;
 use asperity::render::renderer::{RenderOptions, RenderOutput, Renderer};
-use asperity::scene::desc::{LoadedScene, SceneDesc};
-use asperity::technique::Catalog;
-use std::path::Path;
-use support::{assert_clean, context, scratch, shaders};
-
-fn shipped(name: &str, overrides: &[&str]) -> LoadedScene {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("assets/scenes")
-        .join(format!("{name}.toml"));
-    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    SceneDesc::load(&path, &overrides, &Catalog).unwrap_or_else(|e| panic!("{e}"))
-}
+use asperity::scene::desc::LoadedScene;
+use support::{assert_clean, context, scratch, shaders, shipped};
 
 fn with_technique(scene: &LoadedScene, technique: &str) -> LoadedScene {
     let mut s = scene.clone();

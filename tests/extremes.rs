@@ -68,7 +68,7 @@
 
 mod support;
 
-use asperity::accuracy::{AccuracyOptions, measure};
+use asperity::accuracy::measure;
 use asperity::gpu::{Context, GpuError};
 use asperity::metrics::compare;
 use asperity::metrics::geometry::{decode_analysis, geometry_metrics, status};
@@ -80,7 +80,7 @@ use asperity::technique::{BaseMesh, Catalog, ParamBinding, ParamKind, REGISTRY, 
 use glam::{DVec2, DVec3};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use support::{assert_clean, context, scratch, shaders};
+use support::{assert_clean, context, scratch, shaders, truth_options};
 
 const SIZE: u32 = 64;
 /// The marching techniques' grazing clamp (glsl/common/relief.glsl).
@@ -200,16 +200,6 @@ fn render(r: &Renderer, scene: &LoadedScene, what: &str) -> RenderOutput {
         },
     )
     .unwrap_or_else(|e| panic!("{what}: {e}"))
-}
-
-fn truth_options(cache: &Path) -> AccuracyOptions {
-    AccuracyOptions {
-        truth: TruthOptions {
-            cache_dir: Some(cache.to_path_buf()),
-            ..Default::default()
-        },
-        timed_frames: 0,
-    }
 }
 
 fn p99(r: &Renderer, scene: &LoadedScene, cache: &Path, what: &str) -> f64 {

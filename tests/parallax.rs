@@ -7,16 +7,22 @@
 
 mod support;
 
-use asperity::accuracy::{Accuracy, AccuracyOptions, measure};
+use asperity::accuracy::{Accuracy, measure};
 use asperity::metrics::compare;
 use asperity::metrics::geometry::status;
-use asperity::reference::truth::TruthOptions;
-use asperity::render::renderer::{RenderOptions, RenderOutput, Renderer};
-use asperity::scene::desc::{LoadedScene, SceneDesc};
-use asperity::technique::Catalog;
+use asperity::render::renderer::Renderer;
+use asperity::scene::desc::LoadedScene;
 use glam::DVec2;
 use std::path::Path;
-use support::{assert_clean, context, scratch, shaders};
+use support::{
+    assert_clean, context, render_analysis, scratch, shaders, shipped_as, truth_options,
+};
+
+fn shipped(name: &str, technique: &str, overrides: &[&str]) -> LoadedScene {
+    shipped_as(name, technique, SIZE, overrides)
+}
+
+use render_analysis as render;
 
 const FAMILY: [&str; 5] = [
     "parallax",
@@ -25,44 +31,13 @@ const FAMILY: [&str; 5] = [
     "pom",
     "relief",
 ];
-const SIZE: &str = "image.size=[128,128]";
+const SIZE: u32 = 128;
 /// The grazing clamp of the marching techniques (glsl/common/relief.glsl).
 const MARCH_MIN_COS: f64 = 1.0 / 64.0;
-
-fn shipped(name: &str, technique: &str, overrides: &[&str]) -> LoadedScene {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("assets/scenes")
-        .join(format!("{name}.toml"));
-    let mut all = vec![format!("technique=\"{technique}\""), SIZE.to_string()];
-    all.extend(overrides.iter().map(|s| s.to_string()));
-    SceneDesc::load(&path, &all, &Catalog).unwrap_or_else(|e| panic!("{name}: {e}"))
-}
-
-fn truth_options(cache: &Path) -> AccuracyOptions {
-    AccuracyOptions {
-        truth: TruthOptions {
-            cache_dir: Some(cache.to_path_buf()),
-            ..Default::default()
-        },
-        timed_frames: 0,
-    }
-}
 
 fn accuracy(r: &Renderer, scene: &LoadedScene, cache: &Path) -> Accuracy {
     measure(r, scene, &truth_options(cache))
         .unwrap_or_else(|e| panic!("{}: {e}", scene.file.display()))
-}
-
-fn render(r: &Renderer, scene: &LoadedScene) -> RenderOutput {
-    r.render(
-        scene,
-        &RenderOptions {
-            analysis: true,
-            timed_frames: 0,
-            ..Default::default()
-        },
-    )
-    .unwrap_or_else(|e| panic!("{}: {e}", scene.file.display()))
 }
 
 fn p99(a: &Accuracy) -> f64 {

@@ -11,13 +11,19 @@ mod support;
 use asperity::accuracy::{AccuracyOptions, measure};
 use asperity::metrics::compare;
 use asperity::metrics::geometry::status;
-use asperity::reference::truth::{GroundTruth, TruthOptions, ground_truth};
-use asperity::render::renderer::{RenderOptions, RenderOutput, Renderer};
+use asperity::reference::truth::{GroundTruth, TruthOptions};
+use asperity::render::renderer::{RenderOutput, Renderer};
 use asperity::scene::desc::{LoadedScene, SceneDesc};
 use asperity::technique::Catalog;
 use glam::DVec3;
 use std::path::{Path, PathBuf};
-use support::{assert_clean, context, scratch, shaders};
+use support::{assert_clean, context, render_analysis, scratch, shaders, shipped_as, truth};
+
+fn shipped(name: &str, technique: &str, overrides: &[&str]) -> LoadedScene {
+    shipped_as(name, technique, SIZE, overrides)
+}
+
+use render_analysis as render;
 
 const MARCHERS: [&str; 3] = ["steep-parallax", "pom", "relief"];
 const SIZE: u32 = 128;
@@ -89,42 +95,6 @@ fn bricks(
         .replace("{technique}", technique)
         .replace("{extra}", extra);
     inline("bricks-extras", &text, overrides)
-}
-
-fn shipped(name: &str, technique: &str, overrides: &[&str]) -> LoadedScene {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("assets/scenes")
-        .join(format!("{name}.toml"));
-    let mut all = vec![
-        format!("technique=\"{technique}\""),
-        format!("image.size=[{SIZE},{SIZE}]"),
-    ];
-    all.extend(overrides.iter().map(|s| s.to_string()));
-    SceneDesc::load(&path, &all, &Catalog).unwrap_or_else(|e| panic!("{name}: {e}"))
-}
-
-fn render(r: &Renderer, scene: &LoadedScene) -> RenderOutput {
-    r.render(
-        scene,
-        &RenderOptions {
-            analysis: true,
-            timed_frames: 0,
-            ..Default::default()
-        },
-    )
-    .unwrap_or_else(|e| panic!("{}: {e}", scene.file.display()))
-}
-
-fn truth(scene: &LoadedScene, cache: &Path, shadows: bool) -> GroundTruth {
-    ground_truth(
-        scene,
-        &TruthOptions {
-            shadows,
-            cache_dir: Some(cache.to_path_buf()),
-            ..Default::default()
-        },
-    )
-    .unwrap_or_else(|e| panic!("{}: {e}", scene.file.display()))
 }
 
 fn landed(out: &RenderOutput) -> &[[f32; 4]] {

@@ -8,28 +8,11 @@ mod support;
 use asperity::metrics::compare;
 use asperity::render::lighting::{self, Light, LightSet};
 use asperity::render::renderer::{RenderOptions, RenderOutput, Renderer};
-use asperity::scene::desc::{LoadedScene, SceneDesc};
+use asperity::scene::desc::LoadedScene;
 use asperity::surface::{BitDepth, GeneratorDesc, HeightMap};
-use asperity::technique::Catalog;
 use glam::DVec3;
-use std::path::{Path, PathBuf};
-use support::{assert_clean, context, scratch, shaders};
-
-fn shipped(name: &str, overrides: &[&str]) -> LoadedScene {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("assets/scenes")
-        .join(format!("{name}.toml"));
-    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    SceneDesc::load(&path, &overrides, &Catalog).unwrap_or_else(|e| panic!("{e}"))
-}
-
-/// A scene from TOML text; relative paths resolve against `base_dir`.
-fn inline(name: &str, text: &str, overrides: &[&str], base_dir: &Path) -> LoadedScene {
-    let file = PathBuf::from(format!("{name}.toml"));
-    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    SceneDesc::load_str(text.to_string(), &file, base_dir, &overrides, &Catalog)
-        .unwrap_or_else(|e| panic!("{e}"))
-}
+use std::path::Path;
+use support::{assert_clean, context, inline, scratch, shaders, shipped};
 
 fn with_technique(scene: &LoadedScene, technique: &str) -> LoadedScene {
     let mut s = scene.clone();

@@ -9,26 +9,10 @@ use asperity::accuracy::{AccuracyOptions, measure};
 use asperity::metrics::geometry::{decode_analysis, geometry_metrics};
 use asperity::reference::truth::{TruthGeometry, TruthOptions, ground_truth, truth_objects};
 use asperity::render::renderer::{RenderOptions, RenderOutput, Renderer};
-use asperity::scene::desc::{LoadedScene, SceneDesc};
+use asperity::scene::desc::LoadedScene;
 use asperity::surface::{BitDepth, GeneratorDesc, HeightMap};
-use asperity::technique::Catalog;
-use std::path::{Path, PathBuf};
-use support::{assert_clean, context, scratch, shaders};
-
-fn inline(name: &str, text: &str, overrides: &[&str], base_dir: &Path) -> LoadedScene {
-    let file = PathBuf::from(format!("{name}.toml"));
-    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    SceneDesc::load_str(text.to_string(), &file, base_dir, &overrides, &Catalog)
-        .unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn shipped(name: &str, overrides: &[&str]) -> LoadedScene {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("assets/scenes")
-        .join(format!("{name}.toml"));
-    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    SceneDesc::load(&path, &overrides, &Catalog).unwrap_or_else(|e| panic!("{e}"))
-}
+use std::path::Path;
+use support::{assert_clean, context, inline, scratch, shaders, shipped};
 
 fn render(r: &Renderer, scene: &LoadedScene, options: RenderOptions) -> RenderOutput {
     r.render(scene, &options)

@@ -17,51 +17,21 @@ mod support;
 
 use asperity::accuracy::{AccuracyOptions, measure};
 use asperity::metrics::geometry::status;
-use asperity::reference::truth::{GroundTruth, TruthOptions, ground_truth};
-use asperity::render::renderer::{RenderOptions, RenderOutput, Renderer};
+use asperity::reference::truth::{GroundTruth, TruthOptions};
+use asperity::render::renderer::{RenderOutput, Renderer};
 use asperity::scene::desc::{LoadedScene, SceneDesc};
 use asperity::technique::Catalog;
 use glam::{DVec2, DVec3};
 use std::path::Path;
-use support::{assert_clean, context, scratch, shaders};
-
-const SIZE: u32 = 128;
+use support::{assert_clean, context, render_analysis, scratch, shaders, shipped_as, truth};
 
 fn shipped(name: &str, technique: &str, overrides: &[&str]) -> LoadedScene {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("assets/scenes")
-        .join(format!("{name}.toml"));
-    let mut all = vec![
-        format!("technique=\"{technique}\""),
-        format!("image.size=[{SIZE},{SIZE}]"),
-    ];
-    all.extend(overrides.iter().map(|s| s.to_string()));
-    SceneDesc::load(&path, &all, &Catalog).unwrap_or_else(|e| panic!("{name}: {e}"))
+    shipped_as(name, technique, SIZE, overrides)
 }
 
-fn render(r: &Renderer, scene: &LoadedScene) -> RenderOutput {
-    r.render(
-        scene,
-        &RenderOptions {
-            analysis: true,
-            timed_frames: 0,
-            ..Default::default()
-        },
-    )
-    .unwrap_or_else(|e| panic!("{}: {e}", scene.file.display()))
-}
+use render_analysis as render;
 
-fn truth(scene: &LoadedScene, cache: &Path, shadows: bool) -> GroundTruth {
-    ground_truth(
-        scene,
-        &TruthOptions {
-            shadows,
-            cache_dir: Some(cache.to_path_buf()),
-            ..Default::default()
-        },
-    )
-    .unwrap_or_else(|e| panic!("{}: {e}", scene.file.display()))
-}
+const SIZE: u32 = 128;
 
 fn p99(r: &Renderer, scene: &LoadedScene, cache: &Path) -> f64 {
     measure(

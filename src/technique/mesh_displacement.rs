@@ -25,16 +25,7 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
             binding: ParamBinding::Uniform(0),
             doc: "quads per patch edge (same triangles as tess-displacement fixed at this level)",
         },
-        ParamSpec {
-            name: "patch_texels",
-            kind: ParamKind::Float {
-                min: 2.0,
-                max: 64.0,
-            },
-            default: 64.0,
-            binding: ParamBinding::Host,
-            doc: "longest patch edge in height-map texels (the renderer's pre-subdivision, at most 64)",
-        },
+        super::tess_displacement::PATCH_TEXELS,
     ],
     stages: Stages {
         vertex: "mesh-displacement/main.vert",

@@ -22,6 +22,19 @@ pub const MODES: &[&str] = &["fixed", "distance", "screen", "texel"];
 /// `spacing`'s words, in the order of its index (`ASP_SPACING`).
 pub const SPACINGS: &[&str] = &["equal", "fractional_even", "fractional_odd"];
 
+/// The renderer's pre-subdivision of the base into patches, shared with
+/// mesh-displacement (its dense grid cuts the same patches).
+pub const PATCH_TEXELS: ParamSpec = ParamSpec {
+    name: "patch_texels",
+    kind: ParamKind::Float {
+        min: 2.0,
+        max: 64.0,
+    },
+    default: 64.0,
+    binding: ParamBinding::Host,
+    doc: "longest patch edge in height-map texels (the renderer's pre-subdivision, at most 64)",
+};
+
 pub static INFO: TechniqueInfo = TechniqueInfo {
     name: "tess-displacement",
     summary: "hardware tessellation displaced by the height map, factors per edge",
@@ -95,16 +108,7 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
             binding: ParamBinding::Uniform(4),
             doc: "texel: height-map texels each segment may span",
         },
-        ParamSpec {
-            name: "patch_texels",
-            kind: ParamKind::Float {
-                min: 2.0,
-                max: 64.0,
-            },
-            default: 64.0,
-            binding: ParamBinding::Host,
-            doc: "longest patch edge in height-map texels (the renderer's pre-subdivision, at most 64)",
-        },
+        PATCH_TEXELS,
     ],
     stages: Stages {
         vertex: "tess-displacement/main.vert",

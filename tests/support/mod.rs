@@ -54,3 +54,78 @@ pub fn png_bytes(image: &image::RgbaImage) -> Vec<u8> {
         .expect("PNG encodes");
     bytes
 }
+
+use asperity::accuracy::AccuracyOptions;
+use asperity::reference::truth::{GroundTruth, TruthOptions, ground_truth};
+use asperity::render::renderer::{RenderOptions, RenderOutput, Renderer};
+use asperity::scene::desc::{LoadedScene, SceneDesc};
+use asperity::technique::Catalog;
+use std::path::{Path, PathBuf};
+
+/// `assets/scenes/NAME.toml`.
+pub fn scene_path(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets/scenes")
+        .join(format!("{name}.toml"))
+}
+
+/// A shipped scene with `--set` style overrides.
+pub fn shipped(name: &str, overrides: &[&str]) -> LoadedScene {
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    SceneDesc::load(&scene_path(name), &overrides, &Catalog)
+        .unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// A shipped scene drawn with `technique` at `size` x `size`, then `overrides`.
+pub fn shipped_as(name: &str, technique: &str, size: u32, overrides: &[&str]) -> LoadedScene {
+    let technique = format!("technique=\"{technique}\"");
+    let size = format!("image.size=[{size},{size}]");
+    let mut all = vec![technique.as_str(), size.as_str()];
+    all.extend_from_slice(overrides);
+    shipped(name, &all)
+}
+
+/// A scene from TOML text; relative paths resolve against `base_dir`.
+pub fn inline(name: &str, text: &str, overrides: &[&str], base_dir: &Path) -> LoadedScene {
+    let file = PathBuf::from(format!("{name}.toml"));
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    SceneDesc::load_str(text.to_string(), &file, base_dir, &overrides, &Catalog)
+        .unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// One untimed render with the analysis targets.
+pub fn render_analysis(r: &Renderer, scene: &LoadedScene) -> RenderOutput {
+    r.render(
+        scene,
+        &RenderOptions {
+            analysis: true,
+            timed_frames: 0,
+            ..Default::default()
+        },
+    )
+    .unwrap_or_else(|e| panic!("{}: {e}", scene.file.display()))
+}
+
+/// Accuracy options with the ground truth cached under `cache`, untimed.
+pub fn truth_options(cache: &Path) -> AccuracyOptions {
+    AccuracyOptions {
+        truth: TruthOptions {
+            cache_dir: Some(cache.to_path_buf()),
+            ..Default::default()
+        },
+        timed_frames: 0,
+    }
+}
+
+/// The ground truth of `scene`, cached under `cache`.
+pub fn truth(scene: &LoadedScene, cache: &Path, shadows: bool) -> GroundTruth {
+    ground_truth(
+        scene,
+        &TruthOptions {
+            shadows,
+            cache_dir: Some(cache.to_path_buf()),
+            ..Default::default()
+        },
+    )
+    .unwrap_or_else(|e| panic!("{}: {e}", scene.file.display()))
+}
