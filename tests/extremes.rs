@@ -346,10 +346,7 @@ fn check(
         // or, with the eye inside the shell (glsl/common/relief.glsl), the
         // lowest level for a ray going down and the shell from behind for
         // one going up, where V.n < 0 and the march divides by |V.n|.
-        let inside = t.marches_from_inside
-            && o.surface
-                .offset_along_normal((eye - origin) / scale)
-                .is_some_and(|d| d * scale > -s * z0 && d * scale < s * (1.0 - z0));
+        let inside = asperity::render::renderer::eye_inside_shell(&out.camera, o, m);
         let up = inside && {
             let ray = out.camera.pixel_ray(k as u32 % width, k as u32 / width);
             ray.dir.dot(p.n) > 0.0

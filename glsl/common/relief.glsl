@@ -29,7 +29,8 @@
 // base's silhouette is the rasterised shell's).
 //
 // Eye inside the shell (object.surface.w, set by the renderer when the eye
-// lies between the relief's lowest level and its outer shell). The outer
+// lies between the relief's lowest level and its outer shell of a plane:
+// eye_inside_shell in src/render/renderer.rs). The outer
 // shell then faces away and the ray may never cross it, so the object is
 // drawn twice more, both faces rasterised:
 //   mode 1: the lowest level (the base pushed by -s z0) facing the eye. The

@@ -1774,15 +1774,21 @@ const DRAW_OUTSIDE: i32 = 0;
 const DRAW_INSIDE_BASE: i32 = 1;
 const DRAW_INSIDE_SHELL: i32 = 2;
 
-/// Whether the eye lies inside the relief shell of `o` (between the lowest
-/// relief, s z0 below the base, and the outer shell, s (1 - z0) above it)
-/// and `o`'s technique can march from inside it.
-fn eye_inside_shell(
+/// Whether the renderer draws `o` from inside its relief shell: the eye
+/// lies between the lowest relief (s z0 below the base) and the outer shell
+/// (s (1 - z0) above it), `o`'s technique can march from inside, and the
+/// base is a plane. On a curved base the march's local plane is no model of
+/// a ray that runs from a distant eye through the curved slab (a sphere with
+/// the eye in its shell: uv p99 40 texels at 128 steps), so there the shell
+/// is drawn from outside only.
+pub fn eye_inside_shell(
     camera: &Camera,
     o: &crate::scene::desc::ObjectDesc,
     m: &crate::scene::desc::MaterialDesc,
 ) -> bool {
-    if !technique::find(&m.technique).is_some_and(|t| t.marches_from_inside) {
+    if !technique::find(&m.technique).is_some_and(|t| t.marches_from_inside)
+        || !matches!(o.surface, crate::scene::surface::BaseSurface::Plane { .. })
+    {
         return false;
     }
     let eye = object_model_view(camera, o)
