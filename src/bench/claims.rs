@@ -558,10 +558,19 @@ fn tess_enough(rows: &[Row]) -> Finding {
 const VDM: &str = "vdm";
 
 fn vdm_silhouettes(rows: &[Row]) -> Finding {
-    let Some((m, n, ..)) =
-        ratio_summary(rows, VDM, "normal", |r| r.hit_miss_disagreement.max(1e-6))
-    else {
-        return no_rows(VDM, "normal");
+    // Silhouettes are the limbs of curved bases: on a plane both draw to
+    // the same edge.
+    let curved: Vec<Row> = rows
+        .iter()
+        .filter(|r| r.elevation_deg.is_none())
+        .cloned()
+        .collect();
+    let Some((m, n, ..)) = ratio_summary(&curved, VDM, "normal", |r| {
+        r.hit_miss_disagreement.max(1e-6)
+    }) else {
+        return not_measured(format!(
+            "not measured: no curved scene view has both {VDM} and normal at their defaults"
+        ));
     };
     Finding {
         verdict: if m < 0.5 {
@@ -570,7 +579,7 @@ fn vdm_silhouettes(rows: &[Row]) -> Finding {
             Verdict::Refuted
         },
         evidence: format!(
-            "hit/miss disagreement vdm/normal = {m:.3} (median of {n} views); confirmed below 0.5"
+            "hit/miss disagreement vdm/normal on curved bases = {m:.3} (median of {n} views); confirmed below 0.5"
         ),
     }
 }
@@ -846,7 +855,7 @@ pub static CLAIMS: &[Claim] = &[
         method: "VDM",
         quote: "It gives silhouettes and self-shadowing without more geometry",
         needs: &[VDM, "normal"],
-        test: "hit/miss disagreement vdm/normal; confirmed below 0.5",
+        test: "hit/miss disagreement vdm/normal on curved bases; confirmed below 0.5",
         eval: vdm_silhouettes,
     },
     Claim {
