@@ -342,23 +342,19 @@ fn check(
         let base_uv = DVec2::new(b[0] as f64, b[1] as f64);
         let uv = DVec2::new(l[0] as f64, l[1] as f64);
         let p = o.surface.eval(base_uv);
-        // Where the technique rasterised: the outer shell for the marches,
-        // or, with the eye inside the shell (glsl/common/relief.glsl), the
-        // lowest level for a ray going down and the shell from behind for
-        // one going up, where V.n < 0 and the march divides by |V.n|.
+        // Where the technique rasterised: the outer shell for the marches.
+        // With the eye inside a plane's shell (glsl/common/relief.glsl's
+        // draw modes: the lowest level, the shell from behind, the side
+        // walls) the march divides by |V.n| of the pixel's own ray.
         let inside = asperity::render::renderer::eye_inside_shell(&out.camera, o, m);
-        let up = inside && {
-            let ray = out.camera.pixel_ray(k as u32 % width, k as u32 / width);
-            ray.dir.dot(p.n) > 0.0
-        };
-        let lift = match (t.rides_shell, inside, up) {
-            (false, _, _) => 0.0,
-            (true, true, false) => -s * z0,
-            (true, _, _) => s * (1.0 - z0),
-        };
+        let lift = if t.rides_shell { s * (1.0 - z0) } else { 0.0 };
         let q = origin + p.p * scale + p.n * lift;
-        let cos = (eye - q).normalize().dot(p.n);
-        let cos = if up { -cos } else { cos };
+        let cos = if inside {
+            let ray = out.camera.pixel_ray(k as u32 % width, k as u32 / width);
+            ray.dir.dot(p.n).abs()
+        } else {
+            (eye - q).normalize().dot(p.n)
+        };
         let sin = (1.0 - cos * cos).max(0.0).sqrt();
         let d = uv - base_uv;
         if st == status::NO_TANGENT {
@@ -731,9 +727,10 @@ fn one_factor_at_a_time_around_the_base_for_every_technique() {
 /// The eye inside the relief shell (z0 = 0: between the base and the shell
 /// s above it), over a field of one-texel spikes so the eye is in free air:
 /// the marching techniques draw the relief below the eye (the base facing
-/// it, marched from the eye down) and the spikes above its level (the shell
-/// from behind, marched up, the sky a miss), and converge to the truth as
-/// their budget grows. Before the inside draws they drew nothing here (the
+/// it, marched from the eye down), the spikes above its level (the shell
+/// from behind, marched up, the sky a miss) and what the rays leaving the
+/// slab sideways meet (its side walls), and converge to the truth as their
+/// budget grows. Before the inside draws they drew nothing here (the
 /// shell faces away from an eye under it).
 #[test]
 fn eye_inside_the_shell_marches_from_the_eye_and_converges_to_the_truth() {
@@ -764,20 +761,23 @@ fn eye_inside_the_shell_marches_from_the_eye_and_converges_to_the_truth() {
                 "{what}: {} px drawn, uv p99 {:.3} texels, hit/miss {:.3}",
                 r.compared_pixels, r.uv_error_texels.p99, r.hit_miss_disagreement
             ));
-            // Measured at 64x64: hit/miss 0.134-0.140 at the defaults, 0.122
-            // at 256 steps: the band at the horizon whose rays leave the
-            // slab beyond the 2x2 plane's edge, where neither the base nor
-            // the shell is rasterised (a finite object's limit, as its
-            // silhouette is outside). Nothing drawn would be the truth's
-            // coverage, about 0.5 of the frame. uv p99 at the defaults
-            // 2.12 (steep), 0.44 (pom), 1.47 (relief) texels; at 256 steps
-            // 0.147, 0.009, 0.000.
+            // Measured at 64x64: hit/miss 0.058 (pom) to 0.085 at the
+            // defaults, 0.021 at 256 steps (the side walls close the band
+            // at the horizon whose rays leave the slab beyond the plane's
+            // edge: 0.122 without them); nothing drawn would be the truth's
+            // coverage, about 0.5 of the frame. uv p99 at the defaults 10.8
+            // (steep), 0.90 (pom), 10.1 (relief) texels: 32 layers over the
+            // long spans to the far walls; at 256 steps 0.228, 0.041, 0.031.
+            let (max_hm, max_p99) = if label == "default" {
+                (0.1, 12.0)
+            } else {
+                (0.03, 0.3)
+            };
             assert!(
-                r.hit_miss_disagreement <= 0.15,
+                r.hit_miss_disagreement <= max_hm,
                 "{what}: hit/miss disagreement {}",
                 r.hit_miss_disagreement
             );
-            let max_p99 = if label == "default" { 3.0 } else { 0.25 };
             assert!(
                 r.uv_error_texels.p99 <= max_p99,
                 "{what}: uv p99 {} texels",
@@ -785,7 +785,7 @@ fn eye_inside_the_shell_marches_from_the_eye_and_converges_to_the_truth() {
             );
             p99s.push(r.uv_error_texels.p99);
         }
-        // The larger budget lands at least 5x closer (measured 14x-inf).
+        // The larger budget lands at least 5x closer (measured 22x-325x).
         assert!(
             p99s[1] * 5.0 <= p99s[0],
             "{}: uv p99 {p99s:?} does not converge",

@@ -21,9 +21,11 @@ invariant gl_Position;
 void asp_base_vertex() {
     float scale = object.scale.x;
     // The outer shell of the relief, in object units (s is in world units);
-    // with the eye inside the shell (draw mode 1, common/relief.glsl) the
-    // relief's lowest level, s z0 below the base, instead.
-    float push = material.relief.w - (object.surface.w == 1 ? material.relief.x : 0.0);
+    // with the eye inside the shell (draw modes, common/relief.glsl) the
+    // relief's lowest level, s z0 below the base (mode 1), or nothing for
+    // the slab's side walls, whose vertices stand at their heights (mode 3).
+    int mode = object.surface.w;
+    float push = mode == 3 ? 0.0 : material.relief.w - (mode == 1 ? material.relief.x : 0.0);
     vec3 shell = a_normal * (push / scale);
     vec4 p = object.model_view * vec4(a_position + shell, 1.0);
     mat3 r = mat3(object.normal_view);

@@ -32,7 +32,7 @@
 // lies between the relief's lowest level and its outer shell of a plane:
 // eye_inside_shell in src/render/renderer.rs). The outer
 // shell then faces away and the ray may never cross it, so the object is
-// drawn twice more, both faces rasterised:
+// drawn three more times, both faces rasterised:
 //   mode 1: the lowest level (the base pushed by -s z0) facing the eye. The
 //     fragment is at lambda = 1; uv0 and p0 become the ray's virtual entry at
 //     lambda = 0 (one slab back along the march), and the march runs from
@@ -42,6 +42,12 @@
 //     lambda = 0 where the ray leaves the slab upwards; the march runs from
 //     lambda_e up to 0, and a ray that meets no relief on the way is a miss
 //     (discarded: the sky). The clamp mirrors: |V . n| >= 1/64.
+//   mode 3: the slab's four side walls (a plane's edges, both faces), where
+//     a ray leaves it sideways; the fragment is at its own depth
+//     lambda_w = (s (1 - z0) - (p - o) . n) / s below the shell (o the
+//     object's origin, on the base plane), uv0 and p0 the virtual entry
+//     lambda_w slabs back, the march from lambda_e to lambda_w either way
+//     (the clamp keeps V . n's sign), a ray meeting nothing a miss.
 // Every march samples lambda(t) = mix(lambda_from, lambda_to, t), t in
 // [0, 1], which is t itself outside (mode 0: 0 to 1, bit for bit as before).
 // The landed point then lies nearer than the rasterised fragment, so a pixel
@@ -121,6 +127,9 @@ struct AspRelief {
 
 #define ASP_DRAW_INSIDE_BASE 1
 #define ASP_DRAW_INSIDE_SHELL 2
+#define ASP_DRAW_INSIDE_WALL 3
+
+float asp_relief_cos(AspRelief r);
 
 vec2 asp_relief_to_uv_rows(vec3 grad_u, vec3 grad_v, vec3 x) {
     return vec2(dot(x, grad_u), dot(x, grad_v));
@@ -153,19 +162,24 @@ AspRelief asp_relief_setup() {
     r.mode = object.surface.w;
     r.lambda_from = 0.0;
     r.lambda_to = 1.0;
-    if (r.mode == ASP_DRAW_INSIDE_BASE || r.mode == ASP_DRAW_INSIDE_SHELL) {
-        // Each inside draw keeps one side of its surface.
-        if (gl_FrontFacing != (r.mode == ASP_DRAW_INSIDE_BASE)) {
+    if (r.mode != 0) {
+        // The base and the shell keep one side each; walls both.
+        if ((r.mode == ASP_DRAW_INSIDE_BASE && !gl_FrontFacing) ||
+            (r.mode == ASP_DRAW_INSIDE_SHELL && gl_FrontFacing)) {
             discard;
         }
         float s = material.relief.x;
-        if (r.mode == ASP_DRAW_INSIDE_BASE && r.ok) {
-            float c = max(r.cos_v, ASP_RELIEF_MIN_COS);
-            r.p0 = v_position + s * (r.v_perp / c + r.n);
-            r.uv0 = v_uv + s * asp_relief_to_uv_rows(r.grad_u, r.grad_v, r.v_perp) / c;
-        } else {
-            r.lambda_to = 0.0;
+        float lambda_frag = r.mode == ASP_DRAW_INSIDE_BASE ? 1.0 : 0.0;
+        if (r.mode == ASP_DRAW_INSIDE_WALL && s > 0.0) {
+            vec3 origin = (object.model_view * vec4(0.0, 0.0, 0.0, 1.0)).xyz;
+            lambda_frag = clamp((material.relief.w - dot(v_position - origin, r.n)) / s, 0.0, 1.0);
         }
+        if (r.ok && lambda_frag > 0.0) {
+            float c = asp_relief_cos(r);
+            r.p0 = v_position + lambda_frag * s * (r.v_perp / c + r.n);
+            r.uv0 = v_uv + lambda_frag * s * asp_relief_to_uv_rows(r.grad_u, r.grad_v, r.v_perp) / c;
+        }
+        r.lambda_to = lambda_frag;
         r.lambda_from = s > 0.0 ? clamp(dot(r.p0, r.n) / s, 0.0, 1.0) : 0.0;
     }
     return r;
@@ -180,8 +194,9 @@ float asp_relief_lambda(AspRelief r, float t) {
 // V . n as the march divides by it: at least 1/64 (from behind the shell,
 // at most -1/64).
 float asp_relief_cos(AspRelief r) {
-    return r.mode == ASP_DRAW_INSIDE_SHELL ? min(r.cos_v, -ASP_RELIEF_MIN_COS)
-                                           : max(r.cos_v, ASP_RELIEF_MIN_COS);
+    bool below = r.mode == ASP_DRAW_INSIDE_SHELL ||
+                 (r.mode == ASP_DRAW_INSIDE_WALL && r.cos_v < 0.0);
+    return below ? min(r.cos_v, -ASP_RELIEF_MIN_COS) : max(r.cos_v, ASP_RELIEF_MIN_COS);
 }
 
 // A march that met no relief: lambda_to is inside unless the ray leaves the
@@ -199,7 +214,7 @@ vec2 asp_relief_to_uv(AspRelief r, vec3 x) {
 // the denominator clamp ASP_RELIEF_MIN_COS acted.
 vec2 asp_relief_march_dir(AspRelief r, out bool clamped) {
     clamped = abs(r.cos_v) < ASP_RELIEF_MIN_COS ||
-              (r.mode != ASP_DRAW_INSIDE_SHELL && r.cos_v < ASP_RELIEF_MIN_COS);
+              (r.mode <= ASP_DRAW_INSIDE_BASE && r.cos_v < ASP_RELIEF_MIN_COS);
     return -material.relief.x * asp_relief_to_uv(r, r.v_perp) / asp_relief_cos(r);
 }
 

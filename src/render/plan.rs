@@ -277,7 +277,7 @@ impl Plan {
         }
         if !self.inside_shell.is_empty() {
             s.push_str(&format!(
-                "  eye inside the relief shell of: {} (marches start at the eye: the base drawn facing it, the shell from behind)\n",
+                "  eye inside the relief shell of: {} (marches start at the eye: the lowest level drawn facing it, the shell from behind, the side walls)\n",
                 self.inside_shell.join(", ")
             ));
         }

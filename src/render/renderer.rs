@@ -430,6 +430,9 @@ struct ObjectGpu {
     /// The eye is inside the relief shell: the object UBOs of the base and
     /// the back of the shell, drawn with the inside pipeline after `ubo`'s.
     inside_ubos: Vec<Buffer>,
+    /// With the eye inside a plane's shell: the slab's side walls (vertices,
+    /// indices, index count), drawn with the last of `inside_ubos`.
+    walls: Option<(Buffer, Buffer, u32)>,
     material: usize,
 }
 
@@ -1209,9 +1212,10 @@ impl Renderer {
             let ubo = self.object_ubo(&camera, o, i as i32, &name, cull, DRAW_OUTSIDE)?;
             plan.record_upload(format!("{name}-object"), UploadKind::Uniform, ubo.size());
             let mut inside_ubos = Vec::new();
+            let mut walls = None;
             if inside[i] && insides.contains_key(&o.material) {
                 plan.inside_shell.push(name.clone());
-                for mode in [DRAW_INSIDE_BASE, DRAW_INSIDE_SHELL] {
+                for mode in [DRAW_INSIDE_BASE, DRAW_INSIDE_SHELL, DRAW_INSIDE_WALL] {
                     let u = self.object_ubo(&camera, o, i as i32, &name, cull, mode)?;
                     plan.record_upload(
                         format!("{name}-object-inside-{mode}"),
@@ -1219,6 +1223,32 @@ impl Renderer {
                         u.size(),
                     );
                     inside_ubos.push(u);
+                }
+                // The slab's side walls, where a ray leaves it sideways.
+                let scale = o.transform.scale.unwrap_or(1.0);
+                let lo = -m.height_scale * m.z0 / scale;
+                let hi = m.height_scale * (1.0 - m.z0) / scale;
+                if let Some(w) = Mesh::slab_walls(&o.surface, lo, hi) {
+                    let vb: Vec<u8> = w.vertices.iter().flat_map(vertex_bytes).collect();
+                    let ib: Vec<u8> = w.indices.iter().flat_map(|i| i.to_le_bytes()).collect();
+                    let wv = Buffer::with_data(
+                        &self.ctx,
+                        &vb,
+                        BufferUsage::VERTEX,
+                        &format!("{name}-walls-vertices"),
+                    )?;
+                    let wi = Buffer::with_data(
+                        &self.ctx,
+                        &ib,
+                        BufferUsage::INDEX,
+                        &format!("{name}-walls-indices"),
+                    )?;
+                    plan.record_upload(
+                        format!("{name}-walls"),
+                        UploadKind::Buffer,
+                        wv.size() + wi.size(),
+                    );
+                    walls = Some((wv, wi, w.indices.len() as u32));
                 }
             }
             let derived = plan.materials.iter().any(|pm| {
@@ -1238,6 +1268,7 @@ impl Renderer {
                 patches_per_draw: if tessellated { PATCHES_PER_DRAW } else { 0 },
                 ubo,
                 inside_ubos,
+                walls,
                 material,
             });
         }
@@ -1470,8 +1501,17 @@ impl Renderer {
                 if let MaterialPipelines::Single(p) = &pipelines[&m.name] {
                     draw(&mut cmds, p, o, set);
                     if let Some(p) = insides.get(&m.name) {
-                        for set in inside {
+                        for set in &inside[..inside.len().min(2)] {
                             draw(&mut cmds, p, o, set);
+                        }
+                        if let (Some((wv, wi, count)), Some(set)) = (&o.walls, inside.get(2)) {
+                            cmds.bind_graphics_pipeline(p);
+                            cmds.bind_graphics_set(p, 0, &frame_set);
+                            cmds.bind_graphics_set(p, 1, &material_sets[o.material]);
+                            cmds.bind_graphics_set(p, 2, set);
+                            cmds.bind_vertex_buffer(wv);
+                            cmds.bind_index_buffer_u32(wi);
+                            cmds.draw_indexed(*count);
                         }
                     }
                     if let Some(overlay) = overlays.get(&m.name) {
@@ -1768,11 +1808,12 @@ fn draw_object(cmds: &mut crate::gpu::Commands, o: &ObjectGpu) {
 
 /// `object.surface.w`, the draw mode of a shell-riding object
 /// (glsl/common/relief.glsl): the outer shell seen from outside, or, with
-/// the eye inside the shell, the base facing the eye and the shell from
-/// behind, each marched from the eye.
+/// the eye inside the shell, the base facing the eye, the shell from
+/// behind and the slab's side walls, each marched from the eye.
 const DRAW_OUTSIDE: i32 = 0;
 const DRAW_INSIDE_BASE: i32 = 1;
 const DRAW_INSIDE_SHELL: i32 = 2;
+const DRAW_INSIDE_WALL: i32 = 3;
 
 /// Whether the renderer draws `o` from inside its relief shell: the eye
 /// lies between the lowest relief (s z0 below the base) and the outer shell

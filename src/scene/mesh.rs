@@ -209,6 +209,38 @@ fn f32x3(v: DVec3) -> [f32; 3] {
 }
 
 impl Mesh {
+    /// The four side walls of a plane's relief slab: quads standing on the
+    /// plane's edges from `lo` to `hi` object units along its normal, each
+    /// vertex carrying the plane's frame and its edge's uv (a wall point
+    /// lies over the edge). `None` for curved bases, which have no edge.
+    pub fn slab_walls(surface: &BaseSurface, lo: f64, hi: f64) -> Option<Mesh> {
+        if !matches!(surface, BaseSurface::Plane { .. }) {
+            return None;
+        }
+        let (a, b) = surface.uv_bounds();
+        let corners = [[a[0], a[1]], [b[0], a[1]], [b[0], b[1]], [a[0], b[1]]];
+        let mut vertices = Vec::with_capacity(16);
+        let mut indices = Vec::with_capacity(24);
+        for k in 0..4 {
+            let base = vertices.len() as u32;
+            for (corner, h) in [(k, lo), ((k + 1) % 4, lo), ((k + 1) % 4, hi), (k, hi)] {
+                let uv = DVec2::from(corners[corner]);
+                let at = surface.eval(uv);
+                vertices.push(Vertex {
+                    position: f32x3(at.p + h * at.n),
+                    normal: f32x3(at.n),
+                    pu: f32x3(at.pu),
+                    pv: f32x3(at.pv),
+                    w: at.w as f32,
+                    uv: uv.as_vec2().to_array(),
+                    shape: at.shape.map(|x| x as f32),
+                });
+            }
+            indices.extend([0, 1, 2, 0, 2, 3].map(|i| base + i));
+        }
+        Some(Mesh { vertices, indices })
+    }
+
     /// Tessellates `surface` into `nu x nv` quads (see the module docs for
     /// layout, seams, poles and winding).
     pub fn tessellate(surface: &BaseSurface, nu: u32, nv: u32) -> Result<Mesh, MeshError> {
@@ -364,6 +396,28 @@ mod tests {
 
     fn pos(v: &Vertex) -> DVec3 {
         DVec3::from(v.position.map(f64::from))
+    }
+
+    #[test]
+    fn slab_walls_stand_on_the_plane_s_edges_from_lo_to_hi() {
+        let plane = BaseSurface::Plane {
+            size: [4.0, 2.0],
+            tile: [2.0, 1.0],
+            mirror_u: false,
+        };
+        let w = Mesh::slab_walls(&plane, -0.1, 0.3).expect("a plane has walls");
+        assert_eq!((w.vertices.len(), w.indices.len()), (16, 24));
+        for v in &w.vertices {
+            let [x, y, z] = v.position;
+            // On the rectangle's boundary, between the two levels.
+            assert!((x.abs() - 2.0).abs() < 1e-6 || (z.abs() - 1.0).abs() < 1e-6);
+            assert!(y == -0.1 || y == 0.3, "height {y}");
+            // uv on the uv rectangle's boundary: a wall lies over its edge.
+            let [u, t] = v.uv;
+            assert!(u == 0.0 || u == 2.0 || t == 0.0 || t == 1.0, "uv {u} {t}");
+            assert_eq!(v.normal, [0.0, 1.0, 0.0]);
+        }
+        assert!(Mesh::slab_walls(&BaseSurface::Sphere { radius: 1.0 }, 0.0, 0.1).is_none());
     }
 
     #[test]
