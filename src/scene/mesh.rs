@@ -37,7 +37,7 @@
 use glam::{DVec2, DVec3};
 use thiserror::Error;
 
-use super::surface::{BaseSurface, SurfaceError};
+use super::surface::{BaseSurface, SurfaceError, SurfacePoint};
 
 /// Most quads along either side of the grid.
 pub const MAX_QUADS_PER_SIDE: u32 = 4096;
@@ -208,6 +208,20 @@ fn f32x3(v: DVec3) -> [f32; 3] {
     v.as_vec3().to_array()
 }
 
+/// A vertex at `p` with normal `n`, the frame (P_u, P_v, w, shape) of
+/// `frame` and unwrapped `uv`.
+fn vertex(p: DVec3, n: DVec3, frame: &SurfacePoint, uv: DVec2) -> Vertex {
+    Vertex {
+        position: f32x3(p),
+        normal: f32x3(n),
+        pu: f32x3(frame.pu),
+        pv: f32x3(frame.pv),
+        w: frame.w as f32,
+        uv: uv.as_vec2().to_array(),
+        shape: frame.shape.map(|k| k as f32),
+    }
+}
+
 impl Mesh {
     /// The four side walls of a plane's relief slab: quads standing on the
     /// plane's edges from `lo` to `hi` object units along its normal, each
@@ -226,15 +240,7 @@ impl Mesh {
             for (corner, h) in [(k, lo), ((k + 1) % 4, lo), ((k + 1) % 4, hi), (k, hi)] {
                 let uv = DVec2::from(corners[corner]);
                 let at = surface.eval(uv);
-                vertices.push(Vertex {
-                    position: f32x3(at.p + h * at.n),
-                    normal: f32x3(at.n),
-                    pu: f32x3(at.pu),
-                    pv: f32x3(at.pv),
-                    w: at.w as f32,
-                    uv: uv.as_vec2().to_array(),
-                    shape: at.shape.map(|x| x as f32),
-                });
+                vertices.push(vertex(at.p + h * at.n, at.n, &at, uv));
             }
             indices.extend([0, 1, 2, 0, 2, 3].map(|i| base + i));
         }
@@ -259,15 +265,7 @@ impl Mesh {
                     }
                     _ => at,
                 };
-                vertices.push(Vertex {
-                    position: f32x3(at.p),
-                    normal: f32x3(at.n),
-                    pu: f32x3(frame.pu),
-                    pv: f32x3(frame.pv),
-                    w: frame.w as f32,
-                    uv: uv.as_vec2().to_array(),
-                    shape: frame.shape.map(|k| k as f32),
-                });
+                vertices.push(vertex(at.p, at.n, &frame, uv));
             }
         }
         let mut indices = Vec::with_capacity(6 * nu as usize * nv as usize);
