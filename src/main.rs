@@ -320,6 +320,16 @@ fn user(e: asperity::render::renderer::RenderError) -> anyhow::Error {
     }
 }
 
+/// The renderer every command uses: shaders from `glsl/`, VDM tables cached
+/// on disk.
+fn cli_renderer(ctx: &Context) -> anyhow::Result<asperity::render::renderer::Renderer> {
+    Ok(asperity::render::renderer::Renderer::new(
+        ctx.clone(),
+        ShaderCompiler::new(default_glsl_root())?,
+    )
+    .with_vdm_cache(Some(asperity::surface::vdm::default_cache_dir())))
+}
+
 fn run(cli: &Cli) -> anyhow::Result<()> {
     match &cli.command {
         Command::Reference {
@@ -365,11 +375,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         } => {
             let loaded = load_scene(scene, technique, size, set)?;
             let ctx = context(cli)?;
-            let renderer = asperity::render::renderer::Renderer::new(
-                ctx.clone(),
-                ShaderCompiler::new(default_glsl_root())?,
-            )
-            .with_vdm_cache(Some(asperity::surface::vdm::default_cache_dir()));
+            let renderer = cli_renderer(&ctx)?;
             let acc = asperity::accuracy::measure(
                 &renderer,
                 &loaded,
@@ -406,11 +412,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         } => {
             let loaded = load_scene(scene, technique, size, set)?;
             let ctx = context(cli)?;
-            let renderer = asperity::render::renderer::Renderer::new(
-                ctx.clone(),
-                ShaderCompiler::new(default_glsl_root())?,
-            )
-            .with_vdm_cache(Some(asperity::surface::vdm::default_cache_dir()));
+            let renderer = cli_renderer(&ctx)?;
             let out = renderer
                 .render(
                     &loaded,
@@ -454,11 +456,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 scenes.clone()
             };
             let ctx = context(cli)?;
-            let renderer = asperity::render::renderer::Renderer::new(
-                ctx.clone(),
-                ShaderCompiler::new(default_glsl_root())?,
-            )
-            .with_vdm_cache(Some(asperity::surface::vdm::default_cache_dir()));
+            let renderer = cli_renderer(&ctx)?;
             let report = asperity::gallery::render_gallery(&renderer, &scenes, output).map_err(
                 |e| -> anyhow::Error {
                     if e.is_user_error() {
@@ -506,11 +504,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 adapter: cli.adapter.clone(),
             })
             .context("creating the Vulkan context")?;
-            let renderer = asperity::render::renderer::Renderer::new(
-                ctx.clone(),
-                ShaderCompiler::new(default_glsl_root())?,
-            )
-            .with_vdm_cache(Some(asperity::surface::vdm::default_cache_dir()));
+            let renderer = cli_renderer(&ctx)?;
             let summary = asperity::bench::run(
                 &renderer,
                 &sweep,
