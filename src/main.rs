@@ -37,8 +37,8 @@ enum Command {
     /// Render a scene to a PNG.
     Render {
         scene: PathBuf,
-        #[arg(short, long)]
-        output: PathBuf,
+        #[arg(short, long, required_unless_present = "dry_run")]
+        output: Option<PathBuf>,
         /// Override every material's technique.
         #[arg(long)]
         technique: Option<String>,
@@ -48,9 +48,14 @@ enum Command {
         /// Override a scene key: KEY=VALUE (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
-        /// Print the plan: objects, maps derived, variants compiled, chord errors, costs.
+        /// Print the plan (objects, maps, derived maps, variants, passes, uploads,
+        /// workarounds) and the render's report (costs, compiles, precompute sources).
         #[arg(long)]
         explain: bool,
+        /// Print the plan only, without creating a Vulkan instance or device
+        /// (lavapipe's limits are assumed) and without writing an image.
+        #[arg(long)]
+        dry_run: bool,
         /// Print the frame's pipeline statistics (patches, TES invocations, primitives,
         /// fragments), its passes and each pass's median timestamp interval.
         #[arg(long)]
@@ -405,34 +410,45 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             size,
             set,
             explain,
+            dry_run,
             stats,
             frames,
             wireframe,
             flag_back_faces,
         } => {
             let loaded = load_scene(scene, technique, size, set)?;
+            let options = asperity::render::renderer::RenderOptions {
+                timed_frames: frames.unwrap_or(if *stats { 9 } else { 0 }),
+                wireframe: *wireframe,
+                flag_back_faces: *flag_back_faces,
+                ..Default::default()
+            };
+            let render_error = |e: asperity::render::renderer::RenderError| -> anyhow::Error {
+                if e.is_user_error() {
+                    UserError(e.to_string()).into()
+                } else {
+                    e.into()
+                }
+            };
+            if *dry_run {
+                let limits = asperity::render::plan::DeviceLimits::assumed_lavapipe();
+                let plan = asperity::render::plan::Plan::new(&loaded, &limits, &options)
+                    .map_err(render_error)?;
+                print!("{}", plan.explain());
+                return Ok(());
+            }
+            let Some(output) = output else {
+                return Err(
+                    UserError("render: -o OUT.png is required without --dry-run".into()).into(),
+                );
+            };
             let ctx = context(cli)?;
             let renderer = cli_renderer(&ctx)?;
-            let out = renderer
-                .render(
-                    &loaded,
-                    &asperity::render::renderer::RenderOptions {
-                        timed_frames: frames.unwrap_or(if *stats { 9 } else { 0 }),
-                        wireframe: *wireframe,
-                        flag_back_faces: *flag_back_faces,
-                        ..Default::default()
-                    },
-                )
-                .map_err(|e| -> anyhow::Error {
-                    if e.is_user_error() {
-                        UserError(e.to_string()).into()
-                    } else {
-                        e.into()
-                    }
-                })?;
+            let out = renderer.render(&loaded, &options).map_err(render_error)?;
             asperity::io::write_png_atomic(output, &out.color)?;
             if *explain {
                 print!("{}", out.plan.explain());
+                print!("{}", out.report.explain());
             }
             if *stats {
                 for (name, value) in &out.statistics {

@@ -404,7 +404,10 @@ fn normal_only_scene_compiles_two_stage_files_and_derives_only_its_normal_map() 
     let out = render(&renderer, &scene, false);
     let plan = &out.plan;
     println!("{}", plan.explain());
-    assert_eq!(plan.compiled, ["normal/main.vert", "normal/main.frag"]);
+    assert_eq!(
+        out.report.compiled,
+        ["normal/main.vert", "normal/main.frag"]
+    );
     assert_eq!(plan.materials.len(), 1);
     let m = &plan.materials[0];
     assert_eq!(m.technique, "normal");
@@ -415,7 +418,7 @@ fn normal_only_scene_compiles_two_stage_files_and_derives_only_its_normal_map() 
     assert!(m.height, "the height map is the normal map's source");
     assert!(!m.height_sampled, "normal mapping never samples heights");
     assert!(!m.albedo_map);
-    let items: Vec<&str> = plan.costs.iter().map(|c| c.item.as_str()).collect();
+    let items: Vec<&str> = out.report.costs.iter().map(|c| c.item.as_str()).collect();
     let count = |prefix: &str| items.iter().filter(|i| i.starts_with(prefix)).count();
     assert_eq!(count("compile "), 2, "{items:?}");
     assert_eq!(count("pipeline "), 1, "{items:?}");
@@ -471,7 +474,7 @@ fn scene_mixing_bump_and_vertex_lit_compiles_exactly_their_four_stage_files() {
     let scene = inline("mixed", MIXED_SCENE, &[], Path::new("."));
     let out = render(&renderer, &scene, false);
     let plan = &out.plan;
-    let mut compiled = plan.compiled.clone();
+    let mut compiled = out.report.compiled.clone();
     compiled.sort();
     assert_eq!(
         compiled,
@@ -486,7 +489,7 @@ fn scene_mixing_bump_and_vertex_lit_compiles_exactly_their_four_stage_files() {
     let smooth = plan.materials.iter().find(|m| m.name == "smooth").unwrap();
     assert!(rough.height && rough.height_sampled && rough.normal.is_none());
     assert!(!smooth.height && smooth.normal.is_none());
-    let items: Vec<&str> = plan.costs.iter().map(|c| c.item.as_str()).collect();
+    let items: Vec<&str> = out.report.costs.iter().map(|c| c.item.as_str()).collect();
     assert!(
         !items.iter().any(|i| i.starts_with("normal map")),
         "{items:?}"
@@ -498,6 +501,10 @@ fn scene_mixing_bump_and_vertex_lit_compiles_exactly_their_four_stage_files() {
     );
     // A second render of the same scene compiles nothing.
     let again = render(&renderer, &scene, false);
-    assert!(again.plan.compiled.is_empty(), "{:?}", again.plan.compiled);
+    assert!(
+        again.report.compiled.is_empty(),
+        "{:?}",
+        again.report.compiled
+    );
     assert_clean(&ctx);
 }

@@ -1,10 +1,19 @@
-//! From a scene to pixels: the plan, the GPU resources it names, pipelines,
-//! frame recording, the analysis outputs, and the shading shared with the
-//! CPU reference.
+//! From a scene to pixels, in phases: the [`plan`] (every decision, no GPU
+//! work), [`prepare`] (the GPU resources the plan names; precomputes through
+//! [`derived`]), [`record`] (a frame's draws into a given command buffer),
+//! [`submit`] (the offscreen path: own targets, submit, wait, read back).
+//! [`renderer::Renderer::render`] composes them; [`report`] holds what a
+//! render did; `lighting` is the shading shared with the CPU reference.
 
+pub mod derived;
 pub mod lighting;
+pub mod pipelines;
 pub mod plan;
+pub mod prepare;
+pub mod record;
 pub mod renderer;
+pub mod report;
+pub mod submit;
 pub mod tess;
 pub mod uniforms;
 pub mod vdm;

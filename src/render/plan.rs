@@ -1,16 +1,31 @@
-//! The plan: what a scene needs, decided before anything is built.
+//! The plan: every decision about a scene, made before any GPU work.
 //!
-//! From the materials' techniques the plan derives which height maps are
-//! loaded or generated, which normal maps are derived or loaded, which albedo
-//! maps are decoded, which shader variants compile, and which meshes are
-//! tessellated. Nothing outside the plan is computed, compiled or uploaded;
-//! the renderer records what each item cost, and `--explain` prints both.
+//! [`Plan::new`] reads the scene, the map headers (never their pixels) and
+//! the device's limits, and decides: which height, albedo and derived maps
+//! each material needs and the parameters of each precompute; the tunables
+//! of each material, resolved once; every pipeline variant with its
+//! specialization values and defines; each object's mesh density, chord
+//! error and draw modes (from outside, or with the eye inside a plane's
+//! relief shell the lowest level, the shell from behind and the side walls);
+//! the tessellation factors the TCS will choose (its CPU twin); the frame's
+//! passes; the device workarounds in force; and the bytes of every upload.
+//! It touches no Vulkan object, so `asperity render --explain --dry-run`
+//! prints it without a device. The renderer ([`super::prepare`],
+//! [`super::record`], [`super::submit`]) builds exactly what the plan names
+//! and records what each item cost in a separate [`super::report::RenderReport`].
 
-use crate::scene::desc::{LoadedScene, ObjectDesc, Sampling};
+use crate::gpu::AdapterInfo;
+use crate::render::derived::{self, PlannedDerived};
+use crate::render::renderer::{RenderError, RenderOptions};
+use crate::render::tess::{self, TessReport};
+use crate::scene::camera::Camera;
+use crate::scene::desc::{LightDesc, LoadedScene, MaterialDesc, ObjectDesc, Sampling};
+use crate::scene::mesh::{Mesh, Vertex, chord_error};
 use crate::scene::surface::BaseSurface;
-use crate::technique::{self, MapKind, TechniqueInfo};
+use crate::surface::{BitDepth, MapError, PngShape};
+use crate::technique::{self, MapKind, PassWhen, ResolvedTunables, TechniqueInfo};
+use glam::{DMat4, DVec3};
 use serde::Serialize;
-use std::time::Duration;
 
 /// Default mesh density per surface kind [along u, along v]: per-pixel
 /// techniques ride these polygons, so curved bases get enough of them for a
@@ -25,8 +40,7 @@ pub fn default_density(surface: &BaseSurface) -> [u32; 2] {
 }
 
 /// The scene's mesh density of an object (techniques drawing patches or a
-/// dense displaced grid get theirs from [`crate::render::tess::base_density`];
-/// the renderer writes the density it built back into the plan).
+/// dense displaced grid get theirs from [`crate::render::tess::base_density`]).
 pub fn object_density(o: &ObjectDesc) -> [u32; 2] {
     o.density.unwrap_or_else(|| default_density(&o.surface))
 }
@@ -45,6 +59,70 @@ pub fn reference_jacobian(o: &ObjectDesc) -> [f64; 2] {
     [p.pu.length() * s, p.pv.length() * s]
 }
 
+/// What the plan knows of the device: the limits its decisions use.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct DeviceLimits {
+    /// The device's name, or what was assumed without one.
+    pub device: String,
+    /// No device was created (`--dry-run`): these are lavapipe's limits.
+    pub assumed: bool,
+    pub max_image_dimension_2d: u32,
+    pub max_tessellation_level: u32,
+    /// The driver is Mesa's llvmpipe (lavapipe), by driver id.
+    pub lavapipe: bool,
+}
+
+impl DeviceLimits {
+    pub fn of(info: &AdapterInfo) -> DeviceLimits {
+        DeviceLimits {
+            device: info.name.clone(),
+            assumed: false,
+            max_image_dimension_2d: info.max_image_dimension_2d,
+            max_tessellation_level: info.max_tessellation_generation_level,
+            lavapipe: info.is_lavapipe,
+        }
+    }
+
+    /// Lavapipe's limits (Mesa 22.3), for a plan made without a device.
+    pub fn assumed_lavapipe() -> DeviceLimits {
+        DeviceLimits {
+            device: "none created (assumed: lavapipe's limits)".into(),
+            assumed: true,
+            max_image_dimension_2d: 16384,
+            max_tessellation_level: 64,
+            lavapipe: true,
+        }
+    }
+}
+
+/// Patches per tessellated draw under the lavapipe workaround. lavapipe
+/// (Mesa 22.3.6) drops and garbles tessellated primitives when one draw
+/// emits many (bricks-plane at one segment per texel, 1.25 M of 1.49 M
+/// triangles drawn, holes and stray triangles, in one draw; the
+/// clipping-primitive count still moves by a few per 100 000 between 8 and
+/// 2 patches per draw and is stable from 2 down to 1), and its cost per
+/// triangle grows with the draw's size (level 32 on 128 patches at 64x64
+/// pixels: 1.9 s in draws of 64 patches, 0.32 s in draws of 8, 0.09 s in
+/// draws of 2). Small draws avoid both. The limit is in patches, not
+/// triangles: grouping low-level patches up to two level-64 patches' worth
+/// of triangles a draw (104 patches at fixed level 8 on bricks-plane) lost
+/// 5 % of the clipping primitives (25 056 of 26 462) and saved no time at
+/// 64x64. Other drivers draw all of an object's patches at once.
+pub const PATCHES_PER_DRAW: u32 = 2;
+
+/// A device-specific workaround the plan applies, and why.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Workaround {
+    pub name: &'static str,
+    pub why: &'static str,
+}
+
+/// The lavapipe tessellation workaround.
+pub const LAVAPIPE_PATCH_SPLIT: Workaround = Workaround {
+    name: "lavapipe-patch-split",
+    why: "lavapipe drops tessellated primitives and slows down in large tessellated draws: tessellated objects are drawn 2 patches per draw",
+};
+
 /// Where a material's normal map comes from, if its technique needs one.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -53,45 +131,202 @@ pub enum NormalSource {
     Loaded(std::path::PathBuf),
 }
 
+/// The size and depth of a map, from its header or its generator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct MapShape {
+    pub width: u32,
+    pub height: u32,
+    /// 8 or 16.
+    pub bits: u32,
+}
+
+impl MapShape {
+    fn of(p: PngShape) -> MapShape {
+        MapShape {
+            width: p.width,
+            height: p.height,
+            bits: if p.bits == BitDepth::Eight { 8 } else { 16 },
+        }
+    }
+
+    pub fn size(&self) -> (u32, u32) {
+        (self.width, self.height)
+    }
+}
+
+/// The pipelines one material draws with, as indices into [`Plan::variants`].
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub enum PipelineSet {
+    Single(usize),
+    /// `(pass index, variant)` of every pass that runs for this scene.
+    Passes(Vec<(usize, usize)>),
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct PlannedMaterial {
     pub name: String,
     pub technique: &'static str,
+    /// Validated once; every consumer reads these.
+    pub tunables: ResolvedTunables,
     /// The height map is loaded or generated (for the shader, or only as the
-    /// source of a derived normal map).
+    /// source of a derived map).
     pub height: bool,
     /// The technique's shaders sample the height map, so it is uploaded; a
     /// height map that only feeds a derived normal map stays on the CPU.
     pub height_sampled: bool,
+    /// The height map's size and depth (None: no height map, flat).
+    pub height_map: Option<MapShape>,
     pub normal: Option<NormalSource>,
     /// For a derived normal map: the distinct reference Jacobians
     /// `(|P_u|, |P_v|)` of the objects using this material, in object order;
     /// one map is derived for each (see [`reference_jacobian`]).
     pub derived_for: Vec<[f64; 2]>,
+    /// The precomputed maps its technique declares, with their parameters.
+    pub derived: Vec<PlannedDerived>,
     pub albedo_map: bool,
+    /// The albedo map's size, from its header.
+    pub albedo_size: Option<[u32; 2]>,
+    /// The fill pipelines.
+    pub pipelines: PipelineSet,
+    /// With the eye inside an object's shell: the both-faces pipeline.
+    pub inside: Option<usize>,
+    /// With `--wireframe`: the line overlay.
+    pub overlay: Option<usize>,
+}
+
+impl PlannedMaterial {
+    /// The instances this material's objects bind: one per reference
+    /// Jacobian with a derived normal map, else one.
+    pub fn instances(&self) -> Vec<[f64; 2]> {
+        if matches!(self.normal, Some(NormalSource::Derived)) {
+            self.derived_for.clone()
+        } else {
+            vec![[1.0, 1.0]]
+        }
+    }
+}
+
+/// `object.surface.w`, the draw mode of a shell-riding object
+/// (glsl/common/relief.glsl): the outer shell seen from outside, or, with
+/// the eye inside the shell, the base facing the eye, the shell from behind
+/// and the slab's side walls, each marched from the eye.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DrawMode {
+    Outside,
+    InsideBase,
+    InsideShell,
+    InsideWall,
+}
+
+impl DrawMode {
+    pub fn shader_id(self) -> i32 {
+        match self {
+            DrawMode::Outside => 0,
+            DrawMode::InsideBase => 1,
+            DrawMode::InsideShell => 2,
+            DrawMode::InsideWall => 3,
+        }
+    }
 }
 
 #[derive(Clone, Debug, Serialize)]
 pub struct PlannedObject {
     pub name: String,
     pub material: String,
+    /// Index into [`Plan::materials`].
+    pub material_index: usize,
+    /// Index into [`Plan::instances`].
+    pub instance: usize,
     pub surface: String,
+    /// The mesh built: the scene's density, or the technique's patch grid.
     pub density: [u32; 2],
     pub triangles: u64,
+    /// Draws in order; the first is always [`DrawMode::Outside`].
+    pub draws: Vec<DrawMode>,
+    /// The slab's side walls are drawn (eye inside a plane's shell).
+    pub walls: bool,
+    /// Patches per draw for tessellated objects (0: one draw for all).
+    pub patches_per_draw: u32,
+    pub tessellated: bool,
 }
 
-/// One pipeline variant: a technique's stages with this scene's defines.
+/// One material instance: its material and reference Jacobian.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PlannedInstance {
+    pub material: usize,
+    pub jacobian: [f64; 2],
+}
+
+/// One pipeline: a technique's stages (or one pass of them) with this
+/// scene's specialization values, defines and renderer flags.
 #[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize)]
 pub struct Variant {
     pub technique: &'static str,
+    /// A multi-pass technique's pass.
+    pub pass: Option<usize>,
+    pub specialization: Vec<(u32, u32)>,
+    pub defines: Vec<(String, String)>,
     pub analysis: bool,
+    pub flag_back_faces: bool,
+    pub wireframe: bool,
+    /// The eye is inside the relief shell: both faces rasterised, the
+    /// fragment stage keeps the side its draw mode wants.
+    pub inside: bool,
 }
 
-/// What one plan item cost when the renderer built it.
-#[derive(Clone, Debug, Default, Serialize)]
-pub struct Cost {
-    pub item: String,
-    pub millis: f64,
+impl Variant {
+    /// `--explain`'s words for it.
+    pub fn label(&self) -> String {
+        let mut s = self.technique.to_string();
+        if let (Some(k), Some(t)) = (self.pass, technique::find(self.technique))
+            && let Some(p) = t.passes.get(k)
+        {
+            s.push_str(&format!(" pass {} ({})", k + 1, p.name));
+        }
+        for (n, v) in &self.defines {
+            s.push_str(&format!(" {n}={v}"));
+        }
+        if !self.specialization.is_empty() {
+            let spec: Vec<String> = self
+                .specialization
+                .iter()
+                .map(|(id, bits)| format!("{id}:{bits:#x}"))
+                .collect();
+            s.push_str(&format!(" spec [{}]", spec.join(" ")));
+        }
+        for (on, word) in [
+            (self.analysis, " +analysis"),
+            (self.flag_back_faces, " +back-face flag"),
+            (self.wireframe, " (wireframe)"),
+            (self.inside, " (inside the shell)"),
+        ] {
+            if on {
+                s.push_str(word);
+            }
+        }
+        s
+    }
+}
+
+/// Which pass of the frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PassKind {
+    /// Every single-pass object, and the clears.
+    Main,
+    /// Pass `k` of every multi-pass material that runs one.
+    Material(usize),
+    /// The accumulation target into the colour target.
+    Encode,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct PlannedPass {
+    pub name: String,
+    pub kind: PassKind,
+    /// The techniques that draw in it (empty for `encode`).
+    pub techniques: Vec<&'static str>,
 }
 
 /// What kind of device memory an upload filled.
@@ -107,7 +342,7 @@ pub enum UploadKind {
     Uniform,
 }
 
-/// One item the renderer put on the device, and its size.
+/// One item the renderer puts on the device, and its size.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Upload {
     pub item: String,
@@ -116,43 +351,203 @@ pub struct Upload {
     pub bytes: u64,
 }
 
+/// Bytes of the std140 blocks the renderer writes (glsl/common/bindings.glsl).
+pub const MATERIAL_UBO_BYTES: u64 = 12 * 16;
+pub const OBJECT_UBO_BYTES: u64 = 2 * 64 + 4 * 16;
+/// The frame block before the lights.
+pub const FRAME_UBO_HEAD_BYTES: u64 = 64 + 3 * 16;
+
 #[derive(Clone, Debug, Serialize)]
 pub struct Plan {
+    pub device: DeviceLimits,
     pub sampling: Sampling,
+    pub image: [u32; 2],
+    /// Linear RGB behind the objects.
+    pub background: [f64; 3],
     pub materials: Vec<PlannedMaterial>,
+    pub instances: Vec<PlannedInstance>,
     pub objects: Vec<PlannedObject>,
+    /// Every pipeline, once.
     pub variants: Vec<Variant>,
-    /// Filled by the renderer: shader compiles, derived maps, meshes, uploads.
-    pub costs: Vec<Cost>,
-    /// Chord error per object (max, rms), world units; filled when built.
+    /// The frame's passes in recording order.
+    pub passes: Vec<PlannedPass>,
+    /// Chord error per object (max, rms), world units.
     pub chord_errors: Vec<(String, f64, f64)>,
-    /// Shader files actually compiled this render (cache misses).
-    pub compiled: Vec<String>,
-    /// Filled by the renderer: every texture and buffer uploaded, in bytes.
-    pub uploads: Vec<Upload>,
     /// Per tessellated object: factor mode, patches, predicted factors and
-    /// how many patches clamp at the device's maximum (filled when built).
-    pub tessellation: Vec<crate::render::tess::TessReport>,
-    /// Objects of marching (shell-riding) techniques whose relief shell holds
-    /// the eye: drawn from inside (filled when built).
+    /// how many patches clamp at the device's maximum.
+    pub tessellation: Vec<TessReport>,
+    /// Objects of marching techniques whose relief shell holds the eye:
+    /// drawn from inside too.
     pub inside_shell: Vec<String>,
-    /// Per vdm material: the table built (grid, downsampling, sampling,
-    /// curvatures, bytes, cache; filled when built).
-    pub vdm: Vec<crate::render::vdm::VdmReport>,
+    pub workarounds: Vec<Workaround>,
+    /// Every texture and buffer the renderer uploads, in upload order.
+    pub uploads: Vec<Upload>,
 }
 
-impl Plan {
-    /// Plans `scene`; `analysis` adds the analysis variant of each technique.
-    pub fn new(scene: &LoadedScene, analysis: bool) -> Plan {
-        let desc = &scene.desc;
-        let used: Vec<&String> = {
-            let mut v: Vec<&String> = desc.objects.iter().map(|o| &o.material).collect();
-            v.sort();
-            v.dedup();
-            v
-        };
-        let mut materials = Vec::new();
-        let mut variants: Vec<Variant> = Vec::new();
+fn input(e: impl std::fmt::Display) -> RenderError {
+    RenderError::Input(e.to_string())
+}
+
+/// The size and depth of the height map material `m` describes, from its
+/// generator or its PNG header, with the errors of loading it.
+fn height_shape(
+    scene: &LoadedScene,
+    name: &str,
+    m: &MaterialDesc,
+) -> Result<Option<MapShape>, RenderError> {
+    let ctx = |key: &str| {
+        let key = format!("materials.{name}.{key}");
+        move |e: MapError| input(scene.error(&key, e.to_string()))
+    };
+    if let Some(g) = &m.height {
+        let size = g.size();
+        return Ok(Some(MapShape {
+            width: size.width,
+            height: size.height,
+            bits: 16,
+        }));
+    }
+    if let Some(p) = &m.height_map {
+        return crate::surface::probe_png(&scene.resolve(p))
+            .map(|s| Some(MapShape::of(s)))
+            .map_err(ctx("height_map"));
+    }
+    Ok(None)
+}
+
+/// An albedo map's size from its header, refused (one line naming the key)
+/// when it is not a readable image of 1..=16384 texels a side.
+pub fn albedo_size(
+    scene: &LoadedScene,
+    name: &str,
+    path: &std::path::Path,
+) -> Result<[u32; 2], RenderError> {
+    let full = scene.resolve(path);
+    let key = format!("materials.{name}.albedo_map");
+    let bad = |what: String| {
+        input(scene.error(
+            &key,
+            format!(
+                "{}: {what}; expected a PNG (8-bit RGB, RGBA or grey)",
+                full.display()
+            ),
+        ))
+    };
+    let reader = image::ImageReader::open(&full)
+        .map_err(|e| bad(format!("cannot open ({e})")))?
+        .with_guessed_format()
+        .map_err(|e| bad(e.to_string()))?;
+    let (w, h) = reader
+        .into_dimensions()
+        .map_err(|e| bad(format!("not a readable image ({e})")))?;
+    if w == 0 || h == 0 || w > 16384 || h > 16384 {
+        return Err(bad(format!("{w}x{h}; each side must be 1..=16384")));
+    }
+    Ok([w, h])
+}
+
+/// Whether a pass runs for material `m` (its tunables `tunables`) in a
+/// scene lit by `lights`.
+fn pass_runs(
+    pass: &technique::PassDesc,
+    tunables: &ResolvedTunables,
+    lights: &[LightDesc],
+) -> bool {
+    match pass.when {
+        PassWhen::Always => true,
+        PassWhen::ColoredLight => {
+            let Some(first) = lights.first() else {
+                return false;
+            };
+            let c = match first {
+                LightDesc::Directional { color, .. } | LightDesc::Point { color, .. } => *color,
+            };
+            let grey = c[0] == c[1] && c[1] == c[2];
+            !grey || tunables.get("colored_light") != 0.0
+        }
+    }
+}
+
+/// Whether the renderer draws `o` from inside its relief shell: the eye
+/// lies between the lowest relief (s z0 below the base) and the outer shell
+/// (s (1 - z0) above it), `o`'s technique can march from inside, and the
+/// base is a plane. On a curved base the march's local plane is no model of
+/// a ray that runs from a distant eye through the curved slab (a sphere with
+/// the eye in its shell: uv p99 40 texels at 128 steps), so there the shell
+/// is drawn from outside only.
+pub fn eye_inside_shell(camera: &Camera, o: &ObjectDesc, m: &MaterialDesc) -> bool {
+    if !technique::find(&m.technique).is_some_and(|t| t.marches_from_inside)
+        || !matches!(o.surface, BaseSurface::Plane { .. })
+    {
+        return false;
+    }
+    let eye = object_model_view(camera, o)
+        .inverse()
+        .transform_point3(DVec3::ZERO);
+    let scale = o.transform.scale.unwrap_or(1.0);
+    o.surface.offset_along_normal(eye).is_some_and(|d| {
+        let d = d * scale;
+        d > -m.height_scale * m.z0 && d < m.height_scale * (1.0 - m.z0)
+    })
+}
+
+/// Camera-relative model-view of an object (f64), as its UBO holds it.
+pub fn object_model_view(camera: &Camera, o: &ObjectDesc) -> DMat4 {
+    let rotation = crate::scene::rotation(&o.transform);
+    let scale = o.transform.scale.unwrap_or(1.0);
+    camera.view_from_offset(DVec3::from(o.transform.translation))
+        * DMat4::from_mat3(rotation)
+        * DMat4::from_scale(DVec3::splat(scale))
+}
+
+/// Texel bytes of a height map in the format the renderer uploads it.
+pub fn height_texel_bytes(shape: &MapShape) -> u64 {
+    u64::from(shape.width) * u64::from(shape.height) * if shape.bits == 8 { 1 } else { 2 }
+}
+
+fn mesh_bytes(density: [u32; 2]) -> (u64, u64) {
+    let [nu, nv] = density.map(u64::from);
+    (
+        (nu + 1) * (nv + 1) * u64::from(Vertex::STRIDE),
+        6 * nu * nv * 4,
+    )
+}
+
+/// The slab walls' vertex and index bytes (four quads).
+const WALL_BYTES: u64 = 16 * Vertex::STRIDE as u64 + 24 * 4;
+
+struct Builder<'a> {
+    scene: &'a LoadedScene,
+    options: &'a RenderOptions,
+    plan: Plan,
+}
+
+impl Builder<'_> {
+    fn variant(&mut self, v: Variant) -> usize {
+        match self.plan.variants.iter().position(|x| *x == v) {
+            Some(i) => i,
+            None => {
+                self.plan.variants.push(v);
+                self.plan.variants.len() - 1
+            }
+        }
+    }
+
+    fn upload(&mut self, item: impl Into<String>, kind: UploadKind, bytes: u64) {
+        self.plan.uploads.push(Upload {
+            item: item.into(),
+            kind,
+            bytes,
+        });
+    }
+
+    /// The materials the objects name, sorted, with their maps, derived
+    /// maps and pipelines.
+    fn materials(&mut self, camera: &Camera) -> Result<(), RenderError> {
+        let desc = &self.scene.desc;
+        let mut used: Vec<&String> = desc.objects.iter().map(|o| &o.material).collect();
+        used.sort();
+        used.dedup();
         for name in used {
             let Some(m) = desc.materials.get(name) else {
                 continue;
@@ -160,86 +555,401 @@ impl Plan {
             let Some(t) = technique::find(&m.technique) else {
                 continue;
             };
-            let needs_height = t.uses(MapKind::Height) || t.uses(MapKind::Displacement);
-            let normal = t.uses(MapKind::Normal).then(|| match &m.normal_map {
-                Some(p) => NormalSource::Loaded(scene.resolve(p)),
-                None => NormalSource::Derived,
-            });
-            let height = needs_height || matches!(normal, Some(NormalSource::Derived));
-            let mut derived_for: Vec<[f64; 2]> = Vec::new();
-            if matches!(normal, Some(NormalSource::Derived)) {
-                for o in desc.objects.iter().filter(|o| &o.material == name) {
-                    let j = reference_jacobian(o);
-                    if !derived_for.contains(&j) {
-                        derived_for.push(j);
-                    }
+            let pm = self.material(name, m, t, camera)?;
+            self.plan.materials.push(pm);
+        }
+        Ok(())
+    }
+
+    fn material(
+        &mut self,
+        name: &str,
+        m: &MaterialDesc,
+        t: &'static TechniqueInfo,
+        camera: &Camera,
+    ) -> Result<PlannedMaterial, RenderError> {
+        let desc = &self.scene.desc;
+        let tunables = ResolvedTunables::resolve(t, name, m).map_err(input)?;
+        let needs_height = t.uses(MapKind::Height) || t.uses(MapKind::Displacement);
+        let normal = t.uses(MapKind::Normal).then(|| match &m.normal_map {
+            Some(p) => NormalSource::Loaded(self.scene.resolve(p)),
+            None => NormalSource::Derived,
+        });
+        let objects: Vec<&ObjectDesc> =
+            desc.objects.iter().filter(|o| o.material == name).collect();
+        let mut derived_for: Vec<[f64; 2]> = Vec::new();
+        if matches!(normal, Some(NormalSource::Derived)) {
+            for o in &objects {
+                let j = reference_jacobian(o);
+                if !derived_for.contains(&j) {
+                    derived_for.push(j);
                 }
-            }
-            materials.push(PlannedMaterial {
-                name: name.clone(),
-                technique: t.name,
-                height,
-                height_sampled: needs_height,
-                normal,
-                derived_for,
-                albedo_map: m.albedo_map.is_some(),
-            });
-            let v = Variant {
-                technique: t.name,
-                analysis,
-            };
-            if !variants.contains(&v) {
-                variants.push(v);
             }
         }
-        let objects = desc
-            .objects
+        let height = needs_height || matches!(normal, Some(NormalSource::Derived));
+        let height_map = if height {
+            height_shape(self.scene, name, m)?
+        } else {
+            None
+        };
+        let albedo_size = match &m.albedo_map {
+            Some(p) => Some(albedo_size(self.scene, name, p)?),
+            None => None,
+        };
+        let input_of = derived::PlanInput {
+            scene: self.scene,
+            material: name,
+            desc: m,
+            tunables: &tunables,
+            height: height_map,
+            normal: normal.as_ref(),
+            objects: &objects,
+        };
+        let planned: Vec<PlannedDerived> = t
+            .derived
             .iter()
-            .enumerate()
-            .map(|(i, o)| {
-                let density = object_density(o);
-                PlannedObject {
-                    name: o.name.clone().unwrap_or_else(|| format!("object{i}")),
-                    material: o.material.clone(),
-                    surface: surface_kind(&o.surface).to_string(),
-                    density,
-                    triangles: 2 * density[0] as u64 * density[1] as u64,
+            .map(|k| derived::plan(*k, &input_of))
+            .collect::<Result<_, _>>()?;
+        let base = Variant {
+            technique: t.name,
+            pass: None,
+            specialization: tunables.specialization(),
+            defines: tunables.defines(),
+            analysis: self.options.analysis,
+            flag_back_faces: self.options.flag_back_faces,
+            wireframe: false,
+            inside: false,
+        };
+        let pipelines = if t.is_multi_pass() {
+            let mut passes = Vec::new();
+            for (i, pass) in t.passes.iter().enumerate() {
+                if pass_runs(pass, &tunables, &desc.lights) {
+                    let v = self.variant(Variant {
+                        pass: Some(i),
+                        ..base.clone()
+                    });
+                    passes.push((i, v));
                 }
+            }
+            PipelineSet::Passes(passes)
+        } else {
+            PipelineSet::Single(self.variant(base.clone()))
+        };
+        let held = objects.iter().any(|o| eye_inside_shell(camera, o, m));
+        let inside = (held && !t.is_multi_pass()).then(|| {
+            self.variant(Variant {
+                inside: true,
+                ..base.clone()
             })
-            .collect();
-        Plan {
-            sampling: desc.image.sampling,
-            materials,
-            objects,
-            variants,
-            costs: Vec::new(),
-            chord_errors: Vec::new(),
-            compiled: Vec::new(),
-            uploads: Vec::new(),
-            tessellation: Vec::new(),
-            inside_shell: Vec::new(),
-            vdm: Vec::new(),
+        });
+        let overlay = self.options.wireframe.then(|| {
+            self.variant(Variant {
+                wireframe: true,
+                ..base.clone()
+            })
+        });
+        Ok(PlannedMaterial {
+            name: name.to_string(),
+            technique: t.name,
+            tunables,
+            height,
+            height_sampled: needs_height,
+            height_map,
+            normal,
+            derived_for,
+            derived: planned,
+            albedo_map: albedo_size.is_some(),
+            albedo_size,
+            pipelines,
+            inside,
+            overlay,
+        })
+    }
+
+    /// Every material's uploads and instances, in the order the renderer
+    /// makes them: height, albedo, then per instance its derived maps and
+    /// its material block.
+    fn material_uploads(&mut self) {
+        let hardware = self.plan.sampling == Sampling::Hardware;
+        self.upload("dummy", UploadKind::Texture { mips: false }, 4);
+        for (mi, pm) in self.plan.materials.clone().iter().enumerate() {
+            if pm.height_sampled {
+                let shape = pm.height_map.unwrap_or(MapShape {
+                    width: 1,
+                    height: 1,
+                    bits: 16,
+                });
+                self.upload(
+                    format!("{}-height", pm.name),
+                    UploadKind::Texture { mips: hardware },
+                    height_texel_bytes(&shape),
+                );
+            }
+            if let Some([w, h]) = pm.albedo_size {
+                self.upload(
+                    format!("{}-albedo", pm.name),
+                    UploadKind::Texture { mips: hardware },
+                    u64::from(w) * u64::from(h) * 16,
+                );
+            }
+            for (k, jacobian) in pm.instances().into_iter().enumerate() {
+                for d in &pm.derived {
+                    for (item, kind, bytes) in derived::uploads(d, &pm.name, k, hardware) {
+                        self.upload(item, kind, bytes);
+                    }
+                }
+                self.upload(
+                    format!("{}-material", pm.name),
+                    UploadKind::Uniform,
+                    MATERIAL_UBO_BYTES,
+                );
+                self.plan.instances.push(PlannedInstance {
+                    material: mi,
+                    jacobian,
+                });
+            }
         }
     }
 
+    fn objects(&mut self, camera: &Camera) -> Result<(), RenderError> {
+        let desc = &self.scene.desc;
+        let max_level = self.plan.device.max_tessellation_level;
+        for (i, o) in desc.objects.iter().enumerate() {
+            let name = o.name.clone().unwrap_or_else(|| format!("object{i}"));
+            let Some(mi) = self
+                .plan
+                .materials
+                .iter()
+                .position(|pm| pm.name == o.material)
+            else {
+                return Err(input(format!(
+                    "objects[{i}].material: unknown material '{}'",
+                    o.material
+                )));
+            };
+            let pm = self.plan.materials[mi].clone();
+            let m = &desc.materials[&o.material];
+            let t = pm.tunables.technique();
+            let map = pm.height_map.map(|s| s.size());
+            let [nu, nv] = tess::base_density(t, &pm.tunables, o, map);
+            let triangles = 2 * nu as u64 * nv as u64;
+            if triangles > crate::scene::mesh::MAX_TRIANGLES {
+                return Err(input(format!(
+                    "{name}: [{nu}, {nv}] quads ({triangles} triangles) exceed {}; lower the technique's level",
+                    crate::scene::mesh::MAX_TRIANGLES
+                )));
+            }
+            let mesh_error = |e: crate::scene::mesh::MeshError| input(format!("{name}: {e}"));
+            let chord = chord_error(&o.surface, nu, nv).map_err(mesh_error)?;
+            let s = o.transform.scale.unwrap_or(1.0);
+            self.plan
+                .chord_errors
+                .push((name.clone(), chord.max * s, chord.rms * s));
+            let tessellated = t.stages.tess_control.is_some();
+            if tessellated {
+                let mesh = Mesh::tessellate(&o.surface, nu, nv).map_err(mesh_error)?;
+                let p = tess::FactorParams::of(&pm.tunables, map.unwrap_or((1, 1)));
+                let mv = object_model_view(camera, o);
+                self.plan
+                    .tessellation
+                    .push(tess::predict(&name, &p, &mesh, &mv, camera, max_level));
+            }
+            let (vb, ib) = mesh_bytes([nu, nv]);
+            self.upload(format!("{name}-vertices"), UploadKind::Buffer, vb);
+            self.upload(format!("{name}-indices"), UploadKind::Buffer, ib);
+            self.upload(
+                format!("{name}-object"),
+                UploadKind::Uniform,
+                OBJECT_UBO_BYTES,
+            );
+            let mut draws = vec![DrawMode::Outside];
+            let mut walls = false;
+            if pm.inside.is_some() && eye_inside_shell(camera, o, m) {
+                self.plan.inside_shell.push(name.clone());
+                for mode in [
+                    DrawMode::InsideBase,
+                    DrawMode::InsideShell,
+                    DrawMode::InsideWall,
+                ] {
+                    self.upload(
+                        format!("{name}-object-inside-{}", mode.shader_id()),
+                        UploadKind::Uniform,
+                        OBJECT_UBO_BYTES,
+                    );
+                    draws.push(mode);
+                }
+                if matches!(o.surface, BaseSurface::Plane { .. }) {
+                    walls = true;
+                    self.upload(format!("{name}-walls"), UploadKind::Buffer, WALL_BYTES);
+                }
+            }
+            let jacobian = if matches!(pm.normal, Some(NormalSource::Derived)) {
+                reference_jacobian(o)
+            } else {
+                [1.0, 1.0]
+            };
+            let Some(instance) = self
+                .plan
+                .instances
+                .iter()
+                .position(|x| x.material == mi && x.jacobian == jacobian)
+            else {
+                return Err(input(format!(
+                    "objects[{i}].material: unknown material '{}'",
+                    o.material
+                )));
+            };
+            let split = tessellated && self.plan.device.lavapipe;
+            if split && !self.plan.workarounds.contains(&LAVAPIPE_PATCH_SPLIT) {
+                self.plan.workarounds.push(LAVAPIPE_PATCH_SPLIT);
+            }
+            self.plan.objects.push(PlannedObject {
+                name,
+                material: o.material.clone(),
+                material_index: mi,
+                instance,
+                surface: surface_kind(&o.surface).to_string(),
+                density: [nu, nv],
+                triangles,
+                draws,
+                walls,
+                patches_per_draw: if split { PATCHES_PER_DRAW } else { 0 },
+                tessellated,
+            });
+        }
+        Ok(())
+    }
+
+    /// The frame's passes: main, then pass k of every multi-pass material
+    /// that runs one, then encode.
+    fn passes(&mut self) {
+        let techniques_in = |plan: &Plan, kind: PassKind| -> Vec<&'static str> {
+            let mut names: Vec<&'static str> = Vec::new();
+            for o in &plan.objects {
+                let pm = &plan.materials[o.material_index];
+                let draws = match (&pm.pipelines, kind) {
+                    (PipelineSet::Single(_), PassKind::Main) => true,
+                    (PipelineSet::Passes(v), PassKind::Material(k)) => {
+                        v.iter().any(|(i, _)| *i == k)
+                    }
+                    _ => false,
+                };
+                if draws && !names.contains(&pm.technique) {
+                    names.push(pm.technique);
+                }
+            }
+            names
+        };
+        let mut passes = vec![PlannedPass {
+            name: "main".into(),
+            kind: PassKind::Main,
+            techniques: techniques_in(&self.plan, PassKind::Main),
+        }];
+        let pass_count = self
+            .plan
+            .materials
+            .iter()
+            .filter_map(|pm| match &pm.pipelines {
+                PipelineSet::Passes(v) => v.last().map(|(i, _)| i + 1),
+                PipelineSet::Single(_) => None,
+            })
+            .max()
+            .unwrap_or(0);
+        for k in 0..pass_count {
+            let techniques = techniques_in(&self.plan, PassKind::Material(k));
+            if techniques.is_empty() {
+                continue;
+            }
+            let label: Vec<String> = techniques
+                .iter()
+                .filter_map(|t| technique::find(t))
+                .filter_map(|t| t.passes.get(k).map(|p| format!("{}: {}", t.name, p.name)))
+                .collect();
+            passes.push(PlannedPass {
+                name: label.join(", "),
+                kind: PassKind::Material(k),
+                techniques,
+            });
+        }
+        if self.plan.multi_pass() {
+            passes.push(PlannedPass {
+                name: "encode".into(),
+                kind: PassKind::Encode,
+                techniques: vec![],
+            });
+        }
+        self.plan.passes = passes;
+    }
+}
+
+impl Plan {
+    /// Plans `scene` for a device with `limits`, rendered with `options`.
+    /// Reads map headers, never a Vulkan object.
+    pub fn new(
+        scene: &LoadedScene,
+        limits: &DeviceLimits,
+        options: &RenderOptions,
+    ) -> Result<Plan, RenderError> {
+        let desc = &scene.desc;
+        let [width, height] = desc.image.size;
+        let max = limits.max_image_dimension_2d;
+        if width > max || height > max {
+            return Err(input(scene.error(
+                "image.size",
+                format!("{width}x{height}: this device allows at most {max} on a side"),
+            )));
+        }
+        let camera = crate::scene::camera(desc);
+        let mut b = Builder {
+            scene,
+            options,
+            plan: Plan {
+                device: limits.clone(),
+                sampling: desc.image.sampling,
+                image: [width, height],
+                background: desc.image.background,
+                materials: Vec::new(),
+                instances: Vec::new(),
+                objects: Vec::new(),
+                variants: Vec::new(),
+                passes: Vec::new(),
+                chord_errors: Vec::new(),
+                tessellation: Vec::new(),
+                inside_shell: Vec::new(),
+                workarounds: Vec::new(),
+                uploads: Vec::new(),
+            },
+        };
+        b.materials(&camera)?;
+        if b.plan.materials.is_empty() {
+            return Err(input("the scene's objects name no usable material"));
+        }
+        b.material_uploads();
+        b.objects(&camera)?;
+        b.passes();
+        let frame = FRAME_UBO_HEAD_BYTES + crate::render::lighting::LightSet::STD140_SIZE as u64;
+        b.upload("frame", UploadKind::Uniform, frame);
+        Ok(b.plan)
+    }
+
+    /// Whether any material draws in passes (then the frame has an
+    /// accumulation target and an encode pass).
+    pub fn multi_pass(&self) -> bool {
+        self.materials
+            .iter()
+            .any(|m| matches!(m.pipelines, PipelineSet::Passes(_)))
+    }
+
+    /// Every technique the plan draws, in material order.
     pub fn techniques(&self) -> Vec<&'static TechniqueInfo> {
         let mut out: Vec<&'static TechniqueInfo> = Vec::new();
-        for v in &self.variants {
-            if let Some(t) = technique::find(v.technique)
-                && !out.iter().any(|o| o.name == t.name)
-            {
+        for m in &self.materials {
+            let t = m.tunables.technique();
+            if !out.iter().any(|o| o.name == t.name) {
                 out.push(t);
             }
         }
         out
-    }
-
-    pub fn record_upload(&mut self, item: impl Into<String>, kind: UploadKind, bytes: u64) {
-        self.uploads.push(Upload {
-            item: item.into(),
-            kind,
-            bytes,
-        });
     }
 
     /// Bytes of every upload whose kind `pick` accepts.
@@ -251,17 +961,22 @@ impl Plan {
             .sum()
     }
 
-    pub fn record(&mut self, item: impl Into<String>, took: Duration) {
-        self.costs.push(Cost {
-            item: item.into(),
-            millis: took.as_secs_f64() * 1e3,
-        });
-    }
-
-    /// The human-readable plan, with costs once built.
+    /// The human-readable plan.
     pub fn explain(&self) -> String {
         let mut s = String::new();
-        s.push_str(&format!("plan (sampling: {:?})\n", self.sampling));
+        s.push_str(&format!(
+            "plan (sampling: {:?}, {}x{})\n",
+            self.sampling, self.image[0], self.image[1]
+        ));
+        s.push_str(&format!(
+            "  device: {} (max image side {}, max tessellation level {})\n",
+            self.device.device,
+            self.device.max_image_dimension_2d,
+            self.device.max_tessellation_level
+        ));
+        for w in &self.workarounds {
+            s.push_str(&format!("  workaround {}: {}\n", w.name, w.why));
+        }
         s.push_str("  objects:\n");
         for o in &self.objects {
             let chord = self
@@ -274,6 +989,12 @@ impl Plan {
                 "    {}: {} [{}x{}] = {} triangles, material {}{chord}\n",
                 o.name, o.surface, o.density[0], o.density[1], o.triangles, o.material
             ));
+            if o.patches_per_draw > 0 {
+                s.push_str(&format!(
+                    "      drawn {} patches per draw ({})\n",
+                    o.patches_per_draw, LAVAPIPE_PATCH_SPLIT.name
+                ));
+            }
         }
         if !self.inside_shell.is_empty() {
             s.push_str(&format!(
@@ -288,12 +1009,6 @@ impl Plan {
                     "    {}: mode {}, {} patches, edge factors {:.2}..{:.2}, {} patches clamped at the device maximum {}\n",
                     t.object, t.mode, t.patches, t.min_factor, t.max_factor, t.clamped, t.max_level
                 ));
-            }
-        }
-        if !self.vdm.is_empty() {
-            s.push_str("  vdm tables (view-dependent displacement precompute):\n");
-            for v in &self.vdm {
-                s.push_str(&format!("    {}\n", v.line()));
             }
         }
         s.push_str("  materials:\n");
@@ -316,37 +1031,34 @@ impl Plan {
                 m.technique,
                 match (m.height, m.height_sampled) {
                     (true, true) => "yes",
-                    (true, false) => "only as the normal map's source",
+                    (true, false) => "only as a derived map's source",
                     _ => "no",
                 },
                 if m.albedo_map { "yes" } else { "no" },
             ));
+            let set: Vec<String> = m
+                .tunables
+                .explicit()
+                .map(|(n, v)| format!("{n} = {v}"))
+                .collect();
+            if !set.is_empty() {
+                s.push_str(&format!("      tunables set: {}\n", set.join(", ")));
+            }
+            for d in &m.derived {
+                s.push_str(&format!("      {}\n", derived::explain(d, &m.name)));
+            }
         }
         s.push_str("  variants:\n");
         for v in &self.variants {
-            s.push_str(&format!(
-                "    {}{}\n",
-                v.technique,
-                if v.analysis { " +analysis" } else { "" }
-            ));
+            s.push_str(&format!("    {}\n", v.label()));
         }
-        if !self.compiled.is_empty() {
-            s.push_str("  compiled:\n");
-            for c in &self.compiled {
-                s.push_str(&format!("    {c}\n"));
-            }
+        s.push_str("  passes:\n");
+        for p in &self.passes {
+            s.push_str(&format!("    {} [{}]\n", p.name, p.techniques.join(", ")));
         }
-        if !self.uploads.is_empty() {
-            s.push_str("  uploads:\n");
-            for u in &self.uploads {
-                s.push_str(&format!("    {:<48} {:>9} bytes\n", u.item, u.bytes));
-            }
-        }
-        if !self.costs.is_empty() {
-            s.push_str("  costs:\n");
-            for c in &self.costs {
-                s.push_str(&format!("    {:<48} {:>9.2} ms\n", c.item, c.millis));
-            }
+        s.push_str("  uploads:\n");
+        for u in &self.uploads {
+            s.push_str(&format!("    {:<48} {:>9} bytes\n", u.item, u.bytes));
         }
         s
     }

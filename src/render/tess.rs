@@ -11,7 +11,7 @@ use crate::scene::desc::{MaterialDesc, ObjectDesc};
 use crate::scene::mesh::Mesh;
 use crate::scene::surface::BaseSurface;
 use crate::surface::HeightMap;
-use crate::technique::{self, BaseMesh, TechniqueInfo, tess_modes};
+use crate::technique::{BaseMesh, ResolvedTunables, TechniqueInfo, tess_modes};
 use glam::{DMat4, DVec2, DVec3};
 use serde::Serialize;
 
@@ -57,13 +57,13 @@ pub fn patch_density(surface: &BaseSurface, map_w: u32, map_h: u32, patch_texels
 /// The mesh density the renderer builds for an object drawn with `t`.
 pub fn base_density(
     t: &TechniqueInfo,
-    m: &MaterialDesc,
+    tunables: &ResolvedTunables,
     o: &ObjectDesc,
     map: Option<(u32, u32)>,
 ) -> [u32; 2] {
     let (w, h) = map.unwrap_or((1, 1));
-    let texels = if t.param("patch_texels").is_some() {
-        param(t, m, "patch_texels")
+    let texels = if tunables.has("patch_texels") {
+        tunables.get("patch_texels")
     } else {
         MAX_PATCH_TEXELS
     };
@@ -75,24 +75,13 @@ pub fn base_density(
             // The dense mesh stays within the mesh's triangle budget: on a
             // pathological base (a plane tiled 1e30 times) the level drops.
             let budget = crate::scene::mesh::MAX_TRIANGLES as f64 / (2.0 * nu as f64 * nv as f64);
-            let l = param(t, m, level)
+            let l = tunables
+                .get(level)
                 .max(1.0)
                 .min(budget.sqrt().floor().max(1.0)) as u32;
             [nu.saturating_mul(l), nv.saturating_mul(l)]
         }
     }
-}
-
-/// A tunable's value for material `m` (its default when unset or invalid).
-pub fn param(t: &TechniqueInfo, m: &MaterialDesc, name: &str) -> f64 {
-    let Some(spec) = t.param(name) else {
-        return 0.0;
-    };
-    m.params
-        .get(t.name)
-        .and_then(|ps| ps.get(name))
-        .and_then(|v| technique::check_param(t.name, name, v).ok())
-        .unwrap_or(spec.default)
 }
 
 /// `s max|dh/du|`, `s max|dh/dv|` (world units per uv): the steepest the
@@ -146,14 +135,15 @@ pub struct FactorParams {
 }
 
 impl FactorParams {
-    pub fn of(t: &TechniqueInfo, m: &MaterialDesc, map: (u32, u32)) -> FactorParams {
+    pub fn of(tunables: &ResolvedTunables, map: (u32, u32)) -> FactorParams {
+        let param = |name| tunables.get(name);
         FactorParams {
-            mode: param(t, m, "mode") as usize,
-            level: param(t, m, "level"),
-            near: param(t, m, "near"),
-            far: param(t, m, "far"),
-            edge_px: param(t, m, "edge_px"),
-            texels_per_segment: param(t, m, "texels_per_segment"),
+            mode: param("mode") as usize,
+            level: param("level"),
+            near: param("near"),
+            far: param("far"),
+            edge_px: param("edge_px"),
+            texels_per_segment: param("texels_per_segment"),
             map_size: DVec2::new(map.0 as f64, map.1 as f64),
         }
     }

@@ -25,7 +25,7 @@ use crate::scene::desc::MaterialDesc;
 use crate::scene::surface::BaseSurface;
 use crate::surface::HeightMap;
 use crate::surface::vdm::{self, BuildOptions, CurvatureRange, VdmError, VdmParams, VdmTable};
-use crate::technique::TechniqueInfo;
+use crate::technique::ResolvedTunables;
 
 /// The largest height scale, in table texels, a table is built for.
 pub const MAX_SCALE_TEXELS: f64 = 16.0;
@@ -34,35 +34,63 @@ pub const MAX_BEND: f64 = 0.4;
 /// Tables kept in memory per process (each at most a few MB).
 const MEMORY_CACHE: usize = 32;
 
-/// What the renderer built for one vdm material (`--explain`).
-#[derive(Clone, Debug, Serialize)]
-pub struct VdmReport {
-    pub material: String,
+/// The table a vdm material needs, decided from the map's size before any
+/// texel is read (`--explain`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct VdmPlan {
     /// The height map's size and the table's texel grid.
     pub map: [u32; 2],
     pub table: [u32; 2],
     /// The box filter's integer factor (1: the map itself).
     pub downsample: u32,
+    /// The longest side handed to [`vdm::downsample`].
+    pub max_side: u32,
     /// Why the grid is smaller than the map: "table_size", "height scale".
     pub downsample_reason: Option<&'static str>,
-    pub theta_samples: u32,
-    pub phi_samples: u32,
-    pub curvatures: CurvatureRange,
     /// The curvature range was cut to `S |c| <= 0.4`.
     pub curvature_cut: bool,
-    pub k: u32,
-    pub k_mvm: u32,
-    /// `S`, table texels, and the world size of a table texel.
-    pub scale_texels: f64,
-    pub world_per_texel: f64,
-    /// The four RGBA16F arrays.
-    pub texture_bytes: u64,
+    pub params: VdmParams,
+}
+
+/// How the table was obtained, once built (the render's report).
+#[derive(Clone, Debug, Serialize)]
+pub struct VdmBuilt {
+    pub material: String,
     /// "built", "disk cache" or "memory cache".
     pub source: &'static str,
     pub build_seconds: f64,
     /// Reconstruction against the exact table, through f16.
     pub depth_rmse_texels: f64,
     pub hit_miss_disagreement: f64,
+}
+
+impl VdmBuilt {
+    /// One line of the render's report.
+    pub fn line(&self) -> String {
+        format!(
+            "vdm table {}: {} in {:.2} s; f16 depth rmse {:.4} texels, hit/miss disagreement {:.4}",
+            self.material,
+            self.source,
+            self.build_seconds,
+            self.depth_rmse_texels,
+            self.hit_miss_disagreement
+        )
+    }
+}
+
+impl VdmPlan {
+    /// Bytes of the four RGBA16F arrays ([`vdm::GpuLayout`]).
+    pub fn texture_bytes(&self) -> u64 {
+        let p = &self.params;
+        let plane = u64::from(self.table[0]) * u64::from(self.table[1]);
+        let (g, gm) = (u64::from(p.k.div_ceil(4)), u64::from(p.k_mvm.div_ceil(4)));
+        let (nt, np, nc) = (
+            u64::from(p.theta_samples),
+            u64::from(p.phi_samples),
+            u64::from(p.curvatures.count),
+        );
+        8 * (plane * g + np * nt * nc * g + plane * gm + np * nc * gm)
+    }
 }
 
 /// The block `material.vdm_*` of glsl/common/bindings.glsl.
@@ -166,15 +194,16 @@ pub fn texel_curvature_range(
     range
 }
 
-/// The parameters and table map for `map` under material `m` drawn on
-/// `objects` (`(surface, uniform scale)`, the first sets the texel size).
-pub fn params_for(
-    t: &TechniqueInfo,
+/// The table's parameters for a `map`-sized height map under material `m`
+/// drawn on `objects` (`(surface, uniform scale)`, the first sets the
+/// texel size), with tunables `tunables`.
+pub fn plan_table(
+    tunables: &ResolvedTunables,
     m: &MaterialDesc,
-    map: &HeightMap,
+    map: (u32, u32),
     objects: &[(BaseSurface, f64)],
-) -> (HeightMap, VdmParams, VdmReport) {
-    let param = |name: &str| crate::render::tess::param(t, m, name);
+) -> VdmPlan {
+    let param = |name: &str| tunables.get(name);
     let (surface, scale) = objects.first().cloned().unwrap_or((
         BaseSurface::Plane {
             size: [1.0, 1.0],
@@ -183,9 +212,9 @@ pub fn params_for(
         },
         1.0,
     ));
-    let side = map.width().max(map.height());
+    let side = map.0.max(map.1);
     let table_size = (param("table_size") as u32).max(1);
-    let full_wpt = vdm::world_per_texel(&surface, scale, map.width(), map.height());
+    let full_wpt = vdm::world_per_texel(&surface, scale, map.0, map.1);
     let full_s = if full_wpt > 0.0 && full_wpt.is_finite() {
         m.height_scale / full_wpt
     } else {
@@ -196,7 +225,8 @@ pub fn params_for(
         .max(1.0)
         .min(f64::from(side)) as u32;
     let max_side = table_size.min(side / by_scale).max(1);
-    let (table_map, factor) = vdm::downsample(map, max_side);
+    let factor = vdm::downsample_factor(map, max_side);
+    let table = [map.0.div_ceil(factor), map.1.div_ceil(factor)];
     let reason = if factor == 1 {
         None
     } else if side.div_ceil(table_size) >= by_scale {
@@ -204,7 +234,7 @@ pub fn params_for(
     } else {
         Some("height scale")
     };
-    let wpt = vdm::world_per_texel(&surface, scale, table_map.width(), table_map.height());
+    let wpt = vdm::world_per_texel(&surface, scale, table[0], table[1]);
     let wpt = if wpt.is_finite() && wpt > 0.0 {
         wpt
     } else {
@@ -216,7 +246,7 @@ pub fn params_for(
     params.phi_samples = param("phi_samples") as u32;
     let s_tex = params.scale_texels();
     let count = param("curvatures") as u32;
-    let (lo, hi) = texel_curvature_range(objects, table_map.width(), table_map.height(), wpt);
+    let (lo, hi) = texel_curvature_range(objects, table[0], table[1], wpt);
     let mut curvatures = CurvatureRange::covering(lo, hi, count);
     let mut cut = false;
     let bend = s_tex * curvatures.min().abs().max(curvatures.max().abs());
@@ -231,7 +261,7 @@ pub fn params_for(
         cut = true;
     }
     params.curvatures = curvatures;
-    let rows = u64::from(table_map.width()) * u64::from(table_map.height());
+    let rows = u64::from(table[0]) * u64::from(table[1]);
     params.k = (param("k") as u64)
         .min(rows)
         .min(params.columns() as u64)
@@ -240,52 +270,36 @@ pub fn params_for(
         .min(rows)
         .min(params.mvm_columns() as u64)
         .max(1) as u32;
-    let report = VdmReport {
-        material: String::new(),
-        map: [map.width(), map.height()],
-        table: [table_map.width(), table_map.height()],
+    VdmPlan {
+        map: [map.0, map.1],
+        table,
         downsample: factor,
+        max_side,
         downsample_reason: reason,
-        theta_samples: params.theta_samples,
-        phi_samples: params.phi_samples,
-        curvatures: params.curvatures,
         curvature_cut: cut,
-        k: params.k,
-        k_mvm: params.k_mvm,
-        scale_texels: s_tex,
-        world_per_texel: wpt,
-        texture_bytes: 0,
-        source: "built",
-        build_seconds: 0.0,
-        depth_rmse_texels: 0.0,
-        hit_miss_disagreement: 0.0,
-    };
-    (table_map, params, report)
+        params,
+    }
 }
 
-/// The table of `map` for material `name` (see [`params_for`]): from the
-/// process's memory cache, else [`vdm::build`] with `cache_dir`.
+/// The planned table of `map` for material `name`: from the process's
+/// memory cache, else [`vdm::build`] with `cache_dir`.
 pub fn table_for(
-    t: &TechniqueInfo,
+    plan: &VdmPlan,
     name: &str,
-    m: &MaterialDesc,
     map: &HeightMap,
-    objects: &[(BaseSurface, f64)],
     cache_dir: Option<PathBuf>,
-) -> Result<(Arc<VdmTable>, VdmReport), VdmError> {
-    let (table_map, params, mut report) = params_for(t, m, map, objects);
-    report.material = name.to_string();
+) -> Result<(Arc<VdmTable>, VdmBuilt), VdmError> {
+    let (table_map, factor) = vdm::downsample(map, plan.max_side);
+    debug_assert_eq!(factor, plan.downsample);
+    let params = plan.params;
     let key = vdm::cache_key(&table_map, &params);
     let cached = memory()
         .lock()
         .ok()
         .and_then(|c| c.get(&key).cloned())
         .filter(|t| t.params == params);
-    let table = match cached {
-        Some(t) => {
-            report.source = "memory cache";
-            t
-        }
+    let (table, source) = match cached {
+        Some(t) => (t, "memory cache"),
         None => {
             let table = Arc::new(vdm::build(
                 &table_map,
@@ -295,7 +309,7 @@ pub fn table_for(
                     progress: false,
                 },
             )?);
-            report.source = if table.cache_hit {
+            let source = if table.cache_hit {
                 "disk cache"
             } else {
                 "built"
@@ -306,19 +320,22 @@ pub fn table_for(
                 }
                 c.insert(key, table.clone());
             }
-            table
+            (table, source)
         }
     };
-    report.build_seconds = table.stats.seconds;
-    report.texture_bytes = table.stats.compressed_bytes;
-    report.depth_rmse_texels = table.stats.f16.depth.rmse;
-    report.hit_miss_disagreement = table.stats.f16.hit_miss_disagreement;
-    Ok((table, report))
+    let built = VdmBuilt {
+        material: name.to_string(),
+        source,
+        build_seconds: table.stats.seconds,
+        depth_rmse_texels: table.stats.f16.depth.rmse,
+        hit_miss_disagreement: table.stats.f16.hit_miss_disagreement,
+    };
+    Ok((table, built))
 }
 
-impl VdmReport {
+impl VdmPlan {
     /// One line of `--explain`.
-    pub fn line(&self) -> String {
+    pub fn line(&self, material: &str) -> String {
         let grid = if self.downsample > 1 {
             format!(
                 "{}x{} map box-filtered by {} to {}x{} ({})",
@@ -335,12 +352,12 @@ impl VdmReport {
         } else {
             format!("{}x{} (the map's own grid)", self.table[0], self.table[1])
         };
-        let c = &self.curvatures;
+        let p = &self.params;
+        let c = &p.curvatures;
         format!(
-            "{}: table {grid}, {} theta x {} phi x {} curvatures [{:.4}, {:.4}] texel units{}, k {} k_mvm {}, S {:.3} texels, texel {:.4e} world units; {} bytes RGBA16F; {} in {:.2} s; f16 depth rmse {:.4} texels, hit/miss disagreement {:.4}",
-            self.material,
-            self.theta_samples,
-            self.phi_samples,
+            "vdm table {material}: {grid}, {} theta x {} phi x {} curvatures [{:.4}, {:.4}] texel units{}, k {} k_mvm {}, S {:.3} texels, texel {:.4e} world units; {} bytes RGBA16F",
+            p.theta_samples,
+            p.phi_samples,
             c.count,
             c.min(),
             c.max(),
@@ -349,15 +366,11 @@ impl VdmReport {
             } else {
                 String::new()
             },
-            self.k,
-            self.k_mvm,
-            self.scale_texels,
-            self.world_per_texel,
-            self.texture_bytes,
-            self.source,
-            self.build_seconds,
-            self.depth_rmse_texels,
-            self.hit_miss_disagreement,
+            p.k,
+            p.k_mvm,
+            p.scale_texels(),
+            p.world_per_texel,
+            self.texture_bytes(),
         )
     }
 }

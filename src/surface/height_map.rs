@@ -136,7 +136,12 @@ pub(crate) struct DecodedPng {
 
 /// Reads and decodes `path`; see [`decode_png`].
 pub(crate) fn read_png(path: &Path) -> Result<DecodedPng, MapError> {
-    let bytes = std::fs::read(path).map_err(|source| {
+    let bytes = read_file(path)?;
+    decode_png(&bytes, path)
+}
+
+fn read_file(path: &Path) -> Result<Vec<u8>, MapError> {
+    std::fs::read(path).map_err(|source| {
         if source.kind() == std::io::ErrorKind::NotFound {
             MapError::NotFound {
                 path: path.to_path_buf(),
@@ -147,15 +152,30 @@ pub(crate) fn read_png(path: &Path) -> Result<DecodedPng, MapError> {
                 source,
             }
         }
-    })?;
-    decode_png(&bytes, path)
+    })
 }
 
-/// Decodes PNG `bytes`; `path` only names the source in errors.
-///
-/// The header is parsed first and the size checked before any pixel buffer
-/// is allocated, so a hostile header cannot make us reserve gigabytes.
-pub(crate) fn decode_png(bytes: &[u8], path: &Path) -> Result<DecodedPng, MapError> {
+/// What a PNG's header says, checked as [`decode_png`] checks it, before
+/// any pixel is decoded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PngShape {
+    pub width: u32,
+    pub height: u32,
+    pub channels: usize,
+    pub bits: BitDepth,
+}
+
+/// Reads `path`'s PNG header with every check [`read_png`] makes before
+/// decoding (signature, size, colour type), in the same words.
+pub fn probe_png(path: &Path) -> Result<PngShape, MapError> {
+    let bytes = read_file(path)?;
+    png_header(&bytes, path).map(|(_, shape)| shape)
+}
+
+fn png_header<'a>(
+    bytes: &'a [u8],
+    path: &Path,
+) -> Result<(impl image::ImageDecoder + 'a, PngShape), MapError> {
     let undecodable = |reason: String| MapError::Undecodable {
         path: path.to_path_buf(),
         reason,
@@ -208,6 +228,33 @@ pub(crate) fn decode_png(bytes: &[u8], path: &Path) -> Result<DecodedPng, MapErr
             });
         }
     };
+    Ok((
+        decoder,
+        PngShape {
+            width,
+            height,
+            channels,
+            bits,
+        },
+    ))
+}
+
+/// Decodes PNG `bytes`; `path` only names the source in errors.
+///
+/// The header is parsed first and the size checked before any pixel buffer
+/// is allocated, so a hostile header cannot make us reserve gigabytes.
+pub(crate) fn decode_png(bytes: &[u8], path: &Path) -> Result<DecodedPng, MapError> {
+    let undecodable = |reason: String| MapError::Undecodable {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let (decoder, shape) = png_header(bytes, path)?;
+    let PngShape {
+        width,
+        height,
+        channels,
+        bits,
+    } = shape;
     let bytes_per_sample = if bits == BitDepth::Eight { 1 } else { 2 };
     let len = width as usize * height as usize * channels * bytes_per_sample;
     let mut buf = vec![0u8; len];

@@ -28,6 +28,6 @@ pub mod sample;
 pub mod vdm;
 
 pub use generators::{GeneratorDesc, MapSize};
-pub use height_map::{BitDepth, HeightMap, MapError};
+pub use height_map::{BitDepth, HeightMap, MapError, PngShape, probe_png};
 pub use normal_map::{NormalMap, NormalParams};
 pub use sample::{AddressMode, TexelSource};

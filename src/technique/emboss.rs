@@ -105,4 +105,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
         },
     ],
     base_mesh: super::BaseMesh::Scene,
+    derived: &[],
 };

@@ -38,5 +38,6 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     rides_shell: false,
     marches_from_inside: false,
     base_mesh: BaseMesh::DensePatches { level: "level" },
+    derived: &[],
     passes: &[],
 };

@@ -21,8 +21,11 @@ mod relief;
 pub mod relief_extras;
 mod steep_parallax;
 mod tess_displacement;
+pub mod tunables;
 pub mod vdm;
 mod vertex_lit;
+
+pub use tunables::ResolvedTunables;
 
 /// Every technique asperity ships. Adding one is one line here.
 pub static REGISTRY: &[&TechniqueInfo] = &[
@@ -233,6 +236,25 @@ pub struct TechniqueInfo {
     pub passes: &'static [PassDesc],
     /// Which mesh the renderer builds for it.
     pub base_mesh: BaseMesh,
+    /// The precomputed maps its shaders sample, built by the renderer only
+    /// for materials drawn with it (src/render/derived.rs).
+    pub derived: &'static [DerivedMapKind],
+}
+
+/// A map precomputed from a material's inputs for the techniques that
+/// declare it: each kind has one builder, cache key, texture format and
+/// binding slot in src/render/derived.rs, and nothing else in the renderer
+/// names it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DerivedMapKind {
+    /// The tangent-space normal map: the material's `normal_map`, or
+    /// derived from the height map once per reference Jacobian of its
+    /// objects.
+    NormalMap,
+    /// The view-dependent displacement table (Wang et al. 2003), four
+    /// RGBA16F array textures.
+    VdmTable,
 }
 
 /// The analysis outputs every single-pass technique supports.

@@ -26,4 +26,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     marches_from_inside: false,
     passes: &[],
     base_mesh: BaseMesh::Scene,
+    derived: &[super::DerivedMapKind::NormalMap],
 };

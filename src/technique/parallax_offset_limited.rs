@@ -35,4 +35,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     marches_from_inside: false,
     passes: &[],
     base_mesh: super::BaseMesh::Scene,
+    derived: &[],
 };

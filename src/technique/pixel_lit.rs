@@ -23,4 +23,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     marches_from_inside: false,
     passes: &[],
     base_mesh: BaseMesh::Scene,
+    derived: &[],
 };

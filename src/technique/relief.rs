@@ -54,4 +54,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     marches_from_inside: true,
     passes: &[],
     base_mesh: super::BaseMesh::Scene,
+    derived: &[],
 };

@@ -121,5 +121,6 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     rides_shell: false,
     marches_from_inside: false,
     base_mesh: BaseMesh::Patches,
+    derived: &[],
     passes: &[],
 };

@@ -130,6 +130,7 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     marches_from_inside: false,
     passes: &[],
     base_mesh: super::BaseMesh::Scene,
+    derived: &[super::DerivedMapKind::VdmTable],
 };
 
 /// Below this `1 - (V·N)^2` the view has no tangent direction: the mean

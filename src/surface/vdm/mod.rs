@@ -965,13 +965,18 @@ pub fn build(
     Ok(table)
 }
 
+/// The factor [`downsample`] uses for a `size` map: the smallest integer
+/// that brings the longer side to at most `max_side` texels.
+pub fn downsample_factor(size: (u32, u32), max_side: u32) -> u32 {
+    size.0.max(size.1).div_ceil(max_side.max(1)).max(1)
+}
+
 /// Box-filters `map` down by the smallest integer factor that brings its
 /// longer side to at most `max_side` texels (16-bit output); returns the map
 /// and the factor (1: returned unchanged). Partial blocks at the right and
 /// bottom edges average the texels they have.
 pub fn downsample(map: &HeightMap, max_side: u32) -> (HeightMap, u32) {
-    let side = map.width().max(map.height());
-    let f = side.div_ceil(max_side.max(1)).max(1);
+    let f = downsample_factor((map.width(), map.height()), max_side);
     if f == 1 {
         return (map.clone(), 1);
     }

@@ -1,0 +1,363 @@
+//! Precomputed maps as data: every [`DerivedMapKind`] a technique declares
+//! in its `TechniqueInfo.derived` is planned, built, uploaded and bound
+//! through the functions here, one `match` arm per kind, and nothing else
+//! in src/render/ names a kind or a technique.
+//!
+//! Each kind provides:
+//! - its plan ([`plan`]): parameters decided from the map's header and the
+//!   material, and the bytes it will upload ([`uploads`]);
+//! - its builder ([`build`]) and cache (the normal map is derived per
+//!   render; the VDM table has a per-process memory cache over a disk cache
+//!   keyed by the table map's content and parameters);
+//! - its texture formats and its binding slots in set 1 ([`bindings`]);
+//!   slots no material of a scene fills get the renderer's 1x1 dummy;
+//! - the vec4 slots of the material block it fills ([`uniform_slots`];
+//!   glsl/common/bindings.glsl).
+//!
+//! # Adding a technique with a precomputed map of its own
+//! 1. `src/technique/<name>.rs` with its `INFO` (and `derived: &[...]`);
+//! 2. `glsl/<name>/` with its stages (declaring its textures at the kind's
+//!    binding slots);
+//! 3. its line in `REGISTRY` (src/technique/mod.rs) and its
+//!    `DerivedMapKind` variant beside it;
+//! 4. its map builder: the arms of the functions in this file (its
+//!    algorithm may live in src/surface/ beside the others).
+//!
+//! Nothing else: the set layout, the dummy descriptors, the material block
+//! and `--explain` follow from [`KINDS`]. `tests/architecture.rs` checks
+//! that src/render/ compares no technique name.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+use glam::DVec2;
+use serde::Serialize;
+
+use crate::gpu::{Format, Image};
+use crate::render::plan::{MapShape, NormalSource, UploadKind};
+use crate::render::prepare::Uploader;
+use crate::render::renderer::RenderError;
+use crate::render::vdm::{self, VdmPlan, VdmUniform};
+use crate::scene::desc::{LoadedScene, MaterialDesc, ObjectDesc};
+use crate::surface::{HeightMap, NormalMap, NormalParams};
+use crate::technique::{DerivedMapKind, ResolvedTunables};
+
+/// Every kind, in binding order.
+pub const KINDS: &[DerivedMapKind] = &[DerivedMapKind::NormalMap, DerivedMapKind::VdmTable];
+
+/// Binding slots of set 1 (the material set) a kind's textures fill.
+pub fn bindings(kind: DerivedMapKind) -> &'static [u32] {
+    match kind {
+        DerivedMapKind::NormalMap => &[2],
+        // Depth weights, depth eigen-functions, MVM weights, MVM
+        // eigen-functions (read with texelFetch).
+        DerivedMapKind::VdmTable => &[4, 5, 6, 7],
+    }
+}
+
+/// Slots (vec4 index) of the material block a kind writes.
+pub fn uniform_slots(kind: DerivedMapKind) -> &'static [usize] {
+    match kind {
+        // `normal_ref`: the reference Jacobian and the map's size.
+        DerivedMapKind::NormalMap => &[4],
+        // `vdm_size`, `vdm_layers`, `vdm_scale`.
+        DerivedMapKind::VdmTable => &[9, 10, 11],
+    }
+}
+
+/// Built once per material instance (per reference Jacobian), or once per
+/// material and shared by its instances.
+fn per_instance(kind: DerivedMapKind) -> bool {
+    match kind {
+        DerivedMapKind::NormalMap => true,
+        DerivedMapKind::VdmTable => false,
+    }
+}
+
+/// What [`plan`] reads of a material.
+pub struct PlanInput<'a> {
+    pub scene: &'a LoadedScene,
+    pub material: &'a str,
+    pub desc: &'a MaterialDesc,
+    pub tunables: &'a ResolvedTunables,
+    pub height: Option<MapShape>,
+    pub normal: Option<&'a NormalSource>,
+    pub objects: &'a [&'a ObjectDesc],
+}
+
+/// One planned precompute.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum PlannedDerived {
+    /// A normal map of `size` texels, loaded or derived per instance.
+    NormalMap {
+        source: NormalSource,
+        size: [u32; 2],
+    },
+    VdmTable(VdmPlan),
+}
+
+impl PlannedDerived {
+    pub fn kind(&self) -> DerivedMapKind {
+        match self {
+            PlannedDerived::NormalMap { .. } => DerivedMapKind::NormalMap,
+            PlannedDerived::VdmTable(_) => DerivedMapKind::VdmTable,
+        }
+    }
+}
+
+fn input(e: impl std::fmt::Display) -> RenderError {
+    RenderError::Input(e.to_string())
+}
+
+fn flat() -> MapShape {
+    MapShape {
+        width: 1,
+        height: 1,
+        bits: 16,
+    }
+}
+
+/// Plans the precompute `kind` for a material.
+pub fn plan(kind: DerivedMapKind, i: &PlanInput) -> Result<PlannedDerived, RenderError> {
+    let height = i.height.unwrap_or_else(flat);
+    match kind {
+        DerivedMapKind::NormalMap => {
+            let source = i.normal.cloned().unwrap_or(NormalSource::Derived);
+            let size = match &source {
+                NormalSource::Derived => [height.width, height.height],
+                NormalSource::Loaded(path) => {
+                    let key = format!("materials.{}.normal_map", i.material);
+                    let s = crate::surface::probe_png(path)
+                        .map_err(|e| input(i.scene.error(&key, e.to_string())))?;
+                    [s.width, s.height]
+                }
+            };
+            Ok(PlannedDerived::NormalMap { source, size })
+        }
+        DerivedMapKind::VdmTable => {
+            let objects: Vec<_> = i
+                .objects
+                .iter()
+                .map(|o| (o.surface.clone(), o.transform.scale.unwrap_or(1.0)))
+                .collect();
+            Ok(PlannedDerived::VdmTable(vdm::plan_table(
+                i.tunables,
+                i.desc,
+                height.size(),
+                &objects,
+            )))
+        }
+    }
+}
+
+/// The uploads of `d` for instance `instance` of `material` (`item`, kind,
+/// bytes), in upload order.
+pub fn uploads(
+    d: &PlannedDerived,
+    material: &str,
+    instance: usize,
+    hardware: bool,
+) -> Vec<(String, UploadKind, u64)> {
+    if !per_instance(d.kind()) && instance > 0 {
+        return Vec::new();
+    }
+    match d {
+        PlannedDerived::NormalMap { size, .. } => vec![(
+            format!("{material}-normal"),
+            UploadKind::Texture { mips: hardware },
+            u64::from(size[0]) * u64::from(size[1]) * 4,
+        )],
+        PlannedDerived::VdmTable(p) => {
+            let w = u64::from(p.table[0]) * u64::from(p.table[1]);
+            let q = &p.params;
+            let (g, gm) = (u64::from(q.k.div_ceil(4)), u64::from(q.k_mvm.div_ceil(4)));
+            let (nt, np, nc) = (
+                u64::from(q.theta_samples),
+                u64::from(q.phi_samples),
+                u64::from(q.curvatures.count),
+            );
+            let tex = UploadKind::Texture { mips: false };
+            [
+                ("d-weights", w * g),
+                ("d-eigen", np * nt * nc * g),
+                ("mvm-weights", w * gm),
+                ("mvm-eigen", np * nc * gm),
+            ]
+            .into_iter()
+            .map(|(part, texels)| (format!("{material}-vdm-{part}"), tex, 8 * texels))
+            .collect()
+        }
+    }
+}
+
+/// `--explain`'s line for `d`.
+pub fn explain(d: &PlannedDerived, material: &str) -> String {
+    match d {
+        PlannedDerived::NormalMap { source, size } => format!(
+            "normal map: {} {}x{} RG16 snorm",
+            match source {
+                NormalSource::Derived => "derived from the height map,",
+                NormalSource::Loaded(_) => "loaded,",
+            },
+            size[0],
+            size[1]
+        ),
+        PlannedDerived::VdmTable(p) => p.line(material),
+    }
+}
+
+/// What [`build`] reads.
+pub struct BuildInput<'a> {
+    pub scene: &'a LoadedScene,
+    pub material: &'a str,
+    pub desc: &'a MaterialDesc,
+    /// The material's height map (a 1x1 flat map where it has none).
+    pub height: &'a HeightMap,
+    /// The instance's reference Jacobian.
+    pub jacobian: [f64; 2],
+    pub vdm_cache: Option<PathBuf>,
+}
+
+/// A built precompute: textures at binding slots, values for the material
+/// block's slots.
+#[derive(Clone, Default)]
+pub struct BuiltMap {
+    pub textures: Vec<(u32, Arc<Image>)>,
+    pub uniforms: Vec<(usize, [u32; 4])>,
+}
+
+fn floats(v: [f32; 4]) -> [u32; 4] {
+    v.map(f32::to_bits)
+}
+
+fn ints(v: [i32; 4]) -> [u32; 4] {
+    v.map(|x| x as u32)
+}
+
+/// Builds `d` for one instance, or returns `shared` (the material's first
+/// instance's build) for a kind built once per material.
+pub fn build(
+    d: &PlannedDerived,
+    i: &BuildInput,
+    shared: Option<&BuiltMap>,
+    up: &mut Uploader,
+) -> Result<BuiltMap, RenderError> {
+    if let (false, Some(s)) = (per_instance(d.kind()), shared) {
+        return Ok(s.clone());
+    }
+    match d {
+        PlannedDerived::NormalMap { source, .. } => build_normal(source, i, up),
+        PlannedDerived::VdmTable(p) => build_vdm(p, i, up),
+    }
+}
+
+fn build_normal(
+    source: &NormalSource,
+    i: &BuildInput,
+    up: &mut Uploader,
+) -> Result<BuiltMap, RenderError> {
+    let start = Instant::now();
+    let mut normal_ref = [0.0f32; 4];
+    let map = match source {
+        NormalSource::Derived => {
+            normal_ref[0] = i.jacobian[0] as f32;
+            normal_ref[1] = i.jacobian[1] as f32;
+            NormalMap::from_height(
+                i.height,
+                &NormalParams {
+                    height_scale: i.desc.height_scale,
+                    world_per_uv: DVec2::from(i.jacobian),
+                    address: i.desc.address,
+                },
+            )
+        }
+        NormalSource::Loaded(path) => NormalMap::load(path, i.desc.normal_strength),
+    }
+    .map_err(|e| {
+        let key = match source {
+            NormalSource::Loaded(_) => "normal_map",
+            NormalSource::Derived => "height_scale",
+        };
+        input(
+            i.scene
+                .error(&format!("materials.{}.{key}", i.material), e.to_string()),
+        )
+    })?;
+    up.cost(
+        match source {
+            NormalSource::Derived => format!(
+                "normal map {} (derived for {:.4}x{:.4})",
+                i.material, i.jacobian[0], i.jacobian[1]
+            ),
+            NormalSource::Loaded(_) => format!("normal map {} (loaded)", i.material),
+        },
+        start,
+    );
+    normal_ref[2] = map.width() as f32;
+    normal_ref[3] = map.height() as f32;
+    let bytes: Vec<u8> = map
+        .texels()
+        .iter()
+        .flat_map(|[x, y]| x.to_le_bytes().into_iter().chain(y.to_le_bytes()))
+        .collect();
+    let image = up.texture(
+        &format!("{}-normal", i.material),
+        Format::Rg16Snorm,
+        map.width(),
+        map.height(),
+        &bytes,
+        up.hardware(),
+    )?;
+    Ok(BuiltMap {
+        textures: vec![(bindings(DerivedMapKind::NormalMap)[0], Arc::new(image))],
+        uniforms: vec![(
+            uniform_slots(DerivedMapKind::NormalMap)[0],
+            floats(normal_ref),
+        )],
+    })
+}
+
+fn build_vdm(p: &VdmPlan, i: &BuildInput, up: &mut Uploader) -> Result<BuiltMap, RenderError> {
+    let start = Instant::now();
+    let (table, built) =
+        vdm::table_for(p, i.material, i.height, i.vdm_cache.clone()).map_err(|e| {
+            input(i.scene.error(
+                &format!("materials.{}.params.vdm", i.material),
+                e.to_string(),
+            ))
+        })?;
+    up.cost(
+        format!("vdm table {} ({})", i.material, built.source),
+        start,
+    );
+    up.precompute(built.line());
+    let start = Instant::now();
+    let layout = table.gpu_layout();
+    let slots = bindings(DerivedMapKind::VdmTable);
+    let mut textures = Vec::new();
+    for ((part, array), slot) in [
+        ("d-weights", &layout.d_weights),
+        ("d-eigen", &layout.d_eigen),
+        ("mvm-weights", &layout.mvm_weights),
+        ("mvm-eigen", &layout.mvm_eigen),
+    ]
+    .into_iter()
+    .zip(slots)
+    {
+        let image = up.texture_array(&format!("{}-vdm-{part}", i.material), array)?;
+        textures.push((*slot, Arc::new(image)));
+    }
+    up.cost(format!("upload vdm table {}", i.material), start);
+    let u = VdmUniform::of(&table);
+    let s = uniform_slots(DerivedMapKind::VdmTable);
+    Ok(BuiltMap {
+        textures,
+        uniforms: vec![
+            (s[0], ints(u.size)),
+            (s[1], ints(u.layers)),
+            (s[2], floats(u.scale)),
+        ],
+    })
+}

@@ -1,0 +1,335 @@
+//! Pipelines from the plan's [`Variant`]s, cached per renderer across
+//! renders (the SPIR-V is cached per process by the shader compiler), the
+//! shared set layouts, and the encode pass's pipeline.
+
+use crate::gpu::{
+    BindingKind, BlendMode, CompareOp, Context, CullMode, DepthBias, DepthDesc, Format, FrontFace,
+    GraphicsPipeline, GraphicsPipelineDesc, PolygonMode, SetLayoutBinding, SetLayoutDesc,
+    ShaderStage, ShaderStageDesc, SpecConstant, Topology, VertexAttribute, VertexLayout,
+};
+use crate::render::derived;
+use crate::render::plan::Variant;
+use crate::render::renderer::{COLOR_FORMAT, RenderError};
+use crate::render::report::RenderReport;
+use crate::scene::mesh::Vertex;
+use crate::shader::ShaderCompiler;
+use crate::technique::{self, PassBlend, PassDepth, PassTarget};
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+/// Binding slot of set 1 for the height map and the albedo map.
+pub const HEIGHT_BINDING: u32 = 1;
+pub const ALBEDO_BINDING: u32 = 3;
+
+/// The three set layouts every technique shares (glsl/common/bindings.glsl):
+/// frame, material (its block, the height and albedo maps and every
+/// derived map kind's textures), object.
+pub fn shared_set_layouts() -> Vec<SetLayoutDesc> {
+    let all = vec![
+        ShaderStage::Vertex,
+        ShaderStage::TessControl,
+        ShaderStage::TessEvaluation,
+        ShaderStage::Fragment,
+    ];
+    let ubo = |binding| SetLayoutBinding {
+        binding,
+        kind: BindingKind::UniformBuffer,
+        stages: all.clone(),
+    };
+    let tex = |binding| SetLayoutBinding {
+        binding,
+        kind: BindingKind::CombinedImageSampler,
+        stages: all.clone(),
+    };
+    let mut material = vec![ubo(0), tex(HEIGHT_BINDING), tex(ALBEDO_BINDING)];
+    material.extend(
+        derived::KINDS
+            .iter()
+            .flat_map(|k| derived::bindings(*k))
+            .map(|b| tex(*b)),
+    );
+    material.sort_by_key(|b| b.binding);
+    vec![
+        SetLayoutDesc {
+            bindings: vec![ubo(0)],
+        },
+        SetLayoutDesc { bindings: material },
+        SetLayoutDesc {
+            bindings: vec![ubo(0)],
+        },
+    ]
+}
+
+/// Every texture binding of set 1 (the dummy fills those a material lacks).
+pub fn material_texture_bindings() -> Vec<u32> {
+    let mut v = vec![HEIGHT_BINDING, ALBEDO_BINDING];
+    v.extend(derived::KINDS.iter().flat_map(|k| derived::bindings(*k)));
+    v.sort();
+    v
+}
+
+fn vertex_layout() -> VertexLayout {
+    VertexLayout {
+        stride: Vertex::STRIDE,
+        attributes: Vertex::ATTRIBUTES
+            .iter()
+            .map(|a| VertexAttribute {
+                location: a.location,
+                offset: a.offset,
+                components: a.components,
+            })
+            .collect(),
+    }
+}
+
+fn pass_blend(b: PassBlend) -> BlendMode {
+    match b {
+        PassBlend::Replace => BlendMode::Replace,
+        PassBlend::Add => BlendMode::Add,
+        PassBlend::Subtract => BlendMode::Subtract,
+        PassBlend::Modulate => BlendMode::Modulate,
+        PassBlend::Modulate2x => BlendMode::Modulate2x,
+    }
+}
+
+/// The pipelines a renderer has built, by variant.
+#[derive(Default)]
+pub struct PipelineCache {
+    graphics: Mutex<HashMap<Variant, Arc<GraphicsPipeline>>>,
+    encode: Mutex<Option<Arc<GraphicsPipeline>>>,
+}
+
+/// Compiles `file` for technique `name` with `defines`, recording a cache
+/// miss in `report`.
+fn compile(
+    shaders: &ShaderCompiler,
+    name: &str,
+    file: &str,
+    defines: &[(&str, &str)],
+    label: &str,
+    report: &mut RenderReport,
+) -> Result<crate::shader::CompiledShader, RenderError> {
+    let before = shaders.stats().compiles;
+    let compiled = shaders.compile(name, file, defines)?;
+    if shaders.stats().compiles > before {
+        report.record(format!("compile {file}{label}"), compiled.compile_time);
+        report.compiled.push(format!("{file}{label}"));
+    }
+    Ok(compiled)
+}
+
+impl PipelineCache {
+    /// The pipeline of `v`, built on first use.
+    pub fn get(
+        &self,
+        ctx: &Context,
+        shaders: &ShaderCompiler,
+        v: &Variant,
+        report: &mut RenderReport,
+    ) -> Result<Arc<GraphicsPipeline>, RenderError> {
+        if let Ok(cache) = self.graphics.lock()
+            && let Some(p) = cache.get(v)
+        {
+            return Ok(p.clone());
+        }
+        let desc = graphics_desc(shaders, v, report)?;
+        let start = Instant::now();
+        let pipeline = Arc::new(GraphicsPipeline::new(ctx, &desc)?);
+        report.record(format!("pipeline {}", desc.name), start.elapsed());
+        if let Ok(mut cache) = self.graphics.lock() {
+            cache.insert(v.clone(), pipeline.clone());
+        }
+        Ok(pipeline)
+    }
+
+    /// The resolve pass: the linear accumulation target into the linear
+    /// colour target (encoded to sRGB8 on the CPU with the rest of the frame).
+    pub fn encode(
+        &self,
+        ctx: &Context,
+        shaders: &ShaderCompiler,
+        report: &mut RenderReport,
+    ) -> Result<Arc<GraphicsPipeline>, RenderError> {
+        if let Ok(cache) = self.encode.lock()
+            && let Some(p) = cache.as_ref()
+        {
+            return Ok(p.clone());
+        }
+        let mut stages = Vec::new();
+        for file in ["render/encode.vert", "render/encode.frag"] {
+            let compiled = compile(shaders, "encode", file, &[], "", report)?;
+            stages.push(ShaderStageDesc {
+                stage: compiled.stage,
+                spirv: compiled.spirv,
+                specialization: vec![],
+            });
+        }
+        let desc = GraphicsPipelineDesc {
+            name: "encode".into(),
+            stages,
+            vertex: VertexLayout {
+                stride: 0,
+                attributes: vec![],
+            },
+            topology: Topology::TriangleList,
+            polygon_mode: PolygonMode::Fill,
+            cull: CullMode::None,
+            front_face: FrontFace::CounterClockwise,
+            depth: None,
+            color_formats: vec![(COLOR_FORMAT, BlendMode::Replace)],
+            depth_format: None,
+            depth_bias: None,
+            set_layouts: vec![SetLayoutDesc {
+                bindings: vec![SetLayoutBinding {
+                    binding: 0,
+                    kind: BindingKind::CombinedImageSampler,
+                    stages: vec![ShaderStage::Fragment],
+                }],
+            }],
+            push_constants: None,
+        };
+        let start = Instant::now();
+        let pipeline = Arc::new(GraphicsPipeline::new(ctx, &desc)?);
+        report.record("pipeline encode".to_string(), start.elapsed());
+        if let Ok(mut cache) = self.encode.lock() {
+            *cache = Some(pipeline.clone());
+        }
+        Ok(pipeline)
+    }
+}
+
+/// The pipeline description of `v`: its stages compiled with its defines.
+fn graphics_desc(
+    shaders: &ShaderCompiler,
+    v: &Variant,
+    report: &mut RenderReport,
+) -> Result<GraphicsPipelineDesc, RenderError> {
+    let t = technique::find(v.technique)
+        .ok_or_else(|| RenderError::Input(format!("unknown technique '{}'", v.technique)))?;
+    let mut defines: Vec<(&str, &str)> = v
+        .defines
+        .iter()
+        .map(|(n, v)| (n.as_str(), v.as_str()))
+        .collect();
+    for (on, name) in [
+        (v.analysis, "ASP_ANALYSIS"),
+        (v.flag_back_faces, "ASP_FLAG_BACK_FACES"),
+        (v.wireframe, "ASP_WIREFRAME"),
+    ] {
+        if on {
+            defines.push((name, "1"));
+        }
+    }
+    let mut label: String = defines
+        .iter()
+        .map(|(n, v)| {
+            if n == &"ASP_ANALYSIS" {
+                " +analysis".to_string()
+            } else {
+                format!(" {n}={v}")
+            }
+        })
+        .collect();
+    let shader_label = label.clone();
+    if v.inside {
+        label.push_str(" (inside the shell)");
+    }
+    let pass = match v.pass {
+        Some(i) => Some(t.passes.get(i).ok_or_else(|| {
+            RenderError::Input(format!("technique '{}' has no pass {i}", t.name))
+        })?),
+        None => None,
+    };
+    // A pass runs the technique's one vertex stage (the same SPIR-V for
+    // every pass: same file, same defines) with the pass's fragment stage.
+    let files = match pass {
+        Some(p) => vec![t.stages.vertex, p.fragment],
+        None => t.stage_files(),
+    };
+    let mut stages = Vec::new();
+    for file in files {
+        let compiled = compile(shaders, t.name, file, &defines, &shader_label, report)?;
+        stages.push(ShaderStageDesc {
+            stage: compiled.stage,
+            spirv: compiled.spirv,
+            specialization: v
+                .specialization
+                .iter()
+                .map(|(id, bits)| (*id, SpecConstant::U32(*bits)))
+                .collect(),
+        });
+    }
+    let mut color_formats = match pass {
+        Some(p) => match p.target {
+            PassTarget::Accumulation => vec![(Format::Rgba8Unorm, pass_blend(p.blend))],
+        },
+        None => vec![(COLOR_FORMAT, BlendMode::Replace)],
+    };
+    // The wireframe pass adds zero to the analysis targets: they keep what
+    // the fill pass wrote.
+    let analysis_blend = if v.wireframe {
+        BlendMode::Add
+    } else {
+        BlendMode::Replace
+    };
+    // The analysis targets belong to the first (or only) pass.
+    if v.analysis && v.pass.unwrap_or(0) == 0 {
+        color_formats.push((Format::Rgba32Float, analysis_blend));
+        color_formats.push((Format::Rgba32Float, analysis_blend));
+    }
+    let depth_equal = pass.is_some_and(|p| p.depth == PassDepth::Equal);
+    let depth = match (depth_equal, v.wireframe) {
+        (true, _) => DepthDesc {
+            test: true,
+            write: false,
+            compare: CompareOp::Equal,
+        },
+        (false, true) => DepthDesc {
+            test: true,
+            write: false,
+            compare: CompareOp::LessOrEqual,
+        },
+        (false, false) => DepthDesc {
+            test: true,
+            write: true,
+            compare: CompareOp::Less,
+        },
+    };
+    Ok(GraphicsPipelineDesc {
+        name: format!(
+            "{}{}{label}",
+            t.name,
+            match pass {
+                Some(p) => format!(" pass {} ({})", v.pass.unwrap_or(0) + 1, p.name),
+                None => String::new(),
+            }
+        ),
+        stages,
+        vertex: vertex_layout(),
+        topology: if t.stages.tess_control.is_some() {
+            Topology::PatchList(3)
+        } else {
+            Topology::TriangleList
+        },
+        polygon_mode: if v.wireframe {
+            PolygonMode::Line
+        } else {
+            PolygonMode::Fill
+        },
+        cull: if v.flag_back_faces || v.inside {
+            CullMode::None
+        } else {
+            CullMode::Back
+        },
+        front_face: FrontFace::CounterClockwise,
+        depth: Some(depth),
+        // Lines pulled towards the eye so the filled triangles they outline
+        // do not hide them.
+        depth_bias: v.wireframe.then(|| DepthBias::new(-4.0, -1.0)),
+        color_formats,
+        depth_format: Some(Format::D32Float),
+        set_layouts: shared_set_layouts(),
+        push_constants: None,
+    })
+}

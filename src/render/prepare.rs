@@ -1,0 +1,657 @@
+//! Prepare: the GPU resources a [`Plan`] names (pipelines, height and
+//! albedo maps, derived maps, meshes, uniform blocks, descriptor sets),
+//! built in the plan's upload order; what each cost goes into the
+//! [`RenderReport`], and the uploads made are checked against the plan's.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+use glam::{DMat4, DVec3};
+
+use crate::gpu::{
+    Buffer, BufferUsage, Context, DescriptorPool, DescriptorSet, DescriptorWrite, FilterGpu,
+    Format, GraphicsPipeline, Image, ImageDesc, ImageUsage, Sampler, SamplerDesc,
+};
+use crate::render::derived::{self, BuildInput, BuiltMap};
+use crate::render::lighting::{self, LightSet};
+use crate::render::pipelines::{self, ALBEDO_BINDING, HEIGHT_BINDING, PipelineCache};
+use crate::render::plan::{
+    self, DrawMode, Plan, PlannedMaterial, PlannedObject, UploadKind, object_model_view,
+};
+use crate::render::renderer::{RenderError, linear_albedo, material_height, view_lights};
+use crate::render::report::RenderReport;
+use crate::render::tess;
+use crate::render::uniforms::Std140;
+use crate::scene::camera::Camera;
+use crate::scene::desc::{LoadedScene, MaterialDesc, ObjectDesc, Sampling};
+use crate::scene::mesh::{Mesh, Vertex};
+use crate::shader::ShaderCompiler;
+use crate::surface::{AddressMode, BitDepth, HeightMap};
+use crate::technique::MapKind;
+
+fn input(e: impl std::fmt::Display) -> RenderError {
+    RenderError::Input(e.to_string())
+}
+
+/// Creates textures and buffers, recording each upload and cost in the
+/// report (the derived-map builders upload through it too).
+pub struct Uploader<'a> {
+    ctx: &'a Context,
+    report: &'a mut RenderReport,
+    hardware: bool,
+}
+
+impl Uploader<'_> {
+    /// Hardware sampling: textures get a mip chain.
+    pub fn hardware(&self) -> bool {
+        self.hardware
+    }
+
+    pub fn cost(&mut self, item: impl Into<String>, since: Instant) {
+        self.report.record(item, since.elapsed());
+    }
+
+    pub fn precompute(&mut self, line: String) {
+        self.report.precomputes.push(line);
+    }
+
+    /// A sampled 2D texture filled with `bytes`.
+    pub fn texture(
+        &mut self,
+        name: &str,
+        format: Format,
+        w: u32,
+        h: u32,
+        bytes: &[u8],
+        mips: bool,
+    ) -> Result<Image, RenderError> {
+        self.report
+            .record_upload(name, UploadKind::Texture { mips }, bytes.len() as u64);
+        let mut desc = ImageDesc::new_2d(format, w, h)
+            .usage(ImageUsage::SAMPLED | ImageUsage::TRANSFER_DST | ImageUsage::TRANSFER_SRC)
+            .name(name);
+        if mips {
+            desc = desc.full_mip_chain();
+        }
+        let image = Image::new(self.ctx, &desc)?;
+        self.ctx.upload_image(&image, bytes)?;
+        Ok(image)
+    }
+
+    /// An RGBA16F 2D array texture of the VDM layout.
+    pub fn texture_array(
+        &mut self,
+        name: &str,
+        t: &crate::surface::vdm::TextureArray,
+    ) -> Result<Image, RenderError> {
+        self.report.record_upload(
+            name,
+            UploadKind::Texture { mips: false },
+            t.bytes.len() as u64,
+        );
+        let desc = ImageDesc::new_2d_array(Format::Rgba16Float, t.width, t.height, t.layers)
+            .usage(ImageUsage::SAMPLED | ImageUsage::TRANSFER_DST)
+            .name(name);
+        let image = Image::new(self.ctx, &desc)?;
+        self.ctx.upload_image(&image, &t.bytes)?;
+        Ok(image)
+    }
+
+    /// A host-visible buffer filled with `bytes`.
+    pub fn buffer(
+        &mut self,
+        name: &str,
+        kind: UploadKind,
+        bytes: &[u8],
+        usage: BufferUsage,
+    ) -> Result<Buffer, RenderError> {
+        self.report.record_upload(name, kind, bytes.len() as u64);
+        Ok(Buffer::with_data(self.ctx, bytes, usage, name)?)
+    }
+}
+
+/// One material instance on the device: its block, its set, and the
+/// textures the set points at (kept alive here).
+struct InstanceGpu {
+    _ubo: Buffer,
+    _textures: Vec<Arc<Image>>,
+    set: DescriptorSet,
+}
+
+/// One object on the device.
+pub(crate) struct ObjectGpu {
+    pub(crate) vertices: Buffer,
+    pub(crate) indices: Buffer,
+    pub(crate) index_count: u32,
+    /// The object's block per draw mode, in the plan's draw order.
+    _ubos: Vec<Buffer>,
+    pub(crate) sets: Vec<DescriptorSet>,
+    /// The slab's side walls (vertices, indices, index count).
+    pub(crate) walls: Option<(Buffer, Buffer, u32)>,
+}
+
+/// A scene's GPU resources, ready to be recorded.
+pub struct Prepared {
+    pub plan: Plan,
+    pub camera: Camera,
+    /// By [`Plan::variants`] index.
+    pub(crate) pipelines: Vec<Arc<GraphicsPipeline>>,
+    pub(crate) encode: Option<Arc<GraphicsPipeline>>,
+    pub(crate) frame_set: DescriptorSet,
+    instances: Vec<InstanceGpu>,
+    pub(crate) objects: Vec<ObjectGpu>,
+    pub(crate) sampler: Sampler,
+    pool: DescriptorPool,
+    _frame_ubo: Buffer,
+    _dummy: Image,
+}
+
+impl Prepared {
+    /// The material set of object `i`.
+    pub(crate) fn material_set(&self, object: usize) -> &DescriptorSet {
+        &self.instances[self.plan.objects[object].instance].set
+    }
+
+    /// A descriptor set for the encode pass sampling `accumulation`.
+    pub fn encode_set(&self, accumulation: &Image) -> Result<Option<DescriptorSet>, RenderError> {
+        match &self.encode {
+            Some(p) => Ok(Some(self.pool.allocate_for_graphics(
+                p,
+                0,
+                &[DescriptorWrite::Sampled(0, accumulation, &self.sampler)],
+            )?)),
+            None => Ok(None),
+        }
+    }
+}
+
+/// What [`prepare`] needs of the renderer.
+pub struct PrepareContext<'a> {
+    pub ctx: &'a Context,
+    pub shaders: &'a ShaderCompiler,
+    pub pipelines: &'a PipelineCache,
+    pub vdm_cache: Option<PathBuf>,
+}
+
+/// Builds everything `plan` names for `scene`.
+pub fn prepare(
+    c: &PrepareContext,
+    scene: &LoadedScene,
+    plan: Plan,
+    report: &mut RenderReport,
+) -> Result<Prepared, RenderError> {
+    // Pipelines first: a shader error stops before any map is built.
+    let pipelines: Vec<Arc<GraphicsPipeline>> = plan
+        .variants
+        .iter()
+        .map(|v| c.pipelines.get(c.ctx, c.shaders, v, report))
+        .collect::<Result<_, _>>()?;
+    let encode = if plan.multi_pass() {
+        Some(c.pipelines.encode(c.ctx, c.shaders, report)?)
+    } else {
+        None
+    };
+    let layout = pipelines
+        .first()
+        .cloned()
+        .ok_or_else(|| input("the scene's objects name no usable material"))?;
+    let hardware = plan.sampling == Sampling::Hardware;
+    let camera = crate::scene::camera(&scene.desc);
+    let mut up = Uploader {
+        ctx: c.ctx,
+        report,
+        hardware,
+    };
+    let dummy = up.texture("dummy", Format::Rgba8Unorm, 1, 1, &[0, 0, 0, 0], false)?;
+    let sampler = Sampler::new(
+        c.ctx,
+        &SamplerDesc {
+            filter: if hardware {
+                FilterGpu::Linear
+            } else {
+                FilterGpu::Nearest
+            },
+            mipmaps: hardware,
+            address: crate::gpu::AddressModeGpu::Repeat,
+            anisotropy: hardware.then_some(16.0),
+        },
+    )?;
+    let draws: usize = plan.objects.iter().map(|o| o.draws.len()).sum();
+    let pool = DescriptorPool::new(c.ctx, (2 + plan.instances.len() + draws) as u32)?;
+    let mut instances = Vec::new();
+    let mut slopes = Vec::new();
+    for pm in &plan.materials {
+        let (mut made, slope) = prepare_material(
+            scene,
+            pm,
+            c.vdm_cache.clone(),
+            &mut up,
+            &pool,
+            &layout,
+            &dummy,
+            &sampler,
+        )?;
+        instances.append(&mut made);
+        slopes.push(slope);
+    }
+    let mut objects = Vec::new();
+    for (i, (o, po)) in scene.desc.objects.iter().zip(&plan.objects).enumerate() {
+        let slope = slopes[po.material_index];
+        let m = &scene.desc.materials[&o.material];
+        objects.push(prepare_object(
+            &camera,
+            &plan,
+            (o, m),
+            po,
+            i,
+            slope,
+            &mut up,
+            (&pool, &layout),
+        )?);
+    }
+    let frame_ubo = frame_ubo(scene, &camera, &plan, &mut up)?;
+    let frame_set =
+        pool.allocate_for_graphics(&layout, 0, &[DescriptorWrite::Uniform(0, &frame_ubo)])?;
+    check_uploads(&plan, up.report)?;
+    Ok(Prepared {
+        plan,
+        camera,
+        pipelines,
+        encode,
+        frame_set,
+        instances,
+        objects,
+        sampler,
+        pool,
+        _frame_ubo: frame_ubo,
+        _dummy: dummy,
+    })
+}
+
+/// The plan predicted every upload: a difference is a bug in the plan.
+fn check_uploads(plan: &Plan, report: &RenderReport) -> Result<(), RenderError> {
+    if plan.uploads == report.uploads {
+        return Ok(());
+    }
+    let first = plan
+        .uploads
+        .iter()
+        .zip(&report.uploads)
+        .find(|(a, b)| a != b)
+        .map(|(a, b)| format!("planned {a:?}, made {b:?}"))
+        .unwrap_or_else(|| {
+            format!(
+                "planned {} uploads, made {}",
+                plan.uploads.len(),
+                report.uploads.len()
+            )
+        });
+    Err(RenderError::Internal(format!(
+        "the uploads differ from the plan's: {first}"
+    )))
+}
+
+/// Decodes an sRGB albedo map to RGBA8 texels.
+fn load_albedo(
+    scene: &LoadedScene,
+    name: &str,
+    path: &std::path::Path,
+) -> Result<image::RgbaImage, RenderError> {
+    plan::albedo_size(scene, name, path)?;
+    let full = scene.resolve(path);
+    let key = format!("materials.{name}.albedo_map");
+    let img = image::open(&full).map_err(|e| {
+        input(scene.error(
+            &key,
+            format!(
+                "{}: not a readable image ({e}); expected a PNG (8-bit RGB, RGBA or grey)",
+                full.display()
+            ),
+        ))
+    })?;
+    Ok(img.to_rgba8())
+}
+
+fn height_texels(map: &HeightMap) -> (Format, Vec<u8>) {
+    match map.bits() {
+        BitDepth::Eight => (
+            Format::R8Unorm,
+            map.texels().iter().map(|v| *v as u8).collect(),
+        ),
+        BitDepth::Sixteen => (
+            Format::R16Unorm,
+            map.texels().iter().flat_map(|v| v.to_le_bytes()).collect(),
+        ),
+    }
+}
+
+/// One material's maps and instances; returns them with the relief's
+/// slope bounds (displacement techniques' culling).
+#[allow(clippy::too_many_arguments)]
+fn prepare_material(
+    scene: &LoadedScene,
+    pm: &PlannedMaterial,
+    vdm_cache: Option<PathBuf>,
+    up: &mut Uploader,
+    pool: &DescriptorPool,
+    layout: &GraphicsPipeline,
+    dummy: &Image,
+    sampler: &Sampler,
+) -> Result<(Vec<InstanceGpu>, [f64; 2]), RenderError> {
+    let m = &scene.desc.materials[&pm.name];
+    let t = pm.tunables.technique();
+    let mut height_map = None;
+    if pm.height {
+        let start = Instant::now();
+        height_map = material_height(scene, &pm.name, m)?;
+        up.cost(format!("height map {}", pm.name), start);
+    }
+    let slope = match &height_map {
+        Some(h) if t.uses(MapKind::Displacement) => tess::slope_bounds(h, m.height_scale),
+        _ => [0.0; 2],
+    };
+    let flat;
+    let h_ref = match &height_map {
+        Some(h) => h,
+        None => {
+            flat = HeightMap::from_fn(1, 1, BitDepth::Sixteen, |_, _| 0.0).map_err(input)?;
+            &flat
+        }
+    };
+    let mut shared: Vec<(u32, Arc<Image>)> = Vec::new();
+    // Uploaded only where the shaders sample it: a height map that only
+    // feeds a derived normal map stays on the CPU.
+    if pm.height_sampled {
+        let start = Instant::now();
+        let (fmt, bytes) = height_texels(h_ref);
+        let image = up.texture(
+            &format!("{}-height", pm.name),
+            fmt,
+            h_ref.width(),
+            h_ref.height(),
+            &bytes,
+            up.hardware(),
+        )?;
+        up.cost(format!("upload height map {}", pm.name), start);
+        shared.push((HEIGHT_BINDING, Arc::new(image)));
+    }
+    if let Some(path) = m.albedo_map.as_ref().filter(|_| pm.albedo_map) {
+        let start = Instant::now();
+        let img = load_albedo(scene, &pm.name, path)?;
+        up.cost(format!("albedo map {}", pm.name), start);
+        let image = up.texture(
+            &format!("{}-albedo", pm.name),
+            Format::Rgba32Float,
+            img.width(),
+            img.height(),
+            &linear_albedo(&img),
+            up.hardware(),
+        )?;
+        shared.push((ALBEDO_BINDING, Arc::new(image)));
+    }
+    let mut first: Vec<Option<BuiltMap>> = vec![None; pm.derived.len()];
+    let mut out = Vec::new();
+    for jacobian in pm.instances() {
+        let input = BuildInput {
+            scene,
+            material: &pm.name,
+            desc: m,
+            height: h_ref,
+            jacobian,
+            vdm_cache: vdm_cache.clone(),
+        };
+        let mut textures = shared.clone();
+        let mut slots: Vec<(usize, [u32; 4])> = Vec::new();
+        for (d, done) in pm.derived.iter().zip(first.iter_mut()) {
+            let built = derived::build(d, &input, done.as_ref(), up)?;
+            textures.extend(built.textures.iter().cloned());
+            slots.extend(built.uniforms.iter().copied());
+            done.get_or_insert(built);
+        }
+        let has_albedo = textures.iter().any(|(b, _)| *b == ALBEDO_BINDING);
+        let bytes = material_block(pm, m, height_map.as_ref(), has_albedo, &slots)?;
+        let ubo = up.buffer(
+            &format!("{}-material", pm.name),
+            UploadKind::Uniform,
+            &bytes,
+            BufferUsage::UNIFORM,
+        )?;
+        let mut writes = vec![DescriptorWrite::Uniform(0, &ubo)];
+        // lavapipe crashes binding a set with unwritten image descriptors:
+        // the 1x1 dummy fills every slot this material does not use (no
+        // shader reads a slot its technique does not declare).
+        for b in pipelines::material_texture_bindings() {
+            let image = textures
+                .iter()
+                .find(|(slot, _)| *slot == b)
+                .map_or(dummy, |(_, i)| i.as_ref());
+            writes.push(DescriptorWrite::Sampled(b, image, sampler));
+        }
+        let set = pool.allocate_for_graphics(layout, 1, &writes)?;
+        out.push(InstanceGpu {
+            _ubo: ubo,
+            _textures: textures.into_iter().map(|(_, i)| i).collect(),
+            set,
+        });
+    }
+    Ok((out, slope))
+}
+
+fn address_id(a: AddressMode) -> i32 {
+    a.shader_id()
+}
+
+/// The material block (glsl/common/bindings.glsl): BRDF, relief, maps,
+/// tunables, then the derived maps' slots.
+fn material_block(
+    pm: &PlannedMaterial,
+    m: &MaterialDesc,
+    height: Option<&HeightMap>,
+    has_albedo_map: bool,
+    derived_slots: &[(usize, [u32; 4])],
+) -> Result<Vec<u8>, RenderError> {
+    let albedo = DVec3::from(m.albedo.map(lighting::decode_srgb));
+    let brdf = lighting::Material::new(albedo, m.specular, m.shininess, m.ambient)
+        .map_err(|e| input(format!("materials.{}: {e}", pm.name)))?;
+    let t = pm.tunables.technique();
+    let mut slots = [[0u32; 4]; 12];
+    let b = brdf.std140_bytes();
+    for (k, chunk) in b.chunks(16).enumerate() {
+        slots[k] = std::array::from_fn(|c| {
+            u32::from_le_bytes(chunk[4 * c..4 * c + 4].try_into().unwrap())
+        });
+    }
+    let shell = if t.rides_shell {
+        m.height_scale * (1.0 - m.z0)
+    } else {
+        0.0
+    };
+    slots[2] = [m.height_scale, m.z0, m.normal_strength, shell].map(|v| (v as f32).to_bits());
+    let (hw, hh) = height.map_or((1, 1), |h| (h.width() as i32, h.height() as i32));
+    slots[3] = [address_id(m.address), has_albedo_map as i32, hw, hh].map(|v| v as u32);
+    let tunables = pm.tunables.uniforms();
+    for (k, chunk) in tunables.chunks(4).enumerate() {
+        slots[5 + k] = std::array::from_fn(|c| chunk[c].to_bits());
+    }
+    for (slot, value) in derived_slots {
+        slots[*slot] = *value;
+    }
+    Ok(slots
+        .iter()
+        .flat_map(|s| s.iter().flat_map(|v| v.to_le_bytes()))
+        .collect())
+}
+
+fn vertex_bytes(v: &Vertex) -> Vec<u8> {
+    let mut out = Vec::with_capacity(Vertex::STRIDE as usize);
+    let floats = v
+        .position
+        .iter()
+        .chain(&v.normal)
+        .chain(&v.pu)
+        .chain(&v.pv)
+        .chain(std::iter::once(&v.w))
+        .chain(&v.uv)
+        .chain(&v.shape);
+    for f in floats {
+        out.extend_from_slice(&f.to_le_bytes());
+    }
+    out
+}
+
+/// A mesh's vertex and index bytes.
+fn mesh_bytes(mesh: &Mesh) -> (Vec<u8>, Vec<u8>) {
+    (
+        mesh.vertices.iter().flat_map(vertex_bytes).collect(),
+        mesh.indices.iter().flat_map(|i| i.to_le_bytes()).collect(),
+    )
+}
+
+/// One object's mesh, blocks per draw mode, walls and sets.
+#[allow(clippy::too_many_arguments)]
+fn prepare_object(
+    camera: &Camera,
+    plan: &Plan,
+    (o, m): (&ObjectDesc, &MaterialDesc),
+    po: &PlannedObject,
+    index: usize,
+    slope: [f64; 2],
+    up: &mut Uploader,
+    (pool, layout): (&DescriptorPool, &GraphicsPipeline),
+) -> Result<ObjectGpu, RenderError> {
+    let name = &po.name;
+    let md = &o.surface;
+    let [nu, nv] = po.density;
+    let start = Instant::now();
+    let mesh_error = |e| input(format!("{name}: {e}"));
+    let mesh = Mesh::tessellate(md, nu, nv).map_err(mesh_error)?;
+    up.cost(format!("mesh {name}"), start);
+    let s = o.transform.scale.unwrap_or(1.0);
+    let cull = if po.tessellated {
+        let chord = plan
+            .chord_errors
+            .iter()
+            .find(|(n, _, _)| n == name)
+            .map_or(0.0, |(_, max, _)| *max);
+        let pad = tess::cull_pad(chord, m, md.bounding_radius() * s);
+        [pad as f32, slope[0] as f32, slope[1] as f32]
+    } else {
+        [0.0; 3]
+    };
+    let (vb, ib) = mesh_bytes(&mesh);
+    let vertices = up.buffer(
+        &format!("{name}-vertices"),
+        UploadKind::Buffer,
+        &vb,
+        BufferUsage::VERTEX,
+    )?;
+    let indices = up.buffer(
+        &format!("{name}-indices"),
+        UploadKind::Buffer,
+        &ib,
+        BufferUsage::INDEX,
+    )?;
+    let mut ubos = Vec::new();
+    for mode in &po.draws {
+        let item = match mode {
+            DrawMode::Outside => format!("{name}-object"),
+            m => format!("{name}-object-inside-{}", m.shader_id()),
+        };
+        let bytes = object_block(camera, o, index as i32, cull, *mode);
+        ubos.push(up.buffer(&item, UploadKind::Uniform, &bytes, BufferUsage::UNIFORM)?);
+    }
+    let mut walls = None;
+    if po.walls {
+        let lo = -m.height_scale * m.z0 / s;
+        let hi = m.height_scale * (1.0 - m.z0) / s;
+        if let Some(w) = Mesh::slab_walls(md, lo, hi) {
+            let (vb, ib) = mesh_bytes(&w);
+            up.report.record_upload(
+                format!("{name}-walls"),
+                UploadKind::Buffer,
+                (vb.len() + ib.len()) as u64,
+            );
+            let wv = Buffer::with_data(
+                up.ctx,
+                &vb,
+                BufferUsage::VERTEX,
+                &format!("{name}-walls-vertices"),
+            )?;
+            let wi = Buffer::with_data(
+                up.ctx,
+                &ib,
+                BufferUsage::INDEX,
+                &format!("{name}-walls-indices"),
+            )?;
+            walls = Some((wv, wi, w.indices.len() as u32));
+        }
+    }
+    let sets = ubos
+        .iter()
+        .map(|u| pool.allocate_for_graphics(layout, 2, &[DescriptorWrite::Uniform(0, u)]))
+        .collect::<Result<_, _>>()?;
+    Ok(ObjectGpu {
+        vertices,
+        indices,
+        index_count: mesh.indices.len() as u32,
+        _ubos: ubos,
+        sets,
+        walls,
+    })
+}
+
+/// The object block (glsl/common/bindings.glsl) for draw mode `mode`.
+fn object_block(
+    camera: &Camera,
+    o: &ObjectDesc,
+    id: i32,
+    cull: [f32; 3],
+    mode: DrawMode,
+) -> Vec<u8> {
+    let rotation = crate::scene::rotation(&o.transform);
+    let scale = o.transform.scale.unwrap_or(1.0);
+    let model_view = object_model_view(camera, o);
+    let normal_view = DMat4::from_mat3(camera.view_rotation * rotation);
+    let (kind, params) = o.surface.gpu_params();
+    let (lo, hi) = o.surface.uv_bounds();
+    let mut w = Std140::default();
+    w.dmat4(model_view)
+        .dmat4(normal_view)
+        .ivec4([kind, id, o.surface.handedness() as i32, mode.shader_id()])
+        .vec4(params)
+        .vec4([lo[0] as f32, lo[1] as f32, hi[0] as f32, hi[1] as f32])
+        .vec4([scale as f32, cull[0], cull[1], cull[2]]);
+    w.bytes().to_vec()
+}
+
+/// The frame block: projection, background, sampling, viewport, lights.
+fn frame_ubo(
+    scene: &LoadedScene,
+    camera: &Camera,
+    plan: &Plan,
+    up: &mut Uploader,
+) -> Result<Buffer, RenderError> {
+    let desc = &scene.desc;
+    let lights = view_lights(&desc.lights, camera);
+    let set = LightSet::new(&lights).map_err(input)?;
+    let bg = desc.image.background;
+    let mut w = Std140::default();
+    w.dmat4(camera.projection())
+        .vec4([bg[0] as f32, bg[1] as f32, bg[2] as f32, 1.0])
+        .ivec4([
+            0,
+            (desc.image.sampling == Sampling::Hardware) as i32,
+            plan.device.max_tessellation_level as i32,
+            0,
+        ])
+        .vec4([
+            camera.width as f32,
+            camera.height as f32,
+            1.0 / camera.width as f32,
+            1.0 / camera.height as f32,
+        ]);
+    let mut bytes = w.bytes().to_vec();
+    bytes.extend_from_slice(&set.std140_bytes());
+    up.buffer("frame", UploadKind::Uniform, &bytes, BufferUsage::UNIFORM)
+}

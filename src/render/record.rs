@@ -1,0 +1,244 @@
+//! Record: the draws of a [`Prepared`] scene into a given command buffer,
+//! for given targets. It never submits or waits.
+//!
+//! The frame: `main` (every single-pass object, with the inside-the-shell
+//! draws and the wireframe overlay, into the colour and analysis targets),
+//! then pass k of every multi-pass material that runs one (into the
+//! accumulation target, depth-tested against `main`), then `encode` (the
+//! accumulation target into the colour target).
+
+use crate::gpu::{
+    ClearValue, Commands, DescriptorSet, GraphicsPipeline, Image, ImageLayout,
+    PipelineStatisticsPool, RenderTarget, RenderingDesc, TimestampPool,
+};
+use crate::render::plan::{DrawMode, PassKind, PipelineSet};
+use crate::render::prepare::{ObjectGpu, Prepared};
+
+/// The images a frame draws into, in the formats the pipelines were built
+/// for ([`crate::render::renderer::COLOR_FORMAT`], RGBA32F analysis, D32F
+/// depth, RGBA8 accumulation), all `width x height`.
+pub struct FrameTargets<'a> {
+    pub color: &'a Image,
+    /// With the analysis variants: landed uv/distance/status, base uv.
+    pub analysis: Option<(&'a Image, &'a Image)>,
+    pub depth: &'a Image,
+    /// Multi-pass plans: the accumulation target and the encode pass's set
+    /// sampling it ([`Prepared::encode_set`]).
+    pub accumulation: Option<(&'a Image, &'a DescriptorSet)>,
+    pub width: u32,
+    pub height: u32,
+}
+
+/// Optional queries: timestamps (one before the frame and one after each
+/// pass of [`crate::render::plan::Plan::passes`]) and pipeline statistics.
+pub struct FrameQueries<'a> {
+    pub timestamps: &'a TimestampPool,
+    pub statistics: &'a PipelineStatisticsPool,
+}
+
+/// Binds and draws one object with `pipeline` and object set `set`.
+fn draw(
+    p: &Prepared,
+    cmds: &mut Commands,
+    pipeline: &GraphicsPipeline,
+    object: usize,
+    set: &DescriptorSet,
+) {
+    let o = &p.objects[object];
+    cmds.bind_graphics_pipeline(pipeline);
+    cmds.bind_graphics_set(pipeline, 0, &p.frame_set);
+    cmds.bind_graphics_set(pipeline, 1, p.material_set(object));
+    cmds.bind_graphics_set(pipeline, 2, set);
+    cmds.bind_vertex_buffer(&o.vertices);
+    cmds.bind_index_buffer_u32(&o.indices);
+    draw_indexed(cmds, o, p.plan.objects[object].patches_per_draw);
+}
+
+fn draw_indexed(cmds: &mut Commands, o: &ObjectGpu, patches_per_draw: u32) {
+    if patches_per_draw == 0 {
+        cmds.draw_indexed(o.index_count);
+        return;
+    }
+    let chunk = 3 * patches_per_draw;
+    let mut first = 0;
+    while first < o.index_count {
+        let count = chunk.min(o.index_count - first);
+        cmds.draw_indexed_range(first, count);
+        first += count;
+    }
+}
+
+/// The single-pass objects of the main pass: each from outside, then its
+/// inside-the-shell draws, then its wireframe overlay.
+fn main_pass_draws(p: &Prepared, cmds: &mut Commands) {
+    for (i, po) in p.plan.objects.iter().enumerate() {
+        let pm = &p.plan.materials[po.material_index];
+        let PipelineSet::Single(fill) = pm.pipelines else {
+            continue;
+        };
+        let o = &p.objects[i];
+        draw(p, cmds, &p.pipelines[fill], i, &o.sets[0]);
+        if let Some(inside) = pm.inside {
+            let pipeline = &p.pipelines[inside];
+            for (mode, set) in po.draws.iter().zip(&o.sets).skip(1) {
+                match mode {
+                    DrawMode::InsideWall => {
+                        if let Some((wv, wi, count)) = &o.walls {
+                            cmds.bind_graphics_pipeline(pipeline);
+                            cmds.bind_graphics_set(pipeline, 0, &p.frame_set);
+                            cmds.bind_graphics_set(pipeline, 1, p.material_set(i));
+                            cmds.bind_graphics_set(pipeline, 2, set);
+                            cmds.bind_vertex_buffer(wv);
+                            cmds.bind_index_buffer_u32(wi);
+                            cmds.draw_indexed(*count);
+                        }
+                    }
+                    _ => draw(p, cmds, pipeline, i, set),
+                }
+            }
+        }
+        if let Some(overlay) = pm.overlay {
+            draw(p, cmds, &p.pipelines[overlay], i, &o.sets[0]);
+        }
+    }
+}
+
+fn background(p: &Prepared, alpha: f32) -> ClearValue {
+    let bg = p.plan.background;
+    ClearValue::Color([bg[0] as f32, bg[1] as f32, bg[2] as f32, alpha])
+}
+
+/// Records one frame of `p` into `cmds` (targets in any layout; they end in
+/// `ColorAttachment`, the accumulation target in `ShaderRead`).
+pub fn record(p: &Prepared, cmds: &mut Commands, t: &FrameTargets, queries: Option<&FrameQueries>) {
+    if let Some(q) = queries {
+        cmds.reset_timestamps(q.timestamps);
+        cmds.reset_statistics(q.statistics);
+    }
+    let analysis: Vec<&Image> = t.analysis.iter().flat_map(|(a, b)| [*a, *b]).collect();
+    for img in std::iter::once(t.color)
+        .chain(analysis.iter().copied())
+        .chain(t.accumulation.map(|(a, _)| a))
+    {
+        cmds.transition(img, ImageLayout::Undefined, ImageLayout::ColorAttachment);
+    }
+    cmds.transition(
+        t.depth,
+        ImageLayout::Undefined,
+        ImageLayout::DepthAttachment,
+    );
+    if let Some(q) = queries {
+        cmds.write_timestamp(q.timestamps, 0, false);
+        cmds.begin_statistics(q.statistics, 0);
+    }
+    let mut color = vec![RenderTarget {
+        image: t.color,
+        clear: background(p, 1.0),
+    }];
+    for img in &analysis {
+        color.push(RenderTarget {
+            image: img,
+            clear: ClearValue::Color([0.0; 4]),
+        });
+    }
+    cmds.mark("main");
+    cmds.begin_rendering(&RenderingDesc {
+        color,
+        depth: Some(RenderTarget {
+            image: t.depth,
+            clear: ClearValue::Depth(1.0),
+        }),
+        width: t.width,
+        height: t.height,
+    });
+    main_pass_draws(p, cmds);
+    cmds.end_rendering();
+    if let Some(q) = queries {
+        cmds.write_timestamp(q.timestamps, 1, true);
+    }
+    if let (Some((acc, encode_set)), Some(encode)) = (t.accumulation, p.encode.as_ref()) {
+        material_passes(p, cmds, t, acc, &analysis, queries);
+        cmds.transition(acc, ImageLayout::ColorAttachment, ImageLayout::ShaderRead);
+        cmds.mark("encode");
+        cmds.begin_rendering(&RenderingDesc {
+            color: vec![RenderTarget {
+                image: t.color,
+                clear: ClearValue::Load,
+            }],
+            depth: None,
+            width: t.width,
+            height: t.height,
+        });
+        cmds.bind_graphics_pipeline(encode);
+        cmds.bind_graphics_set(encode, 0, encode_set);
+        cmds.draw(3);
+        cmds.end_rendering();
+        if let Some(q) = queries {
+            cmds.write_timestamp(q.timestamps, p.plan.passes.len() as u32, true);
+        }
+    }
+    if let Some(q) = queries {
+        cmds.end_statistics(q.statistics, 0);
+    }
+}
+
+/// Pass k of every multi-pass material, each blending with (and
+/// depth-testing against) what the previous one wrote.
+fn material_passes(
+    p: &Prepared,
+    cmds: &mut Commands,
+    t: &FrameTargets,
+    acc: &Image,
+    analysis: &[&Image],
+    queries: Option<&FrameQueries>,
+) {
+    let passes = p
+        .plan
+        .passes
+        .iter()
+        .enumerate()
+        .filter_map(|(n, pass)| match pass.kind {
+            PassKind::Material(k) => Some((n, k, &pass.name)),
+            _ => None,
+        });
+    for (first, (n, k, name)) in passes.enumerate() {
+        cmds.memory_barrier();
+        cmds.mark(name.clone());
+        let mut color = vec![RenderTarget {
+            image: acc,
+            clear: if first == 0 {
+                background(p, 0.0)
+            } else {
+                ClearValue::Load
+            },
+        }];
+        if k == 0 {
+            for img in analysis {
+                color.push(RenderTarget {
+                    image: img,
+                    clear: ClearValue::Load,
+                });
+            }
+        }
+        cmds.begin_rendering(&RenderingDesc {
+            color,
+            depth: Some(RenderTarget {
+                image: t.depth,
+                clear: ClearValue::Load,
+            }),
+            width: t.width,
+            height: t.height,
+        });
+        for (i, po) in p.plan.objects.iter().enumerate() {
+            if let PipelineSet::Passes(v) = &p.plan.materials[po.material_index].pipelines
+                && let Some((_, variant)) = v.iter().find(|(pass, _)| *pass == k)
+            {
+                draw(p, cmds, &p.pipelines[*variant], i, &p.objects[i].sets[0]);
+            }
+        }
+        cmds.end_rendering();
+        if let Some(q) = queries {
+            cmds.write_timestamp(q.timestamps, 1 + n as u32, true);
+        }
+    }
+}

@@ -1,0 +1,147 @@
+//! Submit: the offscreen path the CLI, the tests and the benchmark use. It
+//! owns the frame's targets, records each frame with [`super::record`],
+//! submits, waits on the fence, reads the targets back and encodes the
+//! colour target to sRGB8.
+
+use crate::gpu::{
+    Context, Format, Image, ImageDesc, ImageLayout, ImageUsage, PipelineStatisticsPool,
+    TimestampPool,
+};
+use crate::render::prepare::Prepared;
+use crate::render::record::{FrameQueries, FrameTargets, record};
+use crate::render::renderer::{
+    COLOR_FORMAT, FrameTiming, PassStats, RenderError, RenderOptions, encode_color,
+};
+
+/// The offscreen targets of one frame.
+struct Targets {
+    color: Image,
+    analysis: Option<(Image, Image)>,
+    depth: Image,
+    accumulation: Option<Image>,
+}
+
+impl Targets {
+    fn new(ctx: &Context, p: &Prepared, analysis: bool) -> Result<Targets, RenderError> {
+        let [width, height] = p.plan.image;
+        let target = |format, name: &str, usage| {
+            Image::new(
+                ctx,
+                &ImageDesc::new_2d(format, width, height)
+                    .usage(usage)
+                    .name(name),
+            )
+        };
+        let attach = ImageUsage::COLOR_ATTACHMENT | ImageUsage::TRANSFER_SRC;
+        Ok(Targets {
+            color: target(COLOR_FORMAT, "color", attach)?,
+            analysis: if analysis {
+                Some((
+                    target(Format::Rgba32Float, "landed", attach)?,
+                    target(Format::Rgba32Float, "base-uv", attach)?,
+                ))
+            } else {
+                None
+            },
+            depth: target(Format::D32Float, "depth", ImageUsage::DEPTH_ATTACHMENT)?,
+            // Multi-pass techniques blend into a linear RGBA8 UNORM target
+            // (an sRGB attachment would blend after decoding); the encode
+            // pass writes it into the colour target where a pass drew.
+            accumulation: if p.plan.multi_pass() {
+                Some(target(
+                    Format::Rgba8Unorm,
+                    "accumulation",
+                    attach | ImageUsage::SAMPLED,
+                )?)
+            } else {
+                None
+            },
+        })
+    }
+}
+
+/// What the offscreen frames produced.
+pub struct Readback {
+    pub passes: Vec<PassStats>,
+    pub color: image::RgbaImage,
+    pub landed: Option<Vec<[f32; 4]>>,
+    pub base_uv: Option<Vec<[f32; 4]>>,
+    pub timing: FrameTiming,
+    pub statistics: Vec<(&'static str, u64)>,
+}
+
+/// Renders `1 + options.timed_frames` frames of `p` (the first a warm-up),
+/// timing the rest, and reads the last back.
+pub fn offscreen(
+    ctx: &Context,
+    p: &Prepared,
+    options: &RenderOptions,
+) -> Result<Readback, RenderError> {
+    let targets = Targets::new(ctx, p, options.analysis)?;
+    let encode_set = match &targets.accumulation {
+        Some(acc) => p.encode_set(acc)?,
+        None => None,
+    };
+    let mut passes: Vec<PassStats> = p
+        .plan
+        .passes
+        .iter()
+        .map(|pass| PassStats {
+            name: pass.name.clone(),
+            techniques: pass.techniques.clone(),
+            gpu_ms: vec![],
+        })
+        .collect();
+    let timestamps = TimestampPool::new(ctx, 1 + passes.len() as u32)?;
+    let statistics = PipelineStatisticsPool::new(ctx, 1)?;
+    let [width, height] = p.plan.image;
+    let frame = FrameTargets {
+        color: &targets.color,
+        analysis: targets.analysis.as_ref().map(|(a, b)| (a, b)),
+        depth: &targets.depth,
+        accumulation: targets.accumulation.as_ref().zip(encode_set.as_ref()),
+        width,
+        height,
+    };
+    let queries = FrameQueries {
+        timestamps: &timestamps,
+        statistics: &statistics,
+    };
+    let mut timing = FrameTiming::default();
+    for n in 0..1 + options.timed_frames {
+        let mut cmds = ctx.commands()?;
+        record(p, &mut cmds, &frame, Some(&queries));
+        let wall = ctx.submit_and_wait(cmds)?;
+        if n > 0 {
+            let t = timestamps.read_ns()?;
+            timing
+                .gpu_ms
+                .push(timestamps.interval_ns(0, passes.len() as u32)? * 1e-6);
+            timing.wall_ms.push(wall.as_secs_f64() * 1e3);
+            for (i, pass) in passes.iter_mut().enumerate() {
+                pass.gpu_ms.push((t[i + 1] - t[i]).max(0.0) * 1e-6);
+            }
+        }
+    }
+    let statistics = statistics.read(0)?;
+    let color = encode_color(
+        width,
+        height,
+        &ctx.read_rgba32f(&targets.color, ImageLayout::ColorAttachment)?,
+    );
+    let (landed, base_uv) = match &targets.analysis {
+        Some((a, b)) => (
+            Some(ctx.read_rgba32f(a, ImageLayout::ColorAttachment)?),
+            Some(ctx.read_rgba32f(b, ImageLayout::ColorAttachment)?),
+        ),
+        None => (None, None),
+    };
+    Ok(Readback {
+        passes,
+        color,
+        landed,
+        base_uv,
+        timing,
+        statistics,
+    })
+}

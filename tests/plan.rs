@@ -1,0 +1,184 @@
+//! The pure plan: made without a device, it is the plan a render follows;
+//! the renderer names no technique; device workarounds are gated.
+
+mod support;
+
+use asperity::render::plan::{DeviceLimits, LAVAPIPE_PATCH_SPLIT, PATCHES_PER_DRAW, Plan};
+use asperity::render::renderer::{RenderOptions, Renderer};
+use std::path::Path;
+use std::process::Command;
+use support::{assert_clean, context, shaders, shipped};
+
+const SCENES: &[&str] = &[
+    "bricks-plane",
+    "cobble-sphere",
+    "spikes-grazing",
+    "terrain",
+    "brick-photo",
+    "mirrored-uv",
+];
+
+/// The explain text without its device line (the only line a device fills).
+fn without_device(explain: &str) -> String {
+    explain
+        .lines()
+        .filter(|l| !l.starts_with("  device: "))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+#[test]
+fn a_plan_made_without_a_device_is_the_plan_a_render_follows() {
+    let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    let options = RenderOptions {
+        analysis: true,
+        ..Default::default()
+    };
+    let mut cases: Vec<(String, Vec<String>)> = SCENES
+        .iter()
+        .map(|s| (s.to_string(), vec!["image.size=[48,48]".to_string()]))
+        .collect();
+    for t in asperity::technique::REGISTRY {
+        cases.push((
+            "bricks-plane".into(),
+            vec![
+                "image.size=[32,32]".into(),
+                format!("technique=\"{}\"", t.name),
+            ],
+        ));
+    }
+    let assumed = DeviceLimits::assumed_lavapipe();
+    assert!(renderer.limits().lavapipe || std::env::var_os("CI").is_none());
+    for (name, overrides) in &cases {
+        let o: Vec<&str> = overrides.iter().map(String::as_str).collect();
+        let scene = shipped(name, &o);
+        let dry = Plan::new(&scene, &assumed, &options).unwrap();
+        let out = renderer.render(&scene, &options).unwrap();
+        if renderer.limits().lavapipe {
+            assert_eq!(
+                without_device(&dry.explain()),
+                without_device(&out.plan.explain()),
+                "{name} {overrides:?}"
+            );
+        }
+        // The render made exactly the uploads the plan predicted.
+        assert_eq!(out.report.uploads, out.plan.uploads, "{name} {overrides:?}");
+        assert!(!out.plan.uploads.is_empty());
+    }
+    assert_clean(&ctx);
+}
+
+#[test]
+fn dry_run_prints_the_plan_without_creating_a_vulkan_instance() {
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/terrain.toml");
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_asperity"))
+            .args(args)
+            // No driver can be found, and no adapter has this name: any
+            // attempt to create an instance or a device fails.
+            .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+            .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+            .output()
+            .expect("the binary runs")
+    };
+    let s = scene.to_str().unwrap();
+    let dry = run(&[
+        "--adapter",
+        "no-such-adapter",
+        "render",
+        s,
+        "--explain",
+        "--dry-run",
+    ]);
+    let text = String::from_utf8_lossy(&dry.stdout);
+    assert_eq!(
+        dry.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&dry.stderr)
+    );
+    for part in [
+        "plan (sampling",
+        "device: none created",
+        "variants:",
+        "uploads:",
+    ] {
+        assert!(text.contains(part), "{part} missing from:\n{text}");
+    }
+    // The same command rendering for real needs the device and fails.
+    let dir = support::scratch("dry-run");
+    let png = dir.join("x.png");
+    let real = run(&[
+        "--adapter",
+        "no-such-adapter",
+        "render",
+        s,
+        "-o",
+        png.to_str().unwrap(),
+    ]);
+    assert_ne!(real.status.code(), Some(0));
+    assert!(!png.exists());
+}
+
+#[test]
+fn the_lavapipe_patch_split_applies_on_lavapipe_only() {
+    let scene = shipped(
+        "bricks-plane",
+        &["technique=\"tess-displacement\"", "image.size=[32,32]"],
+    );
+    let options = RenderOptions::default();
+    let lavapipe = DeviceLimits::assumed_lavapipe();
+    let other = DeviceLimits {
+        device: "a GPU".into(),
+        assumed: true,
+        lavapipe: false,
+        ..lavapipe.clone()
+    };
+    let on = Plan::new(&scene, &lavapipe, &options).unwrap();
+    let off = Plan::new(&scene, &other, &options).unwrap();
+    assert_eq!(on.objects[0].patches_per_draw, PATCHES_PER_DRAW);
+    assert_eq!(on.workarounds, vec![LAVAPIPE_PATCH_SPLIT]);
+    assert!(on.explain().contains(LAVAPIPE_PATCH_SPLIT.name));
+    assert_eq!(off.objects[0].patches_per_draw, 0);
+    assert!(off.workarounds.is_empty());
+    assert!(!off.explain().contains("workaround"));
+    // Techniques without tessellation never split.
+    let pom = shipped("bricks-plane", &["technique=\"pom\"", "image.size=[32,32]"]);
+    let p = Plan::new(&pom, &lavapipe, &options).unwrap();
+    assert!(p.workarounds.is_empty());
+    assert_eq!(p.objects[0].patches_per_draw, 0);
+}
+
+/// Every `"name"` literal and `::INFO` of a registered technique found in
+/// src/render/ (the renderer handles techniques through their registry
+/// entries and derived maps through `render::derived`, never by name).
+fn technique_names_in_render() -> Vec<String> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/render");
+    let mut found = Vec::new();
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read_to_string(&path).unwrap();
+        for t in asperity::technique::REGISTRY {
+            let module = t.name.replace('-', "_");
+            for needle in [format!("\"{}\"", t.name), format!("{module}::INFO")] {
+                for (n, line) in text.lines().enumerate() {
+                    if line.contains(&needle) && !line.trim_start().starts_with("//") {
+                        found.push(format!("{}:{}: {}", path.display(), n + 1, line.trim()));
+                    }
+                }
+            }
+        }
+    }
+    found
+}
+
+#[test]
+fn the_renderer_compares_no_technique_name() {
+    let found = technique_names_in_render();
+    assert!(
+        found.is_empty(),
+        "technique names in src/render/:\n{}",
+        found.join("\n")
+    );
+}
