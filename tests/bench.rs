@@ -4,8 +4,9 @@
 
 mod support;
 
+use asperity::bench::groups::{frontier_rows, groups};
 use asperity::bench::record::{Results, Row, read_rows};
-use asperity::bench::report::{frontier_markdown, frontier_rows, groups};
+use asperity::bench::report::frontier_markdown;
 use asperity::bench::sweep::{QUICK_MAX_CONFIGS, Sweep};
 use asperity::bench::{BenchOptions, claims, run};
 use asperity::render::renderer::{RenderOptions, Renderer};

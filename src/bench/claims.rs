@@ -8,8 +8,8 @@
 //! figures compare techniques on the same scene view, as ratios measured in
 //! one run, since absolute lavapipe times are not GPU numbers.
 
+use super::groups::{GroupKey, frontier_rows, groups};
 use super::record::Row;
-use super::report::{GroupKey, frontier_rows, groups};
 use super::sweep::Sweep;
 use crate::technique;
 

@@ -20,6 +20,7 @@
 
 pub mod claims;
 pub mod frontier;
+pub mod groups;
 pub mod record;
 pub mod report;
 pub mod sweep;
