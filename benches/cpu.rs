@@ -4,9 +4,8 @@
 
 use asperity::reference::truth::{TruthOptions, ground_truth, truth_objects};
 use asperity::reference::{RefObject, RefScene};
-use asperity::render::plan::reference_jacobian;
-use asperity::render::renderer::material_height;
 use asperity::scene::desc::{LoadedScene, SceneDesc};
+use asperity::scene::maps::{material_height, reference_jacobian};
 use asperity::surface::{NormalMap, NormalParams};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;

@@ -15,7 +15,8 @@
 
 use asperity::accuracy::{AccuracyOptions, measure};
 use asperity::gpu::{Context, ContextDesc};
-use asperity::reference::truth::{TruthOptions, default_cache_dir};
+use asperity::io::default_cache_dir;
+use asperity::reference::truth::TruthOptions;
 use asperity::render::renderer::{RenderOptions, Renderer};
 use asperity::scene::desc::SceneDesc;
 use asperity::shader::{ShaderCompiler, default_glsl_root};

@@ -11,6 +11,7 @@ use crate::metrics::geometry::{
     GeometryMetrics, IncidenceBin, Percentiles, decode_analysis, geometry_metrics, interior_mask,
 };
 use crate::metrics::{FlipStats, compare};
+use crate::reference::ReferenceError;
 use crate::reference::truth::{
     GroundTruth, TruthGeometry, TruthOptions, ground_truth, truth_objects,
 };
@@ -63,6 +64,12 @@ pub struct Accuracy {
     pub geometry: GeometryMetrics,
 }
 
+/// Every truth error is a bad input the scene points at (see
+/// [`ReferenceError`]), so it is the renderer's input error here.
+fn truth_input(e: ReferenceError) -> RenderError {
+    RenderError::Input(e.to_string())
+}
+
 fn finite(v: f64) -> Option<f64> {
     v.is_finite().then_some(v)
 }
@@ -73,7 +80,7 @@ pub fn measure(
     scene: &LoadedScene,
     options: &AccuracyOptions,
 ) -> Result<Accuracy, RenderError> {
-    let truth = ground_truth(scene, &options.truth)?;
+    let truth = ground_truth(scene, &options.truth).map_err(truth_input)?;
     let (report, render, geometry) = measure_against(renderer, scene, &truth, options)?;
     Ok(Accuracy {
         report,
@@ -110,7 +117,7 @@ pub fn measure_against(
             render.color.height()
         )));
     }
-    let (objects, _) = truth_objects(scene)?;
+    let (objects, _) = truth_objects(scene).map_err(truth_input)?;
     let (w, h) = (truth.width, truth.height);
     let samples = truth.samples();
     let technique = match (&render.landed, &render.base_uv) {

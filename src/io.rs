@@ -1,9 +1,49 @@
-//! Files written atomically: a temporary file in the same folder, then a
-//! rename, so an interrupted or failed run never leaves a half-written output
-//! and never clobbers a good one.
+//! Files on disk: outputs written atomically (a temporary file in the same
+//! folder, then a rename, so an interrupted or failed run never leaves a
+//! half-written output and never clobbers a good one), and the cache every
+//! precompute shares: one folder ([`default_cache_dir`]) and one content
+//! hash for its keys ([`ContentHash`]).
 
+use sha2::{Digest, Sha256};
 use std::io::Write;
 use std::path::{Path, PathBuf};
+
+/// The cache folder: `ASPERITY_CACHE_DIR`, else `out/cache`. The ground
+/// truth keeps its files here, the VDM tables in `vdm/` below it.
+pub fn default_cache_dir() -> PathBuf {
+    std::env::var_os("ASPERITY_CACHE_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("out/cache"))
+}
+
+/// A cache key: the first 64 bits of a [`ContentHash`], stable across
+/// builds and platforms (unlike std's hasher), written as 16 hex digits in
+/// cache file names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct ContentKey(pub u64);
+
+/// SHA-256 over every byte written, in order. A key changes whenever any
+/// input does; callers write a version number first so that a change of
+/// meaning retires old entries too.
+#[derive(Clone, Default)]
+pub struct ContentHash(Sha256);
+
+impl ContentHash {
+    pub fn new() -> ContentHash {
+        ContentHash::default()
+    }
+
+    pub fn write(&mut self, bytes: &[u8]) {
+        self.0.update(bytes);
+    }
+
+    pub fn finish(self) -> ContentKey {
+        let digest = self.0.finalize();
+        let mut first = [0u8; 8];
+        first.copy_from_slice(&digest[..8]);
+        ContentKey(u64::from_le_bytes(first))
+    }
+}
 
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
@@ -62,6 +102,24 @@ pub fn write_png_atomic(path: &Path, image: &image::RgbaImage) -> Result<(), Out
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn content_key_is_sha256_and_depends_on_every_byte_and_its_order() {
+        // SHA-256("abc") starts ba 78 16 bf 8f 01 cf ea (FIPS 180-2, B.1).
+        let mut h = ContentHash::new();
+        h.write(b"a");
+        h.write(b"bc");
+        assert_eq!(h.finish(), ContentKey(0xeacf_018f_bf16_78ba));
+        let key = |parts: &[&[u8]]| {
+            let mut h = ContentHash::new();
+            for p in parts {
+                h.write(p);
+            }
+            h.finish()
+        };
+        assert_ne!(key(&[b"ab", b"c"]), key(&[b"ac", b"b"]));
+        assert_ne!(key(&[b"abc"]), key(&[b"abd"]));
+    }
 
     #[test]
     fn failed_write_leaves_previous_file_and_no_temp() {

@@ -5,6 +5,7 @@ pub mod bench;
 pub mod gallery;
 pub mod gpu;
 pub mod io;
+pub mod lighting;
 pub mod metrics;
 pub mod reference;
 pub mod render;

@@ -308,7 +308,7 @@ fn truth_options(shadows: bool, exact_normals: bool, no_cache: bool) -> TruthOpt
         shadows,
         exact_normals,
         progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
-        cache_dir: (!no_cache).then(asperity::reference::truth::default_cache_dir),
+        cache_dir: (!no_cache).then(asperity::io::default_cache_dir),
     }
 }
 
@@ -347,7 +347,8 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 &loaded,
                 &truth_options(*shadows, *exact_normals, *no_cache),
             )
-            .map_err(user)?;
+            // Every truth error is a bad input the scene points at.
+            .map_err(|e| UserError(e.to_string()))?;
             asperity::io::write_png_atomic(output, &gt.color)?;
             if let Some(dir) = gbuffer {
                 asperity::reference::truth::write_gbuffer(&gt, dir)?;
@@ -512,7 +513,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                     out: output.clone(),
                     resume: *resume,
                     limit: *limit,
-                    truth_cache: (!no_cache).then(asperity::reference::truth::default_cache_dir),
+                    truth_cache: (!no_cache).then(asperity::io::default_cache_dir),
                     progress: true,
                     no_report: false,
                 },

@@ -1,5 +1,5 @@
 //! The GLSL BRDF (`glsl/common/lighting.glsl`, f32 on the GPU) agrees with its
-//! f64 Rust twin (`render::lighting`) on deterministic random inputs, grazing
+//! f64 Rust twin (`lighting`) on deterministic random inputs, grazing
 //! lights, a point light closer than `POINT_D_MIN` and exponents 1..512.
 
 mod support;
@@ -8,7 +8,7 @@ use asperity::gpu::{
     BindingKind, Buffer, BufferUsage, ComputePipeline, ComputePipelineDesc, DescriptorPool,
     DescriptorWrite, MemoryKind, SetLayoutBinding, SetLayoutDesc, ShaderStage, ShaderStageDesc,
 };
-use asperity::render::lighting::{
+use asperity::lighting::{
     Light, LightSet, MAX_LIGHTS, Material, decode_srgb, encode_srgb, quantize_unorm8, shade,
     shade_visible,
 };

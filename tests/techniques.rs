@@ -5,8 +5,8 @@
 
 mod support;
 
+use asperity::lighting::{self, Light, LightSet};
 use asperity::metrics::compare;
-use asperity::render::lighting::{self, Light, LightSet};
 use asperity::render::renderer::{RenderOptions, RenderOutput, Renderer};
 use asperity::scene::desc::LoadedScene;
 use asperity::surface::{BitDepth, GeneratorDesc, HeightMap};

@@ -73,9 +73,8 @@ fn holes(out: &RenderOutput, scene: &LoadedScene, margin: i64) -> (u64, u64) {
         x >= 0 && y >= 0 && x < w && y < h && truth.pixels[(y * w + x) as usize].is_some()
     };
     let bg = scene.desc.image.background;
-    let bg8 = [0, 1, 2].map(|c| {
-        asperity::render::lighting::quantize_unorm8(asperity::render::lighting::encode_srgb(bg[c]))
-    });
+    let bg8 = [0, 1, 2]
+        .map(|c| asperity::lighting::quantize_unorm8(asperity::lighting::encode_srgb(bg[c])));
     let (mut inside, mut bad) = (0u64, 0u64);
     for y in 0..h {
         for x in 0..w {

@@ -430,9 +430,10 @@ pub fn run(
                     cache_dir: options.truth_cache.clone(),
                 },
             )
-            .map_err(|error| BenchError::Render {
+            // Every truth error is a bad input the scene points at.
+            .map_err(|e| BenchError::Scene {
                 key: c.key.clone(),
-                error,
+                message: e.to_string(),
             })?;
             say(format!(
                 "bench: truth {tk}: {} in {:.1} s",

@@ -2,7 +2,7 @@
 //!
 //! Conventions: images are compared as the 8-bit sRGB bytes a technique
 //! writes (shading happens in linear and is encoded before any metric, see
-//! `render::lighting`); masks are row-major `bool`s, `true` where a pixel
+//! `crate::lighting`); masks are row-major `bool`s, `true` where a pixel
 //! counts (for example an interior mask that drops silhouette pixels, which
 //! per-pixel techniques on a flat base polygon cannot produce).
 

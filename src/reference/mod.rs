@@ -123,10 +123,6 @@ mod plane;
 mod tests;
 pub mod truth;
 
-/// The stable smallest root of a quadratic in a window, shared with the VDM
-/// precompute so both solve a ray against a bilinear cell the same way.
-pub(crate) use plane::smallest_root;
-
 use std::collections::HashMap;
 use std::io::Write;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -136,9 +132,24 @@ use glam::{DMat3, DMat4, DVec2, DVec3};
 use rayon::prelude::*;
 
 use crate::scene::camera::{Camera, Ray};
+use crate::scene::desc::SceneError;
 use crate::scene::surface::BaseSurface;
 use crate::surface::sample::{gradient_bilinear, max_slope, sample_bilinear};
 use crate::surface::{AddressMode, BitDepth, HeightMap, TexelSource};
+
+/// Why the truth of a scene cannot be computed. Every case is a bad input
+/// the scene points at (exit code 2 at the CLI): the tracer itself cannot
+/// fail.
+#[derive(Debug, thiserror::Error)]
+pub enum ReferenceError {
+    /// A map the scene names cannot be generated or loaded.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// Any other bad input: a material that does not exist, an unreadable
+    /// normal or albedo map.
+    #[error("{0}")]
+    Input(String),
+}
 
 /// One relief object: a base surface, its placement and its height map.
 #[derive(Clone, Debug)]

@@ -8,6 +8,7 @@ use super::curved::{self, Shape};
 use super::plane::{self, PlaneGeom, PlaneRay};
 use super::*;
 use crate::surface::generators::{Bricks, GeneratorDesc, Sine, SineWave};
+use crate::surface::vdm::Tracer;
 use crate::surface::{BitDepth, MapSize};
 
 fn plane(size: f64, tile: [f64; 2], mirror_u: bool) -> BaseSurface {
@@ -697,4 +698,82 @@ fn timing_note() {
             took.as_secs_f64()
         );
     }
+}
+
+/// The VDM tests' bricks: bricks-plane's at 32 texels.
+const VDM_N: u32 = 32;
+
+fn vdm_bricks() -> HeightMap {
+    GeneratorDesc::Bricks(Bricks {
+        size: MapSize::square(VDM_N),
+        columns: 4,
+        rows: 8,
+        mortar: 0.12,
+        bevel: 0.15,
+    })
+    .generate()
+    .unwrap()
+}
+
+/// The VDM precompute's entries at c = 0 against the plane tracer: a plane of
+/// 8 x 8 tiles with 1/32 world units per texel, each entry's ray started
+/// half a unit above its reference point.
+#[test]
+fn flat_entries_match_the_ground_truth() {
+    let map = Arc::new(vdm_bricks());
+    let wpt = 1.0 / 32.0;
+    let s_world = 0.06;
+    let s = s_world / wpt;
+    let tracer = Tracer::new(&map, AddressMode::Repeat, s);
+    let scene = RefScene {
+        camera: Camera::look_at(DVec3::Y, DVec3::ZERO, DVec3::Z, 45.0, (4, 4), (0.1, 10.0)),
+        objects: vec![RefObject {
+            surface: BaseSurface::Plane {
+                size: [8.0, 8.0],
+                tile: [8.0, 8.0],
+                mirror_u: false,
+            },
+            to_world: DMat4::IDENTITY,
+            height: Some(map.clone()),
+            height_scale: s_world,
+            z0: 1.0,
+            address: AddressMode::Repeat,
+            id: 0,
+        }],
+    };
+    let prepared = scene.prepare();
+    let mut worst = 0.0f64;
+    let mut count = 0;
+    for y in 0..VDM_N {
+        for x in 0..VDM_N {
+            // Tile (3, 4) of the plane: uv = tile + texel centre.
+            let u = 3.0 + (f64::from(x) + 0.5) / f64::from(VDM_N);
+            let v = 4.0 + (f64::from(y) + 0.5) / f64::from(VDM_N);
+            let p = DVec3::new(u - 4.0, 0.0, -(v - 4.0));
+            for ti in 0..4 {
+                let theta = (f64::from(ti) + 0.5) * std::f64::consts::FRAC_PI_2 / 4.0;
+                for pj in 0..16 {
+                    let phi = (f64::from(pj) + 0.5) * std::f64::consts::TAU / 16.0;
+                    // T = +x, B = -z, N = +y.
+                    let (st, ct) = theta.sin_cos();
+                    let dir = DVec3::new(st * phi.cos(), -ct, -st * phi.sin());
+                    let ray = Ray {
+                        origin: p - 0.5 * dir,
+                        dir,
+                    };
+                    let hit = prepared.trace_ray(&ray).expect("the plane is hit");
+                    let want = (hit.distance - 0.5) / wpt;
+                    let got = tracer
+                        .depth(f64::from(x), f64::from(y), theta, phi, 0.0)
+                        .unwrap();
+                    worst = worst.max((got - want).abs());
+                    count += 1;
+                }
+            }
+        }
+    }
+    let _ = trace_ray; // the free function is the same tracer, prepared per call
+    assert_eq!(count, 32 * 32 * 64);
+    // Measured 6.3e-13 texels (the world-space trace works in other units).
+    assert!(worst < 1e-8, "worst {worst} texels");
 }

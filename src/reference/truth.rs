@@ -15,13 +15,12 @@
 //! technique and tunables removed: the truth does not depend on them), the
 //! contents of every map, the options and [`TRUTH_VERSION`].
 
-use super::{Hit, RefObject, RefScene};
-use crate::io::write_atomic;
+use super::{Hit, RefObject, RefScene, ReferenceError};
+use crate::io::{ContentHash, ContentKey, write_atomic};
+use crate::lighting::{self, Light, LightSet, Material};
 use crate::metrics::geometry::{ObjectGeometry, TruthSample};
-use crate::render::lighting::{self, Light, LightSet, Material};
-use crate::render::plan::reference_jacobian;
-use crate::render::renderer::{RenderError, material_height};
 use crate::scene::desc::{LightDesc, LoadedScene, MaterialDesc};
+use crate::scene::maps::{material_height, reference_jacobian};
 use crate::scene::{self, object_to_world};
 use crate::surface::sample::sample_bilinear;
 use crate::surface::{HeightMap, NormalMap, NormalParams, TexelSource};
@@ -42,13 +41,6 @@ pub struct TruthOptions {
     pub progress: bool,
     /// Where cached results live; `None` disables the cache.
     pub cache_dir: Option<PathBuf>,
-}
-
-/// The default cache folder: `ASPERITY_CACHE_DIR`, else `out/cache`.
-pub fn default_cache_dir() -> PathBuf {
-    std::env::var_os("ASPERITY_CACHE_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from("out/cache"))
 }
 
 /// One pixel of the truth.
@@ -110,29 +102,16 @@ impl TexelSource for Channel<'_> {
     }
 }
 
-/// FNV-1a, 64-bit: stable across builds and platforms (unlike std's hasher).
-struct Fnv(u64);
-
-impl Fnv {
-    fn new() -> Fnv {
-        Fnv(0xcbf2_9ce4_8422_2325)
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for b in bytes {
-            self.0 ^= *b as u64;
-            self.0 = self.0.wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-}
-
-fn input(e: impl std::fmt::Display) -> RenderError {
-    RenderError::Input(e.to_string())
+fn input(e: impl std::fmt::Display) -> ReferenceError {
+    ReferenceError::Input(e.to_string())
 }
 
 /// Resolves the scene's objects for tracing and shading, and hashes them.
-pub fn truth_objects(scene: &LoadedScene) -> Result<(Vec<TruthObject>, Fnv64Key), RenderError> {
+pub fn truth_objects(
+    scene: &LoadedScene,
+) -> Result<(Vec<TruthObject>, ContentKey), ReferenceError> {
     let desc = &scene.desc;
-    let mut key = Fnv::new();
+    let mut key = ContentHash::new();
     key.write(&TRUTH_VERSION.to_le_bytes());
     let mut neutral = desc.clone();
     for m in neutral.materials.values_mut() {
@@ -234,12 +213,8 @@ pub fn truth_objects(scene: &LoadedScene) -> Result<(Vec<TruthObject>, Fnv64Key)
             scale: o.transform.scale.unwrap_or(1.0),
         });
     }
-    Ok((objects, Fnv64Key(key.0)))
+    Ok((objects, key.finish()))
 }
-
-/// A stable 64-bit scene hash.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Fnv64Key(pub u64);
 
 impl TruthObject {
     fn albedo_at(&self, uv: DVec2) -> DVec3 {
@@ -346,12 +321,13 @@ fn world_lights(lights: &[LightDesc]) -> Vec<Light> {
 pub fn ground_truth(
     scene: &LoadedScene,
     options: &TruthOptions,
-) -> Result<GroundTruth, RenderError> {
+) -> Result<GroundTruth, ReferenceError> {
     let start = std::time::Instant::now();
     let (objects, key) = truth_objects(scene)?;
-    let mut k = Fnv(key.0);
+    let mut k = ContentHash::new();
+    k.write(&key.0.to_le_bytes());
     k.write(&[options.shadows as u8, options.exact_normals as u8]);
-    let key = format!("{:016x}", k.0);
+    let key = format!("{:016x}", k.finish().0);
     let camera = scene::camera(&scene.desc);
     let (width, height) = (camera.width, camera.height);
     if let Some(dir) = &options.cache_dir

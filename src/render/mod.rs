@@ -1,8 +1,7 @@
 //! From a scene to pixels: the plan, the GPU resources it names, pipelines,
-//! frame recording, the analysis outputs, and the shading shared with the
-//! CPU reference.
+//! frame recording and the analysis outputs (the shading it shares with the
+//! CPU reference is [`crate::lighting`]).
 
-pub mod lighting;
 pub mod plan;
 pub mod renderer;
 pub mod tess;

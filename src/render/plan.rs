@@ -7,6 +7,7 @@
 //! the renderer records what each item cost, and `--explain` prints both.
 
 use crate::scene::desc::{LoadedScene, ObjectDesc, Sampling};
+use crate::scene::maps::reference_jacobian;
 use crate::scene::surface::BaseSurface;
 use crate::technique::{self, MapKind, TechniqueInfo};
 use serde::Serialize;
@@ -29,20 +30,6 @@ pub fn default_density(surface: &BaseSurface) -> [u32; 2] {
 /// the renderer writes the density it built back into the plan).
 pub fn object_density(o: &ObjectDesc) -> [u32; 2] {
     o.density.unwrap_or_else(|| default_density(&o.surface))
-}
-
-/// `(|P_u|, |P_v|)` of an object at its uv centre, world units per uv
-/// (object scale included): the Jacobian a derived normal map is baked for.
-/// The normal shader rescales the baked slopes by the pixel's own Jacobian,
-/// which is exact at texel centres but not between them (bilinear weights
-/// act on normals, not slopes) and loses precision where the baked normals
-/// are steep, so each distinct reference Jacobian gets its own map.
-pub fn reference_jacobian(o: &ObjectDesc) -> [f64; 2] {
-    let (lo, hi) = o.surface.uv_bounds();
-    let mid = glam::DVec2::new(0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]));
-    let p = o.surface.eval(mid);
-    let s = o.transform.scale.unwrap_or(1.0);
-    [p.pu.length() * s, p.pv.length() * s]
 }
 
 /// Where a material's normal map comes from, if its technique needs one.

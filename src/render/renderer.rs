@@ -15,15 +15,16 @@ use crate::gpu::{
     SamplerDesc, SetLayoutBinding, SetLayoutDesc, ShaderStage, ShaderStageDesc, SpecConstant,
     TimestampPool, Topology, VertexAttribute, VertexLayout,
 };
-use crate::render::lighting::{self, Light, LightSet};
-use crate::render::plan::{NormalSource, Plan, UploadKind, reference_jacobian};
+use crate::lighting::{self, Light, LightSet};
+use crate::render::plan::{NormalSource, Plan, UploadKind};
 use crate::render::tess;
 use crate::render::uniforms::Std140;
 use crate::scene::camera::Camera;
 use crate::scene::desc::{LightDesc, LoadedScene, MaterialDesc, Sampling};
+use crate::scene::maps::{material_height, reference_jacobian};
 use crate::scene::mesh::{Mesh, MeshError, Vertex, chord_error};
 use crate::shader::{ShaderCompiler, ShaderError};
-use crate::surface::{AddressMode, BitDepth, HeightMap, MapError, NormalMap, NormalParams};
+use crate::surface::{AddressMode, BitDepth, HeightMap, NormalMap, NormalParams};
 use crate::technique::{self, ParamBinding};
 use glam::{DMat4, DVec2, DVec3};
 use std::collections::HashMap;
@@ -442,27 +443,6 @@ fn input(e: impl std::fmt::Display) -> RenderError {
 
 fn mesh_error(object: &str, e: MeshError) -> RenderError {
     RenderError::Input(format!("{object}: {e}"))
-}
-
-/// The height map a material describes (None: flat, h = 0 everywhere).
-pub fn material_height(
-    scene: &LoadedScene,
-    name: &str,
-    m: &MaterialDesc,
-) -> Result<Option<HeightMap>, RenderError> {
-    let ctx = |key: &str| {
-        let key = format!("materials.{name}.{key}");
-        move |e: MapError| input(scene.error(&key, e.to_string()))
-    };
-    if let Some(g) = &m.height {
-        return g.generate().map(Some).map_err(ctx("height"));
-    }
-    if let Some(p) = &m.height_map {
-        return HeightMap::load(scene.resolve(p))
-            .map(Some)
-            .map_err(ctx("height_map"));
-    }
-    Ok(None)
 }
 
 /// Decodes an sRGB albedo map to RGBA8 texels.
@@ -928,7 +908,7 @@ impl Renderer {
             let mut height_map = None;
             if pm.height {
                 let start = Instant::now();
-                height_map = material_height(scene, &pm.name, m)?;
+                height_map = material_height(scene, &pm.name, m).map_err(input)?;
                 plan.record(format!("height map {}", pm.name), start.elapsed());
             }
             if let Some(h) = &height_map {

@@ -23,6 +23,7 @@ use serde::Serialize;
 
 use crate::scene::desc::MaterialDesc;
 use crate::scene::surface::BaseSurface;
+use crate::scene::vdm::world_per_texel;
 use crate::surface::HeightMap;
 use crate::surface::vdm::{self, BuildOptions, CurvatureRange, VdmError, VdmParams, VdmTable};
 use crate::technique::TechniqueInfo;
@@ -185,7 +186,7 @@ pub fn params_for(
     ));
     let side = map.width().max(map.height());
     let table_size = (param("table_size") as u32).max(1);
-    let full_wpt = vdm::world_per_texel(&surface, scale, map.width(), map.height());
+    let full_wpt = world_per_texel(&surface, scale, map.width(), map.height());
     let full_s = if full_wpt > 0.0 && full_wpt.is_finite() {
         m.height_scale / full_wpt
     } else {
@@ -204,7 +205,7 @@ pub fn params_for(
     } else {
         Some("height scale")
     };
-    let wpt = vdm::world_per_texel(&surface, scale, table_map.width(), table_map.height());
+    let wpt = world_per_texel(&surface, scale, table_map.width(), table_map.height());
     let wpt = if wpt.is_finite() && wpt > 0.0 {
         wpt
     } else {

@@ -3,8 +3,10 @@
 
 pub mod camera;
 pub mod desc;
+pub mod maps;
 pub mod mesh;
 pub mod surface;
+pub mod vdm;
 
 use glam::{DMat3, DMat4, DQuat, DVec3};
 

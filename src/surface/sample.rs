@@ -220,6 +220,30 @@ pub fn max_slope<M: TexelSource + ?Sized>(map: &M, mode: AddressMode) -> DVec2 {
     DVec2::new(du * f64::from(w), dv * f64::from(h))
 }
 
+/// The smallest root of `a t² + b t + c` in `[lo, hi]`. An identically zero
+/// polynomial (the ray lies in the patch) touches at `max(lo, 0)`. The ray
+/// against one bilinear cell is such a quadratic: the ground truth's plane
+/// tracer and the VDM precompute both solve it here, so they agree.
+pub(crate) fn smallest_root(a: f64, b: f64, c: f64, lo: f64, hi: f64) -> Option<f64> {
+    let inside = |t: f64| (lo..=hi).contains(&t);
+    if a == 0.0 {
+        if b == 0.0 {
+            return (c == 0.0).then_some(lo.max(0.0)).filter(|&t| inside(t));
+        }
+        return Some(-c / b).filter(|&t| inside(t));
+    }
+    let disc = b * b - 4.0 * a * c;
+    // A NaN discriminant is no root either.
+    if disc.partial_cmp(&0.0).is_none_or(|o| o.is_lt()) {
+        return None;
+    }
+    let q = -0.5 * (b + disc.sqrt().copysign(b));
+    let r1 = q / a;
+    let r2 = if q != 0.0 { c / q } else { r1 };
+    let (near, far) = (r1.min(r2), r1.max(r2));
+    [near, far].into_iter().find(|&t| inside(t))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -430,5 +454,22 @@ void main() {
             [0, 1, 2]
         );
         assert_eq!(AddressMode::default(), AddressMode::Repeat);
+    }
+
+    #[test]
+    fn smallest_root_cases() {
+        // (t - 1)(t - 3)
+        assert_eq!(smallest_root(1.0, -4.0, 3.0, 0.0, 10.0), Some(1.0));
+        assert_eq!(smallest_root(1.0, -4.0, 3.0, 2.0, 10.0), Some(3.0));
+        // Linear: 2t - 1.
+        assert_eq!(smallest_root(0.0, 2.0, -1.0, 0.0, 1.0), Some(0.5));
+        // No real roots, identically zero, constant non-zero.
+        assert_eq!(smallest_root(1.0, 0.0, 1.0, -9.0, 9.0), None);
+        assert_eq!(smallest_root(0.0, 0.0, 0.0, -1.0, 1.0), Some(0.0));
+        assert_eq!(smallest_root(0.0, 0.0, 1.0, -1.0, 1.0), None);
+        // Tiny a: the stable root stays accurate.
+        let t = smallest_root(1e-30, 1.0, -0.25, 0.0, 1.0).unwrap();
+        assert!((t - 0.25).abs() < 1e-15);
+        assert_eq!(smallest_root(f64::NAN, 1.0, 1.0, 0.0, 1.0), None);
     }
 }

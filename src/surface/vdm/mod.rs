@@ -46,15 +46,15 @@
 //! At `c = 0` the uv path is a straight line and the relief along it a
 //! quadratic in each cell between texel centres: the cells are walked in
 //! order from the first depth that can touch the highest texel to the
-//! depth of the lowest, each solved with the ground truth's stable
-//! quadratic ([`crate::reference`]'s plane tracer). For `c ≠ 0` the uv path
-//! is the same line parameterised by the arc length `σ(t)`; cells are
-//! crossed at known `σ`, and in each the gap `η(t) + S (1 - h)` is bracketed
-//! by its endpoints and interior minimum, then refined by Newton steps kept
-//! inside the bracket. The max-view-angle map (MVM) stores, per
-//! `(x, y, φ, c)`, the largest `θ` that still hits: `π/2` for `c <= 0`;
-//! otherwise bisection (12 halvings) between the largest hitting θ sample
-//! and the next sample (or `π/2`).
+//! depth of the lowest, each solved with the stable quadratic the ground
+//! truth's plane tracer uses (`surface::sample::smallest_root`). For
+//! `c ≠ 0` the uv path is the same line parameterised by the arc length
+//! `σ(t)`; cells are crossed at known `σ`, and in each the gap
+//! `η(t) + S (1 - h)` is bracketed by its endpoints and interior minimum,
+//! then refined by Newton steps kept inside the bracket. The max-view-angle
+//! map (MVM) stores, per `(x, y, φ, c)`, the largest `θ` that still hits:
+//! `π/2` for `c <= 0`; otherwise bisection (12 halvings) between the
+//! largest hitting θ sample and the next sample (or `π/2`).
 //!
 //! # Compression
 //! The table is the matrix `A` with one row per texel (`y W + x`) and one
@@ -75,7 +75,7 @@ mod svd;
 mod tests;
 mod trace;
 
-use std::f64::consts::{FRAC_PI_2, PI, TAU};
+use std::f64::consts::{FRAC_PI_2, TAU};
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -88,7 +88,7 @@ use serde::{Deserialize, Serialize};
 pub use layout::{GpuLayout, TextureArray};
 pub use trace::Tracer;
 
-use crate::scene::surface::BaseSurface;
+use crate::io::ContentHash;
 use crate::surface::{AddressMode, BitDepth, HeightMap};
 
 /// Bump when the table's definition or the file format changes: old cache
@@ -191,18 +191,6 @@ impl CurvatureRange {
         }
     }
 
-    /// The range the scene's surfaces need: every normal curvature of each
-    /// `(surface, object scale)` ([`world_curvature_range`]) in texel units
-    /// of `world_per_texel`, on `count` samples ([`CurvatureRange::covering`]).
-    pub fn from_surfaces(
-        surfaces: &[(BaseSurface, f64)],
-        world_per_texel: f64,
-        count: u32,
-    ) -> CurvatureRange {
-        let (lo, hi) = world_curvature_range(surfaces);
-        CurvatureRange::covering(lo * world_per_texel, hi * world_per_texel, count)
-    }
-
     /// `c_k`.
     pub fn value(&self, k: u32) -> f64 {
         (f64::from(k) - f64::from(self.zero_index)) * self.step
@@ -230,46 +218,6 @@ impl CurvatureRange {
         let c0 = (x.floor() as u32).min(self.count - 2);
         (c0, c0 + 1, x - f64::from(c0))
     }
-}
-
-/// The smallest and largest normal curvature (world units, positive convex)
-/// over the given surfaces, each `(surface, uniform object scale)`; every
-/// normal curvature lies between the principal ones, so these are exact:
-/// plane 0, sphere `1/r`, cylinder `[0, 1/r]`, torus `[-1/(R - r), 1/r]`
-/// (the inner equator is saddle-shaped).
-pub fn world_curvature_range(surfaces: &[(BaseSurface, f64)]) -> (f64, f64) {
-    let mut range = (0.0f64, 0.0f64);
-    for (surface, scale) in surfaces {
-        let (lo, hi) = match *surface {
-            BaseSurface::Plane { .. } => (0.0, 0.0),
-            BaseSurface::Sphere { radius } => (1.0 / radius, 1.0 / radius),
-            BaseSurface::Cylinder { radius, .. } => (0.0, 1.0 / radius),
-            BaseSurface::Torus {
-                major_radius,
-                minor_radius,
-            } => (-1.0 / (major_radius - minor_radius), 1.0 / minor_radius),
-        };
-        if scale.is_finite() && *scale > 0.0 && lo.is_finite() && hi.is_finite() {
-            range = (range.0.min(lo / scale), range.1.max(hi / scale));
-        }
-    }
-    range
-}
-
-/// The local world size of one texel of a `width x height` map on
-/// `surface` at uniform object scale `scale`: the square root of the world
-/// area per texel (tiles included on the plane).
-pub fn world_per_texel(surface: &BaseSurface, scale: f64, width: u32, height: u32) -> f64 {
-    let area = match *surface {
-        BaseSurface::Plane { size, tile, .. } => size[0] * size[1] / (tile[0] * tile[1]),
-        BaseSurface::Sphere { radius } => 4.0 * PI * radius * radius,
-        BaseSurface::Cylinder { radius, height } => TAU * radius * height,
-        BaseSurface::Torus {
-            major_radius,
-            minor_radius,
-        } => 4.0 * PI * PI * major_radius * minor_radius,
-    };
-    scale * (area / (f64::from(width) * f64::from(height))).sqrt()
 }
 
 /// `(θ, φ)` of a ray direction given in texel-unit tangent coordinates
@@ -858,26 +806,14 @@ impl BuildOptions {
     }
 }
 
-/// `asperity::reference::truth::default_cache_dir()/vdm`.
+/// [`crate::io::default_cache_dir`]`/vdm`.
 pub fn default_cache_dir() -> PathBuf {
-    crate::reference::truth::default_cache_dir().join("vdm")
-}
-
-/// FNV-1a, 64-bit (stable across builds and platforms).
-struct Fnv(u64);
-
-impl Fnv {
-    fn write(&mut self, bytes: &[u8]) {
-        for b in bytes {
-            self.0 ^= u64::from(*b);
-            self.0 = self.0.wrapping_mul(0x0100_0000_01b3);
-        }
-    }
+    crate::io::default_cache_dir().join("vdm")
 }
 
 /// The cache key of `map` under `params`.
 pub fn cache_key(map: &HeightMap, params: &VdmParams) -> u64 {
-    let mut h = Fnv(0xcbf2_9ce4_8422_2325);
+    let mut h = ContentHash::new();
     h.write(&VDM_VERSION.to_le_bytes());
     h.write(&map.width().to_le_bytes());
     h.write(&map.height().to_le_bytes());
@@ -900,7 +836,7 @@ pub fn cache_key(map: &HeightMap, params: &VdmParams) -> u64 {
         h.write(&v.to_le_bytes());
     }
     h.write(&p.curvatures.step.to_bits().to_le_bytes());
-    h.0
+    h.finish().0
 }
 
 /// Builds the table of `map` (or loads it from the cache): the exact

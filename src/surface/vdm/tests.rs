@@ -1,13 +1,10 @@
 //! VDM precompute checks at 32x32 texels x 4 θ x 16 φ x 4 curvatures.
 
 use std::f64::consts::FRAC_PI_2;
-use std::sync::Arc;
 
-use glam::{DMat4, DVec2, DVec3};
+use glam::{DVec2, DVec3};
 
 use super::*;
-use crate::reference::{RefObject, RefScene, trace_ray};
-use crate::scene::camera::{Camera, Ray};
 use crate::surface::generators::{Bricks, Cobblestones, Constant, Ramp};
 use crate::surface::sample::sample_bilinear;
 use crate::surface::{GeneratorDesc, MapSize};
@@ -178,69 +175,6 @@ fn tracer_heights_are_the_ground_truth_reconstruction() {
     }
 }
 
-/// Entries at c = 0 against the CPU ground truth's plane tracer: a plane of
-/// 8 x 8 tiles with 1/32 world units per texel, each entry's ray started
-/// half a unit above its reference point.
-#[test]
-fn flat_entries_match_the_ground_truth() {
-    let map = Arc::new(bricks());
-    let wpt = 1.0 / 32.0;
-    let s_world = 0.06;
-    let s = s_world / wpt;
-    let tracer = Tracer::new(&map, AddressMode::Repeat, s);
-    let scene = RefScene {
-        camera: Camera::look_at(DVec3::Y, DVec3::ZERO, DVec3::Z, 45.0, (4, 4), (0.1, 10.0)),
-        objects: vec![RefObject {
-            surface: BaseSurface::Plane {
-                size: [8.0, 8.0],
-                tile: [8.0, 8.0],
-                mirror_u: false,
-            },
-            to_world: DMat4::IDENTITY,
-            height: Some(map.clone()),
-            height_scale: s_world,
-            z0: 1.0,
-            address: AddressMode::Repeat,
-            id: 0,
-        }],
-    };
-    let prepared = scene.prepare();
-    let mut worst = 0.0f64;
-    let mut count = 0;
-    for y in 0..N {
-        for x in 0..N {
-            // Tile (3, 4) of the plane: uv = tile + texel centre.
-            let u = 3.0 + (f64::from(x) + 0.5) / f64::from(N);
-            let v = 4.0 + (f64::from(y) + 0.5) / f64::from(N);
-            let p = DVec3::new(u - 4.0, 0.0, -(v - 4.0));
-            for ti in 0..4 {
-                let theta = (f64::from(ti) + 0.5) * FRAC_PI_2 / 4.0;
-                for pj in 0..16 {
-                    let phi = (f64::from(pj) + 0.5) * std::f64::consts::TAU / 16.0;
-                    // T = +x, B = -z, N = +y.
-                    let (st, ct) = theta.sin_cos();
-                    let dir = DVec3::new(st * phi.cos(), -ct, -st * phi.sin());
-                    let ray = Ray {
-                        origin: p - 0.5 * dir,
-                        dir,
-                    };
-                    let hit = prepared.trace_ray(&ray).expect("the plane is hit");
-                    let want = (hit.distance - 0.5) / wpt;
-                    let got = tracer
-                        .depth(f64::from(x), f64::from(y), theta, phi, 0.0)
-                        .unwrap();
-                    worst = worst.max((got - want).abs());
-                    count += 1;
-                }
-            }
-        }
-    }
-    let _ = trace_ray; // the free function is the same tracer, prepared per call
-    assert_eq!(count, 32 * 32 * 64);
-    // Measured 6.3e-13 texels (the world-space trace works in other units).
-    assert!(worst < 1e-8, "worst {worst} texels");
-}
-
 #[test]
 fn curved_path_tends_to_the_straight_one() {
     let map = cobbles();
@@ -301,52 +235,6 @@ fn full_rank_reconstructs_exactly() {
     // disagreement.
     assert!(err.depth.max < 1e-4, "{:?}", err.depth);
     assert_eq!(err.hit_miss_disagreement, 0.0);
-}
-
-/// bricks-plane and cobble-sphere geometry with 32-texel maps.
-fn scene_params(map_surface: &BaseSurface, s_world: f64) -> VdmParams {
-    let wpt = world_per_texel(map_surface, 1.0, N, N);
-    VdmParams {
-        theta_samples: 4,
-        phi_samples: 16,
-        curvatures: CurvatureRange::from_surfaces(&[(map_surface.clone(), 1.0)], wpt, 4),
-        ..VdmParams::new(s_world, wpt)
-    }
-}
-
-#[test]
-fn default_k_meets_the_error_budget() {
-    let plane = BaseSurface::Plane {
-        size: [2.0, 2.0],
-        tile: [2.0, 2.0],
-        mirror_u: false,
-    };
-    let mut bricks_p = scene_params(&plane, 0.04);
-    // The plane needs no curvature: take cobble-sphere's so that four
-    // layers are exercised (the wall wrapped on a unit sphere).
-    let sphere = BaseSurface::Sphere { radius: 1.0 };
-    bricks_p.curvatures =
-        CurvatureRange::from_surfaces(&[(sphere.clone(), 1.0)], bricks_p.world_per_texel, 4);
-    let cobble_p = scene_params(&sphere, 0.03);
-    for (name, map, p) in [
-        ("bricks", bricks(), bricks_p),
-        ("cobbles", cobbles(), cobble_p),
-    ] {
-        let table = build(&map, &p, &BuildOptions::default()).unwrap();
-        let st = &table.stats;
-        eprintln!(
-            "{name}: S = {:.3} texels, c = {:?}, misses {:.3}, f32 {:?}, f16 {:?}",
-            p.scale_texels(),
-            p.curvatures.values(),
-            st.miss_fraction,
-            st.f32,
-            st.f16
-        );
-        // Measured (k = 8, k_mvm = 4, f16): bricks S = 1.28 p95 0.345 texel,
-        // no disagreement; cobbles S = 0.27 p95 0.120, disagreement 0.15 %.
-        assert!(st.f16.depth.p95 <= 0.5, "{name}: {:?}", st.f16);
-        assert!(st.f16.hit_miss_disagreement <= 0.01, "{name}: {:?}", st.f16);
-    }
 }
 
 /// The factors bit for bit (the singular values travel as JSON text, to
@@ -471,40 +359,6 @@ fn gpu_layout_holds_the_f16_factors() {
     let back = VdmTable::from_bytes(&table.to_bytes(), Path::new("t")).unwrap();
     assert_same_factors(&back.compressed, &table.compressed);
     assert_eq!(back.params, table.params);
-}
-
-#[test]
-fn curvature_range_from_surfaces() {
-    let torus = BaseSurface::Torus {
-        major_radius: 1.0,
-        minor_radius: 0.4,
-    };
-    let sphere = BaseSurface::Sphere { radius: 0.5 };
-    let (lo, hi) = world_curvature_range(&[(torus.clone(), 2.0), (sphere.clone(), 1.0)]);
-    assert!((lo + 1.0 / (0.6 * 2.0)).abs() < 1e-12 && (hi - 2.0).abs() < 1e-12);
-    let r = CurvatureRange::from_surfaces(&[(torus, 2.0), (sphere, 1.0)], 0.01, 16);
-    let v = r.values();
-    assert_eq!(v[r.zero_index as usize], 0.0);
-    assert!(r.min() <= lo * 0.01 && r.max() >= hi * 0.01, "{v:?}");
-    assert!(r.min() < 0.0);
-    // Convex only still gets one layer below zero.
-    let r = CurvatureRange::from_surfaces(&[(BaseSurface::Sphere { radius: 1.0 }, 1.0)], 0.1, 4);
-    assert_eq!(r.zero_index, 1);
-    assert!((r.max() - 0.1).abs() < 1e-15 && r.min() < 0.0);
-    // Planes need one layer.
-    let plane = BaseSurface::Plane {
-        size: [1.0, 1.0],
-        tile: [1.0, 1.0],
-        mirror_u: false,
-    };
-    assert_eq!(
-        CurvatureRange::from_surfaces(&[(plane.clone(), 1.0)], 0.1, 8),
-        CurvatureRange::zero()
-    );
-    assert!((world_per_texel(&plane, 2.0, 4, 4) - 0.5).abs() < 1e-15);
-    let (c0, c1, f) = r.locate(0.025);
-    assert_eq!((c0, c1), (1, 2));
-    assert!((f - 0.5).abs() < 1e-12);
 }
 
 #[test]

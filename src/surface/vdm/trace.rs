@@ -2,7 +2,7 @@
 //! against the bilinear relief, in texel units (see the conventions in
 //! [`super`]).
 
-use crate::reference::smallest_root;
+use crate::surface::sample::smallest_root;
 use crate::surface::{AddressMode, HeightMap};
 
 /// Padding of the per-cell root window, in texels (roots on a cell boundary

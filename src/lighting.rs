@@ -426,7 +426,7 @@ mod tests {
         );
     }
 
-    const GLSL_TWIN: &str = include_str!("../../glsl/common/lighting.glsl");
+    const GLSL_TWIN: &str = include_str!("../glsl/common/lighting.glsl");
 
     #[test]
     fn glsl_twin_constants_match() {
