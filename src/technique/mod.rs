@@ -103,7 +103,7 @@ pub enum BaseMesh {
     /// The scene's `density` (or the surface's default).
     Scene,
     /// Patches for a tessellation stage: the renderer pre-subdivides so each
-    /// patch edge spans at most [`crate::render::tess::MAX_PATCH_TEXELS`]
+    /// patch edge spans at most `render::tess::MAX_PATCH_TEXELS`
     /// texels of the height map.
     Patches,
     /// The patch grid of [`BaseMesh::Patches`] with each patch cell cut into

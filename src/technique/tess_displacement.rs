@@ -10,7 +10,7 @@
 //! construction; inner factors are the largest outer one. The TCS culls
 //! patches outside the frustum widened by the largest displacement and
 //! patches whose normal cone, widened by atan(s max|grad h|), is entirely
-//! back-facing. The CPU twin of the factors is `crate::render::tess`.
+//! back-facing. The CPU twin of the factors is `render::tess`.
 
 use super::{
     BaseMesh, MapKind, ParamBinding, ParamKind, ParamSpec, Processing, STANDARD_ANALYSIS, Stages,

@@ -1,7 +1,7 @@
 //! View-dependent displacement mapping (Wang, Wang, Tong, Lin, Hu, Guo &
 //! Shum 2003), part 2: the per-pixel renderer over the precomputed table of
 //! [`crate::surface::vdm`] (built, cached and uploaded by
-//! `crate::render::vdm` only for a scene that draws a `vdm` material).
+//! `render::vdm` only for a scene that draws a `vdm` material).
 //!
 //! Per fragment (`glsl/vdm/main.frag`): the ray `-V` is taken into the
 //! table's texel space with the uv Jacobian (tangent texels of the table's
