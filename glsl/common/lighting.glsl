@@ -1,5 +1,5 @@
 // The one BRDF every technique and the CPU ground truth shade with: the float
-// twin of src/render/lighting.rs (same formula, same operation order, so the
+// twin of src/lighting.rs (same formula, same operation order, so the
 // GPU agrees with the f64 Rust evaluation to float precision).
 //
 // Normalised Blinn-Phong, everything in linear radiometric units:

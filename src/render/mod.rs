@@ -3,10 +3,10 @@
 //! [`derived`]), [`record`] (a frame's draws into a given command buffer),
 //! [`submit`] (the offscreen path: own targets, submit, wait, read back).
 //! [`renderer::Renderer::render`] composes them; [`report`] holds what a
-//! render did; `lighting` is the shading shared with the CPU reference.
+//! render did. The shading it shares with the CPU reference is
+//! [`crate::lighting`].
 
 pub mod derived;
-pub mod lighting;
 pub mod pipelines;
 pub mod plan;
 pub mod prepare;

@@ -20,6 +20,7 @@ use crate::render::renderer::{RenderError, RenderOptions};
 use crate::render::tess::{self, TessReport};
 use crate::scene::camera::Camera;
 use crate::scene::desc::{LightDesc, LoadedScene, MaterialDesc, ObjectDesc, Sampling};
+use crate::scene::maps::reference_jacobian;
 use crate::scene::mesh::{Mesh, Vertex, chord_error};
 use crate::scene::surface::BaseSurface;
 use crate::surface::{BitDepth, MapError, PngShape};
@@ -43,20 +44,6 @@ pub fn default_density(surface: &BaseSurface) -> [u32; 2] {
 /// dense displaced grid get theirs from [`crate::render::tess::base_density`]).
 pub fn object_density(o: &ObjectDesc) -> [u32; 2] {
     o.density.unwrap_or_else(|| default_density(&o.surface))
-}
-
-/// `(|P_u|, |P_v|)` of an object at its uv centre, world units per uv
-/// (object scale included): the Jacobian a derived normal map is baked for.
-/// The normal shader rescales the baked slopes by the pixel's own Jacobian,
-/// which is exact at texel centres but not between them (bilinear weights
-/// act on normals, not slopes) and loses precision where the baked normals
-/// are steep, so each distinct reference Jacobian gets its own map.
-pub fn reference_jacobian(o: &ObjectDesc) -> [f64; 2] {
-    let (lo, hi) = o.surface.uv_bounds();
-    let mid = glam::DVec2::new(0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]));
-    let p = o.surface.eval(mid);
-    let s = o.transform.scale.unwrap_or(1.0);
-    [p.pu.length() * s, p.pv.length() * s]
 }
 
 /// What the plan knows of the device: the limits its decisions use.
@@ -927,7 +914,7 @@ impl Plan {
         b.material_uploads();
         b.objects(&camera)?;
         b.passes();
-        let frame = FRAME_UBO_HEAD_BYTES + crate::render::lighting::LightSet::STD140_SIZE as u64;
+        let frame = FRAME_UBO_HEAD_BYTES + crate::lighting::LightSet::STD140_SIZE as u64;
         b.upload("frame", UploadKind::Uniform, frame);
         Ok(b.plan)
     }

@@ -13,18 +13,19 @@ use crate::gpu::{
     Buffer, BufferUsage, Context, DescriptorPool, DescriptorSet, DescriptorWrite, FilterGpu,
     Format, GraphicsPipeline, Image, ImageDesc, ImageUsage, Sampler, SamplerDesc,
 };
+use crate::lighting::{self, LightSet};
 use crate::render::derived::{self, BuildInput, BuiltMap};
-use crate::render::lighting::{self, LightSet};
 use crate::render::pipelines::{self, ALBEDO_BINDING, HEIGHT_BINDING, PipelineCache};
 use crate::render::plan::{
     self, DrawMode, Plan, PlannedMaterial, PlannedObject, UploadKind, object_model_view,
 };
-use crate::render::renderer::{RenderError, linear_albedo, material_height, view_lights};
+use crate::render::renderer::{RenderError, linear_albedo, view_lights};
 use crate::render::report::RenderReport;
 use crate::render::tess;
 use crate::render::uniforms::Std140;
 use crate::scene::camera::Camera;
 use crate::scene::desc::{LoadedScene, MaterialDesc, ObjectDesc, Sampling};
+use crate::scene::maps::material_height;
 use crate::scene::mesh::{Mesh, Vertex};
 use crate::shader::ShaderCompiler;
 use crate::surface::{AddressMode, BitDepth, HeightMap};
@@ -344,7 +345,7 @@ fn prepare_material(
     let mut height_map = None;
     if pm.height {
         let start = Instant::now();
-        height_map = material_height(scene, &pm.name, m)?;
+        height_map = material_height(scene, &pm.name, m).map_err(input)?;
         up.cost(format!("height map {}", pm.name), start);
     }
     let slope = match &height_map {

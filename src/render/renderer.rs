@@ -10,7 +10,7 @@
 //! [`RenderReport`], never in the plan.
 
 use crate::gpu::{Context, Format, GpuError};
-use crate::render::lighting::{self, Light};
+use crate::lighting::{self, Light};
 use crate::render::pipelines::PipelineCache;
 pub use crate::render::pipelines::shared_set_layouts;
 use crate::render::plan::{DeviceLimits, Plan};
@@ -19,9 +19,8 @@ use crate::render::prepare::{PrepareContext, Prepared, prepare};
 use crate::render::report::RenderReport;
 use crate::render::submit;
 use crate::scene::camera::Camera;
-use crate::scene::desc::{LightDesc, LoadedScene, MaterialDesc};
+use crate::scene::desc::{LightDesc, LoadedScene};
 use crate::shader::{ShaderCompiler, ShaderError};
-use crate::surface::{HeightMap, MapError};
 use glam::DVec3;
 
 #[derive(Debug, thiserror::Error)]
@@ -217,31 +216,6 @@ pub struct Renderer {
     pipelines: PipelineCache,
     /// Where VDM tables are cached on disk (None: memory cache only).
     vdm_cache: Option<std::path::PathBuf>,
-}
-
-fn input(e: impl std::fmt::Display) -> RenderError {
-    RenderError::Input(e.to_string())
-}
-
-/// The height map a material describes (None: flat, h = 0 everywhere).
-pub fn material_height(
-    scene: &LoadedScene,
-    name: &str,
-    m: &MaterialDesc,
-) -> Result<Option<HeightMap>, RenderError> {
-    let ctx = |key: &str| {
-        let key = format!("materials.{name}.{key}");
-        move |e: MapError| input(scene.error(&key, e.to_string()))
-    };
-    if let Some(g) = &m.height {
-        return g.generate().map(Some).map_err(ctx("height"));
-    }
-    if let Some(p) = &m.height_map {
-        return HeightMap::load(scene.resolve(p))
-            .map(Some)
-            .map_err(ctx("height_map"));
-    }
-    Ok(None)
 }
 
 impl Renderer {

@@ -23,6 +23,7 @@ use serde::Serialize;
 
 use crate::scene::desc::MaterialDesc;
 use crate::scene::surface::BaseSurface;
+use crate::scene::vdm::world_per_texel;
 use crate::surface::HeightMap;
 use crate::surface::vdm::{self, BuildOptions, CurvatureRange, VdmError, VdmParams, VdmTable};
 use crate::technique::ResolvedTunables;
@@ -214,7 +215,7 @@ pub fn plan_table(
     ));
     let side = map.0.max(map.1);
     let table_size = (param("table_size") as u32).max(1);
-    let full_wpt = vdm::world_per_texel(&surface, scale, map.0, map.1);
+    let full_wpt = world_per_texel(&surface, scale, map.0, map.1);
     let full_s = if full_wpt > 0.0 && full_wpt.is_finite() {
         m.height_scale / full_wpt
     } else {
@@ -234,7 +235,7 @@ pub fn plan_table(
     } else {
         Some("height scale")
     };
-    let wpt = vdm::world_per_texel(&surface, scale, table[0], table[1]);
+    let wpt = world_per_texel(&surface, scale, table[0], table[1]);
     let wpt = if wpt.is_finite() && wpt > 0.0 {
         wpt
     } else {
