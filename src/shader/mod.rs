@@ -233,16 +233,41 @@ impl ShaderCompiler {
             .map(|_| ())
     }
 
-    fn compile_text(
+    /// `path` with `defines` after the preprocessor (includes resolved,
+    /// macros expanded, inactive `#if` branches dropped): the text shaderc
+    /// compiles. For tests that check the source a variant really contains.
+    pub fn preprocess(
         &self,
         label: &str,
         path: &str,
-        source: &str,
-        kind: shaderc::ShaderKind,
         defines: &[(&str, &str)],
-    ) -> Result<(Arc<[u32]>, Vec<String>), ShaderError> {
-        let root = self.root.clone();
+    ) -> Result<String, ShaderError> {
+        stage_of(path).ok_or_else(|| ShaderError::Stage {
+            label: label.to_string(),
+            path: path.to_string(),
+        })?;
+        let source = self.read(label, path)?;
         let deps = RefCell::new(vec![path.to_string()]);
+        let options = self.options(defines, &deps)?;
+        let result = self
+            .compiler
+            .preprocess(&source, path, "main", Some(&options));
+        drop(options);
+        let artifact = result.map_err(|e| ShaderError::Compile {
+            label: label.to_string(),
+            message: e.to_string(),
+        })?;
+        Ok(artifact.as_text())
+    }
+
+    /// Vulkan 1.3 GLSL options with `defines` and the `#include` resolver,
+    /// which records every file it reads in `deps`.
+    fn options<'a>(
+        &self,
+        defines: &[(&str, &str)],
+        deps: &'a RefCell<Vec<String>>,
+    ) -> Result<shaderc::CompileOptions<'a>, ShaderError> {
+        let root = self.root.clone();
         let mut options =
             shaderc::CompileOptions::new().map_err(|e| ShaderError::Init(e.to_string()))?;
         options.set_target_env(
@@ -254,7 +279,7 @@ impl ShaderCompiler {
         for (n, v) in defines {
             options.add_macro_definition(n, Some(v));
         }
-        options.set_include_callback(|requested, ty, requesting, depth| {
+        options.set_include_callback(move |requested, ty, requesting, depth| {
             if depth > 32 {
                 return Err(format!("#include nested deeper than 32 at {requested}"));
             }
@@ -274,6 +299,19 @@ impl ShaderCompiler {
                 content,
             })
         });
+        Ok(options)
+    }
+
+    fn compile_text(
+        &self,
+        label: &str,
+        path: &str,
+        source: &str,
+        kind: shaderc::ShaderKind,
+        defines: &[(&str, &str)],
+    ) -> Result<(Arc<[u32]>, Vec<String>), ShaderError> {
+        let deps = RefCell::new(vec![path.to_string()]);
+        let options = self.options(defines, &deps)?;
         let result = self
             .compiler
             .compile_into_spirv(source, kind, path, "main", Some(&options));
