@@ -2,7 +2,8 @@
 //   set 0: per-frame uniforms (projection, lights in view space)
 //   set 1: per-material uniforms and maps
 //   set 2: per-object uniforms (camera-relative model-view, base surface)
-// Layouts are std140; the Rust twins live in src/render/uniforms.rs.
+// Blocks are std140. Their Rust side, the descriptor set layouts and the
+// code that writes each block member by member, lives in src/render/.
 #ifndef ASP_BINDINGS_GLSL
 #define ASP_BINDINGS_GLSL
 

@@ -102,9 +102,9 @@ impl GpuLayout {
 }
 
 /// Packs `values` (`n x k` row-major: per texel, `k` factors) into `G`
-/// layers of `width x height` RGBA16F, `n = width * height`, with layer
-/// index `layer_of(texel, g)` and texel index within the layer
-/// `texel_in_layer(texel)`.
+/// layers of `width x height` RGBA16F, `n = width * height`: group `g` of
+/// row `row` goes to the layer and texel index within it that
+/// `place(row, g)` returns.
 pub(super) fn pack(
     values: &[f32],
     k: usize,
