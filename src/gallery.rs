@@ -5,6 +5,7 @@
 //! The stored test references (`tests/references/`) are the same images at
 //! 256x256, made by [`render_technique`].
 
+use crate::error::UserFault;
 use crate::io::{OutputError, write_png_atomic};
 use crate::render::renderer::{RenderError, RenderOptions, Renderer};
 use crate::scene::desc::{SceneDesc, SceneError};
@@ -32,9 +33,9 @@ pub enum GalleryError {
     Output(#[from] OutputError),
 }
 
-impl GalleryError {
-    /// A bad scene or input file (exit code 2 at the CLI).
-    pub fn is_user_error(&self) -> bool {
+/// A bad scene or input file.
+impl UserFault for GalleryError {
+    fn is_user_error(&self) -> bool {
         match self {
             GalleryError::NoScenes | GalleryError::Scene(_) => true,
             GalleryError::Render { source, .. } => source.is_user_error(),

@@ -2,6 +2,7 @@
 
 pub mod accuracy;
 pub mod bench;
+pub mod error;
 pub mod gallery;
 pub mod gpu;
 pub mod io;

@@ -3,6 +3,7 @@
 //! Exit codes: 0 success, 2 bad input (scene, flag, file), 1 internal failure.
 
 use anyhow::Context as _;
+use asperity::error::UserFault;
 use asperity::gpu::{Context, ContextDesc};
 use asperity::reference::truth::TruthOptions;
 use asperity::shader::{ShaderCompiler, default_glsl_root};
@@ -122,7 +123,8 @@ enum Command {
     },
     /// Run a benchmark sweep: cost, error and bytes of every configuration,
     /// appended to DIR/results.csv and DIR/results.jsonl, then plots,
-    /// frontier.md and claims.md. Validation is always off here.
+    /// frontier.md and claims.md. Validation is off unless --validation
+    /// (then any validation error fails the sweep); DIR/meta.json records which.
     Bench {
         /// The sweep file (e.g. assets/sweeps/tradeoff.toml).
         sweep: PathBuf,
@@ -220,7 +222,9 @@ enum VdmCommand {
     },
 }
 
-/// A user mistake: printed as one line, exit code 2.
+/// A user mistake: printed as one line, exit code 2. Made only by [`user`]
+/// (a library error that says it is the user's) and [`bad`] (the CLI's own
+/// checks); anything else leaves `run` as an internal failure, exit code 1.
 #[derive(Debug)]
 struct UserError(String);
 
@@ -279,28 +283,26 @@ fn load_scene(
     let mut overrides = Vec::new();
     if let Some(t) = technique {
         if asperity::technique::find(t).is_none() {
-            return Err(UserError(format!(
+            return Err(bad(format!(
                 "{}: --technique {t}: unknown technique; allowed: {}",
                 path.display(),
                 asperity::technique::names().join(", ")
-            ))
-            .into());
+            )));
         }
         overrides.push(format!("technique=\"{t}\""));
     }
     if let Some((w, h)) = size {
         if !(1..=MAX_IMAGE_SIDE).contains(w) || !(1..=MAX_IMAGE_SIDE).contains(h) {
-            return Err(UserError(format!(
+            return Err(bad(format!(
                 "{}: --size {w}x{h}: each side must be in 1..={MAX_IMAGE_SIDE}",
                 path.display()
-            ))
-            .into());
+            )));
         }
         overrides.push(format!("image.size=[{w},{h}]"));
     }
     overrides.extend(set.iter().cloned());
     asperity::scene::desc::SceneDesc::load(path, &overrides, &asperity::technique::Catalog)
-        .map_err(|e| UserError(e.to_string()).into())
+        .map_err(user)
 }
 
 fn truth_options(shadows: bool, exact_normals: bool, no_cache: bool) -> TruthOptions {
@@ -312,12 +314,23 @@ fn truth_options(shadows: bool, exact_normals: bool, no_cache: bool) -> TruthOpt
     }
 }
 
-fn user(e: asperity::render::renderer::RenderError) -> anyhow::Error {
+/// A library error as the CLI reports it: the user's ([`UserFault`]) as a
+/// [`UserError`], anything else as itself. Add where it happened with
+/// anyhow's `.context(...)`, which both kinds print.
+fn user<E>(e: E) -> anyhow::Error
+where
+    E: UserFault + std::error::Error + Send + Sync + 'static,
+{
     if e.is_user_error() {
         UserError(e.to_string()).into()
     } else {
         e.into()
     }
+}
+
+/// A mistake the CLI's own checks found (a flag out of range).
+fn bad(message: impl Into<String>) -> anyhow::Error {
+    UserError(message.into()).into()
 }
 
 /// The renderer every command uses: shaders from `glsl/`, VDM tables cached
@@ -423,13 +436,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                         ..Default::default()
                     },
                 )
-                .map_err(|e| -> anyhow::Error {
-                    if e.is_user_error() {
-                        UserError(e.to_string()).into()
-                    } else {
-                        e.into()
-                    }
-                })?;
+                .map_err(user)?;
             asperity::io::write_png_atomic(output, &out.color)?;
             if *explain {
                 print!("{}", out.plan.explain());
@@ -457,15 +464,8 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             };
             let ctx = context(cli)?;
             let renderer = cli_renderer(&ctx)?;
-            let report = asperity::gallery::render_gallery(&renderer, &scenes, output).map_err(
-                |e| -> anyhow::Error {
-                    if e.is_user_error() {
-                        UserError(e.to_string()).into()
-                    } else {
-                        e.into()
-                    }
-                },
-            )?;
+            let report =
+                asperity::gallery::render_gallery(&renderer, &scenes, output).map_err(user)?;
             println!(
                 "wrote {} images ({} scenes x {} techniques) to {}",
                 report.entries.len(),
@@ -485,8 +485,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             list,
             no_cache,
         } => {
-            let sweep = asperity::bench::sweep::Sweep::load(sweep, *quick)
-                .map_err(|e| UserError(e.to_string()))?;
+            let sweep = asperity::bench::sweep::Sweep::load(sweep, *quick).map_err(user)?;
             if *list {
                 for c in &sweep.configs {
                     println!("{}", c.key);
@@ -499,11 +498,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             }
             // Off unless asked for: the layer's cost would be in every
             // timing. meta.json records which it was.
-            let ctx = Context::new(&ContextDesc {
-                validation: cli.validation,
-                adapter: cli.adapter.clone(),
-            })
-            .context("creating the Vulkan context")?;
+            let ctx = context(cli)?;
             let renderer = cli_renderer(&ctx)?;
             let summary = asperity::bench::run(
                 &renderer,
@@ -517,13 +512,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                     no_report: false,
                 },
             )
-            .map_err(|e| -> anyhow::Error {
-                if e.is_user_error() {
-                    UserError(e.to_string()).into()
-                } else {
-                    e.into()
-                }
-            })?;
+            .map_err(user)?;
             println!(
                 "bench: {} configurations, {} measured, {} already present, {} left, {:.1} s; see {}/frontier.md and claims.md",
                 summary.configurations,
@@ -620,17 +609,16 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             wireframe,
         } => {
             if size.0 == 0 || size.1 == 0 {
-                return Err(UserError(format!(
+                return Err(bad(format!(
                     "selftest: --size {}x{}: width and height must be at least 1",
                     size.0, size.1
-                ))
-                .into());
+                )));
             }
             let ctx = context(cli)?;
             let shaders = ShaderCompiler::new(default_glsl_root())?;
             let max = ctx.info().max_tessellation_generation_level as f32;
             if !level.is_finite() || *level < 1.0 {
-                return Err(UserError(format!("--level {level}: allowed 1..={max}")).into());
+                return Err(bad(format!("--level {level}: allowed 1..={max}")));
             }
             let clamped = level.min(max);
             if clamped < *level {
@@ -638,11 +626,10 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             }
             let max_dim = ctx.info().max_image_dimension_2d;
             if size.0 > max_dim || size.1 > max_dim {
-                return Err(UserError(format!(
+                return Err(bad(format!(
                     "--size {}x{}: the device allows at most {max_dim} on a side",
                     size.0, size.1
-                ))
-                .into());
+                )));
             }
             // Warm up once: the first submission pays llvmpipe's JIT.
             asperity::selftest::render_triangle(
@@ -681,8 +668,9 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             if e.downcast_ref::<UserError>().is_some() {
-                // One line, whatever a library message holds.
-                let text = e.to_string();
+                // One line, whatever a library message holds (with the
+                // context added on the way out, if any).
+                let text = format!("{e:#}");
                 let parts: Vec<&str> = text
                     .lines()
                     .map(str::trim)
@@ -716,7 +704,6 @@ struct VdmBuildArgs<'a> {
 
 fn vdm_build(a: &VdmBuildArgs) -> anyhow::Result<()> {
     use asperity::surface::vdm::{self, BuildOptions, CurvatureRange, VdmParams};
-    let bad = |m: String| -> anyhow::Error { UserError(m).into() };
     let map = asperity::surface::HeightMap::load(a.heightmap).map_err(|e| bad(e.to_string()))?;
     if !(1..=256).contains(&a.size) {
         return Err(bad(format!("--size {}: allowed 1..=256", a.size)));

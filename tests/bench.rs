@@ -8,6 +8,7 @@ use asperity::bench::record::{Results, Row, read_rows};
 use asperity::bench::report::{frontier_markdown, frontier_rows, groups};
 use asperity::bench::sweep::{QUICK_MAX_CONFIGS, Sweep};
 use asperity::bench::{BenchOptions, claims, run};
+use asperity::error::UserFault as _;
 use asperity::render::renderer::{RenderOptions, Renderer};
 use asperity::technique;
 use std::collections::BTreeSet;

@@ -25,6 +25,7 @@ pub mod report;
 pub mod sweep;
 
 use crate::accuracy::{AccuracyOptions, measure_against};
+use crate::error::UserFault;
 use crate::gpu::PIPELINE_STATISTICS_NAMES;
 use crate::reference::truth::{GroundTruth, TruthOptions, ground_truth};
 use crate::render::plan::UploadKind;
@@ -51,9 +52,9 @@ pub enum BenchError {
     Output(String),
 }
 
-impl BenchError {
-    /// A bad sweep file, scene or folder (exit code 2 at the CLI).
-    pub fn is_user_error(&self) -> bool {
+/// A bad sweep file, scene or folder.
+impl UserFault for BenchError {
+    fn is_user_error(&self) -> bool {
         match self {
             BenchError::Sweep(_) | BenchError::Scene { .. } => true,
             BenchError::Record(RecordError::Exists(_)) => true,

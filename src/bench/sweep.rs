@@ -34,6 +34,13 @@ pub struct SweepError {
     pub message: String,
 }
 
+/// Every sweep error names a key of the sweep file to fix.
+impl crate::error::UserFault for SweepError {
+    fn is_user_error(&self) -> bool {
+        true
+    }
+}
+
 /// Which techniques a sweep (or its size study) runs.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(untagged)]

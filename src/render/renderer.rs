@@ -41,8 +41,8 @@ pub enum RenderError {
     Shader(#[from] ShaderError),
 }
 
-impl RenderError {
-    pub fn is_user_error(&self) -> bool {
+impl crate::error::UserFault for RenderError {
+    fn is_user_error(&self) -> bool {
         matches!(self, RenderError::Input(_))
     }
 }

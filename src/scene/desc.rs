@@ -38,6 +38,12 @@ pub struct SceneError {
     pub message: String,
 }
 
+impl crate::error::UserFault for SceneError {
+    fn is_user_error(&self) -> bool {
+        true
+    }
+}
+
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Sampling {

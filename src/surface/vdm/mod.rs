@@ -125,6 +125,14 @@ pub enum VdmError {
     Corrupt { path: PathBuf, reason: String },
 }
 
+/// A parameter out of range is the caller's; a cache file that cannot be
+/// read or written is not.
+impl crate::error::UserFault for VdmError {
+    fn is_user_error(&self) -> bool {
+        matches!(self, VdmError::InvalidParameter { .. })
+    }
+}
+
 fn invalid(key: &str, value: impl std::fmt::Display, allowed: &str) -> VdmError {
     VdmError::InvalidParameter {
         key: key.into(),
