@@ -703,7 +703,9 @@ struct VdmBuildArgs<'a> {
 }
 
 fn vdm_build(a: &VdmBuildArgs) -> anyhow::Result<()> {
-    use asperity::surface::vdm::{self, BuildOptions, CurvatureRange, VdmParams};
+    use asperity::surface::vdm::{
+        self, BuildOptions, CurvatureSpan, TexelSize, VdmParams, VdmRequest,
+    };
     let map = asperity::surface::HeightMap::load(a.heightmap).map_err(|e| bad(e.to_string()))?;
     if !(1..=256).contains(&a.size) {
         return Err(bad(format!("--size {}: allowed 1..=256", a.size)));
@@ -715,27 +717,8 @@ fn vdm_build(a: &VdmBuildArgs) -> anyhow::Result<()> {
                 a.address
             ))
         })?;
-    let (table_map, factor) = vdm::downsample(&map, a.size);
-    let input_texel = a.texel_size.unwrap_or(1.0 / f64::from(map.width()));
-    let world_per_texel = input_texel * f64::from(factor);
-    if factor > 1 {
-        println!(
-            "downsampled {}x{} to {}x{} (box filter, factor {factor}); a texel is now {world_per_texel} world units",
-            map.width(),
-            map.height(),
-            table_map.width(),
-            table_map.height()
-        );
-    }
-    let (lo, hi) = match a.curvature_range {
-        None => {
-            // One tile round a sphere's equator, kept to a shell of at most a
-            // fifth of the radius of curvature (the grid may reach twice it
-            // on one side, within the 1/2 that validation allows).
-            let s_texels = a.height_scale / world_per_texel;
-            let c = (std::f64::consts::TAU / f64::from(table_map.width())).min(0.2 / s_texels);
-            (-c, c)
-        }
+    let curvatures = match a.curvature_range {
+        None => CurvatureSpan::OneTile,
         Some(text) => {
             let parsed = text
                 .split_once(':')
@@ -743,31 +726,51 @@ fn vdm_build(a: &VdmBuildArgs) -> anyhow::Result<()> {
                     Some((l.trim().parse::<f64>().ok()?, h.trim().parse::<f64>().ok()?))
                 })
                 .filter(|(l, h)| l.is_finite() && h.is_finite() && l <= h);
-            parsed.ok_or_else(|| {
+            let (lo, hi) = parsed.ok_or_else(|| {
                 bad(format!(
                     "--curvature-range {text}: expected MIN:MAX, two finite numbers with MIN <= MAX"
                 ))
-            })?
+            })?;
+            CurvatureSpan::Range(lo, hi)
         }
     };
-    let params = VdmParams {
-        height_scale: a.height_scale,
-        world_per_texel,
-        address,
-        theta_samples: a.theta,
-        phi_samples: a.phi,
-        curvatures: CurvatureRange::covering(lo, hi, a.curvatures),
-        k: a.k,
-        k_mvm: a.k_mvm,
-    };
+    let fit = VdmParams::for_map(
+        &map,
+        &VdmRequest {
+            height_scale: a.height_scale,
+            address,
+            texel: TexelSize::Input(a.texel_size.unwrap_or(1.0 / f64::from(map.width()))),
+            max_side: a.size,
+            max_scale_texels: None,
+            theta_samples: a.theta,
+            phi_samples: a.phi,
+            curvature_samples: a.curvatures,
+            curvatures,
+            max_bend: None,
+            k: a.k,
+            k_mvm: a.k_mvm,
+            fit_rank: false,
+        },
+    );
+    let params = fit.params;
+    if fit.factor > 1 {
+        println!(
+            "downsampled {}x{} to {}x{} (box filter, factor {}); a texel is now {} world units",
+            map.width(),
+            map.height(),
+            fit.map.width(),
+            fit.map.height(),
+            fit.factor,
+            params.world_per_texel
+        );
+    }
     let options = BuildOptions {
         cache_dir: (!a.no_cache).then(vdm::default_cache_dir),
         progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
     };
-    let table = vdm::build(&table_map, &params, &options).map_err(|e| match e {
-        vdm::VdmError::InvalidParameter { .. } => bad(format!("{}: {e}", a.heightmap.display())),
-        e => e.into(),
-    })?;
+    let table = vdm::build(&fit.map, &params, &options)
+        .map_err(user)
+        .with_context(|| a.heightmap.display().to_string())?;
     table.save(a.output)?;
     let st = &table.stats;
     let mb = |b: u64| b as f64 / (1024.0 * 1024.0);

@@ -12,8 +12,10 @@
 //! texels (a deeper slab makes every traced ray cross more cells; only the
 //! extremes reach it). The curvature samples cover the normal curvatures
 //! of the material's objects, cut to `S |c| <= 0.4` (the table's model needs
-//! a shell thinner than half the radius of curvature). The plan records
-//! every such decision (`--explain`).
+//! a shell thinner than half the radius of curvature). The arithmetic is
+//! [`VdmParams::for_map`]'s, shared with `asperity vdm build`; this module
+//! supplies the material's request. The plan records every such decision
+//! (`--explain`).
 
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -24,7 +26,10 @@ use serde::Serialize;
 use crate::scene::desc::MaterialDesc;
 use crate::scene::surface::BaseSurface;
 use crate::surface::HeightMap;
-use crate::surface::vdm::{self, BuildOptions, CurvatureRange, VdmError, VdmParams, VdmTable};
+use crate::surface::vdm::{
+    self, BuildOptions, CurvatureRange, CurvatureSpan, DownsampleReason, TexelSize, VdmError,
+    VdmParams, VdmRequest, VdmTable,
+};
 use crate::technique::TechniqueInfo;
 
 /// The largest height scale, in table texels, a table is built for.
@@ -108,66 +113,9 @@ fn memory() -> &'static Mutex<HashMap<u64, Arc<VdmTable>>> {
     CACHE.get_or_init(|| Mutex::new(HashMap::new()))
 }
 
-/// The range of the curvature the shader computes along a view, in table
-/// texel units: `c = kappa / (w_t alpha^2)` with `kappa = II(t, t)` the
-/// normal curvature along the unit tangent `t` and `alpha` the table texels
-/// per world unit along it (`w_t` the table's texel size). On a non-square
-/// texel footprint (a square map on a sphere: twice as wide as tall at the
-/// equator) it spreads well beyond `kappa w_t`, so the range is sampled over
-/// each surface (16 x 16 uv, poles excluded, 32 directions) rather than taken
-/// from the principal curvatures alone.
-pub fn texel_curvature_range(
-    objects: &[(BaseSurface, f64)],
-    width: u32,
-    height: u32,
-    world_per_texel: f64,
-) -> (f64, f64) {
-    let mut range = (0.0f64, 0.0f64);
-    for (surface, scale) in objects {
-        if matches!(surface, BaseSurface::Plane { .. }) || !(scale.is_finite() && *scale > 0.0) {
-            continue;
-        }
-        let (lo, hi) = surface.uv_bounds();
-        for i in 0..16 {
-            for j in 0..16 {
-                let u = lo[0] + (hi[0] - lo[0]) * (f64::from(i) + 0.5) / 16.0;
-                let v = lo[1] + (hi[1] - lo[1]) * (0.05 + 0.9 * (f64::from(j) + 0.5) / 16.0);
-                let p = surface.eval(glam::DVec2::new(u, v));
-                let au = p.pu.length() * scale / f64::from(width);
-                let av = p.pv.length() * scale / f64::from(height);
-                if au.is_nan() || av.is_nan() || au <= 0.0 || av <= 0.0 {
-                    continue;
-                }
-                let (t, b) = (p.tangent(), p.bitangent());
-                for k in 0..32 {
-                    let psi = f64::from(k) * std::f64::consts::PI / 32.0;
-                    let dir = psi.cos() * t + psi.sin() * b;
-                    let kappa = p.normal_curvature(psi.cos(), psi.sin()) / scale;
-                    // Texel offsets of the world tangent `dir`: through the
-                    // inverse Jacobian (P_u, P_v need not be orthogonal).
-                    let (pu, pv) = (p.pu * scale, p.pv * scale);
-                    let (guu, guv, gvv) = (pu.dot(pu), pu.dot(pv), pv.dot(pv));
-                    let det = guu * gvv - guv * guv;
-                    if det.is_nan() || det <= 0.0 {
-                        continue;
-                    }
-                    let (xu, xv) = (dir.dot(pu), dir.dot(pv));
-                    let du = (gvv * xu - guv * xv) / det;
-                    let dv = (guu * xv - guv * xu) / det;
-                    let alpha2 = (du * f64::from(width)).powi(2) + (dv * f64::from(height)).powi(2);
-                    let c = kappa / (world_per_texel * alpha2);
-                    if c.is_finite() {
-                        range = (range.0.min(c), range.1.max(c));
-                    }
-                }
-            }
-        }
-    }
-    range
-}
-
 /// The parameters and table map for `map` under material `m` drawn on
-/// `objects` (`(surface, uniform scale)`, the first sets the texel size).
+/// `objects` (`(surface, uniform scale)`, the first sets the texel size):
+/// the material's tunables as a [`VdmRequest`] for [`VdmParams::for_map`].
 pub fn params_for(
     t: &TechniqueInfo,
     m: &MaterialDesc,
@@ -183,84 +131,49 @@ pub fn params_for(
         },
         1.0,
     ));
-    let side = map.width().max(map.height());
-    let table_size = (param("table_size") as u32).max(1);
-    let full_wpt = vdm::world_per_texel(&surface, scale, map.width(), map.height());
-    let full_s = if full_wpt > 0.0 && full_wpt.is_finite() {
-        m.height_scale / full_wpt
-    } else {
-        0.0
-    };
-    let by_scale = (full_s / MAX_SCALE_TEXELS)
-        .ceil()
-        .max(1.0)
-        .min(f64::from(side)) as u32;
-    let max_side = table_size.min(side / by_scale).max(1);
-    let (table_map, factor) = vdm::downsample(map, max_side);
-    let reason = if factor == 1 {
-        None
-    } else if side.div_ceil(table_size) >= by_scale {
-        Some("table_size")
-    } else {
-        Some("height scale")
-    };
-    let wpt = vdm::world_per_texel(&surface, scale, table_map.width(), table_map.height());
-    let wpt = if wpt.is_finite() && wpt > 0.0 {
-        wpt
-    } else {
-        1.0
-    };
-    let mut params = VdmParams::new(m.height_scale, wpt);
-    params.address = m.address;
-    params.theta_samples = param("theta_samples") as u32;
-    params.phi_samples = param("phi_samples") as u32;
-    let s_tex = params.scale_texels();
-    let count = param("curvatures") as u32;
-    let (lo, hi) = texel_curvature_range(objects, table_map.width(), table_map.height(), wpt);
-    let mut curvatures = CurvatureRange::covering(lo, hi, count);
-    let mut cut = false;
-    let bend = s_tex * curvatures.min().abs().max(curvatures.max().abs());
-    if bend > MAX_BEND {
-        let limit = MAX_BEND / s_tex;
-        curvatures = CurvatureRange::covering(lo.max(-limit), hi.min(limit), count);
-        // The grid may overshoot one side; scale the step back within.
-        let reach = curvatures.min().abs().max(curvatures.max().abs());
-        if reach * s_tex > MAX_BEND && reach > 0.0 {
-            curvatures.step *= MAX_BEND / (reach * s_tex);
-        }
-        cut = true;
-    }
-    params.curvatures = curvatures;
-    let rows = u64::from(table_map.width()) * u64::from(table_map.height());
-    params.k = (param("k") as u64)
-        .min(rows)
-        .min(params.columns() as u64)
-        .max(1) as u32;
-    params.k_mvm = (param("k_mvm") as u64)
-        .min(rows)
-        .min(params.mvm_columns() as u64)
-        .max(1) as u32;
+    let fit = VdmParams::for_map(
+        map,
+        &VdmRequest {
+            height_scale: m.height_scale,
+            address: m.address,
+            texel: TexelSize::Surface(surface, scale),
+            max_side: param("table_size") as u32,
+            max_scale_texels: Some(MAX_SCALE_TEXELS),
+            theta_samples: param("theta_samples") as u32,
+            phi_samples: param("phi_samples") as u32,
+            curvature_samples: param("curvatures") as u32,
+            curvatures: CurvatureSpan::Surfaces(objects.to_vec()),
+            max_bend: Some(MAX_BEND),
+            k: param("k") as u32,
+            k_mvm: param("k_mvm") as u32,
+            fit_rank: true,
+        },
+    );
+    let params = fit.params;
     let report = VdmReport {
         material: String::new(),
         map: [map.width(), map.height()],
-        table: [table_map.width(), table_map.height()],
-        downsample: factor,
-        downsample_reason: reason,
+        table: [fit.map.width(), fit.map.height()],
+        downsample: fit.factor,
+        downsample_reason: fit.reason.map(|r| match r {
+            DownsampleReason::MaxSide => "table_size",
+            DownsampleReason::HeightScale => "height scale",
+        }),
         theta_samples: params.theta_samples,
         phi_samples: params.phi_samples,
         curvatures: params.curvatures,
-        curvature_cut: cut,
+        curvature_cut: fit.curvature_cut,
         k: params.k,
         k_mvm: params.k_mvm,
-        scale_texels: s_tex,
-        world_per_texel: wpt,
+        scale_texels: params.scale_texels(),
+        world_per_texel: params.world_per_texel,
         texture_bytes: 0,
         source: "built",
         build_seconds: 0.0,
         depth_rmse_texels: 0.0,
         hit_miss_disagreement: 0.0,
     };
-    (table_map, params, report)
+    (fit.map, params, report)
 }
 
 /// The table of `map` for material `name` (see [`params_for`]): from the

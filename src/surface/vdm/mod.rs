@@ -70,6 +70,7 @@
 //! GPU ([`GpuLayout`]).
 
 pub mod layout;
+mod params;
 mod svd;
 #[cfg(test)]
 mod tests;
@@ -86,6 +87,9 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 pub use layout::{GpuLayout, TextureArray};
+pub use params::{
+    CurvatureSpan, DownsampleReason, TexelSize, VdmFit, VdmRequest, texel_curvature_range,
+};
 pub use trace::Tracer;
 
 use crate::scene::surface::BaseSurface;
