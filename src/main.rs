@@ -3,6 +3,7 @@
 //! Exit codes: 0 success, 2 bad input (scene, flag, file), 1 internal failure.
 
 use anyhow::Context as _;
+use asperity::error::UserFault;
 use asperity::gpu::{Context, ContextDesc};
 use asperity::reference::truth::TruthOptions;
 use asperity::shader::{ShaderCompiler, default_glsl_root};
@@ -127,7 +128,8 @@ enum Command {
     },
     /// Run a benchmark sweep: cost, error and bytes of every configuration,
     /// appended to DIR/results.csv and DIR/results.jsonl, then plots,
-    /// frontier.md and claims.md. Validation is always off here.
+    /// frontier.md and claims.md. Validation is off unless --validation
+    /// (then any validation error fails the sweep); DIR/meta.json records which.
     Bench {
         /// The sweep file (e.g. assets/sweeps/tradeoff.toml).
         sweep: PathBuf,
@@ -225,7 +227,9 @@ enum VdmCommand {
     },
 }
 
-/// A user mistake: printed as one line, exit code 2.
+/// A user mistake: printed as one line, exit code 2. Made only by [`user`]
+/// (a library error that says it is the user's) and [`bad`] (the CLI's own
+/// checks); anything else leaves `run` as an internal failure, exit code 1.
 #[derive(Debug)]
 struct UserError(String);
 
@@ -284,28 +288,26 @@ fn load_scene(
     let mut overrides = Vec::new();
     if let Some(t) = technique {
         if asperity::technique::find(t).is_none() {
-            return Err(UserError(format!(
+            return Err(bad(format!(
                 "{}: --technique {t}: unknown technique; allowed: {}",
                 path.display(),
                 asperity::technique::names().join(", ")
-            ))
-            .into());
+            )));
         }
         overrides.push(format!("technique=\"{t}\""));
     }
     if let Some((w, h)) = size {
         if !(1..=MAX_IMAGE_SIDE).contains(w) || !(1..=MAX_IMAGE_SIDE).contains(h) {
-            return Err(UserError(format!(
+            return Err(bad(format!(
                 "{}: --size {w}x{h}: each side must be in 1..={MAX_IMAGE_SIDE}",
                 path.display()
-            ))
-            .into());
+            )));
         }
         overrides.push(format!("image.size=[{w},{h}]"));
     }
     overrides.extend(set.iter().cloned());
     asperity::scene::desc::SceneDesc::load(path, &overrides, &asperity::technique::Catalog)
-        .map_err(|e| UserError(e.to_string()).into())
+        .map_err(user)
 }
 
 fn truth_options(shadows: bool, exact_normals: bool, no_cache: bool) -> TruthOptions {
@@ -317,12 +319,23 @@ fn truth_options(shadows: bool, exact_normals: bool, no_cache: bool) -> TruthOpt
     }
 }
 
-fn user(e: asperity::render::renderer::RenderError) -> anyhow::Error {
+/// A library error as the CLI reports it: the user's ([`UserFault`]) as a
+/// [`UserError`], anything else as itself. Add where it happened with
+/// anyhow's `.context(...)`, which both kinds print.
+fn user<E>(e: E) -> anyhow::Error
+where
+    E: UserFault + std::error::Error + Send + Sync + 'static,
+{
     if e.is_user_error() {
         UserError(e.to_string()).into()
     } else {
         e.into()
     }
+}
+
+/// A mistake the CLI's own checks found (a flag out of range).
+fn bad(message: impl Into<String>) -> anyhow::Error {
+    UserError(message.into()).into()
 }
 
 /// The renderer every command uses: shaders from `glsl/`, VDM tables cached
@@ -424,28 +437,19 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 flag_back_faces: *flag_back_faces,
                 ..Default::default()
             };
-            let render_error = |e: asperity::render::renderer::RenderError| -> anyhow::Error {
-                if e.is_user_error() {
-                    UserError(e.to_string()).into()
-                } else {
-                    e.into()
-                }
-            };
             if *dry_run {
                 let limits = asperity::render::plan::DeviceLimits::assumed_lavapipe();
-                let plan = asperity::render::plan::Plan::new(&loaded, &limits, &options)
-                    .map_err(render_error)?;
+                let plan =
+                    asperity::render::plan::Plan::new(&loaded, &limits, &options).map_err(user)?;
                 print!("{}", plan.explain());
                 return Ok(());
             }
             let Some(output) = output else {
-                return Err(
-                    UserError("render: -o OUT.png is required without --dry-run".into()).into(),
-                );
+                return Err(bad("render: -o OUT.png is required without --dry-run"));
             };
             let ctx = context(cli)?;
             let renderer = cli_renderer(&ctx)?;
-            let out = renderer.render(&loaded, &options).map_err(render_error)?;
+            let out = renderer.render(&loaded, &options).map_err(user)?;
             asperity::io::write_png_atomic(output, &out.color)?;
             if *explain {
                 print!("{}", out.plan.explain());
@@ -474,15 +478,8 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             };
             let ctx = context(cli)?;
             let renderer = cli_renderer(&ctx)?;
-            let report = asperity::gallery::render_gallery(&renderer, &scenes, output).map_err(
-                |e| -> anyhow::Error {
-                    if e.is_user_error() {
-                        UserError(e.to_string()).into()
-                    } else {
-                        e.into()
-                    }
-                },
-            )?;
+            let report =
+                asperity::gallery::render_gallery(&renderer, &scenes, output).map_err(user)?;
             println!(
                 "wrote {} images ({} scenes x {} techniques) to {}",
                 report.entries.len(),
@@ -502,8 +499,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             list,
             no_cache,
         } => {
-            let sweep = asperity::bench::sweep::Sweep::load(sweep, *quick)
-                .map_err(|e| UserError(e.to_string()))?;
+            let sweep = asperity::bench::sweep::Sweep::load(sweep, *quick).map_err(user)?;
             if *list {
                 for c in &sweep.configs {
                     println!("{}", c.key);
@@ -516,11 +512,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             }
             // Off unless asked for: the layer's cost would be in every
             // timing. meta.json records which it was.
-            let ctx = Context::new(&ContextDesc {
-                validation: cli.validation,
-                adapter: cli.adapter.clone(),
-            })
-            .context("creating the Vulkan context")?;
+            let ctx = context(cli)?;
             let renderer = cli_renderer(&ctx)?;
             let summary = asperity::bench::run(
                 &renderer,
@@ -534,13 +526,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                     no_report: false,
                 },
             )
-            .map_err(|e| -> anyhow::Error {
-                if e.is_user_error() {
-                    UserError(e.to_string()).into()
-                } else {
-                    e.into()
-                }
-            })?;
+            .map_err(user)?;
             println!(
                 "bench: {} configurations, {} measured, {} already present, {} left, {:.1} s; see {}/frontier.md and claims.md",
                 summary.configurations,
@@ -637,17 +623,16 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             wireframe,
         } => {
             if size.0 == 0 || size.1 == 0 {
-                return Err(UserError(format!(
+                return Err(bad(format!(
                     "selftest: --size {}x{}: width and height must be at least 1",
                     size.0, size.1
-                ))
-                .into());
+                )));
             }
             let ctx = context(cli)?;
             let shaders = ShaderCompiler::new(default_glsl_root())?;
             let max = ctx.info().max_tessellation_generation_level as f32;
             if !level.is_finite() || *level < 1.0 {
-                return Err(UserError(format!("--level {level}: allowed 1..={max}")).into());
+                return Err(bad(format!("--level {level}: allowed 1..={max}")));
             }
             let clamped = level.min(max);
             if clamped < *level {
@@ -655,11 +640,10 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             }
             let max_dim = ctx.info().max_image_dimension_2d;
             if size.0 > max_dim || size.1 > max_dim {
-                return Err(UserError(format!(
+                return Err(bad(format!(
                     "--size {}x{}: the device allows at most {max_dim} on a side",
                     size.0, size.1
-                ))
-                .into());
+                )));
             }
             // Warm up once: the first submission pays llvmpipe's JIT.
             asperity::selftest::render_triangle(
@@ -698,8 +682,9 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             if e.downcast_ref::<UserError>().is_some() {
-                // One line, whatever a library message holds.
-                let text = e.to_string();
+                // One line, whatever a library message holds (with the
+                // context added on the way out, if any).
+                let text = format!("{e:#}");
                 let parts: Vec<&str> = text
                     .lines()
                     .map(str::trim)
@@ -732,8 +717,8 @@ struct VdmBuildArgs<'a> {
 }
 
 fn vdm_build(a: &VdmBuildArgs) -> anyhow::Result<()> {
-    use asperity::surface::vdm::{self, BuildOptions, CurvatureRange, VdmParams};
-    let bad = |m: String| -> anyhow::Error { UserError(m).into() };
+    use asperity::scene::vdm_params::{CurvatureSpan, TexelSize, VdmRequest};
+    use asperity::surface::vdm::{self, BuildOptions, VdmParams};
     let map = asperity::surface::HeightMap::load(a.heightmap).map_err(|e| bad(e.to_string()))?;
     if !(1..=256).contains(&a.size) {
         return Err(bad(format!("--size {}: allowed 1..=256", a.size)));
@@ -745,27 +730,8 @@ fn vdm_build(a: &VdmBuildArgs) -> anyhow::Result<()> {
                 a.address
             ))
         })?;
-    let (table_map, factor) = vdm::downsample(&map, a.size);
-    let input_texel = a.texel_size.unwrap_or(1.0 / f64::from(map.width()));
-    let world_per_texel = input_texel * f64::from(factor);
-    if factor > 1 {
-        println!(
-            "downsampled {}x{} to {}x{} (box filter, factor {factor}); a texel is now {world_per_texel} world units",
-            map.width(),
-            map.height(),
-            table_map.width(),
-            table_map.height()
-        );
-    }
-    let (lo, hi) = match a.curvature_range {
-        None => {
-            // One tile round a sphere's equator, kept to a shell of at most a
-            // fifth of the radius of curvature (the grid may reach twice it
-            // on one side, within the 1/2 that validation allows).
-            let s_texels = a.height_scale / world_per_texel;
-            let c = (std::f64::consts::TAU / f64::from(table_map.width())).min(0.2 / s_texels);
-            (-c, c)
-        }
+    let curvatures = match a.curvature_range {
+        None => CurvatureSpan::OneTile,
         Some(text) => {
             let parsed = text
                 .split_once(':')
@@ -773,31 +739,51 @@ fn vdm_build(a: &VdmBuildArgs) -> anyhow::Result<()> {
                     Some((l.trim().parse::<f64>().ok()?, h.trim().parse::<f64>().ok()?))
                 })
                 .filter(|(l, h)| l.is_finite() && h.is_finite() && l <= h);
-            parsed.ok_or_else(|| {
+            let (lo, hi) = parsed.ok_or_else(|| {
                 bad(format!(
                     "--curvature-range {text}: expected MIN:MAX, two finite numbers with MIN <= MAX"
                 ))
-            })?
+            })?;
+            CurvatureSpan::Range(lo, hi)
         }
     };
-    let params = VdmParams {
-        height_scale: a.height_scale,
-        world_per_texel,
-        address,
-        theta_samples: a.theta,
-        phi_samples: a.phi,
-        curvatures: CurvatureRange::covering(lo, hi, a.curvatures),
-        k: a.k,
-        k_mvm: a.k_mvm,
-    };
+    let fit = VdmParams::for_map(
+        &map,
+        &VdmRequest {
+            height_scale: a.height_scale,
+            address,
+            texel: TexelSize::Input(a.texel_size.unwrap_or(1.0 / f64::from(map.width()))),
+            max_side: a.size,
+            max_scale_texels: None,
+            theta_samples: a.theta,
+            phi_samples: a.phi,
+            curvature_samples: a.curvatures,
+            curvatures,
+            max_bend: None,
+            k: a.k,
+            k_mvm: a.k_mvm,
+            fit_rank: false,
+        },
+    );
+    let params = fit.params;
+    if fit.factor > 1 {
+        println!(
+            "downsampled {}x{} to {}x{} (box filter, factor {}); a texel is now {} world units",
+            map.width(),
+            map.height(),
+            fit.map.width(),
+            fit.map.height(),
+            fit.factor,
+            params.world_per_texel
+        );
+    }
     let options = BuildOptions {
         cache_dir: (!a.no_cache).then(vdm::default_cache_dir),
         progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
     };
-    let table = vdm::build(&table_map, &params, &options).map_err(|e| match e {
-        vdm::VdmError::InvalidParameter { .. } => bad(format!("{}: {e}", a.heightmap.display())),
-        e => e.into(),
-    })?;
+    let table = vdm::build(&fit.map, &params, &options)
+        .map_err(user)
+        .with_context(|| a.heightmap.display().to_string())?;
     table.save(a.output)?;
     let st = &table.stats;
     let mb = |b: u64| b as f64 / (1024.0 * 1024.0);

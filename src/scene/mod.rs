@@ -7,6 +7,7 @@ pub mod maps;
 pub mod mesh;
 pub mod surface;
 pub mod vdm;
+pub mod vdm_params;
 
 use glam::{DMat3, DMat4, DQuat, DVec3};
 
