@@ -404,6 +404,9 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 },
             )
             .map_err(user)?;
+            for w in &acc.render.plan.warnings {
+                eprintln!("warning: {w}");
+            }
             if let Some(dir) = images {
                 asperity::io::write_png_atomic(&dir.join("technique.png"), &acc.render.color)?;
                 asperity::io::write_png_atomic(&dir.join("truth.png"), &acc.truth.color)?;
@@ -441,6 +444,9 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 let limits = asperity::render::plan::DeviceLimits::assumed_lavapipe();
                 let plan =
                     asperity::render::plan::Plan::new(&loaded, &limits, &options).map_err(user)?;
+                for w in &plan.warnings {
+                    eprintln!("warning: {w}");
+                }
                 print!("{}", plan.explain());
                 return Ok(());
             }
@@ -450,6 +456,9 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             let ctx = context(cli)?;
             let renderer = cli_renderer(&ctx)?;
             let out = renderer.render(&loaded, &options).map_err(user)?;
+            for w in &out.plan.warnings {
+                eprintln!("warning: {w}");
+            }
             asperity::io::write_png_atomic(output, &out.color)?;
             if *explain {
                 print!("{}", out.plan.explain());

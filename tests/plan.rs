@@ -54,6 +54,8 @@ fn a_plan_made_without_a_device_is_the_plan_a_render_follows() {
         let o: Vec<&str> = overrides.iter().map(String::as_str).collect();
         let scene = shipped(name, &o);
         let dry = Plan::new(&scene, &assumed, &options).unwrap();
+        // No shipped scene deserves a warning.
+        assert!(dry.warnings.is_empty(), "{name}: {:?}", dry.warnings);
         let out = renderer.render(&scene, &options).unwrap();
         if renderer.limits().lavapipe {
             assert_eq!(
@@ -180,5 +182,41 @@ fn the_renderer_compares_no_technique_name() {
         found.is_empty(),
         "technique names in src/render/:\n{}",
         found.join("\n")
+    );
+}
+
+#[test]
+fn maps_say_what_they_are_and_warn_when_stretched_or_terraced() {
+    let options = RenderOptions::default();
+    let limits = DeviceLimits::assumed_lavapipe();
+    // brick-photo: a 512x512 8-bit grey photo as height and albedo.
+    let photo = shipped("brick-photo", &["image.size=[64,64]"]);
+    let plan = Plan::new(&photo, &limits, &options).unwrap();
+    let text = plan.explain();
+    assert!(
+        text.contains("height map: 512x512 texels, 8-bit, 1 channel(s), grey"),
+        "{text}"
+    );
+    assert!(text.contains("albedo map: 512x512 texels"), "{text}");
+    let [u, v] = plan.texel_sizes[0].1;
+    assert!((u - 2.0 / 512.0).abs() < 1e-12 && (v - 2.0 / 512.0).abs() < 1e-12);
+    assert!(plan.warnings.is_empty(), "{:?}", plan.warnings);
+    // The same photo on a 4x2 plane: stretched by 100 %.
+    let wide = shipped(
+        "brick-photo",
+        &["image.size=[64,64]", "objects.0.surface.size=[4.0, 2.0]"],
+    );
+    let w = Plan::new(&wide, &limits, &options).unwrap().warnings;
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(w[0].contains("stretched 100.0 %"), "{w:?}");
+    // Tall relief from an 8-bit map, seen close: each step is pixels high.
+    let tall = shipped(
+        "brick-photo",
+        &["image.size=[512,512]", "materials.photo.height_scale=2.0"],
+    );
+    let w = Plan::new(&tall, &limits, &options).unwrap().warnings;
+    assert!(
+        w.iter().any(|l| l.contains("8-bit height map steps")),
+        "{w:?}"
     );
 }

@@ -116,6 +116,7 @@ fn flat() -> MapShape {
         width: 1,
         height: 1,
         bits: 16,
+        channels: 1,
     }
 }
 

@@ -125,6 +125,8 @@ pub struct MapShape {
     pub height: u32,
     /// 8 or 16.
     pub bits: u32,
+    /// Channels in the file (1 for a generator).
+    pub channels: u32,
 }
 
 impl MapShape {
@@ -133,6 +135,16 @@ impl MapShape {
             width: p.width,
             height: p.height,
             bits: if p.bits == BitDepth::Eight { 8 } else { 16 },
+            channels: p.channels as u32,
+        }
+    }
+
+    /// How a texel of this map becomes one height (the loader's rule).
+    pub fn height_rule(&self) -> &'static str {
+        match self.channels {
+            1 => "grey",
+            2 => "grey, alpha ignored",
+            _ => "luma 0.2126 R + 0.7152 G + 0.0722 B of the stored values, alpha ignored",
         }
     }
 
@@ -367,6 +379,12 @@ pub struct Plan {
     /// drawn from inside too.
     pub inside_shell: Vec<String>,
     pub workarounds: Vec<Workaround>,
+    /// One line each: inputs that render, but likely not as meant (the CLI
+    /// prints them to stderr).
+    pub warnings: Vec<String>,
+    /// Per object with a height map: world units per texel along u and v
+    /// at its uv centre.
+    pub texel_sizes: Vec<(String, [f64; 2])>,
     /// Every texture and buffer the renderer uploads, in upload order.
     pub uploads: Vec<Upload>,
 }
@@ -392,6 +410,7 @@ fn height_shape(
             width: size.width,
             height: size.height,
             bits: 16,
+            channels: 1,
         }));
     }
     if let Some(p) = &m.height_map {
@@ -665,6 +684,7 @@ impl Builder<'_> {
                     width: 1,
                     height: 1,
                     bits: 16,
+                    channels: 1,
                 });
                 self.upload(
                     format!("{}-height", pm.name),
@@ -732,6 +752,9 @@ impl Builder<'_> {
             self.plan
                 .chord_errors
                 .push((name.clone(), chord.max * s, chord.rms * s));
+            if let Some(shape) = pm.height_map {
+                self.map_checks(&name, o, m, &shape, camera);
+            }
             let tessellated = t.stages.tess_control.is_some();
             if tessellated {
                 let mesh = Mesh::tessellate(&o.surface, nu, nv).map_err(mesh_error)?;
@@ -805,6 +828,51 @@ impl Builder<'_> {
             });
         }
         Ok(())
+    }
+
+    /// World units per texel of `o`'s height map, and the warnings a map
+    /// deserves on this object: a plane whose aspect differs from its
+    /// map's by more than 1 % (the map is stretched), an 8-bit map whose
+    /// height step exceeds a pixel at the object's distance (it terraces).
+    fn map_checks(
+        &mut self,
+        name: &str,
+        o: &ObjectDesc,
+        m: &MaterialDesc,
+        shape: &MapShape,
+        camera: &Camera,
+    ) {
+        let [ju, jv] = reference_jacobian(o);
+        let texel = [ju / f64::from(shape.width), jv / f64::from(shape.height)];
+        self.plan.texel_sizes.push((name.to_string(), texel));
+        if let BaseSurface::Plane { size, tile, .. } = o.surface {
+            let world = (size[0] / tile[0]) / (size[1] / tile[1]);
+            let map = f64::from(shape.width) / f64::from(shape.height);
+            let off = (world / map - 1.0).abs();
+            if off > 0.01 {
+                self.plan.warnings.push(format!(
+                    "{name}: the plane's tile is {:.4}x{:.4} world units but its height map is {}x{} texels: the map is stretched {:.1} % along one side",
+                    size[0] / tile[0],
+                    size[1] / tile[1],
+                    shape.width,
+                    shape.height,
+                    100.0 * off
+                ));
+            }
+        }
+        if shape.bits == 8 && m.height_scale > 0.0 {
+            let step = m.height_scale / 255.0;
+            let centre = object_model_view(camera, o).transform_point3(DVec3::ZERO);
+            let distance = centre.length().max(camera.near);
+            let pixel = 2.0 * distance * (0.5 * camera.fov_y_deg.to_radians()).tan()
+                / f64::from(camera.height);
+            if step > pixel {
+                self.plan.warnings.push(format!(
+                    "{name}: its 8-bit height map steps {step:.4e} world units ({:.2} pixels at its distance): the relief terraces; a 16-bit map steps 257x finer",
+                    step / pixel
+                ));
+            }
+        }
     }
 
     /// The frame's passes: main, then pass k of every multi-pass material
@@ -904,6 +972,8 @@ impl Plan {
                 tessellation: Vec::new(),
                 inside_shell: Vec::new(),
                 workarounds: Vec::new(),
+                warnings: Vec::new(),
+                texel_sizes: Vec::new(),
                 uploads: Vec::new(),
             },
         };
@@ -983,6 +1053,14 @@ impl Plan {
                 ));
             }
         }
+        for (name, [u, v]) in &self.texel_sizes {
+            s.push_str(&format!(
+                "  {name}: a height texel spans {u:.4e} x {v:.4e} world units (u x v)\n"
+            ));
+        }
+        for w in &self.warnings {
+            s.push_str(&format!("  warning: {w}\n"));
+        }
         if !self.inside_shell.is_empty() {
             s.push_str(&format!(
                 "  eye inside the relief shell of: {} (marches start at the eye: the lowest level drawn facing it, the shell from behind, the side walls)\n",
@@ -1030,6 +1108,19 @@ impl Plan {
                 .collect();
             if !set.is_empty() {
                 s.push_str(&format!("      tunables set: {}\n", set.join(", ")));
+            }
+            if let Some(h) = &m.height_map {
+                s.push_str(&format!(
+                    "      height map: {}x{} texels, {}-bit, {} channel(s), {}\n",
+                    h.width,
+                    h.height,
+                    h.bits,
+                    h.channels,
+                    h.height_rule()
+                ));
+            }
+            if let Some([w, h]) = m.albedo_size {
+                s.push_str(&format!("      albedo map: {w}x{h} texels, sRGB 8-bit\n"));
             }
             for d in &m.derived {
                 s.push_str(&format!("      {}\n", derived::explain(d, &m.name)));
