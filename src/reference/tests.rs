@@ -704,15 +704,7 @@ fn timing_note() {
 const VDM_N: u32 = 32;
 
 fn vdm_bricks() -> HeightMap {
-    GeneratorDesc::Bricks(Bricks {
-        size: MapSize::square(VDM_N),
-        columns: 4,
-        rows: 8,
-        mortar: 0.12,
-        bevel: 0.15,
-    })
-    .generate()
-    .unwrap()
+    crate::surface::generators::fixtures::bricks(VDM_N)
 }
 
 /// The truth's distance along `ray`. Kept out of line: rustc 1.95's loop

@@ -66,34 +66,18 @@ pub fn world_per_texel(surface: &BaseSurface, scale: f64, width: u32, height: u3
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::surface::generators::{Bricks, Cobblestones};
+    use crate::surface::HeightMap;
     use crate::surface::vdm::{BuildOptions, VdmParams, build};
-    use crate::surface::{GeneratorDesc, HeightMap, MapSize};
 
     const N: u32 = 32;
 
     fn bricks() -> HeightMap {
         // bricks-plane's bricks at 32 texels.
-        GeneratorDesc::Bricks(Bricks {
-            size: MapSize::square(N),
-            columns: 4,
-            rows: 8,
-            mortar: 0.12,
-            bevel: 0.15,
-        })
-        .generate()
-        .unwrap()
+        crate::surface::generators::fixtures::bricks(N)
     }
 
     fn cobbles() -> HeightMap {
-        GeneratorDesc::Cobblestones(Cobblestones {
-            size: MapSize::square(N),
-            seed: 7,
-            cells: 8,
-            ..Cobblestones::default()
-        })
-        .generate()
-        .unwrap()
+        crate::surface::generators::fixtures::cobbles(N)
     }
 
     /// bricks-plane and cobble-sphere geometry with 32-texel maps.

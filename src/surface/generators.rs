@@ -785,6 +785,37 @@ fn spikes(g: &Spikes) -> HeightMap {
     HeightMap::from_parts(w, h, BitDepth::Sixteen, data)
 }
 
+/// The small maps several modules' tests share (bricks-plane's bricks and a
+/// cobblestone field, `n` texels a side).
+#[cfg(test)]
+pub(crate) mod fixtures {
+    use super::{Bricks, Cobblestones, GeneratorDesc, MapSize};
+    use crate::surface::HeightMap;
+
+    pub(crate) fn bricks(n: u32) -> HeightMap {
+        GeneratorDesc::Bricks(Bricks {
+            size: MapSize::square(n),
+            columns: 4,
+            rows: 8,
+            mortar: 0.12,
+            bevel: 0.15,
+        })
+        .generate()
+        .unwrap()
+    }
+
+    pub(crate) fn cobbles(n: u32) -> HeightMap {
+        GeneratorDesc::Cobblestones(Cobblestones {
+            size: MapSize::square(n),
+            seed: 7,
+            cells: 8,
+            ..Cobblestones::default()
+        })
+        .generate()
+        .unwrap()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

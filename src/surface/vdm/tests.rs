@@ -5,7 +5,7 @@ use std::f64::consts::FRAC_PI_2;
 use glam::{DVec2, DVec3};
 
 use super::*;
-use crate::surface::generators::{Bricks, Cobblestones, Constant, Ramp};
+use crate::surface::generators::{Constant, Ramp};
 use crate::surface::sample::sample_bilinear;
 use crate::surface::{GeneratorDesc, MapSize};
 
@@ -22,26 +22,11 @@ fn params(s_texels: f64, curvatures: CurvatureRange) -> VdmParams {
 
 fn bricks() -> HeightMap {
     // bricks-plane's bricks at 32 texels.
-    GeneratorDesc::Bricks(Bricks {
-        size: MapSize::square(N),
-        columns: 4,
-        rows: 8,
-        mortar: 0.12,
-        bevel: 0.15,
-    })
-    .generate()
-    .unwrap()
+    crate::surface::generators::fixtures::bricks(N)
 }
 
 fn cobbles() -> HeightMap {
-    GeneratorDesc::Cobblestones(Cobblestones {
-        size: MapSize::square(N),
-        seed: 7,
-        cells: 8,
-        ..Cobblestones::default()
-    })
-    .generate()
-    .unwrap()
+    crate::surface::generators::fixtures::cobbles(N)
 }
 
 fn scratch(name: &str) -> PathBuf {
