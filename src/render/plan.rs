@@ -23,7 +23,7 @@ use crate::scene::desc::{LightDesc, LoadedScene, MaterialDesc, ObjectDesc, Sampl
 use crate::scene::maps::reference_jacobian;
 use crate::scene::mesh::{Mesh, Vertex, chord_error};
 use crate::scene::surface::BaseSurface;
-use crate::surface::{BitDepth, MapError, PngShape};
+use crate::surface::{BitDepth, PngShape};
 use crate::technique::{self, MapKind, PassWhen, ResolvedTunables, TechniqueInfo};
 use glam::{DMat4, DVec3};
 use serde::Serialize;
@@ -393,32 +393,15 @@ fn input(e: impl std::fmt::Display) -> RenderError {
     RenderError::Input(e.to_string())
 }
 
-/// The size and depth of the height map material `m` describes, from its
-/// generator or its PNG header, with the errors of loading it.
+/// The size and depth of the height map material `m` describes.
 fn height_shape(
     scene: &LoadedScene,
     name: &str,
     m: &MaterialDesc,
 ) -> Result<Option<MapShape>, RenderError> {
-    let ctx = |key: &str| {
-        let key = format!("materials.{name}.{key}");
-        move |e: MapError| input(scene.error(&key, e.to_string()))
-    };
-    if let Some(g) = &m.height {
-        let size = g.size();
-        return Ok(Some(MapShape {
-            width: size.width,
-            height: size.height,
-            bits: 16,
-            channels: 1,
-        }));
-    }
-    if let Some(p) = &m.height_map {
-        return crate::surface::probe_png(&scene.resolve(p))
-            .map(|s| Some(MapShape::of(s)))
-            .map_err(ctx("height_map"));
-    }
-    Ok(None)
+    crate::scene::maps::material_height_shape(scene, name, m)
+        .map(|s| s.map(MapShape::of))
+        .map_err(input)
 }
 
 /// An albedo map's size from its header, refused (one line naming the key)

@@ -4,7 +4,42 @@
 //! so they cannot disagree on the relief they draw and trace.
 
 use crate::scene::desc::{LoadedScene, MaterialDesc, ObjectDesc, SceneError};
-use crate::surface::{HeightMap, MapError};
+use crate::surface::{BitDepth, HeightMap, MapError, PngShape};
+
+/// A map error of material `name` as a scene error naming `key`.
+fn map_error<'a>(
+    scene: &'a LoadedScene,
+    name: &str,
+    key: &str,
+) -> impl Fn(MapError) -> SceneError + use<'a> {
+    let key = format!("materials.{name}.{key}");
+    move |e: MapError| scene.error(&key, e.to_string())
+}
+
+/// The size, depth and channels of the height map a material describes,
+/// from its generator (16-bit grey) or its PNG header, with the errors
+/// [`material_height`] would give for a bad file.
+pub fn material_height_shape(
+    scene: &LoadedScene,
+    name: &str,
+    m: &MaterialDesc,
+) -> Result<Option<PngShape>, SceneError> {
+    if let Some(g) = &m.height {
+        let size = g.size();
+        return Ok(Some(PngShape {
+            width: size.width,
+            height: size.height,
+            channels: 1,
+            bits: BitDepth::Sixteen,
+        }));
+    }
+    if let Some(p) = &m.height_map {
+        return crate::surface::probe_png(&scene.resolve(p))
+            .map(Some)
+            .map_err(map_error(scene, name, "height_map"));
+    }
+    Ok(None)
+}
 
 /// The height map a material describes (None: flat, h = 0 everywhere),
 /// generated or loaded; an error names the scene file and the material's key.
@@ -13,17 +48,16 @@ pub fn material_height(
     name: &str,
     m: &MaterialDesc,
 ) -> Result<Option<HeightMap>, SceneError> {
-    let ctx = |key: &str| {
-        let key = format!("materials.{name}.{key}");
-        move |e: MapError| scene.error(&key, e.to_string())
-    };
     if let Some(g) = &m.height {
-        return g.generate().map(Some).map_err(ctx("height"));
+        return g
+            .generate()
+            .map(Some)
+            .map_err(map_error(scene, name, "height"));
     }
     if let Some(p) = &m.height_map {
         return HeightMap::load(scene.resolve(p))
             .map(Some)
-            .map_err(ctx("height_map"));
+            .map_err(map_error(scene, name, "height_map"));
     }
     Ok(None)
 }
