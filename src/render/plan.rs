@@ -1084,11 +1084,7 @@ impl Plan {
                 },
                 if m.albedo_map { "yes" } else { "no" },
             ));
-            let set: Vec<String> = m
-                .tunables
-                .explicit()
-                .map(|(n, v)| format!("{n} = {v}"))
-                .collect();
+            let set = m.tunables.describe_explicit();
             if !set.is_empty() {
                 s.push_str(&format!("      tunables set: {}\n", set.join(", ")));
             }

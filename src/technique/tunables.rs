@@ -100,6 +100,26 @@ impl ResolvedTunables {
             .map(|(n, v, _)| (*n, *v))
     }
 
+    /// `name = value` for each tunable the material set, values as the
+    /// scene file writes them (a choice's word, true/false, a whole number).
+    pub fn describe_explicit(&self) -> Vec<String> {
+        self.bound()
+            .zip(&self.values)
+            .filter(|(_, (_, _, set))| *set)
+            .map(|((p, v), _)| {
+                let value = match p.kind {
+                    ParamKind::Choice { options } => options
+                        .get(v as usize)
+                        .map_or(format!("{v}"), |o| format!("\"{o}\"")),
+                    ParamKind::Bool => (v != 0.0).to_string(),
+                    ParamKind::Int { .. } => format!("{}", v as i64),
+                    ParamKind::Float { .. } => format!("{v}"),
+                };
+                format!("{} = {value}", p.name)
+            })
+            .collect()
+    }
+
     fn bound(&self) -> impl Iterator<Item = (&super::ParamSpec, f64)> + '_ {
         self.technique
             .params
@@ -173,6 +193,14 @@ mod tests {
         let r = ResolvedTunables::resolve(t, "m", &m).unwrap();
         assert_ne!(r.get(first.name), first.default);
         assert_eq!(r.explicit().count(), 1);
+        assert_eq!(r.describe_explicit().len(), 1);
+        let tess = super::super::find("tess-displacement").unwrap();
+        let m: MaterialDesc = toml::from_str(
+            "technique = \"tess-displacement\"\n[params.tess-displacement]\nmode = \"screen\"\ncull = false\n",
+        )
+        .unwrap();
+        let r = ResolvedTunables::resolve(tess, "m", &m).unwrap();
+        assert_eq!(r.describe_explicit(), ["mode = \"screen\"", "cull = false"]);
     }
 
     #[test]
