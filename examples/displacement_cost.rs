@@ -125,11 +125,14 @@ fn main() -> anyhow::Result<()> {
         let acc = measure(&renderer, &loaded, &options)?;
         let (bg, bw, bp) = *baseline.get_or_insert((gpu, wall, prims));
         println!(
-            "{name:<30} {gpu:>10.2} {wall:>10.2} {prims:>11} {:>7.2} {:>7.2} {:>7.0} {:>9.3}",
+            "{name:<30} {gpu:>10.2} {wall:>10.2} {prims:>11} {:>7.2} {:>7.2} {:>7.0} {:>9}",
             gpu / bg,
             wall / bw,
             prims / bp,
-            acc.report.uv_error_texels.p99
+            acc.report
+                .uv_error_texels
+                .p99
+                .map_or("n/a".into(), |v| format!("{v:.3}"))
         );
     }
     Ok(())

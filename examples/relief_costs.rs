@@ -80,8 +80,10 @@ fn main() -> anyhow::Result<()> {
             let wall = r.wall_ms_median.unwrap_or(f64::NAN);
             let (g0, w0) = *base.get_or_insert((gpu, wall));
             println!(
-                "{el:>5}  {t:<24} {:>10.4} {gpu:>10.3} {:>9.2} {wall:>10.3} {:>9.2}",
-                r.uv_error_texels.p99,
+                "{el:>5}  {t:<24} {:>10} {gpu:>10.3} {:>9.2} {wall:>10.3} {:>9.2}",
+                r.uv_error_texels
+                    .p99
+                    .map_or("n/a".into(), |v| format!("{v:.4}")),
                 gpu / g0,
                 wall / w0
             );

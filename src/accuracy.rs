@@ -178,10 +178,14 @@ pub fn measure_against(
 impl AccuracyReport {
     /// The human-readable report.
     pub fn text(&self) -> String {
+        let v = |x: Option<f64>| x.map_or("n/a".into(), |v| format!("{v:.4}"));
         let p = |x: &Percentiles| {
             format!(
-                "p50 {:.4}  p95 {:.4}  p99 {:.4}  max {:.4}",
-                x.p50, x.p95, x.p99, x.max
+                "p50 {}  p95 {}  p99 {}  max {}",
+                v(x.p50),
+                v(x.p95),
+                v(x.p99),
+                v(x.max)
             )
         };
         let mut s = format!(
@@ -207,6 +211,11 @@ impl AccuracyReport {
             "  hit/miss disagreement: {:.5} ({} pixels compared)\n",
             self.hit_miss_disagreement, self.compared_pixels
         ));
+        if self.compared_pixels == 0 {
+            s.push_str(
+                "  nothing compared: no pixel where the render and the truth hit the same object, so every uv and distance figure is n/a\n",
+            );
+        }
         s.push_str(&format!(
             "  FLIP mean {:.5} p95 {:.5} p99 {:.5}\n",
             self.flip.mean, self.flip.p95, self.flip.p99
@@ -229,11 +238,11 @@ impl AccuracyReport {
                 continue;
             }
             s.push_str(&format!(
-                "    {:>2}-{:<2}: {:>7}  {:.4}  {}\n",
+                "    {:>2}-{:<2}: {:>7}  {}  {}\n",
                 b.from_deg,
                 b.to_deg,
                 b.uv_error_texels.count,
-                b.uv_error_texels.p95,
+                v(b.uv_error_texels.p95),
                 b.flip_mean.map_or("-".into(), |f| format!("{f:.5}"))
             ));
         }

@@ -397,11 +397,15 @@ fn bump_and_normal_land_exactly_at_s_0_and_their_parallax_grows_as_elevation_fal
         let ulp = f32::EPSILON as f64 * 2.0 * 256.0;
         assert!(r.uv_error_texels.count > 5000);
         assert!(
-            r.uv_error_texels.p99 <= 4.0 * ulp,
+            r.uv_error_texels.p99.unwrap() <= 4.0 * ulp,
             "{:?}",
             r.uv_error_texels
         );
-        assert!(r.uv_error_pixels.max <= 1e-3, "{:?}", r.uv_error_pixels);
+        assert!(
+            r.uv_error_pixels.max.unwrap() <= 1e-3,
+            "{:?}",
+            r.uv_error_pixels
+        );
         // Hit/miss: measured 1 pixel of 5993 at 96x96 (0 at 128x128), a
         // raster tie within 1/256 pixel of the plane's edge; nothing else.
         let (ties, far) = coverage_disagreements(&acc);
@@ -421,12 +425,12 @@ fn bump_and_normal_land_exactly_at_s_0_and_their_parallax_grows_as_elevation_fal
             println!(
                 "{technique} s = 0.04 at {elevation} deg: uv texels p50 {:.3} p95 {:.3} p99 {:.3} \
                  max {:.3}",
-                r.uv_error_texels.p50,
-                r.uv_error_texels.p95,
-                r.uv_error_texels.p99,
-                r.uv_error_texels.max
+                r.uv_error_texels.p50.unwrap(),
+                r.uv_error_texels.p95.unwrap(),
+                r.uv_error_texels.p99.unwrap(),
+                r.uv_error_texels.max.unwrap()
             );
-            p95.push(r.uv_error_texels.p95);
+            p95.push(r.uv_error_texels.p95.unwrap());
         }
         // Measured (both): p95 7.20, 13.30, 21.33 texels at 60, 30, 15 deg.
         assert!(
@@ -628,4 +632,55 @@ fn accuracy_cli_prints_the_stable_json_keys() {
     // The cache folder came from the environment.
     let cached = std::fs::read_dir(&cache).unwrap().count();
     assert_eq!(cached, 1, "one truth in ASPERITY_CACHE_DIR");
+}
+
+/// With the relief taller than the view (terrain, `height_scale = 3`), pom
+/// draws nothing where the truth sees the terrain: nothing is compared, so
+/// every uv and distance percentile is `null` in `--json` and "n/a" in the
+/// text, never a perfect-looking 0 (measured at 64x64: 0 pixels compared,
+/// hit/miss disagreement 1.0).
+#[test]
+fn accuracy_cli_reports_null_percentiles_and_na_when_nothing_is_compared() {
+    let cache = scratch("acc-nothing");
+    let run = |json: bool| {
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_asperity"));
+        cmd.args(["accuracy"])
+            .arg(scene_path("terrain"))
+            .args([
+                "--technique",
+                "pom",
+                "--set",
+                "materials.ground.height_scale=3",
+                "--size",
+                "64x64",
+                "--validation",
+            ])
+            .env("ASPERITY_CACHE_DIR", &cache);
+        if json {
+            cmd.arg("--json");
+        }
+        let out = cmd.output().expect("asperity runs");
+        assert!(
+            out.status.success(),
+            "asperity accuracy failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout).expect("utf-8")
+    };
+    let json: serde_json::Value = serde_json::from_str(&run(true)).expect("json");
+    assert_eq!(json["compared_pixels"], 0, "{json}");
+    for group in ["uv_error_texels", "uv_error_pixels", "distance_error"] {
+        assert_eq!(json[group]["count"], 0, "{group}: {json}");
+        for p in ["p50", "p95", "p99", "max"] {
+            assert!(json[group][p].is_null(), "{group}.{p}: {json}");
+        }
+    }
+    assert_eq!(json["hit_miss_disagreement"].as_f64(), Some(1.0), "{json}");
+    let text = run(false);
+    assert!(
+        text.contains("uv error, texels:   p50 n/a  p95 n/a  p99 n/a  max n/a"),
+        "{text}"
+    );
+    assert!(text.contains("(0 pixels compared)"), "{text}");
+    assert!(text.contains("nothing compared"), "{text}");
 }

@@ -201,7 +201,7 @@ fn row(scene: &str, technique: &str, preset: Option<&str>, cost: f64, error: f64
         params: "default".into(),
         preset: preset.map(String::from),
         gpu_ms: cost,
-        error,
+        error: Some(error),
         flip_mean: error,
         ..Default::default()
     }
@@ -259,6 +259,69 @@ fn frontier_of_hand_made_rows_never_holds_a_dominated_row() {
         "dominated row listed: {md}"
     );
     assert!(s_section.contains("6 configurations, 3 on the frontier."));
+}
+
+/// A row that drew nothing the truth drew (0 compared pixels) has no error
+/// to rank: the frontier, the plots' groups and the claims leave it out,
+/// and `frontier.md` lists it as such. Here it is the cheapest row with a
+/// perfect error, so counting it would put it alone on the frontier.
+#[test]
+fn a_row_with_nothing_compared_is_marked_and_left_out_of_frontier_and_claims() {
+    let compared = |mut r: Row| {
+        r.compared_pixels = Some(1000);
+        r
+    };
+    let mut empty = row("s", "pom", None, 0.5, 0.0);
+    empty.compared_pixels = Some(0);
+    empty.uv_p99_texels = None;
+    let rows = vec![
+        compared(row("s", "normal", None, 1.0, 0.30)),
+        compared(row("s", "parallax", None, 1.2, 0.20)),
+        empty.clone(),
+        // The same view again for the cost claim: a parallax row 100x
+        // normal's cost would make the median ratio 50.6 if it counted.
+        {
+            let mut r = row("u", "parallax", None, 100.0, 0.0);
+            r.compared_pixels = Some(0);
+            r
+        },
+        compared(row("u", "normal", None, 1.0, 0.30)),
+    ];
+    assert!(empty.nothing_compared() && !rows[0].nothing_compared());
+    let g = groups(&rows);
+    let (_, s_rows) = g.iter().find(|(k, _)| k.scene == "s").unwrap();
+    assert_eq!(s_rows.len(), 2, "the empty row is not in its view's group");
+    let f: Vec<&str> = frontier_rows(s_rows)
+        .iter()
+        .map(|r| r.technique.as_str())
+        .collect();
+    assert_eq!(f, vec!["normal", "parallax"]);
+
+    let sweep = Sweep::load_str(
+        &format!(
+            "image_sizes = [[64, 64]]\ntechniques = [\"normal\"]\n[[scenes]]\npath = \"{}\"\n",
+            scenes_dir().join("bricks-plane.toml").display()
+        ),
+        Path::new("hand.toml"),
+        false,
+    )
+    .expect("loads");
+    let md = frontier_markdown(&sweep, &rows);
+    let listed = &md[md
+        .find("## Nothing compared")
+        .expect("a nothing-compared section")..];
+    assert!(listed.contains(&format!("- `{}`", empty.key)), "{md}");
+    assert!(md.contains("2 configurations, 2 on the frontier."), "{md}");
+
+    let found = claims::evaluate(&rows);
+    let cheap = found
+        .iter()
+        .find(|e| e.claim.id == "parallax-cheap")
+        .expect("the parallax-cheap claim");
+    assert_eq!(
+        cheap.finding.evidence,
+        "cost parallax/normal = 1.200 (median of 1 scene views, range 1.200–1.200); threshold 1.5"
+    );
 }
 
 #[test]

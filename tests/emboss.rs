@@ -280,7 +280,7 @@ fn emboss_shading_accuracy_on_bricks_plane_is_reported_beside_bump() {
             r.flip.p99,
             r.psnr.unwrap_or(f64::INFINITY),
             r.ssim,
-            r.uv_error_texels.p95
+            r.uv_error_texels.p95.unwrap()
         );
         assert!(r.flip.mean.is_finite() && r.psnr.is_some(), "{technique}");
         reports.push(r);
@@ -305,6 +305,9 @@ fn emboss_shading_accuracy_on_bricks_plane_is_reported_beside_bump() {
         single.flip.mean
     );
     // Same landing (base uv) for all three: the same uv error.
-    assert_eq!(emboss.uv_error_texels.p95, bump.uv_error_texels.p95);
+    assert_eq!(
+        emboss.uv_error_texels.p95.unwrap(),
+        bump.uv_error_texels.p95.unwrap()
+    );
     assert_clean(&ctx);
 }

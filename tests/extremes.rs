@@ -208,6 +208,7 @@ fn p99(r: &Renderer, scene: &LoadedScene, cache: &Path, what: &str) -> f64 {
         .report
         .uv_error_texels
         .p99
+        .unwrap()
 }
 
 /// The value a material gives a tunable (its default where unset).
@@ -759,7 +760,9 @@ fn eye_inside_the_shell_marches_from_the_eye_and_converges_to_the_truth() {
             let r = &a.report;
             lines.push(format!(
                 "{what}: {} px drawn, uv p99 {:.3} texels, hit/miss {:.3}",
-                r.compared_pixels, r.uv_error_texels.p99, r.hit_miss_disagreement
+                r.compared_pixels,
+                r.uv_error_texels.p99.unwrap(),
+                r.hit_miss_disagreement
             ));
             // Measured at 64x64: hit/miss 0.058 (pom) to 0.085 at the
             // defaults, 0.021 at 256 steps (the side walls close the band
@@ -779,11 +782,11 @@ fn eye_inside_the_shell_marches_from_the_eye_and_converges_to_the_truth() {
                 r.hit_miss_disagreement
             );
             assert!(
-                r.uv_error_texels.p99 <= max_p99,
+                r.uv_error_texels.p99.unwrap() <= max_p99,
                 "{what}: uv p99 {} texels",
-                r.uv_error_texels.p99
+                r.uv_error_texels.p99.unwrap()
             );
-            p99s.push(r.uv_error_texels.p99);
+            p99s.push(r.uv_error_texels.p99.unwrap());
         }
         // The larger budget lands at least 5x closer (measured 22x-325x).
         assert!(
@@ -1040,7 +1043,7 @@ fn quantisation_8_bit_heights_on_a_smooth_ramp_against_the_16_bit_truth() {
             let c = compare(&truth.color, &out.color, None).unwrap();
             let g = geometry_metrics(&out.camera, &samples, &tech, &TruthGeometry(&objects), None);
             (
-                g.uv_error_texels.p99,
+                g.uv_error_texels.p99.unwrap(),
                 c.metrics.flip.mean,
                 c.metrics.max_abs_lsb,
             )

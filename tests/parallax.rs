@@ -41,7 +41,7 @@ fn accuracy(r: &Renderer, scene: &LoadedScene, cache: &Path) -> Accuracy {
 }
 
 fn p99(a: &Accuracy) -> f64 {
-    a.report.uv_error_texels.p99
+    a.report.uv_error_texels.p99.unwrap()
 }
 
 #[test]
@@ -74,9 +74,9 @@ fn height_scale_zero_each_equals_normal_within_one_lsb_and_lands_within_0_01_tex
             println!(
                 "{scene_name} s=0 {t}: vs normal max {} LSB, landed uv max diff {max_uv_diff:e}, uv error p99 {:.2e} max {:.2e} texels (normal: max {:.2e})",
                 c.metrics.max_abs_lsb,
-                a.report.uv_error_texels.p99,
-                a.report.uv_error_texels.max,
-                normal.report.uv_error_texels.max
+                a.report.uv_error_texels.p99.unwrap(),
+                a.report.uv_error_texels.max.unwrap(),
+                normal.report.uv_error_texels.max.unwrap()
             );
             assert!(
                 c.metrics.max_abs_lsb <= 1,
@@ -87,9 +87,9 @@ fn height_scale_zero_each_equals_normal_within_one_lsb_and_lands_within_0_01_tex
             if scene_name == "bricks-plane" {
                 // Measured: max 1.6e-3 texel on lavapipe (interpolation).
                 assert!(
-                    a.report.uv_error_texels.max < 0.01,
+                    a.report.uv_error_texels.max.unwrap() < 0.01,
                     "{t}: uv error {} texels at s = 0",
-                    a.report.uv_error_texels.max
+                    a.report.uv_error_texels.max.unwrap()
                 );
             }
         }

@@ -364,7 +364,7 @@ fn accuracy_grows_with_the_factor_and_one_segment_per_texel_lands_within_a_texel
                 &format!("tess-displacement.level={level}.0"),
             ],
         );
-        let (uv, flip) = (rep.uv_error_texels.p99, rep.flip.mean);
+        let (uv, flip) = (rep.uv_error_texels.p99.unwrap(), rep.flip.mean);
         println!(
             "fixed {level:>2}: {tris:>6} triangles, uv p99 {uv:.3} texels, FLIP mean {flip:.4}"
         );
@@ -386,10 +386,11 @@ fn accuracy_grows_with_the_factor_and_one_segment_per_texel_lands_within_a_texel
     );
     println!(
         "texel 1/texel: {tris} triangles, uv p99 {:.3} texels, FLIP mean {:.4}",
-        texel.uv_error_texels.p99, texel.flip.mean
+        texel.uv_error_texels.p99.unwrap(),
+        texel.flip.mean
     );
     assert!(
-        texel.uv_error_texels.p99 < 1.0,
+        texel.uv_error_texels.p99.unwrap() < 1.0,
         "{:?}",
         texel.uv_error_texels
     );
@@ -398,9 +399,14 @@ fn accuracy_grows_with_the_factor_and_one_segment_per_texel_lands_within_a_texel
     let (mesh, tris) = run("mesh-displacement", &["mesh-displacement.level=11"]);
     println!(
         "mesh level 11: {tris} triangles, uv p99 {:.3} texels, FLIP mean {:.4}",
-        mesh.uv_error_texels.p99, mesh.flip.mean
+        mesh.uv_error_texels.p99.unwrap(),
+        mesh.flip.mean
     );
-    assert!(mesh.uv_error_texels.p99 < 1.0, "{:?}", mesh.uv_error_texels);
+    assert!(
+        mesh.uv_error_texels.p99.unwrap() < 1.0,
+        "{:?}",
+        mesh.uv_error_texels
+    );
     assert_clean(&ctx);
 }
 
@@ -478,17 +484,17 @@ fn sixteen_bit_maps_remove_the_eight_bit_stair_steps() {
     let (e16, e8) = (error(&scene16), error(&scene8));
     println!(
         "uv error p99 (texels): 16-bit {:.4}, 8-bit {:.4}; distance error p99: 16-bit {:.2e}, 8-bit {:.2e}",
-        e16.uv_error_texels.p99,
-        e8.uv_error_texels.p99,
-        e16.distance_error.p99,
-        e8.distance_error.p99
+        e16.uv_error_texels.p99.unwrap(),
+        e8.uv_error_texels.p99.unwrap(),
+        e16.distance_error.p99.unwrap(),
+        e8.distance_error.p99.unwrap()
     );
     println!("{} pixels compared", e16.uv_error_texels.count);
     assert!(e16.uv_error_texels.count > 3000);
     // Measured: uv p99 0.350 texels (8-bit) vs 0.0001 (16-bit), about 3500x;
     // distance p99 3.4e-3 vs 3.8e-7 world units. Asserted: more than 100x.
     assert!(
-        e8.uv_error_texels.p99 > 100.0 * e16.uv_error_texels.p99,
+        e8.uv_error_texels.p99.unwrap() > 100.0 * e16.uv_error_texels.p99.unwrap(),
         "8-bit {:?} vs 16-bit {:?}",
         e8.uv_error_texels,
         e16.uv_error_texels

@@ -49,6 +49,7 @@ fn p99(r: &Renderer, scene: &LoadedScene, cache: &Path) -> f64 {
     .report
     .uv_error_texels
     .p99
+    .unwrap()
 }
 
 fn hit(px: &[f32; 4]) -> bool {

@@ -121,6 +121,17 @@ fn ratio_summary(
     median(rs.clone()).map(|m| (m, rs.len(), lo, hi))
 }
 
+/// Rows with nothing compared never reach a claim ([`evaluate`] drops
+/// them), so `None` here is a row written before `compared_pixels` was.
+fn uv_p99(r: &Row) -> f64 {
+    r.uv_p99_texels.unwrap_or(f64::NAN)
+}
+
+/// [`uv_p99`] as a denominator: at least 1e-3 texels, still NaN when absent.
+fn uv_p99_floored(r: &Row) -> f64 {
+    r.uv_p99_texels.map_or(f64::NAN, |v| v.max(1e-3))
+}
+
 fn cost(r: &Row) -> f64 {
     r.gpu_ms
 }
@@ -208,15 +219,15 @@ fn grazing_claim(rows: &[Row], t: &str, factor: f64) -> Finding {
     let mut grows = 0;
     for s in &scenes {
         if let Some((lo, hi)) = elevation_extremes(rows, t, s) {
-            let r = ratio(lo.uv_p99_texels, hi.uv_p99_texels.max(1e-3));
+            let r = ratio(uv_p99(lo), uv_p99_floored(hi));
             if r >= factor {
                 grows += 1;
             }
             parts.push(format!(
                 "{s}: uv p99 {:.3} texels at {}° vs {:.3} at {}° ({r:.1}x)",
-                lo.uv_p99_texels,
+                uv_p99(lo),
                 lo.elevation_deg.unwrap_or(0.0),
-                hi.uv_p99_texels,
+                uv_p99(hi),
                 hi.elevation_deg.unwrap_or(0.0)
             ));
         }
@@ -465,8 +476,8 @@ fn tess_geometry(rows: &[Row]) -> Finding {
             "not measured: no grazing (<= 15°) plane view has both {TESS} and normal"
         ));
     }
-    let t = median(low.iter().map(|(a, _)| a.uv_p99_texels).collect()).unwrap_or(f64::NAN);
-    let n = median(low.iter().map(|(_, b)| b.uv_p99_texels).collect()).unwrap_or(f64::NAN);
+    let t = median(low.iter().map(|(a, _)| uv_p99(a)).collect()).unwrap_or(f64::NAN);
+    let n = median(low.iter().map(|(_, b)| uv_p99(b)).collect()).unwrap_or(f64::NAN);
     Finding {
         verdict: if t < n {
             Verdict::Confirmed
@@ -527,13 +538,13 @@ fn tess_enough(rows: &[Row]) -> Finding {
         }
         t.sort_by_key(|r| r.statistics.get(key).copied().unwrap_or(0));
         let (few, many) = (t[0], t[t.len() - 1]);
-        let r = ratio(few.uv_p99_texels, many.uv_p99_texels.max(1e-3));
+        let r = ratio(uv_p99(few), uv_p99_floored(many));
         let s = format!(
             "{}: uv p99 {:.3} texels at {} triangles vs {:.3} at {} ({r:.1}x)",
             g.label(),
-            few.uv_p99_texels,
+            uv_p99(few),
             few.statistics.get(key).copied().unwrap_or(0),
-            many.uv_p99_texels,
+            uv_p99(many),
             many.statistics.get(key).copied().unwrap_or(0)
         );
         if best.as_ref().is_none_or(|b| r > b.0) {
@@ -596,8 +607,8 @@ fn vdm_bases(rows: &[Row]) -> Finding {
             .collect()
     };
     match (
-        ratio_summary(&split(true), VDM, "normal", |r| r.uv_p99_texels.max(1e-3)),
-        ratio_summary(&split(false), VDM, "normal", |r| r.uv_p99_texels.max(1e-3)),
+        ratio_summary(&split(true), VDM, "normal", uv_p99_floored),
+        ratio_summary(&split(false), VDM, "normal", uv_p99_floored),
     ) {
         (Some((c, ..)), Some((p, ..))) => Finding {
             verdict: if c < 1.0 && p < 1.0 {
@@ -638,7 +649,7 @@ fn modified_methods(rows: &[Row]) -> Finding {
         }
         let r = median(
             ps.iter()
-                .map(|(a, b)| ratio(a.uv_p99_texels, b.uv_p99_texels.max(1e-3)))
+                .map(|(a, b)| ratio(uv_p99(a), uv_p99_floored(b)))
                 .collect(),
         )
         .unwrap_or(f64::NAN);
@@ -921,8 +932,15 @@ pub struct Evaluated {
     pub finding: Finding,
 }
 
-/// Every claim against the rows.
+/// Every claim against the rows, leaving out rows with nothing compared
+/// (a technique that drew nothing has no error to rank).
 pub fn evaluate(rows: &[Row]) -> Vec<Evaluated> {
+    let compared: Vec<Row> = rows
+        .iter()
+        .filter(|r| !r.nothing_compared())
+        .cloned()
+        .collect();
+    let rows = compared.as_slice();
     CLAIMS
         .iter()
         .map(|c| {

@@ -67,10 +67,14 @@ impl GroupKey {
     }
 }
 
-/// The main study's rows by scene view.
+/// The main study's rows by scene view, leaving out rows with nothing
+/// compared (their figures rank nothing).
 pub fn groups(rows: &[Row]) -> BTreeMap<GroupKey, Vec<&Row>> {
     let mut g: BTreeMap<GroupKey, Vec<&Row>> = BTreeMap::new();
-    for r in rows.iter().filter(|r| r.study == "main") {
+    for r in rows
+        .iter()
+        .filter(|r| r.study == "main" && !r.nothing_compared())
+    {
         g.entry(GroupKey::of(r)).or_default().push(r);
     }
     g
@@ -83,7 +87,7 @@ pub fn frontier_rows<'a>(rows: &[&'a Row]) -> Vec<&'a Row> {
         .enumerate()
         .map(|(index, r)| Point {
             cost: r.gpu_ms,
-            error: r.error,
+            error: r.error.unwrap_or(f64::NAN),
             index,
         })
         .collect();

@@ -204,8 +204,8 @@ pub fn measure_config(
     let bytes_geometry = plan.bytes_of(|k| matches!(k, UploadKind::Buffer));
     let bytes_uniforms = plan.bytes_of(|k| matches!(k, UploadKind::Uniform));
     let error = match metric {
-        ErrorMetric::FlipMean => report.flip.mean,
-        ErrorMetric::FlipP99 => report.flip.p99,
+        ErrorMetric::FlipMean => Some(report.flip.mean),
+        ErrorMetric::FlipP99 => Some(report.flip.p99),
         ErrorMetric::UvP99Texels => report.uv_error_texels.p99,
     };
     let row = Row {
@@ -237,6 +237,7 @@ pub fn measure_config(
         bytes_geometry,
         bytes_uniforms,
         bytes_total: bytes_textures + bytes_geometry + bytes_uniforms,
+        compared_pixels: Some(report.compared_pixels),
         uv_p50_texels: report.uv_error_texels.p50,
         uv_p95_texels: report.uv_error_texels.p95,
         uv_p99_texels: report.uv_error_texels.p99,
@@ -466,7 +467,7 @@ pub fn run(
             .sum::<f64>()
             * (done_seconds / done_estimate.max(1e-9));
         say(format!(
-            "{} {}/{} ETA {} | {}: {:.3} ms (wall {:.3}), {} {:.4}",
+            "{} {}/{} ETA {} | {}: {:.3} ms (wall {:.3}), {} {}",
             bar(i + 1, run_count),
             i + 1,
             run_count,
@@ -475,7 +476,11 @@ pub fn run(
             m.row.gpu_ms,
             m.row.wall_ms,
             sweep.error_metric.name(),
-            m.row.error
+            if m.row.nothing_compared() {
+                "n/a (nothing compared)".to_string()
+            } else {
+                m.row.error.map_or("n/a".into(), |e| format!("{e:.4}"))
+            }
         ));
     }
     let measured = run_count;

@@ -55,13 +55,20 @@ pub struct Row {
     pub bytes_geometry: u64,
     pub bytes_uniforms: u64,
     pub bytes_total: u64,
-    pub uv_p50_texels: f64,
-    pub uv_p95_texels: f64,
-    pub uv_p99_texels: f64,
-    pub uv_max_texels: f64,
-    pub uv_p99_pixels: f64,
+    /// Pixels where the render and the truth hit the same object; the uv and
+    /// distance figures are over these (`None` in rows written before it was
+    /// recorded). A row with 0 is marked "nothing compared" and the frontier
+    /// and the claims ignore it.
+    #[serde(default)]
+    pub compared_pixels: Option<u64>,
+    /// `None`: nothing compared.
+    pub uv_p50_texels: Option<f64>,
+    pub uv_p95_texels: Option<f64>,
+    pub uv_p99_texels: Option<f64>,
+    pub uv_max_texels: Option<f64>,
+    pub uv_p99_pixels: Option<f64>,
     pub hit_miss_disagreement: f64,
-    pub distance_p99: f64,
+    pub distance_p99: Option<f64>,
     pub flip_mean: f64,
     pub flip_p95: f64,
     pub flip_p99: f64,
@@ -69,12 +76,22 @@ pub struct Row {
     pub psnr: Option<f64>,
     pub ssim: f64,
     pub max_abs_lsb: u8,
-    /// The sweep's error metric, named in `error_metric`.
-    pub error: f64,
+    /// The sweep's error metric, named in `error_metric` (`None`: a uv
+    /// metric with nothing compared).
+    pub error: Option<f64>,
     pub error_metric: String,
     pub truth_seconds: f64,
     /// Seconds this configuration took to measure, everything included.
     pub seconds: f64,
+}
+
+impl Row {
+    /// No pixel where the render and the truth hit the same object: its uv
+    /// and distance figures are `None` and its FLIP compares a frame against
+    /// nothing drawn, so the frontier and the claims leave it out.
+    pub fn nothing_compared(&self) -> bool {
+        self.compared_pixels == Some(0)
+    }
 }
 
 /// A JSONL line: the row plus everything behind it.
@@ -115,6 +132,7 @@ pub const CSV_COLUMNS: &[&str] = &[
     "bytes_geometry",
     "bytes_uniforms",
     "bytes_total",
+    "compared_pixels",
     "uv_p50_texels",
     "uv_p95_texels",
     "uv_p99_texels",

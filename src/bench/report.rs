@@ -18,10 +18,16 @@ use plotters::prelude::*;
 use std::collections::BTreeMap;
 use std::path::Path;
 
+/// The sweep's error as a plot coordinate: NaN (never drawn, never on the
+/// frontier) where there is none.
+fn error(r: &Row) -> f64 {
+    r.error.unwrap_or(f64::NAN)
+}
+
 fn point(r: &Row) -> Point {
     Point {
         cost: r.gpu_ms,
-        error: r.error,
+        error: error(r),
         index: 0,
     }
 }
@@ -107,15 +113,15 @@ pub fn frontier_markdown(sweep: &Sweep, rows: &[Row]) -> String {
         ));
         for r in &f {
             s.push_str(&format!(
-                "| {} | {} | {:.3} | {:.3} | {:.5} | {:.3} | {} |\n",
+                "| {} | {} | {:.3} | {:.3} | {:.5} | {} | {} |\n",
                 r.technique,
                 r.preset
                     .clone()
                     .map_or(r.params.clone(), |p| format!("preset {p}")),
                 r.gpu_ms,
                 r.wall_ms,
-                r.error,
-                r.uv_p99_texels,
+                error(r),
+                r.uv_p99_texels.map_or("n/a".into(), |v| format!("{v:.3}")),
                 r.bytes_total
             ));
         }
@@ -133,12 +139,22 @@ pub fn frontier_markdown(sweep: &Sweep, rows: &[Row]) -> String {
                     r.preset.as_deref().unwrap_or(""),
                     r.technique,
                     r.gpu_ms,
-                    r.error,
+                    error(r),
                     if on { "yes" } else { "no" },
                     d.cost_ratio,
                     d.error_excess.map_or("-".into(), |e| format!("{e:.5}"))
                 ));
             }
+        }
+    }
+    let empty: Vec<&Row> = rows
+        .iter()
+        .filter(|r| r.study == "main" && r.nothing_compared())
+        .collect();
+    if !empty.is_empty() {
+        s.push_str("\n## Nothing compared (left out of every frontier and claim)\n\nNo pixel where the render and the truth hit the same object, so these rows have no uv or distance error to rank.\n\n");
+        for r in empty {
+            s.push_str(&format!("- `{}`\n", r.key));
         }
     }
     let absent: Vec<&String> = sweep
@@ -190,7 +206,7 @@ fn plot_error_vs_cost(
     let finite: Vec<&Row> = rows
         .iter()
         .copied()
-        .filter(|r| r.gpu_ms.is_finite() && r.gpu_ms > 0.0 && r.error.is_finite())
+        .filter(|r| r.gpu_ms.is_finite() && r.gpu_ms > 0.0 && error(r).is_finite())
         .collect();
     if finite.is_empty() {
         return Ok(());
@@ -201,7 +217,7 @@ fn plot_error_vs_cost(
     let (xlo, xhi) = finite.iter().fold((f64::INFINITY, 0.0f64), |(a, b), r| {
         (a.min(r.gpu_ms), b.max(r.gpu_ms))
     });
-    let yhi = finite.iter().map(|r| r.error).fold(0.0f64, f64::max);
+    let yhi = finite.iter().map(|r| error(r)).fold(0.0f64, f64::max);
     // Log cost only where it spans a decade (plotters labels decades).
     let log = xhi / xlo > 10.0;
     let (xlo, xhi) = padded(xlo, xhi, log);
@@ -270,7 +286,7 @@ where
         let pts: Vec<(f64, f64)> = finite
             .iter()
             .filter(|r| &r.technique == n && r.preset.is_none())
-            .map(|r| (r.gpu_ms, r.error))
+            .map(|r| (r.gpu_ms, error(r)))
             .collect();
         if pts.is_empty() {
             continue;
@@ -283,7 +299,7 @@ where
     }
     let f: Vec<(f64, f64)> = frontier_rows(finite)
         .iter()
-        .map(|r| (r.gpu_ms, r.error))
+        .map(|r| (r.gpu_ms, error(r)))
         .collect();
     chart
         .draw_series(LineSeries::new(f.clone(), BLACK.stroke_width(2)))
@@ -303,7 +319,7 @@ where
             .draw_series(
                 presets
                     .iter()
-                    .map(|r| TriangleMarker::new((r.gpu_ms, r.error), 8, RED.filled())),
+                    .map(|r| TriangleMarker::new((r.gpu_ms, error(r)), 8, RED.filled())),
             )
             .map_err(err)?
             .label("peer preset")
@@ -312,7 +328,7 @@ where
             .draw_series(presets.iter().map(|r| {
                 Text::new(
                     format!(" {}", r.preset.as_deref().unwrap_or("")),
-                    (r.gpu_ms, r.error),
+                    (r.gpu_ms, error(r)),
                     ("sans-serif", 13).into_font().color(&RED),
                 )
             }))
@@ -426,6 +442,7 @@ fn plot_cost_vs_size(path: &Path, rows: &[Row]) -> Result<(), String> {
             && r.params == "default"
             && r.height_scale_factor == 1.0
             && !r.shadows
+            && !r.nothing_compared()
     }) {
         let mpix = r.width as f64 * r.height as f64 / 1e6;
         let s = series.entry(r.technique.clone()).or_default();
@@ -460,9 +477,10 @@ fn plot_error_vs_elevation(
             && (r.params == "default" || r.preset.is_some())
             && r.height_scale_factor == 1.0
             && !r.shadows
+            && !r.nothing_compared()
     }) {
-        if let Some(e) = r.elevation_deg {
-            series.entry(label(r)).or_default().push((e, r.error));
+        if let (Some(e), Some(v)) = (r.elevation_deg, r.error) {
+            series.entry(label(r)).or_default().push((e, v));
         }
     }
     plot_lines(

@@ -16,13 +16,15 @@ use crate::scene::camera::Camera;
 use glam::{DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
-/// p50, p95, p99 and max of a sample (nearest rank); all 0 for no samples.
+/// p50, p95, p99 and max of a sample (nearest rank). With no samples every
+/// percentile is `None` (JSON `null`): an empty comparison has no error to
+/// report, and a 0 would read as a perfect score.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Percentiles {
-    pub p50: f64,
-    pub p95: f64,
-    pub p99: f64,
-    pub max: f64,
+    pub p50: Option<f64>,
+    pub p95: Option<f64>,
+    pub p99: Option<f64>,
+    pub max: Option<f64>,
     pub count: u64,
 }
 
@@ -34,13 +36,13 @@ impl Percentiles {
         v.sort_by(f64::total_cmp);
         let rank = |p: f64| {
             let i = ((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1;
-            v[i]
+            Some(v[i])
         };
         Percentiles {
             p50: rank(0.5),
             p95: rank(0.95),
             p99: rank(0.99),
-            max: v[v.len() - 1],
+            max: v.last().copied(),
             count: v.len() as u64,
         }
     }
@@ -262,9 +264,22 @@ mod tests {
         let p = Percentiles::of((1..=100).map(|i| i as f64).collect());
         assert_eq!(
             (p.p50, p.p95, p.p99, p.max, p.count),
-            (50.0, 95.0, 99.0, 100.0, 100)
+            (Some(50.0), Some(95.0), Some(99.0), Some(100.0), 100)
         );
-        assert_eq!(Percentiles::of(vec![]), Percentiles::default());
+    }
+
+    #[test]
+    fn no_samples_have_no_percentiles_not_zero() {
+        let p = Percentiles::of(vec![]);
+        assert_eq!(
+            (p.p50, p.p95, p.p99, p.max, p.count),
+            (None, None, None, None, 0)
+        );
+        let json = serde_json::to_value(p).unwrap();
+        for k in ["p50", "p95", "p99", "max"] {
+            assert!(json[k].is_null(), "{k}: {json}");
+        }
+        assert_eq!(json["count"], 0);
     }
 
     #[test]
@@ -301,12 +316,12 @@ mod tests {
         assert_eq!(m.covered_pixels, 4);
         assert!((m.hit_miss_disagreement - 0.5).abs() < 1e-12);
         assert!(
-            (m.uv_error_texels.max - 2.0).abs() < 1e-9,
+            (m.uv_error_texels.max.unwrap() - 2.0).abs() < 1e-9,
             "{:?}",
             m.uv_error_texels
         );
-        assert!((m.distance_error.max - 0.5).abs() < 1e-12);
-        assert!(m.uv_error_pixels.max > 0.0);
+        assert!((m.distance_error.max.unwrap() - 0.5).abs() < 1e-12);
+        assert!(m.uv_error_pixels.max.unwrap() > 0.0);
         assert_eq!(m.by_incidence[0].uv_error_texels.count, 2);
     }
 
