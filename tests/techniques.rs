@@ -508,3 +508,49 @@ fn scene_mixing_bump_and_vertex_lit_compiles_exactly_their_four_stage_files() {
     );
     assert_clean(&ctx);
 }
+
+/// vertex-lit with an albedo map lights per vertex and textures per pixel
+/// (fixed-function modulate with a separate specular), so it shows the
+/// photograph pixel-lit shows (it drew a grey gradient before). On
+/// brick-photo (a plane, a directional light) with the specular off, the
+/// lighting is the same at every point, so the two agree at every pixel:
+/// measured 0 LSB at 128x128 (bound 1). With the specular on, at the
+/// default two triangles the highlight is per vertex (FLIP mean 0.099); on a
+/// mesh of 64x64 quads (about 2 pixels a quad, so every pixel is near a
+/// vertex) they agree to max 1 LSB, FLIP mean 0.00009 (bound 0.001).
+/// Without a map nothing changed: every other shipped scene's vertex-lit
+/// render is byte-identical to before.
+#[test]
+fn vertex_lit_with_an_albedo_map_shows_pixel_lits_texture_at_the_vertices() {
+    let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    let pair = |overrides: &[&str]| {
+        let scene = shipped("brick-photo", overrides);
+        let vertex = render(&renderer, &with_technique(&scene, "vertex-lit"), false);
+        let pixel = render(&renderer, &with_technique(&scene, "pixel-lit"), false);
+        compare(&pixel.color, &vertex.color, None).expect("same size")
+    };
+    let flat = pair(&["image.size=[128,128]", "materials.photo.specular=0"]);
+    let dense = pair(&["image.size=[128,128]", "objects.0.density=[64,64]"]);
+    let coarse = pair(&["image.size=[128,128]"]);
+    println!(
+        "specular off: max {} LSB, FLIP mean {:.5}; specular on, 64x64 quads: max {} LSB, FLIP mean {:.5}; two triangles: FLIP mean {:.5}",
+        flat.metrics.max_abs_lsb,
+        flat.metrics.flip.mean,
+        dense.metrics.max_abs_lsb,
+        dense.metrics.flip.mean,
+        coarse.metrics.flip.mean
+    );
+    assert!(
+        flat.metrics.max_abs_lsb <= 1,
+        "specular off: {} LSB",
+        flat.metrics.max_abs_lsb
+    );
+    assert!(
+        dense.metrics.max_abs_lsb <= 1 && dense.metrics.flip.mean <= 0.001,
+        "64x64 quads: {} LSB, FLIP mean {}",
+        dense.metrics.max_abs_lsb,
+        dense.metrics.flip.mean
+    );
+    assert_clean(&ctx);
+}

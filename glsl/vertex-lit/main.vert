@@ -1,11 +1,29 @@
 #version 450
 // Gouraud: the BRDF per vertex, interpolated; the fragment stage only writes.
+// With an albedo map, as fixed-function hardware did (modulate, separate
+// specular): the vertex lights a white surface (ambient and diffuse in
+// v_gouraud, specular in v_vertex_specular) and the fragment stage
+// multiplies the diffuse part by the map sampled per pixel. The BRDF is
+// linear in the albedo, so at a vertex this is the per-vertex BRDF of the
+// map's colour there.
 #include <common/base_vertex.glsl>
 #include <common/frame.glsl>
+
+layout(location = 8) out vec3 v_vertex_specular;
 
 void main() {
     asp_base_vertex();
     AspMaterial m = material.brdf;
-    m.albedo_ks.rgb = asp_albedo(a_uv);
-    v_gouraud = asp_shade(m, frame.lights, v_position, v_normal, normalize(-v_position));
+    vec3 v = normalize(-v_position);
+    if (material.maps.y == 0) {
+        v_gouraud = asp_shade(m, frame.lights, v_position, v_normal, v);
+        v_vertex_specular = vec3(0.0);
+        return;
+    }
+    AspMaterial diffuse = m;
+    diffuse.albedo_ks = vec4(1.0, 1.0, 1.0, 0.0);
+    AspMaterial specular = m;
+    specular.albedo_ks.rgb = vec3(0.0);
+    v_gouraud = asp_shade(diffuse, frame.lights, v_position, v_normal, v);
+    v_vertex_specular = asp_shade(specular, frame.lights, v_position, v_normal, v);
 }

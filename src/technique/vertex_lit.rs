@@ -1,5 +1,10 @@
 //! Per-vertex (Gouraud) lighting, no relief: the survey's baseline. A pixel
-//! inside a triangle can never be brighter than its brightest vertex.
+//! inside a triangle can never be lit more than its brightest vertex. With
+//! an albedo map, light per vertex and texture per pixel, as fixed-function
+//! hardware did: the interpolated ambient and diffuse lighting of a white
+//! surface is modulated by the map sampled per pixel, the per-vertex
+//! specular added after (`glsl/vertex-lit/`); without a map the colour is
+//! the per-vertex BRDF, as before.
 
 use super::{BaseMesh, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
 
