@@ -42,7 +42,17 @@ pub struct AccuracyReport {
     pub hit_miss_disagreement: f64,
     pub distance_error: Percentiles,
     pub compared_pixels: u64,
+    /// Against the truth the options asked for: shaded with the derived
+    /// normal map by default, with the exact normals of the displaced
+    /// surface with `exact_normals`.
     pub flip: FlipStats,
+    /// Whole-frame FLIP against the truth shaded with the exact normals of
+    /// the displaced surface (the real surface) and against the truth
+    /// shaded with the derived normal map (what the normal-mapped
+    /// techniques aim at); one of the two is `flip`. `null` unless asked
+    /// for ([`Accuracy::add_both_truths`]; `asperity accuracy` always asks).
+    pub flip_exact_normals: Option<FlipStats>,
+    pub flip_derived_normal_map: Option<FlipStats>,
     pub flip_interior: Option<FlipStats>,
     /// dB; `null` when the images are identical.
     pub psnr: Option<f64>,
@@ -62,6 +72,34 @@ pub struct Accuracy {
     pub render: RenderOutput,
     pub truth: GroundTruth,
     pub geometry: GeometryMetrics,
+}
+
+impl Accuracy {
+    /// Fills [`AccuracyReport::flip_exact_normals`] and
+    /// [`AccuracyReport::flip_derived_normal_map`]: traces (or loads) the
+    /// truth with the other shading normals than `truth`, the options this
+    /// measurement's truth came from, and compares the same render with it.
+    pub fn add_both_truths(
+        &mut self,
+        scene: &LoadedScene,
+        truth: &TruthOptions,
+    ) -> Result<(), RenderError> {
+        let mut other = truth.clone();
+        other.exact_normals = !truth.exact_normals;
+        let other_truth = ground_truth(scene, &other).map_err(truth_input)?;
+        let flip_other = compare(&other_truth.color, &self.render.color, None)
+            .map_err(|e| RenderError::Input(e.to_string()))?
+            .metrics
+            .flip;
+        let (exact, derived) = if truth.exact_normals {
+            (self.report.flip, flip_other)
+        } else {
+            (flip_other, self.report.flip)
+        };
+        self.report.flip_exact_normals = Some(exact);
+        self.report.flip_derived_normal_map = Some(derived);
+        Ok(())
+    }
 }
 
 /// Every truth error is a bad input the scene points at (see
@@ -160,6 +198,8 @@ pub fn measure_against(
         distance_error: geometry.distance_error,
         compared_pixels: geometry.compared_pixels,
         flip: whole.metrics.flip,
+        flip_exact_normals: None,
+        flip_derived_normal_map: None,
         flip_interior: interior.as_ref().map(|c| c.metrics.flip),
         psnr: finite(whole.metrics.psnr),
         psnr_interior: interior.as_ref().and_then(|c| finite(c.metrics.psnr)),
@@ -220,6 +260,12 @@ impl AccuracyReport {
             "  FLIP mean {:.5} p95 {:.5} p99 {:.5}\n",
             self.flip.mean, self.flip.p95, self.flip.p99
         ));
+        if let (Some(e), Some(d)) = (&self.flip_exact_normals, &self.flip_derived_normal_map) {
+            s.push_str(&format!(
+                "  FLIP mean by truth: exact surface normals {:.5}, derived normal map {:.5}\n",
+                e.mean, d.mean
+            ));
+        }
         if let Some(f) = &self.flip_interior {
             s.push_str(&format!(
                 "  FLIP interior ({} px) mean {:.5} p95 {:.5} p99 {:.5}\n",

@@ -114,6 +114,9 @@ enum Command {
         json: bool,
         #[arg(long)]
         shadows: bool,
+        /// Shade the truth behind `flip`, PSNR and SSIM with the exact
+        /// normals of the relief instead of the normal map (FLIP against
+        /// both is reported either way).
         #[arg(long)]
         exact_normals: bool,
         #[arg(long)]
@@ -395,15 +398,17 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             let loaded = load_scene(scene, technique, size, set)?;
             let ctx = context(cli)?;
             let renderer = cli_renderer(&ctx)?;
-            let acc = asperity::accuracy::measure(
+            let truth = truth_options(*shadows, *exact_normals, *no_cache);
+            let mut acc = asperity::accuracy::measure(
                 &renderer,
                 &loaded,
                 &asperity::accuracy::AccuracyOptions {
-                    truth: truth_options(*shadows, *exact_normals, *no_cache),
+                    truth: truth.clone(),
                     timed_frames: *timed,
                 },
             )
             .map_err(user)?;
+            acc.add_both_truths(&loaded, &truth).map_err(user)?;
             if let Some(dir) = images {
                 asperity::io::write_png_atomic(&dir.join("technique.png"), &acc.render.color)?;
                 asperity::io::write_png_atomic(&dir.join("truth.png"), &acc.truth.color)?;

@@ -630,8 +630,78 @@ fn accuracy_cli_prints_the_stable_json_keys() {
     assert!(number("flip.mean") > 0.01 && number("flip.mean") < 0.5);
     assert!(psnr > 10.0 && (0.0..1.0).contains(&ssim));
     // The cache folder came from the environment.
+    // The cache folder came from the environment: the truth shaded with
+    // the derived normal map and the one with exact normals.
     let cached = std::fs::read_dir(&cache).unwrap().count();
-    assert_eq!(cached, 1, "one truth in ASPERITY_CACHE_DIR");
+    assert_eq!(cached, 2, "two truths in ASPERITY_CACHE_DIR");
+    // The headline FLIP is the derived-normal-map truth's by default.
+    assert_eq!(number("flip.mean"), number("flip_derived_normal_map.mean"));
+}
+
+/// `accuracy --json` reports FLIP against both truths under keys that say
+/// which: the exact surface's normals and the derived normal map. pom lands
+/// where the relief is and shades with the derived normal map, so it is
+/// nearer the derived-normal-map truth; tess-displacement shades with the
+/// displaced surface's exact normals, so the order flips (measured on
+/// bricks-plane at 64x64: pom 0.0386 vs 0.0736 exact; tess-displacement
+/// `texel` 0.0497 derived vs 0.0126 exact). `--exact-normals` moves the
+/// headline `flip` to the exact truth and leaves both keys as they were.
+#[test]
+fn accuracy_json_reports_flip_against_both_truths_and_names_each() {
+    let cache = scratch("acc-both-truths");
+    let run = |technique: &str, extra: &[&str]| -> serde_json::Value {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_asperity"))
+            .args(["accuracy"])
+            .arg(scene_path("bricks-plane"))
+            .args([
+                "--technique",
+                technique,
+                "--json",
+                "--size",
+                "64x64",
+                "--validation",
+            ])
+            .args(extra)
+            .env("ASPERITY_CACHE_DIR", &cache)
+            .output()
+            .expect("asperity runs");
+        assert!(
+            out.status.success(),
+            "asperity accuracy failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).expect("json")
+    };
+    let mean = |j: &serde_json::Value, k: &str| {
+        j[k]["mean"]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{k}.mean in {j}"))
+    };
+    let pom = run("pom", &[]);
+    let (pom_exact, pom_derived) = (
+        mean(&pom, "flip_exact_normals"),
+        mean(&pom, "flip_derived_normal_map"),
+    );
+    let tess = run(
+        "tess-displacement",
+        &["--set", "tess-displacement.mode=\"texel\""],
+    );
+    let (tess_exact, tess_derived) = (
+        mean(&tess, "flip_exact_normals"),
+        mean(&tess, "flip_derived_normal_map"),
+    );
+    println!(
+        "pom: exact {pom_exact:.4} derived {pom_derived:.4}; tess texel: exact {tess_exact:.4} derived {tess_derived:.4}"
+    );
+    assert_eq!(mean(&pom, "flip"), pom_derived);
+    assert!(
+        pom_derived < pom_exact,
+        "pom is nearer the normal-map truth"
+    );
+    assert!(tess_exact < tess_derived, "tess is nearer the exact truth");
+    let pom_exact_run = run("pom", &["--exact-normals"]);
+    assert_eq!(mean(&pom_exact_run, "flip"), pom_exact);
+    assert_eq!(mean(&pom_exact_run, "flip_derived_normal_map"), pom_derived);
 }
 
 /// With the relief taller than the view (terrain, `height_scale = 3`), pom
