@@ -397,11 +397,15 @@ fn bump_and_normal_land_exactly_at_s_0_and_their_parallax_grows_as_elevation_fal
         let ulp = f32::EPSILON as f64 * 2.0 * 256.0;
         assert!(r.uv_error_texels.count > 5000);
         assert!(
-            r.uv_error_texels.p99 <= 4.0 * ulp,
+            r.uv_error_texels.p99.unwrap() <= 4.0 * ulp,
             "{:?}",
             r.uv_error_texels
         );
-        assert!(r.uv_error_pixels.max <= 1e-3, "{:?}", r.uv_error_pixels);
+        assert!(
+            r.uv_error_pixels.max.unwrap() <= 1e-3,
+            "{:?}",
+            r.uv_error_pixels
+        );
         // Hit/miss: measured 1 pixel of 5993 at 96x96 (0 at 128x128), a
         // raster tie within 1/256 pixel of the plane's edge; nothing else.
         let (ties, far) = coverage_disagreements(&acc);
@@ -421,12 +425,12 @@ fn bump_and_normal_land_exactly_at_s_0_and_their_parallax_grows_as_elevation_fal
             println!(
                 "{technique} s = 0.04 at {elevation} deg: uv texels p50 {:.3} p95 {:.3} p99 {:.3} \
                  max {:.3}",
-                r.uv_error_texels.p50,
-                r.uv_error_texels.p95,
-                r.uv_error_texels.p99,
-                r.uv_error_texels.max
+                r.uv_error_texels.p50.unwrap(),
+                r.uv_error_texels.p95.unwrap(),
+                r.uv_error_texels.p99.unwrap(),
+                r.uv_error_texels.max.unwrap()
             );
-            p95.push(r.uv_error_texels.p95);
+            p95.push(r.uv_error_texels.p95.unwrap());
         }
         // Measured (both): p95 7.20, 13.30, 21.33 texels at 60, 30, 15 deg.
         assert!(
@@ -626,6 +630,127 @@ fn accuracy_cli_prints_the_stable_json_keys() {
     assert!(number("flip.mean") > 0.01 && number("flip.mean") < 0.5);
     assert!(psnr > 10.0 && (0.0..1.0).contains(&ssim));
     // The cache folder came from the environment.
+    // The cache folder came from the environment: the truth shaded with
+    // the derived normal map and the one with exact normals.
     let cached = std::fs::read_dir(&cache).unwrap().count();
-    assert_eq!(cached, 1, "one truth in ASPERITY_CACHE_DIR");
+    assert_eq!(cached, 2, "two truths in ASPERITY_CACHE_DIR");
+    // The headline FLIP is the derived-normal-map truth's by default.
+    assert_eq!(number("flip.mean"), number("flip_derived_normal_map.mean"));
+}
+
+/// `accuracy --json` reports FLIP against both truths under keys that say
+/// which: the exact surface's normals and the derived normal map. pom lands
+/// where the relief is and shades with the derived normal map, so it is
+/// nearer the derived-normal-map truth; tess-displacement shades with the
+/// displaced surface's exact normals, so the order flips (measured on
+/// bricks-plane at 64x64: pom 0.0386 vs 0.0736 exact; tess-displacement
+/// `texel` 0.0497 derived vs 0.0126 exact). `--exact-normals` moves the
+/// headline `flip` to the exact truth and leaves both keys as they were.
+#[test]
+fn accuracy_json_reports_flip_against_both_truths_and_names_each() {
+    let cache = scratch("acc-both-truths");
+    let run = |technique: &str, extra: &[&str]| -> serde_json::Value {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_asperity"))
+            .args(["accuracy"])
+            .arg(scene_path("bricks-plane"))
+            .args([
+                "--technique",
+                technique,
+                "--json",
+                "--size",
+                "64x64",
+                "--validation",
+            ])
+            .args(extra)
+            .env("ASPERITY_CACHE_DIR", &cache)
+            .output()
+            .expect("asperity runs");
+        assert!(
+            out.status.success(),
+            "asperity accuracy failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).expect("json")
+    };
+    let mean = |j: &serde_json::Value, k: &str| {
+        j[k]["mean"]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{k}.mean in {j}"))
+    };
+    let pom = run("pom", &[]);
+    let (pom_exact, pom_derived) = (
+        mean(&pom, "flip_exact_normals"),
+        mean(&pom, "flip_derived_normal_map"),
+    );
+    let tess = run(
+        "tess-displacement",
+        &["--set", "tess-displacement.mode=\"texel\""],
+    );
+    let (tess_exact, tess_derived) = (
+        mean(&tess, "flip_exact_normals"),
+        mean(&tess, "flip_derived_normal_map"),
+    );
+    println!(
+        "pom: exact {pom_exact:.4} derived {pom_derived:.4}; tess texel: exact {tess_exact:.4} derived {tess_derived:.4}"
+    );
+    assert_eq!(mean(&pom, "flip"), pom_derived);
+    assert!(
+        pom_derived < pom_exact,
+        "pom is nearer the normal-map truth"
+    );
+    assert!(tess_exact < tess_derived, "tess is nearer the exact truth");
+    let pom_exact_run = run("pom", &["--exact-normals"]);
+    assert_eq!(mean(&pom_exact_run, "flip"), pom_exact);
+    assert_eq!(mean(&pom_exact_run, "flip_derived_normal_map"), pom_derived);
+}
+
+/// With the relief taller than the view (terrain, `height_scale = 3`), pom
+/// draws nothing where the truth sees the terrain: nothing is compared, so
+/// every uv and distance percentile is `null` in `--json` and "n/a" in the
+/// text, never a perfect-looking 0 (measured at 64x64: 0 pixels compared,
+/// hit/miss disagreement 1.0).
+#[test]
+fn accuracy_cli_reports_null_percentiles_and_na_when_nothing_is_compared() {
+    let cache = scratch("acc-nothing");
+    let run = |json: bool| {
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_asperity"));
+        cmd.args(["accuracy"])
+            .arg(scene_path("terrain"))
+            .args([
+                "--technique",
+                "pom",
+                "--set",
+                "materials.ground.height_scale=3",
+                "--size",
+                "64x64",
+                "--validation",
+            ])
+            .env("ASPERITY_CACHE_DIR", &cache);
+        if json {
+            cmd.arg("--json");
+        }
+        let out = cmd.output().expect("asperity runs");
+        assert!(
+            out.status.success(),
+            "asperity accuracy failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout).expect("utf-8")
+    };
+    let json: serde_json::Value = serde_json::from_str(&run(true)).expect("json");
+    assert_eq!(json["compared_pixels"], 0, "{json}");
+    for group in ["uv_error_texels", "uv_error_pixels", "distance_error"] {
+        assert_eq!(json[group]["count"], 0, "{group}: {json}");
+        for p in ["p50", "p95", "p99", "max"] {
+            assert!(json[group][p].is_null(), "{group}.{p}: {json}");
+        }
+    }
+    assert_eq!(json["hit_miss_disagreement"].as_f64(), Some(1.0), "{json}");
+    let text = run(false);
+    assert!(
+        text.contains("uv error, texels:   p50 n/a  p95 n/a  p99 n/a  max n/a"),
+        "{text}"
+    );
+    assert!(text.contains("(0 pixels compared)"), "{text}");
+    assert!(text.contains("nothing compared"), "{text}");
 }
