@@ -2,10 +2,13 @@
 //! folder, then a rename, so an interrupted or failed run never leaves a
 //! half-written output and never clobbers a good one), and the cache every
 //! precompute shares: one folder ([`default_cache_dir`]) and one content
-//! hash for its keys ([`ContentHash`]).
+//! hash for its keys ([`ContentHash`]); and inputs read from a user's path
+//! only when they are regular files within a size limit ([`read_input`]),
+//! so a FIFO, a device or a huge file is refused before a byte is read.
 
+use crate::error::UserFault;
 use sha2::{Digest, Sha256};
-use std::io::Write;
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
 /// The cache folder: `ASPERITY_CACHE_DIR`, else `out/cache`. The ground
@@ -43,6 +46,151 @@ impl ContentHash {
         first.copy_from_slice(&digest[..8]);
         ContentKey(u64::from_le_bytes(first))
     }
+}
+
+/// The default limit of [`max_input_bytes`]: 512 MiB, more than any PNG
+/// map of the largest accepted size (16384 texels a side) compresses to in
+/// practice, and more than the largest VDM table.
+pub const DEFAULT_MAX_INPUT_BYTES: u64 = 512 << 20;
+
+/// The environment variable that raises (or lowers) [`max_input_bytes`].
+pub const MAX_INPUT_BYTES_VAR: &str = "ASPERITY_MAX_INPUT_BYTES";
+
+/// The size limit of binary inputs (height, normal and albedo maps, VDM
+/// tables): `ASPERITY_MAX_INPUT_BYTES` (bytes) when it is a whole number,
+/// else [`DEFAULT_MAX_INPUT_BYTES`]. Text inputs (scenes, sweeps) have
+/// their own fixed limits.
+pub fn max_input_bytes() -> u64 {
+    std::env::var(MAX_INPUT_BYTES_VAR)
+        .ok()
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or(DEFAULT_MAX_INPUT_BYTES)
+}
+
+/// Why an input file was not read; displayed without the path, which
+/// [`InputError`] (or a caller naming the key too) puts in front.
+#[derive(Debug, thiserror::Error)]
+pub enum InputFault {
+    #[error("file not found")]
+    NotFound,
+    #[error("is {0}, not a regular file")]
+    NotRegular(&'static str),
+    /// `hint` says how to raise the limit, where it can be raised.
+    #[error("{len} bytes; this input is limited to {limit} bytes{hint}")]
+    TooLarge {
+        len: u64,
+        limit: u64,
+        hint: &'static str,
+    },
+    #[error("cannot read ({0})")]
+    Io(std::io::Error),
+}
+
+/// An input file refused or unreadable: `path: reason`.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {fault}", .path.display())]
+pub struct InputError {
+    pub path: PathBuf,
+    pub fault: InputFault,
+}
+
+impl UserFault for InputError {
+    fn is_user_error(&self) -> bool {
+        true
+    }
+}
+
+fn file_kind(t: std::fs::FileType) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_fifo() {
+            return "a FIFO";
+        }
+        if t.is_char_device() {
+            return "a character device";
+        }
+        if t.is_block_device() {
+            return "a block device";
+        }
+        if t.is_socket() {
+            return "a socket";
+        }
+    }
+    if t.is_dir() {
+        "a directory"
+    } else {
+        "a special file"
+    }
+}
+
+/// [`read_input`] with the binary inputs' limit, [`max_input_bytes`]; a
+/// refusal for size names the variable that raises it.
+pub fn read_binary_input(path: &Path) -> Result<Vec<u8>, InputError> {
+    read_input(path, max_input_bytes()).map_err(|mut e| {
+        if let InputFault::TooLarge { hint, .. } = &mut e.fault {
+            *hint = " (raise it with ASPERITY_MAX_INPUT_BYTES)";
+        }
+        e
+    })
+}
+
+/// Reads all of `path`, which must be a regular file (after following
+/// symlinks) of at most `limit` bytes. The file is stat'ed before it is
+/// opened, so opening a FIFO never blocks, and read through a `limit + 1`
+/// byte window, so a file that grows meanwhile is refused too.
+pub fn read_input(path: &Path, limit: u64) -> Result<Vec<u8>, InputError> {
+    let fail = |fault| InputError {
+        path: path.to_path_buf(),
+        fault,
+    };
+    let io = |e: std::io::Error| {
+        fail(if e.kind() == std::io::ErrorKind::NotFound {
+            InputFault::NotFound
+        } else {
+            InputFault::Io(e)
+        })
+    };
+    let meta = std::fs::metadata(path).map_err(io)?;
+    if !meta.is_file() {
+        return Err(fail(InputFault::NotRegular(file_kind(meta.file_type()))));
+    }
+    if meta.len() > limit {
+        return Err(fail(InputFault::TooLarge {
+            len: meta.len(),
+            limit,
+            hint: "",
+        }));
+    }
+    let file = std::fs::File::open(path).map_err(io)?;
+    // The path may have been swapped between the stat and the open.
+    let opened = file.metadata().map_err(io)?;
+    if !opened.is_file() {
+        return Err(fail(InputFault::NotRegular(file_kind(opened.file_type()))));
+    }
+    let mut bytes = Vec::with_capacity(opened.len().min(limit) as usize);
+    file.take(limit.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() as u64 > limit {
+        return Err(fail(InputFault::TooLarge {
+            len: bytes.len() as u64,
+            limit,
+            hint: "",
+        }));
+    }
+    Ok(bytes)
+}
+
+/// [`read_input`] for UTF-8 text.
+pub fn read_input_text(path: &Path, limit: u64) -> Result<String, InputError> {
+    String::from_utf8(read_input(path, limit)?).map_err(|_| InputError {
+        path: path.to_path_buf(),
+        fault: InputFault::Io(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            "not UTF-8 text",
+        )),
+    })
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -119,6 +267,44 @@ mod tests {
         };
         assert_ne!(key(&[b"ab", b"c"]), key(&[b"ac", b"b"]));
         assert_ne!(key(&[b"abc"]), key(&[b"abd"]));
+    }
+
+    #[test]
+    fn inputs_must_be_regular_files_within_the_limit() {
+        let dir = std::env::temp_dir().join(format!("asperity-input-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("a.txt");
+        std::fs::write(&f, b"12345").unwrap();
+        assert_eq!(read_input(&f, 5).unwrap(), b"12345");
+        let e = read_input(&f, 4).unwrap_err();
+        assert!(
+            matches!(
+                e.fault,
+                InputFault::TooLarge {
+                    len: 5,
+                    limit: 4,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let e = read_input(&dir, 100).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!("{}: is a directory, not a regular file", dir.display())
+        );
+        let e = read_input(&dir.join("absent"), 100).unwrap_err();
+        assert!(matches!(e.fault, InputFault::NotFound), "{e}");
+        #[cfg(unix)]
+        {
+            let e = read_input(Path::new("/dev/zero"), 100).unwrap_err();
+            assert!(
+                e.to_string()
+                    .ends_with("is a character device, not a regular file"),
+                "{e}"
+            );
+        }
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

@@ -653,3 +653,122 @@ fn missing_scene_file_is_bad_input() {
     );
     assert_eq!(std::fs::read(&out).unwrap(), PREVIOUS);
 }
+
+/// A FIFO at `dir/name`, made with mkfifo(1).
+fn fifo(dir: &Path, name: &str) -> PathBuf {
+    let p = dir.join(name);
+    let ok = Command::new("mkfifo").arg(&p).status().unwrap().success();
+    assert!(ok, "mkfifo {}", p.display());
+    p
+}
+
+#[test]
+fn fifo_height_map_is_refused_without_blocking() {
+    let aux = scratch("fifo_map_aux");
+    let pipe = fifo(&aux, "pipe.png");
+    let start = std::time::Instant::now();
+    let line = refuse(
+        "fifo_map",
+        &with_height_map(&pipe.display().to_string()),
+        &[],
+    );
+    says(
+        &line,
+        &[
+            "fifo_map.toml:15: materials.m.height_map:",
+            "pipe.png: is a FIFO, not a regular file",
+        ],
+    );
+    assert!(start.elapsed().as_secs() < 10, "{:?}", start.elapsed());
+}
+
+#[test]
+fn device_height_map_is_refused_before_reading() {
+    let line = refuse("dev_zero_map", &with_height_map("/dev/zero"), &[]);
+    says(
+        &line,
+        &[
+            "dev_zero_map.toml:15: materials.m.height_map:",
+            "/dev/zero: is a character device, not a regular file",
+        ],
+    );
+}
+
+#[test]
+fn sparse_3gb_height_map_is_refused_from_its_size() {
+    let aux = scratch("sparse_map_aux");
+    let big = aux.join("big.png");
+    std::fs::File::create(&big)
+        .unwrap()
+        .set_len(3 << 30)
+        .unwrap();
+    let start = std::time::Instant::now();
+    let line = refuse(
+        "sparse_map",
+        &with_height_map(&big.display().to_string()),
+        &[],
+    );
+    says(
+        &line,
+        &[
+            "sparse_map.toml:15: materials.m.height_map:",
+            "big.png: 3221225472 bytes; this input is limited to 536870912 bytes",
+            "ASPERITY_MAX_INPUT_BYTES",
+        ],
+    );
+    assert!(start.elapsed().as_secs() < 10, "{:?}", start.elapsed());
+    assert_eq!(std::fs::metadata(&big).unwrap().len(), 3 << 30);
+}
+
+#[test]
+fn directory_albedo_map_is_refused() {
+    let aux = scratch("dir_albedo_aux");
+    let scene = with(
+        "height_scale = 0.04\n",
+        &format!("height_scale = 0.04\nalbedo_map = \"{}\"\n", aux.display()),
+    );
+    let line = refuse("dir_albedo", &scene, &[]);
+    says(
+        &line,
+        &[
+            "dir_albedo.toml:17: materials.m.albedo_map:",
+            "is a directory, not a regular file",
+        ],
+    );
+}
+
+#[test]
+fn fifo_scene_and_fifo_sweep_are_refused_without_blocking() {
+    let dir = scratch("fifo_inputs");
+    let scene = fifo(&dir, "scene.toml");
+    let sweep = fifo(&dir, "sweep.toml");
+    let out = dir.join("out.png");
+    std::fs::write(&out, PREVIOUS).unwrap();
+    let runs = [
+        (
+            vec!["render".into(), scene.clone(), "-o".into(), out.clone()],
+            "scene.toml: (file): cannot read scene (is a FIFO, not a regular file)",
+        ),
+        (
+            vec![
+                "bench".into(),
+                sweep.clone(),
+                "-o".into(),
+                dir.join("b"),
+                "--list".into(),
+            ],
+            "sweep.toml: (file): cannot read: is a FIFO, not a regular file",
+        ),
+    ];
+    for (args, expect) in runs {
+        let start = std::time::Instant::now();
+        let run = Command::new(BIN).args(&args).output().unwrap();
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(2), "{stderr}");
+        assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+        says(stderr.trim(), &[expect]);
+        assert!(start.elapsed().as_secs() < 10, "{:?}", start.elapsed());
+    }
+    assert_eq!(std::fs::read(&out).unwrap(), PREVIOUS);
+    assert!(!dir.join("b").exists());
+}

@@ -268,7 +268,11 @@ pub struct Sweep {
     pub presets: Vec<Preset>,
 }
 
+/// Largest sweep file, checked before it is read.
+pub const MAX_SWEEP_BYTES: u64 = 1 << 20;
+
 impl Sweep {
+    /// Reads a sweep file: a regular file of at most [`MAX_SWEEP_BYTES`].
     pub fn load(path: &Path, quick: bool) -> Result<Sweep, SweepError> {
         let file = path.display().to_string();
         let err = |key: &str, message: String| SweepError {
@@ -276,8 +280,8 @@ impl Sweep {
             key: key.to_string(),
             message,
         };
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| err("(file)", format!("cannot read: {e}")))?;
+        let text = crate::io::read_input_text(path, MAX_SWEEP_BYTES)
+            .map_err(|e| err("(file)", format!("cannot read: {}", e.fault)))?;
         Sweep::load_str(&text, path, quick).map_err(|(key, message)| err(&key, message))
     }
 

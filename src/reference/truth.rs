@@ -174,7 +174,9 @@ pub fn truth_objects(
         let albedo = match &m.albedo_map {
             Some(p) => {
                 let full = scene.resolve(p);
-                let img = image::open(&full)
+                let img = crate::io::read_binary_input(&full)
+                    .map_err(|e| e.fault.to_string())
+                    .and_then(|b| image::load_from_memory(&b).map_err(|e| e.to_string()))
                     .map_err(|e| {
                         input(format!(
                             "materials.{}.albedo_map: {}: {e}",
@@ -471,7 +473,7 @@ fn write_cache(path: &Path, gt: &GroundTruth) -> Result<(), crate::io::OutputErr
 }
 
 fn read_cache(path: &Path, width: u32, height: u32) -> Option<GroundTruth> {
-    let b = std::fs::read(path).ok()?;
+    let b = crate::io::read_binary_input(path).ok()?;
     let mut r = Reader { b: &b, at: 0 };
     if r.take(8)? != MAGIC || r.u32()? != width || r.u32()? != height {
         return None;

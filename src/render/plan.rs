@@ -420,8 +420,8 @@ pub fn albedo_size(
             ),
         ))
     };
-    let reader = image::ImageReader::open(&full)
-        .map_err(|e| bad(format!("cannot open ({e})")))?
+    let bytes = crate::io::read_binary_input(&full).map_err(|e| bad(e.fault.to_string()))?;
+    let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| bad(e.to_string()))?;
     let (w, h) = reader

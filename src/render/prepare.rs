@@ -302,15 +302,18 @@ fn load_albedo(
     plan::albedo_size(scene, name, path)?;
     let full = scene.resolve(path);
     let key = format!("materials.{name}.albedo_map");
-    let img = image::open(&full).map_err(|e| {
-        input(scene.error(
-            &key,
-            format!(
-                "{}: not a readable image ({e}); expected a PNG (8-bit RGB, RGBA or grey)",
-                full.display()
-            ),
-        ))
-    })?;
+    let img = crate::io::read_binary_input(&full)
+        .map_err(|e| e.fault.to_string())
+        .and_then(|bytes| image::load_from_memory(&bytes).map_err(|e| e.to_string()))
+        .map_err(|e| {
+            input(scene.error(
+                &key,
+                format!(
+                    "{}: not a readable image ({e}); expected a PNG (8-bit RGB, RGBA or grey)",
+                    full.display()
+                ),
+            ))
+        })?;
     Ok(img.to_rgba8())
 }
 

@@ -479,41 +479,28 @@ fn parse_value(raw: &str) -> toml::Value {
 const SECTIONS: [&str; 5] = ["image", "camera", "lights", "materials", "objects"];
 
 impl SceneDesc {
-    /// Reads, overrides and validates a scene file. The file's size is
-    /// checked before it is read.
+    /// Reads, overrides and validates a scene file: a regular file (not a
+    /// FIFO, device or folder) whose size is checked before it is read.
     pub fn load(
         file: &Path,
         overrides: &[String],
         catalog: &dyn TechniqueCatalog,
     ) -> Result<LoadedScene, SceneError> {
-        use std::io::Read;
+        use crate::io::InputFault;
         let err = |message: String| SceneError {
             file: file.to_path_buf(),
             key: "(file)".to_string(),
             line: None,
             message,
         };
-        let cannot = |e: std::io::Error| {
-            err(format!(
-                "cannot read scene ({e}); expected a TOML scene file"
-            ))
-        };
-        let too_big = |len: u64| {
-            err(format!(
+        let text = crate::io::read_input(file, MAX_SCENE_BYTES).map_err(|e| match e.fault {
+            InputFault::TooLarge { len, .. } => err(format!(
                 "{len} bytes: scene files are limited to {MAX_SCENE_BYTES} bytes (4 MiB)"
-            ))
-        };
-        let len = std::fs::metadata(file).map_err(cannot)?.len();
-        if len > MAX_SCENE_BYTES {
-            return Err(too_big(len));
-        }
-        let mut text = Vec::new();
-        std::fs::File::open(file)
-            .and_then(|f| f.take(MAX_SCENE_BYTES + 1).read_to_end(&mut text))
-            .map_err(cannot)?;
-        if text.len() as u64 > MAX_SCENE_BYTES {
-            return Err(too_big(text.len() as u64));
-        }
+            )),
+            fault => err(format!(
+                "cannot read scene ({fault}); expected a TOML scene file"
+            )),
+        })?;
         let text = String::from_utf8(text)
             .map_err(|_| err("scene is not UTF-8 text; expected a TOML scene file".into()))?;
         let base_dir = file

@@ -43,6 +43,10 @@ pub enum MapError {
         path: PathBuf,
         source: std::io::Error,
     },
+    /// Not a regular file (a FIFO, a device, a folder) or over the size
+    /// limit ([`crate::io::max_input_bytes`]); refused before reading.
+    #[error("{}: {reason}; expected an {ALLOWED_FORMATS}", .path.display())]
+    Refused { path: PathBuf, reason: String },
     /// Not an image, not a PNG, or a PNG that is truncated or corrupt.
     #[error("{}: not a readable PNG ({reason}); expected an {ALLOWED_FORMATS}", .path.display())]
     Undecodable { path: PathBuf, reason: String },
@@ -141,17 +145,17 @@ pub(crate) fn read_png(path: &Path) -> Result<DecodedPng, MapError> {
 }
 
 fn read_file(path: &Path) -> Result<Vec<u8>, MapError> {
-    std::fs::read(path).map_err(|source| {
-        if source.kind() == std::io::ErrorKind::NotFound {
-            MapError::NotFound {
-                path: path.to_path_buf(),
-            }
-        } else {
-            MapError::Io {
-                path: path.to_path_buf(),
-                source,
-            }
-        }
+    use crate::io::InputFault;
+    crate::io::read_binary_input(path).map_err(|e| match e.fault {
+        InputFault::NotFound => MapError::NotFound { path: e.path },
+        InputFault::Io(source) => MapError::Io {
+            path: e.path,
+            source,
+        },
+        fault => MapError::Refused {
+            path: e.path,
+            reason: fault.to_string(),
+        },
     })
 }
 

@@ -114,11 +114,8 @@ pub enum VdmError {
         value: String,
         allowed: String,
     },
-    #[error("{path}: cannot read: {source}")]
-    Read {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Read(#[from] crate::io::InputError),
     #[error(transparent)]
     Write(#[from] crate::io::OutputError),
     #[error("{path}: not a VDM table ({reason})")]
@@ -1098,10 +1095,7 @@ impl VdmTable {
     }
 
     pub fn load(path: &Path) -> Result<VdmTable, VdmError> {
-        let bytes = std::fs::read(path).map_err(|source| VdmError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let bytes = crate::io::read_binary_input(path)?;
         VdmTable::from_bytes(&bytes, path)
     }
 }
