@@ -195,20 +195,164 @@ pub fn read_input_text(path: &Path, limit: u64) -> Result<String, InputError> {
 
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
-    #[error("{path}: cannot write: {source}")]
+    /// The OS error is part of the message, not a `source`, so a chain
+    /// printed in one line says it once.
+    #[error("{}: cannot write ({error})", .path.display())]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        error: std::io::Error,
     },
-    #[error("{path}: cannot encode PNG: {message}")]
+    #[error("{}: cannot encode PNG: {message}", .path.display())]
     Encode { path: PathBuf, message: String },
+    /// Refused by [`check_output`] before anything was written.
+    #[error("{}: {reason}", .path.display())]
+    Refused { path: PathBuf, reason: String },
+}
+
+/// The path is the user's to fix; an encoder failure is the program's.
+impl UserFault for OutputError {
+    fn is_user_error(&self) -> bool {
+        !matches!(self, OutputError::Encode { .. })
+    }
+}
+
+/// The longest file name most file systems take (`NAME_MAX`).
+const MAX_NAME_BYTES: usize = 255;
+
+/// `path` made absolute with every symlink resolved, for a path that may
+/// not exist yet: its longest existing ancestor is canonicalised and the
+/// rest appended.
+fn canonical_target(path: &Path) -> PathBuf {
+    if let Ok(p) = path.canonicalize() {
+        return p;
+    }
+    let mut rest = Vec::new();
+    let mut at = path;
+    loop {
+        match at.file_name() {
+            Some(name) => rest.push(name.to_os_string()),
+            None => return path.to_path_buf(),
+        }
+        at = match at.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        if let Ok(mut base) = at.canonicalize() {
+            base.extend(rest.iter().rev());
+            return base;
+        }
+    }
+}
+
+/// Whether `a` (which may not exist) and the existing `b` are one file:
+/// the same canonical path, or (for hard links) the same device and inode.
+fn same_file(a: &Path, a_canonical: &Path, b: &Path) -> bool {
+    if b.canonicalize().is_ok_and(|c| c == a_canonical) {
+        return true;
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(x), Ok(y)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+            return x.dev() == y.dev() && x.ino() == y.ino();
+        }
+    }
+    false
+}
+
+/// Checks, before anything is written, that [`write_atomic`] can create
+/// the file `path` and that it names none of `inputs` (the files the command
+/// reads: its scene, the maps the scene names, a sweep file), so an output
+/// never replaces an input. Refused: an empty path, a path naming a folder
+/// (`.`, a trailing `/`, an existing folder), a parent that is a file, a
+/// name too long for the temporary file beside it.
+pub fn check_output(path: &Path, inputs: &[PathBuf]) -> Result<(), OutputError> {
+    let refuse = |reason: String| {
+        Err(OutputError::Refused {
+            path: path.to_path_buf(),
+            reason,
+        })
+    };
+    let text = path.as_os_str().to_string_lossy();
+    if text.is_empty() {
+        return refuse("empty output path; expected a file name".into());
+    }
+    let Some(name) = path.file_name().filter(|_| !text.ends_with('/')) else {
+        return refuse("names a folder; expected a file name".into());
+    };
+    if path.is_dir() {
+        return refuse("is a folder; expected a file name".into());
+    }
+    // write_atomic's temporary file is `.NAME.tmpPID`.
+    let tmp_len = name.len() + 1 + ".tmp".len() + 10;
+    if tmp_len > MAX_NAME_BYTES {
+        return refuse(format!(
+            "file name of {} bytes is too long; at most {} bytes are allowed",
+            name.len(),
+            MAX_NAME_BYTES - (tmp_len - name.len())
+        ));
+    }
+    check_parents(path)?;
+    let target = canonical_target(path);
+    if let Some(input) = inputs.iter().find(|i| same_file(path, &target, i)) {
+        return refuse(format!(
+            "is an input of this command ({}); choose another output",
+            input.display()
+        ));
+    }
+    Ok(())
+}
+
+/// Checks that the folder `dir` exists or can be created (no ancestor is a
+/// file) and is none of `inputs`.
+pub fn check_output_dir(dir: &Path, inputs: &[PathBuf]) -> Result<(), OutputError> {
+    let refuse = |reason: String| {
+        Err(OutputError::Refused {
+            path: dir.to_path_buf(),
+            reason,
+        })
+    };
+    if dir.as_os_str().is_empty() {
+        return refuse("empty output path; expected a folder".into());
+    }
+    if dir.exists() && !dir.is_dir() {
+        return refuse("is a file; expected a folder".into());
+    }
+    check_parents(dir)?;
+    let target = canonical_target(dir);
+    if let Some(input) = inputs.iter().find(|i| same_file(dir, &target, i)) {
+        return refuse(format!(
+            "is an input of this command ({}); choose another output",
+            input.display()
+        ));
+    }
+    Ok(())
+}
+
+/// The nearest existing ancestor of `path` must be a folder.
+fn check_parents(path: &Path) -> Result<(), OutputError> {
+    for ancestor in path.ancestors().skip(1) {
+        if ancestor.as_os_str().is_empty() {
+            break;
+        }
+        if let Ok(meta) = std::fs::metadata(ancestor) {
+            if meta.is_dir() {
+                break;
+            }
+            return Err(OutputError::Refused {
+                path: path.to_path_buf(),
+                reason: format!("{} is not a folder", ancestor.display()),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Writes `bytes` to `path` atomically (creating parent folders).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
-    let io = |source| OutputError::Io {
+    let io = |error| OutputError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     };
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
@@ -304,6 +448,22 @@ mod tests {
                 "{e}"
             );
         }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_write_error_says_the_os_error_once() {
+        use std::error::Error as _;
+        let dir = std::env::temp_dir().join(format!("asperity-once-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("plain");
+        std::fs::write(&file, b"x").unwrap();
+        let e = write_atomic(&file.join("x.bin"), b"y").unwrap_err();
+        assert!(e.source().is_none(), "{e}");
+        assert_eq!(e.to_string().matches("os error").count(), 1, "{e}");
+        assert!(check_output(&file.join("x.bin"), &[]).is_err());
+        assert!(check_output(&file, std::slice::from_ref(&file)).is_err());
+        assert!(check_output(&dir.join("new.png"), std::slice::from_ref(&file)).is_ok());
         let _ = std::fs::remove_dir_all(&dir);
     }
 

@@ -338,6 +338,30 @@ fn bad(message: impl Into<String>) -> anyhow::Error {
     UserError(message.into()).into()
 }
 
+/// Checks every output file of a command against its inputs and the file
+/// system before the first is written (see `io::check_output`).
+fn check_outputs(files: &[&std::path::Path], inputs: &[PathBuf]) -> anyhow::Result<()> {
+    for f in files {
+        asperity::io::check_output(f, inputs).map_err(user)?;
+    }
+    Ok(())
+}
+
+/// [`check_outputs`] for an output folder and the files a command writes
+/// in it.
+fn check_output_dir(
+    dir: &std::path::Path,
+    names: &[&str],
+    inputs: &[PathBuf],
+) -> anyhow::Result<()> {
+    asperity::io::check_output_dir(dir, inputs).map_err(user)?;
+    let files: Vec<PathBuf> = names.iter().map(|n| dir.join(n)).collect();
+    check_outputs(
+        &files.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
+        inputs,
+    )
+}
+
 /// The renderer every command uses: shaders from `glsl/`, VDM tables cached
 /// on disk.
 fn cli_renderer(ctx: &Context) -> anyhow::Result<asperity::render::renderer::Renderer> {
@@ -361,15 +385,31 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             no_cache,
         } => {
             let loaded = load_scene(scene, &None, size, set)?;
+            let inputs = loaded.input_files();
+            check_outputs(&[output], &inputs)?;
+            if let Some(dir) = gbuffer {
+                check_output_dir(
+                    dir,
+                    &[
+                        "hit.png",
+                        "object.png",
+                        "uv.png",
+                        "distance.png",
+                        "normal.png",
+                        "shadow.png",
+                    ],
+                    &inputs,
+                )?;
+            }
             let gt = asperity::reference::truth::ground_truth(
                 &loaded,
                 &truth_options(*shadows, *exact_normals, *no_cache),
             )
             // Every truth error is a bad input the scene points at.
             .map_err(|e| UserError(e.to_string()))?;
-            asperity::io::write_png_atomic(output, &gt.color)?;
+            asperity::io::write_png_atomic(output, &gt.color).map_err(user)?;
             if let Some(dir) = gbuffer {
-                asperity::reference::truth::write_gbuffer(&gt, dir)?;
+                asperity::reference::truth::write_gbuffer(&gt, dir).map_err(user)?;
             }
             println!(
                 "wrote {} ({}, key {}, {:.2} s)",
@@ -393,6 +433,13 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             timed,
         } => {
             let loaded = load_scene(scene, technique, size, set)?;
+            if let Some(dir) = images {
+                check_output_dir(
+                    dir,
+                    &["technique.png", "truth.png", "flip.png"],
+                    &loaded.input_files(),
+                )?;
+            }
             let ctx = context(cli)?;
             let renderer = cli_renderer(&ctx)?;
             let acc = asperity::accuracy::measure(
@@ -405,10 +452,13 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             )
             .map_err(user)?;
             if let Some(dir) = images {
-                asperity::io::write_png_atomic(&dir.join("technique.png"), &acc.render.color)?;
-                asperity::io::write_png_atomic(&dir.join("truth.png"), &acc.truth.color)?;
+                asperity::io::write_png_atomic(&dir.join("technique.png"), &acc.render.color)
+                    .map_err(user)?;
+                asperity::io::write_png_atomic(&dir.join("truth.png"), &acc.truth.color)
+                    .map_err(user)?;
                 let flip = asperity::metrics::compare(&acc.truth.color, &acc.render.color, None)?;
-                asperity::io::write_png_atomic(&dir.join("flip.png"), &flip.flip_map)?;
+                asperity::io::write_png_atomic(&dir.join("flip.png"), &flip.flip_map)
+                    .map_err(user)?;
             }
             if *json {
                 println!("{}", serde_json::to_string_pretty(&acc.report)?);
@@ -447,10 +497,11 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             let Some(output) = output else {
                 return Err(bad("render: -o OUT.png is required without --dry-run"));
             };
+            check_outputs(&[output], &loaded.input_files())?;
             let ctx = context(cli)?;
             let renderer = cli_renderer(&ctx)?;
             let out = renderer.render(&loaded, &options).map_err(user)?;
-            asperity::io::write_png_atomic(output, &out.color)?;
+            asperity::io::write_png_atomic(output, &out.color).map_err(user)?;
             if *explain {
                 print!("{}", out.plan.explain());
                 print!("{}", out.report.explain());
@@ -476,6 +527,25 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             } else {
                 scenes.clone()
             };
+            let mut inputs = Vec::new();
+            let mut names = vec!["contact-sheet.png".to_string()];
+            for path in &scenes {
+                // A scene that does not load is render_gallery's to report.
+                if let Ok(loaded) =
+                    asperity::scene::desc::SceneDesc::load(path, &[], &asperity::technique::Catalog)
+                {
+                    inputs.extend(loaded.input_files());
+                }
+                let scene = asperity::gallery::scene_name(path);
+                for t in asperity::technique::names() {
+                    names.push(format!("{scene}__{t}.png"));
+                }
+            }
+            check_output_dir(
+                output,
+                &names.iter().map(String::as_str).collect::<Vec<_>>(),
+                &inputs,
+            )?;
             let ctx = context(cli)?;
             let renderer = cli_renderer(&ctx)?;
             let report =
@@ -499,7 +569,25 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             list,
             no_cache,
         } => {
+            let sweep_file = sweep.clone();
             let sweep = asperity::bench::sweep::Sweep::load(sweep, *quick).map_err(user)?;
+            let mut inputs = vec![sweep_file];
+            for c in &sweep.configs {
+                if !inputs.contains(&c.scene_path) {
+                    inputs.push(c.scene_path.clone());
+                }
+            }
+            check_output_dir(
+                output,
+                &[
+                    "results.csv",
+                    "results.jsonl",
+                    "meta.json",
+                    "frontier.md",
+                    "claims.md",
+                ],
+                &inputs,
+            )?;
             if *list {
                 for c in &sweep.configs {
                     println!("{}", c.key);
@@ -628,6 +716,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                     size.0, size.1
                 )));
             }
+            check_outputs(&[output], &[])?;
             let ctx = context(cli)?;
             let shaders = ShaderCompiler::new(default_glsl_root())?;
             let max = ctx.info().max_tessellation_generation_level as f32;
@@ -652,7 +741,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             let r = asperity::selftest::render_triangle(
                 &ctx, &shaders, size.0, size.1, clamped, *wireframe,
             )?;
-            asperity::io::write_png_atomic(output, &r.image)?;
+            asperity::io::write_png_atomic(output, &r.image).map_err(user)?;
             println!(
                 "wrote {} ({}x{}, level {clamped}): GPU {:.3} ms, wall {:.3} ms",
                 output.display(),
@@ -720,6 +809,7 @@ fn vdm_build(a: &VdmBuildArgs) -> anyhow::Result<()> {
     use asperity::scene::vdm_params::{CurvatureSpan, TexelSize, VdmRequest};
     use asperity::surface::vdm::{self, BuildOptions, VdmParams};
     let map = asperity::surface::HeightMap::load(a.heightmap).map_err(|e| bad(e.to_string()))?;
+    check_outputs(&[a.output], &[a.heightmap.to_path_buf()])?;
     if !(1..=256).contains(&a.size) {
         return Err(bad(format!("--size {}: allowed 1..=256", a.size)));
     }
@@ -784,7 +874,7 @@ fn vdm_build(a: &VdmBuildArgs) -> anyhow::Result<()> {
     let table = vdm::build(&fit.map, &params, &options)
         .map_err(user)
         .with_context(|| a.heightmap.display().to_string())?;
-    table.save(a.output)?;
+    table.save(a.output).map_err(user)?;
     let st = &table.stats;
     let mb = |b: u64| b as f64 / (1024.0 * 1024.0);
     println!(

@@ -772,3 +772,174 @@ fn fifo_scene_and_fifo_sweep_are_refused_without_blocking() {
     assert_eq!(std::fs::read(&out).unwrap(), PREVIOUS);
     assert!(!dir.join("b").exists());
 }
+
+/// Runs the binary with `args` and checks exit code 2 and one stderr line
+/// with no panic and no OS error said twice; returns the line.
+fn refuse_cli(args: &[&std::ffi::OsStr]) -> String {
+    let run = Command::new(BIN)
+        .env("LP_NUM_THREADS", "2")
+        .args(args)
+        .output()
+        .expect("the binary runs");
+    let stderr = String::from_utf8_lossy(&run.stderr).into_owned();
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(run.status.code(), Some(2), "stderr: {stderr}");
+    let line = stderr.trim();
+    assert_eq!(line.lines().count(), 1, "not one line: {stderr:?}");
+    assert!(line.matches("os error").count() <= 1, "{line}");
+    line.to_string()
+}
+
+/// A 4x4 8-bit grey PNG height map.
+fn tiny_png() -> Vec<u8> {
+    let img = image::GrayImage::from_fn(4, 4, |x, y| image::Luma([(x * 40 + y * 20) as u8]));
+    let mut bytes = Vec::new();
+    img.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )
+    .unwrap();
+    bytes
+}
+
+#[test]
+fn outputs_naming_the_scene_or_its_map_are_refused_and_inputs_unchanged() {
+    let dir = scratch("output_is_input");
+    let scene = dir.join("s.toml");
+    let text = with_height_map("h.png");
+    std::fs::write(&scene, &text).unwrap();
+    let map = dir.join("h.png");
+    let png = tiny_png();
+    std::fs::write(&map, &png).unwrap();
+    let link = dir.join("link.png");
+    std::os::unix::fs::symlink(&map, &link).unwrap();
+    let hard = dir.join("hard.toml");
+    std::fs::hard_link(&scene, &hard).unwrap();
+    let o = |p: &Path| p.as_os_str().to_owned();
+    for (args, input) in [
+        (
+            vec![o("render".as_ref()), o(&scene), o("-o".as_ref()), o(&scene)],
+            "s.toml",
+        ),
+        (
+            vec![o("render".as_ref()), o(&scene), o("-o".as_ref()), o(&map)],
+            "h.png",
+        ),
+        (
+            vec![o("render".as_ref()), o(&scene), o("-o".as_ref()), o(&link)],
+            "h.png",
+        ),
+        (
+            vec![o("render".as_ref()), o(&scene), o("-o".as_ref()), o(&hard)],
+            "s.toml",
+        ),
+        (
+            vec![
+                o("reference".as_ref()),
+                o(&scene),
+                o("-o".as_ref()),
+                o(&map),
+            ],
+            "h.png",
+        ),
+        (
+            vec![
+                o("vdm".as_ref()),
+                o("build".as_ref()),
+                o(&map),
+                o("-o".as_ref()),
+                o(&map),
+            ],
+            "h.png",
+        ),
+    ] {
+        let args: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+        let line = refuse_cli(&args);
+        says(
+            &line,
+            &[
+                "is an input of this command",
+                input,
+                "choose another output",
+            ],
+        );
+    }
+    assert_eq!(std::fs::read_to_string(&scene).unwrap(), text);
+    assert_eq!(std::fs::read(&map).unwrap(), png);
+}
+
+#[test]
+fn reference_with_a_bad_gbuffer_folder_leaves_the_previous_output() {
+    let dir = scratch("gbuffer_file");
+    let scene = dir.join("s.toml");
+    std::fs::write(&scene, GOOD).unwrap();
+    let out = dir.join("r.png");
+    std::fs::write(&out, PREVIOUS).unwrap();
+    let file = dir.join("not-a-dir");
+    std::fs::write(&file, b"x").unwrap();
+    let line = refuse_cli(&[
+        "reference".as_ref(),
+        scene.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        "--gbuffer".as_ref(),
+        file.as_os_str(),
+    ]);
+    says(&line, &["not-a-dir: is a file; expected a folder"]);
+    assert_eq!(std::fs::read(&out).unwrap(), PREVIOUS);
+    assert_eq!(std::fs::read(&file).unwrap(), b"x");
+}
+
+#[test]
+fn unwritable_outputs_name_the_path_and_the_reason_once() {
+    let dir = scratch("unwritable");
+    let scene = dir.join("s.toml");
+    std::fs::write(&scene, GOOD).unwrap();
+    let file = dir.join("plain");
+    std::fs::write(&file, b"x").unwrap();
+    let sub = dir.join("sub");
+    std::fs::create_dir(&sub).unwrap();
+    let long = dir.join(format!("{}.png", "n".repeat(250)));
+    for (out, reason) in [
+        (file.join("x.png"), "plain is not a folder"),
+        (sub.clone(), "sub: is a folder; expected a file name"),
+        (
+            PathBuf::from("."),
+            ".: names a folder; expected a file name",
+        ),
+        (
+            PathBuf::from(format!("{}/", sub.display())),
+            "names a folder",
+        ),
+        (
+            long,
+            "file name of 254 bytes is too long; at most 240 bytes",
+        ),
+    ] {
+        let line = refuse_cli(&[
+            "render".as_ref(),
+            scene.as_os_str(),
+            "-o".as_ref(),
+            out.as_os_str(),
+        ]);
+        says(&line, &[reason]);
+    }
+    assert_eq!(std::fs::read(&file).unwrap(), b"x");
+    assert_eq!(std::fs::read_dir(&sub).unwrap().count(), 0);
+}
+
+#[test]
+fn bench_output_folder_must_not_be_the_sweep_file() {
+    // The shipped sweep itself: refused before anything is written.
+    let sweep = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/sweeps/tradeoff.toml");
+    let text = std::fs::read(&sweep).unwrap();
+    let line = refuse_cli(&[
+        "bench".as_ref(),
+        sweep.as_os_str(),
+        "-o".as_ref(),
+        sweep.as_os_str(),
+        "--list".as_ref(),
+    ]);
+    says(&line, &["tradeoff.toml: is a file; expected a folder"]);
+    assert_eq!(std::fs::read(&sweep).unwrap(), text);
+}

@@ -264,6 +264,21 @@ pub struct LoadedScene {
 }
 
 impl LoadedScene {
+    /// Every file this scene reads: the scene file and each map a material
+    /// names, resolved. A command's outputs must be none of them.
+    pub fn input_files(&self) -> Vec<PathBuf> {
+        let mut files = vec![self.file.clone()];
+        for m in self.desc.materials.values() {
+            for p in [&m.height_map, &m.normal_map, &m.albedo_map]
+                .into_iter()
+                .flatten()
+            {
+                files.push(self.resolve(p));
+            }
+        }
+        files
+    }
+
     pub fn resolve(&self, p: &Path) -> PathBuf {
         if p.is_absolute() {
             p.to_path_buf()

@@ -126,7 +126,11 @@ pub enum VdmError {
 /// read or written is not.
 impl crate::error::UserFault for VdmError {
     fn is_user_error(&self) -> bool {
-        matches!(self, VdmError::InvalidParameter { .. })
+        match self {
+            VdmError::InvalidParameter { .. } => true,
+            VdmError::Write(e) => crate::error::UserFault::is_user_error(e),
+            _ => false,
+        }
     }
 }
 
