@@ -376,6 +376,103 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
     result.map_err(io)
 }
 
+/// The lock file [`DirLock`] keeps in a folder.
+pub const LOCK_FILE: &str = ".asperity.lock";
+
+/// Why a folder could not be locked.
+#[derive(Debug, thiserror::Error)]
+pub enum LockError {
+    #[error(
+        "{}: held by process {pid}, another run writing to this folder; wait for it or choose another folder",
+        .path.display()
+    )]
+    Held { path: PathBuf, pid: u32 },
+    #[error("{}: cannot lock ({error})", .path.display())]
+    Io {
+        path: PathBuf,
+        error: std::io::Error,
+    },
+}
+
+impl UserFault for LockError {
+    fn is_user_error(&self) -> bool {
+        true
+    }
+}
+
+/// One writer per folder: an advisory lock file ([`LOCK_FILE`]) created
+/// exclusively and holding the holder's pid, removed on drop. A lock whose
+/// pid is no longer running (the holder was killed) is stale and taken
+/// over. Advisory only: it keeps two `asperity` runs apart, not other
+/// programs.
+#[derive(Debug)]
+pub struct DirLock {
+    path: PathBuf,
+}
+
+impl DirLock {
+    /// Locks `dir` (creating it), or says which process holds it.
+    pub fn acquire(dir: &Path) -> Result<DirLock, LockError> {
+        let path = dir.join(LOCK_FILE);
+        let io = |error| LockError::Io {
+            path: path.clone(),
+            error,
+        };
+        std::fs::create_dir_all(dir).map_err(io)?;
+        // Twice at most: once more after removing a stale lock.
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+            {
+                Ok(mut f) => {
+                    let lock = DirLock { path: path.clone() };
+                    writeln!(f, "{}", std::process::id())
+                        .and_then(|()| f.sync_all())
+                        .map_err(io)?;
+                    return Ok(lock);
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let text = std::fs::read_to_string(&path).unwrap_or_default();
+                    match text.trim().parse::<u32>() {
+                        Ok(pid) if process_alive(pid) => {
+                            return Err(LockError::Held {
+                                path: path.clone(),
+                                pid,
+                            });
+                        }
+                        // Dead, or torn before its pid was written.
+                        _ => match std::fs::remove_file(&path) {
+                            Ok(()) => {}
+                            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                            Err(e) => return Err(io(e)),
+                        },
+                    }
+                }
+                Err(e) => return Err(io(e)),
+            }
+        }
+        Err(io(std::io::Error::other(
+            "another process took the lock over at the same time",
+        )))
+    }
+}
+
+impl Drop for DirLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// Whether a process `pid` runs: `/proc/PID` on Linux; where there is no
+/// `/proc`, every pid counts as running (a stale lock is then removed by
+/// hand).
+fn process_alive(pid: u32) -> bool {
+    let proc = Path::new("/proc");
+    !proc.is_dir() || proc.join(pid.to_string()).exists()
+}
+
 /// Encodes an 8-bit RGBA image as PNG and writes it atomically.
 pub fn write_png_atomic(path: &Path, image: &image::RgbaImage) -> Result<(), OutputError> {
     let mut bytes = Vec::new();

@@ -520,3 +520,117 @@ fn a_sweep_killed_by_device_loss_resumes_to_the_uninterrupted_keys() {
     assert_eq!(got.len(), unique.len(), "no duplicate keys: {got:?}");
     assert_eq!(unique, expected);
 }
+
+/// A one-configuration sweep (16x16, one technique), fast through the binary.
+fn tiny_sweep(dir: &Path) -> PathBuf {
+    let text = format!(
+        "name = \"tiny\"\ntimed_frames = 1\nimage_sizes = [[16, 16]]\ntechniques = [\"normal\"]\n\n[[scenes]]\npath = \"{}\"\nelevations = [60]\n",
+        scenes_dir().join("bricks-plane.toml").display()
+    );
+    let p = dir.join("tiny.toml");
+    std::fs::write(&p, text).expect("write sweep");
+    p
+}
+
+fn bench_cmd(sweep: &Path, out: &Path, cache: &Path) -> std::process::Command {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_asperity"));
+    c.env("LP_NUM_THREADS", "2")
+        .env("ASPERITY_CACHE_DIR", cache)
+        .arg("bench")
+        .arg(sweep)
+        .arg("-o")
+        .arg(out);
+    c
+}
+
+/// The keys of results.jsonl, and the data rows of results.csv.
+fn result_files(out: &Path) -> (Vec<String>, usize) {
+    let jsonl = std::fs::read_to_string(out.join("results.jsonl")).unwrap();
+    let keys = jsonl
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| serde_json::from_str::<Row>(l).expect("a row").key)
+        .collect();
+    let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    (keys, csv.lines().count() - 1)
+}
+
+#[test]
+fn second_concurrent_sweep_in_one_folder_refuses_naming_the_holder() {
+    let dir = support::scratch("bench-lock");
+    let sweep = tiny_sweep(&dir);
+    let out = dir.join("out");
+    let cache = dir.join("cache");
+    let lock = out.join(asperity::io::LOCK_FILE);
+    let mut first = bench_cmd(&sweep, &out, &cache)
+        .stderr(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let waited = std::time::Instant::now();
+    while !lock.exists() {
+        assert!(waited.elapsed().as_secs() < 10, "no lock file");
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    let start = std::time::Instant::now();
+    let second = bench_cmd(&sweep, &out, &cache).output().unwrap();
+    let stderr = String::from_utf8_lossy(&second.stderr);
+    assert_eq!(second.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains(&format!("held by process {}", first.id())),
+        "{stderr}"
+    );
+    assert!(start.elapsed().as_secs() < 5, "{:?}", start.elapsed());
+    assert!(first.wait().unwrap().success());
+    assert!(!lock.exists(), "the lock outlives its sweep");
+    let resumed = bench_cmd(&sweep, &out, &cache)
+        .arg("--resume")
+        .output()
+        .unwrap();
+    assert!(resumed.status.success(), "{resumed:?}");
+    let (keys, csv_rows) = result_files(&out);
+    let mut unique = keys.clone();
+    unique.sort();
+    unique.dedup();
+    assert_eq!(keys.len(), 1, "{keys:?}");
+    assert_eq!(unique.len(), keys.len(), "duplicate keys: {keys:?}");
+    assert_eq!(csv_rows, keys.len());
+}
+
+#[test]
+fn stale_sweep_lock_of_a_dead_process_is_taken_over() {
+    let dir = support::scratch("bench-stale-lock");
+    let sweep = tiny_sweep(&dir);
+    let out = dir.join("out");
+    let cache = dir.join("cache");
+    std::fs::create_dir_all(&out).unwrap();
+    let lock = out.join(asperity::io::LOCK_FILE);
+    // A live holder first: refused, and its lock is left alone.
+    let mut holder = std::process::Command::new("sleep")
+        .arg("30")
+        .spawn()
+        .unwrap();
+    std::fs::write(&lock, format!("{}\n", holder.id())).unwrap();
+    let refused = bench_cmd(&sweep, &out, &cache).output().unwrap();
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains(&format!("held by process {}", holder.id())),
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(&lock).unwrap(),
+        format!("{}\n", holder.id())
+    );
+    assert!(!out.join("results.jsonl").exists());
+    // Then the holder dies: its lock is stale and the sweep runs.
+    holder.kill().unwrap();
+    holder.wait().unwrap();
+    let run = bench_cmd(&sweep, &out, &cache).output().unwrap();
+    assert!(run.status.success(), "{run:?}");
+    assert!(!lock.exists());
+    let (keys, csv_rows) = result_files(&out);
+    assert_eq!((keys.len(), csv_rows), (1, 1));
+}

@@ -51,13 +51,15 @@ pub enum BenchError {
     Scene { key: String, message: String },
     #[error("{0}")]
     Output(String),
+    #[error(transparent)]
+    Lock(#[from] crate::io::LockError),
 }
 
 /// A bad sweep file, scene or folder.
 impl UserFault for BenchError {
     fn is_user_error(&self) -> bool {
         match self {
-            BenchError::Sweep(_) | BenchError::Scene { .. } => true,
+            BenchError::Sweep(_) | BenchError::Scene { .. } | BenchError::Lock(_) => true,
             BenchError::Record(RecordError::Exists(_)) => true,
             BenchError::Render { error, .. } => error.is_user_error(),
             _ => false,
@@ -366,6 +368,9 @@ pub fn run(
     options: &BenchOptions,
 ) -> Result<BenchSummary, BenchError> {
     let start = Instant::now();
+    // One writer per folder: a second sweep here would append every key
+    // again. Held until the report is written.
+    let _lock = crate::io::DirLock::acquire(&options.out)?;
     let mut results = Results::open(&options.out, options.resume)?;
     write_meta(renderer, sweep, &options.out)?;
     let todo: Vec<&Config> = sweep
