@@ -11,6 +11,12 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// Most timed frames of one command (`render --frames`, `accuracy --timed`).
+const MAX_TIMED_FRAMES: i64 = 1000;
+
+/// Most curvature samples of a VDM table (`VdmParams::validate`'s bound).
+const MAX_CURVATURE_SAMPLES: u32 = 64;
+
 #[derive(Parser)]
 #[command(
     name = "asperity",
@@ -61,8 +67,9 @@ enum Command {
         /// fragments), its passes and each pass's median timestamp interval.
         #[arg(long)]
         stats: bool,
-        /// Timed frames after one warm-up (default with --stats: 9).
-        #[arg(long)]
+        /// Timed frames after one warm-up (default with --stats: 9), at most
+        /// 1000 (as `accuracy --timed`).
+        #[arg(long, value_parser = clap::value_parser!(u32).range(0..=MAX_TIMED_FRAMES))]
         frames: Option<u32>,
         /// Overlay the edges of every drawn (tessellated) triangle.
         #[arg(long)]
@@ -123,7 +130,7 @@ enum Command {
         images: Option<PathBuf>,
         /// Time N frames after one warm-up and print the median GPU
         /// timestamp interval and wall time (0: untimed).
-        #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=1000))]
+        #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=MAX_TIMED_FRAMES))]
         timed: u32,
     },
     /// Run a benchmark sweep: cost, error and bytes of every configuration,
@@ -761,10 +768,26 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
-        Err(e) => {
-            let code = if e.use_stderr() { 2 } else { 0 };
+        Err(e) if !e.use_stderr() => {
+            // --help and --version print in full.
             let _ = e.print();
-            return ExitCode::from(code);
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            // One line, as every other bad input: clap's first line (the
+            // error itself), without its usage and tips.
+            let text = e.to_string();
+            let line = text
+                .lines()
+                .map(str::trim)
+                .find(|l| !l.is_empty())
+                .unwrap_or("error: bad arguments");
+            if line.starts_with("error:") {
+                eprintln!("{line}");
+            } else {
+                eprintln!("error: {line}");
+            }
+            return ExitCode::from(2);
         }
     };
     match run(&cli) {
@@ -812,6 +835,12 @@ fn vdm_build(a: &VdmBuildArgs) -> anyhow::Result<()> {
     check_outputs(&[a.output], &[a.heightmap.to_path_buf()])?;
     if !(1..=256).contains(&a.size) {
         return Err(bad(format!("--size {}: allowed 1..=256", a.size)));
+    }
+    if !(1..=MAX_CURVATURE_SAMPLES).contains(&a.curvatures) {
+        return Err(bad(format!(
+            "--curvatures {}: allowed 1..={MAX_CURVATURE_SAMPLES}",
+            a.curvatures
+        )));
     }
     let address: asperity::surface::AddressMode =
         serde_json::from_value(serde_json::Value::String(a.address.to_string())).map_err(|_| {

@@ -943,3 +943,72 @@ fn bench_output_folder_must_not_be_the_sweep_file() {
     says(&line, &["tradeoff.toml: is a file; expected a folder"]);
     assert_eq!(std::fs::read(&sweep).unwrap(), text);
 }
+
+#[test]
+fn argument_errors_are_one_line_and_frames_are_capped() {
+    let dir = scratch("clap_errors");
+    let scene = dir.join("s.toml");
+    std::fs::write(&scene, GOOD).unwrap();
+    let out = dir.join("out.png");
+    std::fs::write(&out, PREVIOUS).unwrap();
+    let s = scene.as_os_str();
+    let o = out.as_os_str();
+    for (args, words) in [
+        (
+            vec![
+                "render".as_ref(),
+                s,
+                "-o".as_ref(),
+                o,
+                "--size".as_ref(),
+                "-1x5".as_ref(),
+            ],
+            "error: ",
+        ),
+        (
+            vec![
+                "render".as_ref(),
+                s,
+                "-o".as_ref(),
+                o,
+                "--frames".as_ref(),
+                "-1".as_ref(),
+            ],
+            "'-1'",
+        ),
+        (
+            vec![
+                "render".as_ref(),
+                s,
+                "-o".as_ref(),
+                o,
+                "--frames".as_ref(),
+                "1001".as_ref(),
+            ],
+            "1001 is not in 0..=1000",
+        ),
+        (
+            vec![
+                "render".as_ref(),
+                s,
+                "-o".as_ref(),
+                o,
+                "--frames".as_ref(),
+                "4294967295".as_ref(),
+            ],
+            "--frames",
+        ),
+        (
+            vec!["render".as_ref(), s, "-o".as_ref(), "".as_ref()],
+            "--output",
+        ),
+        (
+            vec!["render".as_ref(), s, "--no-such-flag".as_ref()],
+            "--no-such-flag",
+        ),
+    ] {
+        let line = refuse_cli(&args);
+        says(&line, &["error: ", words]);
+    }
+    assert_eq!(std::fs::read(&out).unwrap(), PREVIOUS);
+}

@@ -72,8 +72,10 @@ fn builds_reports_caches_and_refuses_bad_input() {
     assert_eq!(code, 0);
     assert!(stdout.contains("loaded from the cache"), "{stdout}");
 
-    let bad: [(&[&str], &str); 4] = [
+    let bad: [(&[&str], &str); 5] = [
         (&["--k", "17"], "`k` = 17"),
+        // Not silently one layer.
+        (&["--curvatures", "0"], "--curvatures 0: allowed 1..=64"),
         (&["--size", "0"], "--size 0"),
         (&["--curvature-range", "1:x"], "--curvature-range 1:x"),
         (&["--address", "wrap"], "--address wrap"),
