@@ -1012,3 +1012,30 @@ fn argument_errors_are_one_line_and_frames_are_capped() {
     }
     assert_eq!(std::fs::read(&out).unwrap(), PREVIOUS);
 }
+
+#[test]
+fn extra_elements_of_fixed_length_arrays_are_refused_in_files_as_in_set() {
+    for (test, from, to, key) in [
+        (
+            "long_size",
+            "size = [32, 32]",
+            "size = [32, 32, 32]",
+            "long_size.toml:2: image.size",
+        ),
+        (
+            "long_albedo",
+            "height_scale = 0.04\n",
+            "height_scale = 0.04\nalbedo = [0.5, 0.5, 0.5, 0.5, 0.5]\n",
+            "long_albedo.toml:17: materials.m.albedo",
+        ),
+        (
+            "long_plane",
+            "size = [2.0, 2.0] }",
+            "size = [2.0, 2.0, 2.0] }",
+            "long_plane.toml:19: objects[0].surface.size",
+        ),
+    ] {
+        let line = refuse(test, &with(from, to), &[]);
+        says(&line, &[key, "invalid length"]);
+    }
+}

@@ -598,6 +598,22 @@ impl SceneDesc {
             };
             err(&key, line, message)
         })?;
+        // The text deserializer drops the extra elements of a fixed-length
+        // array (`size = [64, 64, 64]`); the value deserializer, which
+        // --set goes through, refuses them. Both see the file.
+        serde_path_to_error::deserialize::<_, SceneDesc>(toml::Value::Table(table.clone()))
+            .map_err(|e| {
+                let path = e.path().to_string();
+                let message = one_line(e.into_inner().message());
+                let key = refine_key(&table, &path, &message);
+                let line = line_of_key(text, &key);
+                let key = if key.is_empty() {
+                    "(top level)".into()
+                } else {
+                    key
+                };
+                err(&key, line, message)
+            })?;
         let names = catalog.names();
         let mut touched: Vec<(&str, Vec<Vec<String>>)> = Vec::new();
         for o in overrides {
