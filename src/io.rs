@@ -19,6 +19,106 @@ pub fn default_cache_dir() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from("out/cache"))
 }
 
+/// How old a temporary file ([`write_atomic`]'s `.NAME.tmpPID`) in a
+/// cache folder must be before [`remove_stale_temps`] removes it: far
+/// longer than any one cache write takes.
+pub const STALE_TEMP_AGE: std::time::Duration = std::time::Duration::from_secs(10 * 60);
+
+/// Whether `name` is one of [`write_atomic`]'s temporary files.
+fn is_temp_name(name: &str) -> bool {
+    name.starts_with('.')
+        && name
+            .rsplit_once(".tmp")
+            .is_some_and(|(_, pid)| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()))
+}
+
+/// Removes the temporary files older than `age` directly in `dir` (left by
+/// a run killed during a cache write); returns how many. A missing folder
+/// holds none.
+pub fn remove_stale_temps(dir: &Path, age: std::time::Duration) -> usize {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    let now = std::time::SystemTime::now();
+    let mut removed = 0;
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let Ok(meta) = e.metadata() else { continue };
+        let old = meta
+            .modified()
+            .ok()
+            .and_then(|m| now.duration_since(m).ok())
+            .is_some_and(|d| d > age);
+        if meta.is_file()
+            && old
+            && is_temp_name(&name.to_string_lossy())
+            && std::fs::remove_file(e.path()).is_ok()
+        {
+            removed += 1;
+        }
+    }
+    removed
+}
+
+/// What a cache folder holds: its regular files directly in it (the
+/// folders below are caches of their own).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CacheUsage {
+    pub dir: PathBuf,
+    pub files: u64,
+    pub bytes: u64,
+}
+
+/// The files directly in `dir` and their bytes.
+pub fn cache_usage(dir: &Path) -> CacheUsage {
+    let mut usage = CacheUsage {
+        dir: dir.to_path_buf(),
+        files: 0,
+        bytes: 0,
+    };
+    for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        if let Ok(meta) = e.metadata()
+            && meta.is_file()
+        {
+            usage.files += 1;
+            usage.bytes += meta.len();
+        }
+    }
+    usage
+}
+
+/// Removes every regular file directly in `dir` (the cache entries and
+/// any temporary files); returns what was removed.
+pub fn clean_cache(dir: &Path) -> Result<CacheUsage, OutputError> {
+    let mut removed = CacheUsage {
+        dir: dir.to_path_buf(),
+        files: 0,
+        bytes: 0,
+    };
+    let entries = match std::fs::read_dir(dir) {
+        Ok(entries) => entries,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(removed),
+        Err(error) => {
+            return Err(OutputError::Io {
+                path: dir.to_path_buf(),
+                error,
+            });
+        }
+    };
+    for e in entries.flatten() {
+        let Ok(meta) = e.metadata() else { continue };
+        if meta.is_file() {
+            std::fs::remove_file(e.path()).map_err(|error| OutputError::Io {
+                path: e.path(),
+                error,
+            })?;
+            removed.files += 1;
+            removed.bytes += meta.len();
+        }
+    }
+    Ok(removed)
+}
+
 /// A cache key: the first 64 bits of a [`ContentHash`], stable across
 /// builds and platforms (unlike std's hasher), written as 16 hex digits in
 /// cache file names.
@@ -562,6 +662,15 @@ mod tests {
         assert!(check_output(&file, std::slice::from_ref(&file)).is_err());
         assert!(check_output(&dir.join("new.png"), std::slice::from_ref(&file)).is_ok());
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn temp_names_are_write_atomics_own() {
+        assert!(is_temp_name(".0123abcd.truth.tmp4242"));
+        assert!(is_temp_name(".x.vdm.tmp1"));
+        assert!(!is_temp_name("0123abcd.truth"));
+        assert!(!is_temp_name(".x.tmp"));
+        assert!(!is_temp_name(".x.tmp12a"));
     }
 
     #[test]

@@ -163,6 +163,11 @@ enum Command {
         #[command(subcommand)]
         command: VdmCommand,
     },
+    /// The on-disk caches (ground truth, VDM tables): list or empty them.
+    Cache {
+        #[command(subcommand)]
+        command: CacheCommand,
+    },
     /// The technique registry as the survey classifies it (its Figure 1).
     Techniques {
         #[arg(long)]
@@ -181,6 +186,14 @@ enum Command {
         #[arg(long)]
         wireframe: bool,
     },
+}
+
+#[derive(Subcommand)]
+enum CacheCommand {
+    /// Each cache's folder, files and bytes.
+    Info,
+    /// Remove every cached file (they are rebuilt when needed).
+    Clean,
 }
 
 #[derive(Subcommand)]
@@ -379,8 +392,50 @@ fn cli_renderer(ctx: &Context) -> anyhow::Result<asperity::render::renderer::Ren
     .with_vdm_cache(Some(asperity::surface::vdm::default_cache_dir())))
 }
 
+/// The cache folders: the ground truth's, then the VDM tables'.
+fn cache_dirs() -> [PathBuf; 2] {
+    [
+        asperity::io::default_cache_dir(),
+        asperity::surface::vdm::default_cache_dir(),
+    ]
+}
+
 fn run(cli: &Cli) -> anyhow::Result<()> {
+    if matches!(
+        cli.command,
+        Command::Render { .. }
+            | Command::Reference { .. }
+            | Command::Accuracy { .. }
+            | Command::Bench { .. }
+            | Command::Gallery { .. }
+            | Command::Vdm { .. }
+    ) {
+        // Temporary files of runs killed during a cache write.
+        for dir in cache_dirs() {
+            asperity::io::remove_stale_temps(&dir, asperity::io::STALE_TEMP_AGE);
+        }
+    }
     match &cli.command {
+        Command::Cache { command } => {
+            for dir in cache_dirs() {
+                let u = match command {
+                    CacheCommand::Info => asperity::io::cache_usage(&dir),
+                    CacheCommand::Clean => asperity::io::clean_cache(&dir).map_err(user)?,
+                };
+                let verb = if matches!(command, CacheCommand::Clean) {
+                    "removed "
+                } else {
+                    ""
+                };
+                println!(
+                    "{}: {verb}{} files, {} bytes",
+                    u.dir.display(),
+                    u.files,
+                    u.bytes
+                );
+            }
+            Ok(())
+        }
         Command::Reference {
             scene,
             output,
