@@ -513,6 +513,9 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 },
             )
             .map_err(user)?;
+            for w in &acc.render.plan.warnings {
+                eprintln!("warning: {w}");
+            }
             if let Some(dir) = images {
                 asperity::io::write_png_atomic(&dir.join("technique.png"), &acc.render.color)
                     .map_err(user)?;
@@ -553,6 +556,9 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 let limits = asperity::render::plan::DeviceLimits::assumed_lavapipe();
                 let plan =
                     asperity::render::plan::Plan::new(&loaded, &limits, &options).map_err(user)?;
+                for w in &plan.warnings {
+                    eprintln!("warning: {w}");
+                }
                 print!("{}", plan.explain());
                 return Ok(());
             }
@@ -563,6 +569,9 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             let ctx = context(cli)?;
             let renderer = cli_renderer(&ctx)?;
             let out = renderer.render(&loaded, &options).map_err(user)?;
+            for w in &out.plan.warnings {
+                eprintln!("warning: {w}");
+            }
             asperity::io::write_png_atomic(output, &out.color).map_err(user)?;
             if *explain {
                 print!("{}", out.plan.explain());
