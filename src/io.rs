@@ -2,10 +2,13 @@
 //! folder, then a rename, so an interrupted or failed run never leaves a
 //! half-written output and never clobbers a good one), and the cache every
 //! precompute shares: one folder ([`default_cache_dir`]) and one content
-//! hash for its keys ([`ContentHash`]).
+//! hash for its keys ([`ContentHash`]); and inputs read from a user's path
+//! only when they are regular files within a size limit ([`read_input`]),
+//! so a FIFO, a device or a huge file is refused before a byte is read.
 
+use crate::error::UserFault;
 use sha2::{Digest, Sha256};
-use std::io::Write;
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
 /// The cache folder: `ASPERITY_CACHE_DIR`, else `out/cache`. The ground
@@ -14,6 +17,106 @@ pub fn default_cache_dir() -> PathBuf {
     std::env::var_os("ASPERITY_CACHE_DIR")
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from("out/cache"))
+}
+
+/// How old a temporary file ([`write_atomic`]'s `.NAME.tmpPID`) in a
+/// cache folder must be before [`remove_stale_temps`] removes it: far
+/// longer than any one cache write takes.
+pub const STALE_TEMP_AGE: std::time::Duration = std::time::Duration::from_secs(10 * 60);
+
+/// Whether `name` is one of [`write_atomic`]'s temporary files.
+fn is_temp_name(name: &str) -> bool {
+    name.starts_with('.')
+        && name
+            .rsplit_once(".tmp")
+            .is_some_and(|(_, pid)| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()))
+}
+
+/// Removes the temporary files older than `age` directly in `dir` (left by
+/// a run killed during a cache write); returns how many. A missing folder
+/// holds none.
+pub fn remove_stale_temps(dir: &Path, age: std::time::Duration) -> usize {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    let now = std::time::SystemTime::now();
+    let mut removed = 0;
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let Ok(meta) = e.metadata() else { continue };
+        let old = meta
+            .modified()
+            .ok()
+            .and_then(|m| now.duration_since(m).ok())
+            .is_some_and(|d| d > age);
+        if meta.is_file()
+            && old
+            && is_temp_name(&name.to_string_lossy())
+            && std::fs::remove_file(e.path()).is_ok()
+        {
+            removed += 1;
+        }
+    }
+    removed
+}
+
+/// What a cache folder holds: its regular files directly in it (the
+/// folders below are caches of their own).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CacheUsage {
+    pub dir: PathBuf,
+    pub files: u64,
+    pub bytes: u64,
+}
+
+/// The files directly in `dir` and their bytes.
+pub fn cache_usage(dir: &Path) -> CacheUsage {
+    let mut usage = CacheUsage {
+        dir: dir.to_path_buf(),
+        files: 0,
+        bytes: 0,
+    };
+    for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        if let Ok(meta) = e.metadata()
+            && meta.is_file()
+        {
+            usage.files += 1;
+            usage.bytes += meta.len();
+        }
+    }
+    usage
+}
+
+/// Removes every regular file directly in `dir` (the cache entries and
+/// any temporary files); returns what was removed.
+pub fn clean_cache(dir: &Path) -> Result<CacheUsage, OutputError> {
+    let mut removed = CacheUsage {
+        dir: dir.to_path_buf(),
+        files: 0,
+        bytes: 0,
+    };
+    let entries = match std::fs::read_dir(dir) {
+        Ok(entries) => entries,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(removed),
+        Err(error) => {
+            return Err(OutputError::Io {
+                path: dir.to_path_buf(),
+                error,
+            });
+        }
+    };
+    for e in entries.flatten() {
+        let Ok(meta) = e.metadata() else { continue };
+        if meta.is_file() {
+            std::fs::remove_file(e.path()).map_err(|error| OutputError::Io {
+                path: e.path(),
+                error,
+            })?;
+            removed.files += 1;
+            removed.bytes += meta.len();
+        }
+    }
+    Ok(removed)
 }
 
 /// A cache key: the first 64 bits of a [`ContentHash`], stable across
@@ -45,22 +148,311 @@ impl ContentHash {
     }
 }
 
+/// The default limit of [`max_input_bytes`]: 512 MiB, more than any PNG
+/// map of the largest accepted size (16384 texels a side) compresses to in
+/// practice, and more than the largest VDM table.
+pub const DEFAULT_MAX_INPUT_BYTES: u64 = 512 << 20;
+
+/// The environment variable that raises (or lowers) [`max_input_bytes`].
+pub const MAX_INPUT_BYTES_VAR: &str = "ASPERITY_MAX_INPUT_BYTES";
+
+/// The size limit of binary inputs (height, normal and albedo maps, VDM
+/// tables): `ASPERITY_MAX_INPUT_BYTES` (bytes) when it is a whole number,
+/// else [`DEFAULT_MAX_INPUT_BYTES`]. Text inputs (scenes, sweeps) have
+/// their own fixed limits.
+pub fn max_input_bytes() -> u64 {
+    std::env::var(MAX_INPUT_BYTES_VAR)
+        .ok()
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or(DEFAULT_MAX_INPUT_BYTES)
+}
+
+/// Why an input file was not read; displayed without the path, which
+/// [`InputError`] (or a caller naming the key too) puts in front.
+#[derive(Debug, thiserror::Error)]
+pub enum InputFault {
+    #[error("file not found")]
+    NotFound,
+    #[error("is {0}, not a regular file")]
+    NotRegular(&'static str),
+    /// `hint` says how to raise the limit, where it can be raised.
+    #[error("{len} bytes; this input is limited to {limit} bytes{hint}")]
+    TooLarge {
+        len: u64,
+        limit: u64,
+        hint: &'static str,
+    },
+    #[error("cannot read ({0})")]
+    Io(std::io::Error),
+}
+
+/// An input file refused or unreadable: `path: reason`.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {fault}", .path.display())]
+pub struct InputError {
+    pub path: PathBuf,
+    pub fault: InputFault,
+}
+
+impl UserFault for InputError {
+    fn is_user_error(&self) -> bool {
+        true
+    }
+}
+
+fn file_kind(t: std::fs::FileType) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_fifo() {
+            return "a FIFO";
+        }
+        if t.is_char_device() {
+            return "a character device";
+        }
+        if t.is_block_device() {
+            return "a block device";
+        }
+        if t.is_socket() {
+            return "a socket";
+        }
+    }
+    if t.is_dir() {
+        "a directory"
+    } else {
+        "a special file"
+    }
+}
+
+/// [`read_input`] with the binary inputs' limit, [`max_input_bytes`]; a
+/// refusal for size names the variable that raises it.
+pub fn read_binary_input(path: &Path) -> Result<Vec<u8>, InputError> {
+    read_input(path, max_input_bytes()).map_err(|mut e| {
+        if let InputFault::TooLarge { hint, .. } = &mut e.fault {
+            *hint = " (raise it with ASPERITY_MAX_INPUT_BYTES)";
+        }
+        e
+    })
+}
+
+/// Reads all of `path`, which must be a regular file (after following
+/// symlinks) of at most `limit` bytes. The file is stat'ed before it is
+/// opened, so opening a FIFO never blocks, and read through a `limit + 1`
+/// byte window, so a file that grows meanwhile is refused too.
+pub fn read_input(path: &Path, limit: u64) -> Result<Vec<u8>, InputError> {
+    let fail = |fault| InputError {
+        path: path.to_path_buf(),
+        fault,
+    };
+    let io = |e: std::io::Error| {
+        fail(if e.kind() == std::io::ErrorKind::NotFound {
+            InputFault::NotFound
+        } else {
+            InputFault::Io(e)
+        })
+    };
+    let meta = std::fs::metadata(path).map_err(io)?;
+    if !meta.is_file() {
+        return Err(fail(InputFault::NotRegular(file_kind(meta.file_type()))));
+    }
+    if meta.len() > limit {
+        return Err(fail(InputFault::TooLarge {
+            len: meta.len(),
+            limit,
+            hint: "",
+        }));
+    }
+    let file = std::fs::File::open(path).map_err(io)?;
+    // The path may have been swapped between the stat and the open.
+    let opened = file.metadata().map_err(io)?;
+    if !opened.is_file() {
+        return Err(fail(InputFault::NotRegular(file_kind(opened.file_type()))));
+    }
+    let mut bytes = Vec::with_capacity(opened.len().min(limit) as usize);
+    file.take(limit.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() as u64 > limit {
+        return Err(fail(InputFault::TooLarge {
+            len: bytes.len() as u64,
+            limit,
+            hint: "",
+        }));
+    }
+    Ok(bytes)
+}
+
+/// [`read_input`] for UTF-8 text.
+pub fn read_input_text(path: &Path, limit: u64) -> Result<String, InputError> {
+    String::from_utf8(read_input(path, limit)?).map_err(|_| InputError {
+        path: path.to_path_buf(),
+        fault: InputFault::Io(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            "not UTF-8 text",
+        )),
+    })
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
-    #[error("{path}: cannot write: {source}")]
+    /// The OS error is part of the message, not a `source`, so a chain
+    /// printed in one line says it once.
+    #[error("{}: cannot write ({error})", .path.display())]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        error: std::io::Error,
     },
-    #[error("{path}: cannot encode PNG: {message}")]
+    #[error("{}: cannot encode PNG: {message}", .path.display())]
     Encode { path: PathBuf, message: String },
+    /// Refused by [`check_output`] before anything was written.
+    #[error("{}: {reason}", .path.display())]
+    Refused { path: PathBuf, reason: String },
+}
+
+/// The path is the user's to fix; an encoder failure is the program's.
+impl UserFault for OutputError {
+    fn is_user_error(&self) -> bool {
+        !matches!(self, OutputError::Encode { .. })
+    }
+}
+
+/// The longest file name most file systems take (`NAME_MAX`).
+const MAX_NAME_BYTES: usize = 255;
+
+/// `path` made absolute with every symlink resolved, for a path that may
+/// not exist yet: its longest existing ancestor is canonicalised and the
+/// rest appended.
+fn canonical_target(path: &Path) -> PathBuf {
+    if let Ok(p) = path.canonicalize() {
+        return p;
+    }
+    let mut rest = Vec::new();
+    let mut at = path;
+    loop {
+        match at.file_name() {
+            Some(name) => rest.push(name.to_os_string()),
+            None => return path.to_path_buf(),
+        }
+        at = match at.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        if let Ok(mut base) = at.canonicalize() {
+            base.extend(rest.iter().rev());
+            return base;
+        }
+    }
+}
+
+/// Whether `a` (which may not exist) and the existing `b` are one file:
+/// the same canonical path, or (for hard links) the same device and inode.
+fn same_file(a: &Path, a_canonical: &Path, b: &Path) -> bool {
+    if b.canonicalize().is_ok_and(|c| c == a_canonical) {
+        return true;
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(x), Ok(y)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+            return x.dev() == y.dev() && x.ino() == y.ino();
+        }
+    }
+    false
+}
+
+/// Checks, before anything is written, that [`write_atomic`] can create
+/// the file `path` and that it names none of `inputs` (the files the command
+/// reads: its scene, the maps the scene names, a sweep file), so an output
+/// never replaces an input. Refused: an empty path, a path naming a folder
+/// (`.`, a trailing `/`, an existing folder), a parent that is a file, a
+/// name too long for the temporary file beside it.
+pub fn check_output(path: &Path, inputs: &[PathBuf]) -> Result<(), OutputError> {
+    let refuse = |reason: String| {
+        Err(OutputError::Refused {
+            path: path.to_path_buf(),
+            reason,
+        })
+    };
+    let text = path.as_os_str().to_string_lossy();
+    if text.is_empty() {
+        return refuse("empty output path; expected a file name".into());
+    }
+    let Some(name) = path.file_name().filter(|_| !text.ends_with('/')) else {
+        return refuse("names a folder; expected a file name".into());
+    };
+    if path.is_dir() {
+        return refuse("is a folder; expected a file name".into());
+    }
+    // write_atomic's temporary file is `.NAME.tmpPID`.
+    let tmp_len = name.len() + 1 + ".tmp".len() + 10;
+    if tmp_len > MAX_NAME_BYTES {
+        return refuse(format!(
+            "file name of {} bytes is too long; at most {} bytes are allowed",
+            name.len(),
+            MAX_NAME_BYTES - (tmp_len - name.len())
+        ));
+    }
+    check_parents(path)?;
+    let target = canonical_target(path);
+    if let Some(input) = inputs.iter().find(|i| same_file(path, &target, i)) {
+        return refuse(format!(
+            "is an input of this command ({}); choose another output",
+            input.display()
+        ));
+    }
+    Ok(())
+}
+
+/// Checks that the folder `dir` exists or can be created (no ancestor is a
+/// file) and is none of `inputs`.
+pub fn check_output_dir(dir: &Path, inputs: &[PathBuf]) -> Result<(), OutputError> {
+    let refuse = |reason: String| {
+        Err(OutputError::Refused {
+            path: dir.to_path_buf(),
+            reason,
+        })
+    };
+    if dir.as_os_str().is_empty() {
+        return refuse("empty output path; expected a folder".into());
+    }
+    if dir.exists() && !dir.is_dir() {
+        return refuse("is a file; expected a folder".into());
+    }
+    check_parents(dir)?;
+    let target = canonical_target(dir);
+    if let Some(input) = inputs.iter().find(|i| same_file(dir, &target, i)) {
+        return refuse(format!(
+            "is an input of this command ({}); choose another output",
+            input.display()
+        ));
+    }
+    Ok(())
+}
+
+/// The nearest existing ancestor of `path` must be a folder.
+fn check_parents(path: &Path) -> Result<(), OutputError> {
+    for ancestor in path.ancestors().skip(1) {
+        if ancestor.as_os_str().is_empty() {
+            break;
+        }
+        if let Ok(meta) = std::fs::metadata(ancestor) {
+            if meta.is_dir() {
+                break;
+            }
+            return Err(OutputError::Refused {
+                path: path.to_path_buf(),
+                reason: format!("{} is not a folder", ancestor.display()),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Writes `bytes` to `path` atomically (creating parent folders).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
-    let io = |source| OutputError::Io {
+    let io = |error| OutputError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     };
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
@@ -82,6 +474,103 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
         let _ = std::fs::remove_file(&tmp);
     }
     result.map_err(io)
+}
+
+/// The lock file [`DirLock`] keeps in a folder.
+pub const LOCK_FILE: &str = ".asperity.lock";
+
+/// Why a folder could not be locked.
+#[derive(Debug, thiserror::Error)]
+pub enum LockError {
+    #[error(
+        "{}: held by process {pid}, another run writing to this folder; wait for it or choose another folder",
+        .path.display()
+    )]
+    Held { path: PathBuf, pid: u32 },
+    #[error("{}: cannot lock ({error})", .path.display())]
+    Io {
+        path: PathBuf,
+        error: std::io::Error,
+    },
+}
+
+impl UserFault for LockError {
+    fn is_user_error(&self) -> bool {
+        true
+    }
+}
+
+/// One writer per folder: an advisory lock file ([`LOCK_FILE`]) created
+/// exclusively and holding the holder's pid, removed on drop. A lock whose
+/// pid is no longer running (the holder was killed) is stale and taken
+/// over. Advisory only: it keeps two `asperity` runs apart, not other
+/// programs.
+#[derive(Debug)]
+pub struct DirLock {
+    path: PathBuf,
+}
+
+impl DirLock {
+    /// Locks `dir` (creating it), or says which process holds it.
+    pub fn acquire(dir: &Path) -> Result<DirLock, LockError> {
+        let path = dir.join(LOCK_FILE);
+        let io = |error| LockError::Io {
+            path: path.clone(),
+            error,
+        };
+        std::fs::create_dir_all(dir).map_err(io)?;
+        // Twice at most: once more after removing a stale lock.
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+            {
+                Ok(mut f) => {
+                    let lock = DirLock { path: path.clone() };
+                    writeln!(f, "{}", std::process::id())
+                        .and_then(|()| f.sync_all())
+                        .map_err(io)?;
+                    return Ok(lock);
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let text = std::fs::read_to_string(&path).unwrap_or_default();
+                    match text.trim().parse::<u32>() {
+                        Ok(pid) if process_alive(pid) => {
+                            return Err(LockError::Held {
+                                path: path.clone(),
+                                pid,
+                            });
+                        }
+                        // Dead, or torn before its pid was written.
+                        _ => match std::fs::remove_file(&path) {
+                            Ok(()) => {}
+                            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                            Err(e) => return Err(io(e)),
+                        },
+                    }
+                }
+                Err(e) => return Err(io(e)),
+            }
+        }
+        Err(io(std::io::Error::other(
+            "another process took the lock over at the same time",
+        )))
+    }
+}
+
+impl Drop for DirLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// Whether a process `pid` runs: `/proc/PID` on Linux; where there is no
+/// `/proc`, every pid counts as running (a stale lock is then removed by
+/// hand).
+fn process_alive(pid: u32) -> bool {
+    let proc = Path::new("/proc");
+    !proc.is_dir() || proc.join(pid.to_string()).exists()
 }
 
 /// Encodes an 8-bit RGBA image as PNG and writes it atomically.
@@ -119,6 +608,69 @@ mod tests {
         };
         assert_ne!(key(&[b"ab", b"c"]), key(&[b"ac", b"b"]));
         assert_ne!(key(&[b"abc"]), key(&[b"abd"]));
+    }
+
+    #[test]
+    fn inputs_must_be_regular_files_within_the_limit() {
+        let dir = std::env::temp_dir().join(format!("asperity-input-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("a.txt");
+        std::fs::write(&f, b"12345").unwrap();
+        assert_eq!(read_input(&f, 5).unwrap(), b"12345");
+        let e = read_input(&f, 4).unwrap_err();
+        assert!(
+            matches!(
+                e.fault,
+                InputFault::TooLarge {
+                    len: 5,
+                    limit: 4,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let e = read_input(&dir, 100).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!("{}: is a directory, not a regular file", dir.display())
+        );
+        let e = read_input(&dir.join("absent"), 100).unwrap_err();
+        assert!(matches!(e.fault, InputFault::NotFound), "{e}");
+        #[cfg(unix)]
+        {
+            let e = read_input(Path::new("/dev/zero"), 100).unwrap_err();
+            assert!(
+                e.to_string()
+                    .ends_with("is a character device, not a regular file"),
+                "{e}"
+            );
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_write_error_says_the_os_error_once() {
+        use std::error::Error as _;
+        let dir = std::env::temp_dir().join(format!("asperity-once-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("plain");
+        std::fs::write(&file, b"x").unwrap();
+        let e = write_atomic(&file.join("x.bin"), b"y").unwrap_err();
+        assert!(e.source().is_none(), "{e}");
+        assert_eq!(e.to_string().matches("os error").count(), 1, "{e}");
+        assert!(check_output(&file.join("x.bin"), &[]).is_err());
+        assert!(check_output(&file, std::slice::from_ref(&file)).is_err());
+        assert!(check_output(&dir.join("new.png"), std::slice::from_ref(&file)).is_ok());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn temp_names_are_write_atomics_own() {
+        assert!(is_temp_name(".0123abcd.truth.tmp4242"));
+        assert!(is_temp_name(".x.vdm.tmp1"));
+        assert!(!is_temp_name("0123abcd.truth"));
+        assert!(!is_temp_name(".x.tmp"));
+        assert!(!is_temp_name(".x.tmp12a"));
     }
 
     #[test]

@@ -11,6 +11,12 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// Most timed frames of one command (`render --frames`, `accuracy --timed`).
+const MAX_TIMED_FRAMES: i64 = 1000;
+
+/// Most curvature samples of a VDM table (`VdmParams::validate`'s bound).
+const MAX_CURVATURE_SAMPLES: u32 = 64;
+
 #[derive(Parser)]
 #[command(
     name = "asperity",
@@ -61,8 +67,9 @@ enum Command {
         /// fragments), its passes and each pass's median timestamp interval.
         #[arg(long)]
         stats: bool,
-        /// Timed frames after one warm-up (default with --stats: 9).
-        #[arg(long)]
+        /// Timed frames after one warm-up (default with --stats: 9), at most
+        /// 1000 (as `accuracy --timed`).
+        #[arg(long, value_parser = clap::value_parser!(u32).range(0..=MAX_TIMED_FRAMES))]
         frames: Option<u32>,
         /// Overlay the edges of every drawn (tessellated) triangle.
         #[arg(long)]
@@ -126,7 +133,7 @@ enum Command {
         images: Option<PathBuf>,
         /// Time N frames after one warm-up and print the median GPU
         /// timestamp interval and wall time (0: untimed).
-        #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=1000))]
+        #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=MAX_TIMED_FRAMES))]
         timed: u32,
     },
     /// Run a benchmark sweep: cost, error and bytes of every configuration,
@@ -159,6 +166,11 @@ enum Command {
         #[command(subcommand)]
         command: VdmCommand,
     },
+    /// The on-disk caches (ground truth, VDM tables): list or empty them.
+    Cache {
+        #[command(subcommand)]
+        command: CacheCommand,
+    },
     /// The technique registry as the survey classifies it (its Figure 1).
     Techniques {
         #[arg(long)]
@@ -177,6 +189,14 @@ enum Command {
         #[arg(long)]
         wireframe: bool,
     },
+}
+
+#[derive(Subcommand)]
+enum CacheCommand {
+    /// Each cache's folder, files and bytes.
+    Info,
+    /// Remove every cached file (they are rebuilt when needed).
+    Clean,
 }
 
 #[derive(Subcommand)]
@@ -341,6 +361,30 @@ fn bad(message: impl Into<String>) -> anyhow::Error {
     UserError(message.into()).into()
 }
 
+/// Checks every output file of a command against its inputs and the file
+/// system before the first is written (see `io::check_output`).
+fn check_outputs(files: &[&std::path::Path], inputs: &[PathBuf]) -> anyhow::Result<()> {
+    for f in files {
+        asperity::io::check_output(f, inputs).map_err(user)?;
+    }
+    Ok(())
+}
+
+/// [`check_outputs`] for an output folder and the files a command writes
+/// in it.
+fn check_output_dir(
+    dir: &std::path::Path,
+    names: &[&str],
+    inputs: &[PathBuf],
+) -> anyhow::Result<()> {
+    asperity::io::check_output_dir(dir, inputs).map_err(user)?;
+    let files: Vec<PathBuf> = names.iter().map(|n| dir.join(n)).collect();
+    check_outputs(
+        &files.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
+        inputs,
+    )
+}
+
 /// The renderer every command uses: shaders from `glsl/`, VDM tables cached
 /// on disk.
 fn cli_renderer(ctx: &Context) -> anyhow::Result<asperity::render::renderer::Renderer> {
@@ -351,8 +395,50 @@ fn cli_renderer(ctx: &Context) -> anyhow::Result<asperity::render::renderer::Ren
     .with_vdm_cache(Some(asperity::surface::vdm::default_cache_dir())))
 }
 
+/// The cache folders: the ground truth's, then the VDM tables'.
+fn cache_dirs() -> [PathBuf; 2] {
+    [
+        asperity::io::default_cache_dir(),
+        asperity::surface::vdm::default_cache_dir(),
+    ]
+}
+
 fn run(cli: &Cli) -> anyhow::Result<()> {
+    if matches!(
+        cli.command,
+        Command::Render { .. }
+            | Command::Reference { .. }
+            | Command::Accuracy { .. }
+            | Command::Bench { .. }
+            | Command::Gallery { .. }
+            | Command::Vdm { .. }
+    ) {
+        // Temporary files of runs killed during a cache write.
+        for dir in cache_dirs() {
+            asperity::io::remove_stale_temps(&dir, asperity::io::STALE_TEMP_AGE);
+        }
+    }
     match &cli.command {
+        Command::Cache { command } => {
+            for dir in cache_dirs() {
+                let u = match command {
+                    CacheCommand::Info => asperity::io::cache_usage(&dir),
+                    CacheCommand::Clean => asperity::io::clean_cache(&dir).map_err(user)?,
+                };
+                let verb = if matches!(command, CacheCommand::Clean) {
+                    "removed "
+                } else {
+                    ""
+                };
+                println!(
+                    "{}: {verb}{} files, {} bytes",
+                    u.dir.display(),
+                    u.files,
+                    u.bytes
+                );
+            }
+            Ok(())
+        }
         Command::Reference {
             scene,
             output,
@@ -364,15 +450,31 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             no_cache,
         } => {
             let loaded = load_scene(scene, &None, size, set)?;
+            let inputs = loaded.input_files();
+            check_outputs(&[output], &inputs)?;
+            if let Some(dir) = gbuffer {
+                check_output_dir(
+                    dir,
+                    &[
+                        "hit.png",
+                        "object.png",
+                        "uv.png",
+                        "distance.png",
+                        "normal.png",
+                        "shadow.png",
+                    ],
+                    &inputs,
+                )?;
+            }
             let gt = asperity::reference::truth::ground_truth(
                 &loaded,
                 &truth_options(*shadows, *exact_normals, *no_cache),
             )
             // Every truth error is a bad input the scene points at.
             .map_err(|e| UserError(e.to_string()))?;
-            asperity::io::write_png_atomic(output, &gt.color)?;
+            asperity::io::write_png_atomic(output, &gt.color).map_err(user)?;
             if let Some(dir) = gbuffer {
-                asperity::reference::truth::write_gbuffer(&gt, dir)?;
+                asperity::reference::truth::write_gbuffer(&gt, dir).map_err(user)?;
             }
             println!(
                 "wrote {} ({}, key {}, {:.2} s)",
@@ -396,6 +498,13 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             timed,
         } => {
             let loaded = load_scene(scene, technique, size, set)?;
+            if let Some(dir) = images {
+                check_output_dir(
+                    dir,
+                    &["technique.png", "truth.png", "flip.png"],
+                    &loaded.input_files(),
+                )?;
+            }
             let ctx = context(cli)?;
             let renderer = cli_renderer(&ctx)?;
             let truth = truth_options(*shadows, *exact_normals, *no_cache);
@@ -413,10 +522,13 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 eprintln!("warning: {w}");
             }
             if let Some(dir) = images {
-                asperity::io::write_png_atomic(&dir.join("technique.png"), &acc.render.color)?;
-                asperity::io::write_png_atomic(&dir.join("truth.png"), &acc.truth.color)?;
+                asperity::io::write_png_atomic(&dir.join("technique.png"), &acc.render.color)
+                    .map_err(user)?;
+                asperity::io::write_png_atomic(&dir.join("truth.png"), &acc.truth.color)
+                    .map_err(user)?;
                 let flip = asperity::metrics::compare(&acc.truth.color, &acc.render.color, None)?;
-                asperity::io::write_png_atomic(&dir.join("flip.png"), &flip.flip_map)?;
+                asperity::io::write_png_atomic(&dir.join("flip.png"), &flip.flip_map)
+                    .map_err(user)?;
             }
             if *json {
                 println!("{}", serde_json::to_string_pretty(&acc.report)?);
@@ -458,13 +570,14 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             let Some(output) = output else {
                 return Err(bad("render: -o OUT.png is required without --dry-run"));
             };
+            check_outputs(&[output], &loaded.input_files())?;
             let ctx = context(cli)?;
             let renderer = cli_renderer(&ctx)?;
             let out = renderer.render(&loaded, &options).map_err(user)?;
             for w in &out.plan.warnings {
                 eprintln!("warning: {w}");
             }
-            asperity::io::write_png_atomic(output, &out.color)?;
+            asperity::io::write_png_atomic(output, &out.color).map_err(user)?;
             if *explain {
                 print!("{}", out.plan.explain());
                 print!("{}", out.report.explain());
@@ -490,6 +603,25 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             } else {
                 scenes.clone()
             };
+            let mut inputs = Vec::new();
+            let mut names = vec!["contact-sheet.png".to_string()];
+            for path in &scenes {
+                // A scene that does not load is render_gallery's to report.
+                if let Ok(loaded) =
+                    asperity::scene::desc::SceneDesc::load(path, &[], &asperity::technique::Catalog)
+                {
+                    inputs.extend(loaded.input_files());
+                }
+                let scene = asperity::gallery::scene_name(path);
+                for t in asperity::technique::names() {
+                    names.push(format!("{scene}__{t}.png"));
+                }
+            }
+            check_output_dir(
+                output,
+                &names.iter().map(String::as_str).collect::<Vec<_>>(),
+                &inputs,
+            )?;
             let ctx = context(cli)?;
             let renderer = cli_renderer(&ctx)?;
             let report =
@@ -513,7 +645,25 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             list,
             no_cache,
         } => {
+            let sweep_file = sweep.clone();
             let sweep = asperity::bench::sweep::Sweep::load(sweep, *quick).map_err(user)?;
+            let mut inputs = vec![sweep_file];
+            for c in &sweep.configs {
+                if !inputs.contains(&c.scene_path) {
+                    inputs.push(c.scene_path.clone());
+                }
+            }
+            check_output_dir(
+                output,
+                &[
+                    "results.csv",
+                    "results.jsonl",
+                    "meta.json",
+                    "frontier.md",
+                    "claims.md",
+                ],
+                &inputs,
+            )?;
             if *list {
                 for c in &sweep.configs {
                     println!("{}", c.key);
@@ -642,6 +792,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                     size.0, size.1
                 )));
             }
+            check_outputs(&[output], &[])?;
             let ctx = context(cli)?;
             let shaders = ShaderCompiler::new(default_glsl_root())?;
             let max = ctx.info().max_tessellation_generation_level as f32;
@@ -666,7 +817,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             let r = asperity::selftest::render_triangle(
                 &ctx, &shaders, size.0, size.1, clamped, *wireframe,
             )?;
-            asperity::io::write_png_atomic(output, &r.image)?;
+            asperity::io::write_png_atomic(output, &r.image).map_err(user)?;
             println!(
                 "wrote {} ({}x{}, level {clamped}): GPU {:.3} ms, wall {:.3} ms",
                 output.display(),
@@ -686,10 +837,26 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
-        Err(e) => {
-            let code = if e.use_stderr() { 2 } else { 0 };
+        Err(e) if !e.use_stderr() => {
+            // --help and --version print in full.
             let _ = e.print();
-            return ExitCode::from(code);
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            // One line, as every other bad input: clap's first line (the
+            // error itself), without its usage and tips.
+            let text = e.to_string();
+            let line = text
+                .lines()
+                .map(str::trim)
+                .find(|l| !l.is_empty())
+                .unwrap_or("error: bad arguments");
+            if line.starts_with("error:") {
+                eprintln!("{line}");
+            } else {
+                eprintln!("error: {line}");
+            }
+            return ExitCode::from(2);
         }
     };
     match run(&cli) {
@@ -734,8 +901,15 @@ fn vdm_build(a: &VdmBuildArgs) -> anyhow::Result<()> {
     use asperity::scene::vdm_params::{CurvatureSpan, TexelSize, VdmRequest};
     use asperity::surface::vdm::{self, BuildOptions, VdmParams};
     let map = asperity::surface::HeightMap::load(a.heightmap).map_err(|e| bad(e.to_string()))?;
+    check_outputs(&[a.output], &[a.heightmap.to_path_buf()])?;
     if !(1..=256).contains(&a.size) {
         return Err(bad(format!("--size {}: allowed 1..=256", a.size)));
+    }
+    if !(1..=MAX_CURVATURE_SAMPLES).contains(&a.curvatures) {
+        return Err(bad(format!(
+            "--curvatures {}: allowed 1..={MAX_CURVATURE_SAMPLES}",
+            a.curvatures
+        )));
     }
     let address: asperity::surface::AddressMode =
         serde_json::from_value(serde_json::Value::String(a.address.to_string())).map_err(|_| {
@@ -798,7 +972,7 @@ fn vdm_build(a: &VdmBuildArgs) -> anyhow::Result<()> {
     let table = vdm::build(&fit.map, &params, &options)
         .map_err(user)
         .with_context(|| a.heightmap.display().to_string())?;
-    table.save(a.output)?;
+    table.save(a.output).map_err(user)?;
     let st = &table.stats;
     let mb = |b: u64| b as f64 / (1024.0 * 1024.0);
     println!(

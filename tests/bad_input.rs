@@ -653,3 +653,389 @@ fn missing_scene_file_is_bad_input() {
     );
     assert_eq!(std::fs::read(&out).unwrap(), PREVIOUS);
 }
+
+/// A FIFO at `dir/name`, made with mkfifo(1).
+fn fifo(dir: &Path, name: &str) -> PathBuf {
+    let p = dir.join(name);
+    let ok = Command::new("mkfifo").arg(&p).status().unwrap().success();
+    assert!(ok, "mkfifo {}", p.display());
+    p
+}
+
+#[test]
+fn fifo_height_map_is_refused_without_blocking() {
+    let aux = scratch("fifo_map_aux");
+    let pipe = fifo(&aux, "pipe.png");
+    let start = std::time::Instant::now();
+    let line = refuse(
+        "fifo_map",
+        &with_height_map(&pipe.display().to_string()),
+        &[],
+    );
+    says(
+        &line,
+        &[
+            "fifo_map.toml:15: materials.m.height_map:",
+            "pipe.png: is a FIFO, not a regular file",
+        ],
+    );
+    assert!(start.elapsed().as_secs() < 10, "{:?}", start.elapsed());
+}
+
+#[test]
+fn device_height_map_is_refused_before_reading() {
+    let line = refuse("dev_zero_map", &with_height_map("/dev/zero"), &[]);
+    says(
+        &line,
+        &[
+            "dev_zero_map.toml:15: materials.m.height_map:",
+            "/dev/zero: is a character device, not a regular file",
+        ],
+    );
+}
+
+#[test]
+fn sparse_3gb_height_map_is_refused_from_its_size() {
+    let aux = scratch("sparse_map_aux");
+    let big = aux.join("big.png");
+    std::fs::File::create(&big)
+        .unwrap()
+        .set_len(3 << 30)
+        .unwrap();
+    let start = std::time::Instant::now();
+    let line = refuse(
+        "sparse_map",
+        &with_height_map(&big.display().to_string()),
+        &[],
+    );
+    says(
+        &line,
+        &[
+            "sparse_map.toml:15: materials.m.height_map:",
+            "big.png: 3221225472 bytes; this input is limited to 536870912 bytes",
+            "ASPERITY_MAX_INPUT_BYTES",
+        ],
+    );
+    assert!(start.elapsed().as_secs() < 10, "{:?}", start.elapsed());
+    assert_eq!(std::fs::metadata(&big).unwrap().len(), 3 << 30);
+}
+
+#[test]
+fn directory_albedo_map_is_refused() {
+    let aux = scratch("dir_albedo_aux");
+    let scene = with(
+        "height_scale = 0.04\n",
+        &format!("height_scale = 0.04\nalbedo_map = \"{}\"\n", aux.display()),
+    );
+    let line = refuse("dir_albedo", &scene, &[]);
+    says(
+        &line,
+        &[
+            "dir_albedo.toml:17: materials.m.albedo_map:",
+            "is a directory, not a regular file",
+        ],
+    );
+}
+
+#[test]
+fn fifo_scene_and_fifo_sweep_are_refused_without_blocking() {
+    let dir = scratch("fifo_inputs");
+    let scene = fifo(&dir, "scene.toml");
+    let sweep = fifo(&dir, "sweep.toml");
+    let out = dir.join("out.png");
+    std::fs::write(&out, PREVIOUS).unwrap();
+    let runs = [
+        (
+            vec!["render".into(), scene.clone(), "-o".into(), out.clone()],
+            "scene.toml: (file): cannot read scene (is a FIFO, not a regular file)",
+        ),
+        (
+            vec![
+                "bench".into(),
+                sweep.clone(),
+                "-o".into(),
+                dir.join("b"),
+                "--list".into(),
+            ],
+            "sweep.toml: (file): cannot read: is a FIFO, not a regular file",
+        ),
+    ];
+    for (args, expect) in runs {
+        let start = std::time::Instant::now();
+        let run = Command::new(BIN).args(&args).output().unwrap();
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(2), "{stderr}");
+        assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+        says(stderr.trim(), &[expect]);
+        assert!(start.elapsed().as_secs() < 10, "{:?}", start.elapsed());
+    }
+    assert_eq!(std::fs::read(&out).unwrap(), PREVIOUS);
+    assert!(!dir.join("b").exists());
+}
+
+/// Runs the binary with `args` and checks exit code 2 and one stderr line
+/// with no panic and no OS error said twice; returns the line.
+fn refuse_cli(args: &[&std::ffi::OsStr]) -> String {
+    let run = Command::new(BIN)
+        .env("LP_NUM_THREADS", "2")
+        .args(args)
+        .output()
+        .expect("the binary runs");
+    let stderr = String::from_utf8_lossy(&run.stderr).into_owned();
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(run.status.code(), Some(2), "stderr: {stderr}");
+    let line = stderr.trim();
+    assert_eq!(line.lines().count(), 1, "not one line: {stderr:?}");
+    assert!(line.matches("os error").count() <= 1, "{line}");
+    line.to_string()
+}
+
+/// A 4x4 8-bit grey PNG height map.
+fn tiny_png() -> Vec<u8> {
+    let img = image::GrayImage::from_fn(4, 4, |x, y| image::Luma([(x * 40 + y * 20) as u8]));
+    let mut bytes = Vec::new();
+    img.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )
+    .unwrap();
+    bytes
+}
+
+#[test]
+fn outputs_naming_the_scene_or_its_map_are_refused_and_inputs_unchanged() {
+    let dir = scratch("output_is_input");
+    let scene = dir.join("s.toml");
+    let text = with_height_map("h.png");
+    std::fs::write(&scene, &text).unwrap();
+    let map = dir.join("h.png");
+    let png = tiny_png();
+    std::fs::write(&map, &png).unwrap();
+    let link = dir.join("link.png");
+    std::os::unix::fs::symlink(&map, &link).unwrap();
+    let hard = dir.join("hard.toml");
+    std::fs::hard_link(&scene, &hard).unwrap();
+    let o = |p: &Path| p.as_os_str().to_owned();
+    for (args, input) in [
+        (
+            vec![o("render".as_ref()), o(&scene), o("-o".as_ref()), o(&scene)],
+            "s.toml",
+        ),
+        (
+            vec![o("render".as_ref()), o(&scene), o("-o".as_ref()), o(&map)],
+            "h.png",
+        ),
+        (
+            vec![o("render".as_ref()), o(&scene), o("-o".as_ref()), o(&link)],
+            "h.png",
+        ),
+        (
+            vec![o("render".as_ref()), o(&scene), o("-o".as_ref()), o(&hard)],
+            "s.toml",
+        ),
+        (
+            vec![
+                o("reference".as_ref()),
+                o(&scene),
+                o("-o".as_ref()),
+                o(&map),
+            ],
+            "h.png",
+        ),
+        (
+            vec![
+                o("vdm".as_ref()),
+                o("build".as_ref()),
+                o(&map),
+                o("-o".as_ref()),
+                o(&map),
+            ],
+            "h.png",
+        ),
+    ] {
+        let args: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+        let line = refuse_cli(&args);
+        says(
+            &line,
+            &[
+                "is an input of this command",
+                input,
+                "choose another output",
+            ],
+        );
+    }
+    assert_eq!(std::fs::read_to_string(&scene).unwrap(), text);
+    assert_eq!(std::fs::read(&map).unwrap(), png);
+}
+
+#[test]
+fn reference_with_a_bad_gbuffer_folder_leaves_the_previous_output() {
+    let dir = scratch("gbuffer_file");
+    let scene = dir.join("s.toml");
+    std::fs::write(&scene, GOOD).unwrap();
+    let out = dir.join("r.png");
+    std::fs::write(&out, PREVIOUS).unwrap();
+    let file = dir.join("not-a-dir");
+    std::fs::write(&file, b"x").unwrap();
+    let line = refuse_cli(&[
+        "reference".as_ref(),
+        scene.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        "--gbuffer".as_ref(),
+        file.as_os_str(),
+    ]);
+    says(&line, &["not-a-dir: is a file; expected a folder"]);
+    assert_eq!(std::fs::read(&out).unwrap(), PREVIOUS);
+    assert_eq!(std::fs::read(&file).unwrap(), b"x");
+}
+
+#[test]
+fn unwritable_outputs_name_the_path_and_the_reason_once() {
+    let dir = scratch("unwritable");
+    let scene = dir.join("s.toml");
+    std::fs::write(&scene, GOOD).unwrap();
+    let file = dir.join("plain");
+    std::fs::write(&file, b"x").unwrap();
+    let sub = dir.join("sub");
+    std::fs::create_dir(&sub).unwrap();
+    let long = dir.join(format!("{}.png", "n".repeat(250)));
+    for (out, reason) in [
+        (file.join("x.png"), "plain is not a folder"),
+        (sub.clone(), "sub: is a folder; expected a file name"),
+        (
+            PathBuf::from("."),
+            ".: names a folder; expected a file name",
+        ),
+        (
+            PathBuf::from(format!("{}/", sub.display())),
+            "names a folder",
+        ),
+        (
+            long,
+            "file name of 254 bytes is too long; at most 240 bytes",
+        ),
+    ] {
+        let line = refuse_cli(&[
+            "render".as_ref(),
+            scene.as_os_str(),
+            "-o".as_ref(),
+            out.as_os_str(),
+        ]);
+        says(&line, &[reason]);
+    }
+    assert_eq!(std::fs::read(&file).unwrap(), b"x");
+    assert_eq!(std::fs::read_dir(&sub).unwrap().count(), 0);
+}
+
+#[test]
+fn bench_output_folder_must_not_be_the_sweep_file() {
+    // The shipped sweep itself: refused before anything is written.
+    let sweep = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/sweeps/tradeoff.toml");
+    let text = std::fs::read(&sweep).unwrap();
+    let line = refuse_cli(&[
+        "bench".as_ref(),
+        sweep.as_os_str(),
+        "-o".as_ref(),
+        sweep.as_os_str(),
+        "--list".as_ref(),
+    ]);
+    says(&line, &["tradeoff.toml: is a file; expected a folder"]);
+    assert_eq!(std::fs::read(&sweep).unwrap(), text);
+}
+
+#[test]
+fn argument_errors_are_one_line_and_frames_are_capped() {
+    let dir = scratch("clap_errors");
+    let scene = dir.join("s.toml");
+    std::fs::write(&scene, GOOD).unwrap();
+    let out = dir.join("out.png");
+    std::fs::write(&out, PREVIOUS).unwrap();
+    let s = scene.as_os_str();
+    let o = out.as_os_str();
+    for (args, words) in [
+        (
+            vec![
+                "render".as_ref(),
+                s,
+                "-o".as_ref(),
+                o,
+                "--size".as_ref(),
+                "-1x5".as_ref(),
+            ],
+            "error: ",
+        ),
+        (
+            vec![
+                "render".as_ref(),
+                s,
+                "-o".as_ref(),
+                o,
+                "--frames".as_ref(),
+                "-1".as_ref(),
+            ],
+            "'-1'",
+        ),
+        (
+            vec![
+                "render".as_ref(),
+                s,
+                "-o".as_ref(),
+                o,
+                "--frames".as_ref(),
+                "1001".as_ref(),
+            ],
+            "1001 is not in 0..=1000",
+        ),
+        (
+            vec![
+                "render".as_ref(),
+                s,
+                "-o".as_ref(),
+                o,
+                "--frames".as_ref(),
+                "4294967295".as_ref(),
+            ],
+            "--frames",
+        ),
+        (
+            vec!["render".as_ref(), s, "-o".as_ref(), "".as_ref()],
+            "--output",
+        ),
+        (
+            vec!["render".as_ref(), s, "--no-such-flag".as_ref()],
+            "--no-such-flag",
+        ),
+    ] {
+        let line = refuse_cli(&args);
+        says(&line, &["error: ", words]);
+    }
+    assert_eq!(std::fs::read(&out).unwrap(), PREVIOUS);
+}
+
+#[test]
+fn extra_elements_of_fixed_length_arrays_are_refused_in_files_as_in_set() {
+    for (test, from, to, key) in [
+        (
+            "long_size",
+            "size = [32, 32]",
+            "size = [32, 32, 32]",
+            "long_size.toml:2: image.size",
+        ),
+        (
+            "long_albedo",
+            "height_scale = 0.04\n",
+            "height_scale = 0.04\nalbedo = [0.5, 0.5, 0.5, 0.5, 0.5]\n",
+            "long_albedo.toml:17: materials.m.albedo",
+        ),
+        (
+            "long_plane",
+            "size = [2.0, 2.0] }",
+            "size = [2.0, 2.0, 2.0] }",
+            "long_plane.toml:19: objects[0].surface.size",
+        ),
+    ] {
+        let line = refuse(test, &with(from, to), &[]);
+        says(&line, &[key, "invalid length"]);
+    }
+}

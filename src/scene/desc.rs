@@ -264,6 +264,21 @@ pub struct LoadedScene {
 }
 
 impl LoadedScene {
+    /// Every file this scene reads: the scene file and each map a material
+    /// names, resolved. A command's outputs must be none of them.
+    pub fn input_files(&self) -> Vec<PathBuf> {
+        let mut files = vec![self.file.clone()];
+        for m in self.desc.materials.values() {
+            for p in [&m.height_map, &m.normal_map, &m.albedo_map]
+                .into_iter()
+                .flatten()
+            {
+                files.push(self.resolve(p));
+            }
+        }
+        files
+    }
+
     pub fn resolve(&self, p: &Path) -> PathBuf {
         if p.is_absolute() {
             p.to_path_buf()
@@ -479,41 +494,28 @@ fn parse_value(raw: &str) -> toml::Value {
 const SECTIONS: [&str; 5] = ["image", "camera", "lights", "materials", "objects"];
 
 impl SceneDesc {
-    /// Reads, overrides and validates a scene file. The file's size is
-    /// checked before it is read.
+    /// Reads, overrides and validates a scene file: a regular file (not a
+    /// FIFO, device or folder) whose size is checked before it is read.
     pub fn load(
         file: &Path,
         overrides: &[String],
         catalog: &dyn TechniqueCatalog,
     ) -> Result<LoadedScene, SceneError> {
-        use std::io::Read;
+        use crate::io::InputFault;
         let err = |message: String| SceneError {
             file: file.to_path_buf(),
             key: "(file)".to_string(),
             line: None,
             message,
         };
-        let cannot = |e: std::io::Error| {
-            err(format!(
-                "cannot read scene ({e}); expected a TOML scene file"
-            ))
-        };
-        let too_big = |len: u64| {
-            err(format!(
+        let text = crate::io::read_input(file, MAX_SCENE_BYTES).map_err(|e| match e.fault {
+            InputFault::TooLarge { len, .. } => err(format!(
                 "{len} bytes: scene files are limited to {MAX_SCENE_BYTES} bytes (4 MiB)"
-            ))
-        };
-        let len = std::fs::metadata(file).map_err(cannot)?.len();
-        if len > MAX_SCENE_BYTES {
-            return Err(too_big(len));
-        }
-        let mut text = Vec::new();
-        std::fs::File::open(file)
-            .and_then(|f| f.take(MAX_SCENE_BYTES + 1).read_to_end(&mut text))
-            .map_err(cannot)?;
-        if text.len() as u64 > MAX_SCENE_BYTES {
-            return Err(too_big(text.len() as u64));
-        }
+            )),
+            fault => err(format!(
+                "cannot read scene ({fault}); expected a TOML scene file"
+            )),
+        })?;
         let text = String::from_utf8(text)
             .map_err(|_| err("scene is not UTF-8 text; expected a TOML scene file".into()))?;
         let base_dir = file
@@ -596,6 +598,22 @@ impl SceneDesc {
             };
             err(&key, line, message)
         })?;
+        // The text deserializer drops the extra elements of a fixed-length
+        // array (`size = [64, 64, 64]`); the value deserializer, which
+        // --set goes through, refuses them. Both see the file.
+        serde_path_to_error::deserialize::<_, SceneDesc>(toml::Value::Table(table.clone()))
+            .map_err(|e| {
+                let path = e.path().to_string();
+                let message = one_line(e.into_inner().message());
+                let key = refine_key(&table, &path, &message);
+                let line = line_of_key(text, &key);
+                let key = if key.is_empty() {
+                    "(top level)".into()
+                } else {
+                    key
+                };
+                err(&key, line, message)
+            })?;
         let names = catalog.names();
         let mut touched: Vec<(&str, Vec<Vec<String>>)> = Vec::new();
         for o in overrides {

@@ -114,11 +114,8 @@ pub enum VdmError {
         value: String,
         allowed: String,
     },
-    #[error("{path}: cannot read: {source}")]
-    Read {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Read(#[from] crate::io::InputError),
     #[error(transparent)]
     Write(#[from] crate::io::OutputError),
     #[error("{path}: not a VDM table ({reason})")]
@@ -129,7 +126,11 @@ pub enum VdmError {
 /// read or written is not.
 impl crate::error::UserFault for VdmError {
     fn is_user_error(&self) -> bool {
-        matches!(self, VdmError::InvalidParameter { .. })
+        match self {
+            VdmError::InvalidParameter { .. } => true,
+            VdmError::Write(e) => crate::error::UserFault::is_user_error(e),
+            _ => false,
+        }
     }
 }
 
@@ -1098,10 +1099,7 @@ impl VdmTable {
     }
 
     pub fn load(path: &Path) -> Result<VdmTable, VdmError> {
-        let bytes = std::fs::read(path).map_err(|source| VdmError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let bytes = crate::io::read_binary_input(path)?;
         VdmTable::from_bytes(&bytes, path)
     }
 }
