@@ -2,16 +2,18 @@
 
 use std::process::Command;
 
-fn asperity(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_asperity"))
-        .args(args)
-        .output()
-        .expect("binary runs");
+/// Runs `cmd` to its end: exit code, stdout, stderr.
+fn run(cmd: &mut Command) -> (i32, String, String) {
+    let out = cmd.output().expect("binary runs");
     (
         out.status.code().unwrap_or(-1),
         String::from_utf8_lossy(&out.stdout).into_owned(),
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
+}
+
+fn asperity(args: &[&str]) -> (i32, String, String) {
+    run(Command::new(env!("CARGO_BIN_EXE_asperity")).args(args))
 }
 
 #[test]
@@ -55,17 +57,10 @@ fn techniques_json_classifies_every_registered_technique() {
 
 /// `asperity ARGS` with its caches under `cache`.
 fn with_cache(cache: &std::path::Path, args: &[&std::ffi::OsStr]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_asperity"))
+    run(Command::new(env!("CARGO_BIN_EXE_asperity"))
         .env("ASPERITY_CACHE_DIR", cache)
         .env("LP_NUM_THREADS", "2")
-        .args(args)
-        .output()
-        .expect("binary runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+        .args(args))
 }
 
 #[test]
