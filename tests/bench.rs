@@ -233,15 +233,7 @@ fn frontier_of_hand_made_rows_never_holds_a_dominated_row() {
     let (_, t_rows) = g.iter().find(|(k, _)| k.scene == "t").unwrap();
     assert_eq!(frontier_rows(t_rows).len(), 1);
 
-    let sweep = Sweep::load_str(
-        &format!(
-            "image_sizes = [[64, 64]]\ntechniques = [\"normal\"]\n[[scenes]]\npath = \"{}\"\n",
-            scenes_dir().join("bricks-plane.toml").display()
-        ),
-        Path::new("hand.toml"),
-        false,
-    )
-    .expect("loads");
+    let sweep = hand_sweep();
     let md = frontier_markdown(&sweep, &rows);
     // The preset row: cost 3.0 against b's 2.0 at b's better error, and
     // 0.02 above the best error at its cost (b's 0.10).
@@ -297,15 +289,7 @@ fn a_row_with_nothing_compared_is_marked_and_left_out_of_frontier_and_claims() {
         .collect();
     assert_eq!(f, vec!["normal", "parallax"]);
 
-    let sweep = Sweep::load_str(
-        &format!(
-            "image_sizes = [[64, 64]]\ntechniques = [\"normal\"]\n[[scenes]]\npath = \"{}\"\n",
-            scenes_dir().join("bricks-plane.toml").display()
-        ),
-        Path::new("hand.toml"),
-        false,
-    )
-    .expect("loads");
+    let sweep = hand_sweep();
     let md = frontier_markdown(&sweep, &rows);
     let listed = &md[md
         .find("## Nothing compared")
@@ -696,4 +680,17 @@ fn stale_sweep_lock_of_a_dead_process_is_taken_over() {
     assert!(!lock.exists());
     let (keys, csv_rows) = result_files(&out);
     assert_eq!((keys.len(), csv_rows), (1, 1));
+}
+
+/// A one-scene sweep for hand-made rows (frontier and claims reports).
+fn hand_sweep() -> Sweep {
+    Sweep::load_str(
+        &format!(
+            "image_sizes = [[64, 64]]\ntechniques = [\"normal\"]\n[[scenes]]\npath = \"{}\"\n",
+            scenes_dir().join("bricks-plane.toml").display()
+        ),
+        Path::new("hand.toml"),
+        false,
+    )
+    .expect("loads")
 }

@@ -585,18 +585,22 @@ impl SceneDesc {
         })?;
         // As written, so type and key errors carry the file's line.
         let de = toml::Deserializer::new(text);
-        let parsed: SceneDesc = serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string();
-            let inner = e.into_inner();
-            let message = one_line(inner.message());
+        // A deserializer's error at `path` as one line naming the key.
+        let at_key = |path: String, message: &str, span: Option<usize>| {
+            let message = one_line(message);
             let key = refine_key(&table, &path, &message);
-            let line = line_of_key(text, &key).or(inner.span().map(|s| line_at(text, s.start)));
+            let line = line_of_key(text, &key).or(span.map(|s| line_at(text, s)));
             let key = if key.is_empty() {
                 "(top level)".into()
             } else {
                 key
             };
             err(&key, line, message)
+        };
+        let parsed: SceneDesc = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let inner = e.into_inner();
+            at_key(path, inner.message(), inner.span().map(|s| s.start))
         })?;
         // The text deserializer drops the extra elements of a fixed-length
         // array (`size = [64, 64, 64]`); the value deserializer, which
@@ -604,15 +608,7 @@ impl SceneDesc {
         serde_path_to_error::deserialize::<_, SceneDesc>(toml::Value::Table(table.clone()))
             .map_err(|e| {
                 let path = e.path().to_string();
-                let message = one_line(e.into_inner().message());
-                let key = refine_key(&table, &path, &message);
-                let line = line_of_key(text, &key);
-                let key = if key.is_empty() {
-                    "(top level)".into()
-                } else {
-                    key
-                };
-                err(&key, line, message)
+                at_key(path, e.into_inner().message(), None)
             })?;
         let names = catalog.names();
         let mut touched: Vec<(&str, Vec<Vec<String>>)> = Vec::new();
