@@ -34,6 +34,7 @@ fn main() -> anyhow::Result<()> {
     let ctx = Context::new(&ContextDesc {
         validation: false,
         adapter: None,
+        ..Default::default()
     })?;
     let renderer = Renderer::new(ctx.clone(), ShaderCompiler::new(default_glsl_root())?);
     let base = [

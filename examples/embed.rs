@@ -73,6 +73,7 @@ fn main() -> anyhow::Result<()> {
                 queue_family_index: family,
                 queue,
                 enabled_features: RequiredFeatures::ALL,
+                allocator: None,
             })?;
             let renderer = Renderer::new(ctx, ShaderCompiler::new(default_glsl_root())?);
             let frame = renderer.render(&scene, &RenderOptions::default())?;

@@ -38,6 +38,7 @@ fn main() -> anyhow::Result<()> {
     let ctx = Context::new(&ContextDesc {
         validation: false,
         adapter: None,
+        ..Default::default()
     })?;
     let renderer = Renderer::new(ctx, ShaderCompiler::new(default_glsl_root())?);
     let mut scenes = Vec::new();

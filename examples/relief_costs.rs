@@ -43,6 +43,7 @@ fn main() -> anyhow::Result<()> {
     let ctx = Context::new(&ContextDesc {
         validation: false,
         adapter: std::env::var("ASPERITY_ADAPTER").ok(),
+        ..Default::default()
     })?;
     let renderer = Renderer::new(ctx.clone(), ShaderCompiler::new(default_glsl_root())?);
     let scene_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/bricks-plane.toml");

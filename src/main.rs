@@ -284,6 +284,7 @@ fn context(cli: &Cli) -> anyhow::Result<Context> {
     Context::new(&ContextDesc {
         validation: cli.validation,
         adapter: cli.adapter.clone(),
+        ..Default::default()
     })
     .context("creating the Vulkan context")
 }

@@ -84,6 +84,7 @@ pub fn render_triangle(
         depth_bias: None,
         color_formats: vec![(Format::Rgba8Unorm, crate::gpu::BlendMode::Replace)],
         depth_format: Some(Format::D32Float),
+        samples: 1,
         set_layouts: Vec::new(),
         push_constants: None,
     };

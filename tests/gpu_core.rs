@@ -33,6 +33,7 @@ fn adapter_filter_that_matches_nothing_is_a_clear_error() {
     let err = Context::new(&asperity::gpu::ContextDesc {
         validation: false,
         adapter: Some("no-such-gpu-xyz".into()),
+        ..Default::default()
     })
     .err()
     .expect("no device matches");
@@ -122,6 +123,7 @@ fn push_range_beyond_device_limit_is_refused() {
         depth_bias: None,
         color_formats: vec![],
         depth_format: None,
+        samples: 1,
         set_layouts: vec![],
         push_constants: Some(PushConstantRange {
             stages: vec![ShaderStage::Vertex],
@@ -219,9 +221,11 @@ fn external_device_is_used_and_never_destroyed() {
             .unwrap();
         let queue = device.get_device_queue(0, 0);
 
-        // Handing in a device without a required feature is refused by name.
+        // Handing in a device without a base feature is refused by name; one
+        // without tessellation is accepted (only scenes that tessellate
+        // need it, refused at prepare: tests/host.rs).
         let mut lacking = RequiredFeatures::ALL;
-        lacking.tessellation_shader = false;
+        lacking.dynamic_rendering = false;
         let refused = Context::from_external(ExternalDevice {
             entry: entry.clone(),
             instance: instance.clone(),
@@ -230,10 +234,14 @@ fn external_device_is_used_and_never_destroyed() {
             queue_family_index: 0,
             queue,
             enabled_features: lacking,
+            allocator: None,
         })
         .err()
         .expect("missing feature refused");
-        assert!(refused.to_string().contains("tessellationShader"));
+        assert!(
+            refused.to_string().contains("dynamicRendering"),
+            "{refused}"
+        );
 
         let ctx = Context::from_external(ExternalDevice {
             entry: entry.clone(),
@@ -243,6 +251,7 @@ fn external_device_is_used_and_never_destroyed() {
             queue_family_index: 0,
             queue,
             enabled_features: RequiredFeatures::ALL,
+            allocator: None,
         })
         .unwrap();
         assert!(!ctx.info().owns_device);

@@ -108,6 +108,50 @@ impl Commands {
         })
     }
 
+    /// Wraps a host engine's command buffer: asperity records into it and
+    /// never ends, submits or frees it (the wrapper's drop leaves it alone).
+    ///
+    /// # Safety
+    /// `raw` is a primary command buffer of `ctx`'s device in the recording
+    /// state, used by nothing else while the wrapper lives.
+    pub unsafe fn external(ctx: &Context, raw: vk::CommandBuffer) -> Commands {
+        Commands {
+            raw,
+            shared: ctx.shared.clone(),
+            // Not ours: drop must neither end nor free it.
+            submitted: true,
+            marks: Vec::new(),
+        }
+    }
+
+    /// Sets the viewport (depth range 0..1) and a scissor covering it.
+    pub fn set_viewport(&mut self, x: f32, y: f32, width: f32, height: f32) {
+        let viewport = [vk::Viewport {
+            x,
+            y,
+            width,
+            height,
+            min_depth: 0.0,
+            max_depth: 1.0,
+        }];
+        let scissor = vk::Rect2D {
+            offset: vk::Offset2D {
+                x: x.max(0.0) as i32,
+                y: y.max(0.0) as i32,
+            },
+            extent: vk::Extent2D {
+                width: width.max(0.0) as u32,
+                height: height.max(0.0) as u32,
+            },
+        };
+        // SAFETY: the buffer is recording; viewport and scissor are dynamic
+        // in every asperity pipeline.
+        unsafe {
+            self.device().cmd_set_viewport(self.raw, 0, &viewport);
+            self.device().cmd_set_scissor(self.raw, 0, &[scissor]);
+        }
+    }
+
     pub(crate) fn finish(mut self) -> GpuResult<vk::CommandBuffer> {
         self.submitted = true;
         // SAFETY: recording is complete.

@@ -24,9 +24,15 @@ pub struct ContextDesc {
     /// Pick the first device whose name contains this (case-insensitive).
     /// Falls back to the `ASPERITY_ADAPTER` environment variable.
     pub adapter: Option<String>,
+    /// The features to enable (`None`: every feature asperity can use,
+    /// [`RequiredFeatures::ALL`]). [`RequiredFeatures::BASE`] is always
+    /// enabled; a scene needing more is refused at prepare, by feature.
+    pub features: Option<RequiredFeatures>,
 }
 
-/// The device features asperity uses; a host engine must have enabled these.
+/// Device features asperity can use. [`RequiredFeatures::BASE`] is needed
+/// by every scene; the rest only by the scenes whose techniques or options
+/// use them ([`crate::render::plan::Plan::required_features`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 pub struct RequiredFeatures {
     pub tessellation_shader: bool,
@@ -52,6 +58,42 @@ impl RequiredFeatures {
         synchronization2: true,
         maintenance4: true,
     };
+
+    /// What every scene needs: Vulkan 1.3's dynamic rendering,
+    /// synchronization2 and maintenance4.
+    pub const BASE: RequiredFeatures = RequiredFeatures {
+        tessellation_shader: false,
+        pipeline_statistics_query: false,
+        fill_mode_non_solid: false,
+        sampler_anisotropy: false,
+        dynamic_rendering: true,
+        synchronization2: true,
+        maintenance4: true,
+    };
+
+    /// Every feature either set has.
+    pub fn union(self, other: RequiredFeatures) -> RequiredFeatures {
+        RequiredFeatures {
+            tessellation_shader: self.tessellation_shader || other.tessellation_shader,
+            pipeline_statistics_query: self.pipeline_statistics_query
+                || other.pipeline_statistics_query,
+            fill_mode_non_solid: self.fill_mode_non_solid || other.fill_mode_non_solid,
+            sampler_anisotropy: self.sampler_anisotropy || other.sampler_anisotropy,
+            dynamic_rendering: self.dynamic_rendering || other.dynamic_rendering,
+            synchronization2: self.synchronization2 || other.synchronization2,
+            maintenance4: self.maintenance4 || other.maintenance4,
+        }
+    }
+
+    /// The Vulkan names of the features `wanted` has and this set lacks.
+    pub fn lacks(&self, wanted: RequiredFeatures) -> Vec<String> {
+        self.named()
+            .iter()
+            .zip(wanted.named())
+            .filter(|((_, have), (_, want))| *want && !have)
+            .map(|((n, _), _)| n.to_string())
+            .collect()
+    }
 
     fn named(&self) -> [(&'static str, bool); 7] {
         [
@@ -108,8 +150,13 @@ pub struct ExternalDevice {
     pub device: ash::Device,
     pub queue_family_index: u32,
     pub queue: vk::Queue,
-    /// What the host enabled at device creation (asperity checks, never assumes).
+    /// What the host enabled at device creation (asperity checks, never
+    /// assumes): [`RequiredFeatures::BASE`] at least; a scene needing a
+    /// feature the host did not enable is refused at prepare.
     pub enabled_features: RequiredFeatures,
+    /// The host's allocator for this device, shared: asperity's buffers
+    /// and images come from it. `None`: asperity makes its own.
+    pub allocator: Option<Arc<Mutex<Allocator>>>,
 }
 
 pub(crate) struct DeviceShared {
@@ -119,7 +166,8 @@ pub(crate) struct DeviceShared {
     pub(crate) device: ash::Device,
     pub(crate) queue: vk::Queue,
     pub(crate) queue_family: u32,
-    pub(crate) allocator: ManuallyDrop<Mutex<Allocator>>,
+    /// Asperity's own, or the host's ([`ExternalDevice::allocator`]).
+    pub(crate) allocator: ManuallyDrop<Arc<Mutex<Allocator>>>,
     pub(crate) command_pool: Mutex<vk::CommandPool>,
     pub(crate) queue_lock: Mutex<()>,
     /// Submissions so far through [`Context::submit_and_wait`] (1-based count).
@@ -135,10 +183,16 @@ pub(crate) struct DeviceShared {
 
 impl Drop for DeviceShared {
     fn drop(&mut self) {
-        // SAFETY: every resource holding this record is gone (they hold Arcs),
-        // so nothing created here is still in use once the device is idle.
+        // SAFETY: every resource holding this record is gone (they hold Arcs).
+        // On asperity's own device nothing created here is in use once the
+        // device is idle; on a host's device asperity only submits
+        // synchronously (its fences have signalled), and the host's frames
+        // that recorded asperity's draws have completed by the contract of
+        // `crate::render::host`, so it never waits on the host's device.
         unsafe {
-            let _ = self.device.device_wait_idle();
+            if self.owns_device {
+                let _ = self.device.device_wait_idle();
+            }
             if let Ok(pool) = self.command_pool.lock() {
                 self.device.destroy_command_pool(*pool, None);
             }
@@ -395,7 +449,11 @@ impl Context {
             .instance
             .as_ref()
             .expect("instance present until taken");
-        let (chosen, reason, verdicts) = choose_device(instance_ref, adapter.as_deref())?;
+        let wanted = desc
+            .features
+            .unwrap_or(RequiredFeatures::ALL)
+            .union(RequiredFeatures::BASE);
+        let (chosen, reason, verdicts) = choose_device(instance_ref, adapter.as_deref(), wanted)?;
         let queue_family = chosen.queue_family.unwrap_or(0);
 
         let priorities = [1.0f32];
@@ -403,10 +461,10 @@ impl Context {
             .queue_family_index(queue_family)
             .queue_priorities(&priorities)];
         let core = vk::PhysicalDeviceFeatures::default()
-            .tessellation_shader(true)
-            .pipeline_statistics_query(true)
-            .fill_mode_non_solid(true)
-            .sampler_anisotropy(true)
+            .tessellation_shader(wanted.tessellation_shader)
+            .pipeline_statistics_query(wanted.pipeline_statistics_query)
+            .fill_mode_non_solid(wanted.fill_mode_non_solid)
+            .sampler_anisotropy(wanted.sampler_anisotropy)
             .shader_float64(chosen.float64);
         let mut f13 = vk::PhysicalDeviceVulkan13Features::default()
             .dynamic_rendering(true)
@@ -433,7 +491,7 @@ impl Context {
                 &instance,
                 chosen.physical,
                 queue_family,
-                chosen.features,
+                wanted,
                 reason,
                 verdicts,
                 desc.validation,
@@ -451,6 +509,7 @@ impl Context {
             counters,
             true,
             info,
+            None,
         )
     }
 
@@ -468,7 +527,6 @@ impl Context {
         fault_from_env()?;
         let (features, _) = unsafe { query_features(&external.instance, external.physical_device) };
         let enabled = external.enabled_features;
-        let missing = enabled.missing();
         let name = unsafe {
             cstr_field(
                 &external
@@ -477,18 +535,16 @@ impl Context {
                     .device_name,
             )
         };
-        if !missing.is_empty() {
-            return Err(GpuError::MissingFeatures {
-                device: name,
-                missing,
-            });
-        }
-        let supported_missing = features.missing();
-        if !supported_missing.is_empty() {
-            return Err(GpuError::MissingFeatures {
-                device: name,
-                missing: supported_missing,
-            });
+        for missing in [
+            enabled.lacks(RequiredFeatures::BASE),
+            features.lacks(enabled),
+        ] {
+            if !missing.is_empty() {
+                return Err(GpuError::MissingFeatures {
+                    device: name,
+                    missing,
+                });
+            }
         }
         let info = unsafe {
             adapter_info(
@@ -513,6 +569,7 @@ impl Context {
             Arc::new(ValidationCounters::default()),
             false,
             info,
+            external.allocator,
         )
     }
 
@@ -528,6 +585,7 @@ impl Context {
         counters: Arc<ValidationCounters>,
         owned: bool,
         info: AdapterInfo,
+        host_allocator: Option<Arc<Mutex<Allocator>>>,
     ) -> GpuResult<Context> {
         let cleanup = |device: &ash::Device, instance: &ash::Instance| unsafe {
             if owned {
@@ -538,14 +596,19 @@ impl Context {
                 instance.destroy_instance(None);
             }
         };
-        let allocator = match Allocator::new(&AllocatorCreateDesc {
-            instance: instance.clone(),
-            device: device.clone(),
-            physical_device: physical,
-            debug_settings: Default::default(),
-            buffer_device_address: false,
-            allocation_sizes: Default::default(),
-        }) {
+        let allocator = match host_allocator {
+            Some(a) => Ok(a),
+            None => Allocator::new(&AllocatorCreateDesc {
+                instance: instance.clone(),
+                device: device.clone(),
+                physical_device: physical,
+                debug_settings: Default::default(),
+                buffer_device_address: false,
+                allocation_sizes: Default::default(),
+            })
+            .map(|a| Arc::new(Mutex::new(a))),
+        };
+        let allocator = match allocator {
             Ok(a) => a,
             Err(source) => {
                 cleanup(&device, &instance);
@@ -577,7 +640,7 @@ impl Context {
                 device,
                 queue,
                 queue_family,
-                allocator: ManuallyDrop::new(Mutex::new(allocator)),
+                allocator: ManuallyDrop::new(allocator),
                 command_pool: Mutex::new(command_pool),
                 queue_lock: Mutex::new(()),
                 submissions: std::sync::atomic::AtomicU64::new(0),
@@ -589,6 +652,12 @@ impl Context {
                 info,
             }),
         })
+    }
+
+    /// The allocator asperity's buffers and images come from (the host's
+    /// when it handed one in). Drop every clone before the context.
+    pub fn allocator(&self) -> Arc<Mutex<Allocator>> {
+        Arc::clone(&self.shared.allocator)
     }
 
     /// What was chosen and why, with the limits that matter.
@@ -797,6 +866,7 @@ impl Drop for InstanceGuard {
 fn choose_device(
     instance: &ash::Instance,
     adapter: Option<&str>,
+    wanted: RequiredFeatures,
 ) -> GpuResult<(Candidate, String, Vec<String>)> {
     // SAFETY: enumeration on a live instance.
     let physicals = unsafe { instance.enumerate_physical_devices() }
@@ -823,8 +893,8 @@ fn choose_device(
             format!("Vulkan {} < 1.3", version_string(c.props.api_version))
         } else if c.queue_family.is_none() {
             "no graphics+compute queue with timestamps".to_string()
-        } else if !c.features.missing().is_empty() {
-            format!("lacks {}", c.features.missing().join(", "))
+        } else if !c.features.lacks(wanted).is_empty() {
+            format!("lacks {}", c.features.lacks(wanted).join(", "))
         } else {
             usable.push(i);
             "usable".to_string()
@@ -838,12 +908,12 @@ fn choose_device(
         // Prefer the precise message when a device was filtered only by features.
         if let Some(c) = candidates.iter().find(|c| {
             c.api_ok
-                && !c.features.missing().is_empty()
+                && !c.features.lacks(wanted).is_empty()
                 && adapter.is_none_or(|w| c.name.to_lowercase().contains(&w.to_lowercase()))
         }) {
             return Err(GpuError::MissingFeatures {
                 device: c.name.clone(),
-                missing: c.features.missing(),
+                missing: c.features.lacks(wanted),
             });
         }
         return Err(GpuError::NoAdapter(verdicts.join("; ")));

@@ -15,6 +15,14 @@ pub enum Format {
     Rg16Snorm,
     R32Float,
     D32Float,
+    /// A host engine's swapchain formats ([`Format::from_vk`]): colour
+    /// attachments only.
+    Bgra8Srgb,
+    Bgra8Unorm,
+    /// Host depth formats: depth attachments only.
+    D16Unorm,
+    D24UnormS8Uint,
+    D32FloatS8Uint,
 }
 
 impl Format {
@@ -22,21 +30,41 @@ impl Format {
         match self {
             Format::R8Unorm => 1,
             Format::R16Unorm => 2,
+            Format::D16Unorm => 2,
             Format::Rgba8Srgb
             | Format::Rgba8Unorm
+            | Format::Bgra8Srgb
+            | Format::Bgra8Unorm
             | Format::Rg16Snorm
             | Format::R32Float
+            | Format::D24UnormS8Uint
             | Format::D32Float => 4,
+            Format::D32FloatS8Uint => 8,
             Format::Rgba16Float => 8,
             Format::Rgba32Float => 16,
         }
     }
 
     pub fn is_depth(self) -> bool {
-        matches!(self, Format::D32Float)
+        matches!(
+            self,
+            Format::D32Float | Format::D16Unorm | Format::D24UnormS8Uint | Format::D32FloatS8Uint
+        )
     }
 
-    pub(crate) fn vk(self) -> vk::Format {
+    /// A depth format with a stencil aspect.
+    pub fn has_stencil(self) -> bool {
+        matches!(self, Format::D24UnormS8Uint | Format::D32FloatS8Uint)
+    }
+
+    /// The asperity format of a Vulkan format, for the formats asperity
+    /// renders to or samples from (`None` for any other).
+    pub fn from_vk(format: vk::Format) -> Option<Format> {
+        ALL_FORMATS.iter().copied().find(|f| f.vk() == format)
+    }
+
+    /// The Vulkan format.
+    pub fn vk(self) -> vk::Format {
         match self {
             Format::Rgba8Srgb => vk::Format::R8G8B8A8_SRGB,
             Format::Rgba8Unorm => vk::Format::R8G8B8A8_UNORM,
@@ -47,17 +75,41 @@ impl Format {
             Format::Rg16Snorm => vk::Format::R16G16_SNORM,
             Format::R32Float => vk::Format::R32_SFLOAT,
             Format::D32Float => vk::Format::D32_SFLOAT,
+            Format::Bgra8Srgb => vk::Format::B8G8R8A8_SRGB,
+            Format::Bgra8Unorm => vk::Format::B8G8R8A8_UNORM,
+            Format::D16Unorm => vk::Format::D16_UNORM,
+            Format::D24UnormS8Uint => vk::Format::D24_UNORM_S8_UINT,
+            Format::D32FloatS8Uint => vk::Format::D32_SFLOAT_S8_UINT,
         }
     }
 
     pub(crate) fn aspect(self) -> vk::ImageAspectFlags {
-        if self.is_depth() {
+        if self.has_stencil() {
+            vk::ImageAspectFlags::DEPTH | vk::ImageAspectFlags::STENCIL
+        } else if self.is_depth() {
             vk::ImageAspectFlags::DEPTH
         } else {
             vk::ImageAspectFlags::COLOR
         }
     }
 }
+
+const ALL_FORMATS: [Format; 14] = [
+    Format::Rgba8Srgb,
+    Format::Rgba8Unorm,
+    Format::Rgba16Float,
+    Format::Rgba32Float,
+    Format::R8Unorm,
+    Format::R16Unorm,
+    Format::Rg16Snorm,
+    Format::R32Float,
+    Format::D32Float,
+    Format::Bgra8Srgb,
+    Format::Bgra8Unorm,
+    Format::D16Unorm,
+    Format::D24UnormS8Uint,
+    Format::D32FloatS8Uint,
+];
 
 /// The image layouts asperity transitions between.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -206,7 +206,12 @@ pub struct GraphicsPipelineDesc {
     pub depth_bias: Option<DepthBias>,
     /// One entry per colour attachment.
     pub color_formats: Vec<(Format, BlendMode)>,
+    /// A depth format with a stencil aspect is also the pipeline's stencil
+    /// attachment format (a host's D24S8 target binds both).
     pub depth_format: Option<Format>,
+    /// Rasterisation samples per pixel (1, 2, 4, 8, ...), the count of the
+    /// attachments the pipeline draws into.
+    pub samples: u32,
     pub set_layouts: Vec<SetLayoutDesc>,
     pub push_constants: Option<PushConstantRange>,
 }
@@ -217,6 +222,24 @@ pub struct ComputePipelineDesc {
     pub stage: ShaderStageDesc,
     pub set_layouts: Vec<SetLayoutDesc>,
     pub push_constants: Option<PushConstantRange>,
+}
+
+/// The Vulkan sample-count flag of `n` samples (a power of two up to 64).
+fn sample_count(n: u32) -> GpuResult<vk::SampleCountFlags> {
+    Ok(match n {
+        1 => vk::SampleCountFlags::TYPE_1,
+        2 => vk::SampleCountFlags::TYPE_2,
+        4 => vk::SampleCountFlags::TYPE_4,
+        8 => vk::SampleCountFlags::TYPE_8,
+        16 => vk::SampleCountFlags::TYPE_16,
+        32 => vk::SampleCountFlags::TYPE_32,
+        64 => vk::SampleCountFlags::TYPE_64,
+        _ => {
+            return Err(GpuError::Invalid(format!(
+                "{n} samples per pixel: expected 1, 2, 4, 8, 16, 32 or 64"
+            )));
+        }
+    })
 }
 
 fn descriptor_type(kind: BindingKind) -> vk::DescriptorType {
@@ -377,6 +400,7 @@ pub struct GraphicsPipeline {
 
 impl GraphicsPipeline {
     pub fn new(ctx: &Context, desc: &GraphicsPipelineDesc) -> GpuResult<GraphicsPipeline> {
+        let samples = sample_count(desc.samples)?;
         let device = ctx.device();
         let has_tess = desc
             .stages
@@ -481,8 +505,8 @@ impl GraphicsPipeline {
                 .depth_bias_slope_factor(b.slope()),
             None => raster,
         };
-        let multisample = vk::PipelineMultisampleStateCreateInfo::default()
-            .rasterization_samples(vk::SampleCountFlags::TYPE_1);
+        let multisample =
+            vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(samples);
         let depth = desc.depth.unwrap_or(DepthDesc {
             test: false,
             write: false,
@@ -508,7 +532,12 @@ impl GraphicsPipeline {
         let formats: Vec<vk::Format> = desc.color_formats.iter().map(|(f, _)| f.vk()).collect();
         let mut rendering = vk::PipelineRenderingCreateInfo::default()
             .color_attachment_formats(&formats)
-            .depth_attachment_format(desc.depth_format.map_or(vk::Format::UNDEFINED, |f| f.vk()));
+            .depth_attachment_format(desc.depth_format.map_or(vk::Format::UNDEFINED, |f| f.vk()))
+            .stencil_attachment_format(
+                desc.depth_format
+                    .filter(|f| f.has_stencil())
+                    .map_or(vk::Format::UNDEFINED, |f| f.vk()),
+            );
         let mut info = vk::GraphicsPipelineCreateInfo::default()
             .stages(&stage_infos)
             .vertex_input_state(&vertex_input)

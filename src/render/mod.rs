@@ -7,6 +7,7 @@
 //! [`crate::lighting`].
 
 pub mod derived;
+pub mod host;
 pub mod pipelines;
 pub mod plan;
 pub mod prepare;

@@ -179,6 +179,7 @@ impl PipelineCache {
             depth: None,
             color_formats: vec![(COLOR_FORMAT, BlendMode::Replace)],
             depth_format: None,
+            samples: 1,
             depth_bias: None,
             set_layouts: vec![SetLayoutDesc {
                 bindings: vec![SetLayoutBinding {
@@ -264,7 +265,7 @@ fn graphics_desc(
         Some(p) => match p.target {
             PassTarget::Accumulation => vec![(Format::Rgba8Unorm, pass_blend(p.blend))],
         },
-        None => vec![(COLOR_FORMAT, BlendMode::Replace)],
+        None => vec![(v.target.color, BlendMode::Replace)],
     };
     // The wireframe pass adds zero to the analysis targets: they keep what
     // the fill pass wrote.
@@ -328,7 +329,8 @@ fn graphics_desc(
         // do not hide them.
         depth_bias: v.wireframe.then(|| DepthBias::new(-4.0, -1.0)),
         color_formats,
-        depth_format: Some(Format::D32Float),
+        depth_format: Some(v.target.depth),
+        samples: v.target.samples,
         set_layouts: shared_set_layouts(),
         push_constants: None,
     })

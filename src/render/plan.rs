@@ -14,7 +14,7 @@
 //! [`super::record`], [`super::submit`]) builds exactly what the plan names
 //! and records what each item cost in a separate [`super::report::RenderReport`].
 
-use crate::gpu::AdapterInfo;
+use crate::gpu::{AdapterInfo, Format, RequiredFeatures};
 use crate::render::derived::{self, PlannedDerived};
 use crate::render::renderer::{RenderError, RenderOptions};
 use crate::render::tess::{self, TessReport};
@@ -257,6 +257,37 @@ pub struct PlannedInstance {
     pub jacobian: [f64; 2],
 }
 
+/// The attachments a frame's pipelines draw into: the offscreen path's
+/// ([`crate::render::renderer::COLOR_FORMAT`], D32F depth, one sample, plus
+/// the analysis and accumulation targets it owns) or a host engine's colour
+/// and depth formats and sample count (see [`crate::render::host`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+pub struct TargetFormats {
+    pub color: Format,
+    pub depth: Format,
+    pub samples: u32,
+}
+
+impl TargetFormats {
+    /// What the offscreen path renders into.
+    pub const OFFSCREEN: TargetFormats = TargetFormats {
+        color: crate::render::renderer::COLOR_FORMAT,
+        depth: Format::D32Float,
+        samples: 1,
+    };
+
+    /// A host engine's targets (not the offscreen path's own).
+    pub fn is_host(&self) -> bool {
+        *self != TargetFormats::OFFSCREEN
+    }
+}
+
+impl Default for TargetFormats {
+    fn default() -> TargetFormats {
+        TargetFormats::OFFSCREEN
+    }
+}
+
 /// One pipeline: a technique's stages (or one pass of them) with this
 /// scene's specialization values, defines and renderer flags.
 #[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize)]
@@ -272,6 +303,8 @@ pub struct Variant {
     /// The eye is inside the relief shell: both faces rasterised, the
     /// fragment stage keeps the side its draw mode wants.
     pub inside: bool,
+    /// The attachments it draws into.
+    pub target: TargetFormats,
 }
 
 impl Variant {
@@ -303,6 +336,13 @@ impl Variant {
             if on {
                 s.push_str(word);
             }
+        }
+        if self.target.is_host() {
+            let t = self.target;
+            s.push_str(&format!(
+                " (host target {:?}/{:?} x{})",
+                t.color, t.depth, t.samples
+            ));
         }
         s
     }
@@ -359,6 +399,11 @@ pub const FRAME_UBO_HEAD_BYTES: u64 = 64 + 3 * 16;
 #[derive(Clone, Debug, Serialize)]
 pub struct Plan {
     pub device: DeviceLimits,
+    /// The attachments every pipeline draws into.
+    pub target: TargetFormats,
+    /// Sets of per-frame uniform buffers (frame and object blocks), one per
+    /// frame a host records before waiting for the oldest; 1 offscreen.
+    pub frames_in_flight: u32,
     pub sampling: Sampling,
     pub image: [u32; 2],
     /// Linear RGB behind the objects.
@@ -489,6 +534,28 @@ pub fn object_model_view(camera: &Camera, o: &ObjectDesc) -> DMat4 {
         * DMat4::from_scale(DVec3::splat(scale))
 }
 
+/// The most frames in flight a host may ask for.
+pub const MAX_FRAMES_IN_FLIGHT: u32 = 8;
+
+/// The upload name suffix of per-frame uniform slot `slot` (none for the
+/// first, so an offscreen plan names each block once).
+pub fn slot_suffix(slot: u32) -> String {
+    if slot == 0 {
+        String::new()
+    } else {
+        format!("@{slot}")
+    }
+}
+
+/// The upload name of an object's block for draw mode `mode` in slot `slot`.
+pub fn object_block_item(name: &str, mode: DrawMode, slot: u32) -> String {
+    let base = match mode {
+        DrawMode::Outside => format!("{name}-object"),
+        m => format!("{name}-object-inside-{}", m.shader_id()),
+    };
+    base + &slot_suffix(slot)
+}
+
 /// Texel bytes of a height map in the format the renderer uploads it.
 pub fn height_texel_bytes(shape: &MapShape) -> u64 {
     u64::from(shape.width) * u64::from(shape.height) * if shape.bits == 8 { 1 } else { 2 }
@@ -608,7 +675,16 @@ impl Builder<'_> {
             flag_back_faces: self.options.flag_back_faces,
             wireframe: false,
             inside: false,
+            target: self.options.target,
         };
+        let host = self.options.target.is_host();
+        if host && t.is_multi_pass() {
+            return Err(input(format!(
+                "materials.{name}.technique: '{}' draws in {} passes into its own accumulation target; a host frame records single-pass techniques only",
+                t.name,
+                t.passes.len()
+            )));
+        }
         let pipelines = if t.is_multi_pass() {
             let mut passes = Vec::new();
             for (i, pass) in t.passes.iter().enumerate() {
@@ -624,7 +700,8 @@ impl Builder<'_> {
         } else {
             PipelineSet::Single(self.variant(base.clone()))
         };
-        let held = objects.iter().any(|o| eye_inside_shell(camera, o, m));
+        // A host frame's camera moves: it records the outside draws only.
+        let held = !host && objects.iter().any(|o| eye_inside_shell(camera, o, m));
         let inside = (held && !t.is_multi_pass()).then(|| {
             self.variant(Variant {
                 inside: true,
@@ -750,31 +827,28 @@ impl Builder<'_> {
             let (vb, ib) = mesh_bytes([nu, nv]);
             self.upload(format!("{name}-vertices"), UploadKind::Buffer, vb);
             self.upload(format!("{name}-indices"), UploadKind::Buffer, ib);
-            self.upload(
-                format!("{name}-object"),
-                UploadKind::Uniform,
-                OBJECT_UBO_BYTES,
-            );
             let mut draws = vec![DrawMode::Outside];
             let mut walls = false;
             if pm.inside.is_some() && eye_inside_shell(camera, o, m) {
                 self.plan.inside_shell.push(name.clone());
-                for mode in [
+                draws.extend([
                     DrawMode::InsideBase,
                     DrawMode::InsideShell,
                     DrawMode::InsideWall,
-                ] {
+                ]);
+            }
+            for slot in 0..self.plan.frames_in_flight {
+                for mode in &draws {
                     self.upload(
-                        format!("{name}-object-inside-{}", mode.shader_id()),
+                        object_block_item(&name, *mode, slot),
                         UploadKind::Uniform,
                         OBJECT_UBO_BYTES,
                     );
-                    draws.push(mode);
                 }
-                if matches!(o.surface, BaseSurface::Plane { .. }) {
-                    walls = true;
-                    self.upload(format!("{name}-walls"), UploadKind::Buffer, WALL_BYTES);
-                }
+            }
+            if draws.len() > 1 && matches!(o.surface, BaseSurface::Plane { .. }) {
+                walls = true;
+                self.upload(format!("{name}-walls"), UploadKind::Buffer, WALL_BYTES);
             }
             let jacobian = if matches!(pm.normal, Some(NormalSource::Derived)) {
                 reference_jacobian(o)
@@ -937,12 +1011,25 @@ impl Plan {
                 format!("{width}x{height}: this device allows at most {max} on a side"),
             )));
         }
+        if options.target.is_host() && (options.analysis || options.flag_back_faces) {
+            return Err(input(
+                "the analysis targets and the back-face flag belong to the offscreen path; a host frame records colour and depth only",
+            ));
+        }
+        let frames_in_flight = options.frames_in_flight.max(1);
+        if frames_in_flight > MAX_FRAMES_IN_FLIGHT {
+            return Err(input(format!(
+                "{frames_in_flight} frames in flight: at most {MAX_FRAMES_IN_FLIGHT}"
+            )));
+        }
         let camera = crate::scene::camera(desc);
         let mut b = Builder {
             scene,
             options,
             plan: Plan {
                 device: limits.clone(),
+                target: options.target,
+                frames_in_flight,
                 sampling: desc.image.sampling,
                 image: [width, height],
                 background: desc.image.background,
@@ -968,8 +1055,83 @@ impl Plan {
         b.objects(&camera)?;
         b.passes();
         let frame = FRAME_UBO_HEAD_BYTES + crate::lighting::LightSet::STD140_SIZE as u64;
-        b.upload("frame", UploadKind::Uniform, frame);
+        for slot in 0..frames_in_flight {
+            b.upload(
+                format!("frame{}", slot_suffix(slot)),
+                UploadKind::Uniform,
+                frame,
+            );
+        }
         Ok(b.plan)
+    }
+
+    /// The device features beyond [`RequiredFeatures::BASE`] the plan uses,
+    /// each with what uses it (one line, naming the material and technique
+    /// or the option).
+    pub fn feature_needs(&self) -> Vec<(RequiredFeatures, String)> {
+        let none = RequiredFeatures {
+            dynamic_rendering: false,
+            synchronization2: false,
+            maintenance4: false,
+            ..RequiredFeatures::BASE
+        };
+        let mut out = Vec::new();
+        for m in &self.materials {
+            let t = m.tunables.technique();
+            if t.stages.tess_control.is_some() {
+                out.push((
+                    RequiredFeatures {
+                        tessellation_shader: true,
+                        ..none
+                    },
+                    format!(
+                        "materials.{}: technique '{}' (tessellation shaders)",
+                        m.name, t.name
+                    ),
+                ));
+            }
+        }
+        if self.variants.iter().any(|v| v.wireframe) {
+            out.push((
+                RequiredFeatures {
+                    fill_mode_non_solid: true,
+                    ..none
+                },
+                "the wireframe overlay (line polygons)".to_string(),
+            ));
+        }
+        if self.sampling == Sampling::Hardware {
+            out.push((
+                RequiredFeatures {
+                    sampler_anisotropy: true,
+                    ..none
+                },
+                "image.sampling = \"hardware\" (16x anisotropic filtering)".to_string(),
+            ));
+        }
+        out
+    }
+
+    /// Every device feature the plan needs: [`RequiredFeatures::BASE`] and
+    /// [`Plan::feature_needs`].
+    pub fn required_features(&self) -> RequiredFeatures {
+        self.feature_needs()
+            .into_iter()
+            .fold(RequiredFeatures::BASE, |a, (f, _)| a.union(f))
+    }
+
+    /// Refuses the plan on a device with `enabled` features when it needs one
+    /// more: one line naming the feature and what needs it.
+    pub fn check_features(&self, enabled: RequiredFeatures) -> Result<(), RenderError> {
+        for (need, why) in self.feature_needs() {
+            if let Some(missing) = enabled.lacks(need).first() {
+                return Err(input(format!(
+                    "{why} needs the device feature {missing}, which {} was created without",
+                    self.device.device
+                )));
+            }
+        }
+        Ok(())
     }
 
     /// Whether any material draws in passes (then the frame has an

@@ -19,12 +19,12 @@ use crate::render::pipelines::{self, ALBEDO_BINDING, HEIGHT_BINDING, PipelineCac
 use crate::render::plan::{
     self, DrawMode, Plan, PlannedMaterial, PlannedObject, UploadKind, object_model_view,
 };
-use crate::render::renderer::{RenderError, linear_albedo, view_lights};
+use crate::render::renderer::{RenderError, linear_albedo, view_lights_with};
 use crate::render::report::RenderReport;
 use crate::render::tess;
 use crate::render::uniforms::Std140;
 use crate::scene::camera::Camera;
-use crate::scene::desc::{LoadedScene, MaterialDesc, ObjectDesc, Sampling};
+use crate::scene::desc::{LightDesc, LoadedScene, MaterialDesc, ObjectDesc, Sampling};
 use crate::scene::maps::material_height;
 use crate::scene::mesh::{Mesh, Vertex};
 use crate::shader::ShaderCompiler;
@@ -125,11 +125,36 @@ pub(crate) struct ObjectGpu {
     pub(crate) vertices: Buffer,
     pub(crate) indices: Buffer,
     pub(crate) index_count: u32,
-    /// The object's block per draw mode, in the plan's draw order.
-    _ubos: Vec<Buffer>,
-    pub(crate) sets: Vec<DescriptorSet>,
+    /// The culling pad and slope bounds of the object block.
+    cull: [f32; 3],
     /// The slab's side walls (vertices, indices, index count).
     pub(crate) walls: Option<(Buffer, Buffer, u32)>,
+}
+
+/// One block and the set that binds it.
+pub(crate) struct BlockGpu {
+    ubo: Buffer,
+    pub(crate) set: DescriptorSet,
+}
+
+/// The blocks that follow the camera (the frame block, and each object's
+/// block per draw mode), one slot per frame in flight: a host writes slot
+/// `frame % frames_in_flight` while the GPU may still read the others.
+pub(crate) struct FrameSlot {
+    frame: BlockGpu,
+    /// Per object, per draw mode in the plan's draw order.
+    objects: Vec<Vec<BlockGpu>>,
+}
+
+impl FrameSlot {
+    pub(crate) fn frame_set(&self) -> &DescriptorSet {
+        &self.frame.set
+    }
+
+    /// The set of object `object`'s block for its `draw`-th draw mode.
+    pub(crate) fn object_set(&self, object: usize, draw: usize) -> &DescriptorSet {
+        &self.objects[object][draw].set
+    }
 }
 
 /// A scene's GPU resources, ready to be recorded.
@@ -139,16 +164,104 @@ pub struct Prepared {
     /// By [`Plan::variants`] index.
     pub(crate) pipelines: Vec<Arc<GraphicsPipeline>>,
     pub(crate) encode: Option<Arc<GraphicsPipeline>>,
-    pub(crate) frame_set: DescriptorSet,
+    /// [`Plan::frames_in_flight`] slots; the offscreen path uses the first.
+    pub(crate) slots: Vec<FrameSlot>,
     instances: Vec<InstanceGpu>,
     pub(crate) objects: Vec<ObjectGpu>,
     pub(crate) sampler: Sampler,
     pool: DescriptorPool,
-    _frame_ubo: Buffer,
+    /// The scene's lights and objects, whose blocks are rewritten for each
+    /// host frame's camera.
+    lights: Vec<LightDesc>,
+    object_descs: Vec<ObjectDesc>,
     _dummy: Image,
 }
 
+/// Where a frame's camera is: the scene's own (positions relative to the
+/// eye in f64, as the offscreen path renders), or a host engine's view and
+/// projection matrices (built once per frame on the stack: the size
+/// difference between the variants costs nothing).
+#[allow(clippy::large_enum_variant)]
+pub(crate) enum FrameView<'a> {
+    Scene(&'a Camera),
+    Host {
+        view: DMat4,
+        projection: DMat4,
+        viewport: [f32; 2],
+    },
+}
+
+impl FrameView<'_> {
+    /// World point to view space.
+    fn point(&self, p: DVec3) -> DVec3 {
+        match self {
+            FrameView::Scene(c) => c.to_view(p),
+            FrameView::Host { view, .. } => view.transform_point3(p),
+        }
+    }
+
+    /// World direction to view space (normalised).
+    fn direction(&self, d: DVec3) -> DVec3 {
+        match self {
+            FrameView::Scene(c) => c.dir_to_view(d),
+            FrameView::Host { view, .. } => view.transform_vector3(d).normalize(),
+        }
+    }
+
+    fn projection(&self) -> DMat4 {
+        match self {
+            FrameView::Scene(c) => c.projection(),
+            FrameView::Host { projection, .. } => *projection,
+        }
+    }
+
+    fn viewport(&self) -> [f32; 2] {
+        match self {
+            FrameView::Scene(c) => [c.width as f32, c.height as f32],
+            FrameView::Host { viewport, .. } => *viewport,
+        }
+    }
+
+    /// The object's model-view and normal matrices.
+    fn object(&self, o: &ObjectDesc) -> (DMat4, DMat4) {
+        let rotation = crate::scene::rotation(&o.transform);
+        match self {
+            FrameView::Scene(c) => (
+                object_model_view(c, o),
+                DMat4::from_mat3(c.view_rotation * rotation),
+            ),
+            FrameView::Host { view, .. } => {
+                let scale = o.transform.scale.unwrap_or(1.0);
+                let model = DMat4::from_translation(DVec3::from(o.transform.translation))
+                    * DMat4::from_mat3(rotation)
+                    * DMat4::from_scale(DVec3::splat(scale));
+                let mv = *view * model;
+                // The inverse transpose keeps normals normal under any
+                // view; for a rigid view it is the view's rotation times
+                // the object's.
+                let r = glam::DMat3::from_mat4(*view) * rotation;
+                (mv, DMat4::from_mat3(r.inverse().transpose()))
+            }
+        }
+    }
+}
+
 impl Prepared {
+    /// Rewrites slot `slot`'s frame and object blocks for `view` (host
+    /// frames; the slot's previous frame must have completed on the GPU).
+    pub(crate) fn write_slot(&mut self, slot: usize, view: &FrameView) -> Result<(), RenderError> {
+        let frame = frame_bytes(&self.lights, view, &self.plan)?;
+        let FrameSlot { frame: f, objects } = &mut self.slots[slot];
+        f.ubo.write(0, &frame)?;
+        for (i, (o, po)) in self.object_descs.iter().zip(&self.plan.objects).enumerate() {
+            for (block, mode) in objects[i].iter_mut().zip(&po.draws) {
+                let bytes = object_block(view, o, i as i32, self.objects[i].cull, *mode);
+                block.ubo.write(0, &bytes)?;
+            }
+        }
+        Ok(())
+    }
+
     /// The material set of object `i`.
     pub(crate) fn material_set(&self, object: usize) -> &DescriptorSet {
         &self.instances[self.plan.objects[object].instance].set
@@ -182,6 +295,8 @@ pub fn prepare(
     plan: Plan,
     report: &mut RenderReport,
 ) -> Result<Prepared, RenderError> {
+    // A feature the device lacks stops before anything is built.
+    plan.check_features(c.ctx.info().features)?;
     // Pipelines first: a shader error stops before any map is built.
     let pipelines: Vec<Arc<GraphicsPipeline>> = plan
         .variants
@@ -219,7 +334,9 @@ pub fn prepare(
         },
     )?;
     let draws: usize = plan.objects.iter().map(|o| o.draws.len()).sum();
-    let pool = DescriptorPool::new(c.ctx, (2 + plan.instances.len() + draws) as u32)?;
+    let per_slot = 1 + draws;
+    let sets = 1 + plan.instances.len() + per_slot * plan.frames_in_flight as usize;
+    let pool = DescriptorPool::new(c.ctx, sets as u32)?;
     let mut instances = Vec::new();
     let mut slopes = Vec::new();
     for pm in &plan.materials {
@@ -236,12 +353,15 @@ pub fn prepare(
         instances.append(&mut made);
         slopes.push(slope);
     }
+    let slot_count = plan.frames_in_flight as usize;
     let mut objects = Vec::new();
+    let mut object_blocks: Vec<Vec<Vec<BlockGpu>>> = (0..slot_count).map(|_| Vec::new()).collect();
+    let view = FrameView::Scene(&camera);
     for (i, (o, po)) in scene.desc.objects.iter().zip(&plan.objects).enumerate() {
         let slope = slopes[po.material_index];
         let m = &scene.desc.materials[&o.material];
-        objects.push(prepare_object(
-            &camera,
+        let (object, blocks) = prepare_object(
+            &view,
             &plan,
             (o, m),
             po,
@@ -249,23 +369,37 @@ pub fn prepare(
             slope,
             &mut up,
             (&pool, &layout),
-        )?);
+        )?;
+        objects.push(object);
+        for (slot, b) in object_blocks.iter_mut().zip(blocks) {
+            slot.push(b);
+        }
     }
-    let frame_ubo = frame_ubo(scene, &camera, &plan, &mut up)?;
-    let frame_set =
-        pool.allocate_for_graphics(&layout, 0, &[DescriptorWrite::Uniform(0, &frame_ubo)])?;
+    let lights = scene.desc.lights.clone();
+    let frame = frame_bytes(&lights, &view, &plan)?;
+    let mut slots = Vec::new();
+    for (k, objects) in object_blocks.into_iter().enumerate() {
+        let item = format!("frame{}", plan::slot_suffix(k as u32));
+        let ubo = up.buffer(&item, UploadKind::Uniform, &frame, BufferUsage::UNIFORM)?;
+        let set = pool.allocate_for_graphics(&layout, 0, &[DescriptorWrite::Uniform(0, &ubo)])?;
+        slots.push(FrameSlot {
+            frame: BlockGpu { ubo, set },
+            objects,
+        });
+    }
     check_uploads(&plan, up.report)?;
     Ok(Prepared {
         plan,
         camera,
         pipelines,
         encode,
-        frame_set,
+        slots,
         instances,
         objects,
         sampler,
         pool,
-        _frame_ubo: frame_ubo,
+        lights,
+        object_descs: scene.desc.objects.clone(),
         _dummy: dummy,
     })
 }
@@ -512,10 +646,10 @@ fn mesh_bytes(mesh: &Mesh) -> (Vec<u8>, Vec<u8>) {
     )
 }
 
-/// One object's mesh, blocks per draw mode, walls and sets.
+/// One object's mesh and walls, and its blocks per frame slot and draw mode.
 #[allow(clippy::too_many_arguments)]
 fn prepare_object(
-    camera: &Camera,
+    view: &FrameView,
     plan: &Plan,
     (o, m): (&ObjectDesc, &MaterialDesc),
     po: &PlannedObject,
@@ -523,7 +657,7 @@ fn prepare_object(
     slope: [f64; 2],
     up: &mut Uploader,
     (pool, layout): (&DescriptorPool, &GraphicsPipeline),
-) -> Result<ObjectGpu, RenderError> {
+) -> Result<(ObjectGpu, Vec<Vec<BlockGpu>>), RenderError> {
     let name = &po.name;
     let md = &o.surface;
     let [nu, nv] = po.density;
@@ -556,14 +690,18 @@ fn prepare_object(
         &ib,
         BufferUsage::INDEX,
     )?;
-    let mut ubos = Vec::new();
-    for mode in &po.draws {
-        let item = match mode {
-            DrawMode::Outside => format!("{name}-object"),
-            m => format!("{name}-object-inside-{}", m.shader_id()),
-        };
-        let bytes = object_block(camera, o, index as i32, cull, *mode);
-        ubos.push(up.buffer(&item, UploadKind::Uniform, &bytes, BufferUsage::UNIFORM)?);
+    let mut slots = Vec::new();
+    for slot in 0..plan.frames_in_flight {
+        let mut blocks = Vec::new();
+        for mode in &po.draws {
+            let item = plan::object_block_item(name, *mode, slot);
+            let bytes = object_block(view, o, index as i32, cull, *mode);
+            let ubo = up.buffer(&item, UploadKind::Uniform, &bytes, BufferUsage::UNIFORM)?;
+            let set =
+                pool.allocate_for_graphics(layout, 2, &[DescriptorWrite::Uniform(0, &ubo)])?;
+            blocks.push(BlockGpu { ubo, set });
+        }
+        slots.push(blocks);
     }
     let mut walls = None;
     if po.walls {
@@ -591,32 +729,26 @@ fn prepare_object(
             walls = Some((wv, wi, w.indices.len() as u32));
         }
     }
-    let sets = ubos
-        .iter()
-        .map(|u| pool.allocate_for_graphics(layout, 2, &[DescriptorWrite::Uniform(0, u)]))
-        .collect::<Result<_, _>>()?;
-    Ok(ObjectGpu {
+    let object = ObjectGpu {
         vertices,
         indices,
         index_count: mesh.indices.len() as u32,
-        _ubos: ubos,
-        sets,
+        cull,
         walls,
-    })
+    };
+    Ok((object, slots))
 }
 
 /// The object block (glsl/common/bindings.glsl) for draw mode `mode`.
 fn object_block(
-    camera: &Camera,
+    view: &FrameView,
     o: &ObjectDesc,
     id: i32,
     cull: [f32; 3],
     mode: DrawMode,
 ) -> Vec<u8> {
-    let rotation = crate::scene::rotation(&o.transform);
     let scale = o.transform.scale.unwrap_or(1.0);
-    let model_view = object_model_view(camera, o);
-    let normal_view = DMat4::from_mat3(camera.view_rotation * rotation);
+    let (model_view, normal_view) = view.object(o);
     let (kind, params) = o.surface.gpu_params();
     let (lo, hi) = o.surface.uv_bounds();
     let mut w = Std140::default();
@@ -630,32 +762,26 @@ fn object_block(
 }
 
 /// The frame block: projection, background, sampling, viewport, lights.
-fn frame_ubo(
-    scene: &LoadedScene,
-    camera: &Camera,
+fn frame_bytes(
+    lights: &[LightDesc],
+    view: &FrameView,
     plan: &Plan,
-    up: &mut Uploader,
-) -> Result<Buffer, RenderError> {
-    let desc = &scene.desc;
-    let lights = view_lights(&desc.lights, camera);
+) -> Result<Vec<u8>, RenderError> {
+    let lights = view_lights_with(lights, |p| view.point(p), |d| view.direction(d));
     let set = LightSet::new(&lights).map_err(input)?;
-    let bg = desc.image.background;
-    let mut w = Std140::default();
-    w.dmat4(camera.projection())
+    let bg = plan.background;
+    let [w, h] = view.viewport();
+    let mut b = Std140::default();
+    b.dmat4(view.projection())
         .vec4([bg[0] as f32, bg[1] as f32, bg[2] as f32, 1.0])
         .ivec4([
             0,
-            (desc.image.sampling == Sampling::Hardware) as i32,
+            (plan.sampling == Sampling::Hardware) as i32,
             plan.device.max_tessellation_level as i32,
             0,
         ])
-        .vec4([
-            camera.width as f32,
-            camera.height as f32,
-            1.0 / camera.width as f32,
-            1.0 / camera.height as f32,
-        ]);
-    let mut bytes = w.bytes().to_vec();
+        .vec4([w, h, 1.0 / w, 1.0 / h]);
+    let mut bytes = b.bytes().to_vec();
     bytes.extend_from_slice(&set.std140_bytes());
-    up.buffer("frame", UploadKind::Uniform, &bytes, BufferUsage::UNIFORM)
+    Ok(bytes)
 }

@@ -12,7 +12,7 @@ use crate::gpu::{
     PipelineStatisticsPool, RenderTarget, RenderingDesc, TimestampPool,
 };
 use crate::render::plan::{DrawMode, PassKind, PipelineSet};
-use crate::render::prepare::{ObjectGpu, Prepared};
+use crate::render::prepare::{FrameSlot, ObjectGpu, Prepared};
 
 /// The images a frame draws into, in the formats the pipelines were built
 /// for ([`crate::render::renderer::COLOR_FORMAT`], RGBA32F analysis, D32F
@@ -33,25 +33,45 @@ pub struct FrameTargets<'a> {
 /// pass of [`crate::render::plan::Plan::passes`]) and pipeline statistics.
 pub struct FrameQueries<'a> {
     pub timestamps: &'a TimestampPool,
-    pub statistics: &'a PipelineStatisticsPool,
+    /// None where the device lacks `pipelineStatisticsQuery`.
+    pub statistics: Option<&'a PipelineStatisticsPool>,
 }
 
-/// Binds and draws one object with `pipeline` and object set `set`.
+/// Binds and draws object `object` with `pipeline`, its `draw`-th draw
+/// mode's block from frame slot `slot`.
 fn draw(
+    p: &Prepared,
+    cmds: &mut Commands,
+    pipeline: &GraphicsPipeline,
+    (object, draw): (usize, usize),
+    slot: &FrameSlot,
+) {
+    let o = &p.objects[object];
+    bind_sets(
+        p,
+        cmds,
+        pipeline,
+        object,
+        slot.object_set(object, draw),
+        slot,
+    );
+    cmds.bind_vertex_buffer(&o.vertices);
+    cmds.bind_index_buffer_u32(&o.indices);
+    draw_indexed(cmds, o, p.plan.objects[object].patches_per_draw);
+}
+
+fn bind_sets(
     p: &Prepared,
     cmds: &mut Commands,
     pipeline: &GraphicsPipeline,
     object: usize,
     set: &DescriptorSet,
+    slot: &FrameSlot,
 ) {
-    let o = &p.objects[object];
     cmds.bind_graphics_pipeline(pipeline);
-    cmds.bind_graphics_set(pipeline, 0, &p.frame_set);
+    cmds.bind_graphics_set(pipeline, 0, slot.frame_set());
     cmds.bind_graphics_set(pipeline, 1, p.material_set(object));
     cmds.bind_graphics_set(pipeline, 2, set);
-    cmds.bind_vertex_buffer(&o.vertices);
-    cmds.bind_index_buffer_u32(&o.indices);
-    draw_indexed(cmds, o, p.plan.objects[object].patches_per_draw);
 }
 
 fn draw_indexed(cmds: &mut Commands, o: &ObjectGpu, patches_per_draw: u32) {
@@ -68,37 +88,34 @@ fn draw_indexed(cmds: &mut Commands, o: &ObjectGpu, patches_per_draw: u32) {
     }
 }
 
-/// The single-pass objects of the main pass: each from outside, then its
-/// inside-the-shell draws, then its wireframe overlay.
-fn main_pass_draws(p: &Prepared, cmds: &mut Commands) {
+/// The single-pass objects of the main pass, with frame slot `slot`'s
+/// blocks: each from outside, then its inside-the-shell draws, then its
+/// wireframe overlay.
+pub(crate) fn main_pass_draws(p: &Prepared, cmds: &mut Commands, slot: &FrameSlot) {
     for (i, po) in p.plan.objects.iter().enumerate() {
         let pm = &p.plan.materials[po.material_index];
         let PipelineSet::Single(fill) = pm.pipelines else {
             continue;
         };
-        let o = &p.objects[i];
-        draw(p, cmds, &p.pipelines[fill], i, &o.sets[0]);
+        draw(p, cmds, &p.pipelines[fill], (i, 0), slot);
         if let Some(inside) = pm.inside {
             let pipeline = &p.pipelines[inside];
-            for (mode, set) in po.draws.iter().zip(&o.sets).skip(1) {
+            for (d, mode) in po.draws.iter().enumerate().skip(1) {
                 match mode {
                     DrawMode::InsideWall => {
-                        if let Some((wv, wi, count)) = &o.walls {
-                            cmds.bind_graphics_pipeline(pipeline);
-                            cmds.bind_graphics_set(pipeline, 0, &p.frame_set);
-                            cmds.bind_graphics_set(pipeline, 1, p.material_set(i));
-                            cmds.bind_graphics_set(pipeline, 2, set);
+                        if let Some((wv, wi, count)) = &p.objects[i].walls {
+                            bind_sets(p, cmds, pipeline, i, slot.object_set(i, d), slot);
                             cmds.bind_vertex_buffer(wv);
                             cmds.bind_index_buffer_u32(wi);
                             cmds.draw_indexed(*count);
                         }
                     }
-                    _ => draw(p, cmds, pipeline, i, set),
+                    _ => draw(p, cmds, pipeline, (i, d), slot),
                 }
             }
         }
         if let Some(overlay) = pm.overlay {
-            draw(p, cmds, &p.pipelines[overlay], i, &o.sets[0]);
+            draw(p, cmds, &p.pipelines[overlay], (i, 0), slot);
         }
     }
 }
@@ -108,12 +125,15 @@ fn background(p: &Prepared, alpha: f32) -> ClearValue {
     ClearValue::Color([bg[0] as f32, bg[1] as f32, bg[2] as f32, alpha])
 }
 
-/// Records one frame of `p` into `cmds` (targets in any layout; they end in
-/// `ColorAttachment`, the accumulation target in `ShaderRead`).
+/// Records one offscreen frame of `p` into `cmds`, with frame slot 0's
+/// blocks (targets in any layout; they end in `ColorAttachment`, the
+/// accumulation target in `ShaderRead`).
 pub fn record(p: &Prepared, cmds: &mut Commands, t: &FrameTargets, queries: Option<&FrameQueries>) {
     if let Some(q) = queries {
         cmds.reset_timestamps(q.timestamps);
-        cmds.reset_statistics(q.statistics);
+        if let Some(s) = q.statistics {
+            cmds.reset_statistics(s);
+        }
     }
     let analysis: Vec<&Image> = t.analysis.iter().flat_map(|(a, b)| [*a, *b]).collect();
     for img in std::iter::once(t.color)
@@ -129,7 +149,9 @@ pub fn record(p: &Prepared, cmds: &mut Commands, t: &FrameTargets, queries: Opti
     );
     if let Some(q) = queries {
         cmds.write_timestamp(q.timestamps, 0, false);
-        cmds.begin_statistics(q.statistics, 0);
+        if let Some(s) = q.statistics {
+            cmds.begin_statistics(s, 0);
+        }
     }
     let mut color = vec![RenderTarget {
         image: t.color,
@@ -141,6 +163,7 @@ pub fn record(p: &Prepared, cmds: &mut Commands, t: &FrameTargets, queries: Opti
             clear: ClearValue::Color([0.0; 4]),
         });
     }
+    let slot = &p.slots[0];
     cmds.mark("main");
     cmds.begin_rendering(&RenderingDesc {
         color,
@@ -151,7 +174,7 @@ pub fn record(p: &Prepared, cmds: &mut Commands, t: &FrameTargets, queries: Opti
         width: t.width,
         height: t.height,
     });
-    main_pass_draws(p, cmds);
+    main_pass_draws(p, cmds, slot);
     cmds.end_rendering();
     if let Some(q) = queries {
         cmds.write_timestamp(q.timestamps, 1, true);
@@ -177,8 +200,8 @@ pub fn record(p: &Prepared, cmds: &mut Commands, t: &FrameTargets, queries: Opti
             cmds.write_timestamp(q.timestamps, p.plan.passes.len() as u32, true);
         }
     }
-    if let Some(q) = queries {
-        cmds.end_statistics(q.statistics, 0);
+    if let Some(s) = queries.and_then(|q| q.statistics) {
+        cmds.end_statistics(s, 0);
     }
 }
 
@@ -233,7 +256,7 @@ fn material_passes(
             if let PipelineSet::Passes(v) = &p.plan.materials[po.material_index].pipelines
                 && let Some((_, variant)) = v.iter().find(|(pass, _)| *pass == k)
             {
-                draw(p, cmds, &p.pipelines[*variant], i, &p.objects[i].sets[0]);
+                draw(p, cmds, &p.pipelines[*variant], (i, 0), &p.slots[0]);
             }
         }
         cmds.end_rendering();

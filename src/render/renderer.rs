@@ -54,6 +54,12 @@ pub struct RenderOptions {
     pub flag_back_faces: bool,
     /// Overlay every drawn triangle's edges (a line pass after the fill).
     pub wireframe: bool,
+    /// The attachments the pipelines are built for (the offscreen path's by
+    /// default; a host engine's through [`crate::render::host`]).
+    pub target: crate::render::plan::TargetFormats,
+    /// Frames the host records before it waits for the oldest: one set of
+    /// per-frame uniform buffers each (0 and 1 both mean one).
+    pub frames_in_flight: u32,
 }
 
 /// Timestamps and wall times of the timed frames.
@@ -296,15 +302,25 @@ impl Renderer {
 
 /// The scene's lights in view space, as the shaders receive them.
 pub fn view_lights(lights: &[LightDesc], camera: &Camera) -> Vec<Light> {
+    view_lights_with(lights, |p| camera.to_view(p), |d| camera.dir_to_view(d))
+}
+
+/// The lights in view space, with `point` and `direction` taking world
+/// positions and (unit) directions there.
+pub fn view_lights_with(
+    lights: &[LightDesc],
+    point: impl Fn(DVec3) -> DVec3,
+    direction: impl Fn(DVec3) -> DVec3,
+) -> Vec<Light> {
     lights
         .iter()
         .map(|l| match l {
             LightDesc::Directional {
-                direction,
+                direction: d,
                 color,
                 intensity,
             } => Light::directional(
-                camera.dir_to_view(DVec3::from(*direction).normalize()),
+                direction(DVec3::from(*d).normalize()),
                 DVec3::from(*color),
                 *intensity,
             ),
@@ -313,7 +329,7 @@ pub fn view_lights(lights: &[LightDesc], camera: &Camera) -> Vec<Light> {
                 color,
                 intensity,
             } => Light::point(
-                camera.to_view(DVec3::from(*position)),
+                point(DVec3::from(*position)),
                 DVec3::from(*color),
                 *intensity,
             ),

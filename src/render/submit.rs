@@ -93,7 +93,13 @@ pub fn offscreen(
         })
         .collect();
     let timestamps = TimestampPool::new(ctx, 1 + passes.len() as u32)?;
-    let statistics = PipelineStatisticsPool::new(ctx, 1)?;
+    // Pipeline statistics where the device has them (a host's device
+    // created without `pipelineStatisticsQuery` renders without).
+    let statistics = if ctx.info().features.pipeline_statistics_query {
+        Some(PipelineStatisticsPool::new(ctx, 1)?)
+    } else {
+        None
+    };
     let [width, height] = p.plan.image;
     let frame = FrameTargets {
         color: &targets.color,
@@ -105,7 +111,7 @@ pub fn offscreen(
     };
     let queries = FrameQueries {
         timestamps: &timestamps,
-        statistics: &statistics,
+        statistics: statistics.as_ref(),
     };
     let mut timing = FrameTiming::default();
     for n in 0..1 + options.timed_frames {
@@ -123,7 +129,10 @@ pub fn offscreen(
             }
         }
     }
-    let statistics = statistics.read(0)?;
+    let statistics = match &statistics {
+        Some(s) => s.read(0)?,
+        None => Vec::new(),
+    };
     let color = encode_color(
         width,
         height,

@@ -10,6 +10,7 @@ pub fn context() -> Context {
     Context::new(&ContextDesc {
         validation: true,
         adapter: None,
+        ..Default::default()
     })
     .expect("a Vulkan 1.3 device with validation (run scripts/setup.sh)")
 }
