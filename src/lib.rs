@@ -15,3 +15,9 @@ pub mod selftest;
 pub mod shader;
 pub mod surface;
 pub mod technique;
+
+// The versions a host must match, re-exported.
+pub use ash;
+pub use glam;
+pub use gpu_allocator;
+pub use image;

@@ -170,6 +170,8 @@ pub(crate) struct DeviceShared {
     pub(crate) allocator: ManuallyDrop<Arc<Mutex<Allocator>>>,
     pub(crate) command_pool: Mutex<vk::CommandPool>,
     pub(crate) queue_lock: Mutex<()>,
+    /// Memory allocations asperity has asked its allocator for so far.
+    pub(crate) allocations_made: std::sync::atomic::AtomicU64,
     /// Submissions so far through [`Context::submit_and_wait`] (1-based count).
     submissions: std::sync::atomic::AtomicU64,
     /// The injected fault: fail this submission (1-based) as a lost device.
@@ -644,6 +646,7 @@ impl Context {
                 command_pool: Mutex::new(command_pool),
                 queue_lock: Mutex::new(()),
                 submissions: std::sync::atomic::AtomicU64::new(0),
+                allocations_made: std::sync::atomic::AtomicU64::new(0),
                 fault_at: Mutex::new(fault_at),
                 debug,
                 counters,
@@ -658,6 +661,14 @@ impl Context {
     /// when it handed one in). Drop every clone before the context.
     pub fn allocator(&self) -> Arc<Mutex<Allocator>> {
         Arc::clone(&self.shared.allocator)
+    }
+
+    /// Memory allocations asperity has made through its allocator since
+    /// the context was created (buffers and images; freed ones included).
+    pub fn allocations_made(&self) -> u64 {
+        self.shared
+            .allocations_made
+            .load(std::sync::atomic::Ordering::Relaxed)
     }
 
     /// What was chosen and why, with the limits that matter.

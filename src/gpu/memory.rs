@@ -389,6 +389,9 @@ fn allocate(
         .allocator
         .lock()
         .map_err(|_| GpuError::Invalid("allocator lock poisoned".into()))?;
+    ctx.shared
+        .allocations_made
+        .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     allocator
         .allocate(&AllocationCreateDesc {
             name,

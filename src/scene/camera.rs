@@ -131,6 +131,11 @@ impl Camera {
         )
     }
 
+    /// World → view, as a host engine's view matrix.
+    pub fn view_matrix(&self) -> DMat4 {
+        self.view_from_offset(DVec3::ZERO)
+    }
+
     /// World point to view space (f64).
     pub fn to_view(&self, p: DVec3) -> DVec3 {
         self.view_rotation * (p - self.eye)

@@ -211,6 +211,25 @@ impl ShaderCompiler {
         Ok(shader)
     }
 
+    /// Compiles GLSL `source` that lives outside the shader root (a host
+    /// engine's own shaders), as the stage `name`'s extension says (`.vert`,
+    /// `.tesc`, `.tese`, `.frag`, `.comp`); `#include <...>` still resolves
+    /// under the root. Not cached.
+    pub fn compile_source(&self, name: &str, source: &str) -> Result<CompiledShader, ShaderError> {
+        let (stage, kind) = stage_of(name).ok_or_else(|| ShaderError::Stage {
+            label: name.to_string(),
+            path: name.to_string(),
+        })?;
+        let start = Instant::now();
+        let (spirv, dependencies) = self.compile_text(name, name, source, kind, &[])?;
+        Ok(CompiledShader {
+            stage,
+            spirv,
+            dependencies,
+            compile_time: start.elapsed(),
+        })
+    }
+
     /// Compiles an include file on its own (inside an empty shader), so every
     /// `.glsl` under the root is checked even before a stage uses it. The
     /// stage is a fragment shader unless the file's first line says

@@ -1,0 +1,824 @@
+//! A minimal host engine: its own Vulkan instance, device, queue,
+//! gpu-allocator allocator, colour (B8G8R8A8_SRGB) and depth (D32_SFLOAT)
+//! targets, command buffers and fences, and its own geometry (a lit cube).
+//! asperity records its draws into the engine's dynamic-rendering pass, with
+//! the engine's camera, several frames in flight. The engine reads back its
+//! own image at the end.
+//!
+//! Shared by the `host-engine` package (src/main.rs) and asperity's
+//! `tests/host.rs`, which includes this file as a module.
+
+use std::ffi::c_void;
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::{Arc, Mutex};
+
+use asperity::ash::{self, vk};
+use asperity::glam::{Mat4, Vec3};
+use asperity::gpu::{Context, ExternalDevice, RequiredFeatures};
+use asperity::gpu_allocator::MemoryLocation;
+use asperity::gpu_allocator::vulkan::{
+    Allocation, AllocationCreateDesc, AllocationScheme, Allocator, AllocatorCreateDesc,
+};
+use asperity::render::host::{FrameInputs, HostScene, Viewport};
+
+pub type Error = Box<dyn std::error::Error>;
+
+/// Validation errors the engine's messenger saw (process-wide). Warnings
+/// are printed, not counted.
+pub static VALIDATION_ERRORS: AtomicU32 = AtomicU32::new(0);
+
+unsafe extern "system" fn on_message(
+    severity: vk::DebugUtilsMessageSeverityFlagsEXT,
+    _kind: vk::DebugUtilsMessageTypeFlagsEXT,
+    data: *const vk::DebugUtilsMessengerCallbackDataEXT<'_>,
+    _user: *mut c_void,
+) -> vk::Bool32 {
+    let error = severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::ERROR);
+    if error || severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::WARNING) {
+        if error {
+            VALIDATION_ERRORS.fetch_add(1, Ordering::SeqCst);
+        }
+        // SAFETY: the layer passes a valid callback record.
+        let message = unsafe { data.as_ref() }
+            .and_then(|d| unsafe { d.message_as_c_str() })
+            .map(|m| m.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let kind = if error { "error" } else { "warning" };
+        eprintln!("host-engine validation {kind}: {message}");
+    }
+    vk::FALSE
+}
+
+/// How to build the engine.
+#[derive(Clone, Copy, Debug)]
+pub struct EngineDesc {
+    pub width: u32,
+    pub height: u32,
+    pub frames_in_flight: u32,
+    /// Enable `tessellationShader` (a scene with tess-displacement needs it).
+    pub tessellation: bool,
+    /// The Khronos validation layer, synchronization validation included.
+    pub validation: bool,
+    /// Draw the engine's own cube.
+    pub cube: bool,
+}
+
+pub const COLOR_FORMAT: vk::Format = vk::Format::B8G8R8A8_SRGB;
+pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
+
+struct Target {
+    image: vk::Image,
+    view: vk::ImageView,
+    allocation: Option<Allocation>,
+}
+
+struct Frame {
+    cmd: vk::CommandBuffer,
+    fence: vk::Fence,
+}
+
+/// The engine. Field order is drop order only where noted: see [`Drop`].
+pub struct Engine {
+    pub desc: EngineDesc,
+    _entry: ash::Entry,
+    instance: ash::Instance,
+    debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    physical: vk::PhysicalDevice,
+    device: ash::Device,
+    family: u32,
+    queue: vk::Queue,
+    allocator: Option<Arc<Mutex<Allocator>>>,
+    color: Target,
+    depth: Target,
+    pool: vk::CommandPool,
+    frames: Vec<Frame>,
+    cube: Option<Cube>,
+    frame: u64,
+}
+
+struct Cube {
+    pipeline: vk::Pipeline,
+    layout: vk::PipelineLayout,
+    vertices: vk::Buffer,
+    allocation: Option<Allocation>,
+}
+
+/// The cube's world transform: centred at the origin, half-size 0.35,
+/// turned 30 degrees about y (it pierces the floor at y = 0).
+pub fn cube_model() -> Mat4 {
+    Mat4::from_rotation_y(30f32.to_radians()) * Mat4::from_scale(Vec3::splat(0.35))
+}
+
+const CUBE_VERT: &str = r#"#version 450
+layout(location = 0) in vec3 position;
+layout(location = 1) in vec3 normal;
+layout(push_constant) uniform Push { mat4 clip_from_model; mat4 model; } pc;
+layout(location = 0) out vec3 v_normal;
+void main() {
+    v_normal = mat3(pc.model) * normal;
+    gl_Position = pc.clip_from_model * vec4(position, 1.0);
+}
+"#;
+
+const CUBE_FRAG: &str = r#"#version 450
+layout(location = 0) in vec3 v_normal;
+layout(location = 0) out vec4 color;
+void main() {
+    vec3 l = normalize(vec3(0.5, 0.8, 0.3));
+    float d = max(dot(normalize(v_normal), l), 0.0);
+    // Pure red, lit: the engine's own colour, easy to tell from asperity's.
+    color = vec4(0.08 + 0.9 * d, 0.0, 0.0, 1.0);
+}
+"#;
+
+fn cube_vertices() -> Vec<f32> {
+    let mut out = Vec::new();
+    // Six faces, two triangles each, counter-clockwise seen from outside.
+    let faces: [([f32; 3], [f32; 3], [f32; 3]); 6] = [
+        ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]),
+        ([-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]),
+        ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]),
+        ([0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]),
+        ([0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
+        ([0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]),
+    ];
+    for (n, a, b) in faces {
+        let n = Vec3::from(n);
+        let (a, b) = (Vec3::from(a), Vec3::from(b));
+        let corner = |s: f32, t: f32| n + a * s + b * t;
+        let quad = [
+            corner(-1.0, -1.0),
+            corner(1.0, -1.0),
+            corner(1.0, 1.0),
+            corner(-1.0, 1.0),
+        ];
+        for i in [0, 1, 2, 0, 2, 3] {
+            out.extend_from_slice(&quad[i].to_array());
+            out.extend_from_slice(&n.to_array());
+        }
+    }
+    out
+}
+
+impl Engine {
+    pub fn new(desc: EngineDesc) -> Result<Engine, Error> {
+        // SAFETY: plain Vulkan set-up; every handle is destroyed in Drop.
+        unsafe {
+            let entry = ash::Entry::load()?;
+            let app = vk::ApplicationInfo::default().api_version(vk::API_VERSION_1_3);
+            let layers = [c"VK_LAYER_KHRONOS_validation".as_ptr()];
+            let extensions = [ash::ext::debug_utils::NAME.as_ptr()];
+            let enables = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
+            let mut features =
+                vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
+            let messenger = || {
+                vk::DebugUtilsMessengerCreateInfoEXT::default()
+                    .message_severity(
+                        vk::DebugUtilsMessageSeverityFlagsEXT::ERROR
+                            | vk::DebugUtilsMessageSeverityFlagsEXT::WARNING,
+                    )
+                    .message_type(
+                        vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
+                            | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION,
+                    )
+                    .pfn_user_callback(Some(on_message))
+            };
+            // One for instance creation and destruction (chained), one for
+            // the messenger itself (its own pNext must stay empty).
+            let mut messenger_info = messenger();
+            let mut info = vk::InstanceCreateInfo::default().application_info(&app);
+            if desc.validation {
+                info = info
+                    .enabled_layer_names(&layers)
+                    .enabled_extension_names(&extensions)
+                    .push_next(&mut features)
+                    .push_next(&mut messenger_info);
+            }
+            let instance = entry.create_instance(&info, None)?;
+            let debug = if desc.validation {
+                let loader = ash::ext::debug_utils::Instance::new(&entry, &instance);
+                let m = loader.create_debug_utils_messenger(&messenger(), None)?;
+                Some((loader, m))
+            } else {
+                None
+            };
+            let physical = instance
+                .enumerate_physical_devices()?
+                .into_iter()
+                .next()
+                .ok_or("no Vulkan device")?;
+            let family = instance
+                .get_physical_device_queue_family_properties(physical)
+                .iter()
+                .position(|f| f.queue_flags.contains(vk::QueueFlags::GRAPHICS))
+                .ok_or("no graphics queue")? as u32;
+            let priorities = [1.0];
+            let queues = [vk::DeviceQueueCreateInfo::default()
+                .queue_family_index(family)
+                .queue_priorities(&priorities)];
+            // Only what this engine's scenes need: no pipeline statistics,
+            // no wireframe, no anisotropy; tessellation only when asked.
+            let core = vk::PhysicalDeviceFeatures::default().tessellation_shader(desc.tessellation);
+            let mut f13 = vk::PhysicalDeviceVulkan13Features::default()
+                .dynamic_rendering(true)
+                .synchronization2(true)
+                .maintenance4(true);
+            let device = instance.create_device(
+                physical,
+                &vk::DeviceCreateInfo::default()
+                    .queue_create_infos(&queues)
+                    .enabled_features(&core)
+                    .push_next(&mut f13),
+                None,
+            )?;
+            let queue = device.get_device_queue(family, 0);
+            let allocator = Allocator::new(&AllocatorCreateDesc {
+                instance: instance.clone(),
+                device: device.clone(),
+                physical_device: physical,
+                debug_settings: Default::default(),
+                buffer_device_address: false,
+                allocation_sizes: Default::default(),
+            })?;
+            let allocator = Arc::new(Mutex::new(allocator));
+            let pool = device.create_command_pool(
+                &vk::CommandPoolCreateInfo::default()
+                    .queue_family_index(family)
+                    .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER),
+                None,
+            )?;
+            let cmds = device.allocate_command_buffers(
+                &vk::CommandBufferAllocateInfo::default()
+                    .command_pool(pool)
+                    .level(vk::CommandBufferLevel::PRIMARY)
+                    .command_buffer_count(desc.frames_in_flight),
+            )?;
+            let mut frames = Vec::new();
+            for cmd in cmds {
+                let fence = device.create_fence(
+                    &vk::FenceCreateInfo::default().flags(vk::FenceCreateFlags::SIGNALED),
+                    None,
+                )?;
+                frames.push(Frame { cmd, fence });
+            }
+            let mut engine = Engine {
+                desc,
+                _entry: entry,
+                instance,
+                debug,
+                physical,
+                device,
+                family,
+                queue,
+                allocator: Some(allocator),
+                color: Target {
+                    image: vk::Image::null(),
+                    view: vk::ImageView::null(),
+                    allocation: None,
+                },
+                depth: Target {
+                    image: vk::Image::null(),
+                    view: vk::ImageView::null(),
+                    allocation: None,
+                },
+                pool,
+                frames,
+                cube: None,
+                frame: 0,
+            };
+            engine.color = engine.target(
+                COLOR_FORMAT,
+                vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC,
+                vk::ImageAspectFlags::COLOR,
+            )?;
+            engine.depth = engine.target(
+                DEPTH_FORMAT,
+                vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
+                vk::ImageAspectFlags::DEPTH,
+            )?;
+            Ok(engine)
+        }
+    }
+
+    /// Hands the engine's device, queue and allocator to asperity.
+    pub fn asperity_context(&self) -> Result<Context, Error> {
+        let features = RequiredFeatures {
+            tessellation_shader: self.desc.tessellation,
+            ..RequiredFeatures::BASE
+        };
+        // SAFETY: the device was created from this physical device and
+        // instance with `features` (Vulkan 1.3); the engine submits on the
+        // queue only from this thread, and destroys nothing before asperity's
+        // objects are dropped (see Drop).
+        let ctx = unsafe {
+            Context::from_external(ExternalDevice {
+                entry: self._entry.clone(),
+                instance: self.instance.clone(),
+                physical_device: self.physical,
+                device: self.device.clone(),
+                queue_family_index: self.family,
+                queue: self.queue,
+                enabled_features: features,
+                allocator: self.allocator.clone(),
+            })?
+        };
+        Ok(ctx)
+    }
+
+    /// The engine's allocator (what asperity allocates from too).
+    pub fn allocator(&self) -> Arc<Mutex<Allocator>> {
+        self.allocator.clone().expect("allocator lives until drop")
+    }
+
+    fn allocate(
+        &self,
+        name: &str,
+        requirements: vk::MemoryRequirements,
+        location: MemoryLocation,
+        linear: bool,
+    ) -> Result<Allocation, Error> {
+        let allocation = self
+            .allocator()
+            .lock()
+            .map_err(|_| "allocator poisoned")?
+            .allocate(&AllocationCreateDesc {
+                name,
+                requirements,
+                location,
+                linear,
+                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+            })?;
+        Ok(allocation)
+    }
+
+    unsafe fn target(
+        &self,
+        format: vk::Format,
+        usage: vk::ImageUsageFlags,
+        aspect: vk::ImageAspectFlags,
+    ) -> Result<Target, Error> {
+        let d = &self.device;
+        unsafe {
+            let image = d.create_image(
+                &vk::ImageCreateInfo::default()
+                    .image_type(vk::ImageType::TYPE_2D)
+                    .format(format)
+                    .extent(vk::Extent3D {
+                        width: self.desc.width,
+                        height: self.desc.height,
+                        depth: 1,
+                    })
+                    .mip_levels(1)
+                    .array_layers(1)
+                    .samples(vk::SampleCountFlags::TYPE_1)
+                    .tiling(vk::ImageTiling::OPTIMAL)
+                    .usage(usage),
+                None,
+            )?;
+            let allocation = self.allocate(
+                "engine target",
+                d.get_image_memory_requirements(image),
+                MemoryLocation::GpuOnly,
+                false,
+            )?;
+            d.bind_image_memory(image, allocation.memory(), allocation.offset())?;
+            let view = d.create_image_view(
+                &vk::ImageViewCreateInfo::default()
+                    .image(image)
+                    .view_type(vk::ImageViewType::TYPE_2D)
+                    .format(format)
+                    .subresource_range(range(aspect)),
+                None,
+            )?;
+            Ok(Target {
+                image,
+                view,
+                allocation: Some(allocation),
+            })
+        }
+    }
+
+    /// Builds the cube's pipeline with asperity's shader compiler.
+    pub fn build_cube(&mut self, shaders: &asperity::shader::ShaderCompiler) -> Result<(), Error> {
+        let d = &self.device;
+        let vert = shaders.compile_source("cube.vert", CUBE_VERT)?;
+        let frag = shaders.compile_source("cube.frag", CUBE_FRAG)?;
+        // SAFETY: plain object creation on the engine's device.
+        unsafe {
+            let module = |code: &[u32]| {
+                d.create_shader_module(&vk::ShaderModuleCreateInfo::default().code(code), None)
+            };
+            let (vm, fm) = (module(&vert.spirv)?, module(&frag.spirv)?);
+            let push = [vk::PushConstantRange::default()
+                .stage_flags(vk::ShaderStageFlags::VERTEX)
+                .size(128)];
+            let layout = d.create_pipeline_layout(
+                &vk::PipelineLayoutCreateInfo::default().push_constant_ranges(&push),
+                None,
+            )?;
+            let stages = [
+                vk::PipelineShaderStageCreateInfo::default()
+                    .stage(vk::ShaderStageFlags::VERTEX)
+                    .module(vm)
+                    .name(c"main"),
+                vk::PipelineShaderStageCreateInfo::default()
+                    .stage(vk::ShaderStageFlags::FRAGMENT)
+                    .module(fm)
+                    .name(c"main"),
+            ];
+            let bindings = [vk::VertexInputBindingDescription::default()
+                .binding(0)
+                .stride(24)
+                .input_rate(vk::VertexInputRate::VERTEX)];
+            let attributes = [
+                vk::VertexInputAttributeDescription::default()
+                    .location(0)
+                    .format(vk::Format::R32G32B32_SFLOAT)
+                    .offset(0),
+                vk::VertexInputAttributeDescription::default()
+                    .location(1)
+                    .format(vk::Format::R32G32B32_SFLOAT)
+                    .offset(12),
+            ];
+            let vertex = vk::PipelineVertexInputStateCreateInfo::default()
+                .vertex_binding_descriptions(&bindings)
+                .vertex_attribute_descriptions(&attributes);
+            let assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
+                .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
+            let viewport = vk::PipelineViewportStateCreateInfo::default()
+                .viewport_count(1)
+                .scissor_count(1);
+            let raster = vk::PipelineRasterizationStateCreateInfo::default()
+                .polygon_mode(vk::PolygonMode::FILL)
+                .cull_mode(vk::CullModeFlags::BACK)
+                .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
+                .line_width(1.0);
+            let multisample = vk::PipelineMultisampleStateCreateInfo::default()
+                .rasterization_samples(vk::SampleCountFlags::TYPE_1);
+            let depth = vk::PipelineDepthStencilStateCreateInfo::default()
+                .depth_test_enable(true)
+                .depth_write_enable(true)
+                .depth_compare_op(vk::CompareOp::LESS);
+            let blend_attachments = [vk::PipelineColorBlendAttachmentState::default()
+                .color_write_mask(vk::ColorComponentFlags::RGBA)];
+            let blend =
+                vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
+            let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+            let dynamic =
+                vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
+            let formats = [COLOR_FORMAT];
+            let mut rendering = vk::PipelineRenderingCreateInfo::default()
+                .color_attachment_formats(&formats)
+                .depth_attachment_format(DEPTH_FORMAT);
+            let info = vk::GraphicsPipelineCreateInfo::default()
+                .stages(&stages)
+                .vertex_input_state(&vertex)
+                .input_assembly_state(&assembly)
+                .viewport_state(&viewport)
+                .rasterization_state(&raster)
+                .multisample_state(&multisample)
+                .depth_stencil_state(&depth)
+                .color_blend_state(&blend)
+                .dynamic_state(&dynamic)
+                .layout(layout)
+                .push_next(&mut rendering);
+            let pipeline = d
+                .create_graphics_pipelines(vk::PipelineCache::null(), &[info], None)
+                .map_err(|(_, e)| e)?[0];
+            d.destroy_shader_module(vm, None);
+            d.destroy_shader_module(fm, None);
+            let bytes: Vec<u8> = cube_vertices()
+                .iter()
+                .flat_map(|f| f.to_le_bytes())
+                .collect();
+            let vertices = d.create_buffer(
+                &vk::BufferCreateInfo::default()
+                    .size(bytes.len() as u64)
+                    .usage(vk::BufferUsageFlags::VERTEX_BUFFER),
+                None,
+            )?;
+            let mut allocation = self.allocate(
+                "cube vertices",
+                d.get_buffer_memory_requirements(vertices),
+                MemoryLocation::CpuToGpu,
+                true,
+            )?;
+            d.bind_buffer_memory(vertices, allocation.memory(), allocation.offset())?;
+            allocation
+                .mapped_slice_mut()
+                .ok_or("cube vertices not mapped")?[..bytes.len()]
+                .copy_from_slice(&bytes);
+            self.cube = Some(Cube {
+                pipeline,
+                layout,
+                vertices,
+                allocation: Some(allocation),
+            });
+        }
+        Ok(())
+    }
+
+    /// Records and submits one frame: the engine clears, draws its cube,
+    /// asperity records `scene` into the same pass, the engine ends the
+    /// pass and submits. Waits only on the fence of the frame that last
+    /// used this frame's command buffer.
+    pub fn frame(
+        &mut self,
+        scene: &mut HostScene,
+        view: Mat4,
+        projection: Mat4,
+    ) -> Result<(), Error> {
+        let d = &self.device;
+        let slot = (self.frame % self.frames.len() as u64) as usize;
+        let Frame { cmd, fence } = self.frames[slot];
+        let (w, h) = (self.desc.width, self.desc.height);
+        // SAFETY: the fence guards this command buffer's previous use.
+        unsafe {
+            d.wait_for_fences(&[fence], true, u64::MAX)?;
+            d.reset_fences(&[fence])?;
+            d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())?;
+            d.begin_command_buffer(
+                cmd,
+                &vk::CommandBufferBeginInfo::default()
+                    .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
+            )?;
+            // The previous frame's attachment writes finish before this
+            // frame clears them (both frames render into the same images).
+            let color_stage = vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT;
+            let depth_stage = vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS
+                | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS;
+            let barriers = [
+                vk::ImageMemoryBarrier2::default()
+                    .src_stage_mask(color_stage)
+                    .src_access_mask(vk::AccessFlags2::COLOR_ATTACHMENT_WRITE)
+                    .dst_stage_mask(color_stage)
+                    .dst_access_mask(
+                        vk::AccessFlags2::COLOR_ATTACHMENT_WRITE
+                            | vk::AccessFlags2::COLOR_ATTACHMENT_READ,
+                    )
+                    .old_layout(vk::ImageLayout::UNDEFINED)
+                    .new_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                    .image(self.color.image)
+                    .subresource_range(range(vk::ImageAspectFlags::COLOR)),
+                vk::ImageMemoryBarrier2::default()
+                    .src_stage_mask(depth_stage)
+                    .src_access_mask(vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE)
+                    .dst_stage_mask(depth_stage)
+                    .dst_access_mask(
+                        vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE
+                            | vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ,
+                    )
+                    .old_layout(vk::ImageLayout::UNDEFINED)
+                    .new_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
+                    .image(self.depth.image)
+                    .subresource_range(range(vk::ImageAspectFlags::DEPTH)),
+            ];
+            d.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default().image_memory_barriers(&barriers),
+            );
+            let color = [vk::RenderingAttachmentInfo::default()
+                .image_view(self.color.view)
+                .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .store_op(vk::AttachmentStoreOp::STORE)
+                .clear_value(vk::ClearValue {
+                    color: vk::ClearColorValue {
+                        float32: [0.02, 0.02, 0.025, 1.0],
+                    },
+                })];
+            let depth = vk::RenderingAttachmentInfo::default()
+                .image_view(self.depth.view)
+                .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
+                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .store_op(vk::AttachmentStoreOp::STORE)
+                .clear_value(vk::ClearValue {
+                    depth_stencil: vk::ClearDepthStencilValue {
+                        depth: 1.0,
+                        stencil: 0,
+                    },
+                });
+            let area = vk::Rect2D {
+                offset: vk::Offset2D::default(),
+                extent: vk::Extent2D {
+                    width: w,
+                    height: h,
+                },
+            };
+            d.cmd_begin_rendering(
+                cmd,
+                &vk::RenderingInfo::default()
+                    .render_area(area)
+                    .layer_count(1)
+                    .color_attachments(&color)
+                    .depth_attachment(&depth),
+            );
+            d.cmd_set_viewport(
+                cmd,
+                0,
+                &[vk::Viewport {
+                    x: 0.0,
+                    y: 0.0,
+                    width: w as f32,
+                    height: h as f32,
+                    min_depth: 0.0,
+                    max_depth: 1.0,
+                }],
+            );
+            d.cmd_set_scissor(cmd, 0, &[area]);
+            if let Some(cube) = &self.cube {
+                let model = cube_model();
+                let mut push = Vec::with_capacity(128);
+                for m in [projection * view * model, model] {
+                    push.extend(m.to_cols_array().iter().flat_map(|f| f.to_le_bytes()));
+                }
+                d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, cube.pipeline);
+                d.cmd_push_constants(cmd, cube.layout, vk::ShaderStageFlags::VERTEX, 0, &push);
+                d.cmd_bind_vertex_buffers(cmd, 0, &[cube.vertices], &[0]);
+                d.cmd_draw(cmd, 36, 1, 0, 0);
+            }
+            // asperity's draws, into the same pass, with the same camera.
+            scene.record(
+                cmd,
+                &FrameInputs {
+                    view,
+                    projection,
+                    viewport: Viewport {
+                        x: 0.0,
+                        y: 0.0,
+                        width: w as f32,
+                        height: h as f32,
+                    },
+                    frame: self.frame,
+                },
+            )?;
+            d.cmd_end_rendering(cmd);
+            d.end_command_buffer(cmd)?;
+            let cmds = [cmd];
+            d.queue_submit(
+                self.queue,
+                &[vk::SubmitInfo::default().command_buffers(&cmds)],
+                fence,
+            )?;
+        }
+        self.frame += 1;
+        Ok(())
+    }
+
+    /// Waits for every frame in flight (the engine's own device: its call).
+    pub fn wait_idle(&self) -> Result<(), Error> {
+        let fences: Vec<vk::Fence> = self.frames.iter().map(|f| f.fence).collect();
+        // SAFETY: the engine's own fences.
+        unsafe { self.device.wait_for_fences(&fences, true, u64::MAX)? };
+        Ok(())
+    }
+
+    /// Reads the colour target back as RGBA8 (sRGB-encoded), row-major.
+    pub fn read_back(&mut self) -> Result<Vec<u8>, Error> {
+        self.wait_idle()?;
+        let d = &self.device;
+        let (w, h) = (self.desc.width, self.desc.height);
+        let size = u64::from(w) * u64::from(h) * 4;
+        // SAFETY: one synchronous copy on the engine's own queue.
+        unsafe {
+            let buffer = d.create_buffer(
+                &vk::BufferCreateInfo::default()
+                    .size(size)
+                    .usage(vk::BufferUsageFlags::TRANSFER_DST),
+                None,
+            )?;
+            let allocation = self.allocate(
+                "engine readback",
+                d.get_buffer_memory_requirements(buffer),
+                MemoryLocation::GpuToCpu,
+                true,
+            )?;
+            d.bind_buffer_memory(buffer, allocation.memory(), allocation.offset())?;
+            let Frame { cmd, fence } = self.frames[0];
+            d.reset_fences(&[fence])?;
+            d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())?;
+            d.begin_command_buffer(cmd, &vk::CommandBufferBeginInfo::default())?;
+            let barrier = [vk::ImageMemoryBarrier2::default()
+                .src_stage_mask(vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT)
+                .src_access_mask(vk::AccessFlags2::COLOR_ATTACHMENT_WRITE)
+                .dst_stage_mask(vk::PipelineStageFlags2::COPY)
+                .dst_access_mask(vk::AccessFlags2::TRANSFER_READ)
+                .old_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                .new_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)
+                .image(self.color.image)
+                .subresource_range(range(vk::ImageAspectFlags::COLOR))];
+            d.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default().image_memory_barriers(&barrier),
+            );
+            let region = vk::BufferImageCopy::default()
+                .image_subresource(vk::ImageSubresourceLayers {
+                    aspect_mask: vk::ImageAspectFlags::COLOR,
+                    mip_level: 0,
+                    base_array_layer: 0,
+                    layer_count: 1,
+                })
+                .image_extent(vk::Extent3D {
+                    width: w,
+                    height: h,
+                    depth: 1,
+                });
+            d.cmd_copy_image_to_buffer(
+                cmd,
+                self.color.image,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                buffer,
+                &[region],
+            );
+            let host = [vk::MemoryBarrier2::default()
+                .src_stage_mask(vk::PipelineStageFlags2::COPY)
+                .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
+                .dst_stage_mask(vk::PipelineStageFlags2::HOST)
+                .dst_access_mask(vk::AccessFlags2::HOST_READ)];
+            d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&host));
+            d.end_command_buffer(cmd)?;
+            let cmds = [cmd];
+            d.queue_submit(
+                self.queue,
+                &[vk::SubmitInfo::default().command_buffers(&cmds)],
+                fence,
+            )?;
+            d.wait_for_fences(&[fence], true, u64::MAX)?;
+            let bgra = allocation.mapped_slice().ok_or("readback not mapped")?;
+            let mut rgba = bgra[..size as usize].to_vec();
+            for px in rgba.chunks_exact_mut(4) {
+                px.swap(0, 2);
+            }
+            d.destroy_buffer(buffer, None);
+            self.allocator()
+                .lock()
+                .map_err(|_| "allocator poisoned")?
+                .free(allocation)?;
+            Ok(rgba)
+        }
+    }
+}
+
+fn range(aspect: vk::ImageAspectFlags) -> vk::ImageSubresourceRange {
+    vk::ImageSubresourceRange {
+        aspect_mask: aspect,
+        base_mip_level: 0,
+        level_count: 1,
+        base_array_layer: 0,
+        layer_count: 1,
+    }
+}
+
+impl Drop for Engine {
+    /// The engine's order: wait for its own device, free its own
+    /// resources, drop its allocator (asperity's objects and context were
+    /// dropped before: the caller's job), destroy its device and instance.
+    fn drop(&mut self) {
+        // SAFETY: the engine's own handles; asperity's are gone.
+        unsafe {
+            let d = self.device.clone();
+            let _ = d.device_wait_idle();
+            let allocator = self.allocator.clone();
+            let free = |a: Option<Allocation>| {
+                if let (Some(a), Some(alloc)) = (a, allocator.as_ref())
+                    && let Ok(mut alloc) = alloc.lock()
+                {
+                    let _ = alloc.free(a);
+                }
+            };
+            if let Some(mut cube) = self.cube.take() {
+                d.destroy_pipeline(cube.pipeline, None);
+                d.destroy_pipeline_layout(cube.layout, None);
+                d.destroy_buffer(cube.vertices, None);
+                free(cube.allocation.take());
+            }
+            for t in [&mut self.color, &mut self.depth] {
+                d.destroy_image_view(t.view, None);
+                d.destroy_image(t.image, None);
+                free(t.allocation.take());
+            }
+            for f in &self.frames {
+                d.destroy_fence(f.fence, None);
+            }
+            d.destroy_command_pool(self.pool, None);
+            drop(allocator);
+            self.allocator.take();
+            d.destroy_device(None);
+            if let Some((loader, m)) = self.debug.take() {
+                loader.destroy_debug_utils_messenger(m, None);
+            }
+            self.instance.destroy_instance(None);
+        }
+    }
+}
+
+/// The message of an asperity error, for the engine's one-line reports.
+pub fn describe(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut source = e.source();
+    while let Some(inner) = source {
+        s.push_str(&format!(": {inner}"));
+        source = inner.source();
+    }
+    s
+}

@@ -1,0 +1,98 @@
+//! host-engine: a small Vulkan "engine" that embeds asperity as a library.
+//!
+//! It creates its own instance, device, allocator, B8G8R8A8_SRGB colour and
+//! D32_SFLOAT depth targets, command buffers and fences, draws its own lit
+//! cube, and lets asperity record a scene's draws (a pom floor with pixel
+//! depth offset and a tessellation-displaced ball) into the same
+//! dynamic-rendering pass, with the engine's camera, two frames in flight.
+//! Then it reads back its own image.
+//!
+//! Run: `cargo run --release --manifest-path examples/host-engine/Cargo.toml -- [SCENE] [OUT.png] [--frames N]`
+//! (defaults: the package's scene.toml, host-engine.png, 8 frames). Exits
+//! non-zero on any error or validation message.
+
+mod engine;
+
+use asperity::glam::{Mat4, Vec3};
+use asperity::render::host::HostTarget;
+use asperity::render::renderer::Renderer;
+use asperity::scene::desc::SceneDesc;
+use asperity::shader::{ShaderCompiler, default_glsl_root};
+use engine::{COLOR_FORMAT, DEPTH_FORMAT, Engine, EngineDesc, Error, VALIDATION_ERRORS};
+
+fn run() -> Result<(), Error> {
+    let mut scene_path = concat!(env!("CARGO_MANIFEST_DIR"), "/scene.toml").to_string();
+    let mut out = "host-engine.png".to_string();
+    let mut frames = 8u32;
+    let mut positional = 0;
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        if a == "--frames" {
+            frames = args
+                .next()
+                .and_then(|n| n.parse().ok())
+                .filter(|n| (1..=1000).contains(n))
+                .ok_or("--frames: expected a count 1..=1000")?;
+        } else {
+            match positional {
+                0 => scene_path = a,
+                1 => out = a,
+                _ => return Err(format!("unexpected argument '{a}'").into()),
+            }
+            positional += 1;
+        }
+    }
+    let scene = SceneDesc::load(scene_path.as_ref(), &[], &asperity::technique::Catalog)?;
+    let [width, height] = scene.desc.image.size;
+    let mut engine = Engine::new(EngineDesc {
+        width,
+        height,
+        frames_in_flight: 2,
+        tessellation: true,
+        validation: true,
+        cube: true,
+    })?;
+    let rgba = {
+        let renderer = Renderer::new(engine.asperity_context()?, ShaderCompiler::new(default_glsl_root())?);
+        engine.build_cube(renderer.shaders())?;
+        let (mut prepared, _report) = renderer.prepare_for_host(
+            &scene,
+            &HostTarget {
+                color_format: COLOR_FORMAT,
+                depth_format: DEPTH_FORMAT,
+                samples: 1,
+                frames_in_flight: 2,
+            },
+        )?;
+        let camera = asperity::scene::camera(&scene.desc);
+        let view = camera.view_matrix().as_mat4();
+        let projection = camera.projection().as_mat4();
+        for f in 0..frames {
+            // The camera swings towards the scene's own view, which the
+            // last frame shows.
+            let turn = Mat4::from_axis_angle(Vec3::Y, (frames - 1 - f) as f32 * 4f32.to_radians());
+            engine.frame(&mut prepared, view * turn, projection)?;
+        }
+        let rgba = engine.read_back()?;
+        // The engine's frames are done (read_back waited): asperity's
+        // resources may go, before the engine's device.
+        drop(prepared);
+        rgba
+    };
+    let image = asperity::image::RgbaImage::from_raw(width, height, rgba).ok_or("readback size")?;
+    asperity::io::write_png_atomic(out.as_ref(), &image)?;
+    drop(engine);
+    let errors = VALIDATION_ERRORS.load(std::sync::atomic::Ordering::SeqCst);
+    println!("host-engine: {frames} frames, 2 in flight, {width}x{height}, validation messages {errors}; wrote {out}");
+    if errors > 0 {
+        return Err(format!("{errors} validation messages").into());
+    }
+    Ok(())
+}
+
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("host-engine: {}", engine::describe(e.as_ref()));
+        std::process::exit(1);
+    }
+}

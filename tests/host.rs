@@ -1,0 +1,400 @@
+//! Recording into a host engine's frame (src/render/host.rs), with the
+//! host-engine example's own engine (examples/host-engine/src/engine.rs,
+//! included here as a module): its own device, allocator, B8G8R8A8_SRGB and
+//! D32_SFLOAT targets and cube, asperity's draws in the same pass.
+//!
+//! Validation (synchronization validation included) is on in the engine's
+//! instance; any message fails the test.
+
+#[path = "../examples/host-engine/src/engine.rs"]
+#[allow(dead_code)]
+mod engine;
+mod support;
+
+use std::path::Path;
+use std::sync::atomic::Ordering;
+
+use asperity::glam::{Mat4, Vec3};
+use asperity::render::host::{HostScene, HostTarget};
+use asperity::render::renderer::{RenderOptions, Renderer};
+use asperity::scene::desc::{LoadedScene, SceneDesc};
+use asperity::technique::Catalog;
+use engine::{COLOR_FORMAT, DEPTH_FORMAT, Engine, EngineDesc, VALIDATION_ERRORS};
+use support::{assert_clean, context, inline, png_bytes, shaders};
+
+fn example_scene() -> LoadedScene {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/host-engine/scene.toml");
+    SceneDesc::load(&path, &[], &Catalog).expect("the example's scene loads")
+}
+
+fn engine_for(scene: &LoadedScene, tessellation: bool, cube: bool) -> Engine {
+    let [width, height] = scene.desc.image.size;
+    Engine::new(EngineDesc {
+        width,
+        height,
+        frames_in_flight: 2,
+        tessellation,
+        validation: true,
+        cube,
+    })
+    .expect("the engine starts")
+}
+
+fn target() -> HostTarget {
+    HostTarget {
+        color_format: COLOR_FORMAT,
+        depth_format: DEPTH_FORMAT,
+        samples: 1,
+        frames_in_flight: 2,
+    }
+}
+
+/// `frames` frames swinging towards the scene's camera (the last one is
+/// exactly it), then the engine's image.
+fn run_frames(
+    engine: &mut Engine,
+    prepared: &mut HostScene,
+    scene: &LoadedScene,
+    frames: u32,
+) -> image::RgbaImage {
+    let camera = asperity::scene::camera(&scene.desc);
+    let view = camera.view_matrix().as_mat4();
+    let projection = camera.projection().as_mat4();
+    for f in 0..frames {
+        let turn = Mat4::from_axis_angle(Vec3::Y, (frames - 1 - f) as f32 * 4f32.to_radians());
+        engine
+            .frame(prepared, view * turn, projection)
+            .expect("a frame records");
+    }
+    let rgba = engine.read_back().expect("read back");
+    let [w, h] = scene.desc.image.size;
+    image::RgbaImage::from_raw(w, h, rgba).expect("size")
+}
+
+/// Renders `scene` through the engine; `cube` adds the engine's cube.
+fn host_image(scene: &LoadedScene, cube: bool, frames: u32) -> image::RgbaImage {
+    let mut engine = engine_for(scene, true, cube);
+    let image = {
+        let renderer = Renderer::new(engine.asperity_context().unwrap(), shaders());
+        if cube {
+            engine.build_cube(renderer.shaders()).unwrap();
+        }
+        let (mut prepared, _) = renderer.prepare_for_host(scene, &target()).unwrap();
+        let image = run_frames(&mut engine, &mut prepared, scene, frames);
+        drop(prepared);
+        image
+    };
+    drop(engine);
+    image
+}
+
+fn flip_mean(a: &image::RgbaImage, b: &image::RgbaImage) -> f64 {
+    asperity::metrics::image::compare(a, b, None)
+        .expect("same size")
+        .metrics
+        .flip
+        .mean
+}
+
+#[test]
+fn host_frames_match_the_stored_reference_and_the_offscreen_path() {
+    let scene = example_scene();
+    let before = VALIDATION_ERRORS.load(Ordering::SeqCst);
+    let with_cube = host_image(&scene, true, 6);
+    let without = host_image(&scene, false, 3);
+    assert_eq!(
+        VALIDATION_ERRORS.load(Ordering::SeqCst),
+        before,
+        "validation messages"
+    );
+
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/references/host/host-engine.png");
+    if std::env::var("ASPERITY_BLESS").is_ok_and(|v| v == "1") {
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        asperity::io::write_atomic(&path, &png_bytes(&with_cube)).unwrap();
+    }
+    let reference = image::open(&path)
+        .unwrap_or_else(|e| panic!("{}: {e}; run scripts/bless.sh", path.display()))
+        .to_rgba8();
+    let stored = flip_mean(&reference, &with_cube);
+
+    // The same scene offscreen (RGBA32F target encoded on the CPU) against
+    // the host's B8G8R8A8_SRGB target (encoded by the hardware): FLIP on
+    // the sRGB8 images both end as.
+    let ctx = context();
+    let offscreen = Renderer::new(ctx.clone(), shaders())
+        .render(&scene, &RenderOptions::default())
+        .unwrap();
+    let paths = flip_mean(&offscreen.color, &without);
+    let cube_pixels = with_cube
+        .pixels()
+        .filter(|p| p.0[0] > 40 && p.0[1] < 8 && p.0[2] < 8)
+        .count();
+    println!(
+        "host vs stored reference FLIP mean {stored:.5}; host vs offscreen {paths:.5}; cube pixels {cube_pixels}"
+    );
+    assert!(
+        stored <= 0.01,
+        "host image vs stored reference: FLIP mean {stored}"
+    );
+    assert!(paths <= 0.01, "host vs offscreen: FLIP mean {paths}");
+    assert!(
+        cube_pixels > 1000,
+        "the engine's cube is drawn: {cube_pixels} pixels"
+    );
+    assert_clean(&ctx);
+}
+
+/// A plane with a constant height map (h = 0, s = 0.3, z0 = 1: the relief
+/// is the plane y = -0.3), pom with or without depth offset; the engine's
+/// cube (half-size 0.35 about the origin) pierces it.
+const PIERCED: &str = r#"
+[image]
+size = [128, 128]
+
+[camera]
+kind = "orbit"
+elevation_deg = 30
+azimuth_deg = 20
+distance = 2.6
+fov_deg = 45
+
+[[lights]]
+kind = "directional"
+direction = [0.3, 0.8, 0.2]
+
+[materials.flat]
+technique = "pom"
+albedo = [0.8, 0.8, 0.8]
+height = { kind = "constant", size = 32, value = 0.0 }
+height_scale = 0.3
+z0 = 1.0
+
+[[objects]]
+name = "floor"
+surface = { kind = "plane", size = [2.0, 2.0] }
+material = "flat"
+"#;
+
+/// Per pixel: Some(true) the cube is nearer, Some(false) the plane
+/// y = `level`; None where the ray misses either.
+fn pierced_closed_form(scene: &LoadedScene, level: f64) -> Vec<Option<bool>> {
+    let camera = asperity::scene::camera(&scene.desc);
+    let to_cube = engine::cube_model().as_dmat4().inverse();
+    let mut out = Vec::new();
+    for y in 0..camera.height {
+        for x in 0..camera.width {
+            let ray = camera.pixel_ray(x, y);
+            let (o, d) = (ray.origin, ray.dir.normalize());
+            let tp = (level - o.y) / d.y;
+            let p = o + d * tp;
+            let plane = (tp > 0.0 && p.x.abs() <= 1.0 && p.z.abs() <= 1.0).then_some(tp);
+            // The slab test in the cube's frame (unit cube, parameters shared
+            // with the world ray since the map is affine).
+            let (lo, ld) = (to_cube.transform_point3(o), to_cube.transform_vector3(d));
+            let (mut t0, mut t1) = (f64::NEG_INFINITY, f64::INFINITY);
+            for k in 0..3 {
+                let (a, b) = ((-1.0 - lo[k]) / ld[k], (1.0 - lo[k]) / ld[k]);
+                t0 = t0.max(a.min(b));
+                t1 = t1.min(a.max(b));
+            }
+            let cube = (t0 <= t1 && t0 > 0.0).then_some(t0);
+            out.push(match (plane, cube) {
+                (Some(tp), Some(tc)) => Some(tc < tp),
+                _ => None,
+            });
+        }
+    }
+    out
+}
+
+/// (pixels compared, wrong, wrong more than a pixel from the curve).
+fn curve_errors(cube: &[bool], expected: &[Option<bool>], w: usize) -> (usize, usize, usize) {
+    let h = cube.len() / w;
+    let (mut compared, mut wrong, mut far) = (0, 0, 0);
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            let Some(e) = expected[i] else { continue };
+            compared += 1;
+            if cube[i] == e {
+                continue;
+            }
+            wrong += 1;
+            let near = (-1i64..=1).any(|dy| {
+                (-1i64..=1).any(|dx| {
+                    let (xx, yy) = (x as i64 + dx, y as i64 + dy);
+                    xx >= 0
+                        && yy >= 0
+                        && (xx as usize) < w
+                        && (yy as usize) < h
+                        && expected[yy as usize * w + xx as usize] == Some(cube[i])
+                })
+            });
+            far += !near as usize;
+        }
+    }
+    (compared, wrong, far)
+}
+
+#[test]
+fn the_host_cube_pierces_the_relief_where_the_depth_offset_puts_it() {
+    let mut found = Vec::new();
+    for on in [true, false] {
+        let set = format!("pom.depth_offset={on}");
+        let scene = inline("pierced", PIERCED, &[&set], Path::new("."));
+        let image = host_image(&scene, true, 2);
+        // The engine's cube is pure red; the floor is grey.
+        let cube: Vec<bool> = image
+            .pixels()
+            .map(|p| p.0[0] > 10 && p.0[1] == 0 && p.0[2] == 0)
+            .collect();
+        let w = scene.desc.image.size[0] as usize;
+        let shifted = curve_errors(&cube, &pierced_closed_form(&scene, -0.3), w);
+        let base = curve_errors(&cube, &pierced_closed_form(&scene, 0.0), w);
+        println!(
+            "depth offset {on}: (compared, wrong, >1 px) vs the relief {shifted:?}, vs the base plane {base:?}"
+        );
+        found.push((shifted, base));
+    }
+    let (on_relief, _) = found[0];
+    let (off_relief, off_base) = found[1];
+    // With the offset the host's depth test sees the relief (y = -0.3);
+    // without it, the base plane (y = 0).
+    assert!(on_relief.0 > 1000, "{on_relief:?}");
+    assert_eq!(
+        on_relief.2, 0,
+        "with depth offset vs the relief: {on_relief:?}"
+    );
+    assert_eq!(off_base.2, 0, "without vs the base plane: {off_base:?}");
+    assert!(off_relief.2 > 100, "without vs the relief: {off_relief:?}");
+}
+
+const TESS_SCENE: &str = r#"
+[image]
+size = [64, 64]
+
+[camera]
+kind = "orbit"
+elevation_deg = 40
+azimuth_deg = 0
+distance = 3.0
+fov_deg = 45
+
+[[lights]]
+kind = "directional"
+direction = [0.3, 0.8, 0.2]
+
+[materials.ground]
+technique = "tess-displacement"
+height = { kind = "bricks", size = 64, columns = 2, rows = 4, mortar = 0.12, bevel = 0.15 }
+height_scale = 0.05
+
+[[objects]]
+name = "ground"
+surface = { kind = "plane", size = [2.0, 2.0] }
+material = "ground"
+"#;
+
+#[test]
+fn a_device_without_tessellation_prepares_pom_and_refuses_tessellation_by_name() {
+    let pom = inline("pierced", PIERCED, &[], Path::new("."));
+    let engine = engine_for(&pom, false, false);
+    let renderer = Renderer::new(engine.asperity_context().unwrap(), shaders());
+    assert!(!renderer.context().info().features.tessellation_shader);
+    let (prepared, _) = renderer
+        .prepare_for_host(&pom, &target())
+        .expect("a pom-only scene needs no tessellation, statistics or wireframe");
+    let needs = prepared.required_features();
+    assert!(
+        !needs.tessellation_shader
+            && !needs.pipeline_statistics_query
+            && !needs.fill_mode_non_solid,
+        "{needs:?}"
+    );
+    drop(prepared);
+    let tess = inline("tess", TESS_SCENE, &[], Path::new("."));
+    let err = renderer
+        .prepare_for_host(&tess, &target())
+        .err()
+        .expect("a tessellated scene is refused")
+        .to_string();
+    println!("{err}");
+    assert!(!err.contains('\n'), "one line: {err}");
+    assert!(
+        err.contains("tessellationShader")
+            && err.contains("tess-displacement")
+            && err.contains("materials.ground"),
+        "{err}"
+    );
+    // The offscreen path on the same device refuses it the same way.
+    let offscreen = renderer
+        .render(&tess, &RenderOptions::default())
+        .err()
+        .expect("refused offscreen too")
+        .to_string();
+    assert!(offscreen.contains("tessellationShader"), "{offscreen}");
+    drop(renderer);
+    drop(engine);
+    assert_eq!(
+        VALIDATION_ERRORS.load(Ordering::SeqCst),
+        0,
+        "validation messages"
+    );
+}
+
+#[test]
+fn a_hundred_frames_with_two_in_flight_allocate_nothing_after_the_first() {
+    let scene = example_scene();
+    let mut engine = engine_for(&scene, true, true);
+    let ctx = engine.asperity_context().unwrap();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    engine.build_cube(renderer.shaders()).unwrap();
+    let (mut prepared, _) = renderer.prepare_for_host(&scene, &target()).unwrap();
+    let camera = asperity::scene::camera(&scene.desc);
+    let (view, projection) = (
+        camera.view_matrix().as_mat4(),
+        camera.projection().as_mat4(),
+    );
+    let live = |e: &Engine| {
+        let report = e.allocator().lock().unwrap().generate_report();
+        (report.allocations.len(), report.total_allocated_bytes)
+    };
+    engine.frame(&mut prepared, view, projection).unwrap();
+    let (made, submitted, first) = (ctx.allocations_made(), ctx.submissions(), live(&engine));
+    for f in 1..100 {
+        let turn = Mat4::from_axis_angle(Vec3::Y, f as f32 * 0.5f32.to_radians());
+        engine
+            .frame(&mut prepared, view * turn, projection)
+            .unwrap();
+    }
+    engine.wait_idle().unwrap();
+    println!(
+        "after frame 1: {made} asperity allocations, {} live ({} bytes); after frame 100: {} made, {:?} live; asperity submissions {submitted} -> {}",
+        first.0,
+        first.1,
+        ctx.allocations_made(),
+        live(&engine),
+        ctx.submissions()
+    );
+    assert_eq!(
+        ctx.allocations_made(),
+        made,
+        "asperity allocated during frames 2..100"
+    );
+    assert_eq!(live(&engine), first, "live allocations changed");
+    assert_eq!(
+        ctx.submissions(),
+        submitted,
+        "asperity submitted (and waited) while recording"
+    );
+    drop(prepared);
+    drop(renderer);
+    drop(ctx);
+    drop(engine);
+    assert_eq!(
+        VALIDATION_ERRORS.load(Ordering::SeqCst),
+        0,
+        "validation messages"
+    );
+}
