@@ -11,6 +11,8 @@ built=$(date +%s)
 echo "test: build took $((built - start)) s"
 if cargo nextest --version >/dev/null 2>&1; then
   cargo nextest run --release --profile ci "$@"
+  # nextest runs no doctests: the crate-level example renders on lavapipe.
+  cargo test --release --doc "$@"
 else
   cargo test --release "$@"
 fi

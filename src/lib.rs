@@ -1,4 +1,52 @@
 //! asperity: a Vulkan renderer and measurement lab for rough-surface techniques.
+//!
+//! Every technique of the survey (per-vertex and per-pixel lighting, bump,
+//! emboss and normal mapping, the parallax family, relief mapping, VDM and
+//! true displacement by tessellation) on one definition of the relief
+//! surface, each measured against an exact CPU ground truth. Scenes come
+//! from TOML files ([`scene::desc::SceneDesc::load`]) or from code
+//! ([`scene::build::SceneBuilder`]); frames render offscreen
+//! ([`render::renderer::Renderer::render`]) or into a host engine's own
+//! command buffers ([`render::host`]).
+//!
+//! A plane with a generated brick map, drawn with parallax occlusion
+//! mapping and with normal mapping, each measured against the truth:
+//!
+//! ```
+//! use asperity::accuracy::{measure, AccuracyOptions};
+//! use asperity::gpu::{Context, ContextDesc};
+//! use asperity::render::renderer::Renderer;
+//! use asperity::scene::build::{Material, Object, SceneBuilder};
+//! use asperity::shader::{default_glsl_root, ShaderCompiler};
+//! use asperity::surface::generators::{Bricks, GeneratorDesc, MapSize};
+//!
+//! let ctx = Context::new(&ContextDesc { validation: true, ..Default::default() })?;
+//! let renderer = Renderer::new(ctx.clone(), ShaderCompiler::new(default_glsl_root())?);
+//! let mut p99 = Vec::new();
+//! for technique in ["pom", "normal"] {
+//!     let scene = SceneBuilder::new()
+//!         .image_size(128, 128)
+//!         .orbit(30.0, 20.0, 2.6)
+//!         .material(
+//!             "bricks",
+//!             Material::new(technique)
+//!                 .generated(GeneratorDesc::Bricks(Bricks { size: MapSize::square(128), ..Default::default() }))
+//!                 .height_scale(0.04),
+//!         )
+//!         .object(Object::plane(2.0, 2.0).material("bricks"))
+//!         .build(&asperity::technique::Catalog)?;
+//!     let options = AccuracyOptions { timed_frames: 3, ..Default::default() };
+//!     let a = measure(&renderer, &scene, &options)?;
+//!     let uv = a.report.uv_error_texels.p99.expect("pixels were compared");
+//!     let ms = a.render.timing.median_gpu_ms().unwrap_or(f64::NAN);
+//!     println!("{technique}: uv error p99 {uv:.3} texels, {ms:.2} ms GPU");
+//!     p99.push(uv);
+//! }
+//! // Normal mapping never moves the uv; pom finds the relief.
+//! assert!(p99[0] < 1.0 && p99[1] > 2.0 * p99[0], "{p99:?}");
+//! assert_eq!(ctx.validation_report().errors, 0);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 pub mod accuracy;
 pub mod bench;

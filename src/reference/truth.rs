@@ -171,20 +171,8 @@ pub fn truth_objects(
                 _ => (None, None),
             },
         };
-        let albedo = match &m.albedo_map {
-            Some(p) => {
-                let full = scene.resolve(p);
-                let img = crate::io::read_binary_input(&full)
-                    .map_err(|e| e.fault.to_string())
-                    .and_then(|b| image::load_from_memory(&b).map_err(|e| e.to_string()))
-                    .map_err(|e| {
-                        input(format!(
-                            "materials.{}.albedo_map: {}: {e}",
-                            o.material,
-                            full.display()
-                        ))
-                    })?
-                    .to_rgba8();
+        let albedo = match crate::scene::maps::material_albedo(scene, &o.material, m)? {
+            Some(img) => {
                 key.write(img.as_raw());
                 Some(LinearImage {
                     width: img.width(),

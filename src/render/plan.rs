@@ -449,37 +449,6 @@ fn height_shape(
         .map_err(input)
 }
 
-/// An albedo map's size from its header, refused (one line naming the key)
-/// when it is not a readable image of 1..=16384 texels a side.
-pub fn albedo_size(
-    scene: &LoadedScene,
-    name: &str,
-    path: &std::path::Path,
-) -> Result<[u32; 2], RenderError> {
-    let full = scene.resolve(path);
-    let key = format!("materials.{name}.albedo_map");
-    let bad = |what: String| {
-        input(scene.error(
-            &key,
-            format!(
-                "{}: {what}; expected a PNG (8-bit RGB, RGBA or grey)",
-                full.display()
-            ),
-        ))
-    };
-    let bytes = crate::io::read_binary_input(&full).map_err(|e| bad(e.fault.to_string()))?;
-    let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
-        .with_guessed_format()
-        .map_err(|e| bad(e.to_string()))?;
-    let (w, h) = reader
-        .into_dimensions()
-        .map_err(|e| bad(format!("not a readable image ({e})")))?;
-    if w == 0 || h == 0 || w > 16384 || h > 16384 {
-        return Err(bad(format!("{w}x{h}; each side must be 1..=16384")));
-    }
-    Ok([w, h])
-}
-
 /// Whether a pass runs for material `m` (its tunables `tunables`) in a
 /// scene lit by `lights`.
 fn pass_runs(
@@ -648,10 +617,8 @@ impl Builder<'_> {
         } else {
             None
         };
-        let albedo_size = match &m.albedo_map {
-            Some(p) => Some(albedo_size(self.scene, name, p)?),
-            None => None,
-        };
+        let albedo_size =
+            crate::scene::maps::material_albedo_size(self.scene, name, m).map_err(input)?;
         let input_of = derived::PlanInput {
             scene: self.scene,
             material: name,

@@ -427,30 +427,6 @@ fn check_uploads(plan: &Plan, report: &RenderReport) -> Result<(), RenderError> 
     )))
 }
 
-/// Decodes an sRGB albedo map to RGBA8 texels.
-fn load_albedo(
-    scene: &LoadedScene,
-    name: &str,
-    path: &std::path::Path,
-) -> Result<image::RgbaImage, RenderError> {
-    plan::albedo_size(scene, name, path)?;
-    let full = scene.resolve(path);
-    let key = format!("materials.{name}.albedo_map");
-    let img = crate::io::read_binary_input(&full)
-        .map_err(|e| e.fault.to_string())
-        .and_then(|bytes| image::load_from_memory(&bytes).map_err(|e| e.to_string()))
-        .map_err(|e| {
-            input(scene.error(
-                &key,
-                format!(
-                    "{}: not a readable image ({e}); expected a PNG (8-bit RGB, RGBA or grey)",
-                    full.display()
-                ),
-            ))
-        })?;
-    Ok(img.to_rgba8())
-}
-
 fn height_texels(map: &HeightMap) -> (Format, Vec<u8>) {
     match map.bits() {
         BitDepth::Eight => (
@@ -514,9 +490,10 @@ fn prepare_material(
         up.cost(format!("upload height map {}", pm.name), start);
         shared.push((HEIGHT_BINDING, Arc::new(image)));
     }
-    if let Some(path) = m.albedo_map.as_ref().filter(|_| pm.albedo_map) {
+    if pm.albedo_map
+        && let Some(img) = crate::scene::maps::material_albedo(scene, &pm.name, m).map_err(input)?
+    {
         let start = Instant::now();
-        let img = load_albedo(scene, &pm.name, path)?;
         up.cost(format!("albedo map {}", pm.name), start);
         let image = up.texture(
             &format!("{}-albedo", pm.name),

@@ -259,11 +259,104 @@ pub struct LoadedScene {
     pub file: PathBuf,
     /// Folder that relative paths in the scene resolve against.
     pub base_dir: PathBuf,
-    /// The scene text as read, for the line numbers of later errors.
+    /// The scene text as read, for the line numbers of later errors (empty
+    /// for a scene built in code).
     source: String,
+    /// Maps handed in as pixels (a scene built in code), by material.
+    pub(crate) memory: MemoryMaps,
+}
+
+/// Height and albedo maps given as pixels rather than files, by material
+/// name ([`crate::scene::build::Material::height_pixels`]).
+#[derive(Clone, Debug, Default)]
+pub struct MemoryMaps {
+    pub heights: BTreeMap<String, std::sync::Arc<crate::surface::HeightMap>>,
+    /// sRGB-encoded RGBA8, decoded to linear for shading as a PNG would be.
+    pub albedos: BTreeMap<String, std::sync::Arc<image::RgbaImage>>,
+}
+
+impl Default for MaterialDesc {
+    /// The defaults a `[materials.NAME]` table gets: pixel-lit, sRGB 0.8
+    /// grey, no maps, flat (height scale 0), z0 1, repeat addressing.
+    fn default() -> MaterialDesc {
+        MaterialDesc {
+            technique: default_technique(),
+            albedo: default_albedo(),
+            albedo_map: None,
+            height: None,
+            height_map: None,
+            height_scale: 0.0,
+            z0: default_z0(),
+            normal_map: None,
+            normal_strength: 1.0,
+            address: AddressMode::default(),
+            specular: default_specular(),
+            shininess: default_shininess(),
+            ambient: default_ambient(),
+            params: BTreeMap::new(),
+        }
+    }
 }
 
 impl LoadedScene {
+    /// A scene built in code: `desc` validated as a file's would be (the
+    /// same keys and messages, without line numbers), named `name` in
+    /// errors, relative paths resolved against `base_dir`, with maps given
+    /// as pixels in `memory`.
+    pub fn from_desc(
+        desc: SceneDesc,
+        name: &str,
+        base_dir: &Path,
+        memory: MemoryMaps,
+        catalog: &dyn TechniqueCatalog,
+    ) -> Result<LoadedScene, SceneError> {
+        let file = PathBuf::from(name);
+        let err = |key: String, message: String| SceneError {
+            file: file.clone(),
+            key,
+            line: None,
+            message,
+        };
+        desc.validate(catalog).map_err(|(k, m)| err(k, m))?;
+        for (what, names) in [
+            ("height", memory.heights.keys().collect::<Vec<_>>()),
+            ("albedo", memory.albedos.keys().collect()),
+        ] {
+            for m in names {
+                let Some(d) = desc.materials.get(m) else {
+                    return Err(err(
+                        format!("materials.{m}"),
+                        format!("a {what} map is given for a material the scene does not define"),
+                    ));
+                };
+                let clash = match what {
+                    "height" => d.height.is_some() || d.height_map.is_some(),
+                    _ => d.albedo_map.is_some(),
+                };
+                if clash {
+                    return Err(err(
+                        format!("materials.{m}.{what}"),
+                        format!(
+                            "give the {what} map once: as pixels or as a file/generator, not both"
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(LoadedScene {
+            desc,
+            file,
+            base_dir: base_dir.to_path_buf(),
+            source: String::new(),
+            memory,
+        })
+    }
+
+    /// Maps given as pixels.
+    pub fn memory_maps(&self) -> &MemoryMaps {
+        &self.memory
+    }
+
     /// Every file this scene reads: the scene file and each map a material
     /// names, resolved. A command's outputs must be none of them.
     pub fn input_files(&self) -> Vec<PathBuf> {
@@ -541,6 +634,7 @@ impl SceneDesc {
             file: file.to_path_buf(),
             base_dir: base_dir.to_path_buf(),
             source: text,
+            memory: MemoryMaps::default(),
         })
     }
 

@@ -24,6 +24,14 @@ pub fn material_height_shape(
     name: &str,
     m: &MaterialDesc,
 ) -> Result<Option<PngShape>, SceneError> {
+    if let Some(h) = scene.memory.heights.get(name) {
+        return Ok(Some(PngShape {
+            width: h.width(),
+            height: h.height(),
+            channels: 1,
+            bits: h.bits(),
+        }));
+    }
     if let Some(g) = &m.height {
         let size = g.size();
         return Ok(Some(PngShape {
@@ -48,6 +56,9 @@ pub fn material_height(
     name: &str,
     m: &MaterialDesc,
 ) -> Result<Option<HeightMap>, SceneError> {
+    if let Some(h) = scene.memory.heights.get(name) {
+        return Ok(Some(HeightMap::clone(h)));
+    }
     if let Some(g) = &m.height {
         return g
             .generate()
@@ -60,6 +71,91 @@ pub fn material_height(
             .map_err(map_error(scene, name, "height_map"));
     }
     Ok(None)
+}
+
+/// The largest albedo map side.
+pub const MAX_ALBEDO_SIDE: u32 = 16384;
+
+fn albedo_error(scene: &LoadedScene, name: &str, what: String) -> SceneError {
+    let key = format!("materials.{name}.albedo_map");
+    scene.error(
+        &key,
+        format!("{what}; expected a PNG (8-bit RGB, RGBA or grey)"),
+    )
+}
+
+fn check_albedo_size(
+    scene: &LoadedScene,
+    name: &str,
+    w: u32,
+    h: u32,
+    at: &str,
+) -> Result<[u32; 2], SceneError> {
+    if w == 0 || h == 0 || w > MAX_ALBEDO_SIDE || h > MAX_ALBEDO_SIDE {
+        return Err(albedo_error(
+            scene,
+            name,
+            format!("{at}{w}x{h}; each side must be 1..={MAX_ALBEDO_SIDE}"),
+        ));
+    }
+    Ok([w, h])
+}
+
+/// The size of material `name`'s albedo map (given as pixels, or from its
+/// PNG header), refused in one line naming the key when it is not a
+/// readable image of 1..=16384 texels a side; `None` without one.
+pub fn material_albedo_size(
+    scene: &LoadedScene,
+    name: &str,
+    m: &MaterialDesc,
+) -> Result<Option<[u32; 2]>, SceneError> {
+    if let Some(img) = scene.memory.albedos.get(name) {
+        return check_albedo_size(scene, name, img.width(), img.height(), "").map(Some);
+    }
+    let Some(path) = &m.albedo_map else {
+        return Ok(None);
+    };
+    let full = scene.resolve(path);
+    let at = format!("{}: ", full.display());
+    let bad = |what: String| albedo_error(scene, name, format!("{at}{what}"));
+    let bytes = crate::io::read_binary_input(&full).map_err(|e| bad(e.fault.to_string()))?;
+    let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| bad(e.to_string()))?;
+    let (w, h) = reader
+        .into_dimensions()
+        .map_err(|e| bad(format!("not a readable image ({e})")))?;
+    check_albedo_size(scene, name, w, h, &at).map(Some)
+}
+
+/// Material `name`'s albedo map as sRGB-encoded RGBA8 texels (given as
+/// pixels, or decoded from its PNG); `None` without one.
+pub fn material_albedo(
+    scene: &LoadedScene,
+    name: &str,
+    m: &MaterialDesc,
+) -> Result<Option<std::sync::Arc<image::RgbaImage>>, SceneError> {
+    if material_albedo_size(scene, name, m)?.is_none() {
+        return Ok(None);
+    }
+    if let Some(img) = scene.memory.albedos.get(name) {
+        return Ok(Some(img.clone()));
+    }
+    let Some(path) = &m.albedo_map else {
+        return Ok(None);
+    };
+    let full = scene.resolve(path);
+    let img = crate::io::read_binary_input(&full)
+        .map_err(|e| e.fault.to_string())
+        .and_then(|bytes| image::load_from_memory(&bytes).map_err(|e| e.to_string()))
+        .map_err(|e| {
+            albedo_error(
+                scene,
+                name,
+                format!("{}: not a readable image ({e})", full.display()),
+            )
+        })?;
+    Ok(Some(std::sync::Arc::new(img.to_rgba8())))
 }
 
 /// `(|P_u|, |P_v|)` of an object at its uv centre, world units per uv

@@ -1,6 +1,7 @@
 //! Scene geometry: the analytic base surfaces every technique approximates,
 //! and their tessellation into meshes.
 
+pub mod build;
 pub mod camera;
 pub mod desc;
 pub mod maps;

@@ -331,6 +331,38 @@ impl HeightMap {
         })
     }
 
+    /// A map from UNORM texels, row-major, row 0 first: `width * height`
+    /// values, each at most `bits`' maximum (255 or 65535).
+    pub fn from_texels(
+        width: u32,
+        height: u32,
+        bits: BitDepth,
+        texels: Vec<u16>,
+    ) -> Result<Self, MapError> {
+        check_size(width, height)?;
+        let expected = width as usize * height as usize;
+        if texels.len() != expected {
+            return Err(MapError::invalid(
+                "texels",
+                format!("{} values", texels.len()),
+                &format!("{width} x {height} = {expected} values"),
+            ));
+        }
+        if let Some(v) = texels.iter().find(|v| **v > bits.max_value()) {
+            return Err(MapError::invalid(
+                "texels",
+                v,
+                &format!("0..={} for {bits:?} maps", bits.max_value()),
+            ));
+        }
+        Ok(HeightMap {
+            width,
+            height,
+            bits,
+            data: texels,
+        })
+    }
+
     /// For generators whose sizes were validated already: no second check.
     pub(crate) fn from_parts(width: u32, height: u32, bits: BitDepth, data: Vec<u16>) -> Self {
         debug_assert_eq!(data.len(), width as usize * height as usize);
