@@ -313,6 +313,31 @@ fn a_device_without_tessellation_prepares_pom_and_refuses_tessellation_by_name()
         "{needs:?}"
     );
     drop(prepared);
+    // A depth-stencil target and 4x multisampling: pipelines for those.
+    let msaa = HostTarget {
+        depth_format: asperity::ash::vk::Format::D32_SFLOAT_S8_UINT,
+        samples: 4,
+        ..target()
+    };
+    let (prepared, _) = renderer
+        .prepare_for_host(&pom, &msaa)
+        .expect("D32S8, 4 samples");
+    let v = &prepared.plan().variants[0];
+    assert_eq!((v.target.samples, v.target.depth.has_stencil()), (4, true));
+    drop(prepared);
+    let bad = HostTarget {
+        color_format: asperity::ash::vk::Format::R5G6B5_UNORM_PACK16,
+        ..target()
+    };
+    let refused = renderer
+        .prepare_for_host(&pom, &bad)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        refused.contains("R5G6B5") && refused.contains("B8G8R8A8_SRGB"),
+        "{refused}"
+    );
     let tess = inline("tess", TESS_SCENE, &[], Path::new("."));
     let err = renderer
         .prepare_for_host(&tess, &target())
