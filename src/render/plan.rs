@@ -53,13 +53,16 @@ pub struct DeviceLimits {
     pub device: String,
     /// No device was created (`--dry-run`): these are lavapipe's limits.
     pub assumed: bool,
+    /// `maxImageDimension2D`: the largest image side, in pixels.
     pub max_image_dimension_2d: u32,
+    /// `maxTessellationGenerationLevel`: factors clamp here.
     pub max_tessellation_level: u32,
     /// The driver is Mesa's llvmpipe (lavapipe), by driver id.
     pub lavapipe: bool,
 }
 
 impl DeviceLimits {
+    /// The limits of the device `info` describes.
     pub fn of(info: &AdapterInfo) -> DeviceLimits {
         DeviceLimits {
             device: info.name.clone(),
@@ -100,7 +103,9 @@ pub const PATCHES_PER_DRAW: u32 = 2;
 /// A device-specific workaround the plan applies, and why.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Workaround {
+    /// Its stable name (`--explain` prints it).
     pub name: &'static str,
+    /// What goes wrong without it, and what it does.
     pub why: &'static str,
 }
 
@@ -114,14 +119,18 @@ pub const LAVAPIPE_PATCH_SPLIT: Workaround = Workaround {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum NormalSource {
+    /// Derived from the height map (per reference Jacobian).
     Derived,
+    /// Loaded from this tangent-space normal map PNG (resolved path).
     Loaded(std::path::PathBuf),
 }
 
 /// The size and depth of a map, from its header or its generator.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub struct MapShape {
+    /// Columns, in texels.
     pub width: u32,
+    /// Rows, in texels.
     pub height: u32,
     /// 8 or 16.
     pub bits: u32,
@@ -148,6 +157,7 @@ impl MapShape {
         }
     }
 
+    /// `(width, height)` in texels.
     pub fn size(&self) -> (u32, u32) {
         (self.width, self.height)
     }
@@ -156,14 +166,19 @@ impl MapShape {
 /// The pipelines one material draws with, as indices into [`Plan::variants`].
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub enum PipelineSet {
+    /// One pipeline draws the material in the main pass.
     Single(usize),
     /// `(pass index, variant)` of every pass that runs for this scene.
     Passes(Vec<(usize, usize)>),
 }
 
+/// One material the objects use: its maps, derived maps, tunables and
+/// pipelines, decided before any GPU work.
 #[derive(Clone, Debug, Serialize)]
 pub struct PlannedMaterial {
+    /// The key of `[materials.NAME]`.
     pub name: String,
+    /// The technique it draws with.
     pub technique: &'static str,
     /// Validated once; every consumer reads these.
     pub tunables: ResolvedTunables,
@@ -175,6 +190,7 @@ pub struct PlannedMaterial {
     pub height_sampled: bool,
     /// The height map's size and depth (None: no height map, flat).
     pub height_map: Option<MapShape>,
+    /// Where its normal map comes from (None: its technique reads none).
     pub normal: Option<NormalSource>,
     /// For a derived normal map: the distinct reference Jacobians
     /// `(|P_u|, |P_v|)` of the objects using this material, in object order;
@@ -182,6 +198,7 @@ pub struct PlannedMaterial {
     pub derived_for: Vec<[f64; 2]>,
     /// The precomputed maps its technique declares, with their parameters.
     pub derived: Vec<PlannedDerived>,
+    /// An albedo map is decoded and uploaded (from a file or pixels).
     pub albedo_map: bool,
     /// The albedo map's size, from its header.
     pub albedo_size: Option<[u32; 2]>,
@@ -212,13 +229,18 @@ impl PlannedMaterial {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum DrawMode {
+    /// The outer shell (or the base polygon) seen from outside.
     Outside,
+    /// Eye inside the shell: the relief's lowest level, facing the eye.
     InsideBase,
+    /// Eye inside the shell: the shell seen from behind.
     InsideShell,
+    /// Eye inside a plane's shell: the slab's four side walls.
     InsideWall,
 }
 
 impl DrawMode {
+    /// Its value in `object.surface.w` (0 outside, 1, 2, 3 inside).
     pub fn shader_id(self) -> i32 {
         match self {
             DrawMode::Outside => 0,
@@ -229,17 +251,22 @@ impl DrawMode {
     }
 }
 
+/// One object: its mesh, material instance and draws.
 #[derive(Clone, Debug, Serialize)]
 pub struct PlannedObject {
+    /// Its `name`, or `object{index}`.
     pub name: String,
+    /// The material key it names.
     pub material: String,
     /// Index into [`Plan::materials`].
     pub material_index: usize,
     /// Index into [`Plan::instances`].
     pub instance: usize,
+    /// The base surface's kind (`plane`, `sphere`, ...).
     pub surface: String,
     /// The mesh built: the scene's density, or the technique's patch grid.
     pub density: [u32; 2],
+    /// Triangles of the mesh (before any tessellation).
     pub triangles: u64,
     /// Draws in order; the first is always [`DrawMode::Outside`].
     pub draws: Vec<DrawMode>,
@@ -247,13 +274,17 @@ pub struct PlannedObject {
     pub walls: bool,
     /// Patches per draw for tessellated objects (0: one draw for all).
     pub patches_per_draw: u32,
+    /// Its technique has tessellation shaders (the mesh is a patch grid).
     pub tessellated: bool,
 }
 
 /// One material instance: its material and reference Jacobian.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PlannedInstance {
+    /// Index into [`Plan::materials`].
     pub material: usize,
+    /// `(|P_u|, |P_v|)` its derived normal map is baked for (`[1, 1]` when
+    /// the material derives none).
     pub jacobian: [f64; 2],
 }
 
@@ -263,8 +294,11 @@ pub struct PlannedInstance {
 /// and depth formats and sample count (see [`crate::render::host`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
 pub struct TargetFormats {
+    /// Colour attachment 0's format.
     pub color: Format,
+    /// The depth (or depth-stencil) attachment's format.
     pub depth: Format,
+    /// Samples per pixel of both.
     pub samples: u32,
 }
 
@@ -292,13 +326,19 @@ impl Default for TargetFormats {
 /// scene's specialization values, defines and renderer flags.
 #[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize)]
 pub struct Variant {
+    /// The technique whose stages it runs.
     pub technique: &'static str,
     /// A multi-pass technique's pass.
     pub pass: Option<usize>,
+    /// `(constant id, value bits)` of the specialization-constant tunables.
     pub specialization: Vec<(u32, u32)>,
+    /// `(name, value)` preprocessor defines of the define tunables.
     pub defines: Vec<(String, String)>,
+    /// Writes the analysis targets (landed uv, distance, status; base uv).
     pub analysis: bool,
+    /// Culls nothing and paints back faces magenta.
     pub flag_back_faces: bool,
+    /// The line-polygon overlay of every drawn triangle.
     pub wireframe: bool,
     /// The eye is inside the relief shell: both faces rasterised, the
     /// fragment stage keeps the side its draw mode wants.
@@ -360,9 +400,12 @@ pub enum PassKind {
     Encode,
 }
 
+/// One pass of the frame.
 #[derive(Clone, Debug, Serialize)]
 pub struct PlannedPass {
+    /// `main`, `pass K (NAME)` or `encode`.
     pub name: String,
+    /// What draws in it.
     pub kind: PassKind,
     /// The techniques that draw in it (empty for `encode`).
     pub techniques: Vec<&'static str>,
@@ -374,7 +417,10 @@ pub struct PlannedPass {
 pub enum UploadKind {
     /// A sampled texture; with `mips` the device adds a generated chain
     /// (about a third more memory than the bytes uploaded).
-    Texture { mips: bool },
+    Texture {
+        /// A mip chain is generated on the device.
+        mips: bool,
+    },
     /// Vertex or index data.
     Buffer,
     /// A uniform buffer (frame, material, object constants).
@@ -384,32 +430,44 @@ pub enum UploadKind {
 /// One item the renderer puts on the device, and its size.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Upload {
+    /// What it is (`bricks-height`, `wall-object@1`, `frame`, ...).
     pub item: String,
+    /// The kind of device memory it fills.
     #[serde(flatten)]
     pub kind: UploadKind,
+    /// Bytes uploaded.
     pub bytes: u64,
 }
 
 /// Bytes of the std140 blocks the renderer writes (glsl/common/bindings.glsl).
 pub const MATERIAL_UBO_BYTES: u64 = 12 * 16;
+/// Bytes of the object block: two matrices and four vec4s.
 pub const OBJECT_UBO_BYTES: u64 = 2 * 64 + 4 * 16;
 /// The frame block before the lights.
 pub const FRAME_UBO_HEAD_BYTES: u64 = 64 + 3 * 16;
 
+/// Every decision of a render, made before any GPU work
+/// ([`Plan::new`]); `--explain` prints it.
 #[derive(Clone, Debug, Serialize)]
 pub struct Plan {
+    /// The limits the plan was made for.
     pub device: DeviceLimits,
     /// The attachments every pipeline draws into.
     pub target: TargetFormats,
     /// Sets of per-frame uniform buffers (frame and object blocks), one per
     /// frame a host records before waiting for the oldest; 1 offscreen.
     pub frames_in_flight: u32,
+    /// Measurement (texel fetches, the truth's formula) or hardware sampling.
     pub sampling: Sampling,
+    /// The offscreen image's `[width, height]`, in pixels.
     pub image: [u32; 2],
     /// Linear RGB behind the objects.
     pub background: [f64; 3],
+    /// The materials the objects use, sorted by name.
     pub materials: Vec<PlannedMaterial>,
+    /// Material instances (one per reference Jacobian of a derived map).
     pub instances: Vec<PlannedInstance>,
+    /// The objects, in scene order.
     pub objects: Vec<PlannedObject>,
     /// Every pipeline, once.
     pub variants: Vec<Variant>,
@@ -423,6 +481,7 @@ pub struct Plan {
     /// Objects of marching techniques whose relief shell holds the eye:
     /// drawn from inside too.
     pub inside_shell: Vec<String>,
+    /// Device workarounds in force.
     pub workarounds: Vec<Workaround>,
     /// One line each: inputs that render, but likely not as meant (the CLI
     /// prints them to stderr).
@@ -1250,6 +1309,7 @@ impl Plan {
     }
 }
 
+/// The scene-file name of a base surface's kind (`plane`, `sphere`, ...).
 pub fn surface_kind(s: &BaseSurface) -> &'static str {
     match s {
         BaseSurface::Plane { .. } => "plane",

@@ -49,10 +49,12 @@ impl Uploader<'_> {
         self.hardware
     }
 
+    /// Records that `item` took from `since` until now in the report.
     pub fn cost(&mut self, item: impl Into<String>, since: Instant) {
         self.report.record(item, since.elapsed());
     }
 
+    /// Records where a precompute came from (built, memory or disk cache).
     pub fn precompute(&mut self, line: String) {
         self.report.precomputes.push(line);
     }
@@ -159,7 +161,9 @@ impl FrameSlot {
 
 /// A scene's GPU resources, ready to be recorded.
 pub struct Prepared {
+    /// The plan the resources were built from.
     pub plan: Plan,
+    /// The scene's camera (slot 0's blocks were written with it).
     pub camera: Camera,
     /// By [`Plan::variants`] index.
     pub(crate) pipelines: Vec<Arc<GraphicsPipeline>>,
@@ -282,9 +286,13 @@ impl Prepared {
 
 /// What [`prepare`] needs of the renderer.
 pub struct PrepareContext<'a> {
+    /// The device the resources are made on.
     pub ctx: &'a Context,
+    /// Compiles each variant's stages (cached per process).
     pub shaders: &'a ShaderCompiler,
+    /// Pipelines already built, by variant.
     pub pipelines: &'a PipelineCache,
+    /// Where VDM tables are cached on disk (`None`: memory only).
     pub vdm_cache: Option<PathBuf>,
 }
 

@@ -23,13 +23,16 @@ use crate::scene::desc::{LightDesc, LoadedScene};
 use crate::shader::{ShaderCompiler, ShaderError};
 use glam::DVec3;
 
+/// Why a plan, a preparation or a frame failed.
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
     /// A bad input file or value the scene points at (exit code 2).
     #[error("{0}")]
     Input(String),
+    /// A Vulkan call, an allocation or a lost device.
     #[error(transparent)]
     Gpu(#[from] GpuError),
+    /// A GLSL source that did not read or compile.
     #[error(transparent)]
     Shader(#[from] ShaderError),
     /// A broken invariant of the renderer itself (exit code 1).
@@ -43,6 +46,8 @@ impl crate::error::UserFault for RenderError {
     }
 }
 
+/// How to render: analysis targets, timed frames, diagnostics, the
+/// attachments the pipelines are built for.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct RenderOptions {
     /// Also write the RGBA32F analysis targets (landed uv, distance, status; base uv).
@@ -65,7 +70,9 @@ pub struct RenderOptions {
 /// Timestamps and wall times of the timed frames.
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct FrameTiming {
+    /// Timestamp interval of each timed frame, first pass to last, in ms.
     pub gpu_ms: Vec<f64>,
+    /// Submit-to-fence wall time of each timed frame, in ms.
     pub wall_ms: Vec<f64>,
 }
 
@@ -84,9 +91,11 @@ fn median(v: &[f64]) -> Option<f64> {
 }
 
 impl FrameTiming {
+    /// Median of [`FrameTiming::gpu_ms`]; `None` without timed frames.
     pub fn median_gpu_ms(&self) -> Option<f64> {
         median(&self.gpu_ms)
     }
+    /// Median of [`FrameTiming::wall_ms`]; `None` without timed frames.
     pub fn median_wall_ms(&self) -> Option<f64> {
         median(&self.wall_ms)
     }
@@ -97,6 +106,7 @@ impl FrameTiming {
 /// accumulation target into the sRGB colour target).
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct PassStats {
+    /// `main`, the pass's name (`pass 1 (emboss shift)`), or `encode`.
     pub name: String,
     /// The techniques that drew in this pass (empty for `encode`).
     pub techniques: Vec<&'static str>,
@@ -105,11 +115,14 @@ pub struct PassStats {
 }
 
 impl PassStats {
+    /// Median of [`PassStats::gpu_ms`]; `None` without timed frames.
     pub fn median_gpu_ms(&self) -> Option<f64> {
         median(&self.gpu_ms)
     }
 }
 
+/// One offscreen render: the plan it followed, what it cost, the image,
+/// and the analysis targets when asked for.
 pub struct RenderOutput {
     /// The plan the render followed (every decision).
     pub plan: Plan,
@@ -124,9 +137,11 @@ pub struct RenderOutput {
     pub landed: Option<Vec<[f32; 4]>>,
     /// Per pixel: rasterised base uv.
     pub base_uv: Option<Vec<[f32; 4]>>,
+    /// Timestamps and wall times of the timed frames.
     pub timing: FrameTiming,
     /// Pipeline statistics of the last frame, flag-bit order.
     pub statistics: Vec<(&'static str, u64)>,
+    /// The scene's camera, as the frame was rendered with it.
     pub camera: Camera,
 }
 
@@ -216,6 +231,8 @@ impl RenderOutput {
     }
 }
 
+/// Plans, prepares and renders scenes on one context, caching pipelines
+/// (by variant) and compiled SPIR-V across renders.
 pub struct Renderer {
     ctx: Context,
     shaders: ShaderCompiler,
@@ -225,6 +242,8 @@ pub struct Renderer {
 }
 
 impl Renderer {
+    /// A renderer on `ctx` compiling with `shaders`, with no disk cache for
+    /// VDM tables ([`Renderer::with_vdm_cache`]).
     pub fn new(ctx: Context, shaders: ShaderCompiler) -> Renderer {
         Renderer {
             ctx,
@@ -241,10 +260,12 @@ impl Renderer {
         self
     }
 
+    /// The device context it renders on.
     pub fn context(&self) -> &Context {
         &self.ctx
     }
 
+    /// The shader compiler (and its SPIR-V cache) it compiles with.
     pub fn shaders(&self) -> &ShaderCompiler {
         &self.shaders
     }

@@ -126,12 +126,19 @@ impl<'de> Deserialize<'de> for MapSize {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case")]
 pub enum GeneratorDesc {
+    /// `kind = "bricks"`: running-bond bricks with mortar grooves.
     Bricks(Bricks),
+    /// `kind = "cobblestones"`: rounded stones on a jittered grid.
     Cobblestones(Cobblestones),
+    /// `kind = "sine"`: a sum of sine waves.
     Sine(Sine),
+    /// `kind = "fbm"`: fractal value noise.
     Fbm(Fbm),
+    /// `kind = "spikes"`: isolated texels raised to one value (thin features).
     Spikes(Spikes),
+    /// `kind = "constant"`: one height everywhere.
     Constant(Constant),
+    /// `kind = "ramp"`: a linear ramp.
     Ramp(Ramp),
 }
 
