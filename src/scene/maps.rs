@@ -129,7 +129,8 @@ pub fn material_albedo_size(
 }
 
 /// Material `name`'s albedo map as sRGB-encoded RGBA8 texels (given as
-/// pixels, or decoded from its PNG); `None` without one.
+/// pixels, or decoded from its PNG), rows in v order: row `j` at
+/// `v = (j + 0.5) / height`, the image's top row last; `None` without one.
 pub fn material_albedo(
     scene: &LoadedScene,
     name: &str,
@@ -138,8 +139,12 @@ pub fn material_albedo(
     if material_albedo_size(scene, name, m)?.is_none() {
         return Ok(None);
     }
+    // Image order (top row first) to v order (row j at v = (j + 0.5) / h),
+    // as height maps load (crate::surface::height_map's module doc).
     if let Some(img) = scene.memory.albedos.get(name) {
-        return Ok(Some(img.clone()));
+        return Ok(Some(std::sync::Arc::new(image::imageops::flip_vertical(
+            img.as_ref(),
+        ))));
     }
     let Some(path) = &m.albedo_map else {
         return Ok(None);
@@ -155,7 +160,9 @@ pub fn material_albedo(
                 format!("{}: not a readable image ({e})", full.display()),
             )
         })?;
-    Ok(Some(std::sync::Arc::new(img.to_rgba8())))
+    Ok(Some(std::sync::Arc::new(image::imageops::flip_vertical(
+        &img.to_rgba8(),
+    ))))
 }
 
 /// `(|P_u|, |P_v|)` of an object at its uv centre, world units per uv

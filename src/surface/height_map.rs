@@ -4,6 +4,12 @@
 //! on load), so the CPU ground truth reads exactly the value a `R8_UNORM` or
 //! `R16_UNORM` texture upload of the same data gives the shader.
 //!
+//! Orientation: a map's row `j` holds `v = (j + 0.5) / height`, so texel
+//! rows run the way v does. A PNG (like every image) is stored top row
+//! first; loading reverses the rows, so the image's top row lands at `v`
+//! near 1, the far edge of a plane seen from above at azimuth 0: the map
+//! reads as in an image viewer. Saving reverses them back.
+//!
 //! Accepted files: PNG, greyscale 8 or 16 bits (1-, 2- and 4-bit greyscale
 //! and palette images arrive expanded to 8 bits by the decoder). Grey+alpha
 //! drops the alpha. RGB and RGBA are converted to one height with Rec.709
@@ -134,8 +140,21 @@ pub(crate) struct DecodedPng {
     pub height: u32,
     pub channels: usize,
     pub bits: BitDepth,
-    /// Row-major, `channels` samples per texel.
+    /// Row-major, `channels` samples per texel, the image's bottom row
+    /// first (row `j` at `v = (j + 0.5) / height`; see the module doc).
     pub samples: Vec<u16>,
+}
+
+/// `data` (row-major, `row_len` values a row) with its rows in reverse order.
+pub(crate) fn reverse_rows<T: Copy>(data: &[T], row_len: usize) -> Vec<T> {
+    if row_len == 0 {
+        return data.to_vec();
+    }
+    data.chunks_exact(row_len)
+        .rev()
+        .flatten()
+        .copied()
+        .collect()
 }
 
 /// Reads and decodes `path`; see [`decode_png`].
@@ -265,7 +284,7 @@ pub(crate) fn decode_png(bytes: &[u8], path: &Path) -> Result<DecodedPng, MapErr
     decoder
         .read_image(&mut buf)
         .map_err(|e| undecodable(e.to_string()))?;
-    let samples = match bits {
+    let samples: Vec<u16> = match bits {
         BitDepth::Eight => buf.iter().map(|&b| u16::from(b)).collect(),
         // The image crate hands 16-bit samples over in native byte order.
         BitDepth::Sixteen => buf
@@ -273,6 +292,8 @@ pub(crate) fn decode_png(bytes: &[u8], path: &Path) -> Result<DecodedPng, MapErr
             .map(|c| u16::from_ne_bytes([c[0], c[1]]))
             .collect(),
     };
+    // Top row first in the file; row j at v = (j + 0.5) / height here.
+    let samples = reverse_rows(&samples, width as usize * channels);
     Ok(DecodedPng {
         width,
         height,
@@ -294,7 +315,9 @@ fn check_size(width: u32, height: u32) -> Result<(), MapError> {
     Ok(())
 }
 
-/// A height field of UNORM texels, row-major, row 0 first as in the PNG.
+/// A height field of UNORM texels, row-major, row `j` at
+/// `v = (j + 0.5) / height` (a PNG's top row is the last row: see the
+/// module doc).
 ///
 /// Invariants (kept by every constructor): `texels().len() == width * height`,
 /// both sides in 1..=[`MAX_SIDE`], every texel `<= bits.max_value()`.
@@ -331,8 +354,9 @@ impl HeightMap {
         })
     }
 
-    /// A map from UNORM texels, row-major, row 0 first: `width * height`
-    /// values, each at most `bits`' maximum (255 or 65535).
+    /// A map from UNORM texels in image order (row-major, the top row
+    /// first, as a PNG stores them; it lands at the far edge, v near 1):
+    /// `width * height` values, each at most `bits`' maximum (255 or 65535).
     pub fn from_texels(
         width: u32,
         height: u32,
@@ -359,7 +383,7 @@ impl HeightMap {
             width,
             height,
             bits,
-            data: texels,
+            data: reverse_rows(&texels, width as usize),
         })
     }
 
@@ -457,14 +481,16 @@ impl HeightMap {
 
     /// Encodes as a greyscale PNG of the map's own depth (L8 or L16).
     pub fn to_png_bytes(&self) -> Result<Vec<u8>, MapError> {
+        // Image order: the top row (v near 1) first.
+        let rows = reverse_rows(&self.data, self.width as usize);
         let (bytes, colour) = match self.bits {
             BitDepth::Eight => (
-                self.data.iter().map(|&v| v as u8).collect::<Vec<u8>>(),
+                rows.iter().map(|&v| v as u8).collect::<Vec<u8>>(),
                 ExtendedColorType::L8,
             ),
             // PngEncoder takes native byte order and swaps to big endian.
             BitDepth::Sixteen => (
-                self.data.iter().flat_map(|v| v.to_ne_bytes()).collect(),
+                rows.iter().flat_map(|v| v.to_ne_bytes()).collect(),
                 ExtendedColorType::L16,
             ),
         };
