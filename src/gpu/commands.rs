@@ -22,7 +22,9 @@ pub struct Commands {
 /// What a colour attachment starts with.
 #[derive(Clone, Copy, Debug)]
 pub enum ClearValue {
+    /// Clear a colour attachment to this linear RGBA value.
     Color([f32; 4]),
+    /// Clear a depth attachment to this depth (1.0 is the far plane).
     Depth(f32),
     /// Keep the previous contents (multi-pass techniques).
     Load,
@@ -30,14 +32,21 @@ pub enum ClearValue {
 
 /// One attachment of a dynamic-rendering pass.
 pub struct RenderTarget<'a> {
+    /// The attachment image (a colour or depth format matching the pipeline's).
     pub image: &'a Image,
+    /// How the attachment starts; its contents are always stored at the end.
     pub clear: ClearValue,
 }
 
+/// The attachments and area of one dynamic-rendering pass.
 pub struct RenderingDesc<'a> {
+    /// Colour attachments, in the order of the pipeline's `color_formats`.
     pub color: Vec<RenderTarget<'a>>,
+    /// The depth attachment, if any.
     pub depth: Option<RenderTarget<'a>>,
+    /// Render-area, viewport and scissor width in pixels (from the origin).
     pub width: u32,
+    /// Render-area, viewport and scissor height in pixels.
     pub height: u32,
 }
 
@@ -398,10 +407,12 @@ impl Commands {
         }
     }
 
+    /// Ends the pass begun by [`Commands::begin_rendering`].
     pub fn end_rendering(&mut self) {
         unsafe { self.device().cmd_end_rendering(self.raw) };
     }
 
+    /// Binds a graphics pipeline for the following draws.
     pub fn bind_graphics_pipeline(&mut self, pipeline: &GraphicsPipeline) {
         unsafe {
             self.device()
@@ -409,6 +420,7 @@ impl Commands {
         };
     }
 
+    /// Binds a compute pipeline for the following dispatches.
     pub fn bind_compute_pipeline(&mut self, pipeline: &ComputePipeline) {
         unsafe {
             self.device()
@@ -435,6 +447,7 @@ impl Commands {
         };
     }
 
+    /// Binds `set` at index `index` of a compute pipeline's layout.
     pub fn bind_compute_set(
         &mut self,
         pipeline: &ComputePipeline,
@@ -462,6 +475,7 @@ impl Commands {
         };
     }
 
+    /// Binds `buffer` as vertex binding 0 from byte offset 0.
     pub fn bind_vertex_buffer(&mut self, buffer: &Buffer) {
         unsafe {
             self.device()
@@ -469,6 +483,7 @@ impl Commands {
         };
     }
 
+    /// Binds `buffer` as a `u32` index buffer from byte offset 0.
     pub fn bind_index_buffer_u32(&mut self, buffer: &Buffer) {
         unsafe {
             self.device()
@@ -476,10 +491,12 @@ impl Commands {
         };
     }
 
+    /// Draws `vertex_count` vertices from vertex 0, one instance.
     pub fn draw(&mut self, vertex_count: u32) {
         unsafe { self.device().cmd_draw(self.raw, vertex_count, 1, 0, 0) };
     }
 
+    /// Draws `index_count` indices from index 0, one instance, vertex offset 0.
     pub fn draw_indexed(&mut self, index_count: u32) {
         unsafe {
             self.device()
@@ -495,6 +512,7 @@ impl Commands {
         };
     }
 
+    /// Dispatches `x * y * z` workgroups of the bound compute pipeline.
     pub fn dispatch(&mut self, x: u32, y: u32, z: u32) {
         unsafe { self.device().cmd_dispatch(self.raw, x, y, z) };
     }
@@ -521,6 +539,8 @@ impl Commands {
         };
     }
 
+    /// Resets every query of a statistics pool (must precede its first use in this buffer; outside
+    /// a rendering pass).
     pub fn reset_statistics(&mut self, pool: &PipelineStatisticsPool) {
         unsafe {
             self.device()
@@ -528,6 +548,7 @@ impl Commands {
         };
     }
 
+    /// Starts counting statistics query `index` (the pool must have been reset).
     pub fn begin_statistics(&mut self, pool: &PipelineStatisticsPool, index: u32) {
         unsafe {
             self.device()
@@ -535,6 +556,7 @@ impl Commands {
         };
     }
 
+    /// Stops counting statistics query `index`.
     pub fn end_statistics(&mut self, pool: &PipelineStatisticsPool, index: u32) {
         unsafe { self.device().cmd_end_query(self.raw, pool.raw, index) };
     }

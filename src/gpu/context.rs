@@ -35,11 +35,17 @@ pub struct ContextDesc {
 /// use them ([`crate::render::plan::Plan::required_features`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 pub struct RequiredFeatures {
+    /// `tessellationShader`: tessellation control/evaluation stages (the tessellation techniques).
     pub tessellation_shader: bool,
+    /// `pipelineStatisticsQuery`: shader-invocation counters in the per-pass statistics.
     pub pipeline_statistics_query: bool,
+    /// `fillModeNonSolid`: wireframe ([`crate::gpu::PolygonMode::Line`]) overlays.
     pub fill_mode_non_solid: bool,
+    /// `samplerAnisotropy`: anisotropic hardware samplers (`SamplerDesc::anisotropy`).
     pub sampler_anisotropy: bool,
+    /// `dynamicRendering` (Vulkan 1.3 core): rendering without render passes; always required.
     pub dynamic_rendering: bool,
+    /// `synchronization2` (Vulkan 1.3 core): the barriers asperity records; always required.
     pub synchronization2: bool,
     /// Core in Vulkan 1.3 and always supported there; compute shaders compiled
     /// for Vulkan 1.3 (SPIR-V 1.6) declare their workgroup size with
@@ -120,35 +126,64 @@ impl RequiredFeatures {
 /// What was chosen, why, and the limits that matter to rough-surface work.
 #[derive(Clone, Debug, Serialize)]
 pub struct AdapterInfo {
+    /// The device name as the driver reports it (`deviceName`).
     pub name: String,
+    /// "discrete GPU", "integrated GPU", "virtual GPU", "CPU" or "other".
     pub device_type: String,
+    /// The driver's name (`VkPhysicalDeviceDriverProperties::driverName`).
     pub driver_name: String,
+    /// The driver's version string (`driverInfo`).
     pub driver_info: String,
+    /// The device's Vulkan API version, `major.minor.patch`.
     pub api_version: String,
+    /// Whether the driver is Mesa's lavapipe (llvmpipe), the CPU rasteriser: timings there are not
+    /// GPU timings.
     pub is_lavapipe: bool,
+    /// Why this device was picked (adapter filter, only usable device, or preference order), or
+    /// "handed in by the host engine".
     pub chosen_because: String,
     /// Every device the loader listed, with the verdict on it.
     pub candidates: Vec<String>,
+    /// The features enabled on the device (asperity's own: those requested; external: what the host
+    /// says it enabled).
     pub features: RequiredFeatures,
+    /// Whether the device supports `shaderFloat64` (reported only, never required).
     pub shader_float64: bool,
+    /// `maxTessellationGenerationLevel`: the largest tessellation factor the device accepts.
     pub max_tessellation_generation_level: u32,
+    /// `maxTessellationPatchSize`: the most control points per patch.
     pub max_tessellation_patch_size: u32,
+    /// `maxPushConstantsSize` in bytes (at least 128).
     pub max_push_constants_size: u32,
+    /// `maxImageDimension2D`: the largest side of a 2D image, in texels.
     pub max_image_dimension_2d: u32,
+    /// `timestampPeriod`: nanoseconds per timestamp tick.
     pub timestamp_period_ns: f32,
+    /// Valid bits of a timestamp on the chosen queue family (above 0 on any chosen device).
     pub timestamp_valid_bits: u32,
+    /// `timestampComputeAndGraphics`: timestamps are supported on all graphics and compute queues.
     pub timestamp_compute_and_graphics: bool,
+    /// Whether the validation layer is on and its messages are counted.
     pub validation: bool,
+    /// Whether asperity created (and will destroy) the instance and device; false for an
+    /// [`ExternalDevice`].
     pub owns_device: bool,
 }
 
 /// A device created by someone else (a host engine), handed to asperity.
 pub struct ExternalDevice {
+    /// The host's loaded Vulkan entry points.
     pub entry: ash::Entry,
+    /// The host's instance (created for Vulkan 1.3 or later).
     pub instance: ash::Instance,
+    /// The physical device the host's device was created on.
     pub physical_device: vk::PhysicalDevice,
+    /// The host's logical device; it must outlive the context.
     pub device: ash::Device,
+    /// The queue family of `queue`: it must support graphics, compute and timestamps.
     pub queue_family_index: u32,
+    /// The queue asperity submits its own uploads and work on (shared with the host; asperity
+    /// serialises its own submits).
     pub queue: vk::Queue,
     /// What the host enabled at device creation (asperity checks, never
     /// assumes): [`RequiredFeatures::BASE`] at least; a scene needing a

@@ -6,26 +6,40 @@ use serde::Serialize;
 /// The image formats asperity renders to and samples from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
 pub enum Format {
+    /// 8-bit RGBA, sRGB-encoded (shaders read and write linear values); 4 bytes per texel.
     Rgba8Srgb,
+    /// 8-bit RGBA, linear UNORM in 0..=1; 4 bytes per texel.
     Rgba8Unorm,
+    /// 16-bit float RGBA; 8 bytes per texel.
     Rgba16Float,
+    /// 32-bit float RGBA; 16 bytes per texel (measurement targets, read back with `read_rgba32f`).
     Rgba32Float,
+    /// One 8-bit UNORM channel in 0..=1.
     R8Unorm,
+    /// One 16-bit UNORM channel in 0..=1 (height maps).
     R16Unorm,
+    /// Two 16-bit SNORM channels in -1..=1 (tangent-space normal x, y).
     Rg16Snorm,
+    /// One 32-bit float channel.
     R32Float,
+    /// 32-bit float depth, no stencil; asperity's own depth format.
     D32Float,
     /// A host engine's swapchain formats ([`Format::from_vk`]): colour
     /// attachments only.
     Bgra8Srgb,
+    /// A host's B8G8R8A8 UNORM swapchain format: colour attachments only.
     Bgra8Unorm,
     /// Host depth formats: depth attachments only.
     D16Unorm,
+    /// A host's 24-bit UNORM depth with 8-bit stencil: depth attachments only.
     D24UnormS8Uint,
+    /// A host's 32-bit float depth with 8-bit stencil (8 bytes per texel here): depth attachments
+    /// only.
     D32FloatS8Uint,
 }
 
 impl Format {
+    /// Bytes of one texel as asperity packs it for upload and readback (D24S8 counts 4, D32S8 8).
     pub fn bytes_per_texel(self) -> u32 {
         match self {
             Format::R8Unorm => 1,
@@ -45,6 +59,7 @@ impl Format {
         }
     }
 
+    /// Whether this is a depth (or depth-stencil) format.
     pub fn is_depth(self) -> bool {
         matches!(
             self,
@@ -114,12 +129,19 @@ const ALL_FORMATS: [Format; 14] = [
 /// The image layouts asperity transitions between.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ImageLayout {
+    /// Contents undefined (the old contents may be discarded).
     Undefined,
+    /// `COLOR_ATTACHMENT_OPTIMAL`: being rendered to as a colour attachment.
     ColorAttachment,
+    /// `DEPTH_ATTACHMENT_OPTIMAL`: being rendered to as a depth attachment.
     DepthAttachment,
+    /// `SHADER_READ_ONLY_OPTIMAL`: sampled by shaders.
     ShaderRead,
+    /// `GENERAL`: storage-image access from compute.
     General,
+    /// `TRANSFER_SRC_OPTIMAL`: source of a copy or blit.
     TransferSrc,
+    /// `TRANSFER_DST_OPTIMAL`: destination of a copy, blit or clear.
     TransferDst,
 }
 

@@ -14,10 +14,15 @@ use std::sync::Arc;
 
 macro_rules! flag_set {
     ($name:ident, $vk:ty, { $($flag:ident = $value:expr),* $(,)? }) => {
+        #[doc = concat!("A set of usage bits, each mapped to its `", stringify!($vk), "` bit; combine with `|`; `Default` is empty.")]
         #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
         pub struct $name(u32);
         impl $name {
-            $(pub const $flag: $name = $name(1 << ($value as u32));)*
+            $(
+                #[doc = concat!("The `", stringify!($flag), "` usage bit.")]
+                pub const $flag: $name = $name(1 << ($value as u32));
+            )*
+            /// Whether every bit of `other` is also set in `self`.
             pub fn contains(self, other: $name) -> bool { self.0 & other.0 == other.0 }
         }
         impl std::ops::BitOr for $name {
@@ -85,6 +90,7 @@ pub enum MemoryKind {
     Readback,
 }
 
+/// A GPU buffer in host-visible memory (see [`MemoryKind`]), persistently mapped; freed on drop.
 pub struct Buffer {
     pub(crate) raw: vk::Buffer,
     allocation: Option<Allocation>,
@@ -93,6 +99,9 @@ pub struct Buffer {
 }
 
 impl Buffer {
+    /// Creates a `size`-byte buffer (at least 4 bytes are allocated) named `name` for debug labels
+    /// and leak reports.
+    /// Errors on a failing Vulkan call or an allocation failure ([`GpuError::Allocation`]).
     pub fn new(
         ctx: &Context,
         size: u64,
@@ -145,6 +154,7 @@ impl Buffer {
         Ok(b)
     }
 
+    /// Size in bytes as requested (the allocation may be larger).
     pub fn size(&self) -> u64 {
         self.size
     }
@@ -190,19 +200,26 @@ impl Drop for Buffer {
 /// Plain description of a 2D image or 2D array image; also its cache key.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct ImageDesc {
+    /// Texel format.
     pub format: Format,
+    /// Width of mip 0 in texels (1..=`maxImageDimension2D`).
     pub width: u32,
+    /// Height of mip 0 in texels (1..=`maxImageDimension2D`).
     pub height: u32,
+    /// Mip levels (at least 1); more than 1 only for single-layer images when uploaded.
     pub mip_levels: u32,
     /// Array layers (1 for a plain 2D image).
     pub layers: u32,
     /// Viewed as a 2D array (`sampler2DArray`), even with one layer.
     pub array: bool,
+    /// How the image may be used; [`ImageDesc::new_2d`] gives `SAMPLED` only.
     pub usage: ImageUsage,
+    /// Debug name, used in labels, errors and leak reports.
     pub name: String,
 }
 
 impl ImageDesc {
+    /// A single-layer 2D image of `width x height` texels: one mip, `SAMPLED` usage, named "image".
     pub fn new_2d(format: Format, width: u32, height: u32) -> ImageDesc {
         ImageDesc {
             format,
@@ -231,24 +248,29 @@ impl ImageDesc {
             * self.layers as usize
             * self.format.bytes_per_texel() as usize
     }
+    /// Replaces the usage flags.
     pub fn usage(mut self, usage: ImageUsage) -> Self {
         self.usage = usage;
         self
     }
+    /// Sets the mip level count (clamped to at least 1).
     pub fn mip_levels(mut self, levels: u32) -> Self {
         self.mip_levels = levels.max(1);
         self
     }
+    /// Sets the full chain down to 1x1: floor(log2(max(width, height))) + 1 levels.
     pub fn full_mip_chain(self) -> Self {
         let levels = 32 - self.width.max(self.height).max(1).leading_zeros();
         self.mip_levels(levels)
     }
+    /// Sets the debug name.
     pub fn name(mut self, name: impl Into<String>) -> Self {
         self.name = name.into();
         self
     }
 }
 
+/// A device-local 2D (array) image with one view over all its mips and layers; freed on drop.
 pub struct Image {
     pub(crate) raw: vk::Image,
     pub(crate) view: vk::ImageView,
@@ -258,6 +280,10 @@ pub struct Image {
 }
 
 impl Image {
+    /// Creates the image and its view (single-sampled, optimal tiling, initial layout `Undefined`).
+    /// Errors ([`GpuError::Invalid`]) on a side of 0 or above `maxImageDimension2D`, on 0 or more
+    /// than 256 layers, or more than one layer without `array`; else on a Vulkan or allocation
+    /// failure.
     pub fn new(ctx: &Context, desc: &ImageDesc) -> GpuResult<Image> {
         let max = ctx.info().max_image_dimension_2d;
         if desc.width == 0 || desc.height == 0 || desc.width > max || desc.height > max {
@@ -335,18 +361,23 @@ impl Image {
         })
     }
 
+    /// The description it was created from.
     pub fn desc(&self) -> &ImageDesc {
         &self.desc
     }
+    /// Width of mip 0 in texels.
     pub fn width(&self) -> u32 {
         self.desc.width
     }
+    /// Height of mip 0 in texels.
     pub fn height(&self) -> u32 {
         self.desc.height
     }
+    /// Texel format.
     pub fn format(&self) -> Format {
         self.desc.format
     }
+    /// Array layers (1 for a plain 2D image).
     pub fn layers(&self) -> u32 {
         self.desc.layers
     }
@@ -433,32 +464,44 @@ fn set_name<H: vk::Handle>(ctx: &Context, handle: H, name: &str) {
 /// Address modes of a hardware sampler.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum AddressModeGpu {
+    /// Wraps around (texture coordinates taken modulo 1).
     Repeat,
+    /// Clamps to the edge texel.
     ClampToEdge,
+    /// Repeats, mirrored every other tile.
     MirroredRepeat,
 }
 
+/// Texel filter of a hardware sampler (also picks the mip filter).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum FilterGpu {
+    /// Nearest texel (and nearest mip).
     Nearest,
+    /// Bilinear within a mip, linear between mips (trilinear with mipmaps).
     Linear,
 }
 
 /// A hardware sampler; measurement mode uses `texelFetch` and ignores it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SamplerDesc {
+    /// Magnification, minification and mip filter.
     pub filter: FilterGpu,
+    /// Whether all mips are sampled (`maxLod` unclamped); false pins sampling to mip 0.
     pub mipmaps: bool,
+    /// Address mode on u, v and w.
     pub address: AddressModeGpu,
+    /// Maximum anisotropy (e.g. 16.0), or `None` for isotropic filtering.
     pub anisotropy: Option<f32>,
 }
 
+/// A hardware sampler object; destroyed on drop.
 pub struct Sampler {
     pub(crate) raw: vk::Sampler,
     shared: Arc<DeviceShared>,
 }
 
 impl Sampler {
+    /// Creates the sampler (`minLod` 0); errors only if `vkCreateSampler` fails.
     pub fn new(ctx: &Context, desc: &SamplerDesc) -> GpuResult<Sampler> {
         let filter = match desc.filter {
             FilterGpu::Nearest => vk::Filter::NEAREST,

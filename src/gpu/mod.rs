@@ -52,27 +52,40 @@ use ash::vk;
 /// Errors of the GPU layer. Every Vulkan failure names the call that failed.
 #[derive(Debug, thiserror::Error)]
 pub enum GpuError {
+    /// The Vulkan loader (`libvulkan`) could not be loaded.
     #[error("Vulkan loader not found ({0}); run scripts/setup.sh to install libvulkan1")]
     Loader(#[from] ash::LoadingError),
+    /// A Vulkan call returned an error code.
     #[error("{call} failed: {result}")]
     Vk {
+        /// The Vulkan function that failed, e.g. `"vkCreateImage"`.
         call: &'static str,
+        /// The error code it returned.
         result: vk::Result,
     },
     #[error(
         "validation layer VK_LAYER_KHRONOS_validation is not installed; run scripts/setup.sh (package vulkan-validationlayers)"
     )]
+    /// Validation was requested but `VK_LAYER_KHRONOS_validation` is not installed.
     ValidationLayerMissing,
+    /// No device is usable; the message lists each device's verdict.
     #[error("no suitable Vulkan device: {0}")]
     NoAdapter(String),
+    /// The device (the one picked by name, or the only API-capable one) lacks features the context
+    /// needs.
     #[error("device '{device}' lacks required features: {}", missing.join(", "))]
     MissingFeatures {
+        /// The device's name.
         device: String,
+        /// Vulkan names of the missing features, e.g. `"tessellationShader"`.
         missing: Vec<String>,
     },
+    /// gpu-allocator could not allocate memory for a resource.
     #[error("memory allocation '{name}' failed: {source}")]
     Allocation {
+        /// The debug name of the buffer or image being allocated.
         name: String,
+        /// The allocator's error.
         source: gpu_allocator::AllocationError,
     },
     /// `VK_ERROR_DEVICE_LOST` from a submission (or injected by
@@ -84,16 +97,24 @@ pub enum GpuError {
         if passes.len() > 1 { format!(" (passes in it: {})", passes.join(" > ")) } else { String::new() }
     )]
     DeviceLost {
+        /// The Vulkan call that reported the loss.
         call: &'static str,
+        /// Which submission through `Context::submit_and_wait` it was (1-based).
         submission: u64,
+        /// Whether `ASPERITY_FAULT` injected the loss rather than the driver.
         injected: bool,
+        /// The last pass marker recorded in the lost submission, if any.
         last_pass: Option<String>,
+        /// Every pass marker the lost submission held, in recording order.
         passes: Vec<String>,
     },
+    /// A request asperity refuses before calling Vulkan (bad size, format, layout, count...); the
+    /// message says what and why.
     #[error("{0}")]
     Invalid(String),
 }
 
+/// Result of the GPU layer's fallible calls.
 pub type GpuResult<T> = Result<T, GpuError>;
 
 /// Maps a `vk::Result` from the named call into a [`GpuError`].

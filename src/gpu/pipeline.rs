@@ -12,12 +12,18 @@ use super::{Context, GpuError, GpuResult, vk_err};
 use ash::vk;
 use std::sync::Arc;
 
+/// A programmable pipeline stage a SPIR-V module is bound to (entry point `main`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum ShaderStage {
+    /// Vertex shader.
     Vertex,
+    /// Tessellation control (hull) shader; its presence enables the tessellation state.
     TessControl,
+    /// Tessellation evaluation (domain) shader.
     TessEvaluation,
+    /// Fragment shader.
     Fragment,
+    /// Compute shader (only in a [`ComputePipelineDesc`]).
     Compute,
 }
 
@@ -42,14 +48,18 @@ impl ShaderStage {
 /// A specialization constant: 32-bit values only (bool as 0/1).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum SpecConstant {
+    /// A boolean, passed to the shader as a 32-bit 0 or 1.
     Bool(bool),
+    /// An unsigned 32-bit integer.
     U32(u32),
+    /// A signed 32-bit integer.
     I32(i32),
     /// Stored as bits so the desc stays `Eq + Hash`.
     F32Bits(u32),
 }
 
 impl SpecConstant {
+    /// An f32 constant, stored as [`SpecConstant::F32Bits`] of `v`.
     pub fn f32(v: f32) -> SpecConstant {
         SpecConstant::F32Bits(v.to_bits())
     }
@@ -62,9 +72,13 @@ impl SpecConstant {
     }
 }
 
+/// One shader stage of a pipeline: its SPIR-V words (entry point `main`) and specialization
+/// constants.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct ShaderStageDesc {
+    /// The stage the module runs at.
     pub stage: ShaderStage,
+    /// The SPIR-V module as 32-bit words (shared, so desc clones are cheap).
     pub spirv: Arc<[u32]>,
     /// (constant_id, value)
     pub specialization: Vec<(u32, SpecConstant)>,
@@ -73,56 +87,82 @@ pub struct ShaderStageDesc {
 /// One f32 vector attribute of an interleaved vertex.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct VertexAttribute {
+    /// Shader input `location` the attribute feeds.
     pub location: u32,
+    /// Byte offset of the attribute within one vertex.
     pub offset: u32,
     /// 1..=4 f32 components.
     pub components: u32,
 }
 
+/// Interleaved vertex input: one buffer at binding 0, advanced per vertex.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Hash)]
 pub struct VertexLayout {
+    /// Bytes per vertex; 0 means no vertex input at all (vertices generated in the shader).
     pub stride: u32,
+    /// The attributes read from each vertex.
     pub attributes: Vec<VertexAttribute>,
 }
 
+/// Primitive topology of the input assembly.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Topology {
+    /// Independent triangles, three vertices each.
     TriangleList,
     /// Patches for tessellation, with this many control points.
     PatchList(u32),
 }
 
+/// How polygons are rasterised.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum PolygonMode {
+    /// Filled triangles.
     Fill,
+    /// Triangle edges only, 1 pixel wide (wireframe; needs `fillModeNonSolid`).
     Line,
 }
 
+/// Which triangle faces are culled.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum CullMode {
+    /// Nothing is culled.
     None,
+    /// Back faces are culled.
     Back,
+    /// Front faces are culled.
     Front,
 }
 
+/// Winding that makes a triangle front-facing, in framebuffer coordinates.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum FrontFace {
+    /// Counter-clockwise triangles are front faces.
     CounterClockwise,
+    /// Clockwise triangles are front faces.
     Clockwise,
 }
 
+/// Depth comparison: the fragment passes when `fragment OP stored` holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum CompareOp {
+    /// Passes when the fragment's depth is less than the stored depth.
     Less,
+    /// Passes when less than or equal.
     LessOrEqual,
+    /// Passes when equal (a depth-prepass re-draw).
     Equal,
+    /// Always passes.
     Always,
 }
 
+/// Depth test and write state; a pipeline with `depth: None` neither tests nor writes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct DepthDesc {
+    /// Whether fragments are depth-tested with [`DepthDesc::compare`].
     pub test: bool,
+    /// Whether passing fragments write their depth.
     pub write: bool,
+    /// The comparison used when `test` is on.
     pub compare: CompareOp,
 }
 
@@ -136,15 +176,19 @@ pub struct DepthBias {
 }
 
 impl DepthBias {
+    /// A depth offset of `constant` (in units of the format's minimum resolvable difference r) plus
+    /// `slope` times the polygon's maximum depth slope.
     pub fn new(constant: f32, slope: f32) -> DepthBias {
         DepthBias {
             constant_bits: constant.to_bits(),
             slope_bits: slope.to_bits(),
         }
     }
+    /// The constant factor, in units of the depth format's resolvable difference r.
     pub fn constant(&self) -> f32 {
         f32::from_bits(self.constant_bits)
     }
+    /// The slope factor, multiplying max|dz/dx, dz/dy|.
     pub fn slope(&self) -> f32 {
         f32::from_bits(self.slope_bits)
     }
@@ -166,41 +210,66 @@ pub enum BlendMode {
     Modulate,
 }
 
+/// Descriptor type of one set-layout binding (always one descriptor per binding).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum BindingKind {
+    /// A uniform buffer (`UNIFORM_BUFFER`).
     UniformBuffer,
+    /// A storage buffer (`STORAGE_BUFFER`).
     StorageBuffer,
+    /// A sampled image with its sampler (`COMBINED_IMAGE_SAMPLER`), read in `ShaderRead` layout.
     CombinedImageSampler,
+    /// A storage image (`STORAGE_IMAGE`), accessed in `General` layout.
     StorageImage,
 }
 
+/// One binding of a descriptor set layout.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct SetLayoutBinding {
+    /// The `binding` number in the shader's `layout(set = s, binding = b)`.
     pub binding: u32,
+    /// What kind of descriptor the binding holds.
     pub kind: BindingKind,
+    /// The stages that may access the binding.
     pub stages: Vec<ShaderStage>,
 }
 
+/// A descriptor set layout; its index in a pipeline's `set_layouts` is the set number.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Hash)]
 pub struct SetLayoutDesc {
+    /// The set's bindings, one descriptor each.
     pub bindings: Vec<SetLayoutBinding>,
 }
 
+/// The pipeline's push-constant block, starting at byte offset 0.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct PushConstantRange {
+    /// The stages that read the block.
     pub stages: Vec<ShaderStage>,
+    /// Size in bytes: a multiple of 4 up to the device's `maxPushConstantsSize`, else pipeline
+    /// creation fails.
     pub size: u32,
 }
 
+/// Everything needed to build a graphics pipeline for dynamic rendering (viewport and scissor are
+/// dynamic state).
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct GraphicsPipelineDesc {
+    /// Name used in error messages.
     pub name: String,
+    /// The shader stages; a tessellation control stage switches tessellation on.
     pub stages: Vec<ShaderStageDesc>,
+    /// The vertex input layout.
     pub vertex: VertexLayout,
+    /// The primitive topology; a [`Topology::PatchList`] requires tessellation stages.
     pub topology: Topology,
+    /// Fill or wireframe rasterisation.
     pub polygon_mode: PolygonMode,
+    /// Face culling.
     pub cull: CullMode,
+    /// Which winding is front-facing.
     pub front_face: FrontFace,
+    /// Depth test/write state (`None`: no depth test or write).
     pub depth: Option<DepthDesc>,
     /// Depth offset of rasterised polygons (None: off).
     pub depth_bias: Option<DepthBias>,
@@ -212,15 +281,22 @@ pub struct GraphicsPipelineDesc {
     /// Rasterisation samples per pixel (1, 2, 4, 8, ...), the count of the
     /// attachments the pipeline draws into.
     pub samples: u32,
+    /// Descriptor set layouts, in set-number order.
     pub set_layouts: Vec<SetLayoutDesc>,
+    /// The push-constant range, if any.
     pub push_constants: Option<PushConstantRange>,
 }
 
+/// Everything needed to build a compute pipeline.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct ComputePipelineDesc {
+    /// Name used in error messages.
     pub name: String,
+    /// The compute stage.
     pub stage: ShaderStageDesc,
+    /// Descriptor set layouts, in set-number order.
     pub set_layouts: Vec<SetLayoutDesc>,
+    /// The push-constant range, if any.
     pub push_constants: Option<PushConstantRange>,
 }
 
@@ -389,6 +465,7 @@ fn modules<'d>(device: &'d ash::Device, stages: &[&ShaderStageDesc]) -> GpuResul
     Ok(m)
 }
 
+/// A built graphics pipeline, owning its layout and set layouts; destroyed on drop.
 pub struct GraphicsPipeline {
     pub(crate) raw: vk::Pipeline,
     pub(crate) layout: vk::PipelineLayout,
@@ -399,6 +476,11 @@ pub struct GraphicsPipeline {
 }
 
 impl GraphicsPipeline {
+    /// Builds the pipeline described by `desc`.
+    /// Errors ([`GpuError::Invalid`]) on a sample count that is not a power of two up to 64, a
+    /// patch list without tessellation stages or with 0 or more than `maxTessellationPatchSize`
+    /// control points, or a bad push-constant size; otherwise a Vulkan error from layout, module or
+    /// pipeline creation.
     pub fn new(ctx: &Context, desc: &GraphicsPipelineDesc) -> GpuResult<GraphicsPipeline> {
         let samples = sample_count(desc.samples)?;
         let device = ctx.device();
@@ -572,6 +654,7 @@ impl GraphicsPipeline {
         }
     }
 
+    /// The description the pipeline was built from.
     pub fn desc(&self) -> &GraphicsPipelineDesc {
         &self.desc
     }
@@ -639,6 +722,7 @@ impl Drop for GraphicsPipeline {
     }
 }
 
+/// A built compute pipeline, owning its layout and set layouts; destroyed on drop.
 pub struct ComputePipeline {
     pub(crate) raw: vk::Pipeline,
     pub(crate) layout: vk::PipelineLayout,
@@ -647,6 +731,8 @@ pub struct ComputePipeline {
 }
 
 impl ComputePipeline {
+    /// Builds the pipeline described by `desc`; errors on a bad push-constant size or a failing
+    /// Vulkan call.
     pub fn new(ctx: &Context, desc: &ComputePipelineDesc) -> GpuResult<ComputePipeline> {
         let device = ctx.device();
         let layout = create_layout(ctx, &desc.name, &desc.set_layouts, &desc.push_constants)?;
@@ -711,7 +797,9 @@ pub struct DescriptorSet {
 
 /// What to write into one binding of a set.
 pub enum DescriptorWrite<'a> {
+    /// A uniform buffer at this binding number (the whole buffer).
     Uniform(u32, &'a Buffer),
+    /// A storage buffer at this binding number (the whole buffer).
     Storage(u32, &'a Buffer),
     /// Image in `ShaderRead` layout.
     Sampled(u32, &'a Image, &'a Sampler),
@@ -720,6 +808,8 @@ pub enum DescriptorWrite<'a> {
 }
 
 impl DescriptorPool {
+    /// A pool for `max_sets` sets (at least 1), with 16 descriptors of each [`BindingKind`] per
+    /// set.
     pub fn new(ctx: &Context, max_sets: u32) -> GpuResult<DescriptorPool> {
         let n = max_sets.max(1) * 16;
         let sizes = [

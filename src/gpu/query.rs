@@ -50,6 +50,8 @@ fn create_pool(
 }
 
 impl TimestampPool {
+    /// A pool of `count` timestamp queries; errors if `count` is 0 or the queue has no valid
+    /// timestamp bits.
     pub fn new(ctx: &Context, count: u32) -> GpuResult<TimestampPool> {
         let bits = ctx.info().timestamp_valid_bits;
         if bits == 0 {
@@ -70,6 +72,7 @@ impl TimestampPool {
         })
     }
 
+    /// Number of timestamp queries in the pool.
     pub fn capacity(&self) -> u32 {
         self.count
     }
@@ -115,6 +118,8 @@ pub struct PipelineStatisticsPool {
 }
 
 impl PipelineStatisticsPool {
+    /// A pool of `count` queries, each counting all 11 statistics; errors if `count` is 0 (the
+    /// device needs `pipelineStatisticsQuery`).
     pub fn new(ctx: &Context, count: u32) -> GpuResult<PipelineStatisticsPool> {
         let all =
             vk::QueryPipelineStatisticFlags::from_raw((1 << PIPELINE_STATISTICS_NAMES.len()) - 1);
@@ -125,6 +130,7 @@ impl PipelineStatisticsPool {
         })
     }
 
+    /// Number of statistics queries in the pool.
     pub fn capacity(&self) -> u32 {
         self.count
     }
