@@ -22,8 +22,10 @@ use serde::{Deserialize, Serialize};
 /// Pixels a ground-truth silhouette must be away for the interior mask.
 pub const INTERIOR_MARGIN_PX: u32 = 2;
 
+/// Options of [`measure`].
 #[derive(Clone, Debug, Default)]
 pub struct AccuracyOptions {
+    /// How the ground truth is traced (shadows, exact normals) and where it is cached.
     pub truth: TruthOptions,
     /// Timed frames for the cost figure (0: untimed).
     pub timed_frames: u32,
@@ -32,15 +34,23 @@ pub struct AccuracyOptions {
 /// Every figure `asperity accuracy --json` prints. Keys are stable.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct AccuracyReport {
+    /// The scene file, as given.
     pub scene: String,
     /// Technique of each material, `material=technique`.
     pub techniques: Vec<String>,
+    /// Frame width in pixels.
     pub width: u32,
+    /// Frame height in pixels.
     pub height: u32,
+    /// uv landing error, height-map texels, over the compared pixels.
     pub uv_error_texels: Percentiles,
+    /// Landing error reprojected to the screen, pixels.
     pub uv_error_pixels: Percentiles,
+    /// Fraction of covered pixels where technique and truth disagree on hit, miss or object.
     pub hit_miss_disagreement: f64,
+    /// Ray-distance error `|d_gpu - d_gt|`, world units.
     pub distance_error: Percentiles,
+    /// Pixels where both hit the same object (the sample of the three error figures).
     pub compared_pixels: u64,
     /// Against the truth the options asked for: shaded with the derived
     /// normal map by default, with the exact normals of the displaced
@@ -52,25 +62,43 @@ pub struct AccuracyReport {
     /// techniques aim at); one of the two is `flip`. `null` unless asked
     /// for ([`Accuracy::add_both_truths`]; `asperity accuracy` always asks).
     pub flip_exact_normals: Option<FlipStats>,
+    /// Whole-frame FLIP against the truth shaded with the derived normal map (see
+    /// `flip_exact_normals`).
     pub flip_derived_normal_map: Option<FlipStats>,
+    /// FLIP over the interior pixels (at least [`INTERIOR_MARGIN_PX`] from a silhouette); `null`
+    /// when there are none.
     pub flip_interior: Option<FlipStats>,
     /// dB; `null` when the images are identical.
     pub psnr: Option<f64>,
+    /// PSNR over the interior pixels, dB; `null` when identical or there are no interior pixels.
     pub psnr_interior: Option<f64>,
+    /// Whole-frame SSIM (the minimum over R, G, B; ranks images, not comparable across tools).
     pub ssim: f64,
+    /// Largest whole-frame difference of any RGB channel, 8-bit steps.
     pub max_abs_lsb: u8,
+    /// Pixels in the interior mask.
     pub interior_pixels: u64,
+    /// uv and pixel errors (and mean FLIP) per 10° bin of the truth's incidence angle.
     pub by_incidence: Vec<IncidenceBin>,
+    /// Whether the ground truth came from the cache.
     pub truth_cache_hit: bool,
+    /// Seconds spent getting the truth: the trace, or the cache read on a hit.
     pub truth_seconds: f64,
+    /// Median GPU time of a timed frame, ms (`null` when untimed).
     pub gpu_ms_median: Option<f64>,
+    /// Median wall-clock time of a timed frame, ms (`null` when untimed).
     pub wall_ms_median: Option<f64>,
 }
 
+/// One measurement: the report and what it was computed from.
 pub struct Accuracy {
+    /// The figures.
     pub report: AccuracyReport,
+    /// The technique's render, with its analysis targets.
     pub render: RenderOutput,
+    /// The ground truth it was compared with.
     pub truth: GroundTruth,
+    /// The full geometric metrics (the report holds a copy of the summary).
     pub geometry: GeometryMetrics,
 }
 

@@ -64,8 +64,11 @@ pub fn remove_stale_temps(dir: &Path, age: std::time::Duration) -> usize {
 /// folders below are caches of their own).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct CacheUsage {
+    /// The folder measured (or cleaned).
     pub dir: PathBuf,
+    /// Regular files directly in it.
     pub files: u64,
+    /// Their total size in bytes.
     pub bytes: u64,
 }
 
@@ -132,14 +135,17 @@ pub struct ContentKey(pub u64);
 pub struct ContentHash(Sha256);
 
 impl ContentHash {
+    /// An empty hash.
     pub fn new() -> ContentHash {
         ContentHash::default()
     }
 
+    /// Appends `bytes` to the hashed stream.
     pub fn write(&mut self, bytes: &[u8]) {
         self.0.update(bytes);
     }
 
+    /// The key: the first 8 bytes of the SHA-256 digest, little-endian.
     pub fn finish(self) -> ContentKey {
         let digest = self.0.finalize();
         let mut first = [0u8; 8];
@@ -171,17 +177,22 @@ pub fn max_input_bytes() -> u64 {
 /// [`InputError`] (or a caller naming the key too) puts in front.
 #[derive(Debug, thiserror::Error)]
 pub enum InputFault {
+    /// Nothing exists at the path.
     #[error("file not found")]
     NotFound,
+    /// The path is not a regular file; says what it is ("a FIFO", "a directory", ...).
     #[error("is {0}, not a regular file")]
     NotRegular(&'static str),
     /// `hint` says how to raise the limit, where it can be raised.
     #[error("{len} bytes; this input is limited to {limit} bytes{hint}")]
     TooLarge {
+        /// The file's size in bytes (or what was read before the limit was hit).
         len: u64,
+        /// The limit in bytes.
         limit: u64,
         hint: &'static str,
     },
+    /// The file could not be opened or read (or, for text, is not UTF-8).
     #[error("cannot read ({0})")]
     Io(std::io::Error),
 }
@@ -190,7 +201,9 @@ pub enum InputFault {
 #[derive(Debug, thiserror::Error)]
 #[error("{}: {fault}", .path.display())]
 pub struct InputError {
+    /// The path as given.
     pub path: PathBuf,
+    /// Why it was not read.
     pub fault: InputFault,
 }
 
@@ -293,20 +306,34 @@ pub fn read_input_text(path: &Path, limit: u64) -> Result<String, InputError> {
     })
 }
 
+/// Why an output file was not written (an atomic write leaves the old file, if any, intact).
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
     /// The OS error is part of the message, not a `source`, so a chain
     /// printed in one line says it once.
     #[error("{}: cannot write ({error})", .path.display())]
     Io {
+        /// The file (or folder) being written.
         path: PathBuf,
+        /// The OS error.
         error: std::io::Error,
     },
+    /// PNG encoding failed (the program's fault, not the path's).
     #[error("{}: cannot encode PNG: {message}", .path.display())]
-    Encode { path: PathBuf, message: String },
+    Encode {
+        /// The output file.
+        path: PathBuf,
+        /// The encoder's message.
+        message: String,
+    },
     /// Refused by [`check_output`] before anything was written.
     #[error("{}: {reason}", .path.display())]
-    Refused { path: PathBuf, reason: String },
+    Refused {
+        /// The refused output path.
+        path: PathBuf,
+        /// Why it was refused.
+        reason: String,
+    },
 }
 
 /// The path is the user's to fix; an encoder failure is the program's.
@@ -482,14 +509,23 @@ pub const LOCK_FILE: &str = ".asperity.lock";
 /// Why a folder could not be locked.
 #[derive(Debug, thiserror::Error)]
 pub enum LockError {
+    /// Another live process holds the folder's lock.
     #[error(
         "{}: held by process {pid}, another run writing to this folder; wait for it or choose another folder",
         .path.display()
     )]
-    Held { path: PathBuf, pid: u32 },
+    Held {
+        /// The lock file.
+        path: PathBuf,
+        /// The holder's process id, read from the lock file.
+        pid: u32,
+    },
+    /// The lock file could not be created, read or removed.
     #[error("{}: cannot lock ({error})", .path.display())]
     Io {
+        /// The lock file's path.
         path: PathBuf,
+        /// The OS error.
         error: std::io::Error,
     },
 }

@@ -39,10 +39,16 @@ pub const MAX_LIGHTS: usize = 4;
 /// (`ASP_POINT_D_MIN`), in world units.
 pub const POINT_D_MIN: f64 = 1e-3;
 
+/// Why a light set or material was refused.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum LightingError {
+    /// More than [`MAX_LIGHTS`] lights were given.
     #[error("{given} lights given, a light set holds at most {MAX_LIGHTS}")]
-    TooManyLights { given: usize },
+    TooManyLights {
+        /// How many were given.
+        given: usize,
+    },
+    /// The Blinn-Phong exponent given was not finite and > 0.
     #[error("Blinn-Phong exponent must be finite and > 0, got {0}")]
     Exponent(f64),
 }
@@ -56,7 +62,10 @@ pub enum LightingError {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Light {
+    /// xyz: direction towards the light (w = 0) or its position (w = 1), in the space shading
+    /// happens in (view space on the GPU, world space in the ground truth).
     pub position_or_direction: [f32; 4],
+    /// rgb: linear colour; a: intensity (`E = rgb · a`, over `max(d², D_MIN²)` for a point light).
     pub color_intensity: [f32; 4],
 }
 
@@ -88,6 +97,7 @@ impl Light {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct LightSet {
+    /// The lights; only the first `count` are used, the rest are zero.
     pub lights: [Light; MAX_LIGHTS],
     /// Lights used, from the front; the shader clamps it to [`MAX_LIGHTS`].
     pub count: u32,
@@ -99,6 +109,7 @@ impl LightSet {
     /// Size in bytes of the std140 (and std430) layout.
     pub const STD140_SIZE: usize = 144;
 
+    /// A set of the given lights (at most [`MAX_LIGHTS`], else [`LightingError::TooManyLights`]).
     pub fn new(lights: &[Light]) -> Result<LightSet, LightingError> {
         if lights.len() > MAX_LIGHTS {
             return Err(LightingError::TooManyLights {
@@ -139,7 +150,9 @@ impl LightSet {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Material {
+    /// rgb: linear albedo in 0..=1; a: specular coefficient `ks`.
     pub albedo_ks: [f32; 4],
+    /// x: Blinn-Phong exponent `n_exp` (> 0); y: ambient factor; z, w: zero padding.
     pub exponent_ambient_pad: [f32; 4],
 }
 
@@ -163,6 +176,7 @@ impl Material {
         })
     }
 
+    /// The std140 (and std430) bytes for a uniform or storage buffer.
     pub fn std140_bytes(&self) -> [u8; Self::STD140_SIZE] {
         let mut out = [0u8; Self::STD140_SIZE];
         put_vec4(&mut out, 0, self.albedo_ks);

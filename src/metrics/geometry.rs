@@ -21,14 +21,20 @@ use serde::{Deserialize, Serialize};
 /// report, and a 0 would read as a perfect score.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Percentiles {
+    /// Median (nearest rank), `None` with no samples.
     pub p50: Option<f64>,
+    /// 95th percentile (nearest rank).
     pub p95: Option<f64>,
+    /// 99th percentile (nearest rank).
     pub p99: Option<f64>,
+    /// Largest sample.
     pub max: Option<f64>,
+    /// Number of samples.
     pub count: u64,
 }
 
 impl Percentiles {
+    /// The percentiles of `v` (sorted in place by `total_cmp`; NaN sorts last).
     pub fn of(mut v: Vec<f64>) -> Percentiles {
         if v.is_empty() {
             return Percentiles::default();
@@ -51,30 +57,48 @@ impl Percentiles {
 /// What the ground truth saw at one pixel.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TruthSample {
+    /// Index of the scene object hit (0-based, the analysis target's id minus 1).
     pub object: u32,
+    /// Unwrapped uv of the exact relief point the view ray hit.
     pub uv: DVec2,
+    /// Distance from the camera to that point, world units.
     pub distance: f64,
+    /// The hit point in world space.
     pub position: DVec3,
+    /// Incidence angle `acos(V·n)` at the hit, degrees (bins [`IncidenceBin`]s).
     pub incidence_deg: f64,
 }
 
 /// What a technique wrote at one pixel (decoded analysis targets).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TechniqueSample {
+    /// Index of the scene object the fragment belongs to (0-based).
     pub object: u32,
+    /// The uv the technique landed on (unwrapped).
     pub uv: DVec2,
+    /// Distance from the camera to the landed point, world units.
     pub distance: f64,
+    /// The pixel's [`status`] code (a hit code; background and miss pixels decode to `None`).
     pub status: u32,
 }
 
 /// Status codes of the analysis target (`glsl/common/outputs.glsl`).
 pub mod status {
+    /// Nothing was drawn (a cleared or discarded pixel).
     pub const BACKGROUND: u32 = 0;
+    /// The technique found the relief.
     pub const HIT: u32 = 1;
+    /// The ray left the relief without a hit.
     pub const MISS: u32 = 2;
+    /// Hit, with the view within ~0.9° of grazing: the tangent-offset denominator was clamped
+    /// (offset bounded).
     pub const CLAMPED: u32 = 3;
+    /// Hit, shaded partly or wholly by the distance fade's flat path instead of the march.
     pub const FADED: u32 = 4;
+    /// A fallback path drew the pixel (reserved: no shipped shader writes it today).
     pub const FALLBACK: u32 = 5;
+    /// The tangent frame was degenerate: no offset, shaded at the rasterised uv with the base
+    /// normal.
     pub const NO_TANGENT: u32 = 6;
 
     /// Statuses that put a surface point in the pixel.
@@ -101,26 +125,40 @@ pub fn decode_analysis(landed: &[[f32; 4]], base: &[[f32; 4]]) -> Vec<Option<Tec
         .collect()
 }
 
+/// The errors of the pixels whose ground-truth incidence falls in one 10° bin.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct IncidenceBin {
+    /// Lower edge of the bin, degrees (inclusive).
     pub from_deg: f64,
+    /// Upper edge, degrees (exclusive; the last bin, 80..90, also takes 90).
     pub to_deg: f64,
+    /// uv landing error in height-map texels over the bin's compared pixels.
     pub uv_error_texels: Percentiles,
+    /// Landing error reprojected to screen pixels over the bin's compared pixels (infinite if a
+    /// point projects off-screen).
     pub uv_error_pixels: Percentiles,
     /// FLIP mean over the bin's compared pixels (filled by the caller that has FLIP values).
     pub flip_mean: Option<f64>,
 }
 
+/// A technique's geometric error against the ground truth (see the module docs for each measure).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct GeometryMetrics {
+    /// uv landing error `|(uv_gpu - uv_gt) * (W, H)|`, height-map texels.
     pub uv_error_texels: Percentiles,
+    /// Distance between the reprojected landed points, screen pixels (infinite where either falls
+    /// behind the camera).
     pub uv_error_pixels: Percentiles,
+    /// Fraction of covered pixels where exactly one side hits or they hit different objects (0 when
+    /// none is covered).
     pub hit_miss_disagreement: f64,
+    /// `|d_gpu - d_gt|`, world units.
     pub distance_error: Percentiles,
     /// Pixels where both hit the same object.
     pub compared_pixels: u64,
     /// Pixels where either hits.
     pub covered_pixels: u64,
+    /// The same errors per 10° incidence bin (9 bins, 0..90°).
     pub by_incidence: Vec<IncidenceBin>,
 }
 

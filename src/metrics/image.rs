@@ -28,19 +28,32 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 /// nv-flip's default viewing condition, used for every FLIP figure here.
 pub const PIXELS_PER_DEGREE: f32 = nv_flip::DEFAULT_PIXELS_PER_DEGREE;
 
+/// Why two images could not be compared.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum MetricsError {
+    /// The two images differ in size.
     #[error("image sizes differ: reference {reference:?}, test {test:?}")]
     SizeMismatch {
+        /// Reference size, (width, height) in pixels.
         reference: (u32, u32),
+        /// Test size, (width, height) in pixels.
         test: (u32, u32),
     },
+    /// The images have no pixels.
     #[error("images are empty (0 pixels)")]
     Empty,
+    /// The mask's length is not the images' pixel count.
     #[error("mask has {mask} entries, the images have {pixels} pixels")]
-    MaskSize { mask: usize, pixels: usize },
+    MaskSize {
+        /// Entries in the mask.
+        mask: usize,
+        /// Pixels in each image (`width * height`).
+        pixels: usize,
+    },
+    /// The mask marks no pixel `true`.
     #[error("mask selects no pixel")]
     EmptyMask,
+    /// `image-compare` refused the SSIM computation (its message).
     #[error("SSIM failed: {0}")]
     Ssim(String),
 }
@@ -48,13 +61,18 @@ pub enum MetricsError {
 /// Statistics of the per-pixel FLIP map (each value in [0, 1]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct FlipStats {
+    /// Mean FLIP over the masked pixels.
     pub mean: f64,
+    /// 95th percentile (nearest rank) over the masked pixels.
     pub p95: f64,
+    /// 99th percentile (nearest rank) over the masked pixels.
     pub p99: f64,
 }
 
+/// Image-error figures of a test image against a reference (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ImageMetrics {
+    /// FLIP statistics over the masked pixels.
     pub flip: FlipStats,
     /// dB; `f64::INFINITY` when the masked pixels are identical (JSON `null`).
     #[serde(serialize_with = "psnr_out", deserialize_with = "psnr_in")]
@@ -71,7 +89,9 @@ pub struct ImageMetrics {
 /// `difference` PNG written beside a failing `actual` image.
 #[derive(Clone, Debug)]
 pub struct ImageComparison {
+    /// The scalar figures.
     pub metrics: ImageMetrics,
+    /// The per-pixel FLIP map in the magma colour map, same size as the inputs.
     pub flip_map: RgbaImage,
     /// Per-pixel FLIP values, row-major (for binned statistics).
     pub flip_values: Vec<f32>,

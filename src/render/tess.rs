@@ -111,30 +111,43 @@ pub fn cull_pad(chord_max_world: f64, m: &MaterialDesc, radius_world: f64) -> f6
 /// What `--explain` reports for one tessellated object.
 #[derive(Clone, Debug, Serialize)]
 pub struct TessReport {
+    /// The object's name in the scene.
     pub object: String,
+    /// The factor mode's name (`fixed`, `distance`, `screen` or `texel`).
     pub mode: String,
+    /// Patches (triangles) in the object's mesh, before culling.
     pub patches: u64,
     /// Patches with an edge whose factor exceeded the device's maximum.
     pub clamped: u64,
     /// Smallest and largest edge factor after clamping.
     pub min_factor: f64,
+    /// Largest edge factor after clamping to 1..=`max_level`.
     pub max_factor: f64,
+    /// The device's `maxTessellationGenerationLevel` the factors clamp at.
     pub max_level: u32,
 }
 
 /// The factor inputs of one material (its tunables), as the TCS reads them.
 #[derive(Clone, Copy, Debug)]
 pub struct FactorParams {
+    /// Index into [`tess_modes`]: 0 fixed, 1 distance, 2 screen, any other texel.
     pub mode: usize,
+    /// The `level` tunable: the fixed factor, and the factor at `near` in distance mode.
     pub level: f64,
+    /// Distance (world units, eye to edge midpoint) at which distance mode gives `level`.
     pub near: f64,
+    /// Distance (world units) at which distance mode falls to factor 1.
     pub far: f64,
+    /// Screen mode's target edge length, pixels per segment.
     pub edge_px: f64,
+    /// Texel mode's target, height-map texels per segment.
     pub texels_per_segment: f64,
+    /// The height map's size `(W, H)` in texels, scaling uv to texels in texel mode.
     pub map_size: DVec2,
 }
 
 impl FactorParams {
+    /// Reads the factor tunables of a material whose height map is `map` = `(W, H)` texels.
     pub fn of(tunables: &ResolvedTunables, map: (u32, u32)) -> FactorParams {
         let param = |name| tunables.get(name);
         FactorParams {

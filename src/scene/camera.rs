@@ -14,25 +14,35 @@ use glam::{DMat3, DMat4, DVec2, DVec3, DVec4};
 /// A ray in world space; `dir` is unit length.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ray {
+    /// Start point, world units.
     pub origin: DVec3,
+    /// Unit direction of travel.
     pub dir: DVec3,
 }
 
 impl Ray {
+    /// The point `origin + t dir`, `t` in world units along the ray.
     pub fn at(&self, t: f64) -> DVec3 {
         self.origin + self.dir * t
     }
 }
 
+/// A pinhole camera: position, orientation, vertical field of view, image size and clip planes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Camera {
+    /// Eye position in world space.
     pub eye: DVec3,
     /// World to view rotation (rows are right, up, -forward).
     pub view_rotation: DMat3,
+    /// Vertical field of view, degrees.
     pub fov_y_deg: f64,
+    /// Image width in pixels.
     pub width: u32,
+    /// Image height in pixels.
     pub height: u32,
+    /// Near clip distance along the view axis, world units (> 0); maps to depth 0.
     pub near: f64,
+    /// Far clip distance along the view axis, world units; maps to depth 1.
     pub far: f64,
 }
 
@@ -98,6 +108,7 @@ impl Camera {
         Camera::look_at(eye, target, up, fov_y_deg, size, clip)
     }
 
+    /// Width over height of the image, in pixels.
     pub fn aspect(&self) -> f64 {
         self.width as f64 / self.height as f64
     }

@@ -70,8 +70,11 @@ pub struct Vertex {
 /// bound to shader `location` (so `gpu/` can build the Vulkan description).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct VertexAttribute {
+    /// Shader input location (0..=6 for [`Vertex::ATTRIBUTES`]).
     pub location: u32,
+    /// Byte offset within a [`Vertex`].
     pub offset: u32,
+    /// Number of f32 components, 1..=4.
     pub components: u32,
 }
 
@@ -101,14 +104,19 @@ impl Vertex {
 /// Why a surface could not be tessellated at the asked density.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum MeshError {
+    /// The surface's parameters are invalid.
     #[error(transparent)]
     Surface(#[from] SurfaceError),
     /// Fewer quads than the surface needs to close into a solid.
     #[error("density {nu}x{nv} is too coarse for this surface: at least {min_u}x{min_v} quads")]
     TooCoarse {
+        /// Quads asked for along u.
         nu: u32,
+        /// Quads asked for along v.
         nv: u32,
+        /// The fewest quads along u the surface needs.
         min_u: u32,
+        /// The fewest quads along v the surface needs.
         min_v: u32,
     },
     /// More than [`MAX_QUADS_PER_SIDE`] or [`MAX_TRIANGLES`].
@@ -118,13 +126,22 @@ pub enum MeshError {
         side = MAX_QUADS_PER_SIDE,
         limit = MAX_TRIANGLES
     )]
-    TooDense { nu: u32, nv: u32, triangles: u64 },
+    TooDense {
+        /// Quads asked for along u.
+        nu: u32,
+        /// Quads asked for along v.
+        nv: u32,
+        /// Triangles that density would make (`2 nu nv`).
+        triangles: u64,
+    },
 }
 
 /// An indexed triangle list (u32 indices, counter-clockwise seen from outside).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Mesh {
+    /// Vertices, [`Vertex::STRIDE`] bytes each when uploaded.
     pub vertices: Vec<Vertex>,
+    /// Triangle indices into `vertices`, three per triangle.
     pub indices: Vec<u32>,
 }
 

@@ -44,7 +44,9 @@ pub enum CurvatureSpan {
 pub struct VdmRequest {
     /// `s`, world units.
     pub height_scale: f64,
+    /// Address mode of the height map (rays wrap or clamp by it).
     pub address: AddressMode,
+    /// How the world size of a texel is given.
     pub texel: TexelSize,
     /// The longest side of the table's texel grid: a larger map is
     /// box-filtered down by the smallest integer factor that fits.
@@ -52,13 +54,19 @@ pub struct VdmRequest {
     /// Also filter down until `S` is at most this many table texels (a
     /// deeper slab makes every traced ray cross more cells).
     pub max_scale_texels: Option<f64>,
+    /// `Nθ`, polar-angle samples (1..=64).
     pub theta_samples: u32,
+    /// `Nφ`, azimuth samples (1..=256).
     pub phi_samples: u32,
+    /// Curvature samples (1..=64; 1 gives the `c = 0` layer only).
     pub curvature_samples: u32,
+    /// What the curvature samples cover.
     pub curvatures: CurvatureSpan,
     /// Cut the curvature samples to `S |c| <= max_bend`.
     pub max_bend: Option<f64>,
+    /// Depth eigen-functions (1..=16; cut to the rank with `fit_rank`).
     pub k: u32,
+    /// Max-view-angle eigen-functions (1..=16; cut to the rank with `fit_rank`).
     pub k_mvm: u32,
     /// Cut `k` and `k_mvm` to the table's rank; otherwise
     /// [`VdmParams::validate`] refuses a value over it.
@@ -84,7 +92,9 @@ pub struct VdmFitPlan {
     pub table: (u32, u32),
     /// The box filter's integer factor (1: the map itself).
     pub factor: u32,
+    /// Why the grid is smaller than the map (`None` when `factor` is 1).
     pub reason: Option<DownsampleReason>,
+    /// The table's parameters on that grid (texel size and curvatures in its units).
     pub params: VdmParams,
     /// The curvature range was cut to [`VdmRequest::max_bend`].
     pub curvature_cut: bool,
@@ -94,10 +104,13 @@ pub struct VdmFitPlan {
 /// parameters.
 #[derive(Clone, Debug)]
 pub struct VdmFit {
+    /// The map the table is built from: the input, or its box-filtered copy.
     pub map: HeightMap,
     /// The box filter's integer factor (1: the map itself).
     pub factor: u32,
+    /// Why the map was filtered down (`None` when `factor` is 1).
     pub reason: Option<DownsampleReason>,
+    /// The table's parameters on `map`'s grid.
     pub params: VdmParams,
     /// The curvature range was cut to [`VdmRequest::max_bend`].
     pub curvature_cut: bool,

@@ -36,55 +36,87 @@ const ALLOWED_FORMATS: &str = "8- or 16-bit PNG, grey, grey+alpha, RGB or RGBA";
 pub enum MapError {
     /// The path does not exist.
     #[error("{}: file not found (expected an {ALLOWED_FORMATS})", .path.display())]
-    NotFound { path: PathBuf },
+    NotFound {
+        /// The path as given.
+        path: PathBuf,
+    },
     /// The path exists but reading it failed (permissions, a directory...).
     #[error("{}: cannot read ({source}); expected an {ALLOWED_FORMATS}", .path.display())]
     Io {
+        /// The file.
         path: PathBuf,
+        /// The OS error.
         source: std::io::Error,
     },
     /// Not a regular file (a FIFO, a device, a folder) or over the size
     /// limit ([`crate::io::max_input_bytes`]); refused before reading.
     #[error("{}: {reason}; expected an {ALLOWED_FORMATS}", .path.display())]
-    Refused { path: PathBuf, reason: String },
+    Refused {
+        /// The file.
+        path: PathBuf,
+        /// What it is or how large, and the limit.
+        reason: String,
+    },
     /// Not an image, not a PNG, or a PNG that is truncated or corrupt.
     #[error("{}: not a readable PNG ({reason}); expected an {ALLOWED_FORMATS}", .path.display())]
-    Undecodable { path: PathBuf, reason: String },
+    Undecodable {
+        /// The file.
+        path: PathBuf,
+        /// The decoder's message, or the format found instead of PNG.
+        reason: String,
+    },
     /// A PNG whose pixel format the loader does not take.
     #[error("{}: unsupported pixel format {found}; allowed: {allowed}", .path.display())]
     UnsupportedFormat {
+        /// The file.
         path: PathBuf,
+        /// The decoder's colour type, e.g. `"Rgb32F"`.
         found: String,
+        /// The accepted formats.
         allowed: &'static str,
     },
     /// A side of zero texels.
     #[error("{}: image is {width}x{height}; both sides must be at least 1 texel", .path.display())]
     ZeroSize {
+        /// The file.
         path: PathBuf,
+        /// Width in texels.
         width: u32,
+        /// Height in texels.
         height: u32,
     },
     /// A side larger than [`MAX_SIDE`].
     #[error("{}: image is {width}x{height}; at most {MAX_SIDE} texels per side are allowed", .path.display())]
     TooLarge {
+        /// The file.
         path: PathBuf,
+        /// Width in texels.
         width: u32,
+        /// Height in texels.
         height: u32,
     },
     /// Writing a map to disk failed.
     #[error("{}: cannot write ({source})", .path.display())]
     Write {
+        /// The file being written.
         path: PathBuf,
+        /// The OS error.
         source: std::io::Error,
     },
     /// The PNG encoder refused the data.
     #[error("PNG encoding failed: {reason}")]
-    Encode { reason: String },
+    Encode {
+        /// The encoder's message.
+        reason: String,
+    },
     /// A numeric parameter (size, generator setting, strength) out of range.
     #[error("`{key}` = {value}: allowed {allowed}")]
     InvalidParameter {
+        /// The parameter's name.
         key: String,
+        /// The rejected value, as written.
         value: String,
+        /// What would have been accepted.
         allowed: String,
     },
 }
@@ -159,17 +191,21 @@ fn read_file(path: &Path) -> Result<Vec<u8>, MapError> {
     })
 }
 
-/// What a PNG's header says, checked as [`decode_png`] checks it, before
+/// What a PNG's header says, checked as the map loaders check it, before
 /// any pixel is decoded.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct PngShape {
+    /// Width in texels (1..=[`MAX_SIDE`]).
     pub width: u32,
+    /// Height in texels (1..=[`MAX_SIDE`]).
     pub height: u32,
+    /// Samples per texel: 1 grey, 2 grey+alpha, 3 RGB, 4 RGBA.
     pub channels: usize,
+    /// Bits per sample (sub-8-bit greyscale and palettes count as 8).
     pub bits: BitDepth,
 }
 
-/// Reads `path`'s PNG header with every check [`read_png`] makes before
+/// Reads `path`'s PNG header with every check [`HeightMap::load`] makes before
 /// decoding (signature, size, colour type), in the same words.
 pub fn probe_png(path: &Path) -> Result<PngShape, MapError> {
     let bytes = read_file(path)?;

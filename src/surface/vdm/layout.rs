@@ -19,12 +19,19 @@ pub const TEXEL_BYTES: usize = 8;
 /// `layerCount = layers`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TextureArray {
+    /// Width of each layer in texels (W for weights, `Nφ` for eigen images).
     pub width: u32,
+    /// Height of each layer in texels (H for weights, `Nθ` for depth eigen images, 1 for MVM eigen
+    /// images).
     pub height: u32,
+    /// Array layers (`G` for weights, `Nc G` for eigen images).
     pub layers: u32,
     /// Addressing along the width (x or φ) and the height (y or θ).
     pub address_u: AddressMode,
+    /// Addressing along the height (y or θ; θ always clamps).
     pub address_v: AddressMode,
+    /// The packed texels, `width * height * layers * TEXEL_BYTES` bytes (not serialised; rebuilt
+    /// from the factors).
     #[serde(skip)]
     pub bytes: Vec<u8>,
 }
@@ -69,15 +76,26 @@ impl TextureArray {
 ///   (φ the uv azimuth of the ray's travel, `-V`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GpuLayout {
+    /// Texel format of all four textures, [`TEXEL_FORMAT`].
     pub format: String,
+    /// Depth eigen-functions `k` (1..=16; `ceil(k / 4)` layers per curvature).
     pub k: u32,
+    /// Max-view-angle eigen-functions (1..=16).
     pub k_mvm: u32,
+    /// `Nθ`, the depth eigen images' height.
     pub theta_samples: u32,
+    /// `Nφ`, the eigen images' width.
     pub phi_samples: u32,
+    /// The curvature samples (texel units) the eigen layers are indexed by.
     pub curvatures: CurvatureRange,
+    /// Depth weights: `W x H`, `G` layers, addressed like the height map.
     pub d_weights: TextureArray,
+    /// Depth eigen-functions: `Nφ x Nθ`, `Nc G` layers (curvature `c`, group `g` at layer `c G +
+    /// g`); repeat in φ, clamp in θ.
     pub d_eigen: TextureArray,
+    /// MVM weights: `W x H`, `ceil(k_mvm / 4)` layers.
     pub mvm_weights: TextureArray,
+    /// MVM eigen-functions: `Nφ x 1`, `Nc ceil(k_mvm / 4)` layers.
     pub mvm_eigen: TextureArray,
 }
 

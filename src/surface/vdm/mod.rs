@@ -7,7 +7,8 @@
 //! - **Units.** `x`, `y` and `d` are in texels of the height map the table
 //!   was built from. The height scale `s` (world units) becomes
 //!   `S = s / world_per_texel` texels, with `world_per_texel` the local world
-//!   size of a texel (for a scene surface [`world_per_texel`]: the square
+//!   size of a texel (for a scene surface
+//!   [`crate::scene::vdm::world_per_texel`]: the square
 //!   root of the world area per texel). Curvature is in texel units,
 //!   `c_tex = c_world · world_per_texel`, positive for a surface convex
 //!   with respect to its outward normal (a sphere of radius r: `+1/r`).
@@ -100,6 +101,8 @@ pub const MAX_K: u32 = 16;
 pub const MAX_ENTRIES: u64 = 1 << 28;
 /// Oversampling columns and power iterations of the randomised SVD.
 pub const OVERSAMPLE: usize = 10;
+/// Power iterations of the randomised SVD (each sharpens the spectrum by one more pass over `A
+/// Aᵀ`).
 pub const POWER_ITERATIONS: usize = 2;
 /// Halvings of the max-view-angle bisection.
 const MVM_BISECTIONS: u32 = 12;
@@ -108,18 +111,31 @@ const MAGIC: &[u8; 8] = b"ASPVDM\0\x01";
 /// Bad parameters, or a file that is not a table.
 #[derive(Debug, thiserror::Error)]
 pub enum VdmError {
+    /// A parameter is out of range ([`VdmParams::validate`]).
     #[error("`{key}` = {value}: allowed {allowed}")]
     InvalidParameter {
+        /// The parameter's name, e.g. `"theta_samples"`.
         key: String,
+        /// The rejected value, as written.
         value: String,
+        /// What would have been accepted.
         allowed: String,
     },
+    /// A table file (or the height map behind it) could not be read.
     #[error(transparent)]
     Read(#[from] crate::io::InputError),
+    /// A table file could not be written to the cache.
     #[error(transparent)]
     Write(#[from] crate::io::OutputError),
+    /// A file in the cache is not a valid table (bad magic, version,
+    /// header or payload size).
     #[error("{path}: not a VDM table ({reason})")]
-    Corrupt { path: PathBuf, reason: String },
+    Corrupt {
+        /// The file that was read.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
 }
 
 /// A parameter out of range is the caller's; a cache file that cannot be
@@ -146,8 +162,11 @@ fn invalid(key: &str, value: impl std::fmt::Display, allowed: &str) -> VdmError 
 /// (texel units): 0 is always a sample, exactly.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CurvatureRange {
+    /// Number of curvature samples (layers), `1..=64`.
     pub count: u32,
+    /// Index `k0` of the sample at exactly `c = 0`; less than `count`.
     pub zero_index: u32,
+    /// Spacing `Δ` between samples in texel units (1/texel); 0 only for a single layer.
     pub step: f64,
 }
 
@@ -205,14 +224,17 @@ impl CurvatureRange {
         (f64::from(k) - f64::from(self.zero_index)) * self.step
     }
 
+    /// Every sample `c_k`, `k in 0..count`, in texel units.
     pub fn values(&self) -> Vec<f64> {
         (0..self.count).map(|k| self.value(k)).collect()
     }
 
+    /// The smallest sample, `c_0` (at most 0).
     pub fn min(&self) -> f64 {
         self.value(0)
     }
 
+    /// The largest sample, `c_{count-1}` (at least 0).
     pub fn max(&self) -> f64 {
         self.value(self.count.saturating_sub(1))
     }
@@ -246,14 +268,18 @@ pub struct VdmParams {
     pub height_scale: f64,
     /// World length of one texel of the map the table is built from.
     pub world_per_texel: f64,
+    /// Address mode of the height map: how rays wrap or clamp at its edges.
     pub address: AddressMode,
     /// `Nθ`, `Nφ`.
     pub theta_samples: u32,
+    /// `Nφ`, azimuth samples over `[0, 2π)`, `1..=256`.
     pub phi_samples: u32,
+    /// The curvature samples, in texel units.
     pub curvatures: CurvatureRange,
     /// Eigen-functions of the depth and of the max-view-angle map, each
     /// `1..=16`.
     pub k: u32,
+    /// Eigen-functions (rank) of the max-view-angle map, `1..=16`.
     pub k_mvm: u32,
 }
 
@@ -278,10 +304,12 @@ impl VdmParams {
         self.height_scale / self.world_per_texel
     }
 
+    /// `θ_i = (i + 0.5) (π/2) / Nθ`, radians from the inward normal.
     pub fn theta(&self, i: u32) -> f64 {
         (f64::from(i) + 0.5) * FRAC_PI_2 / f64::from(self.theta_samples)
     }
 
+    /// `φ_j = (j + 0.5) 2π / Nφ`, radians from `+u` towards `+v`.
     pub fn phi(&self, j: u32) -> f64 {
         (f64::from(j) + 0.5) * TAU / f64::from(self.phi_samples)
     }
@@ -378,8 +406,11 @@ impl VdmParams {
 /// of every `(c, φ)`.
 #[derive(Clone, Debug)]
 pub struct RawTable {
+    /// Height-map width in texels (the table's row count is `width * height`).
     pub width: u32,
+    /// Height-map height in texels.
     pub height: u32,
+    /// The parameters the table was computed with.
     pub params: VdmParams,
     depth: Vec<f32>,
     mvm: Vec<f32>,
@@ -496,6 +527,7 @@ impl RawTable {
         self.mvm[self.row(x, y) * p.mvm_columns() + (ck * p.phi_samples + pj) as usize]
     }
 
+    /// Depth entries: `width * height * Nc * Nθ * Nφ`.
     pub fn entries(&self) -> usize {
         self.depth.len()
     }
@@ -545,16 +577,24 @@ impl RawTable {
 /// entries (columns of norm `sqrt(cols)`) so both factors suit f16.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Compressed {
+    /// Rank of the depth factorisation (at most the requested `k`, cut to the matrix's rank).
     pub k: u32,
+    /// Rank of the max-view-angle factorisation.
     pub k_mvm: u32,
+    /// The depth matrix's leading singular values, largest first.
     pub singular: Vec<f64>,
+    /// The MVM matrix's leading singular values, largest first.
     pub mvm_singular: Vec<f64>,
+    /// Per-texel depth weights, `rows x k` row-major (not serialised; kept in the binary payload).
     #[serde(skip)]
     pub d_weights: Vec<f32>,
+    /// Depth basis, `columns x k` row-major, scaled to unit RMS entries.
     #[serde(skip)]
     pub d_basis: Vec<f32>,
+    /// Per-texel MVM weights, `rows x k_mvm` row-major.
     #[serde(skip)]
     pub mvm_weights: Vec<f32>,
+    /// MVM basis, `mvm columns x k_mvm` row-major, scaled to unit RMS entries.
     #[serde(skip)]
     pub mvm_basis: Vec<f32>,
 }
@@ -624,16 +664,20 @@ fn dot(a: &[f32], b: &[f32]) -> f32 {
 /// `|Δd|` over the entries that hit, in texels.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct DepthError {
+    /// Root-mean-square depth error, texels.
     pub rmse: f64,
     /// To 0.2 % (a histogram on the f32 exponent and 9 mantissa bits).
     pub p95: f64,
+    /// Largest depth error, texels.
     pub max: f64,
+    /// Number of hitting entries compared.
     pub count: u64,
 }
 
 /// How well the factors reproduce the exact table.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Reconstruction {
+    /// Depth error over the entries that hit in the exact table.
     pub depth: DepthError,
     /// Fraction of all entries where `θ_i < θ̂_max` disagrees with the exact
     /// hit.
@@ -757,28 +801,38 @@ pub fn measure(raw: &RawTable, c: &Compressed) -> Reconstruction {
 pub struct VdmStats {
     /// Wall time of the build that made the table (not of a cache load).
     pub seconds: f64,
+    /// Rayon worker threads the build ran on.
     pub threads: usize,
+    /// Depth entries in the table (`width * height * Nc * Nθ * Nφ`).
     pub entries: u64,
     /// The paper's raw size: one byte per depth entry, and per MVM entry.
     pub raw_bytes: u64,
+    /// MVM entries at one byte each, the paper's raw MVM size.
     pub raw_mvm_bytes: u64,
     /// The exact table as held while building (f32).
     pub raw_f32_bytes: u64,
     /// The four RGBA16F textures of [`GpuLayout`].
     pub compressed_bytes: u64,
+    /// Fraction of depth entries that miss (see [`RawTable::miss_fraction`]).
     pub miss_fraction: f64,
     /// Against the f32 factors and against the f16 GPU textures.
     pub f32: Reconstruction,
+    /// Against the factors rounded through f16, as the GPU samples them.
     pub f16: Reconstruction,
 }
 
 /// A built (or loaded) table: parameters, factors, statistics.
 #[derive(Clone, Debug)]
 pub struct VdmTable {
+    /// Height-map width in texels.
     pub width: u32,
+    /// Height-map height in texels.
     pub height: u32,
+    /// The parameters the table was built with.
     pub params: VdmParams,
+    /// The f32 factors.
     pub compressed: Compressed,
+    /// Sizes, build time and reconstruction errors.
     pub stats: VdmStats,
     /// The cache key (height map contents and every parameter).
     pub key: u64,
@@ -802,6 +856,7 @@ struct Header {
 pub struct BuildOptions {
     /// Where cached tables live; `None` disables the cache.
     pub cache_dir: Option<PathBuf>,
+    /// Print progress lines to stderr while computing.
     pub progress: bool,
 }
 
@@ -1098,6 +1153,8 @@ impl VdmTable {
         Ok(())
     }
 
+    /// Reads a table written by [`VdmTable::save`]; errors on an unreadable file or one that is not
+    /// a table of this version ([`VdmError::Corrupt`]).
     pub fn load(path: &Path) -> Result<VdmTable, VdmError> {
         let bytes = crate::io::read_binary_input(path)?;
         VdmTable::from_bytes(&bytes, path)
