@@ -6,5 +6,7 @@
 
 /// Whether fixing the input fixes the error.
 pub trait UserFault {
+    /// True when the user can fix it by changing the input (CLI exit code 2); false for a program
+    /// or machine failure (exit code 1).
     fn is_user_error(&self) -> bool;
 }

@@ -190,6 +190,8 @@ pub enum InputFault {
         len: u64,
         /// The limit in bytes.
         limit: u64,
+        /// Appended to the message verbatim: how to raise the limit, or empty where it cannot be
+        /// raised.
         hint: &'static str,
     },
     /// The file could not be opened or read (or, for text, is not UTF-8).

@@ -12,16 +12,20 @@ use crate::gpu::{
 use crate::shader::{ShaderCompiler, ShaderError};
 use std::time::Duration;
 
+/// Why the self-test could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum SelfTestError {
+    /// A Vulkan, allocation or device failure.
     #[error(transparent)]
     Gpu(#[from] GpuError),
+    /// A self-test shader failed to compile.
     #[error(transparent)]
     Shader(#[from] ShaderError),
 }
 
 /// What the self-test measured.
 pub struct SelfTestResult {
+    /// The read-back target (RGBA8 UNORM, background [`CLEAR`]).
     pub image: image::RgbaImage,
     /// Timestamp interval around the draw.
     pub gpu_time: Duration,

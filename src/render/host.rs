@@ -88,9 +88,13 @@ impl HostTarget {
 /// A host frame's viewport, in framebuffer pixels.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Viewport {
+    /// Left edge, framebuffer pixels.
     pub x: f32,
+    /// Top edge, framebuffer pixels (Vulkan's y down).
     pub y: f32,
+    /// Width in pixels (> 0).
     pub width: f32,
+    /// Height in pixels (> 0).
     pub height: f32,
 }
 
@@ -102,6 +106,7 @@ pub struct FrameInputs {
     /// View to Vulkan clip space (y down, depth 0..1), as the host's own
     /// draws use it.
     pub projection: Mat4,
+    /// Where in the host's targets asperity draws (viewport and scissor).
     pub viewport: Viewport,
     /// The host's frame counter: slot `frame % frames_in_flight` of the
     /// per-frame uniforms is written.

@@ -20,6 +20,7 @@ use std::time::Instant;
 
 /// Binding slot of set 1 for the height map and the albedo map.
 pub const HEIGHT_BINDING: u32 = 1;
+/// Binding slot of set 1 for the albedo map.
 pub const ALBEDO_BINDING: u32 = 3;
 
 /// The three set layouts every technique shares (glsl/common/bindings.glsl):

@@ -18,20 +18,25 @@ use crate::render::prepare::{FrameSlot, ObjectGpu, Prepared};
 /// for ([`crate::render::renderer::COLOR_FORMAT`], RGBA32F analysis, D32F
 /// depth, RGBA8 accumulation), all `width x height`.
 pub struct FrameTargets<'a> {
+    /// The colour target ([`crate::render::renderer::COLOR_FORMAT`]).
     pub color: &'a Image,
     /// With the analysis variants: landed uv/distance/status, base uv.
     pub analysis: Option<(&'a Image, &'a Image)>,
+    /// The D32F depth target, cleared to 1.0 by the main pass.
     pub depth: &'a Image,
     /// Multi-pass plans: the accumulation target and the encode pass's set
     /// sampling it ([`Prepared::encode_set`]).
     pub accumulation: Option<(&'a Image, &'a DescriptorSet)>,
+    /// Width of every target, pixels.
     pub width: u32,
+    /// Height of every target, pixels.
     pub height: u32,
 }
 
 /// Optional queries: timestamps (one before the frame and one after each
 /// pass of [`crate::render::plan::Plan::passes`]) and pipeline statistics.
 pub struct FrameQueries<'a> {
+    /// Timestamp pool with at least one more query than the plan has passes.
     pub timestamps: &'a TimestampPool,
     /// None where the device lacks `pipelineStatisticsQuery`.
     pub statistics: Option<&'a PipelineStatisticsPool>,

@@ -9,10 +9,13 @@ use std::time::Duration;
 /// What one item cost when the renderer built it.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct Cost {
+    /// What was built, e.g. a shader, map or pipeline name.
     pub item: String,
+    /// Wall time it took, milliseconds.
     pub millis: f64,
 }
 
+/// What a render did besides following its plan; printed after the plan by `--explain`.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct RenderReport {
     /// Shader compiles, maps, precomputes, meshes, pipelines, uploads.
@@ -27,6 +30,7 @@ pub struct RenderReport {
 }
 
 impl RenderReport {
+    /// Adds the cost `took` of `item`.
     pub fn record(&mut self, item: impl Into<String>, took: Duration) {
         self.costs.push(Cost {
             item: item.into(),
@@ -34,6 +38,7 @@ impl RenderReport {
         });
     }
 
+    /// Adds an upload of `bytes` bytes of `item`.
     pub fn record_upload(&mut self, item: impl Into<String>, kind: UploadKind, bytes: u64) {
         self.uploads.push(Upload {
             item: item.into(),

@@ -10,12 +10,14 @@ pub struct Std140 {
 }
 
 impl Std140 {
+    /// Appends a `vec4` (16 bytes).
     pub fn vec4(&mut self, v: [f32; 4]) -> &mut Self {
         for x in v {
             self.bytes.extend_from_slice(&x.to_le_bytes());
         }
         self
     }
+    /// Appends an `ivec4` (16 bytes).
     pub fn ivec4(&mut self, v: [i32; 4]) -> &mut Self {
         for x in v {
             self.bytes.extend_from_slice(&x.to_le_bytes());
@@ -29,9 +31,11 @@ impl Std140 {
         }
         self
     }
+    /// Appends an f64 matrix as a `mat4`, rounded to f32 (64 bytes, column-major).
     pub fn dmat4(&mut self, m: DMat4) -> &mut Self {
         self.mat4(m.as_mat4())
     }
+    /// The bytes written so far.
     pub fn bytes(&self) -> &[u8] {
         &self.bytes
     }

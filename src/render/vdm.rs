@@ -43,6 +43,7 @@ const MEMORY_CACHE: usize = 32;
 pub struct VdmPlan {
     /// The height map's size and the table's texel grid.
     pub map: [u32; 2],
+    /// The table's texel grid `[W, H]` after downsampling.
     pub table: [u32; 2],
     /// The box filter's integer factor (1: the map itself).
     pub downsample: u32,
@@ -52,18 +53,22 @@ pub struct VdmPlan {
     pub downsample_reason: Option<&'static str>,
     /// The curvature range was cut to `S |c| <= 0.4`.
     pub curvature_cut: bool,
+    /// The table's parameters (texel size, sampling, curvatures, ranks).
     pub params: VdmParams,
 }
 
 /// How the table was obtained, once built (the render's report).
 #[derive(Clone, Debug, Serialize)]
 pub struct VdmBuilt {
+    /// The material's name in the scene.
     pub material: String,
     /// "built", "disk cache" or "memory cache".
     pub source: &'static str,
+    /// Wall seconds of the build that made the table (also for a table loaded from a cache).
     pub build_seconds: f64,
     /// Reconstruction against the exact table, through f16.
     pub depth_rmse_texels: f64,
+    /// Fraction of entries whose hit/miss the f16 max-view-angle map gets wrong.
     pub hit_miss_disagreement: f64,
 }
 
@@ -109,6 +114,7 @@ pub struct VdmUniform {
 }
 
 impl VdmUniform {
+    /// The uniform block for `table`.
     pub fn of(table: &VdmTable) -> VdmUniform {
         let p = &table.params;
         VdmUniform {

@@ -63,6 +63,7 @@ impl Default for SceneBuilder {
 }
 
 impl SceneBuilder {
+    /// An empty scene with the defaults listed on [`SceneBuilder`].
     pub fn new() -> SceneBuilder {
         SceneBuilder {
             desc: SceneDesc {
@@ -97,11 +98,14 @@ impl SceneBuilder {
         self
     }
 
+    /// Image size in pixels (checked at build as a scene file's `image.size` is).
     pub fn image_size(mut self, width: u32, height: u32) -> Self {
         self.desc.image.size = [width, height];
         self
     }
 
+    /// How materials sample their maps: [`Sampling::Measurement`] (default, the ground truth's
+    /// filter) or hardware filtering.
     pub fn sampling(mut self, sampling: Sampling) -> Self {
         self.desc.image.sampling = sampling;
         self
@@ -113,6 +117,7 @@ impl SceneBuilder {
         self
     }
 
+    /// Replaces the camera.
     pub fn camera(mut self, camera: CameraDesc) -> Self {
         self.desc.camera = camera;
         self
@@ -154,6 +159,7 @@ impl SceneBuilder {
         self
     }
 
+    /// Appends an object (drawn in insertion order; its material must be defined by build time).
     pub fn object(mut self, object: Object) -> Self {
         self.desc.objects.push(object.desc);
         self
@@ -255,6 +261,7 @@ impl Material {
         self
     }
 
+    /// How the material's maps are addressed outside `0..1` uv (repeat or clamp).
     pub fn address(mut self, address: AddressMode) -> Self {
         self.desc.address = address;
         self
@@ -310,20 +317,24 @@ impl Object {
         })
     }
 
+    /// A sphere of `radius` world units about the origin.
     pub fn sphere(radius: f64) -> Object {
         Object::new(BaseSurface::Sphere { radius })
     }
 
+    /// The object's name in reports and errors (default `objectN`, N its 0-based index).
     pub fn name(mut self, name: impl Into<String>) -> Self {
         self.desc.name = Some(name.into());
         self
     }
 
+    /// The material the object is drawn with (must name a [`SceneBuilder::material`]).
     pub fn material(mut self, name: impl Into<String>) -> Self {
         self.desc.material = name.into();
         self
     }
 
+    /// Translation in world units, applied after rotation and scale.
     pub fn translate(mut self, t: [f64; 3]) -> Self {
         self.desc.transform.translation = t;
         self

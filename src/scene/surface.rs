@@ -137,8 +137,11 @@ pub enum SurfaceError {
     /// `key` (as spelled in the scene file) holds `value`, outside `allowed`.
     #[error("{key} = {value} is out of range: must be {allowed}")]
     OutOfRange {
+        /// The key as spelled in the scene file, e.g. `"radius"`.
         key: &'static str,
+        /// The rejected value.
         value: f64,
+        /// The allowed range, in words (e.g. `"finite and > 0"`), quoted after "must be".
         allowed: &'static str,
     },
 }
