@@ -159,7 +159,8 @@ pub struct AdapterInfo {
     pub max_image_dimension_2d: u32,
     /// `timestampPeriod`: nanoseconds per timestamp tick.
     pub timestamp_period_ns: f32,
-    /// Valid bits of a timestamp on the chosen queue family (above 0 on any chosen device).
+    /// Valid bits of a timestamp on the device's queue family: 0 means no timestamps (possible
+    /// only on an external device; asperity picks a family with them).
     pub timestamp_valid_bits: u32,
     /// `timestampComputeAndGraphics`: timestamps are supported on all graphics and compute queues.
     pub timestamp_compute_and_graphics: bool,
@@ -178,12 +179,14 @@ pub struct ExternalDevice {
     pub instance: ash::Instance,
     /// The physical device the host's device was created on.
     pub physical_device: vk::PhysicalDevice,
-    /// The host's logical device; it must outlive the context.
+    /// The host's logical device (Vulkan 1.3, `enabled_features` enabled); it must outlive the
+    /// context and every resource made from it.
     pub device: ash::Device,
-    /// The queue family of `queue`: it must support graphics, compute and timestamps.
+    /// The queue family of `queue`; asperity records graphics and compute work for it, and
+    /// times it only if the family has timestamp bits.
     pub queue_family_index: u32,
-    /// The queue asperity submits its own uploads and work on (shared with the host; asperity
-    /// serialises its own submits).
+    /// The queue asperity submits its own uploads and work on; the host must not use it from
+    /// another thread while asperity submits.
     pub queue: vk::Queue,
     /// What the host enabled at device creation (asperity checks, never
     /// assumes): [`RequiredFeatures::BASE`] at least; a scene needing a

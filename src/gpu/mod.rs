@@ -71,8 +71,8 @@ pub enum GpuError {
     /// No device is usable; the message lists each device's verdict.
     #[error("no suitable Vulkan device: {0}")]
     NoAdapter(String),
-    /// The device (the one picked by name, or the only API-capable one) lacks features the context
-    /// needs.
+    /// The device lacks features the context needs, or (an external device) the host claims
+    /// features the device does not support or left out [`RequiredFeatures::BASE`].
     #[error("device '{device}' lacks required features: {}", missing.join(", "))]
     MissingFeatures {
         /// The device's name.

@@ -34,7 +34,7 @@ pub struct Percentiles {
 }
 
 impl Percentiles {
-    /// The percentiles of `v` (sorted in place by `total_cmp`; NaN sorts last).
+    /// The percentiles of `v` (sorted in place by [`f64::total_cmp`], which orders NaN too).
     pub fn of(mut v: Vec<f64>) -> Percentiles {
         if v.is_empty() {
             return Percentiles::default();
@@ -65,7 +65,8 @@ pub struct TruthSample {
     pub distance: f64,
     /// The hit point in world space.
     pub position: DVec3,
-    /// Incidence angle `acos(V·n)` at the hit, degrees (bins [`IncidenceBin`]s).
+    /// Incidence angle `acos(V·n)` at the hit, degrees (what
+    /// [`IncidenceBin`]s are keyed by).
     pub incidence_deg: f64,
 }
 
@@ -134,8 +135,8 @@ pub struct IncidenceBin {
     pub to_deg: f64,
     /// uv landing error in height-map texels over the bin's compared pixels.
     pub uv_error_texels: Percentiles,
-    /// Landing error reprojected to screen pixels over the bin's compared pixels (infinite if a
-    /// point projects off-screen).
+    /// Landing error reprojected to screen pixels over the bin's compared pixels (infinite where either
+    /// point is behind the camera).
     pub uv_error_pixels: Percentiles,
     /// FLIP mean over the bin's compared pixels (filled by the caller that has FLIP values).
     pub flip_mean: Option<f64>,

@@ -92,9 +92,9 @@ pub struct Viewport {
     pub x: f32,
     /// Top edge, framebuffer pixels (Vulkan's y down).
     pub y: f32,
-    /// Width in pixels (> 0).
+    /// Width in pixels (positive and finite, else the frame is refused).
     pub width: f32,
-    /// Height in pixels (> 0).
+    /// Height in pixels (positive and finite, else the frame is refused).
     pub height: f32,
 }
 

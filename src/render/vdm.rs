@@ -64,7 +64,8 @@ pub struct VdmBuilt {
     pub material: String,
     /// "built", "disk cache" or "memory cache".
     pub source: &'static str,
-    /// Wall seconds of the build that made the table (also for a table loaded from a cache).
+    /// Wall seconds of the build that originally made the table (a cached table reports that
+    /// build, not the load).
     pub build_seconds: f64,
     /// Reconstruction against the exact table, through f16.
     pub depth_rmse_texels: f64,

@@ -159,7 +159,7 @@ impl SceneBuilder {
         self
     }
 
-    /// Appends an object (drawn in insertion order; its material must be defined by build time).
+    /// Appends an object; its material must be defined by the time of [`SceneBuilder::build`].
     pub fn object(mut self, object: Object) -> Self {
         self.desc.objects.push(object.desc);
         self
@@ -261,7 +261,7 @@ impl Material {
         self
     }
 
-    /// How the material's maps are addressed outside `0..1` uv (repeat or clamp).
+    /// How the material's maps are addressed outside `0..1` uv (repeat, clamp or mirrored repeat).
     pub fn address(mut self, address: AddressMode) -> Self {
         self.desc.address = address;
         self

@@ -30,8 +30,7 @@ pub struct TextureArray {
     pub address_u: AddressMode,
     /// Addressing along the height (y or θ; θ always clamps).
     pub address_v: AddressMode,
-    /// The packed texels, `width * height * layers * TEXEL_BYTES` bytes (not serialised; rebuilt
-    /// from the factors).
+    /// The packed texels, `width * height * layers * TEXEL_BYTES` bytes (not serialised).
     #[serde(skip)]
     pub bytes: Vec<u8>,
 }

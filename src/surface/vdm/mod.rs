@@ -121,14 +121,14 @@ pub enum VdmError {
         /// What would have been accepted.
         allowed: String,
     },
-    /// A table file (or the height map behind it) could not be read.
+    /// A table file could not be read (missing, not a regular file, or over the input size limit).
     #[error(transparent)]
     Read(#[from] crate::io::InputError),
     /// A table file could not be written to the cache.
     #[error(transparent)]
     Write(#[from] crate::io::OutputError),
-    /// A file in the cache is not a valid table (bad magic, version,
-    /// header or payload size).
+    /// The file is not a table this build reads (bad magic, truncated or invalid header,
+    /// other version, or factor and payload sizes that disagree with it).
     #[error("{path}: not a VDM table ({reason})")]
     Corrupt {
         /// The file that was read.
