@@ -8,8 +8,8 @@
 //!   was built from. The height scale `s` (world units) becomes
 //!   `S = s / world_per_texel` texels, with `world_per_texel` the local world
 //!   size of a texel (for a scene surface
-//!   [`crate::scene::vdm::world_per_texel`]: the square
-//!   root of the world area per texel). Curvature is in texel units,
+//!   [`crate::scene::vdm::world_per_texel`]: the square root of the world
+//!   area per texel). Curvature is in texel units,
 //!   `c_tex = c_world · world_per_texel`, positive for a surface convex
 //!   with respect to its outward normal (a sphere of radius r: `+1/r`).
 //! - **Entry.** `(x, y)` is the texel centre of column `x`, row `y`
