@@ -71,7 +71,8 @@ fn encode_normal(n: DVec3) -> [i16; 2] {
 }
 
 /// A tangent-space normal map in RG16_SNORM form, row-major like the height
-/// map it matches (row 0 = first PNG row).
+/// map it matches (row `j` at `v = (j + 0.5) / height`: a loaded PNG's top row
+/// is the last row, see `crate::surface::height_map`).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct NormalMap {
     width: u32,
