@@ -191,6 +191,7 @@ fn twin_surfaces() -> Vec<(&'static str, BaseSurface)> {
                 size: [4.0, 3.0],
                 tile: [1.0, 1.0],
                 mirror_u: false,
+                mirror_v: false,
             },
         ),
         (
@@ -199,6 +200,7 @@ fn twin_surfaces() -> Vec<(&'static str, BaseSurface)> {
                 size: [5.0, 2.5],
                 tile: [3.0, 0.75],
                 mirror_u: false,
+                mirror_v: false,
             },
         ),
         (
@@ -207,6 +209,25 @@ fn twin_surfaces() -> Vec<(&'static str, BaseSurface)> {
                 size: [4.0, 3.0],
                 tile: [2.0, 0.5],
                 mirror_u: true,
+                mirror_v: false,
+            },
+        ),
+        (
+            "plane-mirrored-v",
+            BaseSurface::Plane {
+                size: [4.0, 3.0],
+                tile: [2.0, 0.5],
+                mirror_u: false,
+                mirror_v: true,
+            },
+        ),
+        (
+            "plane-mirrored-uv",
+            BaseSurface::Plane {
+                size: [4.0, 3.0],
+                tile: [1.0, 1.5],
+                mirror_u: true,
+                mirror_v: true,
             },
         ),
         ("sphere", BaseSurface::Sphere { radius: 1.5 }),

@@ -226,7 +226,7 @@ height_scale = 0.04
 
 [[objects]]
 name = "wall"
-surface = { kind = "plane", size = [2.0, 2.0], mirror_u = MIRROR }
+surface = { kind = "plane", size = [2.0, 2.0], mirror_u = MIRROR_U, mirror_v = MIRROR_V }
 material = "bricks"
 "#;
 
@@ -247,36 +247,43 @@ bevel = 0.15"#,
     )
     .unwrap();
     let map = desc.generate().unwrap();
-    let w = map.width();
-    let mirrored = HeightMap::from_fn(w, map.height(), BitDepth::Sixteen, |i, j| {
-        map.value(w - 1 - i, j)
-    })
-    .unwrap();
+    let (w, h) = (map.width(), map.height());
     let plain_png = dir.join("bricks.png");
-    let mirrored_png = dir.join("bricks-mirrored.png");
     map.save(&plain_png).unwrap();
-    mirrored.save(&mirrored_png).unwrap();
-    let scene = |png: &Path, mirror: bool| {
+    let scene = |png: &Path, mirror: [bool; 2]| {
         let text = MIRROR_SCENE
             .replace("MAP", &png.display().to_string())
-            .replace("MIRROR", if mirror { "true" } else { "false" });
+            .replace("MIRROR_U", if mirror[0] { "true" } else { "false" })
+            .replace("MIRROR_V", if mirror[1] { "true" } else { "false" });
         inline("mirror", &text, &[], &dir)
     };
-    let plain = scene(&plain_png, false);
-    let mirror = scene(&mirrored_png, true);
-    for technique in ["normal", "bump"] {
-        let a = render(&renderer, &with_technique(&plain, technique), false);
-        let b = render(&renderer, &with_technique(&mirror, technique), false);
-        let c = compare(&a.color, &b.color, None).unwrap();
-        println!(
-            "{technique}: mirrored vs unmirrored FLIP mean {:.2e}, max {} LSB",
-            c.metrics.flip.mean, c.metrics.max_abs_lsb
-        );
-        assert!(
-            c.metrics.flip.mean < 1e-3,
-            "{technique}: mirrored plane differs, FLIP mean {}",
-            c.metrics.flip.mean
-        );
+    let plain = scene(&plain_png, [false, false]);
+    // u mirrored (texel i moved to W - 1 - i), v mirrored (row j to
+    // H - 1 - j), and both: each with its map mirrored the same way.
+    for mirror in [[true, false], [false, true], [true, true]] {
+        let mirrored = HeightMap::from_fn(w, h, BitDepth::Sixteen, |i, j| {
+            let i = if mirror[0] { w - 1 - i } else { i };
+            let j = if mirror[1] { h - 1 - j } else { j };
+            map.value(i, j)
+        })
+        .unwrap();
+        let png = dir.join(format!("bricks-mirrored-{}{}.png", mirror[0], mirror[1]));
+        mirrored.save(&png).unwrap();
+        let other = scene(&png, mirror);
+        for technique in ["normal", "bump", "pom"] {
+            let a = render(&renderer, &with_technique(&plain, technique), false);
+            let b = render(&renderer, &with_technique(&other, technique), false);
+            let c = compare(&a.color, &b.color, None).unwrap();
+            println!(
+                "{technique} mirror {mirror:?}: vs unmirrored FLIP mean {:.2e}, max {} LSB",
+                c.metrics.flip.mean, c.metrics.max_abs_lsb
+            );
+            assert!(
+                c.metrics.flip.mean < 1e-3,
+                "{technique} {mirror:?}: mirrored plane differs, FLIP mean {}",
+                c.metrics.flip.mean
+            );
+        }
     }
     assert_clean(&ctx);
 }
@@ -339,6 +346,7 @@ fn tiled_plane_has_the_same_relief_per_world_unit_flip_below_1e_3() {
         size: [1.0, 1.0],
         tile: [4.0, 4.0],
         mirror_u: false,
+        mirror_v: false,
     };
     first.transform.translation = [0.0, 6.0, 0.0];
     c.desc.objects.insert(0, first);

@@ -10,7 +10,8 @@
 //
 // Parameter packing (BaseSurface::gpu_params):
 //   ASP_SURFACE_PLANE     (size_x, size_z, tile_u, tile_v); tile_u < 0 means
-//                         mirror_u (u -> 1 - u / |tile_u|, w = -1)
+//                         mirror_u (u -> 1 - u / |tile_u|), tile_v < 0
+//                         mirror_v (v -> 1 - v / |tile_v|); w = -1 with one
 //   ASP_SURFACE_SPHERE    (radius, 0, 0, 0)
 //   ASP_SURFACE_CYLINDER  (radius, height, 0, 0)
 //   ASP_SURFACE_TORUS     (major_radius, minor_radius, 0, 0)
@@ -42,15 +43,18 @@ AspSurfacePoint asp_surface_eval(int kind, vec4 params, vec2 uv) {
     AspSurfacePoint s;
     if (kind == ASP_SURFACE_PLANE) {
         bool mirror_u = params.z < 0.0;
+        bool mirror_v = params.w < 0.0;
         float tile_u = abs(params.z);
+        float tile_v = abs(params.w);
         float a = mirror_u ? 1.0 - u / tile_u : u / tile_u;
-        float b = v / params.w;
-        float w = mirror_u ? -1.0 : 1.0;
+        float b = mirror_v ? 1.0 - v / tile_v : v / tile_v;
+        float su = mirror_u ? -1.0 : 1.0;
+        float sv = mirror_v ? -1.0 : 1.0;
         s.p = vec3((a - 0.5) * params.x, 0.0, -(b - 0.5) * params.y);
         s.n = vec3(0.0, 1.0, 0.0);
-        s.pu = vec3(w * params.x / tile_u, 0.0, 0.0);
-        s.pv = vec3(0.0, 0.0, -params.y / params.w);
-        s.w = w;
+        s.pu = vec3(su * params.x / tile_u, 0.0, 0.0);
+        s.pv = vec3(0.0, 0.0, -sv * params.y / tile_v);
+        s.w = su * sv;
         s.shape = vec3(0.0);
     } else if (kind == ASP_SURFACE_SPHERE) {
         float radius = params.x;

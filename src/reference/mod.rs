@@ -315,8 +315,9 @@ impl Prepared {
                 size,
                 tile,
                 mirror_u,
+                mirror_v,
             } => {
-                let geom = plane::PlaneGeom::new(*size, *tile, *mirror_u, &self.map);
+                let geom = plane::PlaneGeom::new(*size, *tile, [*mirror_u, *mirror_v], &self.map);
                 plane::PlaneRay::new(&geom, &local).trace(&geom, self, lo, hi)
             }
             surface => curved::trace(curved::Shape::new(surface)?, self, &local, lo, hi),

@@ -196,12 +196,12 @@ pub(super) struct PlaneGeom {
 }
 
 impl PlaneGeom {
-    pub(super) fn new(size: [f64; 2], tile: [f64; 2], mirror_u: bool, map: &HeightMap) -> Self {
+    pub(super) fn new(size: [f64; 2], tile: [f64; 2], mirror: [bool; 2], map: &HeightMap) -> Self {
         let (w, h) = (f64::from(map.width()), f64::from(map.height()));
         // u = tile_u (x / size_x + 1/2), mirrored tile_u (1/2 - x / size_x);
-        // v = tile_v (1/2 - z / size_z).
-        let au = if mirror_u { -1.0 } else { 1.0 } * tile[0] / size[0];
-        let av = -tile[1] / size[1];
+        // v = tile_v (1/2 - z / size_z), mirrored tile_v (z / size_z + 1/2).
+        let au = if mirror[0] { -1.0 } else { 1.0 } * tile[0] / size[0];
+        let av = if mirror[1] { 1.0 } else { -1.0 } * tile[1] / size[1];
         PlaneGeom {
             kx: au * w,
             cx: 0.5 * tile[0] * w - 0.5,

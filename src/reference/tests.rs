@@ -16,6 +16,7 @@ fn plane(size: f64, tile: [f64; 2], mirror_u: bool) -> BaseSurface {
         size: [size, size],
         tile,
         mirror_u,
+        mirror_v: false,
     }
 }
 
@@ -287,7 +288,7 @@ fn pyramid_bounds_bilinear_cells_not_texel_squares() {
     ] {
         let mut o = object(plane(1.0, tile, false), Some(spike.clone()), s, z0);
         o.address = mode;
-        let geom = PlaneGeom::new([1.0, 1.0], tile, false, &spike);
+        let geom = PlaneGeom::new([1.0, 1.0], tile, [false, false], &spike);
         let prepared = Prepared::new(&o).unwrap();
         // Look at the spike at a grazing 8 degrees, across the texel grid.
         let u = 7.5 / 16.0;
@@ -345,7 +346,7 @@ fn random_map_tiled_and_mirrored_matches_brute_force() {
     ] {
         let mut o = object(plane(1.0, tile, true), Some(noise.clone()), s, z0);
         o.address = mode;
-        let geom = PlaneGeom::new([1.0, 1.0], tile, true, &noise);
+        let geom = PlaneGeom::new([1.0, 1.0], tile, [true, false], &noise);
         let prepared = Prepared::new(&o).unwrap();
         for (el, az) in [(12.0, 30.0), (50.0, 200.0)] {
             let cam = camera(el, az, 1.1, 40.0, 32);
@@ -732,6 +733,7 @@ fn flat_entries_match_the_ground_truth() {
                 size: [8.0, 8.0],
                 tile: [8.0, 8.0],
                 mirror_u: false,
+                mirror_v: false,
             },
             to_world: DMat4::IDENTITY,
             height: Some(map.clone()),

@@ -161,6 +161,7 @@ pub fn plan_table(
             size: [1.0, 1.0],
             tile: [1.0, 1.0],
             mirror_u: false,
+            mirror_v: false,
         },
         1.0,
     ));

@@ -314,6 +314,7 @@ impl Object {
             size: [x, z],
             tile: [1.0, 1.0],
             mirror_u: false,
+            mirror_v: false,
         })
     }
 

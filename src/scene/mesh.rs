@@ -391,11 +391,13 @@ mod tests {
                 size: [4.0, 3.0],
                 tile: [2.0, 3.0],
                 mirror_u: false,
+                mirror_v: false,
             },
             BaseSurface::Plane {
                 size: [4.0, 3.0],
                 tile: [1.0, 1.0],
                 mirror_u: true,
+                mirror_v: false,
             },
             BaseSurface::Sphere { radius: 1.5 },
             BaseSurface::Cylinder {
@@ -419,6 +421,7 @@ mod tests {
             size: [4.0, 2.0],
             tile: [2.0, 1.0],
             mirror_u: false,
+            mirror_v: false,
         };
         let w = Mesh::slab_walls(&plane, -0.1, 0.3).expect("a plane has walls");
         assert_eq!((w.vertices.len(), w.indices.len()), (16, 24));
@@ -540,6 +543,7 @@ mod tests {
             size: [2.0, 2.0],
             tile: [3.0, 1.0],
             mirror_u: true,
+            mirror_v: false,
         };
         let m = Mesh::tessellate(&s, 9, 5).unwrap();
         assert_eq!(m.vertices.len(), 60);
@@ -549,6 +553,7 @@ mod tests {
             size: [2.0, 2.0],
             tile: [3.0, 1.0],
             mirror_u: false,
+            mirror_v: false,
         };
         let plain = Mesh::tessellate(&plain, 9, 5).unwrap();
         assert!(plain.vertices.iter().all(|v| v.w == 1.0));

@@ -43,19 +43,25 @@ use thiserror::Error;
 pub enum BaseSurface {
     /// The rectangle y = 0, normal +y, centred on the origin.
     ///
-    /// `P(u, v) = ((a - 0.5) size_x, 0, -(v / tile_v - 0.5) size_z)` with
-    /// `a = u / tile_u`, or `a = 1 - u / tile_u` when `mirror_u` is set. Without
-    /// mirroring `T = +x`, `B = -z`, `w = +1`; mirrored `T = -x`, `w = -1`,
-    /// which exercises the tangent-sign path of every technique.
+    /// `P(u, v) = ((a - 0.5) size_x, 0, -(b - 0.5) size_z)` with
+    /// `a = u / tile_u` (`1 - u / tile_u` when `mirror_u` is set) and
+    /// `b = v / tile_v` (`1 - v / tile_v` with `mirror_v`). Without mirroring
+    /// `T = +x`, `B = -z`, `w = +1`; `mirror_u` gives `T = -x`, `mirror_v`
+    /// `B = +z`, each flipping the handedness (`w = -1` with one of them,
+    /// `+1` with both), which exercises the tangent-sign path of every
+    /// technique.
     Plane {
         /// World extent along x and z, each finite and > 0.
         size: [f64; 2],
         /// uv repeats across the plane (uv spans `[0, tile]`), each finite and > 0.
         #[serde(default = "unit_tile")]
         tile: [f64; 2],
-        /// Mirror u (`u -> 1 - u`), flipping the handedness to `w = -1`.
+        /// Mirror u (`u -> 1 - u`), flipping the handedness.
         #[serde(default)]
         mirror_u: bool,
+        /// Mirror v (`v -> 1 - v`), flipping the handedness.
+        #[serde(default)]
+        mirror_v: bool,
     },
     /// The sphere of `radius` about the origin.
     ///
@@ -216,20 +222,26 @@ impl BaseSurface {
                 size,
                 tile,
                 mirror_u,
+                mirror_v,
             } => {
                 let a = if mirror_u {
                     1.0 - u / tile[0]
                 } else {
                     u / tile[0]
                 };
-                let b = v / tile[1];
-                let w = if mirror_u { -1.0 } else { 1.0 };
+                let b = if mirror_v {
+                    1.0 - v / tile[1]
+                } else {
+                    v / tile[1]
+                };
+                let su = if mirror_u { -1.0 } else { 1.0 };
+                let sv = if mirror_v { -1.0 } else { 1.0 };
                 SurfacePoint {
                     p: DVec3::new((a - 0.5) * size[0], 0.0, -(b - 0.5) * size[1]),
                     n: DVec3::Y,
-                    pu: DVec3::new(w * size[0] / tile[0], 0.0, 0.0),
-                    pv: DVec3::new(0.0, 0.0, -size[1] / tile[1]),
-                    w,
+                    pu: DVec3::new(su * size[0] / tile[0], 0.0, 0.0),
+                    pv: DVec3::new(0.0, 0.0, -sv * size[1] / tile[1]),
+                    w: su * sv,
                     shape: [0.0; 3],
                 }
             }
@@ -305,7 +317,9 @@ impl BaseSurface {
     /// The handedness `w`, constant over each of these surfaces.
     pub fn handedness(&self) -> f64 {
         match *self {
-            BaseSurface::Plane { mirror_u: true, .. } => -1.0,
+            BaseSurface::Plane {
+                mirror_u, mirror_v, ..
+            } if mirror_u != mirror_v => -1.0,
             _ => 1.0,
         }
     }
@@ -355,8 +369,8 @@ impl BaseSurface {
 
     /// The `(kind, params)` pair `asp_surface_eval` takes.
     ///
-    /// Packing: plane `(size_x, size_z, ±tile_u, tile_v)` with a negative
-    /// `tile_u` meaning `mirror_u`; sphere `(radius, 0, 0, 0)`; cylinder
+    /// Packing: plane `(size_x, size_z, ±tile_u, ±tile_v)` with a negative
+    /// `tile_u` meaning `mirror_u` and a negative `tile_v` `mirror_v`; sphere `(radius, 0, 0, 0)`; cylinder
     /// `(radius, height, 0, 0)`; torus `(major_radius, minor_radius, 0, 0)`.
     pub fn gpu_params(&self) -> (i32, [f32; 4]) {
         match *self {
@@ -364,16 +378,13 @@ impl BaseSurface {
                 size,
                 tile,
                 mirror_u,
+                mirror_v,
             } => {
                 let tile_u = if mirror_u { -tile[0] } else { tile[0] };
+                let tile_v = if mirror_v { -tile[1] } else { tile[1] };
                 (
                     GPU_PLANE,
-                    [
-                        size[0] as f32,
-                        size[1] as f32,
-                        tile_u as f32,
-                        tile[1] as f32,
-                    ],
+                    [size[0] as f32, size[1] as f32, tile_u as f32, tile_v as f32],
                 )
             }
             BaseSurface::Sphere { radius } => (GPU_SPHERE, [radius as f32, 0.0, 0.0, 0.0]),
@@ -401,11 +412,13 @@ mod tests {
                 size: [4.0, 3.0],
                 tile: [2.0, 3.0],
                 mirror_u: false,
+                mirror_v: false,
             },
             BaseSurface::Plane {
                 size: [4.0, 3.0],
                 tile: [2.0, 0.5],
                 mirror_u: true,
+                mirror_v: false,
             },
             BaseSurface::Sphere { radius: 1.5 },
             BaseSurface::Cylinder {
@@ -605,6 +618,7 @@ mod tests {
             size: [4.0, 2.0],
             tile: [2.0, 1.0],
             mirror_u: false,
+            mirror_v: false,
         };
         let e = plain.eval(DVec2::new(0.0, 0.0));
         assert_eq!(e.p, DVec3::new(-2.0, 0.0, 1.0));
@@ -623,6 +637,7 @@ mod tests {
             size: [4.0, 2.0],
             tile: [2.0, 1.0],
             mirror_u: true,
+            mirror_v: false,
         };
         let m = mirrored.eval(DVec2::new(0.0, 0.0));
         assert_eq!(m.p, DVec3::new(2.0, 0.0, 1.0));
@@ -654,6 +669,7 @@ mod tests {
                     size: [1.0, f64::NAN],
                     tile: [1.0, 1.0],
                     mirror_u: false,
+                    mirror_v: false,
                 },
                 "plane.size[1]",
             ),
@@ -662,6 +678,7 @@ mod tests {
                     size: [1.0, 1.0],
                     tile: [0.0, 1.0],
                     mirror_u: false,
+                    mirror_v: false,
                 },
                 "plane.tile[0]",
             ),
@@ -711,6 +728,7 @@ mod tests {
             size: [4.0, 3.0],
             tile: [2.0, 0.5],
             mirror_u: true,
+            mirror_v: false,
         };
         assert_eq!(mirrored.gpu_params(), (GPU_PLANE, [4.0, 3.0, -2.0, 0.5]));
         let torus = BaseSurface::Torus {
@@ -738,6 +756,7 @@ mod tests {
                 size: [4.0, 2.0],
                 tile: [1.0, 1.0],
                 mirror_u: false,
+                mirror_v: false,
             }
         );
         let torus: BaseSurface =

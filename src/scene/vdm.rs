@@ -97,6 +97,7 @@ mod tests {
             size: [2.0, 2.0],
             tile: [2.0, 2.0],
             mirror_u: false,
+            mirror_v: false,
         };
         let mut bricks_p = scene_params(&plane, 0.04);
         // The plane needs no curvature: take cobble-sphere's so that four
@@ -150,6 +151,7 @@ mod tests {
             size: [1.0, 1.0],
             tile: [1.0, 1.0],
             mirror_u: false,
+            mirror_v: false,
         };
         assert_eq!(
             CurvatureRange::from_surfaces(&[(plane.clone(), 1.0)], 0.1, 8),

@@ -210,6 +210,7 @@ mod tests {
                 size: [2.0, 3.0],
                 tile: [2.0, 1.0],
                 mirror_u: true,
+                mirror_v: false,
             },
             BaseSurface::Sphere { radius: 1.5 },
             BaseSurface::Cylinder {
