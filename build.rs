@@ -1,39 +1,145 @@
-//! Link Debian's static glslang and SPIRV-Tools behind shaderc.
+//! Two jobs: link shaderc's C++ libraries, and embed the GLSL sources.
+//!
+//! # Linking (the Debian 12 route)
 //!
 //! Debian 12's `libshaderc_combined.a` is not really combined: it lacks
-//! glslang and SPIRV-Tools. shaderc-sys (feature `prefer-static-linking`)
-//! links that archive; the libraries it needs are appended here, after every
-//! crate's own libraries, in one group so their order does not matter.
+//! glslang and SPIRV-Tools, and `libshaderc.so.1` is under-linked. With the
+//! `shaderc` feature `prefer-static-linking` (and no `SHADERC_LIB_DIR`),
+//! shaderc-sys asks pkg-config, which names `/usr/lib/<arch>-linux-gnu`, and
+//! links `libshaderc_combined.a` from there (bundled into its rlib; the
+//! `-lshaderc` pkg-config also emits is dropped by `--as-needed`, since every
+//! symbol it offers is already defined). This script adds the archives the
+//! combined one lacks through `rustc-link-lib`, so they reach every crate
+//! that depends on asperity, not only asperity's own binaries and tests
+//! (`rustc-link-arg` would).
+//!
+//! The order matters with GNU ld (rust-lld does not care): rustc puts a
+//! crate's `-bundle` static libraries right after that crate's rlib, and
+//! asperity's rlib comes before shaderc-sys's. So `shaderc_combined` is
+//! linked here once more, whole, before the glslang archives: its undefined
+//! references are then resolved by the archives that follow (the copy in
+//! shaderc-sys's rlib is never pulled, every symbol being defined already).
+//! glslang's archives refer to each other in two cycles
+//! (MachineIndependent <-> GenericCodeGen, MachineIndependent <->
+//! OGLCompiler): the two small ones go whole before MachineIndependent.
 //! `scripts/setup.sh` installs `libshaderc-dev`, `glslang-dev` and
 //! `spirv-tools`, which provide these archives.
+//!
+//! With the feature `shaderc-from-source` shaderc-sys builds a real combined
+//! archive from source and nothing is added here.
+//!
+//! # Embedding
+//!
+//! Every file under `glsl/` becomes one entry of a generated table,
+//! `$OUT_DIR/glsl_table.rs`: (path relative to `glsl/`, `include_str!` of the
+//! absolute path), sorted by path. `src/shader/mod.rs` reads it.
+
+use std::path::{Path, PathBuf};
+
+/// (link modifiers, archive), in link order (see the module docs).
+const DEBIAN_ARCHIVES: [(&str, &str); 8] = [
+    ("+whole-archive,-bundle", "shaderc_combined"),
+    ("-bundle", "SPIRV"),
+    ("+whole-archive,-bundle", "GenericCodeGen"),
+    ("+whole-archive,-bundle", "OGLCompiler"),
+    ("-bundle", "MachineIndependent"),
+    ("-bundle", "OSDependent"),
+    ("-bundle", "SPIRV-Tools-opt"),
+    ("-bundle", "SPIRV-Tools"),
+];
 
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
+    link_shaderc();
+    embed_glsl();
+}
+
+fn link_shaderc() {
     println!("cargo:rerun-if-env-changed=ASPERITY_GLSLANG_LIB_DIR");
+    if std::env::var_os("CARGO_FEATURE_SHADERC_FROM_SOURCE").is_some() {
+        return;
+    }
+    if std::env::var("CARGO_CFG_TARGET_OS").as_deref() != Ok("linux") {
+        // The Debian route is Linux only; elsewhere shaderc-sys finds a
+        // shaderc of its own (a Vulkan SDK, or the source build).
+        return;
+    }
+    let arch = std::env::var("CARGO_CFG_TARGET_ARCH").unwrap_or_else(|_| "x86_64".into());
     let dir = std::env::var("ASPERITY_GLSLANG_LIB_DIR")
-        .unwrap_or_else(|_| "/usr/lib/x86_64-linux-gnu".to_string());
+        .unwrap_or_else(|_| format!("/usr/lib/{arch}-linux-gnu"));
+    let missing: Vec<String> = DEBIAN_ARCHIVES
+        .iter()
+        .map(|(_, lib)| format!("{dir}/lib{lib}.a"))
+        .filter(|p| !Path::new(p).is_file())
+        .collect();
+    if !missing.is_empty() {
+        panic!(
+            "asperity links Debian 12's static shaderc, glslang and SPIRV-Tools archives, and \
+             these are missing: {}. Install them (apt-get install libshaderc-dev glslang-dev \
+             spirv-tools; scripts/setup.sh does), point ASPERITY_GLSLANG_LIB_DIR at a folder \
+             that has them, or build shaderc from source with the cargo feature \
+             `shaderc-from-source` (cmake, git, python3 and a C++ compiler; about 8.5 minutes \
+             on 2 cores per clean target directory).",
+            missing.join(", ")
+        );
+    }
     println!("cargo:rustc-link-search=native={dir}");
-    let libs = [
-        "glslang",
-        "MachineIndependent",
-        "GenericCodeGen",
-        "OSDependent",
-        "OGLCompiler",
-        "HLSL",
-        "SPIRV",
-        "glslang-default-resource-limits",
-        "SPIRV-Tools-opt",
-        "SPIRV-Tools",
-    ];
-    let mut group = String::from("-Wl,--start-group");
-    for lib in libs {
-        let path = format!("{dir}/lib{lib}.a");
-        if std::path::Path::new(&path).exists() {
-            group.push(',');
-            group.push_str(&path);
+    for (modifiers, lib) in DEBIAN_ARCHIVES {
+        println!("cargo:rustc-link-lib=static:{modifiers}={lib}");
+    }
+    println!("cargo:rustc-link-lib=dylib=stdc++");
+}
+
+fn embed_glsl() {
+    let manifest = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets it"));
+    let root = manifest.join("glsl");
+    let mut files = Vec::new();
+    walk(&root, &mut files);
+    // (relative path joined with '/', absolute path), sorted by the former
+    // as a string: the order the lookup's binary search assumes.
+    let mut entries: Vec<(String, String)> = files
+        .iter()
+        .map(|path| {
+            let rel = path
+                .strip_prefix(&root)
+                .expect("walked under the root")
+                .components()
+                .map(|c| c.as_os_str().to_str().expect("GLSL paths are UTF-8"))
+                .collect::<Vec<_>>()
+                .join("/");
+            let abs = path.to_str().expect("GLSL paths are UTF-8").to_string();
+            (rel, abs)
+        })
+        .collect();
+    entries.sort();
+    let mut table = String::from(
+        "// Generated by build.rs: every file under glsl/, (relative path, contents).\n\
+         pub(crate) static EMBEDDED_GLSL: &[(&str, &str)] = &[\n",
+    );
+    for (rel, abs) in &entries {
+        table.push_str(&format!("    ({rel:?}, include_str!({abs:?})),\n"));
+    }
+    table.push_str("];\n");
+    let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets it")).join("glsl_table.rs");
+    // Rewritten only when it changes, so an unchanged table rebuilds nothing.
+    if std::fs::read_to_string(&out).ok().as_deref() != Some(table.as_str()) {
+        std::fs::write(&out, table).expect("OUT_DIR is writable");
+    }
+}
+
+/// Every file under `dir`; every folder and file is a rerun trigger (a new
+/// file changes its folder).
+fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
+    println!("cargo:rerun-if-changed={}", dir.display());
+    let entries =
+        std::fs::read_dir(dir).unwrap_or_else(|e| panic!("cannot list {}: {e}", dir.display()));
+    for entry in entries {
+        let path = entry.expect("readable folder entry").path();
+        if path.is_dir() {
+            walk(&path, out);
+        } else {
+            println!("cargo:rerun-if-changed={}", path.display());
+            out.push(path);
         }
     }
-    group.push_str(",--end-group");
-    println!("cargo:rustc-link-arg={group}");
-    println!("cargo:rustc-link-arg=-lstdc++");
 }
