@@ -19,7 +19,7 @@ use asperity::io::default_cache_dir;
 use asperity::reference::truth::TruthOptions;
 use asperity::render::renderer::{RenderOptions, Renderer};
 use asperity::scene::desc::SceneDesc;
-use asperity::shader::{ShaderCompiler, default_glsl_root};
+use asperity::shader::ShaderCompiler;
 use asperity::technique::Catalog;
 
 fn main() -> anyhow::Result<()> {
@@ -35,7 +35,7 @@ fn main() -> anyhow::Result<()> {
         validation: false,
         adapter: None,
     })?;
-    let renderer = Renderer::new(ctx.clone(), ShaderCompiler::new(default_glsl_root())?);
+    let renderer = Renderer::new(ctx.clone(), ShaderCompiler::from_env()?);
     let base = [
         format!("image.size=[{side},{side}]"),
         format!("camera.elevation_deg={elevation}"),

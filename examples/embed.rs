@@ -12,7 +12,7 @@ use ash::vk;
 use asperity::gpu::{Context, ExternalDevice, RequiredFeatures};
 use asperity::render::renderer::{RenderOptions, Renderer};
 use asperity::scene::desc::SceneDesc;
-use asperity::shader::{ShaderCompiler, default_glsl_root};
+use asperity::shader::ShaderCompiler;
 
 fn main() -> anyhow::Result<()> {
     let mut args = std::env::args().skip(1);
@@ -74,7 +74,7 @@ fn main() -> anyhow::Result<()> {
                 queue,
                 enabled_features: RequiredFeatures::ALL,
             })?;
-            let renderer = Renderer::new(ctx, ShaderCompiler::new(default_glsl_root())?);
+            let renderer = Renderer::new(ctx, ShaderCompiler::from_env()?);
             let frame = renderer.render(&scene, &RenderOptions::default())?;
             asperity::io::write_png_atomic(out.as_ref(), &frame.color)?;
             println!(

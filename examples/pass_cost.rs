@@ -12,7 +12,7 @@
 use asperity::gpu::{Context, ContextDesc};
 use asperity::render::renderer::{RenderOptions, Renderer};
 use asperity::scene::desc::SceneDesc;
-use asperity::shader::{ShaderCompiler, default_glsl_root};
+use asperity::shader::ShaderCompiler;
 
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -39,7 +39,7 @@ fn main() -> anyhow::Result<()> {
         validation: false,
         adapter: None,
     })?;
-    let renderer = Renderer::new(ctx, ShaderCompiler::new(default_glsl_root())?);
+    let renderer = Renderer::new(ctx, ShaderCompiler::from_env()?);
     let mut scenes = Vec::new();
     for config in &args[4..] {
         let mut parts = config.split(';');

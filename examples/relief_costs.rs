@@ -16,7 +16,7 @@ use asperity::gpu::{Context, ContextDesc};
 use asperity::reference::truth::TruthOptions;
 use asperity::render::renderer::Renderer;
 use asperity::scene::desc::SceneDesc;
-use asperity::shader::{ShaderCompiler, default_glsl_root};
+use asperity::shader::ShaderCompiler;
 use std::path::Path;
 
 const TECHNIQUES: [&str; 6] = [
@@ -44,7 +44,7 @@ fn main() -> anyhow::Result<()> {
         validation: false,
         adapter: std::env::var("ASPERITY_ADAPTER").ok(),
     })?;
-    let renderer = Renderer::new(ctx.clone(), ShaderCompiler::new(default_glsl_root())?);
+    let renderer = Renderer::new(ctx.clone(), ShaderCompiler::from_env()?);
     let scene_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/bricks-plane.toml");
     println!(
         "bricks-plane {size}x{size}, {frames} timed frames after 1 warm-up, LP_NUM_THREADS={}, device: {}",

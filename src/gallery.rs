@@ -37,9 +37,9 @@ pub enum GalleryError {
 impl UserFault for GalleryError {
     fn is_user_error(&self) -> bool {
         match self {
-            GalleryError::NoScenes | GalleryError::Scene(_) => true,
+            GalleryError::NoScenes | GalleryError::Scene(_) | GalleryError::List { .. } => true,
             GalleryError::Render { source, .. } => source.is_user_error(),
-            GalleryError::List { .. } | GalleryError::Output(_) => false,
+            GalleryError::Output(_) => false,
         }
     }
 }
@@ -60,11 +60,6 @@ pub struct GalleryReport {
     pub techniques: Vec<&'static str>,
     pub entries: Vec<GalleryEntry>,
     pub contact_sheet: PathBuf,
-}
-
-/// The shipped scenes' folder (`assets/scenes` of this crate).
-pub fn default_scene_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes")
 }
 
 /// Every `*.toml` in `dir`, sorted by name.

@@ -5,6 +5,8 @@
 //! hash for its keys ([`ContentHash`]); and inputs read from a user's path
 //! only when they are regular files within a size limit ([`read_input`]),
 //! so a FIFO, a device or a huge file is refused before a byte is read.
+//! Progress of long computations goes through `log` on [`PROGRESS_TARGET`]
+//! ([`progress_line`], [`progress_count`]): the library prints nothing.
 
 use crate::error::UserFault;
 use sha2::{Digest, Sha256};
@@ -13,6 +15,23 @@ use std::path::{Path, PathBuf};
 
 /// The cache folder: `ASPERITY_CACHE_DIR`, else `out/cache`. The ground
 /// truth keeps its files here, the VDM tables in `vdm/` below it.
+/// The `log` target of progress records. A computation the caller asked for
+/// progress (a `progress: true` option) logs them at `Info` on this target:
+/// a line ([`progress_line`]), or a counter ([`progress_count`]) whose
+/// records carry the key-values `done` and `total` (the CLI rewrites one
+/// terminal line with them and ends it when `done == total`).
+pub const PROGRESS_TARGET: &str = "asperity::progress";
+
+/// One progress line (see [`PROGRESS_TARGET`]).
+pub fn progress_line(message: std::fmt::Arguments<'_>) {
+    log::info!(target: PROGRESS_TARGET, "{message}");
+}
+
+/// One step of a counter, `what: done/total unit` (see [`PROGRESS_TARGET`]).
+pub fn progress_count(what: &str, done: usize, total: usize, unit: &str) {
+    log::info!(target: PROGRESS_TARGET, done = done, total = total; "{what}: {done}/{total} {unit}");
+}
+
 pub fn default_cache_dir() -> PathBuf {
     std::env::var_os("ASPERITY_CACHE_DIR")
         .map(PathBuf::from)

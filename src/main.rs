@@ -6,9 +6,9 @@ use anyhow::Context as _;
 use asperity::error::UserFault;
 use asperity::gpu::{Context, ContextDesc};
 use asperity::reference::truth::TruthOptions;
-use asperity::shader::{ShaderCompiler, default_glsl_root};
+use asperity::shader::ShaderCompiler;
 use clap::{Parser, Subcommand};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Most timed frames of one command (`render --frames`, `accuracy --timed`).
@@ -83,8 +83,13 @@ enum Command {
         /// Output folder: <scene>__<technique>.png and contact-sheet.png.
         #[arg(short, long, default_value = "out/gallery")]
         output: PathBuf,
-        /// Scene files (default: every assets/scenes/*.toml).
+        /// Scene files (default: every *.toml in --scene-dir).
         scenes: Vec<PathBuf>,
+        /// The folder whose *.toml files are the scenes when none is named
+        /// (default: assets/scenes in the current folder, else in the
+        /// source tree this binary was built from).
+        #[arg(long, value_name = "DIR")]
+        scene_dir: Option<PathBuf>,
     },
     /// The exact ground truth of a scene (CPU, f64), cached on disk.
     Reference {
@@ -385,14 +390,13 @@ fn check_output_dir(
     )
 }
 
-/// The renderer every command uses: shaders from `glsl/`, VDM tables cached
-/// on disk.
+/// The renderer every command uses: the embedded shaders (or
+/// `ASPERITY_GLSL_DIR`'s), VDM tables cached on disk.
 fn cli_renderer(ctx: &Context) -> anyhow::Result<asperity::render::renderer::Renderer> {
-    Ok(asperity::render::renderer::Renderer::new(
-        ctx.clone(),
-        ShaderCompiler::new(default_glsl_root())?,
+    Ok(
+        asperity::render::renderer::Renderer::new(ctx.clone(), ShaderCompiler::from_env()?)
+            .with_vdm_cache(Some(asperity::surface::vdm::default_cache_dir())),
     )
-    .with_vdm_cache(Some(asperity::surface::vdm::default_cache_dir())))
 }
 
 /// The cache folders: the ground truth's, then the VDM tables'.
@@ -597,9 +601,14 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             println!("wrote {}", output.display());
             check_validation(&ctx)
         }
-        Command::Gallery { output, scenes } => {
+        Command::Gallery {
+            output,
+            scenes,
+            scene_dir,
+        } => {
             let scenes = if scenes.is_empty() {
-                asperity::gallery::scenes_in(&asperity::gallery::default_scene_dir())?
+                let dir = scene_dir.clone().unwrap_or_else(default_scene_dir);
+                asperity::gallery::scenes_in(&dir).map_err(user)?
             } else {
                 scenes.clone()
             };
@@ -688,6 +697,9 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                     truth_cache: (!no_cache).then(asperity::io::default_cache_dir),
                     progress: true,
                     no_report: false,
+                    // The checkout this binary was built from ("unknown"
+                    // once it has moved away).
+                    source_dir: Some(PathBuf::from(env!("CARGO_MANIFEST_DIR"))),
                 },
             )
             .map_err(user)?;
@@ -794,7 +806,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             }
             check_outputs(&[output], &[])?;
             let ctx = context(cli)?;
-            let shaders = ShaderCompiler::new(default_glsl_root())?;
+            let shaders = ShaderCompiler::from_env()?;
             let max = ctx.info().max_tessellation_generation_level as f32;
             if !level.is_finite() || *level < 1.0 {
                 return Err(bad(format!("--level {level}: allowed 1..={max}")));
@@ -834,7 +846,97 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
     }
 }
 
+/// `assets/scenes` in the current folder if there is one, else the source
+/// tree's this binary was built from (if it is still there).
+fn default_scene_dir() -> PathBuf {
+    let here = PathBuf::from("assets/scenes");
+    let built = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes");
+    if !here.is_dir() && built.is_dir() {
+        built
+    } else {
+        here
+    }
+}
+
+/// The CLI's logger: the library's `log` records on stderr. `ASPERITY_LOG`
+/// (off, error, warn, info, debug, trace; default warn) sets the level;
+/// progress records (`io::PROGRESS_TARGET`, logged only by a command that
+/// asked for progress) show at every level but off, a counter rewriting one
+/// line.
+struct StderrLogger {
+    level: log::LevelFilter,
+}
+
+impl log::Log for StderrLogger {
+    fn enabled(&self, meta: &log::Metadata<'_>) -> bool {
+        if meta.target() == asperity::io::PROGRESS_TARGET {
+            self.level != log::LevelFilter::Off
+        } else {
+            meta.level() <= self.level
+        }
+    }
+
+    fn log(&self, record: &log::Record<'_>) {
+        use std::io::Write as _;
+        if !self.enabled(record.metadata()) {
+            return;
+        }
+        // Best effort: a closed stderr is no error.
+        let mut err = std::io::stderr().lock();
+        if record.target() == asperity::io::PROGRESS_TARGET {
+            let kv = record.key_values();
+            let get = |k: &str| kv.get(log::kv::Key::from_str(k)).and_then(|v| v.to_u64());
+            match (get("done"), get("total")) {
+                (Some(done), Some(total)) => {
+                    let _ = write!(err, "\r{}", record.args());
+                    if done >= total {
+                        let _ = writeln!(err);
+                    }
+                }
+                _ => {
+                    let _ = writeln!(err, "{}", record.args());
+                }
+            }
+            return;
+        }
+        let level = match record.level() {
+            log::Level::Error => "error",
+            log::Level::Warn => "warning",
+            log::Level::Info => "info",
+            log::Level::Debug => "debug",
+            log::Level::Trace => "trace",
+        };
+        let _ = writeln!(err, "{level}: {}", record.args());
+    }
+
+    fn flush(&self) {}
+}
+
+/// Installs [`StderrLogger`] at `ASPERITY_LOG`'s level.
+fn install_logger() {
+    let text = std::env::var("ASPERITY_LOG").unwrap_or_default();
+    let level = match text.trim().parse::<log::LevelFilter>() {
+        Ok(level) => level,
+        Err(_) if text.trim().is_empty() => log::LevelFilter::Warn,
+        Err(_) => {
+            eprintln!(
+                "warning: ASPERITY_LOG={text}: not a level (off, error, warn, info, debug, trace); using warn"
+            );
+            log::LevelFilter::Warn
+        }
+    };
+    let shown = if level == log::LevelFilter::Off {
+        level
+    } else {
+        level.max(log::LevelFilter::Info)
+    };
+    if log::set_logger(Box::leak(Box::new(StderrLogger { level }))).is_ok() {
+        log::set_max_level(shown);
+    }
+}
+
 fn main() -> ExitCode {
+    install_logger();
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) if !e.use_stderr() => {

@@ -62,6 +62,7 @@ fn resumed_sweep_has_exactly_the_keys_of_an_uninterrupted_one() {
         truth_cache: Some(dir.join("cache")),
         progress: false,
         no_report: true,
+        source_dir: None,
     };
 
     let whole = run(&renderer, &sweep, &options("whole", false, None)).expect("runs");
@@ -498,6 +499,7 @@ fn a_sweep_killed_by_device_loss_resumes_to_the_uninterrupted_keys() {
         truth_cache: Some(dir.join("cache")),
         progress: false,
         no_report: true,
+        source_dir: None,
     };
     let whole = run(&renderer, &sweep, &options("whole", false)).expect("runs");
     assert_eq!(whole.measured, total);

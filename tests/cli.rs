@@ -132,3 +132,76 @@ fn stale_cache_temps_are_swept_on_start_up_and_cache_clean_empties_the_caches() 
         "clean removes files, not folders"
     );
 }
+
+/// A copy of the binary in a folder outside the source tree, with a copy of
+/// `assets/scenes/brick-photo.toml` and the map it names beside it
+/// (`scenes/`, `maps/`): the shaders come from the binary itself.
+#[test]
+fn a_copied_binary_renders_from_a_folder_outside_the_source_tree() {
+    let dir = std::env::temp_dir().join(format!("asperity-moved-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("scenes")).unwrap();
+    std::fs::create_dir_all(dir.join("maps")).unwrap();
+    let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    assert!(
+        !dir.starts_with(repo),
+        "{} is inside the tree",
+        dir.display()
+    );
+    let bin = dir.join("asperity");
+    std::fs::copy(env!("CARGO_BIN_EXE_asperity"), &bin).unwrap();
+    std::fs::copy(
+        repo.join("assets/scenes/brick-photo.toml"),
+        dir.join("scenes/brick-photo.toml"),
+    )
+    .unwrap();
+    std::fs::copy(
+        repo.join("assets/maps/brick-photo.png"),
+        dir.join("maps/brick-photo.png"),
+    )
+    .unwrap();
+    let moved = |args: &[&str], envs: &[(&str, &str)]| {
+        let mut cmd = Command::new(&bin);
+        cmd.current_dir(&dir)
+            .env_remove("ASPERITY_GLSL_DIR")
+            .env_remove("ASPERITY_LOG")
+            .env("ASPERITY_CACHE_DIR", dir.join("cache"))
+            .args(args);
+        for (k, v) in envs {
+            cmd.env(k, v);
+        }
+        run(&mut cmd)
+    };
+    // pom: a stage with includes (common/relief.glsl and what it includes).
+    let render = [
+        "--validation",
+        "render",
+        "scenes/brick-photo.toml",
+        "-o",
+        "out.png",
+        "--technique",
+        "pom",
+        "--size",
+        "32x32",
+        "--explain",
+    ];
+    let (code, out, err) = moved(&render, &[]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    assert!(out.contains("pom/main.frag"), "{out}");
+    let image = image::open(dir.join("out.png")).unwrap();
+    assert_eq!((image.width(), image.height()), (32, 32));
+
+    // ASPERITY_GLSL_DIR still reads a folder: an empty one has no shaders,
+    // and the error names the folder's file.
+    std::fs::create_dir_all(dir.join("empty-glsl")).unwrap();
+    let empty = dir.join("empty-glsl");
+    let (code, _, err) = moved(&render, &[("ASPERITY_GLSL_DIR", empty.to_str().unwrap())]);
+    assert_ne!(code, 0);
+    assert!(err.contains("empty-glsl/pom/main."), "{err}");
+
+    // ASPERITY_LOG: a word that is no level is said once, then warn applies.
+    let (code, _, err) = moved(&["techniques"], &[("ASPERITY_LOG", "loud")]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("ASPERITY_LOG=loud: not a level"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -18,7 +18,7 @@
 
 mod support;
 
-use asperity::gallery::{default_scene_dir, render_technique, scene_name, scenes_in};
+use asperity::gallery::{render_technique, scene_name, scenes_in};
 use asperity::render::renderer::Renderer;
 use std::path::{Path, PathBuf};
 use support::{assert_clean, context, png_bytes, shaders};
@@ -45,7 +45,7 @@ fn every_technique_on_every_shipped_scene_matches_its_stored_reference() {
     let ctx = context();
     // One renderer: each technique compiles once for all scenes.
     let renderer = Renderer::new(ctx.clone(), shaders());
-    let scenes = scenes_in(&default_scene_dir()).unwrap();
+    let scenes = scenes_in(&Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes")).unwrap();
     assert_eq!(scenes.len(), 6, "shipped scenes: {scenes:?}");
     let techniques = asperity::technique::names();
     let refs = reference_dir();

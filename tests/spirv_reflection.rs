@@ -463,13 +463,12 @@ fn defined_macros(text: &str) -> BTreeSet<String> {
 #[test]
 fn every_define_the_glsl_tests_is_a_variant_the_reflection_compiles() {
     let sc = support::shaders();
-    let root = sc.root().to_path_buf();
     let (mut tested, mut defined) = (BTreeSet::new(), BTreeSet::new());
     for f in sc.list_sources() {
         if f.starts_with("selftest/") || f.starts_with("tests/") {
             continue;
         }
-        let text = std::fs::read_to_string(root.join(&f)).expect("readable GLSL");
+        let text = sc.read("reflection", &f).expect("readable GLSL");
         tested.extend(tested_macros(&text));
         defined.extend(defined_macros(&text));
     }

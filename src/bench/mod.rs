@@ -33,7 +33,6 @@ use crate::render::plan::UploadKind;
 use crate::render::renderer::{RenderError, RenderOptions, Renderer};
 use record::{FullRecord, RecordError, Results, Row};
 use serde::Serialize;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use sweep::{Config, ErrorMetric, Sweep, SweepError};
@@ -76,10 +75,12 @@ pub struct BenchOptions {
     pub limit: Option<usize>,
     /// Ground-truth disk cache (`None`: compute in memory only).
     pub truth_cache: Option<PathBuf>,
-    /// Progress lines on stderr.
+    /// Progress lines through `log` (`io::progress_line`).
     pub progress: bool,
     /// Skip plots, `frontier.md` and `claims.md`.
     pub no_report: bool,
+    /// The git checkout whose commit `meta.json` records (`None`: "unknown").
+    pub source_dir: Option<PathBuf>,
 }
 
 /// What a run did.
@@ -268,9 +269,9 @@ pub fn measure_config(
     })
 }
 
-/// The commit the binary's sources are at (`git rev-parse`), or "unknown".
-pub fn commit() -> String {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+/// The commit the git checkout at `dir` is at (`git rev-parse`, `-dirty`
+/// with uncommitted changes to tracked files), or "unknown".
+pub fn commit(dir: &Path) -> String {
     let git = |args: &[&str]| {
         std::process::Command::new("git")
             .args(args)
@@ -316,7 +317,12 @@ pub fn utc_now() -> String {
     )
 }
 
-fn write_meta(renderer: &Renderer, sweep: &Sweep, out: &Path) -> Result<(), BenchError> {
+fn write_meta(
+    renderer: &Renderer,
+    sweep: &Sweep,
+    out: &Path,
+    source_dir: Option<&Path>,
+) -> Result<(), BenchError> {
     let info = renderer.context().info();
     let path = out.join("meta.json");
     let previous: Vec<serde_json::Value> = std::fs::read_to_string(&path)
@@ -347,7 +353,7 @@ fn write_meta(renderer: &Renderer, sweep: &Sweep, out: &Path) -> Result<(), Benc
         "api_version": info.api_version,
         "timestamp_period_ns": info.timestamp_period_ns,
         "lp_num_threads": std::env::var("LP_NUM_THREADS").ok(),
-        "commit": commit(),
+        "commit": source_dir.map_or_else(|| "unknown".into(), commit),
         "date": utc_now(),
         "asperity_version": env!("CARGO_PKG_VERSION"),
         "timed_frames": sweep.timed_frames,
@@ -373,7 +379,7 @@ pub fn run(
     // again. Held until the report is written.
     let _lock = crate::io::DirLock::acquire(&options.out)?;
     let mut results = Results::open(&options.out, options.resume)?;
-    write_meta(renderer, sweep, &options.out)?;
+    write_meta(renderer, sweep, &options.out, options.source_dir.as_deref())?;
     let todo: Vec<&Config> = sweep
         .configs
         .iter()
@@ -394,8 +400,7 @@ pub fn run(
     }
     let say = |s: String| {
         if options.progress {
-            let mut e = std::io::stderr();
-            let _ = writeln!(e, "{s}");
+            crate::io::progress_line(format_args!("{s}"));
         }
     };
     say(format!(

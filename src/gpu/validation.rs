@@ -39,6 +39,10 @@ impl ValidationCounters {
 /// Keeps at most this many messages: the counters carry the totals.
 const MAX_KEPT: usize = 32;
 
+/// The `log` target of the validation layer's messages: errors at `Error`,
+/// warnings at `Warn`. Each is counted whatever the logger does with it.
+pub const VALIDATION_TARGET: &str = "asperity::validation";
+
 /// # Safety
 /// Called by the validation layer with `user_data` pointing at the
 /// [`ValidationCounters`] registered with the messenger, which outlives it.
@@ -63,16 +67,15 @@ pub(crate) unsafe extern "system" fn messenger_callback(
     };
     let kind = if severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::ERROR) {
         counters.errors.fetch_add(1, Ordering::SeqCst);
+        log::error!(target: VALIDATION_TARGET, "validation layer: {message}");
         "error"
     } else if severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::WARNING) {
         counters.warnings.fetch_add(1, Ordering::SeqCst);
+        log::warn!(target: VALIDATION_TARGET, "validation layer: {message}");
         "warning"
     } else {
         return vk::FALSE;
     };
-    if std::env::var_os("ASPERITY_PRINT_VALIDATION").is_some() {
-        eprintln!("validation {kind}: {message}");
-    }
     if let Ok(mut kept) = counters.messages.lock()
         && kept.len() < MAX_KEPT
     {

@@ -124,7 +124,6 @@ mod tests;
 pub mod truth;
 
 use std::collections::HashMap;
-use std::io::Write;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, LazyLock, Mutex, Weak};
 
@@ -439,12 +438,7 @@ impl PreparedScene<'_> {
                 if progress {
                     let n = done.fetch_add(1, Ordering::Relaxed) + 1;
                     if n * 20 / h as usize != (n - 1) * 20 / h as usize || n == h as usize {
-                        let mut err = std::io::stderr().lock();
-                        // Progress is best effort: a closed stderr is no error.
-                        let _ = write!(err, "\rreference: {n}/{h} rows");
-                        if n == h as usize {
-                            let _ = writeln!(err);
-                        }
+                        crate::io::progress_count("reference", n, h as usize, "rows");
                     }
                 }
                 row
@@ -460,8 +454,8 @@ pub fn trace_ray(scene: &RefScene, ray: &Ray) -> Option<Hit> {
     scene.prepare().trace_ray(ray)
 }
 
-/// One hit per pixel centre of `scene.camera`, row-major; `progress` prints
-/// a row counter to stderr.
+/// One hit per pixel centre of `scene.camera`, row-major; `progress` logs
+/// a row counter (`io::progress_count`).
 pub fn trace_image(scene: &RefScene, progress: bool) -> Vec<Option<Hit>> {
     scene.prepare().trace_image(progress)
 }

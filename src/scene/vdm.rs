@@ -111,7 +111,7 @@ mod tests {
         ] {
             let table = build(&map, &p, &BuildOptions::default()).unwrap();
             let st = &table.stats;
-            eprintln!(
+            println!(
                 "{name}: S = {:.3} texels, c = {:?}, misses {:.3}, f32 {:?}, f16 {:?}",
                 p.scale_texels(),
                 p.curvatures.values(),

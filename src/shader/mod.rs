@@ -1,5 +1,10 @@
 //! The shaderc front end: GLSL from `glsl/` to SPIR-V for Vulkan 1.3.
 //!
+//! - The sources are embedded at build time ([`GlslSource::Embedded`]:
+//!   build.rs generates a table of every file under `glsl/`), so a binary
+//!   runs from any folder after the source tree moves. `ASPERITY_GLSL_DIR`
+//!   ([`GlslSource::from_env`]) reads them from a folder instead, for shader
+//!   development without a rebuild.
 //! - `#include "x.glsl"` resolves relative to the including file, and
 //!   `#include <common/x.glsl>` relative to the `glsl/` root; every file read
 //!   is recorded as a dependency of the stage.
@@ -11,6 +16,7 @@
 //! - A compile error names the file and line (shaderc's `file:line: error`),
 //!   and the caller's label (a technique name) when it gives one.
 
+use std::borrow::Cow;
 use std::cell::RefCell;
 use std::collections::HashMap;
 use std::hash::{DefaultHasher, Hash, Hasher};
@@ -63,18 +69,96 @@ pub struct CompileStats {
     pub compiled: Vec<String>,
 }
 
+include!(concat!(env!("OUT_DIR"), "/glsl_table.rs"));
+
+/// Every file under `glsl/` as embedded at build time: (path relative to
+/// `glsl/`, contents), sorted by path.
+pub fn embedded_sources() -> &'static [(&'static str, &'static str)] {
+    EMBEDDED_GLSL
+}
+
+/// One embedded file by its path relative to `glsl/`.
+pub fn embedded_source(rel: &str) -> Option<&'static str> {
+    EMBEDDED_GLSL
+        .binary_search_by(|(p, _)| (*p).cmp(rel))
+        .ok()
+        .map(|i| EMBEDDED_GLSL[i].1)
+}
+
+/// The variable that makes [`GlslSource::from_env`] read a folder.
+pub const GLSL_DIR_VAR: &str = "ASPERITY_GLSL_DIR";
+
+/// Where a [`ShaderCompiler`] reads GLSL from; `#include` resolves within
+/// the same source.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum GlslSource {
+    /// The `glsl/` tree embedded in the library at build time.
+    Embedded,
+    /// A folder laid out like `glsl/`, read at every compile.
+    Dir(PathBuf),
+}
+
+impl GlslSource {
+    /// `ASPERITY_GLSL_DIR` if set (and not empty), else the embedded tree.
+    pub fn from_env() -> GlslSource {
+        match std::env::var_os(GLSL_DIR_VAR) {
+            Some(dir) if !dir.is_empty() => GlslSource::Dir(PathBuf::from(dir)),
+            _ => GlslSource::Embedded,
+        }
+    }
+
+    /// The path errors name for `rel`.
+    pub fn display_path(&self, rel: &str) -> PathBuf {
+        match self {
+            GlslSource::Embedded => Path::new("glsl (embedded)").join(rel),
+            GlslSource::Dir(dir) => dir.join(rel),
+        }
+    }
+
+    /// The text of `rel` (relative to the root).
+    pub fn read(&self, rel: &str) -> std::io::Result<Cow<'static, str>> {
+        match self {
+            GlslSource::Embedded => embedded_source(rel).map(Cow::Borrowed).ok_or_else(|| {
+                std::io::Error::new(
+                    std::io::ErrorKind::NotFound,
+                    "no such file in the embedded glsl/ tree",
+                )
+            }),
+            GlslSource::Dir(dir) => std::fs::read_to_string(dir.join(rel)).map(Cow::Owned),
+        }
+    }
+
+    /// Every `.glsl`/stage file, relative, sorted.
+    pub fn list(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        match self {
+            GlslSource::Embedded => out.extend(
+                EMBEDDED_GLSL
+                    .iter()
+                    .map(|(p, _)| p.to_string())
+                    .filter(|p| p.ends_with(".glsl") || stage_of(p).is_some()),
+            ),
+            GlslSource::Dir(dir) => walk(dir, dir, &mut out),
+        }
+        out.sort();
+        out
+    }
+}
+
+impl std::fmt::Display for GlslSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            GlslSource::Embedded => write!(f, "embedded glsl/ ({} files)", EMBEDDED_GLSL.len()),
+            GlslSource::Dir(dir) => write!(f, "{} ({GLSL_DIR_VAR})", dir.display()),
+        }
+    }
+}
+
 pub struct ShaderCompiler {
-    root: PathBuf,
+    source: GlslSource,
     compiler: shaderc::Compiler,
     cache: Mutex<HashMap<u64, CacheEntry>>,
     stats: Mutex<CompileStats>,
-}
-
-/// The `glsl/` folder: `ASPERITY_GLSL_DIR` if set, else the crate's own.
-pub fn default_glsl_root() -> PathBuf {
-    std::env::var_os("ASPERITY_GLSL_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("glsl"))
 }
 
 fn stage_of(path: &str) -> Option<(ShaderStage, shaderc::ShaderKind)> {
@@ -110,38 +194,59 @@ fn hash_of(parts: &[&[u8]]) -> u64 {
 }
 
 impl ShaderCompiler {
+    /// A compiler reading the folder `root` (laid out like `glsl/`).
     pub fn new(root: impl Into<PathBuf>) -> Result<ShaderCompiler, ShaderError> {
+        ShaderCompiler::with_source(GlslSource::Dir(root.into()))
+    }
+
+    /// A compiler reading the sources embedded at build time.
+    pub fn embedded() -> Result<ShaderCompiler, ShaderError> {
+        ShaderCompiler::with_source(GlslSource::Embedded)
+    }
+
+    /// A compiler reading [`GlslSource::from_env`]: `ASPERITY_GLSL_DIR` if
+    /// set, else the embedded sources. What the CLI uses.
+    pub fn from_env() -> Result<ShaderCompiler, ShaderError> {
+        ShaderCompiler::with_source(GlslSource::from_env())
+    }
+
+    pub fn with_source(source: GlslSource) -> Result<ShaderCompiler, ShaderError> {
         let compiler = shaderc::Compiler::new().map_err(|e| ShaderError::Init(e.to_string()))?;
         Ok(ShaderCompiler {
-            root: root.into(),
+            source,
             compiler,
             cache: Mutex::new(HashMap::new()),
             stats: Mutex::new(CompileStats::default()),
         })
     }
 
-    pub fn root(&self) -> &Path {
-        &self.root
+    /// Where this compiler reads GLSL from.
+    pub fn source(&self) -> &GlslSource {
+        &self.source
     }
 
     pub fn stats(&self) -> CompileStats {
         self.stats.lock().map(|s| s.clone()).unwrap_or_default()
     }
 
-    fn read(&self, label: &str, rel: &str) -> Result<String, ShaderError> {
-        let path = self.root.join(rel);
-        std::fs::read_to_string(&path).map_err(|source| ShaderError::Read {
-            label: label.to_string(),
-            path,
-            source,
-        })
+    /// The text of `rel` from this compiler's source; `label` prefixes the
+    /// error.
+    pub fn read(&self, label: &str, rel: &str) -> Result<String, ShaderError> {
+        self.source
+            .read(rel)
+            .map(Cow::into_owned)
+            .map_err(|source| ShaderError::Read {
+                label: label.to_string(),
+                path: self.source.display_path(rel),
+                source,
+            })
     }
 
     /// Contents hash of the dependencies a cached entry recorded.
     fn fingerprint(&self, deps: &[String]) -> Option<u64> {
         let mut h = DefaultHasher::new();
         for d in deps {
-            std::fs::read(self.root.join(d)).ok()?.hash(&mut h);
+            self.source.read(d).ok()?.as_bytes().hash(&mut h);
         }
         Some(h.finish())
     }
@@ -267,7 +372,7 @@ impl ShaderCompiler {
         defines: &[(&str, &str)],
         deps: &'a RefCell<Vec<String>>,
     ) -> Result<shaderc::CompileOptions<'a>, ShaderError> {
-        let root = self.root.clone();
+        let root = self.source.clone();
         let mut options =
             shaderc::CompileOptions::new().map_err(|e| ShaderError::Init(e.to_string()))?;
         options.set_target_env(
@@ -291,8 +396,10 @@ impl ShaderCompiler {
                     .join(requested),
             };
             let rel_str = normalise(&rel);
-            let content = std::fs::read_to_string(root.join(&rel_str))
-                .map_err(|e| format!("cannot include {rel_str} (from {requesting}): {e}"))?;
+            let content = root
+                .read(&rel_str)
+                .map_err(|e| format!("cannot include {rel_str} (from {requesting}): {e}"))?
+                .into_owned();
             deps.borrow_mut().push(rel_str.clone());
             Ok(shaderc::ResolvedInclude {
                 resolved_name: rel_str,
@@ -327,10 +434,7 @@ impl ShaderCompiler {
 
     /// Every `.glsl`/stage file under the root, relative, sorted.
     pub fn list_sources(&self) -> Vec<String> {
-        let mut out = Vec::new();
-        walk(&self.root, &self.root, &mut out);
-        out.sort();
-        out
+        self.source.list()
     }
 }
 
@@ -416,6 +520,51 @@ mod tests {
             .to_string();
         assert!(e.contains("my-technique"), "{e}");
         assert!(e.contains("t/bad.frag:3"), "{e}");
+    }
+
+    #[test]
+    fn embedded_sources_compile_with_their_includes() {
+        let sc = ShaderCompiler::embedded().unwrap();
+        assert_eq!(sc.source(), &GlslSource::Embedded);
+        let listed = sc.list_sources();
+        assert!(listed.iter().any(|f| f == "pom/main.frag"), "{listed:?}");
+        let pom = sc.compile("pom", "pom/main.frag", &[]).unwrap();
+        assert!(
+            pom.dependencies.iter().any(|d| d == "common/relief.glsl"),
+            "{:?}",
+            pom.dependencies
+        );
+        sc.check_include("common/height.glsl").unwrap();
+        let e = sc.compile("t", "nope/missing.frag", &[]).unwrap_err();
+        assert!(
+            e.to_string().contains("glsl (embedded)/nope/missing.frag"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_folder_source_resolves_includes_in_that_folder() {
+        let dir = scratch("dir-source");
+        std::fs::write(
+            dir.join("common/height.glsl"),
+            "const float ONLY_HERE = 3.0;\n",
+        )
+        .unwrap();
+        std::fs::write(
+            dir.join("t/a.frag"),
+            "#version 450\n#include <common/height.glsl>\nlayout(location=0) out vec4 c;\nvoid main(){ c = vec4(ONLY_HERE); }\n",
+        )
+        .unwrap();
+        let sc = ShaderCompiler::with_source(GlslSource::Dir(dir.clone())).unwrap();
+        // The folder's common/height.glsl, not the embedded one (which has no
+        // ONLY_HERE): includes come from the same source as the stage.
+        sc.compile("t", "t/a.frag", &[]).unwrap();
+        assert!(
+            ShaderCompiler::embedded()
+                .unwrap()
+                .compile("t", "t/a.frag", &[])
+                .is_err()
+        );
     }
 
     #[test]

@@ -416,7 +416,6 @@ void main() {
     colour = asp_bilinear(h, uv, ASP_ADDRESS_MIRROR_REPEAT) + vec4(g, float(k), 0.0);
 }
 "#;
-        let glsl = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("glsl");
         let compiler = shaderc::Compiler::new().unwrap();
         let mut options = shaderc::CompileOptions::new().unwrap();
         options.set_target_env(
@@ -424,11 +423,11 @@ void main() {
             shaderc::EnvVersion::Vulkan1_3 as u32,
         );
         options.set_include_callback(|name, _, _, _| {
-            let path = glsl.join(name);
-            let content = std::fs::read_to_string(&path).map_err(|e| e.to_string())?;
+            let content = crate::shader::embedded_source(name)
+                .ok_or_else(|| format!("{name} is not in the embedded glsl/ tree"))?;
             Ok(shaderc::ResolvedInclude {
-                resolved_name: path.display().to_string(),
-                content,
+                resolved_name: name.to_string(),
+                content: content.to_string(),
             })
         });
         let asm = compiler

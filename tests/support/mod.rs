@@ -3,7 +3,7 @@
 #![allow(dead_code)]
 
 use asperity::gpu::{Context, ContextDesc};
-use asperity::shader::{ShaderCompiler, default_glsl_root};
+use asperity::shader::ShaderCompiler;
 
 /// A validated context; pair it with [`assert_clean`] at the end of the test.
 pub fn context() -> Context {
@@ -15,7 +15,8 @@ pub fn context() -> Context {
 }
 
 pub fn shaders() -> ShaderCompiler {
-    ShaderCompiler::new(default_glsl_root()).expect("shaderc starts")
+    // The embedded sources (or ASPERITY_GLSL_DIR): what the CLI reads.
+    ShaderCompiler::from_env().expect("shaderc starts")
 }
 
 /// Fails the test if the validation layer reported any error on `ctx`.
@@ -55,7 +56,9 @@ pub fn png_bytes(image: &image::RgbaImage) -> Vec<u8> {
     bytes
 }
 
+#[cfg(all(feature = "metrics", feature = "reference"))]
 use asperity::accuracy::AccuracyOptions;
+#[cfg(feature = "reference")]
 use asperity::reference::truth::{GroundTruth, TruthOptions, ground_truth};
 use asperity::render::renderer::{RenderOptions, RenderOutput, Renderer};
 use asperity::scene::desc::{LoadedScene, SceneDesc};
@@ -107,6 +110,7 @@ pub fn render_analysis(r: &Renderer, scene: &LoadedScene) -> RenderOutput {
 }
 
 /// Accuracy options with the ground truth cached under `cache`, untimed.
+#[cfg(all(feature = "metrics", feature = "reference"))]
 pub fn truth_options(cache: &Path) -> AccuracyOptions {
     AccuracyOptions {
         truth: TruthOptions {
@@ -118,6 +122,7 @@ pub fn truth_options(cache: &Path) -> AccuracyOptions {
 }
 
 /// The ground truth of `scene`, cached under `cache`.
+#[cfg(feature = "reference")]
 pub fn truth(scene: &LoadedScene, cache: &Path, shadows: bool) -> GroundTruth {
     ground_truth(
         scene,

@@ -70,19 +70,19 @@
 //! GPU ([`GpuLayout`]).
 
 pub mod layout;
+mod par;
 mod svd;
 #[cfg(test)]
 mod tests;
 mod trace;
 
 use std::f64::consts::{FRAC_PI_2, TAU};
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use glam::DVec3;
-use rayon::prelude::*;
+use par::*;
 use serde::{Deserialize, Serialize};
 
 pub use layout::{GpuLayout, TextureArray};
@@ -387,7 +387,7 @@ pub struct RawTable {
 
 impl RawTable {
     /// Computes every entry exactly (rayon over texels, deterministic);
-    /// `progress` prints a line to stderr.
+    /// `progress` logs a texel counter (`io::progress_count`).
     pub fn compute(
         map: &HeightMap,
         params: &VdmParams,
@@ -453,11 +453,7 @@ impl RawTable {
                 if progress {
                     let n = done.fetch_add(1, Ordering::Relaxed) + 1;
                     if n * 20 / rows != (n - 1) * 20 / rows || n == rows {
-                        let mut err = std::io::stderr().lock();
-                        let _ = write!(err, "\rvdm: {n}/{rows} texels");
-                        if n == rows {
-                            let _ = writeln!(err);
-                        }
+                        crate::io::progress_count("vdm", n, rows, "texels");
                     }
                 }
             });
@@ -872,10 +868,10 @@ pub fn build(
     let start = Instant::now();
     let raw = RawTable::compute(map, params, options.progress)?;
     if options.progress {
-        eprintln!(
+        crate::io::progress_line(format_args!(
             "vdm: factorising (k = {}, k_mvm = {})",
             params.k, params.k_mvm
-        );
+        ));
     }
     let compressed = raw.factorize(params.k as usize, params.k_mvm as usize);
     let f32_err = measure(&raw, &compressed);
@@ -888,7 +884,7 @@ pub fn build(
         compressed,
         stats: VdmStats {
             seconds: 0.0,
-            threads: rayon::current_num_threads(),
+            threads: par::threads(),
             entries,
             raw_bytes: entries,
             raw_mvm_bytes: raw.mvm.len() as u64,

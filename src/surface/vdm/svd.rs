@@ -6,7 +6,7 @@
 //! number of row chunks summed in order, so the result does not depend on
 //! the number of threads.
 
-use rayon::prelude::*;
+use super::par::*;
 
 /// Row chunks of the `Aᵀ X` reduction (fixed, for determinism).
 const CHUNKS: usize = 64;

@@ -184,12 +184,18 @@ fn raw_table_is_deterministic_and_matches_the_tracer() {
     let map = cobbles();
     let p = params(1.5, CurvatureRange::covering(-0.1, 0.1, 4));
     let a = RawTable::compute(&map, &p, false).unwrap();
+    // One thread gives the same table as the pool (without the `parallel`
+    // feature the build is sequential anyway).
+    #[cfg(feature = "parallel")]
     let one = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
         .unwrap();
-    let b = one.install(|| RawTable::compute(&map, &p, false).unwrap());
-    assert!(a.depth == b.depth && a.mvm == b.mvm);
+    #[cfg(feature = "parallel")]
+    {
+        let b = one.install(|| RawTable::compute(&map, &p, false).unwrap());
+        assert!(a.depth == b.depth && a.mvm == b.mvm);
+    }
     let tracer = Tracer::new(&map, p.address, 1.5);
     for (x, y, ti, pj, ck) in [(0, 0, 0, 0, 0), (5, 9, 3, 11, 3), (31, 31, 2, 15, 1)] {
         let want = tracer.depth(
@@ -203,7 +209,10 @@ fn raw_table_is_deterministic_and_matches_the_tracer() {
     }
     // The factorisation is deterministic too.
     let fa = a.factorize(4, 2);
+    #[cfg(feature = "parallel")]
     let fb = one.install(|| a.factorize(4, 2));
+    #[cfg(not(feature = "parallel"))]
+    let fb = a.factorize(4, 2);
     assert_eq!(fa, fb);
 }
 
