@@ -40,7 +40,7 @@ impl ValidationCounters {
 const MAX_KEPT: usize = 32;
 
 /// The `log` target of the validation layer's messages: errors at `Error`,
-/// warnings at `Warn`. Each is counted whatever the logger does with it.
+/// warnings at `Info`. Each is counted whatever the logger does with it.
 pub const VALIDATION_TARGET: &str = "asperity::validation";
 
 /// # Safety
@@ -71,7 +71,9 @@ pub(crate) unsafe extern "system" fn messenger_callback(
         "error"
     } else if severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::WARNING) {
         counters.warnings.fetch_add(1, Ordering::SeqCst);
-        log::warn!(target: VALIDATION_TARGET, "validation layer: {message}");
+        // At info: the CLI (default level warn) stays quiet about
+        // warnings, as before; errors fail the command anyway.
+        log::info!(target: VALIDATION_TARGET, "validation layer: {message}");
         "warning"
     } else {
         return vk::FALSE;
