@@ -3,8 +3,9 @@
 //! Cargo features (default: `cli`, which turns on every other but
 //! `shaderc-from-source`): with `default-features = false` the crate is the
 //! renderer alone (ash, glam, gpu-allocator, image, shaderc, the scene
-//! format). `metrics` adds the image metrics (nv-flip, image-compare),
-//! `reference` the CPU ground truth (rayon), both together `accuracy`,
+//! format). `metrics` adds the image and geometric metrics (nv-flip,
+//! image-compare), `reference` the CPU ground truth and `accuracy` (with
+//! `metrics` and `parallel`),
 //! `bench` the sweeps and their plots (plotters), `parallel` a VDM table
 //! build on every core (rayon; sequential without it, same table), `cli`
 //! the `asperity` binary (clap, anyhow). `shaderc-from-source` builds
