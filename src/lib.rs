@@ -17,11 +17,11 @@
 //! use asperity::gpu::{Context, ContextDesc};
 //! use asperity::render::renderer::Renderer;
 //! use asperity::scene::build::{Material, Object, SceneBuilder};
-//! use asperity::shader::{default_glsl_root, ShaderCompiler};
+//! use asperity::shader::ShaderCompiler;
 //! use asperity::surface::generators::{Bricks, GeneratorDesc, MapSize};
 //!
 //! let ctx = Context::new(&ContextDesc { validation: true, ..Default::default() })?;
-//! let renderer = Renderer::new(ctx.clone(), ShaderCompiler::new(default_glsl_root())?);
+//! let renderer = Renderer::new(ctx.clone(), ShaderCompiler::from_env()?);
 //! let mut p99 = Vec::new();
 //! for technique in ["pom", "normal"] {
 //!     let scene = SceneBuilder::new()
@@ -47,15 +47,30 @@
 //! assert_eq!(ctx.validation_report().errors, 0);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
+//!
+//! Cargo features (default: `cli`, which turns on every other but
+//! `shaderc-from-source`): with `default-features = false` the crate is the
+//! renderer alone (ash, glam, gpu-allocator, image, shaderc, the scene
+//! format). `metrics` adds the image and geometric metrics (nv-flip,
+//! image-compare), `reference` the CPU ground truth and `accuracy` (with
+//! `metrics` and `parallel`),
+//! `bench` the sweeps and their plots (plotters), `parallel` a VDM table
+//! build on every core (rayon; sequential without it, same table), `cli`
+//! the `asperity` binary (clap, anyhow). `shaderc-from-source` builds
+//! shaderc from source instead of linking Debian 12's static archives.
 
+#[cfg(all(feature = "metrics", feature = "reference"))]
 pub mod accuracy;
+#[cfg(feature = "bench")]
 pub mod bench;
 pub mod error;
 pub mod gallery;
 pub mod gpu;
 pub mod io;
 pub mod lighting;
+#[cfg(feature = "metrics")]
 pub mod metrics;
+#[cfg(feature = "reference")]
 pub mod reference;
 pub mod render;
 pub mod scene;

@@ -17,7 +17,7 @@ use asperity::glam::{Mat4, Vec3};
 use asperity::render::host::HostTarget;
 use asperity::render::renderer::Renderer;
 use asperity::scene::desc::SceneDesc;
-use asperity::shader::{ShaderCompiler, default_glsl_root};
+use asperity::shader::ShaderCompiler;
 use engine::{COLOR_FORMAT, DEPTH_FORMAT, Engine, EngineDesc, Error, VALIDATION_ERRORS};
 
 fn run() -> Result<(), Error> {
@@ -53,7 +53,7 @@ fn run() -> Result<(), Error> {
         cube: true,
     })?;
     let rgba = {
-        let renderer = Renderer::new(engine.asperity_context()?, ShaderCompiler::new(default_glsl_root())?);
+        let renderer = Renderer::new(engine.asperity_context()?, ShaderCompiler::from_env()?);
         engine.build_cube(renderer.shaders())?;
         let (mut prepared, _report) = renderer.prepare_for_host(
             &scene,
