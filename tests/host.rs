@@ -27,7 +27,7 @@ fn example_scene() -> LoadedScene {
     SceneDesc::load(&path, &[], &Catalog).expect("the example's scene loads")
 }
 
-fn engine_for(scene: &LoadedScene, tessellation: bool, cube: bool) -> Engine {
+fn engine_for(scene: &LoadedScene, tessellation: bool) -> Engine {
     let [width, height] = scene.desc.image.size;
     Engine::new(EngineDesc {
         width,
@@ -35,7 +35,6 @@ fn engine_for(scene: &LoadedScene, tessellation: bool, cube: bool) -> Engine {
         frames_in_flight: 2,
         tessellation,
         validation: true,
-        cube,
     })
     .expect("the engine starts")
 }
@@ -73,7 +72,7 @@ fn run_frames(
 
 /// Renders `scene` through the engine; `cube` adds the engine's cube.
 fn host_image(scene: &LoadedScene, cube: bool, frames: u32) -> image::RgbaImage {
-    let mut engine = engine_for(scene, true, cube);
+    let mut engine = engine_for(scene, true);
     let image = {
         let renderer = Renderer::new(engine.asperity_context().unwrap(), shaders());
         if cube {
@@ -299,7 +298,7 @@ material = "ground"
 #[test]
 fn a_device_without_tessellation_prepares_pom_and_refuses_tessellation_by_name() {
     let pom = inline("pierced", PIERCED, &[], Path::new("."));
-    let engine = engine_for(&pom, false, false);
+    let engine = engine_for(&pom, false);
     let renderer = Renderer::new(engine.asperity_context().unwrap(), shaders());
     assert!(!renderer.context().info().features.tessellation_shader);
     let (prepared, _) = renderer
@@ -371,7 +370,7 @@ fn a_device_without_tessellation_prepares_pom_and_refuses_tessellation_by_name()
 #[test]
 fn a_hundred_frames_with_two_in_flight_allocate_nothing_after_the_first() {
     let scene = example_scene();
-    let mut engine = engine_for(&scene, true, true);
+    let mut engine = engine_for(&scene, true);
     let ctx = engine.asperity_context().unwrap();
     let renderer = Renderer::new(ctx.clone(), shaders());
     engine.build_cube(renderer.shaders()).unwrap();

@@ -59,8 +59,6 @@ pub struct EngineDesc {
     pub tessellation: bool,
     /// The Khronos validation layer, synchronization validation included.
     pub validation: bool,
-    /// Draw the engine's own cube.
-    pub cube: bool,
 }
 
 pub const COLOR_FORMAT: vk::Format = vk::Format::B8G8R8A8_SRGB;

@@ -50,7 +50,6 @@ fn run() -> Result<(), Error> {
         frames_in_flight: 2,
         tessellation: true,
         validation: true,
-        cube: true,
     })?;
     let rgba = {
         let renderer = Renderer::new(engine.asperity_context()?, ShaderCompiler::from_env()?);
