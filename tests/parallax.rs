@@ -199,6 +199,39 @@ fn march_error_falls_as_the_step_budget_doubles_and_pom_and_relief_reach_a_texel
     assert_clean(&ctx);
 }
 
+/// bricks-plane (z0 = 1) puts the brick tops, h = 1, exactly on the shell
+/// the marches start from. A search that first samples lambda = 1 / n skips a
+/// brick top wherever the brick's edge lies closer than one step along the
+/// ray and lands on the mortar behind it. relief samples lambda = 0 as pom and
+/// steep do. At 15 degrees with 24 linear + 6 binary steps (128x128),
+/// measured p99: 11.91 texels starting at 1 / n (the shader before the fix,
+/// through ASPERITY_GLSL_DIR), 0.028 from lambda = 0.
+#[test]
+fn relief_finds_relief_on_the_shell_closer_than_one_step() {
+    let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    let cache = scratch("parallax-shell-top");
+    let scene = shipped(
+        "bricks-plane",
+        "relief",
+        &[
+            "camera.elevation_deg=15",
+            "relief.linear_steps=24",
+            "relief.binary_steps=6",
+        ],
+    );
+    let max = scene.desc.materials["bricks"].z0;
+    assert_eq!(max, 1.0, "the shell is the base: brick tops (h = 1) on it");
+    let a = accuracy(&renderer, &scene, &cache);
+    println!("relief 24 + 6 at 15 deg: p99 {:.4} texels", p99(&a));
+    assert!(
+        p99(&a) < 0.1,
+        "relief 24 + 6 at 15 deg: p99 {} texels",
+        p99(&a)
+    );
+    assert_clean(&ctx);
+}
+
 /// Per pixel where the truth lands at least half a texel from the base uv:
 /// (mean signed error along the view's tangent direction in texels, the
 /// fraction of the true offset reached: sum of offsets along that direction

@@ -1,10 +1,14 @@
 #version 450
 // Relief mapping (Policarpo, Oliveira & Comba 2005): a linear search from
-// the outer shell, lambda_i = i / n_lin for i = 1..n_lin, to the first
+// the outer shell, lambda_i = i / n_lin for i = 0..n_lin, to the first
 // sample inside the relief (lambda >= 1 - h, common/relief.glsl), then
 // binary_steps bisections of the bracket [lambda_{i-1}, lambda_i]; it lands
 // on the bracket's inner end, as the paper's shader does (late by at most
-// 1 / (n_lin 2^binary_steps) of the slab). Tunables: linear_steps (slot 0,
+// 1 / (n_lin 2^binary_steps) of the slab). The search samples lambda = 0
+// (the shell itself) as pom and steep do: relief that reaches the shell
+// (h = 1 with z0 = 1, the brick tops of bricks-plane) is found there even
+// where an edge lies closer than one step (starting at 1 / n_lin skipped it:
+// 24 + 6 steps at 15 degrees gave p99 12.5 texels). Tunables: linear_steps (slot 0,
 // 1..256), binary_steps (slot 1, 0..32); loops bounded by
 // ASP_RELIEF_MAX_STEPS and 32. The march always hits (lambda = 1 is
 // inside); status clamped where the grazing clamp acted.
@@ -38,7 +42,7 @@ void main() {
     float a = r.lambda_from;
     float b = r.lambda_to;
     bool hit = false;
-    for (int i = 1; i <= ASP_RELIEF_MAX_STEPS; ++i) {
+    for (int i = 0; i <= ASP_RELIEF_MAX_STEPS; ++i) {
         if (i > n) {
             break;
         }
