@@ -40,13 +40,14 @@ const LOCAL_SIZE: u32 = 64;
 fn run_twin(
     ctx: &Context,
     path: &str,
+    defines: &[(&str, &str)],
     input: &[u8],
     map: Option<&Image>,
     invocations: u32,
     out_floats: usize,
 ) -> Vec<f32> {
     let compiled = shaders()
-        .compile("glsl-twins", path, &[])
+        .compile("glsl-twins", path, defines)
         .unwrap_or_else(|e| panic!("{e}"));
     let compute = [ShaderStage::Compute];
     let mut bindings = vec![
@@ -301,6 +302,7 @@ fn surface_eval_glsl_matches_rust_f64_within_4e_6_of_object_scale() {
     let gpu = run_twin(
         &ctx,
         "tests/surface_twin.comp",
+        &[],
         &bytes,
         None,
         count as u32,
@@ -396,7 +398,7 @@ fn irregular_map(width: u32, height: u32, bits: BitDepth) -> HeightMap {
 fn twin_maps() -> Vec<(String, HeightMap)> {
     let mut maps = Vec::new();
     for bits in [BitDepth::Eight, BitDepth::Sixteen] {
-        for (w, h) in [(37, 23), (1, 1), (2, 2)] {
+        for (w, h) in [(37, 23), (16, 8), (1, 1), (2, 2)] {
             let depth = if bits == BitDepth::Eight { 8 } else { 16 };
             maps.push((format!("{w}x{h} {depth}-bit"), irregular_map(w, h, bits)));
         }
@@ -486,7 +488,15 @@ impl TexelSource for FetchedMap {
 /// Reads every texel of `image` back through `texel_fetch.comp`.
 fn fetch_on_gpu(ctx: &Context, image: &Image) -> FetchedMap {
     let n = (image.width() * image.height()) as usize;
-    let values = run_twin(ctx, "tests/texel_fetch.comp", &[], Some(image), n as u32, n);
+    let values = run_twin(
+        ctx,
+        "tests/texel_fetch.comp",
+        &[],
+        &[],
+        Some(image),
+        n as u32,
+        n,
+    );
     FetchedMap {
         width: image.width(),
         height: image.height(),
@@ -519,9 +529,14 @@ fn sample_on_gpu(ctx: &Context, map: &HeightMap, rng: &mut Rng) -> MapSamples {
         }
     }
     let n = queries.len();
+    // A power-of-two map takes the renderer's mask addressing
+    // (ASP_POW2_MAPS, glsl/common/height.glsl); others the general wrap.
+    let pow2 = map.width().is_power_of_two() && map.height().is_power_of_two();
+    let defines: &[(&str, &str)] = if pow2 { &[("ASP_POW2_MAPS", "1")] } else { &[] };
     let out = run_twin(
         ctx,
         "tests/bilinear_twin.comp",
+        defines,
         &bytes,
         Some(&image),
         n as u32,

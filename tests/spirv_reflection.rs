@@ -33,8 +33,14 @@ use asperity::shader::ShaderCompiler;
 use asperity::technique::{ParamBinding, ParamKind, ParamSpec, REGISTRY, TechniqueInfo};
 
 /// The defines the renderer adds per pipeline variant
-/// (src/render/: analysis targets, back-face flagging, the wireframe pass).
-const RENDERER_DEFINES: &[&str] = &["ASP_ANALYSIS", "ASP_FLAG_BACK_FACES", "ASP_WIREFRAME"];
+/// (src/render/: analysis targets, back-face flagging, the wireframe pass,
+/// power-of-two maps' mask addressing).
+const RENDERER_DEFINES: &[&str] = &[
+    "ASP_ANALYSIS",
+    "ASP_FLAG_BACK_FACES",
+    "ASP_WIREFRAME",
+    "ASP_POW2_MAPS",
+];
 
 /// Uniform tunables the registry declares that no shader of the technique
 /// reads: the renderer reads them on the CPU (emboss picks its light-colour

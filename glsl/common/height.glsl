@@ -24,16 +24,33 @@ int asp_wrap(int i, int n) {
     return (i < 0 && r != 0) ? n - r : r;
 }
 
+// A texel index i modulo the map's side n (n, or 2n for mirror-repeat). The
+// renderer defines ASP_POW2_MAPS for a material whose every map the shaders
+// address (height, normal, albedo, derived tables) is a power of two a side
+// (render::plan, `pow2_maps`): the index then takes a mask, as two's
+// complement makes i & (n - 1) the non-negative residue for either sign.
+// llvmpipe scalarises the integer divide of % per SIMD lane, and a runtime
+// test of n still runs both sides under its execution mask, so the choice
+// is made at compile time. Other sizes take asp_wrap. tests/glsl_twins.rs
+// runs both paths against the Rust twin in every address mode.
+int asp_wrap_texels(int i, int n) {
+#ifdef ASP_POW2_MAPS
+    return i & (n - 1);
+#else
+    return asp_wrap(i, n);
+#endif
+}
+
 // Integer texel index i brought into 0..n-1 by the address mode.
 int asp_address(int i, int n, int mode) {
     if (mode == ASP_ADDRESS_CLAMP) {
         return clamp(i, 0, n - 1);
     }
     if (mode == ASP_ADDRESS_MIRROR_REPEAT) {
-        int r = asp_wrap(i, 2 * n);
+        int r = asp_wrap_texels(i, 2 * n);
         return r < n ? r : 2 * n - 1 - r;
     }
-    return asp_wrap(i, n);
+    return asp_wrap_texels(i, n);
 }
 
 // The four texels around uv and the fractions inside their cell.

@@ -193,6 +193,16 @@ pub fn uploads(
     }
 }
 
+/// The sizes of the textures of `d` the shaders address with
+/// `asp_address` (glsl/common/height.glsl), which decide whether a material
+/// gets the power-of-two mask (`ASP_POW2_MAPS`).
+pub fn addressed_sizes(d: &PlannedDerived) -> Vec<[u32; 2]> {
+    match d {
+        PlannedDerived::NormalMap { size, .. } => vec![*size],
+        PlannedDerived::VdmTable(p) => vec![p.table],
+    }
+}
+
 /// `--explain`'s line for `d`.
 pub fn explain(d: &PlannedDerived, material: &str) -> String {
     match d {

@@ -193,6 +193,30 @@ pub struct PlannedMaterial {
     pub overlay: Option<usize>,
 }
 
+/// The define a material's variants get when every map its shaders address
+/// is a power of two a side: texel indices then wrap by a mask
+/// (glsl/common/height.glsl, `asp_wrap_texels`).
+pub const POW2_MAPS_DEFINE: &str = "ASP_POW2_MAPS";
+
+/// Every texture the material's shaders address with `asp_address` (the
+/// sampled height map, the albedo map, the derived maps') is a power of two
+/// along both axes. A material with no such map gets it too (nothing wraps).
+fn pow2_maps(
+    height_sampled: bool,
+    height: Option<MapShape>,
+    albedo: Option<[u32; 2]>,
+    derived: &[PlannedDerived],
+) -> bool {
+    let mut sizes: Vec<[u32; 2]> = derived.iter().flat_map(derived::addressed_sizes).collect();
+    if height_sampled && let Some(h) = height {
+        sizes.push([h.width, h.height]);
+    }
+    sizes.extend(albedo);
+    sizes
+        .iter()
+        .all(|s| s[0].is_power_of_two() && s[1].is_power_of_two())
+}
+
 impl PlannedMaterial {
     /// The instances this material's objects bind: one per reference
     /// Jacobian with a derived normal map, else one.
@@ -599,11 +623,15 @@ impl Builder<'_> {
             .iter()
             .map(|k| derived::plan(*k, &input_of))
             .collect::<Result<_, _>>()?;
+        let mut defines = tunables.defines();
+        if pow2_maps(needs_height, height_map, albedo_size, &planned) {
+            defines.push((POW2_MAPS_DEFINE.to_string(), "1".to_string()));
+        }
         let base = Variant {
             technique: t.name,
             pass: None,
             specialization: tunables.specialization(),
-            defines: tunables.defines(),
+            defines,
             analysis: self.options.analysis,
             flag_back_faces: self.options.flag_back_faces,
             wireframe: false,
