@@ -1,5 +1,5 @@
 //! The per-pixel relief family's accuracy and cost, in one run: every
-//! technique of the family (and `normal`, the cost baseline) on
+//! technique of the family and `maxmip` (and `normal`, the cost baseline) on
 //! `bricks-plane` at each elevation, p99 uv error against the ground truth
 //! and the median GPU timestamp interval of N timed frames after one warm-up
 //! (wall time beside it), as a ratio to `normal` at the same elevation.
@@ -19,13 +19,14 @@ use asperity::scene::desc::SceneDesc;
 use asperity::shader::{ShaderCompiler, default_glsl_root};
 use std::path::Path;
 
-const TECHNIQUES: [&str; 6] = [
+const TECHNIQUES: [&str; 7] = [
     "normal",
     "parallax",
     "parallax-offset-limited",
     "steep-parallax",
     "pom",
     "relief",
+    "maxmip",
 ];
 
 fn main() -> anyhow::Result<()> {

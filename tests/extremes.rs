@@ -788,9 +788,14 @@ fn eye_inside_the_shell_marches_from_the_eye_and_converges_to_the_truth() {
             );
             p99s.push(r.uv_error_texels.p99.unwrap());
         }
-        // The larger budget lands at least 5x closer (measured 22x-325x).
+        // The larger budget lands at least 5x closer (measured 22x-325x),
+        // unless the default already lands within 0.05 texel and the larger
+        // budget keeps it (an exact search: maxmip measured 0.0297 at both,
+        // what its inside draws' virtual entry allows; relief at 256 steps
+        // 0.031).
+        let exact = p99s[0] <= 0.05 && p99s[1] <= p99s[0] + 1e-3;
         assert!(
-            p99s[1] * 5.0 <= p99s[0],
+            p99s[1] * 5.0 <= p99s[0] || exact,
             "{}: uv p99 {p99s:?} does not converge",
             t.name
         );

@@ -25,7 +25,7 @@ fn shipped(name: &str, technique: &str, overrides: &[&str]) -> LoadedScene {
 
 use render_analysis as render;
 
-const MARCHERS: [&str; 3] = ["steep-parallax", "pom", "relief"];
+const MARCHERS: [&str; 4] = ["steep-parallax", "pom", "relief", "maxmip"];
 const SIZE: u32 = 128;
 
 /// The bricks plane of `assets/scenes/bricks-plane.toml` without its light,

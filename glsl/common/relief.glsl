@@ -412,6 +412,15 @@ bool asp_relief_outside_bounds(vec2 uv) {
 // Normalised depth a shadow ray must be inside the relief to count blocked.
 #define ASP_RELIEF_SHADOW_BIAS (1.0 / 1024.0)
 
+#ifdef ASP_RELIEF_SHADOW_TRACE
+// A technique with an exact search of its own (maxmip) defines
+// ASP_RELIEF_SHADOW_TRACE and this function: hard shadows (shadows = 1) then
+// ask it whether the relief blocks the ray from the surface at uv, depth
+// lambda, rising toward the light along uv(t) = uv + t dir_l, t in
+// [0, lambda], instead of sampling shadow_steps points along it.
+bool asp_relief_shadow_trace(AspRelief r, vec2 uv, float lambda, vec2 dir_l);
+#endif
+
 // Visibility in [0, 1] of one light from the surface at uv, normalised depth
 // lambda (see above); point: the shaded point (view space).
 float asp_relief_light_visibility(AspRelief r, vec2 uv, float lambda, vec3 point, vec4 pd) {
@@ -433,6 +442,11 @@ float asp_relief_light_visibility(AspRelief r, vec2 uv, float lambda, vec3 point
     float c = max(cos_l, ASP_RELIEF_MIN_COS);
     vec2 dir_l = material.relief.x * asp_relief_to_uv(r, l - cos_l * r.n) / c;
     bool soft = ASP_SHADOWS == ASP_SHADOWS_SOFT;
+#ifdef ASP_RELIEF_SHADOW_TRACE
+    if (!soft) {
+        return asp_relief_shadow_trace(r, uv, lambda, dir_l) ? 0.0 : 1.0;
+    }
+#endif
     int n = clamp(int(asp_tunable(soft ? 9 : 8)), 1, ASP_RELIEF_MAX_STEPS);
     float worst = 0.0;
     for (int k = 1; k <= ASP_RELIEF_MAX_STEPS; ++k) {

@@ -8,7 +8,8 @@
 //!   material, and the bytes it will upload ([`uploads`]);
 //! - its builder ([`build`]) and cache (the normal map is derived per
 //!   render; the VDM table has a per-process memory cache over a disk cache
-//!   keyed by the table map's content and parameters);
+//!   keyed by the table map's content and parameters; the max-mip pyramid
+//!   is built per render, once per material: a few milliseconds, no cache);
 //! - its texture formats and its binding slots in set 1 ([`bindings`]);
 //!   slots no material of a scene fills get the renderer's 1x1 dummy;
 //! - the vec4 slots of the material block it fills ([`uniform_slots`];
@@ -40,11 +41,16 @@ use crate::render::prepare::Uploader;
 use crate::render::renderer::RenderError;
 use crate::render::vdm::{self, VdmPlan, VdmUniform};
 use crate::scene::desc::{LoadedScene, MaterialDesc, ObjectDesc};
-use crate::surface::{HeightMap, NormalMap, NormalParams};
+use crate::surface::maxmip::{self, MaxMip};
+use crate::surface::{AddressMode, BitDepth, HeightMap, NormalMap, NormalParams};
 use crate::technique::{DerivedMapKind, ResolvedTunables};
 
 /// Every kind, in binding order.
-pub const KINDS: &[DerivedMapKind] = &[DerivedMapKind::NormalMap, DerivedMapKind::VdmTable];
+pub const KINDS: &[DerivedMapKind] = &[
+    DerivedMapKind::NormalMap,
+    DerivedMapKind::VdmTable,
+    DerivedMapKind::MaxMip,
+];
 
 /// Binding slots of set 1 (the material set) a kind's textures fill.
 pub fn bindings(kind: DerivedMapKind) -> &'static [u32] {
@@ -53,6 +59,8 @@ pub fn bindings(kind: DerivedMapKind) -> &'static [u32] {
         // Depth weights, depth eigen-functions, MVM weights, MVM
         // eigen-functions (read with texelFetch).
         DerivedMapKind::VdmTable => &[4, 5, 6, 7],
+        // The pyramid's atlas (read with texelFetch).
+        DerivedMapKind::MaxMip => &[8],
     }
 }
 
@@ -63,6 +71,9 @@ pub fn uniform_slots(kind: DerivedMapKind) -> &'static [usize] {
         DerivedMapKind::NormalMap => &[4],
         // `vdm_size`, `vdm_layers`, `vdm_scale`.
         DerivedMapKind::VdmTable => &[9, 10, 11],
+        // None: the shader derives cells, side and levels from the address
+        // mode and the two texture sizes.
+        DerivedMapKind::MaxMip => &[],
     }
 }
 
@@ -72,6 +83,7 @@ fn per_instance(kind: DerivedMapKind) -> bool {
     match kind {
         DerivedMapKind::NormalMap => true,
         DerivedMapKind::VdmTable => false,
+        DerivedMapKind::MaxMip => false,
     }
 }
 
@@ -96,6 +108,18 @@ pub enum PlannedDerived {
         size: [u32; 2],
     },
     VdmTable(VdmPlan),
+    /// The max-mip pyramid of a `map` texel height map in `address`:
+    /// `cells` per period, a padded level 0 of `side` a side, packed into
+    /// one `atlas` texture of `bits` per texel (src/surface/maxmip.rs).
+    MaxMip {
+        map: [u32; 2],
+        address: AddressMode,
+        cells: [u32; 2],
+        side: u32,
+        levels: u32,
+        atlas: [u32; 2],
+        bits: u32,
+    },
 }
 
 impl PlannedDerived {
@@ -103,6 +127,7 @@ impl PlannedDerived {
         match self {
             PlannedDerived::NormalMap { .. } => DerivedMapKind::NormalMap,
             PlannedDerived::VdmTable(_) => DerivedMapKind::VdmTable,
+            PlannedDerived::MaxMip { .. } => DerivedMapKind::MaxMip,
         }
     }
 }
@@ -150,6 +175,22 @@ pub fn plan(kind: DerivedMapKind, i: &PlanInput) -> Result<PlannedDerived, Rende
                 &objects,
             )))
         }
+        DerivedMapKind::MaxMip => {
+            let address = i.desc.address;
+            let side = maxmip::side(address, height.width, height.height);
+            Ok(PlannedDerived::MaxMip {
+                map: [height.width, height.height],
+                address,
+                cells: [
+                    maxmip::cells(address, height.width),
+                    maxmip::cells(address, height.height),
+                ],
+                side,
+                levels: maxmip::levels(side),
+                atlas: maxmip::atlas_size(side),
+                bits: if height.bits > 8 { 16 } else { 8 },
+            })
+        }
     }
 }
 
@@ -190,6 +231,11 @@ pub fn uploads(
             .map(|(part, texels)| (format!("{material}-vdm-{part}"), tex, 8 * texels))
             .collect()
         }
+        PlannedDerived::MaxMip { atlas, bits, .. } => vec![(
+            format!("{material}-maxmip"),
+            UploadKind::Texture { mips: false },
+            u64::from(atlas[0]) * u64::from(atlas[1]) * u64::from(bits / 8),
+        )],
     }
 }
 
@@ -200,6 +246,9 @@ pub fn addressed_sizes(d: &PlannedDerived) -> Vec<[u32; 2]> {
     match d {
         PlannedDerived::NormalMap { size, .. } => vec![*size],
         PlannedDerived::VdmTable(p) => vec![p.table],
+        // Read with texelFetch at computed nodes; its leaf addresses the
+        // height map, whose size counts on its own.
+        PlannedDerived::MaxMip { .. } => Vec::new(),
     }
 }
 
@@ -216,6 +265,29 @@ pub fn explain(d: &PlannedDerived, material: &str) -> String {
             size[1]
         ),
         PlannedDerived::VdmTable(p) => p.line(material),
+        PlannedDerived::MaxMip {
+            map,
+            address,
+            cells,
+            side,
+            levels,
+            atlas,
+            bits,
+        } => format!(
+            "max-mip pyramid: over the {}x{} cells between texel centres of the {}x{} height map ({}), padded to {side}x{side}, {levels} levels in one {}x{} R{bits} unorm atlas, {} bytes",
+            cells[0],
+            cells[1],
+            map[0],
+            map[1],
+            match address {
+                AddressMode::Repeat => "repeat",
+                AddressMode::MirrorRepeat => "mirror-repeat",
+                AddressMode::Clamp => "clamp",
+            },
+            atlas[0],
+            atlas[1],
+            u64::from(atlas[0]) * u64::from(atlas[1]) * u64::from(bits / 8)
+        ),
     }
 }
 
@@ -261,7 +333,41 @@ pub fn build(
     match d {
         PlannedDerived::NormalMap { source, .. } => build_normal(source, i, up),
         PlannedDerived::VdmTable(p) => build_vdm(p, i, up),
+        PlannedDerived::MaxMip { .. } => build_maxmip(i, up),
     }
+}
+
+fn build_maxmip(i: &BuildInput, up: &mut Uploader) -> Result<BuiltMap, RenderError> {
+    let start = Instant::now();
+    let m = MaxMip::build(i.height, i.desc.address);
+    let built = start.elapsed();
+    up.cost(format!("max-mip pyramid {}", i.material), start);
+    let [w, h] = m.size();
+    let bytes = m.bytes();
+    up.precompute(format!(
+        "max-mip pyramid {}: built in {:.2} ms ({}x{} atlas, {} bytes; no cache)",
+        i.material,
+        built.as_secs_f64() * 1e3,
+        w,
+        h,
+        bytes.len()
+    ));
+    let format = match m.bits {
+        BitDepth::Eight => Format::R8Unorm,
+        BitDepth::Sixteen => Format::R16Unorm,
+    };
+    let image = up.texture(
+        &format!("{}-maxmip", i.material),
+        format,
+        w,
+        h,
+        &bytes,
+        false,
+    )?;
+    Ok(BuiltMap {
+        textures: vec![(bindings(DerivedMapKind::MaxMip)[0], Arc::new(image))],
+        uniforms: Vec::new(),
+    })
 }
 
 fn build_normal(

@@ -23,6 +23,7 @@
 
 pub mod generators;
 pub mod height_map;
+pub mod maxmip;
 pub mod normal_map;
 pub mod sample;
 pub mod vdm;

@@ -11,6 +11,7 @@ use serde::Serialize;
 mod bump;
 mod emboss;
 mod emboss_single_pass;
+mod maxmip;
 mod mesh_displacement;
 mod normal;
 mod parallax;
@@ -38,6 +39,7 @@ pub static REGISTRY: &[&TechniqueInfo] = &[
     &steep_parallax::INFO,
     &pom::INFO,
     &relief::INFO,
+    &maxmip::INFO,
     &emboss::INFO,
     &emboss_single_pass::INFO,
     &tess_displacement::INFO,
@@ -255,6 +257,9 @@ pub enum DerivedMapKind {
     /// The view-dependent displacement table (Wang et al. 2003), four
     /// RGBA16F array textures.
     VdmTable,
+    /// The maximum-mipmap pyramid of the height map over the cells between
+    /// texel centres (src/surface/maxmip.rs), one R8/R16 atlas texture.
+    MaxMip,
 }
 
 /// The analysis outputs every single-pass technique supports.

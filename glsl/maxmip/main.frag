@@ -1,0 +1,298 @@
+#version 450
+// Maximum-mipmap traversal (Tevs, Ihrke & Seidel 2008; Drobot 2009): the
+// exact first intersection of the view ray with the bilinear relief, found
+// by walking a max pyramid of the height map over the cells between texel
+// centres (src/surface/maxmip.rs, the ground truth's cells), in the local
+// frame [P_u P_v n] of common/relief.glsl: the ray is the march's
+//     uv(lambda) = uv0 + lambda dir,  inside where lambda >= 1 - h(uv),
+// written per unit t in [0, 1] of the draw mode's span (lambda = mix(
+// lambda_from, lambda_to, t)) in texel-centre coordinates X = uv W - 0.5 and
+// relief height z = 1 - lambda (z <= h: inside).
+//
+// Traversal (asp_maxmip_trace). State: level L, tile k (the address mode's
+// period, P cells per axis), node n of that tile's level L, and the ray's
+// entry t into it. Per step: the node's extent in unwrapped cells gives the
+// exit te; if the ray's lowest z over [t, te] is above the node's max, the
+// node is skipped (t = te, the neighbour across the exit face, then up a
+// level while the neighbour has a new parent; crossing into the next tile
+// restarts at its root); otherwise it descends to the child holding the ray
+// at t, and at level 0 solves the ray against the cell's bilinear patch
+// exactly (a quadratic in t, the stable root as the truth's smallest_root),
+// the first root in [t, te] being the hit. Every step counts one iteration
+// (asp_iterations: the analysis target's o_base.w).
+//
+// Address modes and tiling. The pyramid covers one period of cells: repeat W
+// (the last cell wraps to texel 0), mirror-repeat 2W (the mirrored copy),
+// clamp W + 1 with local cell c the unwrapped cell c - 1, whose first and
+// last cells reach to infinity (beyond the edge centres the clamped patch is
+// flat). A periodic axis walks the unwrapped plane tile by tile, so any uv
+// tiling (uv beyond [0, 1]) and a mirrored uv need nothing more; a clamp axis
+// has one tile. The leaf's four texels are resolved by asp_address as the
+// truth's texels_of does.
+//
+// Sampling. The traversal and its leaf test read the height map with
+// texelFetch in both sampling modes (the pyramid bounds the measurement-mode
+// patch; a filtered mip has no exact intersection); hardware mode samples the
+// albedo and shading with textureGrad as the family does.
+//
+// Budget. max_iterations (slot 0, loop bound ASP_MAXMIP_MAX_ITERATIONS) caps
+// the steps; a ray that runs out lands where it stands (still above the
+// relief), which no plane in the tests reaches at the default. A march with
+// no root lands on lambda_to (mode 0 and 1: lambda = 1 is inside, so only
+// rounding gets there) or, from inside the shell looking up or sideways,
+// is a miss (discarded), as in relief.
+//
+// Extras: common/relief.glsl's, with hard shadows (shadows = 1) traced by the
+// same traversal toward each light (asp_relief_shadow_trace): from the
+// surface at the landed uv, lifted by ASP_RELIEF_SHADOW_BIAS, up to the
+// shell; soft shadows (2) keep the family's penumbra estimate.
+#define ASP_RELIEF_EXTRAS
+#define ASP_RELIEF_SHADOW_TRACE
+#include <common/relief.glsl>
+
+layout(constant_id = 0) const int SHADING = ASP_RELIEF_SHADE_TEXEL_NORMALS;
+
+layout(set = 1, binding = 8) uniform sampler2D maxmip_map;
+
+#define ASP_MAXMIP_MAX_ITERATIONS 1024
+#define ASP_MAXMIP_BIG 1e20
+// Slack of the node test (heights) and of the root window (t units).
+#define ASP_MAXMIP_NODE_PAD 1e-6
+#define ASP_MAXMIP_ROOT_PAD 1e-6
+
+struct AspMaxMip {
+    ivec2 texels;
+    ivec2 cells;
+    int mode;
+    int side;
+    int top;
+};
+
+AspMaxMip asp_maxmip() {
+    AspMaxMip m;
+    m.texels = textureSize(height_map, 0);
+    m.mode = material.maps.x;
+    m.cells = m.mode == ASP_ADDRESS_CLAMP ? m.texels + 1
+              : m.mode == ASP_ADDRESS_MIRROR_REPEAT ? 2 * m.texels : m.texels;
+    m.side = textureSize(maxmip_map, 0).y;
+    m.top = findMSB(m.side);
+    return m;
+}
+
+float asp_maxmip_node(AspMaxMip m, int level, ivec2 n) {
+    ivec2 o = level == 0 ? ivec2(0) : ivec2(m.side, m.side - (m.side >> (level - 1)));
+    return texelFetch(maxmip_map, o + n, 0).r;
+}
+
+// The smallest root of a t^2 + b t + c in [lo, hi] (twin of
+// surface::sample::smallest_root).
+bool asp_maxmip_root(float a, float b, float c, float lo, float hi, out float t) {
+    if (a == 0.0) {
+        if (b == 0.0) {
+            t = max(lo, 0.0);
+            return c == 0.0 && t <= hi;
+        }
+        t = -c / b;
+        return t >= lo && t <= hi;
+    }
+    float disc = b * b - 4.0 * a * c;
+    if (!(disc >= 0.0)) {
+        return false;
+    }
+    float q = -0.5 * (b + (b < 0.0 ? -sqrt(disc) : sqrt(disc)));
+    float r1 = q / a;
+    float r2 = q != 0.0 ? c / q : r1;
+    float near = min(r1, r2);
+    float far = max(r1, r2);
+    t = near;
+    if (near >= lo && near <= hi) {
+        return true;
+    }
+    t = far;
+    return far >= lo && far <= hi;
+}
+
+#define ASP_MAXMIP_MISS 0
+#define ASP_MAXMIP_HIT 1
+#define ASP_MAXMIP_OUT_OF_STEPS 2
+
+// The first t in [0, 1] where X(t) = x0 + t d, z(t) = z0 + t dz meets the
+// relief (z <= h), walking from air; t_hit is the hit (or, out of steps,
+// where the walk stopped).
+int asp_maxmip_trace(AspMaxMip m, vec2 x0, vec2 d, float z0, float dz, int budget,
+                     out float t_hit) {
+    bool periodic = m.mode != ASP_ADDRESS_CLAMP;
+    vec2 p = vec2(m.cells);
+    ivec2 dir = ivec2(sign(d));
+    ivec2 k = periodic ? ivec2(floor(x0 / p)) : ivec2(0);
+    int level = m.top;
+    ivec2 n = ivec2(0);
+    float t = 0.0;
+    t_hit = 0.0;
+    for (int it = 0; it < ASP_MAXMIP_MAX_ITERATIONS; ++it) {
+        if (it >= budget) {
+            t_hit = t;
+            return ASP_MAXMIP_OUT_OF_STEPS;
+        }
+        asp_iterations += 1.0;
+        // The node's extent in unwrapped cells.
+        ivec2 first = n << level;
+        ivec2 last = min((n + 1) << level, m.cells);
+        vec2 lo, hi;
+        if (periodic) {
+            vec2 base = vec2(k) * p;
+            lo = base + vec2(first);
+            hi = base + vec2(last);
+        } else {
+            lo = mix(vec2(first - 1), vec2(-ASP_MAXMIP_BIG), equal(first, ivec2(0)));
+            hi = mix(vec2(last - 1), vec2(ASP_MAXMIP_BIG), equal(last, m.cells));
+        }
+        vec2 exits = vec2(ASP_MAXMIP_BIG);
+        for (int a = 0; a < 2; ++a) {
+            if (d[a] > 0.0) {
+                exits[a] = (hi[a] - x0[a]) / d[a];
+            } else if (d[a] < 0.0) {
+                exits[a] = (lo[a] - x0[a]) / d[a];
+            }
+        }
+        float te = max(min(min(exits.x, exits.y), 1.0), t);
+        float zmin = min(z0 + t * dz, z0 + te * dz);
+        bool below = zmin <= asp_maxmip_node(m, level, n) + ASP_MAXMIP_NODE_PAD;
+        if (below && level > 0) {
+            // Descend to the child holding the ray at t.
+            level -= 1;
+            ivec2 c = 2 * n;
+            for (int a = 0; a < 2; ++a) {
+                int upper_first = (c[a] + 1) << level;
+                if (upper_first >= m.cells[a]) {
+                    continue;
+                }
+                float mid = periodic ? float(k[a]) * p[a] + float(upper_first)
+                                     : float(upper_first - 1);
+                bool upper;
+                if (d[a] > 0.0) {
+                    upper = t >= (mid - x0[a]) / d[a];
+                } else if (d[a] < 0.0) {
+                    upper = t < (mid - x0[a]) / d[a];
+                } else {
+                    upper = x0[a] >= mid;
+                }
+                c[a] += upper ? 1 : 0;
+            }
+            n = c;
+            continue;
+        }
+        if (below) {
+            // The cell's bilinear patch, exactly.
+            ivec2 i = periodic ? k * m.cells + n : n - 1;
+            int ia = asp_address(i.x, m.texels.x, m.mode);
+            int ib = asp_address(i.x + 1, m.texels.x, m.mode);
+            int ja = asp_address(i.y, m.texels.y, m.mode);
+            int jb = asp_address(i.y + 1, m.texels.y, m.mode);
+            float h00 = texelFetch(height_map, ivec2(ia, ja), 0).r;
+            float h10 = texelFetch(height_map, ivec2(ib, ja), 0).r;
+            float h01 = texelFetch(height_map, ivec2(ia, jb), 0).r;
+            float h11 = texelFetch(height_map, ivec2(ib, jb), 0).r;
+            float ca = h00;
+            float cb = h10 - h00;
+            float cc = h01 - h00;
+            float ce = h00 - h10 - h01 + h11;
+            vec2 pxy = (x0 - vec2(i)) + t * d;
+            float z = z0 + t * dz;
+            float qa = -ce * d.x * d.y;
+            float qb = dz - (cb * d.x + cc * d.y + ce * (pxy.x * d.y + pxy.y * d.x));
+            float qc = z - (ca + cb * pxy.x + cc * pxy.y + ce * pxy.x * pxy.y);
+            float tau;
+            if (asp_maxmip_root(qa, qb, qc, -ASP_MAXMIP_ROOT_PAD, te - t + ASP_MAXMIP_ROOT_PAD,
+                                tau)) {
+                t_hit = clamp(t + tau, 0.0, 1.0);
+                return ASP_MAXMIP_HIT;
+            }
+        }
+        // Skip the node: across its exit face(s) to the neighbour.
+        if (te >= 1.0) {
+            t_hit = 1.0;
+            return ASP_MAXMIP_MISS;
+        }
+        ivec2 old = n;
+        bvec2 across = lessThanEqual(exits, vec2(te));
+        n += mix(ivec2(0), dir, across);
+        t = te;
+        bool new_tile = false;
+        for (int a = 0; a < 2; ++a) {
+            int count = (m.cells[a] - 1) >> level;
+            if (n[a] < 0) {
+                k[a] -= 1;
+                n[a] = count;
+                new_tile = true;
+            } else if (n[a] > count) {
+                k[a] += 1;
+                n[a] = 0;
+                new_tile = true;
+            }
+        }
+        if (new_tile && periodic) {
+            level = m.top;
+            n = ivec2(0);
+            continue;
+        }
+        n = new_tile ? clamp(n, ivec2(0), (m.cells - 1) >> level) : n;
+        // Up while the neighbour's parent is a node not yet tested.
+        for (int up = 0; up < 32; ++up) {
+            if (level >= m.top || all(equal(n >> 1, old >> 1))) {
+                break;
+            }
+            level += 1;
+            n >>= 1;
+            old >>= 1;
+        }
+    }
+    t_hit = t;
+    return ASP_MAXMIP_OUT_OF_STEPS;
+}
+
+// Texel-centre coordinates of uv.
+vec2 asp_maxmip_x(AspMaxMip m, vec2 uv) {
+    return uv * vec2(m.texels) - 0.5;
+}
+
+bool asp_relief_shadow_trace(AspRelief r, vec2 uv, float lambda, vec2 dir_l) {
+    AspMaxMip m = asp_maxmip();
+    vec2 scale = vec2(m.texels);
+    float t;
+    int res = asp_maxmip_trace(m, asp_maxmip_x(m, uv), lambda * dir_l * scale,
+                               1.0 - lambda + ASP_RELIEF_SHADOW_BIAS, lambda,
+                               clamp(int(asp_tunable(0)), 1, ASP_MAXMIP_MAX_ITERATIONS), t);
+    return res == ASP_MAXMIP_HIT;
+}
+
+void main() {
+    AspRelief r = asp_relief_setup();
+    if (!r.ok) {
+        asp_relief_extras_fallback(r);
+        return;
+    }
+    float fade_w = asp_relief_fade_weight(r);
+    if (fade_w >= 1.0) {
+        asp_relief_extras_faded(r, SHADING);
+        return;
+    }
+    bool clamped;
+    vec2 dir = asp_relief_march_dir(r, clamped);
+    AspMaxMip m = asp_maxmip();
+    float from = r.lambda_from;
+    float span = r.lambda_to - r.lambda_from;
+    vec2 scale = vec2(m.texels);
+    float t;
+    int res = asp_maxmip_trace(m, asp_maxmip_x(m, r.uv0 + from * dir), span * dir * scale,
+                               1.0 - from, -span,
+                               clamp(int(asp_tunable(0)), 1, ASP_MAXMIP_MAX_ITERATIONS), t);
+    if (res == ASP_MAXMIP_MISS && !asp_relief_end_inside(r, asp_relief_height(r, r.uv0 +
+                                                                              r.lambda_to * dir))) {
+        discard;
+    }
+    float lambda = res == ASP_MAXMIP_MISS ? r.lambda_to : mix(r.lambda_from, r.lambda_to, t);
+    vec2 uv = r.uv0 + lambda * dir;
+    asp_relief_extras_finish(r, uv, lambda,
+                             clamped ? ASP_STATUS_CLAMPED : ASP_STATUS_HIT, SHADING, fade_w);
+}
