@@ -116,17 +116,39 @@ bool asp_maxmip_root(float a, float b, float c, float lo, float hi, out float t)
 #define ASP_MAXMIP_HIT 1
 #define ASP_MAXMIP_OUT_OF_STEPS 2
 
+// Texel index of local cell c's first corner (c in 0..P-1) and of its
+// second (c + 1), by the address mode: selects, no division (the same texels
+// as the truth's texels_of and asp_address).
+ivec2 asp_maxmip_corner(AspMaxMip m, ivec2 c) {
+    if (m.mode == ASP_ADDRESS_CLAMP) {
+        return clamp(c - 1, ivec2(0), m.texels - 1);
+    }
+    c = mix(c, ivec2(0), equal(c, m.cells));
+    if (m.mode == ASP_ADDRESS_MIRROR_REPEAT) {
+        return mix(c, 2 * m.texels - 1 - c, greaterThanEqual(c, m.texels));
+    }
+    return c;
+}
+
 // The first t in [0, 1] where X(t) = x0 + t d, z(t) = z0 + t dz meets the
 // relief (z <= h), walking from air; t_hit is the hit (or, out of steps,
-// where the walk stopped).
+// where the walk stopped). The walk starts at the level whose nodes span
+// about the ray's length in cells (a short ray skips the descent from the
+// root), at the node holding x0.
 int asp_maxmip_trace(AspMaxMip m, vec2 x0, vec2 d, float z0, float dz, int budget,
                      out float t_hit) {
     bool periodic = m.mode != ASP_ADDRESS_CLAMP;
     vec2 p = vec2(m.cells);
     ivec2 dir = ivec2(sign(d));
+    bvec2 moving = notEqual(d, vec2(0.0));
+    bvec2 ahead = greaterThan(d, vec2(0.0));
+    vec2 inv_d = mix(vec2(0.0), 1.0 / d, moving);
     ivec2 k = periodic ? ivec2(floor(x0 / p)) : ivec2(0);
-    int level = m.top;
-    ivec2 n = ivec2(0);
+    // Unwrapped cell index of local cell 0 of tile k.
+    vec2 base = periodic ? vec2(k) * p : vec2(-1.0);
+    float reach = max(abs(d.x), abs(d.y));
+    int level = clamp(findMSB(int(min(reach, 1e9))) + 1, 0, m.top);
+    ivec2 n = clamp(ivec2(floor(x0 - base)), ivec2(0), m.cells - 1) >> level;
     float t = 0.0;
     t_hit = 0.0;
     for (int it = 0; it < ASP_MAXMIP_MAX_ITERATIONS; ++it) {
@@ -135,69 +157,48 @@ int asp_maxmip_trace(AspMaxMip m, vec2 x0, vec2 d, float z0, float dz, int budge
             return ASP_MAXMIP_OUT_OF_STEPS;
         }
         asp_iterations += 1.0;
-        // The node's extent in unwrapped cells.
+        // The node's extent in unwrapped cells; a clamp axis's first and
+        // last cells reach to infinity.
         ivec2 first = n << level;
         ivec2 last = min((n + 1) << level, m.cells);
-        vec2 lo, hi;
-        if (periodic) {
-            vec2 base = vec2(k) * p;
-            lo = base + vec2(first);
-            hi = base + vec2(last);
-        } else {
-            lo = mix(vec2(first - 1), vec2(-ASP_MAXMIP_BIG), equal(first, ivec2(0)));
-            hi = mix(vec2(last - 1), vec2(ASP_MAXMIP_BIG), equal(last, m.cells));
+        vec2 lo = base + vec2(first);
+        vec2 hi = base + vec2(last);
+        if (!periodic) {
+            lo = mix(lo, vec2(-ASP_MAXMIP_BIG), equal(first, ivec2(0)));
+            hi = mix(hi, vec2(ASP_MAXMIP_BIG), equal(last, m.cells));
         }
-        vec2 exits = vec2(ASP_MAXMIP_BIG);
-        for (int a = 0; a < 2; ++a) {
-            if (d[a] > 0.0) {
-                exits[a] = (hi[a] - x0[a]) / d[a];
-            } else if (d[a] < 0.0) {
-                exits[a] = (lo[a] - x0[a]) / d[a];
-            }
-        }
+        vec2 exits = mix(vec2(ASP_MAXMIP_BIG), (mix(lo, hi, ahead) - x0) * inv_d, moving);
         float te = max(min(min(exits.x, exits.y), 1.0), t);
         float zmin = min(z0 + t * dz, z0 + te * dz);
         bool below = zmin <= asp_maxmip_node(m, level, n) + ASP_MAXMIP_NODE_PAD;
         if (below && level > 0) {
-            // Descend to the child holding the ray at t.
+            // Descend to the child holding the ray at t: the upper child
+            // where the ray is past the children's common face (ahead) or
+            // not yet back across it (moving down), or lies above it.
             level -= 1;
             ivec2 c = 2 * n;
-            for (int a = 0; a < 2; ++a) {
-                int upper_first = (c[a] + 1) << level;
-                if (upper_first >= m.cells[a]) {
-                    continue;
-                }
-                float mid = periodic ? float(k[a]) * p[a] + float(upper_first)
-                                     : float(upper_first - 1);
-                bool upper;
-                if (d[a] > 0.0) {
-                    upper = t >= (mid - x0[a]) / d[a];
-                } else if (d[a] < 0.0) {
-                    upper = t < (mid - x0[a]) / d[a];
-                } else {
-                    upper = x0[a] >= mid;
-                }
-                c[a] += upper ? 1 : 0;
-            }
-            n = c;
+            ivec2 upper_first = (c + 1) << level;
+            vec2 mid = base + vec2(upper_first);
+            vec2 t_mid = (mid - x0) * inv_d;
+            bvec2 past = greaterThanEqual(vec2(t), t_mid);
+            bvec2 upper = mix(greaterThanEqual(x0, mid), equal(past, ahead), moving);
+            upper = bvec2(uvec2(upper) & uvec2(lessThan(upper_first, m.cells)));
+            n = c + ivec2(upper);
             continue;
         }
         if (below) {
             // The cell's bilinear patch, exactly.
-            ivec2 i = periodic ? k * m.cells + n : n - 1;
-            int ia = asp_address(i.x, m.texels.x, m.mode);
-            int ib = asp_address(i.x + 1, m.texels.x, m.mode);
-            int ja = asp_address(i.y, m.texels.y, m.mode);
-            int jb = asp_address(i.y + 1, m.texels.y, m.mode);
-            float h00 = texelFetch(height_map, ivec2(ia, ja), 0).r;
-            float h10 = texelFetch(height_map, ivec2(ib, ja), 0).r;
-            float h01 = texelFetch(height_map, ivec2(ia, jb), 0).r;
-            float h11 = texelFetch(height_map, ivec2(ib, jb), 0).r;
+            ivec2 ta = asp_maxmip_corner(m, n);
+            ivec2 tb = asp_maxmip_corner(m, n + 1);
+            float h00 = texelFetch(height_map, ivec2(ta.x, ta.y), 0).r;
+            float h10 = texelFetch(height_map, ivec2(tb.x, ta.y), 0).r;
+            float h01 = texelFetch(height_map, ivec2(ta.x, tb.y), 0).r;
+            float h11 = texelFetch(height_map, ivec2(tb.x, tb.y), 0).r;
             float ca = h00;
             float cb = h10 - h00;
             float cc = h01 - h00;
             float ce = h00 - h10 - h01 + h11;
-            vec2 pxy = (x0 - vec2(i)) + t * d;
+            vec2 pxy = (x0 - (base + vec2(n))) + t * d;
             float z = z0 + t * dz;
             float qa = -ce * d.x * d.y;
             float qb = dz - (cb * d.x + cc * d.y + ce * (pxy.x * d.y + pxy.y * d.x));
@@ -215,28 +216,23 @@ int asp_maxmip_trace(AspMaxMip m, vec2 x0, vec2 d, float z0, float dz, int budge
             return ASP_MAXMIP_MISS;
         }
         ivec2 old = n;
-        bvec2 across = lessThanEqual(exits, vec2(te));
-        n += mix(ivec2(0), dir, across);
+        n += mix(ivec2(0), dir, lessThanEqual(exits, vec2(te)));
         t = te;
-        bool new_tile = false;
-        for (int a = 0; a < 2; ++a) {
-            int count = (m.cells[a] - 1) >> level;
-            if (n[a] < 0) {
-                k[a] -= 1;
-                n[a] = count;
-                new_tile = true;
-            } else if (n[a] > count) {
-                k[a] += 1;
-                n[a] = 0;
-                new_tile = true;
+        ivec2 count = (m.cells - 1) >> level;
+        bvec2 below_tile = lessThan(n, ivec2(0));
+        bvec2 above_tile = greaterThan(n, count);
+        if (any(below_tile) || any(above_tile)) {
+            if (!periodic) {
+                n = clamp(n, ivec2(0), count);
+            } else {
+                // The next period: restart at its root.
+                k += ivec2(above_tile) - ivec2(below_tile);
+                base = vec2(k) * p;
+                level = m.top;
+                n = ivec2(0);
+                continue;
             }
         }
-        if (new_tile && periodic) {
-            level = m.top;
-            n = ivec2(0);
-            continue;
-        }
-        n = new_tile ? clamp(n, ivec2(0), (m.cells - 1) >> level) : n;
         // Up while the neighbour's parent is a node not yet tested.
         for (int up = 0; up < 32; ++up) {
             if (level >= m.top || all(equal(n >> 1, old >> 1))) {
