@@ -404,9 +404,14 @@ fn normal_only_scene_compiles_two_stage_files_and_derives_only_its_normal_map() 
     let out = render(&renderer, &scene, false);
     let plan = &out.plan;
     println!("{}", plan.explain());
+    // The 64x64 derived normal map is a power of two a side: mask
+    // addressing (glsl/common/height.glsl).
     assert_eq!(
         out.report.compiled,
-        ["normal/main.vert", "normal/main.frag"]
+        [
+            "normal/main.vert ASP_POW2_MAPS=1",
+            "normal/main.frag ASP_POW2_MAPS=1"
+        ]
     );
     assert_eq!(plan.materials.len(), 1);
     let m = &plan.materials[0];
@@ -478,9 +483,11 @@ fn scene_mixing_bump_and_vertex_lit_compiles_exactly_their_four_stage_files() {
     compiled.sort();
     assert_eq!(
         compiled,
+        // bump's height map is a power of two a side (mask addressing);
+        // vertex-lit addresses no map.
         [
-            "bump/main.frag",
-            "bump/main.vert",
+            "bump/main.frag ASP_POW2_MAPS=1",
+            "bump/main.vert ASP_POW2_MAPS=1",
             "vertex-lit/main.frag",
             "vertex-lit/main.vert"
         ]

@@ -198,9 +198,10 @@ pub struct PlannedMaterial {
 /// (glsl/common/height.glsl, `asp_wrap_texels`).
 pub const POW2_MAPS_DEFINE: &str = "ASP_POW2_MAPS";
 
-/// Every texture the material's shaders address with `asp_address` (the
-/// sampled height map, the albedo map, the derived maps') is a power of two
-/// along both axes. A material with no such map gets it too (nothing wraps).
+/// The material's shaders address at least one texture with `asp_address`
+/// (the sampled height map, the albedo map, the derived maps') and every
+/// one is a power of two along both axes (a material with none, vertex-lit,
+/// keeps its variant as it was).
 fn pow2_maps(
     height_sampled: bool,
     height: Option<MapShape>,
@@ -212,9 +213,10 @@ fn pow2_maps(
         sizes.push([h.width, h.height]);
     }
     sizes.extend(albedo);
-    sizes
-        .iter()
-        .all(|s| s[0].is_power_of_two() && s[1].is_power_of_two())
+    !sizes.is_empty()
+        && sizes
+            .iter()
+            .all(|s| s[0].is_power_of_two() && s[1].is_power_of_two())
 }
 
 impl PlannedMaterial {
