@@ -185,3 +185,47 @@ fn explain_dry_run_shows_the_pyramid_only_for_scenes_that_draw_maxmip() {
         );
     }
 }
+
+#[test]
+fn hardware_sampling_lands_exactly_where_measurement_mode_does() {
+    let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    // brick-photo: a photo as height and albedo map, so hardware mode
+    // filters the albedo.
+    let measured =
+        support::render_analysis(&renderer, &shipped_as("brick-photo", "maxmip", SIZE, &[]));
+    let hardware = support::render_analysis(
+        &renderer,
+        &shipped_as(
+            "brick-photo",
+            "maxmip",
+            SIZE,
+            &["image.sampling=\"hardware\""],
+        ),
+    );
+    let (a, b) = (measured.landed.unwrap(), hardware.landed.unwrap());
+    let mut drawn = 0usize;
+    let mut max_diff = 0.0f32;
+    for (x, y) in a.iter().zip(&b) {
+        assert!(y.iter().all(|v| v.is_finite()), "hardware {y:?}");
+        if x[3] != 0.0 {
+            drawn += 1;
+            max_diff = max_diff.max((x[0] - y[0]).abs()).max((x[1] - y[1]).abs());
+        }
+    }
+    let c = compare(&measured.color, &hardware.color, None).unwrap();
+    println!(
+        "maxmip hardware vs measurement: {drawn} px, landed uv max diff {max_diff:e}, colour FLIP mean {:.4}",
+        c.metrics.flip.mean
+    );
+    // The traversal reads texelFetch in both modes: the same landing; only
+    // the albedo map is filtered (mips by the rasterised uv; the shading
+    // normal is the texel-normal filter, texelFetch too).
+    assert!(drawn > 5000, "{drawn} px drawn");
+    assert_eq!(max_diff, 0.0, "hardware sampling moved the landing");
+    assert!(
+        c.metrics.flip.mean > 0.0,
+        "hardware shading changed nothing"
+    );
+    assert_clean(&ctx);
+}
