@@ -13,9 +13,11 @@
 // period, P cells per axis), node n of that tile's level L, and the ray's
 // entry t into it. Per step: the node's extent in unwrapped cells gives the
 // exit te; if the ray's lowest z over [t, te] is above the node's max, the
-// node is skipped (t = te, the neighbour across the exit face, then up a
-// level while the neighbour has a new parent; crossing into the next tile
-// restarts at its root); otherwise it descends to the child holding the ray
+// node is skipped (t = te, the neighbour across the exit face, then up one
+// level where the neighbour has a new parent, not yet tested: one level per
+// step, as a loop of ascents cost llvmpipe a third of the frame; crossing
+// into the next tile restarts at its root); otherwise it descends to the
+// child holding the ray
 // at t, and at level 0 solves the ray against the cell's bilinear patch
 // exactly (a quadratic in t, the stable root as the truth's smallest_root),
 // the first root in [t, te] being the hit. Every step counts one iteration
@@ -233,14 +235,10 @@ int asp_maxmip_trace(AspMaxMip m, vec2 x0, vec2 d, float z0, float dz, int budge
                 continue;
             }
         }
-        // Up while the neighbour's parent is a node not yet tested.
-        for (int up = 0; up < 32; ++up) {
-            if (level >= m.top || all(equal(n >> 1, old >> 1))) {
-                break;
-            }
+        // Up one level where the neighbour's parent is a node not yet tested.
+        if (level < m.top && any(notEqual(n >> 1, old >> 1))) {
             level += 1;
             n >>= 1;
-            old >>= 1;
         }
     }
     t_hit = t;
