@@ -70,7 +70,11 @@ fn a_scene_built_in_code_equals_its_file_and_its_maps_may_be_pixels() {
 
     // The generator's texels handed in as pixels.
     let map = bricks().generate().unwrap();
-    let pixels = HeightMap::from_texels(64, 64, BitDepth::Sixteen, map.texels().to_vec()).unwrap();
+    // from_texels takes image order (the top row first, as a PNG stores
+    // it); a map's texels are in v order (row j at v = (j + 0.5) / 64).
+    let image_order: Vec<u16> = map.texels().chunks(64).rev().flatten().copied().collect();
+    let pixels = HeightMap::from_texels(64, 64, BitDepth::Sixteen, image_order).unwrap();
+    assert_eq!(pixels.texels(), map.texels());
     let in_memory = built(
         Material::new("pom")
             .height_pixels(pixels)
@@ -104,6 +108,51 @@ fn a_scene_built_in_code_equals_its_file_and_its_maps_may_be_pixels() {
     )
     .build(&Catalog)
     .unwrap();
+    // A normal map as a file and as the same pixels: the same image.
+    let normals = image::RgbaImage::from_fn(16, 16, |x, y| {
+        image::Rgba([(128 + 6 * x) as u8, (200 - 5 * y) as u8, 230, 255])
+    });
+    let dir = support::scratch("code-scene-normals");
+    let png = dir.join("n.png");
+    normals.save(&png).unwrap();
+    let as_file = built(Material::new("normal").normal_file(&png))
+        .build(&Catalog)
+        .unwrap();
+    let as_pixels = built(Material::new("normal").normal_pixels(normals))
+        .build(&Catalog)
+        .unwrap();
+    let nf = renderer
+        .render(&as_file, &RenderOptions::default())
+        .unwrap();
+    let np = renderer
+        .render(&as_pixels, &RenderOptions::default())
+        .unwrap();
+    let flat = renderer
+        .render(
+            &built(Material::new("normal")).build(&Catalog).unwrap(),
+            &RenderOptions::default(),
+        )
+        .unwrap();
+    let same = nf
+        .color
+        .pixels()
+        .zip(np.color.pixels())
+        .filter(|(x, y)| x != y)
+        .count();
+    let bent = nf
+        .color
+        .pixels()
+        .zip(flat.color.pixels())
+        .filter(|(x, y)| x != y)
+        .count();
+    assert_eq!(
+        same, 0,
+        "pixels differing between the normal map file and its pixels"
+    );
+    assert!(
+        bent > 1000,
+        "the normal map bends the shading: {bent} pixels differ from flat"
+    );
     let plan = renderer.plan(&tinted, &RenderOptions::default()).unwrap();
     assert_eq!(plan.materials[0].albedo_size, Some([8, 8]));
     let c = renderer.render(&tinted, &RenderOptions::default()).unwrap();

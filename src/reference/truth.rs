@@ -142,11 +142,9 @@ pub fn truth_objects(
             heights.insert(o.material.clone(), h);
         }
         let height = heights[&o.material].clone();
-        let (normal, normal_ref) = match &m.normal_map {
-            Some(p) => {
-                let path = scene.resolve(p);
-                let map = NormalMap::load(&path, m.normal_strength)
-                    .map_err(|e| input(format!("materials.{}: {e}", o.material)))?;
+        let given = crate::scene::maps::material_normal_map(scene, &o.material, m)?;
+        let (normal, normal_ref) = match given {
+            Some(map) => {
                 for t in map.texels() {
                     key.write(&t[0].to_le_bytes());
                     key.write(&t[1].to_le_bytes());

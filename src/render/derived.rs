@@ -159,6 +159,7 @@ pub fn plan(kind: DerivedMapKind, i: &PlanInput) -> Result<PlannedDerived, Rende
                         .map_err(|e| input(i.scene.error(&key, e.to_string())))?;
                     [s.width, s.height]
                 }
+                NormalSource::Pixels(size) => *size,
             };
             Ok(PlannedDerived::NormalMap { source, size })
         }
@@ -260,6 +261,7 @@ pub fn explain(d: &PlannedDerived, material: &str) -> String {
             match source {
                 NormalSource::Derived => "derived from the height map,",
                 NormalSource::Loaded(_) => "loaded,",
+                NormalSource::Pixels(_) => "given as pixels,",
             },
             size[0],
             size[1]
@@ -391,10 +393,18 @@ fn build_normal(
             )
         }
         NormalSource::Loaded(path) => NormalMap::load(path, i.desc.normal_strength),
+        NormalSource::Pixels(_) => match i.scene.memory_maps().normals.get(i.material) {
+            Some(img) => NormalMap::from_image(img, i.desc.normal_strength),
+            None => Err(crate::surface::MapError::invalid(
+                "normal_map",
+                "none",
+                "the pixels the plan found",
+            )),
+        },
     }
     .map_err(|e| {
         let key = match source {
-            NormalSource::Loaded(_) => "normal_map",
+            NormalSource::Loaded(_) | NormalSource::Pixels(_) => "normal_map",
             NormalSource::Derived => "height_scale",
         };
         input(
@@ -409,6 +419,7 @@ fn build_normal(
                 i.material, i.jacobian[0], i.jacobian[1]
             ),
             NormalSource::Loaded(_) => format!("normal map {} (loaded)", i.material),
+            NormalSource::Pixels(_) => format!("normal map {} (given as pixels)", i.material),
         },
         start,
     );

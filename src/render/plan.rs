@@ -123,6 +123,8 @@ pub enum NormalSource {
     Derived,
     /// Loaded from this tangent-space normal map PNG (resolved path).
     Loaded(std::path::PathBuf),
+    /// Given as pixels (a scene built in code), `[width, height]`.
+    Pixels([u32; 2]),
 }
 
 /// The size and depth of a map, from its header or its generator.
@@ -681,10 +683,14 @@ impl Builder<'_> {
         let desc = &self.scene.desc;
         let tunables = ResolvedTunables::resolve(t, name, m).map_err(input)?;
         let needs_height = t.uses(MapKind::Height) || t.uses(MapKind::Displacement);
-        let normal = t.uses(MapKind::Normal).then(|| match &m.normal_map {
-            Some(p) => NormalSource::Loaded(self.scene.resolve(p)),
-            None => NormalSource::Derived,
-        });
+        let given = self.scene.memory_maps().normals.get(name);
+        let normal = t
+            .uses(MapKind::Normal)
+            .then(|| match (given, &m.normal_map) {
+                (Some(img), _) => NormalSource::Pixels([img.width(), img.height()]),
+                (None, Some(p)) => NormalSource::Loaded(self.scene.resolve(p)),
+                (None, None) => NormalSource::Derived,
+            });
         let objects: Vec<&ObjectDesc> =
             desc.objects.iter().filter(|o| o.material == name).collect();
         let mut derived_for: Vec<[f64; 2]> = Vec::new();
@@ -1290,6 +1296,7 @@ impl Plan {
                     format!("derived from height for |P_u|x|P_v| {}", js.join(", "))
                 }
                 Some(NormalSource::Loaded(p)) => format!("loaded {}", p.display()),
+                Some(NormalSource::Pixels([w, h])) => format!("given as {w}x{h} pixels"),
             };
             s.push_str(&format!(
                 "    {}: technique {}, height map {}, normal map {normal}, albedo map {}\n",

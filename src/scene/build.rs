@@ -149,11 +149,15 @@ impl SceneBuilder {
         let name = name.into();
         self.memory.heights.remove(&name);
         self.memory.albedos.remove(&name);
+        self.memory.normals.remove(&name);
         if let Some(h) = material.height {
             self.memory.heights.insert(name.clone(), h);
         }
         if let Some(a) = material.albedo {
             self.memory.albedos.insert(name.clone(), a);
+        }
+        if let Some(n) = material.normal {
+            self.memory.normals.insert(name.clone(), n);
         }
         self.desc.materials.insert(name, material.desc);
         self
@@ -183,6 +187,7 @@ pub struct Material {
     desc: MaterialDesc,
     height: Option<Arc<HeightMap>>,
     albedo: Option<Arc<image::RgbaImage>>,
+    normal: Option<Arc<image::RgbaImage>>,
 }
 
 impl Material {
@@ -196,6 +201,7 @@ impl Material {
             },
             height: None,
             albedo: None,
+            normal: None,
         }
     }
 
@@ -246,6 +252,21 @@ impl Material {
     pub fn albedo_file(mut self, path: impl Into<PathBuf>) -> Self {
         self.desc.albedo_map = Some(path.into());
         self.albedo = None;
+        self
+    }
+
+    /// A tangent-space normal map given as RGBA8 pixels in image order
+    /// (green up the image is `+v`), decoded as an 8-bit RGBA PNG would be.
+    pub fn normal_pixels(mut self, image: image::RgbaImage) -> Self {
+        self.normal = Some(Arc::new(image));
+        self.desc.normal_map = None;
+        self
+    }
+
+    /// A normal map PNG on disk.
+    pub fn normal_file(mut self, path: impl Into<PathBuf>) -> Self {
+        self.desc.normal_map = Some(path.into());
+        self.normal = None;
         self
     }
 

@@ -273,6 +273,9 @@ pub struct MemoryMaps {
     pub heights: BTreeMap<String, std::sync::Arc<crate::surface::HeightMap>>,
     /// sRGB-encoded RGBA8, decoded to linear for shading as a PNG would be.
     pub albedos: BTreeMap<String, std::sync::Arc<image::RgbaImage>>,
+    /// Tangent-space normal maps as RGBA8 (image order), decoded as an
+    /// 8-bit RGBA PNG would be.
+    pub normals: BTreeMap<String, std::sync::Arc<image::RgbaImage>>,
 }
 
 impl Default for MaterialDesc {
@@ -321,6 +324,7 @@ impl LoadedScene {
         for (what, names) in [
             ("height", memory.heights.keys().collect::<Vec<_>>()),
             ("albedo", memory.albedos.keys().collect()),
+            ("normal", memory.normals.keys().collect()),
         ] {
             for m in names {
                 let Some(d) = desc.materials.get(m) else {
@@ -331,6 +335,7 @@ impl LoadedScene {
                 };
                 let clash = match what {
                     "height" => d.height.is_some() || d.height_map.is_some(),
+                    "normal" => d.normal_map.is_some(),
                     _ => d.albedo_map.is_some(),
                 };
                 if clash {

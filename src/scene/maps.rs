@@ -165,6 +165,27 @@ pub fn material_albedo(
     ))))
 }
 
+/// Material `name`'s tangent-space normal map (given as pixels, or loaded
+/// from its PNG, with the material's `normal_strength`); `None` without one.
+pub fn material_normal_map(
+    scene: &LoadedScene,
+    name: &str,
+    m: &MaterialDesc,
+) -> Result<Option<crate::surface::NormalMap>, SceneError> {
+    let key = format!("materials.{name}.normal_map");
+    if let Some(img) = scene.memory.normals.get(name) {
+        return crate::surface::NormalMap::from_image(img, m.normal_strength)
+            .map(Some)
+            .map_err(|e| scene.error(&key, e.to_string()));
+    }
+    match &m.normal_map {
+        Some(p) => crate::surface::NormalMap::load(scene.resolve(p), m.normal_strength)
+            .map(Some)
+            .map_err(|e| scene.error(&key, e.to_string())),
+        None => Ok(None),
+    }
+}
+
 /// `(|P_u|, |P_v|)` of an object at its uv centre, world units per uv
 /// (object scale included): the Jacobian a derived normal map is baked for.
 /// The normal shader rescales the baked slopes by the pixel's own Jacobian,

@@ -125,6 +125,31 @@ impl NormalMap {
         Self::from_decoded(read_png(path)?, normal_strength, path)
     }
 
+    /// A normal map given as RGBA8 pixels in image order (the top row
+    /// first, as a PNG stores them), decoded exactly as a loaded 8-bit RGBA
+    /// PNG is (x and y scaled by `normal_strength`, renormalised).
+    pub fn from_image(image: &image::RgbaImage, normal_strength: f64) -> Result<Self, MapError> {
+        check_strength(normal_strength)?;
+        let (width, height) = image.dimensions();
+        let path = Path::new("(normal map given as pixels)");
+        if width == 0 || height == 0 {
+            return Err(MapError::ZeroSize {
+                path: path.to_path_buf(),
+                width,
+                height,
+            });
+        }
+        let samples: Vec<u16> = image.as_raw().iter().map(|&b| u16::from(b)).collect();
+        let png = DecodedPng {
+            width,
+            height,
+            channels: 4,
+            bits: crate::surface::BitDepth::Eight,
+            samples: crate::surface::height_map::reverse_rows(&samples, width as usize * 4),
+        };
+        Self::from_decoded(png, normal_strength, path)
+    }
+
     fn from_decoded(png: DecodedPng, strength: f64, path: &Path) -> Result<Self, MapError> {
         if png.channels < 3 {
             return Err(MapError::UnsupportedFormat {
