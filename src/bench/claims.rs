@@ -13,16 +13,22 @@ use super::record::Row;
 use super::sweep::Sweep;
 use crate::technique;
 
+/// A claim's outcome against the sweep's rows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Verdict {
+    /// The measured figures agree with the claim.
     Confirmed,
+    /// The measured figures contradict the claim.
     Refuted,
     /// The numbers point both ways (stated why).
     Mixed,
+    /// No row settles it: a technique it needs is not registered, the sweep lacks the axis, or no
+    /// measurement can decide it.
     NotMeasured,
 }
 
 impl Verdict {
+    /// The verdict as printed in `claims.md`: `confirmed`, `refuted`, `mixed` or `not measured`.
     pub fn word(self) -> &'static str {
         match self {
             Verdict::Confirmed => "confirmed",
@@ -33,15 +39,20 @@ impl Verdict {
     }
 }
 
+/// A claim's verdict and the numbers behind it.
 #[derive(Clone, Debug)]
 pub struct Finding {
+    /// What the rows say about the claim.
     pub verdict: Verdict,
     /// The measured figure(s), or why there is none.
     pub evidence: String,
 }
 
+/// One survey claim: the digest's words, the techniques it needs and how the rows decide it.
 pub struct Claim {
+    /// Short stable identifier (`bit-depth`, ...), the claim's heading in `claims.md`.
     pub id: &'static str,
+    /// The survey method the claim is about (`normal mapping`, `VDM`, `maps`, ...).
     pub method: &'static str,
     /// Verbatim from the digest (whitespace aside).
     pub quote: &'static str,
@@ -927,8 +938,11 @@ pub static CLAIMS: &[Claim] = &[
     },
 ];
 
+/// A claim with its finding, as [`evaluate`] returns it.
 pub struct Evaluated {
+    /// The claim from [`CLAIMS`].
     pub claim: &'static Claim,
+    /// Its verdict and evidence against the rows.
     pub finding: Finding,
 }
 
@@ -963,6 +977,8 @@ pub fn evaluate(rows: &[Row]) -> Vec<Evaluated> {
         .collect()
 }
 
+/// `claims.md`: a summary table (claim, method, verdict), then per claim its quote, how it was
+/// measured, the verdict and the evidence; titled with the sweep's name.
 pub fn markdown(found: &[Evaluated], sweep: &Sweep) -> String {
     let mut s = format!(
         "# The survey's claims, measured ({})\n\nEach claim is quoted from the digest of the seed survey. Figures are ratios between techniques on the same scene view, measured in one run (costs: median timestamp interval; errors against the CPU ground truth).\n\n| claim | method | verdict |\n|---|---|---|\n",

@@ -7,8 +7,12 @@
 /// One point: cost (ms) and error (the sweep's metric), with its row index.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Point {
+    /// Cost: the row's median GPU time, ms.
     pub cost: f64,
+    /// Error: the sweep's error metric (`NaN` when the row has none, which keeps it off the
+    /// frontier).
     pub error: f64,
+    /// Index of the point's row in the caller's list.
     pub index: usize,
 }
 
@@ -50,6 +54,8 @@ pub struct Distance {
     pub error_excess: Option<f64>,
 }
 
+/// How far `p` lies off `frontier`: `cost_ratio` is 1 when no frontier point is as accurate as `p`
+/// (or the cheapest has zero cost); `error_excess` is clamped at 0.
 pub fn distance(p: &Point, frontier: &[Point]) -> Distance {
     let cheapest = frontier
         .iter()

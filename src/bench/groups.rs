@@ -10,13 +10,19 @@ use std::collections::BTreeMap;
 /// A scene view: the rows one frontier is drawn over.
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub struct GroupKey {
+    /// Scene name.
     pub scene: String,
+    /// Elevation key segment from [`elevation_label`] (`e30`, `e-scene`).
     pub elevation: String,
+    /// Frame size as `WxH`, pixels.
     pub size: String,
+    /// The other axes off their defaults, comma-separated (`height scale x2`, `shadows on`); empty
+    /// at defaults.
     pub rest: String,
 }
 
 impl GroupKey {
+    /// The view `r` was measured at.
     pub fn of(r: &Row) -> GroupKey {
         let mut rest = Vec::new();
         if r.height_scale_factor != 1.0 {
@@ -33,6 +39,8 @@ impl GroupKey {
         }
     }
 
+    /// Human-readable view for headings and plot titles, e.g. `bricks, elevation 30 deg, 512x512,
+    /// shadows on`.
     pub fn label(&self) -> String {
         let elev = match self.elevation.strip_prefix('e') {
             Some("-scene") => "scene view".to_string(),

@@ -37,19 +37,36 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 use sweep::{Config, ErrorMetric, Sweep, SweepError};
 
+/// Why a benchmark run stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum BenchError {
+    /// The sweep file is unreadable or invalid.
     #[error(transparent)]
     Sweep(#[from] SweepError),
+    /// The results folder could not be opened or appended to.
     #[error(transparent)]
     Record(#[from] RecordError),
-    /// Not `source`: the line already carries the error, once.
+    /// Rendering the configuration failed. Not `source`: the line already
+    /// carries the error, once.
     #[error("{key}: {error}")]
-    Render { key: String, error: RenderError },
+    Render {
+        /// The configuration's key.
+        key: String,
+        /// What the renderer reported.
+        error: RenderError,
+    },
+    /// The configuration's scene (with its `--set` overrides) failed to load.
     #[error("{key}: {message}")]
-    Scene { key: String, message: String },
+    Scene {
+        /// The configuration's key.
+        key: String,
+        /// The scene error, as text.
+        message: String,
+    },
+    /// Writing `meta.json` or the reports (plots, `frontier.md`, `claims.md`) failed.
     #[error("{0}")]
     Output(String),
+    /// Another run holds the output folder's lock.
     #[error(transparent)]
     Lock(#[from] crate::io::LockError),
 }
@@ -66,9 +83,14 @@ impl UserFault for BenchError {
     }
 }
 
+/// Options of [`run`].
 #[derive(Clone, Debug, Default)]
 pub struct BenchOptions {
+    /// Output folder for `results.csv`, `results.jsonl`, `meta.json` and the reports; created if
+    /// missing.
     pub out: PathBuf,
+    /// Continue the rows already in `out` (skipping their keys) instead of refusing a non-empty
+    /// folder.
     pub resume: bool,
     /// Stop after measuring this many configurations (the rest stay for a
     /// `--resume`).
@@ -86,12 +108,17 @@ pub struct BenchOptions {
 /// What a run did.
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchSummary {
+    /// Configurations the sweep expands to.
     pub configurations: usize,
+    /// Configurations measured by this run.
     pub measured: usize,
+    /// Configurations skipped because `--resume` found their key already recorded.
     pub skipped_present: usize,
     /// Left for a later `--resume` (a `limit` stopped the run).
     pub remaining: usize,
+    /// Wall time of the whole run, reports included, seconds.
     pub seconds: f64,
+    /// The sweep's notes (skipped techniques, thinning) followed by the report writer's.
     pub notes: Vec<String>,
 }
 
@@ -146,10 +173,15 @@ fn summary_stats(v: &[f64]) -> (f64, f64, f64) {
 
 /// The measurement of one configuration.
 pub struct Measured {
+    /// The row appended to the results files.
     pub row: Row,
+    /// Every timed frame's GPU interval, ms.
     pub gpu_frames: Vec<f64>,
+    /// Every timed frame's submit-to-fence wall time, ms.
     pub wall_frames: Vec<f64>,
+    /// Every upload of the cost render, in upload order.
     pub uploads: Vec<crate::render::plan::Upload>,
+    /// The full accuracy report of the analysis render against the truth.
     pub accuracy: crate::accuracy::AccuracyReport,
 }
 

@@ -21,27 +21,43 @@ use std::path::{Path, PathBuf};
 /// One configuration's figures.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Row {
+    /// Stable configuration key, `TRUTH_KEY/TECHNIQUE/PARAMS` (see [`super::sweep::Config::key`]);
+    /// unique within a results folder and what `--resume` matches.
     pub key: String,
+    /// Study the configuration belongs to: `main` or `size`.
     pub study: String,
+    /// Scene name (the `[[scenes]]` entry's `name`, default the file stem).
     pub scene: String,
     /// None: the scene's own view.
     pub elevation_deg: Option<f64>,
+    /// Frame width, pixels.
     pub width: u32,
+    /// Frame height, pixels.
     pub height: u32,
+    /// Multiplier applied to each material's own `height_scale` (1 = the scene as written).
     pub height_scale_factor: f64,
+    /// Whether the technique's self-shadowing was switched on (via the sweep's `[shadowing]`
+    /// entry); the truth is traced with shadows to match.
     pub shadows: bool,
+    /// Registered technique name (e.g. `pom`, `relief`).
     pub technique: String,
     /// `a=1;b=2`, or `default`.
     pub params: String,
+    /// Name of the peer preset this row ran (`None`: the technique's defaults or a grid point).
     pub preset: Option<String>,
     /// Median timestamp interval of the measured pass, ms.
     pub gpu_ms: f64,
+    /// Fastest timed frame's GPU interval, ms.
     pub gpu_ms_min: f64,
+    /// Slowest timed frame's GPU interval, ms.
     pub gpu_ms_max: f64,
     /// Median submit-to-fence wall time, ms.
     pub wall_ms: f64,
+    /// Fastest timed frame's submit-to-fence wall time, ms.
     pub wall_ms_min: f64,
+    /// Slowest timed frame's submit-to-fence wall time, ms.
     pub wall_ms_max: f64,
+    /// Frames timed after the untimed warm-up (the sweep's `timed_frames`).
     pub timed_frames: u32,
     /// Fragment-shader invocations of one frame (shaded fragments).
     pub fragments: u64,
@@ -53,7 +69,9 @@ pub struct Row {
     pub bytes_textures: u64,
     /// Vertex and index bytes.
     pub bytes_geometry: u64,
+    /// Bytes of the std140 uniform blocks (material and object blocks).
     pub bytes_uniforms: u64,
+    /// `bytes_textures + bytes_geometry + bytes_uniforms`.
     pub bytes_total: u64,
     /// Pixels where the render and the truth hit the same object; the uv and
     /// distance figures are over these (`None` in rows written before it was
@@ -63,23 +81,43 @@ pub struct Row {
     pub compared_pixels: Option<u64>,
     /// `None`: nothing compared.
     pub uv_p50_texels: Option<f64>,
+    /// p95 uv landing error over the compared pixels, height-map texels (`None`: nothing compared).
     pub uv_p95_texels: Option<f64>,
+    /// p99 uv landing error over the compared pixels, height-map texels (`None`: nothing compared).
     pub uv_p99_texels: Option<f64>,
+    /// Largest uv landing error over the compared pixels, height-map texels (`None`: nothing
+    /// compared).
     pub uv_max_texels: Option<f64>,
+    /// p99 uv landing error reprojected to the screen, pixels (`None`: nothing compared).
     pub uv_p99_pixels: Option<f64>,
+    /// Fraction in [0, 1] of covered pixels where render and truth disagree on hit, miss or object.
     pub hit_miss_disagreement: f64,
+    /// p99 ray-distance error `|d_gpu - d_gt|` over the compared pixels, world units (`None`:
+    /// nothing compared).
     pub distance_p99: Option<f64>,
+    /// Mean FLIP over the whole frame, in [0, 1] (0 = identical).
     pub flip_mean: f64,
+    /// p95 FLIP over the whole frame, in [0, 1].
     pub flip_p95: f64,
+    /// p99 FLIP over the whole frame, in [0, 1].
     pub flip_p99: f64,
+    /// Mean FLIP over interior pixels (at least [`crate::accuracy::INTERIOR_MARGIN_PX`] from a
+    /// silhouette); `None` when there are none.
     pub flip_interior_mean: Option<f64>,
+    /// Whole-frame PSNR against the truth, dB; `None` when the images are identical.
     pub psnr: Option<f64>,
+    /// Whole-frame SSIM, the minimum over R, G, B (ranks images; not comparable across tools).
     pub ssim: f64,
+    /// Largest whole-frame difference of any RGB channel, 8-bit steps (0..=255).
     pub max_abs_lsb: u8,
     /// The sweep's error metric, named in `error_metric` (`None`: a uv
     /// metric with nothing compared).
     pub error: Option<f64>,
+    /// Name of the metric in `error`: `flip_mean`, `flip_p99` or `uv_p99_texels`
+    /// ([`super::sweep::ErrorMetric::name`]).
     pub error_metric: String,
+    /// Seconds spent getting this row's ground truth (the trace, or the cache read on a hit);
+    /// shared by every row of the same truth key.
     pub truth_seconds: f64,
     /// Seconds this configuration took to measure, everything included.
     pub seconds: f64,
@@ -97,12 +135,18 @@ impl Row {
 /// A JSONL line: the row plus everything behind it.
 #[derive(Debug, Serialize)]
 pub struct FullRecord<'a> {
+    /// The row; its fields are flattened into the JSON object.
     #[serde(flatten)]
     pub row: &'a Row,
+    /// The `--set` overrides that resolve the configuration from its scene file.
     pub overrides: &'a [String],
+    /// Every timed frame's GPU interval, ms, in frame order.
     pub gpu_ms_frames: &'a [f64],
+    /// Every timed frame's submit-to-fence wall time, ms, in frame order.
     pub wall_ms_frames: &'a [f64],
+    /// Every texture and buffer the renderer uploaded, in upload order, with its bytes.
     pub uploads: &'a [Upload],
+    /// The full accuracy report the row's error figures come from.
     pub accuracy: &'a AccuracyReport,
 }
 
@@ -153,6 +197,7 @@ pub const CSV_COLUMNS: &[&str] = &[
     "seconds",
 ];
 
+/// The CSV header line (no newline): [`CSV_COLUMNS`] then [`PIPELINE_STATISTICS_NAMES`].
 pub fn csv_header() -> String {
     let mut cols: Vec<&str> = CSV_COLUMNS.to_vec();
     cols.extend(PIPELINE_STATISTICS_NAMES);
@@ -172,6 +217,8 @@ fn csv_cell(v: &serde_json::Value) -> String {
     }
 }
 
+/// One CSV line for `row` (no newline), in [`csv_header`]'s column order: `None` cells empty, cells
+/// with `,`, `"` or line breaks quoted.
 pub fn csv_line(row: &Row) -> String {
     let v = serde_json::to_value(row).unwrap_or_default();
     let mut cells: Vec<String> = CSV_COLUMNS
@@ -189,10 +236,18 @@ pub fn csv_line(row: &Row) -> String {
     cells.join(",")
 }
 
+/// Why a results folder could not be opened, read or appended to.
 #[derive(Debug, thiserror::Error)]
 pub enum RecordError {
+    /// Reading, writing or syncing `path` failed; `message` is the I/O error.
     #[error("{path}: {message}")]
-    Io { path: PathBuf, message: String },
+    Io {
+        /// The file or folder the operation was on.
+        path: PathBuf,
+        /// The underlying I/O (or JSON encoding) error, as text.
+        message: String,
+    },
+    /// The folder already holds result rows and `--resume` was not given.
     #[error("{0}: results already exist; pass --resume to continue them or choose an empty folder")]
     Exists(PathBuf),
 }
@@ -206,6 +261,7 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> RecordError + '_ {
 
 /// The two result files of one output folder, open for appending.
 pub struct Results {
+    /// The output folder holding `results.csv` and `results.jsonl`.
     pub dir: PathBuf,
     csv: File,
     jsonl: File,
@@ -215,9 +271,11 @@ pub struct Results {
 }
 
 impl Results {
+    /// `DIR/results.csv`.
     pub fn csv_path(dir: &Path) -> PathBuf {
         dir.join("results.csv")
     }
+    /// `DIR/results.jsonl`, the record `--resume` trusts.
     pub fn jsonl_path(dir: &Path) -> PathBuf {
         dir.join("results.jsonl")
     }
@@ -284,6 +342,7 @@ impl Results {
         })
     }
 
+    /// Whether a row with configuration key `key` is already recorded (resumed or appended).
     pub fn contains(&self, key: &str) -> bool {
         self.keys.contains(key)
     }

@@ -26,11 +26,15 @@ use std::path::{Path, PathBuf};
 /// size study are thinned (defaults and presets are kept first).
 pub const QUICK_MAX_CONFIGS: usize = 60;
 
+/// A sweep file that cannot be read, parsed or expanded, with the key to fix.
 #[derive(Debug, thiserror::Error)]
 #[error("{file}: {key}: {message}")]
 pub struct SweepError {
+    /// The sweep file's path, as given.
     pub file: String,
+    /// The offending key (`grid.pom.steps`, `scenes[2].name`, `(syntax)`, `(file)`, ...).
     pub key: String,
+    /// What is wrong with it, one line.
     pub message: String,
 }
 
@@ -47,6 +51,8 @@ impl crate::error::UserFault for SweepError {
 pub enum Selection {
     /// `"all"`: every registered technique.
     Word(String),
+    /// Explicit technique names; each must be registered (under `--quick`, unregistered ones are
+    /// skipped with a note).
     List(Vec<String>),
 }
 
@@ -57,12 +63,14 @@ pub enum ErrorMetric {
     /// Mean FLIP over the frame (every technique has one).
     #[default]
     FlipMean,
+    /// p99 FLIP over the frame.
     FlipP99,
     /// p99 uv landing error in texels.
     UvP99Texels,
 }
 
 impl ErrorMetric {
+    /// The snake_case name used in the sweep file and in the `error_metric` column.
     pub fn name(self) -> &'static str {
         match self {
             ErrorMetric::FlipMean => "flip_mean",
@@ -72,6 +80,7 @@ impl ErrorMetric {
     }
 }
 
+/// One `[[scenes]]` entry of a sweep file.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SceneEntry {
@@ -88,8 +97,11 @@ pub struct SceneEntry {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Preset {
+    /// Configuration label used in keys as `preset=NAME`; unique, no `/ ; , "` or newlines.
     pub name: String,
+    /// Registered technique the preset configures.
     pub technique: String,
+    /// Tunables to set, checked like the technique's own parameters.
     #[serde(default)]
     pub params: BTreeMap<String, toml::Value>,
     /// Whose default this is (peers.md).
@@ -104,40 +116,57 @@ pub struct Preset {
 pub struct SizeStudy {
     /// A `[[scenes]]` entry's name.
     pub scene: String,
+    /// Orbit-camera elevation in degrees (`None`: the scene's own view).
     pub elevation: Option<f64>,
+    /// Frame sizes `[width, height]`, pixels, each side in 1..=16384.
     pub sizes: Vec<[u32; 2]>,
+    /// Techniques to run (`None`: the sweep's `techniques`); the sweep's `exclude` still applies.
     #[serde(default)]
     pub techniques: Option<Selection>,
 }
 
+/// A sweep file as parsed (`assets/sweeps/*.toml`), before expansion; unknown keys are an error.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SweepFile {
+    /// Sweep name recorded in `meta.json` and the reports (default: the file stem).
     #[serde(default)]
     pub name: Option<String>,
     /// Timed frames per configuration, after one warm-up frame.
     #[serde(default = "default_frames")]
     pub timed_frames: u32,
+    /// The error figure the frontier trades against cost (default `flip_mean`).
     #[serde(default)]
     pub error_metric: ErrorMetric,
+    /// Frame sizes `[width, height]`, pixels; non-empty, each side in 1..=16384.
     pub image_sizes: Vec<[u32; 2]>,
+    /// Multipliers of each material's own `height_scale`, each in 0..=100 (default `[1.0]`).
     #[serde(default = "default_scales")]
     pub height_scales: Vec<f64>,
+    /// Shadow settings to cross (default `[false]`); `true` only runs techniques with a
+    /// `[shadowing]` entry.
     #[serde(default = "default_shadows")]
     pub shadows: Vec<bool>,
+    /// Techniques to run (`None` or `"all"`: every registered technique).
     #[serde(default)]
     pub techniques: Option<Selection>,
+    /// Technique names removed from every selection (unregistered ones give a note).
     #[serde(default)]
     pub exclude: Vec<String>,
+    /// The scenes; each is crossed with every other axis.
     pub scenes: Vec<SceneEntry>,
+    /// `[grid.TECHNIQUE] param = [values]`: parameter grids, crossed per technique and run beside
+    /// its defaults.
     #[serde(default)]
     pub grid: BTreeMap<String, BTreeMap<String, Vec<toml::Value>>>,
+    /// Peers' published defaults, run as named configurations.
     #[serde(default)]
     pub presets: Vec<Preset>,
     /// `[shadowing.TECHNIQUE] param = value`: how a technique turns its
     /// self-shadowing on for the shadows-on configurations.
     #[serde(default)]
     pub shadowing: BTreeMap<String, BTreeMap<String, toml::Value>>,
+    /// Optional cost-against-size study at defaults.
     pub size_study: Option<SizeStudy>,
     /// Cap on the configuration count (thinning as `--quick` does).
     pub max_configs: Option<usize>,
@@ -160,24 +189,37 @@ fn default_shadows() -> Vec<bool> {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Study {
+    /// Part of the main sweep (every axis crossed).
     Main,
+    /// Part of the size study (defaults, one view, several sizes).
     Size,
 }
 
 /// One measured configuration.
 #[derive(Clone, Debug)]
 pub struct Config {
+    /// Stable key, `TRUTH_KEY/TECHNIQUE/PARAMS` with `PARAMS` the [`Config::params_label`] or
+    /// `preset=NAME`; what `--resume` matches.
     pub key: String,
+    /// Scene name (the entry's `name`, default the file stem).
     pub scene: String,
+    /// Scene file path, resolved against the sweep file's folder.
     pub scene_path: PathBuf,
+    /// Orbit-camera elevation in degrees (`None`: the scene's own view).
     pub elevation_deg: Option<f64>,
+    /// Frame size `[width, height]`, pixels.
     pub size: [u32; 2],
+    /// Multiplier of each material's own `height_scale` (1 = as written).
     pub height_scale_factor: f64,
+    /// Whether the technique's self-shadowing is switched on (and the truth traced with shadows).
     pub shadows: bool,
+    /// Registered technique name.
     pub technique: &'static str,
     /// Tunables set, sorted by name (empty: the technique's defaults).
     pub params: Vec<(String, toml::Value)>,
+    /// Preset name when this configuration runs a peer preset.
     pub preset: Option<String>,
+    /// Main sweep or size study.
     pub study: Study,
     /// `--set` overrides that resolve this configuration from the scene file.
     pub overrides: Vec<String>,
@@ -215,6 +257,7 @@ impl Config {
     }
 }
 
+/// Tunables as `a=1;b=2` in the given order, or `default` when empty; numbers formatted by [`num`].
 pub fn params_label(params: &[(String, toml::Value)]) -> String {
     if params.is_empty() {
         "default".into()
@@ -227,6 +270,7 @@ pub fn params_label(params: &[(String, toml::Value)]) -> String {
     }
 }
 
+/// Elevation key segment: `e30` for 30 degrees, `e-scene` for the scene's own view.
 pub fn elevation_label(e: Option<f64>) -> String {
     match e {
         Some(e) => format!("e{}", num(e)),
@@ -257,14 +301,22 @@ fn value_label(v: &toml::Value) -> String {
 /// A loaded, expanded sweep.
 #[derive(Debug)]
 pub struct Sweep {
+    /// The sweep file's path, as given.
     pub file: PathBuf,
+    /// Sweep name: the file's `name`, else its stem (`sweep` without one).
     pub name: String,
+    /// Whether `--quick` replacements and the [`QUICK_MAX_CONFIGS`] cap were applied.
     pub quick: bool,
+    /// Timed frames per configuration (1..=1000), after one warm-up frame.
     pub timed_frames: u32,
+    /// The error figure the frontier trades against cost.
     pub error_metric: ErrorMetric,
+    /// Every configuration, deduplicated by key and grouped by truth key so each ground truth is
+    /// computed once.
     pub configs: Vec<Config>,
     /// What was skipped and why (unregistered techniques, thinning).
     pub notes: Vec<String>,
+    /// The sweep's presets, in file order.
     pub presets: Vec<Preset>,
 }
 
