@@ -89,12 +89,19 @@ fn per_instance(kind: DerivedMapKind) -> bool {
 
 /// What [`plan`] reads of a material.
 pub struct PlanInput<'a> {
+    /// The scene, for its error keys and paths.
     pub scene: &'a LoadedScene,
+    /// The material's name in the scene.
     pub material: &'a str,
+    /// The material as parsed (address mode, normal map, VDM settings).
     pub desc: &'a MaterialDesc,
+    /// The material's tunables for the technique that draws it.
     pub tunables: &'a ResolvedTunables,
+    /// Shape of its height map (`None`: no height map; planned as a 1x1 flat map).
     pub height: Option<MapShape>,
+    /// Where its normal map comes from (`None`: derived from the height map).
     pub normal: Option<&'a NormalSource>,
+    /// The objects drawn with the material (their surfaces and scales size the VDM table).
     pub objects: &'a [&'a ObjectDesc],
 }
 
@@ -104,25 +111,36 @@ pub struct PlanInput<'a> {
 pub enum PlannedDerived {
     /// A normal map of `size` texels, loaded or derived per instance.
     NormalMap {
+        /// Loaded from the material's `normal_map`, or derived from the height map.
         source: NormalSource,
+        /// `[width, height]` in texels: the loaded PNG's, or the height map's when derived.
         size: [u32; 2],
     },
+    /// The view-dependent displacement table, planned once per material.
     VdmTable(VdmPlan),
     /// The max-mip pyramid of a `map` texel height map in `address`:
     /// `cells` per period, a padded level 0 of `side` a side, packed into
     /// one `atlas` texture of `bits` per texel (src/surface/maxmip.rs).
     MaxMip {
+        /// Height-map size `[width, height]`, texels.
         map: [u32; 2],
+        /// The material's address mode, which decides the cells per period.
         address: AddressMode,
+        /// Cells per period `[x, y]` ([`crate::surface::maxmip::cells`]).
         cells: [u32; 2],
+        /// Padded level-0 side `Q`, a power of two covering both cell counts.
         side: u32,
+        /// Pyramid levels, root included: `log2 Q + 1`.
         levels: u32,
+        /// Atlas texture size `[3 Q / 2, Q]`, texels (at least 2 x 1).
         atlas: [u32; 2],
+        /// Bits per atlas texel: 16 for a deeper-than-8-bit height map, else 8 (R16/R8 UNORM).
         bits: u32,
     },
 }
 
 impl PlannedDerived {
+    /// The derived-map kind this plan builds.
     pub fn kind(&self) -> DerivedMapKind {
         match self {
             PlannedDerived::NormalMap { .. } => DerivedMapKind::NormalMap,
@@ -293,13 +311,17 @@ pub fn explain(d: &PlannedDerived, material: &str) -> String {
 
 /// What [`build`] reads.
 pub struct BuildInput<'a> {
+    /// The scene, for its error keys.
     pub scene: &'a LoadedScene,
+    /// The material's name in the scene.
     pub material: &'a str,
+    /// The material as parsed.
     pub desc: &'a MaterialDesc,
     /// The material's height map (a 1x1 flat map where it has none).
     pub height: &'a HeightMap,
     /// The instance's reference Jacobian.
     pub jacobian: [f64; 2],
+    /// Folder caching VDM tables on disk (`None`: memory only).
     pub vdm_cache: Option<PathBuf>,
 }
 
@@ -307,7 +329,10 @@ pub struct BuildInput<'a> {
 /// block's slots.
 #[derive(Clone, Default)]
 pub struct BuiltMap {
+    /// `(binding slot, texture)` pairs for the material's descriptor set.
     pub textures: Vec<(u32, Arc<Image>)>,
+    /// `(material-block vec4 slot, raw 32-bit words)`: floats as their bits, ints as two's
+    /// complement.
     pub uniforms: Vec<(usize, [u32; 4])>,
 }
 

@@ -47,10 +47,13 @@ pub static REGISTRY: &[&TechniqueInfo] = &[
     &vdm::INFO,
 ];
 
+/// Where a technique does its work (the survey's first axis).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Processing {
+    /// Lighting or displacement evaluated per vertex and interpolated.
     PerVertex,
+    /// Evaluated per fragment, sampling the maps in the fragment stage.
     PerPixel,
 }
 
@@ -66,20 +69,29 @@ pub enum MapKind {
     Displacement,
 }
 
+/// A tunable's type and allowed range, as [`check_param`] enforces it.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 #[serde(tag = "type", rename_all = "kebab-case")]
 pub enum ParamKind {
+    /// A whole number written as a TOML integer.
     Int {
+        /// Smallest allowed value (inclusive).
         min: i64,
+        /// Largest allowed value (inclusive).
         max: i64,
     },
+    /// A number written as a TOML float or integer; must be finite.
     Float {
+        /// Smallest allowed value (inclusive).
         min: f64,
+        /// Largest allowed value (inclusive).
         max: f64,
     },
+    /// `true` or `false`, resolved to 1 or 0.
     Bool,
     /// One of these words, written as a string; the value is its index.
     Choice {
+        /// The allowed words, in index order.
         options: &'static [&'static str],
     },
 }
@@ -88,7 +100,7 @@ pub enum ParamKind {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ParamBinding {
-    /// Slot `i` of the material's `tunables` (vec4[4] → 16 floats): numbers
+    /// Slot `i` of the material's `tunables` (`vec4[4]` → 16 floats): numbers
     /// that vary per material without a new pipeline.
     Uniform(u32),
     /// Specialization constant id: switches whose off value compiles out.
@@ -113,27 +125,39 @@ pub enum BaseMesh {
     Patches,
     /// The patch grid of [`BaseMesh::Patches`] with each patch cell cut into
     /// `level x level` quads (the tunable named here), on the CPU.
-    DensePatches { level: &'static str },
+    DensePatches {
+        /// Name of the integer tunable holding the per-cell subdivision level.
+        level: &'static str,
+    },
 }
 
 /// One tunable, set as `[materials.M.params.TECHNIQUE] name = value` or
 /// `--set TECHNIQUE.name=value`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct ParamSpec {
+    /// The key in `params.TECHNIQUE`, snake_case, unique within the technique.
     pub name: &'static str,
+    /// Type and allowed range.
     #[serde(flatten)]
     pub kind: ParamKind,
+    /// Value used when the material does not set it (a bool is 0 or 1, a choice its index).
     pub default: f64,
+    /// How the resolved value reaches the shaders or the renderer.
     pub binding: ParamBinding,
+    /// One-line description for `asperity techniques` and the docs.
     pub doc: &'static str,
 }
 
 /// The shader files of one technique, relative to `glsl/`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Stages {
+    /// Vertex stage file.
     pub vertex: &'static str,
+    /// Tessellation-control stage file, if the technique tessellates.
     pub tess_control: Option<&'static str>,
+    /// Tessellation-evaluation stage file, if the technique tessellates.
     pub tess_evaluation: Option<&'static str>,
+    /// Fragment stage file (the first pass's, for a multi-pass technique).
     pub fragment: &'static str,
 }
 
@@ -189,6 +213,7 @@ pub enum PassTarget {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum PassWhen {
+    /// Every frame.
     Always,
     /// The scene's first light is not grey (r, g, b not all equal), or the
     /// technique's bool tunable `colored_light` is set.
@@ -199,28 +224,43 @@ pub enum PassWhen {
 /// same SPIR-V for every pass) with this fragment stage.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct PassDesc {
+    /// Human-readable label (`height`, `light colour`) shown in pipeline and plan descriptions.
     pub name: &'static str,
     /// Fragment stage file, relative to `glsl/`.
     pub fragment: &'static str,
+    /// How its colour combines with the accumulation target.
     pub blend: PassBlend,
+    /// Its depth test.
     pub depth: PassDepth,
+    /// The colour target it draws into.
     pub target: PassTarget,
+    /// Whether it runs for the scene at hand.
     pub when: PassWhen,
 }
 
+/// A registered technique: the survey's classification of it, its tunables, its shader stages and
+/// what the renderer must build for it.
 #[derive(Debug, Serialize)]
 pub struct TechniqueInfo {
+    /// Name materials use (`technique = "pom"`), kebab-case, unique in [`REGISTRY`].
     pub name: &'static str,
+    /// One-line description.
     pub summary: &'static str,
     /// Where the survey (or the paper it cites) defines it.
     pub source: &'static str,
+    /// Per-vertex or per-pixel (the survey's first axis).
     pub processing: Processing,
+    /// Whether its result depends on the view direction (the survey's second axis).
     pub view_dependent: bool,
+    /// The maps it consumes (the survey's third axis).
     pub maps: &'static [MapKind],
+    /// Its tunables, in the order the resolved values and uniform slots follow.
     pub params: &'static [ParamSpec],
+    /// The shader files it compiles.
     pub stages: Stages,
     /// Device features beyond what every technique needs.
     pub features: &'static [&'static str],
+    /// The analysis targets it can write; [`STANDARD_ANALYSIS`] for single-pass techniques.
     pub analysis: &'static [AnalysisOutput],
     /// Rasterise the outer shell of the relief (the base pushed out by
     /// `s (1 - z0)` along n) instead of the base: techniques that march the
@@ -267,10 +307,12 @@ pub const STANDARD_ANALYSIS: &[AnalysisOutput] =
     &[AnalysisOutput::LandedUv, AnalysisOutput::BaseUv];
 
 impl TechniqueInfo {
+    /// Whether the technique consumes `map`.
     pub fn uses(&self, map: MapKind) -> bool {
         self.maps.contains(&map)
     }
 
+    /// The tunable spec named `name`, if the technique has one.
     pub fn param(&self, name: &str) -> Option<&ParamSpec> {
         self.params.iter().find(|p| p.name == name)
     }
@@ -295,6 +337,7 @@ impl TechniqueInfo {
         files
     }
 
+    /// Whether it draws in several passes (non-empty `passes`).
     pub fn is_multi_pass(&self) -> bool {
         !self.passes.is_empty()
     }

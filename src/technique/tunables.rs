@@ -11,7 +11,7 @@ use super::{ParamBinding, ParamKind, TechniqueInfo, check_param};
 use crate::scene::desc::MaterialDesc;
 use serde::Serialize;
 
-/// Slots of the material's `tunables` uniform (vec4[4]).
+/// Slots of the material's `tunables` uniform (`vec4[4]`).
 pub const UNIFORM_SLOTS: usize = 16;
 
 /// Every tunable of one technique for one material, in the registry's
@@ -75,6 +75,7 @@ impl ResolvedTunables {
         }
     }
 
+    /// The technique these tunables belong to.
     pub fn technique(&self) -> &'static TechniqueInfo {
         self.technique
     }

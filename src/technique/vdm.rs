@@ -32,6 +32,8 @@ use super::{
     TechniqueInfo,
 };
 
+/// The `vdm` registry entry: per-pixel, view-dependent, sampling the
+/// [`super::DerivedMapKind::VdmTable`].
 pub static INFO: TechniqueInfo = TechniqueInfo {
     name: "vdm",
     summary: "view-dependent displacement mapping: a lookup in the precomputed 5D table d(x, y, θ, φ, c)",
