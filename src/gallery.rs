@@ -12,23 +12,34 @@ use crate::scene::desc::{SceneDesc, SceneError};
 use image::{Rgba, RgbaImage};
 use std::path::{Path, PathBuf};
 
+/// Why a gallery could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum GalleryError {
+    /// The scene list was empty (no paths given and no `*.toml` in the folder).
     #[error("no scenes given (and none found)")]
     NoScenes,
+    /// The scene folder could not be listed.
     #[error("{dir}: cannot list scenes: {source}")]
     List {
+        /// The folder being listed.
         dir: PathBuf,
+        /// The I/O error.
         source: std::io::Error,
     },
+    /// A scene failed to parse; checked for every scene before any rendering.
     #[error(transparent)]
     Scene(#[from] SceneError),
+    /// Rendering one scene with one technique failed.
     #[error("{scene} with {technique}: {source}")]
     Render {
+        /// The scene's name (its file stem).
         scene: String,
+        /// The technique every material was set to.
         technique: &'static str,
+        /// What the renderer reported.
         source: RenderError,
     },
+    /// Writing a PNG failed.
     #[error(transparent)]
     Output(#[from] OutputError),
 }
@@ -47,18 +58,24 @@ impl UserFault for GalleryError {
 /// One rendered image of the gallery.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct GalleryEntry {
+    /// The scene's name (its file stem), the sheet row.
     pub scene: String,
+    /// The technique every material was drawn with, the sheet column.
     pub technique: &'static str,
+    /// The PNG written, `out_dir/<scene>__<technique>.png`.
     pub path: PathBuf,
 }
 
+/// What a gallery run wrote.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct GalleryReport {
     /// Row order of the contact sheet.
     pub scenes: Vec<String>,
     /// Column order of the contact sheet (registry order).
     pub techniques: Vec<&'static str>,
+    /// Every image written, scene by scene, each in registry order.
     pub entries: Vec<GalleryEntry>,
+    /// The contact sheet, `out_dir/contact-sheet.png`.
     pub contact_sheet: PathBuf,
 }
 
@@ -207,7 +224,9 @@ pub fn contact_sheet(rows: &[String], columns: &[&str], tiles: &[Vec<RgbaImage>]
 pub mod font {
     use image::{Rgba, RgbaImage};
 
+    /// Glyph width in pixels (unscaled).
     pub const GLYPH_W: u32 = 5;
+    /// Glyph height in pixels (unscaled).
     pub const GLYPH_H: u32 = 7;
     /// Horizontal advance in glyph pixels (one blank column between glyphs).
     pub const ADVANCE: u32 = GLYPH_W + 1;

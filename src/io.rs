@@ -32,6 +32,8 @@ pub fn progress_count(what: &str, done: usize, total: usize, unit: &str) {
     log::info!(target: PROGRESS_TARGET, done = done, total = total; "{what}: {done}/{total} {unit}");
 }
 
+/// Root of the on-disk caches (ground truths here, VDM tables under `vdm/`): `$ASPERITY_CACHE_DIR`,
+/// else `out/cache` relative to the working directory.
 pub fn default_cache_dir() -> PathBuf {
     std::env::var_os("ASPERITY_CACHE_DIR")
         .map(PathBuf::from)

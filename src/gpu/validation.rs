@@ -20,7 +20,9 @@ pub(crate) struct ValidationCounters {
 /// A snapshot of the validation messages seen so far.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct ValidationReport {
+    /// Error-severity messages received, all of them (not capped like `messages`).
     pub errors: u32,
+    /// Warning-severity messages received, all of them.
     pub warnings: u32,
     /// The first messages (errors and warnings), for the failure report.
     pub messages: Vec<String>,

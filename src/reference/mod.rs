@@ -153,6 +153,7 @@ pub enum ReferenceError {
 /// One relief object: a base surface, its placement and its height map.
 #[derive(Clone, Debug)]
 pub struct RefObject {
+    /// The base surface `P(u, v)` in object space (plane, sphere, torus, ...).
     pub surface: BaseSurface,
     /// Object to world: rigid transform times a uniform scale.
     pub to_world: DMat4,
@@ -160,15 +161,21 @@ pub struct RefObject {
     pub height: Option<Arc<HeightMap>>,
     /// `s`, in world units (applied after the object's scale).
     pub height_scale: f64,
+    /// Reference level `z0` in [0, 1]: `h = z0` lies on the base surface (1 carves the relief below
+    /// it).
     pub z0: f64,
+    /// How uv outside [0, 1) wraps onto the height map (repeat, mirror-repeat, clamp).
     pub address: AddressMode,
+    /// Identifier reported in [`Hit::object`]; the object's index in the scene's `objects`.
     pub id: u32,
 }
 
 /// The camera and the objects it sees.
 #[derive(Clone, Debug)]
 pub struct RefScene {
+    /// The view the rays come from.
     pub camera: Camera,
+    /// Every relief object, traced together (the nearest hit wins).
     pub objects: Vec<RefObject>,
 }
 

@@ -26,31 +26,61 @@ use std::time::{Duration, Instant};
 
 use crate::gpu::ShaderStage;
 
+/// Why a stage could not be read or compiled; every variant but `Init`
+/// carries the caller's label (usually the technique name).
 #[derive(Debug, thiserror::Error)]
 pub enum ShaderError {
+    /// shaderc's compiler or options could not be created.
     #[error("shaderc could not start: {0}")]
     Init(String),
+    /// A stage or include file could not be read.
     #[error("{label}: cannot read shader {path}: {source}")]
     Read {
+        /// The caller's label.
         label: String,
+        /// The file as [`GlslSource::display_path`] names it (under the folder,
+        /// or `glsl (embedded)/...`).
         path: PathBuf,
+        /// The read error (`NotFound` for a missing embedded file).
         source: std::io::Error,
     },
+    /// The stage path's extension is not one of `.vert .tesc .tese .frag .comp`.
     #[error("{label}: {path}: unknown stage extension (allowed: .vert .tesc .tese .frag .comp)")]
-    Stage { label: String, path: String },
+    Stage {
+        /// The caller's label.
+        label: String,
+        /// The stage path, relative to the GLSL root.
+        path: String,
+    },
+    /// A define's name is not a C identifier, or its value contains NUL.
     #[error("{label}: bad define '{name}': names are identifiers, values have no NUL")]
-    Define { label: String, name: String },
+    Define {
+        /// The caller's label.
+        label: String,
+        /// The offending define's name.
+        name: String,
+    },
+    /// shaderc rejected the source (or an include could not be resolved).
     #[error("{label}: GLSL compile failed:\n{message}")]
-    Compile { label: String, message: String },
+    Compile {
+        /// The caller's label.
+        label: String,
+        /// shaderc's diagnostics, `file:line: error: ...` lines.
+        message: String,
+    },
 }
 
 /// One compiled stage.
 #[derive(Clone, Debug)]
 pub struct CompiledShader {
+    /// The pipeline stage, from the file extension.
     pub stage: ShaderStage,
+    /// The SPIR-V words, for `vkCreateShaderModule`.
     pub spirv: Arc<[u32]>,
     /// Every file read, the stage itself first (paths relative to the root).
     pub dependencies: Vec<String>,
+    /// Wall time of the real compile (reading the sources included), as recorded when it was
+    /// compiled; a cache hit returns the original figure.
     pub compile_time: Duration,
 }
 
@@ -63,7 +93,9 @@ struct CacheEntry {
 /// Counts of real compiles and cache hits, for `--explain` and tests.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct CompileStats {
+    /// Stages compiled by shaderc since the compiler was made.
     pub compiles: u32,
+    /// Requests answered from the cache (every dependency unchanged).
     pub cache_hits: u32,
     /// Stage paths compiled, in order, with their defines.
     pub compiled: Vec<String>,
@@ -154,6 +186,8 @@ impl std::fmt::Display for GlslSource {
     }
 }
 
+/// GLSL-to-SPIR-V compiler with a per-instance cache keyed by stage path, defines and every
+/// dependency's contents.
 pub struct ShaderCompiler {
     source: GlslSource,
     compiler: shaderc::Compiler,
@@ -210,6 +244,7 @@ impl ShaderCompiler {
         ShaderCompiler::with_source(GlslSource::from_env())
     }
 
+    /// A compiler reading `source`; errors with [`ShaderError::Init`] when shaderc cannot start.
     pub fn with_source(source: GlslSource) -> Result<ShaderCompiler, ShaderError> {
         let compiler = shaderc::Compiler::new().map_err(|e| ShaderError::Init(e.to_string()))?;
         Ok(ShaderCompiler {
@@ -225,6 +260,7 @@ impl ShaderCompiler {
         &self.source
     }
 
+    /// A snapshot of the compile and cache-hit counts so far.
     pub fn stats(&self) -> CompileStats {
         self.stats.lock().map(|s| s.clone()).unwrap_or_default()
     }

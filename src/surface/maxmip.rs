@@ -36,7 +36,10 @@ pub struct MaxMip {
     pub cells: [u32; 2],
     /// Side of the padded level 0 (a power of two).
     pub side: u32,
+    /// Bit depth of the source height map, and so of the atlas texels (R8 or R16 UNORM).
     pub bits: BitDepth,
+    /// The atlas texels, row-major, [`MaxMip::size`] wide and high: raw UNORM integers in the map's
+    /// own format (only the low 8 bits used for R8).
     pub texels: Vec<u16>,
 }
 
@@ -82,6 +85,8 @@ fn first_cell(mode: AddressMode) -> i64 {
 }
 
 impl MaxMip {
+    /// Builds the pyramid of `map` addressed with `mode`: level 0 holds each cell's max over its
+    /// four corner texels, each level above the max of four children; padding cells are 0.
     pub fn build(map: &HeightMap, mode: AddressMode) -> MaxMip {
         let (w, h) = (map.width(), map.height());
         let p = [cells(mode, w), cells(mode, h)];

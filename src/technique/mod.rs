@@ -213,7 +213,7 @@ pub enum PassTarget {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum PassWhen {
-    /// Every frame.
+    /// Runs for every scene.
     Always,
     /// The scene's first light is not grey (r, g, b not all equal), or the
     /// technique's bool tunable `colored_light` is set.
