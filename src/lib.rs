@@ -59,6 +59,8 @@
 //! the `asperity` binary (clap, anyhow). `shaderc-from-source` builds
 //! shaderc from source instead of linking Debian 12's static archives.
 
+#![warn(missing_docs)]
+
 #[cfg(all(feature = "metrics", feature = "reference"))]
 pub mod accuracy;
 #[cfg(feature = "bench")]

@@ -32,12 +32,14 @@ use std::sync::Arc;
 /// Bump when tracing or shading changes: old cache entries stop matching.
 pub const TRUTH_VERSION: u32 = 1;
 
+/// How to trace and shade the truth.
 #[derive(Clone, Debug, Default)]
 pub struct TruthOptions {
     /// Trace each light ray against the scene.
     pub shadows: bool,
     /// Shade with the exact normal of P' instead of the normal map.
     pub exact_normals: bool,
+    /// Log the tracing's progress (rows done) through `log` at info level.
     pub progress: bool,
     /// Where cached results live; `None` disables the cache.
     pub cache_dir: Option<PathBuf>,
@@ -46,6 +48,7 @@ pub struct TruthOptions {
 /// One pixel of the truth.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TruthPixel {
+    /// What the pixel's ray hit: object, uv, distance.
     pub sample: TruthSample,
     /// Shading normal used (world).
     pub normal: DVec3,
@@ -53,17 +56,27 @@ pub struct TruthPixel {
     pub shadow_mask: u8,
 }
 
+/// The exact image of a scene: per pixel, the ray's first hit on the
+/// relief surface `P'` (f64), shaded with the renderer's BRDF.
 pub struct GroundTruth {
+    /// Image width, in pixels.
     pub width: u32,
+    /// Image height, in pixels.
     pub height: u32,
+    /// sRGB8, encoded as the renderer's colour target is.
     pub color: image::RgbaImage,
+    /// Row-major, one per pixel; `None` where the ray meets no object.
     pub pixels: Vec<Option<TruthPixel>>,
+    /// Loaded from the disk cache rather than traced.
     pub cache_hit: bool,
+    /// The cache key (content hash of the scene, maps and options).
     pub key: String,
+    /// Wall time to trace or load it, in seconds.
     pub seconds: f64,
 }
 
 impl GroundTruth {
+    /// The hit of each pixel, without its shading.
     pub fn samples(&self) -> Vec<Option<TruthSample>> {
         self.pixels.iter().map(|p| p.map(|p| p.sample)).collect()
     }
@@ -71,7 +84,9 @@ impl GroundTruth {
 
 /// Everything the truth needs per object, resolved once.
 pub struct TruthObject {
+    /// The object's relief surface, as the tracer intersects it.
     pub reference: RefObject,
+    /// Its material as the scene describes it.
     pub material: MaterialDesc,
     normal: Option<NormalMap>,
     /// Reference Jacobian of a derived normal map (None: loaded, used as is).

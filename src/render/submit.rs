@@ -62,11 +62,17 @@ impl Targets {
 
 /// What the offscreen frames produced.
 pub struct Readback {
+    /// Every pass of the frame, with its timestamp interval per timed frame.
     pub passes: Vec<PassStats>,
+    /// The colour target encoded to sRGB8 on the CPU.
     pub color: image::RgbaImage,
+    /// Per pixel: landed uv (xy), ray distance (z), status (w); with analysis.
     pub landed: Option<Vec<[f32; 4]>>,
+    /// Per pixel: rasterised base uv; with analysis.
     pub base_uv: Option<Vec<[f32; 4]>>,
+    /// Timestamps and wall times of the timed frames.
     pub timing: FrameTiming,
+    /// Pipeline statistics of the last frame (empty without the feature).
     pub statistics: Vec<(&'static str, u64)>,
 }
 

@@ -32,9 +32,13 @@ pub const MAX_SCENE_BYTES: u64 = 4 << 20;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{}{}: {key}: {message}", file.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
 pub struct SceneError {
+    /// The scene file (or the name of a scene built in code).
     pub file: PathBuf,
+    /// The key path, e.g. `materials.bricks.height_scale` or `--set K=V`.
     pub key: String,
+    /// The key's 1-based line in the file, where the text has one.
     pub line: Option<usize>,
+    /// What is wrong and what is allowed.
     pub message: String,
 }
 
@@ -44,6 +48,7 @@ impl crate::error::UserFault for SceneError {
     }
 }
 
+/// How the shaders read maps (`image.sampling`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Sampling {
@@ -61,12 +66,14 @@ fn default_background() -> [f64; 3] {
     [0.02, 0.02, 0.025]
 }
 
+/// `[image]`: the frame's size, sampling and background.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ImageSettings {
     /// [width, height] in pixels.
     #[serde(default = "default_size")]
     pub size: [u32; 2],
+    /// Measurement (the truth's formula, default) or hardware sampling.
     #[serde(default)]
     pub sampling: Sampling,
     /// Linear RGB behind the objects.
@@ -97,53 +104,74 @@ fn white() -> [f64; 3] {
     [1.0, 1.0, 1.0]
 }
 
+/// `[camera]`: a perspective camera.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum CameraDesc {
+    /// `kind = "orbit"`: on a sphere about `target`.
     Orbit {
+        /// Degrees above the y = 0 plane, -90..=90.
         elevation_deg: f64,
+        /// Degrees about +y; 0 puts the eye on +z, looking towards -z.
         #[serde(default)]
         azimuth_deg: f64,
+        /// World units from `target`, > 0.
         distance: f64,
+        /// The point looked at (default the origin).
         #[serde(default)]
         target: [f64; 3],
+        /// Vertical field of view in degrees, 1..170 (default 45).
         #[serde(default = "default_fov")]
         fov_deg: f64,
     },
+    /// `kind = "look-at"`: from `eye` towards `target`.
     LookAt {
+        /// The eye, world units.
         eye: [f64; 3],
+        /// The point looked at (not `eye`).
         target: [f64; 3],
+        /// The up direction (default +y; need not be normalised).
         #[serde(default = "default_up")]
         up: [f64; 3],
+        /// Vertical field of view in degrees, 1..170 (default 45).
         #[serde(default = "default_fov")]
         fov_deg: f64,
     },
 }
 
+/// `[[lights]]`: one light (at most four).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum LightDesc {
     /// `direction` points from the surface towards the light.
     Directional {
+        /// Towards the light (world; need not be normalised, not zero).
         direction: [f64; 3],
+        /// Linear RGB, each >= 0 (default white).
         #[serde(default = "white")]
         color: [f64; 3],
+        /// Scale of `color`, >= 0 (default 1).
         #[serde(default = "one")]
         intensity: f64,
     },
     /// Inverse-square falloff.
     Point {
+        /// World position.
         position: [f64; 3],
+        /// Linear RGB, each >= 0 (default white).
         #[serde(default = "white")]
         color: [f64; 3],
+        /// Scale of `color` at unit distance, >= 0 (default 1).
         #[serde(default = "one")]
         intensity: f64,
     },
 }
 
+/// An object's placement: scale, then rotation, then translation.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TransformDesc {
+    /// World units.
     #[serde(default)]
     pub translation: [f64; 3],
     /// Euler angles in degrees, applied x, then y, then z.
@@ -154,14 +182,18 @@ pub struct TransformDesc {
     pub scale: Option<f64>,
 }
 
+/// `[[objects]]`: a base surface drawn with a material.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ObjectDesc {
+    /// Its name in reports (default `object{index}`).
     #[serde(default)]
     pub name: Option<String>,
+    /// The analytic base surface the relief rides on.
     pub surface: BaseSurface,
     /// Key into `[materials]`.
     pub material: String,
+    /// Where the object sits in the world.
     #[serde(default)]
     pub transform: TransformDesc,
     /// Mesh quads [along u, along v]; default per surface kind.
@@ -188,9 +220,11 @@ fn default_ambient() -> f64 {
     0.05
 }
 
+/// `[materials.NAME]`: a technique, its maps and its BRDF.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialDesc {
+    /// A registered technique name (default `pixel-lit`).
     #[serde(default = "default_technique")]
     pub technique: String,
     /// sRGB-encoded base colour, used where there is no `albedo_map`.
@@ -214,8 +248,10 @@ pub struct MaterialDesc {
     /// A tangent-space normal map PNG; derived from the height map when absent.
     #[serde(default)]
     pub normal_map: Option<PathBuf>,
+    /// Scale of a loaded normal map's x and y before renormalising, 0..=100.
     #[serde(default = "one")]
     pub normal_strength: f64,
+    /// How uv outside [0, 1] reads the maps: repeat, mirror-repeat, clamp.
     #[serde(default)]
     pub address: AddressMode,
     /// Specular weight k_s of the normalised Blinn-Phong BRDF.
@@ -232,15 +268,21 @@ pub struct MaterialDesc {
     pub params: BTreeMap<String, BTreeMap<String, toml::Value>>,
 }
 
+/// A scene file: image, camera, lights, materials and objects.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SceneDesc {
+    /// `[image]`.
     #[serde(default)]
     pub image: ImageSettings,
+    /// `[camera]`.
     pub camera: CameraDesc,
+    /// `[[lights]]`, at most four.
     #[serde(default)]
     pub lights: Vec<LightDesc>,
+    /// `[materials.NAME]`, by name.
     pub materials: BTreeMap<String, MaterialDesc>,
+    /// `[[objects]]`, in draw order.
     pub objects: Vec<ObjectDesc>,
 }
 
@@ -255,7 +297,9 @@ pub trait TechniqueCatalog {
 /// A parsed, overridden and validated scene, with where it came from.
 #[derive(Clone, Debug)]
 pub struct LoadedScene {
+    /// The validated description.
     pub desc: SceneDesc,
+    /// The scene file (or a scene built in code's name), for errors.
     pub file: PathBuf,
     /// Folder that relative paths in the scene resolve against.
     pub base_dir: PathBuf,
@@ -270,6 +314,7 @@ pub struct LoadedScene {
 /// name ([`crate::scene::build::Material::height_pixels`]).
 #[derive(Clone, Debug, Default)]
 pub struct MemoryMaps {
+    /// Height maps, in v order (see `HeightMap::from_texels`).
     pub heights: BTreeMap<String, std::sync::Arc<crate::surface::HeightMap>>,
     /// sRGB-encoded RGBA8, decoded to linear for shading as a PNG would be.
     pub albedos: BTreeMap<String, std::sync::Arc<image::RgbaImage>>,
@@ -377,6 +422,7 @@ impl LoadedScene {
         files
     }
 
+    /// `p` as the scene means it: absolute as given, else under `base_dir`.
     pub fn resolve(&self, p: &Path) -> PathBuf {
         if p.is_absolute() {
             p.to_path_buf()
