@@ -195,10 +195,12 @@ fn seeds_decode_to_the_expected_texels() {
     let map = |n: &str| HeightMap::from_png_bytes(&seeds[n], n).unwrap();
     let m = map("grey16-3x2.png");
     assert_eq!((m.width(), m.height()), (3, 2));
-    assert_eq!(m.texels(), &[0, 65535, 1234, 40000, 2, 3]);
+    // The file's top row [0, 65535, 1234] lands at v near 1: the last row.
+    assert_eq!(m.texels(), &[40000, 2, 3, 0, 65535, 1234]);
     // 1-bit grey arrives as 0 or 255.
     let m = map("grey1-9x2.png");
-    assert_eq!(&m.texels()[..9], &[255, 0, 255, 0, 255, 0, 255, 0, 255]);
+    // (Its top row, the map's last.)
+    assert_eq!(&m.texels()[9..], &[255, 0, 255, 0, 255, 0, 255, 0, 255]);
     // Rec.709 luma of pure red and pure green at 16 bits.
     let m = map("rgb16-2x1.png");
     assert_eq!(m.texels(), &[13933, 46871]);
