@@ -102,10 +102,13 @@ impl Accuracy {
     }
 }
 
-/// Every truth error is a bad input the scene points at (see
-/// [`ReferenceError`]), so it is the renderer's input error here.
+/// A truth error is a bad input the scene points at (the renderer's input
+/// error here), or a non-finite value the truth produced (internal).
 fn truth_input(e: ReferenceError) -> RenderError {
-    RenderError::Input(e.to_string())
+    match e {
+        ReferenceError::Internal(m) => RenderError::Internal(format!("ground truth: {m}")),
+        e => RenderError::Input(e.to_string()),
+    }
 }
 
 fn finite(v: f64) -> Option<f64> {

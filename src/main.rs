@@ -471,8 +471,9 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 &loaded,
                 &truth_options(*shadows, *exact_normals, *no_cache),
             )
-            // Every truth error is a bad input the scene points at.
-            .map_err(|e| UserError(e.to_string()))?;
+            // A bad input the scene points at (exit 2), or a non-finite
+            // value the truth produced (exit 1).
+            .map_err(user)?;
             asperity::io::write_png_atomic(output, &gt.color).map_err(user)?;
             if let Some(dir) = gbuffer {
                 asperity::reference::truth::write_gbuffer(&gt, dir).map_err(user)?;

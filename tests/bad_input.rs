@@ -62,6 +62,17 @@ fn scratch(test: &str) -> PathBuf {
 /// code 2, one stderr line, no panic, the output untouched and no temp file
 /// left. Returns the stderr line.
 fn refuse_with(test: &str, scene: &[u8], files: &[(&str, &[u8])], args: &[&str]) -> String {
+    refuse_as("render", test, scene, files, args)
+}
+
+/// [`refuse_with`] for `command` (`render` or `reference`).
+fn refuse_as(
+    command: &str,
+    test: &str,
+    scene: &[u8],
+    files: &[(&str, &[u8])],
+    args: &[&str],
+) -> String {
     let dir = scratch(test);
     let scene_path = dir.join(format!("{test}.toml"));
     std::fs::write(&scene_path, scene).unwrap();
@@ -73,7 +84,7 @@ fn refuse_with(test: &str, scene: &[u8], files: &[(&str, &[u8])], args: &[&str])
     let run = Command::new(BIN)
         .env("LP_NUM_THREADS", "2")
         .arg("--validation")
-        .arg("render")
+        .arg(command)
         .arg(&scene_path)
         .arg("-o")
         .arg(&out)
@@ -1038,4 +1049,169 @@ fn extra_elements_of_fixed_length_arrays_are_refused_in_files_as_in_set() {
         let line = refuse(test, &with(from, to), &[]);
         says(&line, &[key, "invalid length"]);
     }
+}
+
+/// Runs `command` (`render` or `reference`) on `scene` and returns the PNG
+/// it wrote, asserting exit code 0.
+fn written(test: &str, command: &str, scene: &str) -> Vec<u8> {
+    let dir = scratch(test);
+    let path = dir.join(format!("{test}.toml"));
+    std::fs::write(&path, scene).unwrap();
+    let out = dir.join("out.png");
+    let run = Command::new(BIN)
+        .env("LP_NUM_THREADS", "2")
+        .args(["--validation", command])
+        .arg(&path)
+        .arg("-o")
+        .arg(&out)
+        .args(if command == "reference" {
+            &["--no-cache"][..]
+        } else {
+            &[]
+        })
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(0), "{test}: {run:?}");
+    std::fs::read(&out).unwrap()
+}
+
+const DIRECTION: &str = "direction = [0.5, 0.8, 0.3]";
+
+#[test]
+fn light_direction_whose_square_overflows_lights_as_its_unit_vector() {
+    // |d|^2 = 1e310 overflows f64: normalised naively it was 0, and 65 % of
+    // the pixels came out black. Scaled first, it is the unit vector.
+    for command in ["render", "reference"] {
+        let huge = written(
+            &format!("huge_direction_{command}"),
+            command,
+            &with(DIRECTION, "direction = [1e155, 1e154, 1e-300]"),
+        );
+        let unit = written(
+            &format!("unit_direction_{command}"),
+            command,
+            &with(DIRECTION, "direction = [1.0, 0.1, 0.0]"),
+        );
+        assert!(huge == unit, "{command}: the images differ");
+    }
+}
+
+#[test]
+fn point_light_beyond_the_f32_range_is_refused() {
+    let line = refuse(
+        "far_point_light",
+        &with(
+            "kind = \"directional\"\ndirection = [0.5, 0.8, 0.3]",
+            "kind = \"point\"\nposition = [1e308, 1, 0]",
+        ),
+        &[],
+    );
+    says(
+        &line,
+        &[
+            "far_point_light.toml:11: lights[0].position: 1e308",
+            "-1e18..=1e18 (f32 on the GPU)",
+        ],
+    );
+}
+
+#[test]
+fn up_vector_whose_square_overflows_orients_the_camera_as_its_unit_vector() {
+    // The GPU showed background and the truth one flat colour.
+    let camera = "kind = \"orbit\"\nelevation_deg = 45\ndistance = 2.6";
+    let look_at = |up: &str| {
+        with(
+            camera,
+            &format!("kind = \"look-at\"\neye = [0, 1.8, 1.8]\ntarget = [0, 0, 0]\nup = {up}"),
+        )
+    };
+    for command in ["render", "reference"] {
+        let huge = written(
+            &format!("huge_up_{command}"),
+            command,
+            &look_at("[0, 1e155, 0]"),
+        );
+        let tiny = written(
+            &format!("tiny_up_{command}"),
+            command,
+            &look_at("[0, 1e-300, 0]"),
+        );
+        let unit = written(
+            &format!("unit_up_{command}"),
+            command,
+            &look_at("[0, 1, 0]"),
+        );
+        assert!(huge == unit && tiny == unit, "{command}: the images differ");
+    }
+}
+
+#[test]
+fn height_scale_beyond_the_f32_range_is_refused() {
+    let line = refuse(
+        "huge_height_scale",
+        &with("height_scale = 0.04", "height_scale = 1e39"),
+        &[],
+    );
+    says(
+        &line,
+        &[
+            "huge_height_scale.toml:16: materials.m.height_scale: 1e39",
+            "1e-18..=1e18 (f32 on the GPU)",
+        ],
+    );
+}
+
+#[test]
+fn plane_size_beyond_the_f32_range_is_refused() {
+    let line = refuse(
+        "huge_plane",
+        &with("size = [2.0, 2.0] }", "size = [1e39, 1e39] }"),
+        &[],
+    );
+    says(
+        &line,
+        &[
+            "huge_plane.toml:19: objects[0].surface: plane.size[0] = 1e39",
+            "1e-18..=1e18 (f32 on the GPU)",
+        ],
+    );
+}
+
+#[test]
+fn vanishing_plane_is_refused_alike_by_render_and_reference() {
+    // render drew a blank image with exit 0; reference exited 2 naming no file.
+    let scene = with("size = [2.0, 2.0] }", "size = [2.0, 1e-300] }");
+    let mut lines = Vec::new();
+    for command in ["render", "reference"] {
+        let line = refuse_as(command, "vanishing_plane", scene.as_bytes(), &[], &[]);
+        says(
+            &line,
+            &[
+                "vanishing_plane.toml:19: objects[0].surface: plane.size[1] = 1e-300",
+                "1e-18..=1e18 (f32 on the GPU)",
+            ],
+        );
+        lines.push(line);
+    }
+    assert_eq!(lines[0], lines[1]);
+}
+
+#[test]
+fn object_scaled_out_of_the_f32_range_is_refused() {
+    // Each length is in range; scaled, the plane would vanish in f32.
+    let line = refuse(
+        "scaled_away",
+        &with(
+            "material = \"m\"",
+            "material = \"m\"\ntransform = { scale = 1e-17 }",
+        ),
+        &[],
+    );
+    says(
+        &line,
+        &[
+            "scaled_away.toml:21: objects[0].transform.scale: scale 1e-17 makes material 'm' height_scale",
+            "1e-18..=1e18",
+        ],
+    );
 }

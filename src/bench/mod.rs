@@ -437,10 +437,17 @@ pub fn run(
                     cache_dir: options.truth_cache.clone(),
                 },
             )
-            // Every truth error is a bad input the scene points at.
-            .map_err(|e| BenchError::Scene {
-                key: c.key.clone(),
-                message: e.to_string(),
+            // A bad input the scene points at, or a non-finite value the
+            // truth produced (internal).
+            .map_err(|e| match e {
+                crate::reference::ReferenceError::Internal(m) => BenchError::Render {
+                    key: c.key.clone(),
+                    error: RenderError::Internal(format!("ground truth: {m}")),
+                },
+                e => BenchError::Scene {
+                    key: c.key.clone(),
+                    message: e.to_string(),
+                },
             })?;
             say(format!(
                 "bench: truth {tk}: {} in {:.1} s",

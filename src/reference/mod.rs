@@ -149,6 +149,16 @@ pub enum ReferenceError {
     /// normal or albedo map.
     #[error("{0}")]
     Input(String),
+    /// The tracer or the shading produced a NaN or an infinity (exit code
+    /// 1): never written as a black pixel.
+    #[error("internal: {0}")]
+    Internal(String),
+}
+
+impl crate::error::UserFault for ReferenceError {
+    fn is_user_error(&self) -> bool {
+        !matches!(self, ReferenceError::Internal(_))
+    }
 }
 
 /// One relief object: a base surface, its placement and its height map.

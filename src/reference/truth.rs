@@ -102,10 +102,6 @@ impl TexelSource for Channel<'_> {
     }
 }
 
-fn input(e: impl std::fmt::Display) -> ReferenceError {
-    ReferenceError::Input(e.to_string())
-}
-
 /// Resolves the scene's objects for tracing and shading, and hashes them.
 pub fn truth_objects(
     scene: &LoadedScene,
@@ -127,9 +123,9 @@ pub fn truth_objects(
     let mut objects = Vec::new();
     for (i, o) in desc.objects.iter().enumerate() {
         let Some(m) = desc.materials.get(&o.material) else {
-            return Err(input(format!(
-                "objects[{i}].material: unknown material '{}'",
-                o.material
+            return Err(ReferenceError::Scene(scene.error(
+                &format!("objects[{i}].material"),
+                format!("unknown material '{}'", o.material),
             )));
         };
         if !heights.contains_key(&o.material) {
@@ -145,8 +141,12 @@ pub fn truth_objects(
         let (normal, normal_ref) = match &m.normal_map {
             Some(p) => {
                 let path = scene.resolve(p);
-                let map = NormalMap::load(&path, m.normal_strength)
-                    .map_err(|e| input(format!("materials.{}: {e}", o.material)))?;
+                let map = NormalMap::load(&path, m.normal_strength).map_err(|e| {
+                    scene.error(
+                        &format!("materials.{}.normal_map", o.material),
+                        e.to_string(),
+                    )
+                })?;
                 for t in map.texels() {
                     key.write(&t[0].to_le_bytes());
                     key.write(&t[1].to_le_bytes());
@@ -165,7 +165,7 @@ pub fn truth_objects(
                             address: m.address,
                         },
                     )
-                    .map_err(|e| input(format!("materials.{}: {e}", o.material)))?;
+                    .map_err(|e| scene.error(&format!("objects[{i}].surface"), e.to_string()))?;
                     (Some(map), Some(jac))
                 }
                 _ => (None, None),
@@ -294,7 +294,7 @@ fn world_lights(lights: &[LightDesc]) -> Vec<Light> {
                 color,
                 intensity,
             } => Light::directional(
-                DVec3::from(*direction).normalize(),
+                scene::unit(DVec3::from(*direction)).unwrap_or(DVec3::ZERO),
                 DVec3::from(*color),
                 *intensity,
             ),
@@ -336,12 +336,12 @@ pub fn ground_truth(
     let lights = world_lights(&scene.desc.lights);
     let bg = scene.desc.image.background;
     let bg8 = [0, 1, 2].map(|c| lighting::quantize_unorm8(lighting::encode_srgb(bg[c])));
-    let shaded: Vec<(Option<TruthPixel>, [u8; 4])> = hits
+    let shaded: Vec<(Option<TruthPixel>, [u8; 4], bool)> = hits
         .par_iter()
         .enumerate()
         .map(|(i, hit)| {
             let Some(h) = hit else {
-                return (None, [bg8[0], bg8[1], bg8[2], 255]);
+                return (None, [bg8[0], bg8[1], bg8[2], 255], true);
             };
             let o = &objects[h.object as usize];
             let normal = if options.exact_normals {
@@ -389,6 +389,12 @@ pub fn ground_truth(
                 Err(_) => DVec3::ZERO,
             };
             let rgb = [c.x, c.y, c.z].map(|v| lighting::quantize_unorm8(lighting::encode_srgb(v)));
+            let finite = c.is_finite()
+                && normal.is_finite()
+                && h.uv.is_finite()
+                && h.distance.is_finite()
+                && h.position.is_finite()
+                && h.incidence_deg.is_finite();
             (
                 Some(TruthPixel {
                     sample: TruthSample {
@@ -402,18 +408,20 @@ pub fn ground_truth(
                     shadow_mask: mask,
                 }),
                 [rgb[0], rgb[1], rgb[2], 255],
+                finite,
             )
         })
         .collect();
+    check_finite(&shaded, width)?;
     let mut color = image::RgbaImage::new(width, height);
-    for (i, (_, px)) in shaded.iter().enumerate() {
+    for (i, (_, px, _)) in shaded.iter().enumerate() {
         color.put_pixel(i as u32 % width, i as u32 / width, image::Rgba(*px));
     }
     let gt = GroundTruth {
         width,
         height,
         color,
-        pixels: shaded.into_iter().map(|(p, _)| p).collect(),
+        pixels: shaded.into_iter().map(|(p, _, _)| p).collect(),
         cache_hit: false,
         key: key.clone(),
         seconds: start.elapsed().as_secs_f64(),
@@ -423,6 +431,35 @@ pub fn ground_truth(
         let _ = write_cache(&dir.join(format!("{key}.truth")), &gt);
     }
     Ok(gt)
+}
+
+/// Fails when a traced pixel's colour (before the sRGB encode, which
+/// would turn a NaN into black) or its landed uv, distance, position,
+/// incidence or normal is not finite, naming the count and the first pixel.
+fn check_finite(
+    shaded: &[(Option<TruthPixel>, [u8; 4], bool)],
+    width: u32,
+) -> Result<(), ReferenceError> {
+    let mut count = 0usize;
+    let mut first = None;
+    for (i, (_, _, finite)) in shaded.iter().enumerate() {
+        if !finite {
+            count += 1;
+            first.get_or_insert(i);
+        }
+    }
+    match first {
+        None => Ok(()),
+        Some(i) => {
+            let w = width.max(1) as usize;
+            Err(ReferenceError::Internal(format!(
+                "the ground truth traced {count} of {} pixels to a value that is not finite (NaN or inf: colour, uv, distance, position or normal); the first at pixel ({}, {})",
+                shaded.len(),
+                i % w,
+                i / w
+            )))
+        }
+    }
 }
 
 const MAGIC: &[u8; 8] = b"ASPGT001";

@@ -320,7 +320,9 @@ pub fn view_lights_with(
                 color,
                 intensity,
             } => Light::directional(
-                direction(DVec3::from(*d).normalize()),
+                // Overflow-safe in f64 (validation refuses a zero vector;
+                // were one to get here, the readback's finite check names it).
+                direction(crate::scene::unit(DVec3::from(*d)).unwrap_or(DVec3::ZERO)),
                 DVec3::from(*color),
                 *intensity,
             ),

@@ -133,16 +133,18 @@ pub fn offscreen(
         Some(s) => s.read(0)?,
         None => Vec::new(),
     };
-    let color = encode_color(
-        width,
-        height,
-        &ctx.read_rgba32f(&targets.color, ImageLayout::ColorAttachment)?,
-    );
+    let pass_names: Vec<&str> = p.plan.passes.iter().map(|x| x.name.as_str()).collect();
+    let linear = ctx.read_rgba32f(&targets.color, ImageLayout::ColorAttachment)?;
+    check_finite("colour", &pass_names, width, &linear)?;
+    let color = encode_color(width, height, &linear);
     let (landed, base_uv) = match &targets.analysis {
-        Some((a, b)) => (
-            Some(ctx.read_rgba32f(a, ImageLayout::ColorAttachment)?),
-            Some(ctx.read_rgba32f(b, ImageLayout::ColorAttachment)?),
-        ),
+        Some((a, b)) => {
+            let landed = ctx.read_rgba32f(a, ImageLayout::ColorAttachment)?;
+            check_finite("landed", &pass_names, width, &landed)?;
+            let base_uv = ctx.read_rgba32f(b, ImageLayout::ColorAttachment)?;
+            check_finite("base-uv", &pass_names, width, &base_uv)?;
+            (Some(landed), Some(base_uv))
+        }
         None => (None, None),
     };
     Ok(Readback {
@@ -153,4 +155,57 @@ pub fn offscreen(
         timing,
         statistics,
     })
+}
+
+/// Fails when the `target` read back (RGBA32F, row-major, `width` wide)
+/// holds a NaN or an infinity, naming the frame's passes, the count and the
+/// first such pixel: the sRGB encode would turn them into black, written
+/// with exit 0. One pass over the floats.
+pub fn check_finite(
+    target: &str,
+    passes: &[&str],
+    width: u32,
+    texels: &[[f32; 4]],
+) -> Result<(), RenderError> {
+    let mut count = 0usize;
+    let mut first = None;
+    for (i, t) in texels.iter().enumerate() {
+        if !(t[0].is_finite() && t[1].is_finite() && t[2].is_finite() && t[3].is_finite()) {
+            count += 1;
+            first.get_or_insert(i);
+        }
+    }
+    match first {
+        None => Ok(()),
+        Some(i) => {
+            let w = width.max(1) as usize;
+            Err(RenderError::Internal(format!(
+                "the {target} target holds {count} of {} texels that are not finite (NaN or inf) after pass {}; the first at pixel ({}, {}) = {:?}",
+                texels.len(),
+                passes.join(", "),
+                i % w,
+                i / w,
+                texels[i]
+            )))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn check_finite_counts_and_names_the_first_pixel() {
+        let mut t = vec![[0.5f32, 0.25, 0.0, 1.0]; 12];
+        assert!(check_finite("colour", &["main"], 4, &t).is_ok());
+        t[6][1] = f32::NAN;
+        t[11][3] = f32::INFINITY;
+        let e = check_finite("landed", &["main", "encode"], 4, &t).unwrap_err();
+        assert!(matches!(e, RenderError::Internal(_)));
+        let m = e.to_string();
+        assert!(m.contains("landed target holds 2 of 12 texels"), "{m}");
+        assert!(m.contains("after pass main, encode"), "{m}");
+        assert!(m.contains("pixel (2, 1)"), "{m}");
+    }
 }

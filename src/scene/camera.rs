@@ -58,13 +58,27 @@ impl Camera {
         (width, height): (u32, u32),
         (near, far): (f64, f64),
     ) -> Camera {
-        let forward = (target - eye).normalize();
-        let up = if forward.cross(up).length_squared() > 1e-12 {
+        // In f64 with overflow-safe scaling: a huge or tiny (finite,
+        // non-zero) `up` or eye-to-target offset orients the camera as its
+        // unit vector would. The scene's validation refuses a zero offset
+        // and a zero `up`; the fallbacks only keep the library total.
+        let forward = crate::scene::unit(target - eye).unwrap_or(DVec3::NEG_Z);
+        let up_unit = crate::scene::unit(up).unwrap_or(DVec3::Y);
+        // `up` itself where its cross product with `forward` cannot over- or
+        // underflow (every ordinary scene, bit for bit as before), its unit
+        // vector where it could.
+        let up = if up.length_squared().is_finite() && up.length_squared() >= 1e-200 {
+            up
+        } else {
+            up_unit
+        };
+        // Parallel or not is decided on the unit vectors, whatever |up| is.
+        let up = if forward.cross(up_unit).length_squared() > 1e-12 {
             up
         } else {
             safe_up(forward, DVec3::NEG_Z)
         };
-        let right = forward.cross(up).normalize();
+        let right = crate::scene::unit(forward.cross(up)).unwrap_or(DVec3::X);
         let true_up = right.cross(forward);
         let view_rotation = DMat3::from_cols(right, true_up, -forward).transpose();
         Camera {

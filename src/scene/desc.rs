@@ -27,6 +27,30 @@ pub const MAX_OBJECTS: usize = 1024;
 pub const MAX_LIGHTS: usize = 4;
 /// Largest scene text, checked before the file is read.
 pub const MAX_SCENE_BYTES: u64 = 4 << 20;
+/// Largest magnitude of a world coordinate (camera eye and target, point
+/// light positions, translations), a world length (surface sizes and radii,
+/// camera distance, height scale, times the object's scale) and a light's
+/// colour, intensity or the background: the GPU gets them as f32, and the
+/// squared distance between two such points (3 (2e18)^2 = 1.2e37) stays
+/// below f32's 3.4e38.
+pub const MAX_MAGNITUDE: f64 = 1e18;
+/// Smallest non-zero world length (a surface size or radius, uv tile, scale,
+/// height scale, also times the object's scale): its square (1e-36) stays a
+/// normal f32 (above 1.2e-38), so an object this small is still an object
+/// on the GPU, not a zero-area one.
+pub const MIN_LENGTH: f64 = 1e-18;
+/// `v` for a message: plain where that is short, in exponent form
+/// (`1e-300`) where the plain form would run to hundreds of digits.
+pub fn show(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-4..1e9).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// The representable range, as messages quote it.
+pub const LENGTH_RANGE: &str = "1e-18..=1e18 (f32 on the GPU)";
 
 /// A bad scene, flag or file: one line, exit code 2 at the CLI.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -753,6 +777,31 @@ impl SceneDesc {
                 Err((key.to_string(), "must be finite (no nan or inf)".into()))
             }
         };
+        // A point, colour or anything else the GPU gets as f32 and squares.
+        let bounded = |key: &str, v: &[f64]| -> Result<(), (String, String)> {
+            finite(key, v)?;
+            match v.iter().find(|x| x.abs() > MAX_MAGNITUDE) {
+                Some(x) => Err((
+                    key.to_string(),
+                    format!(
+                        "{}: each component must be in -1e18..=1e18 (f32 on the GPU)",
+                        show(*x)
+                    ),
+                )),
+                None => Ok(()),
+            }
+        };
+        // A direction: any finite non-zero vector (normalised in f64 with
+        // overflow-safe scaling, so its magnitude does not matter).
+        let direction = |key: &str, v: &[f64; 3]| -> Result<(), (String, String)> {
+            if !v.iter().all(|x| x.is_finite()) {
+                return Err((key.to_string(), "must be finite (no nan or inf)".into()));
+            }
+            if crate::scene::unit(glam::DVec3::from(*v)).is_none() {
+                return Err((key.to_string(), "must be a non-zero vector".into()));
+            }
+            Ok(())
+        };
         let [w, h] = self.image.size;
         if w == 0 || h == 0 || w > MAX_IMAGE_SIDE || h > MAX_IMAGE_SIDE {
             return Err((
@@ -760,7 +809,7 @@ impl SceneDesc {
                 format!("{w}x{h}: each side must be in 1..={MAX_IMAGE_SIDE}"),
             ));
         }
-        finite("image.background", &self.image.background)?;
+        bounded("image.background", &self.image.background)?;
         if self.image.background.iter().any(|c| *c < 0.0) {
             return Err(("image.background".into(), "components must be >= 0".into()));
         }
@@ -774,17 +823,20 @@ impl SceneDesc {
             } => {
                 finite("camera.elevation_deg", &[*elevation_deg])?;
                 finite("camera.azimuth_deg", &[*azimuth_deg])?;
-                finite("camera.target", target)?;
+                bounded("camera.target", target)?;
                 if !(-90.0..=90.0).contains(elevation_deg) {
                     return Err((
                         "camera.elevation_deg".into(),
                         format!("{elevation_deg}: allowed -90..=90"),
                     ));
                 }
-                if !(distance.is_finite() && *distance > 0.0) {
+                if !(distance.is_finite() && *distance > 0.0 && *distance <= MAX_MAGNITUDE) {
                     return Err((
                         "camera.distance".into(),
-                        format!("{distance}: must be finite and > 0"),
+                        format!(
+                            "{}: must be finite and > 0, at most 1e18 (f32 on the GPU)",
+                            show(*distance)
+                        ),
                     ));
                 }
                 check_fov(*fov_deg)?;
@@ -795,15 +847,12 @@ impl SceneDesc {
                 up,
                 fov_deg,
             } => {
-                finite("camera.eye", eye)?;
-                finite("camera.target", target)?;
-                finite("camera.up", up)?;
-                let d: f64 = eye.iter().zip(target).map(|(a, b)| (a - b).powi(2)).sum();
-                if d < 1e-24 {
+                bounded("camera.eye", eye)?;
+                bounded("camera.target", target)?;
+                direction("camera.up", up)?;
+                let d = glam::DVec3::from(*target) - glam::DVec3::from(*eye);
+                if crate::scene::unit(d).is_none() {
                     return Err(("camera.target".into(), "must differ from camera.eye".into()));
-                }
-                if up.iter().map(|x| x * x).sum::<f64>() < 1e-24 {
-                    return Err(("camera.up".into(), "must be a non-zero vector".into()));
                 }
                 check_fov(*fov_deg)?;
             }
@@ -827,24 +876,25 @@ impl SceneDesc {
                     intensity,
                 } => (position, color, intensity, "position"),
             };
-            finite(&format!("lights[{i}].{what}"), v)?;
-            finite(&format!("lights[{i}].color"), color)?;
-            if what == "direction" && v.iter().map(|x| x * x).sum::<f64>() < 1e-24 {
-                return Err((
-                    format!("lights[{i}].direction"),
-                    "must be a non-zero vector".into(),
-                ));
+            if what == "direction" {
+                direction(&format!("lights[{i}].direction"), v)?;
+            } else {
+                bounded(&format!("lights[{i}].{what}"), v)?;
             }
+            bounded(&format!("lights[{i}].color"), color)?;
             if color.iter().any(|c| *c < 0.0) {
                 return Err((
                     format!("lights[{i}].color"),
                     "components must be >= 0".into(),
                 ));
             }
-            if !(intensity.is_finite() && *intensity >= 0.0) {
+            if !(intensity.is_finite() && *intensity >= 0.0 && *intensity <= MAX_MAGNITUDE) {
                 return Err((
                     format!("lights[{i}].intensity"),
-                    format!("{intensity}: must be finite and >= 0"),
+                    format!(
+                        "{}: must be finite and in 0..=1e18 (f32 on the GPU)",
+                        show(*intensity)
+                    ),
                 ));
             }
         }
@@ -901,6 +951,15 @@ impl SceneDesc {
                     format!("{}: must be finite and >= 0 (world units)", m.height_scale),
                 ));
             }
+            if m.height_scale != 0.0 && !(MIN_LENGTH..=MAX_MAGNITUDE).contains(&m.height_scale) {
+                return Err((
+                    k("height_scale"),
+                    format!(
+                        "{}: must be 0 or in {LENGTH_RANGE}, world units",
+                        show(m.height_scale)
+                    ),
+                ));
+            }
             if !(0.0..=1.0).contains(&m.z0) {
                 return Err((k("z0"), format!("{}: allowed 0..=1", m.z0)));
             }
@@ -950,12 +1009,51 @@ impl SceneDesc {
                 .validate()
                 .map_err(|e| (k("surface"), e.to_string()))?;
             let t = &o.transform;
-            finite(&k("transform.translation"), &t.translation)?;
+            bounded(&k("transform.translation"), &t.translation)?;
             finite(&k("transform.rotation_deg"), &t.rotation_deg)?;
             if let Some(s) = t.scale
                 && !(s.is_finite() && s > 0.0)
             {
                 return Err((k("transform.scale"), format!("{s}: must be finite and > 0")));
+            }
+            let scale = t.scale.unwrap_or(1.0);
+            if !(MIN_LENGTH..=MAX_MAGNITUDE).contains(&scale) {
+                return Err((
+                    k("transform.scale"),
+                    format!("{}: must be in {LENGTH_RANGE}", show(scale)),
+                ));
+            }
+            // Scaled, the object and its relief must stay representable: a
+            // smaller one has (in f32) zero area, a larger one overflows.
+            let extent = o.surface.smallest_length() * scale;
+            let largest = o.surface.bounding_radius() * scale;
+            if !(MIN_LENGTH..=MAX_MAGNITUDE).contains(&extent)
+                || !(MIN_LENGTH..=MAX_MAGNITUDE).contains(&largest)
+            {
+                return Err((
+                    k("transform.scale"),
+                    format!(
+                        "scale {} makes the surface's lengths {}..{} world units: they must be in {LENGTH_RANGE}",
+                        show(scale),
+                        show(extent),
+                        show(largest)
+                    ),
+                ));
+            }
+            let relief = self
+                .materials
+                .get(&o.material)
+                .map_or(0.0, |m| m.height_scale * scale);
+            if relief > MAX_MAGNITUDE || (relief != 0.0 && relief < MIN_LENGTH) {
+                return Err((
+                    k("transform.scale"),
+                    format!(
+                        "scale {} makes material '{}' height_scale {} world units: it must be 0 or in {LENGTH_RANGE}",
+                        show(scale),
+                        o.material,
+                        show(relief)
+                    ),
+                ));
             }
             if let Some([nu, nv]) = o.density {
                 let tris = 2 * nu as u64 * nv as u64;

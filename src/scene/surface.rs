@@ -135,7 +135,7 @@ impl SurfacePoint {
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum SurfaceError {
     /// `key` (as spelled in the scene file) holds `value`, outside `allowed`.
-    #[error("{key} = {value} is out of range: must be {allowed}")]
+    #[error("{key} = {} is out of range: must be {allowed}", crate::scene::desc::show(*value))]
     OutOfRange {
         key: &'static str,
         value: f64,
@@ -152,10 +152,13 @@ pub const GPU_CYLINDER: i32 = 2;
 /// See [`GPU_PLANE`].
 pub const GPU_TORUS: i32 = 3;
 
-const POSITIVE: &str = "finite and > 0";
+const POSITIVE: &str = "finite and in 1e-18..=1e18 (f32 on the GPU)";
 
+/// A length or tile the GPU gets as f32: finite and in
+/// [`MIN_LENGTH`](crate::scene::desc::MIN_LENGTH)..=[`MAX_MAGNITUDE`](crate::scene::desc::MAX_MAGNITUDE).
 fn positive(key: &'static str, value: f64) -> Result<(), SurfaceError> {
-    if value.is_finite() && value > 0.0 {
+    use crate::scene::desc::{MAX_MAGNITUDE, MIN_LENGTH};
+    if value.is_finite() && (MIN_LENGTH..=MAX_MAGNITUDE).contains(&value) {
         Ok(())
     } else {
         Err(SurfaceError::OutOfRange {
@@ -309,6 +312,17 @@ impl BaseSurface {
 
     /// Radius of a sphere about the object origin enclosing the base surface
     /// (relief displacement not included: add `s * max(z0, 1 - z0)`).
+    /// The smallest of the surface's lengths (a plane's sides, a radius, a
+    /// cylinder's height), world units before the object's scale.
+    pub fn smallest_length(&self) -> f64 {
+        match *self {
+            BaseSurface::Plane { size, .. } => size[0].min(size[1]),
+            BaseSurface::Sphere { radius } => radius,
+            BaseSurface::Cylinder { radius, height } => radius.min(height),
+            BaseSurface::Torus { minor_radius, .. } => minor_radius,
+        }
+    }
+
     pub fn bounding_radius(&self) -> f64 {
         match *self {
             BaseSurface::Plane { size, .. } => 0.5 * size[0].hypot(size[1]),
