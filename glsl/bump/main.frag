@@ -18,9 +18,22 @@ void main() {
     vec2 dF = s * dh;
     vec3 N = asp_safe_length(cross(v_pu, v_pv)) * n;
     vec3 perturb = dF.x * cross(n, v_pv) + dF.y * cross(v_pu, n);
-    vec3 shading_n = normalize(N + v_w * perturb);
+    vec3 bumped = N + v_w * perturb;
+    // Where |N'|^2 over- or underflows f32 (a uv tile of 1e-30 makes P_u
+    // 2e30), N' is divided by its largest component first, so it still has
+    // a direction. A degenerate frame (P_u or P_v vanishing in f32, as at a
+    // uv tile of 1e30) leaves no normal to perturb (normalize(0) is NaN):
+    // shade with n and report the no-tangent fallback, as the relief family
+    // does.
+    float b2 = dot(bumped, bumped);
+    vec3 big = abs(bumped);
+    vec3 unit = b2 > 1e-30 && b2 < 1e30
+        ? normalize(bumped)
+        : normalize(bumped / max(big.x, max(big.y, big.z)));
+    bool framed = !any(isnan(unit)) && !any(isinf(unit));
+    vec3 shading_n = framed ? unit : n;
     AspMaterial m = material.brdf;
     m.albedo_ks.rgb = asp_albedo(v_uv);
     vec3 c = asp_shade(m, frame.lights, v_position, shading_n, v);
-    asp_write(c, v_uv, length(v_position), ASP_STATUS_HIT, v_uv);
+    asp_write(c, v_uv, length(v_position), framed ? ASP_STATUS_HIT : ASP_STATUS_NO_TANGENT, v_uv);
 }

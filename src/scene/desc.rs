@@ -34,7 +34,7 @@ pub const MAX_SCENE_BYTES: u64 = 4 << 20;
 /// squared distance between two such points (3 (2e18)^2 = 1.2e37) stays
 /// below f32's 3.4e38.
 pub const MAX_MAGNITUDE: f64 = 1e18;
-/// Smallest non-zero world length (a surface size or radius, uv tile, scale,
+/// Smallest non-zero world length (a surface size or radius, scale,
 /// height scale, also times the object's scale): its square (1e-36) stays a
 /// normal f32 (above 1.2e-38), so an object this small is still an object
 /// on the GPU, not a zero-area one.

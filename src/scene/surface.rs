@@ -48,9 +48,10 @@ pub enum BaseSurface {
     /// mirroring `T = +x`, `B = -z`, `w = +1`; mirrored `T = -x`, `w = -1`,
     /// which exercises the tangent-sign path of every technique.
     Plane {
-        /// World extent along x and z, each finite and > 0.
+        /// World extent along x and z, each in 1e-18..=1e18.
         size: [f64; 2],
-        /// uv repeats across the plane (uv spans `[0, tile]`), each finite and > 0.
+        /// uv repeats across the plane (uv spans `[0, tile]`), each in
+        /// 1e-30..=1e30 with `size / tile` in 1e-32..=1e32.
         #[serde(default = "unit_tile")]
         tile: [f64; 2],
         /// Mirror u (`u -> 1 - u`), flipping the handedness to `w = -1`.
@@ -152,6 +153,12 @@ pub const GPU_CYLINDER: i32 = 2;
 /// See [`GPU_PLANE`].
 pub const GPU_TORUS: i32 = 3;
 
+/// A plane's uv tile, and its world size per uv (size / tile), as the GPU
+/// can hold them in f32.
+const TILE_RANGE: (f64, f64) = (1e-30, 1e30);
+/// See [`TILE_RANGE`].
+const PER_UV_RANGE: (f64, f64) = (1e-32, 1e32);
+
 const POSITIVE: &str = "finite and in 1e-18..=1e18 (f32 on the GPU)";
 
 /// A length or tile the GPU gets as f32: finite and in
@@ -176,8 +183,26 @@ impl BaseSurface {
             BaseSurface::Plane { size, tile, .. } => {
                 positive("plane.size[0]", size[0])?;
                 positive("plane.size[1]", size[1])?;
-                positive("plane.tile[0]", tile[0])?;
-                positive("plane.tile[1]", tile[1])
+                // uv spans [0, tile] and P_u = size / tile: both must stay
+                // f32 (tests/extremes.rs draws tile 1e30, where the frame
+                // degenerates and the no-tangent fallback reports it, and
+                // tile 1e-30, healthy).
+                for (key, size, tile) in [
+                    ("plane.tile[0]", size[0], tile[0]),
+                    ("plane.tile[1]", size[1], tile[1]),
+                ] {
+                    let ok = tile.is_finite()
+                        && (TILE_RANGE.0..=TILE_RANGE.1).contains(&tile)
+                        && (PER_UV_RANGE.0..=PER_UV_RANGE.1).contains(&(size / tile));
+                    if !ok {
+                        return Err(SurfaceError::OutOfRange {
+                            key,
+                            value: tile,
+                            allowed: "finite and in 1e-30..=1e30, and size / tile in 1e-32..=1e32 (f32 on the GPU)",
+                        });
+                    }
+                }
+                Ok(())
             }
             BaseSurface::Sphere { radius } => positive("sphere.radius", radius),
             BaseSurface::Cylinder { radius, height } => {
