@@ -15,7 +15,7 @@ use std::path::Path;
 use std::sync::atomic::Ordering;
 
 use asperity::glam::{Mat4, Vec3};
-use asperity::render::host::{HostScene, HostTarget};
+use asperity::render::host::{HostScene, HostTarget, Retired};
 use asperity::render::renderer::{RenderOptions, Renderer};
 use asperity::scene::desc::{LoadedScene, SceneDesc};
 use asperity::technique::Catalog;
@@ -415,6 +415,57 @@ fn a_hundred_frames_with_two_in_flight_allocate_nothing_after_the_first() {
     drop(prepared);
     drop(renderer);
     drop(ctx);
+    drop(engine);
+    assert_eq!(
+        VALIDATION_ERRORS.load(Ordering::SeqCst),
+        0,
+        "validation messages"
+    );
+}
+
+#[test]
+fn a_scene_replaced_mid_run_is_dropped_only_after_its_last_frame_completes() {
+    // Scene A for frames 0..=3, then scene B; A goes to `Retired` with its
+    // last frame and is dropped when the engine's fences say that frame
+    // completed. Dropping it earlier would destroy buffers a pending
+    // command buffer uses, which the validation layer reports.
+    let scene = example_scene();
+    let other = inline("pierced", PIERCED, &[], Path::new("."));
+    let mut engine = engine_for(&scene, true);
+    let renderer = Renderer::new(engine.asperity_context().unwrap(), shaders());
+    let camera = asperity::scene::camera(&scene.desc);
+    let (view, projection) = (
+        camera.view_matrix().as_mat4(),
+        camera.projection().as_mat4(),
+    );
+    let (mut a, _) = renderer.prepare_for_host(&scene, &target()).unwrap();
+    for _ in 0..4 {
+        engine.frame(&mut a, view, projection).unwrap();
+    }
+    let last_of_a = engine.frames_submitted() - 1;
+    let mut retired = Retired::new();
+    retired.retire(last_of_a, a);
+    let (mut b, _) = renderer.prepare_for_host(&other, &target()).unwrap();
+    let mut dropped_at = None;
+    for _ in 0..4 {
+        engine.frame(&mut b, view, projection).unwrap();
+        let done = engine.completed_frame();
+        if let Some(done) = done
+            && retired.collect(done) > 0
+        {
+            dropped_at = Some(done);
+        }
+    }
+    // Frames in flight: 2, so frame 3 is known done after frame 5.
+    assert_eq!(
+        dropped_at,
+        Some(last_of_a),
+        "A dropped once frame {last_of_a} completed"
+    );
+    assert!(retired.is_empty());
+    engine.wait_idle().unwrap();
+    drop(b);
+    drop(renderer);
     drop(engine);
     assert_eq!(
         VALIDATION_ERRORS.load(Ordering::SeqCst),

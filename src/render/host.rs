@@ -19,6 +19,10 @@
 //!   the GPU (for example after waiting on those frames' fences); asperity
 //!   never waits on the host's device for you.
 //!
+//! [`Retired`] is the frames-in-flight helper for the last rule: hand it a
+//! scene (or anything else) with the last frame that recorded it, and
+//! collect once the host knows that frame completed.
+//!
 //! Depth: the relief techniques' pixel depth offset writes the host's depth
 //! attachment through the host's projection, so host geometry and relief
 //! intersect where the relief's landed point is. The viewport's depth range
@@ -216,4 +220,62 @@ impl HostScene {
 
 fn finite(m: &DMat4) -> bool {
     m.to_cols_array().iter().all(|x| x.is_finite())
+}
+
+/// Values kept until the GPU is done with the frames that used them: the
+/// frames-in-flight helper for dropping a [`HostScene`] (or a renderer, or
+/// a host's own resources) mid-run without waiting on the device.
+///
+/// The host numbers its frames (the same counter as [`FrameInputs::frame`])
+/// and knows, from its fences, the newest frame that has completed.
+pub struct Retired<T> {
+    pending: std::collections::VecDeque<(u64, T)>,
+}
+
+impl<T> Default for Retired<T> {
+    fn default() -> Self {
+        Retired {
+            pending: std::collections::VecDeque::new(),
+        }
+    }
+}
+
+impl<T> Retired<T> {
+    /// An empty set.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Keeps `value` until frame `last_frame` (the last frame that recorded
+    /// it) has completed.
+    pub fn retire(&mut self, last_frame: u64, value: T) {
+        let at = self
+            .pending
+            .iter()
+            .position(|(f, _)| *f > last_frame)
+            .unwrap_or(self.pending.len());
+        self.pending.insert(at, (last_frame, value));
+    }
+
+    /// Drops every value whose last frame is at most `completed` (every
+    /// frame up to and including it has finished on the GPU); returns how
+    /// many were dropped.
+    pub fn collect(&mut self, completed: u64) -> usize {
+        let mut n = 0;
+        while self.pending.front().is_some_and(|(f, _)| *f <= completed) {
+            self.pending.pop_front();
+            n += 1;
+        }
+        n
+    }
+
+    /// Values still waiting.
+    pub fn len(&self) -> usize {
+        self.pending.len()
+    }
+
+    /// Nothing is waiting.
+    pub fn is_empty(&self) -> bool {
+        self.pending.is_empty()
+    }
 }

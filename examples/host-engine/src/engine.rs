@@ -663,6 +663,18 @@ impl Engine {
         Ok(())
     }
 
+    /// The newest frame known to have completed on the GPU: `frame` waits for
+    /// the fence of the frame `frames_in_flight` back before recording, so
+    /// after frame `f` every frame up to `f - frames_in_flight` is done.
+    pub fn completed_frame(&self) -> Option<u64> {
+        self.frame.checked_sub(1 + self.frames.len() as u64)
+    }
+
+    /// Frames submitted so far (the next frame's number).
+    pub fn frames_submitted(&self) -> u64 {
+        self.frame
+    }
+
     /// Waits for every frame in flight (the engine's own device: its call).
     pub fn wait_idle(&self) -> Result<(), Error> {
         let fences: Vec<vk::Fence> = self.frames.iter().map(|f| f.fence).collect();
