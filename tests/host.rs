@@ -20,7 +20,7 @@ use asperity::render::renderer::{RenderOptions, Renderer};
 use asperity::scene::desc::{LoadedScene, SceneDesc};
 use asperity::technique::Catalog;
 use engine::{COLOR_FORMAT, DEPTH_FORMAT, Engine, EngineDesc, VALIDATION_ERRORS};
-use support::{assert_clean, context, inline, png_bytes, shaders};
+use support::{assert_clean, context, curve_errors, inline, png_bytes, shaders};
 
 fn example_scene() -> LoadedScene {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/host-engine/scene.toml");
@@ -205,35 +205,6 @@ fn pierced_closed_form(scene: &LoadedScene, level: f64) -> Vec<Option<bool>> {
         }
     }
     out
-}
-
-/// (pixels compared, wrong, wrong more than a pixel from the curve).
-fn curve_errors(cube: &[bool], expected: &[Option<bool>], w: usize) -> (usize, usize, usize) {
-    let h = cube.len() / w;
-    let (mut compared, mut wrong, mut far) = (0, 0, 0);
-    for y in 0..h {
-        for x in 0..w {
-            let i = y * w + x;
-            let Some(e) = expected[i] else { continue };
-            compared += 1;
-            if cube[i] == e {
-                continue;
-            }
-            wrong += 1;
-            let near = (-1i64..=1).any(|dy| {
-                (-1i64..=1).any(|dx| {
-                    let (xx, yy) = (x as i64 + dx, y as i64 + dy);
-                    xx >= 0
-                        && yy >= 0
-                        && (xx as usize) < w
-                        && (yy as usize) < h
-                        && expected[yy as usize * w + xx as usize] == Some(cube[i])
-                })
-            });
-            far += !near as usize;
-        }
-    }
-    (compared, wrong, far)
 }
 
 #[test]

@@ -17,7 +17,9 @@ use asperity::scene::desc::{LoadedScene, SceneDesc};
 use asperity::technique::Catalog;
 use glam::DVec3;
 use std::path::{Path, PathBuf};
-use support::{assert_clean, context, render_analysis, scratch, shaders, shipped_as, truth};
+use support::{
+    assert_clean, context, curve_errors, render_analysis, scratch, shaders, shipped_as, truth,
+};
 
 fn shipped(name: &str, technique: &str, overrides: &[&str]) -> LoadedScene {
     shipped_as(name, technique, SIZE, overrides)
@@ -310,36 +312,6 @@ fn pierced_closed_form(scene: &LoadedScene, level: f64) -> Vec<Option<i64>> {
         }
     }
     out
-}
-
-/// (pixels compared, mismatches, mismatches more than 1 pixel from the
-/// closed-form curve: no 8-neighbour has the rendered object).
-fn curve_errors(ids: &[i64], expected: &[Option<i64>], w: usize) -> (usize, usize, usize) {
-    let h = ids.len() / w;
-    let (mut compared, mut wrong, mut far) = (0, 0, 0);
-    for y in 0..h {
-        for x in 0..w {
-            let i = y * w + x;
-            let Some(e) = expected[i] else { continue };
-            compared += 1;
-            if ids[i] == e {
-                continue;
-            }
-            wrong += 1;
-            let near = (-1i64..=1).any(|dy| {
-                (-1i64..=1).any(|dx| {
-                    let (xx, yy) = (x as i64 + dx, y as i64 + dy);
-                    xx >= 0
-                        && yy >= 0
-                        && (xx as usize) < w
-                        && (yy as usize) < h
-                        && expected[yy as usize * w + xx as usize] == Some(ids[i])
-                })
-            });
-            far += !near as usize;
-        }
-    }
-    (compared, wrong, far)
 }
 
 #[test]

@@ -31,6 +31,41 @@ pub fn assert_clean(ctx: &Context) {
     );
 }
 
+/// Per-pixel labels against a closed-form expectation (`None`: not
+/// compared): (pixels compared, mismatches, mismatches more than a pixel
+/// from the curve: no 8-neighbour expects the label the pixel got).
+pub fn curve_errors<T: PartialEq + Copy>(
+    got: &[T],
+    expected: &[Option<T>],
+    w: usize,
+) -> (usize, usize, usize) {
+    let h = got.len() / w;
+    let (mut compared, mut wrong, mut far) = (0, 0, 0);
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            let Some(e) = expected[i] else { continue };
+            compared += 1;
+            if got[i] == e {
+                continue;
+            }
+            wrong += 1;
+            let near = (-1i64..=1).any(|dy| {
+                (-1i64..=1).any(|dx| {
+                    let (xx, yy) = (x as i64 + dx, y as i64 + dy);
+                    xx >= 0
+                        && yy >= 0
+                        && (xx as usize) < w
+                        && (yy as usize) < h
+                        && expected[yy as usize * w + xx as usize] == Some(got[i])
+                })
+            });
+            far += !near as usize;
+        }
+    }
+    (compared, wrong, far)
+}
+
 /// A scratch folder under target/ for this test's outputs.
 pub fn scratch(name: &str) -> std::path::PathBuf {
     let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);

@@ -542,34 +542,28 @@ impl Engine {
             )?;
             // The previous frame's attachment writes finish before this
             // frame clears them (both frames render into the same images).
-            let color_stage = vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT;
-            let depth_stage = vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS
-                | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS;
             let barriers = [
-                vk::ImageMemoryBarrier2::default()
-                    .src_stage_mask(color_stage)
-                    .src_access_mask(vk::AccessFlags2::COLOR_ATTACHMENT_WRITE)
-                    .dst_stage_mask(color_stage)
-                    .dst_access_mask(
-                        vk::AccessFlags2::COLOR_ATTACHMENT_WRITE
-                            | vk::AccessFlags2::COLOR_ATTACHMENT_READ,
-                    )
-                    .old_layout(vk::ImageLayout::UNDEFINED)
-                    .new_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-                    .image(self.color.image)
-                    .subresource_range(range(vk::ImageAspectFlags::COLOR)),
-                vk::ImageMemoryBarrier2::default()
-                    .src_stage_mask(depth_stage)
-                    .src_access_mask(vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE)
-                    .dst_stage_mask(depth_stage)
-                    .dst_access_mask(
-                        vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE
-                            | vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ,
-                    )
-                    .old_layout(vk::ImageLayout::UNDEFINED)
-                    .new_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
-                    .image(self.depth.image)
-                    .subresource_range(range(vk::ImageAspectFlags::DEPTH)),
+                discard_barrier(
+                    self.color.image,
+                    vk::ImageAspectFlags::COLOR,
+                    vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
+                    (
+                        vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
+                        vk::AccessFlags2::COLOR_ATTACHMENT_READ,
+                    ),
+                    vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+                ),
+                discard_barrier(
+                    self.depth.image,
+                    vk::ImageAspectFlags::DEPTH,
+                    vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS
+                        | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
+                    (
+                        vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
+                        vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ,
+                    ),
+                    vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL,
+                ),
             ];
             d.cmd_pipeline_barrier2(
                 cmd,
@@ -767,6 +761,26 @@ impl Engine {
             Ok(rgba)
         }
     }
+}
+
+/// An attachment's previous writes (at `stage`) finish before this frame's
+/// (the contents are discarded: the pass clears them), moving it to `layout`.
+fn discard_barrier(
+    image: vk::Image,
+    aspect: vk::ImageAspectFlags,
+    stage: vk::PipelineStageFlags2,
+    (write, read): (vk::AccessFlags2, vk::AccessFlags2),
+    layout: vk::ImageLayout,
+) -> vk::ImageMemoryBarrier2<'static> {
+    vk::ImageMemoryBarrier2::default()
+        .src_stage_mask(stage)
+        .src_access_mask(write)
+        .dst_stage_mask(stage)
+        .dst_access_mask(write | read)
+        .old_layout(vk::ImageLayout::UNDEFINED)
+        .new_layout(layout)
+        .image(image)
+        .subresource_range(range(aspect))
 }
 
 fn range(aspect: vk::ImageAspectFlags) -> vk::ImageSubresourceRange {

@@ -11,6 +11,8 @@
 //! (defaults: the package's scene.toml, host-engine.png, 8 frames). Exits
 //! non-zero on any error or validation message.
 
+// tests/host.rs uses the rest of the engine (frame counters for `Retired`).
+#[allow(dead_code)]
 mod engine;
 
 use asperity::glam::{Mat4, Vec3};
