@@ -215,17 +215,19 @@ enum VdmCommand {
         #[arg(short, long)]
         output: PathBuf,
         /// Longest side of the table's texel grid (larger maps are
-        /// box-filtered down by an integer factor), at most 256.
-        #[arg(long, default_value_t = 256)]
+        /// box-filtered down by an integer factor), at most 256. The
+        /// defaults of this and the sampling flags are the renderer's
+        /// (the `vdm` technique's tunables).
+        #[arg(long, default_value_t = asperity::technique::vdm::DEFAULT_TABLE_SIZE)]
         size: u32,
         /// Polar-angle samples.
-        #[arg(long, default_value_t = 8)]
+        #[arg(long, default_value_t = asperity::technique::vdm::DEFAULT_THETA_SAMPLES)]
         theta: u32,
         /// Azimuth samples.
-        #[arg(long, default_value_t = 32)]
+        #[arg(long, default_value_t = asperity::technique::vdm::DEFAULT_PHI_SAMPLES)]
         phi: u32,
         /// Curvature samples.
-        #[arg(long, default_value_t = 16)]
+        #[arg(long, default_value_t = asperity::technique::vdm::DEFAULT_CURVATURES)]
         curvatures: u32,
         /// Curvature range MIN:MAX in texel units of the table (0 is always
         /// a sample); default ±min(2π/W, 1/(5S)): a sphere carrying one
@@ -234,10 +236,10 @@ enum VdmCommand {
         #[arg(long, value_name = "MIN:MAX")]
         curvature_range: Option<String>,
         /// Eigen-functions of the depth (1..=16).
-        #[arg(long, default_value_t = 8)]
+        #[arg(long, default_value_t = asperity::technique::vdm::DEFAULT_K)]
         k: u32,
         /// Eigen-functions of the max-view-angle map (1..=16).
-        #[arg(long, default_value_t = 4)]
+        #[arg(long, default_value_t = asperity::technique::vdm::DEFAULT_K_MVM)]
         k_mvm: u32,
         /// Height scale s, world units.
         #[arg(long, default_value_t = 0.04)]

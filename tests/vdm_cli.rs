@@ -93,3 +93,44 @@ fn builds_reports_caches_and_refuses_bad_input() {
     let (code, _, stderr) = run(&dir, &[missing.to_str().unwrap(), "-o", "x.vdm"]);
     assert_eq!(code, 2, "{stderr}");
 }
+
+#[test]
+fn plain_vdm_build_makes_the_renderers_table() {
+    // No sampling flags: the table's grid, angles, curvatures and factors
+    // are the `vdm` technique's defaults, as a render would build it.
+    let dir = support::scratch("vdm_cli_defaults");
+    let png = dir.join("bricks.png");
+    GeneratorDesc::Bricks(Bricks {
+        size: MapSize::square(16),
+        ..Bricks::default()
+    })
+    .generate()
+    .unwrap()
+    .save(&png)
+    .unwrap();
+    let out = dir.join("t.vdm");
+    let (code, stdout, stderr) = run(&dir, &[png.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    let t = asperity::technique::find("vdm").unwrap();
+    let default = |name: &str| t.param(name).unwrap().default as u32;
+    let table = VdmTable::load(&out).unwrap();
+    let p = &table.params;
+    assert_eq!(
+        (
+            p.theta_samples,
+            p.phi_samples,
+            p.curvatures.count,
+            p.k,
+            p.k_mvm
+        ),
+        (
+            default("theta_samples"),
+            default("phi_samples"),
+            default("curvatures"),
+            default("k"),
+            default("k_mvm")
+        ),
+        "{stdout}"
+    );
+    assert!(table.width <= default("table_size"));
+}

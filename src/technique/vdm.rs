@@ -32,6 +32,21 @@ use super::{
     TechniqueInfo,
 };
 
+/// The table's defaults, shared by the renderer's tunables and
+/// `asperity vdm build`'s flags, so a plain `vdm build` makes the table a
+/// render would.
+pub const DEFAULT_THETA_SAMPLES: u32 = 8;
+/// Azimuth samples (the paper's 32).
+pub const DEFAULT_PHI_SAMPLES: u32 = 32;
+/// Curvature samples.
+pub const DEFAULT_CURVATURES: u32 = 4;
+/// Eigen-functions of the depth.
+pub const DEFAULT_K: u32 = 8;
+/// Eigen-functions of the max-view-angle map.
+pub const DEFAULT_K_MVM: u32 = 8;
+/// Longest side of the table's texel grid.
+pub const DEFAULT_TABLE_SIZE: u32 = 64;
+
 /// The `vdm` registry entry: per-pixel, view-dependent, sampling the
 /// [`super::DerivedMapKind::VdmTable`].
 pub static INFO: TechniqueInfo = TechniqueInfo {
@@ -45,42 +60,42 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
         ParamSpec {
             name: "theta_samples",
             kind: ParamKind::Int { min: 1, max: 32 },
-            default: 8.0,
+            default: DEFAULT_THETA_SAMPLES as f64,
             binding: ParamBinding::Host,
             doc: "polar-angle samples of the table (the paper's 8)",
         },
         ParamSpec {
             name: "phi_samples",
             kind: ParamKind::Int { min: 4, max: 128 },
-            default: 32.0,
+            default: DEFAULT_PHI_SAMPLES as f64,
             binding: ParamBinding::Host,
             doc: "azimuth samples of the table (the paper's 32)",
         },
         ParamSpec {
             name: "curvatures",
             kind: ParamKind::Int { min: 1, max: 16 },
-            default: 4.0,
+            default: DEFAULT_CURVATURES as f64,
             binding: ParamBinding::Host,
             doc: "curvature samples covering the curvatures along the view on the material's surfaces, in table texel units (one layer, c = 0, on planes whatever is set)",
         },
         ParamSpec {
             name: "k",
             kind: ParamKind::Int { min: 1, max: 16 },
-            default: 8.0,
+            default: DEFAULT_K as f64,
             binding: ParamBinding::Host,
             doc: "eigen-functions of the depth (cut to the table's rank)",
         },
         ParamSpec {
             name: "k_mvm",
             kind: ParamKind::Int { min: 1, max: 16 },
-            default: 8.0,
+            default: DEFAULT_K_MVM as f64,
             binding: ParamBinding::Host,
             doc: "eigen-functions of the max-view-angle map (cut to its rank; 8: the silhouettes need more than the paper's 4 at a 64x64 grid)",
         },
         ParamSpec {
             name: "table_size",
             kind: ParamKind::Int { min: 1, max: 256 },
-            default: 64.0,
+            default: DEFAULT_TABLE_SIZE as f64,
             binding: ParamBinding::Host,
             doc: "longest side of the table's texel grid: a larger height map is box-filtered down by an integer factor (further, until S <= 16 table texels), and --explain says so",
         },
