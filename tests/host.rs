@@ -20,7 +20,7 @@ use asperity::render::renderer::{RenderOptions, Renderer};
 use asperity::scene::desc::{LoadedScene, SceneDesc};
 use asperity::technique::Catalog;
 use engine::{COLOR_FORMAT, DEPTH_FORMAT, Engine, EngineDesc, VALIDATION_ERRORS};
-use support::{assert_clean, context, curve_errors, inline, png_bytes, shaders};
+use support::{assert_clean, context, curve_errors, inline, pierced_plane, png_bytes, shaders};
 
 fn example_scene() -> LoadedScene {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/host-engine/scene.toml");
@@ -144,37 +144,6 @@ fn host_frames_match_the_stored_reference_and_the_offscreen_path() {
     assert_clean(&ctx);
 }
 
-/// A plane with a constant height map (h = 0, s = 0.3, z0 = 1: the relief
-/// is the plane y = -0.3), pom with or without depth offset; the engine's
-/// cube (half-size 0.35 about the origin) pierces it.
-const PIERCED: &str = r#"
-[image]
-size = [128, 128]
-
-[camera]
-kind = "orbit"
-elevation_deg = 30
-azimuth_deg = 20
-distance = 2.6
-fov_deg = 45
-
-[[lights]]
-kind = "directional"
-direction = [0.3, 0.8, 0.2]
-
-[materials.flat]
-technique = "pom"
-albedo = [0.8, 0.8, 0.8]
-height = { kind = "constant", size = 32, value = 0.0 }
-height_scale = 0.3
-z0 = 1.0
-
-[[objects]]
-name = "floor"
-surface = { kind = "plane", size = [2.0, 2.0] }
-material = "flat"
-"#;
-
 /// Per pixel: Some(true) the cube is nearer, Some(false) the plane
 /// y = `level`; None where the ray misses either.
 fn pierced_closed_form(scene: &LoadedScene, level: f64) -> Vec<Option<bool>> {
@@ -212,7 +181,7 @@ fn the_host_cube_pierces_the_relief_where_the_depth_offset_puts_it() {
     let mut found = Vec::new();
     for on in [true, false] {
         let set = format!("pom.depth_offset={on}");
-        let scene = inline("pierced", PIERCED, &[&set], Path::new("."));
+        let scene = inline("pierced", &pierced_plane("pom"), &[&set], Path::new("."));
         let image = host_image(&scene, true, 2);
         // The engine's cube is pure red; the floor is grey.
         let cube: Vec<bool> = image
@@ -268,7 +237,7 @@ material = "ground"
 
 #[test]
 fn a_device_without_tessellation_prepares_pom_and_refuses_tessellation_by_name() {
-    let pom = inline("pierced", PIERCED, &[], Path::new("."));
+    let pom = inline("pierced", &pierced_plane("pom"), &[], Path::new("."));
     let engine = engine_for(&pom, false);
     let renderer = Renderer::new(engine.asperity_context().unwrap(), shaders());
     assert!(!renderer.context().info().features.tessellation_shader);
@@ -401,7 +370,7 @@ fn a_scene_replaced_mid_run_is_dropped_only_after_its_last_frame_completes() {
     // completed. Dropping it earlier would destroy buffers a pending
     // command buffer uses, which the validation layer reports.
     let scene = example_scene();
-    let other = inline("pierced", PIERCED, &[], Path::new("."));
+    let other = inline("pierced", &pierced_plane("pom"), &[], Path::new("."));
     let mut engine = engine_for(&scene, true);
     let renderer = Renderer::new(engine.asperity_context().unwrap(), shaders());
     let camera = asperity::scene::camera(&scene.desc);

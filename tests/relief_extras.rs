@@ -18,7 +18,8 @@ use asperity::technique::Catalog;
 use glam::DVec3;
 use std::path::{Path, PathBuf};
 use support::{
-    assert_clean, context, curve_errors, render_analysis, scratch, shaders, shipped_as, truth,
+    assert_clean, context, curve_errors, pierced_plane, render_analysis, scratch, shaders,
+    shipped_as, truth,
 };
 
 fn shipped(name: &str, technique: &str, overrides: &[&str]) -> LoadedScene {
@@ -249,29 +250,11 @@ intensity = 2.0
 // Pixel depth offset
 // ---------------------------------------------------------------------------
 
-/// A plane with a constant height map (h = 0, s = 0.3, z0 = 1: the relief is
-/// the plane y = -0.3) pierced by a smooth sphere of radius 0.5 at the origin.
-const PIERCED: &str = r#"
-[image]
-size = [128, 128]
-
-[camera]
-kind = "orbit"
-elevation_deg = 30
-azimuth_deg = 20
-distance = 2.6
-fov_deg = 45
-
-[[lights]]
-kind = "directional"
-direction = [0.3, 0.8, 0.2]
-
-[materials.flat]
-technique = "{technique}"
-height = { kind = "constant", size = 32, value = 0.0 }
-height_scale = 0.3
-z0 = 1.0
-
+/// [`support::pierced_plane`] pierced by a smooth sphere of radius 0.5 at
+/// the origin.
+fn pierced(technique: &str) -> String {
+    pierced_plane(technique)
+        + r#"
 [materials.ball]
 technique = "pixel-lit"
 albedo = [0.3, 0.5, 0.8]
@@ -279,16 +262,12 @@ height = { kind = "constant", size = 4, value = 0.0 }
 height_scale = 0.0
 
 [[objects]]
-name = "floor"
-surface = { kind = "plane", size = [2.0, 2.0] }
-material = "flat"
-
-[[objects]]
 name = "ball"
 surface = { kind = "sphere", radius = 0.5 }
 material = "ball"
 density = [128, 64]
-"#;
+"#
+}
 
 /// Closed form per pixel: 0 the plane y = level (inside its 2x2 bounds),
 /// 1 the sphere, whichever is nearer; None where the ray meets only one.
@@ -320,7 +299,7 @@ fn depth_offset_puts_the_intersection_where_the_relief_is() {
     let renderer = Renderer::new(ctx.clone(), shaders());
     let w = SIZE as usize;
     for technique in MARCHERS {
-        let text = PIERCED.replace("{technique}", technique);
+        let text = pierced(technique);
         let set = format!("{technique}.depth_offset=true");
         let on = render(&renderer, &inline("pierced", &text, &[&set]));
         let off = render(&renderer, &inline("pierced", &text, &[]));

@@ -31,6 +31,40 @@ pub fn assert_clean(ctx: &Context) {
     );
 }
 
+/// A 2x2 plane with a constant height map (h = 0, s = 0.3, z0 = 1: the
+/// relief is the plane y = -0.3) drawn with `technique`, seen at 30°,
+/// 128x128: the scene the depth-offset checks pierce with a closed-form
+/// object (more `[[objects]]` and materials may follow).
+pub fn pierced_plane(technique: &str) -> String {
+    r#"
+[image]
+size = [128, 128]
+
+[camera]
+kind = "orbit"
+elevation_deg = 30
+azimuth_deg = 20
+distance = 2.6
+fov_deg = 45
+
+[[lights]]
+kind = "directional"
+direction = [0.3, 0.8, 0.2]
+
+[materials.flat]
+technique = "TECHNIQUE"
+height = { kind = "constant", size = 32, value = 0.0 }
+height_scale = 0.3
+z0 = 1.0
+
+[[objects]]
+name = "floor"
+surface = { kind = "plane", size = [2.0, 2.0] }
+material = "flat"
+"#
+    .replace("TECHNIQUE", technique)
+}
+
 /// Per-pixel labels against a closed-form expectation (`None`: not
 /// compared): (pixels compared, mismatches, mismatches more than a pixel
 /// from the curve: no 8-neighbour expects the label the pixel got).
