@@ -65,6 +65,7 @@
 pub mod accuracy;
 #[cfg(feature = "bench")]
 pub mod bench;
+pub mod budget;
 pub mod error;
 pub mod gallery;
 pub mod gpu;

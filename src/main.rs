@@ -364,6 +364,18 @@ where
     }
 }
 
+/// Refuses a command whose estimated memory or map precompute exceeds the
+/// budget (`asperity::budget`), before anything large is read or built.
+fn check_budget(
+    loaded: &asperity::scene::desc::LoadedScene,
+    work: asperity::budget::Work,
+) -> anyhow::Result<asperity::budget::Estimate> {
+    let budget = asperity::budget::Budget::from_env().map_err(user)?;
+    let estimate = asperity::budget::Estimate::for_scene(loaded, work).map_err(user)?;
+    estimate.check(&budget, &loaded.file).map_err(user)?;
+    Ok(estimate)
+}
+
 /// A mistake the CLI's own checks found (a flag out of range).
 fn bad(message: impl Into<String>) -> anyhow::Error {
     UserError(message.into()).into()
@@ -459,6 +471,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             let loaded = load_scene(scene, &None, size, set)?;
             let inputs = loaded.input_files();
             check_outputs(&[output], &inputs)?;
+            check_budget(&loaded, asperity::budget::Work::TRUTH)?;
             if let Some(dir) = gbuffer {
                 check_output_dir(
                     dir,
@@ -513,6 +526,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                     &loaded.input_files(),
                 )?;
             }
+            check_budget(&loaded, asperity::budget::Work::MEASURE)?;
             let ctx = context(cli)?;
             let renderer = cli_renderer(&ctx)?;
             let truth = truth_options(*shadows, *exact_normals, *no_cache);
@@ -573,12 +587,18 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                     eprintln!("warning: {w}");
                 }
                 print!("{}", plan.explain());
+                let budget = asperity::budget::Budget::from_env().map_err(user)?;
+                let estimate =
+                    asperity::budget::Estimate::for_scene(&loaded, asperity::budget::Work::RENDER)
+                        .map_err(user)?;
+                print!("{}", estimate.explain(Some(&budget)));
                 return Ok(());
             }
             let Some(output) = output else {
                 return Err(bad("render: -o OUT.png is required without --dry-run"));
             };
             check_outputs(&[output], &loaded.input_files())?;
+            let estimate = check_budget(&loaded, asperity::budget::Work::RENDER)?;
             let ctx = context(cli)?;
             let renderer = cli_renderer(&ctx)?;
             let out = renderer.render(&loaded, &options).map_err(user)?;
@@ -588,6 +608,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             asperity::io::write_png_atomic(output, &out.color).map_err(user)?;
             if *explain {
                 print!("{}", out.plan.explain());
+                print!("{}", estimate.explain(None));
                 print!("{}", out.report.explain());
             }
             if *stats {
@@ -624,6 +645,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                     asperity::scene::desc::SceneDesc::load(path, &[], &asperity::technique::Catalog)
                 {
                     inputs.extend(loaded.input_files());
+                    check_budget(&loaded, asperity::budget::Work::RENDER)?;
                 }
                 let scene = asperity::gallery::scene_name(path);
                 for t in asperity::technique::names() {

@@ -26,6 +26,10 @@ use std::path::{Path, PathBuf};
 /// size study are thinned (defaults and presets are kept first).
 pub const QUICK_MAX_CONFIGS: usize = 60;
 
+/// The most configurations a sweep may expand to, counted from its lists
+/// before any is built (a full sweep of this many would run for days).
+pub const MAX_SWEEP_CONFIGS: u64 = 20_000;
+
 /// A sweep file that cannot be read, parsed or expanded, with the key to fix.
 #[derive(Debug, thiserror::Error)]
 #[error("{file}: {key}: {message}")]
@@ -431,6 +435,24 @@ fn grid_points(
     t: &str,
     grid: &BTreeMap<String, Vec<toml::Value>>,
 ) -> Result<Vec<Params>, (String, String)> {
+    // Counted before it is built: the product of the lists.
+    let mut count = 1u64;
+    for values in grid.values() {
+        count = count.saturating_mul(values.len() as u64);
+    }
+    if count > MAX_SWEEP_CONFIGS {
+        let lists = grid
+            .iter()
+            .map(|(p, v)| format!("{p}: {}", v.len()))
+            .collect::<Vec<_>>()
+            .join(" x ");
+        return Err((
+            format!("grid.{t}"),
+            format!(
+                "{lists} = {count} grid points, over the sweep's limit of {MAX_SWEEP_CONFIGS} configurations; use fewer values"
+            ),
+        ));
+    }
     let mut points: Vec<Params> = vec![vec![]];
     for (param, values) in grid {
         let key = format!("grid.{t}.{param}");
@@ -586,6 +608,8 @@ fn expand(
         elevations: Vec<Option<f64>>,
         scales: Vec<(String, f64)>,
     }
+    let budget =
+        crate::budget::Budget::from_env().map_err(|e| ("(budget)".into(), e.to_string()))?;
     let mut scenes = Vec::new();
     for (i, s) in sweep.scenes.iter().enumerate() {
         let key = format!("scenes[{i}]");
@@ -616,6 +640,21 @@ fn expand(
         } else {
             s.elevations.iter().map(|e| Some(*e)).collect()
         };
+        let sizes = sweep.image_sizes.iter().chain(
+            sweep
+                .size_study
+                .iter()
+                .filter(|st| st.scene == name)
+                .flat_map(|st| st.sizes.iter()),
+        );
+        for size in sizes {
+            let mut at = loaded.clone();
+            at.desc.image.size = *size;
+            crate::budget::Estimate::for_scene(&at, crate::budget::Work::MEASURE)
+                .map_err(|e| e.to_string())
+                .and_then(|e| e.check(&budget, &full).map_err(|e| e.to_string()))
+                .map_err(|m| (format!("{key} at {}x{}", size[0], size[1]), m))?;
+        }
         let scales = loaded
             .desc
             .materials
@@ -683,6 +722,26 @@ fn expand(
         c
     };
 
+    // Counted before any is built.
+    let per_view: u64 = techniques
+        .iter()
+        .map(|t| 1 + grids.get(t).map_or(0, |g| g.len() as u64))
+        .sum::<u64>()
+        + presets.len() as u64;
+    let views: u64 = scenes
+        .iter()
+        .map(|s| s.elevations.len() as u64)
+        .sum::<u64>()
+        * (sweep.image_sizes.len() * sweep.height_scales.len() * sweep.shadows.len()) as u64;
+    let total = views.saturating_mul(per_view);
+    if total > MAX_SWEEP_CONFIGS {
+        return Err((
+            "(sweep)".into(),
+            format!(
+                "{views} views (scenes x elevations x image_sizes x height_scales x shadows) x {per_view} configurations each (techniques, grid points, presets) = {total}, over the limit of {MAX_SWEEP_CONFIGS}; use fewer values"
+            ),
+        ));
+    }
     let mut configs: Vec<Config> = Vec::new();
     for s in &scenes {
         for &elevation in &s.elevations {

@@ -157,6 +157,10 @@ pub struct AdapterInfo {
     pub max_push_constants_size: u32,
     /// `maxImageDimension2D`: the largest side of a 2D image, in texels.
     pub max_image_dimension_2d: u32,
+    /// `maxMemoryAllocationSize` (Vulkan 1.1): the largest single allocation, in bytes.
+    pub max_memory_allocation_size: u64,
+    /// The largest device-local memory heap, in bytes.
+    pub device_local_heap_bytes: u64,
     /// `timestampPeriod`: nanoseconds per timestamp tick.
     pub timestamp_period_ns: f32,
     /// Valid bits of a timestamp on the device's queue family: 0 means no timestamps (possible
@@ -380,8 +384,19 @@ unsafe fn adapter_info(
 ) -> AdapterInfo {
     let c = unsafe { describe(instance, physical) };
     let mut driver = vk::PhysicalDeviceDriverProperties::default();
-    let mut p2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver);
+    let mut maintenance3 = vk::PhysicalDeviceMaintenance3Properties::default();
+    let mut p2 = vk::PhysicalDeviceProperties2::default()
+        .push_next(&mut driver)
+        .push_next(&mut maintenance3);
     unsafe { instance.get_physical_device_properties2(physical, &mut p2) };
+    let memory = unsafe { instance.get_physical_device_memory_properties(physical) };
+    let device_local_heap_bytes = memory
+        .memory_heaps_as_slice()
+        .iter()
+        .filter(|h| h.flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL))
+        .map(|h| h.size)
+        .max()
+        .unwrap_or(0);
     let families = unsafe { instance.get_physical_device_queue_family_properties(physical) };
     let limits = c.props.limits;
     AdapterInfo {
@@ -399,6 +414,8 @@ unsafe fn adapter_info(
         max_tessellation_patch_size: limits.max_tessellation_patch_size,
         max_push_constants_size: limits.max_push_constants_size,
         max_image_dimension_2d: limits.max_image_dimension2_d,
+        max_memory_allocation_size: maintenance3.max_memory_allocation_size,
+        device_local_heap_bytes,
         timestamp_period_ns: limits.timestamp_period,
         timestamp_valid_bits: families
             .get(queue_family as usize)

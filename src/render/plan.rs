@@ -59,6 +59,10 @@ pub struct DeviceLimits {
     pub max_tessellation_level: u32,
     /// The driver is Mesa's llvmpipe (lavapipe), by driver id.
     pub lavapipe: bool,
+    /// `maxMemoryAllocationSize`: the largest single image or buffer, in bytes.
+    pub max_memory_allocation_size: u64,
+    /// The largest device-local heap, in bytes (`u64::MAX`: unknown).
+    pub device_memory_bytes: u64,
 }
 
 impl DeviceLimits {
@@ -70,6 +74,8 @@ impl DeviceLimits {
             max_image_dimension_2d: info.max_image_dimension_2d,
             max_tessellation_level: info.max_tessellation_generation_level,
             lavapipe: info.is_lavapipe,
+            max_memory_allocation_size: info.max_memory_allocation_size,
+            device_memory_bytes: info.device_local_heap_bytes,
         }
     }
 
@@ -81,6 +87,8 @@ impl DeviceLimits {
             max_image_dimension_2d: 16384,
             max_tessellation_level: 64,
             lavapipe: true,
+            max_memory_allocation_size: 1 << 31,
+            device_memory_bytes: u64::MAX,
         }
     }
 }
@@ -1124,7 +1132,82 @@ impl Plan {
                 frame,
             );
         }
+        b.plan.check_device_memory(scene)?;
         Ok(b.plan)
+    }
+
+    /// The offscreen frame's targets, `(name, bytes)`: the RGBA32F colour
+    /// target, depth, the two RGBA32F analysis targets where asked for, the
+    /// RGBA8 accumulation target of multi-pass techniques. A host frame's
+    /// targets are the host's.
+    pub fn targets(&self, analysis: bool) -> Vec<(&'static str, u64)> {
+        if self.target.is_host() {
+            return Vec::new();
+        }
+        let px = u64::from(self.image[0]) * u64::from(self.image[1]);
+        let mut t = vec![
+            ("colour target (RGBA32F)", px * 16),
+            ("depth target (D32)", px * 4),
+        ];
+        if analysis {
+            t.push(("landed target (RGBA32F)", px * 16));
+            t.push(("base-uv target (RGBA32F)", px * 16));
+        }
+        if self.multi_pass() {
+            t.push(("accumulation target (RGBA8)", px * 4));
+        }
+        t
+    }
+
+    /// Refuses a plan whose device memory exceeds the device: any one image
+    /// or buffer over `maxMemoryAllocationSize`, or the sum over the
+    /// largest device-local heap. The analysis targets are counted (the
+    /// worst case of the offscreen path).
+    fn check_device_memory(&self, scene: &LoadedScene) -> Result<(), RenderError> {
+        use crate::budget::show_bytes;
+        let d = &self.device;
+        let [w, h] = self.image;
+        let targets = self.targets(true);
+        let items = targets
+            .iter()
+            .map(|(n, b)| (n.to_string(), *b))
+            .chain(self.uploads.iter().map(|u| (u.item.clone(), u.bytes)));
+        let mut total = 0u64;
+        for (item, bytes) in items {
+            total = total.saturating_add(bytes);
+            if bytes > d.max_memory_allocation_size {
+                let key = if targets.iter().any(|(n, _)| *n == item) {
+                    "image.size"
+                } else {
+                    "materials"
+                };
+                let fit = if key == "image.size" {
+                    let side = ((d.max_memory_allocation_size / 16) as f64).sqrt().floor();
+                    format!("; at most about {side}x{side} pixels fit")
+                } else {
+                    String::new()
+                };
+                return Err(input(scene.error(
+                    key,
+                    format!(
+                        "{w}x{h}: the {item} needs {}, over this device's largest allocation of {} (maxMemoryAllocationSize){fit}",
+                        show_bytes(bytes),
+                        show_bytes(d.max_memory_allocation_size)
+                    ),
+                )));
+            }
+        }
+        if total > d.device_memory_bytes {
+            return Err(input(scene.error(
+                "image.size",
+                format!(
+                    "{w}x{h}: the frame's targets and uploads need {} of device memory, over this device's {} (its largest device-local heap)",
+                    show_bytes(total),
+                    show_bytes(d.device_memory_bytes)
+                ),
+            )));
+        }
+        Ok(())
     }
 
     /// The device features beyond [`RequiredFeatures::BASE`] the plan uses,

@@ -60,7 +60,8 @@ impl MapSize {
         }
     }
 
-    fn texels(self) -> u64 {
+    /// Width times height.
+    pub fn texels(self) -> u64 {
         u64::from(self.width) * u64::from(self.height)
     }
 }
@@ -467,7 +468,7 @@ impl GeneratorDesc {
 
     /// Peak memory of [`GeneratorDesc::generate`]: the 16-bit output plus
     /// scratch (f32 per texel for fbm's stretch, the spike position set).
-    fn estimated_bytes(&self) -> u64 {
+    pub fn estimated_bytes(&self) -> u64 {
         let texels = self.size().texels();
         let scratch = match self {
             GeneratorDesc::Fbm(_) => texels.saturating_mul(4),

@@ -1,0 +1,601 @@
+//! One resource budget per command: before anything large is allocated or
+//! computed, the memory and the precompute work a command will take are
+//! estimated from what the scene says (map headers, generator parameters,
+//! the image size, the plan's device uploads) and refused in one line when
+//! they exceed the budget.
+//!
+//! The figures are estimates of peak use, not accounting: each item is a
+//! cost model whose constants were measured on the project's machine
+//! (Debian 12, 2 cores, release build; peak RSS by `getrusage` of the
+//! process at two image sizes, the slope per pixel; generator times at
+//! 4096², the slope per texel). They err high.
+//!
+//! The memory budget is `ASPERITY_MEMORY_LIMIT` (bytes, or with a `K`, `M`,
+//! `G` or `T` suffix, powers of 1024) or, by default, half of the machine's
+//! physical memory (`MemTotal` of `/proc/meminfo`; 8 GiB where it cannot be
+//! read). The work budget is `ASPERITY_WORK_LIMIT` (seconds of estimated
+//! map precompute, default [`DEFAULT_WORK_SECONDS`]).
+
+use crate::error::UserFault;
+use crate::scene::desc::{LoadedScene, SceneError};
+use crate::surface::generators::GeneratorDesc;
+use std::path::PathBuf;
+
+/// The environment variable that sets the memory budget.
+pub const MEMORY_LIMIT_VAR: &str = "ASPERITY_MEMORY_LIMIT";
+/// The environment variable that sets the work budget, in seconds.
+pub const WORK_LIMIT_VAR: &str = "ASPERITY_WORK_LIMIT";
+/// The default work budget: estimated seconds of map precompute (generators).
+pub const DEFAULT_WORK_SECONDS: f64 = 120.0;
+/// The memory budget where the machine's memory cannot be read.
+pub const FALLBACK_MEMORY_BYTES: u64 = 8 << 30;
+
+/// Peak host bytes per pixel of an offscreen render without the analysis
+/// targets: the RGBA32F colour target and its readback, depth, the sRGB8
+/// image (measured slope 47 B a pixel: `render` of bricks-plane at 1024² and
+/// 2048²).
+pub const RENDER_BYTES_PER_PIXEL: u64 = 56;
+/// The two RGBA32F analysis targets (landed, base uv), their readbacks and
+/// the host copies.
+pub const ANALYSIS_BYTES_PER_PIXEL: u64 = 4 * 16 + 16;
+/// Peak bytes per pixel of the ground truth: one `Option<TruthPixel>` per
+/// pixel, the shaded image, the cache's serialised copy (measured slope
+/// 212 B a pixel: `reference --no-cache` of bricks-plane at 1024² and 2048²).
+pub const TRUTH_BYTES_PER_PIXEL: u64 = 232;
+/// The metrics beside a render and a truth: FLIP's and SSIM's float images
+/// (measured: `accuracy --no-cache` of pom at 1024² and 2048² rose 368 B a
+/// pixel, of which render, analysis and truth account for 324).
+pub const METRICS_BYTES_PER_PIXEL: u64 = 64;
+/// Resident bytes per height texel once loaded or generated: the 16-bit
+/// map, derived maps, the device copy and its staging, the truth's
+/// pyramid (measured slopes, 2048² to 4096² bricks: `render` of normal
+/// 18.6 B a texel, of pom 7.9, `reference` 11.3, `accuracy` of pom 12.7).
+pub const HEIGHT_RESIDENT_BYTES_PER_TEXEL: u64 = 24;
+/// Bytes per albedo or normal-map texel once loaded: the sRGB8 texels, the
+/// truth's linear f64 RGB, the RGBA32F upload.
+pub const COLOR_MAP_BYTES_PER_TEXEL: u64 = 4 + 24 + 16;
+/// Host and device bytes per mesh triangle: vertices, indices, staging
+/// (measured slope 144 B a triangle: `render` of vertex-lit at densities
+/// 1024² and 2048²).
+pub const MESH_BYTES_PER_TRIANGLE: u64 = 160;
+
+/// What a command does with its scene, which decides the per-pixel items.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Work {
+    /// Renders offscreen and reads the frame back.
+    pub render: bool,
+    /// With the analysis targets (accuracy, sweeps).
+    pub analysis: bool,
+    /// Computes (or loads) the ground truth.
+    pub truth: bool,
+    /// Compares images (FLIP, SSIM, PSNR).
+    pub metrics: bool,
+}
+
+impl Work {
+    /// `render`: the frame only.
+    pub const RENDER: Work = Work {
+        render: true,
+        analysis: false,
+        truth: false,
+        metrics: false,
+    };
+    /// `reference`: the truth only.
+    pub const TRUTH: Work = Work {
+        render: false,
+        analysis: false,
+        truth: true,
+        metrics: false,
+    };
+    /// `accuracy` and a sweep's configuration: all of it.
+    pub const MEASURE: Work = Work {
+        render: true,
+        analysis: true,
+        truth: true,
+        metrics: true,
+    };
+}
+
+/// One item of an estimate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Item {
+    /// What it is, for the refusal (`ground truth 2048x2048`, `materials.m.height: ...`).
+    pub what: String,
+    /// Estimated peak bytes.
+    pub bytes: u64,
+    /// Estimated seconds of precompute (0 for what costs memory only).
+    pub seconds: f64,
+}
+
+/// The memory and work a command is estimated to need.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Estimate {
+    /// Every item, in the order they were added.
+    pub items: Vec<Item>,
+}
+
+/// The limits an [`Estimate`] is checked against.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Budget {
+    /// Bytes.
+    pub memory_bytes: u64,
+    /// Where the memory figure came from (for the refusal).
+    pub memory_source: String,
+    /// Seconds of estimated map precompute.
+    pub work_seconds: f64,
+}
+
+/// Why a command was refused, or a budget could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum BudgetError {
+    /// The estimate exceeds the memory budget.
+    #[error(
+        "{}: needs about {} of memory ({}), over the budget of {} ({})",
+        .file.display(), show_bytes(*.bytes), .largest, show_bytes(*.limit), .source_
+    )]
+    Memory {
+        /// The scene (or sweep) file.
+        file: PathBuf,
+        /// The estimate.
+        bytes: u64,
+        /// The budget.
+        limit: u64,
+        /// Where the budget came from.
+        source_: String,
+        /// The largest items, `what: size` joined by `; `.
+        largest: String,
+    },
+    /// The estimated precompute exceeds the work budget.
+    #[error(
+        "{}: precomputing its maps would take about {:.0} s ({}), over the work budget of {:.0} s ({WORK_LIMIT_VAR}=SECONDS raises it)",
+        .file.display(), .seconds, .largest, .limit
+    )]
+    Work {
+        /// The scene file.
+        file: PathBuf,
+        /// The estimate, seconds.
+        seconds: f64,
+        /// The budget, seconds.
+        limit: f64,
+        /// The largest items, `what: seconds` joined by `; `.
+        largest: String,
+    },
+    /// A budget variable that does not parse.
+    #[error("{var}={value}: {expected}")]
+    Variable {
+        /// The variable.
+        var: &'static str,
+        /// Its value.
+        value: String,
+        /// What it should be.
+        expected: &'static str,
+    },
+}
+
+impl UserFault for BudgetError {
+    fn is_user_error(&self) -> bool {
+        true
+    }
+}
+
+/// `bytes` in the largest binary unit that keeps it at least 1, with three
+/// significant digits (`1.50 GiB`).
+pub fn show_bytes(bytes: u64) -> String {
+    const UNITS: [&str; 5] = ["bytes", "KiB", "MiB", "GiB", "TiB"];
+    let mut v = bytes as f64;
+    let mut u = 0;
+    while v >= 1024.0 && u + 1 < UNITS.len() {
+        v /= 1024.0;
+        u += 1;
+    }
+    if u == 0 {
+        format!("{bytes} bytes")
+    } else {
+        format!("{v:.3} {}", UNITS[u])
+            .replace(".000 ", " ")
+            .to_string()
+    }
+}
+
+/// Parses a memory size: a whole number of bytes, or one with a `K`, `M`,
+/// `G` or `T` suffix (powers of 1024; `KiB`, `MB`, ... are read alike).
+pub fn parse_bytes(text: &str) -> Option<u64> {
+    let t = text.trim();
+    let digits = t.find(|c: char| !c.is_ascii_digit()).unwrap_or(t.len());
+    let (number, unit) = t.split_at(digits);
+    let number: u64 = number.parse().ok()?;
+    let shift = match unit.trim().to_ascii_uppercase().as_str() {
+        "" | "B" => 0,
+        "K" | "KB" | "KIB" => 10,
+        "M" | "MB" | "MIB" => 20,
+        "G" | "GB" | "GIB" => 30,
+        "T" | "TB" | "TIB" => 40,
+        _ => return None,
+    };
+    number.checked_mul(1u64 << shift)
+}
+
+/// The machine's physical memory (`MemTotal`), where `/proc/meminfo` says.
+fn machine_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
+    let kib: u64 = line
+        .trim_start_matches("MemTotal:")
+        .trim()
+        .trim_end_matches("kB")
+        .trim()
+        .parse()
+        .ok()?;
+    kib.checked_mul(1024)
+}
+
+impl Budget {
+    /// The budget the environment sets: [`MEMORY_LIMIT_VAR`] and
+    /// [`WORK_LIMIT_VAR`], else half the machine's memory and
+    /// [`DEFAULT_WORK_SECONDS`].
+    pub fn from_env() -> Result<Budget, BudgetError> {
+        let (memory_bytes, memory_source) = match std::env::var(MEMORY_LIMIT_VAR) {
+            Ok(v) => match parse_bytes(&v) {
+                Some(b) if b > 0 => (b, format!("{MEMORY_LIMIT_VAR}={}", v.trim())),
+                _ => {
+                    return Err(BudgetError::Variable {
+                        var: MEMORY_LIMIT_VAR,
+                        value: v,
+                        expected: "expected a positive size in bytes, or with a K, M, G or T suffix (e.g. 16G)",
+                    });
+                }
+            },
+            Err(_) => match machine_memory() {
+                Some(m) => (
+                    m / 2,
+                    format!(
+                        "half of this machine's {} of memory; {MEMORY_LIMIT_VAR}=SIZE, e.g. 64G, raises it",
+                        show_bytes(m)
+                    ),
+                ),
+                None => (
+                    FALLBACK_MEMORY_BYTES,
+                    format!(
+                        "this machine's memory is unknown; {MEMORY_LIMIT_VAR}=SIZE, e.g. 64G, raises it"
+                    ),
+                ),
+            },
+        };
+        let work_seconds = match std::env::var(WORK_LIMIT_VAR) {
+            Ok(v) => match v.trim().parse::<f64>() {
+                Ok(s) if s.is_finite() && s > 0.0 => s,
+                _ => {
+                    return Err(BudgetError::Variable {
+                        var: WORK_LIMIT_VAR,
+                        value: v,
+                        expected: "expected a positive number of seconds",
+                    });
+                }
+            },
+            Err(_) => DEFAULT_WORK_SECONDS,
+        };
+        Ok(Budget {
+            memory_bytes,
+            memory_source,
+            work_seconds,
+        })
+    }
+}
+
+/// `pixels` of an image `w x h`.
+fn pixels(size: [u32; 2]) -> u64 {
+    u64::from(size[0]) * u64::from(size[1])
+}
+
+/// Estimated seconds of a generator: texels times a per-texel cost by kind
+/// (ns, measured at 4096² in a release build: sine 59 per wave, fbm 42 per
+/// octave, cobblestones 800, the others under 10).
+pub fn generator_seconds(g: &GeneratorDesc) -> f64 {
+    let ns_per_texel = match g {
+        GeneratorDesc::Sine(s) => 60.0 * s.waves.len() as f64,
+        GeneratorDesc::Fbm(f) => 45.0 * f64::from(f.octaves),
+        GeneratorDesc::Cobblestones(_) => 800.0,
+        _ => 10.0,
+    };
+    g.size().texels() as f64 * ns_per_texel * 1e-9
+}
+
+impl Estimate {
+    /// Adds an item.
+    pub fn add(&mut self, what: impl Into<String>, bytes: u64, seconds: f64) {
+        self.items.push(Item {
+            what: what.into(),
+            bytes,
+            seconds,
+        });
+    }
+
+    /// The estimated peak bytes.
+    pub fn bytes(&self) -> u64 {
+        self.items
+            .iter()
+            .fold(0u64, |a, i| a.saturating_add(i.bytes))
+    }
+
+    /// The estimated seconds of precompute.
+    pub fn seconds(&self) -> f64 {
+        self.items.iter().map(|i| i.seconds).sum()
+    }
+
+    /// What a command doing `work` on `scene` will need: its maps (from
+    /// their headers or generator parameters, nothing decoded), and the
+    /// per-pixel items of the image size. Map errors are the loaders' own.
+    pub fn for_scene(scene: &LoadedScene, work: Work) -> Result<Estimate, SceneError> {
+        let mut e = Estimate::default();
+        let desc = &scene.desc;
+        let px = pixels(desc.image.size);
+        let [w, h] = desc.image.size;
+        if work.render {
+            e.add(
+                format!("frame targets {w}x{h}"),
+                px.saturating_mul(RENDER_BYTES_PER_PIXEL),
+                0.0,
+            );
+        }
+        if work.analysis {
+            e.add(
+                format!("analysis targets {w}x{h}"),
+                px.saturating_mul(ANALYSIS_BYTES_PER_PIXEL),
+                0.0,
+            );
+        }
+        if work.truth {
+            e.add(
+                format!("ground truth {w}x{h}"),
+                px.saturating_mul(TRUTH_BYTES_PER_PIXEL),
+                0.0,
+            );
+        }
+        if work.metrics {
+            e.add(
+                format!("metrics {w}x{h}"),
+                px.saturating_mul(METRICS_BYTES_PER_PIXEL),
+                0.0,
+            );
+        }
+        if work.render {
+            e.meshes(scene)?;
+        }
+        let mut used: Vec<&str> = desc.objects.iter().map(|o| o.material.as_str()).collect();
+        used.sort_unstable();
+        used.dedup();
+        for name in used {
+            let Some(m) = desc.materials.get(name) else {
+                continue;
+            };
+            let key = |k: &str| format!("materials.{name}.{k}");
+            if let Some(g) = &m.height {
+                let s = g.size();
+                let texels = s.texels();
+                e.add(
+                    format!("{}: {}x{} generated", key("height"), s.width, s.height),
+                    g.estimated_bytes()
+                        .saturating_add(texels.saturating_mul(HEIGHT_RESIDENT_BYTES_PER_TEXEL)),
+                    generator_seconds(g),
+                );
+            } else if !scene.memory.heights.contains_key(name)
+                && let Some(shape) = crate::scene::maps::material_height_shape(scene, name, m)?
+            {
+                let texels = u64::from(shape.width) * u64::from(shape.height);
+                let bytes_per_sample = if shape.bits == crate::surface::BitDepth::Sixteen {
+                    2
+                } else {
+                    1
+                };
+                // The decoder's buffer, the 16-bit samples and their
+                // row-reversed copy, then what stays resident.
+                let channels = shape.channels as u64;
+                let decode = texels.saturating_mul(channels * bytes_per_sample + channels * 4);
+                e.add(
+                    format!(
+                        "{}: {}x{} {}-bit x {} channel(s)",
+                        key("height_map"),
+                        shape.width,
+                        shape.height,
+                        bytes_per_sample * 8,
+                        channels
+                    ),
+                    decode.saturating_add(texels.saturating_mul(HEIGHT_RESIDENT_BYTES_PER_TEXEL)),
+                    0.0,
+                );
+            }
+            if let Some([aw, ah]) = crate::scene::maps::material_albedo_size(scene, name, m)? {
+                e.add(
+                    format!("{}: {aw}x{ah}", key("albedo_map")),
+                    pixels([aw, ah]).saturating_mul(COLOR_MAP_BYTES_PER_TEXEL),
+                    0.0,
+                );
+            }
+            if let Some([nw, nh]) = normal_map_size(scene, name, m)? {
+                e.add(
+                    format!("{}: {nw}x{nh}", key("normal_map")),
+                    pixels([nw, nh]).saturating_mul(COLOR_MAP_BYTES_PER_TEXEL),
+                    0.0,
+                );
+            }
+        }
+        Ok(e)
+    }
+
+    /// Each object's mesh, at the density the renderer builds for its
+    /// technique (as the plan computes it; a material the plan would refuse
+    /// counts nothing here).
+    fn meshes(&mut self, scene: &LoadedScene) -> Result<(), SceneError> {
+        let desc = &scene.desc;
+        for (i, o) in desc.objects.iter().enumerate() {
+            let Some(m) = desc.materials.get(&o.material) else {
+                continue;
+            };
+            let Some(t) = crate::technique::find(&m.technique) else {
+                continue;
+            };
+            let Ok(tunables) =
+                crate::technique::tunables::ResolvedTunables::resolve(t, &o.material, m)
+            else {
+                continue;
+            };
+            let map = crate::scene::maps::material_height_shape(scene, &o.material, m)?
+                .map(|s| (s.width, s.height));
+            let [nu, nv] = crate::render::tess::base_density(t, &tunables, o, map);
+            let triangles = 2 * u64::from(nu) * u64::from(nv);
+            let name = o.name.clone().unwrap_or_else(|| format!("objects[{i}]"));
+            self.add(
+                format!("{name}: mesh of {triangles} triangles"),
+                triangles.saturating_mul(MESH_BYTES_PER_TRIANGLE),
+                0.0,
+            );
+        }
+        Ok(())
+    }
+
+    /// The `n` largest items by bytes, `what: size` joined by `; `.
+    fn largest_bytes(&self, n: usize) -> String {
+        let mut items: Vec<&Item> = self.items.iter().filter(|i| i.bytes > 0).collect();
+        items.sort_by_key(|i| std::cmp::Reverse(i.bytes));
+        items
+            .iter()
+            .take(n)
+            .map(|i| format!("{}: {}", i.what, show_bytes(i.bytes)))
+            .collect::<Vec<_>>()
+            .join("; ")
+    }
+
+    /// The `n` costliest items by seconds, `what: seconds` joined by `; `.
+    fn largest_seconds(&self, n: usize) -> String {
+        let mut items: Vec<&Item> = self.items.iter().filter(|i| i.seconds > 0.0).collect();
+        items.sort_by(|a, b| b.seconds.total_cmp(&a.seconds));
+        items
+            .iter()
+            .take(n)
+            .map(|i| format!("{}: {:.0} s", i.what, i.seconds))
+            .collect::<Vec<_>>()
+            .join("; ")
+    }
+
+    /// Refuses the estimate when it exceeds `budget`, naming the three
+    /// largest items; `file` is the scene (or sweep) it came from.
+    pub fn check(&self, budget: &Budget, file: &std::path::Path) -> Result<(), BudgetError> {
+        let bytes = self.bytes();
+        if bytes > budget.memory_bytes {
+            return Err(BudgetError::Memory {
+                file: file.to_path_buf(),
+                bytes,
+                limit: budget.memory_bytes,
+                source_: budget.memory_source.clone(),
+                largest: self.largest_bytes(3),
+            });
+        }
+        let seconds = self.seconds();
+        if seconds > budget.work_seconds {
+            return Err(BudgetError::Work {
+                file: file.to_path_buf(),
+                seconds,
+                limit: budget.work_seconds,
+                largest: self.largest_seconds(3),
+            });
+        }
+        Ok(())
+    }
+
+    /// One line per item and the totals, for `--explain`.
+    pub fn explain(&self, budget: Option<&Budget>) -> String {
+        let mut s = String::from("budget (estimated peak):\n");
+        for i in &self.items {
+            s.push_str(&format!("  {:<56} {:>12}", i.what, show_bytes(i.bytes)));
+            if i.seconds > 0.0 {
+                s.push_str(&format!("  {:.2} s", i.seconds));
+            }
+            s.push('\n');
+        }
+        s.push_str(&format!(
+            "  total {} and {:.2} s of map precompute",
+            show_bytes(self.bytes()),
+            self.seconds()
+        ));
+        if let Some(b) = budget {
+            s.push_str(&format!(
+                "; budget {} ({}), {:.0} s",
+                show_bytes(b.memory_bytes),
+                b.memory_source,
+                b.work_seconds
+            ));
+        }
+        s.push('\n');
+        s
+    }
+}
+
+/// The size of a material's normal-map file from its header (pixels given
+/// in code are already in memory and cost nothing more here).
+fn normal_map_size(
+    scene: &LoadedScene,
+    name: &str,
+    m: &crate::scene::desc::MaterialDesc,
+) -> Result<Option<[u32; 2]>, SceneError> {
+    if scene.memory.normals.contains_key(name) {
+        return Ok(None);
+    }
+    let Some(p) = &m.normal_map else {
+        return Ok(None);
+    };
+    let full = scene.resolve(p);
+    let key = format!("materials.{name}.normal_map");
+    let bad = |what: String| scene.error(&key, format!("{}: {what}", full.display()));
+    let bytes = crate::io::read_binary_input(&full).map_err(|e| bad(e.fault.to_string()))?;
+    let (w, h) = image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| bad(e.to_string()))?
+        .into_dimensions()
+        .map_err(|e| bad(format!("not a readable image ({e})")))?;
+    Ok(Some([w, h]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_parse_with_binary_suffixes_and_refuse_the_rest() {
+        assert_eq!(parse_bytes("4096"), Some(4096));
+        assert_eq!(parse_bytes("16G"), Some(16 << 30));
+        assert_eq!(parse_bytes("512 MiB"), Some(512 << 20));
+        assert_eq!(parse_bytes("2k"), Some(2048));
+        assert_eq!(parse_bytes("1.5G"), None);
+        assert_eq!(parse_bytes("-1"), None);
+        assert_eq!(parse_bytes("20000000T"), None, "overflow");
+        assert_eq!(show_bytes(1536), "1.500 KiB");
+        assert_eq!(show_bytes(16 << 30), "16 GiB");
+    }
+
+    #[test]
+    fn the_largest_items_are_named_and_the_total_refused() {
+        let mut e = Estimate::default();
+        e.add("small", 10, 0.0);
+        e.add("big", 3 << 30, 0.0);
+        e.add("middle", 1 << 30, 0.0);
+        let budget = Budget {
+            memory_bytes: 2 << 30,
+            memory_source: "test".into(),
+            work_seconds: 1.0,
+        };
+        let m = e.check(&budget, "s.toml".as_ref()).unwrap_err().to_string();
+        assert!(
+            m.starts_with("s.toml: needs about 4 GiB of memory (big: 3 GiB; middle: 1 GiB; small: 10 bytes), over the budget of 2 GiB (test)"),
+            "{m}"
+        );
+        e.items.truncate(1);
+        e.add("slow", 0, 3.0);
+        let m = e.check(&budget, "s.toml".as_ref()).unwrap_err().to_string();
+        assert!(
+            m.contains("about 3 s (slow: 3 s), over the work budget of 1 s"),
+            "{m}"
+        );
+        e.items.pop();
+        assert!(e.check(&budget, "s.toml".as_ref()).is_ok());
+    }
+}

@@ -1,0 +1,553 @@
+//! The resource budget (`asperity::budget`), through the binary: small
+//! inputs that would take gigabytes or minutes are refused before anything
+//! large is read or built, in one line (exit 2) naming the largest items,
+//! the estimate and the limit, with the child's peak RSS (`wait4`) and time
+//! measured; and the cost model is checked against what a run really takes.
+
+use asperity::budget::{Estimate, Work};
+use std::ffi::OsStr;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Instant;
+
+const BIN: &str = env!("CARGO_BIN_EXE_asperity");
+const PREVIOUS: &[u8] = b"\x89PNG\r\n\x1a\nprevious output, must be left untouched";
+
+/// A small valid scene; tests edit it.
+const GOOD: &str = r#"[image]
+size = [32, 32]
+
+[camera]
+kind = "orbit"
+elevation_deg = 45
+distance = 2.6
+
+[[lights]]
+kind = "directional"
+direction = [0.5, 0.8, 0.3]
+
+[materials.m]
+technique = "normal"
+height = { kind = "bricks", size = 64, columns = 4, rows = 8 }
+height_scale = 0.04
+
+[[objects]]
+surface = { kind = "plane", size = [2.0, 2.0] }
+material = "m"
+"#;
+
+struct Run {
+    code: Option<i32>,
+    stdout: String,
+    stderr: String,
+    /// Peak resident set of the child, KiB (`ru_maxrss`).
+    max_rss_kib: i64,
+    seconds: f64,
+}
+
+/// Runs the binary with `args` and `env` (the budget variables removed
+/// first), reaping it with `wait4` for its own peak RSS.
+fn run(args: &[&OsStr], env: &[(&str, &str)]) -> Run {
+    let mut cmd = Command::new(BIN);
+    cmd.env_remove(asperity::budget::MEMORY_LIMIT_VAR)
+        .env_remove(asperity::budget::WORK_LIMIT_VAR)
+        .env("LP_NUM_THREADS", "2")
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    let start = Instant::now();
+    // Reaped by wait4 below, which std's wait cannot replace (no rusage).
+    #[allow(clippy::zombie_processes)]
+    let mut child = cmd.spawn().expect("the binary starts");
+    let mut out = child.stdout.take().unwrap();
+    let mut err = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut s = String::new();
+        out.read_to_string(&mut s).unwrap();
+        s
+    });
+    let mut stderr = String::new();
+    err.read_to_string(&mut stderr).unwrap();
+    let stdout = reader.join().unwrap();
+    let mut status = 0;
+    // SAFETY: a zeroed rusage is a valid out-parameter; the pid is our
+    // child's, reaped here once (Child's drop does not wait).
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let pid = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
+    assert_eq!(pid, child.id() as libc::pid_t, "wait4 failed");
+    let code = libc::WIFEXITED(status).then(|| libc::WEXITSTATUS(status));
+    Run {
+        code,
+        stdout,
+        stderr,
+        max_rss_kib: usage.ru_maxrss,
+        seconds: start.elapsed().as_secs_f64(),
+    }
+}
+
+fn scratch(test: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("budget")
+        .join(test);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Writes `scene` (and `files`) to a scratch folder, runs `command` on it
+/// with `-o out.png` and `args` under `env`, and checks the refusal: exit
+/// 2, one stderr line naming the scene file, no panic, the previous output
+/// unchanged, peak RSS under `max_rss_mib` and under 10 s. Returns the line.
+fn refused(
+    test: &str,
+    command: &str,
+    scene: &str,
+    files: &[(&str, &[u8])],
+    args: &[&str],
+    env: &[(&str, &str)],
+    max_rss_mib: i64,
+) -> String {
+    let dir = scratch(test);
+    let scene_path = dir.join(format!("{test}.toml"));
+    std::fs::write(&scene_path, scene).unwrap();
+    for (name, bytes) in files {
+        std::fs::write(dir.join(name), bytes).unwrap();
+    }
+    let out = dir.join("out.png");
+    std::fs::write(&out, PREVIOUS).unwrap();
+    let mut all: Vec<&OsStr> = vec![
+        OsStr::new("--validation"),
+        OsStr::new(command),
+        scene_path.as_os_str(),
+    ];
+    if command != "accuracy" {
+        all.extend([OsStr::new("-o"), out.as_os_str()]);
+    }
+    all.extend(args.iter().map(OsStr::new));
+    let r = run(&all, env);
+    assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
+    assert_eq!(
+        r.code,
+        Some(2),
+        "stderr: {}\nstdout: {}",
+        r.stderr,
+        r.stdout
+    );
+    let line = r.stderr.trim();
+    assert_eq!(line.lines().count(), 1, "not one line: {:?}", r.stderr);
+    assert!(line.contains(&format!("{test}.toml")), "{line}");
+    assert_eq!(std::fs::read(&out).unwrap(), PREVIOUS, "output changed");
+    assert!(
+        r.max_rss_kib < max_rss_mib * 1024,
+        "peak RSS {} KiB over {max_rss_mib} MiB",
+        r.max_rss_kib
+    );
+    assert!(r.seconds < 10.0, "{} s", r.seconds);
+    line.to_string()
+}
+
+fn says(line: &str, words: &[&str]) {
+    for w in words {
+        assert!(line.contains(w), "{w:?} missing from: {line}");
+    }
+}
+
+const LIMIT_8G: &[(&str, &str)] = &[("ASPERITY_MEMORY_LIMIT", "8G")];
+
+#[test]
+fn a_16384_squared_truth_is_refused_from_the_estimate() {
+    // It aborted with SIGABRT after 81 s at about 205 B a pixel before.
+    let line = refused(
+        "truth_16k",
+        "reference",
+        GOOD,
+        &[],
+        &["--size", "16384x16384", "--no-cache"],
+        LIMIT_8G,
+        64,
+    );
+    says(
+        &line,
+        &[
+            // 16384^2 pixels of 232 bytes.
+            "ground truth 16384x16384: 58 GiB",
+            "over the budget of 8 GiB (ASPERITY_MEMORY_LIMIT=8G)",
+        ],
+    );
+}
+
+#[test]
+fn a_frame_over_the_devices_largest_allocation_is_refused_by_the_plan() {
+    // Within a generous memory budget the device's own limit still holds:
+    // the RGBA32F colour target of 16384^2 is 4 GiB, lavapipe allocates at
+    // most 2 GiB at once (it exceeded the validation layer's limit and ran
+    // out of memory before).
+    let line = refused(
+        "frame_16k",
+        "render",
+        GOOD,
+        &[],
+        &["--size", "16384x16384"],
+        &[("ASPERITY_MEMORY_LIMIT", "64G")],
+        512,
+    );
+    says(
+        &line,
+        &[
+            "image.size: 16384x16384: the colour target (RGBA32F) needs 4 GiB",
+            "over this device's largest allocation of 2 GiB (maxMemoryAllocationSize)",
+            "at most about 11585x11585 pixels fit",
+        ],
+    );
+}
+
+#[test]
+fn many_large_generators_are_counted_together() {
+    // 24 materials, each an 8192^2 generator within its own limit: it ran
+    // out of memory after 154 s before.
+    let mut scene = GOOD.replace(
+        "[[objects]]\nsurface = { kind = \"plane\", size = [2.0, 2.0] }\nmaterial = \"m\"\n",
+        "",
+    );
+    for i in 0..24 {
+        scene.push_str(&format!(
+            "[materials.m{i}]\ntechnique = \"normal\"\nheight = {{ kind = \"bricks\", size = 8192, columns = 4, rows = 8 }}\n\n\
+             [[objects]]\nsurface = {{ kind = \"plane\", size = [2.0, 2.0] }}\nmaterial = \"m{i}\"\n\n"
+        ));
+    }
+    let line = refused("generators", "render", &scene, &[], &[], LIMIT_8G, 64);
+    // 8192^2 texels of 2 (the generator) + 24 bytes resident: 1.625 GiB each.
+    says(
+        &line,
+        &[
+            "needs about 39 GiB of memory",
+            "materials.m0.height: 8192x8192 generated: 1.625 GiB",
+            "over the budget of 8 GiB",
+        ],
+    );
+}
+
+#[test]
+fn dense_objects_are_counted_together() {
+    let object = "[[objects]]\nsurface = { kind = \"plane\", size = [2.0, 2.0] }\nmaterial = \"m\"\ndensity = [2048, 4096]\n";
+    let scene = GOOD
+        .replace(
+            "[[objects]]\nsurface = { kind = \"plane\", size = [2.0, 2.0] }\nmaterial = \"m\"\n",
+            &object.repeat(12),
+        )
+        .replace("technique = \"normal\"", "technique = \"vertex-lit\"");
+    let line = refused("meshes", "render", &scene, &[], &[], LIMIT_8G, 64);
+    // 16777216 triangles of 160 bytes: 2.5 GiB an object, 30 GiB in all.
+    says(
+        &line,
+        &[
+            "needs about 30 GiB of memory",
+            "objects[0]: mesh of 16777216 triangles: 2.500 GiB",
+        ],
+    );
+}
+
+/// CRC-32 (PNG's polynomial), for a hand-made header.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = !0u32;
+    for b in bytes {
+        c ^= u32::from(*b);
+        for _ in 0..8 {
+            c = if c & 1 != 0 {
+                0xEDB8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
+        }
+    }
+    !c
+}
+
+fn chunk(kind: &[u8; 4], data: &[u8]) -> Vec<u8> {
+    let mut v = (data.len() as u32).to_be_bytes().to_vec();
+    v.extend_from_slice(kind);
+    v.extend_from_slice(data);
+    let mut covered = kind.to_vec();
+    covered.extend_from_slice(data);
+    v.extend_from_slice(&crc32(&covered).to_be_bytes());
+    v
+}
+
+/// A PNG whose header says `w x h`, 16-bit RGBA, followed by an IDAT that
+/// cannot decode: anything that reads past the header fails otherwise.
+fn header_only_png(w: u32, h: u32) -> Vec<u8> {
+    let mut ihdr = w.to_be_bytes().to_vec();
+    ihdr.extend_from_slice(&h.to_be_bytes());
+    ihdr.extend_from_slice(&[16, 6, 0, 0, 0]);
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    png.extend(chunk(b"IHDR", &ihdr));
+    png.extend(chunk(b"IDAT", b"not deflate data"));
+    png.extend(chunk(b"IEND", b""));
+    png
+}
+
+#[test]
+fn a_16384_squared_rgba16_map_is_refused_from_its_header() {
+    // A 2 MB file of this shape decoded to 4.2 GB before.
+    let scene = GOOD.replace(
+        "height = { kind = \"bricks\", size = 64, columns = 4, rows = 8 }",
+        "height_map = \"bomb.png\"",
+    );
+    let png = header_only_png(16384, 16384);
+    let line = refused(
+        "png_bomb",
+        "render",
+        &scene,
+        &[("bomb.png", &png)],
+        &[],
+        LIMIT_8G,
+        64,
+    );
+    // The decoder's 8 bytes a texel, 16 for the samples and their copy, 24
+    // resident: 48 bytes a texel.
+    says(
+        &line,
+        &["materials.m.height_map: 16384x16384 16-bit x 4 channel(s): 12 GiB"],
+    );
+}
+
+#[test]
+fn a_shared_map_counts_once_per_material_that_loads_it() {
+    // Twelve materials naming one 16-bit PNG each load it.
+    let map = {
+        let img = asperity::image::ImageBuffer::<asperity::image::Luma<u16>, _>::new(4096, 4096);
+        let mut bytes = Vec::new();
+        img.write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            asperity::image::ImageFormat::Png,
+        )
+        .unwrap();
+        bytes
+    };
+    let mut scene = GOOD.replace(
+        "[[objects]]\nsurface = { kind = \"plane\", size = [2.0, 2.0] }\nmaterial = \"m\"\n",
+        "",
+    );
+    for i in 0..12 {
+        scene.push_str(&format!(
+            "[materials.m{i}]\ntechnique = \"normal\"\nheight_map = \"shared.png\"\n\n\
+             [[objects]]\nsurface = {{ kind = \"plane\", size = [2.0, 2.0] }}\nmaterial = \"m{i}\"\n\n"
+        ));
+    }
+    let line = refused(
+        "shared_map",
+        "render",
+        &scene,
+        &[("shared.png", &map)],
+        &[],
+        &[("ASPERITY_MEMORY_LIMIT", "2G")],
+        64,
+    );
+    // 4096^2 texels of 2 + 4 + 24 bytes: 480 MiB each, 5.6 GiB for twelve.
+    says(
+        &line,
+        &[
+            "needs about 5.6",
+            "materials.m0.height_map: 4096x4096 16-bit x 1 channel(s): 480 MiB",
+            "over the budget of 2 GiB (ASPERITY_MEMORY_LIMIT=2G)",
+        ],
+    );
+}
+
+#[test]
+fn a_64_wave_sine_at_8192_is_refused_by_the_work_estimate() {
+    // It took 261 s for a 64x64 frame before.
+    let waves: Vec<String> = (1..=64)
+        .map(|i| format!("{{ u = {i}, v = {}, amplitude = 0.01 }}", i % 7))
+        .collect();
+    let scene = GOOD.replace(
+        "height = { kind = \"bricks\", size = 64, columns = 4, rows = 8 }",
+        &format!(
+            "height = {{ kind = \"sine\", size = 8192, waves = [{}] }}",
+            waves.join(", ")
+        ),
+    );
+    let line = refused("sine", "render", &scene, &[], &[], &[], 64);
+    // 8192^2 texels x 64 waves x 60 ns.
+    says(
+        &line,
+        &[
+            "precomputing its maps would take about 258 s",
+            "materials.m.height: 8192x8192 generated: 258 s",
+            "over the work budget of 120 s (ASPERITY_WORK_LIMIT=SECONDS raises it)",
+        ],
+    );
+}
+
+#[test]
+fn budget_variables_that_do_not_parse_are_one_line_errors() {
+    let dir = scratch("variables");
+    let path = dir.join("s.toml");
+    std::fs::write(&path, GOOD).unwrap();
+    let out = dir.join("out.png");
+    for (var, value, expected) in [
+        (
+            "ASPERITY_MEMORY_LIMIT",
+            "lots",
+            "expected a positive size in bytes",
+        ),
+        (
+            "ASPERITY_MEMORY_LIMIT",
+            "0",
+            "expected a positive size in bytes",
+        ),
+        (
+            "ASPERITY_WORK_LIMIT",
+            "-5",
+            "expected a positive number of seconds",
+        ),
+    ] {
+        let r = run(
+            &[
+                OsStr::new("reference"),
+                path.as_os_str(),
+                OsStr::new("-o"),
+                out.as_os_str(),
+                OsStr::new("--no-cache"),
+            ],
+            &[(var, value)],
+        );
+        assert_eq!(r.code, Some(2), "{}", r.stderr);
+        assert_eq!(r.stderr.trim().lines().count(), 1, "{}", r.stderr);
+        says(&r.stderr, &[&format!("{var}={value}: {expected}")]);
+        assert!(!out.exists());
+    }
+}
+
+#[test]
+fn sweep_grids_are_counted_before_they_are_built() {
+    // 5 grid parameters x 20 values: 3.2 million points, which aborted at
+    // 6 GB even with --list --quick before.
+    let dir = scratch("sweep_grid");
+    std::fs::write(dir.join("s.toml"), GOOD).unwrap();
+    let values: Vec<String> = (1..=20).map(|v| v.to_string()).collect();
+    let list = values.join(", ");
+    let sweep = format!(
+        "image_sizes = [[32, 32]]\ntechniques = [\"pom\"]\n[[scenes]]\npath = \"s.toml\"\n[grid.pom]\n\
+         a = [{list}]\nb = [{list}]\nc = [{list}]\nd = [{list}]\ne = [{list}]\n"
+    );
+    let path = dir.join("grid.toml");
+    std::fs::write(&path, sweep).unwrap();
+    let out = dir.join("out");
+    let base = [
+        OsStr::new("bench"),
+        path.as_os_str(),
+        OsStr::new("-o"),
+        out.as_os_str(),
+        OsStr::new("--list"),
+    ];
+    let full = run(&base, &[]);
+    assert_eq!(full.code, Some(2), "{}", full.stderr);
+    assert_eq!(full.stderr.trim().lines().count(), 1, "{}", full.stderr);
+    says(
+        &full.stderr,
+        &[
+            "grid.toml: grid.pom: a: 20 x b: 20 x c: 20 x d: 20 x e: 20 = 3200000 grid points",
+            "over the sweep's limit of 20000 configurations",
+        ],
+    );
+    let mut quick = base.to_vec();
+    quick.push(OsStr::new("--quick"));
+    let q = run(&quick, &[]);
+    assert_eq!(q.code, Some(0), "{}", q.stderr);
+    says(&q.stdout, &["1 configurations"]);
+    for r in [&full, &q] {
+        assert!(r.max_rss_kib < 64 * 1024, "{} KiB", r.max_rss_kib);
+        assert!(r.seconds < 10.0, "{} s", r.seconds);
+    }
+}
+
+#[test]
+fn sweep_products_are_counted_before_they_are_built() {
+    let dir = scratch("sweep_product");
+    std::fs::write(dir.join("s.toml"), GOOD).unwrap();
+    let sizes: Vec<String> = (1..=100).map(|i| format!("[{i}, 16]")).collect();
+    let scales: Vec<String> = (1..=101)
+        .map(|i| format!("{}", f64::from(i) / 100.0))
+        .collect();
+    let sweep = format!(
+        "image_sizes = [{}]\nheight_scales = [{}]\ntechniques = [\"normal\", \"pom\"]\n[[scenes]]\npath = \"s.toml\"\n",
+        sizes.join(", "),
+        scales.join(", ")
+    );
+    let path = dir.join("product.toml");
+    std::fs::write(&path, sweep).unwrap();
+    let out = dir.join("out");
+    let r = run(
+        &[
+            OsStr::new("bench"),
+            path.as_os_str(),
+            OsStr::new("-o"),
+            out.as_os_str(),
+            OsStr::new("--list"),
+        ],
+        &[],
+    );
+    assert_eq!(r.code, Some(2), "{}", r.stderr);
+    says(
+        &r.stderr,
+        &[
+            "product.toml: (sweep): 10100 views",
+            "x 2 configurations each",
+            "= 20200, over the limit of 20000",
+        ],
+    );
+    assert!(r.max_rss_kib < 64 * 1024, "{} KiB", r.max_rss_kib);
+}
+
+/// The estimate's growth against the child's peak RSS between a small and
+/// a large run of the same command: the cost model errs high, by less
+/// than 3x.
+fn check_model(command: &str, work: Work, small: [u32; 3], large: [u32; 3]) {
+    let dir = scratch(&format!("model_{command}"));
+    let mut measured = Vec::new();
+    let mut estimated = Vec::new();
+    for [size, map, _] in [small, large] {
+        let scene = GOOD
+            .replace("size = [32, 32]", &format!("size = [{size}, {size}]"))
+            .replace("size = 64, columns", &format!("size = {map}, columns"))
+            .replace("technique = \"normal\"", "technique = \"pom\"");
+        let path = dir.join(format!("s{size}.toml"));
+        std::fs::write(&path, &scene).unwrap();
+        let loaded =
+            asperity::scene::desc::SceneDesc::load(&path, &[], &asperity::technique::Catalog)
+                .unwrap();
+        estimated.push(Estimate::for_scene(&loaded, work).unwrap().bytes() as f64);
+        let out = dir.join("out.png");
+        let mut args = vec![OsStr::new(command), path.as_os_str()];
+        if command == "accuracy" {
+            args.push(OsStr::new("--no-cache"));
+        } else {
+            args.extend([OsStr::new("-o"), out.as_os_str()]);
+            if command == "reference" {
+                args.push(OsStr::new("--no-cache"));
+            }
+        }
+        let r = run(&args, &[]);
+        assert_eq!(r.code, Some(0), "{}", r.stderr);
+        measured.push(r.max_rss_kib as f64 * 1024.0);
+    }
+    let ratio = (estimated[1] - estimated[0]) / (measured[1] - measured[0]);
+    eprintln!(
+        "{command}: estimate grew {:.1} MiB, peak RSS {:.1} MiB: ratio {ratio:.2}",
+        (estimated[1] - estimated[0]) / 1048576.0,
+        (measured[1] - measured[0]) / 1048576.0
+    );
+    assert!((1.0..3.0).contains(&ratio), "{command}: ratio {ratio}");
+}
+
+#[test]
+fn the_cost_model_errs_high_by_less_than_three_times() {
+    // Image 128 -> 1024 pixels a side, map 256 -> 2048 texels.
+    check_model("render", Work::RENDER, [128, 256, 0], [1024, 2048, 0]);
+    check_model("reference", Work::TRUTH, [128, 256, 0], [1024, 2048, 0]);
+}
