@@ -1083,8 +1083,18 @@ fn quantisation_8_bit_heights_on_a_smooth_ramp_against_the_16_bit_truth() {
                 t.name
             );
         } else {
+            // Emboss's own first-order error against the truth (FLIP
+            // 0.046 here) hides the terraces in the mean: measured 8-bit
+            // 0.04614 vs 16-bit 0.04617 (float mode), so for emboss the
+            // trace is asserted in the image itself (measured: 597 pixels
+            // over 1 LSB apart, up to 5 LSB).
+            let apart = compare(&r8.color, &r16.color, None)
+                .unwrap()
+                .metrics
+                .pixels_over_1lsb;
+            let emboss = t.name.starts_with("emboss");
             assert!(
-                flip8 > flip16,
+                flip8 > flip16 || (emboss && apart > 100),
                 "{}: 8-bit heights left no trace (FLIP {flip8} vs {flip16})",
                 t.name
             );

@@ -1,7 +1,8 @@
 // Emboss bump mapping's terms, shared by `emboss` (one term per pass, summed
-// and multiplied by the fixed-function blender into a linear RGBA8 UNORM
-// target) and `emboss-single-pass` (the same terms and the blender's 8-bit
-// arithmetic in one shader). See src/technique/emboss.rs.
+// and multiplied by the fixed-function blender into a linear accumulation
+// target: RGBA16F in mode `float`, RGBA8 UNORM in mode `survey-8bit`) and
+// `emboss-single-pass` (the same terms, and in `survey-8bit` the blender's
+// 8-bit arithmetic, in one shader). See src/technique/emboss.rs.
 //
 // v_gouraud carries the first light's direction in the vertex's tangent
 // frame (T, B, n), unit in 3D, computed per vertex and interpolated: its xy
@@ -26,6 +27,11 @@ bool asp_emboss_colored_light_forced() {
     return asp_tunable(1) != 0.0;
 }
 
+// Tunable `mode`: 0 float (the default), 1 survey-8bit.
+bool asp_emboss_survey_8bit() {
+    return asp_tunable(2) == 1.0;
+}
+
 // The first light's direction towards the light at view-space point p, in
 // the tangent frame of (n, pu, w); straight up (no shift) without a light.
 vec3 asp_emboss_light_tangent(vec3 p, vec3 n, vec3 pu, float w) {
@@ -44,25 +50,38 @@ vec3 asp_emboss_light_tangent(vec3 p, vec3 n, vec3 pu, float w) {
 
 #ifndef ASP_VERTEX_STAGE
 // g = s / t with t the texel's world size (geometric mean of |P_u| / W and
-// |P_v| / H), clamped to [0, 1]: pass 2's term 128/255 - g/2 H' must stay
-// >= 0 for H' = 1 in a UNORM target.
+// |P_v| / H). survey-8bit clamps it to [0, 1]: pass 2's term
+// 128/255 - g/2 H' must stay >= 0 for H' = 1 in a UNORM target. float
+// keeps it (RGBA16F holds any sign and size).
 float asp_emboss_gain() {
     vec2 size = vec2(material.maps.zw);
     float t = sqrt((asp_safe_length(v_pu) / size.x) * (asp_safe_length(v_pv) / size.y));
     float g = t > 0.0 ? material.relief.x / t : 0.0;
-    return clamp(g, 0.0, 1.0);
+    // A degenerate frame (t 0 or g not finite) shows no relief.
+    g = isinf(g) || isnan(g) ? 0.0 : max(g, 0.0);
+    return asp_emboss_survey_8bit() ? min(g, 1.0) : g;
+}
+
+// The height term's offset: 0 in survey-8bit (the survey's g/2 H); 1/2 in
+// float, centring both terms on 0 so that their magnitudes, and RGBA16F's
+// rounding of them before they cancel, stay at g/4 (the sum is the same).
+float asp_emboss_centre() {
+    return asp_emboss_survey_8bit() ? 0.0 : 0.5;
 }
 
 // Pass 1: the height term.
 float asp_emboss_height_term() {
-    return 0.5 * asp_emboss_gain() * asp_height(v_uv);
+    return 0.5 * asp_emboss_gain() * (asp_height(v_uv) - asp_emboss_centre());
 }
 
-// Pass 2: the inverted height at uv shifted by shift_texels * L_t.xy / size.
+// Pass 2: the inverted height at uv shifted by shift_texels * L_t.xy / size,
+// around 128/255 in survey-8bit (the flat result on the UNORM8 grid), 1/2 in
+// float.
 float asp_emboss_shifted_term() {
     vec2 size = vec2(material.maps.zw);
     vec2 uv = v_uv + asp_emboss_shift_texels() * v_gouraud.xy / size;
-    return ASP_EMBOSS_HALF - 0.5 * asp_emboss_gain() * asp_height(uv);
+    float half_ = asp_emboss_survey_8bit() ? ASP_EMBOSS_HALF : 0.5;
+    return half_ - 0.5 * asp_emboss_gain() * (asp_height(uv) - asp_emboss_centre());
 }
 
 // The first light's colour (rgb) and its largest component (a).
@@ -74,12 +93,14 @@ vec4 asp_emboss_light_color() {
     return vec4(c, max(c.r, max(c.g, c.b)));
 }
 
-// Pass 3: base colour times the base surface's diffuse term (ambient plus
-// Lambert with the first light; its colour's largest component folds into
-// the intensity, so a grey light needs no fourth pass).
+// Pass 3 (float's pass 4): base colour times the base surface's diffuse
+// term, Lambert with the first light (its colour's largest component folds
+// into the intensity, so a grey light needs no colour pass), plus the
+// ambient term in survey-8bit only: float adds it after the emboss factor
+// (asp_emboss_ambient_term), as every other technique's lighting does.
 vec3 asp_emboss_diffuse_term() {
     vec3 albedo = asp_albedo(v_uv);
-    float ambient = material.brdf.exponent_ambient_pad.y;
+    float ambient = asp_emboss_survey_8bit() ? material.brdf.exponent_ambient_pad.y : 0.0;
     float e = 0.0;
     float n_dot_l = 0.0;
     if (frame.lights.count > 0u) {
@@ -99,6 +120,11 @@ vec3 asp_emboss_diffuse_term() {
         n_dot_l = max(dot(n, l), 0.0);
     }
     return albedo * (ambient + e * n_dot_l / ASP_PI);
+}
+
+// float's last pass: the ambient term, albedo * ambient.
+vec3 asp_emboss_ambient_term() {
+    return asp_albedo(v_uv) * material.brdf.exponent_ambient_pad.y;
 }
 
 // Pass 4: the light colour over its largest component.

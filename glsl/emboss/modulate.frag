@@ -1,6 +1,7 @@
 #version 450
-// Emboss pass 3 (DST * SRC * 2, depth EQUAL): base colour times the base
-// surface's diffuse term.
+// Emboss pass 3 of survey-8bit, 4 of float (DST * SRC * 2, depth EQUAL):
+// base colour times the base surface's diffuse term (with the ambient term
+// in survey-8bit only).
 #include <common/emboss.glsl>
 
 layout(location = 0) out vec4 o_color;

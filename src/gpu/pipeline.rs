@@ -208,6 +208,8 @@ pub enum BlendMode {
     Modulate2x,
     /// dst * src.
     Modulate,
+    /// max(dst, src) (`VK_BLEND_OP_MAX`, factors ignored).
+    Max,
 }
 
 /// Descriptor type of one set-layout binding (always one descriptor per binding).
@@ -686,6 +688,7 @@ fn blend_state(mode: BlendMode) -> vk::PipelineColorBlendAttachmentState {
             vk::BlendFactor::ZERO,
             vk::BlendOp::ADD,
         ),
+        BlendMode::Max => (vk::BlendFactor::ONE, vk::BlendFactor::ONE, vk::BlendOp::MAX),
     };
     base.blend_enable(true)
         .src_color_blend_factor(src)

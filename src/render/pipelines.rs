@@ -13,7 +13,7 @@ use crate::render::renderer::{COLOR_FORMAT, RenderError};
 use crate::render::report::RenderReport;
 use crate::scene::mesh::Vertex;
 use crate::shader::ShaderCompiler;
-use crate::technique::{self, PassBlend, PassDepth, PassTarget};
+use crate::technique::{self, AccumulationFormat, PassBlend, PassDepth, PassTarget};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
@@ -91,6 +91,15 @@ fn pass_blend(b: PassBlend) -> BlendMode {
         PassBlend::Subtract => BlendMode::Subtract,
         PassBlend::Modulate => BlendMode::Modulate,
         PassBlend::Modulate2x => BlendMode::Modulate2x,
+        PassBlend::Max => BlendMode::Max,
+    }
+}
+
+/// The image format of an accumulation target.
+pub fn accumulation_format(f: AccumulationFormat) -> Format {
+    match f {
+        AccumulationFormat::Unorm8 => Format::Rgba8Unorm,
+        AccumulationFormat::Float16 => Format::Rgba16Float,
     }
 }
 
@@ -264,7 +273,10 @@ fn graphics_desc(
     }
     let mut color_formats = match pass {
         Some(p) => match p.target {
-            PassTarget::Accumulation => vec![(Format::Rgba8Unorm, pass_blend(p.blend))],
+            PassTarget::Accumulation => vec![(
+                accumulation_format(v.accumulation.unwrap_or(AccumulationFormat::Unorm8)),
+                pass_blend(p.blend),
+            )],
         },
         None => vec![(v.target.color, BlendMode::Replace)],
     };

@@ -24,7 +24,9 @@ use crate::scene::maps::reference_jacobian;
 use crate::scene::mesh::{Mesh, Vertex, chord_error};
 use crate::scene::surface::BaseSurface;
 use crate::surface::{BitDepth, PngShape};
-use crate::technique::{self, MapKind, PassWhen, ResolvedTunables, TechniqueInfo};
+use crate::technique::{
+    self, AccumulationFormat, MapKind, ParamKind, PassWhen, ResolvedTunables, TechniqueInfo,
+};
 use glam::{DMat4, DVec3};
 use serde::Serialize;
 
@@ -373,6 +375,8 @@ pub struct Variant {
     pub inside: bool,
     /// The attachments it draws into.
     pub target: TargetFormats,
+    /// A pass's accumulation target format (`None` outside a pass).
+    pub accumulation: Option<AccumulationFormat>,
 }
 
 impl Variant {
@@ -383,6 +387,9 @@ impl Variant {
             && let Some(p) = t.passes.get(k)
         {
             s.push_str(&format!(" pass {} ({})", k + 1, p.name));
+        }
+        if let Some(f) = self.accumulation {
+            s.push_str(&format!(" into {}", accumulation_words(f)));
         }
         for (n, v) in &self.defines {
             s.push_str(&format!(" {n}={v}"));
@@ -501,6 +508,9 @@ pub struct Plan {
     pub variants: Vec<Variant>,
     /// The frame's passes in recording order.
     pub passes: Vec<PlannedPass>,
+    /// The accumulation target's format, where a material draws in passes
+    /// (built only then).
+    pub accumulation: Option<AccumulationFormat>,
     /// Chord error per object (max, rms), world units.
     pub chord_errors: Vec<(String, f64, f64)>,
     /// Per tessellated object: factor mode, patches, predicted factors and
@@ -555,6 +565,25 @@ fn pass_runs(
             let grey = c[0] == c[1] && c[1] == c[2];
             !grey || tunables.get("colored_light") != 0.0
         }
+        PassWhen::Choice { param, option } => {
+            let Some(ParamKind::Choice { options }) =
+                tunables.technique().param(param).map(|p| p.kind)
+            else {
+                return false;
+            };
+            options
+                .iter()
+                .position(|o| *o == option)
+                .is_some_and(|i| tunables.get(param) == i as f64)
+        }
+    }
+}
+
+/// `--explain`'s words for an accumulation format.
+pub fn accumulation_words(f: AccumulationFormat) -> &'static str {
+    match f {
+        AccumulationFormat::Unorm8 => "RGBA8 UNORM",
+        AccumulationFormat::Float16 => "RGBA16F",
     }
 }
 
@@ -632,6 +661,8 @@ struct Builder<'a> {
     scene: &'a LoadedScene,
     options: &'a RenderOptions,
     plan: Plan,
+    /// The first multi-pass material and its accumulation format.
+    accumulation_of: Option<(String, AccumulationFormat)>,
 }
 
 impl Builder<'_> {
@@ -738,6 +769,7 @@ impl Builder<'_> {
             wireframe: false,
             inside: false,
             target: self.options.target,
+            accumulation: None,
         };
         let host = self.options.target.is_host();
         if host && t.is_multi_pass() {
@@ -747,12 +779,30 @@ impl Builder<'_> {
                 t.passes.len()
             )));
         }
+        let accumulation = t.accumulation_format(&tunables);
+        if let Some(f) = accumulation {
+            // One accumulation target per frame: every multi-pass material
+            // of the scene must draw into the same format.
+            match self.accumulation_of {
+                Some((ref other, g)) if g != f => {
+                    return Err(input(format!(
+                        "materials.{name}: '{}' draws into an {} accumulation target, but materials.{other} into {}; a frame has one (give both the same mode)",
+                        t.name,
+                        accumulation_words(f),
+                        accumulation_words(g)
+                    )));
+                }
+                Some(_) => {}
+                None => self.accumulation_of = Some((name.to_string(), f)),
+            }
+        }
         let pipelines = if t.is_multi_pass() {
             let mut passes = Vec::new();
             for (i, pass) in t.passes.iter().enumerate() {
                 if pass_runs(pass, &tunables, &desc.lights) {
                     let v = self.variant(Variant {
                         pass: Some(i),
+                        accumulation,
                         ..base.clone()
                     });
                     passes.push((i, v));
@@ -1088,6 +1138,7 @@ impl Plan {
         let mut b = Builder {
             scene,
             options,
+            accumulation_of: None,
             plan: Plan {
                 device: limits.clone(),
                 target: options.target,
@@ -1100,6 +1151,7 @@ impl Plan {
                 objects: Vec::new(),
                 variants: Vec::new(),
                 passes: Vec::new(),
+                accumulation: None,
                 chord_errors: Vec::new(),
                 tessellation: Vec::new(),
                 inside_shell: Vec::new(),
@@ -1110,6 +1162,7 @@ impl Plan {
             },
         };
         b.materials(&camera)?;
+        b.plan.accumulation = b.accumulation_of.as_ref().map(|(_, f)| *f);
         if b.plan.materials.is_empty() {
             return Err(input("the scene's objects name no usable material"));
         }
@@ -1337,6 +1390,12 @@ impl Plan {
         s.push_str("  passes:\n");
         for p in &self.passes {
             s.push_str(&format!("    {} [{}]\n", p.name, p.techniques.join(", ")));
+        }
+        if let Some(f) = self.accumulation {
+            s.push_str(&format!(
+                "  accumulation target: {} (the multi-pass materials blend into it)\n",
+                accumulation_words(f)
+            ));
         }
         s.push_str("  uploads:\n");
         for u in &self.uploads {

@@ -16,7 +16,7 @@ use crate::render::prepare::{FrameSlot, ObjectGpu, Prepared};
 
 /// The images a frame draws into, in the formats the pipelines were built
 /// for ([`crate::render::renderer::COLOR_FORMAT`], RGBA32F analysis, D32F
-/// depth, RGBA8 accumulation), all `width x height`.
+/// depth, the accumulation target in the plan's format), all `width x height`.
 pub struct FrameTargets<'a> {
     /// The colour target ([`crate::render::renderer::COLOR_FORMAT`]).
     pub color: &'a Image,

@@ -7,6 +7,7 @@ use crate::gpu::{
     Context, Format, Image, ImageDesc, ImageLayout, ImageUsage, PipelineStatisticsPool,
     TimestampPool,
 };
+use crate::render::pipelines::accumulation_format;
 use crate::render::prepare::Prepared;
 use crate::render::record::{FrameQueries, FrameTargets, record};
 use crate::render::renderer::{
@@ -44,12 +45,13 @@ impl Targets {
                 None
             },
             depth: target(Format::D32Float, "depth", ImageUsage::DEPTH_ATTACHMENT)?,
-            // Multi-pass techniques blend into a linear RGBA8 UNORM target
-            // (an sRGB attachment would blend after decoding); the encode
-            // pass writes it into the colour target where a pass drew.
-            accumulation: if p.plan.multi_pass() {
+            // Multi-pass techniques blend into a linear target in the
+            // format the plan chose (an sRGB attachment would blend after
+            // decoding); the encode pass writes it into the colour target
+            // where a pass drew.
+            accumulation: if let Some(f) = p.plan.accumulation {
                 Some(target(
-                    Format::Rgba8Unorm,
+                    accumulation_format(f),
                     "accumulation",
                     attach | ImageUsage::SAMPLED,
                 )?)

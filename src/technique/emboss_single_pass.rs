@@ -1,7 +1,9 @@
 //! Emboss bump mapping in one fragment stage: the mathematics of `emboss`
-//! (same terms, same 8-bit quantisation of each pass's output and of each
-//! blend) evaluated in the shader and written once, so the two can be
-//! compared pixel for pixel and their costs side by side.
+//! in either mode (the same tunables), evaluated in the shader and written
+//! once, so the two can be compared pixel for pixel and their costs side by
+//! side. `survey-8bit` reproduces the 8-bit quantisation of each pass's
+//! output and of each blend; `float` computes in f32 where `emboss` blends
+//! in RGBA16F.
 
 use super::{MapKind, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
 
@@ -26,4 +28,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     passes: &[],
     base_mesh: super::BaseMesh::Scene,
     derived: &[],
+    accumulation: None,
 };

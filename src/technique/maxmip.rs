@@ -57,4 +57,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     passes: &[],
     base_mesh: super::BaseMesh::Scene,
     derived: &[DerivedMapKind::MaxMip],
+    accumulation: None,
 };

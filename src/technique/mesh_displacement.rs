@@ -40,4 +40,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     base_mesh: BaseMesh::DensePatches { level: "level" },
     derived: &[],
     passes: &[],
+    accumulation: None,
 };

@@ -186,6 +186,9 @@ pub enum PassBlend {
     Modulate,
     /// dst * src * 2 (DST_COLOR * SRC + SRC_COLOR * DST).
     Modulate2x,
+    /// max(dst, src) (`VK_BLEND_OP_MAX`): with src 0 on a float target, a
+    /// clamp of the sum so far at 0.
+    Max,
 }
 
 /// The depth test of a pass.
@@ -203,10 +206,32 @@ pub enum PassDepth {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum PassTarget {
-    /// The linear RGBA8 UNORM accumulation target (an sRGB attachment would
-    /// blend after decoding, changing the sum); the renderer encodes it into
-    /// the sRGB colour target after the last pass.
+    /// The linear accumulation target (an sRGB attachment would blend after
+    /// decoding, changing the sum), in the format
+    /// [`TechniqueInfo::accumulation`] picks (RGBA8 UNORM without one); the
+    /// renderer encodes it into the colour target after the last pass.
     Accumulation,
+}
+
+/// The format of a multi-pass technique's accumulation target.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AccumulationFormat {
+    /// Linear RGBA8 UNORM: every pass's output and every blend result is
+    /// clamped to [0, 1] and rounded to 1/255, as on fixed-function hardware.
+    Unorm8,
+    /// RGBA16F (`R16G16B16A16_SFLOAT`, blendable on every Vulkan device):
+    /// signed, unclamped, 11 significant bits.
+    Float16,
+}
+
+/// How a multi-pass technique's tunables pick its accumulation format.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct AccumulationChoice {
+    /// The choice tunable that picks it.
+    pub param: &'static str,
+    /// The format for each of its options, in index order.
+    pub formats: &'static [AccumulationFormat],
 }
 
 /// When a pass runs.
@@ -218,6 +243,13 @@ pub enum PassWhen {
     /// The scene's first light is not grey (r, g, b not all equal), or the
     /// technique's bool tunable `colored_light` is set.
     ColoredLight,
+    /// The technique's choice tunable `param` resolves to `option`.
+    Choice {
+        /// The choice tunable.
+        param: &'static str,
+        /// The option (one of its words) for which the pass runs.
+        option: &'static str,
+    },
 }
 
 /// One pass of a multi-pass technique: the technique's vertex stage (the
@@ -281,6 +313,9 @@ pub struct TechniqueInfo {
     /// The precomputed maps its shaders sample, built by the renderer only
     /// for materials drawn with it (src/render/derived.rs).
     pub derived: &'static [DerivedMapKind],
+    /// Multi-pass techniques: the choice tunable that picks the
+    /// accumulation target's format; `None`: RGBA8 UNORM (or single-pass).
+    pub accumulation: Option<AccumulationChoice>,
 }
 
 /// A map precomputed from a material's inputs for the techniques that
@@ -340,6 +375,24 @@ impl TechniqueInfo {
     /// Whether it draws in several passes (non-empty `passes`).
     pub fn is_multi_pass(&self) -> bool {
         !self.passes.is_empty()
+    }
+
+    /// The accumulation format a multi-pass material with `tunables` draws
+    /// into; `None` for a single-pass technique.
+    pub fn accumulation_format(&self, tunables: &ResolvedTunables) -> Option<AccumulationFormat> {
+        if !self.is_multi_pass() {
+            return None;
+        }
+        Some(match self.accumulation {
+            Some(c) => {
+                let i = tunables.get(c.param);
+                c.formats
+                    .get(i.max(0.0) as usize)
+                    .copied()
+                    .unwrap_or(AccumulationFormat::Unorm8)
+            }
+            None => AccumulationFormat::Unorm8,
+        })
     }
 }
 

@@ -27,4 +27,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     passes: &[],
     base_mesh: BaseMesh::Scene,
     derived: &[super::DerivedMapKind::NormalMap],
+    accumulation: None,
 };

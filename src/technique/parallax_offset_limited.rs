@@ -36,4 +36,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     passes: &[],
     base_mesh: super::BaseMesh::Scene,
     derived: &[],
+    accumulation: None,
 };

@@ -24,4 +24,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     passes: &[],
     base_mesh: BaseMesh::Scene,
     derived: &[],
+    accumulation: None,
 };

@@ -123,4 +123,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     base_mesh: BaseMesh::Patches,
     derived: &[],
     passes: &[],
+    accumulation: None,
 };

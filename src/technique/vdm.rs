@@ -148,6 +148,7 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     passes: &[],
     base_mesh: super::BaseMesh::Scene,
     derived: &[super::DerivedMapKind::VdmTable],
+    accumulation: None,
 };
 
 /// Below this `1 - (V·N)^2` the view has no tangent direction: the mean
