@@ -220,3 +220,104 @@ fn maps_say_what_they_are_and_warn_when_stretched_or_terraced() {
         "{w:?}"
     );
 }
+
+#[test]
+fn a_grazing_view_of_a_plane_says_the_slab_sides_are_not_drawn() {
+    let options = RenderOptions::default();
+    let limits = DeviceLimits::assumed_lavapipe();
+    let warnings = |technique: &str, elevation: f64| {
+        let scene = shipped(
+            "bricks-plane",
+            &[
+                &format!("technique=\"{technique}\""),
+                &format!("camera.elevation_deg={elevation}"),
+            ],
+        );
+        Plan::new(&scene, &limits, &options).unwrap().warnings
+    };
+    // At 0.01 degrees the 2x2 plane rasterises to a sliver while the slab
+    // (0.04 deep) spans thousands of pixels: the truth sees its near side,
+    // every technique drawn on the base mesh misses it (hit/miss 1.0).
+    for t in ["normal", "pom", "relief", "maxmip"] {
+        let w = warnings(t, 0.01);
+        assert_eq!(w.len(), 1, "{t}: {w:?}");
+        let line = &w[0];
+        assert!(
+            line.starts_with("wall: seen 0.010 degrees off its plane"),
+            "{line}"
+        );
+        let covered: f64 = line
+            .split("top covers ")
+            .nth(1)
+            .and_then(|r| r.split(' ').next())
+            .and_then(|n| n.parse().ok())
+            .unwrap();
+        assert!(covered < 20.0, "{line}");
+        assert!(
+            line.contains(&format!("{t} draws only where the top rasterises")),
+            "{line}"
+        );
+        // At the shipped 45 degrees the top is the slab.
+        assert!(warnings(t, 45.0).is_empty(), "{t}");
+    }
+    // True displacement draws the displaced sheet itself.
+    assert!(warnings("tess-displacement", 0.01).is_empty());
+    // Inside the shell (z0 = 0.5 raises it above the eye, 0.5 from the
+    // centre is over the plane) the inside draws run instead.
+    let inside = shipped(
+        "bricks-plane",
+        &[
+            "technique=\"pom\"",
+            "camera.elevation_deg=0.01",
+            "camera.distance=0.5",
+            "materials.bricks.z0=0.5",
+        ],
+    );
+    let plan = Plan::new(&inside, &limits, &options).unwrap();
+    assert_eq!(plan.inside_shell, vec!["wall".to_string()]);
+    assert!(plan.warnings.is_empty(), "{:?}", plan.warnings);
+}
+
+#[test]
+fn a_tile_beyond_f32_uv_precision_is_named_with_its_bound() {
+    use asperity::render::plan::f32_uv_spacing;
+    // f32 holds 1e6 to 2^(19-23) = 1/16 uv: 16 texels of a 256-texel map.
+    assert_eq!(f32_uv_spacing(1e6, 256), Some((16.0, 4096.0)));
+    // Below 2^12 the spacing is 2^-12 uv, 1/16 texel: fine.
+    assert_eq!(f32_uv_spacing(4095.0, 256), None);
+    assert_eq!(f32_uv_spacing(4096.0, 256), Some((0.125, 4096.0)));
+    assert_eq!(f32_uv_spacing(2.0, 16384), None);
+    let options = RenderOptions::default();
+    let limits = DeviceLimits::assumed_lavapipe();
+    let at = |tile: &str| {
+        let s = shipped(
+            "bricks-plane",
+            &[
+                "technique=\"relief\"",
+                &format!("objects.0.surface.tile=[{tile},{tile}]"),
+            ],
+        );
+        Plan::new(&s, &limits, &options).unwrap().warnings
+    };
+    let w = at("1e6");
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(
+        w[0].contains("its uv reaches 1e6, where f32 holds uv to 16.000 texels of its 256x256 map")
+            && w[0].contains("keep the tile below 4096"),
+        "{w:?}"
+    );
+    assert!(at("4095").is_empty());
+}
+
+#[test]
+fn shipped_scenes_plan_without_warnings_for_every_technique() {
+    let options = RenderOptions::default();
+    let limits = DeviceLimits::assumed_lavapipe();
+    for scene in SCENES {
+        for t in asperity::technique::names() {
+            let s = shipped(scene, &[&format!("technique=\"{t}\"")]);
+            let plan = Plan::new(&s, &limits, &options).unwrap();
+            assert!(plan.warnings.is_empty(), "{scene} {t}: {:?}", plan.warnings);
+        }
+    }
+}

@@ -618,6 +618,61 @@ pub fn eye_inside_shell(camera: &Camera, o: &ObjectDesc, m: &MaterialDesc) -> bo
     })
 }
 
+/// Where uv up to `max_uv` is held in f32 coarser than 1/16 texel of a
+/// map `side` texels across: the spacing there in texels, and the power of
+/// two the tile must stay below for 1/16 texel. `None` where it is finer.
+pub fn f32_uv_spacing(max_uv: f64, side: u32) -> Option<(f64, f64)> {
+    if !(max_uv.is_finite() && max_uv > 0.0) {
+        return None;
+    }
+    // f32's spacing at |u| in [2^e, 2^(e+1)) is 2^(e-23).
+    let e = max_uv.log2().floor();
+    let spacing = (e - 23.0).exp2() * f64::from(side);
+    if spacing <= 1.0 / 16.0 {
+        return None;
+    }
+    let below = (20.0 - f64::from(side).log2().ceil()).exp2();
+    Some((spacing, below))
+}
+
+/// Area of a simple polygon (vertices in order), square pixels.
+fn polygon_area(p: &[glam::DVec2]) -> f64 {
+    let n = p.len();
+    (0..n)
+        .map(|i| p[i].perp_dot(p[(i + 1) % n]))
+        .sum::<f64>()
+        .abs()
+        * 0.5
+}
+
+/// Convex hull of `points` (Andrew's monotone chain), in order.
+fn convex_hull(mut points: Vec<glam::DVec2>) -> Vec<glam::DVec2> {
+    points.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    if points.len() < 3 {
+        return points;
+    }
+    let turn = |o: glam::DVec2, a: glam::DVec2, b: glam::DVec2| (a - o).perp_dot(b - o);
+    let mut hull: Vec<glam::DVec2> = Vec::new();
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &glam::DVec2>> = if pass == 0 {
+            Box::new(points.iter())
+        } else {
+            Box::new(points.iter().rev())
+        };
+        for &q in iter {
+            while hull.len() >= start + 2
+                && turn(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(q);
+        }
+        hull.pop();
+    }
+    hull
+}
+
 /// Camera-relative model-view of an object (f64), as its UBO holds it.
 pub fn object_model_view(camera: &Camera, o: &ObjectDesc) -> DMat4 {
     let rotation = crate::scene::rotation(&o.transform);
@@ -949,7 +1004,11 @@ impl Builder<'_> {
             self.upload(format!("{name}-indices"), UploadKind::Buffer, ib);
             let mut draws = vec![DrawMode::Outside];
             let mut walls = false;
-            if pm.inside.is_some() && eye_inside_shell(camera, o, m) {
+            let inside = pm.inside.is_some() && eye_inside_shell(camera, o, m);
+            if !inside && t.base_mesh == technique::BaseMesh::Scene {
+                self.grazing_check(&name, o, m, camera);
+            }
+            if inside {
                 self.plan.inside_shell.push(name.clone());
                 draws.extend([
                     DrawMode::InsideBase,
@@ -1037,6 +1096,17 @@ impl Builder<'_> {
                 ));
             }
         }
+        if let BaseSurface::Plane { tile, .. } = o.surface {
+            let side = shape.width.max(shape.height);
+            if let Some((spacing, below)) = f32_uv_spacing(tile[0].abs().max(tile[1].abs()), side) {
+                self.plan.warnings.push(format!(
+                    "{name}: its uv reaches {:e}, where f32 holds uv to {spacing:.3} texels of its {}x{} map: the relief is quantised (every technique, the analysis targets; the truth is f64); keep the tile below {below} for 1/16-texel uv",
+                    tile[0].abs().max(tile[1].abs()),
+                    shape.width,
+                    shape.height
+                ));
+            }
+        }
         if shape.bits == 8 && m.height_scale > 0.0 {
             let step = m.height_scale / 255.0;
             let centre = object_model_view(camera, o).transform_point3(DVec3::ZERO);
@@ -1049,6 +1119,49 @@ impl Builder<'_> {
                     step / pixel
                 ));
             }
+        }
+    }
+
+    /// Warns where a plane's relief top covers less than half the pixels
+    /// its slab spans (a view within a fraction of a degree of the plane,
+    /// from outside the shell): a technique that draws on the base mesh
+    /// shades only where the top rasterises, while the truth also sees the
+    /// slab's sides.
+    fn grazing_check(&mut self, name: &str, o: &ObjectDesc, m: &MaterialDesc, camera: &Camera) {
+        let BaseSurface::Plane { size, .. } = o.surface else {
+            return;
+        };
+        if m.height_scale <= 0.0 {
+            return;
+        }
+        let scale = o.transform.scale.unwrap_or(1.0);
+        let rotation = crate::scene::rotation(&o.transform);
+        let origin = DVec3::from(o.transform.translation);
+        let (lo, hi) = (-m.height_scale * m.z0, m.height_scale * (1.0 - m.z0));
+        let mut top = Vec::new();
+        let mut all = Vec::new();
+        for (y, is_top) in [(hi, true), (lo, false)] {
+            for [x, z] in [[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]] {
+                let local = DVec3::new(x * size[0] * scale, y, z * size[1] * scale);
+                let Some((px, _)) = camera.project(origin + rotation * local) else {
+                    return;
+                };
+                all.push(px);
+                if is_top {
+                    top.push(px);
+                }
+            }
+        }
+        let slab = polygon_area(&convex_hull(all));
+        let covered = polygon_area(&top);
+        if slab >= 4.0 && covered < 0.5 * slab {
+            let normal = rotation * DVec3::Y;
+            let to_eye = (camera.eye - origin).normalize_or_zero();
+            let elevation = normal.dot(to_eye).abs().asin().to_degrees();
+            self.plan.warnings.push(format!(
+                "{name}: seen {elevation:.3} degrees off its plane, its relief's top covers {covered:.1} pixels of the {slab:.0} its slab spans: {} draws only where the top rasterises, while the truth also sees the slab's sides",
+                m.technique
+            ));
         }
     }
 
