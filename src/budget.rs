@@ -288,11 +288,11 @@ fn pixels(size: [u32; 2]) -> u64 {
 }
 
 /// Estimated seconds of a generator: texels times a per-texel cost by kind
-/// (ns, measured at 4096² in a release build: sine 59 per wave, fbm 42 per
-/// octave, cobblestones 800, the others under 10).
+/// (ns, measured at 4096² and 8192² in a release build: sine 0.7 per wave,
+/// fbm 42 per octave, cobblestones 800, the others under 10).
 pub fn generator_seconds(g: &GeneratorDesc) -> f64 {
     let ns_per_texel = match g {
-        GeneratorDesc::Sine(s) => 60.0 * s.waves.len() as f64,
+        GeneratorDesc::Sine(s) => 10.0 + 2.0 * s.waves.len() as f64,
         GeneratorDesc::Fbm(f) => 45.0 * f64::from(f.octaves),
         GeneratorDesc::Cobblestones(_) => 800.0,
         _ => 10.0,

@@ -359,11 +359,38 @@ fn a_shared_map_counts_once_per_material_that_loads_it() {
 }
 
 #[test]
-fn a_64_wave_sine_at_8192_is_refused_by_the_work_estimate() {
-    // It took 261 s for a 64x64 frame before.
+fn map_precompute_over_the_work_budget_is_refused_with_its_estimate() {
+    // Three 8192^2 cobblestone generators: about 54 s each (800 ns a
+    // texel), 161 s in all, within the memory budget.
+    let mut scene = GOOD.replace(
+        "[[objects]]\nsurface = { kind = \"plane\", size = [2.0, 2.0] }\nmaterial = \"m\"\n",
+        "",
+    );
+    for i in 0..3 {
+        scene.push_str(&format!(
+            "[materials.c{i}]\ntechnique = \"normal\"\nheight = {{ kind = \"cobblestones\", size = 8192, seed = {i} }}\n\n\
+             [[objects]]\nsurface = {{ kind = \"plane\", size = [2.0, 2.0] }}\nmaterial = \"c{i}\"\n\n"
+        ));
+    }
+    let line = refused("cobbles", "render", &scene, &[], &[], LIMIT_8G, 64);
+    says(
+        &line,
+        &[
+            "precomputing its maps would take about 161 s",
+            "materials.c0.height: 8192x8192 generated: 54 s",
+            "over the work budget of 120 s (ASPERITY_WORK_LIMIT=SECONDS raises it)",
+        ],
+    );
+}
+
+#[test]
+fn a_64_wave_sine_at_8192_is_estimated_in_seconds_not_minutes() {
+    // It took 261 s for a 64x64 frame before the generator became separable
+    // (12 s now, most of it the 8192^2 map's own cost).
     let waves: Vec<String> = (1..=64)
         .map(|i| format!("{{ u = {i}, v = {}, amplitude = 0.01 }}", i % 7))
         .collect();
+    let dir = scratch("sine");
     let scene = GOOD.replace(
         "height = { kind = \"bricks\", size = 64, columns = 4, rows = 8 }",
         &format!(
@@ -371,16 +398,13 @@ fn a_64_wave_sine_at_8192_is_refused_by_the_work_estimate() {
             waves.join(", ")
         ),
     );
-    let line = refused("sine", "render", &scene, &[], &[], &[], 64);
-    // 8192^2 texels x 64 waves x 60 ns.
-    says(
-        &line,
-        &[
-            "precomputing its maps would take about 258 s",
-            "materials.m.height: 8192x8192 generated: 258 s",
-            "over the work budget of 120 s (ASPERITY_WORK_LIMIT=SECONDS raises it)",
-        ],
-    );
+    let path = dir.join("sine.toml");
+    std::fs::write(&path, scene).unwrap();
+    let loaded =
+        asperity::scene::desc::SceneDesc::load(&path, &[], &asperity::technique::Catalog).unwrap();
+    let e = Estimate::for_scene(&loaded, Work::RENDER).unwrap();
+    // 8192^2 texels x (10 + 2 x 64) ns.
+    assert!((e.seconds() - 9.26).abs() < 0.01, "{}", e.seconds());
 }
 
 #[test]

@@ -710,19 +710,40 @@ fn cobblestones(g: &Cobblestones) -> HeightMap {
 
 fn sine(g: &Sine) -> HeightMap {
     let total: f64 = g.waves.iter().map(|w| w.amplitude).sum();
-    at_centres(g.size, |u, v| {
-        let sum: f64 = g
-            .waves
-            .iter()
-            .map(|w| {
-                // Reduce to one period before scaling by 2 pi, so many
-                // periods lose no precision in the angle.
-                let turns = (f64::from(w.u) * u + f64::from(w.v) * v).rem_euclid(1.0);
-                w.amplitude * (TAU * turns + w.phase).sin()
-            })
-            .sum();
-        0.5 + 0.5 * sum / total
-    })
+    let size = g.size;
+    // Separable: with whole periods, a wave's angle at (u, v) is
+    // A(u) + B(v), A = 2 pi frac(k_u u) + phase, B = 2 pi frac(k_v v)
+    // (each reduced to one period before scaling, so many periods lose no
+    // precision), and sin(A + B) = sin A cos B + cos A sin B: one table
+    // per column and per row, two products per wave and texel.
+    let angle = |k: i32, t: f64| TAU * (f64::from(k) * t).rem_euclid(1.0);
+    let n = g.waves.len();
+    let mut columns = Vec::with_capacity(size.width as usize * n);
+    for i in 0..size.width {
+        let u = centre(i, size.width);
+        for w in &g.waves {
+            let (s, c) = (angle(w.u, u) + w.phase).sin_cos();
+            columns.push([s, c]);
+        }
+    }
+    let mut row = vec![[0.0f64; 2]; n];
+    let mut data = Vec::with_capacity(size.texels() as usize);
+    for j in 0..size.height {
+        let v = centre(j, size.height);
+        for (r, w) in row.iter_mut().zip(&g.waves) {
+            let (s, c) = angle(w.v, v).sin_cos();
+            *r = [w.amplitude * c, w.amplitude * s];
+        }
+        for column in columns.chunks_exact(n) {
+            let sum: f64 = column
+                .iter()
+                .zip(&row)
+                .map(|(a, b)| a[0] * b[0] + a[1] * b[1])
+                .sum();
+            data.push(BitDepth::Sixteen.quantize(0.5 + 0.5 * sum / total));
+        }
+    }
+    HeightMap::from_parts(size.width, size.height, BitDepth::Sixteen, data)
 }
 
 fn fbm(g: &Fbm) -> HeightMap {
@@ -916,6 +937,46 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn separable_sine_matches_the_direct_sum_to_the_16_bit_rounding() {
+        let g = Sine {
+            size: MapSize {
+                width: 192,
+                height: 160,
+            },
+            waves: (0..24)
+                .map(|k| SineWave {
+                    u: k * 3 - 30,
+                    v: (k * 7) % 41 - 20,
+                    amplitude: 0.1 + f64::from(k) * 0.05,
+                    phase: f64::from(k) * 0.7 - 5.0,
+                })
+                .collect(),
+        };
+        let map = GeneratorDesc::Sine(g.clone()).generate().unwrap();
+        let total: f64 = g.waves.iter().map(|w| w.amplitude).sum();
+        let mut differ = 0;
+        for j in 0..160 {
+            for i in 0..192 {
+                let (u, v) = (centre(i, 192), centre(j, 160));
+                let sum: f64 = g
+                    .waves
+                    .iter()
+                    .map(|w| {
+                        let turns = (f64::from(w.u) * u + f64::from(w.v) * v).rem_euclid(1.0);
+                        w.amplitude * (TAU * turns + w.phase).sin()
+                    })
+                    .sum();
+                let direct = BitDepth::Sixteen.quantize(0.5 + 0.5 * sum / total);
+                let got = map.raw(i, j);
+                assert!(got.abs_diff(direct) <= 1, "({i}, {j}): {got} vs {direct}");
+                differ += usize::from(got != direct);
+            }
+        }
+        // A last-bit difference flips the rounding only next to a half step.
+        assert!(differ <= 3, "{differ} of 30720 texels differ by one step");
     }
 
     #[test]
