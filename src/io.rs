@@ -5,31 +5,82 @@
 //! hash for its keys ([`ContentHash`]); and inputs read from a user's path
 //! only when they are regular files within a size limit ([`read_input`]),
 //! so a FIFO, a device or a huge file is refused before a byte is read.
-//! Progress of long computations goes through `log` on [`PROGRESS_TARGET`]
-//! ([`progress_line`], [`progress_count`]): the library prints nothing.
+//! Progress of long computations goes to a caller's [`Progress`] (the VDM
+//! table build, the ground truth, a sweep): the library prints nothing; the
+//! CLI draws a progress bar from it.
 
 use crate::error::UserFault;
 use sha2::{Digest, Sha256};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
-/// The cache folder: `ASPERITY_CACHE_DIR`, else `out/cache`. The ground
-/// truth keeps its files here, the VDM tables in `vdm/` below it.
-/// The `log` target of progress records. A computation the caller asked for
-/// progress (a `progress: true` option) logs them at `Info` on this target:
-/// a line ([`progress_line`]), or a counter ([`progress_count`]) whose
-/// records carry the key-values `done` and `total` (the CLI rewrites one
-/// terminal line with them and ends it when `done == total`).
-pub const PROGRESS_TARGET: &str = "asperity::progress";
-
-/// One progress line (see [`PROGRESS_TARGET`]).
-pub fn progress_line(message: std::fmt::Arguments<'_>) {
-    log::info!(target: PROGRESS_TARGET, "{message}");
+/// What a long computation reports as it goes, to whoever asked for it
+/// (the library never prints: the CLI draws a progress bar with an ETA
+/// from these calls, a library caller may log them or ignore them). A
+/// computation runs in stages; each [`Progress::stage`] starts one, and
+/// [`Progress::advance`] says how far it is. Calls may come from worker
+/// threads, and two `advance` calls of one stage may arrive out of order:
+/// keep the largest `done`.
+pub trait Progress: Send + Sync {
+    /// A stage begins: `total` steps of `unit` ("texels", "rows",
+    /// "configurations"); 0 steps for a stage without a count (a
+    /// factorisation).
+    fn stage(&self, name: &str, total: u64, unit: &str);
+    /// `done` of the current stage's steps are finished.
+    fn advance(&self, done: u64);
+    /// One line about the work, worth keeping in a log (a configuration
+    /// measured, a truth traced).
+    fn note(&self, _line: &str) {}
 }
 
-/// One step of a counter, `what: done/total unit` (see [`PROGRESS_TARGET`]).
-pub fn progress_count(what: &str, done: usize, total: usize, unit: &str) {
-    log::info!(target: PROGRESS_TARGET, done = done, total = total; "{what}: {done}/{total} {unit}");
+impl std::fmt::Debug for dyn Progress {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("dyn Progress")
+    }
+}
+
+/// Where an option sends its progress: `None` reports nothing.
+pub type ProgressSink = Option<std::sync::Arc<dyn Progress>>;
+
+/// A stage's step counter shared by worker threads: [`StepCounter::step`]
+/// counts one step and calls [`Progress::advance`] about 1000 times over
+/// the stage (and at its last step), not at every step.
+pub struct StepCounter<'a> {
+    progress: Option<&'a dyn Progress>,
+    done: std::sync::atomic::AtomicU64,
+    total: u64,
+}
+
+/// Calls of [`Progress::advance`] per stage, at most (plus the last).
+const ADVANCES_PER_STAGE: u64 = 1000;
+
+impl<'a> StepCounter<'a> {
+    /// Starts stage `name` of `total` steps on `progress` (nothing without one).
+    pub fn start(
+        progress: Option<&'a dyn Progress>,
+        name: &str,
+        total: u64,
+        unit: &str,
+    ) -> StepCounter<'a> {
+        if let Some(p) = progress {
+            p.stage(name, total, unit);
+        }
+        StepCounter {
+            progress,
+            done: std::sync::atomic::AtomicU64::new(0),
+            total,
+        }
+    }
+
+    /// One step done.
+    pub fn step(&self) {
+        let Some(p) = self.progress else { return };
+        let n = self.done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        let t = self.total.max(1);
+        if n * ADVANCES_PER_STAGE / t != (n - 1) * ADVANCES_PER_STAGE / t || n == self.total {
+            p.advance(n);
+        }
+    }
 }
 
 /// Root of the on-disk caches (ground truths here, VDM tables under `vdm/`): `$ASPERITY_CACHE_DIR`,
@@ -721,6 +772,40 @@ mod tests {
         assert!(check_output(&file, std::slice::from_ref(&file)).is_err());
         assert!(check_output(&dir.join("new.png"), std::slice::from_ref(&file)).is_ok());
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_step_counter_advances_about_a_thousand_times_and_at_the_end() {
+        use std::sync::Mutex;
+        type Stage = (String, u64, String);
+        #[derive(Default)]
+        struct Record(Mutex<(Vec<Stage>, Vec<u64>)>);
+        impl Progress for Record {
+            fn stage(&self, name: &str, total: u64, unit: &str) {
+                self.0
+                    .lock()
+                    .unwrap()
+                    .0
+                    .push((name.into(), total, unit.into()));
+            }
+            fn advance(&self, done: u64) {
+                self.0.lock().unwrap().1.push(done);
+            }
+        }
+        let r = Record::default();
+        let c = StepCounter::start(Some(&r), "work", 123_457, "items");
+        for _ in 0..123_457 {
+            c.step();
+        }
+        let (stages, advances) = r.0.into_inner().unwrap();
+        assert_eq!(stages, [("work".to_string(), 123_457, "items".to_string())]);
+        assert_eq!(advances.len(), 1000, "{}", advances.len());
+        assert_eq!(advances.last(), Some(&123_457));
+        assert!(advances.windows(2).all(|w| w[0] < w[1]));
+        // Without a sink nothing is counted or called.
+        let quiet = StepCounter::start(None, "work", 10, "items");
+        quiet.step();
+        assert_eq!(quiet.done.load(std::sync::atomic::Ordering::Relaxed), 0);
     }
 
     #[test]

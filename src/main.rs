@@ -206,11 +206,32 @@ enum CacheCommand {
 
 #[derive(Subcommand)]
 enum VdmCommand {
-    /// Precompute, compress and cache the 5D table of a height map; prints
-    /// the time, sizes and reconstruction errors.
+    /// Precompute, compress and cache the 5D table of a height map, or of
+    /// a scene's material as `render` builds it; prints an estimate of the
+    /// time first, a progress bar on a terminal, then the time, sizes and
+    /// reconstruction errors.
     Build {
         /// An 8- or 16-bit PNG height map.
-        heightmap: PathBuf,
+        #[arg(required_unless_present = "scene", conflicts_with = "scene")]
+        heightmap: Option<PathBuf>,
+        /// Build the table `render` builds for a material of this scene
+        /// drawn with vdm: its map, height scale, address mode, objects and
+        /// `params.vdm` tunables (the renderer's defaults where unset), under
+        /// the render's cache key. Change a tunable with
+        /// `--set materials.M.params.vdm.KEY=VALUE`.
+        #[arg(long, conflicts_with_all = [
+            "size", "theta", "phi", "curvatures", "curvature_range", "k", "k_mvm",
+            "height_scale", "texel_size", "address",
+        ])]
+        scene: Option<PathBuf>,
+        /// With --scene: the material (needed only when several materials
+        /// with a height map are drawn).
+        #[arg(long, requires = "scene")]
+        material: Option<String>,
+        /// With --scene: override a scene key, KEY=VALUE (repeatable), as
+        /// `render --set`.
+        #[arg(long = "set", value_name = "KEY=VALUE", requires = "scene")]
+        set: Vec<String>,
         /// Output table file (written atomically).
         #[arg(short, long)]
         output: PathBuf,
@@ -345,7 +366,7 @@ fn truth_options(shadows: bool, exact_normals: bool, no_cache: bool) -> TruthOpt
     TruthOptions {
         shadows,
         exact_normals,
-        progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+        progress: cli_progress(),
         cache_dir: (!no_cache).then(asperity::io::default_cache_dir),
     }
 }
@@ -699,7 +720,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                     resume: *resume,
                     limit: *limit,
                     truth_cache: (!no_cache).then(asperity::io::default_cache_dir),
-                    progress: true,
+                    progress: cli_progress(),
                     no_report: false,
                     // The checkout this binary was built from ("unknown"
                     // once it has moved away).
@@ -720,7 +741,19 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         }
         Command::Vdm { command } => match command {
             VdmCommand::Build {
-                heightmap,
+                heightmap: None,
+                scene: Some(scene),
+                material,
+                set,
+                output,
+                no_cache,
+                ..
+            } => vdm_build_scene(scene, material.as_deref(), set, output, *no_cache),
+            VdmCommand::Build {
+                heightmap: None, ..
+            } => Err(bad("vdm build: give HEIGHTMAP.png or --scene SCENE.toml")),
+            VdmCommand::Build {
+                heightmap: Some(heightmap),
                 output,
                 size,
                 theta,
@@ -733,6 +766,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 texel_size,
                 address,
                 no_cache,
+                ..
             } => vdm_build(&VdmBuildArgs {
                 heightmap,
                 output,
@@ -863,21 +897,14 @@ fn default_scene_dir() -> PathBuf {
 }
 
 /// The CLI's logger: the library's `log` records on stderr. `ASPERITY_LOG`
-/// (off, error, warn, info, debug, trace; default warn) sets the level;
-/// progress records (`io::PROGRESS_TARGET`, logged only by a command that
-/// asked for progress) show at every level but off, a counter rewriting one
-/// line.
+/// (off, error, warn, info, debug, trace; default warn) sets the level.
 struct StderrLogger {
     level: log::LevelFilter,
 }
 
 impl log::Log for StderrLogger {
     fn enabled(&self, meta: &log::Metadata<'_>) -> bool {
-        if meta.target() == asperity::io::PROGRESS_TARGET {
-            self.level != log::LevelFilter::Off
-        } else {
-            meta.level() <= self.level
-        }
+        meta.level() <= self.level
     }
 
     fn log(&self, record: &log::Record<'_>) {
@@ -887,22 +914,6 @@ impl log::Log for StderrLogger {
         }
         // Best effort: a closed stderr is no error.
         let mut err = std::io::stderr().lock();
-        if record.target() == asperity::io::PROGRESS_TARGET {
-            let kv = record.key_values();
-            let get = |k: &str| kv.get(log::kv::Key::from_str(k)).and_then(|v| v.to_u64());
-            match (get("done"), get("total")) {
-                (Some(done), Some(total)) => {
-                    let _ = write!(err, "\r{}", record.args());
-                    if done >= total {
-                        let _ = writeln!(err);
-                    }
-                }
-                _ => {
-                    let _ = writeln!(err, "{}", record.args());
-                }
-            }
-            return;
-        }
         let level = match record.level() {
             log::Level::Error => "error",
             log::Level::Warn => "warning",
@@ -914,6 +925,88 @@ impl log::Log for StderrLogger {
     }
 
     fn flush(&self) {}
+}
+
+/// `ASPERITY_LOG=off`: no progress bars or progress notes either.
+static PROGRESS_OFF: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// The CLI's [`asperity::io::Progress`]: one indicatif bar per stage on
+/// stderr, with the steps done, elapsed time and ETA, drawn only when
+/// stderr is a terminal (indicatif's `ProgressDrawTarget::stderr()` hides
+/// itself otherwise, so tests and CI logs get no bar); notes are lines on
+/// stderr either way.
+struct BarProgress {
+    bar: std::sync::Mutex<Option<indicatif::ProgressBar>>,
+}
+
+impl BarProgress {
+    fn finish(&self) {
+        if let Ok(mut b) = self.bar.lock()
+            && let Some(bar) = b.take()
+        {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+impl asperity::io::Progress for BarProgress {
+    fn stage(&self, name: &str, total: u64, unit: &str) {
+        use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+        self.finish();
+        let bar = if total > 0 {
+            let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+            // Short enough for an 80-column terminal.
+            let template = format!("{{msg}} [{{bar:20}}] {{pos}}/{{len}} {unit}, ETA {{eta}}");
+            if let Ok(style) = ProgressStyle::with_template(&template) {
+                bar.set_style(style.progress_chars("#>."));
+            }
+            bar
+        } else {
+            let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
+            if let Ok(style) = ProgressStyle::with_template("{spinner} {msg}, {elapsed} elapsed") {
+                bar.set_style(style);
+            }
+            bar.enable_steady_tick(std::time::Duration::from_millis(200));
+            bar
+        };
+        bar.set_message(name.to_string());
+        if let Ok(mut b) = self.bar.lock() {
+            *b = Some(bar);
+        }
+    }
+
+    fn advance(&self, done: u64) {
+        if let Ok(b) = self.bar.lock()
+            && let Some(bar) = b.as_ref()
+            && done > bar.position()
+        {
+            bar.set_position(done);
+        }
+    }
+
+    fn note(&self, line: &str) {
+        match self.bar.lock().ok().as_deref().and_then(Option::as_ref) {
+            Some(bar) if !bar.is_hidden() => bar.println(line),
+            _ => eprintln!("{line}"),
+        }
+    }
+}
+
+impl Drop for BarProgress {
+    fn drop(&mut self) {
+        self.finish();
+    }
+}
+
+/// The progress sink of a command: bars on stderr (see [`BarProgress`]),
+/// none with `ASPERITY_LOG=off`.
+fn cli_progress() -> asperity::io::ProgressSink {
+    if PROGRESS_OFF.load(std::sync::atomic::Ordering::Relaxed) {
+        return None;
+    }
+    Some(std::sync::Arc::new(BarProgress {
+        bar: std::sync::Mutex::new(None),
+    }))
 }
 
 /// Installs [`StderrLogger`] at `ASPERITY_LOG`'s level.
@@ -929,13 +1022,12 @@ fn install_logger() {
             log::LevelFilter::Warn
         }
     };
-    let shown = if level == log::LevelFilter::Off {
-        level
-    } else {
-        level.max(log::LevelFilter::Info)
-    };
+    PROGRESS_OFF.store(
+        level == log::LevelFilter::Off,
+        std::sync::atomic::Ordering::Relaxed,
+    );
     if log::set_logger(Box::leak(Box::new(StderrLogger { level }))).is_ok() {
-        log::set_max_level(shown);
+        log::set_max_level(level);
     }
 }
 
@@ -1073,12 +1165,121 @@ fn vdm_build(a: &VdmBuildArgs) -> anyhow::Result<()> {
     }
     let options = BuildOptions {
         cache_dir: (!a.no_cache).then(vdm::default_cache_dir),
-        progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+        progress: cli_progress(),
     };
+    // Refused before the estimate: a table that cannot be built.
+    params
+        .validate(fit.map.width(), fit.map.height())
+        .map_err(user)
+        .with_context(|| a.heightmap.display().to_string())?;
+    print_estimate(&fit.map, &params, &options);
     let table = vdm::build(&fit.map, &params, &options)
         .map_err(user)
         .with_context(|| a.heightmap.display().to_string())?;
+    drop(options);
     table.save(a.output).map_err(user)?;
+    print_table_report(&table, a.output);
+    Ok(())
+}
+
+/// The cost model's estimate ([`asperity::surface::vdm::estimate`]), one
+/// line before the build starts (or that the cache holds the table).
+fn print_estimate(
+    map: &asperity::surface::HeightMap,
+    params: &asperity::surface::vdm::VdmParams,
+    options: &asperity::surface::vdm::BuildOptions,
+) {
+    use asperity::surface::vdm;
+    if vdm::is_cached(map, params, options) {
+        println!("estimate: in the cache, no build");
+        return;
+    }
+    let e = vdm::estimate(map, params);
+    println!(
+        "estimate: {:.1} s on {} threads (cost model, per thread: {} rays x {:.1e} s + {:.2} cells a ray x ({} flat rays x {:.1e} s + {} curved rays x {:.1e} s) + {:.2e} factor multiply-adds x {:.1e} s)",
+        e.seconds,
+        e.threads,
+        e.flat_rays + e.curved_rays,
+        vdm::SECONDS_PER_RAY,
+        e.cells_per_ray,
+        e.flat_rays,
+        vdm::SECONDS_PER_FLAT_CELL,
+        e.curved_rays,
+        vdm::SECONDS_PER_CURVED_CELL,
+        e.factor_flops,
+        vdm::SECONDS_PER_FACTOR_FLOP
+    );
+}
+
+/// `vdm build --scene`: the table `render` builds for a material of the
+/// scene (`render::vdm::scene_table`, then `render::vdm::table_for`, as
+/// the render's derived map does), so its cache key is the render's.
+fn vdm_build_scene(
+    scene: &Path,
+    material: Option<&str>,
+    set: &[String],
+    output: &Path,
+    no_cache: bool,
+) -> anyhow::Result<()> {
+    use asperity::surface::vdm::{self, BuildOptions};
+    let loaded = load_scene(scene, &None, &None, set)?;
+    check_outputs(&[output], &loaded.input_files())?;
+    let names = asperity::render::vdm::scene_materials(&loaded);
+    let allowed = if names.is_empty() {
+        "none (no object draws a material with a height map)".to_string()
+    } else {
+        names.join(", ")
+    };
+    let name = match (material, names.as_slice()) {
+        (Some(m), _) if names.iter().any(|n| n == m) => m.to_string(),
+        (Some(m), _) => {
+            return Err(bad(format!(
+                "{}: --material {m}: not a material with a height map that an object draws; allowed: {allowed}",
+                scene.display()
+            )));
+        }
+        (None, [one]) => one.clone(),
+        (None, []) => {
+            return Err(bad(format!(
+                "{}: materials: no object draws a material with a height map; a vdm table needs one",
+                scene.display()
+            )));
+        }
+        (None, _) => {
+            return Err(bad(format!(
+                "{}: --material: the scene draws several materials with a height map; choose one of: {allowed}",
+                scene.display()
+            )));
+        }
+    };
+    let (plan, map) = asperity::render::vdm::scene_table(&loaded, &name).map_err(user)?;
+    println!("{}", plan.line(&name));
+    let (table_map, _) = vdm::downsample(&map, plan.max_side);
+    let cache_dir = (!no_cache).then(vdm::default_cache_dir);
+    plan.params
+        .validate(table_map.width(), table_map.height())
+        .map_err(user)
+        .with_context(|| format!("{}: materials.{name}.params.vdm", scene.display()))?;
+    print_estimate(
+        &table_map,
+        &plan.params,
+        &BuildOptions {
+            cache_dir: cache_dir.clone(),
+            progress: None,
+        },
+    );
+    let (table, _) =
+        asperity::render::vdm::table_for(&plan, &name, &map, cache_dir, cli_progress())
+            .map_err(user)
+            .with_context(|| format!("{}: materials.{name}.params.vdm", scene.display()))?;
+    table.save(output).map_err(user)?;
+    print_table_report(&table, output);
+    Ok(())
+}
+
+/// The table's grid, time, sizes and errors, and where it was written.
+fn print_table_report(table: &asperity::surface::vdm::VdmTable, output: &Path) {
+    let params = &table.params;
     let st = &table.stats;
     let mb = |b: u64| b as f64 / (1024.0 * 1024.0);
     println!(
@@ -1125,15 +1326,19 @@ fn vdm_build(a: &VdmBuildArgs) -> anyhow::Result<()> {
     );
     println!("misses: {:.2} % of entries", 100.0 * st.miss_fraction);
     for (name, r) in [("f32 factors", &st.f32), ("f16 textures", &st.f16)] {
+        // In world units and as a share of the slab too: a texel halves
+        // with each doubling of the grid, so texels alone do not compare
+        // tables of different sizes (README, "Depth error and table size").
         println!(
-            "error ({name}): |dd| RMSE {:.4} texels, p95 {:.4}, max {:.3}; hit/miss disagreement {:.3} %; max-view RMSE {:.3} deg",
+            "error ({name}): |dd| RMSE {:.4} texels ({:.3e} world units, {:.1} % of S), p95 {:.4}, max {:.3}; hit/miss disagreement {:.3} %; max-view RMSE {:.3} deg",
             r.depth.rmse,
+            r.depth.rmse * params.world_per_texel,
+            100.0 * r.depth.rmse / params.scale_texels().max(f64::MIN_POSITIVE),
             r.depth.p95,
             r.depth.max,
             100.0 * r.hit_miss_disagreement,
             r.mvm_rmse_deg
         );
     }
-    println!("wrote {} (key {:016x})", a.output.display(), table.key);
-    Ok(())
+    println!("wrote {} (key {:016x})", output.display(), table.key);
 }

@@ -60,7 +60,7 @@ fn resumed_sweep_has_exactly_the_keys_of_an_uninterrupted_one() {
         resume,
         limit,
         truth_cache: Some(dir.join("cache")),
-        progress: false,
+        progress: None,
         no_report: true,
         source_dir: None,
     };
@@ -497,7 +497,7 @@ fn a_sweep_killed_by_device_loss_resumes_to_the_uninterrupted_keys() {
         resume,
         limit: None,
         truth_cache: Some(dir.join("cache")),
-        progress: false,
+        progress: None,
         no_report: true,
         source_dir: None,
     };

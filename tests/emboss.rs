@@ -264,7 +264,7 @@ fn emboss_shading_accuracy_on_bricks_plane_is_reported_beside_bump() {
         truth: TruthOptions {
             shadows: false,
             exact_normals: false,
-            progress: false,
+            progress: None,
             cache_dir: Some(cache),
         },
         timed_frames: 0,

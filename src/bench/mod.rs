@@ -97,8 +97,10 @@ pub struct BenchOptions {
     pub limit: Option<usize>,
     /// Ground-truth disk cache (`None`: compute in memory only).
     pub truth_cache: Option<PathBuf>,
-    /// Progress lines through `log` (`io::progress_line`).
-    pub progress: bool,
+    /// Where the sweep reports its progress: the stage `bench`, counted in
+    /// configurations, and one note per configuration measured and truth
+    /// traced; `None` reports nothing.
+    pub progress: crate::io::ProgressSink,
     /// Skip plots, `frontier.md` and `claims.md`.
     pub no_report: bool,
     /// The git checkout whose commit `meta.json` records (`None`: "unknown").
@@ -145,15 +147,6 @@ fn eta(seconds: f64) -> String {
     } else {
         format!("{s}s")
     }
-}
-
-fn bar(done: usize, total: usize) -> String {
-    let width = 24;
-    let filled = (done * width)
-        .checked_div(total)
-        .unwrap_or(width)
-        .min(width);
-    format!("[{}{}]", "#".repeat(filled), ".".repeat(width - filled))
 }
 
 fn summary_stats(v: &[f64]) -> (f64, f64, f64) {
@@ -430,9 +423,10 @@ pub fn run(
         }
         estimate += estimate_seconds(c, frames);
     }
+    let progress = options.progress.as_deref();
     let say = |s: String| {
-        if options.progress {
-            crate::io::progress_line(format_args!("{s}"));
+        if let Some(p) = progress {
+            p.note(&s);
         }
     };
     say(format!(
@@ -452,6 +446,9 @@ pub fn run(
     for n in &sweep.notes {
         say(format!("bench: note: {n}"));
     }
+    if let Some(p) = progress {
+        p.stage("bench", run_count as u64, "configurations");
+    }
     let mut truth: Option<(String, GroundTruth)> = None;
     let mut done_seconds = 0.0;
     let mut done_estimate = 0.0;
@@ -470,7 +467,7 @@ pub fn run(
                 &TruthOptions {
                     shadows: c.shadows,
                     exact_normals: false,
-                    progress: false,
+                    progress: None,
                     cache_dir: options.truth_cache.clone(),
                 },
             )
@@ -515,9 +512,11 @@ pub fn run(
             .map(|c| estimate_seconds(c, frames))
             .sum::<f64>()
             * (done_seconds / done_estimate.max(1e-9));
+        if let Some(p) = progress {
+            p.advance(i as u64 + 1);
+        }
         say(format!(
-            "{} {}/{} ETA {} | {}: {:.3} ms (wall {:.3}), {} {}",
-            bar(i + 1, run_count),
+            "{}/{} ETA {} | {}: {:.3} ms (wall {:.3}), {} {}",
             i + 1,
             run_count,
             eta(left),

@@ -123,8 +123,8 @@ mod plane;
 mod tests;
 pub mod truth;
 
+use crate::io::{Progress, StepCounter};
 use std::collections::HashMap;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, LazyLock, Mutex, Weak};
 
 use glam::{DMat3, DMat4, DVec2, DVec3};
@@ -443,22 +443,18 @@ impl PreparedScene<'_> {
             .any(|o| o.intersect(&ray, eps, max_dist).is_some())
     }
 
-    /// One ray per pixel centre, row-major, rows in parallel.
-    pub fn trace_image(&self, progress: bool) -> Vec<Option<Hit>> {
+    /// One ray per pixel centre, row-major, rows in parallel; `progress`
+    /// gets the stage `reference`, counted in rows.
+    pub fn trace_image(&self, progress: Option<&dyn Progress>) -> Vec<Option<Hit>> {
         let (w, h) = (self.camera.width, self.camera.height);
-        let done = AtomicUsize::new(0);
+        let counter = StepCounter::start(progress, "reference", u64::from(h), "rows");
         let rows: Vec<Vec<Option<Hit>>> = (0..h)
             .into_par_iter()
             .map(|y| {
                 let row = (0..w)
                     .map(|x| self.trace_ray(&self.camera.pixel_ray(x, y)))
                     .collect();
-                if progress {
-                    let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-                    if n * 20 / h as usize != (n - 1) * 20 / h as usize || n == h as usize {
-                        crate::io::progress_count("reference", n, h as usize, "rows");
-                    }
-                }
+                counter.step();
                 row
             })
             .collect();
@@ -472,9 +468,9 @@ pub fn trace_ray(scene: &RefScene, ray: &Ray) -> Option<Hit> {
     scene.prepare().trace_ray(ray)
 }
 
-/// One hit per pixel centre of `scene.camera`, row-major; `progress` logs
-/// a row counter (`io::progress_count`).
-pub fn trace_image(scene: &RefScene, progress: bool) -> Vec<Option<Hit>> {
+/// One hit per pixel centre of `scene.camera`, row-major; `progress` gets
+/// a row counter ([`PreparedScene::trace_image`]).
+pub fn trace_image(scene: &RefScene, progress: Option<&dyn Progress>) -> Vec<Option<Hit>> {
     scene.prepare().trace_image(progress)
 }
 

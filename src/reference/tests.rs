@@ -215,7 +215,7 @@ fn flat_sphere_silhouette_matches_the_analytic_limb() {
     o.to_world = DMat4::from_translation(centre);
     let cam = camera(20.0, 30.0, 3.2, 45.0, 128);
     let sc = scene(cam.clone(), vec![o]);
-    let image = trace_image(&sc, false);
+    let image = trace_image(&sc, None);
     let (mut hits, mut disagree, mut worst) = (0, 0, 0.0f64);
     let pixel_angle = 2.0 * (cam.fov_y_deg.to_radians() * 0.5).tan() / f64::from(cam.height);
     for y in 0..cam.height {
@@ -295,7 +295,7 @@ fn pyramid_bounds_bilinear_cells_not_texel_squares() {
         let target = DVec3::new(u / tile[0] - 0.5, 0.0, 0.5 - 9.5 / 16.0);
         let cam = Camera::orbit(target, 8.0, 65.0, 0.6, 14.0, (48, 48), (0.01, 10.0));
         let sc = scene(cam.clone(), vec![o]);
-        let image = trace_image(&sc, false);
+        let image = trace_image(&sc, None);
         for y in 0..cam.height {
             for x in 0..cam.width {
                 let ray = cam.pixel_ray(x, y);
@@ -350,7 +350,7 @@ fn random_map_tiled_and_mirrored_matches_brute_force() {
         let prepared = Prepared::new(&o).unwrap();
         for (el, az) in [(12.0, 30.0), (50.0, 200.0)] {
             let cam = camera(el, az, 1.1, 40.0, 32);
-            let image = trace_image(&scene(cam.clone(), vec![o.clone()]), false);
+            let image = trace_image(&scene(cam.clone(), vec![o.clone()]), None);
             for y in 0..cam.height {
                 for x in 0..cam.width {
                     let ray = cam.pixel_ray(x, y);
@@ -653,7 +653,7 @@ fn degenerate_inputs_do_not_panic() {
     let mut o = object(BaseSurface::Sphere { radius: 1.0 }, None, 0.1, 1.0);
     o.to_world = DMat4::ZERO;
     let sc = scene(camera(30.0, 0.0, 4.0, 45.0, 4), vec![o]);
-    assert!(trace_image(&sc, false).iter().all(Option::is_none));
+    assert!(trace_image(&sc, None).iter().all(Option::is_none));
     println!("degenerate inputs: {hits} hits, no panic");
 }
 
@@ -691,7 +691,7 @@ fn timing_note() {
     ] {
         let prepared = sc.prepare();
         let start = Instant::now();
-        let image = prepared.trace_image(false);
+        let image = prepared.trace_image(None);
         let took = start.elapsed();
         let hits = image.iter().filter(|h| h.is_some()).count();
         println!(

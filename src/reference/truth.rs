@@ -39,8 +39,9 @@ pub struct TruthOptions {
     pub shadows: bool,
     /// Shade with the exact normal of P' instead of the normal map.
     pub exact_normals: bool,
-    /// Log the tracing's progress (rows done) through `log` at info level.
-    pub progress: bool,
+    /// Where the tracing reports its rows (stage `reference`); `None`
+    /// reports nothing.
+    pub progress: crate::io::ProgressSink,
     /// Where cached results live; `None` disables the cache.
     pub cache_dir: Option<PathBuf>,
 }
@@ -341,7 +342,7 @@ pub fn ground_truth(
         objects: objects.iter().map(|o| o.reference.clone()).collect(),
     };
     let prepared = ref_scene.prepare();
-    let hits: Vec<Option<Hit>> = prepared.trace_image(options.progress);
+    let hits: Vec<Option<Hit>> = prepared.trace_image(options.progress.as_deref());
     let lights = world_lights(&scene.desc.lights);
     let bg = scene.desc.image.background;
     let bg8 = [0, 1, 2].map(|c| lighting::quantize_unorm8(lighting::encode_srgb(bg[c])));

@@ -181,19 +181,12 @@ pub fn plan(kind: DerivedMapKind, i: &PlanInput) -> Result<PlannedDerived, Rende
             };
             Ok(PlannedDerived::NormalMap { source, size })
         }
-        DerivedMapKind::VdmTable => {
-            let objects: Vec<_> = i
-                .objects
-                .iter()
-                .map(|o| (o.surface.clone(), o.transform.scale.unwrap_or(1.0)))
-                .collect();
-            Ok(PlannedDerived::VdmTable(vdm::plan_table(
-                i.tunables,
-                i.desc,
-                height.size(),
-                &objects,
-            )))
-        }
+        DerivedMapKind::VdmTable => Ok(PlannedDerived::VdmTable(vdm::plan_for_objects(
+            i.tunables,
+            i.desc,
+            height.size(),
+            i.objects,
+        ))),
         DerivedMapKind::MaxMip => {
             let address = i.desc.address;
             let side = maxmip::side(address, height.width, height.height);
@@ -474,8 +467,8 @@ fn build_normal(
 
 fn build_vdm(p: &VdmPlan, i: &BuildInput, up: &mut Uploader) -> Result<BuiltMap, RenderError> {
     let start = Instant::now();
-    let (table, built) =
-        vdm::table_for(p, i.material, i.height, i.vdm_cache.clone()).map_err(|e| {
+    let (table, built) = vdm::table_for(p, i.material, i.height, i.vdm_cache.clone(), None)
+        .map_err(|e| {
             input(i.scene.error(
                 &format!("materials.{}.params.vdm", i.material),
                 e.to_string(),

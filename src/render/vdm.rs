@@ -9,8 +9,15 @@
 //! its longer side: a larger height map is box-filtered down by the smallest
 //! integer factor that fits ([`crate::surface::vdm::downsample`]), and
 //! further until the height scale is at most [`MAX_SCALE_TEXELS`] table
-//! texels (a deeper slab makes every traced ray cross more cells; only the
-//! extremes reach it). The curvature samples cover the normal curvatures
+//! texels (a deeper slab makes every traced ray cross more cells: the
+//! build's cost grows with `S`, see [`crate::surface::vdm::estimate`]).
+//! That rule can override `table_size`: the shipped terrain (a 128x128 map
+//! 0.6 world units tall on a 4x4 plane) would have `S` = 19.2 table texels
+//! on the 128x128 grid `table_size = 128` allows, so it is built on 64x64
+//! (`S` = 9.6) whatever `table_size` above 64 asks; [`VdmPlan::line`] says
+//! so with those numbers. The depth error this reports is in table texels,
+//! which halve as the grid doubles ([`crate::surface::vdm::DepthError`]).
+//! The curvature samples cover the normal curvatures
 //! of the material's objects, cut to `S |c| <= 0.4` (the table's model needs
 //! a shell thinner than half the radius of curvature). The arithmetic is
 //! [`VdmParams::for_map`]'s, shared with `asperity vdm build`; this module
@@ -23,7 +30,9 @@ use std::sync::{Arc, Mutex, OnceLock};
 
 use serde::Serialize;
 
-use crate::scene::desc::MaterialDesc;
+use crate::io::ProgressSink;
+use crate::render::renderer::RenderError;
+use crate::scene::desc::{LoadedScene, MaterialDesc, ObjectDesc};
 use crate::scene::surface::BaseSurface;
 use crate::scene::vdm_params::{CurvatureSpan, DownsampleReason, TexelSize, VdmRequest};
 use crate::surface::HeightMap;
@@ -51,6 +60,13 @@ pub struct VdmPlan {
     pub max_side: u32,
     /// Why the grid is smaller than the map: "table_size", "height scale".
     pub downsample_reason: Option<&'static str>,
+    /// The `table_size` tunable asked for.
+    pub table_size: u32,
+    /// The grid `table_size` alone gives, and `S` (table texels) on it:
+    /// where `S` there exceeds [`MAX_SCALE_TEXELS`] the grid is filtered
+    /// further (`downsample_reason` "height scale"), and `--explain` says
+    /// so with these numbers.
+    pub asked: ([u32; 2], f64),
     /// The curvature range was cut to `S |c| <= 0.4`.
     pub curvature_cut: bool,
     /// The table's parameters (texel size, sampling, curvatures, ranks).
@@ -67,22 +83,32 @@ pub struct VdmBuilt {
     /// Wall seconds of the build that originally made the table (a cached table reports that
     /// build, not the load).
     pub build_seconds: f64,
-    /// Reconstruction against the exact table, through f16.
+    /// Reconstruction against the exact table, through f16: RMSE in
+    /// table texels (a texel halves with each doubling of the grid) ...
     pub depth_rmse_texels: f64,
+    /// ... in world units ...
+    pub depth_rmse_world: f64,
+    /// ... and as a fraction of the slab's depth `S`.
+    pub depth_rmse_fraction_of_s: f64,
     /// Fraction of entries whose hit/miss the f16 max-view-angle map gets wrong.
     pub hit_miss_disagreement: f64,
+    /// The table's cache key ([`vdm::cache_key`]), as `asperity vdm build` prints it.
+    pub key: u64,
 }
 
 impl VdmBuilt {
     /// One line of the render's report.
     pub fn line(&self) -> String {
         format!(
-            "vdm table {}: {} in {:.2} s; f16 depth rmse {:.4} texels, hit/miss disagreement {:.4}",
+            "vdm table {}: {} in {:.2} s; f16 depth rmse {:.4} texels ({:.3e} world units, {:.1} % of S), hit/miss disagreement {:.4}; key {:016x}",
             self.material,
             self.source,
             self.build_seconds,
             self.depth_rmse_texels,
-            self.hit_miss_disagreement
+            self.depth_rmse_world,
+            100.0 * self.depth_rmse_fraction_of_s,
+            self.hit_miss_disagreement,
+            self.key
         )
     }
 }
@@ -146,6 +172,88 @@ fn memory() -> &'static Mutex<HashMap<u64, Arc<VdmTable>>> {
     CACHE.get_or_init(|| Mutex::new(HashMap::new()))
 }
 
+/// The table of material `m` (tunables `tunables`, a `map`-sized height
+/// map) drawn on the scene objects `objects`: [`plan_table`] with each
+/// object's surface and uniform scale. The plan's derived map and
+/// `asperity vdm build --scene` both call it.
+pub fn plan_for_objects(
+    tunables: &ResolvedTunables,
+    m: &MaterialDesc,
+    map: (u32, u32),
+    objects: &[&ObjectDesc],
+) -> VdmPlan {
+    let objects: Vec<_> = objects
+        .iter()
+        .map(|o| (o.surface.clone(), o.transform.scale.unwrap_or(1.0)))
+        .collect();
+    plan_table(tunables, m, map, &objects)
+}
+
+/// The materials of `scene` a `vdm` table can be built for: those an
+/// object draws that have a height map (a file, a generator or pixels),
+/// sorted by name.
+pub fn scene_materials(scene: &LoadedScene) -> Vec<String> {
+    let mut out: Vec<String> = scene
+        .desc
+        .materials
+        .iter()
+        .filter(|(name, m)| {
+            scene.desc.objects.iter().any(|o| &o.material == *name)
+                && (m.height_map.is_some()
+                    || m.height.is_some()
+                    || scene.memory_maps().heights.contains_key(*name))
+        })
+        .map(|(name, _)| name.clone())
+        .collect();
+    out.sort();
+    out
+}
+
+/// The table `render` builds for material `name` of `scene` drawn with
+/// `vdm` (as `--technique vdm` or `technique = "vdm"` draws it: the
+/// material's `params.vdm` tunables, its height scale, address mode and
+/// objects), and the height map it is built from. [`table_for`] then
+/// builds it under the render's own cache key.
+pub fn scene_table(scene: &LoadedScene, name: &str) -> Result<(VdmPlan, HeightMap), RenderError> {
+    let input = |e: String| RenderError::Input(e);
+    let Some(m) = scene.desc.materials.get(name) else {
+        return Err(input(
+            scene
+                .error("materials", format!("no material '{name}'"))
+                .to_string(),
+        ));
+    };
+    // The technique that draws with the table (the renderer names none).
+    let info = crate::technique::REGISTRY
+        .iter()
+        .find(|t| {
+            t.derived
+                .contains(&crate::technique::DerivedMapKind::VdmTable)
+        })
+        .ok_or_else(|| RenderError::Internal("no registered technique draws a VDM table".into()))?;
+    let tunables = ResolvedTunables::resolve(info, name, m).map_err(input)?;
+    let map = crate::scene::maps::material_height(scene, name, m)
+        .map_err(|e| input(e.to_string()))?
+        .ok_or_else(|| {
+            input(
+                scene
+                    .error(
+                        &format!("materials.{name}"),
+                        "has no height map (height_map or height); a vdm table needs one",
+                    )
+                    .to_string(),
+            )
+        })?;
+    let objects: Vec<&ObjectDesc> = scene
+        .desc
+        .objects
+        .iter()
+        .filter(|o| o.material == name)
+        .collect();
+    let plan = plan_for_objects(&tunables, m, (map.width(), map.height()), &objects);
+    Ok((plan, map))
+}
+
 /// The table's parameters for a `map`-sized height map under material `m`
 /// drawn on `objects` (`(surface, uniform scale)`, the first sets the
 /// texel size), with tunables `tunables`.
@@ -165,22 +273,27 @@ pub fn plan_table(
         },
         1.0,
     ));
-    let fit = VdmParams::fit(
+    let request = VdmRequest {
+        height_scale: m.height_scale,
+        address: m.address,
+        texel: TexelSize::Surface(surface, scale),
+        max_side: param("table_size") as u32,
+        max_scale_texels: Some(MAX_SCALE_TEXELS),
+        theta_samples: param("theta_samples") as u32,
+        phi_samples: param("phi_samples") as u32,
+        curvature_samples: param("curvatures") as u32,
+        curvatures: CurvatureSpan::Surfaces(objects.to_vec()),
+        max_bend: Some(MAX_BEND),
+        k: param("k") as u32,
+        k_mvm: param("k_mvm") as u32,
+        fit_rank: true,
+    };
+    let fit = VdmParams::fit(map, &request);
+    let asked = VdmParams::fit(
         map,
         &VdmRequest {
-            height_scale: m.height_scale,
-            address: m.address,
-            texel: TexelSize::Surface(surface, scale),
-            max_side: param("table_size") as u32,
-            max_scale_texels: Some(MAX_SCALE_TEXELS),
-            theta_samples: param("theta_samples") as u32,
-            phi_samples: param("phi_samples") as u32,
-            curvature_samples: param("curvatures") as u32,
-            curvatures: CurvatureSpan::Surfaces(objects.to_vec()),
-            max_bend: Some(MAX_BEND),
-            k: param("k") as u32,
-            k_mvm: param("k_mvm") as u32,
-            fit_rank: true,
+            max_scale_texels: None,
+            ..request
         },
     );
     VdmPlan {
@@ -194,16 +307,20 @@ pub fn plan_table(
         }),
         curvature_cut: fit.curvature_cut,
         params: fit.params,
+        table_size: param("table_size") as u32,
+        asked: ([asked.table.0, asked.table.1], asked.params.scale_texels()),
     }
 }
 
 /// The planned table of `map` for material `name`: from the process's
-/// memory cache, else [`vdm::build`] with `cache_dir`.
+/// memory cache, else [`vdm::build`] with `cache_dir` (reporting to
+/// `progress`).
 pub fn table_for(
     plan: &VdmPlan,
     name: &str,
     map: &HeightMap,
     cache_dir: Option<PathBuf>,
+    progress: ProgressSink,
 ) -> Result<(Arc<VdmTable>, VdmBuilt), VdmError> {
     let (table_map, factor) = vdm::downsample(map, plan.max_side);
     debug_assert_eq!(factor, plan.downsample);
@@ -222,7 +339,7 @@ pub fn table_for(
                 &params,
                 &BuildOptions {
                     cache_dir,
-                    progress: false,
+                    progress,
                 },
             )?);
             let source = if table.cache_hit {
@@ -244,7 +361,11 @@ pub fn table_for(
         source,
         build_seconds: table.stats.seconds,
         depth_rmse_texels: table.stats.f16.depth.rmse,
+        depth_rmse_world: table.stats.f16.depth.rmse * table.params.world_per_texel,
+        depth_rmse_fraction_of_s: table.stats.f16.depth.rmse
+            / table.params.scale_texels().max(f64::MIN_POSITIVE),
         hit_miss_disagreement: table.stats.f16.hit_miss_disagreement,
+        key: table.key,
     };
     Ok((table, built))
 }
@@ -261,8 +382,15 @@ impl VdmPlan {
                 self.table[0],
                 self.table[1],
                 match self.downsample_reason {
-                    Some("height scale") => format!("S <= {MAX_SCALE_TEXELS} table texels"),
-                    _ => "table_size".to_string(),
+                    Some("height scale") => format!(
+                        "table_size {} overridden: the {}x{} grid it allows would make S {:.2} table texels, over the limit of {MAX_SCALE_TEXELS} (a deeper slab: every traced ray crosses more cells), so the map is filtered further, to S = {:.2}",
+                        self.table_size,
+                        self.asked.0[0],
+                        self.asked.0[1],
+                        self.asked.1,
+                        self.params.scale_texels()
+                    ),
+                    _ => format!("table_size {}", self.table_size),
                 }
             )
         } else {

@@ -97,7 +97,7 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
             kind: ParamKind::Int { min: 1, max: 256 },
             default: DEFAULT_TABLE_SIZE as f64,
             binding: ParamBinding::Host,
-            doc: "longest side of the table's texel grid: a larger height map is box-filtered down by an integer factor (further, until S <= 16 table texels), and --explain says so",
+            doc: "longest side of the table's texel grid: a larger height map is box-filtered down by an integer factor (further, until S <= 16 table texels: --explain then says table_size was overridden, with S on the grid asked for and on the one built)",
         },
         ParamSpec {
             name: "shading",

@@ -79,7 +79,6 @@ mod trace;
 
 use std::f64::consts::{FRAC_PI_2, TAU};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use glam::DVec3;
@@ -89,7 +88,7 @@ use serde::{Deserialize, Serialize};
 pub use layout::{GpuLayout, TextureArray};
 pub use trace::Tracer;
 
-use crate::io::ContentHash;
+use crate::io::{ContentHash, Progress, ProgressSink, StepCounter};
 use crate::surface::{AddressMode, BitDepth, HeightMap};
 
 /// Bump when the table's definition or the file format changes: old cache
@@ -418,11 +417,11 @@ pub struct RawTable {
 
 impl RawTable {
     /// Computes every entry exactly (rayon over texels, deterministic);
-    /// `progress` logs a texel counter (`io::progress_count`).
+    /// `progress` gets the stage `vdm: tracing`, counted in texels.
     pub fn compute(
         map: &HeightMap,
         params: &VdmParams,
-        progress: bool,
+        progress: Option<&dyn Progress>,
     ) -> Result<RawTable, VdmError> {
         params.validate(map.width(), map.height())?;
         let tracer = Tracer::new(map, params.address, params.scale_texels());
@@ -438,7 +437,7 @@ impl RawTable {
         let rows = map.width() as usize * map.height() as usize;
         let mut depth = vec![0.0f32; rows * cols];
         let mut mvm = vec![0.0f32; rows * mcols];
-        let done = AtomicUsize::new(0);
+        let counter = StepCounter::start(progress, "vdm: tracing", rows as u64, "texels");
         let width = map.width() as usize;
         let h_min = map.texels().iter().copied().min().unwrap_or(0);
         let fill_flat =
@@ -481,12 +480,7 @@ impl RawTable {
                         };
                     }
                 }
-                if progress {
-                    let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-                    if n * 20 / rows != (n - 1) * 20 / rows || n == rows {
-                        crate::io::progress_count("vdm", n, rows, "texels");
-                    }
-                }
+                counter.step();
             });
         Ok(RawTable {
             width: map.width(),
@@ -657,7 +651,15 @@ fn dot(a: &[f32], b: &[f32]) -> f32 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// `|Δd|` over the entries that hit, in texels.
+/// `|Δd|` over the entries that hit, in texels of the table's grid. A
+/// texel halves with each doubling of the grid and `S` doubles in texels,
+/// so the same world error reads twice as large: an egg crate at 64, 128
+/// and 256 texels measures 0.881 / 1.779 / 3.567 texels, 0.01377 / 0.01390 /
+/// 0.01393 world units, 34.4 / 34.7 / 34.8 % of `S` (k = 8). Compare tables
+/// of different sizes in world units (`* world_per_texel`) or as a share
+/// of `S`; what grows there on a photograph is the finer detail a finer
+/// grid keeps, which rank k captures less of (README, "Depth error and
+/// table size").
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct DepthError {
     /// Root-mean-square depth error, texels.
@@ -852,8 +854,9 @@ struct Header {
 pub struct BuildOptions {
     /// Where cached tables live; `None` disables the cache.
     pub cache_dir: Option<PathBuf>,
-    /// Print progress lines to stderr while computing.
-    pub progress: bool,
+    /// Where the build reports its stages (`vdm: tracing` in texels, then
+    /// `vdm: factorising`); `None` reports nothing.
+    pub progress: ProgressSink,
 }
 
 impl BuildOptions {
@@ -861,7 +864,7 @@ impl BuildOptions {
     pub fn default_cache() -> BuildOptions {
         BuildOptions {
             cache_dir: Some(default_cache_dir()),
-            progress: false,
+            progress: None,
         }
     }
 }
@@ -921,12 +924,17 @@ pub fn build(
         return Ok(table);
     }
     let start = Instant::now();
-    let raw = RawTable::compute(map, params, options.progress)?;
-    if options.progress {
-        crate::io::progress_line(format_args!(
-            "vdm: factorising (k = {}, k_mvm = {})",
-            params.k, params.k_mvm
-        ));
+    let progress = options.progress.as_deref();
+    let raw = RawTable::compute(map, params, progress)?;
+    if let Some(p) = progress {
+        p.stage(
+            &format!(
+                "vdm: factorising (k = {}, k_mvm = {})",
+                params.k, params.k_mvm
+            ),
+            0,
+            "",
+        );
     }
     let compressed = raw.factorize(params.k as usize, params.k_mvm as usize);
     let f32_err = measure(&raw, &compressed);
@@ -959,6 +967,110 @@ pub fn build(
         let _ = table.save(path);
     }
     Ok(table)
+}
+
+/// The cost model of [`estimate`], one thread's seconds for: a traced ray
+/// (its setup, whatever it crosses), ...
+pub const SECONDS_PER_RAY: f64 = 3.5e-7;
+/// ... each cell a ray over the plane's layer (`c = 0`) crosses (one
+/// quadratic), ...
+pub const SECONDS_PER_FLAT_CELL: f64 = 4.2e-8;
+/// ... each cell a ray over a curved layer crosses (a bracket and Newton
+/// steps of the gap along the circle), ...
+pub const SECONDS_PER_CURVED_CELL: f64 = 3.2e-7;
+/// ... and each multiply-add of the factorisation and its two error
+/// measurements. Fitted to 9 `asperity vdm build` runs on this project's
+/// shared 2-core machine (2 rayon threads; the README's `vdm build`
+/// section lists estimate against measured time).
+pub const SECONDS_PER_FACTOR_FLOP: f64 = 7.0e-10;
+
+/// What [`build`] will cost, from the table's size and the map's height
+/// range before any entry is traced (a cost model, not a measurement):
+/// `rays x` [`SECONDS_PER_RAY`] `+ flat rays x cells_per_ray x`
+/// [`SECONDS_PER_FLAT_CELL`] `+ curved rays x cells_per_ray x`
+/// [`SECONDS_PER_CURVED_CELL`] `+ factor_flops x`
+/// [`SECONDS_PER_FACTOR_FLOP`], divided by the threads.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct BuildEstimate {
+    /// Depth entries, `W H Nc Nθ Nφ`.
+    pub entries: u64,
+    /// Rays traced over the `c = 0` layer: one per entry of it.
+    pub flat_rays: u64,
+    /// Rays traced over the curved layers: one per entry, and 12 per
+    /// max-view angle bisected (`W H Nφ` per sample with `c > 0`).
+    pub curved_rays: u64,
+    /// Cells a ray crosses, on average over the θ samples:
+    /// `1 + (4/π) S (h_max - h_min) mean(tan θ_i)` (the walk from the
+    /// highest texel's depth to the lowest's, `4/π` the mean cells per
+    /// texel of travel over φ).
+    pub cells_per_ray: f64,
+    /// Multiply-adds of the randomised SVDs and of the two reconstruction
+    /// measurements (f32 and f16 factors).
+    pub factor_flops: f64,
+    /// Threads the build runs on.
+    pub threads: usize,
+    /// The estimated wall seconds.
+    pub seconds: f64,
+}
+
+/// The cost model of [`build`] for `map` under `params` (see
+/// [`BuildEstimate`]); reads the map's height range, traces nothing.
+pub fn estimate(map: &HeightMap, params: &VdmParams) -> BuildEstimate {
+    let rows = u64::from(map.width()) * u64::from(map.height());
+    let p = params;
+    let entries = rows * p.columns() as u64;
+    let per_layer = rows * u64::from(p.theta_samples) * u64::from(p.phi_samples);
+    let convex = (0..p.curvatures.count)
+        .filter(|&k| p.curvatures.value(k) > 0.0)
+        .count() as u64;
+    let flat_rays = per_layer;
+    let curved_rays =
+        entries - per_layer + rows * u64::from(p.phi_samples) * convex * u64::from(MVM_BISECTIONS);
+    let max = f64::from(map.bits().max_value());
+    let (lo, hi) = map
+        .texels()
+        .iter()
+        .fold((u16::MAX, 0u16), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+    let range = if hi >= lo {
+        f64::from(hi - lo) / max
+    } else {
+        0.0
+    };
+    let mean_tan = (0..p.theta_samples).map(|i| p.theta(i).tan()).sum::<f64>()
+        / f64::from(p.theta_samples.max(1));
+    let cells_per_ray = 1.0 + 4.0 / std::f64::consts::PI * p.scale_texels() * range * mean_tan;
+    let (r, c, cm) = (rows as f64, p.columns() as f64, p.mvm_columns() as f64);
+    let svd = |cols: f64, k: u32| {
+        let l = f64::from(k) + OVERSAMPLE as f64;
+        r * cols * l * (2.0 + 2.0 * POWER_ITERATIONS as f64)
+    };
+    let factor_flops = svd(c, p.k) + svd(cm, p.k_mvm) + 2.0 * r * c * f64::from(p.k);
+    let threads = par::threads().max(1);
+    let (flat, curved) = (flat_rays as f64, curved_rays as f64);
+    let seconds = ((flat + curved) * SECONDS_PER_RAY
+        + flat * cells_per_ray * SECONDS_PER_FLAT_CELL
+        + curved * cells_per_ray * SECONDS_PER_CURVED_CELL
+        + factor_flops * SECONDS_PER_FACTOR_FLOP)
+        / threads as f64;
+    BuildEstimate {
+        entries,
+        flat_rays,
+        curved_rays,
+        cells_per_ray,
+        factor_flops,
+        threads,
+        seconds,
+    }
+}
+
+/// Whether [`build`] with `options` would load `map`'s table under
+/// `params` from the cache (its file exists and reads as that table).
+pub fn is_cached(map: &HeightMap, params: &VdmParams, options: &BuildOptions) -> bool {
+    let key = cache_key(map, params);
+    options.cache_dir.as_ref().is_some_and(|d| {
+        VdmTable::load(&d.join(format!("{key:016x}.vdm")))
+            .is_ok_and(|t| t.key == key && t.params == *params)
+    })
 }
 
 /// The factor [`downsample`] uses for a `size` map: the smallest integer

@@ -82,7 +82,7 @@ fn constant_map_closed_forms() {
         curvatures: CurvatureRange::covering(-0.12, 0.12, 3),
         ..VdmParams::new(s, 1.0)
     };
-    let raw = RawTable::compute(&map, &p, false).unwrap();
+    let raw = RawTable::compute(&map, &p, None).unwrap();
     let c = p.curvatures.value(2);
     let want = (1.0 - (1.0 - c * slab).powi(2)).sqrt().acos();
     let got = f64::from(raw.max_view_angle(2, 2, 1, 2));
@@ -183,7 +183,7 @@ fn curved_path_tends_to_the_straight_one() {
 fn raw_table_is_deterministic_and_matches_the_tracer() {
     let map = cobbles();
     let p = params(1.5, CurvatureRange::covering(-0.1, 0.1, 4));
-    let a = RawTable::compute(&map, &p, false).unwrap();
+    let a = RawTable::compute(&map, &p, None).unwrap();
     // One thread gives the same table as the pool (without the `parallel`
     // feature the build is sequential anyway).
     #[cfg(feature = "parallel")]
@@ -193,7 +193,7 @@ fn raw_table_is_deterministic_and_matches_the_tracer() {
         .unwrap();
     #[cfg(feature = "parallel")]
     {
-        let b = one.install(|| RawTable::compute(&map, &p, false).unwrap());
+        let b = one.install(|| RawTable::compute(&map, &p, None).unwrap());
         assert!(a.depth == b.depth && a.mvm == b.mvm);
     }
     let tracer = Tracer::new(&map, p.address, 1.5);
@@ -220,7 +220,7 @@ fn raw_table_is_deterministic_and_matches_the_tracer() {
 fn full_rank_reconstructs_exactly() {
     let map = bricks();
     let p = params(1.28, CurvatureRange::covering(-0.15, 0.15, 4));
-    let raw = RawTable::compute(&map, &p, false).unwrap();
+    let raw = RawTable::compute(&map, &p, None).unwrap();
     assert!(raw.miss_fraction() > 0.01, "{}", raw.miss_fraction());
     let full = raw.factorize(p.columns(), p.mvm_columns());
     assert_eq!(full.k as usize, p.columns());
@@ -251,7 +251,7 @@ fn cache_hits_on_the_same_inputs_only() {
     };
     let opts = BuildOptions {
         cache_dir: Some(dir.clone()),
-        progress: false,
+        progress: None,
     };
     let first = build(&map, &p, &opts).unwrap();
     assert!(!first.cache_hit);
