@@ -547,7 +547,13 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             )
             .map_err(user)?;
             acc.add_both_truths(&loaded, &truth).map_err(user)?;
-            for w in &acc.render.plan.warnings {
+            for w in acc
+                .render
+                .plan
+                .warnings
+                .iter()
+                .chain(&acc.render.coverage_warnings())
+            {
                 eprintln!("warning: {w}");
             }
             if let Some(dir) = images {
@@ -580,10 +586,15 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             flag_back_faces,
         } => {
             let loaded = load_scene(scene, technique, size, set)?;
+            let timed_frames = frames.unwrap_or(if *stats { 9 } else { 0 });
             let options = asperity::render::renderer::RenderOptions {
-                timed_frames: frames.unwrap_or(if *stats { 9 } else { 0 }),
+                timed_frames,
                 wireframe: *wireframe,
                 flag_back_faces: *flag_back_faces,
+                // The analysis targets count each object's pixels (the
+                // "drew no pixels" warning); a timed render leaves them
+                // out, so its timings are of the colour frame alone.
+                analysis: timed_frames == 0,
                 ..Default::default()
             };
             if *dry_run {
@@ -603,12 +614,15 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             let ctx = context(cli)?;
             let renderer = cli_renderer(&ctx)?;
             let out = renderer.render(&loaded, &options).map_err(user)?;
-            for w in &out.plan.warnings {
+            for w in out.plan.warnings.iter().chain(&out.coverage_warnings()) {
                 eprintln!("warning: {w}");
             }
             asperity::io::write_png_atomic(output, &out.color).map_err(user)?;
             if *explain {
                 print!("{}", out.plan.explain());
+                for w in out.coverage_warnings() {
+                    println!("  warning: {w}");
+                }
                 print!("{}", out.report.explain());
             }
             if *stats {

@@ -220,3 +220,148 @@ fn maps_say_what_they_are_and_warn_when_stretched_or_terraced() {
         "{w:?}"
     );
 }
+
+/// `asperity ARGS` with its caches under `cache`: exit code, stdout, stderr.
+fn cli(cache: &Path, args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_asperity"))
+        .args(args)
+        .env("ASPERITY_CACHE_DIR", cache)
+        .output()
+        .expect("the binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// The `warning: ` lines of a command's stderr.
+fn warnings(stderr: &str) -> Vec<&str> {
+    stderr
+        .lines()
+        .filter(|l| l.starts_with("warning: "))
+        .collect()
+}
+
+#[test]
+fn the_eye_in_the_slab_and_an_object_that_draws_nothing_are_warned_about() {
+    let dir = support::scratch("plan-warnings");
+    let png = dir.join("out.png");
+    let png = png.to_str().unwrap();
+    let scene = |name: &str| format!("{}/assets/scenes/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let terrain = scene("terrain");
+    // Terrain three world units tall (issue 21): the orbit's eye, 2.17
+    // above the base and off the plane's edges, is beside the slab; pom
+    // draws the shell from outside only, and nothing at all.
+    let tall = [
+        "--technique",
+        "pom",
+        "--size",
+        "48x48",
+        "--set",
+        "materials.ground.height_scale=3",
+    ];
+    let mut args = vec!["render", terrain.as_str(), "--validation", "-o", png];
+    args.extend_from_slice(&tall);
+    let (code, stdout, stderr) = cli(&dir, &args);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    let w = warnings(&stderr);
+    assert_eq!(w.len(), 2, "{stderr}");
+    assert!(
+        w[0].starts_with("warning: terrain: the relief is taller than the camera's distance allows: the eye is 2.1718 world units from the base, beside the plane"),
+        "{stderr}"
+    );
+    assert!(w[0].contains("a height_scale below 2.1718"), "{stderr}");
+    assert!(
+        w[1].starts_with("warning: terrain: drew no pixels in this 48x48 frame"),
+        "{stderr}"
+    );
+    // The plan's warning without a device, in --explain too.
+    let mut args = vec!["render", terrain.as_str(), "--dry-run", "--explain"];
+    args.extend_from_slice(&tall);
+    let (code, stdout, stderr) = cli(&dir, &args);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(warnings(&stderr).len(), 1, "{stderr}");
+    assert!(
+        stdout.contains("  warning: terrain: the relief is taller than"),
+        "{stdout}"
+    );
+    // A curved base with the eye inside its shell: never drawn from inside.
+    let cobble = scene("cobble-sphere");
+    let (code, _, stderr) = cli(
+        &dir,
+        &[
+            "render",
+            &cobble,
+            "--dry-run",
+            "--technique",
+            "relief",
+            "--set",
+            "materials.cobble.height_scale=3",
+            "--set",
+            "materials.cobble.z0=0",
+        ],
+    );
+    assert_eq!(code, 0, "{stderr}");
+    let w = warnings(&stderr);
+    assert!(
+        w.iter().any(|l| l
+            .contains("inside the slab of the sphere (a curved base is drawn from outside only)")),
+        "{stderr}"
+    );
+    // The same view at the shipped height draws: neither warning.
+    let (code, _, stderr) = cli(
+        &dir,
+        &[
+            "render",
+            &terrain,
+            "--technique",
+            "pom",
+            "--size",
+            "48x48",
+            "-o",
+            png,
+        ],
+    );
+    assert_eq!(code, 0, "{stderr}");
+    assert!(warnings(&stderr).is_empty(), "{stderr}");
+    // An object moved out of the view: it alone drew no pixels, and the
+    // plan has nothing to say about it.
+    let bricks = scene("bricks-plane");
+    let (code, stdout, stderr) = cli(
+        &dir,
+        &[
+            "accuracy",
+            &bricks,
+            "--size",
+            "48x48",
+            "--set",
+            "objects.0.transform.translation=[0.0, 40.0, 0.0]",
+        ],
+    );
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    assert_eq!(
+        warnings(&stderr),
+        [
+            "warning: wall: drew no pixels in this 48x48 frame (material bricks, technique normal): it is off screen, hidden, or every fragment was discarded"
+        ],
+        "{stderr}"
+    );
+    // Every shipped scene: silent, rendered at its own technique, and
+    // planned under every shell-riding technique.
+    for name in SCENES {
+        let path = scene(name);
+        let (code, _, stderr) = cli(&dir, &["render", &path, "--size", "48x48", "-o", png]);
+        assert_eq!(code, 0, "{name}: {stderr}");
+        assert!(warnings(&stderr).is_empty(), "{name}: {stderr}");
+        for t in asperity::technique::REGISTRY
+            .iter()
+            .filter(|t| t.rides_shell)
+        {
+            let (code, _, stderr) =
+                cli(&dir, &["render", &path, "--dry-run", "--technique", t.name]);
+            assert_eq!(code, 0, "{name} {}: {stderr}", t.name);
+            assert!(warnings(&stderr).is_empty(), "{name} {}: {stderr}", t.name);
+        }
+    }
+}

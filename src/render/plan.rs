@@ -581,6 +581,90 @@ pub fn eye_inside_shell(camera: &Camera, o: &ObjectDesc, m: &MaterialDesc) -> bo
     })
 }
 
+/// Where the eye sits in an object's relief slab (see [`eye_in_slab`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EyeInSlab {
+    /// The eye's offset from the base along its normal, world units.
+    pub offset: f64,
+    /// The slab's range of offsets: the lowest relief `-s z0` and the
+    /// outer shell `s (1 - z0)`.
+    pub range: (f64, f64),
+    /// On a plane: the eye lies outside the plane's rectangle, beside the
+    /// slab rather than over it.
+    pub beside: bool,
+}
+
+/// The eye's place in `o`'s relief slab when its offset along the base's
+/// normal lies between the lowest relief and the outer shell, inside the
+/// slab (on any base) or beside it (off a plane's edges, within its range
+/// of heights); `None` when the eye is above or below the slab. A
+/// shell-riding technique draws the shell from outside, which an eye there
+/// sees from behind: the renderer draws such an object from inside only
+/// for a marching technique over a plane with the eye over it
+/// ([`eye_inside_shell`]); otherwise the plan warns (the relief is taller
+/// than the camera's distance allows).
+pub fn eye_in_slab(camera: &Camera, o: &ObjectDesc, m: &MaterialDesc) -> Option<EyeInSlab> {
+    let eye = object_model_view(camera, o)
+        .inverse()
+        .transform_point3(DVec3::ZERO);
+    let scale = o.transform.scale.unwrap_or(1.0);
+    let (offset, beside) = match (&o.surface, o.surface.offset_along_normal(eye)) {
+        (_, Some(d)) => (d, false),
+        (BaseSurface::Plane { .. }, None) => (eye.y, true),
+        (_, None) => return None,
+    };
+    let offset = offset * scale;
+    // `+ 0.0`: no "-0" printed for z0 = 0.
+    let range = (-m.height_scale * m.z0 + 0.0, m.height_scale * (1.0 - m.z0));
+    (m.height_scale > 0.0 && offset > range.0 && offset < range.1).then_some(EyeInSlab {
+        offset,
+        range,
+        beside,
+    })
+}
+
+/// The warning of an eye in the slab of object `name` ([`eye_in_slab`]),
+/// with the height scale below which the eye is out of it.
+fn slab_warning(
+    name: &str,
+    material: &str,
+    m: &MaterialDesc,
+    t: &TechniqueInfo,
+    o: &ObjectDesc,
+    eye: &EyeInSlab,
+) -> String {
+    let place = if eye.beside {
+        "beside the plane (off its edges, within the slab's heights)".to_string()
+    } else if matches!(o.surface, BaseSurface::Plane { .. }) {
+        format!(
+            "inside the slab over the plane ({} is not drawn from inside)",
+            t.name
+        )
+    } else {
+        format!(
+            "inside the slab of the {} (a curved base is drawn from outside only)",
+            surface_kind(&o.surface)
+        )
+    };
+    let limit = if eye.offset >= 0.0 {
+        (m.z0 < 1.0).then(|| eye.offset / (1.0 - m.z0))
+    } else {
+        (m.z0 > 0.0).then(|| -eye.offset / m.z0)
+    };
+    format!(
+        "{name}: the relief is taller than the camera's distance allows: the eye is {:.4} world units from the base, {place}, and the slab spans {:.4}..{:.4} (materials.{material}.height_scale {}, z0 {}); {} draws the relief's shell from outside, which the eye sees from behind, so the object may draw nothing{}",
+        eye.offset,
+        eye.range.0,
+        eye.range.1,
+        m.height_scale,
+        m.z0,
+        t.name,
+        limit.map_or(String::new(), |l| format!(
+            " (a height_scale below {l:.4} keeps the eye out of the slab)"
+        ))
+    )
+}
+
 /// Camera-relative model-view of an object (f64), as its UBO holds it.
 pub fn object_model_view(camera: &Camera, o: &ObjectDesc) -> DMat4 {
     let rotation = crate::scene::rotation(&o.transform);
@@ -898,6 +982,12 @@ impl Builder<'_> {
                     DrawMode::InsideShell,
                     DrawMode::InsideWall,
                 ]);
+            } else if t.rides_shell
+                && let Some(eye) = eye_in_slab(camera, o, m)
+            {
+                self.plan
+                    .warnings
+                    .push(slab_warning(&name, &o.material, m, t, o, &eye));
             }
             for slot in 0..self.plan.frames_in_flight {
                 for mode in &draws {

@@ -196,6 +196,49 @@ pub fn linear_albedo(img: &image::RgbaImage) -> Vec<u8> {
 }
 
 impl RenderOutput {
+    /// Pixels each object drew in the frame, in plan order, counted from
+    /// the analysis target's object id (location 2, z = id + 1; a pixel a
+    /// technique discarded reads as background): `None` without the
+    /// analysis targets.
+    pub fn object_pixels(&self) -> Option<Vec<(String, u64)>> {
+        let base = self.base_uv.as_ref()?;
+        let mut counts = vec![0u64; self.plan.objects.len()];
+        for px in base {
+            let id = px[2].round() as i64 - 1;
+            if let Some(c) = usize::try_from(id).ok().and_then(|i| counts.get_mut(i)) {
+                *c += 1;
+            }
+        }
+        Some(
+            self.plan
+                .objects
+                .iter()
+                .zip(counts)
+                .map(|(o, n)| (o.name.clone(), n))
+                .collect(),
+        )
+    }
+
+    /// One line for each object that drew no pixel in the frame (see
+    /// [`RenderOutput::object_pixels`]; none without the analysis targets).
+    pub fn coverage_warnings(&self) -> Vec<String> {
+        let Some(counts) = self.object_pixels() else {
+            return Vec::new();
+        };
+        counts
+            .iter()
+            .zip(&self.plan.objects)
+            .filter(|((_, n), _)| *n == 0)
+            .map(|((name, _), o)| {
+                let technique = self.plan.materials[o.material_index].technique;
+                format!(
+                    "{name}: drew no pixels in this {}x{} frame (material {}, technique {technique}): it is off screen, hidden, or every fragment was discarded",
+                    self.plan.image[0], self.plan.image[1], o.material
+                )
+            })
+            .collect()
+    }
+
     /// How many passes of the frame `technique` drew in.
     pub fn passes_of(&self, technique: &str) -> usize {
         self.passes
