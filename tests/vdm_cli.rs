@@ -72,8 +72,18 @@ fn builds_reports_caches_and_refuses_bad_input() {
     assert_eq!(code, 0);
     assert!(stdout.contains("loaded from the cache"), "{stdout}");
 
-    let bad: [(&[&str], &str); 5] = [
+    let bad: [(&[&str], &str); 7] = [
         (&["--k", "17"], "`k` = 17"),
+        // A slab of 1e306 texels wrote a table of 100 % misses with exit 0,
+        // and 1e-308 world units a texel ran for over 400 s, before.
+        (
+            &["--height-scale", "1e300"],
+            "`S (height_scale / world_per_texel)` = 6.4e301 texels: allowed at most 1024 texels",
+        ),
+        (
+            &["--texel-size", "1e-308"],
+            "`S (height_scale / world_per_texel)` = 4.000000000000001e306 texels",
+        ),
         // Not silently one layer.
         (&["--curvatures", "0"], "--curvatures 0: allowed 1..=64"),
         (&["--size", "0"], "--size 0"),

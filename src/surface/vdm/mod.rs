@@ -96,6 +96,12 @@ use crate::surface::{AddressMode, BitDepth, HeightMap};
 pub const VDM_VERSION: u32 = 1;
 /// The largest number of eigen-functions (four RGBA16F layers).
 pub const MAX_K: u32 = 16;
+/// The deepest slab a table may have, `S` in texels: a ray crosses about
+/// `S tan θ` cells, so the build's time grows with it (`vdm build
+/// --texel-size 1e-308` ran for over 400 s on a 16x16 table before this
+/// bound). 64 times the renderer's own limit of 16.
+pub const MAX_SCALE_TEXELS: f64 = 1024.0;
+
 /// The largest table, in entries (1 GiB of f32 while it is built).
 pub const MAX_ENTRIES: u64 = 1 << 28;
 /// Oversampling columns and power iterations of the randomised SVD.
@@ -340,6 +346,16 @@ impl VdmParams {
             ));
         }
         positive("world_per_texel", self.world_per_texel)?;
+        let depth = self.scale_texels();
+        if !(depth.is_finite() && depth <= MAX_SCALE_TEXELS) {
+            return Err(invalid(
+                "S (height_scale / world_per_texel)",
+                format!("{depth:e} texels"),
+                &format!(
+                    "at most {MAX_SCALE_TEXELS} texels (the slab's depth in texels of the table's grid; lower the height scale or raise the texel size)"
+                ),
+            ));
+        }
         let count = |key: &str, v: u32, hi: u32| {
             if (1..=hi).contains(&v) {
                 Ok(())
