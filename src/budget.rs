@@ -17,6 +17,7 @@
 //! map precompute, default [`DEFAULT_WORK_SECONDS`]).
 
 use crate::error::UserFault;
+pub use crate::io::show_bytes;
 use crate::scene::desc::{LoadedScene, SceneError};
 use crate::surface::generators::GeneratorDesc;
 use std::path::PathBuf;
@@ -178,25 +179,6 @@ impl UserFault for BudgetError {
     }
 }
 
-/// `bytes` in the largest binary unit that keeps it at least 1, with three
-/// significant digits (`1.50 GiB`).
-pub fn show_bytes(bytes: u64) -> String {
-    const UNITS: [&str; 5] = ["bytes", "KiB", "MiB", "GiB", "TiB"];
-    let mut v = bytes as f64;
-    let mut u = 0;
-    while v >= 1024.0 && u + 1 < UNITS.len() {
-        v /= 1024.0;
-        u += 1;
-    }
-    if u == 0 {
-        format!("{bytes} bytes")
-    } else {
-        format!("{v:.3} {}", UNITS[u])
-            .replace(".000 ", " ")
-            .to_string()
-    }
-}
-
 /// Parses a memory size: a whole number of bytes, or one with a `K`, `M`,
 /// `G` or `T` suffix (powers of 1024; `KiB`, `MB`, ... are read alike).
 pub fn parse_bytes(text: &str) -> Option<u64> {
@@ -330,33 +312,19 @@ impl Estimate {
         let desc = &scene.desc;
         let px = pixels(desc.image.size);
         let [w, h] = desc.image.size;
-        if work.render {
-            e.add(
-                format!("frame targets {w}x{h}"),
-                px.saturating_mul(RENDER_BYTES_PER_PIXEL),
-                0.0,
-            );
-        }
-        if work.analysis {
-            e.add(
-                format!("analysis targets {w}x{h}"),
-                px.saturating_mul(ANALYSIS_BYTES_PER_PIXEL),
-                0.0,
-            );
-        }
-        if work.truth {
-            e.add(
-                format!("ground truth {w}x{h}"),
-                px.saturating_mul(TRUTH_BYTES_PER_PIXEL),
-                0.0,
-            );
-        }
-        if work.metrics {
-            e.add(
-                format!("metrics {w}x{h}"),
-                px.saturating_mul(METRICS_BYTES_PER_PIXEL),
-                0.0,
-            );
+        for (on, what, bytes_per_pixel) in [
+            (work.render, "frame targets", RENDER_BYTES_PER_PIXEL),
+            (work.analysis, "analysis targets", ANALYSIS_BYTES_PER_PIXEL),
+            (work.truth, "ground truth", TRUTH_BYTES_PER_PIXEL),
+            (work.metrics, "metrics", METRICS_BYTES_PER_PIXEL),
+        ] {
+            if on {
+                e.add(
+                    format!("{what} {w}x{h}"),
+                    px.saturating_mul(bytes_per_pixel),
+                    0.0,
+                );
+            }
         }
         if work.render {
             e.meshes(scene)?;

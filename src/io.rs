@@ -234,6 +234,25 @@ pub const DEFAULT_MAX_INPUT_BYTES: u64 = 512 << 20;
 /// The environment variable that raises (or lowers) [`max_input_bytes`].
 pub const MAX_INPUT_BYTES_VAR: &str = "ASPERITY_MAX_INPUT_BYTES";
 
+/// `bytes` in the largest binary unit that keeps it at least 1, with three
+/// significant digits (`1.50 GiB`).
+pub fn show_bytes(bytes: u64) -> String {
+    const UNITS: [&str; 5] = ["bytes", "KiB", "MiB", "GiB", "TiB"];
+    let mut v = bytes as f64;
+    let mut u = 0;
+    while v >= 1024.0 && u + 1 < UNITS.len() {
+        v /= 1024.0;
+        u += 1;
+    }
+    if u == 0 {
+        format!("{bytes} bytes")
+    } else {
+        format!("{v:.3} {}", UNITS[u])
+            .replace(".000 ", " ")
+            .to_string()
+    }
+}
+
 /// The size limit of binary inputs (height, normal and albedo maps, VDM
 /// tables): `ASPERITY_MAX_INPUT_BYTES` (bytes) when it is a whole number,
 /// else [`DEFAULT_MAX_INPUT_BYTES`]. Text inputs (scenes, sweeps) have

@@ -3,36 +3,15 @@
 //! the key (with `:LINE` where the TOML has one) and what is allowed, no
 //! panic, and the previous output file left byte-identical.
 
+mod support;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 const BIN: &str = env!("CARGO_BIN_EXE_asperity");
 
-/// Bytes the output file holds before each run; they must survive it.
-const PREVIOUS: &[u8] = b"\x89PNG\r\n\x1a\nprevious output, must be left untouched";
-
-/// A small valid scene; tests edit one line of it.
-const GOOD: &str = r#"[image]
-size = [32, 32]
-
-[camera]
-kind = "orbit"
-elevation_deg = 45
-distance = 2.6
-
-[[lights]]
-kind = "directional"
-direction = [0.5, 0.8, 0.3]
-
-[materials.m]
-technique = "normal"
-height = { kind = "bricks", size = 64, columns = 4, rows = 8 }
-height_scale = 0.04
-
-[[objects]]
-surface = { kind = "plane", size = [2.0, 2.0] }
-material = "m"
-"#;
+const PREVIOUS: &[u8] = support::PREVIOUS_OUTPUT;
+const GOOD: &str = support::SMALL_SCENE;
 
 /// `GOOD` with `from` (which must occur exactly once) replaced by `to`.
 fn with(from: &str, to: &str) -> String {
@@ -49,12 +28,7 @@ fn corpus(name: &str) -> Vec<u8> {
 
 /// A fresh scratch folder for one test.
 fn scratch(test: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("bad_input")
-        .join(test);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    support::scratch(&format!("bad_input/{test}"))
 }
 
 /// Writes `scene` as `<test>.toml` (and `files` beside it) into a scratch

@@ -4,38 +4,18 @@
 //! the estimate and the limit, with the child's peak RSS (`wait4`) and time
 //! measured; and the cost model is checked against what a run really takes.
 
+mod support;
+
 use asperity::budget::{Estimate, Work};
 use std::ffi::OsStr;
 use std::io::Read;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::Instant;
 
 const BIN: &str = env!("CARGO_BIN_EXE_asperity");
-const PREVIOUS: &[u8] = b"\x89PNG\r\n\x1a\nprevious output, must be left untouched";
-
-/// A small valid scene; tests edit it.
-const GOOD: &str = r#"[image]
-size = [32, 32]
-
-[camera]
-kind = "orbit"
-elevation_deg = 45
-distance = 2.6
-
-[[lights]]
-kind = "directional"
-direction = [0.5, 0.8, 0.3]
-
-[materials.m]
-technique = "normal"
-height = { kind = "bricks", size = 64, columns = 4, rows = 8 }
-height_scale = 0.04
-
-[[objects]]
-surface = { kind = "plane", size = [2.0, 2.0] }
-material = "m"
-"#;
+const PREVIOUS: &[u8] = support::PREVIOUS_OUTPUT;
+const GOOD: &str = support::SMALL_SCENE;
 
 struct Run {
     code: Option<i32>,
@@ -90,12 +70,7 @@ fn run(args: &[&OsStr], env: &[(&str, &str)]) -> Run {
 }
 
 fn scratch(test: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("budget")
-        .join(test);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    support::scratch(&format!("budget/{test}"))
 }
 
 /// Writes `scene` (and `files`) to a scratch folder, runs `command` on it

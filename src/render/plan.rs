@@ -1420,7 +1420,7 @@ impl Plan {
     /// largest device-local heap. The analysis targets are counted (the
     /// worst case of the offscreen path).
     fn check_device_memory(&self, scene: &LoadedScene) -> Result<(), RenderError> {
-        use crate::budget::show_bytes;
+        use crate::io::show_bytes;
         let d = &self.device;
         let [w, h] = self.image;
         let targets = self.targets(true);

@@ -204,3 +204,30 @@ pub fn truth(scene: &LoadedScene, cache: &Path, shadows: bool) -> GroundTruth {
     )
     .unwrap_or_else(|e| panic!("{}: {e}", scene.file.display()))
 }
+
+/// Bytes the output file holds before each run; they must survive it.
+pub const PREVIOUS_OUTPUT: &[u8] = b"\x89PNG\r\n\x1a\nprevious output, must be left untouched";
+
+/// A small valid scene (bricks under normal mapping on a plane); tests
+/// edit one line of it.
+pub const SMALL_SCENE: &str = r#"[image]
+size = [32, 32]
+
+[camera]
+kind = "orbit"
+elevation_deg = 45
+distance = 2.6
+
+[[lights]]
+kind = "directional"
+direction = [0.5, 0.8, 0.3]
+
+[materials.m]
+technique = "normal"
+height = { kind = "bricks", size = 64, columns = 4, rows = 8 }
+height_scale = 0.04
+
+[[objects]]
+surface = { kind = "plane", size = [2.0, 2.0] }
+material = "m"
+"#;
