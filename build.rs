@@ -28,6 +28,15 @@
 //! With the feature `shaderc-from-source` shaderc-sys builds a real combined
 //! archive from source and nothing is added here.
 //!
+//! # The compiler's identity
+//!
+//! `ASPERITY_SHADERC_ID` (a `rustc-env` the library reads with `env!`) names
+//! the shaderc build the library links: on the Debian route each archive
+//! with its size and modification time (and each is a rerun trigger, so an
+//! upgraded glslang rebuilds the library and changes the id); otherwise
+//! which route. It is part of every key of the on-disk SPIR-V cache
+//! (`src/shader/disk.rs`), so another compiler never reuses a module.
+//!
 //! # Embedding
 //!
 //! Every file under `glsl/` becomes one entry of a generated table,
@@ -57,11 +66,15 @@ fn main() {
 fn link_shaderc() {
     println!("cargo:rerun-if-env-changed=ASPERITY_GLSLANG_LIB_DIR");
     if std::env::var_os("CARGO_FEATURE_SHADERC_FROM_SOURCE").is_some() {
+        println!("cargo:rustc-env=ASPERITY_SHADERC_ID=shaderc-sys 0.10 built from source");
         return;
     }
     if std::env::var("CARGO_CFG_TARGET_OS").as_deref() != Ok("linux") {
         // The Debian route is Linux only; elsewhere shaderc-sys finds a
         // shaderc of its own (a Vulkan SDK, or the source build).
+        let id = std::env::var("SHADERC_LIB_DIR").unwrap_or_else(|_| "system".into());
+        println!("cargo:rerun-if-env-changed=SHADERC_LIB_DIR");
+        println!("cargo:rustc-env=ASPERITY_SHADERC_ID=shaderc-sys 0.10 from {id}");
         return;
     }
     let arch = std::env::var("CARGO_CFG_TARGET_ARCH").unwrap_or_else(|_| "x86_64".into());
@@ -83,6 +96,19 @@ fn link_shaderc() {
             missing.join(", ")
         );
     }
+    let mut id = format!("debian archives in {dir}:");
+    for (_, lib) in DEBIAN_ARCHIVES {
+        let path = format!("{dir}/lib{lib}.a");
+        println!("cargo:rerun-if-changed={path}");
+        let meta = std::fs::metadata(&path).unwrap_or_else(|e| panic!("cannot stat {path}: {e}"));
+        let mtime = meta
+            .modified()
+            .ok()
+            .and_then(|m| m.duration_since(std::time::UNIX_EPOCH).ok())
+            .map_or(0, |d| d.as_secs());
+        id.push_str(&format!(" lib{lib}.a {} bytes mtime {mtime};", meta.len()));
+    }
+    println!("cargo:rustc-env=ASPERITY_SHADERC_ID={id}");
     println!("cargo:rustc-link-search=native={dir}");
     for (modifiers, lib) in DEBIAN_ARCHIVES {
         println!("cargo:rustc-link-lib=static:{modifiers}={lib}");

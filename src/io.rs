@@ -13,8 +13,6 @@ use sha2::{Digest, Sha256};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
-/// The cache folder: `ASPERITY_CACHE_DIR`, else `out/cache`. The ground
-/// truth keeps its files here, the VDM tables in `vdm/` below it.
 /// The `log` target of progress records. A computation the caller asked for
 /// progress (a `progress: true` option) logs them at `Info` on this target:
 /// a line ([`progress_line`]), or a counter ([`progress_count`]) whose
@@ -32,8 +30,9 @@ pub fn progress_count(what: &str, done: usize, total: usize, unit: &str) {
     log::info!(target: PROGRESS_TARGET, done = done, total = total; "{what}: {done}/{total} {unit}");
 }
 
-/// Root of the on-disk caches (ground truths here, VDM tables under `vdm/`): `$ASPERITY_CACHE_DIR`,
-/// else `out/cache` relative to the working directory.
+/// Root of the on-disk caches (ground truths here, VDM tables under `vdm/`,
+/// compiled shaders and pipeline caches under `shaders/`):
+/// `$ASPERITY_CACHE_DIR`, else `out/cache` relative to the working directory.
 pub fn default_cache_dir() -> PathBuf {
     std::env::var_os("ASPERITY_CACHE_DIR")
         .map(PathBuf::from)
@@ -168,11 +167,28 @@ impl ContentHash {
 
     /// The key: the first 8 bytes of the SHA-256 digest, little-endian.
     pub fn finish(self) -> ContentKey {
-        let digest = self.0.finalize();
-        let mut first = [0u8; 8];
-        first.copy_from_slice(&digest[..8]);
-        ContentKey(u64::from_le_bytes(first))
+        key_of(&self.digest())
     }
+
+    /// The whole SHA-256 digest, for a cache entry that stores what its
+    /// key stands for (the file name carries [`key_of`] it).
+    pub fn digest(self) -> [u8; 32] {
+        self.0.finalize().into()
+    }
+}
+
+/// The [`ContentKey`] of a full digest: its first 8 bytes, little-endian.
+pub fn key_of(digest: &[u8; 32]) -> ContentKey {
+    let mut first = [0u8; 8];
+    first.copy_from_slice(&digest[..8]);
+    ContentKey(u64::from_le_bytes(first))
+}
+
+/// The SHA-256 digest of `bytes`.
+pub fn sha256(bytes: &[u8]) -> [u8; 32] {
+    let mut h = ContentHash::new();
+    h.write(bytes);
+    h.digest()
 }
 
 /// The default limit of [`max_input_bytes`]: 512 MiB, more than any PNG

@@ -30,6 +30,11 @@ struct Cli {
     /// Enable the Vulkan validation layer; any validation error fails the command.
     #[arg(long, global = true)]
     validation: bool,
+    /// Neither read nor write the shader cache (compiled SPIR-V and the
+    /// pipeline cache in ASPERITY_CACHE_DIR/shaders); also
+    /// ASPERITY_NO_SHADER_CACHE=1.
+    #[arg(long, global = true)]
+    no_shader_cache: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -171,7 +176,8 @@ enum Command {
         #[command(subcommand)]
         command: VdmCommand,
     },
-    /// The on-disk caches (ground truth, VDM tables): list or empty them.
+    /// The on-disk caches (ground truth, VDM tables, compiled shaders and
+    /// pipeline caches): list or empty them.
     Cache {
         #[command(subcommand)]
         command: CacheCommand,
@@ -405,20 +411,34 @@ fn check_output_dir(
     )
 }
 
+/// The variable that turns the shader cache off as `--no-shader-cache` does
+/// (any value but empty or `0`).
+const NO_SHADER_CACHE_VAR: &str = "ASPERITY_NO_SHADER_CACHE";
+
+/// Whether the shader cache is on: neither `--no-shader-cache` nor
+/// `ASPERITY_NO_SHADER_CACHE` says otherwise.
+fn shader_cache_on(cli: &Cli) -> bool {
+    let env_off = std::env::var_os(NO_SHADER_CACHE_VAR).is_some_and(|v| !v.is_empty() && v != "0");
+    !cli.no_shader_cache && !env_off
+}
+
 /// The renderer every command uses: the embedded shaders (or
-/// `ASPERITY_GLSL_DIR`'s), VDM tables cached on disk.
-fn cli_renderer(ctx: &Context) -> anyhow::Result<asperity::render::renderer::Renderer> {
+/// `ASPERITY_GLSL_DIR`'s), VDM tables cached on disk, and compiled shaders
+/// and the pipeline cache too unless the shader cache is off.
+fn cli_renderer(cli: &Cli, ctx: &Context) -> anyhow::Result<asperity::render::renderer::Renderer> {
     Ok(
         asperity::render::renderer::Renderer::new(ctx.clone(), ShaderCompiler::from_env()?)
-            .with_vdm_cache(Some(asperity::surface::vdm::default_cache_dir())),
+            .with_vdm_cache(Some(asperity::surface::vdm::default_cache_dir()))
+            .with_shader_cache(shader_cache_on(cli).then(asperity::shader::default_cache_dir)),
     )
 }
 
-/// The cache folders: the ground truth's, then the VDM tables'.
-fn cache_dirs() -> [PathBuf; 2] {
+/// The cache folders: the ground truth's, the VDM tables', the shaders'.
+fn cache_dirs() -> [PathBuf; 3] {
     [
         asperity::io::default_cache_dir(),
         asperity::surface::vdm::default_cache_dir(),
+        asperity::shader::default_cache_dir(),
     ]
 }
 
@@ -528,7 +548,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             }
             check_budget(&loaded, asperity::budget::Work::MEASURE)?;
             let ctx = context(cli)?;
-            let renderer = cli_renderer(&ctx)?;
+            let renderer = cli_renderer(cli, &ctx)?;
             let truth = truth_options(*shadows, *exact_normals, *no_cache);
             let mut acc = asperity::accuracy::measure(
                 &renderer,
@@ -600,7 +620,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             check_outputs(&[output], &loaded.input_files())?;
             let estimate = check_budget(&loaded, asperity::budget::Work::RENDER)?;
             let ctx = context(cli)?;
-            let renderer = cli_renderer(&ctx)?;
+            let renderer = cli_renderer(cli, &ctx)?;
             let out = renderer.render(&loaded, &options).map_err(user)?;
             for w in &out.plan.warnings {
                 eprintln!("warning: {w}");
@@ -658,7 +678,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 &inputs,
             )?;
             let ctx = context(cli)?;
-            let renderer = cli_renderer(&ctx)?;
+            let renderer = cli_renderer(cli, &ctx)?;
             let report =
                 asperity::gallery::render_gallery(&renderer, &scenes, output).map_err(user)?;
             println!(
@@ -712,7 +732,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             // Off unless asked for: the layer's cost would be in every
             // timing. meta.json records which it was.
             let ctx = context(cli)?;
-            let renderer = cli_renderer(&ctx)?;
+            let renderer = cli_renderer(cli, &ctx)?;
             let summary = asperity::bench::run(
                 &renderer,
                 &sweep,

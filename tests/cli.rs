@@ -69,10 +69,12 @@ fn stale_cache_temps_are_swept_on_start_up_and_cache_clean_empties_the_caches() 
     let _ = std::fs::remove_dir_all(&dir);
     let cache = dir.join("cache");
     std::fs::create_dir_all(cache.join("vdm")).unwrap();
+    std::fs::create_dir_all(cache.join("shaders")).unwrap();
     let old = std::time::SystemTime::now() - std::time::Duration::from_secs(3600);
     let stale = [
         cache.join(".00ff.truth.tmp4242"),
         cache.join("vdm/.00ff.vdm.tmp4242"),
+        cache.join("shaders/.00ff.spv.tmp4242"),
     ];
     for p in &stale {
         let f = std::fs::File::create(p).unwrap();
@@ -84,6 +86,7 @@ fn stale_cache_temps_are_swept_on_start_up_and_cache_clean_empties_the_caches() 
     std::fs::write(&fresh, b"in progress").unwrap();
     let entry = cache.join("00aa.truth");
     std::fs::write(&entry, b"entry").unwrap();
+    std::fs::write(cache.join("shaders/00aa.spv"), b"spirv").unwrap();
     let entry_mtime = {
         let f = std::fs::File::options().write(true).open(&entry).unwrap();
         f.set_modified(old).unwrap();
@@ -113,6 +116,7 @@ fn stale_cache_temps_are_swept_on_start_up_and_cache_clean_empties_the_caches() 
         [
             format!("{}: 2 files, 16 bytes", cache.display()),
             format!("{}: 0 files, 0 bytes", cache.join("vdm").display()),
+            format!("{}: 1 files, 5 bytes", cache.join("shaders").display()),
         ],
         "{out}"
     );
@@ -120,6 +124,13 @@ fn stale_cache_temps_are_swept_on_start_up_and_cache_clean_empties_the_caches() 
     assert_eq!(code, 0, "{err}");
     assert!(
         out.starts_with(&format!("{}: removed 2 files, 16 bytes\n", cache.display())),
+        "{out}"
+    );
+    assert!(
+        out.ends_with(&format!(
+            "{}: removed 1 files, 5 bytes\n",
+            cache.join("shaders").display()
+        )),
         "{out}"
     );
     let (_, out, _) = with_cache(&cache, &["cache".as_ref(), "info".as_ref()]);
@@ -204,4 +215,202 @@ fn a_copied_binary_renders_from_a_folder_outside_the_source_tree() {
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("ASPERITY_LOG=loud: not a level"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `--validation render` of bricks-plane with pom at 64x64 and `--explain`,
+/// caches under `cache` (Mesa's in its own folder beside it): stdout and
+/// the PNG's bytes; fails the test on a non-zero exit.
+fn render_pom(cache: &std::path::Path, extra: &[&str]) -> (String, Vec<u8>) {
+    let scene =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/bricks-plane.toml");
+    let png = cache.with_extension("png");
+    let _ = std::fs::remove_file(&png);
+    let mut args: Vec<&std::ffi::OsStr> = vec!["--validation".as_ref(), "render".as_ref()];
+    args.push(scene.as_os_str());
+    for a in ["--technique", "pom", "--size", "64x64", "--explain", "-o"] {
+        args.push(a.as_ref());
+    }
+    args.push(png.as_os_str());
+    args.extend(extra.iter().map(|a| std::ffi::OsStr::new(*a)));
+    let mesa = cache.with_extension("mesa");
+    let (code, out, err) = run(Command::new(env!("CARGO_BIN_EXE_asperity"))
+        .env("ASPERITY_CACHE_DIR", cache)
+        .env("MESA_SHADER_CACHE_DIR", mesa)
+        .env("LP_NUM_THREADS", "2")
+        .env_remove("ASPERITY_GLSL_DIR")
+        .env_remove("ASPERITY_NO_SHADER_CACHE")
+        .args(args));
+    assert_eq!(code, 0, "{out}\n{err}");
+    (out, std::fs::read(&png).unwrap())
+}
+
+/// pom's two stages as the renderer compiles them for bricks-plane's
+/// 256-texel map (mask addressing).
+const POM_STAGES: [&str; 2] = ["pom/main.vert", "pom/main.frag"];
+const POM_DEFINES: [(&str, &str); 1] = [("ASP_POW2_MAPS", "1")];
+
+/// The `shaders:` lines of an `--explain` for pom's stages.
+fn shader_lines(out: &str) -> Vec<String> {
+    POM_STAGES
+        .iter()
+        .map(|s| {
+            let prefix = format!("    {s} ASP_POW2_MAPS=1: ");
+            out.lines()
+                .find_map(|l| l.strip_prefix(&prefix))
+                .unwrap_or_else(|| panic!("no line for {s} in\n{out}"))
+                .to_string()
+        })
+        .collect()
+}
+
+fn shader_cache_scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join("cache")
+}
+
+/// The cache's entry for each of pom's stages (the compiler finds the
+/// file name from the same key the binary used).
+fn pom_entries(cache: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let sc = asperity::shader::ShaderCompiler::embedded()
+        .unwrap()
+        .with_disk_cache(Some(cache.join("shaders")));
+    POM_STAGES
+        .iter()
+        .map(|s| sc.disk_entry(s, &POM_DEFINES).unwrap())
+        .collect()
+}
+
+#[test]
+fn a_second_process_takes_its_shaders_from_the_cache_and_renders_the_same_bytes() {
+    let cache = shader_cache_scratch("shader-cache-second");
+    let (first, image) = render_pom(&cache, &[]);
+    assert_eq!(shader_lines(&first), ["compiled", "compiled"], "{first}");
+    assert!(first.contains("pipeline cache: started empty"), "{first}");
+    let entries = pom_entries(&cache);
+    // The cached words are shaderc's, byte for byte.
+    let fresh = asperity::shader::ShaderCompiler::embedded().unwrap();
+    for (stage, file) in POM_STAGES.iter().zip(&entries) {
+        let words = fresh.compile("pom", stage, &POM_DEFINES).unwrap().spirv;
+        let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+        let stored = std::fs::read(file).unwrap();
+        assert!(stored.ends_with(&bytes), "{}", file.display());
+        // The header's SPIR-V length (bytes 76..80) is the module's.
+        assert_eq!(stored[76..80], (bytes.len() as u32).to_le_bytes());
+    }
+    let pipelines: Vec<_> = std::fs::read_dir(cache.join("shaders"))
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".pipelines"))
+        .collect();
+    assert_eq!(pipelines.len(), 1, "one pipeline cache file per device");
+
+    let (second, again) = render_pom(&cache, &[]);
+    assert_eq!(
+        shader_lines(&second),
+        ["from the shader cache", "from the shader cache"],
+        "{second}"
+    );
+    assert!(!second.contains("    compile "), "{second}");
+    assert!(second.contains("pipeline cache: started from"), "{second}");
+    assert_eq!(again, image, "the cached SPIR-V renders the same bytes");
+
+    // Off: compiled again, the same bytes, the cache untouched.
+    let listing = |dir: &std::path::Path| {
+        let mut v: Vec<_> = std::fs::read_dir(dir)
+            .unwrap()
+            .flatten()
+            .map(|e| (e.file_name(), std::fs::read(e.path()).unwrap()))
+            .collect();
+        v.sort();
+        v
+    };
+    let before = listing(&cache.join("shaders"));
+    let (off, uncached) = render_pom(&cache, &["--no-shader-cache"]);
+    assert_eq!(shader_lines(&off), ["compiled", "compiled"], "{off}");
+    assert!(!off.contains("pipeline cache: started"), "{off}");
+    assert_eq!(uncached, image);
+    assert_eq!(listing(&cache.join("shaders")), before);
+}
+
+#[test]
+fn a_damaged_shader_file_is_compiled_again_and_replaced_with_the_same_image() {
+    let cache = shader_cache_scratch("shader-cache-damaged");
+    let (_, image) = render_pom(&cache, &[]);
+    let entries = pom_entries(&cache);
+    let good: Vec<Vec<u8>> = entries.iter().map(|f| std::fs::read(f).unwrap()).collect();
+    // The vertex stage's file cut short, the fragment stage's with a
+    // foreign magic number.
+    std::fs::write(&entries[0], &good[0][..good[0].len() / 2]).unwrap();
+    let mut wrong = good[1].clone();
+    wrong[..4].copy_from_slice(&0x0302_2307u32.to_le_bytes());
+    std::fs::write(&entries[1], &wrong).unwrap();
+    let (out, again) = render_pom(&cache, &[]);
+    let lines = shader_lines(&out);
+    assert!(
+        lines[0].starts_with("compiled (the shader cache's file was refused: ")
+            && lines[0].contains("truncated")
+            && lines[0].ends_with("; replaced)"),
+        "{out}"
+    );
+    assert!(
+        lines[1].contains("bad magic") && lines[1].ends_with("; replaced)"),
+        "{out}"
+    );
+    assert_eq!(again, image);
+    for (file, good) in entries.iter().zip(&good) {
+        assert_eq!(
+            &std::fs::read(file).unwrap(),
+            good,
+            "{} replaced",
+            file.display()
+        );
+    }
+    let (out, third) = render_pom(&cache, &[]);
+    assert_eq!(
+        shader_lines(&out),
+        ["from the shader cache", "from the shader cache"],
+        "{out}"
+    );
+    assert_eq!(third, image);
+}
+
+#[test]
+fn a_pipeline_cache_file_of_another_device_or_damaged_is_ignored_and_replaced() {
+    let cache = shader_cache_scratch("pipeline-cache-foreign");
+    let (_, image) = render_pom(&cache, &[]);
+    let file = std::fs::read_dir(cache.join("shaders"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.extension().is_some_and(|e| e == "pipelines"))
+        .expect("a pipeline cache file");
+    let good = std::fs::read(&file).unwrap();
+    let data = asperity::gpu::decode_pipeline_cache_file(&good)
+        .unwrap()
+        .to_vec();
+    // VkPipelineCacheHeaderVersionOne: size, version, vendorID (bytes 8..12),
+    // deviceID (12..16), pipelineCacheUUID (16..32).
+    for (at, what) in [(8, "vendor"), (12, "device"), (20, "uuid")] {
+        let mut foreign = data.clone();
+        foreign[at] ^= 0x5a;
+        std::fs::write(&file, asperity::gpu::encode_pipeline_cache_file(&foreign)).unwrap();
+        let (out, again) = render_pom(&cache, &[]);
+        assert!(
+            out.contains("ignored (made on another device or driver"),
+            "{what}: {out}"
+        );
+        assert!(out.contains("; saved "), "{what}: {out}");
+        assert_eq!(again, image, "{what}");
+        assert_eq!(std::fs::read(&file).unwrap(), good, "{what}: replaced");
+    }
+    // A damaged file (its checksum fails) never reaches the driver.
+    let mut damaged = good.clone();
+    *damaged.last_mut().unwrap() ^= 1;
+    std::fs::write(&file, &damaged).unwrap();
+    let (out, again) = render_pom(&cache, &[]);
+    assert!(out.contains("checksum does not match"), "{out}");
+    assert_eq!(again, image);
+    assert_eq!(std::fs::read(&file).unwrap(), good);
 }

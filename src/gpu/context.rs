@@ -136,6 +136,10 @@ pub struct AdapterInfo {
     pub driver_info: String,
     /// The device's Vulkan API version, `major.minor.patch`.
     pub api_version: String,
+    /// What a `VkPipelineCache`'s data must carry in its header to be this
+    /// device's, and what names its file on disk
+    /// ([`crate::gpu::DevicePipelineCache`]).
+    pub cache_identity: CacheIdentity,
     /// Whether the driver is Mesa's lavapipe (llvmpipe), the CPU rasteriser: timings there are not
     /// GPU timings.
     pub is_lavapipe: bool,
@@ -173,6 +177,25 @@ pub struct AdapterInfo {
     /// Whether asperity created (and will destroy) the instance and device; false for an
     /// [`ExternalDevice`].
     pub owns_device: bool,
+}
+
+/// The device's identity as pipeline caches see it: the fields of
+/// `VkPhysicalDeviceProperties` a `VkPipelineCacheHeaderVersionOne` holds,
+/// and the driver's id and version, which key the cache file.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct CacheIdentity {
+    /// `vendorID`.
+    pub vendor_id: u32,
+    /// `deviceID`.
+    pub device_id: u32,
+    /// `pipelineCacheUUID`, as 32 hex digits.
+    pub pipeline_cache_uuid: String,
+    /// `driverVersion` (its encoding is the vendor's).
+    pub driver_version: u32,
+    /// `VkPhysicalDeviceDriverProperties::driverID` (e.g. 13, `MESA_LLVMPIPE`).
+    pub driver_id: i32,
+    #[serde(skip)]
+    pub(crate) uuid: [u8; vk::UUID_SIZE],
 }
 
 /// A device created by someone else (a host engine), handed to asperity.
@@ -406,6 +429,19 @@ unsafe fn adapter_info(
         name: c.name,
         device_type: device_type_name(c.device_type).to_string(),
         api_version: version_string(c.props.api_version),
+        cache_identity: CacheIdentity {
+            vendor_id: c.props.vendor_id,
+            device_id: c.props.device_id,
+            pipeline_cache_uuid: c
+                .props
+                .pipeline_cache_uuid
+                .iter()
+                .map(|b| format!("{b:02x}"))
+                .collect(),
+            driver_version: c.props.driver_version,
+            driver_id: driver.driver_id.as_raw(),
+            uuid: c.props.pipeline_cache_uuid,
+        },
         chosen_because,
         candidates,
         features,

@@ -25,13 +25,14 @@ mod context;
 mod map;
 mod memory;
 mod pipeline;
+mod pipeline_cache;
 mod query;
 mod validation;
 
 pub use commands::{ClearValue, Commands, RenderTarget, RenderingDesc};
 pub use context::{
-    AdapterInfo, Context, ContextDesc, ExternalDevice, FAULT_ENV, REQUIRED_DEVICE_EXTENSIONS,
-    RequiredFeatures, parse_fault,
+    AdapterInfo, CacheIdentity, Context, ContextDesc, ExternalDevice, FAULT_ENV,
+    REQUIRED_DEVICE_EXTENSIONS, RequiredFeatures, parse_fault,
 };
 pub use map::{Format, ImageLayout};
 pub use memory::{
@@ -43,6 +44,11 @@ pub use pipeline::{
     DepthDesc, DescriptorPool, DescriptorSet, DescriptorWrite, FrontFace, GraphicsPipeline,
     GraphicsPipelineDesc, PolygonMode, PushConstantRange, SetLayoutBinding, SetLayoutDesc,
     ShaderStage, ShaderStageDesc, SpecConstant, Topology, VertexAttribute, VertexLayout,
+};
+pub use pipeline_cache::{
+    CacheStart, DevicePipelineCache, VK_HEADER_BYTES, check_header,
+    decode_file as decode_pipeline_cache_file, encode_file as encode_pipeline_cache_file,
+    file_name as pipeline_cache_file_name,
 };
 pub use query::{PIPELINE_STATISTICS_NAMES, PipelineStatisticsPool, TimestampPool};
 pub use validation::ValidationReport;

@@ -8,6 +8,7 @@
 use super::context::DeviceShared;
 use super::map::Format;
 use super::memory::{Buffer, Image, Sampler};
+use super::pipeline_cache::DevicePipelineCache;
 use super::{Context, GpuError, GpuResult, vk_err};
 use ash::vk;
 use std::sync::Arc;
@@ -484,6 +485,23 @@ impl GraphicsPipeline {
     /// control points, or a bad push-constant size; otherwise a Vulkan error from layout, module or
     /// pipeline creation.
     pub fn new(ctx: &Context, desc: &GraphicsPipelineDesc) -> GpuResult<GraphicsPipeline> {
+        GraphicsPipeline::with_cache(ctx, desc, None)
+    }
+
+    /// [`GraphicsPipeline::new`] through `cache` (a `VkPipelineCache` of the
+    /// same device; one of another device is refused).
+    pub fn with_cache(
+        ctx: &Context,
+        desc: &GraphicsPipelineDesc,
+        cache: Option<&DevicePipelineCache>,
+    ) -> GpuResult<GraphicsPipeline> {
+        if cache.is_some_and(|c| !c.is_for(ctx)) {
+            return Err(GpuError::Invalid(format!(
+                "pipeline '{}': the pipeline cache belongs to another device",
+                desc.name
+            )));
+        }
+        let cache = cache.map_or(vk::PipelineCache::null(), |c| c.raw);
         let samples = sample_count(desc.samples)?;
         let device = ctx.device();
         let has_tess = desc
@@ -637,8 +655,7 @@ impl GraphicsPipeline {
         if has_tess {
             info = info.tessellation_state(&tessellation);
         }
-        let result =
-            unsafe { device.create_graphics_pipelines(vk::PipelineCache::null(), &[info], None) };
+        let result = unsafe { device.create_graphics_pipelines(cache, &[info], None) };
         drop(mods);
         match result {
             Ok(p) => Ok(GraphicsPipeline {

@@ -1,18 +1,21 @@
 //! Pipelines from the plan's [`Variant`]s, cached per renderer across
-//! renders (the SPIR-V is cached per process by the shader compiler), the
-//! shared set layouts, and the encode pass's pipeline.
+//! renders (the SPIR-V is cached per process by the shader compiler, and on
+//! disk when the renderer has a shader cache) and built through the
+//! renderer's `VkPipelineCache` ([`DevicePipelineCache`]), the shared set
+//! layouts, and the encode pass's pipeline.
 
 use crate::gpu::{
-    BindingKind, BlendMode, CompareOp, Context, CullMode, DepthBias, DepthDesc, Format, FrontFace,
-    GraphicsPipeline, GraphicsPipelineDesc, PolygonMode, SetLayoutBinding, SetLayoutDesc,
-    ShaderStage, ShaderStageDesc, SpecConstant, Topology, VertexAttribute, VertexLayout,
+    BindingKind, BlendMode, CacheStart, CompareOp, Context, CullMode, DepthBias, DepthDesc,
+    DevicePipelineCache, Format, FrontFace, GraphicsPipeline, GraphicsPipelineDesc, PolygonMode,
+    SetLayoutBinding, SetLayoutDesc, ShaderStage, ShaderStageDesc, SpecConstant, Topology,
+    VertexAttribute, VertexLayout,
 };
 use crate::render::derived;
 use crate::render::plan::Variant;
 use crate::render::renderer::{COLOR_FORMAT, RenderError};
 use crate::render::report::RenderReport;
 use crate::scene::mesh::Vertex;
-use crate::shader::ShaderCompiler;
+use crate::shader::{ShaderCompiler, ShaderOrigin};
 use crate::technique::{self, AccumulationFormat, PassBlend, PassDepth, PassTarget};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -103,15 +106,19 @@ pub fn accumulation_format(f: AccumulationFormat) -> Format {
     }
 }
 
-/// The pipelines a renderer has built, by variant.
+/// The pipelines a renderer has built, by variant, and the
+/// `VkPipelineCache` they are built through.
 #[derive(Default)]
 pub struct PipelineCache {
     graphics: Mutex<HashMap<Variant, Arc<GraphicsPipeline>>>,
     encode: Mutex<Option<Arc<GraphicsPipeline>>>,
+    /// `None`: pipelines are built without a `VkPipelineCache`.
+    device: Option<DevicePipelineCache>,
 }
 
-/// Compiles `file` for technique `name` with `defines`, recording a cache
-/// miss in `report`.
+/// Compiles `file` for technique `name` with `defines`, recording in
+/// `report` where the SPIR-V came from (nothing for this compiler's memory
+/// cache).
 fn compile(
     shaders: &ShaderCompiler,
     name: &str,
@@ -120,16 +127,111 @@ fn compile(
     label: &str,
     report: &mut RenderReport,
 ) -> Result<crate::shader::CompiledShader, RenderError> {
-    let before = shaders.stats().compiles;
     let compiled = shaders.compile(name, file, defines)?;
-    if shaders.stats().compiles > before {
-        report.record(format!("compile {file}{label}"), compiled.compile_time);
-        report.compiled.push(format!("{file}{label}"));
-    }
+    let shader = format!("{file}{label}");
+    let source = match &compiled.origin {
+        ShaderOrigin::Memory => return Ok(compiled),
+        ShaderOrigin::Compiled => "compiled".to_string(),
+        ShaderOrigin::Recompiled(reason) => {
+            format!("compiled (the shader cache's file was refused: {reason}; replaced)")
+        }
+        ShaderOrigin::Disk => {
+            report.record(format!("shader cache {shader}"), compiled.compile_time);
+            report.from_cache.push(shader.clone());
+            report
+                .shaders
+                .push((shader, "from the shader cache".into()));
+            return Ok(compiled);
+        }
+    };
+    report.record(format!("compile {shader}"), compiled.compile_time);
+    report.compiled.push(shader.clone());
+    report.shaders.push((shader, source));
     Ok(compiled)
 }
 
+/// `bytes` of driver data, saying when that is the header alone.
+fn data_size(bytes: usize) -> String {
+    if bytes <= crate::gpu::VK_HEADER_BYTES {
+        format!("{bytes} bytes (the header only: no pipeline data)")
+    } else {
+        format!("{bytes} bytes")
+    }
+}
+
 impl PipelineCache {
+    /// Pipelines built through `device` (see [`DevicePipelineCache`]).
+    pub fn new(device: Option<DevicePipelineCache>) -> PipelineCache {
+        PipelineCache {
+            device,
+            ..PipelineCache::default()
+        }
+    }
+
+    /// The `VkPipelineCache` pipelines are built through, if any.
+    pub fn device_cache(&self) -> Option<&DevicePipelineCache> {
+        self.device.as_ref()
+    }
+
+    /// Builds `desc` through the device cache, recording its cost and
+    /// what the cache held beforehand in `report`.
+    fn build(
+        &self,
+        ctx: &Context,
+        desc: &GraphicsPipelineDesc,
+        report: &mut RenderReport,
+    ) -> Result<Arc<GraphicsPipeline>, RenderError> {
+        let held = match &self.device {
+            None => "built without a pipeline cache".to_string(),
+            Some(c) => match c.data() {
+                Ok(d) => format!("the pipeline cache held {}", data_size(d.len())),
+                Err(e) => format!("the pipeline cache's size is unknown ({e})"),
+            },
+        };
+        let start = Instant::now();
+        let pipeline = Arc::new(GraphicsPipeline::with_cache(
+            ctx,
+            desc,
+            self.device.as_ref(),
+        )?);
+        report.record(format!("pipeline {}", desc.name), start.elapsed());
+        report.pipelines.push((desc.name.clone(), held));
+        Ok(pipeline)
+    }
+
+    /// One line on the device cache for `--explain`: what it started from,
+    /// what it holds now, and, when `save`, whether its file was written.
+    pub fn summary(&self, save: bool) -> Option<String> {
+        let c = self.device.as_ref()?;
+        let file = c.file().map(|f| f.display().to_string());
+        let file = file.as_deref().unwrap_or("");
+        let start = match c.start() {
+            CacheStart::MemoryOnly => "in memory only (no shader cache folder)".to_string(),
+            CacheStart::NoFile => format!("started empty (no file yet: {file})"),
+            CacheStart::Loaded(n) => {
+                format!("started from {file}: {} of this device's", data_size(*n))
+            }
+            CacheStart::Ignored(reason) => format!("{file} ignored ({reason}); started empty"),
+        };
+        let now = match c.data() {
+            Ok(d) => format!("holds {}", data_size(d.len())),
+            Err(e) => format!("size unknown ({e})"),
+        };
+        let saved = if !save || c.file().is_none() {
+            String::new()
+        } else {
+            match c.save() {
+                Ok(Some(n)) => format!("; saved {n} bytes"),
+                Ok(None) => "; unchanged, not saved".to_string(),
+                Err(e) => {
+                    log::warn!("pipeline cache: not saved: {e}");
+                    format!("; not saved: {e}")
+                }
+            }
+        };
+        Some(format!("{start}; {now}{saved}"))
+    }
+
     /// The pipeline of `v`, built on first use.
     pub fn get(
         &self,
@@ -144,9 +246,7 @@ impl PipelineCache {
             return Ok(p.clone());
         }
         let desc = graphics_desc(shaders, v, report)?;
-        let start = Instant::now();
-        let pipeline = Arc::new(GraphicsPipeline::new(ctx, &desc)?);
-        report.record(format!("pipeline {}", desc.name), start.elapsed());
+        let pipeline = self.build(ctx, &desc, report)?;
         if let Ok(mut cache) = self.graphics.lock() {
             cache.insert(v.clone(), pipeline.clone());
         }
@@ -200,9 +300,7 @@ impl PipelineCache {
             }],
             push_constants: None,
         };
-        let start = Instant::now();
-        let pipeline = Arc::new(GraphicsPipeline::new(ctx, &desc)?);
-        report.record("pipeline encode".to_string(), start.elapsed());
+        let pipeline = self.build(ctx, &desc, report)?;
         if let Ok(mut cache) = self.encode.lock() {
             *cache = Some(pipeline.clone());
         }

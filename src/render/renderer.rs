@@ -9,7 +9,7 @@
 //! SPIR-V across renders). What each item cost lands in the returned
 //! [`RenderReport`], never in the plan.
 
-use crate::gpu::{Context, Format, GpuError};
+use crate::gpu::{Context, DevicePipelineCache, Format, GpuError};
 use crate::lighting::{self, Light};
 use crate::render::pipelines::PipelineCache;
 pub use crate::render::pipelines::shared_set_layouts;
@@ -232,7 +232,10 @@ impl RenderOutput {
 }
 
 /// Plans, prepares and renders scenes on one context, caching pipelines
-/// (by variant) and compiled SPIR-V across renders.
+/// (by variant) and compiled SPIR-V across renders, and building pipelines
+/// through one `VkPipelineCache` ([`crate::gpu::DevicePipelineCache`]).
+/// Nothing is written to disk unless asked: [`Renderer::with_vdm_cache`],
+/// [`Renderer::with_shader_cache`].
 pub struct Renderer {
     ctx: Context,
     shaders: ShaderCompiler,
@@ -241,14 +244,29 @@ pub struct Renderer {
     vdm_cache: Option<std::path::PathBuf>,
 }
 
+/// A pipeline cache on `ctx` started from `file` (`None`: memory only);
+/// none at all if the driver cannot make one (pipelines are then built
+/// without).
+fn device_cache(ctx: &Context, file: Option<std::path::PathBuf>) -> PipelineCache {
+    match DevicePipelineCache::new(ctx, file) {
+        Ok(c) => PipelineCache::new(Some(c)),
+        Err(e) => {
+            log::warn!("pipeline cache: {e}; pipelines are built without one");
+            PipelineCache::new(None)
+        }
+    }
+}
+
 impl Renderer {
     /// A renderer on `ctx` compiling with `shaders`, with no disk cache for
-    /// VDM tables ([`Renderer::with_vdm_cache`]).
+    /// VDM tables ([`Renderer::with_vdm_cache`]) or shaders and pipelines
+    /// ([`Renderer::with_shader_cache`]); its `VkPipelineCache` lives in
+    /// memory.
     pub fn new(ctx: Context, shaders: ShaderCompiler) -> Renderer {
         Renderer {
+            pipelines: device_cache(&ctx, None),
             ctx,
             shaders,
-            pipelines: PipelineCache::default(),
             vdm_cache: None,
         }
     }
@@ -257,6 +275,28 @@ impl Renderer {
     /// cache); `None` (the default) keeps them in memory only.
     pub fn with_vdm_cache(mut self, dir: Option<std::path::PathBuf>) -> Renderer {
         self.vdm_cache = dir;
+        self
+    }
+
+    /// Caches compiled SPIR-V (`KEY.spv`, [`crate::shader::disk`]) and this
+    /// device's `VkPipelineCache` data (`KEY.pipelines`, keyed by driver,
+    /// device and driver version; [`crate::gpu::DevicePipelineCache`]) in
+    /// `dir` on disk, so another process skips shaderc and what the driver
+    /// keeps of its own compiles; the pipeline cache is read now and saved
+    /// after each preparation that built a pipeline. `None` (the default)
+    /// keeps both in memory and writes nothing. The CLI passes
+    /// [`crate::shader::default_cache_dir`]. Call it before rendering:
+    /// pipelines built so far are dropped from the renderer's cache.
+    pub fn with_shader_cache(mut self, dir: Option<std::path::PathBuf>) -> Renderer {
+        let file = dir.as_ref().map(|d| {
+            let info = self.ctx.info();
+            d.join(crate::gpu::pipeline_cache_file_name(
+                &info.name,
+                &info.cache_identity,
+            ))
+        });
+        self.shaders.set_disk_cache(dir);
+        self.pipelines = device_cache(&self.ctx, file);
         self
     }
 
@@ -293,7 +333,13 @@ impl Renderer {
             pipelines: &self.pipelines,
             vdm_cache: self.vdm_cache.clone(),
         };
-        prepare(&c, scene, plan, report)
+        let built_before = report.pipelines.len();
+        let prepared = prepare(&c, scene, plan, report);
+        // Saved once the pipelines are built (when new ones were and the
+        // driver's data changed), even if a later step of prepare failed.
+        let built = report.pipelines.len() > built_before;
+        report.pipeline_cache = self.pipelines.summary(built);
+        prepared
     }
 
     /// Renders `scene` as planned: plan, prepare, then the offscreen frames.

@@ -1,5 +1,6 @@
 //! What a render did, apart from the plan it followed: what each item cost,
-//! which shaders compiled (cache misses), what was uploaded, and where each
+//! which shaders compiled and which came from the disk's shader cache, what
+//! each pipeline's `VkPipelineCache` held, what was uploaded, and where each
 //! precompute came from (built, memory cache, disk cache).
 
 use crate::render::plan::{Upload, UploadKind};
@@ -22,6 +23,18 @@ pub struct RenderReport {
     pub costs: Vec<Cost>,
     /// Shader files compiled this render (cache misses).
     pub compiled: Vec<String>,
+    /// Shader files read from the disk's shader cache this render.
+    pub from_cache: Vec<String>,
+    /// Every shader file this render compiled or read from the disk cache,
+    /// in order, and which ("compiled", "from the shader cache", or
+    /// compiled because the cache's file was refused, and why).
+    pub shaders: Vec<(String, String)>,
+    /// Every pipeline this render built, and what the `VkPipelineCache`
+    /// held before (or that there was none).
+    pub pipelines: Vec<(String, String)>,
+    /// The `VkPipelineCache`: what it started from, what it holds, whether
+    /// it was saved (None: the renderer has none).
+    pub pipeline_cache: Option<String>,
     /// Every texture and buffer uploaded, in bytes, as it happened (the
     /// renderer checks it against the plan's).
     pub uploads: Vec<Upload>,
@@ -56,11 +69,20 @@ impl RenderReport {
                 s.push_str(&format!("    {p}\n"));
             }
         }
-        if !self.compiled.is_empty() {
-            s.push_str("  compiled:\n");
-            for c in &self.compiled {
-                s.push_str(&format!("    {c}\n"));
+        if !self.shaders.is_empty() {
+            s.push_str("  shaders:\n");
+            for (shader, source) in &self.shaders {
+                s.push_str(&format!("    {shader}: {source}\n"));
             }
+        }
+        if !self.pipelines.is_empty() {
+            s.push_str("  pipelines:\n");
+            for (pipeline, held) in &self.pipelines {
+                s.push_str(&format!("    {pipeline}: {held}\n"));
+            }
+        }
+        if let Some(c) = &self.pipeline_cache {
+            s.push_str(&format!("  pipeline cache: {c}\n"));
         }
         if !self.costs.is_empty() {
             s.push_str("  costs:\n");

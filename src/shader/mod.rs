@@ -12,7 +12,11 @@
 //!   specialization constants (see `gpu::SpecConstant`), not new compiles.
 //! - Compiled SPIR-V is cached per compiler (one per process is typical),
 //!   keyed by stage path, defines and the contents of every dependency, so an
-//!   edited include is rebuilt and an unchanged one is not.
+//!   edited include is rebuilt and an unchanged one is not; and, when asked
+//!   ([`ShaderCompiler::with_disk_cache`]), on disk across processes
+//!   ([`disk`]: keyed by the compiler, its options, the stage, its defines
+//!   and the text of every file it can include; each file checked before
+//!   use, a damaged one recompiled and replaced).
 //! - A compile error names the file and line (shaderc's `file:line: error`),
 //!   and the caller's label (a technique name) when it gives one.
 
@@ -25,6 +29,14 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use crate::gpu::ShaderStage;
+
+pub mod disk;
+
+/// The CLI's folder of compiled shaders and pipeline caches:
+/// [`crate::io::default_cache_dir`]`/shaders`.
+pub fn default_cache_dir() -> PathBuf {
+    crate::io::default_cache_dir().join("shaders")
+}
 
 /// Why a stage could not be read or compiled; every variant but `Init`
 /// carries the caller's label (usually the technique name).
@@ -80,8 +92,25 @@ pub struct CompiledShader {
     /// Every file read, the stage itself first (paths relative to the root).
     pub dependencies: Vec<String>,
     /// Wall time of the real compile (reading the sources included), as recorded when it was
-    /// compiled; a cache hit returns the original figure.
+    /// compiled; a memory-cache hit returns the original figure, a disk-cache hit the time it took
+    /// to read and check the file.
     pub compile_time: Duration,
+    /// Where this request's SPIR-V came from.
+    pub origin: ShaderOrigin,
+}
+
+/// Where a [`ShaderCompiler::compile`] answer came from.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ShaderOrigin {
+    /// shaderc compiled it (no disk cache, or no entry for its key).
+    Compiled,
+    /// shaderc compiled it because the disk cache's entry was refused (the
+    /// reason); the entry was overwritten.
+    Recompiled(String),
+    /// This compiler's memory cache (an earlier request in this process).
+    Memory,
+    /// The disk cache's entry, checked.
+    Disk,
 }
 
 struct CacheEntry {
@@ -99,6 +128,13 @@ pub struct CompileStats {
     pub cache_hits: u32,
     /// Stage paths compiled, in order, with their defines.
     pub compiled: Vec<String>,
+    /// Requests answered from the disk cache.
+    pub disk_hits: u32,
+    /// Disk-cache entries refused (then recompiled and overwritten): the
+    /// stage with its defines, and why.
+    pub disk_refused: Vec<String>,
+    /// Entries written to the disk cache.
+    pub disk_writes: u32,
 }
 
 include!(concat!(env!("OUT_DIR"), "/glsl_table.rs"));
@@ -193,7 +229,13 @@ pub struct ShaderCompiler {
     compiler: shaderc::Compiler,
     cache: Mutex<HashMap<u64, CacheEntry>>,
     stats: Mutex<CompileStats>,
+    /// The on-disk SPIR-V cache's folder ([`disk`]); `None`: memory only.
+    disk: Option<PathBuf>,
 }
+
+/// Held while a disk-cache entry is written: two threads of one process
+/// share `write_atomic`'s temporary name (`.NAME.tmpPID`).
+static DISK_WRITE: Mutex<()> = Mutex::new(());
 
 fn stage_of(path: &str) -> Option<(ShaderStage, shaderc::ShaderKind)> {
     let ext = Path::new(path).extension()?.to_str()?;
@@ -252,7 +294,38 @@ impl ShaderCompiler {
             compiler,
             cache: Mutex::new(HashMap::new()),
             stats: Mutex::new(CompileStats::default()),
+            disk: None,
         })
+    }
+
+    /// Caches compiled SPIR-V in the folder `dir` on disk too (created on
+    /// the first write), across processes; `None` (the default) keeps it
+    /// in this compiler's memory only and writes nothing.
+    pub fn with_disk_cache(mut self, dir: Option<PathBuf>) -> ShaderCompiler {
+        self.set_disk_cache(dir);
+        self
+    }
+
+    /// [`ShaderCompiler::with_disk_cache`] on a compiler in place.
+    pub fn set_disk_cache(&mut self, dir: Option<PathBuf>) {
+        self.disk = dir;
+    }
+
+    /// The disk cache's folder, if any.
+    pub fn disk_cache(&self) -> Option<&Path> {
+        self.disk.as_deref()
+    }
+
+    /// The disk-cache file that holds (or would hold) `path` compiled with
+    /// `defines`: `None` without a disk cache, for a path that is not a
+    /// stage, or when the stage cannot be keyed ([`disk`]).
+    pub fn disk_entry(&self, path: &str, defines: &[(&str, &str)]) -> Option<PathBuf> {
+        let dir = self.disk.as_ref()?;
+        let (stage, _) = stage_of(path)?;
+        let mut sorted = defines.to_vec();
+        sorted.sort();
+        let digest = disk::key(&self.source, &format!("{stage:?}"), path, &sorted)?;
+        Some(dir.join(disk::file_name(&digest)))
     }
 
     /// Where this compiler reads GLSL from.
@@ -322,6 +395,48 @@ impl ShaderCompiler {
         }
 
         let start = Instant::now();
+        let named = if sorted.is_empty() {
+            path.to_string()
+        } else {
+            format!("{path} {sorted:?}")
+        };
+        let disk = self.disk.as_ref().and_then(|dir| {
+            let digest = disk::key(&self.source, &format!("{stage:?}"), path, &sorted);
+            if digest.is_none() {
+                log::debug!("shader cache: {named} has an #include this cache cannot follow; not cached on disk");
+            }
+            Some((dir.join(disk::file_name(&digest?)), digest?))
+        });
+        let mut origin = ShaderOrigin::Compiled;
+        if let Some((file, digest)) = &disk {
+            match load_entry(file, digest) {
+                Ok(None) => {}
+                Ok(Some((dependencies, spirv))) => {
+                    let shader = CompiledShader {
+                        stage,
+                        spirv: Arc::from(spirv),
+                        dependencies,
+                        compile_time: start.elapsed(),
+                        origin: ShaderOrigin::Disk,
+                    };
+                    if let Ok(mut s) = self.stats.lock() {
+                        s.disk_hits += 1;
+                    }
+                    self.remember(key, &shader);
+                    return Ok(shader);
+                }
+                Err(reason) => {
+                    log::warn!(
+                        "shader cache: {}: {reason}; compiling {named} again and replacing it",
+                        file.display()
+                    );
+                    if let Ok(mut s) = self.stats.lock() {
+                        s.disk_refused.push(format!("{named}: {reason}"));
+                    }
+                    origin = ShaderOrigin::Recompiled(reason);
+                }
+            }
+        }
         let source = self.read(label, path)?;
         let (spirv, dependencies) = self.compile_text(label, path, &source, kind, &sorted)?;
         let shader = CompiledShader {
@@ -329,27 +444,47 @@ impl ShaderCompiler {
             spirv,
             dependencies,
             compile_time: start.elapsed(),
+            origin,
         };
         if let Ok(mut s) = self.stats.lock() {
             s.compiles += 1;
-            s.compiled.push(if sorted.is_empty() {
-                path.to_string()
-            } else {
-                format!("{path} {sorted:?}")
-            });
+            s.compiled.push(named);
         }
+        if let Some((file, digest)) = &disk {
+            let bytes = disk::encode(digest, &shader.dependencies, &shader.spirv);
+            let written = {
+                let _guard = DISK_WRITE.lock();
+                crate::io::write_atomic(file, &bytes)
+            };
+            match written {
+                Ok(()) => {
+                    if let Ok(mut s) = self.stats.lock() {
+                        s.disk_writes += 1;
+                    }
+                }
+                Err(e) => log::warn!("shader cache: {e}; the compiled stage is used uncached"),
+            }
+        }
+        self.remember(key, &shader);
+        Ok(shader)
+    }
+
+    /// Puts `shader` into the memory cache under `key`.
+    fn remember(&self, key: u64, shader: &CompiledShader) {
         if let Some(fingerprint) = self.fingerprint(&shader.dependencies)
             && let Ok(mut cache) = self.cache.lock()
         {
             cache.insert(
                 key,
                 CacheEntry {
-                    shader: shader.clone(),
+                    shader: CompiledShader {
+                        origin: ShaderOrigin::Memory,
+                        ..shader.clone()
+                    },
                     fingerprint,
                 },
             );
         }
-        Ok(shader)
     }
 
     /// Compiles GLSL `source` that lives outside the shader root (a host
@@ -368,6 +503,7 @@ impl ShaderCompiler {
             spirv,
             dependencies,
             compile_time: start.elapsed(),
+            origin: ShaderOrigin::Compiled,
         })
     }
 
@@ -493,6 +629,16 @@ impl ShaderCompiler {
     }
 }
 
+/// The disk-cache entry at `file` for `digest`: `Ok(None)` when there is
+/// none, `Err(reason)` when one is there but refused.
+fn load_entry(file: &Path, digest: &[u8; 32]) -> Result<Option<disk::Entry>, String> {
+    match crate::io::read_input(file, disk::MAX_FILE_BYTES) {
+        Ok(bytes) => disk::decode(digest, &bytes).map(Some),
+        Err(e) if matches!(e.fault, crate::io::InputFault::NotFound) => Ok(None),
+        Err(e) => Err(e.fault.to_string()),
+    }
+}
+
 /// Joins path components with '/', folding `.` and `..`.
 fn normalise(p: &Path) -> String {
     let mut parts: Vec<String> = Vec::new();
@@ -558,6 +704,114 @@ mod tests {
         std::fs::write(dir.join("common/k.glsl"), "const float K = 2.0;\n").unwrap();
         sc.compile("t", "t/a.frag", &[("V", "2")]).unwrap();
         assert_eq!(sc.stats().compiles, 3, "an edited include recompiles");
+    }
+
+    #[test]
+    fn a_second_compiler_reads_the_disk_cache_and_an_edited_include_misses_it() {
+        let dir = scratch("disk");
+        let cache = dir.join("cache");
+        std::fs::write(dir.join("common/k.glsl"), "const float K = 1.0;\n").unwrap();
+        std::fs::write(
+            dir.join("t/a.frag"),
+            "#version 450\n#include <common/k.glsl>\nlayout(location=0) out vec4 c;\nvoid main(){ c = vec4(K * float(V)); }\n",
+        )
+        .unwrap();
+        let first = ShaderCompiler::new(&dir)
+            .unwrap()
+            .with_disk_cache(Some(cache.clone()));
+        let a = first.compile("t", "t/a.frag", &[("V", "2")]).unwrap();
+        assert_eq!(a.origin, ShaderOrigin::Compiled);
+        assert_eq!(first.stats().disk_writes, 1);
+        let memory = first.compile("t", "t/a.frag", &[("V", "2")]).unwrap();
+        assert_eq!(memory.origin, ShaderOrigin::Memory);
+        let entries = || {
+            let mut v: Vec<_> = std::fs::read_dir(&cache)
+                .unwrap()
+                .flatten()
+                .map(|e| e.path())
+                .collect();
+            v.sort();
+            v
+        };
+        assert_eq!(entries().len(), 1);
+
+        // Another compiler (another process): the same words, no compile.
+        let second = ShaderCompiler::new(&dir)
+            .unwrap()
+            .with_disk_cache(Some(cache.clone()));
+        let b = second.compile("t", "t/a.frag", &[("V", "2")]).unwrap();
+        assert_eq!(b.origin, ShaderOrigin::Disk);
+        assert_eq!(b.spirv, a.spirv);
+        assert_eq!(b.dependencies, a.dependencies);
+        assert_eq!((second.stats().compiles, second.stats().disk_hits), (0, 1));
+
+        // Damaged entries: each is named, recompiled to the same words and
+        // replaced by a good one.
+        let file = entries()[0].clone();
+        let good = std::fs::read(&file).unwrap();
+        let mut wrong_magic = good.clone();
+        wrong_magic[disk::HEADER_BYTES + 3] ^= 0xff;
+        for (damage, bytes, says) in [
+            ("truncated", good[..good.len() - 6].to_vec(), "truncated"),
+            (
+                "header only",
+                good[..disk::HEADER_BYTES].to_vec(),
+                "truncated",
+            ),
+            ("empty", Vec::new(), "shorter"),
+            ("SPIR-V word", wrong_magic, "checksum"),
+            (
+                "file magic",
+                [b"XSPSPV".as_slice(), &good[6..]].concat(),
+                "bad magic",
+            ),
+        ] {
+            std::fs::write(&file, &bytes).unwrap();
+            let sc = ShaderCompiler::new(&dir)
+                .unwrap()
+                .with_disk_cache(Some(cache.clone()));
+            let c = sc.compile("t", "t/a.frag", &[("V", "2")]).unwrap();
+            match &c.origin {
+                ShaderOrigin::Recompiled(reason) => {
+                    assert!(reason.contains(says), "{damage}: {reason}")
+                }
+                o => panic!("{damage}: {o:?}"),
+            }
+            assert_eq!(c.spirv, a.spirv, "{damage}");
+            assert_eq!(std::fs::read(&file).unwrap(), good, "{damage}: replaced");
+            assert_eq!(sc.stats().disk_refused.len(), 1, "{damage}");
+        }
+
+        // A new define and an edited include are new keys.
+        let c = second.compile("t", "t/a.frag", &[("V", "3")]).unwrap();
+        assert_eq!(c.origin, ShaderOrigin::Compiled);
+        std::fs::write(dir.join("common/k.glsl"), "const float K = 2.0;\n").unwrap();
+        let third = ShaderCompiler::new(&dir)
+            .unwrap()
+            .with_disk_cache(Some(cache.clone()));
+        let d = third.compile("t", "t/a.frag", &[("V", "2")]).unwrap();
+        assert_eq!(d.origin, ShaderOrigin::Compiled, "an edited include");
+        assert_ne!(d.spirv, a.spirv);
+        assert_eq!(entries().len(), 3);
+    }
+
+    #[test]
+    fn a_compiler_without_a_disk_cache_writes_nothing() {
+        let dir = scratch("no-disk");
+        std::fs::write(
+            dir.join("t/a.frag"),
+            "#version 450\nlayout(location=0) out vec4 c;\nvoid main(){ c = vec4(1.0); }\n",
+        )
+        .unwrap();
+        let before = std::fs::read_dir(&dir).unwrap().count();
+        let sc = ShaderCompiler::new(&dir).unwrap();
+        assert!(sc.disk_cache().is_none());
+        assert_eq!(
+            sc.compile("t", "t/a.frag", &[]).unwrap().origin,
+            ShaderOrigin::Compiled
+        );
+        assert_eq!(sc.stats().disk_writes, 0);
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), before);
     }
 
     #[test]
