@@ -39,21 +39,25 @@ one() {
   echo "$(echo "$end - $start" | bc) $compile $pipeline"
 }
 
-state() {
-  local name=$1 mesa_warm=$2 asp_warm=$3; shift 3
-  local rows=()
-  for ((i = 0; i < runs; i++)); do
-    local mesa="$tmp/mesa-$name-$i" cache="$tmp/cache-$name-$i"
-    if [[ $mesa_warm == warm ]]; then mesa="$tmp/mesa-warm"; fi
-    if [[ $asp_warm == warm ]]; then cache="$tmp/cache-warm"; fi
-    rows+=("$(one "$mesa" "$cache" "$@")")
-  done
-  local wall compile pipeline
-  wall=$(printf '%s\n' "${rows[@]}" | awk '{print $1}' | median)
-  compile=$(printf '%s\n' "${rows[@]}" | awk '{print $2}' | median)
-  pipeline=$(printf '%s\n' "${rows[@]}" | awk '{print $3}' | median)
-  local all
-  all=$(printf '%s\n' "${rows[@]}" | awk '{printf "%s ", $1}')
+# Each round runs every state once (interleaved, so a noisy moment on a
+# shared machine spreads over all of them); a cold run gets fresh folders.
+names=(cold mesa-warm asperity-warm both-warm)
+declare -A rows
+round() {
+  local i=$1
+  rows[cold]+="$(one "$tmp/mesa-cold-$i" "$tmp/cache-cold-$i")"$'\n'
+  rows[mesa-warm]+="$(one "$tmp/mesa-warm" "$tmp/cache-mesa-warm-$i")"$'\n'
+  rows[asperity-warm]+="$(one "$tmp/mesa-off" "$tmp/cache-warm" MESA_SHADER_CACHE_DISABLE=true)"$'\n'
+  rows[both-warm]+="$(one "$tmp/mesa-warm" "$tmp/cache-warm")"$'\n'
+}
+
+report() {
+  local name=$1 r=${rows[$1]}
+  local wall compile pipeline all
+  wall=$(awk 'NF {print $1}' <<<"$r" | median)
+  compile=$(awk 'NF {print $2}' <<<"$r" | median)
+  pipeline=$(awk 'NF {print $3}' <<<"$r" | median)
+  all=$(awk 'NF {printf "%.2f ", $1}' <<<"$r")
   printf '%-14s wall %6.3f s (runs: %s)  shaders %7.1f ms  pipeline %6.1f ms\n' \
     "$name" "$wall" "$all" "$compile" "$pipeline"
 }
@@ -61,7 +65,5 @@ state() {
 echo "first frame: $($bin --version), LP_NUM_THREADS=$LP_NUM_THREADS, $runs runs per state"
 # Warm both caches once.
 one "$tmp/mesa-warm" "$tmp/cache-warm" >/dev/null
-state cold cold cold
-state mesa-warm warm cold
-state asperity-warm cold warm MESA_SHADER_CACHE_DISABLE=true
-state both-warm warm warm
+for ((i = 0; i < runs; i++)); do round "$i"; done
+for n in "${names[@]}"; do report "$n"; done
