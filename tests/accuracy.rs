@@ -629,11 +629,19 @@ fn accuracy_cli_prints_the_stable_json_keys() {
     assert!((0.0..0.5).contains(&disagreement));
     assert!(number("flip.mean") > 0.01 && number("flip.mean") < 0.5);
     assert!(psnr > 10.0 && (0.0..1.0).contains(&ssim));
-    // The cache folder came from the environment.
     // The cache folder came from the environment: the truth shaded with
-    // the derived normal map and the one with exact normals.
-    let cached = std::fs::read_dir(&cache).unwrap().count();
+    // the derived normal map and the one with exact normals (files; the
+    // compiled shaders are in the folder `shaders/` below it).
+    let cached = std::fs::read_dir(&cache)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.path().is_file())
+        .count();
     assert_eq!(cached, 2, "two truths in ASPERITY_CACHE_DIR");
+    assert!(
+        cache.join("shaders").is_dir(),
+        "the shader cache beside them"
+    );
     // The headline FLIP is the derived-normal-map truth's by default.
     assert_eq!(number("flip.mean"), number("flip_derived_normal_map.mean"));
 }
