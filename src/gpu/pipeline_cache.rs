@@ -28,6 +28,10 @@ const FILE_HEADER_BYTES: usize = 8 + 32 + 8;
 /// `VkPipelineCacheHeaderVersionOne`'s size.
 pub const VK_HEADER_BYTES: usize = 16 + vk::UUID_SIZE;
 
+/// Held while a file is written: two renderers of one process share
+/// `write_atomic`'s temporary name (`.NAME.tmpPID`).
+static SAVE: Mutex<()> = Mutex::new(());
+
 /// The largest pipeline cache file read.
 pub const MAX_FILE_BYTES: u64 = 256 << 20;
 
@@ -201,7 +205,10 @@ impl DevicePipelineCache {
         if *on_disk == data {
             return Ok(None);
         }
-        crate::io::write_atomic(file, &encode_file(&data)).map_err(|e| e.to_string())?;
+        {
+            let _guard = SAVE.lock();
+            crate::io::write_atomic(file, &encode_file(&data)).map_err(|e| e.to_string())?;
+        }
         let n = data.len();
         *on_disk = data;
         Ok(Some(n))
