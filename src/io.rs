@@ -83,8 +83,9 @@ impl<'a> StepCounter<'a> {
     }
 }
 
-/// Root of the on-disk caches (ground truths here, VDM tables under `vdm/`): `$ASPERITY_CACHE_DIR`,
-/// else `out/cache` relative to the working directory.
+/// Root of the on-disk caches (ground truths here, VDM tables under `vdm/`,
+/// compiled shaders and pipeline caches under `shaders/`):
+/// `$ASPERITY_CACHE_DIR`, else `out/cache` relative to the working directory.
 pub fn default_cache_dir() -> PathBuf {
     std::env::var_os("ASPERITY_CACHE_DIR")
         .map(PathBuf::from)
@@ -219,11 +220,28 @@ impl ContentHash {
 
     /// The key: the first 8 bytes of the SHA-256 digest, little-endian.
     pub fn finish(self) -> ContentKey {
-        let digest = self.0.finalize();
-        let mut first = [0u8; 8];
-        first.copy_from_slice(&digest[..8]);
-        ContentKey(u64::from_le_bytes(first))
+        key_of(&self.digest())
     }
+
+    /// The whole SHA-256 digest, for a cache entry that stores what its
+    /// key stands for (the file name carries [`key_of`] it).
+    pub fn digest(self) -> [u8; 32] {
+        self.0.finalize().into()
+    }
+}
+
+/// The [`ContentKey`] of a full digest: its first 8 bytes, little-endian.
+pub fn key_of(digest: &[u8; 32]) -> ContentKey {
+    let mut first = [0u8; 8];
+    first.copy_from_slice(&digest[..8]);
+    ContentKey(u64::from_le_bytes(first))
+}
+
+/// The SHA-256 digest of `bytes`.
+pub fn sha256(bytes: &[u8]) -> [u8; 32] {
+    let mut h = ContentHash::new();
+    h.write(bytes);
+    h.digest()
 }
 
 /// The default limit of [`max_input_bytes`]: 512 MiB, more than any PNG
