@@ -631,6 +631,10 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 analysis: timed_frames == 0,
                 ..Default::default()
             };
+            let work = asperity::budget::Work {
+                analysis: options.analysis,
+                ..asperity::budget::Work::RENDER
+            };
             if *dry_run {
                 let limits = asperity::render::plan::DeviceLimits::assumed_lavapipe();
                 let plan =
@@ -641,8 +645,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 print!("{}", plan.explain());
                 let budget = asperity::budget::Budget::from_env().map_err(user)?;
                 let estimate =
-                    asperity::budget::Estimate::for_scene(&loaded, asperity::budget::Work::RENDER)
-                        .map_err(user)?;
+                    asperity::budget::Estimate::for_scene(&loaded, work).map_err(user)?;
                 print!("{}", estimate.explain(Some(&budget)));
                 return Ok(());
             }
@@ -650,7 +653,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 return Err(bad("render: -o OUT.png is required without --dry-run"));
             };
             check_outputs(&[output], &loaded.input_files())?;
-            let estimate = check_budget(&loaded, asperity::budget::Work::RENDER)?;
+            let estimate = check_budget(&loaded, work)?;
             let ctx = context(cli)?;
             let renderer = cli_renderer(cli, &ctx)?;
             let out = renderer.render(&loaded, &options).map_err(user)?;

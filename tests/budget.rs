@@ -547,6 +547,11 @@ fn check_model(command: &str, work: Work, small: [u32; 3], large: [u32; 3]) {
 #[test]
 fn the_cost_model_errs_high_by_less_than_three_times() {
     // Image 128 -> 1024 pixels a side, map 256 -> 2048 texels.
-    check_model("render", Work::RENDER, [128, 256, 0], [1024, 2048, 0]);
+    // An untimed render writes the analysis targets too.
+    let render = Work {
+        analysis: true,
+        ..Work::RENDER
+    };
+    check_model("render", render, [128, 256, 0], [1024, 2048, 0]);
     check_model("reference", Work::TRUTH, [128, 256, 0], [1024, 2048, 0]);
 }
