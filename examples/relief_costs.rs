@@ -1,5 +1,5 @@
 //! The per-pixel relief family's accuracy and cost, in one run: every
-//! technique of the family and `maxmip` (and `normal`, the cost baseline) on
+//! technique of the family, `maxmip` and `cone-step` (and `normal`, the cost baseline) on
 //! `bricks-plane` at each elevation, p99 uv error against the ground truth
 //! and the median GPU timestamp interval of N timed frames after one warm-up
 //! (wall time beside it), as a ratio to `normal` at the same elevation.
@@ -19,7 +19,7 @@ use asperity::scene::desc::SceneDesc;
 use asperity::shader::ShaderCompiler;
 use std::path::Path;
 
-const TECHNIQUES: [&str; 7] = [
+const TECHNIQUES: [&str; 8] = [
     "normal",
     "parallax",
     "parallax-offset-limited",
@@ -27,6 +27,7 @@ const TECHNIQUES: [&str; 7] = [
     "pom",
     "relief",
     "maxmip",
+    "cone-step",
 ];
 
 fn main() -> anyhow::Result<()> {

@@ -406,19 +406,21 @@ fn check_output_dir(
 }
 
 /// The renderer every command uses: the embedded shaders (or
-/// `ASPERITY_GLSL_DIR`'s), VDM tables cached on disk.
+/// `ASPERITY_GLSL_DIR`'s), VDM tables and cone maps cached on disk.
 fn cli_renderer(ctx: &Context) -> anyhow::Result<asperity::render::renderer::Renderer> {
     Ok(
         asperity::render::renderer::Renderer::new(ctx.clone(), ShaderCompiler::from_env()?)
-            .with_vdm_cache(Some(asperity::surface::vdm::default_cache_dir())),
+            .with_vdm_cache(Some(asperity::surface::vdm::default_cache_dir()))
+            .with_cone_cache(Some(asperity::surface::cone_map::default_cache_dir())),
     )
 }
 
-/// The cache folders: the ground truth's, then the VDM tables'.
-fn cache_dirs() -> [PathBuf; 2] {
+/// The cache folders: the ground truth's, the VDM tables', the cone maps'.
+fn cache_dirs() -> [PathBuf; 3] {
     [
         asperity::io::default_cache_dir(),
         asperity::surface::vdm::default_cache_dir(),
+        asperity::surface::cone_map::default_cache_dir(),
     ]
 }
 

@@ -113,6 +113,7 @@ fn stale_cache_temps_are_swept_on_start_up_and_cache_clean_empties_the_caches() 
         [
             format!("{}: 2 files, 16 bytes", cache.display()),
             format!("{}: 0 files, 0 bytes", cache.join("vdm").display()),
+            format!("{}: 0 files, 0 bytes", cache.join("cone").display()),
         ],
         "{out}"
     );

@@ -28,7 +28,7 @@ fn shipped(name: &str, technique: &str, overrides: &[&str]) -> LoadedScene {
 
 use render_analysis as render;
 
-const MARCHERS: [&str; 4] = ["steep-parallax", "pom", "relief", "maxmip"];
+const MARCHERS: [&str; 5] = ["steep-parallax", "pom", "relief", "maxmip", "cone-step"];
 const SIZE: u32 = 128;
 
 /// The bricks plane of `assets/scenes/bricks-plane.toml` without its light,
@@ -173,6 +173,7 @@ fn shadows_match_the_truths_mask_and_spare_an_unoccluded_light() {
     let cache = scratch("extras-shadows");
     let low = DVec3::new(0.9397, 0.3420, 0.0);
     let gt = truth(&bricks("relief", 45.0, LOW_LIGHT, "", &[]), &cache, true);
+    let mut hard = std::collections::HashMap::new();
     for technique in MARCHERS {
         let off = render(&renderer, &bricks(technique, 45.0, LOW_LIGHT, "", &[]));
         let mut rates = Vec::new();
@@ -199,6 +200,7 @@ fn shadows_match_the_truths_mask_and_spare_an_unoccluded_light() {
             "{technique}: {}",
             none.disagreement
         );
+        hard.insert(technique, rates[0]);
         for (mode, rate) in [1, 2].into_iter().zip(rates) {
             assert!(rate < 0.01, "{technique} shadows={mode}: {rate}");
             assert!(
@@ -207,6 +209,16 @@ fn shadows_match_the_truths_mask_and_spare_an_unoccluded_light() {
             );
         }
     }
+
+    // cone-step's hard shadows (its own walk down the light ray) agree with
+    // the truth's mask at least as well as pom's (measured: cone-step
+    // 0.0038, pom 0.0046; 128x128, 10000 compared pixels).
+    assert!(
+        hard["cone-step"] <= hard["pom"],
+        "cone-step hard shadows {} vs pom {}",
+        hard["cone-step"],
+        hard["pom"]
+    );
 
     // Two lights: red low (shadowed in the grooves), blue straight overhead
     // (a height field never blocks a vertical ray). The blue channel carries

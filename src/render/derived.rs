@@ -9,7 +9,9 @@
 //! - its builder ([`build`]) and cache (the normal map is derived per
 //!   render; the VDM table has a per-process memory cache over a disk cache
 //!   keyed by the table map's content and parameters; the max-mip pyramid
-//!   is built per render, once per material: a few milliseconds, no cache);
+//!   is built per render, once per material: a few milliseconds, no cache;
+//!   the cone map has a per-process memory cache over a disk cache keyed by
+//!   the height map's content and address mode);
 //! - its texture formats and its binding slots in set 1 ([`bindings`]);
 //!   slots no material of a scene fills get the renderer's 1x1 dummy;
 //! - the vec4 slots of the material block it fills ([`uniform_slots`];
@@ -41,6 +43,7 @@ use crate::render::prepare::Uploader;
 use crate::render::renderer::RenderError;
 use crate::render::vdm::{self, VdmPlan, VdmUniform};
 use crate::scene::desc::{LoadedScene, MaterialDesc, ObjectDesc};
+use crate::surface::cone_map;
 use crate::surface::maxmip::{self, MaxMip};
 use crate::surface::{AddressMode, BitDepth, HeightMap, NormalMap, NormalParams};
 use crate::technique::{DerivedMapKind, ResolvedTunables};
@@ -50,6 +53,7 @@ pub const KINDS: &[DerivedMapKind] = &[
     DerivedMapKind::NormalMap,
     DerivedMapKind::VdmTable,
     DerivedMapKind::MaxMip,
+    DerivedMapKind::ConeMap,
 ];
 
 /// Binding slots of set 1 (the material set) a kind's textures fill.
@@ -61,6 +65,8 @@ pub fn bindings(kind: DerivedMapKind) -> &'static [u32] {
         DerivedMapKind::VdmTable => &[4, 5, 6, 7],
         // The pyramid's atlas (read with texelFetch).
         DerivedMapKind::MaxMip => &[8],
+        // The cone ratios, one per cell (read with texelFetch).
+        DerivedMapKind::ConeMap => &[9],
     }
 }
 
@@ -74,6 +80,8 @@ pub fn uniform_slots(kind: DerivedMapKind) -> &'static [usize] {
         // None: the shader derives cells, side and levels from the address
         // mode and the two texture sizes.
         DerivedMapKind::MaxMip => &[],
+        // None: the shader reads the period from the texture's size.
+        DerivedMapKind::ConeMap => &[],
     }
 }
 
@@ -84,6 +92,7 @@ fn per_instance(kind: DerivedMapKind) -> bool {
         DerivedMapKind::NormalMap => true,
         DerivedMapKind::VdmTable => false,
         DerivedMapKind::MaxMip => false,
+        DerivedMapKind::ConeMap => false,
     }
 }
 
@@ -137,6 +146,17 @@ pub enum PlannedDerived {
         /// Bits per atlas texel: 16 for a deeper-than-8-bit height map, else 8 (R16/R8 UNORM).
         bits: u32,
     },
+    /// The relaxed cone map of a `map` texel height map in `address`: one
+    /// R16 cone ratio per cell, `cells` per period
+    /// (src/surface/cone_map.rs).
+    ConeMap {
+        /// Height-map size `[width, height]`, texels.
+        map: [u32; 2],
+        /// The material's address mode, which decides the cells per period.
+        address: AddressMode,
+        /// Cells per period `[x, y]`: the texture's size.
+        cells: [u32; 2],
+    },
 }
 
 impl PlannedDerived {
@@ -146,6 +166,7 @@ impl PlannedDerived {
             PlannedDerived::NormalMap { .. } => DerivedMapKind::NormalMap,
             PlannedDerived::VdmTable(_) => DerivedMapKind::VdmTable,
             PlannedDerived::MaxMip { .. } => DerivedMapKind::MaxMip,
+            PlannedDerived::ConeMap { .. } => DerivedMapKind::ConeMap,
         }
     }
 }
@@ -210,6 +231,25 @@ pub fn plan(kind: DerivedMapKind, i: &PlanInput) -> Result<PlannedDerived, Rende
                 bits: if height.bits > 8 { 16 } else { 8 },
             })
         }
+        DerivedMapKind::ConeMap => {
+            let address = i.desc.address;
+            Ok(PlannedDerived::ConeMap {
+                map: [height.width, height.height],
+                address,
+                cells: [
+                    maxmip::cells(address, height.width),
+                    maxmip::cells(address, height.height),
+                ],
+            })
+        }
+    }
+}
+
+fn address_name(address: AddressMode) -> &'static str {
+    match address {
+        AddressMode::Repeat => "repeat",
+        AddressMode::MirrorRepeat => "mirror-repeat",
+        AddressMode::Clamp => "clamp",
     }
 }
 
@@ -255,6 +295,11 @@ pub fn uploads(
             UploadKind::Texture { mips: false },
             u64::from(atlas[0]) * u64::from(atlas[1]) * u64::from(bits / 8),
         )],
+        PlannedDerived::ConeMap { cells, .. } => vec![(
+            format!("{material}-cone"),
+            UploadKind::Texture { mips: false },
+            u64::from(cells[0]) * u64::from(cells[1]) * 2,
+        )],
     }
 }
 
@@ -268,6 +313,9 @@ pub fn addressed_sizes(d: &PlannedDerived) -> Vec<[u32; 2]> {
         // Read with texelFetch at computed nodes; its leaf addresses the
         // height map, whose size counts on its own.
         PlannedDerived::MaxMip { .. } => Vec::new(),
+        // Wrapped by the period of cells (W or 2W: a power of two when the
+        // height map is) or clamped; its leaf addresses the height map.
+        PlannedDerived::ConeMap { .. } => Vec::new(),
     }
 }
 
@@ -299,14 +347,23 @@ pub fn explain(d: &PlannedDerived, material: &str) -> String {
             cells[1],
             map[0],
             map[1],
-            match address {
-                AddressMode::Repeat => "repeat",
-                AddressMode::MirrorRepeat => "mirror-repeat",
-                AddressMode::Clamp => "clamp",
-            },
+            address_name(*address),
             atlas[0],
             atlas[1],
             u64::from(atlas[0]) * u64::from(atlas[1]) * u64::from(bits / 8)
+        ),
+        PlannedDerived::ConeMap {
+            map,
+            address,
+            cells,
+        } => format!(
+            "cone map: relaxed cones over the {}x{} cells between texel centres of the {}x{} height map ({}), one R16 unorm texture, {} bytes (built once per map and address mode, cached by content)",
+            cells[0],
+            cells[1],
+            map[0],
+            map[1],
+            address_name(*address),
+            u64::from(cells[0]) * u64::from(cells[1]) * 2
         ),
     }
 }
@@ -325,6 +382,8 @@ pub struct BuildInput<'a> {
     pub jacobian: [f64; 2],
     /// Folder caching VDM tables on disk (`None`: memory only).
     pub vdm_cache: Option<PathBuf>,
+    /// Folder caching cone maps on disk (`None`: memory only).
+    pub cone_cache: Option<PathBuf>,
 }
 
 /// A built precompute: textures at binding slots, values for the material
@@ -361,7 +420,39 @@ pub fn build(
         PlannedDerived::NormalMap { source, .. } => build_normal(source, i, up),
         PlannedDerived::VdmTable(p) => build_vdm(p, i, up),
         PlannedDerived::MaxMip { .. } => build_maxmip(i, up),
+        PlannedDerived::ConeMap { .. } => build_cone(i, up),
     }
+}
+
+fn build_cone(i: &BuildInput, up: &mut Uploader) -> Result<BuiltMap, RenderError> {
+    let start = Instant::now();
+    let (m, built) = cone_map::cone_map_for(i.height, i.desc.address, i.cone_cache.as_deref());
+    up.cost(format!("cone map {} ({})", i.material, built.source), start);
+    let [w, h] = m.cells;
+    let bytes = m.bytes();
+    up.precompute(format!(
+        "cone map {}: {} in {:.2} ms ({} threads; {}x{} R16, {} bytes; key {:016x})",
+        i.material,
+        built.source,
+        built.seconds * 1e3,
+        built.threads,
+        w,
+        h,
+        bytes.len(),
+        m.key
+    ));
+    let image = up.texture(
+        &format!("{}-cone", i.material),
+        Format::R16Unorm,
+        w,
+        h,
+        &bytes,
+        false,
+    )?;
+    Ok(BuiltMap {
+        textures: vec![(bindings(DerivedMapKind::ConeMap)[0], Arc::new(image))],
+        uniforms: Vec::new(),
+    })
 }
 
 fn build_maxmip(i: &BuildInput, up: &mut Uploader) -> Result<BuiltMap, RenderError> {

@@ -294,6 +294,8 @@ pub struct PrepareContext<'a> {
     pub pipelines: &'a PipelineCache,
     /// Where VDM tables are cached on disk (`None`: memory only).
     pub vdm_cache: Option<PathBuf>,
+    /// Where cone maps are cached on disk (`None`: memory only).
+    pub cone_cache: Option<PathBuf>,
 }
 
 /// Builds everything `plan` names for `scene`.
@@ -351,7 +353,7 @@ pub fn prepare(
         let (mut made, slope) = prepare_material(
             scene,
             pm,
-            c.vdm_cache.clone(),
+            [c.vdm_cache.clone(), c.cone_cache.clone()],
             &mut up,
             &pool,
             &layout,
@@ -454,7 +456,7 @@ fn height_texels(map: &HeightMap) -> (Format, Vec<u8>) {
 fn prepare_material(
     scene: &LoadedScene,
     pm: &PlannedMaterial,
-    vdm_cache: Option<PathBuf>,
+    [vdm_cache, cone_cache]: [Option<PathBuf>; 2],
     up: &mut Uploader,
     pool: &DescriptorPool,
     layout: &GraphicsPipeline,
@@ -523,6 +525,7 @@ fn prepare_material(
             height: h_ref,
             jacobian,
             vdm_cache: vdm_cache.clone(),
+            cone_cache: cone_cache.clone(),
         };
         let mut textures = shared.clone();
         let mut slots: Vec<(usize, [u32; 4])> = Vec::new();

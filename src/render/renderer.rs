@@ -239,6 +239,8 @@ pub struct Renderer {
     pipelines: PipelineCache,
     /// Where VDM tables are cached on disk (None: memory cache only).
     vdm_cache: Option<std::path::PathBuf>,
+    /// Where cone maps are cached on disk (None: memory cache only).
+    cone_cache: Option<std::path::PathBuf>,
 }
 
 impl Renderer {
@@ -250,6 +252,7 @@ impl Renderer {
             shaders,
             pipelines: PipelineCache::default(),
             vdm_cache: None,
+            cone_cache: None,
         }
     }
 
@@ -257,6 +260,13 @@ impl Renderer {
     /// cache); `None` (the default) keeps them in memory only.
     pub fn with_vdm_cache(mut self, dir: Option<std::path::PathBuf>) -> Renderer {
         self.vdm_cache = dir;
+        self
+    }
+
+    /// Caches cone maps in `dir` on disk (besides the per-process memory
+    /// cache); `None` (the default) keeps them in memory only.
+    pub fn with_cone_cache(mut self, dir: Option<std::path::PathBuf>) -> Renderer {
+        self.cone_cache = dir;
         self
     }
 
@@ -292,6 +302,7 @@ impl Renderer {
             shaders: &self.shaders,
             pipelines: &self.pipelines,
             vdm_cache: self.vdm_cache.clone(),
+            cone_cache: self.cone_cache.clone(),
         };
         prepare(&c, scene, plan, report)
     }

@@ -21,6 +21,7 @@
 //!   the per-texel difference); world slopes need the height scale `s` and
 //!   the world length per uv `|P_u|`, `|P_v|` of the base surface.
 
+pub mod cone_map;
 pub mod generators;
 pub mod height_map;
 pub mod maxmip;

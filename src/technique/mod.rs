@@ -9,6 +9,7 @@
 use serde::Serialize;
 
 mod bump;
+mod cone_step;
 mod emboss;
 mod emboss_single_pass;
 mod maxmip;
@@ -40,6 +41,7 @@ pub static REGISTRY: &[&TechniqueInfo] = &[
     &pom::INFO,
     &relief::INFO,
     &maxmip::INFO,
+    &cone_step::INFO,
     &emboss::INFO,
     &emboss_single_pass::INFO,
     &tess_displacement::INFO,
@@ -335,6 +337,9 @@ pub enum DerivedMapKind {
     /// The maximum-mipmap pyramid of the height map over the cells between
     /// texel centres (src/surface/maxmip.rs), one R8/R16 atlas texture.
     MaxMip,
+    /// The relaxed cone map of the height map over the cells between texel
+    /// centres (src/surface/cone_map.rs), one R16 texture.
+    ConeMap,
 }
 
 /// The analysis outputs every single-pass technique supports.

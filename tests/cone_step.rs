@@ -1,0 +1,198 @@
+//! `cone-step` (relaxed cone stepping with the robust corrections) judged
+//! against the exact CPU ground truth: within a texel p99 at its defaults at
+//! 30 degrees on bricks-plane and spikes-grazing, converging as its budget
+//! doubles; at height scale 0 it is normal mapping; its cone map is planned
+//! only for the scenes that draw it, and `--explain` shows the build, the
+//! bytes and the cache hit. Its shadows against the truth's mask (at least
+//! as good as pom's) are checked with the family's in tests/relief_extras.rs.
+//! Validation is on; renders are 128x128 with a scratch truth cache.
+
+mod support;
+
+use asperity::accuracy::{Accuracy, measure};
+use asperity::metrics::compare;
+use asperity::render::renderer::Renderer;
+use asperity::scene::desc::LoadedScene;
+use support::{assert_clean, context, scratch, shaders, shipped_as, truth_options};
+
+const SIZE: u32 = 128;
+
+fn accuracy(r: &Renderer, scene: &LoadedScene, cache: &std::path::Path) -> Accuracy {
+    measure(r, scene, &truth_options(cache))
+        .unwrap_or_else(|e| panic!("{}: {e}", scene.file.display()))
+}
+
+/// uv p99 (texels) and mean steps of cone-step on `scene` with `sets`.
+fn p99(r: &Renderer, scene: &str, sets: &[&str], cache: &std::path::Path) -> (f64, f64) {
+    let a = accuracy(r, &shipped_as(scene, "cone-step", SIZE, sets), cache);
+    let base = a.render.base_uv.as_ref().unwrap();
+    let steps: Vec<f64> = base
+        .iter()
+        .filter(|b| b[2] > 0.0)
+        .map(|b| f64::from(b[3]))
+        .collect();
+    let mean = steps.iter().sum::<f64>() / steps.len().max(1) as f64;
+    (a.report.uv_error_texels.p99.unwrap(), mean)
+}
+
+#[test]
+fn defaults_land_within_a_texel_at_30_degrees_and_converge_as_the_budget_doubles() {
+    let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    let cache = scratch("cone-step-planes");
+    for scene in ["bricks-plane", "spikes-grazing"] {
+        let view = "camera.elevation_deg=30";
+        let (d, steps) = p99(&renderer, scene, &[view], &cache);
+        println!("cone-step {scene} 30 deg defaults: uv p99 {d:.4} texels, {steps:.1} steps");
+        assert!(d <= 1.0, "{scene}: uv p99 {d} texels at the defaults");
+        // The budget doubling, cone steps and bisections together.
+        let mut errors = Vec::new();
+        for (cone, binary) in [(4, 1), (8, 2), (16, 4), (32, 8), (64, 16)] {
+            let c = format!("cone-step.cone_steps={cone}");
+            let b = format!("cone-step.binary_steps={binary}");
+            let (e, s) = p99(&renderer, scene, &[view, &c, &b], &cache);
+            println!(
+                "cone-step {scene} 30 deg {cone} + {binary}: uv p99 {e:.4} texels, {s:.1} steps"
+            );
+            errors.push(e);
+        }
+        // Non-increasing (within 1e-3 texel: at a large budget the search is
+        // exact and only rounding moves it), and the largest budget at least
+        // 10x closer than the smallest.
+        for w in errors.windows(2) {
+            assert!(w[1] <= w[0] + 1e-3, "{scene}: {errors:?} does not converge");
+        }
+        assert!(
+            errors[4] * 10.0 <= errors[0],
+            "{scene}: {errors:?} does not converge"
+        );
+    }
+    assert_clean(&ctx);
+}
+
+#[test]
+fn height_scale_zero_equals_normal_within_one_lsb() {
+    let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    let cache = scratch("cone-step-scale-zero");
+    for scene in ["bricks-plane", "cobble-sphere"] {
+        let normal = accuracy(
+            &renderer,
+            &shipped_as(scene, "normal", SIZE, &["height_scale=0"]),
+            &cache,
+        );
+        let m = accuracy(
+            &renderer,
+            &shipped_as(scene, "cone-step", SIZE, &["height_scale=0"]),
+            &cache,
+        );
+        let c = compare(&normal.render.color, &m.render.color, None).unwrap();
+        println!(
+            "{scene} s = 0: cone-step vs normal max {} LSB",
+            c.metrics.max_abs_lsb
+        );
+        assert!(
+            c.metrics.max_abs_lsb <= 1,
+            "{scene}: cone-step differs from normal by {} LSB at s = 0",
+            c.metrics.max_abs_lsb
+        );
+    }
+    assert_clean(&ctx);
+}
+
+fn asperity(args: &[&str], cache: &std::path::Path, threads: Option<&str>) -> String {
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_asperity"));
+    cmd.args(args).env("ASPERITY_CACHE_DIR", cache);
+    if let Some(t) = threads {
+        cmd.env("RAYON_NUM_THREADS", t);
+    }
+    let out = cmd.output().expect("asperity runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+#[test]
+fn the_cone_map_is_planned_only_for_cone_step_and_explain_shows_build_bytes_and_cache() {
+    let scene = support::scene_path("bricks-plane");
+    let scene = scene.to_str().unwrap();
+    let cache = scratch("cone-step-explain");
+    let dry = |technique: &str| {
+        asperity(
+            &[
+                "render",
+                scene,
+                "--explain",
+                "--dry-run",
+                "--technique",
+                technique,
+            ],
+            &cache,
+            None,
+        )
+    };
+    let with = dry("cone-step");
+    let line = with
+        .lines()
+        .find(|l| l.contains("cone map:"))
+        .unwrap_or_else(|| panic!("no cone map in:\n{with}"));
+    println!("{}", line.trim());
+    // bricks-plane: a 256x256 16-bit generated map, repeat: 256x256 cells,
+    // one R16 texel each.
+    assert!(line.contains("256x256 cells"), "{line}");
+    assert!(line.contains("(repeat)"), "{line}");
+    assert!(line.contains("131072 bytes"), "{line}");
+    assert!(
+        with.contains("bricks-cone"),
+        "the upload is listed:\n{with}"
+    );
+    for other in ["pom", "relief", "maxmip", "normal"] {
+        let text = dry(other);
+        assert!(
+            !text.contains("cone map") && !text.contains("-cone"),
+            "{other} plans a cone map:\n{text}"
+        );
+    }
+    // A render builds it once (on one thread, then on the default pool in a
+    // fresh cache), and a second process reads it from the disk cache.
+    let out = cache.join("frame.png");
+    let render = |threads: Option<&str>| {
+        let text = asperity(
+            &[
+                "render",
+                scene,
+                "--explain",
+                "--technique",
+                "cone-step",
+                "--size",
+                "32x32",
+                "--output",
+                out.to_str().unwrap(),
+            ],
+            &cache,
+            threads,
+        );
+        text.lines()
+            .find(|l| l.contains("cone map bricks:"))
+            .unwrap_or_else(|| panic!("no cone map build line in:\n{text}"))
+            .trim()
+            .to_string()
+    };
+    let single = render(Some("1"));
+    println!("{single}");
+    assert!(
+        single.contains("built in") && single.contains("(1 threads"),
+        "{single}"
+    );
+    let hit = render(None);
+    println!("{hit}");
+    assert!(hit.contains("disk cache in"), "{hit}");
+    assert!(hit.contains("131072 bytes"), "{hit}");
+    let _ = std::fs::remove_dir_all(cache.join("cone"));
+    let pool = render(None);
+    println!("{pool}");
+    assert!(pool.contains("built in"), "{pool}");
+}
