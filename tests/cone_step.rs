@@ -58,7 +58,10 @@ fn defaults_land_within_a_texel_at_30_degrees_and_converge_as_the_budget_doubles
         }
         // Non-increasing (within 1e-3 texel: at a large budget the search is
         // exact and only rounding moves it), and the largest budget at least
-        // 10x closer than the smallest.
+        // 10x closer than the smallest. Measured (cone + binary steps 4+1,
+        // 8+2, 16+4, 32+8, 64+16): bricks-plane 1.70, 0.183, 0.0004, 0.0003,
+        // 0.0003 texels; spikes-grazing 0.0032, then below 1e-4. Defaults
+        // (64 + 6): 0.0003 and below 1e-4, 4.5 and 4.1 steps on average.
         for w in errors.windows(2) {
             assert!(w[1] <= w[0] + 1e-3, "{scene}: {errors:?} does not converge");
         }

@@ -31,9 +31,12 @@
 //     quadratic, the stable root as the truth's smallest_root); a root is
 //     the hit, else the ray moves on to the next cell.
 // A ray that does not descend (inside-the-shell draws looking up or
-// sideways) takes no cone steps: the box and leaf steps are then an exact
-// cell walk. Every step counts one iteration (asp_iterations, o_base.w),
-// every bisection one more.
+// sideways; the cones bound only descending rays) takes relief's search
+// instead: cone_steps uniform samples over its span, then the same
+// refinement (an exact cell walk cost a step per cell: 32 steps left 22 %
+// of the pixels' hit/miss wrong on the extremes' inside view). Every step
+// counts one iteration (asp_iterations, o_base.w), every bisection one
+// more.
 //
 // Address modes and tiling: the cone map holds one period of cells (repeat
 // W, mirror-repeat 2W, clamp W + 1 with local cell n + 1, its first and last
@@ -42,7 +45,8 @@
 // The corners are resolved by asp_address as asp_bilinear does.
 //
 // Budget: cone_steps (slot 0) steps, binary_steps (slot 1) bisections. A
-// ray out of steps lands where it stands (above the relief). Mode 0 and 1
+// ray out of steps whose span ends inside the relief refines [t, 1] (a
+// crossing, maybe not the first); otherwise it lands where it stands. Mode 0 and 1
 // always hit (lambda = 1 is inside); from inside the shell looking up or
 // sideways a ray meeting nothing is a miss (discarded), as in relief.
 //
@@ -158,11 +162,58 @@ bool asp_cone_root(float a, float b, float c, float lo, float hi, out float t) {
     return far >= lo && far <= hi;
 }
 
+// binary bisections of a bracket [a, b] (gap ga > 0 >= gb), then the
+// secant between its ends.
+float asp_cone_refine(AspCone m, vec2 x0, vec2 d, float z0, float dz, float a, float ga,
+                      float b, float gb, int binary) {
+    for (int j = 0; j < ASP_CONE_MAX_BINARY; ++j) {
+        if (j >= binary) {
+            break;
+        }
+        float mid = 0.5 * (a + b);
+        float g = asp_cone_gap(m, x0, d, z0, dz, mid);
+        if (g <= 0.0) {
+            b = mid;
+            gb = g;
+        } else {
+            a = mid;
+            ga = g;
+        }
+    }
+    return ga > gb ? a + (b - a) * ga / (ga - gb) : b;
+}
+
 // The first t in [0, 1] where X(t) = x0 + t d, z(t) = z0 + t dz meets the
 // relief (z <= h), walking from air; t_hit is the hit (or, out of steps,
 // where the walk stopped).
 int asp_cone_trace(AspCone m, vec2 x0, vec2 d, float z0, float dz, int budget, int binary,
                    out float t_hit) {
+    if (!(dz < 0.0)) {
+        // A ray that does not descend (from inside the shell looking up or
+        // sideways): no cone applies. budget uniform samples t = i / budget
+        // (t = 0 included), then the refinement of the first bracket.
+        float a = 0.0;
+        float ga = asp_cone_gap(m, x0, d, z0, dz, 0.0);
+        t_hit = 0.0;
+        if (ga <= 0.0) {
+            return ASP_CONE_HIT;
+        }
+        for (int i = 1; i <= ASP_CONE_MAX_STEPS; ++i) {
+            if (i > budget) {
+                break;
+            }
+            float b = float(i) / float(budget);
+            float gb = asp_cone_gap(m, x0, d, z0, dz, b);
+            if (gb <= 0.0) {
+                t_hit = asp_cone_refine(m, x0, d, z0, dz, a, ga, b, gb, binary);
+                return ASP_CONE_HIT;
+            }
+            a = b;
+            ga = gb;
+        }
+        t_hit = 1.0;
+        return ASP_CONE_MISS;
+    }
     ivec2 dir = ivec2(sign(d));
     bvec2 moving = notEqual(d, vec2(0.0));
     bvec2 ahead = greaterThan(d, vec2(0.0));
@@ -176,8 +227,7 @@ int asp_cone_trace(AspCone m, vec2 x0, vec2 d, float z0, float dz, int budget, i
     t_hit = 0.0;
     for (int it = 0; it < ASP_CONE_MAX_STEPS; ++it) {
         if (it >= budget) {
-            t_hit = t;
-            return ASP_CONE_OUT_OF_STEPS;
+            break;
         }
         asp_iterations += 1.0;
         vec2 x = x0 + t * d;
@@ -191,25 +241,7 @@ int asp_cone_trace(AspCone m, vec2 x0, vec2 d, float z0, float dz, int budget, i
                 return ASP_CONE_HIT;
             }
             // The one crossing lies in [t_prev, t].
-            float a = t_prev;
-            float b = t;
-            float ga = gap_prev;
-            float gb = gap;
-            for (int j = 0; j < ASP_CONE_MAX_BINARY; ++j) {
-                if (j >= binary) {
-                    break;
-                }
-                float mid = 0.5 * (a + b);
-                float g = asp_cone_gap(m, x0, d, z0, dz, mid);
-                if (g <= 0.0) {
-                    b = mid;
-                    gb = g;
-                } else {
-                    a = mid;
-                    ga = g;
-                }
-            }
-            t_hit = ga > gb ? a + (b - a) * ga / (ga - gb) : b;
+            t_hit = asp_cone_refine(m, x0, d, z0, dz, t_prev, gap_prev, t, gap, binary);
             return ASP_CONE_HIT;
         }
         if (t >= 1.0) {
@@ -259,7 +291,19 @@ int asp_cone_trace(AspCone m, vec2 x0, vec2 d, float z0, float dz, int budget, i
             n = ivec2(floor(x0 + d));
         }
     }
+    // Out of steps: if the span's end is inside, the bracket [t, 1] is
+    // refined (it holds a crossing, not necessarily the first: a guard, as
+    // the paper's search always ends in its binary search); else the ray
+    // lands where it stands.
     t_hit = t;
+    float g_end = asp_cone_gap(m, x0, d, z0, dz, 1.0);
+    if (g_end <= 0.0) {
+        float g_t = asp_cone_gap(m, x0, d, z0, dz, t);
+        if (g_t > 0.0) {
+            t_hit = asp_cone_refine(m, x0, d, z0, dz, t, g_t, 1.0, g_end, binary);
+        }
+        return ASP_CONE_HIT;
+    }
     return ASP_CONE_OUT_OF_STEPS;
 }
 

@@ -24,7 +24,7 @@ static PARAMS: [ParamSpec; 3 + relief_extras::COUNT] = relief_extras::with_extra
     ParamSpec {
         name: "cone_steps",
         kind: ParamKind::Int { min: 1, max: 256 },
-        default: 32.0,
+        default: 64.0,
         binding: ParamBinding::Uniform(0),
         doc: "steps of the walk per ray, view and shadow alike: cone steps, and the cell steps below a cell's apex (each solves that cell's patch exactly); a ray out of steps lands where it stands (loop bound 256)",
     },
