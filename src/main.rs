@@ -444,22 +444,25 @@ fn shader_cache_on(cli: &Cli) -> bool {
 }
 
 /// The renderer every command uses: the embedded shaders (or
-/// `ASPERITY_GLSL_DIR`'s), VDM tables cached on disk, and compiled shaders
+/// `ASPERITY_GLSL_DIR`'s), VDM tables and cone maps cached on disk, and compiled shaders
 /// and the pipeline cache too unless the shader cache is off.
 fn cli_renderer(cli: &Cli, ctx: &Context) -> anyhow::Result<asperity::render::renderer::Renderer> {
     Ok(
         asperity::render::renderer::Renderer::new(ctx.clone(), ShaderCompiler::from_env()?)
             .with_vdm_cache(Some(asperity::surface::vdm::default_cache_dir()))
+            .with_cone_cache(Some(asperity::surface::cone_map::default_cache_dir()))
             .with_shader_cache(shader_cache_on(cli).then(asperity::shader::default_cache_dir)),
     )
 }
 
-/// The cache folders: the ground truth's, the VDM tables', the shaders'.
-fn cache_dirs() -> [PathBuf; 3] {
+/// The cache folders: the ground truth's, the VDM tables', the shaders', the
+/// cone maps'.
+fn cache_dirs() -> [PathBuf; 4] {
     [
         asperity::io::default_cache_dir(),
         asperity::surface::vdm::default_cache_dir(),
         asperity::shader::default_cache_dir(),
+        asperity::surface::cone_map::default_cache_dir(),
     ]
 }
 

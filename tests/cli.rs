@@ -117,6 +117,7 @@ fn stale_cache_temps_are_swept_on_start_up_and_cache_clean_empties_the_caches() 
             format!("{}: 2 files, 16 bytes", cache.display()),
             format!("{}: 0 files, 0 bytes", cache.join("vdm").display()),
             format!("{}: 1 files, 5 bytes", cache.join("shaders").display()),
+            format!("{}: 0 files, 0 bytes", cache.join("cone").display()),
         ],
         "{out}"
     );
@@ -127,8 +128,8 @@ fn stale_cache_temps_are_swept_on_start_up_and_cache_clean_empties_the_caches() 
         "{out}"
     );
     assert!(
-        out.ends_with(&format!(
-            "{}: removed 1 files, 5 bytes\n",
+        out.contains(&format!(
+            "\n{}: removed 1 files, 5 bytes\n",
             cache.join("shaders").display()
         )),
         "{out}"

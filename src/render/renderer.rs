@@ -285,6 +285,8 @@ pub struct Renderer {
     pipelines: PipelineCache,
     /// Where VDM tables are cached on disk (None: memory cache only).
     vdm_cache: Option<std::path::PathBuf>,
+    /// Where cone maps are cached on disk (None: memory cache only).
+    cone_cache: Option<std::path::PathBuf>,
 }
 
 /// A pipeline cache on `ctx` started from `file` (`None`: memory only);
@@ -311,6 +313,7 @@ impl Renderer {
             ctx,
             shaders,
             vdm_cache: None,
+            cone_cache: None,
         }
     }
 
@@ -340,6 +343,13 @@ impl Renderer {
         });
         self.shaders.set_disk_cache(dir);
         self.pipelines = device_cache(&self.ctx, file);
+        self
+    }
+
+    /// Caches cone maps in `dir` on disk (besides the per-process memory
+    /// cache); `None` (the default) keeps them in memory only.
+    pub fn with_cone_cache(mut self, dir: Option<std::path::PathBuf>) -> Renderer {
+        self.cone_cache = dir;
         self
     }
 
@@ -375,6 +385,7 @@ impl Renderer {
             shaders: &self.shaders,
             pipelines: &self.pipelines,
             vdm_cache: self.vdm_cache.clone(),
+            cone_cache: self.cone_cache.clone(),
         };
         let built_before = report.pipelines.len();
         let prepared = prepare(&c, scene, plan, report);
