@@ -60,6 +60,12 @@ pub const COLOR_MAP_BYTES_PER_TEXEL: u64 = 4 + 24 + 16;
 /// 1024² and 2048²).
 pub const MESH_BYTES_PER_TRIANGLE: u64 = 160;
 
+/// Estimated seconds per texel of a cone map build (cone-step): the worst
+/// measured, a 1024² ramp whose cliff makes every cone reach far (16.1 s on
+/// 2 threads; bricks at 256²: 1.4 µs a texel). A disk-cached map costs
+/// nothing, which the estimate does not know.
+pub const CONE_MAP_SECONDS_PER_TEXEL: f64 = 16e-6;
+
 /// What a command does with its scene, which decides the per-pixel items.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Work {
@@ -337,6 +343,21 @@ impl Estimate {
                 continue;
             };
             let key = |k: &str| format!("materials.{name}.{k}");
+            if m.technique == "cone-step"
+                && let Some(shape) = crate::scene::maps::material_height_shape(scene, name, m)?
+            {
+                let texels = u64::from(shape.width) * u64::from(shape.height);
+                e.add(
+                    format!(
+                        "{}: cone map {}x{}",
+                        key("height"),
+                        shape.width,
+                        shape.height
+                    ),
+                    texels.saturating_mul(4),
+                    texels as f64 * CONE_MAP_SECONDS_PER_TEXEL,
+                );
+            }
             if let Some(g) = &m.height {
                 let s = g.size();
                 let texels = s.texels();

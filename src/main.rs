@@ -1232,6 +1232,7 @@ fn vdm_build(a: &VdmBuildArgs) -> anyhow::Result<()> {
     // Refused before the estimate: a table that cannot be built.
     params
         .validate(fit.map.width(), fit.map.height())
+        .and_then(|()| params.check_scale_texels())
         .map_err(user)
         .with_context(|| a.heightmap.display().to_string())?;
     print_estimate(&fit.map, &params, &options);

@@ -565,10 +565,20 @@ fn one_factor_at_a_time_around_the_base_for_every_technique() {
             ),
             // A ramp: cheap to generate at 16M texels, and with repeat
             // addressing it has a full-height cliff at u = 0.
-            (
-                "map 4096x4096",
-                r#"height = { kind = "ramp", size = 4096, from = 0.0, to = 1.0 }"#.to_string(),
-            ),
+            // cone-step's cone map tests every cell its cones reach: on
+            // this ramp's cliff that is 16 s at 1024^2 on 2 cores, minutes
+            // at 4096^2, so it takes the large map at 1024^2.
+            if t.name == "cone-step" {
+                (
+                    "map 1024x1024",
+                    r#"height = { kind = "ramp", size = 1024, from = 0.0, to = 1.0 }"#.to_string(),
+                )
+            } else {
+                (
+                    "map 4096x4096",
+                    r#"height = { kind = "ramp", size = 4096, from = 0.0, to = 1.0 }"#.to_string(),
+                )
+            },
             (
                 "map constant",
                 r#"height = { kind = "constant", size = 64, value = 0.5 }"#.to_string(),

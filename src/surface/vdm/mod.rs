@@ -309,6 +309,24 @@ impl VdmParams {
         self.height_scale / self.world_per_texel
     }
 
+    /// Refuses a slab deeper than [`MAX_SCALE_TEXELS`] (or not finite), for
+    /// a table built on request (`vdm build`), whose time grows with it.
+    /// The renderer's own tables downsample to S <= 16 where the map allows
+    /// and march what is left.
+    pub fn check_scale_texels(&self) -> Result<(), VdmError> {
+        let depth = self.scale_texels();
+        if !(depth.is_finite() && depth <= MAX_SCALE_TEXELS) {
+            return Err(invalid(
+                "S (height_scale / world_per_texel)",
+                format!("{depth:e} texels"),
+                &format!(
+                    "at most {MAX_SCALE_TEXELS} texels (the slab's depth in texels of the table's grid; lower the height scale or raise the texel size)"
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// `θ_i = (i + 0.5) (π/2) / Nθ`, radians from the inward normal.
     pub fn theta(&self, i: u32) -> f64 {
         (f64::from(i) + 0.5) * FRAC_PI_2 / f64::from(self.theta_samples)
@@ -346,16 +364,6 @@ impl VdmParams {
             ));
         }
         positive("world_per_texel", self.world_per_texel)?;
-        let depth = self.scale_texels();
-        if !(depth.is_finite() && depth <= MAX_SCALE_TEXELS) {
-            return Err(invalid(
-                "S (height_scale / world_per_texel)",
-                format!("{depth:e} texels"),
-                &format!(
-                    "at most {MAX_SCALE_TEXELS} texels (the slab's depth in texels of the table's grid; lower the height scale or raise the texel size)"
-                ),
-            ));
-        }
         let count = |key: &str, v: u32, hi: u32| {
             if (1..=hi).contains(&v) {
                 Ok(())
