@@ -188,12 +188,29 @@ impl CurvatureRange {
     /// The grid of `count` samples with the smallest step that covers
     /// `[lo, hi]` (texel units; widened to contain 0) with 0 on a sample.
     /// With three or more samples at least one lies on each side of 0, so
-    /// a curvature near 0 is always bracketed. `count <= 1` or `lo = hi = 0`
-    /// gives [`CurvatureRange::zero`].
+    /// a curvature near 0 is always bracketed. Two samples cannot cover
+    /// both signs: they take 0 and the wider side (the shader clamps the
+    /// other side to 0). `count <= 1` or `lo = hi = 0` gives
+    /// [`CurvatureRange::zero`].
     pub fn covering(lo: f64, hi: f64, count: u32) -> CurvatureRange {
         let (lo, hi) = (lo.min(0.0), hi.max(0.0));
         if count <= 1 || !(lo.is_finite() && hi.is_finite()) || (lo == 0.0 && hi == 0.0) {
             return CurvatureRange::zero();
+        }
+        if count == 2 {
+            return if hi >= -lo {
+                CurvatureRange {
+                    count,
+                    zero_index: 0,
+                    step: hi,
+                }
+            } else {
+                CurvatureRange {
+                    count,
+                    zero_index: 1,
+                    step: -lo,
+                }
+            };
         }
         let n = count - 1;
         let candidates = if count >= 3 { 1..n } else { 0..count };

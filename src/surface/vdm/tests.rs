@@ -410,3 +410,19 @@ fn direction_angles_invert_the_ray() {
     let (t, p) = direction_angles(dir * 3.0);
     assert!((t - theta).abs() < 1e-12 && (p - phi).abs() < 1e-12);
 }
+
+#[test]
+fn two_curvature_samples_take_zero_and_the_wider_side() {
+    // Two samples cannot hold both signs with 0 on a sample; they gave an
+    // infinite step ("step: inf", refused) before.
+    let up = CurvatureRange::covering(-0.1, 0.2, 2);
+    assert_eq!((up.zero_index, up.step), (0, 0.2));
+    assert_eq!((up.value(0), up.value(1)), (0.0, 0.2));
+    let down = CurvatureRange::covering(-0.3, 0.1, 2);
+    assert_eq!((down.zero_index, down.step), (1, 0.3));
+    assert_eq!((down.value(0), down.value(1)), (-0.3, 0.0));
+    let mut p = params(1.0, up);
+    p.validate(8, 8).unwrap();
+    p.curvatures = down;
+    p.validate(8, 8).unwrap();
+}
