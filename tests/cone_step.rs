@@ -10,7 +10,6 @@
 mod support;
 
 use asperity::accuracy::{Accuracy, measure};
-use asperity::metrics::compare;
 use asperity::render::renderer::Renderer;
 use asperity::scene::desc::LoadedScene;
 use support::{assert_clean, context, scratch, shaders, shipped_as, truth_options};
@@ -73,35 +72,8 @@ fn defaults_land_within_a_texel_at_30_degrees_and_converge_as_the_budget_doubles
     assert_clean(&ctx);
 }
 
-#[test]
-fn height_scale_zero_equals_normal_within_one_lsb() {
-    let ctx = context();
-    let renderer = Renderer::new(ctx.clone(), shaders());
-    let cache = scratch("cone-step-scale-zero");
-    for scene in ["bricks-plane", "cobble-sphere"] {
-        let normal = accuracy(
-            &renderer,
-            &shipped_as(scene, "normal", SIZE, &["height_scale=0"]),
-            &cache,
-        );
-        let m = accuracy(
-            &renderer,
-            &shipped_as(scene, "cone-step", SIZE, &["height_scale=0"]),
-            &cache,
-        );
-        let c = compare(&normal.render.color, &m.render.color, None).unwrap();
-        println!(
-            "{scene} s = 0: cone-step vs normal max {} LSB",
-            c.metrics.max_abs_lsb
-        );
-        assert!(
-            c.metrics.max_abs_lsb <= 1,
-            "{scene}: cone-step differs from normal by {} LSB at s = 0",
-            c.metrics.max_abs_lsb
-        );
-    }
-    assert_clean(&ctx);
-}
+// Height scale 0 equals `normal` within 1 LSB: tests/maxmip.rs checks
+// both exact searches (maxmip and cone-step) in one test.
 
 fn asperity(args: &[&str], cache: &std::path::Path, threads: Option<&str>) -> String {
     let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_asperity"));

@@ -114,32 +114,36 @@ fn on_planes_maxmip_lands_on_the_truth_within_1e_3_texel_at_every_view_and_addre
     assert_clean(&ctx);
 }
 
+/// Both exact searches (maxmip here, cone-step of tests/cone_step.rs) at
+/// height scale 0 draw what `normal` draws, within 1 LSB.
 #[test]
 fn height_scale_zero_equals_normal_within_one_lsb() {
     let ctx = context();
     let renderer = Renderer::new(ctx.clone(), shaders());
-    let cache = scratch("maxmip-scale-zero");
+    let cache = scratch("exact-search-scale-zero");
     for scene in ["bricks-plane", "cobble-sphere"] {
         let normal = accuracy(
             &renderer,
             &shipped_as(scene, "normal", SIZE, &["height_scale=0"]),
             &cache,
         );
-        let m = accuracy(
-            &renderer,
-            &shipped_as(scene, "maxmip", SIZE, &["height_scale=0"]),
-            &cache,
-        );
-        let c = compare(&normal.render.color, &m.render.color, None).unwrap();
-        println!(
-            "{scene} s = 0: maxmip vs normal max {} LSB",
-            c.metrics.max_abs_lsb
-        );
-        assert!(
-            c.metrics.max_abs_lsb <= 1,
-            "{scene}: maxmip differs from normal by {} LSB at s = 0",
-            c.metrics.max_abs_lsb
-        );
+        for technique in ["maxmip", "cone-step"] {
+            let m = accuracy(
+                &renderer,
+                &shipped_as(scene, technique, SIZE, &["height_scale=0"]),
+                &cache,
+            );
+            let c = compare(&normal.render.color, &m.render.color, None).unwrap();
+            println!(
+                "{scene} s = 0: {technique} vs normal max {} LSB",
+                c.metrics.max_abs_lsb
+            );
+            assert!(
+                c.metrics.max_abs_lsb <= 1,
+                "{scene}: {technique} differs from normal by {} LSB at s = 0",
+                c.metrics.max_abs_lsb
+            );
+        }
     }
     assert_clean(&ctx);
 }
