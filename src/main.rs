@@ -1093,7 +1093,23 @@ fn install_logger() {
     }
 }
 
+/// Rust starts a binary with SIGPIPE ignored, so a write to a closed pipe
+/// (`asperity cache info | head -1`) returns EPIPE and `println!` panics
+/// with "Broken pipe". A command-line tool ends quietly there instead, as
+/// the shell's own tools do: the default action, which ends the process.
+/// Files are written atomically (temporary file, then rename), so ending
+/// mid-write never leaves a partial output.
+fn restore_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: called first in main, before any thread starts; SIG_DFL is
+    // a valid disposition for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    restore_sigpipe();
     install_logger();
     let cli = match Cli::try_parse() {
         Ok(c) => c,

@@ -417,3 +417,31 @@ fn a_pipeline_cache_file_of_another_device_or_damaged_is_ignored_and_replaced() 
     assert_eq!(again, image);
     assert_eq!(std::fs::read(&file).unwrap(), good);
 }
+
+/// A reader that closes the pipe early (`asperity techniques | head -1`)
+/// ends the command quietly, as it ends the shell's own tools: no
+/// "Broken pipe" panic and no message on stderr.
+#[test]
+fn a_closed_stdout_pipe_ends_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    // `techniques --json` prints one object per registered technique, far
+    // more than a pipe's first read; closing the read end before the
+    // child writes makes every write fail.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_asperity"))
+        .args(["techniques", "--json"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("binary runs");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("child ends");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "stderr: {err}");
+    assert!(err.trim().is_empty(), "stderr: {err}");
+    assert!(
+        out.status.success() || out.status.signal() == Some(libc::SIGPIPE),
+        "status {:?}, stderr: {err}",
+        out.status
+    );
+}
