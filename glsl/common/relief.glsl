@@ -383,7 +383,52 @@ float asp_relief_footprint(AspRelief r) {
     return max(length(r.duv_dx * size), length(r.duv_dy * size));
 }
 
-// 0: march as without the fade; 1: skip the march (see above).
+// The pixel error budget (max_error_px, issue 19). A search that has
+// bracketed the hit between lambda_a (outside) and lambda_b (inside) may
+// land anywhere in it; the landed relief point P'(uv) then misses the true
+// one by a tangential part, the bracket's uv length, and a normal part, the
+// height difference, which is at most max(g_b, (lambda_b - lambda_a) - g_b)
+// in units of s with g_b = lambda_b - (1 - h(uv_b)) >= 0 the gap at the inner
+// end (the true hit's height lies in [1 - lambda_b, 1 - lambda_a]). Both are
+// measured in screen pixels by the pixel's own footprint (the uv derivatives
+// the fragment already has): on an obliquely seen base the footprint is an
+// ellipse whose long axis is stretched by 1 / sin(elevation); its short
+// axis (the smaller singular value of the texels-per-pixel Jacobian) is a
+// pixel's size across the view at that depth, the scale of a world-space
+// error. (With the long axis, asp_relief_footprint, the budget was 2x too
+// loose at 30 degrees and 4x at 15 on bricks-plane; without the normal part,
+// landings on the brick bevels missed by 2x the bracket.)
+struct AspPixelScale {
+    // screen pixels per unit of lambda along the march (tangential)
+    float per_lambda;
+    // screen pixels per unit of height h (s world units, along n)
+    float per_height;
+};
+
+AspPixelScale asp_relief_pixel_scale(AspRelief r, vec2 dir) {
+    vec2 size = vec2(material.maps.zw);
+    vec2 jx = r.duv_dx * size;
+    vec2 jy = r.duv_dy * size;
+    float frob = dot(jx, jx) + dot(jy, jy);
+    float det = abs(jx.x * jy.y - jx.y * jy.x);
+    float big = sqrt(0.5 * (frob + sqrt(max(frob * frob - 4.0 * det * det, 0.0))));
+    float small = max(det / max(big, 1e-30), 1e-12);
+    // Texels per world unit, the mean of the two axes (J^-1's rows).
+    float texels_per_world = 0.5 * (length(r.grad_u) * size.x + length(r.grad_v) * size.y);
+    AspPixelScale k;
+    k.per_lambda = asp_relief_texels_crossed(dir) / small;
+    k.per_height = material.relief.x * texels_per_world / small;
+    return k;
+}
+
+// Screen pixels by which a landing in the bracket [a, b] (lambda, or any
+// parameter proportional to it with `span` lambda per unit) may miss, with
+// gap g_b >= 0 (height units) at its inner end.
+float asp_relief_bracket_px(AspPixelScale k, float len, float gap_b) {
+    return len * k.per_lambda + k.per_height * max(gap_b, len - gap_b);
+}
+
+// 0: march as without the fade; 1: skip the march (see above).// 0: march as without the fade; 1: skip the march (see above).
 float asp_relief_fade_weight(AspRelief r) {
     if (!ASP_FADE) {
         return 0.0;

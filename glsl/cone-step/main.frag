@@ -44,7 +44,12 @@
 // the unwrapped plane, so any uv tiling and a mirrored uv need nothing more.
 // The corners are resolved by asp_address as asp_bilinear does.
 //
-// Budget: cone_steps (slot 0) steps, binary_steps (slot 1) bisections. A
+// Budget: cone_steps (slot 0) steps, binary_steps (slot 1) bisections; with
+// max_error_px (slot 2) > 0 the view ray's bisections are per pixel instead:
+// they stop once the bracket may miss by at most that many screen pixels
+// (asp_relief_bracket_px, by the pixel's own footprint), up to 32 (shadow
+// rays keep
+// binary_steps: their error is a penumbra's position, not a landing). A
 // ray out of steps whose span ends inside the relief refines [t, 1] (a
 // crossing, maybe not the first); otherwise it lands where it stands. Mode 0 and 1
 // always hit (lambda = 1 is inside); from inside the shell looking up or
@@ -162,12 +167,23 @@ bool asp_cone_root(float a, float b, float c, float lo, float hi, out float t) {
     return far >= lo && far <= hi;
 }
 
-// binary bisections of a bracket [a, b] (gap ga > 0 >= gb), then the
-// secant between its ends.
+// The view ray's pixel budget (max_error_px), its pixel scale and lambda
+// per unit t of the trace; budget 0 (shadow rays, or the budget off):
+// binary_steps.
+float asp_cone_budget_px = 0.0;
+AspPixelScale asp_cone_scale;
+float asp_cone_span = 1.0;
+
+// binary bisections of a bracket [a, b] (gap ga > 0 >= gb), or, with the
+// pixel budget, until the bracket may miss by at most that many pixels
+// (asp_relief_bracket_px), then the secant between its ends.
 float asp_cone_refine(AspCone m, vec2 x0, vec2 d, float z0, float dz, float a, float ga,
                       float b, float gb, int binary) {
+    bool budgeted = asp_cone_budget_px > 0.0;
     for (int j = 0; j < ASP_CONE_MAX_BINARY; ++j) {
-        if (j >= binary) {
+        if (budgeted ? asp_relief_bracket_px(asp_cone_scale, (b - a) * asp_cone_span, -gb) <=
+                           asp_cone_budget_px
+                     : j >= binary) {
             break;
         }
         float mid = 0.5 * (a + b);
@@ -342,10 +358,14 @@ void main() {
     float span = r.lambda_to - r.lambda_from;
     vec2 scale = vec2(m.texels);
     float t;
+    asp_cone_budget_px = asp_tunable(2);
+    asp_cone_scale = asp_relief_pixel_scale(r, dir);
+    asp_cone_span = abs(span);
     int res = asp_cone_trace(m, asp_cone_x(m, r.uv0 + from * dir), span * dir * scale,
                              1.0 - from, -span,
                              clamp(int(asp_tunable(0)), 1, ASP_CONE_MAX_STEPS),
                              clamp(int(asp_tunable(1)), 0, ASP_CONE_MAX_BINARY), t);
+    asp_cone_budget_px = 0.0;
     if (res == ASP_CONE_MISS && !asp_relief_end_inside(r, asp_relief_height(r, r.uv0 +
                                                                             r.lambda_to * dir))) {
         discard;

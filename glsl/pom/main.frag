@@ -8,9 +8,15 @@
 //   0 view angle (the SDK's): n = mix(max_layers, min_layers, V . n);
 //   1 texels crossed: n = ceil(steps_per_texel * texels the ray crosses over
 //     the whole slab), clamped to [min_layers, max_layers], so the step stays
-//     below 1/steps_per_texel texel wherever max_layers allows.
+//     below 1/steps_per_texel texel wherever max_layers allows;
+//   2 screen pixels crossed: n = ceil(the slab's span in screen pixels,
+//     tangential and along n, by the pixel's own footprint
+//     (asp_relief_pixel_scale) / max_error_px), clamped likewise, so a
+//     layer's bracket, where the secant lands, spans at most max_error_px
+//     pixels: far and grazing pixels take fewer layers and near ones more.
 // Tunables: min_layers (slot 0), max_layers (slot 1), steps_per_texel
-// (slot 2); every loop is bounded by ASP_RELIEF_MAX_STEPS. The march always
+// (slot 2), max_error_px (slot 3); every loop is bounded by
+// ASP_RELIEF_MAX_STEPS. The march always
 // hits (lambda = 1 is inside) except from inside the shell looking up, where
 // a ray meeting nothing is a miss (common/relief.glsl); status clamped where
 // the grazing clamp acted.
@@ -42,6 +48,14 @@ void main() {
     int n;
     if (LAYER_MODE == 1) {
         float want = ceil(asp_tunable(2) * asp_relief_texels_crossed(dir));
+        n = int(clamp(want, float(n_min), float(n_max)));
+    } else if (LAYER_MODE == 2) {
+        // A layer's bracket with a gap no larger than the layer (the secant
+        // lands inside it): its length in screen pixels, tangential and
+        // along n.
+        AspPixelScale k = asp_relief_pixel_scale(r, dir);
+        float px = (k.per_lambda + k.per_height) * abs(r.lambda_to - r.lambda_from);
+        float want = ceil(px / max(asp_tunable(3), 1e-3));
         n = int(clamp(want, float(n_min), float(n_max)));
     } else {
         n = int(mix(float(n_max), float(n_min), clamp(r.cos_v, 0.0, 1.0)));

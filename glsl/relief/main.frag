@@ -9,8 +9,13 @@
 // (h = 1 with z0 = 1, the brick tops of bricks-plane) is found there even
 // where an edge lies closer than one step (starting at 1 / n_lin skipped it:
 // 24 + 6 steps at 15 degrees gave p99 12.5 texels). Tunables: linear_steps (slot 0,
-// 1..256), binary_steps (slot 1, 0..32); loops bounded by
-// ASP_RELIEF_MAX_STEPS and 32. The march always hits (lambda = 1 is
+// 1..256), binary_steps (slot 1, 0..32), max_error_px (slot 2); loops bounded
+// by ASP_RELIEF_MAX_STEPS and 32. With max_error_px > 0 the bisections are
+// per pixel instead: they stop once landing on the bracket's inner end may
+// miss by at most that many screen pixels (asp_relief_bracket_px: the
+// bracket's length and the gap at its inner end, by the pixel's own
+// footprint), up to 32, so far and grazing pixels bisect less and near ones
+// more; binary_steps is then unused. The march always hits (lambda = 1 is
 // inside); status clamped where the grazing clamp acted.
 // Extras (self-shadowing, depth offset, silhouettes, fade): common/relief.glsl.
 #define ASP_RELIEF_EXTRAS
@@ -42,13 +47,17 @@ void main() {
     float a = r.lambda_from;
     float b = r.lambda_to;
     bool hit = false;
+    // The gap lambda - (1 - h) at b (>= 0: inside).
+    float gap_b = 0.0;
     for (int i = 0; i <= ASP_RELIEF_MAX_STEPS; ++i) {
         if (i > n) {
             break;
         }
         float l = asp_relief_lambda(r, float(i) / float(n));
-        if (asp_inside(r, dir, l)) {
+        float g = l - (1.0 - asp_relief_height(r, r.uv0 + l * dir));
+        if (g >= 0.0) {
             b = l;
+            gap_b = g;
             hit = true;
             break;
         }
@@ -59,15 +68,34 @@ void main() {
     if (!hit) {
         discard;
     }
-    for (int j = 0; j < ASP_RELIEF_MAX_BINARY; ++j) {
-        if (j >= nb) {
-            break;
+    float budget = asp_tunable(2);
+    if (budget > 0.0) {
+        // Bisect until landing on b may miss by at most budget pixels.
+        AspPixelScale k = asp_relief_pixel_scale(r, dir);
+        for (int j = 0; j < ASP_RELIEF_MAX_BINARY; ++j) {
+            if (asp_relief_bracket_px(k, b - a, gap_b) <= budget) {
+                break;
+            }
+            float m = 0.5 * (a + b);
+            float g = m - (1.0 - asp_relief_height(r, r.uv0 + m * dir));
+            if (g >= 0.0) {
+                b = m;
+                gap_b = g;
+            } else {
+                a = m;
+            }
         }
-        float m = 0.5 * (a + b);
-        if (asp_inside(r, dir, m)) {
-            b = m;
-        } else {
-            a = m;
+    } else {
+        for (int j = 0; j < ASP_RELIEF_MAX_BINARY; ++j) {
+            if (j >= nb) {
+                break;
+            }
+            float m = 0.5 * (a + b);
+            if (asp_inside(r, dir, m)) {
+                b = m;
+            } else {
+                a = m;
+            }
         }
     }
     vec2 uv = r.uv0 + b * dir;

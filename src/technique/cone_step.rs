@@ -20,7 +20,7 @@ use super::{
 
 /// The technique's own tunables, then the shared extras
 /// ([`relief_extras::PARAMS`]).
-static PARAMS: [ParamSpec; 3 + relief_extras::COUNT] = relief_extras::with_extras([
+static PARAMS: [ParamSpec; 4 + relief_extras::COUNT] = relief_extras::with_extras([
     ParamSpec {
         name: "cone_steps",
         kind: ParamKind::Int { min: 1, max: 256 },
@@ -35,6 +35,11 @@ static PARAMS: [ParamSpec; 3 + relief_extras::COUNT] = relief_extras::with_extra
         binding: ParamBinding::Uniform(1),
         doc: "bisections of the bracket a relaxed cone step crossed, then a secant between its ends",
     },
+    relief_extras::max_error_px(
+        2,
+        0.0,
+        "> 0: bisect the view ray's bracket until it spans at most this many screen pixels (up to 32; binary_steps unused there); 0: binary_steps",
+    ),
     ParamSpec {
         name: "shading",
         kind: ParamKind::Int { min: 0, max: 1 },

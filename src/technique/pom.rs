@@ -2,7 +2,8 @@
 //! linear search whose layer count per pixel lies between `min_layers` and
 //! `max_layers`, by view angle (`layer_mode = 0`, the SDK's) or by the
 //! texels the ray crosses (`layer_mode = 1`, `steps_per_texel` samples per
-//! texel), then one secant step between the last two samples. See
+//! texel) or by the screen pixels it crosses (`layer_mode = 2`, layers of at
+//! most `max_error_px` pixels each), then one secant step between the last two samples. See
 //! `glsl/pom/main.frag` and `glsl/common/relief.glsl`.
 
 use super::{
@@ -12,7 +13,7 @@ use super::{
 
 /// The technique's own tunables, then the shared extras
 /// ([`relief_extras::PARAMS`]).
-static PARAMS: [ParamSpec; 5 + relief_extras::COUNT] = relief_extras::with_extras([
+static PARAMS: [ParamSpec; 6 + relief_extras::COUNT] = relief_extras::with_extras([
     ParamSpec {
         name: "min_layers",
         kind: ParamKind::Int { min: 1, max: 256 },
@@ -46,11 +47,16 @@ static PARAMS: [ParamSpec; 5 + relief_extras::COUNT] = relief_extras::with_extra
     },
     ParamSpec {
         name: "layer_mode",
-        kind: ParamKind::Int { min: 0, max: 1 },
+        kind: ParamKind::Int { min: 0, max: 2 },
         default: 0.0,
         binding: ParamBinding::Specialization(1),
-        doc: "0: layers by view angle, mix(max, min, V.n); 1: by texels crossed x steps_per_texel",
+        doc: "0: layers by view angle, mix(max, min, V.n); 1: by texels crossed x steps_per_texel; 2: by screen pixels crossed / max_error_px",
     },
+    relief_extras::max_error_px(
+        3,
+        1.0,
+        "layer_mode 2: layers so that each spans at most this many screen pixels (the secant's bracket), clamped to [min_layers, max_layers]",
+    ),
 ]);
 
 pub static INFO: TechniqueInfo = TechniqueInfo {

@@ -1,6 +1,7 @@
 //! Relief mapping (Policarpo, Oliveira & Comba 2005): `linear_steps` of a
 //! linear search from the outer shell, then `binary_steps` bisections of the
-//! bracket, landing on its inner end. See `glsl/relief/main.frag` and
+//! bracket (or, with `max_error_px > 0`, as many as take each pixel's
+//! bracket below that many screen pixels), landing on its inner end. See `glsl/relief/main.frag` and
 //! `glsl/common/relief.glsl`.
 
 use super::{
@@ -10,7 +11,7 @@ use super::{
 
 /// The technique's own tunables, then the shared extras
 /// ([`relief_extras::PARAMS`]).
-static PARAMS: [ParamSpec; 3 + relief_extras::COUNT] = relief_extras::with_extras([
+static PARAMS: [ParamSpec; 4 + relief_extras::COUNT] = relief_extras::with_extras([
     ParamSpec {
         name: "linear_steps",
         kind: ParamKind::Int { min: 1, max: 256 },
@@ -23,8 +24,13 @@ static PARAMS: [ParamSpec; 3 + relief_extras::COUNT] = relief_extras::with_extra
         kind: ParamKind::Int { min: 0, max: 32 },
         default: 6.0,
         binding: ParamBinding::Uniform(1),
-        doc: "bisections of the bracket the linear search found",
+        doc: "bisections of the bracket the linear search found (max_error_px = 0)",
     },
+    relief_extras::max_error_px(
+        2,
+        0.0,
+        "> 0: bisect each pixel's bracket until it spans at most this many screen pixels (up to 32; binary_steps unused); 0: binary_steps",
+    ),
     ParamSpec {
         name: "shading",
         kind: ParamKind::Int { min: 0, max: 1 },

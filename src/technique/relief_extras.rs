@@ -8,6 +8,27 @@
 
 use super::{ParamBinding, ParamKind, ParamSpec};
 
+/// The per-pixel error budget of a search that refines a bracket (`pom`'s
+/// `layer_mode = 2`, `relief`'s and `cone-step`'s bisections): the bracket
+/// is refined until its length, projected to the screen by the pixel's own
+/// footprint (the rasterised uv's derivatives), is at most this many pixels
+/// (`asp_relief_pixels_per_lambda`, `asp_relief_bisections` in
+/// `glsl/common/relief.glsl`). `off` is the value that leaves the search's
+/// fixed budget in force (0 for the bisections; `pom` uses it only in
+/// `layer_mode = 2`, whose default budget is one pixel).
+pub const fn max_error_px(slot: u32, default: f64, doc: &'static str) -> ParamSpec {
+    ParamSpec {
+        name: "max_error_px",
+        kind: ParamKind::Float {
+            min: 0.0,
+            max: 64.0,
+        },
+        default,
+        binding: ParamBinding::Uniform(slot),
+        doc,
+    }
+}
+
 /// Appended to the params of each technique that has the extras.
 pub const PARAMS: [ParamSpec; 8] = [
     ParamSpec {
