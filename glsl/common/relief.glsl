@@ -251,20 +251,12 @@ vec3 asp_relief_albedo(AspRelief r, vec2 uv) {
     return asp_bilinear(albedo_map, uv, material.maps.x).rgb;
 }
 
-float asp_relief_texel(ivec2 ij) {
-    ivec2 size = textureSize(height_map, 0);
-    int mode = material.maps.x;
-    return texelFetch(height_map,
-                      ivec2(asp_address(ij.x, size.x, mode), asp_address(ij.y, size.y, mode)), 0)
-        .r;
-}
-
-// The derived normal map's (x, y) at texel (i, j): central differences.
-vec2 asp_relief_texel_normal_xy(AspRelief r, ivec2 ij) {
-    vec2 size = vec2(textureSize(height_map, 0));
+// The derived normal map's (x, y) at a texel from its central differences
+// (h(i + 1) - h(i - 1), h(j + 1) - h(j - 1)), as the ground truth's normal map.
+vec2 asp_relief_texel_normal_xy(vec2 size, float du, float dv) {
     float s = material.relief.x;
-    float dhdu = (asp_relief_texel(ij + ivec2(1, 0)) - asp_relief_texel(ij - ivec2(1, 0))) * size.x / 2.0;
-    float dhdv = (asp_relief_texel(ij + ivec2(0, 1)) - asp_relief_texel(ij - ivec2(0, 1))) * size.y / 2.0;
+    float dhdu = du * size.x / 2.0;
+    float dhdv = dv * size.y / 2.0;
     vec3 nn = normalize(vec3(-s * dhdu / asp_safe_length(v_pu), -s * dhdv / asp_safe_length(v_pv), 1.0));
     return nn.xy;
 }
@@ -278,10 +270,39 @@ vec3 asp_relief_normal(AspRelief r, vec2 uv, int mode) {
         vec2 f = floor(x);
         ivec2 i0 = ivec2(f);
         vec2 t = x - f;
-        vec2 n00 = asp_relief_texel_normal_xy(r, i0);
-        vec2 n10 = asp_relief_texel_normal_xy(r, i0 + ivec2(1, 0));
-        vec2 n01 = asp_relief_texel_normal_xy(r, i0 + ivec2(0, 1));
-        vec2 n11 = asp_relief_texel_normal_xy(r, i0 + ivec2(1, 1));
+        // The four texel normals' central differences read the 4x4 stencil
+        // around the cell without its corners: 12 distinct texels, their
+        // columns and rows addressed once each (8 address calls; one fetch
+        // and two address calls per difference term were 16 fetches and
+        // 32 calls for the same texels and the same arithmetic).
+        ivec2 isize = textureSize(height_map, 0);
+        int mode = material.maps.x;
+        int cx0 = asp_address(i0.x - 1, isize.x, mode);
+        int cx1 = asp_address(i0.x, isize.x, mode);
+        int cx2 = asp_address(i0.x + 1, isize.x, mode);
+        int cx3 = asp_address(i0.x + 2, isize.x, mode);
+        int cy0 = asp_address(i0.y - 1, isize.y, mode);
+        int cy1 = asp_address(i0.y, isize.y, mode);
+        int cy2 = asp_address(i0.y + 1, isize.y, mode);
+        int cy3 = asp_address(i0.y + 2, isize.y, mode);
+        // Rows j0 and j0 + 1, every column; columns i0 and i0 + 1 of the
+        // rows above and below.
+        float h01 = texelFetch(height_map, ivec2(cx0, cy1), 0).r;
+        float h11 = texelFetch(height_map, ivec2(cx1, cy1), 0).r;
+        float h21 = texelFetch(height_map, ivec2(cx2, cy1), 0).r;
+        float h31 = texelFetch(height_map, ivec2(cx3, cy1), 0).r;
+        float h02 = texelFetch(height_map, ivec2(cx0, cy2), 0).r;
+        float h12 = texelFetch(height_map, ivec2(cx1, cy2), 0).r;
+        float h22 = texelFetch(height_map, ivec2(cx2, cy2), 0).r;
+        float h32 = texelFetch(height_map, ivec2(cx3, cy2), 0).r;
+        float h10 = texelFetch(height_map, ivec2(cx1, cy0), 0).r;
+        float h20 = texelFetch(height_map, ivec2(cx2, cy0), 0).r;
+        float h13 = texelFetch(height_map, ivec2(cx1, cy3), 0).r;
+        float h23 = texelFetch(height_map, ivec2(cx2, cy3), 0).r;
+        vec2 n00 = asp_relief_texel_normal_xy(size, h21 - h01, h12 - h10);
+        vec2 n10 = asp_relief_texel_normal_xy(size, h31 - h11, h22 - h20);
+        vec2 n01 = asp_relief_texel_normal_xy(size, h22 - h02, h13 - h11);
+        vec2 n11 = asp_relief_texel_normal_xy(size, h32 - h12, h23 - h21);
         vec2 xy = mix(mix(n00, n10, t.x), mix(n01, n11, t.x), t.y);
         float z = sqrt(max(0.0, 1.0 - dot(xy, xy)));
         vec2 slope = xy / max(z, 1e-6);
