@@ -2,7 +2,10 @@
 //! technique of the family, `maxmip` and `cone-step` (and `normal`, the cost baseline) on
 //! `bricks-plane` at each elevation, p99 uv error against the ground truth
 //! and the median GPU timestamp interval of N timed frames after one warm-up
-//! (wall time beside it), as a ratio to `normal` at the same elevation.
+//! (wall time and the process's CPU time per frame beside it), as a ratio
+//! to `normal` at the same elevation. On lavapipe the CPU time is the
+//! frame's work whatever else the machine runs: the ratio to trust on a
+//! shared machine.
 //!
 //! Run (LP_NUM_THREADS is recorded in the output; scripts/env.sh sets 2):
 //! `LP_NUM_THREADS=2 cargo run --release --example relief_costs -- 512 10 30 15`
@@ -55,11 +58,11 @@ fn main() -> anyhow::Result<()> {
         ctx.info().name
     );
     println!(
-        "{:>5}  {:<24} {:>10} {:>10} {:>9} {:>10} {:>9}",
-        "elev", "technique", "p99 texel", "GPU ms", "GPU x", "wall ms", "wall x"
+        "{:>5}  {:<24} {:>10} {:>10} {:>9} {:>10} {:>9} {:>10} {:>9}",
+        "elev", "technique", "p99 texel", "GPU ms", "GPU x", "wall ms", "wall x", "CPU ms", "CPU x"
     );
     for el in elevations {
-        let mut base: Option<(f64, f64)> = None;
+        let mut base: Option<(f64, f64, f64)> = None;
         for t in TECHNIQUES {
             let overrides = vec![
                 format!("technique=\"{t}\""),
@@ -81,14 +84,16 @@ fn main() -> anyhow::Result<()> {
             let r = &acc.report;
             let gpu = r.gpu_ms_median.unwrap_or(f64::NAN);
             let wall = r.wall_ms_median.unwrap_or(f64::NAN);
-            let (g0, w0) = *base.get_or_insert((gpu, wall));
+            let cpu = r.cpu_ms_median.unwrap_or(f64::NAN);
+            let (g0, w0, c0) = *base.get_or_insert((gpu, wall, cpu));
             println!(
-                "{el:>5}  {t:<24} {:>10} {gpu:>10.3} {:>9.2} {wall:>10.3} {:>9.2}",
+                "{el:>5}  {t:<24} {:>10} {gpu:>10.3} {:>9.2} {wall:>10.3} {:>9.2} {cpu:>10.3} {:>9.2}",
                 r.uv_error_texels
                     .p99
                     .map_or("n/a".into(), |v| format!("{v:.4}")),
                 gpu / g0,
-                wall / w0
+                wall / w0,
+                cpu / c0
             );
         }
     }

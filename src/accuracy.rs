@@ -88,6 +88,8 @@ pub struct AccuracyReport {
     pub gpu_ms_median: Option<f64>,
     /// Median wall-clock time of a timed frame, ms (`null` when untimed).
     pub wall_ms_median: Option<f64>,
+    /// Median process CPU ms per timed frame ([`crate::render::renderer::FrameTiming::cpu_ms`]).
+    pub cpu_ms_median: Option<f64>,
 }
 
 /// One measurement: the report and what it was computed from.
@@ -242,6 +244,7 @@ pub fn measure_against(
         truth_seconds: truth.seconds,
         gpu_ms_median: render.timing.median_gpu_ms(),
         wall_ms_median: render.timing.median_wall_ms(),
+        cpu_ms_median: render.timing.median_cpu_ms(),
     };
     Ok((report, render, geometry))
 }
@@ -334,7 +337,9 @@ impl AccuracyReport {
         ));
         if let (Some(g), Some(wl)) = (self.gpu_ms_median, self.wall_ms_median) {
             s.push_str(&format!(
-                "  cost: GPU median {g:.3} ms, wall median {wl:.3} ms\n"
+                "  cost: GPU median {g:.3} ms, wall median {wl:.3} ms{}\n",
+                self.cpu_ms_median
+                    .map_or(String::new(), |c| format!(", process CPU median {c:.3} ms"))
             ));
         }
         s

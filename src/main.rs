@@ -680,8 +680,11 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             }
             if let (Some(g), Some(w)) = (out.timing.median_gpu_ms(), out.timing.median_wall_ms()) {
                 println!(
-                    "  median of {} frames: timestamps {g:.3} ms, wall {w:.3} ms",
-                    out.timing.gpu_ms.len()
+                    "  median of {} frames: timestamps {g:.3} ms, wall {w:.3} ms{}",
+                    out.timing.gpu_ms.len(),
+                    out.timing
+                        .median_cpu_ms()
+                        .map_or(String::new(), |c| format!(", process CPU {c:.3} ms"))
                 );
             }
             println!("wrote {}", output.display());

@@ -448,6 +448,27 @@ fn timestamps_and_wall_time_agree_and_bytes_are_reported() {
             "{t}: timestamps {gpu:.3} ms vs wall {wall:.3} ms (allowed {allowed:.3})"
         );
         assert!(gpu > 0.0);
+        // The process's CPU time per frame: one per timed frame, each
+        // positive; on lavapipe at most every rasteriser thread plus the
+        // recording thread busy for the whole wall time.
+        let cpu = out.timing.median_cpu_ms().expect("process CPU clock");
+        assert_eq!(out.timing.cpu_ms.len(), 9, "{t}");
+        assert!(
+            out.timing.cpu_ms.iter().all(|c| *c > 0.0),
+            "{t}: {:?}",
+            out.timing.cpu_ms
+        );
+        if ctx.info().is_lavapipe {
+            let threads: f64 = std::env::var("LP_NUM_THREADS")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(16.0);
+            assert!(
+                cpu <= (threads + 1.0) * wall * 1.1 + 1.0,
+                "{t}: process CPU {cpu:.3} ms in {wall:.3} ms of wall with {threads} threads"
+            );
+        }
+        eprintln!("{t}: process CPU {cpu:.3} ms");
         checked.push(t);
         if t == "normal" {
             // RG16 normal map derived at 256x256: 4 bytes a texel; the

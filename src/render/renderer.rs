@@ -74,6 +74,14 @@ pub struct FrameTiming {
     pub gpu_ms: Vec<f64>,
     /// Submit-to-fence wall time of each timed frame, in ms.
     pub wall_ms: Vec<f64>,
+    /// CPU time the whole process spent over each timed frame (record,
+    /// submit, fence), in ms: every thread's, from
+    /// `clock_gettime(CLOCK_PROCESS_CPUTIME_ID)`, so on a CPU rasteriser
+    /// (lavapipe) the work the frame took, which neither other processes on
+    /// the machine nor waiting for a core inflate, as they do the
+    /// timestamps and the wall time. Empty where the clock is unavailable.
+    /// On a GPU it is the driver's CPU cost, not the frame's.
+    pub cpu_ms: Vec<f64>,
 }
 
 fn median(v: &[f64]) -> Option<f64> {
@@ -95,6 +103,12 @@ impl FrameTiming {
     pub fn median_gpu_ms(&self) -> Option<f64> {
         median(&self.gpu_ms)
     }
+    /// Median of [`FrameTiming::cpu_ms`]; `None` without timed frames or
+    /// the clock.
+    pub fn median_cpu_ms(&self) -> Option<f64> {
+        median(&self.cpu_ms)
+    }
+
     /// Median of [`FrameTiming::wall_ms`]; `None` without timed frames.
     pub fn median_wall_ms(&self) -> Option<f64> {
         median(&self.wall_ms)

@@ -123,10 +123,14 @@ pub fn offscreen(
     };
     let mut timing = FrameTiming::default();
     for n in 0..1 + options.timed_frames {
+        let cpu_before = process_cpu_time();
         let mut cmds = ctx.commands()?;
         record(p, &mut cmds, &frame, Some(&queries));
         let wall = ctx.submit_and_wait(cmds)?;
         if n > 0 {
+            if let (Some(a), Some(b)) = (cpu_before, process_cpu_time()) {
+                timing.cpu_ms.push(b.saturating_sub(a).as_secs_f64() * 1e3);
+            }
             let t = timestamps.read_ns()?;
             timing
                 .gpu_ms
@@ -196,6 +200,25 @@ pub fn check_finite(
                 texels[i]
             )))
         }
+    }
+}
+
+/// CPU time of the whole process so far (every thread's, live and exited),
+/// where the platform has the clock.
+fn process_cpu_time() -> Option<std::time::Duration> {
+    #[cfg(unix)]
+    {
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `ts` is a valid, writable timespec for the call.
+        let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+        (rc == 0).then(|| std::time::Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32))
+    }
+    #[cfg(not(unix))]
+    {
+        None
     }
 }
 
