@@ -22,15 +22,31 @@ use asperity::scene::desc::SceneDesc;
 use asperity::shader::ShaderCompiler;
 use std::path::Path;
 
-const TECHNIQUES: [&str; 8] = [
-    "normal",
-    "parallax",
-    "parallax-offset-limited",
-    "steep-parallax",
-    "pom",
-    "relief",
-    "maxmip",
-    "cone-step",
+/// (label, technique, tunables): every technique at its defaults, and the
+/// configurations that decompose pom's cost: one layer (the fixed cost every
+/// marcher pays: setup, one height sample, shading) with each shading
+/// normal, and 16 fixed layers (the cheapest pom within 1 texel p99 at 15
+/// degrees, issue 19).
+const CONFIGS: [(&str, &str, &[&str]); 11] = [
+    ("normal", "normal", &[]),
+    ("parallax", "parallax", &[]),
+    ("parallax-offset-limited", "parallax-offset-limited", &[]),
+    ("steep-parallax", "steep-parallax", &[]),
+    ("pom", "pom", &[]),
+    (
+        "pom 1 layer, gradient",
+        "pom",
+        &["min_layers=1", "max_layers=1", "shading=0"],
+    ),
+    (
+        "pom 1 layer, texel normals",
+        "pom",
+        &["min_layers=1", "max_layers=1"],
+    ),
+    ("pom 16 layers", "pom", &["min_layers=16", "max_layers=16"]),
+    ("relief", "relief", &[]),
+    ("maxmip", "maxmip", &[]),
+    ("cone-step", "cone-step", &[]),
 ];
 
 fn main() -> anyhow::Result<()> {
@@ -58,24 +74,39 @@ fn main() -> anyhow::Result<()> {
         ctx.info().name
     );
     println!(
-        "{:>5}  {:<24} {:>10} {:>10} {:>9} {:>10} {:>9} {:>10} {:>9}",
-        "elev", "technique", "p99 texel", "GPU ms", "GPU x", "wall ms", "wall x", "CPU ms", "CPU x"
+        "{:>5}  {:<28} {:>10} {:>10} {:>9} {:>10} {:>9} {:>10} {:>9} {:>10} {:>8} {:>7}",
+        "elev",
+        "technique",
+        "p99 texel",
+        "GPU ms",
+        "GPU x",
+        "wall ms",
+        "wall x",
+        "CPU ms",
+        "CPU x",
+        "FS calls",
+        "CPU ns/FS",
+        "steps"
     );
     for el in elevations {
         let mut base: Option<(f64, f64, f64)> = None;
-        for t in TECHNIQUES {
-            let overrides = vec![
+        for (label, t, sets) in CONFIGS {
+            let mut overrides = vec![
                 format!("technique=\"{t}\""),
                 format!("image.size=[{size},{size}]"),
                 format!("camera.elevation_deg={el}"),
             ];
+            overrides.extend(
+                sets.iter()
+                    .map(|kv| format!("materials.bricks.params.{t}.{kv}")),
+            );
             let scene = SceneDesc::load(&scene_path, &overrides, &asperity::technique::Catalog)?;
             let acc = measure(
                 &renderer,
                 &scene,
                 &AccuracyOptions {
                     truth: TruthOptions {
-                        cache_dir: None,
+                        cache_dir: Some(asperity::io::default_cache_dir()),
                         ..Default::default()
                     },
                     timed_frames: frames,
@@ -86,14 +117,36 @@ fn main() -> anyhow::Result<()> {
             let wall = r.wall_ms_median.unwrap_or(f64::NAN);
             let cpu = r.cpu_ms_median.unwrap_or(f64::NAN);
             let (g0, w0, c0) = *base.get_or_insert((gpu, wall, cpu));
+            // Fragment shader invocations of the frame (pipeline
+            // statistics) and the mean loop count per drawn pixel (the
+            // analysis target's o_base.w).
+            let fs = acc
+                .render
+                .statistics
+                .iter()
+                .find(|(name, _)| *name == "fragment_shader_invocations")
+                .map_or(0, |(_, v)| *v);
+            let steps: Vec<f64> = acc
+                .render
+                .base_uv
+                .as_ref()
+                .map(|b| {
+                    b.iter()
+                        .filter(|p| p[2] > 0.0)
+                        .map(|p| f64::from(p[3]))
+                        .collect()
+                })
+                .unwrap_or_default();
+            let mean_steps = steps.iter().sum::<f64>() / steps.len().max(1) as f64;
             println!(
-                "{el:>5}  {t:<24} {:>10} {gpu:>10.3} {:>9.2} {wall:>10.3} {:>9.2} {cpu:>10.3} {:>9.2}",
+                "{el:>5}  {label:<28} {:>10} {gpu:>10.3} {:>9.2} {wall:>10.3} {:>9.2} {cpu:>10.3} {:>9.2} {fs:>10} {:>8.1} {mean_steps:>7.2}",
                 r.uv_error_texels
                     .p99
                     .map_or("n/a".into(), |v| format!("{v:.4}")),
                 gpu / g0,
                 wall / w0,
-                cpu / c0
+                cpu / c0,
+                cpu * 1e6 / fs.max(1) as f64,
             );
         }
     }
