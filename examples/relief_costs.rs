@@ -126,18 +126,7 @@ fn main() -> anyhow::Result<()> {
                 .iter()
                 .find(|(name, _)| *name == "fragment_shader_invocations")
                 .map_or(0, |(_, v)| *v);
-            let steps: Vec<f64> = acc
-                .render
-                .base_uv
-                .as_ref()
-                .map(|b| {
-                    b.iter()
-                        .filter(|p| p[2] > 0.0)
-                        .map(|p| f64::from(p[3]))
-                        .collect()
-                })
-                .unwrap_or_default();
-            let mean_steps = steps.iter().sum::<f64>() / steps.len().max(1) as f64;
+            let mean_steps = acc.render.mean_steps().unwrap_or(f64::NAN);
             println!(
                 "{el:>5}  {label:<28} {:>10} {gpu:>10.3} {:>9.2} {wall:>10.3} {:>9.2} {cpu:>10.3} {:>9.2} {fs:>10} {:>8.1} {mean_steps:>7.2}",
                 r.uv_error_texels

@@ -24,13 +24,7 @@ fn accuracy(r: &Renderer, scene: &LoadedScene, cache: &std::path::Path) -> Accur
 /// uv p99 (texels) and mean steps of cone-step on `scene` with `sets`.
 fn p99(r: &Renderer, scene: &str, sets: &[&str], cache: &std::path::Path) -> (f64, f64) {
     let a = accuracy(r, &shipped_as(scene, "cone-step", SIZE, sets), cache);
-    let base = a.render.base_uv.as_ref().unwrap();
-    let steps: Vec<f64> = base
-        .iter()
-        .filter(|b| b[2] > 0.0)
-        .map(|b| f64::from(b[3]))
-        .collect();
-    let mean = steps.iter().sum::<f64>() / steps.len().max(1) as f64;
+    let mean = a.render.mean_steps().expect("drawn pixels");
     (a.report.uv_error_texels.p99.unwrap(), mean)
 }
 

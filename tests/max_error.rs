@@ -28,13 +28,7 @@ fn run(
     all.extend(sets.iter().map(String::as_str));
     let scene = shipped_as("bricks-plane", technique, SIZE, &all);
     let a = measure(r, &scene, &truth_options(cache)).unwrap_or_else(|e| panic!("{e}"));
-    let base = a.render.base_uv.as_ref().unwrap();
-    let steps: Vec<f64> = base
-        .iter()
-        .filter(|b| b[2] > 0.0)
-        .map(|b| f64::from(b[3]))
-        .collect();
-    let mean = steps.iter().sum::<f64>() / steps.len().max(1) as f64;
+    let mean = a.render.mean_steps().expect("drawn pixels");
     (a.report.uv_error_pixels.p99.unwrap(), mean)
 }
 

@@ -31,10 +31,13 @@ fn check(r: &Renderer, label: &str, scene: &str, sets: &[&str], cache: &std::pat
         .hit_miss_disagreement;
     let u = &a.report.uv_error_texels;
     let hm = a.report.hit_miss_disagreement;
+    let mean_steps = a.render.mean_steps().unwrap_or(0.0);
     let base = a.render.base_uv.as_ref().unwrap();
-    let steps: Vec<f32> = base.iter().filter(|b| b[2] > 0.0).map(|b| b[3]).collect();
-    let mean_steps = steps.iter().map(|s| f64::from(*s)).sum::<f64>() / steps.len().max(1) as f64;
-    let max_steps = steps.iter().copied().fold(0.0f32, f32::max);
+    let max_steps = base
+        .iter()
+        .filter(|b| b[2] > 0.0)
+        .map(|b| b[3])
+        .fold(0.0f32, f32::max);
     println!(
         "maxmip {label}: uv p50 {:.2e} p99 {:.2e} max {:.2e} texels, hit/miss {hm:.4} (relief {relief_hm:.4}), steps mean {mean_steps:.1} max {max_steps}",
         u.p50.unwrap(),

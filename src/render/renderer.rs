@@ -210,6 +210,19 @@ pub fn linear_albedo(img: &image::RgbaImage) -> Vec<u8> {
 }
 
 impl RenderOutput {
+    /// The mean loop count per drawn pixel: the analysis target's `w`
+    /// (location 2, what a technique's loops counted: height samples,
+    /// node tests, cone steps) over the pixels some object drew. `None`
+    /// without the analysis targets or with no drawn pixel.
+    pub fn mean_steps(&self) -> Option<f64> {
+        let base = self.base_uv.as_ref()?;
+        let (sum, n) = base
+            .iter()
+            .filter(|b| b[2] > 0.0)
+            .fold((0.0, 0u64), |(s, n), b| (s + f64::from(b[3]), n + 1));
+        (n > 0).then(|| sum / n as f64)
+    }
+
     /// Pixels each object drew in the frame, in plan order, counted from
     /// the analysis target's object id (location 2, z = id + 1; a pixel a
     /// technique discarded reads as background): `None` without the
