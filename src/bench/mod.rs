@@ -257,6 +257,7 @@ pub fn measure_config(
         wall_ms: wall,
         wall_ms_min: wall_min,
         wall_ms_max: wall_max,
+        cpu_ms: cost.timing.median_cpu_ms(),
         timed_frames: frames,
         fragments,
         ns_per_fragment: (fragments > 0).then(|| gpu * 1e6 / fragments as f64),

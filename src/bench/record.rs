@@ -57,6 +57,12 @@ pub struct Row {
     pub wall_ms_min: f64,
     /// Slowest timed frame's submit-to-fence wall time, ms.
     pub wall_ms_max: f64,
+    /// Median process CPU time per timed frame, ms
+    /// ([`crate::render::renderer::FrameTiming::cpu_ms`]: on lavapipe the
+    /// frame's work, which other processes do not inflate); `None` where the
+    /// clock is unavailable or in rows written before it was recorded.
+    #[serde(default)]
+    pub cpu_ms: Option<f64>,
     /// Frames timed after the untimed warm-up (the sweep's `timed_frames`).
     pub timed_frames: u32,
     /// Fragment-shader invocations of one frame (shaded fragments).
@@ -169,6 +175,7 @@ pub const CSV_COLUMNS: &[&str] = &[
     "wall_ms",
     "wall_ms_min",
     "wall_ms_max",
+    "cpu_ms",
     "timed_frames",
     "fragments",
     "ns_per_fragment",
