@@ -8,7 +8,8 @@
 //! incidence angle. The JSON keys of [`AccuracyReport`] are stable.
 
 use crate::metrics::geometry::{
-    GeometryMetrics, IncidenceBin, Percentiles, decode_analysis, geometry_metrics, interior_mask,
+    GeometryMetrics, HitClass, IncidenceBin, Percentiles, decode_analysis, edge_entry_mask,
+    geometry_metrics, interior_mask, masked_geometry_metrics,
 };
 use crate::metrics::{FlipStats, compare};
 use crate::reference::ReferenceError;
@@ -78,6 +79,9 @@ pub struct AccuracyReport {
     pub max_abs_lsb: u8,
     /// Pixels in the interior mask.
     pub interior_pixels: u64,
+    /// The pixels whose truth ray entered through a plane's side.
+    #[serde(default)]
+    pub edge_entry: EdgeEntryGroup,
     /// uv and pixel errors (and mean FLIP) per 10° bin of the truth's incidence angle.
     pub by_incidence: Vec<IncidenceBin>,
     /// Whether the ground truth came from the cache.
@@ -88,6 +92,34 @@ pub struct AccuracyReport {
     pub gpu_ms_median: Option<f64>,
     /// Median wall-clock time of a timed frame, ms (`null` when untimed).
     pub wall_ms_median: Option<f64>,
+}
+
+/// The edge-entry group of [`AccuracyReport`]: the pixels whose truth ray
+/// entered the relief through a plane's side (a wall hit with
+/// `relief_sides = "walls"`, a ray under an open sheet's edge with
+/// `"open"`), beside the whole frame and the interior. With no such pixel
+/// every percentile is `null` (JSON) and `n/a` (text).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct EdgeEntryGroup {
+    /// Truth pixels in the group.
+    pub pixels: u64,
+    /// Of them, wall hits.
+    pub wall_pixels: u64,
+    /// Of them, open side entries.
+    pub open_entry_pixels: u64,
+    /// Of the group's pixels, where the technique draws the same object.
+    pub compared_pixels: u64,
+    /// Fraction of the group's pixels the technique misses or gives another
+    /// object (`null` with no pixels).
+    pub hit_miss_disagreement: Option<f64>,
+    /// uv landing error, texels, over the compared pixels.
+    pub uv_error_texels: Percentiles,
+    /// Landing error reprojected to the screen, pixels.
+    pub uv_error_pixels: Percentiles,
+    /// Ray-distance error, world units.
+    pub distance_error: Percentiles,
+    /// FLIP over the group's pixels (`null` with none).
+    pub flip: Option<FlipStats>,
 }
 
 /// One measurement: the report and what it was computed from.
@@ -213,6 +245,36 @@ pub fn measure_against(
         &TruthGeometry(&objects),
         Some(&whole.flip_values),
     );
+    let edge_mask = edge_entry_mask(&samples);
+    let edge = masked_geometry_metrics(
+        &render.camera,
+        &samples,
+        &technique,
+        &TruthGeometry(&objects),
+        &edge_mask,
+    );
+    let count = |c: HitClass| samples.iter().flatten().filter(|s| s.class == c).count() as u64;
+    let edge_pixels = edge_mask.iter().filter(|m| **m).count() as u64;
+    let edge_entry = EdgeEntryGroup {
+        pixels: edge_pixels,
+        wall_pixels: count(HitClass::Wall),
+        open_entry_pixels: count(HitClass::EdgeEntry),
+        compared_pixels: edge.compared_pixels,
+        hit_miss_disagreement: (edge_pixels > 0).then_some(edge.hit_miss_disagreement),
+        uv_error_texels: edge.uv_error_texels,
+        uv_error_pixels: edge.uv_error_pixels,
+        distance_error: edge.distance_error,
+        flip: if edge_pixels > 0 {
+            Some(
+                compare(&truth.color, &render.color, Some(&edge_mask))
+                    .map_err(metrics_err)?
+                    .metrics
+                    .flip,
+            )
+        } else {
+            None
+        },
+    };
     let report = AccuracyReport {
         scene: scene.file.display().to_string(),
         techniques: render
@@ -237,6 +299,7 @@ pub fn measure_against(
         ssim: whole.metrics.ssim,
         max_abs_lsb: whole.metrics.max_abs_lsb,
         interior_pixels,
+        edge_entry,
         by_incidence: geometry.by_incidence.clone(),
         truth_cache_hit: truth.cache_hit,
         truth_seconds: truth.seconds,
@@ -303,6 +366,16 @@ impl AccuracyReport {
                 self.interior_pixels, f.mean, f.p95, f.p99
             ));
         }
+        let e = &self.edge_entry;
+        s.push_str(&format!(
+            "  edge entry ({} px: {} wall, {} open side): hit/miss disagreement {}, uv error, texels: {}, FLIP mean {}\n",
+            e.pixels,
+            e.wall_pixels,
+            e.open_entry_pixels,
+            e.hit_miss_disagreement.map_or("n/a".into(), |d| format!("{d:.5}")),
+            p(&e.uv_error_texels),
+            e.flip.map_or("n/a".into(), |f| format!("{:.5}", f.mean)),
+        ));
         s.push_str(&format!(
             "  PSNR {} dB  SSIM {:.5}  max {} LSB\n",
             self.psnr.map_or("inf".into(), |v| format!("{v:.2}")),

@@ -4,8 +4,9 @@
 //! - uv landing error in texels: `|(uv_gpu - uv_gt) * (W, H)|`, over pixels
 //!   where both hit the same object;
 //! - uv landing error in screen pixels: both landed points (the exact relief
-//!   point `P'(uv)` at each landed uv) reprojected by the camera, distance in
-//!   pixels;
+//!   point `P'(uv)` at each landed uv; a technique's wall hit, status
+//!   [`status::WALL`], at its distance along the pixel's ray) reprojected by
+//!   the camera, distance in pixels;
 //! - hit/miss disagreement: pixels where exactly one of the two hits, over the
 //!   pixels where either hits;
 //! - ray-distance error: `|d_gpu - d_gt|` in world units, same pixels as uv;
@@ -54,6 +55,28 @@ impl Percentiles {
     }
 }
 
+/// How the ground truth's ray met the relief.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum HitClass {
+    /// The relief surface `P'`, reached from above the slab (or from inside
+    /// it: an eye in the shell).
+    #[default]
+    Relief,
+    /// A plane's side wall (`relief_sides = "walls"`): the ray reached the
+    /// uv boundary below the surface there; landed uv is the boundary uv.
+    Wall,
+    /// `relief_sides = "open"`: the ray entered through a side below the
+    /// surface and met the sheet from beneath (or further in).
+    EdgeEntry,
+}
+
+impl HitClass {
+    /// The ray entered the relief through a side: the edge-entry group.
+    pub fn is_edge_entry(self) -> bool {
+        self != HitClass::Relief
+    }
+}
+
 /// What the ground truth saw at one pixel.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TruthSample {
@@ -66,8 +89,10 @@ pub struct TruthSample {
     /// The hit point in world space.
     pub position: DVec3,
     /// Incidence angle `acos(V·n)` at the hit, degrees (what
-    /// [`IncidenceBin`]s are keyed by).
+    /// [`IncidenceBin`]s are keyed by; on a wall, of the wall's normal).
     pub incidence_deg: f64,
+    /// Relief, wall or edge entry.
+    pub class: HitClass,
 }
 
 /// What a technique wrote at one pixel (decoded analysis targets).
@@ -101,6 +126,9 @@ pub mod status {
     /// The tangent frame was degenerate: no offset, shaded at the rasterised uv with the base
     /// normal.
     pub const NO_TANGENT: u32 = 6;
+    /// Hit on a plane's side wall (`relief_sides = "walls"`): the view ray reached the uv
+    /// boundary below the surface; landed uv is the boundary uv, shaded with the wall's normal.
+    pub const WALL: u32 = 7;
 
     /// Statuses that put a surface point in the pixel.
     pub fn is_hit(s: u32) -> bool {
@@ -206,9 +234,14 @@ pub fn geometry_metrics(
                 let scale = objects.texels_per_uv(g.object);
                 let e_tex = ((t.uv - g.uv) * scale).length();
                 let p_gt = camera.project(g.position).map(|(p, _)| p);
-                let p_t = camera
-                    .project(objects.relief_point(t.object, t.uv))
-                    .map(|(p, _)| p);
+                // A wall hit's point is on the wall, not on P' at the
+                // boundary uv: its distance along the pixel's ray.
+                let landed = if t.status == status::WALL {
+                    camera.eye + (g.position - camera.eye).normalize_or_zero() * t.distance
+                } else {
+                    objects.relief_point(t.object, t.uv)
+                };
+                let p_t = camera.project(landed).map(|(p, _)| p);
                 let e_px = match (p_gt, p_t) {
                     (Some(a), Some(b)) => (a - b).length(),
                     _ => f64::INFINITY,
@@ -248,6 +281,39 @@ pub fn geometry_metrics(
         covered_pixels: covered,
         by_incidence,
     }
+}
+
+/// The edge-entry group: pixels whose ground-truth ray entered the relief
+/// through a plane's side ([`HitClass::is_edge_entry`]: a wall hit with
+/// walls, a ray that passed under an open sheet's edge).
+pub fn edge_entry_mask(truth: &[Option<TruthSample>]) -> Vec<bool> {
+    truth
+        .iter()
+        .map(|t| t.is_some_and(|t| t.class.is_edge_entry()))
+        .collect()
+}
+
+/// [`geometry_metrics`] over the pixels of `mask` only (both sides set to
+/// nothing elsewhere).
+pub fn masked_geometry_metrics(
+    camera: &Camera,
+    truth: &[Option<TruthSample>],
+    technique: &[Option<TechniqueSample>],
+    objects: &dyn ObjectGeometry,
+    mask: &[bool],
+) -> GeometryMetrics {
+    let keep = |on: &bool| *on;
+    let t: Vec<Option<TruthSample>> = truth
+        .iter()
+        .zip(mask)
+        .map(|(s, m)| s.filter(|_| keep(m)))
+        .collect();
+    let q: Vec<Option<TechniqueSample>> = technique
+        .iter()
+        .zip(mask)
+        .map(|(s, m)| s.filter(|_| keep(m)))
+        .collect();
+    geometry_metrics(camera, &t, &q, objects, None)
 }
 
 /// Pixels where the ground truth hits and every pixel within `margin`
@@ -338,6 +404,7 @@ mod tests {
                 distance: 2.0,
                 position: DVec3::new(u, 0.0, -0.5),
                 incidence_deg: 5.0,
+                class: HitClass::Relief,
             })
         };
         let t = |u: f64| {
@@ -365,6 +432,47 @@ mod tests {
     }
 
     #[test]
+    fn the_edge_entry_group_holds_the_side_entries_only() {
+        let cam = Camera::look_at(
+            DVec3::new(0.5, 2.0, -0.5),
+            DVec3::new(0.5, 0.0, -0.5),
+            DVec3::NEG_Z,
+            45.0,
+            (3, 1),
+            (0.1, 10.0),
+        );
+        let g = |class| {
+            Some(TruthSample {
+                object: 0,
+                uv: DVec2::new(0.5, 0.5),
+                distance: 2.0,
+                position: DVec3::new(0.5, 0.0, -0.5),
+                incidence_deg: 5.0,
+                class,
+            })
+        };
+        let truth = vec![
+            g(HitClass::Relief),
+            g(HitClass::Wall),
+            g(HitClass::EdgeEntry),
+        ];
+        let mask = edge_entry_mask(&truth);
+        assert_eq!(mask, vec![false, true, true]);
+        let t = Some(TechniqueSample {
+            object: 0,
+            uv: DVec2::new(0.5, 0.5),
+            distance: 2.0,
+            status: status::WALL,
+        });
+        // The technique misses the relief pixel and the open entry.
+        let m = masked_geometry_metrics(&cam, &truth, &[None, t, None], &Flat, &mask);
+        assert_eq!((m.covered_pixels, m.compared_pixels), (2, 1));
+        assert!((m.hit_miss_disagreement - 0.5).abs() < 1e-12);
+        let none = masked_geometry_metrics(&cam, &truth, &[t, t, t], &Flat, &[false; 3]);
+        assert_eq!((none.covered_pixels, none.uv_error_texels.p99), (0, None));
+    }
+
+    #[test]
     fn interior_mask_drops_pixels_near_silhouettes() {
         let s = Some(TruthSample {
             object: 0,
@@ -372,6 +480,7 @@ mod tests {
             distance: 1.0,
             position: DVec3::ZERO,
             incidence_deg: 0.0,
+            class: HitClass::Relief,
         });
         let mut truth = vec![s; 7 * 7];
         truth[0] = None;

@@ -60,6 +60,18 @@
 //! ray is first clipped to the plane's uv bounds `[0, tile]` (the base is a
 //! bounded patch: leaving it is a miss) and to the relief slab.
 //!
+//! # Planes: the sides
+//! With [`RefObject::sides`] walls (the default) the relief is a closed
+//! block: the slab reaches down to the level `h = 0` (`-s z0`) and a ray
+//! whose clipped interval starts on a uv-boundary face (not the slab's top,
+//! bottom or the ray's start) at a point below the surface there,
+//! `y < s (h(uv_b) - z0)` at the boundary uv `uv_b`, hits that wall at that
+//! point: [`Hit::uv`] is `uv_b`, [`Hit::geometric_normal`] the wall's
+//! outward normal (`-sign(dX/dt) P_u / |P_u|` on a u bound, likewise for v),
+//! [`Hit::incidence_deg`] measured from it, [`Hit::class`] `Wall`. With
+//! `Open` the ray is traced on through the sheet as it was before walls
+//! (it may meet `P'` from beneath) and its hit is an `EdgeEntry`.
+//!
 //! # Curved surfaces: Lipschitz march and bisection
 //! For the sphere, cylinder and torus the closest-point projection onto the
 //! base is closed form: a point `x` is `P(u, v) + d n(u, v)` with `d` its
@@ -130,11 +142,13 @@ use std::sync::{Arc, LazyLock, Mutex, Weak};
 use glam::{DMat3, DMat4, DVec2, DVec3};
 use rayon::prelude::*;
 
+use crate::metrics::geometry::HitClass;
 use crate::scene::camera::{Camera, Ray};
-use crate::scene::desc::SceneError;
+use crate::scene::desc::{ReliefSides, SceneError};
 use crate::scene::surface::BaseSurface;
 use crate::surface::sample::{gradient_bilinear, max_slope, sample_bilinear};
 use crate::surface::{AddressMode, BitDepth, HeightMap, TexelSource};
+use plane::Landed;
 
 /// Why the truth of a scene cannot be computed. Every case is a bad input
 /// the scene points at (exit code 2 at the CLI): the tracer itself cannot
@@ -178,6 +192,9 @@ pub struct RefObject {
     pub address: AddressMode,
     /// Identifier reported in [`Hit::object`]; the object's index in the scene's `objects`.
     pub id: u32,
+    /// A plane's sides: walls (a closed block) or open (a sheet); curved
+    /// bases ignore it.
+    pub sides: ReliefSides,
 }
 
 /// The camera and the objects it sees.
@@ -202,8 +219,12 @@ pub struct Hit {
     pub position: DVec3,
     /// Unit normal of `P'` at the hit, world space.
     pub geometric_normal: DVec3,
-    /// `acos(-dir · n_base)` at the landed uv, degrees.
+    /// `acos(-dir · n_base)` at the landed uv, degrees (on a wall, of the
+    /// wall's outward normal).
     pub incidence_deg: f64,
+    /// The relief, a plane's side wall, or (open sides) a ray that entered
+    /// through a side below the surface.
+    pub class: HitClass,
 }
 
 /// Per map and address mode: the bounds the tracers need.
@@ -274,6 +295,7 @@ struct Prepared {
     /// `bounding_radius + max |d|`, object space.
     size: f64,
     id: u32,
+    sides: ReliefSides,
 }
 
 impl Prepared {
@@ -316,12 +338,13 @@ impl Prepared {
             shell,
             size,
             id: o.id,
+            sides: o.sides,
         })
     }
 
     /// The first crossing with world distance in `[t_min, t_max]`, as
-    /// (object-space distance, uv).
-    fn intersect(&self, ray: &Ray, t_min: f64, t_max: f64) -> Option<(f64, DVec2)> {
+    /// (object-space distance, uv, how it landed).
+    fn intersect(&self, ray: &Ray, t_min: f64, t_max: f64) -> Option<(f64, DVec2, Landed)> {
         let origin = self.from_world.transform_point3(ray.origin);
         let dir = self.from_world.transform_vector3(ray.dir) * self.scale;
         let local = Ray { origin, dir };
@@ -336,12 +359,26 @@ impl Prepared {
                 let geom = plane::PlaneGeom::new(*size, *tile, [*mirror_u, *mirror_v], &self.map);
                 plane::PlaneRay::new(&geom, &local).trace(&geom, self, lo, hi)
             }
-            surface => curved::trace(curved::Shape::new(surface)?, self, &local, lo, hi),
+            surface => curved::trace(curved::Shape::new(surface)?, self, &local, lo, hi)
+                .map(|(t, uv)| (t, uv, Landed::Relief)),
         }
     }
 
-    fn hit(&self, ray: &Ray, t_obj: f64, uv: DVec2) -> Hit {
+    fn hit(&self, ray: &Ray, t_obj: f64, uv: DVec2, landed: Landed) -> Hit {
         let distance = t_obj * self.scale;
+        if let Landed::Wall(n) = landed {
+            let n = (self.rotation * n).normalize();
+            let cos = (-ray.dir.dot(n)).clamp(-1.0, 1.0);
+            return Hit {
+                object: self.id,
+                uv,
+                distance,
+                position: ray.at(distance),
+                geometric_normal: n,
+                incidence_deg: cos.acos().to_degrees(),
+                class: HitClass::Wall,
+            };
+        }
         let e = self.surface.eval(uv);
         let h = sample_bilinear(self.map.as_ref(), uv, self.address);
         let g = gradient_bilinear(self.map.as_ref(), uv, self.address);
@@ -358,6 +395,10 @@ impl Prepared {
             position: ray.at(distance),
             geometric_normal: (self.rotation * n).normalize(),
             incidence_deg: cos.acos().to_degrees(),
+            class: match landed {
+                Landed::EdgeEntry => HitClass::EdgeEntry,
+                _ => HitClass::Relief,
+            },
         }
     }
 
@@ -412,17 +453,17 @@ impl PreparedScene<'_> {
     }
 
     fn nearest(&self, ray: &Ray, t_min: f64, t_max: f64) -> Option<Hit> {
-        let mut best: Option<(f64, &Prepared, DVec2)> = None;
+        let mut best: Option<(f64, &Prepared, DVec2, Landed)> = None;
         for o in &self.objects {
             let limit = best.map_or(t_max, |b| b.0);
-            if let Some((t, uv)) = o.intersect(ray, t_min, limit) {
+            if let Some((t, uv, landed)) = o.intersect(ray, t_min, limit) {
                 let world = t * o.scale;
                 if best.is_none_or(|b| world < b.0) {
-                    best = Some((world, o, uv));
+                    best = Some((world, o, uv, landed));
                 }
             }
         }
-        best.map(|(world, o, uv)| o.hit(ray, world / o.scale, uv))
+        best.map(|(world, o, uv, landed)| o.hit(ray, world / o.scale, uv, landed))
     }
 
     /// Whether any surface meets the segment from `from` along `to_light`

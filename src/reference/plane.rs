@@ -3,10 +3,11 @@
 //! centres, a DDA over tiles (periods of the address mode) and a quadratic
 //! per cell.
 
-use glam::DVec2;
+use glam::{DVec2, DVec3};
 
 use super::Prepared;
 use crate::scene::camera::Ray;
+use crate::scene::desc::ReliefSides;
 use crate::surface::sample::smallest_root;
 use crate::surface::{AddressMode, HeightMap};
 
@@ -212,6 +213,28 @@ impl PlaneGeom {
     }
 }
 
+/// How a plane's ray met the relief ([`PlaneRay::trace`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Landed {
+    /// The relief surface.
+    Relief,
+    /// A side wall (`relief_sides = "walls"`), with its outward unit
+    /// normal, object space.
+    Wall(DVec3),
+    /// `relief_sides = "open"`: the ray entered through a side below the
+    /// surface there and met the sheet further on.
+    EdgeEntry,
+}
+
+/// The face where a ray's clipped interval starts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Face {
+    /// At `t_min` (the ray starts inside the slab) or on its top or bottom.
+    Slab,
+    /// On the uv boundary of axis 0 (u) or 1 (v).
+    Side(usize),
+}
+
 /// An object-space ray in texel-centre coordinates.
 pub(super) struct PlaneRay {
     /// Column coordinate `X(t)`, row coordinate `Y(t)`.
@@ -247,16 +270,48 @@ impl PlaneRay {
         }
     }
 
-    /// The first root with `t` in `[t_min, t_max]`, as (t, unwrapped uv).
+    /// The first hit with `t` in `[t_min, t_max]`, as (t, unwrapped uv, how
+    /// it landed). A ray whose clipped interval starts on the plane's uv
+    /// boundary below the surface there (`s (h - z0)` at the boundary uv)
+    /// hits the wall at that point with `walls`; with `open` it is traced on
+    /// as a sheet, and its hit is an edge entry.
     pub(super) fn trace(
         &self,
         g: &PlaneGeom,
         obj: &Prepared,
         t_min: f64,
         t_max: f64,
-    ) -> Option<(f64, DVec2)> {
+    ) -> Option<(f64, DVec2, Landed)> {
+        let (t0, t1, face) = self.clip_face(g, obj, t_min, t_max)?;
+        let mut landed = Landed::Relief;
+        if let Face::Side(a) = face {
+            let mut c = [self.cr[0].at(t0), self.cr[1].at(t0)];
+            // Exactly on the bound it entered through.
+            c[a] = if self.cr[a].d > 0.0 {
+                g.bounds[a][0]
+            } else {
+                g.bounds[a][1]
+            };
+            let texels = DVec2::new(f64::from(obj.map.width()), f64::from(obj.map.height()));
+            let uv = (DVec2::from(c) + 0.5) / texels;
+            if self.up.at(t0) < obj.height_at(uv) {
+                match obj.sides {
+                    ReliefSides::Walls => {
+                        let e = obj.surface.eval(uv);
+                        let tangent = if a == 0 { e.pu } else { e.pv };
+                        let n = -tangent.normalize_or_zero() * self.cr[a].d.signum();
+                        return Some((t0, uv, Landed::Wall(n)));
+                    }
+                    ReliefSides::Open => landed = Landed::EdgeEntry,
+                }
+            }
+        }
+        self.march(obj, t0, t1).map(|(t, uv)| (t, uv, landed))
+    }
+
+    /// The first root of the relief in `[t0, t1]` (the clipped interval).
+    fn march(&self, obj: &Prepared, t0: f64, t1: f64) -> Option<(f64, DVec2)> {
         let pad = PAD * obj.size;
-        let (t0, t1) = self.clip(g, obj, t_min, t_max)?;
         let ctx = Ctx {
             obj,
             pyramid: &obj.data.pyramid,
@@ -299,6 +354,7 @@ impl PlaneRay {
     }
 
     /// The ray's interval inside the plane's uv bounds and the relief slab.
+    #[cfg(test)]
     pub(super) fn clip(
         &self,
         g: &PlaneGeom,
@@ -306,16 +362,37 @@ impl PlaneRay {
         t_min: f64,
         t_max: f64,
     ) -> Option<(f64, f64)> {
+        self.clip_face(g, obj, t_min, t_max).map(|(a, b, _)| (a, b))
+    }
+
+    /// [`Self::clip`] and the face its interval starts on: a side where
+    /// the uv bound's entry is the latest of the entries and after `t_min`.
+    fn clip_face(
+        &self,
+        g: &PlaneGeom,
+        obj: &Prepared,
+        t_min: f64,
+        t_max: f64,
+    ) -> Option<(f64, f64, Face)> {
         let pad = PAD * obj.size;
+        // Walls stand on the slab's bottom as the renderer draws it, the
+        // level h = 0 (`-s z0`), even where the map's lowest texel is higher.
+        let bottom = match obj.sides {
+            ReliefSides::Walls => obj.shell[0].min(-obj.s * obj.z0),
+            ReliefSides::Open => obj.shell[0],
+        };
         let slabs = [
             self.cr[0].slab(g.bounds[0][0], g.bounds[0][1]),
             self.cr[1].slab(g.bounds[1][0], g.bounds[1][1]),
-            self.up.slab(obj.shell[0] - pad, obj.shell[1] + pad),
+            self.up.slab(bottom - pad, obj.shell[1] + pad),
         ];
         let (t0, t1) = slabs
             .iter()
             .fold((t_min, t_max), |(a, b), s| (a.max(s.0), b.min(s.1)));
-        (t0 <= t1).then_some((t0, t1))
+        let face = (0..2)
+            .find(|&a| slabs[a].0 == t0 && t0 > t_min && t0.is_finite())
+            .map_or(Face::Slab, Face::Side);
+        (t0 <= t1).then_some((t0, t1, face))
     }
 
     fn descend(

@@ -29,6 +29,8 @@ fn object(surface: BaseSurface, map: Option<Arc<HeightMap>>, s: f64, z0: f64) ->
         z0,
         address: AddressMode::Repeat,
         id: 7,
+        // The sheet tracer's own checks: no walls.
+        sides: ReliefSides::Open,
     }
 }
 
@@ -741,6 +743,7 @@ fn flat_entries_match_the_ground_truth() {
             z0: 1.0,
             address: AddressMode::Repeat,
             id: 0,
+            sides: ReliefSides::Open,
         }],
     };
     let prepared = scene.prepare();
@@ -777,4 +780,136 @@ fn flat_entries_match_the_ground_truth() {
     assert_eq!(count, 32 * 32 * 64);
     // Measured 6.3e-13 texels (the world-space trace works in other units).
     assert!(worst < 1e-8, "worst {worst} texels");
+}
+
+/// A 2 x 2 plane (clamp) under a ramp along u, h = 0 at u = 0 up to 1 at
+/// u = 1, s = 1, z0 = 0: the slab spans y in [0, 1].
+fn ramp_block(sides: ReliefSides) -> RefScene {
+    let ramp = HeightMap::from_fn(6, 4, BitDepth::Sixteen, |i, _| f64::from(i) / 5.0).unwrap();
+    let mut o = object(
+        BaseSurface::Plane {
+            size: [2.0, 2.0],
+            tile: [1.0, 1.0],
+            mirror_u: false,
+            mirror_v: false,
+        },
+        Some(Arc::new(ramp)),
+        1.0,
+        0.0,
+    );
+    o.address = AddressMode::Clamp;
+    o.sides = sides;
+    let camera = Camera::look_at(
+        DVec3::new(3.0, 0.25, 0.0),
+        DVec3::ZERO,
+        DVec3::Y,
+        45.0,
+        (4, 4),
+        (0.01, 100.0),
+    );
+    scene(camera, vec![o])
+}
+
+#[test]
+fn walls_are_hit_exactly_where_a_ray_reaches_a_side_below_the_surface() {
+    // From +x at y = 0.25: the u = 1 side stands up to h = 1 there.
+    let from_right = Ray {
+        origin: DVec3::new(3.0, 0.25, 0.0),
+        dir: DVec3::NEG_X,
+    };
+    let sc = ramp_block(ReliefSides::Walls);
+    let hit = trace_ray(&sc, &from_right).expect("the wall");
+    assert_eq!(hit.class, HitClass::Wall);
+    assert!((hit.distance - 2.0).abs() < 1e-12, "{hit:?}");
+    assert!((hit.uv - DVec2::new(1.0, 0.5)).length() < 1e-12, "{hit:?}");
+    assert!(
+        (hit.geometric_normal - DVec3::X).length() < 1e-12,
+        "{hit:?}"
+    );
+    assert!(hit.incidence_deg.abs() < 1e-6, "{hit:?}");
+    // The ramp reaches 0.25 at u = (0.25 * 5 + 0.5) / 6, x = 2 u - 1.
+    let x = 2.0 * (1.75 / 6.0) - 1.0;
+    // Open: the ray passes under the sheet and meets it from beneath there.
+    let open = ramp_block(ReliefSides::Open);
+    let hit = trace_ray(&open, &from_right).expect("the sheet from beneath");
+    assert_eq!(hit.class, HitClass::EdgeEntry);
+    assert!((hit.distance - (3.0 - x)).abs() < 1e-9, "{hit:?}");
+    // From -x at the same height the u = 0 side is at h = 0, below the
+    // ray: no wall, the ray lands on the ramp from above, either way.
+    let from_left = Ray {
+        origin: DVec3::new(-3.0, 0.25, 0.0),
+        dir: DVec3::X,
+    };
+    for sc in [&sc, &open] {
+        let hit = trace_ray(sc, &from_left).expect("the ramp");
+        assert_eq!(hit.class, HitClass::Relief);
+        assert!((hit.distance - (3.0 + x)).abs() < 1e-9, "{hit:?}");
+    }
+    // Above the wall's top (y = 1.2 > the slab) nothing is hit; from above
+    // onto the top, the relief as before.
+    let over = Ray {
+        origin: DVec3::new(3.0, 1.2, 0.0),
+        dir: DVec3::NEG_X,
+    };
+    assert!(trace_ray(&sc, &over).is_none());
+    let down = Ray {
+        origin: DVec3::new(0.5, 3.0, 0.0),
+        dir: DVec3::NEG_Y,
+    };
+    let hit = trace_ray(&sc, &down).expect("the top");
+    assert_eq!(hit.class, HitClass::Relief);
+}
+
+#[test]
+fn a_wall_is_a_wall_along_v_and_under_a_mirrored_or_tiled_uv() {
+    // The v = 0 side (world +z, v = 0.5 - z / size): rays along -z at
+    // y = 0.25 under a map that rises along v; tiled twice and mirrored in
+    // v the boundary is still the plane's uv bounds.
+    let rise = HeightMap::from_fn(4, 6, BitDepth::Sixteen, |_, j| f64::from(j) / 5.0).unwrap();
+    let mut walls = 0;
+    for (tile, mirror_v) in [(1.0, false), (2.0, false), (1.0, true)] {
+        let mut o = object(
+            BaseSurface::Plane {
+                size: [2.0, 2.0],
+                tile: [1.0, tile],
+                mirror_u: false,
+                mirror_v,
+            },
+            Some(Arc::new(rise.clone())),
+            1.0,
+            0.0,
+        );
+        o.address = AddressMode::MirrorRepeat;
+        o.sides = ReliefSides::Walls;
+        let sc = scene(
+            Camera::look_at(DVec3::Z, DVec3::ZERO, DVec3::Y, 45.0, (2, 2), (0.01, 9.0)),
+            vec![o],
+        );
+        for (origin, dir) in [
+            (DVec3::new(0.2, 0.1, 3.0), DVec3::NEG_Z),
+            (DVec3::new(0.2, 0.1, -3.0), DVec3::Z),
+        ] {
+            let v_edge = if (dir.z < 0.0) != mirror_v { 0.0 } else { tile };
+            let edge = DVec2::new(0.6, v_edge);
+            let wall = sample_bilinear(&rise, edge, AddressMode::MirrorRepeat) > 0.1;
+            let hit = trace_ray(&sc, &Ray { origin, dir });
+            if !wall {
+                assert!(hit.is_none_or(|h| h.class == HitClass::Relief), "{hit:?}");
+                continue;
+            }
+            walls += 1;
+            let hit = hit.expect("the wall");
+            assert_eq!(hit.class, HitClass::Wall);
+            assert!(
+                (hit.distance - 2.0).abs() < 1e-12,
+                "{tile} {mirror_v} {hit:?}"
+            );
+            assert!((hit.geometric_normal + dir).length() < 1e-12, "{hit:?}");
+            assert!(
+                (hit.uv - edge).length() < 1e-12,
+                "{tile} {mirror_v} {hit:?}"
+            );
+        }
+    }
+    assert!(walls >= 2, "{walls}");
 }

@@ -18,7 +18,7 @@
 use super::{Hit, RefObject, RefScene, ReferenceError};
 use crate::io::{ContentHash, ContentKey, write_atomic};
 use crate::lighting::{self, Light, LightSet, Material};
-use crate::metrics::geometry::{ObjectGeometry, TruthSample};
+use crate::metrics::geometry::{HitClass, ObjectGeometry, TruthSample};
 use crate::scene::desc::{LightDesc, LoadedScene, MaterialDesc};
 use crate::scene::maps::{material_height, reference_jacobian};
 use crate::scene::{self, object_to_world};
@@ -30,7 +30,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// Bump when tracing or shading changes: old cache entries stop matching.
-pub const TRUTH_VERSION: u32 = 1;
+pub const TRUTH_VERSION: u32 = 2;
 
 /// How to trace and shade the truth.
 #[derive(Clone, Debug, Default)]
@@ -204,6 +204,7 @@ pub fn truth_objects(
                 z0: m.z0,
                 address: m.address,
                 id: i as u32,
+                sides: o.relief_sides,
             },
             material: m.clone(),
             normal,
@@ -354,7 +355,8 @@ pub fn ground_truth(
                 return (None, [bg8[0], bg8[1], bg8[2], 255], true);
             };
             let o = &objects[h.object as usize];
-            let normal = if options.exact_normals {
+            // A wall is flat: its own outward normal under either option.
+            let normal = if options.exact_normals || h.class == HitClass::Wall {
                 h.geometric_normal
             } else {
                 o.mapped_normal(h.uv)
@@ -413,6 +415,7 @@ pub fn ground_truth(
                         distance: h.distance,
                         position: h.position,
                         incidence_deg: h.incidence_deg,
+                        class: h.class,
                     },
                     normal,
                     shadow_mask: mask,
@@ -472,7 +475,7 @@ fn check_finite(
     }
 }
 
-const MAGIC: &[u8; 8] = b"ASPGT001";
+const MAGIC: &[u8; 8] = b"ASPGT002";
 
 fn write_cache(path: &Path, gt: &GroundTruth) -> Result<(), crate::io::OutputError> {
     let mut b = Vec::with_capacity(16 + gt.pixels.len() * 100);
@@ -500,11 +503,20 @@ fn write_cache(path: &Path, gt: &GroundTruth) -> Result<(), crate::io::OutputErr
                     b.extend_from_slice(&v.to_le_bytes());
                 }
                 b.push(p.shadow_mask);
+                b.push(class_byte(p.sample.class));
             }
         }
     }
     b.extend_from_slice(gt.color.as_raw());
     write_atomic(path, &b)
+}
+
+fn class_byte(c: HitClass) -> u8 {
+    match c {
+        HitClass::Relief => 0,
+        HitClass::Wall => 1,
+        HitClass::EdgeEntry => 2,
+    }
 }
 
 fn read_cache(path: &Path, width: u32, height: u32) -> Option<GroundTruth> {
@@ -525,6 +537,12 @@ fn read_cache(path: &Path, width: u32, height: u32) -> Option<GroundTruth> {
                     *v = r.f64()?;
                 }
                 let shadow_mask = r.take(1)?[0];
+                let class = match r.take(1)?[0] {
+                    0 => HitClass::Relief,
+                    1 => HitClass::Wall,
+                    2 => HitClass::EdgeEntry,
+                    _ => return None,
+                };
                 Some(TruthPixel {
                     sample: TruthSample {
                         object,
@@ -532,6 +550,7 @@ fn read_cache(path: &Path, width: u32, height: u32) -> Option<GroundTruth> {
                         distance: f[2],
                         position: DVec3::new(f[3], f[4], f[5]),
                         incidence_deg: f[6],
+                        class,
                     },
                     normal: DVec3::new(f[7], f[8], f[9]),
                     shadow_mask,

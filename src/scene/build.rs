@@ -27,7 +27,7 @@ use std::sync::Arc;
 
 use crate::scene::desc::{
     CameraDesc, ImageSettings, LightDesc, LoadedScene, MaterialDesc, MemoryMaps, ObjectDesc,
-    Sampling, SceneDesc, SceneError, TechniqueCatalog, TransformDesc,
+    ReliefSides, Sampling, SceneDesc, SceneError, TechniqueCatalog, TransformDesc,
 };
 use crate::scene::surface::BaseSurface;
 use crate::surface::generators::GeneratorDesc;
@@ -325,6 +325,7 @@ impl Object {
                 material: String::new(),
                 transform: TransformDesc::default(),
                 density: None,
+                relief_sides: ReliefSides::Walls,
             },
         }
     }
@@ -377,6 +378,12 @@ impl Object {
     /// Mesh quads along u and v.
     pub fn density(mut self, nu: u32, nv: u32) -> Self {
         self.desc.density = Some([nu, nv]);
+        self
+    }
+
+    /// A plane's `relief_sides` (default walls).
+    pub fn relief_sides(mut self, sides: ReliefSides) -> Self {
+        self.desc.relief_sides = sides;
         self
     }
 }

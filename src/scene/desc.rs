@@ -223,6 +223,45 @@ pub struct ObjectDesc {
     /// Mesh quads [along u, along v]; default per surface kind.
     #[serde(default)]
     pub density: Option<[u32; 2]>,
+    /// A plane's relief: a closed block with side walls (the default) or
+    /// an open sheet; curved bases have no edge and ignore it.
+    #[serde(default, skip_serializing_if = "ReliefSides::is_walls")]
+    pub relief_sides: ReliefSides,
+}
+
+/// `relief_sides`: what stands on a plane's uv boundary.
+///
+/// With `walls` the relief is a closed height-field block: four side walls
+/// run from the lowest level (the slab's bottom, `s (min h - z0)`) up to the
+/// surface `P'` along the plane's uv bounds, so a ray that reaches a side
+/// below the surface there hits the wall (shaded with the wall's outward
+/// normal and the albedo at the boundary). With `open` the relief is a
+/// sheet: such a ray passes under it and may meet it from beneath (the
+/// truth marks those rays as edge entries).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ReliefSides {
+    /// A closed block: side walls up to the surface.
+    #[default]
+    Walls,
+    /// An open sheet: no walls.
+    Open,
+}
+
+impl ReliefSides {
+    /// The default (left out of the serialised scene, so the truth keys of
+    /// scenes that never name it keep their form).
+    pub fn is_walls(&self) -> bool {
+        *self == ReliefSides::Walls
+    }
+
+    /// Its word in the scene file and `--explain`.
+    pub fn word(self) -> &'static str {
+        match self {
+            ReliefSides::Walls => "walls",
+            ReliefSides::Open => "open",
+        }
+    }
 }
 
 fn default_technique() -> String {
