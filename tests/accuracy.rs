@@ -712,8 +712,10 @@ fn accuracy_json_reports_flip_against_both_truths_and_names_each() {
     assert_eq!(mean(&pom_exact_run, "flip_derived_normal_map"), pom_derived);
 }
 
-/// With the relief taller than the view (terrain, `height_scale = 3`), pom
-/// draws nothing where the truth sees the terrain: nothing is compared, so
+/// With the relief taller than the view (terrain, `height_scale = 3`) and
+/// open sides (with walls pom draws the walls that face the eye beside the
+/// slab: 0.001 hit/miss), pom draws nothing where the truth sees the
+/// terrain: nothing is compared, so
 /// every uv and distance percentile is `null` in `--json` and "n/a" in the
 /// text, never a perfect-looking 0 (measured at 64x64: 0 pixels compared,
 /// hit/miss disagreement 1.0).
@@ -729,6 +731,8 @@ fn accuracy_cli_reports_null_percentiles_and_na_when_nothing_is_compared() {
                 "pom",
                 "--set",
                 "materials.ground.height_scale=3",
+                "--set",
+                "objects.0.relief_sides=open",
                 "--size",
                 "64x64",
                 "--validation",

@@ -327,7 +327,7 @@ fn check(
         );
         let st = l[3].round() as u32;
         assert_eq!(l[3], st as f32, "{what}: status {} is not a code", l[3]);
-        assert!(st <= status::NO_TANGENT, "{what}: unknown status {st}");
+        assert!(st <= status::WALL, "{what}: unknown status {st}");
         if st == status::BACKGROUND {
             continue;
         }
@@ -358,6 +358,15 @@ fn check(
         };
         let sin = (1.0 - cos * cos).max(0.0).sqrt();
         let d = uv - base_uv;
+        if st == status::WALL {
+            // A plane's side wall (relief_sides = "walls"): landed on the
+            // boundary uv it was rasterised at.
+            assert_eq!(
+                (l[0], l[1]),
+                (b[0], b[1]),
+                "{what}: a wall hit moved the uv"
+            );
+        }
         if st == status::NO_TANGENT {
             assert!(
                 frame != Frame::Healthy,

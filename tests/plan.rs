@@ -3,7 +3,9 @@
 
 mod support;
 
-use asperity::render::plan::{DeviceLimits, LAVAPIPE_PATCH_SPLIT, PATCHES_PER_DRAW, Plan};
+use asperity::render::plan::{
+    DeviceLimits, DrawMode, LAVAPIPE_PATCH_SPLIT, PATCHES_PER_DRAW, Plan,
+};
 use asperity::render::renderer::{RenderOptions, Renderer};
 use std::path::Path;
 use std::process::Command;
@@ -225,19 +227,22 @@ fn maps_say_what_they_are_and_warn_when_stretched_or_terraced() {
 fn a_grazing_view_of_a_plane_says_the_slab_sides_are_not_drawn() {
     let options = RenderOptions::default();
     let limits = DeviceLimits::assumed_lavapipe();
-    let warnings = |technique: &str, elevation: f64| {
+    let plan_of = |technique: &str, elevation: f64, sides: &str| {
         let scene = shipped(
             "bricks-plane",
             &[
                 &format!("technique=\"{technique}\""),
                 &format!("camera.elevation_deg={elevation}"),
+                &format!("objects.0.relief_sides=\"{sides}\""),
             ],
         );
-        Plan::new(&scene, &limits, &options).unwrap().warnings
+        Plan::new(&scene, &limits, &options).unwrap()
     };
+    let warnings = |technique: &str, elevation: f64| plan_of(technique, elevation, "open").warnings;
     // At 0.01 degrees the 2x2 plane rasterises to a sliver while the slab
     // (0.04 deep) spans thousands of pixels: the truth sees its near side,
-    // every technique drawn on the base mesh misses it (hit/miss 1.0).
+    // every technique drawn on the base mesh misses it (hit/miss 1.0) where
+    // the relief's sides are open.
     for t in ["normal", "pom", "relief", "maxmip"] {
         let w = warnings(t, 0.01);
         assert_eq!(w.len(), 1, "{t}: {w:?}");
@@ -262,6 +267,19 @@ fn a_grazing_view_of_a_plane_says_the_slab_sides_are_not_drawn() {
     }
     // True displacement draws the displaced sheet itself.
     assert!(warnings("tess-displacement", 0.01).is_empty());
+    // With walls (the default) the shell riders draw the slab's sides from
+    // outside, and say so; a technique on the base mesh still misses them.
+    assert_eq!(plan_of("normal", 0.01, "walls").warnings.len(), 1);
+    for t in ["pom", "relief", "maxmip", "tess-displacement"] {
+        let plan = plan_of(t, 0.01, "walls");
+        assert!(plan.warnings.is_empty(), "{t}: {:?}", plan.warnings);
+        assert_eq!(
+            plan.objects[0].draws,
+            vec![DrawMode::Outside, DrawMode::OutsideWall],
+            "{t}"
+        );
+        assert!(plan.explain().contains("relief_sides walls: "), "{t}");
+    }
     // Inside the shell (z0 = 0.5 raises it above the eye, 0.5 from the
     // centre is over the plane) the inside draws run instead.
     let inside = shipped(
@@ -361,6 +379,9 @@ fn the_eye_in_the_slab_and_an_object_that_draws_nothing_are_warned_about() {
         "48x48",
         "--set",
         "materials.ground.height_scale=3",
+        // With walls the sides facing the eye are drawn.
+        "--set",
+        "objects.0.relief_sides=open",
     ];
     let mut args = vec!["render", terrain.as_str(), "--validation", "-o", png];
     args.extend_from_slice(&tall);

@@ -392,7 +392,10 @@ fn silhouette_clipping_cuts_hit_miss_disagreement_at_the_patch_edge() {
         let mut rates = Vec::new();
         for on in [false, true] {
             let set = format!("{technique}.silhouette={on}");
-            let scene = shipped("spikes-grazing", technique, &[&set]);
+            // Open sides: with walls (the default) the block is closed and
+            // every march clips at its edges, silhouette or not.
+            let open = "objects.0.relief_sides=\"open\"";
+            let scene = shipped("spikes-grazing", technique, &[&set, open]);
             let a = measure(
                 &renderer,
                 &scene,
@@ -478,13 +481,17 @@ fn fade_stops_the_march_beyond_the_footprint_and_leaves_the_near_region() {
     let ctx = context();
     let renderer = Renderer::new(ctx.clone(), shaders());
     let w = SIZE as usize;
+    // Open sides: a closed block discards the far marches that land past its
+    // edge (their iterations would leave the fade-off count), and the fade
+    // skips no march on a wall.
+    let open = "objects.0.relief_sides=\"open\"";
     for technique in MARCHERS {
-        let off = render(&renderer, &bricks(technique, 20.0, LOW_LIGHT, "", &[]));
+        let off = render(&renderer, &bricks(technique, 20.0, LOW_LIGHT, "", &[open]));
         let set = format!("{technique}.fade=true");
         let f = format!("{technique}.fade_footprint=8.0");
         let on = render(
             &renderer,
-            &bricks(technique, 20.0, LOW_LIGHT, "", &[&set, &f]),
+            &bricks(technique, 20.0, LOW_LIGHT, "", &[&set, &f, open]),
         );
         // 256 texels over a tile of 1 uv.
         let fp = footprints(&off, 256.0, w);

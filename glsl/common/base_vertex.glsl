@@ -23,9 +23,10 @@ void asp_base_vertex() {
     // The outer shell of the relief, in object units (s is in world units);
     // with the eye inside the shell (draw modes, common/relief.glsl) the
     // relief's lowest level, s z0 below the base (mode 1), or nothing for
-    // the slab's side walls, whose vertices stand at their heights (mode 3).
+    // the slab's side walls, whose vertices stand at their heights (modes 3
+    // and 4).
     int mode = object.surface.w;
-    float push = mode == 3 ? 0.0 : material.relief.w - (mode == 1 ? material.relief.x : 0.0);
+    float push = mode >= 3 ? 0.0 : material.relief.w - (mode == 1 ? material.relief.x : 0.0);
     vec3 shell = a_normal * (push / scale);
     vec4 p = object.model_view * vec4(a_position + shell, 1.0);
     mat3 r = mat3(object.normal_view);

@@ -54,13 +54,17 @@ layout(std140, set = 2, binding = 0) uniform AspObject {
     mat4 normal_view;
     // x: surface kind (ASP_SURFACE_*), y: object id, z: handedness,
     // w: draw mode of a shell-riding object (0 outside; eye inside the
-    // shell: 1 the relief's lowest level, 2 the shell from behind)
+    // shell: 1 the relief's lowest level, 2 the shell from behind, 3 the
+    // side walls; 4 the side walls from outside; common/relief.glsl)
     ivec4 surface;
     vec4 surface_params;
     // u_min, v_min, u_max, v_max
     vec4 uv_bounds;
     // x: uniform scale of the object, yzw: unused
     vec4 scale;
+    // x: 1 where a plane's relief is a closed block (relief_sides = "walls":
+    // a ray leaving the uv bounds above the surface leaves it), else 0
+    vec4 sides;
 } object;
 
 float asp_tunable(int slot) {

@@ -22,6 +22,7 @@
 #define ASP_STATUS_FADED 4.0
 #define ASP_STATUS_FALLBACK 5.0
 #define ASP_STATUS_NO_TANGENT 6.0
+#define ASP_STATUS_WALL 7.0
 
 // Loop iterations of this fragment (written to o_base.w).
 float asp_iterations = 0.0;

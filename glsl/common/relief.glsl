@@ -48,6 +48,18 @@
 //     object's origin, on the base plane), uv0 and p0 the virtual entry
 //     lambda_w slabs back, the march from lambda_e to lambda_w either way
 //     (the clamp keeps V . n's sign), a ray meeting nothing a miss.
+//   mode 4: the slab's side walls seen from outside (a plane whose
+//     relief_sides are walls, eye anywhere outside the shell): the wall
+//     facing the eye (its outward normal, +-P_u or +-P_v by the uv bound
+//     the fragment lies on, towards V; the other side discarded). The
+//     fragment is at its own depth lambda_w as in mode 3. Where the wall
+//     point is below the surface at the boundary (lambda_w >= 1 - h(uv_b),
+//     uv_b the fragment's boundary uv) it is the hit: asp_relief_wall
+//     shades it with the wall's normal and the albedo at uv_b and writes
+//     ASP_STATUS_WALL, landed uv = uv_b, at the fragment's own depth.
+//     Above it the ray enters the slab over the relief and marches inward
+//     from lambda_w: down to 1 (always a hit) when V . n >= 0, up to 0 (a
+//     ray meeting nothing a miss) from an eye below the shell.
 // Every march samples lambda(t) = mix(lambda_from, lambda_to, t), t in
 // [0, 1], which is t itself outside (mode 0: 0 to 1, bit for bit as before).
 // The landed point then lies nearer than the rasterised fragment, so a pixel
@@ -123,16 +135,38 @@ struct AspRelief {
     int mode;
     float lambda_from;
     float lambda_to;
+    // mode 4: the wall's outward unit normal (view space)
+    vec3 wall_n;
 };
 
 #define ASP_DRAW_INSIDE_BASE 1
 #define ASP_DRAW_INSIDE_SHELL 2
 #define ASP_DRAW_INSIDE_WALL 3
+#define ASP_DRAW_OUTSIDE_WALL 4
 
 float asp_relief_cos(AspRelief r);
 
 vec2 asp_relief_to_uv_rows(vec3 grad_u, vec3 grad_v, vec3 x) {
     return vec2(dot(x, grad_u), dot(x, grad_v));
+}
+
+// The outward unit normal (view space) of the plane's side wall through
+// the fragment: -P_u at u = u_lo, +P_u at u_hi, -P_v at v_lo, +P_v at v_hi,
+// by the uv bound nearest v_uv.
+vec3 asp_relief_wall_normal() {
+    vec4 b = object.uv_bounds;
+    vec2 span = max(b.zw - b.xy, vec2(1e-30));
+    vec4 d = abs(vec4(v_uv - b.xy, b.zw - v_uv)) / vec4(span, span);
+    vec3 pu = v_pu / max(asp_safe_length(v_pu), 1e-30);
+    vec3 pv = v_pv / max(asp_safe_length(v_pv), 1e-30);
+    float m = min(min(d.x, d.y), min(d.z, d.w));
+    if (m == d.x) {
+        return -pu;
+    }
+    if (m == d.z) {
+        return pu;
+    }
+    return m == d.y ? -pv : pv;
 }
 
 // Call first in main(), in uniform control flow (it takes derivatives).
@@ -162,6 +196,13 @@ AspRelief asp_relief_setup() {
     r.mode = object.surface.w;
     r.lambda_from = 0.0;
     r.lambda_to = 1.0;
+    r.wall_n = r.n;
+    if (r.mode == ASP_DRAW_OUTSIDE_WALL) {
+        r.wall_n = asp_relief_wall_normal();
+        if (!(dot(r.wall_n, r.v) > 0.0)) {
+            discard;
+        }
+    }
     if (r.mode != 0) {
         // The base and the shell keep one side each; walls both.
         if ((r.mode == ASP_DRAW_INSIDE_BASE && !gl_FrontFacing) ||
@@ -170,9 +211,13 @@ AspRelief asp_relief_setup() {
         }
         float s = material.relief.x;
         float lambda_frag = r.mode == ASP_DRAW_INSIDE_BASE ? 1.0 : 0.0;
-        if (r.mode == ASP_DRAW_INSIDE_WALL && s > 0.0) {
+        bool wall = r.mode == ASP_DRAW_INSIDE_WALL || r.mode == ASP_DRAW_OUTSIDE_WALL;
+        if (wall && s > 0.0) {
             vec3 origin = (object.model_view * vec4(0.0, 0.0, 0.0, 1.0)).xyz;
-            lambda_frag = clamp((material.relief.w - dot(v_position - origin, r.n)) / s, 0.0, 1.0);
+            // The shell offset s (1 - z0) (relief.w for the riders; the
+            // skirt of a displacement technique has relief.w = 0).
+            float shell = s * (1.0 - material.relief.y);
+            lambda_frag = clamp((shell - dot(v_position - origin, r.n)) / s, 0.0, 1.0);
         }
         if (r.ok && lambda_frag > 0.0) {
             float c = asp_relief_cos(r);
@@ -181,6 +226,12 @@ AspRelief asp_relief_setup() {
         }
         r.lambda_to = lambda_frag;
         r.lambda_from = s > 0.0 ? clamp(dot(r.p0, r.n) / s, 0.0, 1.0) : 0.0;
+        if (r.mode == ASP_DRAW_OUTSIDE_WALL) {
+            // From the wall point inward: down to the lowest level, or up
+            // to the shell from an eye below it.
+            r.lambda_from = lambda_frag;
+            r.lambda_to = r.cos_v >= 0.0 ? 1.0 : 0.0;
+        }
     }
     return r;
 }
@@ -195,7 +246,8 @@ float asp_relief_lambda(AspRelief r, float t) {
 // at most -1/64).
 float asp_relief_cos(AspRelief r) {
     bool below = r.mode == ASP_DRAW_INSIDE_SHELL ||
-                 (r.mode == ASP_DRAW_INSIDE_WALL && r.cos_v < 0.0);
+                 ((r.mode == ASP_DRAW_INSIDE_WALL || r.mode == ASP_DRAW_OUTSIDE_WALL) &&
+                  r.cos_v < 0.0);
     return below ? min(r.cos_v, -ASP_RELIEF_MIN_COS) : max(r.cos_v, ASP_RELIEF_MIN_COS);
 }
 
@@ -385,7 +437,7 @@ float asp_relief_footprint(AspRelief r) {
 
 // 0: march as without the fade; 1: skip the march (see above).
 float asp_relief_fade_weight(AspRelief r) {
-    if (!ASP_FADE) {
+    if (!ASP_FADE || r.mode == ASP_DRAW_OUTSIDE_WALL) {
         return 0.0;
     }
     float f0 = max(asp_tunable(11), 1e-6);
@@ -399,6 +451,13 @@ void asp_relief_depth(vec3 point) {
     } else {
         gl_FragDepth = gl_FragCoord.z;
     }
+}
+
+// A plane's closed block (relief_sides = "walls"): a march that lands
+// outside the uv bounds left the block through a wall above the surface
+// there, a miss (discarded, as the silhouette extra does).
+bool asp_relief_closed() {
+    return object.sides.x > 0.5 && object.surface.x == ASP_SURFACE_PLANE;
 }
 
 bool asp_relief_outside_bounds(vec2 uv) {
@@ -505,7 +564,7 @@ void asp_relief_extras_fallback(AspRelief r) {
 // lambda, uv; fade_w from asp_relief_fade_weight.
 void asp_relief_extras_finish(AspRelief r, vec2 uv, float lambda, float status, int shading,
                               float fade_w) {
-    if (ASP_SILHOUETTE && asp_relief_outside_bounds(uv)) {
+    if ((ASP_SILHOUETTE || asp_relief_closed()) && asp_relief_outside_bounds(uv)) {
         discard;
     }
     vec3 point = asp_relief_march_point(r, lambda);
@@ -527,5 +586,28 @@ void asp_relief_extras_finish(AspRelief r, vec2 uv, float lambda, float status, 
     asp_write(c, uv, length(point), status, v_uv);
 }
 #endif // ASP_RELIEF_EXTRAS
+
+// Mode 4 (a wall seen from outside): true where the wall point lies below
+// the surface at its boundary uv, after shading it as the wall (its own
+// normal, the albedo at the boundary uv, the fragment's own depth) and
+// writing ASP_STATUS_WALL with landed uv = the boundary uv; false where
+// the march goes on inward (and in every other mode). Call right after
+// asp_relief_setup and return when it is true.
+bool asp_relief_wall(AspRelief r) {
+    if (r.mode != ASP_DRAW_OUTSIDE_WALL) {
+        return false;
+    }
+    if (r.lambda_from < 1.0 - asp_relief_height(r, v_uv)) {
+        return false;
+    }
+    AspMaterial m = material.brdf;
+    m.albedo_ks.rgb = asp_relief_albedo(r, v_uv);
+    vec3 c = asp_shade(m, frame.lights, v_position, r.wall_n, r.v);
+#ifdef ASP_RELIEF_EXTRAS
+    gl_FragDepth = gl_FragCoord.z;
+#endif
+    asp_write(c, v_uv, length(v_position), ASP_STATUS_WALL, v_uv);
+    return true;
+}
 
 #endif // ASP_RELIEF_GLSL

@@ -262,6 +262,9 @@ bool asp_relief_shadow_trace(AspRelief r, vec2 uv, float lambda, vec2 dir_l) {
 
 void main() {
     AspRelief r = asp_relief_setup();
+    if (asp_relief_wall(r)) {
+        return;
+    }
     if (!r.ok) {
         asp_relief_extras_fallback(r);
         return;

@@ -24,6 +24,9 @@ layout(constant_id = 1) const int LAYER_MODE = 0;
 
 void main() {
     AspRelief r = asp_relief_setup();
+    if (asp_relief_wall(r)) {
+        return;
+    }
     if (!r.ok) {
         asp_relief_extras_fallback(r);
         return;

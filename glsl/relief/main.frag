@@ -26,6 +26,9 @@ bool asp_inside(AspRelief r, vec2 dir, float l) {
 
 void main() {
     AspRelief r = asp_relief_setup();
+    if (asp_relief_wall(r)) {
+        return;
+    }
     if (!r.ok) {
         asp_relief_extras_fallback(r);
         return;

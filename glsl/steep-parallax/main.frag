@@ -16,6 +16,9 @@ layout(constant_id = 0) const int SHADING = ASP_RELIEF_SHADE_TEXEL_NORMALS;
 
 void main() {
     AspRelief r = asp_relief_setup();
+    if (asp_relief_wall(r)) {
+        return;
+    }
     if (!r.ok) {
         asp_relief_extras_fallback(r);
         return;

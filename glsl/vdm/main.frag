@@ -278,6 +278,13 @@ float asp_vdm_light_visibility(AspRelief r, vec2 uv, float depth, vec3 point, ve
 
 void main() {
     AspRelief r = asp_relief_setup();
+    if (asp_relief_wall(r)) {
+        return;
+    }
+    if (r.mode == ASP_DRAW_OUTSIDE_WALL) {
+        // No march from a wall: only its own hits.
+        discard;
+    }
     if (!r.ok) {
         asp_relief_extras_fallback(r);
         return;
@@ -298,6 +305,9 @@ void main() {
     }
     float sigma = asp_vdm_sigma(d, dir.theta, dir.c);
     vec2 uv = r.uv0 + sigma * vec2(cos(dir.phi), sin(dir.phi)) / asp_vdm_grid();
+    if (asp_relief_closed() && asp_relief_outside_bounds(uv)) {
+        discard;
+    }
     vec3 point = r.p0 + ray * (d / dir.scale);
     AspMaterial m = material.brdf;
     m.albedo_ks.rgb = asp_relief_albedo(r, uv);

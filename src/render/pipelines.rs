@@ -308,6 +308,10 @@ impl PipelineCache {
     }
 }
 
+/// The skirt's stages (a [`Variant::skirt`]): the shared vertex stage and
+/// the walls' fragment stage.
+pub const SKIRT_STAGES: [&str; 2] = ["skirt/main.vert", "skirt/main.frag"];
+
 /// The pipeline description of `v`: its stages compiled with its defines.
 fn graphics_desc(
     shaders: &ShaderCompiler,
@@ -344,6 +348,9 @@ fn graphics_desc(
     if v.inside {
         label.push_str(" (inside the shell)");
     }
+    if v.skirt {
+        label.push_str(" (skirt)");
+    }
     let pass = match v.pass {
         Some(i) => Some(t.passes.get(i).ok_or_else(|| {
             RenderError::Input(format!("technique '{}' has no pass {i}", t.name))
@@ -353,6 +360,7 @@ fn graphics_desc(
     // A pass runs the technique's one vertex stage (the same SPIR-V for
     // every pass: same file, same defines) with the pass's fragment stage.
     let files = match pass {
+        _ if v.skirt => vec![SKIRT_STAGES[0], SKIRT_STAGES[1]],
         Some(p) => vec![t.stages.vertex, p.fragment],
         None => t.stage_files(),
     };
@@ -419,7 +427,7 @@ fn graphics_desc(
         ),
         stages,
         vertex: vertex_layout(),
-        topology: if t.stages.tess_control.is_some() {
+        topology: if t.stages.tess_control.is_some() && !v.skirt {
             Topology::PatchList(3)
         } else {
             Topology::TriangleList
@@ -429,7 +437,7 @@ fn graphics_desc(
         } else {
             PolygonMode::Fill
         },
-        cull: if v.flag_back_faces || v.inside {
+        cull: if v.flag_back_faces || v.inside || v.skirt {
             CullMode::None
         } else {
             CullMode::Back

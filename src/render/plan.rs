@@ -6,7 +6,9 @@
 //! of each material, resolved once; every pipeline variant with its
 //! specialization values and defines; each object's mesh density, chord
 //! error and draw modes (from outside, or with the eye inside a plane's
-//! relief shell the lowest level, the shell from behind and the side walls);
+//! relief shell the lowest level, the shell from behind and the side walls;
+//! a plane with walls also its side walls from outside, or a displacement
+//! technique's skirt);
 //! the tessellation factors the TCS will choose (its CPU twin); the frame's
 //! passes; the device workarounds in force; and the bytes of every upload.
 //! It touches no Vulkan object, so `asperity render --explain --dry-run`
@@ -19,7 +21,7 @@ use crate::render::derived::{self, PlannedDerived};
 use crate::render::renderer::{RenderError, RenderOptions};
 use crate::render::tess::{self, TessReport};
 use crate::scene::camera::Camera;
-use crate::scene::desc::{LightDesc, LoadedScene, MaterialDesc, ObjectDesc, Sampling};
+use crate::scene::desc::{LightDesc, LoadedScene, MaterialDesc, ObjectDesc, ReliefSides, Sampling};
 use crate::scene::maps::reference_jacobian;
 use crate::scene::mesh::{Mesh, Vertex, chord_error};
 use crate::scene::surface::BaseSurface;
@@ -216,8 +218,12 @@ pub struct PlannedMaterial {
     pub albedo_size: Option<[u32; 2]>,
     /// The fill pipelines.
     pub pipelines: PipelineSet,
-    /// With the eye inside an object's shell: the both-faces pipeline.
+    /// With the eye inside an object's shell, or side walls drawn from
+    /// outside by a marcher: the both-faces pipeline.
     pub inside: Option<usize>,
+    /// The pipeline of [`DrawMode::OutsideWall`]: the both-faces one for a
+    /// shell-riding technique, the skirt for a true-displacement one.
+    pub walls: Option<usize>,
     /// With `--wireframe`: the line overlay.
     pub overlay: Option<usize>,
 }
@@ -275,17 +281,29 @@ pub enum DrawMode {
     InsideShell,
     /// Eye inside a plane's shell: the slab's four side walls.
     InsideWall,
+    /// A plane whose `relief_sides` are walls, eye outside the shell: the
+    /// side walls facing the eye; a wall point below the surface at its
+    /// boundary is the hit (the wall's normal, the boundary's albedo and
+    /// uv), above it the march starts there.
+    OutsideWall,
 }
 
 impl DrawMode {
-    /// Its value in `object.surface.w` (0 outside, 1, 2, 3 inside).
+    /// Its value in `object.surface.w` (0 outside, 1, 2, 3 inside, 4 the
+    /// walls from outside).
     pub fn shader_id(self) -> i32 {
         match self {
             DrawMode::Outside => 0,
             DrawMode::InsideBase => 1,
             DrawMode::InsideShell => 2,
             DrawMode::InsideWall => 3,
+            DrawMode::OutsideWall => 4,
         }
+    }
+
+    /// It draws the slab's side walls (the walls' mesh).
+    pub fn is_wall(self) -> bool {
+        matches!(self, DrawMode::InsideWall | DrawMode::OutsideWall)
     }
 }
 
@@ -308,8 +326,12 @@ pub struct PlannedObject {
     pub triangles: u64,
     /// Draws in order; the first is always [`DrawMode::Outside`].
     pub draws: Vec<DrawMode>,
-    /// The slab's side walls are drawn (eye inside a plane's shell).
+    /// The slab's side walls are drawn (eye inside a plane's shell, or from
+    /// outside: [`draws_walls_outside`]).
     pub walls: bool,
+    /// A plane's `relief_sides` (`None` on a curved base, which has no
+    /// edge).
+    pub sides: Option<ReliefSides>,
     /// Patches per draw for tessellated objects (0: one draw for all).
     pub patches_per_draw: u32,
     /// Its technique has tessellation shaders (the mesh is a patch grid).
@@ -381,6 +403,10 @@ pub struct Variant {
     /// The eye is inside the relief shell: both faces rasterised, the
     /// fragment stage keeps the side its draw mode wants.
     pub inside: bool,
+    /// The skirt of a true-displacement plane with walls: the walls' mesh
+    /// through `glsl/skirt/` instead of the technique's stages (both faces
+    /// rasterised, the fragment keeps the wall facing the eye).
+    pub skirt: bool,
     /// The attachments it draws into.
     pub target: TargetFormats,
     /// A pass's accumulation target format (`None` outside a pass).
@@ -414,7 +440,8 @@ impl Variant {
             (self.analysis, " +analysis"),
             (self.flag_back_faces, " +back-face flag"),
             (self.wireframe, " (wireframe)"),
-            (self.inside, " (inside the shell)"),
+            (self.inside, " (both faces: inside the shell, side walls)"),
+            (self.skirt, " (skirt: side walls)"),
         ] {
             if on {
                 s.push_str(word);
@@ -485,7 +512,7 @@ pub struct Upload {
 /// Bytes of the std140 blocks the renderer writes (glsl/common/bindings.glsl).
 pub const MATERIAL_UBO_BYTES: u64 = 12 * 16;
 /// Bytes of the object block: two matrices and four vec4s.
-pub const OBJECT_UBO_BYTES: u64 = 2 * 64 + 4 * 16;
+pub const OBJECT_UBO_BYTES: u64 = 2 * 64 + 5 * 16;
 /// The frame block before the lights.
 pub const FRAME_UBO_HEAD_BYTES: u64 = 64 + 3 * 16;
 
@@ -616,6 +643,38 @@ pub fn eye_inside_shell(camera: &Camera, o: &ObjectDesc, m: &MaterialDesc) -> bo
         let d = d * scale;
         d > -m.height_scale * m.z0 && d < m.height_scale * (1.0 - m.z0)
     })
+}
+
+/// Whether the renderer draws `o`'s side walls from outside
+/// ([`DrawMode::OutsideWall`], with the both-faces pipeline): a plane whose
+/// `relief_sides` are walls, with a relief (height scale above 0), under a
+/// single-pass shell-riding technique (the per-pixel marchers and vdm). A
+/// marcher goes on from a wall point above the surface; vdm, which does not
+/// march, draws the wall's own hits only. A host frame draws them too (the
+/// fragment stage keeps the walls that face its moving camera).
+pub fn draws_walls_outside(o: &ObjectDesc, m: &MaterialDesc) -> bool {
+    technique::find(&m.technique).is_some_and(|t| t.rides_shell && !t.is_multi_pass())
+        && has_walls(o, m)
+}
+
+/// A plane whose relief is a closed block with walls to draw.
+fn has_walls(o: &ObjectDesc, m: &MaterialDesc) -> bool {
+    matches!(o.surface, BaseSurface::Plane { .. })
+        && o.relief_sides == ReliefSides::Walls
+        && m.height_scale > 0.0
+}
+
+/// Whether the renderer draws a skirt for `o` ([`DrawMode::OutsideWall`]
+/// through `glsl/skirt/`): a plane with walls under a single-pass
+/// technique that displaces its vertices (tess- and mesh-displacement).
+pub fn draws_skirt(o: &ObjectDesc, m: &MaterialDesc) -> bool {
+    technique::find(&m.technique).is_some_and(|t| {
+        !t.is_multi_pass()
+            && matches!(
+                t.base_mesh,
+                technique::BaseMesh::Patches | technique::BaseMesh::DensePatches { .. }
+            )
+    }) && has_walls(o, m)
 }
 
 /// Where uv up to `max_uv` is held in f32 coarser than 1/16 texel of a
@@ -783,6 +842,7 @@ pub fn slot_suffix(slot: u32) -> String {
 pub fn object_block_item(name: &str, mode: DrawMode, slot: u32) -> String {
     let base = match mode {
         DrawMode::Outside => format!("{name}-object"),
+        DrawMode::OutsideWall => format!("{name}-object-walls"),
         m => format!("{name}-object-inside-{}", m.shader_id()),
     };
     base + &slot_suffix(slot)
@@ -915,6 +975,7 @@ impl Builder<'_> {
             flag_back_faces: self.options.flag_back_faces,
             wireframe: false,
             inside: false,
+            skirt: false,
             target: self.options.target,
             accumulation: None,
         };
@@ -961,12 +1022,22 @@ impl Builder<'_> {
         };
         // A host frame's camera moves: it records the outside draws only.
         let held = !host && objects.iter().any(|o| eye_inside_shell(camera, o, m));
-        let inside = (held && !t.is_multi_pass()).then(|| {
+        // The walls from outside: the fragment stage picks the faces, so a
+        // host frame's moving camera draws them too.
+        let walled = objects.iter().any(|o| draws_walls_outside(o, m));
+        let inside = ((held || walled) && !t.is_multi_pass()).then(|| {
             self.variant(Variant {
                 inside: true,
                 ..base.clone()
             })
         });
+        let skirt = objects.iter().any(|o| draws_skirt(o, m)).then(|| {
+            self.variant(Variant {
+                skirt: true,
+                ..base.clone()
+            })
+        });
+        let walls = skirt.or(inside.filter(|_| walled));
         let overlay = self.options.wireframe.then(|| {
             self.variant(Variant {
                 wireframe: true,
@@ -987,6 +1058,7 @@ impl Builder<'_> {
             albedo_size,
             pipelines,
             inside,
+            walls,
             overlay,
         })
     }
@@ -1088,8 +1160,13 @@ impl Builder<'_> {
             self.upload(format!("{name}-indices"), UploadKind::Buffer, ib);
             let mut draws = vec![DrawMode::Outside];
             let mut walls = false;
-            let inside = pm.inside.is_some() && eye_inside_shell(camera, o, m);
-            if !inside && t.base_mesh == technique::BaseMesh::Scene {
+            let inside = !self.options.target.is_host()
+                && pm.inside.is_some()
+                && eye_inside_shell(camera, o, m);
+            let outside_walls =
+                !inside && pm.walls.is_some() && (draws_walls_outside(o, m) || draws_skirt(o, m));
+            // Where the walls are drawn the slab's sides are too.
+            if !inside && !outside_walls && t.base_mesh == technique::BaseMesh::Scene {
                 self.grazing_check(&name, o, m, camera);
             }
             if inside {
@@ -1099,12 +1176,19 @@ impl Builder<'_> {
                     DrawMode::InsideShell,
                     DrawMode::InsideWall,
                 ]);
-            } else if t.rides_shell
-                && let Some(eye) = eye_in_slab(camera, o, m)
-            {
-                self.plan
-                    .warnings
-                    .push(slab_warning(&name, &o.material, m, t, o, &eye));
+            } else {
+                if outside_walls {
+                    draws.push(DrawMode::OutsideWall);
+                }
+                // Beside a plane's edges its walls face the eye.
+                if t.rides_shell
+                    && let Some(eye) = eye_in_slab(camera, o, m)
+                    && !(eye.beside && outside_walls)
+                {
+                    self.plan
+                        .warnings
+                        .push(slab_warning(&name, &o.material, m, t, o, &eye));
+                }
             }
             for slot in 0..self.plan.frames_in_flight {
                 for mode in &draws {
@@ -1149,6 +1233,7 @@ impl Builder<'_> {
                 triangles,
                 draws,
                 walls,
+                sides: matches!(o.surface, BaseSurface::Plane { .. }).then_some(o.relief_sides),
                 patches_per_draw: if split { PATCHES_PER_DRAW } else { 0 },
                 tessellated,
             });
@@ -1592,6 +1677,21 @@ impl Plan {
                 "    {}: {} [{}x{}] = {} triangles, material {}{chord}\n",
                 o.name, o.surface, o.density[0], o.density[1], o.triangles, o.material
             ));
+            if let Some(sides) = o.sides {
+                let skirt = self.materials[o.material_index]
+                    .walls
+                    .is_some_and(|k| self.variants[k].skirt);
+                let how = if o.draws.contains(&DrawMode::OutsideWall) && skirt {
+                    ": a skirt drawn on the boundary (the side walls from the lowest level up to the exact bilinear h there, per pixel)"
+                } else if o.draws.contains(&DrawMode::OutsideWall) {
+                    ": the side walls drawn from outside too (a wall point below the surface at its boundary is a wall hit, above it the march starts there)"
+                } else if o.draws.contains(&DrawMode::InsideWall) {
+                    ": the side walls drawn from inside the shell"
+                } else {
+                    ""
+                };
+                s.push_str(&format!("      relief_sides {}{how}\n", sides.word()));
+            }
             if o.patches_per_draw > 0 {
                 s.push_str(&format!(
                     "      drawn {} patches per draw ({})\n",

@@ -727,6 +727,12 @@ fn prepare_object(
     Ok((object, slots))
 }
 
+/// A plane whose relief is a closed block (`relief_sides = "walls"`).
+fn closed_block(o: &ObjectDesc) -> bool {
+    matches!(o.surface, crate::scene::surface::BaseSurface::Plane { .. })
+        && o.relief_sides == crate::scene::desc::ReliefSides::Walls
+}
+
 /// The object block (glsl/common/bindings.glsl) for draw mode `mode`.
 fn object_block(
     view: &FrameView,
@@ -745,7 +751,8 @@ fn object_block(
         .ivec4([kind, id, o.surface.handedness() as i32, mode.shader_id()])
         .vec4(params)
         .vec4([lo[0] as f32, lo[1] as f32, hi[0] as f32, hi[1] as f32])
-        .vec4([scale as f32, cull[0], cull[1], cull[2]]);
+        .vec4([scale as f32, cull[0], cull[1], cull[2]])
+        .vec4([f32::from(u8::from(closed_block(o))), 0.0, 0.0, 0.0]);
     w.bytes().to_vec()
 }
 

@@ -103,11 +103,16 @@ pub(crate) fn main_pass_draws(p: &Prepared, cmds: &mut Commands, slot: &FrameSlo
             continue;
         };
         draw(p, cmds, &p.pipelines[fill], (i, 0), slot);
-        if let Some(inside) = pm.inside {
-            let pipeline = &p.pipelines[inside];
-            for (d, mode) in po.draws.iter().enumerate().skip(1) {
+        for (d, mode) in po.draws.iter().enumerate().skip(1) {
+            let which = if *mode == DrawMode::OutsideWall {
+                pm.walls
+            } else {
+                pm.inside
+            };
+            if let Some(k) = which {
+                let pipeline = &p.pipelines[k];
                 match mode {
-                    DrawMode::InsideWall => {
+                    m if m.is_wall() => {
                         if let Some((wv, wi, count)) = &p.objects[i].walls {
                             bind_sets(p, cmds, pipeline, i, slot.object_set(i, d), slot);
                             cmds.bind_vertex_buffer(wv);
