@@ -378,12 +378,17 @@ fn grazing_sweep_from_90_to_half_a_degree_stays_finite_bounded_and_consistent() 
         let mut drawn = 0usize;
         for z0 in [1.0, 0.5] {
             for el in elevations {
+                // Open sides: the bounds below are those of a march from the
+                // rasterised shell; a march from a wall point (relief_sides
+                // walls) starts lower, at its own V . n
+                // (tests/relief_sides.rs checks the walls).
                 let scene = shipped(
                     "bricks-plane",
                     t,
                     &[
                         &format!("camera.elevation_deg={el}"),
                         &format!("materials.bricks.z0={z0}"),
+                        "objects.0.relief_sides=\"open\"",
                     ],
                 );
                 let m = &scene.desc.materials["bricks"];

@@ -597,7 +597,10 @@ bool asp_relief_wall(AspRelief r) {
     if (r.mode != ASP_DRAW_OUTSIDE_WALL) {
         return false;
     }
-    if (r.lambda_from < 1.0 - asp_relief_height(r, v_uv)) {
+    // The wall's top is the exact bilinear h at the boundary in either
+    // sampling mode (a geometric decision, as the truth's).
+    asp_iterations += 1.0;
+    if (r.lambda_from < 1.0 - asp_bilinear(height_map, v_uv, material.maps.x).r) {
         return false;
     }
     AspMaterial m = material.brdf;
