@@ -4,7 +4,8 @@
 //! the exact ground truth: the budget holds (p99 of the landing error
 //! reprojected to screen pixels), and the per-pixel budget takes fewer
 //! steps than the cheapest fixed budget that is as accurate. Validation is
-//! on; renders are 160x160 on bricks-plane with a scratch truth cache.
+//! on; renders are 160x160 on bricks-plane (sides open) with a scratch truth
+//! cache.
 
 mod support;
 
@@ -24,7 +25,10 @@ fn run(
     sets: &[String],
 ) -> (f64, f64) {
     let view = format!("camera.elevation_deg={elevation}");
-    let mut all: Vec<&str> = vec![view.as_str()];
+    // The relief's top alone: the side walls' fragments (drawn from the
+    // wall point, most of them wall hits with no search) would dilute the
+    // mean steps of the search this test compares.
+    let mut all: Vec<&str> = vec![view.as_str(), "objects.0.relief_sides=\"open\""];
     all.extend(sets.iter().map(String::as_str));
     let scene = shipped_as("bricks-plane", technique, SIZE, &all);
     let a = measure(r, &scene, &truth_options(cache)).unwrap_or_else(|e| panic!("{e}"));
