@@ -7,6 +7,10 @@
 // patches sharing it; the inner level is the largest outer level. Levels
 // clamp to [1, the device's maxTessellationGenerationLevel] (frame.counts.z).
 // The CPU twin is src/render/tess.rs (it counts the clamped patches).
+// Error mode: each edge takes the smallest power of two whose precomputed
+// bound projects within max_error_px (data both patches see: the two
+// endpoints and the table texel of the edge's grid cell); the inner level
+// is the largest of the three and the patch's own interior bound's.
 layout(vertices = 3) out;
 
 #include <common/bindings.glsl>
@@ -15,6 +19,7 @@ layout(vertices = 3) out;
 #define ASP_MODE_DISTANCE 1
 #define ASP_MODE_SCREEN 2
 #define ASP_MODE_TEXEL 3
+#define ASP_MODE_ERROR 4
 
 layout(constant_id = 0) const int MODE = ASP_MODE_SCREEN;
 layout(constant_id = 1) const bool CULL = true;
@@ -32,6 +37,72 @@ layout(location = 0) out vec2 t_uv[];
 #define ASP_FAR 2
 #define ASP_EDGE_PX 3
 #define ASP_TEXELS_PER_SEGMENT 4
+#define ASP_MAX_ERROR_PX 5
+
+// Error mode's bound (src/surface/tess_bound.rs, src/render/tess.rs): one
+// texel per patch-grid vertex (i, j) and level 1 << k, row k (nv + 1) + j;
+// x: edge (i, j)-(i + 1, j), y: edge (i, j)-(i, j + 1), z: quad (i, j)'s
+// diagonal, w: its interior; object units. Indexed from the corners' uv,
+// never gl_PrimitiveID, so both patches of an edge read one texel.
+layout(set = 1, binding = 10) uniform sampler2D tess_bound;
+#define ASP_BOUND_LEVELS 7
+
+ivec2 asp_grid_size() {
+    ivec2 s = textureSize(tess_bound, 0);
+    return ivec2(s.x - 1, s.y / ASP_BOUND_LEVELS - 1);
+}
+
+ivec2 asp_grid_vertex(vec2 uv, ivec2 n) {
+    vec2 lo = object.uv_bounds.xy;
+    vec2 hi = object.uv_bounds.zw;
+    return ivec2(floor((uv - lo) / (hi - lo) * vec2(n) + 0.5));
+}
+
+// Pixels a unit displacement (object units) at depth 1 moves at most:
+// across the view axis max(fx W, fy H) / 2, and the depth component of an
+// off-axis displacement adds at most the frustum's corner slope.
+float asp_px_per_unit() {
+    float fx = frame.proj[0][0];
+    float fy = frame.proj[1][1];
+    float k = max(abs(fx) * frame.viewport.x, abs(fy) * frame.viewport.y) * 0.5;
+    return k * sqrt(1.0 + 1.0 / (fx * fx) + 1.0 / (fy * fy)) * object.scale.x;
+}
+
+// The smallest level 1 << k whose bound (texel `cell`, channel `c`)
+// projects within max_error_px at `depth` (the nearer endpoint, less the
+// displacement's reach toward the eye).
+float asp_error_level(ivec2 cell, int c, float depth) {
+    float pad = object.scale.x * abs(material.relief.x) * max(material.relief.y, 1.0 - material.relief.y);
+    float d = depth - pad;
+    if (d <= 0.0) {
+        return 64.0;
+    }
+    ivec2 size = textureSize(tess_bound, 0);
+    int rows = size.y / ASP_BOUND_LEVELS;
+    ivec2 at = clamp(cell, ivec2(0), ivec2(size.x - 1, rows - 1));
+    float target = asp_tunable(ASP_MAX_ERROR_PX) * d / asp_px_per_unit();
+    int k = 0;
+    while (k < ASP_BOUND_LEVELS - 1 && texelFetch(tess_bound, ivec2(at.x, k * rows + at.y), 0)[c] > target) {
+        k += 1;
+    }
+    return float(1 << k);
+}
+
+float asp_error_edge(vec3 pa, vec3 pb, vec2 ua, vec2 ub) {
+    ivec2 n = asp_grid_size();
+    ivec2 ca = asp_grid_vertex(ua, n);
+    ivec2 cb = asp_grid_vertex(ub, n);
+    ivec2 cell = min(ca, cb);
+    int c = ca.y == cb.y ? 0 : (ca.x == cb.x ? 1 : 2);
+    return asp_error_level(cell, c, min(-pa.z, -pb.z));
+}
+
+float asp_error_inner() {
+    ivec2 n = asp_grid_size();
+    ivec2 q = min(min(asp_grid_vertex(c_uv[0], n), asp_grid_vertex(c_uv[1], n)), asp_grid_vertex(c_uv[2], n));
+    float depth = min(min(-c_view[0].z, -c_view[1].z), -c_view[2].z);
+    return asp_error_level(q, 3, depth);
+}
 
 float asp_edge_factor(vec3 pa, vec3 pb, vec2 ua, vec2 ub) {
     // Canonical endpoint order, so both patches run the same operations.
@@ -66,6 +137,8 @@ float asp_edge_factor(vec3 pa, vec3 pb, vec2 ua, vec2 ub) {
             precise vec2 d = (c1.xy / c1.w - c0.xy / c0.w) * (0.5 * frame.viewport.xy);
             f = length(d) / asp_tunable(ASP_EDGE_PX);
         }
+    } else if (MODE == ASP_MODE_ERROR) {
+        f = asp_error_edge(pa, pb, ua, ub);
     } else {
         precise vec2 texels = (ub - ua) * vec2(material.maps.zw);
         f = length(texels) / asp_tunable(ASP_TEXELS_PER_SEGMENT);
@@ -145,7 +218,11 @@ void main() {
             gl_TessLevelOuter[0] = o0;
             gl_TessLevelOuter[1] = o1;
             gl_TessLevelOuter[2] = o2;
-            gl_TessLevelInner[0] = max(max(o0, o1), o2);
+            float inner = max(max(o0, o1), o2);
+            if (MODE == ASP_MODE_ERROR) {
+                inner = max(inner, min(asp_error_inner(), float(frame.counts.z)));
+            }
+            gl_TessLevelInner[0] = inner;
         }
     }
 }

@@ -41,6 +41,7 @@ use crate::gpu::{Format, Image};
 use crate::render::plan::{MapShape, NormalSource, UploadKind};
 use crate::render::prepare::Uploader;
 use crate::render::renderer::RenderError;
+use crate::render::tess;
 use crate::render::vdm::{self, VdmPlan, VdmUniform};
 use crate::scene::desc::{LoadedScene, MaterialDesc, ObjectDesc};
 use crate::surface::cone_map;
@@ -54,6 +55,7 @@ pub const KINDS: &[DerivedMapKind] = &[
     DerivedMapKind::VdmTable,
     DerivedMapKind::MaxMip,
     DerivedMapKind::ConeMap,
+    DerivedMapKind::TessBound,
 ];
 
 /// Binding slots of set 1 (the material set) a kind's textures fill.
@@ -67,6 +69,8 @@ pub fn bindings(kind: DerivedMapKind) -> &'static [u32] {
         DerivedMapKind::MaxMip => &[8],
         // The cone ratios, one per cell (read with texelFetch).
         DerivedMapKind::ConeMap => &[9],
+        // The error bound per grid edge and level (read with texelFetch).
+        DerivedMapKind::TessBound => &[10],
     }
 }
 
@@ -82,6 +86,9 @@ pub fn uniform_slots(kind: DerivedMapKind) -> &'static [usize] {
         DerivedMapKind::MaxMip => &[],
         // None: the shader reads the period from the texture's size.
         DerivedMapKind::ConeMap => &[],
+        // None: the shader reads the grid from the texture's size and the
+        // uv rectangle from the object block.
+        DerivedMapKind::TessBound => &[],
     }
 }
 
@@ -93,6 +100,7 @@ fn per_instance(kind: DerivedMapKind) -> bool {
         DerivedMapKind::VdmTable => false,
         DerivedMapKind::MaxMip => false,
         DerivedMapKind::ConeMap => false,
+        DerivedMapKind::TessBound => false,
     }
 }
 
@@ -157,6 +165,21 @@ pub enum PlannedDerived {
         /// Cells per period `[x, y]`: the texture's size.
         cells: [u32; 2],
     },
+    /// tess-displacement's error bound (`mode = "error"`) on the patch
+    /// grid of the material's objects (src/surface/tess_bound.rs): one
+    /// RGBA32F texel per grid vertex and level, in object units.
+    TessBound {
+        /// Height-map size `[width, height]`, texels.
+        map: [u32; 2],
+        /// The patch grid `[nu, nv]` every object of the material shares.
+        grid: [u32; 2],
+        /// The base surface the objects share (its uv rectangle and chord error).
+        surface: crate::scene::surface::BaseSurface,
+        /// Twice the sampled chord error of the base at each level 1 .. 64, object units.
+        chord: [f64; crate::surface::tess_bound::LEVELS],
+        /// Texture size `[nu + 1, (nv + 1) levels]`.
+        texture: [u32; 2],
+    },
 }
 
 impl PlannedDerived {
@@ -167,6 +190,7 @@ impl PlannedDerived {
             PlannedDerived::VdmTable(_) => DerivedMapKind::VdmTable,
             PlannedDerived::MaxMip { .. } => DerivedMapKind::MaxMip,
             PlannedDerived::ConeMap { .. } => DerivedMapKind::ConeMap,
+            PlannedDerived::TessBound { .. } => DerivedMapKind::TessBound,
         }
     }
 }
@@ -235,6 +259,37 @@ pub fn plan(kind: DerivedMapKind, i: &PlanInput) -> Result<PlannedDerived, Rende
                 ],
             })
         }
+        DerivedMapKind::TessBound => {
+            let key = format!("materials.{}.params.tess-displacement.mode", i.material);
+            let Some(first) = i.objects.first() else {
+                return Err(input(i.scene.error(&key, "no object draws the material")));
+            };
+            let grid = tess::base_density(
+                i.tunables.technique(),
+                i.tunables,
+                first,
+                Some(height.size()),
+            );
+            if let Some(o) = i.objects.iter().find(|o| o.surface != first.surface) {
+                return Err(input(i.scene.error(
+                    &key,
+                    format!(
+                        "'error' lays its bound on one patch grid, but objects {} and {} of the material have different base surfaces; give each its own material",
+                        first.name.as_deref().unwrap_or("?"),
+                        o.name.as_deref().unwrap_or("?")
+                    ),
+                )));
+            }
+            let chord = tess::level_chords(&first.surface, grid[0], grid[1])
+                .map_err(|e| input(i.scene.error(&key, e.to_string())))?;
+            Ok(PlannedDerived::TessBound {
+                map: [height.width, height.height],
+                grid,
+                surface: first.surface.clone(),
+                chord,
+                texture: tess::bound_texture_size(grid),
+            })
+        }
     }
 }
 
@@ -293,6 +348,11 @@ pub fn uploads(
             UploadKind::Texture { mips: false },
             u64::from(cells[0]) * u64::from(cells[1]) * 2,
         )],
+        PlannedDerived::TessBound { texture, .. } => vec![(
+            format!("{material}-tess-bound"),
+            UploadKind::Texture { mips: false },
+            u64::from(texture[0]) * u64::from(texture[1]) * 16,
+        )],
     }
 }
 
@@ -309,6 +369,8 @@ pub fn addressed_sizes(d: &PlannedDerived) -> Vec<[u32; 2]> {
         // Wrapped by the period of cells (W or 2W: a power of two when the
         // height map is) or clamped; its leaf addresses the height map.
         PlannedDerived::ConeMap { .. } => Vec::new(),
+        // Read with texelFetch at the edge's grid cell.
+        PlannedDerived::TessBound { .. } => Vec::new(),
     }
 }
 
@@ -357,6 +419,23 @@ pub fn explain(d: &PlannedDerived, material: &str) -> String {
             map[1],
             address_name(*address),
             u64::from(cells[0]) * u64::from(cells[1]) * 2
+        ),
+        PlannedDerived::TessBound {
+            map,
+            grid,
+            chord,
+            texture,
+            ..
+        } => format!(
+            "tessellation error bound: per edge and patch of the {}x{} patch grid, levels 1..64, from the {}x{} height map (2 x the affine-fit residual over each level's sub-cell windows, times s, plus the base's chord error, {:.2e} at level 1), one {}x{} RGBA32F texture, {} bytes (built once per material, no cache)",
+            grid[0],
+            grid[1],
+            map[0],
+            map[1],
+            chord[0],
+            texture[0],
+            texture[1],
+            u64::from(texture[0]) * u64::from(texture[1]) * 16
         ),
     }
 }
@@ -414,7 +493,46 @@ pub fn build(
         PlannedDerived::VdmTable(p) => build_vdm(p, i, up),
         PlannedDerived::MaxMip { .. } => build_maxmip(i, up),
         PlannedDerived::ConeMap { .. } => build_cone(i, up),
+        PlannedDerived::TessBound { .. } => build_tess_bound(d, i, up),
     }
+}
+
+fn build_tess_bound(
+    d: &PlannedDerived,
+    i: &BuildInput,
+    up: &mut Uploader,
+) -> Result<BuiltMap, RenderError> {
+    let start = Instant::now();
+    let table = tess::error_table(d, i.height, i.desc)
+        .ok_or_else(|| RenderError::Internal("a tessellation bound without its plan".into()))?;
+    let built = start.elapsed();
+    up.cost(format!("tessellation error bound {}", i.material), start);
+    let [w, h] = table.texture;
+    let bytes: Vec<u8> = table
+        .values
+        .iter()
+        .flat_map(|v| v.iter().flat_map(|x| x.to_le_bytes()))
+        .collect();
+    up.precompute(format!(
+        "tessellation error bound {}: built in {:.2} ms ({}x{} RGBA32F, {} bytes; no cache)",
+        i.material,
+        built.as_secs_f64() * 1e3,
+        w,
+        h,
+        bytes.len()
+    ));
+    let image = up.texture(
+        &format!("{}-tess-bound", i.material),
+        Format::Rgba32Float,
+        w,
+        h,
+        &bytes,
+        false,
+    )?;
+    Ok(BuiltMap {
+        textures: vec![(bindings(DerivedMapKind::TessBound)[0], Arc::new(image))],
+        uniforms: Vec::new(),
+    })
 }
 
 fn build_cone(i: &BuildInput, up: &mut Uploader) -> Result<BuiltMap, RenderError> {

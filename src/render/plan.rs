@@ -898,7 +898,7 @@ impl Builder<'_> {
             objects: &objects,
         };
         let planned: Vec<PlannedDerived> = t
-            .derived
+            .derived_kinds(&tunables)
             .iter()
             .map(|k| derived::plan(*k, &input_of))
             .collect::<Result<_, _>>()?;
@@ -1079,9 +1079,45 @@ impl Builder<'_> {
                 let mesh = Mesh::tessellate(&o.surface, nu, nv).map_err(mesh_error)?;
                 let p = tess::FactorParams::of(&pm.tunables, map.unwrap_or((1, 1)));
                 let mv = object_model_view(camera, o);
-                self.plan
-                    .tessellation
-                    .push(tess::predict(&name, &p, &mesh, &mv, camera, max_level));
+                // The error mode's twin reads the bound the TCS will (the
+                // one prediction that needs the height map's pixels).
+                let table = match pm
+                    .derived
+                    .iter()
+                    .find(|d| matches!(d, PlannedDerived::TessBound { .. }))
+                {
+                    Some(d) => {
+                        let h = crate::scene::maps::material_height(self.scene, &pm.name, m)
+                            .map_err(input)?;
+                        let h = match h {
+                            Some(h) => h,
+                            None => crate::surface::HeightMap::from_fn(
+                                1,
+                                1,
+                                BitDepth::Sixteen,
+                                |_, _| 0.0,
+                            )
+                            .map_err(input)?,
+                        };
+                        tess::error_table(d, &h, m)
+                    }
+                    None => None,
+                };
+                let view = table.as_ref().map(|t| {
+                    let (lo, hi) = o.surface.uv_bounds();
+                    let viewport = glam::DVec2::new(camera.width as f64, camera.height as f64);
+                    (
+                        t,
+                        tess::ErrorView {
+                            uv_bounds: [lo[0] as f32, lo[1] as f32, hi[0] as f32, hi[1] as f32],
+                            px_per_unit: tess::pixels_per_unit(&camera.projection(), viewport, s),
+                            pad: (s * m.height_scale.abs() * m.z0.max(1.0 - m.z0)) as f32,
+                        },
+                    )
+                });
+                self.plan.tessellation.push(tess::predict(
+                    &name, &p, &mesh, &mv, camera, max_level, view,
+                ));
             }
             let (vb, ib) = mesh_bytes([nu, nv]);
             self.upload(format!("{name}-vertices"), UploadKind::Buffer, vb);
@@ -1620,6 +1656,22 @@ impl Plan {
                     "    {}: mode {}, {} patches, edge factors {:.2}..{:.2}, {} patches clamped at the device maximum {}\n",
                     t.object, t.mode, t.patches, t.min_factor, t.max_factor, t.clamped, t.max_level
                 ));
+                if let Some(n) = t.triangles {
+                    s.push_str(&format!(
+                        "      {n} triangles from the tessellator, every patch drawn\n"
+                    ));
+                }
+                if !t.edge_levels.is_empty() {
+                    let bins: Vec<String> = t
+                        .edge_levels
+                        .iter()
+                        .map(|(l, n)| format!("{l}: {n}"))
+                        .collect();
+                    s.push_str(&format!(
+                        "      edge levels (patch edges): {}\n",
+                        bins.join(", ")
+                    ));
+                }
             }
         }
         s.push_str("  materials:\n");

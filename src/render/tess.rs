@@ -6,11 +6,13 @@
 //! factors, which predicts how many patches clamp at the device's maximum
 //! (`--explain`).
 
+use crate::render::derived::PlannedDerived;
 use crate::scene::camera::Camera;
 use crate::scene::desc::{MaterialDesc, ObjectDesc};
-use crate::scene::mesh::Mesh;
+use crate::scene::mesh::{Mesh, MeshError, chord_error};
 use crate::scene::surface::BaseSurface;
 use crate::surface::HeightMap;
+use crate::surface::tess_bound::{INTERIOR, LEVELS, PatchGrid, TessBound};
 use crate::technique::{BaseMesh, ResolvedTunables, TechniqueInfo, tess_modes};
 use glam::{DMat4, DVec2, DVec3};
 use serde::Serialize;
@@ -108,6 +110,222 @@ pub fn cull_pad(chord_max_world: f64, m: &MaterialDesc, radius_world: f64) -> f6
     1.5 * chord_max_world + m.height_scale * m.z0.max(1.0 - m.z0) + 1e-5 * radius_world
 }
 
+/// The bound texture's size for a `[nu, nv]` patch grid: one texel per
+/// grid vertex, one layer of rows per level.
+pub fn bound_texture_size(grid: [u32; 2]) -> [u32; 2] {
+    [grid[0] + 1, (grid[1] + 1) * LEVELS as u32]
+}
+
+/// The patch grid `[nu, nv]` of `surface` as the bound lays it out.
+pub fn patch_grid(surface: &BaseSurface, grid: [u32; 2]) -> PatchGrid {
+    let (lo, hi) = surface.uv_bounds();
+    PatchGrid {
+        nu: grid[0],
+        nv: grid[1],
+        lo,
+        hi,
+        closed_u: surface.closed_u(),
+        closed_v: surface.closed_v(),
+    }
+}
+
+/// Twice the base surface's sampled chord error (object units) at each
+/// level `1 << k`: the grid refined `1 << k` times along both sides stands
+/// for the tessellated patches (1.5 x covers the triangle domain's pattern
+/// against the grid's, as [`cull_pad`] does; the rest covers the offset
+/// surfaces `P + s (h - z0) n`, whose curvature radius differs from the
+/// base's by `s` at most). Past 2^18 quads the error is scaled from the
+/// last level measured by the square of the level ratio (it falls
+/// quadratically). A plane's is 0.
+pub fn level_chords(surface: &BaseSurface, nu: u32, nv: u32) -> Result<[f64; LEVELS], MeshError> {
+    let mut out = [0.0; LEVELS];
+    let mut last: Option<(f64, f64)> = None;
+    for (k, slot) in out.iter_mut().enumerate() {
+        let l = f64::from(1u32 << k);
+        let (a, b) = (u64::from(nu) << k, u64::from(nv) << k);
+        let c = match last {
+            Some((ll, c)) if a * b > 1 << 18 => c * (ll / l) * (ll / l),
+            _ => {
+                let c = chord_error(surface, a as u32, b as u32)?.max;
+                last = Some((l, c));
+                c
+            }
+        };
+        *slot = 2.0 * c;
+    }
+    Ok(out)
+}
+
+/// The error bound as the TCS reads it: object units, per grid vertex and
+/// level ([`TessBound`]'s layout), `s * bound + chord`, rounded up to f32.
+#[derive(Clone, Debug)]
+pub struct ErrorTable {
+    /// The grid the table is laid on.
+    pub grid: PatchGrid,
+    /// The texture's size ([`bound_texture_size`]).
+    pub texture: [u32; 2],
+    /// Texels, row-major.
+    pub values: Vec<[f32; 4]>,
+}
+
+/// Builds the table a `TessBound` plan names from the material's height map.
+pub fn error_table(d: &PlannedDerived, map: &HeightMap, m: &MaterialDesc) -> Option<ErrorTable> {
+    let PlannedDerived::TessBound {
+        grid,
+        surface,
+        chord,
+        texture,
+        ..
+    } = d
+    else {
+        return None;
+    };
+    let g = patch_grid(surface, *grid);
+    let b = TessBound::build(map, m.address, &g);
+    let layer = (grid[0] as usize + 1) * (grid[1] as usize + 1);
+    let s = m.height_scale.abs();
+    let values = b
+        .values
+        .iter()
+        .enumerate()
+        .map(|(n, v)| v.map(|x| ((s * x + chord[n / layer]) * (1.0 + 1e-6)) as f32))
+        .collect();
+    Some(ErrorTable {
+        grid: g,
+        texture: *texture,
+        values,
+    })
+}
+
+impl ErrorTable {
+    fn fetch(&self, k: usize, i: i64, j: i64, c: usize) -> f32 {
+        let (w, rows) = (
+            self.texture[0] as i64,
+            (self.texture[1] as usize / LEVELS) as i64,
+        );
+        let (i, j) = (i.clamp(0, w - 1), j.clamp(0, rows - 1));
+        self.values[((k as i64 * rows + j) * w + i) as usize][c]
+    }
+}
+
+/// What the error mode reads of an object besides the table: its uv
+/// rectangle, its uniform scale and the projection's pixels per unit.
+#[derive(Clone, Copy, Debug)]
+pub struct ErrorView {
+    /// `object.uv_bounds`: u_min, v_min, u_max, v_max (f32, as uploaded).
+    pub uv_bounds: [f32; 4],
+    /// Pixels a unit (object units) displacement at depth 1 can move on
+    /// screen at most ([`pixels_per_unit`]).
+    pub px_per_unit: f32,
+    /// The displacement's reach toward the eye, `scale * |s| max(z0, 1 - z0)`.
+    pub pad: f32,
+}
+
+/// The TCS's `asp_px_per_unit` in f32: `max(fx W, fy H) / 2` (a length
+/// across the view axis at depth 1, in pixels), times `sqrt(1 + 1/fx^2 +
+/// 1/fy^2)` for the depth component of a displacement off the axis (at most
+/// the frustum's corner slope), times the object's uniform scale.
+pub fn pixels_per_unit(proj: &DMat4, viewport: DVec2, scale: f64) -> f32 {
+    let (fx, fy) = (proj.x_axis.x as f32, proj.y_axis.y as f32);
+    let k = (fx.abs() * viewport.x as f32).max(fy.abs() * viewport.y as f32) * 0.5;
+    k * (1.0 + 1.0 / (fx * fx) + 1.0 / (fy * fy)).sqrt() * scale as f32
+}
+
+/// The grid vertex of unwrapped `uv` (the TCS's `asp_grid_vertex`).
+fn grid_vertex(v: &ErrorView, n: [u32; 2], uv: [f32; 2]) -> [i64; 2] {
+    let b = v.uv_bounds;
+    let x = ((uv[0] - b[0]) / (b[2] - b[0]) * n[0] as f32 + 0.5).floor();
+    let y = ((uv[1] - b[1]) / (b[3] - b[1]) * n[1] as f32 + 0.5).floor();
+    [x as i64, y as i64]
+}
+
+/// The TCS's `asp_error_level`: the smallest level `1 << k` whose bound
+/// (entry `cell`, channel `c`) projects within `max_error_px` at `depth`.
+fn error_level(
+    t: &ErrorTable,
+    v: &ErrorView,
+    max_error_px: f32,
+    cell: [i64; 2],
+    c: usize,
+    depth: f32,
+) -> f32 {
+    let d = depth - v.pad;
+    if d <= 0.0 {
+        return 64.0;
+    }
+    let target = max_error_px * d / v.px_per_unit;
+    let mut k = 0;
+    while k < LEVELS - 1 && t.fetch(k, cell[0], cell[1], c) > target {
+        k += 1;
+    }
+    (1u32 << k) as f32
+}
+
+/// The error mode's levels of one patch (corners' view positions and
+/// uvs, f32 as the TCS sees them): outer 0..2 and inner, before clamping.
+pub fn error_levels(
+    t: &ErrorTable,
+    v: &ErrorView,
+    max_error_px: f32,
+    view: [[f32; 3]; 3],
+    uv: [[f32; 2]; 3],
+) -> [f32; 4] {
+    let n = [t.texture[0] - 1, t.texture[1] / LEVELS as u32 - 1];
+    let cells = uv.map(|u| grid_vertex(v, n, u));
+    let edge = |a: usize, b: usize| {
+        let (ca, cb) = (cells[a], cells[b]);
+        let (cell, c) = if ca[1] == cb[1] {
+            (
+                [ca[0].min(cb[0]), ca[1]],
+                crate::surface::tess_bound::ALONG_U,
+            )
+        } else if ca[0] == cb[0] {
+            (
+                [ca[0], ca[1].min(cb[1])],
+                crate::surface::tess_bound::ALONG_V,
+            )
+        } else {
+            (
+                [ca[0].min(cb[0]), ca[1].min(cb[1])],
+                crate::surface::tess_bound::DIAGONAL,
+            )
+        };
+        let depth = (-view[a][2]).min(-view[b][2]);
+        error_level(t, v, max_error_px, cell, c, depth)
+    };
+    let (o0, o1, o2) = (edge(1, 2), edge(2, 0), edge(0, 1));
+    let quad = [
+        cells[0][0].min(cells[1][0]).min(cells[2][0]),
+        cells[0][1].min(cells[1][1]).min(cells[2][1]),
+    ];
+    let depth = (-view[0][2]).min(-view[1][2]).min(-view[2][2]);
+    let inner = error_level(t, v, max_error_px, quad, INTERIOR, depth);
+    [o0, o1, o2, inner.max(o0).max(o1).max(o2)]
+}
+
+/// Triangles the tessellator emits for a triangle patch with integer
+/// levels (equal spacing): outer `o`, inner `n`. Rings of `m, m - 2, ..`
+/// segments a side; the outer ring meets the first inner one with
+/// `sum o + 3 (n - 2)` triangles, each further ring `3 (2 m - 2)`, an odd
+/// level's centre is one triangle.
+pub fn triangles_of(o: [u32; 3], n: u32) -> u64 {
+    if n <= 1 && o.iter().all(|&x| x <= 1) {
+        return 1;
+    }
+    // An inner level of 1 with an outer level past 1 tessellates as 2.
+    let n = n.max(2);
+    let mut t = u64::from(o[0] + o[1] + o[2]) + 3 * u64::from(n - 2);
+    let mut m = n - 2;
+    while m >= 2 {
+        t += 3 * u64::from(2 * m - 2);
+        m -= 2;
+    }
+    if n % 2 == 1 {
+        t += 1;
+    }
+    t
+}
+
 /// What `--explain` reports for one tessellated object.
 #[derive(Clone, Debug, Serialize)]
 pub struct TessReport {
@@ -125,6 +343,12 @@ pub struct TessReport {
     pub max_factor: f64,
     /// The device's `maxTessellationGenerationLevel` the factors clamp at.
     pub max_level: u32,
+    /// Triangles the tessellator emits with equal spacing, every patch
+    /// drawn (before culling); `None` for the fractional spacings.
+    pub triangles: Option<u64>,
+    /// `error` mode: `(level, patch edges)` after clamping, by level (each
+    /// shared edge counted once per patch); empty in other modes.
+    pub edge_levels: Vec<(u32, u64)>,
 }
 
 /// The factor inputs of one material (its tunables), as the TCS reads them.
@@ -144,6 +368,10 @@ pub struct FactorParams {
     pub texels_per_segment: f64,
     /// The height map's size `(W, H)` in texels, scaling uv to texels in texel mode.
     pub map_size: DVec2,
+    /// Error mode's target, the largest projected deviation in pixels.
+    pub max_error_px: f64,
+    /// The spacing tunable's index (0: equal).
+    pub spacing: usize,
 }
 
 impl FactorParams {
@@ -158,6 +386,8 @@ impl FactorParams {
             edge_px: param("edge_px"),
             texels_per_segment: param("texels_per_segment"),
             map_size: DVec2::new(map.0 as f64, map.1 as f64),
+            max_error_px: param("max_error_px"),
+            spacing: param("spacing") as usize,
         }
     }
 }
@@ -196,7 +426,8 @@ pub fn edge_factor(
     }
 }
 
-/// Predicts the TCS's factors for every patch of `mesh` (before culling).
+/// Predicts the TCS's factors for every patch of `mesh` (before culling);
+/// `error`: the error mode's table and view (`None` in other modes).
 pub fn predict(
     name: &str,
     p: &FactorParams,
@@ -204,6 +435,7 @@ pub fn predict(
     model_view: &DMat4,
     camera: &Camera,
     max_level: u32,
+    error: Option<(&ErrorTable, ErrorView)>,
 ) -> TessReport {
     let proj = camera.projection();
     let viewport = DVec2::new(camera.width as f64, camera.height as f64);
@@ -219,16 +451,45 @@ pub fn predict(
         .collect();
     let max = max_level as f64;
     let (mut clamped, mut lo, mut hi) = (0u64, f64::INFINITY, 0.0_f64);
+    let mut triangles = 0u64;
+    let mut histogram = [0u64; 32];
     for tri in mesh.indices.chunks_exact(3) {
         let mut over = false;
-        for (a, b) in [(1, 2), (2, 0), (0, 1)] {
-            let (ia, ib) = (tri[a] as usize, tri[b] as usize);
-            let f = edge_factor(p, &proj, viewport, view[ia], view[ib], uv[ia], uv[ib]);
-            over |= f > max;
-            let f = f.clamp(1.0, max);
+        let mut outer = [0.0_f64; 3];
+        let mut inner = 0.0_f64;
+        if let Some((t, v)) = &error {
+            let corner = |c: usize| tri[c] as usize;
+            let levels = error_levels(
+                t,
+                v,
+                p.max_error_px as f32,
+                [0, 1, 2].map(|c| view[corner(c)].as_vec3().to_array()),
+                [0, 1, 2].map(|c| mesh.vertices[corner(c)].uv),
+            );
+            for (slot, f) in outer.iter_mut().zip(levels) {
+                let f = f as f64;
+                over |= f > max;
+                *slot = f.clamp(1.0, max);
+            }
+            inner = (levels[3] as f64).clamp(1.0, max);
+        } else {
+            for (slot, (a, b)) in outer.iter_mut().zip([(1, 2), (2, 0), (0, 1)]) {
+                let (ia, ib) = (tri[a] as usize, tri[b] as usize);
+                let f = edge_factor(p, &proj, viewport, view[ia], view[ib], uv[ia], uv[ib]);
+                over |= f > max;
+                *slot = f.clamp(1.0, max);
+                inner = inner.max(*slot);
+            }
+        }
+        for f in outer {
             lo = lo.min(f);
             hi = hi.max(f);
+            if error.is_some() {
+                histogram[(f as u32).max(1).ilog2() as usize] += 1;
+            }
         }
+        let ceil = |f: f64| f.ceil() as u32;
+        triangles += triangles_of(outer.map(ceil), ceil(inner));
         clamped += over as u64;
     }
     TessReport {
@@ -241,5 +502,12 @@ pub fn predict(
         min_factor: if lo.is_finite() { lo } else { 0.0 },
         max_factor: hi,
         max_level,
+        triangles: (p.spacing == 0).then_some(triangles),
+        edge_levels: histogram
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| **n > 0)
+            .map(|(k, n)| (1u32 << k, *n))
+            .collect(),
     }
 }

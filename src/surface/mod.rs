@@ -27,6 +27,7 @@ pub mod height_map;
 pub mod maxmip;
 pub mod normal_map;
 pub mod sample;
+pub mod tess_bound;
 pub mod vdm;
 
 pub use generators::{GeneratorDesc, MapSize};

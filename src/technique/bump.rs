@@ -26,5 +26,6 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     passes: &[],
     base_mesh: BaseMesh::Scene,
     derived: &[],
+    derived_if: &[],
     accumulation: None,
 };

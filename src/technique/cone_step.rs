@@ -65,5 +65,6 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     passes: &[],
     base_mesh: super::BaseMesh::Scene,
     derived: &[DerivedMapKind::ConeMap],
+    derived_if: &[],
     accumulation: None,
 };

@@ -180,5 +180,6 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     ],
     base_mesh: super::BaseMesh::Scene,
     derived: &[],
+    derived_if: &[],
     accumulation: Some(ACCUMULATION),
 };

@@ -57,5 +57,6 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     passes: &[],
     base_mesh: super::BaseMesh::Scene,
     derived: &[DerivedMapKind::MaxMip],
+    derived_if: &[],
     accumulation: None,
 };

@@ -39,6 +39,7 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     marches_from_inside: false,
     base_mesh: BaseMesh::DensePatches { level: "level" },
     derived: &[],
+    derived_if: &[],
     passes: &[],
     accumulation: None,
 };

@@ -315,6 +315,10 @@ pub struct TechniqueInfo {
     /// The precomputed maps its shaders sample, built by the renderer only
     /// for materials drawn with it (src/render/derived.rs).
     pub derived: &'static [DerivedMapKind],
+    /// Precomputed maps built only for materials whose choice tunable
+    /// `param` is `option` (tess-displacement's error bound in `mode =
+    /// "error"`); [`TechniqueInfo::derived_kinds`] lists both.
+    pub derived_if: &'static [DerivedIf],
     /// Multi-pass techniques: the choice tunable that picks the
     /// accumulation target's format; `None`: RGBA8 UNORM (or single-pass).
     pub accumulation: Option<AccumulationChoice>,
@@ -340,6 +344,22 @@ pub enum DerivedMapKind {
     /// The relaxed cone map of the height map over the cells between texel
     /// centres (src/surface/cone_map.rs), one R16 texture.
     ConeMap,
+    /// tess-displacement's error bound (`mode = "error"`): per patch-grid
+    /// edge and patch, per candidate level 1, 2, 4 .. 64, how far the
+    /// tessellated surface can stray from the true one, world units
+    /// (src/surface/tess_bound.rs), one RGBA32F texture.
+    TessBound,
+}
+
+/// A derived map a technique needs for one option of a choice tunable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct DerivedIf {
+    /// The map.
+    pub kind: DerivedMapKind,
+    /// The choice tunable.
+    pub param: &'static str,
+    /// The option (one of its words) for which the map is built.
+    pub option: &'static str,
 }
 
 /// The analysis outputs every single-pass technique supports.
@@ -347,6 +367,25 @@ pub const STANDARD_ANALYSIS: &[AnalysisOutput] =
     &[AnalysisOutput::LandedUv, AnalysisOutput::BaseUv];
 
 impl TechniqueInfo {
+    /// The derived maps a material drawn with these tunables needs:
+    /// `derived`, then each of `derived_if` whose option is chosen.
+    pub fn derived_kinds(&self, tunables: &ResolvedTunables) -> Vec<DerivedMapKind> {
+        let mut v = self.derived.to_vec();
+        for d in self.derived_if {
+            let Some(ParamKind::Choice { options }) = self.param(d.param).map(|p| p.kind) else {
+                continue;
+            };
+            let chosen = options
+                .iter()
+                .position(|o| *o == d.option)
+                .is_some_and(|i| tunables.get(d.param) == i as f64);
+            if chosen && !v.contains(&d.kind) {
+                v.push(d.kind);
+            }
+        }
+        v
+    }
+
     /// Whether the technique consumes `map`.
     pub fn uses(&self, map: MapKind) -> bool {
         self.maps.contains(&map)

@@ -27,5 +27,6 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     passes: &[],
     base_mesh: BaseMesh::Scene,
     derived: &[super::DerivedMapKind::NormalMap],
+    derived_if: &[],
     accumulation: None,
 };

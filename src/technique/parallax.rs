@@ -50,5 +50,6 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     passes: &[],
     base_mesh: super::BaseMesh::Scene,
     derived: &[],
+    derived_if: &[],
     accumulation: None,
 };

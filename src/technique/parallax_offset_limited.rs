@@ -36,5 +36,6 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     passes: &[],
     base_mesh: super::BaseMesh::Scene,
     derived: &[],
+    derived_if: &[],
     accumulation: None,
 };

@@ -24,5 +24,6 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     passes: &[],
     base_mesh: BaseMesh::Scene,
     derived: &[],
+    derived_if: &[],
     accumulation: None,
 };

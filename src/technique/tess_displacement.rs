@@ -11,14 +11,23 @@
 //! patches outside the frustum widened by the largest displacement and
 //! patches whose normal cone, widened by atan(s max|grad h|), is entirely
 //! back-facing. The CPU twin of the factors is `render::tess`.
+//!
+//! `mode = "error"` reads a precomputed bound (the derived map
+//! `TessBound`, built only for materials in that mode): per patch-grid
+//! edge and per candidate level 1, 2, 4 .. 64, how far the tessellated
+//! surface can stray from the true one; each edge takes the smallest level
+//! whose bound, projected at the edge's nearer endpoint, is within
+//! `max_error_px`. The table is indexed by the edge's cell in the patch
+//! grid (from its endpoints' uv), so both patches sharing an edge read the
+//! same entry and pick the same level.
 
 use super::{
-    BaseMesh, MapKind, ParamBinding, ParamKind, ParamSpec, Processing, STANDARD_ANALYSIS, Stages,
-    TechniqueInfo,
+    BaseMesh, DerivedIf, DerivedMapKind, MapKind, ParamBinding, ParamKind, ParamSpec, Processing,
+    STANDARD_ANALYSIS, Stages, TechniqueInfo,
 };
 
 /// `mode`'s words, in the order of its index (the TCS's `MODE` constant).
-pub const MODES: &[&str] = &["fixed", "distance", "screen", "texel"];
+pub const MODES: &[&str] = &["fixed", "distance", "screen", "texel", "error"];
 /// `spacing`'s words, in the order of its index (`ASP_SPACING`).
 pub const SPACINGS: &[&str] = &["equal", "fractional_even", "fractional_odd"];
 
@@ -48,7 +57,7 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
             kind: ParamKind::Choice { options: MODES },
             default: 2.0,
             binding: ParamBinding::Specialization(0),
-            doc: "edge factor: fixed level, by distance, by projected edge size, by texels per edge",
+            doc: "edge factor: fixed level, by distance, by projected edge size, by texels per edge, by the precomputed error bound projected to the screen",
         },
         ParamSpec {
             name: "spacing",
@@ -108,6 +117,16 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
             binding: ParamBinding::Uniform(4),
             doc: "texel: height-map texels each segment may span",
         },
+        ParamSpec {
+            name: "max_error_px",
+            kind: ParamKind::Float {
+                min: 0.05,
+                max: 64.0,
+            },
+            default: 1.0,
+            binding: ParamBinding::Uniform(5),
+            doc: "error: the largest screen deviation (pixels) the bound may project to; each edge takes the smallest power-of-two level meeting it",
+        },
         PATCH_TEXELS,
     ],
     stages: Stages {
@@ -122,6 +141,11 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     marches_from_inside: false,
     base_mesh: BaseMesh::Patches,
     derived: &[],
+    derived_if: &[DerivedIf {
+        kind: DerivedMapKind::TessBound,
+        param: "mode",
+        option: "error",
+    }],
     passes: &[],
     accumulation: None,
 };

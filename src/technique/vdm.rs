@@ -148,6 +148,7 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     passes: &[],
     base_mesh: super::BaseMesh::Scene,
     derived: &[super::DerivedMapKind::VdmTable],
+    derived_if: &[],
     accumulation: None,
 };
 

@@ -29,5 +29,6 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     passes: &[],
     base_mesh: BaseMesh::Scene,
     derived: &[],
+    derived_if: &[],
     accumulation: None,
 };

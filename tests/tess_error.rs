@@ -1,0 +1,317 @@
+//! tess-displacement's `mode = "error"`: watertight with mixed levels on a
+//! closed surface and on terrain, the bound holds against the truth (p99
+//! screen-space landing error within `max_error_px`), flat and linear
+//! relief tessellates at level 1, and the CPU twin's triangle count is the
+//! GPU's. Every render runs under the validation layer at 192x192 or
+//! smaller.
+
+mod support;
+
+use asperity::accuracy::{AccuracyOptions, measure};
+use asperity::reference::truth::{TruthOptions, ground_truth};
+use asperity::render::renderer::{RenderOptions, RenderOutput, Renderer};
+use asperity::scene::desc::LoadedScene;
+use std::path::Path;
+use support::{assert_clean, context, inline, scratch, shaders, shipped};
+
+fn render(r: &Renderer, scene: &LoadedScene, options: RenderOptions) -> RenderOutput {
+    r.render(scene, &options)
+        .unwrap_or_else(|e| panic!("{}: {e}", scene.file.display()))
+}
+
+fn stat(out: &RenderOutput, name: &str) -> u64 {
+    out.statistics
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, v)| *v)
+        .unwrap_or_else(|| panic!("no statistic {name}"))
+}
+
+/// A displaced torus: closed in u and v, both seams in view.
+const TORUS: &str = r#"
+[image]
+size = [112, 112]
+background = [0.0, 0.0, 0.0]
+
+[camera]
+kind = "orbit"
+elevation_deg = 40
+azimuth_deg = 15
+distance = 3.4
+fov_deg = 40
+
+[[lights]]
+kind = "directional"
+direction = [0.3, 0.8, 0.5]
+intensity = 2.5
+
+[materials.m]
+technique = "tess-displacement"
+albedo = [0.6, 0.6, 0.6]
+height = { kind = "cobblestones", size = 64, seed = 3, cells = 6 }
+height_scale = 0.04
+z0 = 0.5
+
+[materials.m.params.tess-displacement]
+mode = "error"
+patch_texels = 16.0
+
+[[objects]]
+surface = { kind = "torus", major_radius = 0.9, minor_radius = 0.35 }
+material = "m"
+"#;
+
+/// Pixels inside the truth's coverage mask eroded by `margin` that show
+/// the back-face flag or the background (as tests/tessellation.rs counts).
+fn holes(out: &RenderOutput, scene: &LoadedScene, margin: i64) -> (u64, u64) {
+    let truth = ground_truth(
+        scene,
+        &TruthOptions {
+            cache_dir: None,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let (w, h) = (truth.width as i64, truth.height as i64);
+    let covered = |x: i64, y: i64| {
+        x >= 0 && y >= 0 && x < w && y < h && truth.pixels[(y * w + x) as usize].is_some()
+    };
+    let bg = scene.desc.image.background;
+    let bg8 = [0, 1, 2]
+        .map(|c| asperity::lighting::quantize_unorm8(asperity::lighting::encode_srgb(bg[c])));
+    let (mut inside, mut bad) = (0u64, 0u64);
+    for y in 0..h {
+        for x in 0..w {
+            let eroded =
+                (-margin..=margin).all(|dy| (-margin..=margin).all(|dx| covered(x + dx, y + dy)));
+            if !eroded {
+                continue;
+            }
+            inside += 1;
+            let p = out.color.get_pixel(x as u32, y as u32).0;
+            let flag = p[0] == 255 && p[1] == 0 && p[2] == 255;
+            let background = p[0] == bg8[0] && p[1] == bg8[1] && p[2] == bg8[2];
+            if flag || background {
+                bad += 1;
+            }
+        }
+    }
+    (inside, bad)
+}
+
+#[test]
+fn error_mode_is_watertight_with_mixed_levels_on_the_torus_and_terrain() {
+    let ctx = context();
+    let r = Renderer::new(ctx.clone(), shaders());
+    let cases: Vec<(&str, LoadedScene)> = vec![
+        (
+            "torus error 0.5 px",
+            inline(
+                "torus",
+                TORUS,
+                &[
+                    "tess-displacement.max_error_px=0.5",
+                    "tess-displacement.cull=false",
+                ],
+                Path::new("."),
+            ),
+        ),
+        (
+            "terrain error 0.5 px",
+            shipped(
+                "terrain",
+                &[
+                    "image.size=[112,112]",
+                    "tess-displacement.mode=\"error\"",
+                    "tess-displacement.max_error_px=0.5",
+                    "tess-displacement.patch_texels=16.0",
+                    "tess-displacement.cull=false",
+                ],
+            ),
+        ),
+    ];
+    for (name, scene) in &cases {
+        let out = render(
+            &r,
+            scene,
+            RenderOptions {
+                flag_back_faces: true,
+                ..Default::default()
+            },
+        );
+        let t = &out.plan.tessellation[0];
+        let (inside, bad) = holes(&out, scene, 1);
+        println!(
+            "{name}: levels {:?} over {} patches, {inside} eroded-mask pixels, {bad} flag/background",
+            t.edge_levels, t.patches
+        );
+        // Neighbouring patches really differ: at least three levels, the
+        // largest over four times the smallest.
+        assert!(t.edge_levels.len() >= 3, "{name}: {t:?}");
+        assert!(t.max_factor >= 4.0 * t.min_factor, "{name}: {t:?}");
+        assert!(
+            inside > 2000,
+            "{name}: only {inside} pixels inside the mask"
+        );
+        assert_eq!(bad, 0, "{name}: {bad} holes inside the surface");
+    }
+    assert_clean(&ctx);
+}
+
+#[test]
+fn error_mode_keeps_the_p99_screen_error_within_max_error_px() {
+    let ctx = context();
+    let r = Renderer::new(ctx.clone(), shaders());
+    let options = AccuracyOptions {
+        truth: TruthOptions {
+            exact_normals: true,
+            cache_dir: Some(scratch("tess-error-truth")),
+            ..Default::default()
+        },
+        timed_frames: 0,
+    };
+    let mut last: Option<u64> = None;
+    for px in [4.0, 2.0, 0.5] {
+        let scene = shipped(
+            "bricks-plane",
+            &[
+                "image.size=[192,192]",
+                "camera.elevation_deg=30",
+                "technique=\"tess-displacement\"",
+                "tess-displacement.mode=\"error\"",
+                &format!("tess-displacement.max_error_px={px}"),
+            ],
+        );
+        let a = measure(&r, &scene, &options).unwrap_or_else(|e| panic!("{e}"));
+        let p99 = a.report.uv_error_pixels.p99.unwrap();
+        let tris = stat(&a.render, "clipping_invocations");
+        println!(
+            "max_error_px {px}: p99 {p99:.3} px over {} pixels, {tris} triangles, levels {:?}",
+            a.report.uv_error_pixels.count, a.render.plan.tessellation[0].edge_levels
+        );
+        assert!(a.report.uv_error_pixels.count > 10_000);
+        assert!(p99 <= px, "p99 {p99} px > {px}");
+        // A tighter target costs more triangles.
+        if let Some(l) = last {
+            assert!(
+                tris > l,
+                "{tris} triangles at {px} px, {l} at the looser target"
+            );
+        }
+        last = Some(tris);
+    }
+    assert_clean(&ctx);
+}
+
+/// A plane at 30 degrees whose height map is given per test.
+const FLAT: &str = r#"
+[image]
+size = [96, 96]
+
+[camera]
+kind = "orbit"
+elevation_deg = 30
+azimuth_deg = 20
+distance = 2.0
+fov_deg = 45
+
+[[lights]]
+kind = "directional"
+direction = [0.5, 0.8, 0.3]
+intensity = 2.5
+
+[materials.m]
+technique = "tess-displacement"
+height_scale = 0.1
+z0 = 0.5
+address = "clamp"
+
+[materials.m.params.tess-displacement]
+mode = "error"
+max_error_px = 0.25
+patch_texels = 8.0
+cull = false
+
+[[objects]]
+surface = { kind = "plane", size = [1.5, 1.5], tile = [1.0, 1.0] }
+material = "m"
+"#;
+
+#[test]
+fn constant_and_linear_relief_tessellates_at_level_one() {
+    let ctx = context();
+    let r = Renderer::new(ctx.clone(), shaders());
+    for (name, height) in [
+        (
+            "constant",
+            "materials.m.height={ kind = \"ramp\", size = [64, 64], from = 0.4, to = 0.4 }",
+        ),
+        (
+            "ramp",
+            "materials.m.height={ kind = \"ramp\", size = [64, 64], from = 0.0, to = 1.0 }",
+        ),
+    ] {
+        let scene = inline("flat", FLAT, &[height], Path::new("."));
+        let out = render(&r, &scene, RenderOptions::default());
+        let t = &out.plan.tessellation[0];
+        let tes = stat(&out, "tessellation_evaluation_shader_invocations");
+        let clip = stat(&out, "clipping_invocations");
+        println!(
+            "{name}: {} patches, levels {:?}, {clip} triangles, {tes} TES invocations",
+            t.patches, t.edge_levels
+        );
+        assert!(t.patches >= 100, "{t:?}");
+        assert_eq!(t.edge_levels, vec![(1, 3 * t.patches)], "{name}");
+        assert_eq!(t.triangles, Some(t.patches), "{name}");
+        // One triangle per patch, at most its three corners evaluated.
+        assert_eq!(clip, t.patches, "{name}");
+        assert!(tes <= 3 * t.patches, "{name}: {tes} TES invocations");
+    }
+    // The same plane with bricks needs more than level 1 somewhere.
+    let scene = inline(
+        "flat",
+        FLAT,
+        &["materials.m.height={ kind = \"bricks\", size = 64, columns = 2, rows = 4 }"],
+        Path::new("."),
+    );
+    let out = render(&r, &scene, RenderOptions::default());
+    let t = &out.plan.tessellation[0];
+    assert!(t.max_factor >= 8.0, "{t:?}");
+    assert!(stat(&out, "clipping_invocations") > 4 * t.patches);
+    assert_clean(&ctx);
+}
+
+#[test]
+fn the_cpu_twin_predicts_the_gpus_triangles() {
+    let ctx = context();
+    let r = Renderer::new(ctx.clone(), shaders());
+    let cases = [
+        vec![
+            "image.size=[64,64]",
+            "technique=\"tess-displacement\"",
+            "tess-displacement.mode=\"error\"",
+            "tess-displacement.max_error_px=1.0",
+            "tess-displacement.patch_texels=16.0",
+            "tess-displacement.cull=false",
+        ],
+        vec![
+            "image.size=[64,64]",
+            "technique=\"tess-displacement\"",
+            "tess-displacement.mode=\"texel\"",
+            "tess-displacement.texels_per_segment=4.0",
+            "tess-displacement.cull=false",
+        ],
+    ];
+    for sets in &cases {
+        let scene = shipped("bricks-plane", sets);
+        let out = render(&r, &scene, RenderOptions::default());
+        let t = &out.plan.tessellation[0];
+        let gpu = stat(&out, "clipping_invocations");
+        println!(
+            "{}: twin {:?} triangles, GPU {gpu}; levels {:?}",
+            sets[3], t.triangles, t.edge_levels
+        );
+        assert_eq!(t.triangles, Some(gpu), "{}", sets[3]);
+    }
+    assert_clean(&ctx);
+}
