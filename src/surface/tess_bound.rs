@@ -5,35 +5,38 @@
 //! `s` and adds the base surface's chord error).
 //!
 //! # The bound
-//! Split a grid quad into `L x L` sub-cells. For a sub-cell, its *window*
-//! is the sub-cell grown by one sub-cell on every side, clipped to the
-//! quad. The cell lines between texel centres cut the window into
-//! rectangles on each of which `h - a` is bilinear for any affine `a`, so
-//! `max |h - a|` over the window is reached on the grid of the window's
-//! sides and the cell lines inside it: fit `a` there (least squares) and
-//! let `E` be its largest residual there, `max |h - a|` over the window
-//! exactly (sub-texel windows included, so the bound keeps falling past one
-//! segment per texel). Any triangle with its vertices on `h` and inside the window has
-//! a linear interpolant `I h` with `|h - I h| <= |h - a| + |I (a - h)| <=
-//! 2 E` (`I a = a`, and `I` is a convex mix of vertex values), so `2 E` is
-//! the sub-cell's bound. A linear (or constant) height gives `E = 0`.
+//! At level `L` a grid quad's tessellation is taken as the `L x L` grid of
+//! sub-cells, each split along its diagonal like the quad, linear between
+//! `h` at the sub-cell corners (the tessellated vertices lie on the true
+//! surface). For each sub-cell the largest `|h - I h|` is found on the
+//! points where it is reached: inside a cell between texel centres `h` is
+//! bilinear, so on each triangle's piece `h - I h` is bilinear and its
+//! extremes lie on the pieces' corners (the sub-cell's sides and cell
+//! lines crossing, and the cell lines' crossings of the diagonal) or, on
+//! the diagonal, where its quadratic turns (sampled halfway between
+//! crossings). Along an axis-aligned edge `h` is linear between cell
+//! lines, so an edge's figure is exact there.
 //!
-//! A patch's interior at level `L` takes the largest bound of its quad's
-//! sub-cells; an edge takes the largest bound of the sub-cells along it in
-//! both quads beside it (the strip that the triangles touching the edge
-//! lie in at that level, the transition triangles to a finer inner ring
-//! included). The windows at level `2 L` lie inside those at level `L`.
+//! A patch's interior at level `L` takes the largest figure of its quad's
+//! sub-cells; an edge the largest along it (of the sub-cells beside it in
+//! both quads, which share it). The triangle domain's own pattern (rings,
+//! and transition triangles where an edge's level is below the inner one)
+//! differs from the sub-cell grid: the figure is the error of the
+//! regular-grid interpolant at the same level, an estimate of the
+//! tessellator's, checked against the truth in `tests/tess_error.rs`
+//! (p99 screen error within the target). A linear or constant height
+//! gives 0.
 //!
-//! Windows larger than [`MAX_WINDOW_TEXELS`] take the map's whole range
-//! (`h - (min + max) / 2` is at most half of it): sound, and only reached
-//! on a pathologically tiled base whose patches span thousands of texels.
+//! Sub-cells larger than [`MAX_WINDOW_TEXELS`] cells take the map's whole
+//! range: only reached on a pathologically tiled base whose patches span
+//! thousands of texels.
 
 use super::sample::{AddressMode, TexelSource};
 
 /// Candidate levels `1 << k` for `k < LEVELS`: 1, 2, 4 .. 64.
 pub const LEVELS: usize = 7;
 
-/// The most cells a window spans before the map's range stands in.
+/// The most cells a sub-cell spans before the map's range stands in.
 pub const MAX_WINDOW_TEXELS: usize = 1 << 16;
 
 /// The regular patch grid the bound is laid out on: `nu x nv` quads over
@@ -125,68 +128,44 @@ impl TessBound {
                 // The quad in texel coordinates (x = u W - 0.5).
                 let x0 = (grid.lo[0] + du * f64::from(qi)) * f64::from(w) - 0.5;
                 let y0 = (grid.lo[1] + dv * f64::from(qj)) * f64::from(h) - 0.5;
-                let mut parent: Vec<f64> = Vec::new();
                 for k in 0..LEVELS {
                     let l = 1u32 << k;
                     let sx = du * f64::from(w) / f64::from(l);
                     let sy = dv * f64::from(h) / f64::from(l);
-                    let mut level = Vec::with_capacity((l * l) as usize);
-                    let mut interior = 0.0_f64;
-                    let (mut bottom, mut top, mut left, mut right, mut diag) =
-                        (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
+                    let mut d = Deviation::default();
                     for b in 0..l {
                         for a in 0..l {
-                            let (a0, a1) = (a.saturating_sub(1), (a + 2).min(l));
-                            let (b0, b1) = (b.saturating_sub(1), (b + 2).min(l));
-                            // The window lies inside its parent's at level
-                            // l / 2, whose bound holds here too (and a
-                            // parent bound of 0, a flat or linear window,
-                            // needs no fit).
-                            let up = if k > 0 {
-                                parent[((b / 2) * (l / 2) + a / 2) as usize]
-                            } else {
-                                f64::INFINITY
-                            };
-                            let e = if up == 0.0 {
-                                0.0
-                            } else {
-                                sampler
-                                    .bound(
-                                        [x0 + sx * f64::from(a0), x0 + sx * f64::from(a1)],
-                                        [y0 + sy * f64::from(b0), y0 + sy * f64::from(b1)],
-                                    )
-                                    .min(up)
-                            };
-                            level.push(e);
-                            interior = interior.max(e);
+                            let x = [x0 + sx * f64::from(a), x0 + sx * f64::from(a + 1)];
+                            let y = [y0 + sy * f64::from(b), y0 + sy * f64::from(b + 1)];
+                            let e = sampler.sub_cell(x, y);
+                            d.interior = d.interior.max(e.interior);
                             if b == 0 {
-                                bottom = bottom.max(e);
+                                d.bottom = d.bottom.max(e.bottom);
                             }
                             if b == l - 1 {
-                                top = top.max(e);
+                                d.top = d.top.max(e.top);
                             }
                             if a == 0 {
-                                left = left.max(e);
+                                d.left = d.left.max(e.left);
                             }
                             if a == l - 1 {
-                                right = right.max(e);
+                                d.right = d.right.max(e.right);
                             }
                             if a == b {
-                                diag = diag.max(e);
+                                d.diagonal = d.diagonal.max(e.diagonal);
                             }
                         }
                     }
-                    parent = level;
                     let mut raise = |i: u32, j: u32, c: usize, v: f64| {
                         let n = out.index(k, i, j);
                         out.values[n][c] = out.values[n][c].max(v);
                     };
-                    raise(qi, qj, INTERIOR, interior);
-                    raise(qi, qj, DIAGONAL, diag);
-                    raise(qi, qj, ALONG_U, bottom);
-                    raise(qi, qj + 1, ALONG_U, top);
-                    raise(qi, qj, ALONG_V, left);
-                    raise(qi + 1, qj, ALONG_V, right);
+                    raise(qi, qj, INTERIOR, d.interior);
+                    raise(qi, qj, DIAGONAL, d.diagonal);
+                    raise(qi, qj, ALONG_U, d.bottom);
+                    raise(qi, qj + 1, ALONG_U, d.top);
+                    raise(qi, qj, ALONG_V, d.left);
+                    raise(qi + 1, qj, ALONG_V, d.right);
                 }
             }
         }
@@ -212,6 +191,18 @@ impl TessBound {
         }
         out
     }
+}
+
+/// The largest `|h - I h|` of one sub-cell (or quad) at one level: over
+/// its two triangles, along each of its sides and its diagonal.
+#[derive(Clone, Copy, Debug, Default)]
+struct Deviation {
+    interior: f64,
+    bottom: f64,
+    top: f64,
+    left: f64,
+    right: f64,
+    diagonal: f64,
 }
 
 /// The texels of one map, read as the sampler does.
@@ -243,101 +234,95 @@ impl Window<'_> {
         top * (1.0 - ty) + bottom * ty
     }
 
-    /// `2 E` over the window `x` x `y` (texel coordinates).
+    /// The deviation of `h` from the level's interpolant over the sub-cell
+    /// `x` x `y` (texel coordinates): the two triangles split along its
+    /// `(x0, y0)-(x1, y1)` diagonal, linear between `h` at the corners.
     ///
-    /// The cell lines `x, y` integer cut the window into rectangles on each
-    /// of which `h - a` is bilinear for any affine `a`, so its extremes over
-    /// the window lie on the grid of the window's sides and the cell lines
-    /// inside it: `a` is fitted there by least squares and `E` is its
-    /// largest residual there, which is `max |h - a|` over the window
-    /// exactly.
-    fn bound(&self, x: [f64; 2], y: [f64; 2]) -> f64 {
-        if !(x[0].is_finite() && x[1].is_finite() && y[0].is_finite() && y[1].is_finite()) {
-            return self.range;
-        }
-        let (nx, ny) = ((x[1] - x[0]).abs() + 3.0, (y[1] - y[0]).abs() + 3.0);
-        if nx * ny > MAX_WINDOW_TEXELS as f64 {
-            return self.range;
+    /// Inside a cell between texel centres `h - I h` is bilinear on each
+    /// triangle's piece, so on the sides and the rectangle's pieces its
+    /// extremes lie on the grid of the sides and the cell lines; along the
+    /// diagonal `h` is quadratic between cell-line crossings, sampled at
+    /// the crossings and halfway between them (where the quadratic's
+    /// extreme is when it is symmetric; elsewhere an estimate).
+    fn sub_cell(&self, x: [f64; 2], y: [f64; 2]) -> Deviation {
+        let cells = ((x[1] - x[0]).abs() + 2.0) * ((y[1] - y[0]).abs() + 2.0);
+        if cells.is_nan() || cells > MAX_WINDOW_TEXELS as f64 {
+            let r = self.range;
+            return Deviation {
+                interior: r,
+                bottom: r,
+                top: r,
+                left: r,
+                right: r,
+                diagonal: r,
+            };
         }
         let lines = |a: f64, b: f64| {
-            let mut v = vec![a];
+            let mut v = vec![0.0];
             let mut k = a.floor() + 1.0;
             while k < b {
-                v.push(k);
+                v.push((k - a) / (b - a));
                 k += 1.0;
             }
-            if b > a {
-                v.push(b);
-            }
+            v.push(1.0);
             v
         };
-        let (xs, ys) = (lines(x[0], x[1]), lines(y[0], y[1]));
-        let (cx, cy) = (0.5 * (x[0] + x[1]), 0.5 * (y[0] + y[1]));
-        let mut values = Vec::with_capacity(xs.len() * ys.len());
-        // Normal equations of h ~ c0 + c1 dx + c2 dy.
-        let (mut n, mut sx, mut sy, mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-        let (mut sh, mut sxh, mut syh) = (0.0, 0.0, 0.0);
-        for &py in &ys {
-            for &px in &xs {
-                let v = self.h(px, py);
-                let (dx, dy) = (px - cx, py - cy);
-                values.push(v);
-                n += 1.0;
-                sx += dx;
-                sy += dy;
-                sxx += dx * dx;
-                sxy += dx * dy;
-                syy += dy * dy;
-                sh += v;
-                sxh += dx * v;
-                syh += dy * v;
+        let (sx, sy) = (x[1] - x[0], y[1] - y[0]);
+        let at = |tx: f64, ty: f64| self.h(x[0] + tx * sx, y[0] + ty * sy);
+        let (h00, h10, h01, h11) = (at(0.0, 0.0), at(1.0, 0.0), at(0.0, 1.0), at(1.0, 1.0));
+        let interp = |tx: f64, ty: f64| {
+            if ty <= tx {
+                h00 + (h10 - h00) * tx + (h11 - h10) * ty
+            } else {
+                h00 + (h11 - h01) * tx + (h01 - h00) * ty
+            }
+        };
+        let (tu, tv) = (lines(x[0], x[1]), lines(y[0], y[1]));
+        let mut d = Deviation::default();
+        for &ty in &tv {
+            for &tx in &tu {
+                let e = (at(tx, ty) - interp(tx, ty)).abs();
+                d.interior = d.interior.max(e);
+                if ty == 0.0 {
+                    d.bottom = d.bottom.max(e);
+                }
+                if ty == 1.0 {
+                    d.top = d.top.max(e);
+                }
+                if tx == 0.0 {
+                    d.left = d.left.max(e);
+                }
+                if tx == 1.0 {
+                    d.right = d.right.max(e);
+                }
             }
         }
-        let c = solve3(
-            [[n, sx, sy], [sx, sxx, sxy], [sy, sxy, syy]],
-            [sh, sxh, syh],
-        )
-        .unwrap_or([sh / n, 0.0, 0.0]);
-        let mut e = 0.0_f64;
-        let mut at = 0;
-        for &py in &ys {
-            for &px in &xs {
-                let fit = c[0] + c[1] * (px - cx) + c[2] * (py - cy);
-                e = e.max((values[at] - fit).abs());
-                at += 1;
-            }
+        // The diagonal: crossings of both families of cell lines, and the
+        // midpoints between consecutive crossings.
+        let mut ts: Vec<f64> = tu.iter().chain(tv.iter()).copied().collect();
+        ts.sort_by(f64::total_cmp);
+        ts.dedup();
+        let mids: Vec<f64> = ts.windows(2).map(|p| 0.5 * (p[0] + p[1])).collect();
+        for t in ts.into_iter().chain(mids) {
+            let e = (at(t, t) - (h00 + (h11 - h00) * t)).abs();
+            d.diagonal = d.diagonal.max(e);
+            d.interior = d.interior.max(e);
         }
-        // A hair over 2 E for the rounding of the sums; a residual within
-        // the rounding of the values themselves is a linear window.
-        if e <= 1e-12 {
-            return 0.0;
+        // Off the rectangle's grid the triangle pieces' extremes lie on the
+        // diagonal's crossings too (sampled above); values within rounding
+        // are a linear patch.
+        for v in [
+            &mut d.interior,
+            &mut d.bottom,
+            &mut d.top,
+            &mut d.left,
+            &mut d.right,
+            &mut d.diagonal,
+        ] {
+            *v = if *v <= 1e-12 { 0.0 } else { *v * (1.0 + 1e-9) };
         }
-        (2.0 * e * (1.0 + 1e-9)).min(self.range)
+        d
     }
-}
-
-/// Solves the symmetric 3x3 system `m c = r` (Cramer's rule); `None` when
-/// it is singular (a window one point wide), where the mean stands in.
-fn solve3(m: [[f64; 3]; 3], r: [f64; 3]) -> Option<[f64; 3]> {
-    let det = |m: [[f64; 3]; 3]| {
-        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
-            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
-    };
-    let d = det(m);
-    let scale = m[0][0] * m[1][1] * m[2][2];
-    if d.is_nan() || d.abs() <= 1e-12 * scale.abs() || d == 0.0 {
-        return None;
-    }
-    let mut out = [0.0; 3];
-    for (k, slot) in out.iter_mut().enumerate() {
-        let mut mk = m;
-        for row in 0..3 {
-            mk[row][k] = r[row];
-        }
-        *slot = det(mk) / d;
-    }
-    Some(out)
 }
 
 #[cfg(test)]
@@ -382,7 +367,7 @@ mod tests {
     }
 
     #[test]
-    fn the_bound_covers_the_interpolant_and_shrinks_with_the_level() {
+    fn the_edge_figure_is_the_interpolants_and_falls_with_the_level() {
         let map = HeightMap::from_fn(16, 16, BitDepth::Sixteen, |i, j| {
             ((i as f64 * 0.7).sin() * (j as f64 * 0.45).cos()) * 0.5 + 0.5
         })
@@ -405,13 +390,15 @@ mod tests {
                 }
             }
             let e = b.get(k, 0, 0)[ALONG_U];
-            assert!(worst <= e, "level {l}: {worst} > {e}");
+            assert!(worst <= e + 1e-12, "level {l}: {worst} > {e}");
+            assert!(
+                e <= worst + 1e-9,
+                "level {l}: {e} > {worst}: exact along an edge"
+            );
             assert!(b.get(k, 0, 0)[INTERIOR] >= e);
-            if k > 0 {
-                assert!(
-                    b.get(k, 0, 0)[INTERIOR] <= b.get(k - 1, 0, 0)[INTERIOR] + 1e-12,
-                    "level {l}"
-                );
+            // One segment per texel and finer: far below the coarsest.
+            if l >= 16 {
+                assert!(b.get(k, 0, 0)[INTERIOR] < 0.25 * b.get(0, 0, 0)[INTERIOR]);
             }
         }
     }
