@@ -427,7 +427,7 @@ pub fn explain(d: &PlannedDerived, material: &str) -> String {
             texture,
             ..
         } => format!(
-            "tessellation error bound: per edge and patch of the {}x{} patch grid, levels 1..64, from the {}x{} height map (2 x the affine-fit residual over each level's sub-cell windows, times s, plus the base's chord error, {:.2e} at level 1), one {}x{} RGBA32F texture, {} bytes (built once per material, no cache)",
+            "tessellation error bound: per edge and patch of the {}x{} patch grid, levels 1..64, from the {}x{} height map (the level's regular-grid interpolant's largest deviation from the bilinear height, times s, plus the base's chord error, {:.2e} at level 1), one {}x{} RGBA32F texture, {} bytes (built once per material, no cache)",
             grid[0],
             grid[1],
             map[0],
