@@ -427,7 +427,7 @@ pub fn explain(d: &PlannedDerived, material: &str) -> String {
             texture,
             ..
         } => format!(
-            "tessellation error bound: per edge and patch of the {}x{} patch grid, levels 1..64, from the {}x{} height map (the level's regular-grid interpolant's largest deviation from the bilinear height, times s, plus the base's chord error, {:.2e} at level 1), one {}x{} RGBA32F texture, {} bytes (built once per material, no cache)",
+            "tessellation error bound: per edge and patch of the {}x{} patch grid, levels 1..64, from the {}x{} height map (the level's regular-grid interpolant's largest deviation from the bilinear height, times s, plus the base's chord error, {:.2e} at level 1), one {}x{} RGBA32F texture, {} bytes (built once per material, kept in a per-process memory cache)",
             grid[0],
             grid[1],
             map[0],
@@ -514,7 +514,7 @@ fn build_tess_bound(
         .flat_map(|v| v.iter().flat_map(|x| x.to_le_bytes()))
         .collect();
     up.precompute(format!(
-        "tessellation error bound {}: built in {:.2} ms ({}x{} RGBA32F, {} bytes; no cache)",
+        "tessellation error bound {}: {:.2} ms ({}x{} RGBA32F, {} bytes; per-process memory cache)",
         i.material,
         built.as_secs_f64() * 1e3,
         w,

@@ -181,6 +181,29 @@ pub fn error_table(d: &PlannedDerived, map: &HeightMap, m: &MaterialDesc) -> Opt
         return None;
     };
     let g = patch_grid(surface, *grid);
+    // The plan's twin and prepare both ask for the table: the second finds
+    // it in a small per-process memory cache keyed by everything it reads.
+    let key = {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        map.texels().hash(&mut h);
+        (map.width(), map.height(), map.bits() as u8).hash(&mut h);
+        format!("{:?}{:?}{surface:?}", m.address, g).hash(&mut h);
+        for c in chord {
+            c.to_bits().hash(&mut h);
+        }
+        m.height_scale.to_bits().hash(&mut h);
+        h.finish()
+    };
+    static CACHE: std::sync::Mutex<Vec<(u64, ErrorTable)>> = std::sync::Mutex::new(Vec::new());
+    if let Some((_, t)) = CACHE
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .iter()
+        .find(|(k, _)| *k == key)
+    {
+        return Some(t.clone());
+    }
     let b = TessBound::build(map, m.address, &g);
     let layer = (grid[0] as usize + 1) * (grid[1] as usize + 1);
     let s = m.height_scale.abs();
@@ -190,11 +213,18 @@ pub fn error_table(d: &PlannedDerived, map: &HeightMap, m: &MaterialDesc) -> Opt
         .enumerate()
         .map(|(n, v)| v.map(|x| ((s * x + chord[n / layer]) * (1.0 + 1e-6)) as f32))
         .collect();
-    Some(ErrorTable {
+    let table = ErrorTable {
         grid: g,
         texture: *texture,
         values,
-    })
+    };
+    let mut cache = CACHE.lock().unwrap_or_else(|e| e.into_inner());
+    // A handful of tables: a scene's materials, a sweep's few views.
+    if cache.len() >= 8 {
+        cache.remove(0);
+    }
+    cache.push((key, table.clone()));
+    Some(table)
 }
 
 impl ErrorTable {
