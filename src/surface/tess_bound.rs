@@ -1,0 +1,427 @@
+//! The error bound of tess-displacement's `mode = "error"`: for every edge
+//! and patch of the regular patch grid and every candidate level
+//! `L = 1, 2, 4 .. 64`, how far the piecewise-linear tessellated height can
+//! stray from the bilinear `h`, in height units (the renderer multiplies by
+//! `s` and adds the base surface's chord error).
+//!
+//! # The bound
+//! At level `L` a grid quad's tessellation is taken as the `L x L` grid of
+//! sub-cells, each split along its diagonal like the quad, linear between
+//! `h` at the sub-cell corners (the tessellated vertices lie on the true
+//! surface). For each sub-cell the largest `|h - I h|` is found on the
+//! points where it is reached: inside a cell between texel centres `h` is
+//! bilinear, so on each triangle's piece `h - I h` is bilinear and its
+//! extremes lie on the pieces' corners (the sub-cell's sides and cell
+//! lines crossing, and the cell lines' crossings of the diagonal) or, on
+//! the diagonal, where its quadratic turns (sampled halfway between
+//! crossings). Along an axis-aligned edge `h` is linear between cell
+//! lines, so an edge's figure is exact there.
+//!
+//! A patch's interior at level `L` takes the largest figure of its quad's
+//! sub-cells; an edge the largest along it (of the sub-cells beside it in
+//! both quads, which share it). The triangle domain's own pattern (rings,
+//! and transition triangles where an edge's level is below the inner one)
+//! differs from the sub-cell grid: the figure is the error of the
+//! regular-grid interpolant at the same level, an estimate of the
+//! tessellator's, checked against the truth in `tests/tess_error.rs`
+//! (p99 screen error within the target). A linear or constant height
+//! gives 0.
+//!
+//! Sub-cells larger than [`MAX_WINDOW_TEXELS`] cells take the map's whole
+//! range: only reached on a pathologically tiled base whose patches span
+//! thousands of texels.
+
+use super::sample::{AddressMode, TexelSource};
+
+/// Candidate levels `1 << k` for `k < LEVELS`: 1, 2, 4 .. 64.
+pub const LEVELS: usize = 7;
+
+/// The most cells a sub-cell spans before the map's range stands in.
+pub const MAX_WINDOW_TEXELS: usize = 1 << 16;
+
+/// The regular patch grid the bound is laid out on: `nu x nv` quads over
+/// the unwrapped uv rectangle `lo..hi`; vertex `(i, j)` sits at
+/// `lo + (hi - lo) (i / nu, j / nv)` (`scene::mesh`'s grid), quad `(i, j)`
+/// is split along its `(i, j)-(i + 1, j + 1)` diagonal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PatchGrid {
+    /// Quads along u.
+    pub nu: u32,
+    /// Quads along v.
+    pub nv: u32,
+    /// Unwrapped uv of vertex `(0, 0)`.
+    pub lo: [f64; 2],
+    /// Unwrapped uv of vertex `(nu, nv)`.
+    pub hi: [f64; 2],
+    /// The surface closes in u: vertex column `nu` is column 0.
+    pub closed_u: bool,
+    /// The surface closes in v: vertex row `nv` is row 0.
+    pub closed_v: bool,
+}
+
+/// Channel of an entry: the edge from vertex `(i, j)` to `(i + 1, j)`.
+pub const ALONG_U: usize = 0;
+/// Channel of an entry: the edge from vertex `(i, j)` to `(i, j + 1)`.
+pub const ALONG_V: usize = 1;
+/// Channel of an entry: the diagonal of quad `(i, j)`.
+pub const DIAGONAL: usize = 2;
+/// Channel of an entry: the interior of quad `(i, j)` (both its patches).
+pub const INTERIOR: usize = 3;
+
+/// The bound, height units, per level and grid vertex.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TessBound {
+    /// The grid it was built for.
+    pub grid: PatchGrid,
+    /// `LEVELS` layers of `(nu + 1) x (nv + 1)` entries, row-major,
+    /// channels [`ALONG_U`], [`ALONG_V`], [`DIAGONAL`], [`INTERIOR`]
+    /// (entries past the grid's last edge or quad are 0).
+    pub values: Vec<[f64; 4]>,
+}
+
+impl TessBound {
+    /// Index of vertex `(i, j)` in level `k`'s layer.
+    pub fn index(&self, k: usize, i: u32, j: u32) -> usize {
+        let (w, h) = (self.grid.nu as usize + 1, self.grid.nv as usize + 1);
+        (k * h + j as usize) * w + i as usize
+    }
+
+    /// The entry of vertex `(i, j)` at level `1 << k`.
+    pub fn get(&self, k: usize, i: u32, j: u32) -> [f64; 4] {
+        self.values[self.index(k, i, j)]
+    }
+
+    /// Builds the bound of `map` (sampled with `address`) on `grid`.
+    pub fn build<M: TexelSource + ?Sized>(
+        map: &M,
+        address: AddressMode,
+        grid: &PatchGrid,
+    ) -> TessBound {
+        let (nu, nv) = (grid.nu.max(1), grid.nv.max(1));
+        let grid = PatchGrid { nu, nv, ..*grid };
+        let (w, h) = (map.width(), map.height());
+        let texels: Vec<f64> = (0..h)
+            .flat_map(|j| (0..w).map(move |i| (i, j)))
+            .map(|(i, j)| map.fetch(i, j))
+            .collect();
+        let (lo_h, hi_h) = texels
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
+        let range = (hi_h - lo_h).max(0.0);
+        let sampler = Window {
+            texels: &texels,
+            w,
+            h,
+            address,
+            range,
+        };
+        let mut out = TessBound {
+            grid,
+            values: vec![[0.0; 4]; LEVELS * (nu as usize + 1) * (nv as usize + 1)],
+        };
+        let du = (grid.hi[0] - grid.lo[0]) / f64::from(nu);
+        let dv = (grid.hi[1] - grid.lo[1]) / f64::from(nv);
+        for qj in 0..nv {
+            for qi in 0..nu {
+                // The quad in texel coordinates (x = u W - 0.5).
+                let x0 = (grid.lo[0] + du * f64::from(qi)) * f64::from(w) - 0.5;
+                let y0 = (grid.lo[1] + dv * f64::from(qj)) * f64::from(h) - 0.5;
+                for k in 0..LEVELS {
+                    let l = 1u32 << k;
+                    let sx = du * f64::from(w) / f64::from(l);
+                    let sy = dv * f64::from(h) / f64::from(l);
+                    let mut d = Deviation::default();
+                    for b in 0..l {
+                        for a in 0..l {
+                            let x = [x0 + sx * f64::from(a), x0 + sx * f64::from(a + 1)];
+                            let y = [y0 + sy * f64::from(b), y0 + sy * f64::from(b + 1)];
+                            let e = sampler.sub_cell(x, y);
+                            d.interior = d.interior.max(e.interior);
+                            if b == 0 {
+                                d.bottom = d.bottom.max(e.bottom);
+                            }
+                            if b == l - 1 {
+                                d.top = d.top.max(e.top);
+                            }
+                            if a == 0 {
+                                d.left = d.left.max(e.left);
+                            }
+                            if a == l - 1 {
+                                d.right = d.right.max(e.right);
+                            }
+                            if a == b {
+                                d.diagonal = d.diagonal.max(e.diagonal);
+                            }
+                        }
+                    }
+                    let mut raise = |i: u32, j: u32, c: usize, v: f64| {
+                        let n = out.index(k, i, j);
+                        out.values[n][c] = out.values[n][c].max(v);
+                    };
+                    raise(qi, qj, INTERIOR, d.interior);
+                    raise(qi, qj, DIAGONAL, d.diagonal);
+                    raise(qi, qj, ALONG_U, d.bottom);
+                    raise(qi, qj + 1, ALONG_U, d.top);
+                    raise(qi, qj, ALONG_V, d.left);
+                    raise(qi + 1, qj, ALONG_V, d.right);
+                }
+            }
+        }
+        for k in 0..LEVELS {
+            // A closed surface's last vertex column (row) is its first: both
+            // sides of the seam read the larger value.
+            if grid.closed_u {
+                for j in 0..=nv {
+                    let (a, b) = (out.index(k, 0, j), out.index(k, nu, j));
+                    let v = out.values[a][ALONG_V].max(out.values[b][ALONG_V]);
+                    out.values[a][ALONG_V] = v;
+                    out.values[b][ALONG_V] = v;
+                }
+            }
+            if grid.closed_v {
+                for i in 0..=nu {
+                    let (a, b) = (out.index(k, i, 0), out.index(k, i, nv));
+                    let v = out.values[a][ALONG_U].max(out.values[b][ALONG_U]);
+                    out.values[a][ALONG_U] = v;
+                    out.values[b][ALONG_U] = v;
+                }
+            }
+        }
+        out
+    }
+}
+
+/// The largest `|h - I h|` of one sub-cell (or quad) at one level: over
+/// its two triangles, along each of its sides and its diagonal.
+#[derive(Clone, Copy, Debug, Default)]
+struct Deviation {
+    interior: f64,
+    bottom: f64,
+    top: f64,
+    left: f64,
+    right: f64,
+    diagonal: f64,
+}
+
+/// The texels of one map, read as the sampler does.
+struct Window<'a> {
+    texels: &'a [f64],
+    w: u32,
+    h: u32,
+    address: AddressMode,
+    range: f64,
+}
+
+impl Window<'_> {
+    /// The texel at unwrapped column `i`, row `j`.
+    fn texel(&self, i: i64, j: i64) -> f64 {
+        let (i, j) = (
+            self.address.resolve(i, self.w),
+            self.address.resolve(j, self.h),
+        );
+        self.texels[j as usize * self.w as usize + i as usize]
+    }
+
+    /// The bilinear height at texel coordinates `(x, y)` (`x = u W - 0.5`).
+    fn h(&self, x: f64, y: f64) -> f64 {
+        let (fx, fy) = (x.floor(), y.floor());
+        let (i, j) = (fx as i64, fy as i64);
+        let (tx, ty) = (x - fx, y - fy);
+        let top = self.texel(i, j) * (1.0 - tx) + self.texel(i + 1, j) * tx;
+        let bottom = self.texel(i, j + 1) * (1.0 - tx) + self.texel(i + 1, j + 1) * tx;
+        top * (1.0 - ty) + bottom * ty
+    }
+
+    /// The deviation of `h` from the level's interpolant over the sub-cell
+    /// `x` x `y` (texel coordinates): the two triangles split along its
+    /// `(x0, y0)-(x1, y1)` diagonal, linear between `h` at the corners.
+    ///
+    /// Inside a cell between texel centres `h - I h` is bilinear on each
+    /// triangle's piece, so on the sides and the rectangle's pieces its
+    /// extremes lie on the grid of the sides and the cell lines; along the
+    /// diagonal `h` is quadratic between cell-line crossings, sampled at
+    /// the crossings and halfway between them (where the quadratic's
+    /// extreme is when it is symmetric; elsewhere an estimate).
+    fn sub_cell(&self, x: [f64; 2], y: [f64; 2]) -> Deviation {
+        let cells = ((x[1] - x[0]).abs() + 2.0) * ((y[1] - y[0]).abs() + 2.0);
+        if cells.is_nan() || cells > MAX_WINDOW_TEXELS as f64 {
+            let r = self.range;
+            return Deviation {
+                interior: r,
+                bottom: r,
+                top: r,
+                left: r,
+                right: r,
+                diagonal: r,
+            };
+        }
+        let lines = |a: f64, b: f64| {
+            let mut v = vec![0.0];
+            let mut k = a.floor() + 1.0;
+            while k < b {
+                v.push((k - a) / (b - a));
+                k += 1.0;
+            }
+            v.push(1.0);
+            v
+        };
+        let (sx, sy) = (x[1] - x[0], y[1] - y[0]);
+        let at = |tx: f64, ty: f64| self.h(x[0] + tx * sx, y[0] + ty * sy);
+        let (h00, h10, h01, h11) = (at(0.0, 0.0), at(1.0, 0.0), at(0.0, 1.0), at(1.0, 1.0));
+        let interp = |tx: f64, ty: f64| {
+            if ty <= tx {
+                h00 + (h10 - h00) * tx + (h11 - h10) * ty
+            } else {
+                h00 + (h11 - h01) * tx + (h01 - h00) * ty
+            }
+        };
+        let (tu, tv) = (lines(x[0], x[1]), lines(y[0], y[1]));
+        let mut d = Deviation::default();
+        for &ty in &tv {
+            for &tx in &tu {
+                let e = (at(tx, ty) - interp(tx, ty)).abs();
+                d.interior = d.interior.max(e);
+                if ty == 0.0 {
+                    d.bottom = d.bottom.max(e);
+                }
+                if ty == 1.0 {
+                    d.top = d.top.max(e);
+                }
+                if tx == 0.0 {
+                    d.left = d.left.max(e);
+                }
+                if tx == 1.0 {
+                    d.right = d.right.max(e);
+                }
+            }
+        }
+        // The diagonal: crossings of both families of cell lines, and the
+        // midpoints between consecutive crossings.
+        let mut ts: Vec<f64> = tu.iter().chain(tv.iter()).copied().collect();
+        ts.sort_by(f64::total_cmp);
+        ts.dedup();
+        let mids: Vec<f64> = ts.windows(2).map(|p| 0.5 * (p[0] + p[1])).collect();
+        for t in ts.into_iter().chain(mids) {
+            let e = (at(t, t) - (h00 + (h11 - h00) * t)).abs();
+            d.diagonal = d.diagonal.max(e);
+            d.interior = d.interior.max(e);
+        }
+        // Off the rectangle's grid the triangle pieces' extremes lie on the
+        // diagonal's crossings too (sampled above); values within rounding
+        // are a linear patch.
+        for v in [
+            &mut d.interior,
+            &mut d.bottom,
+            &mut d.top,
+            &mut d.left,
+            &mut d.right,
+            &mut d.diagonal,
+        ] {
+            *v = if *v <= 1e-12 { 0.0 } else { *v * (1.0 + 1e-9) };
+        }
+        d
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::surface::sample::sample_bilinear;
+    use crate::surface::{BitDepth, HeightMap};
+    use glam::DVec2;
+
+    fn grid(nu: u32, nv: u32) -> PatchGrid {
+        PatchGrid {
+            nu,
+            nv,
+            lo: [0.0, 0.0],
+            hi: [1.0, 1.0],
+            closed_u: false,
+            closed_v: false,
+        }
+    }
+
+    #[test]
+    fn linear_and_constant_maps_bound_to_zero() {
+        let constant = HeightMap::from_fn(32, 32, BitDepth::Sixteen, |_, _| 0.4).unwrap();
+        let b = TessBound::build(&constant, AddressMode::Clamp, &grid(4, 4));
+        assert!(b.values.iter().flatten().all(|v| *v == 0.0));
+        // A ramp is linear between the texel centres; clamping flattens
+        // the outer half texel, so only the inner quads see a plane.
+        let ramp = HeightMap::from_fn(32, 32, BitDepth::Sixteen, |i, j| {
+            0.01 * i as f64 + 0.005 * j as f64
+        })
+        .unwrap();
+        let b = TessBound::build(&ramp, AddressMode::Clamp, &grid(4, 4));
+        for k in 0..LEVELS {
+            for (i, j) in [(1, 1), (1, 2), (2, 1), (2, 2)] {
+                let e = b.get(k, i, j)[INTERIOR];
+                // The 16-bit quantisation of a ramp leaves at most an LSB.
+                assert!(e <= 2.5 / 65535.0, "level {k} quad ({i}, {j}): {e}");
+            }
+        }
+        let corner = b.get(0, 0, 0)[INTERIOR];
+        assert!(corner > 1e-3, "the clamped border bends the ramp: {corner}");
+    }
+
+    #[test]
+    fn the_edge_figure_is_the_interpolants_and_falls_with_the_level() {
+        let map = HeightMap::from_fn(16, 16, BitDepth::Sixteen, |i, j| {
+            ((i as f64 * 0.7).sin() * (j as f64 * 0.45).cos()) * 0.5 + 0.5
+        })
+        .unwrap();
+        let g = grid(2, 2);
+        let b = TessBound::build(&map, AddressMode::Repeat, &g);
+        let h = |uv: DVec2| sample_bilinear(&map, uv, AddressMode::Repeat);
+        for k in 0..LEVELS {
+            let l = 1u32 << k;
+            // Along the bottom edge of quad (0, 0) at level l: the linear
+            // interpolant between the l + 1 edge vertices against h.
+            let mut worst = 0.0_f64;
+            for s in 0..l {
+                let (ua, ub) = (0.5 * s as f64 / l as f64, 0.5 * (s + 1) as f64 / l as f64);
+                for t in 0..=64 {
+                    let f = t as f64 / 64.0;
+                    let u = ua + (ub - ua) * f;
+                    let lin = h(DVec2::new(ua, 0.0)) * (1.0 - f) + h(DVec2::new(ub, 0.0)) * f;
+                    worst = worst.max((h(DVec2::new(u, 0.0)) - lin).abs());
+                }
+            }
+            let e = b.get(k, 0, 0)[ALONG_U];
+            assert!(worst <= e + 1e-12, "level {l}: {worst} > {e}");
+            assert!(
+                e <= worst + 1e-9,
+                "level {l}: {e} > {worst}: exact along an edge"
+            );
+            assert!(b.get(k, 0, 0)[INTERIOR] >= e);
+            // One segment per texel and finer: far below the coarsest.
+            if l >= 16 {
+                assert!(b.get(k, 0, 0)[INTERIOR] < 0.25 * b.get(0, 0, 0)[INTERIOR]);
+            }
+        }
+    }
+
+    #[test]
+    fn closed_seams_read_one_value_on_both_sides() {
+        let map = HeightMap::from_fn(16, 8, BitDepth::Eight, |i, j| {
+            ((i * 7 + j * 3) % 5) as f64 / 4.0
+        })
+        .unwrap();
+        let g = PatchGrid {
+            closed_u: true,
+            closed_v: true,
+            ..grid(4, 2)
+        };
+        let b = TessBound::build(&map, AddressMode::Repeat, &g);
+        for k in 0..LEVELS {
+            for j in 0..=2 {
+                assert_eq!(b.get(k, 0, j)[ALONG_V], b.get(k, 4, j)[ALONG_V]);
+            }
+            for i in 0..=4 {
+                assert_eq!(b.get(k, i, 0)[ALONG_U], b.get(k, i, 2)[ALONG_U]);
+            }
+        }
+    }
+}
