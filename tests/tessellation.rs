@@ -12,7 +12,7 @@ use asperity::render::renderer::{RenderOptions, RenderOutput, Renderer};
 use asperity::scene::desc::LoadedScene;
 use asperity::surface::{BitDepth, GeneratorDesc, HeightMap};
 use std::path::Path;
-use support::{assert_clean, context, inline, scratch, shaders, shipped};
+use support::{assert_clean, context, holes, inline, scratch, shaders, shipped};
 
 fn render(r: &Renderer, scene: &LoadedScene, options: RenderOptions) -> RenderOutput {
     r.render(scene, &options)
@@ -63,37 +63,6 @@ z0 = 0.5
 surface = { kind = "torus", major_radius = 0.9, minor_radius = 0.35 }
 material = "m"
 "#;
-
-/// Pixels inside the truth's coverage mask eroded by `margin` that show
-/// the back-face flag or the background.
-fn holes(out: &RenderOutput, scene: &LoadedScene, margin: i64) -> (u64, u64) {
-    let truth = ground_truth(scene, &no_cache()).unwrap();
-    let (w, h) = (truth.width as i64, truth.height as i64);
-    let covered = |x: i64, y: i64| {
-        x >= 0 && y >= 0 && x < w && y < h && truth.pixels[(y * w + x) as usize].is_some()
-    };
-    let bg = scene.desc.image.background;
-    let bg8 = [0, 1, 2]
-        .map(|c| asperity::lighting::quantize_unorm8(asperity::lighting::encode_srgb(bg[c])));
-    let (mut inside, mut bad) = (0u64, 0u64);
-    for y in 0..h {
-        for x in 0..w {
-            let eroded =
-                (-margin..=margin).all(|dy| (-margin..=margin).all(|dx| covered(x + dx, y + dy)));
-            if !eroded {
-                continue;
-            }
-            inside += 1;
-            let p = out.color.get_pixel(x as u32, y as u32).0;
-            let flag = p[0] == 255 && p[1] == 0 && p[2] == 255;
-            let background = p[0] == bg8[0] && p[1] == bg8[1] && p[2] == bg8[2];
-            if flag || background {
-                bad += 1;
-            }
-        }
-    }
-    (inside, bad)
-}
 
 #[test]
 fn closed_and_terrain_surfaces_are_watertight_with_mixed_edge_factors() {
