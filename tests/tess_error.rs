@@ -12,7 +12,7 @@ use asperity::reference::truth::TruthOptions;
 use asperity::render::renderer::{RenderOptions, RenderOutput, Renderer};
 use asperity::scene::desc::LoadedScene;
 use std::path::Path;
-use support::{assert_clean, context, holes, inline, scratch, shaders, shipped};
+use support::{DISPLACED_TORUS, assert_clean, context, holes, inline, scratch, shaders, shipped};
 
 fn render(r: &Renderer, scene: &LoadedScene, options: RenderOptions) -> RenderOutput {
     r.render(scene, &options)
@@ -27,40 +27,6 @@ fn stat(out: &RenderOutput, name: &str) -> u64 {
         .unwrap_or_else(|| panic!("no statistic {name}"))
 }
 
-/// A displaced torus: closed in u and v, both seams in view.
-const TORUS: &str = r#"
-[image]
-size = [112, 112]
-background = [0.0, 0.0, 0.0]
-
-[camera]
-kind = "orbit"
-elevation_deg = 40
-azimuth_deg = 15
-distance = 3.4
-fov_deg = 40
-
-[[lights]]
-kind = "directional"
-direction = [0.3, 0.8, 0.5]
-intensity = 2.5
-
-[materials.m]
-technique = "tess-displacement"
-albedo = [0.6, 0.6, 0.6]
-height = { kind = "cobblestones", size = 64, seed = 3, cells = 6 }
-height_scale = 0.04
-z0 = 0.5
-
-[materials.m.params.tess-displacement]
-mode = "error"
-patch_texels = 16.0
-
-[[objects]]
-surface = { kind = "torus", major_radius = 0.9, minor_radius = 0.35 }
-material = "m"
-"#;
-
 #[test]
 fn error_mode_is_watertight_with_mixed_levels_on_the_torus_and_terrain() {
     let ctx = context();
@@ -70,8 +36,10 @@ fn error_mode_is_watertight_with_mixed_levels_on_the_torus_and_terrain() {
             "torus error 0.5 px",
             inline(
                 "torus",
-                TORUS,
+                DISPLACED_TORUS,
                 &[
+                    "tess-displacement.mode=\"error\"",
+                    "tess-displacement.patch_texels=16.0",
                     "tess-displacement.max_error_px=0.5",
                     "tess-displacement.cull=false",
                 ],

@@ -12,7 +12,7 @@ use asperity::render::renderer::{RenderOptions, RenderOutput, Renderer};
 use asperity::scene::desc::LoadedScene;
 use asperity::surface::{BitDepth, GeneratorDesc, HeightMap};
 use std::path::Path;
-use support::{assert_clean, context, holes, inline, scratch, shaders, shipped};
+use support::{DISPLACED_TORUS, assert_clean, context, holes, inline, scratch, shaders, shipped};
 
 fn render(r: &Renderer, scene: &LoadedScene, options: RenderOptions) -> RenderOutput {
     r.render(scene, &options)
@@ -34,36 +34,6 @@ fn no_cache() -> TruthOptions {
     }
 }
 
-/// A displaced torus: closed in u and v, both seams in view.
-const TORUS: &str = r#"
-[image]
-size = [112, 112]
-background = [0.0, 0.0, 0.0]
-
-[camera]
-kind = "orbit"
-elevation_deg = 40
-azimuth_deg = 15
-distance = 3.4
-fov_deg = 40
-
-[[lights]]
-kind = "directional"
-direction = [0.3, 0.8, 0.5]
-intensity = 2.5
-
-[materials.m]
-technique = "tess-displacement"
-albedo = [0.6, 0.6, 0.6]
-height = { kind = "cobblestones", size = 64, seed = 3, cells = 6 }
-height_scale = 0.04
-z0 = 0.5
-
-[[objects]]
-surface = { kind = "torus", major_radius = 0.9, minor_radius = 0.35 }
-material = "m"
-"#;
-
 #[test]
 fn closed_and_terrain_surfaces_are_watertight_with_mixed_edge_factors() {
     let ctx = context();
@@ -79,7 +49,7 @@ fn closed_and_terrain_surfaces_are_watertight_with_mixed_edge_factors() {
             "torus screen",
             inline(
                 "torus",
-                TORUS,
+                DISPLACED_TORUS,
                 &[
                     "tess-displacement.mode=\"screen\"",
                     "tess-displacement.edge_px=3.0",
@@ -92,7 +62,7 @@ fn closed_and_terrain_surfaces_are_watertight_with_mixed_edge_factors() {
             "torus distance",
             inline(
                 "torus",
-                TORUS,
+                DISPLACED_TORUS,
                 &[
                     "tess-displacement.mode=\"distance\"",
                     "tess-displacement.level=12.0",

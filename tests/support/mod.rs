@@ -271,3 +271,34 @@ pub fn holes(out: &RenderOutput, scene: &LoadedScene, margin: i64) -> (u64, u64)
     }
     (inside, bad)
 }
+
+/// A displaced torus drawn with tess-displacement: closed in u and v, both
+/// seams in view (the tessellation tests' watertightness case).
+pub const DISPLACED_TORUS: &str = r#"
+[image]
+size = [112, 112]
+background = [0.0, 0.0, 0.0]
+
+[camera]
+kind = "orbit"
+elevation_deg = 40
+azimuth_deg = 15
+distance = 3.4
+fov_deg = 40
+
+[[lights]]
+kind = "directional"
+direction = [0.3, 0.8, 0.5]
+intensity = 2.5
+
+[materials.m]
+technique = "tess-displacement"
+albedo = [0.6, 0.6, 0.6]
+height = { kind = "cobblestones", size = 64, seed = 3, cells = 6 }
+height_scale = 0.04
+z0 = 0.5
+
+[[objects]]
+surface = { kind = "torus", major_radius = 0.9, minor_radius = 0.35 }
+material = "m"
+"#;
