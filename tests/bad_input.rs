@@ -1189,3 +1189,29 @@ fn object_scaled_out_of_the_f32_range_is_refused() {
         ],
     );
 }
+
+/// tess-displacement's error mode bounds evenly spaced segments: with
+/// `spacing = "fractional_odd"` it is refused, naming the key and the
+/// spacings that work.
+#[test]
+fn error_mode_with_fractional_odd_spacing_is_refused() {
+    let line = refuse(
+        "error_odd",
+        GOOD,
+        &[
+            "--technique",
+            "tess-displacement",
+            "--set",
+            "materials.m.params.tess-displacement.mode=\"error\"",
+            "--set",
+            "materials.m.params.tess-displacement.spacing=\"fractional_odd\"",
+        ],
+    );
+    says(
+        &line,
+        &[
+            "materials.m.params.tess-displacement.spacing",
+            "'equal' or 'fractional_even'",
+        ],
+    );
+}

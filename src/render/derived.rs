@@ -280,6 +280,19 @@ pub fn plan(kind: DerivedMapKind, i: &PlanInput) -> Result<PlannedDerived, Rende
                     ),
                 )));
             }
+            // The bound is for evenly spaced segments at the power-of-two
+            // levels the TCS picks: equal spacing gives exactly those, and
+            // fractional_even too (an even level is evenly split; level 1
+            // becomes 2, finer than the bound assumes). fractional_odd
+            // rounds each level up to an odd count with two short
+            // segments, which the bound does not cover.
+            let spacing = i.tunables.get("spacing") as usize;
+            if crate::technique::tess_spacings().get(spacing) == Some(&"fractional_odd") {
+                return Err(input(i.scene.error(
+                    &format!("materials.{}.params.tess-displacement.spacing", i.material),
+                    "mode 'error' bounds evenly spaced segments: use spacing 'equal' or 'fractional_even' ('fractional_odd' splits a level into unequal segments)",
+                )));
+            }
             let chord = tess::level_chords(&first.surface, grid[0], grid[1])
                 .map_err(|e| input(i.scene.error(&key, e.to_string())))?;
             Ok(PlannedDerived::TessBound {

@@ -445,6 +445,11 @@ pub fn tess_modes() -> &'static [&'static str] {
     tess_displacement::MODES
 }
 
+/// The words of tess-displacement's `spacing`, by index.
+pub fn tess_spacings() -> &'static [&'static str] {
+    tess_displacement::SPACINGS
+}
+
 /// Looks a technique up by name.
 pub fn find(name: &str) -> Option<&'static TechniqueInfo> {
     REGISTRY.iter().copied().find(|t| t.name == name)
