@@ -60,6 +60,20 @@ pub const COLOR_MAP_BYTES_PER_TEXEL: u64 = 4 + 24 + 16;
 /// 1024² and 2048²).
 pub const MESH_BYTES_PER_TRIANGLE: u64 = 160;
 
+/// Estimated seconds per sub-cell of tess-displacement's error bound
+/// (`mode = "error"`, `surface::tess_bound`): every patch-grid quad is cut
+/// into `L x L` sub-cells at each level `L = 1, 2 .. 64`
+/// ([`TESS_BOUND_SUBCELLS_PER_QUAD`] in all). Measured on bricks-plane's
+/// 256x256 map tiled 2x2 (one thread, `--explain --dry-run`): 144, 529,
+/// 2116 and 8464 quads (`patch_texels` 64, 32, 16, 8) took 0.72, 1.74, 5.97
+/// and 22.6 s, 0.48 us a sub-cell plus 1.35 us a covered texel; rounded up.
+pub const TESS_BOUND_SECONDS_PER_SUBCELL: f64 = 0.55e-6;
+/// Sub-cells of one quad over the bound's levels: the sum of `L^2`.
+pub const TESS_BOUND_SUBCELLS_PER_QUAD: f64 = 5461.0;
+/// Estimated seconds per height-map texel the bound's grid covers (its
+/// sub-cells' windows read every texel at each level; see above).
+pub const TESS_BOUND_SECONDS_PER_TEXEL: f64 = 1.5e-6;
+
 /// Estimated seconds per texel of a cone map build (cone-step): the worst
 /// measured, a 1024² ramp whose cliff makes every cone reach far (16.1 s on
 /// 2 threads; bricks at 256²: 1.4 µs a texel). A disk-cached map costs
@@ -433,6 +447,25 @@ impl Estimate {
             let [nu, nv] = crate::render::tess::base_density(t, &tunables, o, map);
             let triangles = 2 * u64::from(nu) * u64::from(nv);
             let name = o.name.clone().unwrap_or_else(|| format!("objects[{i}]"));
+            if let Some((w, h)) = map
+                && t.derived_kinds(&tunables)
+                    .contains(&crate::technique::DerivedMapKind::TessBound)
+            {
+                // The bound is laid on this patch grid (one per material;
+                // counted per object, which errs high).
+                let (lo, hi) = o.surface.uv_bounds();
+                let covered =
+                    ((hi[0] - lo[0]).abs() * f64::from(w)) * ((hi[1] - lo[1]).abs() * f64::from(h));
+                let quads = f64::from(nu) * f64::from(nv);
+                self.add(
+                    format!("{name}: tessellation error bound on {nu}x{nv} patches"),
+                    // f64 values on the CPU and the RGBA32F texture: 48 bytes a
+                    // grid vertex and level.
+                    (u64::from(nu) + 1) * (u64::from(nv) + 1) * 7 * 48,
+                    quads * TESS_BOUND_SUBCELLS_PER_QUAD * TESS_BOUND_SECONDS_PER_SUBCELL
+                        + covered * TESS_BOUND_SECONDS_PER_TEXEL,
+                );
+            }
             self.add(
                 format!("{name}: mesh of {triangles} triangles"),
                 triangles.saturating_mul(MESH_BYTES_PER_TRIANGLE),

@@ -555,3 +555,27 @@ fn the_cost_model_errs_high_by_less_than_three_times() {
     check_model("render", render, [128, 256, 0], [1024, 2048, 0]);
     check_model("reference", Work::TRUTH, [128, 256, 0], [1024, 2048, 0]);
 }
+
+#[test]
+fn a_tessellation_error_bound_over_the_work_budget_is_refused_before_it_is_built() {
+    // A 2048^2 map under tess-displacement's error mode with 2-texel
+    // patches: the grid stops at 512 x 512 patches, whose bound (5461
+    // sub-cells a patch over its seven levels, 0.55 us each, plus 1.5 us
+    // for each of the 2048^2 texels) would take about 794 s; refused in a
+    // moment instead.
+    let scene = GOOD
+        .replace("technique = \"normal\"", "technique = \"tess-displacement\"")
+        .replace("size = 64, columns", "size = 2048, columns")
+        .replace(
+            "height_scale = 0.04\n",
+            "height_scale = 0.04\n\n[materials.m.params.tess-displacement]\nmode = \"error\"\npatch_texels = 2.0\n",
+        );
+    let line = refused("tess_bound", "render", &scene, &[], &[], LIMIT_8G, 64);
+    says(
+        &line,
+        &[
+            "objects[0]: tessellation error bound on 512x512 patches: 794 s",
+            "over the work budget of 120 s",
+        ],
+    );
+}
