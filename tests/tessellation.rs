@@ -178,6 +178,20 @@ fn culling_never_changes_a_pixel_and_drops_hidden_patches() {
                 "tess-displacement.level=4.0",
             ],
         ),
+        // The same view in the error mode: its levels vary per edge, and
+        // culling (the same bounds) must stay as safe.
+        shipped(
+            "bricks-plane",
+            &[
+                "image.size=[96,96]",
+                "technique=\"tess-displacement\"",
+                "camera.distance=1.1",
+                "camera.target=[0.6,0.0,0.4]",
+                "tess-displacement.mode=\"error\"",
+                "tess-displacement.max_error_px=1.0",
+                "tess-displacement.patch_texels=16.0",
+            ],
+        ),
     ];
     for scene in &cases {
         let with = |cull: bool| {
@@ -224,7 +238,9 @@ fn culling_never_changes_a_pixel_and_drops_hidden_patches() {
             landed_differ, 0,
             "culling changed {landed_differ} landed uvs"
         );
-        // Measured: sphere 3458 of 4864 (0.71), plane 43852 of 80408 (0.55).
+        // Measured (TES invocations culled of not): sphere 3458 of 4864
+        // (0.71), plane 3705 of 5472 (0.68), plane in error mode 25620 of
+        // 45611 (0.56).
         assert!(
             (tes(&on) as f64) < 0.8 * tes(&off) as f64,
             "culling dropped too little: {} vs {}",
