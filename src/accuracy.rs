@@ -49,6 +49,13 @@ pub struct AccuracyReport {
     pub uv_error_pixels: Percentiles,
     /// Fraction of covered pixels where technique and truth disagree on hit, miss or object.
     pub hit_miss_disagreement: f64,
+    /// Screen error over every covered pixel, a hit/miss or object
+    /// disagreement counting as infinite
+    /// ([`crate::metrics::geometry::GeometryMetrics::screen_error_pixels`]):
+    /// the figure a pixel budget is checked against. In JSON an infinite
+    /// percentile is `null`.
+    #[serde(default)]
+    pub screen_error_pixels: Percentiles,
     /// Ray-distance error `|d_gpu - d_gt|`, world units.
     pub distance_error: Percentiles,
     /// Pixels where both hit the same object (the sample of the three error figures).
@@ -290,6 +297,7 @@ pub fn measure_against(
         uv_error_texels: geometry.uv_error_texels,
         uv_error_pixels: geometry.uv_error_pixels,
         hit_miss_disagreement: geometry.hit_miss_disagreement,
+        screen_error_pixels: geometry.screen_error_pixels,
         distance_error: geometry.distance_error,
         compared_pixels: geometry.compared_pixels,
         flip: whole.metrics.flip,
@@ -339,6 +347,10 @@ impl AccuracyReport {
         s.push_str(&format!(
             "  uv error, pixels:   {}\n",
             p(&self.uv_error_pixels)
+        ));
+        s.push_str(&format!(
+            "  screen error, px:   {} (every covered pixel; a hit/miss disagreement is inf)\n",
+            p(&self.screen_error_pixels)
         ));
         s.push_str(&format!(
             "  distance error:     {}\n",

@@ -377,17 +377,39 @@ fn sweep_file_rules_unknown_techniques_grids_presets_and_the_quick_cap() {
     let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/sweeps/tradeoff.toml");
     let full = Sweep::load(&shipped, false).expect("tradeoff.toml loads");
     let quick = Sweep::load(&shipped, true).expect("tradeoff.toml --quick loads");
+    use asperity::bench::sweep::Study;
+    // The cap thins the main and size studies; the crossover's candidates
+    // are never thinned and have a cap of their own.
+    let (crossing, rest): (Vec<_>, Vec<_>) = quick
+        .configs
+        .iter()
+        .partition(|c| c.study == Study::Crossover);
+    assert!(rest.len() <= QUICK_MAX_CONFIGS, "{}", rest.len());
+    assert!(!crossing.is_empty() && crossing.len() <= QUICK_MAX_CONFIGS);
     assert!(
-        quick.configs.len() <= QUICK_MAX_CONFIGS,
-        "{}",
-        quick.configs.len()
+        rest.iter()
+            .all(|c| c.study.eq(&Study::Size) || c.size == [256, 256])
     );
-    assert!(
-        quick
-            .configs
-            .iter()
-            .all(|c| c.study.eq(&asperity::bench::sweep::Study::Size) || c.size == [256, 256])
-    );
+    // The full crossover: 3 scenes x 5 coverages, each with every candidate.
+    let plan = full
+        .crossover
+        .as_ref()
+        .expect("tradeoff.toml has [crossover]");
+    assert_eq!(plan.scenes.len(), 3);
+    assert!(plan.scenes.iter().all(|s| s.views.len() == 5));
+    for s in &plan.scenes {
+        for v in &s.views {
+            // Each frame puts the object's long side within a pixel of the
+            // coverage asked for.
+            assert!(
+                (v.extent_px - v.coverage as f64).abs() <= 1.0,
+                "{} at {}: {:?}",
+                s.name,
+                v.coverage,
+                v
+            );
+        }
+    }
     let unique: BTreeSet<&str> = full.configs.iter().map(|c| c.key.as_str()).collect();
     assert_eq!(unique.len(), full.configs.len());
     for t in technique::REGISTRY {
@@ -716,4 +738,162 @@ fn hand_sweep() -> Sweep {
         false,
     )
     .expect("loads")
+}
+
+fn crossover_sweep(crossover: &str) -> String {
+    format!(
+        r#"
+name = "xo"
+timed_frames = 3
+image_sizes = [[16, 16]]
+techniques = ["normal"]
+
+[[scenes]]
+path = "{bricks}"
+elevations = [60]
+
+[[presets]]
+name = "pom-fixed-48"
+technique = "pom"
+params = {{ min_layers = 48, max_layers = 48 }}
+
+[crossover]
+{crossover}
+"#,
+        bricks = scenes_dir().join("bricks-plane.toml").display()
+    )
+    .replace(
+        "BRICKS",
+        &scenes_dir().join("bricks-plane.toml").display().to_string(),
+    )
+}
+
+#[test]
+fn a_crossover_section_is_checked_in_one_line_naming_its_key() {
+    let dir = support::scratch("bench-crossover-rules");
+    let load = |body: &str| {
+        let text = crossover_sweep(body);
+        Sweep::load_str(&text, &dir.join("xo.toml"), false).map(|_| ())
+    };
+    let good = "scenes = [{ path = \"BRICKS\", elevation = 30 }]\ncoverages = [32]\nbudgets_px = [1.0]\npresets = [\"pom-fixed-48\"]";
+    load(good).expect("a good section loads");
+    let cases = [
+        (good.replace("[32]", "[4]"), "crossover.coverages[0]"),
+        (good.replace("[1.0]", "[0.0]"), "crossover.budgets_px[0]"),
+        (good.replace("[1.0]", "[]"), "crossover.budgets_px"),
+        (
+            good.replace("pom-fixed-48", "no-such-preset"),
+            "crossover.presets[0]",
+        ),
+        (
+            format!("{good}\n[crossover.grid.vertex-lit]\n"),
+            "crossover.grid.vertex-lit",
+        ),
+        (
+            good.replace("elevation = 30", "elevation = 95"),
+            "crossover.scenes[0].elevation",
+        ),
+        (
+            format!("{good}\n[crossover.grid.pom]\nmax_layers = [0]"),
+            "crossover.grid.pom.max_layers",
+        ),
+        (good.replace("presets", "no_such_key"), "crossover"),
+    ];
+    for (body, key) in cases {
+        let (k, message) = load(&body).expect_err(&body);
+        assert!(
+            k.starts_with(key),
+            "{body}: key {k} (expected {key}): {message}"
+        );
+        assert!(!message.contains('\n'), "{message}");
+    }
+}
+
+/// The family of a registered technique, restated by name for this test:
+/// the search must agree with an independent brute force.
+fn family_by_name(t: &str) -> &'static str {
+    match t {
+        "tess-displacement" | "mesh-displacement" => "displacement",
+        _ => "per-pixel",
+    }
+}
+
+#[test]
+fn crossover_finds_each_familys_cheapest_within_budget_and_writes_both_outputs() {
+    let dir = support::scratch("bench-crossover");
+    let body = "scenes = [{ path = \"BRICKS\", elevation = 30 }]\ncoverages = [24, 48]\nbudgets_px = [1.0, 0.5]\ncost = \"cpu_ms\"\npresets = [\"pom-fixed-48\"]\n[crossover.grid.tess-displacement]\nmode = [\"error\"]\nmax_error_px = [1.0, 0.5]\npatch_texels = [16.0]\n[crossover.grid.relief]\nlinear_steps = [10]\nmax_error_px = [0.5]";
+    let path = dir.join("xo.toml");
+    std::fs::write(&path, crossover_sweep(body)).unwrap();
+    let sweep = Sweep::load(&path, false).expect("sweep loads");
+    let plan = sweep.crossover.clone().expect("crossover expanded");
+    let sizes: Vec<[u32; 2]> = plan.scenes[0].views.iter().map(|v| v.size).collect();
+    // The plane at 30 degrees is wider than the frame: clipped to it, its
+    // long side is the frame's.
+    assert_eq!(sizes, vec![[24, 24], [48, 48]]);
+    let ctx = support::context();
+    let renderer = Renderer::new(ctx.clone(), support::shaders());
+    let out = dir.join("out");
+    let summary = run(
+        &renderer,
+        &sweep,
+        &BenchOptions {
+            out: out.clone(),
+            resume: false,
+            limit: None,
+            truth_cache: Some(dir.join("cache")),
+            progress: None,
+            no_report: false,
+            source_dir: None,
+        },
+    )
+    .expect("runs");
+    // 1 main configuration, 2 coverages x 4 candidates.
+    assert_eq!(summary.measured, 9);
+    support::assert_clean(&ctx);
+    let rows = read_rows(&out).unwrap();
+    for r in &rows {
+        // Every covered pixel is a superset of the compared ones.
+        if let (Some(s), Some(u)) = (r.screen_p99_pixels, r.uv_p99_pixels) {
+            assert!(s >= u, "{}: screen p99 {s} < compared p99 {u}", r.key);
+        }
+    }
+    let md = std::fs::read_to_string(out.join("crossover.md")).expect("crossover.md");
+    for budget in [1.0, 0.5] {
+        for size in &sizes {
+            for family in ["displacement", "per-pixel"] {
+                let best = rows
+                    .iter()
+                    .filter(|r| {
+                        r.study == "crossover"
+                            && [r.width, r.height] == *size
+                            && family_by_name(&r.technique) == family
+                            && r.screen_p99_pixels.is_some_and(|e| e <= budget)
+                    })
+                    .min_by(|a, b| a.cpu_ms.unwrap().total_cmp(&b.cpu_ms.unwrap()));
+                if let Some(b) = best {
+                    let label = asperity::bench::report::label(b);
+                    let heading = format!("## bricks-plane, budget {budget} px");
+                    let section = md
+                        .split("\n## ")
+                        .find(|s| heading.ends_with(s.lines().next().unwrap()))
+                        .unwrap_or_else(|| panic!("{heading} in crossover.md:\n{md}"));
+                    let line = section
+                        .lines()
+                        .find(|l| l.starts_with(&format!("| {} px", size[0])))
+                        .expect("a row per coverage");
+                    assert!(
+                        line.contains(&format!("{label} | {:.3}", b.cpu_ms.unwrap())),
+                        "{family} at {size:?}, {budget} px: expected {label}; {line}"
+                    );
+                }
+            }
+        }
+    }
+    let png = std::fs::read(out.join("crossover__bricks-plane.png")).expect("the plot");
+    assert_eq!(&png[1..4], b"PNG");
+    let claims = std::fs::read_to_string(out.join("claims.md")).unwrap();
+    assert!(claims.contains("## Crossover"), "{claims}");
+    // The crossover's views stay out of the frontier.
+    let frontier = std::fs::read_to_string(out.join("frontier.md")).unwrap();
+    assert!(!frontier.contains("24x24"), "{frontier}");
 }

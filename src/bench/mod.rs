@@ -19,6 +19,7 @@
 //! and `meta.json` records what the context had.
 
 pub mod claims;
+pub mod crossover;
 pub mod frontier;
 pub mod groups;
 pub mod record;
@@ -238,10 +239,7 @@ pub fn measure_config(
     };
     let row = Row {
         key: c.key.clone(),
-        study: match c.study {
-            sweep::Study::Main => "main".into(),
-            sweep::Study::Size => "size".into(),
-        },
+        study: c.study.word().into(),
         scene: c.scene.clone(),
         elevation_deg: c.elevation_deg,
         width: c.size[0],
@@ -272,6 +270,7 @@ pub fn measure_config(
         uv_p99_texels: report.uv_error_texels.p99,
         uv_max_texels: report.uv_error_texels.max,
         uv_p99_pixels: report.uv_error_pixels.p99,
+        screen_p99_pixels: report.screen_error_pixels.p99.filter(|e| e.is_finite()),
         hit_miss_disagreement: report.hit_miss_disagreement,
         distance_p99: report.distance_error.p99,
         flip_mean: report.flip.mean,

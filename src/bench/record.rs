@@ -24,7 +24,7 @@ pub struct Row {
     /// Stable configuration key, `TRUTH_KEY/TECHNIQUE/PARAMS` (see [`super::sweep::Config::key`]);
     /// unique within a results folder and what `--resume` matches.
     pub key: String,
-    /// Study the configuration belongs to: `main` or `size`.
+    /// Study the configuration belongs to: `main`, `size` or `crossover`.
     pub study: String,
     /// Scene name (the `[[scenes]]` entry's `name`, default the file stem).
     pub scene: String,
@@ -96,6 +96,14 @@ pub struct Row {
     pub uv_max_texels: Option<f64>,
     /// p99 uv landing error reprojected to the screen, pixels (`None`: nothing compared).
     pub uv_p99_pixels: Option<f64>,
+    /// p99 screen error over every covered pixel, a hit/miss disagreement
+    /// counting as infinite
+    /// ([`crate::accuracy::AccuracyReport::screen_error_pixels`]), pixels:
+    /// what the crossover's budgets are checked against. `None`: that p99
+    /// is a disagreement (more than 1 % of the covered pixels disagree),
+    /// nothing is covered, or the row was written before it was recorded.
+    #[serde(default)]
+    pub screen_p99_pixels: Option<f64>,
     /// Fraction in [0, 1] of covered pixels where render and truth disagree on hit, miss or object.
     pub hit_miss_disagreement: f64,
     /// p99 ray-distance error `|d_gpu - d_gt|` over the compared pixels, world units (`None`:
@@ -189,6 +197,7 @@ pub const CSV_COLUMNS: &[&str] = &[
     "uv_p99_texels",
     "uv_max_texels",
     "uv_p99_pixels",
+    "screen_p99_pixels",
     "hit_miss_disagreement",
     "distance_p99",
     "flip_mean",

@@ -8,6 +8,8 @@
 //! against elevation per technique (`error-vs-elevation__SCENE.png`); and
 //! cost against each gridded tunable (`cost-vs__TECHNIQUE.PARAM.png`, which
 //! is cost against tessellation factor for a tessellation technique).
+//! With a `[crossover]`, also `crossover.md`, `crossover__SCENE.png` and
+//! the crossover's section of `claims.md` ([`super::crossover`]).
 
 use super::claims;
 use super::frontier::{Point, distance};
@@ -44,6 +46,15 @@ pub fn label(r: &Row) -> String {
 /// Writes every report; returns notes on what could not be drawn.
 pub fn write_all(dir: &Path, sweep: &Sweep, rows: &[Row]) -> Result<Vec<String>, String> {
     let mut notes = Vec::new();
+    let all_rows = rows;
+    // The crossover's own views (one per coverage) have their report; the
+    // frontier, the plots and the claims read the main and size studies.
+    let main_rows: Vec<Row> = rows
+        .iter()
+        .filter(|r| r.study != super::sweep::Study::Crossover.word())
+        .cloned()
+        .collect();
+    let rows = main_rows.as_slice();
     let metric = sweep.error_metric.name();
     let groups = groups(rows);
     for (g, rs) in &groups {
@@ -80,7 +91,11 @@ pub fn write_all(dir: &Path, sweep: &Sweep, rows: &[Row]) -> Result<Vec<String>,
     }
     let md = frontier_markdown(sweep, rows);
     crate::io::write_atomic(&dir.join("frontier.md"), md.as_bytes()).map_err(|e| e.to_string())?;
-    let claims_md = claims::markdown(&claims::evaluate(rows), sweep);
+    let mut claims_md = claims::markdown(&claims::evaluate(rows), sweep);
+    if let Some(plan) = &sweep.crossover {
+        notes.extend(super::crossover::write(dir, plan, all_rows, &sweep.name)?);
+        claims_md.push_str(&super::crossover::claims_section(plan, all_rows));
+    }
     crate::io::write_atomic(&dir.join("claims.md"), claims_md.as_bytes())
         .map_err(|e| e.to_string())?;
     Ok(notes)

@@ -172,6 +172,9 @@ pub struct SweepFile {
     pub shadowing: BTreeMap<String, BTreeMap<String, toml::Value>>,
     /// Optional cost-against-size study at defaults.
     pub size_study: Option<SizeStudy>,
+    /// Optional crossover study: displacement against per-pixel techniques
+    /// over screen coverages and pixel budgets ([`super::crossover`]).
+    pub crossover: Option<super::crossover::CrossoverSection>,
     /// Cap on the configuration count (thinning as `--quick` does).
     pub max_configs: Option<usize>,
     /// Replacement top-level keys for `--quick`.
@@ -197,6 +200,19 @@ pub enum Study {
     Main,
     /// Part of the size study (defaults, one view, several sizes).
     Size,
+    /// Part of the crossover study (its candidates at each coverage).
+    Crossover,
+}
+
+impl Study {
+    /// The name rows carry in `study`.
+    pub fn word(self) -> &'static str {
+        match self {
+            Study::Main => "main",
+            Study::Size => "size",
+            Study::Crossover => "crossover",
+        }
+    }
 }
 
 /// One measured configuration.
@@ -322,6 +338,9 @@ pub struct Sweep {
     pub notes: Vec<String>,
     /// The sweep's presets, in file order.
     pub presets: Vec<Preset>,
+    /// The expanded `[crossover]` (`None`: the sweep has none, or
+    /// `--quick` skipped it with a note).
+    pub crossover: Option<super::crossover::CrossoverPlan>,
 }
 
 /// Largest sweep file, checked before it is read.
@@ -475,6 +494,209 @@ fn grid_points(
     Ok(points)
 }
 
+/// A sweep scene as the expansion uses it.
+struct SceneInfo {
+    name: String,
+    path: PathBuf,
+    elevations: Vec<Option<f64>>,
+    scales: Vec<(String, f64)>,
+}
+
+/// What one crossover configuration is made from.
+struct MakeArgs<'a> {
+    scene: &'a SceneInfo,
+    elevation: Option<f64>,
+    size: [u32; 2],
+    technique: &'static str,
+    params: Params,
+    preset: Option<String>,
+}
+
+/// `[crossover]` expanded: the plan its report searches, and its configurations.
+type ExpandedCrossover = (super::crossover::CrossoverPlan, Vec<Config>);
+
+/// Expands `[crossover]`: each scene's frame per coverage, the candidates,
+/// and their configurations (made by `make`). `None` when `--quick` skips
+/// it (a note says why).
+#[allow(clippy::too_many_arguments)]
+fn expand_crossover(
+    section: &super::crossover::CrossoverSection,
+    base: &Path,
+    presets: &[Preset],
+    budget: &crate::budget::Budget,
+    notes: &mut Vec<String>,
+    quick: bool,
+    mut make: impl FnMut(MakeArgs) -> Config,
+) -> Result<Option<ExpandedCrossover>, (String, String)> {
+    use super::crossover::{
+        CoverageView, CrossoverPlan, CrossoverPlanScene, check_section, screen_extent, size_for,
+    };
+    check_section(section)?;
+    // Candidates: grid points, then presets by name.
+    let mut candidates: Vec<(&'static str, Params, Option<String>)> = Vec::new();
+    for (t, grid) in &section.grid {
+        let Some(info) = technique::find(t) else {
+            notes.push(format!(
+                "crossover.grid.{t}: not measured: technique {t} not implemented (not registered)"
+            ));
+            continue;
+        };
+        let points =
+            grid_points(info.name, grid).map_err(|(k, m)| (format!("crossover.{k}"), m))?;
+        candidates.extend(points.into_iter().map(|p| (info.name, p, None)));
+    }
+    for (i, name) in section.presets.iter().enumerate() {
+        let Some(p) = presets.iter().find(|p| &p.name == name) else {
+            return Err((
+                format!("crossover.presets[{i}]"),
+                format!(
+                    "'{name}' is not a [[presets]] name; names: {}",
+                    presets
+                        .iter()
+                        .map(|p| p.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            ));
+        };
+        let Some(info) = technique::find(&p.technique) else {
+            continue;
+        };
+        if super::crossover::family(info).is_none() {
+            return Err((
+                format!("crossover.presets[{i}]"),
+                format!(
+                    "preset '{name}' runs {}, neither a displacement nor a per-pixel technique",
+                    info.name
+                ),
+            ));
+        }
+        let params = p
+            .params
+            .iter()
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect();
+        candidates.push((info.name, params, Some(p.name.clone())));
+    }
+    let count = (section.scenes.len() * section.coverages.len()) as u64 * candidates.len() as u64;
+    let cap = if quick {
+        QUICK_MAX_CONFIGS as u64
+    } else {
+        MAX_SWEEP_CONFIGS
+    };
+    if count > cap {
+        let m = format!(
+            "{} scenes x {} coverages x {} candidates = {count} configurations, over the limit of {cap}",
+            section.scenes.len(),
+            section.coverages.len(),
+            candidates.len()
+        );
+        if quick {
+            notes.push(format!(
+                "crossover: {m} under --quick; skipped (give [quick] a smaller crossover)"
+            ));
+            return Ok(None);
+        }
+        return Err(("crossover".into(), format!("{m}; use fewer values")));
+    }
+    let mut plan = CrossoverPlan {
+        scenes: Vec::new(),
+        budgets_px: section.budgets_px.clone(),
+        cost: section.cost,
+        candidates: candidates
+            .iter()
+            .map(|(t, p, preset)| {
+                (
+                    *t,
+                    preset
+                        .as_ref()
+                        .map_or_else(|| params_label(p), |n| format!("[{n}]")),
+                )
+            })
+            .collect(),
+    };
+    let mut configs = Vec::new();
+    for (i, entry) in section.scenes.iter().enumerate() {
+        let key = format!("crossover.scenes[{i}]");
+        let full = base.join(&entry.path);
+        let overrides: Vec<String> = entry
+            .elevation
+            .map(|e| format!("camera.elevation_deg={}", num(e)))
+            .into_iter()
+            .collect();
+        let loaded = SceneDesc::load(&full, &overrides, &technique::Catalog)
+            .map_err(|e| (format!("{key}.path"), e.to_string()))?;
+        let name = entry.name.clone().unwrap_or_else(|| {
+            full.file_stem()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| format!("crossover{i}"))
+        });
+        if plan.scenes.iter().any(|s| s.name == name) {
+            return Err((
+                format!("{key}.name"),
+                format!("duplicate crossover scene name '{name}'"),
+            ));
+        }
+        let Some(extent) = screen_extent(&loaded) else {
+            return Err((
+                format!("{key}.path"),
+                "no object projects in front of the camera: nothing to cover".into(),
+            ));
+        };
+        let info = SceneInfo {
+            name: name.clone(),
+            path: full.clone(),
+            elevations: vec![entry.elevation],
+            scales: Vec::new(),
+        };
+        let mut views = Vec::new();
+        for &coverage in &section.coverages {
+            let size = size_for(loaded.desc.image.size, extent, coverage);
+            if size[0] > 16384 || size[1] > 16384 {
+                return Err((
+                    key.clone(),
+                    format!(
+                        "coverage {coverage} px needs a {}x{} frame (the object is {extent:.0} px long in the scene's {}x{}); each side must be at most 16384",
+                        size[0], size[1], loaded.desc.image.size[0], loaded.desc.image.size[1]
+                    ),
+                ));
+            }
+            let mut at = loaded.clone();
+            at.desc.image.size = size;
+            crate::budget::Estimate::for_scene(&at, crate::budget::Work::MEASURE)
+                .map_err(|e| e.to_string())
+                .and_then(|e| e.check(budget, &full).map_err(|e| e.to_string()))
+                .map_err(|m| (format!("{key} at coverage {coverage}"), m))?;
+            views.push(CoverageView {
+                coverage,
+                size,
+                extent_px: screen_extent(&at).unwrap_or(f64::NAN),
+            });
+            for (t, params, preset) in &candidates {
+                configs.push(make(MakeArgs {
+                    scene: &info,
+                    elevation: entry.elevation,
+                    size,
+                    technique: t,
+                    params: params.clone(),
+                    preset: preset.clone(),
+                }));
+            }
+        }
+        plan.scenes.push(CrossoverPlanScene {
+            name,
+            elevation: entry.elevation,
+            curved: loaded
+                .desc
+                .objects
+                .iter()
+                .any(|o| !matches!(o.surface, crate::scene::surface::BaseSurface::Plane { .. })),
+            views,
+        });
+    }
+    Ok(Some((plan, configs)))
+}
+
 fn expand(
     sweep: &SweepFile,
     path: &Path,
@@ -602,12 +824,6 @@ fn expand(
     }
 
     // Scenes: each is loaded once to validate it and read its materials.
-    struct SceneInfo {
-        name: String,
-        path: PathBuf,
-        elevations: Vec<Option<f64>>,
-        scales: Vec<(String, f64)>,
-    }
     let budget =
         crate::budget::Budget::from_env().map_err(|e| ("(budget)".into(), e.to_string()))?;
     let mut scenes = Vec::new();
@@ -872,6 +1088,40 @@ fn expand(
             }
         }
     }
+    let crossover = match &sweep.crossover {
+        None => None,
+        Some(section) => {
+            let expanded = expand_crossover(
+                section,
+                base,
+                &presets,
+                &budget,
+                &mut notes,
+                quick,
+                |args| {
+                    make(
+                        args.scene,
+                        args.elevation,
+                        args.size,
+                        1.0,
+                        false,
+                        args.technique,
+                        args.params,
+                        args.preset,
+                        Study::Crossover,
+                        4,
+                    )
+                },
+            )?;
+            match expanded {
+                Some((plan, mut more)) => {
+                    configs.append(&mut more);
+                    Some(plan)
+                }
+                None => None,
+            }
+        }
+    };
     // The size study repeats main configurations where sizes overlap.
     let mut seen = HashSet::new();
     configs.retain(|c| seen.insert(c.key.clone()));
@@ -890,6 +1140,12 @@ fn expand(
         (true, None) => Some(QUICK_MAX_CONFIGS),
         (false, None) => None,
     };
+    // The crossover's candidates are the points its search runs over:
+    // never thinned (its own count is checked in expand_crossover).
+    let (mut crossing, mut rest): (Vec<Config>, Vec<Config>) = configs
+        .into_iter()
+        .partition(|c| c.study == Study::Crossover);
+    let mut configs = std::mem::take(&mut rest);
     if let Some(cap) = cap
         && configs.len() > cap
     {
@@ -909,6 +1165,7 @@ fn expand(
             total - cap
         ));
     }
+    configs.append(&mut crossing);
     Ok(Sweep {
         file: path.to_path_buf(),
         name: sweep.name.clone().unwrap_or_else(|| {
@@ -922,6 +1179,7 @@ fn expand(
         configs,
         notes,
         presets,
+        crossover,
     })
 }
 

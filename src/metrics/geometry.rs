@@ -187,6 +187,14 @@ pub struct GeometryMetrics {
     pub compared_pixels: u64,
     /// Pixels where either hits.
     pub covered_pixels: u64,
+    /// The screen error of every covered pixel: the distance between the
+    /// reprojected landed points where both hit the same object, infinite
+    /// where they disagree on hit, miss or object. Its p99 is the one pixel
+    /// figure a budget can be held to ("99 % of the object's pixels land
+    /// within p99 pixels of the truth"), which `uv_error_pixels` over the
+    /// compared pixels alone is not when silhouettes or misses differ.
+    #[serde(default)]
+    pub screen_error_pixels: Percentiles,
     /// The same errors per 10° incidence bin (9 bins, 0..90°).
     pub by_incidence: Vec<IncidenceBin>,
 }
@@ -210,6 +218,7 @@ pub fn geometry_metrics(
 ) -> GeometryMetrics {
     let mut texels = Vec::new();
     let mut pixels = Vec::new();
+    let mut screen = Vec::new();
     let mut dist = Vec::new();
     let mut covered = 0u64;
     let mut disagree = 0u64;
@@ -223,12 +232,14 @@ pub fn geometry_metrics(
             (Some(_), None) | (None, Some(_)) => {
                 covered += 1;
                 disagree += 1;
+                screen.push(f64::INFINITY);
                 continue;
             }
             (Some(g), Some(t)) => {
                 covered += 1;
                 if g.object != t.object {
                     disagree += 1;
+                    screen.push(f64::INFINITY);
                     continue;
                 }
                 let scale = objects.texels_per_uv(g.object);
@@ -248,6 +259,7 @@ pub fn geometry_metrics(
                 };
                 texels.push(e_tex);
                 pixels.push(e_px);
+                screen.push(e_px);
                 dist.push((t.distance - g.distance).abs());
                 let bin = ((g.incidence_deg / 10.0).floor() as usize).min(BINS - 1);
                 bin_texels[bin].push(e_tex);
@@ -279,6 +291,7 @@ pub fn geometry_metrics(
         },
         distance_error: Percentiles::of(dist),
         covered_pixels: covered,
+        screen_error_pixels: Percentiles::of(screen),
         by_incidence,
     }
 }
@@ -429,6 +442,12 @@ mod tests {
         assert!((m.distance_error.max.unwrap() - 0.5).abs() < 1e-12);
         assert!(m.uv_error_pixels.max.unwrap() > 0.0);
         assert_eq!(m.by_incidence[0].uv_error_texels.count, 2);
+        // Every covered pixel, the two disagreements infinitely wrong: the
+        // compared ones are the two smallest.
+        let s = &m.screen_error_pixels;
+        assert_eq!(s.count, 4);
+        assert_eq!(s.p50, Some(m.uv_error_pixels.max.unwrap()));
+        assert_eq!(s.p99, Some(f64::INFINITY));
     }
 
     #[test]
