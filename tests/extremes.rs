@@ -475,7 +475,7 @@ fn grid_on_planes_elevation_x_height_scale_x_z0_stays_finite_bounded_and_reports
                     // s = 20 on the small plane.
                     spec.extra_material = match t.base_mesh {
                         BaseMesh::Scene => String::new(),
-                        BaseMesh::DensePatches { level } => {
+                        BaseMesh::DensePatches { level, .. } => {
                             format!("params.{:?}.{level} = 2", t.name)
                         }
                         BaseMesh::Patches => format!(

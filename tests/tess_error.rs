@@ -252,3 +252,104 @@ fn the_cpu_twin_predicts_the_gpus_triangles() {
     }
     assert_clean(&ctx);
 }
+
+/// The adaptive dense mesh (`mesh-displacement.mode = "error"`): mixed
+/// cell levels on the torus and terrain leave no hole inside the surface,
+/// and on bricks the p99 screen error over every covered pixel stays within
+/// `max_error_px`, with fewer triangles at the looser target.
+#[test]
+fn the_adaptive_dense_mesh_is_watertight_and_meets_its_bound() {
+    let ctx = context();
+    let r = Renderer::new(ctx.clone(), shaders());
+    let adaptive = [
+        "technique=\"mesh-displacement\"",
+        "mesh-displacement.mode=\"error\"",
+        "mesh-displacement.patch_texels=16.0",
+    ];
+    let cases: Vec<(&str, LoadedScene)> = vec![
+        (
+            "torus adaptive 0.5 px",
+            inline(
+                "torus",
+                DISPLACED_TORUS,
+                &[adaptive.as_slice(), &["mesh-displacement.max_error_px=0.5"]].concat(),
+                Path::new("."),
+            ),
+        ),
+        (
+            "terrain adaptive 0.5 px",
+            shipped(
+                "terrain",
+                &[
+                    adaptive.as_slice(),
+                    &["image.size=[112,112]", "mesh-displacement.max_error_px=0.5"],
+                ]
+                .concat(),
+            ),
+        ),
+    ];
+    for (name, scene) in &cases {
+        let out = render(
+            &r,
+            scene,
+            RenderOptions {
+                flag_back_faces: true,
+                ..Default::default()
+            },
+        );
+        let cells = out.plan.objects[0]
+            .cell_levels
+            .as_ref()
+            .expect("an adaptive mesh");
+        let h = cells.histogram();
+        let (inside, bad) = holes(&out, scene, 1);
+        println!(
+            "{name}: cells by level {h:?}, {} triangles, {inside} eroded-mask pixels, {bad} flag/background",
+            out.plan.objects[0].triangles
+        );
+        // Neighbouring cells really differ.
+        assert!(h.len() >= 3, "{name}: {h:?}");
+        assert!(h[h.len() - 1].0 >= 4 * h[0].0, "{name}: {h:?}");
+        assert!(inside > 2000, "{name}: {inside}");
+        assert_eq!(bad, 0, "{name}: {bad} holes inside the surface");
+    }
+    let options = AccuracyOptions {
+        truth: TruthOptions {
+            exact_normals: true,
+            cache_dir: Some(scratch("tess-error-truth")),
+            ..Default::default()
+        },
+        timed_frames: 0,
+    };
+    let mut last: Option<u64> = None;
+    for px in [0.5, 2.0] {
+        let scene = shipped(
+            "bricks-plane",
+            &[
+                adaptive.as_slice(),
+                &[
+                    "image.size=[192,192]",
+                    "camera.elevation_deg=30",
+                    &format!("mesh-displacement.max_error_px={px}"),
+                ],
+            ]
+            .concat(),
+        );
+        let a = measure(&r, &scene, &options).unwrap_or_else(|e| panic!("{e}"));
+        let p99 = a.report.screen_error_pixels.p99.unwrap();
+        let tris = a.render.plan.objects[0].triangles;
+        println!("adaptive mesh at {px} px: screen p99 {p99:.3} px, {tris} triangles");
+        assert!(a.report.screen_error_pixels.count > 10_000);
+        assert!(p99 <= px, "p99 {p99} px > {px}");
+        // The GPU clipped the mesh's triangles (and the skirt's 8).
+        assert_eq!(stat(&a.render, "clipping_invocations"), tris + 8);
+        if let Some(l) = last {
+            assert!(
+                tris < l,
+                "{tris} triangles at {px} px, {l} at the tighter one"
+            );
+        }
+        last = Some(tris);
+    }
+    assert_clean(&ctx);
+}

@@ -336,6 +336,32 @@ pub struct PlannedObject {
     pub patches_per_draw: u32,
     /// Its technique has tessellation shaders (the mesh is a patch grid).
     pub tessellated: bool,
+    /// The adaptive dense mesh's cells (`None`: a uniform grid of `density`).
+    pub cell_levels: Option<AdaptiveCells>,
+}
+
+/// An adaptive dense mesh as the plan chose it
+/// ([`crate::scene::mesh::Mesh::adaptive`] builds it from this).
+#[derive(Clone, Debug, Serialize)]
+pub struct AdaptiveCells {
+    /// The patch grid `[nu, nv]` the cells lie on.
+    pub grid: [u32; 2],
+    /// Each cell's level, row-major (`j nu + i`).
+    #[serde(skip)]
+    pub levels: Vec<u32>,
+    /// The screen-error target the levels were chosen for, pixels.
+    pub max_error_px: f64,
+}
+
+impl AdaptiveCells {
+    /// `(level, cells)` by level, ascending.
+    pub fn histogram(&self) -> Vec<(u32, u64)> {
+        let mut h: std::collections::BTreeMap<u32, u64> = Default::default();
+        for l in &self.levels {
+            *h.entry(*l).or_default() += 1;
+        }
+        h.into_iter().collect()
+    }
 }
 
 /// One material instance: its material and reference Jacobian.
@@ -1130,7 +1156,7 @@ impl Builder<'_> {
             let t = pm.tunables.technique();
             let map = pm.height_map.map(|s| s.size());
             let [nu, nv] = tess::base_density(t, &pm.tunables, o, map);
-            let triangles = 2 * nu as u64 * nv as u64;
+            let mut triangles = 2 * nu as u64 * nv as u64;
             if triangles > crate::scene::mesh::MAX_TRIANGLES {
                 return Err(input(format!(
                     "{name}: [{nu}, {nv}] quads ({triangles} triangles) exceed {}; lower the technique's level",
@@ -1147,51 +1173,71 @@ impl Builder<'_> {
                 self.map_checks(&name, o, m, &shape, camera);
             }
             let tessellated = t.stages.tess_control.is_some();
+            // The bound's table and the error mode's view need the height
+            // map's pixels (the one prediction that reads them).
+            let height = || -> Result<crate::surface::HeightMap, RenderError> {
+                match crate::scene::maps::material_height(self.scene, &pm.name, m).map_err(input)? {
+                    Some(h) => Ok(h),
+                    None => crate::surface::HeightMap::from_fn(1, 1, BitDepth::Sixteen, |_, _| 0.0)
+                        .map_err(input),
+                }
+            };
+            let error_view = || {
+                let (lo, hi) = o.surface.uv_bounds();
+                let viewport = glam::DVec2::new(camera.width as f64, camera.height as f64);
+                tess::ErrorView {
+                    uv_bounds: [lo[0] as f32, lo[1] as f32, hi[0] as f32, hi[1] as f32],
+                    px_per_unit: tess::pixels_per_unit(&camera.projection(), viewport, s),
+                    pad: (s * m.height_scale.abs() * m.z0.max(1.0 - m.z0)) as f32,
+                }
+            };
+            let mut cell_levels = None;
+            let mut mesh_size = mesh_bytes([nu, nv]);
+            if let Some(a) = t.adaptive_mesh(&pm.tunables) {
+                let g = {
+                    let texels = pm.tunables.get("patch_texels");
+                    let (w, h) = map.unwrap_or((1, 1));
+                    tess::patch_density(&o.surface, w, h, texels)
+                };
+                let table =
+                    tess::error_table_for(&o.surface, g, &height()?, m).map_err(mesh_error)?;
+                let levels = tess::adaptive_levels(
+                    &table,
+                    &error_view(),
+                    pm.tunables.get(a.max_error_px) as f32,
+                    &o.surface,
+                    &object_model_view(camera, o),
+                );
+                let mesh = Mesh::adaptive(&o.surface, g[0], g[1], &levels).map_err(mesh_error)?;
+                triangles = mesh.triangle_count() as u64;
+                mesh_size = (
+                    (mesh.vertices.len() * Vertex::STRIDE as usize) as u64,
+                    (mesh.indices.len() * 4) as u64,
+                );
+                cell_levels = Some(AdaptiveCells {
+                    grid: g,
+                    levels,
+                    max_error_px: pm.tunables.get(a.max_error_px),
+                });
+            }
             if tessellated {
                 let mesh = Mesh::tessellate(&o.surface, nu, nv).map_err(mesh_error)?;
                 let p = tess::FactorParams::of(&pm.tunables, map.unwrap_or((1, 1)));
                 let mv = object_model_view(camera, o);
-                // The error mode's twin reads the bound the TCS will (the
-                // one prediction that needs the height map's pixels).
                 let table = match pm
                     .derived
                     .iter()
                     .find(|d| matches!(d, PlannedDerived::TessBound { .. }))
                 {
-                    Some(d) => {
-                        let h = crate::scene::maps::material_height(self.scene, &pm.name, m)
-                            .map_err(input)?;
-                        let h = match h {
-                            Some(h) => h,
-                            None => crate::surface::HeightMap::from_fn(
-                                1,
-                                1,
-                                BitDepth::Sixteen,
-                                |_, _| 0.0,
-                            )
-                            .map_err(input)?,
-                        };
-                        tess::error_table(d, &h, m)
-                    }
+                    Some(d) => tess::error_table(d, &height()?, m),
                     None => None,
                 };
-                let view = table.as_ref().map(|t| {
-                    let (lo, hi) = o.surface.uv_bounds();
-                    let viewport = glam::DVec2::new(camera.width as f64, camera.height as f64);
-                    (
-                        t,
-                        tess::ErrorView {
-                            uv_bounds: [lo[0] as f32, lo[1] as f32, hi[0] as f32, hi[1] as f32],
-                            px_per_unit: tess::pixels_per_unit(&camera.projection(), viewport, s),
-                            pad: (s * m.height_scale.abs() * m.z0.max(1.0 - m.z0)) as f32,
-                        },
-                    )
-                });
+                let view = table.as_ref().map(|t| (t, error_view()));
                 self.plan.tessellation.push(tess::predict(
                     &name, &p, &mesh, &mv, camera, max_level, view,
                 ));
             }
-            let (vb, ib) = mesh_bytes([nu, nv]);
+            let (vb, ib) = mesh_size;
             self.upload(format!("{name}-vertices"), UploadKind::Buffer, vb);
             self.upload(format!("{name}-indices"), UploadKind::Buffer, ib);
             let mut draws = vec![DrawMode::Outside];
@@ -1265,13 +1311,14 @@ impl Builder<'_> {
                 material_index: mi,
                 instance,
                 surface: surface_kind(&o.surface).to_string(),
-                density: [nu, nv],
+                density: cell_levels.as_ref().map_or([nu, nv], |c| c.grid),
                 triangles,
                 draws,
                 walls,
                 sides: matches!(o.surface, BaseSurface::Plane { .. }).then_some(o.relief_sides),
                 patches_per_draw: if split { PATCHES_PER_DRAW } else { 0 },
                 tessellated,
+                cell_levels,
             });
         }
         Ok(())
@@ -1713,6 +1760,19 @@ impl Plan {
                 "    {}: {} [{}x{}] = {} triangles, material {}{chord}\n",
                 o.name, o.surface, o.density[0], o.density[1], o.triangles, o.material
             ));
+            if let Some(c) = &o.cell_levels {
+                s.push_str(&format!(
+                    "      adaptive mesh over the {}x{} patch cells for {} px at the scene's camera (levels: {}), shared edges at the finer side's level, fanned on the coarser\n",
+                    c.grid[0],
+                    c.grid[1],
+                    c.max_error_px,
+                    c.histogram()
+                        .iter()
+                        .map(|(l, n)| format!("{l}: {n} cells"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ));
+            }
             if let Some(sides) = o.sides {
                 let skirt = self.materials[o.material_index]
                     .walls

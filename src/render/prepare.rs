@@ -651,7 +651,11 @@ fn prepare_object(
     let [nu, nv] = po.density;
     let start = Instant::now();
     let mesh_error = |e| input(format!("{name}: {e}"));
-    let mesh = Mesh::tessellate(md, nu, nv).map_err(mesh_error)?;
+    let mesh = match &po.cell_levels {
+        Some(c) => Mesh::adaptive(md, c.grid[0], c.grid[1], &c.levels),
+        None => Mesh::tessellate(md, nu, nv),
+    }
+    .map_err(mesh_error)?;
     up.cost(format!("mesh {name}"), start);
     let s = o.transform.scale.unwrap_or(1.0);
     let cull = if po.tessellated {

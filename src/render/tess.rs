@@ -72,18 +72,87 @@ pub fn base_density(
     match t.base_mesh {
         BaseMesh::Scene => crate::render::plan::object_density(o),
         BaseMesh::Patches => patch_density(&o.surface, w, h, texels),
-        BaseMesh::DensePatches { level } => {
+        BaseMesh::DensePatches { level, .. } => {
             let [nu, nv] = patch_density(&o.surface, w, h, texels);
-            // The dense mesh stays within the mesh's triangle budget: on a
-            // pathological base (a plane tiled 1e30 times) the level drops.
-            let budget = crate::scene::mesh::MAX_TRIANGLES as f64 / (2.0 * nu as f64 * nv as f64);
-            let l = tunables
-                .get(level)
-                .max(1.0)
-                .min(budget.sqrt().floor().max(1.0)) as u32;
+            // The adaptive mesh's upper bound: every cell at the finest level.
+            let l = if t.adaptive_mesh(tunables).is_some() {
+                adaptive_cap([nu, nv])
+            } else {
+                (tunables.get(level).max(1.0) as u32).min(dense_cap([nu, nv]))
+            };
             [nu.saturating_mul(l), nv.saturating_mul(l)]
         }
     }
+}
+
+/// The most quads a side a dense mesh's cells get on a `grid`: within the
+/// mesh's triangle budget (on a pathological base, a plane tiled 1e30
+/// times, the level drops).
+fn dense_cap(grid: [u32; 2]) -> u32 {
+    let budget = crate::scene::mesh::MAX_TRIANGLES as f64 / (2.0 * grid[0] as f64 * grid[1] as f64);
+    budget.sqrt().floor().max(1.0) as u32
+}
+
+/// The finest level the adaptive mesh gives a cell of `grid`: the largest
+/// power of two within [`dense_cap`], at most
+/// [`crate::scene::mesh::ADAPTIVE_MAX_LEVEL`].
+pub fn adaptive_cap(grid: [u32; 2]) -> u32 {
+    let cap = dense_cap(grid).min(crate::scene::mesh::ADAPTIVE_MAX_LEVEL);
+    1 << cap.max(1).ilog2()
+}
+
+/// The adaptive dense mesh's level of each cell of the `grid` patch grid
+/// (row-major, `j nu + i`): the smallest power of two whose bound (the
+/// cell's interior, its four sides and its diagonal, from `table`) projects
+/// within `max_error_px` at the cell's nearest corner (less the
+/// displacement's reach toward the eye), as the TCS's error mode picks a
+/// patch's inner level; at most [`adaptive_cap`].
+pub fn adaptive_levels(
+    table: &ErrorTable,
+    view: &ErrorView,
+    max_error_px: f32,
+    surface: &BaseSurface,
+    model_view: &DMat4,
+) -> Vec<u32> {
+    use crate::surface::tess_bound::{ALONG_U, ALONG_V, DIAGONAL};
+    let g = &table.grid;
+    let (nu, nv) = (g.nu, g.nv);
+    let cap = adaptive_cap([nu, nv]);
+    let depth = |i: u32, j: u32| {
+        let uv = DVec2::new(
+            g.lo[0] + (g.hi[0] - g.lo[0]) * i as f64 / nu as f64,
+            g.lo[1] + (g.hi[1] - g.lo[1]) * j as f64 / nv as f64,
+        );
+        -(model_view.transform_point3(surface.eval(uv).p).z) as f32
+    };
+    let row = nu as usize + 1;
+    let depths: Vec<f32> = (0..=nv)
+        .flat_map(|j| (0..=nu).map(move |i| (i, j)))
+        .map(|(i, j)| depth(i, j))
+        .collect();
+    let mut out = Vec::with_capacity(nu as usize * nv as usize);
+    for j in 0..nv {
+        for i in 0..nu {
+            let d = [(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)]
+                .map(|(a, b)| depths[b as usize * row + a as usize])
+                .into_iter()
+                .fold(f32::INFINITY, f32::min);
+            let (ci, cj) = (i as i64, j as i64);
+            let need = [
+                ([ci, cj], INTERIOR),
+                ([ci, cj], ALONG_U),
+                ([ci, cj + 1], ALONG_U),
+                ([ci, cj], ALONG_V),
+                ([ci + 1, cj], ALONG_V),
+                ([ci, cj], DIAGONAL),
+            ]
+            .into_iter()
+            .map(|(cell, c)| error_level(table, view, max_error_px, cell, c, d))
+            .fold(1.0f32, f32::max);
+            out.push((need as u32).clamp(1, cap));
+        }
+    }
+    out
 }
 
 /// `s max|dh/du|`, `s max|dh/dv|` (world units per uv): the steepest the
@@ -180,6 +249,38 @@ pub fn error_table(d: &PlannedDerived, map: &HeightMap, m: &MaterialDesc) -> Opt
     else {
         return None;
     };
+    Some(build_table(surface, *grid, chord, *texture, map, m))
+}
+
+/// The table for `surface`'s `grid` patch grid without a derived map (the
+/// adaptive dense mesh reads it on the CPU only).
+pub fn error_table_for(
+    surface: &BaseSurface,
+    grid: [u32; 2],
+    map: &HeightMap,
+    m: &MaterialDesc,
+) -> Result<ErrorTable, MeshError> {
+    let chord = level_chords(surface, grid[0], grid[1])?;
+    Ok(build_table(
+        surface,
+        grid,
+        &chord,
+        bound_texture_size(grid),
+        map,
+        m,
+    ))
+}
+
+fn build_table(
+    surface: &BaseSurface,
+    grid: [u32; 2],
+    chord: &[f64; LEVELS],
+    texture: [u32; 2],
+    map: &HeightMap,
+    m: &MaterialDesc,
+) -> ErrorTable {
+    let grid = &grid;
+    let texture = &texture;
     let g = patch_grid(surface, *grid);
     // The plan's twin and prepare both ask for the table: the second finds
     // it in a small per-process memory cache keyed by everything it reads.
@@ -202,7 +303,7 @@ pub fn error_table(d: &PlannedDerived, map: &HeightMap, m: &MaterialDesc) -> Opt
         .iter()
         .find(|(k, _)| *k == key)
     {
-        return Some(t.clone());
+        return t.clone();
     }
     let b = TessBound::build(map, m.address, &g);
     let layer = (grid[0] as usize + 1) * (grid[1] as usize + 1);
@@ -224,7 +325,7 @@ pub fn error_table(d: &PlannedDerived, map: &HeightMap, m: &MaterialDesc) -> Opt
         cache.remove(0);
     }
     cache.push((key, table.clone()));
-    Some(table)
+    table
 }
 
 impl ErrorTable {

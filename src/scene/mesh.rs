@@ -43,6 +43,8 @@ use super::surface::{BaseSurface, SurfaceError, SurfacePoint};
 pub const MAX_QUADS_PER_SIDE: u32 = 4096;
 /// Most triangles in one mesh (16 Mi), well past any shipped scene.
 pub const MAX_TRIANGLES: u64 = 1 << 24;
+/// The finest level [`Mesh::adaptive`] cuts a cell into (a power of two).
+pub const ADAPTIVE_MAX_LEVEL: u32 = 64;
 /// The v offset from a sphere pole at which the pole vertices' frame is taken.
 pub const POLE_FRAME_DV: f64 = 1e-4;
 
@@ -118,6 +120,15 @@ pub enum MeshError {
         min_u: u32,
         /// The fewest quads along v the surface needs.
         min_v: u32,
+    },
+    /// [`Mesh::adaptive`]'s levels: one power of two up to
+    /// [`ADAPTIVE_MAX_LEVEL`] per cell.
+    #[error("{got} cell levels for {cells} cells; each must be a power of two up to 64")]
+    BadLevels {
+        /// Cells of the grid.
+        cells: u64,
+        /// Levels given.
+        got: u64,
     },
     /// More than [`MAX_QUADS_PER_SIDE`] or [`MAX_TRIANGLES`].
     #[error(
@@ -296,6 +307,170 @@ impl Mesh {
         Ok(Mesh { vertices, indices })
     }
 
+    /// The `nu x nv` grid with cell `(i, j)` cut into `levels[j nu + i]`
+    /// quads a side (each a power of two up to [`ADAPTIVE_MAX_LEVEL`]),
+    /// crack-free where neighbours differ: a shared edge is cut at the finer
+    /// of its two cells' levels, and a triangle of the coarser cell lying on
+    /// that edge is replaced by a fan from its centroid over its corners and
+    /// the edge's extra points, so no vertex sits on another triangle's edge
+    /// (no T-junction). Every lattice point is one vertex, found from its
+    /// integer position on the finest lattice (`ADAPTIVE_MAX_LEVEL` points
+    /// per cell side), so both sides of an edge index the same vertex.
+    /// Seams, poles and winding as [`Mesh::tessellate`].
+    pub fn adaptive(
+        surface: &BaseSurface,
+        nu: u32,
+        nv: u32,
+        levels: &[u32],
+    ) -> Result<Mesh, MeshError> {
+        let grid = Grid::new(surface, nu, nv)?;
+        const F: u32 = ADAPTIVE_MAX_LEVEL;
+        let n = nu as usize * nv as usize;
+        if levels.len() != n
+            || levels
+                .iter()
+                .any(|l| !l.is_power_of_two() || *l > ADAPTIVE_MAX_LEVEL)
+        {
+            return Err(MeshError::BadLevels {
+                cells: n as u64,
+                got: levels.len() as u64,
+            });
+        }
+        let level = |i: i64, j: i64| -> Option<u32> {
+            let i = if surface.closed_u() {
+                i.rem_euclid(nu as i64)
+            } else {
+                i
+            };
+            let j = if surface.closed_v() {
+                j.rem_euclid(nv as i64)
+            } else {
+                j
+            };
+            (i >= 0 && j >= 0 && i < nu as i64 && j < nv as i64)
+                .then(|| levels[j as usize * nu as usize + i as usize])
+        };
+        let mut triangles = 0u64;
+        for j in 0..nv as i64 {
+            for i in 0..nu as i64 {
+                let l = u64::from(level(i, j).unwrap_or(1));
+                triangles += 2 * l * l + 8 * u64::from(F);
+            }
+        }
+        if triangles > MAX_TRIANGLES {
+            return Err(MeshError::TooDense {
+                nu: nu * F,
+                nv: nv * F,
+                triangles,
+            });
+        }
+        let fine = (u64::from(nu) * u64::from(F), u64::from(nv) * u64::from(F));
+        let lattice_uv = |x: u32, y: u32| {
+            let f = DVec2::new(x as f64 / fine.0 as f64, y as f64 / fine.1 as f64);
+            grid.lo + (grid.hi - grid.lo) * f
+        };
+        let mut index: std::collections::HashMap<(u32, u32), u32> =
+            std::collections::HashMap::new();
+        let mut vertices: Vec<Vertex> = Vec::new();
+        let mut at = |x: u32, y: u32, vertices: &mut Vec<Vertex>| -> u32 {
+            *index.entry((x, y)).or_insert_with(|| {
+                let uv = lattice_uv(x, y);
+                let mut canonical = uv;
+                if u64::from(x) == fine.0 && surface.closed_u() {
+                    canonical.x = grid.lo.x;
+                }
+                if u64::from(y) == fine.1 && surface.closed_v() {
+                    canonical.y = grid.lo.y;
+                }
+                let p = surface.eval(canonical);
+                let pole = matches!(surface, BaseSurface::Sphere { .. })
+                    && (y == 0 || u64::from(y) == fine.1);
+                let frame = if pole {
+                    let v = canonical.y.clamp(POLE_FRAME_DV, 1.0 - POLE_FRAME_DV);
+                    surface.eval(DVec2::new(canonical.x, v))
+                } else {
+                    p
+                };
+                vertices.push(vertex(p.p, p.n, &frame, uv));
+                (vertices.len() - 1) as u32
+            })
+        };
+        let ccw = surface.handedness() > 0.0;
+        let mut indices = Vec::new();
+        for j in 0..nv as i64 {
+            for i in 0..nu as i64 {
+                let l = level(i, j).unwrap_or(1);
+                let step = F / l;
+                // Each side's cut: the finer of this cell's and the neighbour's.
+                let side = |di: i64, dj: i64| level(i + di, j + dj).map_or(l, |o| o.max(l));
+                let (bottom, top, left, right) = (side(0, -1), side(0, 1), side(-1, 0), side(1, 0));
+                let (x0, y0) = (i as u32 * F, j as u32 * F);
+                for b in 0..l {
+                    for a in 0..l {
+                        let c = |da: u32, db: u32| (x0 + (a + da) * step, y0 + (b + db) * step);
+                        let (p00, p10, p11, p01) = (c(0, 0), c(1, 0), c(1, 1), c(0, 1));
+                        let tris = if ccw {
+                            [[p00, p10, p11], [p00, p11, p01]]
+                        } else {
+                            [[p00, p11, p10], [p00, p01, p11]]
+                        };
+                        for t in tris {
+                            // The lattice points along each edge, on a cell side cut finer.
+                            let cut = |p: (u32, u32), q: (u32, u32)| -> u32 {
+                                if p.1 == q.1 && p.1 == y0 {
+                                    bottom
+                                } else if p.1 == q.1 && p.1 == y0 + F {
+                                    top
+                                } else if p.0 == q.0 && p.0 == x0 {
+                                    left
+                                } else if p.0 == q.0 && p.0 == x0 + F {
+                                    right
+                                } else {
+                                    l
+                                }
+                            };
+                            let mut ring: Vec<(u32, u32)> = Vec::with_capacity(3);
+                            let mut split = false;
+                            for e in 0..3 {
+                                let (p, q) = (t[e], t[(e + 1) % 3]);
+                                ring.push(p);
+                                let k = cut(p, q) / l;
+                                if k > 1 {
+                                    split = true;
+                                    for s in 1..k {
+                                        let lerp = |a: u32, b: u32| {
+                                            (a as i64 + (b as i64 - a as i64) * s as i64 / k as i64)
+                                                as u32
+                                        };
+                                        ring.push((lerp(p.0, q.0), lerp(p.1, q.1)));
+                                    }
+                                }
+                            }
+                            let ids: Vec<u32> =
+                                ring.iter().map(|&(x, y)| at(x, y, &mut vertices)).collect();
+                            if !split {
+                                indices.extend(ids);
+                                continue;
+                            }
+                            // A fan from the centroid: a vertex of its own.
+                            let uv = (lattice_uv(t[0].0, t[0].1)
+                                + lattice_uv(t[1].0, t[1].1)
+                                + lattice_uv(t[2].0, t[2].1))
+                                / 3.0;
+                            let p = surface.eval(uv);
+                            vertices.push(vertex(p.p, p.n, &p, uv));
+                            let centre = (vertices.len() - 1) as u32;
+                            for e in 0..ids.len() {
+                                indices.extend([ids[e], ids[(e + 1) % ids.len()], centre]);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        Ok(Mesh { vertices, indices })
+    }
+
     /// Number of triangles (`indices.len() / 3`), degenerate pole ones included.
     pub fn triangle_count(&self) -> usize {
         self.indices.len() / 3
@@ -383,6 +558,68 @@ pub fn chord_error(surface: &BaseSurface, nu: u32, nv: u32) -> Result<ChordError
 
 #[cfg(test)]
 mod tests {
+    /// Every edge of an adaptive mesh with mixed levels is shared by exactly
+    /// two triangles in opposite directions (by bit-identical positions, so
+    /// a closed surface's seam counts as shared), except the plane's outer
+    /// boundary: no T-junction, no crack.
+    #[test]
+    fn adaptive_meshes_have_no_t_junctions() {
+        let cases = [
+            (
+                BaseSurface::Plane {
+                    size: [2.0, 2.0],
+                    tile: [1.0, 1.0],
+                    mirror_u: false,
+                    mirror_v: true,
+                },
+                5u32,
+                4u32,
+            ),
+            (
+                BaseSurface::Torus {
+                    major_radius: 0.9,
+                    minor_radius: 0.35,
+                },
+                6,
+                4,
+            ),
+        ];
+        for (surface, nu, nv) in cases.clone() {
+            let levels: Vec<u32> = (0..nu * nv).map(|c| 1 << ((c * 7 + c / 3) % 6)).collect();
+            let m = Mesh::adaptive(&surface, nu, nv, &levels).unwrap();
+            let key = |i: u32| m.vertices[i as usize].position.map(f32::to_bits);
+            let mut edges: std::collections::HashMap<_, i32> = Default::default();
+            for t in m.indices.chunks_exact(3) {
+                for e in 0..3 {
+                    let (a, b) = (key(t[e]), key(t[(e + 1) % 3]));
+                    assert_ne!(a, b, "degenerate edge");
+                    // +1 one way, -1 the other: a shared edge sums to 0.
+                    let (k, d) = if a < b { ((a, b), 1) } else { ((b, a), -1) };
+                    *edges.entry(k).or_default() += d;
+                }
+            }
+            let open: Vec<_> = edges.iter().filter(|(_, d)| **d != 0).collect();
+            let on_rim = |p: [u32; 3]| {
+                let [x, _, z] = p.map(f32::from_bits);
+                (x.abs() - 1.0).abs() < 1e-6 || (z.abs() - 1.0).abs() < 1e-6
+            };
+            match surface {
+                BaseSurface::Plane { .. } => assert!(
+                    open.iter()
+                        .all(|((a, b), d)| d.abs() == 1 && on_rim(*a) && on_rim(*b)),
+                    "an open edge inside the plane"
+                ),
+                _ => assert!(open.is_empty(), "{} open edges on the torus", open.len()),
+            }
+            // Finer cells hold more triangles than a uniform grid of the coarsest.
+            assert!(m.triangle_count() > 2 * (nu * nv) as usize);
+        }
+        assert!(matches!(
+            Mesh::adaptive(&cases[0].0, 5, 4, &[3; 20]),
+            Err(MeshError::BadLevels { .. })
+        ));
+    }
+
     use super::*;
 
     fn surfaces() -> Vec<BaseSurface> {

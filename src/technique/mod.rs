@@ -130,7 +130,23 @@ pub enum BaseMesh {
     DensePatches {
         /// Name of the integer tunable holding the per-cell subdivision level.
         level: &'static str,
+        /// Where a choice tunable asks for it, levels chosen per cell by the
+        /// error bound instead (`None`: always `level`).
+        adaptive: Option<AdaptiveMesh>,
     },
+}
+
+/// A dense mesh whose cells are refined by the tessellation error bound
+/// ([`crate::surface::tess_bound`]) projected through the scene's camera,
+/// crack-free ([`crate::scene::mesh::Mesh::adaptive`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct AdaptiveMesh {
+    /// The choice tunable that switches it on.
+    pub param: &'static str,
+    /// The option (one of its words) that does.
+    pub option: &'static str,
+    /// The float tunable holding the screen-error target, pixels.
+    pub max_error_px: &'static str,
 }
 
 /// One tunable, set as `[materials.M.params.TECHNIQUE] name = value` or
@@ -384,6 +400,27 @@ impl TechniqueInfo {
             }
         }
         v
+    }
+
+    /// Whether the choice tunable `param` resolves to `option`.
+    pub fn chose(&self, tunables: &ResolvedTunables, param: &str, option: &str) -> bool {
+        let Some(ParamKind::Choice { options }) = self.param(param).map(|p| p.kind) else {
+            return false;
+        };
+        options
+            .iter()
+            .position(|o| *o == option)
+            .is_some_and(|i| tunables.get(param) == i as f64)
+    }
+
+    /// The adaptive dense mesh's settings when these tunables ask for it.
+    pub fn adaptive_mesh(&self, tunables: &ResolvedTunables) -> Option<AdaptiveMesh> {
+        match self.base_mesh {
+            BaseMesh::DensePatches {
+                adaptive: Some(a), ..
+            } if self.chose(tunables, a.param, a.option) => Some(a),
+            _ => None,
+        }
     }
 
     /// Whether the technique consumes `map`.
