@@ -507,14 +507,38 @@ pub fn summary(line: &Line) -> String {
                 .join(", ")
         );
     }
-    for (c, f) in line.crossings() {
+    let crossings: Vec<String> = line
+        .crossings()
+        .iter()
+        .map(|(c, f)| format!("about {c:.0} px ({} cheaper above)", f.word()))
+        .collect();
+    if !crossings.is_empty() {
         s.push_str(&format!(
-            "; the families cross at about {c:.0} px ({} cheaper above)",
-            f.word()
+            "; the cheaper family changes at {}",
+            crossings.join(" and ")
+        ));
+    }
+    let ties: Vec<String> = line
+        .points
+        .iter()
+        .filter(|q| match (&q.best[0], &q.best[1]) {
+            (Some(d), Some(p)) if p.cost > 0.0 => (d.cost / p.cost - 1.0).abs() <= TIE,
+            _ => false,
+        })
+        .map(|q| q.view.coverage.to_string())
+        .collect();
+    if !ties.is_empty() {
+        s.push_str(&format!(
+            "; within {:.0} % of each other (a tie on a shared machine) at {} px",
+            TIE * 100.0,
+            ties.join(", ")
         ));
     }
     s
 }
+
+/// Costs this close (relative) are reported as a tie beside the winner.
+pub const TIE: f64 = 0.1;
 
 /// `crossover.md`: per scene and budget, the table of each family's
 /// cheapest configuration meeting the budget at each coverage, the
@@ -611,10 +635,10 @@ Measured by the `[crossover]` study (crossover.md): per scene, budget and covera
         .filter(|s| s.curved)
         .map(|s| s.name.as_str())
         .collect();
-    // (displacement wins, cells where some family met the budget).
+    // (displacement wins, cells where some family met the budget, cells
+    // where per-pixel met it).
     let share = |on_curved: bool| {
-        let mut d = 0;
-        let mut n = 0;
+        let (mut d, mut n, mut p) = (0, 0, 0);
         for l in all
             .iter()
             .filter(|l| curved.contains(&l.scene.as_str()) == on_curved)
@@ -623,16 +647,17 @@ Measured by the `[crossover]` study (crossover.md): per scene, budget and covera
                 n += 1;
                 d += usize::from(w == Family::Displacement);
             }
+            p += l.points.iter().filter(|q| q.best[1].is_some()).count();
         }
-        (d, n)
+        (d, n, p)
     };
-    let ((dc, nc), (dp, np)) = (share(true), share(false));
+    let ((dc, nc, pc), (dp, np, _)) = (share(true), share(false));
     let smooth = if nc == 0 || np == 0 {
         format!("not measured: needs cells met on a curved base ({nc}) and on a plane ({np})")
     } else {
         let (fc, fp) = (dc as f64 / nc as f64, dp as f64 / np as f64);
         format!(
-            "**{}.** Displacement is the cheaper way to meet the budget in {dc} of {nc} cells on the curved bases ({}) against {dp} of {np} on the planes; confirmed when its share on the curved bases is the smaller",
+            "**{}.** Displacement is the cheaper way to meet the budget in {dc} of {nc} cells on the curved bases ({}) against {dp} of {np} on the planes{}; confirmed when displacement's share on the curved bases is the smaller",
             if fc < fp {
                 "Confirmed"
             } else if fc > fp {
@@ -640,7 +665,12 @@ Measured by the `[crossover]` study (crossover.md): per scene, budget and covera
             } else {
                 "Mixed"
             },
-            curved.join(", ")
+            curved.join(", "),
+            if pc == 0 {
+                " (per-pixel met the budget in none of the curved bases' cells: a per-pixel technique keeps the base's silhouette, so more than 1 % of the covered pixels disagree with the truth on hit or miss)".to_string()
+            } else {
+                format!(" (per-pixel met the budget in {pc} of the curved bases' cells)")
+            }
         )
     };
     s.push_str(&format!("\n*Poor for smooth surfaces.* {smooth}.\n"));
