@@ -3,13 +3,15 @@
 #   lavapipe (mesa-vulkan-drivers), the Vulkan loader, validation layers and
 #   tools; Debian's static shaderc, glslang and SPIRV-Tools archives (see
 #   build.rs: the 20-second shaderc route); glslc for checking shaders by hand;
-#   fontconfig headers and DejaVu fonts for the benchmark's plots.
+#   fontconfig headers and DejaVu fonts for the benchmark's plots; Xvfb and
+#   the X11 keymap library winit loads, for the viewer's tests (tests/viewer.rs).
 set -euo pipefail
 
 packages=(
   mesa-vulkan-drivers libvulkan1 vulkan-validationlayers vulkan-tools
   libshaderc-dev glslang-dev spirv-tools glslc
   pkg-config libfontconfig1-dev fonts-dejavu-core
+  xvfb libxkbcommon-x11-0
 )
 
 say() { echo "setup: $*"; }

@@ -81,6 +81,8 @@ pub mod selftest;
 pub mod shader;
 pub mod surface;
 pub mod technique;
+#[cfg(feature = "viewer")]
+pub mod viewer;
 
 // The versions a host must match, re-exported.
 pub use ash;

@@ -46,6 +46,25 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// A window on a scene (X11): orbit, switch techniques, measure (README "Viewer").
+    View {
+        scene: PathBuf,
+        /// Override every material's technique.
+        #[arg(long)]
+        technique: Option<String>,
+        /// Window size, WxH (overrides image.size).
+        #[arg(long, value_parser = parse_size)]
+        size: Option<(u32, u32)>,
+        /// Override a scene key: KEY=VALUE (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Replay timed input events from this file (one a line).
+        #[arg(long)]
+        script: Option<PathBuf>,
+        /// Folder for screenshots.
+        #[arg(long, default_value = "out/viewer")]
+        out: PathBuf,
+    },
     /// Render a scene to a PNG.
     Render {
         scene: PathBuf,
@@ -342,6 +361,18 @@ fn load_scene(
     size: &Option<(u32, u32)>,
     set: &[String],
 ) -> anyhow::Result<asperity::scene::desc::LoadedScene> {
+    let overrides = cli_overrides(path, technique, size, set)?;
+    asperity::scene::desc::SceneDesc::load(path, &overrides, &asperity::technique::Catalog)
+        .map_err(user)
+}
+
+/// The overrides `--technique`, `--size` and `--set` make, checked.
+fn cli_overrides(
+    path: &std::path::Path,
+    technique: &Option<String>,
+    size: &Option<(u32, u32)>,
+    set: &[String],
+) -> anyhow::Result<Vec<String>> {
     use asperity::scene::desc::MAX_IMAGE_SIDE;
     let mut overrides = Vec::new();
     if let Some(t) = technique {
@@ -364,8 +395,7 @@ fn load_scene(
         overrides.push(format!("image.size=[{w},{h}]"));
     }
     overrides.extend(set.iter().cloned());
-    asperity::scene::desc::SceneDesc::load(path, &overrides, &asperity::technique::Catalog)
-        .map_err(user)
+    Ok(overrides)
 }
 
 fn truth_options(shadows: bool, exact_normals: bool, no_cache: bool) -> TruthOptions {
@@ -482,6 +512,57 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         }
     }
     match &cli.command {
+        Command::View {
+            scene,
+            technique,
+            size,
+            set,
+            script,
+            out,
+        } => {
+            let overrides = cli_overrides(scene, technique, size, set)?;
+            let script = match script {
+                Some(p) => Some(asperity::viewer::script::Script::load(p).map_err(user)?),
+                None => None,
+            };
+            let shaders = shader_cache_on(cli).then(asperity::shader::default_cache_dir);
+            let summary = asperity::viewer::run(
+                asperity::viewer::ViewerOptions {
+                    scene: scene.clone(),
+                    overrides,
+                    script,
+                    out_dir: out.clone(),
+                    validation: cli.validation,
+                    adapter: cli.adapter.clone(),
+                    shader_cache: shaders,
+                    vdm_cache: Some(asperity::surface::vdm::default_cache_dir()),
+                    cone_cache: Some(asperity::surface::cone_map::default_cache_dir()),
+                    truth_cache: Some(asperity::io::default_cache_dir()),
+                },
+                &mut |e| match e {
+                    asperity::viewer::ViewerEvent::Screenshot(p) => {
+                        println!("screenshot: {}", p.display())
+                    }
+                    asperity::viewer::ViewerEvent::Note(n) => eprintln!("view: {n}"),
+                },
+            )
+            .map_err(user)?;
+            println!(
+                "view: {} frames, median GPU {} ms over the last 30",
+                summary.frames,
+                summary
+                    .median_gpu_ms
+                    .map_or("-".to_string(), |m| format!("{m:.3}"))
+            );
+            if summary.validation.errors > 0 {
+                anyhow::bail!(
+                    "{} validation error(s):\n{}",
+                    summary.validation.errors,
+                    summary.validation.messages.join("\n")
+                );
+            }
+            Ok(())
+        }
         Command::Cache { command } => {
             for dir in cache_dirs() {
                 let u = match command {

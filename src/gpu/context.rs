@@ -28,6 +28,12 @@ pub struct ContextDesc {
     /// [`RequiredFeatures::ALL`]). [`RequiredFeatures::BASE`] is always
     /// enabled; a scene needing more is refused at prepare, by feature.
     pub features: Option<RequiredFeatures>,
+    /// Instance extensions to enable besides asperity's own (a window's
+    /// surface extensions, `ash_window::enumerate_required_extensions`).
+    pub instance_extensions: Vec<&'static CStr>,
+    /// Device extensions to enable besides [`REQUIRED_DEVICE_EXTENSIONS`]
+    /// (`VK_KHR_swapchain` for a window).
+    pub device_extensions: Vec<&'static CStr>,
 }
 
 /// Device features asperity can use. [`RequiredFeatures::BASE`] is needed
@@ -485,6 +491,7 @@ impl Context {
             layers.push(VALIDATION_LAYER.as_ptr());
             extensions.push(ash::ext::debug_utils::NAME.as_ptr());
         }
+        extensions.extend(desc.instance_extensions.iter().map(|e| e.as_ptr()));
         let app = vk::ApplicationInfo::default()
             .application_name(c"asperity")
             .engine_name(c"asperity")
@@ -565,6 +572,7 @@ impl Context {
             .maintenance4(true);
         let ext_names: Vec<*const c_char> = REQUIRED_DEVICE_EXTENSIONS
             .iter()
+            .chain(&desc.device_extensions)
             .map(|e| e.as_ptr())
             .collect();
         let device_info = vk::DeviceCreateInfo::default()

@@ -123,6 +123,16 @@ pub struct HostScene {
     prepared: Prepared,
 }
 
+/// The renderer's diagnostic variants a host frame may draw (both off by
+/// default): what `render --wireframe` and `--flag-back-faces` draw.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct HostDiagnostics {
+    /// Overlay every drawn triangle's edges (needs `fillModeNonSolid`).
+    pub wireframe: bool,
+    /// Cull nothing and paint back faces magenta.
+    pub flag_back_faces: bool,
+}
+
 impl Renderer {
     /// Plans and prepares `scene` for the host's `target`: pipelines for its
     /// formats and sample count, and `target.frames_in_flight` sets of
@@ -134,9 +144,22 @@ impl Renderer {
         scene: &LoadedScene,
         target: &HostTarget,
     ) -> Result<(HostScene, RenderReport), RenderError> {
+        self.prepare_for_host_with(scene, target, HostDiagnostics::default())
+    }
+
+    /// [`Renderer::prepare_for_host`] with the wireframe overlay or the
+    /// back-face flag (a viewer's toggles).
+    pub fn prepare_for_host_with(
+        &self,
+        scene: &LoadedScene,
+        target: &HostTarget,
+        diagnostics: HostDiagnostics,
+    ) -> Result<(HostScene, RenderReport), RenderError> {
         let options = RenderOptions {
             target: target.formats()?,
             frames_in_flight: target.frames_in_flight,
+            wireframe: diagnostics.wireframe,
+            flag_back_faces: diagnostics.flag_back_faces,
             ..RenderOptions::default()
         };
         if target.frames_in_flight == 0 {

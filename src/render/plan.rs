@@ -1455,9 +1455,9 @@ impl Plan {
                 format!("{width}x{height}: this device allows at most {max} on a side"),
             )));
         }
-        if options.target.is_host() && (options.analysis || options.flag_back_faces) {
+        if options.target.is_host() && options.analysis {
             return Err(input(
-                "the analysis targets and the back-face flag belong to the offscreen path; a host frame records colour and depth only",
+                "the analysis targets belong to the offscreen path; a host frame records colour and depth only",
             ));
         }
         let frames_in_flight = options.frames_in_flight.max(1);

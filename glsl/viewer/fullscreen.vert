@@ -1,0 +1,8 @@
+// The viewer's full-screen triangle (no vertex buffer): vertices 0, 1, 2
+// cover clip space; the fragment stages work from gl_FragCoord.
+#version 450
+
+void main() {
+    vec2 p = vec2((gl_VertexIndex << 1) & 2, gl_VertexIndex & 2);
+    gl_Position = vec4(p * 2.0 - 1.0, 0.0, 1.0);
+}

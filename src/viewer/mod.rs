@@ -1,0 +1,985 @@
+//! `asperity view`: a window on a scene, through the host path.
+//!
+//! The viewer is a host engine of asperity's own: it owns a window (winit,
+//! X11), a context created with the window's surface extensions and
+//! `VK_KHR_swapchain`, and a [`present::Presenter`] (swapchain, frames in
+//! flight). Each frame it records asperity's draws with
+//! [`crate::render::host::HostScene::record`] inside its own dynamic
+//! rendering on the acquired swapchain image — the same record phase an
+//! engine uses — then its overlay in a second pass. A scene the keys
+//! change is planned and prepared again with
+//! [`crate::render::renderer::Renderer::prepare_for_host_with`]; the old
+//! one is handed to [`crate::render::host::Retired`] with the last frame
+//! that recorded it and dropped once that frame's fence has been waited on.
+//!
+//! Threads: the window, the device's queue and every draw live on the
+//! caller's thread (winit's event loop). The error measurement
+//! ([`measure`]) runs on a worker thread with its own context.
+//!
+//! Nothing here prints: screenshots and notes reach the caller through
+//! [`ViewerEvent`]s; diagnostics go to `log`.
+
+pub mod controls;
+mod font;
+pub mod measure;
+pub mod overlay;
+pub mod present;
+pub mod script;
+
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::time::{Duration, Instant, SystemTime};
+
+use ash::vk;
+use raw_window_handle::{HasDisplayHandle, HasWindowHandle};
+use winit::application::ApplicationHandler;
+use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
+use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
+use winit::keyboard::{Key as WinitKey, NamedKey};
+use winit::window::{Window, WindowId};
+
+use crate::error::UserFault;
+use crate::gpu::{Context, ContextDesc, GpuError, ValidationReport};
+use crate::render::host::{FrameInputs, HostDiagnostics, HostScene, HostTarget, Retired, Viewport};
+use crate::render::renderer::{RenderError, Renderer};
+use crate::scene::desc::{LoadedScene, SceneDesc};
+use crate::shader::ShaderCompiler;
+use controls::{Key, Orbit, Settings};
+use present::{DEPTH_FORMAT, FRAMES_IN_FLIGHT, FrameWork, Presenter};
+use script::{Button, Event, Script};
+
+/// Why the viewer stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum ViewerError {
+    /// A bad scene, script or flag (exit code 2).
+    #[error("{0}")]
+    Input(String),
+    /// The window system: no display, no surface, no presentable format.
+    #[error("window: {0}")]
+    Window(String),
+    /// The device was lost in this call; the viewer stops.
+    #[error("the Vulkan device was lost ({0} returned VK_ERROR_DEVICE_LOST); the viewer stops")]
+    DeviceLost(&'static str),
+    /// Any other Vulkan or allocation failure.
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    /// A render failure that is not the user's.
+    #[error(transparent)]
+    Render(RenderError),
+}
+
+impl From<RenderError> for ViewerError {
+    fn from(e: RenderError) -> ViewerError {
+        match e {
+            RenderError::Input(s) => ViewerError::Input(s),
+            RenderError::Gpu(GpuError::DeviceLost { call, .. }) => ViewerError::DeviceLost(call),
+            RenderError::Gpu(g) => ViewerError::Gpu(g),
+            other => ViewerError::Render(other),
+        }
+    }
+}
+
+impl UserFault for ViewerError {
+    fn is_user_error(&self) -> bool {
+        matches!(self, ViewerError::Input(_))
+    }
+}
+
+/// How to run the viewer.
+#[derive(Clone, Debug, Default)]
+pub struct ViewerOptions {
+    /// The scene file (reloaded when it changes on disk).
+    pub scene: PathBuf,
+    /// Scene overrides, applied first on every load (`--set`, `--technique`, `--size`).
+    pub overrides: Vec<String>,
+    /// Replayed input events (`--script`).
+    pub script: Option<Script>,
+    /// Where screenshots are written.
+    pub out_dir: PathBuf,
+    /// The validation layer on, its messages counted.
+    pub validation: bool,
+    /// A device-name filter, as `ContextDesc::adapter`.
+    pub adapter: Option<String>,
+    /// The renderer's disk caches: shaders and pipelines, VDM tables, cone maps.
+    pub shader_cache: Option<PathBuf>,
+    /// VDM tables' disk cache.
+    pub vdm_cache: Option<PathBuf>,
+    /// Cone maps' disk cache.
+    pub cone_cache: Option<PathBuf>,
+    /// The ground truth's disk cache (the error measurement).
+    pub truth_cache: Option<PathBuf>,
+}
+
+/// What the viewer tells its caller as it runs.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ViewerEvent {
+    /// A screenshot was written here.
+    Screenshot(PathBuf),
+    /// A one-line note (a skipped technique, a refused reload, a measurement).
+    Note(String),
+}
+
+/// What a finished session did.
+#[derive(Clone, Debug, Default)]
+pub struct ViewerSummary {
+    /// Frames presented.
+    pub frames: u64,
+    /// Median GPU ms of the scene's draws over the last 30 frames.
+    pub median_gpu_ms: Option<f64>,
+    /// What the validation layer said on the viewer's and the worker's contexts.
+    pub validation: ValidationReport,
+}
+
+/// Runs the viewer until the window closes or the script quits.
+pub fn run(
+    options: ViewerOptions,
+    on_event: &mut dyn FnMut(&ViewerEvent),
+) -> Result<ViewerSummary, ViewerError> {
+    // Refuse a bad scene before any window opens.
+    let settings = Settings {
+        base: options.overrides.clone(),
+        ..Settings::default()
+    };
+    let scene = load(&options, &settings)?;
+    std::fs::create_dir_all(&options.out_dir).map_err(|e| {
+        ViewerError::Input(format!(
+            "{}: cannot create the screenshot folder: {e}",
+            options.out_dir.display()
+        ))
+    })?;
+    let event_loop = EventLoop::new().map_err(|e| {
+        ViewerError::Window(format!(
+            "cannot open the X11 display (DISPLAY={}): {e}",
+            std::env::var("DISPLAY").unwrap_or_default()
+        ))
+    })?;
+    let display = event_loop
+        .display_handle()
+        .map_err(|e| ViewerError::Window(format!("display handle: {e}")))?
+        .as_raw();
+    let instance_extensions = ash_window::enumerate_required_extensions(display)
+        .map_err(|e| {
+            ViewerError::Window(format!("no Vulkan surface extension for this display: {e}"))
+        })?
+        .iter()
+        // SAFETY: ash-window returns pointers to its static extension names.
+        .map(|p| unsafe { std::ffi::CStr::from_ptr(*p) })
+        .collect();
+    let ctx = Context::new(&ContextDesc {
+        validation: options.validation,
+        adapter: options.adapter.clone(),
+        instance_extensions,
+        device_extensions: vec![ash::khr::swapchain::NAME],
+        ..Default::default()
+    })?;
+    let renderer = Renderer::new(
+        ctx.clone(),
+        ShaderCompiler::from_env().map_err(RenderError::from)?,
+    )
+    .with_vdm_cache(options.vdm_cache.clone())
+    .with_cone_cache(options.cone_cache.clone())
+    .with_shader_cache(options.shader_cache.clone());
+    let orbit = Orbit::of(&scene.desc);
+    let mtime = modified(&options.scene);
+    let mut app = App {
+        options,
+        on_event,
+        ctx,
+        renderer,
+        settings,
+        scene,
+        mtime,
+        last_poll: Instant::now(),
+        orbit,
+        moved: false,
+        window: None,
+        presenter: None,
+        host: None,
+        retired: Retired::new(),
+        gpu_ms: VecDeque::new(),
+        primitives: None,
+        notes: VecDeque::new(),
+        script_at: 0,
+        waiting_size: None,
+        screenshot: None,
+        cursor: None,
+        buttons: [false; 3],
+        quit: false,
+        error: None,
+        frames: 0,
+        overlay: None,
+        show_overlay: true,
+        measurer: None,
+        flip_mode: false,
+        waiting_error: None,
+        minimised: false,
+    };
+    event_loop
+        .run_app(&mut app)
+        .map_err(|e| ViewerError::Window(format!("event loop: {e}")))?;
+    app.shutdown()
+}
+
+fn load(options: &ViewerOptions, settings: &Settings) -> Result<LoadedScene, ViewerError> {
+    SceneDesc::load(
+        &options.scene,
+        &settings.overrides(),
+        &crate::technique::Catalog,
+    )
+    .map_err(|e| ViewerError::Input(e.to_string()))
+}
+
+fn modified(path: &std::path::Path) -> Option<SystemTime> {
+    std::fs::metadata(path).and_then(|m| m.modified()).ok()
+}
+
+/// How long a scripted resize may take to reach the swapchain.
+const RESIZE_TIMEOUT: Duration = Duration::from_secs(10);
+/// How long a scripted `wait-error` may wait.
+const MEASURE_TIMEOUT: Duration = Duration::from_secs(600);
+/// Frames whose GPU time the overlay's median covers.
+const TIMING_WINDOW: usize = 30;
+/// How often the scene file's mtime is polled.
+const RELOAD_POLL: Duration = Duration::from_millis(500);
+
+struct App<'a> {
+    options: ViewerOptions,
+    on_event: &'a mut dyn FnMut(&ViewerEvent),
+    ctx: Context,
+    renderer: Renderer,
+    settings: Settings,
+    /// The scene as loaded (its file's camera and size).
+    scene: LoadedScene,
+    mtime: Option<SystemTime>,
+    last_poll: Instant,
+    orbit: Orbit,
+    /// The camera left the scene file's (the frame then uses `orbit`).
+    moved: bool,
+    window: Option<Window>,
+    presenter: Option<Presenter>,
+    host: Option<HostScene>,
+    retired: Retired<HostScene>,
+    gpu_ms: VecDeque<f64>,
+    primitives: Option<u64>,
+    notes: VecDeque<String>,
+    script_at: usize,
+    /// A scripted resize not yet in the swapchain: the size and when asked.
+    waiting_size: Option<([u32; 2], Instant)>,
+    screenshot: Option<String>,
+    cursor: Option<(f64, f64)>,
+    buttons: [bool; 3],
+    quit: bool,
+    error: Option<ViewerError>,
+    frames: u64,
+    overlay: Option<overlay::Overlay>,
+    show_overlay: bool,
+    measurer: Option<measure::Measurer>,
+    flip_mode: bool,
+    waiting_error: Option<Instant>,
+    minimised: bool,
+}
+
+impl App<'_> {
+    fn note(&mut self, text: String) {
+        log::info!("{text}");
+        (self.on_event)(&ViewerEvent::Note(text.clone()));
+        self.notes.push_back(text);
+        while self.notes.len() > 3 {
+            self.notes.pop_front();
+        }
+    }
+
+    fn fail(&mut self, event_loop: &ActiveEventLoop, e: ViewerError) {
+        if self.error.is_none() {
+            self.error = Some(e);
+        }
+        event_loop.exit();
+    }
+
+    /// The scene as the current frame sees it: the camera the mouse moved
+    /// and the swapchain's size.
+    fn frame_desc(&self, extent: vk::Extent2D) -> SceneDesc {
+        let mut d = self.scene.desc.clone();
+        if self.moved {
+            d.camera = self.orbit.desc();
+        }
+        d.image.size = [extent.width, extent.height];
+        d
+    }
+
+    /// Plans and prepares the scene with the current settings.
+    fn build(&self) -> Result<(LoadedScene, HostScene), ViewerError> {
+        let scene = load(&self.options, &self.settings)?;
+        let presenter = self.presenter.as_ref().expect("a presenter before a build");
+        let (host, _report) = self.renderer.prepare_for_host_with(
+            &scene,
+            &HostTarget {
+                color_format: presenter.format(),
+                depth_format: DEPTH_FORMAT,
+                samples: 1,
+                frames_in_flight: FRAMES_IN_FLIGHT,
+            },
+            HostDiagnostics {
+                wireframe: self.settings.wireframe,
+                flag_back_faces: self.settings.flag_back_faces,
+            },
+        )?;
+        Ok((scene, host))
+    }
+
+    /// Swaps in a freshly built scene; a user's error is a note and the
+    /// old scene stays (returns false), anything else stops the viewer.
+    fn rebuild(&mut self, what: &str) -> Result<bool, ViewerError> {
+        match self.build() {
+            Ok((scene, host)) => {
+                self.scene = scene;
+                if let Some(old) = self.host.replace(host) {
+                    let next = self.presenter.as_ref().map_or(0, |p| p.next_frame());
+                    self.retired.retire(next.saturating_sub(1), old);
+                }
+                Ok(true)
+            }
+            Err(e) if e.is_user_error() => {
+                self.note(format!("{what}: {e}"));
+                Ok(false)
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    fn selected(&self) -> Option<(String, &'static str)> {
+        let m = self.settings.material(&self.scene.desc)?.to_string();
+        let t = self
+            .host
+            .as_ref()?
+            .plan()
+            .materials
+            .iter()
+            .find(|pm| pm.name == m)?
+            .technique;
+        Some((m, t))
+    }
+
+    fn key(&mut self, key: Key) -> Result<(), ViewerError> {
+        match key {
+            Key::NextTechnique => {
+                let Some((m, current)) = self.selected() else {
+                    return Ok(());
+                };
+                let before = self.settings.technique.get(&m).cloned();
+                let mut candidate = current;
+                for _ in 0..crate::technique::REGISTRY.len() {
+                    candidate = Settings::next_technique(candidate);
+                    if candidate == current {
+                        break;
+                    }
+                    self.settings
+                        .technique
+                        .insert(m.clone(), candidate.to_string());
+                    match self.build() {
+                        Ok((scene, host)) => {
+                            self.scene = scene;
+                            if let Some(old) = self.host.replace(host) {
+                                let next = self.presenter.as_ref().map_or(0, |p| p.next_frame());
+                                self.retired.retire(next.saturating_sub(1), old);
+                            }
+                            self.note(format!("{m}: {candidate}"));
+                            return Ok(());
+                        }
+                        Err(e) if e.is_user_error() => {
+                            self.note(format!("skipped {candidate}: {e}"));
+                        }
+                        Err(e) => return Err(e),
+                    }
+                }
+                match before {
+                    Some(t) => self.settings.technique.insert(m, t),
+                    None => self.settings.technique.remove(&m),
+                };
+            }
+            Key::NextMaterial => {
+                self.settings.selected += 1;
+                if let Some((m, t)) = self.selected() {
+                    self.note(format!("selected {m} ({t})"));
+                }
+            }
+            Key::Wireframe => {
+                self.settings.wireframe = !self.settings.wireframe;
+                if !self.rebuild("wireframe")? {
+                    self.settings.wireframe = !self.settings.wireframe;
+                }
+            }
+            Key::BackFaces => {
+                self.settings.flag_back_faces = !self.settings.flag_back_faces;
+                if !self.rebuild("back faces")? {
+                    self.settings.flag_back_faces = !self.settings.flag_back_faces;
+                }
+            }
+            Key::Raise | Key::Lower => {
+                let Some((m, t)) = self.selected() else {
+                    return Ok(());
+                };
+                let info = crate::technique::find(t).expect("a planned technique is registered");
+                match controls::main_tunable(info) {
+                    Some(k) => self.step(&m, k, key == Key::Raise)?,
+                    None => self.note(format!("{t} has no layer, step, level or error tunable")),
+                }
+            }
+            Key::Shadows | Key::DepthOffset | Key::Silhouette => {
+                let Some((m, t)) = self.selected() else {
+                    return Ok(());
+                };
+                let k = match key {
+                    Key::Shadows => "shadows",
+                    Key::DepthOffset => "depth_offset",
+                    _ => "silhouette",
+                };
+                let has = crate::technique::find(t).and_then(|i| i.param(k)).is_some();
+                if has {
+                    self.step(&m, k, true)?;
+                } else {
+                    self.note(format!("{t} has no {k}"));
+                }
+            }
+            Key::Screenshot => {
+                let name = format!("screenshot-{:05}.png", self.frames);
+                self.screenshot = Some(name);
+            }
+            Key::MeasureError => self.start_measure()?,
+            Key::FlipMap => {
+                self.flip_mode = !self.flip_mode;
+                if self.flip_mode && self.overlay.as_ref().is_none_or(|o| !o.has_flip()) {
+                    self.note("no measurement yet: press e first".into());
+                    self.flip_mode = false;
+                }
+            }
+            Key::ResetCamera => {
+                self.orbit = Orbit::of(&self.scene.desc);
+                self.moved = false;
+            }
+            Key::Overlay => self.show_overlay = !self.show_overlay,
+            Key::Quit => self.quit = true,
+        }
+        Ok(())
+    }
+
+    fn step(&mut self, material: &str, key: &str, up: bool) -> Result<(), ViewerError> {
+        let Some(host) = self.host.as_ref() else {
+            return Ok(());
+        };
+        let before = self.settings.params.clone();
+        match self.settings.step(host.plan(), material, key, up) {
+            Some(v) => {
+                if self.rebuild(key)? {
+                    self.note(format!("{material}: {key} = {v}"));
+                } else {
+                    self.settings.params = before;
+                }
+            }
+            None => self.note(format!("{key} cannot be stepped")),
+        }
+        Ok(())
+    }
+
+    fn drag(&mut self, button: Button, dx: f64, dy: f64) {
+        let h = self
+            .presenter
+            .as_ref()
+            .and_then(Presenter::extent)
+            .map_or(1.0, |e| f64::from(e.height));
+        match button {
+            Button::Left => self.orbit.orbit(dx, dy),
+            Button::Right => self.orbit.pan(dx, dy, h),
+            Button::Middle => self.orbit.zoom(-dy / 40.0),
+        }
+        self.moved = true;
+    }
+
+    fn start_measure(&mut self) -> Result<(), ViewerError> {
+        let Some(extent) = self.presenter.as_ref().and_then(Presenter::extent) else {
+            self.note("no frame drawn yet to measure".into());
+            return Ok(());
+        };
+        let mut scene = self.scene.clone();
+        scene.desc = self.frame_desc(extent);
+        if self.measurer.is_none() {
+            self.measurer = Some(measure::Measurer::start(&self.options));
+        }
+        let m = self.measurer.as_mut().expect("started above");
+        m.request(scene);
+        self.note(format!(
+            "measuring {}x{} against the truth…",
+            extent.width, extent.height
+        ));
+        Ok(())
+    }
+
+    /// Runs the script's events due before frame `self.frames`; stops at
+    /// one that must wait (a resize not yet applied, a measurement).
+    fn run_script(&mut self) -> Result<(), ViewerError> {
+        let file = self.options.scene.display().to_string();
+        while let Some((frame, event, line)) = self
+            .options
+            .script
+            .as_ref()
+            .and_then(|s| s.events.get(self.script_at).cloned())
+        {
+            if frame > self.frames {
+                break;
+            }
+            if let Some((size, since)) = self.waiting_size {
+                let now = self.presenter.as_ref().and_then(Presenter::extent);
+                if now.is_some_and(|e| [e.width, e.height] == size) {
+                    self.waiting_size = None;
+                } else if since.elapsed() > RESIZE_TIMEOUT {
+                    return Err(ViewerError::Window(format!(
+                        "script line {line}: the window did not take {}x{} within {} s (it is {:?})",
+                        size[0],
+                        size[1],
+                        RESIZE_TIMEOUT.as_secs(),
+                        now.map(|e| (e.width, e.height))
+                    )));
+                } else {
+                    break;
+                }
+            }
+            if let Some(since) = self.waiting_error {
+                if self.measurer.as_ref().is_some_and(|m| m.busy()) {
+                    if since.elapsed() > MEASURE_TIMEOUT {
+                        return Err(ViewerError::Window(format!(
+                            "script line {line}: the measurement took over {} s",
+                            MEASURE_TIMEOUT.as_secs()
+                        )));
+                    }
+                    break;
+                }
+                self.waiting_error = None;
+            }
+            if self.screenshot.is_some() {
+                // One screenshot a frame: the next waits a frame.
+                break;
+            }
+            log::debug!("{file}: script line {line}: {event:?}");
+            self.script_at += 1;
+            match event {
+                Event::Key(k) => self.key(k)?,
+                Event::Drag(b, dx, dy) => self.drag(b, dx, dy),
+                Event::Scroll(lines) => {
+                    self.orbit.zoom(lines);
+                    self.moved = true;
+                }
+                Event::Resize(w, h) => {
+                    if let Some(win) = &self.window {
+                        let _ = win.request_inner_size(winit::dpi::PhysicalSize::new(w, h));
+                    }
+                    if let Some(p) = self.presenter.as_mut() {
+                        p.invalidate();
+                    }
+                    self.waiting_size = Some(([w, h], Instant::now()));
+                }
+                Event::Screenshot(name) => self.screenshot = Some(name),
+                Event::WaitError => self.waiting_error = Some(Instant::now()),
+                Event::Quit => {
+                    self.quit = true;
+                    break;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn poll_scene_file(&mut self) -> Result<(), ViewerError> {
+        if self.last_poll.elapsed() < RELOAD_POLL {
+            return Ok(());
+        }
+        self.last_poll = Instant::now();
+        let now = modified(&self.options.scene);
+        if now != self.mtime {
+            self.mtime = now;
+            if self.rebuild("reload")? {
+                if !self.moved {
+                    self.orbit = Orbit::of(&self.scene.desc);
+                }
+                self.note(format!("reloaded {}", self.options.scene.display()));
+            }
+        }
+        Ok(())
+    }
+
+    fn poll_measure(&mut self) -> Result<(), ViewerError> {
+        let Some(m) = self.measurer.as_mut() else {
+            return Ok(());
+        };
+        let Some(result) = m.poll() else {
+            return Ok(());
+        };
+        match result {
+            Ok(done) => {
+                let line = done.summary();
+                if let Some(o) = self.overlay.as_mut() {
+                    o.set_flip(&self.ctx, &done.flip_map)?;
+                    o.set_measure(line.clone());
+                }
+                self.note(line);
+            }
+            Err(e) if e.is_user_error() => self.note(format!("measure: {e}")),
+            Err(e) => return Err(e),
+        }
+        Ok(())
+    }
+
+    fn overlay_text(&self, extent: vk::Extent2D) -> Vec<String> {
+        let mut lines = Vec::new();
+        if let Some(host) = &self.host {
+            let selected = self.settings.material(&self.scene.desc).unwrap_or("");
+            for pm in &host.plan().materials {
+                let mark = if pm.name == selected { ">" } else { " " };
+                let tunables = pm.tunables.describe_explicit();
+                let main = crate::technique::find(pm.technique)
+                    .and_then(controls::main_tunable)
+                    .map(|k| format!(" {k}={}", pm.tunables.get(k)))
+                    .unwrap_or_default();
+                lines.push(format!(
+                    "{mark}{}: {}{main}{}",
+                    pm.name,
+                    pm.technique,
+                    if tunables.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" [{}]", tunables.join(" "))
+                    }
+                ));
+            }
+        }
+        let median = median(&self.gpu_ms);
+        lines.push(format!(
+            "{}x{}  gpu {} ms (median of {})  primitives {}",
+            extent.width,
+            extent.height,
+            median.map_or("-".to_string(), |m| format!("{m:.2}")),
+            self.gpu_ms.len(),
+            self.primitives.map_or("-".to_string(), |p| p.to_string())
+        ));
+        let mut flags = Vec::new();
+        if self.settings.wireframe {
+            flags.push("wireframe");
+        }
+        if self.settings.flag_back_faces {
+            flags.push("back faces");
+        }
+        if self.flip_mode {
+            flags.push("FLIP map");
+        }
+        if !flags.is_empty() {
+            lines.push(flags.join(", "));
+        }
+        if let Some(m) = self.overlay.as_ref().and_then(|o| o.measure()) {
+            lines.push(m.to_string());
+        }
+        lines.extend(self.notes.iter().cloned());
+        lines
+    }
+
+    fn draw(&mut self) -> Result<(), ViewerError> {
+        let Some(window) = self.window.as_ref() else {
+            return Ok(());
+        };
+        let size = window.inner_size();
+        if size.width == 0 || size.height == 0 {
+            self.minimised = true;
+            return Ok(());
+        }
+        let window_size = [size.width, size.height];
+        let extent_now = self.presenter.as_ref().and_then(Presenter::extent);
+        let text = extent_now.map(|e| self.overlay_text(e)).unwrap_or_default();
+        let base = self.scene.desc.clone();
+        let Some(presenter) = self.presenter.as_mut() else {
+            return Ok(());
+        };
+        let Some(host) = self.host.as_mut() else {
+            return Ok(());
+        };
+        let background = host.plan().background;
+        let frame = presenter.next_frame();
+        let flip = self.flip_mode;
+        let show = self.show_overlay;
+        let overlay = std::cell::RefCell::new(self.overlay.take());
+        let moved = self.moved;
+        let orbit = self.orbit;
+        let mut scene = |cmd: vk::CommandBuffer, extent: vk::Extent2D| -> Result<(), ViewerError> {
+            if flip {
+                if let Some(o) = overlay.borrow().as_ref() {
+                    o.record_flip(cmd, extent)?;
+                }
+                return Ok(());
+            }
+            // The swapchain's size as the presenter made it for this frame.
+            let mut d = base.clone();
+            d.image.size = [extent.width, extent.height];
+            if moved {
+                d.camera = orbit.desc();
+            }
+            let camera = crate::scene::camera(&d);
+            let inputs = FrameInputs {
+                view: camera.view_matrix().as_mat4(),
+                projection: camera.projection().as_mat4(),
+                viewport: Viewport {
+                    x: 0.0,
+                    y: 0.0,
+                    width: extent.width as f32,
+                    height: extent.height as f32,
+                },
+                frame,
+            };
+            // SAFETY: `cmd` is recording inside the presenter's scene pass,
+            // whose attachments have the host target's formats; the slot
+            // `frame % FRAMES_IN_FLIGHT` was waited on by the presenter.
+            unsafe { host.record(cmd, &inputs) }?;
+            Ok(())
+        };
+        let mut draw_overlay =
+            |cmd: vk::CommandBuffer, _extent: vk::Extent2D| -> Result<(), ViewerError> {
+                if let (true, Some(o)) = (show, overlay.borrow_mut().as_mut()) {
+                    o.record_text(cmd, frame, &text)?;
+                }
+                Ok(())
+            };
+        let shot = self.screenshot.take();
+        let result = presenter.frame(
+            window_size,
+            FrameWork {
+                clear: background.map(|c| c as f32),
+                scene: &mut scene,
+                overlay: &mut draw_overlay,
+                screenshot: shot.clone(),
+            },
+        );
+        self.overlay = overlay.into_inner();
+        let result = result?;
+        match result {
+            None => {
+                // Minimised: the screenshot waits for a frame that draws.
+                self.screenshot = shot;
+                self.minimised = true;
+            }
+            Some((_, done)) => {
+                self.minimised = false;
+                self.frames += 1;
+                if let Some(r) = done {
+                    self.finished(r)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn finished(&mut self, r: present::FrameResult) -> Result<(), ViewerError> {
+        self.retired.collect(r.frame);
+        self.gpu_ms.push_back(r.gpu_ms);
+        while self.gpu_ms.len() > TIMING_WINDOW {
+            self.gpu_ms.pop_front();
+        }
+        if r.primitives.is_some() {
+            self.primitives = r.primitives;
+        }
+        if let Some((name, image)) = r.screenshot {
+            let path = self.options.out_dir.join(name);
+            crate::io::write_png_atomic(&path, &image)
+                .map_err(|e| ViewerError::Input(e.to_string()))?;
+            (self.on_event)(&ViewerEvent::Screenshot(path));
+        }
+        Ok(())
+    }
+
+    fn tick(&mut self, event_loop: &ActiveEventLoop) -> Result<(), ViewerError> {
+        self.poll_scene_file()?;
+        self.poll_measure()?;
+        self.run_script()?;
+        if self.quit {
+            event_loop.exit();
+            return Ok(());
+        }
+        self.draw()?;
+        event_loop.set_control_flow(if self.minimised {
+            // Nothing to draw: sleep until the window system wakes us.
+            ControlFlow::Wait
+        } else {
+            ControlFlow::Poll
+        });
+        Ok(())
+    }
+
+    fn open(&mut self, event_loop: &ActiveEventLoop) -> Result<(), ViewerError> {
+        let [w, h] = self.scene.desc.image.size;
+        let window = event_loop
+            .create_window(
+                Window::default_attributes()
+                    .with_title(format!("asperity view {}", self.options.scene.display()))
+                    .with_inner_size(winit::dpi::PhysicalSize::new(w, h)),
+            )
+            .map_err(|e| ViewerError::Window(format!("cannot create the window: {e}")))?;
+        let display = window
+            .display_handle()
+            .map_err(|e| ViewerError::Window(e.to_string()))?
+            .as_raw();
+        let handle = window
+            .window_handle()
+            .map_err(|e| ViewerError::Window(e.to_string()))?
+            .as_raw();
+        let shared = &self.ctx.shared;
+        // SAFETY: the handles belong to a live window that outlives the
+        // surface (the presenter, which destroys it, is dropped first).
+        let surface = unsafe {
+            ash_window::create_surface(&shared._entry, &shared.instance, display, handle, None)
+        }
+        .map_err(|e| ViewerError::Window(format!("vkCreate*SurfaceKHR: {e}")))?;
+        self.presenter = Some(Presenter::new(&self.ctx, surface)?);
+        self.window = Some(window);
+        self.overlay = Some(overlay::Overlay::new(
+            &self.ctx,
+            self.renderer.shaders(),
+            self.presenter.as_ref().expect("just made").format(),
+        )?);
+        let (scene, host) = self.build()?;
+        self.scene = scene;
+        self.host = Some(host);
+        Ok(())
+    }
+
+    fn shutdown(mut self) -> Result<ViewerSummary, ViewerError> {
+        let finished = match self.presenter.as_mut() {
+            Some(p) => p.finish(),
+            None => Ok(Vec::new()),
+        };
+        let mut first_error = self.error.take();
+        match finished {
+            Ok(results) => {
+                for r in results {
+                    if let Err(e) = self.finished(r) {
+                        first_error.get_or_insert(e);
+                    }
+                }
+            }
+            Err(e) => {
+                first_error.get_or_insert(e);
+            }
+        }
+        let worker_validation = self.measurer.take().map(measure::Measurer::stop);
+        self.retired.collect(u64::MAX);
+        self.host = None;
+        self.overlay = None;
+        self.presenter = None;
+        self.window = None;
+        let mut validation = self.ctx.validation_report();
+        if let Some(Some(v)) = worker_validation {
+            validation.errors += v.errors;
+            validation.warnings += v.warnings;
+            validation.messages.extend(v.messages);
+        }
+        if let Some(e) = first_error {
+            return Err(e);
+        }
+        Ok(ViewerSummary {
+            frames: self.frames,
+            median_gpu_ms: median(&self.gpu_ms),
+            validation,
+        })
+    }
+}
+
+fn median(v: &VecDeque<f64>) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    let mut s: Vec<f64> = v.iter().copied().collect();
+    s.sort_by(f64::total_cmp);
+    Some(s[s.len() / 2])
+}
+
+impl ApplicationHandler for App<'_> {
+    fn resumed(&mut self, event_loop: &ActiveEventLoop) {
+        if self.window.is_none() {
+            if let Err(e) = self.open(event_loop) {
+                self.fail(event_loop, e);
+            }
+        }
+    }
+
+    fn window_event(&mut self, event_loop: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        let result = match event {
+            WindowEvent::CloseRequested => {
+                self.quit = true;
+                event_loop.exit();
+                Ok(())
+            }
+            WindowEvent::Resized(size) => {
+                self.minimised = size.width == 0 || size.height == 0;
+                if let Some(p) = self.presenter.as_mut() {
+                    p.invalidate();
+                }
+                Ok(())
+            }
+            WindowEvent::KeyboardInput { event, .. } if event.state == ElementState::Pressed => {
+                let key = match &event.logical_key {
+                    WinitKey::Named(NamedKey::Escape) => Some(Key::Quit),
+                    WinitKey::Character(c) => controls::key_of_char(c),
+                    _ => None,
+                };
+                match key {
+                    Some(k) => self.key(k),
+                    None => Ok(()),
+                }
+            }
+            WindowEvent::MouseInput { state, button, .. } => {
+                let i = match button {
+                    MouseButton::Left => Some(0),
+                    MouseButton::Right => Some(1),
+                    MouseButton::Middle => Some(2),
+                    _ => None,
+                };
+                if let Some(i) = i {
+                    self.buttons[i] = state == ElementState::Pressed;
+                }
+                Ok(())
+            }
+            WindowEvent::CursorMoved { position, .. } => {
+                let (x, y) = (position.x, position.y);
+                if let Some((px, py)) = self.cursor {
+                    let (dx, dy) = (x - px, y - py);
+                    for (i, b) in [Button::Left, Button::Right, Button::Middle]
+                        .into_iter()
+                        .enumerate()
+                    {
+                        if self.buttons[i] {
+                            self.drag(b, dx, dy);
+                        }
+                    }
+                }
+                self.cursor = Some((x, y));
+                Ok(())
+            }
+            WindowEvent::MouseWheel { delta, .. } => {
+                let lines = match delta {
+                    MouseScrollDelta::LineDelta(_, y) => f64::from(y),
+                    MouseScrollDelta::PixelDelta(p) => p.y / 40.0,
+                };
+                self.orbit.zoom(lines);
+                self.moved = true;
+                Ok(())
+            }
+            _ => Ok(()),
+        };
+        if let Err(e) = result {
+            self.fail(event_loop, e);
+        }
+    }
+
+    fn about_to_wait(&mut self, event_loop: &ActiveEventLoop) {
+        if self.error.is_some() {
+            return;
+        }
+        if let Err(e) = self.tick(event_loop) {
+            self.fail(event_loop, e);
+        }
+    }
+}

@@ -1,0 +1,400 @@
+//! `asperity view` under Xvfb: the shipped CI session (assets/viewer/ci.txt)
+//! with the validation layer on, its screenshots against stored references
+//! (tests/references/viewer/, same thresholds as tests/references.rs: FLIP
+//! mean <= 0.01, p99 <= 0.1); the scene's camera through the viewer's
+//! swapchain and through `asperity render` (FLIP mean <= 0.01); the error key
+//! and the FLIP-map mode against `asperity accuracy`; bad scripts and scenes
+//! refused in one line with exit code 2. Each test starts its own `Xvfb` on
+//! a free display number (scripts/setup.sh installs it).
+//! `ASPERITY_BLESS=1` writes the CI references instead (scripts/bless.sh).
+
+mod support;
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+
+const MAX_FLIP_MEAN: f64 = 0.01;
+const MAX_FLIP_P99: f64 = 0.1;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// An Xvfb server on a display number nothing else holds; killed on drop.
+struct Xvfb {
+    child: Child,
+    display: String,
+}
+
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn xvfb() -> Option<Xvfb> {
+    if Command::new("Xvfb")
+        .arg("-help")
+        .stderr(Stdio::null())
+        .stdout(Stdio::null())
+        .status()
+        .is_err()
+    {
+        eprintln!("SKIP: Xvfb is not installed (scripts/setup.sh installs the xvfb package)");
+        return None;
+    }
+    // Test binaries run their tests in parallel: spread the numbers by
+    // process id and try until a server stays up.
+    let start = 100 + (std::process::id() % 400) as u32;
+    for n in (start..start + 200).map(|n| n % 600 + 100) {
+        if Path::new(&format!("/tmp/.X{n}-lock")).exists()
+            || Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
+        {
+            continue;
+        }
+        let mut child = Command::new("Xvfb")
+            .args([
+                format!(":{n}").as_str(),
+                "-screen",
+                "0",
+                "640x480x24",
+                "-nolisten",
+                "tcp",
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("Xvfb starts");
+        // Up once its socket exists; gone if the number was taken meanwhile.
+        for _ in 0..100 {
+            if Path::new(&format!("/tmp/.X11-unix/X{n}")).exists() {
+                return Some(Xvfb {
+                    child,
+                    display: format!(":{n}"),
+                });
+            }
+            if let Ok(Some(_)) = child.try_wait() {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+        let _ = child.kill();
+        let _ = child.wait();
+    }
+    panic!("no free X display number for Xvfb");
+}
+
+fn asperity(display: Option<&str>, args: &[&str]) -> (i32, String, String) {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_asperity"));
+    cmd.args(args).env("ASPERITY_CACHE_DIR", cache_dir());
+    match display {
+        Some(d) => cmd.env("DISPLAY", d),
+        None => cmd.env_remove("DISPLAY"),
+    };
+    let out = cmd.output().expect("asperity runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn cache_dir() -> PathBuf {
+    Path::new(env!("CARGO_TARGET_TMPDIR")).join("viewer-cache")
+}
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("viewer-{name}"));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn screenshots(stdout: &str) -> Vec<PathBuf> {
+    stdout
+        .lines()
+        .filter_map(|l| l.strip_prefix("screenshot: "))
+        .map(PathBuf::from)
+        .collect()
+}
+
+fn flip(
+    reference: &image::RgbaImage,
+    actual: &image::RgbaImage,
+) -> asperity::metrics::ImageComparison {
+    asperity::metrics::compare(reference, actual, None).expect("same sizes")
+}
+
+fn load(p: &Path) -> image::RgbaImage {
+    image::open(p)
+        .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+        .to_rgba8()
+}
+
+#[test]
+fn the_ci_session_runs_clean_under_xvfb_and_its_screenshots_match_the_references() {
+    let Some(x) = xvfb() else { return };
+    let out = out_dir("ci");
+    let scene = root().join("assets/scenes/bricks-plane.toml");
+    let script = root().join("assets/viewer/ci.txt");
+    let (code, stdout, stderr) = asperity(
+        Some(&x.display),
+        &[
+            "--validation",
+            "view",
+            scene.to_str().unwrap(),
+            "--size",
+            "160x120",
+            "--script",
+            script.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(code, 0, "stdout:\n{stdout}\nstderr:\n{stderr}");
+    assert!(!stderr.contains("validation"), "{stderr}");
+    // Three techniques switched to, by name, in registry order.
+    assert_eq!(stderr.matches("view: bricks: ").count(), 3, "{stderr}");
+    let shots = screenshots(&stdout);
+    let names: Vec<String> = shots
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        names,
+        ["ci-start.png", "ci-wireframe.png", "ci-resized.png"],
+        "{stdout}"
+    );
+    let sizes: Vec<(u32, u32)> = shots.iter().map(|p| load(p).dimensions()).collect();
+    assert_eq!(sizes, [(160, 120), (160, 120), (200, 150)]);
+
+    let refs = root().join("tests/references/viewer");
+    let bless = std::env::var("ASPERITY_BLESS").is_ok_and(|v| v == "1");
+    let mut failures = Vec::new();
+    for (shot, name) in shots.iter().zip(&names) {
+        let actual = load(shot);
+        let path = refs.join(name);
+        if bless {
+            std::fs::create_dir_all(&refs).unwrap();
+            asperity::io::write_atomic(&path, &support::png_bytes(&actual)).unwrap();
+            println!("blessed {}", path.display());
+            continue;
+        }
+        let c = flip(&load(&path), &actual);
+        let f = c.metrics.flip;
+        println!(
+            "{name}: FLIP mean {:.2e} p99 {:.2e}, max {} LSB",
+            f.mean, f.p99, c.metrics.max_abs_lsb
+        );
+        if f.mean > MAX_FLIP_MEAN || f.p99 > MAX_FLIP_P99 {
+            let diff = out.join(format!("{name}.difference.png"));
+            asperity::io::write_png_atomic(&diff, &c.flip_map).unwrap();
+            failures.push(format!(
+                "{name}: FLIP mean {:.4} p99 {:.4}; actual {}, difference {}",
+                f.mean,
+                f.p99,
+                shot.display(),
+                diff.display()
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    // The wireframe overlay's green lines are in the frame, not in the first.
+    let green = |img: &image::RgbaImage| {
+        img.pixels()
+            .filter(|p| p[1] > 200 && p[0] < 80 && p[2] < 140)
+            .count()
+    };
+    let (start, wire) = (load(&shots[0]), load(&shots[1]));
+    assert_eq!(green(&start), 0);
+    assert!(green(&wire) > 100, "{} wireframe pixels", green(&wire));
+}
+
+#[test]
+fn the_scene_camera_through_the_viewer_and_through_render_gives_the_same_image() {
+    let Some(x) = xvfb() else { return };
+    let out = out_dir("same");
+    std::fs::create_dir_all(&out).unwrap();
+    let script = out.join("shot.txt");
+    std::fs::write(&script, "0 screenshot viewer.png\n1 quit\n").unwrap();
+    let scene = root().join("assets/scenes/bricks-plane.toml");
+    let rendered = out.join("render.png");
+    let (code, stdout, stderr) = asperity(
+        Some(&x.display),
+        &[
+            "--validation",
+            "view",
+            scene.to_str().unwrap(),
+            "--technique",
+            "pom",
+            "--size",
+            "128x96",
+            "--script",
+            script.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(code, 0, "stdout:\n{stdout}\nstderr:\n{stderr}");
+    let (code, _, stderr) = asperity(
+        None,
+        &[
+            "render",
+            scene.to_str().unwrap(),
+            "--technique",
+            "pom",
+            "--size",
+            "128x96",
+            "-o",
+            rendered.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(code, 0, "{stderr}");
+    let (viewer, render) = (load(&out.join("viewer.png")), load(&rendered));
+    let c = flip(&render, &viewer);
+    let differing = viewer
+        .pixels()
+        .zip(render.pixels())
+        .filter(|(a, b)| a != b)
+        .count();
+    println!(
+        "viewer (B8G8R8A8_SRGB swapchain) vs render (RGBA32F, CPU sRGB encode): FLIP mean {:.2e} p99 {:.2e}, max {} LSB, {differing} of {} pixels differ",
+        c.metrics.flip.mean,
+        c.metrics.flip.p99,
+        c.metrics.max_abs_lsb,
+        128 * 96
+    );
+    assert!(
+        c.metrics.flip.mean <= MAX_FLIP_MEAN,
+        "FLIP mean {}",
+        c.metrics.flip.mean
+    );
+    // The same pixels covered: only the encode's rounding differs.
+    assert!(
+        c.metrics.max_abs_lsb <= 2,
+        "max {} LSB",
+        c.metrics.max_abs_lsb
+    );
+}
+
+#[test]
+fn the_error_key_reports_the_accuracy_figures_and_the_flip_mode_shows_their_map() {
+    let Some(x) = xvfb() else { return };
+    let out = out_dir("error");
+    std::fs::create_dir_all(&out).unwrap();
+    let script = out.join("error.txt");
+    std::fs::write(
+        &script,
+        "1 key e\n2 wait-error\n3 key f\n4 screenshot flip.png\n5 quit\n",
+    )
+    .unwrap();
+    let scene = root().join("assets/scenes/bricks-plane.toml");
+    let (code, stdout, stderr) = asperity(
+        Some(&x.display),
+        &[
+            "--validation",
+            "view",
+            scene.to_str().unwrap(),
+            "--technique",
+            "pom",
+            "--size",
+            "96x64",
+            "--script",
+            script.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(code, 0, "stdout:\n{stdout}\nstderr:\n{stderr}");
+    let line = stderr
+        .lines()
+        .find(|l| l.starts_with("view: vs truth 96x64: "))
+        .unwrap_or_else(|| panic!("no measurement line:\n{stderr}"));
+    let images = out.join("accuracy");
+    let (code, json, err) = asperity(
+        None,
+        &[
+            "accuracy",
+            scene.to_str().unwrap(),
+            "--technique",
+            "pom",
+            "--size",
+            "96x64",
+            "--json",
+            "--images",
+            images.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    let report: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let mean = report["flip"]["mean"].as_f64().unwrap();
+    let p99 = |k: &str| {
+        report[k]["p99"]
+            .as_f64()
+            .map_or("-".into(), |v| format!("{v:.2}"))
+    };
+    let want = format!(
+        "view: vs truth 96x64: uv p99 {} texels {} px, hit/miss {:.2}%, FLIP mean {mean:.4}",
+        p99("uv_error_texels"),
+        p99("uv_error_pixels"),
+        100.0 * report["hit_miss_disagreement"].as_f64().unwrap()
+    );
+    assert_eq!(line, want);
+    // The FLIP mode draws the measurement's map: the screenshot is the
+    // accuracy command's flip.png through the swapchain's sRGB encode.
+    let c = flip(
+        &load(&images.join("flip.png")),
+        &load(&out.join("flip.png")),
+    );
+    println!(
+        "FLIP-mode screenshot vs accuracy's flip.png: max {} LSB",
+        c.metrics.max_abs_lsb
+    );
+    assert!(
+        c.metrics.max_abs_lsb <= 1,
+        "max {} LSB",
+        c.metrics.max_abs_lsb
+    );
+}
+
+#[test]
+fn a_bad_script_line_and_a_bad_scene_are_refused_in_one_line_with_exit_2() {
+    let out = out_dir("bad");
+    std::fs::create_dir_all(&out).unwrap();
+    let script = out.join("bad.txt");
+    std::fs::write(&script, "0 key t\n# fine so far\n2 key nosuchkey\n").unwrap();
+    let scene = root().join("assets/scenes/bricks-plane.toml");
+    let (code, stdout, stderr) = asperity(
+        None,
+        &[
+            "view",
+            scene.to_str().unwrap(),
+            "--script",
+            script.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(code, 2, "{stdout}{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains(&format!(
+            "{}:3: unknown key 'nosuchkey'; allowed: t, m, w",
+            script.display()
+        )),
+        "{stderr}"
+    );
+    let bad_scene = out.join("bad.toml");
+    std::fs::write(
+        &bad_scene,
+        std::fs::read_to_string(&scene)
+            .unwrap()
+            .replace("technique = \"normal\"", "technique = \"nope\""),
+    )
+    .unwrap();
+    let (code, _, stderr) = asperity(None, &["view", bad_scene.to_str().unwrap()]);
+    assert_eq!(code, 2, "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("bad.toml") && stderr.contains("nope"),
+        "{stderr}"
+    );
+}
