@@ -398,3 +398,108 @@ fn a_bad_script_line_and_a_bad_scene_are_refused_in_one_line_with_exit_2() {
         "{stderr}"
     );
 }
+
+/// Reads the overlay's character cell `(col, row)` back from a screenshot:
+/// the glyph whose 5 x 7 bits match the lit pixels (2 screen pixels a font
+/// pixel, grid at (6, 6), cells 6 x 10; src/viewer/overlay.rs).
+fn read_cell(img: &image::RgbaImage, font: &[u32], col: u32, row: u32) -> char {
+    let mut bits = [0u32; 7];
+    for (gy, b) in bits.iter_mut().enumerate() {
+        for gx in 0..5u32 {
+            let x = 6 + (col * 6 + gx) * 2;
+            let y = 6 + (row * 10 + 1 + gy as u32) * 2;
+            let lit = img.get_pixel(x, y)[0] > 200;
+            *b = (*b << 1) | u32::from(lit);
+        }
+    }
+    (32u8..127)
+        .map(char::from)
+        .filter(|c| !c.is_ascii_lowercase() || *c == 'x')
+        .find(|&c| font[c as usize * 8..c as usize * 8 + 7] == bits)
+        .unwrap_or('\u{fffd}')
+}
+
+#[test]
+fn the_overlay_draws_the_technique_and_the_frame_size_in_its_own_font_over_the_scene() {
+    let Some(x) = xvfb() else { return };
+    let out = out_dir("overlay");
+    std::fs::create_dir_all(&out).unwrap();
+    let script = out.join("overlay.txt");
+    std::fs::write(
+        &script,
+        "3 screenshot plain.png\n4 screenshot text.png overlay\n5 quit\n",
+    )
+    .unwrap();
+    let scene = root().join("assets/scenes/bricks-plane.toml");
+    let (code, stdout, stderr) = asperity(
+        Some(&x.display),
+        &[
+            "--validation",
+            "view",
+            scene.to_str().unwrap(),
+            "--technique",
+            "pom",
+            "--size",
+            "320x160",
+            "--script",
+            script.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(code, 0, "stdout:\n{stdout}\nstderr:\n{stderr}");
+    let (plain, text) = (load(&out.join("plain.png")), load(&out.join("text.png")));
+    let font = asperity::viewer::font::table();
+    let line = |row: u32, n: u32| {
+        (0..n)
+            .map(|c| read_cell(&text, &font, c, row))
+            .collect::<String>()
+    };
+    // The selected material, its technique and main tunable; then the size.
+    // Lower case is drawn as upper case, but for its own small x.
+    assert_eq!(line(0, 23), ">BRICKS: POM MAx_LAYERS");
+    assert_eq!(line(1, 12), "320x160  GPU");
+    // Two lines of 20 pixels from y = 6: below them the frame is the scene's.
+    let below = |img: &image::RgbaImage| img.view(0, 48, 320, 112).to_image();
+    use image::GenericImageView;
+    assert!(
+        below(&plain) == below(&text),
+        "the overlay drew below its two lines"
+    );
+    assert!(plain.view(0, 0, 120, 40).to_image() != text.view(0, 0, 120, 40).to_image());
+}
+
+#[test]
+fn a_lost_device_is_named_in_one_line_and_exits_1() {
+    let Some(x) = xvfb() else { return };
+    let out = out_dir("lost");
+    std::fs::create_dir_all(&out).unwrap();
+    let script = out.join("long.txt");
+    std::fs::write(&script, "200 quit\n").unwrap();
+    let scene = root().join("assets/scenes/bricks-plane.toml");
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_asperity"));
+    cmd.args([
+        "view",
+        scene.to_str().unwrap(),
+        "--size",
+        "64x48",
+        "--script",
+        script.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ])
+    .env("DISPLAY", &x.display)
+    .env("ASPERITY_CACHE_DIR", cache_dir())
+    // Past the preparation's uploads: one of the viewer's own frames.
+    .env("ASPERITY_FAULT", "device_lost@pass=60");
+    let o = cmd.output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.starts_with(
+            "error: the Vulkan device was lost (vkQueueSubmit2 (injected by ASPERITY_FAULT) returned VK_ERROR_DEVICE_LOST)"
+        ),
+        "{stderr}"
+    );
+}

@@ -834,6 +834,24 @@ impl Context {
         }
     }
 
+    /// Counts a submission (1-based, as [`Context::submissions`]) and says
+    /// whether the injected fault fails it: for submitters besides
+    /// [`Context::submit_and_wait`] (the viewer's frames).
+    pub(crate) fn next_submission(&self) -> (u64, bool) {
+        let submission = self
+            .shared
+            .submissions
+            .fetch_add(1, std::sync::atomic::Ordering::SeqCst)
+            + 1;
+        let injected = self
+            .shared
+            .fault_at
+            .lock()
+            .map(|f| *f == Some(submission))
+            .unwrap_or(false);
+        (submission, injected)
+    }
+
     /// Submits `cmds`, waits on a fence, and returns the submit-to-fence wall time.
     ///
     /// A lost device (`VK_ERROR_DEVICE_LOST`, real or injected with
@@ -844,11 +862,7 @@ impl Context {
     /// stays usable.
     pub fn submit_and_wait(&self, cmds: super::Commands) -> GpuResult<Duration> {
         let device = &self.shared.device;
-        let submission = self
-            .shared
-            .submissions
-            .fetch_add(1, std::sync::atomic::Ordering::SeqCst)
-            + 1;
+        let (submission, injected) = self.next_submission();
         let marks = cmds.marks().to_vec();
         let lost = |call: &'static str, injected: bool| GpuError::DeviceLost {
             call,
@@ -857,12 +871,6 @@ impl Context {
             last_pass: marks.last().cloned(),
             passes: marks.clone(),
         };
-        let injected = self
-            .shared
-            .fault_at
-            .lock()
-            .map(|f| *f == Some(submission))
-            .unwrap_or(false);
         if injected {
             drop(cmds);
             return Err(lost("vkQueueSubmit", true));

@@ -20,7 +20,7 @@
 //! [`ViewerEvent`]s; diagnostics go to `log`.
 
 pub mod controls;
-mod font;
+pub mod font;
 pub mod measure;
 pub mod overlay;
 pub mod present;
@@ -265,7 +265,7 @@ struct App<'a> {
     script_at: usize,
     /// A scripted resize not yet in the swapchain: the size and when asked.
     waiting_size: Option<([u32; 2], Instant)>,
-    screenshot: Option<String>,
+    screenshot: Option<(String, bool)>,
     cursor: Option<(f64, f64)>,
     buttons: [bool; 3],
     quit: bool,
@@ -443,7 +443,7 @@ impl App<'_> {
             }
             Key::Screenshot => {
                 let name = format!("screenshot-{:05}.png", self.frames);
-                self.screenshot = Some(name);
+                self.screenshot = Some((name, false));
             }
             Key::MeasureError => self.start_measure()?,
             Key::FlipMap => {
@@ -577,7 +577,7 @@ impl App<'_> {
                     }
                     self.waiting_size = Some(([w, h], Instant::now()));
                 }
-                Event::Screenshot(name) => self.screenshot = Some(name),
+                Event::Screenshot(name, overlay) => self.screenshot = Some((name, overlay)),
                 Event::WaitError => self.waiting_error = Some(Instant::now()),
                 Event::Quit => {
                     self.quit = true;

@@ -88,8 +88,9 @@ pub struct FrameWork<'a> {
     pub scene: &'a mut dyn FnMut(vk::CommandBuffer, vk::Extent2D) -> Result<(), ViewerError>,
     /// Records the overlay's draws inside a second pass that loads the scene's pixels.
     pub overlay: &'a mut dyn FnMut(vk::CommandBuffer, vk::Extent2D) -> Result<(), ViewerError>,
-    /// Copy the scene (before the overlay) to a PNG of this name.
-    pub screenshot: Option<String>,
+    /// Copy the frame to a PNG of this name: the scene alone, or with the
+    /// overlay drawn over it (`true`).
+    pub screenshot: Option<(String, bool)>,
 }
 
 /// The surface, swapchain and frames in flight of one window.
@@ -475,82 +476,24 @@ impl Presenter {
             cmds.end_statistics(p, 0);
         }
         cmds.write_timestamp(&slot.timestamps, 1, true);
-        let capture = match work.screenshot {
-            Some(name) => {
-                let bytes = u64::from(extent.width) * u64::from(extent.height) * 4;
-                let buffer = Buffer::new(
-                    &self.ctx,
-                    bytes,
-                    BufferUsage::TRANSFER_DST,
-                    MemoryKind::Readback,
-                    "viewer screenshot",
-                )?;
-                barrier(
-                    &device,
-                    cmd,
-                    image,
-                    color_range(),
-                    (
-                        vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-                        vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-                        vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
-                    ),
-                    (
-                        vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                        vk::PipelineStageFlags2::COPY,
-                        vk::AccessFlags2::TRANSFER_READ,
-                    ),
-                );
-                let region = vk::BufferImageCopy::default()
-                    .image_subresource(
-                        vk::ImageSubresourceLayers::default()
-                            .aspect_mask(vk::ImageAspectFlags::COLOR)
-                            .layer_count(1),
-                    )
-                    .image_extent(vk::Extent3D {
-                        width: extent.width,
-                        height: extent.height,
-                        depth: 1,
-                    });
-                unsafe {
-                    device.cmd_copy_image_to_buffer(
-                        cmd,
-                        image,
-                        vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                        buffer.raw,
-                        &[region],
-                    )
-                };
-                barrier(
-                    &device,
-                    cmd,
-                    image,
-                    color_range(),
-                    (
-                        vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                        vk::PipelineStageFlags2::COPY,
-                        vk::AccessFlags2::TRANSFER_READ,
-                    ),
-                    (
-                        vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-                        vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-                        vk::AccessFlags2::COLOR_ATTACHMENT_READ
-                            | vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
-                    ),
-                );
-                cmds.host_read_barrier();
-                Some(Capture {
-                    buffer,
-                    name,
-                    width: extent.width,
-                    height: extent.height,
-                })
-            }
-            None => None,
+        let (shot, with_overlay) = match work.screenshot {
+            Some((name, overlay)) => (Some(name), overlay),
+            None => (None, false),
         };
+        let mut capture = None;
+        if !with_overlay {
+            if let Some(name) = shot.clone() {
+                capture = Some(copy_out(&self.ctx, &device, cmd, image, extent, name)?);
+            }
+        }
         begin(&device, cmd, view, None, extent, None);
         (work.overlay)(cmd, extent)?;
         unsafe { device.cmd_end_rendering(cmd) };
+        if with_overlay {
+            if let Some(name) = shot {
+                capture = Some(copy_out(&self.ctx, &device, cmd, image, extent, name)?);
+            }
+        }
         barrier(
             &device,
             cmd,
@@ -588,6 +531,12 @@ impl Presenter {
             .wait_semaphores(&wait_present)
             .swapchains(&swapchains)
             .image_indices(&indices);
+        if self.ctx.next_submission().1 {
+            // ASPERITY_FAULT: this frame is failed as a lost device, unsubmitted.
+            return Err(ViewerError::DeviceLost(
+                "vkQueueSubmit2 (injected by ASPERITY_FAULT)",
+            ));
+        }
         let presented = {
             let _q = self.ctx.shared.queue_lock.lock();
             let queue = self.ctx.shared.queue;
@@ -724,6 +673,88 @@ impl Drop for Presenter {
         }
         unsafe { self.surface_loader.destroy_surface(self.surface, None) };
     }
+}
+
+/// Records a copy of swapchain `image` (in `COLOR_ATTACHMENT_OPTIMAL`, and
+/// left so) into a new readback buffer.
+fn copy_out(
+    ctx: &Context,
+    device: &ash::Device,
+    cmd: vk::CommandBuffer,
+    image: vk::Image,
+    extent: vk::Extent2D,
+    name: String,
+) -> Result<Capture, ViewerError> {
+    let bytes = u64::from(extent.width) * u64::from(extent.height) * 4;
+    let buffer = Buffer::new(
+        ctx,
+        bytes,
+        BufferUsage::TRANSFER_DST,
+        MemoryKind::Readback,
+        "viewer screenshot",
+    )?;
+    barrier(
+        device,
+        cmd,
+        image,
+        color_range(),
+        (
+            vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+            vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
+            vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
+        ),
+        (
+            vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+            vk::PipelineStageFlags2::COPY,
+            vk::AccessFlags2::TRANSFER_READ,
+        ),
+    );
+    let region = vk::BufferImageCopy::default()
+        .image_subresource(
+            vk::ImageSubresourceLayers::default()
+                .aspect_mask(vk::ImageAspectFlags::COLOR)
+                .layer_count(1),
+        )
+        .image_extent(vk::Extent3D {
+            width: extent.width,
+            height: extent.height,
+            depth: 1,
+        });
+    // SAFETY: `cmd` is recording; the image is in TRANSFER_SRC_OPTIMAL.
+    unsafe {
+        device.cmd_copy_image_to_buffer(
+            cmd,
+            image,
+            vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+            buffer.raw,
+            &[region],
+        )
+    };
+    barrier(
+        device,
+        cmd,
+        image,
+        color_range(),
+        (
+            vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+            vk::PipelineStageFlags2::COPY,
+            vk::AccessFlags2::TRANSFER_READ,
+        ),
+        (
+            vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+            vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
+            vk::AccessFlags2::COLOR_ATTACHMENT_READ | vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
+        ),
+    );
+    // SAFETY: `cmd` is recording (a full barrier towards host reads).
+    let mut cmds = unsafe { Commands::external(ctx, cmd) };
+    cmds.host_read_barrier();
+    Ok(Capture {
+        buffer,
+        name,
+        width: extent.width,
+        height: extent.height,
+    })
 }
 
 fn capture_image(c: &Capture, format: vk::Format) -> Result<image::RgbaImage, ViewerError> {

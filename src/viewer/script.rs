@@ -11,7 +11,7 @@
 //! | `drag BUTTON DX DY` | `left` (orbit), `right` (pan) or `middle` (zoom); pixels | a mouse drag |
 //! | `scroll LINES` | lines, + towards the scene | the wheel |
 //! | `resize W H` | pixels | asks the window for that inner size; later events wait until the swapchain has it |
-//! | `screenshot NAME.png` | a file name, written in the viewer's output folder | the next frame's scene, before the overlay |
+//! | `screenshot NAME.png [overlay]` | a file name, written in the viewer's output folder | the next frame's scene, before the overlay (with `overlay`: after it) |
 //! | `wait-error` | none | waits until the error measurement asked for (key `e`) is shown |
 //! | `quit` | none | closes the viewer (exit 0) |
 
@@ -42,8 +42,9 @@ pub enum Event {
     Scroll(f64),
     /// A window size request.
     Resize(u32, u32),
-    /// A screenshot of the next frame into the output folder.
-    Screenshot(String),
+    /// A screenshot of the next frame into the output folder (with the
+    /// overlay when `true`).
+    Screenshot(String, bool),
     /// Wait for the pending error measurement.
     WaitError,
     /// Close the viewer.
@@ -155,7 +156,10 @@ impl Script {
                     Event::Resize(side(args[0])?, side(args[1])?)
                 }
                 "screenshot" => {
-                    arity(1, "NAME.png")?;
+                    let with_overlay = args.len() == 2 && args[1] == "overlay";
+                    if !with_overlay {
+                        arity(1, "NAME.png [overlay]")?;
+                    }
                     let n = args[0];
                     let plain = Path::new(n)
                         .file_name()
@@ -165,7 +169,7 @@ impl Script {
                             "'{n}': a screenshot is a plain file name ending in .png (written in the output folder)"
                         )));
                     }
-                    Event::Screenshot(n.to_string())
+                    Event::Screenshot(n.to_string(), with_overlay)
                 }
                 "wait-error" => {
                     arity(0, "")?;
@@ -197,15 +201,19 @@ mod tests {
     fn a_script_parses_every_event_in_order() {
         let s = Script::parse(
             "s.txt",
-            "# start\n0 key t\n2 drag left 30 -4.5\n2 scroll 1\n5 resize 200 100 # smaller\n6 screenshot a.png\n7 wait-error\n9 quit\n",
+            "# start\n0 key t\n2 drag left 30 -4.5\n2 scroll 1\n5 resize 200 100 # smaller\n6 screenshot a.png\n7 wait-error\n8 screenshot b.png overlay\n9 quit\n",
         )
         .unwrap();
-        assert_eq!(s.events.len(), 7);
+        assert_eq!(s.events.len(), 8);
         assert_eq!(s.events[0], (0, Event::Key(Key::NextTechnique), 2));
         assert_eq!(s.events[1], (2, Event::Drag(Button::Left, 30.0, -4.5), 3));
         assert_eq!(s.events[3], (5, Event::Resize(200, 100), 5));
-        assert_eq!(s.events[4], (6, Event::Screenshot("a.png".into()), 6));
-        assert_eq!(s.events[6], (9, Event::Quit, 8));
+        assert_eq!(
+            s.events[4],
+            (6, Event::Screenshot("a.png".into(), false), 6)
+        );
+        assert_eq!(s.events[6], (8, Event::Screenshot("b.png".into(), true), 8));
+        assert_eq!(s.events[7], (9, Event::Quit, 9));
     }
 
     #[test]
@@ -222,6 +230,10 @@ mod tests {
                 "s.txt:1: '../a.png': a screenshot is a plain file name",
             ),
             ("0 quit now\n", "s.txt:1: 'quit' takes 0 argument(s)"),
+            (
+                "0 screenshot a.png b\n",
+                "s.txt:1: 'screenshot' takes 1 argument(s)",
+            ),
         ];
         for (text, want) in cases {
             let e = Script::parse("s.txt", text).unwrap_err().to_string();
