@@ -420,14 +420,14 @@ fn read_cell(img: &image::RgbaImage, font: &[u32], col: u32, row: u32) -> char {
 }
 
 #[test]
-fn the_overlay_draws_the_technique_and_the_frame_size_in_its_own_font_over_the_scene() {
+fn the_overlay_reads_back_the_technique_its_main_tunable_as_the_keys_step_it_and_the_size() {
     let Some(x) = xvfb() else { return };
     let out = out_dir("overlay");
     std::fs::create_dir_all(&out).unwrap();
     let script = out.join("overlay.txt");
     std::fs::write(
         &script,
-        "3 screenshot plain.png\n4 screenshot text.png overlay\n5 quit\n",
+        "3 screenshot plain.png\n4 screenshot text.png overlay\n5 key plus\n6 screenshot raised.png overlay\n7 key minus\n7 key minus\n8 screenshot lowered.png overlay\n9 quit\n",
     )
     .unwrap();
     let scene = root().join("assets/scenes/bricks-plane.toml");
@@ -459,6 +459,17 @@ fn the_overlay_draws_the_technique_and_the_frame_size_in_its_own_font_over_the_s
     // Lower case is drawn as upper case, but for its own small x.
     assert_eq!(line(0, 23), ">BRICKS: POM MAx_LAYERS");
     assert_eq!(line(1, 12), "320x160  GPU");
+    // The main tunable's keys: pom's max_layers 48 doubled, then halved twice.
+    let raised = load(&out.join("raised.png"));
+    let lowered = load(&out.join("lowered.png"));
+    let first = |img: &image::RgbaImage| {
+        (0..26)
+            .map(|c| read_cell(img, &font, c, 0))
+            .collect::<String>()
+    };
+    assert_eq!(first(&text), ">BRICKS: POM MAx_LAYERS=48");
+    assert_eq!(first(&raised), ">BRICKS: POM MAx_LAYERS=96");
+    assert_eq!(first(&lowered), ">BRICKS: POM MAx_LAYERS=24");
     // Two lines of 20 pixels from y = 6: below them the frame is the scene's.
     let below = |img: &image::RgbaImage| img.view(0, 48, 320, 112).to_image();
     use image::GenericImageView;
@@ -501,5 +512,110 @@ fn a_lost_device_is_named_in_one_line_and_exits_1() {
             "error: the Vulkan device was lost (vkQueueSubmit2 (injected by ASPERITY_FAULT) returned VK_ERROR_DEVICE_LOST)"
         ),
         "{stderr}"
+    );
+}
+
+#[test]
+fn an_edited_scene_reloads_and_a_bad_edit_is_one_line_that_keeps_the_old_scene() {
+    use std::io::BufRead;
+    let Some(x) = xvfb() else { return };
+    let out = out_dir("reload");
+    std::fs::create_dir_all(&out).unwrap();
+    let original = std::fs::read_to_string(root().join("assets/scenes/bricks-plane.toml")).unwrap();
+    let scene = out.join("edited.toml");
+    std::fs::write(&scene, &original).unwrap();
+    let script = out.join("reload.txt");
+    std::fs::write(
+        &script,
+        "1 screenshot before.png\n2 wait-reload\n3 screenshot kept.png\n4 wait-reload\n5 screenshot after.png\n6 quit\n",
+    )
+    .unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_asperity"))
+        .args([
+            "--validation",
+            "view",
+            scene.to_str().unwrap(),
+            "--size",
+            "96x64",
+        ])
+        .args([
+            "--script",
+            script.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .env("DISPLAY", &x.display)
+        .env("ASPERITY_CACHE_DIR", cache_dir())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (tx, rx) = std::sync::mpsc::channel::<(bool, String)>();
+    let pipes: Vec<(bool, Box<dyn std::io::Read + Send>)> = vec![
+        (false, Box::new(child.stdout.take().unwrap())),
+        (true, Box::new(child.stderr.take().unwrap())),
+    ];
+    for (is_err, pipe) in pipes {
+        let tx = tx.clone();
+        std::thread::spawn(move || {
+            for l in std::io::BufReader::new(pipe).lines().map_while(Result::ok) {
+                let _ = tx.send((is_err, l));
+            }
+        });
+    }
+    drop(tx);
+    let mut seen = Vec::new();
+    let mut wait_for = |what: &str| {
+        loop {
+            let (is_err, l) = rx
+                .recv_timeout(std::time::Duration::from_secs(120))
+                .unwrap_or_else(|_| panic!("no line with '{what}'; saw {seen:?}"));
+            seen.push((is_err, l.clone()));
+            if l.contains(what) {
+                return l;
+            }
+        }
+    };
+    wait_for("before.png");
+    // A bad edit: a technique that does not exist.
+    std::fs::write(
+        &scene,
+        original.replace("technique = \"normal\"", "technique = \"nope\""),
+    )
+    .unwrap();
+    let refused = wait_for("view: reload: ");
+    assert!(
+        refused.contains("edited.toml") && refused.contains("nope"),
+        "{refused}"
+    );
+    wait_for("kept.png");
+    std::fs::write(
+        &scene,
+        original.replace("technique = \"normal\"", "technique = \"pom\""),
+    )
+    .unwrap();
+    wait_for("view: reloaded ");
+    wait_for("after.png");
+    let status = child.wait().unwrap();
+    while let Ok(l) = rx.recv_timeout(std::time::Duration::from_secs(5)) {
+        seen.push(l);
+    }
+    assert!(status.success(), "{seen:?}");
+    assert!(
+        !seen.iter().any(|(_, l)| l.contains("validation")),
+        "{seen:?}"
+    );
+    let (before, kept, after) = (
+        load(&out.join("before.png")),
+        load(&out.join("kept.png")),
+        load(&out.join("after.png")),
+    );
+    // The refused edit kept the old scene; the good one drew pom.
+    assert!(before == kept, "the refused edit changed the frame");
+    let c = flip(&before, &after);
+    assert!(
+        c.metrics.flip.mean > 0.01,
+        "pom looks like normal: FLIP mean {}",
+        c.metrics.flip.mean
     );
 }

@@ -212,6 +212,7 @@ pub fn run(
         measurer: None,
         flip_mode: false,
         waiting_error: None,
+        waiting_reload: None,
         minimised: false,
     };
     event_loop
@@ -237,6 +238,8 @@ fn modified(path: &std::path::Path) -> Option<SystemTime> {
 const RESIZE_TIMEOUT: Duration = Duration::from_secs(10);
 /// How long a scripted `wait-error` may wait.
 const MEASURE_TIMEOUT: Duration = Duration::from_secs(600);
+/// How long a scripted `wait-reload` may wait for the file to change.
+const RELOAD_TIMEOUT: Duration = Duration::from_secs(60);
 /// Frames whose GPU time the overlay's median covers.
 const TIMING_WINDOW: usize = 30;
 /// How often the scene file's mtime is polled.
@@ -276,6 +279,8 @@ struct App<'a> {
     measurer: Option<measure::Measurer>,
     flip_mode: bool,
     waiting_error: Option<Instant>,
+    /// A scripted `wait-reload`: since when.
+    waiting_reload: Option<Instant>,
     minimised: bool,
 }
 
@@ -555,6 +560,15 @@ impl App<'_> {
                 }
                 self.waiting_error = None;
             }
+            if let Some(since) = self.waiting_reload {
+                if since.elapsed() > RELOAD_TIMEOUT {
+                    return Err(ViewerError::Window(format!(
+                        "script line {line}: the scene file did not change within {} s",
+                        RELOAD_TIMEOUT.as_secs()
+                    )));
+                }
+                break;
+            }
             if self.screenshot.is_some() {
                 // One screenshot a frame: the next waits a frame.
                 break;
@@ -579,6 +593,7 @@ impl App<'_> {
                 }
                 Event::Screenshot(name, overlay) => self.screenshot = Some((name, overlay)),
                 Event::WaitError => self.waiting_error = Some(Instant::now()),
+                Event::WaitReload => self.waiting_reload = Some(Instant::now()),
                 Event::Quit => {
                     self.quit = true;
                     break;
@@ -596,6 +611,7 @@ impl App<'_> {
         let now = modified(&self.options.scene);
         if now != self.mtime {
             self.mtime = now;
+            self.waiting_reload = None;
             if self.rebuild("reload")? {
                 if !self.moved {
                     self.orbit = Orbit::of(&self.scene.desc);

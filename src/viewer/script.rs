@@ -13,6 +13,7 @@
 //! | `resize W H` | pixels | asks the window for that inner size; later events wait until the swapchain has it |
 //! | `screenshot NAME.png [overlay]` | a file name, written in the viewer's output folder | the next frame's scene, before the overlay (with `overlay`: after it) |
 //! | `wait-error` | none | waits until the error measurement asked for (key `e`) is shown |
+//! | `wait-reload` | none | waits until the scene file changes on disk and the viewer has tried to reload it |
 //! | `quit` | none | closes the viewer (exit 0) |
 
 use std::path::Path;
@@ -47,6 +48,8 @@ pub enum Event {
     Screenshot(String, bool),
     /// Wait for the pending error measurement.
     WaitError,
+    /// Wait for the scene file to change and be reloaded (or refused).
+    WaitReload,
     /// Close the viewer.
     Quit,
 }
@@ -175,6 +178,10 @@ impl Script {
                     arity(0, "")?;
                     Event::WaitError
                 }
+                "wait-reload" => {
+                    arity(0, "")?;
+                    Event::WaitReload
+                }
                 "quit" => {
                     arity(0, "")?;
                     Event::Quit
@@ -191,7 +198,7 @@ impl Script {
     }
 }
 
-const EVENT_NAMES: &str = "key, drag, scroll, resize, screenshot, wait-error, quit";
+const EVENT_NAMES: &str = "key, drag, scroll, resize, screenshot, wait-error, wait-reload, quit";
 
 #[cfg(test)]
 mod tests {
