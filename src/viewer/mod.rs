@@ -800,6 +800,8 @@ impl App<'_> {
         }
         if let Some((name, image)) = r.screenshot {
             let path = self.options.out_dir.join(name);
+            crate::io::check_output(&path, std::slice::from_ref(&self.options.scene))
+                .map_err(|e| ViewerError::Input(e.to_string()))?;
             crate::io::write_png_atomic(&path, &image)
                 .map_err(|e| ViewerError::Input(e.to_string()))?;
             (self.on_event)(&ViewerEvent::Screenshot(path));
