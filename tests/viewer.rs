@@ -619,3 +619,54 @@ fn an_edited_scene_reloads_and_a_bad_edit_is_one_line_that_keeps_the_old_scene()
         c.metrics.flip.mean
     );
 }
+
+#[test]
+fn cycling_skips_a_multi_pass_technique_with_a_note_and_a_multi_pass_start_is_refused() {
+    let Some(x) = xvfb() else { return };
+    let out = out_dir("skip");
+    std::fs::create_dir_all(&out).unwrap();
+    let script = out.join("skip.txt");
+    std::fs::write(&script, "1 key t\n2 screenshot next.png overlay\n3 quit\n").unwrap();
+    let scene = root().join("assets/scenes/bricks-plane.toml");
+    let args = |t: &'static str| {
+        [
+            "--validation",
+            "view",
+            scene.to_str().unwrap(),
+            "--technique",
+            t,
+            "--size",
+            "96x64",
+            "--script",
+            script.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]
+        .map(String::from)
+    };
+    let a = args("cone-step");
+    let (code, stdout, stderr) = asperity(
+        Some(&x.display),
+        &a.iter().map(String::as_str).collect::<Vec<_>>(),
+    );
+    assert_eq!(code, 0, "stdout:\n{stdout}\nstderr:\n{stderr}");
+    // emboss follows cone-step in the registry and draws in passes.
+    let notes: Vec<&str> = stderr.lines().filter(|l| l.starts_with("view: ")).collect();
+    assert_eq!(notes.len(), 2, "{stderr}");
+    assert!(
+        notes[0].starts_with("view: skipped emboss: materials.bricks.technique: 'emboss' draws in"),
+        "{stderr}"
+    );
+    assert_eq!(notes[1], "view: bricks: emboss-single-pass");
+    let b = args("emboss");
+    let (code, _, stderr) = asperity(
+        Some(&x.display),
+        &b.iter().map(String::as_str).collect::<Vec<_>>(),
+    );
+    assert_eq!(code, 2, "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("a host frame records single-pass techniques only"),
+        "{stderr}"
+    );
+}
