@@ -214,6 +214,7 @@ pub fn run(
         waiting_error: None,
         waiting_reload: None,
         minimised: false,
+        occluded: false,
     };
     event_loop
         .run_app(&mut app)
@@ -282,6 +283,7 @@ struct App<'a> {
     /// A scripted `wait-reload`: since when.
     waiting_reload: Option<Instant>,
     minimised: bool,
+    occluded: bool,
 }
 
 impl App<'_> {
@@ -701,7 +703,7 @@ impl App<'_> {
             return Ok(());
         };
         let size = window.inner_size();
-        if size.width == 0 || size.height == 0 {
+        if size.width == 0 || size.height == 0 || self.occluded {
             self.minimised = true;
             return Ok(());
         }
@@ -933,6 +935,15 @@ impl ApplicationHandler for App<'_> {
             WindowEvent::Resized(size) => {
                 self.minimised = size.width == 0 || size.height == 0;
                 if let Some(p) = self.presenter.as_mut() {
+                    p.invalidate();
+                }
+                Ok(())
+            }
+            WindowEvent::Occluded(hidden) => {
+                // Minimised or fully covered (where the window system says
+                // so): nothing to draw until it shows again.
+                self.occluded = hidden;
+                if let (false, Some(p)) = (hidden, self.presenter.as_mut()) {
                     p.invalidate();
                 }
                 Ok(())
