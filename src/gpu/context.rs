@@ -28,6 +28,12 @@ pub struct ContextDesc {
     /// [`RequiredFeatures::ALL`]). [`RequiredFeatures::BASE`] is always
     /// enabled; a scene needing more is refused at prepare, by feature.
     pub features: Option<RequiredFeatures>,
+    /// Instance extensions to enable besides asperity's own (a window's
+    /// surface extensions, `ash_window::enumerate_required_extensions`).
+    pub instance_extensions: Vec<&'static CStr>,
+    /// Device extensions to enable besides [`REQUIRED_DEVICE_EXTENSIONS`]
+    /// (`VK_KHR_swapchain` for a window).
+    pub device_extensions: Vec<&'static CStr>,
 }
 
 /// Device features asperity can use. [`RequiredFeatures::BASE`] is needed
@@ -485,6 +491,7 @@ impl Context {
             layers.push(VALIDATION_LAYER.as_ptr());
             extensions.push(ash::ext::debug_utils::NAME.as_ptr());
         }
+        extensions.extend(desc.instance_extensions.iter().map(|e| e.as_ptr()));
         let app = vk::ApplicationInfo::default()
             .application_name(c"asperity")
             .engine_name(c"asperity")
@@ -565,6 +572,7 @@ impl Context {
             .maintenance4(true);
         let ext_names: Vec<*const c_char> = REQUIRED_DEVICE_EXTENSIONS
             .iter()
+            .chain(&desc.device_extensions)
             .map(|e| e.as_ptr())
             .collect();
         let device_info = vk::DeviceCreateInfo::default()
@@ -826,6 +834,24 @@ impl Context {
         }
     }
 
+    /// Counts a submission (1-based, as [`Context::submissions`]) and says
+    /// whether the injected fault fails it: for submitters besides
+    /// [`Context::submit_and_wait`] (the viewer's frames).
+    pub(crate) fn next_submission(&self) -> (u64, bool) {
+        let submission = self
+            .shared
+            .submissions
+            .fetch_add(1, std::sync::atomic::Ordering::SeqCst)
+            + 1;
+        let injected = self
+            .shared
+            .fault_at
+            .lock()
+            .map(|f| *f == Some(submission))
+            .unwrap_or(false);
+        (submission, injected)
+    }
+
     /// Submits `cmds`, waits on a fence, and returns the submit-to-fence wall time.
     ///
     /// A lost device (`VK_ERROR_DEVICE_LOST`, real or injected with
@@ -836,11 +862,7 @@ impl Context {
     /// stays usable.
     pub fn submit_and_wait(&self, cmds: super::Commands) -> GpuResult<Duration> {
         let device = &self.shared.device;
-        let submission = self
-            .shared
-            .submissions
-            .fetch_add(1, std::sync::atomic::Ordering::SeqCst)
-            + 1;
+        let (submission, injected) = self.next_submission();
         let marks = cmds.marks().to_vec();
         let lost = |call: &'static str, injected: bool| GpuError::DeviceLost {
             call,
@@ -849,12 +871,6 @@ impl Context {
             last_pass: marks.last().cloned(),
             passes: marks.clone(),
         };
-        let injected = self
-            .shared
-            .fault_at
-            .lock()
-            .map(|f| *f == Some(submission))
-            .unwrap_or(false);
         if injected {
             drop(cmds);
             return Err(lost("vkQueueSubmit", true));
