@@ -59,6 +59,13 @@ pub const COLOR_MAP_BYTES_PER_TEXEL: u64 = 4 + 24 + 16;
 /// (measured slope 144 B a triangle: `render` of vertex-lit at densities
 /// 1024² and 2048²).
 pub const MESH_BYTES_PER_TRIANGLE: u64 = 160;
+/// An imported glTF mesh held on the CPU (`scene::gltf::MeshBase`): per
+/// vertex f64 position, normal, `P_u`, `P_v` and shape (5 x 24 bytes), uv
+/// (16), handedness (8), and the renderer's f32 vertex (68), rounded up.
+pub const IMPORTED_BYTES_PER_VERTEX: u64 = 216;
+/// Per imported triangle: its indices (12), its uv-grid entries (about 4
+/// cells of 4 bytes) and the truth's prism box (48), rounded up.
+pub const IMPORTED_BYTES_PER_TRIANGLE: u64 = 80;
 
 /// Estimated seconds per sub-cell of tess-displacement's error bound
 /// (`mode = "error"`, `surface::tess_bound`): every patch-grid quad is cut
@@ -445,7 +452,9 @@ impl Estimate {
             let map = crate::scene::maps::material_height_shape(scene, &o.material, m)?
                 .map(|s| (s.width, s.height));
             let [nu, nv] = crate::render::tess::base_density(t, &tunables, o, map);
-            let triangles = 2 * u64::from(nu) * u64::from(nv);
+            // An imported mesh counts its own triangles (subdivided for a
+            // dense displaced mesh).
+            let triangles = crate::scene::mesh::planned_size(&o.surface, [nu, nv]).1;
             let name = o.name.clone().unwrap_or_else(|| format!("objects[{i}]"));
             if let Some((w, h)) = map
                 && t.derived_kinds(&tunables)
@@ -464,6 +473,15 @@ impl Estimate {
                     (u64::from(nu) + 1) * (u64::from(nv) + 1) * 7 * 48,
                     quads * TESS_BOUND_SUBCELLS_PER_QUAD * TESS_BOUND_SECONDS_PER_SUBCELL
                         + covered * TESS_BOUND_SECONDS_PER_TEXEL,
+                );
+            }
+            if let Some(b) = o.surface.mesh_base() {
+                let (v, t) = (b.positions.len() as u64, b.triangles.len() as u64);
+                self.add(
+                    format!("{name}: imported glTF mesh of {v} vertices, {t} triangles"),
+                    v.saturating_mul(IMPORTED_BYTES_PER_VERTEX)
+                        .saturating_add(t.saturating_mul(IMPORTED_BYTES_PER_TRIANGLE)),
+                    0.0,
                 );
             }
             self.add(

@@ -32,6 +32,16 @@ vec2 asp_canonical_uv(vec2 uv) {
     return c;
 }
 
+// An imported mesh's displaced object-space position: the interpolated
+// base point p and unit normal n (the mesh base, src/scene/gltf.rs), h at
+// the interpolated uv as it is (a mesh has no canonical seam fold).
+vec3 asp_displaced_mesh_position(vec3 p, vec3 n, vec2 uv) {
+    float h = asp_bilinear(height_map, uv, material.maps.x).r;
+    precise float f = material.relief.x * (h - material.relief.y);
+    precise vec3 q = p + n * (f / object.scale.x);
+    return q;
+}
+
 // Displaced object-space position at (unwrapped) uv.
 vec3 asp_displaced_position(vec2 uv) {
     precise vec2 c = asp_canonical_uv(uv);
@@ -47,9 +57,7 @@ vec3 asp_displaced_position(vec2 uv) {
 // (S the shape operator from the surface's (k_TT, k_TB, k_BB)), everything
 // in world units per uv. Falls back to the base normal where P' is
 // degenerate (a sphere pole).
-vec3 asp_displaced_normal(vec2 uv) {
-    precise vec2 c = asp_canonical_uv(uv);
-    AspSurfacePoint sp = asp_surface_eval(object.surface.x, object.surface_params, c);
+vec3 asp_displaced_normal_at(AspSurfacePoint sp, vec2 c, vec2 uv) {
     float scale = object.scale.x;
     float s = material.relief.x;
     float f = s * (asp_bilinear(height_map, c, material.maps.x).r - material.relief.y);
@@ -72,5 +80,21 @@ vec3 asp_displaced_normal(vec2 uv) {
     vec3 obj = len > 1e-12 * dot(dpu, dpu) + 1e-30 ? n / len : sp.n;
     return normalize(mat3(object.normal_view) * obj);
 }
+
+vec3 asp_displaced_normal(vec2 uv) {
+    precise vec2 c = asp_canonical_uv(uv);
+    AspSurfacePoint sp = asp_surface_eval(object.surface.x, object.surface_params, c);
+    return asp_displaced_normal_at(sp, c, uv);
+}
+
+// The mesh base's frame, object space, interpolated by the stage before the
+// fragment stage (locations 2..6 after e_view and e_uv; written by both
+// displacement techniques, zero and unread on analytic bases).
+#define ASP_MESH_FRAME_VARYINGS(dir)                  \
+    layout(location = 2) dir vec3 e_base_n;           \
+    layout(location = 3) dir vec3 e_base_pu;          \
+    layout(location = 4) dir vec3 e_base_pv;          \
+    layout(location = 5) dir vec3 e_base_shape;       \
+    layout(location = 6) flat dir float e_base_w;
 
 #endif

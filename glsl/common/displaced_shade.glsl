@@ -11,8 +11,22 @@
 #include <common/displaced.glsl>
 #include <common/outputs.glsl>
 
+ASP_MESH_FRAME_VARYINGS(in)
+
 void asp_displaced_shade(vec3 p_view, vec2 uv) {
-    vec3 n = asp_displaced_normal(uv);
+    vec3 n;
+    if (object.surface.x == ASP_SURFACE_MESH) {
+        AspSurfacePoint sp;
+        sp.p = vec3(0.0);
+        sp.n = normalize(e_base_n);
+        sp.pu = e_base_pu;
+        sp.pv = e_base_pv;
+        sp.w = e_base_w;
+        sp.shape = e_base_shape;
+        n = asp_displaced_normal_at(sp, uv, uv);
+    } else {
+        n = asp_displaced_normal(uv);
+    }
     vec3 v = normalize(-p_view);
     AspMaterial m = material.brdf;
     m.albedo_ks.rgb = asp_albedo(uv);

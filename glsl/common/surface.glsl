@@ -15,6 +15,8 @@
 //   ASP_SURFACE_SPHERE    (radius, 0, 0, 0)
 //   ASP_SURFACE_CYLINDER  (radius, height, 0, 0)
 //   ASP_SURFACE_TORUS     (major_radius, minor_radius, 0, 0)
+//   ASP_SURFACE_MESH      an imported mesh (src/scene/gltf.rs): no formula;
+//                         the frame is the vertices' interpolated one
 // An unknown kind returns all zeros (w = 0), which no valid surface produces.
 
 #ifndef ASP_SURFACE_GLSL
@@ -24,6 +26,7 @@
 #define ASP_SURFACE_SPHERE 1
 #define ASP_SURFACE_CYLINDER 2
 #define ASP_SURFACE_TORUS 3
+#define ASP_SURFACE_MESH 4
 
 #define ASP_PI 3.14159265358979323846
 #define ASP_TAU 6.28318530717958647692

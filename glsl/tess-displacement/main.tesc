@@ -29,7 +29,18 @@ layout(location = 1) in vec3 c_normal[];
 layout(location = 2) in vec2 c_jacobian[];
 layout(location = 3) in vec2 c_uv[];
 
+layout(location = 4) in vec3 c_base_p[];
+layout(location = 5) in vec3 c_base_n[];
+layout(location = 6) in vec3 c_base_pu[];
+layout(location = 7) in vec3 c_base_pv[];
+layout(location = 8) in vec4 c_base_shape_w[];
+
 layout(location = 0) out vec2 t_uv[];
+layout(location = 1) out vec3 t_base_p[];
+layout(location = 2) out vec3 t_base_n[];
+layout(location = 3) out vec3 t_base_pu[];
+layout(location = 4) out vec3 t_base_pv[];
+layout(location = 5) out vec4 t_base_shape_w[];
 
 // Tunable slots (src/technique/tess_displacement.rs).
 #define ASP_LEVEL 0
@@ -205,6 +216,11 @@ bool asp_patch_culled() {
 
 void main() {
     t_uv[gl_InvocationID] = c_uv[gl_InvocationID];
+    t_base_p[gl_InvocationID] = c_base_p[gl_InvocationID];
+    t_base_n[gl_InvocationID] = c_base_n[gl_InvocationID];
+    t_base_pu[gl_InvocationID] = c_base_pu[gl_InvocationID];
+    t_base_pv[gl_InvocationID] = c_base_pv[gl_InvocationID];
+    t_base_shape_w[gl_InvocationID] = c_base_shape_w[gl_InvocationID];
     if (gl_InvocationID == 0) {
         if (CULL && asp_patch_culled()) {
             gl_TessLevelOuter[0] = 0.0;

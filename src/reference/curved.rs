@@ -43,6 +43,7 @@ impl Shape {
                 major: major_radius,
                 minor: minor_radius,
             }),
+            BaseSurface::Gltf(_) => None,
         }
     }
 }

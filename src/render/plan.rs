@@ -41,6 +41,8 @@ pub fn default_density(surface: &BaseSurface) -> [u32; 2] {
         BaseSurface::Sphere { .. } => [96, 48],
         BaseSurface::Cylinder { .. } => [96, 8],
         BaseSurface::Torus { .. } => [96, 48],
+        // An imported mesh is drawn as its triangles (level 1).
+        BaseSurface::Gltf(_) => [1, 1],
     }
 }
 
@@ -853,12 +855,9 @@ pub fn height_texel_bytes(shape: &MapShape) -> u64 {
     u64::from(shape.width) * u64::from(shape.height) * if shape.bits == 8 { 1 } else { 2 }
 }
 
-fn mesh_bytes(density: [u32; 2]) -> (u64, u64) {
-    let [nu, nv] = density.map(u64::from);
-    (
-        (nu + 1) * (nv + 1) * u64::from(Vertex::STRIDE),
-        6 * nu * nv * 4,
-    )
+fn mesh_bytes(surface: &BaseSurface, density: [u32; 2]) -> (u64, u64) {
+    let (vertices, triangles) = crate::scene::mesh::planned_size(surface, density);
+    (vertices * u64::from(Vertex::STRIDE), 3 * triangles * 4)
 }
 
 /// The slab walls' vertex and index bytes (four quads).
@@ -1130,7 +1129,7 @@ impl Builder<'_> {
             let t = pm.tunables.technique();
             let map = pm.height_map.map(|s| s.size());
             let [nu, nv] = tess::base_density(t, &pm.tunables, o, map);
-            let triangles = 2 * nu as u64 * nv as u64;
+            let triangles = crate::scene::mesh::planned_size(&o.surface, [nu, nv]).1;
             if triangles > crate::scene::mesh::MAX_TRIANGLES {
                 return Err(input(format!(
                     "{name}: [{nu}, {nv}] quads ({triangles} triangles) exceed {}; lower the technique's level",
@@ -1147,6 +1146,19 @@ impl Builder<'_> {
                 self.map_checks(&name, o, m, &shape, camera);
             }
             let tessellated = t.stages.tess_control.is_some();
+            if o.surface.mesh_base().is_some()
+                && pm
+                    .derived
+                    .iter()
+                    .any(|d| matches!(d, PlannedDerived::TessBound { .. }))
+            {
+                // The bound is laid on an analytic base's regular patch grid
+                // (surface/tess_bound.rs); a mesh's triangles are no grid.
+                return Err(input(format!(
+                    "{name}: material '{}' ({}) needs the tessellation error bound, which is laid on an analytic base's regular patch grid; an imported glTF mesh has none: pick another mode of the technique",
+                    o.material, t.name
+                )));
+            }
             if tessellated {
                 let mesh = Mesh::tessellate(&o.surface, nu, nv).map_err(mesh_error)?;
                 let p = tess::FactorParams::of(&pm.tunables, map.unwrap_or((1, 1)));
@@ -1191,7 +1203,7 @@ impl Builder<'_> {
                     &name, &p, &mesh, &mv, camera, max_level, view,
                 ));
             }
-            let (vb, ib) = mesh_bytes([nu, nv]);
+            let (vb, ib) = mesh_bytes(&o.surface, [nu, nv]);
             self.upload(format!("{name}-vertices"), UploadKind::Buffer, vb);
             self.upload(format!("{name}-indices"), UploadKind::Buffer, ib);
             let mut draws = vec![DrawMode::Outside];
@@ -1850,5 +1862,6 @@ pub fn surface_kind(s: &BaseSurface) -> &'static str {
         BaseSurface::Sphere { .. } => "sphere",
         BaseSurface::Cylinder { .. } => "cylinder",
         BaseSurface::Torus { .. } => "torus",
+        BaseSurface::Gltf(_) => "gltf",
     }
 }

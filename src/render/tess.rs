@@ -28,6 +28,7 @@ fn min_patches(surface: &BaseSurface) -> [u32; 2] {
         BaseSurface::Sphere { .. } => [16, 8],
         BaseSurface::Cylinder { .. } => [16, 1],
         BaseSurface::Torus { .. } => [16, 8],
+        BaseSurface::Gltf(_) => [1, 1],
     }
 }
 
@@ -63,6 +64,22 @@ pub fn base_density(
     o: &ObjectDesc,
     map: Option<(u32, u32)>,
 ) -> [u32; 2] {
+    if let Some(b) = o.surface.mesh_base() {
+        // An imported mesh's patches are its triangles; the dense mesh cuts
+        // each into level² (`Mesh::subdivided`), within the triangle budget.
+        return match t.base_mesh {
+            BaseMesh::Scene | BaseMesh::Patches => [1, 1],
+            BaseMesh::DensePatches { level } => {
+                let budget =
+                    crate::scene::mesh::MAX_TRIANGLES as f64 / b.triangles.len().max(1) as f64;
+                let l = tunables
+                    .get(level)
+                    .max(1.0)
+                    .min(budget.sqrt().floor().max(1.0)) as u32;
+                [l, l]
+            }
+        };
+    }
     let (w, h) = map.unwrap_or((1, 1));
     let texels = if tunables.has("patch_texels") {
         tunables.get("patch_texels")

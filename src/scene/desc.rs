@@ -456,13 +456,60 @@ impl LoadedScene {
                 }
             }
         }
-        Ok(LoadedScene {
+        let mut scene = LoadedScene {
             desc,
             file,
             base_dir: base_dir.to_path_buf(),
             source: String::new(),
             memory,
-        })
+        };
+        scene.import_meshes(catalog)?;
+        Ok(scene)
+    }
+
+    /// Imports every glTF surface's mesh and hands its material the glTF's
+    /// textures the scene's material does not name itself (a base colour as
+    /// `albedo_map`, a normal texture as `normal_map`, the extras' height as
+    /// `height_map`, each resolved against the glTF's folder), then checks
+    /// the scene again with the meshes' sizes.
+    fn import_meshes(&mut self, catalog: &dyn TechniqueCatalog) -> Result<(), SceneError> {
+        let mut any = false;
+        for i in 0..self.desc.objects.len() {
+            let BaseSurface::Gltf(g) = &self.desc.objects[i].surface else {
+                continue;
+            };
+            any = true;
+            let key = format!("objects[{i}].surface");
+            let base = crate::scene::gltf::MeshBase::import(&self.resolve(&g.path), &g.mesh)
+                .map_err(|e| self.error(&key, e.to_string()))?;
+            let dir = g.path.parent().unwrap_or(Path::new("")).to_path_buf();
+            let name = self.desc.objects[i].material.clone();
+            let memory = &self.memory;
+            if let Some(m) = self.desc.materials.get_mut(&name) {
+                let t = &base.textures;
+                if m.albedo_map.is_none() && !memory.albedos.contains_key(&name) {
+                    m.albedo_map = t.base_color.as_ref().map(|p| dir.join(p));
+                }
+                if m.normal_map.is_none() && !memory.normals.contains_key(&name) {
+                    m.normal_map = t.normal.as_ref().map(|p| dir.join(p));
+                }
+                if m.height.is_none()
+                    && m.height_map.is_none()
+                    && !memory.heights.contains_key(&name)
+                {
+                    m.height_map = t.height.as_ref().map(|p| dir.join(p));
+                }
+            }
+            if let BaseSurface::Gltf(g) = &mut self.desc.objects[i].surface {
+                g.base = Some(std::sync::Arc::new(base));
+            }
+        }
+        if any {
+            self.desc
+                .validate(catalog)
+                .map_err(|(key, message)| self.error(&key, message))?;
+        }
+        Ok(())
     }
 
     /// Maps given as pixels.
@@ -480,6 +527,11 @@ impl LoadedScene {
                 .flatten()
             {
                 files.push(self.resolve(p));
+            }
+        }
+        for o in &self.desc.objects {
+            if let BaseSurface::Gltf(g) = &o.surface {
+                files.push(self.resolve(&g.path));
             }
         }
         files
@@ -743,13 +795,15 @@ impl SceneDesc {
         catalog: &dyn TechniqueCatalog,
     ) -> Result<LoadedScene, SceneError> {
         let desc = Self::parse_str(&text, file, overrides, catalog)?;
-        Ok(LoadedScene {
+        let mut scene = LoadedScene {
             desc,
             file: file.to_path_buf(),
             base_dir: base_dir.to_path_buf(),
             source: text,
             memory: MemoryMaps::default(),
-        })
+        };
+        scene.import_meshes(catalog)?;
+        Ok(scene)
     }
 
     /// Parses, overrides and validates scene text (`file` names it in errors).

@@ -193,9 +193,14 @@ pub fn material_normal_map(
 /// act on normals, not slopes) and loses precision where the baked normals
 /// are steep, so each distinct reference Jacobian gets its own map.
 pub fn reference_jacobian(o: &ObjectDesc) -> [f64; 2] {
+    let s = o.transform.scale.unwrap_or(1.0);
+    // An imported mesh has no uv centre to stand for it: its mean Jacobian.
+    if let Some(b) = o.surface.mesh_base() {
+        let [u, v] = b.mean_jacobian();
+        return [u * s, v * s];
+    }
     let (lo, hi) = o.surface.uv_bounds();
     let mid = glam::DVec2::new(0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]));
     let p = o.surface.eval(mid);
-    let s = o.transform.scale.unwrap_or(1.0);
     [p.pu.length() * s, p.pv.length() * s]
 }

@@ -37,6 +37,7 @@
 use glam::{DVec2, DVec3};
 use thiserror::Error;
 
+use super::gltf::MeshBase;
 use super::surface::{BaseSurface, SurfaceError, SurfacePoint};
 
 /// Most quads along either side of the grid.
@@ -119,6 +120,10 @@ pub enum MeshError {
         /// The fewest quads along v the surface needs.
         min_v: u32,
     },
+    /// A glTF surface whose file has not been imported (a scene desc used
+    /// without loading it).
+    #[error("the glTF mesh has not been imported: load the scene through SceneDesc::load")]
+    NotImported,
     /// More than [`MAX_QUADS_PER_SIDE`] or [`MAX_TRIANGLES`].
     #[error(
         "density {nu}x{nv} would make {triangles} triangles; the limits are \
@@ -267,6 +272,9 @@ impl Mesh {
     /// Tessellates `surface` into `nu x nv` quads (see the module docs for
     /// layout, seams, poles and winding).
     pub fn tessellate(surface: &BaseSurface, nu: u32, nv: u32) -> Result<Mesh, MeshError> {
+        if let BaseSurface::Gltf(g) = surface {
+            return Mesh::subdivided(g.base.as_deref().ok_or(MeshError::NotImported)?, nu);
+        }
         let grid = Grid::new(surface, nu, nv)?;
         let row = nu + 1;
         let mut vertices = Vec::with_capacity(row as usize * (nv as usize + 1));
@@ -296,9 +304,114 @@ impl Mesh {
         Ok(Mesh { vertices, indices })
     }
 
+    /// An imported mesh with each triangle cut into `level²` (level 1: the
+    /// mesh as imported), the new vertices linear in the corners' position,
+    /// uv and frame with the normal renormalised: points of the mesh base
+    /// itself. A vertex on an edge is computed from the edge's two corners
+    /// in the order of their indices, so both triangles of an edge make it
+    /// bit for bit (the displaced mesh cannot crack).
+    pub fn subdivided(base: &MeshBase, level: u32) -> Result<Mesh, MeshError> {
+        let l = level.max(1);
+        let triangles = base.triangles.len() as u64 * u64::from(l) * u64::from(l);
+        if l > MAX_QUADS_PER_SIDE || triangles > MAX_TRIANGLES {
+            return Err(MeshError::TooDense {
+                nu: l,
+                nv: l,
+                triangles,
+            });
+        }
+        if l == 1 {
+            return Ok(Mesh {
+                vertices: (0..base.positions.len()).map(|i| base.vertex(i)).collect(),
+                indices: base.triangles.iter().flatten().copied().collect(),
+            });
+        }
+        let per = ((l + 1) * (l + 2) / 2) as usize;
+        let mut vertices = Vec::with_capacity(base.triangles.len() * per);
+        let mut indices = Vec::with_capacity(3 * triangles as usize);
+        let lf = f64::from(l);
+        for t in &base.triangles {
+            let first = vertices.len() as u32;
+            // Row a (0..=l) from corner 0, b along it: weights
+            // ((l - a - b), a... ) as integers over l.
+            let at = |i: u32, j: u32| -> u32 {
+                // Index of the vertex with weights (l - i - j, i, j) / l.
+                let row_start: u32 = (0..j).map(|r| l + 1 - r).sum();
+                first + row_start + i
+            };
+            for j in 0..=l {
+                for i in 0..=(l - j) {
+                    let w = [
+                        f64::from(l - i - j) / lf,
+                        f64::from(i) / lf,
+                        f64::from(j) / lf,
+                    ];
+                    vertices.push(blend(base, *t, w));
+                }
+            }
+            for j in 0..l {
+                for i in 0..(l - j) {
+                    indices.extend([at(i, j), at(i + 1, j), at(i, j + 1)]);
+                    if i + j + 1 < l {
+                        indices.extend([at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)]);
+                    }
+                }
+            }
+        }
+        Ok(Mesh { vertices, indices })
+    }
+
     /// Number of triangles (`indices.len() / 3`), degenerate pole ones included.
     pub fn triangle_count(&self) -> usize {
         self.indices.len() / 3
+    }
+}
+
+/// The vertices and triangles [`Mesh::tessellate`] builds for `surface`
+/// at density `[nu, nv]` (for an imported mesh, `nu` is the level of
+/// [`Mesh::subdivided`]), computed without building it.
+pub fn planned_size(surface: &BaseSurface, [nu, nv]: [u32; 2]) -> (u64, u64) {
+    match surface.mesh_base() {
+        Some(b) => {
+            let (t, l) = (b.triangles.len() as u64, u64::from(nu.max(1)));
+            if l == 1 {
+                (b.positions.len() as u64, t)
+            } else {
+                (t * (l + 1) * (l + 2) / 2, t * l * l)
+            }
+        }
+        None => {
+            let (nu, nv) = (u64::from(nu), u64::from(nv));
+            ((nu + 1) * (nv + 1), 2 * nu * nv)
+        }
+    }
+}
+
+/// The mesh base at barycentric `w` of triangle `t`, summed in the order of
+/// the corners' indices (zero weights add nothing), in f64.
+fn blend(base: &MeshBase, t: [u32; 3], w: [f64; 3]) -> Vertex {
+    let mut order = [(t[0], w[0]), (t[1], w[1]), (t[2], w[2])];
+    order.sort_by_key(|&(i, _)| i);
+    let sum3 = |f: &dyn Fn(usize) -> DVec3| {
+        order
+            .iter()
+            .fold(DVec3::ZERO, |acc, &(i, x)| acc + x * f(i as usize))
+    };
+    let uv = order
+        .iter()
+        .fold(DVec2::ZERO, |acc, &(i, x)| acc + x * base.uvs[i as usize]);
+    let n = sum3(&|i| base.normals[i]);
+    let n = n
+        .try_normalize()
+        .unwrap_or(base.normals[order[0].0 as usize]);
+    Vertex {
+        position: f32x3(sum3(&|i| base.positions[i])),
+        normal: f32x3(n),
+        pu: f32x3(sum3(&|i| base.pu[i])),
+        pv: f32x3(sum3(&|i| base.pv[i])),
+        w: base.w[t[0] as usize] as f32,
+        uv: uv.as_vec2().to_array(),
+        shape: sum3(&|i| DVec3::from(base.shape[i])).as_vec3().to_array(),
     }
 }
 
@@ -337,6 +450,10 @@ const CHORD_SAMPLES: [[f64; 3]; 7] = [
 /// the surface, so on a sphere it is of the order of the sagitta
 /// `r (1 - cos(dtheta / 2))` of the quad's diagonal.
 pub fn chord_error(surface: &BaseSurface, nu: u32, nv: u32) -> Result<ChordError, MeshError> {
+    // An imported mesh is its own base: its subdivision is exact.
+    if matches!(surface, BaseSurface::Gltf(_)) {
+        return Ok(ChordError { max: 0.0, rms: 0.0 });
+    }
     let grid = Grid::new(surface, nu, nv)?;
     let row_positions = |j: u32| -> Vec<DVec3> {
         (0..=nu)

@@ -4,6 +4,7 @@
 pub mod build;
 pub mod camera;
 pub mod desc;
+pub mod gltf;
 pub mod maps;
 pub mod mesh;
 pub mod surface;

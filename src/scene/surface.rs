@@ -95,6 +95,11 @@ pub enum BaseSurface {
         /// Tube radius, finite and in (0, major_radius).
         minor_radius: f64,
     },
+    /// A mesh imported from a glTF 2.0 file (`scene::gltf`): its triangles
+    /// with normals, uvs and the tangent frame interpolated across each.
+    /// `eval(uv)` finds the triangle under `uv` (`MeshBase::locate`); the
+    /// per-vertex curvature is fitted from the normals.
+    Gltf(crate::scene::gltf::GltfSurface),
 }
 
 fn unit_tile() -> [f64; 2] {
@@ -161,6 +166,8 @@ pub const GPU_SPHERE: i32 = 1;
 pub const GPU_CYLINDER: i32 = 2;
 /// See [`GPU_PLANE`].
 pub const GPU_TORUS: i32 = 3;
+/// An imported mesh: the frame comes from the vertices, not from `uv`.
+pub const GPU_MESH: i32 = 4;
 
 /// A plane's uv tile, and its world size per uv (size / tile), as the GPU
 /// can hold them in f32.
@@ -236,6 +243,30 @@ impl BaseSurface {
                     })
                 }
             }
+            BaseSurface::Gltf(ref g) => match &g.base {
+                None => Ok(()),
+                Some(b) => {
+                    let r = b.bounding_radius();
+                    if r.is_finite() && r <= crate::scene::desc::MAX_MAGNITUDE {
+                        Ok(())
+                    } else {
+                        Err(SurfaceError::OutOfRange {
+                            key: "gltf.positions",
+                            value: r,
+                            allowed: "finite and within 1e18 of the origin (f32 on the GPU)",
+                        })
+                    }
+                }
+            },
+        }
+    }
+
+    /// The imported mesh of a glTF surface (`None` for the analytic ones,
+    /// and for a glTF surface before its scene is loaded).
+    pub fn mesh_base(&self) -> Option<&std::sync::Arc<crate::scene::gltf::MeshBase>> {
+        match self {
+            BaseSurface::Gltf(g) => g.base.as_ref(),
+            _ => None,
         }
     }
 
@@ -320,6 +351,21 @@ impl BaseSurface {
                     shape: [cs / rho, 0.0, 1.0 / minor_radius],
                 }
             }
+            BaseSurface::Gltf(ref g) => {
+                let located = g.base.as_ref().and_then(|b| b.locate(uv).map(|l| (b, l)));
+                match located {
+                    Some((b, (k, w))) => b.point(k, w),
+                    // Off every triangle (or not imported): no surface there.
+                    None => SurfacePoint {
+                        p: DVec3::ZERO,
+                        n: DVec3::ZERO,
+                        pu: DVec3::ZERO,
+                        pv: DVec3::ZERO,
+                        w: 0.0,
+                        shape: [0.0; 3],
+                    },
+                }
+            }
         }
     }
 
@@ -328,13 +374,17 @@ impl BaseSurface {
     pub fn uv_bounds(&self) -> ([f64; 2], [f64; 2]) {
         match *self {
             BaseSurface::Plane { tile, .. } => ([0.0, 0.0], tile),
+            BaseSurface::Gltf(ref g) => g
+                .base
+                .as_ref()
+                .map_or(([0.0, 0.0], [1.0, 1.0]), |b| b.uv_bounds()),
             _ => ([0.0, 0.0], [1.0, 1.0]),
         }
     }
 
     /// Whether `u = max` meets `u = min` (the mesh then duplicates the seam).
     pub fn closed_u(&self) -> bool {
-        !matches!(self, BaseSurface::Plane { .. })
+        !matches!(self, BaseSurface::Plane { .. } | BaseSurface::Gltf(_))
     }
 
     /// Whether `v = max` meets `v = min` (only the torus's tube).
@@ -342,12 +392,18 @@ impl BaseSurface {
         matches!(self, BaseSurface::Torus { .. })
     }
 
-    /// The handedness `w`, constant over each of these surfaces.
+    /// The handedness `w`, constant over each analytic surface (a mesh's
+    /// is per vertex: its first vertex's here).
     pub fn handedness(&self) -> f64 {
         match *self {
             BaseSurface::Plane {
                 mirror_u, mirror_v, ..
             } if mirror_u != mirror_v => -1.0,
+            BaseSurface::Gltf(ref g) => g
+                .base
+                .as_ref()
+                .and_then(|b| b.w.first().copied())
+                .unwrap_or(1.0),
             _ => 1.0,
         }
     }
@@ -360,6 +416,7 @@ impl BaseSurface {
             BaseSurface::Sphere { radius } => radius,
             BaseSurface::Cylinder { radius, height } => radius.min(height),
             BaseSurface::Torus { minor_radius, .. } => minor_radius,
+            BaseSurface::Gltf(ref g) => g.base.as_ref().map_or(1.0, |b| b.smallest_length()),
         }
     }
 
@@ -374,6 +431,7 @@ impl BaseSurface {
                 major_radius,
                 minor_radius,
             } => major_radius + minor_radius,
+            BaseSurface::Gltf(ref g) => g.base.as_ref().map_or(1.0, |b| b.bounding_radius()),
         }
     }
 
@@ -403,6 +461,8 @@ impl BaseSurface {
                 let d = rho.hypot(p.y);
                 (d > 0.0).then_some(d - minor_radius)
             }
+            // The renderer's eye-inside-the-shell draws are for planes only.
+            BaseSurface::Gltf(_) => None,
         }
     }
 
@@ -437,6 +497,7 @@ impl BaseSurface {
                 GPU_TORUS,
                 [major_radius as f32, minor_radius as f32, 0.0, 0.0],
             ),
+            BaseSurface::Gltf(_) => (GPU_MESH, [0.0; 4]),
         }
     }
 }
@@ -546,6 +607,7 @@ mod tests {
                     BaseSurface::Torus { major_radius, .. } => {
                         DVec3::new(e.p.x, 0.0, e.p.z).normalize() * major_radius
                     }
+                    BaseSurface::Gltf(_) => unreachable!("all_surfaces lists analytic ones"),
                 };
                 assert!(e.n.dot(e.p - core) > 0.0, "{s:?} {uv}");
             }

@@ -39,6 +39,8 @@ pub fn world_curvature_range(surfaces: &[(BaseSurface, f64)]) -> (f64, f64) {
                 major_radius,
                 minor_radius,
             } => (-1.0 / (major_radius - minor_radius), 1.0 / minor_radius),
+            // The fitted per-vertex principal curvatures' extremes.
+            BaseSurface::Gltf(ref g) => g.base.as_ref().map_or((0.0, 0.0), |b| b.curvature_range()),
         };
         if scale.is_finite() && *scale > 0.0 && lo.is_finite() && hi.is_finite() {
             range = (range.0.min(lo / scale), range.1.max(hi / scale));
@@ -59,6 +61,7 @@ pub fn world_per_texel(surface: &BaseSurface, scale: f64, width: u32, height: u3
             major_radius,
             minor_radius,
         } => 4.0 * PI * PI * major_radius * minor_radius,
+        BaseSurface::Gltf(ref g) => g.base.as_ref().map_or(1.0, |b| b.area()),
     };
     scale * (area / (f64::from(width) * f64::from(height))).sqrt()
 }

@@ -1,0 +1,887 @@
+//! glTF 2.0 import: one named mesh of a `.gltf` (with its `.bin` files) or
+//! `.glb` becomes a [`MeshBase`], the base surface of an imported object.
+//!
+//! # What is read
+//! Every triangle-list primitive of the mesh (another primitive mode is
+//! refused), in object space (node transforms are not applied: the scene's
+//! `transform` places the object). Per vertex: `POSITION`, `NORMAL`,
+//! `TEXCOORD_0` (required: without uvs there is no relief), `TANGENT`
+//! where the file has it, else MikkTSpace tangents (the
+//! `bevy_mikktspace` crate) from the positions, normals and uvs. A primitive without
+//! `NORMAL` gets area-weighted face normals. The first primitive's material
+//! names the textures: base colour, normal, and a height map named by the
+//! material's `extras` (`{"asperity_height": "file.png"}`, a path relative
+//! to the glTF file, or `{"asperity_height": 3}`, a texture index). Only
+//! textures stored as files beside the glTF are read (`uri` without
+//! `data:`); an embedded one is skipped with a warning.
+//!
+//! # Conventions
+//! glTF's texture coordinate `t` runs down the image; asperity's `v` runs
+//! up it (ARCHITECTURE.md, map orientation), so `uv = (s, 1 - t)`. `T` is
+//! the file's or MikkTSpace's tangent, orthogonalised against `n`;
+//! MikkTSpace runs on the flipped uv, so its sign is asperity's
+//! handedness `w` (`B = w (n x T)` along `+v`). A file's tangent sign is
+//! relative to its own `t` and is not used: `w` is the sign of
+//! `(n x T) . P_v` from the uv layout. `P_u`, `P_v` (world units per uv)
+//! are each vertex's area-weighted mean of its triangles' uv Jacobians;
+//! `P_u` is laid along `T` with that length, `P_v` projected on the
+//! tangent plane.
+//!
+//! # Curvature
+//! The shape operator `(k_TT, k_TB, k_BB)` at each vertex (positive for
+//! convex, `dn = S dp`) is the least-squares fit of `S e = dn` over the
+//! vertex's edges: `e` the edge to each neighbour and `dn` the difference
+//! of the two normals, both projected on the vertex's `(T, B)` plane. On a
+//! tessellated sphere of radius `r` (`n = p / r` at every vertex) every
+//! edge gives `dn = e / r` exactly, so the fit is `1 / r` to rounding
+//! (`tests::curvature_of_a_tessellated_sphere_is_one_over_r`).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use glam::{DVec2, DVec3};
+use serde::{Deserialize, Serialize};
+
+/// The largest glTF, `.bin` or `.glb` read (256 MiB).
+pub const MAX_GLTF_BYTES: u64 = 256 << 20;
+
+/// Most vertices of an imported mesh (u32 indices, f32 on the GPU).
+pub const MAX_VERTICES: usize = 1 << 24;
+
+/// `objects.surface = { kind = "gltf", path = "...", mesh = "..." }`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GltfSurface {
+    /// The `.gltf` or `.glb` file, relative to the scene file.
+    pub path: PathBuf,
+    /// The mesh's name in the file.
+    pub mesh: String,
+    /// The imported mesh (filled when the scene is loaded).
+    #[serde(skip)]
+    pub base: Option<Arc<MeshBase>>,
+}
+
+impl PartialEq for GltfSurface {
+    /// The file and the mesh name say what the import holds.
+    fn eq(&self, other: &GltfSurface) -> bool {
+        self.path == other.path && self.mesh == other.mesh
+    }
+}
+
+/// Where a mesh's tangents came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TangentSource {
+    /// The file's `TANGENT` attribute.
+    File,
+    /// Generated with MikkTSpace.
+    Mikktspace,
+}
+
+/// The textures the glTF's material names, as written in the glTF: paths
+/// relative to the glTF file's folder.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MeshTextures {
+    /// Base colour (sRGB).
+    pub base_color: Option<PathBuf>,
+    /// Tangent-space normal map.
+    pub normal: Option<PathBuf>,
+    /// Height map named by the material's `extras`.
+    pub height: Option<PathBuf>,
+}
+
+/// An imported mesh: the base surface is its triangles with normals, uvs
+/// and the tangent frame interpolated linearly (barycentric) across each.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeshBase {
+    /// The glTF file as the scene resolved it.
+    pub file: PathBuf,
+    /// The mesh's name.
+    pub mesh: String,
+    /// Object-space positions.
+    pub positions: Vec<DVec3>,
+    /// Unit normals.
+    pub normals: Vec<DVec3>,
+    /// asperity uv: `(s, 1 - t)` of the file's `TEXCOORD_0`.
+    pub uvs: Vec<DVec2>,
+    /// Unnormalised `P_u`, along the tangent `T`.
+    pub pu: Vec<DVec3>,
+    /// Unnormalised `P_v`, in the tangent plane.
+    pub pv: Vec<DVec3>,
+    /// Handedness per vertex.
+    pub w: Vec<f64>,
+    /// `(k_TT, k_TB, k_BB)` per vertex, fitted from the normals.
+    pub shape: Vec<[f64; 3]>,
+    /// Counter-clockwise seen from outside.
+    pub triangles: Vec<[u32; 3]>,
+    /// Where `T` came from.
+    pub tangents: TangentSource,
+    /// What the material names.
+    pub textures: MeshTextures,
+    /// The triangles by uv cell.
+    pub uv_grid: UvGrid,
+}
+
+/// Why a glTF was not imported: one line, naming the file and the mesh.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}: {message}", file.display())]
+pub struct GltfError {
+    /// The glTF file.
+    pub file: PathBuf,
+    /// What is wrong (names the mesh where there is one).
+    pub message: String,
+}
+
+impl crate::error::UserFault for GltfError {
+    fn is_user_error(&self) -> bool {
+        true
+    }
+}
+
+/// The names of `doc`'s meshes, unnamed ones as `#index`.
+fn mesh_names(doc: &gltf::Document) -> Vec<String> {
+    doc.meshes()
+        .map(|m| {
+            m.name()
+                .map_or_else(|| format!("#{}", m.index()), str::to_string)
+        })
+        .collect()
+}
+
+/// A texture's image file, relative to the glTF's folder; `None`
+/// (with a warning) for an embedded one.
+fn texture_file(doc: &gltf::Document, texture: usize) -> Option<PathBuf> {
+    let json = doc.as_json();
+    let source = json.textures.get(texture)?.source.value();
+    let image = json.images.get(source)?;
+    match &image.uri {
+        Some(uri) if !uri.starts_with("data:") => Some(PathBuf::from(uri)),
+        _ => {
+            log::warn!(
+                "glTF image {source} is embedded; asperity reads textures from files beside the glTF, so it is skipped"
+            );
+            None
+        }
+    }
+}
+
+impl MeshBase {
+    /// Imports mesh `mesh` of `file` (`file` as the scene resolved it;
+    /// buffers are read beside it, texture paths come back as the glTF
+    /// writes them).
+    pub fn import(file: &Path, mesh: &str) -> Result<MeshBase, GltfError> {
+        let fail = |message: String| GltfError {
+            file: file.to_path_buf(),
+            message,
+        };
+        let bytes = crate::io::read_input(file, MAX_GLTF_BYTES)
+            .map_err(|e| fail(format!("cannot read the glTF ({})", e.fault)))?;
+        let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| {
+            fail(format!(
+                "not a valid glTF 2.0 file ({}); expected a .gltf (JSON) or .glb",
+                one_line(&e.to_string())
+            ))
+        })?;
+        let doc = &gltf.document;
+        let dir = file.parent().unwrap_or(Path::new("")).to_path_buf();
+        let Some(m) = doc.meshes().find(|m| m.name() == Some(mesh)) else {
+            let names = mesh_names(doc);
+            return Err(fail(if names.is_empty() {
+                format!("has no mesh '{mesh}': the file has no meshes")
+            } else {
+                format!(
+                    "has no mesh '{mesh}'; its meshes: {}",
+                    names
+                        .iter()
+                        .map(|n| format!("'{n}'"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            }));
+        };
+        let mut buffers = Vec::new();
+        for b in doc.buffers() {
+            let data = match b.source() {
+                gltf::buffer::Source::Bin => gltf.blob.clone().ok_or_else(|| {
+                    fail(format!(
+                        "buffer {} refers to a .glb BIN chunk this file lacks",
+                        b.index()
+                    ))
+                })?,
+                gltf::buffer::Source::Uri(uri) if uri.starts_with("data:") => {
+                    return Err(fail(format!(
+                        "buffer {} is a data: URI; asperity reads buffers from .bin files beside the glTF or a .glb",
+                        b.index()
+                    )));
+                }
+                gltf::buffer::Source::Uri(uri) => {
+                    let path = dir.join(uri);
+                    crate::io::read_input(&path, MAX_GLTF_BYTES).map_err(|e| {
+                        fail(format!(
+                            "buffer {}: {}: {}",
+                            b.index(),
+                            path.display(),
+                            e.fault
+                        ))
+                    })?
+                }
+            };
+            if (data.len() as u64) < b.length() as u64 {
+                return Err(fail(format!(
+                    "buffer {} holds {} bytes, the file declares {}",
+                    b.index(),
+                    data.len(),
+                    b.length()
+                )));
+            }
+            buffers.push(data);
+        }
+        let mut out = Builder::default();
+        for (k, p) in m.primitives().enumerate() {
+            let at = |what: &str| fail(format!("mesh '{mesh}' primitive {k}: {what}"));
+            if p.mode() != gltf::mesh::Mode::Triangles {
+                return Err(at(&format!(
+                    "mode {:?} is not supported; only triangle lists (mode 4, Triangles) are",
+                    p.mode()
+                )));
+            }
+            let reader = p.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
+            let positions: Vec<[f32; 3]> = reader
+                .read_positions()
+                .ok_or_else(|| at("has no POSITION"))?
+                .collect();
+            let uvs: Vec<[f32; 2]> = reader
+                .read_tex_coords(0)
+                .ok_or_else(|| {
+                    at("has no uvs (TEXCOORD_0); a relief needs a uv per vertex to read its maps")
+                })?
+                .into_f32()
+                .collect();
+            let normals: Option<Vec<[f32; 3]>> = reader.read_normals().map(|n| n.collect());
+            let tangents: Option<Vec<[f32; 4]>> = reader.read_tangents().map(|t| t.collect());
+            let count = positions.len();
+            let indices: Vec<u32> = match reader.read_indices() {
+                Some(i) => i.into_u32().collect(),
+                None => (0..count as u32).collect(),
+            };
+            if uvs.len() != count
+                || normals.as_ref().is_some_and(|n| n.len() != count)
+                || tangents.as_ref().is_some_and(|t| t.len() != count)
+            {
+                return Err(at("its attributes have different vertex counts"));
+            }
+            if indices.len() % 3 != 0 || indices.iter().any(|&i| i as usize >= count) {
+                return Err(at(
+                    "its indices are not whole triangles within the vertex count",
+                ));
+            }
+            if out.positions.len() + count > MAX_VERTICES {
+                return Err(at(&format!("more than {MAX_VERTICES} vertices")));
+            }
+            out.add(&positions, &uvs, normals, tangents, &indices);
+            if k == 0 {
+                out.material = Some(p.material());
+            }
+        }
+        let textures = out
+            .material
+            .take()
+            .map(|mat| material_textures(doc, &mat))
+            .transpose()
+            .map_err(|e| fail(format!("mesh '{mesh}': {e}")))?
+            .unwrap_or_default();
+        let mut base = out
+            .finish(file, mesh)
+            .map_err(|e| fail(format!("mesh '{mesh}': {e}")))?;
+        base.textures = textures;
+        Ok(base)
+    }
+
+    /// The uv rectangle the vertices span.
+    pub fn uv_bounds(&self) -> ([f64; 2], [f64; 2]) {
+        let lo = self.uvs.iter().fold(DVec2::INFINITY, |a, &b| a.min(b));
+        let hi = self.uvs.iter().fold(DVec2::NEG_INFINITY, |a, &b| a.max(b));
+        (lo.to_array(), hi.to_array())
+    }
+
+    /// Radius of a sphere about the object origin holding every vertex.
+    pub fn bounding_radius(&self) -> f64 {
+        self.positions
+            .iter()
+            .map(|p| p.length())
+            .fold(0.0, f64::max)
+    }
+
+    /// The shortest side of the vertices' bounding box.
+    pub fn smallest_length(&self) -> f64 {
+        let lo = self
+            .positions
+            .iter()
+            .fold(DVec3::INFINITY, |a, &b| a.min(b));
+        let hi = self
+            .positions
+            .iter()
+            .fold(DVec3::NEG_INFINITY, |a, &b| a.max(b));
+        (hi - lo).min_element()
+    }
+
+    /// The mean `|P_u|`, `|P_v|` over the vertices (world units per uv):
+    /// the reference Jacobian a derived normal map is built for.
+    pub fn mean_jacobian(&self) -> [f64; 2] {
+        let n = self.pu.len().max(1) as f64;
+        let u = self.pu.iter().map(|p| p.length()).sum::<f64>() / n;
+        let v = self.pv.iter().map(|p| p.length()).sum::<f64>() / n;
+        [u, v]
+    }
+
+    /// The surface area of the triangles.
+    pub fn area(&self) -> f64 {
+        self.triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| self.positions[i as usize]);
+                0.5 * (b - a).cross(c - a).length()
+            })
+            .sum()
+    }
+
+    /// The most negative and most positive principal curvature over the
+    /// vertices (eigenvalues of each fitted shape operator).
+    pub fn curvature_range(&self) -> (f64, f64) {
+        self.shape
+            .iter()
+            .fold((0.0_f64, 0.0_f64), |(lo, hi), &[a, b, c]| {
+                let mean = 0.5 * (a + c);
+                let r = (0.25 * (a - c) * (a - c) + b * b).sqrt();
+                (lo.min(mean - r), hi.max(mean + r))
+            })
+    }
+
+    /// Vertex `i` in the renderer's layout.
+    pub fn vertex(&self, i: usize) -> crate::scene::mesh::Vertex {
+        let f = |v: DVec3| v.as_vec3().to_array();
+        crate::scene::mesh::Vertex {
+            position: f(self.positions[i]),
+            normal: f(self.normals[i]),
+            pu: f(self.pu[i]),
+            pv: f(self.pv[i]),
+            w: self.w[i] as f32,
+            uv: self.uvs[i].as_vec2().to_array(),
+            shape: self.shape[i].map(|k| k as f32),
+        }
+    }
+}
+
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+/// The material's base colour, normal and height textures.
+fn material_textures(doc: &gltf::Document, m: &gltf::Material) -> Result<MeshTextures, String> {
+    let base_color = m
+        .pbr_metallic_roughness()
+        .base_color_texture()
+        .and_then(|t| texture_file(doc, t.texture().index()));
+    let normal = m
+        .normal_texture()
+        .and_then(|t| texture_file(doc, t.texture().index()));
+    let height = match m.extras() {
+        Some(raw) => {
+            let extras: BTreeMap<String, serde_json::Value> = serde_json::from_str(raw.get())
+                .map_err(|_| "material extras are not a JSON object".to_string())?;
+            match extras.get("asperity_height") {
+                None => None,
+                Some(serde_json::Value::String(s)) => Some(PathBuf::from(s)),
+                Some(serde_json::Value::Number(n)) => {
+                    let i = n.as_u64().filter(|&i| (i as usize) < doc.textures().len());
+                    let Some(i) = i else {
+                        return Err(format!(
+                            "material extras asperity_height = {n}: must be a texture index below {} or a file name",
+                            doc.textures().len()
+                        ));
+                    };
+                    texture_file(doc, i as usize)
+                }
+                Some(other) => {
+                    return Err(format!(
+                        "material extras asperity_height = {other}: must be a file name (string) or a texture index"
+                    ));
+                }
+            }
+        }
+        None => None,
+    };
+    Ok(MeshTextures {
+        base_color,
+        normal,
+        height,
+    })
+}
+
+/// The primitives gathered, before the frame is derived.
+#[derive(Default)]
+struct Builder<'a> {
+    positions: Vec<DVec3>,
+    normals: Vec<Option<DVec3>>,
+    uvs: Vec<DVec2>,
+    tangents: Vec<Option<DVec3>>,
+    triangles: Vec<[u32; 3]>,
+    material: Option<gltf::Material<'a>>,
+}
+
+impl<'a> Builder<'a> {
+    fn add(
+        &mut self,
+        positions: &[[f32; 3]],
+        uvs: &[[f32; 2]],
+        normals: Option<Vec<[f32; 3]>>,
+        tangents: Option<Vec<[f32; 4]>>,
+        indices: &[u32],
+    ) {
+        let first = self.positions.len() as u32;
+        let d3 = |v: [f32; 3]| DVec3::from(v.map(f64::from));
+        self.positions.extend(positions.iter().map(|&p| d3(p)));
+        self.uvs.extend(
+            uvs.iter()
+                .map(|&[s, t]| DVec2::new(f64::from(s), 1.0 - f64::from(t))),
+        );
+        match normals {
+            Some(n) => self.normals.extend(n.into_iter().map(|n| Some(d3(n)))),
+            None => self
+                .normals
+                .extend(std::iter::repeat_n(None, positions.len())),
+        }
+        match tangents {
+            Some(t) => self
+                .tangents
+                .extend(t.into_iter().map(|t| Some(d3([t[0], t[1], t[2]])))),
+            None => self
+                .tangents
+                .extend(std::iter::repeat_n(None, positions.len())),
+        }
+        self.triangles.extend(
+            indices
+                .chunks_exact(3)
+                .map(|t| [first + t[0], first + t[1], first + t[2]]),
+        );
+    }
+
+    fn finish(self, file: &Path, mesh: &str) -> Result<MeshBase, String> {
+        let n = self.positions.len();
+        if self.triangles.is_empty() {
+            return Err("has no triangles".into());
+        }
+        let finite = self.positions.iter().all(|p| p.is_finite())
+            && self.uvs.iter().all(|p| p.is_finite())
+            && self.normals.iter().flatten().all(|p| p.is_finite());
+        if !finite {
+            return Err("a position, normal or uv is not finite".into());
+        }
+        // Face normals where the file has none; per-triangle uv Jacobians.
+        let mut face_n = vec![DVec3::ZERO; n];
+        let mut jac_u = vec![DVec3::ZERO; n];
+        let mut jac_v = vec![DVec3::ZERO; n];
+        for t in &self.triangles {
+            let [a, b, c] = t.map(|i| i as usize);
+            let (e1, e2) = (
+                self.positions[b] - self.positions[a],
+                self.positions[c] - self.positions[a],
+            );
+            let area2 = e1.cross(e2);
+            let (d1, d2) = (self.uvs[b] - self.uvs[a], self.uvs[c] - self.uvs[a]);
+            let det = d1.x * d2.y - d1.y * d2.x;
+            for &i in &[a, b, c] {
+                face_n[i] += area2;
+            }
+            if det.abs() > 1e-300 {
+                let pu = (e1 * d2.y - e2 * d1.y) / det;
+                let pv = (e2 * d1.x - e1 * d2.x) / det;
+                let weight = area2.length();
+                for &i in &[a, b, c] {
+                    jac_u[i] += weight * pu;
+                    jac_v[i] += weight * pv;
+                }
+            }
+        }
+        let normals: Vec<DVec3> = (0..n)
+            .map(|i| {
+                self.normals[i]
+                    .and_then(DVec3::try_normalize)
+                    .or_else(|| face_n[i].try_normalize())
+                    .unwrap_or(DVec3::Y)
+            })
+            .collect();
+        let file_tangents = self.tangents.iter().all(Option::is_some);
+        let tangent_dirs: Vec<DVec3> = if file_tangents {
+            self.tangents
+                .iter()
+                .map(|t| t.unwrap_or(DVec3::X))
+                .collect()
+        } else {
+            let mut g = Mikk {
+                positions: &self.positions,
+                normals: &normals,
+                uvs: &self.uvs,
+                triangles: &self.triangles,
+                out: vec![DVec3::ZERO; n],
+            };
+            bevy_mikktspace::generate_tangents(&mut g)
+                .map_err(|e| format!("MikkTSpace could not build tangents for it ({e:?})"))?;
+            g.out
+        };
+        let mut pu = Vec::with_capacity(n);
+        let mut pv = Vec::with_capacity(n);
+        let mut w = Vec::with_capacity(n);
+        for i in 0..n {
+            let nn = normals[i];
+            let ju = jac_u[i] - nn * nn.dot(jac_u[i]);
+            let jv = jac_v[i] - nn * nn.dot(jac_v[i]);
+            let weight = face_n[i].length().max(f64::MIN_POSITIVE);
+            let (ju, jv) = (ju / weight, jv / weight);
+            let t = (tangent_dirs[i] - nn * nn.dot(tangent_dirs[i]))
+                .try_normalize()
+                .or_else(|| ju.try_normalize())
+                .or_else(|| nn.any_orthonormal_vector().try_normalize())
+                .unwrap_or(DVec3::X);
+            let hand = if nn.cross(t).dot(jv) < 0.0 { -1.0 } else { 1.0 };
+            pu.push(t * ju.length());
+            pv.push(jv);
+            w.push(hand);
+        }
+        let shape = fit_shapes(&self.positions, &normals, &pu, &w, &self.triangles);
+        let uv_grid = UvGrid::build(&self.uvs, &self.triangles);
+        Ok(MeshBase {
+            file: file.to_path_buf(),
+            mesh: mesh.to_string(),
+            positions: self.positions,
+            normals,
+            uvs: self.uvs,
+            pu,
+            pv,
+            w,
+            shape,
+            triangles: self.triangles,
+            tangents: if file_tangents {
+                TangentSource::File
+            } else {
+                TangentSource::Mikktspace
+            },
+            textures: MeshTextures::default(),
+            uv_grid,
+        })
+    }
+}
+
+/// Least-squares shape operators from the normals' differences along each
+/// vertex's edges (module docs). Vertices that share a position (a uv
+/// seam) pool their edges, so both sides get one fit.
+fn fit_shapes(
+    positions: &[DVec3],
+    normals: &[DVec3],
+    pu: &[DVec3],
+    w: &[f64],
+    triangles: &[[u32; 3]],
+) -> Vec<[f64; 3]> {
+    let n = positions.len();
+    // Weld by exact position and normal.
+    let mut weld: std::collections::HashMap<[u64; 6], usize> = std::collections::HashMap::new();
+    let key = |i: usize| {
+        let (p, q) = (positions[i], normals[i]);
+        [p.x, p.y, p.z, q.x, q.y, q.z].map(f64::to_bits)
+    };
+    let group: Vec<usize> = (0..n).map(|i| *weld.entry(key(i)).or_insert(i)).collect();
+    let mut edges: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for t in triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
+            edges[group[a]].push(b);
+            edges[group[b]].push(a);
+        }
+    }
+    (0..n)
+        .map(|i| {
+            let g = group[i];
+            let nn = normals[i];
+            let Some(t) = (pu[i] - nn * nn.dot(pu[i])).try_normalize() else {
+                return [0.0; 3];
+            };
+            let b = w[i] * nn.cross(t);
+            // Normal equations of k1 a + k2 b = c, k2 a + k3 b = d.
+            let mut m = [[0.0_f64; 3]; 3];
+            let mut r = [0.0_f64; 3];
+            for &j in &edges[g] {
+                let e = positions[j] - positions[i];
+                let dn = normals[j] - nn;
+                let (ea, eb) = (e.dot(t), e.dot(b));
+                let (c, d) = (dn.dot(t), dn.dot(b));
+                for (row, rhs) in [([ea, eb, 0.0], c), ([0.0, ea, eb], d)] {
+                    for p in 0..3 {
+                        for q in 0..3 {
+                            m[p][q] += row[p] * row[q];
+                        }
+                        r[p] += row[p] * rhs;
+                    }
+                }
+            }
+            solve3(m, r).unwrap_or([0.0; 3])
+        })
+        .collect()
+}
+
+/// `m x = r` by Cramer's rule; `None` when `m` is singular.
+fn solve3(m: [[f64; 3]; 3], r: [f64; 3]) -> Option<[f64; 3]> {
+    let det = |a: [[f64; 3]; 3]| {
+        a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
+            - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+            + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
+    };
+    let d = det(m);
+    let scale = m.iter().flatten().map(|x| x.abs()).fold(0.0, f64::max);
+    if d.is_nan() || d.abs() <= 1e-12 * scale * scale * scale {
+        return None;
+    }
+    let mut out = [0.0; 3];
+    for (c, o) in out.iter_mut().enumerate() {
+        let mut a = m;
+        for row in 0..3 {
+            a[row][c] = r[row];
+        }
+        *o = det(a) / d;
+    }
+    Some(out)
+}
+
+/// The mesh as MikkTSpace sees it.
+struct Mikk<'a> {
+    positions: &'a [DVec3],
+    normals: &'a [DVec3],
+    uvs: &'a [DVec2],
+    triangles: &'a [[u32; 3]],
+    out: Vec<DVec3>,
+}
+
+impl Mikk<'_> {
+    fn index(&self, face: usize, vert: usize) -> usize {
+        self.triangles[face][vert] as usize
+    }
+}
+
+impl bevy_mikktspace::Geometry for Mikk<'_> {
+    fn num_faces(&self) -> usize {
+        self.triangles.len()
+    }
+    fn num_vertices_of_face(&self, _face: usize) -> usize {
+        3
+    }
+    fn position(&self, face: usize, vert: usize) -> [f32; 3] {
+        self.positions[self.index(face, vert)].as_vec3().to_array()
+    }
+    fn normal(&self, face: usize, vert: usize) -> [f32; 3] {
+        self.normals[self.index(face, vert)].as_vec3().to_array()
+    }
+    fn tex_coord(&self, face: usize, vert: usize) -> [f32; 2] {
+        self.uvs[self.index(face, vert)].as_vec2().to_array()
+    }
+    fn set_tangent(
+        &mut self,
+        tangent: Option<bevy_mikktspace::TangentSpace>,
+        face: usize,
+        vert: usize,
+    ) {
+        // A vertex MikkTSpace leaves out keeps zero: its uv Jacobian stands in.
+        if let Some(t) = tangent {
+            let i = self.index(face, vert);
+            self.out[i] = DVec3::from(t.tangent().map(f64::from));
+        }
+    }
+}
+
+/// Triangles by uv cell, to find the triangle under a uv (`MeshBase::locate`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct UvGrid {
+    lo: DVec2,
+    /// Cells per uv unit along u and v.
+    per_uv: DVec2,
+    size: [usize; 2],
+    cells: Vec<Vec<u32>>,
+}
+
+impl UvGrid {
+    fn build(uvs: &[DVec2], triangles: &[[u32; 3]]) -> UvGrid {
+        let lo = uvs.iter().fold(DVec2::INFINITY, |a, &b| a.min(b));
+        let hi = uvs.iter().fold(DVec2::NEG_INFINITY, |a, &b| a.max(b));
+        let side = ((triangles.len() as f64).sqrt().ceil() as usize).clamp(1, 1024);
+        let span = (hi - lo).max(DVec2::splat(1e-300));
+        let per_uv = DVec2::splat(side as f64) / span;
+        let mut cells = vec![Vec::new(); side * side];
+        let cell = |x: f64| (x.max(0.0) as usize).min(side - 1);
+        for (k, t) in triangles.iter().enumerate() {
+            let [a, b, c] = t.map(|i| uvs[i as usize]);
+            let (tl, th) = (
+                (a.min(b).min(c) - lo) * per_uv,
+                (a.max(b).max(c) - lo) * per_uv,
+            );
+            for j in cell(tl.y)..=cell(th.y) {
+                for i in cell(tl.x)..=cell(th.x) {
+                    cells[j * side + i].push(k as u32);
+                }
+            }
+        }
+        UvGrid {
+            lo,
+            per_uv,
+            size: [side, side],
+            cells,
+        }
+    }
+}
+
+impl MeshBase {
+    /// The triangle whose uv triangle holds `uv`, with `uv`'s barycentric
+    /// weights of its three corners; `None` outside every triangle (the uv
+    /// layout's gaps). Where uv charts overlap (a mirrored layout) the
+    /// first triangle found wins.
+    pub fn locate(&self, uv: DVec2) -> Option<(usize, [f64; 3])> {
+        let g = &self.uv_grid;
+        let c = (uv - g.lo) * g.per_uv;
+        if !(c.x >= -1e-9 && c.y >= -1e-9) {
+            return None;
+        }
+        let (i, j) = (c.x as usize, c.y as usize);
+        let (i, j) = (i.min(g.size[0] - 1), j.min(g.size[1] - 1));
+        if c.x > g.size[0] as f64 + 1e-9 || c.y > g.size[1] as f64 + 1e-9 {
+            return None;
+        }
+        let mut best: Option<(usize, [f64; 3], f64)> = None;
+        for &k in &g.cells[j * g.size[0] + i] {
+            let t = self.triangles[k as usize];
+            let [a, b, cc] = t.map(|i| self.uvs[i as usize]);
+            let (d1, d2, d) = (b - a, cc - a, uv - a);
+            let det = d1.x * d2.y - d1.y * d2.x;
+            if det == 0.0 {
+                continue;
+            }
+            let b1 = (d.x * d2.y - d.y * d2.x) / det;
+            let b2 = (d1.x * d.y - d1.y * d.x) / det;
+            let w = [1.0 - b1 - b2, b1, b2];
+            let worst = w.iter().fold(0.0_f64, |m, &x| m.min(x));
+            if best.is_none_or(|(_, _, m)| worst > m) {
+                best = Some((k as usize, w, worst));
+            }
+        }
+        best.filter(|b| b.2 >= -1e-9).map(|(k, w, _)| (k, w))
+    }
+
+    /// The base surface at barycentric `w` of triangle `k`: position, unit
+    /// normal, `P_u`, `P_v` and shape interpolated, the handedness of its
+    /// first corner.
+    pub fn point(&self, k: usize, w: [f64; 3]) -> crate::scene::surface::SurfacePoint {
+        let t = self.triangles[k].map(|i| i as usize);
+        let mix = |f: &dyn Fn(usize) -> DVec3| w[0] * f(t[0]) + w[1] * f(t[1]) + w[2] * f(t[2]);
+        let n = mix(&|i| self.normals[i]);
+        let shape = mix(&|i| DVec3::from(self.shape[i]));
+        crate::scene::surface::SurfacePoint {
+            p: mix(&|i| self.positions[i]),
+            n: n.try_normalize().unwrap_or(self.normals[t[0]]),
+            pu: mix(&|i| self.pu[i]),
+            pv: mix(&|i| self.pv[i]),
+            w: self.w[t[0]],
+            shape: shape.to_array(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::surface::BaseSurface;
+
+    fn sphere() -> MeshBase {
+        let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/gltf/sphere.gltf");
+        MeshBase::import(&file, "sphere").unwrap()
+    }
+
+    /// Vertices off the poles: |latitude| below 60 degrees.
+    fn mid_latitudes(b: &MeshBase) -> Vec<usize> {
+        (0..b.positions.len())
+            .filter(|&i| b.positions[i].y.abs() < 60f64.to_radians().sin())
+            .collect()
+    }
+
+    #[test]
+    fn the_exported_sphere_lies_on_the_analytic_sphere_at_its_uv() {
+        let b = sphere();
+        assert_eq!(b.tangents, TangentSource::Mikktspace);
+        let analytic = BaseSurface::Sphere { radius: 1.0 };
+        let mut worst = 0.0_f64;
+        for i in 0..b.positions.len() {
+            worst = worst.max((analytic.eval(b.uvs[i]).p - b.positions[i]).length());
+        }
+        // f32 positions and uvs.
+        assert!(worst < 1e-6, "{worst:e}");
+    }
+
+    #[test]
+    fn curvature_of_a_tessellated_sphere_is_one_over_r() {
+        let b = sphere();
+        let mut worst = 0.0_f64;
+        for i in mid_latitudes(&b) {
+            let [k_tt, k_tb, k_bb] = b.shape[i];
+            worst = worst
+                .max((k_tt - 1.0).abs())
+                .max(k_tb.abs())
+                .max((k_bb - 1.0).abs());
+        }
+        assert!(worst < 1e-4, "shape off 1/r by {worst:e}");
+        // The range covers 0, as the analytic bases' does.
+        let (lo, hi) = b.curvature_range();
+        assert!(lo == 0.0 && (hi - 1.0).abs() < 0.01, "{lo} {hi}");
+    }
+
+    /// MikkTSpace's T against the analytic `normalize(P_u)` at the vertex's
+    /// uv, away from the poles (|latitude| < 60 degrees). Each triangle's
+    /// own P_u runs along its chord of the latitude ring, pi / 64 = 2.81
+    /// degrees off the tangent at its corners; MikkTSpace's angle-weighted
+    /// mean of the two sides cancels most of it: at most 2.34 degrees here.
+    #[test]
+    fn mikktspace_tangents_follow_the_analytic_pu_within_two_and_a_half_degrees() {
+        let b = sphere();
+        let analytic = BaseSurface::Sphere { radius: 1.0 };
+        let mut worst = 0.0_f64;
+        for i in mid_latitudes(&b) {
+            let t = b.pu[i].normalize();
+            let a = analytic.eval(b.uvs[i]).tangent();
+            worst = worst.max(t.dot(a).clamp(-1.0, 1.0).acos().to_degrees());
+            assert_eq!(b.w[i], 1.0);
+        }
+        assert!(worst < 2.5, "largest angle {worst} degrees");
+        // |P_u| is the mean of the corner triangles' uv Jacobians, whose
+        // chords sit on the latitude rings above and below: 2 pi cos(lat)
+        // to within the ring spacing's share (5.2 % at 56 degrees).
+        let mut off = 0.0_f64;
+        for i in mid_latitudes(&b) {
+            let want = analytic.eval(b.uvs[i]).pu.length();
+            off = off.max((b.pu[i].length() / want - 1.0).abs());
+        }
+        assert!(off < 0.06, "|P_u| off by {off}");
+        eprintln!("T within {worst} degrees, |P_u| within {off}");
+    }
+
+    #[test]
+    fn the_box_names_its_height_map_in_its_extras() {
+        let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/gltf/rounded-box.gltf");
+        let b = MeshBase::import(&file, "rounded-box").unwrap();
+        assert_eq!(
+            b.textures.height.as_deref(),
+            Some(Path::new("rounded-box-height.png"))
+        );
+        assert_eq!(b.triangles.len(), 6 * 16 * 16 * 2);
+        // Every uv lies under a triangle the locator finds.
+        for (i, &uv) in b.uvs.iter().enumerate() {
+            let (k, w) = b.locate(uv).unwrap_or_else(|| panic!("vertex {i}"));
+            let p = b.point(k, w).p;
+            assert!((p - b.positions[i]).length() < 1e-9, "vertex {i}");
+        }
+    }
+}
