@@ -130,6 +130,7 @@
 //! prepare per call.
 
 mod curved;
+mod mesh;
 mod plane;
 #[cfg(test)]
 mod tests;
@@ -296,7 +297,12 @@ struct Prepared {
     size: f64,
     id: u32,
     sides: ReliefSides,
+    /// An imported mesh's prisms and their BVH.
+    mesh: Option<Arc<mesh::MeshTracer>>,
 }
+
+/// Padding of the prisms' boxes, relative to the object's size.
+const MESH_PAD: f64 = 1e-9;
 
 impl Prepared {
     fn new(o: &RefObject) -> Option<Prepared> {
@@ -325,6 +331,14 @@ impl Prepared {
         if !size.is_finite() {
             return None;
         }
+        let mesh = o.surface.mesh_base().map(|b| {
+            Arc::new(mesh::MeshTracer::new(
+                b.clone(),
+                shell[0],
+                shell[1],
+                MESH_PAD * size,
+            ))
+        });
         Some(Prepared {
             surface: o.surface.clone(),
             from_world,
@@ -339,6 +353,7 @@ impl Prepared {
             size,
             id: o.id,
             sides: o.sides,
+            mesh,
         })
     }
 
@@ -359,6 +374,11 @@ impl Prepared {
                 let geom = plane::PlaneGeom::new(*size, *tile, [*mirror_u, *mirror_v], &self.map);
                 plane::PlaneRay::new(&geom, &local).trace(&geom, self, lo, hi)
             }
+            BaseSurface::Gltf(_) => self
+                .mesh
+                .as_ref()?
+                .trace(self, &local, lo, hi)
+                .map(|(t, uv, k, w)| (t, uv, Landed::Mesh(k, w))),
             surface => curved::trace(curved::Shape::new(surface)?, self, &local, lo, hi)
                 .map(|(t, uv)| (t, uv, Landed::Relief)),
         }
@@ -379,7 +399,10 @@ impl Prepared {
                 class: HitClass::Wall,
             };
         }
-        let e = self.surface.eval(uv);
+        let e = match (landed, &self.mesh) {
+            (Landed::Mesh(k, w), Some(m)) => m.base.point(k, w),
+            _ => self.surface.eval(uv),
+        };
         let h = sample_bilinear(self.map.as_ref(), uv, self.address);
         let g = gradient_bilinear(self.map.as_ref(), uv, self.address);
         let offset = self.s * (h - self.z0);

@@ -224,6 +224,9 @@ pub(super) enum Landed {
     /// `relief_sides = "open"`: the ray entered through a side below the
     /// surface there and met the sheet further on.
     EdgeEntry,
+    /// The relief over an imported mesh's triangle, at these barycentric
+    /// weights of its corners.
+    Mesh(usize, [f64; 3]),
 }
 
 /// The face where a ray's clipped interval starts.

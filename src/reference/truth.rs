@@ -154,6 +154,19 @@ pub fn truth_objects(
             heights.insert(o.material.clone(), h);
         }
         let height = heights[&o.material].clone();
+        // An imported mesh's vertices and triangles (the scene names only
+        // its file).
+        if let Some(b) = o.surface.mesh_base() {
+            for v in b.positions.iter().chain(&b.normals) {
+                key.write(&v.to_array().map(f64::to_le_bytes).concat());
+            }
+            for uv in &b.uvs {
+                key.write(&uv.to_array().map(f64::to_le_bytes).concat());
+            }
+            for t in &b.triangles {
+                key.write(&t.map(u32::to_le_bytes).concat());
+            }
+        }
         let given = crate::scene::maps::material_normal_map(scene, &o.material, m)?;
         let (normal, normal_ref) = match given {
             Some(map) => {
