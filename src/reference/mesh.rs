@@ -574,7 +574,6 @@ mod tests {
                 worst = worst.max((du.x * 64.0).max(du.y * 32.0));
             }
         }
-        eprintln!("{both} rays hit both, {disagree} disagree, uv off by {worst} texels");
         assert!(
             both >= 400 && disagree <= 4,
             "{both} hit both, {disagree} disagree"

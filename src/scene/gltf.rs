@@ -237,6 +237,37 @@ impl MeshBase {
             }
             buffers.push(data);
         }
+        // The reader trusts accessors to fit their views and views their
+        // buffers (glTF validation does not check it): checked here.
+        for v in doc.views() {
+            if v.offset() as u64 + v.length() as u64 > v.buffer().length() as u64 {
+                return Err(fail(format!(
+                    "buffer view {} runs past the end of buffer {}",
+                    v.index(),
+                    v.buffer().index()
+                )));
+            }
+        }
+        for a in doc.accessors() {
+            if a.sparse().is_some() {
+                return Err(fail(format!(
+                    "accessor {} is sparse; asperity reads dense accessors only",
+                    a.index()
+                )));
+            }
+            let Some(v) = a.view() else { continue };
+            let size = a.size() as u64;
+            let stride = v.stride().map_or(size, |s| s as u64);
+            let count = a.count() as u64;
+            let need = a.offset() as u64 + stride * count.saturating_sub(1) + size;
+            if count > 0 && need > v.length() as u64 {
+                return Err(fail(format!(
+                    "accessor {} ({count} elements) runs past the end of buffer view {}",
+                    a.index(),
+                    v.index()
+                )));
+            }
+        }
         let mut out = Builder::default();
         for (k, p) in m.primitives().enumerate() {
             let at = |what: &str| fail(format!("mesh '{mesh}' primitive {k}: {what}"));
@@ -482,6 +513,7 @@ impl<'a> Builder<'a> {
         let mut face_n = vec![DVec3::ZERO; n];
         let mut jac_u = vec![DVec3::ZERO; n];
         let mut jac_v = vec![DVec3::ZERO; n];
+        let mut jac_weight = vec![0.0_f64; n];
         for t in &self.triangles {
             let [a, b, c] = t.map(|i| i as usize);
             let (e1, e2) = (
@@ -501,6 +533,7 @@ impl<'a> Builder<'a> {
                 for &i in &[a, b, c] {
                     jac_u[i] += weight * pu;
                     jac_v[i] += weight * pv;
+                    jac_weight[i] += weight;
                 }
             }
         }
@@ -530,6 +563,43 @@ impl<'a> Builder<'a> {
                 .map_err(|e| format!("MikkTSpace could not build tangents for it ({e:?})"))?;
             g.out
         };
+        // A uv seam splits one surface point into vertices with the same
+        // position and normal and uv charts that differ by a shift: each
+        // sees only its own side's triangles. Where the sides' Jacobians
+        // agree in direction (not a mirrored chart) they are pooled, and
+        // so are the tangents, so both sides get the frame of the whole
+        // neighbourhood.
+        let group = weld_groups(&self.positions, &normals);
+        let agrees = |i: usize| {
+            let r = group[i];
+            jac_u[i].dot(jac_u[r]) > 0.0 && jac_v[i].dot(jac_v[r]) > 0.0
+        };
+        let mut pooled = vec![(DVec3::ZERO, DVec3::ZERO, 0.0, DVec3::ZERO); n];
+        for i in (0..n).filter(|&i| agrees(i)) {
+            let p = &mut pooled[group[i]];
+            p.0 += jac_u[i];
+            p.1 += jac_v[i];
+            p.2 += jac_weight[i];
+            p.3 += tangent_dirs[i].normalize_or_zero();
+        }
+        let (jac_u, jac_v, jac_weight, tangent_dirs): (Vec<_>, Vec<_>, Vec<_>, Vec<_>) = (0..n)
+            .map(|i| {
+                if agrees(i) {
+                    pooled[group[i]]
+                } else {
+                    (jac_u[i], jac_v[i], jac_weight[i], tangent_dirs[i])
+                }
+            })
+            .fold(
+                (Vec::new(), Vec::new(), Vec::new(), Vec::new()),
+                |mut acc, (a, b, c, d)| {
+                    acc.0.push(a);
+                    acc.1.push(b);
+                    acc.2.push(c);
+                    acc.3.push(d);
+                    acc
+                },
+            );
         let mut pu = Vec::with_capacity(n);
         let mut pv = Vec::with_capacity(n);
         let mut w = Vec::with_capacity(n);
@@ -537,7 +607,7 @@ impl<'a> Builder<'a> {
             let nn = normals[i];
             let ju = jac_u[i] - nn * nn.dot(jac_u[i]);
             let jv = jac_v[i] - nn * nn.dot(jac_v[i]);
-            let weight = face_n[i].length().max(f64::MIN_POSITIVE);
+            let weight = jac_weight[i].max(f64::MIN_POSITIVE);
             let (ju, jv) = (ju / weight, jv / weight);
             let t = (tangent_dirs[i] - nn * nn.dot(tangent_dirs[i]))
                 .try_normalize()
@@ -584,13 +654,7 @@ fn fit_shapes(
     triangles: &[[u32; 3]],
 ) -> Vec<[f64; 3]> {
     let n = positions.len();
-    // Weld by exact position and normal.
-    let mut weld: std::collections::HashMap<[u64; 6], usize> = std::collections::HashMap::new();
-    let key = |i: usize| {
-        let (p, q) = (positions[i], normals[i]);
-        [p.x, p.y, p.z, q.x, q.y, q.z].map(f64::to_bits)
-    };
-    let group: Vec<usize> = (0..n).map(|i| *weld.entry(key(i)).or_insert(i)).collect();
+    let group = weld_groups(positions, normals);
     let mut edges: Vec<Vec<usize>> = vec![Vec::new(); n];
     for t in triangles {
         for k in 0..3 {
@@ -626,6 +690,19 @@ fn fit_shapes(
             }
             solve3(m, r).unwrap_or([0.0; 3])
         })
+        .collect()
+}
+
+/// Each vertex's representative: the first vertex with exactly its
+/// position and normal.
+fn weld_groups(positions: &[DVec3], normals: &[DVec3]) -> Vec<usize> {
+    let mut weld: std::collections::HashMap<[u64; 6], usize> = std::collections::HashMap::new();
+    let key = |i: usize| {
+        let (p, q) = (positions[i], normals[i]);
+        [p.x, p.y, p.z, q.x, q.y, q.z].map(f64::to_bits)
+    };
+    (0..positions.len())
+        .map(|i| *weld.entry(key(i)).or_insert(i))
         .collect()
 }
 
@@ -842,10 +919,11 @@ mod tests {
     /// MikkTSpace's T against the analytic `normalize(P_u)` at the vertex's
     /// uv, away from the poles (|latitude| < 60 degrees). Each triangle's
     /// own P_u runs along its chord of the latitude ring, pi / 64 = 2.81
-    /// degrees off the tangent at its corners; MikkTSpace's angle-weighted
-    /// mean of the two sides cancels most of it: at most 2.34 degrees here.
+    /// degrees off the tangent at its corners; the two sides' chords cancel
+    /// (measured: 1.4e-5 degrees). Without pooling the seam's two vertex
+    /// columns, each saw one side only: 2.34 degrees and |P_u| 5.2 % off.
     #[test]
-    fn mikktspace_tangents_follow_the_analytic_pu_within_two_and_a_half_degrees() {
+    fn mikktspace_tangents_follow_the_analytic_pu_within_a_hundredth_of_a_degree() {
         let b = sphere();
         let analytic = BaseSurface::Sphere { radius: 1.0 };
         let mut worst = 0.0_f64;
@@ -855,17 +933,16 @@ mod tests {
             worst = worst.max(t.dot(a).clamp(-1.0, 1.0).acos().to_degrees());
             assert_eq!(b.w[i], 1.0);
         }
-        assert!(worst < 2.5, "largest angle {worst} degrees");
+        assert!(worst < 0.01, "largest angle {worst} degrees");
         // |P_u| is the mean of the corner triangles' uv Jacobians, whose
         // chords sit on the latitude rings above and below: 2 pi cos(lat)
-        // to within the ring spacing's share (5.2 % at 56 degrees).
+        // within 1 % (measured 0.40 %).
         let mut off = 0.0_f64;
         for i in mid_latitudes(&b) {
             let want = analytic.eval(b.uvs[i]).pu.length();
             off = off.max((b.pu[i].length() / want - 1.0).abs());
         }
-        assert!(off < 0.06, "|P_u| off by {off}");
-        eprintln!("T within {worst} degrees, |P_u| within {off}");
+        assert!(off < 0.01, "|P_u| off by {off}");
     }
 
     #[test]
