@@ -46,7 +46,7 @@ fn every_technique_on_every_shipped_scene_matches_its_stored_reference() {
     // One renderer: each technique compiles once for all scenes.
     let renderer = Renderer::new(ctx.clone(), shaders());
     let scenes = scenes_in(&Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes")).unwrap();
-    assert_eq!(scenes.len(), 6, "shipped scenes: {scenes:?}");
+    assert_eq!(scenes.len(), 7, "shipped scenes: {scenes:?}");
     let techniques = asperity::technique::names();
     let refs = reference_dir();
     let failures_at = failure_dir();
