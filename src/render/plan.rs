@@ -41,6 +41,8 @@ pub fn default_density(surface: &BaseSurface) -> [u32; 2] {
         BaseSurface::Sphere { .. } => [96, 48],
         BaseSurface::Cylinder { .. } => [96, 8],
         BaseSurface::Torus { .. } => [96, 48],
+        // An imported mesh is drawn as its triangles (level 1).
+        BaseSurface::Gltf(_) => [1, 1],
     }
 }
 
@@ -879,12 +881,9 @@ pub fn height_texel_bytes(shape: &MapShape) -> u64 {
     u64::from(shape.width) * u64::from(shape.height) * if shape.bits == 8 { 1 } else { 2 }
 }
 
-fn mesh_bytes(density: [u32; 2]) -> (u64, u64) {
-    let [nu, nv] = density.map(u64::from);
-    (
-        (nu + 1) * (nv + 1) * u64::from(Vertex::STRIDE),
-        6 * nu * nv * 4,
-    )
+fn mesh_bytes(surface: &BaseSurface, density: [u32; 2]) -> (u64, u64) {
+    let (vertices, triangles) = crate::scene::mesh::planned_size(surface, density);
+    (vertices * u64::from(Vertex::STRIDE), 3 * triangles * 4)
 }
 
 /// The slab walls' vertex and index bytes (four quads).
@@ -1156,7 +1155,7 @@ impl Builder<'_> {
             let t = pm.tunables.technique();
             let map = pm.height_map.map(|s| s.size());
             let [nu, nv] = tess::base_density(t, &pm.tunables, o, map);
-            let mut triangles = 2 * nu as u64 * nv as u64;
+            let mut triangles = crate::scene::mesh::planned_size(&o.surface, [nu, nv]).1;
             if triangles > crate::scene::mesh::MAX_TRIANGLES {
                 return Err(input(format!(
                     "{name}: [{nu}, {nv}] quads ({triangles} triangles) exceed {}; lower the technique's level",
@@ -1173,6 +1172,26 @@ impl Builder<'_> {
                 self.map_checks(&name, o, m, &shape, camera);
             }
             let tessellated = t.stages.tess_control.is_some();
+            if o.surface.mesh_base().is_some()
+                && pm
+                    .derived
+                    .iter()
+                    .any(|d| matches!(d, PlannedDerived::TessBound { .. }))
+            {
+                // The bound is laid on an analytic base's regular patch grid
+                // (surface/tess_bound.rs); a mesh's triangles are no grid.
+                return Err(input(format!(
+                    "{name}: material '{}' ({}) needs the tessellation error bound, which is laid on an analytic base's regular patch grid; an imported glTF mesh has none: pick another mode of the technique",
+                    o.material, t.name
+                )));
+            }
+            if o.surface.mesh_base().is_some() && t.adaptive_mesh(&pm.tunables).is_some() {
+                // The adaptive mesh's cells are the analytic base's patch grid.
+                return Err(input(format!(
+                    "{name}: material '{}' ({}) asks for the adaptive mesh, whose cells are an analytic base's regular patch grid; an imported glTF mesh has none: pick another mode of the technique",
+                    o.material, t.name
+                )));
+            }
             // The bound's table and the error mode's view need the height
             // map's pixels (the one prediction that reads them).
             let height = || -> Result<crate::surface::HeightMap, RenderError> {
@@ -1192,7 +1211,7 @@ impl Builder<'_> {
                 }
             };
             let mut cell_levels = None;
-            let mut mesh_size = mesh_bytes([nu, nv]);
+            let mut mesh_size = mesh_bytes(&o.surface, [nu, nv]);
             if let Some(a) = t.adaptive_mesh(&pm.tunables) {
                 let g = {
                     let texels = pm.tunables.get("patch_texels");
@@ -1910,5 +1929,6 @@ pub fn surface_kind(s: &BaseSurface) -> &'static str {
         BaseSurface::Sphere { .. } => "sphere",
         BaseSurface::Cylinder { .. } => "cylinder",
         BaseSurface::Torus { .. } => "torus",
+        BaseSurface::Gltf(_) => "gltf",
     }
 }
