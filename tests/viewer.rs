@@ -110,6 +110,38 @@ fn out_dir(name: &str) -> PathBuf {
     d
 }
 
+/// A scripted session on bricks-plane: `script` written to
+/// `OUT/NAME.txt`, then `asperity --validation view SCENE [--technique T]
+/// --size SIZE --script FILE --out OUT` on display `x`. Returns the exit
+/// code, stdout, stderr and `OUT`.
+fn session(
+    x: &Xvfb,
+    name: &str,
+    technique: Option<&str>,
+    size: &str,
+    script: &str,
+) -> (i32, String, String, PathBuf) {
+    let out = out_dir(name);
+    std::fs::create_dir_all(&out).unwrap();
+    let file = out.join(format!("{name}.txt"));
+    std::fs::write(&file, script).unwrap();
+    let scene = root().join("assets/scenes/bricks-plane.toml");
+    let mut args = vec!["--validation", "view", scene.to_str().unwrap()];
+    if let Some(t) = technique {
+        args.extend(["--technique", t]);
+    }
+    args.extend([
+        "--size",
+        size,
+        "--script",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let (code, stdout, stderr) = asperity(Some(&x.display), &args);
+    (code, stdout, stderr, out)
+}
+
 fn screenshots(stdout: &str) -> Vec<PathBuf> {
     stdout
         .lines()
@@ -213,28 +245,15 @@ fn the_ci_session_runs_clean_under_xvfb_and_its_screenshots_match_the_references
 #[test]
 fn the_scene_camera_through_the_viewer_and_through_render_gives_the_same_image() {
     let Some(x) = xvfb() else { return };
-    let out = out_dir("same");
-    std::fs::create_dir_all(&out).unwrap();
-    let script = out.join("shot.txt");
-    std::fs::write(&script, "0 screenshot viewer.png\n1 quit\n").unwrap();
+    let (code, stdout, stderr, out) = session(
+        &x,
+        "same",
+        Some("pom"),
+        "128x96",
+        "0 screenshot viewer.png\n1 quit\n",
+    );
     let scene = root().join("assets/scenes/bricks-plane.toml");
     let rendered = out.join("render.png");
-    let (code, stdout, stderr) = asperity(
-        Some(&x.display),
-        &[
-            "--validation",
-            "view",
-            scene.to_str().unwrap(),
-            "--technique",
-            "pom",
-            "--size",
-            "128x96",
-            "--script",
-            script.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ],
-    );
     assert_eq!(code, 0, "stdout:\n{stdout}\nstderr:\n{stderr}");
     let (code, _, stderr) = asperity(
         None,
@@ -280,31 +299,14 @@ fn the_scene_camera_through_the_viewer_and_through_render_gives_the_same_image()
 #[test]
 fn the_error_key_reports_the_accuracy_figures_and_the_flip_mode_shows_their_map() {
     let Some(x) = xvfb() else { return };
-    let out = out_dir("error");
-    std::fs::create_dir_all(&out).unwrap();
-    let script = out.join("error.txt");
-    std::fs::write(
-        &script,
+    let (code, stdout, stderr, out) = session(
+        &x,
+        "error",
+        Some("pom"),
+        "96x64",
         "1 key e\n2 wait-error\n3 key f\n4 screenshot flip.png\n5 quit\n",
-    )
-    .unwrap();
-    let scene = root().join("assets/scenes/bricks-plane.toml");
-    let (code, stdout, stderr) = asperity(
-        Some(&x.display),
-        &[
-            "--validation",
-            "view",
-            scene.to_str().unwrap(),
-            "--technique",
-            "pom",
-            "--size",
-            "96x64",
-            "--script",
-            script.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ],
     );
+    let scene = root().join("assets/scenes/bricks-plane.toml");
     assert_eq!(code, 0, "stdout:\n{stdout}\nstderr:\n{stderr}");
     let line = stderr
         .lines()
@@ -422,30 +424,12 @@ fn read_cell(img: &image::RgbaImage, font: &[u32], col: u32, row: u32) -> char {
 #[test]
 fn the_overlay_reads_back_the_technique_its_main_tunable_as_the_keys_step_it_and_the_size() {
     let Some(x) = xvfb() else { return };
-    let out = out_dir("overlay");
-    std::fs::create_dir_all(&out).unwrap();
-    let script = out.join("overlay.txt");
-    std::fs::write(
-        &script,
+    let (code, stdout, stderr, out) = session(
+        &x,
+        "overlay",
+        Some("pom"),
+        "320x160",
         "3 screenshot plain.png\n4 screenshot text.png overlay\n5 key plus\n6 screenshot raised.png overlay\n7 key minus\n7 key minus\n8 screenshot lowered.png overlay\n9 quit\n",
-    )
-    .unwrap();
-    let scene = root().join("assets/scenes/bricks-plane.toml");
-    let (code, stdout, stderr) = asperity(
-        Some(&x.display),
-        &[
-            "--validation",
-            "view",
-            scene.to_str().unwrap(),
-            "--technique",
-            "pom",
-            "--size",
-            "320x160",
-            "--script",
-            script.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ],
     );
     assert_eq!(code, 0, "stdout:\n{stdout}\nstderr:\n{stderr}");
     let (plain, text) = (load(&out.join("plain.png")), load(&out.join("text.png")));
@@ -623,32 +607,8 @@ fn an_edited_scene_reloads_and_a_bad_edit_is_one_line_that_keeps_the_old_scene()
 #[test]
 fn cycling_skips_a_multi_pass_technique_with_a_note_and_a_multi_pass_start_is_refused() {
     let Some(x) = xvfb() else { return };
-    let out = out_dir("skip");
-    std::fs::create_dir_all(&out).unwrap();
-    let script = out.join("skip.txt");
-    std::fs::write(&script, "1 key t\n2 screenshot next.png overlay\n3 quit\n").unwrap();
-    let scene = root().join("assets/scenes/bricks-plane.toml");
-    let args = |t: &'static str| {
-        [
-            "--validation",
-            "view",
-            scene.to_str().unwrap(),
-            "--technique",
-            t,
-            "--size",
-            "96x64",
-            "--script",
-            script.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ]
-        .map(String::from)
-    };
-    let a = args("cone-step");
-    let (code, stdout, stderr) = asperity(
-        Some(&x.display),
-        &a.iter().map(String::as_str).collect::<Vec<_>>(),
-    );
+    let script = "1 key t\n2 screenshot next.png overlay\n3 quit\n";
+    let (code, stdout, stderr, _) = session(&x, "skip", Some("cone-step"), "96x64", script);
     assert_eq!(code, 0, "stdout:\n{stdout}\nstderr:\n{stderr}");
     // emboss follows cone-step in the registry and draws in passes.
     let notes: Vec<&str> = stderr.lines().filter(|l| l.starts_with("view: ")).collect();
@@ -658,11 +618,7 @@ fn cycling_skips_a_multi_pass_technique_with_a_note_and_a_multi_pass_start_is_re
         "{stderr}"
     );
     assert_eq!(notes[1], "view: bricks: emboss-single-pass");
-    let b = args("emboss");
-    let (code, _, stderr) = asperity(
-        Some(&x.display),
-        &b.iter().map(String::as_str).collect::<Vec<_>>(),
-    );
+    let (code, _, stderr, _) = session(&x, "skip-emboss", Some("emboss"), "96x64", script);
     assert_eq!(code, 2, "{stderr}");
     assert_eq!(stderr.lines().count(), 1, "{stderr}");
     assert!(
