@@ -419,8 +419,8 @@ fn sweep_file_rules_unknown_techniques_grids_presets_and_the_quick_cap() {
             t.name
         );
     }
-    // 13 scene views at 512x512 (6 + 6 elevations and the sphere) per
-    // technique at its defaults.
+    // 14 scene views at 512x512 (6 + 6 elevations, the sphere and the
+    // glTF box) per technique at its defaults.
     let normal_main = full
         .configs
         .iter()
@@ -430,7 +430,16 @@ fn sweep_file_rules_unknown_techniques_grids_presets_and_the_quick_cap() {
                 && c.study == asperity::bench::sweep::Study::Main
         })
         .count();
-    assert_eq!(normal_main, 13);
+    assert_eq!(normal_main, 14);
+    // The box skips the presets a mesh base refuses.
+    assert!(full.configs.iter().any(|c| c.scene == "gltf-box"));
+    assert!(
+        !full
+            .configs
+            .iter()
+            .any(|c| c.scene == "gltf-box"
+                && c.preset.as_deref().is_some_and(|p| p.contains("error")))
+    );
 }
 
 #[test]
@@ -777,6 +786,13 @@ fn a_crossover_section_is_checked_in_one_line_naming_its_key() {
     };
     let good = "scenes = [{ path = \"BRICKS\", elevation = 30 }]\ncoverages = [32]\nbudgets_px = [1.0]\npresets = [\"pom-fixed-48\"]";
     load(good).expect("a good section loads");
+    // A scene's skip_presets must name presets.
+    let text = crossover_sweep(good).replace(
+        "elevations = [60]",
+        "elevations = [60]\nskip_presets = [\"nope\"]",
+    );
+    let (k, _) = Sweep::load_str(&text, &dir.join("xo.toml"), false).unwrap_err();
+    assert_eq!(k, "scenes[0].skip_presets[0]");
     let cases = [
         (good.replace("[32]", "[4]"), "crossover.coverages[0]"),
         (good.replace("[1.0]", "[0.0]"), "crossover.budgets_px[0]"),

@@ -95,6 +95,11 @@ pub struct SceneEntry {
     /// Orbit-camera elevations in degrees; empty: the scene's own view.
     #[serde(default)]
     pub elevations: Vec<f64>,
+    /// Names of `[[presets]]` not run on this scene (a preset whose mode the
+    /// scene's base refuses, such as an error-bound mode on an imported
+    /// mesh); each must name a preset.
+    #[serde(default)]
+    pub skip_presets: Vec<String>,
 }
 
 /// A peer's published default configuration, run as a named configuration.
@@ -500,6 +505,7 @@ struct SceneInfo {
     path: PathBuf,
     elevations: Vec<Option<f64>>,
     scales: Vec<(String, f64)>,
+    skip_presets: Vec<String>,
 }
 
 /// What one crossover configuration is made from.
@@ -648,6 +654,7 @@ fn expand_crossover(
             path: full.clone(),
             elevations: vec![entry.elevation],
             scales: Vec::new(),
+            skip_presets: Vec::new(),
         };
         let mut views = Vec::new();
         for &coverage in &section.coverages {
@@ -877,11 +884,28 @@ fn expand(
             .iter()
             .map(|(n, m)| (n.clone(), m.height_scale))
             .collect();
+        for (j, p) in s.skip_presets.iter().enumerate() {
+            if !sweep.presets.iter().any(|q| &q.name == p) {
+                return Err((
+                    format!("{key}.skip_presets[{j}]"),
+                    format!(
+                        "'{p}' is not a [[presets]] name; names: {}",
+                        sweep
+                            .presets
+                            .iter()
+                            .map(|q| q.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                ));
+            }
+        }
         scenes.push(SceneInfo {
             name,
             path: full,
             elevations,
             scales,
+            skip_presets: s.skip_presets.clone(),
         });
     }
 
@@ -1008,6 +1032,9 @@ fn expand(
                             let Some(info) = technique::find(&p.technique) else {
                                 continue;
                             };
+                            if s.skip_presets.contains(&p.name) {
+                                continue;
+                            }
                             if !techniques.contains(&info.name) {
                                 continue;
                             }
