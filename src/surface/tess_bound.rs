@@ -123,16 +123,23 @@ impl TessBound {
         };
         let du = (grid.hi[0] - grid.lo[0]) / f64::from(nu);
         let dv = (grid.hi[1] - grid.lo[1]) / f64::from(nv);
-        for qj in 0..nv {
-            for qi in 0..nu {
+        // Each quad's deviations at every level, in parallel where the
+        // `parallel` feature is on (quads are independent; collected in
+        // order, then raised into the shared vertices one after another, so
+        // the table is the same either way).
+        use crate::surface::vdm::par::*;
+        let quads: Vec<[Deviation; LEVELS]> = (0..nu * nv)
+            .into_par_iter()
+            .map(|q| {
+                let (qi, qj) = (q % nu, q / nu);
                 // The quad in texel coordinates (x = u W - 0.5).
                 let x0 = (grid.lo[0] + du * f64::from(qi)) * f64::from(w) - 0.5;
                 let y0 = (grid.lo[1] + dv * f64::from(qj)) * f64::from(h) - 0.5;
-                for k in 0..LEVELS {
+                let mut per_level = [Deviation::default(); LEVELS];
+                for (k, d) in per_level.iter_mut().enumerate() {
                     let l = 1u32 << k;
                     let sx = du * f64::from(w) / f64::from(l);
                     let sy = dv * f64::from(h) / f64::from(l);
-                    let mut d = Deviation::default();
                     for b in 0..l {
                         for a in 0..l {
                             let x = [x0 + sx * f64::from(a), x0 + sx * f64::from(a + 1)];
@@ -156,17 +163,23 @@ impl TessBound {
                             }
                         }
                     }
-                    let mut raise = |i: u32, j: u32, c: usize, v: f64| {
-                        let n = out.index(k, i, j);
-                        out.values[n][c] = out.values[n][c].max(v);
-                    };
-                    raise(qi, qj, INTERIOR, d.interior);
-                    raise(qi, qj, DIAGONAL, d.diagonal);
-                    raise(qi, qj, ALONG_U, d.bottom);
-                    raise(qi, qj + 1, ALONG_U, d.top);
-                    raise(qi, qj, ALONG_V, d.left);
-                    raise(qi + 1, qj, ALONG_V, d.right);
                 }
+                per_level
+            })
+            .collect();
+        for (q, per_level) in quads.iter().enumerate() {
+            let (qi, qj) = (q as u32 % nu, q as u32 / nu);
+            for (k, d) in per_level.iter().enumerate() {
+                let mut raise = |i: u32, j: u32, c: usize, v: f64| {
+                    let n = out.index(k, i, j);
+                    out.values[n][c] = out.values[n][c].max(v);
+                };
+                raise(qi, qj, INTERIOR, d.interior);
+                raise(qi, qj, DIAGONAL, d.diagonal);
+                raise(qi, qj, ALONG_U, d.bottom);
+                raise(qi, qj + 1, ALONG_U, d.top);
+                raise(qi, qj, ALONG_V, d.left);
+                raise(qi + 1, qj, ALONG_V, d.right);
             }
         }
         for k in 0..LEVELS {

@@ -71,7 +71,7 @@
 //! GPU ([`GpuLayout`]).
 
 pub mod layout;
-mod par;
+pub(crate) mod par;
 mod svd;
 #[cfg(test)]
 mod tests;
