@@ -793,6 +793,20 @@ fn a_crossover_section_is_checked_in_one_line_naming_its_key() {
     );
     let (k, _) = Sweep::load_str(&text, &dir.join("xo.toml"), false).unwrap_err();
     assert_eq!(k, "scenes[0].skip_presets[0]");
+    // An imported mesh's extent comes from its vertices: the frame puts the
+    // box's long side at the coverage asked for.
+    let gltf = good.replace(
+        "{ path = \"BRICKS\", elevation = 30 }",
+        &format!(
+            "{{ path = \"{}\" }}",
+            scenes_dir().join("gltf-box.toml").display()
+        ),
+    );
+    let sweep = Sweep::load_str(&crossover_sweep(&gltf), &dir.join("xo.toml"), false)
+        .expect("a glTF crossover loads");
+    let v = &sweep.crossover.unwrap().scenes[0].views[0];
+    assert!((v.extent_px - 32.0).abs() <= 1.0, "{v:?}");
+    assert!(v.size[0] > 32, "the box does not fill its frame: {v:?}");
     let cases = [
         (good.replace("[32]", "[4]"), "crossover.coverages[0]"),
         (good.replace("[1.0]", "[0.0]"), "crossover.budgets_px[0]"),

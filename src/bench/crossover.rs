@@ -183,7 +183,8 @@ pub struct CrossoverPlan {
 const EXTENT_SAMPLES: usize = 49;
 
 /// The long side, in pixels, of the bounding box of every object's relief
-/// (each base sampled on a 49x49 uv grid, pushed to both ends of its
+/// (each analytic base sampled on a 49x49 uv grid, an imported mesh at its
+/// vertices, pushed to both ends of its
 /// displacement, `s (0 - z0)` and `s (1 - z0)` along `n`) projected
 /// through the scene's camera and clipped to the frame; `None` when nothing
 /// projects in front of the camera.
@@ -202,18 +203,32 @@ pub fn screen_extent(scene: &LoadedScene) -> Option<f64> {
             .get(&o.material)
             .map_or((0.0, 0.0), |m| (m.height_scale, m.z0));
         let to_world = crate::scene::object_to_world(&o.transform);
-        let ([u0, v0], [u1, v1]) = o.surface.uv_bounds();
-        for i in 0..EXTENT_SAMPLES {
-            for j in 0..EXTENT_SAMPLES {
+        // An imported mesh's vertices; an analytic base sampled over its uv.
+        let points: Vec<(glam::DVec3, glam::DVec3)> = match o.surface.mesh_base() {
+            Some(b) => b
+                .positions
+                .iter()
+                .copied()
+                .zip(b.normals.iter().copied())
+                .collect(),
+            None => {
+                let ([u0, v0], [u1, v1]) = o.surface.uv_bounds();
                 let t = |k: usize| k as f64 / (EXTENT_SAMPLES - 1) as f64;
-                let uv = DVec2::new(u0 + (u1 - u0) * t(i), v0 + (v1 - v0) * t(j));
-                let sp = o.surface.eval(uv);
-                for d in [-s * z0, s * (1.0 - z0)] {
-                    let p = to_world.transform_point3(sp.p + sp.n * d);
-                    if let Some((px, _)) = cam.project(p) {
-                        lo = lo.min(px);
-                        hi = hi.max(px);
-                    }
+                (0..EXTENT_SAMPLES * EXTENT_SAMPLES)
+                    .map(|k| {
+                        let (i, j) = (k % EXTENT_SAMPLES, k / EXTENT_SAMPLES);
+                        let uv = DVec2::new(u0 + (u1 - u0) * t(i), v0 + (v1 - v0) * t(j));
+                        let sp = o.surface.eval(uv);
+                        (sp.p, sp.n)
+                    })
+                    .collect()
+            }
+        };
+        for (p, n) in points {
+            for d in [-s * z0, s * (1.0 - z0)] {
+                if let Some((px, _)) = cam.project(to_world.transform_point3(p + n * d)) {
+                    lo = lo.min(px);
+                    hi = hi.max(px);
                 }
             }
         }
