@@ -378,33 +378,13 @@ impl Commands {
             .depth
             .as_ref()
             .map(|t| attachment(t, vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL));
-        let area = vk::Rect2D {
-            offset: vk::Offset2D::default(),
-            extent: vk::Extent2D {
-                width: desc.width,
-                height: desc.height,
-            },
+        let extent = vk::Extent2D {
+            width: desc.width,
+            height: desc.height,
         };
-        let mut info = vk::RenderingInfo::default()
-            .render_area(area)
-            .layer_count(1)
-            .color_attachments(&colors);
-        if let Some(d) = depth.as_ref() {
-            info = info.depth_attachment(d);
-        }
-        let viewport = [vk::Viewport {
-            x: 0.0,
-            y: 0.0,
-            width: desc.width as f32,
-            height: desc.height as f32,
-            min_depth: 0.0,
-            max_depth: 1.0,
-        }];
-        unsafe {
-            self.device().cmd_begin_rendering(self.raw, &info);
-            self.device().cmd_set_viewport(self.raw, 0, &viewport);
-            self.device().cmd_set_scissor(self.raw, 0, &[area]);
-        }
+        // SAFETY: the buffer is recording and the targets are in the
+        // layouts `attachment` names.
+        unsafe { begin_rendering_raw(self.device(), self.raw, &colors, depth.as_ref(), extent) };
     }
 
     /// Ends the pass begun by [`Commands::begin_rendering`].
@@ -574,5 +554,47 @@ impl Drop for Commands {
                 self.shared.device.free_command_buffers(*pool, &[self.raw]);
             }
         }
+    }
+}
+
+/// Begins dynamic rendering over the whole `extent` with these attachments
+/// and sets a full viewport (depth 0..1) and scissor: what
+/// [`Commands::begin_rendering`] records, for a caller whose attachments are
+/// views it owns (a window's swapchain images).
+///
+/// # Safety
+/// `cmd` is a command buffer of `device` in the recording state, and every
+/// attachment's view is in the layout its info names.
+pub unsafe fn begin_rendering_raw(
+    device: &ash::Device,
+    cmd: vk::CommandBuffer,
+    colors: &[vk::RenderingAttachmentInfo],
+    depth: Option<&vk::RenderingAttachmentInfo>,
+    extent: vk::Extent2D,
+) {
+    let area = vk::Rect2D {
+        offset: vk::Offset2D::default(),
+        extent,
+    };
+    let mut info = vk::RenderingInfo::default()
+        .render_area(area)
+        .layer_count(1)
+        .color_attachments(colors);
+    if let Some(d) = depth {
+        info = info.depth_attachment(d);
+    }
+    let viewport = [vk::Viewport {
+        x: 0.0,
+        y: 0.0,
+        width: extent.width as f32,
+        height: extent.height as f32,
+        min_depth: 0.0,
+        max_depth: 1.0,
+    }];
+    // SAFETY: the caller's contract.
+    unsafe {
+        device.cmd_begin_rendering(cmd, &info);
+        device.cmd_set_viewport(cmd, 0, &viewport);
+        device.cmd_set_scissor(cmd, 0, &[area]);
     }
 }

@@ -29,7 +29,7 @@ mod pipeline_cache;
 mod query;
 mod validation;
 
-pub use commands::{ClearValue, Commands, RenderTarget, RenderingDesc};
+pub use commands::{ClearValue, Commands, RenderTarget, RenderingDesc, begin_rendering_raw};
 pub use context::{
     AdapterInfo, CacheIdentity, Context, ContextDesc, ExternalDevice, FAULT_ENV,
     REQUIRED_DEVICE_EXTENSIONS, RequiredFeatures, parse_fault,

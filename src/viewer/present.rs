@@ -851,29 +851,6 @@ fn begin(
                 },
             })
     });
-    let area = vk::Rect2D {
-        offset: vk::Offset2D::default(),
-        extent,
-    };
-    let mut info = vk::RenderingInfo::default()
-        .render_area(area)
-        .layer_count(1)
-        .color_attachments(&color);
-    if let Some(d) = depth_info.as_ref() {
-        info = info.depth_attachment(d);
-    }
-    let viewport = [vk::Viewport {
-        x: 0.0,
-        y: 0.0,
-        width: extent.width as f32,
-        height: extent.height as f32,
-        min_depth: 0.0,
-        max_depth: 1.0,
-    }];
     // SAFETY: `cmd` is recording; the views are in the named layouts.
-    unsafe {
-        device.cmd_begin_rendering(cmd, &info);
-        device.cmd_set_viewport(cmd, 0, &viewport);
-        device.cmd_set_scissor(cmd, 0, &[area]);
-    }
+    unsafe { crate::gpu::begin_rendering_raw(device, cmd, &color, depth_info.as_ref(), extent) };
 }
