@@ -335,6 +335,13 @@ impl Estimate {
     /// their headers or generator parameters, nothing decoded), and the
     /// per-pixel items of the image size. Map errors are the loaders' own.
     pub fn for_scene(scene: &LoadedScene, work: Work) -> Result<Estimate, SceneError> {
+        // What auto chooses is what is built; a scene auto cannot resolve
+        // is refused by the plan, in one line, before anything is built.
+        if crate::render::auto::has_auto(scene)
+            && let Ok(r) = crate::render::auto::resolve(scene, &Default::default())
+        {
+            return Estimate::for_scene(&r.scene, work);
+        }
         let mut e = Estimate::default();
         let desc = &scene.desc;
         let px = pixels(desc.image.size);

@@ -190,6 +190,24 @@ enum Command {
         #[arg(long)]
         no_cache: bool,
     },
+    /// Fit the measured profile `technique = "auto"` chooses from: every
+    /// main row of a sweep's results (cost and p99 screen error) with its
+    /// view's features, and the choice margin fitted by
+    /// leave-one-view-out.
+    Profile {
+        /// The sweep file the results were measured with (e.g. assets/sweeps/profile.toml).
+        sweep: PathBuf,
+        /// The sweep's results folder (`asperity bench SWEEP -o DIR`).
+        results: PathBuf,
+        /// The profile to write (JSON).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// The cost the profile predicts: process CPU time per frame
+        /// (lavapipe's work, whatever else the machine runs) or the
+        /// timestamp interval (a GPU's).
+        #[arg(long, default_value = "cpu_ms", value_parser = ["cpu_ms", "gpu_ms"])]
+        cost: String,
+    },
     /// View-dependent displacement tables (VDM, Wang et al. 2003).
     Vdm {
         #[command(subcommand)]
@@ -376,10 +394,11 @@ fn cli_overrides(
     use asperity::scene::desc::MAX_IMAGE_SIDE;
     let mut overrides = Vec::new();
     if let Some(t) = technique {
-        if asperity::technique::find(t).is_none() {
+        if t != asperity::scene::desc::AUTO && asperity::technique::find(t).is_none() {
             return Err(bad(format!(
-                "{}: --technique {t}: unknown technique; allowed: {}",
+                "{}: --technique {t}: unknown technique; allowed: {}, {}",
                 path.display(),
+                asperity::scene::desc::AUTO,
                 asperity::technique::names().join(", ")
             )));
         }
@@ -526,6 +545,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 None => None,
             };
             let shaders = shader_cache_on(cli).then(asperity::shader::default_cache_dir);
+            let mut auto_seen = false;
             let summary = asperity::viewer::run(
                 asperity::viewer::ViewerOptions {
                     scene: scene.clone(),
@@ -544,9 +564,19 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                         println!("screenshot: {}", p.display())
                     }
                     asperity::viewer::ViewerEvent::Note(n) => eprintln!("view: {n}"),
+                    asperity::viewer::ViewerEvent::Auto(a) => {
+                        auto_seen = true;
+                        println!("auto: {a}")
+                    }
                 },
             )
             .map_err(user)?;
+            if auto_seen {
+                println!(
+                    "auto: {} change(s) of choice as the camera moved",
+                    summary.auto_changes
+                );
+            }
             println!(
                 "view: {} frames, median GPU {} ms over the last 30",
                 summary.frames,
@@ -815,6 +845,29 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             );
             println!("contact sheet: {}", report.contact_sheet.display());
             check_validation(&ctx)
+        }
+        Command::Profile {
+            sweep,
+            results,
+            output,
+            cost,
+        } => {
+            let sweep_file = sweep.clone();
+            let sweep = asperity::bench::sweep::Sweep::load(sweep, false).map_err(user)?;
+            check_outputs(&[output], &[sweep_file])?;
+            let cost = if cost == "gpu_ms" {
+                asperity::bench::crossover::CostFigure::GpuMs
+            } else {
+                asperity::bench::crossover::CostFigure::CpuMs
+            };
+            let profile = asperity::bench::profile::fit(&sweep, results, cost).map_err(bad)?;
+            let text = serde_json::to_string(&profile)? + "\n";
+            asperity::io::write_atomic(output, text.as_bytes())?;
+            for line in asperity::bench::profile::summary(&profile) {
+                println!("{line}");
+            }
+            println!("wrote {}", output.display());
+            Ok(())
         }
         Command::Bench {
             sweep,

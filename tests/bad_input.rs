@@ -477,7 +477,7 @@ fn unknown_technique_in_the_scene_lists_the_techniques() {
         &[
             "unknown_technique.toml:14: materials.m.technique:",
             "'warp-drive'",
-            "allowed: vertex-lit, pixel-lit, bump, normal, parallax, parallax-offset-limited, steep-parallax, pom, relief",
+            "allowed: auto, vertex-lit, pixel-lit, bump, normal, parallax, parallax-offset-limited, steep-parallax, pom, relief",
         ],
     );
 }
@@ -489,7 +489,7 @@ fn unknown_technique_flag_lists_the_techniques() {
         &line,
         &[
             "--technique warp-drive",
-            "allowed: vertex-lit, pixel-lit, bump, normal, parallax, parallax-offset-limited, steep-parallax, pom, relief",
+            "allowed: auto, vertex-lit, pixel-lit, bump, normal, parallax, parallax-offset-limited, steep-parallax, pom, relief",
         ],
     );
 }

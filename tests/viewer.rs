@@ -626,3 +626,36 @@ fn cycling_skips_a_multi_pass_technique_with_a_note_and_a_multi_pass_start_is_re
         "{stderr}"
     );
 }
+
+/// `technique = "auto"` in the viewer: a choice at the start, chosen again
+/// as the camera moves (every 10 frames), at most one change per camera
+/// move (the hysteresis keeps a choice that still holds), validation clean.
+#[test]
+fn auto_chooses_again_as_the_camera_moves_and_does_not_flicker() {
+    let Some(x) = xvfb() else { return };
+    // 45 degrees, down to 6 (pom's 8 layers no longer hold 1 px there at
+    // this size), then up to 60.
+    let script = "2 drag left 0 -130\n40 drag left 0 180\n80 quit\n";
+    let (code, stdout, stderr, _) = session(&x, "auto", Some("auto"), "160x120", script);
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    let choices: Vec<&str> = stdout
+        .lines()
+        .filter_map(|l| l.strip_prefix("auto: wall: "))
+        .collect();
+    let changes: usize = stdout
+        .lines()
+        .find_map(|l| {
+            l.strip_prefix("auto: ")?
+                .strip_suffix(" change(s) of choice as the camera moved")?
+                .parse()
+                .ok()
+        })
+        .unwrap_or_else(|| panic!("no change count: {stdout}"));
+    eprintln!("choices: {choices:?}");
+    assert_eq!(choices.len(), changes + 1, "{stdout}");
+    assert!(changes >= 1, "the grazing view changed nothing: {stdout}");
+    assert!(changes <= 2, "more changes than camera moves: {stdout}");
+    for w in choices.windows(2) {
+        assert_ne!(w[0], w[1], "a change to the same setting: {stdout}");
+    }
+}

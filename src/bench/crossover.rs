@@ -96,7 +96,8 @@ impl CostFigure {
         }
     }
 
-    fn of(self, r: &Row) -> Option<f64> {
+    /// The row's figure, `None` where it is missing or not a finite, non-negative number.
+    pub fn of(self, r: &Row) -> Option<f64> {
         match self {
             CostFigure::GpuMs => Some(r.gpu_ms),
             CostFigure::CpuMs => r.cpu_ms,

@@ -18,10 +18,12 @@
 //! unless `--validation` is given
 //! and `meta.json` records what the context had.
 
+pub mod auto_check;
 pub mod claims;
 pub mod crossover;
 pub mod frontier;
 pub mod groups;
+pub mod profile;
 pub mod record;
 pub mod report;
 pub mod sweep;

@@ -51,7 +51,10 @@ pub fn write_all(dir: &Path, sweep: &Sweep, rows: &[Row]) -> Result<Vec<String>,
     // frontier, the plots and the claims read the main and size studies.
     let main_rows: Vec<Row> = rows
         .iter()
-        .filter(|r| r.study != super::sweep::Study::Crossover.word())
+        .filter(|r| {
+            r.study != super::sweep::Study::Crossover.word()
+                && r.study != super::sweep::Study::AutoCheck.word()
+        })
         .cloned()
         .collect();
     let rows = main_rows.as_slice();
@@ -92,6 +95,9 @@ pub fn write_all(dir: &Path, sweep: &Sweep, rows: &[Row]) -> Result<Vec<String>,
     let md = frontier_markdown(sweep, rows);
     crate::io::write_atomic(&dir.join("frontier.md"), md.as_bytes()).map_err(|e| e.to_string())?;
     let mut claims_md = claims::markdown(&claims::evaluate(rows), sweep);
+    if let Some(plan) = &sweep.auto_check {
+        notes.extend(super::auto_check::write(dir, plan, sweep, all_rows)?);
+    }
     if let Some(plan) = &sweep.crossover {
         notes.extend(super::crossover::write(dir, plan, all_rows, &sweep.name)?);
         claims_md.push_str(&super::crossover::claims_section(plan, all_rows));

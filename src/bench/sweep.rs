@@ -180,6 +180,9 @@ pub struct SweepFile {
     /// Optional crossover study: displacement against per-pixel techniques
     /// over screen coverages and pixel budgets ([`super::crossover`]).
     pub crossover: Option<super::crossover::CrossoverSection>,
+    /// Optional proof of `technique = "auto"`: held-out random views with
+    /// every candidate of a profile measured ([`super::auto_check`]).
+    pub auto_check: Option<super::auto_check::AutoCheckSection>,
     /// Cap on the configuration count (thinning as `--quick` does).
     pub max_configs: Option<usize>,
     /// Replacement top-level keys for `--quick`.
@@ -207,6 +210,8 @@ pub enum Study {
     Size,
     /// Part of the crossover study (its candidates at each coverage).
     Crossover,
+    /// Part of the auto check (a profile's candidates at held-out views).
+    AutoCheck,
 }
 
 impl Study {
@@ -216,6 +221,7 @@ impl Study {
             Study::Main => "main",
             Study::Size => "size",
             Study::Crossover => "crossover",
+            Study::AutoCheck => "auto_check",
         }
     }
 }
@@ -346,6 +352,8 @@ pub struct Sweep {
     /// The expanded `[crossover]` (`None`: the sweep has none, or
     /// `--quick` skipped it with a note).
     pub crossover: Option<super::crossover::CrossoverPlan>,
+    /// The expanded `[auto_check]` (`None`: the sweep has none).
+    pub auto_check: Option<super::auto_check::AutoCheckPlan>,
 }
 
 /// Largest sweep file, checked before it is read.
@@ -506,6 +514,8 @@ struct SceneInfo {
     elevations: Vec<Option<f64>>,
     scales: Vec<(String, f64)>,
     skip_presets: Vec<String>,
+    /// The orbit camera's distance (`None`: a look-at camera).
+    distance: Option<f64>,
 }
 
 /// What one crossover configuration is made from.
@@ -655,6 +665,7 @@ fn expand_crossover(
             elevations: vec![entry.elevation],
             scales: Vec::new(),
             skip_presets: Vec::new(),
+            distance: None,
         };
         let mut views = Vec::new();
         for &coverage in &section.coverages {
@@ -900,12 +911,17 @@ fn expand(
                 ));
             }
         }
+        let distance = match &loaded.desc.camera {
+            crate::scene::desc::CameraDesc::Orbit { distance, .. } => Some(*distance),
+            _ => None,
+        };
         scenes.push(SceneInfo {
             name,
             path: full,
             elevations,
             scales,
             skip_presets: s.skip_presets.clone(),
+            distance,
         });
     }
 
@@ -1149,6 +1165,92 @@ fn expand(
             }
         }
     };
+    let auto_check = match &sweep.auto_check {
+        None => None,
+        Some(section) => {
+            super::auto_check::check_section(section)?;
+            let path = base.join(&section.profile);
+            let profile = crate::render::auto::Profile::load(&path)
+                .map_err(|e| ("auto_check.profile".to_string(), e.to_string()))?;
+            let size = sweep.image_sizes[0];
+            let mut rng = super::auto_check::SplitMix(section.seed);
+            let round = |x: f64| (x * 100.0).round() / 100.0;
+            let mut views = Vec::new();
+            for v in 0..section.views {
+                let k = (rng.next_f64() * scenes.len() as f64) as usize;
+                let s = &scenes[k.min(scenes.len() - 1)];
+                let elevation = round(rng.uniform(section.elevation_deg));
+                let azimuth = round(rng.uniform(section.azimuth_deg));
+                let d = rng.log_uniform(section.distance);
+                let hs = round(rng.log_uniform(section.height_scale));
+                let Some(base_distance) = s.distance else {
+                    return Err((
+                        "auto_check".into(),
+                        format!(
+                            "scene '{}' has a look-at camera; the check moves an orbit camera",
+                            s.name
+                        ),
+                    ));
+                };
+                let distance = round(base_distance * d);
+                let view = SceneInfo {
+                    name: format!("{}~v{v:03}", s.name),
+                    path: s.path.clone(),
+                    elevations: vec![Some(elevation)],
+                    scales: s.scales.clone(),
+                    skip_presets: vec![],
+                    distance: Some(distance),
+                };
+                let mut keys = Vec::new();
+                for st in &profile.settings {
+                    let Some(info) = technique::find(&st.technique) else {
+                        return Err((
+                            "auto_check.profile".into(),
+                            format!(
+                                "{}: setting {} names an unregistered technique",
+                                path.display(),
+                                st.label()
+                            ),
+                        ));
+                    };
+                    let mut c = make(
+                        &view,
+                        Some(elevation),
+                        size,
+                        hs,
+                        false,
+                        info.name,
+                        st.toml_params().into_iter().collect(),
+                        st.preset.clone(),
+                        Study::AutoCheck,
+                        5,
+                    );
+                    c.overrides
+                        .push(format!("camera.azimuth_deg={}", num(azimuth)));
+                    c.overrides
+                        .push(format!("camera.distance={}", num(distance)));
+                    keys.push(c.key.clone());
+                    configs.push(c);
+                }
+                views.push(super::auto_check::CheckView {
+                    name: view.name.clone(),
+                    scene: s.name.clone(),
+                    elevation_deg: elevation,
+                    azimuth_deg: azimuth,
+                    distance,
+                    height_scale: hs,
+                    keys,
+                });
+            }
+            Some(super::auto_check::AutoCheckPlan {
+                profile: std::sync::Arc::new(profile),
+                profile_path: path,
+                budgets_px: section.budgets_px.clone(),
+                seed: section.seed,
+                views,
+            })
+        }
+    };
     // The size study repeats main configurations where sizes overlap.
     let mut seen = HashSet::new();
     configs.retain(|c| seen.insert(c.key.clone()));
@@ -1171,7 +1273,7 @@ fn expand(
     // never thinned (its own count is checked in expand_crossover).
     let (mut crossing, mut rest): (Vec<Config>, Vec<Config>) = configs
         .into_iter()
-        .partition(|c| c.study == Study::Crossover);
+        .partition(|c| matches!(c.study, Study::Crossover | Study::AutoCheck));
     let mut configs = std::mem::take(&mut rest);
     if let Some(cap) = cap
         && configs.len() > cap
@@ -1207,6 +1309,7 @@ fn expand(
         notes,
         presets,
         crossover,
+        auto_check,
     })
 }
 

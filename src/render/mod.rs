@@ -6,6 +6,7 @@
 //! render did. The shading it shares with the CPU reference is
 //! [`crate::lighting`].
 
+pub mod auto;
 pub mod derived;
 pub mod host;
 pub mod pipelines;

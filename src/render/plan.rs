@@ -592,6 +592,13 @@ pub struct Plan {
     pub texel_sizes: Vec<(String, [f64; 2])>,
     /// Every texture and buffer the renderer uploads, in upload order.
     pub uploads: Vec<Upload>,
+    /// What `technique = "auto"` chose, per object drawn with it
+    /// ([`crate::render::auto`]).
+    pub auto: Vec<crate::render::auto::Decision>,
+    /// The scene as drawn once auto chose (`None`: no material says auto):
+    /// what prepare builds from.
+    #[serde(skip)]
+    pub resolved: Option<std::sync::Arc<LoadedScene>>,
 }
 
 fn input(e: impl std::fmt::Display) -> RenderError {
@@ -1506,8 +1513,39 @@ impl Builder<'_> {
 
 impl Plan {
     /// Plans `scene` for a device with `limits`, rendered with `options`.
-    /// Reads map headers, never a Vulkan object.
+    /// Reads map headers, never a Vulkan object; a material with
+    /// `technique = "auto"` is resolved first ([`crate::render::auto`]:
+    /// its object's height map is read for its sharpness), and the plan
+    /// is the resolved scene's.
     pub fn new(
+        scene: &LoadedScene,
+        limits: &DeviceLimits,
+        options: &RenderOptions,
+    ) -> Result<Plan, RenderError> {
+        Plan::new_with_choices(scene, limits, options, &Default::default())
+    }
+
+    /// [`Plan::new`] with a previous choice per object index (a viewer's,
+    /// for [`crate::render::auto::choose`]'s hysteresis).
+    pub fn new_with_choices(
+        scene: &LoadedScene,
+        limits: &DeviceLimits,
+        options: &RenderOptions,
+        current: &std::collections::BTreeMap<usize, usize>,
+    ) -> Result<Plan, RenderError> {
+        if !crate::render::auto::has_auto(scene) {
+            return Plan::new_resolved(scene, limits, options);
+        }
+        let r = crate::render::auto::resolve(scene, current).map_err(input)?;
+        let mut plan = Plan::new_resolved(&r.scene, limits, options)?;
+        plan.warnings
+            .extend(r.decisions.iter().filter_map(|d| d.warning()));
+        plan.auto = r.decisions;
+        plan.resolved = Some(std::sync::Arc::new(r.scene));
+        Ok(plan)
+    }
+
+    fn new_resolved(
         scene: &LoadedScene,
         limits: &DeviceLimits,
         options: &RenderOptions,
@@ -1557,6 +1595,8 @@ impl Plan {
                 warnings: Vec::new(),
                 texel_sizes: Vec::new(),
                 uploads: Vec::new(),
+                auto: Vec::new(),
+                resolved: None,
             },
         };
         b.materials(&camera)?;
@@ -1766,6 +1806,11 @@ impl Plan {
         ));
         for w in &self.workarounds {
             s.push_str(&format!("  workaround {}: {}\n", w.name, w.why));
+        }
+        for d in &self.auto {
+            for line in d.explain(6) {
+                s.push_str(&format!("  {line}\n"));
+            }
         }
         s.push_str("  objects:\n");
         for o in &self.objects {

@@ -305,6 +305,9 @@ pub fn prepare(
     plan: Plan,
     report: &mut RenderReport,
 ) -> Result<Prepared, RenderError> {
+    // The scene as drawn: auto's choices applied.
+    let resolved = plan.resolved.clone();
+    let scene = resolved.as_deref().unwrap_or(scene);
     // A feature the device lacks stops before anything is built.
     plan.check_features(c.ctx.info().features)?;
     // Pipelines first: a shader error stops before any map is built.

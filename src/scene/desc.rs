@@ -329,6 +329,31 @@ pub struct MaterialDesc {
     /// Technique tunables: `[materials.NAME.params.TECHNIQUE] key = value`.
     #[serde(default)]
     pub params: BTreeMap<String, BTreeMap<String, toml::Value>>,
+    /// `[materials.NAME.auto]`: how `technique = "auto"` chooses (read only
+    /// with that technique; see `render::auto`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub auto: Option<AutoDesc>,
+}
+
+/// The technique word that asks the renderer to choose per object
+/// (`render::auto`): not a registered technique.
+pub const AUTO: &str = "auto";
+
+/// `[materials.NAME.auto]`: the budget and candidates of `technique = "auto"`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AutoDesc {
+    /// The p99 screen-error budget against the exact truth, pixels (default 1).
+    #[serde(default)]
+    pub max_error_px: Option<f64>,
+    /// Registered technique names auto may choose among (default: every
+    /// technique the profile measured that the material's maps feed).
+    #[serde(default)]
+    pub candidates: Option<Vec<String>>,
+    /// A profile file (`asperity profile`), relative to the scene file
+    /// (default: the one built in, measured on lavapipe).
+    #[serde(default)]
+    pub profile: Option<PathBuf>,
 }
 
 /// A scene file: image, camera, lights, materials and objects.
@@ -386,6 +411,22 @@ pub struct MemoryMaps {
     pub normals: BTreeMap<String, std::sync::Arc<image::RgbaImage>>,
 }
 
+impl MemoryMaps {
+    /// Gives material `to` the in-memory maps of material `from` (a
+    /// material split per object).
+    pub fn copy_material(&mut self, from: &str, to: &str) {
+        if let Some(h) = self.heights.get(from).cloned() {
+            self.heights.insert(to.into(), h);
+        }
+        if let Some(a) = self.albedos.get(from).cloned() {
+            self.albedos.insert(to.into(), a);
+        }
+        if let Some(n) = self.normals.get(from).cloned() {
+            self.normals.insert(to.into(), n);
+        }
+    }
+}
+
 impl Default for MaterialDesc {
     /// The defaults a `[materials.NAME]` table gets: pixel-lit, sRGB 0.8
     /// grey, no maps, flat (height scale 0), z0 1, repeat addressing.
@@ -405,6 +446,7 @@ impl Default for MaterialDesc {
             shininess: default_shininess(),
             ambient: default_ambient(),
             params: BTreeMap::new(),
+            auto: None,
         }
     }
 }
@@ -1063,15 +1105,41 @@ impl SceneDesc {
         let names = catalog.names();
         for (name, m) in &self.materials {
             let k = |key: &str| format!("materials.{name}.{key}");
-            if !names.contains(&m.technique.as_str()) {
+            if m.technique != AUTO && !names.contains(&m.technique.as_str()) {
                 return Err((
                     k("technique"),
                     format!(
-                        "unknown technique '{}'; allowed: {}",
+                        "unknown technique '{}'; allowed: {AUTO}, {}",
                         m.technique,
                         names.join(", ")
                     ),
                 ));
+            }
+            if let Some(a) = &m.auto {
+                if let Some(e) = a.max_error_px
+                    && !(e.is_finite() && (0.01..=1000.0).contains(&e))
+                {
+                    return Err((
+                        k("auto.max_error_px"),
+                        format!("{}: allowed 0.01..=1000 pixels", show(e)),
+                    ));
+                }
+                if let Some(list) = &a.candidates {
+                    if list.is_empty() {
+                        return Err((
+                            k("auto.candidates"),
+                            "empty; name at least one technique, or leave it out for all".into(),
+                        ));
+                    }
+                    for (j, t) in list.iter().enumerate() {
+                        if !names.contains(&t.as_str()) {
+                            return Err((
+                                format!("materials.{name}.auto.candidates[{j}]"),
+                                format!("unknown technique '{t}'; allowed: {}", names.join(", ")),
+                            ));
+                        }
+                    }
+                }
             }
             finite(&k("albedo"), &m.albedo)?;
             if m.albedo.iter().any(|c| !(0.0..=1.0).contains(c)) {
@@ -1256,6 +1324,14 @@ fn apply_override(
             .iter()
             .map(|m| vec!["materials".into(), m.clone(), parts[0].into()])
             .collect()
+    } else if parts[0] == AUTO {
+        if parts.len() != 2 {
+            return Err("auto settings are 'auto.KEY' (max_error_px, candidates, profile)".into());
+        }
+        materials
+            .iter()
+            .map(|m| vec!["materials".into(), m.clone(), AUTO.into(), parts[1].into()])
+            .collect()
     } else if techniques.contains(&parts[0]) {
         if parts.len() != 2 {
             return Err(format!("technique tunables are '{}.KEY'", parts[0]));
@@ -1276,7 +1352,7 @@ fn apply_override(
         vec![parts.iter().map(|s| s.to_string()).collect()]
     } else {
         return Err(format!(
-            "unknown key '{}'; use a material key, TECHNIQUE.KEY (techniques: {}), or a path under {}",
+            "unknown key '{}'; use a material key, TECHNIQUE.KEY (techniques: {}), auto.KEY, or a path under {}",
             parts[0],
             techniques.join(", "),
             SECTIONS.join(", ")

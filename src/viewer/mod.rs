@@ -117,6 +117,9 @@ pub enum ViewerEvent {
     Screenshot(PathBuf),
     /// A one-line note (a skipped technique, a refused reload, a measurement).
     Note(String),
+    /// `technique = "auto"` chose (at the start) or changed its choice for
+    /// an object as the camera moved: `OBJECT: SETTING`.
+    Auto(String),
 }
 
 /// What a finished session did.
@@ -126,6 +129,9 @@ pub struct ViewerSummary {
     pub frames: u64,
     /// Median GPU ms of the scene's draws over the last 30 frames.
     pub median_gpu_ms: Option<f64>,
+    /// Times `technique = "auto"` changed an object's choice as the camera
+    /// moved (0 without auto materials).
+    pub auto_changes: u64,
     /// What the validation layer said on the viewer's and the worker's contexts.
     pub validation: ValidationReport,
 }
@@ -215,6 +221,8 @@ pub fn run(
         waiting_reload: None,
         minimised: false,
         occluded: false,
+        auto: Vec::new(),
+        auto_changes: 0,
     };
     event_loop
         .run_app(&mut app)
@@ -284,7 +292,14 @@ struct App<'a> {
     waiting_reload: Option<Instant>,
     minimised: bool,
     occluded: bool,
+    /// What `technique = "auto"` chose for the scene now drawn, per object.
+    auto: Vec<crate::render::auto::Decision>,
+    /// Times a re-choice changed an object's setting.
+    auto_changes: u64,
 }
+
+/// Frames between two re-choices of `technique = "auto"` for the moving camera.
+const AUTO_EVERY: u64 = 10;
 
 impl App<'_> {
     fn note(&mut self, text: String) {
@@ -314,12 +329,42 @@ impl App<'_> {
         d
     }
 
+    /// `technique = "auto"` resolved for the camera and frame the viewer
+    /// shows now, keeping the current choices where they still hold
+    /// (`render::auto::choose`'s hysteresis); `None` without auto materials.
+    fn choose(
+        &self,
+        scene: &LoadedScene,
+    ) -> Result<Option<crate::render::auto::Resolved>, ViewerError> {
+        if !crate::render::auto::has_auto(scene) {
+            return Ok(None);
+        }
+        let mut framed = scene.clone();
+        if self.moved {
+            framed.desc.camera = self.orbit.desc();
+        }
+        if let Some(e) = self.presenter.as_ref().and_then(Presenter::extent) {
+            framed.desc.image.size = [e.width, e.height];
+        }
+        let current = self.auto.iter().map(|d| (d.index, d.setting)).collect();
+        let mut r = crate::render::auto::resolve(&framed, &current)
+            .map_err(|e| ViewerError::Input(e.to_string()))?;
+        // The host plan follows the scene file's camera and size, as
+        // without auto; only the choice saw the moved camera.
+        r.scene.desc.camera = scene.desc.camera.clone();
+        r.scene.desc.image.size = scene.desc.image.size;
+        Ok(Some(r))
+    }
+
     /// Plans and prepares the scene with the current settings.
-    fn build(&self) -> Result<(LoadedScene, HostScene), ViewerError> {
+    fn build(
+        &self,
+    ) -> Result<(LoadedScene, HostScene, Vec<crate::render::auto::Decision>), ViewerError> {
         let scene = load(&self.options, &self.settings)?;
+        let resolved = self.choose(&scene)?;
         let presenter = self.presenter.as_ref().expect("a presenter before a build");
         let (host, _report) = self.renderer.prepare_for_host_with(
-            &scene,
+            resolved.as_ref().map_or(&scene, |r| &r.scene),
             &HostTarget {
                 color_format: presenter.format(),
                 depth_format: DEPTH_FORMAT,
@@ -331,15 +376,57 @@ impl App<'_> {
                 flag_back_faces: self.settings.flag_back_faces,
             },
         )?;
-        Ok((scene, host))
+        Ok((
+            scene,
+            host,
+            resolved.map(|r| r.decisions).unwrap_or_default(),
+        ))
+    }
+
+    /// Takes a new set of auto decisions, announcing each object's choice
+    /// that is new or changed.
+    fn take_auto(&mut self, decisions: Vec<crate::render::auto::Decision>) {
+        for d in &decisions {
+            let before = self.auto.iter().find(|x| x.index == d.index);
+            if before.is_some_and(|b| b.setting == d.setting) {
+                continue;
+            }
+            if before.is_some() {
+                self.auto_changes += 1;
+            }
+            (self.on_event)(&ViewerEvent::Auto(format!("{}: {}", d.object, d.chosen)));
+        }
+        self.auto = decisions;
+    }
+
+    /// Every [`AUTO_EVERY`] frames with the camera moved: chooses again and
+    /// rebuilds when a choice changed.
+    fn rechoose(&mut self) -> Result<(), ViewerError> {
+        if self.auto.is_empty() || self.frames % AUTO_EVERY != 0 {
+            return Ok(());
+        }
+        let Some(r) = self.choose(&self.scene)? else {
+            return Ok(());
+        };
+        let changed = r.decisions.iter().any(|d| {
+            self.auto
+                .iter()
+                .find(|x| x.index == d.index)
+                .is_none_or(|x| x.setting != d.setting)
+        });
+        if changed {
+            self.rebuild("auto")?;
+        }
+        Ok(())
     }
 
     /// Swaps in a freshly built scene; a user's error is a note and the
     /// old scene stays (returns false), anything else stops the viewer.
     fn rebuild(&mut self, what: &str) -> Result<bool, ViewerError> {
         match self.build() {
-            Ok((scene, host)) => {
+            Ok((scene, host, decisions)) => {
                 self.scene = scene;
+                self.take_auto(decisions);
                 if let Some(old) = self.host.replace(host) {
                     let next = self.presenter.as_ref().map_or(0, |p| p.next_frame());
                     self.retired.retire(next.saturating_sub(1), old);
@@ -384,8 +471,9 @@ impl App<'_> {
                         .technique
                         .insert(m.clone(), candidate.to_string());
                     match self.build() {
-                        Ok((scene, host)) => {
+                        Ok((scene, host, decisions)) => {
                             self.scene = scene;
+                            self.take_auto(decisions);
                             if let Some(old) = self.host.replace(host) {
                                 let next = self.presenter.as_ref().map_or(0, |p| p.next_frame());
                                 self.retired.retire(next.saturating_sub(1), old);
@@ -669,6 +757,12 @@ impl App<'_> {
                 ));
             }
         }
+        for d in &self.auto {
+            lines.push(format!(
+                " auto {}: {} (p99 budget {} px)",
+                d.object, d.chosen, d.budget_px
+            ));
+        }
         let median = median(&self.gpu_ms);
         lines.push(format!(
             "{}x{}  gpu {} ms (median of {})  primitives {}",
@@ -815,6 +909,7 @@ impl App<'_> {
         self.poll_scene_file()?;
         self.poll_measure()?;
         self.run_script()?;
+        self.rechoose()?;
         if self.quit {
             event_loop.exit();
             return Ok(());
@@ -860,8 +955,9 @@ impl App<'_> {
             self.renderer.shaders(),
             self.presenter.as_ref().expect("just made").format(),
         )?);
-        let (scene, host) = self.build()?;
+        let (scene, host, decisions) = self.build()?;
         self.scene = scene;
+        self.take_auto(decisions);
         self.host = Some(host);
         Ok(())
     }
@@ -902,6 +998,7 @@ impl App<'_> {
         Ok(ViewerSummary {
             frames: self.frames,
             median_gpu_ms: median(&self.gpu_ms),
+            auto_changes: self.auto_changes,
             validation,
         })
     }

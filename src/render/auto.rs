@@ -1,0 +1,983 @@
+//! `technique = "auto"`: the cheapest technique that meets an error budget,
+//! chosen per object from a measured profile.
+//!
+//! A *profile* ([`Profile`], `assets/profiles/*.json`, written by `asperity
+//! profile` from a sweep's rows) holds, per candidate *setting* (a
+//! registered technique and its tunables), the cost and the p99 screen
+//! error it measured at a grid of views, each view described by its
+//! [`ViewFeatures`]. A prediction for a new view looks at the setting's
+//! [`NEIGHBOURS`] nearest measured views in the feature coordinates of
+//! [`ViewFeatures::coords`]: its cost is their inverse-distance weighted
+//! mean in log space, its p99 error the worst of theirs (a conservative
+//! choice: the leave-one-view-out fit met the budget in 94 % of views with
+//! the weighted mean even at a margin of 0.2, in 98-99 % with the worst at
+//! 1.0; README).
+//!
+//! [`resolve`] runs before the plan: for every object whose material says
+//! `technique = "auto"` it computes the object's features from the scene's
+//! camera, predicts every candidate, and picks the cheapest whose predicted
+//! p99 meets `max_error_px` times the profile's fitted margin
+//! ([`Profile::margin`]); when none does it picks the most accurate and
+//! says so. The scene is rewritten with the chosen technique and tunables
+//! (a material shared by objects that choose differently is split), so the
+//! plan compiles and uploads only what was chosen. Nothing here names a
+//! technique: the candidates are the profile's settings that the registry
+//! holds and the material's maps feed.
+
+use crate::scene::desc::{AUTO, AutoDesc, LoadedScene, MaterialDesc};
+use crate::surface::HeightMap;
+use crate::technique::{self, MapKind};
+use glam::DVec2;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::{Arc, Mutex, OnceLock};
+
+/// Measured views averaged per prediction.
+pub const NEIGHBOURS: usize = 4;
+
+/// The p99 screen error, pixels, a row stands for when its p99 is a
+/// hit/miss disagreement (the row's `screen_p99_pixels` is `None`).
+pub const DISAGREEMENT_PX: f64 = 1000.0;
+
+/// The uv grid side the features sample an object's base on.
+const SAMPLES: usize = 33;
+
+/// The profile `asperity` ships, measured on lavapipe (README, "Automatic
+/// technique choice"): used when a material names none.
+const SHIPPED: &str = include_str!("../../assets/profiles/lavapipe.json");
+
+/// What describes one object's view to the model, computed by
+/// [`view_features`] from the scene's camera, the object's base and its
+/// material's height map.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ViewFeatures {
+    /// Incidence: the 10th percentile, over the base's visible samples, of
+    /// the elevation of the eye above the base's tangent plane, degrees (90
+    /// = face-on): the grazing end, where a p99 error sits.
+    pub elevation_deg: f64,
+    /// Footprint: the median of height-map texels per pixel (a texel's
+    /// world size over a pixel's at the sample's depth, unforeshortened).
+    pub texels_per_pixel: f64,
+    /// The relief's height in pixels: the 90th percentile of the height
+    /// scale `s` projected at the sample's depth (the near end).
+    pub relief_px: f64,
+    /// The map's sharpness ([`sharpness`]): the 95th percentile of the
+    /// height map's gradient magnitude, heights (0..1) per texel.
+    pub sharpness: f64,
+    /// The base's curvature along the view: the median of `|k| s`, the
+    /// normal curvature in the direction the view crosses the tangent plane
+    /// times the height scale (0 on a plane).
+    pub curvature: f64,
+    /// Screen coverage: the long side, pixels, of the visible samples'
+    /// bounding box in the frame.
+    pub coverage_px: f64,
+}
+
+impl ViewFeatures {
+    /// The model's coordinates, in which a unit is "one step of the grid":
+    /// elevation in 10-degree units; footprint, relief height, sharpness
+    /// and coverage in octaves (log2); curvature times 50 (the shipped
+    /// sphere at its own height scale, `|k| s = 0.03`, is 1.5 units from a
+    /// plane).
+    pub fn coords(&self) -> [f64; 6] {
+        [
+            self.elevation_deg / 10.0,
+            self.texels_per_pixel.max(1e-4).log2(),
+            self.relief_px.max(1e-4).log2(),
+            self.sharpness.max(1e-5).log2(),
+            self.curvature * 50.0,
+            self.coverage_px.max(1.0).log2(),
+        ]
+    }
+
+    /// One line: every feature with its unit.
+    pub fn describe(&self) -> String {
+        format!(
+            "elevation {:.1} deg, {:.3} texels/px, relief {:.2} px, sharpness {:.4}/texel, curvature |k|s {:.4}, coverage {:.0} px",
+            self.elevation_deg,
+            self.texels_per_pixel,
+            self.relief_px,
+            self.sharpness,
+            self.curvature,
+            self.coverage_px
+        )
+    }
+}
+
+/// Why auto could not choose: a bad profile or candidate list, one line.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct AutoError(pub String);
+
+fn percentile(v: &mut [f64], q: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let i = ((v.len() - 1) as f64 * q).round() as usize;
+    v[i]
+}
+
+/// The height map's sharpness: the 95th percentile of `|grad h|`, central
+/// differences with wrap-around, h in 0..1 per texel. Memoised per process
+/// by `key` (a generator's description or a file's path, length and
+/// modification time) when one is given.
+pub fn sharpness(map: &HeightMap, key: Option<String>) -> f64 {
+    static MEMO: OnceLock<Mutex<BTreeMap<String, f64>>> = OnceLock::new();
+    let memo = MEMO.get_or_init(Default::default);
+    if let Some(k) = &key
+        && let Some(v) = memo.lock().ok().and_then(|m| m.get(k).copied())
+    {
+        return v;
+    }
+    let (w, h) = (map.width(), map.height());
+    let at =
+        |i: i64, j: i64| map.value(i.rem_euclid(w as i64) as u32, j.rem_euclid(h as i64) as u32);
+    let mut g: Vec<f64> = (0..(w * h) as i64)
+        .map(|k| {
+            let (i, j) = (k % w as i64, k / w as i64);
+            let gx = 0.5 * (at(i + 1, j) - at(i - 1, j));
+            let gy = 0.5 * (at(i, j + 1) - at(i, j - 1));
+            gx.hypot(gy)
+        })
+        .collect();
+    let v = percentile(&mut g, 0.95);
+    if let (Some(k), Ok(mut m)) = (key, memo.lock()) {
+        m.insert(k, v);
+    }
+    v
+}
+
+/// The memo key of a material's height map ([`sharpness`]); `None` for a
+/// map handed in as pixels.
+fn map_key(scene: &LoadedScene, name: &str, m: &MaterialDesc) -> Option<String> {
+    if scene.memory.heights.contains_key(name) {
+        return None;
+    }
+    if let Some(g) = &m.height {
+        return serde_json::to_string(g).ok();
+    }
+    let p = scene.resolve(m.height_map.as_ref()?);
+    let meta = std::fs::metadata(&p).ok()?;
+    Some(format!(
+        "{}:{}:{:?}",
+        p.display(),
+        meta.len(),
+        meta.modified().ok()
+    ))
+}
+
+/// The features of object `index`'s view in `scene` (its camera and frame
+/// size); `None` when no sample of its base is visible or its material has
+/// no relief (no height map, or height scale 0).
+pub fn view_features(scene: &LoadedScene, index: usize) -> Result<Option<ViewFeatures>, AutoError> {
+    let desc = &scene.desc;
+    let o = &desc.objects[index];
+    let Some(m) = desc.materials.get(&o.material) else {
+        return Err(AutoError(format!(
+            "objects[{index}].material: no material '{}'",
+            o.material
+        )));
+    };
+    let s = m.height_scale;
+    let map = crate::scene::maps::material_height(scene, &o.material, m)
+        .map_err(|e| AutoError(e.to_string()))?;
+    let Some(map) = map else { return Ok(None) };
+    if s <= 0.0 {
+        return Ok(None);
+    }
+    let cam = crate::scene::camera(desc);
+    let [w, h] = desc.image.size.map(|v| v as f64);
+    let focal = 0.5 * h / (0.5 * cam.fov_y_deg.to_radians()).tan();
+    let to_world = crate::scene::object_to_world(&o.transform);
+    let ([u0, v0], [u1, v1]) = o.surface.uv_bounds();
+    let (mut elev, mut tpp, mut relief, mut curv) = (vec![], vec![], vec![], vec![]);
+    let mut lo = DVec2::splat(f64::INFINITY);
+    let mut hi = DVec2::splat(f64::NEG_INFINITY);
+    let t = |k: usize| (k as f64 + 0.5) / SAMPLES as f64;
+    for k in 0..SAMPLES * SAMPLES {
+        let uv = DVec2::new(
+            u0 + (u1 - u0) * t(k % SAMPLES),
+            v0 + (v1 - v0) * t(k / SAMPLES),
+        );
+        let sp = o.surface.eval(uv);
+        let p = to_world.transform_point3(sp.p);
+        let wt = to_world.transform_vector3(sp.tangent());
+        let scale = wt.length().max(1e-30);
+        let n = to_world.transform_vector3(sp.n).normalize();
+        let to_eye = cam.eye - p;
+        let dist = to_eye.length();
+        let cos = n.dot(to_eye) / dist;
+        let Some((px, depth)) = cam.project(p) else {
+            continue;
+        };
+        if cos <= 0.0 || px.x < 0.0 || px.y < 0.0 || px.x > w || px.y > h {
+            continue;
+        }
+        lo = lo.min(px);
+        hi = hi.max(px);
+        let pixel_world = depth / focal;
+        let texel_world = 0.5
+            * (to_world.transform_vector3(sp.pu).length() / map.width() as f64
+                + to_world.transform_vector3(sp.pv).length() / map.height() as f64);
+        elev.push(cos.clamp(-1.0, 1.0).asin().to_degrees());
+        tpp.push(pixel_world / texel_world.max(1e-30));
+        relief.push(s / pixel_world);
+        // The view's direction across the tangent plane, in (T, B).
+        let d = to_eye - n * n.dot(to_eye);
+        let k_view = if d.length() > 1e-12 * dist {
+            let d = d.normalize();
+            let (tw, bw) = (wt / scale, to_world.transform_vector3(sp.bitangent()));
+            let b = bw.normalize_or_zero();
+            sp.normal_curvature(d.dot(tw), d.dot(b)) / scale
+        } else {
+            0.0
+        };
+        curv.push(k_view.abs() * s);
+    }
+    if elev.is_empty() {
+        return Ok(None);
+    }
+    let key = map_key(scene, &o.material, m);
+    Ok(Some(ViewFeatures {
+        elevation_deg: percentile(&mut elev, 0.1),
+        texels_per_pixel: percentile(&mut tpp, 0.5),
+        relief_px: percentile(&mut relief, 0.9),
+        sharpness: sharpness(&map, key),
+        curvature: percentile(&mut curv, 0.5),
+        coverage_px: (hi - lo).max_element().max(1.0),
+    }))
+}
+
+/// One measured view of a setting.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ProfilePoint {
+    /// The sweep row's truth key (scene, view, size, height scale).
+    pub view: String,
+    /// The view's features.
+    pub features: ViewFeatures,
+    /// The measured cost, ms (the profile's [`Profile::cost`] figure).
+    pub cost_ms: f64,
+    /// The measured p99 screen error, pixels; `None`: a hit/miss
+    /// disagreement (counted as [`DISAGREEMENT_PX`]).
+    pub p99_px: Option<f64>,
+}
+
+/// A candidate: a registered technique with its tunables, and its measured
+/// views.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Setting {
+    /// Registered technique name.
+    pub technique: String,
+    /// Tunables set on top of the technique's defaults (empty: defaults).
+    pub params: BTreeMap<String, serde_json::Value>,
+    /// The sweep preset it ran as, if any.
+    #[serde(default)]
+    pub preset: Option<String>,
+    /// Its measured views.
+    pub points: Vec<ProfilePoint>,
+}
+
+impl Setting {
+    /// `technique` or `technique(a=1, b=2)`.
+    pub fn label(&self) -> String {
+        if self.params.is_empty() {
+            self.technique.clone()
+        } else {
+            let p: Vec<String> = self
+                .params
+                .iter()
+                .map(|(k, v)| format!("{k}={v}"))
+                .collect();
+            format!("{}({})", self.technique, p.join(", "))
+        }
+    }
+
+    /// The tunables as TOML values, as a material's `params` table holds them.
+    pub fn toml_params(&self) -> BTreeMap<String, toml::Value> {
+        self.params
+            .iter()
+            .filter_map(|(k, v)| {
+                let t = match v {
+                    serde_json::Value::Bool(b) => toml::Value::Boolean(*b),
+                    serde_json::Value::String(s) => toml::Value::String(s.clone()),
+                    serde_json::Value::Number(n) => match n.as_i64() {
+                        Some(i) => toml::Value::Integer(i),
+                        None => toml::Value::Float(n.as_f64()?),
+                    },
+                    _ => return None,
+                };
+                Some((k.clone(), t))
+            })
+            .collect()
+    }
+
+    /// Predicted cost (ms: the weighted mean of the nearest views') and p99
+    /// screen error (pixels: the worst of theirs) at `f`, and the distance
+    /// to the nearest measured view in [`ViewFeatures::coords`].
+    pub fn predict(&self, f: &ViewFeatures) -> Prediction {
+        self.predict_without(f, None)
+    }
+
+    /// [`Setting::predict`] leaving out the measured view `exclude` (the
+    /// fit's leave-one-view-out check).
+    pub fn predict_without(&self, f: &ViewFeatures, exclude: Option<&str>) -> Prediction {
+        let x = f.coords();
+        let mut near: Vec<(f64, &ProfilePoint)> = self
+            .points
+            .iter()
+            .filter(|p| exclude != Some(p.view.as_str()))
+            .map(|p| {
+                let y = p.features.coords();
+                let d2: f64 = x.iter().zip(y).map(|(a, b)| (a - b) * (a - b)).sum();
+                (d2, p)
+            })
+            .collect();
+        near.sort_by(|a, b| a.0.total_cmp(&b.0));
+        near.truncate(NEIGHBOURS);
+        let (mut sw, mut sc, mut worst) = (0.0, 0.0, 0.0f64);
+        for (d2, p) in &near {
+            let wgt = 1.0 / (d2 + 0.05);
+            sw += wgt;
+            sc += wgt * p.cost_ms.max(1e-6).ln();
+            worst = worst.max(p.p99_px.unwrap_or(DISAGREEMENT_PX));
+        }
+        Prediction {
+            cost_ms: (sc / sw).exp(),
+            p99_px: worst,
+            nearest: near.first().map_or(f64::INFINITY, |n| n.0.sqrt()),
+        }
+    }
+}
+
+/// What the model predicts for one setting at one view.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Prediction {
+    /// Cost, ms.
+    pub cost_ms: f64,
+    /// p99 screen error, pixels.
+    pub p99_px: f64,
+    /// Distance to the nearest measured view, coordinate units.
+    pub nearest: f64,
+}
+
+/// Where a profile came from.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ProfileSource {
+    /// The sweep file it was fitted on.
+    pub sweep: String,
+    /// The Vulkan device and driver the sweep ran on.
+    pub device: String,
+    /// `LP_NUM_THREADS` during the sweep.
+    pub lp_num_threads: String,
+    /// The commit the sweep measured.
+    pub commit: String,
+    /// Rows used.
+    pub rows: usize,
+    /// Distinct views.
+    pub views: usize,
+}
+
+/// A measured profile: every candidate setting's measured views, and the
+/// margin its choice applies.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Profile {
+    /// Always `asperity-auto-profile`.
+    pub format: String,
+    /// Format version, 1.
+    pub version: u32,
+    /// The row figure `cost_ms` holds: `cpu_ms` or `gpu_ms`.
+    pub cost: String,
+    /// A setting qualifies when its predicted p99 is at most `margin` times
+    /// the budget (fitted by `asperity profile`: the largest margin whose
+    /// leave-one-view-out choices meet the budget in at least 97 % of the
+    /// fitting views).
+    pub margin: f64,
+    /// Where it came from.
+    pub source: ProfileSource,
+    /// The candidates.
+    pub settings: Vec<Setting>,
+    /// The fit's own figures (leave-one-view-out), as `asperity profile`
+    /// printed them.
+    #[serde(default)]
+    pub fit: BTreeMap<String, f64>,
+}
+
+impl Profile {
+    /// Parses a profile, checking its format.
+    pub fn parse(text: &str, name: &str) -> Result<Profile, AutoError> {
+        let p: Profile = serde_json::from_str(text)
+            .map_err(|e| AutoError(format!("{name}: not an auto profile: {e}")))?;
+        if p.format != "asperity-auto-profile" || p.version != 1 {
+            return Err(AutoError(format!(
+                "{name}: format '{}' version {}; expected asperity-auto-profile version 1",
+                p.format, p.version
+            )));
+        }
+        if !(p.margin.is_finite() && p.margin > 0.0) {
+            return Err(AutoError(format!(
+                "{name}: margin {}: must be > 0",
+                p.margin
+            )));
+        }
+        Ok(p)
+    }
+
+    /// Reads a profile file.
+    pub fn load(path: &Path) -> Result<Profile, AutoError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| AutoError(format!("{}: {e}", path.display())))?;
+        Profile::parse(&text, &path.display().to_string())
+    }
+
+    /// The profile built into the library (`assets/profiles/lavapipe.json`).
+    pub fn shipped() -> Arc<Profile> {
+        static P: OnceLock<Arc<Profile>> = OnceLock::new();
+        P.get_or_init(|| {
+            Arc::new(
+                Profile::parse(SHIPPED, "assets/profiles/lavapipe.json")
+                    .expect("the shipped profile parses (tests/auto.rs checks it)"),
+            )
+        })
+        .clone()
+    }
+}
+
+/// One candidate as ranked for a view.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Ranked {
+    /// [`Setting::label`].
+    pub label: String,
+    /// Index into the profile's settings.
+    pub setting: usize,
+    /// The prediction.
+    pub predicted: Prediction,
+    /// Whether it qualifies (predicted p99 within margin x budget).
+    pub qualifies: bool,
+}
+
+/// The choice for one view.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Choice {
+    /// The chosen setting's index into the profile's settings.
+    pub setting: usize,
+    /// Every candidate, cheapest predicted first.
+    pub ranked: Vec<Ranked>,
+    /// Whether the chosen one qualifies (false: nothing did, the most
+    /// accurate was taken).
+    pub met: bool,
+}
+
+/// Picks among `candidates` (indices into `profile.settings`) at `f` for a
+/// p99 budget of `budget_px`: the cheapest predicted whose predicted p99 is
+/// within `profile.margin * budget_px`, else the most accurate predicted.
+/// `current` (a viewer's last choice) keeps its place unless it stops
+/// qualifying or another qualifying candidate is predicted at least 15 %
+/// cheaper: the hysteresis that stops a moving camera's choice flickering.
+pub fn choose(
+    profile: &Profile,
+    candidates: &[usize],
+    f: &ViewFeatures,
+    budget_px: f64,
+    current: Option<usize>,
+) -> Option<Choice> {
+    choose_with(
+        profile,
+        candidates,
+        f,
+        budget_px,
+        profile.margin,
+        current,
+        None,
+    )
+}
+
+/// [`choose`] at a given margin, leaving out the measured view `exclude`.
+pub fn choose_with(
+    profile: &Profile,
+    candidates: &[usize],
+    f: &ViewFeatures,
+    budget_px: f64,
+    margin: f64,
+    current: Option<usize>,
+    exclude: Option<&str>,
+) -> Option<Choice> {
+    let limit = margin * budget_px;
+    let mut ranked: Vec<Ranked> = candidates
+        .iter()
+        .map(|&i| {
+            let s = &profile.settings[i];
+            let predicted = s.predict_without(f, exclude);
+            Ranked {
+                label: s.label(),
+                setting: i,
+                predicted,
+                qualifies: predicted.p99_px <= limit,
+            }
+        })
+        .collect();
+    ranked.sort_by(|a, b| {
+        a.predicted
+            .cost_ms
+            .total_cmp(&b.predicted.cost_ms)
+            .then(a.label.cmp(&b.label))
+    });
+    let best = ranked.iter().find(|r| r.qualifies);
+    let pick = match best {
+        Some(b) => {
+            let keep = current.and_then(|c| ranked.iter().find(|r| r.setting == c));
+            match keep {
+                Some(k) if k.qualifies && b.predicted.cost_ms > 0.85 * k.predicted.cost_ms => {
+                    k.setting
+                }
+                _ => b.setting,
+            }
+        }
+        None => {
+            ranked
+                .iter()
+                .min_by(|a, b| a.predicted.p99_px.total_cmp(&b.predicted.p99_px))?
+                .setting
+        }
+    };
+    Some(Choice {
+        setting: pick,
+        met: best.is_some(),
+        ranked,
+    })
+}
+
+/// What auto decided for one object, for `--explain` and the report.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Decision {
+    /// The object's index in the scene.
+    pub index: usize,
+    /// The object's name (or `objects[i]`).
+    pub object: String,
+    /// Its material as written.
+    pub material: String,
+    /// The material it draws with after the choice (the same, or
+    /// `MATERIAL@OBJECT` when objects sharing it chose differently).
+    pub drawn_as: String,
+    /// The budget, pixels.
+    pub budget_px: f64,
+    /// The profile's margin.
+    pub margin: f64,
+    /// Where the profile came from (`shipped` or its path).
+    pub profile: String,
+    /// The features (`None`: nothing of the object is visible, or it has
+    /// no relief; the cheapest candidate is taken).
+    pub features: Option<ViewFeatures>,
+    /// The choice's label.
+    pub chosen: String,
+    /// The choice's index into the profile's settings (what
+    /// [`resolve`]'s `current` takes back, for hysteresis).
+    pub setting: usize,
+    /// The chosen technique.
+    pub technique: String,
+    /// Whether it was predicted to meet the budget.
+    pub met: bool,
+    /// The candidates, cheapest predicted first (empty without features).
+    pub ranked: Vec<Ranked>,
+    /// Candidates the profile has no data for, or whose maps the material
+    /// lacks.
+    pub skipped: Vec<String>,
+}
+
+impl Decision {
+    /// `--explain`'s lines for this object.
+    pub fn explain(&self, top: usize) -> Vec<String> {
+        let mut v = vec![format!(
+            "auto {} (material {}): budget p99 {} px x margin {:.2}, profile {}",
+            self.object, self.material, self.budget_px, self.margin, self.profile
+        )];
+        match &self.features {
+            Some(f) => v.push(format!("  features: {}", f.describe())),
+            None => v.push("  features: none (nothing visible or no relief)".into()),
+        }
+        for r in self.ranked.iter().take(top) {
+            v.push(format!(
+                "  {} {:<44} predicted {:>8.3} ms  p99 {:>9.3} px{}",
+                if r.label == self.chosen { "*" } else { " " },
+                r.label,
+                r.predicted.cost_ms,
+                r.predicted.p99_px,
+                if r.qualifies { "" } else { "  (over budget)" }
+            ));
+        }
+        if self.ranked.len() > top {
+            v.push(format!(
+                "    ... {} more candidates",
+                self.ranked.len() - top
+            ));
+        }
+        if !self.skipped.is_empty() {
+            v.push(format!("  not candidates: {}", self.skipped.join(", ")));
+        }
+        v.push(format!(
+            "  chosen: {}{}",
+            self.chosen,
+            if self.met {
+                String::new()
+            } else {
+                " (no candidate is predicted within budget: the most accurate)".into()
+            }
+        ));
+        v
+    }
+
+    /// The one-line warning when nothing met the budget.
+    pub fn warning(&self) -> Option<String> {
+        (!self.met && self.features.is_some()).then(|| {
+            format!(
+                "auto: object {}: no candidate is predicted within p99 {} px; using the most accurate, {}",
+                self.object, self.budget_px, self.chosen
+            )
+        })
+    }
+}
+
+/// Whether any material of `scene` that an object draws says `technique = "auto"`.
+pub fn has_auto(scene: &LoadedScene) -> bool {
+    scene.desc.objects.iter().any(|o| {
+        scene
+            .desc
+            .materials
+            .get(&o.material)
+            .is_some_and(|m| m.technique == AUTO)
+    })
+}
+
+/// Whether technique `t` can draw material `m`: every map it consumes has a
+/// source (a height map or generator for height and displacement; a
+/// normal map or a height map to derive one from).
+fn fits(t: &technique::TechniqueInfo, m: &MaterialDesc, has_height: bool) -> bool {
+    t.maps.iter().all(|k| match k {
+        MapKind::Height | MapKind::Displacement => has_height,
+        MapKind::Normal => has_height || m.normal_map.is_some(),
+    })
+}
+
+/// The settings of `profile` that may draw material `m`: registered,
+/// fitting its maps, in its `candidates` list when it has one; and the
+/// labels skipped, with why.
+pub fn candidates(
+    profile: &Profile,
+    auto: &AutoDesc,
+    m: &MaterialDesc,
+    has_height: bool,
+) -> (Vec<usize>, Vec<String>) {
+    let mut ok = vec![];
+    let mut skipped = vec![];
+    for (i, s) in profile.settings.iter().enumerate() {
+        if let Some(list) = &auto.candidates
+            && !list.contains(&s.technique)
+        {
+            continue;
+        }
+        match technique::find(&s.technique) {
+            None => skipped.push(format!("{} (not registered)", s.label())),
+            Some(t) if !fits(t, m, has_height) => {
+                skipped.push(format!("{} (needs a map the material lacks)", s.label()))
+            }
+            Some(_) => ok.push(i),
+        }
+    }
+    if let Some(list) = &auto.candidates {
+        for t in list {
+            if !profile.settings.iter().any(|s| &s.technique == t) {
+                skipped.push(format!("{t} (not in the profile)"));
+            }
+        }
+    }
+    (ok, skipped)
+}
+
+/// A scene with every auto material resolved, and what was decided.
+#[derive(Clone, Debug)]
+pub struct Resolved {
+    /// The scene as drawn: no material says `auto`.
+    pub scene: LoadedScene,
+    /// One decision per object drawn with an auto material.
+    pub decisions: Vec<Decision>,
+}
+
+/// The profile a material's auto settings name, or the shipped one.
+fn profile_of(scene: &LoadedScene, auto: &AutoDesc) -> Result<(Arc<Profile>, String), AutoError> {
+    match &auto.profile {
+        None => Ok((
+            Profile::shipped(),
+            "shipped (assets/profiles/lavapipe.json)".into(),
+        )),
+        Some(p) => {
+            let path = scene.resolve(p);
+            Ok((Arc::new(Profile::load(&path)?), path.display().to_string()))
+        }
+    }
+}
+
+/// Resolves every auto material of `scene` (see the module docs); `current`
+/// holds a viewer's previous choice per object index, for hysteresis.
+pub fn resolve(
+    scene: &LoadedScene,
+    current: &BTreeMap<usize, usize>,
+) -> Result<Resolved, AutoError> {
+    let mut out = scene.clone();
+    let mut decisions = vec![];
+    // Per auto material: the (technique, params) each of its objects chose.
+    let mut chosen: BTreeMap<String, Vec<(usize, Setting)>> = BTreeMap::new();
+    for (i, o) in scene.desc.objects.iter().enumerate() {
+        let Some(m) = scene.desc.materials.get(&o.material) else {
+            continue;
+        };
+        if m.technique != AUTO {
+            continue;
+        }
+        let auto = m.auto.clone().unwrap_or_default();
+        let key = |k: &str| format!("materials.{}.auto.{k}", o.material);
+        let (profile, profile_name) =
+            profile_of(scene, &auto).map_err(|e| AutoError(format!("{}: {e}", key("profile"))))?;
+        let has_height = crate::scene::maps::material_height_shape(scene, &o.material, m)
+            .map_err(|e| AutoError(e.to_string()))?
+            .is_some();
+        let (cands, skipped) = candidates(&profile, &auto, m, has_height);
+        if cands.is_empty() {
+            return Err(AutoError(format!(
+                "{}: no candidate the profile {} measured can draw this material{}",
+                key("candidates"),
+                profile_name,
+                if skipped.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", skipped.join("; "))
+                }
+            )));
+        }
+        let budget = auto.max_error_px.unwrap_or(1.0);
+        let features = view_features(scene, i)?;
+        let (setting, met, ranked) = match &features {
+            Some(f) => {
+                let c = choose(&profile, &cands, f, budget, current.get(&i).copied())
+                    .expect("candidates is not empty");
+                (c.setting, c.met, c.ranked)
+            }
+            // Nothing to get wrong: the cheapest candidate anywhere.
+            None => {
+                let cheapest = cands
+                    .iter()
+                    .copied()
+                    .min_by(|&a, &b| {
+                        let mean = |s: &Setting| {
+                            s.points.iter().map(|p| p.cost_ms.ln()).sum::<f64>()
+                                / s.points.len().max(1) as f64
+                        };
+                        mean(&profile.settings[a]).total_cmp(&mean(&profile.settings[b]))
+                    })
+                    .expect("candidates is not empty");
+                (cheapest, true, vec![])
+            }
+        };
+        let s = profile.settings[setting].clone();
+        decisions.push(Decision {
+            index: i,
+            object: o.name.clone().unwrap_or_else(|| format!("objects[{i}]")),
+            material: o.material.clone(),
+            drawn_as: o.material.clone(),
+            budget_px: budget,
+            margin: profile.margin,
+            profile: profile_name,
+            features,
+            chosen: s.label(),
+            setting,
+            technique: s.technique.clone(),
+            met,
+            ranked,
+            skipped,
+        });
+        chosen.entry(o.material.clone()).or_default().push((i, s));
+    }
+    for (name, picks) in &chosen {
+        let base = scene.desc.materials[name].clone();
+        let apply = |m: &mut MaterialDesc, s: &Setting| {
+            m.technique = s.technique.clone();
+            let p = m.params.entry(s.technique.clone()).or_default();
+            for (k, v) in s.toml_params() {
+                p.insert(k, v);
+            }
+            m.auto = None;
+        };
+        let all_same = picks
+            .iter()
+            .all(|(_, s)| s.technique == picks[0].1.technique && s.params == picks[0].1.params);
+        if all_same {
+            let m = out
+                .desc
+                .materials
+                .get_mut(name)
+                .expect("the material exists");
+            apply(m, &picks[0].1);
+            continue;
+        }
+        // Objects sharing the material chose differently: one copy each.
+        out.desc.materials.remove(name);
+        for (i, s) in picks {
+            let o = &mut out.desc.objects[*i];
+            let copy = format!("{name}@{}", o.name.clone().unwrap_or_else(|| i.to_string()));
+            let mut m = base.clone();
+            apply(&mut m, s);
+            o.material = copy.clone();
+            out.memory.copy_material(name, &copy);
+            out.desc.materials.insert(copy.clone(), m);
+            for dec in decisions.iter_mut().filter(|x| x.index == *i) {
+                dec.drawn_as = copy.clone();
+            }
+        }
+    }
+    Ok(Resolved {
+        scene: out,
+        decisions,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn f(elevation: f64) -> ViewFeatures {
+        ViewFeatures {
+            elevation_deg: elevation,
+            texels_per_pixel: 1.0,
+            relief_px: 4.0,
+            sharpness: 0.1,
+            curvature: 0.0,
+            coverage_px: 200.0,
+        }
+    }
+
+    /// A setting measured at 20 and 60 degrees: (cost, p99) at each.
+    fn setting(name: &str, at20: (f64, f64), at60: (f64, f64)) -> Setting {
+        Setting {
+            technique: name.into(),
+            params: BTreeMap::new(),
+            preset: None,
+            points: vec![
+                ProfilePoint {
+                    view: "v20".into(),
+                    features: f(20.0),
+                    cost_ms: at20.0,
+                    p99_px: Some(at20.1),
+                },
+                ProfilePoint {
+                    view: "v60".into(),
+                    features: f(60.0),
+                    cost_ms: at60.0,
+                    p99_px: Some(at60.1),
+                },
+            ],
+        }
+    }
+
+    fn profile() -> Profile {
+        Profile {
+            format: "asperity-auto-profile".into(),
+            version: 1,
+            cost: "cpu_ms".into(),
+            margin: 1.0,
+            source: ProfileSource::default(),
+            settings: vec![
+                setting("cheap", (1.0, 5.0), (1.0, 0.4)),
+                setting("middle", (2.0, 0.8), (2.0, 0.1)),
+                setting("dear", (4.0, 0.1), (4.0, 0.01)),
+            ],
+            fit: BTreeMap::new(),
+        }
+    }
+
+    #[test]
+    fn the_cheapest_within_budget_else_the_most_accurate() {
+        let p = profile();
+        let all = [0, 1, 2];
+        // Both views are among the nearest: the worst of them decides.
+        let c = choose(&p, &all, &f(60.0), 1.0, None).unwrap();
+        assert_eq!(p.settings[c.setting].technique, "middle");
+        assert!(c.met);
+        let c = choose(&p, &all, &f(60.0), 0.2, None).unwrap();
+        assert_eq!(p.settings[c.setting].technique, "dear");
+        let c = choose(&p, &all, &f(60.0), 0.05, None).unwrap();
+        assert!(!c.met);
+        assert_eq!(p.settings[c.setting].technique, "dear", "the most accurate");
+        // Cost is the weighted mean in log space: 2 ms at either view.
+        let pr = p.settings[1].predict(&f(40.0));
+        assert!((pr.cost_ms - 2.0).abs() < 1e-9, "{pr:?}");
+        assert_eq!(pr.p99_px, 0.8, "the worst of the nearest views");
+        // Leaving a view out predicts from the others alone.
+        let pr = p.settings[1].predict_without(&f(60.0), Some("v20"));
+        assert_eq!(pr.p99_px, 0.1);
+    }
+
+    #[test]
+    fn hysteresis_keeps_a_qualifying_choice_unless_another_is_15_percent_cheaper() {
+        let mut p = profile();
+        // "middle2" qualifies too, 10 % cheaper than "middle".
+        p.settings.push(setting("middle2", (1.8, 0.5), (1.8, 0.05)));
+        let all = [0, 1, 2, 3];
+        let fresh = choose(&p, &all, &f(60.0), 1.0, None).unwrap();
+        assert_eq!(p.settings[fresh.setting].technique, "middle2");
+        let kept = choose(&p, &all, &f(60.0), 1.0, Some(1)).unwrap();
+        assert_eq!(
+            p.settings[kept.setting].technique, "middle",
+            "within 15 %: kept"
+        );
+        // A current choice that no longer qualifies is dropped.
+        let dropped = choose(&p, &all, &f(60.0), 0.2, Some(1)).unwrap();
+        assert_ne!(p.settings[dropped.setting].technique, "middle");
+        // "dear" is 2.2x "middle2": a current "dear" gives way.
+        let moved = choose(&p, &all, &f(60.0), 1.0, Some(2)).unwrap();
+        assert_eq!(p.settings[moved.setting].technique, "middle2");
+    }
+
+    #[test]
+    fn a_plane_seen_straight_down_has_the_closed_form_features() {
+        let text = r#"
+[image]
+size = [200, 200]
+[camera]
+kind = "orbit"
+elevation_deg = 90
+distance = 4.0
+fov_deg = 40
+[materials.m]
+technique = "auto"
+height = { kind = "bricks", size = 64, columns = 4, rows = 8, mortar = 0.12, bevel = 0.15 }
+height_scale = 0.1
+[[objects]]
+surface = { kind = "plane", size = [1.0, 1.0] }
+material = "m"
+"#;
+        let scene = crate::scene::desc::SceneDesc::load_str(
+            text.to_string(),
+            std::path::Path::new("t.toml"),
+            std::path::Path::new("."),
+            &[],
+            &crate::technique::Catalog,
+        )
+        .unwrap();
+        let v = view_features(&scene, 0).unwrap().unwrap();
+        // Face-on: 90 degrees less the half-angle the plane subtends.
+        let half = (0.5f64 * 2f64.sqrt()).atan2(4.0).to_degrees();
+        assert!(
+            v.elevation_deg > 90.0 - half && v.elevation_deg < 90.0,
+            "{v:?}"
+        );
+        // A pixel at depth 4: 4 / focal; a texel: 1 / 64.
+        let focal = 100.0 / (20f64.to_radians()).tan();
+        let tpp = (4.0 / focal) / (1.0 / 64.0);
+        assert!((v.texels_per_pixel / tpp - 1.0).abs() < 0.01, "{v:?} {tpp}");
+        assert!(
+            (v.relief_px / (0.1 * focal / 4.0) - 1.0).abs() < 0.02,
+            "{v:?}"
+        );
+        assert_eq!(v.curvature, 0.0);
+        // The plane's side on screen: focal / 4 pixels per world unit.
+        assert!((v.coverage_px / (focal / 4.0) - 1.0).abs() < 0.05, "{v:?}");
+        assert!(v.sharpness > 0.0);
+    }
+}

@@ -1,0 +1,348 @@
+//! `technique = "auto"` (issue 24): the cheapest technique that meets an
+//! error budget, chosen per object from the shipped profile, verified
+//! against the exact truth with validation on.
+
+mod support;
+
+use asperity::accuracy::{AccuracyOptions, measure};
+use asperity::render::auto::{DISAGREEMENT_PX, Profile, choose, view_features};
+use asperity::render::plan::{DeviceLimits, Plan};
+use asperity::render::renderer::{RenderOptions, Renderer};
+use support::{assert_clean, context, inline, scratch, shaders, shipped, truth_options};
+
+const SIZE: u32 = 160;
+
+fn plan(scene: &asperity::scene::desc::LoadedScene) -> Plan {
+    Plan::new(
+        scene,
+        &DeviceLimits::assumed_lavapipe(),
+        &RenderOptions::default(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The measured p99 screen error (pixels; a disagreement counts as
+/// [`DISAGREEMENT_PX`]) of `scene` against the truth.
+fn p99(r: &Renderer, scene: &asperity::scene::desc::LoadedScene, cache: &std::path::Path) -> f64 {
+    let opts = AccuracyOptions {
+        timed_frames: 0,
+        ..truth_options(cache)
+    };
+    let a = measure(r, scene, &opts).unwrap_or_else(|e| panic!("{e}"));
+    a.report
+        .screen_error_pixels
+        .p99
+        .filter(|p| p.is_finite())
+        .unwrap_or(DISAGREEMENT_PX)
+}
+
+/// On bricks-plane at 60, 30 and 15 degrees with `max_error_px = 1`:
+/// auto's render meets the budget against the truth, and auto does not take
+/// the candidate the profile predicts most expensive there while a cheaper
+/// one measures within budget. Every candidate is measured to know.
+#[test]
+fn auto_meets_one_pixel_on_bricks_and_is_not_the_most_expensive() {
+    let ctx = context();
+    let r = Renderer::new(ctx.clone(), shaders());
+    let cache = scratch("auto-bricks");
+    let profile = Profile::shipped();
+    let size = format!("image.size=[{SIZE},{SIZE}]");
+    for elevation in [60, 30, 15] {
+        let view = format!("camera.elevation_deg={elevation}");
+        let scene = shipped(
+            "bricks-plane",
+            &["technique=\"auto\"", size.as_str(), view.as_str()],
+        );
+        let p = plan(&scene);
+        let d = &p.auto[0];
+        let chosen_p99 = p99(&r, &scene, &cache);
+        assert!(
+            chosen_p99 <= 1.0,
+            "{elevation} deg: auto chose {}, measured p99 {chosen_p99} px > 1",
+            d.chosen
+        );
+        // Every candidate, measured: (label, predicted cost, measured p99).
+        let f = d.features.expect("the plane is visible");
+        let mut all = vec![];
+        for s in &profile.settings {
+            let mut sets = vec![
+                format!("technique=\"{}\"", s.technique),
+                size.clone(),
+                view.clone(),
+            ];
+            for (k, v) in s.toml_params() {
+                sets.push(format!("{}.{k}={v}", s.technique));
+            }
+            let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
+            let e = p99(&r, &shipped("bricks-plane", &sets), &cache);
+            all.push((s.label(), s.predict(&f).cost_ms, e));
+        }
+        let most = all
+            .iter()
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .expect("candidates");
+        let cheaper_within = all.iter().filter(|c| c.1 < most.1 && c.2 <= 1.0).count();
+        eprintln!(
+            "{elevation} deg: auto chose {} (p99 {chosen_p99:.3} px); most expensive predicted {} ({:.2} ms); {cheaper_within} cheaper candidates measure within 1 px",
+            d.chosen, most.0, most.1
+        );
+        assert!(
+            !(d.chosen == most.0 && cheaper_within > 0),
+            "{elevation} deg: auto chose the most expensive candidate {} while {cheaper_within} cheaper ones measure within budget: {all:?}",
+            d.chosen
+        );
+        // The chosen candidate's own measurement is the auto render's.
+        let mine = all
+            .iter()
+            .find(|c| c.0 == d.chosen)
+            .expect("chosen is a candidate");
+        assert_eq!(
+            mine.2, chosen_p99,
+            "{elevation} deg: auto renders its choice"
+        );
+    }
+    assert_clean(&ctx);
+}
+
+const TWO: &str = r#"
+[image]
+size = [160, 120]
+
+[camera]
+kind = "orbit"
+elevation_deg = 8
+azimuth_deg = 0
+distance = 2.0
+target = [0.0, 0.0, 0.0]
+fov_deg = 50
+
+[[lights]]
+kind = "directional"
+direction = [0.3, 0.8, 0.5]
+intensity = 2.0
+
+[materials.bricks]
+technique = "auto"
+height = { kind = "bricks", size = 128, columns = 4, rows = 8, mortar = 0.12, bevel = 0.15 }
+height_scale = 0.05
+z0 = 1.0
+
+[materials.bricks.auto]
+max_error_px = 1.0
+
+[[objects]]
+name = "near-grazing"
+surface = { kind = "plane", size = [2.0, 2.0], tile = [2.0, 2.0] }
+material = "bricks"
+
+[[objects]]
+name = "far-facing"
+surface = { kind = "plane", size = [0.6, 0.6] }
+material = "bricks"
+transform = { translation = [0.0, 0.6, -6.0], rotation_deg = [90.0, 0.0, 0.0] }
+"#;
+
+/// Two objects sharing one auto material, one near and grazing, one far
+/// and face-on, get two different techniques (the material is split per
+/// object), and only those two are compiled.
+#[test]
+fn a_near_grazing_and_a_far_facing_object_get_two_techniques_and_only_they_compile() {
+    let base = scratch("auto-two");
+    let scene = inline("two", TWO, &[], &base);
+    let p = plan(&scene);
+    assert_eq!(p.auto.len(), 2);
+    let (near, far) = (&p.auto[0], &p.auto[1]);
+    let (fn_, ff) = (near.features.unwrap(), far.features.unwrap());
+    eprintln!(
+        "near: {} -> {}\nfar: {} -> {}",
+        fn_.describe(),
+        near.chosen,
+        ff.describe(),
+        far.chosen
+    );
+    assert!(
+        fn_.elevation_deg < 20.0 && ff.elevation_deg > 60.0,
+        "{fn_:?} {ff:?}"
+    );
+    assert!(fn_.relief_px > 4.0 * ff.relief_px, "{fn_:?} {ff:?}");
+    assert_ne!(near.technique, far.technique, "{near:?}\n{far:?}");
+    let mut compiled: Vec<&str> = p.variants.iter().map(|v| v.technique).collect();
+    compiled.sort();
+    compiled.dedup();
+    let mut chosen = vec![near.technique.as_str(), far.technique.as_str()];
+    chosen.sort();
+    assert_eq!(compiled, chosen, "only the chosen techniques are compiled");
+    assert_ne!(near.drawn_as, far.drawn_as, "the shared material is split");
+    // And it renders, validation on.
+    let ctx = context();
+    let r = Renderer::new(ctx.clone(), shaders());
+    let out = r.render(&scene, &RenderOptions::default()).unwrap();
+    let techniques: Vec<&str> = out.plan.materials.iter().map(|m| m.technique).collect();
+    assert_eq!(techniques.len(), 2, "{techniques:?}");
+    assert_clean(&ctx);
+}
+
+/// A candidate list of one is that technique; a budget nothing meets (0.01
+/// px among the approximate searches) gives the most accurate candidate
+/// predicted and a one-line warning.
+#[test]
+fn one_candidate_is_that_technique_and_an_impossible_budget_takes_the_most_accurate() {
+    let one = shipped(
+        "bricks-plane",
+        &["technique=\"auto\"", "auto.candidates=[\"relief\"]"],
+    );
+    let p = plan(&one);
+    assert_eq!(p.auto[0].technique, "relief");
+    assert!(
+        p.auto[0]
+            .ranked
+            .iter()
+            .all(|r| r.label.starts_with("relief"))
+    );
+    assert_eq!(p.materials[0].technique, "relief");
+
+    let none = shipped(
+        "bricks-plane",
+        &[
+            "technique=\"auto\"",
+            "auto.max_error_px=0.01",
+            "auto.candidates=[\"normal\", \"steep-parallax\", \"parallax-offset-limited\"]",
+            "camera.elevation_deg=10",
+        ],
+    );
+    let p = plan(&none);
+    let d = &p.auto[0];
+    assert!(!d.met);
+    let best = d
+        .ranked
+        .iter()
+        .min_by(|a, b| a.predicted.p99_px.total_cmp(&b.predicted.p99_px))
+        .unwrap();
+    assert_eq!(d.chosen, best.label);
+    let warnings: Vec<&String> = p
+        .warnings
+        .iter()
+        .filter(|w| w.starts_with("auto:"))
+        .collect();
+    assert_eq!(warnings.len(), 1, "{:?}", p.warnings);
+    assert!(!warnings[0].contains('\n'));
+    assert!(warnings[0].contains(&d.chosen), "{}", warnings[0]);
+    // --explain shows the features, the candidates and the choice.
+    let text = p.explain();
+    assert!(text.contains("features: elevation"), "{text}");
+    assert!(text.contains("chosen: "), "{text}");
+}
+
+/// The plan's choice is `choose` on the view's features (what the auto
+/// check evaluates), and rendering `auto` is byte-identical to rendering
+/// its choice by name.
+#[test]
+fn auto_renders_exactly_its_choice() {
+    let scene = shipped(
+        "spikes-grazing",
+        &[
+            "technique=\"auto\"",
+            "image.size=[128,128]",
+            "camera.elevation_deg=25",
+        ],
+    );
+    let p = plan(&scene);
+    let d = &p.auto[0];
+    let profile = Profile::shipped();
+    let f = view_features(&scene, 0).unwrap().unwrap();
+    let all: Vec<usize> = (0..profile.settings.len()).collect();
+    let c = choose(&profile, &all, &f, 1.0, None).unwrap();
+    assert_eq!(profile.settings[c.setting].label(), d.chosen);
+    let s = &profile.settings[c.setting];
+    let mut sets = vec![
+        format!("technique=\"{}\"", s.technique),
+        "image.size=[128,128]".to_string(),
+        "camera.elevation_deg=25".to_string(),
+    ];
+    for (k, v) in s.toml_params() {
+        sets.push(format!("{}.{k}={v}", s.technique));
+    }
+    let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
+    let named = shipped("spikes-grazing", &sets);
+    let ctx = context();
+    let r = Renderer::new(ctx.clone(), shaders());
+    let a = r.render(&scene, &RenderOptions::default()).unwrap();
+    let b = r.render(&named, &RenderOptions::default()).unwrap();
+    assert_eq!(
+        a.color.as_raw(),
+        b.color.as_raw(),
+        "auto draws {}",
+        d.chosen
+    );
+    assert_clean(&ctx);
+}
+
+/// The shipped profile parses, names registered techniques only, and its
+/// own leave-one-view-out check at its margin meets both budgets in at
+/// least 97 % of its views (what `asperity profile` fitted it for).
+#[test]
+fn the_shipped_profile_holds_its_fit() {
+    let p = Profile::shipped();
+    assert!(p.settings.len() >= 10, "{}", p.settings.len());
+    for s in &p.settings {
+        assert!(
+            asperity::technique::find(&s.technique).is_some(),
+            "{}",
+            s.technique
+        );
+        assert!(s.points.len() >= 50, "{}: {}", s.label(), s.points.len());
+    }
+    let loo = asperity::bench::profile::leave_one_out(&p, p.margin);
+    for (b, met, med, _, n) in loo.per_budget {
+        eprintln!(
+            "{b} px: {:.1} % of {n} views, median cost / oracle {med:.3}",
+            100.0 * met
+        );
+        assert!(met >= 0.97, "{b} px: {met}");
+    }
+}
+
+/// Bad auto settings are refused in one line naming the key.
+#[test]
+fn bad_auto_settings_are_refused_naming_the_key() {
+    use asperity::scene::desc::SceneDesc;
+    let path = support::scene_path("bricks-plane");
+    for (set, key) in [
+        ("auto.max_error_px=0", "materials.bricks.auto.max_error_px"),
+        (
+            "auto.candidates=[\"nope\"]",
+            "materials.bricks.auto.candidates[0]",
+        ),
+        ("auto.candidates=[]", "materials.bricks.auto.candidates"),
+        ("auto.bogus=1", "bogus"),
+    ] {
+        let sets = vec!["technique=\"auto\"".to_string(), set.to_string()];
+        let e = SceneDesc::load(&path, &sets, &asperity::technique::Catalog)
+            .err()
+            .unwrap_or_else(|| panic!("{set} accepted"))
+            .to_string();
+        assert!(e.contains(key), "{set}: {e}");
+        assert!(!e.contains('\n'), "{set}: {e}");
+    }
+    // A profile that is not one: one line at plan time.
+    let dir = scratch("auto-bad-profile");
+    std::fs::write(dir.join("p.json"), "{\"format\": 3}").unwrap();
+    let p = dir.join("p.json");
+    let sets = vec![
+        "technique=\"auto\"".to_string(),
+        format!("auto.profile=\"{}\"", p.display()),
+    ];
+    let scene = SceneDesc::load(&path, &sets, &asperity::technique::Catalog).unwrap();
+    let e = Plan::new(
+        &scene,
+        &DeviceLimits::assumed_lavapipe(),
+        &RenderOptions::default(),
+    )
+    .expect_err("refused")
+    .to_string();
+    assert!(
+        e.contains("materials.bricks.auto.profile") && e.contains("p.json"),
+        "{e}"
+    );
+    assert!(!e.contains('\n'), "{e}");
+}
