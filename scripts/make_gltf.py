@@ -13,6 +13,15 @@
   extras ({"asperity_height": "rounded-box-height.png"}): raised tiles on
   every face, zero along each chart's border so the relief meets itself
   across the box's edges.
+- nodes.gltf + nodes.bin: node transforms and several meshes in one file.
+  Mesh "pair" is a 16 x 8 uv sphere of radius 1 in two primitives (the
+  southern and the northern half, each with its own vertices); mesh
+  "quad" is a 4 x 4 grid on the unit square of the xz plane that no node
+  instances. Node "root" (translation, a rotation about z, a uniform
+  scale) has two children that both instance "pair": "arm" (translation,
+  a rotation about y, a non-uniform scale) and "mirror" (a matrix: a
+  rotation about x, then a scale with a negative x, then a translation).
+  tests/gltf.rs composes the same transforms from the constants below.
 
 Run from the repository root: python3 scripts/make_gltf.py
 """
@@ -201,10 +210,137 @@ def box_height(width=384, height=256, tiles=4):
     write_png_grey(OUT / "rounded-box-height.png", width, height, rows)
 
 
+# nodes.gltf's transforms (tests/gltf.rs repeats them).
+ROOT = {"translation": (0.25, -0.1, 0.0), "rotate_z_deg": 20.0, "scale": 1.5}
+ARM = {"translation": (0.2, 0.0, 0.1), "rotate_y_deg": 35.0, "scale": (1.0, 0.6, 0.8)}
+MIRROR = {"rotate_x_deg": 15.0, "scale": (-0.9, 0.9, 0.9), "translation": (-0.3, 0.05, 0.0)}
+
+
+def quat(axis, deg):
+    """Unit quaternion (x, y, z, w) for a rotation of deg about axis k."""
+    h = math.radians(deg) / 2.0
+    q = [0.0, 0.0, 0.0, math.cos(h)]
+    q[axis] = math.sin(h)
+    return q
+
+
+def mirror_matrix():
+    """Column-major T S R_x of MIRROR."""
+    a = math.radians(MIRROR["rotate_x_deg"])
+    c, s = math.cos(a), math.sin(a)
+    r = [[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]]  # rows
+    sc = MIRROR["scale"]
+    m = [[sc[i] * r[i][j] for j in range(3)] for i in range(3)]  # S R, rows
+    t = MIRROR["translation"]
+    cols = []
+    for j in range(3):
+        cols += [m[0][j], m[1][j], m[2][j], 0.0]
+    return cols + [t[0], t[1], t[2], 1.0]
+
+
+def sphere_band(nu, nv, j0, j1):
+    """Rows j0..j1 of sphere()'s grid (radius 1) as one primitive."""
+    positions, normals, texcoords, indices = [], [], [], []
+    for j in range(j0, j1 + 1):
+        v = j / nv
+        theta = math.pi * (v - 0.5)
+        for i in range(nu + 1):
+            u = i / nu
+            phi = 2.0 * math.pi * (0.0 if i == nu else u)
+            n = (math.cos(theta) * math.sin(phi), math.sin(theta), math.cos(theta) * math.cos(phi))
+            if j in (0, nv):
+                n = (0.0, 1.0 if j == nv else -1.0, 0.0)
+            positions.append(n)
+            normals.append(n)
+            texcoords.append((u, 1.0 - v))
+    row = nu + 1
+    for j in range(j0, j1):
+        for i in range(nu):
+            a, b = (j - j0) * row + i, (j - j0) * row + i + 1
+            c, d = (j - j0 + 1) * row + i + 1, (j - j0 + 1) * row + i
+            if j != 0:
+                indices += [a, b, c]
+            if j != nv - 1:
+                indices += [a, c, d]
+    return positions, normals, texcoords, indices
+
+
+def quad_grid(n=4):
+    positions, normals, texcoords, indices = [], [], [], []
+    for j in range(n + 1):
+        for i in range(n + 1):
+            positions.append((i / n - 0.5, 0.0, 0.5 - j / n))
+            normals.append((0.0, 1.0, 0.0))
+            texcoords.append((i / n, 1.0 - j / n))
+    for j in range(n):
+        for i in range(n):
+            a = j * (n + 1) + i
+            indices += [a, a + 1, a + n + 2, a, a + n + 2, a + n + 1]
+    return positions, normals, texcoords, indices
+
+
+def nodes_file(nu=16, nv=8):
+    blob = b""
+    views, accessors = [], []
+
+    def add(data, target, **accessor):
+        nonlocal blob
+        views.append({"buffer": 0, "byteOffset": len(blob), "byteLength": len(data), "target": target})
+        blob += data + b"\x00" * ((-len(data)) % 4)
+        accessors.append(dict(bufferView=len(views) - 1, **accessor))
+        return len(accessors) - 1
+
+    def primitive(positions, normals, texcoords, indices):
+        lo = [min(p[k] for p in positions) for k in range(3)]
+        hi = [max(p[k] for p in positions) for k in range(3)]
+        n = len(positions)
+        pos = add(b"".join(struct.pack("<3f", *p) for p in positions), 34962,
+                  componentType=5126, count=n, type="VEC3", min=lo, max=hi)
+        nor = add(b"".join(struct.pack("<3f", *q) for q in normals), 34962, componentType=5126, count=n, type="VEC3")
+        tex = add(b"".join(struct.pack("<2f", *t) for t in texcoords), 34962, componentType=5126, count=n, type="VEC2")
+        idx = add(b"".join(struct.pack("<H", i) for i in indices), 34963,
+                  componentType=5123, count=len(indices), type="SCALAR")
+        return {"attributes": {"POSITION": pos, "NORMAL": nor, "TEXCOORD_0": tex}, "indices": idx, "mode": 4, "material": 0}
+
+    south = primitive(*sphere_band(nu, nv, 0, nv // 2))
+    north = primitive(*sphere_band(nu, nv, nv // 2, nv))
+    quad = primitive(*quad_grid())
+    doc = {
+        "asset": {"version": "2.0", "generator": "asperity scripts/make_gltf.py"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [
+            {
+                "name": "root",
+                "children": [1, 2],
+                "translation": list(ROOT["translation"]),
+                "rotation": quat(2, ROOT["rotate_z_deg"]),
+                "scale": [ROOT["scale"]] * 3,
+            },
+            {
+                "name": "arm",
+                "mesh": 0,
+                "translation": list(ARM["translation"]),
+                "rotation": quat(1, ARM["rotate_y_deg"]),
+                "scale": list(ARM["scale"]),
+            },
+            {"name": "mirror", "mesh": 0, "matrix": mirror_matrix()},
+        ],
+        "meshes": [{"name": "pair", "primitives": [south, north]}, {"name": "quad", "primitives": [quad]}],
+        "materials": [{"name": "plain", "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1.0]}}],
+        "accessors": accessors,
+        "bufferViews": views,
+        "buffers": [{"uri": "nodes.bin", "byteLength": len(blob)}],
+    }
+    (OUT / "nodes.bin").write_bytes(blob)
+    (OUT / "nodes.gltf").write_text(json.dumps(doc, indent=1) + "\n")
+
+
 if __name__ == "__main__":
     OUT.mkdir(parents=True, exist_ok=True)
     sphere()
     rounded_box()
     box_height()
+    nodes_file()
     for p in sorted(OUT.iterdir()):
         print(f"{p.relative_to(OUT.parent.parent)}: {p.stat().st_size} bytes")

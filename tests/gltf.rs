@@ -300,3 +300,241 @@ fn a_primitive_mode_other_than_triangles_is_refused() {
         "{line}"
     );
 }
+
+/// `assets/gltf/nodes.gltf` (scripts/make_gltf.py): mesh "pair" (a 16 x 8
+/// sphere in two primitives) under node "root", instanced by its children
+/// "arm" and "mirror"; mesh "quad" instanced by no node.
+fn nodes_gltf() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/gltf/nodes.gltf")
+}
+
+/// The world matrices of "arm" and "mirror", composed here from the
+/// script's constants (its ROOT, ARM, MIRROR), not from the file.
+fn nodes_world() -> (glam::DMat4, glam::DMat4) {
+    use glam::{DMat4, DQuat, DVec3};
+    let root = DMat4::from_translation(DVec3::new(0.25, -0.1, 0.0))
+        * DMat4::from_quat(DQuat::from_rotation_z(20f64.to_radians()))
+        * DMat4::from_scale(DVec3::splat(1.5));
+    let arm = DMat4::from_translation(DVec3::new(0.2, 0.0, 0.1))
+        * DMat4::from_quat(DQuat::from_rotation_y(35f64.to_radians()))
+        * DMat4::from_scale(DVec3::new(1.0, 0.6, 0.8));
+    let mirror = DMat4::from_translation(DVec3::new(-0.3, 0.05, 0.0))
+        * DMat4::from_scale(DVec3::new(-0.9, 0.9, 0.9))
+        * DMat4::from_quat(DQuat::from_rotation_x(15f64.to_radians()));
+    (root * arm, root * mirror)
+}
+
+/// Mesh `name`'s primitives as the file stores them: positions, normals
+/// and triangles (indices offset by the primitives before), read with the
+/// gltf crate here, apart from the import.
+fn source_mesh(name: &str) -> (Vec<glam::DVec3>, Vec<glam::DVec3>, Vec<[u32; 3]>) {
+    let file = nodes_gltf();
+    let g = gltf::Gltf::from_slice(&std::fs::read(&file).unwrap()).unwrap();
+    let bin = std::fs::read(file.with_extension("bin")).unwrap();
+    let mesh = g.meshes().find(|m| m.name() == Some(name)).unwrap();
+    let (mut p, mut n, mut t) = (Vec::new(), Vec::new(), Vec::new());
+    for prim in mesh.primitives() {
+        let r = prim.reader(|_| Some(&bin[..]));
+        let first = p.len() as u32;
+        let d3 = |v: [f32; 3]| glam::DVec3::from(v.map(f64::from));
+        p.extend(r.read_positions().unwrap().map(d3));
+        n.extend(r.read_normals().unwrap().map(d3));
+        let idx: Vec<u32> = r.read_indices().unwrap().into_u32().collect();
+        t.extend(
+            idx.chunks_exact(3)
+                .map(|c| [first + c[0], first + c[1], first + c[2]]),
+        );
+    }
+    (p, n, t)
+}
+
+/// Both primitives of "pair" are imported, placed by the named node's
+/// world matrix (parent times child, TRS and matrix forms), normals by
+/// its inverse transpose, the winding kept for "arm" (determinant > 0) and
+/// reversed for "mirror" (< 0). The file's transforms are f32, so the
+/// positions agree within 1e-6, and the triangles exactly.
+#[test]
+fn node_transforms_place_both_primitives_as_the_composed_source() {
+    use asperity::scene::gltf::MeshBase;
+    let (src_p, src_n, src_t) = source_mesh("pair");
+    // 16 x 8 grid: rows 0..4 and 4..8, 17 vertices a row.
+    assert_eq!(src_p.len(), 2 * 5 * 17);
+    assert_eq!(src_t.len(), 2 * (16 * 4 * 2 - 16));
+    let (arm, mirror) = nodes_world();
+    for (node, world) in [("arm", arm), ("mirror", mirror)] {
+        let b = MeshBase::import_at(&nodes_gltf(), "pair", Some(node)).unwrap();
+        let (label, placed) = b.node.clone().unwrap();
+        assert_eq!(label, node);
+        let normal = glam::DMat3::from_mat4(world).inverse().transpose();
+        assert_eq!(b.positions.len(), src_p.len());
+        let (mut dp, mut dn) = (0.0_f64, 0.0_f64);
+        for i in 0..src_p.len() {
+            dp = dp.max((b.positions[i] - world.transform_point3(src_p[i])).length());
+            dn = dn.max((b.normals[i] - (normal * src_n[i]).normalize()).length());
+        }
+        assert!(dp < 1e-6, "{node}: positions off by {dp:e}");
+        assert!(dn < 1e-6, "{node}: normals off by {dn:e}");
+        assert!(
+            (placed - world).abs_diff_eq(glam::DMat4::ZERO, 1e-6),
+            "{node}"
+        );
+        let flipped: Vec<[u32; 3]> = src_t.iter().map(|&[a, b, c]| [a, c, b]).collect();
+        let want = if world.determinant() < 0.0 {
+            &flipped
+        } else {
+            &src_t
+        };
+        assert_eq!(&b.triangles, want, "{node}");
+    }
+    // A mesh no node instances keeps its own space, bit for bit.
+    let (q_p, _, _) = source_mesh("quad");
+    let q = MeshBase::import(&nodes_gltf(), "quad").unwrap();
+    assert!(q.node.is_none());
+    assert_eq!(q.positions, q_p);
+}
+
+/// The mirrored node: every face's geometric normal and every vertex
+/// normal point outward from the ellipsoid's centre, and the handedness
+/// flips with the mirror (`w = -1` where "arm" has `+1`), with
+/// `B = w (n x T)` along `+v` (`P_v`) on both.
+#[test]
+fn a_mirrored_node_keeps_outward_normals_and_flips_the_handedness() {
+    use asperity::scene::gltf::MeshBase;
+    let (arm, mirror) = nodes_world();
+    for (node, world, hand) in [("arm", arm, 1.0), ("mirror", mirror, -1.0)] {
+        let b = MeshBase::import_at(&nodes_gltf(), "pair", Some(node)).unwrap();
+        let centre = world.transform_point3(glam::DVec3::ZERO);
+        for (i, (&p, &n)) in b.positions.iter().zip(&b.normals).enumerate() {
+            assert!(n.dot(p - centre) > 0.0, "{node}: vertex {i} normal inward");
+        }
+        for (k, t) in b.triangles.iter().enumerate() {
+            let [a, bb, c] = t.map(|i| b.positions[i as usize]);
+            let face = (bb - a).cross(c - a);
+            assert!(
+                face.dot((a + bb + c) / 3.0 - centre) > 0.0,
+                "{node}: triangle {k} winds inward"
+            );
+        }
+        // Off the poles (their frame is degenerate on a uv sphere).
+        let mut checked = 0;
+        for i in 0..b.positions.len() {
+            let lat = (b.uvs[i].y - 0.5).abs();
+            if lat > 0.4 {
+                continue;
+            }
+            checked += 1;
+            assert_eq!(b.w[i], hand, "{node}: vertex {i}");
+            let t = b.pu[i].normalize();
+            let bitangent = b.w[i] * b.normals[i].cross(t);
+            assert!(bitangent.dot(b.pv[i]) > 0.0, "{node}: vertex {i}");
+        }
+        assert!(checked > 100, "{checked}");
+    }
+}
+
+/// The nodes test file under the cobble-sphere view: `surface` names
+/// `nodes.gltf` by its absolute path.
+fn nodes_scene(node: Option<&str>, technique: &str) -> String {
+    let node = node.map_or(String::new(), |n| format!(r#", node = "{n}""#));
+    let surface = format!(
+        r#"{{ kind = "gltf", path = "{}", mesh = "pair"{node} }}"#,
+        nodes_gltf().display()
+    );
+    sphere_scene(&surface, technique).replace("distance = 3.2", "distance = 4.5")
+}
+
+/// The truth (prism BVH over the same placed triangles) and the render of
+/// the mirrored node agree, against the truth shaded with the relief's
+/// exact normals: pom's FLIP mean within 0.08 (measured 0.053) and its uv
+/// error p95 within 0.5 px (0.18), normal mapping's FLIP mean within 0.1
+/// (0.066). The exact normals do not read the handedness, so a wrong `w`
+/// (the normal map's bitangent turned over) fails here: forcing `w = +1`
+/// on the mirror measured pom's FLIP mean 0.357.
+#[test]
+fn the_truth_and_the_render_agree_on_a_mirrored_node() {
+    let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    let options = AccuracyOptions {
+        truth: TruthOptions {
+            cache_dir: Some(scratch("gltf/nodes-truth")),
+            exact_normals: true,
+            ..TruthOptions::default()
+        },
+        timed_frames: 0,
+    };
+    for (technique, flip_bound) in [("pom", 0.08), ("normal", 0.1)] {
+        let scene = load("mirror", &nodes_scene(Some("mirror"), technique));
+        let m = measure(&renderer, &scene, &options).unwrap_or_else(|e| panic!("{technique}: {e}"));
+        let r = &m.report;
+        eprintln!(
+            "{technique}: FLIP mean {:.5}, uv p95 {:.3} px, p99 {:.3} px, hit/miss {:.4}, compared {}",
+            r.flip.mean,
+            r.uv_error_pixels.p95.unwrap(),
+            r.uv_error_pixels.p99.unwrap(),
+            r.hit_miss_disagreement,
+            r.compared_pixels
+        );
+        assert!(r.compared_pixels > 1000, "{}", r.compared_pixels);
+        assert!(
+            r.flip.mean <= flip_bound,
+            "{technique}: FLIP mean {}",
+            r.flip.mean
+        );
+        assert!(
+            r.hit_miss_disagreement < 0.03,
+            "{technique}: {}",
+            r.hit_miss_disagreement
+        );
+        if technique == "pom" {
+            let p95 = r.uv_error_pixels.p95.unwrap();
+            assert!(p95 <= 0.5, "pom uv p95 {p95} px");
+        }
+    }
+    assert_clean(&ctx);
+}
+
+/// Runs `render --dry-run` on `scene` text and returns its one-line
+/// refusal (exit code 2).
+fn refused_scene(test: &str, text: &str) -> String {
+    let dir = scratch(&format!("gltf/{test}"));
+    let scene = dir.join(format!("{test}.toml"));
+    std::fs::write(&scene, text).unwrap();
+    let out = dir.join("out.png");
+    let run = Command::new(BIN)
+        .env("LP_NUM_THREADS", "2")
+        .args(["render", "--dry-run"])
+        .arg(&scene)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr).trim().to_string();
+    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("nodes.gltf") && stderr.contains("objects[0].surface"),
+        "{stderr}"
+    );
+    assert!(!out.exists());
+    stderr
+}
+
+#[test]
+fn a_mesh_instanced_by_two_nodes_needs_the_node_key() {
+    let line = refused_scene("two-instances", &nodes_scene(None, "normal"));
+    assert!(
+        line.contains("mesh 'pair' is instanced by 2 nodes ('arm', 'mirror')")
+            && line.contains("node = \"arm\""),
+        "{line}"
+    );
+    let line = refused_scene("no-such-node", &nodes_scene(Some("leg"), "normal"));
+    assert!(
+        line.contains("has no node 'leg'; the nodes instancing mesh 'pair': 'arm', 'mirror'"),
+        "{line}"
+    );
+    let line = refused_scene("wrong-node", &nodes_scene(Some("root"), "normal"));
+    assert!(
+        line.contains("node 'root' does not instance mesh 'pair'"),
+        "{line}"
+    );
+}

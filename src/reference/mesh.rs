@@ -471,6 +471,7 @@ mod tests {
         BaseSurface::Gltf(GltfSurface {
             path,
             mesh: "sphere".into(),
+            node: None,
             base: Some(Arc::new(base)),
         })
     }

@@ -480,8 +480,12 @@ impl LoadedScene {
             };
             any = true;
             let key = format!("objects[{i}].surface");
-            let base = crate::scene::gltf::MeshBase::import(&self.resolve(&g.path), &g.mesh)
-                .map_err(|e| self.error(&key, e.to_string()))?;
+            let base = crate::scene::gltf::MeshBase::import_at(
+                &self.resolve(&g.path),
+                &g.mesh,
+                g.node.as_deref(),
+            )
+            .map_err(|e| self.error(&key, e.to_string()))?;
             let dir = g.path.parent().unwrap_or(Path::new("")).to_path_buf();
             let name = self.desc.objects[i].material.clone();
             let memory = &self.memory;

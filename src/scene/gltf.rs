@@ -3,8 +3,9 @@
 //!
 //! # What is read
 //! Every triangle-list primitive of the mesh (another primitive mode is
-//! refused), in object space (node transforms are not applied: the scene's
-//! `transform` places the object). Per vertex: `POSITION`, `NORMAL`,
+//! refused, and so is a primitive without uvs), placed by the world
+//! transform of the node that instances it (see [placement](#placement)).
+//! Per vertex: `POSITION`, `NORMAL`,
 //! `TEXCOORD_0` (required: without uvs there is no relief), `TANGENT`
 //! where the file has it, else MikkTSpace tangents (the
 //! `bevy_mikktspace` crate) from the positions, normals and uvs. A primitive without
@@ -27,6 +28,22 @@
 //! `P_u` is laid along `T` with that length, `P_v` projected on the
 //! tangent plane.
 //!
+//! # Placement
+//! The mesh is imported in the space of the node that instances it: the
+//! node's matrix (or translation, rotation, scale) times its parents', up
+//! to the root, in f64. The scene's `transform` then places that space in
+//! the world. Which node: the surface's `node` key names it (by name, or
+//! `#N` for node `N`), and it must instance the mesh; without the key the
+//! one node that instances the mesh, or the mesh's own space when no node
+//! does. Two or more nodes instancing it without a `node` key is refused
+//! in one line listing them (each instance is an object of its own in the
+//! scene file). Positions go through the matrix, normals through its
+//! linear part's inverse transpose, file tangents through the linear part;
+//! a negative determinant (a mirror) reverses each triangle's winding, so
+//! the faces stay counter-clockwise from outside, and the handedness `w`,
+//! read from the uv layout after the transform, flips with the mirror. An
+//! identity world matrix leaves the mesh untouched, bit for bit.
+//!
 //! # Curvature
 //! The shape operator `(k_TT, k_TB, k_BB)` at each vertex (positive for
 //! convex, `dn = S dp`) is the least-squares fit of `S e = dn` over the
@@ -40,7 +57,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use glam::{DVec2, DVec3};
+use glam::{DMat3, DMat4, DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
 /// The largest glTF, `.bin` or `.glb` read (256 MiB).
@@ -57,15 +74,19 @@ pub struct GltfSurface {
     pub path: PathBuf,
     /// The mesh's name in the file.
     pub mesh: String,
+    /// The node whose world transform places the mesh (its name, or `#N`);
+    /// without it, the one node instancing the mesh.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub node: Option<String>,
     /// The imported mesh (filled when the scene is loaded).
     #[serde(skip)]
     pub base: Option<Arc<MeshBase>>,
 }
 
 impl PartialEq for GltfSurface {
-    /// The file and the mesh name say what the import holds.
+    /// The file, the mesh name and the node say what the import holds.
     fn eq(&self, other: &GltfSurface) -> bool {
-        self.path == other.path && self.mesh == other.mesh
+        self.path == other.path && self.mesh == other.mesh && self.node == other.node
     }
 }
 
@@ -99,7 +120,10 @@ pub struct MeshBase {
     pub file: PathBuf,
     /// The mesh's name.
     pub mesh: String,
-    /// Object-space positions.
+    /// The node that placed it (its name, or `#N`), and its world matrix;
+    /// `None` for a mesh no node instances (its own space).
+    pub node: Option<(String, DMat4)>,
+    /// Positions in the placing node's space.
     pub positions: Vec<DVec3>,
     /// Unit normals.
     pub normals: Vec<DVec3>,
@@ -166,11 +190,159 @@ fn texture_file(doc: &gltf::Document, texture: usize) -> Option<PathBuf> {
     }
 }
 
+/// A node's name as messages and the `node` key spell it: its name, or
+/// `#N` for an unnamed one.
+fn node_label(n: &gltf::Node) -> String {
+    n.name()
+        .map_or_else(|| format!("#{}", n.index()), str::to_string)
+}
+
+fn quoted(names: &[String]) -> String {
+    names
+        .iter()
+        .map(|n| format!("'{n}'"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// A node's own matrix, f64 (a decomposed transform composed as
+/// `T R S`, the rotation renormalised).
+fn local_matrix(n: &gltf::Node) -> DMat4 {
+    match n.transform() {
+        gltf::scene::Transform::Matrix { matrix } => {
+            DMat4::from_cols_array_2d(&matrix.map(|c| c.map(f64::from)))
+        }
+        gltf::scene::Transform::Decomposed {
+            translation,
+            rotation,
+            scale,
+        } => {
+            let q = glam::DQuat::from_array(rotation.map(f64::from));
+            let q = if q.length_squared() > 0.0 {
+                q.normalize()
+            } else {
+                glam::DQuat::IDENTITY
+            };
+            DMat4::from_scale_rotation_translation(
+                DVec3::from(scale.map(f64::from)),
+                q,
+                DVec3::from(translation.map(f64::from)),
+            )
+        }
+    }
+}
+
+/// The node that places mesh `m` and its world matrix (module docs,
+/// placement); `Ok(None)` when no node instances it and none is named.
+fn placement(
+    doc: &gltf::Document,
+    m: &gltf::Mesh,
+    node: Option<&str>,
+) -> Result<Option<(String, DMat4)>, String> {
+    let nodes: Vec<gltf::Node> = doc.nodes().collect();
+    let mut parent: Vec<Option<usize>> = vec![None; nodes.len()];
+    for n in &nodes {
+        for c in n.children() {
+            if let Some(p) = parent[c.index()] {
+                return Err(format!(
+                    "node {} is a child of nodes {p} and {}; a glTF node has one parent",
+                    c.index(),
+                    n.index()
+                ));
+            }
+            parent[c.index()] = Some(n.index());
+        }
+    }
+    let mesh_name = m
+        .name()
+        .map_or_else(|| format!("#{}", m.index()), str::to_string);
+    let instancing: Vec<&gltf::Node> = nodes
+        .iter()
+        .filter(|n| n.mesh().is_some_and(|x| x.index() == m.index()))
+        .collect();
+    let labels: Vec<String> = instancing.iter().map(|n| node_label(n)).collect();
+    let chosen = match node {
+        Some(want) => {
+            let named: Vec<&gltf::Node> = nodes.iter().filter(|n| node_label(n) == want).collect();
+            let listing = if labels.is_empty() {
+                format!("no node instances mesh '{mesh_name}'")
+            } else {
+                format!(
+                    "the nodes instancing mesh '{mesh_name}': {}",
+                    quoted(&labels)
+                )
+            };
+            match named.as_slice() {
+                [] => return Err(format!("has no node '{want}'; {listing}")),
+                [one] if one.mesh().is_some_and(|x| x.index() == m.index()) => *one,
+                [_] => {
+                    return Err(format!(
+                        "node '{want}' does not instance mesh '{mesh_name}'; {listing}"
+                    ));
+                }
+                _ => {
+                    return Err(format!(
+                        "{} nodes are named '{want}'; name one as #N (its index): {}",
+                        named.len(),
+                        quoted(
+                            &named
+                                .iter()
+                                .map(|n| format!("#{}", n.index()))
+                                .collect::<Vec<_>>()
+                        )
+                    ));
+                }
+            }
+        }
+        None => match instancing.as_slice() {
+            [] => return Ok(None),
+            [one] => *one,
+            _ => {
+                return Err(format!(
+                    "mesh '{mesh_name}' is instanced by {} nodes ({}); name one with the surface's node key (node = \"{}\"), one object per instance",
+                    labels.len(),
+                    quoted(&labels),
+                    labels[0]
+                ));
+            }
+        },
+    };
+    let mut world = local_matrix(chosen);
+    let mut at = chosen.index();
+    let mut steps = 0;
+    while let Some(p) = parent[at] {
+        steps += 1;
+        if steps > nodes.len() {
+            return Err(format!(
+                "node {} is its own ancestor (a cycle of children)",
+                chosen.index()
+            ));
+        }
+        world = local_matrix(&nodes[p]) * world;
+        at = p;
+    }
+    let label = node_label(chosen);
+    let linear = DMat3::from_mat4(world);
+    let det = linear.determinant();
+    if !world.is_finite() || det.abs() < 1e-300 || !det.is_finite() {
+        return Err(format!(
+            "node '{label}' places mesh '{mesh_name}' by a singular or non-finite transform (determinant {det:e})"
+        ));
+    }
+    Ok(Some((label, world)))
+}
+
 impl MeshBase {
     /// Imports mesh `mesh` of `file` (`file` as the scene resolved it;
     /// buffers are read beside it, texture paths come back as the glTF
-    /// writes them).
+    /// writes them), placed by the one node that instances it.
     pub fn import(file: &Path, mesh: &str) -> Result<MeshBase, GltfError> {
+        MeshBase::import_at(file, mesh, None)
+    }
+
+    /// Imports mesh `mesh` of `file` placed by node `node` (by name or
+    /// `#N`; `None`: the one node that instances it, module docs).
+    pub fn import_at(file: &Path, mesh: &str, node: Option<&str>) -> Result<MeshBase, GltfError> {
         let fail = |message: String| GltfError {
             file: file.to_path_buf(),
             message,
@@ -200,6 +372,7 @@ impl MeshBase {
                 )
             }));
         };
+        let placed = placement(doc, &m, node).map_err(&fail)?;
         let mut buffers = Vec::new();
         for b in doc.buffers() {
             let data = match b.source() {
@@ -315,6 +488,9 @@ impl MeshBase {
                 out.material = Some(p.material());
             }
         }
+        if let Some((_, world)) = &placed {
+            out.place(world);
+        }
         let textures = out
             .material
             .take()
@@ -326,6 +502,7 @@ impl MeshBase {
             .finish(file, mesh)
             .map_err(|e| fail(format!("mesh '{mesh}': {e}")))?;
         base.textures = textures;
+        base.node = placed;
         Ok(base)
     }
 
@@ -498,6 +675,30 @@ impl<'a> Builder<'a> {
         );
     }
 
+    /// Moves the gathered primitives into the space `world` maps to
+    /// (module docs, placement): an identity leaves them as they are.
+    fn place(&mut self, world: &DMat4) {
+        if *world == DMat4::IDENTITY {
+            return;
+        }
+        let linear = DMat3::from_mat4(*world);
+        let normal = linear.inverse().transpose();
+        for p in &mut self.positions {
+            *p = world.transform_point3(*p);
+        }
+        for n in self.normals.iter_mut().flatten() {
+            *n = normal * *n;
+        }
+        for t in self.tangents.iter_mut().flatten() {
+            *t = linear * *t;
+        }
+        if linear.determinant() < 0.0 {
+            for t in &mut self.triangles {
+                t.swap(1, 2);
+            }
+        }
+    }
+
     fn finish(self, file: &Path, mesh: &str) -> Result<MeshBase, String> {
         let n = self.positions.len();
         if self.triangles.is_empty() {
@@ -624,6 +825,7 @@ impl<'a> Builder<'a> {
         Ok(MeshBase {
             file: file.to_path_buf(),
             mesh: mesh.to_string(),
+            node: None,
             positions: self.positions,
             normals,
             uvs: self.uvs,
@@ -954,6 +1156,9 @@ mod tests {
             Some(Path::new("rounded-box-height.png"))
         );
         assert_eq!(b.triangles.len(), 6 * 16 * 16 * 2);
+        // Its one node has no transform: the world matrix is the identity
+        // exactly, so the placement leaves the mesh bit for bit.
+        assert_eq!(b.node, Some(("rounded-box".to_string(), DMat4::IDENTITY)));
         // Every uv lies under a triangle the locator finds.
         for (i, &uv) in b.uvs.iter().enumerate() {
             let (k, w) = b.locate(uv).unwrap_or_else(|| panic!("vertex {i}"));
