@@ -548,11 +548,19 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             )
             .map_err(user)?;
             println!(
-                "view: {} frames, median GPU {} ms over the last 30",
+                "view: {} frames, median GPU {} ms over the last 30{}",
                 summary.frames,
                 summary
                     .median_gpu_ms
-                    .map_or("-".to_string(), |m| format!("{m:.3}"))
+                    .map_or("-".to_string(), |m| format!("{m:.3}")),
+                if summary.hidden_wakeups > 0 {
+                    format!(
+                        "; while hidden: {} wake-ups, {} frames",
+                        summary.hidden_wakeups, summary.hidden_frames
+                    )
+                } else {
+                    String::new()
+                }
             );
             if summary.validation.errors > 0 {
                 anyhow::bail!(

@@ -45,8 +45,12 @@ fn xvfb() -> Option<Xvfb> {
         return None;
     }
     // Test binaries run their tests in parallel: spread the numbers by
-    // process id and try until a server stays up.
-    let start = 100 + (std::process::id() % 400) as u32;
+    // process id and, within one process (cargo test's threads), by call,
+    // so two tests never take one server for their own; try until a server
+    // stays up.
+    static CALLS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let start = 100 + (std::process::id() % 400) + 37 * call;
     for n in (start..start + 200).map(|n| n % 600 + 100) {
         if Path::new(&format!("/tmp/.X{n}-lock")).exists()
             || Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
@@ -625,4 +629,135 @@ fn cycling_skips_a_multi_pass_technique_with_a_note_and_a_multi_pass_start_is_re
         stderr.contains("a host frame records single-pass techniques only"),
         "{stderr}"
     );
+}
+
+/// The overlay's primitives count is `render --stats`'s
+/// `clipping_primitives` on the same scene, technique, size and camera:
+/// tess-displacement on bricks-plane, whose count is the tessellator's
+/// output (both read the clipping-primitives pipeline statistic of the
+/// scene's draws).
+#[test]
+fn the_overlay_primitives_equal_render_stats_clipping_primitives() {
+    let Some(x) = xvfb() else { return };
+    let (code, stdout, stderr, out) = session(
+        &x,
+        "primitives",
+        Some("tess-displacement"),
+        "640x120",
+        "3 screenshot text.png overlay\n4 quit\n",
+    );
+    assert_eq!(code, 0, "stdout:\n{stdout}\nstderr:\n{stderr}");
+    let text = load(&out.join("text.png"));
+    let font = asperity::viewer::font::table();
+    let line: String = (0..52).map(|c| read_cell(&text, &font, c, 1)).collect();
+    let shown: u64 = line
+        .split("PRIMITIVES ")
+        .nth(1)
+        .and_then(|rest| rest.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no primitives count in the overlay line {line:?}"));
+    let scene = root().join("assets/scenes/bricks-plane.toml");
+    let png = out.join("render.png");
+    let (code, stdout, stderr) = asperity(
+        None,
+        &[
+            "--validation",
+            "render",
+            scene.to_str().unwrap(),
+            "--technique",
+            "tess-displacement",
+            "--size",
+            "640x120",
+            "--stats",
+            "-o",
+            png.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(code, 0, "{stderr}");
+    let stats: u64 = stdout
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("clipping_primitives"))
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or_else(|| panic!("no clipping_primitives in:\n{stdout}"));
+    assert!(stats > 1000, "{stats}");
+    assert_eq!(shown, stats, "overlay line {line:?}");
+}
+
+/// Minimising does not spin. Xvfb has no window manager, so an iconify
+/// request (`set_minimized`) is never acted on and X11 has no 0x0 window;
+/// what Xvfb does report is occlusion (VisibilityNotify, winit's
+/// `Occluded`), which takes the same path (nothing drawn, the event loop
+/// waits instead of polling). Viewer A waits for it (`wait-hidden`); a
+/// second viewer B, larger, mapped after A at the same place, covers it
+/// for its 30 frames and quits; A shows again, draws and quits. While
+/// covered A presented no frame and woke only for the window system's
+/// events (a polling loop wakes thousands of times a second).
+#[test]
+fn an_occluded_window_draws_no_frame_and_the_loop_waits() {
+    use std::io::BufRead;
+    let Some(x) = xvfb() else { return };
+    let out = out_dir("hidden");
+    std::fs::create_dir_all(&out).unwrap();
+    let scene = root().join("assets/scenes/bricks-plane.toml");
+    let a_script = out.join("a.txt");
+    std::fs::write(&a_script, "1 screenshot up.png\n2 wait-hidden\n3 quit\n").unwrap();
+    let b_script = out.join("b.txt");
+    std::fs::write(&b_script, "30 quit\n").unwrap();
+    let viewer = |size: &str, script: &Path| {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_asperity"));
+        cmd.args([
+            "--validation",
+            "view",
+            scene.to_str().unwrap(),
+            "--size",
+            size,
+        ])
+        .arg("--script")
+        .arg(script)
+        .arg("--out")
+        .arg(&out)
+        .env("ASPERITY_CACHE_DIR", cache_dir())
+        .env("DISPLAY", &x.display)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+        cmd
+    };
+    let mut a = viewer("160x120", &a_script).spawn().unwrap();
+    let mut a_out = std::io::BufReader::new(a.stdout.take().unwrap());
+    // A's window is up and drawing once its first screenshot is written.
+    let mut first = String::new();
+    a_out.read_line(&mut first).unwrap();
+    assert!(first.starts_with("screenshot: "), "{first:?}");
+    let b = viewer("320x240", &b_script).output().unwrap();
+    assert_eq!(
+        b.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&b.stderr)
+    );
+    let a = {
+        let mut rest = String::new();
+        std::io::Read::read_to_string(&mut a_out, &mut rest).unwrap();
+        let status = a.wait().unwrap();
+        let mut err = String::new();
+        std::io::Read::read_to_string(&mut a.stderr.take().unwrap(), &mut err).unwrap();
+        assert_eq!(status.code(), Some(0), "stdout:\n{rest}\nstderr:\n{err}");
+        rest
+    };
+    let summary = a
+        .lines()
+        .find(|l| l.starts_with("view: "))
+        .unwrap_or_else(|| panic!("no summary in {a:?}"));
+    let hidden = summary
+        .split("; while hidden: ")
+        .nth(1)
+        .unwrap_or_else(|| panic!("never hidden: {summary}"));
+    let numbers: Vec<u64> = hidden
+        .split(|c: char| !c.is_ascii_digit())
+        .filter_map(|n| n.parse().ok())
+        .collect();
+    let (wakeups, frames) = (numbers[0], numbers[1]);
+    eprintln!("{summary}");
+    assert_eq!(frames, 0, "{summary}");
+    assert!(wakeups <= 20, "{summary}");
 }

@@ -5,7 +5,7 @@
 
 use std::collections::BTreeMap;
 
-use glam::DVec3;
+use glam::{DQuat, DVec3};
 
 use crate::render::plan::Plan;
 use crate::scene::desc::{CameraDesc, SceneDesc};
@@ -118,19 +118,25 @@ pub fn main_tunable(t: &TechniqueInfo) -> Option<&'static str> {
     })
 }
 
-/// The camera the mouse moves: an orbit about `target`.
+/// The camera the mouse moves: an orbit about `target`, in the frame of
+/// `up`: the elevation is measured from the plane across `up`, the azimuth
+/// turns about `up`, and the image keeps `up` up (a look-at camera's `up`
+/// survives orbiting). The frame is the shortest rotation taking +y to
+/// `up`, so with `up = +y` the angles are the scene's orbit camera's.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Orbit {
     /// The point looked at.
     pub target: DVec3,
-    /// Degrees above the target's horizontal plane, within ±89.
+    /// Degrees above the target's plane across `up`, within ±89.
     pub elevation_deg: f64,
-    /// Degrees about +y from +z towards +x.
+    /// Degrees about `up` from the frame's +z towards its +x.
     pub azimuth_deg: f64,
     /// Eye to target, world units.
     pub distance: f64,
     /// Vertical field of view, degrees.
     pub fov_deg: f64,
+    /// The camera's up, unit (+y for an orbit camera).
+    pub up: DVec3,
 }
 
 /// Degrees of orbit per dragged pixel.
@@ -140,7 +146,7 @@ const ZOOM_PER_LINE: f64 = 0.9;
 
 impl Orbit {
     /// The scene's camera as an orbit (a look-at camera's eye and target
-    /// become its angles and distance; its up is taken as +y).
+    /// become its angles and distance in the frame of its `up`).
     pub fn of(desc: &SceneDesc) -> Orbit {
         Orbit::of_camera(&desc.camera)
     }
@@ -160,14 +166,16 @@ impl Orbit {
                 azimuth_deg: *azimuth_deg,
                 distance: *distance,
                 fov_deg: *fov_deg,
+                up: DVec3::Y,
             },
             CameraDesc::LookAt {
                 eye,
                 target,
+                up,
                 fov_deg,
-                ..
             } => {
-                let d = DVec3::from(*eye) - DVec3::from(*target);
+                let up = DVec3::from(*up).try_normalize().unwrap_or(DVec3::Y);
+                let d = up_frame(up).inverse() * (DVec3::from(*eye) - DVec3::from(*target));
                 let distance = d.length();
                 Orbit {
                     target: DVec3::from(*target),
@@ -175,18 +183,37 @@ impl Orbit {
                     azimuth_deg: d.x.atan2(d.z).to_degrees(),
                     distance,
                     fov_deg: *fov_deg,
+                    up,
                 }
             }
         }
     }
 
-    /// As a scene's `[camera]`.
+    /// From the target towards the eye, unit, world space.
+    fn back(&self) -> DVec3 {
+        let (el, az) = (
+            self.elevation_deg.to_radians(),
+            self.azimuth_deg.to_radians(),
+        );
+        up_frame(self.up) * DVec3::new(el.cos() * az.sin(), el.sin(), el.cos() * az.cos())
+    }
+
+    /// As a scene's `[camera]`: an orbit camera for `up = +y`, else a
+    /// look-at camera with this `up`.
     pub fn desc(&self) -> CameraDesc {
-        CameraDesc::Orbit {
-            elevation_deg: self.elevation_deg,
-            azimuth_deg: self.azimuth_deg,
-            distance: self.distance,
+        if self.up == DVec3::Y {
+            return CameraDesc::Orbit {
+                elevation_deg: self.elevation_deg,
+                azimuth_deg: self.azimuth_deg,
+                distance: self.distance,
+                target: self.target.to_array(),
+                fov_deg: self.fov_deg,
+            };
+        }
+        CameraDesc::LookAt {
+            eye: (self.target + self.distance * self.back()).to_array(),
             target: self.target.to_array(),
+            up: self.up.to_array(),
             fov_deg: self.fov_deg,
         }
     }
@@ -201,12 +228,11 @@ impl Orbit {
     /// A right drag: the target moves across the view by the dragged
     /// pixels at the target's depth (`height_px` tall viewport).
     pub fn pan(&mut self, dx: f64, dy: f64, height_px: f64) {
-        let (el, az) = (
-            self.elevation_deg.to_radians(),
-            self.azimuth_deg.to_radians(),
-        );
-        let back = DVec3::new(el.cos() * az.sin(), el.sin(), el.cos() * az.cos());
-        let right = DVec3::Y.cross(back).normalize_or(DVec3::X);
+        let back = self.back();
+        let right = self
+            .up
+            .cross(back)
+            .normalize_or(up_frame(self.up) * DVec3::X);
         let up = back.cross(right);
         let per_px =
             2.0 * self.distance * (self.fov_deg.to_radians() / 2.0).tan() / height_px.max(1.0);
@@ -217,6 +243,11 @@ impl Orbit {
     pub fn zoom(&mut self, lines: f64) {
         self.distance = (self.distance * ZOOM_PER_LINE.powf(lines)).max(1e-3);
     }
+}
+
+/// The rotation of an orbit's frame: the shortest arc from +y to `up`.
+fn up_frame(up: DVec3) -> DQuat {
+    DQuat::from_rotation_arc(DVec3::Y, up)
 }
 
 /// The settings keys change, as scene overrides on top of the command line's.
@@ -311,6 +342,7 @@ mod tests {
             azimuth_deg: 40.0,
             distance: 2.5,
             fov_deg: 45.0,
+            up: DVec3::Y,
         };
         let (el, az) = (30f64.to_radians(), 40f64.to_radians());
         let eye = o.target + 2.5 * DVec3::new(el.cos() * az.sin(), el.sin(), el.cos() * az.cos());
@@ -326,6 +358,67 @@ mod tests {
         assert!((back.distance - 2.5).abs() < 1e-12, "{back:?}");
     }
 
+    /// A look-at camera rolled by its `up` (+x: the scene's x axis points
+    /// up the image) keeps that up through an orbit: the camera the orbit
+    /// gives back has the same `up`, its eye stays at the distance, and the
+    /// image's up vector stays within the plane of `up` and the view axis
+    /// (no roll). Before, the orbit became an orbit camera about +y.
+    #[test]
+    fn a_look_at_camera_keeps_its_up_through_an_orbit() {
+        use crate::scene::camera::Camera;
+        let (eye, target, up) = (
+            DVec3::new(0.3, 0.4, 3.0),
+            DVec3::new(0.1, -0.2, 0.0),
+            DVec3::new(1.0, 0.2, 0.0),
+        );
+        let camera = CameraDesc::LookAt {
+            eye: eye.to_array(),
+            target: target.to_array(),
+            up: up.to_array(),
+            fov_deg: 40.0,
+        };
+        let mut o = Orbit::of_camera(&camera);
+        // Unmoved, the orbit gives back the same eye.
+        let CameraDesc::LookAt {
+            eye: e0, up: u0, ..
+        } = o.desc()
+        else {
+            panic!("not a look-at camera: {:?}", o.desc());
+        };
+        assert!((DVec3::from(e0) - eye).length() < 1e-12, "{e0:?}");
+        assert!((DVec3::from(u0) - up.normalize()).length() < 1e-15);
+        o.orbit(120.0, -60.0);
+        let CameraDesc::LookAt {
+            eye: e1, up: u1, ..
+        } = o.desc()
+        else {
+            panic!("not a look-at camera: {:?}", o.desc());
+        };
+        let e1 = DVec3::from(e1);
+        assert_eq!(DVec3::from(u1), up.normalize());
+        assert!(((e1 - target).length() - (eye - target).length()).abs() < 1e-12);
+        // The eye moved: 36 degrees about up, 18 degrees in elevation.
+        assert!((e1 - eye).length() > 1.0, "{e1:?}");
+        let cam = Camera::look_at(e1, target, up, 40.0, (64, 64), (0.01, 100.0));
+        // The view's up row, in world space, against up's part across the
+        // view axis: the same direction.
+        let forward = (target - e1).normalize();
+        let want = (up - forward * forward.dot(up)).normalize();
+        let got = cam.view_rotation.row(1);
+        assert!(
+            got.dot(want) > 1.0 - 1e-12,
+            "image up {got:?}, want {want:?}"
+        );
+        // The elevation is about up: turning the azimuth keeps the eye's
+        // height along up.
+        let h = (e1 - target).dot(up.normalize());
+        o.orbit(200.0, 0.0);
+        let CameraDesc::LookAt { eye: e2, .. } = o.desc() else {
+            panic!();
+        };
+        assert!(((DVec3::from(e2) - target).dot(up.normalize()) - h).abs() < 1e-12);
+    }
+
     #[test]
     fn a_pan_moves_the_target_by_the_dragged_pixels_at_its_depth() {
         let mut o = Orbit {
@@ -334,6 +427,7 @@ mod tests {
             azimuth_deg: 0.0,
             distance: 2.0,
             fov_deg: 90.0,
+            up: DVec3::Y,
         };
         // 90 degrees at distance 2: the viewport spans 4 units over 100 px.
         o.pan(-25.0, 0.0, 100.0);

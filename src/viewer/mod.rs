@@ -126,6 +126,12 @@ pub struct ViewerSummary {
     pub frames: u64,
     /// Median GPU ms of the scene's draws over the last 30 frames.
     pub median_gpu_ms: Option<f64>,
+    /// Event-loop wake-ups while the window was minimised or occluded (a
+    /// loop that polls would count thousands a second; one that waits, the
+    /// window system's events only).
+    pub hidden_wakeups: u64,
+    /// Frames presented while the window was minimised or occluded (0).
+    pub hidden_frames: u64,
     /// What the validation layer said on the viewer's and the worker's contexts.
     pub validation: ValidationReport,
 }
@@ -213,6 +219,9 @@ pub fn run(
         flip_mode: false,
         waiting_error: None,
         waiting_reload: None,
+        waiting_hidden: None,
+        hidden_wakeups: 0,
+        hidden_frames: 0,
         minimised: false,
         occluded: false,
     };
@@ -237,6 +246,8 @@ fn modified(path: &std::path::Path) -> Option<SystemTime> {
 
 /// How long a scripted resize may take to reach the swapchain.
 const RESIZE_TIMEOUT: Duration = Duration::from_secs(10);
+/// The longest a script's `wait-hidden` waits.
+const HIDDEN_TIMEOUT: Duration = Duration::from_secs(30);
 /// How long a scripted `wait-error` may wait.
 const MEASURE_TIMEOUT: Duration = Duration::from_secs(600);
 /// How long a scripted `wait-reload` may wait for the file to change.
@@ -282,6 +293,11 @@ struct App<'a> {
     waiting_error: Option<Instant>,
     /// A scripted `wait-reload`: since when.
     waiting_reload: Option<Instant>,
+    /// A script's `wait-hidden`, since when.
+    waiting_hidden: Option<Instant>,
+    /// Wake-ups and frames while hidden (`ViewerSummary`).
+    hidden_wakeups: u64,
+    hidden_frames: u64,
     minimised: bool,
     occluded: bool,
 }
@@ -562,6 +578,18 @@ impl App<'_> {
                 }
                 self.waiting_error = None;
             }
+            if let Some(since) = self.waiting_hidden {
+                if !(self.minimised || self.occluded) {
+                    if since.elapsed() > HIDDEN_TIMEOUT {
+                        return Err(ViewerError::Window(format!(
+                            "script line {line}: the window was not minimised or occluded within {} s",
+                            HIDDEN_TIMEOUT.as_secs()
+                        )));
+                    }
+                    break;
+                }
+                self.waiting_hidden = None;
+            }
             if let Some(since) = self.waiting_reload {
                 if since.elapsed() > RELOAD_TIMEOUT {
                     return Err(ViewerError::Window(format!(
@@ -596,6 +624,7 @@ impl App<'_> {
                 Event::Screenshot(name, overlay) => self.screenshot = Some((name, overlay)),
                 Event::WaitError => self.waiting_error = Some(Instant::now()),
                 Event::WaitReload => self.waiting_reload = Some(Instant::now()),
+                Event::WaitHidden => self.waiting_hidden = Some(Instant::now()),
                 Event::Quit => {
                     self.quit = true;
                     break;
@@ -781,6 +810,9 @@ impl App<'_> {
                 self.minimised = true;
             }
             Some((_, done)) => {
+                if self.occluded {
+                    self.hidden_frames += 1;
+                }
                 self.minimised = false;
                 self.frames += 1;
                 if let Some(r) = done {
@@ -812,6 +844,9 @@ impl App<'_> {
     }
 
     fn tick(&mut self, event_loop: &ActiveEventLoop) -> Result<(), ViewerError> {
+        if self.minimised || self.occluded {
+            self.hidden_wakeups += 1;
+        }
         self.poll_scene_file()?;
         self.poll_measure()?;
         self.run_script()?;
@@ -902,6 +937,8 @@ impl App<'_> {
         Ok(ViewerSummary {
             frames: self.frames,
             median_gpu_ms: median(&self.gpu_ms),
+            hidden_wakeups: self.hidden_wakeups,
+            hidden_frames: self.hidden_frames,
             validation,
         })
     }

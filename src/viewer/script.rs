@@ -14,6 +14,7 @@
 //! | `screenshot NAME.png [overlay]` | a file name, written in the viewer's output folder | the next frame's scene, before the overlay (with `overlay`: after it) |
 //! | `wait-error` | none | waits until the error measurement asked for (key `e`) is shown |
 //! | `wait-reload` | none | waits until the scene file changes on disk and the viewer has tried to reload it |
+//! | `wait-hidden` | none | waits until the window system reports the window minimised (no area) or occluded; later events wait for frames, which resume when it shows again |
 //! | `quit` | none | closes the viewer (exit 0) |
 
 use std::path::Path;
@@ -50,6 +51,8 @@ pub enum Event {
     WaitError,
     /// Wait for the scene file to change and be reloaded (or refused).
     WaitReload,
+    /// Wait for the window to be minimised or occluded.
+    WaitHidden,
     /// Close the viewer.
     Quit,
 }
@@ -182,6 +185,10 @@ impl Script {
                     arity(0, "")?;
                     Event::WaitReload
                 }
+                "wait-hidden" => {
+                    arity(0, "")?;
+                    Event::WaitHidden
+                }
                 "quit" => {
                     arity(0, "")?;
                     Event::Quit
@@ -198,7 +205,8 @@ impl Script {
     }
 }
 
-const EVENT_NAMES: &str = "key, drag, scroll, resize, screenshot, wait-error, wait-reload, quit";
+const EVENT_NAMES: &str =
+    "key, drag, scroll, resize, screenshot, wait-error, wait-reload, wait-hidden, quit";
 
 #[cfg(test)]
 mod tests {
