@@ -63,12 +63,13 @@ const IMPORTED: &str = r#"{ kind = "gltf", path = "assets/gltf/sphere.gltf", mes
 /// One technique of each family on the imported sphere against the
 /// analytic sphere on the same 64 x 32 triangles, each against its own
 /// truth: FLIP mean within 10 % for normal mapping, both displacement
-/// techniques and vdm. The relief family (pom here) rides the mesh's
-/// interpolated frame while the mesh truth's relief stands on flat facets,
-/// whose own uv Jacobian turns by up to half a cell (2.8 degrees) across
-/// each triangle: pom is 15 % worse on the mesh (README's table), so its
-/// bound here is 25 %; its median uv error is lower on the mesh (no chord
-/// error), which the second check holds.
+/// techniques and vdm. The relief family (pom here) is 15 % worse on the
+/// mesh against the truth shaded with the derived normal map (README's
+/// table), so its bound there is 25 %; against the truth shaded with the
+/// relief's exact normals, which judges where the march lands and not the
+/// normal map's reference Jacobian, it is within 10 % (measured 4 % at
+/// 128x128), which the second check holds; its median uv error is lower
+/// on the mesh (no chord error), the third.
 #[test]
 fn the_imported_sphere_measures_like_the_analytic_sphere() {
     let ctx = context();
@@ -88,24 +89,30 @@ fn the_imported_sphere_measures_like_the_analytic_sphere() {
         ("vdm", 0.10),
         ("pom", 0.25),
     ] {
-        let a = measure(
-            &renderer,
-            &load("analytic", &sphere_scene(ANALYTIC, technique)),
-            &options,
-        )
-        .unwrap_or_else(|e| panic!("{technique} analytic: {e}"));
-        let m = measure(
-            &renderer,
-            &load("imported", &sphere_scene(IMPORTED, technique)),
-            &options,
-        )
-        .unwrap_or_else(|e| panic!("{technique} imported: {e}"));
+        let (scene_a, scene_m) = (
+            load("analytic", &sphere_scene(ANALYTIC, technique)),
+            load("imported", &sphere_scene(IMPORTED, technique)),
+        );
+        let mut a = measure(&renderer, &scene_a, &options)
+            .unwrap_or_else(|e| panic!("{technique} analytic: {e}"));
+        let mut m = measure(&renderer, &scene_m, &options)
+            .unwrap_or_else(|e| panic!("{technique} imported: {e}"));
         let (fa, fm) = (a.report.flip.mean, m.report.flip.mean);
         assert!(
             (fm / fa - 1.0).abs() <= bound,
             "{technique}: FLIP mean {fm:.5} on the mesh, {fa:.5} on the analytic sphere"
         );
         if technique == "pom" {
+            a.add_both_truths(&scene_a, &options.truth).unwrap();
+            m.add_both_truths(&scene_m, &options.truth).unwrap();
+            let (ea, em) = (
+                a.report.flip_exact_normals.unwrap().mean,
+                m.report.flip_exact_normals.unwrap().mean,
+            );
+            assert!(
+                (em / ea - 1.0).abs() <= 0.10,
+                "pom against the exact-normal truth: FLIP mean {em:.5} on the mesh, {ea:.5} analytic"
+            );
             let (ua, um) = (
                 a.report.uv_error_pixels.p50.unwrap(),
                 m.report.uv_error_pixels.p50.unwrap(),
