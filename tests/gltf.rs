@@ -393,6 +393,11 @@ fn node_transforms_place_both_primitives_as_the_composed_source() {
         };
         assert_eq!(&b.triangles, want, "{node}");
     }
+    // `#N` names node N (here "mirror", node 2).
+    let by_index = MeshBase::import_at(&nodes_gltf(), "pair", Some("#2")).unwrap();
+    let by_name = MeshBase::import_at(&nodes_gltf(), "pair", Some("mirror")).unwrap();
+    assert_eq!(by_index.positions, by_name.positions);
+    assert_eq!(by_index.node.unwrap().0, "mirror");
     // A mesh no node instances keeps its own space, bit for bit.
     let (q_p, _, _) = source_mesh("quad");
     let q = MeshBase::import(&nodes_gltf(), "quad").unwrap();

@@ -263,7 +263,13 @@ fn placement(
     let labels: Vec<String> = instancing.iter().map(|n| node_label(n)).collect();
     let chosen = match node {
         Some(want) => {
-            let named: Vec<&gltf::Node> = nodes.iter().filter(|n| node_label(n) == want).collect();
+            // By name; `#N` (where no node has that name) is node N.
+            let mut named: Vec<&gltf::Node> =
+                nodes.iter().filter(|n| n.name() == Some(want)).collect();
+            if named.is_empty() {
+                let index = want.strip_prefix('#').and_then(|i| i.parse::<usize>().ok());
+                named.extend(index.and_then(|i| nodes.get(i)));
+            }
             let listing = if labels.is_empty() {
                 format!("no node instances mesh '{mesh_name}'")
             } else {
