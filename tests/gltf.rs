@@ -131,6 +131,60 @@ fn the_imported_sphere_measures_like_the_analytic_sphere() {
     assert_clean(&ctx);
 }
 
+/// Issue 22's check, against the truth of the real surface: no registered
+/// technique on the imported sphere is more than 10 % worse than its FLIP
+/// mean on the analytic sphere, both judged by the truth shaded with the
+/// displaced surface's exact normals (at 64x64: 15 of 16 within
+/// 0.97-1.07x; mesh-displacement is better on the mesh, 0.42x, at about
+/// the same triangle count: not investigated). (Against the derived-normal-map
+/// truth the marchers are 1.12-1.15x: that truth rescales a map baked at
+/// one reference Jacobian, which differs between the two bases; README.)
+#[test]
+fn every_technique_on_the_imported_sphere_is_within_10_percent_against_the_exact_normal_truth() {
+    let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    let cache = scratch("gltf/sphere-truth-exact");
+    let options = AccuracyOptions {
+        truth: TruthOptions {
+            cache_dir: Some(cache),
+            ..TruthOptions::default()
+        },
+        timed_frames: 0,
+    };
+    let mut worst = (String::new(), 0.0f64);
+    for t in asperity::technique::REGISTRY {
+        let (scene_a, scene_m) = (
+            load("analytic", &sphere_scene(ANALYTIC, t.name)),
+            load("imported", &sphere_scene(IMPORTED, t.name)),
+        );
+        let mut a = measure(&renderer, &scene_a, &options)
+            .unwrap_or_else(|e| panic!("{} analytic: {e}", t.name));
+        let mut m = measure(&renderer, &scene_m, &options)
+            .unwrap_or_else(|e| panic!("{} imported: {e}", t.name));
+        a.add_both_truths(&scene_a, &options.truth).unwrap();
+        m.add_both_truths(&scene_m, &options.truth).unwrap();
+        let (ea, em) = (
+            a.report.flip_exact_normals.unwrap().mean,
+            m.report.flip_exact_normals.unwrap().mean,
+        );
+        let r = em / ea;
+        eprintln!(
+            "{:<28} exact-normal FLIP mean {em:.5} mesh / {ea:.5} analytic = {r:.3}",
+            t.name
+        );
+        if r > worst.1 {
+            worst = (t.name.to_string(), r);
+        }
+        assert!(
+            r <= 1.10,
+            "{}: exact-normal FLIP mean {em:.5} on the mesh, {ea:.5} analytic ({r:.3}x)",
+            t.name
+        );
+    }
+    eprintln!("worst: {} at {:.3}x", worst.0, worst.1);
+    assert_clean(&ctx);
+}
+
 /// The budget counts the imported mesh: its own bytes and the mesh the
 /// renderer builds from its triangles (cut level² for mesh-displacement).
 #[test]

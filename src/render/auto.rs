@@ -594,12 +594,16 @@ impl Decision {
             None => v.push("  features: none (nothing visible or no relief)".into()),
         }
         for r in self.ranked.iter().take(top) {
+            let p99 = if r.predicted.p99_px >= DISAGREEMENT_PX {
+                "hit/miss disagreement".to_string()
+            } else {
+                format!("{:.3} px", r.predicted.p99_px)
+            };
             v.push(format!(
-                "  {} {:<44} predicted {:>8.3} ms  p99 {:>9.3} px{}",
+                "  {} {:<44} predicted {:>8.3} ms  p99 {p99}{}",
                 if r.label == self.chosen { "*" } else { " " },
                 r.label,
                 r.predicted.cost_ms,
-                r.predicted.p99_px,
                 if r.qualifies { "" } else { "  (over budget)" }
             ));
         }
