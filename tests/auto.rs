@@ -21,6 +21,21 @@ fn plan(scene: &asperity::scene::desc::LoadedScene) -> Plan {
     .unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// Shipped scene `name` drawn with setting `s` by name, with `extra` overrides.
+fn named(
+    name: &str,
+    s: &asperity::render::auto::Setting,
+    extra: &[&str],
+) -> asperity::scene::desc::LoadedScene {
+    let mut sets = vec![format!("technique=\"{}\"", s.technique)];
+    sets.extend(extra.iter().map(|e| e.to_string()));
+    for (k, v) in s.toml_params() {
+        sets.push(format!("{}.{k}={v}", s.technique));
+    }
+    let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
+    shipped(name, &sets)
+}
+
 /// The measured p99 screen error (pixels; a disagreement counts as
 /// [`DISAGREEMENT_PX`]) of `scene` against the truth.
 fn p99(r: &Renderer, scene: &asperity::scene::desc::LoadedScene, cache: &std::path::Path) -> f64 {
@@ -65,16 +80,7 @@ fn auto_meets_one_pixel_on_bricks_and_is_not_the_most_expensive() {
         let f = d.features.expect("the plane is visible");
         let mut all = vec![];
         for s in &profile.settings {
-            let mut sets = vec![
-                format!("technique=\"{}\"", s.technique),
-                size.clone(),
-                view.clone(),
-            ];
-            for (k, v) in s.toml_params() {
-                sets.push(format!("{}.{k}={v}", s.technique));
-            }
-            let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
-            let e = p99(&r, &shipped("bricks-plane", &sets), &cache);
+            let e = p99(&r, &named("bricks-plane", s, &[&size, &view]), &cache);
             all.push((s.label(), s.predict(&f).cost_ms, e));
         }
         let most = all
@@ -253,17 +259,11 @@ fn auto_renders_exactly_its_choice() {
     let all: Vec<usize> = (0..profile.settings.len()).collect();
     let c = choose(&profile, &all, &f, 1.0, None).unwrap();
     assert_eq!(profile.settings[c.setting].label(), d.chosen);
-    let s = &profile.settings[c.setting];
-    let mut sets = vec![
-        format!("technique=\"{}\"", s.technique),
-        "image.size=[128,128]".to_string(),
-        "camera.elevation_deg=25".to_string(),
-    ];
-    for (k, v) in s.toml_params() {
-        sets.push(format!("{}.{k}={v}", s.technique));
-    }
-    let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
-    let named = shipped("spikes-grazing", &sets);
+    let named = named(
+        "spikes-grazing",
+        &profile.settings[c.setting],
+        &["image.size=[128,128]", "camera.elevation_deg=25"],
+    );
     let ctx = context();
     let r = Renderer::new(ctx.clone(), shaders());
     let a = r.render(&scene, &RenderOptions::default()).unwrap();

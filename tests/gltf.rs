@@ -13,7 +13,7 @@ use asperity::render::renderer::Renderer;
 use asperity::scene::desc::LoadedScene;
 use std::path::Path;
 use std::process::Command;
-use support::{assert_clean, context, scratch, shaders};
+use support::{assert_clean, context, scratch, shaders, truth_options};
 
 const BIN: &str = env!("CARGO_BIN_EXE_asperity");
 
@@ -74,14 +74,7 @@ const IMPORTED: &str = r#"{ kind = "gltf", path = "assets/gltf/sphere.gltf", mes
 fn the_imported_sphere_measures_like_the_analytic_sphere() {
     let ctx = context();
     let renderer = Renderer::new(ctx.clone(), shaders());
-    let cache = scratch("gltf/sphere-truth");
-    let options = AccuracyOptions {
-        truth: TruthOptions {
-            cache_dir: Some(cache),
-            ..TruthOptions::default()
-        },
-        timed_frames: 0,
-    };
+    let options = truth_options(&scratch("gltf/sphere-truth"));
     for (technique, bound) in [
         ("normal", 0.10),
         ("tess-displacement", 0.10),
@@ -143,14 +136,7 @@ fn the_imported_sphere_measures_like_the_analytic_sphere() {
 fn every_technique_on_the_imported_sphere_is_within_10_percent_against_the_exact_normal_truth() {
     let ctx = context();
     let renderer = Renderer::new(ctx.clone(), shaders());
-    let cache = scratch("gltf/sphere-truth-exact");
-    let options = AccuracyOptions {
-        truth: TruthOptions {
-            cache_dir: Some(cache),
-            ..TruthOptions::default()
-        },
-        timed_frames: 0,
-    };
+    let options = truth_options(&scratch("gltf/sphere-truth-exact"));
     let mut worst = (String::new(), 0.0f64);
     for t in asperity::technique::REGISTRY {
         let (scene_a, scene_m) = (
