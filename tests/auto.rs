@@ -346,3 +346,126 @@ fn bad_auto_settings_are_refused_naming_the_key() {
     );
     assert!(!e.contains('\n'), "{e}");
 }
+
+/// The whole proof on a small scale: a fit sweep measured, `profile::fit`
+/// on its rows (every row a point, the margin from leave-one-view-out),
+/// then an `[auto_check]` over seeded views with that profile. The
+/// check's figures in `auto.md` equal an independent count over the
+/// check's rows: auto's choice (`choose` at each view's features, its row
+/// found by key) against the cheapest row within budget.
+#[test]
+fn a_fitted_profile_is_checked_on_held_out_views_against_the_oracle() {
+    use asperity::bench::record::read_rows;
+    use asperity::bench::sweep::Sweep;
+    use asperity::bench::{BenchOptions, run};
+    let dir = scratch("auto-fit-check");
+    let bricks = support::scene_path("bricks-plane");
+    let options = |out: &str| BenchOptions {
+        out: dir.join(out),
+        resume: false,
+        limit: None,
+        truth_cache: Some(dir.join("cache")),
+        progress: None,
+        no_report: false,
+        source_dir: None,
+    };
+    let fit_file = dir.join("fit.toml");
+    std::fs::write(
+        &fit_file,
+        format!(
+            "timed_frames = 1\nimage_sizes = [[48, 48]]\nheight_scales = [1.0]\ntechniques = [\"normal\", \"pom\"]\n\
+             [[scenes]]\npath = \"{}\"\nelevations = [15, 40, 70]\n[grid.pom]\nmin_layers = [4]\nmax_layers = [8]\n",
+            bricks.display()
+        ),
+    )
+    .unwrap();
+    let ctx = context();
+    let r = Renderer::new(ctx.clone(), shaders());
+    let fit = Sweep::load(&fit_file, false).unwrap();
+    run(&r, &fit, &options("fit")).expect("the fit sweep runs");
+    let profile = asperity::bench::profile::fit(
+        &fit,
+        &dir.join("fit"),
+        asperity::bench::crossover::CostFigure::CpuMs,
+    )
+    .unwrap();
+    // normal, pom at its defaults, pom 4-8: three views each.
+    assert_eq!(profile.settings.len(), 3);
+    assert!(profile.settings.iter().all(|s| s.points.len() == 3));
+    assert_eq!(profile.source.views, 3);
+    assert!(asperity::bench::profile::MARGINS.contains(&profile.margin));
+    let ppath = dir.join("p.json");
+    std::fs::write(&ppath, serde_json::to_string(&profile).unwrap()).unwrap();
+
+    let check_file = dir.join("check.toml");
+    std::fs::write(
+        &check_file,
+        format!(
+            "timed_frames = 1\nimage_sizes = [[48, 48]]\ntechniques = []\n[[scenes]]\npath = \"{}\"\n\
+             [auto_check]\nprofile = \"{}\"\nviews = 3\nseed = 5\nbudgets_px = [1.0]\nelevation_deg = [12, 75]\n\
+             distance = [0.8, 1.25]\n",
+            bricks.display(),
+            ppath.display()
+        ),
+    )
+    .unwrap();
+    let check = Sweep::load(&check_file, false).unwrap();
+    let plan = check.auto_check.clone().expect("expanded");
+    assert_eq!(plan.views.len(), 3);
+    // Seeded: the same file gives the same views.
+    let again = Sweep::load(&check_file, false).unwrap().auto_check.unwrap();
+    assert_eq!(
+        plan.views
+            .iter()
+            .map(|v| v.elevation_deg)
+            .collect::<Vec<_>>(),
+        again
+            .views
+            .iter()
+            .map(|v| v.elevation_deg)
+            .collect::<Vec<_>>()
+    );
+    let summary = run(&r, &check, &options("check")).expect("the check runs");
+    assert_eq!(summary.measured, 9, "3 views x 3 settings");
+    assert_clean(&ctx);
+    let rows = read_rows(&dir.join("check")).unwrap();
+    let md = std::fs::read_to_string(dir.join("check/auto.md")).expect("auto.md");
+    assert!(dir.join("check/auto.png").exists());
+    // The independent count.
+    let (mut met, mut ratios) = (0, vec![]);
+    for v in &plan.views {
+        let row = |k: &str| rows.iter().find(|r| r.key == k).expect("measured");
+        let err = |k: &str| row(k).screen_p99_pixels.unwrap_or(DISAGREEMENT_PX);
+        let cost = |k: &str| row(k).cpu_ms.unwrap();
+        let cfg = check.configs.iter().find(|c| c.key == v.keys[0]).unwrap();
+        let f = view_features(&cfg.load().unwrap(), 0).unwrap().unwrap();
+        let all: Vec<usize> = (0..profile.settings.len()).collect();
+        let c = choose(&plan.profile, &all, &f, 1.0, None).unwrap();
+        let k = &v.keys[c.setting];
+        if err(k) <= 1.0 {
+            met += 1;
+            if let Some(o) = v
+                .keys
+                .iter()
+                .filter(|k| err(k) <= 1.0)
+                .map(|k| cost(k))
+                .min_by(f64::total_cmp)
+            {
+                ratios.push(cost(k) / o);
+            }
+        }
+    }
+    ratios.sort_by(f64::total_cmp);
+    let line = md
+        .lines()
+        .find(|l| l.starts_with("| 1 px |"))
+        .unwrap_or_else(|| panic!("{md}"));
+    let expect_met = format!("| 3 | {met} (");
+    assert!(line.contains(&expect_met), "{line} vs {expect_met}");
+    if let Some(max) = ratios.last() {
+        assert!(
+            line.ends_with(&format!("| {max:.3} |")),
+            "{line} vs {max:.3}"
+        );
+    }
+}
