@@ -15,3 +15,10 @@ echo "demo: wrote out/selftest.png"
 "$bin" gallery --validation -o out/gallery
 echo "demo: gallery in out/gallery/<scene>__<technique>.png"
 echo "demo: contact sheet (rows = scenes, columns = techniques): out/gallery/contact-sheet.png"
+# technique = "auto": the cheapest technique within 1 px p99 per object,
+# chosen from the shipped profile; --explain shows the features and the choice.
+for e in 60 15; do
+  "$bin" render --validation assets/scenes/bricks-plane.toml --set technique='"auto"' \
+    --set camera.elevation_deg=$e -o out/auto-bricks-$e.png --explain | grep -E '^  (auto|  features|  chosen)'
+  echo "demo: wrote out/auto-bricks-$e.png"
+done
