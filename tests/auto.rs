@@ -134,7 +134,7 @@ height_scale = 0.05
 z0 = 1.0
 
 [materials.bricks.auto]
-max_error_px = 1.0
+max_error_px = 0.5
 
 [[objects]]
 name = "near-grazing"

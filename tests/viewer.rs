@@ -637,9 +637,9 @@ fn cycling_skips_a_multi_pass_technique_with_a_note_and_a_multi_pass_start_is_re
 #[test]
 fn auto_chooses_again_as_the_camera_moves_and_does_not_flicker() {
     let Some(x) = xvfb() else { return };
-    // 45 degrees, down to 6 (pom's 8 layers no longer hold 1 px there at
-    // this size), then up to 60.
-    let script = "2 drag left 0 -130\n40 drag left 0 180\n80 quit\n";
+    // 45 degrees, down to 3 (pom's 8 layers no longer hold 1 px there at
+    // this size), then up to 57.
+    let script = "2 drag left 0 -140\n40 drag left 0 180\n80 quit\n";
     let (code, stdout, stderr, _) = session(&x, "auto", Some("auto"), "160x120", script);
     assert_eq!(code, 0, "{stdout}\n{stderr}");
     let choices: Vec<&str> = stdout
