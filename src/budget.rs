@@ -309,6 +309,25 @@ pub fn generator_seconds(g: &GeneratorDesc) -> f64 {
     g.size().texels() as f64 * ns_per_texel * 1e-9
 }
 
+/// The most height-map texels the estimate reads to resolve `technique =
+/// "auto"` (4096 x 4096).
+pub const AUTO_READ_TEXELS: u64 = 4096 * 4096;
+
+/// Whether every auto material's height map is at most [`AUTO_READ_TEXELS`].
+fn auto_maps_small(scene: &LoadedScene) -> Result<bool, SceneError> {
+    for (name, m) in &scene.desc.materials {
+        if m.technique != crate::scene::desc::AUTO {
+            continue;
+        }
+        if let Some(shape) = crate::scene::maps::material_height_shape(scene, name, m)?
+            && u64::from(shape.width) * u64::from(shape.height) > AUTO_READ_TEXELS
+        {
+            return Ok(false);
+        }
+    }
+    Ok(true)
+}
+
 impl Estimate {
     /// Adds an item.
     pub fn add(&mut self, what: impl Into<String>, bytes: u64, seconds: f64) {
@@ -337,7 +356,12 @@ impl Estimate {
     pub fn for_scene(scene: &LoadedScene, work: Work) -> Result<Estimate, SceneError> {
         // What auto chooses is what is built; a scene auto cannot resolve
         // is refused by the plan, in one line, before anything is built.
+        // Choosing reads each auto material's height map (its sharpness),
+        // so only maps of at most AUTO_READ_TEXELS (by their headers) are
+        // read here: a larger one is estimated without auto's choice (its
+        // own bytes still count) and checked before the plan reads it.
         if crate::render::auto::has_auto(scene)
+            && auto_maps_small(scene)?
             && let Ok(r) = crate::render::auto::resolve(scene, &Default::default())
         {
             return Estimate::for_scene(&r.scene, work);
