@@ -282,13 +282,7 @@ pub fn evaluate(
             continue;
         }
         let scene = cfg.load().map_err(|e| format!("{}: {e}", cfg.key))?;
-        let mut f = None;
-        for i in 0..scene.desc.objects.len() {
-            f = crate::render::auto::view_features(&scene, i).map_err(|e| e.to_string())?;
-            if f.is_some() {
-                break;
-            }
-        }
+        let f = crate::render::auto::first_view_features(&scene).map_err(|e| e.to_string())?;
         let Some(f) = f else {
             ev.incomplete += 1;
             continue;

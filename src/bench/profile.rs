@@ -45,13 +45,7 @@ pub fn features_by_view(
             continue;
         }
         let scene = c.load().map_err(|e| format!("{}: {e}", c.key))?;
-        let mut f = None;
-        for i in 0..scene.desc.objects.len() {
-            f = crate::render::auto::view_features(&scene, i).map_err(|e| e.to_string())?;
-            if f.is_some() {
-                break;
-            }
-        }
+        let f = crate::render::auto::first_view_features(&scene).map_err(|e| e.to_string())?;
         out.insert(k, f);
     }
     Ok(out)

@@ -247,6 +247,17 @@ pub fn view_features(scene: &LoadedScene, index: usize) -> Result<Option<ViewFea
     }))
 }
 
+/// The features of the first object of `scene` that has them (a sweep
+/// scene's view: its object with relief).
+pub fn first_view_features(scene: &LoadedScene) -> Result<Option<ViewFeatures>, AutoError> {
+    for i in 0..scene.desc.objects.len() {
+        if let Some(f) = view_features(scene, i)? {
+            return Ok(Some(f));
+        }
+    }
+    Ok(None)
+}
+
 /// One measured view of a setting.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ProfilePoint {
