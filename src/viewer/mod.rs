@@ -654,29 +654,26 @@ impl App<'_> {
                     break;
                 }
             }
-            if let Some(since) = self.waiting_error {
-                if self.measurer.as_ref().is_some_and(|m| m.busy()) {
-                    if since.elapsed() > MEASURE_TIMEOUT {
-                        return Err(ViewerError::Window(format!(
-                            "script line {line}: the measurement took over {} s",
-                            MEASURE_TIMEOUT.as_secs()
-                        )));
-                    }
-                    break;
-                }
-                self.waiting_error = None;
+            let busy = self.measurer.as_ref().is_some_and(|m| m.busy());
+            if still_waiting(&mut self.waiting_error, busy, MEASURE_TIMEOUT, line, || {
+                format!("the measurement took over {} s", MEASURE_TIMEOUT.as_secs())
+            })? {
+                break;
             }
-            if let Some(since) = self.waiting_hidden {
-                if !(self.minimised || self.occluded) {
-                    if since.elapsed() > HIDDEN_TIMEOUT {
-                        return Err(ViewerError::Window(format!(
-                            "script line {line}: the window was not minimised or occluded within {} s",
-                            HIDDEN_TIMEOUT.as_secs()
-                        )));
-                    }
-                    break;
-                }
-                self.waiting_hidden = None;
+            let shown = !(self.minimised || self.occluded);
+            if still_waiting(
+                &mut self.waiting_hidden,
+                shown,
+                HIDDEN_TIMEOUT,
+                line,
+                || {
+                    format!(
+                        "the window was not minimised or occluded within {} s",
+                        HIDDEN_TIMEOUT.as_secs()
+                    )
+                },
+            )? {
+                break;
             }
             if let Some(since) = self.waiting_reload {
                 if since.elapsed() > RELOAD_TIMEOUT {
@@ -1039,6 +1036,33 @@ impl App<'_> {
             validation,
         })
     }
+}
+
+/// A scripted wait started at `*since`: `Ok(true)` while `pending` holds
+/// within `timeout` (the script stops for this frame), an error naming the
+/// script line once it is over, and `Ok(false)` (the wait cleared) once
+/// `pending` no longer holds.
+fn still_waiting(
+    since: &mut Option<Instant>,
+    pending: bool,
+    timeout: Duration,
+    line: usize,
+    what: impl FnOnce() -> String,
+) -> Result<bool, ViewerError> {
+    let Some(start) = *since else {
+        return Ok(false);
+    };
+    if !pending {
+        *since = None;
+        return Ok(false);
+    }
+    if start.elapsed() > timeout {
+        return Err(ViewerError::Window(format!(
+            "script line {line}: {}",
+            what()
+        )));
+    }
+    Ok(true)
 }
 
 fn median(v: &VecDeque<f64>) -> Option<f64> {
