@@ -9,7 +9,9 @@
 //! Run (the README's figures):
 //! `LP_NUM_THREADS=2 cargo run --release --example error_tess_cost -- assets/scenes/bricks-plane.toml 512 30 5 16,32,64 0.25,0.5,1`
 //! (scene, image side, camera elevation in degrees or `-` for the
-//! scene's, timed frames, `patch_texels` list, `max_error_px` list).
+//! scene's, timed frames, `patch_texels` list, `max_error_px` list, and
+//! optionally a `domain` list, default `triangles`: with `quads`, texel
+//! mode in the quad domain is measured too).
 
 use asperity::accuracy::{AccuracyOptions, measure};
 use asperity::gpu::{Context, ContextDesc};
@@ -30,6 +32,7 @@ fn main() -> anyhow::Result<()> {
     let frames: u32 = arg(3, "5").parse()?;
     let pts: Vec<String> = arg(4, "16,32,64").split(',').map(String::from).collect();
     let errs: Vec<String> = arg(5, "0.5,1").split(',').map(String::from).collect();
+    let domains: Vec<String> = arg(6, "triangles").split(',').map(String::from).collect();
     let ctx = Context::new(&ContextDesc {
         validation: false,
         adapter: None,
@@ -50,16 +53,29 @@ fn main() -> anyhow::Result<()> {
             "tess-displacement.texels_per_segment=1.0".into(),
         ],
     )];
-    for pt in &pts {
-        for e in &errs {
-            configs.push((
-                format!("error {e} px, patch_texels {pt}"),
-                vec![
-                    "tess-displacement.mode=\"error\"".into(),
-                    format!("tess-displacement.max_error_px={e}"),
-                    format!("tess-displacement.patch_texels={pt}"),
-                ],
-            ));
+    if domains.iter().any(|d| d == "quads") {
+        configs.push((
+            "texel 1/texel, quads".into(),
+            vec![
+                "tess-displacement.mode=\"texel\"".into(),
+                "tess-displacement.texels_per_segment=1.0".into(),
+                "tess-displacement.domain=\"quads\"".into(),
+            ],
+        ));
+    }
+    for d in &domains {
+        for pt in &pts {
+            for e in &errs {
+                configs.push((
+                    format!("error {e} px, patch_texels {pt}, {d}"),
+                    vec![
+                        "tess-displacement.mode=\"error\"".into(),
+                        format!("tess-displacement.max_error_px={e}"),
+                        format!("tess-displacement.patch_texels={pt}"),
+                        format!("tess-displacement.domain=\"{d}\""),
+                    ],
+                ));
+            }
         }
     }
     let options = AccuracyOptions {

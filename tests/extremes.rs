@@ -478,7 +478,7 @@ fn grid_on_planes_elevation_x_height_scale_x_z0_stays_finite_bounded_and_reports
                         BaseMesh::DensePatches { level, .. } => {
                             format!("params.{:?}.{level} = 2", t.name)
                         }
-                        BaseMesh::Patches => format!(
+                        BaseMesh::Patches { .. } => format!(
                             "params.{n:?}.mode = \"fixed\"\nparams.{n:?}.level = 2",
                             n = t.name
                         ),

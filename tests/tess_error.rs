@@ -19,6 +19,9 @@ fn render(r: &Renderer, scene: &LoadedScene, options: RenderOptions) -> RenderOu
         .unwrap_or_else(|e| panic!("{}: {e}", scene.file.display()))
 }
 
+/// Both patch shapes: triangles, and quads on the texel-centre grid.
+const DOMAINS: [&str; 2] = ["triangles", "quads"];
+
 fn stat(out: &RenderOutput, name: &str) -> u64 {
     out.statistics
         .iter()
@@ -31,9 +34,11 @@ fn stat(out: &RenderOutput, name: &str) -> u64 {
 fn error_mode_is_watertight_with_mixed_levels_on_the_torus_and_terrain() {
     let ctx = context();
     let r = Renderer::new(ctx.clone(), shaders());
-    let cases: Vec<(&str, LoadedScene)> = vec![
-        (
-            "torus error 0.5 px",
+    let mut cases: Vec<(String, LoadedScene)> = Vec::new();
+    for domain in DOMAINS {
+        let d = format!("tess-displacement.domain=\"{domain}\"");
+        cases.push((
+            format!("torus error 0.5 px, {domain}"),
             inline(
                 "torus",
                 DISPLACED_TORUS,
@@ -42,12 +47,13 @@ fn error_mode_is_watertight_with_mixed_levels_on_the_torus_and_terrain() {
                     "tess-displacement.patch_texels=16.0",
                     "tess-displacement.max_error_px=0.5",
                     "tess-displacement.cull=false",
+                    &d,
                 ],
                 Path::new("."),
             ),
-        ),
-        (
-            "terrain error 0.5 px",
+        ));
+        cases.push((
+            format!("terrain error 0.5 px, {domain}"),
             shipped(
                 "terrain",
                 &[
@@ -56,10 +62,11 @@ fn error_mode_is_watertight_with_mixed_levels_on_the_torus_and_terrain() {
                     "tess-displacement.max_error_px=0.5",
                     "tess-displacement.patch_texels=16.0",
                     "tess-displacement.cull=false",
+                    &d,
                 ],
             ),
-        ),
-    ];
+        ));
+    }
     for (name, scene) in &cases {
         let out = render(
             &r,
@@ -100,35 +107,44 @@ fn error_mode_keeps_the_p99_screen_error_within_max_error_px() {
         },
         timed_frames: 0,
     };
-    let mut last: Option<u64> = None;
-    for px in [4.0, 2.0, 0.5] {
-        let scene = shipped(
-            "bricks-plane",
-            &[
-                "image.size=[192,192]",
-                "camera.elevation_deg=30",
-                "technique=\"tess-displacement\"",
-                "tess-displacement.mode=\"error\"",
-                &format!("tess-displacement.max_error_px={px}"),
-            ],
-        );
-        let a = measure(&r, &scene, &options).unwrap_or_else(|e| panic!("{e}"));
-        let p99 = a.report.uv_error_pixels.p99.unwrap();
-        let tris = stat(&a.render, "clipping_invocations");
-        println!(
-            "max_error_px {px}: p99 {p99:.3} px over {} pixels, {tris} triangles, levels {:?}",
-            a.report.uv_error_pixels.count, a.render.plan.tessellation[0].edge_levels
-        );
-        assert!(a.report.uv_error_pixels.count > 10_000);
-        assert!(p99 <= px, "p99 {p99} px > {px}");
-        // A tighter target costs more triangles.
-        if let Some(l) = last {
-            assert!(
-                tris > l,
-                "{tris} triangles at {px} px, {l} at the looser target"
+    // Quads on 8-texel patches already stay within 1 px at level 1 here,
+    // so their targets go finer.
+    for (domain, patch_texels, targets) in [
+        ("triangles", 64.0, [4.0, 2.0, 0.5]),
+        ("quads", 8.0, [2.0, 0.5, 0.25]),
+    ] {
+        let mut last: Option<u64> = None;
+        for px in targets {
+            let scene = shipped(
+                "bricks-plane",
+                &[
+                    "image.size=[192,192]",
+                    "camera.elevation_deg=30",
+                    "technique=\"tess-displacement\"",
+                    "tess-displacement.mode=\"error\"",
+                    &format!("tess-displacement.max_error_px={px}"),
+                    &format!("tess-displacement.domain=\"{domain}\""),
+                    &format!("tess-displacement.patch_texels={patch_texels}"),
+                ],
             );
+            let a = measure(&r, &scene, &options).unwrap_or_else(|e| panic!("{e}"));
+            let p99 = a.report.uv_error_pixels.p99.unwrap();
+            let tris = stat(&a.render, "clipping_invocations");
+            println!(
+                "{domain}, max_error_px {px}: p99 {p99:.3} px over {} pixels, {tris} triangles, levels {:?}",
+                a.report.uv_error_pixels.count, a.render.plan.tessellation[0].edge_levels
+            );
+            assert!(a.report.uv_error_pixels.count > 10_000);
+            assert!(p99 <= px, "{domain}: p99 {p99} px > {px}");
+            // A tighter target costs more triangles.
+            if let Some(l) = last {
+                assert!(
+                    tris > l,
+                    "{domain}: {tris} triangles at {px} px, {l} at the looser target"
+                );
+            }
+            last = Some(tris);
         }
-        last = Some(tris);
     }
     assert_clean(&ctx);
 }
@@ -184,21 +200,28 @@ fn constant_and_linear_relief_tessellates_at_level_one() {
             "materials.m.height={ kind = \"ramp\", size = [64, 64], from = 0.0, to = 1.0 }",
         ),
     ] {
-        let scene = inline("flat", FLAT, &[height], Path::new("."));
-        let out = render(&r, &scene, RenderOptions::default());
-        let t = &out.plan.tessellation[0];
-        let tes = stat(&out, "tessellation_evaluation_shader_invocations");
-        let clip = stat(&out, "clipping_invocations");
-        println!(
-            "{name}: {} patches, levels {:?}, {clip} triangles, {tes} TES invocations",
-            t.patches, t.edge_levels
-        );
-        assert!(t.patches >= 100, "{t:?}");
-        assert_eq!(t.edge_levels, vec![(1, 3 * t.patches)], "{name}");
-        assert_eq!(t.triangles, Some(t.patches), "{name}");
-        // One triangle per patch, at most its three corners evaluated.
-        assert_eq!(clip, t.patches, "{name}");
-        assert!(tes <= 3 * t.patches, "{name}: {tes} TES invocations");
+        // A triangle patch at level 1 is one triangle (three corners), a
+        // quad patch two (four corners).
+        for (domain, corners, per_patch) in [("triangles", 3, 1), ("quads", 4, 2)] {
+            let d = format!("materials.m.params.tess-displacement.domain=\"{domain}\"");
+            let scene = inline("flat", FLAT, &[height, &d], Path::new("."));
+            let out = render(&r, &scene, RenderOptions::default());
+            let t = &out.plan.tessellation[0];
+            let tes = stat(&out, "tessellation_evaluation_shader_invocations");
+            let clip = stat(&out, "clipping_invocations");
+            println!(
+                "{name}, {domain}: {} patches, levels {:?}, {clip} triangles, {tes} TES invocations",
+                t.patches, t.edge_levels
+            );
+            assert!(t.patches >= 64, "{t:?}");
+            assert_eq!(t.edge_levels, vec![(1, corners * t.patches)], "{name}");
+            assert_eq!(t.triangles, Some(per_patch * t.patches), "{name}");
+            assert_eq!(clip, per_patch * t.patches, "{name}, {domain}");
+            assert!(
+                tes <= corners * t.patches,
+                "{name}, {domain}: {tes} TES invocations"
+            );
+        }
     }
     // The same plane with bricks needs more than level 1 somewhere.
     let scene = inline(
@@ -236,19 +259,24 @@ fn the_cpu_twin_predicts_the_gpus_triangles() {
         ],
     ];
     for sets in &cases {
-        // Open sides: the patches' triangles alone (a skirt is drawn by its
-        // own pipeline and counted in the frame's clipping invocations).
-        let mut sets = sets.clone();
-        sets.push("objects.0.relief_sides=\"open\"");
-        let scene = shipped("bricks-plane", &sets);
-        let out = render(&r, &scene, RenderOptions::default());
-        let t = &out.plan.tessellation[0];
-        let gpu = stat(&out, "clipping_invocations");
-        println!(
-            "{}: twin {:?} triangles, GPU {gpu}; levels {:?}",
-            sets[3], t.triangles, t.edge_levels
-        );
-        assert_eq!(t.triangles, Some(gpu), "{}", sets[3]);
+        for domain in DOMAINS {
+            // Open sides: the patches' triangles alone (a skirt is drawn by
+            // its own pipeline and counted in the frame's clipping
+            // invocations).
+            let mut sets = sets.clone();
+            sets.push("objects.0.relief_sides=\"open\"");
+            let d = format!("tess-displacement.domain=\"{domain}\"");
+            sets.push(&d);
+            let scene = shipped("bricks-plane", &sets);
+            let out = render(&r, &scene, RenderOptions::default());
+            let t = &out.plan.tessellation[0];
+            let gpu = stat(&out, "clipping_invocations");
+            println!(
+                "{} {domain}: twin {:?} triangles, GPU {gpu}; levels {:?}",
+                sets[3], t.triangles, t.edge_levels
+            );
+            assert_eq!(t.triangles, Some(gpu), "{} {domain}", sets[3]);
+        }
     }
     assert_clean(&ctx);
 }

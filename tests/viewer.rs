@@ -668,7 +668,9 @@ fn auto_chooses_again_as_the_camera_moves_and_does_not_flicker() {
 /// `clipping_primitives` on the same scene, technique, size and camera:
 /// tess-displacement on bricks-plane, whose count is the tessellator's
 /// output (both read the clipping-primitives pipeline statistic of the
-/// scene's draws).
+/// scene's draws). 800 px wide: the line needs 53 of the font's 12-px
+/// cells once the GPU time reaches 100 ms (a loaded machine), and a
+/// 640-px window shows 52.
 #[test]
 fn the_overlay_primitives_equal_render_stats_clipping_primitives() {
     let Some(x) = xvfb() else { return };
@@ -676,13 +678,13 @@ fn the_overlay_primitives_equal_render_stats_clipping_primitives() {
         &x,
         "primitives",
         Some("tess-displacement"),
-        "640x120",
+        "800x120",
         "3 screenshot text.png overlay\n4 quit\n",
     );
     assert_eq!(code, 0, "stdout:\n{stdout}\nstderr:\n{stderr}");
     let text = load(&out.join("text.png"));
     let font = asperity::viewer::font::table();
-    let line: String = (0..52).map(|c| read_cell(&text, &font, c, 1)).collect();
+    let line: String = (0..66).map(|c| read_cell(&text, &font, c, 1)).collect();
     let shown: u64 = line
         .split("PRIMITIVES ")
         .nth(1)
@@ -700,7 +702,7 @@ fn the_overlay_primitives_equal_render_stats_clipping_primitives() {
             "--technique",
             "tess-displacement",
             "--size",
-            "640x120",
+            "800x120",
             "--stats",
             "-o",
             png.to_str().unwrap(),

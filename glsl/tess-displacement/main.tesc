@@ -11,7 +11,23 @@
 // bound projects within max_error_px (data both patches see: the two
 // endpoints and the table texel of the edge's grid cell); the inner level
 // is the largest of the three and the patch's own interior bound's.
-layout(vertices = 3) out;
+//
+// ASP_DOMAIN 1, quad patches (corners (0,0), (1,0), (1,1), (0,1) of the
+// domain): outer 0..3 are the edges u = 0, v = 0, u = 1, v = 1 (corners
+// 0-3, 0-1, 1-2, 3-2), inner 0 (along u) the largest of outer 1 and 3 and
+// inner 1 (along v) of outer 0 and 2, in error mode each also at least the
+// patch's interior level. The grid's inner lines lie on texel centres
+// (src/surface/tess_bound.rs PatchGrid::aligned); a corner's grid vertex
+// comes from its uv and the lines row of the bound texture.
+#ifndef ASP_DOMAIN
+#define ASP_DOMAIN 0
+#endif
+#if ASP_DOMAIN == 1
+#define ASP_CORNERS 4
+#else
+#define ASP_CORNERS 3
+#endif
+layout(vertices = ASP_CORNERS) out;
 
 #include <common/bindings.glsl>
 
@@ -51,7 +67,10 @@ layout(location = 5) out vec4 t_base_shape_w[];
 #define ASP_MAX_ERROR_PX 5
 
 // Error mode's bound (src/surface/tess_bound.rs, src/render/tess.rs): one
-// texel per patch-grid vertex (i, j) and level 1 << k, row k (nv + 1) + j;
+// texel per patch-grid vertex (i, j) and level 1 << k, row k (nv + 1) + j,
+// and a last row whose first texel holds the grid lines (first, step along
+// u, then v: line 0 at uv_bounds' low end, line n at the high end, line k
+// between at first + (k - 1) step);
 // x: edge (i, j)-(i + 1, j), y: edge (i, j)-(i, j + 1), z: quad (i, j)'s
 // diagonal, w: its interior; object units. Indexed from the corners' uv,
 // never gl_PrimitiveID, so both patches of an edge read one texel.
@@ -63,10 +82,27 @@ ivec2 asp_grid_size() {
     return ivec2(s.x - 1, s.y / ASP_BOUND_LEVELS - 1);
 }
 
+int asp_line_index(float x, float lo, float hi, float first, float step, int n) {
+    if (x <= lo) {
+        return 0;
+    }
+    if (x >= hi) {
+        return n;
+    }
+    return clamp(int(floor((x - first) / step + 0.5)) + 1, 1, max(n, 2) - 1);
+}
+
 ivec2 asp_grid_vertex(vec2 uv, ivec2 n) {
     vec2 lo = object.uv_bounds.xy;
     vec2 hi = object.uv_bounds.zw;
+#if ASP_DOMAIN == 1
+    ivec2 size = textureSize(tess_bound, 0);
+    vec4 lines = texelFetch(tess_bound, ivec2(0, size.y - 1), 0);
+    return ivec2(asp_line_index(uv.x, lo.x, hi.x, lines.x, lines.y, n.x),
+                 asp_line_index(uv.y, lo.y, hi.y, lines.z, lines.w, n.y));
+#else
     return ivec2(floor((uv - lo) / (hi - lo) * vec2(n) + 0.5));
+#endif
 }
 
 // Pixels a unit displacement (object units) at depth 1 moves at most:
@@ -110,8 +146,12 @@ float asp_error_edge(vec3 pa, vec3 pb, vec2 ua, vec2 ub) {
 
 float asp_error_inner() {
     ivec2 n = asp_grid_size();
-    ivec2 q = min(min(asp_grid_vertex(c_uv[0], n), asp_grid_vertex(c_uv[1], n)), asp_grid_vertex(c_uv[2], n));
-    float depth = min(min(-c_view[0].z, -c_view[1].z), -c_view[2].z);
+    ivec2 q = asp_grid_vertex(c_uv[0], n);
+    float depth = -c_view[0].z;
+    for (int i = 1; i < ASP_CORNERS; ++i) {
+        q = min(q, asp_grid_vertex(c_uv[i], n));
+        depth = min(depth, -c_view[i].z);
+    }
     return asp_error_level(q, 3, depth);
 }
 
@@ -166,11 +206,16 @@ float asp_angle(vec3 a, vec3 b) {
 // bulge beyond the flat triangle plus the largest |s (h - z0)|), or with its
 // whole normal cone facing away from every eye ray into that bound.
 bool asp_patch_culled() {
-    vec3 p0 = c_view[0];
-    vec3 p1 = c_view[1];
-    vec3 p2 = c_view[2];
-    vec3 c = (p0 + p1 + p2) / 3.0;
-    float r = max(max(distance(c, p0), distance(c, p1)), distance(c, p2)) + object.scale.y;
+    vec3 c = c_view[0];
+    for (int i = 1; i < ASP_CORNERS; ++i) {
+        c += c_view[i];
+    }
+    c /= float(ASP_CORNERS);
+    float r = distance(c, c_view[0]);
+    for (int i = 1; i < ASP_CORNERS; ++i) {
+        r = max(r, distance(c, c_view[i]));
+    }
+    r += object.scale.y;
     mat4 m = frame.proj;
     vec4 row0 = vec4(m[0][0], m[1][0], m[2][0], m[3][0]);
     vec4 row1 = vec4(m[0][1], m[1][1], m[2][1], m[3][1]);
@@ -192,18 +237,26 @@ bool asp_patch_culled() {
     if (len_c <= r) {
         return false;
     }
-    vec3 n0 = c_normal[0];
-    vec3 n1 = c_normal[1];
-    vec3 n2 = c_normal[2];
-    vec3 sum = n0 + n1 + n2;
+    vec3 sum = c_normal[0];
+    for (int i = 1; i < ASP_CORNERS; ++i) {
+        sum += c_normal[i];
+    }
     if (length(sum) < 1e-6) {
         return false;
     }
     vec3 axis = normalize(sum);
-    float spread = max(max(asp_angle(axis, n0), asp_angle(axis, n1)), asp_angle(axis, n2));
-    float pair = max(max(asp_angle(n0, n1), asp_angle(n1, n2)), asp_angle(n0, n2));
-    float min_pu = 0.9 * min(min(c_jacobian[0].x, c_jacobian[1].x), c_jacobian[2].x);
-    float min_pv = 0.9 * min(min(c_jacobian[0].y, c_jacobian[1].y), c_jacobian[2].y);
+    float spread = 0.0;
+    float pair = 0.0;
+    vec2 min_j = c_jacobian[0];
+    for (int i = 0; i < ASP_CORNERS; ++i) {
+        spread = max(spread, asp_angle(axis, c_normal[i]));
+        for (int k = i + 1; k < ASP_CORNERS; ++k) {
+            pair = max(pair, asp_angle(c_normal[i], c_normal[k]));
+        }
+        min_j = min(min_j, c_jacobian[i]);
+    }
+    float min_pu = 0.9 * min_j.x;
+    float min_pv = 0.9 * min_j.y;
     if (!(min_pu > 1e-20 && min_pv > 1e-20)) {
         return false;
     }
@@ -226,8 +279,29 @@ void main() {
             gl_TessLevelOuter[0] = 0.0;
             gl_TessLevelOuter[1] = 0.0;
             gl_TessLevelOuter[2] = 0.0;
+            gl_TessLevelOuter[3] = 0.0;
             gl_TessLevelInner[0] = 0.0;
+            gl_TessLevelInner[1] = 0.0;
         } else {
+#if ASP_DOMAIN == 1
+            float o0 = asp_edge_factor(c_view[0], c_view[3], c_uv[0], c_uv[3]);
+            float o1 = asp_edge_factor(c_view[0], c_view[1], c_uv[0], c_uv[1]);
+            float o2 = asp_edge_factor(c_view[1], c_view[2], c_uv[1], c_uv[2]);
+            float o3 = asp_edge_factor(c_view[3], c_view[2], c_uv[3], c_uv[2]);
+            gl_TessLevelOuter[0] = o0;
+            gl_TessLevelOuter[1] = o1;
+            gl_TessLevelOuter[2] = o2;
+            gl_TessLevelOuter[3] = o3;
+            float inner_u = max(o1, o3);
+            float inner_v = max(o0, o2);
+            if (MODE == ASP_MODE_ERROR) {
+                float e = min(asp_error_inner(), float(frame.counts.z));
+                inner_u = max(inner_u, e);
+                inner_v = max(inner_v, e);
+            }
+            gl_TessLevelInner[0] = inner_u;
+            gl_TessLevelInner[1] = inner_v;
+#else
             float o0 = asp_edge_factor(c_view[1], c_view[2], c_uv[1], c_uv[2]);
             float o1 = asp_edge_factor(c_view[2], c_view[0], c_uv[2], c_uv[0]);
             float o2 = asp_edge_factor(c_view[0], c_view[1], c_uv[0], c_uv[1]);
@@ -239,6 +313,7 @@ void main() {
                 inner = max(inner, min(asp_error_inner(), float(frame.counts.z)));
             }
             gl_TessLevelInner[0] = inner;
+#endif
         }
     }
 }

@@ -7,12 +7,25 @@
 // mesh the patch is a mesh triangle: P and n are its corners' position and
 // normal weighed the same way (n renormalised), the frame handed on to the
 // fragment stage's normal.
-#if ASP_SPACING == 1
-layout(triangles, fractional_even_spacing, cw) in;
-#elif ASP_SPACING == 2
-layout(triangles, fractional_odd_spacing, cw) in;
+//
+// ASP_DOMAIN 1, quad patches (an analytic base only): uv is the bilinear
+// mix of the corners (0,0), (1,0), (1,1), (0,1) of the domain, exact on the
+// patch's edges (a weight of 0 or 1 takes that corner's value), so both
+// patches of an edge give its points one uv.
+#ifndef ASP_DOMAIN
+#define ASP_DOMAIN 0
+#endif
+#if ASP_DOMAIN == 1
+#define ASP_PRIMITIVE quads
 #else
-layout(triangles, equal_spacing, cw) in;
+#define ASP_PRIMITIVE triangles
+#endif
+#if ASP_SPACING == 1
+layout(ASP_PRIMITIVE, fractional_even_spacing, cw) in;
+#elif ASP_SPACING == 2
+layout(ASP_PRIMITIVE, fractional_odd_spacing, cw) in;
+#else
+layout(ASP_PRIMITIVE, equal_spacing, cw) in;
 #endif
 
 #include <common/bindings.glsl>
@@ -43,6 +56,44 @@ float asp_weigh(vec3 b, float a0, float a1, float a2) {
     return r;
 }
 
+// a + (b - a) t, exactly a at t = 0 and b at t = 1.
+float asp_lerp_exact(float a, float b, float t) {
+    if (t == 0.0) {
+        return a;
+    }
+    if (t == 1.0) {
+        return b;
+    }
+    precise float r = a + (b - a) * t;
+    return r;
+}
+
+vec2 asp_bilerp_uv(vec2 t) {
+    float x0 = asp_lerp_exact(t_uv[0].x, t_uv[1].x, t.x);
+    float x1 = asp_lerp_exact(t_uv[3].x, t_uv[2].x, t.x);
+    float y0 = asp_lerp_exact(t_uv[0].y, t_uv[1].y, t.x);
+    float y1 = asp_lerp_exact(t_uv[3].y, t_uv[2].y, t.x);
+    return vec2(asp_lerp_exact(x0, x1, t.y), asp_lerp_exact(y0, y1, t.y));
+}
+
+#if ASP_DOMAIN == 1
+void main() {
+    vec2 t = gl_TessCoord.xy;
+    precise vec2 uv = asp_bilerp_uv(t);
+    precise vec3 p = asp_displaced_position(uv);
+    e_base_n = vec3(0.0);
+    vec4 w = vec4((1.0 - t.x) * (1.0 - t.y), t.x * (1.0 - t.y), t.x * t.y, (1.0 - t.x) * t.y);
+    e_base_pu = w.x * t_base_pu[0] + w.y * t_base_pu[1] + w.z * t_base_pu[2] + w.w * t_base_pu[3];
+    e_base_pv = w.x * t_base_pv[0] + w.y * t_base_pv[1] + w.z * t_base_pv[2] + w.w * t_base_pv[3];
+    vec4 sw = w.x * t_base_shape_w[0] + w.y * t_base_shape_w[1] + w.z * t_base_shape_w[2] + w.w * t_base_shape_w[3];
+    e_base_shape = sw.xyz;
+    e_base_w = t_base_shape_w[0].w;
+    precise vec4 view = object.model_view * vec4(p, 1.0);
+    e_view = view.xyz;
+    e_uv = uv;
+    gl_Position = frame.proj * view;
+}
+#else
 void main() {
     vec3 b = gl_TessCoord;
     precise vec2 uv = vec2(asp_weigh(b, t_uv[0].x, t_uv[1].x, t_uv[2].x),
@@ -71,3 +122,4 @@ void main() {
     e_uv = uv;
     gl_Position = frame.proj * view;
 }
+#endif

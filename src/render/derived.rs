@@ -171,8 +171,9 @@ pub enum PlannedDerived {
     TessBound {
         /// Height-map size `[width, height]`, texels.
         map: [u32; 2],
-        /// The patch grid `[nu, nv]` every object of the material shares.
-        grid: [u32; 2],
+        /// The patch grid every object of the material shares (regular for
+        /// triangle patches, on texel centres for quads).
+        grid: crate::surface::tess_bound::PatchGrid,
         /// The base surface the objects share (its uv rectangle and chord error).
         surface: crate::scene::surface::BaseSurface,
         /// Twice the sampled chord error of the base at each level 1 .. 64, object units.
@@ -264,7 +265,7 @@ pub fn plan(kind: DerivedMapKind, i: &PlanInput) -> Result<PlannedDerived, Rende
             let Some(first) = i.objects.first() else {
                 return Err(input(i.scene.error(&key, "no object draws the material")));
             };
-            let grid = tess::base_density(
+            let grid = tess::patch_layout(
                 i.tunables.technique(),
                 i.tunables,
                 first,
@@ -293,14 +294,14 @@ pub fn plan(kind: DerivedMapKind, i: &PlanInput) -> Result<PlannedDerived, Rende
                     "mode 'error' bounds evenly spaced segments: use spacing 'equal' or 'fractional_even' ('fractional_odd' splits a level into unequal segments)",
                 )));
             }
-            let chord = tess::level_chords(&first.surface, grid[0], grid[1])
+            let chord = tess::level_chords(&first.surface, grid.nu, grid.nv)
                 .map_err(|e| input(i.scene.error(&key, e.to_string())))?;
             Ok(PlannedDerived::TessBound {
                 map: [height.width, height.height],
                 grid,
                 surface: first.surface.clone(),
                 chord,
-                texture: tess::bound_texture_size(grid),
+                texture: tess::bound_texture_size([grid.nu, grid.nv]),
             })
         }
     }
@@ -440,9 +441,14 @@ pub fn explain(d: &PlannedDerived, material: &str) -> String {
             texture,
             ..
         } => format!(
-            "tessellation error bound: per edge and patch of the {}x{} patch grid, levels 1..64, from the {}x{} height map (the level's regular-grid interpolant's largest deviation from the bilinear height, times s, plus the base's chord error, {:.2e} at level 1), one {}x{} RGBA32F texture, {} bytes (built once per material, kept in a per-process memory cache)",
-            grid[0],
-            grid[1],
+            "tessellation error bound: per edge and patch of the {}x{} {} patch grid, levels 1..64, from the {}x{} height map (the level's regular-grid interpolant's largest deviation from the bilinear height, times s, plus the base's chord error, {:.2e} at level 1), one {}x{} RGBA32F texture, {} bytes (built once per material, kept in a per-process memory cache)",
+            grid.nu,
+            grid.nv,
+            if grid.quads {
+                "quad (lines on texel centres)"
+            } else {
+                "triangle"
+            },
             map[0],
             map[1],
             chord[0],

@@ -428,7 +428,7 @@ fn graphics_desc(
         stages,
         vertex: vertex_layout(),
         topology: if t.stages.tess_control.is_some() && !v.skirt {
-            Topology::PatchList(3)
+            Topology::PatchList(v.patch_points)
         } else {
             Topology::TriangleList
         },

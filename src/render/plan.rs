@@ -336,6 +336,9 @@ pub struct PlannedObject {
     pub sides: Option<ReliefSides>,
     /// Patches per draw for tessellated objects (0: one draw for all).
     pub patches_per_draw: u32,
+    /// The quad domain's patch grid (lines on texel centres) where the
+    /// material asks for quad patches; `None`: the regular `density` grid.
+    pub quad_grid: Option<crate::surface::tess_bound::PatchGrid>,
     /// Its technique has tessellation shaders (the mesh is a patch grid).
     pub tessellated: bool,
     /// The adaptive dense mesh's cells (`None`: a uniform grid of `density`).
@@ -439,6 +442,9 @@ pub struct Variant {
     pub target: TargetFormats,
     /// A pass's accumulation target format (`None` outside a pass).
     pub accumulation: Option<AccumulationFormat>,
+    /// Control points of a tessellated technique's patches: 3 (triangles)
+    /// or 4 (quads); 0 without tessellation stages.
+    pub patch_points: u32,
 }
 
 impl Variant {
@@ -707,7 +713,7 @@ pub fn draws_skirt(o: &ObjectDesc, m: &MaterialDesc) -> bool {
         !t.is_multi_pass()
             && matches!(
                 t.base_mesh,
-                technique::BaseMesh::Patches | technique::BaseMesh::DensePatches { .. }
+                technique::BaseMesh::Patches { .. } | technique::BaseMesh::DensePatches { .. }
             )
     }) && has_walls(o, m)
 }
@@ -1010,6 +1016,11 @@ impl Builder<'_> {
             skirt: false,
             target: self.options.target,
             accumulation: None,
+            patch_points: match (t.stages.tess_control, t.quad_patches(&tunables)) {
+                (None, _) => 0,
+                (Some(_), false) => 3,
+                (Some(_), true) => 4,
+            },
         };
         let host = self.options.target.is_host();
         if host && t.is_multi_pass() {
@@ -1192,6 +1203,13 @@ impl Builder<'_> {
                     o.material, t.name
                 )));
             }
+            if o.surface.mesh_base().is_some() && t.quad_patches(&pm.tunables) {
+                // Quad patches are the cells of an analytic base's grid.
+                return Err(input(format!(
+                    "{name}: material '{}' ({}) asks for quad patches, which are the cells of an analytic base's patch grid; an imported glTF mesh's patches are its triangles: use the triangle domain",
+                    o.material, t.name
+                )));
+            }
             if o.surface.mesh_base().is_some() && t.adaptive_mesh(&pm.tunables).is_some() {
                 // The adaptive mesh's cells are the analytic base's patch grid.
                 return Err(input(format!(
@@ -1218,7 +1236,14 @@ impl Builder<'_> {
                 }
             };
             let mut cell_levels = None;
+            let quad_grid = t
+                .quad_patches(&pm.tunables)
+                .then(|| tess::patch_layout(t, &pm.tunables, o, map));
             let mut mesh_size = mesh_bytes(&o.surface, [nu, nv]);
+            if quad_grid.is_some() {
+                // Four indices a patch, not six a grid quad.
+                mesh_size.1 = mesh_size.1 / 6 * 4;
+            }
             if let Some(a) = t.adaptive_mesh(&pm.tunables) {
                 let g = {
                     let texels = pm.tunables.get("patch_texels");
@@ -1247,7 +1272,11 @@ impl Builder<'_> {
                 });
             }
             if tessellated {
-                let mesh = Mesh::tessellate(&o.surface, nu, nv).map_err(mesh_error)?;
+                let mesh = match &quad_grid {
+                    Some(g) => Mesh::quad_patches(&o.surface, g),
+                    None => Mesh::tessellate(&o.surface, nu, nv),
+                }
+                .map_err(mesh_error)?;
                 let p = tess::FactorParams::of(&pm.tunables, map.unwrap_or((1, 1)));
                 let mv = object_model_view(camera, o);
                 let table = match pm
@@ -1260,7 +1289,14 @@ impl Builder<'_> {
                 };
                 let view = table.as_ref().map(|t| (t, error_view()));
                 self.plan.tessellation.push(tess::predict(
-                    &name, &p, &mesh, &mv, camera, max_level, view,
+                    &name,
+                    &p,
+                    &mesh,
+                    &mv,
+                    camera,
+                    max_level,
+                    view,
+                    quad_grid.is_some(),
                 ));
             }
             let (vb, ib) = mesh_size;
@@ -1343,6 +1379,7 @@ impl Builder<'_> {
                 walls,
                 sides: matches!(o.surface, BaseSurface::Plane { .. }).then_some(o.relief_sides),
                 patches_per_draw: if split { PATCHES_PER_DRAW } else { 0 },
+                quad_grid,
                 tessellated,
                 cell_levels,
             });
@@ -1851,6 +1888,14 @@ impl Plan {
                     ""
                 };
                 s.push_str(&format!("      relief_sides {}{how}\n", sides.word()));
+            }
+            if let Some(g) = &o.quad_grid {
+                s.push_str(&format!(
+                    "      drawn as {} quad patches (the quad domain) on a grid whose inner lines lie on texel centres, {} x {} texels apart\n",
+                    u64::from(g.nu) * u64::from(g.nv),
+                    g.texels[0],
+                    g.texels[1],
+                ));
             }
             if o.patches_per_draw > 0 {
                 s.push_str(&format!(

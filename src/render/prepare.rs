@@ -654,9 +654,10 @@ fn prepare_object(
     let [nu, nv] = po.density;
     let start = Instant::now();
     let mesh_error = |e| input(format!("{name}: {e}"));
-    let mesh = match &po.cell_levels {
-        Some(c) => Mesh::adaptive(md, c.grid[0], c.grid[1], &c.levels),
-        None => Mesh::tessellate(md, nu, nv),
+    let mesh = match (&po.cell_levels, &po.quad_grid) {
+        (Some(c), _) => Mesh::adaptive(md, c.grid[0], c.grid[1], &c.levels),
+        (None, Some(g)) => Mesh::quad_patches(md, g),
+        (None, None) => Mesh::tessellate(md, nu, nv),
     }
     .map_err(mesh_error)?;
     up.cost(format!("mesh {name}"), start);

@@ -62,7 +62,9 @@ fn draw(
     );
     cmds.bind_vertex_buffer(&o.vertices);
     cmds.bind_index_buffer_u32(&o.indices);
-    draw_indexed(cmds, o, p.plan.objects[object].patches_per_draw);
+    let po = &p.plan.objects[object];
+    let points = if po.quad_grid.is_some() { 4 } else { 3 };
+    draw_indexed(cmds, o, po.patches_per_draw, points);
 }
 
 fn bind_sets(
@@ -79,12 +81,12 @@ fn bind_sets(
     cmds.bind_graphics_set(pipeline, 2, set);
 }
 
-fn draw_indexed(cmds: &mut Commands, o: &ObjectGpu, patches_per_draw: u32) {
+fn draw_indexed(cmds: &mut Commands, o: &ObjectGpu, patches_per_draw: u32, points: u32) {
     if patches_per_draw == 0 {
         cmds.draw_indexed(o.index_count);
         return;
     }
-    let chunk = 3 * patches_per_draw;
+    let chunk = points * patches_per_draw;
     let mut first = 0;
     while first < o.index_count {
         let count = chunk.min(o.index_count - first);

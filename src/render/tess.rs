@@ -57,6 +57,57 @@ pub fn patch_density(surface: &BaseSurface, map_w: u32, map_h: u32, patch_texels
     ]
 }
 
+/// The quad domain's patch grid for `surface` under a `w x h` height map
+/// ([`PatchGrid::aligned`]): inner lines on every `patch_texels`-th texel
+/// centre, rounded down to a power of two (at most [`MAX_PATCH_TEXELS`];
+/// fewer where a curved base needs its [`min_patches`]; on a pathological
+/// tiling past [`MAX_PATCHES_PER_SIDE`] patches a side, the power of two
+/// below the spacing that keeps within it, which is then not aligned).
+pub fn quad_grid(surface: &BaseSurface, map_w: u32, map_h: u32, patch_texels: f64) -> PatchGrid {
+    let (lo, hi) = surface.uv_bounds();
+    let min = min_patches(surface);
+    let texels = |a: usize, w: u32| {
+        let span = (hi[a] - lo[a]).abs() * f64::from(w.max(1));
+        let fewest = (span / f64::from(MAX_PATCHES_PER_SIDE - 2)).ceil();
+        // A power of two, so every power-of-two level up to the patch's
+        // texel count puts its vertices on texel centres.
+        let t = patch_texels
+            .clamp(1.0, MAX_PATCH_TEXELS)
+            .min((span / f64::from(min[a])).floor())
+            .max(fewest)
+            .max(1.0);
+        f64::from(1u32 << (t as u32).max(1).ilog2())
+    };
+    PatchGrid::aligned(
+        lo,
+        hi,
+        [surface.closed_u(), surface.closed_v()],
+        [map_w, map_h],
+        [texels(0, map_w), texels(1, map_h)],
+    )
+}
+
+/// The patch grid of an object drawn with `t` as the bound and the quad
+/// domain lay it out: the aligned grid ([`quad_grid`]) where the tunables
+/// ask for quad patches, else the regular one of [`base_density`].
+pub fn patch_layout(
+    t: &TechniqueInfo,
+    tunables: &ResolvedTunables,
+    o: &ObjectDesc,
+    map: Option<(u32, u32)>,
+) -> PatchGrid {
+    let (w, h) = map.unwrap_or((1, 1));
+    if t.quad_patches(tunables) {
+        let texels = if tunables.has("patch_texels") {
+            tunables.get("patch_texels")
+        } else {
+            MAX_PATCH_TEXELS
+        };
+        return quad_grid(&o.surface, w, h, texels);
+    }
+    patch_grid(&o.surface, base_density(t, tunables, o, map))
+}
+
 /// The mesh density the renderer builds for an object drawn with `t`.
 pub fn base_density(
     t: &TechniqueInfo,
@@ -68,7 +119,7 @@ pub fn base_density(
         // An imported mesh's patches are its triangles; the dense mesh cuts
         // each into level² (`Mesh::subdivided`), within the triangle budget.
         return match t.base_mesh {
-            BaseMesh::Scene | BaseMesh::Patches => [1, 1],
+            BaseMesh::Scene | BaseMesh::Patches { .. } => [1, 1],
             BaseMesh::DensePatches { level, .. } => {
                 let budget =
                     crate::scene::mesh::MAX_TRIANGLES as f64 / b.triangles.len().max(1) as f64;
@@ -88,7 +139,11 @@ pub fn base_density(
     };
     match t.base_mesh {
         BaseMesh::Scene => crate::render::plan::object_density(o),
-        BaseMesh::Patches => patch_density(&o.surface, w, h, texels),
+        BaseMesh::Patches { .. } if t.quad_patches(tunables) => {
+            let g = quad_grid(&o.surface, w, h, texels);
+            [g.nu, g.nv]
+        }
+        BaseMesh::Patches { .. } => patch_density(&o.surface, w, h, texels),
         BaseMesh::DensePatches { level, .. } => {
             let [nu, nv] = patch_density(&o.surface, w, h, texels);
             // The adaptive mesh's upper bound: every cell at the finest level.
@@ -197,22 +252,23 @@ pub fn cull_pad(chord_max_world: f64, m: &MaterialDesc, radius_world: f64) -> f6
 }
 
 /// The bound texture's size for a `[nu, nv]` patch grid: one texel per
-/// grid vertex, one layer of rows per level.
+/// grid vertex, one layer of rows per level, and one last row whose first
+/// texel holds the grid's lines (`first` and `step` along u, then v: the
+/// TCS finds a corner's grid vertex from its uv with them).
 pub fn bound_texture_size(grid: [u32; 2]) -> [u32; 2] {
-    [grid[0] + 1, (grid[1] + 1) * LEVELS as u32]
+    [grid[0] + 1, (grid[1] + 1) * LEVELS as u32 + 1]
 }
 
-/// The patch grid `[nu, nv]` of `surface` as the bound lays it out.
+/// The regular patch grid `[nu, nv]` of `surface` as the bound lays it out.
 pub fn patch_grid(surface: &BaseSurface, grid: [u32; 2]) -> PatchGrid {
     let (lo, hi) = surface.uv_bounds();
-    PatchGrid {
-        nu: grid[0],
-        nv: grid[1],
+    PatchGrid::regular(
+        grid[0],
+        grid[1],
         lo,
         hi,
-        closed_u: surface.closed_u(),
-        closed_v: surface.closed_v(),
-    }
+        [surface.closed_u(), surface.closed_v()],
+    )
 }
 
 /// Twice the base surface's sampled chord error (object units) at each
@@ -266,7 +322,7 @@ pub fn error_table(d: &PlannedDerived, map: &HeightMap, m: &MaterialDesc) -> Opt
     else {
         return None;
     };
-    Some(build_table(surface, *grid, chord, *texture, map, m))
+    Some(build_table(surface, grid, chord, *texture, map, m))
 }
 
 /// The table for `surface`'s `grid` patch grid without a derived map (the
@@ -280,7 +336,7 @@ pub fn error_table_for(
     let chord = level_chords(surface, grid[0], grid[1])?;
     Ok(build_table(
         surface,
-        grid,
+        &patch_grid(surface, grid),
         &chord,
         bound_texture_size(grid),
         map,
@@ -290,15 +346,14 @@ pub fn error_table_for(
 
 fn build_table(
     surface: &BaseSurface,
-    grid: [u32; 2],
+    grid: &PatchGrid,
     chord: &[f64; LEVELS],
     texture: [u32; 2],
     map: &HeightMap,
     m: &MaterialDesc,
 ) -> ErrorTable {
-    let grid = &grid;
     let texture = &texture;
-    let g = patch_grid(surface, *grid);
+    let g = *grid;
     // The plan's twin and prepare both ask for the table: the second finds
     // it in a small per-process memory cache keyed by everything it reads.
     let key = {
@@ -323,14 +378,17 @@ fn build_table(
         return t.clone();
     }
     let b = TessBound::build(map, m.address, &g);
-    let layer = (grid[0] as usize + 1) * (grid[1] as usize + 1);
+    let layer = (g.nu as usize + 1) * (g.nv as usize + 1);
     let s = m.height_scale.abs();
-    let values = b
+    let mut values: Vec<[f32; 4]> = b
         .values
         .iter()
         .enumerate()
         .map(|(n, v)| v.map(|x| ((s * x + chord[n / layer]) * (1.0 + 1e-6)) as f32))
         .collect();
+    // The lines row ([`bound_texture_size`]).
+    values.push([g.first[0], g.step[0], g.first[1], g.step[1]].map(|x| x as f32));
+    values.resize(texture[0] as usize * texture[1] as usize, [0.0; 4]);
     let table = ErrorTable {
         grid: g,
         texture: *texture,
@@ -385,6 +443,87 @@ fn grid_vertex(v: &ErrorView, n: [u32; 2], uv: [f32; 2]) -> [i64; 2] {
     let x = ((uv[0] - b[0]) / (b[2] - b[0]) * n[0] as f32 + 0.5).floor();
     let y = ((uv[1] - b[1]) / (b[3] - b[1]) * n[1] as f32 + 0.5).floor();
     [x as i64, y as i64]
+}
+
+/// The quad TCS's `asp_grid_vertex`: the grid vertex of unwrapped `uv`
+/// from the table's lines row, in f32 as the shader reads it.
+fn grid_vertex_lines(t: &ErrorTable, v: &ErrorView, n: [u32; 2], uv: [f32; 2]) -> [i64; 2] {
+    let row = &t.values[(t.texture[1] as usize - 1) * t.texture[0] as usize];
+    let b = v.uv_bounds;
+    let index = |x: f32, lo: f32, hi: f32, first: f32, step: f32, n: u32| -> i64 {
+        if x <= lo {
+            0
+        } else if x >= hi {
+            i64::from(n)
+        } else {
+            (((x - first) / step + 0.5).floor() as i64 + 1).clamp(1, i64::from(n.max(2) - 1))
+        }
+    };
+    [
+        index(uv[0], b[0], b[2], row[0], row[1], n[0]),
+        index(uv[1], b[1], b[3], row[2], row[3], n[1]),
+    ]
+}
+
+/// The quad error mode's levels of one patch (corners in patch order, f32
+/// as the TCS sees them): outer 0..3 (the edges u = 0, v = 0, u = 1,
+/// v = 1 of the domain: corners 0-3, 0-1, 1-2, 3-2) and inner 0, 1 (each
+/// the interior's level and at least its two parallel outer levels),
+/// before clamping.
+pub fn error_levels_quad(
+    t: &ErrorTable,
+    v: &ErrorView,
+    max_error_px: f32,
+    view: [[f32; 3]; 4],
+    uv: [[f32; 2]; 4],
+) -> [f32; 6] {
+    let n = [t.texture[0] - 1, t.texture[1] / LEVELS as u32 - 1];
+    let cells = uv.map(|u| grid_vertex_lines(t, v, n, u));
+    let edge = |a: usize, b: usize| {
+        let (ca, cb) = (cells[a], cells[b]);
+        let (cell, c) = if ca[1] == cb[1] {
+            (
+                [ca[0].min(cb[0]), ca[1]],
+                crate::surface::tess_bound::ALONG_U,
+            )
+        } else {
+            (
+                [ca[0], ca[1].min(cb[1])],
+                crate::surface::tess_bound::ALONG_V,
+            )
+        };
+        let depth = (-view[a][2]).min(-view[b][2]);
+        error_level(t, v, max_error_px, cell, c, depth)
+    };
+    let o = [edge(0, 3), edge(0, 1), edge(1, 2), edge(3, 2)];
+    let quad = [
+        cells.iter().map(|c| c[0]).min().unwrap_or(0),
+        cells.iter().map(|c| c[1]).min().unwrap_or(0),
+    ];
+    let depth = view.iter().map(|p| -p[2]).fold(f32::INFINITY, f32::min);
+    let inner = error_level(t, v, max_error_px, quad, INTERIOR, depth);
+    [
+        o[0],
+        o[1],
+        o[2],
+        o[3],
+        inner.max(o[1]).max(o[3]),
+        inner.max(o[0]).max(o[2]),
+    ]
+}
+
+/// Triangles the tessellator emits for a quad patch with integer levels
+/// (equal spacing): outer `o` (edges u = 0, v = 0, u = 1, v = 1), inner
+/// `n` (along u, along v). All ones: the two halves of the quad.
+/// Otherwise an inner level of 1 is 2, the inner rectangle's
+/// `(n0 - 2) x (n1 - 2)` quads are two triangles each, and each outer edge
+/// meets the inner rectangle's side with one triangle per segment of both.
+pub fn triangles_of_quad(o: [u32; 4], n: [u32; 2]) -> u64 {
+    if n.iter().all(|&x| x <= 1) && o.iter().all(|&x| x <= 1) {
+        return 2;
+    }
+    let (a, b) = (u64::from(n[0].max(2) - 2), u64::from(n[1].max(2) - 2));
+    2 * a * b + o.iter().map(|&x| u64::from(x)).sum::<u64>() + 2 * a + 2 * b
 }
 
 /// The TCS's `asp_error_level`: the smallest level `1 << k` whose bound
@@ -575,7 +714,9 @@ pub fn edge_factor(
 }
 
 /// Predicts the TCS's factors for every patch of `mesh` (before culling);
-/// `error`: the error mode's table and view (`None` in other modes).
+/// `error`: the error mode's table and view (`None` in other modes);
+/// `quads`: the mesh's patches are quads (4 indices each), else triangles.
+#[allow(clippy::too_many_arguments)]
 pub fn predict(
     name: &str,
     p: &FactorParams,
@@ -584,7 +725,11 @@ pub fn predict(
     camera: &Camera,
     max_level: u32,
     error: Option<(&ErrorTable, ErrorView)>,
+    quads: bool,
 ) -> TessReport {
+    if quads {
+        return predict_quads(name, p, mesh, model_view, camera, max_level, error);
+    }
     let proj = camera.projection();
     let viewport = DVec2::new(camera.width as f64, camera.height as f64);
     let view: Vec<DVec3> = mesh
@@ -646,6 +791,95 @@ pub fn predict(
             .get(p.mode)
             .map_or("?".to_string(), |s| s.to_string()),
         patches: (mesh.indices.len() / 3) as u64,
+        clamped,
+        min_factor: if lo.is_finite() { lo } else { 0.0 },
+        max_factor: hi,
+        max_level,
+        triangles: (p.spacing == 0).then_some(triangles),
+        edge_levels: histogram
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| **n > 0)
+            .map(|(k, n)| (1u32 << k, *n))
+            .collect(),
+    }
+}
+
+/// [`predict`] for quad patches: outer levels per edge (u = 0, v = 0,
+/// u = 1, v = 1), inner levels the largest of each pair of parallel outer
+/// ones (and the interior's, in error mode).
+fn predict_quads(
+    name: &str,
+    p: &FactorParams,
+    mesh: &Mesh,
+    model_view: &DMat4,
+    camera: &Camera,
+    max_level: u32,
+    error: Option<(&ErrorTable, ErrorView)>,
+) -> TessReport {
+    let proj = camera.projection();
+    let viewport = DVec2::new(camera.width as f64, camera.height as f64);
+    let view: Vec<DVec3> = mesh
+        .vertices
+        .iter()
+        .map(|v| model_view.transform_point3(DVec3::from(v.position.map(f64::from))))
+        .collect();
+    let max = max_level as f64;
+    let (mut clamped, mut lo, mut hi) = (0u64, f64::INFINITY, 0.0_f64);
+    let mut triangles = 0u64;
+    let mut histogram = [0u64; 32];
+    const EDGES: [(usize, usize); 4] = [(0, 3), (0, 1), (1, 2), (3, 2)];
+    for quad in mesh.indices.chunks_exact(4) {
+        let corner = |c: usize| quad[c] as usize;
+        let raw: [f64; 6] = if let Some((t, v)) = &error {
+            error_levels_quad(
+                t,
+                v,
+                p.max_error_px as f32,
+                [0, 1, 2, 3].map(|c| view[corner(c)].as_vec3().to_array()),
+                [0, 1, 2, 3].map(|c| mesh.vertices[corner(c)].uv),
+            )
+            .map(f64::from)
+        } else {
+            let uv = |c: usize| {
+                let u = mesh.vertices[corner(c)].uv;
+                DVec2::new(u[0] as f64, u[1] as f64)
+            };
+            let o = EDGES.map(|(a, b)| {
+                edge_factor(
+                    p,
+                    &proj,
+                    viewport,
+                    view[corner(a)],
+                    view[corner(b)],
+                    uv(a),
+                    uv(b),
+                )
+            });
+            [o[0], o[1], o[2], o[3], o[1].max(o[3]), o[0].max(o[2])]
+        };
+        let over = raw.iter().take(4).any(|&f| f > max);
+        let levels = raw.map(|f| f.clamp(1.0, max));
+        for &f in &levels[..4] {
+            lo = lo.min(f);
+            hi = hi.max(f);
+            if error.is_some() {
+                histogram[(f as u32).max(1).ilog2() as usize] += 1;
+            }
+        }
+        let ceil = |f: f64| f.ceil() as u32;
+        triangles += triangles_of_quad(
+            [levels[0], levels[1], levels[2], levels[3]].map(ceil),
+            [levels[4], levels[5]].map(ceil),
+        );
+        clamped += over as u64;
+    }
+    TessReport {
+        object: name.to_string(),
+        mode: tess_modes()
+            .get(p.mode)
+            .map_or("?".to_string(), |s| s.to_string()),
+        patches: (mesh.indices.len() / 4) as u64,
         clamped,
         min_factor: if lo.is_finite() { lo } else { 0.0 },
         max_factor: hi,

@@ -39,6 +39,7 @@ use thiserror::Error;
 
 use super::gltf::MeshBase;
 use super::surface::{BaseSurface, SurfaceError, SurfacePoint};
+use crate::surface::tess_bound::PatchGrid;
 
 /// Most quads along either side of the grid.
 pub const MAX_QUADS_PER_SIDE: u32 = 4096;
@@ -169,6 +170,8 @@ struct Grid<'a> {
     nv: u32,
     lo: DVec2,
     hi: DVec2,
+    /// Explicit grid lines (the quad domain's aligned grid); `None`: regular.
+    lines: Option<PatchGrid>,
 }
 
 impl<'a> Grid<'a> {
@@ -199,11 +202,15 @@ impl<'a> Grid<'a> {
             nv,
             lo: DVec2::from(lo),
             hi: DVec2::from(hi),
+            lines: None,
         })
     }
 
     /// The unwrapped uv of grid vertex `(i, j)`.
     fn uv(&self, i: u32, j: u32) -> DVec2 {
+        if let Some(g) = &self.lines {
+            return DVec2::new(g.line(0, i), g.line(1, j));
+        }
         let f = DVec2::new(
             f64::from(i) / f64::from(self.nu),
             f64::from(j) / f64::from(self.nv),
@@ -287,6 +294,54 @@ impl Mesh {
             return Mesh::subdivided(g.base.as_deref().ok_or(MeshError::NotImported)?, nu);
         }
         let grid = Grid::new(surface, nu, nv)?;
+        let mut mesh = Mesh::grid_vertices(&grid);
+        let row = nu + 1;
+        mesh.indices.reserve(6 * nu as usize * nv as usize);
+        for j in 0..nv {
+            for i in 0..nu {
+                for tri in grid.quad_triangles(i, j) {
+                    mesh.indices.extend(tri.map(|(ci, cj)| cj * row + ci));
+                }
+            }
+        }
+        Ok(mesh)
+    }
+
+    /// Quad patches for the tessellator's quad domain on `lines` (its
+    /// vertices at the grid's lines, seams, poles and winding as
+    /// [`Mesh::tessellate`]): four indices a patch, corners
+    /// `(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)` (counter-clockwise in
+    /// uv), reversed to `(i, j), (i, j + 1), (i + 1, j + 1), (i + 1, j)` where
+    /// the surface's frame is left-handed, so the domain's `(u, v)` order
+    /// is counter-clockwise seen from outside either way.
+    pub fn quad_patches(surface: &BaseSurface, lines: &PatchGrid) -> Result<Mesh, MeshError> {
+        if let BaseSurface::Gltf(_) = surface {
+            return Err(MeshError::NotImported);
+        }
+        let mut grid = Grid::new(surface, lines.nu, lines.nv)?;
+        grid.lines = Some(*lines);
+        let mut mesh = Mesh::grid_vertices(&grid);
+        let (nu, nv) = (lines.nu, lines.nv);
+        let row = nu + 1;
+        let at = |(i, j): (u32, u32)| j * row + i;
+        mesh.indices.reserve(4 * nu as usize * nv as usize);
+        for j in 0..nv {
+            for i in 0..nu {
+                let (a, b, c, d) = ((i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1));
+                let corners = if surface.handedness() > 0.0 {
+                    [a, b, c, d]
+                } else {
+                    [a, d, c, b]
+                };
+                mesh.indices.extend(corners.map(at));
+            }
+        }
+        Ok(mesh)
+    }
+
+    /// The `(nu + 1) x (nv + 1)` vertices of `grid`, no indices.
+    fn grid_vertices(grid: &Grid) -> Mesh {
+        let (surface, nu, nv) = (grid.surface, grid.nu, grid.nv);
         let row = nu + 1;
         let mut vertices = Vec::with_capacity(row as usize * (nv as usize + 1));
         for j in 0..=nv {
@@ -304,15 +359,10 @@ impl Mesh {
                 vertices.push(vertex(at.p, at.n, &frame, uv));
             }
         }
-        let mut indices = Vec::with_capacity(6 * nu as usize * nv as usize);
-        for j in 0..nv {
-            for i in 0..nu {
-                for tri in grid.quad_triangles(i, j) {
-                    indices.extend(tri.map(|(ci, cj)| cj * row + ci));
-                }
-            }
+        Mesh {
+            vertices,
+            indices: Vec::new(),
         }
-        Ok(Mesh { vertices, indices })
     }
 
     /// The `nu x nv` grid with cell `(i, j)` cut into `levels[j nu + i]`

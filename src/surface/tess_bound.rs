@@ -39,11 +39,17 @@ pub const LEVELS: usize = 7;
 /// The most cells a sub-cell spans before the map's range stands in.
 pub const MAX_WINDOW_TEXELS: usize = 1 << 16;
 
-/// The regular patch grid the bound is laid out on: `nu x nv` quads over
-/// the unwrapped uv rectangle `lo..hi`; vertex `(i, j)` sits at
-/// `lo + (hi - lo) (i / nu, j / nv)` (`scene::mesh`'s grid), quad `(i, j)`
-/// is split along its `(i, j)-(i + 1, j + 1)` diagonal.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// The patch grid the bound is laid out on: `nu x nv` quads over the
+/// unwrapped uv rectangle `lo..hi`. Grid line `k` of an axis sits at `lo`
+/// for `k = 0`, at `hi` for `k = n`, and at `first + (k - 1) step` between
+/// ([`PatchGrid::line`]): a regular grid ([`PatchGrid::regular`], vertex
+/// `(i, j)` at `lo + (hi - lo) (i / nu, j / nv)`, `scene::mesh`'s grid) or
+/// one whose inner lines lie on texel centres ([`PatchGrid::aligned`], the
+/// quad domain's, so the bilinear height's kinks lie on patch edges).
+/// A triangle-domain quad `(i, j)` is split along its `(i, j)-(i + 1, j + 1)`
+/// diagonal; a quad-domain patch's sub-quads along either (the
+/// implementation's choice), so its interior takes the worse of the two.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct PatchGrid {
     /// Quads along u.
     pub nu: u32,
@@ -57,6 +63,99 @@ pub struct PatchGrid {
     pub closed_u: bool,
     /// The surface closes in v: vertex row `nv` is row 0.
     pub closed_v: bool,
+    /// Unwrapped uv of grid line 1 along u and v.
+    pub first: [f64; 2],
+    /// Spacing of the inner grid lines along u and v (uv units).
+    pub step: [f64; 2],
+    /// Quad-domain patches (either diagonal in the interior), not two
+    /// triangles along a fixed one.
+    pub quads: bool,
+    /// Texels between inner lines along u and v (the aligned grid's
+    /// patch side; 0 for a regular grid).
+    pub texels: [f64; 2],
+}
+
+impl PatchGrid {
+    /// The regular `nu x nv` grid over `lo..hi` (two triangles a quad).
+    pub fn regular(nu: u32, nv: u32, lo: [f64; 2], hi: [f64; 2], closed: [bool; 2]) -> PatchGrid {
+        let (nu, nv) = (nu.max(1), nv.max(1));
+        let step = [
+            (hi[0] - lo[0]) / f64::from(nu),
+            (hi[1] - lo[1]) / f64::from(nv),
+        ];
+        PatchGrid {
+            nu,
+            nv,
+            lo,
+            hi,
+            closed_u: closed[0],
+            closed_v: closed[1],
+            first: [lo[0] + step[0], lo[1] + step[1]],
+            step,
+            quads: false,
+            texels: [0.0; 2],
+        }
+    }
+
+    /// The quad-domain grid over `lo..hi` of a `map = [W, H]` texel map:
+    /// inner lines on every `texels[a]`-th texel centre (`(m + 0.5) / W`),
+    /// from the first centre past `lo`, so every patch but the first and
+    /// last along an axis spans `texels[a]` texels and the bilinear
+    /// height's kinks (its cell lines) lie on patch edges wherever a patch
+    /// is cut at one segment per texel. `texels` is clamped to at least 1.
+    pub fn aligned(
+        lo: [f64; 2],
+        hi: [f64; 2],
+        closed: [bool; 2],
+        map: [u32; 2],
+        texels: [f64; 2],
+    ) -> PatchGrid {
+        let axis = |a: usize| {
+            let w = f64::from(map[a].max(1));
+            let t = texels[a].max(1.0).floor();
+            let (l, h) = (lo[a].min(hi[a]), lo[a].max(hi[a]));
+            // The first texel centre strictly inside, then every t-th one.
+            let first = ((l * w - 0.5).floor() + 1.0 + 0.5) / w;
+            let step = t / w;
+            let inner = if first < h {
+                ((h - first) / step).ceil().max(1.0) as u64
+            } else {
+                0
+            };
+            // Inner lines: first + m step < h, m = 0 .. inner - 1.
+            let mut count = inner;
+            while count > 0 && first + (count - 1) as f64 * step >= h {
+                count -= 1;
+            }
+            (first, step, (count + 1).min(u64::from(u32::MAX)) as u32, t)
+        };
+        let (fu, su, nu, tu) = axis(0);
+        let (fv, sv, nv, tv) = axis(1);
+        PatchGrid {
+            nu,
+            nv,
+            lo,
+            hi,
+            closed_u: closed[0],
+            closed_v: closed[1],
+            first: [fu, fv],
+            step: [su, sv],
+            quads: true,
+            texels: [tu, tv],
+        }
+    }
+
+    /// Unwrapped uv of grid line `k` along axis `a` (0: u, 1: v).
+    pub fn line(&self, a: usize, k: u32) -> f64 {
+        let n = if a == 0 { self.nu } else { self.nv };
+        if k == 0 {
+            self.lo[a]
+        } else if k >= n {
+            self.hi[a]
+        } else {
+            self.first[a] + f64::from(k - 1) * self.step[a]
+        }
+    }
 }
 
 /// Channel of an entry: the edge from vertex `(i, j)` to `(i + 1, j)`.
@@ -121,8 +220,6 @@ impl TessBound {
             grid,
             values: vec![[0.0; 4]; LEVELS * (nu as usize + 1) * (nv as usize + 1)],
         };
-        let du = (grid.hi[0] - grid.lo[0]) / f64::from(nu);
-        let dv = (grid.hi[1] - grid.lo[1]) / f64::from(nv);
         // Each quad's deviations at every level, in parallel where the
         // `parallel` feature is on (quads are independent; collected in
         // order, then raised into the shared vertices one after another, so
@@ -133,8 +230,10 @@ impl TessBound {
             .map(|q| {
                 let (qi, qj) = (q % nu, q / nu);
                 // The quad in texel coordinates (x = u W - 0.5).
-                let x0 = (grid.lo[0] + du * f64::from(qi)) * f64::from(w) - 0.5;
-                let y0 = (grid.lo[1] + dv * f64::from(qj)) * f64::from(h) - 0.5;
+                let x0 = grid.line(0, qi) * f64::from(w) - 0.5;
+                let y0 = grid.line(1, qj) * f64::from(h) - 0.5;
+                let du = grid.line(0, qi + 1) - grid.line(0, qi);
+                let dv = grid.line(1, qj + 1) - grid.line(1, qj);
                 let mut per_level = [Deviation::default(); LEVELS];
                 for (k, d) in per_level.iter_mut().enumerate() {
                     let l = 1u32 << k;
@@ -144,7 +243,7 @@ impl TessBound {
                         for a in 0..l {
                             let x = [x0 + sx * f64::from(a), x0 + sx * f64::from(a + 1)];
                             let y = [y0 + sy * f64::from(b), y0 + sy * f64::from(b + 1)];
-                            let e = sampler.sub_cell(x, y);
+                            let e = sampler.sub_cell(x, y, grid.quads);
                             d.interior = d.interior.max(e.interior);
                             if b == 0 {
                                 d.bottom = d.bottom.max(e.bottom);
@@ -257,7 +356,29 @@ impl Window<'_> {
     /// diagonal `h` is quadratic between cell-line crossings, sampled at
     /// the crossings and halfway between them (where the quadratic's
     /// extreme is when it is symmetric; elsewhere an estimate).
-    fn sub_cell(&self, x: [f64; 2], y: [f64; 2]) -> Deviation {
+    ///
+    /// With `both_diagonals` (a quad-domain sub-quad, split along either
+    /// diagonal by the implementation) the interior and sides take the
+    /// worse of the two splits.
+    fn sub_cell(&self, x: [f64; 2], y: [f64; 2], both_diagonals: bool) -> Deviation {
+        let d = self.split_cell(x, y);
+        if !both_diagonals {
+            return d;
+        }
+        // The other diagonal: the sub-cell mirrored in x.
+        let m = self.split_cell([x[1], x[0]], y);
+        Deviation {
+            interior: d.interior.max(m.interior),
+            bottom: d.bottom.max(m.bottom),
+            top: d.top.max(m.top),
+            left: d.left.max(m.right),
+            right: d.right.max(m.left),
+            diagonal: d.diagonal.max(m.diagonal),
+        }
+    }
+
+    /// [`Window::sub_cell`] for the `(x0, y0)-(x1, y1)` split.
+    fn split_cell(&self, x: [f64; 2], y: [f64; 2]) -> Deviation {
         let cells = ((x[1] - x[0]).abs() + 2.0) * ((y[1] - y[0]).abs() + 2.0);
         if cells.is_nan() || cells > MAX_WINDOW_TEXELS as f64 {
             let r = self.range;
@@ -270,14 +391,18 @@ impl Window<'_> {
                 diagonal: r,
             };
         }
+        // The cell lines crossed between a and b (either order), as
+        // fractions of the way from a, ascending, with both ends.
         let lines = |a: f64, b: f64| {
+            let (l, h) = (a.min(b), a.max(b));
             let mut v = vec![0.0];
-            let mut k = a.floor() + 1.0;
-            while k < b {
+            let mut k = l.floor() + 1.0;
+            while k < h {
                 v.push((k - a) / (b - a));
                 k += 1.0;
             }
             v.push(1.0);
+            v.sort_by(f64::total_cmp);
             v
         };
         let (sx, sy) = (x[1] - x[0], y[1] - y[0]);
@@ -346,14 +471,7 @@ mod tests {
     use glam::DVec2;
 
     fn grid(nu: u32, nv: u32) -> PatchGrid {
-        PatchGrid {
-            nu,
-            nv,
-            lo: [0.0, 0.0],
-            hi: [1.0, 1.0],
-            closed_u: false,
-            closed_v: false,
-        }
+        PatchGrid::regular(nu, nv, [0.0, 0.0], [1.0, 1.0], [false, false])
     }
 
     #[test]

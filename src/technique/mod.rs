@@ -124,7 +124,13 @@ pub enum BaseMesh {
     /// Patches for a tessellation stage: the renderer pre-subdivides so each
     /// patch edge spans at most `render::tess::MAX_PATCH_TEXELS`
     /// texels of the height map.
-    Patches,
+    Patches {
+        /// Where a choice tunable asks for them, quad patches for the quad
+        /// domain on a grid whose inner lines lie on texel centres
+        /// ([`crate::surface::tess_bound::PatchGrid::aligned`]) instead of
+        /// triangle patches (`None`: always triangles).
+        quads: Option<ChoiceIs>,
+    },
     /// The patch grid of [`BaseMesh::Patches`] with each patch cell cut into
     /// `level x level` quads (the tunable named here), on the CPU.
     DensePatches {
@@ -134,6 +140,15 @@ pub enum BaseMesh {
         /// error bound instead (`None`: always `level`).
         adaptive: Option<AdaptiveMesh>,
     },
+}
+
+/// A choice tunable's option that switches something on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct ChoiceIs {
+    /// The choice tunable.
+    pub param: &'static str,
+    /// The option (one of its words) that does.
+    pub option: &'static str,
 }
 
 /// A dense mesh whose cells are refined by the tessellation error bound
@@ -411,6 +426,14 @@ impl TechniqueInfo {
             .iter()
             .position(|o| *o == option)
             .is_some_and(|i| tunables.get(param) == i as f64)
+    }
+
+    /// Whether these tunables ask for quad patches (the quad domain).
+    pub fn quad_patches(&self, tunables: &ResolvedTunables) -> bool {
+        match self.base_mesh {
+            BaseMesh::Patches { quads: Some(q) } => self.chose(tunables, q.param, q.option),
+            _ => false,
+        }
     }
 
     /// The adaptive dense mesh's settings when these tunables ask for it.

@@ -22,14 +22,16 @@
 //! same entry and pick the same level.
 
 use super::{
-    BaseMesh, DerivedIf, DerivedMapKind, MapKind, ParamBinding, ParamKind, ParamSpec, Processing,
-    STANDARD_ANALYSIS, Stages, TechniqueInfo,
+    BaseMesh, ChoiceIs, DerivedIf, DerivedMapKind, MapKind, ParamBinding, ParamKind, ParamSpec,
+    Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo,
 };
 
 /// `mode`'s words, in the order of its index (the TCS's `MODE` constant).
 pub const MODES: &[&str] = &["fixed", "distance", "screen", "texel", "error"];
 /// `spacing`'s words, in the order of its index (`ASP_SPACING`).
 pub const SPACINGS: &[&str] = &["equal", "fractional_even", "fractional_odd"];
+/// `domain`'s words, in the order of its index (`ASP_DOMAIN`).
+pub const DOMAINS: &[&str] = &["triangles", "quads"];
 
 /// The renderer's pre-subdivision of the base into patches, shared with
 /// mesh-displacement (its dense grid cuts the same patches).
@@ -65,6 +67,13 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
             default: 0.0,
             binding: ParamBinding::Define("ASP_SPACING"),
             doc: "tessellation spacing (a layout qualifier: one compile per spacing used)",
+        },
+        ParamSpec {
+            name: "domain",
+            kind: ParamKind::Choice { options: DOMAINS },
+            default: 0.0,
+            binding: ParamBinding::Define("ASP_DOMAIN"),
+            doc: "patch shape: triangles (each grid quad cut in two) or quads (the quad domain, one patch a grid quad, on a grid whose inner lines lie on texel centres so the bilinear height's kinks lie on its segments; not on imported meshes)",
         },
         ParamSpec {
             name: "cull",
@@ -139,7 +148,12 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     analysis: STANDARD_ANALYSIS,
     rides_shell: false,
     marches_from_inside: false,
-    base_mesh: BaseMesh::Patches,
+    base_mesh: BaseMesh::Patches {
+        quads: Some(ChoiceIs {
+            param: "domain",
+            option: "quads",
+        }),
+    },
     derived: &[],
     derived_if: &[DerivedIf {
         kind: DerivedMapKind::TessBound,
