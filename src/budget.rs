@@ -80,6 +80,18 @@ pub const TESS_BOUND_SUBCELLS_PER_QUAD: f64 = 5461.0;
 /// Estimated seconds per height-map texel the bound's grid covers (its
 /// sub-cells' windows read every texel at each level; see above).
 pub const TESS_BOUND_SECONDS_PER_TEXEL: f64 = 1.5e-6;
+/// The quad domain's bound (`domain = "quads"`) cuts each quad at every
+/// pair of levels, `Lu x Lv` sub-cells ([`TESS_BOUND_QUAD_SUBCELLS_PER_QUAD`]
+/// in all), a sub-cell inside one texel cell in closed form. Measured the
+/// same way on one thread at load 3: 81, 289, 1089 and 4225 quads
+/// (`patch_texels` 64, 32, 16, 8) took 3.35, 5.64, 9.20 and 19.45 s; a fit
+/// gives 0.24 us a sub-cell plus 12 us a covered texel (every pair's
+/// large sub-cells read every texel); rounded up to cover each point.
+pub const TESS_BOUND_QUAD_SECONDS_PER_SUBCELL: f64 = 0.3e-6;
+/// Sub-cells of one quad over every pair of levels: `(sum of L)^2`.
+pub const TESS_BOUND_QUAD_SUBCELLS_PER_QUAD: f64 = 16129.0;
+/// The quad bound's seconds per covered texel (see above).
+pub const TESS_BOUND_QUAD_SECONDS_PER_TEXEL: f64 = 18e-6;
 
 /// Estimated seconds per texel of a cone map build (cone-step): the worst
 /// measured, a 1024² ramp whose cliff makes every cone reach far (16.1 s on
@@ -497,13 +509,27 @@ impl Estimate {
                 let covered =
                     ((hi[0] - lo[0]).abs() * f64::from(w)) * ((hi[1] - lo[1]).abs() * f64::from(h));
                 let quads = f64::from(nu) * f64::from(nv);
+                let (layers, seconds) = if t.quad_patches(&tunables) {
+                    (
+                        crate::render::tess::bound_layers(true) as u64,
+                        quads
+                            * TESS_BOUND_QUAD_SUBCELLS_PER_QUAD
+                            * TESS_BOUND_QUAD_SECONDS_PER_SUBCELL
+                            + covered * TESS_BOUND_QUAD_SECONDS_PER_TEXEL,
+                    )
+                } else {
+                    (
+                        crate::render::tess::bound_layers(false) as u64,
+                        quads * TESS_BOUND_SUBCELLS_PER_QUAD * TESS_BOUND_SECONDS_PER_SUBCELL
+                            + covered * TESS_BOUND_SECONDS_PER_TEXEL,
+                    )
+                };
                 self.add(
                     format!("{name}: tessellation error bound on {nu}x{nv} patches"),
                     // f64 values on the CPU and the RGBA32F texture: 48 bytes a
-                    // grid vertex and level.
-                    (u64::from(nu) + 1) * (u64::from(nv) + 1) * 7 * 48,
-                    quads * TESS_BOUND_SUBCELLS_PER_QUAD * TESS_BOUND_SECONDS_PER_SUBCELL
-                        + covered * TESS_BOUND_SECONDS_PER_TEXEL,
+                    // grid vertex and layer.
+                    (u64::from(nu) + 1) * (u64::from(nv) + 1) * layers * 48,
+                    seconds,
                 );
             }
             if let Some(b) = o.surface.mesh_base() {

@@ -76,10 +76,18 @@ layout(location = 5) out vec4 t_base_shape_w[];
 // never gl_PrimitiveID, so both patches of an edge read one texel.
 layout(set = 1, binding = 10) uniform sampler2D tess_bound;
 #define ASP_BOUND_LEVELS 7
+// A quad grid's table adds two layers per level along u after the levels:
+// the interior at levels (1 << ku) x (1 << kv), layer 7 + 2 ku + kv / 4,
+// channel kv % 4, at the quad's (i, j) entry.
+#if ASP_DOMAIN == 1
+#define ASP_BOUND_LAYERS (3 * ASP_BOUND_LEVELS)
+#else
+#define ASP_BOUND_LAYERS ASP_BOUND_LEVELS
+#endif
 
 ivec2 asp_grid_size() {
     ivec2 s = textureSize(tess_bound, 0);
-    return ivec2(s.x - 1, s.y / ASP_BOUND_LEVELS - 1);
+    return ivec2(s.x - 1, s.y / ASP_BOUND_LAYERS - 1);
 }
 
 int asp_line_index(float x, float lo, float hi, float first, float step, int n) {
@@ -125,7 +133,7 @@ float asp_error_level(ivec2 cell, int c, float depth) {
         return 64.0;
     }
     ivec2 size = textureSize(tess_bound, 0);
-    int rows = size.y / ASP_BOUND_LEVELS;
+    int rows = size.y / ASP_BOUND_LAYERS;
     ivec2 at = clamp(cell, ivec2(0), ivec2(size.x - 1, rows - 1));
     float target = asp_tunable(ASP_MAX_ERROR_PX) * d / asp_px_per_unit();
     int k = 0;
@@ -142,6 +150,47 @@ float asp_error_edge(vec3 pa, vec3 pb, vec2 ua, vec2 ub) {
     ivec2 cell = min(ca, cb);
     int c = ca.y == cb.y ? 0 : (ca.x == cb.x ? 1 : 2);
     return asp_error_level(cell, c, min(-pa.z, -pb.z));
+}
+
+// The quad patch's inner levels (src/render/tess.rs anisotropic_inner):
+// each at least `outer` (its two parallel outer levels' largest), the pair
+// whose anisotropic interior bound projects within max_error_px with the
+// fewest Lu Lv (for each ku the smallest kv meeting it; the first ku of
+// equal cost wins); 64 x 64 where none does.
+vec2 asp_error_inner_quad(vec2 outer) {
+    ivec2 n = asp_grid_size();
+    ivec2 q = asp_grid_vertex(c_uv[0], n);
+    float depth = -c_view[0].z;
+    for (int i = 1; i < ASP_CORNERS; ++i) {
+        q = min(q, asp_grid_vertex(c_uv[i], n));
+        depth = min(depth, -c_view[i].z);
+    }
+    float pad = object.scale.x * abs(material.relief.x) * max(material.relief.y, 1.0 - material.relief.y);
+    float d = depth - pad;
+    if (d <= 0.0) {
+        return vec2(64.0);
+    }
+    ivec2 size = textureSize(tess_bound, 0);
+    int rows = size.y / ASP_BOUND_LAYERS;
+    ivec2 at = clamp(q, ivec2(0), ivec2(size.x - 1, rows - 1));
+    float target = asp_tunable(ASP_MAX_ERROR_PX) * d / asp_px_per_unit();
+    vec2 best = vec2(64.0);
+    float best_cost = 64.0 * 64.0;
+    for (int ku = 0; ku < ASP_BOUND_LEVELS; ++ku) {
+        float lu = max(float(1 << ku), outer.x);
+        for (int kv = 0; kv < ASP_BOUND_LEVELS; ++kv) {
+            int layer = ASP_BOUND_LEVELS + 2 * ku + kv / 4;
+            if (texelFetch(tess_bound, ivec2(at.x, layer * rows + at.y), 0)[kv % 4] <= target) {
+                float lv = max(float(1 << kv), outer.y);
+                if (lu * lv < best_cost) {
+                    best = vec2(lu, lv);
+                    best_cost = lu * lv;
+                }
+                break;
+            }
+        }
+    }
+    return best;
 }
 
 float asp_error_inner() {
@@ -295,9 +344,9 @@ void main() {
             float inner_u = max(o1, o3);
             float inner_v = max(o0, o2);
             if (MODE == ASP_MODE_ERROR) {
-                float e = min(asp_error_inner(), float(frame.counts.z));
-                inner_u = max(inner_u, e);
-                inner_v = max(inner_v, e);
+                vec2 e = min(asp_error_inner_quad(vec2(inner_u, inner_v)), vec2(float(frame.counts.z)));
+                inner_u = max(inner_u, e.x);
+                inner_v = max(inner_v, e.y);
             }
             gl_TessLevelInner[0] = inner_u;
             gl_TessLevelInner[1] = inner_v;

@@ -301,7 +301,7 @@ pub fn plan(kind: DerivedMapKind, i: &PlanInput) -> Result<PlannedDerived, Rende
                 grid,
                 surface: first.surface.clone(),
                 chord,
-                texture: tess::bound_texture_size([grid.nu, grid.nv]),
+                texture: tess::bound_texture_size([grid.nu, grid.nv], grid.quads),
             })
         }
     }

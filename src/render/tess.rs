@@ -251,12 +251,23 @@ pub fn cull_pad(chord_max_world: f64, m: &MaterialDesc, radius_world: f64) -> f6
     1.5 * chord_max_world + m.height_scale * m.z0.max(1.0 - m.z0) + 1e-5 * radius_world
 }
 
+/// Layers of rows a quad grid's table adds: per level `ku` along u, two
+/// (the interior at `kv = 0..3` in the first's channels, `4..6` in the
+/// second's), at the quad's `(i, j)` entry.
+pub const ANISO_LAYERS: usize = 2 * LEVELS;
+
+/// Layers of rows of a grid's bound texture.
+pub fn bound_layers(quads: bool) -> usize {
+    if quads { LEVELS + ANISO_LAYERS } else { LEVELS }
+}
+
 /// The bound texture's size for a `[nu, nv]` patch grid: one texel per
-/// grid vertex, one layer of rows per level, and one last row whose first
-/// texel holds the grid's lines (`first` and `step` along u, then v: the
-/// TCS finds a corner's grid vertex from its uv with them).
-pub fn bound_texture_size(grid: [u32; 2]) -> [u32; 2] {
-    [grid[0] + 1, (grid[1] + 1) * LEVELS as u32 + 1]
+/// grid vertex, one layer of rows per level (a quad grid's anisotropic
+/// interior layers after them, [`ANISO_LAYERS`]), and one last row whose
+/// first texel holds the grid's lines (`first` and `step` along u, then v:
+/// the TCS finds a corner's grid vertex from its uv with them).
+pub fn bound_texture_size(grid: [u32; 2], quads: bool) -> [u32; 2] {
+    [grid[0] + 1, (grid[1] + 1) * bound_layers(quads) as u32 + 1]
 }
 
 /// The regular patch grid `[nu, nv]` of `surface` as the bound lays it out.
@@ -338,7 +349,7 @@ pub fn error_table_for(
         surface,
         &patch_grid(surface, grid),
         &chord,
-        bound_texture_size(grid),
+        bound_texture_size(grid, false),
         map,
         m,
     ))
@@ -386,6 +397,21 @@ fn build_table(
         .enumerate()
         .map(|(n, v)| v.map(|x| ((s * x + chord[n / layer]) * (1.0 + 1e-6)) as f32))
         .collect();
+    if g.quads {
+        let (w, rows) = (g.nu as usize + 1, g.nv as usize + 1);
+        let mut extra = vec![[0.0f32; 4]; ANISO_LAYERS * rows * w];
+        for (q, a) in b.anisotropic.iter().enumerate() {
+            let (i, j) = (q % g.nu as usize, q / g.nu as usize);
+            for (ku, row) in a.iter().enumerate() {
+                for (kv, x) in row.iter().enumerate() {
+                    let layer = 2 * ku + kv / 4;
+                    extra[(layer * rows + j) * w + i][kv % 4] =
+                        ((s * x + chord[ku.min(kv)]) * (1.0 + 1e-6)) as f32;
+                }
+            }
+        }
+        values.extend(extra);
+    }
     // The lines row ([`bound_texture_size`]).
     values.push([g.first[0], g.step[0], g.first[1], g.step[1]].map(|x| x as f32));
     values.resize(texture[0] as usize * texture[1] as usize, [0.0; 4]);
@@ -404,10 +430,11 @@ fn build_table(
 }
 
 impl ErrorTable {
+    /// Entry `(i, j)` (clamped to the grid) of layer `k`, channel `c`.
     fn fetch(&self, k: usize, i: i64, j: i64, c: usize) -> f32 {
         let (w, rows) = (
             self.texture[0] as i64,
-            (self.texture[1] as usize / LEVELS) as i64,
+            (self.texture[1] as usize / bound_layers(self.grid.quads)) as i64,
         );
         let (i, j) = (i.clamp(0, w - 1), j.clamp(0, rows - 1));
         self.values[((k as i64 * rows + j) * w + i) as usize][c]
@@ -477,7 +504,10 @@ pub fn error_levels_quad(
     view: [[f32; 3]; 4],
     uv: [[f32; 2]; 4],
 ) -> [f32; 6] {
-    let n = [t.texture[0] - 1, t.texture[1] / LEVELS as u32 - 1];
+    let n = [
+        t.texture[0] - 1,
+        t.texture[1] / bound_layers(t.grid.quads) as u32 - 1,
+    ];
     let cells = uv.map(|u| grid_vertex_lines(t, v, n, u));
     let edge = |a: usize, b: usize| {
         let (ca, cb) = (cells[a], cells[b]);
@@ -501,15 +531,53 @@ pub fn error_levels_quad(
         cells.iter().map(|c| c[1]).min().unwrap_or(0),
     ];
     let depth = view.iter().map(|p| -p[2]).fold(f32::INFINITY, f32::min);
-    let inner = error_level(t, v, max_error_px, quad, INTERIOR, depth);
-    [
-        o[0],
-        o[1],
-        o[2],
-        o[3],
-        inner.max(o[1]).max(o[3]),
-        inner.max(o[0]).max(o[2]),
-    ]
+    let [iu, iv] = anisotropic_inner(
+        t,
+        v,
+        max_error_px,
+        quad,
+        depth,
+        [o[1].max(o[3]), o[0].max(o[2])],
+    );
+    [o[0], o[1], o[2], o[3], iu, iv]
+}
+
+/// The quad TCS's `asp_error_inner_quad`: the inner levels `(Lu, Lv)`,
+/// each at least `outer[a]` (the largest of its two parallel outer
+/// levels), whose anisotropic interior bound projects within
+/// `max_error_px` at `depth` with the fewest `Lu Lv`: for each `ku` the
+/// smallest `kv` meeting it (the first `ku` of equal cost wins); 64 x 64
+/// where none does.
+fn anisotropic_inner(
+    t: &ErrorTable,
+    v: &ErrorView,
+    max_error_px: f32,
+    cell: [i64; 2],
+    depth: f32,
+    outer: [f32; 2],
+) -> [f32; 2] {
+    let d = depth - v.pad;
+    if d <= 0.0 {
+        return [64.0; 2];
+    }
+    let target = max_error_px * d / v.px_per_unit;
+    let mut best = [64.0f32; 2];
+    let mut best_cost = 64.0f32 * 64.0;
+    for ku in 0..LEVELS {
+        let lu = ((1u32 << ku) as f32).max(outer[0]);
+        for kv in 0..LEVELS {
+            let layer = LEVELS + 2 * ku + kv / 4;
+            if t.fetch(layer, cell[0], cell[1], kv % 4) <= target {
+                let lv = ((1u32 << kv) as f32).max(outer[1]);
+                if lu * lv < best_cost {
+                    best = [lu, lv];
+                    best_cost = lu * lv;
+                }
+                break;
+            }
+        }
+    }
+    best
 }
 
 /// Triangles the tessellator emits for a quad patch with integer levels
@@ -557,7 +625,10 @@ pub fn error_levels(
     view: [[f32; 3]; 3],
     uv: [[f32; 2]; 3],
 ) -> [f32; 4] {
-    let n = [t.texture[0] - 1, t.texture[1] / LEVELS as u32 - 1];
+    let n = [
+        t.texture[0] - 1,
+        t.texture[1] / bound_layers(t.grid.quads) as u32 - 1,
+    ];
     let cells = uv.map(|u| grid_vertex(v, n, u));
     let edge = |a: usize, b: usize| {
         let (ca, cb) = (cells[a], cells[b]);

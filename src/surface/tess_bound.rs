@@ -176,6 +176,10 @@ pub struct TessBound {
     /// channels [`ALONG_U`], [`ALONG_V`], [`DIAGONAL`], [`INTERIOR`]
     /// (entries past the grid's last edge or quad are 0).
     pub values: Vec<[f64; 4]>,
+    /// Quad-domain grids only (else empty): per quad (row-major, `j nu +
+    /// i`), the interior's figure at levels `1 << ku` along u and `1 << kv`
+    /// along v, `[ku][kv]` (the diagonal `[k][k]` is [`INTERIOR`]'s).
+    pub anisotropic: Vec<[[f64; LEVELS]; LEVELS]>,
 }
 
 impl TessBound {
@@ -219,13 +223,15 @@ impl TessBound {
         let mut out = TessBound {
             grid,
             values: vec![[0.0; 4]; LEVELS * (nu as usize + 1) * (nv as usize + 1)],
+            anisotropic: Vec::new(),
         };
         // Each quad's deviations at every level, in parallel where the
         // `parallel` feature is on (quads are independent; collected in
         // order, then raised into the shared vertices one after another, so
         // the table is the same either way).
         use crate::surface::vdm::par::*;
-        let quads: Vec<[Deviation; LEVELS]> = (0..nu * nv)
+        type Aniso = [[f64; LEVELS]; LEVELS];
+        let quads: Vec<([Deviation; LEVELS], Aniso)> = (0..nu * nv)
             .into_par_iter()
             .map(|q| {
                 let (qi, qj) = (q % nu, q / nu);
@@ -235,6 +241,28 @@ impl TessBound {
                 let du = grid.line(0, qi + 1) - grid.line(0, qi);
                 let dv = grid.line(1, qj + 1) - grid.line(1, qj);
                 let mut per_level = [Deviation::default(); LEVELS];
+                let mut aniso: Aniso = [[0.0; LEVELS]; LEVELS];
+                // A quad-domain patch's interior at every pair of levels
+                // (the isotropic pairs below give the edges too).
+                if grid.quads {
+                    for (ku, row) in aniso.iter_mut().enumerate() {
+                        for (kv, slot) in row.iter_mut().enumerate() {
+                            if ku == kv {
+                                continue;
+                            }
+                            let (lu, lv) = (1u32 << ku, 1u32 << kv);
+                            let sx = du * f64::from(w) / f64::from(lu);
+                            let sy = dv * f64::from(h) / f64::from(lv);
+                            for b in 0..lv {
+                                for a in 0..lu {
+                                    let x = [x0 + sx * f64::from(a), x0 + sx * f64::from(a + 1)];
+                                    let y = [y0 + sy * f64::from(b), y0 + sy * f64::from(b + 1)];
+                                    *slot = f64::max(*slot, sampler.sub_cell(x, y, true).interior);
+                                }
+                            }
+                        }
+                    }
+                }
                 for (k, d) in per_level.iter_mut().enumerate() {
                     let l = 1u32 << k;
                     let sx = du * f64::from(w) / f64::from(l);
@@ -262,11 +290,15 @@ impl TessBound {
                             }
                         }
                     }
+                    aniso[k][k] = d.interior;
                 }
-                per_level
+                (per_level, aniso)
             })
             .collect();
-        for (q, per_level) in quads.iter().enumerate() {
+        if grid.quads {
+            out.anisotropic = quads.iter().map(|(_, a)| *a).collect();
+        }
+        for (q, (per_level, _)) in quads.iter().enumerate() {
             let (qi, qj) = (q as u32 % nu, q as u32 / nu);
             for (k, d) in per_level.iter().enumerate() {
                 let mut raise = |i: u32, j: u32, c: usize, v: f64| {
@@ -361,6 +393,28 @@ impl Window<'_> {
     /// diagonal by the implementation) the interior and sides take the
     /// worse of the two splits.
     fn sub_cell(&self, x: [f64; 2], y: [f64; 2], both_diagonals: bool) -> Deviation {
+        if both_diagonals {
+            // Within one cell between texel centres h is bilinear: either
+            // split's interpolant is exact on the sides and strays by a
+            // quarter of the corners' twist at the diagonal's middle.
+            let inside = |a: f64, b: f64| a.min(b).floor() + 1.0 >= a.max(b);
+            if inside(x[0], x[1]) && inside(y[0], y[1]) {
+                let twist = (self.h(x[0], y[0]) - self.h(x[1], y[0]) - self.h(x[0], y[1])
+                    + self.h(x[1], y[1]))
+                .abs()
+                    * 0.25;
+                let e = if twist <= 1e-12 {
+                    0.0
+                } else {
+                    twist * (1.0 + 1e-9)
+                };
+                return Deviation {
+                    interior: e,
+                    diagonal: e,
+                    ..Deviation::default()
+                };
+            }
+        }
         let d = self.split_cell(x, y);
         if !both_diagonals {
             return d;
@@ -531,6 +585,81 @@ mod tests {
             if l >= 16 {
                 assert!(b.get(k, 0, 0)[INTERIOR] < 0.25 * b.get(0, 0, 0)[INTERIOR]);
             }
+        }
+    }
+
+    #[test]
+    fn an_aligned_quad_grid_puts_the_kinks_on_its_segments_and_bounds_each_direction() {
+        // Varies along v only, with a kink at every texel centre.
+        let map = HeightMap::from_fn(32, 32, BitDepth::Sixteen, |_, j| ((j * 7) % 5) as f64 / 4.0)
+            .unwrap();
+        let aligned = PatchGrid::aligned([0.0; 2], [1.0; 2], [false; 2], [32, 32], [8.0, 8.0]);
+        assert_eq!((aligned.nu, aligned.nv), (5, 5));
+        assert!((aligned.line(0, 1) - 0.5 / 32.0).abs() < 1e-15);
+        assert!((aligned.line(0, 2) - 8.5 / 32.0).abs() < 1e-15);
+        let b = TessBound::build(&map, AddressMode::Repeat, &aligned);
+        assert_eq!(b.anisotropic.len(), 25);
+        for (q, a) in b.anisotropic.iter().enumerate() {
+            for (ku, row) in a.iter().enumerate() {
+                for (kv, x) in row.iter().enumerate() {
+                    // Nothing varies along u: its level changes nothing.
+                    assert!((x - a[0][kv]).abs() < 1e-12, "quad {q} ({ku}, {kv})");
+                }
+            }
+            // The inner quads span 8 texels: one segment per texel along v
+            // puts a vertex on every kink, exactly.
+            let (i, j) = (q % 5, q / 5);
+            if (1..4).contains(&i) && (1..4).contains(&j) {
+                assert_eq!(a[0][3], 0.0, "quad {q}");
+                assert!(a[0][2] > 0.05, "quad {q}: {}", a[0][2]);
+                assert_eq!(b.get(3, i as u32, j as u32)[INTERIOR], a[3][3]);
+            }
+        }
+        // The regular grid of the same map (lines on texel edges) cuts
+        // every kink at one segment per texel.
+        let regular = PatchGrid {
+            quads: true,
+            ..grid(4, 4)
+        };
+        let r = TessBound::build(&map, AddressMode::Repeat, &regular);
+        assert!(r.anisotropic.iter().all(|a| a[0][3] > 0.05));
+    }
+
+    #[test]
+    fn a_sub_cell_inside_one_cell_is_the_split_cells_worst_diagonal() {
+        let map = HeightMap::from_fn(8, 8, BitDepth::Sixteen, |i, j| {
+            ((i as f64 * 1.3).sin() * (j as f64 * 0.9).cos()) * 0.5 + 0.5
+        })
+        .unwrap();
+        let texels: Vec<f64> = (0..8)
+            .flat_map(|j| (0..8).map(move |i| (i, j)))
+            .map(|(i, j)| map.fetch(i, j))
+            .collect();
+        let w = Window {
+            texels: &texels,
+            w: 8,
+            h: 8,
+            address: AddressMode::Repeat,
+            range: 1.0,
+        };
+        for (x, y) in [
+            ([2.0, 3.0], [4.0, 5.0]),
+            ([2.25, 2.5], [4.5, 4.625]),
+            ([5.0, 5.125], [1.875, 2.0]),
+        ] {
+            let fast = w.sub_cell(x, y, true);
+            let a = w.split_cell(x, y);
+            let m = w.split_cell([x[1], x[0]], y);
+            let general = a.interior.max(m.interior);
+            assert!(
+                (fast.interior - general).abs() <= 1e-9 * general.max(1e-12),
+                "{x:?} {y:?}: {} against {general}",
+                fast.interior
+            );
+            assert_eq!(
+                (fast.bottom, fast.top, fast.left, fast.right),
+                (0.0, 0.0, 0.0, 0.0)
+            );
         }
     }
 
