@@ -210,10 +210,28 @@ fn the_budget_counts_the_imported_mesh() {
 }
 
 /// tess-displacement's error mode needs the regular patch grid of an
-/// analytic base: refused on a mesh in one line naming the object.
+/// analytic base, and its quad domain that base's cells: each refused on a
+/// mesh in one line naming the object.
 #[test]
-fn the_error_bound_mode_is_refused_on_a_mesh() {
-    let dir = scratch("gltf/error-mode");
+fn the_error_bound_mode_and_quad_patches_are_refused_on_a_mesh() {
+    for (what, set, words) in [
+        (
+            "error-mode",
+            "materials.cobble.params.tess-displacement.mode=\"error\"",
+            "error bound",
+        ),
+        (
+            "quads",
+            "materials.cobble.params.tess-displacement.domain=\"quads\"",
+            "quad patches",
+        ),
+    ] {
+        refuse_on_mesh(what, set, words);
+    }
+}
+
+fn refuse_on_mesh(what: &str, set: &str, words: &str) {
+    let dir = scratch(&format!("gltf/{what}"));
     let scene = dir.join("error-mode.toml");
     std::fs::write(
         &scene,
@@ -233,18 +251,15 @@ fn the_error_bound_mode_is_refused_on_a_mesh() {
         .arg(&scene)
         .arg("-o")
         .arg(&out)
-        .args([
-            "--set",
-            "materials.cobble.params.tess-displacement.mode=\"error\"",
-        ])
+        .args(["--set", set])
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&run.stderr);
-    assert_eq!(run.status.code(), Some(2), "{stderr}");
-    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    assert_eq!(run.status.code(), Some(2), "{what}: {stderr}");
+    assert_eq!(stderr.trim().lines().count(), 1, "{what}: {stderr}");
     assert!(
-        stderr.contains("ball") && stderr.contains("imported glTF mesh"),
-        "{stderr}"
+        stderr.contains("ball") && stderr.contains("imported glTF mesh") && stderr.contains(words),
+        "{what}: {stderr}"
     );
     assert!(!out.exists());
 }

@@ -20,6 +20,13 @@
 //! `max_error_px`. The table is indexed by the edge's cell in the patch
 //! grid (from its endpoints' uv), so both patches sharing an edge read the
 //! same entry and pick the same level.
+//!
+//! `domain = "quads"` draws quad patches (the tessellator's quad domain)
+//! on a grid whose inner lines lie on texel centres, where the bilinear
+//! height's kinks are, so a level of one segment per texel leaves only each
+//! cell's twist; in error mode the inner levels `(Lu, Lv)` are the pair of
+//! fewest sub-quads whose anisotropic interior bound is within the target
+//! (`render::tess::anisotropic_inner`, the TCS's `asp_error_inner_quad`).
 
 use super::{
     BaseMesh, ChoiceIs, DerivedIf, DerivedMapKind, MapKind, ParamBinding, ParamKind, ParamSpec,
