@@ -430,6 +430,14 @@ fn build_table(
 }
 
 impl ErrorTable {
+    /// The patch grid's `[nu, nv]` from the texture's size.
+    fn grid_size(&self) -> [u32; 2] {
+        [
+            self.texture[0] - 1,
+            self.texture[1] / bound_layers(self.grid.quads) as u32 - 1,
+        ]
+    }
+
     /// Entry `(i, j)` (clamped to the grid) of layer `k`, channel `c`.
     fn fetch(&self, k: usize, i: i64, j: i64, c: usize) -> f32 {
         let (w, rows) = (
@@ -504,26 +512,10 @@ pub fn error_levels_quad(
     view: [[f32; 3]; 4],
     uv: [[f32; 2]; 4],
 ) -> [f32; 6] {
-    let n = [
-        t.texture[0] - 1,
-        t.texture[1] / bound_layers(t.grid.quads) as u32 - 1,
-    ];
-    let cells = uv.map(|u| grid_vertex_lines(t, v, n, u));
+    let cells = uv.map(|u| grid_vertex_lines(t, v, t.grid_size(), u));
     let edge = |a: usize, b: usize| {
-        let (ca, cb) = (cells[a], cells[b]);
-        let (cell, c) = if ca[1] == cb[1] {
-            (
-                [ca[0].min(cb[0]), ca[1]],
-                crate::surface::tess_bound::ALONG_U,
-            )
-        } else {
-            (
-                [ca[0], ca[1].min(cb[1])],
-                crate::surface::tess_bound::ALONG_V,
-            )
-        };
         let depth = (-view[a][2]).min(-view[b][2]);
-        error_level(t, v, max_error_px, cell, c, depth)
+        edge_level(t, v, max_error_px, [cells[a], cells[b]], depth)
     };
     let o = [edge(0, 3), edge(0, 1), edge(1, 2), edge(3, 2)];
     let quad = [
@@ -616,6 +608,27 @@ fn error_level(
     (1u32 << k) as f32
 }
 
+/// The TCS's `asp_error_edge` from the edge's two grid vertices: its
+/// channel by direction (along u, along v, a triangle's diagonal) at the
+/// lower vertex, projected at `depth`.
+fn edge_level(
+    t: &ErrorTable,
+    v: &ErrorView,
+    max_error_px: f32,
+    [ca, cb]: [[i64; 2]; 2],
+    depth: f32,
+) -> f32 {
+    use crate::surface::tess_bound::{ALONG_U, ALONG_V, DIAGONAL};
+    let (cell, c) = if ca[1] == cb[1] {
+        ([ca[0].min(cb[0]), ca[1]], ALONG_U)
+    } else if ca[0] == cb[0] {
+        ([ca[0], ca[1].min(cb[1])], ALONG_V)
+    } else {
+        ([ca[0].min(cb[0]), ca[1].min(cb[1])], DIAGONAL)
+    };
+    error_level(t, v, max_error_px, cell, c, depth)
+}
+
 /// The error mode's levels of one patch (corners' view positions and
 /// uvs, f32 as the TCS sees them): outer 0..2 and inner, before clamping.
 pub fn error_levels(
@@ -625,31 +638,10 @@ pub fn error_levels(
     view: [[f32; 3]; 3],
     uv: [[f32; 2]; 3],
 ) -> [f32; 4] {
-    let n = [
-        t.texture[0] - 1,
-        t.texture[1] / bound_layers(t.grid.quads) as u32 - 1,
-    ];
-    let cells = uv.map(|u| grid_vertex(v, n, u));
+    let cells = uv.map(|u| grid_vertex(v, t.grid_size(), u));
     let edge = |a: usize, b: usize| {
-        let (ca, cb) = (cells[a], cells[b]);
-        let (cell, c) = if ca[1] == cb[1] {
-            (
-                [ca[0].min(cb[0]), ca[1]],
-                crate::surface::tess_bound::ALONG_U,
-            )
-        } else if ca[0] == cb[0] {
-            (
-                [ca[0], ca[1].min(cb[1])],
-                crate::surface::tess_bound::ALONG_V,
-            )
-        } else {
-            (
-                [ca[0].min(cb[0]), ca[1].min(cb[1])],
-                crate::surface::tess_bound::DIAGONAL,
-            )
-        };
         let depth = (-view[a][2]).min(-view[b][2]);
-        error_level(t, v, max_error_px, cell, c, depth)
+        edge_level(t, v, max_error_px, [cells[a], cells[b]], depth)
     };
     let (o0, o1, o2) = (edge(1, 2), edge(2, 0), edge(0, 1));
     let quad = [
@@ -814,9 +806,7 @@ pub fn predict(
         .map(|v| DVec2::new(v.uv[0] as f64, v.uv[1] as f64))
         .collect();
     let max = max_level as f64;
-    let (mut clamped, mut lo, mut hi) = (0u64, f64::INFINITY, 0.0_f64);
-    let mut triangles = 0u64;
-    let mut histogram = [0u64; 32];
+    let mut tally = Tally::new(error.is_some());
     for tri in mesh.indices.chunks_exact(3) {
         let mut over = false;
         let mut outer = [0.0_f64; 3];
@@ -845,34 +835,68 @@ pub fn predict(
                 inner = inner.max(*slot);
             }
         }
-        for f in outer {
-            lo = lo.min(f);
-            hi = hi.max(f);
-            if error.is_some() {
-                histogram[(f as u32).max(1).ilog2() as usize] += 1;
+        let ceil = |f: f64| f.ceil() as u32;
+        tally.patch(&outer, over, triangles_of(outer.map(ceil), ceil(inner)));
+    }
+    tally.report(name, p, mesh.indices.len() / 3, max_level)
+}
+
+/// What [`predict`] adds up over the patches.
+struct Tally {
+    clamped: u64,
+    lo: f64,
+    hi: f64,
+    triangles: u64,
+    /// Edges by level, `1 << k` at `k` (error mode only).
+    histogram: Option<[u64; 32]>,
+}
+
+impl Tally {
+    fn new(error: bool) -> Tally {
+        Tally {
+            clamped: 0,
+            lo: f64::INFINITY,
+            hi: 0.0,
+            triangles: 0,
+            histogram: error.then_some([0; 32]),
+        }
+    }
+
+    /// One patch: its clamped outer levels, whether one exceeded the
+    /// device's maximum, the triangles it emits.
+    fn patch(&mut self, outer: &[f64], over: bool, triangles: u64) {
+        for &f in outer {
+            self.lo = self.lo.min(f);
+            self.hi = self.hi.max(f);
+            if let Some(h) = &mut self.histogram {
+                h[(f as u32).max(1).ilog2() as usize] += 1;
             }
         }
-        let ceil = |f: f64| f.ceil() as u32;
-        triangles += triangles_of(outer.map(ceil), ceil(inner));
-        clamped += over as u64;
+        self.triangles += triangles;
+        self.clamped += over as u64;
     }
-    TessReport {
-        object: name.to_string(),
-        mode: tess_modes()
-            .get(p.mode)
-            .map_or("?".to_string(), |s| s.to_string()),
-        patches: (mesh.indices.len() / 3) as u64,
-        clamped,
-        min_factor: if lo.is_finite() { lo } else { 0.0 },
-        max_factor: hi,
-        max_level,
-        triangles: (p.spacing == 0).then_some(triangles),
-        edge_levels: histogram
-            .iter()
-            .enumerate()
-            .filter(|(_, n)| **n > 0)
-            .map(|(k, n)| (1u32 << k, *n))
-            .collect(),
+
+    fn report(self, name: &str, p: &FactorParams, patches: usize, max_level: u32) -> TessReport {
+        TessReport {
+            object: name.to_string(),
+            mode: tess_modes()
+                .get(p.mode)
+                .map_or("?".to_string(), |s| s.to_string()),
+            patches: patches as u64,
+            clamped: self.clamped,
+            min_factor: if self.lo.is_finite() { self.lo } else { 0.0 },
+            max_factor: self.hi,
+            max_level,
+            triangles: (p.spacing == 0).then_some(self.triangles),
+            edge_levels: self
+                .histogram
+                .unwrap_or([0; 32])
+                .iter()
+                .enumerate()
+                .filter(|(_, n)| **n > 0)
+                .map(|(k, n)| (1u32 << k, *n))
+                .collect(),
+        }
     }
 }
 
@@ -896,9 +920,7 @@ fn predict_quads(
         .map(|v| model_view.transform_point3(DVec3::from(v.position.map(f64::from))))
         .collect();
     let max = max_level as f64;
-    let (mut clamped, mut lo, mut hi) = (0u64, f64::INFINITY, 0.0_f64);
-    let mut triangles = 0u64;
-    let mut histogram = [0u64; 32];
+    let mut tally = Tally::new(error.is_some());
     const EDGES: [(usize, usize); 4] = [(0, 3), (0, 1), (1, 2), (3, 2)];
     for quad in mesh.indices.chunks_exact(4) {
         let corner = |c: usize| quad[c] as usize;
@@ -931,36 +953,12 @@ fn predict_quads(
         };
         let over = raw.iter().take(4).any(|&f| f > max);
         let levels = raw.map(|f| f.clamp(1.0, max));
-        for &f in &levels[..4] {
-            lo = lo.min(f);
-            hi = hi.max(f);
-            if error.is_some() {
-                histogram[(f as u32).max(1).ilog2() as usize] += 1;
-            }
-        }
         let ceil = |f: f64| f.ceil() as u32;
-        triangles += triangles_of_quad(
+        let triangles = triangles_of_quad(
             [levels[0], levels[1], levels[2], levels[3]].map(ceil),
             [levels[4], levels[5]].map(ceil),
         );
-        clamped += over as u64;
+        tally.patch(&levels[..4], over, triangles);
     }
-    TessReport {
-        object: name.to_string(),
-        mode: tess_modes()
-            .get(p.mode)
-            .map_or("?".to_string(), |s| s.to_string()),
-        patches: (mesh.indices.len() / 4) as u64,
-        clamped,
-        min_factor: if lo.is_finite() { lo } else { 0.0 },
-        max_factor: hi,
-        max_level,
-        triangles: (p.spacing == 0).then_some(triangles),
-        edge_levels: histogram
-            .iter()
-            .enumerate()
-            .filter(|(_, n)| **n > 0)
-            .map(|(k, n)| (1u32 << k, *n))
-            .collect(),
-    }
+    tally.report(name, p, mesh.indices.len() / 4, max_level)
 }

@@ -134,14 +134,11 @@ impl PatchGrid {
         PatchGrid {
             nu,
             nv,
-            lo,
-            hi,
-            closed_u: closed[0],
-            closed_v: closed[1],
             first: [fu, fv],
             step: [su, sv],
             quads: true,
             texels: [tu, tv],
+            ..PatchGrid::regular(1, 1, lo, hi, closed)
         }
     }
 
