@@ -81,6 +81,9 @@ fn host_frame(
     result
 }
 
+/// The stages a pom render of bricks-plane compiles (see below).
+const STAGES: usize = 3;
+
 #[test]
 fn a_renderer_writes_no_cache_unless_given_a_folder_and_reads_its_own_with_one() {
     let root = Path::new(env!("CARGO_TARGET_TMPDIR")).join("shader-cache-lib");
@@ -99,12 +102,20 @@ fn a_renderer_writes_no_cache_unless_given_a_folder_and_reads_its_own_with_one()
     let plain = Renderer::new(ctx.clone(), shaders());
     assert!(plain.shaders().disk_cache().is_none());
     let base = plain.render(&scene, &RenderOptions::default()).unwrap();
-    assert_eq!(base.report.compiled.len(), 2, "{:?}", base.report.shaders);
+    // pom's vertex stage and two fragment stages: the outside pipeline's
+    // and the side walls' (bricks-plane's relief_sides = "walls"), whose
+    // fragment stage holds the draw modes (ASP_DRAW_MODES).
+    assert_eq!(
+        base.report.compiled.len(),
+        STAGES,
+        "{:?}",
+        base.report.shaders
+    );
     assert!(base.report.from_cache.is_empty());
     let summary = base.report.pipeline_cache.as_deref().unwrap_or("");
     assert!(summary.starts_with("in memory only"), "{summary}");
     let (host_base, host_report) = host_frame(&scene, None);
-    assert_eq!(host_report.compiled.len(), 2);
+    assert_eq!(host_report.compiled.len(), STAGES);
     assert!(files_under(&root).is_empty(), "{:?}", files_under(&root));
 
     // A folder: written, then read by another renderer and compiler.
@@ -112,12 +123,17 @@ fn a_renderer_writes_no_cache_unless_given_a_folder_and_reads_its_own_with_one()
     let first = Renderer::new(ctx.clone(), shaders()).with_shader_cache(Some(dir.clone()));
     let out = first.render(&scene, &RenderOptions::default()).unwrap();
     assert_eq!(out.color, base.color);
-    assert_eq!(out.report.compiled.len(), 2, "{:?}", out.report.shaders);
+    assert_eq!(
+        out.report.compiled.len(),
+        STAGES,
+        "{:?}",
+        out.report.shaders
+    );
     let written = files_under(&dir);
     let spv = written
         .iter()
         .filter(|f| f.extension().is_some_and(|e| e == "spv"));
-    assert_eq!(spv.count(), 2, "{written:?}");
+    assert_eq!(spv.count(), STAGES, "{written:?}");
     assert!(
         written
             .iter()
@@ -131,8 +147,8 @@ fn a_renderer_writes_no_cache_unless_given_a_folder_and_reads_its_own_with_one()
         "{:?}",
         again.report.shaders
     );
-    assert_eq!(again.report.from_cache.len(), 2);
-    assert_eq!(second.shaders().stats().disk_hits, 2);
+    assert_eq!(again.report.from_cache.len(), STAGES);
+    assert_eq!(second.shaders().stats().disk_hits, STAGES as u32);
     assert_eq!(again.color, base.color, "byte-identical from the cache");
     let summary = again.report.pipeline_cache.as_deref().unwrap_or("");
     assert!(summary.starts_with("started from "), "{summary}");
@@ -143,7 +159,7 @@ fn a_renderer_writes_no_cache_unless_given_a_folder_and_reads_its_own_with_one()
     let before = VALIDATION_ERRORS.load(Ordering::SeqCst);
     let (host, host_report) = host_frame(&scene, Some(dir.clone()));
     assert!(host_report.compiled.is_empty(), "{:?}", host_report.shaders);
-    assert_eq!(host_report.from_cache.len(), 2);
+    assert_eq!(host_report.from_cache.len(), STAGES);
     assert_eq!(host, host_base, "the host frame from cached SPIR-V");
     assert_eq!(VALIDATION_ERRORS.load(Ordering::SeqCst), before);
     assert_eq!(

@@ -34,12 +34,15 @@ use asperity::technique::{ParamBinding, ParamKind, ParamSpec, REGISTRY, Techniqu
 
 /// The defines the renderer adds per pipeline variant
 /// (src/render/: analysis targets, back-face flagging, the wireframe pass,
-/// power-of-two maps' mask addressing).
+/// power-of-two maps' mask addressing, hardware sampling, the draw modes of
+/// the inside-the-shell and wall pipelines).
 const RENDERER_DEFINES: &[&str] = &[
     "ASP_ANALYSIS",
     "ASP_FLAG_BACK_FACES",
     "ASP_WIREFRAME",
     "ASP_POW2_MAPS",
+    "ASP_HARDWARE_SAMPLING",
+    "ASP_DRAW_MODES",
 ];
 
 /// Uniform tunables the registry declares that no shader of the technique

@@ -13,7 +13,8 @@ layout(std140, set = 0, binding = 0) uniform AspFrame {
     mat4 proj;
     // rgb: linear background; a: unused
     vec4 background;
-    // x: unused, y: sampling (0 measurement, 1 hardware), z, w: unused
+    // x, y: unused (the sampling mode is ASP_HARDWARE below), z: the
+    // device's maximum tessellation level, w: unused
     ivec4 counts;
     // width, height, 1/width, 1/height
     vec4 viewport;
@@ -66,6 +67,17 @@ layout(std140, set = 2, binding = 0) uniform AspObject {
     // a ray leaving the uv bounds above the surface leaves it), else 0
     vec4 sides;
 } object;
+
+// The sampling mode (image.sampling): hardware (texture, textureGrad) or
+// measurement (four texelFetch, the truth's bilinear). A define of the plan
+// (ASP_HARDWARE_SAMPLING), not a uniform: llvmpipe runs both sides of a
+// branch under its execution mask even where the condition is uniform, so
+// a uniform test made every fragment pay for both paths.
+#ifdef ASP_HARDWARE_SAMPLING
+const bool ASP_HARDWARE = true;
+#else
+const bool ASP_HARDWARE = false;
+#endif
 
 float asp_tunable(int slot) {
     return material.tunables[slot / 4][slot % 4];

@@ -11,7 +11,7 @@ vec3 asp_albedo(vec2 uv) {
     if (material.maps.y == 0) {
         return material.brdf.albedo_ks.rgb;
     }
-    if (frame.counts.y == 1) {
+    if (ASP_HARDWARE) {
         return texture(albedo_map, uv).rgb;
     }
     return asp_bilinear(albedo_map, uv, material.maps.x).rgb;
@@ -19,7 +19,7 @@ vec3 asp_albedo(vec2 uv) {
 
 // Height in [0, 1] at uv, by the sampling mode.
 float asp_height(vec2 uv) {
-    if (frame.counts.y == 1) {
+    if (ASP_HARDWARE) {
         return texture(height_map, uv).r;
     }
     return asp_bilinear(height_map, uv, material.maps.x).r;

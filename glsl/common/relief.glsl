@@ -139,6 +139,17 @@ struct AspRelief {
     vec3 wall_n;
 };
 
+// The draw mode: object.surface.w in the pipelines that draw the other
+// modes (the renderer's inside and skirt variants define ASP_DRAW_MODES),
+// the constant 0 in the outside pipeline, whose fragments then carry none
+// of the inside-the-shell and wall code (llvmpipe runs both sides of a
+// branch under its execution mask, even on a uniform condition).
+#ifdef ASP_DRAW_MODES
+#define ASP_RELIEF_MODE object.surface.w
+#else
+#define ASP_RELIEF_MODE 0
+#endif
+
 #define ASP_DRAW_INSIDE_BASE 1
 #define ASP_DRAW_INSIDE_SHELL 2
 #define ASP_DRAW_INSIDE_WALL 3
@@ -193,7 +204,7 @@ AspRelief asp_relief_setup() {
     r.grad_v = cross(r.n, pu) * inv;
     r.cos_v = dot(r.v, r.n);
     r.v_perp = r.v - r.cos_v * r.n;
-    r.mode = object.surface.w;
+    r.mode = ASP_RELIEF_MODE;
     r.lambda_from = 0.0;
     r.lambda_to = 1.0;
     r.wall_n = r.n;
@@ -263,11 +274,22 @@ vec2 asp_relief_to_uv(AspRelief r, vec3 x) {
 }
 
 // uv change per unit of normalised depth lambda below the shell; clamped:
-// the denominator clamp ASP_RELIEF_MIN_COS acted.
+// the denominator clamp ASP_RELIEF_MIN_COS acted. Zero on a degenerate
+// frame: its march stays on the rasterised uv (and the finish shades it as
+// the fallback, asp_relief_finish).
 vec2 asp_relief_march_dir(AspRelief r, out bool clamped) {
     clamped = abs(r.cos_v) < ASP_RELIEF_MIN_COS ||
               (r.mode <= ASP_DRAW_INSIDE_BASE && r.cos_v < ASP_RELIEF_MIN_COS);
-    return -material.relief.x * asp_relief_to_uv(r, r.v_perp) / asp_relief_cos(r);
+    vec2 dir = -material.relief.x * asp_relief_to_uv(r, r.v_perp) / asp_relief_cos(r);
+    return r.ok ? dir : vec2(0.0);
+}
+
+// A march that met no relief (a ray leaving the slab): discarded, the sky;
+// a degenerate frame's fragment is kept for the fallback shading.
+void asp_relief_miss(AspRelief r) {
+    if (r.ok) {
+        discard;
+    }
 }
 
 // The point at normalised depth lambda below the shell along the march,
@@ -287,7 +309,7 @@ float asp_relief_texels_crossed(vec2 dir) {
 // Each call counts one loop iteration (asp_iterations, analysis o_base.w).
 float asp_relief_height(AspRelief r, vec2 uv) {
     asp_iterations += 1.0;
-    if (frame.counts.y == 1) {
+    if (ASP_HARDWARE) {
         return textureGrad(height_map, uv, r.duv_dx, r.duv_dy).r;
     }
     return asp_bilinear(height_map, uv, material.maps.x).r;
@@ -297,7 +319,7 @@ vec3 asp_relief_albedo(AspRelief r, vec2 uv) {
     if (material.maps.y == 0) {
         return material.brdf.albedo_ks.rgb;
     }
-    if (frame.counts.y == 1) {
+    if (ASP_HARDWARE) {
         return textureGrad(albedo_map, uv, r.duv_dx, r.duv_dy).rgb;
     }
     return asp_bilinear(albedo_map, uv, material.maps.x).rgb;
@@ -367,12 +389,23 @@ vec3 asp_relief_normal(AspRelief r, vec2 uv, int mode) {
 
 // Shades the landed uv and writes colour and analysis outputs. `point` is
 // the landed 3D point (view space); its length is the ray distance.
+//
+// A degenerate frame (!r.ok) is not a separate exit before the search:
+// its fragment runs the search (on the rasterised uv, asp_relief_march_dir)
+// and lands here, where it takes the fallback's inputs (no offset, the base
+// normal, status no-tangent; the same values asp_relief_fallback shades).
+// llvmpipe runs a branch's both sides under its execution mask, and an
+// early return only masks the lanes that take it: an exit of its own made
+// every fragment pay a second albedo sample, shading and write.
 void asp_relief_finish(AspRelief r, vec2 uv, vec3 point, float status, int shading) {
+    bool ok = r.ok;
+    vec2 at = ok ? uv : r.uv0;
+    vec3 p = ok ? point : r.p0;
     AspMaterial m = material.brdf;
-    m.albedo_ks.rgb = asp_relief_albedo(r, uv);
-    vec3 shading_n = asp_relief_normal(r, uv, shading);
-    vec3 c = asp_shade(m, frame.lights, point, shading_n, r.v);
-    asp_write(c, uv, length(point), status, v_uv);
+    m.albedo_ks.rgb = asp_relief_albedo(r, at);
+    vec3 shading_n = ok ? asp_relief_normal(r, at, shading) : r.n;
+    vec3 c = asp_shade(m, frame.lights, p, shading_n, r.v);
+    asp_write(c, at, length(p), ok ? status : ASP_STATUS_NO_TANGENT, v_uv);
 }
 
 // Degenerate frame: no offset, the base normal, status no-tangent.
@@ -503,15 +536,15 @@ float asp_relief_bracket_px(AspPixelScale k, float len, float gap_b) {
 
 // 0: march as without the fade; 1: skip the march (see above).// 0: march as without the fade; 1: skip the march (see above).
 float asp_relief_fade_weight(AspRelief r) {
-    if (!ASP_FADE || r.mode == ASP_DRAW_OUTSIDE_WALL) {
+    if (!ASP_FADE || r.mode == ASP_DRAW_OUTSIDE_WALL || !r.ok) {
         return 0.0;
     }
     float f0 = max(asp_tunable(11), 1e-6);
     return clamp((asp_relief_footprint(r) - f0) / f0, 0.0, 1.0);
 }
 
-void asp_relief_depth(vec3 point) {
-    if (ASP_DEPTH_OFFSET) {
+void asp_relief_depth(vec3 point, bool offset) {
+    if (ASP_DEPTH_OFFSET && offset) {
         vec4 c = frame.proj * vec4(point, 1.0);
         gl_FragDepth = min(max(c.z / c.w, gl_FragCoord.z), 1.0);
     } else {
@@ -627,19 +660,23 @@ void asp_relief_extras_fallback(AspRelief r) {
 }
 
 // asp_relief_finish with the extras: the march landed at normalised depth
-// lambda, uv; fade_w from asp_relief_fade_weight.
+// lambda, uv; fade_w from asp_relief_fade_weight. A degenerate frame takes
+// the fallback's inputs here, as in asp_relief_finish (no silhouette
+// clipping, shadows, fade or depth offset: the rasterised depth).
 void asp_relief_extras_finish(AspRelief r, vec2 uv, float lambda, float status, int shading,
                               float fade_w) {
-    if ((ASP_SILHOUETTE || asp_relief_closed()) && asp_relief_outside_bounds(uv)) {
+    bool ok = r.ok;
+    if (ok && (ASP_SILHOUETTE || asp_relief_closed()) && asp_relief_outside_bounds(uv)) {
         discard;
     }
-    vec3 point = asp_relief_march_point(r, lambda);
+    vec2 at = ok ? uv : r.uv0;
+    vec3 point = ok ? asp_relief_march_point(r, lambda) : r.p0;
     AspMaterial m = material.brdf;
-    m.albedo_ks.rgb = asp_relief_albedo(r, uv);
-    vec3 shading_n = asp_relief_normal(r, uv, shading);
+    m.albedo_ks.rgb = asp_relief_albedo(r, at);
+    vec3 shading_n = ok ? asp_relief_normal(r, at, shading) : r.n;
     vec3 c;
-    if (ASP_SHADOWS != 0) {
-        vec4 vis = asp_relief_visibility(r, uv, point);
+    if (ASP_SHADOWS != 0 && ok) {
+        vec4 vis = asp_relief_visibility(r, at, point);
         c = asp_shade_visible(m, frame.lights, point, shading_n, r.v, vis);
     } else {
         c = asp_shade(m, frame.lights, point, shading_n, r.v);
@@ -648,8 +685,8 @@ void asp_relief_extras_finish(AspRelief r, vec2 uv, float lambda, float status, 
         c = mix(c, asp_relief_flat_color(r, shading), fade_w);
         status = ASP_STATUS_FADED;
     }
-    asp_relief_depth(point);
-    asp_write(c, uv, length(point), status, v_uv);
+    asp_relief_depth(point, ok);
+    asp_write(c, at, length(point), ok ? status : ASP_STATUS_NO_TANGENT, v_uv);
 }
 #endif // ASP_RELIEF_EXTRAS
 

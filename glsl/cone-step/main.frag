@@ -345,10 +345,6 @@ void main() {
     if (asp_relief_wall(r)) {
         return;
     }
-    if (!r.ok) {
-        asp_relief_extras_fallback(r);
-        return;
-    }
     float fade_w = asp_relief_fade_weight(r);
     if (fade_w >= 1.0) {
         asp_relief_extras_faded(r, SHADING);
@@ -371,7 +367,7 @@ void main() {
     asp_cone_budget_px = 0.0;
     if (res == ASP_CONE_MISS && !asp_relief_end_inside(r, asp_relief_height(r, r.uv0 +
                                                                             r.lambda_to * dir))) {
-        discard;
+        asp_relief_miss(r);
     }
     float lambda = res == ASP_CONE_MISS ? r.lambda_to : mix(r.lambda_from, r.lambda_to, t);
     vec2 uv = r.uv0 + lambda * dir;

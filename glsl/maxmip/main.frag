@@ -265,10 +265,6 @@ void main() {
     if (asp_relief_wall(r)) {
         return;
     }
-    if (!r.ok) {
-        asp_relief_extras_fallback(r);
-        return;
-    }
     float fade_w = asp_relief_fade_weight(r);
     if (fade_w >= 1.0) {
         asp_relief_extras_faded(r, SHADING);
@@ -286,7 +282,7 @@ void main() {
                                clamp(int(asp_tunable(0)), 1, ASP_MAXMIP_MAX_ITERATIONS), t);
     if (res == ASP_MAXMIP_MISS && !asp_relief_end_inside(r, asp_relief_height(r, r.uv0 +
                                                                               r.lambda_to * dir))) {
-        discard;
+        asp_relief_miss(r);
     }
     float lambda = res == ASP_MAXMIP_MISS ? r.lambda_to : mix(r.lambda_from, r.lambda_to, t);
     vec2 uv = r.uv0 + lambda * dir;

@@ -18,7 +18,7 @@ void main() {
     vec3 b;
     bool ok = asp_tangent_frame(n, v_pu, v_w, t, b);
     vec2 xy;
-    if (frame.counts.y == 1) {
+    if (ASP_HARDWARE) {
         xy = texture(normal_map, v_uv).rg;
     } else {
         xy = asp_bilinear(normal_map, v_uv, material.maps.x).rg;

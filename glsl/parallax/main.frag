@@ -17,10 +17,6 @@ layout(constant_id = 0) const int SHADING = ASP_RELIEF_SHADE_TEXEL_NORMALS;
 
 void main() {
     AspRelief r = asp_relief_setup();
-    if (!r.ok) {
-        asp_relief_fallback(r);
-        return;
-    }
     float eps = asp_tunable(0);
     float s = material.relief.x;
     float z0 = material.relief.y;

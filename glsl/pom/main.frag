@@ -33,10 +33,6 @@ void main() {
     if (asp_relief_wall(r)) {
         return;
     }
-    if (!r.ok) {
-        asp_relief_extras_fallback(r);
-        return;
-    }
     float fade_w = asp_relief_fade_weight(r);
     if (fade_w >= 1.0) {
         asp_relief_extras_faded(r, SHADING);
@@ -89,7 +85,7 @@ void main() {
     // The last layer (i = n) is lambda_to itself: no hit there is a miss
     // (only from behind the shell; below, lambda = 1 is always inside).
     if (!hit) {
-        discard;
+        asp_relief_miss(r);
     }
     vec2 uv = r.uv0 + lambda * dir;
     asp_relief_extras_finish(r, uv, lambda,

@@ -34,10 +34,6 @@ void main() {
     if (asp_relief_wall(r)) {
         return;
     }
-    if (!r.ok) {
-        asp_relief_extras_fallback(r);
-        return;
-    }
     float fade_w = asp_relief_fade_weight(r);
     if (fade_w >= 1.0) {
         asp_relief_extras_faded(r, SHADING);
@@ -69,7 +65,7 @@ void main() {
     // From behind the shell a ray meeting nothing is a miss; below it the
     // last step, lambda = 1, is always inside.
     if (!hit) {
-        discard;
+        asp_relief_miss(r);
     }
     float budget = asp_tunable(2);
     if (budget > 0.0) {

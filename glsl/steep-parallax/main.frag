@@ -19,10 +19,6 @@ void main() {
     if (asp_relief_wall(r)) {
         return;
     }
-    if (!r.ok) {
-        asp_relief_extras_fallback(r);
-        return;
-    }
     float fade_w = asp_relief_fade_weight(r);
     if (fade_w >= 1.0) {
         asp_relief_extras_faded(r, SHADING);
@@ -45,7 +41,7 @@ void main() {
         }
     }
     if (!hit && !asp_relief_end_inside(r, asp_relief_height(r, r.uv0 + lambda * dir))) {
-        discard;
+        asp_relief_miss(r);
     }
     vec2 uv = r.uv0 + lambda * dir;
     asp_relief_extras_finish(r, uv, lambda,

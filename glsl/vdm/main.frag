@@ -328,6 +328,6 @@ void main() {
     } else {
         c = asp_shade(m, frame.lights, point, shading_n, r.v);
     }
-    asp_relief_depth(point);
+    asp_relief_depth(point, true);
     asp_write(c, uv, length(point), clamped ? ASP_STATUS_CLAMPED : ASP_STATUS_HIT, v_uv);
 }

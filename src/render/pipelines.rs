@@ -11,7 +11,7 @@ use crate::gpu::{
     VertexAttribute, VertexLayout,
 };
 use crate::render::derived;
-use crate::render::plan::Variant;
+use crate::render::plan::{DRAW_MODES_DEFINE, Variant};
 use crate::render::renderer::{COLOR_FORMAT, RenderError};
 use crate::render::report::RenderReport;
 use crate::scene::mesh::Vertex;
@@ -334,17 +334,19 @@ fn graphics_desc(
             defines.push((name, "1"));
         }
     }
-    let mut label: String = defines
-        .iter()
-        .map(|(n, v)| {
-            if n == &"ASP_ANALYSIS" {
-                " +analysis".to_string()
-            } else {
-                format!(" {n}={v}")
-            }
-        })
-        .collect();
-    let shader_label = label.clone();
+    let words = |defines: &[(&str, &str)]| -> String {
+        defines
+            .iter()
+            .map(|(n, v)| {
+                if n == &"ASP_ANALYSIS" {
+                    " +analysis".to_string()
+                } else {
+                    format!(" {n}={v}")
+                }
+            })
+            .collect()
+    };
+    let mut label = words(&defines);
     if v.inside {
         label.push_str(" (inside the shell)");
     }
@@ -366,7 +368,22 @@ fn graphics_desc(
     };
     let mut stages = Vec::new();
     for file in files {
-        let compiled = compile(shaders, t.name, file, &defines, &shader_label, report)?;
+        // The draw modes are a fragment stage's (glsl/common/relief.glsl);
+        // the vertex stage reads its draw mode itself, so its SPIR-V stays
+        // the outside pipeline's.
+        let stage_defines: Vec<(&str, &str)> = defines
+            .iter()
+            .filter(|(n, _)| file.ends_with(".frag") || *n != DRAW_MODES_DEFINE)
+            .copied()
+            .collect();
+        let compiled = compile(
+            shaders,
+            t.name,
+            file,
+            &stage_defines,
+            &words(&stage_defines),
+            report,
+        )?;
         stages.push(ShaderStageDesc {
             stage: compiled.stage,
             spirv: compiled.spirv,

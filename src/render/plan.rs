@@ -235,6 +235,17 @@ pub struct PlannedMaterial {
 /// (glsl/common/height.glsl, `asp_wrap_texels`).
 pub const POW2_MAPS_DEFINE: &str = "ASP_POW2_MAPS";
 
+/// The define every variant gets with `image.sampling = "hardware"`
+/// (glsl/common/bindings.glsl, `ASP_HARDWARE`): the sampling mode is chosen
+/// at compile time, since llvmpipe runs both sides of a uniform branch.
+pub const HARDWARE_SAMPLING_DEFINE: &str = "ASP_HARDWARE_SAMPLING";
+
+/// The define of the pipelines that draw a shell-riding object's other
+/// draw modes (the `inside` and skirt variants; glsl/common/relief.glsl,
+/// `ASP_RELIEF_MODE`): the outside pipeline's draw mode is the constant 0,
+/// so its fragments never run the inside-the-shell and wall paths.
+pub const DRAW_MODES_DEFINE: &str = "ASP_DRAW_MODES";
+
 /// The material's shaders address at least one texture with `asp_address`
 /// (the sampled height map, the albedo map, the derived maps') and every
 /// one is a power of two along both axes (a material with none, vertex-lit,
@@ -998,6 +1009,9 @@ impl Builder<'_> {
         if pow2_maps(needs_height, height_map, albedo_size, &planned) {
             defines.push((POW2_MAPS_DEFINE.to_string(), "1".to_string()));
         }
+        if self.plan.sampling == Sampling::Hardware {
+            defines.push((HARDWARE_SAMPLING_DEFINE.to_string(), "1".to_string()));
+        }
         let base = Variant {
             technique: t.name,
             pass: None,
@@ -1057,15 +1071,19 @@ impl Builder<'_> {
         // The walls from outside: the fragment stage picks the faces, so a
         // host frame's moving camera draws them too.
         let walled = objects.iter().any(|o| draws_walls_outside(o, m));
+        let mut mode_defines = base.defines.clone();
+        mode_defines.push((DRAW_MODES_DEFINE.to_string(), "1".to_string()));
         let inside = ((held || walled) && !t.is_multi_pass()).then(|| {
             self.variant(Variant {
                 inside: true,
+                defines: mode_defines.clone(),
                 ..base.clone()
             })
         });
         let skirt = objects.iter().any(|o| draws_skirt(o, m)).then(|| {
             self.variant(Variant {
                 skirt: true,
+                defines: mode_defines,
                 ..base.clone()
             })
         });

@@ -776,12 +776,7 @@ fn frame_bytes(
     let mut b = Std140::default();
     b.dmat4(view.projection())
         .vec4([bg[0] as f32, bg[1] as f32, bg[2] as f32, 1.0])
-        .ivec4([
-            0,
-            (plan.sampling == Sampling::Hardware) as i32,
-            plan.device.max_tessellation_level as i32,
-            0,
-        ])
+        .ivec4([0, 0, plan.device.max_tessellation_level as i32, 0])
         .vec4([w, h, 1.0 / w, 1.0 / h]);
     let mut bytes = b.bytes().to_vec();
     bytes.extend_from_slice(&set.std140_bytes());
