@@ -249,15 +249,28 @@ fn render_pom(cache: &std::path::Path, extra: &[&str]) -> (String, Vec<u8>) {
 /// 256-texel map (mask addressing).
 const POM_STAGES: [&str; 2] = ["pom/main.vert", "pom/main.frag"];
 // An untimed render writes the analysis targets (it warns of objects that
-// drew nothing), so its variant is the analysis one.
-const POM_DEFINES: [(&str, &str); 2] = [("ASP_POW2_MAPS", "1"), ("ASP_ANALYSIS", "1")];
+// drew nothing), so its variant is the analysis one; the fragment stage
+// gathers its heights (a power-of-two map addressed repeat).
+const POM_DEFINES: [&[(&str, &str)]; 2] = [
+    &[("ASP_POW2_MAPS", "1"), ("ASP_ANALYSIS", "1")],
+    &[
+        ("ASP_POW2_MAPS", "1"),
+        ("ASP_HEIGHT_GATHER", "1"),
+        ("ASP_ANALYSIS", "1"),
+    ],
+];
+const POM_LABELS: [&str; 2] = [
+    "ASP_POW2_MAPS=1 +analysis",
+    "ASP_POW2_MAPS=1 ASP_HEIGHT_GATHER=1 +analysis",
+];
 
 /// The `shaders:` lines of an `--explain` for pom's stages.
 fn shader_lines(out: &str) -> Vec<String> {
     POM_STAGES
         .iter()
-        .map(|s| {
-            let prefix = format!("    {s} ASP_POW2_MAPS=1 +analysis: ");
+        .zip(POM_LABELS)
+        .map(|(s, label)| {
+            let prefix = format!("    {s} {label}: ");
             out.lines()
                 .find_map(|l| l.strip_prefix(&prefix))
                 .unwrap_or_else(|| panic!("no line for {s} in\n{out}"))
@@ -281,7 +294,8 @@ fn pom_entries(cache: &std::path::Path) -> Vec<std::path::PathBuf> {
         .with_disk_cache(Some(cache.join("shaders")));
     POM_STAGES
         .iter()
-        .map(|s| sc.disk_entry(s, &POM_DEFINES).unwrap())
+        .zip(POM_DEFINES)
+        .map(|(s, defines)| sc.disk_entry(s, defines).unwrap())
         .collect()
 }
 
@@ -294,8 +308,8 @@ fn a_second_process_takes_its_shaders_from_the_cache_and_renders_the_same_bytes(
     let entries = pom_entries(&cache);
     // The cached words are shaderc's, byte for byte.
     let fresh = asperity::shader::ShaderCompiler::embedded().unwrap();
-    for (stage, file) in POM_STAGES.iter().zip(&entries) {
-        let words = fresh.compile("pom", stage, &POM_DEFINES).unwrap().spirv;
+    for ((stage, file), defines) in POM_STAGES.iter().zip(&entries).zip(POM_DEFINES) {
+        let words = fresh.compile("pom", stage, defines).unwrap().spirv;
         let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
         let stored = std::fs::read(file).unwrap();
         assert!(stored.ends_with(&bytes), "{}", file.display());

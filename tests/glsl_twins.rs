@@ -98,13 +98,15 @@ fn run_twin(
         "twin-results",
     )
     .unwrap();
-    // texelFetch ignores filtering and addressing; the sampler only has to exist.
+    // The renderer's measurement-mode sampler (nearest, no mips, repeat):
+    // texelFetch ignores it; textureGather (gather_twin.comp) wraps by it
+    // as in the renderer.
     let sampler = Sampler::new(
         ctx,
         &SamplerDesc {
             filter: FilterGpu::Nearest,
             mipmaps: false,
-            address: AddressModeGpu::ClampToEdge,
+            address: AddressModeGpu::Repeat,
             anisotropy: None,
         },
     )
@@ -774,5 +776,87 @@ fn height_gradient_glsl_matches_gradient_bilinear_f32_within_4_eps_of_map_scale(
         max_ulps[1]
     );
     assert!(rel[0] <= GRADIENT_EPS && rel[1] <= GRADIENT_EPS);
+    assert_clean(&ctx);
+}
+
+/// The gathered height cell (`ASP_HEIGHT_GATHER`, one `textureGather`
+/// instead of four `texelFetch`, glsl/common/height.glsl) is the texelFetch
+/// cell bit for bit on power-of-two maps in repeat addressing, the only
+/// case the renderer gathers in: over every query of `map_uvs` (texel
+/// centres and cell edges on three tiles each way, signed zeros, values an
+/// ulp either side of the tile seam, far tiles, random uvs), the bilinear
+/// height and both gradient components are equal bit for bit, and the raw
+/// gather holds the four texels the CPU's own addressing of that uv picks
+/// (`floor(uv * n - 0.5)` and its +1 neighbour, masked by `n - 1`, in f32
+/// as the shader computes it) from the texels `texelFetch` returned: a
+/// gather that picked another cell fails here even where the two paths
+/// agreed by chance.
+#[test]
+fn gathered_height_cells_equal_the_texel_fetch_cells_bit_for_bit_on_power_of_two_repeat_maps() {
+    let ctx = context();
+    let mut rng = Rng(0x5EED_0019);
+    let maps = [
+        (32, 32, BitDepth::Sixteen),
+        (64, 16, BitDepth::Eight),
+        (2, 32, BitDepth::Sixteen),
+        (1, 4, BitDepth::Eight),
+    ];
+    let mut total = 0usize;
+    for (w, h, bits) in maps {
+        let map = irregular_map(w, h, bits);
+        let image = upload(&ctx, &map);
+        let fetched = fetch_on_gpu(&ctx, &image);
+        let uvs = map_uvs(w, h, &mut rng);
+        let bytes: Vec<u8> = uvs
+            .iter()
+            .flat_map(|uv| [uv.x.to_le_bytes(), uv.y.to_le_bytes()].concat())
+            .collect();
+        let n = uvs.len();
+        let out = run_twin(
+            &ctx,
+            "tests/gather_twin.comp",
+            &[("ASP_POW2_MAPS", "1"), ("ASP_HEIGHT_GATHER", "1")],
+            &bytes,
+            Some(&image),
+            n as u32,
+            n * 12,
+        );
+        let size = Vec2::new(w as f32, h as f32);
+        for (k, uv) in uvs.iter().enumerate() {
+            let r = &out[12 * k..12 * k + 12];
+            for c in 0..3 {
+                assert_eq!(
+                    r[c].to_bits(),
+                    r[4 + c].to_bits(),
+                    "{w}x{h} at {uv}: component {c}, texelFetch {} vs gathered {}",
+                    r[c],
+                    r[4 + c]
+                );
+            }
+            let x = *uv * size - Vec2::splat(0.5);
+            let (i0, j0) = (x.x.floor() as i32, x.y.floor() as i32);
+            let wrap = |i: i32, n: u32| (i & (n as i32 - 1)) as u32;
+            let (ia, ib) = (wrap(i0, w), wrap(i0 + 1, w));
+            let (ja, jb) = (wrap(j0, h), wrap(j0 + 1, h));
+            let want = [
+                fetched.fetch(ia, jb),
+                fetched.fetch(ib, jb),
+                fetched.fetch(ib, ja),
+                fetched.fetch(ia, ja),
+            ];
+            for (c, want) in want.iter().enumerate() {
+                assert_eq!(
+                    f64::from(r[8 + c]),
+                    *want,
+                    "{w}x{h} at {uv}: gather component {c} picked another texel"
+                );
+            }
+        }
+        println!(
+            "gather {w}x{h}: {n} uvs, height and gradient bit-exact, every gather its cell's texels"
+        );
+        total += n;
+    }
+    assert!(total > 10_000, "{total} queries");
     assert_clean(&ctx);
 }

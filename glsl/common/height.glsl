@@ -94,14 +94,67 @@ vec4 asp_bilinear(sampler2D tex, vec2 uv, int address_mode) {
     return r;
 }
 
-// (dh/du, dh/dv) of the red channel's bilinear patch at uv, per uv unit.
-// On a line through texel centres this is the +u / +v side's derivative.
-vec2 asp_height_gradient(sampler2D tex, vec2 uv, int address_mode) {
-    AspBilinearCell c = asp_bilinear_cell(tex, uv, address_mode);
+// (dh/du, dh/dv) of a cell's red bilinear patch, per uv unit.
+vec2 asp_cell_gradient(AspBilinearCell c) {
     precise vec2 s = 1.0 - c.t;
     precise float du = ((c.h10.r - c.h00.r) * s.y + (c.h11.r - c.h01.r) * c.t.y) * c.size.x;
     precise float dv = ((c.h01.r - c.h00.r) * s.x + (c.h11.r - c.h10.r) * c.t.x) * c.size.y;
     return vec2(du, dv);
+}
+
+// (dh/du, dh/dv) of the red channel's bilinear patch at uv, per uv unit.
+// On a line through texel centres this is the +u / +v side's derivative.
+vec2 asp_height_gradient(sampler2D tex, vec2 uv, int address_mode) {
+    return asp_cell_gradient(asp_bilinear_cell(tex, uv, address_mode));
+}
+
+// The cell's red channel only (the other channels are not read): with
+// ASP_HEIGHT_GATHER one textureGather instead of four texelFetch and their
+// addressing. The renderer defines it for a shell-riding technique's
+// fragment stage where the height map is a power of two a side, addressed
+// `repeat`, in measurement sampling (render::plan, `height_gather`): its
+// one sampler wraps by repeat, and the gather's texels are then those
+// asp_address picks. The selection is the same arithmetic as
+// asp_bilinear_cell's (x = uv * size - 0.5, floor, mask): the sampler
+// computes it so on llvmpipe, and tests/glsl_twins.rs checks every
+// queried uv, texel centres, cell edges and far tiles included, bit for
+// bit against the texelFetch path. The weights are computed here as there,
+// so the patch is the same bit for bit.
+AspBilinearCell asp_red_cell(sampler2D tex, vec2 uv, int address_mode) {
+#ifdef ASP_HEIGHT_GATHER
+    ivec2 n = textureSize(tex, 0);
+    vec2 size = vec2(n);
+    precise vec2 x = uv * size - 0.5;
+    vec2 f = floor(x);
+    precise vec2 t = x - f;
+    // Gather order: (i0, j1), (i1, j1), (i1, j0), (i0, j0).
+    vec4 g = textureGather(tex, uv, 0);
+    AspBilinearCell c;
+    c.h00 = vec4(g.w, 0.0, 0.0, 0.0);
+    c.h10 = vec4(g.z, 0.0, 0.0, 0.0);
+    c.h01 = vec4(g.x, 0.0, 0.0, 0.0);
+    c.h11 = vec4(g.y, 0.0, 0.0, 0.0);
+    c.t = t;
+    c.size = size;
+    return c;
+#else
+    return asp_bilinear_cell(tex, uv, address_mode);
+#endif
+}
+
+// The red channel's bilinear at uv (asp_bilinear(...).r, by asp_red_cell).
+float asp_bilinear_red(sampler2D tex, vec2 uv, int address_mode) {
+    AspBilinearCell c = asp_red_cell(tex, uv, address_mode);
+    precise vec2 s = 1.0 - c.t;
+    precise float top = c.h00.r * s.x + c.h10.r * c.t.x;
+    precise float bottom = c.h01.r * s.x + c.h11.r * c.t.x;
+    precise float r = top * s.y + bottom * c.t.y;
+    return r;
+}
+
+// asp_height_gradient by asp_red_cell.
+vec2 asp_red_gradient(sampler2D tex, vec2 uv, int address_mode) {
+    return asp_cell_gradient(asp_red_cell(tex, uv, address_mode));
 }
 
 #endif // ASP_HEIGHT_GLSL

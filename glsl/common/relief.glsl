@@ -312,7 +312,7 @@ float asp_relief_height(AspRelief r, vec2 uv) {
     if (ASP_HARDWARE) {
         return textureGrad(height_map, uv, r.duv_dx, r.duv_dy).r;
     }
-    return asp_bilinear(height_map, uv, material.maps.x).r;
+    return asp_bilinear_red(height_map, uv, material.maps.x);
 }
 
 vec3 asp_relief_albedo(AspRelief r, vec2 uv) {
@@ -382,7 +382,7 @@ vec3 asp_relief_normal(AspRelief r, vec2 uv, int mode) {
         vec2 slope = xy / max(z, 1e-6);
         return normalize(slope.x * r.t + slope.y * r.b + r.n);
     }
-    vec2 dh = asp_height_gradient(height_map, uv, material.maps.x);
+    vec2 dh = asp_red_gradient(height_map, uv, material.maps.x);
     vec3 grad_f = s * (dh.x * r.grad_u + dh.y * r.grad_v);
     return normalize(r.n - grad_f);
 }
@@ -703,7 +703,7 @@ bool asp_relief_wall(AspRelief r) {
     // The wall's top is the exact bilinear h at the boundary in either
     // sampling mode (a geometric decision, as the truth's).
     asp_iterations += 1.0;
-    if (r.lambda_from < 1.0 - asp_bilinear(height_map, v_uv, material.maps.x).r) {
+    if (r.lambda_from < 1.0 - asp_bilinear_red(height_map, v_uv, material.maps.x)) {
         return false;
     }
     AspMaterial m = material.brdf;

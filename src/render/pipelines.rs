@@ -11,7 +11,7 @@ use crate::gpu::{
     VertexAttribute, VertexLayout,
 };
 use crate::render::derived;
-use crate::render::plan::{DRAW_MODES_DEFINE, Variant};
+use crate::render::plan::{FRAGMENT_DEFINES, Variant};
 use crate::render::renderer::{COLOR_FORMAT, RenderError};
 use crate::render::report::RenderReport;
 use crate::scene::mesh::Vertex;
@@ -368,12 +368,12 @@ fn graphics_desc(
     };
     let mut stages = Vec::new();
     for file in files {
-        // The draw modes are a fragment stage's (glsl/common/relief.glsl);
-        // the vertex stage reads its draw mode itself, so its SPIR-V stays
-        // the outside pipeline's.
+        // The draw modes and the gathered heights are a fragment stage's
+        // (glsl/common/relief.glsl, height.glsl); the vertex stage reads its
+        // draw mode itself, so its SPIR-V stays the outside pipeline's.
         let stage_defines: Vec<(&str, &str)> = defines
             .iter()
-            .filter(|(n, _)| file.ends_with(".frag") || *n != DRAW_MODES_DEFINE)
+            .filter(|(n, _)| file.ends_with(".frag") || !FRAGMENT_DEFINES.contains(n))
             .copied()
             .collect();
         let compiled = compile(

@@ -25,7 +25,7 @@ use crate::scene::desc::{LightDesc, LoadedScene, MaterialDesc, ObjectDesc, Relie
 use crate::scene::maps::reference_jacobian;
 use crate::scene::mesh::{Mesh, Vertex, chord_error};
 use crate::scene::surface::BaseSurface;
-use crate::surface::{BitDepth, PngShape};
+use crate::surface::{AddressMode, BitDepth, PngShape};
 use crate::technique::{
     self, AccumulationFormat, MapKind, ParamKind, PassWhen, ResolvedTunables, TechniqueInfo,
 };
@@ -245,6 +245,33 @@ pub const HARDWARE_SAMPLING_DEFINE: &str = "ASP_HARDWARE_SAMPLING";
 /// `ASP_RELIEF_MODE`): the outside pipeline's draw mode is the constant 0,
 /// so its fragments never run the inside-the-shell and wall paths.
 pub const DRAW_MODES_DEFINE: &str = "ASP_DRAW_MODES";
+
+/// The define of a shell-riding technique's fragment stage whose height
+/// samples may take one `textureGather` per cell (glsl/common/height.glsl,
+/// `asp_red_cell`): see [`height_gather`].
+pub const HEIGHT_GATHER_DEFINE: &str = "ASP_HEIGHT_GATHER";
+
+/// The defines only a fragment stage reads (a vertex stage compiled
+/// without them keeps one SPIR-V for every pipeline of its material).
+pub const FRAGMENT_DEFINES: [&str; 2] = [DRAW_MODES_DEFINE, HEIGHT_GATHER_DEFINE];
+
+/// A shell-riding technique's height samples can be gathered: measurement
+/// sampling (the renderer's one sampler then filters nothing and wraps by
+/// repeat), the material addressed `repeat`, its sampled height map a power
+/// of two a side (the sampler's wrap is then the mask asp_address takes).
+fn height_gather(
+    rides_shell: bool,
+    sampling: Sampling,
+    address: AddressMode,
+    height_sampled: bool,
+    height: Option<MapShape>,
+) -> bool {
+    rides_shell
+        && sampling == Sampling::Measurement
+        && address == AddressMode::Repeat
+        && height_sampled
+        && height.is_some_and(|h| h.width.is_power_of_two() && h.height.is_power_of_two())
+}
 
 /// The material's shaders address at least one texture with `asp_address`
 /// (the sampled height map, the albedo map, the derived maps') and every
@@ -1011,6 +1038,15 @@ impl Builder<'_> {
         }
         if self.plan.sampling == Sampling::Hardware {
             defines.push((HARDWARE_SAMPLING_DEFINE.to_string(), "1".to_string()));
+        }
+        if height_gather(
+            t.rides_shell,
+            self.plan.sampling,
+            m.address,
+            needs_height,
+            height_map,
+        ) {
+            defines.push((HEIGHT_GATHER_DEFINE.to_string(), "1".to_string()));
         }
         let base = Variant {
             technique: t.name,
