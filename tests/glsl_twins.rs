@@ -790,7 +790,8 @@ fn height_gradient_glsl_matches_gradient_bilinear_f32_within_4_eps_of_map_scale(
 /// (`floor(uv * n - 0.5)` and its +1 neighbour, masked by `n - 1`, in f32
 /// as the shader computes it) from the texels `texelFetch` returned: a
 /// gather that picked another cell fails here even where the two paths
-/// agreed by chance.
+/// agreed by chance. `asp_gather_quad` (the texel-normal shading's four
+/// gathers) holds the quad one texel left of and below each uv's cell.
 #[test]
 fn gathered_height_cells_equal_the_texel_fetch_cells_bit_for_bit_on_power_of_two_repeat_maps() {
     let ctx = context();
@@ -819,11 +820,11 @@ fn gathered_height_cells_equal_the_texel_fetch_cells_bit_for_bit_on_power_of_two
             &bytes,
             Some(&image),
             n as u32,
-            n * 12,
+            n * 16,
         );
         let size = Vec2::new(w as f32, h as f32);
         for (k, uv) in uvs.iter().enumerate() {
-            let r = &out[12 * k..12 * k + 12];
+            let r = &out[16 * k..16 * k + 16];
             for c in 0..3 {
                 assert_eq!(
                     r[c].to_bits(),
@@ -851,9 +852,24 @@ fn gathered_height_cells_equal_the_texel_fetch_cells_bit_for_bit_on_power_of_two
                     "{w}x{h} at {uv}: gather component {c} picked another texel"
                 );
             }
+            let (qa, qb) = (wrap(i0 - 1, w), wrap(i0, w));
+            let (ra, rb) = (wrap(j0 - 1, h), wrap(j0, h));
+            let quad = [
+                fetched.fetch(qa, rb),
+                fetched.fetch(qb, rb),
+                fetched.fetch(qb, ra),
+                fetched.fetch(qa, ra),
+            ];
+            for (c, want) in quad.iter().enumerate() {
+                assert_eq!(
+                    f64::from(r[12 + c]),
+                    *want,
+                    "{w}x{h} at {uv}: quad component {c} picked another texel"
+                );
+            }
         }
         println!(
-            "gather {w}x{h}: {n} uvs, height and gradient bit-exact, every gather its cell's texels"
+            "gather {w}x{h}: {n} uvs, height and gradient bit-exact, every gather and quad its texels"
         );
         total += n;
     }

@@ -142,6 +142,17 @@ AspBilinearCell asp_red_cell(sampler2D tex, vec2 uv, int address_mode) {
 #endif
 }
 
+// The red channels of the 2x2 texels from column i, row j (wrapped by the
+// sampler's repeat, the mask on a power-of-two map), by one textureGather
+// at the quad's centre (i + 1, j + 1) / size: that coordinate is exact in
+// f32 (size a power of two, |i|, |j| < 2^22), so the sampler's
+// x = uv * size - 0.5 is i + 0.5 exactly and its floor is i, whatever
+// rounding the sampler's own arithmetic has. Gather order: (i, j + 1),
+// (i + 1, j + 1), (i + 1, j), (i, j).
+vec4 asp_gather_quad(sampler2D tex, ivec2 ij, vec2 size) {
+    return textureGather(tex, (vec2(ij) + 1.0) / size, 0);
+}
+
 // The red channel's bilinear at uv (asp_bilinear(...).r, by asp_red_cell).
 float asp_bilinear_red(sampler2D tex, vec2 uv, int address_mode) {
     AspBilinearCell c = asp_red_cell(tex, uv, address_mode);

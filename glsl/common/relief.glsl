@@ -345,10 +345,32 @@ vec3 asp_relief_normal(AspRelief r, vec2 uv, int mode) {
         ivec2 i0 = ivec2(f);
         vec2 t = x - f;
         // The four texel normals' central differences read the 4x4 stencil
-        // around the cell without its corners: 12 distinct texels, their
-        // columns and rows addressed once each (8 address calls; one fetch
-        // and two address calls per difference term were 16 fetches and
-        // 32 calls for the same texels and the same arithmetic).
+        // around the cell without its corners: 12 distinct texels. With
+        // ASP_HEIGHT_GATHER (a power-of-two map addressed repeat) four
+        // gathers read the stencil's four 2x2 quads (asp_gather_quad: the
+        // same texels, corners unused); otherwise 12 fetches, their columns
+        // and rows addressed once each (8 address calls; one fetch and two
+        // address calls per difference term were 16 fetches and 32 calls
+        // for the same texels and the same arithmetic).
+#ifdef ASP_HEIGHT_GATHER
+        // h<column><row>, columns i0 - 1 .. i0 + 2, rows j0 - 1 .. j0 + 2.
+        vec4 q0 = asp_gather_quad(height_map, i0 - 1, size);
+        vec4 q1 = asp_gather_quad(height_map, i0 + ivec2(1, -1), size);
+        vec4 q2 = asp_gather_quad(height_map, i0 + ivec2(-1, 1), size);
+        vec4 q3 = asp_gather_quad(height_map, i0 + 1, size);
+        float h01 = q0.x;
+        float h11 = q0.y;
+        float h10 = q0.z;
+        float h21 = q1.x;
+        float h31 = q1.y;
+        float h20 = q1.w;
+        float h02 = q2.w;
+        float h12 = q2.z;
+        float h13 = q2.y;
+        float h22 = q3.w;
+        float h32 = q3.z;
+        float h23 = q3.x;
+#else
         ivec2 isize = textureSize(height_map, 0);
         int mode = material.maps.x;
         int cx0 = asp_address(i0.x - 1, isize.x, mode);
@@ -373,6 +395,7 @@ vec3 asp_relief_normal(AspRelief r, vec2 uv, int mode) {
         float h20 = texelFetch(height_map, ivec2(cx2, cy0), 0).r;
         float h13 = texelFetch(height_map, ivec2(cx1, cy3), 0).r;
         float h23 = texelFetch(height_map, ivec2(cx2, cy3), 0).r;
+#endif
         vec2 n00 = asp_relief_texel_normal_xy(size, h21 - h01, h12 - h10);
         vec2 n10 = asp_relief_texel_normal_xy(size, h31 - h11, h22 - h20);
         vec2 n01 = asp_relief_texel_normal_xy(size, h22 - h02, h13 - h11);
