@@ -35,7 +35,8 @@ use asperity::technique::{ParamBinding, ParamKind, ParamSpec, REGISTRY, Techniqu
 /// The defines the renderer adds per pipeline variant
 /// (src/render/: analysis targets, back-face flagging, the wireframe pass,
 /// power-of-two maps' mask addressing, hardware sampling, the draw modes of
-/// the inside-the-shell and wall pipelines, gathered height cells).
+/// the inside-the-shell and wall pipelines, gathered height cells, an albedo
+/// map).
 const RENDERER_DEFINES: &[&str] = &[
     "ASP_ANALYSIS",
     "ASP_FLAG_BACK_FACES",
@@ -44,6 +45,7 @@ const RENDERER_DEFINES: &[&str] = &[
     "ASP_HARDWARE_SAMPLING",
     "ASP_DRAW_MODES",
     "ASP_HEIGHT_GATHER",
+    "ASP_ALBEDO_MAP",
 ];
 
 /// Uniform tunables the registry declares that no shader of the technique

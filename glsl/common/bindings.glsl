@@ -79,6 +79,10 @@ const bool ASP_HARDWARE = true;
 const bool ASP_HARDWARE = false;
 #endif
 
+// ASP_ALBEDO_MAP: the plan's define for a material with an albedo map
+// (asp_albedo, asp_relief_albedo); without it the constant albedo is all
+// they read, for the same reason.
+
 float asp_tunable(int slot) {
     return material.tunables[slot / 4][slot % 4];
 }

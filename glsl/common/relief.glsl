@@ -315,7 +315,11 @@ float asp_relief_height(AspRelief r, vec2 uv) {
     return asp_bilinear_red(height_map, uv, material.maps.x);
 }
 
+// As asp_albedo: the map's path only with ASP_ALBEDO_MAP.
 vec3 asp_relief_albedo(AspRelief r, vec2 uv) {
+#ifndef ASP_ALBEDO_MAP
+    return material.brdf.albedo_ks.rgb;
+#else
     if (material.maps.y == 0) {
         return material.brdf.albedo_ks.rgb;
     }
@@ -323,6 +327,7 @@ vec3 asp_relief_albedo(AspRelief r, vec2 uv) {
         return textureGrad(albedo_map, uv, r.duv_dx, r.duv_dy).rgb;
     }
     return asp_bilinear(albedo_map, uv, material.maps.x).rgb;
+#endif
 }
 
 // The derived normal map's (x, y) at a texel from its central differences

@@ -246,6 +246,10 @@ pub const HARDWARE_SAMPLING_DEFINE: &str = "ASP_HARDWARE_SAMPLING";
 /// so its fragments never run the inside-the-shell and wall paths.
 pub const DRAW_MODES_DEFINE: &str = "ASP_DRAW_MODES";
 
+/// The define of a material with an albedo map (glsl/common/frame.glsl,
+/// `asp_albedo`): without it the map's sampling is not compiled.
+pub const ALBEDO_MAP_DEFINE: &str = "ASP_ALBEDO_MAP";
+
 /// The define of a shell-riding technique's fragment stage whose height
 /// samples may take one `textureGather` per cell (glsl/common/height.glsl,
 /// `asp_red_cell`): see [`height_gather`].
@@ -1038,6 +1042,9 @@ impl Builder<'_> {
         }
         if self.plan.sampling == Sampling::Hardware {
             defines.push((HARDWARE_SAMPLING_DEFINE.to_string(), "1".to_string()));
+        }
+        if albedo_size.is_some() {
+            defines.push((ALBEDO_MAP_DEFINE.to_string(), "1".to_string()));
         }
         if height_gather(
             t.rides_shell,
