@@ -71,6 +71,7 @@ pub mod gallery;
 pub mod gpu;
 pub mod io;
 pub mod lighting;
+pub mod limits;
 #[cfg(feature = "metrics")]
 pub mod metrics;
 #[cfg(feature = "reference")]

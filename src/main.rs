@@ -12,10 +12,9 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Most timed frames of one command (`render --frames`, `accuracy --timed`).
-const MAX_TIMED_FRAMES: i64 = 1000;
+const MAX_TIMED_FRAMES: i64 = asperity::limits::MAX_TIMED_FRAMES as i64;
 
-/// Most curvature samples of a VDM table (`VdmParams::validate`'s bound).
-const MAX_CURVATURE_SAMPLES: u32 = 64;
+use asperity::limits::MAX_CURVATURE_SAMPLES;
 
 #[derive(Parser)]
 #[command(

@@ -16,6 +16,7 @@
 //! error (under `--quick`, a note). Every configuration has a stable key
 //! built from its resolved axes, which `--resume` matches.
 
+use crate::limits::{MAX_IMAGE_SIDE, MAX_TIMED_FRAMES};
 use crate::scene::desc::{LoadedScene, SceneDesc};
 use crate::technique;
 use serde::Deserialize;
@@ -127,7 +128,8 @@ pub struct SizeStudy {
     pub scene: String,
     /// Orbit-camera elevation in degrees (`None`: the scene's own view).
     pub elevation: Option<f64>,
-    /// Frame sizes `[width, height]`, pixels, each side in 1..=16384.
+    /// Frame sizes `[width, height]`, pixels, each side in 1..=16384
+    /// ([`crate::limits::MAX_IMAGE_SIDE`]).
     pub sizes: Vec<[u32; 2]>,
     /// Techniques to run (`None`: the sweep's `techniques`); the sweep's `exclude` still applies.
     #[serde(default)]
@@ -147,7 +149,8 @@ pub struct SweepFile {
     /// The error figure the frontier trades against cost (default `flip_mean`).
     #[serde(default)]
     pub error_metric: ErrorMetric,
-    /// Frame sizes `[width, height]`, pixels; non-empty, each side in 1..=16384.
+    /// Frame sizes `[width, height]`, pixels; non-empty, each side in
+    /// 1..=16384 ([`crate::limits::MAX_IMAGE_SIDE`]).
     pub image_sizes: Vec<[u32; 2]>,
     /// Multipliers of each material's own `height_scale`, each in 0..=100 (default `[1.0]`).
     #[serde(default = "default_scales")]
@@ -338,7 +341,8 @@ pub struct Sweep {
     pub name: String,
     /// Whether `--quick` replacements and the [`QUICK_MAX_CONFIGS`] cap were applied.
     pub quick: bool,
-    /// Timed frames per configuration (1..=1000), after one warm-up frame.
+    /// Timed frames per configuration (1..=1000,
+    /// [`crate::limits::MAX_TIMED_FRAMES`]), after one warm-up frame.
     pub timed_frames: u32,
     /// The error figure the frontier trades against cost.
     pub error_metric: ErrorMetric,
@@ -531,6 +535,20 @@ struct MakeArgs<'a> {
 /// `[crossover]` expanded: the plan its report searches, and its configurations.
 type ExpandedCrossover = (super::crossover::CrossoverPlan, Vec<Config>);
 
+/// A frame size's error: each side in `1..=MAX_IMAGE_SIDE`.
+fn check_frame_size(key: String, size: [u32; 2]) -> Result<(), (String, String)> {
+    if size[0] == 0 || size[1] == 0 || size[0] > MAX_IMAGE_SIDE || size[1] > MAX_IMAGE_SIDE {
+        return Err((
+            key,
+            format!(
+                "{}x{}: each side must be in 1..={MAX_IMAGE_SIDE}",
+                size[0], size[1]
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Expands `[crossover]`: each scene's frame per coverage, the candidates,
 /// and their configurations (made by `make`). `None` when `--quick` skips
 /// it (a note says why).
@@ -670,11 +688,11 @@ fn expand_crossover(
         let mut views = Vec::new();
         for &coverage in &section.coverages {
             let size = size_for(loaded.desc.image.size, extent, coverage);
-            if size[0] > 16384 || size[1] > 16384 {
+            if size[0] > MAX_IMAGE_SIDE || size[1] > MAX_IMAGE_SIDE {
                 return Err((
                     key.clone(),
                     format!(
-                        "coverage {coverage} px needs a {}x{} frame (the object is {extent:.0} px long in the scene's {}x{}); each side must be at most 16384",
+                        "coverage {coverage} px needs a {}x{} frame (the object is {extent:.0} px long in the scene's {}x{}); each side must be at most {MAX_IMAGE_SIDE}",
                         size[0], size[1], loaded.desc.image.size[0], loaded.desc.image.size[1]
                     ),
                 ));
@@ -732,17 +750,12 @@ fn expand(
         return Err(("image_sizes".into(), "empty; e.g. [[512, 512]]".into()));
     }
     for (i, s) in sweep.image_sizes.iter().enumerate() {
-        if s[0] == 0 || s[1] == 0 || s[0] > 16384 || s[1] > 16384 {
-            return Err((
-                format!("image_sizes[{i}]"),
-                format!("{}x{}: each side must be in 1..=16384", s[0], s[1]),
-            ));
-        }
+        check_frame_size(format!("image_sizes[{i}]"), *s)?;
     }
-    if sweep.timed_frames == 0 || sweep.timed_frames > 1000 {
+    if sweep.timed_frames == 0 || sweep.timed_frames > MAX_TIMED_FRAMES {
         return Err((
             "timed_frames".into(),
-            format!("{}: allowed 1..=1000", sweep.timed_frames),
+            format!("{}: allowed 1..={MAX_TIMED_FRAMES}", sweep.timed_frames),
         ));
     }
     for (i, h) in sweep.height_scales.iter().enumerate() {
@@ -1109,12 +1122,7 @@ fn expand(
             )?,
         };
         for (i, size) in study.sizes.iter().enumerate() {
-            if size[0] == 0 || size[1] == 0 || size[0] > 16384 || size[1] > 16384 {
-                return Err((
-                    format!("size_study.sizes[{i}]"),
-                    format!("{}x{}: each side must be in 1..=16384", size[0], size[1]),
-                ));
-            }
+            check_frame_size(format!("size_study.sizes[{i}]"), *size)?;
             for &t in &ts {
                 configs.push(make(
                     s,

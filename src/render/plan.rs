@@ -90,7 +90,7 @@ impl DeviceLimits {
         DeviceLimits {
             device: "none created (assumed: lavapipe's limits)".into(),
             assumed: true,
-            max_image_dimension_2d: 16384,
+            max_image_dimension_2d: crate::limits::MAX_IMAGE_SIDE,
             max_tessellation_level: 64,
             lavapipe: true,
             max_memory_allocation_size: 1 << 31,

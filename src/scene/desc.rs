@@ -20,7 +20,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Largest image side a scene may ask for before the device is consulted.
-pub const MAX_IMAGE_SIDE: u32 = 16384;
+pub const MAX_IMAGE_SIDE: u32 = crate::limits::MAX_IMAGE_SIDE;
 /// Most objects a scene may hold.
 pub const MAX_OBJECTS: usize = 1024;
 /// Most lights (the shaders' fixed array).

@@ -74,7 +74,7 @@ pub fn material_height(
 }
 
 /// The largest albedo map side.
-pub const MAX_ALBEDO_SIDE: u32 = 16384;
+pub const MAX_ALBEDO_SIDE: u32 = crate::limits::MAX_IMAGE_SIDE;
 
 fn albedo_error(scene: &LoadedScene, name: &str, what: String) -> SceneError {
     let key = format!("materials.{name}.albedo_map");

@@ -27,9 +27,9 @@ use thiserror::Error;
 
 use super::sample::TexelSource;
 
-/// Largest accepted side of a loaded map, in texels. A 16384² 16-bit map is
-/// already 512 MiB; anything larger is refused before its pixels are decoded.
-pub const MAX_SIDE: u32 = 16384;
+/// Largest accepted side of a loaded map, in texels
+/// ([`crate::limits::MAX_IMAGE_SIDE`]).
+pub const MAX_SIDE: u32 = crate::limits::MAX_IMAGE_SIDE;
 
 /// What the loaders accept, quoted by every format error.
 const ALLOWED_FORMATS: &str = "8- or 16-bit PNG, grey, grey+alpha, RGB or RGBA";

@@ -390,7 +390,11 @@ impl VdmParams {
         };
         count("theta_samples", self.theta_samples, 64)?;
         count("phi_samples", self.phi_samples, 256)?;
-        count("curvatures", self.curvatures.count, 64)?;
+        count(
+            "curvatures",
+            self.curvatures.count,
+            crate::limits::MAX_CURVATURE_SAMPLES,
+        )?;
         count("k", self.k, MAX_K)?;
         count("k_mvm", self.k_mvm, MAX_K)?;
         let cr = self.curvatures;
