@@ -21,9 +21,9 @@
 //! oracle's (median and largest), how often auto chose the oracle's
 //! setting, and the model's prediction error on these views.
 
+use super::config::Config;
 use super::crossover::CostFigure;
 use super::record::Row;
-use super::sweep::Sweep;
 use crate::render::auto::{DISAGREEMENT_PX, Profile, choose};
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -242,16 +242,16 @@ pub struct Evaluation {
 }
 
 /// Evaluates the check over `rows`, with each view's features computed
-/// from its scene as the sweep's configuration loads it.
+/// from its scene as the sweep's configuration (one of `configs`, the
+/// sweep's) loads it.
 pub fn evaluate(
     plan: &AutoCheckPlan,
-    sweep: &Sweep,
+    configs: &[Config],
     rows: &[Row],
     cost: CostFigure,
 ) -> Result<Evaluation, String> {
     let by_key: BTreeMap<&str, &Row> = rows.iter().map(|r| (r.key.as_str(), r)).collect();
-    let configs: BTreeMap<&str, &super::sweep::Config> =
-        sweep.configs.iter().map(|c| (c.key.as_str(), c)).collect();
+    let configs: BTreeMap<&str, &Config> = configs.iter().map(|c| (c.key.as_str(), c)).collect();
     let p = &plan.profile;
     let mut ev = Evaluation::default();
     let mut figures: Vec<BudgetFigures> = plan
@@ -507,11 +507,13 @@ pub fn plot(path: &std::path::Path, ev: &Evaluation) -> Result<(), String> {
     root.present().map_err(|e| err(&e))
 }
 
-/// Writes `auto.md` and `auto.png` into `dir`; returns the headline lines.
+/// Writes `auto.md` and `auto.png` into `dir` for the sweep named
+/// `sweep_name` with configurations `configs`; returns the headline lines.
 pub fn write(
     dir: &std::path::Path,
     plan: &AutoCheckPlan,
-    sweep: &Sweep,
+    configs: &[Config],
+    sweep_name: &str,
     rows: &[Row],
 ) -> Result<Vec<String>, String> {
     let cost = if plan.profile.cost == "gpu_ms" {
@@ -519,8 +521,8 @@ pub fn write(
     } else {
         CostFigure::CpuMs
     };
-    let ev = evaluate(plan, sweep, rows, cost)?;
-    let md = markdown(plan, &ev, &sweep.name, cost);
+    let ev = evaluate(plan, configs, rows, cost)?;
+    let md = markdown(plan, &ev, sweep_name, cost);
     crate::io::write_atomic(&dir.join("auto.md"), md.as_bytes()).map_err(|e| e.to_string())?;
     let tmp = dir.join(".auto.png.tmp.png");
     plot(&tmp, &ev)?;

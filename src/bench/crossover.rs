@@ -479,7 +479,7 @@ pub fn lines<'a>(plan: &CrossoverPlan, rows: &'a [Row]) -> Vec<Line<'a>> {
 }
 
 fn label(r: &Row) -> String {
-    super::report::label(r)
+    super::record::label(r)
 }
 
 fn px(e: Option<f64>) -> String {
@@ -582,7 +582,7 @@ On lavapipe every figure is a CPU rasteriser's: triangles and fragments are both
         s.push_str(&format!(
             "\n## {}, budget {} px\n\n**{}.**\n\n| coverage | frame | displacement: cheapest meeting | {cost} ({other}) | screen p99 px | per-pixel: cheapest meeting | {cost} ({other}) | screen p99 px | cheaper |\n|---|---|---|---|---|---|---|---|---|\n",
             line.scene,
-            super::sweep::num(line.budget),
+            super::config::num(line.budget),
             summary(&line)
         ));
         for (q, w) in line.points.iter().zip(line.winners()) {
@@ -641,7 +641,7 @@ Measured by the `[crossover]` study (crossover.md): per scene, budget and covera
         s.push_str(&format!(
             "- {} at {} px: {}.\n",
             line.scene,
-            super::sweep::num(line.budget),
+            super::config::num(line.budget),
             summary(line)
         ));
     }
@@ -797,7 +797,7 @@ pub fn plot(path: &std::path::Path, scene: &str, lines: &[&Line]) -> Result<(), 
             chart
                 .draw_series(LineSeries::new(series.clone(), color.stroke_width(width)))
                 .map_err(|e| err(&e))?
-                .label(format!("{}, {} px", f.word(), super::sweep::num(l.budget)))
+                .label(format!("{}, {} px", f.word(), super::config::num(l.budget)))
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x - 8, y), (x + 8, y)], color.stroke_width(width))
                 });
@@ -824,7 +824,7 @@ pub fn plot(path: &std::path::Path, scene: &str, lines: &[&Line]) -> Result<(), 
                         "{} px: {} cheaper above ({} px budget)",
                         c.round(),
                         f.word(),
-                        super::sweep::num(l.budget)
+                        super::config::num(l.budget)
                     ),
                     (c * 1.03, yhi / (1.3 + 0.5 * k as f64)),
                     ("sans-serif", 15),

@@ -2,9 +2,9 @@
 //! `frontier.md`) and each view's frontier rows: what the report draws and
 //! the claims check, shared by both.
 
+use super::config::{elevation_label, num};
 use super::frontier::{Point, frontier};
 use super::record::Row;
-use super::sweep::{elevation_label, num};
 use std::collections::BTreeMap;
 
 /// A scene view: the rows one frontier is drawn over.

@@ -20,6 +20,7 @@
 
 pub mod auto_check;
 pub mod claims;
+pub mod config;
 pub mod crossover;
 pub mod frontier;
 pub mod groups;
@@ -27,6 +28,7 @@ pub mod profile;
 pub mod record;
 pub mod report;
 pub mod sweep;
+pub mod sweep_file;
 
 use crate::accuracy::{AccuracyOptions, measure_against};
 use crate::error::UserFault;
@@ -34,11 +36,13 @@ use crate::gpu::PIPELINE_STATISTICS_NAMES;
 use crate::reference::truth::{GroundTruth, TruthOptions, ground_truth};
 use crate::render::plan::UploadKind;
 use crate::render::renderer::{RenderError, RenderOptions, Renderer};
+use config::{Config, ErrorMetric};
 use record::{FullRecord, RecordError, Results, Row};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use sweep::{Config, ErrorMetric, Sweep, SweepError};
+use sweep::Sweep;
+use sweep_file::SweepError;
 
 /// Why a benchmark run stopped.
 #[derive(Debug, thiserror::Error)]

@@ -14,9 +14,10 @@
 //! [`MARGINS`] whose choices meet both budgets in at least
 //! [`FIT_TARGET`] of the views.
 
+use super::config::Study;
 use super::crossover::CostFigure;
 use super::record::{Row, read_rows};
-use super::sweep::{Study, Sweep};
+use super::sweep::Sweep;
 use crate::render::auto::{
     DISAGREEMENT_PX, Profile, ProfilePoint, ProfileSource, Setting, ViewFeatures, choose_with,
 };

@@ -21,7 +21,7 @@ use std::path::{Path, PathBuf};
 /// One configuration's figures.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Row {
-    /// Stable configuration key, `TRUTH_KEY/TECHNIQUE/PARAMS` (see [`super::sweep::Config::key`]);
+    /// Stable configuration key, `TRUTH_KEY/TECHNIQUE/PARAMS` (see [`super::config::Config::key`]);
     /// unique within a results folder and what `--resume` matches.
     pub key: String,
     /// Study the configuration belongs to: `main`, `size` or `crossover`.
@@ -128,7 +128,7 @@ pub struct Row {
     /// metric with nothing compared).
     pub error: Option<f64>,
     /// Name of the metric in `error`: `flip_mean`, `flip_p99` or `uv_p99_texels`
-    /// ([`super::sweep::ErrorMetric::name`]).
+    /// ([`super::config::ErrorMetric::name`]).
     pub error_metric: String,
     /// Seconds spent getting this row's ground truth (the trace, or the cache read on a hit);
     /// shared by every row of the same truth key.
@@ -143,6 +143,15 @@ impl Row {
     /// nothing drawn, so the frontier and the claims leave it out.
     pub fn nothing_compared(&self) -> bool {
         self.compared_pixels == Some(0)
+    }
+}
+
+/// A row's label: technique, then preset or tunables.
+pub fn label(r: &Row) -> String {
+    match (&r.preset, r.params.as_str()) {
+        (Some(p), _) => format!("{} [{p}]", r.technique),
+        (None, "default") => r.technique.clone(),
+        (None, p) => format!("{} {p}", r.technique),
     }
 }
 

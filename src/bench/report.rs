@@ -12,10 +12,12 @@
 //! the crossover's section of `claims.md` ([`super::crossover`]).
 
 use super::claims;
+use super::config::{Study, elevation_label};
 use super::frontier::{Point, distance};
 use super::groups::{GroupKey, frontier_rows, groups};
 use super::record::Row;
-use super::sweep::{Sweep, elevation_label};
+pub use super::record::label;
+use super::sweep::Sweep;
 use plotters::prelude::*;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -34,15 +36,6 @@ fn point(r: &Row) -> Point {
     }
 }
 
-/// A row's label: technique, then preset or tunables.
-pub fn label(r: &Row) -> String {
-    match (&r.preset, r.params.as_str()) {
-        (Some(p), _) => format!("{} [{p}]", r.technique),
-        (None, "default") => r.technique.clone(),
-        (None, p) => format!("{} {p}", r.technique),
-    }
-}
-
 /// Writes every report; returns notes on what could not be drawn.
 pub fn write_all(dir: &Path, sweep: &Sweep, rows: &[Row]) -> Result<Vec<String>, String> {
     let mut notes = Vec::new();
@@ -51,10 +44,7 @@ pub fn write_all(dir: &Path, sweep: &Sweep, rows: &[Row]) -> Result<Vec<String>,
     // frontier, the plots and the claims read the main and size studies.
     let main_rows: Vec<Row> = rows
         .iter()
-        .filter(|r| {
-            r.study != super::sweep::Study::Crossover.word()
-                && r.study != super::sweep::Study::AutoCheck.word()
-        })
+        .filter(|r| r.study != Study::Crossover.word() && r.study != Study::AutoCheck.word())
         .cloned()
         .collect();
     let rows = main_rows.as_slice();
@@ -96,7 +86,13 @@ pub fn write_all(dir: &Path, sweep: &Sweep, rows: &[Row]) -> Result<Vec<String>,
     crate::io::write_atomic(&dir.join("frontier.md"), md.as_bytes()).map_err(|e| e.to_string())?;
     let mut claims_md = claims::markdown(&claims::evaluate(rows), sweep);
     if let Some(plan) = &sweep.auto_check {
-        notes.extend(super::auto_check::write(dir, plan, sweep, all_rows)?);
+        notes.extend(super::auto_check::write(
+            dir,
+            plan,
+            &sweep.configs,
+            &sweep.name,
+            all_rows,
+        )?);
     }
     if let Some(plan) = &sweep.crossover {
         notes.extend(super::crossover::write(dir, plan, all_rows, &sweep.name)?);
