@@ -220,15 +220,81 @@ struct SceneInfo {
     distance: Option<f64>,
 }
 
-/// What one crossover configuration is made from.
-struct MakeArgs<'a> {
+/// One view a configuration is measured at: a scene at an elevation, a
+/// frame size, a height-scale multiplier and a shadow setting.
+#[derive(Clone, Copy)]
+struct View<'a> {
     scene: &'a SceneInfo,
     elevation: Option<f64>,
     size: [u32; 2],
+    height_scale: f64,
+    shadows: bool,
+}
+
+/// The configuration of `technique` with `params` (or `preset`) at `view`,
+/// part of `study`, thinned by `priority`: its `--set` overrides and its
+/// key, built from the resolved axes.
+fn make(
+    view: View,
     technique: &'static str,
     params: Params,
     preset: Option<String>,
+    study: Study,
+    priority: u8,
+) -> Config {
+    let View {
+        scene: s,
+        elevation,
+        size,
+        height_scale: hs,
+        shadows,
+    } = view;
+    let t = technique;
+    let mut params = params;
+    params.sort_by(|a, b| a.0.cmp(&b.0));
+    let mut overrides = vec![
+        format!("technique=\"{t}\""),
+        format!("image.size=[{},{}]", size[0], size[1]),
+    ];
+    if let Some(e) = elevation {
+        overrides.push(format!("camera.elevation_deg={}", num(e)));
+    }
+    if hs != 1.0 {
+        for (m, scale) in &s.scales {
+            overrides.push(format!("materials.{m}.height_scale={}", scale * hs));
+        }
+    }
+    for (k, v) in &params {
+        overrides.push(format!("{t}.{k}={v}"));
+    }
+    let mut c = Config {
+        key: String::new(),
+        scene: s.name.clone(),
+        scene_path: s.path.clone(),
+        elevation_deg: elevation,
+        size,
+        height_scale_factor: hs,
+        shadows,
+        technique: t,
+        params,
+        preset,
+        study,
+        overrides,
+        priority,
+    };
+    c.key = format!(
+        "{}/{t}/{}",
+        c.truth_key(),
+        match &c.preset {
+            Some(p) => format!("preset={p}"),
+            None => c.params_label(),
+        }
+    );
+    c
 }
+
+/// A crossover candidate: technique, tunables, and the preset they come from.
+type Candidate = (&'static str, Params, Option<String>);
 
 /// `[crossover]` expanded: the plan its report searches, and its configurations.
 type ExpandedCrossover = (super::crossover::CrossoverPlan, Vec<Config>);
@@ -247,25 +313,14 @@ fn check_frame_size(key: String, size: [u32; 2]) -> Result<(), (String, String)>
     Ok(())
 }
 
-/// Expands `[crossover]`: each scene's frame per coverage, the candidates,
-/// and their configurations (made by `make`). `None` when `--quick` skips
-/// it (a note says why).
-#[allow(clippy::too_many_arguments)]
-fn expand_crossover(
+/// The crossover's candidates: its grids' points, then its presets by name
+/// (each a displacement or a per-pixel technique).
+fn crossover_candidates(
     section: &super::crossover::CrossoverSection,
-    base: &Path,
     presets: &[Preset],
-    budget: &crate::budget::Budget,
     notes: &mut Vec<String>,
-    quick: bool,
-    mut make: impl FnMut(MakeArgs) -> Config,
-) -> Result<Option<ExpandedCrossover>, (String, String)> {
-    use super::crossover::{
-        CoverageView, CrossoverPlan, CrossoverPlanScene, check_section, screen_extent, size_for,
-    };
-    check_section(section)?;
-    // Candidates: grid points, then presets by name.
-    let mut candidates: Vec<(&'static str, Params, Option<String>)> = Vec::new();
+) -> Result<Vec<Candidate>, (String, String)> {
+    let mut candidates: Vec<Candidate> = Vec::new();
     for (t, grid) in &section.grid {
         let Some(info) = technique::find(t) else {
             notes.push(format!(
@@ -310,6 +365,131 @@ fn expand_crossover(
             .collect();
         candidates.push((info.name, params, Some(p.name.clone())));
     }
+    Ok(candidates)
+}
+
+/// What every crossover scene is expanded against.
+struct CrossoverInputs<'a> {
+    /// The sweep file's folder, which scene paths are relative to.
+    base: &'a Path,
+    budget: &'a crate::budget::Budget,
+    coverages: &'a [u32],
+    candidates: &'a [Candidate],
+}
+
+/// One `[crossover]` scene (`crossover.scenes[i]`) expanded: its frame per
+/// coverage, each checked against the budget, and every candidate's
+/// configuration there (appended to `configs`). `taken` holds the scenes
+/// before it, whose names it must not repeat.
+fn crossover_scene(
+    inputs: &CrossoverInputs,
+    i: usize,
+    entry: &super::crossover::CrossoverScene,
+    taken: &[super::crossover::CrossoverPlanScene],
+    configs: &mut Vec<Config>,
+) -> Result<super::crossover::CrossoverPlanScene, (String, String)> {
+    use super::crossover::{CoverageView, CrossoverPlanScene, screen_extent, size_for};
+    let key = format!("crossover.scenes[{i}]");
+    let full = inputs.base.join(&entry.path);
+    let overrides: Vec<String> = entry
+        .elevation
+        .map(|e| format!("camera.elevation_deg={}", num(e)))
+        .into_iter()
+        .collect();
+    let loaded = SceneDesc::load(&full, &overrides, &technique::Catalog)
+        .map_err(|e| (format!("{key}.path"), e.to_string()))?;
+    let name = entry.name.clone().unwrap_or_else(|| {
+        full.file_stem()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| format!("crossover{i}"))
+    });
+    if taken.iter().any(|s| s.name == name) {
+        return Err((
+            format!("{key}.name"),
+            format!("duplicate crossover scene name '{name}'"),
+        ));
+    }
+    let Some(extent) = screen_extent(&loaded) else {
+        return Err((
+            format!("{key}.path"),
+            "no object projects in front of the camera: nothing to cover".into(),
+        ));
+    };
+    let info = SceneInfo {
+        name: name.clone(),
+        path: full.clone(),
+        elevations: vec![entry.elevation],
+        scales: Vec::new(),
+        skip_presets: Vec::new(),
+        distance: None,
+    };
+    let mut views = Vec::new();
+    for &coverage in inputs.coverages {
+        let size = size_for(loaded.desc.image.size, extent, coverage);
+        if size[0] > MAX_IMAGE_SIDE || size[1] > MAX_IMAGE_SIDE {
+            return Err((
+                key.clone(),
+                format!(
+                    "coverage {coverage} px needs a {}x{} frame (the object is {extent:.0} px long in the scene's {}x{}); each side must be at most {MAX_IMAGE_SIDE}",
+                    size[0], size[1], loaded.desc.image.size[0], loaded.desc.image.size[1]
+                ),
+            ));
+        }
+        let mut at = loaded.clone();
+        at.desc.image.size = size;
+        crate::budget::Estimate::for_scene(&at, crate::budget::Work::MEASURE)
+            .map_err(|e| e.to_string())
+            .and_then(|e| e.check(inputs.budget, &full).map_err(|e| e.to_string()))
+            .map_err(|m| (format!("{key} at coverage {coverage}"), m))?;
+        views.push(CoverageView {
+            coverage,
+            size,
+            extent_px: screen_extent(&at).unwrap_or(f64::NAN),
+        });
+        let view = View {
+            scene: &info,
+            elevation: entry.elevation,
+            size,
+            height_scale: 1.0,
+            shadows: false,
+        };
+        for (t, params, preset) in inputs.candidates {
+            configs.push(make(
+                view,
+                t,
+                params.clone(),
+                preset.clone(),
+                Study::Crossover,
+                4,
+            ));
+        }
+    }
+    Ok(CrossoverPlanScene {
+        name,
+        elevation: entry.elevation,
+        curved: loaded
+            .desc
+            .objects
+            .iter()
+            .any(|o| !matches!(o.surface, crate::scene::surface::BaseSurface::Plane { .. })),
+        views,
+    })
+}
+
+/// Expands `[crossover]`: the candidates, each scene's frame per coverage,
+/// and their configurations. `None` when `--quick` skips it (a note says
+/// why).
+fn expand_crossover(
+    section: &super::crossover::CrossoverSection,
+    base: &Path,
+    presets: &[Preset],
+    budget: &crate::budget::Budget,
+    notes: &mut Vec<String>,
+    quick: bool,
+) -> Result<Option<ExpandedCrossover>, (String, String)> {
+    use super::crossover::{CrossoverPlan, check_section};
+    check_section(section)?;
+    let candidates = crossover_candidates(section, presets, notes)?;
     let count = (section.scenes.len() * section.coverages.len()) as u64 * candidates.len() as u64;
     let cap = if quick {
         QUICK_MAX_CONFIGS as u64
@@ -347,97 +527,23 @@ fn expand_crossover(
             })
             .collect(),
     };
+    let inputs = CrossoverInputs {
+        base,
+        budget,
+        coverages: &section.coverages,
+        candidates: &candidates,
+    };
     let mut configs = Vec::new();
     for (i, entry) in section.scenes.iter().enumerate() {
-        let key = format!("crossover.scenes[{i}]");
-        let full = base.join(&entry.path);
-        let overrides: Vec<String> = entry
-            .elevation
-            .map(|e| format!("camera.elevation_deg={}", num(e)))
-            .into_iter()
-            .collect();
-        let loaded = SceneDesc::load(&full, &overrides, &technique::Catalog)
-            .map_err(|e| (format!("{key}.path"), e.to_string()))?;
-        let name = entry.name.clone().unwrap_or_else(|| {
-            full.file_stem()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_else(|| format!("crossover{i}"))
-        });
-        if plan.scenes.iter().any(|s| s.name == name) {
-            return Err((
-                format!("{key}.name"),
-                format!("duplicate crossover scene name '{name}'"),
-            ));
-        }
-        let Some(extent) = screen_extent(&loaded) else {
-            return Err((
-                format!("{key}.path"),
-                "no object projects in front of the camera: nothing to cover".into(),
-            ));
-        };
-        let info = SceneInfo {
-            name: name.clone(),
-            path: full.clone(),
-            elevations: vec![entry.elevation],
-            scales: Vec::new(),
-            skip_presets: Vec::new(),
-            distance: None,
-        };
-        let mut views = Vec::new();
-        for &coverage in &section.coverages {
-            let size = size_for(loaded.desc.image.size, extent, coverage);
-            if size[0] > MAX_IMAGE_SIDE || size[1] > MAX_IMAGE_SIDE {
-                return Err((
-                    key.clone(),
-                    format!(
-                        "coverage {coverage} px needs a {}x{} frame (the object is {extent:.0} px long in the scene's {}x{}); each side must be at most {MAX_IMAGE_SIDE}",
-                        size[0], size[1], loaded.desc.image.size[0], loaded.desc.image.size[1]
-                    ),
-                ));
-            }
-            let mut at = loaded.clone();
-            at.desc.image.size = size;
-            crate::budget::Estimate::for_scene(&at, crate::budget::Work::MEASURE)
-                .map_err(|e| e.to_string())
-                .and_then(|e| e.check(budget, &full).map_err(|e| e.to_string()))
-                .map_err(|m| (format!("{key} at coverage {coverage}"), m))?;
-            views.push(CoverageView {
-                coverage,
-                size,
-                extent_px: screen_extent(&at).unwrap_or(f64::NAN),
-            });
-            for (t, params, preset) in &candidates {
-                configs.push(make(MakeArgs {
-                    scene: &info,
-                    elevation: entry.elevation,
-                    size,
-                    technique: t,
-                    params: params.clone(),
-                    preset: preset.clone(),
-                }));
-            }
-        }
-        plan.scenes.push(CrossoverPlanScene {
-            name,
-            elevation: entry.elevation,
-            curved: loaded
-                .desc
-                .objects
-                .iter()
-                .any(|o| !matches!(o.surface, crate::scene::surface::BaseSurface::Plane { .. })),
-            views,
-        });
+        let scene = crossover_scene(&inputs, i, entry, &plan.scenes, &mut configs)?;
+        plan.scenes.push(scene);
     }
     Ok(Some((plan, configs)))
 }
 
-fn expand(
-    sweep: &SweepFile,
-    path: &Path,
-    base: &Path,
-    quick: bool,
-) -> Result<Sweep, (String, String)> {
-    let mut notes = Vec::new();
+/// The top-level axes' checks: scenes, image sizes, timed frames, height
+/// scales and shadows.
+fn check_axes(sweep: &SweepFile) -> Result<(), (String, String)> {
     if sweep.scenes.is_empty() {
         return Err((
             "scenes".into(),
@@ -467,16 +573,18 @@ fn expand(
     if sweep.shadows.is_empty() {
         return Err(("shadows".into(), "empty; e.g. [false]".into()));
     }
-    let techniques = selected(
-        &sweep.techniques,
-        &sweep.exclude,
-        "techniques",
-        quick,
-        &mut notes,
-    )?;
+    Ok(())
+}
 
-    // Grids: registered techniques are checked; others wait with a note.
-    let mut grids: BTreeMap<&'static str, Vec<Vec<(String, toml::Value)>>> = BTreeMap::new();
+/// The grids' points per selected technique. Registered techniques are
+/// checked; others wait with a note.
+fn checked_grids(
+    sweep: &SweepFile,
+    techniques: &[&'static str],
+    quick: bool,
+    notes: &mut Vec<String>,
+) -> Result<BTreeMap<&'static str, Vec<Params>>, (String, String)> {
+    let mut grids: BTreeMap<&'static str, Vec<Params>> = BTreeMap::new();
     for (t, grid) in &sweep.grid {
         match technique::find(t) {
             None => notes.push(format!(
@@ -496,6 +604,17 @@ fn expand(
             },
         }
     }
+    Ok(grids)
+}
+
+/// The presets that run: unique, well-named, their technique registered
+/// and their tunables valid (under `--quick` an invalid one is skipped with
+/// a note).
+fn checked_presets(
+    sweep: &SweepFile,
+    quick: bool,
+    notes: &mut Vec<String>,
+) -> Result<Vec<Preset>, (String, String)> {
     let mut presets = Vec::new();
     let mut names = HashSet::new();
     for (i, p) in sweep.presets.iter().enumerate() {
@@ -529,7 +648,15 @@ fn expand(
             None => presets.push(p.clone()),
         }
     }
-    let mut shadowing: BTreeMap<&'static str, Vec<(String, toml::Value)>> = BTreeMap::new();
+    Ok(presets)
+}
+
+/// The tunables that switch each registered technique's self-shadowing on.
+fn checked_shadowing(
+    sweep: &SweepFile,
+    notes: &mut Vec<String>,
+) -> Result<BTreeMap<&'static str, Params>, (String, String)> {
+    let mut shadowing: BTreeMap<&'static str, Params> = BTreeMap::new();
     for (t, params) in &sweep.shadowing {
         let Some(info) = technique::find(t) else {
             notes.push(format!(
@@ -551,150 +678,122 @@ fn expand(
                 .into(),
         );
     }
+    Ok(shadowing)
+}
 
-    // Scenes: each is loaded once to validate it and read its materials.
-    let budget =
-        crate::budget::Budget::from_env().map_err(|e| ("(budget)".into(), e.to_string()))?;
-    let mut scenes = Vec::new();
-    for (i, s) in sweep.scenes.iter().enumerate() {
-        let key = format!("scenes[{i}]");
-        let full = base.join(&s.path);
-        let loaded = SceneDesc::load(&full, &[], &technique::Catalog)
-            .map_err(|e| (format!("{key}.path"), e.to_string()))?;
-        let name = s.name.clone().unwrap_or_else(|| {
-            full.file_stem()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_else(|| format!("scene{i}"))
-        });
-        if scenes.iter().any(|x: &SceneInfo| x.name == name) {
+/// `scenes[i]` loaded once to validate it (its elevations, its frame at
+/// every size it runs at against the budget, its skipped presets) and read
+/// its materials and camera. `taken` holds the scenes before it, whose
+/// names it must not repeat.
+fn scene_info(
+    sweep: &SweepFile,
+    i: usize,
+    base: &Path,
+    budget: &crate::budget::Budget,
+    taken: &[SceneInfo],
+) -> Result<SceneInfo, (String, String)> {
+    let s = &sweep.scenes[i];
+    let key = format!("scenes[{i}]");
+    let full = base.join(&s.path);
+    let loaded = SceneDesc::load(&full, &[], &technique::Catalog)
+        .map_err(|e| (format!("{key}.path"), e.to_string()))?;
+    let name = s.name.clone().unwrap_or_else(|| {
+        full.file_stem()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| format!("scene{i}"))
+    });
+    if taken.iter().any(|x: &SceneInfo| x.name == name) {
+        return Err((
+            format!("{key}.name"),
+            format!("duplicate scene name '{name}'"),
+        ));
+    }
+    for (j, e) in s.elevations.iter().enumerate() {
+        if !e.is_finite() || !(-90.0..=90.0).contains(e) {
             return Err((
-                format!("{key}.name"),
-                format!("duplicate scene name '{name}'"),
+                format!("{key}.elevations[{j}]"),
+                format!("{e}: allowed -90..=90"),
             ));
         }
-        for (j, e) in s.elevations.iter().enumerate() {
-            if !e.is_finite() || !(-90.0..=90.0).contains(e) {
-                return Err((
-                    format!("{key}.elevations[{j}]"),
-                    format!("{e}: allowed -90..=90"),
-                ));
-            }
-        }
-        let elevations = if s.elevations.is_empty() {
-            vec![None]
-        } else {
-            s.elevations.iter().map(|e| Some(*e)).collect()
-        };
-        let sizes = sweep.image_sizes.iter().chain(
-            sweep
-                .size_study
-                .iter()
-                .filter(|st| st.scene == name)
-                .flat_map(|st| st.sizes.iter()),
-        );
-        for size in sizes {
-            let mut at = loaded.clone();
-            at.desc.image.size = *size;
-            crate::budget::Estimate::for_scene(&at, crate::budget::Work::MEASURE)
-                .map_err(|e| e.to_string())
-                .and_then(|e| e.check(&budget, &full).map_err(|e| e.to_string()))
-                .map_err(|m| (format!("{key} at {}x{}", size[0], size[1]), m))?;
-        }
-        let scales = loaded
-            .desc
-            .materials
-            .iter()
-            .map(|(n, m)| (n.clone(), m.height_scale))
-            .collect();
-        for (j, p) in s.skip_presets.iter().enumerate() {
-            if !sweep.presets.iter().any(|q| &q.name == p) {
-                return Err((
-                    format!("{key}.skip_presets[{j}]"),
-                    format!(
-                        "'{p}' is not a [[presets]] name; names: {}",
-                        sweep
-                            .presets
-                            .iter()
-                            .map(|q| q.name.as_str())
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    ),
-                ));
-            }
-        }
-        let distance = match &loaded.desc.camera {
-            crate::scene::desc::CameraDesc::Orbit { distance, .. } => Some(*distance),
-            _ => None,
-        };
-        scenes.push(SceneInfo {
-            name,
-            path: full,
-            elevations,
-            scales,
-            skip_presets: s.skip_presets.clone(),
-            distance,
-        });
     }
-
-    let make = |s: &SceneInfo,
-                elevation: Option<f64>,
-                size: [u32; 2],
-                hs: f64,
-                shadows: bool,
-                t: &'static str,
-                params: Vec<(String, toml::Value)>,
-                preset: Option<String>,
-                study: Study,
-                priority: u8| {
-        let mut params = params;
-        params.sort_by(|a, b| a.0.cmp(&b.0));
-        let mut overrides = vec![
-            format!("technique=\"{t}\""),
-            format!("image.size=[{},{}]", size[0], size[1]),
-        ];
-        if let Some(e) = elevation {
-            overrides.push(format!("camera.elevation_deg={}", num(e)));
-        }
-        if hs != 1.0 {
-            for (m, scale) in &s.scales {
-                overrides.push(format!("materials.{m}.height_scale={}", scale * hs));
-            }
-        }
-        for (k, v) in &params {
-            overrides.push(format!("{t}.{k}={v}"));
-        }
-        let mut c = Config {
-            key: String::new(),
-            scene: s.name.clone(),
-            scene_path: s.path.clone(),
-            elevation_deg: elevation,
-            size,
-            height_scale_factor: hs,
-            shadows,
-            technique: t,
-            params,
-            preset,
-            study,
-            overrides,
-            priority,
-        };
-        c.key = format!(
-            "{}/{t}/{}",
-            c.truth_key(),
-            match &c.preset {
-                Some(p) => format!("preset={p}"),
-                None => c.params_label(),
-            }
-        );
-        c
+    let elevations = if s.elevations.is_empty() {
+        vec![None]
+    } else {
+        s.elevations.iter().map(|e| Some(*e)).collect()
     };
-
-    // Counted before any is built.
-    let per_view: u64 = techniques
+    let sizes = sweep.image_sizes.iter().chain(
+        sweep
+            .size_study
+            .iter()
+            .filter(|st| st.scene == name)
+            .flat_map(|st| st.sizes.iter()),
+    );
+    for size in sizes {
+        let mut at = loaded.clone();
+        at.desc.image.size = *size;
+        crate::budget::Estimate::for_scene(&at, crate::budget::Work::MEASURE)
+            .map_err(|e| e.to_string())
+            .and_then(|e| e.check(budget, &full).map_err(|e| e.to_string()))
+            .map_err(|m| (format!("{key} at {}x{}", size[0], size[1]), m))?;
+    }
+    let scales = loaded
+        .desc
+        .materials
         .iter()
-        .map(|t| 1 + grids.get(t).map_or(0, |g| g.len() as u64))
+        .map(|(n, m)| (n.clone(), m.height_scale))
+        .collect();
+    for (j, p) in s.skip_presets.iter().enumerate() {
+        if !sweep.presets.iter().any(|q| &q.name == p) {
+            return Err((
+                format!("{key}.skip_presets[{j}]"),
+                format!(
+                    "'{p}' is not a [[presets]] name; names: {}",
+                    sweep
+                        .presets
+                        .iter()
+                        .map(|q| q.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            ));
+        }
+    }
+    let distance = match &loaded.desc.camera {
+        crate::scene::desc::CameraDesc::Orbit { distance, .. } => Some(*distance),
+        _ => None,
+    };
+    Ok(SceneInfo {
+        name,
+        path: full,
+        elevations,
+        scales,
+        skip_presets: s.skip_presets.clone(),
+        distance,
+    })
+}
+
+/// What the main sweep runs at every view: the selected techniques, their
+/// grids, the presets and the shadowing tunables.
+struct MainAxes<'a> {
+    techniques: &'a [&'static str],
+    grids: &'a BTreeMap<&'static str, Vec<Params>>,
+    presets: &'a [Preset],
+    shadowing: &'a BTreeMap<&'static str, Params>,
+}
+
+/// The main sweep's size, counted before any configuration is built:
+/// refused over [`MAX_SWEEP_CONFIGS`].
+fn check_count(
+    sweep: &SweepFile,
+    scenes: &[SceneInfo],
+    axes: &MainAxes,
+) -> Result<(), (String, String)> {
+    let per_view: u64 = axes
+        .techniques
+        .iter()
+        .map(|t| 1 + axes.grids.get(t).map_or(0, |g| g.len() as u64))
         .sum::<u64>()
-        + presets.len() as u64;
+        + axes.presets.len() as u64;
     let views: u64 = scenes
         .iter()
         .map(|s| s.elevations.len() as u64)
@@ -709,258 +808,235 @@ fn expand(
             ),
         ));
     }
+    Ok(())
+}
+
+/// The main sweep's configurations at one view, appended to `configs`:
+/// each technique's defaults and grid points, then the presets (with
+/// shadows on, only techniques with a shadowing entry).
+fn view_configs(view: View, axes: &MainAxes, configs: &mut Vec<Config>) {
+    let shadows = view.shadows;
+    for &t in axes.techniques {
+        let extra: Params = if shadows {
+            match axes.shadowing.get(t) {
+                Some(p) => p.clone(),
+                None => continue,
+            }
+        } else {
+            vec![]
+        };
+        // The defaults always run: every claim compares
+        // techniques as users get them; a grid adds to them.
+        configs.push(make(view, t, extra.clone(), None, Study::Main, 0));
+        for p in axes.grids.get(t).into_iter().flatten() {
+            let mut all = p.clone();
+            all.extend(extra.iter().cloned());
+            configs.push(make(view, t, all, None, Study::Main, 2));
+        }
+    }
+    for p in axes.presets {
+        let Some(info) = technique::find(&p.technique) else {
+            continue;
+        };
+        if view.scene.skip_presets.contains(&p.name) {
+            continue;
+        }
+        if !axes.techniques.contains(&info.name) {
+            continue;
+        }
+        let mut all: Params = p
+            .params
+            .iter()
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect();
+        if shadows {
+            match axes.shadowing.get(info.name) {
+                Some(extra) => all.extend(extra.iter().cloned()),
+                None => continue,
+            }
+        }
+        configs.push(make(
+            view,
+            info.name,
+            all,
+            Some(p.name.clone()),
+            Study::Main,
+            1,
+        ));
+    }
+}
+
+/// The main sweep: every scene, elevation, image size, height scale and
+/// shadow setting crossed, [`view_configs`] at each.
+fn main_configs(sweep: &SweepFile, scenes: &[SceneInfo], axes: &MainAxes) -> Vec<Config> {
     let mut configs: Vec<Config> = Vec::new();
-    for s in &scenes {
+    for s in scenes {
         for &elevation in &s.elevations {
             for &size in &sweep.image_sizes {
-                for &hs in &sweep.height_scales {
+                for &height_scale in &sweep.height_scales {
                     for &shadows in &sweep.shadows {
-                        for &t in &techniques {
-                            let extra: Vec<(String, toml::Value)> = if shadows {
-                                match shadowing.get(t) {
-                                    Some(p) => p.clone(),
-                                    None => continue,
-                                }
-                            } else {
-                                vec![]
-                            };
-                            // The defaults always run: every claim compares
-                            // techniques as users get them; a grid adds to them.
-                            configs.push(make(
-                                s,
-                                elevation,
-                                size,
-                                hs,
-                                shadows,
-                                t,
-                                extra.clone(),
-                                None,
-                                Study::Main,
-                                0,
-                            ));
-                            for p in grids.get(t).into_iter().flatten() {
-                                let mut all = p.clone();
-                                all.extend(extra.iter().cloned());
-                                configs.push(make(
-                                    s,
-                                    elevation,
-                                    size,
-                                    hs,
-                                    shadows,
-                                    t,
-                                    all,
-                                    None,
-                                    Study::Main,
-                                    2,
-                                ));
-                            }
-                        }
-                        for p in &presets {
-                            let Some(info) = technique::find(&p.technique) else {
-                                continue;
-                            };
-                            if s.skip_presets.contains(&p.name) {
-                                continue;
-                            }
-                            if !techniques.contains(&info.name) {
-                                continue;
-                            }
-                            let mut all: Vec<(String, toml::Value)> = p
-                                .params
-                                .iter()
-                                .map(|(k, v)| (k.clone(), v.clone()))
-                                .collect();
-                            if shadows {
-                                match shadowing.get(info.name) {
-                                    Some(extra) => all.extend(extra.iter().cloned()),
-                                    None => continue,
-                                }
-                            }
-                            configs.push(make(
-                                s,
-                                elevation,
-                                size,
-                                hs,
-                                shadows,
-                                info.name,
-                                all,
-                                Some(p.name.clone()),
-                                Study::Main,
-                                1,
-                            ));
-                        }
+                        let view = View {
+                            scene: s,
+                            elevation,
+                            size,
+                            height_scale,
+                            shadows,
+                        };
+                        view_configs(view, axes, &mut configs);
                     }
                 }
             }
         }
     }
-    if let Some(study) = &sweep.size_study {
-        let Some(s) = scenes.iter().find(|s| s.name == study.scene) else {
+    configs
+}
+
+/// The size study's configurations: its techniques (default: the sweep's)
+/// at their defaults, at its one view, at each of its sizes.
+fn size_study_configs(
+    study: &SizeStudy,
+    sweep: &SweepFile,
+    scenes: &[SceneInfo],
+    techniques: &[&'static str],
+    quick: bool,
+    notes: &mut Vec<String>,
+) -> Result<Vec<Config>, (String, String)> {
+    let Some(s) = scenes.iter().find(|s| s.name == study.scene) else {
+        return Err((
+            "size_study.scene".into(),
+            format!(
+                "'{}' is not a [[scenes]] name; names: {}",
+                study.scene,
+                scenes
+                    .iter()
+                    .map(|s| s.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        ));
+    };
+    let ts = match &study.techniques {
+        None => techniques.to_vec(),
+        some => selected(some, &sweep.exclude, "size_study.techniques", quick, notes)?,
+    };
+    let mut configs = Vec::new();
+    for (i, size) in study.sizes.iter().enumerate() {
+        check_frame_size(format!("size_study.sizes[{i}]"), *size)?;
+        let view = View {
+            scene: s,
+            elevation: study.elevation,
+            size: *size,
+            height_scale: 1.0,
+            shadows: false,
+        };
+        for &t in &ts {
+            configs.push(make(view, t, vec![], None, Study::Size, 3));
+        }
+    }
+    Ok(configs)
+}
+
+/// Expands `[auto_check]`: its seeded held-out views, drawn over the
+/// sweep's scenes at frame `size`, and at each every setting of the
+/// profile (its configurations appended to `configs`).
+fn expand_auto_check(
+    section: &super::auto_check::AutoCheckSection,
+    base: &Path,
+    scenes: &[SceneInfo],
+    size: [u32; 2],
+    configs: &mut Vec<Config>,
+) -> Result<super::auto_check::AutoCheckPlan, (String, String)> {
+    super::auto_check::check_section(section)?;
+    let path = base.join(&section.profile);
+    let profile = crate::render::auto::Profile::load(&path)
+        .map_err(|e| ("auto_check.profile".to_string(), e.to_string()))?;
+    let mut rng = super::auto_check::SplitMix(section.seed);
+    let round = |x: f64| (x * 100.0).round() / 100.0;
+    let mut views = Vec::new();
+    for v in 0..section.views {
+        let k = (rng.next_f64() * scenes.len() as f64) as usize;
+        let s = &scenes[k.min(scenes.len() - 1)];
+        let elevation = round(rng.uniform(section.elevation_deg));
+        let azimuth = round(rng.uniform(section.azimuth_deg));
+        let d = rng.log_uniform(section.distance);
+        let hs = round(rng.log_uniform(section.height_scale));
+        let Some(base_distance) = s.distance else {
             return Err((
-                "size_study.scene".into(),
+                "auto_check".into(),
                 format!(
-                    "'{}' is not a [[scenes]] name; names: {}",
-                    study.scene,
-                    scenes
-                        .iter()
-                        .map(|s| s.name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", ")
+                    "scene '{}' has a look-at camera; the check moves an orbit camera",
+                    s.name
                 ),
             ));
         };
-        let ts = match &study.techniques {
-            None => techniques.clone(),
-            some => selected(
-                some,
-                &sweep.exclude,
-                "size_study.techniques",
-                quick,
-                &mut notes,
-            )?,
+        let distance = round(base_distance * d);
+        let scene = SceneInfo {
+            name: format!("{}~v{v:03}", s.name),
+            path: s.path.clone(),
+            elevations: vec![Some(elevation)],
+            scales: s.scales.clone(),
+            skip_presets: vec![],
+            distance: Some(distance),
         };
-        for (i, size) in study.sizes.iter().enumerate() {
-            check_frame_size(format!("size_study.sizes[{i}]"), *size)?;
-            for &t in &ts {
-                configs.push(make(
-                    s,
-                    study.elevation,
-                    *size,
-                    1.0,
-                    false,
-                    t,
-                    vec![],
-                    None,
-                    Study::Size,
-                    3,
+        let view = View {
+            scene: &scene,
+            elevation: Some(elevation),
+            size,
+            height_scale: hs,
+            shadows: false,
+        };
+        let mut keys = Vec::new();
+        for st in &profile.settings {
+            let Some(info) = technique::find(&st.technique) else {
+                return Err((
+                    "auto_check.profile".into(),
+                    format!(
+                        "{}: setting {} names an unregistered technique",
+                        path.display(),
+                        st.label()
+                    ),
                 ));
-            }
+            };
+            let mut c = make(
+                view,
+                info.name,
+                st.toml_params().into_iter().collect(),
+                st.preset.clone(),
+                Study::AutoCheck,
+                5,
+            );
+            c.overrides
+                .push(format!("camera.azimuth_deg={}", num(azimuth)));
+            c.overrides
+                .push(format!("camera.distance={}", num(distance)));
+            keys.push(c.key.clone());
+            configs.push(c);
         }
+        views.push(super::auto_check::CheckView {
+            name: scene.name.clone(),
+            scene: s.name.clone(),
+            elevation_deg: elevation,
+            azimuth_deg: azimuth,
+            distance,
+            height_scale: hs,
+            keys,
+        });
     }
-    let crossover = match &sweep.crossover {
-        None => None,
-        Some(section) => {
-            let expanded = expand_crossover(
-                section,
-                base,
-                &presets,
-                &budget,
-                &mut notes,
-                quick,
-                |args| {
-                    make(
-                        args.scene,
-                        args.elevation,
-                        args.size,
-                        1.0,
-                        false,
-                        args.technique,
-                        args.params,
-                        args.preset,
-                        Study::Crossover,
-                        4,
-                    )
-                },
-            )?;
-            match expanded {
-                Some((plan, mut more)) => {
-                    configs.append(&mut more);
-                    Some(plan)
-                }
-                None => None,
-            }
-        }
-    };
-    let auto_check = match &sweep.auto_check {
-        None => None,
-        Some(section) => {
-            super::auto_check::check_section(section)?;
-            let path = base.join(&section.profile);
-            let profile = crate::render::auto::Profile::load(&path)
-                .map_err(|e| ("auto_check.profile".to_string(), e.to_string()))?;
-            let size = sweep.image_sizes[0];
-            let mut rng = super::auto_check::SplitMix(section.seed);
-            let round = |x: f64| (x * 100.0).round() / 100.0;
-            let mut views = Vec::new();
-            for v in 0..section.views {
-                let k = (rng.next_f64() * scenes.len() as f64) as usize;
-                let s = &scenes[k.min(scenes.len() - 1)];
-                let elevation = round(rng.uniform(section.elevation_deg));
-                let azimuth = round(rng.uniform(section.azimuth_deg));
-                let d = rng.log_uniform(section.distance);
-                let hs = round(rng.log_uniform(section.height_scale));
-                let Some(base_distance) = s.distance else {
-                    return Err((
-                        "auto_check".into(),
-                        format!(
-                            "scene '{}' has a look-at camera; the check moves an orbit camera",
-                            s.name
-                        ),
-                    ));
-                };
-                let distance = round(base_distance * d);
-                let view = SceneInfo {
-                    name: format!("{}~v{v:03}", s.name),
-                    path: s.path.clone(),
-                    elevations: vec![Some(elevation)],
-                    scales: s.scales.clone(),
-                    skip_presets: vec![],
-                    distance: Some(distance),
-                };
-                let mut keys = Vec::new();
-                for st in &profile.settings {
-                    let Some(info) = technique::find(&st.technique) else {
-                        return Err((
-                            "auto_check.profile".into(),
-                            format!(
-                                "{}: setting {} names an unregistered technique",
-                                path.display(),
-                                st.label()
-                            ),
-                        ));
-                    };
-                    let mut c = make(
-                        &view,
-                        Some(elevation),
-                        size,
-                        hs,
-                        false,
-                        info.name,
-                        st.toml_params().into_iter().collect(),
-                        st.preset.clone(),
-                        Study::AutoCheck,
-                        5,
-                    );
-                    c.overrides
-                        .push(format!("camera.azimuth_deg={}", num(azimuth)));
-                    c.overrides
-                        .push(format!("camera.distance={}", num(distance)));
-                    keys.push(c.key.clone());
-                    configs.push(c);
-                }
-                views.push(super::auto_check::CheckView {
-                    name: view.name.clone(),
-                    scene: s.name.clone(),
-                    elevation_deg: elevation,
-                    azimuth_deg: azimuth,
-                    distance,
-                    height_scale: hs,
-                    keys,
-                });
-            }
-            Some(super::auto_check::AutoCheckPlan {
-                profile: std::sync::Arc::new(profile),
-                profile_path: path,
-                budgets_px: section.budgets_px.clone(),
-                seed: section.seed,
-                views,
-            })
-        }
-    };
-    // The size study repeats main configurations where sizes overlap.
+    Ok(super::auto_check::AutoCheckPlan {
+        profile: std::sync::Arc::new(profile),
+        profile_path: path,
+        budgets_px: section.budgets_px.clone(),
+        seed: section.seed,
+        views,
+    })
+}
+
+/// `configs` without repeated keys (the size study repeats main
+/// configurations where sizes overlap), grouped by truth key in first-seen
+/// order, so each ground truth is computed (or read) once.
+fn grouped_by_truth(mut configs: Vec<Config>) -> Vec<Config> {
     let mut seen = HashSet::new();
     configs.retain(|c| seen.insert(c.key.clone()));
-    // Grouped by truth, so each ground truth is computed (or read) once.
     let mut order: Vec<String> = Vec::new();
     for c in &configs {
         let k = c.truth_key();
@@ -969,12 +1045,13 @@ fn expand(
         }
     }
     configs.sort_by_key(|c| order.iter().position(|k| *k == c.truth_key()));
+    configs
+}
 
-    let cap = match (quick, sweep.max_configs) {
-        (_, Some(m)) => Some(m.min(if quick { QUICK_MAX_CONFIGS } else { usize::MAX })),
-        (true, None) => Some(QUICK_MAX_CONFIGS),
-        (false, None) => None,
-    };
+/// `configs` thinned to `cap` (if any) by priority, with a note; the
+/// crossover's and the auto check's configurations are never thinned and
+/// go last.
+fn thinned(configs: Vec<Config>, cap: Option<usize>, notes: &mut Vec<String>) -> Vec<Config> {
     // The crossover's candidates are the points its search runs over:
     // never thinned (its own count is checked in expand_crossover).
     let (mut crossing, mut rest): (Vec<Config>, Vec<Config>) = configs
@@ -1001,6 +1078,87 @@ fn expand(
         ));
     }
     configs.append(&mut crossing);
+    configs
+}
+
+/// Expands a parsed sweep file: its checks, its main grid, then each study
+/// it has (size study, crossover, auto check), deduplicated, grouped by
+/// truth and thinned to its cap (`--quick`'s or `max_configs`).
+fn expand(
+    sweep: &SweepFile,
+    path: &Path,
+    base: &Path,
+    quick: bool,
+) -> Result<Sweep, (String, String)> {
+    let mut notes = Vec::new();
+    check_axes(sweep)?;
+    let techniques = selected(
+        &sweep.techniques,
+        &sweep.exclude,
+        "techniques",
+        quick,
+        &mut notes,
+    )?;
+    let grids = checked_grids(sweep, &techniques, quick, &mut notes)?;
+    let presets = checked_presets(sweep, quick, &mut notes)?;
+    let shadowing = checked_shadowing(sweep, &mut notes)?;
+
+    // Scenes: each is loaded once to validate it and read its materials.
+    let budget =
+        crate::budget::Budget::from_env().map_err(|e| ("(budget)".into(), e.to_string()))?;
+    let mut scenes = Vec::new();
+    for i in 0..sweep.scenes.len() {
+        let scene = scene_info(sweep, i, base, &budget, &scenes)?;
+        scenes.push(scene);
+    }
+
+    let axes = MainAxes {
+        techniques: &techniques,
+        grids: &grids,
+        presets: &presets,
+        shadowing: &shadowing,
+    };
+    check_count(sweep, &scenes, &axes)?;
+    let mut configs = main_configs(sweep, &scenes, &axes);
+    if let Some(study) = &sweep.size_study {
+        configs.extend(size_study_configs(
+            study,
+            sweep,
+            &scenes,
+            &techniques,
+            quick,
+            &mut notes,
+        )?);
+    }
+    let crossover = match &sweep.crossover {
+        None => None,
+        Some(section) => {
+            match expand_crossover(section, base, &presets, &budget, &mut notes, quick)? {
+                Some((plan, mut more)) => {
+                    configs.append(&mut more);
+                    Some(plan)
+                }
+                None => None,
+            }
+        }
+    };
+    let auto_check = match &sweep.auto_check {
+        None => None,
+        Some(section) => Some(expand_auto_check(
+            section,
+            base,
+            &scenes,
+            sweep.image_sizes[0],
+            &mut configs,
+        )?),
+    };
+    let configs = grouped_by_truth(configs);
+    let cap = match (quick, sweep.max_configs) {
+        (_, Some(m)) => Some(m.min(if quick { QUICK_MAX_CONFIGS } else { usize::MAX })),
+        (true, None) => Some(QUICK_MAX_CONFIGS),
+        (false, None) => None,
+    };
+    let configs = thinned(configs, cap, &mut notes);
     Ok(Sweep {
         file: path.to_path_buf(),
         name: sweep.name.clone().unwrap_or_else(|| {
