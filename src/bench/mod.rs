@@ -399,6 +399,159 @@ fn write_meta(
     crate::io::write_atomic(&path, text.as_bytes()).map_err(|e| BenchError::Output(e.to_string()))
 }
 
+/// Sends `line` to the progress sink as a note, if there is one.
+fn say(progress: Option<&dyn crate::io::Progress>, line: String) {
+    if let Some(p) = progress {
+        p.note(&line);
+    }
+}
+
+/// The ground truth `c` is measured against: its scene loaded as `c`
+/// resolves it and traced (or read from `cache`).
+fn truth_for(c: &Config, cache: Option<&Path>) -> Result<GroundTruth, BenchError> {
+    let scene = c.load().map_err(|e| BenchError::Scene {
+        key: c.key.clone(),
+        message: e.to_string(),
+    })?;
+    ground_truth(
+        &scene,
+        &TruthOptions {
+            shadows: c.shadows,
+            exact_normals: false,
+            progress: None,
+            cache_dir: cache.map(Path::to_path_buf),
+        },
+    )
+    // A bad input the scene points at, or a non-finite value the
+    // truth produced (internal).
+    .map_err(|e| match e {
+        crate::reference::ReferenceError::Internal(m) => BenchError::Render {
+            key: c.key.clone(),
+            error: RenderError::Internal(format!("ground truth: {m}")),
+        },
+        e => BenchError::Scene {
+            key: c.key.clone(),
+            message: e.to_string(),
+        },
+    })
+}
+
+/// The run's opening line: the counts, the ground truths the measured
+/// configurations need and the time they are expected to take.
+fn opening_line(
+    sweep: &Sweep,
+    todo: &[&Config],
+    run: &[&Config],
+    skipped_present: usize,
+) -> String {
+    let frames = sweep.timed_frames;
+    let mut truths: Vec<String> = Vec::new();
+    let mut estimate = 0.0;
+    for c in run {
+        let k = c.truth_key();
+        if !truths.contains(&k) {
+            truths.push(k);
+            estimate += estimate_truth_seconds(c);
+        }
+        estimate += estimate_seconds(c, frames);
+    }
+    format!(
+        "bench: {} configurations in {} ({} already present, {} to measure{}), {} ground truths; ETA {}",
+        sweep.configs.len(),
+        sweep.name,
+        skipped_present,
+        run.len(),
+        if run.len() < todo.len() {
+            format!(", {} left for --resume", todo.len() - run.len())
+        } else {
+            String::new()
+        },
+        truths.len(),
+        eta(estimate)
+    )
+}
+
+/// The progress line after the `i`-th (from 0) of `run` was measured as
+/// `m`, with `left` the seconds the rest are expected to take.
+fn measured_line(sweep: &Sweep, run: &[&Config], i: usize, left: f64, m: &Measured) -> String {
+    format!(
+        "{}/{} ETA {} | {}: {:.3} ms (wall {:.3}), {} {}",
+        i + 1,
+        run.len(),
+        eta(left),
+        run[i].key,
+        m.row.gpu_ms,
+        m.row.wall_ms,
+        sweep.error_metric.name(),
+        if m.row.nothing_compared() {
+            "n/a (nothing compared)".to_string()
+        } else {
+            m.row.error.map_or("n/a".into(), |e| format!("{e:.4}"))
+        }
+    )
+}
+
+/// Measures every configuration of `run` in order, appending each row to
+/// `results` at once; one ground truth is held at a time (the configurations
+/// are grouped by truth key).
+fn measure_all(
+    renderer: &Renderer,
+    sweep: &Sweep,
+    run: &[&Config],
+    options: &BenchOptions,
+    results: &mut Results,
+) -> Result<(), BenchError> {
+    let frames = sweep.timed_frames;
+    let progress = options.progress.as_deref();
+    let mut truth: Option<(String, GroundTruth)> = None;
+    let mut done_seconds = 0.0;
+    let mut done_estimate = 0.0;
+    for (i, c) in run.iter().enumerate() {
+        let t0 = Instant::now();
+        let tk = c.truth_key();
+        if truth.as_ref().is_none_or(|(k, _)| *k != tk) {
+            // The previous truth is no longer needed: free it first.
+            truth.take();
+            let gt = truth_for(c, options.truth_cache.as_deref())?;
+            say(
+                progress,
+                format!(
+                    "bench: truth {tk}: {} in {:.1} s",
+                    if gt.cache_hit { "cache hit" } else { "traced" },
+                    gt.seconds
+                ),
+            );
+            truth = Some((tk, gt));
+        }
+        let Some((_, gt)) = truth.as_ref() else {
+            continue;
+        };
+        let m = measure_config(renderer, c, gt, frames, sweep.error_metric)?;
+        results.append(&FullRecord {
+            row: &m.row,
+            overrides: &c.overrides,
+            gpu_ms_frames: &m.gpu_frames,
+            wall_ms_frames: &m.wall_frames,
+            uploads: &m.uploads,
+            accuracy: &m.accuracy,
+        })?;
+        done_seconds += t0.elapsed().as_secs_f64();
+        done_estimate += estimate_seconds(c, frames);
+        // The estimate, rescaled by how the measured ones compared.
+        let left: f64 = run
+            .iter()
+            .skip(i + 1)
+            .map(|c| estimate_seconds(c, frames))
+            .sum::<f64>()
+            * (done_seconds / done_estimate.max(1e-9));
+        if let Some(p) = progress {
+            p.advance(i as u64 + 1);
+        }
+        say(progress, measured_line(sweep, run, i, left, &m));
+    }
+    Ok(())
+}
+
 /// Runs `sweep` into `options.out`, then writes the reports.
 pub fn run(
     renderer: &Renderer,
@@ -418,125 +571,18 @@ pub fn run(
         .collect();
     let skipped_present = sweep.configs.len() - todo.len();
     let run_count = options.limit.map_or(todo.len(), |l| l.min(todo.len()));
-    let frames = sweep.timed_frames;
-    let mut truths: Vec<String> = Vec::new();
-    let mut estimate = 0.0;
-    for c in todo.iter().take(run_count) {
-        let k = c.truth_key();
-        if !truths.contains(&k) {
-            truths.push(k);
-            estimate += estimate_truth_seconds(c);
-        }
-        estimate += estimate_seconds(c, frames);
-    }
     let progress = options.progress.as_deref();
-    let say = |s: String| {
-        if let Some(p) = progress {
-            p.note(&s);
-        }
-    };
-    say(format!(
-        "bench: {} configurations in {} ({} already present, {} to measure{}), {} ground truths; ETA {}",
-        sweep.configs.len(),
-        sweep.name,
-        skipped_present,
-        run_count,
-        if run_count < todo.len() {
-            format!(", {} left for --resume", todo.len() - run_count)
-        } else {
-            String::new()
-        },
-        truths.len(),
-        eta(estimate)
-    ));
+    say(
+        progress,
+        opening_line(sweep, &todo, &todo[..run_count], skipped_present),
+    );
     for n in &sweep.notes {
-        say(format!("bench: note: {n}"));
+        say(progress, format!("bench: note: {n}"));
     }
     if let Some(p) = progress {
         p.stage("bench", run_count as u64, "configurations");
     }
-    let mut truth: Option<(String, GroundTruth)> = None;
-    let mut done_seconds = 0.0;
-    let mut done_estimate = 0.0;
-    for (i, c) in todo.iter().take(run_count).enumerate() {
-        let t0 = Instant::now();
-        let tk = c.truth_key();
-        if truth.as_ref().is_none_or(|(k, _)| *k != tk) {
-            // The previous truth is no longer needed: free it first.
-            truth.take();
-            let scene = c.load().map_err(|e| BenchError::Scene {
-                key: c.key.clone(),
-                message: e.to_string(),
-            })?;
-            let gt = ground_truth(
-                &scene,
-                &TruthOptions {
-                    shadows: c.shadows,
-                    exact_normals: false,
-                    progress: None,
-                    cache_dir: options.truth_cache.clone(),
-                },
-            )
-            // A bad input the scene points at, or a non-finite value the
-            // truth produced (internal).
-            .map_err(|e| match e {
-                crate::reference::ReferenceError::Internal(m) => BenchError::Render {
-                    key: c.key.clone(),
-                    error: RenderError::Internal(format!("ground truth: {m}")),
-                },
-                e => BenchError::Scene {
-                    key: c.key.clone(),
-                    message: e.to_string(),
-                },
-            })?;
-            say(format!(
-                "bench: truth {tk}: {} in {:.1} s",
-                if gt.cache_hit { "cache hit" } else { "traced" },
-                gt.seconds
-            ));
-            truth = Some((tk, gt));
-        }
-        let Some((_, gt)) = truth.as_ref() else {
-            continue;
-        };
-        let m = measure_config(renderer, c, gt, frames, sweep.error_metric)?;
-        results.append(&FullRecord {
-            row: &m.row,
-            overrides: &c.overrides,
-            gpu_ms_frames: &m.gpu_frames,
-            wall_ms_frames: &m.wall_frames,
-            uploads: &m.uploads,
-            accuracy: &m.accuracy,
-        })?;
-        done_seconds += t0.elapsed().as_secs_f64();
-        done_estimate += estimate_seconds(c, frames);
-        // The estimate, rescaled by how the measured ones compared.
-        let left: f64 = todo
-            .iter()
-            .take(run_count)
-            .skip(i + 1)
-            .map(|c| estimate_seconds(c, frames))
-            .sum::<f64>()
-            * (done_seconds / done_estimate.max(1e-9));
-        if let Some(p) = progress {
-            p.advance(i as u64 + 1);
-        }
-        say(format!(
-            "{}/{} ETA {} | {}: {:.3} ms (wall {:.3}), {} {}",
-            i + 1,
-            run_count,
-            eta(left),
-            c.key,
-            m.row.gpu_ms,
-            m.row.wall_ms,
-            sweep.error_metric.name(),
-            if m.row.nothing_compared() {
-                "n/a (nothing compared)".to_string()
-            } else {
-                m.row.error.map_or("n/a".into(), |e| format!("{e:.4}"))
-            }
-        ));
-    }
+    measure_all(renderer, sweep, &todo[..run_count], options, &mut results)?;
     let measured = run_count;
     let mut notes = sweep.notes.clone();
     if !options.no_report {
@@ -554,13 +600,16 @@ pub fn run(
         seconds: start.elapsed().as_secs_f64(),
         notes,
     };
-    say(format!(
-        "bench: measured {} configurations in {:.1} s ({} present before, {} left); results in {}",
-        summary.measured,
-        summary.seconds,
-        summary.skipped_present,
-        summary.remaining,
-        options.out.display()
-    ));
+    say(
+        progress,
+        format!(
+            "bench: measured {} configurations in {:.1} s ({} present before, {} left); results in {}",
+            summary.measured,
+            summary.seconds,
+            summary.skipped_present,
+            summary.remaining,
+            options.out.display()
+        ),
+    );
     Ok(summary)
 }
