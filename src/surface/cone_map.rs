@@ -75,8 +75,9 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Instant;
 
+use super::height_map::{BitDepth, HeightMap};
 use super::maxmip;
-use super::{AddressMode, BitDepth, HeightMap};
+use super::sample::AddressMode;
 use crate::io::ContentHash;
 
 /// The widest cone stored, texels per unit of height.

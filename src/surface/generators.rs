@@ -818,8 +818,8 @@ fn spikes(g: &Spikes) -> HeightMap {
 /// cobblestone field, `n` texels a side).
 #[cfg(test)]
 pub(crate) mod fixtures {
-    use super::{Bricks, Cobblestones, GeneratorDesc, MapSize};
-    use crate::surface::HeightMap;
+    use crate::surface::generators::{Bricks, Cobblestones, GeneratorDesc, MapSize};
+    use crate::surface::height_map::HeightMap;
 
     pub(crate) fn bricks(n: u32) -> HeightMap {
         GeneratorDesc::Bricks(Bricks {

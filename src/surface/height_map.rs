@@ -25,8 +25,6 @@ use image::codecs::png::PngEncoder;
 use image::{ColorType, ExtendedColorType, ImageDecoder, ImageEncoder, ImageFormat, ImageReader};
 use thiserror::Error;
 
-use super::sample::TexelSource;
-
 /// Largest accepted side of a loaded map, in texels
 /// ([`crate::limits::MAX_IMAGE_SIDE`]).
 pub const MAX_SIDE: u32 = crate::limits::MAX_IMAGE_SIDE;
@@ -547,20 +545,6 @@ impl HeightMap {
             path: path.to_path_buf(),
             source,
         })
-    }
-}
-
-impl TexelSource for HeightMap {
-    fn width(&self) -> u32 {
-        self.width
-    }
-
-    fn height(&self) -> u32 {
-        self.height
-    }
-
-    fn fetch(&self, i: u32, j: u32) -> f64 {
-        self.value(i, j)
     }
 }
 

@@ -27,7 +27,8 @@
 //! in its own format (R8 or R16), so a node's max reads exactly as the
 //! texels it bounds.
 
-use super::{AddressMode, BitDepth, HeightMap};
+use super::height_map::{BitDepth, HeightMap};
+use super::sample::AddressMode;
 
 /// A built pyramid: the atlas texels, row-major, `width() x height()`.
 #[derive(Clone, Debug, PartialEq)]

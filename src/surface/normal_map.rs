@@ -29,8 +29,7 @@ use std::path::Path;
 
 use glam::{DVec2, DVec3};
 
-use super::HeightMap;
-use super::height_map::{DecodedPng, MapError, read_png};
+use super::height_map::{DecodedPng, HeightMap, MapError, read_png};
 use super::sample::{AddressMode, TexelSource};
 
 /// What a derived normal map needs to know about the relief it describes.
@@ -144,7 +143,7 @@ impl NormalMap {
             width,
             height,
             channels: 4,
-            bits: crate::surface::BitDepth::Eight,
+            bits: crate::surface::height_map::BitDepth::Eight,
             samples: crate::surface::height_map::reverse_rows(&samples, width as usize * 4),
         };
         Self::from_decoded(png, normal_strength, path)
@@ -250,7 +249,7 @@ fn check_strength(strength: f64) -> Result<(), MapError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::surface::BitDepth;
+    use crate::surface::height_map::BitDepth;
     use crate::surface::sample::sample_bilinear;
     use image::codecs::png::PngEncoder;
     use image::{ExtendedColorType, ImageEncoder};

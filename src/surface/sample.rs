@@ -24,6 +24,8 @@
 use glam::{DVec2, Vec2};
 use serde::{Deserialize, Serialize};
 
+use super::height_map::HeightMap;
+
 /// How integer texel indices outside `0..n` are brought back in.
 ///
 /// The numeric ids match `ASP_ADDRESS_*` in `glsl/common/height.glsl`.
@@ -78,6 +80,20 @@ pub trait TexelSource {
     /// The decoded texel value at column `i < width`, row `j < height`, as the
     /// shader's `texelFetch` returns it (UNORM `v / max`, SNORM `v / max`...).
     fn fetch(&self, i: u32, j: u32) -> f64;
+}
+
+impl TexelSource for HeightMap {
+    fn width(&self) -> u32 {
+        HeightMap::width(self)
+    }
+
+    fn height(&self) -> u32 {
+        HeightMap::height(self)
+    }
+
+    fn fetch(&self, i: u32, j: u32) -> f64 {
+        self.value(i, j)
+    }
 }
 
 /// The four texels and fractions of the cell containing `uv`, in f64.
@@ -250,7 +266,7 @@ pub(crate) fn smallest_root(a: f64, b: f64, c: f64, lo: f64, hi: f64) -> Option<
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::surface::{BitDepth, HeightMap};
+    use crate::surface::height_map::BitDepth;
 
     /// A 5x3 map of distinct, irregular 16-bit values.
     fn odd_map() -> HeightMap {

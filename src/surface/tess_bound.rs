@@ -517,8 +517,8 @@ impl Window<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::surface::height_map::{BitDepth, HeightMap};
     use crate::surface::sample::sample_bilinear;
-    use crate::surface::{BitDepth, HeightMap};
     use glam::DVec2;
 
     fn grid(nu: u32, nv: u32) -> PatchGrid {

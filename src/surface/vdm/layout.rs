@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::CurvatureRange;
-use crate::surface::AddressMode;
+use crate::surface::sample::AddressMode;
 
 /// The texel format of every texture here: `VK_FORMAT_R16G16B16A16_SFLOAT`.
 pub const TEXEL_FORMAT: &str = "R16G16B16A16_SFLOAT";

@@ -89,7 +89,8 @@ pub use layout::{GpuLayout, TextureArray};
 pub use trace::Tracer;
 
 use crate::io::{ContentHash, Progress, ProgressSink, StepCounter};
-use crate::surface::{AddressMode, BitDepth, HeightMap};
+use crate::surface::height_map::{BitDepth, HeightMap};
+use crate::surface::sample::AddressMode;
 
 /// Bump when the table's definition or the file format changes: old cache
 /// entries stop matching.

@@ -5,9 +5,8 @@ use std::f64::consts::FRAC_PI_2;
 use glam::{DVec2, DVec3};
 
 use super::*;
-use crate::surface::generators::{Constant, Ramp};
+use crate::surface::generators::{Constant, GeneratorDesc, MapSize, Ramp};
 use crate::surface::sample::sample_bilinear;
-use crate::surface::{GeneratorDesc, MapSize};
 
 const N: u32 = 32;
 

@@ -2,8 +2,8 @@
 //! against the bilinear relief, in texel units (see the conventions in
 //! [`super`]).
 
-use crate::surface::sample::smallest_root;
-use crate::surface::{AddressMode, HeightMap};
+use crate::surface::height_map::HeightMap;
+use crate::surface::sample::{AddressMode, smallest_root};
 
 /// Padding of the per-cell root window, in texels (roots on a cell boundary
 /// are found by one of the two neighbours).
