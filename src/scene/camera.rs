@@ -72,8 +72,8 @@ impl Camera {
         // non-zero) `up` or eye-to-target offset orients the camera as its
         // unit vector would. The scene's validation refuses a zero offset
         // and a zero `up`; the fallbacks only keep the library total.
-        let forward = crate::scene::unit(target - eye).unwrap_or(DVec3::NEG_Z);
-        let up_unit = crate::scene::unit(up).unwrap_or(DVec3::Y);
+        let forward = crate::scene::numbers::unit(target - eye).unwrap_or(DVec3::NEG_Z);
+        let up_unit = crate::scene::numbers::unit(up).unwrap_or(DVec3::Y);
         // `up` itself where its cross product with `forward` cannot over- or
         // underflow (every ordinary scene, bit for bit as before), its unit
         // vector where it could.
@@ -88,7 +88,7 @@ impl Camera {
         } else {
             safe_up(forward, DVec3::NEG_Z)
         };
-        let right = crate::scene::unit(forward.cross(up)).unwrap_or(DVec3::X);
+        let right = crate::scene::numbers::unit(forward.cross(up)).unwrap_or(DVec3::X);
         let true_up = right.cross(forward);
         let view_rotation = DMat3::from_cols(right, true_up, -forward).transpose();
         Camera {

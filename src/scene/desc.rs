@@ -13,6 +13,8 @@
 //! - any other dotted key is a path from the top (`camera.elevation_deg=15`,
 //!   `objects.0.density=[4,4]`, `materials.bricks.z0=0.5`).
 
+use crate::scene::numbers::unit;
+pub use crate::scene::numbers::{LENGTH_RANGE, MAX_MAGNITUDE, MIN_LENGTH, show};
 use crate::scene::surface::BaseSurface;
 use crate::surface::{AddressMode, GeneratorDesc};
 use serde::{Deserialize, Serialize};
@@ -27,31 +29,6 @@ pub const MAX_OBJECTS: usize = 1024;
 pub const MAX_LIGHTS: usize = 4;
 /// Largest scene text, checked before the file is read.
 pub const MAX_SCENE_BYTES: u64 = 4 << 20;
-/// Largest magnitude of a world coordinate (camera eye and target, point
-/// light positions, translations), a world length (surface sizes and radii,
-/// camera distance, height scale, times the object's scale) and a light's
-/// colour, intensity or the background: the GPU gets them as f32, and the
-/// squared distance between two such points (3 (2e18)^2 = 1.2e37) stays
-/// below f32's 3.4e38.
-pub const MAX_MAGNITUDE: f64 = 1e18;
-/// Smallest non-zero world length (a surface size or radius, scale,
-/// height scale, also times the object's scale): its square (1e-36) stays a
-/// normal f32 (above 1.2e-38), so an object this small is still an object
-/// on the GPU, not a zero-area one.
-pub const MIN_LENGTH: f64 = 1e-18;
-/// `v` for a message: plain where that is short, in exponent form
-/// (`1e-300`) where the plain form would run to hundreds of digits.
-pub fn show(v: f64) -> String {
-    if v == 0.0 || !v.is_finite() || (1e-4..1e9).contains(&v.abs()) {
-        format!("{v}")
-    } else {
-        format!("{v:e}")
-    }
-}
-
-/// The representable range, as messages quote it.
-pub const LENGTH_RANGE: &str = "1e-18..=1e18 (f32 on the GPU)";
-
 /// A bad scene, flag or file: one line, exit code 2 at the CLI.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{}{}: {key}: {message}", file.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
@@ -987,7 +964,7 @@ impl SceneDesc {
             if !v.iter().all(|x| x.is_finite()) {
                 return Err((key.to_string(), "must be finite (no nan or inf)".into()));
             }
-            if crate::scene::unit(glam::DVec3::from(*v)).is_none() {
+            if unit(glam::DVec3::from(*v)).is_none() {
                 return Err((key.to_string(), "must be a non-zero vector".into()));
             }
             Ok(())
@@ -1041,7 +1018,7 @@ impl SceneDesc {
                 bounded("camera.target", target)?;
                 direction("camera.up", up)?;
                 let d = glam::DVec3::from(*target) - glam::DVec3::from(*eye);
-                if crate::scene::unit(d).is_none() {
+                if unit(d).is_none() {
                     return Err(("camera.target".into(), "must differ from camera.eye".into()));
                 }
                 check_fov(*fov_deg)?;

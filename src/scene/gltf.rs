@@ -573,9 +573,9 @@ impl MeshBase {
     }
 
     /// Vertex `i` in the renderer's layout.
-    pub fn vertex(&self, i: usize) -> crate::scene::mesh::Vertex {
+    pub fn vertex(&self, i: usize) -> crate::scene::point::Vertex {
         let f = |v: DVec3| v.as_vec3().to_array();
-        crate::scene::mesh::Vertex {
+        crate::scene::point::Vertex {
             position: f(self.positions[i]),
             normal: f(self.normals[i]),
             pu: f(self.pu[i]),
@@ -1061,12 +1061,12 @@ impl MeshBase {
     /// The base surface at barycentric `w` of triangle `k`: position, unit
     /// normal, `P_u`, `P_v` and shape interpolated, the handedness of its
     /// first corner.
-    pub fn point(&self, k: usize, w: [f64; 3]) -> crate::scene::surface::SurfacePoint {
+    pub fn point(&self, k: usize, w: [f64; 3]) -> crate::scene::point::SurfacePoint {
         let t = self.triangles[k].map(|i| i as usize);
         let mix = |f: &dyn Fn(usize) -> DVec3| w[0] * f(t[0]) + w[1] * f(t[1]) + w[2] * f(t[2]);
         let n = mix(&|i| self.normals[i]);
         let shape = mix(&|i| DVec3::from(self.shape[i]));
-        crate::scene::surface::SurfacePoint {
+        crate::scene::point::SurfacePoint {
             p: mix(&|i| self.positions[i]),
             n: n.try_normalize().unwrap_or(self.normals[t[0]]),
             pu: mix(&|i| self.pu[i]),
@@ -1078,33 +1078,20 @@ impl MeshBase {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
-    use crate::scene::surface::BaseSurface;
 
-    fn sphere() -> MeshBase {
+    /// The exported unit sphere (`assets/gltf/sphere.gltf`).
+    pub(crate) fn sphere() -> MeshBase {
         let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/gltf/sphere.gltf");
         MeshBase::import(&file, "sphere").unwrap()
     }
 
     /// Vertices off the poles: |latitude| below 60 degrees.
-    fn mid_latitudes(b: &MeshBase) -> Vec<usize> {
+    pub(crate) fn mid_latitudes(b: &MeshBase) -> Vec<usize> {
         (0..b.positions.len())
             .filter(|&i| b.positions[i].y.abs() < 60f64.to_radians().sin())
             .collect()
-    }
-
-    #[test]
-    fn the_exported_sphere_lies_on_the_analytic_sphere_at_its_uv() {
-        let b = sphere();
-        assert_eq!(b.tangents, TangentSource::Mikktspace);
-        let analytic = BaseSurface::Sphere { radius: 1.0 };
-        let mut worst = 0.0_f64;
-        for i in 0..b.positions.len() {
-            worst = worst.max((analytic.eval(b.uvs[i]).p - b.positions[i]).length());
-        }
-        // f32 positions and uvs.
-        assert!(worst < 1e-6, "{worst:e}");
     }
 
     #[test]
@@ -1122,35 +1109,6 @@ mod tests {
         // The range covers 0, as the analytic bases' does.
         let (lo, hi) = b.curvature_range();
         assert!(lo == 0.0 && (hi - 1.0).abs() < 0.01, "{lo} {hi}");
-    }
-
-    /// MikkTSpace's T against the analytic `normalize(P_u)` at the vertex's
-    /// uv, away from the poles (|latitude| < 60 degrees). Each triangle's
-    /// own P_u runs along its chord of the latitude ring, pi / 64 = 2.81
-    /// degrees off the tangent at its corners; the two sides' chords cancel
-    /// (measured: 1.4e-5 degrees). Without pooling the seam's two vertex
-    /// columns, each saw one side only: 2.34 degrees and |P_u| 5.2 % off.
-    #[test]
-    fn mikktspace_tangents_follow_the_analytic_pu_within_a_hundredth_of_a_degree() {
-        let b = sphere();
-        let analytic = BaseSurface::Sphere { radius: 1.0 };
-        let mut worst = 0.0_f64;
-        for i in mid_latitudes(&b) {
-            let t = b.pu[i].normalize();
-            let a = analytic.eval(b.uvs[i]).tangent();
-            worst = worst.max(t.dot(a).clamp(-1.0, 1.0).acos().to_degrees());
-            assert_eq!(b.w[i], 1.0);
-        }
-        assert!(worst < 0.01, "largest angle {worst} degrees");
-        // |P_u| is the mean of the corner triangles' uv Jacobians, whose
-        // chords sit on the latitude rings above and below: 2 pi cos(lat)
-        // within 1 % (measured 0.40 %).
-        let mut off = 0.0_f64;
-        for i in mid_latitudes(&b) {
-            let want = analytic.eval(b.uvs[i]).pu.length();
-            off = off.max((b.pu[i].length() / want - 1.0).abs());
-        }
-        assert!(off < 0.01, "|P_u| off by {off}");
     }
 
     #[test]

@@ -38,7 +38,9 @@ use glam::{DVec2, DVec3};
 use thiserror::Error;
 
 use super::gltf::MeshBase;
-use super::surface::{BaseSurface, SurfaceError, SurfacePoint};
+use super::point::SurfacePoint;
+pub use super::point::{Vertex, VertexAttribute};
+use super::surface::{BaseSurface, SurfaceError};
 use crate::surface::tess_bound::PatchGrid;
 
 /// Most quads along either side of the grid.
@@ -49,61 +51,6 @@ pub const MAX_TRIANGLES: u64 = 1 << 24;
 pub const ADAPTIVE_MAX_LEVEL: u32 = 64;
 /// The v offset from a sphere pole at which the pole vertices' frame is taken.
 pub const POLE_FRAME_DV: f64 = 1e-4;
-
-/// One mesh vertex: everything the techniques read per vertex, all f32.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Vertex {
-    /// Object-space position.
-    pub position: [f32; 3],
-    /// Unit outward normal.
-    pub normal: [f32; 3],
-    /// Unnormalised `dP/du` (world units per uv unit).
-    pub pu: [f32; 3],
-    /// Unnormalised `dP/dv` (world units per uv unit).
-    pub pv: [f32; 3],
-    /// Handedness: `B = w * cross(n, normalize(pu))`.
-    pub w: f32,
-    /// Unwrapped uv (1.0 on the far side of a seam).
-    pub uv: [f32; 2],
-    /// Second fundamental form `(k_TT, k_TB, k_BB)`, positive for convex.
-    pub shape: [f32; 3],
-}
-
-/// One vertex input attribute: `components` consecutive f32 at `offset`,
-/// bound to shader `location` (so `gpu/` can build the Vulkan description).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct VertexAttribute {
-    /// Shader input location (0..=6 for [`Vertex::ATTRIBUTES`]).
-    pub location: u32,
-    /// Byte offset within a [`Vertex`].
-    pub offset: u32,
-    /// Number of f32 components, 1..=4.
-    pub components: u32,
-}
-
-const fn attribute(location: u32, offset: usize, components: u32) -> VertexAttribute {
-    VertexAttribute {
-        location,
-        offset: offset as u32,
-        components,
-    }
-}
-
-impl Vertex {
-    /// Bytes between consecutive vertices.
-    pub const STRIDE: u32 = size_of::<Vertex>() as u32;
-    /// Shader locations 0..=6 in field order.
-    pub const ATTRIBUTES: [VertexAttribute; 7] = [
-        attribute(0, std::mem::offset_of!(Vertex, position), 3),
-        attribute(1, std::mem::offset_of!(Vertex, normal), 3),
-        attribute(2, std::mem::offset_of!(Vertex, pu), 3),
-        attribute(3, std::mem::offset_of!(Vertex, pv), 3),
-        attribute(4, std::mem::offset_of!(Vertex, w), 1),
-        attribute(5, std::mem::offset_of!(Vertex, uv), 2),
-        attribute(6, std::mem::offset_of!(Vertex, shape), 3),
-    ];
-}
 
 /// Why a surface could not be tessellated at the asked density.
 #[derive(Debug, Error, Clone, PartialEq)]

@@ -7,28 +7,15 @@ pub mod desc;
 pub mod gltf;
 pub mod maps;
 pub mod mesh;
+pub mod numbers;
+pub mod point;
 pub mod surface;
 pub mod vdm;
 pub mod vdm_params;
 
 use glam::{DMat3, DMat4, DQuat, DVec3};
 
-/// `v / |v|` in f64 for any finite non-zero `v`, `None` for zero or a
-/// non-finite component. Where `|v|^2` over- or underflows (a component
-/// beyond about 1e154 or below about 1e-154) `v` is first divided by its
-/// largest absolute component; elsewhere this is exactly glam's
-/// `normalize`, so the directions of ordinary scenes keep every bit.
-pub fn unit(v: DVec3) -> Option<DVec3> {
-    let l2 = v.length_squared();
-    if l2.is_finite() && l2 >= f64::MIN_POSITIVE {
-        return Some(v.normalize());
-    }
-    let m = v.abs().max_element();
-    if !(m.is_finite() && m > 0.0) {
-        return None;
-    }
-    Some((v / m).normalize())
-}
+pub use numbers::unit;
 
 /// Object-to-world rotation of a transform (Euler x, then y, then z).
 pub fn rotation(t: &desc::TransformDesc) -> DMat3 {

@@ -34,6 +34,8 @@ use glam::{DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+pub use crate::scene::point::SurfacePoint;
+
 /// One analytic base surface, as written in a scene file.
 ///
 /// Fields are documented with their valid range; [`BaseSurface::validate`]
@@ -106,48 +108,11 @@ fn unit_tile() -> [f64; 2] {
     [1.0, 1.0]
 }
 
-/// The base surface and its first and second derivatives at one uv.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SurfacePoint {
-    /// Position in object space.
-    pub p: DVec3,
-    /// Unit outward normal.
-    pub n: DVec3,
-    /// Unnormalised `dP/du`, world units per uv unit.
-    pub pu: DVec3,
-    /// Unnormalised `dP/dv`, world units per uv unit.
-    pub pv: DVec3,
-    /// Handedness: `B = w * cross(n, T)`.
-    pub w: f64,
-    /// Second fundamental form `(k_TT, k_TB, k_BB)` in the `(T, B)` basis,
-    /// positive for convex (see the module docs).
-    pub shape: [f64; 3],
-}
-
-impl SurfacePoint {
-    /// `T = normalize(pu)`; undefined where `pu` vanishes (the sphere's poles).
-    pub fn tangent(&self) -> DVec3 {
-        self.pu.normalize()
-    }
-
-    /// `B = w * cross(n, T)`, the unit direction of +v orthogonal to `T`.
-    pub fn bitangent(&self) -> DVec3 {
-        self.w * self.n.cross(self.tangent())
-    }
-
-    /// The normal curvature along the unit tangent `a T + b B`
-    /// (positive where the surface bends away from its outward normal).
-    pub fn normal_curvature(&self, a: f64, b: f64) -> f64 {
-        let [k_tt, k_tb, k_bb] = self.shape;
-        a * a * k_tt + 2.0 * a * b * k_tb + b * b * k_bb
-    }
-}
-
 /// A surface parameter outside its allowed range.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum SurfaceError {
     /// `key` (as spelled in the scene file) holds `value`, outside `allowed`.
-    #[error("{key} = {} is out of range: must be {allowed}", crate::scene::desc::show(*value))]
+    #[error("{key} = {} is out of range: must be {allowed}", crate::scene::numbers::show(*value))]
     OutOfRange {
         /// The key as spelled in the scene file, e.g. `"radius"`.
         key: &'static str,
@@ -178,9 +143,9 @@ const PER_UV_RANGE: (f64, f64) = (1e-32, 1e32);
 const POSITIVE: &str = "finite and in 1e-18..=1e18 (f32 on the GPU)";
 
 /// A length or tile the GPU gets as f32: finite and in
-/// [`MIN_LENGTH`](crate::scene::desc::MIN_LENGTH)..=[`MAX_MAGNITUDE`](crate::scene::desc::MAX_MAGNITUDE).
+/// [`MIN_LENGTH`](crate::scene::numbers::MIN_LENGTH)..=[`MAX_MAGNITUDE`](crate::scene::numbers::MAX_MAGNITUDE).
 fn positive(key: &'static str, value: f64) -> Result<(), SurfaceError> {
-    use crate::scene::desc::{MAX_MAGNITUDE, MIN_LENGTH};
+    use crate::scene::numbers::{MAX_MAGNITUDE, MIN_LENGTH};
     if value.is_finite() && (MIN_LENGTH..=MAX_MAGNITUDE).contains(&value) {
         Ok(())
     } else {
@@ -247,7 +212,7 @@ impl BaseSurface {
                 None => Ok(()),
                 Some(b) => {
                     let r = b.bounding_radius();
-                    if r.is_finite() && r <= crate::scene::desc::MAX_MAGNITUDE {
+                    if r.is_finite() && r <= crate::scene::numbers::MAX_MAGNITUDE {
                         Ok(())
                     } else {
                         Err(SurfaceError::OutOfRange {
@@ -505,6 +470,7 @@ impl BaseSurface {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scene::gltf::tests::{mid_latitudes, sphere};
 
     fn all_surfaces() -> Vec<BaseSurface> {
         vec![
@@ -941,5 +907,48 @@ mod tests {
                 assert!(s.eval(uv).p.length() <= s.bounding_radius() + 1e-12);
             }
         }
+    }
+
+    // The exported glTF sphere against the analytic sphere it samples.
+    #[test]
+    fn the_exported_sphere_lies_on_the_analytic_sphere_at_its_uv() {
+        let b = sphere();
+        assert_eq!(b.tangents, crate::scene::gltf::TangentSource::Mikktspace);
+        let analytic = BaseSurface::Sphere { radius: 1.0 };
+        let mut worst = 0.0_f64;
+        for i in 0..b.positions.len() {
+            worst = worst.max((analytic.eval(b.uvs[i]).p - b.positions[i]).length());
+        }
+        // f32 positions and uvs.
+        assert!(worst < 1e-6, "{worst:e}");
+    }
+
+    /// MikkTSpace's T against the analytic `normalize(P_u)` at the vertex's
+    /// uv, away from the poles (|latitude| < 60 degrees). Each triangle's
+    /// own P_u runs along its chord of the latitude ring, pi / 64 = 2.81
+    /// degrees off the tangent at its corners; the two sides' chords cancel
+    /// (measured: 1.4e-5 degrees). Without pooling the seam's two vertex
+    /// columns, each saw one side only: 2.34 degrees and |P_u| 5.2 % off.
+    #[test]
+    fn mikktspace_tangents_follow_the_analytic_pu_within_a_hundredth_of_a_degree() {
+        let b = sphere();
+        let analytic = BaseSurface::Sphere { radius: 1.0 };
+        let mut worst = 0.0_f64;
+        for i in mid_latitudes(&b) {
+            let t = b.pu[i].normalize();
+            let a = analytic.eval(b.uvs[i]).tangent();
+            worst = worst.max(t.dot(a).clamp(-1.0, 1.0).acos().to_degrees());
+            assert_eq!(b.w[i], 1.0);
+        }
+        assert!(worst < 0.01, "largest angle {worst} degrees");
+        // |P_u| is the mean of the corner triangles' uv Jacobians, whose
+        // chords sit on the latitude rings above and below: 2 pi cos(lat)
+        // within 1 % (measured 0.40 %).
+        let mut off = 0.0_f64;
+        for i in mid_latitudes(&b) {
+            let want = analytic.eval(b.uvs[i]).pu.length();
+            off = off.max((b.pu[i].length() / want - 1.0).abs());
+        }
+        assert!(off < 0.01, "|P_u| off by {off}");
     }
 }
