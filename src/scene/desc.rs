@@ -936,336 +936,417 @@ impl SceneDesc {
     }
 
     /// Range and consistency checks; `Err((key path, what is allowed))`.
-    pub fn validate(&self, catalog: &dyn TechniqueCatalog) -> Result<(), (String, String)> {
-        let finite = |key: &str, v: &[f64]| -> Result<(), (String, String)> {
-            if v.iter().all(|x| x.is_finite()) {
-                Ok(())
-            } else {
-                Err((key.to_string(), "must be finite (no nan or inf)".into()))
-            }
-        };
-        // A point, colour or anything else the GPU gets as f32 and squares.
-        let bounded = |key: &str, v: &[f64]| -> Result<(), (String, String)> {
-            finite(key, v)?;
-            match v.iter().find(|x| x.abs() > MAX_MAGNITUDE) {
-                Some(x) => Err((
-                    key.to_string(),
-                    format!(
-                        "{}: each component must be in -1e18..=1e18 (f32 on the GPU)",
-                        show(*x)
-                    ),
-                )),
-                None => Ok(()),
-            }
-        };
-        // A direction: any finite non-zero vector (normalised in f64 with
-        // overflow-safe scaling, so its magnitude does not matter).
-        let direction = |key: &str, v: &[f64; 3]| -> Result<(), (String, String)> {
-            if !v.iter().all(|x| x.is_finite()) {
-                return Err((key.to_string(), "must be finite (no nan or inf)".into()));
-            }
-            if unit(glam::DVec3::from(*v)).is_none() {
-                return Err((key.to_string(), "must be a non-zero vector".into()));
-            }
-            Ok(())
-        };
-        let [w, h] = self.image.size;
-        if w == 0 || h == 0 || w > MAX_IMAGE_SIDE || h > MAX_IMAGE_SIDE {
-            return Err((
-                "image.size".into(),
-                format!("{w}x{h}: each side must be in 1..={MAX_IMAGE_SIDE}"),
-            ));
-        }
-        bounded("image.background", &self.image.background)?;
-        if self.image.background.iter().any(|c| *c < 0.0) {
-            return Err(("image.background".into(), "components must be >= 0".into()));
-        }
-        match &self.camera {
-            CameraDesc::Orbit {
-                elevation_deg,
-                azimuth_deg,
-                distance,
-                target,
-                fov_deg,
-            } => {
-                finite("camera.elevation_deg", &[*elevation_deg])?;
-                finite("camera.azimuth_deg", &[*azimuth_deg])?;
-                bounded("camera.target", target)?;
-                if !(-90.0..=90.0).contains(elevation_deg) {
-                    return Err((
-                        "camera.elevation_deg".into(),
-                        format!("{elevation_deg}: allowed -90..=90"),
-                    ));
-                }
-                if !(distance.is_finite() && *distance > 0.0 && *distance <= MAX_MAGNITUDE) {
-                    return Err((
-                        "camera.distance".into(),
-                        format!(
-                            "{}: must be finite and > 0, at most 1e18 (f32 on the GPU)",
-                            show(*distance)
-                        ),
-                    ));
-                }
-                check_fov(*fov_deg)?;
-            }
-            CameraDesc::LookAt {
-                eye,
-                target,
-                up,
-                fov_deg,
-            } => {
-                bounded("camera.eye", eye)?;
-                bounded("camera.target", target)?;
-                direction("camera.up", up)?;
-                let d = glam::DVec3::from(*target) - glam::DVec3::from(*eye);
-                if unit(d).is_none() {
-                    return Err(("camera.target".into(), "must differ from camera.eye".into()));
-                }
-                check_fov(*fov_deg)?;
-            }
-        }
-        if self.lights.len() > MAX_LIGHTS {
-            return Err((
-                "lights".into(),
-                format!("{} lights: at most {MAX_LIGHTS}", self.lights.len()),
-            ));
-        }
-        for (i, l) in self.lights.iter().enumerate() {
-            let (v, color, intensity, what) = match l {
-                LightDesc::Directional {
-                    direction,
-                    color,
-                    intensity,
-                } => (direction, color, intensity, "direction"),
-                LightDesc::Point {
-                    position,
-                    color,
-                    intensity,
-                } => (position, color, intensity, "position"),
-            };
-            if what == "direction" {
-                direction(&format!("lights[{i}].direction"), v)?;
-            } else {
-                bounded(&format!("lights[{i}].{what}"), v)?;
-            }
-            bounded(&format!("lights[{i}].color"), color)?;
-            if color.iter().any(|c| *c < 0.0) {
-                return Err((
-                    format!("lights[{i}].color"),
-                    "components must be >= 0".into(),
-                ));
-            }
-            if !(intensity.is_finite() && *intensity >= 0.0 && *intensity <= MAX_MAGNITUDE) {
-                return Err((
-                    format!("lights[{i}].intensity"),
-                    format!(
-                        "{}: must be finite and in 0..=1e18 (f32 on the GPU)",
-                        show(*intensity)
-                    ),
-                ));
-            }
-        }
-        if self.objects.is_empty() {
-            return Err((
-                "objects".into(),
-                "the scene has no objects; add at least one [[objects]]".into(),
-            ));
-        }
-        if self.objects.len() > MAX_OBJECTS {
-            return Err((
-                "objects".into(),
-                format!("{} objects: at most {MAX_OBJECTS}", self.objects.len()),
-            ));
-        }
-        if self.materials.is_empty() {
-            return Err((
-                "materials".into(),
-                "no materials; add a [materials.NAME] table".into(),
-            ));
-        }
+    /// One check per section, in the order the errors were always found:
+    /// image, camera, lights, the object and material counts, each
+    /// material, each object.
+    pub fn validate(&self, catalog: &dyn TechniqueCatalog) -> Check {
+        check_image(&self.image)?;
+        check_camera(&self.camera)?;
+        check_lights(&self.lights)?;
+        check_counts(self)?;
         let names = catalog.names();
         for (name, m) in &self.materials {
-            let k = |key: &str| format!("materials.{name}.{key}");
-            if m.technique != AUTO && !names.contains(&m.technique.as_str()) {
-                return Err((
-                    k("technique"),
-                    format!(
-                        "unknown technique '{}'; allowed: {AUTO}, {}",
-                        m.technique,
-                        names.join(", ")
-                    ),
-                ));
-            }
-            if let Some(a) = &m.auto {
-                if let Some(e) = a.max_error_px
-                    && !(e.is_finite() && (0.01..=1000.0).contains(&e))
-                {
-                    return Err((
-                        k("auto.max_error_px"),
-                        format!("{}: allowed 0.01..=1000 pixels", show(e)),
-                    ));
-                }
-                if let Some(list) = &a.candidates {
-                    if list.is_empty() {
-                        return Err((
-                            k("auto.candidates"),
-                            "empty; name at least one technique, or leave it out for all".into(),
-                        ));
-                    }
-                    for (j, t) in list.iter().enumerate() {
-                        if !names.contains(&t.as_str()) {
-                            return Err((
-                                format!("materials.{name}.auto.candidates[{j}]"),
-                                format!("unknown technique '{t}'; allowed: {}", names.join(", ")),
-                            ));
-                        }
-                    }
-                }
-            }
-            finite(&k("albedo"), &m.albedo)?;
-            if m.albedo.iter().any(|c| !(0.0..=1.0).contains(c)) {
-                return Err((
-                    k("albedo"),
-                    "components must be in 0..=1 (sRGB-encoded)".into(),
-                ));
-            }
-            if m.height.is_some() && m.height_map.is_some() {
-                return Err((
-                    k("height_map"),
-                    "give either `height` (a generator) or `height_map` (a PNG), not both".into(),
-                ));
-            }
-            if let Some(g) = &m.height {
-                g.validate().map_err(|e| (k("height"), e.to_string()))?;
-            }
-            if !m.height_scale.is_finite() || m.height_scale < 0.0 {
-                return Err((
-                    k("height_scale"),
-                    format!("{}: must be finite and >= 0 (world units)", m.height_scale),
-                ));
-            }
-            if m.height_scale != 0.0 && !(MIN_LENGTH..=MAX_MAGNITUDE).contains(&m.height_scale) {
-                return Err((
-                    k("height_scale"),
-                    format!(
-                        "{}: must be 0 or in {LENGTH_RANGE}, world units",
-                        show(m.height_scale)
-                    ),
-                ));
-            }
-            if !(0.0..=1.0).contains(&m.z0) {
-                return Err((k("z0"), format!("{}: allowed 0..=1", m.z0)));
-            }
-            if !(m.normal_strength.is_finite() && (0.0..=100.0).contains(&m.normal_strength)) {
-                return Err((
-                    k("normal_strength"),
-                    format!("{}: allowed 0..=100", m.normal_strength),
-                ));
-            }
-            if !(m.specular.is_finite() && (0.0..=1.0).contains(&m.specular)) {
-                return Err((k("specular"), format!("{}: allowed 0..=1", m.specular)));
-            }
-            if !(m.shininess.is_finite() && (1.0..=4096.0).contains(&m.shininess)) {
-                return Err((k("shininess"), format!("{}: allowed 1..=4096", m.shininess)));
-            }
-            if !(m.ambient.is_finite() && (0.0..=1.0).contains(&m.ambient)) {
-                return Err((k("ambient"), format!("{}: allowed 0..=1", m.ambient)));
-            }
-            for (tech, params) in &m.params {
-                if !names.contains(&tech.as_str()) {
-                    return Err((
-                        format!("materials.{name}.params.{tech}"),
-                        format!("unknown technique; allowed: {}", names.join(", ")),
-                    ));
-                }
-                for (key, value) in params {
-                    catalog
-                        .check_param(tech, key, value)
-                        .map_err(|e| (format!("materials.{name}.params.{tech}.{key}"), e))?;
-                }
-            }
+            check_material(name, m, &names, catalog)?;
         }
         for (i, o) in self.objects.iter().enumerate() {
-            let k = |key: &str| format!("objects[{i}].{key}");
-            if !self.materials.contains_key(&o.material) {
-                let known: Vec<&str> = self.materials.keys().map(String::as_str).collect();
-                return Err((
-                    k("material"),
-                    format!(
-                        "unknown material '{}'; defined: {}",
-                        o.material,
-                        known.join(", ")
-                    ),
-                ));
-            }
-            o.surface
-                .validate()
-                .map_err(|e| (k("surface"), e.to_string()))?;
-            let t = &o.transform;
-            bounded(&k("transform.translation"), &t.translation)?;
-            finite(&k("transform.rotation_deg"), &t.rotation_deg)?;
-            if let Some(s) = t.scale
-                && !(s.is_finite() && s > 0.0)
-            {
-                return Err((k("transform.scale"), format!("{s}: must be finite and > 0")));
-            }
-            let scale = t.scale.unwrap_or(1.0);
-            if !(MIN_LENGTH..=MAX_MAGNITUDE).contains(&scale) {
-                return Err((
-                    k("transform.scale"),
-                    format!("{}: must be in {LENGTH_RANGE}", show(scale)),
-                ));
-            }
-            // Scaled, the object and its relief must stay representable: a
-            // smaller one has (in f32) zero area, a larger one overflows.
-            let extent = o.surface.smallest_length() * scale;
-            let largest = o.surface.bounding_radius() * scale;
-            if !(MIN_LENGTH..=MAX_MAGNITUDE).contains(&extent)
-                || !(MIN_LENGTH..=MAX_MAGNITUDE).contains(&largest)
-            {
-                return Err((
-                    k("transform.scale"),
-                    format!(
-                        "scale {} makes the surface's lengths {}..{} world units: they must be in {LENGTH_RANGE}",
-                        show(scale),
-                        show(extent),
-                        show(largest)
-                    ),
-                ));
-            }
-            let relief = self
-                .materials
-                .get(&o.material)
-                .map_or(0.0, |m| m.height_scale * scale);
-            if relief > MAX_MAGNITUDE || (relief != 0.0 && relief < MIN_LENGTH) {
-                return Err((
-                    k("transform.scale"),
-                    format!(
-                        "scale {} makes material '{}' height_scale {} world units: it must be 0 or in {LENGTH_RANGE}",
-                        show(scale),
-                        o.material,
-                        show(relief)
-                    ),
-                ));
-            }
-            if let Some([nu, nv]) = o.density {
-                let tris = 2 * nu as u64 * nv as u64;
-                if nu == 0 || nv == 0 || tris > crate::scene::mesh::MAX_TRIANGLES {
-                    return Err((
-                        k("density"),
-                        format!(
-                            "[{nu}, {nv}] gives {tris} triangles; each side >= 1 and at most {} triangles",
-                            crate::scene::mesh::MAX_TRIANGLES
-                        ),
-                    ));
-                }
-            }
+            check_object(i, o, &self.materials)?;
         }
         Ok(())
     }
 }
 
-fn check_fov(fov: f64) -> Result<(), (String, String)> {
+/// What a check returns: `Err((key path, what is allowed))`.
+type Check = Result<(), (String, String)>;
+
+fn finite(key: &str, v: &[f64]) -> Check {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err((key.to_string(), "must be finite (no nan or inf)".into()))
+    }
+}
+
+/// A point, colour or anything else the GPU gets as f32 and squares.
+fn bounded(key: &str, v: &[f64]) -> Check {
+    finite(key, v)?;
+    match v.iter().find(|x| x.abs() > MAX_MAGNITUDE) {
+        Some(x) => Err((
+            key.to_string(),
+            format!(
+                "{}: each component must be in -1e18..=1e18 (f32 on the GPU)",
+                show(*x)
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// A direction: any finite non-zero vector (normalised in f64 with
+/// overflow-safe scaling, so its magnitude does not matter).
+fn direction(key: &str, v: &[f64; 3]) -> Check {
+    if !v.iter().all(|x| x.is_finite()) {
+        return Err((key.to_string(), "must be finite (no nan or inf)".into()));
+    }
+    if unit(glam::DVec3::from(*v)).is_none() {
+        return Err((key.to_string(), "must be a non-zero vector".into()));
+    }
+    Ok(())
+}
+
+/// `[image]`: the size within the device-independent limit, a finite,
+/// non-negative background.
+fn check_image(image: &ImageSettings) -> Check {
+    let [w, h] = image.size;
+    if w == 0 || h == 0 || w > MAX_IMAGE_SIDE || h > MAX_IMAGE_SIDE {
+        return Err((
+            "image.size".into(),
+            format!("{w}x{h}: each side must be in 1..={MAX_IMAGE_SIDE}"),
+        ));
+    }
+    bounded("image.background", &image.background)?;
+    if image.background.iter().any(|c| *c < 0.0) {
+        return Err(("image.background".into(), "components must be >= 0".into()));
+    }
+    Ok(())
+}
+
+/// `[camera]`: either kind's angles, points and distance, and its field of
+/// view.
+fn check_camera(camera: &CameraDesc) -> Check {
+    match camera {
+        CameraDesc::Orbit {
+            elevation_deg,
+            azimuth_deg,
+            distance,
+            target,
+            fov_deg,
+        } => {
+            finite("camera.elevation_deg", &[*elevation_deg])?;
+            finite("camera.azimuth_deg", &[*azimuth_deg])?;
+            bounded("camera.target", target)?;
+            if !(-90.0..=90.0).contains(elevation_deg) {
+                return Err((
+                    "camera.elevation_deg".into(),
+                    format!("{elevation_deg}: allowed -90..=90"),
+                ));
+            }
+            if !(distance.is_finite() && *distance > 0.0 && *distance <= MAX_MAGNITUDE) {
+                return Err((
+                    "camera.distance".into(),
+                    format!(
+                        "{}: must be finite and > 0, at most 1e18 (f32 on the GPU)",
+                        show(*distance)
+                    ),
+                ));
+            }
+            check_fov(*fov_deg)?;
+        }
+        CameraDesc::LookAt {
+            eye,
+            target,
+            up,
+            fov_deg,
+        } => {
+            bounded("camera.eye", eye)?;
+            bounded("camera.target", target)?;
+            direction("camera.up", up)?;
+            let d = glam::DVec3::from(*target) - glam::DVec3::from(*eye);
+            if unit(d).is_none() {
+                return Err(("camera.target".into(), "must differ from camera.eye".into()));
+            }
+            check_fov(*fov_deg)?;
+        }
+    }
+    Ok(())
+}
+
+/// `[[lights]]`: at most [`MAX_LIGHTS`], each with a direction or position,
+/// a non-negative colour and intensity.
+fn check_lights(lights: &[LightDesc]) -> Check {
+    if lights.len() > MAX_LIGHTS {
+        return Err((
+            "lights".into(),
+            format!("{} lights: at most {MAX_LIGHTS}", lights.len()),
+        ));
+    }
+    for (i, l) in lights.iter().enumerate() {
+        let (v, color, intensity, what) = match l {
+            LightDesc::Directional {
+                direction,
+                color,
+                intensity,
+            } => (direction, color, intensity, "direction"),
+            LightDesc::Point {
+                position,
+                color,
+                intensity,
+            } => (position, color, intensity, "position"),
+        };
+        if what == "direction" {
+            direction(&format!("lights[{i}].direction"), v)?;
+        } else {
+            bounded(&format!("lights[{i}].{what}"), v)?;
+        }
+        bounded(&format!("lights[{i}].color"), color)?;
+        if color.iter().any(|c| *c < 0.0) {
+            return Err((
+                format!("lights[{i}].color"),
+                "components must be >= 0".into(),
+            ));
+        }
+        if !(intensity.is_finite() && *intensity >= 0.0 && *intensity <= MAX_MAGNITUDE) {
+            return Err((
+                format!("lights[{i}].intensity"),
+                format!(
+                    "{}: must be finite and in 0..=1e18 (f32 on the GPU)",
+                    show(*intensity)
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// One to [`MAX_OBJECTS`] objects, and at least one material.
+fn check_counts(scene: &SceneDesc) -> Check {
+    if scene.objects.is_empty() {
+        return Err((
+            "objects".into(),
+            "the scene has no objects; add at least one [[objects]]".into(),
+        ));
+    }
+    if scene.objects.len() > MAX_OBJECTS {
+        return Err((
+            "objects".into(),
+            format!("{} objects: at most {MAX_OBJECTS}", scene.objects.len()),
+        ));
+    }
+    if scene.materials.is_empty() {
+        return Err((
+            "materials".into(),
+            "no materials; add a [materials.NAME] table".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// `[materials.NAME]`: its technique (or `auto` and its choices), its
+/// shading ranges and heights, and each technique's tunables as the
+/// catalogue checks them; `names` are the catalogue's techniques.
+fn check_material(
+    name: &str,
+    m: &MaterialDesc,
+    names: &[&str],
+    catalog: &dyn TechniqueCatalog,
+) -> Check {
+    let k = |key: &str| format!("materials.{name}.{key}");
+    if m.technique != AUTO && !names.contains(&m.technique.as_str()) {
+        return Err((
+            k("technique"),
+            format!(
+                "unknown technique '{}'; allowed: {AUTO}, {}",
+                m.technique,
+                names.join(", ")
+            ),
+        ));
+    }
+    if let Some(a) = &m.auto {
+        check_auto(name, a, names)?;
+    }
+    check_material_ranges(name, m)?;
+    for (tech, params) in &m.params {
+        if !names.contains(&tech.as_str()) {
+            return Err((
+                format!("materials.{name}.params.{tech}"),
+                format!("unknown technique; allowed: {}", names.join(", ")),
+            ));
+        }
+        for (key, value) in params {
+            catalog
+                .check_param(tech, key, value)
+                .map_err(|e| (format!("materials.{name}.params.{tech}.{key}"), e))?;
+        }
+    }
+    Ok(())
+}
+
+/// `[materials.NAME.auto]`: the error budget and the candidates, each a
+/// technique of `names`.
+fn check_auto(name: &str, a: &AutoDesc, names: &[&str]) -> Check {
+    let k = |key: &str| format!("materials.{name}.{key}");
+    if let Some(e) = a.max_error_px
+        && !(e.is_finite() && (0.01..=1000.0).contains(&e))
+    {
+        return Err((
+            k("auto.max_error_px"),
+            format!("{}: allowed 0.01..=1000 pixels", show(e)),
+        ));
+    }
+    if let Some(list) = &a.candidates {
+        if list.is_empty() {
+            return Err((
+                k("auto.candidates"),
+                "empty; name at least one technique, or leave it out for all".into(),
+            ));
+        }
+        for (j, t) in list.iter().enumerate() {
+            if !names.contains(&t.as_str()) {
+                return Err((
+                    format!("materials.{name}.auto.candidates[{j}]"),
+                    format!("unknown technique '{t}'; allowed: {}", names.join(", ")),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A material's albedo, height source and scale, and shading terms.
+fn check_material_ranges(name: &str, m: &MaterialDesc) -> Check {
+    let k = |key: &str| format!("materials.{name}.{key}");
+    finite(&k("albedo"), &m.albedo)?;
+    if m.albedo.iter().any(|c| !(0.0..=1.0).contains(c)) {
+        return Err((
+            k("albedo"),
+            "components must be in 0..=1 (sRGB-encoded)".into(),
+        ));
+    }
+    if m.height.is_some() && m.height_map.is_some() {
+        return Err((
+            k("height_map"),
+            "give either `height` (a generator) or `height_map` (a PNG), not both".into(),
+        ));
+    }
+    if let Some(g) = &m.height {
+        g.validate().map_err(|e| (k("height"), e.to_string()))?;
+    }
+    if !m.height_scale.is_finite() || m.height_scale < 0.0 {
+        return Err((
+            k("height_scale"),
+            format!("{}: must be finite and >= 0 (world units)", m.height_scale),
+        ));
+    }
+    if m.height_scale != 0.0 && !(MIN_LENGTH..=MAX_MAGNITUDE).contains(&m.height_scale) {
+        return Err((
+            k("height_scale"),
+            format!(
+                "{}: must be 0 or in {LENGTH_RANGE}, world units",
+                show(m.height_scale)
+            ),
+        ));
+    }
+    if !(0.0..=1.0).contains(&m.z0) {
+        return Err((k("z0"), format!("{}: allowed 0..=1", m.z0)));
+    }
+    if !(m.normal_strength.is_finite() && (0.0..=100.0).contains(&m.normal_strength)) {
+        return Err((
+            k("normal_strength"),
+            format!("{}: allowed 0..=100", m.normal_strength),
+        ));
+    }
+    if !(m.specular.is_finite() && (0.0..=1.0).contains(&m.specular)) {
+        return Err((k("specular"), format!("{}: allowed 0..=1", m.specular)));
+    }
+    if !(m.shininess.is_finite() && (1.0..=4096.0).contains(&m.shininess)) {
+        return Err((k("shininess"), format!("{}: allowed 1..=4096", m.shininess)));
+    }
+    if !(m.ambient.is_finite() && (0.0..=1.0).contains(&m.ambient)) {
+        return Err((k("ambient"), format!("{}: allowed 0..=1", m.ambient)));
+    }
+    Ok(())
+}
+
+/// `objects[i]`: a defined material, a valid surface, its transform and
+/// density.
+fn check_object(i: usize, o: &ObjectDesc, materials: &BTreeMap<String, MaterialDesc>) -> Check {
+    let k = |key: &str| format!("objects[{i}].{key}");
+    if !materials.contains_key(&o.material) {
+        let known: Vec<&str> = materials.keys().map(String::as_str).collect();
+        return Err((
+            k("material"),
+            format!(
+                "unknown material '{}'; defined: {}",
+                o.material,
+                known.join(", ")
+            ),
+        ));
+    }
+    o.surface
+        .validate()
+        .map_err(|e| (k("surface"), e.to_string()))?;
+    let t = &o.transform;
+    bounded(&k("transform.translation"), &t.translation)?;
+    finite(&k("transform.rotation_deg"), &t.rotation_deg)?;
+    if let Some(s) = t.scale
+        && !(s.is_finite() && s > 0.0)
+    {
+        return Err((k("transform.scale"), format!("{s}: must be finite and > 0")));
+    }
+    let scale = t.scale.unwrap_or(1.0);
+    if !(MIN_LENGTH..=MAX_MAGNITUDE).contains(&scale) {
+        return Err((
+            k("transform.scale"),
+            format!("{}: must be in {LENGTH_RANGE}", show(scale)),
+        ));
+    }
+    check_scaled_lengths(i, o, scale, materials)?;
+    if let Some([nu, nv]) = o.density {
+        let tris = 2 * nu as u64 * nv as u64;
+        if nu == 0 || nv == 0 || tris > crate::scene::mesh::MAX_TRIANGLES {
+            return Err((
+                k("density"),
+                format!(
+                    "[{nu}, {nv}] gives {tris} triangles; each side >= 1 and at most {} triangles",
+                    crate::scene::mesh::MAX_TRIANGLES
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Scaled, the object and its relief must stay representable: a smaller
+/// one has (in f32) zero area, a larger one overflows.
+fn check_scaled_lengths(
+    i: usize,
+    o: &ObjectDesc,
+    scale: f64,
+    materials: &BTreeMap<String, MaterialDesc>,
+) -> Check {
+    let k = |key: &str| format!("objects[{i}].{key}");
+    let extent = o.surface.smallest_length() * scale;
+    let largest = o.surface.bounding_radius() * scale;
+    if !(MIN_LENGTH..=MAX_MAGNITUDE).contains(&extent)
+        || !(MIN_LENGTH..=MAX_MAGNITUDE).contains(&largest)
+    {
+        return Err((
+            k("transform.scale"),
+            format!(
+                "scale {} makes the surface's lengths {}..{} world units: they must be in {LENGTH_RANGE}",
+                show(scale),
+                show(extent),
+                show(largest)
+            ),
+        ));
+    }
+    let relief = materials
+        .get(&o.material)
+        .map_or(0.0, |m| m.height_scale * scale);
+    if relief > MAX_MAGNITUDE || (relief != 0.0 && relief < MIN_LENGTH) {
+        return Err((
+            k("transform.scale"),
+            format!(
+                "scale {} makes material '{}' height_scale {} world units: it must be 0 or in {LENGTH_RANGE}",
+                show(scale),
+                o.material,
+                show(relief)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn check_fov(fov: f64) -> Check {
     if fov.is_finite() && fov > 1.0 && fov < 170.0 {
         Ok(())
     } else {
