@@ -338,6 +338,157 @@ fn placement(
     Ok(Some((label, world)))
 }
 
+/// The mesh named `mesh`, or an error listing the file's meshes.
+fn find_mesh<'a>(doc: &'a gltf::Document, mesh: &str) -> Result<gltf::Mesh<'a>, String> {
+    let Some(m) = doc.meshes().find(|m| m.name() == Some(mesh)) else {
+        let names = mesh_names(doc);
+        return Err(if names.is_empty() {
+            format!("has no mesh '{mesh}': the file has no meshes")
+        } else {
+            format!(
+                "has no mesh '{mesh}'; its meshes: {}",
+                names
+                    .iter()
+                    .map(|n| format!("'{n}'"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        });
+    };
+    Ok(m)
+}
+
+/// Every buffer's bytes: a .glb's BIN chunk or a .bin file in `dir`, each
+/// at least as long as the file declares.
+fn read_buffers(gltf: &gltf::Gltf, dir: &Path) -> Result<Vec<Vec<u8>>, String> {
+    let mut buffers = Vec::new();
+    for b in gltf.document.buffers() {
+        let data = match b.source() {
+            gltf::buffer::Source::Bin => gltf.blob.clone().ok_or_else(|| {
+                format!(
+                    "buffer {} refers to a .glb BIN chunk this file lacks",
+                    b.index()
+                )
+            })?,
+            gltf::buffer::Source::Uri(uri) if uri.starts_with("data:") => {
+                return Err(format!(
+                    "buffer {} is a data: URI; asperity reads buffers from .bin files beside the glTF or a .glb",
+                    b.index()
+                ));
+            }
+            gltf::buffer::Source::Uri(uri) => {
+                let path = dir.join(uri);
+                crate::io::read_input(&path, MAX_GLTF_BYTES)
+                    .map_err(|e| format!("buffer {}: {}: {}", b.index(), path.display(), e.fault))?
+            }
+        };
+        if (data.len() as u64) < b.length() as u64 {
+            return Err(format!(
+                "buffer {} holds {} bytes, the file declares {}",
+                b.index(),
+                data.len(),
+                b.length()
+            ));
+        }
+        buffers.push(data);
+    }
+    Ok(buffers)
+}
+
+/// The reader trusts accessors to fit their views and views their buffers
+/// (glTF validation does not check it): checked here, with sparse accessors
+/// refused.
+fn check_extents(doc: &gltf::Document) -> Result<(), String> {
+    for v in doc.views() {
+        if v.offset() as u64 + v.length() as u64 > v.buffer().length() as u64 {
+            return Err(format!(
+                "buffer view {} runs past the end of buffer {}",
+                v.index(),
+                v.buffer().index()
+            ));
+        }
+    }
+    for a in doc.accessors() {
+        if a.sparse().is_some() {
+            return Err(format!(
+                "accessor {} is sparse; asperity reads dense accessors only",
+                a.index()
+            ));
+        }
+        let Some(v) = a.view() else { continue };
+        let size = a.size() as u64;
+        let stride = v.stride().map_or(size, |s| s as u64);
+        let count = a.count() as u64;
+        let need = a.offset() as u64 + stride * count.saturating_sub(1) + size;
+        if count > 0 && need > v.length() as u64 {
+            return Err(format!(
+                "accessor {} ({count} elements) runs past the end of buffer view {}",
+                a.index(),
+                v.index()
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Mesh `m`'s triangle-list primitives gathered into one [`Builder`],
+/// each checked for positions, uvs, matching attribute counts and whole
+/// triangles; the first primitive's material is the mesh's.
+fn read_primitives<'a>(
+    m: &gltf::Mesh<'a>,
+    mesh: &str,
+    buffers: &[Vec<u8>],
+) -> Result<Builder<'a>, String> {
+    let mut out = Builder::default();
+    for (k, p) in m.primitives().enumerate() {
+        let at = |what: &str| format!("mesh '{mesh}' primitive {k}: {what}");
+        if p.mode() != gltf::mesh::Mode::Triangles {
+            return Err(at(&format!(
+                "mode {:?} is not supported; only triangle lists (mode 4, Triangles) are",
+                p.mode()
+            )));
+        }
+        let reader = p.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
+        let positions: Vec<[f32; 3]> = reader
+            .read_positions()
+            .ok_or_else(|| at("has no POSITION"))?
+            .collect();
+        let uvs: Vec<[f32; 2]> = reader
+            .read_tex_coords(0)
+            .ok_or_else(|| {
+                at("has no uvs (TEXCOORD_0); a relief needs a uv per vertex to read its maps")
+            })?
+            .into_f32()
+            .collect();
+        let normals: Option<Vec<[f32; 3]>> = reader.read_normals().map(|n| n.collect());
+        let tangents: Option<Vec<[f32; 4]>> = reader.read_tangents().map(|t| t.collect());
+        let count = positions.len();
+        let indices: Vec<u32> = match reader.read_indices() {
+            Some(i) => i.into_u32().collect(),
+            None => (0..count as u32).collect(),
+        };
+        if uvs.len() != count
+            || normals.as_ref().is_some_and(|n| n.len() != count)
+            || tangents.as_ref().is_some_and(|t| t.len() != count)
+        {
+            return Err(at("its attributes have different vertex counts"));
+        }
+        if indices.len() % 3 != 0 || indices.iter().any(|&i| i as usize >= count) {
+            return Err(at(
+                "its indices are not whole triangles within the vertex count",
+            ));
+        }
+        if out.positions.len() + count > MAX_VERTICES {
+            return Err(at(&format!("more than {MAX_VERTICES} vertices")));
+        }
+        out.add(&positions, &uvs, normals, tangents, &indices);
+        if k == 0 {
+            out.material = Some(p.material());
+        }
+    }
+    Ok(out)
+}
+
 impl MeshBase {
     /// Imports mesh `mesh` of `file` (`file` as the scene resolved it;
     /// buffers are read beside it, texture paths come back as the glTF
@@ -363,137 +514,11 @@ impl MeshBase {
         })?;
         let doc = &gltf.document;
         let dir = file.parent().unwrap_or(Path::new("")).to_path_buf();
-        let Some(m) = doc.meshes().find(|m| m.name() == Some(mesh)) else {
-            let names = mesh_names(doc);
-            return Err(fail(if names.is_empty() {
-                format!("has no mesh '{mesh}': the file has no meshes")
-            } else {
-                format!(
-                    "has no mesh '{mesh}'; its meshes: {}",
-                    names
-                        .iter()
-                        .map(|n| format!("'{n}'"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                )
-            }));
-        };
+        let m = find_mesh(doc, mesh).map_err(&fail)?;
         let placed = placement(doc, &m, node).map_err(&fail)?;
-        let mut buffers = Vec::new();
-        for b in doc.buffers() {
-            let data = match b.source() {
-                gltf::buffer::Source::Bin => gltf.blob.clone().ok_or_else(|| {
-                    fail(format!(
-                        "buffer {} refers to a .glb BIN chunk this file lacks",
-                        b.index()
-                    ))
-                })?,
-                gltf::buffer::Source::Uri(uri) if uri.starts_with("data:") => {
-                    return Err(fail(format!(
-                        "buffer {} is a data: URI; asperity reads buffers from .bin files beside the glTF or a .glb",
-                        b.index()
-                    )));
-                }
-                gltf::buffer::Source::Uri(uri) => {
-                    let path = dir.join(uri);
-                    crate::io::read_input(&path, MAX_GLTF_BYTES).map_err(|e| {
-                        fail(format!(
-                            "buffer {}: {}: {}",
-                            b.index(),
-                            path.display(),
-                            e.fault
-                        ))
-                    })?
-                }
-            };
-            if (data.len() as u64) < b.length() as u64 {
-                return Err(fail(format!(
-                    "buffer {} holds {} bytes, the file declares {}",
-                    b.index(),
-                    data.len(),
-                    b.length()
-                )));
-            }
-            buffers.push(data);
-        }
-        // The reader trusts accessors to fit their views and views their
-        // buffers (glTF validation does not check it): checked here.
-        for v in doc.views() {
-            if v.offset() as u64 + v.length() as u64 > v.buffer().length() as u64 {
-                return Err(fail(format!(
-                    "buffer view {} runs past the end of buffer {}",
-                    v.index(),
-                    v.buffer().index()
-                )));
-            }
-        }
-        for a in doc.accessors() {
-            if a.sparse().is_some() {
-                return Err(fail(format!(
-                    "accessor {} is sparse; asperity reads dense accessors only",
-                    a.index()
-                )));
-            }
-            let Some(v) = a.view() else { continue };
-            let size = a.size() as u64;
-            let stride = v.stride().map_or(size, |s| s as u64);
-            let count = a.count() as u64;
-            let need = a.offset() as u64 + stride * count.saturating_sub(1) + size;
-            if count > 0 && need > v.length() as u64 {
-                return Err(fail(format!(
-                    "accessor {} ({count} elements) runs past the end of buffer view {}",
-                    a.index(),
-                    v.index()
-                )));
-            }
-        }
-        let mut out = Builder::default();
-        for (k, p) in m.primitives().enumerate() {
-            let at = |what: &str| fail(format!("mesh '{mesh}' primitive {k}: {what}"));
-            if p.mode() != gltf::mesh::Mode::Triangles {
-                return Err(at(&format!(
-                    "mode {:?} is not supported; only triangle lists (mode 4, Triangles) are",
-                    p.mode()
-                )));
-            }
-            let reader = p.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
-            let positions: Vec<[f32; 3]> = reader
-                .read_positions()
-                .ok_or_else(|| at("has no POSITION"))?
-                .collect();
-            let uvs: Vec<[f32; 2]> = reader
-                .read_tex_coords(0)
-                .ok_or_else(|| {
-                    at("has no uvs (TEXCOORD_0); a relief needs a uv per vertex to read its maps")
-                })?
-                .into_f32()
-                .collect();
-            let normals: Option<Vec<[f32; 3]>> = reader.read_normals().map(|n| n.collect());
-            let tangents: Option<Vec<[f32; 4]>> = reader.read_tangents().map(|t| t.collect());
-            let count = positions.len();
-            let indices: Vec<u32> = match reader.read_indices() {
-                Some(i) => i.into_u32().collect(),
-                None => (0..count as u32).collect(),
-            };
-            if uvs.len() != count
-                || normals.as_ref().is_some_and(|n| n.len() != count)
-                || tangents.as_ref().is_some_and(|t| t.len() != count)
-            {
-                return Err(at("its attributes have different vertex counts"));
-            }
-            if indices.len() % 3 != 0 || indices.iter().any(|&i| i as usize >= count) {
-                return Err(at(
-                    "its indices are not whole triangles within the vertex count",
-                ));
-            }
-            if out.positions.len() + count > MAX_VERTICES {
-                return Err(at(&format!("more than {MAX_VERTICES} vertices")));
-            }
-            out.add(&positions, &uvs, normals, tangents, &indices);
-            if k == 0 {
-                out.material = Some(p.material());
-            }
-        }
+        let buffers = read_buffers(&gltf, &dir).map_err(&fail)?;
+        check_extents(doc).map_err(&fail)?;
+        let mut out = read_primitives(&m, mesh, &buffers).map_err(&fail)?;
         if let Some((_, world)) = &placed {
             out.place(world);
         }

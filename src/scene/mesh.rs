@@ -209,6 +209,236 @@ fn vertex(p: DVec3, n: DVec3, frame: &SurfacePoint, uv: DVec2) -> Vertex {
     }
 }
 
+/// One [`Mesh::adaptive`] build: the grid and its cells' levels, and the
+/// mesh so far, whose lattice vertices are keyed by their integer point on
+/// the finest lattice ([`ADAPTIVE_MAX_LEVEL`] points per cell side).
+struct Adaptive<'a> {
+    grid: Grid<'a>,
+    levels: &'a [u32],
+    /// Points of the finest lattice along u and along v.
+    fine: (u64, u64),
+    index: std::collections::HashMap<(u32, u32), u32>,
+    mesh: Mesh,
+}
+
+/// One cell of an adaptive grid: its corner on the finest lattice, its
+/// level, and each side's cut (the finer of its and the neighbour's level).
+struct AdaptiveCell {
+    x0: u32,
+    y0: u32,
+    level: u32,
+    bottom: u32,
+    top: u32,
+    left: u32,
+    right: u32,
+}
+
+impl AdaptiveCell {
+    /// The lattice points along edge `p`-`q`: its side's cut where it lies
+    /// on a side of the cell, the cell's own level inside.
+    fn cut(&self, p: (u32, u32), q: (u32, u32)) -> u32 {
+        const F: u32 = ADAPTIVE_MAX_LEVEL;
+        if p.1 == q.1 && p.1 == self.y0 {
+            self.bottom
+        } else if p.1 == q.1 && p.1 == self.y0 + F {
+            self.top
+        } else if p.0 == q.0 && p.0 == self.x0 {
+            self.left
+        } else if p.0 == q.0 && p.0 == self.x0 + F {
+            self.right
+        } else {
+            self.level
+        }
+    }
+}
+
+impl<'a> Adaptive<'a> {
+    /// Checks the grid, the levels (one power of two up to
+    /// [`ADAPTIVE_MAX_LEVEL`] per cell) and the worst-case triangle count.
+    fn new(
+        surface: &'a BaseSurface,
+        nu: u32,
+        nv: u32,
+        levels: &'a [u32],
+    ) -> Result<Self, MeshError> {
+        let grid = Grid::new(surface, nu, nv)?;
+        const F: u32 = ADAPTIVE_MAX_LEVEL;
+        let n = nu as usize * nv as usize;
+        if levels.len() != n
+            || levels
+                .iter()
+                .any(|l| !l.is_power_of_two() || *l > ADAPTIVE_MAX_LEVEL)
+        {
+            return Err(MeshError::BadLevels {
+                cells: n as u64,
+                got: levels.len() as u64,
+            });
+        }
+        let build = Adaptive {
+            grid,
+            levels,
+            fine: (u64::from(nu) * u64::from(F), u64::from(nv) * u64::from(F)),
+            index: std::collections::HashMap::new(),
+            mesh: Mesh {
+                vertices: Vec::new(),
+                indices: Vec::new(),
+            },
+        };
+        let mut triangles = 0u64;
+        for j in 0..nv as i64 {
+            for i in 0..nu as i64 {
+                let l = u64::from(build.level(i, j).unwrap_or(1));
+                triangles += 2 * l * l + 8 * u64::from(F);
+            }
+        }
+        if triangles > MAX_TRIANGLES {
+            return Err(MeshError::TooDense {
+                nu: nu * F,
+                nv: nv * F,
+                triangles,
+            });
+        }
+        Ok(build)
+    }
+
+    /// The level of cell `(i, j)`, wrapped where the surface is closed;
+    /// `None` off an open edge.
+    fn level(&self, i: i64, j: i64) -> Option<u32> {
+        let (surface, nu, nv) = (self.grid.surface, self.grid.nu, self.grid.nv);
+        let i = if surface.closed_u() {
+            i.rem_euclid(nu as i64)
+        } else {
+            i
+        };
+        let j = if surface.closed_v() {
+            j.rem_euclid(nv as i64)
+        } else {
+            j
+        };
+        (i >= 0 && j >= 0 && i < nu as i64 && j < nv as i64)
+            .then(|| self.levels[j as usize * nu as usize + i as usize])
+    }
+
+    /// The unwrapped uv of finest-lattice point `(x, y)`.
+    fn lattice_uv(&self, x: u32, y: u32) -> DVec2 {
+        let f = DVec2::new(x as f64 / self.fine.0 as f64, y as f64 / self.fine.1 as f64);
+        self.grid.lo + (self.grid.hi - self.grid.lo) * f
+    }
+
+    /// The index of the vertex at lattice point `(x, y)`, added on first
+    /// use: evaluated at the canonical uv across a seam, with the pole frame
+    /// on a sphere's pole rows.
+    fn lattice_vertex(&mut self, x: u32, y: u32) -> u32 {
+        if let Some(&k) = self.index.get(&(x, y)) {
+            return k;
+        }
+        let surface = self.grid.surface;
+        let uv = self.lattice_uv(x, y);
+        let mut canonical = uv;
+        if u64::from(x) == self.fine.0 && surface.closed_u() {
+            canonical.x = self.grid.lo.x;
+        }
+        if u64::from(y) == self.fine.1 && surface.closed_v() {
+            canonical.y = self.grid.lo.y;
+        }
+        let p = surface.eval(canonical);
+        let pole = matches!(surface, BaseSurface::Sphere { .. })
+            && (y == 0 || u64::from(y) == self.fine.1);
+        let frame = if pole {
+            let v = canonical.y.clamp(POLE_FRAME_DV, 1.0 - POLE_FRAME_DV);
+            surface.eval(DVec2::new(canonical.x, v))
+        } else {
+            p
+        };
+        let vertices = &mut self.mesh.vertices;
+        vertices.push(vertex(p.p, p.n, &frame, uv));
+        let k = (vertices.len() - 1) as u32;
+        self.index.insert((x, y), k);
+        k
+    }
+
+    /// Cell `(i, j)`'s corner, level and side cuts.
+    fn cell(&self, i: i64, j: i64) -> AdaptiveCell {
+        const F: u32 = ADAPTIVE_MAX_LEVEL;
+        let l = self.level(i, j).unwrap_or(1);
+        // Each side's cut: the finer of this cell's and the neighbour's.
+        let side = |di: i64, dj: i64| self.level(i + di, j + dj).map_or(l, |o| o.max(l));
+        AdaptiveCell {
+            x0: i as u32 * F,
+            y0: j as u32 * F,
+            level: l,
+            bottom: side(0, -1),
+            top: side(0, 1),
+            left: side(-1, 0),
+            right: side(1, 0),
+        }
+    }
+
+    /// Cell `(i, j)`'s `level x level` quads, two triangles each, wound
+    /// counter-clockwise seen from outside (`ccw`: the surface's handedness
+    /// is positive).
+    fn emit_cell(&mut self, i: i64, j: i64, ccw: bool) {
+        let cell = self.cell(i, j);
+        let (l, step) = (cell.level, ADAPTIVE_MAX_LEVEL / cell.level);
+        for b in 0..l {
+            for a in 0..l {
+                let c = |da: u32, db: u32| (cell.x0 + (a + da) * step, cell.y0 + (b + db) * step);
+                let (p00, p10, p11, p01) = (c(0, 0), c(1, 0), c(1, 1), c(0, 1));
+                let tris = if ccw {
+                    [[p00, p10, p11], [p00, p11, p01]]
+                } else {
+                    [[p00, p11, p10], [p00, p01, p11]]
+                };
+                for t in tris {
+                    self.emit_triangle(t, &cell);
+                }
+            }
+        }
+    }
+
+    /// Triangle `t` of `cell`: as is where no edge lies on a side cut
+    /// finer, else a fan from its centroid (a vertex of its own) over its
+    /// corners and the extra lattice points along those edges.
+    fn emit_triangle(&mut self, t: [(u32, u32); 3], cell: &AdaptiveCell) {
+        let l = cell.level;
+        let mut ring: Vec<(u32, u32)> = Vec::with_capacity(3);
+        let mut split = false;
+        for e in 0..3 {
+            let (p, q) = (t[e], t[(e + 1) % 3]);
+            ring.push(p);
+            let k = cell.cut(p, q) / l;
+            if k > 1 {
+                split = true;
+                for s in 1..k {
+                    let lerp = |a: u32, b: u32| {
+                        (a as i64 + (b as i64 - a as i64) * s as i64 / k as i64) as u32
+                    };
+                    ring.push((lerp(p.0, q.0), lerp(p.1, q.1)));
+                }
+            }
+        }
+        let ids: Vec<u32> = ring
+            .iter()
+            .map(|&(x, y)| self.lattice_vertex(x, y))
+            .collect();
+        if !split {
+            self.mesh.indices.extend(ids);
+            return;
+        }
+        let uv = (self.lattice_uv(t[0].0, t[0].1)
+            + self.lattice_uv(t[1].0, t[1].1)
+            + self.lattice_uv(t[2].0, t[2].1))
+            / 3.0;
+        let p = self.grid.surface.eval(uv);
+        let Mesh { vertices, indices } = &mut self.mesh;
+        vertices.push(vertex(p.p, p.n, &p, uv));
+        let centre = (vertices.len() - 1) as u32;
+        for e in 0..ids.len() {
+            indices.extend([ids[e], ids[(e + 1) % ids.len()], centre]);
+        }
+    }
+}
+
 impl Mesh {
     /// The four side walls of a plane's relief slab: quads standing on the
     /// plane's edges from `lo` to `hi` object units along its normal, each
@@ -328,152 +558,14 @@ impl Mesh {
         nv: u32,
         levels: &[u32],
     ) -> Result<Mesh, MeshError> {
-        let grid = Grid::new(surface, nu, nv)?;
-        const F: u32 = ADAPTIVE_MAX_LEVEL;
-        let n = nu as usize * nv as usize;
-        if levels.len() != n
-            || levels
-                .iter()
-                .any(|l| !l.is_power_of_two() || *l > ADAPTIVE_MAX_LEVEL)
-        {
-            return Err(MeshError::BadLevels {
-                cells: n as u64,
-                got: levels.len() as u64,
-            });
-        }
-        let level = |i: i64, j: i64| -> Option<u32> {
-            let i = if surface.closed_u() {
-                i.rem_euclid(nu as i64)
-            } else {
-                i
-            };
-            let j = if surface.closed_v() {
-                j.rem_euclid(nv as i64)
-            } else {
-                j
-            };
-            (i >= 0 && j >= 0 && i < nu as i64 && j < nv as i64)
-                .then(|| levels[j as usize * nu as usize + i as usize])
-        };
-        let mut triangles = 0u64;
-        for j in 0..nv as i64 {
-            for i in 0..nu as i64 {
-                let l = u64::from(level(i, j).unwrap_or(1));
-                triangles += 2 * l * l + 8 * u64::from(F);
-            }
-        }
-        if triangles > MAX_TRIANGLES {
-            return Err(MeshError::TooDense {
-                nu: nu * F,
-                nv: nv * F,
-                triangles,
-            });
-        }
-        let fine = (u64::from(nu) * u64::from(F), u64::from(nv) * u64::from(F));
-        let lattice_uv = |x: u32, y: u32| {
-            let f = DVec2::new(x as f64 / fine.0 as f64, y as f64 / fine.1 as f64);
-            grid.lo + (grid.hi - grid.lo) * f
-        };
-        let mut index: std::collections::HashMap<(u32, u32), u32> =
-            std::collections::HashMap::new();
-        let mut vertices: Vec<Vertex> = Vec::new();
-        let mut at = |x: u32, y: u32, vertices: &mut Vec<Vertex>| -> u32 {
-            *index.entry((x, y)).or_insert_with(|| {
-                let uv = lattice_uv(x, y);
-                let mut canonical = uv;
-                if u64::from(x) == fine.0 && surface.closed_u() {
-                    canonical.x = grid.lo.x;
-                }
-                if u64::from(y) == fine.1 && surface.closed_v() {
-                    canonical.y = grid.lo.y;
-                }
-                let p = surface.eval(canonical);
-                let pole = matches!(surface, BaseSurface::Sphere { .. })
-                    && (y == 0 || u64::from(y) == fine.1);
-                let frame = if pole {
-                    let v = canonical.y.clamp(POLE_FRAME_DV, 1.0 - POLE_FRAME_DV);
-                    surface.eval(DVec2::new(canonical.x, v))
-                } else {
-                    p
-                };
-                vertices.push(vertex(p.p, p.n, &frame, uv));
-                (vertices.len() - 1) as u32
-            })
-        };
+        let mut build = Adaptive::new(surface, nu, nv, levels)?;
         let ccw = surface.handedness() > 0.0;
-        let mut indices = Vec::new();
         for j in 0..nv as i64 {
             for i in 0..nu as i64 {
-                let l = level(i, j).unwrap_or(1);
-                let step = F / l;
-                // Each side's cut: the finer of this cell's and the neighbour's.
-                let side = |di: i64, dj: i64| level(i + di, j + dj).map_or(l, |o| o.max(l));
-                let (bottom, top, left, right) = (side(0, -1), side(0, 1), side(-1, 0), side(1, 0));
-                let (x0, y0) = (i as u32 * F, j as u32 * F);
-                for b in 0..l {
-                    for a in 0..l {
-                        let c = |da: u32, db: u32| (x0 + (a + da) * step, y0 + (b + db) * step);
-                        let (p00, p10, p11, p01) = (c(0, 0), c(1, 0), c(1, 1), c(0, 1));
-                        let tris = if ccw {
-                            [[p00, p10, p11], [p00, p11, p01]]
-                        } else {
-                            [[p00, p11, p10], [p00, p01, p11]]
-                        };
-                        for t in tris {
-                            // The lattice points along each edge, on a cell side cut finer.
-                            let cut = |p: (u32, u32), q: (u32, u32)| -> u32 {
-                                if p.1 == q.1 && p.1 == y0 {
-                                    bottom
-                                } else if p.1 == q.1 && p.1 == y0 + F {
-                                    top
-                                } else if p.0 == q.0 && p.0 == x0 {
-                                    left
-                                } else if p.0 == q.0 && p.0 == x0 + F {
-                                    right
-                                } else {
-                                    l
-                                }
-                            };
-                            let mut ring: Vec<(u32, u32)> = Vec::with_capacity(3);
-                            let mut split = false;
-                            for e in 0..3 {
-                                let (p, q) = (t[e], t[(e + 1) % 3]);
-                                ring.push(p);
-                                let k = cut(p, q) / l;
-                                if k > 1 {
-                                    split = true;
-                                    for s in 1..k {
-                                        let lerp = |a: u32, b: u32| {
-                                            (a as i64 + (b as i64 - a as i64) * s as i64 / k as i64)
-                                                as u32
-                                        };
-                                        ring.push((lerp(p.0, q.0), lerp(p.1, q.1)));
-                                    }
-                                }
-                            }
-                            let ids: Vec<u32> =
-                                ring.iter().map(|&(x, y)| at(x, y, &mut vertices)).collect();
-                            if !split {
-                                indices.extend(ids);
-                                continue;
-                            }
-                            // A fan from the centroid: a vertex of its own.
-                            let uv = (lattice_uv(t[0].0, t[0].1)
-                                + lattice_uv(t[1].0, t[1].1)
-                                + lattice_uv(t[2].0, t[2].1))
-                                / 3.0;
-                            let p = surface.eval(uv);
-                            vertices.push(vertex(p.p, p.n, &p, uv));
-                            let centre = (vertices.len() - 1) as u32;
-                            for e in 0..ids.len() {
-                                indices.extend([ids[e], ids[(e + 1) % ids.len()], centre]);
-                            }
-                        }
-                    }
-                }
+                build.emit_cell(i, j, ccw);
             }
         }
-        Ok(Mesh { vertices, indices })
+        Ok(build.mesh)
     }
 
     /// An imported mesh with each triangle cut into `level²` (level 1: the
