@@ -504,19 +504,7 @@ impl GraphicsPipeline {
         let cache = cache.map_or(vk::PipelineCache::null(), |c| c.raw);
         let samples = sample_count(desc.samples)?;
         let device = ctx.device();
-        let has_tess = desc
-            .stages
-            .iter()
-            .any(|s| s.stage == ShaderStage::TessControl);
-        if let Topology::PatchList(n) = desc.topology {
-            let max = ctx.info().max_tessellation_patch_size;
-            if !has_tess || n == 0 || n > max {
-                return Err(GpuError::Invalid(format!(
-                    "pipeline '{}': a patch list needs tessellation stages and 1..={max} control points (got {n})",
-                    desc.name
-                )));
-            }
-        }
+        let has_tess = check_patch_list(ctx, desc)?;
         let layout = create_layout(ctx, &desc.name, &desc.set_layouts, &desc.push_constants)?;
         let stage_refs: Vec<&ShaderStageDesc> = desc.stages.iter().collect();
         let mods = match modules(device, &stage_refs) {
@@ -548,114 +536,13 @@ impl GraphicsPipeline {
                     .specialization_info(spec)
             })
             .collect();
-        let bindings = [vk::VertexInputBindingDescription {
-            binding: 0,
-            stride: desc.vertex.stride,
-            input_rate: vk::VertexInputRate::VERTEX,
-        }];
-        let attributes: Vec<vk::VertexInputAttributeDescription> = desc
-            .vertex
-            .attributes
-            .iter()
-            .map(|a| vk::VertexInputAttributeDescription {
-                location: a.location,
-                binding: 0,
-                format: match a.components {
-                    1 => vk::Format::R32_SFLOAT,
-                    2 => vk::Format::R32G32_SFLOAT,
-                    3 => vk::Format::R32G32B32_SFLOAT,
-                    _ => vk::Format::R32G32B32A32_SFLOAT,
-                },
-                offset: a.offset,
-            })
-            .collect();
-        let mut vertex_input = vk::PipelineVertexInputStateCreateInfo::default();
-        if desc.vertex.stride > 0 {
-            vertex_input = vertex_input
-                .vertex_binding_descriptions(&bindings)
-                .vertex_attribute_descriptions(&attributes);
-        }
-        let (topology, patch_points) = match desc.topology {
-            Topology::TriangleList => (vk::PrimitiveTopology::TRIANGLE_LIST, 0),
-            Topology::PatchList(n) => (vk::PrimitiveTopology::PATCH_LIST, n),
+        let fixed = FixedState {
+            cache,
+            samples,
+            layout: layout.raw,
+            has_tess,
         };
-        let input_assembly = vk::PipelineInputAssemblyStateCreateInfo::default().topology(topology);
-        let tessellation =
-            vk::PipelineTessellationStateCreateInfo::default().patch_control_points(patch_points);
-        let viewport = vk::PipelineViewportStateCreateInfo::default()
-            .viewport_count(1)
-            .scissor_count(1);
-        let raster = vk::PipelineRasterizationStateCreateInfo::default()
-            .polygon_mode(match desc.polygon_mode {
-                PolygonMode::Fill => vk::PolygonMode::FILL,
-                PolygonMode::Line => vk::PolygonMode::LINE,
-            })
-            .cull_mode(match desc.cull {
-                CullMode::None => vk::CullModeFlags::NONE,
-                CullMode::Back => vk::CullModeFlags::BACK,
-                CullMode::Front => vk::CullModeFlags::FRONT,
-            })
-            .front_face(match desc.front_face {
-                FrontFace::CounterClockwise => vk::FrontFace::COUNTER_CLOCKWISE,
-                FrontFace::Clockwise => vk::FrontFace::CLOCKWISE,
-            })
-            .line_width(1.0);
-        let raster = match desc.depth_bias {
-            Some(b) => raster
-                .depth_bias_enable(true)
-                .depth_bias_constant_factor(b.constant())
-                .depth_bias_slope_factor(b.slope()),
-            None => raster,
-        };
-        let multisample =
-            vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(samples);
-        let depth = desc.depth.unwrap_or(DepthDesc {
-            test: false,
-            write: false,
-            compare: CompareOp::Always,
-        });
-        let depth_state = vk::PipelineDepthStencilStateCreateInfo::default()
-            .depth_test_enable(depth.test)
-            .depth_write_enable(depth.write)
-            .depth_compare_op(match depth.compare {
-                CompareOp::Less => vk::CompareOp::LESS,
-                CompareOp::LessOrEqual => vk::CompareOp::LESS_OR_EQUAL,
-                CompareOp::Equal => vk::CompareOp::EQUAL,
-                CompareOp::Always => vk::CompareOp::ALWAYS,
-            });
-        let blends: Vec<vk::PipelineColorBlendAttachmentState> = desc
-            .color_formats
-            .iter()
-            .map(|(_, mode)| blend_state(*mode))
-            .collect();
-        let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blends);
-        let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
-        let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
-        let formats: Vec<vk::Format> = desc.color_formats.iter().map(|(f, _)| f.vk()).collect();
-        let mut rendering = vk::PipelineRenderingCreateInfo::default()
-            .color_attachment_formats(&formats)
-            .depth_attachment_format(desc.depth_format.map_or(vk::Format::UNDEFINED, |f| f.vk()))
-            .stencil_attachment_format(
-                desc.depth_format
-                    .filter(|f| f.has_stencil())
-                    .map_or(vk::Format::UNDEFINED, |f| f.vk()),
-            );
-        let mut info = vk::GraphicsPipelineCreateInfo::default()
-            .stages(&stage_infos)
-            .vertex_input_state(&vertex_input)
-            .input_assembly_state(&input_assembly)
-            .viewport_state(&viewport)
-            .rasterization_state(&raster)
-            .multisample_state(&multisample)
-            .depth_stencil_state(&depth_state)
-            .color_blend_state(&blend)
-            .dynamic_state(&dynamic)
-            .layout(layout.raw)
-            .push_next(&mut rendering);
-        if has_tess {
-            info = info.tessellation_state(&tessellation);
-        }
-        let result = unsafe { device.create_graphics_pipelines(cache, &[info], None) };
+        let result = create_graphics(device, desc, &stage_infos, &fixed);
         drop(mods);
         match result {
             Ok(p) => Ok(GraphicsPipeline {
@@ -682,6 +569,173 @@ impl GraphicsPipeline {
     pub(crate) fn set_layout(&self, index: usize) -> Option<vk::DescriptorSetLayout> {
         self.set_layouts.get(index).copied()
     }
+}
+
+/// A patch list needs tessellation stages and `1..=maxTessellationPatchSize`
+/// control points. Returns whether the pipeline has tessellation stages.
+fn check_patch_list(ctx: &Context, desc: &GraphicsPipelineDesc) -> GpuResult<bool> {
+    let has_tess = desc
+        .stages
+        .iter()
+        .any(|s| s.stage == ShaderStage::TessControl);
+    if let Topology::PatchList(n) = desc.topology {
+        let max = ctx.info().max_tessellation_patch_size;
+        if !has_tess || n == 0 || n > max {
+            return Err(GpuError::Invalid(format!(
+                "pipeline '{}': a patch list needs tessellation stages and 1..={max} control points (got {n})",
+                desc.name
+            )));
+        }
+    }
+    Ok(has_tess)
+}
+
+/// What [`create_graphics`] takes besides the description and its stages:
+/// the checked cache, sample count and tessellation, and the made layout.
+struct FixedState {
+    cache: vk::PipelineCache,
+    samples: vk::SampleCountFlags,
+    layout: vk::PipelineLayout,
+    has_tess: bool,
+}
+
+/// The vertex attributes of binding 0, each a 1- to 4-component f32 vector.
+fn vertex_attributes(vertex: &VertexLayout) -> Vec<vk::VertexInputAttributeDescription> {
+    vertex
+        .attributes
+        .iter()
+        .map(|a| vk::VertexInputAttributeDescription {
+            location: a.location,
+            binding: 0,
+            format: match a.components {
+                1 => vk::Format::R32_SFLOAT,
+                2 => vk::Format::R32G32_SFLOAT,
+                3 => vk::Format::R32G32B32_SFLOAT,
+                _ => vk::Format::R32G32B32A32_SFLOAT,
+            },
+            offset: a.offset,
+        })
+        .collect()
+}
+
+/// Polygon mode, culling, winding and depth bias of `desc`.
+fn rasterization_state(
+    desc: &GraphicsPipelineDesc,
+) -> vk::PipelineRasterizationStateCreateInfo<'static> {
+    let raster = vk::PipelineRasterizationStateCreateInfo::default()
+        .polygon_mode(match desc.polygon_mode {
+            PolygonMode::Fill => vk::PolygonMode::FILL,
+            PolygonMode::Line => vk::PolygonMode::LINE,
+        })
+        .cull_mode(match desc.cull {
+            CullMode::None => vk::CullModeFlags::NONE,
+            CullMode::Back => vk::CullModeFlags::BACK,
+            CullMode::Front => vk::CullModeFlags::FRONT,
+        })
+        .front_face(match desc.front_face {
+            FrontFace::CounterClockwise => vk::FrontFace::COUNTER_CLOCKWISE,
+            FrontFace::Clockwise => vk::FrontFace::CLOCKWISE,
+        })
+        .line_width(1.0);
+    match desc.depth_bias {
+        Some(b) => raster
+            .depth_bias_enable(true)
+            .depth_bias_constant_factor(b.constant())
+            .depth_bias_slope_factor(b.slope()),
+        None => raster,
+    }
+}
+
+/// The depth test of `desc` (none without a [`DepthDesc`]).
+fn depth_stencil_state(
+    desc: &GraphicsPipelineDesc,
+) -> vk::PipelineDepthStencilStateCreateInfo<'static> {
+    let depth = desc.depth.unwrap_or(DepthDesc {
+        test: false,
+        write: false,
+        compare: CompareOp::Always,
+    });
+    vk::PipelineDepthStencilStateCreateInfo::default()
+        .depth_test_enable(depth.test)
+        .depth_write_enable(depth.write)
+        .depth_compare_op(match depth.compare {
+            CompareOp::Less => vk::CompareOp::LESS,
+            CompareOp::LessOrEqual => vk::CompareOp::LESS_OR_EQUAL,
+            CompareOp::Equal => vk::CompareOp::EQUAL,
+            CompareOp::Always => vk::CompareOp::ALWAYS,
+        })
+}
+
+/// Creates the pipeline of `desc` from its shader stages: the fixed-function
+/// state (vertex input, topology, rasterisation, depth, blending, dynamic
+/// viewport and scissor, dynamic-rendering formats) built here.
+fn create_graphics(
+    device: &ash::Device,
+    desc: &GraphicsPipelineDesc,
+    stage_infos: &[vk::PipelineShaderStageCreateInfo],
+    fixed: &FixedState,
+) -> Result<Vec<vk::Pipeline>, (Vec<vk::Pipeline>, vk::Result)> {
+    let bindings = [vk::VertexInputBindingDescription {
+        binding: 0,
+        stride: desc.vertex.stride,
+        input_rate: vk::VertexInputRate::VERTEX,
+    }];
+    let attributes = vertex_attributes(&desc.vertex);
+    let mut vertex_input = vk::PipelineVertexInputStateCreateInfo::default();
+    if desc.vertex.stride > 0 {
+        vertex_input = vertex_input
+            .vertex_binding_descriptions(&bindings)
+            .vertex_attribute_descriptions(&attributes);
+    }
+    let (topology, patch_points) = match desc.topology {
+        Topology::TriangleList => (vk::PrimitiveTopology::TRIANGLE_LIST, 0),
+        Topology::PatchList(n) => (vk::PrimitiveTopology::PATCH_LIST, n),
+    };
+    let input_assembly = vk::PipelineInputAssemblyStateCreateInfo::default().topology(topology);
+    let tessellation =
+        vk::PipelineTessellationStateCreateInfo::default().patch_control_points(patch_points);
+    let viewport = vk::PipelineViewportStateCreateInfo::default()
+        .viewport_count(1)
+        .scissor_count(1);
+    let raster = rasterization_state(desc);
+    let multisample =
+        vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(fixed.samples);
+    let depth_state = depth_stencil_state(desc);
+    let blends: Vec<vk::PipelineColorBlendAttachmentState> = desc
+        .color_formats
+        .iter()
+        .map(|(_, mode)| blend_state(*mode))
+        .collect();
+    let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blends);
+    let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+    let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
+    let formats: Vec<vk::Format> = desc.color_formats.iter().map(|(f, _)| f.vk()).collect();
+    let mut rendering = vk::PipelineRenderingCreateInfo::default()
+        .color_attachment_formats(&formats)
+        .depth_attachment_format(desc.depth_format.map_or(vk::Format::UNDEFINED, |f| f.vk()))
+        .stencil_attachment_format(
+            desc.depth_format
+                .filter(|f| f.has_stencil())
+                .map_or(vk::Format::UNDEFINED, |f| f.vk()),
+        );
+    let mut info = vk::GraphicsPipelineCreateInfo::default()
+        .stages(stage_infos)
+        .vertex_input_state(&vertex_input)
+        .input_assembly_state(&input_assembly)
+        .viewport_state(&viewport)
+        .rasterization_state(&raster)
+        .multisample_state(&multisample)
+        .depth_stencil_state(&depth_state)
+        .color_blend_state(&blend)
+        .dynamic_state(&dynamic)
+        .layout(fixed.layout)
+        .push_next(&mut rendering);
+    if fixed.has_tess {
+        info = info.tessellation_state(&tessellation);
+    }
+    // SAFETY: every handle in `info` is alive, and all it points to outlives
+    // the call.
+    unsafe { device.create_graphics_pipelines(fixed.cache, &[info], None) }
 }
 
 fn blend_state(mode: BlendMode) -> vk::PipelineColorBlendAttachmentState {
