@@ -380,30 +380,59 @@ impl Presenter {
         let frame = self.next_frame;
         let si = (frame % u64::from(FRAMES_IN_FLIGHT)) as usize;
         let done = self.reclaim(si)?;
-        let device = self.ctx.shared.device.clone();
-        let chain = self.chain.as_ref().expect("a chain after recreate");
-        let extent = chain.extent;
-        let slot = &self.slots[si];
-        let acquired = unsafe {
-            self.loader
-                .acquire_next_image(chain.raw, u64::MAX, slot.acquired, vk::Fence::null())
+        let Some(index) = self.acquire(si)? else {
+            return Ok(Some((frame, done)));
         };
-        let index = match acquired {
+        let capture = self.record(si, index, work)?;
+        self.submit_and_present(si, index, frame, capture)?;
+        Ok(Some((frame, done)))
+    }
+
+    /// Acquires the next swapchain image for slot `si` (signalling its
+    /// "acquired" semaphore) and returns its index; `None` when the
+    /// swapchain is out of date. Out of date or suboptimal, the chain is
+    /// marked stale and recreated before the next frame.
+    fn acquire(&mut self, si: usize) -> Result<Option<usize>, ViewerError> {
+        let chain = self.chain.as_ref().expect("a chain after recreate");
+        let acquired = unsafe {
+            self.loader.acquire_next_image(
+                chain.raw,
+                u64::MAX,
+                self.slots[si].acquired,
+                vk::Fence::null(),
+            )
+        };
+        match acquired {
             Ok((i, suboptimal)) => {
                 if suboptimal {
                     self.stale = true;
                 }
-                i as usize
+                Ok(Some(i as usize))
             }
             Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => {
                 self.stale = true;
-                return Ok(Some((frame, done)));
+                Ok(None)
             }
-            Err(e) => return Err(lost_or("vkAcquireNextImageKHR")(e)),
-        };
+            Err(e) => Err(lost_or("vkAcquireNextImageKHR")(e)),
+        }
+    }
+
+    /// Records slot `si`'s command buffer for swapchain image `index`: the
+    /// scene pass between the two timestamps (and the statistics query),
+    /// then the overlay pass, the screenshot's copy, and the transition to
+    /// present. Returns the pending screenshot.
+    fn record(
+        &self,
+        si: usize,
+        index: usize,
+        work: FrameWork<'_>,
+    ) -> Result<Option<Capture>, ViewerError> {
+        let device = &self.ctx.shared.device;
+        let chain = self.chain.as_ref().expect("a chain after recreate");
+        let extent = chain.extent;
+        let slot = &self.slots[si];
         let image = chain.images[index];
         let view = chain.views[index];
-        let rendered = chain.rendered[index];
         let cmd = slot.cmd;
         unsafe {
             device
@@ -423,47 +452,14 @@ impl Presenter {
         if let Some(p) = &slot.statistics {
             cmds.reset_statistics(p);
         }
-        barrier(
-            &device,
-            cmd,
-            image,
-            color_range(),
-            (
-                vk::ImageLayout::UNDEFINED,
-                vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-                vk::AccessFlags2::NONE,
-            ),
-            (
-                vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-                vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-                vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
-            ),
-        );
-        barrier(
-            &device,
-            cmd,
-            chain.depth.raw,
-            depth_range(),
-            (
-                vk::ImageLayout::UNDEFINED,
-                vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
-                vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
-            ),
-            (
-                vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL,
-                vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS
-                    | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
-                vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ
-                    | vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
-            ),
-        );
+        to_attachments(device, cmd, image, chain.depth.raw);
         cmds.write_timestamp(&slot.timestamps, 0, false);
         if let Some(p) = &slot.statistics {
             cmds.begin_statistics(p, 0);
         }
         let c = work.clear;
         begin(
-            &device,
+            device,
             cmd,
             view,
             Some(chain.depth.view),
@@ -476,26 +472,9 @@ impl Presenter {
             cmds.end_statistics(p, 0);
         }
         cmds.write_timestamp(&slot.timestamps, 1, true);
-        let (shot, with_overlay) = match work.screenshot {
-            Some((name, overlay)) => (Some(name), overlay),
-            None => (None, false),
-        };
-        let mut capture = None;
-        if !with_overlay {
-            if let Some(name) = shot.clone() {
-                capture = Some(copy_out(&self.ctx, &device, cmd, image, extent, name)?);
-            }
-        }
-        begin(&device, cmd, view, None, extent, None);
-        (work.overlay)(cmd, extent)?;
-        unsafe { device.cmd_end_rendering(cmd) };
-        if with_overlay {
-            if let Some(name) = shot {
-                capture = Some(copy_out(&self.ctx, &device, cmd, image, extent, name)?);
-            }
-        }
+        let capture = self.overlay_pass(cmd, image, view, extent, work)?;
         barrier(
-            &device,
+            device,
             cmd,
             image,
             color_range(),
@@ -512,7 +491,58 @@ impl Presenter {
         );
         drop(cmds);
         unsafe { device.end_command_buffer(cmd) }.map_err(lost_or("vkEndCommandBuffer"))?;
+        Ok(capture)
+    }
+
+    /// Records the overlay pass over the scene's pixels in `image`, and the
+    /// screenshot's copy before it (the scene alone) or after it (with the
+    /// overlay), as `work` asks.
+    fn overlay_pass(
+        &self,
+        cmd: vk::CommandBuffer,
+        image: vk::Image,
+        view: vk::ImageView,
+        extent: vk::Extent2D,
+        work: FrameWork<'_>,
+    ) -> Result<Option<Capture>, ViewerError> {
+        let device = &self.ctx.shared.device;
+        let (shot, with_overlay) = match work.screenshot {
+            Some((name, overlay)) => (Some(name), overlay),
+            None => (None, false),
+        };
+        let mut capture = None;
+        if !with_overlay {
+            if let Some(name) = shot.clone() {
+                capture = Some(copy_out(&self.ctx, device, cmd, image, extent, name)?);
+            }
+        }
+        begin(device, cmd, view, None, extent, None);
+        (work.overlay)(cmd, extent)?;
+        unsafe { device.cmd_end_rendering(cmd) };
+        if with_overlay {
+            if let Some(name) = shot {
+                capture = Some(copy_out(&self.ctx, device, cmd, image, extent, name)?);
+            }
+        }
+        Ok(capture)
+    }
+
+    /// Submits slot `si`'s recorded commands (waiting on its "acquired"
+    /// semaphore, signalling image `index`'s "rendered" one and the slot's
+    /// fence) and presents the image; the slot then holds `frame` and its
+    /// pending screenshot.
+    fn submit_and_present(
+        &mut self,
+        si: usize,
+        index: usize,
+        frame: u64,
+        capture: Option<Capture>,
+    ) -> Result<(), ViewerError> {
+        let device = &self.ctx.shared.device;
+        let chain = self.chain.as_ref().expect("a chain after recreate");
+        let rendered = chain.rendered[index];
         let slot = &mut self.slots[si];
+        let cmd = slot.cmd;
         let waits = [vk::SemaphoreSubmitInfo::default()
             .semaphore(slot.acquired)
             .stage_mask(vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT)];
@@ -558,7 +588,7 @@ impl Presenter {
             Ok(true) | Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => self.stale = true,
             Err(e) => return Err(lost_or("vkQueuePresentKHR")(e)),
         }
-        Ok(Some((frame, done)))
+        Ok(())
     }
 
     /// Waits for every frame in flight and returns their results (the
@@ -785,6 +815,51 @@ fn depth_range() -> vk::ImageSubresourceRange {
 }
 
 type Access = (vk::ImageLayout, vk::PipelineStageFlags2, vk::AccessFlags2);
+
+/// Records the transitions of a frame's start: swapchain `image` and the
+/// `depth` image from undefined (their old contents are dropped) to
+/// attachments.
+fn to_attachments(
+    device: &ash::Device,
+    cmd: vk::CommandBuffer,
+    image: vk::Image,
+    depth: vk::Image,
+) {
+    barrier(
+        device,
+        cmd,
+        image,
+        color_range(),
+        (
+            vk::ImageLayout::UNDEFINED,
+            vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
+            vk::AccessFlags2::NONE,
+        ),
+        (
+            vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+            vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
+            vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
+        ),
+    );
+    barrier(
+        device,
+        cmd,
+        depth,
+        depth_range(),
+        (
+            vk::ImageLayout::UNDEFINED,
+            vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
+            vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
+        ),
+        (
+            vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL,
+            vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS
+                | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
+            vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ
+                | vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
+        ),
+    );
+}
 
 fn barrier(
     device: &ash::Device,
