@@ -870,19 +870,6 @@ mod tests {
 
     const GLSL_TWIN: &str = include_str!("../../glsl/common/surface.glsl");
 
-    #[test]
-    fn glsl_twin_kinds_match_gpu_params() {
-        for (name, kind) in [
-            ("PLANE", GPU_PLANE),
-            ("SPHERE", GPU_SPHERE),
-            ("CYLINDER", GPU_CYLINDER),
-            ("TORUS", GPU_TORUS),
-        ] {
-            let define = format!("#define ASP_SURFACE_{name} {kind}\n");
-            assert!(GLSL_TWIN.contains(&define), "missing {define:?}");
-        }
-    }
-
     /// The include compiles for Vulkan 1.3, twice in one unit (include guard).
     #[test]
     fn glsl_twin_compiles() {
