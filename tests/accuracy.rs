@@ -1,4 +1,4 @@
-//! The ground truth and the error metrics (issue 5), checked against closed
+//! The ground truth and the error metrics, checked against closed
 //! forms and against the GPU where the two must agree:
 //!
 //! - a constant and a linear-ramp height map on a plane land where the

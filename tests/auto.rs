@@ -1,4 +1,4 @@
-//! `technique = "auto"` (issue 24): the cheapest technique that meets an
+//! `technique = "auto"`: the cheapest technique that meets an
 //! error budget, chosen per object from the shipped profile, verified
 //! against the exact truth with validation on.
 

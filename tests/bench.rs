@@ -1,6 +1,9 @@
-//! The benchmark sweep: resume without loss or duplicates, the frontier on
-//! hand-made rows, claims.md complete, timestamps against wall time, bytes
-//! per configuration, and the sweep file's rules (validation on).
+//! The benchmark sweep: resume without loss or duplicates (after a stop and
+//! after a lost device), the frontier on hand-made rows, claims.md complete
+//! and quoting the digest, a row with nothing compared left out, timestamps
+//! against wall time, bytes per configuration, the sweep file's rules, the
+//! sweep folder's lock, and the crossover study's section and outputs
+//! (validation on).
 
 mod support;
 
@@ -530,7 +533,7 @@ fn timestamps_and_wall_time_agree_and_bytes_are_reported() {
     support::assert_clean(&ctx);
 }
 
-/// Issue 13's device loss: `ASPERITY_FAULT=device_lost@pass=N` kills a CLI
+/// A lost device mid-sweep: `ASPERITY_FAULT=device_lost@pass=N` kills a CLI
 /// sweep mid-way with one line naming the configuration and the last pass;
 /// the rows measured before it stay, and `--resume` (a fresh process, as
 /// after a real loss) measures exactly the rest.

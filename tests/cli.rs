@@ -1,4 +1,9 @@
-//! The CLI's machine-readable outputs.
+//! The binary as a whole: its machine-readable outputs (`info --json`,
+//! `techniques --json`), the cache folder (stale temporaries swept on start
+//! up, `cache clean`), a copied binary rendering from a folder outside the
+//! source tree, the shader and pipeline caches across processes (the same
+//! bytes; a damaged or another device's file redone and replaced), and a
+//! closed stdout pipe ending quietly.
 
 use std::process::Command;
 

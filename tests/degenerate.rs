@@ -1,4 +1,4 @@
-//! Finite but degenerate inputs through the library (issue 23): random
+//! Finite but degenerate inputs through the library: random
 //! finite vectors, components from 0 to 1e+-300, for the lights, the camera
 //! and the plane's size. Each scene is either refused as the user's error
 //! (`SceneError`, `RenderError::Input`) or renders, pom and pixel-lit at

@@ -1,4 +1,4 @@
-//! Numerical stability at the extremes (issue 13): every registered
+//! Numerical stability at the extremes: every registered
 //! technique at every edge, on the RGBA32F analysis target (never clamped
 //! depth or 8-bit colour), validation on. Renders are 64x64.
 //!
@@ -36,9 +36,8 @@
 //! reported a hit) and the relief family fell back, dropping the v offset;
 //! `asp_safe_length` (glsl/common/frame.glsl) fixed both.
 //!
-//! Tessellation factors: no tessellation technique is registered on this
-//! branch; a registered technique's tunables whose name contains "level" are
-//! checked against the device's maxTessellationGenerationLevel (its range
+//! Tessellation factors: a tessellating technique's uniform tunables whose
+//! name contains "level" are checked against the device's maxTessellationGenerationLevel (its range
 //! must not promise more than the device gives), rendered at min and max and
 //! refused beyond, like every other tunable.
 //!
@@ -63,8 +62,8 @@
 //! Device loss: `ASPERITY_FAULT=device_lost@pass=N` (or
 //! `Context::inject_device_lost`) fails the N-th submission as
 //! `VK_ERROR_DEVICE_LOST`; the error names the last pass marker recorded into
-//! it. The benchmark sweep's resume (src/bench) is not on this branch, so
-//! only the naming and the context's survival are tested here.
+//! it. Here the naming and the context's survival are tested; the sweep's
+//! resume after a loss is tests/bench.rs's.
 
 mod support;
 

@@ -1,7 +1,7 @@
-//! `render --frames N` kept about 0.13 MB a frame (issue 23). The offscreen
-//! path's per-frame loop (a command buffer and a fence from
-//! `Context::submit_and_wait`, `record`, the timestamp readback), run for
-//! 1000 frames of a small scene: asperity's own heap (every Rust allocation,
+//! Memory over many frames (`render --frames N` was seen keeping about
+//! 0.13 MB a frame): the offscreen path's per-frame loop (a command buffer
+//! and a fence from `Context::submit_and_wait`, `record`, the timestamp
+//! readback), run for 1000 frames of a small scene: asperity's own heap (every Rust allocation,
 //! counted by this test's global allocator) must not grow after the first
 //! 50 frames, and neither may the resident memory of the same loop without
 //! draws. With draws, resident memory must grow less than 5 MB, except on

@@ -1,4 +1,4 @@
-//! glTF import (issue 22): the imported tessellated sphere
+//! glTF import: the imported tessellated sphere
 //! (`assets/gltf/sphere.gltf`, written by `scripts/make_gltf.py` from the
 //! analytic sphere) measured against the analytic sphere on the same
 //! triangles, the budget's count of an imported mesh, the error-bound
@@ -124,7 +124,7 @@ fn the_imported_sphere_measures_like_the_analytic_sphere() {
     assert_clean(&ctx);
 }
 
-/// Issue 22's check, against the truth of the real surface: no registered
+/// The import's accuracy, against the truth of the real surface: no registered
 /// technique on the imported sphere is more than 10 % worse than its FLIP
 /// mean on the analytic sphere, both judged by the truth shaded with the
 /// displaced surface's exact normals (at 64x64: 15 of 16 within

@@ -1,7 +1,11 @@
 //! Recording into a host engine's frame (src/render/host.rs), with the
 //! host-engine example's own engine (examples/host-engine/src/engine.rs,
 //! included here as a module): its own device, allocator, B8G8R8A8_SRGB and
-//! D32_SFLOAT targets and cube, asperity's draws in the same pass.
+//! D32_SFLOAT targets and cube, asperity's draws in the same pass: host
+//! frames against the stored reference and the offscreen path, the cube
+//! against the relief's depth offset, a device without tessellation, no
+//! allocation after the first frame with two in flight, and a scene
+//! replaced mid-run kept until its last frame completes.
 //!
 //! Validation (synchronization validation included) is on in the engine's
 //! instance; any message fails the test.

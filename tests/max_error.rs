@@ -1,4 +1,4 @@
-//! The per-pixel error budget `max_error_px` (issue 19): a search that
+//! The per-pixel error budget `max_error_px`: a search that
 //! refines a bracket stops once the bracket, projected to the screen by the
 //! pixel's own footprint, spans at most that many pixels. Judged against
 //! the exact ground truth: the budget holds (p99 of the landing error

@@ -1,5 +1,8 @@
 //! The pure plan: made without a device, it is the plan a render follows;
-//! the renderer names no technique; device workarounds are gated.
+//! the renderer names no technique; device workarounds are gated; and its
+//! warnings (a stretched or terraced map, a plane's sides unseen at a
+//! grazing view, a tile beyond f32 uv precision, the eye in the slab, an
+//! object that draws nothing), none on a shipped scene.
 
 mod support;
 
@@ -369,7 +372,7 @@ fn the_eye_in_the_slab_and_an_object_that_draws_nothing_are_warned_about() {
     let png = png.to_str().unwrap();
     let scene = |name: &str| format!("{}/assets/scenes/{name}.toml", env!("CARGO_MANIFEST_DIR"));
     let terrain = scene("terrain");
-    // Terrain three world units tall (issue 21): the orbit's eye, 2.17
+    // Terrain three world units tall: the orbit's eye, 2.17
     // above the base and off the plane's edges, is beside the slab; pom
     // draws the shell from outside only, and nothing at all.
     let tall = [

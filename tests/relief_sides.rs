@@ -1,4 +1,4 @@
-//! The relief's sides (issue 21): a plane's relief is a closed height-field
+//! The relief's sides: a plane's relief is a closed height-field
 //! block by default (`relief_sides = "walls"`), an open sheet with `"open"`.
 //!
 //! - On the shipped terrain at 10° and 5°, and on a generated non-square

@@ -52,7 +52,7 @@ const RENDERER_DEFINES: &[&str] = &[
 /// reads: the renderer reads them on the CPU (emboss picks its light-colour
 /// pass, `PassWhen::ColoredLight`; mesh-displacement cuts its dense mesh,
 /// `BaseMesh::DensePatches`). They are `ParamBinding::Host` by nature, and
-/// move there with the typed tunables of issue 17 (tests/extremes.rs keys
+/// belong there once tunables are typed (tests/extremes.rs keys
 /// its min/max and budget cases on `Uniform` today, so the change is not a
 /// one-liner). Listed so they show; an entry that no longer applies fails.
 const CPU_READ_UNIFORMS: &[(&str, &str)] =

@@ -1,7 +1,11 @@
-//! The first four techniques (vertex-lit, pixel-lit, bump, normal): each claim
-//! the survey makes about them, or that the shared relief definition implies,
-//! checked as a number on a rendered image. Every render runs under the
-//! validation layer at 256x256 or smaller.
+//! The lighting and normal-perturbation techniques (vertex-lit, pixel-lit,
+//! bump, normal): each claim the survey makes about them, or that the shared
+//! relief definition implies, checked as a number on a rendered image:
+//! Gouraud against per-pixel lighting, bump and normal equal to pixel-lit at
+//! height scale 0 and close to each other from one map, mirrored uv and a
+//! tiled plane equal to the plain plane, vertex-lit's albedo map; and the
+//! shader stages and derived maps a scene of them compiles and builds, no
+//! more. Every render runs under the validation layer at 256x256 or smaller.
 
 mod support;
 
