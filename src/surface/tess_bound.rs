@@ -23,7 +23,7 @@
 //! and transition triangles where an edge's level is below the inner one)
 //! differs from the sub-cell grid: the figure is the error of the
 //! regular-grid interpolant at the same level, an estimate of the
-//! tessellator's, checked against the truth in `tests/tess_error.rs`
+//! tessellator's, checked against the truth in `tests/tessellation.rs`
 //! (p99 screen error within the target). A linear or constant height
 //! gives 0.
 //!
