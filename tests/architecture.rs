@@ -2,8 +2,23 @@
 //! names one above it. Every `crate::…` path counts (`use` lines, grouped
 //! `use crate::{a, b}` and inline paths in code); comments, string and char
 //! literals do not. The order is read from the "Layers" table of
-//! ARCHITECTURE.md, its one home. No GPU.
-
+//! ARCHITECTURE.md, its one home.
+//!
+//! The folder order holds too: inside each folder of the "Folder order"
+//! table (one row per folder, `| `folder` | `a` → `b` → … |`, lowest
+//! first), a module (the first path component under the folder: a file
+//! `x.rs` or a subfolder `x/`) names only itself and the modules before it,
+//! through `super::…` (resolved from the file and the inline modules it
+//! sits in, so `super::super::x` from a deeper file counts), `crate::folder::…`
+//! and each leaf of a `use` group. The folder's `mod.rs` sits on top. A
+//! module naming an item of the folder's `mod.rs` that is not a module
+//! (`super::Item`, `crate::folder::Item`, a `super::*` glob) is reported
+//! too: it hides an upward import behind a re-export. Every module of a
+//! listed folder must be in its row, and every folder in
+//! [`ORDERED_FOLDERS`] must have a row. Unit-test code (`#[cfg(test)] mod`,
+//! inline or its own file) is exempt, as tests/ is: a test may build its
+//! inputs with any module of the folder. `src/cli/`, like `main.rs`, sits
+//! above every layer. No GPU.
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -33,6 +48,44 @@ fn layer_order(doc: &str) -> BTreeMap<String, usize> {
     }
     assert!(order.len() > 1, "no layer rows found in ARCHITECTURE.md");
     order
+}
+
+/// The folders whose module order the "Folder order" table must give (a
+/// row present for another folder is checked too). render/, bench/ and
+/// scene/ join once their rows are in.
+const ORDERED_FOLDERS: &[&str] = &["surface"];
+
+/// Each folder's modules, lowest first, from the table under
+/// `## Folder order`: rows `| `folder` | `a` → `b` → … |`.
+fn folder_orders(doc: &str) -> BTreeMap<String, Vec<String>> {
+    let section = doc
+        .split("\n## ")
+        .find(|s| s.starts_with("Folder order"))
+        .expect("ARCHITECTURE.md has a `## Folder order` section");
+    let tick = |c: &str| {
+        c.trim()
+            .strip_prefix('`')
+            .and_then(|c| c.strip_suffix('`'))
+            .map(str::to_string)
+    };
+    let mut orders = BTreeMap::new();
+    for line in section.lines() {
+        let cells: Vec<&str> = line.split('|').collect();
+        if cells.len() < 4 {
+            continue;
+        }
+        let (Some(folder), Some(modules)) = (
+            tick(cells[1]),
+            cells[2].split('→').map(tick).collect::<Option<Vec<_>>>(),
+        ) else {
+            continue;
+        };
+        assert!(
+            orders.insert(folder.clone(), modules).is_none(),
+            "ARCHITECTURE.md's Folder order lists `{folder}` twice"
+        );
+    }
+    orders
 }
 
 /// The code of a Rust file with comments removed and string and char
@@ -127,46 +180,236 @@ fn code_only(src: &str) -> String {
     String::from_utf8_lossy(&out).into_owned()
 }
 
+/// Whether `c` can be part of an identifier.
+fn ident_char(c: char) -> bool {
+    c.is_alphanumeric() || c == '_'
+}
+
+/// Each leaf of the path tree `s` starts with, as its segments: `a::b::C`
+/// gives `[a, b, C]`; `a::{b, c::{d, *}}` gives `[a, b]`, `[a, c, d]` and
+/// `[a, c, *]`. A path ends at the first thing that is not a segment or
+/// `::` (`(`, `;`, `<`, ` as`).
+fn use_tree(s: &str) -> Vec<Vec<String>> {
+    let mut segs = Vec::new();
+    let mut rest = s.trim_start();
+    loop {
+        if let Some(group) = rest.strip_prefix('{') {
+            let mut leaves = Vec::new();
+            let (mut depth, mut item) = (0, 0);
+            for (i, c) in group.char_indices() {
+                match c {
+                    '{' => depth += 1,
+                    '}' | ',' if depth == 0 => {
+                        leaves.extend(use_tree(&group[item..i]));
+                        item = i + 1;
+                        if c == '}' {
+                            break;
+                        }
+                    }
+                    '}' => depth -= 1,
+                    _ => {}
+                }
+            }
+            let prefix = |leaf: Vec<String>| segs.iter().cloned().chain(leaf).collect();
+            return leaves.into_iter().map(prefix).collect();
+        }
+        if rest.starts_with('*') {
+            segs.push("*".to_string());
+            break;
+        }
+        let id: String = rest.chars().take_while(|&c| ident_char(c)).collect();
+        if id.is_empty() {
+            break;
+        }
+        rest = rest[id.len()..].trim_start();
+        segs.push(id);
+        match rest.strip_prefix("::") {
+            Some(r) => rest = r.trim_start(),
+            None => break,
+        }
+    }
+    if segs.is_empty() { vec![] } else { vec![segs] }
+}
+
+/// Where a path starts: at the crate root, or `n` modules up (`super::`
+/// repeated `n` times).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Root {
+    Crate,
+    Super(usize),
+}
+
+/// Every path a file's code names from the crate root or through `super::`:
+/// `(byte offset, root, leaves of its use tree after the root)`.
+fn rooted_paths(code: &str) -> Vec<(usize, Root, Vec<Vec<String>>)> {
+    let mut found = Vec::new();
+    for head in ["crate::", "super::"] {
+        for (at, _) in code.match_indices(head) {
+            let before = code[..at].chars().next_back();
+            if before.is_some_and(|c| ident_char(c) || c == '$' || c == ':') {
+                continue;
+            }
+            let mut rest = code[at + head.len()..].trim_start();
+            let root = if head == "crate::" {
+                Root::Crate
+            } else {
+                let mut n = 1;
+                while let Some(r) = rest.strip_prefix("super::") {
+                    rest = r.trim_start();
+                    n += 1;
+                }
+                Root::Super(n)
+            };
+            found.push((at, root, use_tree(rest)));
+        }
+    }
+    found.sort_by_key(|&(at, ..)| at);
+    found
+}
+
 /// `(byte offset, module)` of every top-level module a file's code names
 /// through `crate::`: `crate::m`, and each first segment of a
 /// `crate::{m::…, n, …}` group.
 fn crate_paths(code: &str) -> Vec<(usize, String)> {
-    let ident = |s: &str| -> String {
-        s.chars()
-            .take_while(|c| c.is_alphanumeric() || *c == '_')
-            .collect()
-    };
     let mut found = Vec::new();
-    let mut from = 0;
-    while let Some(p) = code[from..].find("crate::") {
-        let at = from + p;
-        from = at + "crate::".len();
-        let before = code[..at].chars().next_back();
-        if before.is_some_and(|c| c.is_alphanumeric() || c == '_' || c == '$') {
+    for (at, root, leaves) in rooted_paths(code) {
+        if root != Root::Crate {
             continue;
         }
-        let rest = code[from..].trim_start();
-        if let Some(group) = rest.strip_prefix('{') {
-            let mut depth = 0;
-            let mut item_start = true;
-            for (i, c) in group.char_indices() {
-                match c {
-                    '{' => depth += 1,
-                    '}' if depth == 0 => break,
-                    '}' => depth -= 1,
-                    ',' if depth == 0 => item_start = true,
-                    c if c.is_whitespace() => {}
-                    _ if item_start && depth == 0 => {
-                        item_start = false;
-                        found.push((at, ident(&group[i..])));
-                    }
-                    _ => {}
-                }
+        let mut firsts: Vec<String> = Vec::new();
+        for leaf in leaves {
+            if !firsts.contains(&leaf[0]) {
+                firsts.push(leaf[0].clone());
             }
-        } else {
-            found.push((at, ident(rest)));
+        }
+        found.extend(firsts.into_iter().map(|m| (at, m)));
+    }
+    found
+}
+
+/// The inline modules of a file's code (`mod name { … }`): the byte range
+/// of each body and whether it is unit-test code (`#[cfg(test)]` before
+/// it); and the names of the test modules it declares as files
+/// (`#[cfg(test)] mod name;`).
+fn inline_mods(code: &str) -> (Vec<(std::ops::Range<usize>, bool)>, Vec<String>) {
+    let (mut bodies, mut test_files) = (Vec::new(), Vec::new());
+    for (at, _) in code.match_indices("mod ") {
+        if code[..at].chars().next_back().is_some_and(ident_char) {
+            continue;
+        }
+        let rest = code[at + 4..].trim_start();
+        let name: String = rest.chars().take_while(|&c| ident_char(c)).collect();
+        let after = rest[name.len()..].trim_start();
+        let mut before = code[..at].trim_end();
+        if let Some(b) = before.strip_suffix(')') {
+            // `pub(crate) mod`, `pub(super) mod`
+            before = b.rsplit_once("pub(").map_or(before, |(b, _)| b).trim_end();
+        }
+        let before = before.strip_suffix("pub").unwrap_or(before).trim_end();
+        let test = before.ends_with("#[cfg(test)]");
+        if name.is_empty() {
+            continue;
+        } else if after.starts_with(';') {
+            if test {
+                test_files.push(name);
+            }
+            continue;
+        } else if !after.starts_with('{') {
+            continue;
+        }
+        let open = code.len() - after.len();
+        let mut depth = 0;
+        let mut close = code.len();
+        for (i, c) in code[open..].char_indices() {
+            match c {
+                '{' => depth += 1,
+                '}' => {
+                    depth -= 1;
+                    if depth == 0 {
+                        close = open + i;
+                        break;
+                    }
+                }
+                _ => {}
+            }
+        }
+        bodies.push((open..close, test));
+    }
+    (bodies, test_files)
+}
+
+/// The folder-order violations of one file of `src/<folder>/` (`rel` is its
+/// path under the folder; `order` the folder's row, lowest first): each a
+/// line `src/…:LINE: …` quoting the source line.
+fn folder_violations(folder: &str, order: &[String], rel: &Path, text: &str) -> Vec<String> {
+    let parts: Vec<String> = rel
+        .with_extension("")
+        .components()
+        .map(|c| c.as_os_str().to_string_lossy().into_owned())
+        .collect();
+    // The file's module path from the crate root: `folder/a/b.rs` is
+    // `folder::a::b`, `folder/a/mod.rs` is `folder::a`.
+    let mut path = vec![folder.to_string()];
+    path.extend(parts.iter().filter(|p| *p != "mod").cloned());
+    let Some(module) = path.get(1).cloned() else {
+        return Vec::new(); // the folder's mod.rs sits on top
+    };
+    let rank = |m: &str| order.iter().position(|o| o == m);
+    let code = code_only(text);
+    let (bodies, _) = inline_mods(&code);
+    let mut found = Vec::new();
+    for (at, root, leaves) in rooted_paths(&code) {
+        let around: Vec<bool> = bodies
+            .iter()
+            .filter(|(body, _)| body.contains(&at))
+            .map(|&(_, test)| test)
+            .collect();
+        if around.contains(&true) {
+            continue; // unit-test code
+        }
+        let base: &[String] = match root {
+            Root::Crate => &[],
+            // Up from the inline module the path sits in; a root still
+            // inside this file's own modules, or above the crate, is no
+            // sibling.
+            Root::Super(n) => match (path.len() + around.len()).checked_sub(n) {
+                Some(keep) if keep <= path.len() => &path[..keep],
+                _ => continue,
+            },
+        };
+        let line = code[..at].matches('\n').count() + 1;
+        let quote = text.lines().nth(line - 1).unwrap_or("").trim();
+        let place = format!("src/{folder}/{}:{line}", rel.display());
+        let mut items = Vec::new();
+        for leaf in leaves {
+            let full: Vec<&String> = base.iter().chain(&leaf).collect();
+            if full.first().map(|s| s.as_str()) != Some(folder) {
+                continue;
+            }
+            let Some(target) = full.get(1).map(|s| s.as_str()) else {
+                continue;
+            };
+            if target == "self" || target == module {
+                continue;
+            }
+            match (rank(&module), rank(target)) {
+                (Some(own), Some(other)) if other > own => found.push(format!(
+                    "{place}: `{module}` ({folder}/ {own}) names `{target}` ({folder}/ {other}), \
+                     later in the folder's order: {quote}"
+                )),
+                (_, Some(_)) => {}
+                (_, None) => items.push(format!("`{target}`")),
+            }
+        }
+        if !items.is_empty() {
+            found.push(format!(
+                "{place}: `{module}` names {} of src/{folder}/mod.rs, not a module of the folder \
+                 (an import through a re-export: name the module that defines it): {quote}",
+                items.join(", ")
+            ));
         }
     }
+    found.dedup();
     found
 }
 
@@ -202,8 +445,9 @@ fn no_module_imports_a_layer_above_its_own() {
             .as_os_str()
             .to_string_lossy();
         let module = first.trim_end_matches(".rs").to_string();
-        // The crate root and the CLI sit above every layer.
-        if rel.components().count() == 1 && (module == "lib" || module == "main") {
+        // The crate root and the CLI (main.rs, cli/) sit above every layer.
+        let single = rel.components().count() == 1;
+        if (single && (module == "lib" || module == "main")) || (!single && module == "cli") {
             continue;
         }
         let Some(&own) = order.get(&module) else {
@@ -260,4 +504,137 @@ fn the_scanner_sees_code_paths_and_skips_comments_and_literals() {
         "# x\n\n## Layers\n\n| layer | module |\n|---|---|\n| 0 | `io` |\n| 1 | `gpu` |\n",
     );
     assert_eq!(order.get("gpu"), Some(&1));
+}
+
+/// The modules of `src/<folder>/`, sorted: its `.rs` files but `mod.rs`,
+/// and its subfolders.
+fn folder_modules(dir: &Path) -> Vec<String> {
+    let mut modules: Vec<String> = std::fs::read_dir(dir)
+        .expect("the folder is readable")
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if e.path().is_dir() {
+                Some(name)
+            } else {
+                name.strip_suffix(".rs")
+                    .filter(|&n| n != "mod")
+                    .map(str::to_string)
+            }
+        })
+        .collect();
+    modules.sort();
+    modules
+}
+
+#[test]
+fn no_module_names_one_later_in_its_folders_order() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let doc = std::fs::read_to_string(root.join("ARCHITECTURE.md")).expect("ARCHITECTURE.md");
+    let orders = folder_orders(&doc);
+    let missing: Vec<&&str> = ORDERED_FOLDERS
+        .iter()
+        .filter(|f| !orders.contains_key(**f))
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "folders without a row in ARCHITECTURE.md's Folder order: {missing:?}"
+    );
+    let mut problems = Vec::new();
+    for (folder, order) in &orders {
+        let dir = root.join("src").join(folder);
+        let modules = folder_modules(&dir);
+        let mut listed = order.clone();
+        listed.sort();
+        if listed != modules {
+            problems.push(format!(
+                "src/{folder}/: the row lists {order:?}, the folder holds {modules:?}"
+            ));
+        }
+        let mut files = Vec::new();
+        rust_files(&dir, &mut files);
+        files.sort();
+        // Files that are unit-test modules (`#[cfg(test)] mod name;`).
+        let mut test_files = Vec::new();
+        for file in &files {
+            let (_, names) = inline_mods(&code_only(&std::fs::read_to_string(file).unwrap()));
+            let own = if file.ends_with("mod.rs") {
+                file.parent().unwrap().to_path_buf()
+            } else {
+                file.with_extension("")
+            };
+            for name in names {
+                test_files.push(own.join(format!("{name}.rs")));
+                test_files.push(own.join(name));
+            }
+        }
+        for file in &files {
+            if test_files.iter().any(|t| file.starts_with(t)) {
+                continue;
+            }
+            let text = std::fs::read_to_string(file).unwrap();
+            let rel = file.strip_prefix(&dir).unwrap();
+            problems.extend(folder_violations(folder, order, rel, &text));
+        }
+    }
+    assert!(
+        problems.is_empty(),
+        "the folder order (ARCHITECTURE.md, Folder order):\n{}",
+        problems.join("\n")
+    );
+}
+
+#[test]
+fn an_upward_import_inside_a_folder_is_named_with_its_line() {
+    let order: Vec<String> = ["sample", "height_map", "vdm"].map(String::from).into();
+    let check = |rel: &str, text: &str| folder_violations("surface", &order, Path::new(rel), text);
+    // Upward: through `super::`, `crate::surface::` and a group leaf.
+    let upward = check(
+        "sample.rs",
+        "use std::f64;\n\
+         use super::{height_map::HeightMap, sample::TexelSource};\n\
+         fn f() { crate::surface::vdm::build() }\n",
+    );
+    assert_eq!(
+        upward,
+        [
+            "src/surface/sample.rs:2: `sample` (surface/ 0) names `height_map` (surface/ 1), \
+             later in the folder's order: use super::{height_map::HeightMap, sample::TexelSource};",
+            "src/surface/sample.rs:3: `sample` (surface/ 0) names `vdm` (surface/ 2), \
+             later in the folder's order: fn f() { crate::surface::vdm::build() }",
+        ]
+    );
+    // From a deeper file, `super::super::` is the folder; `super::` its own
+    // module; an item of the folder's mod.rs is named as one.
+    let deep = check(
+        "vdm/trace.rs",
+        "use super::super::sample::smallest_root;\n\
+         use super::layout::Layout;\n\
+         use crate::surface::{AddressMode, height_map::HeightMap};\n",
+    );
+    assert_eq!(
+        deep,
+        [
+            "src/surface/vdm/trace.rs:3: `vdm` names `AddressMode` of src/surface/mod.rs, \
+             not a module of the folder (an import through a re-export: name the module that \
+             defines it): use crate::surface::{AddressMode, height_map::HeightMap};"
+        ]
+    );
+    // Unit-test code, comments, the folder's mod.rs and a module's own inline
+    // modules are not judged.
+    let quiet = check(
+        "height_map.rs",
+        "// super::vdm in a comment\n\
+         mod inner { use super::super::height_map::x; use super::y; }\n\
+         #[cfg(test)]\nmod tests { use super::*; use crate::surface::vdm::Table; }\n",
+    );
+    assert_eq!(quiet, Vec::<String>::new());
+    assert!(check("mod.rs", "use crate::surface::vdm::X;\nuse super::Y;\n").is_empty());
+    // A glob of the folder from a submodule is a mod.rs import.
+    let glob = check("vdm/mod.rs", "use super::*;\n");
+    assert_eq!(glob.len(), 1, "{glob:?}");
+    let orders = folder_orders(
+        "# x\n\n## Folder order\n\n| folder | order |\n|---|---|\n| `surface` | `sample` → `vdm` |\n",
+    );
+    assert_eq!(orders["surface"], ["sample", "vdm"]);
 }
