@@ -24,4 +24,9 @@ if cargo nextest --version >/dev/null 2>&1; then
 else
   cargo test --release "$@"
 fi
+# The public docs build without a warning (no link to a private item, none
+# broken); rustdoc only, the dependencies are the build's.
+doc_start=$(date +%s)
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --release
+echo "test: docs took $(( $(date +%s) - doc_start )) s"
 echo "test: suite took $(( $(date +%s) - built )) s after the build"

@@ -252,7 +252,8 @@ pub const ALBEDO_MAP_DEFINE: &str = "ASP_ALBEDO_MAP";
 
 /// The define of a shell-riding technique's fragment stage whose height
 /// samples may take one `textureGather` per cell (glsl/common/height.glsl,
-/// `asp_red_cell`): see [`height_gather`].
+/// `asp_red_cell`): set with measurement sampling, `repeat` addressing and
+/// a power-of-two map, where the sampler's wrap is the shader's mask.
 pub const HEIGHT_GATHER_DEFINE: &str = "ASP_HEIGHT_GATHER";
 
 /// The defines only a fragment stage reads (a vertex stage compiled

@@ -60,9 +60,10 @@ pub fn patch_density(surface: &BaseSurface, map_w: u32, map_h: u32, patch_texels
 /// The quad domain's patch grid for `surface` under a `w x h` height map
 /// ([`PatchGrid::aligned`]): inner lines on every `patch_texels`-th texel
 /// centre, rounded down to a power of two (at most [`MAX_PATCH_TEXELS`];
-/// fewer where a curved base needs its [`min_patches`]; on a pathological
-/// tiling past [`MAX_PATCHES_PER_SIDE`] patches a side, the power of two
-/// below the spacing that keeps within it, which is then not aligned).
+/// fewer where a curved base needs more patches to keep a chord close to
+/// its arc; on a pathological tiling past [`MAX_PATCHES_PER_SIDE`] patches
+/// a side, the power of two below the spacing that keeps within it, which
+/// is then not aligned).
 pub fn quad_grid(surface: &BaseSurface, map_w: u32, map_h: u32, patch_texels: f64) -> PatchGrid {
     let (lo, hi) = surface.uv_bounds();
     let min = min_patches(surface);
@@ -166,7 +167,7 @@ fn dense_cap(grid: [u32; 2]) -> u32 {
 }
 
 /// The finest level the adaptive mesh gives a cell of `grid`: the largest
-/// power of two within [`dense_cap`], at most
+/// power of two within the mesh's triangle budget on that grid, at most
 /// [`crate::scene::mesh::ADAPTIVE_MAX_LEVEL`].
 pub fn adaptive_cap(grid: [u32; 2]) -> u32 {
     let cap = dense_cap(grid).min(crate::scene::mesh::ADAPTIVE_MAX_LEVEL);
