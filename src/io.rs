@@ -83,8 +83,10 @@ impl<'a> StepCounter<'a> {
     }
 }
 
-/// Root of the on-disk caches (ground truths here, VDM tables under `vdm/`,
-/// compiled shaders and pipeline caches under `shaders/`):
+/// Root of the on-disk caches (ground truths here; each precomputed map
+/// kind with a disk cache in the subfolder `render::derived::cache_subdir`
+/// names, VDM tables under `vdm/`, cone maps under `cone/`; compiled
+/// shaders and pipeline caches under `shaders/`):
 /// `$ASPERITY_CACHE_DIR`, else `out/cache` relative to the working directory.
 pub fn default_cache_dir() -> PathBuf {
     std::env::var_os("ASPERITY_CACHE_DIR")

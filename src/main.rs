@@ -492,26 +492,26 @@ fn shader_cache_on(cli: &Cli) -> bool {
 }
 
 /// The renderer every command uses: the embedded shaders (or
-/// `ASPERITY_GLSL_DIR`'s), VDM tables and cone maps cached on disk, and compiled shaders
-/// and the pipeline cache too unless the shader cache is off.
+/// `ASPERITY_GLSL_DIR`'s), the precomputed maps cached on disk under the cache root, and
+/// compiled shaders and the pipeline cache too unless the shader cache is off.
 fn cli_renderer(cli: &Cli, ctx: &Context) -> anyhow::Result<asperity::render::renderer::Renderer> {
     Ok(
         asperity::render::renderer::Renderer::new(ctx.clone(), ShaderCompiler::from_env()?)
-            .with_vdm_cache(Some(asperity::surface::vdm::default_cache_dir()))
-            .with_cone_cache(Some(asperity::surface::cone_map::default_cache_dir()))
+            .with_cache_dir(Some(asperity::io::default_cache_dir()))
             .with_shader_cache(shader_cache_on(cli).then(asperity::shader::default_cache_dir)),
     )
 }
 
-/// The cache folders: the ground truth's, the VDM tables', the shaders', the
-/// cone maps'.
-fn cache_dirs() -> [PathBuf; 4] {
-    [
-        asperity::io::default_cache_dir(),
-        asperity::surface::vdm::default_cache_dir(),
-        asperity::shader::default_cache_dir(),
-        asperity::surface::cone_map::default_cache_dir(),
-    ]
+/// The cache folders: the root (the ground truth's), each precomputed map
+/// kind's with a disk cache (`render::derived::cache_dirs`, in binding order)
+/// and the shaders'. The shaders' folder comes after the first kind's (the
+/// VDM tables'), where `asperity cache` has always listed it.
+fn cache_dirs() -> Vec<PathBuf> {
+    let root = asperity::io::default_cache_dir();
+    let mut dirs = asperity::render::derived::cache_dirs(&root);
+    dirs.insert(dirs.len().min(1), asperity::shader::default_cache_dir());
+    dirs.insert(0, root);
+    dirs
 }
 
 fn run(cli: &Cli) -> anyhow::Result<()> {
@@ -554,8 +554,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                     validation: cli.validation,
                     adapter: cli.adapter.clone(),
                     shader_cache: shaders,
-                    vdm_cache: Some(asperity::surface::vdm::default_cache_dir()),
-                    cone_cache: Some(asperity::surface::cone_map::default_cache_dir()),
+                    cache_dir: Some(asperity::io::default_cache_dir()),
                     truth_cache: Some(asperity::io::default_cache_dir()),
                 },
                 &mut |e| match e {
@@ -1317,6 +1316,12 @@ struct VdmBuildArgs<'a> {
     no_cache: bool,
 }
 
+/// The VDM tables' cache folder, the renderer's (its kind's subfolder of the
+/// cache root).
+fn vdm_cache_dir() -> Option<PathBuf> {
+    asperity::render::derived::default_cache_dir(asperity::technique::DerivedMapKind::VdmTable)
+}
+
 fn vdm_build(a: &VdmBuildArgs) -> anyhow::Result<()> {
     use asperity::scene::vdm_params::{CurvatureSpan, TexelSize, VdmRequest};
     use asperity::surface::vdm::{self, BuildOptions, VdmParams};
@@ -1386,7 +1391,7 @@ fn vdm_build(a: &VdmBuildArgs) -> anyhow::Result<()> {
         );
     }
     let options = BuildOptions {
-        cache_dir: (!a.no_cache).then(vdm::default_cache_dir),
+        cache_dir: if a.no_cache { None } else { vdm_cache_dir() },
         progress: cli_progress(),
     };
     // Refused before the estimate: a table that cannot be built.
@@ -1478,7 +1483,7 @@ fn vdm_build_scene(
     let (plan, map) = asperity::render::vdm::scene_table(&loaded, &name).map_err(user)?;
     println!("{}", plan.line(&name));
     let (table_map, _) = vdm::downsample(&map, plan.max_side);
-    let cache_dir = (!no_cache).then(vdm::default_cache_dir);
+    let cache_dir = if no_cache { None } else { vdm_cache_dir() };
     plan.params
         .validate(table_map.width(), table_map.height())
         .map_err(user)

@@ -11,7 +11,8 @@
 //!   keyed by the table map's content and parameters; the max-mip pyramid
 //!   is built per render, once per material: a few milliseconds, no cache;
 //!   the cone map has a per-process memory cache over a disk cache keyed by
-//!   the height map's content and address mode);
+//!   the height map's content and address mode), its disk cache in its own
+//!   subfolder of the one cache root ([`cache_subdir`]);
 //! - its texture formats and its binding slots in set 1 ([`bindings`]);
 //!   slots no material of a scene fills get the renderer's 1x1 dummy;
 //! - the vec4 slots of the material block it fills ([`uniform_slots`];
@@ -30,7 +31,7 @@
 //! and `--explain` follow from [`KINDS`]. `tests/architecture.rs` checks
 //! that src/render/ compares no technique name.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -90,6 +91,42 @@ pub fn uniform_slots(kind: DerivedMapKind) -> &'static [usize] {
         // uv rectangle from the object block.
         DerivedMapKind::TessBound => &[],
     }
+}
+
+/// The subfolder of the cache root (the renderer's
+/// [`crate::render::renderer::Renderer::with_cache_dir`]; the CLI's is
+/// [`crate::io::default_cache_dir`]) holding a kind's disk cache; `None`: the
+/// kind keeps at most a per-process memory cache.
+pub fn cache_subdir(kind: DerivedMapKind) -> Option<&'static str> {
+    match kind {
+        // Derived per render.
+        DerivedMapKind::NormalMap => None,
+        // `<key>.vdm` ([`crate::surface::vdm::build`]).
+        DerivedMapKind::VdmTable => Some("vdm"),
+        // Built per render in a few milliseconds.
+        DerivedMapKind::MaxMip => None,
+        // `<key>.cone` ([`cone_map::cone_map_for`]).
+        DerivedMapKind::ConeMap => Some("cone"),
+        // A per-process memory cache only.
+        DerivedMapKind::TessBound => None,
+    }
+}
+
+/// The folder caching `kind` under the cache root `root`, if the kind has
+/// a disk cache ([`cache_subdir`]).
+pub fn cache_dir(kind: DerivedMapKind, root: &Path) -> Option<PathBuf> {
+    cache_subdir(kind).map(|s| root.join(s))
+}
+
+/// The CLI's folder caching `kind`: its [`cache_dir`] under
+/// [`crate::io::default_cache_dir`].
+pub fn default_cache_dir(kind: DerivedMapKind) -> Option<PathBuf> {
+    cache_dir(kind, &crate::io::default_cache_dir())
+}
+
+/// Every kind's cache folder under `root`, in binding order.
+pub fn cache_dirs(root: &Path) -> Vec<PathBuf> {
+    KINDS.iter().filter_map(|k| cache_dir(*k, root)).collect()
 }
 
 /// Built once per material instance (per reference Jacobian), or once per
@@ -471,10 +508,16 @@ pub struct BuildInput<'a> {
     pub height: &'a HeightMap,
     /// The instance's reference Jacobian.
     pub jacobian: [f64; 2],
-    /// Folder caching VDM tables on disk (`None`: memory only).
-    pub vdm_cache: Option<PathBuf>,
-    /// Folder caching cone maps on disk (`None`: memory only).
-    pub cone_cache: Option<PathBuf>,
+    /// The cache root, each kind's disk cache in its [`cache_subdir`]
+    /// (`None`: memory caches only).
+    pub cache_root: Option<&'a Path>,
+}
+
+impl BuildInput<'_> {
+    /// The folder caching `kind` on disk, if any.
+    fn cache_dir(&self, kind: DerivedMapKind) -> Option<PathBuf> {
+        self.cache_root.and_then(|r| cache_dir(kind, r))
+    }
 }
 
 /// A built precompute: textures at binding slots, values for the material
@@ -556,7 +599,11 @@ fn build_tess_bound(
 
 fn build_cone(i: &BuildInput, up: &mut Uploader) -> Result<BuiltMap, RenderError> {
     let start = Instant::now();
-    let (m, built) = cone_map::cone_map_for(i.height, i.desc.address, i.cone_cache.as_deref());
+    let (m, built) = cone_map::cone_map_for(
+        i.height,
+        i.desc.address,
+        i.cache_dir(DerivedMapKind::ConeMap).as_deref(),
+    );
     up.cost(format!("cone map {} ({})", i.material, built.source), start);
     let [w, h] = m.cells;
     let bytes = m.bytes();
@@ -695,13 +742,19 @@ fn build_normal(
 
 fn build_vdm(p: &VdmPlan, i: &BuildInput, up: &mut Uploader) -> Result<BuiltMap, RenderError> {
     let start = Instant::now();
-    let (table, built) = vdm::table_for(p, i.material, i.height, i.vdm_cache.clone(), None)
-        .map_err(|e| {
-            input(i.scene.error(
-                &format!("materials.{}.params.vdm", i.material),
-                e.to_string(),
-            ))
-        })?;
+    let (table, built) = vdm::table_for(
+        p,
+        i.material,
+        i.height,
+        i.cache_dir(DerivedMapKind::VdmTable),
+        None,
+    )
+    .map_err(|e| {
+        input(i.scene.error(
+            &format!("materials.{}.params.vdm", i.material),
+            e.to_string(),
+        ))
+    })?;
     up.cost(
         format!("vdm table {} ({})", i.material, built.source),
         start,

@@ -3,7 +3,7 @@
 //! built in the plan's upload order; what each cost goes into the
 //! [`RenderReport`], and the uploads made are checked against the plan's.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -292,10 +292,9 @@ pub struct PrepareContext<'a> {
     pub shaders: &'a ShaderCompiler,
     /// Pipelines already built, by variant.
     pub pipelines: &'a PipelineCache,
-    /// Where VDM tables are cached on disk (`None`: memory only).
-    pub vdm_cache: Option<PathBuf>,
-    /// Where cone maps are cached on disk (`None`: memory only).
-    pub cone_cache: Option<PathBuf>,
+    /// The root of the precomputed maps' disk caches, each kind in its
+    /// own subfolder (`None`: memory only; [`derived::cache_subdir`]).
+    pub cache_dir: Option<PathBuf>,
 }
 
 /// Builds everything `plan` names for `scene`.
@@ -356,7 +355,7 @@ pub fn prepare(
         let (mut made, slope) = prepare_material(
             scene,
             pm,
-            [c.vdm_cache.clone(), c.cone_cache.clone()],
+            c.cache_dir.as_deref(),
             &mut up,
             &pool,
             &layout,
@@ -459,7 +458,7 @@ fn height_texels(map: &HeightMap) -> (Format, Vec<u8>) {
 fn prepare_material(
     scene: &LoadedScene,
     pm: &PlannedMaterial,
-    [vdm_cache, cone_cache]: [Option<PathBuf>; 2],
+    cache_root: Option<&Path>,
     up: &mut Uploader,
     pool: &DescriptorPool,
     layout: &GraphicsPipeline,
@@ -527,8 +526,7 @@ fn prepare_material(
             desc: m,
             height: h_ref,
             jacobian,
-            vdm_cache: vdm_cache.clone(),
-            cone_cache: cone_cache.clone(),
+            cache_root,
         };
         let mut textures = shared.clone();
         let mut slots: Vec<(usize, [u32; 4])> = Vec::new();

@@ -304,16 +304,15 @@ impl RenderOutput {
 /// Plans, prepares and renders scenes on one context, caching pipelines
 /// (by variant) and compiled SPIR-V across renders, and building pipelines
 /// through one `VkPipelineCache` ([`crate::gpu::DevicePipelineCache`]).
-/// Nothing is written to disk unless asked: [`Renderer::with_vdm_cache`],
+/// Nothing is written to disk unless asked: [`Renderer::with_cache_dir`],
 /// [`Renderer::with_shader_cache`].
 pub struct Renderer {
     ctx: Context,
     shaders: ShaderCompiler,
     pipelines: PipelineCache,
-    /// Where VDM tables are cached on disk (None: memory cache only).
-    vdm_cache: Option<std::path::PathBuf>,
-    /// Where cone maps are cached on disk (None: memory cache only).
-    cone_cache: Option<std::path::PathBuf>,
+    /// The root of the precomputed maps' disk caches (None: memory caches
+    /// only).
+    cache_dir: Option<std::path::PathBuf>,
 }
 
 /// A pipeline cache on `ctx` started from `file` (`None`: memory only);
@@ -331,7 +330,7 @@ fn device_cache(ctx: &Context, file: Option<std::path::PathBuf>) -> PipelineCach
 
 impl Renderer {
     /// A renderer on `ctx` compiling with `shaders`, with no disk cache for
-    /// VDM tables ([`Renderer::with_vdm_cache`]) or shaders and pipelines
+    /// precomputed maps ([`Renderer::with_cache_dir`]) or shaders and pipelines
     /// ([`Renderer::with_shader_cache`]); its `VkPipelineCache` lives in
     /// memory.
     pub fn new(ctx: Context, shaders: ShaderCompiler) -> Renderer {
@@ -339,15 +338,24 @@ impl Renderer {
             pipelines: device_cache(&ctx, None),
             ctx,
             shaders,
-            vdm_cache: None,
-            cone_cache: None,
+            cache_dir: None,
         }
     }
 
-    /// Caches VDM tables in `dir` on disk (besides the per-process memory
-    /// cache); `None` (the default) keeps them in memory only.
-    pub fn with_vdm_cache(mut self, dir: Option<std::path::PathBuf>) -> Renderer {
-        self.vdm_cache = dir;
+    /// Caches the precomputed maps whose kinds keep a disk cache (VDM
+    /// tables, cone maps) under the root `dir`, each kind in its own
+    /// subfolder (`vdm/`, `cone/`: `render::derived::cache_subdir`), besides
+    /// the per-process memory caches; `None` (the default) keeps them in
+    /// memory only. The CLI passes [`crate::io::default_cache_dir`].
+    ///
+    /// The shader cache is not part of it: it is a folder of its own
+    /// ([`Renderer::with_shader_cache`]; the CLI's `<root>/shaders`) with its
+    /// own switch (`--no-shader-cache`), because it holds what the driver and
+    /// shaderc make of the shaders, not maps of a scene's inputs: turning it
+    /// off times or checks a cold compile while the maps stay cached, and
+    /// setting it reloads the device's pipeline cache.
+    pub fn with_cache_dir(mut self, dir: Option<std::path::PathBuf>) -> Renderer {
+        self.cache_dir = dir;
         self
     }
 
@@ -370,13 +378,6 @@ impl Renderer {
         });
         self.shaders.set_disk_cache(dir);
         self.pipelines = device_cache(&self.ctx, file);
-        self
-    }
-
-    /// Caches cone maps in `dir` on disk (besides the per-process memory
-    /// cache); `None` (the default) keeps them in memory only.
-    pub fn with_cone_cache(mut self, dir: Option<std::path::PathBuf>) -> Renderer {
-        self.cone_cache = dir;
         self
     }
 
@@ -411,8 +412,7 @@ impl Renderer {
             ctx: &self.ctx,
             shaders: &self.shaders,
             pipelines: &self.pipelines,
-            vdm_cache: self.vdm_cache.clone(),
-            cone_cache: self.cone_cache.clone(),
+            cache_dir: self.cache_dir.clone(),
         };
         let built_before = report.pipelines.len();
         let prepared = prepare(&c, scene, plan, report);

@@ -71,7 +71,7 @@
 //! memory ([`cone_map_for`]).
 
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Instant;
 
@@ -394,11 +394,6 @@ pub fn cache_key(map: &HeightMap, mode: AddressMode) -> u64 {
         h.write(&v.to_le_bytes());
     }
     h.finish().0
-}
-
-/// [`crate::io::default_cache_dir`]`/cone`.
-pub fn default_cache_dir() -> PathBuf {
-    crate::io::default_cache_dir().join("cone")
 }
 
 /// The cone maps built in this process, by key (a few at most).

@@ -61,8 +61,7 @@ fn worker_renderer(options: &ViewerOptions) -> Result<Renderer, ViewerError> {
     let shaders = ShaderCompiler::from_env()
         .map_err(|e| ViewerError::Render(crate::render::renderer::RenderError::from(e)))?;
     Ok(Renderer::new(ctx, shaders)
-        .with_vdm_cache(options.vdm_cache.clone())
-        .with_cone_cache(options.cone_cache.clone())
+        .with_cache_dir(options.cache_dir.clone())
         .with_shader_cache(options.shader_cache.clone()))
 }
 

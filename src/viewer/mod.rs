@@ -100,12 +100,11 @@ pub struct ViewerOptions {
     pub validation: bool,
     /// A device-name filter, as `ContextDesc::adapter`.
     pub adapter: Option<String>,
-    /// The renderer's disk caches: shaders and pipelines, VDM tables, cone maps.
+    /// The shader and pipeline cache's folder ([`Renderer::with_shader_cache`]).
     pub shader_cache: Option<PathBuf>,
-    /// VDM tables' disk cache.
-    pub vdm_cache: Option<PathBuf>,
-    /// Cone maps' disk cache.
-    pub cone_cache: Option<PathBuf>,
+    /// The root of the precomputed maps' disk caches (VDM tables, cone
+    /// maps; [`Renderer::with_cache_dir`]).
+    pub cache_dir: Option<PathBuf>,
     /// The ground truth's disk cache (the error measurement).
     pub truth_cache: Option<PathBuf>,
 }
@@ -188,8 +187,7 @@ pub fn run(
         ctx.clone(),
         ShaderCompiler::from_env().map_err(RenderError::from)?,
     )
-    .with_vdm_cache(options.vdm_cache.clone())
-    .with_cone_cache(options.cone_cache.clone())
+    .with_cache_dir(options.cache_dir.clone())
     .with_shader_cache(options.shader_cache.clone());
     let orbit = Orbit::of(&scene.desc);
     let mtime = modified(&options.scene);

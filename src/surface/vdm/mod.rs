@@ -904,21 +904,6 @@ pub struct BuildOptions {
     pub progress: ProgressSink,
 }
 
-impl BuildOptions {
-    /// The default cache, `default_cache_dir()/vdm`.
-    pub fn default_cache() -> BuildOptions {
-        BuildOptions {
-            cache_dir: Some(default_cache_dir()),
-            progress: None,
-        }
-    }
-}
-
-/// [`crate::io::default_cache_dir`]`/vdm`.
-pub fn default_cache_dir() -> PathBuf {
-    crate::io::default_cache_dir().join("vdm")
-}
-
 /// The cache key of `map` under `params`.
 pub fn cache_key(map: &HeightMap, params: &VdmParams) -> u64 {
     let mut h = ContentHash::new();
