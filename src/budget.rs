@@ -93,11 +93,9 @@ pub const TESS_BOUND_QUAD_SUBCELLS_PER_QUAD: f64 = 16129.0;
 /// The quad bound's seconds per covered texel (see above).
 pub const TESS_BOUND_QUAD_SECONDS_PER_TEXEL: f64 = 18e-6;
 
-/// Estimated seconds per texel of a cone map build (cone-step): the worst
-/// measured, a 1024² ramp whose cliff makes every cone reach far (16.1 s on
-/// 2 threads; bricks at 256²: 1.4 µs a texel). A disk-cached map costs
-/// nothing, which the estimate does not know.
-pub const CONE_MAP_SECONDS_PER_TEXEL: f64 = 16e-6;
+/// Estimated seconds per texel of a cone map build (with each kind's cost
+/// in src/render/derived.rs).
+pub use crate::render::derived::CONE_MAP_SECONDS_PER_TEXEL;
 
 /// What a command does with its scene, which decides the per-pixel items.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -340,6 +338,23 @@ fn auto_maps_small(scene: &LoadedScene) -> Result<bool, SceneError> {
     Ok(true)
 }
 
+/// The precomputed maps the plan builds for material `name`
+/// ([`crate::technique::TechniqueInfo::derived_kinds`]); a material whose
+/// tunables do not resolve (the plan refuses it) counts its technique's
+/// unconditional ones, and one with no registered technique none.
+fn material_kinds(
+    name: &str,
+    m: &crate::scene::desc::MaterialDesc,
+) -> Vec<crate::technique::DerivedMapKind> {
+    let Some(t) = crate::technique::find(&m.technique) else {
+        return Vec::new();
+    };
+    match crate::technique::tunables::ResolvedTunables::resolve(t, name, m) {
+        Ok(tunables) => t.derived_kinds(&tunables),
+        Err(_) => t.derived.to_vec(),
+    }
+}
+
 impl Estimate {
     /// Adds an item.
     pub fn add(&mut self, what: impl Into<String>, bytes: u64, seconds: f64) {
@@ -407,20 +422,24 @@ impl Estimate {
                 continue;
             };
             let key = |k: &str| format!("materials.{name}.{k}");
-            if m.technique == "cone-step"
-                && let Some(shape) = crate::scene::maps::material_height_shape(scene, name, m)?
+            for cost in material_kinds(name, m)
+                .into_iter()
+                .filter_map(crate::render::derived::texel_cost)
             {
-                let texels = u64::from(shape.width) * u64::from(shape.height);
-                e.add(
-                    format!(
-                        "{}: cone map {}x{}",
-                        key("height"),
-                        shape.width,
-                        shape.height
-                    ),
-                    texels.saturating_mul(4),
-                    texels as f64 * CONE_MAP_SECONDS_PER_TEXEL,
-                );
+                if let Some(shape) = crate::scene::maps::material_height_shape(scene, name, m)? {
+                    let texels = u64::from(shape.width) * u64::from(shape.height);
+                    e.add(
+                        format!(
+                            "{}: {} {}x{}",
+                            key("height"),
+                            cost.what,
+                            shape.width,
+                            shape.height
+                        ),
+                        texels.saturating_mul(cost.bytes),
+                        texels as f64 * cost.seconds,
+                    );
+                }
             }
             if let Some(g) = &m.height {
                 let s = g.size();

@@ -129,6 +129,44 @@ pub fn cache_dirs(root: &Path) -> Vec<PathBuf> {
     KINDS.iter().filter_map(|k| cache_dir(*k, root)).collect()
 }
 
+/// Estimated seconds per texel of a cone map build (cone-step): the worst
+/// measured, a 1024² ramp whose cliff makes every cone reach far (16.1 s on
+/// 2 threads; bricks at 256²: 1.4 µs a texel). A disk-cached map costs
+/// nothing, which the estimate does not know.
+pub const CONE_MAP_SECONDS_PER_TEXEL: f64 = 16e-6;
+
+/// What the resource budget ([`crate::budget`]) counts for a kind's build
+/// per texel of the material's height map, before anything is read.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TexelCost {
+    /// The item's name (`materials.NAME.height: WHAT WxH`).
+    pub what: &'static str,
+    /// Peak host bytes per texel.
+    pub bytes: u64,
+    /// Estimated seconds of precompute per texel.
+    pub seconds: f64,
+}
+
+/// A kind's [`TexelCost`]; `None`: the budget counts it elsewhere, or not.
+pub fn texel_cost(kind: DerivedMapKind) -> Option<TexelCost> {
+    match kind {
+        // In the height map's resident bytes per texel.
+        DerivedMapKind::NormalMap => None,
+        // Not counted: a table of at most `table_size` texels a side.
+        DerivedMapKind::VdmTable => None,
+        // In the height map's resident bytes per texel.
+        DerivedMapKind::MaxMip => None,
+        // The ratios and the build's working copy.
+        DerivedMapKind::ConeMap => Some(TexelCost {
+            what: "cone map",
+            bytes: 4,
+            seconds: CONE_MAP_SECONDS_PER_TEXEL,
+        }),
+        // Per object, on its patch grid (the budget's meshes).
+        DerivedMapKind::TessBound => None,
+    }
+}
+
 /// Built once per material instance (per reference Jacobian), or once per
 /// material and shared by its instances.
 fn per_instance(kind: DerivedMapKind) -> bool {
