@@ -16,7 +16,8 @@
 //! - its texture formats and its binding slots in set 1 ([`bindings`]);
 //!   slots no material of a scene fills get the renderer's 1x1 dummy;
 //! - the vec4 slots of the material block it fills ([`uniform_slots`];
-//!   glsl/common/bindings.glsl).
+//!   glsl/common/bindings.glsl);
+//! - what the resource budget counts per height-map texel ([`texel_cost`]).
 //!
 //! # Adding a technique with a precomputed map of its own
 //! 1. `src/technique/<name>.rs` with its `INFO` (and `derived: &[...]`);
@@ -27,8 +28,10 @@
 //! 4. its map builder: the arms of the functions in this file (its
 //!    algorithm may live in src/surface/ beside the others).
 //!
-//! Nothing else: the set layout, the dummy descriptors, the material block
-//! and `--explain` follow from [`KINDS`]. `tests/architecture.rs` checks
+//! Nothing else: the set layout, the dummy descriptors, the material block,
+//! the cache folders (the renderer's one root, the CLI's `asperity cache`),
+//! the budget's items and `--explain` follow from [`KINDS`]. The test-only
+//! kind `TestDummy` (the tests below) shows it. `tests/architecture.rs` checks
 //! that src/render/ compares no technique name.
 
 use std::path::{Path, PathBuf};
@@ -57,6 +60,8 @@ pub const KINDS: &[DerivedMapKind] = &[
     DerivedMapKind::MaxMip,
     DerivedMapKind::ConeMap,
     DerivedMapKind::TessBound,
+    #[cfg(test)]
+    DerivedMapKind::TestDummy,
 ];
 
 /// Binding slots of set 1 (the material set) a kind's textures fill.
@@ -72,6 +77,9 @@ pub fn bindings(kind: DerivedMapKind) -> &'static [u32] {
         DerivedMapKind::ConeMap => &[9],
         // The error bound per grid edge and level (read with texelFetch).
         DerivedMapKind::TessBound => &[10],
+        // None, so the library's own GPU tests bind the set they ship.
+        #[cfg(test)]
+        DerivedMapKind::TestDummy => &[],
     }
 }
 
@@ -90,6 +98,8 @@ pub fn uniform_slots(kind: DerivedMapKind) -> &'static [usize] {
         // None: the shader reads the grid from the texture's size and the
         // uv rectangle from the object block.
         DerivedMapKind::TessBound => &[],
+        #[cfg(test)]
+        DerivedMapKind::TestDummy => &[],
     }
 }
 
@@ -109,6 +119,8 @@ pub fn cache_subdir(kind: DerivedMapKind) -> Option<&'static str> {
         DerivedMapKind::ConeMap => Some("cone"),
         // A per-process memory cache only.
         DerivedMapKind::TessBound => None,
+        #[cfg(test)]
+        DerivedMapKind::TestDummy => Some("test-dummy"),
     }
 }
 
@@ -164,6 +176,12 @@ pub fn texel_cost(kind: DerivedMapKind) -> Option<TexelCost> {
         }),
         // Per object, on its patch grid (the budget's meshes).
         DerivedMapKind::TessBound => None,
+        #[cfg(test)]
+        DerivedMapKind::TestDummy => Some(TexelCost {
+            what: "test dummy",
+            bytes: 1,
+            seconds: 0.0,
+        }),
     }
 }
 
@@ -176,6 +194,8 @@ fn per_instance(kind: DerivedMapKind) -> bool {
         DerivedMapKind::MaxMip => false,
         DerivedMapKind::ConeMap => false,
         DerivedMapKind::TessBound => false,
+        #[cfg(test)]
+        DerivedMapKind::TestDummy => false,
     }
 }
 
@@ -256,6 +276,12 @@ pub enum PlannedDerived {
         /// Texture size `[nu + 1, (nv + 1) levels]`.
         texture: [u32; 2],
     },
+    /// The test-only kind over a `map` texel height map.
+    #[cfg(test)]
+    TestDummy {
+        /// Height-map size `[width, height]`, texels.
+        map: [u32; 2],
+    },
 }
 
 impl PlannedDerived {
@@ -267,6 +293,8 @@ impl PlannedDerived {
             PlannedDerived::MaxMip { .. } => DerivedMapKind::MaxMip,
             PlannedDerived::ConeMap { .. } => DerivedMapKind::ConeMap,
             PlannedDerived::TessBound { .. } => DerivedMapKind::TessBound,
+            #[cfg(test)]
+            PlannedDerived::TestDummy { .. } => DerivedMapKind::TestDummy,
         }
     }
 }
@@ -379,6 +407,10 @@ pub fn plan(kind: DerivedMapKind, i: &PlanInput) -> Result<PlannedDerived, Rende
                 texture: tess::bound_texture_size([grid.nu, grid.nv], grid.quads),
             })
         }
+        #[cfg(test)]
+        DerivedMapKind::TestDummy => Ok(PlannedDerived::TestDummy {
+            map: [height.width, height.height],
+        }),
     }
 }
 
@@ -442,6 +474,8 @@ pub fn uploads(
             UploadKind::Texture { mips: false },
             u64::from(texture[0]) * u64::from(texture[1]) * 16,
         )],
+        #[cfg(test)]
+        PlannedDerived::TestDummy { .. } => Vec::new(),
     }
 }
 
@@ -460,6 +494,8 @@ pub fn addressed_sizes(d: &PlannedDerived) -> Vec<[u32; 2]> {
         PlannedDerived::ConeMap { .. } => Vec::new(),
         // Read with texelFetch at the edge's grid cell.
         PlannedDerived::TessBound { .. } => Vec::new(),
+        #[cfg(test)]
+        PlannedDerived::TestDummy { .. } => Vec::new(),
     }
 }
 
@@ -531,6 +567,10 @@ pub fn explain(d: &PlannedDerived, material: &str) -> String {
             texture[1],
             u64::from(texture[0]) * u64::from(texture[1]) * 16
         ),
+        #[cfg(test)]
+        PlannedDerived::TestDummy { map } => {
+            format!("test dummy: over the {}x{} height map", map[0], map[1])
+        }
     }
 }
 
@@ -594,6 +634,8 @@ pub fn build(
         PlannedDerived::MaxMip { .. } => build_maxmip(i, up),
         PlannedDerived::ConeMap { .. } => build_cone(i, up),
         PlannedDerived::TessBound { .. } => build_tess_bound(d, i, up),
+        #[cfg(test)]
+        PlannedDerived::TestDummy { .. } => Ok(BuiltMap::default()),
     }
 }
 
@@ -825,4 +867,55 @@ fn build_vdm(p: &VdmPlan, i: &BuildInput, up: &mut Uploader) -> Result<BuiltMap,
             (s[2], floats(u.scale)),
         ],
     })
+}
+
+/// A new kind is its `DerivedMapKind` variant (src/technique/mod.rs) and
+/// one arm in each function of this file: `TestDummy` here has no more,
+/// and the generic consumers (the cache folders, the budget's per-texel
+/// items, `--explain`) see it.
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_kind_is_its_arms() {
+        let k = DerivedMapKind::TestDummy;
+        assert!(KINDS.contains(&k));
+        let root = Path::new("root");
+        let dirs = cache_dirs(root);
+        assert_eq!(dirs.last(), Some(&root.join("test-dummy")));
+        assert_eq!(
+            dirs[..2],
+            [root.join("vdm"), root.join("cone")],
+            "the folders of today's caches"
+        );
+        assert_eq!(texel_cost(k).map(|c| c.what), Some("test dummy"));
+        let d = PlannedDerived::TestDummy { map: [4, 2] };
+        assert_eq!(d.kind(), k);
+        assert!(uploads(&d, "m", 0, false).is_empty());
+        assert!(addressed_sizes(&d).is_empty());
+        assert_eq!(explain(&d, "m"), "test dummy: over the 4x2 height map");
+    }
+
+    /// Kinds share no binding slot, no material-block slot and no cache
+    /// folder (the shaders' is the CLI's `shaders/`).
+    #[test]
+    fn kinds_do_not_overlap() {
+        let mut slots: Vec<u32> = KINDS.iter().flat_map(|k| bindings(*k)).copied().collect();
+        let mut block: Vec<usize> = KINDS
+            .iter()
+            .flat_map(|k| uniform_slots(*k))
+            .copied()
+            .collect();
+        let mut dirs: Vec<&str> = KINDS.iter().filter_map(|k| cache_subdir(*k)).collect();
+        dirs.push("shaders");
+        let n = (slots.len(), block.len(), dirs.len());
+        slots.sort();
+        slots.dedup();
+        block.sort();
+        block.dedup();
+        dirs.sort();
+        dirs.dedup();
+        assert_eq!((slots.len(), block.len(), dirs.len()), n);
+    }
 }

@@ -380,6 +380,10 @@ pub enum DerivedMapKind {
     /// tessellated surface can stray from the true one, world units
     /// (src/surface/tess_bound.rs), one RGBA32F texture.
     TessBound,
+    /// A test-only kind (src/render/derived.rs's tests): what a new kind
+    /// adds, and where.
+    #[cfg(test)]
+    TestDummy,
 }
 
 /// A derived map a technique needs for one option of a choice tunable.
