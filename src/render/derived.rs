@@ -11,11 +11,13 @@
 //!   keyed by the table map's content and parameters; the max-mip pyramid
 //!   is built per render, once per material: a few milliseconds, no cache;
 //!   the cone map has a per-process memory cache over a disk cache keyed by
-//!   the height map's content and address mode);
+//!   the height map's content and address mode), its disk cache in its own
+//!   subfolder of the one cache root ([`cache_subdir`]);
 //! - its texture formats and its binding slots in set 1 ([`bindings`]);
 //!   slots no material of a scene fills get the renderer's 1x1 dummy;
 //! - the vec4 slots of the material block it fills ([`uniform_slots`];
-//!   glsl/common/bindings.glsl).
+//!   glsl/common/bindings.glsl);
+//! - what the resource budget counts per height-map texel ([`texel_cost`]).
 //!
 //! # Adding a technique with a precomputed map of its own
 //! 1. `src/technique/<name>.rs` with its `INFO` (and `derived: &[...]`);
@@ -26,11 +28,13 @@
 //! 4. its map builder: the arms of the functions in this file (its
 //!    algorithm may live in src/surface/ beside the others).
 //!
-//! Nothing else: the set layout, the dummy descriptors, the material block
-//! and `--explain` follow from [`KINDS`]. `tests/architecture.rs` checks
+//! Nothing else: the set layout, the dummy descriptors, the material block,
+//! the cache folders (the renderer's one root, the CLI's `asperity cache`),
+//! the budget's items and `--explain` follow from [`KINDS`]. The test-only
+//! kind `TestDummy` (the tests below) shows it. `tests/architecture.rs` checks
 //! that src/render/ compares no technique name.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -56,6 +60,8 @@ pub const KINDS: &[DerivedMapKind] = &[
     DerivedMapKind::MaxMip,
     DerivedMapKind::ConeMap,
     DerivedMapKind::TessBound,
+    #[cfg(test)]
+    DerivedMapKind::TestDummy,
 ];
 
 /// Binding slots of set 1 (the material set) a kind's textures fill.
@@ -71,6 +77,9 @@ pub fn bindings(kind: DerivedMapKind) -> &'static [u32] {
         DerivedMapKind::ConeMap => &[9],
         // The error bound per grid edge and level (read with texelFetch).
         DerivedMapKind::TessBound => &[10],
+        // None, so the library's own GPU tests bind the set they ship.
+        #[cfg(test)]
+        DerivedMapKind::TestDummy => &[],
     }
 }
 
@@ -89,6 +98,90 @@ pub fn uniform_slots(kind: DerivedMapKind) -> &'static [usize] {
         // None: the shader reads the grid from the texture's size and the
         // uv rectangle from the object block.
         DerivedMapKind::TessBound => &[],
+        #[cfg(test)]
+        DerivedMapKind::TestDummy => &[],
+    }
+}
+
+/// The subfolder of the cache root (the renderer's
+/// [`crate::render::renderer::Renderer::with_cache_dir`]; the CLI's is
+/// [`crate::io::default_cache_dir`]) holding a kind's disk cache; `None`: the
+/// kind keeps at most a per-process memory cache.
+pub fn cache_subdir(kind: DerivedMapKind) -> Option<&'static str> {
+    match kind {
+        // Derived per render.
+        DerivedMapKind::NormalMap => None,
+        // `<key>.vdm` ([`crate::surface::vdm::build`]).
+        DerivedMapKind::VdmTable => Some("vdm"),
+        // Built per render in a few milliseconds.
+        DerivedMapKind::MaxMip => None,
+        // `<key>.cone` ([`cone_map::cone_map_for`]).
+        DerivedMapKind::ConeMap => Some("cone"),
+        // A per-process memory cache only.
+        DerivedMapKind::TessBound => None,
+        #[cfg(test)]
+        DerivedMapKind::TestDummy => Some("test-dummy"),
+    }
+}
+
+/// The folder caching `kind` under the cache root `root`, if the kind has
+/// a disk cache ([`cache_subdir`]).
+pub fn cache_dir(kind: DerivedMapKind, root: &Path) -> Option<PathBuf> {
+    cache_subdir(kind).map(|s| root.join(s))
+}
+
+/// The CLI's folder caching `kind`: its [`cache_dir`] under
+/// [`crate::io::default_cache_dir`].
+pub fn default_cache_dir(kind: DerivedMapKind) -> Option<PathBuf> {
+    cache_dir(kind, &crate::io::default_cache_dir())
+}
+
+/// Every kind's cache folder under `root`, in binding order.
+pub fn cache_dirs(root: &Path) -> Vec<PathBuf> {
+    KINDS.iter().filter_map(|k| cache_dir(*k, root)).collect()
+}
+
+/// Estimated seconds per texel of a cone map build (cone-step): the worst
+/// measured, a 1024² ramp whose cliff makes every cone reach far (16.1 s on
+/// 2 threads; bricks at 256²: 1.4 µs a texel). A disk-cached map costs
+/// nothing, which the estimate does not know.
+pub const CONE_MAP_SECONDS_PER_TEXEL: f64 = 16e-6;
+
+/// What the resource budget ([`crate::budget`]) counts for a kind's build
+/// per texel of the material's height map, before anything is read.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TexelCost {
+    /// The item's name (`materials.NAME.height: WHAT WxH`).
+    pub what: &'static str,
+    /// Peak host bytes per texel.
+    pub bytes: u64,
+    /// Estimated seconds of precompute per texel.
+    pub seconds: f64,
+}
+
+/// A kind's [`TexelCost`]; `None`: the budget counts it elsewhere, or not.
+pub fn texel_cost(kind: DerivedMapKind) -> Option<TexelCost> {
+    match kind {
+        // In the height map's resident bytes per texel.
+        DerivedMapKind::NormalMap => None,
+        // Not counted: a table of at most `table_size` texels a side.
+        DerivedMapKind::VdmTable => None,
+        // In the height map's resident bytes per texel.
+        DerivedMapKind::MaxMip => None,
+        // The ratios and the build's working copy.
+        DerivedMapKind::ConeMap => Some(TexelCost {
+            what: "cone map",
+            bytes: 4,
+            seconds: CONE_MAP_SECONDS_PER_TEXEL,
+        }),
+        // Per object, on its patch grid (the budget's meshes).
+        DerivedMapKind::TessBound => None,
+        #[cfg(test)]
+        DerivedMapKind::TestDummy => Some(TexelCost {
+            what: "test dummy",
+            bytes: 1,
+            seconds: 0.0,
+        }),
     }
 }
 
@@ -101,6 +194,8 @@ fn per_instance(kind: DerivedMapKind) -> bool {
         DerivedMapKind::MaxMip => false,
         DerivedMapKind::ConeMap => false,
         DerivedMapKind::TessBound => false,
+        #[cfg(test)]
+        DerivedMapKind::TestDummy => false,
     }
 }
 
@@ -181,6 +276,12 @@ pub enum PlannedDerived {
         /// Texture size `[nu + 1, (nv + 1) levels]`.
         texture: [u32; 2],
     },
+    /// The test-only kind over a `map` texel height map.
+    #[cfg(test)]
+    TestDummy {
+        /// Height-map size `[width, height]`, texels.
+        map: [u32; 2],
+    },
 }
 
 impl PlannedDerived {
@@ -192,6 +293,8 @@ impl PlannedDerived {
             PlannedDerived::MaxMip { .. } => DerivedMapKind::MaxMip,
             PlannedDerived::ConeMap { .. } => DerivedMapKind::ConeMap,
             PlannedDerived::TessBound { .. } => DerivedMapKind::TessBound,
+            #[cfg(test)]
+            PlannedDerived::TestDummy { .. } => DerivedMapKind::TestDummy,
         }
     }
 }
@@ -304,6 +407,10 @@ pub fn plan(kind: DerivedMapKind, i: &PlanInput) -> Result<PlannedDerived, Rende
                 texture: tess::bound_texture_size([grid.nu, grid.nv], grid.quads),
             })
         }
+        #[cfg(test)]
+        DerivedMapKind::TestDummy => Ok(PlannedDerived::TestDummy {
+            map: [height.width, height.height],
+        }),
     }
 }
 
@@ -367,6 +474,8 @@ pub fn uploads(
             UploadKind::Texture { mips: false },
             u64::from(texture[0]) * u64::from(texture[1]) * 16,
         )],
+        #[cfg(test)]
+        PlannedDerived::TestDummy { .. } => Vec::new(),
     }
 }
 
@@ -385,6 +494,8 @@ pub fn addressed_sizes(d: &PlannedDerived) -> Vec<[u32; 2]> {
         PlannedDerived::ConeMap { .. } => Vec::new(),
         // Read with texelFetch at the edge's grid cell.
         PlannedDerived::TessBound { .. } => Vec::new(),
+        #[cfg(test)]
+        PlannedDerived::TestDummy { .. } => Vec::new(),
     }
 }
 
@@ -456,6 +567,10 @@ pub fn explain(d: &PlannedDerived, material: &str) -> String {
             texture[1],
             u64::from(texture[0]) * u64::from(texture[1]) * 16
         ),
+        #[cfg(test)]
+        PlannedDerived::TestDummy { map } => {
+            format!("test dummy: over the {}x{} height map", map[0], map[1])
+        }
     }
 }
 
@@ -471,10 +586,16 @@ pub struct BuildInput<'a> {
     pub height: &'a HeightMap,
     /// The instance's reference Jacobian.
     pub jacobian: [f64; 2],
-    /// Folder caching VDM tables on disk (`None`: memory only).
-    pub vdm_cache: Option<PathBuf>,
-    /// Folder caching cone maps on disk (`None`: memory only).
-    pub cone_cache: Option<PathBuf>,
+    /// The cache root, each kind's disk cache in its [`cache_subdir`]
+    /// (`None`: memory caches only).
+    pub cache_root: Option<&'a Path>,
+}
+
+impl BuildInput<'_> {
+    /// The folder caching `kind` on disk, if any.
+    fn cache_dir(&self, kind: DerivedMapKind) -> Option<PathBuf> {
+        self.cache_root.and_then(|r| cache_dir(kind, r))
+    }
 }
 
 /// A built precompute: textures at binding slots, values for the material
@@ -513,6 +634,8 @@ pub fn build(
         PlannedDerived::MaxMip { .. } => build_maxmip(i, up),
         PlannedDerived::ConeMap { .. } => build_cone(i, up),
         PlannedDerived::TessBound { .. } => build_tess_bound(d, i, up),
+        #[cfg(test)]
+        PlannedDerived::TestDummy { .. } => Ok(BuiltMap::default()),
     }
 }
 
@@ -556,7 +679,11 @@ fn build_tess_bound(
 
 fn build_cone(i: &BuildInput, up: &mut Uploader) -> Result<BuiltMap, RenderError> {
     let start = Instant::now();
-    let (m, built) = cone_map::cone_map_for(i.height, i.desc.address, i.cone_cache.as_deref());
+    let (m, built) = cone_map::cone_map_for(
+        i.height,
+        i.desc.address,
+        i.cache_dir(DerivedMapKind::ConeMap).as_deref(),
+    );
     up.cost(format!("cone map {} ({})", i.material, built.source), start);
     let [w, h] = m.cells;
     let bytes = m.bytes();
@@ -695,13 +822,19 @@ fn build_normal(
 
 fn build_vdm(p: &VdmPlan, i: &BuildInput, up: &mut Uploader) -> Result<BuiltMap, RenderError> {
     let start = Instant::now();
-    let (table, built) = vdm::table_for(p, i.material, i.height, i.vdm_cache.clone(), None)
-        .map_err(|e| {
-            input(i.scene.error(
-                &format!("materials.{}.params.vdm", i.material),
-                e.to_string(),
-            ))
-        })?;
+    let (table, built) = vdm::table_for(
+        p,
+        i.material,
+        i.height,
+        i.cache_dir(DerivedMapKind::VdmTable),
+        None,
+    )
+    .map_err(|e| {
+        input(i.scene.error(
+            &format!("materials.{}.params.vdm", i.material),
+            e.to_string(),
+        ))
+    })?;
     up.cost(
         format!("vdm table {} ({})", i.material, built.source),
         start,
@@ -734,4 +867,55 @@ fn build_vdm(p: &VdmPlan, i: &BuildInput, up: &mut Uploader) -> Result<BuiltMap,
             (s[2], floats(u.scale)),
         ],
     })
+}
+
+/// A new kind is its `DerivedMapKind` variant (src/technique/mod.rs) and
+/// one arm in each function of this file: `TestDummy` here has no more,
+/// and the generic consumers (the cache folders, the budget's per-texel
+/// items, `--explain`) see it.
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_kind_is_its_arms() {
+        let k = DerivedMapKind::TestDummy;
+        assert!(KINDS.contains(&k));
+        let root = Path::new("root");
+        let dirs = cache_dirs(root);
+        assert_eq!(dirs.last(), Some(&root.join("test-dummy")));
+        assert_eq!(
+            dirs[..2],
+            [root.join("vdm"), root.join("cone")],
+            "the folders of today's caches"
+        );
+        assert_eq!(texel_cost(k).map(|c| c.what), Some("test dummy"));
+        let d = PlannedDerived::TestDummy { map: [4, 2] };
+        assert_eq!(d.kind(), k);
+        assert!(uploads(&d, "m", 0, false).is_empty());
+        assert!(addressed_sizes(&d).is_empty());
+        assert_eq!(explain(&d, "m"), "test dummy: over the 4x2 height map");
+    }
+
+    /// Kinds share no binding slot, no material-block slot and no cache
+    /// folder (the shaders' is the CLI's `shaders/`).
+    #[test]
+    fn kinds_do_not_overlap() {
+        let mut slots: Vec<u32> = KINDS.iter().flat_map(|k| bindings(*k)).copied().collect();
+        let mut block: Vec<usize> = KINDS
+            .iter()
+            .flat_map(|k| uniform_slots(*k))
+            .copied()
+            .collect();
+        let mut dirs: Vec<&str> = KINDS.iter().filter_map(|k| cache_subdir(*k)).collect();
+        dirs.push("shaders");
+        let n = (slots.len(), block.len(), dirs.len());
+        slots.sort();
+        slots.dedup();
+        block.sort();
+        block.dedup();
+        dirs.sort();
+        dirs.dedup();
+        assert_eq!((slots.len(), block.len(), dirs.len()), n);
+    }
 }
