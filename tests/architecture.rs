@@ -202,8 +202,9 @@ fn no_module_imports_a_layer_above_its_own() {
             .as_os_str()
             .to_string_lossy();
         let module = first.trim_end_matches(".rs").to_string();
-        // The crate root and the CLI sit above every layer.
-        if rel.components().count() == 1 && (module == "lib" || module == "main") {
+        // The crate root and the CLI (main.rs and src/cli/) sit above every layer.
+        let top = rel.components().count() == 1 && (module == "lib" || module == "main");
+        if top || (rel.components().count() > 1 && module == "cli") {
             continue;
         }
         let Some(&own) = order.get(&module) else {

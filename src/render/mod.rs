@@ -19,3 +19,4 @@ pub mod submit;
 pub mod tess;
 pub mod uniforms;
 pub mod vdm;
+pub mod vdm_build;
