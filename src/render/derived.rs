@@ -38,10 +38,11 @@ use glam::DVec2;
 use serde::Serialize;
 
 use crate::gpu::{Format, Image};
-use crate::render::plan::{MapShape, NormalSource, UploadKind};
-use crate::render::prepare::Uploader;
-use crate::render::renderer::RenderError;
+use crate::render::error::RenderError;
+use crate::render::maps::{MapShape, NormalSource};
+use crate::render::report::UploadKind;
 use crate::render::tess;
+use crate::render::upload::Uploader;
 use crate::render::vdm::{self, VdmPlan, VdmUniform};
 use crate::scene::desc::{LoadedScene, MaterialDesc, ObjectDesc};
 use crate::surface::cone_map;
@@ -516,13 +517,32 @@ pub fn build(
     }
 }
 
+/// Builds the table a `TessBound` plan names from the material's height map.
+pub fn tess_error_table(
+    d: &PlannedDerived,
+    map: &HeightMap,
+    m: &MaterialDesc,
+) -> Option<tess::ErrorTable> {
+    let PlannedDerived::TessBound {
+        grid,
+        surface,
+        chord,
+        texture,
+        ..
+    } = d
+    else {
+        return None;
+    };
+    Some(tess::error_table(surface, grid, chord, *texture, map, m))
+}
+
 fn build_tess_bound(
     d: &PlannedDerived,
     i: &BuildInput,
     up: &mut Uploader,
 ) -> Result<BuiltMap, RenderError> {
     let start = Instant::now();
-    let table = tess::error_table(d, i.height, i.desc)
+    let table = tess_error_table(d, i.height, i.desc)
         .ok_or_else(|| RenderError::Internal("a tessellation bound without its plan".into()))?;
     let built = start.elapsed();
     up.cost(format!("tessellation error bound {}", i.material), start);

@@ -32,10 +32,12 @@ use ash::vk;
 use glam::{DMat4, Mat4};
 
 use crate::gpu::{Commands, Context, Format, RequiredFeatures};
-use crate::render::plan::{Plan, TargetFormats};
+use crate::render::error::RenderError;
+use crate::render::options::{RenderOptions, TargetFormats};
+use crate::render::plan::Plan;
 use crate::render::prepare::{FrameView, Prepared};
 use crate::render::record::main_pass_draws;
-use crate::render::renderer::{RenderError, RenderOptions, Renderer};
+use crate::render::renderer::Renderer;
 use crate::render::report::RenderReport;
 use crate::scene::desc::LoadedScene;
 

@@ -5,17 +5,63 @@
 //! [`renderer::Renderer::render`] composes them; [`report`] holds what a
 //! render did. The shading it shares with the CPU reference is
 //! [`crate::lighting`].
+//!
+//! The modules are declared in their import order: each names only modules
+//! above it (leaves first), and none names an item of this file.
 
-pub mod auto;
-pub mod derived;
-pub mod host;
-pub mod pipelines;
-pub mod plan;
-pub mod prepare;
-pub mod record;
-pub mod renderer;
+// Why a render failed (the one error of every phase).
+pub mod error;
+
+// The colour target's format; the exact sRGB encode and decode on the CPU.
+pub mod color;
+
+// How to render, and the attachments the pipelines are built for.
+pub mod options;
+
+// What a render did (costs, compiles, uploads, precompute sources).
 pub mod report;
-pub mod submit;
-pub mod tess;
+
+// The uploader every texture and buffer reaches the device through.
+pub mod upload;
+
+// The std140 blocks, and the scene's lights in view space.
 pub mod uniforms;
+
+// `technique = "auto"`: the choice made before the plan.
+pub mod auto;
+
+// A map's shape from its header; where a normal map comes from.
+pub mod maps;
+
+// The VDM table's plan, caches and uniforms.
 pub mod vdm;
+
+// (Place of a VDM build module, if one is split out of `vdm`: here, after
+// `vdm` and before `derived`, which builds through it.)
+
+// Mesh densities, patch grids, the tessellation twin and error bound.
+pub mod tess;
+
+// Every derived-map kind: its plan, build, bindings and uniforms.
+pub mod derived;
+
+// Every decision, before any GPU work.
+pub mod plan;
+
+// Pipelines from the plan's variants, cached per renderer.
+pub mod pipelines;
+
+// The GPU resources the plan names.
+pub mod prepare;
+
+// A frame's draws into a given command buffer.
+pub mod record;
+
+// The offscreen path: own targets, submit, wait, read back, timings.
+pub mod submit;
+
+// `Renderer`: plan, prepare and submit composed.
+pub mod renderer;
+
+// Recording into a host engine's frame.
+pub mod host;

@@ -10,9 +10,10 @@ use crate::gpu::{
     SetLayoutBinding, SetLayoutDesc, ShaderStage, ShaderStageDesc, SpecConstant, Topology,
     VertexAttribute, VertexLayout,
 };
+use crate::render::color::COLOR_FORMAT;
 use crate::render::derived;
+use crate::render::error::RenderError;
 use crate::render::plan::{FRAGMENT_DEFINES, Variant};
-use crate::render::renderer::{COLOR_FORMAT, RenderError};
 use crate::render::report::RenderReport;
 use crate::scene::mesh::Vertex;
 use crate::shader::{ShaderCompiler, ShaderOrigin};

@@ -16,41 +16,28 @@
 //! [`super::record`], [`super::submit`]) builds exactly what the plan names
 //! and records what each item cost in a separate [`super::report::RenderReport`].
 
-use crate::gpu::{AdapterInfo, Format, RequiredFeatures};
+use crate::gpu::{AdapterInfo, RequiredFeatures};
 use crate::render::derived::{self, PlannedDerived};
-use crate::render::renderer::{RenderError, RenderOptions};
+use crate::render::error::RenderError;
+use crate::render::options::RenderOptions;
 use crate::render::tess::{self, TessReport};
+
+// The plan's vocabulary that modules before it share, at its old paths.
+pub use crate::render::maps::{MapShape, NormalSource, height_texel_bytes};
+pub use crate::render::options::TargetFormats;
+pub use crate::render::report::{Upload, UploadKind};
+pub use crate::render::tess::{default_density, object_density};
 use crate::scene::camera::Camera;
 use crate::scene::desc::{LightDesc, LoadedScene, MaterialDesc, ObjectDesc, ReliefSides, Sampling};
 use crate::scene::maps::reference_jacobian;
 use crate::scene::mesh::{Mesh, Vertex, chord_error};
 use crate::scene::surface::BaseSurface;
-use crate::surface::{AddressMode, BitDepth, PngShape};
+use crate::surface::{AddressMode, BitDepth};
 use crate::technique::{
     self, AccumulationFormat, MapKind, ParamKind, PassWhen, ResolvedTunables, TechniqueInfo,
 };
 use glam::{DMat4, DVec3};
 use serde::Serialize;
-
-/// Default mesh density per surface kind [along u, along v]: per-pixel
-/// techniques ride these polygons, so curved bases get enough of them for a
-/// small chord error.
-pub fn default_density(surface: &BaseSurface) -> [u32; 2] {
-    match surface {
-        BaseSurface::Plane { .. } => [1, 1],
-        BaseSurface::Sphere { .. } => [96, 48],
-        BaseSurface::Cylinder { .. } => [96, 8],
-        BaseSurface::Torus { .. } => [96, 48],
-        // An imported mesh is drawn as its triangles (level 1).
-        BaseSurface::Gltf(_) => [1, 1],
-    }
-}
-
-/// The scene's mesh density of an object (techniques drawing patches or a
-/// dense displaced grid get theirs from [`crate::render::tess::base_density`]).
-pub fn object_density(o: &ObjectDesc) -> [u32; 2] {
-    o.density.unwrap_or_else(|| default_density(&o.surface))
-}
 
 /// What the plan knows of the device: the limits its decisions use.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -128,56 +115,6 @@ pub const LAVAPIPE_PATCH_SPLIT: Workaround = Workaround {
     name: "lavapipe-patch-split",
     why: "lavapipe drops tessellated primitives and slows down in large tessellated draws: tessellated objects are drawn 2 patches per draw",
 };
-
-/// Where a material's normal map comes from, if its technique needs one.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum NormalSource {
-    /// Derived from the height map (per reference Jacobian).
-    Derived,
-    /// Loaded from this tangent-space normal map PNG (resolved path).
-    Loaded(std::path::PathBuf),
-    /// Given as pixels (a scene built in code), `[width, height]`.
-    Pixels([u32; 2]),
-}
-
-/// The size and depth of a map, from its header or its generator.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-pub struct MapShape {
-    /// Columns, in texels.
-    pub width: u32,
-    /// Rows, in texels.
-    pub height: u32,
-    /// 8 or 16.
-    pub bits: u32,
-    /// Channels in the file (1 for a generator).
-    pub channels: u32,
-}
-
-impl MapShape {
-    fn of(p: PngShape) -> MapShape {
-        MapShape {
-            width: p.width,
-            height: p.height,
-            bits: if p.bits == BitDepth::Eight { 8 } else { 16 },
-            channels: p.channels as u32,
-        }
-    }
-
-    /// How a texel of this map becomes one height (the loader's rule).
-    pub fn height_rule(&self) -> &'static str {
-        match self.channels {
-            1 => "grey",
-            2 => "grey, alpha ignored",
-            _ => "luma 0.2126 R + 0.7152 G + 0.0722 B of the stored values, alpha ignored",
-        }
-    }
-
-    /// `(width, height)` in texels.
-    pub fn size(&self) -> (u32, u32) {
-        (self.width, self.height)
-    }
-}
 
 /// The pipelines one material draws with, as indices into [`Plan::variants`].
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -421,40 +358,6 @@ pub struct PlannedInstance {
     pub jacobian: [f64; 2],
 }
 
-/// The attachments a frame's pipelines draw into: the offscreen path's
-/// ([`crate::render::renderer::COLOR_FORMAT`], D32F depth, one sample, plus
-/// the analysis and accumulation targets it owns) or a host engine's colour
-/// and depth formats and sample count (see [`crate::render::host`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
-pub struct TargetFormats {
-    /// Colour attachment 0's format.
-    pub color: Format,
-    /// The depth (or depth-stencil) attachment's format.
-    pub depth: Format,
-    /// Samples per pixel of both.
-    pub samples: u32,
-}
-
-impl TargetFormats {
-    /// What the offscreen path renders into.
-    pub const OFFSCREEN: TargetFormats = TargetFormats {
-        color: crate::render::renderer::COLOR_FORMAT,
-        depth: Format::D32Float,
-        samples: 1,
-    };
-
-    /// A host engine's targets (not the offscreen path's own).
-    pub fn is_host(&self) -> bool {
-        *self != TargetFormats::OFFSCREEN
-    }
-}
-
-impl Default for TargetFormats {
-    fn default() -> TargetFormats {
-        TargetFormats::OFFSCREEN
-    }
-}
-
 /// One pipeline: a technique's stages (or one pass of them) with this
 /// scene's specialization values, defines and renderer flags.
 #[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize)]
@@ -555,34 +458,6 @@ pub struct PlannedPass {
     pub kind: PassKind,
     /// The techniques that draw in it (empty for `encode`).
     pub techniques: Vec<&'static str>,
-}
-
-/// What kind of device memory an upload filled.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(tag = "kind", rename_all = "kebab-case")]
-pub enum UploadKind {
-    /// A sampled texture; with `mips` the device adds a generated chain
-    /// (about a third more memory than the bytes uploaded).
-    Texture {
-        /// A mip chain is generated on the device.
-        mips: bool,
-    },
-    /// Vertex or index data.
-    Buffer,
-    /// A uniform buffer (frame, material, object constants).
-    Uniform,
-}
-
-/// One item the renderer puts on the device, and its size.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Upload {
-    /// What it is (`bricks-height`, `wall-object@1`, `frame`, ...).
-    pub item: String,
-    /// The kind of device memory it fills.
-    #[serde(flatten)]
-    pub kind: UploadKind,
-    /// Bytes uploaded.
-    pub bytes: u64,
 }
 
 /// Bytes of the std140 blocks the renderer writes (glsl/common/bindings.glsl).
@@ -929,11 +804,6 @@ pub fn object_block_item(name: &str, mode: DrawMode, slot: u32) -> String {
         m => format!("{name}-object-inside-{}", m.shader_id()),
     };
     base + &slot_suffix(slot)
-}
-
-/// Texel bytes of a height map in the format the renderer uploads it.
-pub fn height_texel_bytes(shape: &MapShape) -> u64 {
-    u64::from(shape.width) * u64::from(shape.height) * if shape.bits == 8 { 1 } else { 2 }
 }
 
 fn mesh_bytes(surface: &BaseSurface, density: [u32; 2]) -> (u64, u64) {
@@ -1345,7 +1215,7 @@ impl Builder<'_> {
                     .iter()
                     .find(|d| matches!(d, PlannedDerived::TessBound { .. }))
                 {
-                    Some(d) => tess::error_table(d, &height()?, m),
+                    Some(d) => derived::tess_error_table(d, &height()?, m),
                     None => None,
                 };
                 let view = table.as_ref().map(|t| (t, error_view()));

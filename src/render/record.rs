@@ -15,10 +15,10 @@ use crate::render::plan::{DrawMode, PassKind, PipelineSet};
 use crate::render::prepare::{FrameSlot, ObjectGpu, Prepared};
 
 /// The images a frame draws into, in the formats the pipelines were built
-/// for ([`crate::render::renderer::COLOR_FORMAT`], RGBA32F analysis, D32F
+/// for ([`crate::render::color::COLOR_FORMAT`], RGBA32F analysis, D32F
 /// depth, the accumulation target in the plan's format), all `width x height`.
 pub struct FrameTargets<'a> {
-    /// The colour target ([`crate::render::renderer::COLOR_FORMAT`]).
+    /// The colour target ([`crate::render::color::COLOR_FORMAT`]).
     pub color: &'a Image,
     /// With the analysis variants: landed uv/distance/status, base uv.
     pub analysis: Option<(&'a Image, &'a Image)>,

@@ -9,8 +9,7 @@
 //! SPIR-V across renders). What each item cost lands in the returned
 //! [`RenderReport`], never in the plan.
 
-use crate::gpu::{Context, DevicePipelineCache, Format, GpuError};
-use crate::lighting::{self, Light};
+use crate::gpu::{Context, DevicePipelineCache};
 use crate::render::pipelines::PipelineCache;
 pub use crate::render::pipelines::shared_set_layouts;
 use crate::render::plan::{DeviceLimits, Plan};
@@ -19,121 +18,17 @@ use crate::render::prepare::{PrepareContext, Prepared, prepare};
 use crate::render::report::RenderReport;
 use crate::render::submit;
 use crate::scene::camera::Camera;
-use crate::scene::desc::{LightDesc, LoadedScene};
-use crate::shader::{ShaderCompiler, ShaderError};
-use glam::DVec3;
+use crate::scene::desc::LoadedScene;
+use crate::shader::ShaderCompiler;
 
-/// Why a plan, a preparation or a frame failed.
-#[derive(Debug, thiserror::Error)]
-pub enum RenderError {
-    /// A bad input file or value the scene points at (exit code 2).
-    #[error("{0}")]
-    Input(String),
-    /// A Vulkan call, an allocation or a lost device.
-    #[error(transparent)]
-    Gpu(#[from] GpuError),
-    /// A GLSL source that did not read or compile.
-    #[error(transparent)]
-    Shader(#[from] ShaderError),
-    /// A broken invariant of the renderer itself (exit code 1).
-    #[error("internal: {0}")]
-    Internal(String),
-}
-
-impl crate::error::UserFault for RenderError {
-    fn is_user_error(&self) -> bool {
-        matches!(self, RenderError::Input(_))
-    }
-}
-
-/// How to render: analysis targets, timed frames, diagnostics, the
-/// attachments the pipelines are built for.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct RenderOptions {
-    /// Also write the RGBA32F analysis targets (landed uv, distance, status; base uv).
-    pub analysis: bool,
-    /// Timed frames after one warm-up frame (0: render once, untimed warm-up).
-    pub timed_frames: u32,
-    /// Diagnostic: cull nothing and paint back faces in a flag colour
-    /// (magenta, `ASP_BACK_FACE_FLAG`), so a hole in a closed surface shows.
-    pub flag_back_faces: bool,
-    /// Overlay every drawn triangle's edges (a line pass after the fill).
-    pub wireframe: bool,
-    /// The attachments the pipelines are built for (the offscreen path's by
-    /// default; a host engine's through [`crate::render::host`]).
-    pub target: crate::render::plan::TargetFormats,
-    /// Frames the host records before it waits for the oldest: one set of
-    /// per-frame uniform buffers each (0 and 1 both mean one).
-    pub frames_in_flight: u32,
-}
-
-/// Timestamps and wall times of the timed frames.
-#[derive(Clone, Debug, Default, serde::Serialize)]
-pub struct FrameTiming {
-    /// Timestamp interval of each timed frame, first pass to last, in ms.
-    pub gpu_ms: Vec<f64>,
-    /// Submit-to-fence wall time of each timed frame, in ms.
-    pub wall_ms: Vec<f64>,
-    /// CPU time the whole process spent over each timed frame (record,
-    /// submit, fence), in ms: every thread's, from
-    /// `clock_gettime(CLOCK_PROCESS_CPUTIME_ID)`, so on a CPU rasteriser
-    /// (lavapipe) the work the frame took, which neither other processes on
-    /// the machine nor waiting for a core inflate, as they do the
-    /// timestamps and the wall time. Empty where the clock is unavailable.
-    /// On a GPU it is the driver's CPU cost, not the frame's.
-    pub cpu_ms: Vec<f64>,
-}
-
-fn median(v: &[f64]) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let n = s.len();
-    Some(if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        0.5 * (s[n / 2 - 1] + s[n / 2])
-    })
-}
-
-impl FrameTiming {
-    /// Median of [`FrameTiming::gpu_ms`]; `None` without timed frames.
-    pub fn median_gpu_ms(&self) -> Option<f64> {
-        median(&self.gpu_ms)
-    }
-    /// Median of [`FrameTiming::cpu_ms`]; `None` without timed frames or
-    /// the clock.
-    pub fn median_cpu_ms(&self) -> Option<f64> {
-        median(&self.cpu_ms)
-    }
-
-    /// Median of [`FrameTiming::wall_ms`]; `None` without timed frames.
-    pub fn median_wall_ms(&self) -> Option<f64> {
-        median(&self.wall_ms)
-    }
-}
-
-/// One pass of the frame: `main` (every single-pass object, and the clears),
-/// each pass of the multi-pass techniques, and `encode` (the linear
-/// accumulation target into the sRGB colour target).
-#[derive(Clone, Debug, Default, serde::Serialize)]
-pub struct PassStats {
-    /// `main`, the pass's name (`pass 1 (emboss shift)`), or `encode`.
-    pub name: String,
-    /// The techniques that drew in this pass (empty for `encode`).
-    pub techniques: Vec<&'static str>,
-    /// Timestamp interval of this pass in each timed frame.
-    pub gpu_ms: Vec<f64>,
-}
-
-impl PassStats {
-    /// Median of [`PassStats::gpu_ms`]; `None` without timed frames.
-    pub fn median_gpu_ms(&self) -> Option<f64> {
-        median(&self.gpu_ms)
-    }
-}
+// The error, the options, the colour conventions, the frame statistics and
+// the view-space lights live in leaf modules the phases share; the
+// renderer's paths stay.
+pub use crate::render::color::{COLOR_FORMAT, encode_color, linear_albedo};
+pub use crate::render::error::RenderError;
+pub use crate::render::options::RenderOptions;
+pub use crate::render::submit::{FrameTiming, PassStats};
+pub use crate::render::uniforms::{view_lights, view_lights_with};
 
 /// One offscreen render: the plan it followed, what it cost, the image,
 /// and the analysis targets when asked for.
@@ -157,56 +52,6 @@ pub struct RenderOutput {
     pub statistics: Vec<(&'static str, u64)>,
     /// The scene's camera, as the frame was rendered with it.
     pub camera: Camera,
-}
-
-/// The colour target: linear radiance in f32, blended in f32, encoded to
-/// sRGB8 on the CPU after readback ([`encode_color`]).
-///
-/// Not an sRGB8 attachment: lavapipe's float-to-sRGB store is an
-/// approximation (a polynomial in `x^0.375` and `x^0.5` with hardware
-/// reciprocal square roots) that lands up to about 0.7 LSB from the exact
-/// encode, so one colour channel in eight of the bricks plane at s = 0 came
-/// out one LSB off the ground truth's `encode_srgb` + `quantize_unorm8`
-/// (FLIP mean 7e-3) although the linear values agreed to float precision.
-/// Multi-pass blending therefore happens in f32, without the [0, 1] clamp an
-/// 8-bit target applies between passes; the final encode clamps.
-pub const COLOR_FORMAT: Format = Format::Rgba32Float;
-
-/// Encodes linear RGBA texels (row-major) to sRGB8 exactly as the ground
-/// truth does: [`lighting::encode_srgb`] then [`lighting::quantize_unorm8`]
-/// per colour channel (in f64), alpha quantised as UNORM.
-pub fn encode_color(width: u32, height: u32, texels: &[[f32; 4]]) -> image::RgbaImage {
-    let mut img = image::RgbaImage::new(width, height);
-    for (px, t) in img.pixels_mut().zip(texels) {
-        let c = |v: f32| lighting::quantize_unorm8(lighting::encode_srgb(v as f64));
-        *px = image::Rgba([
-            c(t[0]),
-            c(t[1]),
-            c(t[2]),
-            lighting::quantize_unorm8(t[3] as f64),
-        ]);
-    }
-    img
-}
-
-/// An sRGB8 albedo image decoded to linear RGBA32F texel bytes with
-/// [`lighting::decode_srgb`] (alpha as UNORM), the decode the ground truth
-/// uses.
-///
-/// Not an sRGB8 texture: lavapipe decodes sRGB texels on fetch with an
-/// approximation that reads slightly bright, so a fifth of the colour channels
-/// of the brick photo at s = 0 came out one LSB brighter than the truth.
-/// Float texels filter (hardware sampling, mips) in linear as sRGB texels do.
-pub fn linear_albedo(img: &image::RgbaImage) -> Vec<u8> {
-    let mut out = Vec::with_capacity(img.as_raw().len() * 4);
-    for p in img.pixels() {
-        for c in 0..4 {
-            let v = p.0[c] as f64 / 255.0;
-            let v = if c < 3 { lighting::decode_srgb(v) } else { v };
-            out.extend_from_slice(&(v as f32).to_le_bytes());
-        }
-    }
-    out
 }
 
 impl RenderOutput {
@@ -446,43 +291,4 @@ impl Renderer {
             camera,
         })
     }
-}
-
-/// The scene's lights in view space, as the shaders receive them.
-pub fn view_lights(lights: &[LightDesc], camera: &Camera) -> Vec<Light> {
-    view_lights_with(lights, |p| camera.to_view(p), |d| camera.dir_to_view(d))
-}
-
-/// The lights in view space, with `point` and `direction` taking world
-/// positions and (unit) directions there.
-pub fn view_lights_with(
-    lights: &[LightDesc],
-    point: impl Fn(DVec3) -> DVec3,
-    direction: impl Fn(DVec3) -> DVec3,
-) -> Vec<Light> {
-    lights
-        .iter()
-        .map(|l| match l {
-            LightDesc::Directional {
-                direction: d,
-                color,
-                intensity,
-            } => Light::directional(
-                // Overflow-safe in f64 (validation refuses a zero vector;
-                // were one to get here, the readback's finite check names it).
-                direction(crate::scene::unit(DVec3::from(*d)).unwrap_or(DVec3::ZERO)),
-                DVec3::from(*color),
-                *intensity,
-            ),
-            LightDesc::Point {
-                position,
-                color,
-                intensity,
-            } => Light::point(
-                point(DVec3::from(*position)),
-                DVec3::from(*color),
-                *intensity,
-            ),
-        })
-        .collect()
 }

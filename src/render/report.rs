@@ -1,11 +1,40 @@
 //! What a render did, apart from the plan it followed: what each item cost,
 //! which shaders compiled and which came from the disk's shader cache, what
 //! each pipeline's `VkPipelineCache` held, what was uploaded, and where each
-//! precompute came from (built, memory cache, disk cache).
+//! precompute came from (built, memory cache, disk cache). An [`Upload`]
+//! is one item put on the device: the plan lists those it expects, the
+//! report those made.
 
-use crate::render::plan::{Upload, UploadKind};
 use serde::Serialize;
 use std::time::Duration;
+
+/// What kind of device memory an upload filled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum UploadKind {
+    /// A sampled texture; with `mips` the device adds a generated chain
+    /// (about a third more memory than the bytes uploaded).
+    Texture {
+        /// A mip chain is generated on the device.
+        mips: bool,
+    },
+    /// Vertex or index data.
+    Buffer,
+    /// A uniform buffer (frame, material, object constants).
+    Uniform,
+}
+
+/// One item the renderer puts on the device, and its size.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Upload {
+    /// What it is (`bricks-height`, `wall-object@1`, `frame`, ...).
+    pub item: String,
+    /// The kind of device memory it fills.
+    #[serde(flatten)]
+    pub kind: UploadKind,
+    /// Bytes uploaded.
+    pub bytes: u64,
+}
 
 /// What one item cost when the renderer built it.
 #[derive(Clone, Debug, Default, Serialize)]

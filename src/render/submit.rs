@@ -1,18 +1,87 @@
 //! Submit: the offscreen path the CLI, the tests and the benchmark use. It
 //! owns the frame's targets, records each frame with [`super::record`],
 //! submits, waits on the fence, reads the targets back and encodes the
-//! colour target to sRGB8.
+//! colour target to sRGB8, and times the frames ([`FrameTiming`] and
+//! each pass's [`PassStats`]).
 
 use crate::gpu::{
     Context, Format, Image, ImageDesc, ImageLayout, ImageUsage, PipelineStatisticsPool,
     TimestampPool,
 };
+use crate::render::color::{COLOR_FORMAT, encode_color};
+use crate::render::error::RenderError;
+use crate::render::options::RenderOptions;
 use crate::render::pipelines::accumulation_format;
 use crate::render::prepare::Prepared;
 use crate::render::record::{FrameQueries, FrameTargets, record};
-use crate::render::renderer::{
-    COLOR_FORMAT, FrameTiming, PassStats, RenderError, RenderOptions, encode_color,
-};
+
+/// Timestamps and wall times of the timed frames.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct FrameTiming {
+    /// Timestamp interval of each timed frame, first pass to last, in ms.
+    pub gpu_ms: Vec<f64>,
+    /// Submit-to-fence wall time of each timed frame, in ms.
+    pub wall_ms: Vec<f64>,
+    /// CPU time the whole process spent over each timed frame (record,
+    /// submit, fence), in ms: every thread's, from
+    /// `clock_gettime(CLOCK_PROCESS_CPUTIME_ID)`, so on a CPU rasteriser
+    /// (lavapipe) the work the frame took, which neither other processes on
+    /// the machine nor waiting for a core inflate, as they do the
+    /// timestamps and the wall time. Empty where the clock is unavailable.
+    /// On a GPU it is the driver's CPU cost, not the frame's.
+    pub cpu_ms: Vec<f64>,
+}
+
+fn median(v: &[f64]) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    Some(if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    })
+}
+
+impl FrameTiming {
+    /// Median of [`FrameTiming::gpu_ms`]; `None` without timed frames.
+    pub fn median_gpu_ms(&self) -> Option<f64> {
+        median(&self.gpu_ms)
+    }
+    /// Median of [`FrameTiming::cpu_ms`]; `None` without timed frames or
+    /// the clock.
+    pub fn median_cpu_ms(&self) -> Option<f64> {
+        median(&self.cpu_ms)
+    }
+
+    /// Median of [`FrameTiming::wall_ms`]; `None` without timed frames.
+    pub fn median_wall_ms(&self) -> Option<f64> {
+        median(&self.wall_ms)
+    }
+}
+
+/// One pass of the frame: `main` (every single-pass object, and the clears),
+/// each pass of the multi-pass techniques, and `encode` (the linear
+/// accumulation target into the sRGB colour target).
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct PassStats {
+    /// `main`, the pass's name (`pass 1 (emboss shift)`), or `encode`.
+    pub name: String,
+    /// The techniques that drew in this pass (empty for `encode`).
+    pub techniques: Vec<&'static str>,
+    /// Timestamp interval of this pass in each timed frame.
+    pub gpu_ms: Vec<f64>,
+}
+
+impl PassStats {
+    /// Median of [`PassStats::gpu_ms`]; `None` without timed frames.
+    pub fn median_gpu_ms(&self) -> Option<f64> {
+        median(&self.gpu_ms)
+    }
+}
 
 /// The offscreen targets of one frame.
 struct Targets {

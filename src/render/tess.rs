@@ -1,4 +1,6 @@
-//! What the renderer adds for displacement techniques: the patch grid (each
+//! Each object's mesh density ([`base_density`]: the scene's, or its
+//! technique's grid), and what the renderer adds for displacement
+//! techniques: the patch grid (each
 //! patch edge spans at most the technique's `patch_texels` texels, never
 //! more than [`MAX_PATCH_TEXELS`], so one segment per texel never needs a
 //! level past 64), the dense grid of mesh-displacement,
@@ -6,7 +8,6 @@
 //! factors, which predicts how many patches clamp at the device's maximum
 //! (`--explain`).
 
-use crate::render::derived::PlannedDerived;
 use crate::scene::camera::Camera;
 use crate::scene::desc::{MaterialDesc, ObjectDesc};
 use crate::scene::mesh::{Mesh, MeshError, chord_error};
@@ -19,6 +20,26 @@ use serde::Serialize;
 
 /// Longest patch edge (the quad's diagonal), in height-map texels.
 pub const MAX_PATCH_TEXELS: f64 = 64.0;
+
+/// Default mesh density per surface kind [along u, along v]: per-pixel
+/// techniques ride these polygons, so curved bases get enough of them for a
+/// small chord error.
+pub fn default_density(surface: &BaseSurface) -> [u32; 2] {
+    match surface {
+        BaseSurface::Plane { .. } => [1, 1],
+        BaseSurface::Sphere { .. } => [96, 48],
+        BaseSurface::Cylinder { .. } => [96, 8],
+        BaseSurface::Torus { .. } => [96, 48],
+        // An imported mesh is drawn as its triangles (level 1).
+        BaseSurface::Gltf(_) => [1, 1],
+    }
+}
+
+/// The scene's mesh density of an object (techniques drawing patches or a
+/// dense displaced grid get theirs from [`base_density`]).
+pub fn object_density(o: &ObjectDesc) -> [u32; 2] {
+    o.density.unwrap_or_else(|| default_density(&o.surface))
+}
 
 /// The fewest patches curved bases get, so a patch's chord (which the
 /// factors and the culling bounds measure) stays close to its arc.
@@ -138,7 +159,7 @@ pub fn base_density(
         MAX_PATCH_TEXELS
     };
     match t.base_mesh {
-        BaseMesh::Scene => crate::render::plan::object_density(o),
+        BaseMesh::Scene => object_density(o),
         BaseMesh::Patches { .. } if t.quad_patches(tunables) => {
             let g = quad_grid(&o.surface, w, h, texels);
             [g.nu, g.nv]
@@ -321,21 +342,6 @@ pub struct ErrorTable {
     pub values: Vec<[f32; 4]>,
 }
 
-/// Builds the table a `TessBound` plan names from the material's height map.
-pub fn error_table(d: &PlannedDerived, map: &HeightMap, m: &MaterialDesc) -> Option<ErrorTable> {
-    let PlannedDerived::TessBound {
-        grid,
-        surface,
-        chord,
-        texture,
-        ..
-    } = d
-    else {
-        return None;
-    };
-    Some(build_table(surface, grid, chord, *texture, map, m))
-}
-
 /// The table for `surface`'s `grid` patch grid without a derived map (the
 /// adaptive dense mesh reads it on the CPU only).
 pub fn error_table_for(
@@ -345,7 +351,7 @@ pub fn error_table_for(
     m: &MaterialDesc,
 ) -> Result<ErrorTable, MeshError> {
     let chord = level_chords(surface, grid[0], grid[1])?;
-    Ok(build_table(
+    Ok(error_table(
         surface,
         &patch_grid(surface, grid),
         &chord,
@@ -355,7 +361,9 @@ pub fn error_table_for(
     ))
 }
 
-fn build_table(
+/// The table of a planned bound (its patch grid, base surface, chord
+/// errors per level and texture size) from the material's height map.
+pub fn error_table(
     surface: &BaseSurface,
     grid: &PatchGrid,
     chord: &[f64; LEVELS],

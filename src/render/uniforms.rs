@@ -1,7 +1,11 @@
 //! The std140 blocks of `glsl/common/bindings.glsl`, written field by field
-//! (every member is a vec4, ivec4 or mat4, so std140 adds no hidden padding).
+//! (every member is a vec4, ivec4 or mat4, so std140 adds no hidden padding),
+//! and the scene's lights in view space, as the frame block holds them.
 
-use glam::{DMat4, Mat4};
+use crate::lighting::Light;
+use crate::scene::camera::Camera;
+use crate::scene::desc::LightDesc;
+use glam::{DMat4, DVec3, Mat4};
 
 /// Appends std140 members in declaration order.
 #[derive(Default)]
@@ -44,6 +48,45 @@ impl Std140 {
 /// Size of the frame block for `max_lights` lights.
 pub fn frame_block_size(max_lights: usize) -> usize {
     64 + 16 * 3 + 32 * max_lights
+}
+
+/// The scene's lights in view space, as the shaders receive them.
+pub fn view_lights(lights: &[LightDesc], camera: &Camera) -> Vec<Light> {
+    view_lights_with(lights, |p| camera.to_view(p), |d| camera.dir_to_view(d))
+}
+
+/// The lights in view space, with `point` and `direction` taking world
+/// positions and (unit) directions there.
+pub fn view_lights_with(
+    lights: &[LightDesc],
+    point: impl Fn(DVec3) -> DVec3,
+    direction: impl Fn(DVec3) -> DVec3,
+) -> Vec<Light> {
+    lights
+        .iter()
+        .map(|l| match l {
+            LightDesc::Directional {
+                direction: d,
+                color,
+                intensity,
+            } => Light::directional(
+                // Overflow-safe in f64 (validation refuses a zero vector;
+                // were one to get here, the readback's finite check names it).
+                direction(crate::scene::unit(DVec3::from(*d)).unwrap_or(DVec3::ZERO)),
+                DVec3::from(*color),
+                *intensity,
+            ),
+            LightDesc::Point {
+                position,
+                color,
+                intensity,
+            } => Light::point(
+                point(DVec3::from(*position)),
+                DVec3::from(*color),
+                *intensity,
+            ),
+        })
+        .collect()
 }
 
 #[cfg(test)]

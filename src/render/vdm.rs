@@ -31,7 +31,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 use serde::Serialize;
 
 use crate::io::ProgressSink;
-use crate::render::renderer::RenderError;
+use crate::render::error::RenderError;
 use crate::scene::desc::{LoadedScene, MaterialDesc, ObjectDesc};
 use crate::scene::surface::BaseSurface;
 use crate::scene::vdm_params::{CurvatureSpan, DownsampleReason, TexelSize, VdmRequest};

@@ -1,0 +1,61 @@
+//! How to render and into what: [`RenderOptions`] and the attachments the
+//! pipelines are built for ([`TargetFormats`]).
+
+use crate::gpu::Format;
+use crate::render::color::COLOR_FORMAT;
+use serde::Serialize;
+
+/// How to render: analysis targets, timed frames, diagnostics, the
+/// attachments the pipelines are built for.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RenderOptions {
+    /// Also write the RGBA32F analysis targets (landed uv, distance, status; base uv).
+    pub analysis: bool,
+    /// Timed frames after one warm-up frame (0: render once, untimed warm-up).
+    pub timed_frames: u32,
+    /// Diagnostic: cull nothing and paint back faces in a flag colour
+    /// (magenta, `ASP_BACK_FACE_FLAG`), so a hole in a closed surface shows.
+    pub flag_back_faces: bool,
+    /// Overlay every drawn triangle's edges (a line pass after the fill).
+    pub wireframe: bool,
+    /// The attachments the pipelines are built for (the offscreen path's by
+    /// default; a host engine's through [`crate::render::host`]).
+    pub target: TargetFormats,
+    /// Frames the host records before it waits for the oldest: one set of
+    /// per-frame uniform buffers each (0 and 1 both mean one).
+    pub frames_in_flight: u32,
+}
+
+/// The attachments a frame's pipelines draw into: the offscreen path's
+/// ([`COLOR_FORMAT`], D32F depth, one sample, plus
+/// the analysis and accumulation targets it owns) or a host engine's colour
+/// and depth formats and sample count (see [`crate::render::host`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+pub struct TargetFormats {
+    /// Colour attachment 0's format.
+    pub color: Format,
+    /// The depth (or depth-stencil) attachment's format.
+    pub depth: Format,
+    /// Samples per pixel of both.
+    pub samples: u32,
+}
+
+impl TargetFormats {
+    /// What the offscreen path renders into.
+    pub const OFFSCREEN: TargetFormats = TargetFormats {
+        color: COLOR_FORMAT,
+        depth: Format::D32Float,
+        samples: 1,
+    };
+
+    /// A host engine's targets (not the offscreen path's own).
+    pub fn is_host(&self) -> bool {
+        *self != TargetFormats::OFFSCREEN
+    }
+}
+
+impl Default for TargetFormats {
+    fn default() -> TargetFormats {
+        TargetFormats::OFFSCREEN
+    }
+}
