@@ -158,10 +158,20 @@ fn the_lavapipe_patch_split_applies_on_lavapipe_only() {
 /// src/render/ (the renderer handles techniques through their registry
 /// entries and derived maps through `render::derived`, never by name).
 fn technique_names_in_render() -> Vec<String> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/render");
+    let mut files = Vec::new();
+    let mut dirs = vec![Path::new(env!("CARGO_MANIFEST_DIR")).join("src/render")];
+    while let Some(dir) = dirs.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                dirs.push(path);
+            } else {
+                files.push(path);
+            }
+        }
+    }
     let mut found = Vec::new();
-    for entry in std::fs::read_dir(&dir).unwrap() {
-        let path = entry.unwrap().path();
+    for path in files {
         let text = std::fs::read_to_string(&path).unwrap();
         for t in asperity::technique::REGISTRY {
             let module = t.name.replace('-', "_");

@@ -26,3 +26,8 @@ impl crate::error::UserFault for RenderError {
         matches!(self, RenderError::Input(_))
     }
 }
+
+/// A [`RenderError::Input`] saying `e`.
+pub(crate) fn input(e: impl std::fmt::Display) -> RenderError {
+    RenderError::Input(e.to_string())
+}

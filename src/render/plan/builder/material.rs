@@ -1,0 +1,327 @@
+//! The materials' step of the builder: each material's maps, derived maps,
+//! tunables, defines and pipeline variants, then every material's uploads
+//! and instances.
+
+use super::Builder;
+use crate::render::derived::{self, PlannedDerived};
+use crate::render::error::{RenderError, input};
+use crate::render::maps::{MapShape, NormalSource, height_texel_bytes};
+use crate::render::plan::shell::{draws_skirt, draws_walls_outside, eye_inside_shell};
+use crate::render::plan::types::{
+    ALBEDO_MAP_DEFINE, DRAW_MODES_DEFINE, HARDWARE_SAMPLING_DEFINE, HEIGHT_GATHER_DEFINE,
+    MATERIAL_UBO_BYTES, POW2_MAPS_DEFINE, PipelineSet, PlannedInstance, PlannedMaterial, Variant,
+    accumulation_words,
+};
+use crate::render::report::UploadKind;
+use crate::scene::camera::Camera;
+use crate::scene::desc::{LightDesc, LoadedScene, MaterialDesc, ObjectDesc, Sampling};
+use crate::scene::maps::reference_jacobian;
+use crate::surface::AddressMode;
+use crate::technique::{self, MapKind, ParamKind, PassWhen, ResolvedTunables, TechniqueInfo};
+
+/// The size and depth of the height map material `m` describes.
+fn height_shape(
+    scene: &LoadedScene,
+    name: &str,
+    m: &MaterialDesc,
+) -> Result<Option<MapShape>, RenderError> {
+    crate::scene::maps::material_height_shape(scene, name, m)
+        .map(|s| s.map(MapShape::of))
+        .map_err(input)
+}
+
+/// Whether a pass runs for material `m` (its tunables `tunables`) in a
+/// scene lit by `lights`.
+fn pass_runs(
+    pass: &technique::PassDesc,
+    tunables: &ResolvedTunables,
+    lights: &[LightDesc],
+) -> bool {
+    match pass.when {
+        PassWhen::Always => true,
+        PassWhen::ColoredLight => {
+            let Some(first) = lights.first() else {
+                return false;
+            };
+            let c = match first {
+                LightDesc::Directional { color, .. } | LightDesc::Point { color, .. } => *color,
+            };
+            let grey = c[0] == c[1] && c[1] == c[2];
+            !grey || tunables.get("colored_light") != 0.0
+        }
+        PassWhen::Choice { param, option } => {
+            let Some(ParamKind::Choice { options }) =
+                tunables.technique().param(param).map(|p| p.kind)
+            else {
+                return false;
+            };
+            options
+                .iter()
+                .position(|o| *o == option)
+                .is_some_and(|i| tunables.get(param) == i as f64)
+        }
+    }
+}
+
+/// A shell-riding technique's height samples can be gathered: measurement
+/// sampling (the renderer's one sampler then filters nothing and wraps by
+/// repeat), the material addressed `repeat`, its sampled height map a power
+/// of two a side (the sampler's wrap is then the mask asp_address takes).
+fn height_gather(
+    rides_shell: bool,
+    sampling: Sampling,
+    address: AddressMode,
+    height_sampled: bool,
+    height: Option<MapShape>,
+) -> bool {
+    rides_shell
+        && sampling == Sampling::Measurement
+        && address == AddressMode::Repeat
+        && height_sampled
+        && height.is_some_and(|h| h.width.is_power_of_two() && h.height.is_power_of_two())
+}
+
+/// The material's shaders address at least one texture with `asp_address`
+/// (the sampled height map, the albedo map, the derived maps') and every
+/// one is a power of two along both axes (a material with none, vertex-lit,
+/// keeps its variant as it was).
+fn pow2_maps(
+    height_sampled: bool,
+    height: Option<MapShape>,
+    albedo: Option<[u32; 2]>,
+    derived: &[PlannedDerived],
+) -> bool {
+    let mut sizes: Vec<[u32; 2]> = derived.iter().flat_map(derived::addressed_sizes).collect();
+    if height_sampled && let Some(h) = height {
+        sizes.push([h.width, h.height]);
+    }
+    sizes.extend(albedo);
+    !sizes.is_empty()
+        && sizes
+            .iter()
+            .all(|s| s[0].is_power_of_two() && s[1].is_power_of_two())
+}
+
+impl Builder<'_> {
+    pub(super) fn material(
+        &mut self,
+        name: &str,
+        m: &MaterialDesc,
+        t: &'static TechniqueInfo,
+        camera: &Camera,
+    ) -> Result<PlannedMaterial, RenderError> {
+        let desc = &self.scene.desc;
+        let tunables = ResolvedTunables::resolve(t, name, m).map_err(input)?;
+        let needs_height = t.uses(MapKind::Height) || t.uses(MapKind::Displacement);
+        let given = self.scene.memory_maps().normals.get(name);
+        let normal = t
+            .uses(MapKind::Normal)
+            .then(|| match (given, &m.normal_map) {
+                (Some(img), _) => NormalSource::Pixels([img.width(), img.height()]),
+                (None, Some(p)) => NormalSource::Loaded(self.scene.resolve(p)),
+                (None, None) => NormalSource::Derived,
+            });
+        let objects: Vec<&ObjectDesc> =
+            desc.objects.iter().filter(|o| o.material == name).collect();
+        let mut derived_for: Vec<[f64; 2]> = Vec::new();
+        if matches!(normal, Some(NormalSource::Derived)) {
+            for o in &objects {
+                let j = reference_jacobian(o);
+                if !derived_for.contains(&j) {
+                    derived_for.push(j);
+                }
+            }
+        }
+        let height = needs_height || matches!(normal, Some(NormalSource::Derived));
+        let height_map = if height {
+            height_shape(self.scene, name, m)?
+        } else {
+            None
+        };
+        let albedo_size =
+            crate::scene::maps::material_albedo_size(self.scene, name, m).map_err(input)?;
+        let input_of = derived::PlanInput {
+            scene: self.scene,
+            material: name,
+            desc: m,
+            tunables: &tunables,
+            height: height_map,
+            normal: normal.as_ref(),
+            objects: &objects,
+        };
+        let planned: Vec<PlannedDerived> = t
+            .derived_kinds(&tunables)
+            .iter()
+            .map(|k| derived::plan(*k, &input_of))
+            .collect::<Result<_, _>>()?;
+        let mut defines = tunables.defines();
+        if pow2_maps(needs_height, height_map, albedo_size, &planned) {
+            defines.push((POW2_MAPS_DEFINE.to_string(), "1".to_string()));
+        }
+        if self.plan.sampling == Sampling::Hardware {
+            defines.push((HARDWARE_SAMPLING_DEFINE.to_string(), "1".to_string()));
+        }
+        if albedo_size.is_some() {
+            defines.push((ALBEDO_MAP_DEFINE.to_string(), "1".to_string()));
+        }
+        if height_gather(
+            t.rides_shell,
+            self.plan.sampling,
+            m.address,
+            needs_height,
+            height_map,
+        ) {
+            defines.push((HEIGHT_GATHER_DEFINE.to_string(), "1".to_string()));
+        }
+        let base = Variant {
+            technique: t.name,
+            pass: None,
+            specialization: tunables.specialization(),
+            defines,
+            analysis: self.options.analysis,
+            flag_back_faces: self.options.flag_back_faces,
+            wireframe: false,
+            inside: false,
+            skirt: false,
+            target: self.options.target,
+            accumulation: None,
+            patch_points: match (t.stages.tess_control, t.quad_patches(&tunables)) {
+                (None, _) => 0,
+                (Some(_), false) => 3,
+                (Some(_), true) => 4,
+            },
+        };
+        let host = self.options.target.is_host();
+        if host && t.is_multi_pass() {
+            return Err(input(format!(
+                "materials.{name}.technique: '{}' draws in {} passes into its own accumulation target; a host frame records single-pass techniques only",
+                t.name,
+                t.passes.len()
+            )));
+        }
+        let accumulation = t.accumulation_format(&tunables);
+        if let Some(f) = accumulation {
+            // One accumulation target per frame: every multi-pass material
+            // of the scene must draw into the same format.
+            match self.accumulation_of {
+                Some((ref other, g)) if g != f => {
+                    return Err(input(format!(
+                        "materials.{name}: '{}' draws into an {} accumulation target, but materials.{other} into {}; a frame has one (give both the same mode)",
+                        t.name,
+                        accumulation_words(f),
+                        accumulation_words(g)
+                    )));
+                }
+                Some(_) => {}
+                None => self.accumulation_of = Some((name.to_string(), f)),
+            }
+        }
+        let pipelines = if t.is_multi_pass() {
+            let mut passes = Vec::new();
+            for (i, pass) in t.passes.iter().enumerate() {
+                if pass_runs(pass, &tunables, &desc.lights) {
+                    let v = self.variant(Variant {
+                        pass: Some(i),
+                        accumulation,
+                        ..base.clone()
+                    });
+                    passes.push((i, v));
+                }
+            }
+            PipelineSet::Passes(passes)
+        } else {
+            PipelineSet::Single(self.variant(base.clone()))
+        };
+        // A host frame's camera moves: it records the outside draws only.
+        let held = !host && objects.iter().any(|o| eye_inside_shell(camera, o, m));
+        // The walls from outside: the fragment stage picks the faces, so a
+        // host frame's moving camera draws them too.
+        let walled = objects.iter().any(|o| draws_walls_outside(o, m));
+        let mut mode_defines = base.defines.clone();
+        mode_defines.push((DRAW_MODES_DEFINE.to_string(), "1".to_string()));
+        let inside = ((held || walled) && !t.is_multi_pass()).then(|| {
+            self.variant(Variant {
+                inside: true,
+                defines: mode_defines.clone(),
+                ..base.clone()
+            })
+        });
+        let skirt = objects.iter().any(|o| draws_skirt(o, m)).then(|| {
+            self.variant(Variant {
+                skirt: true,
+                defines: mode_defines,
+                ..base.clone()
+            })
+        });
+        let walls = skirt.or(inside.filter(|_| walled));
+        let overlay = self.options.wireframe.then(|| {
+            self.variant(Variant {
+                wireframe: true,
+                ..base.clone()
+            })
+        });
+        Ok(PlannedMaterial {
+            name: name.to_string(),
+            technique: t.name,
+            tunables,
+            height,
+            height_sampled: needs_height,
+            height_map,
+            normal,
+            derived_for,
+            derived: planned,
+            albedo_map: albedo_size.is_some(),
+            albedo_size,
+            pipelines,
+            inside,
+            walls,
+            overlay,
+        })
+    }
+
+    /// Every material's uploads and instances, in the order the renderer
+    /// makes them: height, albedo, then per instance its derived maps and
+    /// its material block.
+    pub(super) fn material_uploads(&mut self) {
+        let hardware = self.plan.sampling == Sampling::Hardware;
+        self.upload("dummy", UploadKind::Texture { mips: false }, 4);
+        for (mi, pm) in self.plan.materials.clone().iter().enumerate() {
+            if pm.height_sampled {
+                let shape = pm.height_map.unwrap_or(MapShape {
+                    width: 1,
+                    height: 1,
+                    bits: 16,
+                    channels: 1,
+                });
+                self.upload(
+                    format!("{}-height", pm.name),
+                    UploadKind::Texture { mips: hardware },
+                    height_texel_bytes(&shape),
+                );
+            }
+            if let Some([w, h]) = pm.albedo_size {
+                self.upload(
+                    format!("{}-albedo", pm.name),
+                    UploadKind::Texture { mips: hardware },
+                    u64::from(w) * u64::from(h) * 16,
+                );
+            }
+            for (k, jacobian) in pm.instances().into_iter().enumerate() {
+                for d in &pm.derived {
+                    for (item, kind, bytes) in derived::uploads(d, &pm.name, k, hardware) {
+                        self.upload(item, kind, bytes);
+                    }
+                }
+                self.upload(
+                    format!("{}-material", pm.name),
+                    UploadKind::Uniform,
+                    MATERIAL_UBO_BYTES,
+                );
+                self.plan.instances.push(PlannedInstance {
+                    material: mi,
+                    jacobian,
+                });
+            }
+        }
+    }
+}
