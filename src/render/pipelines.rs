@@ -17,7 +17,7 @@ use crate::render::plan::{FRAGMENT_DEFINES, Variant};
 use crate::render::report::RenderReport;
 use crate::scene::mesh::Vertex;
 use crate::shader::{ShaderCompiler, ShaderOrigin};
-use crate::technique::{self, AccumulationFormat, PassBlend, PassDepth, PassTarget};
+use crate::technique::{self, AccumulationFormat, PassBlend, PassDepth, PassDesc, PassTarget};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
@@ -313,14 +313,9 @@ impl PipelineCache {
 /// the walls' fragment stage.
 pub const SKIRT_STAGES: [&str; 2] = ["skirt/main.vert", "skirt/main.frag"];
 
-/// The pipeline description of `v`: its stages compiled with its defines.
-fn graphics_desc(
-    shaders: &ShaderCompiler,
-    v: &Variant,
-    report: &mut RenderReport,
-) -> Result<GraphicsPipelineDesc, RenderError> {
-    let t = technique::find(v.technique)
-        .ok_or_else(|| RenderError::Input(format!("unknown technique '{}'", v.technique)))?;
+/// The defines of `v`'s stages: the variant's own, then those of the
+/// render flags it carries.
+fn variant_defines(v: &Variant) -> Vec<(&str, &str)> {
     let mut defines: Vec<(&str, &str)> = v
         .defines
         .iter()
@@ -335,38 +330,34 @@ fn graphics_desc(
             defines.push((name, "1"));
         }
     }
-    let words = |defines: &[(&str, &str)]| -> String {
-        defines
-            .iter()
-            .map(|(n, v)| {
-                if n == &"ASP_ANALYSIS" {
-                    " +analysis".to_string()
-                } else {
-                    format!(" {n}={v}")
-                }
-            })
-            .collect()
-    };
-    let mut label = words(&defines);
-    if v.inside {
-        label.push_str(" (inside the shell)");
-    }
-    if v.skirt {
-        label.push_str(" (skirt)");
-    }
-    let pass = match v.pass {
-        Some(i) => Some(t.passes.get(i).ok_or_else(|| {
-            RenderError::Input(format!("technique '{}' has no pass {i}", t.name))
-        })?),
-        None => None,
-    };
-    // A pass runs the technique's one vertex stage (the same SPIR-V for
-    // every pass: same file, same defines) with the pass's fragment stage.
-    let files = match pass {
-        _ if v.skirt => vec![SKIRT_STAGES[0], SKIRT_STAGES[1]],
-        Some(p) => vec![t.stages.vertex, p.fragment],
-        None => t.stage_files(),
-    };
+    defines
+}
+
+/// Defines in a pipeline's or stage's name (` NAME=VALUE` each, the
+/// analysis define as ` +analysis`).
+fn define_words(defines: &[(&str, &str)]) -> String {
+    defines
+        .iter()
+        .map(|(n, v)| {
+            if n == &"ASP_ANALYSIS" {
+                " +analysis".to_string()
+            } else {
+                format!(" {n}={v}")
+            }
+        })
+        .collect()
+}
+
+/// `files` of technique `t` compiled for `v`, each with the defines its
+/// kind of stage reads and `v`'s specialization values.
+fn compile_stages(
+    shaders: &ShaderCompiler,
+    t: &technique::TechniqueInfo,
+    v: &Variant,
+    files: Vec<&str>,
+    defines: &[(&str, &str)],
+    report: &mut RenderReport,
+) -> Result<Vec<ShaderStageDesc>, RenderError> {
     let mut stages = Vec::new();
     for file in files {
         // The draw modes and the gathered heights are a fragment stage's
@@ -382,7 +373,7 @@ fn graphics_desc(
             t.name,
             file,
             &stage_defines,
-            &words(&stage_defines),
+            &define_words(&stage_defines),
             report,
         )?;
         stages.push(ShaderStageDesc {
@@ -395,6 +386,13 @@ fn graphics_desc(
                 .collect(),
         });
     }
+    Ok(stages)
+}
+
+/// The colour attachments `v` (in `pass`, if a pass) draws into, with
+/// their blend modes: the colour or accumulation target, then the
+/// analysis targets where it writes them.
+fn color_attachments(v: &Variant, pass: Option<&PassDesc>) -> Vec<(Format, BlendMode)> {
     let mut color_formats = match pass {
         Some(p) => match p.target {
             PassTarget::Accumulation => vec![(
@@ -416,8 +414,15 @@ fn graphics_desc(
         color_formats.push((Format::Rgba32Float, analysis_blend));
         color_formats.push((Format::Rgba32Float, analysis_blend));
     }
+    color_formats
+}
+
+/// The depth test of `v` (in `pass`, if a pass): equal for a pass that
+/// draws on `main`'s depth, less-or-equal without writing for the
+/// wireframe overlay, else less with writing.
+fn depth_desc(v: &Variant, pass: Option<&PassDesc>) -> DepthDesc {
     let depth_equal = pass.is_some_and(|p| p.depth == PassDepth::Equal);
-    let depth = match (depth_equal, v.wireframe) {
+    match (depth_equal, v.wireframe) {
         (true, _) => DepthDesc {
             test: true,
             write: false,
@@ -433,7 +438,41 @@ fn graphics_desc(
             write: true,
             compare: CompareOp::Less,
         },
+    }
+}
+
+/// The pipeline description of `v`: its stages compiled with its defines.
+fn graphics_desc(
+    shaders: &ShaderCompiler,
+    v: &Variant,
+    report: &mut RenderReport,
+) -> Result<GraphicsPipelineDesc, RenderError> {
+    let t = technique::find(v.technique)
+        .ok_or_else(|| RenderError::Input(format!("unknown technique '{}'", v.technique)))?;
+    let defines = variant_defines(v);
+    let mut label = define_words(&defines);
+    if v.inside {
+        label.push_str(" (inside the shell)");
+    }
+    if v.skirt {
+        label.push_str(" (skirt)");
+    }
+    let pass = match v.pass {
+        Some(i) => Some(t.passes.get(i).ok_or_else(|| {
+            RenderError::Input(format!("technique '{}' has no pass {i}", t.name))
+        })?),
+        None => None,
     };
+    // A pass runs the technique's one vertex stage (the same SPIR-V for
+    // every pass: same file, same defines) with the pass's fragment stage.
+    let files = match pass {
+        _ if v.skirt => vec![SKIRT_STAGES[0], SKIRT_STAGES[1]],
+        Some(p) => vec![t.stages.vertex, p.fragment],
+        None => t.stage_files(),
+    };
+    let stages = compile_stages(shaders, t, v, files, &defines, report)?;
+    let color_formats = color_attachments(v, pass);
+    let depth = depth_desc(v, pass);
     Ok(GraphicsPipelineDesc {
         name: format!(
             "{}{}{label}",

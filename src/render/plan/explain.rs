@@ -3,12 +3,29 @@
 use crate::render::derived;
 use crate::render::maps::NormalSource;
 use crate::render::plan::device::LAVAPIPE_PATCH_SPLIT;
-use crate::render::plan::types::{DrawMode, Plan, accumulation_words};
+use crate::render::plan::types::{DrawMode, Plan, PlannedObject, accumulation_words};
 
 impl Plan {
-    /// The human-readable plan.
+    /// The human-readable plan: the device and what was decided for it,
+    /// the objects, the notes on them, the tessellation twin, the
+    /// materials, then the variants, passes and uploads.
     pub fn explain(&self) -> String {
         let mut s = String::new();
+        self.explain_device(&mut s);
+        s.push_str("  objects:\n");
+        for o in &self.objects {
+            self.explain_object(o, &mut s);
+        }
+        self.explain_notes(&mut s);
+        self.explain_tessellation(&mut s);
+        self.explain_materials(&mut s);
+        self.explain_pipelines(&mut s);
+        s
+    }
+
+    /// The plan's sampling and size, the device, the workarounds in force,
+    /// what `technique = "auto"` chose.
+    fn explain_device(&self, s: &mut String) {
         s.push_str(&format!(
             "plan (sampling: {:?}, {}x{})\n",
             self.sampling, self.image[0], self.image[1]
@@ -27,61 +44,66 @@ impl Plan {
                 s.push_str(&format!("  {line}\n"));
             }
         }
-        s.push_str("  objects:\n");
-        for o in &self.objects {
-            let chord = self
-                .chord_errors
-                .iter()
-                .find(|(n, _, _)| n == &o.name)
-                .map(|(_, max, rms)| format!(", chord error max {max:.3e} rms {rms:.3e}"))
-                .unwrap_or_default();
+    }
+
+    /// One object: its mesh, and how its walls, patches and draws are drawn.
+    fn explain_object(&self, o: &PlannedObject, s: &mut String) {
+        let chord = self
+            .chord_errors
+            .iter()
+            .find(|(n, _, _)| n == &o.name)
+            .map(|(_, max, rms)| format!(", chord error max {max:.3e} rms {rms:.3e}"))
+            .unwrap_or_default();
+        s.push_str(&format!(
+            "    {}: {} [{}x{}] = {} triangles, material {}{chord}\n",
+            o.name, o.surface, o.density[0], o.density[1], o.triangles, o.material
+        ));
+        if let Some(c) = &o.cell_levels {
             s.push_str(&format!(
-                "    {}: {} [{}x{}] = {} triangles, material {}{chord}\n",
-                o.name, o.surface, o.density[0], o.density[1], o.triangles, o.material
+                "      adaptive mesh over the {}x{} patch cells for {} px at the scene's camera (levels: {}), shared edges at the finer side's level, fanned on the coarser\n",
+                c.grid[0],
+                c.grid[1],
+                c.max_error_px,
+                c.histogram()
+                    .iter()
+                    .map(|(l, n)| format!("{l}: {n} cells"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ));
-            if let Some(c) = &o.cell_levels {
-                s.push_str(&format!(
-                    "      adaptive mesh over the {}x{} patch cells for {} px at the scene's camera (levels: {}), shared edges at the finer side's level, fanned on the coarser\n",
-                    c.grid[0],
-                    c.grid[1],
-                    c.max_error_px,
-                    c.histogram()
-                        .iter()
-                        .map(|(l, n)| format!("{l}: {n} cells"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ));
-            }
-            if let Some(sides) = o.sides {
-                let skirt = self.materials[o.material_index]
-                    .walls
-                    .is_some_and(|k| self.variants[k].skirt);
-                let how = if o.draws.contains(&DrawMode::OutsideWall) && skirt {
-                    ": a skirt drawn on the boundary (the side walls from the lowest level up to the exact bilinear h there, per pixel)"
-                } else if o.draws.contains(&DrawMode::OutsideWall) {
-                    ": the side walls drawn from outside too (a wall point below the surface at its boundary is a wall hit, above it the march starts there)"
-                } else if o.draws.contains(&DrawMode::InsideWall) {
-                    ": the side walls drawn from inside the shell"
-                } else {
-                    ""
-                };
-                s.push_str(&format!("      relief_sides {}{how}\n", sides.word()));
-            }
-            if let Some(g) = &o.quad_grid {
-                s.push_str(&format!(
-                    "      drawn as {} quad patches (the quad domain) on a grid whose inner lines lie on texel centres, {} x {} texels apart\n",
-                    u64::from(g.nu) * u64::from(g.nv),
-                    g.texels[0],
-                    g.texels[1],
-                ));
-            }
-            if o.patches_per_draw > 0 {
-                s.push_str(&format!(
-                    "      drawn {} patches per draw ({})\n",
-                    o.patches_per_draw, LAVAPIPE_PATCH_SPLIT.name
-                ));
-            }
         }
+        if let Some(sides) = o.sides {
+            let skirt = self.materials[o.material_index]
+                .walls
+                .is_some_and(|k| self.variants[k].skirt);
+            let how = if o.draws.contains(&DrawMode::OutsideWall) && skirt {
+                ": a skirt drawn on the boundary (the side walls from the lowest level up to the exact bilinear h there, per pixel)"
+            } else if o.draws.contains(&DrawMode::OutsideWall) {
+                ": the side walls drawn from outside too (a wall point below the surface at its boundary is a wall hit, above it the march starts there)"
+            } else if o.draws.contains(&DrawMode::InsideWall) {
+                ": the side walls drawn from inside the shell"
+            } else {
+                ""
+            };
+            s.push_str(&format!("      relief_sides {}{how}\n", sides.word()));
+        }
+        if let Some(g) = &o.quad_grid {
+            s.push_str(&format!(
+                "      drawn as {} quad patches (the quad domain) on a grid whose inner lines lie on texel centres, {} x {} texels apart\n",
+                u64::from(g.nu) * u64::from(g.nv),
+                g.texels[0],
+                g.texels[1],
+            ));
+        }
+        if o.patches_per_draw > 0 {
+            s.push_str(&format!(
+                "      drawn {} patches per draw ({})\n",
+                o.patches_per_draw, LAVAPIPE_PATCH_SPLIT.name
+            ));
+        }
+    }
+
+    /// The texel sizes, the warnings, the objects whose shell holds the eye.
+    fn explain_notes(&self, s: &mut String) {
         for (name, [u, v]) in &self.texel_sizes {
             s.push_str(&format!(
                 "  {name}: a height texel spans {u:.4e} x {v:.4e} world units (u x v)\n"
@@ -96,6 +118,10 @@ impl Plan {
                 self.inside_shell.join(", ")
             ));
         }
+    }
+
+    /// The tessellation twin's prediction per tessellated object.
+    fn explain_tessellation(&self, s: &mut String) {
         if !self.tessellation.is_empty() {
             s.push_str("  tessellation (CPU twin of the TCS factors, before culling):\n");
             for t in &self.tessellation {
@@ -121,6 +147,10 @@ impl Plan {
                 }
             }
         }
+    }
+
+    /// Each material: its technique, maps, tunables and derived maps.
+    fn explain_materials(&self, s: &mut String) {
         s.push_str("  materials:\n");
         for m in &self.materials {
             let normal = match &m.normal {
@@ -168,6 +198,10 @@ impl Plan {
                 s.push_str(&format!("      {}\n", derived::explain(d, &m.name)));
             }
         }
+    }
+
+    /// The variants, the passes, the accumulation target and the uploads.
+    fn explain_pipelines(&self, s: &mut String) {
         s.push_str("  variants:\n");
         for v in &self.variants {
             s.push_str(&format!("    {}\n", v.label()));
@@ -186,6 +220,5 @@ impl Plan {
         for u in &self.uploads {
             s.push_str(&format!("    {:<48} {:>9} bytes\n", u.item, u.bytes));
         }
-        s
     }
 }

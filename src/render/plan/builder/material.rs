@@ -17,7 +17,9 @@ use crate::scene::camera::Camera;
 use crate::scene::desc::{LightDesc, LoadedScene, MaterialDesc, ObjectDesc, Sampling};
 use crate::scene::maps::reference_jacobian;
 use crate::surface::AddressMode;
-use crate::technique::{self, MapKind, ParamKind, PassWhen, ResolvedTunables, TechniqueInfo};
+use crate::technique::{
+    self, AccumulationFormat, MapKind, ParamKind, PassWhen, ResolvedTunables, TechniqueInfo,
+};
 
 /// The size and depth of the height map material `m` describes.
 fn height_shape(
@@ -102,7 +104,29 @@ fn pow2_maps(
             .all(|s| s[0].is_power_of_two() && s[1].is_power_of_two())
 }
 
+/// A material's maps as planned: its height map, normal map source,
+/// albedo map and derived maps.
+struct MaterialMaps {
+    /// The height map is loaded or generated (for the shader, or only as
+    /// the source of a derived map).
+    height: bool,
+    /// The technique's shaders sample the height map.
+    height_sampled: bool,
+    /// The height map's size and depth.
+    height_map: Option<MapShape>,
+    /// Where its normal map comes from.
+    normal: Option<NormalSource>,
+    /// The reference Jacobians a derived normal map is baked for.
+    derived_for: Vec<[f64; 2]>,
+    /// The precomputed maps its technique declares.
+    derived: Vec<PlannedDerived>,
+    /// The albedo map's size, from its header.
+    albedo_size: Option<[u32; 2]>,
+}
+
 impl Builder<'_> {
+    /// Material `name` (drawn with `t`): its maps, then its variants (the
+    /// fill pipelines, then those of its other draw modes).
     pub(super) fn material(
         &mut self,
         name: &str,
@@ -112,6 +136,43 @@ impl Builder<'_> {
     ) -> Result<PlannedMaterial, RenderError> {
         let desc = &self.scene.desc;
         let tunables = ResolvedTunables::resolve(t, name, m).map_err(input)?;
+        let objects: Vec<&ObjectDesc> =
+            desc.objects.iter().filter(|o| o.material == name).collect();
+        let maps = self.material_maps(name, m, t, &tunables, &objects)?;
+        let base = self.base_variant(m, t, &tunables, &maps);
+        let accumulation = self.accumulation(name, t, &tunables)?;
+        let pipelines = self.fill_pipelines(t, &tunables, &base, accumulation);
+        let (inside, walls, overlay) = self.mode_variants(m, t, &objects, &base, camera);
+        Ok(PlannedMaterial {
+            name: name.to_string(),
+            technique: t.name,
+            tunables,
+            height: maps.height,
+            height_sampled: maps.height_sampled,
+            height_map: maps.height_map,
+            normal: maps.normal,
+            derived_for: maps.derived_for,
+            derived: maps.derived,
+            albedo_map: maps.albedo_size.is_some(),
+            albedo_size: maps.albedo_size,
+            pipelines,
+            inside,
+            walls,
+            overlay,
+        })
+    }
+
+    /// The maps material `name` needs: the height map (sampled, or only a
+    /// derived map's source), the normal map's source and the Jacobians a
+    /// derived one is baked for, the albedo map, the derived maps.
+    fn material_maps(
+        &self,
+        name: &str,
+        m: &MaterialDesc,
+        t: &'static TechniqueInfo,
+        tunables: &ResolvedTunables,
+        objects: &[&ObjectDesc],
+    ) -> Result<MaterialMaps, RenderError> {
         let needs_height = t.uses(MapKind::Height) || t.uses(MapKind::Displacement);
         let given = self.scene.memory_maps().normals.get(name);
         let normal = t
@@ -121,11 +182,9 @@ impl Builder<'_> {
                 (None, Some(p)) => NormalSource::Loaded(self.scene.resolve(p)),
                 (None, None) => NormalSource::Derived,
             });
-        let objects: Vec<&ObjectDesc> =
-            desc.objects.iter().filter(|o| o.material == name).collect();
         let mut derived_for: Vec<[f64; 2]> = Vec::new();
         if matches!(normal, Some(NormalSource::Derived)) {
-            for o in &objects {
+            for o in objects {
                 let j = reference_jacobian(o);
                 if !derived_for.contains(&j) {
                     derived_for.push(j);
@@ -144,36 +203,63 @@ impl Builder<'_> {
             scene: self.scene,
             material: name,
             desc: m,
-            tunables: &tunables,
+            tunables,
             height: height_map,
             normal: normal.as_ref(),
-            objects: &objects,
+            objects,
         };
         let planned: Vec<PlannedDerived> = t
-            .derived_kinds(&tunables)
+            .derived_kinds(tunables)
             .iter()
             .map(|k| derived::plan(*k, &input_of))
             .collect::<Result<_, _>>()?;
+        Ok(MaterialMaps {
+            height,
+            height_sampled: needs_height,
+            height_map,
+            normal,
+            derived_for,
+            derived: planned,
+            albedo_size,
+        })
+    }
+
+    /// The variant every pipeline of the material starts from: its
+    /// technique, specialization values and defines (the tunables', and
+    /// those its maps and the sampling mode call for), the render options'
+    /// flags and target, its patches' control points.
+    fn base_variant(
+        &self,
+        m: &MaterialDesc,
+        t: &'static TechniqueInfo,
+        tunables: &ResolvedTunables,
+        maps: &MaterialMaps,
+    ) -> Variant {
         let mut defines = tunables.defines();
-        if pow2_maps(needs_height, height_map, albedo_size, &planned) {
+        if pow2_maps(
+            maps.height_sampled,
+            maps.height_map,
+            maps.albedo_size,
+            &maps.derived,
+        ) {
             defines.push((POW2_MAPS_DEFINE.to_string(), "1".to_string()));
         }
         if self.plan.sampling == Sampling::Hardware {
             defines.push((HARDWARE_SAMPLING_DEFINE.to_string(), "1".to_string()));
         }
-        if albedo_size.is_some() {
+        if maps.albedo_size.is_some() {
             defines.push((ALBEDO_MAP_DEFINE.to_string(), "1".to_string()));
         }
         if height_gather(
             t.rides_shell,
             self.plan.sampling,
             m.address,
-            needs_height,
-            height_map,
+            maps.height_sampled,
+            maps.height_map,
         ) {
             defines.push((HEIGHT_GATHER_DEFINE.to_string(), "1".to_string()));
         }
-        let base = Variant {
+        Variant {
             technique: t.name,
             pass: None,
             specialization: tunables.specialization(),
@@ -185,12 +271,23 @@ impl Builder<'_> {
             skirt: false,
             target: self.options.target,
             accumulation: None,
-            patch_points: match (t.stages.tess_control, t.quad_patches(&tunables)) {
+            patch_points: match (t.stages.tess_control, t.quad_patches(tunables)) {
                 (None, _) => 0,
                 (Some(_), false) => 3,
                 (Some(_), true) => 4,
             },
-        };
+        }
+    }
+
+    /// The accumulation target's format material `name` draws into (`None`
+    /// for a single-pass technique); refused on a host frame, or where an
+    /// earlier multi-pass material draws into another format.
+    fn accumulation(
+        &mut self,
+        name: &str,
+        t: &'static TechniqueInfo,
+        tunables: &ResolvedTunables,
+    ) -> Result<Option<AccumulationFormat>, RenderError> {
         let host = self.options.target.is_host();
         if host && t.is_multi_pass() {
             return Err(input(format!(
@@ -199,7 +296,7 @@ impl Builder<'_> {
                 t.passes.len()
             )));
         }
-        let accumulation = t.accumulation_format(&tunables);
+        let accumulation = t.accumulation_format(tunables);
         if let Some(f) = accumulation {
             // One accumulation target per frame: every multi-pass material
             // of the scene must draw into the same format.
@@ -216,10 +313,22 @@ impl Builder<'_> {
                 None => self.accumulation_of = Some((name.to_string(), f)),
             }
         }
-        let pipelines = if t.is_multi_pass() {
+        Ok(accumulation)
+    }
+
+    /// The fill pipelines: one in the main pass, or one per pass that runs
+    /// in this scene.
+    fn fill_pipelines(
+        &mut self,
+        t: &'static TechniqueInfo,
+        tunables: &ResolvedTunables,
+        base: &Variant,
+        accumulation: Option<AccumulationFormat>,
+    ) -> PipelineSet {
+        if t.is_multi_pass() {
             let mut passes = Vec::new();
             for (i, pass) in t.passes.iter().enumerate() {
-                if pass_runs(pass, &tunables, &desc.lights) {
+                if pass_runs(pass, tunables, &self.scene.desc.lights) {
                     let v = self.variant(Variant {
                         pass: Some(i),
                         accumulation,
@@ -231,7 +340,22 @@ impl Builder<'_> {
             PipelineSet::Passes(passes)
         } else {
             PipelineSet::Single(self.variant(base.clone()))
-        };
+        }
+    }
+
+    /// The pipelines of the material's other draws, `(inside, walls,
+    /// overlay)`: the both-faces one (the eye inside a shell, or walls
+    /// drawn from outside), the walls' (that one, or the skirt), the
+    /// wireframe overlay.
+    fn mode_variants(
+        &mut self,
+        m: &MaterialDesc,
+        t: &'static TechniqueInfo,
+        objects: &[&ObjectDesc],
+        base: &Variant,
+        camera: &Camera,
+    ) -> (Option<usize>, Option<usize>, Option<usize>) {
+        let host = self.options.target.is_host();
         // A host frame's camera moves: it records the outside draws only.
         let held = !host && objects.iter().any(|o| eye_inside_shell(camera, o, m));
         // The walls from outside: the fragment stage picks the faces, so a
@@ -260,23 +384,7 @@ impl Builder<'_> {
                 ..base.clone()
             })
         });
-        Ok(PlannedMaterial {
-            name: name.to_string(),
-            technique: t.name,
-            tunables,
-            height,
-            height_sampled: needs_height,
-            height_map,
-            normal,
-            derived_for,
-            derived: planned,
-            albedo_map: albedo_size.is_some(),
-            albedo_size,
-            pipelines,
-            inside,
-            walls,
-            overlay,
-        })
+        (inside, walls, overlay)
     }
 
     /// Every material's uploads and instances, in the order the renderer
