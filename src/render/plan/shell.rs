@@ -40,6 +40,8 @@ pub fn eye_inside_shell(camera: &Camera, o: &ObjectDesc, m: &MaterialDesc) -> bo
 /// marcher goes on from a wall point above the surface; vdm, which does not
 /// march, draws the wall's own hits only. A host frame draws them too (the
 /// fragment stage keeps the walls that face its moving camera).
+///
+/// [`DrawMode::OutsideWall`]: super::types::DrawMode::OutsideWall
 pub fn draws_walls_outside(o: &ObjectDesc, m: &MaterialDesc) -> bool {
     technique::find(&m.technique).is_some_and(|t| t.rides_shell && !t.is_multi_pass())
         && has_walls(o, m)
@@ -55,6 +57,8 @@ fn has_walls(o: &ObjectDesc, m: &MaterialDesc) -> bool {
 /// Whether the renderer draws a skirt for `o` ([`DrawMode::OutsideWall`]
 /// through `glsl/skirt/`): a plane with walls under a single-pass
 /// technique that displaces its vertices (tess- and mesh-displacement).
+///
+/// [`DrawMode::OutsideWall`]: super::types::DrawMode::OutsideWall
 pub fn draws_skirt(o: &ObjectDesc, m: &MaterialDesc) -> bool {
     technique::find(&m.technique).is_some_and(|t| {
         !t.is_multi_pass()

@@ -45,7 +45,7 @@ pub struct PlannedMaterial {
     pub normal: Option<NormalSource>,
     /// For a derived normal map: the distinct reference Jacobians
     /// `(|P_u|, |P_v|)` of the objects using this material, in object order;
-    /// one map is derived for each (see [`reference_jacobian`]).
+    /// one map is derived for each (see [`reference_jacobian`](crate::scene::maps::reference_jacobian)).
     pub derived_for: Vec<[f64; 2]>,
     /// The precomputed maps its technique declares, with their parameters.
     pub derived: Vec<PlannedDerived>,
@@ -87,7 +87,7 @@ pub const ALBEDO_MAP_DEFINE: &str = "ASP_ALBEDO_MAP";
 
 /// The define of a shell-riding technique's fragment stage whose height
 /// samples may take one `textureGather` per cell (glsl/common/height.glsl,
-/// `asp_red_cell`): see [`height_gather`].
+/// `asp_red_cell`): see the builder's `height_gather`.
 pub const HEIGHT_GATHER_DEFINE: &str = "ASP_HEIGHT_GATHER";
 
 /// The defines only a fragment stage reads (a vertex stage compiled
@@ -168,6 +168,8 @@ pub struct PlannedObject {
     pub draws: Vec<DrawMode>,
     /// The slab's side walls are drawn (eye inside a plane's shell, or from
     /// outside: [`draws_walls_outside`]).
+    ///
+    /// [`draws_walls_outside`]: super::shell::draws_walls_outside
     pub walls: bool,
     /// A plane's `relief_sides` (`None` on a curved base, which has no
     /// edge).
