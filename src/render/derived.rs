@@ -34,6 +34,7 @@
 //! kind `TestDummy` (the tests below) shows it. `tests/architecture.rs` checks
 //! that src/render/ compares no technique name.
 
+use crate::render::error::input;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
@@ -298,10 +299,6 @@ impl PlannedDerived {
             PlannedDerived::TestDummy { .. } => DerivedMapKind::TestDummy,
         }
     }
-}
-
-fn input(e: impl std::fmt::Display) -> RenderError {
-    RenderError::Input(e.to_string())
 }
 
 fn flat() -> MapShape {

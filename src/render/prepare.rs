@@ -3,6 +3,7 @@
 //! built in the plan's upload order; what each cost goes into the
 //! [`RenderReport`], and the uploads made are checked against the plan's.
 
+use crate::render::error::input;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
@@ -32,10 +33,6 @@ use crate::scene::mesh::{Mesh, Vertex};
 use crate::shader::ShaderCompiler;
 use crate::surface::{AddressMode, BitDepth, HeightMap};
 use crate::technique::MapKind;
-
-fn input(e: impl std::fmt::Display) -> RenderError {
-    RenderError::Input(e.to_string())
-}
 
 /// One material instance on the device: its block, its set, and the
 /// textures the set points at (kept alive here).
