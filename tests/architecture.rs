@@ -51,9 +51,8 @@ fn layer_order(doc: &str) -> BTreeMap<String, usize> {
 }
 
 /// The folders whose module order the "Folder order" table must give (a
-/// row present for another folder is checked too). render/, bench/ and
-/// scene/ join once their rows are in.
-const ORDERED_FOLDERS: &[&str] = &["surface"];
+/// row present for another folder is checked too).
+const ORDERED_FOLDERS: &[&str] = &["render", "bench", "scene", "surface"];
 
 /// Each folder's modules, lowest first, from the table under
 /// `## Folder order`: rows `| `folder` | `a` → `b` → … |`.
