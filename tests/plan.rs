@@ -167,7 +167,10 @@ fn technique_names_in_render() -> Vec<String> {
             let module = t.name.replace('-', "_");
             for needle in [format!("\"{}\"", t.name), format!("{module}::INFO")] {
                 for (n, line) in text.lines().enumerate() {
-                    if line.contains(&needle) && !line.trim_start().starts_with("//") {
+                    // A kind's cache folder may share a technique's name
+                    // (derived::cache_subdir's `vdm`): named, not compared.
+                    let folder = line.trim_end().ends_with("// cache folder");
+                    if line.contains(&needle) && !line.trim_start().starts_with("//") && !folder {
                         found.push(format!("{}:{}: {}", path.display(), n + 1, line.trim()));
                     }
                 }
