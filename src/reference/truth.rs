@@ -488,11 +488,18 @@ fn check_finite(
     }
 }
 
-const MAGIC: &[u8; 8] = b"ASPGT002";
+/// A cache file: this magic, the SHA-256 of the payload, then the payload
+/// (width, height, the pixels, the colour image). Format 3 added the
+/// checksum; a file of format 2 is a miss.
+const MAGIC: &[u8; 8] = b"ASPGT003";
+
+/// The magic and the payload's digest.
+const HEADER_BYTES: usize = 8 + 32;
 
 fn write_cache(path: &Path, gt: &GroundTruth) -> Result<(), crate::io::OutputError> {
-    let mut b = Vec::with_capacity(16 + gt.pixels.len() * 100);
+    let mut b = Vec::with_capacity(HEADER_BYTES + 8 + gt.pixels.len() * 100);
     b.extend_from_slice(MAGIC);
+    b.extend_from_slice(&[0; 32]);
     b.extend_from_slice(&gt.width.to_le_bytes());
     b.extend_from_slice(&gt.height.to_le_bytes());
     for p in &gt.pixels {
@@ -521,6 +528,8 @@ fn write_cache(path: &Path, gt: &GroundTruth) -> Result<(), crate::io::OutputErr
         }
     }
     b.extend_from_slice(gt.color.as_raw());
+    let digest = crate::io::sha256(&b[HEADER_BYTES..]);
+    b[8..HEADER_BYTES].copy_from_slice(&digest);
     write_atomic(path, &b)
 }
 
@@ -532,10 +541,26 @@ fn class_byte(c: HitClass) -> u8 {
     }
 }
 
+/// The truth cached at `path` for a `width` x `height` frame; `None` (a
+/// miss) for a missing file, another format or size, or a payload whose
+/// checksum does not match (said in the log: the truth is traced again).
 fn read_cache(path: &Path, width: u32, height: u32) -> Option<GroundTruth> {
     let b = crate::io::read_binary_input(path).ok()?;
-    let mut r = Reader { b: &b, at: 0 };
-    if r.take(8)? != MAGIC || r.u32()? != width || r.u32()? != height {
+    if b.len() < HEADER_BYTES || &b[..8] != MAGIC {
+        return None;
+    }
+    if crate::io::sha256(&b[HEADER_BYTES..])[..] != b[8..HEADER_BYTES] {
+        log::warn!(
+            "{}: the cached truth's checksum does not match (corrupt); tracing it again",
+            path.display()
+        );
+        return None;
+    }
+    let mut r = Reader {
+        b: &b,
+        at: HEADER_BYTES,
+    };
+    if r.u32()? != width || r.u32()? != height {
         return None;
     }
     let n = width as usize * height as usize;

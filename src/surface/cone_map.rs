@@ -86,7 +86,9 @@ pub const C_MAX: f64 = 64.0;
 /// files).
 const VERSION: u32 = 1;
 
-const MAGIC: &[u8; 8] = b"ASPCONE1";
+/// A cache file: this magic, the SHA-256 of the payload, then the payload
+/// (key, cells, texels). Format 2 added the checksum; format 1 is a miss.
+const MAGIC: &[u8; 8] = b"ASPCONE2";
 
 /// A built cone map: `cells[0] x cells[1]` R16 UNORM codes, row-major.
 #[derive(Clone, Debug, PartialEq)]
@@ -323,17 +325,26 @@ impl ConeMap {
     }
 
     fn to_file(&self) -> Vec<u8> {
-        let mut out = Vec::with_capacity(24 + 2 * self.texels.len());
+        let mut payload = Vec::with_capacity(16 + 2 * self.texels.len());
+        payload.extend_from_slice(&self.key.to_le_bytes());
+        payload.extend_from_slice(&self.cells[0].to_le_bytes());
+        payload.extend_from_slice(&self.cells[1].to_le_bytes());
+        payload.extend_from_slice(&self.bytes());
+        let mut out = Vec::with_capacity(40 + payload.len());
         out.extend_from_slice(MAGIC);
-        out.extend_from_slice(&self.key.to_le_bytes());
-        out.extend_from_slice(&self.cells[0].to_le_bytes());
-        out.extend_from_slice(&self.cells[1].to_le_bytes());
-        out.extend_from_slice(&self.bytes());
+        out.extend_from_slice(&crate::io::sha256(&payload));
+        out.extend_from_slice(&payload);
         out
     }
 
+    /// A map in [`ConeMap::to_file`]'s bytes; `None` for another format,
+    /// a bad size or a payload whose checksum does not match.
     fn from_file(bytes: &[u8]) -> Option<ConeMap> {
-        let rest = bytes.strip_prefix(MAGIC)?;
+        let (digest, rest) = bytes.strip_prefix(MAGIC)?.split_at_checked(32)?;
+        if crate::io::sha256(rest)[..] != digest[..] {
+            log::warn!("a cached cone map's checksum does not match (corrupt); building it again");
+            return None;
+        }
         let word = |at: usize, n: usize| rest.get(at..at + n);
         let key = u64::from_le_bytes(word(0, 8)?.try_into().ok()?);
         let w = u32::from_le_bytes(word(8, 4)?.try_into().ok()?);
@@ -410,7 +421,7 @@ fn memory() -> &'static Mutex<HashMap<u64, Arc<ConeMap>>> {
 const MEMORY_CACHE: usize = 8;
 
 fn load(path: &Path, key: u64, cells: [u32; 2]) -> Option<ConeMap> {
-    let bytes = std::fs::read(path).ok()?;
+    let bytes = crate::io::read_binary_input(path).ok()?;
     ConeMap::from_file(&bytes).filter(|m| m.key == key && m.cells == cells)
 }
 
@@ -591,6 +602,14 @@ mod tests {
         assert_eq!(load(&path, m.key ^ 1, m.cells), None);
         std::fs::write(&path, &m.to_file()[..20]).unwrap();
         assert_eq!(load(&path, m.key, m.cells), None);
+        // One bit flipped anywhere past the magic: a miss, never a hit.
+        let good = m.to_file();
+        for at in [8, 39, 40, 50, good.len() - 1] {
+            let mut bad = good.clone();
+            bad[at] ^= 0x10;
+            std::fs::write(&path, &bad).unwrap();
+            assert_eq!(load(&path, m.key, m.cells), None, "bit flipped at {at}");
+        }
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -111,7 +111,14 @@ pub const OVERSAMPLE: usize = 10;
 pub const POWER_ITERATIONS: usize = 2;
 /// Halvings of the max-view-angle bisection.
 const MVM_BISECTIONS: u32 = 12;
-const MAGIC: &[u8; 8] = b"ASPVDM\0\x01";
+/// A table file: this magic, the SHA-256 of the rest, then the rest (the
+/// JSON header's length and the header, the factors). Format 2 added the
+/// checksum.
+const MAGIC: &[u8; 8] = b"ASPVDM\0\x02";
+/// The magic of format 1, which had no checksum.
+const MAGIC_1: &[u8; 8] = b"ASPVDM\0\x01";
+/// The magic and the digest.
+const HEADER_BYTES: usize = 8 + 32;
 
 /// Bad parameters, or a file that is not a table.
 #[derive(Debug, thiserror::Error)]
@@ -960,13 +967,15 @@ pub fn build(
         .cache_dir
         .as_ref()
         .map(|d| d.join(format!("{key:016x}.vdm")));
-    if let Some(path) = &path
-        && let Ok(mut table) = VdmTable::load(path)
-        && table.key == key
-        && table.params == *params
-    {
-        table.cache_hit = true;
-        return Ok(table);
+    if let Some(path) = &path {
+        match VdmTable::load(path) {
+            Ok(mut table) if table.key == key && table.params == *params => {
+                table.cache_hit = true;
+                return Ok(table);
+            }
+            Err(e @ VdmError::Corrupt { .. }) => log::warn!("{e}; building the table again"),
+            _ => {}
+        }
     }
     let start = Instant::now();
     let progress = options.progress.as_deref();
@@ -1230,6 +1239,7 @@ impl VdmTable {
                     + c.mvm_basis.len()),
         );
         out.extend_from_slice(MAGIC);
+        out.extend_from_slice(&[0; 32]);
         out.extend_from_slice(&(json.len() as u32).to_le_bytes());
         out.extend_from_slice(&json);
         for v in [&c.d_weights, &c.d_basis, &c.mvm_weights, &c.mvm_basis] {
@@ -1237,6 +1247,8 @@ impl VdmTable {
                 out.extend_from_slice(&x.to_le_bytes());
             }
         }
+        let digest = crate::io::sha256(&out[HEADER_BYTES..]);
+        out[8..HEADER_BYTES].copy_from_slice(&digest);
         out
     }
 
@@ -1246,12 +1258,21 @@ impl VdmTable {
             path: path.to_path_buf(),
             reason: reason.into(),
         };
-        if bytes.len() < 12 || &bytes[..8] != MAGIC {
+        if bytes.starts_with(MAGIC_1) {
+            return Err(corrupt(
+                "format 1, without a checksum (this build reads format 2); build it again",
+            ));
+        }
+        if bytes.len() < HEADER_BYTES + 4 || &bytes[..8] != MAGIC {
             return Err(corrupt("no ASPVDM header"));
         }
-        let len = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes")) as usize;
+        if crate::io::sha256(&bytes[HEADER_BYTES..])[..] != bytes[8..HEADER_BYTES] {
+            return Err(corrupt("the checksum of its contents does not match"));
+        }
+        let bytes = &bytes[HEADER_BYTES..];
+        let len = u32::from_le_bytes(bytes[..4].try_into().expect("4 bytes")) as usize;
         let json = bytes
-            .get(12..12 + len)
+            .get(4..4 + len)
             .ok_or_else(|| corrupt("truncated header"))?;
         let header: Header =
             serde_json::from_slice(json).map_err(|e| corrupt(&format!("header: {e}")))?;
@@ -1273,7 +1294,7 @@ impl VdmTable {
         }
         let rows = (header.width * header.height) as usize;
         let sizes = [rows * k, p.columns() * k, rows * km, p.mvm_columns() * km];
-        let mut rest = &bytes[12 + len..];
+        let mut rest = &bytes[4 + len..];
         if rest.len() != 4 * sizes.iter().sum::<usize>() {
             return Err(corrupt("payload size disagrees with the header"));
         }
