@@ -253,8 +253,18 @@ fn machine_memory() -> Option<u64> {
 impl Budget {
     /// The budget the environment sets: [`MEMORY_LIMIT_VAR`] and
     /// [`WORK_LIMIT_VAR`], else half the machine's memory and
-    /// [`DEFAULT_WORK_SECONDS`].
+    /// [`DEFAULT_WORK_SECONDS`]; a bad `ASPERITY_MAX_INPUT_BYTES`
+    /// ([`crate::io::max_input_bytes`]) is refused here too.
     pub fn from_env() -> Result<Budget, BudgetError> {
+        // Not a budget figure, but a limit variable read by every command
+        // that reads a scene: refused here, before anything is read.
+        if let Err(crate::io::InputFault::BadLimit(value)) = crate::io::max_input_bytes() {
+            return Err(BudgetError::Variable {
+                var: crate::io::MAX_INPUT_BYTES_VAR,
+                value,
+                expected: crate::io::MAX_INPUT_BYTES_EXPECTED,
+            });
+        }
         let (memory_bytes, memory_source) = match std::env::var(MEMORY_LIMIT_VAR) {
             Ok(v) => match parse_bytes(&v) {
                 Some(b) if b > 0 => (b, format!("{MEMORY_LIMIT_VAR}={}", v.trim())),

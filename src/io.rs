@@ -5,6 +5,11 @@
 //! hash for its keys ([`ContentHash`]); and inputs read from a user's path
 //! only when they are regular files within a size limit ([`read_input`]),
 //! so a FIFO, a device or a huge file is refused before a byte is read.
+//! An output is written only over a regular file or a new name: an
+//! existing device, FIFO, socket or folder at the path is refused
+//! ([`check_output`], [`write_atomic`]); a symlink is written through to
+//! the regular file it resolves to (the rename replaces that file, the link
+//! stays), a dangling one is refused.
 //! Progress of long computations goes to a caller's [`Progress`] (the VDM
 //! table build, the ground truth, a sweep): the library prints nothing; the
 //! CLI draws a progress bar from it.
@@ -272,15 +277,25 @@ pub fn show_bytes(bytes: u64) -> String {
 }
 
 /// The size limit of binary inputs (height, normal and albedo maps, VDM
-/// tables): `ASPERITY_MAX_INPUT_BYTES` (bytes) when it is a whole number,
-/// else [`DEFAULT_MAX_INPUT_BYTES`]. Text inputs (scenes, sweeps) have
-/// their own fixed limits.
-pub fn max_input_bytes() -> u64 {
-    std::env::var(MAX_INPUT_BYTES_VAR)
-        .ok()
-        .and_then(|v| v.trim().parse().ok())
-        .unwrap_or(DEFAULT_MAX_INPUT_BYTES)
+/// tables): `ASPERITY_MAX_INPUT_BYTES` (bytes, a positive whole number)
+/// when set, else [`DEFAULT_MAX_INPUT_BYTES`]; any other value is refused
+/// ([`InputFault::BadLimit`]), as the budget's variables are. Text inputs
+/// (scenes, sweeps) have their own fixed limits.
+pub fn max_input_bytes() -> Result<u64, InputFault> {
+    match std::env::var(MAX_INPUT_BYTES_VAR) {
+        Err(std::env::VarError::NotPresent) => Ok(DEFAULT_MAX_INPUT_BYTES),
+        Ok(v) => match v.trim().parse::<u64>() {
+            Ok(n) if n > 0 => Ok(n),
+            _ => Err(InputFault::BadLimit(v)),
+        },
+        Err(std::env::VarError::NotUnicode(v)) => {
+            Err(InputFault::BadLimit(v.to_string_lossy().into_owned()))
+        }
+    }
 }
+
+/// What [`MAX_INPUT_BYTES_VAR`] must hold.
+pub const MAX_INPUT_BYTES_EXPECTED: &str = "expected a positive whole number of bytes";
 
 /// Why an input file was not read; displayed without the path, which
 /// [`InputError`] (or a caller naming the key too) puts in front.
@@ -306,6 +321,9 @@ pub enum InputFault {
     /// The file could not be opened or read (or, for text, is not UTF-8).
     #[error("cannot read ({0})")]
     Io(std::io::Error),
+    /// [`MAX_INPUT_BYTES_VAR`] holds this value, which is not a limit.
+    #[error("{MAX_INPUT_BYTES_VAR}={0}: {MAX_INPUT_BYTES_EXPECTED}")]
+    BadLimit(String),
 }
 
 /// An input file refused or unreadable: `path: reason`.
@@ -351,7 +369,11 @@ fn file_kind(t: std::fs::FileType) -> &'static str {
 /// [`read_input`] with the binary inputs' limit, [`max_input_bytes`]; a
 /// refusal for size names the variable that raises it.
 pub fn read_binary_input(path: &Path) -> Result<Vec<u8>, InputError> {
-    read_input(path, max_input_bytes()).map_err(|mut e| {
+    let limit = max_input_bytes().map_err(|fault| InputError {
+        path: path.to_path_buf(),
+        fault,
+    })?;
+    read_input(path, limit).map_err(|mut e| {
         if let InputFault::TooLarge { hint, .. } = &mut e.fault {
             *hint = " (raise it with ASPERITY_MAX_INPUT_BYTES)";
         }
@@ -498,12 +520,54 @@ fn same_file(a: &Path, a_canonical: &Path, b: &Path) -> bool {
     false
 }
 
+/// Where an output written to `path` lands: `path` itself when nothing is
+/// there yet or a regular file is, or the regular file a symlink at `path`
+/// resolves to (written through: the rename replaces that file, not the
+/// link). Refused in one line: a path that exists and is not a regular file
+/// (a device, a FIFO, a socket, a folder), a symlink to one, or a dangling
+/// symlink, so an output never replaces `/dev/null` or a FIFO.
+pub fn output_target(path: &Path) -> Result<PathBuf, OutputError> {
+    let refuse = |reason: String| {
+        Err(OutputError::Refused {
+            path: path.to_path_buf(),
+            reason,
+        })
+    };
+    const ALLOWED: &str = "an output must be a regular file, a symlink to one, or a new name";
+    let Ok(meta) = std::fs::symlink_metadata(path) else {
+        // Nothing there (or unreadable: the write itself says why).
+        return Ok(path.to_path_buf());
+    };
+    if meta.is_file() {
+        return Ok(path.to_path_buf());
+    }
+    if !meta.file_type().is_symlink() {
+        return refuse(format!(
+            "is {}, not a regular file; {ALLOWED}",
+            file_kind(meta.file_type())
+        ));
+    }
+    let Ok(target) = path.canonicalize() else {
+        return refuse(format!("is a symlink to nothing (dangling); {ALLOWED}"));
+    };
+    match std::fs::metadata(&target) {
+        Ok(m) if m.is_file() => Ok(target),
+        Ok(m) => refuse(format!(
+            "is a symlink to {}, which is {}, not a regular file; {ALLOWED}",
+            target.display(),
+            file_kind(m.file_type())
+        )),
+        Err(e) => refuse(format!("is a symlink to {}: {e}", target.display())),
+    }
+}
+
 /// Checks, before anything is written, that [`write_atomic`] can create
 /// the file `path` and that it names none of `inputs` (the files the command
 /// reads: its scene, the maps the scene names, a sweep file), so an output
 /// never replaces an input. Refused: an empty path, a path naming a folder
-/// (`.`, a trailing `/`, an existing folder), a parent that is a file, a
-/// name too long for the temporary file beside it.
+/// (`.`, a trailing `/`, an existing folder), anything else that is not a
+/// regular file or a symlink to one ([`output_target`]), a parent that is a
+/// file, a name too long for the temporary file beside it.
 pub fn check_output(path: &Path, inputs: &[PathBuf]) -> Result<(), OutputError> {
     let refuse = |reason: String| {
         Err(OutputError::Refused {
@@ -521,6 +585,8 @@ pub fn check_output(path: &Path, inputs: &[PathBuf]) -> Result<(), OutputError> 
     if path.is_dir() {
         return refuse("is a folder; expected a file name".into());
     }
+    let written = output_target(path)?;
+    let name = written.file_name().unwrap_or(name);
     // write_atomic's temporary file is `.NAME.tmpPID`.
     let tmp_len = name.len() + 1 + ".tmp".len() + 10;
     if tmp_len > MAX_NAME_BYTES {
@@ -542,7 +608,8 @@ pub fn check_output(path: &Path, inputs: &[PathBuf]) -> Result<(), OutputError> 
 }
 
 /// Checks that the folder `dir` exists or can be created (no ancestor is a
-/// file) and is none of `inputs`.
+/// file) and is none of `inputs`. A symlink is resolved and its target
+/// checked the same way.
 pub fn check_output_dir(dir: &Path, inputs: &[PathBuf]) -> Result<(), OutputError> {
     let refuse = |reason: String| {
         Err(OutputError::Refused {
@@ -553,8 +620,14 @@ pub fn check_output_dir(dir: &Path, inputs: &[PathBuf]) -> Result<(), OutputErro
     if dir.as_os_str().is_empty() {
         return refuse("empty output path; expected a folder".into());
     }
-    if dir.exists() && !dir.is_dir() {
-        return refuse("is a file; expected a folder".into());
+    if let Ok(meta) = std::fs::metadata(dir)
+        && !meta.is_dir()
+    {
+        return refuse(if meta.is_file() {
+            "is a file; expected a folder".into()
+        } else {
+            format!("is {}; expected a folder", file_kind(meta.file_type()))
+        });
     }
     check_parents(dir)?;
     let target = canonical_target(dir);
@@ -565,6 +638,38 @@ pub fn check_output_dir(dir: &Path, inputs: &[PathBuf]) -> Result<(), OutputErro
         ));
     }
     Ok(())
+}
+
+/// Checks that a folder a command fills with files of fixed names (a
+/// sweep's results) is new, empty, or that command's own earlier output:
+/// it holds `marker` (a sweep's `meta.json`). A folder of other files is
+/// refused, so `bench -o /` (or a symlink to `/`) never writes there. A
+/// symlink is followed; [`LOCK_FILE`] alone does not count.
+pub fn check_own_dir(dir: &Path, marker: &str) -> Result<(), OutputError> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        // Missing (created later) or unreadable (the write says why).
+        return Ok(());
+    };
+    let mut other = None;
+    for e in entries.flatten() {
+        let name = e.file_name();
+        if name == marker && dir.join(marker).is_file() {
+            return Ok(());
+        }
+        if name != LOCK_FILE {
+            other.get_or_insert(name);
+        }
+    }
+    match other {
+        None => Ok(()),
+        Some(name) => Err(OutputError::Refused {
+            path: dir.to_path_buf(),
+            reason: format!(
+                "holds other files ({}, ...) and no {marker}; allowed: a new or empty folder, or one an earlier run of this command wrote",
+                name.to_string_lossy()
+            ),
+        }),
+    }
 }
 
 /// The nearest existing ancestor of `path` must be a folder.
@@ -586,8 +691,11 @@ fn check_parents(path: &Path) -> Result<(), OutputError> {
     Ok(())
 }
 
-/// Writes `bytes` to `path` atomically (creating parent folders).
+/// Writes `bytes` to `path` atomically (creating parent folders). Only
+/// over a regular file or a new name: [`output_target`] refuses the rest
+/// and resolves a symlink, whose target the rename then replaces.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    let path = &output_target(path)?;
     let io = |error| OutputError::Io {
         path: path.to_path_buf(),
         error,
@@ -808,6 +916,58 @@ mod tests {
         assert!(check_output(&file.join("x.bin"), &[]).is_err());
         assert!(check_output(&file, std::slice::from_ref(&file)).is_err());
         assert!(check_output(&dir.join("new.png"), std::slice::from_ref(&file)).is_ok());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn writes_go_only_over_regular_files_and_through_symlinks() {
+        let dir = std::env::temp_dir().join(format!("asperity-special-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let pipe = dir.join("pipe");
+        assert!(
+            std::process::Command::new("mkfifo")
+                .arg(&pipe)
+                .status()
+                .unwrap()
+                .success()
+        );
+        let e = write_atomic(&pipe, b"x").unwrap_err();
+        assert!(
+            e.to_string().contains("is a FIFO, not a regular file"),
+            "{e}"
+        );
+        assert!(check_output(&pipe, &[]).is_err());
+        use std::os::unix::fs::FileTypeExt;
+        assert!(
+            std::fs::symlink_metadata(&pipe)
+                .unwrap()
+                .file_type()
+                .is_fifo()
+        );
+        // Through a link: the target is replaced, the link stays.
+        let target = dir.join("target");
+        std::fs::write(&target, b"old").unwrap();
+        let link = dir.join("link");
+        std::os::unix::fs::symlink(&target, &link).unwrap();
+        check_output(&link, &[]).unwrap();
+        write_atomic(&link, b"new").unwrap();
+        assert!(
+            std::fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+        assert_eq!(std::fs::read(&target).unwrap(), b"new");
+        // A link to an input is the input.
+        assert!(check_output(&link, std::slice::from_ref(&target)).is_err());
+        // A folder of other files is no sweep's; one with its marker is.
+        check_own_dir(&dir.join("absent"), "meta.json").unwrap();
+        let e = check_own_dir(&dir, "meta.json").unwrap_err();
+        assert!(e.to_string().contains("and no meta.json"), "{e}");
+        std::fs::write(dir.join("meta.json"), b"{}").unwrap();
+        check_own_dir(&dir, "meta.json").unwrap();
         let _ = std::fs::remove_dir_all(&dir);
     }
 

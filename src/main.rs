@@ -914,6 +914,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 println!("{} configurations", sweep.configs.len());
                 return Ok(());
             }
+            asperity::io::check_own_dir(output, "meta.json").map_err(user)?;
             // Off unless asked for: the layer's cost would be in every
             // timing. meta.json records which it was.
             let ctx = context(cli)?;

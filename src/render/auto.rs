@@ -40,6 +40,10 @@ pub const NEIGHBOURS: usize = 4;
 /// hit/miss disagreement (the row's `screen_p99_pixels` is `None`).
 pub const DISAGREEMENT_PX: f64 = 1000.0;
 
+/// The largest profile file read (the shipped one, of 216 views and 15
+/// settings, is under 1 MiB).
+pub const MAX_PROFILE_BYTES: u64 = 64 << 20;
+
 /// The uv grid side the features sample an object's base on.
 const SAMPLES: usize = 33;
 
@@ -306,18 +310,7 @@ impl Setting {
     pub fn toml_params(&self) -> BTreeMap<String, toml::Value> {
         self.params
             .iter()
-            .filter_map(|(k, v)| {
-                let t = match v {
-                    serde_json::Value::Bool(b) => toml::Value::Boolean(*b),
-                    serde_json::Value::String(s) => toml::Value::String(s.clone()),
-                    serde_json::Value::Number(n) => match n.as_i64() {
-                        Some(i) => toml::Value::Integer(i),
-                        None => toml::Value::Float(n.as_f64()?),
-                    },
-                    _ => return None,
-                };
-                Some((k.clone(), t))
-            })
+            .filter_map(|(k, v)| Some((k.clone(), toml_value(v)?)))
             .collect()
     }
 
@@ -357,6 +350,20 @@ impl Setting {
             nearest: near.first().map_or(f64::INFINITY, |n| n.0.sqrt()),
         }
     }
+}
+
+/// A tunable's JSON value as TOML: a boolean, a string or a number (`None`
+/// for anything else).
+fn toml_value(v: &serde_json::Value) -> Option<toml::Value> {
+    Some(match v {
+        serde_json::Value::Bool(b) => toml::Value::Boolean(*b),
+        serde_json::Value::String(s) => toml::Value::String(s.clone()),
+        serde_json::Value::Number(n) => match n.as_i64() {
+            Some(i) => toml::Value::Integer(i),
+            None => toml::Value::Float(n.as_f64()?),
+        },
+        _ => return None,
+    })
 }
 
 /// What the model predicts for one setting at one view.
@@ -429,13 +436,87 @@ impl Profile {
                 p.margin
             )));
         }
+        p.check()
+            .map_err(|(key, why)| AutoError(format!("{name}: {key}: {why}")))?;
         Ok(p)
     }
 
-    /// Reads a profile file.
+    /// Every setting a registered technique with its own tunables at
+    /// allowed values, and every measured view usable: at least one per
+    /// setting, finite features, a finite cost above 0, a finite p99 of at
+    /// least 0 (or none). `Err` is the key and what is allowed.
+    fn check(&self) -> Result<(), (String, String)> {
+        if self.settings.is_empty() {
+            return Err((
+                "settings".into(),
+                "empty; allowed: at least one setting".into(),
+            ));
+        }
+        for (i, s) in self.settings.iter().enumerate() {
+            let key = |k: &str| format!("settings[{i}].{k}");
+            if technique::find(&s.technique).is_none() {
+                return Err((
+                    key("technique"),
+                    format!(
+                        "unknown technique '{}'; allowed: {}",
+                        s.technique,
+                        technique::names().join(", ")
+                    ),
+                ));
+            }
+            for (k, v) in &s.params {
+                let t = toml_value(v).ok_or_else(|| {
+                    (
+                        key(&format!("params.{k}")),
+                        format!("{v}: expected a boolean, a string or a number"),
+                    )
+                })?;
+                technique::check_param(&s.technique, k, &t)
+                    .map_err(|why| (key(&format!("params.{k}")), why))?;
+            }
+            if s.points.is_empty() {
+                return Err((
+                    key("points"),
+                    "empty; allowed: at least one measured view".into(),
+                ));
+            }
+            for (j, pt) in s.points.iter().enumerate() {
+                let key = |k: &str| key(&format!("points[{j}].{k}"));
+                if !(pt.cost_ms.is_finite() && pt.cost_ms > 0.0) {
+                    return Err((
+                        key("cost_ms"),
+                        format!("{}: allowed a finite number > 0", pt.cost_ms),
+                    ));
+                }
+                if let Some(e) = pt.p99_px
+                    && !(e.is_finite() && e >= 0.0)
+                {
+                    return Err((
+                        key("p99_px"),
+                        format!("{e}: allowed a finite number >= 0, or null"),
+                    ));
+                }
+                let f = &pt.features;
+                let raw = [
+                    f.elevation_deg,
+                    f.texels_per_pixel,
+                    f.relief_px,
+                    f.sharpness,
+                    f.curvature,
+                    f.coverage_px,
+                ];
+                if !raw.iter().all(|c| c.is_finite()) {
+                    return Err((key("features"), "allowed: finite numbers only".into()));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Reads a profile file: a regular file of at most [`MAX_PROFILE_BYTES`].
     pub fn load(path: &Path) -> Result<Profile, AutoError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| AutoError(format!("{}: {e}", path.display())))?;
+        let text = crate::io::read_input_text(path, MAX_PROFILE_BYTES)
+            .map_err(|e| AutoError(e.to_string()))?;
         Profile::parse(&text, &path.display().to_string())
     }
 

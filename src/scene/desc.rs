@@ -563,8 +563,9 @@ impl LoadedScene {
         &self.memory
     }
 
-    /// Every file this scene reads: the scene file and each map a material
-    /// names, resolved. A command's outputs must be none of them.
+    /// Every file this scene reads: the scene file, each map a material
+    /// names, each glTF and the buffers and images it refers to, resolved.
+    /// A command's outputs must be none of them.
     pub fn input_files(&self) -> Vec<PathBuf> {
         let mut files = vec![self.file.clone()];
         for m in self.desc.materials.values() {
@@ -578,6 +579,7 @@ impl LoadedScene {
         for o in &self.desc.objects {
             if let BaseSurface::Gltf(g) = &o.surface {
                 files.push(self.resolve(&g.path));
+                files.extend(g.base.iter().flat_map(|b| b.files.iter().cloned()));
             }
         }
         files

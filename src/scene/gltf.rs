@@ -145,6 +145,10 @@ pub struct MeshBase {
     pub textures: MeshTextures,
     /// The triangles by uv cell.
     pub uv_grid: UvGrid,
+    /// The files beside the glTF it refers to (its `.bin` buffers and
+    /// image files), resolved as the scene resolved the glTF: inputs an
+    /// output must not replace.
+    pub files: Vec<PathBuf>,
 }
 
 /// Why a glTF was not imported: one line, naming the file and the mesh.
@@ -380,6 +384,14 @@ impl MeshBase {
         };
         let placed = placement(doc, &m, node).map_err(&fail)?;
         let mut buffers = Vec::new();
+        let mut files: Vec<PathBuf> = (doc.images())
+            .filter_map(|i| match i.source() {
+                gltf::image::Source::Uri { uri, .. } if !uri.starts_with("data:") => {
+                    Some(dir.join(uri))
+                }
+                _ => None,
+            })
+            .collect();
         for b in doc.buffers() {
             let data = match b.source() {
                 gltf::buffer::Source::Bin => gltf.blob.clone().ok_or_else(|| {
@@ -396,6 +408,7 @@ impl MeshBase {
                 }
                 gltf::buffer::Source::Uri(uri) => {
                     let path = dir.join(uri);
+                    files.push(path.clone());
                     crate::io::read_input(&path, MAX_GLTF_BYTES).map_err(|e| {
                         fail(format!(
                             "buffer {}: {}: {}",
@@ -509,6 +522,7 @@ impl MeshBase {
             .map_err(|e| fail(format!("mesh '{mesh}': {e}")))?;
         base.textures = textures;
         base.node = placed;
+        base.files = files;
         Ok(base)
     }
 
@@ -847,6 +861,7 @@ impl<'a> Builder<'a> {
             },
             textures: MeshTextures::default(),
             uv_grid,
+            files: Vec::new(),
         })
     }
 }

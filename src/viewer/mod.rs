@@ -153,6 +153,7 @@ pub fn run(
         ..Settings::default()
     };
     let scene = load(&options, &settings)?;
+    check_screenshots(&options, &scene)?;
     std::fs::create_dir_all(&options.out_dir).map_err(|e| {
         ViewerError::Input(format!(
             "{}: cannot create the screenshot folder: {e}",
@@ -247,6 +248,24 @@ fn load(options: &ViewerOptions, settings: &Settings) -> Result<LoadedScene, Vie
     )
     .map_err(|e| ViewerError::Input(e.to_string()))
 }
+
+/// Refuses, before any window opens, a scripted screenshot that would
+/// replace one of the scene's inputs (or is no file an output may replace).
+fn check_screenshots(options: &ViewerOptions, scene: &LoadedScene) -> Result<(), ViewerError> {
+    let inputs = scene.input_files();
+    let events = options.script.iter().flat_map(|s| &s.events);
+    for (_, event, line) in events {
+        if let Event::Screenshot(name, _) = event {
+            crate::io::check_output(&options.out_dir.join(name), &inputs)
+                .map_err(|e| ViewerError::Input(format!("script line {line}: {e}")))?;
+        }
+    }
+    Ok(())
+}
+
+/// The line number [`App::next_event`] gives the `quit` that ends a script
+/// which ran out without one (script lines count from 1).
+const SCRIPT_END_LINE: usize = 0;
 
 fn modified(path: &std::path::Path) -> Option<SystemTime> {
     std::fs::metadata(path).and_then(|m| m.modified()).ok()
@@ -629,12 +648,7 @@ impl App<'_> {
     /// one that must wait (a resize not yet applied, a measurement).
     fn run_script(&mut self) -> Result<(), ViewerError> {
         let file = self.options.scene.display().to_string();
-        while let Some((frame, event, line)) = self
-            .options
-            .script
-            .as_ref()
-            .and_then(|s| s.events.get(self.script_at).cloned())
-        {
+        while let Some((frame, event, line)) = self.next_event() {
             if frame > self.frames {
                 break;
             }
@@ -711,12 +725,31 @@ impl App<'_> {
                 Event::WaitReload => self.waiting_reload = Some(Instant::now()),
                 Event::WaitHidden => self.waiting_hidden = Some(Instant::now()),
                 Event::Quit => {
+                    if line == SCRIPT_END_LINE {
+                        self.note("the script ran out without quit; closing the viewer".into());
+                    }
                     self.quit = true;
                     break;
                 }
             }
         }
         Ok(())
+    }
+
+    /// The script's next event; once it has run out without `quit`, a
+    /// `quit` at its last frame ([`SCRIPT_END_LINE`]), so a script always
+    /// ends the session.
+    fn next_event(&self) -> Option<(u64, Event, usize)> {
+        let events = &self.options.script.as_ref()?.events;
+        match events.get(self.script_at) {
+            Some(e) => Some(e.clone()),
+            None if self.script_at == events.len() => Some((
+                events.last().map_or(0, |e| e.0),
+                Event::Quit,
+                SCRIPT_END_LINE,
+            )),
+            None => None,
+        }
     }
 
     fn poll_scene_file(&mut self) -> Result<(), ViewerError> {
@@ -925,7 +958,7 @@ impl App<'_> {
         }
         if let Some((name, image)) = r.screenshot {
             let path = self.options.out_dir.join(name);
-            crate::io::check_output(&path, std::slice::from_ref(&self.options.scene))
+            crate::io::check_output(&path, &self.scene.input_files())
                 .map_err(|e| ViewerError::Input(e.to_string()))?;
             crate::io::write_png_atomic(&path, &image)
                 .map_err(|e| ViewerError::Input(e.to_string()))?;

@@ -16,6 +16,11 @@
 //! | `wait-reload` | none | waits until the scene file changes on disk and the viewer has tried to reload it |
 //! | `wait-hidden` | none | waits until the window system reports the window minimised (no area) or occluded; later events wait for frames, which resume when it shows again |
 //! | `quit` | none | closes the viewer (exit 0) |
+//!
+//! A script that runs out without `quit` (an empty one too) closes the
+//! viewer after its last event, as a `quit` there would, and says so.
+//! A `screenshot` that would replace one of the scene's files is refused
+//! before the window opens.
 
 use std::path::Path;
 
