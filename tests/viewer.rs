@@ -796,3 +796,27 @@ fn an_occluded_window_draws_no_frame_and_the_loop_waits() {
     assert_eq!(frames, 0, "{summary}");
     assert!(wakeups <= 20, "{summary}");
 }
+
+#[test]
+fn a_script_that_runs_out_without_quit_closes_the_viewer() {
+    let Some(x) = xvfb() else { return };
+    // Its last event still runs (the screenshot is written), then the
+    // viewer closes as a `quit` there would, and says so; an empty script
+    // closes it at once.
+    for (name, script, shots) in [
+        ("no-quit", "0 key w\n2 screenshot last.png\n", 1),
+        ("empty", "# nothing to do\n", 0),
+    ] {
+        let start = std::time::Instant::now();
+        let (code, stdout, stderr, _) = session(&x, name, None, "64x48", script);
+        assert_eq!(code, 0, "stdout:\n{stdout}\nstderr:\n{stderr}");
+        assert!(
+            stderr.contains("view: the script ran out without quit; closing the viewer"),
+            "{stderr}"
+        );
+        let written = screenshots(&stdout);
+        assert_eq!(written.len(), shots, "{stdout}");
+        assert!(written.iter().all(|p| p.is_file()), "{stdout}");
+        assert!(start.elapsed().as_secs() < 60, "{:?}", start.elapsed());
+    }
+}
