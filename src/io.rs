@@ -642,10 +642,11 @@ pub fn check_output_dir(dir: &Path, inputs: &[PathBuf]) -> Result<(), OutputErro
 
 /// Checks that a folder a command fills with files of fixed names (a
 /// sweep's results) is new, empty, or that command's own earlier output:
-/// it holds `marker` (a sweep's `meta.json`). A folder of other files is
-/// refused, so `bench -o /` (or a symlink to `/`) never writes there. A
-/// symlink is followed; [`LOCK_FILE`] alone does not count.
-pub fn check_own_dir(dir: &Path, marker: &str) -> Result<(), OutputError> {
+/// it holds one of the files named in `own` (a sweep's `meta.json` or
+/// results, which a sweep running now may have written first). A folder of
+/// other files is refused, so `bench -o /` (or a symlink to `/`) never
+/// writes there. A symlink is followed; [`LOCK_FILE`] alone does not count.
+pub fn check_own_dir(dir: &Path, own: &[&str]) -> Result<(), OutputError> {
     let Ok(entries) = std::fs::read_dir(dir) else {
         // Missing (created later) or unreadable (the write says why).
         return Ok(());
@@ -653,7 +654,7 @@ pub fn check_own_dir(dir: &Path, marker: &str) -> Result<(), OutputError> {
     let mut other = None;
     for e in entries.flatten() {
         let name = e.file_name();
-        if name == marker && dir.join(marker).is_file() {
+        if own.iter().any(|o| name == *o) && dir.join(&name).is_file() {
             return Ok(());
         }
         if name != LOCK_FILE {
@@ -665,8 +666,9 @@ pub fn check_own_dir(dir: &Path, marker: &str) -> Result<(), OutputError> {
         Some(name) => Err(OutputError::Refused {
             path: dir.to_path_buf(),
             reason: format!(
-                "holds other files ({}, ...) and no {marker}; allowed: a new or empty folder, or one an earlier run of this command wrote",
-                name.to_string_lossy()
+                "holds other files ({}, ...) and no {}; allowed: a new or empty folder, or one an earlier run of this command wrote",
+                name.to_string_lossy(),
+                own.join(" or ")
             ),
         }),
     }
@@ -963,11 +965,15 @@ mod tests {
         // A link to an input is the input.
         assert!(check_output(&link, std::slice::from_ref(&target)).is_err());
         // A folder of other files is no sweep's; one with its marker is.
-        check_own_dir(&dir.join("absent"), "meta.json").unwrap();
-        let e = check_own_dir(&dir, "meta.json").unwrap_err();
-        assert!(e.to_string().contains("and no meta.json"), "{e}");
-        std::fs::write(dir.join("meta.json"), b"{}").unwrap();
-        check_own_dir(&dir, "meta.json").unwrap();
+        let own = ["meta.json", "results.jsonl"];
+        check_own_dir(&dir.join("absent"), &own).unwrap();
+        let e = check_own_dir(&dir, &own).unwrap_err();
+        assert!(
+            e.to_string().contains("and no meta.json or results.jsonl"),
+            "{e}"
+        );
+        std::fs::write(dir.join("results.jsonl"), b"").unwrap();
+        check_own_dir(&dir, &own).unwrap();
         let _ = std::fs::remove_dir_all(&dir);
     }
 

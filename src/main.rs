@@ -914,7 +914,8 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 println!("{} configurations", sweep.configs.len());
                 return Ok(());
             }
-            asperity::io::check_own_dir(output, "meta.json").map_err(user)?;
+            asperity::io::check_own_dir(output, &["meta.json", "results.jsonl", "results.csv"])
+                .map_err(user)?;
             // Off unless asked for: the layer's cost would be in every
             // timing. meta.json records which it was.
             let ctx = context(cli)?;

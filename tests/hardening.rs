@@ -230,7 +230,7 @@ fn a_sweep_never_writes_into_a_folder_of_other_files() {
         &[],
         &[
             "root-link: holds other files",
-            "and no meta.json",
+            "and no meta.json or results.jsonl or results.csv",
             "allowed: a new or empty folder, or one an earlier run of this command wrote",
         ],
     );
