@@ -47,6 +47,8 @@ pub fn run(cli: &Cli, args: &BenchArgs) -> anyhow::Result<()> {
         println!("{} configurations", sweep.configs.len());
         return Ok(());
     }
+    asperity::io::check_own_dir(output, &["meta.json", "results.jsonl", "results.csv"])
+        .map_err(user)?;
     // Off unless asked for: the layer's cost would be in every
     // timing. meta.json records which it was.
     let ctx = context(cli)?;

@@ -145,6 +145,10 @@ pub struct MeshBase {
     pub textures: MeshTextures,
     /// The triangles by uv cell.
     pub uv_grid: UvGrid,
+    /// The files beside the glTF it refers to (its `.bin` buffers and
+    /// image files), resolved as the scene resolved the glTF: inputs an
+    /// output must not replace.
+    pub files: Vec<PathBuf>,
 }
 
 /// Why a glTF was not imported: one line, naming the file and the mesh.
@@ -395,6 +399,24 @@ fn read_buffers(gltf: &gltf::Gltf, dir: &Path) -> Result<Vec<Vec<u8>>, String> {
     Ok(buffers)
 }
 
+/// The files beside the glTF that it refers to: its `.bin` buffers and its
+/// image files (`data:` URIs and a .glb's chunk are not files).
+fn source_files(doc: &gltf::Document, dir: &Path) -> Vec<PathBuf> {
+    let images = doc.images().filter_map(|i| match i.source() {
+        gltf::image::Source::Uri { uri, .. } => Some(uri),
+        gltf::image::Source::View { .. } => None,
+    });
+    let buffers = doc.buffers().filter_map(|b| match b.source() {
+        gltf::buffer::Source::Uri(uri) => Some(uri),
+        gltf::buffer::Source::Bin => None,
+    });
+    images
+        .chain(buffers)
+        .filter(|uri| !uri.starts_with("data:"))
+        .map(|uri| dir.join(uri))
+        .collect()
+}
+
 /// The reader trusts accessors to fit their views and views their buffers
 /// (glTF validation does not check it): checked here, with sparse accessors
 /// refused.
@@ -517,6 +539,7 @@ impl MeshBase {
         let m = find_mesh(doc, mesh).map_err(&fail)?;
         let placed = placement(doc, &m, node).map_err(&fail)?;
         let buffers = read_buffers(&gltf, &dir).map_err(&fail)?;
+        let files = source_files(doc, &dir);
         check_extents(doc).map_err(&fail)?;
         let mut out = read_primitives(&m, mesh, &buffers).map_err(&fail)?;
         if let Some((_, world)) = &placed {
@@ -534,6 +557,7 @@ impl MeshBase {
             .map_err(|e| fail(format!("mesh '{mesh}': {e}")))?;
         base.textures = textures;
         base.node = placed;
+        base.files = files;
         Ok(base)
     }
 
@@ -872,6 +896,7 @@ impl<'a> Builder<'a> {
             },
             textures: MeshTextures::default(),
             uv_grid,
+            files: Vec::new(),
         })
     }
 }
