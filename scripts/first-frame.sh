@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# First frame of a new process, per cache state (issue 19): the wall time of
+# First frame of a new process, per cache state (the fixed cost of a
+# one-shot render: shaderc, pipelines, maps): the wall time of
 # `asperity render assets/scenes/bricks-plane.toml --technique pom --size
 # 256x256` (median of N runs, default 5), and from --explain the shaderc
 # compile and pipeline creation milliseconds (medians), with

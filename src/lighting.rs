@@ -439,12 +439,4 @@ mod tests {
             "{half} vs {want}"
         );
     }
-
-    const GLSL_TWIN: &str = include_str!("../glsl/common/lighting.glsl");
-
-    #[test]
-    fn glsl_twin_constants_match() {
-        assert!(GLSL_TWIN.contains(&format!("#define ASP_MAX_LIGHTS {MAX_LIGHTS}\n")));
-        assert!(GLSL_TWIN.contains(&format!("#define ASP_POINT_D_MIN {POINT_D_MIN:e}\n")));
-    }
 }

@@ -389,7 +389,7 @@ pub fn markdown(
         ));
     }
     s.push_str(&format!(
-        "\nGoals (issue 24): met in >= 95 % of views; median cost within 1.15x of the oracle's; never above 2x where the oracle meets the budget.\n\n\
+        "\nGoals (of the auto choice): met in >= 95 % of views; median cost within 1.15x of the oracle's; never above 2x where the oracle meets the budget.\n\n\
          The model on these views: cost predicted within a factor of 2^{:.3} (median) and 2^{:.3} (p90) of the measured; \
          the measured p99 error was at most the predicted (the worst of the nearest measured views) for {:.1} % of the settings x views with both finite.\n\n",
         quantile(&ev.cost_log_errors, 0.5),

@@ -2,9 +2,11 @@
 //! material ([`asperity::render::vdm_build`]), with the estimate before
 //! the build and the table's sizes and errors after it.
 
-use std::path::Path;
+use std::borrow::Borrow;
+use std::path::{Path, PathBuf};
 
-use asperity::render::vdm_build::{MapRequest, MapTable, SceneTable};
+use asperity::io::ProgressSink;
+use asperity::render::vdm_build::{MapRequest, MapTable, SceneTable, VdmBuildError};
 use asperity::surface::vdm::{self, BuildEstimate, VdmTable};
 
 use super::args::{VdmBuildArgs, VdmCommand};
@@ -51,14 +53,11 @@ fn build_map(heightmap: &Path, a: &VdmBuildArgs) -> anyhow::Result<()> {
             job.params.world_per_texel
         );
     }
-    let cache_dir = if a.no_cache { None } else { vdm_cache_dir() };
-    // Refused before the estimate: a table that cannot be built.
-    let estimate = job.check(cache_dir.as_deref()).map_err(user)?;
-    print_estimate(estimate.as_ref());
-    let table = job.build(cache_dir, cli_progress()).map_err(user)?;
-    table.save(&a.output).map_err(user)?;
-    print_table_report(&table, &a.output);
-    Ok(())
+    build_and_save(
+        a,
+        |dir| job.check(dir),
+        |dir, progress| job.build(dir, progress),
+    )
 }
 
 /// The VDM tables' cache folder, the renderer's (its kind's subfolder of the
@@ -74,12 +73,29 @@ fn build_scene(scene: &Path, a: &VdmBuildArgs) -> anyhow::Result<()> {
     check_outputs(&[a.output.as_path()], &loaded.input_files())?;
     let job = SceneTable::plan(&loaded, a.material.as_deref()).map_err(user)?;
     println!("{}", job.plan_line());
+    build_and_save(
+        a,
+        |dir| job.check(dir),
+        |dir, progress| job.build(dir, progress),
+    )
+}
+
+/// The steps both kinds of table share: the parameters checked and the
+/// estimate printed before the build (a table that cannot be built is
+/// refused before either), the build (or the cache's table), the file
+/// written and the table's report.
+fn build_and_save<T: Borrow<VdmTable>>(
+    a: &VdmBuildArgs,
+    check: impl FnOnce(Option<&Path>) -> Result<Option<BuildEstimate>, VdmBuildError>,
+    build: impl FnOnce(Option<PathBuf>, ProgressSink) -> Result<T, VdmBuildError>,
+) -> anyhow::Result<()> {
     let cache_dir = if a.no_cache { None } else { vdm_cache_dir() };
-    let estimate = job.check(cache_dir.as_deref()).map_err(user)?;
+    let estimate = check(cache_dir.as_deref()).map_err(user)?;
     print_estimate(estimate.as_ref());
-    let table = job.build(cache_dir, cli_progress()).map_err(user)?;
+    let table = build(cache_dir, cli_progress()).map_err(user)?;
+    let table = table.borrow();
     table.save(&a.output).map_err(user)?;
-    print_table_report(&table, &a.output);
+    print_table_report(table, &a.output);
     Ok(())
 }
 
