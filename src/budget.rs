@@ -234,9 +234,16 @@ pub fn parse_bytes(text: &str) -> Option<u64> {
     number.checked_mul(1u64 << shift)
 }
 
+/// The most of `/proc/meminfo` read: 64 KiB, far more than its few dozen
+/// lines. A pseudo-file, its stat size is 0, but
+/// [`crate::io::read_input_text`] reads it to its end through the limit's
+/// window all the same.
+const MAX_MEMINFO_BYTES: u64 = 64 << 10;
+
 /// The machine's physical memory (`MemTotal`), where `/proc/meminfo` says.
 fn machine_memory() -> Option<u64> {
-    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let text = crate::io::read_input_text(std::path::Path::new("/proc/meminfo"), MAX_MEMINFO_BYTES)
+        .ok()?;
     let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
     let kib: u64 = line
         .trim_start_matches("MemTotal:")
@@ -684,6 +691,14 @@ fn normal_map_size(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn the_machines_memory_is_read_from_proc_meminfo_through_the_input_layer() {
+        // A pseudo-file of stat size 0: read to its end all the same.
+        let total = machine_memory().expect("/proc/meminfo has MemTotal");
+        assert!(total >= 1 << 20, "{total}");
+    }
 
     #[test]
     fn sizes_parse_with_binary_suffixes_and_refuse_the_rest() {

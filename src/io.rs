@@ -328,6 +328,22 @@ pub enum InputFault {
     BadLimit(String),
 }
 
+impl InputFault {
+    /// The fault as an I/O error, for a caller whose errors carry one (the
+    /// OS error itself where there is one; the message without the path
+    /// otherwise, `NotFound` kept as its kind).
+    pub fn into_io(self) -> std::io::Error {
+        match self {
+            InputFault::Io(e) => e,
+            InputFault::NotFound => std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                InputFault::NotFound.to_string(),
+            ),
+            other => std::io::Error::new(std::io::ErrorKind::InvalidInput, other.to_string()),
+        }
+    }
+}
+
 /// An input file refused or unreadable: `path: reason`.
 #[derive(Debug, thiserror::Error)]
 #[error("{}: {fault}", .path.display())]

@@ -739,6 +739,104 @@ fn stale_sweep_lock_of_a_dead_process_is_taken_over() {
     assert_eq!((keys.len(), csv_rows), (1, 1));
 }
 
+#[test]
+fn resume_reports_the_lines_it_drops_and_keeps_them_beside_the_results() {
+    let dir = support::scratch("bench-dropped");
+    let sweep = tiny_sweep(&dir);
+    let out = dir.join("out");
+    let cache = dir.join("cache");
+    let first = bench_cmd(&sweep, &out, &cache).output().unwrap();
+    assert!(first.status.success(), "{first:?}");
+    let jsonl = out.join("results.jsonl");
+    let good = std::fs::read_to_string(&jsonl).unwrap();
+    assert_eq!(good.lines().count(), 1, "{good}");
+    // A damaged line, a duplicate of the row, and a torn last line.
+    let damaged = "not a row\n";
+    let torn = "{\"key\":\"torn";
+    std::fs::write(&jsonl, format!("{good}{damaged}{good}{torn}")).unwrap();
+    let resume = || {
+        bench_cmd(&sweep, &out, &cache)
+            .arg("--resume")
+            .output()
+            .unwrap()
+    };
+    let resumed = resume();
+    let stderr = String::from_utf8_lossy(&resumed.stderr);
+    assert!(resumed.status.success(), "{stderr}");
+    let side = out.join("results.dropped-1.jsonl");
+    let said = |n: &str, reason: &str| {
+        format!(
+            "bench: resume: {n} of {} dropped ({reason}); kept in {}",
+            jsonl.display(),
+            side.display()
+        )
+    };
+    let lines: Vec<&str> = stderr.lines().collect();
+    for expected in [
+        said("2 lines", "not a result row (torn or damaged)"),
+        said("1 line", "a duplicate key of an earlier row"),
+    ] {
+        assert!(lines.contains(&expected.as_str()), "{expected}\n{stderr}");
+    }
+    assert_eq!(
+        std::fs::read_to_string(&side).unwrap(),
+        format!("{damaged}{good}{torn}\n")
+    );
+    assert_eq!(std::fs::read_to_string(&jsonl).unwrap(), good);
+    assert_eq!(result_files(&out), (keys_of(&good), 1));
+    // Damaged again: a new side file, the earlier one untouched.
+    std::fs::write(&jsonl, format!("{good}{damaged}")).unwrap();
+    let again = resume();
+    assert!(again.status.success(), "{again:?}");
+    assert_eq!(
+        std::fs::read_to_string(out.join("results.dropped-2.jsonl")).unwrap(),
+        damaged
+    );
+    assert_eq!(
+        std::fs::read_to_string(&side).unwrap(),
+        format!("{damaged}{good}{torn}\n")
+    );
+    // Nothing dropped: nothing said, no side file.
+    let clean = resume();
+    assert!(clean.status.success(), "{clean:?}");
+    assert!(!String::from_utf8_lossy(&clean.stderr).contains("bench: resume:"));
+    assert!(!out.join("results.dropped-3.jsonl").exists());
+}
+
+/// The keys of JSONL text.
+fn keys_of(jsonl: &str) -> Vec<String> {
+    jsonl
+        .lines()
+        .map(|l| serde_json::from_str::<Row>(l).expect("a row").key)
+        .collect()
+}
+
+#[test]
+fn a_binary_results_file_is_refused_in_one_line_and_left_as_it_is() {
+    let dir = support::scratch("bench-binary");
+    let sweep = tiny_sweep(&dir);
+    let out = dir.join("out");
+    let cache = dir.join("cache");
+    std::fs::create_dir_all(&out).unwrap();
+    let jsonl = out.join("results.jsonl");
+    let bytes: Vec<u8> = (0..=255u8).cycle().take(4096).collect();
+    std::fs::write(&jsonl, &bytes).unwrap();
+    for resume in [true, false] {
+        let mut c = bench_cmd(&sweep, &out, &cache);
+        if resume {
+            c.arg("--resume");
+        }
+        let refused = c.output().unwrap();
+        let stderr = String::from_utf8_lossy(&refused.stderr);
+        assert_eq!(refused.status.code(), Some(2), "{stderr}");
+        assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+        assert!(stderr.contains("not UTF-8 text"), "{stderr}");
+        assert!(stderr.contains("left as it is"), "{stderr}");
+        assert_eq!(std::fs::read(&jsonl).unwrap(), bytes, "resume {resume}");
+        assert!(!out.join("results.dropped-1.jsonl").exists());
+    }
+}
+
 /// A one-scene sweep for hand-made rows (frontier and claims reports).
 fn hand_sweep() -> Sweep {
     Sweep::load_str(

@@ -83,7 +83,7 @@ impl UserFault for BenchError {
     fn is_user_error(&self) -> bool {
         match self {
             BenchError::Sweep(_) | BenchError::Scene { .. } | BenchError::Lock(_) => true,
-            BenchError::Record(RecordError::Exists(_)) => true,
+            BenchError::Record(RecordError::Exists(_) | RecordError::Unreadable(_)) => true,
             BenchError::Render { error, .. } => error.is_user_error(),
             _ => false,
         }
@@ -356,9 +356,7 @@ fn write_meta(
 ) -> Result<(), BenchError> {
     let info = renderer.context().info();
     let path = out.join("meta.json");
-    let previous: Vec<serde_json::Value> = std::fs::read_to_string(&path)
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+    let previous: Vec<serde_json::Value> = record::read_meta(out)
         .map(|mut v| {
             let mut runs = v
                 .get_mut("previous_runs")
@@ -563,6 +561,12 @@ pub fn run(
     // again. Held until the report is written.
     let _lock = crate::io::DirLock::acquire(&options.out)?;
     let mut results = Results::open(&options.out, options.resume)?;
+    for line in results.dropped.report(&Results::jsonl_path(&options.out)) {
+        say(
+            options.progress.as_deref(),
+            format!("bench: resume: {line}"),
+        );
+    }
     write_meta(renderer, sweep, &options.out, options.source_dir.as_deref())?;
     let todo: Vec<&Config> = sweep
         .configs

@@ -16,7 +16,7 @@
 
 use super::config::Study;
 use super::crossover::CostFigure;
-use super::record::{Row, read_rows};
+use super::record::{Row, read_meta, read_rows};
 use super::sweep::Sweep;
 use crate::render::auto::{
     DISAGREEMENT_PX, Profile, ProfilePoint, ProfileSource, Setting, ViewFeatures, choose_with,
@@ -197,10 +197,7 @@ pub fn fit(sweep: &Sweep, results: &Path, cost: CostFigure) -> Result<Profile, S
             sweep.file.display()
         ));
     }
-    let meta: serde_json::Value = std::fs::read_to_string(results.join("meta.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok())
-        .unwrap_or_default();
+    let meta = read_meta(results).unwrap_or_default();
     let text = |k: &str| {
         meta.get(k)
             .and_then(|v| v.as_str())

@@ -3,14 +3,17 @@
 //! point loses at most the configuration it was measuring.
 //!
 //! `results.jsonl` is the record `--resume` trusts: on resume every complete
-//! line is read back (a torn last line is dropped), duplicates by key are
-//! removed, and both files are rewritten atomically from what survived
-//! before appending resumes. The CSV's columns are [`CSV_COLUMNS`] followed
+//! line is read back, and both files are rewritten atomically from the rows
+//! that survived before appending resumes. A line that is no row (a torn
+//! last line, a damaged one) or repeats an earlier row's key is dropped,
+//! counted by reason ([`Dropped`]) and kept in a side file beside it
+//! (`results.dropped-N.jsonl`, a new N each time), so no line is lost; a
+//! `results.jsonl` that is not UTF-8 text is refused and left as it is. The CSV's columns are [`CSV_COLUMNS`] followed
 //! by the pipeline statistics in flag-bit order.
 
 use crate::accuracy::AccuracyReport;
 use crate::gpu::PIPELINE_STATISTICS_NAMES;
-use crate::io::write_atomic;
+use crate::io::{InputError, InputFault, read_input_text, write_atomic};
 use crate::render::plan::Upload;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, HashSet};
@@ -275,6 +278,101 @@ pub enum RecordError {
     /// The folder already holds result rows and `--resume` was not given.
     #[error("{0}: results already exist; pass --resume to continue them or choose an empty folder")]
     Exists(PathBuf),
+    /// `results.jsonl` (or `meta.json`) is no text this command reads (not
+    /// UTF-8, too large, not a regular file): refused, and left as it is.
+    #[error("{0}; left as it is: move it away or choose another folder")]
+    Unreadable(InputError),
+}
+
+/// The largest `results.jsonl` read: 1 GiB, hundreds of thousands of rows
+/// (a row is a few KiB), far more than any sweep's configurations.
+pub const MAX_RESULTS_BYTES: u64 = 1 << 30;
+
+/// The largest `meta.json` read: 64 MiB (it grows by one run's entry, about
+/// a KiB, each time a sweep continues).
+pub const MAX_META_BYTES: u64 = 64 << 20;
+
+/// A results folder's `meta.json` as JSON, or `None` where it is missing,
+/// unreadable or no JSON (it is rewritten by the next run).
+pub fn read_meta(dir: &Path) -> Option<serde_json::Value> {
+    let text = read_input_text(&dir.join("meta.json"), MAX_META_BYTES)
+        .inspect_err(|e| {
+            if !matches!(e.fault, InputFault::NotFound) {
+                log::warn!("{e}");
+            }
+        })
+        .ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+/// The text of `results.jsonl` at `path` ("" where there is none), read
+/// through the checked input layer.
+fn read_jsonl(path: &Path) -> Result<String, RecordError> {
+    match read_input_text(path, MAX_RESULTS_BYTES) {
+        Ok(text) => Ok(text),
+        Err(e) if matches!(e.fault, InputFault::NotFound) => Ok(String::new()),
+        Err(e) => Err(RecordError::Unreadable(e)),
+    }
+}
+
+/// Why a resume left a line of `results.jsonl` out.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum DropReason {
+    /// The line is no row: torn by a kill mid-write, or damaged.
+    NotARow,
+    /// An earlier line holds a row of the same key.
+    DuplicateKey,
+}
+
+impl DropReason {
+    /// The reason in words, for the resume's report.
+    pub fn describe(self) -> &'static str {
+        match self {
+            DropReason::NotARow => "not a result row (torn or damaged)",
+            DropReason::DuplicateKey => "a duplicate key of an earlier row",
+        }
+    }
+}
+
+/// What a resume left out of `results.jsonl`: how many lines for each
+/// reason, and the side file that keeps them (`None` when none were
+/// dropped), so no line is lost.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Dropped {
+    /// Lines dropped, by reason.
+    pub counts: BTreeMap<DropReason, usize>,
+    /// The side file holding them, in their order, each line as it was.
+    pub file: Option<PathBuf>,
+}
+
+impl Dropped {
+    /// One line per reason: `N lines of PATH dropped (REASON); kept in SIDE`.
+    pub fn report(&self, jsonl: &Path) -> Vec<String> {
+        let side = self
+            .file
+            .as_ref()
+            .map_or_else(String::new, |f| format!("; kept in {}", f.display()));
+        self.counts
+            .iter()
+            .map(|(reason, n)| {
+                format!(
+                    "{n} line{} of {} dropped ({}){side}",
+                    if *n == 1 { "" } else { "s" },
+                    jsonl.display(),
+                    reason.describe()
+                )
+            })
+            .collect()
+    }
+}
+
+/// The first `results.dropped-N.jsonl` (N = 1, 2, ...) in `dir` that does
+/// not exist yet, so an earlier side file is never overwritten.
+fn side_file(dir: &Path) -> PathBuf {
+    (1u64..)
+        .map(|n| dir.join(format!("results.dropped-{n}.jsonl")))
+        .find(|p| std::fs::symlink_metadata(p).is_err())
+        .expect("a free side-file name")
 }
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> RecordError + '_ {
@@ -293,6 +391,8 @@ pub struct Results {
     /// Rows already present (from a resumed run) and appended since.
     pub rows: Vec<Row>,
     keys: HashSet<String>,
+    /// The lines a resume left out of `results.jsonl`, and where they went.
+    pub dropped: Dropped,
 }
 
 impl Results {
@@ -314,28 +414,42 @@ impl Results {
         let mut lines: Vec<String> = Vec::new();
         let mut rows = Vec::new();
         let mut keys = HashSet::new();
+        let mut dropped = Dropped::default();
         if jsonl_path.exists() || csv_path.exists() {
-            if !resume {
-                let has_rows = std::fs::read_to_string(&jsonl_path)
-                    .map(|t| t.lines().any(|l| !l.trim().is_empty()))
-                    .unwrap_or(false);
-                if has_rows {
-                    return Err(RecordError::Exists(dir.to_path_buf()));
-                }
+            let text = read_jsonl(&jsonl_path)?;
+            if !resume && text.lines().any(|l| !l.trim().is_empty()) {
+                return Err(RecordError::Exists(dir.to_path_buf()));
             }
-            let text = std::fs::read_to_string(&jsonl_path).unwrap_or_default();
-            for line in text.lines() {
+            let mut kept_aside = String::new();
+            for raw in text.split_inclusive('\n') {
+                let line = raw.trim_end_matches('\n').trim_end_matches('\r');
                 if line.trim().is_empty() {
                     continue;
                 }
-                let Ok(row) = serde_json::from_str::<Row>(line) else {
-                    // A torn line (killed mid-write) ends what we trust.
-                    continue;
+                let reason = match serde_json::from_str::<Row>(line) {
+                    Ok(row) if keys.insert(row.key.clone()) => {
+                        lines.push(line.to_string());
+                        rows.push(row);
+                        continue;
+                    }
+                    Ok(_) => DropReason::DuplicateKey,
+                    // A torn line (killed mid-write), or a damaged one.
+                    Err(_) => DropReason::NotARow,
                 };
-                if keys.insert(row.key.clone()) {
-                    lines.push(line.to_string());
-                    rows.push(row);
+                *dropped.counts.entry(reason).or_default() += 1;
+                kept_aside.push_str(raw);
+                if !raw.ends_with('\n') {
+                    kept_aside.push('\n');
                 }
+            }
+            if !kept_aside.is_empty() {
+                // Before results.jsonl is rewritten: a failure here leaves it whole.
+                let side = side_file(dir);
+                write_atomic(&side, kept_aside.as_bytes()).map_err(|e| RecordError::Io {
+                    path: side.clone(),
+                    message: e.to_string(),
+                })?;
+                dropped.file = Some(side);
             }
         }
         let mut jsonl_text = String::new();
@@ -364,6 +478,7 @@ impl Results {
             jsonl: open(&jsonl_path)?,
             rows,
             keys,
+            dropped,
         })
     }
 
@@ -396,7 +511,7 @@ impl Results {
 /// Every row of a results folder's JSONL (complete lines only).
 pub fn read_rows(dir: &Path) -> Result<Vec<Row>, RecordError> {
     let p = Results::jsonl_path(dir);
-    let text = std::fs::read_to_string(&p).map_err(io(&p))?;
+    let text = read_input_text(&p, MAX_RESULTS_BYTES).map_err(RecordError::Unreadable)?;
     Ok(text
         .lines()
         .filter_map(|l| serde_json::from_str::<Row>(l).ok())

@@ -156,6 +156,11 @@ pub fn embedded_source(rel: &str) -> Option<&'static str> {
 /// The variable that makes [`GlslSource::from_env`] read a folder.
 pub const GLSL_DIR_VAR: &str = "ASPERITY_GLSL_DIR";
 
+/// The largest GLSL file read from a [`GlslSource::Dir`]: 4 MiB, a hundred
+/// times the largest in the tree (a FIFO, a device or a huge file is
+/// refused before a byte is read, through [`crate::io::read_input_text`]).
+pub const MAX_GLSL_BYTES: u64 = 4 << 20;
+
 /// Where a [`ShaderCompiler`] reads GLSL from; `#include` resolves within
 /// the same source.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -192,7 +197,9 @@ impl GlslSource {
                     "no such file in the embedded glsl/ tree",
                 )
             }),
-            GlslSource::Dir(dir) => std::fs::read_to_string(dir.join(rel)).map(Cow::Owned),
+            GlslSource::Dir(dir) => crate::io::read_input_text(&dir.join(rel), MAX_GLSL_BYTES)
+                .map(Cow::Owned)
+                .map_err(|e| e.fault.into_io()),
         }
     }
 
