@@ -18,7 +18,12 @@
 //! [`ORDERED_FOLDERS`] must have a row. Unit-test code (`#[cfg(test)] mod`,
 //! inline or its own file) is exempt, as tests/ is: a test may build its
 //! inputs with any module of the folder. `src/cli/`, like `main.rs`, sits
-//! above every layer. No GPU.
+//! above every layer.
+//!
+//! Every file src/ reads goes through src/io.rs's checked readers: no
+//! `fs::read`, `fs::read_to_string`, `File::open` or read-mode
+//! `OpenOptions` outside it, except in unit-test code and the files named
+//! in [`DIRECT_READERS`] with their reasons. No GPU.
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -423,6 +428,153 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
+/// The paths of the unit-test modules declared as files among `files`
+/// (`#[cfg(test)] mod name;`): `name.rs` and the folder `name/` beside the
+/// declaring file's own module; a file under one is test code.
+fn test_module_files(files: &[PathBuf]) -> Vec<PathBuf> {
+    let mut test_files = Vec::new();
+    for file in files {
+        let (_, names) = inline_mods(&code_only(&std::fs::read_to_string(file).unwrap()));
+        let own = if file.ends_with("mod.rs") {
+            file.parent().unwrap().to_path_buf()
+        } else {
+            file.with_extension("")
+        };
+        for name in names {
+            test_files.push(own.join(format!("{name}.rs")));
+            test_files.push(own.join(name));
+        }
+    }
+    test_files
+}
+
+/// What reads a file's bytes past the checked input layer: std's whole-file
+/// readers, an open for reading, and an `OpenOptions` (or `File::options`)
+/// asked to read. `read_dir` is not among them: listing a folder reads no
+/// file's bytes, and never opens a FIFO or a device in it.
+const DIRECT_READS: [&str; 4] = [
+    "fs::read(",
+    "fs::read_to_string(",
+    "File::open(",
+    ".read(true)",
+];
+
+/// The files of src/ that may read directly, each with why: every other
+/// read goes through src/io.rs's `read_input`, `read_input_text` or
+/// `read_binary_input` (a regular file within a size limit, refused before
+/// a byte is read otherwise).
+const DIRECT_READERS: [(&str, &str); 1] = [(
+    "src/io.rs",
+    "the checked input layer itself (and its lock file, which holds a pid it writes)",
+)];
+
+/// The direct reads ([`DIRECT_READS`], or `use std::fs::{read, read_to_string}`
+/// and a glob of `std::fs`) in the code of the file `rel` outside its
+/// unit-test modules: each a line `rel:LINE: …` quoting the source line.
+fn direct_reads(rel: &str, text: &str) -> Vec<String> {
+    let code = code_only(text);
+    let (bodies, _) = inline_mods(&code);
+    let mut hits: Vec<(usize, String)> = Vec::new();
+    for pattern in DIRECT_READS {
+        for (at, _) in code.match_indices(pattern) {
+            if !code[..at].chars().next_back().is_some_and(ident_char) {
+                hits.push((at, format!("`{}`", pattern.trim_end_matches('('))));
+            }
+        }
+    }
+    for (at, _) in code.match_indices("use ") {
+        if code[..at].chars().next_back().is_some_and(ident_char) {
+            continue;
+        }
+        let tree = &code[at + 4..];
+        let tree = &tree[..tree.find(';').unwrap_or(tree.len())];
+        for leaf in use_tree(tree) {
+            if let [.., fs, item] = leaf.as_slice()
+                && fs == "fs"
+                && ["read", "read_to_string", "*"].contains(&item.as_str())
+            {
+                hits.push((at, format!("an import of `fs::{item}`")));
+            }
+        }
+    }
+    hits.sort();
+    let mut found = Vec::new();
+    for (at, what) in hits {
+        if bodies
+            .iter()
+            .any(|(body, test)| *test && body.contains(&at))
+        {
+            continue; // unit-test code
+        }
+        let line = code[..at].matches('\n').count() + 1;
+        let quote = text.lines().nth(line - 1).unwrap_or("").trim();
+        found.push(format!(
+            "{rel}:{line}: {what} reads a file past src/io.rs's checked readers \
+             (read_input, read_input_text, read_binary_input): {quote}"
+        ));
+    }
+    found
+}
+
+#[test]
+fn every_file_src_reads_goes_through_the_checked_input_layer() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = Vec::new();
+    rust_files(&root.join("src"), &mut files);
+    files.sort();
+    let test_files = test_module_files(&files);
+    let mut problems = Vec::new();
+    for file in &files {
+        let rel = file
+            .strip_prefix(root)
+            .unwrap()
+            .to_string_lossy()
+            .into_owned();
+        if test_files.iter().any(|t| file.starts_with(t))
+            || DIRECT_READERS.iter().any(|(r, _)| *r == rel)
+        {
+            continue;
+        }
+        problems.extend(direct_reads(&rel, &std::fs::read_to_string(file).unwrap()));
+    }
+    assert!(
+        problems.is_empty(),
+        "direct file reads (route them through src/io.rs, or name the file in \
+         DIRECT_READERS with its reason):\n{}",
+        problems.join("\n")
+    );
+}
+
+#[test]
+fn a_planted_direct_read_is_named_with_its_line() {
+    let found = direct_reads(
+        "src/x.rs",
+        "use std::fs::{self, read_to_string};\n\
+         fn a(p: &Path) -> String { std::fs::read_to_string(p).unwrap() }\n\
+         fn b() { let f = File::open(\"x\"); }\n\
+         fn c() { OpenOptions::new()\n    .read(true).open(\"x\"); }\n\
+         // std::fs::read(\"in a comment\")\n\
+         fn d() { let s = \"fs::read(p)\"; my_fs::read(p); fs::read_dir(p); }\n\
+         fn e() { OpenOptions::new().append(true).open(\"x\"); }\n\
+         #[cfg(test)]\nmod tests { fn t() { std::fs::read(\"x\"); } }\n",
+    );
+    let tail = "reads a file past src/io.rs's checked readers \
+                (read_input, read_input_text, read_binary_input)";
+    assert_eq!(
+        found,
+        [
+            format!(
+                "src/x.rs:1: an import of `fs::read_to_string` {tail}: use std::fs::{{self, read_to_string}};"
+            ),
+            format!(
+                "src/x.rs:2: `fs::read_to_string` {tail}: fn a(p: &Path) -> String {{ std::fs::read_to_string(p).unwrap() }}"
+            ),
+            format!("src/x.rs:3: `File::open` {tail}: fn b() {{ let f = File::open(\"x\"); }}"),
+            format!("src/x.rs:5: `.read(true)` {tail}: .read(true).open(\"x\"); }}"),
+        ]
+    );
+}
+
 #[test]
 fn no_module_imports_a_layer_above_its_own() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -553,20 +705,7 @@ fn no_module_names_one_later_in_its_folders_order() {
         let mut files = Vec::new();
         rust_files(&dir, &mut files);
         files.sort();
-        // Files that are unit-test modules (`#[cfg(test)] mod name;`).
-        let mut test_files = Vec::new();
-        for file in &files {
-            let (_, names) = inline_mods(&code_only(&std::fs::read_to_string(file).unwrap()));
-            let own = if file.ends_with("mod.rs") {
-                file.parent().unwrap().to_path_buf()
-            } else {
-                file.with_extension("")
-            };
-            for name in names {
-                test_files.push(own.join(format!("{name}.rs")));
-                test_files.push(own.join(name));
-            }
-        }
+        let test_files = test_module_files(&files);
         for file in &files {
             if test_files.iter().any(|t| file.starts_with(t)) {
                 continue;

@@ -1,5 +1,6 @@
 //! The benchmark sweep: resume without loss or duplicates (after a stop and
-//! after a lost device), the frontier on hand-made rows, claims.md complete
+//! after a lost device; the lines it drops reported and kept beside the
+//! results, a binary results file refused untouched), the frontier on hand-made rows, claims.md complete
 //! and quoting the digest, a row with nothing compared left out, timestamps
 //! against wall time, bytes per configuration, the sweep file's rules, the
 //! sweep folder's lock, and the crossover study's section and outputs
