@@ -691,6 +691,29 @@ mod tests {
         dir
     }
 
+    #[cfg(unix)]
+    #[test]
+    fn a_glsl_folder_is_read_through_the_checked_input_layer() {
+        let dir = scratch("checked");
+        std::fs::write(dir.join("t/a.glsl"), "float a;\n").unwrap();
+        let pipe = dir.join("t/pipe.glsl");
+        assert!(
+            std::process::Command::new("mkfifo")
+                .arg(&pipe)
+                .status()
+                .unwrap()
+                .success()
+        );
+        let source = GlslSource::Dir(dir.clone());
+        assert_eq!(source.read("t/a.glsl").unwrap(), "float a;\n");
+        // A FIFO is refused before it is opened (which would block).
+        let e = source.read("t/pipe.glsl").unwrap_err();
+        assert_eq!(e.to_string(), "is a FIFO, not a regular file");
+        let e = source.read("t/absent.glsl").unwrap_err();
+        assert_eq!(e.kind(), std::io::ErrorKind::NotFound);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
     #[test]
     fn include_is_recorded_and_edit_invalidates_cache() {
         let dir = scratch("inc");
