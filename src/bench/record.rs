@@ -382,6 +382,48 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> RecordError + '_ {
     }
 }
 
+/// `results.jsonl` read back for a resume: the lines kept (the first row
+/// of each key) with their rows, and the lines dropped, counted by reason
+/// and kept, each as it was, for the side file.
+#[derive(Default)]
+struct ReadBack {
+    lines: Vec<String>,
+    rows: Vec<Row>,
+    keys: HashSet<String>,
+    dropped: Dropped,
+    /// The dropped lines, each ending in a line break.
+    aside: String,
+}
+
+impl ReadBack {
+    /// Sorts the lines of `text`; blank lines hold nothing and are skipped.
+    fn of(text: &str) -> ReadBack {
+        let mut back = ReadBack::default();
+        for raw in text.split_inclusive('\n') {
+            let line = raw.trim_end_matches('\n').trim_end_matches('\r');
+            if line.trim().is_empty() {
+                continue;
+            }
+            let reason = match serde_json::from_str::<Row>(line) {
+                Ok(row) if back.keys.insert(row.key.clone()) => {
+                    back.lines.push(line.to_string());
+                    back.rows.push(row);
+                    continue;
+                }
+                Ok(_) => DropReason::DuplicateKey,
+                // A torn line (killed mid-write), or a damaged one.
+                Err(_) => DropReason::NotARow,
+            };
+            *back.dropped.counts.entry(reason).or_default() += 1;
+            back.aside.push_str(raw);
+            if !raw.ends_with('\n') {
+                back.aside.push('\n');
+            }
+        }
+        back
+    }
+}
+
 /// The two result files of one output folder, open for appending.
 pub struct Results {
     /// The output folder holding `results.csv` and `results.jsonl`.
@@ -411,74 +453,47 @@ impl Results {
         std::fs::create_dir_all(dir).map_err(io(dir))?;
         let jsonl_path = Self::jsonl_path(dir);
         let csv_path = Self::csv_path(dir);
-        let mut lines: Vec<String> = Vec::new();
-        let mut rows = Vec::new();
-        let mut keys = HashSet::new();
-        let mut dropped = Dropped::default();
+        let write = |path: &Path, text: &str| {
+            write_atomic(path, text.as_bytes()).map_err(|e| RecordError::Io {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            })
+        };
+        let mut back = ReadBack::default();
         if jsonl_path.exists() || csv_path.exists() {
             let text = read_jsonl(&jsonl_path)?;
             if !resume && text.lines().any(|l| !l.trim().is_empty()) {
                 return Err(RecordError::Exists(dir.to_path_buf()));
             }
-            let mut kept_aside = String::new();
-            for raw in text.split_inclusive('\n') {
-                let line = raw.trim_end_matches('\n').trim_end_matches('\r');
-                if line.trim().is_empty() {
-                    continue;
-                }
-                let reason = match serde_json::from_str::<Row>(line) {
-                    Ok(row) if keys.insert(row.key.clone()) => {
-                        lines.push(line.to_string());
-                        rows.push(row);
-                        continue;
-                    }
-                    Ok(_) => DropReason::DuplicateKey,
-                    // A torn line (killed mid-write), or a damaged one.
-                    Err(_) => DropReason::NotARow,
-                };
-                *dropped.counts.entry(reason).or_default() += 1;
-                kept_aside.push_str(raw);
-                if !raw.ends_with('\n') {
-                    kept_aside.push('\n');
-                }
-            }
-            if !kept_aside.is_empty() {
+            back = ReadBack::of(&text);
+            if !back.aside.is_empty() {
                 // Before results.jsonl is rewritten: a failure here leaves it whole.
                 let side = side_file(dir);
-                write_atomic(&side, kept_aside.as_bytes()).map_err(|e| RecordError::Io {
-                    path: side.clone(),
-                    message: e.to_string(),
-                })?;
-                dropped.file = Some(side);
+                write(&side, &back.aside)?;
+                back.dropped.file = Some(side);
             }
         }
         let mut jsonl_text = String::new();
-        for l in &lines {
+        for l in &back.lines {
             jsonl_text.push_str(l);
             jsonl_text.push('\n');
         }
         let mut csv_text = csv_header();
         csv_text.push('\n');
-        for r in &rows {
+        for r in &back.rows {
             csv_text.push_str(&csv_line(r));
             csv_text.push('\n');
         }
-        write_atomic(&jsonl_path, jsonl_text.as_bytes()).map_err(|e| RecordError::Io {
-            path: jsonl_path.clone(),
-            message: e.to_string(),
-        })?;
-        write_atomic(&csv_path, csv_text.as_bytes()).map_err(|e| RecordError::Io {
-            path: csv_path.clone(),
-            message: e.to_string(),
-        })?;
+        write(&jsonl_path, &jsonl_text)?;
+        write(&csv_path, &csv_text)?;
         let open = |p: &Path| OpenOptions::new().append(true).open(p).map_err(io(p));
         Ok(Results {
             dir: dir.to_path_buf(),
             csv: open(&csv_path)?,
             jsonl: open(&jsonl_path)?,
-            rows,
-            keys,
-            dropped,
+            rows: back.rows,
+            keys: back.keys,
+            dropped: back.dropped,
         })
     }
 
