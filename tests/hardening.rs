@@ -13,7 +13,7 @@ mod support;
 use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use support::{PREVIOUS_OUTPUT as PREVIOUS, SMALL_SCENE as GOOD, scratch};
+use support::{PREVIOUS_OUTPUT as PREVIOUS, SMALL_SCENE as GOOD, scratch, split_mix};
 
 const BIN: &str = env!("CARGO_BIN_EXE_asperity");
 
@@ -464,15 +464,6 @@ fn a_bad_input_limit_variable_is_refused() {
     assert_eq!(code, 0, "{stderr}");
 }
 
-/// SplitMix64: the flipped offsets, the same every run.
-fn split_mix(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
-
 #[test]
 fn a_flipped_bit_in_the_truth_cache_is_never_a_hit() {
     use asperity::reference::truth::{TruthOptions, ground_truth};
@@ -549,4 +540,175 @@ fn a_flipped_bit_in_the_truth_cache_is_never_a_hit() {
         "{stderr}"
     );
     assert_eq!(std::fs::read(&again).unwrap(), cold_png);
+}
+
+/// `dir/NAME.toml`: the flat grid scene on `gltf` (a file in `dir`).
+fn grid_scene(dir: &Path, name: &str, gltf: &str) -> PathBuf {
+    let scene = dir.join(format!("{name}.toml"));
+    std::fs::write(&scene, support::gltf::mesh_scene(gltf, "grid", "pom")).unwrap();
+    scene
+}
+
+/// A `render --dry-run` of `scene` that must be refused naming `file` and
+/// `words`.
+fn gltf_refused(dir: &Path, scene: &Path, file: &str, words: &[&str]) -> String {
+    let mut all = vec![file];
+    all.extend(words);
+    refused(dir, &[os("render"), os(scene), os("--dry-run")], &[], &all)
+}
+
+#[test]
+fn a_gltf_accessor_that_does_not_fit_its_attribute_or_stride_is_refused() {
+    let dir = scratch("harden_gltf_accessors");
+    let grid = support::gltf::flat_grid(4, 2.0, 1);
+    type Edit = fn(&mut serde_json::Value);
+    let cases: [(&str, Edit, &[&str]); 7] = [
+        // The gltf crate's own assertion (exit 101) before this check.
+        (
+            "short_stride",
+            |d| d["bufferViews"][0]["byteStride"] = 4.into(),
+            &[
+                "buffer view 0 byteStride 4",
+                "accessor 0 (VEC3 float, 12-byte elements)",
+                "at least the element size and a multiple of 4",
+            ],
+        ),
+        (
+            "odd_stride",
+            |d| d["bufferViews"][2]["byteStride"] = 10.into(),
+            &["buffer view 2 byteStride 10", "multiple of 4"],
+        ),
+        (
+            "position_vec2",
+            |d| d["accessors"][0]["type"] = "VEC2".into(),
+            &[
+                "primitive 0",
+                "attribute POSITION is accessor 0, VEC2 float",
+                "must be VEC3 float",
+            ],
+        ),
+        (
+            "position_u8",
+            |d| d["accessors"][0]["componentType"] = 5121.into(),
+            &[
+                "attribute POSITION is accessor 0, VEC3 u8",
+                "must be VEC3 float",
+            ],
+        ),
+        (
+            "uv_i16",
+            |d| d["accessors"][2]["componentType"] = 5122.into(),
+            &[
+                "TEXCOORD_0 is accessor 2, VEC2 i16",
+                "VEC2 u8 or u16 normalized",
+            ],
+        ),
+        (
+            "indices_float",
+            |d| d["accessors"][3]["componentType"] = 5126.into(),
+            &[
+                "indices are accessor 3, SCALAR float",
+                "SCALAR u8, u16 or u32",
+            ],
+        ),
+        (
+            "stride_past_view",
+            |d| d["bufferViews"][0]["byteStride"] = 16.into(),
+            &["accessor 0 (25 elements) runs past the end of buffer view 0"],
+        ),
+    ];
+    for (name, edit, words) in cases {
+        let mut g = support::gltf::MeshFile {
+            json: grid.json.clone(),
+            bin: grid.bin.clone(),
+        };
+        edit(&mut g.json);
+        g.write_gltf(&dir, name);
+        let scene = grid_scene(&dir, name, &format!("{name}.gltf"));
+        gltf_refused(&dir, &scene, &format!("{name}.gltf"), words);
+    }
+    // The grid itself is read.
+    grid.write_gltf(&dir, "good");
+    let scene = grid_scene(&dir, "good", "good.gltf");
+    let (code, _, stderr) = asperity(&dir, &[os("render"), os(&scene), os("--dry-run")], &[]);
+    assert_eq!(code, 0, "{stderr}");
+}
+
+#[test]
+fn a_glb_whose_lengths_disagree_with_the_file_is_refused() {
+    let dir = scratch("harden_glb_lengths");
+    let glb = support::gltf::flat_grid(4, 2.0, 1).glb();
+    let total = glb.len() as u32;
+    let set = |at: usize, v: u32| {
+        let mut b = glb.clone();
+        b[at..at + 4].copy_from_slice(&v.to_le_bytes());
+        b
+    };
+    let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap());
+    let bin_at = 20 + json_len as usize;
+    let mut longer = glb.clone();
+    longer.extend([0; 8]);
+    let cases: [(&str, Vec<u8>, String); 5] = [
+        (
+            "short_header",
+            set(8, total - 8),
+            format!(
+                "GLB header length {} but the file holds {total} bytes",
+                total - 8
+            ),
+        ),
+        (
+            "long_header",
+            set(8, total + 8),
+            format!(
+                "GLB header length {} but the file holds {total} bytes",
+                total + 8
+            ),
+        ),
+        (
+            "trailing_bytes",
+            longer,
+            format!(
+                "GLB header length {total} but the file holds {} bytes",
+                total + 8
+            ),
+        ),
+        (
+            "long_bin_chunk",
+            set(bin_at, 1 << 20),
+            format!(
+                "GLB chunk 1 length {} at byte {bin_at} runs past the end of the file",
+                1 << 20
+            ),
+        ),
+        (
+            "cut_file",
+            glb[..glb.len() - 4].to_vec(),
+            "GLB header length".to_string(),
+        ),
+    ];
+    for (name, bytes, words) in cases {
+        std::fs::write(dir.join(format!("{name}.glb")), bytes).unwrap();
+        let scene = grid_scene(&dir, name, &format!("{name}.glb"));
+        gltf_refused(&dir, &scene, &format!("{name}.glb"), &[&words]);
+    }
+    std::fs::write(dir.join("good.glb"), &glb).unwrap();
+    let scene = grid_scene(&dir, "good", "good.glb");
+    let (code, _, stderr) = asperity(&dir, &[os("render"), os(&scene), os("--dry-run")], &[]);
+    assert_eq!(code, 0, "{stderr}");
+}
+
+/// Vertices that share a position are pooled (uv seams): 400 primitives
+/// reusing one accessor put 400 vertices at every position, which pooled
+/// pairwise took minutes. The import, and the dry run's plan, take
+/// seconds and a bounded memory.
+#[test]
+fn four_hundred_primitives_sharing_one_accessor_import_in_seconds() {
+    let dir = scratch("harden_gltf_shared_accessor");
+    support::gltf::flat_grid(16, 2.0, 400).write_gltf(&dir, "many");
+    let scene = grid_scene(&dir, "many", "many.gltf");
+    let r = support::child::run(&[os("render"), os(&scene), os("--dry-run")], &[]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    assert!(r.seconds < 5.0, "{} s", r.seconds);
+    assert!(r.max_rss_kib < 500 << 10, "peak RSS {} KiB", r.max_rss_kib);
 }

@@ -417,9 +417,10 @@ fn source_files(doc: &gltf::Document, dir: &Path) -> Vec<PathBuf> {
         .collect()
 }
 
-/// The reader trusts accessors to fit their views and views their buffers
-/// (glTF validation does not check it): checked here, with sparse accessors
-/// refused.
+/// The reader trusts accessors to fit their views and views their buffers,
+/// and strides to hold an element (glTF validation checks neither, and the
+/// `gltf` crate panics on a short stride): checked here, with sparse and
+/// view-less accessors refused.
 fn check_extents(doc: &gltf::Document) -> Result<(), String> {
     for v in doc.views() {
         if v.offset() as u64 + v.length() as u64 > v.buffer().length() as u64 {
@@ -431,24 +432,221 @@ fn check_extents(doc: &gltf::Document) -> Result<(), String> {
         }
     }
     for a in doc.accessors() {
+        let i = a.index();
         if a.sparse().is_some() {
             return Err(format!(
-                "accessor {} is sparse; asperity reads dense accessors only",
-                a.index()
+                "accessor {i} is sparse; asperity reads dense accessors only"
             ));
         }
-        let Some(v) = a.view() else { continue };
-        let size = a.size() as u64;
-        let stride = v.stride().map_or(size, |s| s as u64);
-        let count = a.count() as u64;
-        let need = a.offset() as u64 + stride * count.saturating_sub(1) + size;
-        if count > 0 && need > v.length() as u64 {
+        let Some(v) = a.view() else {
             return Err(format!(
-                "accessor {} ({count} elements) runs past the end of buffer view {}",
-                a.index(),
-                v.index()
+                "accessor {i} has no bufferView; asperity reads accessors stored in a buffer view"
+            ));
+        };
+        let size = a.size() as u64;
+        let component = a.data_type().size() as u64;
+        let count = a.count() as u64;
+        if count == 0 {
+            return Err(format!("accessor {i} has count 0; it must be at least 1"));
+        }
+        let stride = match v.stride() {
+            Some(s) => {
+                let s = s as u64;
+                if s < size || s % 4 != 0 {
+                    return Err(format!(
+                        "buffer view {} byteStride {s} for accessor {i} ({}, {size}-byte elements): a stride must be at least the element size and a multiple of 4",
+                        v.index(),
+                        element_name(&a)
+                    ));
+                }
+                s
+            }
+            None => size,
+        };
+        if (a.offset() as u64 + v.offset() as u64) % component != 0 {
+            return Err(format!(
+                "accessor {i} byteOffset {} in buffer view {} (byteOffset {}) is not a multiple of its {component}-byte component size",
+                a.offset(),
+                v.index(),
+                v.offset()
             ));
         }
+        let need = a.offset() as u64 + stride * (count - 1) + size;
+        if need > v.length() as u64 {
+            return Err(format!(
+                "accessor {i} ({count} elements) runs past the end of buffer view {} ({stride}-byte stride, {} bytes)",
+                v.index(),
+                v.length()
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// An accessor's element as messages name it: `VEC3 float`, `SCALAR u16
+/// normalized`.
+fn element_name(a: &gltf::Accessor) -> String {
+    use gltf::accessor::{DataType as D, Dimensions as M};
+    let dims = match a.dimensions() {
+        M::Scalar => "SCALAR",
+        M::Vec2 => "VEC2",
+        M::Vec3 => "VEC3",
+        M::Vec4 => "VEC4",
+        M::Mat2 => "MAT2",
+        M::Mat3 => "MAT3",
+        M::Mat4 => "MAT4",
+    };
+    let kind = match a.data_type() {
+        D::I8 => "i8",
+        D::U8 => "u8",
+        D::I16 => "i16",
+        D::U16 => "u16",
+        D::U32 => "u32",
+        D::F32 => "float",
+    };
+    let norm = if a.normalized() { " normalized" } else { "" };
+    format!("{dims} {kind}{norm}")
+}
+
+/// Primitive `p`'s accessors against what asperity reads them as: the
+/// reader reinterprets a mismatched accessor (a `VEC2 u8` position read as
+/// `VEC3 float`), so a mismatch is refused. `Err` is the message.
+fn check_semantics(p: &gltf::Primitive) -> Result<(), String> {
+    use gltf::accessor::{DataType as D, Dimensions as M};
+    use gltf::mesh::Semantic as S;
+    for (semantic, a) in p.attributes() {
+        let (name, ok, allowed) = match semantic {
+            S::Positions => (
+                "POSITION",
+                a.dimensions() == M::Vec3 && a.data_type() == D::F32,
+                "VEC3 float",
+            ),
+            S::Normals => (
+                "NORMAL",
+                a.dimensions() == M::Vec3 && a.data_type() == D::F32,
+                "VEC3 float",
+            ),
+            S::Tangents => (
+                "TANGENT",
+                a.dimensions() == M::Vec4 && a.data_type() == D::F32,
+                "VEC4 float",
+            ),
+            S::TexCoords(0) => (
+                "TEXCOORD_0",
+                a.dimensions() == M::Vec2
+                    && match a.data_type() {
+                        D::F32 => !a.normalized(),
+                        D::U8 | D::U16 => a.normalized(),
+                        _ => false,
+                    },
+                "VEC2 float, or VEC2 u8 or u16 normalized",
+            ),
+            _ => continue,
+        };
+        if !ok {
+            return Err(format!(
+                "attribute {name} is accessor {}, {}; it must be {allowed}",
+                a.index(),
+                element_name(&a)
+            ));
+        }
+    }
+    if let Some(a) = p.indices() {
+        let ok = a.dimensions() == M::Scalar
+            && matches!(a.data_type(), D::U8 | D::U16 | D::U32)
+            && !a.normalized();
+        if !ok {
+            return Err(format!(
+                "indices are accessor {}, {}; they must be SCALAR u8, u16 or u32",
+                a.index(),
+                element_name(&a)
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Every primitive's `POSITION` index against the file's accessors: the
+/// `gltf` crate's validation indexes the accessors with it unchecked (and
+/// panics past the end). Text that does not parse is left to its reader.
+fn check_position_indices(bytes: &[u8]) -> Result<(), String> {
+    let text = if bytes.starts_with(b"glTF") {
+        // check_glb has held the first chunk within the file.
+        let len = bytes
+            .get(12..16)
+            .map_or(0, |w| u32::from_le_bytes([w[0], w[1], w[2], w[3]]) as usize);
+        bytes.get(20..20 + len).unwrap_or_default()
+    } else {
+        bytes
+    };
+    let Ok(doc) = serde_json::from_slice::<serde_json::Value>(text) else {
+        return Ok(());
+    };
+    let accessors = doc["accessors"].as_array().map_or(0, Vec::len);
+    let meshes = doc["meshes"].as_array().map_or(&[][..], Vec::as_slice);
+    for (m, mesh) in meshes.iter().enumerate() {
+        let primitives = mesh["primitives"].as_array().map_or(&[][..], Vec::as_slice);
+        for (k, p) in primitives.iter().enumerate() {
+            let position = &p["attributes"]["POSITION"];
+            if !position.is_null() && position.as_u64().is_none_or(|i| i >= accessors as u64) {
+                return Err(format!(
+                    "meshes[{m}].primitives[{k}].attributes.POSITION = {position}: it must be an accessor index below {accessors}"
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A `.glb`'s header and chunk lengths against the file (the `gltf` crate
+/// reads within the header's length and ignores the rest): the total
+/// length must be the file's size and every chunk must lie within it.
+/// Bytes that do not start with the GLB magic are left to the JSON reader.
+fn check_glb(bytes: &[u8]) -> Result<(), String> {
+    if !bytes.starts_with(b"glTF") {
+        return Ok(());
+    }
+    let word = |at: usize| {
+        bytes
+            .get(at..at + 4)
+            .map(|w| u32::from_le_bytes([w[0], w[1], w[2], w[3]]) as u64)
+    };
+    let (Some(version), Some(length)) = (word(4), word(8)) else {
+        return Err(format!(
+            "GLB header is {} bytes; a .glb starts with a 12-byte header",
+            bytes.len()
+        ));
+    };
+    if version != 2 {
+        return Err(format!(
+            "GLB header version {version}; asperity reads glTF 2"
+        ));
+    }
+    let size = bytes.len() as u64;
+    if length != size {
+        return Err(format!(
+            "GLB header length {length} but the file holds {size} bytes; they must be equal"
+        ));
+    }
+    let mut at = 12_u64;
+    let mut k = 0;
+    while at < size {
+        let (Some(len), Some(_kind)) = (word(at as usize), word(at as usize + 4)) else {
+            return Err(format!(
+                "GLB chunk {k} header at byte {at} runs past the end of the file ({size} bytes)"
+            ));
+        };
+        let end = at + 8 + len;
+        if end > size {
+            return Err(format!(
+                "GLB chunk {k} length {len} at byte {at} runs past the end of the file ({size} bytes)"
+            ));
+        }
+        at = end;
+        k += 1;
+    }
+    if k == 0 {
+        return Err("GLB has no chunks; it must hold a JSON chunk".into());
     }
     Ok(())
 }
@@ -470,6 +668,7 @@ fn read_primitives<'a>(
                 p.mode()
             )));
         }
+        check_semantics(&p).map_err(|e| at(&e))?;
         let reader = p.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
         let positions: Vec<[f32; 3]> = reader
             .read_positions()
@@ -528,6 +727,8 @@ impl MeshBase {
         };
         let bytes = crate::io::read_input(file, MAX_GLTF_BYTES)
             .map_err(|e| fail(format!("cannot read the glTF ({})", e.fault)))?;
+        check_glb(&bytes).map_err(&fail)?;
+        check_position_indices(&bytes).map_err(&fail)?;
         let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| {
             fail(format!(
                 "not a valid glTF 2.0 file ({}); expected a .gltf (JSON) or .glb",
@@ -576,7 +777,10 @@ impl MeshBase {
             .fold(0.0, f64::max)
     }
 
-    /// The shortest side of the vertices' bounding box.
+    /// The shortest side of the vertices' bounding box that is not zero: a
+    /// flat mesh (a quad at `y = 0`) has a zero side and is a normal
+    /// surface as long as it has area; one without area (a line, a point)
+    /// has length 0.
     pub fn smallest_length(&self) -> f64 {
         let lo = self
             .positions
@@ -586,7 +790,14 @@ impl MeshBase {
             .positions
             .iter()
             .fold(DVec3::NEG_INFINITY, |a, &b| a.max(b));
-        (hi - lo).min_element()
+        let sides = (hi - lo).to_array();
+        if self.area() <= 0.0 {
+            return 0.0;
+        }
+        sides
+            .into_iter()
+            .filter(|&d| d > 0.0)
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// The mean `|P_u|`, `|P_v|` over the vertices (world units per uv):
@@ -921,34 +1132,55 @@ fn fit_shapes(
             edges[group[b]].push(a);
         }
     }
+    // Vertices of one group share the position, the normal and the edges:
+    // those with the same `P_u` and handedness (every pooled side of a
+    // seam, every primitive reusing one accessor) get one fit, so a group
+    // of `k` copies costs its edges once, not `k` times.
+    let mut fits: std::collections::HashMap<(usize, [u64; 4]), [f64; 3]> =
+        std::collections::HashMap::new();
     (0..n)
         .map(|i| {
-            let g = group[i];
-            let nn = normals[i];
-            let Some(t) = (pu[i] - nn * nn.dot(pu[i])).try_normalize() else {
-                return [0.0; 3];
-            };
-            let b = w[i] * nn.cross(t);
-            // Normal equations of k1 a + k2 b = c, k2 a + k3 b = d.
-            let mut m = [[0.0_f64; 3]; 3];
-            let mut r = [0.0_f64; 3];
-            for &j in &edges[g] {
-                let e = positions[j] - positions[i];
-                let dn = normals[j] - nn;
-                let (ea, eb) = (e.dot(t), e.dot(b));
-                let (c, d) = (dn.dot(t), dn.dot(b));
-                for (row, rhs) in [([ea, eb, 0.0], c), ([0.0, ea, eb], d)] {
-                    for p in 0..3 {
-                        for q in 0..3 {
-                            m[p][q] += row[p] * row[q];
-                        }
-                        r[p] += row[p] * rhs;
-                    }
-                }
-            }
-            solve3(m, r).unwrap_or([0.0; 3])
+            let frame = [pu[i].x, pu[i].y, pu[i].z, w[i]].map(f64::to_bits);
+            *fits
+                .entry((group[i], frame))
+                .or_insert_with(|| fit_shape(i, group[i], positions, normals, pu, w, &edges))
         })
         .collect()
+}
+
+/// Vertex `i`'s shape operator from the edges of its group `g`.
+fn fit_shape(
+    i: usize,
+    g: usize,
+    positions: &[DVec3],
+    normals: &[DVec3],
+    pu: &[DVec3],
+    w: &[f64],
+    edges: &[Vec<usize>],
+) -> [f64; 3] {
+    let nn = normals[i];
+    let Some(t) = (pu[i] - nn * nn.dot(pu[i])).try_normalize() else {
+        return [0.0; 3];
+    };
+    let b = w[i] * nn.cross(t);
+    // Normal equations of k1 a + k2 b = c, k2 a + k3 b = d.
+    let mut m = [[0.0_f64; 3]; 3];
+    let mut r = [0.0_f64; 3];
+    for &j in &edges[g] {
+        let e = positions[j] - positions[i];
+        let dn = normals[j] - nn;
+        let (ea, eb) = (e.dot(t), e.dot(b));
+        let (c, d) = (dn.dot(t), dn.dot(b));
+        for (row, rhs) in [([ea, eb, 0.0], c), ([0.0, ea, eb], d)] {
+            for p in 0..3 {
+                for q in 0..3 {
+                    m[p][q] += row[p] * row[q];
+                }
+                r[p] += row[p] * rhs;
+            }
+        }
+    }
+    solve3(m, r).unwrap_or([0.0; 3])
 }
 
 /// Each vertex's representative: the first vertex with exactly its
@@ -1043,33 +1275,57 @@ pub struct UvGrid {
 }
 
 impl UvGrid {
+    /// About `sqrt(triangles)` cells a side; halved while the cells would
+    /// hold more than [`UvGrid::MAX_ENTRIES_PER_TRIANGLE`] entries a
+    /// triangle, which only overlapping uv charts reach (400 primitives
+    /// reusing one accessor put every triangle's uv box over 400 times the
+    /// cells a chart's share would be).
     fn build(uvs: &[DVec2], triangles: &[[u32; 3]]) -> UvGrid {
         let lo = uvs.iter().fold(DVec2::INFINITY, |a, &b| a.min(b));
         let hi = uvs.iter().fold(DVec2::NEG_INFINITY, |a, &b| a.max(b));
-        let side = ((triangles.len() as f64).sqrt().ceil() as usize).clamp(1, 1024);
         let span = (hi - lo).max(DVec2::splat(1e-300));
-        let per_uv = DVec2::splat(side as f64) / span;
+        // Each triangle's cell ranges at `side` cells a side.
+        let ranges = |side: usize| {
+            let per_uv = DVec2::splat(side as f64) / span;
+            let cell = move |x: f64| (x.max(0.0) as usize).min(side - 1);
+            triangles.iter().map(move |t| {
+                let [a, b, c] = t.map(|i| uvs[i as usize]);
+                let (tl, th) = (
+                    (a.min(b).min(c) - lo) * per_uv,
+                    (a.max(b).max(c) - lo) * per_uv,
+                );
+                (cell(tl.x)..=cell(th.x), cell(tl.y)..=cell(th.y))
+            })
+        };
+        let mut side = ((triangles.len() as f64).sqrt().ceil() as usize).clamp(1, 1024);
+        let limit = (triangles.len() as u64).saturating_mul(Self::MAX_ENTRIES_PER_TRIANGLE);
+        while side > 1
+            && ranges(side)
+                .map(|(i, j)| i.count() as u64 * j.count() as u64)
+                .sum::<u64>()
+                > limit
+        {
+            side /= 2;
+        }
         let mut cells = vec![Vec::new(); side * side];
-        let cell = |x: f64| (x.max(0.0) as usize).min(side - 1);
-        for (k, t) in triangles.iter().enumerate() {
-            let [a, b, c] = t.map(|i| uvs[i as usize]);
-            let (tl, th) = (
-                (a.min(b).min(c) - lo) * per_uv,
-                (a.max(b).max(c) - lo) * per_uv,
-            );
-            for j in cell(tl.y)..=cell(th.y) {
-                for i in cell(tl.x)..=cell(th.x) {
+        for (k, (is, js)) in ranges(side).enumerate() {
+            for j in js {
+                for i in is.clone() {
                     cells[j * side + i].push(k as u32);
                 }
             }
         }
         UvGrid {
             lo,
-            per_uv,
+            per_uv: DVec2::splat(side as f64) / span,
             size: [side, side],
             cells,
         }
     }
+
+    /// The most cell entries a triangle averages (a chart's triangles
+    /// average about 4).
+    const MAX_ENTRIES_PER_TRIANGLE: u64 = 32;
 }
 
 impl MeshBase {

@@ -2,6 +2,9 @@
 //! fails on any validation error it caused.
 #![allow(dead_code)]
 
+pub mod child;
+pub mod gltf;
+
 use asperity::gpu::{Context, ContextDesc};
 use asperity::shader::ShaderCompiler;
 
@@ -98,6 +101,15 @@ pub fn curve_errors<T: PartialEq + Copy>(
         }
     }
     (compared, wrong, far)
+}
+
+/// SplitMix64: seeded pseudo-random numbers, the same every run.
+pub fn split_mix(state: &mut u64) -> u64 {
+    *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
 }
 
 /// A scratch folder under target/ for this test's outputs.
