@@ -605,3 +605,48 @@ fn a_mesh_instanced_by_two_nodes_needs_the_node_key() {
         "{line}"
     );
 }
+
+/// A flat mesh (a grid at `y = 0`: its bounding box has a zero side) is a
+/// normal surface: it loads, and pom on it measures like pom on the
+/// analytic plane of the same size and uv layout, each against its own
+/// truth, seen from above with the borders out of view (at an open mesh's
+/// border pom and its truth disagree more than on the plane's: 2.5 % of
+/// the pixels hit/miss against 0.05 %, not judged here).
+#[test]
+fn a_flat_gltf_grid_measures_like_the_analytic_plane() {
+    let dir = scratch("gltf/flat-grid");
+    support::gltf::flat_grid(8, 6.0, 1).write_gltf(&dir, "grid");
+    let text = support::gltf::mesh_scene("grid.gltf", "grid", "pom")
+        .replace("elevation_deg = 40", "elevation_deg = 75");
+    let plane = text.replace(
+        r#"{ kind = "gltf", path = "grid.gltf", mesh = "grid" }"#,
+        r#"{ kind = "plane", size = [6.0, 6.0] }"#,
+    );
+    assert_ne!(plane, text);
+    let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    let options = truth_options(&scratch("gltf/flat-grid-truth"));
+    let mesh = support::inline("flat-grid", &text, &[], &dir);
+    let analytic = support::inline("flat-plane", &plane, &[], &dir);
+    let m = measure(&renderer, &mesh, &options).expect("the flat grid measures");
+    let a = measure(&renderer, &analytic, &options).expect("the plane measures");
+    let (fm, fa) = (m.report.flip.p99, a.report.flip.p99);
+    assert!(
+        fm <= fa * 1.1 + 0.01,
+        "FLIP p99 {fm:.4} on the flat grid, {fa:.4} on the plane"
+    );
+    let (um, ua) = (
+        m.report.uv_error_pixels.p99.unwrap(),
+        a.report.uv_error_pixels.p99.unwrap(),
+    );
+    assert!(
+        um <= ua * 1.1 + 0.1,
+        "uv error p99 {um} px on the flat grid, {ua} on the plane"
+    );
+    let (hm, ha) = (
+        m.report.hit_miss_disagreement,
+        a.report.hit_miss_disagreement,
+    );
+    assert!((hm - ha).abs() < 0.01, "hit/miss {hm} vs {ha}");
+    assert_clean(&ctx);
+}
