@@ -864,7 +864,7 @@ pub fn write_png_atomic(path: &Path, image: &image::RgbaImage) -> Result<(), Out
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     #[test]
@@ -939,6 +939,14 @@ mod tests {
         let _ = std::fs::remove_dir_all(&dir);
     }
 
+    /// A FIFO at `path`, for the tests that a reader or writer refuses one
+    /// (`mkfifo`, as the tests through the binary make theirs).
+    #[cfg(unix)]
+    pub(crate) fn make_fifo(path: &Path) {
+        let made = std::process::Command::new("mkfifo").arg(path).status();
+        assert!(made.is_ok_and(|s| s.success()), "mkfifo {}", path.display());
+    }
+
     #[cfg(unix)]
     #[test]
     fn writes_go_only_over_regular_files_and_through_symlinks() {
@@ -946,13 +954,7 @@ mod tests {
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         let pipe = dir.join("pipe");
-        assert!(
-            std::process::Command::new("mkfifo")
-                .arg(&pipe)
-                .status()
-                .unwrap()
-                .success()
-        );
+        make_fifo(&pipe);
         let e = write_atomic(&pipe, b"x").unwrap_err();
         assert!(
             e.to_string().contains("is a FIFO, not a regular file"),

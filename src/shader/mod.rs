@@ -697,13 +697,7 @@ mod tests {
         let dir = scratch("checked");
         std::fs::write(dir.join("t/a.glsl"), "float a;\n").unwrap();
         let pipe = dir.join("t/pipe.glsl");
-        assert!(
-            std::process::Command::new("mkfifo")
-                .arg(&pipe)
-                .status()
-                .unwrap()
-                .success()
-        );
+        crate::io::tests::make_fifo(&pipe);
         let source = GlslSource::Dir(dir.clone());
         assert_eq!(source.read("t/a.glsl").unwrap(), "float a;\n");
         // A FIFO is refused before it is opened (which would block).
