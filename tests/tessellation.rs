@@ -25,6 +25,27 @@ fn render(r: &Renderer, scene: &LoadedScene, options: RenderOptions) -> RenderOu
         .unwrap_or_else(|e| panic!("{}: {e}", scene.file.display()))
 }
 
+/// A tessellated scene drawn with back faces flagged, and its 1-pixel-eroded
+/// mask counted: more than 2000 pixels inside, none of them a flagged back
+/// face or background (a crack). Returns the render and both counts.
+fn watertight_render(r: &Renderer, name: &str, scene: &LoadedScene) -> (RenderOutput, u64, u64) {
+    let out = render(
+        r,
+        scene,
+        RenderOptions {
+            flag_back_faces: true,
+            ..Default::default()
+        },
+    );
+    let (inside, bad) = holes(&out, scene, 1);
+    assert!(
+        inside > 2000,
+        "{name}: only {inside} pixels inside the mask"
+    );
+    assert_eq!(bad, 0, "{name}: {bad} holes inside the surface");
+    (out, inside, bad)
+}
+
 fn stat(out: &RenderOutput, name: &str) -> u64 {
     out.statistics
         .iter()
@@ -107,27 +128,14 @@ fn closed_and_terrain_surfaces_are_watertight_with_mixed_edge_factors() {
     // (an edge factor differing between the two patches sharing the edge,
     // +3 on every other patch's first edge) shows 7 pixels on the torus.
     for (name, scene) in &cases {
-        let out = render(
-            &r,
-            scene,
-            RenderOptions {
-                flag_back_faces: true,
-                ..Default::default()
-            },
-        );
+        let (out, inside, bad) = watertight_render(&r, name, scene);
         let t = &out.plan.tessellation[0];
-        let (inside, bad) = holes(&out, scene, 1);
         println!(
             "{name}: factors {:.2}..{:.2} over {} patches, {inside} eroded-mask pixels, {bad} flag/background",
             t.min_factor, t.max_factor, t.patches
         );
         // Neighbouring patches really differ: the factors span more than 2x.
         assert!(t.max_factor > 2.0 * t.min_factor, "{name}: {t:?}");
-        assert!(
-            inside > 2000,
-            "{name}: only {inside} pixels inside the mask"
-        );
-        assert_eq!(bad, 0, "{name}: {bad} holes inside the surface");
     }
     assert_clean(&ctx);
 }
@@ -558,16 +566,8 @@ fn error_mode_is_watertight_with_mixed_levels_on_the_torus_and_terrain() {
         ));
     }
     for (name, scene) in &cases {
-        let out = render(
-            &r,
-            scene,
-            RenderOptions {
-                flag_back_faces: true,
-                ..Default::default()
-            },
-        );
+        let (out, inside, bad) = watertight_render(&r, name, scene);
         let t = &out.plan.tessellation[0];
-        let (inside, bad) = holes(&out, scene, 1);
         println!(
             "{name}: levels {:?} over {} patches, {inside} eroded-mask pixels, {bad} flag/background",
             t.edge_levels, t.patches
@@ -576,11 +576,6 @@ fn error_mode_is_watertight_with_mixed_levels_on_the_torus_and_terrain() {
         // largest over four times the smallest.
         assert!(t.edge_levels.len() >= 3, "{name}: {t:?}");
         assert!(t.max_factor >= 4.0 * t.min_factor, "{name}: {t:?}");
-        assert!(
-            inside > 2000,
-            "{name}: only {inside} pixels inside the mask"
-        );
-        assert_eq!(bad, 0, "{name}: {bad} holes inside the surface");
     }
     assert_clean(&ctx);
 }
