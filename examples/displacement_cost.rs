@@ -9,7 +9,7 @@
 //! exact normal of P'; the truth is cached under out/cache). Ratios are to
 //! `normal`.
 //!
-//! Run (the README's figures):
+//! Run (the figures of docs/results/displacement-cost.md):
 //! `LP_NUM_THREADS=2 cargo run --release --example displacement_cost -- assets/scenes/bricks-plane.toml 512 30 5`
 //! (scene, image side, camera elevation in degrees, timed frames).
 

@@ -6,7 +6,8 @@
 //! (shaded with the exact normals of P', cached under out/cache), and the
 //! FLIP mean of its image against texel mode's.
 //!
-//! Run (the README's figures):
+//! Run (the figures of docs/results/error-tess.md and
+//! docs/results/quads-error.md):
 //! `LP_NUM_THREADS=2 cargo run --release --example error_tess_cost -- assets/scenes/bricks-plane.toml 512 30 5 16,32,64 0.25,0.5,1`
 //! (scene, image side, camera elevation in degrees or `-` for the
 //! scene's, timed frames, `patch_texels` list, `max_error_px` list, and

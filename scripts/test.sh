@@ -8,7 +8,7 @@ echo "test: LP_NUM_THREADS=$LP_NUM_THREADS commit $(git rev-parse --short HEAD 2
 start=$(date +%s)
 cargo build --release --all-targets
 # The host-engine example: its own package depending on asperity by path with
-# default-features = false (README "Embedding"), built as a dependent crate
+# default-features = false (docs/embedding.md), built as a dependent crate
 # and run from a folder outside the source tree, validation on.
 cargo build --release --manifest-path examples/host-engine/Cargo.toml
 host_bin="$(cd "${CARGO_TARGET_DIR:-examples/host-engine/target}" && pwd)/release/host-engine"

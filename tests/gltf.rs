@@ -64,7 +64,7 @@ const IMPORTED: &str = r#"{ kind = "gltf", path = "assets/gltf/sphere.gltf", mes
 /// analytic sphere on the same 64 x 32 triangles, each against its own
 /// truth: FLIP mean within 10 % for normal mapping, both displacement
 /// techniques and vdm. The relief family (pom here) is 15 % worse on the
-/// mesh against the truth shaded with the derived normal map (README's
+/// mesh against the truth shaded with the derived normal map (docs/results/gltf.md's
 /// table), so its bound there is 25 %; against the truth shaded with the
 /// relief's exact normals, which judges where the march lands and not the
 /// normal map's reference Jacobian, it is within 10 % (measured 4 % at
@@ -131,7 +131,7 @@ fn the_imported_sphere_measures_like_the_analytic_sphere() {
 /// 0.97-1.07x; mesh-displacement is better on the mesh, 0.42x, at about
 /// the same triangle count: not investigated). (Against the derived-normal-map
 /// truth the marchers are 1.12-1.15x: that truth rescales a map baked at
-/// one reference Jacobian, which differs between the two bases; README.)
+/// one reference Jacobian, which differs between the two bases; docs/results/gltf.md.)
 #[test]
 fn every_technique_on_the_imported_sphere_is_within_10_percent_against_the_exact_normal_truth() {
     let ctx = context();

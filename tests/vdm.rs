@@ -16,7 +16,7 @@
 //! - `asperity vdm build`, end to end through the binary: the printed
 //!   report, the table file (with no sampling flags, the technique's
 //!   defaults; from a scene, the table a render builds), the cache flag, the
-//!   progress bar on a terminal only, the README's commands as written, and
+//!   progress bar on a terminal only, docs/techniques.md's commands as written, and
 //!   one-line errors for bad input.
 
 mod support;
@@ -642,16 +642,16 @@ fn the_progress_bar_draws_on_a_terminal_only() {
     assert!(text.contains("wrote "), "{text}");
 }
 
-/// The README's `vdm build --scene` lines, run as written (from a folder
+/// docs/techniques.md's `vdm build --scene` lines, run as written (from a folder
 /// whose `assets` is the repository's, so `out/` lands in scratch).
 #[test]
-fn the_readmes_vdm_scene_commands_run_as_written() {
-    let readme =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
-    let at = readme
+fn the_docs_vdm_scene_commands_run_as_written() {
+    let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/techniques.md"))
+        .unwrap();
+    let at = doc
         .find("### A table from a scene")
-        .expect("the README's section");
-    let block = &readme[at..];
+        .expect("docs/techniques.md's section");
+    let block = &doc[at..];
     let block = &block[block.find("```sh\n").unwrap() + 6..];
     let block = &block[..block.find("```").unwrap()];
     let lines: Vec<&str> = block
@@ -689,7 +689,7 @@ fn the_readmes_vdm_scene_commands_run_as_written() {
     ] {
         assert!(dir.join(f).is_file(), "{f}");
     }
-    // What the README says of them: one table, found by the render.
+    // What docs/techniques.md says of them: one table, found by the render.
     let key = key_in(&outputs[0][outputs[0].find("wrote ").unwrap()..]);
     assert!(
         outputs[1].contains("table_size 128 overridden"),

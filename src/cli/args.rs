@@ -36,7 +36,7 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// A window on a scene (X11): orbit, switch techniques, measure (README "Viewer").
+    /// A window on a scene (X11): orbit, switch techniques, measure (docs/viewer.md).
     View(ViewArgs),
     /// Render a scene to a PNG.
     Render(RenderArgs),

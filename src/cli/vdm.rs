@@ -173,7 +173,7 @@ fn print_table_report(table: &VdmTable, output: &Path) {
     for (name, r) in [("f32 factors", &st.f32), ("f16 textures", &st.f16)] {
         // In world units and as a share of the slab too: a texel halves
         // with each doubling of the grid, so texels alone do not compare
-        // tables of different sizes (README, "Depth error and table size").
+        // tables of different sizes (docs/techniques.md, "Depth error and table size").
         println!(
             "error ({name}): |dd| RMSE {:.4} texels ({:.3e} world units, {:.1} % of S), p95 {:.4}, max {:.3}; hit/miss disagreement {:.3} %; max-view RMSE {:.3} deg",
             r.depth.rmse,

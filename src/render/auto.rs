@@ -11,7 +11,7 @@
 //! mean in log space, its p99 error the worst of theirs (a conservative
 //! choice: the leave-one-view-out fit met the budget in 94 % of views with
 //! the weighted mean even at a margin of 0.2, in 98-99 % with the worst at
-//! 1.0; README).
+//! 1.0; docs/techniques.md, "Automatic technique choice").
 //!
 //! [`resolve`] runs before the plan: for every object whose material says
 //! `technique = "auto"` it computes the object's features from the scene's
@@ -47,8 +47,8 @@ pub const MAX_PROFILE_BYTES: u64 = 64 << 20;
 /// The uv grid side the features sample an object's base on.
 const SAMPLES: usize = 33;
 
-/// The profile `asperity` ships, measured on lavapipe (README, "Automatic
-/// technique choice"): used when a material names none.
+/// The profile `asperity` ships, measured on lavapipe (docs/bench.md, "The auto
+/// profile and its check"; its fit: docs/results/auto-profile.md): used when a material names none.
 const SHIPPED: &str = include_str!("../../assets/profiles/lavapipe.json");
 
 /// What describes one object's view to the model, computed by

@@ -711,8 +711,8 @@ fn dot(a: &[f32], b: &[f32]) -> f32 {
 /// 0.01393 world units, 34.4 / 34.7 / 34.8 % of `S` (k = 8). Compare tables
 /// of different sizes in world units (`* world_per_texel`) or as a share
 /// of `S`; what grows there on a photograph is the finer detail a finer
-/// grid keeps, which rank k captures less of (README, "Depth error and
-/// table size").
+/// grid keeps, which rank k captures less of (docs/techniques.md,
+/// "Depth error and table size").
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct DepthError {
     /// Root-mean-square depth error, texels.
@@ -1020,8 +1020,8 @@ pub const SECONDS_PER_FLAT_CELL: f64 = 4.2e-8;
 pub const SECONDS_PER_CURVED_CELL: f64 = 3.2e-7;
 /// ... and each multiply-add of the factorisation and its two error
 /// measurements. Fitted to 9 `asperity vdm build` runs on this project's
-/// shared 2-core machine (2 rayon threads; the README's `vdm build`
-/// section lists estimate against measured time).
+/// shared 2-core machine (2 rayon threads; docs/results/vdm.md
+/// lists estimate against measured time).
 pub const SECONDS_PER_FACTOR_FLOP: f64 = 7.0e-10;
 
 /// What [`build`] will cost, from the table's size and the map's height
