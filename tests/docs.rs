@@ -1,6 +1,6 @@
-//! The docs' drift check: every command shown in README.md and
-//! docs/**/*.md, in code blocks (fenced or indented) and in inline code
-//! spans, is checked against the binary and the tree. For `asperity …`,
+//! The docs' drift check: every command shown in README.md,
+//! ARCHITECTURE.md and docs/**/*.md, in code blocks (fenced or indented)
+//! and in inline code spans, is checked against the binary and the tree. For `asperity …`,
 //! `cargo run … -- …` and `scripts/*.sh …`: the subcommand exists, every
 //! `--flag` (and short `-o`) is one that `asperity <sub> --help` lists,
 //! every `scripts/` path exists, a `cargo run --example NAME` names an
@@ -37,7 +37,7 @@ const TOPICS: [&str; 9] = [
 /// existence: a command may create it).
 const OUTPUT_FLAGS: [&str; 5] = ["-o", "--output", "--out", "--images", "--gbuffer"];
 
-/// README.md and every Markdown file under docs/, sorted.
+/// README.md, ARCHITECTURE.md and every Markdown file under docs/, sorted.
 fn docs() -> Vec<PathBuf> {
     fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
         for entry in std::fs::read_dir(dir).expect("docs/ is a folder") {
@@ -50,7 +50,7 @@ fn docs() -> Vec<PathBuf> {
         }
     }
     let root = Path::new(ROOT);
-    let mut out = vec![root.join("README.md")];
+    let mut out = vec![root.join("README.md"), root.join("ARCHITECTURE.md")];
     walk(&root.join("docs"), &mut out);
     out.sort();
     out
@@ -370,7 +370,12 @@ fn check_asperity(args: &[String], inline: bool) -> Result<(), String> {
     i += 1;
     if !h.commands.is_empty() {
         let Some(subsub) = args.get(i) else {
-            return Err(format!("`asperity {sub}` needs a subcommand"));
+            // Prose may name the group (`asperity cache`); a line to run may not.
+            return if inline {
+                Ok(())
+            } else {
+                Err(format!("`asperity {sub}` needs a subcommand"))
+            };
         };
         if !h.commands.iter().any(|c| c == subsub) {
             return Err(format!(
