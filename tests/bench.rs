@@ -447,7 +447,7 @@ fn sweep_file_rules_unknown_techniques_grids_presets_and_the_quick_cap() {
 }
 
 #[test]
-fn timestamps_and_wall_time_agree_and_bytes_are_reported() {
+fn timestamps_lie_inside_the_wall_time_and_bytes_are_reported() {
     let ctx = support::context();
     let renderer = Renderer::new(ctx.clone(), support::shaders());
     let mut checked = Vec::new();
@@ -473,16 +473,25 @@ fn timestamps_and_wall_time_agree_and_bytes_are_reported() {
             .unwrap();
         let gpu = out.timing.median_gpu_ms().unwrap();
         let wall = out.timing.median_wall_ms().unwrap();
-        // Measured here (lavapipe, 2 threads, validation on, a busy
-        // machine): normal at 512x512 14.5 and 21.9 ms by timestamps in two
-        // runs, wall 0.2 and 0.7 ms more (the submit and wait).
-        let allowed = (0.2 * wall).max(1.0);
         eprintln!("{t}: timestamps {gpu:.3} ms, wall {wall:.3} ms");
-        assert!(
-            (gpu - wall).abs() <= allowed,
-            "{t}: timestamps {gpu:.3} ms vs wall {wall:.3} ms (allowed {allowed:.3})"
-        );
-        assert!(gpu > 0.0);
+        // Not a timing threshold: the timestamp interval of a frame lies
+        // inside the submit-to-fence interval of the same frame, however
+        // busy the machine is (load only widens the gap between them). The
+        // slack covers the two clocks' resolution.
+        assert_eq!(out.timing.gpu_ms.len(), 9, "{t}");
+        assert_eq!(out.timing.wall_ms.len(), 9, "{t}");
+        for (i, (g, w)) in out
+            .timing
+            .gpu_ms
+            .iter()
+            .zip(&out.timing.wall_ms)
+            .enumerate()
+        {
+            assert!(
+                *g > 0.0 && *g <= w + 0.05,
+                "{t} frame {i}: timestamps {g:.3} ms outside the submit-to-fence {w:.3} ms"
+            );
+        }
         // The process's CPU time per frame: one per timed frame, each
         // positive; on lavapipe at most every rasteriser thread plus the
         // recording thread busy for the whole wall time.

@@ -439,13 +439,15 @@ fn check(
     c
 }
 
-#[test]
-fn grid_on_planes_elevation_x_height_scale_x_z0_stays_finite_bounded_and_reports_the_clamp() {
+/// The grid below for every technique whose registry index is `k` mod
+/// `n`: three tests, so each stays well inside nextest's per-test limit on
+/// a busy 2-core machine and the shards run side by side.
+fn grid_on_planes_shard(k: usize, n: usize) {
     let ctx = context();
     let renderer = Renderer::new(ctx.clone(), shaders());
-    let dir = scratch("extremes-grid");
+    let dir = scratch(&format!("extremes-grid-{k}"));
     let mut lines = Vec::new();
-    for t in REGISTRY {
+    for t in REGISTRY.iter().skip(k).step_by(n) {
         let started = std::time::Instant::now();
         let mut drawn = 0;
         let mut clamped_at_grazing = 0;
@@ -528,6 +530,21 @@ fn grid_on_planes_elevation_x_height_scale_x_z0_stays_finite_bounded_and_reports
     }
     println!("{}", lines.join("\n"));
     assert_clean(&ctx);
+}
+
+#[test]
+fn grid_on_planes_elevation_x_height_scale_x_z0_stays_finite_bounded_and_reports_the_clamp_0() {
+    grid_on_planes_shard(0, 3);
+}
+
+#[test]
+fn grid_on_planes_elevation_x_height_scale_x_z0_stays_finite_bounded_and_reports_the_clamp_1() {
+    grid_on_planes_shard(1, 3);
+}
+
+#[test]
+fn grid_on_planes_elevation_x_height_scale_x_z0_stays_finite_bounded_and_reports_the_clamp_2() {
+    grid_on_planes_shard(2, 3);
 }
 
 fn write_height_png(
