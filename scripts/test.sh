@@ -14,6 +14,8 @@ cargo build --release --manifest-path examples/host-engine/Cargo.toml
 host_bin="$(cd "${CARGO_TARGET_DIR:-examples/host-engine/target}" && pwd)/release/host-engine"
 host_out="$(mktemp -d)"
 (cd "$host_out" && env -u ASPERITY_GLSL_DIR "$host_bin" "$OLDPWD/examples/host-engine/scene.toml" host-engine.png)
+# The same host with a VkRenderPass main pass, on a device without dynamicRendering (~1.5 s).
+(cd "$host_out" && env -u ASPERITY_GLSL_DIR "$host_bin" "$OLDPWD/examples/host-engine/scene.toml" host-engine.png --render-pass)
 rm -rf "$host_out"
 built=$(date +%s)
 echo "test: build took $((built - start)) s"

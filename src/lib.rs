@@ -90,3 +90,25 @@ pub use ash;
 pub use glam;
 pub use gpu_allocator;
 pub use image;
+
+/// The host path in one `use asperity::prelude::*;`: a context on the
+/// host's device, the renderer and shader compiler, a scene from a file or
+/// from code, the host target and frame inputs, `Retired`; and the
+/// versions of `ash` (with `vk`), `glam` (with `Mat4`, `Vec3`) and
+/// `gpu_allocator` the host must build against.
+pub mod prelude {
+    pub use crate::gpu::{Context, ContextDesc, ExternalDevice, RequiredFeatures};
+    pub use crate::render::error::RenderError;
+    pub use crate::render::host::{
+        ColorOutput, FrameInputs, HostDiagnostics, HostPass, HostScene, HostTarget, HostViewport,
+        Retired,
+    };
+    pub use crate::render::renderer::Renderer;
+    pub use crate::scene::build::{Material, Object, SceneBuilder};
+    pub use crate::scene::desc::{LoadedScene, SceneDesc};
+    pub use crate::shader::ShaderCompiler;
+    pub use crate::technique::Catalog;
+    pub use ash::{self, vk};
+    pub use glam::{self, Mat4, Vec3};
+    pub use gpu_allocator;
+}

@@ -89,6 +89,7 @@ pub fn render_triangle(
         color_formats: vec![(Format::Rgba8Unorm, crate::gpu::BlendMode::Replace)],
         depth_format: Some(Format::D32Float),
         samples: 1,
+        render_pass: None,
         set_layouts: Vec::new(),
         push_constants: None,
     };

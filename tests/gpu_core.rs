@@ -124,6 +124,7 @@ fn push_range_beyond_device_limit_is_refused() {
         color_formats: vec![],
         depth_format: None,
         samples: 1,
+        render_pass: None,
         set_layouts: vec![],
         push_constants: Some(PushConstantRange {
             stages: vec![ShaderStage::Vertex],
@@ -222,13 +223,15 @@ fn external_device_is_used_and_never_destroyed() {
         let queue = device.get_device_queue(0, 0);
 
         // Handing in a device without a base feature is refused by name; one
-        // without tessellation is accepted (only scenes that tessellate
-        // need it, refused at prepare: tests/host.rs).
+        // without tessellation or dynamic rendering is accepted (only scenes
+        // that tessellate or targets that render dynamically need them,
+        // refused at prepare: tests/host.rs).
         let mut lacking = RequiredFeatures::ALL;
-        lacking.dynamic_rendering = false;
+        lacking.synchronization2 = false;
         let refused = Context::from_external(ExternalDevice {
             entry: entry.clone(),
             instance: instance.clone(),
+            api_version: vk::API_VERSION_1_3,
             physical_device: physical,
             device: device.clone(),
             queue_family_index: 0,
@@ -239,13 +242,34 @@ fn external_device_is_used_and_never_destroyed() {
         .err()
         .expect("missing feature refused");
         assert!(
-            refused.to_string().contains("dynamicRendering"),
+            refused.to_string().contains("synchronization2"),
             "{refused}"
+        );
+        // An instance created for Vulkan 1.2 is refused in one line naming
+        // the version, before any Vulkan object is made.
+        let old = Context::from_external(ExternalDevice {
+            entry: entry.clone(),
+            instance: instance.clone(),
+            api_version: vk::API_VERSION_1_2,
+            physical_device: physical,
+            device: device.clone(),
+            queue_family_index: 0,
+            queue,
+            enabled_features: RequiredFeatures::ALL,
+            allocator: None,
+        })
+        .err()
+        .expect("Vulkan 1.2 refused")
+        .to_string();
+        assert!(
+            old.contains("Vulkan 1.2.0") && old.contains("1.3") && !old.contains('\n'),
+            "{old}"
         );
 
         let ctx = Context::from_external(ExternalDevice {
             entry: entry.clone(),
             instance: instance.clone(),
+            api_version: vk::API_VERSION_1_3,
             physical_device: physical,
             device: device.clone(),
             queue_family_index: 0,

@@ -3,9 +3,12 @@
 //! included here as a module): its own device, allocator, B8G8R8A8_SRGB and
 //! D32_SFLOAT targets and cube, asperity's draws in the same pass: host
 //! frames against the stored reference and the offscreen path, the cube
-//! against the relief's depth offset, a device without tessellation, no
-//! allocation after the first frame with two in flight, and a scene
-//! replaced mid-run kept until its last frame completes.
+//! against the relief's depth offset, a device without tessellation or
+//! without dynamic rendering, the engine's `VkRenderPass` against its
+//! dynamic rendering, a UNORM target against the SRGB one, a record in the
+//! wrong pass or one view too many refused, no allocation after the first
+//! frame with two in flight, and a scene replaced mid-run kept until its
+//! last frame completes.
 //!
 //! Validation (synchronization validation included) is on in the engine's
 //! instance; any message fails the test.
@@ -18,12 +21,11 @@ mod support;
 use std::path::Path;
 use std::sync::atomic::Ordering;
 
-use asperity::glam::{Mat4, Vec3};
-use asperity::render::host::{HostScene, HostTarget, Retired};
-use asperity::render::renderer::{RenderOptions, Renderer};
-use asperity::scene::desc::{LoadedScene, SceneDesc};
-use asperity::technique::Catalog;
-use engine::{COLOR_FORMAT, DEPTH_FORMAT, Engine, EngineDesc, VALIDATION_ERRORS};
+use asperity::prelude::*;
+use asperity::render::renderer::RenderOptions;
+use engine::{
+    COLOR_FORMAT, DEPTH_FORMAT, Engine, EngineDesc, VALIDATION_ERRORS, VALIDATION_WARNINGS,
+};
 use support::{assert_clean, context, curve_errors, inline, pierced_plane, png_bytes, shaders};
 
 fn example_scene() -> LoadedScene {
@@ -32,31 +34,35 @@ fn example_scene() -> LoadedScene {
 }
 
 fn engine_for(scene: &LoadedScene, tessellation: bool) -> Engine {
+    engine_with(
+        scene,
+        EngineDesc {
+            tessellation,
+            ..EngineDesc::default()
+        },
+    )
+}
+
+/// An engine of `desc` at the scene's image size.
+fn engine_with(scene: &LoadedScene, desc: EngineDesc) -> Engine {
     let [width, height] = scene.desc.image.size;
     Engine::new(EngineDesc {
         width,
         height,
-        frames_in_flight: 2,
-        tessellation,
-        validation: true,
+        ..desc
     })
     .expect("the engine starts")
 }
 
 fn target() -> HostTarget {
-    HostTarget {
-        color_format: COLOR_FORMAT,
-        depth_format: DEPTH_FORMAT,
-        samples: 1,
-        frames_in_flight: 2,
-    }
+    HostTarget::new(COLOR_FORMAT, DEPTH_FORMAT)
 }
 
 /// `frames` frames swinging towards the scene's camera (the last one is
 /// exactly it), then the engine's image.
 fn run_frames(
     engine: &mut Engine,
-    prepared: &mut HostScene,
+    prepared: &HostScene,
     scene: &LoadedScene,
     frames: u32,
 ) -> image::RgbaImage {
@@ -76,14 +82,27 @@ fn run_frames(
 
 /// Renders `scene` through the engine; `cube` adds the engine's cube.
 fn host_image(scene: &LoadedScene, cube: bool, frames: u32) -> image::RgbaImage {
-    let mut engine = engine_for(scene, true);
+    host_image_with(scene, EngineDesc::default(), cube, frames)
+}
+
+/// [`host_image`] with an engine of `desc` (its pass, its colour format),
+/// prepared for the engine's own target.
+fn host_image_with(
+    scene: &LoadedScene,
+    desc: EngineDesc,
+    cube: bool,
+    frames: u32,
+) -> image::RgbaImage {
+    let mut engine = engine_with(scene, desc);
     let image = {
         let renderer = Renderer::new(engine.asperity_context().unwrap(), shaders());
         if cube {
             engine.build_cube(renderer.shaders()).unwrap();
         }
-        let (mut prepared, _) = renderer.prepare_for_host(scene, &target()).unwrap();
-        let image = run_frames(&mut engine, &mut prepared, scene, frames);
+        let (prepared, _) = renderer
+            .prepare_for_host(scene, &engine.host_target())
+            .unwrap();
+        let image = run_frames(&mut engine, &prepared, scene, frames);
         drop(prepared);
         image
     };
@@ -103,12 +122,21 @@ fn flip_mean(a: &image::RgbaImage, b: &image::RgbaImage) -> f64 {
 fn host_frames_match_the_stored_reference_and_the_offscreen_path() {
     let scene = example_scene();
     let before = VALIDATION_ERRORS.load(Ordering::SeqCst);
+    let warnings = VALIDATION_WARNINGS.load(Ordering::SeqCst);
     let with_cube = host_image(&scene, true, 6);
     let without = host_image(&scene, false, 3);
     assert_eq!(
         VALIDATION_ERRORS.load(Ordering::SeqCst),
         before,
         "validation messages"
+    );
+    // Not even a warning: Mesa's SPIR-V front end said "Decoration not
+    // allowed on struct members: SpvDecorationInvariant" twice here while
+    // the shared vertex stage declared `invariant gl_Position`.
+    assert_eq!(
+        VALIDATION_WARNINGS.load(Ordering::SeqCst),
+        warnings,
+        "validation or driver warnings (printed above)"
     );
 
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/references/host/host-engine.png");
@@ -318,7 +346,7 @@ fn a_hundred_frames_with_two_in_flight_allocate_nothing_after_the_first() {
     let ctx = engine.asperity_context().unwrap();
     let renderer = Renderer::new(ctx.clone(), shaders());
     engine.build_cube(renderer.shaders()).unwrap();
-    let (mut prepared, _) = renderer.prepare_for_host(&scene, &target()).unwrap();
+    let (prepared, _) = renderer.prepare_for_host(&scene, &target()).unwrap();
     let camera = asperity::scene::camera(&scene.desc);
     let (view, projection) = (
         camera.view_matrix().as_mat4(),
@@ -328,13 +356,11 @@ fn a_hundred_frames_with_two_in_flight_allocate_nothing_after_the_first() {
         let report = e.allocator().lock().unwrap().generate_report();
         (report.allocations.len(), report.total_allocated_bytes)
     };
-    engine.frame(&mut prepared, view, projection).unwrap();
+    engine.frame(&prepared, view, projection).unwrap();
     let (made, submitted, first) = (ctx.allocations_made(), ctx.submissions(), live(&engine));
     for f in 1..100 {
         let turn = Mat4::from_axis_angle(Vec3::Y, f as f32 * 0.5f32.to_radians());
-        engine
-            .frame(&mut prepared, view * turn, projection)
-            .unwrap();
+        engine.frame(&prepared, view * turn, projection).unwrap();
     }
     engine.wait_idle().unwrap();
     println!(
@@ -382,17 +408,17 @@ fn a_scene_replaced_mid_run_is_dropped_only_after_its_last_frame_completes() {
         camera.view_matrix().as_mat4(),
         camera.projection().as_mat4(),
     );
-    let (mut a, _) = renderer.prepare_for_host(&scene, &target()).unwrap();
+    let (a, _) = renderer.prepare_for_host(&scene, &target()).unwrap();
     for _ in 0..4 {
-        engine.frame(&mut a, view, projection).unwrap();
+        engine.frame(&a, view, projection).unwrap();
     }
     let last_of_a = engine.frames_submitted() - 1;
     let mut retired = Retired::new();
     retired.retire(last_of_a, a);
-    let (mut b, _) = renderer.prepare_for_host(&other, &target()).unwrap();
+    let (b, _) = renderer.prepare_for_host(&other, &target()).unwrap();
     let mut dropped_at = None;
     for _ in 0..4 {
-        engine.frame(&mut b, view, projection).unwrap();
+        engine.frame(&b, view, projection).unwrap();
         let done = engine.completed_frame();
         if let Some(done) = done
             && retired.collect(done) > 0
@@ -414,6 +440,234 @@ fn a_scene_replaced_mid_run_is_dropped_only_after_its_last_frame_completes() {
     assert_eq!(
         VALIDATION_ERRORS.load(Ordering::SeqCst),
         0,
+        "validation messages"
+    );
+}
+
+#[test]
+fn a_render_pass_host_draws_what_dynamic_rendering_draws_on_a_device_without_it() {
+    let scene = example_scene();
+    let before = VALIDATION_ERRORS.load(Ordering::SeqCst);
+    // A device the host created without dynamicRendering: a
+    // dynamic-rendering target, and the offscreen path, are refused in one
+    // line naming the feature, before any Vulkan call fails.
+    {
+        let engine = engine_with(
+            &scene,
+            EngineDesc {
+                dynamic_rendering: false,
+                ..EngineDesc::default()
+            },
+        );
+        let renderer = Renderer::new(engine.asperity_context().unwrap(), shaders());
+        assert!(!renderer.context().info().features.dynamic_rendering);
+        let err = renderer
+            .prepare_for_host(&scene, &engine.host_target())
+            .err()
+            .expect("a dynamic-rendering target is refused")
+            .to_string();
+        println!("{err}");
+        assert!(
+            !err.contains('\n')
+                && err.contains("dynamicRendering")
+                && err.contains("HostTarget::render_pass"),
+            "{err}"
+        );
+        let offscreen = renderer
+            .render(&scene, &RenderOptions::default())
+            .err()
+            .expect("the offscreen path is refused too")
+            .to_string();
+        assert!(
+            offscreen.contains("dynamicRendering") && offscreen.contains("offscreen"),
+            "{offscreen}"
+        );
+    }
+    // The same device kind, its main pass a VkRenderPass: asperity's
+    // pipelines are built against its subpass and draw what they draw in
+    // dynamic rendering, pixel for pixel (the engine's cube included).
+    let in_pass = host_image_with(
+        &scene,
+        EngineDesc {
+            render_pass: true,
+            ..EngineDesc::default()
+        },
+        true,
+        3,
+    );
+    let dynamic = host_image_with(&scene, EngineDesc::default(), true, 3);
+    let differing = in_pass
+        .pixels()
+        .zip(dynamic.pixels())
+        .filter(|(a, b)| a != b)
+        .count();
+    let drawn = dynamic
+        .pixels()
+        .filter(|p| p.0 != dynamic.get_pixel(0, 0).0)
+        .count();
+    println!(
+        "render pass vs dynamic rendering: {differing} of {} pixels differ ({drawn} drawn)",
+        dynamic.len() / 4
+    );
+    assert!(drawn > 5000, "the scene is drawn: {drawn} pixels");
+    assert_eq!(differing, 0, "render pass vs dynamic rendering");
+    assert_eq!(
+        VALIDATION_ERRORS.load(Ordering::SeqCst),
+        before,
+        "validation messages"
+    );
+}
+
+#[test]
+fn a_record_in_another_pass_or_one_view_too_many_is_refused_in_one_line() {
+    let scene = inline("pierced", &pierced_plane("pom"), &[], Path::new("."));
+    let mut engine = engine_with(
+        &scene,
+        EngineDesc {
+            render_pass: true,
+            ..EngineDesc::default()
+        },
+    );
+    let renderer = Renderer::new(engine.asperity_context().unwrap(), shaders());
+    let (prepared, _) = renderer
+        .prepare_for_host(&scene, &engine.host_target())
+        .unwrap();
+    let camera = asperity::scene::camera(&scene.desc);
+    let (view, projection) = (
+        camera.view_matrix().as_mat4(),
+        camera.projection().as_mat4(),
+    );
+    engine.frame(&prepared, view, projection).unwrap();
+    let HostPass::RenderPass { render_pass, .. } = engine.host_pass() else {
+        panic!("the engine's pass is a render pass");
+    };
+    let [w, h] = scene.desc.image.size;
+    let inputs = |frame: u64, pass: HostPass| FrameInputs {
+        view,
+        projection,
+        viewport: HostViewport {
+            x: 0.0,
+            y: 0.0,
+            width: w as f32,
+            height: h as f32,
+        },
+        frame,
+        pass,
+    };
+    let refuse = |i: &FrameInputs| {
+        // SAFETY: each of these is refused before the command buffer is
+        // touched (the test checks that it is refused).
+        unsafe { prepared.record(vk::CommandBuffer::null(), i) }
+            .err()
+            .expect("refused")
+            .to_string()
+    };
+    let in_dynamic = refuse(&inputs(1, HostPass::Dynamic));
+    let other_subpass = refuse(&inputs(
+        1,
+        HostPass::RenderPass {
+            render_pass,
+            subpass: 1,
+        },
+    ));
+    // Frame 0 was recorded once; one view per frame.
+    let second_view = refuse(&inputs(0, engine.host_pass()));
+    for e in [&in_dynamic, &other_subpass, &second_view] {
+        println!("{e}");
+        assert!(!e.contains('\n'), "one line: {e}");
+    }
+    assert!(
+        in_dynamic.contains("inside dynamic rendering")
+            && in_dynamic.contains("prepared for render pass"),
+        "{in_dynamic}"
+    );
+    assert!(
+        other_subpass.contains("subpass 1") && other_subpass.contains("subpass 0"),
+        "{other_subpass}"
+    );
+    assert!(
+        second_view.contains("frame 0: record 2")
+            && second_view.contains("HostTarget::views_per_frame"),
+        "{second_view}"
+    );
+    // Frame 0 is done before its scene goes. Two views per frame take
+    // twice the slots; more than 8 slots are refused.
+    engine.wait_idle().unwrap();
+    drop(prepared);
+    fn send_and_sync<T: Send + Sync>() {}
+    send_and_sync::<HostScene>();
+    let (probe, _) = renderer
+        .prepare_for_host(&scene, &engine.host_target().views_per_frame(2))
+        .unwrap();
+    assert_eq!(probe.plan().frames_in_flight, 4, "2 frames x 2 views");
+    let too_many = renderer
+        .prepare_for_host(&scene, &engine.host_target().views_per_frame(5))
+        .err()
+        .expect("2 x 5 slots refused")
+        .to_string();
+    assert!(
+        too_many.contains("2 frames in flight x 5 views") && !too_many.contains('\n'),
+        "{too_many}"
+    );
+    drop(probe);
+    drop(renderer);
+    drop(engine);
+    assert_eq!(
+        VALIDATION_ERRORS.load(Ordering::SeqCst),
+        0,
+        "validation messages"
+    );
+}
+
+#[test]
+fn a_unorm_target_is_encoded_in_the_shader_as_the_srgb_target_in_hardware() {
+    let scene = example_scene();
+    let before = VALIDATION_ERRORS.load(Ordering::SeqCst);
+    let srgb = host_image_with(&scene, EngineDesc::default(), false, 1);
+    let unorm_desc = EngineDesc {
+        color_format: vk::Format::B8G8R8A8_UNORM,
+        ..EngineDesc::default()
+    };
+    let unorm = host_image_with(&scene, unorm_desc, false, 1);
+    // The engine's clear colour is its own (linear 0.02 stored as is in
+    // UNORM, encoded in SRGB): compare the pixels asperity drew.
+    let background = srgb.get_pixel(0, 0).0;
+    let (mut compared, mut largest) = (0, 0);
+    for (a, b) in srgb.pixels().zip(unorm.pixels()) {
+        if a.0 == background {
+            continue;
+        }
+        compared += 1;
+        for c in 0..3 {
+            largest = largest.max(a.0[c].abs_diff(b.0[c]));
+        }
+    }
+    println!("UNORM (shader encode) vs SRGB (hardware): {compared} pixels, largest step {largest}");
+    assert!(compared > 5000, "{compared} pixels drawn");
+    assert!(largest <= 1, "largest difference {largest} steps of 8 bits");
+    // The choice: linear output leaves a UNORM target linear (the host
+    // encodes); float targets always get linear radiance.
+    let engine = engine_with(&scene, unorm_desc);
+    let renderer = Renderer::new(engine.asperity_context().unwrap(), shaders());
+    let pom = inline("pierced", &pierced_plane("pom"), &[], Path::new("."));
+    let encodes = |t: HostTarget| {
+        let (p, _) = renderer.prepare_for_host(&pom, &t).unwrap();
+        p.plan().variants.iter().all(|v| v.target.encode_srgb)
+    };
+    assert!(encodes(engine.host_target()));
+    assert!(!encodes(
+        engine.host_target().color_output(ColorOutput::Linear)
+    ));
+    assert!(!encodes(HostTarget::new(
+        vk::Format::R16G16B16A16_SFLOAT,
+        DEPTH_FORMAT
+    )));
+    assert!(!encodes(target()));
+    drop(renderer);
+    drop(engine);
+    assert_eq!(
+        VALIDATION_ERRORS.load(Ordering::SeqCst),
+        before,
         "validation messages"
     );
 }

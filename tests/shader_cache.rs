@@ -16,10 +16,9 @@ mod support;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
 
-use asperity::render::host::HostTarget;
 use asperity::render::renderer::{RenderOptions, Renderer};
 use asperity::render::report::RenderReport;
-use engine::{COLOR_FORMAT, DEPTH_FORMAT, Engine, EngineDesc, VALIDATION_ERRORS};
+use engine::{Engine, EngineDesc, VALIDATION_ERRORS};
 use support::{assert_clean, context, shaders, shipped_as};
 
 /// Every file under `dir` (none when it does not exist).
@@ -50,25 +49,20 @@ fn host_frame(
     let mut engine = Engine::new(EngineDesc {
         width,
         height,
-        frames_in_flight: 2,
         tessellation: false,
-        validation: true,
+        ..EngineDesc::default()
     })
     .expect("the engine starts");
     let result = {
         let renderer =
             Renderer::new(engine.asperity_context().unwrap(), shaders()).with_shader_cache(cache);
-        let target = HostTarget {
-            color_format: COLOR_FORMAT,
-            depth_format: DEPTH_FORMAT,
-            samples: 1,
-            frames_in_flight: 2,
-        };
-        let (mut prepared, report) = renderer.prepare_for_host(scene, &target).unwrap();
+        let (prepared, report) = renderer
+            .prepare_for_host(scene, &engine.host_target())
+            .unwrap();
         let camera = asperity::scene::camera(&scene.desc);
         engine
             .frame(
-                &mut prepared,
+                &prepared,
                 camera.view_matrix().as_mat4(),
                 camera.projection().as_mat4(),
             )

@@ -15,8 +15,13 @@ layout(location = 4) in float a_w;
 layout(location = 5) in vec2 a_uv;
 layout(location = 6) in vec3 a_shape;
 
-// invariant: multi-pass techniques depth-test EQUAL against their first pass.
-invariant gl_Position;
+// Multi-pass techniques depth-test EQUAL against their first pass, so every
+// pipeline must compute the same position from the same inputs: `precise`
+// on the position (SPIR-V NoContraction on every operation that feeds it)
+// rules out the fused multiply-adds and reassociation that could differ
+// between them. Not `invariant gl_Position`: glslang puts that Invariant on
+// a member of the gl_PerVertex block, which Mesa's SPIR-V front end warns
+// about ("Decoration not allowed on struct members").
 
 void asp_base_vertex() {
     float scale = object.scale.x;
@@ -28,7 +33,7 @@ void asp_base_vertex() {
     int mode = object.surface.w;
     float push = mode >= 3 ? 0.0 : material.relief.w - (mode == 1 ? material.relief.x : 0.0);
     vec3 shell = a_normal * (push / scale);
-    vec4 p = object.model_view * vec4(a_position + shell, 1.0);
+    precise vec4 p = object.model_view * vec4(a_position + shell, 1.0);
     mat3 r = mat3(object.normal_view);
     v_position = p.xyz;
     v_normal = normalize(r * a_normal);
@@ -40,7 +45,8 @@ void asp_base_vertex() {
     // Curvatures scale inversely with size.
     v_shape = a_shape / scale;
     v_gouraud = vec3(0.0);
-    gl_Position = frame.proj * p;
+    precise vec4 clip = frame.proj * p;
+    gl_Position = clip;
 }
 
 #endif

@@ -14,6 +14,14 @@
 #define ASP_OUTPUTS_GLSL
 
 #include <common/bindings.glsl>
+#ifdef ASP_ENCODE_SRGB
+// A host's 8-bit UNORM target that is to hold display values: the exact
+// sRGB encode an _SRGB format's hardware (or the CPU, offscreen) applies.
+#include <common/lighting.glsl>
+#define ASP_OUTPUT(rgb) asp_encode_srgb(rgb)
+#else
+#define ASP_OUTPUT(rgb) (rgb)
+#endif
 
 // Status codes of the analysis target (alpha of location 1).
 #define ASP_STATUS_HIT 1.0
@@ -46,7 +54,7 @@ layout(location = 2) out vec4 o_base;
 
 void asp_write(vec3 linear_rgb, vec2 landed_uv, float distance, float status, vec2 base_uv) {
 #if defined(ASP_WIREFRAME)
-    o_color = vec4(ASP_WIREFRAME_COLOR, 1.0);
+    o_color = vec4(ASP_OUTPUT(ASP_WIREFRAME_COLOR), 1.0);
 #ifdef ASP_ANALYSIS
     o_landed = vec4(0.0);
     o_base = vec4(0.0);
@@ -59,7 +67,7 @@ void asp_write(vec3 linear_rgb, vec2 landed_uv, float distance, float status, ve
         rgb = ASP_BACK_FACE_FLAG;
     }
 #endif
-    o_color = vec4(rgb, 1.0);
+    o_color = vec4(ASP_OUTPUT(rgb), 1.0);
 #ifdef ASP_ANALYSIS
     o_landed = vec4(landed_uv, distance, status);
     o_base = vec4(base_uv, float(object.surface.y + 1), asp_iterations);

@@ -1,7 +1,7 @@
 #version 450
-// The one vertex stage every emboss pass runs (the same SPIR-V, so
-// `invariant gl_Position` from common/base_vertex.glsl makes the EQUAL depth
-// test of passes 2-4 hit exactly pass 1's fragments), plus the first light's
+// The one vertex stage every emboss pass runs (the same SPIR-V, and the
+// `precise` position of common/base_vertex.glsl, so the EQUAL depth test of
+// passes 2-4 hits exactly pass 1's fragments), plus the first light's
 // tangent-space direction per vertex.
 #include <common/base_vertex.glsl>
 #include <common/emboss.glsl>

@@ -49,7 +49,8 @@ pub struct RequiredFeatures {
     pub fill_mode_non_solid: bool,
     /// `samplerAnisotropy`: anisotropic hardware samplers (`SamplerDesc::anisotropy`).
     pub sampler_anisotropy: bool,
-    /// `dynamicRendering` (Vulkan 1.3 core): rendering without render passes; always required.
+    /// `dynamicRendering` (Vulkan 1.3 core): rendering without render passes; the offscreen
+    /// path and dynamic-rendering host targets need it, a render-pass host target does not.
     pub dynamic_rendering: bool,
     /// `synchronization2` (Vulkan 1.3 core): the barriers asperity records; always required.
     pub synchronization2: bool,
@@ -71,14 +72,18 @@ impl RequiredFeatures {
         maintenance4: true,
     };
 
-    /// What every scene needs: Vulkan 1.3's dynamic rendering,
-    /// synchronization2 and maintenance4.
+    /// What every context needs: Vulkan 1.3's synchronization2 (the
+    /// barriers of asperity's own uploads and precomputes) and maintenance4
+    /// (its compute shaders). `dynamicRendering` is not among them: a host
+    /// that records asperity into a `VkRenderPass` subpass may leave it off;
+    /// the offscreen path and a dynamic-rendering host target need it, which
+    /// the plan checks ([`crate::render::plan::Plan::feature_needs`]).
     pub const BASE: RequiredFeatures = RequiredFeatures {
         tessellation_shader: false,
         pipeline_statistics_query: false,
         fill_mode_non_solid: false,
         sampler_anisotropy: false,
-        dynamic_rendering: true,
+        dynamic_rendering: false,
         synchronization2: true,
         maintenance4: true,
     };
@@ -210,6 +215,10 @@ pub struct ExternalDevice {
     pub entry: ash::Entry,
     /// The host's instance (created for Vulkan 1.3 or later).
     pub instance: ash::Instance,
+    /// The `VkApplicationInfo::apiVersion` the host created its instance
+    /// with (`vk::API_VERSION_1_3` or later): asperity's shaders are SPIR-V
+    /// 1.6 and it calls Vulkan 1.3 commands, so an older one is refused.
+    pub api_version: u32,
     /// The physical device the host's device was created on.
     pub physical_device: vk::PhysicalDevice,
     /// The host's logical device (Vulkan 1.3, `enabled_features` enabled); it must outlive the
@@ -628,14 +637,24 @@ impl Context {
         fault_from_env()?;
         let (features, _) = unsafe { query_features(&external.instance, external.physical_device) };
         let enabled = external.enabled_features;
-        let name = unsafe {
-            cstr_field(
-                &external
-                    .instance
-                    .get_physical_device_properties(external.physical_device)
-                    .device_name,
-            )
+        let props = unsafe {
+            external
+                .instance
+                .get_physical_device_properties(external.physical_device)
         };
+        let name = cstr_field(&props.device_name);
+        // The version first: the features below are Vulkan 1.3's.
+        for (version, whose) in [
+            (props.api_version, "the device supports"),
+            (external.api_version, "the host's instance was created for"),
+        ] {
+            if version < vk::API_VERSION_1_3 {
+                return Err(GpuError::Invalid(format!(
+                    "device '{name}': {whose} Vulkan {}, asperity needs 1.3 or later (SPIR-V 1.6 shaders, synchronization2, maintenance4)",
+                    version_string(version)
+                )));
+            }
+        }
         for missing in [
             enabled.lacks(RequiredFeatures::BASE),
             features.lacks(enabled),

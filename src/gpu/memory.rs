@@ -178,6 +178,39 @@ impl Buffer {
         Ok(())
     }
 
+    /// [`Buffer::write`] through a shared reference: the per-frame blocks a
+    /// host scene rewrites while its other parts are shared.
+    ///
+    /// # Safety
+    /// Nothing else reads or writes this buffer's mapped memory on the CPU
+    /// meanwhile (the caller serialises; a slice from [`Buffer::read`] must
+    /// not be alive).
+    pub(crate) unsafe fn write_shared(&self, offset: u64, bytes: &[u8]) -> GpuResult<()> {
+        let ptr = self
+            .allocation
+            .as_ref()
+            .and_then(|a| a.mapped_ptr())
+            .ok_or_else(|| GpuError::Invalid("buffer is not host-visible".into()))?;
+        let end = offset + bytes.len() as u64;
+        if end > self.size {
+            return Err(GpuError::Invalid(format!(
+                "write of {} bytes at {offset} overflows a {}-byte buffer",
+                bytes.len(),
+                self.size
+            )));
+        }
+        // SAFETY: in bounds of the mapped allocation (at least `size` bytes);
+        // the caller rules out any other CPU access meanwhile.
+        unsafe {
+            std::ptr::copy_nonoverlapping(
+                bytes.as_ptr(),
+                ptr.as_ptr().cast::<u8>().add(offset as usize),
+                bytes.len(),
+            );
+        }
+        Ok(())
+    }
+
     /// The mapped contents (after the GPU wrote them and the submit finished).
     pub fn read(&self) -> GpuResult<&[u8]> {
         self.allocation

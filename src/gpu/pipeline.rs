@@ -254,8 +254,8 @@ pub struct PushConstantRange {
     pub size: u32,
 }
 
-/// Everything needed to build a graphics pipeline for dynamic rendering (viewport and scissor are
-/// dynamic state).
+/// Everything needed to build a graphics pipeline for dynamic rendering or a
+/// render pass's subpass (viewport and scissor are dynamic state).
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct GraphicsPipelineDesc {
     /// Name used in error messages.
@@ -284,6 +284,10 @@ pub struct GraphicsPipelineDesc {
     /// Rasterisation samples per pixel (1, 2, 4, 8, ...), the count of the
     /// attachments the pipeline draws into.
     pub samples: u32,
+    /// `None`: dynamic rendering (`VkPipelineRenderingCreateInfo` with the
+    /// formats above; needs `dynamicRendering`). Some: built for this
+    /// render pass and subpass, whose attachments give the formats.
+    pub render_pass: Option<(vk::RenderPass, u32)>,
     /// Descriptor set layouts, in set-number order.
     pub set_layouts: Vec<SetLayoutDesc>,
     /// The push-constant range, if any.
@@ -503,6 +507,18 @@ impl GraphicsPipeline {
         }
         let cache = cache.map_or(vk::PipelineCache::null(), |c| c.raw);
         let samples = sample_count(desc.samples)?;
+        // Checked here, before any Vulkan call, for every pipeline (the
+        // renderer's plan refuses it first, naming what needs it).
+        if desc.render_pass.is_none() && !ctx.info().features.dynamic_rendering {
+            return Err(GpuError::MissingFeatures {
+                device: format!(
+                    "{} (pipeline '{}', dynamic rendering)",
+                    ctx.info().name,
+                    desc.name
+                ),
+                missing: vec!["dynamicRendering".into()],
+            });
+        }
         let device = ctx.device();
         let has_tess = check_patch_list(ctx, desc)?;
         let layout = create_layout(ctx, &desc.name, &desc.set_layouts, &desc.push_constants)?;
@@ -728,8 +744,11 @@ fn create_graphics(
         .depth_stencil_state(&depth_state)
         .color_blend_state(&blend)
         .dynamic_state(&dynamic)
-        .layout(fixed.layout)
-        .push_next(&mut rendering);
+        .layout(fixed.layout);
+    info = match desc.render_pass {
+        Some((pass, subpass)) => info.render_pass(pass).subpass(subpass),
+        None => info.push_next(&mut rendering),
+    };
     if fixed.has_tess {
         info = info.tessellation_state(&tessellation);
     }

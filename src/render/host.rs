@@ -1,19 +1,42 @@
 //! Recording into a host engine's frame: asperity's draws go into the
-//! host's command buffer, inside the host's dynamic rendering, with the
-//! host's camera matrices, colour and depth formats and sample count.
-//! Nothing is submitted and nothing waits.
+//! host's command buffer, inside the host's dynamic rendering or a subpass
+//! of its `VkRenderPass` ([`HostTarget`], [`HostPass`]), with the host's
+//! camera matrices, colour and depth formats and sample count. Nothing is
+//! submitted and nothing waits.
 //!
 //! # The lifetime contract
 //! - [`Renderer::prepare_for_host`] builds everything a scene needs once
-//!   (pipelines for the host's formats, maps, meshes, and one set of
-//!   per-frame uniform buffers per frame in flight). It submits its uploads
-//!   synchronously on asperity's own command pool and returns when they are
-//!   done.
-//! - [`HostScene::record`] writes the uniforms of slot
-//!   `frame % frames_in_flight` (host-visible memory: a plain copy, no
-//!   allocation, no wait) and records binds and draws. The host must have
-//!   waited for the frame that last used that slot (its fence) before it
-//!   records the slot again: the usual frames-in-flight discipline.
+//!   (pipelines for the host's formats and pass, maps, meshes, and one set
+//!   of per-frame uniform buffers per frame in flight and view). Before any
+//!   pipeline it checks the plan's device features against what the host
+//!   declared it enabled ([`crate::gpu::ExternalDevice::enabled_features`]):
+//!   a missing one is refused in one line naming the feature and what
+//!   needs it.
+//! - Threads: prepare submits its uploads synchronously on the context's
+//!   queue (the [`crate::gpu::ExternalDevice::queue`] the host handed in),
+//!   through asperity's own command pool, and returns when they are done.
+//!   While it runs the host must not submit to that queue from another
+//!   thread (Vulkan's external synchronisation of `vkQueueSubmit`); prepare
+//!   on a loading thread while the render thread submits on another queue
+//!   is fine. Recording never touches a queue.
+//! - [`HostScene::record`] takes `&self`: the per-frame state (the uniform
+//!   slots, the views recorded this frame) sits behind a lock inside, so a
+//!   frame closure needs no `RefCell`. [`HostScene`] is `Send` and `Sync`;
+//!   two threads may record it into two command buffers, one after the
+//!   other under that lock. It writes the uniforms of slot
+//!   `(frame % frames_in_flight) * views_per_frame + view` (host-visible
+//!   memory: a plain copy, no allocation, no wait; `view` counts the
+//!   records of the same frame) and records binds and draws. The host must
+//!   have waited for the frame that last used that slot (its fence) before
+//!   it records the slot again: the usual frames-in-flight discipline.
+//! - The pass: [`FrameInputs::pass`] says which kind of pass the host is
+//!   recording in; one that is not the pass the scene was prepared for is
+//!   refused in one line (a scene built for dynamic rendering drawn inside
+//!   a render pass is undefined behaviour that only the validation layer
+//!   would report, `VUID-vkCmdDrawIndexed-renderPass-02684`). asperity
+//!   cannot read a `VkRenderPass`'s attachments back: that the subpass's
+//!   formats and sample count are the [`HostTarget`]'s is the host's
+//!   word, which the validation layer checks at the first draw.
 //! - Dropping a [`HostScene`] destroys its buffers, images and pipelines at
 //!   once. Drop it only after every frame that recorded it has completed on
 //!   the GPU (for example after waiting on those frames' fences); asperity
@@ -28,12 +51,15 @@
 //! intersect where the relief's landed point is. The viewport's depth range
 //! is 0..1.
 
+use std::sync::Mutex;
+
 use ash::vk;
 use glam::{DMat4, Mat4};
 
-use crate::gpu::{Commands, Context, Format, RequiredFeatures};
+use crate::gpu::{Commands, Context, RequiredFeatures};
 use crate::render::error::RenderError;
-use crate::render::options::{RenderOptions, TargetFormats};
+pub use crate::render::host_target::{ColorOutput, HostPass, HostTarget};
+use crate::render::options::RenderOptions;
 use crate::render::plan::Plan;
 use crate::render::prepare::{FrameView, Prepared};
 use crate::render::record::main_pass_draws;
@@ -41,59 +67,10 @@ use crate::render::renderer::Renderer;
 use crate::render::report::RenderReport;
 use crate::scene::desc::LoadedScene;
 
-/// The host's attachments, as its dynamic rendering begins them.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct HostTarget {
-    /// For example `B8G8R8A8_SRGB` (the hardware encodes linear radiance).
-    pub color_format: vk::Format,
-    /// `D32_SFLOAT`, `D24_UNORM_S8_UINT`, `D32_SFLOAT_S8_UINT` or `D16_UNORM`.
-    pub depth_format: vk::Format,
-    /// Samples per pixel of both attachments.
-    pub samples: u32,
-    /// Frames the host records before it waits for the oldest (1..=8).
-    pub frames_in_flight: u32,
-}
-
-impl HostTarget {
-    fn formats(&self) -> Result<TargetFormats, RenderError> {
-        let bad = |what: &str, f: vk::Format| {
-            RenderError::Input(format!(
-                "host target {what} format {f:?}: expected one asperity renders to (colour: B8G8R8A8_SRGB, B8G8R8A8_UNORM, R8G8B8A8_SRGB, R8G8B8A8_UNORM, R16G16B16A16_SFLOAT, R32G32B32A32_SFLOAT; depth: D32_SFLOAT, D24_UNORM_S8_UINT, D32_SFLOAT_S8_UINT, D16_UNORM)"
-            ))
-        };
-        let color = Format::from_vk(self.color_format)
-            .filter(|f| {
-                matches!(
-                    f,
-                    Format::Bgra8Srgb
-                        | Format::Bgra8Unorm
-                        | Format::Rgba8Srgb
-                        | Format::Rgba8Unorm
-                        | Format::Rgba16Float
-                        | Format::Rgba32Float
-                )
-            })
-            .ok_or_else(|| bad("colour", self.color_format))?;
-        let depth = Format::from_vk(self.depth_format)
-            .filter(|f| f.is_depth())
-            .ok_or_else(|| bad("depth", self.depth_format))?;
-        if !self.samples.is_power_of_two() || self.samples > 64 {
-            return Err(RenderError::Input(format!(
-                "host target: {} samples per pixel; expected 1, 2, 4, 8, 16, 32 or 64",
-                self.samples
-            )));
-        }
-        Ok(TargetFormats {
-            color,
-            depth,
-            samples: self.samples,
-        })
-    }
-}
-
-/// A host frame's viewport, in framebuffer pixels.
+/// A host frame's viewport, in framebuffer pixels (not `vk::Viewport`: no
+/// depth range, which is 0..1).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Viewport {
+pub struct HostViewport {
     /// Left edge, framebuffer pixels.
     pub x: f32,
     /// Top edge, framebuffer pixels (Vulkan's y down).
@@ -113,16 +90,27 @@ pub struct FrameInputs {
     /// draws use it.
     pub projection: Mat4,
     /// Where in the host's targets asperity draws (viewport and scissor).
-    pub viewport: Viewport,
+    pub viewport: HostViewport,
     /// The host's frame counter: slot `frame % frames_in_flight` of the
-    /// per-frame uniforms is written.
+    /// per-frame uniforms is written (the next view's, when the same frame
+    /// records the scene again).
     pub frame: u64,
+    /// The kind of pass the host is recording in now: it must be the
+    /// [`HostTarget::pass`] the scene was prepared for.
+    pub pass: HostPass,
 }
+
+/// The old name of [`HostViewport`].
+#[deprecated(note = "renamed HostViewport (it is not vk::Viewport)")]
+pub type Viewport = HostViewport;
 
 /// A scene prepared for a host's targets: record it into the host's frames.
 pub struct HostScene {
     ctx: Context,
     prepared: Prepared,
+    target: HostTarget,
+    /// The frame last recorded and how many views it recorded.
+    recorded: Mutex<Option<(u64, u32)>>,
 }
 
 /// The renderer's diagnostic variants a host frame may draw (both off by
@@ -159,16 +147,11 @@ impl Renderer {
     ) -> Result<(HostScene, RenderReport), RenderError> {
         let options = RenderOptions {
             target: target.formats()?,
-            frames_in_flight: target.frames_in_flight,
+            frames_in_flight: target.slots()?,
             wireframe: diagnostics.wireframe,
             flag_back_faces: diagnostics.flag_back_faces,
             ..RenderOptions::default()
         };
-        if target.frames_in_flight == 0 {
-            return Err(RenderError::Input(
-                "host target: 0 frames in flight; expected 1..=8".into(),
-            ));
-        }
         let plan = self.plan(scene, &options)?;
         let mut report = RenderReport::default();
         let prepared = self.prepare(scene, plan, &mut report)?;
@@ -176,6 +159,8 @@ impl Renderer {
             HostScene {
                 ctx: self.context().clone(),
                 prepared,
+                target: *target,
+                recorded: Mutex::new(None),
             },
             report,
         ))
@@ -194,29 +179,69 @@ impl HostScene {
         self.prepared.plan.required_features()
     }
 
-    /// Slots of per-frame uniforms.
+    /// Frames in flight, as the [`HostTarget`] said.
     pub fn frames_in_flight(&self) -> u32 {
-        self.prepared.plan.frames_in_flight
+        self.target.frames_in_flight
     }
 
-    /// Writes frame slot `inputs.frame % frames_in_flight` for the host's
-    /// camera and records every object's draws into `cmd`, within the
-    /// host's current dynamic rendering. Sets the viewport and scissor;
-    /// binds asperity's pipelines and sets (the host rebinds its own
-    /// afterwards). Submits nothing and never waits.
+    /// The target the scene was prepared for.
+    pub fn target(&self) -> &HostTarget {
+        &self.target
+    }
+
+    /// The uniform slot of the next record of `frame` (`recorded`: the
+    /// frame last recorded and its views so far), refused in one line past
+    /// [`HostTarget::views_per_frame`] records of one frame.
+    fn take_slot(
+        &self,
+        recorded: &mut Option<(u64, u32)>,
+        frame: u64,
+    ) -> Result<usize, RenderError> {
+        let views = self.target.views_per_frame;
+        let view = match *recorded {
+            Some((f, n)) if f == frame => n,
+            _ => 0,
+        };
+        if view >= views {
+            return Err(RenderError::Input(format!(
+                "frame {frame}: record {} of one frame, but the scene was prepared for {views} view(s) per frame (each view needs its own uniform slot: raise HostTarget::views_per_frame)",
+                view + 1
+            )));
+        }
+        *recorded = Some((frame, view + 1));
+        let fif = u64::from(self.target.frames_in_flight);
+        Ok((frame % fif) as usize * views as usize + view as usize)
+    }
+
+    /// Writes the frame's uniform slot for the host's camera and records
+    /// every object's draws into `cmd`, within the host's current pass
+    /// ([`FrameInputs::pass`], which must be the prepared one). Sets the
+    /// viewport and scissor; binds asperity's pipelines and sets (the host
+    /// rebinds its own afterwards). Submits nothing and never waits.
+    /// Refused in one line: another kind of pass than the prepared one, a
+    /// bad viewport or matrix, more records of one frame than
+    /// [`HostTarget::views_per_frame`].
     ///
     /// # Safety
     /// - `cmd` is a primary command buffer of this scene's device, in the
-    ///   recording state, inside a dynamic rendering instance whose colour
-    ///   attachment 0 and depth attachment have the [`HostTarget`]'s formats
-    ///   and sample count (and no other colour attachments);
+    ///   recording state, inside the pass [`FrameInputs::pass`] names
+    ///   (dynamic rendering, or the render pass's subpass begun with inline
+    ///   contents) whose colour attachment 0 and depth attachment have the
+    ///   [`HostTarget`]'s formats and sample count (and no other colour
+    ///   attachments);
     /// - the GPU has finished the frame that last recorded the same slot.
     pub unsafe fn record(
-        &mut self,
+        &self,
         cmd: vk::CommandBuffer,
         inputs: &FrameInputs,
     ) -> Result<(), RenderError> {
-        let slot = (inputs.frame % u64::from(self.frames_in_flight())) as usize;
+        if inputs.pass != self.target.pass {
+            return Err(RenderError::Input(format!(
+                "HostScene::record inside {}, but the scene was prepared for {} (HostTarget::pass)",
+                inputs.pass.describe(),
+                self.target.pass.describe()
+            )));
+        }
         let v = inputs.viewport;
         if !(v.width > 0.0 && v.height > 0.0 && v.width.is_finite() && v.height.is_finite()) {
             return Err(RenderError::Input(format!(
@@ -234,7 +259,15 @@ impl HostScene {
                 "frame view or projection matrix has a non-finite entry".into(),
             ));
         }
-        self.prepared.write_slot(slot, &view)?;
+        // Held until the draws are recorded: one record at a time.
+        let mut recorded = self
+            .recorded
+            .lock()
+            .map_err(|_| RenderError::Internal("a host scene's frame lock is poisoned".into()))?;
+        let slot = self.take_slot(&mut recorded, inputs.frame)?;
+        // SAFETY: under the scene's lock, one record writes the slot; the
+        // caller's contract says the GPU is done with its previous frame.
+        unsafe { self.prepared.write_slot(slot, &view) }?;
         // SAFETY: the caller's contract above.
         let mut cmds = unsafe { Commands::external(&self.ctx, cmd) };
         cmds.set_viewport(v.x, v.y, v.width, v.height);

@@ -60,6 +60,9 @@ pub mod submit;
 // `Renderer`: plan, prepare and submit composed.
 pub mod renderer;
 
+// What a host engine draws into: formats, pass kind, colour output, slots.
+pub mod host_target;
+
 // Recording into a host engine's frame.
 pub mod host;
 

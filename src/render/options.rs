@@ -38,6 +38,22 @@ pub struct TargetFormats {
     pub depth: Format,
     /// Samples per pixel of both.
     pub samples: u32,
+    /// The fragment stages encode their linear colour to sRGB before they
+    /// write it (`ASP_ENCODE_SRGB`): a host's 8-bit UNORM target that is to
+    /// hold display values. Off for the offscreen path (the CPU encodes).
+    pub encode_srgb: bool,
+    /// `None`: dynamic rendering. Some: the pipelines are built against a
+    /// host's `VkRenderPass` and subpass (no `VkPipelineRenderingCreateInfo`).
+    pub subpass: Option<SubpassTarget>,
+}
+
+/// A host's render pass and the subpass asperity draws in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+pub struct SubpassTarget {
+    /// The `VkRenderPass` handle's raw value (`ash::vk::Handle::as_raw`).
+    pub render_pass: u64,
+    /// The subpass index within it.
+    pub subpass: u32,
 }
 
 impl TargetFormats {
@@ -46,6 +62,8 @@ impl TargetFormats {
         color: COLOR_FORMAT,
         depth: Format::D32Float,
         samples: 1,
+        encode_srgb: false,
+        subpass: None,
     };
 
     /// A host engine's targets (not the offscreen path's own).

@@ -291,6 +291,7 @@ impl PipelineCache {
             color_formats: vec![(COLOR_FORMAT, BlendMode::Replace)],
             depth_format: None,
             samples: 1,
+            render_pass: None,
             depth_bias: None,
             set_layouts: vec![SetLayoutDesc {
                 bindings: vec![SetLayoutBinding {
@@ -325,6 +326,7 @@ fn variant_defines(v: &Variant) -> Vec<(&str, &str)> {
         (v.analysis, "ASP_ANALYSIS"),
         (v.flag_back_faces, "ASP_FLAG_BACK_FACES"),
         (v.wireframe, "ASP_WIREFRAME"),
+        (v.target.encode_srgb, "ASP_ENCODE_SRGB"),
     ] {
         if on {
             defines.push((name, "1"));
@@ -507,6 +509,10 @@ fn graphics_desc(
         color_formats,
         depth_format: Some(v.target.depth),
         samples: v.target.samples,
+        render_pass: v.target.subpass.map(|s| {
+            use ash::vk::Handle;
+            (ash::vk::RenderPass::from_raw(s.render_pass), s.subpass)
+        }),
         set_layouts: shared_set_layouts(),
         push_constants: None,
     })

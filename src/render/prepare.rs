@@ -172,15 +172,26 @@ impl FrameView<'_> {
 
 impl Prepared {
     /// Rewrites slot `slot`'s frame and object blocks for `view` (host
-    /// frames; the slot's previous frame must have completed on the GPU).
-    pub(crate) fn write_slot(&mut self, slot: usize, view: &FrameView) -> Result<(), RenderError> {
+    /// frames).
+    ///
+    /// # Safety
+    /// The slot's previous frame has completed on the GPU, and no other
+    /// thread writes the same slot meanwhile (`HostScene::record` holds its
+    /// lock).
+    pub(crate) unsafe fn write_slot(
+        &self,
+        slot: usize,
+        view: &FrameView,
+    ) -> Result<(), RenderError> {
         let frame = frame_bytes(&self.lights, view, &self.plan)?;
-        let FrameSlot { frame: f, objects } = &mut self.slots[slot];
-        f.ubo.write(0, &frame)?;
+        let FrameSlot { frame: f, objects } = &self.slots[slot];
+        // SAFETY: the caller's contract: nothing else touches the slot.
+        unsafe { f.ubo.write_shared(0, &frame) }?;
         for (i, (o, po)) in self.object_descs.iter().zip(&self.plan.objects).enumerate() {
-            for (block, mode) in objects[i].iter_mut().zip(&po.draws) {
+            for (block, mode) in objects[i].iter().zip(&po.draws) {
                 let bytes = object_block(view, o, i as i32, self.objects[i].cull, *mode);
-                block.ubo.write(0, &bytes)?;
+                // SAFETY: as above.
+                unsafe { block.ubo.write_shared(0, &bytes) }?;
             }
         }
         Ok(())

@@ -231,7 +231,7 @@ pub enum PassDepth {
     /// LESS with depth writes: the first pass.
     Less,
     /// EQUAL without writes: later passes touch exactly the first pass's
-    /// fragments (the shared vertex stage declares `invariant gl_Position`).
+    /// fragments (the shared vertex stage computes its position `precise`).
     Equal,
 }
 

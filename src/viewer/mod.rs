@@ -40,7 +40,9 @@ use winit::window::{Window, WindowId};
 
 use crate::error::UserFault;
 use crate::gpu::{Context, ContextDesc, GpuError, ValidationReport};
-use crate::render::host::{FrameInputs, HostDiagnostics, HostScene, HostTarget, Retired, Viewport};
+use crate::render::host::{
+    FrameInputs, HostDiagnostics, HostPass, HostScene, HostTarget, HostViewport, Retired,
+};
 use crate::render::renderer::{RenderError, Renderer};
 use crate::scene::desc::{LoadedScene, SceneDesc};
 use crate::shader::ShaderCompiler;
@@ -398,12 +400,7 @@ impl App<'_> {
         let presenter = self.presenter.as_ref().expect("a presenter before a build");
         let (host, _report) = self.renderer.prepare_for_host_with(
             resolved.as_ref().map_or(&scene, |r| &r.scene),
-            &HostTarget {
-                color_format: presenter.format(),
-                depth_format: DEPTH_FORMAT,
-                samples: 1,
-                frames_in_flight: FRAMES_IN_FLIGHT,
-            },
+            &HostTarget::new(presenter.format(), DEPTH_FORMAT).frames_in_flight(FRAMES_IN_FLIGHT),
             HostDiagnostics {
                 wireframe: self.settings.wireframe,
                 flag_back_faces: self.settings.flag_back_faces,
@@ -892,13 +889,14 @@ impl App<'_> {
             let inputs = FrameInputs {
                 view: camera.view_matrix().as_mat4(),
                 projection: camera.projection().as_mat4(),
-                viewport: Viewport {
+                viewport: HostViewport {
                     x: 0.0,
                     y: 0.0,
                     width: extent.width as f32,
                     height: extent.height as f32,
                 },
                 frame,
+                pass: HostPass::Dynamic,
             };
             // SAFETY: `cmd` is recording inside the presenter's scene pass,
             // whose attachments have the host target's formats; the slot

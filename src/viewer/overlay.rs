@@ -87,6 +87,7 @@ fn pipeline(
         color_formats: vec![(format, BlendMode::Replace)],
         depth_format: depth,
         samples: 1,
+        render_pass: None,
         set_layouts: vec![SetLayoutDesc { bindings }],
         push_constants: Some(PushConstantRange {
             stages: vec![ShaderStage::Fragment],

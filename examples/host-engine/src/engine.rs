@@ -1,9 +1,11 @@
 //! A minimal host engine: its own Vulkan instance, device, queue,
-//! gpu-allocator allocator, colour (B8G8R8A8_SRGB) and depth (D32_SFLOAT)
-//! targets, command buffers and fences, and its own geometry (a lit cube).
-//! asperity records its draws into the engine's dynamic-rendering pass, with
-//! the engine's camera, several frames in flight. The engine reads back its
-//! own image at the end.
+//! gpu-allocator allocator, colour (B8G8R8A8_SRGB by default) and depth
+//! (D32_SFLOAT) targets, command buffers and fences, and its own geometry (a
+//! lit cube). asperity records its draws into the engine's main pass, with
+//! the engine's camera, several frames in flight: a dynamic-rendering pass,
+//! or (`EngineDesc::render_pass`) a `VkRenderPass` whose one subpass
+//! asperity records into, on a device without `dynamicRendering`. The
+//! engine reads back its own image at the end.
 //!
 //! Shared by the `host-engine` package (src/main.rs) and asperity's
 //! `tests/host.rs`, which includes this file as a module.
@@ -12,20 +14,20 @@ use std::ffi::c_void;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::{Arc, Mutex};
 
-use asperity::ash::{self, vk};
-use asperity::glam::{Mat4, Vec3};
-use asperity::gpu::{Context, ExternalDevice, RequiredFeatures};
-use asperity::gpu_allocator::MemoryLocation;
-use asperity::gpu_allocator::vulkan::{
+use asperity::prelude::*;
+use gpu_allocator::MemoryLocation;
+use gpu_allocator::vulkan::{
     Allocation, AllocationCreateDesc, AllocationScheme, Allocator, AllocatorCreateDesc,
 };
-use asperity::render::host::{FrameInputs, HostScene, Viewport};
 
 pub type Error = Box<dyn std::error::Error>;
 
-/// Validation errors the engine's messenger saw (process-wide). Warnings
-/// are printed, not counted.
+/// Validation errors the engine's messenger saw (process-wide).
 pub static VALIDATION_ERRORS: AtomicU32 = AtomicU32::new(0);
+
+/// Warnings it saw (process-wide): the layer's, and the driver's own that
+/// reach the messenger (Mesa's SPIR-V front end: "SPIR-V WARNING: ...").
+pub static VALIDATION_WARNINGS: AtomicU32 = AtomicU32::new(0);
 
 unsafe extern "system" fn on_message(
     severity: vk::DebugUtilsMessageSeverityFlagsEXT,
@@ -37,6 +39,8 @@ unsafe extern "system" fn on_message(
     if error || severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::WARNING) {
         if error {
             VALIDATION_ERRORS.fetch_add(1, Ordering::SeqCst);
+        } else {
+            VALIDATION_WARNINGS.fetch_add(1, Ordering::SeqCst);
         }
         // SAFETY: the layer passes a valid callback record.
         let message = unsafe { data.as_ref() }
@@ -59,6 +63,28 @@ pub struct EngineDesc {
     pub tessellation: bool,
     /// The Khronos validation layer, synchronization validation included.
     pub validation: bool,
+    /// The colour target's format (B8G8R8A8: read back as is, swizzled).
+    pub color_format: vk::Format,
+    /// The main pass is a `VkRenderPass` (one subpass: colour and depth),
+    /// and the device is created without `dynamicRendering`.
+    pub render_pass: bool,
+    /// Enable `dynamicRendering` (ignored, off, with `render_pass`).
+    pub dynamic_rendering: bool,
+}
+
+impl Default for EngineDesc {
+    fn default() -> EngineDesc {
+        EngineDesc {
+            width: 64,
+            height: 64,
+            frames_in_flight: 2,
+            tessellation: true,
+            validation: true,
+            color_format: COLOR_FORMAT,
+            render_pass: false,
+            dynamic_rendering: true,
+        }
+    }
 }
 
 pub const COLOR_FORMAT: vk::Format = vk::Format::B8G8R8A8_SRGB;
@@ -91,6 +117,8 @@ pub struct Engine {
     pool: vk::CommandPool,
     frames: Vec<Frame>,
     cube: Option<Cube>,
+    /// With `EngineDesc::render_pass`: the main pass and its framebuffer.
+    main_pass: Option<(vk::RenderPass, vk::Framebuffer)>,
     frame: u64,
 }
 
@@ -218,7 +246,7 @@ impl Engine {
             // no wireframe, no anisotropy; tessellation only when asked.
             let core = vk::PhysicalDeviceFeatures::default().tessellation_shader(desc.tessellation);
             let mut f13 = vk::PhysicalDeviceVulkan13Features::default()
-                .dynamic_rendering(true)
+                .dynamic_rendering(desc.dynamic_rendering && !desc.render_pass)
                 .synchronization2(true)
                 .maintenance4(true);
             let device = instance.create_device(
@@ -282,10 +310,11 @@ impl Engine {
                 pool,
                 frames,
                 cube: None,
+                main_pass: None,
                 frame: 0,
             };
             engine.color = engine.target(
-                COLOR_FORMAT,
+                desc.color_format,
                 vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC,
                 vk::ImageAspectFlags::COLOR,
             )?;
@@ -294,33 +323,118 @@ impl Engine {
                 vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
                 vk::ImageAspectFlags::DEPTH,
             )?;
+            if desc.render_pass {
+                engine.main_pass = Some(engine.create_main_pass()?);
+            }
             Ok(engine)
+        }
+    }
+
+    /// The main pass as a `VkRenderPass`: colour and depth cleared and
+    /// stored, kept in their attachment layouts (the frame's barriers move
+    /// them there first), one subpass; and its framebuffer.
+    unsafe fn create_main_pass(&self) -> Result<(vk::RenderPass, vk::Framebuffer), Error> {
+        let attachments = [
+            vk::AttachmentDescription::default()
+                .format(self.desc.color_format)
+                .samples(vk::SampleCountFlags::TYPE_1)
+                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .store_op(vk::AttachmentStoreOp::STORE)
+                .initial_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                .final_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL),
+            vk::AttachmentDescription::default()
+                .format(DEPTH_FORMAT)
+                .samples(vk::SampleCountFlags::TYPE_1)
+                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .store_op(vk::AttachmentStoreOp::STORE)
+                .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
+                .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
+                .initial_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL)
+                .final_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL),
+        ];
+        let color = [vk::AttachmentReference {
+            attachment: 0,
+            layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+        }];
+        let depth = vk::AttachmentReference {
+            attachment: 1,
+            layout: vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+        };
+        let subpasses = [vk::SubpassDescription::default()
+            .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
+            .color_attachments(&color)
+            .depth_stencil_attachment(&depth)];
+        let d = &self.device;
+        // SAFETY: plain object creation on the engine's device.
+        unsafe {
+            let pass = d.create_render_pass(
+                &vk::RenderPassCreateInfo::default()
+                    .attachments(&attachments)
+                    .subpasses(&subpasses),
+                None,
+            )?;
+            let views = [self.color.view, self.depth.view];
+            let framebuffer = d.create_framebuffer(
+                &vk::FramebufferCreateInfo::default()
+                    .render_pass(pass)
+                    .attachments(&views)
+                    .width(self.desc.width)
+                    .height(self.desc.height)
+                    .layers(1),
+                None,
+            )?;
+            Ok((pass, framebuffer))
+        }
+    }
+
+    /// Where the engine records asperity: its dynamic rendering, or its
+    /// main render pass's subpass 0.
+    pub fn host_pass(&self) -> HostPass {
+        match self.main_pass {
+            Some((render_pass, _)) => HostPass::RenderPass {
+                render_pass,
+                subpass: 0,
+            },
+            None => HostPass::Dynamic,
+        }
+    }
+
+    /// The target asperity prepares for: the engine's formats, frames in
+    /// flight and pass.
+    pub fn host_target(&self) -> HostTarget {
+        HostTarget {
+            pass: self.host_pass(),
+            ..HostTarget::new(self.desc.color_format, DEPTH_FORMAT)
+                .frames_in_flight(self.desc.frames_in_flight)
         }
     }
 
     /// Hands the engine's device, queue and allocator to asperity.
     pub fn asperity_context(&self) -> Result<Context, Error> {
-        let features = RequiredFeatures {
-            tessellation_shader: self.desc.tessellation,
-            ..RequiredFeatures::BASE
-        };
         // SAFETY: the device was created from this physical device and
-        // instance with `features` (Vulkan 1.3); the engine submits on the
-        // queue only from this thread, and destroys nothing before asperity's
-        // objects are dropped (see Drop).
-        let ctx = unsafe {
-            Context::from_external(ExternalDevice {
-                entry: self._entry.clone(),
-                instance: self.instance.clone(),
-                physical_device: self.physical,
-                device: self.device.clone(),
-                queue_family_index: self.family,
-                queue: self.queue,
-                enabled_features: features,
-                allocator: self.allocator.clone(),
-            })?
-        };
-        Ok(ctx)
+        // instance with the features `external` declares (Vulkan 1.3); the
+        // engine submits on the queue only from this thread, and destroys
+        // nothing before asperity's objects are dropped (see Drop).
+        Ok(unsafe { Context::from_external(self.external()) }?)
+    }
+
+    /// What the engine tells asperity about its device: what it enabled.
+    pub fn external(&self) -> ExternalDevice {
+        ExternalDevice {
+            entry: self._entry.clone(),
+            instance: self.instance.clone(),
+            api_version: vk::API_VERSION_1_3,
+            physical_device: self.physical,
+            device: self.device.clone(),
+            queue_family_index: self.family,
+            queue: self.queue,
+            enabled_features: RequiredFeatures {
+                tessellation_shader: self.desc.tessellation,
+                dynamic_rendering: self.desc.dynamic_rendering && !self.desc.render_pass,
+                ..RequiredFeatures::BASE
+            },
+            allocator: self.allocator.clone(),
+        }
     }
 
     /// The engine's allocator (what asperity allocates from too).
@@ -397,7 +511,7 @@ impl Engine {
     }
 
     /// Builds the cube's pipeline with asperity's shader compiler.
-    pub fn build_cube(&mut self, shaders: &asperity::shader::ShaderCompiler) -> Result<(), Error> {
+    pub fn build_cube(&mut self, shaders: &ShaderCompiler) -> Result<(), Error> {
         let d = &self.device;
         let vert = shaders.compile_source("cube.vert", CUBE_VERT)?;
         let frag = shaders.compile_source("cube.frag", CUBE_FRAG)?;
@@ -464,11 +578,11 @@ impl Engine {
             let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
             let dynamic =
                 vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
-            let formats = [COLOR_FORMAT];
+            let formats = [self.desc.color_format];
             let mut rendering = vk::PipelineRenderingCreateInfo::default()
                 .color_attachment_formats(&formats)
                 .depth_attachment_format(DEPTH_FORMAT);
-            let info = vk::GraphicsPipelineCreateInfo::default()
+            let mut info = vk::GraphicsPipelineCreateInfo::default()
                 .stages(&stages)
                 .vertex_input_state(&vertex)
                 .input_assembly_state(&assembly)
@@ -478,8 +592,11 @@ impl Engine {
                 .depth_stencil_state(&depth)
                 .color_blend_state(&blend)
                 .dynamic_state(&dynamic)
-                .layout(layout)
-                .push_next(&mut rendering);
+                .layout(layout);
+            info = match self.main_pass {
+                Some((pass, _)) => info.render_pass(pass).subpass(0),
+                None => info.push_next(&mut rendering),
+            };
             let pipeline = d
                 .create_graphics_pipelines(vk::PipelineCache::null(), &[info], None)
                 .map_err(|(_, e)| e)?[0];
@@ -520,16 +637,17 @@ impl Engine {
     /// asperity records `scene` into the same pass, the engine ends the
     /// pass and submits. Waits only on the fence of the frame that last
     /// used this frame's command buffer.
-    pub fn frame(
-        &mut self,
-        scene: &mut HostScene,
-        view: Mat4,
-        projection: Mat4,
-    ) -> Result<(), Error> {
+    pub fn frame(&mut self, scene: &HostScene, view: Mat4, projection: Mat4) -> Result<(), Error> {
         let d = &self.device;
         let slot = (self.frame % self.frames.len() as u64) as usize;
         let Frame { cmd, fence } = self.frames[slot];
         let (w, h) = (self.desc.width, self.desc.height);
+        // A render pass's depth attachment uses the combined layout (the
+        // separate one needs separateDepthStencilLayouts).
+        let depth_layout = match self.main_pass {
+            Some(_) => vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+            None => vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL,
+        };
         // SAFETY: the fence guards this command buffer's previous use.
         unsafe {
             d.wait_for_fences(&[fence], true, u64::MAX)?;
@@ -562,34 +680,38 @@ impl Engine {
                         vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
                         vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ,
                     ),
-                    vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL,
+                    depth_layout,
                 ),
             ];
             d.cmd_pipeline_barrier2(
                 cmd,
                 &vk::DependencyInfo::default().image_memory_barriers(&barriers),
             );
+            let clears = [
+                vk::ClearValue {
+                    color: vk::ClearColorValue {
+                        float32: [0.02, 0.02, 0.025, 1.0],
+                    },
+                },
+                vk::ClearValue {
+                    depth_stencil: vk::ClearDepthStencilValue {
+                        depth: 1.0,
+                        stencil: 0,
+                    },
+                },
+            ];
             let color = [vk::RenderingAttachmentInfo::default()
                 .image_view(self.color.view)
                 .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
                 .load_op(vk::AttachmentLoadOp::CLEAR)
                 .store_op(vk::AttachmentStoreOp::STORE)
-                .clear_value(vk::ClearValue {
-                    color: vk::ClearColorValue {
-                        float32: [0.02, 0.02, 0.025, 1.0],
-                    },
-                })];
+                .clear_value(clears[0])];
             let depth = vk::RenderingAttachmentInfo::default()
                 .image_view(self.depth.view)
                 .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
                 .load_op(vk::AttachmentLoadOp::CLEAR)
                 .store_op(vk::AttachmentStoreOp::STORE)
-                .clear_value(vk::ClearValue {
-                    depth_stencil: vk::ClearDepthStencilValue {
-                        depth: 1.0,
-                        stencil: 0,
-                    },
-                });
+                .clear_value(clears[1]);
             let area = vk::Rect2D {
                 offset: vk::Offset2D::default(),
                 extent: vk::Extent2D {
@@ -597,14 +719,25 @@ impl Engine {
                     height: h,
                 },
             };
-            d.cmd_begin_rendering(
-                cmd,
-                &vk::RenderingInfo::default()
-                    .render_area(area)
-                    .layer_count(1)
-                    .color_attachments(&color)
-                    .depth_attachment(&depth),
-            );
+            match self.main_pass {
+                Some((pass, framebuffer)) => d.cmd_begin_render_pass(
+                    cmd,
+                    &vk::RenderPassBeginInfo::default()
+                        .render_pass(pass)
+                        .framebuffer(framebuffer)
+                        .render_area(area)
+                        .clear_values(&clears),
+                    vk::SubpassContents::INLINE,
+                ),
+                None => d.cmd_begin_rendering(
+                    cmd,
+                    &vk::RenderingInfo::default()
+                        .render_area(area)
+                        .layer_count(1)
+                        .color_attachments(&color)
+                        .depth_attachment(&depth),
+                ),
+            }
             d.cmd_set_viewport(
                 cmd,
                 0,
@@ -635,16 +768,20 @@ impl Engine {
                 &FrameInputs {
                     view,
                     projection,
-                    viewport: Viewport {
+                    viewport: HostViewport {
                         x: 0.0,
                         y: 0.0,
                         width: w as f32,
                         height: h as f32,
                     },
                     frame: self.frame,
+                    pass: self.host_pass(),
                 },
             )?;
-            d.cmd_end_rendering(cmd);
+            match self.main_pass {
+                Some(_) => d.cmd_end_render_pass(cmd),
+                None => d.cmd_end_rendering(cmd),
+            }
             d.end_command_buffer(cmd)?;
             let cmds = [cmd];
             d.queue_submit(
@@ -810,6 +947,10 @@ impl Drop for Engine {
                     let _ = alloc.free(a);
                 }
             };
+            if let Some((pass, framebuffer)) = self.main_pass.take() {
+                d.destroy_framebuffer(framebuffer, None);
+                d.destroy_render_pass(pass, None);
+            }
             if let Some(mut cube) = self.cube.take() {
                 d.destroy_pipeline(cube.pipeline, None);
                 d.destroy_pipeline_layout(cube.layout, None);

@@ -3,29 +3,28 @@
 //! It creates its own instance, device, allocator, B8G8R8A8_SRGB colour and
 //! D32_SFLOAT depth targets, command buffers and fences, draws its own lit
 //! cube, and lets asperity record a scene's draws (a pom floor with pixel
-//! depth offset and a tessellation-displaced ball) into the same
-//! dynamic-rendering pass, with the engine's camera, two frames in flight.
-//! Then it reads back its own image.
+//! depth offset and a tessellation-displaced ball) into the same pass, with
+//! the engine's camera, two frames in flight. Then it reads back its own
+//! image. The pass is the engine's dynamic rendering, or with
+//! `--render-pass` a `VkRenderPass` (on a device created without
+//! `dynamicRendering`) whose subpass asperity records into.
 //!
-//! Run: `cargo run --release --manifest-path examples/host-engine/Cargo.toml -- [SCENE] [OUT.png] [--frames N]`
-//! (defaults: the package's scene.toml, host-engine.png, 8 frames). Exits
-//! non-zero on any error or validation message.
+//! Run: `cargo run --release --manifest-path examples/host-engine/Cargo.toml -- [SCENE] [OUT.png] [--frames N] [--render-pass]`
+//! (defaults: the package's scene.toml, host-engine.png, 8 frames, dynamic
+//! rendering). Exits non-zero on any error or validation message.
 
 // tests/host.rs uses the rest of the engine (frame counters for `Retired`).
 #[allow(dead_code)]
 mod engine;
 
-use asperity::glam::{Mat4, Vec3};
-use asperity::render::host::HostTarget;
-use asperity::render::renderer::Renderer;
-use asperity::scene::desc::SceneDesc;
-use asperity::shader::ShaderCompiler;
-use engine::{COLOR_FORMAT, DEPTH_FORMAT, Engine, EngineDesc, Error, VALIDATION_ERRORS};
+use asperity::prelude::*;
+use engine::{Engine, EngineDesc, Error, VALIDATION_ERRORS, VALIDATION_WARNINGS};
 
 fn run() -> Result<(), Error> {
     let mut scene_path = concat!(env!("CARGO_MANIFEST_DIR"), "/scene.toml").to_string();
     let mut out = "host-engine.png".to_string();
     let mut frames = 8u32;
+    let mut render_pass = false;
     let mut positional = 0;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
@@ -35,6 +34,8 @@ fn run() -> Result<(), Error> {
                 .and_then(|n| n.parse().ok())
                 .filter(|n| (1..=1000).contains(n))
                 .ok_or("--frames: expected a count 1..=1000")?;
+        } else if a == "--render-pass" {
+            render_pass = true;
         } else {
             match positional {
                 0 => scene_path = a,
@@ -44,27 +45,18 @@ fn run() -> Result<(), Error> {
             positional += 1;
         }
     }
-    let scene = SceneDesc::load(scene_path.as_ref(), &[], &asperity::technique::Catalog)?;
+    let scene = SceneDesc::load(scene_path.as_ref(), &[], &Catalog)?;
     let [width, height] = scene.desc.image.size;
     let mut engine = Engine::new(EngineDesc {
         width,
         height,
-        frames_in_flight: 2,
-        tessellation: true,
-        validation: true,
+        render_pass,
+        ..EngineDesc::default()
     })?;
     let rgba = {
         let renderer = Renderer::new(engine.asperity_context()?, ShaderCompiler::from_env()?);
         engine.build_cube(renderer.shaders())?;
-        let (mut prepared, _report) = renderer.prepare_for_host(
-            &scene,
-            &HostTarget {
-                color_format: COLOR_FORMAT,
-                depth_format: DEPTH_FORMAT,
-                samples: 1,
-                frames_in_flight: 2,
-            },
-        )?;
+        let (prepared, _report) = renderer.prepare_for_host(&scene, &engine.host_target())?;
         let camera = asperity::scene::camera(&scene.desc);
         let view = camera.view_matrix().as_mat4();
         let projection = camera.projection().as_mat4();
@@ -72,7 +64,7 @@ fn run() -> Result<(), Error> {
             // The camera swings towards the scene's own view, which the
             // last frame shows.
             let turn = Mat4::from_axis_angle(Vec3::Y, (frames - 1 - f) as f32 * 4f32.to_radians());
-            engine.frame(&mut prepared, view * turn, projection)?;
+            engine.frame(&prepared, view * turn, projection)?;
         }
         let rgba = engine.read_back()?;
         // The engine's frames are done (read_back waited): asperity's
@@ -83,8 +75,17 @@ fn run() -> Result<(), Error> {
     let image = asperity::image::RgbaImage::from_raw(width, height, rgba).ok_or("readback size")?;
     asperity::io::write_png_atomic(out.as_ref(), &image)?;
     drop(engine);
-    let errors = VALIDATION_ERRORS.load(std::sync::atomic::Ordering::SeqCst);
-    println!("host-engine: {frames} frames, 2 in flight, {width}x{height}, validation messages {errors}; wrote {out}");
+    // Errors and warnings (the driver's SPIR-V warnings among them).
+    let errors = VALIDATION_ERRORS.load(std::sync::atomic::Ordering::SeqCst)
+        + VALIDATION_WARNINGS.load(std::sync::atomic::Ordering::SeqCst);
+    let pass = if render_pass {
+        "a VkRenderPass subpass"
+    } else {
+        "dynamic rendering"
+    };
+    println!(
+        "host-engine: {frames} frames, 2 in flight, {width}x{height}, {pass}; wrote {out}; validation messages {errors}"
+    );
     if errors > 0 {
         return Err(format!("{errors} validation messages").into());
     }

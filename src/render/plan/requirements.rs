@@ -83,8 +83,9 @@ impl Plan {
     }
 
     /// The device features beyond [`RequiredFeatures::BASE`] the plan uses,
-    /// each with what uses it (one line, naming the material and technique
-    /// or the option).
+    /// each with what uses it (one line, naming the material and technique,
+    /// the option or the target): `dynamicRendering` unless a host target
+    /// is a render pass's subpass.
     pub fn feature_needs(&self) -> Vec<(RequiredFeatures, String)> {
         let none = RequiredFeatures {
             dynamic_rendering: false,
@@ -93,6 +94,20 @@ impl Plan {
             ..RequiredFeatures::BASE
         };
         let mut out = Vec::new();
+        if self.target.subpass.is_none() {
+            out.push((
+                RequiredFeatures {
+                    dynamic_rendering: true,
+                    ..none
+                },
+                if self.target.is_host() {
+                    "the host target's dynamic rendering (HostTarget::render_pass records into a VkRenderPass subpass instead)"
+                } else {
+                    "the offscreen targets (dynamic rendering)"
+                }
+                .to_string(),
+            ));
+        }
         for m in &self.materials {
             let t = m.tunables.technique();
             if t.stages.tess_control.is_some() {

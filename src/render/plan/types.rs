@@ -291,8 +291,14 @@ impl Variant {
         if self.target.is_host() {
             let t = self.target;
             s.push_str(&format!(
-                " (host target {:?}/{:?} x{})",
-                t.color, t.depth, t.samples
+                " (host target {:?}/{:?} x{}{}{})",
+                t.color,
+                t.depth,
+                t.samples,
+                if t.encode_srgb { ", sRGB-encoded" } else { "" },
+                t.subpass
+                    .map(|p| format!(", render pass 0x{:x} subpass {}", p.render_pass, p.subpass))
+                    .unwrap_or_default()
             ));
         }
         s
