@@ -671,3 +671,70 @@ fn a_unorm_target_is_encoded_in_the_shader_as_the_srgb_target_in_hardware() {
         "validation messages"
     );
 }
+
+#[test]
+fn two_views_in_one_frame_each_get_their_own_slot() {
+    // A main view (left half, the scene's camera) and a probe (right half,
+    // the camera turned 25 degrees) recorded into one frame with two views
+    // per frame: each half is the image that view draws alone. With one
+    // shared slot the probe's camera would overwrite the main view's
+    // uniforms before the GPU read them, and both halves would show it.
+    let scene = example_scene();
+    let [w, h] = scene.desc.image.size;
+    let camera = asperity::scene::camera(&scene.desc);
+    let (view, projection) = (
+        camera.view_matrix().as_mat4(),
+        camera.projection().as_mat4(),
+    );
+    let probe = view * Mat4::from_axis_angle(Vec3::Y, 25f32.to_radians());
+    let half = |x: f32| HostViewport {
+        x,
+        y: 0.0,
+        width: w as f32 / 2.0,
+        height: h as f32,
+    };
+    let (left, right) = (half(0.0), half(w as f32 / 2.0));
+    let before = VALIDATION_ERRORS.load(Ordering::SeqCst);
+    let render = |views: u32, list: &[(Mat4, Mat4, HostViewport)]| {
+        let mut engine = engine_for(&scene, true);
+        let image = {
+            let renderer = Renderer::new(engine.asperity_context().unwrap(), shaders());
+            let target = engine.host_target().views_per_frame(views);
+            let (prepared, _) = renderer.prepare_for_host(&scene, &target).unwrap();
+            engine.frame_views(&prepared, list).unwrap();
+            let rgba = engine.read_back().unwrap();
+            drop(prepared);
+            image::RgbaImage::from_raw(w, h, rgba).unwrap()
+        };
+        drop(engine);
+        image
+    };
+    let both = render(2, &[(view, projection, left), (probe, projection, right)]);
+    let main_alone = render(1, &[(view, projection, left)]);
+    let probe_alone = render(1, &[(probe, projection, right)]);
+    let (mut differ, mut lit) = ([0usize; 2], [0usize; 2]);
+    let background = both.get_pixel(0, h - 1).0;
+    for (x, y, p) in both.enumerate_pixels() {
+        let side = usize::from(x >= w / 2);
+        let alone = if side == 0 { &main_alone } else { &probe_alone };
+        differ[side] += usize::from(p != alone.get_pixel(x, y));
+        lit[side] += usize::from(p.0 != background);
+    }
+    // The two halves show different views of the scene.
+    let (l, r) = (
+        image::imageops::crop_imm(&both, 0, 0, w / 2, h).to_image(),
+        image::imageops::crop_imm(&both, w / 2, 0, w / 2, h).to_image(),
+    );
+    let halves_differ = l.pixels().zip(r.pixels()).filter(|(a, b)| a != b).count();
+    println!(
+        "two views in one frame: {differ:?} pixels differ from each view alone; drawn {lit:?}; the halves differ in {halves_differ}"
+    );
+    assert!(lit[0] > 2000 && lit[1] > 2000, "both views draw: {lit:?}");
+    assert!(halves_differ > 1000, "the views differ: {halves_differ}");
+    assert_eq!(differ, [0, 0], "each half equals its view alone");
+    assert_eq!(
+        VALIDATION_ERRORS.load(Ordering::SeqCst),
+        before,
+        "validation messages"
+    );
+}

@@ -638,6 +638,24 @@ impl Engine {
     /// pass and submits. Waits only on the fence of the frame that last
     /// used this frame's command buffer.
     pub fn frame(&mut self, scene: &HostScene, view: Mat4, projection: Mat4) -> Result<(), Error> {
+        let full = HostViewport {
+            x: 0.0,
+            y: 0.0,
+            width: self.desc.width as f32,
+            height: self.desc.height as f32,
+        };
+        self.frame_views(scene, &[(view, projection, full)])
+    }
+
+    /// [`Engine::frame`] with asperity recording `scene` once per view
+    /// (camera and viewport) into the same pass: a main view and a probe.
+    /// The cube is drawn with the first view's camera, over the whole target.
+    pub fn frame_views(
+        &mut self,
+        scene: &HostScene,
+        views: &[(Mat4, Mat4, HostViewport)],
+    ) -> Result<(), Error> {
+        let (view, projection) = (views[0].0, views[0].1);
         let d = &self.device;
         let slot = (self.frame % self.frames.len() as u64) as usize;
         let Frame { cmd, fence } = self.frames[slot];
@@ -762,22 +780,19 @@ impl Engine {
                 d.cmd_bind_vertex_buffers(cmd, 0, &[cube.vertices], &[0]);
                 d.cmd_draw(cmd, 36, 1, 0, 0);
             }
-            // asperity's draws, into the same pass, with the same camera.
-            scene.record(
-                cmd,
-                &FrameInputs {
-                    view,
-                    projection,
-                    viewport: HostViewport {
-                        x: 0.0,
-                        y: 0.0,
-                        width: w as f32,
-                        height: h as f32,
+            // asperity's draws, into the same pass, with each view's camera.
+            for &(view, projection, viewport) in views {
+                scene.record(
+                    cmd,
+                    &FrameInputs {
+                        view,
+                        projection,
+                        viewport,
+                        frame: self.frame,
+                        pass: self.host_pass(),
                     },
-                    frame: self.frame,
-                    pass: self.host_pass(),
-                },
-            )?;
+                )?;
+            }
             match self.main_pass {
                 Some(_) => d.cmd_end_render_pass(cmd),
                 None => d.cmd_end_rendering(cmd),
