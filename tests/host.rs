@@ -558,8 +558,7 @@ fn a_record_in_another_pass_or_one_view_too_many_is_refused_in_one_line() {
         // SAFETY: each of these is refused before the command buffer is
         // touched (the test checks that it is refused).
         unsafe { prepared.record(vk::CommandBuffer::null(), i) }
-            .err()
-            .expect("refused")
+            .expect_err("refused")
             .to_string()
     };
     let in_dynamic = refuse(&inputs(1, HostPass::Dynamic));
