@@ -482,6 +482,21 @@ fn a_render_pass_host_draws_what_dynamic_rendering_draws_on_a_device_without_it(
             offscreen.contains("dynamicRendering") && offscreen.contains("offscreen"),
             "{offscreen}"
         );
+        // Below the renderer, the gpu layer refuses a dynamic-rendering
+        // pipeline on this device before calling Vulkan (the self-test's
+        // triangle here), naming the feature and the pipeline.
+        let triangle =
+            asperity::selftest::render_triangle(renderer.context(), &shaders(), 32, 32, 3.0, false)
+                .err()
+                .expect("a dynamic-rendering pipeline is refused")
+                .to_string();
+        println!("{triangle}");
+        assert!(
+            !triangle.contains('\n')
+                && triangle.contains("dynamicRendering")
+                && triangle.contains("pipeline"),
+            "{triangle}"
+        );
     }
     // The same device kind, its main pass a VkRenderPass: asperity's
     // pipelines are built against its subpass and draw what they draw in
