@@ -427,6 +427,34 @@ fn check(shown: &Shown) -> Result<(), String> {
                 Some(d) => (&words[2..d], &words[d + 1..]),
                 None => (&words[2..], &words[words.len()..]),
             };
+            let manifest = opts
+                .iter()
+                .position(|w| w == "--manifest-path")
+                .map(|m| opts.get(m + 1).ok_or("`--manifest-path` without a path"))
+                .transpose()?
+                .filter(|m| m.as_str() != "Cargo.toml");
+            if let Some(manifest) = manifest {
+                // Another package (examples/host-engine): its manifest
+                // exists and each flag is one its src/main.rs parses.
+                let dir = Path::new(ROOT)
+                    .join(manifest)
+                    .parent()
+                    .map(Path::to_path_buf)
+                    .ok_or("`--manifest-path` names no folder")?;
+                if !Path::new(ROOT).join(manifest).is_file() {
+                    return Err(format!("`{manifest}` does not exist"));
+                }
+                let main = std::fs::read_to_string(dir.join("src/main.rs"))
+                    .map_err(|e| format!("{}: {e}", dir.join("src/main.rs").display()))?;
+                for flag in rest.iter().filter(|w| w.starts_with("--")) {
+                    let flag = flag.split('=').next().unwrap_or(flag);
+                    if !main.contains(&format!("\"{flag}\"")) {
+                        return Err(format!("`{manifest}`'s program parses no flag `{flag}`"));
+                    }
+                }
+                check_paths(rest, shown.inline)?;
+                continue;
+            }
             match opts.iter().position(|w| w == "--example") {
                 Some(e) => {
                     let name = opts.get(e + 1).ok_or("`--example` without a name")?;
@@ -526,6 +554,10 @@ fn the_checker_refuses_planted_drift() {
         (
             "cargo run --release --example nowhere -- 512",
             "no example `nowhere`",
+        ),
+        (
+            "cargo run --release --manifest-path examples/host-engine/Cargo.toml -- --timed",
+            "parses no flag `--timed`",
         ),
         (
             "cargo run --release -- --validation view assets/scenes/bricks-plane.toml --fps 60",
