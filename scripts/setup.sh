@@ -4,7 +4,8 @@
 #   tools; Debian's static shaderc, glslang and SPIRV-Tools archives (see
 #   build.rs: the 20-second shaderc route); glslc for checking shaders by hand;
 #   fontconfig headers and DejaVu fonts for the benchmark's plots; Xvfb and
-#   the X11 keymap library winit loads, for the viewer's tests (tests/viewer.rs).
+#   the X11 keymap library winit loads, for the viewer's tests (tests/viewer.rs);
+#   Debian's chromium, which tests/report.rs runs headless on a sweep's report.html.
 set -euo pipefail
 
 packages=(
@@ -12,6 +13,7 @@ packages=(
   libshaderc-dev glslang-dev spirv-tools glslc
   pkg-config libfontconfig1-dev fonts-dejavu-core
   xvfb libxkbcommon-x11-0
+  chromium
 )
 
 say() { echo "setup: $*"; }

@@ -18,6 +18,7 @@ use crate::reference::truth::{
 };
 use crate::render::renderer::{RenderError, RenderOptions, RenderOutput, Renderer};
 use crate::scene::desc::LoadedScene;
+use image::RgbaImage;
 use serde::{Deserialize, Serialize};
 
 /// Pixels a ground-truth silhouette must be away for the interior mask.
@@ -191,7 +192,7 @@ pub fn measure(
     options: &AccuracyOptions,
 ) -> Result<Accuracy, RenderError> {
     let truth = ground_truth(scene, &options.truth).map_err(truth_input)?;
-    let (report, render, geometry) = measure_against(renderer, scene, &truth, options)?;
+    let (report, render, geometry, _) = measure_against(renderer, scene, &truth, options)?;
     Ok(Accuracy {
         report,
         render,
@@ -204,12 +205,14 @@ pub fn measure(
 /// computes it once per resolved scene and measures every technique
 /// against it); `truth` must come from [`ground_truth`] on this scene, with
 /// only techniques and tunables changed since. `options.truth` is unused.
+/// Also returns the whole frame's FLIP map in the magma colour map (what a
+/// sweep's report shows beside the render and the truth).
 pub fn measure_against(
     renderer: &Renderer,
     scene: &LoadedScene,
     truth: &GroundTruth,
     options: &AccuracyOptions,
-) -> Result<(AccuracyReport, RenderOutput, GeometryMetrics), RenderError> {
+) -> Result<(AccuracyReport, RenderOutput, GeometryMetrics, RgbaImage), RenderError> {
     let render = renderer.render(
         scene,
         &RenderOptions {
@@ -317,7 +320,7 @@ pub fn measure_against(
         wall_ms_median: render.timing.median_wall_ms(),
         cpu_ms_median: render.timing.median_cpu_ms(),
     };
-    Ok((report, render, geometry))
+    Ok((report, render, geometry, whole.flip_map))
 }
 
 impl AccuracyReport {

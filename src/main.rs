@@ -23,6 +23,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         Command::Gallery(args) => cli::gallery::run(cli, args),
         Command::Profile(args) => cli::profile::run(args),
         Command::Bench(args) => cli::bench::run(cli, args),
+        Command::Report(args) => cli::report::run(args),
         Command::Vdm { command } => cli::vdm::run(command),
         Command::Techniques { json } => cli::techniques::run(*json),
         Command::Info { json } => cli::info::run(cli, *json),

@@ -368,6 +368,7 @@ fn a_fitted_profile_is_checked_on_held_out_views_against_the_oracle() {
         progress: None,
         no_report: false,
         source_dir: None,
+        shard: None,
     };
     let fit_file = dir.join("fit.toml");
     std::fs::write(

@@ -67,6 +67,7 @@ fn resumed_sweep_has_exactly_the_keys_of_an_uninterrupted_one() {
         progress: None,
         no_report: true,
         source_dir: None,
+        shard: None,
     };
 
     let whole = run(&renderer, &sweep, &options("whole", false, None)).expect("runs");
@@ -556,6 +557,7 @@ fn a_sweep_killed_by_device_loss_resumes_to_the_uninterrupted_keys() {
         progress: None,
         no_report: true,
         source_dir: None,
+        shard: None,
     };
     let whole = run(&renderer, &sweep, &options("whole", false)).expect("runs");
     assert_eq!(whole.measured, total);
@@ -976,6 +978,7 @@ fn crossover_finds_each_familys_cheapest_within_budget_and_writes_both_outputs()
             progress: None,
             no_report: false,
             source_dir: None,
+            shard: None,
         },
     )
     .expect("runs");

@@ -24,9 +24,12 @@ pub mod config;
 pub mod crossover;
 pub mod frontier;
 pub mod groups;
+pub mod html;
+pub mod merge;
 pub mod profile;
 pub mod record;
 pub mod report;
+pub mod shard;
 pub mod sweep;
 pub mod sweep_file;
 
@@ -112,6 +115,8 @@ pub struct BenchOptions {
     pub no_report: bool,
     /// The git checkout whose commit `meta.json` records (`None`: "unknown").
     pub source_dir: Option<PathBuf>,
+    /// Run only this part of the sweep ([`shard::Shard`]; `None`: all of it).
+    pub shard: Option<shard::Shard>,
 }
 
 /// What a run did.
@@ -181,6 +186,10 @@ pub struct Measured {
     pub wall_frames: Vec<f64>,
     /// Every upload of the cost render, in upload order.
     pub uploads: Vec<crate::render::plan::Upload>,
+    /// The analysis render's colour (what the truth was compared with).
+    pub color: image::RgbaImage,
+    /// Its FLIP map against the truth, in the magma colour map.
+    pub flip_map: image::RgbaImage,
     /// The full accuracy report of the analysis render against the truth.
     pub accuracy: crate::accuracy::AccuracyReport,
 }
@@ -213,7 +222,7 @@ pub fn measure_config(
             },
         )
         .map_err(render_err)?;
-    let (report, _, _) = measure_against(
+    let (report, analysis, _, flip_map) = measure_against(
         renderer,
         &scene,
         truth,
@@ -290,6 +299,7 @@ pub fn measure_config(
         error_metric: metric.name().into(),
         truth_seconds: truth.seconds,
         seconds: start.elapsed().as_secs_f64(),
+        device: Some(renderer.context().info().name.clone()),
     };
     Ok(Measured {
         row,
@@ -297,6 +307,8 @@ pub fn measure_config(
         wall_frames: cost.timing.wall_ms,
         uploads: cost.plan.uploads,
         accuracy: report,
+        color: analysis.color,
+        flip_map,
     })
 }
 
@@ -351,9 +363,15 @@ pub fn utc_now() -> String {
 fn write_meta(
     renderer: &Renderer,
     sweep: &Sweep,
-    out: &Path,
-    source_dir: Option<&Path>,
+    options: &BenchOptions,
+    configurations: usize,
 ) -> Result<(), BenchError> {
+    let out = options.out.as_path();
+    let source_dir = options.source_dir.as_deref();
+    // The sweep as it was run, so `asperity report` rebuilds the reports
+    // (and checks merged shards ran the same sweep) without it.
+    let sweep_text = crate::io::read_input_text(&sweep.file, sweep::MAX_SWEEP_BYTES).ok();
+    let sweep_path = std::fs::canonicalize(&sweep.file).unwrap_or_else(|_| sweep.file.clone());
     let info = renderer.context().info();
     let path = out.join("meta.json");
     let previous: Vec<serde_json::Value> = record::read_meta(out)
@@ -388,7 +406,11 @@ fn write_meta(
         "timed_frames": sweep.timed_frames,
         "warmup_frames": 1,
         "error_metric": sweep.error_metric.name(),
-        "configurations": sweep.configs.len(),
+        "configurations": configurations,
+        "sweep_configurations": sweep.configs.len(),
+        "shard": options.shard.map(|s| s.to_string()),
+        "sweep_path": sweep_path.display().to_string(),
+        "sweep_text": sweep_text,
         "notes": sweep.notes,
         "previous_runs": previous,
     });
@@ -438,6 +460,7 @@ fn truth_for(c: &Config, cache: Option<&Path>) -> Result<GroundTruth, BenchError
 /// configurations need and the time they are expected to take.
 fn opening_line(
     sweep: &Sweep,
+    configurations: usize,
     todo: &[&Config],
     run: &[&Config],
     skipped_present: usize,
@@ -455,7 +478,7 @@ fn opening_line(
     }
     format!(
         "bench: {} configurations in {} ({} already present, {} to measure{}), {} ground truths; ETA {}",
-        sweep.configs.len(),
+        configurations,
         sweep.name,
         skipped_present,
         run.len(),
@@ -525,6 +548,7 @@ fn measure_all(
             continue;
         };
         let m = measure_config(renderer, c, gt, frames, sweep.error_metric)?;
+        write_images(&options.out, c, &m, gt)?;
         results.append(&FullRecord {
             row: &m.row,
             overrides: &c.overrides,
@@ -550,6 +574,32 @@ fn measure_all(
     Ok(())
 }
 
+/// Writes a main-study row's render and FLIP map, and its view's truth
+/// (once), under [`record::IMAGES_DIR`] ([`record::image_names`]): what
+/// `report.html` shows beside each view's plot. Rows of the other studies
+/// have none (their views are not plotted).
+fn write_images(
+    out: &Path,
+    c: &Config,
+    m: &Measured,
+    truth: &GroundTruth,
+) -> Result<(), BenchError> {
+    if m.row.study != config::Study::Main.word() {
+        return Ok(());
+    }
+    let (render, flip, truth_name) = record::image_names(&c.key);
+    let write = |name: &str, image: &image::RgbaImage| {
+        crate::io::write_png_atomic(&out.join(name), image)
+            .map_err(|e| BenchError::Output(e.to_string()))
+    };
+    write(&render, &m.color)?;
+    write(&flip, &m.flip_map)?;
+    if !out.join(&truth_name).is_file() {
+        write(&truth_name, &truth.color)?;
+    }
+    Ok(())
+}
+
 /// Runs `sweep` into `options.out`, then writes the reports.
 pub fn run(
     renderer: &Renderer,
@@ -567,18 +617,28 @@ pub fn run(
             format!("bench: resume: {line}"),
         );
     }
-    write_meta(renderer, sweep, &options.out, options.source_dir.as_deref())?;
-    let todo: Vec<&Config> = sweep
-        .configs
+    let mine: Vec<&Config> = match options.shard {
+        Some(s) => s.select(&sweep.configs),
+        None => sweep.configs.iter().collect(),
+    };
+    write_meta(renderer, sweep, options, mine.len())?;
+    let todo: Vec<&Config> = mine
         .iter()
+        .copied()
         .filter(|c| !results.contains(&c.key))
         .collect();
-    let skipped_present = sweep.configs.len() - todo.len();
+    let skipped_present = mine.len() - todo.len();
     let run_count = options.limit.map_or(todo.len(), |l| l.min(todo.len()));
     let progress = options.progress.as_deref();
     say(
         progress,
-        opening_line(sweep, &todo, &todo[..run_count], skipped_present),
+        opening_line(
+            sweep,
+            mine.len(),
+            &todo,
+            &todo[..run_count],
+            skipped_present,
+        ),
     );
     for n in &sweep.notes {
         say(progress, format!("bench: note: {n}"));
@@ -591,13 +651,10 @@ pub fn run(
     let mut notes = sweep.notes.clone();
     if !options.no_report {
         let rows = record::read_rows(&options.out)?;
-        notes.extend(
-            report::write_all(&options.out, sweep, &rows)
-                .map_err(|e| BenchError::Output(e.to_string()))?,
-        );
+        notes.extend(merge::report_one(&options.out, sweep, rows).map_err(BenchError::Output)?);
     }
     let summary = BenchSummary {
-        configurations: sweep.configs.len(),
+        configurations: mine.len(),
         measured,
         skipped_present,
         remaining: todo.len() - run_count,

@@ -138,6 +138,10 @@ pub struct Row {
     pub truth_seconds: f64,
     /// Seconds this configuration took to measure, everything included.
     pub seconds: f64,
+    /// The Vulkan device that measured the row (`None` in rows written
+    /// before it was recorded: the folder's `meta.json` names it).
+    #[serde(default)]
+    pub device: Option<String>,
 }
 
 impl Row {
@@ -156,6 +160,36 @@ pub fn label(r: &Row) -> String {
         (None, "default") => r.technique.clone(),
         (None, p) => format!("{} {p}", r.technique),
     }
+}
+
+/// The folder of a results folder's images: each main-study row's render
+/// and FLIP map and each view's truth, named by [`image_names`].
+pub const IMAGES_DIR: &str = "images";
+
+/// The truth key a configuration key starts with: the key less its last
+/// two segments, technique and tunables (see
+/// [`super::config::Config::key`]).
+pub fn truth_key_of(key: &str) -> &str {
+    key.rsplitn(3, '/').nth(2).unwrap_or(key)
+}
+
+/// The images of the row keyed `key`, relative to its results folder:
+/// `(render, FLIP map, truth)`, each `images/HASH….png` with `HASH` 16 hex
+/// digits of the content hash of the key (the truth's: of its truth key),
+/// so every key maps to a plain file name.
+pub fn image_names(key: &str) -> (String, String, String) {
+    let hash = |s: &str| {
+        format!(
+            "{:016x}",
+            crate::io::key_of(&crate::io::sha256(s.as_bytes())).0
+        )
+    };
+    let k = hash(key);
+    (
+        format!("{IMAGES_DIR}/{k}.png"),
+        format!("{IMAGES_DIR}/{k}.flip.png"),
+        format!("{IMAGES_DIR}/truth-{}.png", hash(truth_key_of(key))),
+    )
 }
 
 /// A JSONL line: the row plus everything behind it.
@@ -223,6 +257,7 @@ pub const CSV_COLUMNS: &[&str] = &[
     "error_metric",
     "truth_seconds",
     "seconds",
+    "device",
 ];
 
 /// The CSV header line (no newline): [`CSV_COLUMNS`] then [`PIPELINE_STATISTICS_NAMES`].

@@ -51,6 +51,10 @@ pub enum Command {
     /// frontier.md and claims.md. Validation is off unless --validation
     /// (then any validation error fails the sweep); DIR/meta.json records which.
     Bench(BenchArgs),
+    /// Rebuild a sweep's reports (report.html, frontier.md, claims.md,
+    /// plots) from its results without rendering, or merge several
+    /// results folders (shards, devices) into one report.
+    Report(ReportArgs),
     /// Fit the measured profile `technique = "auto"` chooses from: every
     /// main row of a sweep's results (cost and p99 screen error) with its
     /// view's features, and the choice margin fitted by
@@ -244,6 +248,31 @@ pub struct BenchArgs {
     /// Neither read nor write the ground-truth cache.
     #[arg(long)]
     pub no_cache: bool,
+    /// Run only part K of N of the sweep (views dealt in turn, each whole
+    /// within one part); merge the parts with `asperity report`.
+    #[arg(long, value_name = "K/N", value_parser = parse_shard)]
+    pub shard: Option<asperity::bench::shard::Shard>,
+}
+
+fn parse_shard(s: &str) -> Result<asperity::bench::shard::Shard, String> {
+    asperity::bench::shard::Shard::parse(s)
+}
+
+/// `asperity report`'s arguments.
+#[derive(Args)]
+pub struct ReportArgs {
+    /// Results folders (`asperity bench SWEEP -o DIR`), e.g. a sweep's shards.
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// The folder the reports go to (the one input folder rebuilds in place).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// The sweep file to report with, instead of the one the results recorded.
+    #[arg(long)]
+    pub sweep: Option<PathBuf>,
+    /// Merge folders of different sweeps or commits (refused otherwise).
+    #[arg(long)]
+    pub allow_mixed: bool,
 }
 
 /// `asperity profile`'s arguments.

@@ -17,6 +17,7 @@ pub fn run(cli: &Cli, args: &BenchArgs) -> anyhow::Result<()> {
         limit,
         list,
         no_cache,
+        shard,
     } = args;
     let sweep_file = sweep.clone();
     let sweep = asperity::bench::sweep::Sweep::load(sweep, *quick).map_err(user)?;
@@ -37,14 +38,25 @@ pub fn run(cli: &Cli, args: &BenchArgs) -> anyhow::Result<()> {
         ],
         &inputs,
     )?;
+    let mine: Vec<&asperity::bench::config::Config> = match shard {
+        Some(s) => s.select(&sweep.configs),
+        None => sweep.configs.iter().collect(),
+    };
     if *list {
-        for c in &sweep.configs {
+        for c in &mine {
             println!("{}", c.key);
         }
         for n in &sweep.notes {
             println!("note: {n}");
         }
-        println!("{} configurations", sweep.configs.len());
+        println!(
+            "{} configurations{}",
+            mine.len(),
+            shard.map_or(String::new(), |s| format!(
+                " (shard {s} of the sweep's {})",
+                sweep.configs.len()
+            ))
+        );
         return Ok(());
     }
     asperity::io::check_own_dir(output, &["meta.json", "results.jsonl", "results.csv"])
@@ -66,11 +78,12 @@ pub fn run(cli: &Cli, args: &BenchArgs) -> anyhow::Result<()> {
             // The checkout this binary was built from ("unknown"
             // once it has moved away).
             source_dir: Some(PathBuf::from(env!("CARGO_MANIFEST_DIR"))),
+            shard: *shard,
         },
     )
     .map_err(user)?;
     println!(
-        "bench: {} configurations, {} measured, {} already present, {} left, {:.1} s; see {}/frontier.md and claims.md",
+        "bench: {} configurations, {} measured, {} already present, {} left, {:.1} s; see {}/report.html, frontier.md and claims.md",
         summary.configurations,
         summary.measured,
         summary.skipped_present,

@@ -14,6 +14,7 @@ pub mod profile;
 pub mod progress;
 pub mod reference;
 pub mod render;
+pub mod report;
 pub mod selftest;
 pub mod techniques;
 pub mod vdm;
