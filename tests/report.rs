@@ -396,3 +396,79 @@ fn report_html_opens_in_headless_chromium_with_a_plot_per_view_and_images_that_l
     let png = image::open(&shot).expect("the screenshot decodes");
     assert_eq!((png.width(), png.height()), (1400, 1600));
 }
+
+fn hand_row(scene: &str, technique: &str, cost: f64, flip: f64, compared: u64) -> Row {
+    Row {
+        key: format!("{scene}/e30/64x64/hs1/shadows-off/{technique}/default"),
+        study: "main".into(),
+        scene: scene.into(),
+        elevation_deg: Some(30.0),
+        width: 64,
+        height: 64,
+        height_scale_factor: 1.0,
+        technique: technique.into(),
+        params: "default".into(),
+        gpu_ms: cost,
+        flip_mean: flip,
+        error: Some(flip),
+        compared_pixels: Some(compared),
+        uv_p99_texels: (compared > 0).then_some(flip * 10.0),
+        device: Some("dev".into()),
+        ..Default::default()
+    }
+}
+
+#[test]
+fn every_string_is_escaped_and_rows_with_nothing_compared_are_listed_apart() {
+    let dir = support::scratch("report-escape");
+    let sweep = asperity::bench::sweep::Sweep::load_str(
+        &format!(
+            "image_sizes = [[64, 64]]\ntechniques = [\"normal\"]\n[[scenes]]\npath = \"{}\"\n",
+            scenes_dir().join("bricks-plane.toml").display()
+        ),
+        Path::new("hand.toml"),
+        false,
+    )
+    .expect("loads");
+    let evil = "<script>alert('x')</script>";
+    let rows = vec![
+        hand_row(evil, "normal", 1.0, 0.2, 100),
+        hand_row(evil, "pom", 3.0, 0.05, 120),
+        hand_row(evil, "relief", 4.0, 0.07, 120),
+        hand_row("plain", "pom", 2.0, 0.3, 0),
+    ];
+    let page = asperity::bench::html::page(&asperity::bench::html::Input {
+        sweep: &sweep,
+        rows: &rows,
+        facts: vec![("commit".into(), "\"&<>".into())],
+        notes: &["a <b>note</b>".to_string()],
+        dir: &dir,
+        device_dirs: BTreeMap::new(),
+    });
+    // The only scripts are the page's own two; the names arrive escaped.
+    assert_eq!(page.matches("<script").count(), 2, "{page}");
+    assert!(page.contains("&lt;script&gt;alert(&#39;x&#39;)&lt;/script&gt;"));
+    assert!(page.contains("&quot;&amp;&lt;&gt;") && page.contains("a &lt;b&gt;note&lt;/b&gt;"));
+    // In the script's data, `<` is \u003c: no `</script>` can close it early.
+    let data = page.split("id=\"report-data\">").nth(1).unwrap();
+    let data = &data[..data.find("</script>").unwrap()];
+    assert!(data.contains("\\u003cscript\\u003ealert('x')\\u003c/script\\u003e"));
+    // One plot, its three rows; pom and relief dominated by nothing but
+    // relief by pom: the frontier table holds normal and pom.
+    assert_eq!(page.matches("<svg class=\"plot\"").count(), 1);
+    assert_eq!(page.matches("<circle class=\"pt\"").count(), 3);
+    let table = page.split("<table class=\"frontier\">").nth(1).unwrap();
+    let table = &table[..table.find("</table>").unwrap()];
+    assert_eq!(table.matches("<tr>").count(), 3, "{table}");
+    assert!(table.contains("<td>pom</td>") && !table.contains("<td>relief</td>"));
+    // The row with nothing compared: in its own list, on no plot.
+    let apart = page
+        .split("id=\"nothing-compared\"")
+        .nth(1)
+        .expect("listed apart");
+    assert!(apart.contains("<code>plain/e30/64x64/hs1/shadows-off/pom/default</code>"));
+    assert!(!page.contains("data-view=\"plain"));
+    // No images recorded: no img element, a sentence instead.
+    assert_eq!(page.matches("<img ").count(), 0);
+    assert!(page.contains("No images recorded"));
+}

@@ -782,9 +782,9 @@ pub fn page(input: &Input) -> String {
         .replace('&', "\\u0026")
         .replace('<', "\\u003c")
         .replace('>', "\\u003e");
-    let _ = write!(
+    let _ = writeln!(
         s,
-        "<script type=\"application/json\" id=\"report-data\">{json}</script><script>{SCRIPT}</script></body></html>\n"
+        "<script type=\"application/json\" id=\"report-data\">{json}</script><script>{SCRIPT}</script></body></html>"
     );
     s
 }
