@@ -471,4 +471,31 @@ fn every_string_is_escaped_and_rows_with_nothing_compared_are_listed_apart() {
     // No images recorded: no img element, a sentence instead.
     assert_eq!(page.matches("<img ").count(), 0);
     assert!(page.contains("No images recorded"));
+
+    // A folder of auto check rows alone (no main view): its auto.md still
+    // reported, as a table.
+    std::fs::write(
+        dir.join("auto.md"),
+        "# Auto check\n\n| view | choice |\n|---|---|\n| v1 | <pom> |\n",
+    )
+    .unwrap();
+    let mut check = hand_row("held-out", "pom", 1.0, 0.1, 50);
+    check.study = "auto_check".into();
+    let page = asperity::bench::html::page(&asperity::bench::html::Input {
+        sweep: &sweep,
+        rows: &[check],
+        facts: Vec::new(),
+        notes: &[],
+        dir: &dir,
+        device_dirs: BTreeMap::from([("dev".to_string(), String::new())]),
+    });
+    let auto = page
+        .split("id=\"auto-check\"")
+        .nth(1)
+        .expect("the auto check section");
+    assert!(
+        auto.contains("<tr><td>v1</td><td>&lt;pom&gt;</td></tr>"),
+        "{auto}"
+    );
+    assert_eq!(page.matches("<svg class=\"plot\"").count(), 0);
 }

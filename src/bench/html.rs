@@ -722,7 +722,10 @@ pub fn page(input: &Input) -> String {
         .filter(|r| !side_study(r))
         .cloned()
         .collect();
-    let devices: Vec<String> = rows
+    // Every row's device: the crossover and the auto check report on
+    // devices whose rows have no main view.
+    let devices: Vec<String> = input
+        .rows
         .iter()
         .map(|r| device(r).to_string())
         .collect::<BTreeSet<_>>()
