@@ -4,12 +4,17 @@
 //! D32_SFLOAT targets and cube, asperity's draws in the same pass: host
 //! frames against the stored reference and the offscreen path, the cube
 //! against the relief's depth offset, a device without tessellation, no
-//! allocation after the first frame with two in flight, and a scene
-//! replaced mid-run kept until its last frame completes.
+//! allocation after the first frame with two in flight (objects and lights
+//! moving), objects and lights placed per frame against the scene prepared
+//! at their place (the example's `--animate`, examples/host-engine/src/
+//! animate.rs, included here too), and a scene replaced mid-run kept until
+//! its last frame completes.
 //!
 //! Validation (synchronization validation included) is on in the engine's
 //! instance; any message fails the test.
 
+#[path = "../examples/host-engine/src/animate.rs"]
+mod animate;
 #[path = "../examples/host-engine/src/engine.rs"]
 #[allow(dead_code)]
 mod engine;
@@ -18,17 +23,24 @@ mod support;
 use std::path::Path;
 use std::sync::atomic::Ordering;
 
-use asperity::glam::{Mat4, Vec3};
-use asperity::render::host::{HostScene, HostTarget, Retired};
+use asperity::ash::vk;
+use asperity::glam::{DMat4, DVec3, Mat4, Vec3};
+use asperity::render::host::{FrameInputs, HostScene, HostTarget, Retired, Viewport};
+use asperity::render::host_world::{FrameWorld, MAX_FRAME_LIGHTS, ObjectId};
 use asperity::render::renderer::{RenderOptions, Renderer};
-use asperity::scene::desc::{LoadedScene, SceneDesc};
+use asperity::scene::desc::{LightDesc, LoadedScene, SceneDesc};
 use asperity::technique::Catalog;
 use engine::{COLOR_FORMAT, DEPTH_FORMAT, Engine, EngineDesc, VALIDATION_ERRORS};
 use support::{assert_clean, context, curve_errors, inline, pierced_plane, png_bytes, shaders};
 
 fn example_scene() -> LoadedScene {
+    example_scene_with(&[])
+}
+
+fn example_scene_with(overrides: &[&str]) -> LoadedScene {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/host-engine/scene.toml");
-    SceneDesc::load(&path, &[], &Catalog).expect("the example's scene loads")
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    SceneDesc::load(&path, &overrides, &Catalog).expect("the example's scene loads")
 }
 
 fn engine_for(scene: &LoadedScene, tessellation: bool) -> Engine {
@@ -311,8 +323,181 @@ fn a_device_without_tessellation_prepares_pom_and_refuses_tessellation_by_name()
     );
 }
 
+/// Every object's handle, in scene order.
+fn object_ids(prepared: &HostScene, scene: &LoadedScene) -> Vec<ObjectId> {
+    (0..scene.desc.objects.len())
+        .map(|i| {
+            let name = scene.desc.objects[i].name.clone().unwrap();
+            prepared.object(&name).expect("a prepared object")
+        })
+        .collect()
+}
+
+/// `ids` placed as `state` places them (f64, or rounded to f32 as an
+/// engine's `Mat4` would be).
+fn placements(ids: &[ObjectId], state: &LoadedScene, f32_matrices: bool) -> Vec<(ObjectId, DMat4)> {
+    ids.iter()
+        .zip(&state.desc.objects)
+        .map(|(id, o)| {
+            let m = asperity::scene::object_to_world(&o.transform);
+            (
+                *id,
+                if f32_matrices {
+                    m.as_mat4().as_dmat4()
+                } else {
+                    m
+                },
+            )
+        })
+        .collect()
+}
+
+/// Refusals of a frame's world, each one line and before anything is
+/// recorded (a null command buffer is never touched).
+fn refused_worlds(prepared: &mut HostScene, other: &HostScene, scene: &LoadedScene) -> Vec<String> {
+    let ids = object_ids(prepared, scene);
+    let camera = asperity::scene::camera(&scene.desc);
+    let inputs = FrameInputs {
+        view: camera.view_matrix().as_mat4(),
+        projection: camera.projection().as_mat4(),
+        viewport: Viewport {
+            x: 0.0,
+            y: 0.0,
+            width: camera.width as f32,
+            height: camera.height as f32,
+        },
+        frame: 0,
+    };
+    let ball = ids[1];
+    let at = DMat4::from_translation(DVec3::new(0.1, 0.4, 0.2));
+    let stranger = other.object("floor").unwrap();
+    let dir = |d: [f64; 3]| LightDesc::Directional {
+        direction: d,
+        color: [1.0; 3],
+        intensity: 1.0,
+    };
+    let five: Vec<LightDesc> = (0..=MAX_FRAME_LIGHTS)
+        .map(|_| dir([0.0, 1.0, 0.0]))
+        .collect();
+    let dark = [LightDesc::Point {
+        position: [0.0, 1.0, 0.0],
+        color: [1.0, -0.5, 1.0],
+        intensity: 1.0,
+    }];
+    let zero = [dir([0.0; 3])];
+    let cases: Vec<(Vec<(ObjectId, DMat4)>, Option<&[LightDesc]>)> = vec![
+        (
+            vec![(ball, at * DMat4::from_scale(DVec3::splat(1.5)))],
+            None,
+        ),
+        (
+            vec![(ball, at * DMat4::from_scale(DVec3::new(1.0, 0.2, 1.0)))],
+            None,
+        ),
+        (vec![(ball, at), (ball, at)], None),
+        (vec![(stranger, at)], None),
+        (vec![], Some(five.as_slice())),
+        (vec![], Some(&dark[..])),
+        (vec![], Some(&zero[..])),
+    ];
+    let mut out = Vec::new();
+    for (objects, lights) in cases {
+        let world = FrameWorld {
+            objects: &objects,
+            lights,
+        };
+        // SAFETY: refused before the command buffer is used.
+        let e = unsafe { prepared.record_world(vk::CommandBuffer::null(), &inputs, &world) }
+            .err()
+            .expect("refused")
+            .to_string();
+        assert!(!e.contains('\n'), "one line: {e}");
+        out.push(e);
+    }
+    assert!(prepared.object("no-such-object").is_none());
+    out
+}
+
 #[test]
-fn a_hundred_frames_with_two_in_flight_allocate_nothing_after_the_first() {
+fn objects_and_lights_placed_per_frame_render_as_the_scene_prepared_at_their_place() {
+    // The example's --animate at 96x72, 4 frames: every object moves and
+    // turns, the directional light circles and a point light circles.
+    let scene = example_scene_with(&["image.size=[96, 72]"]);
+    let mut engine = engine_for(&scene, true);
+    let renderer = Renderer::new(engine.asperity_context().unwrap(), shaders());
+    engine.build_cube(renderer.shaders()).unwrap();
+    let result = animate::animate(&mut engine, &renderer, &scene, &target(), 4).unwrap();
+    let [w, h] = scene.desc.image.size;
+    let image = |rgba: Vec<u8>| image::RgbaImage::from_raw(w, h, rgba).unwrap();
+    let (last, fresh) = (image(result.last), image(result.fresh));
+    // The unmoved scene, and the last state placed with f32 matrices (an
+    // engine's `Mat4`).
+    let camera = asperity::scene::camera(&scene.desc);
+    let (view, projection) = (
+        camera.view_matrix().as_mat4(),
+        camera.projection().as_mat4(),
+    );
+    let end = animate::scene_at(&scene, 1.0);
+    let (mut prepared, _) = renderer.prepare_for_host(&scene, &target()).unwrap();
+    engine.frame(&mut prepared, view, projection).unwrap();
+    let unmoved = image(engine.read_back().unwrap());
+    let objects = placements(&object_ids(&prepared, &scene), &end, true);
+    let world = FrameWorld {
+        objects: &objects,
+        lights: Some(&end.desc.lights),
+    };
+    for _ in 0..2 {
+        engine
+            .frame_world(&mut prepared, view, projection, &world)
+            .unwrap();
+    }
+    let rounded = image(engine.read_back().unwrap());
+    let (other, _) = renderer.prepare_for_host(&scene, &target()).unwrap();
+    let refusals = refused_worlds(&mut prepared, &other, &scene);
+    drop((prepared, other));
+    let differ = |a: &image::RgbaImage, b: &image::RgbaImage| {
+        a.pixels().zip(b.pixels()).filter(|(x, y)| x != y).count()
+    };
+    println!(
+        "last animated frame vs freshly prepared: {} pixels differ; f32 placements: {} differ, FLIP mean {:.6}; unmoved vs moved: {} differ",
+        differ(&last, &fresh),
+        differ(&rounded, &fresh),
+        flip_mean(&fresh, &rounded),
+        differ(&unmoved, &fresh),
+    );
+    for r in &refusals {
+        println!("refused: {r}");
+    }
+    // f64 placements are the fresh scene's own matrices: the same bytes.
+    assert!(last == fresh, "{} pixels differ", differ(&last, &fresh));
+    // f32 model matrices round model-view differently in the last bits.
+    assert!(flip_mean(&fresh, &rounded) <= 1e-3);
+    // The motion is visible: most of the relief moved.
+    assert!(differ(&unmoved, &fresh) > (w * h / 4) as usize);
+    let expected = [
+        "object 'ball': the model matrix is not a rotation and translation at the object's prepared scale 1 (its axes' lengths 1.500000",
+        "object 'ball': the model matrix is not a rotation",
+        "objects[1]: object 'ball' is placed twice",
+        "objects[0]: an ObjectId of another HostScene",
+        "frame lights: 5 lights: at most 4",
+        "frame lights[0].color: components must be >= 0",
+        "frame lights[0].direction",
+    ];
+    for (got, want) in refusals.iter().zip(expected) {
+        assert!(got.contains(want), "{got:?} does not say {want:?}");
+    }
+    drop(renderer);
+    drop(engine);
+    assert_eq!(
+        VALIDATION_ERRORS.load(Ordering::SeqCst),
+        0,
+        "validation messages"
+    );
+}
+
+#[test]
+fn a_hundred_frames_with_two_in_flight_and_moving_objects_and_lights_allocate_nothing_after_the_first()
+ {
     let scene = example_scene();
     let mut engine = engine_for(&scene, true);
     let ctx = engine.asperity_context().unwrap();
@@ -328,12 +513,30 @@ fn a_hundred_frames_with_two_in_flight_allocate_nothing_after_the_first() {
         let report = e.allocator().lock().unwrap().generate_report();
         (report.allocations.len(), report.total_allocated_bytes)
     };
-    engine.frame(&mut prepared, view, projection).unwrap();
+    // Every frame moves the objects and the lights (the animation's path).
+    let ids = object_ids(&prepared, &scene);
+    let world_at = |f: u32| {
+        let state = animate::scene_at(&scene, f64::from(f) / 99.0);
+        (placements(&ids, &state, true), state.desc.lights)
+    };
+    let (objects, lights) = world_at(0);
+    let world = FrameWorld {
+        objects: &objects,
+        lights: Some(&lights),
+    };
+    engine
+        .frame_world(&mut prepared, view, projection, &world)
+        .unwrap();
     let (made, submitted, first) = (ctx.allocations_made(), ctx.submissions(), live(&engine));
     for f in 1..100 {
         let turn = Mat4::from_axis_angle(Vec3::Y, f as f32 * 0.5f32.to_radians());
+        let (objects, lights) = world_at(f);
+        let world = FrameWorld {
+            objects: &objects,
+            lights: Some(&lights),
+        };
         engine
-            .frame(&mut prepared, view * turn, projection)
+            .frame_world(&mut prepared, view * turn, projection, &world)
             .unwrap();
     }
     engine.wait_idle().unwrap();

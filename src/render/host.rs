@@ -33,6 +33,7 @@ use glam::{DMat4, Mat4};
 
 use crate::gpu::{Commands, Context, Format, RequiredFeatures};
 use crate::render::error::RenderError;
+use crate::render::host_world::{self, FrameWorld, ObjectId};
 use crate::render::options::{RenderOptions, TargetFormats};
 use crate::render::plan::Plan;
 use crate::render::prepare::{FrameView, Prepared};
@@ -123,6 +124,8 @@ pub struct FrameInputs {
 pub struct HostScene {
     ctx: Context,
     prepared: Prepared,
+    /// Its [`ObjectId`]s' key.
+    key: u64,
 }
 
 /// The renderer's diagnostic variants a host frame may draw (both off by
@@ -176,6 +179,7 @@ impl Renderer {
             HostScene {
                 ctx: self.context().clone(),
                 prepared,
+                key: host_world::scene_key(),
             },
             report,
         ))
@@ -192,6 +196,12 @@ impl HostScene {
     /// have enabled; checked at prepare).
     pub fn required_features(&self) -> RequiredFeatures {
         self.prepared.plan.required_features()
+    }
+
+    /// The handle of the scene's object `name` (`[[objects]]`'s `name`,
+    /// else `object{index}`), for placing it per frame ([`FrameWorld`]).
+    pub fn object(&self, name: &str) -> Option<ObjectId> {
+        host_world::object_id(&self.prepared, self.key, name)
     }
 
     /// Slots of per-frame uniforms.
@@ -216,6 +226,24 @@ impl HostScene {
         cmd: vk::CommandBuffer,
         inputs: &FrameInputs,
     ) -> Result<(), RenderError> {
+        // SAFETY: the same contract.
+        unsafe { self.record_world(cmd, inputs, &FrameWorld::default()) }
+    }
+
+    /// [`HostScene::record`] with this frame's placements of objects and
+    /// its lights (`render::host_world`): written into the same slot, so
+    /// nothing is prepared again and nothing waits. A placement or light
+    /// the scene cannot take is refused in one line before anything is
+    /// written or recorded.
+    ///
+    /// # Safety
+    /// As [`HostScene::record`].
+    pub unsafe fn record_world(
+        &mut self,
+        cmd: vk::CommandBuffer,
+        inputs: &FrameInputs,
+        world: &FrameWorld,
+    ) -> Result<(), RenderError> {
         let slot = (inputs.frame % u64::from(self.frames_in_flight())) as usize;
         let v = inputs.viewport;
         if !(v.width > 0.0 && v.height > 0.0 && v.width.is_finite() && v.height.is_finite()) {
@@ -234,7 +262,7 @@ impl HostScene {
                 "frame view or projection matrix has a non-finite entry".into(),
             ));
         }
-        self.prepared.write_slot(slot, &view)?;
+        host_world::write(&mut self.prepared, self.key, slot, &view, world)?;
         // SAFETY: the caller's contract above.
         let mut cmds = unsafe { Commands::external(&self.ctx, cmd) };
         cmds.set_viewport(v.x, v.y, v.width, v.height);

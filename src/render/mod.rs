@@ -60,6 +60,9 @@ pub mod submit;
 // `Renderer`: plan, prepare and submit composed.
 pub mod renderer;
 
+// A host frame's world: objects placed and lights given per frame.
+pub mod host_world;
+
 // Recording into a host engine's frame.
 pub mod host;
 

@@ -97,7 +97,7 @@ pub struct Prepared {
     /// The scene's lights and objects, whose blocks are rewritten for each
     /// host frame's camera.
     lights: Vec<LightDesc>,
-    object_descs: Vec<ObjectDesc>,
+    pub(crate) object_descs: Vec<ObjectDesc>,
     _dummy: Image,
 }
 
@@ -146,19 +146,26 @@ impl FrameView<'_> {
         }
     }
 
-    /// The object's model-view and normal matrices.
-    fn object(&self, o: &ObjectDesc) -> (DMat4, DMat4) {
-        let rotation = crate::scene::rotation(&o.transform);
+    /// The object's model-view and normal matrices; on a host frame with
+    /// `model` (object to world: a rotation and translation at the
+    /// object's own scale, [`SlotWorld`]) where the host placed it.
+    fn object(&self, o: &ObjectDesc, model: Option<DMat4>) -> (DMat4, DMat4) {
+        let scale = o.transform.scale.unwrap_or(1.0);
+        let rotation = match model {
+            Some(m) => glam::DMat3::from_mat4(m) * (1.0 / scale),
+            None => crate::scene::rotation(&o.transform),
+        };
         match self {
             FrameView::Scene(c) => (
                 object_model_view(c, o),
                 DMat4::from_mat3(c.view_rotation * rotation),
             ),
             FrameView::Host { view, .. } => {
-                let scale = o.transform.scale.unwrap_or(1.0);
-                let model = DMat4::from_translation(DVec3::from(o.transform.translation))
-                    * DMat4::from_mat3(rotation)
-                    * DMat4::from_scale(DVec3::splat(scale));
+                let model = model.unwrap_or_else(|| {
+                    DMat4::from_translation(DVec3::from(o.transform.translation))
+                        * DMat4::from_mat3(rotation)
+                        * DMat4::from_scale(DVec3::splat(scale))
+                });
                 let mv = *view * model;
                 // The inverse transpose keeps normals normal under any
                 // view; for a rigid view it is the view's rotation times
@@ -170,16 +177,32 @@ impl FrameView<'_> {
     }
 }
 
+/// What a host frame changes of the prepared world (`render::host_world`
+/// checks it): per object index an object-to-world matrix (a rotation and
+/// translation at the object's prepared scale) or `None` (where the scene
+/// put it), and the lights in world space (`None`: the scene's).
+pub(crate) struct SlotWorld<'a> {
+    pub(crate) model: &'a dyn Fn(usize) -> Option<DMat4>,
+    pub(crate) lights: Option<&'a [LightDesc]>,
+}
+
 impl Prepared {
-    /// Rewrites slot `slot`'s frame and object blocks for `view` (host
-    /// frames; the slot's previous frame must have completed on the GPU).
-    pub(crate) fn write_slot(&mut self, slot: usize, view: &FrameView) -> Result<(), RenderError> {
-        let frame = frame_bytes(&self.lights, view, &self.plan)?;
+    /// Rewrites slot `slot`'s frame and object blocks for `view` and
+    /// `world` (host frames; the slot's previous frame must have completed
+    /// on the GPU).
+    pub(crate) fn write_slot(
+        &mut self,
+        slot: usize,
+        view: &FrameView,
+        world: &SlotWorld,
+    ) -> Result<(), RenderError> {
+        let frame = frame_bytes(world.lights.unwrap_or(&self.lights), view, &self.plan)?;
         let FrameSlot { frame: f, objects } = &mut self.slots[slot];
         f.ubo.write(0, &frame)?;
         for (i, (o, po)) in self.object_descs.iter().zip(&self.plan.objects).enumerate() {
+            let model = (world.model)(i);
             for (block, mode) in objects[i].iter_mut().zip(&po.draws) {
-                let bytes = object_block(view, o, i as i32, self.objects[i].cull, *mode);
+                let bytes = object_block(view, (o, model), i as i32, self.objects[i].cull, *mode);
                 block.ubo.write(0, &bytes)?;
             }
         }
@@ -609,7 +632,7 @@ fn prepare_object(
         let mut blocks = Vec::new();
         for mode in &po.draws {
             let item = plan::object_block_item(name, *mode, slot);
-            let bytes = object_block(view, o, index as i32, cull, *mode);
+            let bytes = object_block(view, (o, None), index as i32, cull, *mode);
             let ubo = up.buffer(&item, UploadKind::Uniform, &bytes, BufferUsage::UNIFORM)?;
             let set =
                 pool.allocate_for_graphics(layout, 2, &[DescriptorWrite::Uniform(0, &ubo)])?;
@@ -659,16 +682,17 @@ fn closed_block(o: &ObjectDesc) -> bool {
         && o.relief_sides == crate::scene::desc::ReliefSides::Walls
 }
 
-/// The object block (glsl/common/bindings.glsl) for draw mode `mode`.
+/// The object block (glsl/common/bindings.glsl) for draw mode `mode`,
+/// with the object where `model` puts it (else where the scene does).
 fn object_block(
     view: &FrameView,
-    o: &ObjectDesc,
+    (o, model): (&ObjectDesc, Option<DMat4>),
     id: i32,
     cull: [f32; 3],
     mode: DrawMode,
 ) -> Vec<u8> {
     let scale = o.transform.scale.unwrap_or(1.0);
-    let (model_view, normal_view) = view.object(o);
+    let (model_view, normal_view) = view.object(o, model);
     let (kind, params) = o.surface.gpu_params();
     let (lo, hi) = o.surface.uv_bounds();
     let mut w = Std140::default();

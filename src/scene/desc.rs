@@ -1062,6 +1062,13 @@ fn check_camera(camera: &CameraDesc) -> Check {
     Ok(())
 }
 
+/// Lights given outside a file (a host frame's, `render::host_world`),
+/// checked as `[[lights]]` is: `Err("lights[1].color: components must be
+/// >= 0")`, one line naming the entry and the key.
+pub fn check_light_list(lights: &[LightDesc]) -> Result<(), String> {
+    check_lights(lights).map_err(|(key, message)| format!("{key}: {message}"))
+}
+
 /// `[[lights]]`: at most [`MAX_LIGHTS`], each with a direction or position,
 /// a non-negative colour and intensity.
 fn check_lights(lights: &[LightDesc]) -> Check {

@@ -20,6 +20,7 @@ use asperity::gpu_allocator::vulkan::{
     Allocation, AllocationCreateDesc, AllocationScheme, Allocator, AllocatorCreateDesc,
 };
 use asperity::render::host::{FrameInputs, HostScene, Viewport};
+use asperity::render::host_world::FrameWorld;
 
 pub type Error = Box<dyn std::error::Error>;
 
@@ -526,6 +527,18 @@ impl Engine {
         view: Mat4,
         projection: Mat4,
     ) -> Result<(), Error> {
+        self.frame_world(scene, view, projection, &FrameWorld::default())
+    }
+
+    /// [`Engine::frame`] with the frame's placements of asperity's objects
+    /// and its lights.
+    pub fn frame_world(
+        &mut self,
+        scene: &mut HostScene,
+        view: Mat4,
+        projection: Mat4,
+        world: &FrameWorld,
+    ) -> Result<(), Error> {
         let d = &self.device;
         let slot = (self.frame % self.frames.len() as u64) as usize;
         let Frame { cmd, fence } = self.frames[slot];
@@ -630,7 +643,7 @@ impl Engine {
                 d.cmd_draw(cmd, 36, 1, 0, 0);
             }
             // asperity's draws, into the same pass, with the same camera.
-            scene.record(
+            scene.record_world(
                 cmd,
                 &FrameInputs {
                     view,
@@ -643,6 +656,7 @@ impl Engine {
                     },
                     frame: self.frame,
                 },
+                world,
             )?;
             d.cmd_end_rendering(cmd);
             d.end_command_buffer(cmd)?;

@@ -7,10 +7,16 @@
 //! dynamic-rendering pass, with the engine's camera, two frames in flight.
 //! Then it reads back its own image.
 //!
-//! Run: `cargo run --release --manifest-path examples/host-engine/Cargo.toml -- [SCENE] [OUT.png] [--frames N]`
+//! Run: `cargo run --release --manifest-path examples/host-engine/Cargo.toml -- [SCENE] [OUT.png] [--frames N] [--animate N]`
 //! (defaults: the package's scene.toml, host-engine.png, 8 frames). Exits
 //! non-zero on any error or validation message.
+//!
+//! `--animate N`: N frames in which asperity's objects move and turn and the
+//! lights circle, given per frame to one prepared scene (src/animate.rs);
+//! the last frame is compared with the scene prepared afresh at that state
+//! (FLIP mean at most 1e-3, else a non-zero exit).
 
+mod animate;
 // tests/host.rs uses the rest of the engine (frame counters for `Retired`).
 #[allow(dead_code)]
 mod engine;
@@ -26,10 +32,18 @@ fn run() -> Result<(), Error> {
     let mut scene_path = concat!(env!("CARGO_MANIFEST_DIR"), "/scene.toml").to_string();
     let mut out = "host-engine.png".to_string();
     let mut frames = 8u32;
+    let mut animated = None;
     let mut positional = 0;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
-        if a == "--frames" {
+        if a == "--animate" {
+            animated = Some(
+                args.next()
+                    .and_then(|n| n.parse().ok())
+                    .filter(|n| (1..=1000).contains(n))
+                    .ok_or("--animate: expected a frame count 1..=1000")?,
+            );
+        } else if a == "--frames" {
             frames = args
                 .next()
                 .and_then(|n| n.parse().ok())
@@ -53,18 +67,19 @@ fn run() -> Result<(), Error> {
         tessellation: true,
         validation: true,
     })?;
+    let target = HostTarget {
+        color_format: COLOR_FORMAT,
+        depth_format: DEPTH_FORMAT,
+        samples: 1,
+        frames_in_flight: 2,
+    };
+    if let Some(n) = animated {
+        return run_animated(engine, &scene, &target, n, &out);
+    }
     let rgba = {
         let renderer = Renderer::new(engine.asperity_context()?, ShaderCompiler::from_env()?);
         engine.build_cube(renderer.shaders())?;
-        let (mut prepared, _report) = renderer.prepare_for_host(
-            &scene,
-            &HostTarget {
-                color_format: COLOR_FORMAT,
-                depth_format: DEPTH_FORMAT,
-                samples: 1,
-                frames_in_flight: 2,
-            },
-        )?;
+        let (mut prepared, _report) = renderer.prepare_for_host(&scene, &target)?;
         let camera = asperity::scene::camera(&scene.desc);
         let view = camera.view_matrix().as_mat4();
         let projection = camera.projection().as_mat4();
@@ -87,6 +102,52 @@ fn run() -> Result<(), Error> {
     println!("host-engine: {frames} frames, 2 in flight, {width}x{height}, validation messages {errors}; wrote {out}");
     if errors > 0 {
         return Err(format!("{errors} validation messages").into());
+    }
+    Ok(())
+}
+
+/// Largest FLIP mean between the animation's last frame and the scene
+/// prepared afresh at that state.
+const ANIMATE_FLIP_LIMIT: f64 = 1e-3;
+
+/// `--animate N`: the animation, its last frame written to `out`, and the
+/// comparison with the scene prepared at the last frame's state.
+fn run_animated(
+    mut engine: Engine,
+    scene: &asperity::scene::desc::LoadedScene,
+    target: &HostTarget,
+    frames: u32,
+    out: &str,
+) -> Result<(), Error> {
+    let [width, height] = scene.desc.image.size;
+    let result = {
+        let renderer = Renderer::new(engine.asperity_context()?, ShaderCompiler::from_env()?);
+        engine.build_cube(renderer.shaders())?;
+        animate::animate(&mut engine, &renderer, scene, target, frames)?
+    };
+    drop(engine);
+    let image = |rgba: Vec<u8>| {
+        asperity::image::RgbaImage::from_raw(width, height, rgba).ok_or("readback size")
+    };
+    let (last, fresh) = (image(result.last)?, image(result.fresh)?);
+    asperity::io::write_png_atomic(out.as_ref(), &last)?;
+    let flip = asperity::metrics::image::compare(&last, &fresh, None)?
+        .metrics
+        .flip
+        .mean;
+    let differing = last.pixels().zip(fresh.pixels()).filter(|(a, b)| a != b).count();
+    let errors = VALIDATION_ERRORS.load(std::sync::atomic::Ordering::SeqCst);
+    println!(
+        "host-engine: animate {frames} frames, 2 in flight, {width}x{height}, wrote {out}; last frame vs the scene prepared at its state: FLIP mean {flip:.6}, {differing} pixels differ; validation messages {errors}"
+    );
+    if errors > 0 {
+        return Err(format!("{errors} validation messages").into());
+    }
+    if flip > ANIMATE_FLIP_LIMIT {
+        return Err(format!(
+            "--animate: the last frame differs from the scene prepared at its state (FLIP mean {flip} > {ANIMATE_FLIP_LIMIT})"
+        )
+        .into());
     }
     Ok(())
 }
