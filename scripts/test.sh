@@ -8,12 +8,14 @@ echo "test: LP_NUM_THREADS=$LP_NUM_THREADS commit $(git rev-parse --short HEAD 2
 start=$(date +%s)
 cargo build --release --all-targets
 # The host-engine example: its own package depending on asperity by path with
-# default-features = false (README "Embedding"), built as a dependent crate
+# default-features = false and `metrics` (README "Embedding"), built as a dependent crate
 # and run from a folder outside the source tree, validation on.
 cargo build --release --manifest-path examples/host-engine/Cargo.toml
 host_bin="$(cd "${CARGO_TARGET_DIR:-examples/host-engine/target}" && pwd)/release/host-engine"
 host_out="$(mktemp -d)"
 (cd "$host_out" && env -u ASPERITY_GLSL_DIR "$host_bin" "$OLDPWD/examples/host-engine/scene.toml" host-engine.png)
+# Objects and lights moved per frame; the last frame against the scene prepared there.
+(cd "$host_out" && env -u ASPERITY_GLSL_DIR "$host_bin" "$OLDPWD/examples/host-engine/scene.toml" animate.png --animate 8)
 rm -rf "$host_out"
 built=$(date +%s)
 echo "test: build took $((built - start)) s"
