@@ -252,6 +252,42 @@ material = "ground"
 "#;
 
 #[test]
+fn an_error_mode_tessellated_object_placed_per_frame_renders_as_prepared_there() {
+    // tess-displacement's error mode projects its bound with the object
+    // block and the frame's projection on the GPU: moved and turned per
+    // frame, its levels (and culling) are those of the scene prepared there.
+    let set = r#"tess-displacement.mode="error""#;
+    let scene = inline("tess-error", TESS_SCENE, &[set], Path::new("."));
+    let mut engine = engine_for(&scene, true);
+    let renderer = Renderer::new(engine.asperity_context().unwrap(), shaders());
+    let result = animate::animate(&mut engine, &renderer, &scene, &target(), 3).unwrap();
+    let (mut unmoved, _) = renderer.prepare_for_host(&scene, &target()).unwrap();
+    let camera = asperity::scene::camera(&scene.desc);
+    let (view, projection) = (
+        camera.view_matrix().as_mat4(),
+        camera.projection().as_mat4(),
+    );
+    engine.frame(&mut unmoved, view, projection).unwrap();
+    let still = engine.read_back().unwrap();
+    drop(unmoved);
+    let differ = |a: &[u8], b: &[u8]| a.chunks(4).zip(b.chunks(4)).filter(|(x, y)| x != y).count();
+    println!(
+        "error mode: last animated frame vs freshly prepared {} pixels differ; unmoved vs moved {}",
+        differ(&result.last, &result.fresh),
+        differ(&still, &result.fresh)
+    );
+    assert!(result.last == result.fresh);
+    assert!(differ(&still, &result.fresh) > 500);
+    drop(renderer);
+    drop(engine);
+    assert_eq!(
+        VALIDATION_ERRORS.load(Ordering::SeqCst),
+        0,
+        "validation messages"
+    );
+}
+
+#[test]
 fn a_device_without_tessellation_prepares_pom_and_refuses_tessellation_by_name() {
     let pom = inline("pierced", &pierced_plane("pom"), &[], Path::new("."));
     let engine = engine_for(&pom, false);

@@ -14,6 +14,8 @@
 //!   allocation, no wait) and records binds and draws. The host must have
 //!   waited for the frame that last used that slot (its fence) before it
 //!   records the slot again: the usual frames-in-flight discipline.
+//!   [`HostScene::record_world`] also places objects and gives the frame's
+//!   lights, into the same slot ([`crate::render::host_world`]).
 //! - Dropping a [`HostScene`] destroys its buffers, images and pipelines at
 //!   once. Drop it only after every frame that recorded it has completed on
 //!   the GPU (for example after waiting on those frames' fences); asperity
