@@ -388,6 +388,9 @@ fn placements(ids: &[ObjectId], state: &LoadedScene, f32_matrices: bool) -> Vec<
         .collect()
 }
 
+/// A frame's placements and lights.
+type WorldCase<'a> = (Vec<(ObjectId, DMat4)>, Option<&'a [LightDesc]>);
+
 /// Refusals of a frame's world, each one line and before anything is
 /// recorded (a null command buffer is never touched).
 fn refused_worlds(prepared: &mut HostScene, other: &HostScene, scene: &LoadedScene) -> Vec<String> {
@@ -421,7 +424,7 @@ fn refused_worlds(prepared: &mut HostScene, other: &HostScene, scene: &LoadedSce
         intensity: 1.0,
     }];
     let zero = [dir([0.0; 3])];
-    let cases: Vec<(Vec<(ObjectId, DMat4)>, Option<&[LightDesc]>)> = vec![
+    let cases: Vec<WorldCase> = vec![
         (
             vec![(ball, at * DMat4::from_scale(DVec3::splat(1.5)))],
             None,
@@ -444,8 +447,7 @@ fn refused_worlds(prepared: &mut HostScene, other: &HostScene, scene: &LoadedSce
         };
         // SAFETY: refused before the command buffer is used.
         let e = unsafe { prepared.record_world(vk::CommandBuffer::null(), &inputs, &world) }
-            .err()
-            .expect("refused")
+            .expect_err("refused")
             .to_string();
         assert!(!e.contains('\n'), "one line: {e}");
         out.push(e);

@@ -148,19 +148,20 @@ impl FrameView<'_> {
 
     /// The object's model-view and normal matrices; on a host frame with
     /// `model` (object to world: a rotation and translation at the
-    /// object's own scale, [`SlotWorld`]) where the host placed it.
+    /// object's own scale, [`SlotWorld`]) where the host placed it, else
+    /// (and always in the scene's own view) where the scene does.
     fn object(&self, o: &ObjectDesc, model: Option<DMat4>) -> (DMat4, DMat4) {
         let scale = o.transform.scale.unwrap_or(1.0);
-        let rotation = match model {
-            Some(m) => glam::DMat3::from_mat4(m) * (1.0 / scale),
-            None => crate::scene::rotation(&o.transform),
-        };
         match self {
             FrameView::Scene(c) => (
                 object_model_view(c, o),
-                DMat4::from_mat3(c.view_rotation * rotation),
+                DMat4::from_mat3(c.view_rotation * crate::scene::rotation(&o.transform)),
             ),
             FrameView::Host { view, .. } => {
+                let rotation = match model {
+                    Some(m) => glam::DMat3::from_mat4(m) * (1.0 / scale),
+                    None => crate::scene::rotation(&o.transform),
+                };
                 let model = model.unwrap_or_else(|| {
                     DMat4::from_translation(DVec3::from(o.transform.translation))
                         * DMat4::from_mat3(rotation)
