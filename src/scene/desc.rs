@@ -1063,8 +1063,8 @@ fn check_camera(camera: &CameraDesc) -> Check {
 }
 
 /// Lights given outside a file (a host frame's, `render::host_world`),
-/// checked as `[[lights]]` is: `Err("lights[1].color: components must be
-/// >= 0")`, one line naming the entry and the key.
+/// checked as `[[lights]]` is; the error is one line naming the entry and
+/// the key, for example `lights[1].color: components must be >= 0`.
 pub fn check_light_list(lights: &[LightDesc]) -> Result<(), String> {
     check_lights(lights).map_err(|(key, message)| format!("{key}: {message}"))
 }
