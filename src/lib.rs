@@ -103,9 +103,10 @@ pub mod prelude {
         ColorOutput, FrameInputs, HostDiagnostics, HostPass, HostScene, HostTarget, HostViewport,
         Retired,
     };
+    pub use crate::render::host_world::{FrameWorld, MAX_FRAME_LIGHTS, ObjectId};
     pub use crate::render::renderer::Renderer;
     pub use crate::scene::build::{Material, Object, SceneBuilder};
-    pub use crate::scene::desc::{LoadedScene, SceneDesc};
+    pub use crate::scene::desc::{LightDesc, LoadedScene, SceneDesc};
     pub use crate::shader::ShaderCompiler;
     pub use crate::technique::Catalog;
     pub use ash::{self, vk};

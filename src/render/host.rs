@@ -37,6 +37,8 @@
 //!   cannot read a `VkRenderPass`'s attachments back: that the subpass's
 //!   formats and sample count are the [`HostTarget`]'s is the host's
 //!   word, which the validation layer checks at the first draw.
+//!   [`HostScene::record_world`] also places objects and gives the frame's
+//!   lights, into the same slot ([`crate::render::host_world`]).
 //! - Dropping a [`HostScene`] destroys its buffers, images and pipelines at
 //!   once. Drop it only after every frame that recorded it has completed on
 //!   the GPU (for example after waiting on those frames' fences); asperity
@@ -59,6 +61,7 @@ use glam::{DMat4, Mat4};
 use crate::gpu::{Commands, Context, RequiredFeatures};
 use crate::render::error::RenderError;
 pub use crate::render::host_target::{ColorOutput, HostPass, HostTarget};
+use crate::render::host_world::{self, FrameWorld, ObjectId};
 use crate::render::options::RenderOptions;
 use crate::render::plan::Plan;
 use crate::render::prepare::{FrameView, Prepared};
@@ -111,6 +114,8 @@ pub struct HostScene {
     target: HostTarget,
     /// The frame last recorded and how many views it recorded.
     recorded: Mutex<Option<(u64, u32)>>,
+    /// Its [`ObjectId`]s' key.
+    key: u64,
 }
 
 /// The renderer's diagnostic variants a host frame may draw (both off by
@@ -161,6 +166,7 @@ impl Renderer {
                 prepared,
                 target: *target,
                 recorded: Mutex::new(None),
+                key: host_world::scene_key(),
             },
             report,
         ))
@@ -179,6 +185,12 @@ impl HostScene {
         self.prepared.plan.required_features()
     }
 
+    /// The handle of the scene's object `name` (`[[objects]]`'s `name`,
+    /// else `object{index}`), for placing it per frame ([`FrameWorld`]).
+    pub fn object(&self, name: &str) -> Option<ObjectId> {
+        host_world::object_id(&self.prepared, self.key, name)
+    }
+
     /// Frames in flight, as the [`HostTarget`] said.
     pub fn frames_in_flight(&self) -> u32 {
         self.target.frames_in_flight
@@ -189,16 +201,17 @@ impl HostScene {
         &self.target
     }
 
-    /// The uniform slot of the next record of `frame` (`recorded`: the
-    /// frame last recorded and its views so far), refused in one line past
+    /// The uniform slot of the next record of `frame` and the record count
+    /// to keep once the record succeeds (`recorded`: the frame last
+    /// recorded and its views so far), refused in one line past
     /// [`HostTarget::views_per_frame`] records of one frame.
-    fn take_slot(
+    fn next_slot(
         &self,
-        recorded: &mut Option<(u64, u32)>,
+        recorded: Option<(u64, u32)>,
         frame: u64,
-    ) -> Result<usize, RenderError> {
+    ) -> Result<(usize, (u64, u32)), RenderError> {
         let views = self.target.views_per_frame;
-        let view = match *recorded {
+        let view = match recorded {
             Some((f, n)) if f == frame => n,
             _ => 0,
         };
@@ -208,9 +221,9 @@ impl HostScene {
                 view + 1
             )));
         }
-        *recorded = Some((frame, view + 1));
         let fif = u64::from(self.target.frames_in_flight);
-        Ok((frame % fif) as usize * views as usize + view as usize)
+        let slot = (frame % fif) as usize * views as usize + view as usize;
+        Ok((slot, (frame, view + 1)))
     }
 
     /// Writes the frame's uniform slot for the host's camera and records
@@ -234,6 +247,24 @@ impl HostScene {
         &self,
         cmd: vk::CommandBuffer,
         inputs: &FrameInputs,
+    ) -> Result<(), RenderError> {
+        // SAFETY: the same contract.
+        unsafe { self.record_world(cmd, inputs, &FrameWorld::default()) }
+    }
+
+    /// [`HostScene::record`] with this frame's placements of objects and
+    /// its lights (`render::host_world`): written into the same slot, so
+    /// nothing is prepared again and nothing waits. A placement or light
+    /// the scene cannot take is refused in one line before anything is
+    /// written or recorded.
+    ///
+    /// # Safety
+    /// As [`HostScene::record`].
+    pub unsafe fn record_world(
+        &self,
+        cmd: vk::CommandBuffer,
+        inputs: &FrameInputs,
+        world: &FrameWorld,
     ) -> Result<(), RenderError> {
         if inputs.pass != self.target.pass {
             return Err(RenderError::Input(format!(
@@ -264,10 +295,12 @@ impl HostScene {
             .recorded
             .lock()
             .map_err(|_| RenderError::Internal("a host scene's frame lock is poisoned".into()))?;
-        let slot = self.take_slot(&mut recorded, inputs.frame)?;
+        let (slot, next) = self.next_slot(*recorded, inputs.frame)?;
         // SAFETY: under the scene's lock, one record writes the slot; the
         // caller's contract says the GPU is done with its previous frame.
-        unsafe { self.prepared.write_slot(slot, &view) }?;
+        unsafe { host_world::write(&self.prepared, self.key, slot, &view, world) }?;
+        // Counted only now: a refused world takes no view of the frame.
+        *recorded = Some(next);
         // SAFETY: the caller's contract above.
         let mut cmds = unsafe { Commands::external(&self.ctx, cmd) };
         cmds.set_viewport(v.x, v.y, v.width, v.height);

@@ -62,6 +62,8 @@ pub mod renderer;
 
 // What a host engine draws into: formats, pass kind, colour output, slots.
 pub mod host_target;
+// A host frame's world: objects placed and lights given per frame.
+pub mod host_world;
 
 // Recording into a host engine's frame.
 pub mod host;

@@ -645,7 +645,25 @@ impl Engine {
             width: self.desc.width as f32,
             height: self.desc.height as f32,
         };
-        self.frame_views(scene, &[(view, projection, full)])
+        self.frame_views(scene, &[(view, projection, full)], &FrameWorld::default())
+    }
+
+    /// [`Engine::frame`] with the frame's placements of asperity's objects
+    /// and its lights.
+    pub fn frame_world(
+        &mut self,
+        scene: &HostScene,
+        view: Mat4,
+        projection: Mat4,
+        world: &FrameWorld,
+    ) -> Result<(), Error> {
+        let full = HostViewport {
+            x: 0.0,
+            y: 0.0,
+            width: self.desc.width as f32,
+            height: self.desc.height as f32,
+        };
+        self.frame_views(scene, &[(view, projection, full)], world)
     }
 
     /// [`Engine::frame`] with asperity recording `scene` once per view
@@ -655,6 +673,7 @@ impl Engine {
         &mut self,
         scene: &HostScene,
         views: &[(Mat4, Mat4, HostViewport)],
+        world: &FrameWorld,
     ) -> Result<(), Error> {
         let (view, projection) = (views[0].0, views[0].1);
         let d = &self.device;
@@ -783,7 +802,7 @@ impl Engine {
             }
             // asperity's draws, into the same pass, with each view's camera.
             for &(view, projection, viewport) in views {
-                scene.record(
+                scene.record_world(
                     cmd,
                     &FrameInputs {
                         view,
@@ -792,6 +811,7 @@ impl Engine {
                         frame: self.frame,
                         pass: self.host_pass(),
                     },
+                    world,
                 )?;
             }
             match self.main_pass {

@@ -9,10 +9,16 @@
 //! `--render-pass` a `VkRenderPass` (on a device created without
 //! `dynamicRendering`) whose subpass asperity records into.
 //!
-//! Run: `cargo run --release --manifest-path examples/host-engine/Cargo.toml -- [SCENE] [OUT.png] [--frames N] [--render-pass]`
+//! Run: `cargo run --release --manifest-path examples/host-engine/Cargo.toml -- [SCENE] [OUT.png] [--frames N] [--render-pass] [--animate N]`
 //! (defaults: the package's scene.toml, host-engine.png, 8 frames, dynamic
 //! rendering). Exits non-zero on any error or validation message.
+//!
+//! `--animate N`: N frames in which asperity's objects move and turn and the
+//! lights circle, given per frame to one prepared scene (src/animate.rs);
+//! the last frame is compared with the scene prepared afresh at that state
+//! (FLIP mean at most 1e-3, else a non-zero exit).
 
+mod animate;
 // tests/host.rs uses the rest of the engine (frame counters for `Retired`).
 #[allow(dead_code)]
 mod engine;
@@ -25,10 +31,18 @@ fn run() -> Result<(), Error> {
     let mut out = "host-engine.png".to_string();
     let mut frames = 8u32;
     let mut render_pass = false;
+    let mut animated = None;
     let mut positional = 0;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
-        if a == "--frames" {
+        if a == "--animate" {
+            animated = Some(
+                args.next()
+                    .and_then(|n| n.parse().ok())
+                    .filter(|n| (1..=1000).contains(n))
+                    .ok_or("--animate: expected a frame count 1..=1000")?,
+            );
+        } else if a == "--frames" {
             frames = args
                 .next()
                 .and_then(|n| n.parse().ok())
@@ -53,6 +67,10 @@ fn run() -> Result<(), Error> {
         render_pass,
         ..EngineDesc::default()
     })?;
+    if let Some(n) = animated {
+        let target = engine.host_target();
+        return run_animated(engine, &scene, &target, n, &out);
+    }
     let rgba = {
         let renderer = Renderer::new(engine.asperity_context()?, ShaderCompiler::from_env()?);
         engine.build_cube(renderer.shaders())?;
@@ -75,9 +93,7 @@ fn run() -> Result<(), Error> {
     let image = asperity::image::RgbaImage::from_raw(width, height, rgba).ok_or("readback size")?;
     asperity::io::write_png_atomic(out.as_ref(), &image)?;
     drop(engine);
-    // Errors and warnings (the driver's SPIR-V warnings among them).
-    let errors = VALIDATION_ERRORS.load(std::sync::atomic::Ordering::SeqCst)
-        + VALIDATION_WARNINGS.load(std::sync::atomic::Ordering::SeqCst);
+    let errors = validation_messages();
     let pass = if render_pass {
         "a VkRenderPass subpass"
     } else {
@@ -90,6 +106,59 @@ fn run() -> Result<(), Error> {
         return Err(format!("{errors} validation messages").into());
     }
     Ok(())
+}
+
+/// Largest FLIP mean between the animation's last frame and the scene
+/// prepared afresh at that state.
+const ANIMATE_FLIP_LIMIT: f64 = 1e-3;
+
+/// `--animate N`: the animation, its last frame written to `out`, and the
+/// comparison with the scene prepared at the last frame's state.
+fn run_animated(
+    mut engine: Engine,
+    scene: &asperity::scene::desc::LoadedScene,
+    target: &HostTarget,
+    frames: u32,
+    out: &str,
+) -> Result<(), Error> {
+    let [width, height] = scene.desc.image.size;
+    let result = {
+        let renderer = Renderer::new(engine.asperity_context()?, ShaderCompiler::from_env()?);
+        engine.build_cube(renderer.shaders())?;
+        animate::animate(&mut engine, &renderer, scene, target, frames)?
+    };
+    drop(engine);
+    let image = |rgba: Vec<u8>| {
+        asperity::image::RgbaImage::from_raw(width, height, rgba).ok_or("readback size")
+    };
+    let (last, fresh) = (image(result.last)?, image(result.fresh)?);
+    asperity::io::write_png_atomic(out.as_ref(), &last)?;
+    let flip = asperity::metrics::image::compare(&last, &fresh, None)?
+        .metrics
+        .flip
+        .mean;
+    let differing = last.pixels().zip(fresh.pixels()).filter(|(a, b)| a != b).count();
+    let errors = validation_messages();
+    println!(
+        "host-engine: animate {frames} frames, 2 in flight, {width}x{height}, wrote {out}; last frame vs the scene prepared at its state: FLIP mean {flip:.6}, {differing} pixels differ; validation messages {errors}"
+    );
+    if errors > 0 {
+        return Err(format!("{errors} validation messages").into());
+    }
+    if flip > ANIMATE_FLIP_LIMIT {
+        return Err(format!(
+            "--animate: the last frame differs from the scene prepared at its state (FLIP mean {flip} > {ANIMATE_FLIP_LIMIT})"
+        )
+        .into());
+    }
+    Ok(())
+}
+
+/// The validation layer's errors and warnings so far (the driver's SPIR-V
+/// warnings among them).
+fn validation_messages() -> u32 {
+    VALIDATION_ERRORS.load(std::sync::atomic::Ordering::SeqCst)
+        + VALIDATION_WARNINGS.load(std::sync::atomic::Ordering::SeqCst)
 }
 
 fn main() {
