@@ -150,19 +150,23 @@ pub fn sharpness(map: &HeightMap, key: Option<String>) -> f64 {
     v
 }
 
-/// The memo key of a material's height map ([`sharpness`]); `None` for a
+/// The memo key of a material's height map ([`sharpness`]): its source
+/// and its `height_range` (another range, other heights); `None` for a
 /// map handed in as pixels.
 fn map_key(scene: &LoadedScene, name: &str, m: &MaterialDesc) -> Option<String> {
     if scene.memory.heights.contains_key(name) {
         return None;
     }
+    let range = format!("{:?}", m.height_range);
     if let Some(g) = &m.height {
-        return serde_json::to_string(g).ok();
+        return serde_json::to_string(g)
+            .ok()
+            .map(|g| format!("{g}:{range}"));
     }
     let p = scene.resolve(m.height_map.as_ref()?);
     let meta = std::fs::metadata(&p).ok()?;
     Some(format!(
-        "{}:{}:{:?}",
+        "{}:{}:{:?}:{range}",
         p.display(),
         meta.len(),
         meta.modified().ok()

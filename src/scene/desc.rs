@@ -279,6 +279,10 @@ pub struct MaterialDesc {
     /// An 8- or 16-bit greyscale PNG height map (instead of `height`).
     #[serde(default)]
     pub height_map: Option<PathBuf>,
+    /// Which stored values become h = 0 and h = 1 (default: 0 and the
+    /// depth's largest value, 255 or 65535).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub height_range: Option<HeightRange>,
     /// World units between h = 0 and h = 1.
     #[serde(default)]
     pub height_scale: f64,
@@ -310,6 +314,74 @@ pub struct MaterialDesc {
     /// with that technique; see `render::auto`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub auto: Option<AutoDesc>,
+}
+
+/// `height_range`: the stored texel values that become h = 0 and h = 1,
+/// every value between mapped linearly (`scene::maps::HeightRule`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum HeightRange {
+    /// `"map"`: the map's own smallest and largest value.
+    Map,
+    /// `[lo, hi]`: these stored values (0 <= lo < hi <= 255 or 65535);
+    /// values outside clamp to h = 0 or 1.
+    Texels([u16; 2]),
+}
+
+/// What `height_range` allows, quoted by every error about it.
+pub const HEIGHT_RANGE_ALLOWED: &str = "allowed \"map\" (the map's own min..max) or [lo, hi], stored texel values with 0 <= lo < hi <= 65535 (255 for an 8-bit map)";
+
+impl Serialize for HeightRange {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            HeightRange::Map => s.serialize_str("map"),
+            HeightRange::Texels(r) => r.serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for HeightRange {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::{self, SeqAccess, Visitor};
+        struct RangeVisitor;
+
+        impl<'de> Visitor<'de> for RangeVisitor {
+            type Value = HeightRange;
+
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                write!(f, "`height_range`: {HEIGHT_RANGE_ALLOWED}")
+            }
+
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<HeightRange, E> {
+                match v {
+                    "map" => Ok(HeightRange::Map),
+                    _ => Err(E::invalid_value(de::Unexpected::Str(v), &self)),
+                }
+            }
+
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<HeightRange, A::Error> {
+                let mut ends = [0u16; 2];
+                for (n, end) in ends.iter_mut().enumerate() {
+                    let v = seq
+                        .next_element::<i64>()?
+                        .ok_or_else(|| de::Error::invalid_length(n, &self))?;
+                    *end = u16::try_from(v)
+                        .map_err(|_| de::Error::invalid_value(de::Unexpected::Signed(v), &self))?;
+                }
+                if seq.next_element::<de::IgnoredAny>()?.is_some() {
+                    return Err(de::Error::invalid_length(3, &self));
+                }
+                if ends[0] >= ends[1] {
+                    return Err(de::Error::custom(format!(
+                        "[{}, {}]: lo must be below hi; {HEIGHT_RANGE_ALLOWED}",
+                        ends[0], ends[1]
+                    )));
+                }
+                Ok(HeightRange::Texels(ends))
+            }
+        }
+
+        d.deserialize_any(RangeVisitor)
+    }
 }
 
 /// The technique word that asks the renderer to choose per object
@@ -414,6 +486,7 @@ impl Default for MaterialDesc {
             albedo_map: None,
             height: None,
             height_map: None,
+            height_range: None,
             height_scale: 0.0,
             z0: default_z0(),
             normal_map: None,

@@ -3,8 +3,11 @@
 //! is baked for. The renderer and the ground truth both start from these,
 //! so they cannot disagree on the relief they draw and trace.
 
-use crate::scene::desc::{LoadedScene, MaterialDesc, ObjectDesc, SceneError};
+use crate::scene::desc::{
+    HEIGHT_RANGE_ALLOWED, HeightRange, LoadedScene, MaterialDesc, ObjectDesc, SceneError,
+};
 use crate::surface::{BitDepth, HeightMap, MapError, PngShape};
+use serde::Serialize;
 
 /// A map error of material `name` as a scene error naming `key`.
 fn map_error<'a>(
@@ -18,8 +21,26 @@ fn map_error<'a>(
 
 /// The size, depth and channels of the height map a material describes,
 /// from its generator (16-bit grey) or its PNG header, with the errors
-/// [`material_height`] would give for a bad file.
+/// [`material_height`] would give for a bad file. A `height_range` makes
+/// the map the renderer reads 16-bit, whatever the file's depth.
 pub fn material_height_shape(
+    scene: &LoadedScene,
+    name: &str,
+    m: &MaterialDesc,
+) -> Result<Option<PngShape>, SceneError> {
+    let shape = stored_height_shape(scene, name, m)?;
+    Ok(shape.map(|s| PngShape {
+        bits: if m.height_range.is_some() {
+            BitDepth::Sixteen
+        } else {
+            s.bits
+        },
+        ..s
+    }))
+}
+
+/// [`material_height_shape`] of the map as stored.
+fn stored_height_shape(
     scene: &LoadedScene,
     name: &str,
     m: &MaterialDesc,
@@ -49,9 +70,9 @@ pub fn material_height_shape(
     Ok(None)
 }
 
-/// The height map a material describes (None: flat, h = 0 everywhere),
-/// generated or loaded; an error names the scene file and the material's key.
-pub fn material_height(
+/// The height map a material describes as stored (generated, loaded or
+/// given as pixels), before its `height_range` applies.
+fn stored_height(
     scene: &LoadedScene,
     name: &str,
     m: &MaterialDesc,
@@ -71,6 +92,154 @@ pub fn material_height(
             .map_err(map_error(scene, name, "height_map"));
     }
     Ok(None)
+}
+
+/// Where a [`HeightRule`]'s ends come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RangeSource {
+    /// No `height_range`: 0 and the depth's largest value.
+    Depth,
+    /// `height_range = "map"`: the map's own smallest and largest value.
+    Map,
+    /// `height_range = [lo, hi]`.
+    Given,
+}
+
+/// How a stored texel value `t` becomes a height in [0, 1]:
+/// `h = clamp((t - lo) / (hi - lo), 0, 1)`, with what the map holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+pub struct HeightRule {
+    /// The stored value at h = 0.
+    pub lo: u16,
+    /// The stored value at h = 1.
+    pub hi: u16,
+    /// The stored map's depth, 8 or 16 bits.
+    pub bits: u32,
+    /// Where `lo` and `hi` come from.
+    pub from: RangeSource,
+    /// The map's own smallest and largest stored value.
+    pub stored: [u16; 2],
+    /// Texels outside `lo..=hi` (clamped to h = 0 or 1).
+    pub clamped: u64,
+}
+
+impl HeightRule {
+    /// The rule of material `name`'s `range` on `map` (as stored); an
+    /// error (naming `height_range`) where the range does not fit the map.
+    fn of(
+        scene: &LoadedScene,
+        name: &str,
+        range: Option<HeightRange>,
+        map: &HeightMap,
+    ) -> Result<HeightRule, SceneError> {
+        let (min, max) = map.value_range();
+        let depth_max = map.bits().max_value();
+        let bits = if map.bits() == BitDepth::Eight { 8 } else { 16 };
+        let key = format!("materials.{name}.height_range");
+        let (lo, hi, from) = match range {
+            None => (0, depth_max, RangeSource::Depth),
+            Some(HeightRange::Map) if min == max => {
+                return Err(scene.error(
+                    &key,
+                    format!(
+                        "\"map\": every texel of the map holds {min}, so its range is empty; {HEIGHT_RANGE_ALLOWED}"
+                    ),
+                ));
+            }
+            Some(HeightRange::Map) => (min, max, RangeSource::Map),
+            Some(HeightRange::Texels([lo, hi])) if hi > depth_max => {
+                return Err(scene.error(
+                    &key,
+                    format!(
+                        "[{lo}, {hi}]: the map is {bits}-bit, its values stop at {depth_max}; {HEIGHT_RANGE_ALLOWED}"
+                    ),
+                ));
+            }
+            Some(HeightRange::Texels([lo, hi])) => (lo, hi, RangeSource::Given),
+        };
+        let clamped = map.texels().iter().filter(|&&t| t < lo || t > hi).count() as u64;
+        Ok(HeightRule {
+            lo,
+            hi,
+            bits,
+            from,
+            stored: [min, max],
+            clamped,
+        })
+    }
+
+    /// The height of stored value `t`.
+    pub fn height(&self, t: u16) -> f64 {
+        let (lo, hi) = (f64::from(self.lo), f64::from(self.hi));
+        ((f64::from(t) - lo) / (hi - lo)).clamp(0.0, 1.0)
+    }
+
+    /// How far the map's heights reach, `h(max) - h(min)` in [0, 1].
+    pub fn span(&self) -> f64 {
+        self.height(self.stored[1]) - self.height(self.stored[0])
+    }
+}
+
+impl std::fmt::Display for HeightRule {
+    /// E.g. "h = (t − 94) / (195 − 94), 16-bit, from the map's range
+    /// (stored 94..195)".
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        if self.lo == 0 {
+            write!(f, "h = t / {}", self.hi)?;
+        } else {
+            write!(
+                f,
+                "h = (t \u{2212} {lo}) / ({hi} \u{2212} {lo})",
+                lo = self.lo,
+                hi = self.hi
+            )?;
+        }
+        write!(f, ", {}-bit", self.bits)?;
+        match self.from {
+            RangeSource::Depth => write!(f, ", the depth's full range")?,
+            RangeSource::Map => write!(f, ", from the map's range")?,
+            RangeSource::Given => write!(f, ", from height_range")?,
+        }
+        write!(f, " (stored {}..{}", self.stored[0], self.stored[1])?;
+        if self.clamped > 0 {
+            write!(f, "; {} texels outside clamp to 0 or 1", self.clamped)?;
+        }
+        write!(f, ")")
+    }
+}
+
+/// The height map a material describes (None: flat, h = 0 everywhere),
+/// generated or loaded, with its `height_range` applied (a 16-bit map of
+/// `h` itself: the GPU path, the truth, the derived maps and every cache
+/// key all read these texels); an error names the scene file and the
+/// material's key.
+pub fn material_height(
+    scene: &LoadedScene,
+    name: &str,
+    m: &MaterialDesc,
+) -> Result<Option<HeightMap>, SceneError> {
+    let Some(map) = stored_height(scene, name, m)? else {
+        return Ok(None);
+    };
+    if m.height_range.is_none() {
+        return Ok(Some(map));
+    }
+    let rule = HeightRule::of(scene, name, m.height_range, &map)?;
+    Ok(Some(map.remapped(rule.lo, rule.hi)))
+}
+
+/// The rule that turns material `name`'s stored texels into heights
+/// ([`HeightRule`]; reads the map's pixels); `None` without a height map.
+pub fn material_height_rule(
+    scene: &LoadedScene,
+    name: &str,
+    m: &MaterialDesc,
+) -> Result<Option<HeightRule>, SceneError> {
+    let Some(map) = stored_height(scene, name, m)? else {
+        return Ok(None);
+    };
+    HeightRule::of(scene, name, m.height_range, &map).map(Some)
 }
 
 /// The largest albedo map side.

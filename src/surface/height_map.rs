@@ -513,6 +513,27 @@ impl HeightMap {
         f64::from(self.raw(i, j)) / f64::from(self.bits.max_value())
     }
 
+    /// The smallest and largest stored integer.
+    pub fn value_range(&self) -> (u16, u16) {
+        self.data
+            .iter()
+            .fold((u16::MAX, 0), |(lo, hi), &t| (lo.min(t), hi.max(t)))
+    }
+
+    /// The map with stored value `lo` as h = 0 and `hi` as h = 1: each
+    /// texel becomes `(t - lo) / (hi - lo)`, clamped to [0, 1], rounded to
+    /// 16 bits (a stretched 8-bit map keeps its steps apart). `lo < hi`.
+    pub fn remapped(&self, lo: u16, hi: u16) -> HeightMap {
+        debug_assert!(lo < hi);
+        let span = f64::from(hi) - f64::from(lo);
+        let data = self
+            .data
+            .iter()
+            .map(|&t| BitDepth::Sixteen.quantize((f64::from(t) - f64::from(lo)) / span))
+            .collect();
+        HeightMap::from_parts(self.width, self.height, BitDepth::Sixteen, data)
+    }
+
     /// Encodes as a greyscale PNG of the map's own depth (L8 or L16).
     pub fn to_png_bytes(&self) -> Result<Vec<u8>, MapError> {
         // Image order: the top row (v near 1) first.

@@ -191,6 +191,9 @@ impl Plan {
                     h.height_rule()
                 ));
             }
+            if let Some(r) = &m.height_rule {
+                s.push_str(&format!("      height rule: {r}\n"));
+            }
             if let Some([w, h]) = m.albedo_size {
                 s.push_str(&format!("      albedo map: {w}x{h} texels, sRGB 8-bit\n"));
             }

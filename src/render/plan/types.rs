@@ -41,6 +41,9 @@ pub struct PlannedMaterial {
     pub height_sampled: bool,
     /// The height map's size and depth (None: no height map, flat).
     pub height_map: Option<MapShape>,
+    /// How its stored texels become heights (`height_range`), with the
+    /// map's own extremes.
+    pub height_rule: Option<crate::scene::maps::HeightRule>,
     /// Where its normal map comes from (None: its technique reads none).
     pub normal: Option<NormalSource>,
     /// For a derived normal map: the distinct reference Jacobians

@@ -8,7 +8,7 @@ use crate::render::maps::MapShape;
 use crate::render::plan::shell::{convex_hull, object_model_view, polygon_area};
 use crate::scene::camera::Camera;
 use crate::scene::desc::{MaterialDesc, ObjectDesc};
-use crate::scene::maps::reference_jacobian;
+use crate::scene::maps::{HeightRule, RangeSource, reference_jacobian};
 use crate::scene::surface::BaseSurface;
 use glam::DVec3;
 
@@ -32,14 +32,17 @@ pub fn f32_uv_spacing(max_uv: f64, side: u32) -> Option<(f64, f64)> {
 impl Builder<'_> {
     /// World units per texel of `o`'s height map, and the warnings a map
     /// deserves on this object: a plane whose aspect differs from its
-    /// map's by more than 1 % (the map is stretched), an 8-bit map whose
-    /// height step exceeds a pixel at the object's distance (it terraces).
+    /// map's by more than 1 % (the map is stretched), a map whose height
+    /// step (one stored value under its rule) exceeds a pixel at the
+    /// object's distance (it terraces), a relief under a tenth of a
+    /// texel tall (it renders flat).
     pub(super) fn map_checks(
         &mut self,
         name: &str,
         o: &ObjectDesc,
         m: &MaterialDesc,
         shape: &MapShape,
+        rule: Option<&HeightRule>,
         camera: &Camera,
     ) {
         let [ju, jv] = reference_jacobian(o);
@@ -71,18 +74,56 @@ impl Builder<'_> {
                 ));
             }
         }
-        if shape.bits == 8 && m.height_scale > 0.0 {
-            let step = m.height_scale / 255.0;
+        if let Some(r) = rule {
+            self.flat_relief_check(name, o, m, r, texel);
+        }
+        let levels = rule.map_or(if shape.bits == 8 { 255 } else { 65535 }, |r| r.hi - r.lo);
+        if levels <= 255 && m.height_scale > 0.0 {
+            let step = m.height_scale / f64::from(levels);
             let centre = object_model_view(camera, o).transform_point3(DVec3::ZERO);
             let distance = centre.length().max(camera.near);
             let pixel = 2.0 * distance * (0.5 * camera.fov_y_deg.to_radians()).tan()
                 / f64::from(camera.height);
-            if step > pixel {
+            let ranged = rule.is_some_and(|r| r.from != RangeSource::Depth);
+            if step > pixel && !ranged {
                 self.plan.warnings.push(format!(
                     "{name}: its 8-bit height map steps {step:.4e} world units ({:.2} pixels at its distance): the relief terraces; a 16-bit map steps 257x finer",
                     step / pixel
                 ));
+            } else if step > pixel {
+                self.plan.warnings.push(format!(
+                    "{name}: its height map steps {step:.4e} world units ({:.2} pixels at its distance): the relief terraces; its height_range spans {levels} stored values from h = 0 to 1",
+                    step / pixel
+                ));
             }
+        }
+    }
+
+    /// Warns where `o`'s relief spans under a tenth of a texel's world
+    /// size (`texel`, world units per texel along u and v): every
+    /// technique then draws it flat and every metric reads about 0. A
+    /// constant map (no relief at all) is left alone: it is flat on
+    /// purpose.
+    fn flat_relief_check(
+        &mut self,
+        name: &str,
+        o: &ObjectDesc,
+        m: &MaterialDesc,
+        rule: &HeightRule,
+        texel: [f64; 2],
+    ) {
+        let scale = o.transform.scale.unwrap_or(1.0);
+        let relief = m.height_scale * scale * rule.span();
+        let size = texel[0].max(texel[1]);
+        if relief > 0.0 && relief < 0.1 * size {
+            let hint = if rule.from == RangeSource::Map {
+                "raise height_scale"
+            } else {
+                "set height_range = \"map\" or raise height_scale"
+            };
+            self.plan.warnings.push(format!(
+                "{name}: its relief spans {relief:.3e} world units ({rule}), under a tenth of its {size:.3e}-unit texel: it renders flat; {hint}"
+            ));
         }
     }
 

@@ -114,6 +114,8 @@ struct MaterialMaps {
     height_sampled: bool,
     /// The height map's size and depth.
     height_map: Option<MapShape>,
+    /// How its stored texels become heights.
+    height_rule: Option<crate::scene::maps::HeightRule>,
     /// Where its normal map comes from.
     normal: Option<NormalSource>,
     /// The reference Jacobians a derived normal map is baked for.
@@ -150,6 +152,7 @@ impl Builder<'_> {
             height: maps.height,
             height_sampled: maps.height_sampled,
             height_map: maps.height_map,
+            height_rule: maps.height_rule,
             normal: maps.normal,
             derived_for: maps.derived_for,
             derived: maps.derived,
@@ -192,10 +195,13 @@ impl Builder<'_> {
             }
         }
         let height = needs_height || matches!(normal, Some(NormalSource::Derived));
-        let height_map = if height {
-            height_shape(self.scene, name, m)?
+        let (height_map, height_rule) = if height {
+            (
+                height_shape(self.scene, name, m)?,
+                crate::scene::maps::material_height_rule(self.scene, name, m).map_err(input)?,
+            )
         } else {
-            None
+            (None, None)
         };
         let albedo_size =
             crate::scene::maps::material_albedo_size(self.scene, name, m).map_err(input)?;
@@ -217,6 +223,7 @@ impl Builder<'_> {
             height,
             height_sampled: needs_height,
             height_map,
+            height_rule,
             normal,
             derived_for,
             derived: planned,

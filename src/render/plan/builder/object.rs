@@ -247,7 +247,7 @@ impl Builder<'_> {
             .chord_errors
             .push((name.to_string(), chord.max * s, chord.rms * s));
         if let Some(shape) = pm.height_map {
-            self.map_checks(name, o, m, &shape, camera);
+            self.map_checks(name, o, m, &shape, pm.height_rule.as_ref(), camera);
         }
         check_mesh_base(name, o, pm)?;
         let mut cell_levels = None;

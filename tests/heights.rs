@@ -1,0 +1,274 @@
+//! Heights as measured (issue 37): `height_range` maps a map's stored
+//! values to heights on every path (the GPU's, the truth's, the derived
+//! maps', the cache keys), `--explain` prints the rule, a relief under a
+//! tenth of a texel warns, and bad values are refused in one line.
+//!
+//! The maps are generated here, small (64² to 128²), never stored.
+
+mod support;
+
+use asperity::metrics::compare;
+use asperity::reference::truth::{TruthOptions, ground_truth};
+use asperity::render::plan::{DeviceLimits, Plan};
+use asperity::render::renderer::{RenderOptions, Renderer};
+use asperity::scene::desc::{LoadedScene, SceneDesc};
+use asperity::surface::{BitDepth, HeightMap};
+use asperity::technique::Catalog;
+use std::path::{Path, PathBuf};
+use support::{assert_clean, context, render_analysis, scratch, shaders};
+
+/// Smooth bumps in [0, 1]: a product of sines, two periods a side.
+fn bumps(i: u32, j: u32, n: u32) -> f64 {
+    let x = std::f64::consts::TAU * 2.0 * (f64::from(i) + 0.5) / f64::from(n);
+    let y = std::f64::consts::TAU * 2.0 * (f64::from(j) + 0.5) / f64::from(n);
+    0.5 + 0.5 * x.sin() * y.sin()
+}
+
+/// Writes a 16-bit grey PNG of `n`² stored values `t(i, j)`.
+fn write_texels(dir: &Path, name: &str, n: u32, t: impl Fn(u32, u32) -> u16) -> PathBuf {
+    let texels: Vec<u16> = (0..n * n).map(|k| t(k % n, k / n)).collect();
+    let map = HeightMap::from_texels(n, n, BitDepth::Sixteen, texels).expect("map");
+    let path = dir.join(name);
+    std::fs::write(&path, map.to_png_bytes().expect("png")).expect("write");
+    path
+}
+
+/// A 2x2 plane at 45 degrees, 64x64, drawn with `technique`, its height
+/// map `map`, `range` (a TOML line, or empty) and height scale 0.15.
+fn plane_scene(
+    dir: &Path,
+    technique: &str,
+    map: &Path,
+    range: &str,
+) -> Result<LoadedScene, String> {
+    plane_scene_with(dir, technique, map, range, &[])
+}
+
+/// [`plane_scene`] with `--set` overrides.
+fn plane_scene_with(
+    dir: &Path,
+    technique: &str,
+    map: &Path,
+    range: &str,
+    overrides: &[String],
+) -> Result<LoadedScene, String> {
+    let text = format!(
+        r#"
+[image]
+size = [64, 64]
+
+[camera]
+kind = "orbit"
+elevation_deg = 45
+azimuth_deg = 20
+distance = 2.8
+fov_deg = 45
+
+[[lights]]
+kind = "directional"
+direction = [0.5, 0.8, 0.3]
+
+[materials.m]
+technique = "{technique}"
+albedo = [0.72, 0.36, 0.24]
+height_map = {map:?}
+height_scale = 0.15
+z0 = 1.0
+{range}
+
+[[objects]]
+surface = {{ kind = "plane", size = [2.0, 2.0] }}
+material = "m"
+"#,
+        map = map.display().to_string()
+    );
+    SceneDesc::load_str(text, Path::new("heights.toml"), dir, overrides, &Catalog)
+        .map_err(|e| e.to_string())
+}
+
+fn plan(scene: &LoadedScene) -> Plan {
+    Plan::new(
+        scene,
+        &DeviceLimits::assumed_lavapipe(),
+        &RenderOptions::default(),
+    )
+    .expect("plan")
+}
+
+fn flip(a: &image::RgbaImage, b: &image::RgbaImage) -> f64 {
+    compare(a, b, None).expect("same size").metrics.flip.mean
+}
+
+/// 100 stored values (1000..=1099) of 65536 with `height_range = "map"`
+/// render and trace as their stretched 0..=65535 copy; without the key the
+/// same map is 0.0015 of the slab tall, renders flat and says so.
+#[test]
+fn a_narrow_16_bit_map_with_the_map_s_range_renders_as_its_stretched_copy() {
+    let dir = scratch("heights-narrow");
+    let n = 128;
+    let narrow = |i, j| 1000 + (99.0 * bumps(i, j, n)).round() as u16;
+    let narrow_path = write_texels(&dir, "narrow.png", n, narrow);
+    let stretched_path = write_texels(&dir, "stretched.png", n, |i, j| {
+        BitDepth::Sixteen.quantize(f64::from(narrow(i, j) - 1000) / 99.0)
+    });
+    let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    for technique in ["pom", "cone-step"] {
+        let ranged = plane_scene(&dir, technique, &narrow_path, "height_range = \"map\"").unwrap();
+        let stretched = plane_scene(&dir, technique, &stretched_path, "").unwrap();
+        let bare = plane_scene(&dir, technique, &narrow_path, "").unwrap();
+        let a = render_analysis(&renderer, &ranged);
+        let b = render_analysis(&renderer, &stretched);
+        let c = render_analysis(&renderer, &bare);
+        let same = flip(&b.color, &a.color);
+        let flat = flip(&b.color, &c.color);
+        println!("{technique}: FLIP ranged {same:.2e}, without the range {flat:.2e}");
+        assert!(
+            same <= 1e-3,
+            "{technique}: FLIP {same} against the stretched copy"
+        );
+        assert!(
+            flat > 1e-2,
+            "{technique}: the flat map differs by FLIP {flat} only"
+        );
+        let rule = "h = (t \u{2212} 1000) / (1099 \u{2212} 1000), 16-bit, from the map's range";
+        let explain = a.plan.explain();
+        assert!(explain.contains(rule), "{explain}");
+        assert!(
+            a.plan.warnings.iter().all(|w| !w.contains("renders flat")),
+            "{:?}",
+            a.plan.warnings
+        );
+        let flat_warnings: Vec<&String> = c
+            .plan
+            .warnings
+            .iter()
+            .filter(|w| w.contains("renders flat") && w.contains("height_range = \"map\""))
+            .collect();
+        assert_eq!(flat_warnings.len(), 1, "{:?}", c.plan.warnings);
+    }
+    // The truth reads the same heights.
+    let ranged = plane_scene(&dir, "pom", &narrow_path, "height_range = \"map\"").unwrap();
+    let stretched = plane_scene(&dir, "pom", &stretched_path, "").unwrap();
+    let options = TruthOptions {
+        cache_dir: Some(dir.clone()),
+        ..Default::default()
+    };
+    let ta = ground_truth(&ranged, &options).expect("truth");
+    let tb = ground_truth(&stretched, &options).expect("truth");
+    assert_eq!(flip(&tb.color, &ta.color), 0.0);
+    assert_clean(&ctx);
+}
+
+/// `--explain` and `--dry-run` print the rule for every form of the key,
+/// and a different range is a different map (so a different cone, VDM and
+/// tessellation cache key, all keyed by the texels).
+#[test]
+fn the_plan_prints_each_rule_and_each_range_is_its_own_map() {
+    let dir = scratch("heights-rules");
+    let n = 64;
+    let path = write_texels(&dir, "m.png", n, |i, j| {
+        94 + (101.0 * bumps(i, j, n)).round() as u16
+    });
+    let rule_of = |range: &str| {
+        let scene = plane_scene(&dir, "pom", &path, range).unwrap();
+        let text = plan(&scene).explain();
+        text.lines()
+            .find_map(|l| l.trim().strip_prefix("height rule: ").map(str::to_string))
+            .unwrap_or_else(|| panic!("no height rule in:\n{text}"))
+    };
+    assert_eq!(
+        rule_of(""),
+        "h = t / 65535, 16-bit, the depth's full range (stored 94..195)"
+    );
+    assert_eq!(
+        rule_of("height_range = \"map\""),
+        "h = (t \u{2212} 94) / (195 \u{2212} 94), 16-bit, from the map's range (stored 94..195)"
+    );
+    let given = rule_of("height_range = [100, 150]");
+    assert!(
+        given.starts_with(
+            "h = (t \u{2212} 100) / (150 \u{2212} 100), 16-bit, from height_range (stored 94..195; "
+        ) && given.ends_with(" texels outside clamp to 0 or 1)"),
+        "{given}"
+    );
+    let map_of = |range: &str| {
+        let scene = plane_scene(&dir, "pom", &path, range).unwrap();
+        let (_, m) = scene.desc.materials.iter().next().unwrap();
+        asperity::scene::maps::material_height(&scene, "m", m)
+            .unwrap()
+            .unwrap()
+    };
+    let key = |range: &str| {
+        asperity::surface::cone_map::cache_key(
+            &map_of(range),
+            asperity::surface::AddressMode::Repeat,
+        )
+    };
+    let keys = [
+        key(""),
+        key("height_range = \"map\""),
+        key("height_range = [100, 150]"),
+        key("height_range = [0, 400]"),
+    ];
+    for a in 0..keys.len() {
+        for b in a + 1..keys.len() {
+            assert_ne!(keys[a], keys[b], "ranges {a} and {b} share a cache key");
+        }
+    }
+    let stretched = map_of("height_range = \"map\"");
+    assert_eq!(stretched.bits(), BitDepth::Sixteen);
+    assert_eq!(stretched.value_range(), (0, 65535));
+}
+
+/// Bad values are refused in one line naming the key and what is allowed;
+/// so are ranges the map cannot have (over an 8-bit map's 255, "map" on a
+/// constant map).
+#[test]
+fn bad_height_ranges_are_refused_in_one_line_naming_the_key() {
+    let dir = scratch("heights-bad");
+    let path = write_texels(&dir, "m.png", 16, |i, _| 10 * i as u16);
+    let allowed = "allowed \"map\" (the map's own min..max) or [lo, hi]";
+    for bad in [
+        "height_range = \"mapp\"",
+        "height_range = [200, 100]",
+        "height_range = [5, 5]",
+        "height_range = [0, 70000]",
+        "height_range = [-1, 10]",
+        "height_range = [1, 2, 3]",
+        "height_range = [1]",
+        "height_range = 3",
+    ] {
+        let e = plane_scene(&dir, "pom", &path, bad).expect_err(bad);
+        assert!(!e.contains('\n'), "{bad}: {e}");
+        assert!(e.contains("materials.m.height_range"), "{bad}: {e}");
+        assert!(e.contains(allowed), "{bad}: {e}");
+    }
+    let eight = dir.join("eight.png");
+    let map = HeightMap::from_fn(16, 16, BitDepth::Eight, |i, _| f64::from(i) / 15.0).unwrap();
+    std::fs::write(&eight, map.to_png_bytes().unwrap()).unwrap();
+    let constant = write_texels(&dir, "constant.png", 16, |_, _| 500);
+    for (path, range, why) in [
+        (&eight, "height_range = [0, 300]", "the map is 8-bit"),
+        (
+            &constant,
+            "height_range = \"map\"",
+            "every texel of the map holds 500",
+        ),
+    ] {
+        let scene = plane_scene(&dir, "pom", path, range).unwrap();
+        let Err(e) = Plan::new(
+            &scene,
+            &DeviceLimits::assumed_lavapipe(),
+            &RenderOptions::default(),
+        ) else {
+            panic!("{range}: planned");
+        };
+        let e = e.to_string();
+        assert!(!e.contains('\n'), "{range}: {e}");
+        assert!(
+            e.contains("materials.m.height_range") && e.contains(why) && e.contains(allowed),
+            "{range}: {e}"
+        );
+    }
+}
