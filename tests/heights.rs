@@ -272,3 +272,111 @@ fn bad_height_ranges_are_refused_in_one_line_naming_the_key() {
         );
     }
 }
+
+/// A tall 16-bit relief: ridges and bumps reaching the whole range, 128²,
+/// 0.8 world units tall on a 2x2 plane (S = 51 map texels: the table is
+/// filtered to keep its slab within 16 table texels).
+fn tall_scene(dir: &Path, elevation: f64) -> LoadedScene {
+    let n = 128;
+    let path = write_texels(dir, "tall.png", n, |i, j| {
+        let x = f64::from(i) / f64::from(n);
+        let y = f64::from(j) / f64::from(n);
+        let ridge = (std::f64::consts::TAU * 3.0 * (x + 0.3 * y)).sin().abs();
+        let h = 0.6 * ridge + 0.4 * bumps(i, j, n);
+        BitDepth::Sixteen.quantize(h)
+    });
+    let overrides = [
+        "materials.m.height_scale=0.8".to_string(),
+        format!("camera.elevation_deg={elevation}"),
+        "image.size=[96,96]".to_string(),
+    ];
+    plane_scene_with(dir, "vdm", &path, "", &overrides).expect("tall scene")
+}
+
+/// vdm on a tall 16-bit relief: either its hit/miss disagreement with the
+/// truth is at most 0.1, or it warns in one line with the figure; and the
+/// frame's own check (`--explain`'s "vdm view check") agrees within 0.05
+/// with the share of pixels the truth finds landing over 1 px off on
+/// screen. On the shipped bricks plane, where vdm is within a pixel, the
+/// check says so and nothing warns.
+#[test]
+fn vdm_on_a_tall_relief_meets_the_truth_or_warns_and_its_check_agrees() {
+    use asperity::metrics::geometry::{ObjectGeometry, decode_analysis};
+    use asperity::reference::truth::{TruthGeometry, truth_objects};
+    let dir = scratch("heights-vdm");
+    let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    for elevation in [45.0, 20.0] {
+        let scene = tall_scene(&dir, elevation);
+        let out = render_analysis(&renderer, &scene);
+        let truth = ground_truth(
+            &scene,
+            &TruthOptions {
+                cache_dir: Some(dir.clone()),
+                ..Default::default()
+            },
+        )
+        .expect("truth");
+        let tech = decode_analysis(out.landed.as_ref().unwrap(), out.base_uv.as_ref().unwrap());
+        let (objects, _) = truth_objects(&scene).expect("objects");
+        let geometry = TruthGeometry(&objects);
+        let (mut either, mut one, mut both, mut off) = (0u64, 0u64, 0u64, 0u64);
+        for (g, t) in truth.samples().iter().zip(&tech) {
+            match (g, t) {
+                (None, None) => {}
+                (Some(_), None) | (None, Some(_)) => {
+                    either += 1;
+                    one += 1;
+                }
+                (Some(g), Some(t)) => {
+                    either += 1;
+                    if t.status == asperity::metrics::geometry::status::WALL {
+                        continue;
+                    }
+                    both += 1;
+                    let landed = geometry.relief_point(t.object, t.uv);
+                    let px = match (out.camera.project(g.position), out.camera.project(landed)) {
+                        (Some((a, _)), Some((b, _))) => (a - b).length(),
+                        _ => f64::INFINITY,
+                    };
+                    if px > 1.0 {
+                        off += 1;
+                    }
+                }
+            }
+        }
+        let hit_miss = one as f64 / either.max(1) as f64;
+        let measured_off = off as f64 / both.max(1) as f64;
+        let [(check, warning)] = out.view_checks.as_slice() else {
+            panic!(
+                "{elevation}: one view check expected: {:?}",
+                out.view_checks
+            );
+        };
+        println!(
+            "{elevation} deg: hit/miss {hit_miss:.3}, measured off {measured_off:.3} of {both}, check {:.3} (p99 {:.2} px, {:.2} texels); warning {warning:?}",
+            check.off_fraction, check.p99_px, check.p99_texels
+        );
+        let warned = out
+            .coverage_warnings()
+            .iter()
+            .any(|w| w.contains("vdm's table lands") && !w.contains('\n'));
+        assert!(
+            hit_miss <= 0.1 || warned,
+            "{elevation}: hit/miss {hit_miss} and no warning"
+        );
+        assert!(
+            (check.off_fraction - measured_off).abs() <= 0.05,
+            "{elevation}: the check says {} off, the truth {measured_off}",
+            check.off_fraction
+        );
+    }
+    let bricks = support::shipped_as("bricks-plane", "vdm", 128, &[]);
+    let out = render_analysis(&renderer, &bricks);
+    let [(check, warning)] = out.view_checks.as_slice() else {
+        panic!("bricks: one view check expected: {:?}", out.view_checks);
+    };
+    println!("bricks-plane: {}", check.line());
+    assert!(check.off_fraction <= 0.1 && warning.is_none(), "{check:?}");
+    assert_clean(&ctx);
+}

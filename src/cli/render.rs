@@ -68,6 +68,9 @@ pub fn run(cli: &Cli, args: &RenderArgs) -> anyhow::Result<()> {
         }
         print!("{}", estimate.explain(None));
         print!("{}", out.report.explain());
+        for (c, _) in &out.view_checks {
+            println!("  {}", c.line());
+        }
     }
     if *stats {
         for (name, value) in &out.statistics {

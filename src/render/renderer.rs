@@ -17,6 +17,7 @@ pub use crate::render::plan::{PATCHES_PER_DRAW, eye_inside_shell, object_model_v
 use crate::render::prepare::{PrepareContext, Prepared, prepare};
 use crate::render::report::RenderReport;
 use crate::render::submit;
+use crate::render::vdm::ViewCheck;
 use crate::scene::camera::Camera;
 use crate::scene::desc::LoadedScene;
 use crate::shader::ShaderCompiler;
@@ -52,6 +53,10 @@ pub struct RenderOutput {
     pub statistics: Vec<(&'static str, u64)>,
     /// The scene's camera, as the frame was rendered with it.
     pub camera: Camera,
+    /// vdm's table checked on the frame's own views (with the analysis
+    /// targets), per plane object drawn with it, with its warning where
+    /// the table cannot represent the relief there.
+    pub view_checks: Vec<(ViewCheck, Option<String>)>,
 }
 
 impl RenderOutput {
@@ -92,11 +97,14 @@ impl RenderOutput {
     }
 
     /// One line for each object that drew no pixel in the frame (see
-    /// [`RenderOutput::object_pixels`]; none without the analysis targets).
+    /// [`RenderOutput::object_pixels`]; none without the analysis targets),
+    /// then one for each vdm object whose table the frame's own views
+    /// found wanting ([`RenderOutput::view_checks`]).
     pub fn coverage_warnings(&self) -> Vec<String> {
         let Some(counts) = self.object_pixels() else {
             return Vec::new();
         };
+        let checks = self.view_checks.iter().filter_map(|(_, w)| w.clone());
         counts
             .iter()
             .zip(&self.plan.objects)
@@ -108,6 +116,7 @@ impl RenderOutput {
                     self.plan.image[0], self.plan.image[1], o.material
                 )
             })
+            .chain(checks)
             .collect()
     }
 
@@ -279,6 +288,10 @@ impl Renderer {
         let prepared = self.prepare(scene, plan, &mut report)?;
         let frames = submit::offscreen(&self.ctx, &prepared, options)?;
         let Prepared { plan, camera, .. } = prepared;
+        let view_checks = match (&frames.landed, &frames.base_uv) {
+            (Some(landed), Some(base)) => vdm_view_checks(scene, &plan, &camera, landed, base)?,
+            _ => Vec::new(),
+        };
         Ok(RenderOutput {
             plan,
             report,
@@ -289,6 +302,42 @@ impl Renderer {
             timing: frames.timing,
             statistics: frames.statistics,
             camera,
+            view_checks,
         })
     }
+}
+
+/// vdm's table checked on the frame's own views, for every plane object
+/// drawn with vdm ([`crate::render::vdm::view_check`]), with the warning of
+/// each that cannot represent its relief.
+fn vdm_view_checks(
+    scene: &LoadedScene,
+    plan: &Plan,
+    camera: &Camera,
+    landed: &[[f32; 4]],
+    base: &[[f32; 4]],
+) -> Result<Vec<(ViewCheck, Option<String>)>, RenderError> {
+    let mut checks = Vec::new();
+    for (i, o) in plan.objects.iter().enumerate() {
+        let pm = &plan.materials[o.material_index];
+        let Some(table) = pm.derived.iter().find_map(|d| match d {
+            crate::render::derived::PlannedDerived::VdmTable(t) => Some(t),
+            _ => None,
+        }) else {
+            continue;
+        };
+        if let Some(c) = crate::render::vdm::view_check(scene, i, &o.name, camera, landed, base)? {
+            let words = format!(
+                "its table is {}x{} from the {}x{} map, S {:.2} table texels",
+                table.table[0],
+                table.table[1],
+                table.map[0],
+                table.map[1],
+                table.params.scale_texels()
+            );
+            let warning = c.warning(&words);
+            checks.push((c, warning));
+        }
+    }
+    Ok(checks)
 }

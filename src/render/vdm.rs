@@ -418,3 +418,161 @@ impl VdmPlan {
         )
     }
 }
+
+/// A landing further than this from the exact relief's, in screen pixels
+/// (the budget auto and the accuracy reports count in), is off in
+/// [`view_check`].
+pub const VIEW_CHECK_PX: f64 = 1.0;
+/// The share of off pixels above which [`ViewCheck::warning`] warns.
+pub const VIEW_CHECK_LIMIT: f64 = 0.1;
+/// Most pixels [`view_check`] traces (a stride over the object's pixels
+/// beyond it).
+const VIEW_CHECK_PIXELS: usize = 16_384;
+
+/// vdm's table checked on the frame's own views: for the pixels one plane
+/// object drew, the relief point its table landed on (the analysis
+/// target's uv) against the exact trace of the full-resolution height map
+/// along the same ray from the same shell point, both reprojected by the
+/// camera.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ViewCheck {
+    /// The object's name in the plan.
+    pub object: String,
+    /// Its material.
+    pub material: String,
+    /// Pixels traced.
+    pub pixels: u64,
+    /// The share of them landing over [`VIEW_CHECK_PX`] from the exact
+    /// relief point on screen (or missing where the exact ray hits).
+    pub off_fraction: f64,
+    /// The 99th percentile of the landing error, screen pixels.
+    pub p99_px: f64,
+    /// The 99th percentile of the landing error, height-map texels.
+    pub p99_texels: f64,
+}
+
+impl ViewCheck {
+    /// One line of `--explain`.
+    pub fn line(&self) -> String {
+        format!(
+            "vdm view check {} ({}): {} of the frame's pixels traced exactly, {:.3} land over {VIEW_CHECK_PX} px from the relief; p99 {:.2} px, {:.2} texels",
+            self.object,
+            self.material,
+            self.pixels,
+            self.off_fraction,
+            self.p99_px,
+            self.p99_texels
+        )
+    }
+
+    /// The warning where more than [`VIEW_CHECK_LIMIT`] of the pixels are
+    /// off: the table cannot represent this relief at these views.
+    pub fn warning(&self, table: &str) -> Option<String> {
+        (self.off_fraction > VIEW_CHECK_LIMIT).then(|| {
+            format!(
+                "{}: vdm's table lands {:.3} of its {} pixels over {VIEW_CHECK_PX} px from the exact relief (p99 {:.2} px, {:.2} texels; {table}): the table cannot represent this relief at these views; draw it with maxmip, or relief or cone-step with max_error_px, or lower height_scale",
+                self.object, self.off_fraction, self.pixels, self.p99_px, self.p99_texels
+            )
+        })
+    }
+}
+
+fn p99(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * 0.99).round() as usize]
+}
+
+/// [`ViewCheck`] of object `index` of `scene` (named `name`, drawn with
+/// vdm) seen by `camera`, from the frame's analysis targets `landed` and
+/// `base` (the object's pixels carry id `index + 1`); `None` for a base
+/// other than a plane (the exact check traces the plane's straight rays
+/// only) or an object that drew no pixel.
+pub fn view_check(
+    scene: &LoadedScene,
+    index: usize,
+    name: &str,
+    camera: &crate::scene::camera::Camera,
+    landed: &[[f32; 4]],
+    base: &[[f32; 4]],
+) -> Result<Option<ViewCheck>, RenderError> {
+    use glam::{DVec2, DVec3};
+    let o = &scene.desc.objects[index];
+    if !matches!(o.surface, BaseSurface::Plane { .. }) {
+        return Ok(None);
+    }
+    let m = &scene.desc.materials[&o.material];
+    let Some(map) = crate::scene::maps::material_height(scene, &o.material, m)
+        .map_err(|e| RenderError::Input(e.to_string()))?
+    else {
+        return Ok(None);
+    };
+    let (w, h) = (f64::from(map.width()), f64::from(map.height()));
+    let texel = crate::scene::vdm::world_per_texel(&o.surface, 1.0, map.width(), map.height());
+    let tracer = vdm::Tracer::new(&map, m.address, m.height_scale / texel);
+    let to_world = crate::scene::object_to_world(&o.transform);
+    let to_local = to_world.inverse();
+    // The relief point over texel-centre position q, on screen.
+    let screen = |q: DVec2| {
+        let uv = DVec2::new((q.x + 0.5) / w, (q.y + 0.5) / h);
+        let p = o.surface.eval(uv);
+        let local = p.p + p.n * m.height_scale * (tracer.height(q.x, q.y) - m.z0);
+        camera
+            .project(to_world.transform_point3(local))
+            .map(|(px, _)| px)
+    };
+    let id = (index + 1) as f32;
+    // The analysis target's statuses (crate::metrics::geometry::status):
+    // hit, miss, clamped hit. A wall hit lies on a side wall, not on the
+    // shell this traces from.
+    let status = |k: usize| landed[k][3].round() as u32;
+    let mine: Vec<usize> = (0..base.len())
+        .filter(|&k| base[k][2] == id && matches!(status(k), 1..=3))
+        .collect();
+    let stride = mine.len().div_ceil(VIEW_CHECK_PIXELS).max(1);
+    let (mut pixels, mut texels) = (Vec::new(), Vec::new());
+    for &k in mine.iter().step_by(stride) {
+        let uv = DVec2::new(f64::from(base[k][0]), f64::from(base[k][1]));
+        let p = o.surface.eval(uv);
+        let shell = p.p + p.n * m.height_scale * (1.0 - m.z0);
+        let d = to_local.transform_vector3(to_world.transform_point3(shell) - camera.eye);
+        let dir = DVec3::new(
+            w * d.dot(p.pu) / p.pu.length_squared(),
+            h * d.dot(p.pv) / p.pv.length_squared(),
+            d.dot(p.n) / texel,
+        );
+        let (theta, phi) = vdm::direction_angles(dir);
+        let start = DVec2::new(uv.x * w - 0.5, uv.y * h - 0.5);
+        let gpu = DVec2::new(
+            f64::from(landed[k][0]) * w - 0.5,
+            f64::from(landed[k][1]) * h - 0.5,
+        );
+        let exact = tracer
+            .depth(start.x, start.y, theta, phi, 0.0)
+            .map(|t| start + t * theta.sin() * DVec2::new(phi.cos(), phi.sin()));
+        let (e_tex, e_px) = match exact {
+            Some(e) if status(k) != 2 => {
+                let px = match (screen(e), screen(gpu)) {
+                    (Some(a), Some(b)) => (a - b).length(),
+                    _ => f64::INFINITY,
+                };
+                ((gpu - e).length(), px)
+            }
+            _ => (f64::INFINITY, f64::INFINITY),
+        };
+        texels.push(e_tex);
+        pixels.push(e_px);
+    }
+    if pixels.is_empty() {
+        return Ok(None);
+    }
+    let off = pixels.iter().filter(|e| **e > VIEW_CHECK_PX).count();
+    let n = pixels.len();
+    Ok(Some(ViewCheck {
+        object: name.to_string(),
+        material: o.material.clone(),
+        pixels: n as u64,
+        off_fraction: off as f64 / n as f64,
+        p99_px: p99(pixels),
+        p99_texels: p99(texels),
+    }))
+}
