@@ -380,3 +380,89 @@ fn vdm_on_a_tall_relief_meets_the_truth_or_warns_and_its_check_agrees() {
     assert!(check.off_fraction <= 0.1 && warning.is_none(), "{check:?}");
     assert_clean(&ctx);
 }
+
+/// Held-out relief the shipped profile never saw: 128² of 16-bit blocks
+/// (cliffs at every 16-texel block edge) with "no data" zeros, as a stereo
+/// depth map has them: 3x3 specks in half the 8-texel cells, a band and a
+/// disc.
+fn write_discontinuous(dir: &Path) -> PathBuf {
+    let n = 128u32;
+    write_texels(dir, "depth.png", n, |i, j| {
+        let (x, y) = (f64::from(i) / f64::from(n), f64::from(j) / f64::from(n));
+        let mut cell = u64::from(i / 8) * 7919 + u64::from(j / 8) * 104_729 + 3;
+        let speck = support::split_mix(&mut cell) % 2 == 0 && i % 8 < 3 && j % 8 < 3;
+        let hole = speck || (x - 0.7).hypot(y - 0.3) < 0.12 || (0.45..0.52).contains(&y);
+        if hole {
+            return 0;
+        }
+        let mut block = u64::from(i / 16) * 7919 + u64::from(j / 16) * 104_729 + 17;
+        let level = (support::split_mix(&mut block) % 1000) as f64 / 1000.0;
+        BitDepth::Sixteen.quantize(0.7 + 0.25 * level + 0.05 * bumps(i, j, n))
+    })
+}
+
+/// auto on the held-out discontinuous map at 20 and 45 degrees with a
+/// 1 px budget: the measured p99 screen error is within it; where the view
+/// lies outside the profile's measured region auto says so in one line and
+/// takes a technique whose error is bounded by construction.
+#[test]
+fn auto_on_held_out_discontinuous_relief_meets_its_budget_or_says_it_left_the_profile() {
+    use asperity::accuracy::{AccuracyOptions, measure};
+    let dir = scratch("heights-auto");
+    let map = write_discontinuous(&dir);
+    let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    for elevation in [20.0, 45.0] {
+        let overrides = [
+            format!("camera.elevation_deg={elevation}"),
+            "materials.m.height_scale=0.1".to_string(),
+            // The profile's own frame size: its views' coverage.
+            "image.size=[144,144]".to_string(),
+            "materials.m.auto.max_error_px=1.0".to_string(),
+        ];
+        let scene = plane_scene_with(&dir, "auto", &map, "", &overrides).unwrap();
+        let p = plan(&scene);
+        let d = &p.auto[0];
+        let guard: Vec<&String> = p
+            .warnings
+            .iter()
+            .filter(|w| w.contains("outside the profile's measured region"))
+            .collect();
+        let acc = measure(
+            &renderer,
+            &scene,
+            &AccuracyOptions {
+                timed_frames: 0,
+                ..support::truth_options(&dir)
+            },
+        )
+        .unwrap();
+        let p99 = acc.report.screen_error_pixels.p99.unwrap_or(f64::INFINITY);
+        println!(
+            "{elevation} deg: auto chose {} (met {}), measured screen p99 {p99:.3} px; guard {guard:?}",
+            d.chosen, d.met
+        );
+        assert!(
+            p99 <= 1.0,
+            "{elevation}: {} measured p99 {p99} px",
+            d.chosen
+        );
+        if let Some(g) = &d.guard {
+            assert_eq!(guard, [g], "{:?}", p.warnings);
+            assert!(!g.contains('\n'));
+            let t = asperity::technique::find(&d.technique).unwrap();
+            let profile = asperity::render::auto::Profile::shipped();
+            let s = &profile.settings[d.setting];
+            assert!(
+                t.bounds_error(&s.params, 1.0),
+                "{} is not bounded",
+                d.chosen
+            );
+            assert!(
+                g.contains("bounded by construction") && g.contains(&d.chosen),
+                "{g}"
+            );
+        }
+    }
+    assert_clean(&ctx);
+}

@@ -537,6 +537,192 @@ impl Profile {
     }
 }
 
+/// The raw features' names, in [`ViewFeatures::coords`]' order.
+const FEATURE_NAMES: [&str; 6] = [
+    "elevation_deg",
+    "texels_per_pixel",
+    "relief_px",
+    "sharpness",
+    "curvature",
+    "coverage_px",
+];
+
+fn raw_features(f: &ViewFeatures) -> [f64; 6] {
+    [
+        f.elevation_deg,
+        f.texels_per_pixel,
+        f.relief_px,
+        f.sharpness,
+        f.curvature,
+        f.coverage_px,
+    ]
+}
+
+fn coords_distance(a: &[f64; 6], b: &[f64; 6]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// Which way each feature makes a technique's error grow ([`FEATURE_NAMES`]'
+/// order): +1 larger is harder (relief, sharpness, curvature), -1 smaller is
+/// harder (grazing elevation, magnified texels), 0 neither (coverage, a
+/// frame-size fact). Past the measured range on the easy side the nearest
+/// measured views are the conservative ones.
+const HARDER: [f64; 6] = [-1.0, -1.0, 1.0, 1.0, 1.0, 0.0];
+/// How far past the measured range, in [`ViewFeatures::coords`] units
+/// (grid steps), a feature may lie on its hard side before the view is
+/// outside the measured region.
+pub const RANGE_SLACK: f64 = 0.25;
+/// How far the nearest measured view may lie, in multiples of the
+/// profile's own spacing ([`Region::spacing`]).
+pub const NEAREST_SLACK: f64 = 2.0;
+
+/// The part of feature space a profile measured for some of its settings:
+/// each feature's smallest and largest measured coordinate, and the
+/// profile's own spacing: the farthest any measured view lies from its
+/// nearest other view, in [`ViewFeatures::coords`] units.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Region {
+    /// Each coordinate's smallest measured value.
+    pub lo: [f64; 6],
+    /// Each coordinate's largest measured value.
+    pub hi: [f64; 6],
+    /// Each raw feature's smallest and largest measured value (messages).
+    pub raw: [[f64; 2]; 6],
+    /// The farthest nearest-neighbour distance between measured views.
+    pub spacing: f64,
+    /// The measured views' coordinates, one per distinct view.
+    views: Vec<[f64; 6]>,
+}
+
+impl Region {
+    /// The views `profile` measured for `settings` (indices into its
+    /// settings), each distinct view once.
+    pub fn of(profile: &Profile, settings: &[usize]) -> Region {
+        let mut seen = std::collections::BTreeSet::new();
+        let (mut lo, mut hi) = ([f64::INFINITY; 6], [f64::NEG_INFINITY; 6]);
+        let mut raw = [[f64::INFINITY, f64::NEG_INFINITY]; 6];
+        let mut views = Vec::new();
+        for p in settings.iter().flat_map(|&i| &profile.settings[i].points) {
+            if !seen.insert(p.view.as_str()) {
+                continue;
+            }
+            let x = p.features.coords();
+            for (k, v) in raw_features(&p.features).into_iter().enumerate() {
+                lo[k] = lo[k].min(x[k]);
+                hi[k] = hi[k].max(x[k]);
+                raw[k] = [raw[k][0].min(v), raw[k][1].max(v)];
+            }
+            views.push(x);
+        }
+        let spacing = views
+            .iter()
+            .enumerate()
+            .map(|(a, x)| {
+                views
+                    .iter()
+                    .enumerate()
+                    .filter(|(b, _)| *b != a)
+                    .map(|(_, y)| coords_distance(x, y))
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .filter(|d| d.is_finite())
+            .fold(0.0, f64::max);
+        Region {
+            lo,
+            hi,
+            raw,
+            spacing,
+            views,
+        }
+    }
+
+    /// Why `f` lies outside the region (one phrase): a feature past the
+    /// measured range on its hard side by over [`RANGE_SLACK`], or, with
+    /// every coordinate clamped into the measured range, the nearest
+    /// measured view over [`NEAREST_SLACK`] times the profile's spacing
+    /// away; `None` inside.
+    pub fn outside(&self, f: &ViewFeatures) -> Option<String> {
+        if self.views.is_empty() {
+            return None;
+        }
+        let x = f.coords();
+        let raw = raw_features(f);
+        for (k, &hard) in HARDER.iter().enumerate() {
+            let edge = if hard > 0.0 { self.hi[k] } else { self.lo[k] };
+            if hard * (x[k] - edge) > RANGE_SLACK {
+                return Some(format!(
+                    "{} {:.4} is past the measured {:.4}..{:.4}",
+                    FEATURE_NAMES[k], raw[k], self.raw[k][0], self.raw[k][1]
+                ));
+            }
+        }
+        let y: [f64; 6] = std::array::from_fn(|k| x[k].clamp(self.lo[k], self.hi[k]));
+        let nearest = self
+            .views
+            .iter()
+            .map(|v| coords_distance(&y, v))
+            .fold(f64::INFINITY, f64::min);
+        (nearest > NEAREST_SLACK * self.spacing).then(|| {
+            format!(
+                "the nearest measured view is {nearest:.2} grid steps away, over {NEAREST_SLACK} times the profile's spacing of {:.2}",
+                self.spacing
+            )
+        })
+    }
+}
+
+/// [`choose`], guarded by the profile's measured region: where `f` lies
+/// outside it ([`Region::outside`]), the cheapest predicted of the
+/// candidates whose error is bounded by construction within `budget_px`
+/// ([`technique::TechniqueInfo::bounds_error`]), when there is one; and
+/// the one-line reason (`object` names the object in it).
+pub fn choose_guarded(
+    profile: &Profile,
+    candidates: &[usize],
+    f: &ViewFeatures,
+    budget_px: f64,
+    current: Option<usize>,
+    object: &str,
+) -> Option<(Choice, Option<String>)> {
+    let choice = choose(profile, candidates, f, budget_px, current)?;
+    let Some(why) = Region::of(profile, candidates).outside(f) else {
+        return Some((choice, None));
+    };
+    let bounded: Vec<usize> = candidates
+        .iter()
+        .copied()
+        .filter(|&i| {
+            let s = &profile.settings[i];
+            technique::find(&s.technique).is_some_and(|t| t.bounds_error(&s.params, budget_px))
+        })
+        .collect();
+    let Some(b) = choose(profile, &bounded, f, budget_px, current) else {
+        let label = profile.settings[choice.setting].label();
+        return Some((
+            choice,
+            Some(format!(
+                "auto: object {object}: its view lies outside the profile's measured region ({why}) and no candidate bounds its error by construction; {label}'s predicted error is an extrapolation"
+            )),
+        ));
+    };
+    let pick = b.ranked[0].setting;
+    let label = profile.settings[pick].label();
+    Some((
+        Choice {
+            setting: pick,
+            ranked: b.ranked,
+            met: true,
+        },
+        Some(format!(
+            "auto: object {object}: its view lies outside the profile's measured region ({why}); took {label}, whose error is bounded by construction within p99 {budget_px} px"
+        )),
+    ))
+}
+
 /// One candidate as ranked for a view.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Ranked {
@@ -676,6 +862,9 @@ pub struct Decision {
     /// Candidates the profile has no data for, or whose maps the material
     /// lacks.
     pub skipped: Vec<String>,
+    /// Where the view lies outside the profile's measured region: the
+    /// one-line warning saying so and what was taken ([`choose_guarded`]).
+    pub guard: Option<String>,
 }
 
 impl Decision {
@@ -712,6 +901,9 @@ impl Decision {
         if !self.skipped.is_empty() {
             v.push(format!("  not candidates: {}", self.skipped.join(", ")));
         }
+        if let Some(g) = &self.guard {
+            v.push(format!("  guard: {g}"));
+        }
         v.push(format!(
             "  chosen: {}{}",
             self.chosen,
@@ -724,8 +916,12 @@ impl Decision {
         v
     }
 
-    /// The one-line warning when nothing met the budget.
+    /// The one-line warning: the view outside the profile's measured
+    /// region ([`Decision::guard`]), or nothing predicted within budget.
     pub fn warning(&self) -> Option<String> {
+        if let Some(g) = &self.guard {
+            return Some(g.clone());
+        }
         (!self.met && self.features.is_some()).then(|| {
             format!(
                 "auto: object {}: no candidate is predicted within p99 {} px; using the most accurate, {}",
@@ -853,11 +1049,19 @@ pub fn resolve(
         }
         let budget = auto.max_error_px.unwrap_or(1.0);
         let features = view_features(scene, i)?;
-        let (setting, met, ranked) = match &features {
+        let object = o.name.clone().unwrap_or_else(|| format!("objects[{i}]"));
+        let (setting, met, ranked, guard) = match &features {
             Some(f) => {
-                let c = choose(&profile, &cands, f, budget, current.get(&i).copied())
-                    .expect("candidates is not empty");
-                (c.setting, c.met, c.ranked)
+                let (c, guard) = choose_guarded(
+                    &profile,
+                    &cands,
+                    f,
+                    budget,
+                    current.get(&i).copied(),
+                    &object,
+                )
+                .expect("candidates is not empty");
+                (c.setting, c.met, c.ranked, guard)
             }
             // Nothing to get wrong: the cheapest candidate anywhere.
             None => {
@@ -872,13 +1076,13 @@ pub fn resolve(
                         mean(&profile.settings[a]).total_cmp(&mean(&profile.settings[b]))
                     })
                     .expect("candidates is not empty");
-                (cheapest, true, vec![])
+                (cheapest, true, vec![], None)
             }
         };
         let s = profile.settings[setting].clone();
         decisions.push(Decision {
             index: i,
-            object: o.name.clone().unwrap_or_else(|| format!("objects[{i}]")),
+            object,
             material: o.material.clone(),
             drawn_as: o.material.clone(),
             budget_px: budget,
@@ -891,6 +1095,7 @@ pub fn resolve(
             met,
             ranked,
             skipped,
+            guard,
         });
         chosen.entry(o.material.clone()).or_default().push((i, s));
     }

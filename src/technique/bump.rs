@@ -3,7 +3,7 @@
 //! N' = N + F_u (n x P_v) + F_v (P_u x n), from the height map's analytic
 //! bilinear derivatives and the surface's unnormalised P_u, P_v.
 
-use super::{BaseMesh, MapKind, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
+use super::{BaseMesh, ErrorBound, MapKind, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
 
 pub static INFO: TechniqueInfo = TechniqueInfo {
     name: "bump",
@@ -28,4 +28,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     derived: &[],
     derived_if: &[],
     accumulation: None,
+    error_bound: ErrorBound::None,
 };

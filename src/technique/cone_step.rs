@@ -14,8 +14,8 @@
 //! the fade and the draws from inside a plane's shell are the family's.
 
 use super::{
-    DerivedMapKind, MapKind, ParamBinding, ParamKind, ParamSpec, Processing, STANDARD_ANALYSIS,
-    Stages, TechniqueInfo, relief_extras,
+    DerivedMapKind, ErrorBound, MapKind, ParamBinding, ParamKind, ParamSpec, Processing,
+    STANDARD_ANALYSIS, Stages, TechniqueInfo, relief_extras,
 };
 
 /// The technique's own tunables, then the shared extras
@@ -72,4 +72,8 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     derived: &[DerivedMapKind::ConeMap],
     derived_if: &[],
     accumulation: None,
+    error_bound: ErrorBound::Within {
+        param: "max_error_px",
+        choice: None,
+    },
 };

@@ -62,9 +62,9 @@
 //! `emboss-single-pass`.
 
 use super::{
-    AccumulationChoice, AccumulationFormat, MapKind, ParamBinding, ParamKind, ParamSpec, PassBlend,
-    PassDepth, PassDesc, PassTarget, PassWhen, Processing, STANDARD_ANALYSIS, Stages,
-    TechniqueInfo,
+    AccumulationChoice, AccumulationFormat, ErrorBound, MapKind, ParamBinding, ParamKind,
+    ParamSpec, PassBlend, PassDepth, PassDesc, PassTarget, PassWhen, Processing, STANDARD_ANALYSIS,
+    Stages, TechniqueInfo,
 };
 
 /// The words of `mode`, by index: the default first.
@@ -182,4 +182,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     derived: &[],
     derived_if: &[],
     accumulation: Some(ACCUMULATION),
+    error_bound: ErrorBound::None,
 };

@@ -5,7 +5,7 @@
 //! output and of each blend; `float` computes in f32 where `emboss` blends
 //! in RGBA16F.
 
-use super::{MapKind, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
+use super::{ErrorBound, MapKind, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
 
 pub static INFO: TechniqueInfo = TechniqueInfo {
     name: "emboss-single-pass",
@@ -30,4 +30,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     derived: &[],
     derived_if: &[],
     accumulation: None,
+    error_bound: ErrorBound::None,
 };

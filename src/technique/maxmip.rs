@@ -13,8 +13,8 @@
 //! and the draws from inside a plane's shell are the family's.
 
 use super::{
-    DerivedMapKind, MapKind, ParamBinding, ParamKind, ParamSpec, Processing, STANDARD_ANALYSIS,
-    Stages, TechniqueInfo, relief_extras,
+    DerivedMapKind, ErrorBound, MapKind, ParamBinding, ParamKind, ParamSpec, Processing,
+    STANDARD_ANALYSIS, Stages, TechniqueInfo, relief_extras,
 };
 
 /// The technique's own tunables, then the shared extras
@@ -59,4 +59,7 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     derived: &[DerivedMapKind::MaxMip],
     derived_if: &[],
     accumulation: None,
+    error_bound: ErrorBound::Exact {
+        cap: "max_iterations",
+    },
 };

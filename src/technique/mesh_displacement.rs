@@ -14,8 +14,8 @@
 //! scene's camera; a host whose camera moves keeps it.
 
 use super::{
-    AdaptiveMesh, BaseMesh, MapKind, ParamBinding, ParamKind, ParamSpec, Processing,
-    STANDARD_ANALYSIS, Stages, TechniqueInfo,
+    AdaptiveMesh, BaseMesh, ChoiceIs, ErrorBound, MapKind, ParamBinding, ParamKind, ParamSpec,
+    Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo,
 };
 
 /// `mode`'s options.
@@ -77,4 +77,11 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     derived_if: &[],
     passes: &[],
     accumulation: None,
+    error_bound: ErrorBound::Within {
+        param: "max_error_px",
+        choice: Some(ChoiceIs {
+            param: "mode",
+            option: "error",
+        }),
+    },
 };

@@ -353,6 +353,32 @@ pub struct TechniqueInfo {
     /// Multi-pass techniques: the choice tunable that picks the
     /// accumulation target's format; `None`: RGBA8 UNORM (or single-pass).
     pub accumulation: Option<AccumulationChoice>,
+    /// Whether, and with which tunables, its screen error is bounded by
+    /// construction (what `technique = "auto"` falls back to outside the
+    /// views its profile measured).
+    pub error_bound: ErrorBound,
+}
+
+/// How a technique bounds its screen error by construction, if it does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum ErrorBound {
+    /// It does not: its error is what a measurement finds.
+    None,
+    /// It finds the exact first intersection with the bilinear relief,
+    /// unless the iteration cap `cap` is set below its default.
+    Exact {
+        /// The iteration cap tunable.
+        cap: &'static str,
+    },
+    /// Each pixel's error is within the float tunable `param`, pixels,
+    /// when it is above 0 (and `choice`, if any, picks its option).
+    Within {
+        /// The screen-error tunable, pixels.
+        param: &'static str,
+        /// The choice that switches the bound on, if one must.
+        choice: Option<ChoiceIs>,
+    },
 }
 
 /// A map precomputed from a material's inputs for the techniques that
@@ -402,6 +428,52 @@ pub const STANDARD_ANALYSIS: &[AnalysisOutput] =
     &[AnalysisOutput::LandedUv, AnalysisOutput::BaseUv];
 
 impl TechniqueInfo {
+    /// Whether its error is bounded by construction within `budget_px`
+    /// with these tunables (`params`, over the defaults; a name it does
+    /// not have reads as unset).
+    pub fn bounds_error(
+        &self,
+        params: &std::collections::BTreeMap<String, serde_json::Value>,
+        budget_px: f64,
+    ) -> bool {
+        let number = |name: &str| -> Option<f64> {
+            let spec = self.params.iter().find(|p| p.name == name)?;
+            Some(
+                params
+                    .get(name)
+                    .and_then(|v| v.as_f64())
+                    .unwrap_or(spec.default),
+            )
+        };
+        match self.error_bound {
+            ErrorBound::None => false,
+            ErrorBound::Exact { cap } => {
+                let default = self
+                    .params
+                    .iter()
+                    .find(|p| p.name == cap)
+                    .map(|p| p.default);
+                match (number(cap), default) {
+                    (Some(v), Some(d)) => v >= d,
+                    _ => false,
+                }
+            }
+            ErrorBound::Within { param, choice } => {
+                let on = choice.is_none_or(|c| match params.get(c.param) {
+                    Some(serde_json::Value::String(s)) => s == c.option,
+                    _ => self
+                        .param(c.param)
+                        .and_then(|p| match p.kind {
+                            ParamKind::Choice { options } => options.get(p.default as usize),
+                            _ => None,
+                        })
+                        .is_some_and(|o| *o == c.option),
+                });
+                on && number(param).is_some_and(|v| v > 0.0 && v <= budget_px)
+            }
+        }
+    }
+
     /// The derived maps a material drawn with these tunables needs:
     /// `derived`, then each of `derived_if` whose option is chosen.
     pub fn derived_kinds(&self, tunables: &ResolvedTunables) -> Vec<DerivedMapKind> {

@@ -4,7 +4,7 @@
 //! them by the pixel's own |P_u|, |P_v|, so tiling and non-square texel
 //! footprints keep world-unit heights.
 
-use super::{BaseMesh, MapKind, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
+use super::{BaseMesh, ErrorBound, MapKind, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
 
 pub static INFO: TechniqueInfo = TechniqueInfo {
     name: "normal",
@@ -29,4 +29,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     derived: &[super::DerivedMapKind::NormalMap],
     derived_if: &[],
     accumulation: None,
+    error_bound: ErrorBound::None,
 };

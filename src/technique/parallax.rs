@@ -7,7 +7,7 @@
 //! `glsl/common/relief.glsl` for the shared conventions.
 
 use super::{
-    MapKind, ParamBinding, ParamKind, ParamSpec, Processing, STANDARD_ANALYSIS, Stages,
+    ErrorBound, MapKind, ParamBinding, ParamKind, ParamSpec, Processing, STANDARD_ANALYSIS, Stages,
     TechniqueInfo,
 };
 
@@ -52,4 +52,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     derived: &[],
     derived_if: &[],
     accumulation: None,
+    error_bound: ErrorBound::None,
 };

@@ -5,7 +5,7 @@
 //! `glsl/parallax-offset-limited/main.frag`.
 
 use super::{
-    MapKind, ParamBinding, ParamKind, ParamSpec, Processing, STANDARD_ANALYSIS, Stages,
+    ErrorBound, MapKind, ParamBinding, ParamKind, ParamSpec, Processing, STANDARD_ANALYSIS, Stages,
     TechniqueInfo,
 };
 
@@ -38,4 +38,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     derived: &[],
     derived_if: &[],
     accumulation: None,
+    error_bound: ErrorBound::None,
 };

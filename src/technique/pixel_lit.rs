@@ -1,7 +1,7 @@
 //! Per-pixel lighting of the base surface, no relief: the proper fix the
 //! survey names for Gouraud's missed highlights.
 
-use super::{BaseMesh, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
+use super::{BaseMesh, ErrorBound, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
 
 pub static INFO: TechniqueInfo = TechniqueInfo {
     name: "pixel-lit",
@@ -26,4 +26,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     derived: &[],
     derived_if: &[],
     accumulation: None,
+    error_bound: ErrorBound::None,
 };

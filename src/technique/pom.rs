@@ -7,7 +7,7 @@
 //! `glsl/pom/main.frag` and `glsl/common/relief.glsl`.
 
 use super::{
-    MapKind, ParamBinding, ParamKind, ParamSpec, Processing, STANDARD_ANALYSIS, Stages,
+    ErrorBound, MapKind, ParamBinding, ParamKind, ParamSpec, Processing, STANDARD_ANALYSIS, Stages,
     TechniqueInfo, relief_extras,
 };
 
@@ -82,4 +82,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     derived: &[],
     derived_if: &[],
     accumulation: None,
+    error_bound: ErrorBound::None,
 };

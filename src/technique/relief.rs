@@ -5,7 +5,7 @@
 //! `glsl/common/relief.glsl`.
 
 use super::{
-    MapKind, ParamBinding, ParamKind, ParamSpec, Processing, STANDARD_ANALYSIS, Stages,
+    ErrorBound, MapKind, ParamBinding, ParamKind, ParamSpec, Processing, STANDARD_ANALYSIS, Stages,
     TechniqueInfo, relief_extras,
 };
 
@@ -63,4 +63,8 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     derived: &[],
     derived_if: &[],
     accumulation: None,
+    error_bound: ErrorBound::Within {
+        param: "max_error_px",
+        choice: None,
+    },
 };

@@ -4,7 +4,7 @@
 //! `glsl/common/relief.glsl`.
 
 use super::{
-    MapKind, ParamBinding, ParamKind, ParamSpec, Processing, STANDARD_ANALYSIS, Stages,
+    ErrorBound, MapKind, ParamBinding, ParamKind, ParamSpec, Processing, STANDARD_ANALYSIS, Stages,
     TechniqueInfo, relief_extras,
 };
 
@@ -50,4 +50,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     derived: &[],
     derived_if: &[],
     accumulation: None,
+    error_bound: ErrorBound::None,
 };

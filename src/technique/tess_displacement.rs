@@ -29,8 +29,8 @@
 //! (`render::tess::anisotropic_inner`, the TCS's `asp_error_inner_quad`).
 
 use super::{
-    BaseMesh, ChoiceIs, DerivedIf, DerivedMapKind, MapKind, ParamBinding, ParamKind, ParamSpec,
-    Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo,
+    BaseMesh, ChoiceIs, DerivedIf, DerivedMapKind, ErrorBound, MapKind, ParamBinding, ParamKind,
+    ParamSpec, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo,
 };
 
 /// `mode`'s words, in the order of its index (the TCS's `MODE` constant).
@@ -169,4 +169,11 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     }],
     passes: &[],
     accumulation: None,
+    error_bound: ErrorBound::Within {
+        param: "max_error_px",
+        choice: Some(ChoiceIs {
+            param: "mode",
+            option: "error",
+        }),
+    },
 };

@@ -28,7 +28,7 @@
 //! the marching family (no offset, base normal, status no-tangent).
 
 use super::{
-    MapKind, ParamBinding, ParamKind, ParamSpec, Processing, STANDARD_ANALYSIS, Stages,
+    ErrorBound, MapKind, ParamBinding, ParamKind, ParamSpec, Processing, STANDARD_ANALYSIS, Stages,
     TechniqueInfo,
 };
 
@@ -150,6 +150,7 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     derived: &[super::DerivedMapKind::VdmTable],
     derived_if: &[],
     accumulation: None,
+    error_bound: ErrorBound::None,
 };
 
 /// Below this `1 - (V·N)^2` the view has no tangent direction: the mean

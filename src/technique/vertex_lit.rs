@@ -6,7 +6,7 @@
 //! specular added after (`glsl/vertex-lit/`); without a map the colour is
 //! the per-vertex BRDF, as before.
 
-use super::{BaseMesh, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
+use super::{BaseMesh, ErrorBound, Processing, STANDARD_ANALYSIS, Stages, TechniqueInfo};
 
 pub static INFO: TechniqueInfo = TechniqueInfo {
     name: "vertex-lit",
@@ -31,4 +31,5 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     derived: &[],
     derived_if: &[],
     accumulation: None,
+    error_bound: ErrorBound::None,
 };
