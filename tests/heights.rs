@@ -404,7 +404,8 @@ fn write_discontinuous(dir: &Path) -> PathBuf {
 /// auto on the held-out discontinuous map at 20 and 45 degrees with a
 /// 1 px budget: the measured p99 screen error is within it; where the view
 /// lies outside the profile's measured region auto says so in one line and
-/// takes a technique whose error is bounded by construction.
+/// takes a technique whose error is bounded by construction. The model's
+/// unguarded pick, measured too, misses the budget on this map.
 #[test]
 fn auto_on_held_out_discontinuous_relief_meets_its_budget_or_says_it_left_the_profile() {
     use asperity::accuracy::{AccuracyOptions, measure};
@@ -415,7 +416,7 @@ fn auto_on_held_out_discontinuous_relief_meets_its_budget_or_says_it_left_the_pr
     for elevation in [20.0, 45.0] {
         let overrides = [
             format!("camera.elevation_deg={elevation}"),
-            "materials.m.height_scale=0.1".to_string(),
+            "materials.m.height_scale=0.3".to_string(),
             // The profile's own frame size: its views' coverage.
             "image.size=[144,144]".to_string(),
             "materials.m.auto.max_error_px=1.0".to_string(),
@@ -447,7 +448,53 @@ fn auto_on_held_out_discontinuous_relief_meets_its_budget_or_says_it_left_the_pr
             "{elevation}: {} measured p99 {p99} px",
             d.chosen
         );
+        // What the unguarded model would have taken, measured.
+        let profile = asperity::render::auto::Profile::shipped();
+        let (_, m) = scene.desc.materials.iter().next().unwrap();
+        let auto = m.auto.clone().unwrap_or_default();
+        let (cands, _) = asperity::render::auto::candidates(&profile, &auto, m, true);
+        let f = d.features.unwrap();
+        let plain = asperity::render::auto::choose(&profile, &cands, &f, 1.0, None).unwrap();
+        let s = &profile.settings[plain.setting];
+        let mut sets = overrides.to_vec();
+        sets.push(format!("materials.m.technique=\"{}\"", s.technique));
+        for (k, v) in &s.params {
+            sets.push(format!("materials.m.params.{}.{k}={v}", s.technique));
+        }
+        let unguarded = plane_scene_with(&dir, "auto", &map, "", &sets).unwrap();
+        let acc = measure(
+            &renderer,
+            &unguarded,
+            &AccuracyOptions {
+                timed_frames: 0,
+                ..support::truth_options(&dir)
+            },
+        )
+        .unwrap();
+        let plain_p99 = acc.report.screen_error_pixels.p99.unwrap_or(f64::INFINITY);
+        println!(
+            "{elevation} deg: unguarded, auto would take {} (predicted p99 {:.3} px), measured p99 {plain_p99:.3} px",
+            s.label(),
+            plain
+                .ranked
+                .iter()
+                .find(|r| r.setting == plain.setting)
+                .unwrap()
+                .predicted
+                .p99_px
+        );
+        // The held-out map is one the model gets wrong: its own pick
+        // misses the budget (relief at 20 degrees, pom at 45, measured
+        // 2.2 px where 0.82 and 0.41 were predicted).
+        assert!(
+            plain_p99 > 1.0,
+            "{elevation}: the unguarded pick meets the budget here ({plain_p99} px)"
+        );
         if let Some(g) = &d.guard {
+            assert!(
+                p99 <= plain_p99,
+                "{elevation}: the bounded pick measured {p99} px, the extrapolated one {plain_p99} px"
+            );
             assert_eq!(guard, [g], "{:?}", p.warnings);
             assert!(!g.contains('\n'));
             let t = asperity::technique::find(&d.technique).unwrap();
