@@ -401,6 +401,19 @@ fn write_discontinuous(dir: &Path) -> PathBuf {
     })
 }
 
+/// The measured p99 screen error of `scene` against the truth (cached in
+/// `dir`), pixels; infinite where over 1 % of the pixels disagree on
+/// hit/miss.
+fn screen_p99(renderer: &Renderer, scene: &LoadedScene, dir: &Path) -> f64 {
+    use asperity::accuracy::{AccuracyOptions, measure};
+    let options = AccuracyOptions {
+        timed_frames: 0,
+        ..support::truth_options(dir)
+    };
+    let acc = measure(renderer, scene, &options).expect("measured");
+    acc.report.screen_error_pixels.p99.unwrap_or(f64::INFINITY)
+}
+
 /// auto on the held-out discontinuous map at 20 and 45 degrees with a
 /// 1 px budget: the measured p99 screen error is within it; where the view
 /// lies outside the profile's measured region auto says so in one line and
@@ -408,7 +421,6 @@ fn write_discontinuous(dir: &Path) -> PathBuf {
 /// unguarded pick, measured too, misses the budget on this map.
 #[test]
 fn auto_on_held_out_discontinuous_relief_meets_its_budget_or_says_it_left_the_profile() {
-    use asperity::accuracy::{AccuracyOptions, measure};
     let dir = scratch("heights-auto");
     let map = write_discontinuous(&dir);
     let ctx = context();
@@ -429,16 +441,7 @@ fn auto_on_held_out_discontinuous_relief_meets_its_budget_or_says_it_left_the_pr
             .iter()
             .filter(|w| w.contains("outside the profile's measured region"))
             .collect();
-        let acc = measure(
-            &renderer,
-            &scene,
-            &AccuracyOptions {
-                timed_frames: 0,
-                ..support::truth_options(&dir)
-            },
-        )
-        .unwrap();
-        let p99 = acc.report.screen_error_pixels.p99.unwrap_or(f64::INFINITY);
+        let p99 = screen_p99(&renderer, &scene, &dir);
         println!(
             "{elevation} deg: auto chose {} (met {}), measured screen p99 {p99:.3} px; guard {guard:?}",
             d.chosen, d.met
@@ -462,16 +465,7 @@ fn auto_on_held_out_discontinuous_relief_meets_its_budget_or_says_it_left_the_pr
             sets.push(format!("materials.m.params.{}.{k}={v}", s.technique));
         }
         let unguarded = plane_scene_with(&dir, "auto", &map, "", &sets).unwrap();
-        let acc = measure(
-            &renderer,
-            &unguarded,
-            &AccuracyOptions {
-                timed_frames: 0,
-                ..support::truth_options(&dir)
-            },
-        )
-        .unwrap();
-        let plain_p99 = acc.report.screen_error_pixels.p99.unwrap_or(f64::INFINITY);
+        let plain_p99 = screen_p99(&renderer, &unguarded, &dir);
         println!(
             "{elevation} deg: unguarded, auto would take {} (predicted p99 {:.3} px), measured p99 {plain_p99:.3} px",
             s.label(),
