@@ -8,8 +8,8 @@
 //! incidence angle. The JSON keys of [`AccuracyReport`] are stable.
 
 use crate::metrics::geometry::{
-    GeometryMetrics, HitClass, IncidenceBin, Percentiles, decode_analysis, edge_entry_mask,
-    geometry_metrics, interior_mask, masked_geometry_metrics,
+    CrossChart, GeometryMetrics, HitClass, IncidenceBin, Percentiles, decode_analysis,
+    edge_entry_mask, geometry_metrics, interior_mask, masked_geometry_metrics,
 };
 use crate::metrics::{FlipStats, compare};
 use crate::reference::ReferenceError;
@@ -43,10 +43,17 @@ pub struct AccuracyReport {
     pub width: u32,
     /// Frame height in pixels.
     pub height: u32,
-    /// uv landing error, height-map texels, over the compared pixels.
+    /// uv landing error, height-map texels, over the compared pixels where
+    /// both landed on the same uv chart (the others: `cross_chart`).
     pub uv_error_texels: Percentiles,
     /// Landing error reprojected to the screen, pixels.
     pub uv_error_pixels: Percentiles,
+    /// The compared pixels landed on another uv chart than the truth's (an
+    /// imported mesh's uv seams): their count, fraction of the compared
+    /// pixels and ray-distance error (world units), outside
+    /// `uv_error_texels`.
+    #[serde(default)]
+    pub cross_chart: CrossChart,
     /// Fraction of covered pixels where technique and truth disagree on hit, miss or object.
     pub hit_miss_disagreement: f64,
     /// Screen error over every covered pixel, a hit/miss or object
@@ -296,6 +303,7 @@ pub fn measure_against(
         height: h,
         uv_error_texels: geometry.uv_error_texels,
         uv_error_pixels: geometry.uv_error_pixels,
+        cross_chart: geometry.cross_chart.clone(),
         hit_miss_disagreement: geometry.hit_miss_disagreement,
         screen_error_pixels: geometry.screen_error_pixels,
         distance_error: geometry.distance_error,
@@ -348,6 +356,15 @@ impl AccuracyReport {
             "  uv error, pixels:   {}\n",
             p(&self.uv_error_pixels)
         ));
+        let c = &self.cross_chart;
+        if c.pixels > 0 {
+            s.push_str(&format!(
+                "  cross-chart:        {} px ({:.4} of compared) landed on another uv chart than the truth, outside the texel figure; their distance error: {}\n",
+                c.pixels,
+                c.fraction,
+                p(&c.distance_error)
+            ));
+        }
         s.push_str(&format!(
             "  screen error, px:   {} (every covered pixel; a hit/miss disagreement is inf)\n",
             p(&self.screen_error_pixels)

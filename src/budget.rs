@@ -673,12 +673,12 @@ fn normal_map_size(
     if scene.memory.normals.contains_key(name) {
         return Ok(None);
     }
-    let Some(p) = &m.normal_map else {
+    let Some(p) = m.normal_file() else {
         return Ok(None);
     };
     let full = scene.resolve(p);
-    let key = format!("materials.{name}.normal_map");
-    let bad = |what: String| scene.error(&key, format!("{}: {what}", full.display()));
+    let (key, origin) = m.map_source(name, crate::scene::desc::MapRole::Normal);
+    let bad = |what: String| scene.error(&key, format!("{origin}{}: {what}", full.display()));
     let bytes = crate::io::read_binary_input(&full).map_err(|e| bad(e.fault.to_string()))?;
     let (w, h) = image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()

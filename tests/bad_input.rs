@@ -417,7 +417,7 @@ fn text_named_png_is_not_an_image() {
         &line,
         &[
             "text_png.toml:15: materials.m.height_map:",
-            "notes.png: not a readable PNG (unrecognised file signature)",
+            "notes.png: not a readable PNG or JPEG (unrecognised file signature)",
             "8- or 16-bit PNG, grey, grey+alpha, RGB or RGBA",
         ],
     );

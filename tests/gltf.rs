@@ -650,3 +650,417 @@ fn a_flat_gltf_grid_measures_like_the_analytic_plane() {
     assert!((hm - ha).abs() < 0.01, "hit/miss {hm} vs {ha}");
     assert_clean(&ctx);
 }
+
+/// A 64x64 view of the flat 2x2 grid `gltf` (mesh `grid`) from above at
+/// `elevation_deg` (negative: from below), lit by one directional light
+/// from the camera's side, drawn with `technique` and the textures the
+/// glTF names.
+fn textured_scene(gltf: &str, technique: &str, elevation_deg: f64) -> String {
+    let light_y = if elevation_deg < 0.0 { -0.8 } else { 0.8 };
+    format!(
+        r#"[image]
+size = [64, 64]
+
+[camera]
+kind = "orbit"
+elevation_deg = {elevation_deg}
+azimuth_deg = 20
+distance = 3.0
+fov_deg = 45
+
+[[lights]]
+kind = "directional"
+direction = [-0.3, {light_y}, 0.5]
+
+[materials.m]
+technique = "{technique}"
+
+[[objects]]
+name = "quad"
+surface = {{ kind = "gltf", path = "{gltf}", mesh = "grid" }}
+material = "m"
+"#
+    )
+}
+
+/// Writes `img` as `dir/NAME.jpg` (quality 90) and its decoded pixels as
+/// `dir/NAME.png`: the same texture in both formats.
+fn jpeg_and_png(dir: &Path, name: &str, img: &image::RgbImage) {
+    let mut bytes = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, 90)
+        .encode_image(img)
+        .expect("JPEG encodes");
+    std::fs::write(dir.join(format!("{name}.jpg")), &bytes).unwrap();
+    let decoded = image::load_from_memory(&bytes).expect("JPEG decodes");
+    decoded
+        .to_rgb8()
+        .save(dir.join(format!("{name}.png")))
+        .expect("PNG written");
+}
+
+fn render_color(renderer: &Renderer, scene: &LoadedScene) -> image::RgbaImage {
+    support::render_analysis(renderer, scene).color
+}
+
+/// glTF 2.0's core allows JPEG textures: a glTF whose base colour and
+/// normal textures are JPEG files renders under normal mapping, and the
+/// same glTF with the textures converted to PNG renders the same (FLIP
+/// mean at most 0.01); the textures are in the picture (FLIP mean against
+/// the untextured mesh at least 0.05), and `albedo_map = false`,
+/// `normal_map = false` turn them off (the untextured mesh exactly).
+#[test]
+fn a_gltf_with_jpeg_textures_renders_as_its_png_copy() {
+    let dir = scratch("gltf/jpeg");
+    jpeg_and_png(&dir, "albedo", &support::gltf::base_color_texture(64));
+    jpeg_and_png(&dir, "normal", &support::gltf::normal_texture(64));
+    let grid = || support::gltf::flat_grid(4, 2.0, 1);
+    grid()
+        .textured("albedo.jpg", "normal.jpg", false)
+        .write_gltf(&dir, "jpeg");
+    grid()
+        .textured("albedo.png", "normal.png", false)
+        .write_gltf(&dir, "png");
+    grid().write_gltf(&dir, "plain");
+    let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    let [jpeg, png, plain] = ["jpeg", "png", "plain"].map(|name| {
+        let text = textured_scene(&format!("{name}.gltf"), "normal", 60.0);
+        render_color(&renderer, &support::inline(name, &text, &[], &dir))
+    });
+    let flip = |a: &image::RgbaImage, b: &image::RgbaImage| {
+        asperity::metrics::image::compare(a, b, None)
+            .expect("same size")
+            .metrics
+            .flip
+            .mean
+    };
+    let (same, textured) = (flip(&png, &jpeg), flip(&plain, &jpeg));
+    assert!(same <= 0.01, "FLIP mean {same} JPEG against PNG");
+    assert!(
+        textured >= 0.05,
+        "FLIP mean {textured} against the untextured mesh"
+    );
+    // Both textures turned off in the scene's material: the untextured
+    // mesh, pixel for pixel.
+    let off = textured_scene("jpeg.gltf", "normal", 60.0).replace(
+        "technique = \"normal\"",
+        "technique = \"normal\"\nalbedo_map = false\nnormal_map = false",
+    );
+    let off = render_color(&renderer, &support::inline("off", &off, &[], &dir));
+    assert!(
+        off.as_raw() == plain.as_raw(),
+        "textures off differ from the untextured mesh"
+    );
+    // The plan and the budget read the JPEGs' sizes from their headers.
+    let scene = dir.join("jpeg.toml");
+    std::fs::write(&scene, textured_scene("jpeg.gltf", "normal", 60.0)).unwrap();
+    let run = Command::new(BIN)
+        .env("LP_NUM_THREADS", "2")
+        .args(["render", "--dry-run"])
+        .arg(&scene)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert_eq!(run.status.code(), Some(0), "{stdout}");
+    assert!(stdout.contains("albedo map: 64x64 texels"), "{stdout}");
+    assert_clean(&ctx);
+}
+
+/// Pixels some object drew (analysis status not background).
+fn coverage(out: &asperity::render::renderer::RenderOutput) -> usize {
+    let landed = out.landed.as_ref().expect("analysis targets");
+    landed.iter().filter(|p| p[3] != 0.0).count()
+}
+
+/// A double-sided glTF quad (`doubleSided: true`) seen from behind, its
+/// view and light mirrored through the quad's plane, shows its front's
+/// picture mirrored: the orbit camera below the quad keeps +y up, so the
+/// back view is the front view flipped top to bottom. Normal mapping with
+/// base colour and normal textures: the same pixel coverage as the front
+/// view, FLIP mean at most 0.01 against the flipped front view, and the
+/// truth agrees on both sides as closely (FLIP mean within 0.01 of the
+/// front's). The same quad single-sided is culled from behind (no pixel).
+#[test]
+fn a_double_sided_gltf_quad_seen_from_behind_shows_its_front_mirrored_and_lit() {
+    let dir = scratch("gltf/double-sided");
+    std::fs::write(
+        dir.join("albedo.png"),
+        support::png_bytes(
+            &image::DynamicImage::from(support::gltf::base_color_texture(64)).to_rgba8(),
+        ),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("normal.png"),
+        support::png_bytes(
+            &image::DynamicImage::from(support::gltf::normal_texture(64)).to_rgba8(),
+        ),
+    )
+    .unwrap();
+    let grid = || support::gltf::flat_grid(4, 2.0, 1);
+    grid()
+        .textured("albedo.png", "normal.png", true)
+        .write_gltf(&dir, "two");
+    grid()
+        .textured("albedo.png", "normal.png", false)
+        .write_gltf(&dir, "one");
+    let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    let scene = |gltf: &str, elevation: f64| {
+        let text = textured_scene(gltf, "normal", elevation);
+        support::inline(gltf.trim_end_matches(".gltf"), &text, &[], &dir)
+    };
+    let (front_scene, back_scene) = (scene("two.gltf", 60.0), scene("two.gltf", -60.0));
+    let front = support::render_analysis(&renderer, &front_scene);
+    let back = support::render_analysis(&renderer, &back_scene);
+    let culled = support::render_analysis(&renderer, &scene("one.gltf", -60.0));
+    let (cf, cb) = (coverage(&front), coverage(&back));
+    assert!(cf > 1000, "front coverage {cf} of 4096 pixels");
+    assert_eq!(cb, cf, "back coverage {cb}, front {cf}");
+    assert_eq!(coverage(&culled), 0, "a single-sided quad seen from behind");
+    let flipped = image::imageops::flip_vertical(&front.color);
+    let mirror = asperity::metrics::image::compare(&flipped, &back.color, None)
+        .unwrap()
+        .metrics
+        .flip
+        .mean;
+    assert!(
+        mirror <= 0.01,
+        "FLIP mean {mirror}: back against the front flipped"
+    );
+    let options = truth_options(&scratch("gltf/double-sided-truth"));
+    let f = measure(&renderer, &front_scene, &options)
+        .unwrap()
+        .report
+        .flip
+        .mean;
+    let b = measure(&renderer, &back_scene, &options)
+        .unwrap()
+        .report
+        .flip
+        .mean;
+    assert!(
+        b <= f + 0.01,
+        "FLIP mean against the truth {b} from behind, {f} in front"
+    );
+    assert_clean(&ctx);
+}
+
+/// Runs `render --dry-run` on scene `text` written to `dir`: the exit code
+/// and stderr.
+fn dry_run(dir: &Path, text: &str) -> (Option<i32>, String) {
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, text).unwrap();
+    let run = Command::new(BIN)
+        .env("LP_NUM_THREADS", "2")
+        .args(["render", "--dry-run"])
+        .arg(&scene)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr).trim().to_string();
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    (run.status.code(), stderr)
+}
+
+/// The lines of `stderr` holding `word`.
+fn lines_with<'a>(stderr: &'a str, word: &str) -> Vec<&'a str> {
+    stderr.lines().filter(|l| l.contains(word)).collect()
+}
+
+/// A glTF listing an extension in `extensionsRequired` is refused in one
+/// line naming it (asperity implements none), not with the JSON
+/// validator's words.
+#[test]
+fn a_required_extension_is_refused_in_one_line_naming_it() {
+    let text = edited(|d| {
+        d["extensionsUsed"] = serde_json::json!(["KHR_draco_mesh_compression"]);
+        d["extensionsRequired"] = serde_json::json!(["KHR_draco_mesh_compression"]);
+    });
+    let line = refuse("required-extension", &text, "sphere");
+    assert!(
+        line.contains(
+            "requires extension \"KHR_draco_mesh_compression\" (extensionsRequired), which asperity does not implement"
+        ),
+        "{line}"
+    );
+}
+
+/// The textured grid with `KHR_texture_transform` on its base colour, one
+/// more extension used, and its normal texture embedded (a `data:` uri).
+fn extended_grid(dir: &Path) {
+    std::fs::write(
+        dir.join("albedo.png"),
+        support::png_bytes(
+            &image::DynamicImage::from(support::gltf::base_color_texture(16)).to_rgba8(),
+        ),
+    )
+    .unwrap();
+    let mut g = support::gltf::flat_grid(2, 2.0, 1).textured("albedo.png", "normal.png", false);
+    g.json["extensionsUsed"] =
+        serde_json::json!(["KHR_texture_transform", "KHR_materials_emissive_strength"]);
+    g.json["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] =
+        serde_json::json!({ "KHR_texture_transform": { "scale": [2.0, 2.0] } });
+    g.json["images"][1]["uri"] = serde_json::json!("data:image/png;base64,AAAA");
+    g.write_gltf(dir, "grid");
+}
+
+/// Extensions a file uses and asperity ignores are each said once, in one
+/// line naming them (`KHR_texture_transform` with the texture it moves),
+/// and the embedded normal texture once with its count and origin; with
+/// `normal_map = false` the embedded texture is not wanted and not
+/// mentioned, nor is it when the scene names its own normal map.
+#[test]
+fn ignored_extensions_and_embedded_textures_are_each_said_once() {
+    let dir = scratch("gltf/extensions");
+    extended_grid(&dir);
+    let scene = textured_scene("grid.gltf", "normal", 60.0);
+    let (code, stderr) = dry_run(&dir, &scene);
+    assert_eq!(code, Some(0), "{stderr}");
+    let transform = lines_with(&stderr, "KHR_texture_transform");
+    assert_eq!(transform.len(), 1, "{stderr}");
+    assert!(
+        transform[0]
+            .contains("baseColorTexture uses KHR_texture_transform, which asperity ignores"),
+        "{stderr}"
+    );
+    let other = lines_with(&stderr, "KHR_materials_emissive_strength");
+    assert_eq!(other.len(), 1, "{stderr}");
+    assert!(
+        other[0].contains("uses extension KHR_materials_emissive_strength, which asperity ignores")
+    );
+    let embedded = lines_with(&stderr, "embedded");
+    assert_eq!(embedded.len(), 1, "{stderr}");
+    assert!(
+        embedded[0]
+            .contains("1 texture is embedded in the file (the glTF's normalTexture, image 1)"),
+        "{stderr}"
+    );
+    let off = scene.replace(
+        "technique = \"normal\"",
+        "technique = \"normal\"\nnormal_map = false",
+    );
+    let (code, stderr) = dry_run(&dir, &off);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(lines_with(&stderr, "embedded").is_empty(), "{stderr}");
+    std::fs::copy(dir.join("albedo.png"), dir.join("own-normal.png")).unwrap();
+    let own = scene.replace(
+        "technique = \"normal\"",
+        "technique = \"normal\"\nnormal_map = \"own-normal.png\"",
+    );
+    let (code, stderr) = dry_run(&dir, &own);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(lines_with(&stderr, "embedded").is_empty(), "{stderr}");
+}
+
+/// A bad texture the glTF names is refused naming where it came from (the
+/// object's surface key and "the glTF's baseColorTexture, image 0"), not a
+/// material key the scene never wrote; `albedo_map = true` is refused
+/// naming what is allowed.
+#[test]
+fn a_bad_gltf_texture_is_named_by_its_place_in_the_gltf() {
+    let dir = scratch("gltf/bad-texture");
+    std::fs::write(dir.join("albedo.png"), "not an image").unwrap();
+    std::fs::write(dir.join("normal.png"), "not an image").unwrap();
+    support::gltf::flat_grid(2, 2.0, 1)
+        .textured("albedo.png", "normal.png", false)
+        .write_gltf(&dir, "grid");
+    let scene = textured_scene("grid.gltf", "pixel-lit", 60.0);
+    let (code, line) = dry_run(&dir, &scene);
+    assert_eq!(code, Some(2), "{line}");
+    assert_eq!(line.lines().count(), 1, "{line}");
+    assert!(
+        line.contains("objects[0].surface: the glTF's baseColorTexture, image 0: ")
+            && line.contains("albedo.png: not a readable image"),
+        "{line}"
+    );
+    assert!(!line.contains("albedo_map"), "{line}");
+    let on = scene.replace(
+        "technique = \"pixel-lit\"",
+        "technique = \"pixel-lit\"\nalbedo_map = true",
+    );
+    let (code, line) = dry_run(&dir, &on);
+    assert_eq!(code, Some(2), "{line}");
+    assert!(
+        line.contains("materials.m.albedo_map")
+            && line.contains("expected a file name, or false for no map"),
+        "{line}"
+    );
+}
+
+/// The shipped glTF box under pom: a landed point past a face's edge has a
+/// uv on another chart of the atlas (or in none), far from the truth's, so
+/// the uv error in texels is taken over the pixels landed on the truth's
+/// own chart only (p99 199 texels with every pixel; measured 2.72 on the
+/// own chart: under 3) and the others are reported apart, as cross-chart
+/// pixels (measured 501, 1.4 % of the compared ones) with their
+/// ray-distance error (measured p99 0.164 world units, against 0.0174 over
+/// every compared pixel): each compared pixel is in exactly one of the two.
+#[test]
+fn gltf_box_pom_reports_cross_chart_pixels_apart_from_the_texel_error() {
+    let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    let scene = support::shipped("gltf-box", &[]);
+    let options = truth_options(&scratch("gltf/box-truth"));
+    let r = measure(&renderer, &scene, &options)
+        .expect("gltf-box measures")
+        .report;
+    let texels = r.uv_error_texels.p99.expect("pixels compared");
+    let c = &r.cross_chart;
+    eprintln!(
+        "uv p99 {texels} texels; cross-chart {} px ({:.4}), distance p99 {:?}",
+        c.pixels, c.fraction, c.distance_error.p99
+    );
+    assert!(texels < 3.0, "uv error p99 {texels} texels");
+    assert!(c.pixels > 0 && c.fraction < 0.05, "{c:?}");
+    assert_eq!(r.uv_error_texels.count + c.pixels, r.compared_pixels);
+    assert_eq!(c.distance_error.count, c.pixels);
+    assert_eq!(r.uv_error_pixels.count, r.compared_pixels);
+    assert_clean(&ctx);
+}
+
+/// Every family draws a double-sided quad from behind (their stages
+/// compiled with the double-sided define, validation clean): the
+/// per-pixel techniques, vertex-lit (lit per vertex on both sides), a
+/// relief rider and both displacement techniques (the TCS culls no patch
+/// as facing away), each covering at least 0.9 of its front view's pixels
+/// (the displaced sheet is not symmetric about the base, so the two views
+/// need not match exactly).
+#[test]
+fn every_family_draws_a_double_sided_quad_from_behind() {
+    let dir = scratch("gltf/double-sided-families");
+    support::gltf::flat_grid(4, 2.0, 1)
+        .textured("albedo.png", "normal.png", true)
+        .write_gltf(&dir, "two");
+    for (img, name) in [
+        (support::gltf::base_color_texture(32), "albedo.png"),
+        (support::gltf::normal_texture(32), "normal.png"),
+    ] {
+        let rgba = image::DynamicImage::from(img).to_rgba8();
+        std::fs::write(dir.join(name), support::png_bytes(&rgba)).unwrap();
+    }
+    let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    for technique in [
+        "pixel-lit",
+        "vertex-lit",
+        "pom",
+        "tess-displacement",
+        "mesh-displacement",
+    ] {
+        let view = |elevation: f64| {
+            let text = textured_scene("two.gltf", technique, elevation).replace(
+                "[[objects]]",
+                "height = { kind = \"cobblestones\", size = 64, seed = 7, cells = 4 }\nheight_scale = 0.02\nnormal_map = false\n\n[[objects]]",
+            );
+            let scene = support::inline(technique, &text, &[], &dir);
+            coverage(&support::render_analysis(&renderer, &scene))
+        };
+        let (front, back) = (view(60.0), view(-60.0));
+        assert!(front > 1000, "{technique}: front coverage {front}");
+        assert!(
+            back as f64 >= 0.9 * front as f64,
+            "{technique}: back coverage {back}, front {front}"
+        );
+    }
+    assert_clean(&ctx);
+}

@@ -36,7 +36,7 @@ use asperity::technique::{ParamBinding, ParamKind, ParamSpec, REGISTRY, Techniqu
 /// (src/render/: analysis targets, back-face flagging, the wireframe pass,
 /// power-of-two maps' mask addressing, hardware sampling, the draw modes of
 /// the inside-the-shell and wall pipelines, gathered height cells, an albedo
-/// map).
+/// map, a double-sided material).
 const RENDERER_DEFINES: &[&str] = &[
     "ASP_ANALYSIS",
     "ASP_FLAG_BACK_FACES",
@@ -46,6 +46,7 @@ const RENDERER_DEFINES: &[&str] = &[
     "ASP_DRAW_MODES",
     "ASP_HEIGHT_GATHER",
     "ASP_ALBEDO_MAP",
+    "ASP_DOUBLE_SIDED",
 ];
 
 /// Uniform tunables the registry declares that no shader of the technique

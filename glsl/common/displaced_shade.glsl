@@ -27,6 +27,13 @@ void asp_displaced_shade(vec3 p_view, vec2 uv) {
     } else {
         n = asp_displaced_normal(uv);
     }
+#ifdef ASP_DOUBLE_SIDED
+    // A double-sided material's back face: the displaced sheet seen from
+    // its other side (common/varyings.glsl).
+    if (!gl_FrontFacing) {
+        n = -n;
+    }
+#endif
     vec3 v = normalize(-p_view);
     AspMaterial m = material.brdf;
     m.albedo_ks.rgb = asp_albedo(uv);

@@ -283,6 +283,10 @@ bool asp_patch_culled() {
     // the patch (object.scale.zw: s max|dh/du|, s max|dh/dv| per uv, over
     // 0.9 of the smallest corner |P_u|, |P_v|).
     float len_c = length(c);
+#ifdef ASP_DOUBLE_SIDED
+    // Both faces are drawn: nothing faces away.
+    len_c = 0.0;
+#endif
     if (len_c <= r) {
         return false;
     }

@@ -2,7 +2,12 @@
 //! analysis targets (never from the 8-bit colour).
 //!
 //! - uv landing error in texels: `|(uv_gpu - uv_gt) * (W, H)|`, over pixels
-//!   where both hit the same object;
+//!   where both hit the same object on the same uv chart (an imported
+//!   mesh's charts, [`ObjectGeometry::chart`]: a point landed on the
+//!   neighbouring face of a box has a far-away uv, whatever its distance);
+//!   the others are the `cross_chart` figure, with their ray-distance error
+//!   (their landed uv names a point on another chart, which reprojected
+//!   says nothing: the atlas's neighbour is not the surface's);
 //! - uv landing error in screen pixels: both landed points (the exact relief
 //!   point `P'(uv)` at each landed uv; a technique's wall hit, status
 //!   [`status::WALL`], at its distance along the pixel's ray) reprojected by
@@ -197,6 +202,24 @@ pub struct GeometryMetrics {
     pub screen_error_pixels: Percentiles,
     /// The same errors per 10° incidence bin (9 bins, 0..90°).
     pub by_incidence: Vec<IncidenceBin>,
+    /// The compared pixels where the technique landed on another uv chart
+    /// than the truth: left out of `uv_error_texels`, in both pixel figures.
+    #[serde(default)]
+    pub cross_chart: CrossChart,
+}
+
+/// The compared pixels whose landed point and the truth's lie on
+/// different uv charts of the object (an imported mesh: a uv seam between
+/// them), where a uv difference in texels means nothing.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CrossChart {
+    /// How many.
+    pub pixels: u64,
+    /// Of the compared pixels (0 when none is compared).
+    pub fraction: f64,
+    /// Their ray-distance error `|d_gpu - d_gt|`, world units: how far
+    /// along the pixel's ray the technique's point lies from the truth's.
+    pub distance_error: Percentiles,
 }
 
 /// Per-object facts the metrics need.
@@ -205,6 +228,11 @@ pub trait ObjectGeometry {
     fn texels_per_uv(&self, object: u32) -> DVec2;
     /// The exact relief point P'(uv) in world space.
     fn relief_point(&self, object: u32, uv: DVec2) -> DVec3;
+    /// The uv chart of the object under `uv` (`None`: no surface there, as
+    /// in a mesh's uv gaps); an analytic base is one chart.
+    fn chart(&self, _object: u32, _uv: DVec2) -> Option<u32> {
+        Some(0)
+    }
 }
 
 /// Compares a technique's analysis samples with the ground truth.
@@ -226,6 +254,7 @@ pub fn geometry_metrics(
     let mut bin_texels: Vec<Vec<f64>> = vec![Vec::new(); BINS];
     let mut bin_pixels: Vec<Vec<f64>> = vec![Vec::new(); BINS];
     let mut bin_flip: Vec<(f64, u64)> = vec![(0.0, 0); BINS];
+    let mut cross = Vec::new();
     for (i, (gt, tq)) in truth.iter().zip(technique).enumerate() {
         match (gt, tq) {
             (None, None) => continue,
@@ -257,13 +286,22 @@ pub fn geometry_metrics(
                     (Some(a), Some(b)) => (a - b).length(),
                     _ => f64::INFINITY,
                 };
-                texels.push(e_tex);
+                let e_dist = (t.distance - g.distance).abs();
                 pixels.push(e_px);
                 screen.push(e_px);
-                dist.push((t.distance - g.distance).abs());
+                dist.push(e_dist);
                 let bin = ((g.incidence_deg / 10.0).floor() as usize).min(BINS - 1);
-                bin_texels[bin].push(e_tex);
                 bin_pixels[bin].push(e_px);
+                let same_chart = t.status == status::WALL || {
+                    let chart = objects.chart(g.object, g.uv);
+                    chart.is_some() && chart == objects.chart(t.object, t.uv)
+                };
+                if same_chart {
+                    texels.push(e_tex);
+                    bin_texels[bin].push(e_tex);
+                } else {
+                    cross.push(e_dist);
+                }
                 if let Some(f) = flip {
                     bin_flip[bin].0 += f[i] as f64;
                     bin_flip[bin].1 += 1;
@@ -280,8 +318,18 @@ pub fn geometry_metrics(
             flip_mean: (bin_flip[b].1 > 0).then(|| bin_flip[b].0 / bin_flip[b].1 as f64),
         })
         .collect();
+    let compared = pixels.len() as u64;
     GeometryMetrics {
-        compared_pixels: texels.len() as u64,
+        compared_pixels: compared,
+        cross_chart: CrossChart {
+            pixels: cross.len() as u64,
+            fraction: if compared == 0 {
+                0.0
+            } else {
+                cross.len() as f64 / compared as f64
+            },
+            distance_error: Percentiles::of(cross),
+        },
         uv_error_texels: Percentiles::of(texels),
         uv_error_pixels: Percentiles::of(pixels),
         hit_miss_disagreement: if covered == 0 {

@@ -242,11 +242,20 @@ impl TruthObject {
         }
     }
 
+    /// Whether a hit with base incidence `incidence_deg` shows a
+    /// double-sided material's back face (shaded with the flipped normal
+    /// and handedness, as `glsl/common/varyings.glsl` does).
+    fn back_face(&self, incidence_deg: f64) -> bool {
+        self.material.double_sided == Some(true) && incidence_deg > 90.0
+    }
+
     /// The normal-map shading normal at `uv`, world space (the f64 twin of
-    /// `glsl/normal/main.frag`).
-    fn mapped_normal(&self, uv: DVec2) -> DVec3 {
+    /// `glsl/normal/main.frag`), on the back face (`back`) with the base
+    /// normal and the handedness flipped.
+    fn mapped_normal(&self, uv: DVec2, back: bool) -> DVec3 {
         let base = self.reference.surface.eval(uv);
-        let n = (self.rotation * base.n).normalize();
+        let side = if back { -1.0 } else { 1.0 };
+        let n = side * (self.rotation * base.n).normalize();
         let Some(map) = &self.normal else {
             return n;
         };
@@ -257,7 +266,7 @@ impl TruthObject {
             return n;
         }
         let t = t0.normalize();
-        let b = base.w * n.cross(t);
+        let b = side * base.w * n.cross(t);
         let mode = self.material.address;
         let x = sample_bilinear(&map.channel(0), uv, mode);
         let y = sample_bilinear(&map.channel(1), uv, mode);
@@ -306,6 +315,12 @@ impl ObjectGeometry for TruthGeometry<'_> {
         self.0
             .get(object as usize)
             .map_or(DVec3::ZERO, |o| o.relief_point(uv))
+    }
+    fn chart(&self, object: u32, uv: DVec2) -> Option<u32> {
+        match self.0.get(object as usize)?.reference.surface.mesh_base() {
+            Some(b) => b.chart_at(uv),
+            None => Some(0),
+        }
     }
 }
 
@@ -357,6 +372,19 @@ pub fn ground_truth(
     };
     let prepared = ref_scene.prepare();
     let hits: Vec<Option<Hit>> = prepared.trace_image(options.progress.as_deref());
+    let relief_behind = hits
+        .iter()
+        .flatten()
+        .filter(|h| {
+            let o = &objects[h.object as usize];
+            o.back_face(h.incidence_deg) && o.reference.height_scale != 0.0
+        })
+        .count();
+    if relief_behind > 0 {
+        log::warn!(
+            "{relief_behind} pixels show a double-sided material's back face with relief (height_scale > 0): the truth carves no relief into a back face, so their accuracy is unsupported"
+        );
+    }
     let lights = world_lights(&scene.desc.lights);
     let bg = scene.desc.image.background;
     let bg8 = [0, 1, 2].map(|c| lighting::quantize_unorm8(lighting::encode_srgb(bg[c])));
@@ -368,11 +396,16 @@ pub fn ground_truth(
                 return (None, [bg8[0], bg8[1], bg8[2], 255], true);
             };
             let o = &objects[h.object as usize];
+            let back = o.back_face(h.incidence_deg);
             // A wall is flat: its own outward normal under either option.
             let normal = if options.exact_normals || h.class == HitClass::Wall {
-                h.geometric_normal
+                if back {
+                    -h.geometric_normal
+                } else {
+                    h.geometric_normal
+                }
             } else {
-                o.mapped_normal(h.uv)
+                o.mapped_normal(h.uv, back)
             };
             let mut mask = 0u8;
             let mut lit = Vec::new();

@@ -319,9 +319,11 @@ pub fn plan(kind: DerivedMapKind, i: &PlanInput) -> Result<PlannedDerived, Rende
             let size = match &source {
                 NormalSource::Derived => [height.width, height.height],
                 NormalSource::Loaded(path) => {
-                    let key = format!("materials.{}.normal_map", i.material);
+                    let (key, origin) = i
+                        .desc
+                        .map_source(i.material, crate::scene::desc::MapRole::Normal);
                     let s = crate::surface::probe_png(path)
-                        .map_err(|e| input(i.scene.error(&key, e.to_string())))?;
+                        .map_err(|e| input(i.scene.error(&key, format!("{origin}{e}"))))?;
                     [s.width, s.height]
                 }
                 NormalSource::Pixels(size) => *size,

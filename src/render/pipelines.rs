@@ -494,7 +494,7 @@ fn graphics_desc(
         } else {
             PolygonMode::Fill
         },
-        cull: if v.flag_back_faces || v.inside || v.skirt {
+        cull: if v.flag_back_faces || v.inside || v.skirt || v.double_sided {
             CullMode::None
         } else {
             CullMode::Back

@@ -26,8 +26,8 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use crate::scene::desc::{
-    CameraDesc, ImageSettings, LightDesc, LoadedScene, MaterialDesc, MemoryMaps, ObjectDesc,
-    ReliefSides, Sampling, SceneDesc, SceneError, TechniqueCatalog, TransformDesc,
+    CameraDesc, ImageSettings, LightDesc, LoadedScene, MapFile, MaterialDesc, MemoryMaps,
+    ObjectDesc, ReliefSides, Sampling, SceneDesc, SceneError, TechniqueCatalog, TransformDesc,
 };
 use crate::scene::surface::BaseSurface;
 use crate::surface::generators::GeneratorDesc;
@@ -250,7 +250,7 @@ impl Material {
 
     /// An albedo map PNG on disk.
     pub fn albedo_file(mut self, path: impl Into<PathBuf>) -> Self {
-        self.desc.albedo_map = Some(path.into());
+        self.desc.albedo_map = Some(MapFile::File(path.into()));
         self.albedo = None;
         self
     }
@@ -265,7 +265,7 @@ impl Material {
 
     /// A normal map PNG on disk.
     pub fn normal_file(mut self, path: impl Into<PathBuf>) -> Self {
-        self.desc.normal_map = Some(path.into());
+        self.desc.normal_map = Some(MapFile::File(path.into()));
         self.normal = None;
         self
     }

@@ -270,9 +270,10 @@ pub struct MaterialDesc {
     /// sRGB-encoded base colour, used where there is no `albedo_map`.
     #[serde(default = "default_albedo")]
     pub albedo: [f64; 3],
-    /// sRGB PNG (8-bit RGB/RGBA/grey), decoded to linear for shading.
+    /// sRGB PNG or JPEG (8-bit RGB/RGBA/grey), decoded to linear for
+    /// shading; `false`: none, not even a glTF surface's base colour.
     #[serde(default)]
-    pub albedo_map: Option<PathBuf>,
+    pub albedo_map: Option<MapFile>,
     /// A procedural height map.
     #[serde(default)]
     pub height: Option<GeneratorDesc>,
@@ -285,9 +286,10 @@ pub struct MaterialDesc {
     /// Reference level in [0, 1]: 1 carves below the base polygon.
     #[serde(default = "default_z0")]
     pub z0: f64,
-    /// A tangent-space normal map PNG; derived from the height map when absent.
+    /// A tangent-space normal map PNG or JPEG; derived from the height map
+    /// when absent; `false`: none, not even a glTF surface's normal texture.
     #[serde(default)]
-    pub normal_map: Option<PathBuf>,
+    pub normal_map: Option<MapFile>,
     /// Scale of a loaded normal map's x and y before renormalising, 0..=100.
     #[serde(default = "one")]
     pub normal_strength: f64,
@@ -303,6 +305,11 @@ pub struct MaterialDesc {
     /// Ambient term (fraction of albedo).
     #[serde(default = "default_ambient")]
     pub ambient: f64,
+    /// Both faces drawn, the back one shaded with the flipped normal and
+    /// handedness (default: a glTF surface's material's `doubleSided`,
+    /// else false).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub double_sided: Option<bool>,
     /// Technique tunables: `[materials.NAME.params.TECHNIQUE] key = value`.
     #[serde(default)]
     pub params: BTreeMap<String, BTreeMap<String, toml::Value>>,
@@ -310,6 +317,127 @@ pub struct MaterialDesc {
     /// with that technique; see `render::auto`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub auto: Option<AutoDesc>,
+    /// The maps a glTF surface's material handed over, and where each came
+    /// from (errors about them name it instead of a key the scene lacks).
+    #[serde(skip)]
+    pub from_gltf: GltfMaps,
+}
+
+/// A material's `albedo_map` or `normal_map` as written: a file, or
+/// `false`, no map at all (a glTF surface's texture is not handed over;
+/// after loading, `false` reads as no key).
+#[derive(Clone, Debug, PartialEq)]
+pub enum MapFile {
+    /// A file, relative to the scene (or, handed over from a glTF, to the
+    /// scene through the glTF's folder).
+    File(PathBuf),
+    /// `false`.
+    Off,
+}
+
+impl MapFile {
+    /// The file, if it names one.
+    pub fn file(&self) -> Option<&Path> {
+        match self {
+            MapFile::File(p) => Some(p),
+            MapFile::Off => None,
+        }
+    }
+}
+
+impl Serialize for MapFile {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            MapFile::File(p) => p.serialize(s),
+            MapFile::Off => s.serialize_bool(false),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for MapFile {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<MapFile, D::Error> {
+        struct Visit;
+        impl serde::de::Visitor<'_> for Visit {
+            type Value = MapFile;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a file name, or false for no map")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<MapFile, E> {
+                Ok(MapFile::File(PathBuf::from(v)))
+            }
+            fn visit_bool<E: serde::de::Error>(self, v: bool) -> Result<MapFile, E> {
+                if v {
+                    Err(E::custom("true: expected a file name, or false for no map"))
+                } else {
+                    Ok(MapFile::Off)
+                }
+            }
+        }
+        d.deserialize_any(Visit)
+    }
+}
+
+/// Which of a material's maps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MapRole {
+    /// `albedo_map` (a glTF's base colour).
+    Albedo,
+    /// `normal_map`.
+    Normal,
+    /// `height_map`.
+    Height,
+}
+
+impl MapRole {
+    /// The material key.
+    pub fn key(self) -> &'static str {
+        match self {
+            MapRole::Albedo => "albedo_map",
+            MapRole::Normal => "normal_map",
+            MapRole::Height => "height_map",
+        }
+    }
+}
+
+/// Where a handed-over map came from: the object whose glTF surface named
+/// it (its key, `objects[2].surface`) and the glTF's words for it ("the
+/// glTF's baseColorTexture, image 3").
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct GltfMaps {
+    /// The base colour handed over as `albedo_map`: (key, origin).
+    pub albedo: Option<(String, String)>,
+    /// The normal texture handed over as `normal_map`.
+    pub normal: Option<(String, String)>,
+    /// The extras' height handed over as `height_map`.
+    pub height: Option<(String, String)>,
+}
+
+impl MaterialDesc {
+    /// The albedo map's file, if it names one.
+    pub fn albedo_file(&self) -> Option<&Path> {
+        self.albedo_map.as_ref().and_then(MapFile::file)
+    }
+
+    /// The normal map's file, if it names one.
+    pub fn normal_file(&self) -> Option<&Path> {
+        self.normal_map.as_ref().and_then(MapFile::file)
+    }
+
+    /// The key an error about material `name`'s map `role` names, and the
+    /// words that open its message: `materials.NAME.KEY` and nothing, or,
+    /// for a map a glTF surface handed over, the surface's key and where in
+    /// the glTF the map came from.
+    pub fn map_source(&self, name: &str, role: MapRole) -> (String, String) {
+        let gltf = match role {
+            MapRole::Albedo => &self.from_gltf.albedo,
+            MapRole::Normal => &self.from_gltf.normal,
+            MapRole::Height => &self.from_gltf.height,
+        };
+        match gltf {
+            Some((key, origin)) => (key.clone(), format!("{origin}: ")),
+            None => (format!("materials.{name}.{}", role.key()), String::new()),
+        }
+    }
 }
 
 /// The technique word that asks the renderer to choose per object
@@ -422,8 +550,10 @@ impl Default for MaterialDesc {
             specular: default_specular(),
             shininess: default_shininess(),
             ambient: default_ambient(),
+            double_sided: None,
             params: BTreeMap::new(),
             auto: None,
+            from_gltf: GltfMaps::default(),
         }
     }
 }
@@ -462,8 +592,8 @@ impl LoadedScene {
                 };
                 let clash = match what {
                     "height" => d.height.is_some() || d.height_map.is_some(),
-                    "normal" => d.normal_map.is_some(),
-                    _ => d.albedo_map.is_some(),
+                    "normal" => d.normal_file().is_some(),
+                    _ => d.albedo_file().is_some(),
                 };
                 if clash {
                     return Err(err(
@@ -489,8 +619,10 @@ impl LoadedScene {
     /// Imports every glTF surface's mesh and hands its material the glTF's
     /// textures the scene's material does not name itself (a base colour as
     /// `albedo_map`, a normal texture as `normal_map`, the extras' height as
-    /// `height_map`, each resolved against the glTF's folder), then checks
-    /// the scene again with the meshes' sizes.
+    /// `height_map`, each resolved against the glTF's folder and recorded
+    /// in `from_gltf`; `albedo_map = false` or `normal_map = false` keeps
+    /// one out) and its `doubleSided`, then checks the scene again with the
+    /// meshes' sizes.
     fn import_meshes(&mut self, catalog: &dyn TechniqueCatalog) -> Result<(), SceneError> {
         let mut any = false;
         for i in 0..self.desc.objects.len() {
@@ -508,23 +640,65 @@ impl LoadedScene {
             let dir = g.path.parent().unwrap_or(Path::new("")).to_path_buf();
             let name = self.desc.objects[i].material.clone();
             let memory = &self.memory;
+            let mut embedded = Vec::new();
             if let Some(m) = self.desc.materials.get_mut(&name) {
                 let t = &base.textures;
-                if m.albedo_map.is_none() && !memory.albedos.contains_key(&name) {
-                    m.albedo_map = t.base_color.as_ref().map(|p| dir.join(p));
+                // A texture the material's slot would take: its file under
+                // the glTF's folder and where it came from; an embedded one
+                // is listed for the one warning.
+                let mut hand = |free: bool, tex: &Option<crate::scene::gltf::GltfTexture>| {
+                    let tex = tex.as_ref().filter(|_| free)?;
+                    match &tex.file {
+                        Some(f) => Some((dir.join(f), (key.clone(), tex.origin()))),
+                        None => {
+                            embedded.push(tex.origin());
+                            None
+                        }
+                    }
+                };
+                let free = m.albedo_map.is_none() && !memory.albedos.contains_key(&name);
+                if let Some((p, origin)) = hand(free, &t.base_color) {
+                    m.albedo_map = Some(MapFile::File(p));
+                    m.from_gltf.albedo = Some(origin);
                 }
-                if m.normal_map.is_none() && !memory.normals.contains_key(&name) {
-                    m.normal_map = t.normal.as_ref().map(|p| dir.join(p));
+                let free = m.normal_map.is_none() && !memory.normals.contains_key(&name);
+                if let Some((p, origin)) = hand(free, &t.normal) {
+                    m.normal_map = Some(MapFile::File(p));
+                    m.from_gltf.normal = Some(origin);
                 }
-                if m.height.is_none()
+                let free = m.height.is_none()
                     && m.height_map.is_none()
-                    && !memory.heights.contains_key(&name)
-                {
-                    m.height_map = t.height.as_ref().map(|p| dir.join(p));
+                    && !memory.heights.contains_key(&name);
+                if let Some((p, origin)) = hand(free, &t.height) {
+                    m.height_map = Some(p);
+                    m.from_gltf.height = Some(origin);
                 }
+                if m.double_sided.is_none() && t.double_sided {
+                    m.double_sided = Some(true);
+                }
+            }
+            if !embedded.is_empty() {
+                let n = embedded.len();
+                log::warn!(
+                    "{}: {n} texture{} embedded in the file ({}); asperity reads textures from files beside the glTF, so {} skipped",
+                    base.file.display(),
+                    if n == 1 { " is" } else { "s are" },
+                    embedded.join("; "),
+                    if n == 1 { "it is" } else { "they are" }
+                );
             }
             if let BaseSurface::Gltf(g) = &mut self.desc.objects[i].surface {
                 g.base = Some(std::sync::Arc::new(base));
+            }
+        }
+        // `false` has kept the glTF's texture out; from here it reads as
+        // no key.
+        for m in self.desc.materials.values_mut() {
+            if m.albedo_map == Some(MapFile::Off) {
+                m.albedo_map = None;
+            }
+            if m.normal_map == Some(MapFile::Off) {
+                m.normal_map = None;
             }
         }
         if any {
@@ -546,7 +720,7 @@ impl LoadedScene {
     pub fn input_files(&self) -> Vec<PathBuf> {
         let mut files = vec![self.file.clone()];
         for m in self.desc.materials.values() {
-            for p in [&m.height_map, &m.normal_map, &m.albedo_map]
+            for p in [m.height_map.as_deref(), m.normal_file(), m.albedo_file()]
                 .into_iter()
                 .flatten()
             {

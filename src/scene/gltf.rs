@@ -14,7 +14,16 @@
 //! material's `extras` (`{"asperity_height": "file.png"}`, a path relative
 //! to the glTF file, or `{"asperity_height": 3}`, a texture index). Only
 //! textures stored as files beside the glTF are read (`uri` without
-//! `data:`); an embedded one is skipped with a warning.
+//! `data:`, PNG or JPEG); an embedded one is skipped with a warning when
+//! the scene would have used it (one line for all of a mesh's).
+//!
+//! # Extensions
+//! asperity implements none: a file that lists one in
+//! `extensionsRequired` is refused in one line naming it; one in
+//! `extensionsUsed` is ignored with a warning naming it, and
+//! `KHR_texture_transform` on the base colour or normal texture is named
+//! with the texture it moves. The material's `doubleSided` is read
+//! (`MeshTextures::double_sided`).
 //!
 //! # Conventions
 //! glTF's texture coordinate `t` runs down the image; asperity's `v` runs
@@ -100,16 +109,43 @@ pub enum TangentSource {
     Mikktspace,
 }
 
-/// The textures the glTF's material names, as written in the glTF: paths
-/// relative to the glTF file's folder.
+/// One texture the glTF's material names, and where it came from (for
+/// messages: "the glTF's baseColorTexture, image 3").
+#[derive(Clone, Debug, PartialEq)]
+pub struct GltfTexture {
+    /// The material's property that names it: `baseColorTexture`,
+    /// `normalTexture`, `extras.asperity_height`.
+    pub role: &'static str,
+    /// The glTF image index (`None` for a file the extras name directly).
+    pub image: Option<usize>,
+    /// The image file as written in the glTF, relative to the glTF file's
+    /// folder; `None` for an image embedded in the file (a `data:` uri or
+    /// a buffer view), which asperity does not read.
+    pub file: Option<PathBuf>,
+}
+
+impl GltfTexture {
+    /// "the glTF's baseColorTexture, image 3".
+    pub fn origin(&self) -> String {
+        match self.image {
+            Some(i) => format!("the glTF's {}, image {i}", self.role),
+            None => format!("the glTF's {}", self.role),
+        }
+    }
+}
+
+/// The textures the glTF's material names.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct MeshTextures {
     /// Base colour (sRGB).
-    pub base_color: Option<PathBuf>,
+    pub base_color: Option<GltfTexture>,
     /// Tangent-space normal map.
-    pub normal: Option<PathBuf>,
+    pub normal: Option<GltfTexture>,
     /// Height map named by the material's `extras`.
-    pub height: Option<PathBuf>,
+    pub height: Option<GltfTexture>,
+    /// The material's `doubleSided`: both faces drawn, the back one
+    /// shaded with the flipped normal and handedness.
+    pub double_sided: bool,
 }
 
 /// An imported mesh: the base surface is its triangles with normals, uvs
@@ -177,20 +213,87 @@ fn mesh_names(doc: &gltf::Document) -> Vec<String> {
         .collect()
 }
 
-/// A texture's image file, relative to the glTF's folder; `None`
-/// (with a warning) for an embedded one.
-fn texture_file(doc: &gltf::Document, texture: usize) -> Option<PathBuf> {
+/// Texture `texture` as material property `role` names it: its image and
+/// the image's file (relative to the glTF's folder; `None` when embedded).
+fn texture_file(doc: &gltf::Document, texture: usize, role: &'static str) -> Option<GltfTexture> {
     let json = doc.as_json();
     let source = json.textures.get(texture)?.source.value();
     let image = json.images.get(source)?;
-    match &image.uri {
+    let file = match &image.uri {
         Some(uri) if !uri.starts_with("data:") => Some(PathBuf::from(uri)),
-        _ => {
+        _ => None,
+    };
+    Some(GltfTexture {
+        role,
+        image: Some(source),
+        file,
+    })
+}
+
+/// The glTF's JSON as written (the JSON chunk of a `.glb`), for what the
+/// `gltf` crate does not keep: extension objects on texture references.
+fn raw_json(bytes: &[u8]) -> Option<serde_json::Value> {
+    if !bytes.starts_with(b"glTF") {
+        return serde_json::from_slice(bytes).ok();
+    }
+    // check_glb has checked the chunk lengths; the JSON chunk is first.
+    let len = u32::from_le_bytes(bytes.get(12..16)?.try_into().ok()?) as usize;
+    serde_json::from_slice(bytes.get(20..20 + len)?).ok()
+}
+
+/// A required extension refused in one line: asperity implements none.
+fn check_required(json: &serde_json::Value) -> Result<(), String> {
+    let required = json["extensionsRequired"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default();
+    match required.first() {
+        None => Ok(()),
+        Some(ext) => Err(format!(
+            "requires extension {ext} (extensionsRequired), which asperity does not implement; it reads core glTF 2.0 only"
+        )),
+    }
+}
+
+/// The extensions the file uses that asperity ignores, in one warning
+/// each: `KHR_texture_transform` on a texture the mesh's material hands
+/// over (its uv offset, rotation and scale are not applied), any other
+/// extension in `extensionsUsed` once, all named in one line.
+fn warn_ignored_extensions(json: &serde_json::Value, material: Option<usize>, file: &Path) {
+    let used: Vec<&str> = json["extensionsUsed"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|e| e.as_str()).collect())
+        .unwrap_or_default();
+    const TRANSFORM: &str = "KHR_texture_transform";
+    if let Some(m) = material.map(|m| &json["materials"][m]) {
+        let infos = [
+            (
+                "baseColorTexture",
+                &m["pbrMetallicRoughness"]["baseColorTexture"],
+            ),
+            ("normalTexture", &m["normalTexture"]),
+        ];
+        let transformed: Vec<&str> = infos
+            .iter()
+            .filter(|(_, info)| !info["extensions"][TRANSFORM].is_null())
+            .map(|(role, _)| *role)
+            .collect();
+        if !transformed.is_empty() {
             log::warn!(
-                "glTF image {source} is embedded; asperity reads textures from files beside the glTF, so it is skipped"
+                "{}: the material's {} uses {TRANSFORM}, which asperity ignores: the texture is read with the mesh's own uv, without its offset, rotation or scale",
+                file.display(),
+                transformed.join(" and ")
             );
-            None
         }
+    }
+    let others: Vec<&str> = used.into_iter().filter(|e| *e != TRANSFORM).collect();
+    if !others.is_empty() {
+        log::warn!(
+            "{}: uses extension{} {}, which asperity ignores",
+            file.display(),
+            if others.len() == 1 { "" } else { "s" },
+            others.join(", ")
+        );
     }
 }
 
@@ -729,6 +832,10 @@ impl MeshBase {
             .map_err(|e| fail(format!("cannot read the glTF ({})", e.fault)))?;
         check_glb(&bytes).map_err(&fail)?;
         check_position_indices(&bytes).map_err(&fail)?;
+        let raw = raw_json(&bytes);
+        if let Some(json) = &raw {
+            check_required(json).map_err(&fail)?;
+        }
         let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| {
             fail(format!(
                 "not a valid glTF 2.0 file ({}); expected a .gltf (JSON) or .glb",
@@ -745,6 +852,10 @@ impl MeshBase {
         let mut out = read_primitives(&m, mesh, &buffers).map_err(&fail)?;
         if let Some((_, world)) = &placed {
             out.place(world);
+        }
+        if let Some(json) = &raw {
+            let material = out.material.as_ref().and_then(|m| m.index());
+            warn_ignored_extensions(json, material, file);
         }
         let textures = out
             .material
@@ -851,22 +962,29 @@ fn one_line(s: &str) -> String {
     s.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
+/// The material property a height texture comes from.
+const HEIGHT_ROLE: &str = "extras.asperity_height";
+
 /// The material's base colour, normal and height textures.
 fn material_textures(doc: &gltf::Document, m: &gltf::Material) -> Result<MeshTextures, String> {
     let base_color = m
         .pbr_metallic_roughness()
         .base_color_texture()
-        .and_then(|t| texture_file(doc, t.texture().index()));
+        .and_then(|t| texture_file(doc, t.texture().index(), "baseColorTexture"));
     let normal = m
         .normal_texture()
-        .and_then(|t| texture_file(doc, t.texture().index()));
+        .and_then(|t| texture_file(doc, t.texture().index(), "normalTexture"));
     let height = match m.extras() {
         Some(raw) => {
             let extras: BTreeMap<String, serde_json::Value> = serde_json::from_str(raw.get())
                 .map_err(|_| "material extras are not a JSON object".to_string())?;
             match extras.get("asperity_height") {
                 None => None,
-                Some(serde_json::Value::String(s)) => Some(PathBuf::from(s)),
+                Some(serde_json::Value::String(s)) => Some(GltfTexture {
+                    role: HEIGHT_ROLE,
+                    image: None,
+                    file: Some(PathBuf::from(s)),
+                }),
                 Some(serde_json::Value::Number(n)) => {
                     let i = n.as_u64().filter(|&i| (i as usize) < doc.textures().len());
                     let Some(i) = i else {
@@ -875,7 +993,7 @@ fn material_textures(doc: &gltf::Document, m: &gltf::Material) -> Result<MeshTex
                             doc.textures().len()
                         ));
                     };
-                    texture_file(doc, i as usize)
+                    texture_file(doc, i as usize, HEIGHT_ROLE)
                 }
                 Some(other) => {
                     return Err(format!(
@@ -890,6 +1008,7 @@ fn material_textures(doc: &gltf::Document, m: &gltf::Material) -> Result<MeshTex
         base_color,
         normal,
         height,
+        double_sided: m.double_sided(),
     })
 }
 
@@ -1264,7 +1383,8 @@ impl bevy_mikktspace::Geometry for Mikk<'_> {
     }
 }
 
-/// Triangles by uv cell, to find the triangle under a uv (`MeshBase::locate`).
+/// Triangles by uv cell, to find the triangle under a uv (`MeshBase::locate`),
+/// and each triangle's uv chart (`MeshBase::chart_at`).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct UvGrid {
     lo: DVec2,
@@ -1272,6 +1392,51 @@ pub struct UvGrid {
     per_uv: DVec2,
     size: [usize; 2],
     cells: Vec<Vec<u32>>,
+    /// Per triangle, its uv chart: triangles joined by an edge whose two
+    /// ends have the same uvs on both sides share one (a uv seam splits
+    /// them), numbered by their lowest triangle.
+    charts: Vec<u32>,
+}
+
+/// The uv chart of each triangle (see [`UvGrid::charts`]): a union-find
+/// over the edges keyed by their endpoints' uv bits.
+fn uv_charts(uvs: &[DVec2], triangles: &[[u32; 3]]) -> Vec<u32> {
+    fn root(parent: &mut [u32], mut k: u32) -> u32 {
+        while parent[k as usize] != k {
+            let up = parent[parent[k as usize] as usize];
+            parent[k as usize] = up;
+            k = up;
+        }
+        k
+    }
+    let mut parent: Vec<u32> = (0..triangles.len() as u32).collect();
+    let mut edges: std::collections::HashMap<[u64; 4], u32> = Default::default();
+    for (k, t) in triangles.iter().enumerate() {
+        for e in 0..3 {
+            let (a, b) = (uvs[t[e] as usize], uvs[t[(e + 1) % 3] as usize]);
+            let (a, b) = (
+                [a.x.to_bits(), a.y.to_bits()],
+                [b.x.to_bits(), b.y.to_bits()],
+            );
+            let key = if a <= b {
+                [a[0], a[1], b[0], b[1]]
+            } else {
+                [b[0], b[1], a[0], a[1]]
+            };
+            match edges.get(&key) {
+                Some(&other) => {
+                    let (x, y) = (root(&mut parent, other), root(&mut parent, k as u32));
+                    parent[x.max(y) as usize] = x.min(y);
+                }
+                None => {
+                    edges.insert(key, k as u32);
+                }
+            }
+        }
+    }
+    (0..triangles.len() as u32)
+        .map(|k| root(&mut parent, k))
+        .collect()
 }
 
 impl UvGrid {
@@ -1320,6 +1485,7 @@ impl UvGrid {
             per_uv: DVec2::splat(side as f64) / span,
             size: [side, side],
             cells,
+            charts: uv_charts(uvs, triangles),
         }
     }
 
@@ -1362,6 +1528,20 @@ impl MeshBase {
             }
         }
         best.filter(|b| b.2 >= -1e-9).map(|(k, w, _)| (k, w))
+    }
+
+    /// The uv chart under `uv` ([`UvGrid::charts`] of the triangle
+    /// [`MeshBase::locate`] finds); `None` outside every triangle.
+    pub fn chart_at(&self, uv: DVec2) -> Option<u32> {
+        self.locate(uv).map(|(k, _)| self.uv_grid.charts[k])
+    }
+
+    /// The number of uv charts.
+    pub fn chart_count(&self) -> usize {
+        let mut roots: Vec<u32> = self.uv_grid.charts.clone();
+        roots.sort_unstable();
+        roots.dedup();
+        roots.len()
     }
 
     /// The base surface at barycentric `w` of triangle `k`: position, unit
@@ -1421,10 +1601,14 @@ pub(crate) mod tests {
     fn the_box_names_its_height_map_in_its_extras() {
         let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/gltf/rounded-box.gltf");
         let b = MeshBase::import(&file, "rounded-box").unwrap();
+        // Six faces, each its own uv chart (the atlas splits at the edges).
+        assert_eq!(b.chart_count(), 6);
+        let height = b.textures.height.as_ref().unwrap();
         assert_eq!(
-            b.textures.height.as_deref(),
+            height.file.as_deref(),
             Some(Path::new("rounded-box-height.png"))
         );
+        assert_eq!(height.origin(), "the glTF's extras.asperity_height");
         assert_eq!(b.triangles.len(), 6 * 16 * 16 * 2);
         // Its one node has no transform: the world matrix is the identity
         // exactly, so the placement leaves the mesh bit for bit.

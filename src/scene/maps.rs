@@ -3,17 +3,19 @@
 //! is baked for. The renderer and the ground truth both start from these,
 //! so they cannot disagree on the relief they draw and trace.
 
-use crate::scene::desc::{LoadedScene, MaterialDesc, ObjectDesc, SceneError};
+use crate::scene::desc::{LoadedScene, MapRole, MaterialDesc, ObjectDesc, SceneError};
 use crate::surface::{BitDepth, HeightMap, MapError, PngShape};
 
-/// A map error of material `name` as a scene error naming `key`.
+/// A map error of material `name`'s map `role` as a scene error naming
+/// the key it came from ([`MaterialDesc::map_source`]).
 fn map_error<'a>(
     scene: &'a LoadedScene,
     name: &str,
-    key: &str,
+    m: &MaterialDesc,
+    role: MapRole,
 ) -> impl Fn(MapError) -> SceneError + use<'a> {
-    let key = format!("materials.{name}.{key}");
-    move |e: MapError| scene.error(&key, e.to_string())
+    let (key, origin) = m.map_source(name, role);
+    move |e: MapError| scene.error(&key, format!("{origin}{e}"))
 }
 
 /// The size, depth and channels of the height map a material describes,
@@ -44,7 +46,7 @@ pub fn material_height_shape(
     if let Some(p) = &m.height_map {
         return crate::surface::probe_png(&scene.resolve(p))
             .map(Some)
-            .map_err(map_error(scene, name, "height_map"));
+            .map_err(map_error(scene, name, m, MapRole::Height));
     }
     Ok(None)
 }
@@ -60,15 +62,16 @@ pub fn material_height(
         return Ok(Some(HeightMap::clone(h)));
     }
     if let Some(g) = &m.height {
+        let key = format!("materials.{name}.height");
         return g
             .generate()
             .map(Some)
-            .map_err(map_error(scene, name, "height"));
+            .map_err(|e| scene.error(&key, e.to_string()));
     }
     if let Some(p) = &m.height_map {
         return HeightMap::load(scene.resolve(p))
             .map(Some)
-            .map_err(map_error(scene, name, "height_map"));
+            .map_err(map_error(scene, name, m, MapRole::Height));
     }
     Ok(None)
 }
@@ -76,17 +79,18 @@ pub fn material_height(
 /// The largest albedo map side.
 pub const MAX_ALBEDO_SIDE: u32 = crate::limits::MAX_IMAGE_SIDE;
 
-fn albedo_error(scene: &LoadedScene, name: &str, what: String) -> SceneError {
-    let key = format!("materials.{name}.albedo_map");
+fn albedo_error(scene: &LoadedScene, name: &str, m: &MaterialDesc, what: String) -> SceneError {
+    let (key, origin) = m.map_source(name, MapRole::Albedo);
     scene.error(
         &key,
-        format!("{what}; expected a PNG (8-bit RGB, RGBA or grey)"),
+        format!("{origin}{what}; expected a PNG or JPEG (8-bit RGB, RGBA or grey)"),
     )
 }
 
 fn check_albedo_size(
     scene: &LoadedScene,
     name: &str,
+    m: &MaterialDesc,
     w: u32,
     h: u32,
     at: &str,
@@ -95,6 +99,7 @@ fn check_albedo_size(
         return Err(albedo_error(
             scene,
             name,
+            m,
             format!("{at}{w}x{h}; each side must be 1..={MAX_ALBEDO_SIDE}"),
         ));
     }
@@ -110,14 +115,14 @@ pub fn material_albedo_size(
     m: &MaterialDesc,
 ) -> Result<Option<[u32; 2]>, SceneError> {
     if let Some(img) = scene.memory.albedos.get(name) {
-        return check_albedo_size(scene, name, img.width(), img.height(), "").map(Some);
+        return check_albedo_size(scene, name, m, img.width(), img.height(), "").map(Some);
     }
-    let Some(path) = &m.albedo_map else {
+    let Some(path) = m.albedo_file() else {
         return Ok(None);
     };
     let full = scene.resolve(path);
     let at = format!("{}: ", full.display());
-    let bad = |what: String| albedo_error(scene, name, format!("{at}{what}"));
+    let bad = |what: String| albedo_error(scene, name, m, format!("{at}{what}"));
     let bytes = crate::io::read_binary_input(&full).map_err(|e| bad(e.fault.to_string()))?;
     let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
@@ -125,7 +130,7 @@ pub fn material_albedo_size(
     let (w, h) = reader
         .into_dimensions()
         .map_err(|e| bad(format!("not a readable image ({e})")))?;
-    check_albedo_size(scene, name, w, h, &at).map(Some)
+    check_albedo_size(scene, name, m, w, h, &at).map(Some)
 }
 
 /// Material `name`'s albedo map as sRGB-encoded RGBA8 texels (given as
@@ -146,7 +151,7 @@ pub fn material_albedo(
             img.as_ref(),
         ))));
     }
-    let Some(path) = &m.albedo_map else {
+    let Some(path) = m.albedo_file() else {
         return Ok(None);
     };
     let full = scene.resolve(path);
@@ -157,6 +162,7 @@ pub fn material_albedo(
             albedo_error(
                 scene,
                 name,
+                m,
                 format!("{}: not a readable image ({e})", full.display()),
             )
         })?;
@@ -172,16 +178,17 @@ pub fn material_normal_map(
     name: &str,
     m: &MaterialDesc,
 ) -> Result<Option<crate::surface::NormalMap>, SceneError> {
-    let key = format!("materials.{name}.normal_map");
+    let (key, origin) = m.map_source(name, MapRole::Normal);
+    let bad = |e: MapError| scene.error(&key, format!("{origin}{e}"));
     if let Some(img) = scene.memory.normals.get(name) {
         return crate::surface::NormalMap::from_image(img, m.normal_strength)
             .map(Some)
-            .map_err(|e| scene.error(&key, e.to_string()));
+            .map_err(bad);
     }
-    match &m.normal_map {
+    match m.normal_file() {
         Some(p) => crate::surface::NormalMap::load(scene.resolve(p), m.normal_strength)
             .map(Some)
-            .map_err(|e| scene.error(&key, e.to_string())),
+            .map_err(bad),
         None => Ok(None),
     }
 }

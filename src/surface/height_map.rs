@@ -11,7 +11,8 @@
 //! reads as in an image viewer. Saving reverses them back.
 //!
 //! Accepted files: PNG, greyscale 8 or 16 bits (1-, 2- and 4-bit greyscale
-//! and palette images arrive expanded to 8 bits by the decoder). Grey+alpha
+//! and palette images arrive expanded to 8 bits by the decoder), and JPEG
+//! (8-bit grey or RGB: glTF 2.0's core allows both formats for textures). Grey+alpha
 //! drops the alpha. RGB and RGBA are converted to one height with Rec.709
 //! luma `Y = 0.2126 R + 0.7152 G + 0.0722 B` applied to the *encoded* values
 //! (no sRGB decoding, because a height map stores heights, not light) and
@@ -30,7 +31,8 @@ use thiserror::Error;
 pub const MAX_SIDE: u32 = crate::limits::MAX_IMAGE_SIDE;
 
 /// What the loaders accept, quoted by every format error.
-const ALLOWED_FORMATS: &str = "8- or 16-bit PNG, grey, grey+alpha, RGB or RGBA";
+const ALLOWED_FORMATS: &str =
+    "8- or 16-bit PNG, grey, grey+alpha, RGB or RGBA, or an 8-bit JPEG, grey or RGB";
 
 /// Everything that can go wrong while reading, writing or building a map.
 ///
@@ -61,12 +63,13 @@ pub enum MapError {
         /// What it is or how large, and the limit.
         reason: String,
     },
-    /// Not an image, not a PNG, or a PNG that is truncated or corrupt.
-    #[error("{}: not a readable PNG ({reason}); expected an {ALLOWED_FORMATS}", .path.display())]
+    /// Not an image, neither a PNG nor a JPEG, or one that is truncated or
+    /// corrupt.
+    #[error("{}: not a readable PNG or JPEG ({reason}); expected an {ALLOWED_FORMATS}", .path.display())]
     Undecodable {
         /// The file.
         path: PathBuf,
-        /// The decoder's message, or the format found instead of PNG.
+        /// The decoder's message, or the format found instead.
         reason: String,
     },
     /// A PNG whose pixel format the loader does not take.
@@ -241,8 +244,8 @@ fn png_header<'a>(
         .with_guessed_format()
         .map_err(|e| undecodable(e.to_string()))?;
     match reader.format() {
-        Some(ImageFormat::Png) => {}
-        Some(other) => return Err(undecodable(format!("{other:?} data, not PNG"))),
+        Some(ImageFormat::Png | ImageFormat::Jpeg) => {}
+        Some(other) => return Err(undecodable(format!("{other:?} data, not PNG or JPEG"))),
         None => return Err(undecodable("unrecognised file signature".to_string())),
     }
     // Our own size check below is the one that matters; the decoder's

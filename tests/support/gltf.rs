@@ -151,3 +151,50 @@ material = "m"
 "#
     )
 }
+
+impl MeshFile {
+    /// The same mesh with one material on every primitive: base colour
+    /// `base_color` and normal texture `normal` (file names beside the
+    /// glTF), each its own texture and image, and `double_sided` as given.
+    pub fn textured(mut self, base_color: &str, normal: &str, double_sided: bool) -> MeshFile {
+        self.json["images"] = json!([{ "uri": base_color }, { "uri": normal }]);
+        self.json["textures"] = json!([{ "source": 0 }, { "source": 1 }]);
+        self.json["materials"] = json!([{
+            "pbrMetallicRoughness": { "baseColorTexture": { "index": 0 } },
+            "normalTexture": { "index": 1 },
+            "doubleSided": double_sided
+        }]);
+        for p in self.json["meshes"][0]["primitives"].as_array_mut().unwrap() {
+            p["material"] = json!(0);
+        }
+        self
+    }
+}
+
+/// A `size x size` RGB base colour: a four-colour checker of 8 texels a
+/// square under a diagonal ramp, asymmetric so a mirror shows.
+pub fn base_color_texture(size: u32) -> image::RgbImage {
+    image::RgbImage::from_fn(size, size, |x, y| {
+        let check = ((x / 8) + 2 * (y / 8)) % 4;
+        let ramp = (x + 2 * y) as f64 / (3 * size) as f64;
+        let [r, g, b] = [[200, 60, 40], [40, 160, 60], [50, 70, 200], [220, 200, 60]]
+            [check as usize]
+            .map(|c: u8| (f64::from(c) * (0.5 + 0.5 * ramp)) as u8);
+        image::Rgb([r, g, b])
+    })
+}
+
+/// A `size x size` tangent-space normal map (OpenGL convention): round
+/// bumps, 4 a side, encoded `(n + 1) / 2`.
+pub fn normal_texture(size: u32) -> image::RgbImage {
+    image::RgbImage::from_fn(size, size, |x, y| {
+        let f = std::f64::consts::TAU * 4.0 / f64::from(size);
+        let (dx, dy) = (
+            0.6 * (f * f64::from(x)).cos(),
+            0.6 * (f * f64::from(y)).cos(),
+        );
+        let len = (dx * dx + dy * dy + 1.0).sqrt();
+        let enc = |c: f64| ((c / len + 1.0) * 0.5 * 255.0).round() as u8;
+        image::Rgb([enc(-dx), enc(dy), enc(1.0)])
+    })
+}

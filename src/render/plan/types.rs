@@ -91,6 +91,11 @@ pub const ALBEDO_MAP_DEFINE: &str = "ASP_ALBEDO_MAP";
 /// a power-of-two map, where the sampler's wrap is the shader's mask.
 pub const HEIGHT_GATHER_DEFINE: &str = "ASP_HEIGHT_GATHER";
 
+/// The define of a double-sided material's stages (glsl/common/varyings.glsl:
+/// a back face's normal and handedness flipped; the vertex-lit stages light
+/// both sides; tess-displacement's TCS culls no patch as facing away).
+pub const DOUBLE_SIDED_DEFINE: &str = "ASP_DOUBLE_SIDED";
+
 /// The defines only a fragment stage reads (a vertex stage compiled
 /// without them keeps one SPIR-V for every pipeline of its material).
 pub const FRAGMENT_DEFINES: [&str; 2] = [DRAW_MODES_DEFINE, HEIGHT_GATHER_DEFINE];
@@ -245,6 +250,9 @@ pub struct Variant {
     /// through `glsl/skirt/` instead of the technique's stages (both faces
     /// rasterised, the fragment keeps the wall facing the eye).
     pub skirt: bool,
+    /// A double-sided material: culls nothing, back faces shaded with the
+    /// flipped normal (`DOUBLE_SIDED_DEFINE`).
+    pub double_sided: bool,
     /// The attachments it draws into.
     pub target: TargetFormats,
     /// A pass's accumulation target format (`None` outside a pass).
@@ -283,6 +291,7 @@ impl Variant {
             (self.wireframe, " (wireframe)"),
             (self.inside, " (both faces: inside the shell, side walls)"),
             (self.skirt, " (skirt: side walls)"),
+            (self.double_sided, " (double-sided)"),
         ] {
             if on {
                 s.push_str(word);

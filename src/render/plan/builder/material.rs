@@ -8,9 +8,9 @@ use crate::render::error::{RenderError, input};
 use crate::render::maps::{MapShape, NormalSource, height_texel_bytes};
 use crate::render::plan::shell::{draws_skirt, draws_walls_outside, eye_inside_shell};
 use crate::render::plan::types::{
-    ALBEDO_MAP_DEFINE, DRAW_MODES_DEFINE, HARDWARE_SAMPLING_DEFINE, HEIGHT_GATHER_DEFINE,
-    MATERIAL_UBO_BYTES, POW2_MAPS_DEFINE, PipelineSet, PlannedInstance, PlannedMaterial, Variant,
-    accumulation_words,
+    ALBEDO_MAP_DEFINE, DOUBLE_SIDED_DEFINE, DRAW_MODES_DEFINE, HARDWARE_SAMPLING_DEFINE,
+    HEIGHT_GATHER_DEFINE, MATERIAL_UBO_BYTES, POW2_MAPS_DEFINE, PipelineSet, PlannedInstance,
+    PlannedMaterial, Variant, accumulation_words,
 };
 use crate::render::report::UploadKind;
 use crate::scene::camera::Camera;
@@ -177,7 +177,7 @@ impl Builder<'_> {
         let given = self.scene.memory_maps().normals.get(name);
         let normal = t
             .uses(MapKind::Normal)
-            .then(|| match (given, &m.normal_map) {
+            .then(|| match (given, m.normal_file()) {
                 (Some(img), _) => NormalSource::Pixels([img.width(), img.height()]),
                 (None, Some(p)) => NormalSource::Loaded(self.scene.resolve(p)),
                 (None, None) => NormalSource::Derived,
@@ -259,6 +259,10 @@ impl Builder<'_> {
         ) {
             defines.push((HEIGHT_GATHER_DEFINE.to_string(), "1".to_string()));
         }
+        let double_sided = m.double_sided == Some(true);
+        if double_sided {
+            defines.push((DOUBLE_SIDED_DEFINE.to_string(), "1".to_string()));
+        }
         Variant {
             technique: t.name,
             pass: None,
@@ -269,6 +273,7 @@ impl Builder<'_> {
             wireframe: false,
             inside: false,
             skirt: false,
+            double_sided,
             target: self.options.target,
             accumulation: None,
             patch_points: match (t.stages.tess_control, t.quad_patches(tunables)) {
