@@ -1018,15 +1018,15 @@ fn gltf_box_pom_reports_cross_chart_pixels_apart_from_the_texel_error() {
     assert_clean(&ctx);
 }
 
-/// Every family draws a double-sided quad from behind (their stages
-/// compiled with the double-sided define, validation clean): the
-/// per-pixel techniques, vertex-lit (lit per vertex on both sides), a
-/// relief rider and both displacement techniques (the TCS culls no patch
-/// as facing away), each covering at least 0.9 of its front view's pixels
-/// (the displaced sheet is not symmetric about the base, so the two views
-/// need not match exactly).
+/// Every registered technique draws a double-sided quad from behind (its
+/// stages compiled with the double-sided define, validation clean):
+/// vertex-lit lit per vertex on both sides, the relief riders carving into
+/// the back face, both displacement techniques (the TCS culls no patch as
+/// facing away), each covering at least 0.9 of its front view's pixels (a
+/// displaced sheet is not symmetric about the base, so the two views need
+/// not match exactly).
 #[test]
-fn every_family_draws_a_double_sided_quad_from_behind() {
+fn every_technique_draws_a_double_sided_quad_from_behind() {
     let dir = scratch("gltf/double-sided-families");
     support::gltf::flat_grid(4, 2.0, 1)
         .textured("albedo.png", "normal.png", true)
@@ -1040,13 +1040,7 @@ fn every_family_draws_a_double_sided_quad_from_behind() {
     }
     let ctx = context();
     let renderer = Renderer::new(ctx.clone(), shaders());
-    for technique in [
-        "pixel-lit",
-        "vertex-lit",
-        "pom",
-        "tess-displacement",
-        "mesh-displacement",
-    ] {
+    for technique in asperity::technique::names() {
         let view = |elevation: f64| {
             let text = textured_scene("two.gltf", technique, elevation).replace(
                 "[[objects]]",
@@ -1056,6 +1050,7 @@ fn every_family_draws_a_double_sided_quad_from_behind() {
             coverage(&support::render_analysis(&renderer, &scene))
         };
         let (front, back) = (view(60.0), view(-60.0));
+        eprintln!("{technique}: coverage {front} in front, {back} behind");
         assert!(front > 1000, "{technique}: front coverage {front}");
         assert!(
             back as f64 >= 0.9 * front as f64,
