@@ -25,12 +25,12 @@ mod support;
 use std::path::Path;
 use std::sync::atomic::Ordering;
 
+use asperity::glam::{DMat4, DVec3};
 use asperity::prelude::*;
 use asperity::render::renderer::RenderOptions;
 use engine::{
     COLOR_FORMAT, DEPTH_FORMAT, Engine, EngineDesc, VALIDATION_ERRORS, VALIDATION_WARNINGS,
 };
-use asperity::glam::{DMat4, DVec3};
 use support::{assert_clean, context, curve_errors, inline, pierced_plane, png_bytes, shaders};
 
 fn example_scene() -> LoadedScene {
@@ -287,13 +287,13 @@ fn an_error_mode_tessellated_object_placed_per_frame_renders_as_prepared_there()
     let mut engine = engine_for(&scene, true);
     let renderer = Renderer::new(engine.asperity_context().unwrap(), shaders());
     let result = animate::animate(&mut engine, &renderer, &scene, &target(), 3).unwrap();
-    let (mut unmoved, _) = renderer.prepare_for_host(&scene, &target()).unwrap();
+    let (unmoved, _) = renderer.prepare_for_host(&scene, &target()).unwrap();
     let camera = asperity::scene::camera(&scene.desc);
     let (view, projection) = (
         camera.view_matrix().as_mat4(),
         camera.projection().as_mat4(),
     );
-    engine.frame(&mut unmoved, view, projection).unwrap();
+    engine.frame(&unmoved, view, projection).unwrap();
     let still = engine.read_back().unwrap();
     drop(unmoved);
     let differ = |a: &[u8], b: &[u8]| a.chunks(4).zip(b.chunks(4)).filter(|(x, y)| x != y).count();
