@@ -1530,7 +1530,7 @@ impl MeshBase {
         best.filter(|b| b.2 >= -1e-9).map(|(k, w, _)| (k, w))
     }
 
-    /// The uv chart under `uv` ([`UvGrid::charts`] of the triangle
+    /// The uv chart under `uv` (the uv grid's chart of the triangle
     /// [`MeshBase::locate`] finds); `None` outside every triangle.
     pub fn chart_at(&self, uv: DVec2) -> Option<u32> {
         self.locate(uv).map(|(k, _)| self.uv_grid.charts[k])
