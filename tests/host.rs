@@ -33,6 +33,21 @@ use engine::{
 };
 use support::{assert_clean, context, curve_errors, inline, pierced_plane, png_bytes, shaders};
 
+/// No validation error so far in this test process (the engine's
+/// messenger counts them; synchronization validation included).
+fn assert_no_validation_errors() {
+    assert_no_validation_errors_since(0);
+}
+
+/// No validation error since the count was `before`.
+fn assert_no_validation_errors_since(before: u32) {
+    assert_eq!(
+        VALIDATION_ERRORS.load(Ordering::SeqCst),
+        before,
+        "validation messages"
+    );
+}
+
 fn example_scene() -> LoadedScene {
     example_scene_with(&[])
 }
@@ -135,11 +150,7 @@ fn host_frames_match_the_stored_reference_and_the_offscreen_path() {
     let warnings = VALIDATION_WARNINGS.load(Ordering::SeqCst);
     let with_cube = host_image(&scene, true, 6);
     let without = host_image(&scene, false, 3);
-    assert_eq!(
-        VALIDATION_ERRORS.load(Ordering::SeqCst),
-        before,
-        "validation messages"
-    );
+    assert_no_validation_errors_since(before);
     // Not even a warning: Mesa's SPIR-V front end said "Decoration not
     // allowed on struct members: SpvDecorationInvariant" twice here while
     // the shared vertex stage declared `invariant gl_Position`.
@@ -306,11 +317,7 @@ fn an_error_mode_tessellated_object_placed_per_frame_renders_as_prepared_there()
     assert!(differ(&still, &result.fresh) > 500);
     drop(renderer);
     drop(engine);
-    assert_eq!(
-        VALIDATION_ERRORS.load(Ordering::SeqCst),
-        0,
-        "validation messages"
-    );
+    assert_no_validation_errors();
 }
 
 #[test]
@@ -378,11 +385,7 @@ fn a_device_without_tessellation_prepares_pom_and_refuses_tessellation_by_name()
     assert!(offscreen.contains("tessellationShader"), "{offscreen}");
     drop(renderer);
     drop(engine);
-    assert_eq!(
-        VALIDATION_ERRORS.load(Ordering::SeqCst),
-        0,
-        "validation messages"
-    );
+    assert_no_validation_errors();
 }
 
 /// Every object's handle, in scene order.
@@ -553,11 +556,7 @@ fn objects_and_lights_placed_per_frame_render_as_the_scene_prepared_at_their_pla
     }
     drop(renderer);
     drop(engine);
-    assert_eq!(
-        VALIDATION_ERRORS.load(Ordering::SeqCst),
-        0,
-        "validation messages"
-    );
+    assert_no_validation_errors();
 }
 
 #[test]
@@ -628,11 +627,7 @@ fn a_hundred_frames_with_two_in_flight_and_moving_objects_and_lights_allocate_no
     drop(renderer);
     drop(ctx);
     drop(engine);
-    assert_eq!(
-        VALIDATION_ERRORS.load(Ordering::SeqCst),
-        0,
-        "validation messages"
-    );
+    assert_no_validation_errors();
 }
 
 #[test]
@@ -679,11 +674,7 @@ fn a_scene_replaced_mid_run_is_dropped_only_after_its_last_frame_completes() {
     drop(b);
     drop(renderer);
     drop(engine);
-    assert_eq!(
-        VALIDATION_ERRORS.load(Ordering::SeqCst),
-        0,
-        "validation messages"
-    );
+    assert_no_validation_errors();
 }
 
 #[test]
@@ -768,11 +759,7 @@ fn a_render_pass_host_draws_what_dynamic_rendering_draws_on_a_device_without_it(
     );
     assert!(drawn > 5000, "the scene is drawn: {drawn} pixels");
     assert_eq!(differing, 0, "render pass vs dynamic rendering");
-    assert_eq!(
-        VALIDATION_ERRORS.load(Ordering::SeqCst),
-        before,
-        "validation messages"
-    );
+    assert_no_validation_errors_since(before);
 }
 
 #[test]
@@ -868,11 +855,7 @@ fn a_record_in_another_pass_or_one_view_too_many_is_refused_in_one_line() {
     drop(probe);
     drop(renderer);
     drop(engine);
-    assert_eq!(
-        VALIDATION_ERRORS.load(Ordering::SeqCst),
-        0,
-        "validation messages"
-    );
+    assert_no_validation_errors();
 }
 
 #[test]
@@ -921,11 +904,7 @@ fn a_unorm_target_is_encoded_in_the_shader_as_the_srgb_target_in_hardware() {
     assert!(!encodes(target()));
     drop(renderer);
     drop(engine);
-    assert_eq!(
-        VALIDATION_ERRORS.load(Ordering::SeqCst),
-        before,
-        "validation messages"
-    );
+    assert_no_validation_errors_since(before);
 }
 
 #[test]
@@ -990,9 +969,5 @@ fn two_views_in_one_frame_each_get_their_own_slot() {
     assert!(lit[0] > 2000 && lit[1] > 2000, "both views draw: {lit:?}");
     assert!(halves_differ > 1000, "the views differ: {halves_differ}");
     assert_eq!(differ, [0, 0], "each half equals its view alone");
-    assert_eq!(
-        VALIDATION_ERRORS.load(Ordering::SeqCst),
-        before,
-        "validation messages"
-    );
+    assert_no_validation_errors_since(before);
 }

@@ -500,16 +500,7 @@ impl Profile {
                         format!("{e}: allowed a finite number >= 0, or null"),
                     ));
                 }
-                let f = &pt.features;
-                let raw = [
-                    f.elevation_deg,
-                    f.texels_per_pixel,
-                    f.relief_px,
-                    f.sharpness,
-                    f.curvature,
-                    f.coverage_px,
-                ];
-                if !raw.iter().all(|c| c.is_finite()) {
+                if !raw_features(&pt.features).iter().all(|c| c.is_finite()) {
                     return Err((key("features"), "allowed: finite numbers only".into()));
                 }
             }
