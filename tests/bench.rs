@@ -384,11 +384,17 @@ fn sweep_file_rules_unknown_techniques_grids_presets_and_the_quick_cap() {
     let quick = Sweep::load(&shipped, true).expect("tradeoff.toml --quick loads");
     use asperity::bench::sweep::Study;
     // The cap thins the main and size studies; the crossover's candidates
-    // are never thinned and have a cap of their own.
+    // are never thinned and have a cap of their own; the claims study's few
+    // configurations are never thinned either.
     let (crossing, rest): (Vec<_>, Vec<_>) = quick
         .configs
         .iter()
+        .filter(|c| c.study != Study::Claims)
         .partition(|c| c.study == Study::Crossover);
+    assert_eq!(
+        quick.configs.iter().filter(|c| c.study == Study::Claims).count(),
+        22
+    );
     assert!(rest.len() <= QUICK_MAX_CONFIGS, "{}", rest.len());
     assert!(!crossing.is_empty() && crossing.len() <= QUICK_MAX_CONFIGS);
     assert!(
@@ -1040,4 +1046,141 @@ fn crossover_finds_each_familys_cheapest_within_budget_and_writes_both_outputs()
     // The crossover's views stay out of the frontier.
     let frontier = std::fs::read_to_string(out.join("frontier.md")).unwrap();
     assert!(!frontier.contains("24x24"), "{frontier}");
+}
+
+/// The shipped sweep's `[[claims_study]]` views (assets/sweeps/tradeoff.toml),
+/// their paths made absolute and their frames shrunk to `side`.
+fn shipped_claims_study(side: u32) -> String {
+    let sweeps = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/sweeps");
+    let text = std::fs::read_to_string(sweeps.join("tradeoff.toml")).unwrap();
+    let table: toml::Table = text.parse().unwrap();
+    let mut views = table["claims_study"].as_array().unwrap().clone();
+    for v in &mut views {
+        let t = v.as_table_mut().unwrap();
+        let path = sweeps.join(t["path"].as_str().unwrap());
+        t.insert("path".into(), path.display().to_string().into());
+        t.insert(
+            "size".into(),
+            toml::Value::Array(vec![(side as i64).into(), (side as i64).into()]),
+        );
+    }
+    let mut out = toml::Table::new();
+    out.insert("claims_study".into(), toml::Value::Array(views));
+    toml::to_string(&out).unwrap()
+}
+
+/// The claims the main grid cannot settle under the quick cap are measured
+/// by the claims study: each has a verdict and its figures, an 8-bit variant
+/// is measured against the 16-bit map's truth, and a claims view repeating a
+/// main configuration is refused naming it.
+#[test]
+fn the_claims_study_gives_bump_lighting_emboss_shift_triangles_and_bit_depth_their_figures() {
+    let dir = support::scratch("bench-claims-study");
+    let bricks = scenes_dir().join("bricks-plane.toml");
+    let head = format!(
+        "name = \"claims\"\ntimed_frames = 2\nimage_sizes = [[16, 16]]\ntechniques = [\"normal\"]\n\n[[scenes]]\npath = \"{}\"\nelevations = [60]\n\n",
+        bricks.display()
+    );
+    let path = dir.join("claims.toml");
+    std::fs::write(&path, format!("{head}{}", shipped_claims_study(40))).unwrap();
+    let sweep = Sweep::load(&path, true).expect("sweep loads");
+    let study: Vec<_> = sweep
+        .configs
+        .iter()
+        .filter(|c| c.study.word() == "claims")
+        .collect();
+    // bricks: emboss 3, bump, normal, tess 4 + texel; lambert and glossy:
+    // bump, normal; terrain: 4 techniques, each as authored and 8-bit.
+    assert_eq!(study.len(), 10 + 2 + 2 + 8, "{:?}", sweep.notes);
+    let ctx = support::context();
+    let renderer = Renderer::new(ctx.clone(), support::shaders());
+    let out = dir.join("out");
+    run(
+        &renderer,
+        &sweep,
+        &BenchOptions {
+            out: out.clone(),
+            resume: false,
+            limit: None,
+            truth_cache: None,
+            progress: None,
+            no_report: false,
+            source_dir: None,
+            shard: None,
+        },
+    )
+    .expect("runs");
+    support::assert_clean(&ctx);
+    let rows = read_rows(&out).unwrap();
+    let eight: Vec<&Row> = rows
+        .iter()
+        .filter(|r| r.params.ends_with("variant=8bit"))
+        .collect();
+    assert_eq!(eight.len(), 4);
+    for r in &eight {
+        // The 8-bit render's truth is the as-authored (16-bit) one: the same
+        // truth key, a different render.
+        let twin = rows
+            .iter()
+            .find(|o| {
+                o.technique == r.technique
+                    && o.params == "default"
+                    && asperity::bench::record::truth_key_of(&o.key)
+                        == asperity::bench::record::truth_key_of(&r.key)
+            })
+            .unwrap_or_else(|| panic!("a 16-bit twin of {}", r.key));
+        assert_eq!(r.study, "claims");
+        assert_ne!(r.key, twin.key);
+    }
+    // pom reads the relief it marches: its 8-bit render differs.
+    let pom8 = eight.iter().find(|r| r.technique == "pom").unwrap();
+    let pom16 = rows
+        .iter()
+        .find(|o| o.technique == "pom" && o.params == "default" && o.scene == "terrain")
+        .unwrap();
+    assert_ne!(pom8.flip_mean, pom16.flip_mean);
+
+    let found = claims::evaluate(&rows);
+    let md = std::fs::read_to_string(out.join("claims.md")).unwrap();
+    for (id, figure) in [
+        ("bump-lighting", "bricks-plane-glossy/"),
+        ("emboss-shift", "2 texels "),
+        ("displacement-triangles", "level 32: "),
+        ("bit-depth", "from 8 ("),
+    ] {
+        let e = found.iter().find(|e| e.claim.id == id).unwrap();
+        assert_ne!(
+            e.finding.verdict,
+            claims::Verdict::NotMeasured,
+            "{id}: {}",
+            e.finding.evidence
+        );
+        assert!(
+            e.finding.evidence.contains(figure),
+            "{id}: {}",
+            e.finding.evidence
+        );
+        assert!(
+            e.finding.evidence.chars().any(|c| c.is_ascii_digit()),
+            "{id}: {}",
+            e.finding.evidence
+        );
+        assert!(md.contains(&e.finding.evidence), "{id} in claims.md");
+    }
+    // The claims study's rows stay out of the frontier.
+    let frontier = std::fs::read_to_string(out.join("frontier.md")).unwrap();
+    assert!(!frontier.contains("40x40"), "{frontier}");
+
+    // A claims view that repeats a main configuration is refused.
+    let clash = format!(
+        "{head}[[claims_study]]\npath = \"{}\"\nelevation = 60\nsize = [16, 16]\ngrid = {{ normal = {{}} }}\n",
+        bricks.display()
+    );
+    let e = Sweep::load_str(&clash, Path::new("t.toml"), false).unwrap_err();
+    assert_eq!(e.0, "claims_study[0].grid.normal");
+    assert!(
+        e.1.contains("also a main or size-study configuration"),
+        "{}",
+        e.1
+    );
 }

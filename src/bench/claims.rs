@@ -8,8 +8,9 @@
 //! figures compare techniques on the same scene view, as ratios measured in
 //! one run, since absolute lavapipe times are not GPU numbers.
 
+use super::config::Study;
 use super::groups::{GroupKey, frontier_rows, groups};
-use super::record::Row;
+use super::record::{Row, truth_key_of};
 use super::sweep::Sweep;
 use crate::technique;
 
@@ -339,16 +340,92 @@ fn bump_steps(rows: &[Row]) -> Finding {
     }
 }
 
-fn qualitative(_: &[Row]) -> Finding {
+fn authoring(_: &[Row]) -> Finding {
     not_measured(
-        "not measured: a statement about authoring or design that no cost or error figure settles",
+        "not measured: the sweep does not yet time the rebuild of the precomputed maps after a height edit (its rows hold no build time, and the cone map and VDM table come from caches after their first build)",
     )
 }
 
-fn bump_lighting(_: &[Row]) -> Finding {
-    not_measured(
-        "not measured: a design statement; asperity's bump shades with the same BRDF (glsl/common/lighting.glsl) as every technique, so nothing here restricts its lighting model",
-    )
+/// Rows of the claims study (`[[claims_study]]`) of technique `t`.
+fn study_rows<'a>(rows: &'a [Row], t: &str) -> Vec<&'a Row> {
+    rows.iter()
+        .filter(|r| r.study == Study::Claims.word() && r.technique == t)
+        .collect()
+}
+
+/// The value of tunable `name` in a row's params label (`a=1;b=2`).
+fn param<'a>(r: &'a Row, name: &str) -> Option<&'a str> {
+    r.params
+        .split(';')
+        .find_map(|kv| kv.strip_prefix(name)?.strip_prefix('='))
+}
+
+/// The claims-study row of `t` at `r`'s view with params `params`.
+fn twin<'a>(rows: &'a [Row], r: &Row, t: &str, params: &str) -> Option<&'a Row> {
+    study_rows(rows, t)
+        .into_iter()
+        .find(|o| truth_key_of(&o.key) == truth_key_of(&r.key) && o.params == params)
+}
+
+/// The same wall under three lighting models (assets/scenes): Blinn-Phong
+/// as authored, Lambert alone, and a glossy lobe with a point light.
+const LIGHTING_SCENES: &[&str] = &[
+    "bricks-plane",
+    "bricks-plane-lambert",
+    "bricks-plane-glossy",
+];
+
+/// Bump against normal mapping (the same heights, its normals from a map)
+/// at the claims study's views of several lighting models: bump hands its
+/// perturbed normal to the shading every technique uses, so if the claim
+/// held its error would part from normal mapping's under some model.
+fn bump_lighting(rows: &[Row]) -> Finding {
+    let mut parts = Vec::new();
+    let mut ratios = Vec::new();
+    for b in study_rows(rows, "bump") {
+        if b.params != "default" || !LIGHTING_SCENES.contains(&b.scene.as_str()) {
+            continue;
+        }
+        if let Some(n) = twin(rows, b, "normal", "default") {
+            let q = ratio(b.flip_mean, n.flip_mean);
+            ratios.push(q);
+            parts.push(format!(
+                "{}: FLIP mean bump {:.4}, normal {:.4} ({q:.3})",
+                truth_key_of(&b.key),
+                b.flip_mean,
+                n.flip_mean
+            ));
+        }
+    }
+    let mut scenes: Vec<&str> = study_rows(rows, "bump")
+        .iter()
+        .map(|r| r.scene.as_str())
+        .filter(|s| LIGHTING_SCENES.contains(s))
+        .collect();
+    scenes.sort();
+    scenes.dedup();
+    if ratios.len() < 2 || scenes.len() < 2 {
+        return not_measured(format!(
+            "not measured: needs bump and normal at their defaults in [[claims_study]] views of two or more of {}",
+            LIGHTING_SCENES.join(", ")
+        ));
+    }
+    let lo = ratios.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = ratios.iter().copied().fold(0.0, f64::max);
+    let spread = ratio(hi, lo);
+    Finding {
+        verdict: if spread <= 1.25 {
+            Verdict::Refuted
+        } else if spread > 1.5 {
+            Verdict::Confirmed
+        } else {
+            Verdict::Mixed
+        },
+        evidence: format!(
+            "{}; the ratio bump/normal moves {spread:.2}x between lighting models; refuted (bump takes the lighting model normal mapping does) at or below 1.25x, confirmed above 1.5x",
+            parts.join("; ")
+        ),
+    }
 }
 
 fn emboss_colour(rows: &[Row]) -> Finding {
@@ -380,31 +457,59 @@ fn emboss_specular(rows: &[Row]) -> Finding {
     worse_claim(rows, "emboss", "bump", 1.1)
 }
 
+/// Emboss at its default one-texel shift (the first-order match of bump's
+/// relief term, src/technique/emboss.rs) against deliberately wrong shifts,
+/// at the claims study's views.
 fn emboss_shift(rows: &[Row]) -> Finding {
-    let grid: Vec<&Row> = rows
-        .iter()
-        .filter(|r| r.technique == "emboss" && r.params != "default" && r.preset.is_none())
-        .collect();
-    if grid.len() < 2 {
+    let mut parts = Vec::new();
+    let (mut worse, mut total) = (0, 0);
+    for right in study_rows(rows, "emboss") {
+        if right.params != "default" {
+            continue;
+        }
+        let mut wrong: Vec<String> = Vec::new();
+        for w in study_rows(rows, "emboss") {
+            let Some(shift) = param(w, "shift_texels") else {
+                continue;
+            };
+            if truth_key_of(&w.key) != truth_key_of(&right.key)
+                || w.params != format!("shift_texels={shift}")
+                || shift == "1"
+            {
+                continue;
+            }
+            let q = ratio(w.flip_mean, right.flip_mean);
+            total += 1;
+            if q >= 1.1 {
+                worse += 1;
+            }
+            wrong.push(format!("{shift} texels {:.4} ({q:.2}x)", w.flip_mean));
+        }
+        if !wrong.is_empty() {
+            parts.push(format!(
+                "{}: FLIP mean {:.4} at the right (one-texel) shift; {}",
+                truth_key_of(&right.key),
+                right.flip_mean,
+                wrong.join(", ")
+            ));
+        }
+    }
+    if total == 0 {
         return not_measured(
-            "not measured: the sweep has no [grid.emboss] over its shift to show how error follows it",
+            "not measured: no [[claims_study]] view has emboss at its default shift and at other shift_texels",
         );
     }
-    let lo = grid
-        .iter()
-        .map(|r| r.flip_mean)
-        .fold(f64::INFINITY, f64::min);
-    let hi = grid.iter().map(|r| r.flip_mean).fold(0.0, f64::max);
     Finding {
-        verdict: if hi > 1.5 * lo {
+        verdict: if worse == total {
             Verdict::Confirmed
-        } else {
+        } else if worse == 0 {
             Verdict::Refuted
+        } else {
+            Verdict::Mixed
         },
         evidence: format!(
-            "FLIP mean over the emboss grid ({} configurations): {lo:.4}–{hi:.4} ({:.2}x); confirmed above 1.5x",
-            grid.len(),
-            ratio(hi, lo)
+            "{}; a wrong shift is worse by 10 % or more in {worse} of {total}; confirmed when every wrong shift is",
+            parts.join("; ")
         ),
     }
 }
@@ -536,35 +641,75 @@ fn tess_compression(rows: &[Row]) -> Finding {
     }
 }
 
+/// Tessellated displacement at the claims study's fixed levels: the uv
+/// error at the fewest triangles over the most, the triangles of one
+/// segment per height-map texel (`mode=texel`) beside them, and the fewest
+/// triangles whose error comes within 25 % of the least of all of them.
 fn tess_enough(rows: &[Row]) -> Finding {
     let key = crate::gpu::PIPELINE_STATISTICS_NAMES[6];
+    let tris = |r: &Row| r.statistics.get(key).copied().unwrap_or(0);
+    let rs = study_rows(rows, TESS);
+    let mut views: Vec<&str> = rs.iter().map(|r| truth_key_of(&r.key)).collect();
+    views.sort();
+    views.dedup();
     let mut best: Option<(f64, String)> = None;
-    for (g, rs) in groups(rows) {
-        let mut t: Vec<&&Row> = rs
+    for v in views {
+        let mut fixed: Vec<&Row> = rs
             .iter()
-            .filter(|r| r.technique == TESS && r.preset.is_none())
+            .copied()
+            .filter(|r| truth_key_of(&r.key) == v && param(r, "mode") == Some("fixed"))
             .collect();
-        if t.len() < 2 {
+        if fixed.len() < 2 {
             continue;
         }
-        t.sort_by_key(|r| r.statistics.get(key).copied().unwrap_or(0));
-        let (few, many) = (t[0], t[t.len() - 1]);
+        fixed.sort_by_key(|r| tris(r));
+        let (few, many) = (fixed[0], fixed[fixed.len() - 1]);
         let r = ratio(uv_p99(few), uv_p99_floored(many));
-        let s = format!(
-            "{}: uv p99 {:.3} texels at {} triangles vs {:.3} at {} ({r:.1}x)",
-            g.label(),
-            uv_p99(few),
-            few.statistics.get(key).copied().unwrap_or(0),
-            uv_p99(many),
-            many.statistics.get(key).copied().unwrap_or(0)
-        );
+        let texel = rs
+            .iter()
+            .copied()
+            .find(|x| truth_key_of(&x.key) == v && param(x, "mode") == Some("texel"));
+        let mut all: Vec<&Row> = fixed.iter().copied().chain(texel).collect();
+        all.sort_by_key(|x| tris(x));
+        let least = all.iter().map(|x| uv_p99(x)).fold(f64::INFINITY, f64::min);
+        let enough = all.iter().find(|x| uv_p99(x) <= 1.25 * least);
+        let levels: Vec<String> = fixed
+            .iter()
+            .map(|x| {
+                format!(
+                    "level {}: {} triangles, uv p99 {:.3} texels, FLIP mean {:.4}",
+                    param(x, "level").unwrap_or("?"),
+                    tris(x),
+                    uv_p99(x),
+                    x.flip_mean
+                )
+            })
+            .collect();
+        let mut s = format!("{v}: {}", levels.join("; "));
+        if let Some(t) = texel {
+            s.push_str(&format!(
+                "; one segment per height-map texel (mode=texel): {} triangles, uv p99 {:.3}",
+                tris(t),
+                uv_p99(t)
+            ));
+        }
+        if let Some(e) = enough {
+            s.push_str(&format!(
+                "; within 25 % of the least error ({least:.3}) from {} triangles ({})",
+                tris(e),
+                param(e, "level").map_or("one segment per texel".to_string(), |l| format!(
+                    "level {l}"
+                ))
+            ));
+        }
+        s.push_str(&format!(" ({r:.1}x from fewest to most)"));
         if best.as_ref().is_none_or(|b| r > b.0) {
             best = Some((r, s));
         }
     }
     match best {
         None => not_measured(format!(
-            "not measured: no scene view has {TESS} at two or more factors (add [grid.{TESS}])"
+            "not measured: no [[claims_study]] view has {TESS} at two or more fixed levels"
         )),
         Some((r, s)) => Finding {
             verdict: if r >= 2.0 {
@@ -728,10 +873,61 @@ fn conclusion(rows: &[Row]) -> Finding {
     }
 }
 
-fn bit_depth(_: &[Row]) -> Finding {
-    not_measured(
-        "not measured: the sweep's procedural height maps are all 16-bit and it has no bit-depth axis yet (the 8 vs 16-bit stair-step test belongs to tess-displacement)",
-    )
+/// Each technique's render from the 8-bit map (the claims study's `8bit`
+/// variant) against its render from the 16-bit map, both measured against
+/// the 16-bit relief's truth.
+fn bit_depth(rows: &[Row]) -> Finding {
+    let mut parts = Vec::new();
+    let (mut worse, mut total) = (0, 0);
+    for r8 in rows.iter().filter(|r| r.study == Study::Claims.word()) {
+        let Some(base) = r8
+            .params
+            .strip_suffix("variant=8bit")
+            .map(|p| p.strip_suffix(';').unwrap_or(p))
+        else {
+            continue;
+        };
+        let base = if base.is_empty() { "default" } else { base };
+        let Some(r16) = twin(rows, r8, &r8.technique, base) else {
+            continue;
+        };
+        let q = ratio(r8.flip_mean, r16.flip_mean);
+        total += 1;
+        if q >= 1.1 {
+            worse += 1;
+        }
+        parts.push(format!(
+            "{} ({base}): FLIP mean {:.4} from 16 bits, {:.4} from 8 ({q:.2}x); uv p99 {:.3} vs {:.3} texels",
+            r8.technique,
+            r16.flip_mean,
+            r8.flip_mean,
+            uv_p99(r16),
+            uv_p99(r8)
+        ));
+    }
+    if total == 0 {
+        return not_measured(
+            "not measured: no [[claims_study]] view has an `8bit` variant (the same relief as an 8-bit map) beside its 16-bit rows",
+        );
+    }
+    let view = rows
+        .iter()
+        .find(|r| r.params.ends_with("variant=8bit"))
+        .map(|r| truth_key_of(&r.key).to_string())
+        .unwrap_or_default();
+    Finding {
+        verdict: if worse * 2 > total {
+            Verdict::Confirmed
+        } else if worse == 0 {
+            Verdict::Refuted
+        } else {
+            Verdict::Mixed
+        },
+        evidence: format!(
+            "{view}, against the 16-bit relief's truth: {}; the 8-bit map worse by 10 % or more for {worse} of {total} techniques",
+            parts.join("; ")
+        ),
+    }
 }
 
 /// Every claim of the digest, in its order.
@@ -780,8 +976,8 @@ pub static CLAIMS: &[Claim] = &[
         id: "bump-lighting",
         method: "bump mapping",
         quote: "it does not allow an arbitrary lighting model",
-        needs: &["bump"],
-        test: "design statement",
+        needs: &["bump", "normal"],
+        test: "FLIP mean bump/normal (bump's normal into the shared shading, normal's from its map) at the claims study's views of the same relief under different lighting models (Blinn-Phong as authored, Lambert, glossy Blinn-Phong under a point light); refuted when the ratio moves 1.25x or less between them",
         eval: bump_lighting,
     },
     Claim {
@@ -797,7 +993,7 @@ pub static CLAIMS: &[Claim] = &[
         method: "emboss bump mapping",
         quote: "the shift amount must be tracked precisely or the result degrades",
         needs: &["emboss"],
-        test: "FLIP spread over an emboss shift grid; confirmed above 1.5x",
+        test: "FLIP mean at deliberately wrong shifts over the one-texel shift (the first-order match of bump's relief term) at the claims study's view; confirmed when every wrong shift is worse by 10 % or more",
         eval: emboss_shift,
     },
     Claim {
@@ -861,7 +1057,7 @@ pub static CLAIMS: &[Claim] = &[
         method: "displacement mapping",
         quote: "Needs enough triangles to carry the map's detail",
         needs: &[TESS],
-        test: "uv p99 at the fewest against the most triangles of a factor grid; confirmed at 2x or more",
+        test: "uv p99 against the triangle count at the claims study's fixed levels, beside one segment per height-map texel; confirmed when the fewest triangles' error is 2x or more the most's",
         eval: tess_enough,
     },
     Claim {
@@ -869,8 +1065,8 @@ pub static CLAIMS: &[Claim] = &[
         method: "displacement mapping",
         quote: "poor for smooth surfaces, trees, plants; maps are hard to author",
         needs: &[],
-        test: "authoring statement",
-        eval: qualitative,
+        test: "the cost from a height edit to the next correct frame per technique (tess: nothing to rebuild; the max-mip pyramid, cone map, VDM table and error-mode bound: their build time)",
+        eval: authoring,
     },
     Claim {
         id: "vdm-silhouettes",
@@ -933,7 +1129,7 @@ pub static CLAIMS: &[Claim] = &[
         method: "maps",
         quote: "8 vs 16 bit",
         needs: &[],
-        test: "an 8/16-bit axis",
+        test: "FLIP mean of each technique's render from the same relief stored as an 8-bit map over its render from the 16-bit map, both against the 16-bit map's truth (the claims study's `8bit` variant); confirmed (the depth matters) when worse by 10 % or more for most techniques",
         eval: bit_depth,
     },
 ];

@@ -50,6 +50,8 @@ pub enum Study {
     Crossover,
     /// Part of the auto check (a profile's candidates at held-out views).
     AutoCheck,
+    /// Part of the claims study (defaults and grid points at one view).
+    Claims,
 }
 
 impl Study {
@@ -60,6 +62,7 @@ impl Study {
             Study::Size => "size",
             Study::Crossover => "crossover",
             Study::AutoCheck => "auto_check",
+            Study::Claims => "claims",
         }
     }
 }
@@ -92,6 +95,11 @@ pub struct Config {
     pub study: Study,
     /// `--set` overrides that resolve this configuration from the scene file.
     pub overrides: Vec<String>,
+    /// A claims-study variant: its name (the `variant=NAME` of the params
+    /// label) and the `--set` overrides applied to the render only, so the
+    /// render is measured against the as-authored scene's truth (an 8-bit
+    /// height map against the 16-bit relief's truth).
+    pub variant: Option<(String, Vec<String>)>,
     /// Lower runs first when a cap thins the sweep.
     pub(super) priority: u8,
 }
@@ -115,13 +123,28 @@ impl Config {
         )
     }
 
-    /// The tunables as `a=1;b=2` (`default` when none are set).
+    /// The tunables as `a=1;b=2` (`default` when none are set), then
+    /// `;variant=NAME` for a variant (`variant=NAME` alone at defaults).
     pub fn params_label(&self) -> String {
-        params_label(&self.params)
+        match &self.variant {
+            None => params_label(&self.params),
+            Some((v, _)) if self.params.is_empty() => format!("variant={v}"),
+            Some((v, _)) => format!("{};variant={v}", params_label(&self.params)),
+        }
     }
 
-    /// Loads the scene as this configuration resolves it.
+    /// Loads the scene as this configuration renders it (its variant's
+    /// overrides last).
     pub fn load(&self) -> Result<LoadedScene, crate::scene::desc::SceneError> {
+        let mut all = self.overrides.clone();
+        if let Some((_, more)) = &self.variant {
+            all.extend(more.iter().cloned());
+        }
+        SceneDesc::load(&self.scene_path, &all, &technique::Catalog)
+    }
+
+    /// Loads the scene as its ground truth is traced: without the variant.
+    pub fn load_truth(&self) -> Result<LoadedScene, crate::scene::desc::SceneError> {
         SceneDesc::load(&self.scene_path, &self.overrides, &technique::Catalog)
     }
 }

@@ -429,7 +429,7 @@ fn say(progress: Option<&dyn crate::io::Progress>, line: String) {
 /// The ground truth `c` is measured against: its scene loaded as `c`
 /// resolves it and traced (or read from `cache`).
 fn truth_for(c: &Config, cache: Option<&Path>) -> Result<GroundTruth, BenchError> {
-    let scene = c.load().map_err(|e| BenchError::Scene {
+    let scene = c.load_truth().map_err(|e| BenchError::Scene {
         key: c.key.clone(),
         message: e.to_string(),
     })?;

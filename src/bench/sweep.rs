@@ -18,7 +18,9 @@
 //! built from its resolved axes, which `--resume` matches.
 
 pub use super::config::{Config, ErrorMetric, Params, Study, elevation_label, num, params_label};
-pub use super::sweep_file::{Preset, SceneEntry, Selection, SizeStudy, SweepError, SweepFile};
+pub use super::sweep_file::{
+    ClaimsStudy, ClaimsVariant, Preset, SceneEntry, Selection, SizeStudy, SweepError, SweepFile,
+};
 use crate::limits::{MAX_IMAGE_SIDE, MAX_TIMED_FRAMES};
 use crate::scene::desc::SceneDesc;
 use crate::technique;
@@ -280,6 +282,7 @@ fn make(
         preset,
         study,
         overrides,
+        variant: None,
         priority,
     };
     c.key = format!(
@@ -936,6 +939,122 @@ fn size_study_configs(
     Ok(configs)
 }
 
+/// The claims study's view `i` as the expansion uses it: its scene
+/// loaded, named by its file stem, checked against the budget at its size.
+fn claims_view(
+    st: &ClaimsStudy,
+    i: usize,
+    base: &Path,
+    budget: &crate::budget::Budget,
+) -> Result<SceneInfo, (String, String)> {
+    let key = format!("claims_study[{i}]");
+    let full = base.join(&st.path);
+    let mut loaded = SceneDesc::load(&full, &[], &technique::Catalog)
+        .map_err(|e| (format!("{key}.path"), e.to_string()))?;
+    check_frame_size(format!("{key}.size"), st.size)?;
+    if let Some(e) = st.elevation
+        && (!e.is_finite() || !(-90.0..=90.0).contains(&e))
+    {
+        return Err((format!("{key}.elevation"), format!("{e}: allowed -90..=90")));
+    }
+    loaded.desc.image.size = st.size;
+    crate::budget::Estimate::for_scene(&loaded, crate::budget::Work::MEASURE)
+        .map_err(|e| e.to_string())
+        .and_then(|e| e.check(budget, &full).map_err(|e| e.to_string()))
+        .map_err(|m| (key.clone(), m))?;
+    let distance = match &loaded.desc.camera {
+        crate::scene::desc::CameraDesc::Orbit { distance, .. } => Some(*distance),
+        _ => None,
+    };
+    Ok(SceneInfo {
+        name: full
+            .file_stem()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| format!("claims{i}")),
+        path: full,
+        elevations: vec![st.elevation],
+        scales: Vec::new(),
+        skip_presets: Vec::new(),
+        distance,
+    })
+}
+
+/// The claims study's configurations: at each of its views, each of its
+/// techniques at its defaults and at each grid point. A technique not
+/// registered is left out with a note. None may repeat a main or size-study
+/// configuration (its row would be that study's).
+fn claims_study_configs(
+    sweep: &SweepFile,
+    base: &Path,
+    budget: &crate::budget::Budget,
+    others: &[Config],
+    notes: &mut Vec<String>,
+) -> Result<Vec<Config>, (String, String)> {
+    let mut configs = Vec::new();
+    for (i, st) in sweep.claims_study.iter().enumerate() {
+        let s = claims_view(st, i, base, budget)?;
+        for (j, v) in st.variants.iter().enumerate() {
+            let ok = !v.name.is_empty()
+                && v.name
+                    .chars()
+                    .all(|ch| ch.is_ascii_alphanumeric() || ch == '-');
+            if !ok {
+                return Err((
+                    format!("claims_study[{i}].variants[{j}].name"),
+                    format!("'{}': allowed letters, digits and '-'", v.name),
+                ));
+            }
+            SceneDesc::load(&s.path, &v.set, &technique::Catalog).map_err(|e| {
+                (
+                    format!("claims_study[{i}].variants[{j}].set"),
+                    e.to_string(),
+                )
+            })?;
+        }
+        let view = View {
+            scene: &s,
+            elevation: st.elevation,
+            size: st.size,
+            height_scale: 1.0,
+            shadows: false,
+        };
+        for (t, grid) in &st.grid {
+            let key = format!("claims_study[{i}].grid.{t}");
+            let Some(info) = technique::find(t) else {
+                notes.push(format!(
+                    "{key}: not measured: technique {t} not implemented (not registered)"
+                ));
+                continue;
+            };
+            let points = grid_points(info.name, grid).map_err(|(_, m)| (key.clone(), m))?;
+            let variants = std::iter::once(None).chain(st.variants.iter().map(Some));
+            let runs = variants.flat_map(|v| {
+                std::iter::once(vec![])
+                    .chain(points.iter().cloned())
+                    .map(move |p| (v, p))
+            });
+            for (v, p) in runs {
+                let mut c = make(view, info.name, p, None, Study::Claims, 0);
+                if let Some(v) = v {
+                    c.variant = Some((v.name.clone(), v.set.clone()));
+                    c.key = format!("{}/{}/{}", c.truth_key(), c.technique, c.params_label());
+                }
+                if others.iter().any(|o| o.key == c.key) {
+                    return Err((
+                        key,
+                        format!(
+                            "{} is also a main or size-study configuration; give this view another elevation or size",
+                            c.key
+                        ),
+                    ));
+                }
+                configs.push(c);
+            }
+        }
+    }
+    Ok(configs)
+}
+
 /// Expands `[auto_check]`: its seeded held-out views, drawn over the
 /// sweep's scenes at frame `size`, and at each every setting of the
 /// profile (its configurations appended to `configs`).
@@ -1053,10 +1172,11 @@ fn grouped_by_truth(mut configs: Vec<Config>) -> Vec<Config> {
 /// go last.
 fn thinned(configs: Vec<Config>, cap: Option<usize>, notes: &mut Vec<String>) -> Vec<Config> {
     // The crossover's candidates are the points its search runs over:
-    // never thinned (its own count is checked in expand_crossover).
+    // never thinned (its own count is checked in expand_crossover); the
+    // claims study is a few configurations that exist to be measured.
     let (mut crossing, mut rest): (Vec<Config>, Vec<Config>) = configs
         .into_iter()
-        .partition(|c| matches!(c.study, Study::Crossover | Study::AutoCheck));
+        .partition(|c| matches!(c.study, Study::Crossover | Study::AutoCheck | Study::Claims));
     let mut configs = std::mem::take(&mut rest);
     if let Some(cap) = cap
         && configs.len() > cap
@@ -1130,6 +1250,8 @@ fn expand(
             &mut notes,
         )?);
     }
+    let more = claims_study_configs(sweep, base, &budget, &configs, &mut notes)?;
+    configs.extend(more);
     let crossover = match &sweep.crossover {
         None => None,
         Some(section) => {

@@ -88,6 +88,37 @@ pub struct SizeStudy {
     pub techniques: Option<Selection>,
 }
 
+/// One `[[claims_study]]` view: a few configurations at one small view
+/// that settle the claims the main grid cannot under a cap (a technique's
+/// defaults beside its grid points here), never thinned.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClaimsStudy {
+    /// Scene file, relative to the sweep file (its name: the file stem).
+    pub path: PathBuf,
+    /// Orbit-camera elevation in degrees (`None`: the scene's own view).
+    pub elevation: Option<f64>,
+    /// Frame size `[width, height]`, pixels, each side in 1..=16384.
+    pub size: [u32; 2],
+    /// `TECHNIQUE = { param = [values] }`: each technique's defaults and
+    /// these grid points at the view (`{}`: the defaults alone).
+    pub grid: BTreeMap<String, BTreeMap<String, Vec<toml::Value>>>,
+    /// Variants every configuration of the view also runs under: render-only
+    /// `--set` overrides, measured against the as-authored scene's truth.
+    #[serde(default)]
+    pub variants: Vec<ClaimsVariant>,
+}
+
+/// A claims-study variant (`variant=NAME` in its configurations' params).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClaimsVariant {
+    /// Its name: letters, digits and `-` only.
+    pub name: String,
+    /// `--set` overrides of the render, e.g. `materials.m.height_map="h8.png"`.
+    pub set: Vec<String>,
+}
+
 /// A sweep file as parsed (`assets/sweeps/*.toml`), before expansion; unknown keys are an error.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -132,6 +163,9 @@ pub struct SweepFile {
     pub shadowing: BTreeMap<String, BTreeMap<String, toml::Value>>,
     /// Optional cost-against-size study at defaults.
     pub size_study: Option<SizeStudy>,
+    /// The claims study's views ([`ClaimsStudy`]).
+    #[serde(default)]
+    pub claims_study: Vec<ClaimsStudy>,
     /// Optional crossover study: displacement against per-pixel techniques
     /// over screen coverages and pixel budgets ([`super::crossover`]).
     pub crossover: Option<super::crossover::CrossoverSection>,
