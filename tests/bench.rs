@@ -392,8 +392,12 @@ fn sweep_file_rules_unknown_techniques_grids_presets_and_the_quick_cap() {
         .filter(|c| c.study != Study::Claims)
         .partition(|c| c.study == Study::Crossover);
     assert_eq!(
-        quick.configs.iter().filter(|c| c.study == Study::Claims).count(),
-        22
+        quick
+            .configs
+            .iter()
+            .filter(|c| c.study == Study::Claims)
+            .count(),
+        26
     );
     assert!(rest.len() <= QUICK_MAX_CONFIGS, "{}", rest.len());
     assert!(!crossing.is_empty() && crossing.len() <= QUICK_MAX_CONFIGS);
@@ -1070,11 +1074,13 @@ fn shipped_claims_study(side: u32) -> String {
 }
 
 /// The claims the main grid cannot settle under the quick cap are measured
-/// by the claims study: each has a verdict and its figures, an 8-bit variant
+/// by the claims study (bump-lighting, emboss-shift, displacement-triangles,
+/// displacement-authoring, bit-depth): each has a verdict and its figures,
+/// claims rows record their rebuild time, an 8-bit variant
 /// is measured against the 16-bit map's truth, and a claims view repeating a
 /// main configuration is refused naming it.
 #[test]
-fn the_claims_study_gives_bump_lighting_emboss_shift_triangles_and_bit_depth_their_figures() {
+fn the_claims_study_gives_the_five_unmeasured_claims_their_figures() {
     let dir = support::scratch("bench-claims-study");
     let bricks = scenes_dir().join("bricks-plane.toml");
     let head = format!(
@@ -1089,9 +1095,10 @@ fn the_claims_study_gives_bump_lighting_emboss_shift_triangles_and_bit_depth_the
         .iter()
         .filter(|c| c.study.word() == "claims")
         .collect();
-    // bricks: emboss 3, bump, normal, tess 4 + texel; lambert and glossy:
-    // bump, normal; terrain: 4 techniques, each as authored and 8-bit.
-    assert_eq!(study.len(), 10 + 2 + 2 + 8, "{:?}", sweep.notes);
+    // bricks: emboss 3, bump, normal, tess 4 + texel, maxmip, cone-step,
+    // vdm, tess in error mode; lambert and glossy: bump, normal; terrain: 4
+    // techniques, each as authored and 8-bit.
+    assert_eq!(study.len(), 10 + 4 + 2 + 2 + 8, "{:?}", sweep.notes);
     let ctx = support::context();
     let renderer = Renderer::new(ctx.clone(), support::shaders());
     let out = dir.join("out");
@@ -1147,6 +1154,7 @@ fn the_claims_study_gives_bump_lighting_emboss_shift_triangles_and_bit_depth_the
         ("emboss-shift", "2 texels "),
         ("displacement-triangles", "level 32: "),
         ("bit-depth", "from 8 ("),
+        ("displacement-authoring", "vdm (default) "),
     ] {
         let e = found.iter().find(|e| e.claim.id == id).unwrap();
         assert_ne!(
@@ -1167,6 +1175,19 @@ fn the_claims_study_gives_bump_lighting_emboss_shift_triangles_and_bit_depth_the
         );
         assert!(md.contains(&e.finding.evidence), "{id} in claims.md");
     }
+    // Every claims row times its rebuild: nothing for tess at its defaults,
+    // a build for the cone map and the VDM table; no other study's row.
+    for r in &rows {
+        assert_eq!(r.rebuild_ms.is_some(), r.study == "claims", "{}", r.key);
+    }
+    let rebuild = |t: &str| {
+        rows.iter()
+            .find(|r| r.technique == t && r.params == "default" && r.scene == "bricks-plane")
+            .and_then(|r| r.rebuild_ms)
+            .unwrap()
+    };
+    assert_eq!(rebuild("tess-displacement"), 0.0);
+    assert!(rebuild("cone-step") > 0.0 && rebuild("vdm") > 0.0);
     // The claims study's rows stay out of the frontier.
     let frontier = std::fs::read_to_string(out.join("frontier.md")).unwrap();
     assert!(!frontier.contains("40x40"), "{frontier}");

@@ -340,10 +340,51 @@ fn bump_steps(rows: &[Row]) -> Finding {
     }
 }
 
-fn authoring(_: &[Row]) -> Finding {
-    not_measured(
-        "not measured: the sweep does not yet time the rebuild of the precomputed maps after a height edit (its rows hold no build time, and the cone map and VDM table come from caches after their first build)",
-    )
+/// The claims study's rebuild times (`rebuild_ms`: every precomputed map a
+/// configuration's render used, built afresh from the height map), per
+/// technique and tunables, as-authored rows only (no variant).
+fn authoring(rows: &[Row]) -> Finding {
+    let mut by: std::collections::BTreeMap<String, Vec<f64>> = Default::default();
+    for r in rows.iter().filter(|r| r.study == Study::Claims.word()) {
+        if param(r, "variant").is_some() {
+            continue;
+        }
+        if let Some(ms) = r.rebuild_ms {
+            by.entry(format!("{} ({})", r.technique, r.params))
+                .or_default()
+                .push(ms);
+        }
+    }
+    let Some(tess) = by
+        .get(&format!("{TESS} (default)"))
+        .and_then(|v| median(v.clone()))
+    else {
+        return not_measured(format!(
+            "not measured: no [[claims_study]] row of {TESS} at its defaults with a rebuild time"
+        ));
+    };
+    let parts: Vec<String> = by
+        .iter()
+        .map(|(k, v)| {
+            let m = median(v.clone()).unwrap_or(f64::NAN);
+            format!("{k} {m:.2} ms")
+        })
+        .collect();
+    let costly = by
+        .iter()
+        .filter(|(k, v)| !k.starts_with(TESS) && median((*v).clone()).is_some_and(|m| m > 0.0))
+        .count();
+    Finding {
+        verdict: if tess == 0.0 && costly > 0 {
+            Verdict::Refuted
+        } else {
+            Verdict::Mixed
+        },
+        evidence: format!(
+            "rebuild after a height edit, median over the claims study's views: {}; {TESS} at its defaults rebuilds nothing ({tess:.2} ms), {costly} other configurations have maps to rebuild; the smooth surfaces, trees and plants of the statement are not a figure",
+            parts.join(", ")
+        ),
+    }
 }
 
 /// Rows of the claims study (`[[claims_study]]`) of technique `t`.
@@ -1065,7 +1106,7 @@ pub static CLAIMS: &[Claim] = &[
         method: "displacement mapping",
         quote: "poor for smooth surfaces, trees, plants; maps are hard to author",
         needs: &[],
-        test: "the cost from a height edit to the next correct frame per technique (tess: nothing to rebuild; the max-mip pyramid, cone map, VDM table and error-mode bound: their build time)",
+        test: "the rebuild cost from a height edit to the next correct frame per technique (every precomputed map its render used, built afresh with no cache: the normal map, max-mip pyramid, cone map, VDM table, error-mode bound) at the claims study's views; refuted (an edited map costs true displacement nothing to rebuild) when tess at its defaults rebuilds nothing while other techniques have maps to rebuild",
         eval: authoring,
     },
     Claim {

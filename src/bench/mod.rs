@@ -194,6 +194,41 @@ pub struct Measured {
     pub accuracy: crate::accuracy::AccuracyReport,
 }
 
+/// Milliseconds to rebuild every precomputed map of `plan`'s materials
+/// from their height maps with no cache
+/// ([`crate::render::derived::rebuild_seconds`]).
+fn rebuild_ms(
+    scene: &crate::scene::desc::LoadedScene,
+    plan: &crate::render::plan::Plan,
+) -> Result<f64, RenderError> {
+    let mut seconds = 0.0;
+    for pm in &plan.materials {
+        if pm.derived.is_empty() {
+            continue;
+        }
+        let Some(m) = scene.desc.materials.get(&pm.name) else {
+            continue;
+        };
+        let internal = |e: String| RenderError::Internal(format!("rebuild: {e}"));
+        let height = match crate::scene::maps::material_height(scene, &pm.name, m)
+            .map_err(|e| internal(e.to_string()))?
+        {
+            Some(h) => h,
+            None => crate::surface::HeightMap::from_fn(
+                1,
+                1,
+                crate::surface::BitDepth::Sixteen,
+                |_, _| 0.0,
+            )
+            .map_err(|e| internal(e.to_string()))?,
+        };
+        for d in &pm.derived {
+            seconds += crate::render::derived::rebuild_seconds(d, m, &height, &pm.derived_for)?;
+        }
+    }
+    Ok(seconds * 1e3)
+}
+
 /// Measures one configuration against `truth` (which must be this
 /// configuration's [`Config::truth_key`]'s).
 pub fn measure_config(
@@ -232,6 +267,11 @@ pub fn measure_config(
         },
     )
     .map_err(render_err)?;
+    let rebuild_ms = if c.study == config::Study::Claims {
+        Some(rebuild_ms(&scene, &cost.plan).map_err(render_err)?)
+    } else {
+        None
+    };
     let (gpu, gpu_min, gpu_max) = summary_stats(&cost.timing.gpu_ms);
     let (wall, wall_min, wall_max) = summary_stats(&cost.timing.wall_ms);
     let statistics: std::collections::BTreeMap<String, u64> = cost
@@ -300,6 +340,7 @@ pub fn measure_config(
         truth_seconds: truth.seconds,
         seconds: start.elapsed().as_secs_f64(),
         device: Some(renderer.context().info().name.clone()),
+        rebuild_ms,
     };
     Ok(Measured {
         row,

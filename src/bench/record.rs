@@ -142,6 +142,12 @@ pub struct Row {
     /// before it was recorded: the folder's `meta.json` names it).
     #[serde(default)]
     pub device: Option<String>,
+    /// Claims-study rows: milliseconds to rebuild every precomputed map the
+    /// render used from its height map, with no cache, as a height edit
+    /// requires before the next correct frame (0: nothing to rebuild).
+    /// `None` in other studies' rows and in rows written before it was recorded.
+    #[serde(default)]
+    pub rebuild_ms: Option<f64>,
 }
 
 impl Row {
@@ -258,6 +264,7 @@ pub const CSV_COLUMNS: &[&str] = &[
     "truth_seconds",
     "seconds",
     "device",
+    "rebuild_ms",
 ];
 
 /// The CSV header line (no newline): [`CSV_COLUMNS`] then [`PIPELINE_STATISTICS_NAMES`].

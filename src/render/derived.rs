@@ -639,6 +639,61 @@ pub fn build(
     }
 }
 
+/// Seconds to build `d` afresh from `height`, as after a height edit: no
+/// cache is read or written, and a derived normal map is derived once per
+/// Jacobian in `jacobians` (a loaded one does not follow the heights and
+/// costs nothing here). What `asperity bench` times for the claims study's
+/// rows (`rebuild_ms`).
+pub fn rebuild_seconds(
+    d: &PlannedDerived,
+    desc: &MaterialDesc,
+    height: &HeightMap,
+    jacobians: &[[f64; 2]],
+) -> Result<f64, RenderError> {
+    let internal = |e: String| RenderError::Internal(format!("rebuild: {e}"));
+    let start = Instant::now();
+    match d {
+        PlannedDerived::NormalMap {
+            source: NormalSource::Derived,
+            ..
+        } => {
+            for j in jacobians {
+                NormalMap::from_height(
+                    height,
+                    &NormalParams {
+                        height_scale: desc.height_scale,
+                        world_per_uv: DVec2::from(*j),
+                        address: desc.address,
+                    },
+                )
+                .map_err(|e| internal(e.to_string()))?;
+            }
+        }
+        PlannedDerived::NormalMap { .. } => {}
+        PlannedDerived::VdmTable(p) => {
+            let (map, _) = crate::surface::vdm::downsample(height, p.max_side);
+            let options = crate::surface::vdm::BuildOptions {
+                cache_dir: None,
+                progress: None,
+            };
+            crate::surface::vdm::build(&map, &p.params, &options)
+                .map_err(|e| internal(e.to_string()))?;
+        }
+        PlannedDerived::MaxMip { .. } => {
+            MaxMip::build(height, desc.address);
+        }
+        PlannedDerived::ConeMap { .. } => {
+            cone_map::ConeMap::build(height, desc.address);
+        }
+        PlannedDerived::TessBound { .. } => {
+            tess_error_table(d, height, desc);
+        }
+        #[cfg(test)]
+        PlannedDerived::TestDummy { .. } => {}
+    }
+    Ok(start.elapsed().as_secs_f64())
+}
+
 /// Builds the table a `TessBound` plan names from the material's height map.
 pub fn tess_error_table(
     d: &PlannedDerived,
