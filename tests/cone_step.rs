@@ -165,3 +165,92 @@ fn the_cone_map_is_planned_only_for_cone_step_and_explain_shows_build_bytes_and_
     println!("{pool}");
     assert!(pool.contains("built in"), "{pool}");
 }
+
+/// A depth-map-like 128x128 16-bit relief: a smooth ground with a tilted
+/// plateau, a tall block and a pillar standing on it behind vertical cliffs
+/// (one texel from top to foot), and "no data" zeros (a disc, a band and
+/// scattered dropouts) cut into it, as a stereo depth map has.
+fn discontinuous_map() -> Vec<u8> {
+    let n = 128u32;
+    let img =
+        asperity::image::ImageBuffer::<asperity::image::Luma<u16>, _>::from_fn(n, n, |i, j| {
+            let (x, y) = (f64::from(i) / 127.0, f64::from(j) / 127.0);
+            let mut h = 0.35 + 0.1 * (6.0 * x).sin() * (5.0 * y).cos();
+            if (0.15..0.55).contains(&x) && (0.2..0.45).contains(&y) {
+                h = 0.6 + 0.3 * (x - 0.15);
+            }
+            if (0.6..0.8).contains(&x) && (0.55..0.9).contains(&y) {
+                h = 0.95;
+            }
+            if (x - 0.3).hypot(y - 0.75) < 0.06 {
+                h = 1.0;
+            }
+            let mut state = u64::from(i * 7919 + j * 131 + 17);
+            let dropout = support::split_mix(&mut state) % 61 == 0;
+            let hole = (x - 0.7).hypot(y - 0.3) < 0.12;
+            let band = (0.48..0.52).contains(&(x + 0.5 * y - 0.25));
+            if dropout || hole || band {
+                h = 0.0;
+            }
+            asperity::image::Luma([(h * 65535.0).round() as u16])
+        });
+    let mut bytes = Vec::new();
+    img.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        asperity::image::ImageFormat::Png,
+    )
+    .unwrap();
+    bytes
+}
+
+/// cone-step on relief with cliffs and "no data" zeros, at 20 and 45
+/// degrees: within a texel p99 of the truth at its defaults (it landed 52
+/// texels off when the walk ran out of steps among the cliffs' narrow
+/// cones).
+#[test]
+fn defaults_land_within_a_texel_on_a_discontinuous_depth_map() {
+    let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    let cache = scratch("cone-step-depth");
+    std::fs::write(cache.join("depth.png"), discontinuous_map()).unwrap();
+    let text = std::fs::read_to_string(support::scene_path("bricks-plane"))
+        .unwrap()
+        .replace(
+            "height = { kind = \"bricks\", size = 256, columns = 4, rows = 8, mortar = 0.12, bevel = 0.15 }",
+            "height_map = \"depth.png\"",
+        )
+        .replace("address = \"repeat\"", "address = \"clamp\"")
+        .replace("tile = [2.0, 2.0]", "tile = [1.0, 1.0]")
+        .replace("height_scale = 0.04", "height_scale = 1.0");
+    assert!(text.contains("depth.png") && text.contains("tile = [1.0, 1.0]"));
+    // Left in target/tmp/cone-step-depth/ for the cost runs in
+    // docs/techniques.md.
+    std::fs::write(cache.join("depth.toml"), &text).unwrap();
+    for elevation in [12, 20, 45] {
+        let sets = [
+            "technique=\"cone-step\"".to_string(),
+            format!("image.size=[{SIZE},{SIZE}]"),
+            format!("camera.elevation_deg={elevation}"),
+        ];
+        let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
+        let scene = support::inline("depth", &text, &sets, &cache);
+        let a = accuracy(&renderer, &scene, &cache);
+        let r = &a.report;
+        let d = r.uv_error_texels.p99.unwrap();
+        println!(
+            "cone-step depth map {elevation} deg: uv p99 {d:.4} texels (max {:.3}, {} px), \
+             screen p99 {:.4} px, hit/miss {:.4}, {:.1} steps",
+            r.uv_error_texels.max.unwrap(),
+            r.uv_error_texels.count,
+            r.screen_error_pixels.p99.unwrap_or(f64::NAN),
+            r.hit_miss_disagreement,
+            a.render.mean_steps().unwrap_or(f64::NAN)
+        );
+        assert!(
+            r.uv_error_texels.count > 5000,
+            "{elevation} deg: too few pixels compared"
+        );
+        assert!(d <= 1.0, "{elevation} deg: uv p99 {d} texels");
+    }
+    assert_clean(&ctx);
+}

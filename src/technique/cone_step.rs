@@ -24,9 +24,9 @@ static PARAMS: [ParamSpec; 4 + relief_extras::COUNT] = relief_extras::with_extra
     ParamSpec {
         name: "cone_steps",
         kind: ParamKind::Int { min: 1, max: 256 },
-        default: 64.0,
+        default: 256.0,
         binding: ParamBinding::Uniform(0),
-        doc: "steps of the walk per ray, view and shadow alike: cone steps, and the cell steps below a cell's apex (each solves that cell's patch exactly); a ray out of steps lands where it stands (loop bound 256)",
+        doc: "steps of the walk per ray, view and shadow alike: cone steps, and the cell steps below a cell's apex (each solves that cell's patch exactly); a ray out of steps whose span ends inside the relief refines that bracket (a crossing, maybe not the first), else lands where it stands. Default 256, the loop bound: a ray stops at its hit, so only the rays that need the steps take them (64 ran out among cliffs)",
     },
     ParamSpec {
         name: "binary_steps",
