@@ -497,6 +497,25 @@ mod tests {
         .unwrap()
     }
 
+    /// A depth-map-like map: a sloped ground, a plateau and a pillar behind
+    /// one-texel cliffs, and "no data" zeros (a square hole, a row and
+    /// scattered dropouts), as a stereo depth map has.
+    fn cliffs() -> HeightMap {
+        HeightMap::from_fn(24, 16, BitDepth::Sixteen, |i, j| {
+            let dropout = (i * 13 + j * 7) % 17 == 0;
+            if dropout || (16..20).contains(&i) && (2..6).contains(&j) || j == 11 {
+                0.0
+            } else if (3..5).contains(&i) && (3..5).contains(&j) {
+                1.0
+            } else if (6..13).contains(&i) && (2..9).contains(&j) {
+                0.7 + 0.02 * i as f64
+            } else {
+                0.3 + 0.01 * j as f64
+            }
+        })
+        .unwrap()
+    }
+
     fn bilinear(map: &HeightMap, mode: AddressMode, x: f64, y: f64) -> f64 {
         let (fx, fy) = (x.floor(), y.floor());
         let (tx, ty) = (x - fx, y - fy);
@@ -513,16 +532,23 @@ mod tests {
     /// Every cone step from anywhere over a cell, above its apex, in many
     /// directions and slopes, crosses the relief at most once (sampled
     /// densely along the step): the relaxed property, thin features
-    /// included.
+    /// included, and on cliffs and "no data" zeros.
     #[test]
     fn every_cone_step_crosses_the_relief_at_most_once() {
-        let map = features();
+        every_step_crosses_at_most_once(&features(), true);
+        // On cliffs the cones are narrow: the property is checked, no step
+        // need cross.
+        every_step_crosses_at_most_once(&cliffs(), false);
+    }
+
+    /// With `relaxed`, some steps must end inside the relief.
+    fn every_step_crosses_at_most_once(map: &HeightMap, relaxed: bool) {
         for mode in [
             AddressMode::Repeat,
             AddressMode::MirrorRepeat,
             AddressMode::Clamp,
         ] {
-            let m = ConeMap::build(&map, mode);
+            let m = ConeMap::build(map, mode);
             let mut steps = 0u64;
             let mut crossed = 0u64;
             for cy in 0..m.cells[1] {
@@ -533,7 +559,7 @@ mod tests {
                         first_cell(mode) + i64::from(cy),
                     );
                     let a = [(0, 0), (1, 0), (0, 1), (1, 1)]
-                        .map(|(dx, dy)| bilinear(&map, mode, (ux + dx) as f64, (uy + dy) as f64))
+                        .map(|(dx, dy)| bilinear(map, mode, (ux + dx) as f64, (uy + dy) as f64))
                         .into_iter()
                         .fold(0.0, f64::max);
                     for s in 0..16 {
@@ -552,7 +578,7 @@ mod tests {
                         let n = 1500;
                         for q in 0..=n {
                             let t = descent * f64::from(q) / f64::from(n);
-                            let now = z - t <= bilinear(&map, mode, px + t * dx, py + t * dy);
+                            let now = z - t <= bilinear(map, mode, px + t * dx, py + t * dy);
                             if now != inside {
                                 crossings += 1;
                                 inside = now;
@@ -568,7 +594,10 @@ mod tests {
                 }
             }
             // The cones are relaxed: some steps do end inside the relief.
-            assert!(crossed > 0, "{mode:?}: no step crossed ({steps} steps)");
+            assert!(
+                crossed > 0 || !relaxed,
+                "{mode:?}: no step crossed ({steps} steps)"
+            );
         }
     }
 
