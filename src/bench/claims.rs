@@ -901,16 +901,22 @@ fn conclusion(rows: &[Row]) -> Finding {
         " (VDM not implemented: parallax alone)"
     };
     Finding {
-        verdict: if on * 2 > views {
-            Verdict::Confirmed
-        } else if on == 0 {
-            Verdict::Refuted
-        } else {
-            Verdict::Mixed
-        },
+        verdict: by_majority(on, views),
         evidence: format!(
             "parallax or VDM on the cost/error frontier in {on} of {views} scene views{vdm}; confirmed in a majority"
         ),
+    }
+}
+
+/// Confirmed when `hits` is a majority of `total`, refuted when none,
+/// mixed otherwise.
+fn by_majority(hits: usize, total: usize) -> Verdict {
+    if hits * 2 > total {
+        Verdict::Confirmed
+    } else if hits == 0 {
+        Verdict::Refuted
+    } else {
+        Verdict::Mixed
     }
 }
 
@@ -957,13 +963,7 @@ fn bit_depth(rows: &[Row]) -> Finding {
         .map(|r| truth_key_of(&r.key).to_string())
         .unwrap_or_default();
     Finding {
-        verdict: if worse * 2 > total {
-            Verdict::Confirmed
-        } else if worse == 0 {
-            Verdict::Refuted
-        } else {
-            Verdict::Mixed
-        },
+        verdict: by_majority(worse, total),
         evidence: format!(
             "{view}, against the 16-bit relief's truth: {}; the 8-bit map worse by 10 % or more for {worse} of {total} techniques",
             parts.join("; ")
