@@ -180,6 +180,61 @@ fn three_shards_merge_to_the_unsharded_keys_and_frontier() {
     );
     assert_eq!(text(&remerged.join("frontier.md")), whole_md);
     assert_eq!(text(&remerged.join("claims.md")), claims_md);
+
+    trimmed_copy_keeps_each_views_chosen_images_scaled(&cache, &whole, &dir, &whole_md);
+}
+
+/// `report --images chosen --image-size 16`: the same rows and frontier,
+/// and images only for the row each view shows first (render, FLIP map,
+/// truth), scaled to 16 pixels a side; the page links no missing file.
+fn trimmed_copy_keeps_each_views_chosen_images_scaled(
+    cache: &Path,
+    whole: &Path,
+    dir: &Path,
+    whole_md: &str,
+) {
+    let trimmed = dir.join("trimmed");
+    let args = ["--keep-images", "chosen", "--image-size", "16"];
+    ok("trimmed report", report(cache, &[whole], &trimmed, &args));
+    assert_eq!(text(&trimmed.join("frontier.md")), whole_md);
+    let html = text(&trimmed.join("report.html"));
+    let rows = read_rows(&trimmed).unwrap();
+    let chosen = asperity::bench::html::chosen_keys(&rows);
+    assert_eq!(chosen.len(), 4, "one chosen row per view: {chosen:?}");
+    let mut kept = 0;
+    for r in &rows {
+        let (render, flip, truth) = image_names(&r.key);
+        let has = trimmed.join(&render).is_file();
+        assert_eq!(has, chosen.contains(&r.key), "{}", r.key);
+        assert_eq!(trimmed.join(&flip).is_file(), has, "{}", r.key);
+        if has {
+            kept += 1;
+            for p in [&render, &flip, &truth] {
+                let full = image::open(whole.join(p)).unwrap();
+                let img = image::open(trimmed.join(p)).unwrap();
+                assert_eq!(
+                    (full.width(), img.width(), img.height()),
+                    (32, 16, 16),
+                    "{p}"
+                );
+            }
+        }
+    }
+    assert_eq!(kept, 4);
+    for l in links(&html) {
+        assert!(l.starts_with('#') || trimmed.join(&l).is_file(), "link {l}");
+    }
+    let in_place = report(cache, &[whole], whole, &args);
+    assert_eq!(in_place.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&in_place.stderr).contains("name another folder with -o"));
+    let bad = report(
+        cache,
+        &[whole],
+        &dir.join("bad"),
+        &["--keep-images", "some"],
+    );
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("all, frontier, chosen, none"));
 }
 
 #[test]

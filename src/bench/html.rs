@@ -152,6 +152,32 @@ fn views<'a>(rows: &'a [Row]) -> Vec<View<'a>> {
         .collect()
 }
 
+/// The keys of the rows on their view's FLIP or uv frontier.
+pub fn frontier_keys(rows: &[Row]) -> BTreeSet<String> {
+    let mut keys = BTreeSet::new();
+    for v in views(rows) {
+        for i in frontier_of(&v.rows, flip).union(&frontier_of(&v.rows, uv)) {
+            keys.insert(v.rows[*i].key.clone());
+        }
+    }
+    keys
+}
+
+/// The keys of the row each view shows first (see [`page`]).
+pub fn chosen_keys(rows: &[Row]) -> BTreeSet<String> {
+    views(rows)
+        .iter()
+        .filter_map(|v| chosen(&v.rows).map(|i| v.rows[i].key.clone()))
+        .collect()
+}
+
+/// The row a view shows first: the most accurate on its FLIP frontier.
+fn chosen(rows: &[&Row]) -> Option<usize> {
+    frontier_of(rows, flip)
+        .into_iter()
+        .min_by(|&a, &b| rows[a].flip_mean.total_cmp(&rows[b].flip_mean))
+}
+
 /// The frontier of `rows` under `error` (indices into `rows`).
 fn frontier_of(rows: &[&Row], error: impl Fn(&Row) -> Option<f64>) -> BTreeSet<usize> {
     let pts: Vec<Point> = rows
@@ -215,10 +241,7 @@ fn view_data(dir: &Path, v: &View) -> (serde_json::Value, Option<usize>) {
             })
         })
         .collect();
-    let chosen = ff
-        .iter()
-        .copied()
-        .min_by(|&a, &b| v.rows[a].flip_mean.total_cmp(&v.rows[b].flip_mean));
+    let chosen = chosen(&v.rows);
     (
         serde_json::json!({"label": v.key.label(), "device": v.device, "rows": rows, "chosen": chosen}),
         chosen,

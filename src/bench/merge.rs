@@ -51,6 +51,45 @@ pub struct MergeOptions {
     pub sweep: Option<PathBuf>,
     /// Merge folders of different sweeps or commits.
     pub allow_mixed: bool,
+    /// Which rows' images the merged folder keeps.
+    pub images: ImageSet,
+    /// Scale the kept images down to at most this many pixels a side.
+    pub image_size: Option<u32>,
+}
+
+/// Which rows' images a merged report keeps (`asperity report --keep-images`).
+///
+/// A full sweep's images run to hundreds of megabytes; a report meant to
+/// be committed keeps the images the page shows first (`chosen`: each
+/// view's most accurate configuration on its FLIP frontier, with the
+/// truth) or those of the frontier rows, and the rest of its rows keep
+/// their figures and points without images.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ImageSet {
+    /// Every image of every row (the default).
+    #[default]
+    All,
+    /// The rows on the FLIP or uv frontier of their view.
+    Frontier,
+    /// The row each view shows first, and the view's truth.
+    Chosen,
+    /// No images.
+    None,
+}
+
+impl ImageSet {
+    /// Parses `all`, `frontier`, `chosen` or `none`.
+    pub fn parse(s: &str) -> Result<ImageSet, String> {
+        match s {
+            "all" => Ok(ImageSet::All),
+            "frontier" => Ok(ImageSet::Frontier),
+            "chosen" => Ok(ImageSet::Chosen),
+            "none" => Ok(ImageSet::None),
+            _ => Err(format!(
+                "--keep-images {s:?}: allowed values are all, frontier, chosen, none"
+            )),
+        }
+    }
 }
 
 /// What a merge read and wrote.
@@ -347,8 +386,15 @@ fn check_sources(sources: &[Source], allow_mixed: bool) -> Result<Vec<String>, M
 }
 
 /// Writes the merged rows, their images and a `meta.json` naming the sources into `out`.
-fn write_merged(out: &Path, sources: &[Source]) -> Result<(), MergeError> {
+fn write_merged(out: &Path, sources: &[Source], options: &MergeOptions) -> Result<(), MergeError> {
     let o = |e: crate::io::OutputError| MergeError::Output(e.to_string());
+    let wanted = (options.images != ImageSet::All).then(|| {
+        let rows: Vec<Row> = sources
+            .iter()
+            .flat_map(|s| s.lines.iter().map(|(_, r)| r.clone()))
+            .collect();
+        wanted_images(&rows, options.images)
+    });
     let mut jsonl = String::new();
     let mut csv = record::csv_header();
     csv.push('\n');
@@ -359,17 +405,7 @@ fn write_merged(out: &Path, sources: &[Source]) -> Result<(), MergeError> {
             csv.push_str(&record::csv_line(r));
             csv.push('\n');
         }
-        if let Ok(entries) = std::fs::read_dir(s.dir.join(IMAGES_DIR)) {
-            for e in entries.flatten() {
-                let name = e.file_name();
-                let from = e.path();
-                if !from.is_file() || name.to_string_lossy().starts_with('.') {
-                    continue;
-                }
-                let bytes = crate::io::read_binary_input(&from).map_err(|e| input(&s.dir, e))?;
-                crate::io::write_atomic(&out.join(IMAGES_DIR).join(&name), &bytes).map_err(o)?;
-            }
-        }
+        copy_images(out, s, wanted.as_ref(), options.image_size)?;
     }
     crate::io::write_atomic(&record::Results::jsonl_path(out), jsonl.as_bytes()).map_err(o)?;
     crate::io::write_atomic(&record::Results::csv_path(out), csv.as_bytes()).map_err(o)?;
@@ -412,6 +448,68 @@ fn write_merged(out: &Path, sources: &[Source]) -> Result<(), MergeError> {
     crate::io::write_atomic(&out.join("meta.json"), text.as_bytes()).map_err(o)
 }
 
+/// The image files (relative to a results folder) of the rows `set` keeps.
+fn wanted_images(rows: &[Row], set: ImageSet) -> BTreeSet<String> {
+    let keys = match set {
+        ImageSet::All => rows.iter().map(|r| r.key.clone()).collect(),
+        ImageSet::None => BTreeSet::new(),
+        ImageSet::Frontier => html::frontier_keys(rows),
+        ImageSet::Chosen => html::chosen_keys(rows),
+    };
+    let mut files = BTreeSet::new();
+    for k in keys {
+        let (render, flip, truth) = record::image_names(&k);
+        files.extend([render, flip, truth]);
+    }
+    files
+}
+
+/// Copies the images of `source` that `wanted` names (all where `None`)
+/// into `out`, scaled down to `size` pixels a side where given.
+fn copy_images(
+    out: &Path,
+    source: &Source,
+    wanted: Option<&BTreeSet<String>>,
+    size: Option<u32>,
+) -> Result<(), MergeError> {
+    let Ok(entries) = std::fs::read_dir(source.dir.join(IMAGES_DIR)) else {
+        return Ok(());
+    };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let name = name.to_string_lossy();
+        let from = e.path();
+        let rel = format!("{IMAGES_DIR}/{name}");
+        if !from.is_file() || name.starts_with('.') || wanted.is_some_and(|w| !w.contains(&rel)) {
+            continue;
+        }
+        let mut bytes = crate::io::read_binary_input(&from).map_err(|e| input(&source.dir, e))?;
+        if let Some(px) = size {
+            bytes =
+                scaled_png(&bytes, px).map_err(|e| input(&source.dir, format!("{rel}: {e}")))?;
+        }
+        crate::io::write_atomic(&out.join(&rel), &bytes)
+            .map_err(|e| MergeError::Output(e.to_string()))?;
+    }
+    Ok(())
+}
+
+/// `png` scaled down (triangle filter) so its longer side is at most `px`;
+/// unchanged where it already is.
+fn scaled_png(png: &[u8], px: u32) -> Result<Vec<u8>, String> {
+    let img = image::load_from_memory_with_format(png, image::ImageFormat::Png)
+        .map_err(|e| format!("not a readable PNG ({e})"))?;
+    if img.width().max(img.height()) <= px {
+        return Ok(png.to_vec());
+    }
+    let small = img.resize(px, px, image::imageops::FilterType::Triangle);
+    let mut out = std::io::Cursor::new(Vec::new());
+    small
+        .write_to(&mut out, image::ImageFormat::Png)
+        .map_err(|e| e.to_string())?;
+    Ok(out.into_inner())
+}
+
 /// Rebuilds the reports of `options.dirs` into `options.out` (see the module doc).
 pub fn merge(options: &MergeOptions) -> Result<MergeSummary, MergeError> {
     let Some(first_dir) = options.dirs.first() else {
@@ -422,6 +520,12 @@ pub fn merge(options: &MergeOptions) -> Result<MergeSummary, MergeError> {
         _ => a == b,
     };
     let in_place = options.dirs.len() == 1 && same(first_dir, &options.out);
+    if in_place && (options.images != ImageSet::All || options.image_size.is_some()) {
+        return Err(input(
+            first_dir,
+            "--keep-images and --image-size write a trimmed copy: name another folder with -o",
+        ));
+    }
     if !in_place && let Some(d) = options.dirs.iter().find(|d| same(d, &options.out)) {
         return Err(input(
             d,
@@ -443,7 +547,7 @@ pub fn merge(options: &MergeOptions) -> Result<MergeSummary, MergeError> {
     }
     let _lock = crate::io::DirLock::acquire(&options.out)?;
     if !in_place {
-        write_merged(&options.out, &sources)?;
+        write_merged(&options.out, &sources, options)?;
     }
     let rows: Vec<Row> = sources
         .iter()

@@ -273,6 +273,14 @@ pub struct ReportArgs {
     /// Merge folders of different sweeps or commits (refused otherwise).
     #[arg(long)]
     pub allow_mixed: bool,
+    /// Which rows' images the report keeps: all, frontier (the rows on a
+    /// view's FLIP or uv frontier), chosen (the row each view shows first,
+    /// with its truth) or none; the others keep their figures.
+    #[arg(long, default_value = "all", value_parser = asperity::bench::merge::ImageSet::parse)]
+    pub keep_images: asperity::bench::merge::ImageSet,
+    /// Scale the kept images down to at most this many pixels a side.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(16..=8192))]
+    pub image_size: Option<u32>,
 }
 
 /// `asperity profile`'s arguments.

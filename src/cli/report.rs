@@ -11,6 +11,8 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
         out: args.output.clone(),
         sweep: args.sweep.clone(),
         allow_mixed: args.allow_mixed,
+        images: args.keep_images,
+        image_size: args.image_size,
     })
     .map_err(user)?;
     for n in &summary.notes {
