@@ -93,9 +93,11 @@ pub use image;
 
 /// The host path in one `use asperity::prelude::*;`: a context on the
 /// host's device, the renderer and shader compiler, a scene from a file or
-/// from code, the host target and frame inputs, `Retired`; and the
-/// versions of `ash` (with `vk`), `glam` (with `Mat4`, `Vec3`) and
-/// `gpu_allocator` the host must build against.
+/// from code, the host target and frame inputs, `Retired`, the host's own
+/// meshes and textures (`HostResources`, `MeshBase` for the CPU copy); and
+/// the versions of `ash` (with `vk`), `glam` (with `Mat4`, `Vec3`) and
+/// `gpu_allocator` (with the allocator types a host makes its memory with)
+/// the host must build against.
 pub mod prelude {
     pub use crate::gpu::{Context, ContextDesc, ExternalDevice, RequiredFeatures};
     pub use crate::render::error::RenderError;
@@ -103,13 +105,23 @@ pub mod prelude {
         ColorOutput, FrameInputs, HostDiagnostics, HostPass, HostScene, HostTarget, HostViewport,
         Retired,
     };
+    pub use crate::render::host_mesh::{
+        HostAttribute, HostIndexType, HostMaps, HostMesh, HostResources, HostTexture,
+        HostVertexBuffer, HostVertexLayout,
+    };
     pub use crate::render::host_world::{FrameWorld, MAX_FRAME_LIGHTS, ObjectId};
     pub use crate::render::renderer::Renderer;
     pub use crate::scene::build::{Material, Object, SceneBuilder};
     pub use crate::scene::desc::{LightDesc, LoadedScene, SceneDesc};
+    pub use crate::scene::gltf::MeshBase;
     pub use crate::shader::ShaderCompiler;
     pub use crate::technique::Catalog;
     pub use ash::{self, vk};
     pub use glam::{self, Mat4, Vec3};
-    pub use gpu_allocator;
+    pub use gpu_allocator::{
+        self, MemoryLocation,
+        vulkan::{
+            Allocation, AllocationCreateDesc, AllocationScheme, Allocator, AllocatorCreateDesc,
+        },
+    };
 }

@@ -463,6 +463,29 @@ impl Commands {
         };
     }
 
+    /// Binds `buffers` as vertex bindings 0.. from their `offsets` (a host
+    /// mesh's buffers, then asperity's own).
+    pub fn bind_vertex_buffers_at(&mut self, buffers: &[vk::Buffer], offsets: &[u64]) {
+        unsafe {
+            self.device()
+                .cmd_bind_vertex_buffers(self.raw, 0, buffers, offsets)
+        };
+    }
+
+    /// Binds `buffer` as the index buffer from byte `offset`: `u16` or `u32`
+    /// indices.
+    pub fn bind_index_buffer_at(&mut self, buffer: vk::Buffer, offset: u64, u16_indices: bool) {
+        let kind = if u16_indices {
+            vk::IndexType::UINT16
+        } else {
+            vk::IndexType::UINT32
+        };
+        unsafe {
+            self.device()
+                .cmd_bind_index_buffer(self.raw, buffer, offset, kind)
+        };
+    }
+
     /// Binds `buffer` as a `u32` index buffer from byte offset 0.
     pub fn bind_index_buffer_u32(&mut self, buffer: &Buffer) {
         unsafe {

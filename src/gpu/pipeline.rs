@@ -90,19 +90,26 @@ pub struct ShaderStageDesc {
 pub struct VertexAttribute {
     /// Shader input `location` the attribute feeds.
     pub location: u32,
+    /// The vertex buffer binding it is read from (0, or one of
+    /// [`VertexLayout::more_bindings`]).
+    pub binding: u32,
     /// Byte offset of the attribute within one vertex.
     pub offset: u32,
     /// 1..=4 f32 components.
     pub components: u32,
 }
 
-/// Interleaved vertex input: one buffer at binding 0, advanced per vertex.
+/// Interleaved vertex input: one buffer at binding 0 (and, for a host's
+/// mesh, more at bindings 1..), each advanced per vertex.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Hash)]
 pub struct VertexLayout {
-    /// Bytes per vertex; 0 means no vertex input at all (vertices generated in the shader).
+    /// Bytes per vertex of binding 0; 0 means no vertex input at all
+    /// (vertices generated in the shader).
     pub stride: u32,
     /// The attributes read from each vertex.
     pub attributes: Vec<VertexAttribute>,
+    /// Bytes per vertex of bindings 1, 2, ... (empty: binding 0 only).
+    pub more_bindings: Vec<u32>,
 }
 
 /// Primitive topology of the input assembly.
@@ -615,14 +622,14 @@ struct FixedState {
     has_tess: bool,
 }
 
-/// The vertex attributes of binding 0, each a 1- to 4-component f32 vector.
+/// The vertex attributes, each a 1- to 4-component f32 vector.
 fn vertex_attributes(vertex: &VertexLayout) -> Vec<vk::VertexInputAttributeDescription> {
     vertex
         .attributes
         .iter()
         .map(|a| vk::VertexInputAttributeDescription {
             location: a.location,
-            binding: 0,
+            binding: a.binding,
             format: match a.components {
                 1 => vk::Format::R32_SFLOAT,
                 2 => vk::Format::R32G32_SFLOAT,
@@ -691,11 +698,15 @@ fn create_graphics(
     stage_infos: &[vk::PipelineShaderStageCreateInfo],
     fixed: &FixedState,
 ) -> Result<Vec<vk::Pipeline>, (Vec<vk::Pipeline>, vk::Result)> {
-    let bindings = [vk::VertexInputBindingDescription {
-        binding: 0,
-        stride: desc.vertex.stride,
-        input_rate: vk::VertexInputRate::VERTEX,
-    }];
+    let bindings: Vec<vk::VertexInputBindingDescription> = std::iter::once(desc.vertex.stride)
+        .chain(desc.vertex.more_bindings.iter().copied())
+        .enumerate()
+        .map(|(binding, stride)| vk::VertexInputBindingDescription {
+            binding: binding as u32,
+            stride,
+            input_rate: vk::VertexInputRate::VERTEX,
+        })
+        .collect();
     let attributes = vertex_attributes(&desc.vertex);
     let mut vertex_input = vk::PipelineVertexInputStateCreateInfo::default();
     if desc.vertex.stride > 0 {
@@ -896,6 +907,9 @@ pub enum DescriptorWrite<'a> {
     Storage(u32, &'a Buffer),
     /// Image in `ShaderRead` layout.
     Sampled(u32, &'a Image, &'a Sampler),
+    /// A view of an image someone else owns (a host engine's), in
+    /// `SHADER_READ_ONLY_OPTIMAL` layout.
+    SampledView(u32, vk::ImageView, &'a Sampler),
     /// Image in `General` layout.
     StorageImage(u32, &'a Image),
 }
@@ -967,6 +981,11 @@ impl DescriptorPool {
                     image_view: img.view,
                     image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
                 }],
+                DescriptorWrite::SampledView(_, view, s) => [vk::DescriptorImageInfo {
+                    sampler: s.raw,
+                    image_view: *view,
+                    image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                }],
                 DescriptorWrite::StorageImage(_, img) => [vk::DescriptorImageInfo {
                     sampler: vk::Sampler::null(),
                     image_view: img.view,
@@ -989,10 +1008,11 @@ impl DescriptorPool {
                         .dst_binding(*b)
                         .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
                         .buffer_info(&buffer_infos[i]),
-                    DescriptorWrite::Sampled(b, _, _) => base
-                        .dst_binding(*b)
-                        .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
-                        .image_info(&image_infos[i]),
+                    DescriptorWrite::Sampled(b, _, _) | DescriptorWrite::SampledView(b, _, _) => {
+                        base.dst_binding(*b)
+                            .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
+                            .image_info(&image_infos[i])
+                    }
                     DescriptorWrite::StorageImage(b, _) => base
                         .dst_binding(*b)
                         .descriptor_type(vk::DescriptorType::STORAGE_IMAGE)

@@ -60,6 +60,7 @@ use glam::{DMat4, Mat4};
 
 use crate::gpu::{Commands, Context, RequiredFeatures};
 use crate::render::error::RenderError;
+use crate::render::host_mesh::{self, HostResources};
 pub use crate::render::host_target::{ColorOutput, HostPass, HostTarget};
 use crate::render::host_world::{self, FrameWorld, ObjectId};
 use crate::render::options::RenderOptions;
@@ -150,6 +151,21 @@ impl Renderer {
         target: &HostTarget,
         diagnostics: HostDiagnostics,
     ) -> Result<(HostScene, RenderReport), RenderError> {
+        self.prepare_for_host_resources(scene, target, diagnostics, &HostResources::new())
+    }
+
+    /// [`Renderer::prepare_for_host_with`] drawing the host's own meshes
+    /// from its vertex and index buffers and sampling its own images as a
+    /// material's maps ([`crate::render::host_mesh`]); refused in one line
+    /// where a mesh's layout, a technique, a CPU copy or a texture's format
+    /// does not fit.
+    pub fn prepare_for_host_resources(
+        &self,
+        scene: &LoadedScene,
+        target: &HostTarget,
+        diagnostics: HostDiagnostics,
+        resources: &HostResources,
+    ) -> Result<(HostScene, RenderReport), RenderError> {
         let options = RenderOptions {
             target: target.formats()?,
             frames_in_flight: target.slots()?,
@@ -157,9 +173,13 @@ impl Renderer {
             flag_back_faces: diagnostics.flag_back_faces,
             ..RenderOptions::default()
         };
-        let plan = self.plan(scene, &options)?;
+        let mut plan = self.plan(scene, &options)?;
+        let host = (*resources != HostResources::new()).then_some(resources);
+        if let Some(h) = host {
+            host_mesh::apply(&mut plan, scene, h)?;
+        }
         let mut report = RenderReport::default();
-        let prepared = self.prepare(scene, plan, &mut report)?;
+        let prepared = self.prepare_with_host(scene, plan, &mut report, host)?;
         Ok((
             HostScene {
                 ctx: self.context().clone(),

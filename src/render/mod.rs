@@ -45,6 +45,10 @@ pub mod derived;
 // Every decision, before any GPU work.
 pub mod plan;
 
+// A host's own meshes and maps: their descriptions, checks and the plan's
+// share of them.
+pub mod host_mesh;
+
 // Pipelines from the plan's variants, cached per renderer.
 pub mod pipelines;
 

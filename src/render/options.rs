@@ -77,3 +77,29 @@ impl Default for TargetFormats {
         TargetFormats::OFFSCREEN
     }
 }
+
+/// Where a pipeline's vertex stage reads its attributes.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Hash, Serialize)]
+pub enum VertexInput {
+    /// asperity's own interleaved vertices (`scene::mesh::Vertex`, binding 0).
+    #[default]
+    Own,
+    /// A host's mesh ([`crate::render::host_mesh`]): position, normal and
+    /// uv from the host's buffers, the frame (`P_u`, `P_v`, handedness,
+    /// shape) from asperity's per-vertex buffer after them.
+    Host(HostVertexInput),
+}
+
+/// A host mesh's vertex input as the pipeline sees it.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize)]
+pub struct HostVertexInput {
+    /// Bytes per vertex of the host's buffers, bindings `0..`; asperity's
+    /// frame buffer is binding `strides.len()`.
+    pub strides: Vec<u32>,
+    /// `[binding, byte offset]` of the position (3 x f32).
+    pub position: [u32; 2],
+    /// `[binding, byte offset]` of the normal (3 x f32).
+    pub normal: [u32; 2],
+    /// `[binding, byte offset]` of the uv (2 x f32).
+    pub uv: [u32; 2],
+}

@@ -13,6 +13,8 @@ use crate::gpu::{
 use crate::render::color::COLOR_FORMAT;
 use crate::render::derived;
 use crate::render::error::RenderError;
+use crate::render::host_mesh;
+use crate::render::options::VertexInput;
 use crate::render::plan::{FRAGMENT_DEFINES, Variant};
 use crate::render::report::RenderReport;
 use crate::scene::mesh::Vertex;
@@ -74,17 +76,24 @@ pub fn material_texture_bindings() -> Vec<u32> {
     v
 }
 
-fn vertex_layout() -> VertexLayout {
-    VertexLayout {
-        stride: Vertex::STRIDE,
-        attributes: Vertex::ATTRIBUTES
-            .iter()
-            .map(|a| VertexAttribute {
-                location: a.location,
-                offset: a.offset,
-                components: a.components,
-            })
-            .collect(),
+/// asperity's interleaved [`Vertex`] at binding 0, or a host mesh's
+/// buffers and asperity's frame buffer ([`crate::render::host_mesh`]).
+fn vertex_layout(input: &VertexInput) -> VertexLayout {
+    match input {
+        VertexInput::Own => VertexLayout {
+            stride: Vertex::STRIDE,
+            attributes: Vertex::ATTRIBUTES
+                .iter()
+                .map(|a| VertexAttribute {
+                    location: a.location,
+                    binding: 0,
+                    offset: a.offset,
+                    components: a.components,
+                })
+                .collect(),
+            more_bindings: Vec::new(),
+        },
+        VertexInput::Host(h) => host_mesh::vertex_layout(h),
     }
 }
 
@@ -279,10 +288,7 @@ impl PipelineCache {
         let desc = GraphicsPipelineDesc {
             name: "encode".into(),
             stages,
-            vertex: VertexLayout {
-                stride: 0,
-                attributes: vec![],
-            },
+            vertex: VertexLayout::default(),
             topology: Topology::TriangleList,
             polygon_mode: PolygonMode::Fill,
             cull: CullMode::None,
@@ -485,7 +491,7 @@ fn graphics_desc(
             }
         ),
         stages,
-        vertex: vertex_layout(),
+        vertex: vertex_layout(&v.vertex),
         topology: if t.stages.tess_control.is_some() && !v.skirt {
             Topology::PatchList(v.patch_points)
         } else {

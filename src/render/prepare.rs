@@ -18,6 +18,7 @@ use crate::lighting::{self, LightSet};
 use crate::render::color::linear_albedo;
 use crate::render::derived::{self, BuildInput, BuiltMap};
 use crate::render::error::RenderError;
+use crate::render::host_mesh::{self, HostDraw, HostMaps, HostMesh, HostResources};
 use crate::render::pipelines::{self, ALBEDO_BINDING, HEIGHT_BINDING, PipelineCache};
 use crate::render::plan::{
     self, DrawMode, Plan, PlannedMaterial, PlannedObject, object_model_view,
@@ -42,10 +43,16 @@ struct InstanceGpu {
     set: DescriptorSet,
 }
 
+/// An object's vertices: asperity's own buffers, or a host's
+/// ([`crate::render::host_mesh`]) with asperity's frame buffer.
+pub(crate) enum MeshGpu {
+    Own { vertices: Buffer, indices: Buffer },
+    Host(HostDraw),
+}
+
 /// One object on the device.
 pub(crate) struct ObjectGpu {
-    pub(crate) vertices: Buffer,
-    pub(crate) indices: Buffer,
+    pub(crate) mesh: MeshGpu,
     pub(crate) index_count: u32,
     /// The culling pad and slope bounds of the object block.
     cull: [f32; 3],
@@ -245,6 +252,9 @@ pub struct PrepareContext<'a> {
     /// The root of the precomputed maps' disk caches, each kind in its
     /// own subfolder (`None`: memory only; [`derived::cache_subdir`]).
     pub cache_dir: Option<PathBuf>,
+    /// A host's meshes and maps, drawn and sampled where they are (the
+    /// plan went through [`host_mesh`]'s `apply` with them).
+    pub host: Option<&'a HostResources>,
 }
 
 /// Builds everything `plan` names for `scene`.
@@ -304,7 +314,7 @@ pub fn prepare(
     for pm in &plan.materials {
         let (mut made, slope) = prepare_material(
             scene,
-            pm,
+            (pm, c.host.and_then(|h| h.maps_of(&pm.name))),
             c.cache_dir.as_deref(),
             &mut up,
             &pool,
@@ -326,7 +336,7 @@ pub fn prepare(
             &view,
             &plan,
             (o, m),
-            po,
+            (po, c.host.and_then(|h| h.mesh_of(&po.name))),
             i,
             slope,
             &mut up,
@@ -407,7 +417,7 @@ fn height_texels(map: &HeightMap) -> (Format, Vec<u8>) {
 #[allow(clippy::too_many_arguments)]
 fn prepare_material(
     scene: &LoadedScene,
-    pm: &PlannedMaterial,
+    (pm, host): (&PlannedMaterial, Option<&HostMaps>),
     cache_root: Option<&Path>,
     up: &mut Uploader,
     pool: &DescriptorPool,
@@ -436,9 +446,19 @@ fn prepare_material(
         }
     };
     let mut shared: Vec<(u32, Arc<Image>)> = Vec::new();
+    // The host's own views, sampled where they are (its layout and life).
+    let mut host_views: Vec<(u32, ash::vk::ImageView)> = Vec::new();
+    let host_height = host.and_then(|h| h.height);
+    let host_albedo = host.and_then(|h| h.albedo);
+    if let Some(t) = host_height.filter(|_| pm.height_sampled) {
+        host_views.push((HEIGHT_BINDING, t.view));
+    }
+    if let Some(t) = host_albedo.filter(|_| pm.albedo_map) {
+        host_views.push((ALBEDO_BINDING, t.view));
+    }
     // Uploaded only where the shaders sample it: a height map that only
     // feeds a derived normal map stays on the CPU.
-    if pm.height_sampled {
+    if pm.height_sampled && host_height.is_none() {
         let start = Instant::now();
         let (fmt, bytes) = height_texels(h_ref);
         let image = up.texture(
@@ -453,6 +473,7 @@ fn prepare_material(
         shared.push((HEIGHT_BINDING, Arc::new(image)));
     }
     if pm.albedo_map
+        && host_albedo.is_none()
         && let Some(img) = crate::scene::maps::material_albedo(scene, &pm.name, m).map_err(input)?
     {
         let start = Instant::now();
@@ -486,7 +507,11 @@ fn prepare_material(
             slots.extend(built.uniforms.iter().copied());
             done.get_or_insert(built);
         }
-        let has_albedo = textures.iter().any(|(b, _)| *b == ALBEDO_BINDING);
+        let has_albedo = textures
+            .iter()
+            .map(|(b, _)| b)
+            .chain(host_views.iter().map(|(b, _)| b))
+            .any(|b| *b == ALBEDO_BINDING);
         let bytes = material_block(pm, m, height_map.as_ref(), has_albedo, &slots)?;
         let ubo = up.buffer(
             &format!("{}-material", pm.name),
@@ -499,6 +524,10 @@ fn prepare_material(
         // the 1x1 dummy fills every slot this material does not use (no
         // shader reads a slot its technique does not declare).
         for b in pipelines::material_texture_bindings() {
+            if let Some((_, view)) = host_views.iter().find(|(slot, _)| *slot == b) {
+                writes.push(DescriptorWrite::SampledView(b, *view, sampler));
+                continue;
+            }
             let image = textures
                 .iter()
                 .find(|(slot, _)| *slot == b)
@@ -591,7 +620,7 @@ fn prepare_object(
     view: &FrameView,
     plan: &Plan,
     (o, m): (&ObjectDesc, &MaterialDesc),
-    po: &PlannedObject,
+    (po, host): (&PlannedObject, Option<&HostMesh>),
     index: usize,
     slope: [f64; 2],
     up: &mut Uploader,
@@ -599,16 +628,10 @@ fn prepare_object(
 ) -> Result<(ObjectGpu, Vec<Vec<BlockGpu>>), RenderError> {
     let name = &po.name;
     let md = &o.surface;
-    let [nu, nv] = po.density;
-    let start = Instant::now();
-    let mesh_error = |e| input(format!("{name}: {e}"));
-    let mesh = match (&po.cell_levels, &po.quad_grid) {
-        (Some(c), _) => Mesh::adaptive(md, c.grid[0], c.grid[1], &c.levels),
-        (None, Some(g)) => Mesh::quad_patches(md, g),
-        (None, None) => Mesh::tessellate(md, nu, nv),
-    }
-    .map_err(mesh_error)?;
-    up.cost(format!("mesh {name}"), start);
+    let (mesh, index_count) = match host {
+        Some(h) => (host_object_mesh(name, md, h, up)?, h.index_count),
+        None => own_mesh(po, md, up)?,
+    };
     let s = o.transform.scale.unwrap_or(1.0);
     let cull = if po.tessellated {
         let chord = plan
@@ -621,19 +644,6 @@ fn prepare_object(
     } else {
         [0.0; 3]
     };
-    let (vb, ib) = mesh_bytes(&mesh);
-    let vertices = up.buffer(
-        &format!("{name}-vertices"),
-        UploadKind::Buffer,
-        &vb,
-        BufferUsage::VERTEX,
-    )?;
-    let indices = up.buffer(
-        &format!("{name}-indices"),
-        UploadKind::Buffer,
-        &ib,
-        BufferUsage::INDEX,
-    )?;
     let mut slots = Vec::new();
     for slot in 0..plan.frames_in_flight {
         let mut blocks = Vec::new();
@@ -674,13 +684,77 @@ fn prepare_object(
         }
     }
     let object = ObjectGpu {
-        vertices,
-        indices,
-        index_count: mesh.indices.len() as u32,
+        mesh,
+        index_count,
         cull,
         walls,
     };
     Ok((object, slots))
+}
+
+/// An object's mesh built and uploaded (the plan's density, patch grid or
+/// adaptive cells), and its index count.
+fn own_mesh(
+    po: &PlannedObject,
+    md: &crate::scene::surface::BaseSurface,
+    up: &mut Uploader,
+) -> Result<(MeshGpu, u32), RenderError> {
+    let name = &po.name;
+    let [nu, nv] = po.density;
+    let start = Instant::now();
+    let mesh_error = |e| input(format!("{name}: {e}"));
+    let mesh = match (&po.cell_levels, &po.quad_grid) {
+        (Some(c), _) => Mesh::adaptive(md, c.grid[0], c.grid[1], &c.levels),
+        (None, Some(g)) => Mesh::quad_patches(md, g),
+        (None, None) => Mesh::tessellate(md, nu, nv),
+    }
+    .map_err(mesh_error)?;
+    up.cost(format!("mesh {name}"), start);
+    let (vb, ib) = mesh_bytes(&mesh);
+    let vertices = up.buffer(
+        &format!("{name}-vertices"),
+        UploadKind::Buffer,
+        &vb,
+        BufferUsage::VERTEX,
+    )?;
+    let indices = up.buffer(
+        &format!("{name}-indices"),
+        UploadKind::Buffer,
+        &ib,
+        BufferUsage::INDEX,
+    )?;
+    Ok((
+        MeshGpu::Own { vertices, indices },
+        mesh.indices.len() as u32,
+    ))
+}
+
+/// A host mesh's frame, from the scene object's CPU copy, uploaded once.
+fn host_object_mesh(
+    name: &str,
+    md: &crate::scene::surface::BaseSurface,
+    mesh: &HostMesh,
+    up: &mut Uploader,
+) -> Result<MeshGpu, RenderError> {
+    let crate::scene::surface::BaseSurface::Gltf(g) = md else {
+        return Err(RenderError::Internal(format!(
+            "host mesh '{name}' passed the plan on a base that is not a mesh"
+        )));
+    };
+    let base = g
+        .base
+        .as_ref()
+        .ok_or_else(|| RenderError::Internal(format!("host mesh '{name}' has no CPU copy")))?;
+    let start = Instant::now();
+    let bytes = host_mesh::frame_bytes(base);
+    up.cost(format!("host mesh frame {name}"), start);
+    let frame = up.buffer(
+        &format!("{name}-frame"),
+        UploadKind::Buffer,
+        &bytes,
+        BufferUsage::VERTEX,
+    )?;
+    Ok(MeshGpu::Host(HostDraw::new(mesh, frame)))
 }
 
 /// A plane whose relief is a closed block (`relief_sides = "walls"`).

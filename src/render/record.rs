@@ -12,7 +12,7 @@ use crate::gpu::{
     PipelineStatisticsPool, RenderTarget, RenderingDesc, TimestampPool,
 };
 use crate::render::plan::{DrawMode, PassKind, PipelineSet};
-use crate::render::prepare::{FrameSlot, ObjectGpu, Prepared};
+use crate::render::prepare::{FrameSlot, MeshGpu, ObjectGpu, Prepared};
 
 /// The images a frame draws into, in the formats the pipelines were built
 /// for ([`crate::render::color::COLOR_FORMAT`], RGBA32F analysis, D32F
@@ -60,8 +60,13 @@ fn draw(
         slot.object_set(object, draw),
         slot,
     );
-    cmds.bind_vertex_buffer(&o.vertices);
-    cmds.bind_index_buffer_u32(&o.indices);
+    match &o.mesh {
+        MeshGpu::Own { vertices, indices } => {
+            cmds.bind_vertex_buffer(vertices);
+            cmds.bind_index_buffer_u32(indices);
+        }
+        MeshGpu::Host(h) => h.bind(cmds),
+    }
     let po = &p.plan.objects[object];
     let points = if po.quad_grid.is_some() { 4 } else { 3 };
     draw_indexed(cmds, o, po.patches_per_draw, points);

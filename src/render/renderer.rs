@@ -10,6 +10,7 @@
 //! [`RenderReport`], never in the plan.
 
 use crate::gpu::{Context, DevicePipelineCache};
+use crate::render::host_mesh::HostResources;
 use crate::render::pipelines::PipelineCache;
 pub use crate::render::pipelines::shared_set_layouts;
 use crate::render::plan::{DeviceLimits, Plan};
@@ -262,11 +263,24 @@ impl Renderer {
         plan: Plan,
         report: &mut RenderReport,
     ) -> Result<Prepared, RenderError> {
+        self.prepare_with_host(scene, plan, report, None)
+    }
+
+    /// [`Renderer::prepare`] drawing and sampling a host's meshes and maps
+    /// where they are (`plan` went through `host_mesh::apply` with them).
+    pub(crate) fn prepare_with_host(
+        &self,
+        scene: &LoadedScene,
+        plan: Plan,
+        report: &mut RenderReport,
+        host: Option<&HostResources>,
+    ) -> Result<Prepared, RenderError> {
         let c = PrepareContext {
             ctx: &self.ctx,
             shaders: &self.shaders,
             pipelines: &self.pipelines,
             cache_dir: self.cache_dir.clone(),
+            host,
         };
         let built_before = report.pipelines.len();
         let prepared = prepare(&c, scene, plan, report);

@@ -29,6 +29,7 @@ use crate::scene::desc::{
     CameraDesc, ImageSettings, LightDesc, LoadedScene, MapFile, MaterialDesc, MemoryMaps,
     ObjectDesc, ReliefSides, Sampling, SceneDesc, SceneError, TechniqueCatalog, TransformDesc,
 };
+use crate::scene::gltf::{GltfSurface, MeshBase};
 use crate::scene::surface::BaseSurface;
 use crate::surface::generators::GeneratorDesc;
 use crate::surface::{AddressMode, HeightMap};
@@ -343,6 +344,20 @@ impl Object {
     /// A sphere of `radius` world units about the origin.
     pub fn sphere(radius: f64) -> Object {
         Object::new(BaseSurface::Sphere { radius })
+    }
+
+    /// An object on a mesh given in code ([`MeshBase::from_arrays`]: a
+    /// host engine's CPU copy of its own vertex and index buffers), drawn
+    /// as an imported glTF mesh is: asperity uploads the mesh, or draws the
+    /// host's buffers where the host hands them in
+    /// ([`crate::render::host_mesh::HostResources`]).
+    pub fn mesh(base: MeshBase) -> Object {
+        Object::new(BaseSurface::Gltf(GltfSurface {
+            path: base.file.clone(),
+            mesh: base.mesh.clone(),
+            node: None,
+            base: Some(Arc::new(base)),
+        }))
     }
 
     /// The object's name in reports and errors (default `objectN`, N its 0-based index).

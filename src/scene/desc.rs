@@ -703,6 +703,10 @@ impl LoadedScene {
                 continue;
             };
             any = true;
+            if g.base.is_some() {
+                // A mesh given in code (`Object::mesh`): nothing to import.
+                continue;
+            }
             let key = format!("objects[{i}].surface");
             let base = crate::scene::gltf::MeshBase::import_at(
                 &self.resolve(&g.path),

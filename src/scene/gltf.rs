@@ -873,6 +873,73 @@ impl MeshBase {
         Ok(base)
     }
 
+    /// A mesh given as arrays, in code: a host engine's CPU copy of the
+    /// vertex and index buffers it draws (`name` names it in messages).
+    /// `uvs` are taken as the GPU samples them (no flip, unlike a glTF's
+    /// `TEXCOORD_0`); `tangents` (xyz, the w is recomputed from the uv
+    /// Jacobian) set `T` where given, else MikkTSpace does; `indices`
+    /// hold counter-clockwise triangles. The frame (`P_u`, `P_v`,
+    /// handedness) and the fitted curvature are derived as for an imported
+    /// glTF (module docs). One line on a refusal: lengths that differ, an
+    /// index out of range, a count that is not a multiple of 3.
+    pub fn from_arrays(
+        name: &str,
+        positions: &[[f32; 3]],
+        normals: &[[f32; 3]],
+        uvs: &[[f32; 2]],
+        tangents: Option<&[[f32; 4]]>,
+        indices: &[u32],
+    ) -> Result<MeshBase, String> {
+        let n = positions.len();
+        let lengths = [("normals", normals.len()), ("uvs", uvs.len())]
+            .into_iter()
+            .chain(tangents.map(|t| ("tangents", t.len())));
+        for (what, len) in lengths {
+            if len != n {
+                return Err(format!(
+                    "mesh '{name}': {len} {what} for {n} positions; expected one per vertex"
+                ));
+            }
+        }
+        if n > MAX_VERTICES {
+            return Err(format!(
+                "mesh '{name}': {n} vertices; at most {MAX_VERTICES}"
+            ));
+        }
+        if indices.len() % 3 != 0 {
+            return Err(format!(
+                "mesh '{name}': {} indices is not a whole number of triangles",
+                indices.len()
+            ));
+        }
+        if let Some((k, i)) = indices.iter().enumerate().find(|(_, i)| **i as usize >= n) {
+            return Err(format!(
+                "mesh '{name}': index {k} is {i}, past the {n} vertices"
+            ));
+        }
+        let d3 = |v: [f32; 3]| DVec3::from(v.map(f64::from));
+        let b = Builder {
+            positions: positions.iter().map(|&p| d3(p)).collect(),
+            normals: normals.iter().map(|&v| Some(d3(v))).collect(),
+            uvs: uvs
+                .iter()
+                .map(|&[u, v]| DVec2::new(u.into(), v.into()))
+                .collect(),
+            tangents: match tangents {
+                Some(t) => t.iter().map(|t| Some(d3([t[0], t[1], t[2]]))).collect(),
+                None => vec![None; n],
+            },
+            triangles: indices
+                .chunks_exact(3)
+                .map(|t| [t[0], t[1], t[2]])
+                .collect(),
+            material: None,
+        };
+        let file = PathBuf::from(format!("<mesh {name} given in code>"));
+        b.finish(&file, name)
+            .map_err(|e| format!("mesh '{name}': {e}"))
+    }
+
     /// The uv rectangle the vertices span.
     pub fn uv_bounds(&self) -> ([f64; 2], [f64; 2]) {
         let lo = self.uvs.iter().fold(DVec2::INFINITY, |a, &b| a.min(b));

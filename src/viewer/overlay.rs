@@ -74,10 +74,7 @@ fn pipeline(
     let desc = GraphicsPipelineDesc {
         name: name.to_string(),
         stages: vec![compile("viewer/fullscreen.vert")?, compile(fragment)?],
-        vertex: VertexLayout {
-            stride: 0,
-            attributes: Vec::new(),
-        },
+        vertex: VertexLayout::default(),
         topology: Topology::TriangleList,
         polygon_mode: PolygonMode::Fill,
         cull: CullMode::None,

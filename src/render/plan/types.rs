@@ -5,7 +5,7 @@
 
 use crate::render::derived::PlannedDerived;
 use crate::render::maps::{MapShape, NormalSource};
-use crate::render::options::TargetFormats;
+use crate::render::options::{TargetFormats, VertexInput};
 use crate::render::plan::device::{DeviceLimits, Workaround};
 use crate::render::report::{Upload, UploadKind};
 use crate::render::tess::TessReport;
@@ -263,6 +263,8 @@ pub struct Variant {
     /// Control points of a tessellated technique's patches: 3 (triangles)
     /// or 4 (quads); 0 without tessellation stages.
     pub patch_points: u32,
+    /// asperity's own vertices, or a host mesh's buffers.
+    pub vertex: VertexInput,
 }
 
 impl Variant {
@@ -295,6 +297,10 @@ impl Variant {
             (self.inside, " (both faces: inside the shell, side walls)"),
             (self.skirt, " (skirt: side walls)"),
             (self.double_sided, " (double-sided)"),
+            (
+                matches!(self.vertex, VertexInput::Host(_)),
+                " (the host's vertex buffers)",
+            ),
         ] {
             if on {
                 s.push_str(word);
