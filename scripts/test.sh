@@ -18,6 +18,8 @@ host_out="$(mktemp -d)"
 (cd "$host_out" && env -u ASPERITY_GLSL_DIR "$host_bin" "$OLDPWD/examples/host-engine/scene.toml" host-engine.png --render-pass)
 # Objects and lights moved per frame; the last frame against the scene prepared there.
 (cd "$host_out" && env -u ASPERITY_GLSL_DIR "$host_bin" "$OLDPWD/examples/host-engine/scene.toml" animate.png --animate 8)
+# pom on the engine's own cube vertex buffer with its own height image (HostResources).
+(cd "$host_out" && env -u ASPERITY_GLSL_DIR "$host_bin" "$OLDPWD/examples/host-engine/scene.toml" host-mesh.png --host-mesh)
 rm -rf "$host_out"
 built=$(date +%s)
 echo "test: build took $((built - start)) s"

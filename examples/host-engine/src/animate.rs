@@ -7,9 +7,7 @@
 //!
 //! Shared by the example's `main.rs` and asperity's `tests/host.rs`.
 
-use asperity::prelude::*;
-
-use crate::engine::{Engine, Error};
+use crate::engine::*;
 
 /// The animated run's last frame and the freshly prepared scene's frame,
 /// both as the engine reads them back (RGBA8, sRGB-encoded).

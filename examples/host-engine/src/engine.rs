@@ -14,12 +14,10 @@ use std::ffi::c_void;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::{Arc, Mutex};
 
-use asperity::prelude::*;
-// The engine's own allocations, through the gpu-allocator asperity re-exports.
-use gpu_allocator::{
-    MemoryLocation,
-    vulkan::{Allocation, AllocationCreateDesc, AllocationScheme, Allocator, AllocatorCreateDesc},
-};
+// The package's one import of asperity besides main.rs's (its siblings
+// take it from here): the host path and the gpu-allocator types the
+// engine's own allocations use.
+pub use asperity::prelude::*;
 
 pub type Error = Box<dyn std::error::Error>;
 
@@ -443,7 +441,36 @@ impl Engine {
         self.allocator.clone().expect("allocator lives until drop")
     }
 
-    fn allocate(
+    /// The engine's device (for its own resources, src/host_mesh.rs).
+    pub fn device(&self) -> &ash::Device {
+        &self.device
+    }
+
+    /// Records `record` into a one-time command buffer, submits it on the
+    /// engine's queue and waits (the engine's own uploads).
+    pub fn submit_once(&self, record: impl FnOnce(vk::CommandBuffer)) -> Result<(), Error> {
+        self.wait_idle()?;
+        let Frame { cmd, fence } = self.frames[0];
+        let d = &self.device;
+        // SAFETY: every frame is done (waited above); the engine's own queue.
+        unsafe {
+            d.reset_fences(&[fence])?;
+            d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())?;
+            d.begin_command_buffer(cmd, &vk::CommandBufferBeginInfo::default())?;
+            record(cmd);
+            d.end_command_buffer(cmd)?;
+            let cmds = [cmd];
+            d.queue_submit(
+                self.queue,
+                &[vk::SubmitInfo::default().command_buffers(&cmds)],
+                fence,
+            )?;
+            d.wait_for_fences(&[fence], true, u64::MAX)?;
+        }
+        Ok(())
+    }
+
+    pub fn allocate(
         &self,
         name: &str,
         requirements: vk::MemoryRequirements,

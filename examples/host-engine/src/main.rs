@@ -9,7 +9,7 @@
 //! `--render-pass` a `VkRenderPass` (on a device created without
 //! `dynamicRendering`) whose subpass asperity records into.
 //!
-//! Run: `cargo run --release --manifest-path examples/host-engine/Cargo.toml -- [SCENE] [OUT.png] [--frames N] [--render-pass] [--animate N]`
+//! Run: `cargo run --release --manifest-path examples/host-engine/Cargo.toml -- [SCENE] [OUT.png] [--frames N] [--render-pass] [--animate N] [--host-mesh]`
 //! (defaults: the package's scene.toml, host-engine.png, 8 frames, dynamic
 //! rendering). Exits non-zero on any error or validation message.
 //!
@@ -17,8 +17,13 @@
 //! lights circle, given per frame to one prepared scene (src/animate.rs);
 //! the last frame is compared with the scene prepared afresh at that state
 //! (FLIP mean at most 1e-3, else a non-zero exit).
+//!
+//! `--host-mesh`: a pom material on the engine's own cube vertex and index
+//! buffers with the engine's own height image (src/host_mesh.rs; SCENE is
+//! not read).
 
 mod animate;
+mod host_mesh;
 // tests/host.rs uses the rest of the engine (frame counters for `Retired`).
 #[allow(dead_code)]
 mod engine;
@@ -32,6 +37,7 @@ fn run() -> Result<(), Error> {
     let mut frames = 8u32;
     let mut render_pass = false;
     let mut animated = None;
+    let mut host_mesh = false;
     let mut positional = 0;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
@@ -50,6 +56,8 @@ fn run() -> Result<(), Error> {
                 .ok_or("--frames: expected a count 1..=1000")?;
         } else if a == "--render-pass" {
             render_pass = true;
+        } else if a == "--host-mesh" {
+            host_mesh = true;
         } else {
             match positional {
                 0 => scene_path = a,
@@ -58,6 +66,10 @@ fn run() -> Result<(), Error> {
             }
             positional += 1;
         }
+    }
+    if host_mesh {
+        // Its own scene, built in code around the engine's cube (src/host_mesh.rs).
+        return host_mesh::main(frames, &out);
     }
     let scene = SceneDesc::load(scene_path.as_ref(), &[], &Catalog)?;
     let [width, height] = scene.desc.image.size;
