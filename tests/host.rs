@@ -573,10 +573,6 @@ fn a_hundred_frames_with_two_in_flight_and_moving_objects_and_lights_allocate_no
         camera.view_matrix().as_mat4(),
         camera.projection().as_mat4(),
     );
-    let live = |e: &Engine| {
-        let report = e.allocator().lock().unwrap().generate_report();
-        (report.allocations.len(), report.total_allocated_bytes)
-    };
     // Every frame moves the objects and the lights (the animation's path).
     let ids = object_ids(&prepared, &scene);
     let world_at = |f: u32| {
@@ -591,7 +587,11 @@ fn a_hundred_frames_with_two_in_flight_and_moving_objects_and_lights_allocate_no
     engine
         .frame_world(&prepared, view, projection, &world)
         .unwrap();
-    let (made, submitted, first) = (ctx.allocations_made(), ctx.submissions(), live(&engine));
+    let (made, submitted, first) = (
+        ctx.allocations_made(),
+        ctx.submissions(),
+        engine.live_allocations(),
+    );
     for f in 1..100 {
         let turn = Mat4::from_axis_angle(Vec3::Y, f as f32 * 0.5f32.to_radians());
         let (objects, lights) = world_at(f);
@@ -609,7 +609,7 @@ fn a_hundred_frames_with_two_in_flight_and_moving_objects_and_lights_allocate_no
         first.0,
         first.1,
         ctx.allocations_made(),
-        live(&engine),
+        engine.live_allocations(),
         ctx.submissions()
     );
     assert_eq!(
@@ -617,7 +617,7 @@ fn a_hundred_frames_with_two_in_flight_and_moving_objects_and_lights_allocate_no
         made,
         "asperity allocated during frames 2..100"
     );
-    assert_eq!(live(&engine), first, "live allocations changed");
+    assert_eq!(engine.live_allocations(), first, "live allocations changed");
     assert_eq!(
         ctx.submissions(),
         submitted,

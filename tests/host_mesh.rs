@@ -55,6 +55,17 @@ fn frames_of(
     image::RgbaImage::from_raw(w, h, rgba).unwrap()
 }
 
+/// The engine's cube and its `R8_UNORM` height image.
+fn r8_assets(engine: &Engine) -> HostAssets {
+    HostAssets::new(
+        engine,
+        &host_mesh::cube_arrays(),
+        vk::Format::R8_UNORM,
+        &host_mesh::height_texels(),
+    )
+    .unwrap()
+}
+
 /// The height texels as `R32_SFLOAT` stores them (`t / 255`).
 fn float_texels() -> Vec<u8> {
     host_mesh::height_texels()
@@ -69,13 +80,7 @@ fn the_engines_cube_buffers_and_height_image_render_as_the_same_cube_and_map_upl
     let scene = host_mesh::scene().unwrap();
     let mut engine = engine_for(&scene);
     let cube = host_mesh::cube_arrays();
-    let r8 = HostAssets::new(
-        &engine,
-        &cube,
-        vk::Format::R8_UNORM,
-        &host_mesh::height_texels(),
-    )
-    .unwrap();
+    let r8 = r8_assets(&engine);
     let r32 = HostAssets::new(&engine, &cube, vk::Format::R32_SFLOAT, &float_texels()).unwrap();
     let renderer = Renderer::new(engine.asperity_context().unwrap(), shaders());
     let target = engine.host_target();
@@ -133,13 +138,7 @@ fn the_engines_cube_buffers_and_height_image_render_as_the_same_cube_and_map_upl
 #[test]
 fn the_derived_maps_of_a_host_height_image_come_from_the_cpu_copy_and_render_as_asperitys_own() {
     let mut engine = engine_for(&host_mesh::scene().unwrap());
-    let assets = HostAssets::new(
-        &engine,
-        &host_mesh::cube_arrays(),
-        vk::Format::R8_UNORM,
-        &host_mesh::height_texels(),
-    )
-    .unwrap();
+    let assets = r8_assets(&engine);
     let renderer = Renderer::new(engine.asperity_context().unwrap(), shaders());
     let target = engine.host_target();
     for technique in ["maxmip", "cone-step"] {
@@ -207,13 +206,7 @@ fn a_host_albedo_image_renders_as_asperitys_upload_of_its_cpu_copy() {
         image::RgbaImage::from_fn(side, side, |i, row| image::Rgba(texel(i, side - 1 - row)));
     let scene = host_mesh::scene_with("pom", Some(copy)).unwrap();
     let mut engine = engine_for(&scene);
-    let assets = HostAssets::new(
-        &engine,
-        &host_mesh::cube_arrays(),
-        vk::Format::R8_UNORM,
-        &host_mesh::height_texels(),
-    )
-    .unwrap();
+    let assets = r8_assets(&engine);
     let albedo =
         host_mesh::HostImage::new(&engine, vk::Format::R8G8B8A8_SRGB, side, &v_order).unwrap();
     let renderer = Renderer::new(engine.asperity_context().unwrap(), shaders());
@@ -287,14 +280,7 @@ fn a_missing_uv_a_short_stride_a_tessellated_technique_and_a_wrong_texture_forma
  {
     let scene = host_mesh::scene().unwrap();
     let engine = engine_for(&scene);
-    let cube = host_mesh::cube_arrays();
-    let assets = HostAssets::new(
-        &engine,
-        &cube,
-        vk::Format::R8_UNORM,
-        &host_mesh::height_texels(),
-    )
-    .unwrap();
+    let assets = r8_assets(&engine);
     let renderer = Renderer::new(engine.asperity_context().unwrap(), shaders());
     let with_mesh = |mesh: HostMesh| HostResources::new().mesh("cube", mesh);
     let mut no_uv = assets.mesh();
@@ -354,13 +340,7 @@ fn a_missing_uv_a_short_stride_a_tessellated_technique_and_a_wrong_texture_forma
 fn a_host_mesh_scene_allocates_and_waits_for_nothing_per_frame_after_the_first() {
     let scene = host_mesh::scene().unwrap();
     let mut engine = engine_for(&scene);
-    let assets = HostAssets::new(
-        &engine,
-        &host_mesh::cube_arrays(),
-        vk::Format::R8_UNORM,
-        &host_mesh::height_texels(),
-    )
-    .unwrap();
+    let assets = r8_assets(&engine);
     let ctx = engine.asperity_context().unwrap();
     let renderer = Renderer::new(ctx.clone(), shaders());
     let (prepared, _) = renderer
@@ -376,12 +356,12 @@ fn a_host_mesh_scene_allocates_and_waits_for_nothing_per_frame_after_the_first()
         camera.view_matrix().as_mat4(),
         camera.projection().as_mat4(),
     );
-    let live = |e: &Engine| {
-        let report = e.allocator().lock().unwrap().generate_report();
-        (report.allocations.len(), report.total_allocated_bytes)
-    };
     engine.frame(&prepared, view, projection).unwrap();
-    let (made, submitted, first) = (ctx.allocations_made(), ctx.submissions(), live(&engine));
+    let (made, submitted, first) = (
+        ctx.allocations_made(),
+        ctx.submissions(),
+        engine.live_allocations(),
+    );
     for f in 1..60 {
         let turn = Mat4::from_axis_angle(Vec3::Y, f as f32 * 1f32.to_radians());
         engine.frame(&prepared, view * turn, projection).unwrap();
@@ -392,11 +372,11 @@ fn a_host_mesh_scene_allocates_and_waits_for_nothing_per_frame_after_the_first()
         first.0,
         first.1,
         ctx.allocations_made(),
-        live(&engine),
+        engine.live_allocations(),
         ctx.submissions()
     );
     assert_eq!(ctx.allocations_made(), made, "asperity allocated per frame");
-    assert_eq!(live(&engine), first, "live allocations changed");
+    assert_eq!(engine.live_allocations(), first, "live allocations changed");
     assert_eq!(ctx.submissions(), submitted, "asperity submitted per frame");
     drop(prepared);
     drop(renderer);

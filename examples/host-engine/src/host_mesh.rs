@@ -61,12 +61,9 @@ impl CubeArrays {
     /// The interleaved vertex bytes (position, normal, uv).
     pub fn vertex_bytes(&self) -> Vec<u8> {
         let mut out = Vec::new();
-        for i in 0..self.positions.len() {
-            let floats = self.positions[i]
-                .iter()
-                .chain(&self.normals[i])
-                .chain(&self.uvs[i]);
-            for f in floats {
+        let vertices = self.positions.iter().zip(&self.normals).zip(&self.uvs);
+        for ((p, n), uv) in vertices {
+            for f in p.iter().chain(n).chain(uv) {
                 out.extend_from_slice(&f.to_le_bytes());
             }
         }
