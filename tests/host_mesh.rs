@@ -55,6 +55,21 @@ fn frames_of(
     image::RgbaImage::from_raw(w, h, rgba).unwrap()
 }
 
+/// `scene` prepared for the engine's target with `resources`.
+fn prepare_host(
+    renderer: &Renderer,
+    engine: &Engine,
+    scene: &LoadedScene,
+    resources: &HostResources,
+) -> Result<(HostScene, asperity::render::report::RenderReport), RenderError> {
+    renderer.prepare_for_host_resources(
+        scene,
+        &engine.host_target(),
+        HostDiagnostics::default(),
+        resources,
+    )
+}
+
 /// The engine's cube and its `R8_UNORM` height image.
 fn r8_assets(engine: &Engine) -> HostAssets {
     HostAssets::new(
@@ -88,14 +103,8 @@ fn the_engines_cube_buffers_and_height_image_render_as_the_same_cube_and_map_upl
     let asperity_built = frames_of(&mut engine, &own, &scene, 3);
     let mut host_images = Vec::new();
     for assets in [&r8, &r32] {
-        let (prepared, report) = renderer
-            .prepare_for_host_resources(
-                &scene,
-                &target,
-                HostDiagnostics::default(),
-                &assets.resources(),
-            )
-            .unwrap();
+        let (prepared, report) =
+            prepare_host(&renderer, &engine, &scene, &assets.resources()).unwrap();
         // asperity uploaded the cube's frame, not its vertices, indices or map.
         let items: Vec<&str> = report.uploads.iter().map(|u| u.item.as_str()).collect();
         assert!(items.contains(&"cube-frame"), "{items:?}");
@@ -143,14 +152,7 @@ fn the_derived_maps_of_a_host_height_image_come_from_the_cpu_copy_and_render_as_
     let target = engine.host_target();
     for technique in ["maxmip", "cone-step"] {
         let scene = host_mesh::scene_for(technique).unwrap();
-        let (host, report) = renderer
-            .prepare_for_host_resources(
-                &scene,
-                &target,
-                HostDiagnostics::default(),
-                &assets.resources(),
-            )
-            .unwrap();
+        let (host, report) = prepare_host(&renderer, &engine, &scene, &assets.resources()).unwrap();
         let host_image = frames_of(&mut engine, &host, &scene, 1);
         engine.wait_idle().unwrap();
         drop(host);
@@ -213,9 +215,7 @@ fn a_host_albedo_image_renders_as_asperitys_upload_of_its_cpu_copy() {
     let target = engine.host_target();
     let mut resources = assets.resources();
     resources.maps[0].1.albedo = Some(albedo.texture(vk::Format::R8G8B8A8_SRGB));
-    let (host, report) = renderer
-        .prepare_for_host_resources(&scene, &target, HostDiagnostics::default(), &resources)
-        .unwrap();
+    let (host, report) = prepare_host(&renderer, &engine, &scene, &resources).unwrap();
     assert!(
         !report.uploads.iter().any(|u| u.item == "tiles-albedo"),
         "asperity uploaded the albedo map"
@@ -260,13 +260,7 @@ fn refusal(
     scene: &LoadedScene,
     resources: &HostResources,
 ) -> String {
-    let e = renderer
-        .prepare_for_host_resources(
-            scene,
-            &engine.host_target(),
-            HostDiagnostics::default(),
-            resources,
-        )
+    let e = prepare_host(renderer, engine, scene, resources)
         .err()
         .expect("refused");
     let message = e.to_string();
@@ -343,19 +337,8 @@ fn a_host_mesh_scene_allocates_and_waits_for_nothing_per_frame_after_the_first()
     let assets = r8_assets(&engine);
     let ctx = engine.asperity_context().unwrap();
     let renderer = Renderer::new(ctx.clone(), shaders());
-    let (prepared, _) = renderer
-        .prepare_for_host_resources(
-            &scene,
-            &engine.host_target(),
-            HostDiagnostics::default(),
-            &assets.resources(),
-        )
-        .unwrap();
-    let camera = asperity::scene::camera(&scene.desc);
-    let (view, projection) = (
-        camera.view_matrix().as_mat4(),
-        camera.projection().as_mat4(),
-    );
+    let (prepared, _) = prepare_host(&renderer, &engine, &scene, &assets.resources()).unwrap();
+    let (view, projection) = host_mesh::camera_matrices(&scene);
     engine.frame(&prepared, view, projection).unwrap();
     let (made, submitted, first) = (
         ctx.allocations_made(),

@@ -923,18 +923,11 @@ impl Engine {
                     cmd,
                     &vk::DependencyInfo::default().image_memory_barriers(&barrier),
                 );
-                let region = vk::BufferImageCopy::default()
-                    .image_subresource(vk::ImageSubresourceLayers {
-                        aspect_mask: vk::ImageAspectFlags::COLOR,
-                        mip_level: 0,
-                        base_array_layer: 0,
-                        layer_count: 1,
-                    })
-                    .image_extent(vk::Extent3D {
-                        width: w,
-                        height: h,
-                        depth: 1,
-                    });
+                let region = color_copy(vk::Extent3D {
+                    width: w,
+                    height: h,
+                    depth: 1,
+                });
                 d.cmd_copy_image_to_buffer(
                     cmd,
                     self.color.image,
@@ -982,6 +975,18 @@ fn discard_barrier(
         .new_layout(layout)
         .image(image)
         .subresource_range(range(aspect))
+}
+
+/// A buffer-image copy of mip 0, layer 0 of a colour image, `extent` big.
+pub fn color_copy(extent: vk::Extent3D) -> vk::BufferImageCopy {
+    vk::BufferImageCopy::default()
+        .image_subresource(vk::ImageSubresourceLayers {
+            aspect_mask: vk::ImageAspectFlags::COLOR,
+            mip_level: 0,
+            base_array_layer: 0,
+            layer_count: 1,
+        })
+        .image_extent(extent)
 }
 
 fn range(aspect: vk::ImageAspectFlags) -> vk::ImageSubresourceRange {

@@ -239,14 +239,7 @@ impl HostImage {
                     cmd,
                     &vk::DependencyInfo::default().image_memory_barriers(&before),
                 );
-                let region = vk::BufferImageCopy::default()
-                    .image_subresource(vk::ImageSubresourceLayers {
-                        aspect_mask: vk::ImageAspectFlags::COLOR,
-                        mip_level: 0,
-                        base_array_layer: 0,
-                        layer_count: 1,
-                    })
-                    .image_extent(extent);
+                let region = color_copy(extent);
                 d.cmd_copy_buffer_to_image(
                     cmd,
                     staging.buffer,
@@ -466,6 +459,15 @@ pub fn run(engine: &mut Engine, frames: u32) -> Result<Vec<u8>, Error> {
     Ok(rgba)
 }
 
+/// The scene camera's view and projection, as the engine's `Mat4`s.
+pub fn camera_matrices(scene: &LoadedScene) -> (Mat4, Mat4) {
+    let camera = asperity::scene::camera(&scene.desc);
+    (
+        camera.view_matrix().as_mat4(),
+        camera.projection().as_mat4(),
+    )
+}
+
 /// `frames` frames of `prepared`, the camera swinging towards the scene's
 /// own view (which the last frame shows), then the engine's image.
 pub fn draw_frames(
@@ -474,11 +476,7 @@ pub fn draw_frames(
     scene: &LoadedScene,
     frames: u32,
 ) -> Result<Vec<u8>, Error> {
-    let camera = asperity::scene::camera(&scene.desc);
-    let (view, projection) = (
-        camera.view_matrix().as_mat4(),
-        camera.projection().as_mat4(),
-    );
+    let (view, projection) = camera_matrices(scene);
     for f in 0..frames {
         let turn = Mat4::from_axis_angle(Vec3::Y, (frames - 1 - f) as f32 * 4f32.to_radians());
         engine.frame(prepared, view * turn, projection)?;
