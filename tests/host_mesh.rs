@@ -70,6 +70,31 @@ fn prepare_host(
     )
 }
 
+/// One frame of `scene` drawn from the host's `resources`, one drawn from
+/// asperity's own uploads, and the host preparation's report.
+fn host_and_own(
+    renderer: &Renderer,
+    engine: &mut Engine,
+    scene: &LoadedScene,
+    resources: &HostResources,
+) -> (
+    image::RgbaImage,
+    image::RgbaImage,
+    asperity::render::report::RenderReport,
+) {
+    let (host, report) = prepare_host(renderer, engine, scene, resources).unwrap();
+    let host_image = frames_of(engine, &host, scene, 1);
+    engine.wait_idle().unwrap();
+    drop(host);
+    let (own, _) = renderer
+        .prepare_for_host(scene, &engine.host_target())
+        .unwrap();
+    let own_image = frames_of(engine, &own, scene, 1);
+    engine.wait_idle().unwrap();
+    drop(own);
+    (host_image, own_image, report)
+}
+
 /// The engine's cube and its `R8_UNORM` height image.
 fn r8_assets(engine: &Engine) -> HostAssets {
     HostAssets::new(
@@ -149,17 +174,10 @@ fn the_derived_maps_of_a_host_height_image_come_from_the_cpu_copy_and_render_as_
     let mut engine = engine_for(&host_mesh::scene().unwrap());
     let assets = r8_assets(&engine);
     let renderer = Renderer::new(engine.asperity_context().unwrap(), shaders());
-    let target = engine.host_target();
     for technique in ["maxmip", "cone-step"] {
         let scene = host_mesh::scene_for(technique).unwrap();
-        let (host, report) = prepare_host(&renderer, &engine, &scene, &assets.resources()).unwrap();
-        let host_image = frames_of(&mut engine, &host, &scene, 1);
-        engine.wait_idle().unwrap();
-        drop(host);
-        let (own, _) = renderer.prepare_for_host(&scene, &target).unwrap();
-        let own_image = frames_of(&mut engine, &own, &scene, 1);
-        engine.wait_idle().unwrap();
-        drop(own);
+        let (host_image, own_image, report) =
+            host_and_own(&renderer, &mut engine, &scene, &assets.resources());
         let differ = host_image
             .pixels()
             .zip(own_image.pixels())
@@ -212,21 +230,13 @@ fn a_host_albedo_image_renders_as_asperitys_upload_of_its_cpu_copy() {
     let albedo =
         host_mesh::HostImage::new(&engine, vk::Format::R8G8B8A8_SRGB, side, &v_order).unwrap();
     let renderer = Renderer::new(engine.asperity_context().unwrap(), shaders());
-    let target = engine.host_target();
     let mut resources = assets.resources();
     resources.maps[0].1.albedo = Some(albedo.texture(vk::Format::R8G8B8A8_SRGB));
-    let (host, report) = prepare_host(&renderer, &engine, &scene, &resources).unwrap();
+    let (host_image, own_image, report) = host_and_own(&renderer, &mut engine, &scene, &resources);
     assert!(
         !report.uploads.iter().any(|u| u.item == "tiles-albedo"),
         "asperity uploaded the albedo map"
     );
-    let host_image = frames_of(&mut engine, &host, &scene, 1);
-    engine.wait_idle().unwrap();
-    drop(host);
-    let (own, _) = renderer.prepare_for_host(&scene, &target).unwrap();
-    let own_image = frames_of(&mut engine, &own, &scene, 1);
-    engine.wait_idle().unwrap();
-    drop(own);
     let (mut differ, mut largest) = (0, 0);
     for (a, b) in host_image.pixels().zip(own_image.pixels()) {
         let d = (0..3).map(|c| a[c].abs_diff(b[c])).max().unwrap_or(0);
