@@ -35,7 +35,13 @@
 // Loop iterations of this fragment (written to o_base.w).
 float asp_iterations = 0.0;
 
+// A depth-only variant (ASP_DEPTH_ONLY: a host's shadow map or depth
+// prepass, src/render/host_depth.rs) has no colour attachment: no output,
+// and asp_write writes nothing (the renderer never combines it with the
+// analysis targets).
+#ifndef ASP_DEPTH_ONLY
 layout(location = 0) out vec4 o_color;
+#endif
 #ifdef ASP_ANALYSIS
 layout(location = 1) out vec4 o_landed;
 layout(location = 2) out vec4 o_base;
@@ -53,7 +59,9 @@ layout(location = 2) out vec4 o_base;
 #define ASP_WIREFRAME_COLOR vec3(0.0, 1.0, 0.25)
 
 void asp_write(vec3 linear_rgb, vec2 landed_uv, float distance, float status, vec2 base_uv) {
-#if defined(ASP_WIREFRAME)
+#if defined(ASP_DEPTH_ONLY)
+    return;
+#elif defined(ASP_WIREFRAME)
     o_color = vec4(ASP_OUTPUT(ASP_WIREFRAME_COLOR), 1.0);
 #ifdef ASP_ANALYSIS
     o_landed = vec4(0.0);

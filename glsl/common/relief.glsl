@@ -180,13 +180,31 @@ vec3 asp_relief_wall_normal() {
     return m == d.y ? -pv : pv;
 }
 
+#ifdef ASP_DEPTH_ONLY
+// Towards the eye from the view-space point p, for a projection whose last
+// row is (0, 0, a, b): a perspective's eye at the origin (a = -1, b = 0:
+// -p) or an orthographic projection's one direction (a = 0, b = 1: +z), a
+// directional light's shadow camera (src/render/host_depth.rs). The colour
+// variants keep normalize(-p): their SPIR-V, and every stored image, as
+// they were.
+vec3 asp_view_dir(vec3 p) {
+    float a = frame.proj[2][3];
+    float b = frame.proj[3][3];
+    return normalize(vec3(a * p.xy, a * p.z + b));
+}
+#endif
+
 // Call first in main(), in uniform control flow (it takes derivatives).
 AspRelief asp_relief_setup() {
     AspRelief r;
     r.duv_dx = dFdx(v_uv);
     r.duv_dy = dFdy(v_uv);
     r.n = normalize(v_normal);
+#ifdef ASP_DEPTH_ONLY
+    r.v = asp_view_dir(v_position);
+#else
     r.v = normalize(-v_position);
+#endif
     r.p0 = v_position;
     r.uv0 = v_uv;
     vec3 pu = v_pu;
@@ -679,6 +697,9 @@ vec3 asp_relief_flat_color(AspRelief r, int shading) {
 // Fully faded (fade weight 1): no march.
 void asp_relief_extras_faded(AspRelief r, int shading) {
     gl_FragDepth = gl_FragCoord.z;
+#ifdef ASP_DEPTH_ONLY
+    return;
+#endif
     asp_write(asp_relief_flat_color(r, shading), r.uv0, length(r.p0), ASP_STATUS_FADED, v_uv);
 }
 
@@ -699,6 +720,12 @@ void asp_relief_extras_finish(AspRelief r, vec2 uv, float lambda, float status, 
     }
     vec2 at = ok ? uv : r.uv0;
     vec3 point = ok ? asp_relief_march_point(r, lambda) : r.p0;
+#ifdef ASP_DEPTH_ONLY
+    // Depth only: the landed point's depth (the depth offset is on in
+    // every depth-only variant of a marcher), no shading.
+    asp_relief_depth(point, ok);
+    return;
+#endif
     AspMaterial m = material.brdf;
     m.albedo_ks.rgb = asp_relief_albedo(r, at);
     vec3 shading_n = ok ? asp_relief_normal(r, at, shading) : r.n;
@@ -734,12 +761,15 @@ bool asp_relief_wall(AspRelief r) {
     if (r.lambda_from < 1.0 - asp_bilinear_red(height_map, v_uv, material.maps.x)) {
         return false;
     }
-    AspMaterial m = material.brdf;
-    m.albedo_ks.rgb = asp_relief_albedo(r, v_uv);
-    vec3 c = asp_shade(m, frame.lights, v_position, r.wall_n, r.v);
 #ifdef ASP_RELIEF_EXTRAS
     gl_FragDepth = gl_FragCoord.z;
 #endif
+#ifdef ASP_DEPTH_ONLY
+    return true;
+#endif
+    AspMaterial m = material.brdf;
+    m.albedo_ks.rgb = asp_relief_albedo(r, v_uv);
+    vec3 c = asp_shade(m, frame.lights, v_position, r.wall_n, r.v);
     asp_write(c, v_uv, length(v_position), ASP_STATUS_WALL, v_uv);
     return true;
 }

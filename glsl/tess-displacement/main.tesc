@@ -132,6 +132,13 @@ float asp_error_level(ivec2 cell, int c, float depth) {
     if (d <= 0.0) {
         return 64.0;
     }
+#ifdef ASP_DEPTH_ONLY
+    // An orthographic depth pass (a directional light's shadow map): a
+    // length projects to the same pixels at every depth.
+    if (frame.proj[2][3] == 0.0) {
+        d = 1.0;
+    }
+#endif
     ivec2 size = textureSize(tess_bound, 0);
     int rows = size.y / ASP_BOUND_LAYERS;
     ivec2 at = clamp(cell, ivec2(0), ivec2(size.x - 1, rows - 1));
@@ -170,6 +177,11 @@ vec2 asp_error_inner_quad(vec2 outer) {
     if (d <= 0.0) {
         return vec2(64.0);
     }
+#ifdef ASP_DEPTH_ONLY
+    if (frame.proj[2][3] == 0.0) {
+        d = 1.0;
+    }
+#endif
     ivec2 size = textureSize(tess_bound, 0);
     int rows = size.y / ASP_BOUND_LAYERS;
     ivec2 at = clamp(q, ivec2(0), ivec2(size.x - 1, rows - 1));
@@ -290,6 +302,14 @@ bool asp_patch_culled() {
     if (len_c <= r) {
         return false;
     }
+#ifdef ASP_DEPTH_ONLY
+    // A depth-only pass (src/render/host_depth.rs) with an orthographic
+    // projection (a directional light's shadow map) has no eye point to
+    // test the normal cone against: no back-face culling there.
+    if (frame.proj[2][3] == 0.0) {
+        return false;
+    }
+#endif
     vec3 sum = c_normal[0];
     for (int i = 1; i < ASP_CORNERS; ++i) {
         sum += c_normal[i];

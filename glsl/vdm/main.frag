@@ -309,6 +309,10 @@ void main() {
         discard;
     }
     vec3 point = r.p0 + ray * (d / dir.scale);
+#ifdef ASP_DEPTH_ONLY
+    asp_relief_depth(point, true);
+    return;
+#endif
     AspMaterial m = material.brdf;
     m.albedo_ks.rgb = asp_relief_albedo(r, uv);
     vec3 shading_n = asp_relief_normal(r, uv, SHADING);

@@ -133,6 +133,13 @@ impl Commands {
         }
     }
 
+    /// The Vulkan handle, for a recording API that takes a host's command
+    /// buffer (`HostScene::record`, `record_depth`) fed from asperity's own
+    /// commands (tests, tools).
+    pub fn raw(&self) -> vk::CommandBuffer {
+        self.raw
+    }
+
     /// Sets the viewport (depth range 0..1) and a scissor covering it.
     pub fn set_viewport(&mut self, x: f32, y: f32, width: f32, height: f32) {
         let viewport = [vk::Viewport {

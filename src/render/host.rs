@@ -53,19 +53,19 @@
 //! intersect where the relief's landed point is. The viewport's depth range
 //! is 0..1.
 
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 use ash::vk;
 use glam::{DMat4, Mat4};
 
-use crate::gpu::{Commands, Context, RequiredFeatures};
+use crate::gpu::{Commands, Context, GraphicsPipeline, RequiredFeatures};
 use crate::render::error::RenderError;
 pub use crate::render::host_target::{ColorOutput, HostPass, HostTarget};
 use crate::render::host_world::{self, FrameWorld, ObjectId};
 use crate::render::options::RenderOptions;
 use crate::render::plan::Plan;
 use crate::render::prepare::{FrameView, Prepared};
-use crate::render::record::main_pass_draws;
+use crate::render::record::{main_pass_draws, main_pass_draws_with};
 use crate::render::renderer::Renderer;
 use crate::render::report::RenderReport;
 use crate::scene::desc::LoadedScene;
@@ -116,6 +116,10 @@ pub struct HostScene {
     recorded: Mutex<Option<(u64, u32)>>,
     /// Its [`ObjectId`]s' key.
     key: u64,
+    /// The depth-only pipelines of `render::host_depth` (by
+    /// [`Prepared::pipelines`] index; `None` for the wireframe overlay)
+    /// and the pass they were built for; `None` until prepared.
+    pub(crate) depth: Option<(HostPass, Vec<Option<Arc<GraphicsPipeline>>>)>,
 }
 
 /// The renderer's diagnostic variants a host frame may draw (both off by
@@ -167,6 +171,7 @@ impl Renderer {
                 target: *target,
                 recorded: Mutex::new(None),
                 key: host_world::scene_key(),
+                depth: None,
             },
             report,
         ))
@@ -266,11 +271,38 @@ impl HostScene {
         inputs: &FrameInputs,
         world: &FrameWorld,
     ) -> Result<(), RenderError> {
-        if inputs.pass != self.target.pass {
+        // SAFETY: the same contract.
+        unsafe { self.record_into(cmd, inputs, world, false) }
+    }
+
+    /// [`HostScene::record_world`] with the main pass's pipelines, or with
+    /// `depth` the depth-only ones (`render::host_depth`), each checked
+    /// against the pass it was prepared for.
+    ///
+    /// # Safety
+    /// As [`HostScene::record`], with the depth target's pass for `depth`.
+    pub(crate) unsafe fn record_into(
+        &self,
+        cmd: vk::CommandBuffer,
+        inputs: &FrameInputs,
+        world: &FrameWorld,
+        depth: bool,
+    ) -> Result<(), RenderError> {
+        let (pass, what, pipelines) = match (&self.depth, depth) {
+            (_, false) => (self.target.pass, "HostTarget::pass", None),
+            (Some((pass, pipelines)), true) => (*pass, "HostDepthTarget::pass", Some(pipelines)),
+            (None, true) => {
+                return Err(RenderError::Input(
+                    "HostScene::record_depth before Renderer::prepare_depth gave the scene its depth-only pipelines".into(),
+                ));
+            }
+        };
+        if inputs.pass != pass {
             return Err(RenderError::Input(format!(
-                "HostScene::record inside {}, but the scene was prepared for {} (HostTarget::pass)",
+                "HostScene::{} inside {}, but the scene was prepared for {} ({what})",
+                if depth { "record_depth" } else { "record" },
                 inputs.pass.describe(),
-                self.target.pass.describe()
+                pass.describe()
             )));
         }
         let v = inputs.viewport;
@@ -304,7 +336,13 @@ impl HostScene {
         // SAFETY: the caller's contract above.
         let mut cmds = unsafe { Commands::external(&self.ctx, cmd) };
         cmds.set_viewport(v.x, v.y, v.width, v.height);
-        main_pass_draws(&self.prepared, &mut cmds, &self.prepared.slots[slot]);
+        let slot = &self.prepared.slots[slot];
+        match pipelines {
+            None => main_pass_draws(&self.prepared, &mut cmds, slot),
+            Some(depth) => main_pass_draws_with(&self.prepared, &mut cmds, slot, |k| {
+                depth.get(k).and_then(|p| p.as_deref())
+            }),
+        }
         Ok(())
     }
 }

@@ -67,6 +67,8 @@ pub mod host_world;
 
 // Recording into a host engine's frame.
 pub mod host;
+// A host's depth-only pass: shadow maps and depth prepasses.
+pub mod host_depth;
 
 // A VDM table built from a height map or a scene's material, as
 // `asperity vdm build` does (the CLI prints; this returns the data).

@@ -13,7 +13,7 @@ use crate::gpu::{
 use crate::render::color::COLOR_FORMAT;
 use crate::render::derived;
 use crate::render::error::RenderError;
-use crate::render::plan::{FRAGMENT_DEFINES, Variant};
+use crate::render::plan::{DepthOnly, FRAGMENT_DEFINES, Variant};
 use crate::render::report::RenderReport;
 use crate::scene::mesh::Vertex;
 use crate::shader::{ShaderCompiler, ShaderOrigin};
@@ -314,6 +314,12 @@ impl PipelineCache {
 /// the walls' fragment stage.
 pub const SKIRT_STAGES: [&str; 2] = ["skirt/main.vert", "skirt/main.frag"];
 
+/// The define of a depth-only variant's stages (`render::host_depth`): no
+/// colour output and no shading in a fragment stage, the view direction of
+/// any projection, tessellation culling and error levels for an
+/// orthographic one.
+pub const DEPTH_ONLY_DEFINE: &str = "ASP_DEPTH_ONLY";
+
 /// The defines of `v`'s stages: the variant's own, then those of the
 /// render flags it carries.
 fn variant_defines(v: &Variant) -> Vec<(&str, &str)> {
@@ -327,6 +333,7 @@ fn variant_defines(v: &Variant) -> Vec<(&str, &str)> {
         (v.flag_back_faces, "ASP_FLAG_BACK_FACES"),
         (v.wireframe, "ASP_WIREFRAME"),
         (v.target.encode_srgb, "ASP_ENCODE_SRGB"),
+        (v.depth_only.is_some(), DEPTH_ONLY_DEFINE),
     ] {
         if on {
             defines.push((name, "1"));
@@ -467,14 +474,31 @@ fn graphics_desc(
     };
     // A pass runs the technique's one vertex stage (the same SPIR-V for
     // every pass: same file, same defines) with the pass's fragment stage.
-    let files = match pass {
+    let mut files = match pass {
         _ if v.skirt => vec![SKIRT_STAGES[0], SKIRT_STAGES[1]],
         Some(p) => vec![t.stages.vertex, p.fragment],
         None => t.stage_files(),
     };
+    // A depth-only variant of a technique that draws its base (or its
+    // displaced geometry) as rasterised: no fragment stage, no colour.
+    if v.depth_only.is_some_and(|d| !d.fragment) {
+        files.retain(|f| !f.ends_with(".frag"));
+    }
     let stages = compile_stages(shaders, t, v, files, &defines, report)?;
-    let color_formats = color_attachments(v, pass);
+    let color_formats = match v.depth_only {
+        Some(_) => Vec::new(),
+        None => color_attachments(v, pass),
+    };
     let depth = depth_desc(v, pass);
+    let depth_bias = match v.depth_only {
+        Some(DepthOnly {
+            bias_bits: (c, s), ..
+        }) if (c, s) != (0, 0) => Some(DepthBias::new(f32::from_bits(c), f32::from_bits(s))),
+        Some(_) => None,
+        // Lines pulled towards the eye so the filled triangles they outline
+        // do not hide them.
+        None => v.wireframe.then(|| DepthBias::new(-4.0, -1.0)),
+    };
     Ok(GraphicsPipelineDesc {
         name: format!(
             "{}{}{label}",
@@ -503,9 +527,7 @@ fn graphics_desc(
         },
         front_face: FrontFace::CounterClockwise,
         depth: Some(depth),
-        // Lines pulled towards the eye so the filled triangles they outline
-        // do not hide them.
-        depth_bias: v.wireframe.then(|| DepthBias::new(-4.0, -1.0)),
+        depth_bias,
         color_formats,
         depth_format: Some(v.target.depth),
         samples: v.target.samples,

@@ -99,35 +99,48 @@ fn draw_indexed(cmds: &mut Commands, o: &ObjectGpu, patches_per_draw: u32, point
 /// blocks: each from outside, then its inside-the-shell draws, then its
 /// wireframe overlay.
 pub(crate) fn main_pass_draws(p: &Prepared, cmds: &mut Commands, slot: &FrameSlot) {
+    main_pass_draws_with(p, cmds, slot, |k| Some(&*p.pipelines[k]));
+}
+
+/// [`main_pass_draws`] with the pipeline of each [`Prepared::pipelines`]
+/// index from `pipeline` (a host's depth-only pipelines,
+/// `render::host_depth`); a draw whose pipeline is `None` is skipped.
+pub(crate) fn main_pass_draws_with<'a>(
+    p: &'a Prepared,
+    cmds: &mut Commands,
+    slot: &FrameSlot,
+    pipeline: impl Fn(usize) -> Option<&'a GraphicsPipeline>,
+) {
     for (i, po) in p.plan.objects.iter().enumerate() {
         let pm = &p.plan.materials[po.material_index];
         let PipelineSet::Single(fill) = pm.pipelines else {
             continue;
         };
-        draw(p, cmds, &p.pipelines[fill], (i, 0), slot);
+        if let Some(fill) = pipeline(fill) {
+            draw(p, cmds, fill, (i, 0), slot);
+        }
         for (d, mode) in po.draws.iter().enumerate().skip(1) {
             let which = if *mode == DrawMode::OutsideWall {
                 pm.walls
             } else {
                 pm.inside
             };
-            if let Some(k) = which {
-                let pipeline = &p.pipelines[k];
+            if let Some(extra) = which.and_then(&pipeline) {
                 match mode {
                     m if m.is_wall() => {
                         if let Some((wv, wi, count)) = &p.objects[i].walls {
-                            bind_sets(p, cmds, pipeline, i, slot.object_set(i, d), slot);
+                            bind_sets(p, cmds, extra, i, slot.object_set(i, d), slot);
                             cmds.bind_vertex_buffer(wv);
                             cmds.bind_index_buffer_u32(wi);
                             cmds.draw_indexed(*count);
                         }
                     }
-                    _ => draw(p, cmds, pipeline, (i, d), slot),
+                    _ => draw(p, cmds, extra, (i, d), slot),
                 }
             }
         }
-        if let Some(overlay) = pm.overlay {
-            draw(p, cmds, &p.pipelines[overlay], (i, 0), slot);
+        if let Some(overlay) = pm.overlay.and_then(&pipeline) {
+            draw(p, cmds, overlay, (i, 0), slot);
         }
     }
 }

@@ -245,6 +245,12 @@ impl Renderer {
         &self.shaders
     }
 
+    /// The pipelines it has built, by variant (`render::host_depth` builds
+    /// its depth-only variants through it).
+    pub(crate) fn pipeline_cache(&self) -> &PipelineCache {
+        &self.pipelines
+    }
+
     /// The limits of this renderer's device, as the plan reads them.
     pub fn limits(&self) -> DeviceLimits {
         DeviceLimits::of(self.ctx.info())

@@ -263,6 +263,23 @@ pub struct Variant {
     /// Control points of a tessellated technique's patches: 3 (triangles)
     /// or 4 (quads); 0 without tessellation stages.
     pub patch_points: u32,
+    /// `Some`: the depth-only variant of a host's shadow map or depth
+    /// prepass (`render::host_depth`): no colour attachment, `target.depth`
+    /// the host's depth format. The plan's own variants are never depth-only.
+    pub depth_only: Option<DepthOnly>,
+}
+
+/// What a depth-only [`Variant`] keeps of its technique (see
+/// `render::host_depth`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+pub struct DepthOnly {
+    /// Runs the fragment stage (compiled with `ASP_DEPTH_ONLY`): a
+    /// technique that moves depth or discards (the marchers, the skirt).
+    /// Without it the pipeline has no fragment stage at all.
+    pub fragment: bool,
+    /// The host's depth bias, constant and slope factors as f32 bits
+    /// (`(0, 0)`: none).
+    pub bias_bits: (u32, u32),
 }
 
 impl Variant {
@@ -299,6 +316,13 @@ impl Variant {
             if on {
                 s.push_str(word);
             }
+        }
+        if let Some(d) = self.depth_only {
+            s.push_str(if d.fragment {
+                " (depth only)"
+            } else {
+                " (depth only, no fragment stage)"
+            });
         }
         if self.target.is_host() {
             let t = self.target;

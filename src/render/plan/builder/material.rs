@@ -288,6 +288,7 @@ impl Builder<'_> {
                 (Some(_), false) => 3,
                 (Some(_), true) => 4,
             },
+            depth_only: None,
         }
     }
 

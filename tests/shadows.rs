@@ -1,0 +1,270 @@
+//! Shadows cast through a host's depth-only pass (src/render/host_depth.rs),
+//! received without a shading hook: bricks-plane seen at 30 degrees with a
+//! directional light at 35 degrees of elevation. `HostScene::record_depth`
+//! renders the light's shadow map (`directional_shadow_camera`: orthographic,
+//! SHADOW_MAP x SHADOW_MAP D32_SFLOAT, no polygon bias) and it is read back; every pixel the exact
+//! truth covers projects the truth's own landed point (world space) into
+//! the map, is shadowed where its light depth lies more than RECEIVER_BIAS
+//! behind the map's nearest texel, and is compared with the truth's shadow
+//! mask (`TruthOptions::shadows`: the exact light ray against the exact
+//! relief). This is what a hook sampling the host's shadow map at the
+//! landed position sees. pom with depth offset and tess-displacement cast
+//! the relief and agree on all but a few per cent of the pixels; normal
+//! mapping casts the base plane, which shadows everything below the brick
+//! tops, and disagrees on many more.
+//!
+//! Validation is on; any message fails.
+
+mod support;
+
+use asperity::glam::{DVec3, Mat4, Vec3};
+use asperity::gpu::{
+    ClearValue, Context, Format, Image, ImageDesc, ImageLayout, ImageUsage, RenderTarget,
+    RenderingDesc,
+};
+use asperity::prelude::{FrameInputs, HostDepthTarget, HostPass, HostTarget, HostViewport, vk};
+use asperity::reference::truth::GroundTruth;
+use asperity::render::host_depth::directional_shadow_camera;
+use asperity::render::renderer::Renderer;
+use asperity::scene::desc::LoadedScene;
+use support::{context, scratch, shaders, shipped_as, truth};
+
+/// The shadow map's side, texels.
+const SHADOW_MAP: u32 = 1024;
+/// The radius of the light's orthographic frustum around the plane's
+/// centre, world units (the 2 x 2 plane's corners lie within sqrt 2).
+const LIGHT_RADIUS: f32 = 1.5;
+/// The receiver's bias along the light, world units: 1.5 shadow-map
+/// texels of ground at 35 degrees (a texel's depth step on the flat base is
+/// texel / tan 35 = 0.0042).
+const RECEIVER_BIAS: f64 = 0.006;
+/// The light's elevation and azimuth (the scene's own light's azimuth).
+const ELEVATION_DEG: f64 = 35.0;
+
+fn light_direction() -> DVec3 {
+    let az = 0.3f64.atan2(0.5);
+    let el = ELEVATION_DEG.to_radians();
+    DVec3::new(el.cos() * az.cos(), el.sin(), el.cos() * az.sin())
+}
+
+/// bricks-plane at 30 degrees, 128 x 128, drawn with `technique` and
+/// `extra`, its one light moved to 35 degrees of elevation.
+fn scene(technique: &str, extra: &[&str]) -> LoadedScene {
+    let d = light_direction();
+    let light = format!("lights.0.direction=[{},{},{}]", d.x, d.y, d.z);
+    let mut overrides = vec!["camera.elevation_deg=30", light.as_str()];
+    overrides.extend_from_slice(extra);
+    shipped_as("bricks-plane", technique, 128, &overrides)
+}
+
+/// The light's view and orthographic projection.
+fn light_camera() -> (Mat4, Mat4) {
+    directional_shadow_camera(light_direction().as_vec3(), Vec3::ZERO, LIGHT_RADIUS)
+}
+
+/// The scene's shadow map through `HostScene::record_depth`, row-major
+/// depths in 0..1.
+fn shadow_map(ctx: &Context, scene: &LoadedScene) -> Vec<f32> {
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    let host = HostTarget::new(vk::Format::B8G8R8A8_SRGB, vk::Format::D32_SFLOAT);
+    let (mut prepared, _) = renderer.prepare_for_host(scene, &host).unwrap();
+    renderer
+        .prepare_depth(&mut prepared, &HostDepthTarget::new(vk::Format::D32_SFLOAT))
+        .unwrap();
+    let depth = Image::new(
+        ctx,
+        &ImageDesc::new_2d(Format::D32Float, SHADOW_MAP, SHADOW_MAP)
+            .usage(ImageUsage::DEPTH_ATTACHMENT | ImageUsage::TRANSFER_SRC)
+            .name("shadow map"),
+    )
+    .unwrap();
+    let (view, projection) = light_camera();
+    let mut cmds = ctx.commands().unwrap();
+    cmds.transition(&depth, ImageLayout::Undefined, ImageLayout::DepthAttachment);
+    cmds.begin_rendering(&RenderingDesc {
+        color: vec![],
+        depth: Some(RenderTarget {
+            image: &depth,
+            clear: ClearValue::Depth(1.0),
+        }),
+        width: SHADOW_MAP,
+        height: SHADOW_MAP,
+    });
+    let inputs = FrameInputs {
+        view,
+        projection,
+        viewport: HostViewport {
+            x: 0.0,
+            y: 0.0,
+            width: SHADOW_MAP as f32,
+            height: SHADOW_MAP as f32,
+        },
+        frame: 0,
+        pass: HostPass::Dynamic,
+    };
+    // SAFETY: asperity's own command buffer, recording, inside dynamic
+    // rendering with a D32_SFLOAT depth attachment alone; nothing in flight.
+    unsafe { prepared.record_depth(cmds.raw(), &inputs) }.unwrap();
+    cmds.end_rendering();
+    ctx.submit_and_wait(cmds).unwrap();
+    let bytes = ctx
+        .read_image(&depth, ImageLayout::DepthAttachment)
+        .unwrap();
+    bytes
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        .collect()
+}
+
+/// Whether the world point `p` is in the map's shadow: its light depth
+/// more than RECEIVER_BIAS behind the nearest texel's.
+fn in_shadow(map: &[f32], p: DVec3) -> bool {
+    let (view, projection) = light_camera();
+    let c = (projection * view).as_dmat4() * p.extend(1.0);
+    let ndc = c.truncate() / c.w;
+    let n = SHADOW_MAP as f64;
+    let (x, y) = ((ndc.x * 0.5 + 0.5) * n, (ndc.y * 0.5 + 0.5) * n);
+    if !(0.0..n).contains(&x) || !(0.0..n).contains(&y) {
+        return false;
+    }
+    let stored = map[y as usize * SHADOW_MAP as usize + x as usize] as f64;
+    let bias = RECEIVER_BIAS / (2.0 * LIGHT_RADIUS as f64);
+    ndc.z > stored + bias
+}
+
+/// Covered pixels of the truth, and those whose map shadow disagrees with
+/// the truth's shadow bit of light 0.
+fn disagreement(gt: &GroundTruth, map: &[f32]) -> (usize, usize) {
+    let mut covered = 0;
+    let mut wrong = 0;
+    for px in gt.pixels.iter().flatten() {
+        covered += 1;
+        let truth = px.shadow_mask & 1 == 1;
+        if in_shadow(map, px.sample.position) != truth {
+            wrong += 1;
+        }
+    }
+    (wrong, covered)
+}
+
+#[test]
+fn a_shadow_map_from_record_depth_holds_the_relief_the_truth_shadows_with() {
+    let ctx = context();
+    let cache = scratch("shadows-truth");
+    // One truth: the geometry and the shadows do not depend on the technique.
+    let gt = truth(&scene("normal", &[]), &cache, true);
+    let shadowed = gt
+        .pixels
+        .iter()
+        .flatten()
+        .filter(|p| p.shadow_mask & 1 == 1)
+        .count();
+    let mut fractions = Vec::new();
+    for (technique, extra) in [
+        ("pom", &["pom.depth_offset=true"][..]),
+        ("tess-displacement", &[][..]),
+        ("normal", &[][..]),
+    ] {
+        let map = shadow_map(&ctx, &scene(technique, extra));
+        let (wrong, covered) = disagreement(&gt, &map);
+        let f = wrong as f64 / covered as f64;
+        eprintln!(
+            "{technique}: {wrong} of {covered} covered pixels disagree with the truth's shadow ({:.2} %; the truth shadows {shadowed})",
+            100.0 * f
+        );
+        fractions.push(f);
+    }
+    // The truth has shadows to agree with: the bricks shade the mortar.
+    assert!(
+        shadowed > gt.pixels.iter().flatten().count() / 20,
+        "{shadowed}"
+    );
+    assert!(fractions[0] <= 0.02, "pom: {:.4}", fractions[0]);
+    assert!(
+        fractions[1] <= 0.02,
+        "tess-displacement: {:.4}",
+        fractions[1]
+    );
+    // The base plane casts everything below the brick tops into shadow.
+    assert!(
+        fractions[2] > 3.0 * fractions[0].max(fractions[1]).max(0.01),
+        "normal mapping {:.4} against {:.4} / {:.4}",
+        fractions[2],
+        fractions[0],
+        fractions[1]
+    );
+    let report = ctx.validation_report();
+    assert_eq!(
+        (report.errors, report.warnings),
+        (0, 0),
+        "validation messages:\n{}",
+        report.messages.join("\n")
+    );
+}
+
+/// The depth pass refuses in one line what it cannot record.
+#[test]
+fn record_depth_before_prepare_depth_or_in_another_pass_is_refused_in_one_line() {
+    let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    let scene = scene("pom", &[]);
+    let host = HostTarget::new(vk::Format::B8G8R8A8_SRGB, vk::Format::D32_SFLOAT);
+    let (mut prepared, _) = renderer.prepare_for_host(&scene, &host).unwrap();
+    let (view, projection) = light_camera();
+    let inputs = FrameInputs {
+        view,
+        projection,
+        viewport: HostViewport {
+            x: 0.0,
+            y: 0.0,
+            width: 64.0,
+            height: 64.0,
+        },
+        frame: 0,
+        pass: HostPass::Dynamic,
+    };
+    let cmds = ctx.commands().unwrap();
+    // SAFETY: refused before anything is recorded.
+    let early = unsafe { prepared.record_depth(cmds.raw(), &inputs) }.unwrap_err();
+    assert!(
+        early.to_string().contains("prepare_depth") && !early.to_string().contains('\n'),
+        "{early}"
+    );
+    let bad = renderer
+        .prepare_depth(
+            &mut prepared,
+            &HostDepthTarget::new(vk::Format::R8G8B8A8_UNORM),
+        )
+        .unwrap_err()
+        .to_string();
+    assert!(
+        bad.contains("R8G8B8A8_UNORM") && bad.contains("D32_SFLOAT"),
+        "{bad}"
+    );
+    let nan = renderer
+        .prepare_depth(
+            &mut prepared,
+            &HostDepthTarget::new(vk::Format::D16_UNORM).depth_bias(f32::NAN, 1.0),
+        )
+        .unwrap_err()
+        .to_string();
+    assert!(nan.contains("depth_bias"), "{nan}");
+    renderer
+        .prepare_depth(&mut prepared, &HostDepthTarget::new(vk::Format::D16_UNORM))
+        .unwrap();
+    let other = FrameInputs {
+        pass: HostPass::RenderPass {
+            render_pass: vk::RenderPass::null(),
+            subpass: 0,
+        },
+        ..inputs
+    };
+    // SAFETY: refused before anything is recorded.
+    let wrong = unsafe { prepared.record_depth(cmds.raw(), &other) }.unwrap_err();
+    assert!(
+        wrong.to_string().contains("HostDepthTarget::pass"),
+        "{wrong}"
+    );
+    drop(cmds);
+    support::assert_clean(&ctx);
+}
