@@ -62,6 +62,23 @@ fn light_camera() -> (Mat4, Mat4) {
     directional_shadow_camera(light_direction().as_vec3(), Vec3::ZERO, LIGHT_RADIUS)
 }
 
+/// Frame 0 of the light's view into a `side` x `side` map, dynamic rendering.
+fn light_inputs(side: f32) -> FrameInputs {
+    let (view, projection) = light_camera();
+    FrameInputs {
+        view,
+        projection,
+        viewport: HostViewport {
+            x: 0.0,
+            y: 0.0,
+            width: side,
+            height: side,
+        },
+        frame: 0,
+        pass: HostPass::Dynamic,
+    }
+}
+
 /// The scene's shadow map through `HostScene::record_depth`, row-major
 /// depths in 0..1.
 fn shadow_map(ctx: &Context, scene: &LoadedScene) -> Vec<f32> {
@@ -78,7 +95,6 @@ fn shadow_map(ctx: &Context, scene: &LoadedScene) -> Vec<f32> {
             .name("shadow map"),
     )
     .unwrap();
-    let (view, projection) = light_camera();
     let mut cmds = ctx.commands().unwrap();
     cmds.transition(&depth, ImageLayout::Undefined, ImageLayout::DepthAttachment);
     cmds.begin_rendering(&RenderingDesc {
@@ -90,18 +106,7 @@ fn shadow_map(ctx: &Context, scene: &LoadedScene) -> Vec<f32> {
         width: SHADOW_MAP,
         height: SHADOW_MAP,
     });
-    let inputs = FrameInputs {
-        view,
-        projection,
-        viewport: HostViewport {
-            x: 0.0,
-            y: 0.0,
-            width: SHADOW_MAP as f32,
-            height: SHADOW_MAP as f32,
-        },
-        frame: 0,
-        pass: HostPass::Dynamic,
-    };
+    let inputs = light_inputs(SHADOW_MAP as f32);
     // SAFETY: asperity's own command buffer, recording, inside dynamic
     // rendering with a D32_SFLOAT depth attachment alone; nothing in flight.
     unsafe { prepared.record_depth(cmds.raw(), &inputs) }.unwrap();
@@ -210,19 +215,7 @@ fn record_depth_before_prepare_depth_or_in_another_pass_is_refused_in_one_line()
     let scene = scene("pom", &[]);
     let host = HostTarget::new(vk::Format::B8G8R8A8_SRGB, vk::Format::D32_SFLOAT);
     let (mut prepared, _) = renderer.prepare_for_host(&scene, &host).unwrap();
-    let (view, projection) = light_camera();
-    let inputs = FrameInputs {
-        view,
-        projection,
-        viewport: HostViewport {
-            x: 0.0,
-            y: 0.0,
-            width: 64.0,
-            height: 64.0,
-        },
-        frame: 0,
-        pass: HostPass::Dynamic,
-    };
+    let inputs = light_inputs(64.0);
     let cmds = ctx.commands().unwrap();
     // SAFETY: refused before anything is recorded.
     let early = unsafe { prepared.record_depth(cmds.raw(), &inputs) }.unwrap_err();

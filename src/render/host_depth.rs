@@ -111,24 +111,7 @@ impl HostDepthTarget {
                 "host depth target depth_bias ({c}, {s}): expected finite factors"
             )));
         }
-        let subpass = match self.pass {
-            HostPass::Dynamic => None,
-            HostPass::RenderPass {
-                render_pass,
-                subpass,
-            } => {
-                if render_pass == vk::RenderPass::null() {
-                    return Err(RenderError::Input(
-                        "host depth target: HostPass::RenderPass with a null VkRenderPass".into(),
-                    ));
-                }
-                use ash::vk::Handle;
-                Some(SubpassTarget {
-                    render_pass: render_pass.as_raw(),
-                    subpass,
-                })
-            }
-        };
+        let subpass = self.pass.subpass_target("host depth target")?;
         Ok((depth, subpass))
     }
 }

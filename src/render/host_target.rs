@@ -35,6 +35,29 @@ pub enum HostPass {
 }
 
 impl HostPass {
+    /// The render pass and subpass the pipelines are built against (`None`:
+    /// dynamic rendering), refused in one line, starting with `what`, for a
+    /// null `VkRenderPass`.
+    pub(crate) fn subpass_target(&self, what: &str) -> Result<Option<SubpassTarget>, RenderError> {
+        match *self {
+            HostPass::Dynamic => Ok(None),
+            HostPass::RenderPass {
+                render_pass,
+                subpass,
+            } => {
+                if render_pass == vk::RenderPass::null() {
+                    return Err(RenderError::Input(format!(
+                        "{what}: HostPass::RenderPass with a null VkRenderPass"
+                    )));
+                }
+                Ok(Some(SubpassTarget {
+                    render_pass: render_pass.as_raw(),
+                    subpass,
+                }))
+            }
+        }
+    }
+
     /// One word for messages: "dynamic rendering" or "render pass 0x.. subpass N".
     pub fn describe(&self) -> String {
         match self {
@@ -186,23 +209,7 @@ impl HostTarget {
             )));
         }
         let unorm8 = matches!(color, Format::Bgra8Unorm | Format::Rgba8Unorm);
-        let subpass = match self.pass {
-            HostPass::Dynamic => None,
-            HostPass::RenderPass {
-                render_pass,
-                subpass,
-            } => {
-                if render_pass == vk::RenderPass::null() {
-                    return Err(RenderError::Input(
-                        "host target: HostPass::RenderPass with a null VkRenderPass".into(),
-                    ));
-                }
-                Some(SubpassTarget {
-                    render_pass: render_pass.as_raw(),
-                    subpass,
-                })
-            }
-        };
+        let subpass = self.pass.subpass_target("host target")?;
         Ok(TargetFormats {
             color,
             depth,
