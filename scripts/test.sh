@@ -18,6 +18,8 @@ host_out="$(mktemp -d)"
 (cd "$host_out" && env -u ASPERITY_GLSL_DIR "$host_bin" "$OLDPWD/examples/host-engine/scene.toml" host-engine.png --render-pass)
 # Objects and lights moved per frame; the last frame against the scene prepared there.
 (cd "$host_out" && env -u ASPERITY_GLSL_DIR "$host_bin" "$OLDPWD/examples/host-engine/scene.toml" animate.png --animate 8)
+# The engine's shadow map of its sun: its cube and asperity's relief cast (record_depth), the cube receives.
+(cd "$host_out" && env -u ASPERITY_GLSL_DIR "$host_bin" "$OLDPWD/examples/host-engine/scene.toml" shadows.png --shadows)
 rm -rf "$host_out"
 built=$(date +%s)
 echo "test: build took $((built - start)) s"

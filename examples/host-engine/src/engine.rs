@@ -102,6 +102,18 @@ struct Frame {
     fence: vk::Fence,
 }
 
+/// What [`Engine::frame_views_hooked`] records besides the main pass.
+#[derive(Default)]
+pub struct FrameHooks<'a> {
+    /// Recorded into the frame's command buffer before the main pass
+    /// (with the frame's number): the `--shadows` shadow map.
+    #[allow(clippy::type_complexity)]
+    pub before: Option<&'a dyn Fn(&ash::Device, vk::CommandBuffer, u64) -> Result<(), Error>>,
+    /// The cube's pipeline, its layout and the set 0 it binds, in place of
+    /// its own (the same vertex input and push constants).
+    pub cube: Option<(vk::Pipeline, vk::PipelineLayout, vk::DescriptorSet)>,
+}
+
 /// The engine. Field order is drop order only where noted: see [`Drop`].
 pub struct Engine {
     pub desc: EngineDesc,
@@ -136,7 +148,7 @@ pub fn cube_model() -> Mat4 {
     Mat4::from_rotation_y(30f32.to_radians()) * Mat4::from_scale(Vec3::splat(0.35))
 }
 
-const CUBE_VERT: &str = r#"#version 450
+pub const CUBE_VERT: &str = r#"#version 450
 layout(location = 0) in vec3 position;
 layout(location = 1) in vec3 normal;
 layout(push_constant) uniform Push { mat4 clip_from_model; mat4 model; } pc;
@@ -157,6 +169,84 @@ void main() {
     color = vec4(0.08 + 0.9 * d, 0.0, 0.0, 1.0);
 }
 "#;
+
+/// A pipeline drawing the cube's vertices (position, normal): `stages`,
+/// `layout`, a colour attachment of `color` (none: depth only, the
+/// `--shadows` caster) and [`DEPTH_FORMAT`], for dynamic rendering or
+/// subpass 0 of `render_pass`.
+///
+/// # Safety
+/// Plain object creation on the engine's live device.
+pub unsafe fn cube_pipeline(
+    d: &ash::Device,
+    stages: &[vk::PipelineShaderStageCreateInfo],
+    layout: vk::PipelineLayout,
+    color: Option<vk::Format>,
+    render_pass: Option<vk::RenderPass>,
+) -> Result<vk::Pipeline, Error> {
+    let bindings = [vk::VertexInputBindingDescription::default()
+        .binding(0)
+        .stride(24)
+        .input_rate(vk::VertexInputRate::VERTEX)];
+    let attributes = [0, 1].map(|i| {
+        vk::VertexInputAttributeDescription::default()
+            .location(i)
+            .format(vk::Format::R32G32B32_SFLOAT)
+            .offset(12 * i)
+    });
+    let vertex = vk::PipelineVertexInputStateCreateInfo::default()
+        .vertex_binding_descriptions(&bindings)
+        .vertex_attribute_descriptions(&attributes);
+    let assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
+        .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
+    let viewport = vk::PipelineViewportStateCreateInfo::default()
+        .viewport_count(1)
+        .scissor_count(1);
+    let raster = vk::PipelineRasterizationStateCreateInfo::default()
+        .polygon_mode(vk::PolygonMode::FILL)
+        .cull_mode(vk::CullModeFlags::BACK)
+        .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
+        .line_width(1.0);
+    let multisample = vk::PipelineMultisampleStateCreateInfo::default()
+        .rasterization_samples(vk::SampleCountFlags::TYPE_1);
+    let depth = vk::PipelineDepthStencilStateCreateInfo::default()
+        .depth_test_enable(true)
+        .depth_write_enable(true)
+        .depth_compare_op(vk::CompareOp::LESS);
+    let blend_attachments: Vec<_> = color
+        .iter()
+        .map(|_| {
+            vk::PipelineColorBlendAttachmentState::default()
+                .color_write_mask(vk::ColorComponentFlags::RGBA)
+        })
+        .collect();
+    let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
+    let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+    let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
+    let formats: Vec<vk::Format> = color.into_iter().collect();
+    let mut rendering = vk::PipelineRenderingCreateInfo::default()
+        .color_attachment_formats(&formats)
+        .depth_attachment_format(DEPTH_FORMAT);
+    let mut info = vk::GraphicsPipelineCreateInfo::default()
+        .stages(stages)
+        .vertex_input_state(&vertex)
+        .input_assembly_state(&assembly)
+        .viewport_state(&viewport)
+        .rasterization_state(&raster)
+        .multisample_state(&multisample)
+        .depth_stencil_state(&depth)
+        .color_blend_state(&blend)
+        .dynamic_state(&dynamic)
+        .layout(layout);
+    info = match render_pass {
+        Some(pass) => info.render_pass(pass).subpass(0),
+        None => info.push_next(&mut rendering),
+    };
+    // SAFETY: the caller's contract; everything `info` points to is alive.
+    let pipeline = unsafe { d.create_graphics_pipelines(vk::PipelineCache::null(), &[info], None) }
+        .map_err(|(_, e)| e)?[0];
+    Ok(pipeline)
+}
 
 fn cube_vertices() -> Vec<f32> {
     let mut out = Vec::new();
@@ -438,12 +528,22 @@ impl Engine {
         }
     }
 
+    /// The engine's device (src/shadows.rs builds its own objects on it).
+    pub fn device(&self) -> &ash::Device {
+        &self.device
+    }
+
+    /// The cube's vertex buffer (36 vertices: position, normal), once built.
+    pub fn cube_vertices(&self) -> Option<vk::Buffer> {
+        self.cube.as_ref().map(|c| c.vertices)
+    }
+
     /// The engine's allocator (what asperity allocates from too).
     pub fn allocator(&self) -> Arc<Mutex<Allocator>> {
         self.allocator.clone().expect("allocator lives until drop")
     }
 
-    fn allocate(
+    pub fn allocate(
         &self,
         name: &str,
         requirements: vk::MemoryRequirements,
@@ -539,68 +639,13 @@ impl Engine {
                     .module(fm)
                     .name(c"main"),
             ];
-            let bindings = [vk::VertexInputBindingDescription::default()
-                .binding(0)
-                .stride(24)
-                .input_rate(vk::VertexInputRate::VERTEX)];
-            let attributes = [
-                vk::VertexInputAttributeDescription::default()
-                    .location(0)
-                    .format(vk::Format::R32G32B32_SFLOAT)
-                    .offset(0),
-                vk::VertexInputAttributeDescription::default()
-                    .location(1)
-                    .format(vk::Format::R32G32B32_SFLOAT)
-                    .offset(12),
-            ];
-            let vertex = vk::PipelineVertexInputStateCreateInfo::default()
-                .vertex_binding_descriptions(&bindings)
-                .vertex_attribute_descriptions(&attributes);
-            let assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
-                .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
-            let viewport = vk::PipelineViewportStateCreateInfo::default()
-                .viewport_count(1)
-                .scissor_count(1);
-            let raster = vk::PipelineRasterizationStateCreateInfo::default()
-                .polygon_mode(vk::PolygonMode::FILL)
-                .cull_mode(vk::CullModeFlags::BACK)
-                .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
-                .line_width(1.0);
-            let multisample = vk::PipelineMultisampleStateCreateInfo::default()
-                .rasterization_samples(vk::SampleCountFlags::TYPE_1);
-            let depth = vk::PipelineDepthStencilStateCreateInfo::default()
-                .depth_test_enable(true)
-                .depth_write_enable(true)
-                .depth_compare_op(vk::CompareOp::LESS);
-            let blend_attachments = [vk::PipelineColorBlendAttachmentState::default()
-                .color_write_mask(vk::ColorComponentFlags::RGBA)];
-            let blend =
-                vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
-            let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
-            let dynamic =
-                vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
-            let formats = [self.desc.color_format];
-            let mut rendering = vk::PipelineRenderingCreateInfo::default()
-                .color_attachment_formats(&formats)
-                .depth_attachment_format(DEPTH_FORMAT);
-            let mut info = vk::GraphicsPipelineCreateInfo::default()
-                .stages(&stages)
-                .vertex_input_state(&vertex)
-                .input_assembly_state(&assembly)
-                .viewport_state(&viewport)
-                .rasterization_state(&raster)
-                .multisample_state(&multisample)
-                .depth_stencil_state(&depth)
-                .color_blend_state(&blend)
-                .dynamic_state(&dynamic)
-                .layout(layout);
-            info = match self.main_pass {
-                Some((pass, _)) => info.render_pass(pass).subpass(0),
-                None => info.push_next(&mut rendering),
-            };
-            let pipeline = d
-                .create_graphics_pipelines(vk::PipelineCache::null(), &[info], None)
-                .map_err(|(_, e)| e)?[0];
+            let pipeline = cube_pipeline(
+                d,
+                &stages,
+                layout,
+                Some(self.desc.color_format),
+                self.main_pass.map(|(pass, _)| pass),
+            )?;
             d.destroy_shader_module(vm, None);
             d.destroy_shader_module(fm, None);
             let bytes: Vec<u8> = cube_vertices()
@@ -675,6 +720,19 @@ impl Engine {
         views: &[(Mat4, Mat4, HostViewport)],
         world: &FrameWorld,
     ) -> Result<(), Error> {
+        self.frame_views_hooked(scene, views, world, &FrameHooks::default())
+    }
+
+    /// [`Engine::frame_views`] with `hooks`: passes recorded before the
+    /// main pass and the cube drawn with another pipeline (`--shadows`,
+    /// src/shadows.rs).
+    pub fn frame_views_hooked(
+        &mut self,
+        scene: &HostScene,
+        views: &[(Mat4, Mat4, HostViewport)],
+        world: &FrameWorld,
+        hooks: &FrameHooks,
+    ) -> Result<(), Error> {
         let (view, projection) = (views[0].0, views[0].1);
         let d = &self.device;
         let slot = (self.frame % self.frames.len() as u64) as usize;
@@ -696,6 +754,9 @@ impl Engine {
                 &vk::CommandBufferBeginInfo::default()
                     .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
             )?;
+            if let Some(before) = hooks.before {
+                before(d, cmd, self.frame)?;
+            }
             // The previous frame's attachment writes finish before this
             // frame clears them (both frames render into the same images).
             let barriers = [
@@ -795,8 +856,22 @@ impl Engine {
                 for m in [projection * view * model, model] {
                     push.extend(m.to_cols_array().iter().flat_map(|f| f.to_le_bytes()));
                 }
-                d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, cube.pipeline);
-                d.cmd_push_constants(cmd, cube.layout, vk::ShaderStageFlags::VERTEX, 0, &push);
+                let (pipeline, layout) = match hooks.cube {
+                    Some((pipeline, layout, set)) => {
+                        d.cmd_bind_descriptor_sets(
+                            cmd,
+                            vk::PipelineBindPoint::GRAPHICS,
+                            layout,
+                            0,
+                            &[set],
+                            &[],
+                        );
+                        (pipeline, layout)
+                    }
+                    None => (cube.pipeline, cube.layout),
+                };
+                d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
+                d.cmd_push_constants(cmd, layout, vk::ShaderStageFlags::VERTEX, 0, &push);
                 d.cmd_bind_vertex_buffers(cmd, 0, &[cube.vertices], &[0]);
                 d.cmd_draw(cmd, 36, 1, 0, 0);
             }
@@ -956,7 +1031,7 @@ fn discard_barrier(
         .subresource_range(range(aspect))
 }
 
-fn range(aspect: vk::ImageAspectFlags) -> vk::ImageSubresourceRange {
+pub fn range(aspect: vk::ImageAspectFlags) -> vk::ImageSubresourceRange {
     vk::ImageSubresourceRange {
         aspect_mask: aspect,
         base_mip_level: 0,

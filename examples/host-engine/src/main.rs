@@ -9,9 +9,14 @@
 //! `--render-pass` a `VkRenderPass` (on a device created without
 //! `dynamicRendering`) whose subpass asperity records into.
 //!
-//! Run: `cargo run --release --manifest-path examples/host-engine/Cargo.toml -- [SCENE] [OUT.png] [--frames N] [--render-pass] [--animate N]`
+//! Run: `cargo run --release --manifest-path examples/host-engine/Cargo.toml -- [SCENE] [OUT.png] [--frames N] [--render-pass] [--animate N] [--shadows]`
 //! (defaults: the package's scene.toml, host-engine.png, 8 frames, dynamic
 //! rendering). Exits non-zero on any error or validation message.
+//!
+//! `--shadows`: the engine renders its own shadow map of the scene's
+//! directional light each frame (its cube and, through
+//! `HostScene::record_depth`, asperity's relief: src/shadows.rs) and its
+//! cube receives it; dynamic rendering only.
 //!
 //! `--animate N`: N frames in which asperity's objects move and turn and the
 //! lights circle, given per frame to one prepared scene (src/animate.rs);
@@ -19,6 +24,7 @@
 //! (FLIP mean at most 1e-3, else a non-zero exit).
 
 mod animate;
+mod shadows;
 // tests/host.rs uses the rest of the engine (frame counters for `Retired`).
 #[allow(dead_code)]
 mod engine;
@@ -32,6 +38,7 @@ fn run() -> Result<(), Error> {
     let mut frames = 8u32;
     let mut render_pass = false;
     let mut animated = None;
+    let mut shadowed = false;
     let mut positional = 0;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
@@ -48,6 +55,8 @@ fn run() -> Result<(), Error> {
                 .and_then(|n| n.parse().ok())
                 .filter(|n| (1..=1000).contains(n))
                 .ok_or("--frames: expected a count 1..=1000")?;
+        } else if a == "--shadows" {
+            shadowed = true;
         } else if a == "--render-pass" {
             render_pass = true;
         } else {
@@ -59,7 +68,13 @@ fn run() -> Result<(), Error> {
             positional += 1;
         }
     }
-    let scene = SceneDesc::load(scene_path.as_ref(), &[], &Catalog)?;
+    // --shadows moves the sun low over the ball (src/shadows.rs).
+    let overrides: Vec<String> = if shadowed {
+        vec![shadows::SUN.to_string()]
+    } else {
+        Vec::new()
+    };
+    let scene = SceneDesc::load(scene_path.as_ref(), &overrides, &Catalog)?;
     let [width, height] = scene.desc.image.size;
     let mut engine = Engine::new(EngineDesc {
         width,
@@ -67,6 +82,12 @@ fn run() -> Result<(), Error> {
         render_pass,
         ..EngineDesc::default()
     })?;
+    if shadowed {
+        if render_pass || animated.is_some() {
+            return Err("--shadows: not with --render-pass or --animate".into());
+        }
+        return run_shadowed(engine, &scene, frames, &out);
+    }
     if let Some(n) = animated {
         let target = engine.host_target();
         return run_animated(engine, &scene, &target, n, &out);
@@ -137,7 +158,11 @@ fn run_animated(
         .metrics
         .flip
         .mean;
-    let differing = last.pixels().zip(fresh.pixels()).filter(|(a, b)| a != b).count();
+    let differing = last
+        .pixels()
+        .zip(fresh.pixels())
+        .filter(|(a, b)| a != b)
+        .count();
     let errors = validation_messages();
     println!(
         "host-engine: animate {frames} frames, 2 in flight, {width}x{height}, wrote {out}; last frame vs the scene prepared at its state: FLIP mean {flip:.6}, {differing} pixels differ; validation messages {errors}"
@@ -150,6 +175,33 @@ fn run_animated(
             "--animate: the last frame differs from the scene prepared at its state (FLIP mean {flip} > {ANIMATE_FLIP_LIMIT})"
         )
         .into());
+    }
+    Ok(())
+}
+
+/// `--shadows`: `frames` frames with the engine's shadow map, the last one
+/// written to `out`.
+fn run_shadowed(
+    mut engine: Engine,
+    scene: &asperity::scene::desc::LoadedScene,
+    frames: u32,
+    out: &str,
+) -> Result<(), Error> {
+    let [width, height] = scene.desc.image.size;
+    let (rgba, received) = shadows::run_shadows(&mut engine, scene, frames)?;
+    drop(engine);
+    let image = asperity::image::RgbaImage::from_raw(width, height, rgba).ok_or("readback size")?;
+    asperity::io::write_png_atomic(out.as_ref(), &image)?;
+    let errors = validation_messages();
+    let side = shadows::SHADOW_MAP;
+    println!(
+        "host-engine: shadows, {frames} frames, 2 in flight, {width}x{height}; the engine's {side}x{side} D32_SFLOAT shadow map of the directional light holds its cube and asperity's relief (record_depth: pom with depth offset, tess-displacement); the cube receives it on {received} pixels (against the cube unshadowed); the relief's receiving is the shading hook's (not built); wrote {out}; validation messages {errors}"
+    );
+    if errors > 0 {
+        return Err(format!("{errors} validation messages").into());
+    }
+    if received == 0 {
+        return Err("--shadows: the cube received no shadow".into());
     }
     Ok(())
 }
