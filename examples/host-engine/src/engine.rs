@@ -91,10 +91,11 @@ impl Default for EngineDesc {
 pub const COLOR_FORMAT: vk::Format = vk::Format::B8G8R8A8_SRGB;
 pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 
-struct Target {
-    image: vk::Image,
-    view: vk::ImageView,
-    allocation: Option<Allocation>,
+/// An image of the engine's, its view and its memory.
+pub struct Target {
+    pub image: vk::Image,
+    pub view: vk::ImageView,
+    pub allocation: Option<Allocation>,
 }
 
 struct Frame {
@@ -570,6 +571,23 @@ impl Engine {
         usage: vk::ImageUsageFlags,
         aspect: vk::ImageAspectFlags,
     ) -> Result<Target, Error> {
+        let size = (self.desc.width, self.desc.height);
+        // SAFETY: the same contract.
+        unsafe { self.image_target(format, size, usage, aspect) }
+    }
+
+    /// A `width x height` single-sampled image with its view, in the
+    /// engine's memory (the `--shadows` map is one).
+    ///
+    /// # Safety
+    /// Plain object creation on the engine's live device.
+    pub unsafe fn image_target(
+        &self,
+        format: vk::Format,
+        (width, height): (u32, u32),
+        usage: vk::ImageUsageFlags,
+        aspect: vk::ImageAspectFlags,
+    ) -> Result<Target, Error> {
         let d = &self.device;
         unsafe {
             let image = d.create_image(
@@ -577,8 +595,8 @@ impl Engine {
                     .image_type(vk::ImageType::TYPE_2D)
                     .format(format)
                     .extent(vk::Extent3D {
-                        width: self.desc.width,
-                        height: self.desc.height,
+                        width,
+                        height,
                         depth: 1,
                     })
                     .mip_levels(1)

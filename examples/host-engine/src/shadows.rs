@@ -12,10 +12,9 @@
 //! built on this branch.
 
 use asperity::prelude::*;
-use gpu_allocator::{MemoryLocation, vulkan::Allocation};
 
 use crate::engine::{
-    CUBE_VERT, DEPTH_FORMAT, Engine, Error, FrameHooks, cube_model, cube_pipeline, range,
+    CUBE_VERT, DEPTH_FORMAT, Engine, Error, FrameHooks, Target, cube_model, cube_pipeline, range,
 };
 
 /// The shadow map's side, texels.
@@ -77,9 +76,7 @@ void main() {{
 
 /// The engine's shadow map and the two cube pipelines around it.
 pub struct Shadows {
-    image: vk::Image,
-    view: vk::ImageView,
-    allocation: Option<Allocation>,
+    map: Target,
     sampler: vk::Sampler,
     set_layout: vk::DescriptorSetLayout,
     pool: vk::DescriptorPool,
@@ -114,39 +111,11 @@ impl Shadows {
         // SAFETY: plain object creation on the engine's device; every
         // handle is destroyed in Shadows::destroy.
         unsafe {
-            let image = d.create_image(
-                &vk::ImageCreateInfo::default()
-                    .image_type(vk::ImageType::TYPE_2D)
-                    .format(SHADOW_FORMAT)
-                    .extent(vk::Extent3D {
-                        width: SHADOW_MAP,
-                        height: SHADOW_MAP,
-                        depth: 1,
-                    })
-                    .mip_levels(1)
-                    .array_layers(1)
-                    .samples(vk::SampleCountFlags::TYPE_1)
-                    .tiling(vk::ImageTiling::OPTIMAL)
-                    .usage(
-                        vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT
-                            | vk::ImageUsageFlags::SAMPLED,
-                    ),
-                None,
-            )?;
-            let allocation = engine.allocate(
-                "shadow map",
-                d.get_image_memory_requirements(image),
-                MemoryLocation::GpuOnly,
-                false,
-            )?;
-            d.bind_image_memory(image, allocation.memory(), allocation.offset())?;
-            let view = d.create_image_view(
-                &vk::ImageViewCreateInfo::default()
-                    .image(image)
-                    .view_type(vk::ImageViewType::TYPE_2D)
-                    .format(SHADOW_FORMAT)
-                    .subresource_range(range(vk::ImageAspectFlags::DEPTH)),
-                None,
+            let map = engine.image_target(
+                SHADOW_FORMAT,
+                (SHADOW_MAP, SHADOW_MAP),
+                vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | vk::ImageUsageFlags::SAMPLED,
+                vk::ImageAspectFlags::DEPTH,
             )?;
             let sampler = d.create_sampler(
                 &vk::SamplerCreateInfo::default()
@@ -186,7 +155,7 @@ impl Shadows {
             )?[0];
             let info = [vk::DescriptorImageInfo::default()
                 .sampler(sampler)
-                .image_view(view)
+                .image_view(map.view)
                 .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)];
             d.update_descriptor_sets(
                 &[vk::WriteDescriptorSet::default()
@@ -256,9 +225,7 @@ impl Shadows {
                 d.destroy_shader_module(m, None);
             }
             Ok(Shadows {
-                image,
-                view,
-                allocation: Some(allocation),
+                map,
                 sampler,
                 set_layout,
                 pool,
@@ -318,14 +285,14 @@ impl Shadows {
                 )
                 .old_layout(vk::ImageLayout::UNDEFINED)
                 .new_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
-                .image(self.image)
+                .image(self.map.image)
                 .subresource_range(range(vk::ImageAspectFlags::DEPTH))];
             d.cmd_pipeline_barrier2(
                 cmd,
                 &vk::DependencyInfo::default().image_memory_barriers(&to_depth),
             );
             let depth = vk::RenderingAttachmentInfo::default()
-                .image_view(self.view)
+                .image_view(self.map.view)
                 .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
                 .load_op(vk::AttachmentLoadOp::CLEAR)
                 .store_op(vk::AttachmentStoreOp::STORE)
@@ -387,7 +354,7 @@ impl Shadows {
                 .dst_access_mask(vk::AccessFlags2::SHADER_SAMPLED_READ)
                 .old_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
                 .new_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)
-                .image(self.image)
+                .image(self.map.image)
                 .subresource_range(range(vk::ImageAspectFlags::DEPTH))];
             d.cmd_pipeline_barrier2(
                 cmd,
@@ -411,11 +378,11 @@ impl Shadows {
             d.destroy_descriptor_pool(self.pool, None);
             d.destroy_descriptor_set_layout(self.set_layout, None);
             d.destroy_sampler(self.sampler, None);
-            d.destroy_image_view(self.view, None);
-            d.destroy_image(self.image, None);
+            d.destroy_image_view(self.map.view, None);
+            d.destroy_image(self.map.image, None);
         }
         let allocator = engine.allocator();
-        if let Some(a) = self.allocation.take()
+        if let Some(a) = self.map.allocation.take()
             && let Ok(mut alloc) = allocator.lock()
         {
             let _ = alloc.free(a);
