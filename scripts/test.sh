@@ -20,6 +20,8 @@ host_out="$(mktemp -d)"
 (cd "$host_out" && env -u ASPERITY_GLSL_DIR "$host_bin" "$OLDPWD/examples/host-engine/scene.toml" animate.png --animate 8)
 # pom on the engine's own cube vertex buffer with its own height image (HostResources).
 (cd "$host_out" && env -u ASPERITY_GLSL_DIR "$host_bin" "$OLDPWD/examples/host-engine/scene.toml" host-mesh.png --host-mesh)
+# The engine's shadow map of its sun: its cube and asperity's relief cast (record_depth), the cube receives.
+(cd "$host_out" && env -u ASPERITY_GLSL_DIR "$host_bin" "$OLDPWD/examples/host-engine/scene.toml" shadows.png --shadows)
 rm -rf "$host_out"
 built=$(date +%s)
 echo "test: build took $((built - start)) s"

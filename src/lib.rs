@@ -109,6 +109,7 @@ pub mod prelude {
         HostAttribute, HostIndexType, HostMaps, HostMesh, HostResources, HostTexture,
         HostVertexBuffer, HostVertexLayout,
     };
+    pub use crate::render::host_depth::{HostDepthTarget, directional_shadow_camera};
     pub use crate::render::host_world::{FrameWorld, MAX_FRAME_LIGHTS, ObjectId};
     pub use crate::render::renderer::Renderer;
     pub use crate::scene::build::{Material, Object, SceneBuilder};

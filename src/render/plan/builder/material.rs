@@ -289,6 +289,7 @@ impl Builder<'_> {
                 (Some(_), true) => 4,
             },
             vertex: crate::render::options::VertexInput::Own,
+            depth_only: None,
         }
     }
 
