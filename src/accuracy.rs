@@ -7,6 +7,7 @@
 //! hit/miss disagreement, ray-distance error), overall and binned by
 //! incidence angle. The JSON keys of [`AccuracyReport`] are stable.
 
+use crate::metrics::cost::{CostModel, cost_model};
 use crate::metrics::geometry::{
     CrossChart, GeometryMetrics, HitClass, IncidenceBin, Percentiles, decode_analysis,
     edge_entry_mask, geometry_metrics, interior_mask, masked_geometry_metrics,
@@ -109,6 +110,13 @@ pub struct AccuracyReport {
     pub wall_ms_median: Option<f64>,
     /// Median process CPU ms per timed frame ([`crate::render::renderer::FrameTiming::cpu_ms`]).
     pub cpu_ms_median: Option<f64>,
+    /// The device-independent cost of the analysis render, counted in its
+    /// fragment stage ([`crate::metrics::cost`]): texture instructions and
+    /// search steps per covered pixel, and the steps' block maxima (the
+    /// divergence SIMD8 and SIMD32 pay). `null` in reports written before
+    /// it was recorded.
+    #[serde(default)]
+    pub cost_model: Option<CostModel>,
 }
 
 /// The edge-entry group of [`AccuracyReport`]: the pixels whose truth ray
@@ -327,6 +335,10 @@ pub fn measure_against(
         gpu_ms_median: render.timing.median_gpu_ms(),
         wall_ms_median: render.timing.median_wall_ms(),
         cpu_ms_median: render.timing.median_cpu_ms(),
+        cost_model: match (&render.cost, &render.base_uv) {
+            (Some(c), Some(b)) => cost_model(c, b, w, h),
+            _ => None,
+        },
     };
     Ok((report, render, geometry, whole.flip_map))
 }
@@ -440,6 +452,18 @@ impl AccuracyReport {
             },
             self.truth_seconds
         ));
+        if let Some(m) = &self.cost_model {
+            s.push_str(&format!(
+                "  cost model ({} px): {:.2} texture instructions a pixel ({:.2} gathers), steps mean {:.2}, max {}, block max mean 4x2 {:.2}, 8x4 {:.2}\n",
+                m.covered_pixels,
+                m.fetches_per_pixel,
+                m.gathers_per_pixel,
+                m.steps_mean,
+                m.steps_max,
+                m.steps_max_block8,
+                m.steps_max_block32
+            ));
+        }
         if let (Some(g), Some(wl)) = (self.gpu_ms_median, self.wall_ms_median) {
             s.push_str(&format!(
                 "  cost: GPU median {g:.3} ms, wall median {wl:.3} ms{}\n",

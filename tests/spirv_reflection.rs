@@ -33,12 +33,13 @@ use asperity::shader::ShaderCompiler;
 use asperity::technique::{ParamBinding, ParamKind, ParamSpec, REGISTRY, TechniqueInfo};
 
 /// The defines the renderer adds per pipeline variant
-/// (src/render/: analysis targets, back-face flagging, the wireframe pass,
+/// (src/render/: analysis targets, their cost counters, back-face flagging, the wireframe pass,
 /// power-of-two maps' mask addressing, hardware sampling, the draw modes of
 /// the inside-the-shell and wall pipelines, gathered height cells, an albedo
 /// map, the sRGB encode of a host's UNORM target, a double-sided material).
 const RENDERER_DEFINES: &[&str] = &[
     "ASP_ANALYSIS",
+    "ASP_COST_COUNTERS",
     "ASP_FLAG_BACK_FACES",
     "ASP_WIREFRAME",
     "ASP_POW2_MAPS",

@@ -17,6 +17,7 @@ vec3 asp_albedo(vec2 uv) {
         return material.brdf.albedo_ks.rgb;
     }
     if (ASP_HARDWARE) {
+        ASP_COUNT_SAMPLE(1);
         return texture(albedo_map, uv).rgb;
     }
     return asp_bilinear(albedo_map, uv, material.maps.x).rgb;
@@ -26,6 +27,7 @@ vec3 asp_albedo(vec2 uv) {
 // Height in [0, 1] at uv, by the sampling mode.
 float asp_height(vec2 uv) {
     if (ASP_HARDWARE) {
+        ASP_COUNT_SAMPLE(1);
         return texture(height_map, uv).r;
     }
     return asp_bilinear(height_map, uv, material.maps.x).r;

@@ -13,6 +13,8 @@
 #ifndef ASP_HEIGHT_GLSL
 #define ASP_HEIGHT_GLSL
 
+#include <common/cost.glsl>
+
 #define ASP_ADDRESS_REPEAT 0
 #define ASP_ADDRESS_CLAMP 1
 #define ASP_ADDRESS_MIRROR_REPEAT 2
@@ -79,6 +81,7 @@ AspBilinearCell asp_bilinear_cell(sampler2D tex, vec2 uv, int address_mode) {
     c.h10 = texelFetch(tex, ivec2(ib, ja), 0);
     c.h01 = texelFetch(tex, ivec2(ia, jb), 0);
     c.h11 = texelFetch(tex, ivec2(ib, jb), 0);
+    ASP_COUNT_FETCH(4);
     c.t = t;
     c.size = size;
     return c;
@@ -129,6 +132,7 @@ AspBilinearCell asp_red_cell(sampler2D tex, vec2 uv, int address_mode) {
     precise vec2 t = x - f;
     // Gather order: (i0, j1), (i1, j1), (i1, j0), (i0, j0).
     vec4 g = textureGather(tex, uv, 0);
+    ASP_COUNT_GATHER(1);
     AspBilinearCell c;
     c.h00 = vec4(g.w, 0.0, 0.0, 0.0);
     c.h10 = vec4(g.z, 0.0, 0.0, 0.0);
@@ -150,6 +154,7 @@ AspBilinearCell asp_red_cell(sampler2D tex, vec2 uv, int address_mode) {
 // rounding the sampler's own arithmetic has. Gather order: (i, j + 1),
 // (i + 1, j + 1), (i + 1, j), (i, j).
 vec4 asp_gather_quad(sampler2D tex, ivec2 ij, vec2 size) {
+    ASP_COUNT_GATHER(1);
     return textureGather(tex, (vec2(ij) + 1.0) / size, 0);
 }
 

@@ -7,6 +7,8 @@
 //     counts one per height sample its march, refinement and shadow loops
 //     take (0 for a technique that does not count; the fade's saving shows
 //     here)
+//   location 3 (ASP_COST_COUNTERS, the analysis variant's fragment stage):
+//     the cost model's counts, common/cost.glsl
 // A cleared pixel (0, 0, 0, 0) is background: status 0, object 0. A discarded
 // fragment writes nothing, so a pixel a technique discards (silhouette
 // clipping) reads as background there: status 0 is its miss.
@@ -14,6 +16,7 @@
 #define ASP_OUTPUTS_GLSL
 
 #include <common/bindings.glsl>
+#include <common/cost.glsl>
 #ifdef ASP_ENCODE_SRGB
 // A host's 8-bit UNORM target that is to hold display values: the exact
 // sRGB encode an _SRGB format's hardware (or the CPU, offscreen) applies.
@@ -40,6 +43,9 @@ layout(location = 0) out vec4 o_color;
 layout(location = 1) out vec4 o_landed;
 layout(location = 2) out vec4 o_base;
 #endif
+#ifdef ASP_COST_COUNTERS
+layout(location = 3) out vec4 o_cost;
+#endif
 
 // landed_uv: unwrapped uv of the surface point the pixel shows;
 // distance: camera to that point, world units; status: ASP_STATUS_*.
@@ -59,6 +65,9 @@ void asp_write(vec3 linear_rgb, vec2 landed_uv, float distance, float status, ve
     o_landed = vec4(0.0);
     o_base = vec4(0.0);
 #endif
+#ifdef ASP_COST_COUNTERS
+    o_cost = vec4(0.0);
+#endif
     return;
 #else
     vec3 rgb = linear_rgb;
@@ -71,6 +80,9 @@ void asp_write(vec3 linear_rgb, vec2 landed_uv, float distance, float status, ve
 #ifdef ASP_ANALYSIS
     o_landed = vec4(landed_uv, distance, status);
     o_base = vec4(base_uv, float(object.surface.y + 1), asp_iterations);
+#endif
+#ifdef ASP_COST_COUNTERS
+    o_cost = vec4(asp_cost_fetches, asp_cost_gathers, asp_cost_samples, asp_iterations);
 #endif
 #endif
 }

@@ -310,6 +310,7 @@ float asp_relief_texels_crossed(vec2 dir) {
 float asp_relief_height(AspRelief r, vec2 uv) {
     asp_iterations += 1.0;
     if (ASP_HARDWARE) {
+        ASP_COUNT_SAMPLE(1);
         return textureGrad(height_map, uv, r.duv_dx, r.duv_dy).r;
     }
     return asp_bilinear_red(height_map, uv, material.maps.x);
@@ -324,6 +325,7 @@ vec3 asp_relief_albedo(AspRelief r, vec2 uv) {
         return material.brdf.albedo_ks.rgb;
     }
     if (ASP_HARDWARE) {
+        ASP_COUNT_SAMPLE(1);
         return textureGrad(albedo_map, uv, r.duv_dx, r.duv_dy).rgb;
     }
     return asp_bilinear(albedo_map, uv, material.maps.x).rgb;
@@ -400,6 +402,7 @@ vec3 asp_relief_normal(AspRelief r, vec2 uv, int mode) {
         float h20 = texelFetch(height_map, ivec2(cx2, cy0), 0).r;
         float h13 = texelFetch(height_map, ivec2(cx1, cy3), 0).r;
         float h23 = texelFetch(height_map, ivec2(cx2, cy3), 0).r;
+        ASP_COUNT_FETCH(12);
 #endif
         vec2 n00 = asp_relief_texel_normal_xy(size, h21 - h01, h12 - h10);
         vec2 n10 = asp_relief_texel_normal_xy(size, h31 - h11, h22 - h20);

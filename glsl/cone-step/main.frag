@@ -108,6 +108,7 @@ float asp_cone_ratio(AspCone m, ivec2 n) {
         c = ivec2(asp_wrap_texels(n.x, m.cells.x), asp_wrap_texels(n.y, m.cells.y));
     }
     float v = texelFetch(cone_map, c, 0).r;
+    ASP_COUNT_FETCH(1);
     return ASP_CONE_C_MAX * v * v * ASP_CONE_SHRINK;
 }
 
@@ -117,6 +118,7 @@ vec4 asp_cone_corners(AspCone m, ivec2 n) {
     int ib = asp_address(n.x + 1, m.texels.x, m.mode);
     int ja = asp_address(n.y, m.texels.y, m.mode);
     int jb = asp_address(n.y + 1, m.texels.y, m.mode);
+    ASP_COUNT_FETCH(4);
     return vec4(texelFetch(height_map, ivec2(ia, ja), 0).r,
                 texelFetch(height_map, ivec2(ib, ja), 0).r,
                 texelFetch(height_map, ivec2(ia, jb), 0).r,

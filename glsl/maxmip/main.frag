@@ -83,6 +83,7 @@ AspMaxMip asp_maxmip() {
 
 float asp_maxmip_node(AspMaxMip m, int level, ivec2 n) {
     ivec2 o = level == 0 ? ivec2(0) : ivec2(m.side, m.side - (m.side >> (level - 1)));
+    ASP_COUNT_FETCH(1);
     return texelFetch(maxmip_map, o + n, 0).r;
 }
 
@@ -196,6 +197,7 @@ int asp_maxmip_trace(AspMaxMip m, vec2 x0, vec2 d, float z0, float dz, int budge
             float h10 = texelFetch(height_map, ivec2(tb.x, ta.y), 0).r;
             float h01 = texelFetch(height_map, ivec2(ta.x, tb.y), 0).r;
             float h11 = texelFetch(height_map, ivec2(tb.x, tb.y), 0).r;
+            ASP_COUNT_FETCH(4);
             float ca = h00;
             float cb = h10 - h00;
             float cc = h01 - h00;

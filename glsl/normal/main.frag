@@ -19,6 +19,7 @@ void main() {
     bool ok = asp_tangent_frame(n, v_pu, v_w, t, b);
     vec2 xy;
     if (ASP_HARDWARE) {
+        ASP_COUNT_SAMPLE(1);
         xy = texture(normal_map, v_uv).rg;
     } else {
         xy = asp_bilinear(normal_map, v_uv, material.maps.x).rg;

@@ -153,6 +153,7 @@ vec4 asp_vdm_weights(sampler2DArray tex, vec2 p, int g) {
     vec4 b = texelFetch(tex, ivec3(x1, y0, g), 0);
     vec4 c = texelFetch(tex, ivec3(x0, y1, g), 0);
     vec4 d = texelFetch(tex, ivec3(x1, y1, g), 0);
+    ASP_COUNT_FETCH(4);
     return mix(mix(a, b, t.x), mix(c, d, t.x), t.y);
 }
 
@@ -173,6 +174,7 @@ vec4 asp_vdm_eigen(sampler2DArray tex, float phi, float theta, int rows, int lay
     vec4 b = texelFetch(tex, ivec3(j1, i0, layer), 0);
     vec4 c = texelFetch(tex, ivec3(j0, i1, layer), 0);
     vec4 d = texelFetch(tex, ivec3(j1, i1, layer), 0);
+    ASP_COUNT_FETCH(4);
     return mix(mix(a, b, tu), mix(c, d, tu), tv);
 }
 

@@ -341,6 +341,10 @@ pub fn measure_config(
         seconds: start.elapsed().as_secs_f64(),
         device: Some(renderer.context().info().name.clone()),
         rebuild_ms,
+        fetches_per_pixel: report.cost_model.map(|m| m.fetches_per_pixel),
+        steps_mean: report.cost_model.map(|m| m.steps_mean),
+        steps_max_block8: report.cost_model.map(|m| m.steps_max_block8),
+        steps_max_block32: report.cost_model.map(|m| m.steps_max_block32),
     };
     Ok(Measured {
         row,

@@ -148,6 +148,23 @@ pub struct Row {
     /// `None` in other studies' rows and in rows written before it was recorded.
     #[serde(default)]
     pub rebuild_ms: Option<f64>,
+    /// The analysis render's texture instructions (texel fetches, gathers,
+    /// filtered samples) per covered pixel, counted in its fragment stage
+    /// ([`crate::metrics::cost::CostModel`]); `None` in rows written before
+    /// it was recorded.
+    #[serde(default)]
+    pub fetches_per_pixel: Option<f64>,
+    /// Search steps per covered pixel (the cost model's `steps_mean`).
+    #[serde(default)]
+    pub steps_mean: Option<f64>,
+    /// Mean over 4 x 2 pixel blocks of the block's largest step count: the
+    /// divergence a SIMD8 machine pays.
+    #[serde(default)]
+    pub steps_max_block8: Option<f64>,
+    /// Mean over 8 x 4 pixel blocks of the block's largest step count: the
+    /// divergence a 32-wide wave pays.
+    #[serde(default)]
+    pub steps_max_block32: Option<f64>,
 }
 
 impl Row {
@@ -265,6 +282,10 @@ pub const CSV_COLUMNS: &[&str] = &[
     "seconds",
     "device",
     "rebuild_ms",
+    "fetches_per_pixel",
+    "steps_mean",
+    "steps_max_block8",
+    "steps_max_block32",
 ];
 
 /// The CSV header line (no newline): [`CSV_COLUMNS`] then [`PIPELINE_STATISTICS_NAMES`].

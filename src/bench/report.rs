@@ -84,6 +84,9 @@ pub fn write_all(dir: &Path, sweep: &Sweep, rows: &[Row]) -> Result<Vec<String>,
     }
     let md = frontier_markdown(sweep, rows);
     crate::io::write_atomic(&dir.join("frontier.md"), md.as_bytes()).map_err(|e| e.to_string())?;
+    let md = cost_model_markdown(&sweep.name, sweep.timed_frames, rows);
+    crate::io::write_atomic(&dir.join("cost-model.md"), md.as_bytes())
+        .map_err(|e| e.to_string())?;
     let mut claims_md = claims::markdown(&claims::evaluate(rows), sweep);
     if let Some(plan) = &sweep.auto_check {
         notes.extend(super::auto_check::write(
@@ -101,6 +104,112 @@ pub fn write_all(dir: &Path, sweep: &Sweep, rows: &[Row]) -> Result<Vec<String>,
     crate::io::write_atomic(&dir.join("claims.md"), claims_md.as_bytes())
         .map_err(|e| e.to_string())?;
     Ok(notes)
+}
+
+/// Competition ranks of `values` (1 = smallest; equal values share a rank).
+fn ranks(values: &[f64]) -> Vec<usize> {
+    values
+        .iter()
+        .map(|v| 1 + values.iter().filter(|w| *w < v).count())
+        .collect()
+}
+
+/// Pearson's correlation of two rank lists (Spearman's rho with ties
+/// ranked low); `None` where either is constant.
+fn rank_correlation(a: &[usize], b: &[usize]) -> Option<f64> {
+    let n = a.len() as f64;
+    let mean = |x: &[usize]| x.iter().sum::<usize>() as f64 / n;
+    let (ma, mb) = (mean(a), mean(b));
+    let (mut ab, mut aa, mut bb) = (0.0, 0.0, 0.0);
+    for (x, y) in a.iter().zip(b) {
+        let (dx, dy) = (*x as f64 - ma, *y as f64 - mb);
+        ab += dx * dy;
+        aa += dx * dx;
+        bb += dy * dy;
+    }
+    (aa > 0.0 && bb > 0.0).then(|| ab / (aa * bb).sqrt())
+}
+
+/// `cost-model.md`: per scene view, every row with cost-model figures
+/// (the analysis render's counts, [`crate::metrics::cost`]) beside the
+/// device's cost (process CPU ms, else the timestamp interval), each with
+/// its rank among the view's rows (1 = cheapest), sorted by the device's
+/// cost; then each figure's rank correlation with the device's cost.
+/// `name` and `timed_frames` are the sweep's.
+pub fn cost_model_markdown(name: &str, timed_frames: u32, rows: &[Row]) -> String {
+    let mut s = format!(
+        "# Cost model: {}
+
+Per view, the device's cost (median process CPU ms per frame over {} timed frames, the timestamp interval where the row has none) beside the device-independent counts of the analysis render: texture instructions per covered pixel, search steps per covered pixel, and the mean over 4x2 and 8x4 pixel blocks of the block's largest step count (what SIMD8 and SIMD32 pay). `(n)`: the rank among the view's rows, 1 the cheapest.\n",
+        name, timed_frames
+    );
+    for (g, rs) in groups(rows) {
+        let mut rs: Vec<&Row> = rs
+            .into_iter()
+            .filter(|r| r.fetches_per_pixel.is_some() && !r.nothing_compared())
+            .collect();
+        if rs.is_empty() {
+            continue;
+        }
+        let device = |r: &Row| r.cpu_ms.unwrap_or(r.gpu_ms);
+        rs.sort_by(|a, b| device(a).total_cmp(&device(b)));
+        let figures: [(&str, Vec<f64>); 5] = [
+            ("device ms", rs.iter().map(|r| device(r)).collect()),
+            (
+                "fetches_per_pixel",
+                rs.iter()
+                    .map(|r| r.fetches_per_pixel.unwrap_or(0.0))
+                    .collect(),
+            ),
+            (
+                "steps_mean",
+                rs.iter().map(|r| r.steps_mean.unwrap_or(0.0)).collect(),
+            ),
+            (
+                "steps_max_block8",
+                rs.iter()
+                    .map(|r| r.steps_max_block8.unwrap_or(0.0))
+                    .collect(),
+            ),
+            (
+                "steps_max_block32",
+                rs.iter()
+                    .map(|r| r.steps_max_block32.unwrap_or(0.0))
+                    .collect(),
+            ),
+        ];
+        let ranked: Vec<Vec<usize>> = figures.iter().map(|(_, v)| ranks(v)).collect();
+        s.push_str(&format!(
+            "\n## {}\n\n| configuration | uv p99 texels | device ms | fetches_per_pixel | steps_mean | steps_max_block8 | steps_max_block32 |\n|---|---:|---:|---:|---:|---:|---:|\n",
+            g.label()
+        ));
+        for (i, r) in rs.iter().enumerate() {
+            let cells: Vec<String> = figures
+                .iter()
+                .zip(&ranked)
+                .map(|((_, v), k)| format!("{:.2} ({})", v[i], k[i]))
+                .collect();
+            s.push_str(&format!(
+                "| {} | {} | {} |\n",
+                label(r),
+                r.uv_p99_texels.map_or("n/a".into(), |v| format!("{v:.4}")),
+                cells.join(" | ")
+            ));
+        }
+        let agreement: Vec<String> = figures[1..]
+            .iter()
+            .zip(&ranked[1..])
+            .map(|((name, _), k)| {
+                let rho = rank_correlation(&ranked[0], k);
+                format!("{name} {}", rho.map_or("n/a".into(), |r| format!("{r:.2}")))
+            })
+            .collect();
+        s.push_str(&format!(
+            "\nRank correlation with the device's cost: {}.\n",
+            agreement.join(", ")
+        ));
+    }
+    s
 }
 
 /// `frontier.md`: per scene view, the frontier rows, then every preset with
@@ -565,4 +674,62 @@ fn plot_cost_vs_param(path: &Path, t: &str, p: &str, rows: &[Row]) -> Result<(),
         &series,
         true,
     )
+}
+
+#[cfg(test)]
+mod cost_model_tests {
+    use super::*;
+
+    fn row(technique: &str, cpu: f64, fetches: f64, steps: f64, block8: f64) -> Row {
+        Row {
+            key: format!("bricks-plane/e30/512x512/hs1/shadows-off/{technique}/default"),
+            study: "main".into(),
+            scene: "bricks-plane".into(),
+            elevation_deg: Some(30.0),
+            width: 512,
+            height: 512,
+            height_scale_factor: 1.0,
+            technique: technique.into(),
+            params: "default".into(),
+            cpu_ms: Some(cpu),
+            compared_pixels: Some(100),
+            fetches_per_pixel: Some(fetches),
+            steps_mean: Some(steps),
+            steps_max_block8: Some(block8),
+            steps_max_block32: Some(block8 + 1.0),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn ranks_share_ties_and_rank_correlation_is_one_for_the_same_order() {
+        assert_eq!(ranks(&[3.0, 1.0, 3.0, 2.0]), vec![3, 1, 3, 2]);
+        assert_eq!(rank_correlation(&[1, 2, 3], &[1, 2, 3]), Some(1.0));
+        assert_eq!(rank_correlation(&[1, 2, 3], &[3, 2, 1]), Some(-1.0));
+        assert_eq!(rank_correlation(&[1, 2, 3], &[1, 1, 1]), None);
+    }
+
+    #[test]
+    fn the_table_sorts_by_device_cost_and_ranks_each_figure() {
+        // maxmip costs most on the device but fetches least: its fetches
+        // rank 1, its device cost 3; block8 orders as the device does.
+        let rows = [
+            row("maxmip", 9.0, 10.0, 40.0, 60.0),
+            row("normal", 1.0, 12.0, 0.0, 0.0),
+            row("pom", 3.0, 30.0, 20.0, 30.0),
+        ];
+        let md = cost_model_markdown("t", 5, &rows);
+        let normal = md.find("| normal |").unwrap();
+        let pom = md.find("| pom |").unwrap();
+        let maxmip = md.find("| maxmip |").unwrap();
+        assert!(normal < pom && pom < maxmip, "{md}");
+        assert!(
+            md.contains(
+                "| maxmip | n/a | 9.00 (3) | 10.00 (1) | 40.00 (3) | 60.00 (3) | 61.00 (3) |"
+            ),
+            "{md}"
+        );
+        assert!(md.contains("steps_max_block8 1.00"), "{md}");
+        assert!(md.contains("fetches_per_pixel -0.50"), "{md}");
+    }
 }

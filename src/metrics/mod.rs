@@ -6,6 +6,7 @@
 //! counts (for example an interior mask that drops silhouette pixels, which
 //! per-pixel techniques on a flat base polygon cannot produce).
 
+pub mod cost;
 pub mod geometry;
 pub mod image;
 

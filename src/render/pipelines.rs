@@ -13,7 +13,7 @@ use crate::gpu::{
 use crate::render::color::COLOR_FORMAT;
 use crate::render::derived;
 use crate::render::error::RenderError;
-use crate::render::plan::{FRAGMENT_DEFINES, Variant};
+use crate::render::plan::{COST_COUNTERS_DEFINE, FRAGMENT_DEFINES, Variant};
 use crate::render::report::RenderReport;
 use crate::scene::mesh::Vertex;
 use crate::shader::{ShaderCompiler, ShaderOrigin};
@@ -324,6 +324,7 @@ fn variant_defines(v: &Variant) -> Vec<(&str, &str)> {
         .collect();
     for (on, name) in [
         (v.analysis, "ASP_ANALYSIS"),
+        (v.analysis, COST_COUNTERS_DEFINE),
         (v.flag_back_faces, "ASP_FLAG_BACK_FACES"),
         (v.wireframe, "ASP_WIREFRAME"),
         (v.target.encode_srgb, "ASP_ENCODE_SRGB"),
@@ -335,11 +336,34 @@ fn variant_defines(v: &Variant) -> Vec<(&str, &str)> {
     defines
 }
 
+/// The defines of `defines` that stage `file` is compiled with: the draw
+/// modes, the gathered heights and the cost counters are a fragment
+/// stage's (glsl/common/relief.glsl, height.glsl, cost.glsl); the vertex
+/// stage reads its draw mode itself, so its SPIR-V stays the outside
+/// pipeline's.
+fn stage_subset<'a>(defines: &[(&'a str, &'a str)], file: &str) -> Vec<(&'a str, &'a str)> {
+    defines
+        .iter()
+        .filter(|(n, _)| file.ends_with(".frag") || !FRAGMENT_DEFINES.contains(n))
+        .copied()
+        .collect()
+}
+
+/// The defines stage `file` of variant `v` is compiled with, as the
+/// renderer compiles it (what a test recompiles to compare SPIR-V).
+pub fn stage_defines(v: &Variant, file: &str) -> Vec<(String, String)> {
+    stage_subset(&variant_defines(v), file)
+        .into_iter()
+        .map(|(n, v)| (n.to_string(), v.to_string()))
+        .collect()
+}
+
 /// Defines in a pipeline's or stage's name (` NAME=VALUE` each, the
-/// analysis define as ` +analysis`).
+/// analysis define as ` +analysis`, which implies the cost counters').
 fn define_words(defines: &[(&str, &str)]) -> String {
     defines
         .iter()
+        .filter(|(n, _)| *n != COST_COUNTERS_DEFINE)
         .map(|(n, v)| {
             if n == &"ASP_ANALYSIS" {
                 " +analysis".to_string()
@@ -362,14 +386,7 @@ fn compile_stages(
 ) -> Result<Vec<ShaderStageDesc>, RenderError> {
     let mut stages = Vec::new();
     for file in files {
-        // The draw modes and the gathered heights are a fragment stage's
-        // (glsl/common/relief.glsl, height.glsl); the vertex stage reads its
-        // draw mode itself, so its SPIR-V stays the outside pipeline's.
-        let stage_defines: Vec<(&str, &str)> = defines
-            .iter()
-            .filter(|(n, _)| file.ends_with(".frag") || !FRAGMENT_DEFINES.contains(n))
-            .copied()
-            .collect();
+        let stage_defines = stage_subset(defines, file);
         let compiled = compile(
             shaders,
             t.name,
@@ -411,10 +428,12 @@ fn color_attachments(v: &Variant, pass: Option<&PassDesc>) -> Vec<(Format, Blend
     } else {
         BlendMode::Replace
     };
-    // The analysis targets belong to the first (or only) pass.
+    // The analysis targets (landed, base uv, cost) belong to the first
+    // (or only) pass.
     if v.analysis && v.pass.unwrap_or(0) == 0 {
-        color_formats.push((Format::Rgba32Float, analysis_blend));
-        color_formats.push((Format::Rgba32Float, analysis_blend));
+        for _ in 0..3 {
+            color_formats.push((Format::Rgba32Float, analysis_blend));
+        }
     }
     color_formats
 }

@@ -20,8 +20,9 @@ use crate::render::prepare::{FrameSlot, ObjectGpu, Prepared};
 pub struct FrameTargets<'a> {
     /// The colour target ([`crate::render::color::COLOR_FORMAT`]).
     pub color: &'a Image,
-    /// With the analysis variants: landed uv/distance/status, base uv.
-    pub analysis: Option<(&'a Image, &'a Image)>,
+    /// With the analysis variants: landed uv/distance/status, base uv,
+    /// the cost model's counts.
+    pub analysis: Option<(&'a Image, &'a Image, &'a Image)>,
     /// The D32F depth target, cleared to 1.0 by the main pass.
     pub depth: &'a Image,
     /// Multi-pass plans: the accumulation target and the encode pass's set
@@ -147,7 +148,11 @@ pub fn record(p: &Prepared, cmds: &mut Commands, t: &FrameTargets, queries: Opti
             cmds.reset_statistics(s);
         }
     }
-    let analysis: Vec<&Image> = t.analysis.iter().flat_map(|(a, b)| [*a, *b]).collect();
+    let analysis: Vec<&Image> = t
+        .analysis
+        .iter()
+        .flat_map(|(a, b, c)| [*a, *b, *c])
+        .collect();
     for img in std::iter::once(t.color)
         .chain(analysis.iter().copied())
         .chain(t.accumulation.map(|(a, _)| a))

@@ -47,6 +47,10 @@ pub struct RenderOutput {
     pub landed: Option<Vec<[f32; 4]>>,
     /// Per pixel: rasterised base uv.
     pub base_uv: Option<Vec<[f32; 4]>>,
+    /// Per pixel: the cost model's counts of the fragment the pixel shows
+    /// (x texel fetches, y gathers, z filtered samples, w search steps;
+    /// glsl/common/cost.glsl), zero on background; with analysis.
+    pub cost: Option<Vec<[f32; 4]>>,
     /// Timestamps and wall times of the timed frames.
     pub timing: FrameTiming,
     /// Pipeline statistics of the last frame, flag-bit order.
@@ -299,6 +303,7 @@ impl Renderer {
             color: frames.color,
             landed: frames.landed,
             base_uv: frames.base_uv,
+            cost: frames.cost,
             timing: frames.timing,
             statistics: frames.statistics,
             camera,

@@ -86,7 +86,7 @@ impl PassStats {
 /// The offscreen targets of one frame.
 struct Targets {
     color: Image,
-    analysis: Option<(Image, Image)>,
+    analysis: Option<(Image, Image, Image)>,
     depth: Image,
     accumulation: Option<Image>,
 }
@@ -109,6 +109,7 @@ impl Targets {
                 Some((
                     target(Format::Rgba32Float, "landed", attach)?,
                     target(Format::Rgba32Float, "base-uv", attach)?,
+                    target(Format::Rgba32Float, "cost", attach)?,
                 ))
             } else {
                 None
@@ -141,6 +142,9 @@ pub struct Readback {
     pub landed: Option<Vec<[f32; 4]>>,
     /// Per pixel: rasterised base uv; with analysis.
     pub base_uv: Option<Vec<[f32; 4]>>,
+    /// Per pixel: the cost model's counts (texel fetches, gathers, filtered
+    /// samples, search steps; glsl/common/cost.glsl); with analysis.
+    pub cost: Option<Vec<[f32; 4]>>,
     /// Timestamps and wall times of the timed frames.
     pub timing: FrameTiming,
     /// Pipeline statistics of the last frame (empty without the feature).
@@ -180,7 +184,7 @@ pub fn offscreen(
     let [width, height] = p.plan.image;
     let frame = FrameTargets {
         color: &targets.color,
-        analysis: targets.analysis.as_ref().map(|(a, b)| (a, b)),
+        analysis: targets.analysis.as_ref().map(|(a, b, c)| (a, b, c)),
         depth: &targets.depth,
         accumulation: targets.accumulation.as_ref().zip(encode_set.as_ref()),
         width,
@@ -218,21 +222,24 @@ pub fn offscreen(
     let linear = ctx.read_rgba32f(&targets.color, ImageLayout::ColorAttachment)?;
     check_finite("colour", &pass_names, width, &linear)?;
     let color = encode_color(width, height, &linear);
-    let (landed, base_uv) = match &targets.analysis {
-        Some((a, b)) => {
+    let (landed, base_uv, cost) = match &targets.analysis {
+        Some((a, b, c)) => {
             let landed = ctx.read_rgba32f(a, ImageLayout::ColorAttachment)?;
             check_finite("landed", &pass_names, width, &landed)?;
             let base_uv = ctx.read_rgba32f(b, ImageLayout::ColorAttachment)?;
             check_finite("base-uv", &pass_names, width, &base_uv)?;
-            (Some(landed), Some(base_uv))
+            let cost = ctx.read_rgba32f(c, ImageLayout::ColorAttachment)?;
+            check_finite("cost", &pass_names, width, &cost)?;
+            (Some(landed), Some(base_uv), Some(cost))
         }
-        None => (None, None),
+        None => (None, None, None),
     };
     Ok(Readback {
         passes,
         color,
         landed,
         base_uv,
+        cost,
         timing,
         statistics,
     })

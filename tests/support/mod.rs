@@ -4,6 +4,7 @@
 
 pub mod child;
 pub mod gltf;
+pub mod replay;
 
 use asperity::gpu::{Context, ContextDesc};
 use asperity::shader::ShaderCompiler;

@@ -52,9 +52,9 @@ pub use shell::{
     EyeInSlab, draws_skirt, draws_walls_outside, eye_in_slab, eye_inside_shell, object_model_view,
 };
 pub use types::{
-    ALBEDO_MAP_DEFINE, AdaptiveCells, DOUBLE_SIDED_DEFINE, DRAW_MODES_DEFINE, DrawMode,
-    FRAGMENT_DEFINES, FRAME_UBO_HEAD_BYTES, HARDWARE_SAMPLING_DEFINE, HEIGHT_GATHER_DEFINE,
-    MATERIAL_UBO_BYTES, MAX_FRAMES_IN_FLIGHT, OBJECT_UBO_BYTES, POW2_MAPS_DEFINE, PassKind,
-    PipelineSet, Plan, PlannedInstance, PlannedMaterial, PlannedObject, PlannedPass, Variant,
-    accumulation_words, object_block_item, slot_suffix, surface_kind,
+    ALBEDO_MAP_DEFINE, AdaptiveCells, COST_COUNTERS_DEFINE, DOUBLE_SIDED_DEFINE, DRAW_MODES_DEFINE,
+    DrawMode, FRAGMENT_DEFINES, FRAME_UBO_HEAD_BYTES, HARDWARE_SAMPLING_DEFINE,
+    HEIGHT_GATHER_DEFINE, MATERIAL_UBO_BYTES, MAX_FRAMES_IN_FLIGHT, OBJECT_UBO_BYTES,
+    POW2_MAPS_DEFINE, PassKind, PipelineSet, Plan, PlannedInstance, PlannedMaterial, PlannedObject,
+    PlannedPass, Variant, accumulation_words, object_block_item, slot_suffix, surface_kind,
 };

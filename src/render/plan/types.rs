@@ -99,9 +99,20 @@ pub const HEIGHT_GATHER_DEFINE: &str = "ASP_HEIGHT_GATHER";
 /// both sides; tess-displacement's TCS culls no patch as facing away).
 pub const DOUBLE_SIDED_DEFINE: &str = "ASP_DOUBLE_SIDED";
 
+/// The define of the analysis variant's fragment stage that counts the
+/// cost model's texture instructions (glsl/common/cost.glsl) and writes
+/// them, with the search's steps, to the cost target (location 3). Set
+/// with the analysis targets only: a timed variant's SPIR-V carries no
+/// counter.
+pub const COST_COUNTERS_DEFINE: &str = "ASP_COST_COUNTERS";
+
 /// The defines only a fragment stage reads (a vertex stage compiled
 /// without them keeps one SPIR-V for every pipeline of its material).
-pub const FRAGMENT_DEFINES: [&str; 2] = [DRAW_MODES_DEFINE, HEIGHT_GATHER_DEFINE];
+pub const FRAGMENT_DEFINES: [&str; 3] = [
+    DRAW_MODES_DEFINE,
+    HEIGHT_GATHER_DEFINE,
+    COST_COUNTERS_DEFINE,
+];
 
 impl PlannedMaterial {
     /// The instances this material's objects bind: one per reference
@@ -240,7 +251,8 @@ pub struct Variant {
     pub specialization: Vec<(u32, u32)>,
     /// `(name, value)` preprocessor defines of the define tunables.
     pub defines: Vec<(String, String)>,
-    /// Writes the analysis targets (landed uv, distance, status; base uv).
+    /// Writes the analysis targets (landed uv, distance, status; base uv;
+    /// the cost model's counts).
     pub analysis: bool,
     /// Culls nothing and paints back faces magenta.
     pub flag_back_faces: bool,
