@@ -201,6 +201,11 @@ fn refuse(message: String) -> RenderError {
     RenderError::Input(message)
 }
 
+/// The attribute a `HostVertexLayout::field` path names: `field`.
+fn attribute_word(field: &str) -> &str {
+    field.rsplit("::").next().unwrap_or(field)
+}
+
 /// Bytes of one f32 attribute of `format`, if it is one asperity reads.
 fn format_bytes(format: vk::Format) -> Option<u32> {
     match format {
@@ -255,24 +260,32 @@ impl HostMesh {
             )));
         }
         let l = &self.layout;
-        let needed = |a: Option<HostAttribute>, what: &str, field: &str| {
+        // Each attribute by its field (its word in messages is the field's
+        // name: "HostVertexLayout::uv" says "uv").
+        let needed = |a: Option<HostAttribute>, field: &str| {
             a.ok_or_else(|| {
                 refuse(format!(
-                    "host mesh '{name}': no {what} in its vertex layout (HostVertexLayout::{field}); every technique reads it (the shared vertex stage: the frame and the maps' coordinates)"
+                    "host mesh '{name}': no {} in its vertex layout ({field}); every technique reads it (the shared vertex stage: the frame and the maps' coordinates)",
+                    attribute_word(field)
                 ))
             })
         };
-        let normal = needed(l.normal, "normal", "normal")?;
-        let uv = needed(l.uv, "uv", "uv")?;
+        let normal = needed(l.normal, "HostVertexLayout::normal")?;
+        let uv = needed(l.uv, "HostVertexLayout::uv")?;
+        let f3 = vk::Format::R32G32B32_SFLOAT;
         let attributes = [
-            ("position", Some(l.position), vk::Format::R32G32B32_SFLOAT),
-            ("normal", Some(normal), vk::Format::R32G32B32_SFLOAT),
-            ("uv", Some(uv), vk::Format::R32G32_SFLOAT),
-            ("tangent", l.tangent, vk::Format::R32G32B32A32_SFLOAT),
+            ("HostVertexLayout::position", Some(l.position), f3),
+            ("HostVertexLayout::normal", Some(normal), f3),
+            ("HostVertexLayout::uv", Some(uv), vk::Format::R32G32_SFLOAT),
+            (
+                "HostVertexLayout::tangent",
+                l.tangent,
+                vk::Format::R32G32B32A32_SFLOAT,
+            ),
         ];
-        for (what, a, format) in attributes {
+        for (field, a, format) in attributes {
             let Some(a) = a else { continue };
-            self.check_attribute(name, what, a, format)?;
+            self.check_attribute(name, attribute_word(field), a, format)?;
         }
         let strides = self.vertex_buffers.iter().map(|b| b.stride).collect();
         let at = |a: HostAttribute| [a.buffer, a.offset];
