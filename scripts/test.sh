@@ -18,6 +18,9 @@ host_out="$(mktemp -d)"
 (cd "$host_out" && env -u ASPERITY_GLSL_DIR "$host_bin" "$OLDPWD/examples/host-engine/scene.toml" host-engine.png --render-pass)
 # Objects and lights moved per frame; the last frame against the scene prepared there.
 (cd "$host_out" && env -u ASPERITY_GLSL_DIR "$host_bin" "$OLDPWD/examples/host-engine/scene.toml" animate.png --animate 8)
+# A deferred engine: asperity's relief into the engine's G-buffer through a shading
+# hook, lit in the engine's own pass, against the forward path (FLIP mean <= 0.01).
+(cd "$host_out" && env -u ASPERITY_GLSL_DIR "$host_bin" "$OLDPWD/examples/host-engine/scene.toml" deferred.png --deferred)
 rm -rf "$host_out"
 built=$(date +%s)
 echo "test: build took $((built - start)) s"

@@ -103,6 +103,7 @@ pub mod prelude {
         ColorOutput, FrameInputs, HostDiagnostics, HostPass, HostScene, HostTarget, HostViewport,
         Retired,
     };
+    pub use crate::render::host_shading::{HOST_SET, HostHook, HostShading};
     pub use crate::render::host_world::{FrameWorld, MAX_FRAME_LIGHTS, ObjectId};
     pub use crate::render::renderer::Renderer;
     pub use crate::scene::build::{Material, Object, SceneBuilder};

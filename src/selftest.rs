@@ -91,6 +91,7 @@ pub fn render_triangle(
         samples: 1,
         render_pass: None,
         set_layouts: Vec::new(),
+        host_set_layout: None,
         push_constants: None,
     };
     let pipeline = GraphicsPipeline::new(ctx, &desc)?;

@@ -126,6 +126,7 @@ fn push_range_beyond_device_limit_is_refused() {
         samples: 1,
         render_pass: None,
         set_layouts: vec![],
+        host_set_layout: None,
         push_constants: Some(PushConstantRange {
             stages: vec![ShaderStage::Vertex],
             size: max + 4,

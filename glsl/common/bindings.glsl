@@ -20,6 +20,11 @@ layout(std140, set = 0, binding = 0) uniform AspFrame {
     vec4 viewport;
     // positions and directions in view space
     AspLightSet lights;
+#if defined(ASP_HOST_HOOK) || defined(ASP_HOOK_GLSL)
+    // A host shading hook's frames only (common/hook.glsl): the host's view
+    // space to its world (FrameInputs::view inverted).
+    mat4 view_to_world;
+#endif
 } frame;
 
 layout(std140, set = 1, binding = 0) uniform AspMaterialBlock {

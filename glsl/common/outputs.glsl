@@ -35,6 +35,13 @@
 // Loop iterations of this fragment (written to o_base.w).
 float asp_iterations = 0.0;
 
+#ifdef ASP_HOST_HOOK
+// A host's shading hook declares the outputs and writes them
+// (common/hook.glsl); asp_write is then empty, and a fragment stage that
+// ends in it rather than in the hook (one that never includes
+// common/hook.glsl) is refused at prepare (src/render/host_shading.rs).
+void asp_write(vec3 linear_rgb, vec2 landed_uv, float distance, float status, vec2 base_uv) {}
+#else
 layout(location = 0) out vec4 o_color;
 #ifdef ASP_ANALYSIS
 layout(location = 1) out vec4 o_landed;
@@ -74,5 +81,6 @@ void asp_write(vec3 linear_rgb, vec2 landed_uv, float distance, float status, ve
 #endif
 #endif
 }
+#endif // ASP_HOST_HOOK
 
 #endif

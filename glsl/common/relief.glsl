@@ -102,6 +102,9 @@
 #include <common/varyings.glsl>
 #include <common/outputs.glsl>
 #include <common/surface.glsl>
+#ifdef ASP_HOST_HOOK
+#include <common/hook.glsl>
+#endif
 
 // The compile-time bound of every loop in the family (also the tunables' max).
 #define ASP_RELIEF_MAX_STEPS 256
@@ -415,6 +418,20 @@ vec3 asp_relief_normal(AspRelief r, vec2 uv, int mode) {
     return normalize(r.n - grad_f);
 }
 
+#ifdef ASP_HOST_HOOK
+// A host shading hook's surface (common/hook.glsl) at the landed uv and
+// point (view space): its depth below the shell is the march's, plus the
+// shell's height over the rasterised base for a technique that does not
+// ride the shell (relief.w = 0: parallax, offset limiting).
+void asp_relief_hook(AspRelief r, vec2 uv, vec3 point, vec3 shading_n, vec3 albedo, vec4 vis,
+                     float status, float depth_offset) {
+    float s = material.relief.x;
+    float below = dot(r.p0 - point, r.n) + (s * (1.0 - material.relief.y) - material.relief.w);
+    asp_host_shade(asp_surface(uv, v_uv, point, r.v, shading_n, r.t, r.b, r.n, albedo, vis,
+                               status, below, depth_offset));
+}
+#endif
+
 // Shades the landed uv and writes colour and analysis outputs. `point` is
 // the landed 3D point (view space); its length is the ray distance.
 //
@@ -432,16 +449,25 @@ void asp_relief_finish(AspRelief r, vec2 uv, vec3 point, float status, int shadi
     AspMaterial m = material.brdf;
     m.albedo_ks.rgb = asp_relief_albedo(r, at);
     vec3 shading_n = ok ? asp_relief_normal(r, at, shading) : r.n;
+#ifdef ASP_HOST_HOOK
+    asp_relief_hook(r, at, p, shading_n, m.albedo_ks.rgb, vec4(1.0),
+                    ok ? status : ASP_STATUS_NO_TANGENT, 0.0);
+#else
     vec3 c = asp_shade(m, frame.lights, p, shading_n, r.v);
     asp_write(c, at, length(p), ok ? status : ASP_STATUS_NO_TANGENT, v_uv);
+#endif
 }
 
 // Degenerate frame: no offset, the base normal, status no-tangent.
 void asp_relief_fallback(AspRelief r) {
     AspMaterial m = material.brdf;
     m.albedo_ks.rgb = asp_relief_albedo(r, r.uv0);
+#ifdef ASP_HOST_HOOK
+    asp_relief_hook(r, r.uv0, r.p0, r.n, m.albedo_ks.rgb, vec4(1.0), ASP_STATUS_NO_TANGENT, 0.0);
+#else
     vec3 c = asp_shade(m, frame.lights, r.p0, r.n, r.v);
     asp_write(c, r.uv0, length(r.p0), ASP_STATUS_NO_TANGENT, v_uv);
+#endif
 }
 
 
@@ -679,7 +705,12 @@ vec3 asp_relief_flat_color(AspRelief r, int shading) {
 // Fully faded (fade weight 1): no march.
 void asp_relief_extras_faded(AspRelief r, int shading) {
     gl_FragDepth = gl_FragCoord.z;
+#ifdef ASP_HOST_HOOK
+    asp_relief_hook(r, r.uv0, r.p0, asp_relief_normal(r, r.uv0, shading),
+                    asp_relief_albedo(r, r.uv0), vec4(1.0), ASP_STATUS_FADED, 0.0);
+#else
     asp_write(asp_relief_flat_color(r, shading), r.uv0, length(r.p0), ASP_STATUS_FADED, v_uv);
+#endif
 }
 
 void asp_relief_extras_fallback(AspRelief r) {
@@ -702,6 +733,17 @@ void asp_relief_extras_finish(AspRelief r, vec2 uv, float lambda, float status, 
     AspMaterial m = material.brdf;
     m.albedo_ks.rgb = asp_relief_albedo(r, at);
     vec3 shading_n = ok ? asp_relief_normal(r, at, shading) : r.n;
+#ifdef ASP_HOST_HOOK
+    // With a hook a partly faded fragment is its landed surface (status
+    // faded): the hook has no colour to mix with the flat one.
+    vec4 vis = ASP_SHADOWS != 0 && ok ? asp_relief_visibility(r, at, point) : vec4(1.0);
+    asp_relief_depth(point, ok);
+    bool faded = ASP_FADE && fade_w > 0.0;
+    asp_relief_hook(r, at, point, shading_n, m.albedo_ks.rgb, vis,
+                    ok ? (faded ? ASP_STATUS_FADED : status) : ASP_STATUS_NO_TANGENT,
+                    gl_FragDepth - gl_FragCoord.z);
+    return;
+#endif
     vec3 c;
     if (ASP_SHADOWS != 0 && ok) {
         vec4 vis = asp_relief_visibility(r, at, point);
@@ -736,11 +778,17 @@ bool asp_relief_wall(AspRelief r) {
     }
     AspMaterial m = material.brdf;
     m.albedo_ks.rgb = asp_relief_albedo(r, v_uv);
+#ifndef ASP_HOST_HOOK
     vec3 c = asp_shade(m, frame.lights, v_position, r.wall_n, r.v);
+#endif
 #ifdef ASP_RELIEF_EXTRAS
     gl_FragDepth = gl_FragCoord.z;
 #endif
+#ifdef ASP_HOST_HOOK
+    asp_relief_hook(r, v_uv, v_position, r.wall_n, m.albedo_ks.rgb, vec4(1.0), ASP_STATUS_WALL, 0.0);
+#else
     asp_write(c, v_uv, length(v_position), ASP_STATUS_WALL, v_uv);
+#endif
     return true;
 }
 

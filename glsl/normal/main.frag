@@ -10,6 +10,9 @@
 #include <common/frame.glsl>
 #include <common/varyings.glsl>
 #include <common/outputs.glsl>
+#ifdef ASP_HOST_HOOK
+#include <common/hook.glsl>
+#endif
 
 void main() {
     vec3 n = normalize(v_normal);
@@ -34,6 +37,13 @@ void main() {
     }
     AspMaterial m = material.brdf;
     m.albedo_ks.rgb = asp_albedo(v_uv);
+#ifdef ASP_HOST_HOOK
+    // The base itself is shaded: s (1 - z0) below the shell.
+    asp_host_shade(asp_surface(v_uv, v_uv, v_position, v, shading_n, t, b, n, m.albedo_ks.rgb,
+                               vec4(1.0), ok ? ASP_STATUS_HIT : ASP_STATUS_NO_TANGENT,
+                               material.relief.x * (1.0 - material.relief.y), 0.0));
+#else
     vec3 c = asp_shade(m, frame.lights, v_position, shading_n, v);
     asp_write(c, v_uv, length(v_position), ok ? ASP_STATUS_HIT : ASP_STATUS_NO_TANGENT, v_uv);
+#endif
 }

@@ -313,6 +313,9 @@ void main() {
     m.albedo_ks.rgb = asp_relief_albedo(r, uv);
     vec3 shading_n = asp_relief_normal(r, uv, SHADING);
     vec3 c;
+#ifdef ASP_HOST_HOOK
+    vec4 hook_vis = vec4(1.0);
+#endif
     if (ASP_SHADOWS != 0) {
         float depth = d * cos(dir.theta);
         vec4 vis = vec4(1.0);
@@ -325,9 +328,17 @@ void main() {
                                               frame.lights.lights[i].position_or_direction);
         }
         c = asp_shade_visible(m, frame.lights, point, shading_n, r.v, vis);
+#ifdef ASP_HOST_HOOK
+        hook_vis = vis;
+#endif
     } else {
         c = asp_shade(m, frame.lights, point, shading_n, r.v);
     }
     asp_relief_depth(point, true);
+#ifdef ASP_HOST_HOOK
+    asp_relief_hook(r, uv, point, shading_n, m.albedo_ks.rgb, hook_vis,
+                    clamped ? ASP_STATUS_CLAMPED : ASP_STATUS_HIT, gl_FragDepth - gl_FragCoord.z);
+#else
     asp_write(c, uv, length(point), clamped ? ASP_STATUS_CLAMPED : ASP_STATUS_HIT, v_uv);
+#endif
 }

@@ -427,6 +427,26 @@ impl Commands {
         };
     }
 
+    /// Binds a set the caller owns (a host engine's) at index `index` of a
+    /// graphics pipeline's layout.
+    pub fn bind_graphics_raw_set(
+        &mut self,
+        pipeline: &GraphicsPipeline,
+        index: u32,
+        set: vk::DescriptorSet,
+    ) {
+        unsafe {
+            self.device().cmd_bind_descriptor_sets(
+                self.raw,
+                vk::PipelineBindPoint::GRAPHICS,
+                pipeline.layout,
+                index,
+                &[set],
+                &[],
+            )
+        };
+    }
+
     /// Binds `set` at index `index` of a compute pipeline's layout.
     pub fn bind_compute_set(
         &mut self,

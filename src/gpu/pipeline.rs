@@ -290,6 +290,9 @@ pub struct GraphicsPipelineDesc {
     pub render_pass: Option<(vk::RenderPass, u32)>,
     /// Descriptor set layouts, in set-number order.
     pub set_layouts: Vec<SetLayoutDesc>,
+    /// A layout the caller owns (a host engine's), the set after
+    /// `set_layouts`: it must outlive the pipeline, which never destroys it.
+    pub host_set_layout: Option<vk::DescriptorSetLayout>,
     /// The push-constant range, if any.
     pub push_constants: Option<PushConstantRange>,
 }
@@ -357,7 +360,7 @@ fn check_push(ctx: &Context, name: &str, push: &Option<PushConstantRange>) -> Gp
 fn create_layout(
     ctx: &Context,
     name: &str,
-    sets: &[SetLayoutDesc],
+    (sets, host): (&[SetLayoutDesc], Option<vk::DescriptorSetLayout>),
     push: &Option<PushConstantRange>,
 ) -> GpuResult<Layout> {
     check_push(ctx, name, push)?;
@@ -397,8 +400,11 @@ fn create_layout(
             size: p.size,
         })
         .collect();
+    // The caller's layout joins the pipeline layout, not `sets` (destroyed
+    // with it).
+    let all: Vec<vk::DescriptorSetLayout> = layouts.iter().copied().chain(host).collect();
     let info = vk::PipelineLayoutCreateInfo::default()
-        .set_layouts(&layouts)
+        .set_layouts(&all)
         .push_constant_ranges(&ranges);
     match unsafe { device.create_pipeline_layout(&info, None) } {
         Ok(raw) => Ok(Layout {
@@ -521,7 +527,12 @@ impl GraphicsPipeline {
         }
         let device = ctx.device();
         let has_tess = check_patch_list(ctx, desc)?;
-        let layout = create_layout(ctx, &desc.name, &desc.set_layouts, &desc.push_constants)?;
+        let layout = create_layout(
+            ctx,
+            &desc.name,
+            (&desc.set_layouts, desc.host_set_layout),
+            &desc.push_constants,
+        )?;
         let stage_refs: Vec<&ShaderStageDesc> = desc.stages.iter().collect();
         let mods = match modules(device, &stage_refs) {
             Ok(m) => m,
@@ -828,7 +839,12 @@ impl ComputePipeline {
     /// Vulkan call.
     pub fn new(ctx: &Context, desc: &ComputePipelineDesc) -> GpuResult<ComputePipeline> {
         let device = ctx.device();
-        let layout = create_layout(ctx, &desc.name, &desc.set_layouts, &desc.push_constants)?;
+        let layout = create_layout(
+            ctx,
+            &desc.name,
+            (&desc.set_layouts, None),
+            &desc.push_constants,
+        )?;
         let mods = match modules(device, &[&desc.stage]) {
             Ok(m) => m,
             Err(e) => {

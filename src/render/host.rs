@@ -157,6 +157,22 @@ impl Renderer {
             flag_back_faces: diagnostics.flag_back_faces,
             ..RenderOptions::default()
         };
+        if options.target.extra_color_formats().next().is_some() {
+            return Err(RenderError::Input(
+                "host target: colour attachments after attachment 0 are written by a host shading hook only (Renderer::prepare_for_host_shaded)".into(),
+            ));
+        }
+        self.prepare_host_scene(scene, target, options)
+    }
+
+    /// Plans and prepares `scene` with `options` (made from `target`) into
+    /// a [`HostScene`].
+    pub(crate) fn prepare_host_scene(
+        &self,
+        scene: &LoadedScene,
+        target: &HostTarget,
+        options: RenderOptions,
+    ) -> Result<(HostScene, RenderReport), RenderError> {
         let plan = self.plan(scene, &options)?;
         let mut report = RenderReport::default();
         let prepared = self.prepare(scene, plan, &mut report)?;
@@ -241,7 +257,7 @@ impl HostScene {
     ///   (dynamic rendering, or the render pass's subpass begun with inline
     ///   contents) whose colour attachment 0 and depth attachment have the
     ///   [`HostTarget`]'s formats and sample count (and no other colour
-    ///   attachments);
+    ///   attachments than [`HostTarget::color_attachments`]);
     /// - the GPU has finished the frame that last recorded the same slot.
     pub unsafe fn record(
         &self,
@@ -266,6 +282,33 @@ impl HostScene {
         inputs: &FrameInputs,
         world: &FrameWorld,
     ) -> Result<(), RenderError> {
+        // SAFETY: the same contract.
+        unsafe { self.record_frame(cmd, inputs, world, None) }
+    }
+
+    /// [`HostScene::record_world`] with the host's own set bound at set 3
+    /// of every draw (`render::host_shading`): refused in one line where
+    /// the scene was prepared with a host set layout and `host_set` is
+    /// `None`, or the other way round.
+    ///
+    /// # Safety
+    /// As [`HostScene::record`]; `host_set` has the layout handed over at
+    /// prepare and is valid until the frame completes.
+    pub(crate) unsafe fn record_frame(
+        &self,
+        cmd: vk::CommandBuffer,
+        inputs: &FrameInputs,
+        world: &FrameWorld,
+        host_set: Option<vk::DescriptorSet>,
+    ) -> Result<(), RenderError> {
+        let wants = self.prepared.plan.target.host_set_layout.is_some();
+        if wants != host_set.is_some() {
+            return Err(RenderError::Input(if wants {
+                "HostScene::record: the scene was prepared with a host descriptor set layout (HostShading::set_layout): record it with HostScene::record_shaded and the host's set".into()
+            } else {
+                "HostScene::record_shaded with a host set, but the scene was prepared without a host descriptor set layout (HostShading::set_layout)".into()
+            }));
+        }
         if inputs.pass != self.target.pass {
             return Err(RenderError::Input(format!(
                 "HostScene::record inside {}, but the scene was prepared for {} (HostTarget::pass)",
@@ -304,7 +347,9 @@ impl HostScene {
         // SAFETY: the caller's contract above.
         let mut cmds = unsafe { Commands::external(&self.ctx, cmd) };
         cmds.set_viewport(v.x, v.y, v.width, v.height);
-        main_pass_draws(&self.prepared, &mut cmds, &self.prepared.slots[slot]);
+        let frame_slot = &self.prepared.slots[slot];
+        frame_slot.set_host_set(host_set);
+        main_pass_draws(&self.prepared, &mut cmds, frame_slot);
         Ok(())
     }
 }

@@ -9,8 +9,12 @@ use ash::vk::Handle;
 
 use crate::gpu::Format;
 use crate::render::error::RenderError;
-use crate::render::options::{SubpassTarget, TargetFormats};
+use crate::render::options::{MAX_EXTRA_COLORS, SubpassTarget, TargetFormats};
 use crate::render::plan::MAX_FRAMES_IN_FLIGHT;
+
+/// Marks a [`HostTarget::color_attachments`] list that was longer than
+/// [`MAX_EXTRA_COLORS`] (refused at prepare).
+const TOO_MANY_COLORS: vk::Format = vk::Format::from_raw(i32::MAX);
 
 /// The kind of pass the host records asperity's draws in.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -27,7 +31,8 @@ pub enum HostPass {
         /// The host's render pass (or one compatible with those it begins).
         render_pass: vk::RenderPass,
         /// The subpass asperity draws in: exactly one colour attachment
-        /// (the [`HostTarget::color_format`]) and a depth attachment
+        /// (the [`HostTarget::color_format`]; then each of
+        /// [`HostTarget::color_attachments`]) and a depth attachment
         /// ([`HostTarget::depth_format`]), both with
         /// [`HostTarget::samples`].
         subpass: u32,
@@ -86,6 +91,10 @@ pub struct HostTarget {
     /// takes the next of these uniform slots. 1 by default;
     /// `frames_in_flight * views_per_frame` is at most 8.
     pub views_per_frame: u32,
+    /// Colour attachments 1, 2, .. after [`HostTarget::color_format`] (a
+    /// G-buffer), from the front, `UNDEFINED` ending the list; written by
+    /// a host shading hook only (`render::host_shading`). None by default.
+    pub color_attachments: [vk::Format; MAX_EXTRA_COLORS],
 }
 
 impl HostTarget {
@@ -100,6 +109,25 @@ impl HostTarget {
             pass: HostPass::Dynamic,
             color_output: ColorOutput::Display,
             views_per_frame: 1,
+            color_attachments: [vk::Format::UNDEFINED; MAX_EXTRA_COLORS],
+        }
+    }
+
+    /// With colour attachments 1, 2, .. of `formats` (at most 7; more are
+    /// refused at prepare) after attachment 0: a G-buffer a shading hook
+    /// writes.
+    pub fn color_attachments(self, formats: &[vk::Format]) -> HostTarget {
+        let mut color_attachments = [vk::Format::UNDEFINED; MAX_EXTRA_COLORS];
+        for (slot, f) in color_attachments.iter_mut().zip(formats) {
+            *slot = *f;
+        }
+        if formats.len() > MAX_EXTRA_COLORS {
+            // Kept visible to formats(), which refuses it in one line.
+            color_attachments[MAX_EXTRA_COLORS - 1] = TOO_MANY_COLORS;
+        }
+        HostTarget {
+            color_attachments,
+            ..self
         }
     }
 
@@ -209,6 +237,33 @@ impl HostTarget {
             samples: self.samples,
             encode_srgb: unorm8 && self.color_output == ColorOutput::Display,
             subpass,
+            extra_colors: self.extra_formats()?,
+            ..TargetFormats::OFFSCREEN
         })
+    }
+
+    /// [`HostTarget::color_attachments`] checked: each a colour format
+    /// asperity renders to (a G-buffer's too: RG16 SNORM, R32F, R8, R16).
+    fn extra_formats(&self) -> Result<[Option<Format>; MAX_EXTRA_COLORS], RenderError> {
+        let mut out = [None; MAX_EXTRA_COLORS];
+        let used = self
+            .color_attachments
+            .iter()
+            .take_while(|f| **f != vk::Format::UNDEFINED);
+        for (i, (slot, f)) in out.iter_mut().zip(used).enumerate() {
+            if *f == TOO_MANY_COLORS {
+                return Err(RenderError::Input(format!(
+                    "host target: more than {MAX_EXTRA_COLORS} colour attachments after attachment 0"
+                )));
+            }
+            let format = Format::from_vk(*f).filter(|g| !g.is_depth()).ok_or_else(|| {
+                RenderError::Input(format!(
+                    "host target colour attachment {} format {f:?}: expected one asperity renders to (R8G8B8A8_UNORM, R8G8B8A8_SRGB, B8G8R8A8_UNORM, B8G8R8A8_SRGB, R16G16B16A16_SFLOAT, R32G32B32A32_SFLOAT, R16G16_SNORM, R32_SFLOAT, R8_UNORM, R16_UNORM)",
+                    i + 1
+                ))
+            })?;
+            *slot = Some(format);
+        }
+        Ok(out)
     }
 }

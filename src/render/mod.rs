@@ -68,6 +68,9 @@ pub mod host_world;
 // Recording into a host engine's frame.
 pub mod host;
 
+// The host's shading hook, its descriptor set and G-buffer outputs.
+pub mod host_shading;
+
 // A VDM table built from a height map or a scene's material, as
 // `asperity vdm build` does (the CLI prints; this returns the data).
 pub mod vdm_build;

@@ -45,7 +45,20 @@ pub struct TargetFormats {
     /// `None`: dynamic rendering. Some: the pipelines are built against a
     /// host's `VkRenderPass` and subpass (no `VkPipelineRenderingCreateInfo`).
     pub subpass: Option<SubpassTarget>,
+    /// Colour attachments 1, 2, .. after attachment 0 (a host's G-buffer,
+    /// written by its shading hook), from the front; `None` ends the list.
+    pub extra_colors: [Option<Format>; MAX_EXTRA_COLORS],
+    /// A host's shading hook: its content key
+    /// ([`crate::shader::HookSource::key`]); the fragment stages compile
+    /// with it (`ASP_HOST_HOOK`, glsl/common/hook.glsl).
+    pub hook: Option<u64>,
+    /// The host's descriptor set layout, set 3 of every pipeline layout
+    /// (its raw handle, `ash::vk::Handle::as_raw`).
+    pub host_set_layout: Option<u64>,
 }
+
+/// Colour attachments a target may have besides attachment 0.
+pub const MAX_EXTRA_COLORS: usize = 7;
 
 /// A host's render pass and the subpass asperity draws in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
@@ -64,11 +77,19 @@ impl TargetFormats {
         samples: 1,
         encode_srgb: false,
         subpass: None,
+        extra_colors: [None; MAX_EXTRA_COLORS],
+        hook: None,
+        host_set_layout: None,
     };
 
     /// A host engine's targets (not the offscreen path's own).
     pub fn is_host(&self) -> bool {
         *self != TargetFormats::OFFSCREEN
+    }
+
+    /// Colour attachments 1, 2, .. (see [`TargetFormats::extra_colors`]).
+    pub fn extra_color_formats(&self) -> impl Iterator<Item = Format> + '_ {
+        self.extra_colors.iter().map_while(|f| *f)
     }
 }
 

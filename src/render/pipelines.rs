@@ -16,7 +16,8 @@ use crate::render::error::RenderError;
 use crate::render::plan::{FRAGMENT_DEFINES, Variant};
 use crate::render::report::RenderReport;
 use crate::scene::mesh::Vertex;
-use crate::shader::{ShaderCompiler, ShaderOrigin};
+use crate::shader::hook::{HOOK_DEFINE, HOOK_INCLUDE, define_value, hook_error_line};
+use crate::shader::{ShaderCompiler, ShaderError, ShaderOrigin};
 use crate::technique::{self, AccumulationFormat, PassBlend, PassDepth, PassDesc, PassTarget};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -128,7 +129,9 @@ fn compile(
     label: &str,
     report: &mut RenderReport,
 ) -> Result<crate::shader::CompiledShader, RenderError> {
-    let compiled = shaders.compile(name, file, defines)?;
+    let compiled = shaders
+        .compile(name, file, defines)
+        .map_err(|e| hook_refusal(shaders, name, file, defines, e))?;
     let shader = format!("{file}{label}");
     let source = match &compiled.origin {
         ShaderOrigin::Memory => return Ok(compiled),
@@ -149,6 +152,40 @@ fn compile(
     report.compiled.push(shader.clone());
     report.shaders.push((shader, source));
     Ok(compiled)
+}
+
+/// A stage compiled with a host's shading hook that failed: one line naming
+/// the host's file and the line in it where shaderc's first error there
+/// is, else the technique's stage and its first error. Any other error as
+/// it is.
+fn hook_refusal(
+    shaders: &ShaderCompiler,
+    name: &str,
+    file: &str,
+    defines: &[(&str, &str)],
+    e: ShaderError,
+) -> RenderError {
+    let hook = defines
+        .iter()
+        .find(|(n, _)| *n == HOOK_DEFINE)
+        .and_then(|(_, v)| shaders.hook(v));
+    match (e, hook) {
+        (ShaderError::Compile { message, .. }, Some(hook)) => {
+            RenderError::Input(match hook_error_line(&message, &hook.file) {
+                Some(line) => format!("host shading hook {line}"),
+                None => format!(
+                    "host shading hook {}: technique '{name}' ({file}) does not compile with it: {}",
+                    hook.file,
+                    message
+                        .lines()
+                        .find(|l| l.contains("error"))
+                        .unwrap_or("no diagnostic")
+                        .trim()
+                ),
+            })
+        }
+        (e, _) => e.into(),
+    }
 }
 
 /// `bytes` of driver data, saying when that is the header alone.
@@ -300,6 +337,7 @@ impl PipelineCache {
                     stages: vec![ShaderStage::Fragment],
                 }],
             }],
+            host_set_layout: None,
             push_constants: None,
         };
         let pipeline = self.build(ctx, &desc, report)?;
@@ -316,7 +354,7 @@ pub const SKIRT_STAGES: [&str; 2] = ["skirt/main.vert", "skirt/main.frag"];
 
 /// The defines of `v`'s stages: the variant's own, then those of the
 /// render flags it carries.
-fn variant_defines(v: &Variant) -> Vec<(&str, &str)> {
+fn variant_defines<'a>(v: &'a Variant, hook: Option<&'a str>) -> Vec<(&'a str, &'a str)> {
     let mut defines: Vec<(&str, &str)> = v
         .defines
         .iter()
@@ -331,6 +369,9 @@ fn variant_defines(v: &Variant) -> Vec<(&str, &str)> {
         if on {
             defines.push((name, "1"));
         }
+    }
+    if let Some(value) = hook {
+        defines.push((HOOK_DEFINE, value));
     }
     defines
 }
@@ -364,10 +405,12 @@ fn compile_stages(
     for file in files {
         // The draw modes and the gathered heights are a fragment stage's
         // (glsl/common/relief.glsl, height.glsl); the vertex stage reads its
-        // draw mode itself, so its SPIR-V stays the outside pipeline's.
+        // draw mode itself, so its SPIR-V stays the outside pipeline's. So
+        // is a host's shading hook: the other stages are the default's.
+        let fragment = file.ends_with(".frag");
         let stage_defines: Vec<(&str, &str)> = defines
             .iter()
-            .filter(|(n, _)| file.ends_with(".frag") || !FRAGMENT_DEFINES.contains(n))
+            .filter(|(n, _)| fragment || !(FRAGMENT_DEFINES.contains(n) || *n == HOOK_DEFINE))
             .copied()
             .collect();
         let compiled = compile(
@@ -378,6 +421,15 @@ fn compile_stages(
             &define_words(&stage_defines),
             report,
         )?;
+        if fragment
+            && v.target.hook.is_some()
+            && !compiled.dependencies.iter().any(|d| d == HOOK_INCLUDE)
+        {
+            return Err(RenderError::Input(format!(
+                "technique '{}' takes no host shading hook: its fragment stage {file} shades without common/hook.glsl (docs/embedding.md lists the techniques that take one)",
+                t.name
+            )));
+        }
         stages.push(ShaderStageDesc {
             stage: compiled.stage,
             spirv: compiled.spirv,
@@ -402,7 +454,10 @@ fn color_attachments(v: &Variant, pass: Option<&PassDesc>) -> Vec<(Format, Blend
                 pass_blend(p.blend),
             )],
         },
-        None => vec![(v.target.color, BlendMode::Replace)],
+        None => std::iter::once(v.target.color)
+            .chain(v.target.extra_color_formats())
+            .map(|f| (f, BlendMode::Replace))
+            .collect(),
     };
     // The wireframe pass adds zero to the analysis targets: they keep what
     // the fill pass wrote.
@@ -451,7 +506,8 @@ fn graphics_desc(
 ) -> Result<GraphicsPipelineDesc, RenderError> {
     let t = technique::find(v.technique)
         .ok_or_else(|| RenderError::Input(format!("unknown technique '{}'", v.technique)))?;
-    let defines = variant_defines(v);
+    let hook = v.target.hook.map(define_value);
+    let defines = variant_defines(v, hook.as_deref());
     let mut label = define_words(&defines);
     if v.inside {
         label.push_str(" (inside the shell)");
@@ -514,6 +570,10 @@ fn graphics_desc(
             (ash::vk::RenderPass::from_raw(s.render_pass), s.subpass)
         }),
         set_layouts: shared_set_layouts(),
+        host_set_layout: v.target.host_set_layout.map(|raw| {
+            use ash::vk::Handle;
+            ash::vk::DescriptorSetLayout::from_raw(raw)
+        }),
         push_constants: None,
     })
 }

@@ -66,6 +66,10 @@ pub(crate) struct FrameSlot {
     frame: BlockGpu,
     /// Per object, per draw mode in the plan's draw order.
     objects: Vec<Vec<BlockGpu>>,
+    /// The host's own descriptor set of the record under way (its raw
+    /// handle; 0: none), bound at set 3 with every draw
+    /// (`render::host_shading`); written under the host scene's lock.
+    host_set: std::sync::atomic::AtomicU64,
 }
 
 impl FrameSlot {
@@ -76,6 +80,21 @@ impl FrameSlot {
     /// The set of object `object`'s block for its `draw`-th draw mode.
     pub(crate) fn object_set(&self, object: usize, draw: usize) -> &DescriptorSet {
         &self.objects[object][draw].set
+    }
+
+    /// The host's set the next draws bind at set 3, if any.
+    pub(crate) fn host_set(&self) -> Option<ash::vk::DescriptorSet> {
+        use ash::vk::Handle;
+        let raw = self.host_set.load(std::sync::atomic::Ordering::Acquire);
+        (raw != 0).then(|| ash::vk::DescriptorSet::from_raw(raw))
+    }
+
+    /// Sets (or clears) the host's set for the next draws.
+    pub(crate) fn set_host_set(&self, set: Option<ash::vk::DescriptorSet>) {
+        use ash::vk::Handle;
+        let raw = set.map_or(0, |s| s.as_raw());
+        self.host_set
+            .store(raw, std::sync::atomic::Ordering::Release);
     }
 }
 
@@ -129,6 +148,14 @@ impl FrameView<'_> {
         match self {
             FrameView::Scene(c) => c.dir_to_view(d),
             FrameView::Host { view, .. } => view.transform_vector3(d).normalize(),
+        }
+    }
+
+    /// View space to world (a host shading hook's `view_to_world`).
+    fn view_to_world(&self) -> DMat4 {
+        match self {
+            FrameView::Scene(c) => c.view_matrix().inverse(),
+            FrameView::Host { view, .. } => view.inverse(),
         }
     }
 
@@ -202,7 +229,9 @@ impl Prepared {
         world: &SlotWorld,
     ) -> Result<(), RenderError> {
         let frame = frame_bytes(world.lights.unwrap_or(&self.lights), view, &self.plan)?;
-        let FrameSlot { frame: f, objects } = &self.slots[slot];
+        let FrameSlot {
+            frame: f, objects, ..
+        } = &self.slots[slot];
         // SAFETY: the caller's contract: nothing else touches the slot.
         unsafe { f.ubo.write_shared(0, &frame) }?;
         for (i, (o, po)) in self.object_descs.iter().zip(&self.plan.objects).enumerate() {
@@ -347,6 +376,7 @@ pub fn prepare(
         slots.push(FrameSlot {
             frame: BlockGpu { ubo, set },
             objects,
+            host_set: Default::default(),
         });
     }
     check_uploads(&plan, up.report)?;
@@ -730,5 +760,11 @@ fn frame_bytes(
         .vec4([w, h, 1.0 / w, 1.0 / h]);
     let mut bytes = b.bytes().to_vec();
     bytes.extend_from_slice(&set.std140_bytes());
+    if plan.target.hook.is_some() {
+        // A host shading hook's view_to_world (glsl/common/bindings.glsl).
+        let mut w = Std140::default();
+        w.dmat4(view.view_to_world());
+        bytes.extend_from_slice(w.bytes());
+    }
     Ok(bytes)
 }

@@ -79,7 +79,14 @@ fn bind_sets(
     cmds.bind_graphics_set(pipeline, 0, slot.frame_set());
     cmds.bind_graphics_set(pipeline, 1, p.material_set(object));
     cmds.bind_graphics_set(pipeline, 2, set);
+    if let Some(host) = slot.host_set() {
+        cmds.bind_graphics_raw_set(pipeline, HOST_SET, host);
+    }
 }
+
+/// The descriptor set index a host's own set takes (glsl/common/hook.glsl
+/// `ASP_HOST_SET`), after asperity's frame, material and object sets.
+pub const HOST_SET: u32 = 3;
 
 fn draw_indexed(cmds: &mut Commands, o: &ObjectGpu, patches_per_draw: u32, points: u32) {
     if patches_per_draw == 0 {

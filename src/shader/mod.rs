@@ -31,6 +31,9 @@ use std::time::{Duration, Instant};
 use crate::gpu::ShaderStage;
 
 pub mod disk;
+pub mod hook;
+
+pub use hook::HookSource;
 
 /// The CLI's folder of compiled shaders and pipeline caches:
 /// [`crate::io::default_cache_dir`]`/shaders`.
@@ -238,6 +241,8 @@ pub struct ShaderCompiler {
     stats: Mutex<CompileStats>,
     /// The on-disk SPIR-V cache's folder ([`disk`]); `None`: memory only.
     disk: Option<PathBuf>,
+    /// Host shading hooks by [`HookSource::define_value`] ([`hook`]).
+    hooks: Mutex<HashMap<String, Arc<HookSource>>>,
 }
 
 /// Held while a disk-cache entry is written: two threads of one process
@@ -302,6 +307,7 @@ impl ShaderCompiler {
             cache: Mutex::new(HashMap::new()),
             stats: Mutex::new(CompileStats::default()),
             disk: None,
+            hooks: Mutex::new(HashMap::new()),
         })
     }
 
@@ -358,10 +364,29 @@ impl ShaderCompiler {
             })
     }
 
+    /// Registers a host shading hook ([`hook`]); returns the value of
+    /// [`hook::HOOK_DEFINE`] that compiles a stage with it.
+    pub fn register_hook(&self, hook: HookSource) -> String {
+        let value = hook.define_value();
+        if let Ok(mut hooks) = self.hooks.lock() {
+            hooks.insert(value.clone(), Arc::new(hook));
+        }
+        value
+    }
+
+    /// The registered hook a [`hook::HOOK_DEFINE`] value selects.
+    pub fn hook(&self, define_value: &str) -> Option<Arc<HookSource>> {
+        self.hooks.lock().ok()?.get(define_value).cloned()
+    }
+
     /// Contents hash of the dependencies a cached entry recorded.
     fn fingerprint(&self, deps: &[String]) -> Option<u64> {
         let mut h = DefaultHasher::new();
         for d in deps {
+            // A hook's text is keyed by its define's value (its hash).
+            if d == hook::HOOK_INCLUDE {
+                continue;
+            }
             self.source.read(d).ok()?.as_bytes().hash(&mut h);
         }
         Some(h.finish())
@@ -571,6 +596,11 @@ impl ShaderCompiler {
         deps: &'a RefCell<Vec<String>>,
     ) -> Result<shaderc::CompileOptions<'a>, ShaderError> {
         let root = self.source.clone();
+        let hook_value = defines
+            .iter()
+            .find(|(n, _)| *n == hook::HOOK_DEFINE)
+            .map(|(_, v)| v.to_string());
+        let hook = hook_value.as_deref().and_then(|v| self.hook(v));
         let mut options =
             shaderc::CompileOptions::new().map_err(|e| ShaderError::Init(e.to_string()))?;
         options.set_target_env(
@@ -593,7 +623,25 @@ impl ShaderCompiler {
                     .unwrap_or(Path::new(""))
                     .join(requested),
             };
-            let rel_str = normalise(&rel);
+            let mut rel_str = normalise(&rel);
+            if rel_str == hook::HOOK_INCLUDE {
+                match (&hook, &hook_value) {
+                    (Some(h), _) => {
+                        deps.borrow_mut().push(rel_str);
+                        return Ok(shaderc::ResolvedInclude {
+                            resolved_name: h.file.clone(),
+                            content: h.text.clone(),
+                        });
+                    }
+                    (None, Some(v)) => {
+                        return Err(format!(
+                            "no host shading hook is registered for {}={v}",
+                            hook::HOOK_DEFINE
+                        ));
+                    }
+                    (None, None) => rel_str = hook::DEFAULT_HOOK.to_string(),
+                }
+            }
             let content = root
                 .read(&rel_str)
                 .map_err(|e| format!("cannot include {rel_str} (from {requesting}): {e}"))?

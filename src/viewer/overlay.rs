@@ -89,6 +89,7 @@ fn pipeline(
         samples: 1,
         render_pass: None,
         set_layouts: vec![SetLayoutDesc { bindings }],
+        host_set_layout: None,
         push_constants: Some(PushConstantRange {
             stages: vec![ShaderStage::Fragment],
             size: push,

@@ -121,6 +121,9 @@ pub struct Engine {
     /// With `EngineDesc::render_pass`: the main pass and its framebuffer.
     main_pass: Option<(vk::RenderPass, vk::Framebuffer)>,
     frame: u64,
+    /// A set of the host's own for asperity's shading hook (set 3,
+    /// `HostScene::record_shaded`); `None`: `record_world`.
+    pub host_set: Option<vk::DescriptorSet>,
 }
 
 struct Cube {
@@ -313,6 +316,7 @@ impl Engine {
                 cube: None,
                 main_pass: None,
                 frame: 0,
+                host_set: None,
             };
             engine.color = engine.target(
                 desc.color_format,
@@ -802,17 +806,17 @@ impl Engine {
             }
             // asperity's draws, into the same pass, with each view's camera.
             for &(view, projection, viewport) in views {
-                scene.record_world(
-                    cmd,
-                    &FrameInputs {
-                        view,
-                        projection,
-                        viewport,
-                        frame: self.frame,
-                        pass: self.host_pass(),
-                    },
-                    world,
-                )?;
+                let inputs = FrameInputs {
+                    view,
+                    projection,
+                    viewport,
+                    frame: self.frame,
+                    pass: self.host_pass(),
+                };
+                match self.host_set {
+                    Some(set) => scene.record_shaded(cmd, &inputs, world, set)?,
+                    None => scene.record_world(cmd, &inputs, world)?,
+                }
             }
             match self.main_pass {
                 Some(_) => d.cmd_end_render_pass(cmd),

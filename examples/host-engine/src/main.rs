@@ -9,7 +9,7 @@
 //! `--render-pass` a `VkRenderPass` (on a device created without
 //! `dynamicRendering`) whose subpass asperity records into.
 //!
-//! Run: `cargo run --release --manifest-path examples/host-engine/Cargo.toml -- [SCENE] [OUT.png] [--frames N] [--render-pass] [--animate N]`
+//! Run: `cargo run --release --manifest-path examples/host-engine/Cargo.toml -- [SCENE] [OUT.png] [--frames N] [--render-pass] [--animate N] [--deferred]`
 //! (defaults: the package's scene.toml, host-engine.png, 8 frames, dynamic
 //! rendering). Exits non-zero on any error or validation message.
 //!
@@ -17,8 +17,14 @@
 //! lights circle, given per frame to one prepared scene (src/animate.rs);
 //! the last frame is compared with the scene prepared afresh at that state
 //! (FLIP mean at most 1e-3, else a non-zero exit).
+//!
+//! `--deferred`: asperity writes the scene into the engine's G-buffer
+//! through a shading hook, the engine lights it in its own full-screen pass
+//! with asperity's BRDF, and the result is compared with the forward path
+//! (FLIP mean at most 0.01, else a non-zero exit; src/deferred.rs).
 
 mod animate;
+mod deferred;
 // tests/host.rs uses the rest of the engine (frame counters for `Retired`).
 #[allow(dead_code)]
 mod engine;
@@ -32,6 +38,7 @@ fn run() -> Result<(), Error> {
     let mut frames = 8u32;
     let mut render_pass = false;
     let mut animated = None;
+    let mut deferred_mode = false;
     let mut positional = 0;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
@@ -50,6 +57,8 @@ fn run() -> Result<(), Error> {
                 .ok_or("--frames: expected a count 1..=1000")?;
         } else if a == "--render-pass" {
             render_pass = true;
+        } else if a == "--deferred" {
+            deferred_mode = true;
         } else {
             match positional {
                 0 => scene_path = a,
@@ -67,6 +76,9 @@ fn run() -> Result<(), Error> {
         render_pass,
         ..EngineDesc::default()
     })?;
+    if deferred_mode {
+        return deferred::run(engine, &scene, &out, validation_messages);
+    }
     if let Some(n) = animated {
         let target = engine.host_target();
         return run_animated(engine, &scene, &target, n, &out);

@@ -230,7 +230,10 @@ impl Plan {
         b.material_uploads();
         b.objects(&camera)?;
         b.passes();
-        let frame = FRAME_UBO_HEAD_BYTES + crate::lighting::LightSet::STD140_SIZE as u64;
+        // A host shading hook's frames also carry view_to_world (a mat4).
+        let hook_bytes = if b.plan.target.hook.is_some() { 64 } else { 0 };
+        let frame =
+            FRAME_UBO_HEAD_BYTES + crate::lighting::LightSet::STD140_SIZE as u64 + hook_bytes;
         for slot in 0..frames_in_flight {
             b.upload(
                 format!("frame{}", slot_suffix(slot)),
