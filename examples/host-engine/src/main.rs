@@ -24,6 +24,8 @@
 //! (FLIP mean at most 0.01, else a non-zero exit; src/deferred.rs).
 
 mod animate;
+// tests/host_shading.rs also reads the G-buffer's position attachment back.
+#[allow(dead_code)]
 mod deferred;
 // tests/host.rs uses the rest of the engine (frame counters for `Retired`).
 #[allow(dead_code)]
