@@ -415,16 +415,7 @@ impl Commands {
         index: u32,
         set: &DescriptorSet,
     ) {
-        unsafe {
-            self.device().cmd_bind_descriptor_sets(
-                self.raw,
-                vk::PipelineBindPoint::GRAPHICS,
-                pipeline.layout,
-                index,
-                &[set.raw],
-                &[],
-            )
-        };
+        self.bind_graphics_raw_set(pipeline, index, set.raw);
     }
 
     /// Binds a set the caller owns (a host engine's) at index `index` of a

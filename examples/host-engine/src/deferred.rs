@@ -670,6 +670,34 @@ unsafe fn set_viewport(d: &ash::Device, cmd: vk::CommandBuffer, size: (u32, u32)
     }
 }
 
+/// `barriers`, then dynamic rendering into `colors` (and `depth`) over the
+/// whole `size`, with the viewport and scissor set.
+unsafe fn begin_pass(
+    d: &ash::Device,
+    cmd: vk::CommandBuffer,
+    barriers: &[vk::ImageMemoryBarrier2],
+    colors: &[vk::RenderingAttachmentInfo],
+    depth: Option<&vk::RenderingAttachmentInfo>,
+    size: (u32, u32),
+) {
+    let mut info = vk::RenderingInfo::default()
+        .render_area(area(size))
+        .layer_count(1)
+        .color_attachments(colors);
+    if let Some(depth) = depth {
+        info = info.depth_attachment(depth);
+    }
+    // SAFETY: `cmd` is recording, outside any pass.
+    unsafe {
+        d.cmd_pipeline_barrier2(
+            cmd,
+            &vk::DependencyInfo::default().image_memory_barriers(barriers),
+        );
+        d.cmd_begin_rendering(cmd, &info);
+        set_viewport(d, cmd, size);
+    }
+}
+
 /// The G-buffer pass: every attachment cleared (coverage 0), asperity's
 /// draws recorded by `record` inside.
 unsafe fn record_gbuffer_pass(
@@ -739,19 +767,7 @@ unsafe fn record_gbuffer_pass(
         });
     // SAFETY: `cmd` is recording; the images are this frame's.
     unsafe {
-        d.cmd_pipeline_barrier2(
-            cmd,
-            &vk::DependencyInfo::default().image_memory_barriers(&barriers),
-        );
-        d.cmd_begin_rendering(
-            cmd,
-            &vk::RenderingInfo::default()
-                .render_area(area(size))
-                .layer_count(1)
-                .color_attachments(&colors)
-                .depth_attachment(&depth_attachment),
-        );
-        set_viewport(d, cmd, size);
+        begin_pass(d, cmd, &barriers, &colors, Some(&depth_attachment), size);
         let recorded = record(cmd);
         d.cmd_end_rendering(cmd);
         recorded?;
@@ -824,18 +840,7 @@ unsafe fn record_lighting_pass(
         .store_op(vk::AttachmentStoreOp::STORE)];
     // SAFETY: `cmd` is recording; the set and pipeline are this frame's.
     unsafe {
-        d.cmd_pipeline_barrier2(
-            cmd,
-            &vk::DependencyInfo::default().image_memory_barriers(&barriers),
-        );
-        d.cmd_begin_rendering(
-            cmd,
-            &vk::RenderingInfo::default()
-                .render_area(area(size))
-                .layer_count(1)
-                .color_attachments(&colors),
-        );
-        set_viewport(d, cmd, size);
+        begin_pass(d, cmd, &barriers, &colors, None, size);
         d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, o.pipeline);
         d.cmd_bind_descriptor_sets(
             cmd,
