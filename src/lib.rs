@@ -110,6 +110,7 @@ pub mod prelude {
         HostVertexBuffer, HostVertexLayout,
     };
     pub use crate::render::host_depth::{HostDepthTarget, directional_shadow_camera};
+    pub use crate::render::host_shading::{HOST_SET, HostHook, HostShading};
     pub use crate::render::host_world::{FrameWorld, MAX_FRAME_LIGHTS, ObjectId};
     pub use crate::render::renderer::Renderer;
     pub use crate::scene::build::{Material, Object, SceneBuilder};

@@ -177,6 +177,23 @@ impl Renderer {
             flag_back_faces: diagnostics.flag_back_faces,
             ..RenderOptions::default()
         };
+        if options.target.extra_color_formats().next().is_some() {
+            return Err(RenderError::Input(
+                "host target: colour attachments after attachment 0 are written by a host shading hook only (Renderer::prepare_for_host_shaded)".into(),
+            ));
+        }
+        self.prepare_host_scene(scene, target, options, resources)
+    }
+
+    /// Plans and prepares `scene` with `options` (made from `target`) into
+    /// a [`HostScene`], drawing `resources` (the host's meshes and maps).
+    pub(crate) fn prepare_host_scene(
+        &self,
+        scene: &LoadedScene,
+        target: &HostTarget,
+        options: RenderOptions,
+        resources: &HostResources,
+    ) -> Result<(HostScene, RenderReport), RenderError> {
         let mut plan = self.plan(scene, &options)?;
         let host = (*resources != HostResources::new()).then_some(resources);
         if let Some(h) = host {
@@ -266,7 +283,7 @@ impl HostScene {
     ///   (dynamic rendering, or the render pass's subpass begun with inline
     ///   contents) whose colour attachment 0 and depth attachment have the
     ///   [`HostTarget`]'s formats and sample count (and no other colour
-    ///   attachments);
+    ///   attachments than [`HostTarget::color_attachments`]);
     /// - the GPU has finished the frame that last recorded the same slot.
     pub unsafe fn record(
         &self,
@@ -292,22 +309,37 @@ impl HostScene {
         world: &FrameWorld,
     ) -> Result<(), RenderError> {
         // SAFETY: the same contract.
-        unsafe { self.record_into(cmd, inputs, world, false) }
+        unsafe { self.record_frame(cmd, inputs, world, false, None) }
     }
 
     /// [`HostScene::record_world`] with the main pass's pipelines, or with
     /// `depth` the depth-only ones (`render::host_depth`), each checked
-    /// against the pass it was prepared for.
+    /// against the pass it was prepared for; and for the main pass, the
+    /// host's own set bound at set 3 of every draw (`render::host_shading`):
+    /// refused in one line where the scene was prepared with a host set
+    /// layout and `host_set` is `None`, or the other way round. The
+    /// depth-only stages read no host set.
     ///
     /// # Safety
-    /// As [`HostScene::record`], with the depth target's pass for `depth`.
-    pub(crate) unsafe fn record_into(
+    /// As [`HostScene::record`], with the depth target's pass for `depth`;
+    /// `host_set` has the layout handed over at prepare and is valid until
+    /// the frame completes.
+    pub(crate) unsafe fn record_frame(
         &self,
         cmd: vk::CommandBuffer,
         inputs: &FrameInputs,
         world: &FrameWorld,
         depth: bool,
+        host_set: Option<vk::DescriptorSet>,
     ) -> Result<(), RenderError> {
+        let wants = self.prepared.plan.target.host_set_layout.is_some();
+        if !depth && wants != host_set.is_some() {
+            return Err(RenderError::Input(if wants {
+                "HostScene::record: the scene was prepared with a host descriptor set layout (HostShading::set_layout): record it with HostScene::record_shaded and the host's set".into()
+            } else {
+                "HostScene::record_shaded with a host set, but the scene was prepared without a host descriptor set layout (HostShading::set_layout)".into()
+            }));
+        }
         let (pass, what, pipelines) = match (&self.depth, depth) {
             (_, false) => (self.target.pass, "HostTarget::pass", None),
             (Some((pass, pipelines)), true) => (*pass, "HostDepthTarget::pass", Some(pipelines)),
@@ -356,10 +388,11 @@ impl HostScene {
         // SAFETY: the caller's contract above.
         let mut cmds = unsafe { Commands::external(&self.ctx, cmd) };
         cmds.set_viewport(v.x, v.y, v.width, v.height);
-        let slot = &self.prepared.slots[slot];
+        let frame_slot = &self.prepared.slots[slot];
+        frame_slot.set_host_set(if depth { None } else { host_set });
         match pipelines {
-            None => main_pass_draws(&self.prepared, &mut cmds, slot),
-            Some(depth) => main_pass_draws_with(&self.prepared, &mut cmds, slot, |k| {
+            None => main_pass_draws(&self.prepared, &mut cmds, frame_slot),
+            Some(depth) => main_pass_draws_with(&self.prepared, &mut cmds, frame_slot, |k| {
                 depth.get(k).and_then(|p| p.as_deref())
             }),
         }

@@ -166,6 +166,10 @@ fn depth_variant(v: &Variant, target: &HostDepthTarget) -> Result<Option<Variant
             samples: 1,
             encode_srgb: false,
             subpass,
+            // No colour attachment, so no G-buffer, and no host shading
+            // hook: the depth-only stages shade nothing.
+            extra_colors: [None; crate::render::options::MAX_EXTRA_COLORS],
+            hook: None,
             ..v.target
         },
         depth_only: Some(DepthOnly {
@@ -221,7 +225,7 @@ impl HostScene {
         inputs: &FrameInputs,
     ) -> Result<(), RenderError> {
         // SAFETY: the same contract.
-        unsafe { self.record_into(cmd, inputs, &FrameWorld::default(), true) }
+        unsafe { self.record_frame(cmd, inputs, &FrameWorld::default(), true, None) }
     }
 
     /// [`HostScene::record_depth`] with this frame's placements and lights
@@ -237,6 +241,6 @@ impl HostScene {
         world: &FrameWorld,
     ) -> Result<(), RenderError> {
         // SAFETY: the same contract.
-        unsafe { self.record_into(cmd, inputs, world, true) }
+        unsafe { self.record_frame(cmd, inputs, world, true, None) }
     }
 }

@@ -74,6 +74,9 @@ pub mod host;
 // A host's depth-only pass: shadow maps and depth prepasses.
 pub mod host_depth;
 
+// The host's shading hook, its descriptor set and G-buffer outputs.
+pub mod host_shading;
+
 // A VDM table built from a height map or a scene's material, as
 // `asperity vdm build` does (the CLI prints; this returns the data).
 pub mod vdm_build;

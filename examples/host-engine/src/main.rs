@@ -9,7 +9,7 @@
 //! `--render-pass` a `VkRenderPass` (on a device created without
 //! `dynamicRendering`) whose subpass asperity records into.
 //!
-//! Run: `cargo run --release --manifest-path examples/host-engine/Cargo.toml -- [SCENE] [OUT.png] [--frames N] [--render-pass] [--animate N] [--host-mesh] [--shadows]`
+//! Run: `cargo run --release --manifest-path examples/host-engine/Cargo.toml -- [SCENE] [OUT.png] [--frames N] [--render-pass] [--animate N] [--host-mesh] [--shadows] [--deferred]`
 //! (defaults: the package's scene.toml, host-engine.png, 8 frames, dynamic
 //! rendering). Exits non-zero on any error or validation message.
 //!
@@ -26,8 +26,16 @@
 //! `--host-mesh`: a pom material on the engine's own cube vertex and index
 //! buffers with the engine's own height image (src/host_mesh.rs; SCENE is
 //! not read).
+//!
+//! `--deferred`: asperity writes the scene into the engine's G-buffer
+//! through a shading hook, the engine lights it in its own full-screen pass
+//! with asperity's BRDF, and the result is compared with the forward path
+//! (FLIP mean at most 0.01, else a non-zero exit; src/deferred.rs).
 
 mod animate;
+// tests/host_shading.rs also reads the G-buffer's position attachment back.
+#[allow(dead_code)]
+mod deferred;
 mod host_mesh;
 mod shadows;
 // tests/host.rs uses the rest of the engine (frame counters for `Retired`).
@@ -45,6 +53,7 @@ fn run() -> Result<(), Error> {
     let mut animated = None;
     let mut host_mesh = false;
     let mut shadowed = false;
+    let mut deferred_mode = false;
     let mut positional = 0;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
@@ -67,6 +76,8 @@ fn run() -> Result<(), Error> {
             render_pass = true;
         } else if a == "--host-mesh" {
             host_mesh = true;
+        } else if a == "--deferred" {
+            deferred_mode = true;
         } else {
             match positional {
                 0 => scene_path = a,
@@ -94,6 +105,9 @@ fn run() -> Result<(), Error> {
         render_pass,
         ..EngineDesc::default()
     })?;
+    if deferred_mode {
+        return deferred::run(engine, &scene, &out, validation_messages);
+    }
     if shadowed {
         if render_pass || animated.is_some() {
             return Err("--shadows: not with --render-pass or --animate".into());
