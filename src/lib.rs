@@ -105,11 +105,11 @@ pub mod prelude {
         ColorOutput, FrameInputs, HostDiagnostics, HostPass, HostScene, HostTarget, HostViewport,
         Retired,
     };
+    pub use crate::render::host_depth::{HostDepthTarget, directional_shadow_camera};
     pub use crate::render::host_mesh::{
         HostAttribute, HostIndexType, HostMaps, HostMesh, HostResources, HostTexture,
         HostVertexBuffer, HostVertexLayout,
     };
-    pub use crate::render::host_depth::{HostDepthTarget, directional_shadow_camera};
     pub use crate::render::host_shading::{HOST_SET, HostHook, HostShading};
     pub use crate::render::host_world::{FrameWorld, MAX_FRAME_LIGHTS, ObjectId};
     pub use crate::render::renderer::Renderer;

@@ -542,7 +542,7 @@ impl Engine {
         (report.allocations.len(), report.total_allocated_bytes)
     }
 
-    /// The engine's device (src/shadows.rs builds its own objects on it).
+    /// The engine's device (src/shadows.rs and src/host_mesh.rs build their own objects on it).
     pub fn device(&self) -> &ash::Device {
         &self.device
     }
@@ -555,11 +555,6 @@ impl Engine {
     /// The engine's allocator (what asperity allocates from too).
     pub fn allocator(&self) -> Arc<Mutex<Allocator>> {
         self.allocator.clone().expect("allocator lives until drop")
-    }
-
-    /// The engine's device (for its own resources, src/host_mesh.rs).
-    pub fn device(&self) -> &ash::Device {
-        &self.device
     }
 
     /// Records `record` into a one-time command buffer, submits it on the
