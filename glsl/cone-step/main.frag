@@ -30,6 +30,13 @@
 //     bilinear patch is solved exactly over the ray's span in the cell (a
 //     quadratic, the stable root as the truth's smallest_root); a root is
 //     the hit, else the ray moves on to the next cell.
+// The walk's loop only finds the bracket or the candidate cell (whose patch
+// may meet the ray: asp_cone_may_root, no division); the bisections and
+// the quadratic's solve run after it, once, since llvmpipe runs every branch
+// of a loop body under the SIMD mask (inside the loop they cost every step
+// of the block's slowest ray). A false candidate resumes the walk past its
+// cell, not counted as a step. Where the renderer defines
+// ASP_HEIGHT_GATHER a cell's four corners are one textureGather.
 // A ray that does not descend (inside-the-shell draws looking up or
 // sideways; the cones bound only descending rays) takes relief's search
 // instead: cone_steps uniform samples over its span, then the same
@@ -111,8 +118,15 @@ float asp_cone_ratio(AspCone m, ivec2 n) {
     return ASP_CONE_C_MAX * v * v * ASP_CONE_SHRINK;
 }
 
-// The four corner heights of unwrapped cell n: h00, h10, h01, h11.
+// The four corner heights of unwrapped cell n: h00, h10, h01, h11; one
+// textureGather where the renderer defines ASP_HEIGHT_GATHER (repeat, a
+// power of two a side, measurement sampling: the sampler's wrap picks the
+// texels asp_address does), else four texelFetch.
 vec4 asp_cone_corners(AspCone m, ivec2 n) {
+#ifdef ASP_HEIGHT_GATHER
+    vec4 g = asp_gather_quad(height_map, n, vec2(m.texels));
+    return vec4(g.w, g.z, g.x, g.y);
+#else
     int ia = asp_address(n.x, m.texels.x, m.mode);
     int ib = asp_address(n.x + 1, m.texels.x, m.mode);
     int ja = asp_address(n.y, m.texels.y, m.mode);
@@ -121,6 +135,7 @@ vec4 asp_cone_corners(AspCone m, ivec2 n) {
                 texelFetch(height_map, ivec2(ib, ja), 0).r,
                 texelFetch(height_map, ivec2(ia, jb), 0).r,
                 texelFetch(height_map, ivec2(ib, jb), 0).r);
+#endif
 }
 
 // The patch at fractions p in its cell (asp_bilinear's order of operations).
@@ -165,6 +180,22 @@ bool asp_cone_root(float a, float b, float c, float lo, float hi, out float t) {
     }
     t = far;
     return far >= lo && far <= hi;
+}
+
+// Whether q(tau) = qa tau^2 + qb tau + qc may have a root in [lo, hi]:
+// true wherever asp_cone_root finds one, as q at an end or at an interior
+// minimum lies within ASP_CONE_MAYBE_ROOT of zero (and rarely elsewhere),
+// with no division or square root, so the walk's loop tests its cells with
+// it and solves only a candidate, after the loop.
+#define ASP_CONE_MAYBE_ROOT 1e-5
+
+bool asp_cone_may_root(float qa, float qb, float qc, float lo, float hi) {
+    float f_lo = (qa * lo + qb) * lo + qc;
+    float f_hi = (qa * hi + qb) * hi + qc;
+    float two_a = 2.0 * qa;
+    bool dip = qa > 0.0 && -qb >= two_a * lo && -qb <= two_a * hi &&
+               4.0 * qa * qc - qb * qb <= 4.0 * qa * ASP_CONE_MAYBE_ROOT;
+    return min(f_lo, f_hi) <= ASP_CONE_MAYBE_ROOT || dip;
 }
 
 // The view ray's pixel budget (max_error_px), its pixel scale and lambda
@@ -241,71 +272,113 @@ int asp_cone_trace(AspCone m, vec2 x0, vec2 d, float z0, float dz, int budget, i
     float t_prev = 0.0;
     float gap_prev = 1.0;
     t_hit = 0.0;
-    for (int it = 0; it < ASP_CONE_MAX_STEPS; ++it) {
-        if (it >= budget) {
-            break;
-        }
-        asp_iterations += 1.0;
-        vec2 x = x0 + t * d;
-        float z = z0 + t * dz;
-        vec4 h = asp_cone_corners(m, n);
-        vec2 p = x - vec2(n);
-        float gap = z - asp_cone_patch(h, clamp(p, 0.0, 1.0));
-        if (gap <= 0.0) {
-            if (it == 0) {
-                t_hit = 0.0;
-                return ASP_CONE_HIT;
+    int steps = 0;
+    // Move on from the current cell untested: its patch was a false
+    // candidate (asp_cone_may_root) and is solved already.
+    bool resume = false;
+    bool out_of_steps = false;
+    for (int visit = 0; visit < ASP_CONE_MAX_STEPS; ++visit) {
+        // Found by the walk: a bracket [t_prev, t] a step crossed (gap at
+        // t), or a cell whose patch may hold a root, its quadratic in
+        // tau = t' - t and its span. The refinement and the solve run
+        // after the walk's loop, once (llvmpipe runs a loop body's every
+        // branch under the SIMD mask: inside, they cost every step).
+        bool bracket = false;
+        bool candidate = false;
+        float gap_at = 0.0;
+        float qa = 0.0;
+        float qb = 0.0;
+        float qc = 0.0;
+        float span = 0.0;
+        for (int it = 0; it < ASP_CONE_MAX_STEPS; ++it) {
+            if (!resume) {
+                if (steps >= budget) {
+                    out_of_steps = true;
+                    break;
+                }
+                steps += 1;
+                asp_iterations += 1.0;
             }
-            // The one crossing lies in [t_prev, t].
-            t_hit = asp_cone_refine(m, x0, d, z0, dz, t_prev, gap_prev, t, gap, binary);
+            vec2 x = x0 + t * d;
+            float z = z0 + t * dz;
+            vec4 h = asp_cone_corners(m, n);
+            vec2 p = x - vec2(n);
+            float gap = z - asp_cone_patch(h, clamp(p, 0.0, 1.0));
+            if (!resume && gap <= 0.0) {
+                if (steps == 1) {
+                    t_hit = 0.0;
+                    return ASP_CONE_HIT;
+                }
+                // The one crossing lies in [t_prev, t].
+                bracket = true;
+                gap_at = gap;
+                break;
+            }
+            if (!resume && t >= 1.0) {
+                // The span's end, above the relief.
+                t_hit = 1.0;
+                return ASP_CONE_MISS;
+            }
+            // Where the ray leaves the cell (or the span ends).
+            vec2 lo = vec2(n);
+            vec2 exits = mix(vec2(ASP_CONE_BIG), (mix(lo, lo + 1.0, ahead) - x0) * inv_d, moving);
+            float t_exit = clamp(min(exits.x, exits.y), t, 1.0);
+            if (!resume) {
+                float apex = max(max(h.x, h.y), max(h.z, h.w));
+                float t_cone = t;
+                if (descending && z > apex) {
+                    float c = asp_cone_ratio(m, n);
+                    t_cone = t + c * (z - apex) / (len_d + c * -dz);
+                }
+                t_prev = t;
+                gap_prev = gap;
+                if (t_cone > t_exit) {
+                    // A relaxed step past the cell: at most one crossing on the way.
+                    t = min(t_cone, 1.0);
+                    n = ivec2(floor(x0 + t * d));
+                    continue;
+                }
+                if (min(z, z0 + t_exit * dz) <= apex) {
+                    // The ray meets the cell's bounding box: a candidate if
+                    // its patch may hold a root.
+                    float ca = h.x;
+                    float cb = h.y - h.x;
+                    float cc = h.z - h.x;
+                    float ce = h.x - h.y - h.z + h.w;
+                    qa = -ce * d.x * d.y;
+                    qb = dz - (cb * d.x + cc * d.y + ce * (p.x * d.y + p.y * d.x));
+                    qc = z - (ca + cb * p.x + cc * p.y + ce * p.x * p.y);
+                    span = t_exit - t;
+                    if (asp_cone_may_root(qa, qb, qc, -ASP_CONE_ROOT_PAD,
+                                            span + ASP_CONE_ROOT_PAD)) {
+                        candidate = true;
+                        break;
+                    }
+                }
+            }
+            resume = false;
+            // On to the neighbour across the exit face(s), or to the span's end.
+            t = t_exit;
+            if (t_exit < 1.0) {
+                n += mix(ivec2(0), dir, lessThanEqual(exits, vec2(t_exit)));
+            } else {
+                n = ivec2(floor(x0 + d));
+            }
+        }
+        if (bracket) {
+            t_hit = asp_cone_refine(m, x0, d, z0, dz, t_prev, gap_prev, t, gap_at, binary);
             return ASP_CONE_HIT;
         }
-        if (t >= 1.0) {
-            // The span's end, above the relief.
-            t_hit = 1.0;
-            return ASP_CONE_MISS;
+        if (!candidate || out_of_steps) {
+            break;
         }
-        // Where the ray leaves the cell (or the span ends).
-        vec2 lo = vec2(n);
-        vec2 exits = mix(vec2(ASP_CONE_BIG), (mix(lo, lo + 1.0, ahead) - x0) * inv_d, moving);
-        float t_exit = clamp(min(exits.x, exits.y), t, 1.0);
-        float apex = max(max(h.x, h.y), max(h.z, h.w));
-        float t_cone = t;
-        if (descending && z > apex) {
-            float c = asp_cone_ratio(m, n);
-            t_cone = t + c * (z - apex) / (len_d + c * -dz);
+        // The candidate cell's patch, exactly.
+        float tau;
+        if (asp_cone_root(qa, qb, qc, -ASP_CONE_ROOT_PAD, span + ASP_CONE_ROOT_PAD, tau)) {
+            t_hit = clamp(t + tau, 0.0, 1.0);
+            return ASP_CONE_HIT;
         }
-        t_prev = t;
-        gap_prev = gap;
-        if (t_cone > t_exit) {
-            // A relaxed step past the cell: at most one crossing on the way.
-            t = min(t_cone, 1.0);
-            n = ivec2(floor(x0 + t * d));
-            continue;
-        }
-        if (min(z, z0 + t_exit * dz) <= apex) {
-            // The ray meets the cell's bounding box: its patch, exactly.
-            float ca = h.x;
-            float cb = h.y - h.x;
-            float cc = h.z - h.x;
-            float ce = h.x - h.y - h.z + h.w;
-            float qa = -ce * d.x * d.y;
-            float qb = dz - (cb * d.x + cc * d.y + ce * (p.x * d.y + p.y * d.x));
-            float qc = z - (ca + cb * p.x + cc * p.y + ce * p.x * p.y);
-            float tau;
-            if (asp_cone_root(qa, qb, qc, -ASP_CONE_ROOT_PAD, t_exit - t + ASP_CONE_ROOT_PAD,
-                              tau)) {
-                t_hit = clamp(t + tau, 0.0, 1.0);
-                return ASP_CONE_HIT;
-            }
-        }
-        // On to the neighbour across the exit face(s), or to the span's end.
-        t = t_exit;
-        if (t_exit < 1.0) {
-            n += mix(ivec2(0), dir, lessThanEqual(exits, vec2(t_exit)));
-        } else {
-            n = ivec2(floor(x0 + d));
-        }
+        resume = true;
     }
     // Out of steps: if the span's end is inside, the bracket [t, 1] is
     // refined (it holds a crossing, not necessarily the first: a guard, as

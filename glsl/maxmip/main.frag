@@ -18,10 +18,16 @@
 // step, as a loop of ascents cost llvmpipe a third of the frame; crossing
 // into the next tile restarts at its root); otherwise it descends to the
 // child holding the ray
-// at t, and at level 0 solves the ray against the cell's bilinear patch
-// exactly (a quadratic in t, the stable root as the truth's smallest_root),
-// the first root in [t, te] being the hit. Every step counts one iteration
-// (asp_iterations: the analysis target's o_base.w).
+// at t; a level-0 node (a cell) below the ray's span ends the inner loop,
+// and the outer loop solves the ray against that cell's bilinear patch
+// exactly (its four corners, a quadratic in t, the stable root as the
+// truth's smallest_root), the first root in [t, te] being the hit; a cell
+// with no root resumes the walk past it. The patch and its solve lie
+// outside the walk's loop because llvmpipe runs every branch of a loop body
+// under the SIMD mask: inside, the corner fetches, square root and
+// divisions cost every step of the block's slowest ray. Every node test
+// counts one iteration (asp_iterations: the analysis target's o_base.w); a
+// resumption does not.
 //
 // Address modes and tiling. The pyramid covers one period of cells: repeat W
 // (the last cell wraps to texel 0), mirror-repeat 2W (the mirrored copy),
@@ -132,11 +138,33 @@ ivec2 asp_maxmip_corner(AspMaxMip m, ivec2 c) {
     return c;
 }
 
+// The four corner heights (h00, h10, h01, h11) of local cell n: one
+// textureGather where the renderer defines ASP_HEIGHT_GATHER (repeat, a
+// power of two a side, measurement sampling: the sampler's wrap picks the
+// texels asp_maxmip_corner does), else four texelFetch.
+vec4 asp_maxmip_cell(AspMaxMip m, ivec2 n) {
+#ifdef ASP_HEIGHT_GATHER
+    vec4 g = asp_gather_quad(height_map, n, vec2(m.texels));
+    return vec4(g.w, g.z, g.x, g.y);
+#else
+    ivec2 ta = asp_maxmip_corner(m, n);
+    ivec2 tb = asp_maxmip_corner(m, n + 1);
+    return vec4(texelFetch(height_map, ivec2(ta.x, ta.y), 0).r,
+                texelFetch(height_map, ivec2(tb.x, ta.y), 0).r,
+                texelFetch(height_map, ivec2(ta.x, tb.y), 0).r,
+                texelFetch(height_map, ivec2(tb.x, tb.y), 0).r);
+#endif
+}
+
 // The first t in [0, 1] where X(t) = x0 + t d, z(t) = z0 + t dz meets the
 // relief (z <= h), walking from air; t_hit is the hit (or, out of steps,
 // where the walk stopped). The walk starts at the level whose nodes span
 // about the ray's length in cells (a short ray skips the descent from the
-// root), at the node holding x0.
+// root) or, for a descending ray, no higher than the level whose nodes span
+// the cells it crosses while falling to the relief under its start; at the
+// node holding x0. The inner loop walks to the next cell below the ray; the
+// outer one solves it and, where it holds no root, resumes the walk by
+// skipping that cell (not a step).
 int asp_maxmip_trace(AspMaxMip m, vec2 x0, vec2 d, float z0, float dz, int budget,
                      out float t_hit) {
     bool periodic = m.mode != ASP_ADDRESS_CLAMP;
@@ -150,96 +178,122 @@ int asp_maxmip_trace(AspMaxMip m, vec2 x0, vec2 d, float z0, float dz, int budge
     vec2 base = periodic ? vec2(k) * p : vec2(-1.0);
     float reach = max(abs(d.x), abs(d.y));
     int level = clamp(findMSB(int(min(reach, 1e9))) + 1, 0, m.top);
-    ivec2 n = clamp(ivec2(floor(x0 - base)), ivec2(0), m.cells - 1) >> level;
+    ivec2 c0 = clamp(ivec2(floor(x0 - base)), ivec2(0), m.cells - 1);
+    if (dz < 0.0) {
+        // A descending ray starts no higher than the level whose nodes span
+        // the cells it crosses before it falls by its gap g0 to the relief
+        // under its start (a flat relief's hit): a ray starting on the
+        // relief begins at its first cell (the start level changes the
+        // order of the walk, never its result).
+        vec4 h = asp_maxmip_cell(m, c0);
+        vec2 f = clamp(x0 - (base + vec2(c0)), 0.0, 1.0);
+        float h0 = mix(mix(h.x, h.y, f.x), mix(h.z, h.w, f.x), f.y);
+        float cells = max(z0 - h0, 0.0) * reach / -dz;
+        level = min(level, findMSB(int(min(cells, 1e9))) + 1);
+    }
+    ivec2 n = c0 >> level;
     float t = 0.0;
     t_hit = 0.0;
-    for (int it = 0; it < ASP_MAXMIP_MAX_ITERATIONS; ++it) {
-        if (it >= budget) {
-            t_hit = t;
-            return ASP_MAXMIP_OUT_OF_STEPS;
-        }
-        asp_iterations += 1.0;
-        // The node's extent in unwrapped cells; a clamp axis's first and
-        // last cells reach to infinity.
-        ivec2 first = n << level;
-        ivec2 last = min((n + 1) << level, m.cells);
-        vec2 lo = base + vec2(first);
-        vec2 hi = base + vec2(last);
-        if (!periodic) {
-            lo = mix(lo, vec2(-ASP_MAXMIP_BIG), equal(first, ivec2(0)));
-            hi = mix(hi, vec2(ASP_MAXMIP_BIG), equal(last, m.cells));
-        }
-        vec2 exits = mix(vec2(ASP_MAXMIP_BIG), (mix(lo, hi, ahead) - x0) * inv_d, moving);
-        float te = max(min(min(exits.x, exits.y), 1.0), t);
-        float zmin = min(z0 + t * dz, z0 + te * dz);
-        bool below = zmin <= asp_maxmip_node(m, level, n) + ASP_MAXMIP_NODE_PAD;
-        if (below && level > 0) {
-            // Descend to the child holding the ray at t: the upper child
-            // where the ray is past the children's common face (ahead) or
-            // not yet back across it (moving down), or lies above it.
-            level -= 1;
-            ivec2 c = 2 * n;
-            ivec2 upper_first = (c + 1) << level;
-            vec2 mid = base + vec2(upper_first);
-            vec2 t_mid = (mid - x0) * inv_d;
-            bvec2 past = greaterThanEqual(vec2(t), t_mid);
-            bvec2 upper = mix(greaterThanEqual(x0, mid), equal(past, ahead), moving);
-            upper = bvec2(uvec2(upper) & uvec2(lessThan(upper_first, m.cells)));
-            n = c + ivec2(upper);
-            continue;
-        }
-        if (below) {
-            // The cell's bilinear patch, exactly.
-            ivec2 ta = asp_maxmip_corner(m, n);
-            ivec2 tb = asp_maxmip_corner(m, n + 1);
-            float h00 = texelFetch(height_map, ivec2(ta.x, ta.y), 0).r;
-            float h10 = texelFetch(height_map, ivec2(tb.x, ta.y), 0).r;
-            float h01 = texelFetch(height_map, ivec2(ta.x, tb.y), 0).r;
-            float h11 = texelFetch(height_map, ivec2(tb.x, tb.y), 0).r;
-            float ca = h00;
-            float cb = h10 - h00;
-            float cc = h01 - h00;
-            float ce = h00 - h10 - h01 + h11;
-            vec2 pxy = (x0 - (base + vec2(n))) + t * d;
-            float z = z0 + t * dz;
-            float qa = -ce * d.x * d.y;
-            float qb = dz - (cb * d.x + cc * d.y + ce * (pxy.x * d.y + pxy.y * d.x));
-            float qc = z - (ca + cb * pxy.x + cc * pxy.y + ce * pxy.x * pxy.y);
-            float tau;
-            if (asp_maxmip_root(qa, qb, qc, -ASP_MAXMIP_ROOT_PAD, te - t + ASP_MAXMIP_ROOT_PAD,
-                                tau)) {
-                t_hit = clamp(t + tau, 0.0, 1.0);
-                return ASP_MAXMIP_HIT;
+    int steps = 0;
+    // Skip the current node untested: its cell held no root.
+    bool resume = false;
+    for (int visit = 0; visit < ASP_MAXMIP_MAX_ITERATIONS; ++visit) {
+        // The candidate cell's span in t.
+        float span = 0.0;
+        bool candidate = false;
+        for (int it = 0; it < ASP_MAXMIP_MAX_ITERATIONS; ++it) {
+            if (!resume) {
+                if (steps >= budget) {
+                    t_hit = t;
+                    return ASP_MAXMIP_OUT_OF_STEPS;
+                }
+                steps += 1;
+                asp_iterations += 1.0;
             }
-        }
-        // Skip the node: across its exit face(s) to the neighbour.
-        if (te >= 1.0) {
-            t_hit = 1.0;
-            return ASP_MAXMIP_MISS;
-        }
-        ivec2 old = n;
-        n += mix(ivec2(0), dir, lessThanEqual(exits, vec2(te)));
-        t = te;
-        ivec2 count = (m.cells - 1) >> level;
-        bvec2 below_tile = lessThan(n, ivec2(0));
-        bvec2 above_tile = greaterThan(n, count);
-        if (any(below_tile) || any(above_tile)) {
+            // The node's extent in unwrapped cells; a clamp axis's first and
+            // last cells reach to infinity.
+            ivec2 first = n << level;
+            ivec2 last = min((n + 1) << level, m.cells);
+            vec2 lo = base + vec2(first);
+            vec2 hi = base + vec2(last);
             if (!periodic) {
-                n = clamp(n, ivec2(0), count);
-            } else {
-                // The next period: restart at its root.
-                k += ivec2(above_tile) - ivec2(below_tile);
-                base = vec2(k) * p;
-                level = m.top;
-                n = ivec2(0);
+                lo = mix(lo, vec2(-ASP_MAXMIP_BIG), equal(first, ivec2(0)));
+                hi = mix(hi, vec2(ASP_MAXMIP_BIG), equal(last, m.cells));
+            }
+            vec2 exits = mix(vec2(ASP_MAXMIP_BIG), (mix(lo, hi, ahead) - x0) * inv_d, moving);
+            float te = max(min(min(exits.x, exits.y), 1.0), t);
+            float zmin = min(z0 + t * dz, z0 + te * dz);
+            bool below = !resume && zmin <= asp_maxmip_node(m, level, n) + ASP_MAXMIP_NODE_PAD;
+            resume = false;
+            if (below && level > 0) {
+                // Descend to the child holding the ray at t: the upper child
+                // where the ray is past the children's common face (ahead) or
+                // not yet back across it (moving down), or lies above it.
+                level -= 1;
+                ivec2 c = 2 * n;
+                ivec2 upper_first = (c + 1) << level;
+                vec2 mid = base + vec2(upper_first);
+                vec2 t_mid = (mid - x0) * inv_d;
+                bvec2 past = greaterThanEqual(vec2(t), t_mid);
+                bvec2 upper = mix(greaterThanEqual(x0, mid), equal(past, ahead), moving);
+                upper = bvec2(uvec2(upper) & uvec2(lessThan(upper_first, m.cells)));
+                n = c + ivec2(upper);
                 continue;
             }
+            if (below) {
+                span = te - t;
+                candidate = true;
+                break;
+            }
+            // Skip the node: across its exit face(s) to the neighbour.
+            if (te >= 1.0) {
+                t_hit = 1.0;
+                return ASP_MAXMIP_MISS;
+            }
+            ivec2 old = n;
+            n += mix(ivec2(0), dir, lessThanEqual(exits, vec2(te)));
+            t = te;
+            ivec2 count = (m.cells - 1) >> level;
+            bvec2 below_tile = lessThan(n, ivec2(0));
+            bvec2 above_tile = greaterThan(n, count);
+            if (any(below_tile) || any(above_tile)) {
+                if (!periodic) {
+                    n = clamp(n, ivec2(0), count);
+                } else {
+                    // The next period: restart at its root.
+                    k += ivec2(above_tile) - ivec2(below_tile);
+                    base = vec2(k) * p;
+                    level = m.top;
+                    n = ivec2(0);
+                    continue;
+                }
+            }
+            // Up one level where the neighbour's parent is a node not yet tested.
+            if (level < m.top && any(notEqual(n >> 1, old >> 1))) {
+                level += 1;
+                n >>= 1;
+            }
         }
-        // Up one level where the neighbour's parent is a node not yet tested.
-        if (level < m.top && any(notEqual(n >> 1, old >> 1))) {
-            level += 1;
-            n >>= 1;
+        if (!candidate) {
+            break;
         }
+        // The candidate cell, exactly.
+        vec4 h = asp_maxmip_cell(m, n);
+        float ca = h.x;
+        float cb = h.y - h.x;
+        float cc = h.z - h.x;
+        float ce = h.x - h.y - h.z + h.w;
+        vec2 pxy = (x0 - (base + vec2(n))) + t * d;
+        float z = z0 + t * dz;
+        float qa = -ce * d.x * d.y;
+        float qb = dz - (cb * d.x + cc * d.y + ce * (pxy.x * d.y + pxy.y * d.x));
+        float qc = z - (ca + cb * pxy.x + cc * pxy.y + ce * pxy.x * pxy.y);
+        float tau;
+        if (asp_maxmip_root(qa, qb, qc, -ASP_MAXMIP_ROOT_PAD, span + ASP_MAXMIP_ROOT_PAD, tau)) {
+            t_hit = clamp(t + tau, 0.0, 1.0);
+            return ASP_MAXMIP_HIT;
+        }
+        resume = true;
     }
     t_hit = t;
     return ASP_MAXMIP_OUT_OF_STEPS;
