@@ -240,11 +240,12 @@ fn hardware_sampling_lands_exactly_where_measurement_mode_does() {
 /// The exact searches' bound on every shipped plane view (each scene at its
 /// own camera) and on the thin-feature cases (spikes-grazing at 5 and 15
 /// degrees): uv p99 within 0.01 texel of the truth and hit/miss as the
-/// truth's up to the plane's edge pixels (relief's count on the same view,
-/// as `check` bounds it), for each search configuration the exact end
-/// ships: maxmip and cone-step at their defaults, their loops testing cells
-/// by `asp_relief_may_root` and solving after the loop
-/// (docs/techniques.md, "The exact searches' cost").
+/// truth's (at most 1e-4 of the covered pixels disagree), for each search
+/// configuration the exact end ships: maxmip and cone-step at their
+/// defaults, whose loops only find the cell or bracket and solve after the
+/// loop (docs/techniques.md, "The exact searches' cost"). Measured: uv p99
+/// 1.2e-5 to 2.7e-4 texels, hit/miss 0.0000 everywhere (relief's up to
+/// 0.0041, spikes at 5 degrees).
 #[test]
 fn exact_searches_land_within_0_01_texel_on_every_plane_view_and_on_thin_spikes() {
     let ctx = context();
@@ -260,22 +261,19 @@ fn exact_searches_land_within_0_01_texel_on_every_plane_view_and_on_thin_spikes(
         ("spikes-grazing", &["camera.elevation_deg=15"]),
     ];
     for (scene, sets) in views {
-        let relief_hm = accuracy(&renderer, &shipped_as(scene, "relief", SIZE, sets), &cache)
-            .report
-            .hit_miss_disagreement;
         for technique in ["maxmip", "cone-step"] {
             let a = accuracy(&renderer, &shipped_as(scene, technique, SIZE, sets), &cache);
             let p99 = a.report.uv_error_texels.p99.unwrap();
             let hm = a.report.hit_miss_disagreement;
             println!(
-                "{technique} {scene} {sets:?}: uv p99 {p99:.2e} texels, hit/miss {hm:.4} (relief {relief_hm:.4}), steps mean {:.1}",
+                "{technique} {scene} {sets:?}: uv p99 {p99:.2e} texels, hit/miss {hm:.2e}, steps mean {:.1}",
                 a.render.mean_steps().unwrap_or(0.0)
             );
-            assert!(p99 <= 0.01, "{technique} {scene} {sets:?}: uv p99 {p99} texels");
             assert!(
-                hm <= relief_hm + 1e-3,
-                "{technique} {scene} {sets:?}: hit/miss {hm} (relief {relief_hm})"
+                p99 <= 0.01,
+                "{technique} {scene} {sets:?}: uv p99 {p99} texels"
             );
+            assert!(hm <= 1e-4, "{technique} {scene} {sets:?}: hit/miss {hm}");
         }
     }
     assert_clean(&ctx);
