@@ -1,0 +1,165 @@
+#!/usr/bin/env bash
+# The exact searches' cost against normal mapping, by process CPU time per
+# frame, in interleaved rounds: every configuration on every view once per
+# round (so a noisy moment on the shared machine slows them alike), each an
+# `asperity accuracy --timed FRAMES --json` run (one warm-up frame, then the
+# median of FRAMES), with `normal` in the same round as the baseline. Writes
+# a markdown table (command, commit, device, load) to OUT and the raw JSON
+# lines beside it (OUT.jsonl).
+#
+#   scripts/exact-cost.sh OUT [ROUNDS] [FRAMES]
+#
+# EXACT_COST_SIZES (default "512 1024") and EXACT_COST_VIEWS (default
+# "bricks-plane:15 bricks-plane:30 spikes-grazing:15 spikes-grazing:30")
+# choose the views; EXACT_COST_BEFORE=COMMIT adds that commit's shaders
+# (its glsl/, through ASPERITY_GLSL_DIR) for maxmip and cone-step, in the
+# same rounds; EXACT_COST_TABLE_ONLY=1 writes the table again from OUT.jsonl
+# and OUT.meta (the run's commit, load and device). Configurations: the CONFIGS list below ("label|technique|
+# tunable=value ...", tunables of the scene's one material);
+# EXACT_COST_ONLY="label;label" keeps those (and normal).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+source scripts/env.sh
+out=${1:?usage: scripts/exact-cost.sh OUT [ROUNDS] [FRAMES]}
+rounds=${2:-3}
+frames=${3:-5}
+sizes=${EXACT_COST_SIZES:-512 1024}
+views=${EXACT_COST_VIEWS:-bricks-plane:15 bricks-plane:30 spikes-grazing:15 spikes-grazing:30}
+target="${CARGO_TARGET_DIR:-target}"
+bin="$target/release/asperity"
+[[ -x $bin ]] || cargo build --release --bin asperity
+CONFIGS=(
+  "normal|normal|"
+  "pom 16, gradient|pom|min_layers=16 max_layers=16 shading=0"
+  "pom-fixed-48|pom|min_layers=48 max_layers=48"
+  "maxmip|maxmip|"
+  "maxmip, gradient|maxmip|shading=0"
+  "cone-step|cone-step|"
+  "cone-step, gradient|cone-step|shading=0"
+)
+if [[ -n ${EXACT_COST_ONLY:-} ]]; then
+  # Keep only the configurations whose labels EXACT_COST_ONLY lists
+  # (separated by ";"; normal, the baseline, always stays).
+  kept=()
+  for config in "${CONFIGS[@]}"; do
+    label=${config%%|*}
+    if [[ $label == normal || ";$EXACT_COST_ONLY;" == *";$label;"* ]]; then kept+=("$config"); fi
+  done
+  CONFIGS=("${kept[@]}")
+fi
+before_dir=""
+if [[ -n ${EXACT_COST_BEFORE:-} ]]; then
+  before_dir=$(mktemp -d /tmp/exact-cost-before.XXXXXX)
+  git archive "$EXACT_COST_BEFORE" glsl | tar -x -C "$before_dir"
+  CONFIGS+=(
+    "before: maxmip, gradient|maxmip|shading=0 @before"
+    "before: cone-step, gradient|cone-step|shading=0 @before"
+  )
+fi
+material_of() {
+  case $1 in
+    bricks-plane) echo bricks ;;
+    spikes-grazing) echo spikes ;;
+    *) grep -m1 -o '^\[materials\.[a-z0-9_-]*\]' "assets/scenes/$1.toml" | sed 's/\[materials\.\(.*\)\]/\1/' ;;
+  esac
+}
+jsonl="$out.jsonl"
+meta="$out.meta"
+if [[ -z ${EXACT_COST_TABLE_ONLY:-} ]]; then
+commit=$(git rev-parse --short HEAD)
+dirty=$(git status --porcelain -- glsl src | grep -q . && echo " (with uncommitted changes)" || true)
+: >"$jsonl"
+load_before=$(cut -d' ' -f1-3 /proc/loadavg)
+start=$(date +%s)
+for round in $(seq 1 "$rounds"); do
+  for size in $sizes; do
+    for view in $views; do
+      scene=${view%%:*}
+      elevation=${view##*:}
+      material=$(material_of "$scene")
+      for config in "${CONFIGS[@]}"; do
+        IFS='|' read -r label technique params <<<"$config"
+        sets=(--set "camera.elevation_deg=$elevation")
+        glsl_env=()
+        for p in $params; do
+          if [[ $p == @before ]]; then
+            glsl_env=(ASPERITY_GLSL_DIR="$before_dir/glsl")
+          else
+            sets+=(--set "materials.$material.params.$technique.$p")
+          fi
+        done
+        json=$(env "${glsl_env[@]}" "$bin" accuracy "assets/scenes/$scene.toml" \
+          --size "${size}x${size}" --technique "$technique" "${sets[@]}" \
+          --timed "$frames" --json)
+        python3 -c 'import json,sys; r=json.loads(sys.argv[1]); print(json.dumps({"round":int(sys.argv[2]),"size":int(sys.argv[3]),"scene":sys.argv[4],"elevation":int(sys.argv[5]),"label":sys.argv[6],"cpu_ms":r["cpu_ms_median"],"gpu_ms":r["gpu_ms_median"],"p99":r["uv_error_texels"]["p99"],"hit_miss":r["hit_miss_disagreement"]}))' \
+          "$json" "$round" "$size" "$scene" "$elevation" "$label" >>"$jsonl"
+      done
+    done
+  done
+done
+elapsed=$(( $(date +%s) - start ))
+load_after=$(cut -d' ' -f1-3 /proc/loadavg)
+device=$("$bin" info 2>/dev/null | grep -m1 -i 'device:' | sed 's/^ *device: *//' || true)
+before_commit=${EXACT_COST_BEFORE:-}
+only=${EXACT_COST_ONLY:-}
+declare -p commit dirty load_before load_after elapsed device sizes views rounds frames before_commit only >"$meta"
+else
+  # EXACT_COST_TABLE_ONLY=1: the table again from OUT.jsonl and OUT.meta.
+  source "$meta"
+fi
+python3 - "$jsonl" "$out" <<EOF
+import json, statistics, sys
+rows = [json.loads(l) for l in open(sys.argv[1])]
+views = []
+for r in rows:
+    v = (r["size"], r["scene"], r["elevation"])
+    if v not in views:
+        views.append(v)
+labels = []
+for r in rows:
+    if r["label"] not in labels:
+        labels.append(r["label"])
+by = {}
+for r in rows:
+    by.setdefault((r["size"], r["scene"], r["elevation"], r["label"]), {})[r["round"]] = r
+lines = [
+    "# The exact searches' cost: process CPU time per frame against normal",
+    "",
+    "Generated by \`scripts/exact-cost.sh\`; do not edit by hand.",
+    "",
+    "- **command:** \`${before_commit:+EXACT_COST_BEFORE=$before_commit }EXACT_COST_SIZES='$sizes' ${only:+EXACT_COST_ONLY='$only' }scripts/exact-cost.sh $out $rounds $frames\` (views: $views)",
+    "- **commit:** $commit$dirty",
+    "- **device:** lavapipe ($device), \`LP_NUM_THREADS=$LP_NUM_THREADS\`, validation off",
+    "- **load:** load average $load_before before, $load_after after ($elapsed s, shared machine)",
+    "",
+    "Each cell: median process CPU ms per frame over the rounds, then the",
+    "range over rounds of the ratio to normal in the same round (and, for",
+    "a configuration measured with the before commit's shaders too, to that",
+    "one in the same round); p99 uv error in texels and the hit/miss",
+    "disagreement against the exact truth.",
+    "",
+]
+for (size, scene, elev) in views:
+    lines += [f"## {scene}, {size}x{size}, {elev} deg", "",
+              "| configuration | p99 uv (texels) | hit/miss | CPU ms | x normal | x before |",
+              "|---|---|---|---|---|---|"]
+    base = by.get((size, scene, elev, "normal"), {})
+    for label in labels:
+        cell = by.get((size, scene, elev, label))
+        if not cell:
+            continue
+        cpu = [r["cpu_ms"] for r in cell.values() if r["cpu_ms"] is not None]
+        ratios = [cell[k]["cpu_ms"] / base[k]["cpu_ms"] for k in cell if k in base and cell[k]["cpu_ms"] and base[k]["cpu_ms"]]
+        first = next(iter(cell.values()))
+        p99 = first["p99"]
+        hm = first["hit_miss"]
+        rng = f"{min(ratios):.2f}-{max(ratios):.2f}" if ratios else "n/a"
+        before = by.get((size, scene, elev, "before: " + label), {})
+        vs = [cell[k]["cpu_ms"] / before[k]["cpu_ms"] for k in cell if k in before and cell[k]["cpu_ms"] and before[k]["cpu_ms"]]
+        vs_before = f"{min(vs):.2f}-{max(vs):.2f}" if vs else ""
+        p99s = f"{p99:.4f}" if p99 is not None else "n/a"
+        lines.append(f"| {label} | {p99s} | {hm:.4f} | {statistics.median(cpu):.1f} | {rng} | {vs_before} |")
+    lines.append("")
+open(sys.argv[2], "w").write("\n".join(lines))
+EOF
+echo "exact-cost: $elapsed s; table in $out, raw rows in $jsonl"
