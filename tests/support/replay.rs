@@ -232,7 +232,7 @@ fn root(a: f32, b: f32, c: f32, lo: f32, hi: f32, w: &Window, m: &mut Margin) ->
     }
     let disc = b * b - 4.0 * a * c;
     m.note("root discriminant", disc, b * b);
-    if !(disc >= 0.0) {
+    if disc.is_nan() || disc < 0.0 {
         return false;
     }
     let q = -0.5 * (b + if b < 0.0 { -disc.sqrt() } else { disc.sqrt() });
