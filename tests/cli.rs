@@ -255,13 +255,15 @@ fn render_pom(cache: &std::path::Path, extra: &[&str]) -> (String, Vec<u8>) {
 const POM_STAGES: [&str; 2] = ["pom/main.vert", "pom/main.frag"];
 // An untimed render writes the analysis targets (it warns of objects that
 // drew nothing), so its variant is the analysis one; the fragment stage
-// gathers its heights (a power-of-two map addressed repeat).
+// gathers its heights (a power-of-two map addressed repeat) and, with the
+// analysis targets, counts the cost model (glsl/common/cost.glsl).
 const POM_DEFINES: [&[(&str, &str)]; 2] = [
     &[("ASP_POW2_MAPS", "1"), ("ASP_ANALYSIS", "1")],
     &[
         ("ASP_POW2_MAPS", "1"),
         ("ASP_HEIGHT_GATHER", "1"),
         ("ASP_ANALYSIS", "1"),
+        ("ASP_COST_COUNTERS", "1"),
     ],
 ];
 const POM_LABELS: [&str; 2] = [
