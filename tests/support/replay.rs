@@ -3,7 +3,8 @@
 //! (glsl/common/cost.glsl): texel fetches, gathers and search steps
 //! (`asp_iterations`). They follow `glsl/pom/main.frag` (layer mode 0, the
 //! view angle's layer count) and `glsl/maxmip/main.frag`'s
-//! `asp_maxmip_trace` operation for operation in f32, from the pixel's
+//! `asp_maxmip_trace` (its start level bounded by the start cell's relief,
+//! its candidate cells read by `asp_maxmip_cell`) operation for operation in f32, from the pixel's
 //! rasterised uv (the analysis target's, bit for bit the shader's) and the
 //! march direction computed on the CPU in f64 from the camera (the
 //! shader's comes from interpolated view vectors, so it differs in its last
@@ -309,8 +310,35 @@ pub fn maxmip(
     if (floor as i32 + 1).count_ones() == 1 {
         margin.note("start level", floor + 1.0 - reach, reach);
     }
+    // `asp_maxmip_cell`: a cell's four corner heights, one gather or four
+    // fetches.
+    let cell = |n: IVec2, c: &mut Counts| {
+        let ta = corner(mode, texels, cells, n);
+        let tb = corner(mode, texels, cells, n + 1);
+        let f = |i: i32, j: i32| map.value(i as u32, j as u32) as f32;
+        reads.height(c);
+        (f(ta.x, ta.y), f(tb.x, ta.y), f(ta.x, tb.y), f(tb.x, tb.y))
+    };
     let start = (x0 - base).floor();
-    let mut n = IVec2::new(start.x as i32, start.y as i32).clamp(IVec2::ZERO, cells - 1) >> level;
+    let c0 = IVec2::new(start.x as i32, start.y as i32).clamp(IVec2::ZERO, cells - 1);
+    // A descending ray (every ray here: dz = -1) starts no higher than the
+    // level whose nodes span the cells it crosses falling to the relief
+    // under its start.
+    let (h00, h10, h01, h11) = cell(c0, &mut c);
+    let f = (x0 - (base + c0.as_vec2())).clamp(Vec2::ZERO, Vec2::ONE);
+    let mix = |a: f32, b: f32, t: f32| a * (1.0 - t) + b * t;
+    let h0 = mix(mix(h00, h10, f.x), mix(h01, h11, f.x), f.y);
+    let fall = (z0 - h0).max(0.0) * reach / -dz;
+    // The bound steps where int(fall) crosses a power of two.
+    let floor = fall.floor();
+    if (floor as i32).count_ones() == 1 {
+        margin.note("start cell", fall - floor, fall.max(1.0));
+    }
+    if (floor as i32 + 1).count_ones() == 1 {
+        margin.note("start cell", floor + 1.0 - fall, fall.max(1.0));
+    }
+    level = level.min(msb(fall.min(1e9) as i32) + 1);
+    let mut n = c0 >> level;
     let mut t = 0.0f32;
     // The traversal ran off the slab (ASP_MAXMIP_MISS): only then does the
     // shader sample the end's height (a hit or a spent budget does not).
@@ -363,11 +391,9 @@ pub fn maxmip(
             continue;
         }
         if below {
-            let ta = corner(mode, texels, cells, n);
-            let tb = corner(mode, texels, cells, n + 1);
-            let f = |i: i32, j: i32| map.value(i as u32, j as u32) as f32;
-            let (h00, h10, h01, h11) = (f(ta.x, ta.y), f(tb.x, ta.y), f(ta.x, tb.y), f(tb.x, tb.y));
-            c.fetches += 4;
+            // The candidate cell, solved after the walk found it; where it
+            // holds no root the shader resumes past it without a step.
+            let (h00, h10, h01, h11) = cell(n, &mut c);
             let (ca, cb, cc, ce) = (h00, h10 - h00, h01 - h00, h00 - h10 - h01 + h11);
             let pxy = (x0 - (base + n.as_vec2())) + t * d;
             let z = z0 + t * dz;
