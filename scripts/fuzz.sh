@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
-# Fuzz the scene parser and the PNG height-map loader for a bounded time.
+# Fuzz the scene parser, the PNG height-map loader, the glTF importer (a
+# document and its buffer), the auto profile and results.jsonl lines for a
+# bounded time.
 #
 #   scripts/fuzz.sh [SECONDS_PER_TARGET]   (default 60)
 #
@@ -11,7 +13,7 @@
 #
 # cargo-fuzz needs nightly (-Z sanitizer flags). Where nightly or cargo-fuzz
 # cannot be had, this falls back to the stable property tests in
-# tests/fuzz_corpus.rs: the same two entry points, the same corpus, fixed-seed
+# tests/fuzz_corpus.rs: the same five entry points, the same corpus, fixed-seed
 # mutations (bit flips, truncations, insertions, splices), with the
 # iteration count scaled to roughly fill the time. That is a deterministic
 # mutation run, not coverage-guided fuzzing; the script says which one ran.
@@ -32,7 +34,7 @@ elif has_nightly; then
     cargo install cargo-fuzz || echo "fuzz: cargo install cargo-fuzz failed"
   fi
   if cargo fuzz --version >/dev/null 2>&1; then
-    for target in scene_parser height_map; do
+    for target in scene_parser height_map gltf_import profile results_line; do
       echo "fuzz: cargo +nightly fuzz run $target for ${secs} s"
       (cd fuzz && cargo +nightly fuzz run "$target" "corpus/$target" -- \
         -max_total_time="$secs" -max_len=65536 -rss_limit_mb=2048)
@@ -46,8 +48,9 @@ else
 fi
 
 # About 5 000 mutations per corpus file per second of CPU (measured: 2.9
-# million over both targets' 29 seeds in 19 s), so this takes roughly
-# SECONDS_PER_TARGET in all.
+# million over the scene and map targets' 29 seeds in 19 s; the glTF,
+# profile and results seeds take an eighth and a quarter of the count), so
+# this takes roughly SECONDS_PER_TARGET in all.
 iters=$(( secs * 5000 ))
 echo "fuzz: ASPERITY_FUZZ_ITERS=$iters cargo test --release --test fuzz_corpus"
 ASPERITY_FUZZ_ITERS="$iters" cargo test --release --test fuzz_corpus -- --nocapture

@@ -77,6 +77,7 @@ pub mod metrics;
 #[cfg(feature = "reference")]
 pub mod reference;
 pub mod render;
+pub mod resources;
 pub mod scene;
 pub mod selftest;
 pub mod shader;

@@ -1,13 +1,20 @@
 //! The fuzz seed corpus, replayed, then mutated with a fixed-seed PRNG (bit
-//! flips, truncations, insertions, splices) through both fuzz entry points:
-//! `SceneDesc::parse_str` and `HeightMap::from_png_bytes`. Every input must
-//! give `Ok` or `Err`, never a panic.
+//! flips, truncations, insertions, splices) through every fuzz entry point,
+//! as its target in fuzz/fuzz_targets calls it: `SceneDesc::parse_str`,
+//! `HeightMap::from_png_bytes`, `MeshBase::import_bytes` (a glTF document
+//! and its buffer), `Profile::parse` (then its predictions and region) and
+//! `bench::record::parse_results` (then the rows' report consumers). Every
+//! input must give `Ok` or `Err`, never a panic.
 //!
 //! `ASPERITY_FUZZ_ITERS` sets the mutations per corpus file (default 4000,
 //! about a second in release); `scripts/fuzz.sh` raises it when cargo-fuzz
 //! cannot run.
 
+use asperity::bench::groups::{frontier_rows, groups};
+use asperity::bench::record::{csv_line, label, parse_results};
+use asperity::render::auto::{Profile, Region};
 use asperity::scene::desc::SceneDesc;
+use asperity::scene::gltf::MeshBase;
 use asperity::surface::HeightMap;
 use asperity::technique::Catalog;
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -69,6 +76,76 @@ fn decode_map(bytes: &[u8]) -> Option<bool> {
     .ok()
 }
 
+/// Runs the glTF importer on `bytes` as the `gltf_import` target splits
+/// them (two bytes of document length, the document, the buffer every uri
+/// resolves to), for mesh `grid` and mesh `fan`; `Some(any imported)`
+/// unless it panicked.
+fn import_gltf(bytes: &[u8]) -> Option<bool> {
+    catch_unwind(AssertUnwindSafe(|| {
+        let Some((head, rest)) = bytes.split_first_chunk::<2>() else {
+            return false;
+        };
+        let (doc, bin) = rest.split_at((u16::from_le_bytes(*head) as usize).min(rest.len()));
+        let buffer = |_uri: &str| Ok(bin.to_vec());
+        let mut any = false;
+        for mesh in ["grid", "fan"] {
+            if let Ok(b) = MeshBase::import_bytes(Path::new("fuzz.gltf"), doc, mesh, None, &buffer)
+            {
+                assert_eq!(b.positions.len(), b.pu.len());
+                let n = b.positions.len();
+                assert!(b.triangles.iter().flatten().all(|&i| (i as usize) < n));
+                any = true;
+            }
+        }
+        any
+    }))
+    .ok()
+}
+
+/// Runs the auto profile's parser on `bytes`, then, for a profile it
+/// takes, every setting's prediction at each of its views and the region;
+/// `Some(ok)` unless it panicked.
+fn parse_profile(bytes: &[u8]) -> Option<bool> {
+    catch_unwind(AssertUnwindSafe(|| {
+        let Ok(p) = Profile::parse(&String::from_utf8_lossy(bytes), "fuzz.json") else {
+            return false;
+        };
+        for s in &p.settings {
+            for point in &s.points {
+                let guess = s.predict(&point.features);
+                assert!(guess.cost_ms.is_finite(), "{guess:?}");
+            }
+        }
+        let all: Vec<usize> = (0..p.settings.len()).collect();
+        let region = Region::of(&p, &all);
+        if let Some(point) = p.settings.first().and_then(|s| s.points.first()) {
+            let _ = region.outside(&point.features);
+        }
+        true
+    }))
+    .ok()
+}
+
+/// Parses `bytes` as `results.jsonl` text, then feeds the rows kept to the
+/// report's consumers; `Some(rows kept)` unless it panicked. Every
+/// non-blank line is a row kept or a line dropped.
+fn parse_results_lines(bytes: &[u8]) -> Option<usize> {
+    catch_unwind(AssertUnwindSafe(|| {
+        let text = String::from_utf8_lossy(bytes);
+        let (rows, dropped) = parse_results(&text);
+        let lines = text.lines().filter(|l| !l.trim().is_empty()).count();
+        assert_eq!(rows.len() + dropped.counts.values().sum::<usize>(), lines);
+        for r in &rows {
+            let _ = (csv_line(r), label(r));
+        }
+        for members in groups(&rows).values() {
+            let _ = frontier_rows(members);
+        }
+        rows.len()
+    }))
+    .ok()
+}
+
 /// xorshift64*: small, fixed, the same sequence on every machine.
 struct Rng(u64);
 
@@ -102,6 +179,13 @@ fn mutate(rng: &mut Rng, seed: &[u8], other: &[u8]) -> Vec<u8> {
         b"4294967296",
         b"\xff\xff\xff\xff",
         b"\0",
+        b"null",
+        b"-0",
+        b"1e400",
+        b"[]",
+        b"{}",
+        b",",
+        b":4294967295",
     ];
     let mut v = seed.to_vec();
     for _ in 0..1 + rng.below(4) {
@@ -190,6 +274,50 @@ fn corpus_replays_without_panics_through_both_entry_points() {
 }
 
 #[test]
+fn the_gltf_profile_and_results_seeds_replay_as_expected() {
+    let imported: Vec<String> = corpus("gltf_import")
+        .into_iter()
+        .filter(|(name, bytes)| import_gltf(bytes).unwrap_or_else(|| panic!("{name} panicked")))
+        .map(|(name, _)| name)
+        .collect();
+    assert_eq!(
+        imported,
+        [
+            "fan6.gltf",
+            "grid1-3prims.gltf",
+            "grid2-u16.gltf",
+            "grid2-u32.gltf",
+            "grid2.glb"
+        ]
+    );
+    let parsed: Vec<String> = corpus("profile")
+        .into_iter()
+        .filter(|(name, bytes)| parse_profile(bytes).unwrap_or_else(|| panic!("{name} panicked")))
+        .map(|(name, _)| name)
+        .collect();
+    assert_eq!(parsed, ["one-point.json", "two-settings.json"]);
+    let rows: Vec<(String, usize)> = corpus("results_line")
+        .into_iter()
+        .map(|(name, bytes)| {
+            let n = parse_results_lines(&bytes).unwrap_or_else(|| panic!("{name} panicked"));
+            (name, n)
+        })
+        .collect();
+    let expected = [
+        // Its 1e308 row's 1.5e308 wall time was written as `Infinity`,
+        // which is no JSON: that line is no row.
+        ("extreme-numbers.jsonl", 2),
+        ("garbage.jsonl", 0),
+        ("nothing-compared.jsonl", 2),
+        ("one-row.jsonl", 1),
+        ("three-rows.jsonl", 3),
+        // The first of two equal keys, and the row after a torn line.
+        ("torn-and-duplicate.jsonl", 2),
+    ];
+    assert_eq!(rows, expected.map(|(n, k)| (n.to_string(), k)).to_vec());
+}
+
+#[test]
 fn seeds_decode_to_the_expected_texels() {
     let seeds: std::collections::HashMap<_, _> = corpus("height_map").into_iter().collect();
     let map = |n: &str| HeightMap::from_png_bytes(&seeds[n], n).unwrap();
@@ -246,6 +374,50 @@ fn mutated_corpus_never_panics() {
         start.elapsed().as_secs_f64()
     );
     assert_eq!(scene_runs + map_runs, n * (scenes.len() + maps.len()));
+}
+
+/// The glTF, profile and results entry points, mutated: a glTF import
+/// costs more than a parse, so it gets an eighth of the iterations, the
+/// two JSON parsers a quarter.
+#[test]
+fn mutated_gltf_profile_and_results_seeds_never_panic() {
+    let n = iterations();
+    let start = std::time::Instant::now();
+    let mut rng = Rng(0x6c7f_0a5e_ed5e_ed01);
+    type Entry = fn(&[u8]) -> Option<bool>;
+    let targets: [(&str, usize, Entry); 3] = [
+        ("gltf_import", n / 8, import_gltf),
+        ("profile", n / 4, parse_profile),
+        ("results_line", n / 4, |b| {
+            parse_results_lines(b).map(|k| k > 0)
+        }),
+    ];
+    let mut summary = Vec::new();
+    for (target, iters, entry) in targets {
+        let seeds = corpus(target);
+        let (mut runs, mut ok) = (0usize, 0usize);
+        for (name, seed) in &seeds {
+            for i in 0..iters {
+                let other = &seeds[rng.below(seeds.len())].1;
+                let input = mutate(&mut rng, seed, other);
+                match entry(&input) {
+                    Some(good) => ok += good as usize,
+                    None => panic!(
+                        "{target} seed {name}, iteration {i}: panicked on {:?}",
+                        String::from_utf8_lossy(&input)
+                    ),
+                }
+                runs += 1;
+            }
+        }
+        assert_eq!(runs, iters * seeds.len());
+        summary.push(format!("{target} {runs} ({ok} still taken)"));
+    }
+    eprintln!(
+        "mutations: {} in {:.1} s",
+        summary.join(", "),
+        start.elapsed().as_secs_f64()
+    );
 }
 
 #[test]

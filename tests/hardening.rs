@@ -698,17 +698,62 @@ fn a_glb_whose_lengths_disagree_with_the_file_is_refused() {
     assert_eq!(code, 0, "{stderr}");
 }
 
-/// Vertices that share a position are pooled (uv seams): 400 primitives
-/// reusing one accessor put 400 vertices at every position, which pooled
-/// pairwise took minutes. The import, and the dry run's plan, take
-/// seconds and a bounded memory.
+/// The warning of an import that left MikkTSpace out (its quadratic work
+/// past the bound).
+const UV_TANGENTS: &str = "the tangents follow the uv layout (P_u) instead";
+
+/// Vertices that share a position are pooled (uv seams) by hashing, and
+/// MikkTSpace runs only within its bound: 400 primitives reusing one
+/// accessor put 400 vertices at every position (pooled pairwise, that took
+/// minutes). Under a 400 MiB budget a 16x16 grid so copied imports, with
+/// the dry run's plan, in seconds and bounded memory; a 64x64 one (1.7
+/// million vertices) is refused by the budget before a buffer is read.
 #[test]
-fn four_hundred_primitives_sharing_one_accessor_import_in_seconds() {
+fn four_hundred_primitives_sharing_one_accessor_import_in_seconds_or_are_refused_at_once() {
     let dir = scratch("harden_gltf_shared_accessor");
+    let limit = [("ASPERITY_MEMORY_LIMIT", "400M")];
     support::gltf::flat_grid(16, 2.0, 400).write_gltf(&dir, "many");
     let scene = grid_scene(&dir, "many", "many.gltf");
+    let r = support::child::run(&[os("render"), os(&scene), os("--dry-run")], &limit);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    assert!(r.seconds < 5.0, "{} s", r.seconds);
+    assert!(r.max_rss_kib < 500 << 10, "peak RSS {} KiB", r.max_rss_kib);
+    assert!(r.stderr.contains(UV_TANGENTS), "{}", r.stderr);
+
+    support::gltf::flat_grid(64, 2.0, 400).write_gltf(&dir, "more");
+    let scene = grid_scene(&dir, "more", "more.gltf");
+    let r = support::child::run(&[os("render"), os(&scene), os("--dry-run")], &limit);
+    assert_eq!(r.code, Some(2), "{}", r.stderr);
+    let line = r.stderr.trim();
+    assert_eq!(line.lines().count(), 1, "{line}");
+    for w in [
+        "more.gltf: importing mesh 'grid' (1690000 vertices, 3276800 triangles) needs about",
+        "at its peak, over the budget of 400 MiB (ASPERITY_MEMORY_LIMIT=400M)",
+    ] {
+        assert!(line.contains(w), "{w:?} missing from: {line}");
+    }
+    assert!(r.seconds < 1.0, "{} s", r.seconds);
+    assert!(r.max_rss_kib < 100 << 10, "peak RSS {} KiB", r.max_rss_kib);
+}
+
+/// A non-indexed fan whose apex repeats per triangle, as exporters write
+/// one: 32768 triangles on one apex took 42 s, then 11 s, in MikkTSpace's
+/// per-vertex sub-groups. Past MikkTSpace's bound its tangents follow the
+/// uv layout, and the import takes seconds; a fan of 64 stays in
+/// MikkTSpace, without the warning.
+#[test]
+fn a_fan_of_32768_triangles_on_one_apex_imports_in_seconds() {
+    let dir = scratch("harden_gltf_fan");
+    let scene = dir.join("fan.toml");
+    std::fs::write(&scene, support::gltf::mesh_scene("fan.gltf", "fan", "pom")).unwrap();
+    support::gltf::fan(32768).write_gltf(&dir, "fan");
     let r = support::child::run(&[os("render"), os(&scene), os("--dry-run")], &[]);
     assert_eq!(r.code, Some(0), "{}", r.stderr);
     assert!(r.seconds < 5.0, "{} s", r.seconds);
     assert!(r.max_rss_kib < 500 << 10, "peak RSS {} KiB", r.max_rss_kib);
+    assert!(r.stderr.contains(UV_TANGENTS), "{}", r.stderr);
+    support::gltf::fan(64).write_gltf(&dir, "fan");
+    let r = support::child::run(&[os("render"), os(&scene), os("--dry-run")], &[]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    assert!(!r.stderr.contains(UV_TANGENTS), "{}", r.stderr);
 }

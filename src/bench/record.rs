@@ -466,6 +466,15 @@ impl ReadBack {
     }
 }
 
+/// The rows of `results.jsonl` text as a resume keeps them (the first row
+/// of each key; blank lines skipped) and the lines it would drop, counted
+/// by reason (`Dropped::file` is `None`: nothing is written). The entry
+/// point of the results lines' fuzz target.
+pub fn parse_results(text: &str) -> (Vec<Row>, Dropped) {
+    let back = ReadBack::of(text);
+    (back.rows, back.dropped)
+}
+
 /// The two result files of one output folder, open for appending.
 pub struct Results {
     /// The output folder holding `results.csv` and `results.jsonl`.

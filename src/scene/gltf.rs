@@ -8,7 +8,11 @@
 //! Per vertex: `POSITION`, `NORMAL`,
 //! `TEXCOORD_0` (required: without uvs there is no relief), `TANGENT`
 //! where the file has it, else MikkTSpace tangents (the
-//! `bevy_mikktspace` crate) from the positions, normals and uvs. A primitive without
+//! `bevy_mikktspace` crate) from the positions, normals and uvs; where
+//! MikkTSpace's quadratic work would be past its bound (a fan of 32768
+//! triangles on one apex, hundreds of primitives reusing one accessor:
+//! [`MIKKTSPACE_PAIRS_PER_CORNER`]), the direction of each vertex's uv
+//! Jacobian `P_u`, with a warning. A primitive without
 //! `NORMAL` gets area-weighted face normals. The first primitive's material
 //! names the textures: base colour, normal, and a height map named by the
 //! material's `extras` (`{"asperity_height": "file.png"}`, a path relative
@@ -75,6 +79,37 @@ pub const MAX_GLTF_BYTES: u64 = 256 << 20;
 /// Most vertices of an imported mesh (u32 indices, f32 on the GPU).
 pub const MAX_VERTICES: usize = 1 << 24;
 
+/// The import's peak bytes per vertex the accessors declare: the file's
+/// bytes, the gathered f64 attributes, the frame's and the fit's
+/// temporaries, MikkTSpace's or the bound's tables and the mesh it returns.
+/// Slopes of peak RSS (`render --dry-run`, release, docs/limits.md): indexed
+/// flat grids of 512² and 1024² quads (MikkTSpace) rose 1041 bytes a vertex
+/// with two triangles each, non-indexed fans of 262144 and 524288
+/// triangles (uv-layout tangents) 690 a vertex with a third of a triangle
+/// each: 620 a vertex and 211 a triangle, rounded up.
+pub const IMPORT_PEAK_BYTES_PER_VERTEX: u64 = 768;
+/// The import's peak bytes per declared triangle (as above).
+pub const IMPORT_PEAK_BYTES_PER_TRIANGLE: u64 = 256;
+
+/// MikkTSpace (`bevy_mikktspace`, the C original's order) is quadratic in
+/// the corners that share a vertex (its sub-groups), a position (its
+/// weld) or an edge (its neighbour pairing). It runs while the sum of
+/// those squares ([`mikktspace_pairs`]) is at most this many times the
+/// mesh's corners, or [`MIKKTSPACE_MIN_PAIRS`]; past it the tangents are
+/// the uv Jacobian's ([`TangentSource::UvJacobian`]).
+pub const MIKKTSPACE_PAIRS_PER_CORNER: u64 = 64;
+/// MikkTSpace always runs on a mesh of at most this many pairs (about
+/// 0.2 s).
+pub const MIKKTSPACE_MIN_PAIRS: u64 = 1 << 24;
+
+/// The import's estimated peak for a mesh whose accessors declare
+/// `vertices` and `triangles`.
+pub fn import_peak_bytes(vertices: u64, triangles: u64) -> u64 {
+    vertices
+        .saturating_mul(IMPORT_PEAK_BYTES_PER_VERTEX)
+        .saturating_add(triangles.saturating_mul(IMPORT_PEAK_BYTES_PER_TRIANGLE))
+}
+
 /// `objects.surface = { kind = "gltf", path = "...", mesh = "..." }`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -107,6 +142,11 @@ pub enum TangentSource {
     File,
     /// Generated with MikkTSpace.
     Mikktspace,
+    /// The direction of each vertex's uv Jacobian `P_u`: MikkTSpace's work
+    /// on this mesh would be over its bound
+    /// ([`MIKKTSPACE_PAIRS_PER_CORNER`]: many corners sharing one vertex,
+    /// position or edge), so it was not run.
+    UvJacobian,
 }
 
 /// One texture the glTF's material names, and where it came from (for
@@ -233,12 +273,31 @@ fn texture_file(doc: &gltf::Document, texture: usize, role: &'static str) -> Opt
 /// The glTF's JSON as written (the JSON chunk of a `.glb`), for what the
 /// `gltf` crate does not keep: extension objects on texture references.
 fn raw_json(bytes: &[u8]) -> Option<serde_json::Value> {
+    serde_json::from_slice(json_text(bytes)).ok()
+}
+
+/// The JSON of a `.gltf` (the whole file) or a `.glb` (its first chunk,
+/// which check_glb has held within the file).
+fn json_text(bytes: &[u8]) -> &[u8] {
     if !bytes.starts_with(b"glTF") {
-        return serde_json::from_slice(bytes).ok();
+        return bytes;
     }
-    // check_glb has checked the chunk lengths; the JSON chunk is first.
-    let len = u32::from_le_bytes(bytes.get(12..16)?.try_into().ok()?) as usize;
-    serde_json::from_slice(bytes.get(20..20 + len)?).ok()
+    let len = bytes
+        .get(12..16)
+        .map_or(0, |w| u32::from_le_bytes([w[0], w[1], w[2], w[3]]) as usize);
+    bytes.get(20..20 + len).unwrap_or_default()
+}
+
+/// glTF's JSON is UTF-8 text: the `gltf` crate skips the bytes of keys it
+/// ignores unchecked, so a document the checks here could not read as JSON
+/// would reach its validation (and its unchecked indexing) unchecked.
+fn check_utf8(bytes: &[u8]) -> Result<(), String> {
+    std::str::from_utf8(json_text(bytes)).map(|_| ()).map_err(|e| {
+        format!(
+            "its JSON is not UTF-8 text (byte {} of the JSON is not); glTF's JSON must be UTF-8",
+            e.valid_up_to()
+        )
+    })
 }
 
 /// A required extension refused in one line: asperity implements none.
@@ -465,9 +524,12 @@ fn find_mesh<'a>(doc: &'a gltf::Document, mesh: &str) -> Result<gltf::Mesh<'a>, 
     Ok(m)
 }
 
-/// Every buffer's bytes: a .glb's BIN chunk or a .bin file in `dir`, each
-/// at least as long as the file declares.
-fn read_buffers(gltf: &gltf::Gltf, dir: &Path) -> Result<Vec<Vec<u8>>, String> {
+/// Every buffer's bytes: a .glb's BIN chunk or `buffer(uri)` (a .bin file
+/// beside the glTF), each at least as long as the file declares.
+fn read_buffers(
+    gltf: &gltf::Gltf,
+    buffer: &dyn Fn(&str) -> Result<Vec<u8>, String>,
+) -> Result<Vec<Vec<u8>>, String> {
     let mut buffers = Vec::new();
     for b in gltf.document.buffers() {
         let data = match b.source() {
@@ -484,9 +546,7 @@ fn read_buffers(gltf: &gltf::Gltf, dir: &Path) -> Result<Vec<Vec<u8>>, String> {
                 ));
             }
             gltf::buffer::Source::Uri(uri) => {
-                let path = dir.join(uri);
-                crate::io::read_input(&path, MAX_GLTF_BYTES)
-                    .map_err(|e| format!("buffer {}: {}: {}", b.index(), path.display(), e.fault))?
+                buffer(uri).map_err(|e| format!("buffer {}: {e}", b.index()))?
             }
         };
         if (data.len() as u64) < b.length() as u64 {
@@ -673,16 +733,7 @@ fn check_semantics(p: &gltf::Primitive) -> Result<(), String> {
 /// `gltf` crate's validation indexes the accessors with it unchecked (and
 /// panics past the end). Text that does not parse is left to its reader.
 fn check_position_indices(bytes: &[u8]) -> Result<(), String> {
-    let text = if bytes.starts_with(b"glTF") {
-        // check_glb has held the first chunk within the file.
-        let len = bytes
-            .get(12..16)
-            .map_or(0, |w| u32::from_le_bytes([w[0], w[1], w[2], w[3]]) as usize);
-        bytes.get(20..20 + len).unwrap_or_default()
-    } else {
-        bytes
-    };
-    let Ok(doc) = serde_json::from_slice::<serde_json::Value>(text) else {
+    let Ok(doc) = serde_json::from_slice::<serde_json::Value>(json_text(bytes)) else {
         return Ok(());
     };
     let accessors = doc["accessors"].as_array().map_or(0, Vec::len);
@@ -752,6 +803,32 @@ fn check_glb(bytes: &[u8]) -> Result<(), String> {
         return Err("GLB has no chunks; it must hold a JSON chunk".into());
     }
     Ok(())
+}
+
+/// Mesh `m`'s vertices and triangles as its accessors declare them (before
+/// any buffer is read): the `POSITION` counts, and the index counts over 3
+/// (the vertex counts where a primitive has no indices).
+fn declared_size(m: &gltf::Mesh) -> (u64, u64) {
+    m.primitives().fold((0, 0), |(v, t), p| {
+        let n = p
+            .get(&gltf::mesh::Semantic::Positions)
+            .map_or(0, |a| a.count() as u64);
+        let i = p.indices().map_or(n, |a| a.count() as u64);
+        (v.saturating_add(n), t.saturating_add(i / 3))
+    })
+}
+
+/// Refuses an import whose estimated peak ([`import_peak_bytes`]) is over
+/// the memory budget on its own, before any buffer is read.
+fn check_import_budget(m: &gltf::Mesh, mesh: &str) -> Result<(), String> {
+    let (v, t) = declared_size(m);
+    let budget = crate::resources::Budget::from_env().map_err(|e| e.to_string())?;
+    budget
+        .check_step(
+            &format!("importing mesh '{mesh}' ({v} vertices, {t} triangles)"),
+            import_peak_bytes(v, t),
+        )
+        .map_err(|e| e.to_string())
 }
 
 /// Mesh `m`'s triangle-list primitives gathered into one [`Builder`],
@@ -824,31 +901,55 @@ impl MeshBase {
     /// Imports mesh `mesh` of `file` placed by node `node` (by name or
     /// `#N`; `None`: the one node that instances it, module docs).
     pub fn import_at(file: &Path, mesh: &str, node: Option<&str>) -> Result<MeshBase, GltfError> {
+        let bytes = crate::io::read_input(file, MAX_GLTF_BYTES).map_err(|e| GltfError {
+            file: file.to_path_buf(),
+            message: format!("cannot read the glTF ({})", e.fault),
+        })?;
+        let dir = file.parent().unwrap_or(Path::new("")).to_path_buf();
+        let buffer = |uri: &str| {
+            let path = dir.join(uri);
+            crate::io::read_input(&path, MAX_GLTF_BYTES)
+                .map_err(|e| format!("{}: {}", path.display(), e.fault))
+        };
+        MeshBase::import_bytes(file, &bytes, mesh, node, &buffer)
+    }
+
+    /// [`MeshBase::import_at`] of a glTF already in memory: `bytes` is the
+    /// `.gltf` or `.glb` (`file` names it in messages; its folder resolves
+    /// texture paths as the glTF writes them), and `buffer(uri)` gives the
+    /// bytes of each buffer the file names by uri (`Err`: why not). The
+    /// entry point of the importer's fuzz target.
+    pub fn import_bytes(
+        file: &Path,
+        bytes: &[u8],
+        mesh: &str,
+        node: Option<&str>,
+        buffer: &dyn Fn(&str) -> Result<Vec<u8>, String>,
+    ) -> Result<MeshBase, GltfError> {
         let fail = |message: String| GltfError {
             file: file.to_path_buf(),
             message,
         };
-        let bytes = crate::io::read_input(file, MAX_GLTF_BYTES)
-            .map_err(|e| fail(format!("cannot read the glTF ({})", e.fault)))?;
-        check_glb(&bytes).map_err(&fail)?;
-        check_position_indices(&bytes).map_err(&fail)?;
-        let raw = raw_json(&bytes);
+        check_glb(bytes).map_err(&fail)?;
+        check_utf8(bytes).map_err(&fail)?;
+        check_position_indices(bytes).map_err(&fail)?;
+        let raw = raw_json(bytes);
         if let Some(json) = &raw {
             check_required(json).map_err(&fail)?;
         }
-        let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| {
+        let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| {
             fail(format!(
                 "not a valid glTF 2.0 file ({}); expected a .gltf (JSON) or .glb",
                 one_line(&e.to_string())
             ))
         })?;
         let doc = &gltf.document;
-        let dir = file.parent().unwrap_or(Path::new("")).to_path_buf();
         let m = find_mesh(doc, mesh).map_err(&fail)?;
         let placed = placement(doc, &m, node).map_err(&fail)?;
-        let buffers = read_buffers(&gltf, &dir).map_err(&fail)?;
-        let files = source_files(doc, &dir);
         check_extents(doc).map_err(&fail)?;
+        check_import_budget(&m, mesh).map_err(&fail)?;
+        let buffers = read_buffers(&gltf, buffer).map_err(&fail)?;
+        let files = source_files(doc, file.parent().unwrap_or(Path::new("")));
         let mut out = read_primitives(&m, mesh, &buffers).map_err(&fail)?;
         if let Some((_, world)) = &placed {
             out.place(world);
@@ -1084,6 +1185,44 @@ impl<'a> Builder<'a> {
         }
     }
 
+    /// Each vertex's tangent direction and where it came from: the file's
+    /// `TANGENT` where every vertex has one, else MikkTSpace's, or zero
+    /// (each vertex's pooled uv Jacobian stands in) where MikkTSpace's work
+    /// would be past its bound.
+    fn tangents(
+        &self,
+        normals: &[DVec3],
+        file: &Path,
+        mesh: &str,
+    ) -> Result<(TangentSource, Vec<DVec3>), String> {
+        let n = self.positions.len();
+        if self.tangents.iter().all(Option::is_some) {
+            let t = self.tangents.iter().map(|t| t.unwrap_or(DVec3::X));
+            Ok((TangentSource::File, t.collect()))
+        } else {
+            let mut g = Mikk {
+                positions: &self.positions,
+                normals,
+                uvs: &self.uvs,
+                triangles: &self.triangles,
+                out: vec![DVec3::ZERO; n],
+            };
+            let (pairs, allowed) = (mikktspace_pairs(&g), mikktspace_allowed(&g));
+            if pairs <= allowed {
+                bevy_mikktspace::generate_tangents(&mut g)
+                    .map_err(|e| format!("MikkTSpace could not build tangents for it ({e:?})"))?;
+                Ok((TangentSource::Mikktspace, g.out))
+            } else {
+                // Zero: each vertex's pooled uv Jacobian stands in below.
+                log::warn!(
+                    "{}: mesh '{mesh}': MikkTSpace would compare {pairs} pairs of corners sharing a vertex, a position or an edge, over its bound of {allowed} for this mesh; the tangents follow the uv layout (P_u) instead",
+                    file.display()
+                );
+                Ok((TangentSource::UvJacobian, g.out))
+            }
+        }
+    }
+
     fn finish(self, file: &Path, mesh: &str) -> Result<MeshBase, String> {
         let n = self.positions.len();
         if self.triangles.is_empty() {
@@ -1131,24 +1270,7 @@ impl<'a> Builder<'a> {
                     .unwrap_or(DVec3::Y)
             })
             .collect();
-        let file_tangents = self.tangents.iter().all(Option::is_some);
-        let tangent_dirs: Vec<DVec3> = if file_tangents {
-            self.tangents
-                .iter()
-                .map(|t| t.unwrap_or(DVec3::X))
-                .collect()
-        } else {
-            let mut g = Mikk {
-                positions: &self.positions,
-                normals: &normals,
-                uvs: &self.uvs,
-                triangles: &self.triangles,
-                out: vec![DVec3::ZERO; n],
-            };
-            bevy_mikktspace::generate_tangents(&mut g)
-                .map_err(|e| format!("MikkTSpace could not build tangents for it ({e:?})"))?;
-            g.out
-        };
+        let (source, tangent_dirs) = self.tangents(&normals, file, mesh)?;
         // A uv seam splits one surface point into vertices with the same
         // position and normal and uv charts that differ by a shift: each
         // sees only its own side's triangles. Where the sides' Jacobians
@@ -1219,11 +1341,7 @@ impl<'a> Builder<'a> {
             w,
             shape,
             triangles: self.triangles,
-            tangents: if file_tangents {
-                TangentSource::File
-            } else {
-                TangentSource::Mikktspace
-            },
+            tangents: source,
             textures: MeshTextures::default(),
             uv_grid,
             files: Vec::new(),
@@ -1242,8 +1360,80 @@ fn fit_shapes(
     triangles: &[[u32; 3]],
 ) -> Vec<[f64; 3]> {
     let n = positions.len();
+    let (group, edges) = group_edges(positions, normals, triangles);
+    // Vertices of one group share the position, the normal and the edges:
+    // those with the same `P_u` and handedness (every pooled side of a
+    // seam, every primitive reusing one accessor) get one fit, so a group
+    // of `k` copies costs its edges once, not `k` times. A group of more
+    // than `EXACT_FRAMES` frames (a pole or fan apex whose copies differ
+    // in uv) sums its edges' second moments once and fits each frame from
+    // them: the same least squares, linear in its edges and frames.
+    const EXACT_FRAMES: usize = 8;
+    let frame = |i: usize| [pu[i].x, pu[i].y, pu[i].z, w[i]].map(f64::to_bits);
+    let mut frames: std::collections::HashSet<(usize, [u64; 4])> = Default::default();
+    let mut frame_count = vec![0_usize; n];
+    for i in 0..n {
+        if frames.insert((group[i], frame(i))) {
+            frame_count[group[i]] += 1;
+        }
+    }
+    let mut moments: std::collections::HashMap<usize, (DMat3, DMat3)> = Default::default();
+    let mut fits: std::collections::HashMap<(usize, [u64; 4]), [f64; 3]> = Default::default();
+    (0..n)
+        .map(|i| {
+            let g = group[i];
+            *fits.entry((g, frame(i))).or_insert_with(|| {
+                if frame_count[g] <= EXACT_FRAMES {
+                    return fit_shape(i, g, positions, normals, pu, w, &edges);
+                }
+                let (e, c) = *moments
+                    .entry(g)
+                    .or_insert_with(|| edge_moments(i, positions, normals, &edges[g]));
+                fit_from_moments(normals[i], pu[i], w[i], &e, &c)
+            })
+        })
+        .collect()
+}
+
+/// Over vertex `i`'s edges to `ends`: `(sum e e^T, sum e dn^T)`, `e` each
+/// edge and `dn` its normals' difference (see [`fit_from_moments`]).
+fn edge_moments(
+    i: usize,
+    positions: &[DVec3],
+    normals: &[DVec3],
+    ends: &[usize],
+) -> (DMat3, DMat3) {
+    let outer = |a: DVec3, b: DVec3| DMat3::from_cols(a * b.x, a * b.y, a * b.z);
+    ends.iter().fold((DMat3::ZERO, DMat3::ZERO), |(e, c), &j| {
+        let d = positions[j] - positions[i];
+        let dn = normals[j] - normals[i];
+        (e + outer(d, d), c + outer(d, dn))
+    })
+}
+
+/// [`fit_shape`]'s normal equations from the edges' moments `e` and `c`
+/// ([`edge_moments`]): each sum over the edges is a bilinear form of the
+/// frame, `sum (e.t)(e.b) = t . (E b)`, `sum (e.t)(dn.b) = t . (C b)`.
+fn fit_from_moments(nn: DVec3, pu: DVec3, w: f64, e: &DMat3, c: &DMat3) -> [f64; 3] {
+    let Some(t) = (pu - nn * nn.dot(pu)).try_normalize() else {
+        return [0.0; 3];
+    };
+    let b = w * nn.cross(t);
+    let (aa, ab, bb) = (t.dot(*e * t), t.dot(*e * b), b.dot(*e * b));
+    let m = [[aa, ab, 0.0], [ab, aa + bb, ab], [0.0, ab, bb]];
+    let r = [t.dot(*c * t), b.dot(*c * t) + t.dot(*c * b), b.dot(*c * b)];
+    solve3(m, r).unwrap_or([0.0; 3])
+}
+
+/// Each vertex's weld group ([`weld_groups`]) and, at each group's
+/// representative, the far ends of every edge of the group's vertices.
+fn group_edges(
+    positions: &[DVec3],
+    normals: &[DVec3],
+    triangles: &[[u32; 3]],
+) -> (Vec<usize>, Vec<Vec<usize>>) {
     let group = weld_groups(positions, normals);
-    let mut edges: Vec<Vec<usize>> = vec![Vec::new(); n];
+    let mut edges: Vec<Vec<usize>> = vec![Vec::new(); positions.len()];
     for t in triangles {
         for k in 0..3 {
             let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
@@ -1251,20 +1441,7 @@ fn fit_shapes(
             edges[group[b]].push(a);
         }
     }
-    // Vertices of one group share the position, the normal and the edges:
-    // those with the same `P_u` and handedness (every pooled side of a
-    // seam, every primitive reusing one accessor) get one fit, so a group
-    // of `k` copies costs its edges once, not `k` times.
-    let mut fits: std::collections::HashMap<(usize, [u64; 4]), [f64; 3]> =
-        std::collections::HashMap::new();
-    (0..n)
-        .map(|i| {
-            let frame = [pu[i].x, pu[i].y, pu[i].z, w[i]].map(f64::to_bits);
-            *fits
-                .entry((group[i], frame))
-                .or_insert_with(|| fit_shape(i, group[i], positions, normals, pu, w, &edges))
-        })
-        .collect()
+    (group, edges)
 }
 
 /// Vertex `i`'s shape operator from the edges of its group `g`.
@@ -1313,6 +1490,63 @@ fn weld_groups(positions: &[DVec3], normals: &[DVec3]) -> Vec<usize> {
     (0..positions.len())
         .map(|i| *weld.entry(key(i)).or_insert(i))
         .collect()
+}
+
+/// An upper bound on MikkTSpace's quadratic work on `g`, in the C
+/// original's terms: over the corners as MikkTSpace sees them (f32
+/// position, normal and uv; `-0` is `0`), the squared count of corners at
+/// each welded vertex (its sub-groups compare every pair of a vertex's
+/// triangles), each position's corners times its distinct vertices (its
+/// weld compares a corner with those before it at the same position), and
+/// the squared count of triangles on each welded edge (its pairing scans
+/// them). A mesh of ordinary valence gives about ten a corner.
+fn mikktspace_pairs(g: &Mikk) -> u64 {
+    use std::collections::HashMap;
+    let bits = |x: f32| (x + 0.0).to_bits();
+    let mut welded: HashMap<[u32; 8], u32> = HashMap::new();
+    let mut corners: Vec<u64> = Vec::new();
+    let mut at_position: HashMap<[u32; 3], (u64, u64)> = HashMap::new();
+    let mut edges: HashMap<(u32, u32), u64> = HashMap::new();
+    for t in g.triangles {
+        let ids = t.map(|i| {
+            let i = i as usize;
+            let p = g.positions[i].as_vec3().to_array().map(bits);
+            let [nx, ny, nz] = g.normals[i].as_vec3().to_array().map(bits);
+            let [u, v] = g.uvs[i].as_vec2().to_array().map(bits);
+            let key = [p[0], p[1], p[2], nx, ny, nz, u, v];
+            let next = welded.len() as u32;
+            let id = *welded.entry(key).or_insert(next);
+            let here = at_position.entry(p).or_default();
+            here.0 += 1;
+            if id == next {
+                corners.push(0);
+                here.1 += 1;
+            }
+            corners[id as usize] += 1;
+            id
+        });
+        for k in 0..3 {
+            let (a, b) = (ids[k], ids[(k + 1) % 3]);
+            *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    let square = |k: &u64| k.saturating_mul(*k);
+    let vertices: u64 = corners.iter().map(square).sum();
+    let weld: u64 = at_position
+        .values()
+        .map(|(c, d)| c.saturating_mul(*d))
+        .sum();
+    let pairing: u64 = edges.values().map(square).sum();
+    vertices.saturating_add(weld).saturating_add(pairing)
+}
+
+/// The most [`mikktspace_pairs`] MikkTSpace is run on for `g`:
+/// [`MIKKTSPACE_PAIRS_PER_CORNER`] a corner, at least
+/// [`MIKKTSPACE_MIN_PAIRS`].
+fn mikktspace_allowed(g: &Mikk) -> u64 {
+    (3 * g.triangles.len() as u64)
+        .saturating_mul(MIKKTSPACE_PAIRS_PER_CORNER)
+        .max(MIKKTSPACE_MIN_PAIRS)
 }
 
 /// `m x = r` by Cramer's rule; `None` when `m` is singular.
@@ -1619,5 +1853,103 @@ pub(crate) mod tests {
             let p = b.point(k, w).p;
             assert!((p - b.positions[i]).length() < 1e-9, "vertex {i}");
         }
+    }
+
+    /// A unit disc at `y = 0` as a non-indexed fan of `segments` triangles
+    /// (the apex repeats once a triangle), uv `(0.5 + x / 2, 0.5 - z / 2)`.
+    fn fan(segments: usize) -> Result<MeshBase, String> {
+        let rim = |k: usize| {
+            let a = std::f64::consts::TAU * (k % segments) as f64 / segments as f64;
+            [a.cos() as f32, 0.0, a.sin() as f32]
+        };
+        let mut positions = Vec::new();
+        for k in 0..segments {
+            positions.extend([[0.0; 3], rim(k + 1), rim(k)]);
+        }
+        let uvs: Vec<[f32; 2]> = positions
+            .iter()
+            .map(|p| [0.5 + p[0] / 2.0, 0.5 + p[2] / 2.0])
+            .collect();
+        let normals = vec![[0.0, 1.0, 0.0]; positions.len()];
+        let indices: Vec<u32> = (0..positions.len() as u32).collect();
+        let mut b = Builder::default();
+        b.add(&positions, &uvs, Some(normals), None, &indices);
+        b.finish(Path::new("fan.gltf"), "fan")
+    }
+
+    #[test]
+    fn a_fan_too_deep_for_mikktspace_gets_the_uv_jacobians_frame_in_linear_time() {
+        let small = fan(64).unwrap();
+        assert_eq!(small.tangents, TangentSource::Mikktspace);
+        let start = std::time::Instant::now();
+        let big = fan(32768).unwrap();
+        let seconds = start.elapsed().as_secs_f64();
+        assert_eq!(big.tangents, TangentSource::UvJacobian);
+        // uv = (0.5 + x / 2, 0.5 - z / 2): P_u = (2, 0, 0), P_v = (0, 0, -2)
+        // at every vertex, flat, right-handed, whichever frame source; to
+        // the f32 rounding of the uvs, which on the big fan's thin triangles
+        // (a rim chord of 2e-4) is a part in 1e4.
+        for (b, tolerance) in [(&small, 1e-5), (&big, 1e-2)] {
+            let mut worst = 0.0_f64;
+            for i in 0..b.positions.len() {
+                worst = worst
+                    .max((b.pu[i] - DVec3::new(2.0, 0.0, 0.0)).length())
+                    .max((b.pv[i] - DVec3::new(0.0, 0.0, -2.0)).length());
+                assert_eq!(b.w[i], 1.0);
+                assert_eq!(b.shape[i], [0.0; 3], "{i}");
+            }
+            assert!(
+                worst < tolerance,
+                "{} vertices: off by {worst:e}",
+                b.positions.len()
+            );
+        }
+        eprintln!("fan of 32768 segments finished in {seconds:.2} s");
+    }
+
+    #[test]
+    fn the_moment_fit_equals_the_per_edge_fit() {
+        let b = sphere();
+        let (group, edges) = group_edges(&b.positions, &b.normals, &b.triangles);
+        let mut worst = 0.0_f64;
+        for i in 0..b.positions.len() {
+            let g = group[i];
+            let exact = fit_shape(i, g, &b.positions, &b.normals, &b.pu, &b.w, &edges);
+            let (e, c) = edge_moments(i, &b.positions, &b.normals, &edges[g]);
+            let fit = fit_from_moments(b.normals[i], b.pu[i], b.w[i], &e, &c);
+            for k in 0..3 {
+                worst = worst.max((fit[k] - exact[k]).abs());
+            }
+        }
+        assert!(worst < 1e-9, "{worst:e}");
+    }
+
+    #[test]
+    fn ordinary_meshes_are_well_inside_mikktspaces_bound() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/gltf");
+        let rounded_box = MeshBase::import(&dir.join("rounded-box.gltf"), "rounded-box").unwrap();
+        let pairs = |b: &MeshBase| {
+            let g = Mikk {
+                positions: &b.positions,
+                normals: &b.normals,
+                uvs: &b.uvs,
+                triangles: &b.triangles,
+                out: Vec::new(),
+            };
+            (mikktspace_pairs(&g), 3 * b.triangles.len() as u64)
+        };
+        // Shipped meshes: a few pairs a corner, far under the 64 allowed.
+        for b in [sphere(), rounded_box] {
+            let (pairs, corners) = pairs(&b);
+            assert!(
+                pairs < 16 * corners,
+                "{}: {pairs} pairs, {corners} corners",
+                b.mesh
+            );
+            assert_eq!(b.tangents, TangentSource::Mikktspace, "{}", b.mesh);
+        }
+        // A small hub is over 64 a corner but under the floor.
+        let (hub, corners) = pairs(&fan(64).unwrap());
+        assert!(hub > 16 * corners && hub < MIKKTSPACE_MIN_PAIRS, "{hub}");
     }
 }

@@ -81,6 +81,62 @@ pub fn flat_grid(n: usize, size: f64, primitives: usize) -> MeshFile {
     MeshFile { json, bin }
 }
 
+/// Mesh `fan`: a unit disc in the `y = 0` plane as a non-indexed triangle
+/// fan of `segments` triangles, as exporters write one: every triangle has
+/// its own three vertices, so the apex (uv `(0.5, 0.5)`, normal `+y`)
+/// repeats once a triangle and each rim vertex twice. Counter-clockwise
+/// from above; uv `(0.5 + x / 2, 0.5 - z / 2)` (glTF's `t` down).
+pub fn fan(segments: usize) -> MeshFile {
+    let rim = |k: usize| {
+        let a = std::f64::consts::TAU * (k % segments) as f64 / segments as f64;
+        [a.cos(), 0.0, a.sin()]
+    };
+    let mut corners = Vec::with_capacity(3 * segments);
+    for k in 0..segments {
+        // (r_{k+1} - 0) x (r_k - 0) points up.
+        corners.extend([[0.0, 0.0, 0.0], rim(k + 1), rim(k)]);
+    }
+    let mut bin = Vec::new();
+    for p in &corners {
+        for c in p {
+            bin.extend((*c as f32).to_le_bytes());
+        }
+    }
+    for _ in &corners {
+        for c in [0.0_f32, 1.0, 0.0] {
+            bin.extend(c.to_le_bytes());
+        }
+    }
+    for p in &corners {
+        for c in [0.5 + p[0] / 2.0, 0.5 + p[2] / 2.0] {
+            bin.extend((c as f32).to_le_bytes());
+        }
+    }
+    let n = corners.len();
+    let (p, nn, uv) = (12 * n, 12 * n, 8 * n);
+    let json = json!({
+        "asset": { "version": "2.0" },
+        "scene": 0, "scenes": [{ "nodes": [0] }],
+        "nodes": [{ "mesh": 0, "name": "fan" }],
+        "meshes": [{ "name": "fan", "primitives": [{
+            "attributes": { "POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2 }, "mode": 4
+        }] }],
+        "accessors": [
+            { "bufferView": 0, "componentType": 5126, "count": n, "type": "VEC3",
+              "min": [-1.0, 0.0, -1.0], "max": [1.0, 0.0, 1.0] },
+            { "bufferView": 1, "componentType": 5126, "count": n, "type": "VEC3" },
+            { "bufferView": 2, "componentType": 5126, "count": n, "type": "VEC2" }
+        ],
+        "bufferViews": [
+            { "buffer": 0, "byteOffset": 0, "byteLength": p },
+            { "buffer": 0, "byteOffset": p, "byteLength": nn },
+            { "buffer": 0, "byteOffset": p + nn, "byteLength": uv }
+        ],
+        "buffers": [{ "uri": "fan.bin", "byteLength": bin.len() }]
+    });
+    MeshFile { json, bin }
+}
+
 impl MeshFile {
     /// Writes `dir/NAME.gltf` and its buffer (`dir/` + the buffer's uri);
     /// returns the `.gltf`'s path.
