@@ -19,33 +19,16 @@ use asperity::technique;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
-fn scenes_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes")
-}
-
 /// A small sweep: two plane elevations and the sphere, two techniques.
 fn small_sweep(dir: &Path) -> PathBuf {
-    let s = scenes_dir();
-    let text = format!(
-        r#"
-name = "small"
-timed_frames = 3
-image_sizes = [[32, 32]]
-techniques = ["pixel-lit", "normal"]
-
-[[scenes]]
-path = "{}"
-elevations = [60, 30]
-
-[[scenes]]
-path = "{}"
-"#,
-        s.join("bricks-plane.toml").display(),
-        s.join("cobble-sphere.toml").display()
-    );
-    let p = dir.join("small.toml");
-    std::fs::write(&p, text).expect("write sweep");
-    p
+    support::bench::sweep_file(
+        dir,
+        "small",
+        3,
+        32,
+        &["pixel-lit", "normal"],
+        &[("bricks-plane", &[60, 30]), ("cobble-sphere", &[])],
+    )
 }
 
 fn keys(rows: &[Row]) -> Vec<String> {
@@ -197,19 +180,8 @@ fn row(scene: &str, technique: &str, preset: Option<&str>, cost: f64, error: f64
             "{scene}/{technique}/{}/{cost}/{error}",
             preset.unwrap_or("default")
         ),
-        study: "main".into(),
-        scene: scene.into(),
-        elevation_deg: Some(30.0),
-        width: 64,
-        height: 64,
-        height_scale_factor: 1.0,
-        technique: technique.into(),
-        params: "default".into(),
         preset: preset.map(String::from),
-        gpu_ms: cost,
-        error: Some(error),
-        flip_mean: error,
-        ..Default::default()
+        ..support::bench::hand_row(scene, technique, cost, error)
     }
 }
 
@@ -239,7 +211,7 @@ fn frontier_of_hand_made_rows_never_holds_a_dominated_row() {
     let (_, t_rows) = g.iter().find(|(k, _)| k.scene == "t").unwrap();
     assert_eq!(frontier_rows(t_rows).len(), 1);
 
-    let sweep = hand_sweep();
+    let sweep = support::bench::hand_sweep();
     let md = frontier_markdown(&sweep, &rows);
     // The preset row: cost 3.0 against b's 2.0 at b's better error, and
     // 0.02 above the best error at its cost (b's 0.10).
@@ -295,7 +267,7 @@ fn a_row_with_nothing_compared_is_marked_and_left_out_of_frontier_and_claims() {
         .collect();
     assert_eq!(f, vec!["normal", "parallax"]);
 
-    let sweep = hand_sweep();
+    let sweep = support::bench::hand_sweep();
     let md = frontier_markdown(&sweep, &rows);
     let listed = &md[md
         .find("## Nothing compared")
@@ -316,7 +288,7 @@ fn a_row_with_nothing_compared_is_marked_and_left_out_of_frontier_and_claims() {
 
 #[test]
 fn sweep_file_rules_unknown_techniques_grids_presets_and_the_quick_cap() {
-    let bricks = scenes_dir().join("bricks-plane.toml");
+    let bricks = support::scene_path("bricks-plane");
     let scenes = format!(
         "[[scenes]]\npath = \"{}\"\nelevations = [45]\n",
         bricks.display()
@@ -467,7 +439,7 @@ fn timestamps_lie_inside_the_wall_time_and_bytes_are_reported() {
             continue;
         }
         let scene = asperity::scene::desc::SceneDesc::load(
-            &scenes_dir().join("bricks-plane.toml"),
+            &support::scene_path("bricks-plane"),
             &[format!("technique=\"{t}\""), "image.size=[512,512]".into()],
             &technique::Catalog,
         )
@@ -649,13 +621,7 @@ fn a_sweep_killed_by_device_loss_resumes_to_the_uninterrupted_keys() {
 
 /// A one-configuration sweep (16x16, one technique), fast through the binary.
 fn tiny_sweep(dir: &Path) -> PathBuf {
-    let text = format!(
-        "name = \"tiny\"\ntimed_frames = 1\nimage_sizes = [[16, 16]]\ntechniques = [\"normal\"]\n\n[[scenes]]\npath = \"{}\"\nelevations = [60]\n",
-        scenes_dir().join("bricks-plane.toml").display()
-    );
-    let p = dir.join("tiny.toml");
-    std::fs::write(&p, text).expect("write sweep");
-    p
+    support::bench::sweep_file(dir, "tiny", 1, 16, &["normal"], &[("bricks-plane", &[60])])
 }
 
 fn bench_cmd(sweep: &Path, out: &Path, cache: &Path) -> std::process::Command {
@@ -667,6 +633,18 @@ fn bench_cmd(sweep: &Path, out: &Path, cache: &Path) -> std::process::Command {
         .arg("-o")
         .arg(out);
     c
+}
+
+/// A sweep refused because process `pid` holds its folder's lock: exit
+/// code 2 and one line naming the holder.
+fn refused_as_held(run: &std::process::Output, pid: u32) {
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains(&format!("held by process {pid}")),
+        "{stderr}"
+    );
 }
 
 /// The keys of results.jsonl, and the data rows of results.csv.
@@ -700,13 +678,7 @@ fn second_concurrent_sweep_in_one_folder_refuses_naming_the_holder() {
     }
     let start = std::time::Instant::now();
     let second = bench_cmd(&sweep, &out, &cache).output().unwrap();
-    let stderr = String::from_utf8_lossy(&second.stderr);
-    assert_eq!(second.status.code(), Some(2), "{stderr}");
-    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
-    assert!(
-        stderr.contains(&format!("held by process {}", first.id())),
-        "{stderr}"
-    );
+    refused_as_held(&second, first.id());
     assert!(start.elapsed().as_secs() < 5, "{:?}", start.elapsed());
     assert!(first.wait().unwrap().success());
     assert!(!lock.exists(), "the lock outlives its sweep");
@@ -739,13 +711,7 @@ fn stale_sweep_lock_of_a_dead_process_is_taken_over() {
         .unwrap();
     std::fs::write(&lock, format!("{}\n", holder.id())).unwrap();
     let refused = bench_cmd(&sweep, &out, &cache).output().unwrap();
-    let stderr = String::from_utf8_lossy(&refused.stderr);
-    assert_eq!(refused.status.code(), Some(2), "{stderr}");
-    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
-    assert!(
-        stderr.contains(&format!("held by process {}", holder.id())),
-        "{stderr}"
-    );
+    refused_as_held(&refused, holder.id());
     assert_eq!(
         std::fs::read_to_string(&lock).unwrap(),
         format!("{}\n", holder.id())
@@ -859,19 +825,6 @@ fn a_binary_results_file_is_refused_in_one_line_and_left_as_it_is() {
     }
 }
 
-/// A one-scene sweep for hand-made rows (frontier and claims reports).
-fn hand_sweep() -> Sweep {
-    Sweep::load_str(
-        &format!(
-            "image_sizes = [[64, 64]]\ntechniques = [\"normal\"]\n[[scenes]]\npath = \"{}\"\n",
-            scenes_dir().join("bricks-plane.toml").display()
-        ),
-        Path::new("hand.toml"),
-        false,
-    )
-    .expect("loads")
-}
-
 fn crossover_sweep(crossover: &str) -> String {
     format!(
         r#"
@@ -892,11 +845,11 @@ params = {{ min_layers = 48, max_layers = 48 }}
 [crossover]
 {crossover}
 "#,
-        bricks = scenes_dir().join("bricks-plane.toml").display()
+        bricks = support::scene_path("bricks-plane").display()
     )
     .replace(
         "BRICKS",
-        &scenes_dir().join("bricks-plane.toml").display().to_string(),
+        &support::scene_path("bricks-plane").display().to_string(),
     )
 }
 
@@ -922,7 +875,7 @@ fn a_crossover_section_is_checked_in_one_line_naming_its_key() {
         "{ path = \"BRICKS\", elevation = 30 }",
         &format!(
             "{{ path = \"{}\" }}",
-            scenes_dir().join("gltf-box.toml").display()
+            support::scene_path("gltf-box").display()
         ),
     );
     let sweep = Sweep::load_str(&crossover_sweep(&gltf), &dir.join("xo.toml"), false)
@@ -1082,13 +1035,9 @@ fn shipped_claims_study(side: u32) -> String {
 #[test]
 fn the_claims_study_gives_the_five_unmeasured_claims_their_figures() {
     let dir = support::scratch("bench-claims-study");
-    let bricks = scenes_dir().join("bricks-plane.toml");
-    let head = format!(
-        "name = \"claims\"\ntimed_frames = 2\nimage_sizes = [[16, 16]]\ntechniques = [\"normal\"]\n\n[[scenes]]\npath = \"{}\"\nelevations = [60]\n\n",
-        bricks.display()
-    );
+    let head = support::bench::sweep_text("claims", 2, 16, &["normal"], &[("bricks-plane", &[60])]);
     let path = dir.join("claims.toml");
-    std::fs::write(&path, format!("{head}{}", shipped_claims_study(40))).unwrap();
+    std::fs::write(&path, format!("{head}\n{}", shipped_claims_study(40))).unwrap();
     let sweep = Sweep::load(&path, true).expect("sweep loads");
     let study: Vec<_> = sweep
         .configs
@@ -1195,7 +1144,7 @@ fn the_claims_study_gives_the_five_unmeasured_claims_their_figures() {
     // A claims view that repeats a main configuration is refused.
     let clash = format!(
         "{head}[[claims_study]]\npath = \"{}\"\nelevation = 60\nsize = [16, 16]\ngrid = {{ normal = {{}} }}\n",
-        bricks.display()
+        support::scene_path("bricks-plane").display()
     );
     let e = Sweep::load_str(&clash, Path::new("t.toml"), false).unwrap_err();
     assert_eq!(e.0, "claims_study[0].grid.normal");

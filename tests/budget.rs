@@ -238,16 +238,7 @@ fn a_16384_squared_rgba16_map_is_refused_from_its_header() {
 #[test]
 fn a_shared_map_counts_once_per_material_that_loads_it() {
     // Twelve materials naming one 16-bit PNG each load it.
-    let map = {
-        let img = asperity::image::ImageBuffer::<asperity::image::Luma<u16>, _>::new(4096, 4096);
-        let mut bytes = Vec::new();
-        img.write_to(
-            &mut std::io::Cursor::new(&mut bytes),
-            asperity::image::ImageFormat::Png,
-        )
-        .unwrap();
-        bytes
-    };
+    let map = support::png16_bytes(&image::ImageBuffer::new(4096, 4096));
     let mut scene = GOOD.replace(
         "[[objects]]\nsurface = { kind = \"plane\", size = [2.0, 2.0] }\nmaterial = \"m\"\n",
         "",

@@ -194,13 +194,7 @@ fn discontinuous_map() -> Vec<u8> {
             }
             asperity::image::Luma([(h * 65535.0).round() as u16])
         });
-    let mut bytes = Vec::new();
-    img.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        asperity::image::ImageFormat::Png,
-    )
-    .unwrap();
-    bytes
+    support::png16_bytes(&img)
 }
 
 /// cone-step on relief with cliffs and "no data" zeros, at 20 and 45

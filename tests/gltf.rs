@@ -698,6 +698,25 @@ fn jpeg_and_png(dir: &Path, name: &str, img: &image::RgbImage) {
         .expect("PNG written");
 }
 
+/// Writes the 4x4 flat grid as `dir/NAME.gltf` for each `(NAME, EXT,
+/// double_sided)`: textured with `albedo.EXT` and `normal.EXT` beside it,
+/// or untextured where `EXT` is empty.
+fn textured_grids(dir: &Path, grids: &[(&str, &str, bool)]) {
+    for &(name, ext, double_sided) in grids {
+        let grid = support::gltf::flat_grid(4, 2.0, 1);
+        let grid = if ext.is_empty() {
+            grid
+        } else {
+            grid.textured(
+                &format!("albedo.{ext}"),
+                &format!("normal.{ext}"),
+                double_sided,
+            )
+        };
+        grid.write_gltf(dir, name);
+    }
+}
+
 fn render_color(renderer: &Renderer, scene: &LoadedScene) -> image::RgbaImage {
     support::render_analysis(renderer, scene).color
 }
@@ -713,14 +732,14 @@ fn a_gltf_with_jpeg_textures_renders_as_its_png_copy() {
     let dir = scratch("gltf/jpeg");
     jpeg_and_png(&dir, "albedo", &support::gltf::base_color_texture(64));
     jpeg_and_png(&dir, "normal", &support::gltf::normal_texture(64));
-    let grid = || support::gltf::flat_grid(4, 2.0, 1);
-    grid()
-        .textured("albedo.jpg", "normal.jpg", false)
-        .write_gltf(&dir, "jpeg");
-    grid()
-        .textured("albedo.png", "normal.png", false)
-        .write_gltf(&dir, "png");
-    grid().write_gltf(&dir, "plain");
+    textured_grids(
+        &dir,
+        &[
+            ("jpeg", "jpg", false),
+            ("png", "png", false),
+            ("plain", "", false),
+        ],
+    );
     let ctx = context();
     let renderer = Renderer::new(ctx.clone(), shaders());
     let [jpeg, png, plain] = ["jpeg", "png", "plain"].map(|name| {
@@ -783,27 +802,14 @@ fn coverage(out: &asperity::render::renderer::RenderOutput) -> usize {
 #[test]
 fn a_double_sided_gltf_quad_seen_from_behind_shows_its_front_mirrored_and_lit() {
     let dir = scratch("gltf/double-sided");
-    std::fs::write(
-        dir.join("albedo.png"),
-        support::png_bytes(
-            &image::DynamicImage::from(support::gltf::base_color_texture(64)).to_rgba8(),
-        ),
-    )
-    .unwrap();
-    std::fs::write(
-        dir.join("normal.png"),
-        support::png_bytes(
-            &image::DynamicImage::from(support::gltf::normal_texture(64)).to_rgba8(),
-        ),
-    )
-    .unwrap();
-    let grid = || support::gltf::flat_grid(4, 2.0, 1);
-    grid()
-        .textured("albedo.png", "normal.png", true)
-        .write_gltf(&dir, "two");
-    grid()
-        .textured("albedo.png", "normal.png", false)
-        .write_gltf(&dir, "one");
+    for (name, texture) in [
+        ("albedo.png", support::gltf::base_color_texture(64)),
+        ("normal.png", support::gltf::normal_texture(64)),
+    ] {
+        let rgba = image::DynamicImage::from(texture).to_rgba8();
+        std::fs::write(dir.join(name), support::png_bytes(&rgba)).unwrap();
+    }
+    textured_grids(&dir, &[("two", "png", true), ("one", "png", false)]);
     let ctx = context();
     let renderer = Renderer::new(ctx.clone(), shaders());
     let scene = |gltf: &str, elevation: f64| {

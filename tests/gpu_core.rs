@@ -221,6 +221,19 @@ fn external_device_is_used_and_never_destroyed() {
             )
             .unwrap();
         let queue = device.get_device_queue(0, 0);
+        // The host's device as asperity is handed it, at a Vulkan version
+        // and with the features the host says it enabled.
+        let external = |api_version, enabled_features| ExternalDevice {
+            entry: entry.clone(),
+            instance: instance.clone(),
+            api_version,
+            physical_device: physical,
+            device: device.clone(),
+            queue_family_index: 0,
+            queue,
+            enabled_features,
+            allocator: None,
+        };
 
         // Handing in a device without a base feature is refused by name; one
         // without tessellation or dynamic rendering is accepted (only scenes
@@ -228,56 +241,26 @@ fn external_device_is_used_and_never_destroyed() {
         // refused at prepare: tests/host.rs).
         let mut lacking = RequiredFeatures::ALL;
         lacking.synchronization2 = false;
-        let refused = Context::from_external(ExternalDevice {
-            entry: entry.clone(),
-            instance: instance.clone(),
-            api_version: vk::API_VERSION_1_3,
-            physical_device: physical,
-            device: device.clone(),
-            queue_family_index: 0,
-            queue,
-            enabled_features: lacking,
-            allocator: None,
-        })
-        .err()
-        .expect("missing feature refused");
+        let refused = Context::from_external(external(vk::API_VERSION_1_3, lacking))
+            .err()
+            .expect("missing feature refused");
         assert!(
             refused.to_string().contains("synchronization2"),
             "{refused}"
         );
         // An instance created for Vulkan 1.2 is refused in one line naming
         // the version, before any Vulkan object is made.
-        let old = Context::from_external(ExternalDevice {
-            entry: entry.clone(),
-            instance: instance.clone(),
-            api_version: vk::API_VERSION_1_2,
-            physical_device: physical,
-            device: device.clone(),
-            queue_family_index: 0,
-            queue,
-            enabled_features: RequiredFeatures::ALL,
-            allocator: None,
-        })
-        .err()
-        .expect("Vulkan 1.2 refused")
-        .to_string();
+        let old = Context::from_external(external(vk::API_VERSION_1_2, RequiredFeatures::ALL))
+            .err()
+            .expect("Vulkan 1.2 refused")
+            .to_string();
         assert!(
             old.contains("Vulkan 1.2.0") && old.contains("1.3") && !old.contains('\n'),
             "{old}"
         );
 
-        let ctx = Context::from_external(ExternalDevice {
-            entry: entry.clone(),
-            instance: instance.clone(),
-            api_version: vk::API_VERSION_1_3,
-            physical_device: physical,
-            device: device.clone(),
-            queue_family_index: 0,
-            queue,
-            enabled_features: RequiredFeatures::ALL,
-            allocator: None,
-        })
-        .unwrap();
+        let ctx =
+            Context::from_external(external(vk::API_VERSION_1_3, RequiredFeatures::ALL)).unwrap();
         assert!(!ctx.info().owns_device);
         let sc = shaders();
         let r = selftest::render_triangle(&ctx, &sc, 32, 32, 3.0, false).unwrap();

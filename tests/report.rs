@@ -14,22 +14,17 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-fn scenes_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes")
-}
-
 /// Four views (three plane elevations and the sphere) x three techniques
 /// at 32x32: 12 configurations, a few seconds on lavapipe.
 fn sweep_file(dir: &Path) -> PathBuf {
-    let s = scenes_dir();
-    let text = format!(
-        "name = \"shards\"\ntimed_frames = 2\nimage_sizes = [[32, 32]]\ntechniques = [\"pixel-lit\", \"normal\", \"pom\"]\n\n[[scenes]]\npath = \"{}\"\nelevations = [60, 30, 15]\n\n[[scenes]]\npath = \"{}\"\n",
-        s.join("bricks-plane.toml").display(),
-        s.join("cobble-sphere.toml").display()
-    );
-    let p = dir.join("shards.toml");
-    std::fs::write(&p, text).expect("write sweep");
-    p
+    support::bench::sweep_file(
+        dir,
+        "shards",
+        2,
+        32,
+        &["pixel-lit", "normal", "pom"],
+        &[("bricks-plane", &[60, 30, 15]), ("cobble-sphere", &[])],
+    )
 }
 
 fn asperity(cache: &Path) -> Command {
@@ -399,37 +394,17 @@ fn report_html_opens_in_headless_chromium_with_a_plot_per_view_and_images_that_l
 
 fn hand_row(scene: &str, technique: &str, cost: f64, flip: f64, compared: u64) -> Row {
     Row {
-        key: format!("{scene}/e30/64x64/hs1/shadows-off/{technique}/default"),
-        study: "main".into(),
-        scene: scene.into(),
-        elevation_deg: Some(30.0),
-        width: 64,
-        height: 64,
-        height_scale_factor: 1.0,
-        technique: technique.into(),
-        params: "default".into(),
-        gpu_ms: cost,
-        flip_mean: flip,
-        error: Some(flip),
         compared_pixels: Some(compared),
         uv_p99_texels: (compared > 0).then_some(flip * 10.0),
         device: Some("dev".into()),
-        ..Default::default()
+        ..support::bench::hand_row(scene, technique, cost, flip)
     }
 }
 
 #[test]
 fn every_string_is_escaped_and_rows_with_nothing_compared_are_listed_apart() {
     let dir = support::scratch("report-escape");
-    let sweep = asperity::bench::sweep::Sweep::load_str(
-        &format!(
-            "image_sizes = [[64, 64]]\ntechniques = [\"normal\"]\n[[scenes]]\npath = \"{}\"\n",
-            scenes_dir().join("bricks-plane.toml").display()
-        ),
-        Path::new("hand.toml"),
-        false,
-    )
-    .expect("loads");
+    let sweep = support::bench::hand_sweep();
     let evil = "<script>alert('x')</script>";
     let rows = vec![
         hand_row(evil, "normal", 1.0, 0.2, 100),

@@ -2,6 +2,7 @@
 //! fails on any validation error it caused.
 #![allow(dead_code)]
 
+pub mod bench;
 pub mod child;
 pub mod gltf;
 
@@ -118,6 +119,17 @@ pub fn scratch(name: &str) -> std::path::PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("scratch dir");
     dir
+}
+
+/// A 16-bit grey height map encoded as PNG bytes.
+pub fn png16_bytes(map: &image::ImageBuffer<image::Luma<u16>, Vec<u16>>) -> Vec<u8> {
+    let mut bytes = Vec::new();
+    map.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )
+    .unwrap();
+    bytes
 }
 
 /// The PNG a stored reference is kept as: best compression, opaque RGB (every
