@@ -1912,8 +1912,7 @@ pub(crate) mod tests {
         let b = sphere();
         let (group, edges) = group_edges(&b.positions, &b.normals, &b.triangles);
         let mut worst = 0.0_f64;
-        for i in 0..b.positions.len() {
-            let g = group[i];
+        for (i, &g) in group.iter().enumerate() {
             let exact = fit_shape(i, g, &b.positions, &b.normals, &b.pu, &b.w, &edges);
             let (e, c) = edge_moments(i, &b.positions, &b.normals, &edges[g]);
             let fit = fit_from_moments(b.normals[i], b.pu[i], b.w[i], &e, &c);
