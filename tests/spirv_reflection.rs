@@ -49,7 +49,25 @@ const RENDERER_DEFINES: &[&str] = &[
     "ASP_ALBEDO_MAP",
     "ASP_ENCODE_SRGB",
     "ASP_DOUBLE_SIDED",
+    "ASP_DEPTH_ONLY",
 ];
+
+/// The host shading hook's define: its value names a hook registered with
+/// the compiler, so each technique is also compiled with asperity's own
+/// BRDF as the hook (`glsl/host/brdf.glsl`, what `HostHook::brdf` hands in).
+const HOOK_DEFINE: &str = asperity::shader::hook::HOOK_DEFINE;
+
+/// Registers asperity's BRDF as a host hook with `sc`; its define value.
+fn brdf_hook(sc: &ShaderCompiler) -> String {
+    let file = asperity::shader::hook::DEFAULT_HOOK;
+    let text = sc
+        .read("reflection", file)
+        .expect("the default hook is in glsl/");
+    sc.register_hook(asperity::shader::HookSource {
+        file: format!("glsl/{file}"),
+        text,
+    })
+}
 
 /// Uniform tunables the registry declares that no shader of the technique
 /// reads: the renderer reads them on the CPU (emboss picks its light-colour
@@ -131,8 +149,9 @@ fn define_values(p: &ParamSpec) -> Vec<i64> {
 }
 
 /// Every define set a stage of `t` is compiled with: the default variant,
-/// each renderer define added on its own, each `Define` tunable's values.
-fn variants(t: &TechniqueInfo) -> Vec<Vec<(String, String)>> {
+/// each renderer define added on its own, the host hook `hook` (a
+/// registered hook's define value), each `Define` tunable's values.
+fn variants(t: &TechniqueInfo, hook: &str) -> Vec<Vec<(String, String)>> {
     let defaults: Vec<(String, String)> = t
         .params
         .iter()
@@ -147,6 +166,9 @@ fn variants(t: &TechniqueInfo) -> Vec<Vec<(String, String)>> {
         v.push((d.to_string(), "1".to_string()));
         out.push(v);
     }
+    let mut hooked = defaults.clone();
+    hooked.push((HOOK_DEFINE.to_string(), hook.to_string()));
+    out.push(hooked);
     for p in t.params {
         if let ParamBinding::Define(name) = p.binding {
             for value in define_values(p) {
@@ -340,7 +362,8 @@ struct Seen {
 
 fn seen(sc: &ShaderCompiler, t: &TechniqueInfo) -> Result<Seen, String> {
     let mut seen = Seen::default();
-    for defines in variants(t) {
+    let hook = brdf_hook(sc);
+    for defines in variants(t, &hook) {
         let defines = borrowed(&defines);
         for file in t.stage_files() {
             let compiled = sc
@@ -489,6 +512,7 @@ fn every_define_the_glsl_tests_is_a_variant_the_reflection_compiles() {
     }
     let covered: BTreeSet<String> = RENDERER_DEFINES
         .iter()
+        .chain([&HOOK_DEFINE])
         .map(|d| d.to_string())
         .chain(REGISTRY.iter().flat_map(|t| {
             t.params.iter().filter_map(|p| match p.binding {
