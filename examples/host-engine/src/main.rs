@@ -15,8 +15,9 @@
 //!
 //! `--shadows`: the engine renders its own shadow map of the scene's
 //! directional light each frame (its cube and, through
-//! `HostScene::record_depth`, asperity's relief: src/shadows.rs) and its
-//! cube receives it; dynamic rendering only.
+//! `HostScene::record_depth`, asperity's relief: src/shadows.rs); its cube
+//! and asperity's relief (a shading hook sampling the map at the landed
+//! point) receive it; dynamic rendering only.
 //!
 //! `--animate N`: N frames in which asperity's objects move and turn and the
 //! lights circle, given per frame to one prepared scene (src/animate.rs);
@@ -221,13 +222,17 @@ fn run_shadowed(
     let errors = validation_messages();
     let side = shadows::SHADOW_MAP;
     println!(
-        "host-engine: shadows, {frames} frames, 2 in flight, {width}x{height}; the engine's {side}x{side} D32_SFLOAT shadow map of the directional light holds its cube and asperity's relief (record_depth: pom with depth offset, tess-displacement); the cube receives it on {received} pixels (against the cube unshadowed); the relief's receiving is the shading hook's (not built); wrote {out}; validation messages {errors}"
+        "host-engine: shadows, {frames} frames, 2 in flight, {width}x{height}; the engine's {side}x{side} D32_SFLOAT shadow map of the directional light holds its cube and asperity's relief (record_depth: pom with depth offset, tess-displacement); the cube receives it on {} pixels (against the cube unshadowed), asperity's relief on {} (a shading hook sampling it at the landed point, against the map's verdict forced to 1); wrote {out}; validation messages {errors}",
+        received.cube, received.relief
     );
     if errors > 0 {
         return Err(format!("{errors} validation messages").into());
     }
-    if received == 0 {
+    if received.cube == 0 {
         return Err("--shadows: the cube received no shadow".into());
+    }
+    if received.relief == 0 {
+        return Err("--shadows: asperity's relief received no shadow".into());
     }
     Ok(())
 }

@@ -7,11 +7,15 @@
 //! displaced triangles) through `HostScene::record_depth`. The main pass
 //! draws the cube with a pipeline that samples that map (a comparison
 //! sampler, RECEIVER_BIAS), so the cube receives the relief's shadow and its
-//! own. asperity's relief receives nothing here: sampling the host's map at
-//! the landed point is the host shading hook's job (issue 35, item 1), not
-//! built on this branch.
+//! own. asperity's relief receives through a host shading hook
+//! ([`relief_hook`]): asperity's own BRDF, its sun's visibility times the
+//! map's verdict at `AspSurface`'s landed world position, the map and the
+//! light's matrix read from the engine's own set at set 3 (`HOST_SET`).
 
 use asperity::prelude::*;
+
+use gpu_allocator::MemoryLocation;
+use gpu_allocator::vulkan::Allocation;
 
 use crate::engine::{
     CUBE_VERT, DEPTH_FORMAT, Engine, Error, FrameHooks, Target, cube_model, cube_pipeline, range,
@@ -25,7 +29,57 @@ pub const SHADOW_FORMAT: vk::Format = DEPTH_FORMAT;
 pub const LIGHT_RADIUS: f32 = 1.6;
 /// The receiver's compare bias, depth units (0.01 world units along the
 /// light over the frustum's 2 LIGHT_RADIUS of depth).
-const RECEIVER_BIAS: f32 = 0.01 / (2.0 * LIGHT_RADIUS);
+/// The cube and the relief use the same one: about two texels' depth step of
+/// flat ground at the sun's 33 degrees (a texel is 2 LIGHT_RADIUS / SHADOW_MAP
+/// = 0.0031 world units, its depth step texel / tan 33 = 0.0048).
+pub const RECEIVER_BIAS: f32 = 0.01 / (2.0 * LIGHT_RADIUS);
+
+/// The uniform block of the engine's set (binding 1): the light's clip from
+/// world, then (sample the map: 1 or 0, the receiver bias, 0, 0).
+const SUN_BLOCK: u64 = 80;
+/// The second set's block starts here (minUniformBufferOffsetAlignment is
+/// at most 256).
+const SUN_BLOCK_STRIDE: u64 = 256;
+
+/// The relief's receiver: a host shading hook (docs/embedding.md, "Using
+/// your own lighting") that shades with asperity's own BRDF
+/// (`asp_default_color`, as glsl/host/brdf.glsl does) with the visibility of
+/// light `sun` (its index in the scene's lights) multiplied by the engine's
+/// shadow map sampled at the landed point's world position, through the
+/// same comparison sampler and bias as the cube. Block `params.x` 0 forces
+/// the map's verdict to 1 (the comparison frame).
+pub fn relief_hook(sun: usize) -> HostHook {
+    HostHook::new(
+        "host-engine/shadow-receiver.glsl",
+        format!(
+            r#"// The engine's shadow map and its light, the engine's set 3.
+layout(set = ASP_HOST_SET, binding = 0) uniform sampler2DShadow eng_shadow_map;
+layout(std140, set = ASP_HOST_SET, binding = 1) uniform EngineSun {{
+    mat4 light_clip;
+    vec4 params;
+}} eng_sun;
+layout(location = 0) out vec4 o_color;
+
+const int ENGINE_SUN = {sun};
+
+void asp_host_shade(AspSurface s) {{
+    vec4 c = eng_sun.light_clip * vec4(s.position_world, 1.0);
+    vec3 ndc = c.xyz / c.w;
+    float lit = 1.0;
+    if (eng_sun.params.x > 0.5) {{
+        lit = textureLod(eng_shadow_map, vec3(ndc.xy * 0.5 + 0.5, ndc.z - eng_sun.params.y), 0.0);
+    }}
+    s.visibility[ENGINE_SUN] *= lit;
+    vec3 color = asp_default_color(s);
+#ifdef ASP_ENCODE_SRGB
+    color = asp_encode_srgb(color);
+#endif
+    o_color = vec4(color, 1.0);
+}}
+"#
+        ),
+    )
+}
 
 const RECEIVER_VERT: &str = r#"#version 450
 layout(location = 0) in vec3 position;
@@ -81,6 +135,11 @@ pub struct Shadows {
     set_layout: vk::DescriptorSetLayout,
     pool: vk::DescriptorPool,
     set: vk::DescriptorSet,
+    /// The same map with the relief's verdict forced to 1 (the hook's block
+    /// `params.x` 0).
+    flat_set: vk::DescriptorSet,
+    /// The two sets' sun blocks.
+    sun: (vk::Buffer, Option<Allocation>),
     caster: (vk::Pipeline, vk::PipelineLayout),
     receiver: (vk::Pipeline, vk::PipelineLayout),
     /// The receiver's pipeline without the map (same layout).
@@ -129,42 +188,70 @@ impl Shadows {
                     .compare_op(vk::CompareOp::LESS_OR_EQUAL),
                 None,
             )?;
-            let binding = [vk::DescriptorSetLayoutBinding::default()
-                .binding(0)
-                .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
-                .descriptor_count(1)
-                .stage_flags(vk::ShaderStageFlags::FRAGMENT)];
+            let binding = [
+                vk::DescriptorSetLayoutBinding::default()
+                    .binding(0)
+                    .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
+                    .descriptor_count(1)
+                    .stage_flags(vk::ShaderStageFlags::FRAGMENT),
+                vk::DescriptorSetLayoutBinding::default()
+                    .binding(1)
+                    .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+                    .descriptor_count(1)
+                    .stage_flags(vk::ShaderStageFlags::FRAGMENT),
+            ];
             let set_layout = d.create_descriptor_set_layout(
                 &vk::DescriptorSetLayoutCreateInfo::default().bindings(&binding),
                 None,
             )?;
-            let sizes = [vk::DescriptorPoolSize::default()
-                .ty(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
-                .descriptor_count(1)];
+            let sizes = [
+                vk::DescriptorPoolSize::default()
+                    .ty(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
+                    .descriptor_count(2),
+                vk::DescriptorPoolSize::default()
+                    .ty(vk::DescriptorType::UNIFORM_BUFFER)
+                    .descriptor_count(2),
+            ];
             let pool = d.create_descriptor_pool(
                 &vk::DescriptorPoolCreateInfo::default()
-                    .max_sets(1)
+                    .max_sets(2)
                     .pool_sizes(&sizes),
                 None,
             )?;
-            let layouts = [set_layout];
-            let set = d.allocate_descriptor_sets(
+            let layouts = [set_layout, set_layout];
+            let sets = d.allocate_descriptor_sets(
                 &vk::DescriptorSetAllocateInfo::default()
                     .descriptor_pool(pool)
                     .set_layouts(&layouts),
-            )?[0];
+            )?;
+            let (set, flat_set) = (sets[0], sets[1]);
+            let sun = sun_blocks(engine, light_clip)?;
             let info = [vk::DescriptorImageInfo::default()
                 .sampler(sampler)
                 .image_view(map.view)
                 .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)];
-            d.update_descriptor_sets(
-                &[vk::WriteDescriptorSet::default()
-                    .dst_set(set)
-                    .dst_binding(0)
-                    .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
-                    .image_info(&info)],
-                &[],
-            );
+            for (i, s) in [set, flat_set].into_iter().enumerate() {
+                let block = [vk::DescriptorBufferInfo::default()
+                    .buffer(sun.0)
+                    .offset(i as u64 * SUN_BLOCK_STRIDE)
+                    .range(SUN_BLOCK)];
+                d.update_descriptor_sets(
+                    &[
+                        vk::WriteDescriptorSet::default()
+                            .dst_set(s)
+                            .dst_binding(0)
+                            .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
+                            .image_info(&info),
+                        vk::WriteDescriptorSet::default()
+                            .dst_set(s)
+                            .dst_binding(1)
+                            .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+                            .buffer_info(&block),
+                    ],
+                    &[],
+                );
+            }
+            let layouts = [set_layout];
             let push = [vk::PushConstantRange::default()
                 .stage_flags(vk::ShaderStageFlags::VERTEX)
                 .size(128)];
@@ -230,6 +317,8 @@ impl Shadows {
                 set_layout,
                 pool,
                 set,
+                flat_set,
+                sun,
                 caster: (caster, caster_layout),
                 receiver: (receiver, receiver_layout),
                 unshadowed,
@@ -242,6 +331,18 @@ impl Shadows {
     /// [`FrameHooks::cube`].
     pub fn receiver(&self) -> (vk::Pipeline, vk::PipelineLayout, vk::DescriptorSet) {
         (self.receiver.0, self.receiver.1, self.set)
+    }
+
+    /// The engine's set for the relief's hook ([`relief_hook`], set 3): its
+    /// layout, the set that samples the map and the one that does not.
+    pub fn relief_sets(
+        &self,
+    ) -> (
+        vk::DescriptorSetLayout,
+        vk::DescriptorSet,
+        vk::DescriptorSet,
+    ) {
+        (self.set_layout, self.set, self.flat_set)
     }
 
     /// The same cube and light without the map.
@@ -376,17 +477,62 @@ impl Shadows {
                 d.destroy_pipeline_layout(l, None);
             }
             d.destroy_descriptor_pool(self.pool, None);
+            d.destroy_buffer(self.sun.0, None);
             d.destroy_descriptor_set_layout(self.set_layout, None);
             d.destroy_sampler(self.sampler, None);
             d.destroy_image_view(self.map.view, None);
             d.destroy_image(self.map.image, None);
         }
         let allocator = engine.allocator();
-        if let Some(a) = self.map.allocation.take()
-            && let Ok(mut alloc) = allocator.lock()
-        {
-            let _ = alloc.free(a);
+        if let Ok(mut alloc) = allocator.lock() {
+            for a in [self.map.allocation.take(), self.sun.1.take()]
+                .into_iter()
+                .flatten()
+            {
+                let _ = alloc.free(a);
+            }
         }
+    }
+}
+
+/// The two sun blocks of the engine's set, one host-visible buffer: at 0
+/// the map sampled, at SUN_BLOCK_STRIDE its verdict forced to 1.
+///
+/// # Safety
+/// Plain object creation on the engine's live device; the caller destroys
+/// the buffer and frees the allocation.
+unsafe fn sun_blocks(
+    engine: &Engine,
+    light_clip: Mat4,
+) -> Result<(vk::Buffer, Option<Allocation>), Error> {
+    let d = engine.device();
+    // SAFETY: the caller's contract.
+    unsafe {
+        let buffer = d.create_buffer(
+            &vk::BufferCreateInfo::default()
+                .size(SUN_BLOCK_STRIDE + SUN_BLOCK)
+                .usage(vk::BufferUsageFlags::UNIFORM_BUFFER),
+            None,
+        )?;
+        let mut allocation = engine.allocate(
+            "sun blocks",
+            d.get_buffer_memory_requirements(buffer),
+            MemoryLocation::CpuToGpu,
+            true,
+        )?;
+        d.bind_buffer_memory(buffer, allocation.memory(), allocation.offset())?;
+        let bytes = allocation
+            .mapped_slice_mut()
+            .ok_or("the sun blocks are not mapped")?;
+        for (i, sampled) in [1.0f32, 0.0].into_iter().enumerate() {
+            let mut block: Vec<f32> = light_clip.to_cols_array().to_vec();
+            block.extend([sampled, RECEIVER_BIAS, 0.0, 0.0]);
+            let at = i * SUN_BLOCK_STRIDE as usize;
+            for (j, f) in block.iter().enumerate() {
+                bytes[at + 4 * j..at + 4 * j + 4].copy_from_slice(&f.to_le_bytes());
+            }
+        }
+        Ok((buffer, Some(allocation)))
     }
 }
 
@@ -394,23 +540,33 @@ impl Shadows {
 /// so that the ball's displaced shadow falls on the cube's lit faces.
 pub const SUN: &str = "lights.0.direction=[-0.6,0.5,0.5]";
 
+/// What `--shadows` counts: pixels where the map darkens the cube (against
+/// the cube unshadowed) and where it darkens asperity's relief (against the
+/// relief with the map's verdict forced to 1), the same light.
+#[derive(Clone, Copy, Debug)]
+pub struct Received {
+    pub cube: usize,
+    pub relief: usize,
+}
+
 /// `--shadows`: `frames` frames of `scene` (its first directional light
-/// casting) with the engine's shadow map, the last one read back; then the
-/// same view once more with the cube unshadowed (the same light), and the
-/// number of pixels where the two differ (where the cube receives a
-/// shadow: nothing else samples the map).
+/// casting) with the engine's shadow map, the cube and the relief receiving
+/// it, the last one read back; then the same view once with the cube
+/// unshadowed and once with the relief unshadowed (the same light), and
+/// how many pixels each of them differs from the last frame in.
 pub fn run_shadows(
     engine: &mut Engine,
     scene: &LoadedScene,
     frames: u32,
-) -> Result<(Vec<u8>, usize), Error> {
-    let towards_light = scene
+) -> Result<(Vec<u8>, Received), Error> {
+    let (sun, towards_light) = scene
         .desc
         .lights
         .iter()
-        .find_map(|l| match l {
+        .enumerate()
+        .find_map(|(i, l)| match l {
             LightDesc::Directional { direction: d, .. } => {
-                Some(Vec3::new(d[0] as f32, d[1] as f32, d[2] as f32))
+                Some((i, Vec3::new(d[0] as f32, d[1] as f32, d[2] as f32)))
             }
             _ => None,
         })
@@ -418,9 +574,11 @@ pub fn run_shadows(
     let renderer = Renderer::new(engine.asperity_context()?, ShaderCompiler::from_env()?);
     engine.build_cube(renderer.shaders())?;
     let shadows = Shadows::new(engine, renderer.shaders(), towards_light)?;
+    let (set_layout, set, flat_set) = shadows.relief_sets();
     // Two records per frame: the shadow map's and the camera's.
     let target = engine.host_target().views_per_frame(2);
-    let (mut prepared, _) = renderer.prepare_for_host(scene, &target)?;
+    let shading = HostShading::new(relief_hook(sun)).set_layout(set_layout);
+    let (mut prepared, _) = renderer.prepare_for_host_shaded(scene, &target, &shading)?;
     renderer.prepare_depth(&mut prepared, &HostDepthTarget::new(SHADOW_FORMAT))?;
     let camera = asperity::scene::camera(&scene.desc);
     let view = camera.view_matrix().as_mat4();
@@ -432,6 +590,7 @@ pub fn run_shadows(
         width: engine.desc.width as f32,
         height: engine.desc.height as f32,
     };
+    let views = [(view, projection, full)];
     let before = |d: &ash::Device, cmd: vk::CommandBuffer, frame: u64| {
         shadows.record(d, cmd, frame, &prepared, cube)
     };
@@ -439,32 +598,30 @@ pub fn run_shadows(
         before: Some(&before),
         cube: Some(shadows.receiver()),
     };
+    engine.host_set = Some(set);
     for _ in 0..frames {
-        engine.frame_views_hooked(
-            &prepared,
-            &[(view, projection, full)],
-            &FrameWorld::default(),
-            &hooks,
-        )?;
+        engine.frame_views_hooked(&prepared, &views, &FrameWorld::default(), &hooks)?;
     }
     let rgba = engine.read_back()?;
-    let unshadowed = FrameHooks {
-        before: None,
-        cube: Some(shadows.unshadowed()),
+    // The map as the last frame left it (sampled, not rewritten): the cube
+    // unshadowed, then the relief.
+    let mut compare = |cube, host_set| -> Result<usize, Error> {
+        engine.host_set = Some(host_set);
+        let hooks = FrameHooks { before: None, cube };
+        engine.frame_views_hooked(&prepared, &views, &FrameWorld::default(), &hooks)?;
+        let plain = engine.read_back()?;
+        Ok(rgba
+            .chunks_exact(4)
+            .zip(plain.chunks_exact(4))
+            .filter(|(a, b)| a != b)
+            .count())
     };
-    engine.frame_views_hooked(
-        &prepared,
-        &[(view, projection, full)],
-        &FrameWorld::default(),
-        &unshadowed,
-    )?;
-    let plain = engine.read_back()?;
+    let received = Received {
+        cube: compare(Some(shadows.unshadowed()), set)?,
+        relief: compare(Some(shadows.receiver()), flat_set)?,
+    };
+    engine.host_set = None;
     drop(prepared);
     shadows.destroy(engine);
-    let received = rgba
-        .chunks_exact(4)
-        .zip(plain.chunks_exact(4))
-        .filter(|(a, b)| a != b)
-        .count();
     Ok((rgba, received))
 }
