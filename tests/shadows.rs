@@ -11,7 +11,8 @@
 //! landed position sees. pom with depth offset and tess-displacement cast
 //! the relief and agree on all but a few per cent of the pixels; normal
 //! mapping casts the base plane, which shadows everything below the brick
-//! tops, and disagrees on many more.
+//! tops, and disagrees on many more. `shadow_gap_figure` (ignored: it
+//! writes docs/results/shadow-gap.png) draws the same verdicts as a figure.
 //!
 //! Validation is on; any message fails.
 
@@ -137,19 +138,25 @@ fn in_shadow(map: &[f32], p: DVec3) -> bool {
     ndc.z > stored + bias
 }
 
+/// Per pixel of the truth (row-major; `None` where it covers nothing): the
+/// truth's shadow bit of light 0 and the map's verdict at the truth's own
+/// landed point.
+fn verdicts(gt: &GroundTruth, map: &[f32]) -> Vec<Option<(bool, bool)>> {
+    gt.pixels
+        .iter()
+        .map(|px| {
+            px.as_ref()
+                .map(|p| (p.shadow_mask & 1 == 1, in_shadow(map, p.sample.position)))
+        })
+        .collect()
+}
+
 /// Covered pixels of the truth, and those whose map shadow disagrees with
 /// the truth's shadow bit of light 0.
 fn disagreement(gt: &GroundTruth, map: &[f32]) -> (usize, usize) {
-    let mut covered = 0;
-    let mut wrong = 0;
-    for px in gt.pixels.iter().flatten() {
-        covered += 1;
-        let truth = px.shadow_mask & 1 == 1;
-        if in_shadow(map, px.sample.position) != truth {
-            wrong += 1;
-        }
-    }
-    (wrong, covered)
+    let v: Vec<(bool, bool)> = verdicts(gt, map).into_iter().flatten().collect();
+    let wrong = v.iter().filter(|(truth, map)| truth != map).count();
+    (wrong, v.len())
 }
 
 #[test]
@@ -205,6 +212,82 @@ fn a_shadow_map_from_record_depth_holds_the_relief_the_truth_shadows_with() {
         "validation messages:\n{}",
         report.messages.join("\n")
     );
+}
+
+/// The figure's colours: agree lit, agree shadowed, the map shadows what
+/// the truth lights, the map lights what the truth shadows, no relief.
+const AGREE_LIT: [u8; 4] = [214, 214, 206, 255];
+const AGREE_SHADOW: [u8; 4] = [70, 70, 78, 255];
+const MAP_ONLY: [u8; 4] = [222, 60, 40, 255];
+const TRUTH_ONLY: [u8; 4] = [40, 110, 230, 255];
+const NONE: [u8; 4] = [255, 255, 255, 255];
+/// Each panel pixel drawn SCALE x SCALE, GAP white pixels between panels.
+const SCALE: u32 = 2;
+const GAP: u32 = 8;
+
+/// docs/results/shadow-gap.png: for pom with depth offset (left) and normal
+/// mapping (right), each covered pixel of the truth coloured by whether the
+/// shadow map's verdict at the truth's landed point agrees with the truth's
+/// shadow mask (the masks the test above counts). Writes the figure into
+/// the source tree, so it runs only when asked:
+/// `cargo nextest run --release --test shadows -E 'test(shadow_gap_figure)' --run-ignored only --no-capture`.
+#[test]
+#[ignore = "writes docs/results/shadow-gap.png"]
+fn shadow_gap_figure() {
+    let ctx = context();
+    let cache = scratch("shadows-figure");
+    let gt = truth(&scene("normal", &[]), &cache, true);
+    let panels: Vec<Vec<Option<(bool, bool)>>> =
+        [("pom", &["pom.depth_offset=true"][..]), ("normal", &[][..])]
+            .iter()
+            .map(|(technique, extra)| verdicts(&gt, &shadow_map(&ctx, &scene(technique, extra))))
+            .collect();
+    let (w, h) = (gt.width, gt.height);
+    let n = panels.len() as u32;
+    let mut image = asperity::image::RgbaImage::from_pixel(
+        n * w * SCALE + (n - 1) * GAP,
+        h * SCALE,
+        asperity::image::Rgba(NONE),
+    );
+    let mut map_only = Vec::new();
+    for (i, panel) in panels.iter().enumerate() {
+        let x0 = i as u32 * (w * SCALE + GAP);
+        let mut counts = [0usize; 4];
+        for (k, v) in panel.iter().enumerate() {
+            let (colour, class) = match *v {
+                None => continue,
+                Some((false, false)) => (AGREE_LIT, 0),
+                Some((true, true)) => (AGREE_SHADOW, 1),
+                Some((false, true)) => (MAP_ONLY, 2),
+                Some((true, false)) => (TRUTH_ONLY, 3),
+            };
+            counts[class] += 1;
+            let (x, y) = (k as u32 % w, k as u32 / w);
+            for (dx, dy) in (0..SCALE).flat_map(|dx| (0..SCALE).map(move |dy| (dx, dy))) {
+                image.put_pixel(
+                    x0 + x * SCALE + dx,
+                    y * SCALE + dy,
+                    asperity::image::Rgba(colour),
+                );
+            }
+        }
+        eprintln!(
+            "panel {i}: agree lit {}, agree shadowed {}, the map shadows what the truth lights {}, the map lights what the truth shadows {}",
+            counts[0], counts[1], counts[2], counts[3]
+        );
+        map_only.push(counts[2]);
+    }
+    // The figure shows the gap it is for: normal mapping's base plane
+    // shadows far more of what the truth lights than pom does.
+    assert!(
+        map_only[1] > 3 * map_only[0].max(50),
+        "normal {} against pom {}",
+        map_only[1],
+        map_only[0]
+    );
+    let out = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/results/shadow-gap.png");
+    asperity::io::write_png_atomic(&out, &image).unwrap();
+    support::assert_clean(&ctx);
 }
 
 /// The depth pass refuses in one line what it cannot record.
