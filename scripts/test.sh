@@ -20,7 +20,7 @@ host_out="$(mktemp -d)"
 (cd "$host_out" && env -u ASPERITY_GLSL_DIR "$host_bin" "$OLDPWD/examples/host-engine/scene.toml" animate.png --animate 8)
 # pom on the engine's own cube vertex buffer with its own height image (HostResources).
 (cd "$host_out" && env -u ASPERITY_GLSL_DIR "$host_bin" "$OLDPWD/examples/host-engine/scene.toml" host-mesh.png --host-mesh)
-# The engine's shadow map of its sun: its cube and asperity's relief cast (record_depth), the cube receives.
+# The engine's shadow map of its sun: its cube and asperity's relief cast (record_depth); the cube and the relief (a shading hook) receive.
 (cd "$host_out" && env -u ASPERITY_GLSL_DIR "$host_bin" "$OLDPWD/examples/host-engine/scene.toml" shadows.png --shadows)
 # A deferred engine: asperity's relief into the engine's G-buffer through a shading
 # hook, lit in the engine's own pass, against the forward path (FLIP mean <= 0.01).
