@@ -23,7 +23,7 @@ pub const DEFAULT_WORK_SECONDS: f64 = 120.0;
 /// The memory budget where the machine's memory cannot be read.
 pub const FALLBACK_MEMORY_BYTES: u64 = 8 << 30;
 
-/// The limits an [`Estimate`] is checked against.
+/// The limits a `budget::Estimate` is checked against.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Budget {
     /// Bytes.

@@ -94,7 +94,7 @@ pub const IMPORT_PEAK_BYTES_PER_TRIANGLE: u64 = 256;
 /// MikkTSpace (`bevy_mikktspace`, the C original's order) is quadratic in
 /// the corners that share a vertex (its sub-groups), a position (its
 /// weld) or an edge (its neighbour pairing). It runs while the sum of
-/// those squares ([`mikktspace_pairs`]) is at most this many times the
+/// those squares (`mikktspace_pairs`) is at most this many times the
 /// mesh's corners, or [`MIKKTSPACE_MIN_PAIRS`]; past it the tangents are
 /// the uv Jacobian's ([`TangentSource::UvJacobian`]).
 pub const MIKKTSPACE_PAIRS_PER_CORNER: u64 = 64;
