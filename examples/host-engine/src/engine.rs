@@ -778,40 +778,17 @@ impl Engine {
         self.frame_views_hooked(scene, views, world, &FrameHooks::default())
     }
 
-    /// [`Engine::frame_views`] with `hooks`: passes recorded before the
-    /// main pass and the cube drawn with another pipeline (`--shadows`,
-    /// src/shadows.rs).
-    pub fn frame_views_hooked(
-        &mut self,
-        scene: &HostScene,
-        views: &[(Mat4, Mat4, HostViewport)],
-        world: &FrameWorld,
-        hooks: &FrameHooks,
-    ) -> Result<(), Error> {
-        let (view, projection) = (views[0].0, views[0].1);
+    /// Orders the previous frame's attachment writes before this frame's
+    /// clears, begins the main pass (the engine's render pass or dynamic
+    /// rendering) and sets the viewport and scissor to the whole target.
+    ///
+    /// # Safety
+    /// `cmd` is recording, outside any pass.
+    unsafe fn begin_main_pass(&self, cmd: vk::CommandBuffer, depth_layout: vk::ImageLayout) {
         let d = &self.device;
-        let slot = (self.frame % self.frames.len() as u64) as usize;
-        let Frame { cmd, fence } = self.frames[slot];
         let (w, h) = (self.desc.width, self.desc.height);
-        // A render pass's depth attachment uses the combined layout (the
-        // separate one needs separateDepthStencilLayouts).
-        let depth_layout = match self.main_pass {
-            Some(_) => vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
-            None => vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL,
-        };
-        // SAFETY: the fence guards this command buffer's previous use.
+        // SAFETY: the caller's contract.
         unsafe {
-            d.wait_for_fences(&[fence], true, u64::MAX)?;
-            d.reset_fences(&[fence])?;
-            d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())?;
-            d.begin_command_buffer(
-                cmd,
-                &vk::CommandBufferBeginInfo::default()
-                    .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
-            )?;
-            if let Some(before) = hooks.before {
-                before(d, cmd, self.frame)?;
-            }
             // The previous frame's attachment writes finish before this
             // frame clears them (both frames render into the same images).
             let barriers = [
@@ -905,10 +882,22 @@ impl Engine {
                 }],
             );
             d.cmd_set_scissor(cmd, 0, &[area]);
+        }
+    }
+
+    /// Draws the engine's cube (once built) with `view_projection`, through
+    /// `hooks.cube`'s pipeline where given.
+    ///
+    /// # Safety
+    /// `cmd` is recording inside the main pass.
+    unsafe fn draw_cube(&self, cmd: vk::CommandBuffer, view_projection: Mat4, hooks: &FrameHooks) {
+        let d = &self.device;
+        // SAFETY: the caller's contract.
+        unsafe {
             if let Some(cube) = &self.cube {
                 let model = cube_model();
                 let mut push = Vec::with_capacity(128);
-                for m in [projection * view * model, model] {
+                for m in [view_projection * model, model] {
                     push.extend(m.to_cols_array().iter().flat_map(|f| f.to_le_bytes()));
                 }
                 let (pipeline, layout) = match hooks.cube {
@@ -930,6 +919,44 @@ impl Engine {
                 d.cmd_bind_vertex_buffers(cmd, 0, &[cube.vertices], &[0]);
                 d.cmd_draw(cmd, 36, 1, 0, 0);
             }
+        }
+    }
+
+    /// [`Engine::frame_views`] with `hooks`: passes recorded before the
+    /// main pass and the cube drawn with another pipeline (`--shadows`,
+    /// src/shadows.rs).
+    pub fn frame_views_hooked(
+        &mut self,
+        scene: &HostScene,
+        views: &[(Mat4, Mat4, HostViewport)],
+        world: &FrameWorld,
+        hooks: &FrameHooks,
+    ) -> Result<(), Error> {
+        let (view, projection) = (views[0].0, views[0].1);
+        let d = &self.device;
+        let slot = (self.frame % self.frames.len() as u64) as usize;
+        let Frame { cmd, fence } = self.frames[slot];
+        // A render pass's depth attachment uses the combined layout (the
+        // separate one needs separateDepthStencilLayouts).
+        let depth_layout = match self.main_pass {
+            Some(_) => vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+            None => vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL,
+        };
+        // SAFETY: the fence guards this command buffer's previous use.
+        unsafe {
+            d.wait_for_fences(&[fence], true, u64::MAX)?;
+            d.reset_fences(&[fence])?;
+            d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())?;
+            d.begin_command_buffer(
+                cmd,
+                &vk::CommandBufferBeginInfo::default()
+                    .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
+            )?;
+            if let Some(before) = hooks.before {
+                before(d, cmd, self.frame)?;
+            }
+            self.begin_main_pass(cmd, depth_layout);
+            self.draw_cube(cmd, projection * view, hooks);
             // asperity's draws, into the same pass, with each view's camera.
             for &(view, projection, viewport) in views {
                 let inputs = FrameInputs {

@@ -148,6 +148,98 @@ pub struct Shadows {
     pub light: (Mat4, Mat4),
 }
 
+/// The receivers' set layout (binding 0: the map with its comparison
+/// sampler; binding 1: the sun block), its pool, and its two sets: the
+/// map's and the unshadowed one (its sun block says "don't sample"), over
+/// the sun blocks' buffer.
+///
+/// # Safety
+/// Plain object creation on the engine's device; the caller destroys them.
+#[allow(clippy::type_complexity)]
+unsafe fn shadow_sets(
+    engine: &Engine,
+    sampler: vk::Sampler,
+    map_view: vk::ImageView,
+    light_clip: Mat4,
+) -> Result<
+    (
+        vk::DescriptorSetLayout,
+        vk::DescriptorPool,
+        (vk::DescriptorSet, vk::DescriptorSet),
+        (vk::Buffer, Option<Allocation>),
+    ),
+    Error,
+> {
+    let d = engine.device();
+    // SAFETY: the caller's contract.
+    unsafe {
+        let binding = [
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(0)
+                .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
+                .descriptor_count(1)
+                .stage_flags(vk::ShaderStageFlags::FRAGMENT),
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(1)
+                .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+                .descriptor_count(1)
+                .stage_flags(vk::ShaderStageFlags::FRAGMENT),
+        ];
+        let set_layout = d.create_descriptor_set_layout(
+            &vk::DescriptorSetLayoutCreateInfo::default().bindings(&binding),
+            None,
+        )?;
+        let sizes = [
+            vk::DescriptorPoolSize::default()
+                .ty(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
+                .descriptor_count(2),
+            vk::DescriptorPoolSize::default()
+                .ty(vk::DescriptorType::UNIFORM_BUFFER)
+                .descriptor_count(2),
+        ];
+        let pool = d.create_descriptor_pool(
+            &vk::DescriptorPoolCreateInfo::default()
+                .max_sets(2)
+                .pool_sizes(&sizes),
+            None,
+        )?;
+        let layouts = [set_layout, set_layout];
+        let sets = d.allocate_descriptor_sets(
+            &vk::DescriptorSetAllocateInfo::default()
+                .descriptor_pool(pool)
+                .set_layouts(&layouts),
+        )?;
+        let (set, flat_set) = (sets[0], sets[1]);
+        let sun = sun_blocks(engine, light_clip)?;
+        let info = [vk::DescriptorImageInfo::default()
+            .sampler(sampler)
+            .image_view(map_view)
+            .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)];
+        for (i, s) in [set, flat_set].into_iter().enumerate() {
+            let block = [vk::DescriptorBufferInfo::default()
+                .buffer(sun.0)
+                .offset(i as u64 * SUN_BLOCK_STRIDE)
+                .range(SUN_BLOCK)];
+            d.update_descriptor_sets(
+                &[
+                    vk::WriteDescriptorSet::default()
+                        .dst_set(s)
+                        .dst_binding(0)
+                        .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
+                        .image_info(&info),
+                    vk::WriteDescriptorSet::default()
+                        .dst_set(s)
+                        .dst_binding(1)
+                        .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+                        .buffer_info(&block),
+                ],
+                &[],
+            );
+        }
+        Ok((set_layout, pool, (set, flat_set), sun))
+    }
+}
+
 impl Shadows {
     /// The shadow map, its sampler and set, and the cube's caster and
     /// receiver pipelines for the light `towards_light` (the engine's
@@ -188,69 +280,8 @@ impl Shadows {
                     .compare_op(vk::CompareOp::LESS_OR_EQUAL),
                 None,
             )?;
-            let binding = [
-                vk::DescriptorSetLayoutBinding::default()
-                    .binding(0)
-                    .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
-                    .descriptor_count(1)
-                    .stage_flags(vk::ShaderStageFlags::FRAGMENT),
-                vk::DescriptorSetLayoutBinding::default()
-                    .binding(1)
-                    .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
-                    .descriptor_count(1)
-                    .stage_flags(vk::ShaderStageFlags::FRAGMENT),
-            ];
-            let set_layout = d.create_descriptor_set_layout(
-                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&binding),
-                None,
-            )?;
-            let sizes = [
-                vk::DescriptorPoolSize::default()
-                    .ty(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
-                    .descriptor_count(2),
-                vk::DescriptorPoolSize::default()
-                    .ty(vk::DescriptorType::UNIFORM_BUFFER)
-                    .descriptor_count(2),
-            ];
-            let pool = d.create_descriptor_pool(
-                &vk::DescriptorPoolCreateInfo::default()
-                    .max_sets(2)
-                    .pool_sizes(&sizes),
-                None,
-            )?;
-            let layouts = [set_layout, set_layout];
-            let sets = d.allocate_descriptor_sets(
-                &vk::DescriptorSetAllocateInfo::default()
-                    .descriptor_pool(pool)
-                    .set_layouts(&layouts),
-            )?;
-            let (set, flat_set) = (sets[0], sets[1]);
-            let sun = sun_blocks(engine, light_clip)?;
-            let info = [vk::DescriptorImageInfo::default()
-                .sampler(sampler)
-                .image_view(map.view)
-                .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)];
-            for (i, s) in [set, flat_set].into_iter().enumerate() {
-                let block = [vk::DescriptorBufferInfo::default()
-                    .buffer(sun.0)
-                    .offset(i as u64 * SUN_BLOCK_STRIDE)
-                    .range(SUN_BLOCK)];
-                d.update_descriptor_sets(
-                    &[
-                        vk::WriteDescriptorSet::default()
-                            .dst_set(s)
-                            .dst_binding(0)
-                            .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
-                            .image_info(&info),
-                        vk::WriteDescriptorSet::default()
-                            .dst_set(s)
-                            .dst_binding(1)
-                            .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
-                            .buffer_info(&block),
-                    ],
-                    &[],
-                );
-            }
+            let (set_layout, pool, (set, flat_set), sun) =
+                shadow_sets(engine, sampler, map.view, light_clip)?;
             let layouts = [set_layout];
             let push = [vk::PushConstantRange::default()
                 .stage_flags(vk::ShaderStageFlags::VERTEX)
