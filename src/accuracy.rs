@@ -4,13 +4,14 @@
 //! loads) the ground truth, and reports every metric: image error (FLIP,
 //! PSNR, SSIM over the whole frame and over the interior, away from
 //! silhouettes) and geometric error (uv landing error in texels and pixels,
-//! hit/miss disagreement, ray-distance error), overall and binned by
+//! hit/miss disagreement, ray-distance error, shading-normal error), overall and binned by
 //! incidence angle. The JSON keys of [`AccuracyReport`] are stable.
 
 use crate::metrics::cost::{CostModel, cost_model};
 use crate::metrics::geometry::{
     CrossChart, GeometryMetrics, HitClass, IncidenceBin, Percentiles, decode_analysis,
-    edge_entry_mask, geometry_metrics, interior_mask, masked_geometry_metrics,
+    decode_normals, edge_entry_mask, geometry_metrics, interior_mask, masked_geometry_metrics,
+    normal_error_deg,
 };
 use crate::metrics::{FlipStats, compare};
 use crate::reference::ReferenceError;
@@ -67,6 +68,14 @@ pub struct AccuracyReport {
     pub screen_error_pixels: Percentiles,
     /// Ray-distance error `|d_gpu - d_gt|`, world units.
     pub distance_error: Percentiles,
+    /// Shading-normal error, degrees: the angle between the normal the
+    /// technique lit with (the analysis variant's normal target) and the
+    /// truth's shading normal at its landed point (the derived normal map
+    /// there by default; the relief's exact normal with `exact_normals`),
+    /// over the pixels where both hit the same object and the technique
+    /// lit with a normal (none for vertex-lit and emboss: `count` 0).
+    #[serde(default)]
+    pub normal_error_deg: Percentiles,
     /// Pixels where both hit the same object (the sample of the three error figures).
     pub compared_pixels: u64,
     /// Against the truth the options asked for: shaded with the derived
@@ -256,6 +265,21 @@ pub fn measure_against(
             ));
         }
     };
+    let normal_error = match &render.normal {
+        Some(n) => {
+            let truth_normals: Vec<Option<(u32, glam::DVec3)>> = truth
+                .pixels
+                .iter()
+                .map(|p| p.map(|p| (p.sample.object, p.normal)))
+                .collect();
+            normal_error_deg(
+                render.camera.view_matrix().inverse(),
+                &truth_normals,
+                &decode_normals(&technique, n),
+            )
+        }
+        None => Percentiles::default(),
+    };
     let metrics_err = |e: crate::metrics::MetricsError| RenderError::Input(e.to_string());
     let whole = compare(&truth.color, &render.color, None).map_err(metrics_err)?;
     let mask = interior_mask(&samples, w, h, INTERIOR_MARGIN_PX);
@@ -318,6 +342,7 @@ pub fn measure_against(
         hit_miss_disagreement: geometry.hit_miss_disagreement,
         screen_error_pixels: geometry.screen_error_pixels,
         distance_error: geometry.distance_error,
+        normal_error_deg: normal_error,
         compared_pixels: geometry.compared_pixels,
         flip: whole.metrics.flip,
         flip_exact_normals: None,
@@ -387,6 +412,11 @@ impl AccuracyReport {
         s.push_str(&format!(
             "  distance error:     {}\n",
             p(&self.distance_error)
+        ));
+        s.push_str(&format!(
+            "  normal error, deg:  {} ({} px lit with a normal)\n",
+            p(&self.normal_error_deg),
+            self.normal_error_deg.count
         ));
         s.push_str(&format!(
             "  hit/miss disagreement: {:.5} ({} pixels compared)\n",

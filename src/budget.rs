@@ -30,9 +30,9 @@ pub use crate::resources::{
 /// image (measured slope 47 B a pixel: `render` of bricks-plane at 1024² and
 /// 2048²).
 pub const RENDER_BYTES_PER_PIXEL: u64 = 56;
-/// The three RGBA32F analysis targets (landed, base uv, cost), their
-/// readbacks and the host copies.
-pub const ANALYSIS_BYTES_PER_PIXEL: u64 = 6 * 16 + 24;
+/// The four RGBA32F analysis targets (landed, base uv, cost, shading
+/// normal), their readbacks and the host copies.
+pub const ANALYSIS_BYTES_PER_PIXEL: u64 = 8 * 16 + 24;
 /// Peak bytes per pixel of the ground truth: one `Option<TruthPixel>` per
 /// pixel, the shaded image, the cache's serialised copy (measured slope
 /// 212 B a pixel: `reference --no-cache` of bricks-plane at 1024² and 2048²).

@@ -1,6 +1,6 @@
 // Fragment outputs: colour (linear RGBA32F target, encoded to sRGB8 on the CPU
 // after readback, exactly as the ground truth encodes) and, in the analysis
-// variant (ASP_ANALYSIS defined), the two RGBA32F measurement targets:
+// variant (ASP_ANALYSIS defined), the RGBA32F measurement targets:
 //   location 1: landed uv (xy), ray distance in world units (z), status (w)
 //   location 2: rasterised base uv (xy), object id + 1 (z), and (w) the
 //     fragment's loop iterations asp_iterations: the per-pixel relief family
@@ -8,7 +8,7 @@
 //     take (0 for a technique that does not count; the fade's saving shows
 //     here)
 //   location 3 (ASP_COST_COUNTERS, the analysis variant's fragment stage):
-//     the cost model's counts, common/cost.glsl
+//     the cost model's counts, common/cost.glsl; location 4: the shading normal, common/analysis.glsl
 // A cleared pixel (0, 0, 0, 0) is background: status 0, object 0. A discarded
 // fragment writes nothing, so a pixel a technique discards (silhouette
 // clipping) reads as background there: status 0 is its miss.
@@ -53,8 +53,8 @@ void asp_write(vec3 linear_rgb, vec2 landed_uv, float distance, float status, ve
 layout(location = 0) out vec4 o_color;
 #endif
 #ifdef ASP_ANALYSIS
-layout(location = 1) out vec4 o_landed;
-layout(location = 2) out vec4 o_base;
+// o_landed, o_base, o_normal (location 4) and the shading-normal recorder
+#include <common/analysis.glsl>
 #endif
 #ifdef ASP_COST_COUNTERS
 layout(location = 3) out vec4 o_cost;
@@ -77,8 +77,8 @@ void asp_write(vec3 linear_rgb, vec2 landed_uv, float distance, float status, ve
 #elif defined(ASP_WIREFRAME)
     o_color = vec4(ASP_OUTPUT(ASP_WIREFRAME_COLOR), 1.0);
 #ifdef ASP_ANALYSIS
-    o_landed = vec4(0.0);
-    o_base = vec4(0.0);
+    asp_analysis_write(vec4(0.0), vec4(0.0),
+                       vec4(0.0));
 #endif
 #ifdef ASP_COST_COUNTERS
     o_cost = vec4(0.0);
@@ -93,8 +93,8 @@ void asp_write(vec3 linear_rgb, vec2 landed_uv, float distance, float status, ve
 #endif
     o_color = vec4(ASP_OUTPUT(rgb), 1.0);
 #ifdef ASP_ANALYSIS
-    o_landed = vec4(landed_uv, distance, status);
-    o_base = vec4(base_uv, float(object.surface.y + 1), asp_iterations);
+    asp_analysis_write(vec4(landed_uv, distance, status),
+                       vec4(base_uv, float(object.surface.y + 1), asp_iterations), asp_analysis_normal());
 #endif
 #ifdef ASP_COST_COUNTERS
     o_cost = vec4(asp_cost_fetches, asp_cost_gathers, asp_cost_samples, asp_iterations);

@@ -15,11 +15,14 @@
 //! - hit/miss disagreement: pixels where exactly one of the two hits, over the
 //!   pixels where either hits;
 //! - ray-distance error: `|d_gpu - d_gt|` in world units, same pixels as uv;
+//! - shading-normal error ([`normal_error_deg`]): the angle between the
+//!   normal the technique lit with (the analysis variant's normal target)
+//!   and the truth's shading normal, degrees, where both hit the same object;
 //! - everything also binned by the ground truth's incidence angle
 //!   `acos(V·n)` in 10° bins, since one curved frame holds every angle.
 
 use crate::scene::camera::Camera;
-use glam::{DVec2, DVec3};
+use glam::{DMat4, DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
 /// p50, p95, p99 and max of a sample (nearest rank). With no samples every
@@ -375,6 +378,60 @@ pub fn masked_geometry_metrics(
         .map(|(s, m)| s.filter(|_| keep(m)))
         .collect();
     geometry_metrics(camera, &t, &q, objects, None)
+}
+
+/// The angle between two directions, degrees (0 where either is zero).
+pub fn angle_deg(a: DVec3, b: DVec3) -> f64 {
+    let (a, b) = (a.normalize_or_zero(), b.normalize_or_zero());
+    if a == DVec3::ZERO || b == DVec3::ZERO {
+        return 0.0;
+    }
+    a.dot(b).clamp(-1.0, 1.0).acos().to_degrees()
+}
+
+/// The shading-normal error, degrees: over the pixels where the truth and
+/// the technique hit the same object (`(object, normal)` each, `None`
+/// elsewhere or, for the technique, where it lit with no normal), the
+/// angle between the technique's normal (view space, taken to world space
+/// by `world_from_view`) and the truth's (world space).
+pub fn normal_error_deg(
+    world_from_view: DMat4,
+    truth: &[Option<(u32, DVec3)>],
+    technique: &[Option<(u32, DVec3)>],
+) -> Percentiles {
+    Percentiles::of(
+        truth
+            .iter()
+            .zip(technique)
+            .filter_map(|(t, q)| match (t, q) {
+                (Some((a, nt)), Some((b, nq))) if a == b => {
+                    Some(angle_deg(world_from_view.transform_vector3(*nq), *nt))
+                }
+                _ => None,
+            })
+            .collect(),
+    )
+}
+
+/// The analysis variant's normal target decoded with `technique`'s
+/// objects: `(object, view-space normal)` where the pixel shows a surface
+/// the technique lit with a normal (w = 1; glsl/common/analysis.glsl).
+pub fn decode_normals(
+    technique: &[Option<TechniqueSample>],
+    normals: &[[f32; 4]],
+) -> Vec<Option<(u32, DVec3)>> {
+    technique
+        .iter()
+        .zip(normals)
+        .map(|(t, n)| {
+            t.filter(|_| n[3] == 1.0).map(|t| {
+                (
+                    t.object,
+                    DVec3::new(f64::from(n[0]), f64::from(n[1]), f64::from(n[2])),
+                )
+            })
+        })
+        .collect()
 }
 
 /// Pixels where the ground truth hits and every pixel within `margin`

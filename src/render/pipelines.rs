@@ -499,10 +499,10 @@ fn color_attachments(v: &Variant, pass: Option<&PassDesc>) -> Vec<(Format, Blend
     } else {
         BlendMode::Replace
     };
-    // The analysis targets (landed, base uv, cost) belong to the first
-    // (or only) pass.
+    // The analysis targets (landed, base uv, cost, shading normal) belong
+    // to the first (or only) pass.
     if v.analysis && v.pass.unwrap_or(0) == 0 {
-        for _ in 0..3 {
+        for _ in 0..4 {
             color_formats.push((Format::Rgba32Float, analysis_blend));
         }
     }

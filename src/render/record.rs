@@ -21,8 +21,8 @@ pub struct FrameTargets<'a> {
     /// The colour target ([`crate::render::color::COLOR_FORMAT`]).
     pub color: &'a Image,
     /// With the analysis variants: landed uv/distance/status, base uv,
-    /// the cost model's counts.
-    pub analysis: Option<(&'a Image, &'a Image, &'a Image)>,
+    /// the cost model's counts, the shading normal.
+    pub analysis: Option<[&'a Image; 4]>,
     /// The D32F depth target, cleared to 1.0 by the main pass.
     pub depth: &'a Image,
     /// Multi-pass plans: the accumulation target and the encode pass's set
@@ -173,11 +173,7 @@ pub fn record(p: &Prepared, cmds: &mut Commands, t: &FrameTargets, queries: Opti
             cmds.reset_statistics(s);
         }
     }
-    let analysis: Vec<&Image> = t
-        .analysis
-        .iter()
-        .flat_map(|(a, b, c)| [*a, *b, *c])
-        .collect();
+    let analysis: Vec<&Image> = t.analysis.iter().flatten().copied().collect();
     for img in std::iter::once(t.color)
         .chain(analysis.iter().copied())
         .chain(t.accumulation.map(|(a, _)| a))

@@ -52,6 +52,10 @@ pub struct RenderOutput {
     /// (x texel fetches, y gathers, z filtered samples, w search steps;
     /// glsl/common/cost.glsl), zero on background; with analysis.
     pub cost: Option<Vec<[f32; 4]>>,
+    /// Per pixel: the unit shading normal the fragment was lit with, view
+    /// space (xyz; w 1, 0 where it lit none: vertex-lit, emboss;
+    /// glsl/common/analysis.glsl); with analysis.
+    pub normal: Option<Vec<[f32; 4]>>,
     /// Timestamps and wall times of the timed frames.
     pub timing: FrameTiming,
     /// Pipeline statistics of the last frame, flag-bit order.
@@ -324,6 +328,7 @@ impl Renderer {
             landed: frames.landed,
             base_uv: frames.base_uv,
             cost: frames.cost,
+            normal: frames.normal,
             timing: frames.timing,
             statistics: frames.statistics,
             camera,

@@ -86,7 +86,7 @@ impl PassStats {
 /// The offscreen targets of one frame.
 struct Targets {
     color: Image,
-    analysis: Option<(Image, Image, Image)>,
+    analysis: Option<[Image; 4]>,
     depth: Image,
     accumulation: Option<Image>,
 }
@@ -106,11 +106,12 @@ impl Targets {
         Ok(Targets {
             color: target(COLOR_FORMAT, "color", attach)?,
             analysis: if analysis {
-                Some((
+                Some([
                     target(Format::Rgba32Float, "landed", attach)?,
                     target(Format::Rgba32Float, "base-uv", attach)?,
                     target(Format::Rgba32Float, "cost", attach)?,
-                ))
+                    target(Format::Rgba32Float, "normal", attach)?,
+                ])
             } else {
                 None
             },
@@ -145,6 +146,10 @@ pub struct Readback {
     /// Per pixel: the cost model's counts (texel fetches, gathers, filtered
     /// samples, search steps; glsl/common/cost.glsl); with analysis.
     pub cost: Option<Vec<[f32; 4]>>,
+    /// Per pixel: the unit shading normal the fragment was lit with (view
+    /// space, xyz; w 1, 0 where it lit none: glsl/common/analysis.glsl);
+    /// with analysis.
+    pub normal: Option<Vec<[f32; 4]>>,
     /// Timestamps and wall times of the timed frames.
     pub timing: FrameTiming,
     /// Pipeline statistics of the last frame (empty without the feature).
@@ -184,7 +189,7 @@ pub fn offscreen(
     let [width, height] = p.plan.image;
     let frame = FrameTargets {
         color: &targets.color,
-        analysis: targets.analysis.as_ref().map(|(a, b, c)| (a, b, c)),
+        analysis: targets.analysis.as_ref().map(|[a, b, c, n]| [a, b, c, n]),
         depth: &targets.depth,
         accumulation: targets.accumulation.as_ref().zip(encode_set.as_ref()),
         width,
@@ -222,17 +227,19 @@ pub fn offscreen(
     let linear = ctx.read_rgba32f(&targets.color, ImageLayout::ColorAttachment)?;
     check_finite("colour", &pass_names, width, &linear)?;
     let color = encode_color(width, height, &linear);
-    let (landed, base_uv, cost) = match &targets.analysis {
-        Some((a, b, c)) => {
+    let (landed, base_uv, cost, normal) = match &targets.analysis {
+        Some([a, b, c, n]) => {
             let landed = ctx.read_rgba32f(a, ImageLayout::ColorAttachment)?;
             check_finite("landed", &pass_names, width, &landed)?;
             let base_uv = ctx.read_rgba32f(b, ImageLayout::ColorAttachment)?;
             check_finite("base-uv", &pass_names, width, &base_uv)?;
             let cost = ctx.read_rgba32f(c, ImageLayout::ColorAttachment)?;
             check_finite("cost", &pass_names, width, &cost)?;
-            (Some(landed), Some(base_uv), Some(cost))
+            let normal = ctx.read_rgba32f(n, ImageLayout::ColorAttachment)?;
+            check_finite("normal", &pass_names, width, &normal)?;
+            (Some(landed), Some(base_uv), Some(cost), Some(normal))
         }
-        None => (None, None, None),
+        None => (None, None, None, None),
     };
     Ok(Readback {
         passes,
@@ -240,6 +247,7 @@ pub fn offscreen(
         landed,
         base_uv,
         cost,
+        normal,
         timing,
         statistics,
     })

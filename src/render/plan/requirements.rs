@@ -9,7 +9,7 @@ use crate::scene::desc::{LoadedScene, Sampling};
 
 impl Plan {
     /// The offscreen frame's targets, `(name, bytes)`: the RGBA32F colour
-    /// target, depth, the three RGBA32F analysis targets where asked for, the
+    /// target, depth, the four RGBA32F analysis targets where asked for, the
     /// RGBA8 accumulation target of multi-pass techniques. A host frame's
     /// targets are the host's.
     pub fn targets(&self, analysis: bool) -> Vec<(&'static str, u64)> {
@@ -25,6 +25,7 @@ impl Plan {
             t.push(("landed target (RGBA32F)", px * 16));
             t.push(("base-uv target (RGBA32F)", px * 16));
             t.push(("cost target (RGBA32F)", px * 16));
+            t.push(("normal target (RGBA32F)", px * 16));
         }
         if self.multi_pass() {
             t.push(("accumulation target (RGBA8)", px * 4));
