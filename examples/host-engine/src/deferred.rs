@@ -25,28 +25,33 @@ pub const GBUFFER_FORMATS: [vk::Format; 3] = [
     vk::Format::R16G16B16A16_SFLOAT,
 ];
 
-/// The landed point's view-space position, for checks (RGBA32F, w = 1
-/// where covered): a fourth attachment of [`GBUFFER_FORMATS_WITH_POSITION`].
-pub const POSITION_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
+/// The checks' attachments (RGBA32F, w = 1 where covered): the landed
+/// point's view-space position (the fourth attachment of
+/// [`GBUFFER_FORMATS_WITH_CHECKS`]) and the shading normal unencoded, view
+/// space (the fifth).
+pub const CHECK_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 
-/// [`GBUFFER_FORMATS`] and a position attachment (tests).
-pub const GBUFFER_FORMATS_WITH_POSITION: [vk::Format; 4] = [
+/// [`GBUFFER_FORMATS`] and the position and float-normal attachments (tests).
+pub const GBUFFER_FORMATS_WITH_CHECKS: [vk::Format; 5] = [
     GBUFFER_FORMATS[0],
     GBUFFER_FORMATS[1],
     GBUFFER_FORMATS[2],
-    POSITION_FORMAT,
+    CHECK_FORMAT,
+    CHECK_FORMAT,
 ];
 
 const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 
 /// The shading hook that writes the engine's G-buffer (and, with
-/// `GBUFFER_POSITION` defined at its top, the landed position).
+/// `GBUFFER_CHECKS` defined at its top, the landed position and the
+/// unencoded normal).
 pub const GBUFFER_HOOK: &str = "\
 layout(location = 0) out vec4 g_albedo;
 layout(location = 1) out vec2 g_normal;
 layout(location = 2) out vec4 g_material;
-#ifdef GBUFFER_POSITION
+#ifdef GBUFFER_CHECKS
 layout(location = 3) out vec4 g_position;
+layout(location = 4) out vec4 g_normal_f32;
 #endif
 
 // Octahedral encoding of a unit vector (Cigolle et al. 2014).
@@ -60,8 +65,9 @@ void asp_host_shade(AspSurface s) {
     g_albedo = vec4(s.albedo, 1.0);
     g_normal = oct_encode(s.normal_view);
     g_material = vec4(material.brdf.albedo_ks.a, material.brdf.exponent_ambient_pad.xy, 1.0);
-#ifdef GBUFFER_POSITION
+#ifdef GBUFFER_CHECKS
     g_position = vec4(s.position_view, 1.0);
+    g_normal_f32 = vec4(s.normal_view, 1.0);
 #endif
 }
 ";
@@ -146,6 +152,7 @@ struct Objects {
     pool: vk::DescriptorPool,
     layout: vk::PipelineLayout,
     pipeline: vk::Pipeline,
+    framebuffer: vk::Framebuffer,
     command_pool: vk::CommandPool,
     fence: vk::Fence,
 }
@@ -159,6 +166,7 @@ impl Drop for Objects {
             let _ = d.device_wait_idle();
             d.destroy_fence(self.fence, None);
             d.destroy_command_pool(self.command_pool, None);
+            d.destroy_framebuffer(self.framebuffer, None);
             d.destroy_pipeline(self.pipeline, None);
             d.destroy_pipeline_layout(self.layout, None);
             d.destroy_descriptor_pool(self.pool, None);
@@ -183,6 +191,95 @@ impl Drop for Objects {
 }
 
 impl Objects {
+    /// No objects yet, on the engine's device and allocator.
+    fn new(engine: &Engine) -> Result<Objects, Error> {
+        let external = engine.external();
+        Ok(Objects {
+            device: external.device.clone(),
+            allocator: external
+                .allocator
+                .clone()
+                .ok_or("the engine has an allocator")?,
+            images: Vec::new(),
+            buffers: Vec::new(),
+            sampler: vk::Sampler::null(),
+            set_layout: vk::DescriptorSetLayout::null(),
+            pool: vk::DescriptorPool::null(),
+            layout: vk::PipelineLayout::null(),
+            pipeline: vk::Pipeline::null(),
+            framebuffer: vk::Framebuffer::null(),
+            command_pool: vk::CommandPool::null(),
+            fence: vk::Fence::null(),
+        })
+    }
+
+    /// Records `record` into a one-time command buffer of this frame's
+    /// pool, submits it on the engine's queue and waits.
+    fn submit(
+        &mut self,
+        engine: &Engine,
+        record: impl FnOnce(&Objects, vk::CommandBuffer) -> Result<(), Error>,
+    ) -> Result<(), Error> {
+        let external = engine.external();
+        let d = self.device.clone();
+        // SAFETY: objects of the engine's device, used by one submission
+        // that this function waits for.
+        unsafe {
+            self.command_pool = d.create_command_pool(
+                &vk::CommandPoolCreateInfo::default()
+                    .queue_family_index(external.queue_family_index),
+                None,
+            )?;
+            let cmd = d.allocate_command_buffers(
+                &vk::CommandBufferAllocateInfo::default()
+                    .command_pool(self.command_pool)
+                    .level(vk::CommandBufferLevel::PRIMARY)
+                    .command_buffer_count(1),
+            )?[0];
+            self.fence = d.create_fence(&vk::FenceCreateInfo::default(), None)?;
+            d.begin_command_buffer(
+                cmd,
+                &vk::CommandBufferBeginInfo::default()
+                    .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
+            )?;
+            record(self, cmd)?;
+            d.end_command_buffer(cmd)?;
+            let cmds = [cmd];
+            d.queue_submit(
+                external.queue,
+                &[vk::SubmitInfo::default().command_buffers(&cmds)],
+                self.fence,
+            )?;
+            d.wait_for_fences(&[self.fence], true, u64::MAX)?;
+        }
+        Ok(())
+    }
+
+    /// A framebuffer of `render_pass` over `attachments` (image indices),
+    /// destroyed with the frame.
+    fn framebuffer(
+        &mut self,
+        render_pass: vk::RenderPass,
+        attachments: &[usize],
+        (width, height): (u32, u32),
+    ) -> Result<vk::Framebuffer, Error> {
+        let views: Vec<vk::ImageView> = attachments.iter().map(|i| self.images[*i].view).collect();
+        // SAFETY: plain object creation on the engine's device; the views
+        // live as long as the framebuffer (both this frame's).
+        self.framebuffer = unsafe {
+            self.device.create_framebuffer(
+                &vk::FramebufferCreateInfo::default()
+                    .render_pass(render_pass)
+                    .attachments(&views)
+                    .width(width)
+                    .height(height)
+                    .layers(1),
+                None,
+            )?
+        };
+        Ok(self.framebuffer)
+    }
+
     fn allocate(
         &self,
         name: &str,
@@ -341,19 +438,120 @@ pub fn gbuffer_target(formats: &[vk::Format]) -> HostTarget {
         .color_attachments(&formats[1..])
 }
 
-/// The G-buffer hook, with the position attachment when `formats` has a
-/// fourth.
+/// The G-buffer hook, with the checks' attachments when `formats` has
+/// them.
 pub fn gbuffer_hook(formats: &[vk::Format]) -> HostHook {
     let text = if formats.len() > 3 {
-        format!("#define GBUFFER_POSITION\n{GBUFFER_HOOK}")
+        format!("#define GBUFFER_CHECKS\n{GBUFFER_HOOK}")
     } else {
         GBUFFER_HOOK.to_string()
     };
     HostHook::new("host-engine/gbuffer.glsl", text)
 }
 
+/// A `VkRenderPass` for the G-buffer pass (or, with no colour formats, a
+/// depth-only pass: a depth prepass or a shadow map): one subpass with a
+/// colour attachment per format and a D32 depth attachment, each cleared
+/// and stored and kept in its attachment layout (the frame's barriers move
+/// them there first). A scene is prepared against it
+/// (`HostTarget::render_pass`, `HostDepthTarget::render_pass`) and dropped
+/// before it.
+pub struct GBufferRenderPass {
+    device: ash::Device,
+    pub render_pass: vk::RenderPass,
+}
+
+impl GBufferRenderPass {
+    pub fn new(engine: &Engine, formats: &[vk::Format]) -> Result<GBufferRenderPass, Error> {
+        let attachment = |format, layout| {
+            vk::AttachmentDescription::default()
+                .format(format)
+                .samples(vk::SampleCountFlags::TYPE_1)
+                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .store_op(vk::AttachmentStoreOp::STORE)
+                .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
+                .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
+                .initial_layout(layout)
+                .final_layout(layout)
+        };
+        let mut attachments: Vec<vk::AttachmentDescription> = formats
+            .iter()
+            .map(|f| attachment(*f, vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL))
+            .collect();
+        attachments.push(attachment(
+            DEPTH_FORMAT,
+            vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+        ));
+        let color: Vec<vk::AttachmentReference> = (0..formats.len() as u32)
+            .map(|attachment| vk::AttachmentReference {
+                attachment,
+                layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+            })
+            .collect();
+        let depth = vk::AttachmentReference {
+            attachment: formats.len() as u32,
+            layout: vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+        };
+        let subpasses = [vk::SubpassDescription::default()
+            .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
+            .color_attachments(&color)
+            .depth_stencil_attachment(&depth)];
+        let device = engine.external().device;
+        // SAFETY: plain object creation on the engine's device.
+        let render_pass = unsafe {
+            device.create_render_pass(
+                &vk::RenderPassCreateInfo::default()
+                    .attachments(&attachments)
+                    .subpasses(&subpasses),
+                None,
+            )?
+        };
+        Ok(GBufferRenderPass {
+            device,
+            render_pass,
+        })
+    }
+}
+
+impl Drop for GBufferRenderPass {
+    fn drop(&mut self) {
+        // SAFETY: every frame that used it completed (each waits for its
+        // submission) and the scenes prepared against it are dropped first.
+        unsafe { self.device.destroy_render_pass(self.render_pass, None) };
+    }
+}
+
+/// Where a pass records: dynamic rendering, or `pass`'s subpass 0.
+fn host_pass(pass: Option<&GBufferRenderPass>) -> HostPass {
+    match pass {
+        Some(p) => HostPass::RenderPass {
+            render_pass: p.render_pass,
+            subpass: 0,
+        },
+        None => HostPass::Dynamic,
+    }
+}
+
+/// The inputs of a record over the whole `size` with `matrices`.
+fn inputs((view, projection): (Mat4, Mat4), size: (u32, u32), pass: HostPass) -> FrameInputs {
+    FrameInputs {
+        view,
+        projection,
+        viewport: HostViewport {
+            x: 0.0,
+            y: 0.0,
+            width: size.0 as f32,
+            height: size.1 as f32,
+        },
+        frame: 0,
+        pass,
+    }
+}
+
 /// One deferred frame of `scene_gpu` (prepared with [`gbuffer_target`] and
-/// [`gbuffer_hook`] for `formats`) from `camera`, lit with `lights`.
+/// [`gbuffer_hook`] for `formats`, and `render_pass` where it has one) from
+/// `camera`, lit with `lights`; the G-buffer pass is dynamic rendering, or
+/// `render_pass` begun with `vkCmdBeginRenderPass`.
 pub fn frame(
     engine: &Engine,
     shaders: &ShaderCompiler,
@@ -361,26 +559,10 @@ pub fn frame(
     (view, projection): (Mat4, Mat4),
     lights: &[LightDesc],
     formats: &[vk::Format],
+    render_pass: Option<&GBufferRenderPass>,
 ) -> Result<DeferredFrame, Error> {
-    let external = engine.external();
-    let d = external.device.clone();
     let size = (engine.desc.width, engine.desc.height);
-    let mut o = Objects {
-        device: d.clone(),
-        allocator: external
-            .allocator
-            .clone()
-            .ok_or("the engine has an allocator")?,
-        images: Vec::new(),
-        buffers: Vec::new(),
-        sampler: vk::Sampler::null(),
-        set_layout: vk::DescriptorSetLayout::null(),
-        pool: vk::DescriptorPool::null(),
-        layout: vk::PipelineLayout::null(),
-        pipeline: vk::Pipeline::null(),
-        command_pool: vk::CommandPool::null(),
-        fence: vk::Fence::null(),
-    };
+    let mut o = Objects::new(engine)?;
     let mut gbuffer = Vec::new();
     for f in formats {
         gbuffer.push(o.image(*f, size)?);
@@ -410,52 +592,32 @@ pub fn frame(
         let bytes = u64::from(size.0) * u64::from(size.1) * texel_bytes(*f);
         readbacks.push((i, o.buffer(bytes, vk::BufferUsageFlags::TRANSFER_DST)?));
     }
+    let pass = match render_pass {
+        Some(p) => {
+            let attachments: Vec<usize> = gbuffer.iter().copied().chain([depth]).collect();
+            Some((
+                p.render_pass,
+                o.framebuffer(p.render_pass, &attachments, size)?,
+            ))
+        }
+        None => None,
+    };
     // SAFETY: objects of the engine's device, used by one submission that
-    // this function waits for; `scene_gpu` belongs to the same device.
+    // `submit` waits for; `scene_gpu` belongs to the same device.
     unsafe {
         lighting_pipeline(&mut o, shaders)?;
         let set = lighting_set(&mut o, &gbuffer, depth, frame_ubo)?;
-        o.command_pool = d.create_command_pool(
-            &vk::CommandPoolCreateInfo::default().queue_family_index(external.queue_family_index),
-            None,
-        )?;
-        let cmd = d.allocate_command_buffers(
-            &vk::CommandBufferAllocateInfo::default()
-                .command_pool(o.command_pool)
-                .level(vk::CommandBufferLevel::PRIMARY)
-                .command_buffer_count(1),
-        )?[0];
-        o.fence = d.create_fence(&vk::FenceCreateInfo::default(), None)?;
-        d.begin_command_buffer(
-            cmd,
-            &vk::CommandBufferBeginInfo::default()
-                .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
-        )?;
-        record_gbuffer_pass(&o, cmd, &gbuffer, depth, size, |cmd| {
-            let inputs = FrameInputs {
-                view,
-                projection,
-                viewport: HostViewport {
-                    x: 0.0,
-                    y: 0.0,
-                    width: size.0 as f32,
-                    height: size.1 as f32,
-                },
-                frame: 0,
-                pass: HostPass::Dynamic,
-            };
-            scene_gpu.record(cmd, &inputs)
+        o.submit(engine, |o, cmd| {
+            record_gbuffer_pass(o, cmd, (&gbuffer, depth), size, pass, |cmd| {
+                scene_gpu.record(
+                    cmd,
+                    &inputs((view, projection), size, host_pass(render_pass)),
+                )
+            })?;
+            record_lighting_pass(o, cmd, set, (&gbuffer, depth, lit), size);
+            record_readbacks(o, cmd, (&gbuffer, depth, lit), &readbacks, size);
+            Ok(())
         })?;
-        record_lighting_pass(&o, cmd, set, (&gbuffer, depth, lit), size);
-        record_readbacks(&o, cmd, (&gbuffer, depth, lit), &readbacks, size);
-        d.end_command_buffer(cmd)?;
-        let cmds = [cmd];
-        d.queue_submit(
-            external.queue,
-            &[vk::SubmitInfo::default().command_buffers(&cmds)],
-            o.fence,
-        )?;
-        d.wait_for_fences(&[o.fence], true, u64::MAX)?;
     }
     let mut out: Vec<Vec<u8>> = Vec::new();
     for (_, b) in &readbacks {
@@ -699,13 +861,14 @@ unsafe fn begin_pass(
 }
 
 /// The G-buffer pass: every attachment cleared (coverage 0), asperity's
-/// draws recorded by `record` inside.
+/// draws recorded by `record` inside; dynamic rendering, or `pass` (a
+/// render pass and its framebuffer over `gbuffer` and `depth`).
 unsafe fn record_gbuffer_pass(
     o: &Objects,
     cmd: vk::CommandBuffer,
-    gbuffer: &[usize],
-    depth: usize,
+    (gbuffer, depth): (&[usize], usize),
     size: (u32, u32),
+    pass: Option<(vk::RenderPass, vk::Framebuffer)>,
     record: impl FnOnce(vk::CommandBuffer) -> Result<(), RenderError>,
 ) -> Result<(), Error> {
     let d = &o.device;
@@ -738,7 +901,7 @@ unsafe fn record_gbuffer_pass(
                 | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
             vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE
                 | vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ,
-            vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL,
+            vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
         ),
     ));
     let colors: Vec<vk::RenderingAttachmentInfo> = gbuffer
@@ -756,7 +919,7 @@ unsafe fn record_gbuffer_pass(
         .collect();
     let depth_attachment = vk::RenderingAttachmentInfo::default()
         .image_view(o.images[depth].view)
-        .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
+        .image_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL)
         .load_op(vk::AttachmentLoadOp::CLEAR)
         .store_op(vk::AttachmentStoreOp::STORE)
         .clear_value(vk::ClearValue {
@@ -767,12 +930,146 @@ unsafe fn record_gbuffer_pass(
         });
     // SAFETY: `cmd` is recording; the images are this frame's.
     unsafe {
-        begin_pass(d, cmd, &barriers, &colors, Some(&depth_attachment), size);
-        let recorded = record(cmd);
-        d.cmd_end_rendering(cmd);
-        recorded?;
+        match pass {
+            Some((render_pass, framebuffer)) => {
+                let clears: Vec<vk::ClearValue> = colors
+                    .iter()
+                    .chain([&depth_attachment])
+                    .map(|a| a.clear_value)
+                    .collect();
+                begin_render_pass(d, cmd, &barriers, (render_pass, framebuffer), &clears, size);
+                let recorded = record(cmd);
+                d.cmd_end_render_pass(cmd);
+                recorded?;
+            }
+            None => {
+                begin_pass(d, cmd, &barriers, &colors, Some(&depth_attachment), size);
+                let recorded = record(cmd);
+                d.cmd_end_rendering(cmd);
+                recorded?;
+            }
+        }
     }
     Ok(())
+}
+
+/// `barriers`, then `render_pass` over `framebuffer` cleared to `clears`
+/// (attachment order), the whole `size`, with the viewport and scissor set.
+unsafe fn begin_render_pass(
+    d: &ash::Device,
+    cmd: vk::CommandBuffer,
+    barriers: &[vk::ImageMemoryBarrier2],
+    (render_pass, framebuffer): (vk::RenderPass, vk::Framebuffer),
+    clears: &[vk::ClearValue],
+    size: (u32, u32),
+) {
+    // SAFETY: `cmd` is recording, outside any pass; the framebuffer is
+    // `render_pass`'s.
+    unsafe {
+        d.cmd_pipeline_barrier2(
+            cmd,
+            &vk::DependencyInfo::default().image_memory_barriers(barriers),
+        );
+        d.cmd_begin_render_pass(
+            cmd,
+            &vk::RenderPassBeginInfo::default()
+                .render_pass(render_pass)
+                .framebuffer(framebuffer)
+                .render_area(area(size))
+                .clear_values(clears),
+            vk::SubpassContents::INLINE,
+        );
+        set_viewport(d, cmd, size);
+    }
+}
+
+/// The depth map of `scene_gpu` (its depth-only variant, `prepare_depth`
+/// with a D32 target of `render_pass` where it has one) from `matrices`,
+/// the engine's size, recorded as frame `frame` and read back (row-major
+/// f32 texels): dynamic rendering, or `render_pass` (no colour attachment)
+/// begun with `vkCmdBeginRenderPass`.
+pub fn depth_map(
+    engine: &Engine,
+    scene_gpu: &HostScene,
+    (matrices, frame): ((Mat4, Mat4), u64),
+    render_pass: Option<&GBufferRenderPass>,
+) -> Result<Vec<f32>, Error> {
+    let size = (engine.desc.width, engine.desc.height);
+    let mut o = Objects::new(engine)?;
+    let depth = o.image(DEPTH_FORMAT, size)?;
+    let readback = o.buffer(
+        u64::from(size.0) * u64::from(size.1) * 4,
+        vk::BufferUsageFlags::TRANSFER_DST,
+    )?;
+    let pass = match render_pass {
+        Some(p) => Some((p.render_pass, o.framebuffer(p.render_pass, &[depth], size)?)),
+        None => None,
+    };
+    let layout = vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL;
+    let written = (
+        vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS
+            | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
+        vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
+    );
+    let to_depth = [barrier(
+        o.images[depth].image,
+        vk::ImageAspectFlags::DEPTH,
+        (
+            vk::PipelineStageFlags2::TOP_OF_PIPE,
+            vk::AccessFlags2::NONE,
+            vk::ImageLayout::UNDEFINED,
+        ),
+        (
+            written.0,
+            written.1 | vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ,
+            layout,
+        ),
+    )];
+    let clear = vk::ClearValue {
+        depth_stencil: vk::ClearDepthStencilValue {
+            depth: 1.0,
+            stencil: 0,
+        },
+    };
+    let attachment = vk::RenderingAttachmentInfo::default()
+        .image_view(o.images[depth].view)
+        .image_layout(layout)
+        .load_op(vk::AttachmentLoadOp::CLEAR)
+        .store_op(vk::AttachmentStoreOp::STORE)
+        .clear_value(clear);
+    o.submit(engine, |o, cmd| {
+        let d = &o.device;
+        let inputs = FrameInputs {
+            frame,
+            ..inputs(matrices, size, host_pass(render_pass))
+        };
+        // SAFETY: `cmd` is recording; the image and framebuffer are this
+        // map's, `scene_gpu` the engine device's.
+        unsafe {
+            let recorded = match pass {
+                Some(rp) => {
+                    begin_render_pass(d, cmd, &to_depth, rp, &[clear], size);
+                    let r = scene_gpu.record_depth(cmd, &inputs);
+                    d.cmd_end_render_pass(cmd);
+                    r
+                }
+                None => {
+                    begin_pass(d, cmd, &to_depth, &[], Some(&attachment), size);
+                    let r = scene_gpu.record_depth(cmd, &inputs);
+                    d.cmd_end_rendering(cmd);
+                    r
+                }
+            };
+            recorded?;
+            let source = [(depth, vk::ImageAspectFlags::DEPTH, layout, written)];
+            copy_out(o, cmd, &source, &[readback], size);
+        }
+        Ok(())
+    })?;
+    Ok(o.mapped(readback)?
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        .collect())
 }
 
 /// The lighting pass: the G-buffer and depth to shader reads, the lit
@@ -815,7 +1112,7 @@ unsafe fn record_lighting_pass(
         vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS
             | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
         vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
-        vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL,
+        vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
         vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL,
         depth,
     ));
@@ -864,7 +1161,6 @@ unsafe fn record_readbacks(
     readbacks: &[(usize, usize)],
     size: (u32, u32),
 ) {
-    let d = &o.device;
     let sampled = (
         vk::PipelineStageFlags2::FRAGMENT_SHADER,
         vk::AccessFlags2::SHADER_SAMPLED_READ,
@@ -897,6 +1193,27 @@ unsafe fn record_readbacks(
             ),
         ])
         .collect();
+    let buffers: Vec<usize> = readbacks.iter().map(|(_, b)| *b).collect();
+    // SAFETY: the same contract.
+    unsafe { copy_out(o, cmd, &sources, &buffers, size) };
+}
+
+/// Each of `sources` (image index, aspect, layout, the stage and access
+/// that wrote or read it last) moved to a transfer source and copied into
+/// the buffer of `buffers` beside it, then made visible to the host.
+unsafe fn copy_out(
+    o: &Objects,
+    cmd: vk::CommandBuffer,
+    sources: &[(
+        usize,
+        vk::ImageAspectFlags,
+        vk::ImageLayout,
+        (vk::PipelineStageFlags2, vk::AccessFlags2),
+    )],
+    buffers: &[usize],
+    size: (u32, u32),
+) {
+    let d = &o.device;
     let barriers: Vec<vk::ImageMemoryBarrier2> = sources
         .iter()
         .map(|(i, aspect, layout, (stage, access))| {
@@ -918,7 +1235,7 @@ unsafe fn record_readbacks(
             cmd,
             &vk::DependencyInfo::default().image_memory_barriers(&barriers),
         );
-        for ((image, aspect, _, _), (_, buffer)) in sources.iter().zip(readbacks) {
+        for ((image, aspect, _, _), buffer) in sources.iter().zip(buffers) {
             let region = vk::BufferImageCopy::default()
                 .image_subresource(vk::ImageSubresourceLayers {
                     aspect_mask: *aspect,
@@ -987,6 +1304,7 @@ pub fn run(
             matrices,
             &scene.desc.lights,
             &GBUFFER_FORMATS,
+            None,
         )?;
         drop(scene_gpu);
         (forward, deferred.lit)
