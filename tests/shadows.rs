@@ -20,8 +20,7 @@ mod support;
 
 use asperity::glam::{DVec3, Mat4, Vec3};
 use asperity::gpu::{
-    ClearValue, Context, Format, Image, ImageDesc, ImageLayout, ImageUsage, RenderTarget,
-    RenderingDesc,
+    ClearValue, Format, Image, ImageDesc, ImageLayout, ImageUsage, RenderTarget, RenderingDesc,
 };
 use asperity::prelude::{FrameInputs, HostDepthTarget, HostPass, HostTarget, HostViewport, vk};
 use asperity::reference::truth::GroundTruth;
@@ -82,8 +81,8 @@ fn light_inputs(side: f32) -> FrameInputs {
 
 /// The scene's shadow map through `HostScene::record_depth`, row-major
 /// depths in 0..1.
-fn shadow_map(ctx: &Context, scene: &LoadedScene) -> Vec<f32> {
-    let renderer = Renderer::new(ctx.clone(), shaders());
+fn shadow_map(renderer: &Renderer, scene: &LoadedScene) -> Vec<f32> {
+    let ctx = renderer.context();
     let host = HostTarget::new(vk::Format::B8G8R8A8_SRGB, vk::Format::D32_SFLOAT);
     let (mut prepared, _) = renderer.prepare_for_host(scene, &host).unwrap();
     renderer
@@ -159,9 +158,12 @@ fn disagreement(gt: &GroundTruth, map: &[f32]) -> (usize, usize) {
     (wrong, v.len())
 }
 
+/// One renderer (one shader compiler and pipeline cache) draws every map
+/// and the refusals.
 #[test]
 fn a_shadow_map_from_record_depth_holds_the_relief_the_truth_shadows_with() {
     let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
     let cache = scratch("shadows-truth");
     // One truth: the geometry and the shadows do not depend on the technique.
     let gt = truth(&scene("normal", &[]), &cache, true);
@@ -177,7 +179,7 @@ fn a_shadow_map_from_record_depth_holds_the_relief_the_truth_shadows_with() {
         ("tess-displacement", &[][..]),
         ("normal", &[][..]),
     ] {
-        let map = shadow_map(&ctx, &scene(technique, extra));
+        let map = shadow_map(&renderer, &scene(technique, extra));
         let (wrong, covered) = disagreement(&gt, &map);
         let f = wrong as f64 / covered as f64;
         eprintln!(
@@ -205,6 +207,7 @@ fn a_shadow_map_from_record_depth_holds_the_relief_the_truth_shadows_with() {
         fractions[0],
         fractions[1]
     );
+    record_depth_before_prepare_depth_or_in_another_pass_is_refused_in_one_line(&renderer);
     let report = ctx.validation_report();
     assert_eq!(
         (report.errors, report.warnings),
@@ -235,12 +238,15 @@ const GAP: u32 = 8;
 #[ignore = "writes docs/results/shadow-gap.png"]
 fn shadow_gap_figure() {
     let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
     let cache = scratch("shadows-figure");
     let gt = truth(&scene("normal", &[]), &cache, true);
     let panels: Vec<Vec<Option<(bool, bool)>>> =
         [("pom", &["pom.depth_offset=true"][..]), ("normal", &[][..])]
             .iter()
-            .map(|(technique, extra)| verdicts(&gt, &shadow_map(&ctx, &scene(technique, extra))))
+            .map(|(technique, extra)| {
+                verdicts(&gt, &shadow_map(&renderer, &scene(technique, extra)))
+            })
             .collect();
     let (w, h) = (gt.width, gt.height);
     let n = panels.len() as u32;
@@ -290,11 +296,12 @@ fn shadow_gap_figure() {
     support::assert_clean(&ctx);
 }
 
-/// The depth pass refuses in one line what it cannot record.
-#[test]
-fn record_depth_before_prepare_depth_or_in_another_pass_is_refused_in_one_line() {
-    let ctx = context();
-    let renderer = Renderer::new(ctx.clone(), shaders());
+/// The depth pass refuses in one line what it cannot record (run by the
+/// test above, on its renderer).
+fn record_depth_before_prepare_depth_or_in_another_pass_is_refused_in_one_line(
+    renderer: &Renderer,
+) {
+    let ctx = renderer.context();
     let scene = scene("pom", &[]);
     let host = HostTarget::new(vk::Format::B8G8R8A8_SRGB, vk::Format::D32_SFLOAT);
     let (mut prepared, _) = renderer.prepare_for_host(&scene, &host).unwrap();
@@ -342,5 +349,4 @@ fn record_depth_before_prepare_depth_or_in_another_pass_is_refused_in_one_line()
         "{wrong}"
     );
     drop(cmds);
-    support::assert_clean(&ctx);
 }
