@@ -17,7 +17,9 @@
 //! directional light each frame (its cube and, through
 //! `HostScene::record_depth`, asperity's relief: src/shadows.rs); its cube
 //! and asperity's relief (a shading hook sampling the map at the landed
-//! point) receive it; dynamic rendering only.
+//! point) receive it; dynamic rendering only. The summary counts the
+//! pixels the map darkens on the cube and on the relief, the relief's
+//! split into its own shadow and the cube's; a count of 0 exits non-zero.
 //!
 //! `--animate N`: N frames in which asperity's objects move and turn and the
 //! lights circle, given per frame to one prepared scene (src/animate.rs);
@@ -222,8 +224,8 @@ fn run_shadowed(
     let errors = validation_messages();
     let side = shadows::SHADOW_MAP;
     println!(
-        "host-engine: shadows, {frames} frames, 2 in flight, {width}x{height}; the engine's {side}x{side} D32_SFLOAT shadow map of the directional light holds its cube and asperity's relief (record_depth: pom with depth offset, tess-displacement); the cube receives it on {} pixels (against the cube unshadowed), asperity's relief on {} (a shading hook sampling it at the landed point, against the map's verdict forced to 1); wrote {out}; validation messages {errors}",
-        received.cube, received.relief
+        "host-engine: shadows, {frames} frames, 2 in flight, {width}x{height}; the engine's {side}x{side} D32_SFLOAT shadow map of the directional light holds its cube and asperity's relief (record_depth: pom with depth offset, tess-displacement); the cube receives it on {} pixels (against the cube unshadowed), asperity's relief on {} (a shading hook sampling it at the landed point, against the map's verdict forced to 1): the relief's own shadow on {} (a map without the cube), the cube's shadow on {} more; wrote {out}; validation messages {errors}",
+        received.cube, received.relief, received.relief_by_relief, received.relief_by_cube
     );
     if errors > 0 {
         return Err(format!("{errors} validation messages").into());
@@ -231,8 +233,11 @@ fn run_shadowed(
     if received.cube == 0 {
         return Err("--shadows: the cube received no shadow".into());
     }
-    if received.relief == 0 {
-        return Err("--shadows: asperity's relief received no shadow".into());
+    if received.relief_by_relief == 0 {
+        return Err("--shadows: asperity's relief received no shadow of its own".into());
+    }
+    if received.relief_by_cube == 0 {
+        return Err("--shadows: asperity's relief received no shadow of the cube".into());
     }
     Ok(())
 }

@@ -381,16 +381,17 @@ impl Shadows {
         (self.unshadowed, self.receiver.1, self.set)
     }
 
-    /// Records frame `frame`'s shadow pass into `cmd`: the cube, then
-    /// asperity's `scene` through `record_depth`, into the shadow map,
-    /// which ends ready for the main pass's sampling.
+    /// Records frame `frame`'s shadow pass into `cmd`: the cube (where
+    /// `cube` is given: its vertex buffer), then asperity's `scene` through
+    /// `record_depth`, into the shadow map, which ends ready for the main
+    /// pass's sampling.
     pub fn record(
         &self,
         d: &ash::Device,
         cmd: vk::CommandBuffer,
         frame: u64,
         scene: &HostScene,
-        cube: vk::Buffer,
+        cube: Option<vk::Buffer>,
     ) -> Result<(), Error> {
         let area = vk::Rect2D {
             offset: vk::Offset2D::default(),
@@ -454,15 +455,17 @@ impl Shadows {
                 }],
             );
             d.cmd_set_scissor(cmd, 0, &[area]);
-            let model = cube_model();
-            let mut push = Vec::with_capacity(128);
-            for m in [self.light.1 * self.light.0 * model, model] {
-                push.extend(m.to_cols_array().iter().flat_map(|f| f.to_le_bytes()));
+            if let Some(cube) = cube {
+                let model = cube_model();
+                let mut push = Vec::with_capacity(128);
+                for m in [self.light.1 * self.light.0 * model, model] {
+                    push.extend(m.to_cols_array().iter().flat_map(|f| f.to_le_bytes()));
+                }
+                d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.caster.0);
+                d.cmd_push_constants(cmd, self.caster.1, vk::ShaderStageFlags::VERTEX, 0, &push);
+                d.cmd_bind_vertex_buffers(cmd, 0, &[cube], &[0]);
+                d.cmd_draw(cmd, 36, 1, 0, 0);
             }
-            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.caster.0);
-            d.cmd_push_constants(cmd, self.caster.1, vk::ShaderStageFlags::VERTEX, 0, &push);
-            d.cmd_bind_vertex_buffers(cmd, 0, &[cube], &[0]);
-            d.cmd_draw(cmd, 36, 1, 0, 0);
             scene.record_depth(
                 cmd,
                 &FrameInputs {
@@ -573,18 +576,25 @@ pub const SUN: &str = "lights.0.direction=[-0.6,0.5,0.5]";
 
 /// What `--shadows` counts: pixels where the map darkens the cube (against
 /// the cube unshadowed) and where it darkens asperity's relief (against the
-/// relief with the map's verdict forced to 1), the same light.
+/// relief with the map's verdict forced to 1), the same light; and of the
+/// relief's, those the relief's own shadow darkens (the same count with a
+/// map of asperity's relief alone, no cube) and those only the cube's
+/// shadow darkens (darkened with the cube in the map, not without it).
 #[derive(Clone, Copy, Debug)]
 pub struct Received {
     pub cube: usize,
     pub relief: usize,
+    pub relief_by_relief: usize,
+    pub relief_by_cube: usize,
 }
 
 /// `--shadows`: `frames` frames of `scene` (its first directional light
 /// casting) with the engine's shadow map, the cube and the relief receiving
 /// it, the last one read back; then the same view once with the cube
 /// unshadowed and once with the relief unshadowed (the same light), and
-/// how many pixels each of them differs from the last frame in.
+/// how many pixels each of them differs from the last frame in; then the
+/// map redrawn without the cube, the relief again with and without it
+/// ([`Received`]).
 pub fn run_shadows(
     engine: &mut Engine,
     scene: &LoadedScene,
@@ -623,7 +633,7 @@ pub fn run_shadows(
     };
     let views = [(view, projection, full)];
     let before = |d: &ash::Device, cmd: vk::CommandBuffer, frame: u64| {
-        shadows.record(d, cmd, frame, &prepared, cube)
+        shadows.record(d, cmd, frame, &prepared, Some(cube))
     };
     let hooks = FrameHooks {
         before: Some(&before),
@@ -634,22 +644,39 @@ pub fn run_shadows(
         engine.frame_views_hooked(&prepared, &views, &FrameWorld::default(), &hooks)?;
     }
     let rgba = engine.read_back()?;
-    // The map as the last frame left it (sampled, not rewritten): the cube
-    // unshadowed, then the relief.
-    let mut compare = |cube, host_set| -> Result<usize, Error> {
+    // The map as the last frame left it (sampled, not rewritten) unless
+    // `before` redraws it: the cube unshadowed, then the relief; then the
+    // map of the relief alone, the relief with and without it.
+    type Before<'a> = dyn Fn(&ash::Device, vk::CommandBuffer, u64) -> Result<(), Error> + 'a;
+    let mut frame = |before: Option<&Before>, cube, host_set| -> Result<Vec<u8>, Error> {
         engine.host_set = Some(host_set);
-        let hooks = FrameHooks { before: None, cube };
+        let hooks = FrameHooks { before, cube };
         engine.frame_views_hooked(&prepared, &views, &FrameWorld::default(), &hooks)?;
-        let plain = engine.read_back()?;
-        Ok(rgba
-            .chunks_exact(4)
-            .zip(plain.chunks_exact(4))
-            .filter(|(a, b)| a != b)
-            .count())
+        engine.read_back()
     };
+    let darkened = |a: &[u8], b: &[u8]| -> Vec<bool> {
+        a.chunks_exact(4)
+            .zip(b.chunks_exact(4))
+            .map(|(a, b)| a != b)
+            .collect()
+    };
+    let cube_plain = frame(None, Some(shadows.unshadowed()), set)?;
+    let relief_plain = frame(None, Some(shadows.receiver()), flat_set)?;
+    let relief_only: &Before = &|d, cmd, frame| shadows.record(d, cmd, frame, &prepared, None);
+    let own = frame(Some(relief_only), Some(shadows.receiver()), set)?;
+    let own_plain = frame(None, Some(shadows.receiver()), flat_set)?;
+    let by_all = darkened(&rgba, &relief_plain);
+    let by_relief = darkened(&own, &own_plain);
+    let count = |v: &[bool]| v.iter().filter(|d| **d).count();
     let received = Received {
-        cube: compare(Some(shadows.unshadowed()), set)?,
-        relief: compare(Some(shadows.receiver()), flat_set)?,
+        cube: count(&darkened(&rgba, &cube_plain)),
+        relief: count(&by_all),
+        relief_by_relief: count(&by_relief),
+        relief_by_cube: by_all
+            .iter()
+            .zip(&by_relief)
+            .filter(|(a, r)| **a && !**r)
+            .count(),
     };
     engine.host_set = None;
     drop(prepared);
