@@ -604,11 +604,20 @@ fn accuracy_cli_prints_the_stable_json_keys() {
         assert!(v.is_finite(), "{path} = {v}");
         v
     };
-    for group in ["uv_error_texels", "uv_error_pixels"] {
+    for group in ["uv_error_texels", "uv_error_pixels", "normal_error_deg"] {
         for p in ["p50", "p95", "p99", "max"] {
             number(&format!("{group}.{p}"));
         }
     }
+    // normal mapping lights every pixel it draws with a normal, read at the
+    // rasterised uv, not the truth's landed one: a visible normal error
+    // (measured at 64x64: p50 3.16 degrees, p95 117.6 on the bevels).
+    assert_eq!(
+        number("normal_error_deg.count"),
+        number("compared_pixels"),
+        "every compared pixel lit with a normal"
+    );
+    assert!(number("normal_error_deg.p50") > 0.1);
     for group in ["flip", "flip_interior"] {
         for p in ["mean", "p95", "p99"] {
             number(&format!("{group}.{p}"));
