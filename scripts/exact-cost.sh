@@ -30,12 +30,16 @@ bin="$target/release/asperity"
 [[ -x $bin ]] || cargo build --release --bin asperity
 CONFIGS=(
   "normal|normal|"
+  "pom 1, gradient|pom|min_layers=1 max_layers=1 shading=0"
+  "pom 12, gradient|pom|min_layers=12 max_layers=12 shading=0"
   "pom 16, gradient|pom|min_layers=16 max_layers=16 shading=0"
   "pom-fixed-48|pom|min_layers=48 max_layers=48"
   "maxmip|maxmip|"
   "maxmip, gradient|maxmip|shading=0"
   "cone-step|cone-step|"
   "cone-step, gradient|cone-step|shading=0"
+  "maxmip skip, gradient|maxmip|walk=1 shading=0"
+  "maxmip skip|maxmip|walk=1"
 )
 if [[ -n ${EXACT_COST_ONLY:-} ]]; then
   # Keep only the configurations whose labels EXACT_COST_ONLY lists
@@ -91,7 +95,7 @@ for round in $(seq 1 "$rounds"); do
         json=$(env "${glsl_env[@]}" "$bin" accuracy "assets/scenes/$scene.toml" \
           --size "${size}x${size}" --technique "$technique" "${sets[@]}" \
           --timed "$frames" --json)
-        python3 -c 'import json,sys; r=json.loads(sys.argv[1]); print(json.dumps({"round":int(sys.argv[2]),"size":int(sys.argv[3]),"scene":sys.argv[4],"elevation":int(sys.argv[5]),"label":sys.argv[6],"cpu_ms":r["cpu_ms_median"],"gpu_ms":r["gpu_ms_median"],"p99":r["uv_error_texels"]["p99"],"hit_miss":r["hit_miss_disagreement"]}))' \
+        python3 -c 'import json,sys; r=json.loads(sys.argv[1]); print(json.dumps({"round":int(sys.argv[2]),"size":int(sys.argv[3]),"scene":sys.argv[4],"elevation":int(sys.argv[5]),"label":sys.argv[6],"cpu_ms":r["cpu_ms_median"],"gpu_ms":r["gpu_ms_median"],"p99":r["uv_error_texels"]["p99"],"hit_miss":r["hit_miss_disagreement"],"cost_model":r.get("cost_model")}))' \
           "$json" "$round" "$size" "$scene" "$elevation" "$label" >>"$jsonl"
       done
     done
@@ -136,13 +140,22 @@ lines = [
     "range over rounds of the ratio to normal in the same round (and, for",
     "a configuration measured with the before commit's shaders too, to that",
     "one in the same round); p99 uv error in texels and the hit/miss",
-    "disagreement against the exact truth.",
+    "disagreement against the exact truth; the cost model's figures of",
+    "the analysis render (\`cost_model\` in \`accuracy --json\`): search steps",
+    "per covered pixel, the mean over 4x2 pixel blocks of the block's",
+    "largest step count (what llvmpipe's 8-wide blocks pay), and texture",
+    "instructions (fetches, gathers, filtered samples) per pixel. A step is",
+    "a technique's own unit (a height sample, a node test, a cone step, a",
+    "skip walk's cell and node), so compare steps within a technique and",
+    "texture instructions across them. \`pom 1, gradient\` (one layer) is",
+    "the march's fixed cost: the setup, two height samples and the",
+    "finish, with no search.",
     "",
 ]
 for (size, scene, elev) in views:
     lines += [f"## {scene}, {size}x{size}, {elev} deg", "",
-              "| configuration | p99 uv (texels) | hit/miss | CPU ms | x normal | x before |",
-              "|---|---|---|---|---|---|"]
+              "| configuration | p99 uv (texels) | hit/miss | steps mean | steps max 4x2 | texture instr./px | CPU ms | x normal | x before |",
+              "|---|---|---|---|---|---|---|---|---|"]
     base = by.get((size, scene, elev, "normal"), {})
     for label in labels:
         cell = by.get((size, scene, elev, label))
@@ -158,7 +171,11 @@ for (size, scene, elev) in views:
         vs = [cell[k]["cpu_ms"] / before[k]["cpu_ms"] for k in cell if k in before and cell[k]["cpu_ms"] and before[k]["cpu_ms"]]
         vs_before = f"{min(vs):.2f}-{max(vs):.2f}" if vs else ""
         p99s = f"{p99:.4f}" if p99 is not None else "n/a"
-        lines.append(f"| {label} | {p99s} | {hm:.4f} | {statistics.median(cpu):.1f} | {rng} | {vs_before} |")
+        cm = first.get("cost_model") or {}
+        def fig(key):
+            v = cm.get(key)
+            return f"{v:.2f}" if v is not None else ""
+        lines.append(f"| {label} | {p99s} | {hm:.4f} | {fig('steps_mean')} | {fig('steps_max_block8')} | {fig('fetches_per_pixel')} | {statistics.median(cpu):.1f} | {rng} | {vs_before} |")
     lines.append("")
 open(sys.argv[2], "w").write("\n".join(lines))
 EOF

@@ -243,9 +243,13 @@ fn hardware_sampling_lands_exactly_where_measurement_mode_does() {
 /// truth's (at most 1e-4 of the covered pixels disagree), for each search
 /// configuration the exact end ships: maxmip and cone-step at their
 /// defaults, whose loops only find the cell or bracket and solve after the
-/// loop (docs/techniques.md, "The exact searches' cost"). Measured: uv p99
-/// 1.2e-5 to 2.7e-4 texels, hit/miss 0.0000 everywhere (relief's up to
-/// 0.0041, spikes at 5 degrees).
+/// loop (docs/techniques.md, "The exact searches' cost"), and maxmip's
+/// fixed-level skip walk (`walk = 1`, its default `skip_level` 2) at
+/// `skip_level` 2 and 0 (every step one cell: no node ever skipped whole)
+/// and at the pyramid's top (12, clamped: a node may be a whole period).
+/// Measured: uv p99 1.2e-5 to 2.7e-4 texels, hit/miss 0.0000 everywhere
+/// (relief's up to 0.0041, spikes at 5 degrees), the skip walk's equal to
+/// the descent's.
 #[test]
 fn exact_searches_land_within_0_01_texel_on_every_plane_view_and_on_thin_spikes() {
     let ctx = context();
@@ -260,20 +264,28 @@ fn exact_searches_land_within_0_01_texel_on_every_plane_view_and_on_thin_spikes(
         ("spikes-grazing", &["camera.elevation_deg=5"]),
         ("spikes-grazing", &["camera.elevation_deg=15"]),
     ];
+    let configurations: [(&str, &[&str]); 5] = [
+        ("maxmip", &[]),
+        ("cone-step", &[]),
+        ("maxmip", &["maxmip.walk=1"]),
+        ("maxmip", &["maxmip.walk=1", "maxmip.skip_level=0"]),
+        ("maxmip", &["maxmip.walk=1", "maxmip.skip_level=12"]),
+    ];
     for (scene, sets) in views {
-        for technique in ["maxmip", "cone-step"] {
-            let a = accuracy(&renderer, &shipped_as(scene, technique, SIZE, sets), &cache);
+        for (technique, tunables) in configurations {
+            let all: Vec<&str> = sets.iter().chain(tunables).copied().collect();
+            let a = accuracy(&renderer, &shipped_as(scene, technique, SIZE, &all), &cache);
             let p99 = a.report.uv_error_texels.p99.unwrap();
             let hm = a.report.hit_miss_disagreement;
             println!(
-                "{technique} {scene} {sets:?}: uv p99 {p99:.2e} texels, hit/miss {hm:.2e}, steps mean {:.1}",
+                "{technique} {scene} {all:?}: uv p99 {p99:.2e} texels, hit/miss {hm:.2e}, steps mean {:.1}",
                 a.render.mean_steps().unwrap_or(0.0)
             );
             assert!(
                 p99 <= 0.01,
-                "{technique} {scene} {sets:?}: uv p99 {p99} texels"
+                "{technique} {scene} {all:?}: uv p99 {p99} texels"
             );
-            assert!(hm <= 1e-4, "{technique} {scene} {sets:?}: hit/miss {hm}");
+            assert!(hm <= 1e-4, "{technique} {scene} {all:?}: hit/miss {hm}");
         }
     }
     assert_clean(&ctx);

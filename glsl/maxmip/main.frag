@@ -29,6 +29,12 @@
 // counts one iteration (asp_iterations: the analysis target's o_base.w); a
 // resumption does not.
 //
+// The fixed-level skip walk (WALK = 1, asp_maxmip_trace_skip) reaches the
+// same first root by another order: every step stands in one cell and tests
+// both that cell and its node at one level (skip_level), skipping the node
+// whole or the cell alone; no descent or ascent, so every step of the loop
+// is the same short body (see its comment for why it stays exact).
+//
 // Address modes and tiling. The pyramid covers one period of cells: repeat W
 // (the last cell wraps to texel 0), mirror-repeat 2W (the mirrored copy),
 // clamp W + 1 with local cell c the unwrapped cell c - 1, whose first and
@@ -59,6 +65,9 @@
 #include <common/relief.glsl>
 
 layout(constant_id = 0) const int SHADING = ASP_RELIEF_SHADE_TEXEL_NORMALS;
+// The walk: 0 the pyramid's descent (asp_maxmip_trace), 1 the fixed-level
+// skip walk (asp_maxmip_trace_skip, its level the tunable skip_level).
+layout(constant_id = 1) const int WALK = 0;
 
 layout(set = 1, binding = 8) uniform sampler2D maxmip_map;
 
@@ -301,6 +310,183 @@ int asp_maxmip_trace(AspMaxMip m, vec2 x0, vec2 d, float z0, float dz, int budge
     return ASP_MAXMIP_OUT_OF_STEPS;
 }
 
+// The fixed-level skip walk (WALK = 1, issue 39): one loop whose every
+// step does the same work, for llvmpipe's 8-wide blocks, where a block pays
+// its slowest ray and every branch of a loop body runs under the mask. A
+// step stands in one cell c (local to tile k, as in asp_maxmip_trace) and
+// reads both the pyramid's node over c at level `level` (one fetch) and
+// c's four corners (one gather or four fetches). Then, in this order:
+//   - the ray's lowest z over its span in the node is above the node's max:
+//     the whole node is empty; the walk moves past its exit face(s) to the
+//     cell beyond (several cells in one step);
+//   - its lowest z over the cell's span is above the cell's apex (the
+//     largest corner), or the cell's quadratic has no root in the span as
+//     asp_cone_may_root's test (no division) shows it: the cell is empty,
+//     the walk moves to its neighbour across the exit face(s);
+//   - otherwise the cell is a candidate: the loop ends and its patch is
+//     solved exactly after the loop (the truth's smallest_root); a cell with
+//     no root resumes the walk past it (not a step).
+// Exactness: a node's max bounds every bilinear patch in its cells (the
+// pyramid holds each cell's largest corner, and a patch lies between its
+// corners' extremes), a cell's apex bounds its patch, and z is linear in t,
+// so its lowest value over a span is at an end: every cell or node passed
+// is proven to hold no relief above the ray, with the pad
+// ASP_MAXMIP_NODE_PAD on the safe side; the may-root test is true wherever
+// the solve finds a root (it rejects only a quadratic positive over the
+// whole span, within ASP_MAXMIP_MAYBE_ROOT). So the first candidate with a
+// root is the first intersection, as the descent's.
+#define ASP_MAXMIP_MAYBE_ROOT 1e-5
+
+bool asp_maxmip_may_root(float qa, float qb, float qc, float lo, float hi) {
+    float f_lo = (qa * lo + qb) * lo + qc;
+    float f_hi = (qa * hi + qb) * hi + qc;
+    float two_a = 2.0 * qa;
+    bool dip = qa > 0.0 && -qb >= two_a * lo && -qb <= two_a * hi &&
+               4.0 * qa * qc - qb * qb <= 4.0 * qa * ASP_MAXMIP_MAYBE_ROOT;
+    return min(f_lo, f_hi) <= ASP_MAXMIP_MAYBE_ROOT || dip;
+}
+
+// Exits (in t) of the ray from the box [lo, hi) of unwrapped cells, per axis.
+vec2 asp_maxmip_exits(vec2 lo, vec2 hi, vec2 x0, vec2 inv_d, bvec2 ahead, bvec2 moving) {
+    return mix(vec2(ASP_MAXMIP_BIG), (mix(lo, hi, ahead) - x0) * inv_d, moving);
+}
+
+int asp_maxmip_trace_skip(AspMaxMip m, vec2 x0, vec2 d, float z0, float dz, int budget,
+                          int level, out float t_hit) {
+    bool periodic = m.mode != ASP_ADDRESS_CLAMP;
+    vec2 p = vec2(m.cells);
+    ivec2 dir = ivec2(sign(d));
+    bvec2 moving = notEqual(d, vec2(0.0));
+    bvec2 ahead = greaterThan(d, vec2(0.0));
+    vec2 inv_d = mix(vec2(0.0), 1.0 / d, moving);
+    ivec2 k = periodic ? ivec2(floor(x0 / p)) : ivec2(0);
+    vec2 base = periodic ? vec2(k) * p : vec2(-1.0);
+    ivec2 c = clamp(ivec2(floor(x0 - base)), ivec2(0), m.cells - 1);
+    level = clamp(level, 0, m.top);
+    float t = 0.0;
+    t_hit = 0.0;
+    int steps = 0;
+    for (int visit = 0; visit < ASP_MAXMIP_MAX_ITERATIONS; ++visit) {
+        bool candidate = false;
+        float qa = 0.0;
+        float qb = 0.0;
+        float qc = 0.0;
+        float span = 0.0;
+        float te_c = t;
+        vec2 exits_c = vec2(ASP_MAXMIP_BIG);
+        for (int it = 0; it < ASP_MAXMIP_MAX_ITERATIONS; ++it) {
+            if (steps >= budget) {
+                t_hit = t;
+                return ASP_MAXMIP_OUT_OF_STEPS;
+            }
+            steps += 1;
+            asp_iterations += 1.0;
+            float z = z0 + t * dz;
+            // The node over c at the skip level, in unwrapped cells; a clamp
+            // axis's first and last cells reach to infinity.
+            ivec2 node = c >> level;
+            ivec2 first = node << level;
+            ivec2 last = min(first + (1 << level), m.cells);
+            vec2 lo = base + vec2(first);
+            vec2 hi = base + vec2(last);
+            vec2 clo = base + vec2(c);
+            vec2 chi = clo + 1.0;
+            if (!periodic) {
+                lo = mix(lo, vec2(-ASP_MAXMIP_BIG), equal(first, ivec2(0)));
+                hi = mix(hi, vec2(ASP_MAXMIP_BIG), equal(last, m.cells));
+                clo = mix(clo, vec2(-ASP_MAXMIP_BIG), equal(c, ivec2(0)));
+                chi = mix(chi, vec2(ASP_MAXMIP_BIG), equal(c, m.cells - 1));
+            }
+            vec2 exits_n = asp_maxmip_exits(lo, hi, x0, inv_d, ahead, moving);
+            float te_n = max(min(min(exits_n.x, exits_n.y), 1.0), t);
+            exits_c = asp_maxmip_exits(clo, chi, x0, inv_d, ahead, moving);
+            te_c = max(min(min(exits_c.x, exits_c.y), 1.0), t);
+            bool node_clear =
+                min(z, z0 + te_n * dz) > asp_maxmip_node(m, level, node) + ASP_MAXMIP_NODE_PAD;
+            vec4 h = asp_maxmip_cell(m, c);
+            float apex = max(max(h.x, h.y), max(h.z, h.w));
+            bool cell_clear = min(z, z0 + te_c * dz) > apex + ASP_MAXMIP_NODE_PAD;
+            // The cell's quadratic in tau = t' - t over its span.
+            vec2 pxy = (x0 - (base + vec2(c))) + t * d;
+            float cb = h.y - h.x;
+            float cc = h.z - h.x;
+            float ce = h.x - h.y - h.z + h.w;
+            qa = -ce * d.x * d.y;
+            qb = dz - (cb * d.x + cc * d.y + ce * (pxy.x * d.y + pxy.y * d.x));
+            qc = z - (h.x + cb * pxy.x + cc * pxy.y + ce * pxy.x * pxy.y);
+            span = te_c - t;
+            bool may = !cell_clear &&
+                       asp_maxmip_may_root(qa, qb, qc, -ASP_MAXMIP_ROOT_PAD, span + ASP_MAXMIP_ROOT_PAD);
+            if (!node_clear && may) {
+                candidate = true;
+                break;
+            }
+            float te = node_clear ? te_n : te_c;
+            if (te >= 1.0) {
+                t_hit = 1.0;
+                return ASP_MAXMIP_MISS;
+            }
+            // Past the node's or the cell's exit face(s): the node's far
+            // side on those axes, the cell under the ray on the others.
+            vec2 exits = node_clear ? exits_n : exits_c;
+            bvec2 crossing = lessThanEqual(exits, vec2(te));
+            ivec2 beyond = mix(first - 1, last, ahead);
+            ivec2 along = clamp(ivec2(floor(x0 + te * d - base)), first, last - 1);
+            ivec2 next_node = mix(along, beyond, crossing);
+            ivec2 next_cell = c + mix(ivec2(0), dir, crossing);
+            c = node_clear ? next_node : next_cell;
+            t = te;
+            // Into the neighbouring tile (periodic) or kept on the clamp's one.
+            bvec2 below_tile = lessThan(c, ivec2(0));
+            bvec2 above_tile = greaterThanEqual(c, m.cells);
+            if (periodic) {
+                ivec2 shift = ivec2(above_tile) - ivec2(below_tile);
+                k += shift;
+                c -= shift * m.cells;
+                base = vec2(k) * p;
+            } else {
+                c = clamp(c, ivec2(0), m.cells - 1);
+            }
+        }
+        if (!candidate) {
+            break;
+        }
+        float tau;
+        if (asp_maxmip_root(qa, qb, qc, -ASP_MAXMIP_ROOT_PAD, span + ASP_MAXMIP_ROOT_PAD, tau)) {
+            t_hit = clamp(t + tau, 0.0, 1.0);
+            return ASP_MAXMIP_HIT;
+        }
+        // No root: on past the candidate cell (not a step).
+        if (te_c >= 1.0) {
+            t_hit = 1.0;
+            return ASP_MAXMIP_MISS;
+        }
+        c += mix(ivec2(0), dir, lessThanEqual(exits_c, vec2(te_c)));
+        t = te_c;
+        bvec2 below_tile = lessThan(c, ivec2(0));
+        bvec2 above_tile = greaterThanEqual(c, m.cells);
+        if (periodic) {
+            ivec2 shift = ivec2(above_tile) - ivec2(below_tile);
+            k += shift;
+            c -= shift * m.cells;
+            base = vec2(k) * p;
+        } else {
+            c = clamp(c, ivec2(0), m.cells - 1);
+        }
+    }
+    t_hit = t;
+    return ASP_MAXMIP_OUT_OF_STEPS;
+}
+
+// The walk the WALK constant picks (the other is compiled out).
+int asp_maxmip_search(AspMaxMip m, vec2 x0, vec2 d, float z0, float dz, int budget,
+                      out float t_hit) {
+    if (WALK == 1) {
+        return asp_maxmip_trace_skip(m, x0, d, z0, dz, budget, int(asp_tunable(1)), t_hit);
+    }
+    return asp_maxmip_trace(m, x0, d, z0, dz, budget, t_hit);
+}
+
 // Texel-centre coordinates of uv.
 vec2 asp_maxmip_x(AspMaxMip m, vec2 uv) {
     return uv * vec2(m.texels) - 0.5;
@@ -310,7 +496,7 @@ bool asp_relief_shadow_trace(AspRelief r, vec2 uv, float lambda, vec2 dir_l) {
     AspMaxMip m = asp_maxmip();
     vec2 scale = vec2(m.texels);
     float t;
-    int res = asp_maxmip_trace(m, asp_maxmip_x(m, uv), lambda * dir_l * scale,
+    int res = asp_maxmip_search(m, asp_maxmip_x(m, uv), lambda * dir_l * scale,
                                1.0 - lambda + ASP_RELIEF_SHADOW_BIAS, lambda,
                                clamp(int(asp_tunable(0)), 1, ASP_MAXMIP_MAX_ITERATIONS), t);
     return res == ASP_MAXMIP_HIT;
@@ -333,7 +519,7 @@ void main() {
     float span = r.lambda_to - r.lambda_from;
     vec2 scale = vec2(m.texels);
     float t;
-    int res = asp_maxmip_trace(m, asp_maxmip_x(m, r.uv0 + from * dir), span * dir * scale,
+    int res = asp_maxmip_search(m, asp_maxmip_x(m, r.uv0 + from * dir), span * dir * scale,
                                1.0 - from, -span,
                                clamp(int(asp_tunable(0)), 1, ASP_MAXMIP_MAX_ITERATIONS), t);
     if (res == ASP_MAXMIP_MISS && !asp_relief_end_inside(r, asp_relief_height(r, r.uv0 +

@@ -19,7 +19,7 @@ use super::{
 
 /// The technique's own tunables, then the shared extras
 /// ([`relief_extras::PARAMS`]).
-static PARAMS: [ParamSpec; 2 + relief_extras::COUNT] = relief_extras::with_extras([
+static PARAMS: [ParamSpec; 4 + relief_extras::COUNT] = relief_extras::with_extras([
     ParamSpec {
         name: "max_iterations",
         kind: ParamKind::Int { min: 1, max: 1024 },
@@ -33,6 +33,20 @@ static PARAMS: [ParamSpec; 2 + relief_extras::COUNT] = relief_extras::with_extra
         default: 1.0,
         binding: ParamBinding::Specialization(0),
         doc: "shading normal at the landed uv: 0 the bilinear patch's gradient normal, 1 the derived normal map's filter (central differences at texel centres, as the ground truth shades)",
+    },
+    ParamSpec {
+        name: "walk",
+        kind: ParamKind::Int { min: 0, max: 1 },
+        default: 0.0,
+        binding: ParamBinding::Specialization(1),
+        doc: "0: the pyramid's descent (down and across levels, each reached cell solved after the loop); 1: the fixed-level skip walk, every step one cell and its node at skip_level (a node above the ray skipped whole, a cell above it or with no root passed), for SIMD blocks that pay their slowest ray; both exact",
+    },
+    ParamSpec {
+        name: "skip_level",
+        kind: ParamKind::Int { min: 0, max: 12 },
+        default: 2.0,
+        binding: ParamBinding::Uniform(1),
+        doc: "walk 1: the pyramid level whose nodes (2^level cells a side) a step may skip whole; clamped to the pyramid's top",
     },
 ]);
 
