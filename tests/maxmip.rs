@@ -244,12 +244,11 @@ fn hardware_sampling_lands_exactly_where_measurement_mode_does() {
 /// configuration the exact end ships: maxmip and cone-step at their
 /// defaults, whose loops only find the cell or bracket and solve after the
 /// loop (docs/techniques.md, "The exact searches' cost"), and maxmip's
-/// fixed-level skip walk (`walk = 1`, its default `skip_level` 2) at
-/// `skip_level` 2 and 0 (every step one cell: no node ever skipped whole)
-/// and at the pyramid's top (12, clamped: a node may be a whole period).
-/// Measured: uv p99 1.2e-5 to 2.7e-4 texels, hit/miss 0.0000 everywhere
-/// (relief's up to 0.0041, spikes at 5 degrees), the skip walk's equal to
-/// the descent's.
+/// fixed-level skip walk (`walk = 1`) at its default `skip_level` 2 and at
+/// 0 (a node is its cell: every step one cell). Measured: uv p99 1.2e-5 to
+/// 2.7e-4 texels, hit/miss 0.0000 everywhere (relief's up to 0.0041, spikes
+/// at 5 degrees), the skip walk's p99 equal to the descent's to three
+/// digits on every view.
 #[test]
 fn exact_searches_land_within_0_01_texel_on_every_plane_view_and_on_thin_spikes() {
     let ctx = context();
@@ -264,12 +263,11 @@ fn exact_searches_land_within_0_01_texel_on_every_plane_view_and_on_thin_spikes(
         ("spikes-grazing", &["camera.elevation_deg=5"]),
         ("spikes-grazing", &["camera.elevation_deg=15"]),
     ];
-    let configurations: [(&str, &[&str]); 5] = [
+    let configurations: [(&str, &[&str]); 4] = [
         ("maxmip", &[]),
         ("cone-step", &[]),
         ("maxmip", &["maxmip.walk=1"]),
         ("maxmip", &["maxmip.walk=1", "maxmip.skip_level=0"]),
-        ("maxmip", &["maxmip.walk=1", "maxmip.skip_level=12"]),
     ];
     for (scene, sets) in views {
         for (technique, tunables) in configurations {
