@@ -9,8 +9,9 @@
 //!   comparison can fail.
 //! - The counts are exact: on a 16x16 view of bricks-plane, every pixel's
 //!   texel fetches, gathers and search steps equal a CPU replay of the same
-//!   search (tests/support/replay.rs) for pom and maxmip, except where a
-//!   decision of the replay lies within float rounding of the other branch.
+//!   search (tests/support/replay.rs) for pom and maxmip (its descent and
+//!   its skip walk, `walk = 1`), except where a decision of the replay lies
+//!   within float rounding of the other branch.
 
 mod support;
 
@@ -147,10 +148,16 @@ fn timed_pom_relief_and_maxmip_compile_to_the_spirv_of_the_tree_without_counter_
 /// other pixel must count the same.
 const TOLERANCE: f32 = 1e-4;
 
-/// The replay of `technique` at every pixel of `scene`'s 16x16 frame
-/// against the GPU's counts: the number of pixels compared and of those
-/// within [`TOLERANCE`] of another branch (left out).
-fn compare_with_replay(r: &Renderer, scene: &LoadedScene, technique: &str) -> (usize, usize) {
+/// The replay of `technique` (maxmip with `skip`: its skip walk, `walk =
+/// 1` at the default `skip_level` 2) at every pixel of `scene`'s 16x16
+/// frame against the GPU's counts: the number of pixels compared and of
+/// those within [`TOLERANCE`] of another branch (left out).
+fn compare_with_replay(
+    r: &Renderer,
+    scene: &LoadedScene,
+    technique: &str,
+    skip: bool,
+) -> (usize, usize) {
     let out = support::render_analysis(r, scene);
     let cost = out.cost.as_ref().expect("cost target");
     let base = out.base_uv.as_ref().expect("base-uv target");
@@ -197,6 +204,7 @@ fn compare_with_replay(r: &Renderer, scene: &LoadedScene, technique: &str) -> (u
         );
         let Replayed { counts, margin } = match technique {
             "pom" => replay::pom(&map, material.address, &ray, 8, 48, reads),
+            _ if skip => replay::maxmip_skip(&map, &mip, material.address, &ray, 256, 2, reads),
             _ => replay::maxmip(&map, &mip, material.address, &ray, 256, reads),
         };
         if margin.value < TOLERANCE {
@@ -228,19 +236,24 @@ fn pom_and_maxmip_counts_equal_a_cpu_replay_of_their_search_on_a_16x16_plane() {
     let r = Renderer::new(ctx.clone(), shaders());
     for elevation in [30, 50] {
         let e = format!("camera.elevation_deg={elevation}");
-        for technique in ["pom", "maxmip"] {
-            let scene = shipped_as(
-                "bricks-plane",
-                technique,
-                16,
-                &[&e, "camera.fov_deg=20", "camera.distance=1.5"],
-            );
-            let (compared, ambiguous) = compare_with_replay(&r, &scene, technique);
+        for (technique, skip) in [("pom", false), ("maxmip", false), ("maxmip", true)] {
+            let walk = format!("maxmip.walk={}", skip as i32);
+            let mut sets = vec![e.as_str(), "camera.fov_deg=20", "camera.distance=1.5"];
+            if technique == "maxmip" {
+                sets.push(&walk);
+            }
+            let scene = shipped_as("bricks-plane", technique, 16, &sets);
+            let (compared, ambiguous) = compare_with_replay(&r, &scene, technique, skip);
+            let label = if skip {
+                "maxmip's skip walk"
+            } else {
+                technique
+            };
             assert!(
                 ambiguous * 50 <= compared + ambiguous,
-                "{technique} at {elevation}°: {ambiguous} of 256 pixels within rounding of another branch"
+                "{label} at {elevation}°: {ambiguous} of 256 pixels within rounding of another branch"
             );
-            eprintln!("{technique} at {elevation}°: {compared} pixels equal, {ambiguous} left out");
+            eprintln!("{label} at {elevation}°: {compared} pixels equal, {ambiguous} left out");
         }
     }
     assert_clean(&ctx);

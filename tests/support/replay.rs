@@ -1,4 +1,4 @@
-//! CPU replays of two per-pixel searches on a plane seen from outside
+//! CPU replays of per-pixel searches on a plane seen from outside
 //! (draw mode 0, no extras), counting what the shader's cost counters count
 //! (glsl/common/cost.glsl): texel fetches, gathers and search steps
 //! (`asp_iterations`). They follow `glsl/pom/main.frag` (layer mode 0, the
@@ -249,6 +249,66 @@ fn root(a: f32, b: f32, c: f32, lo: f32, hi: f32, w: &Window, m: &mut Margin) ->
     far >= lo && far <= hi
 }
 
+/// What both maxmip replays set up from the ray, as the shader's traces do:
+/// the map's texels and the pyramid's cells (one period), its top level,
+/// the ray in texel-centre coordinates (x0 + t d, z0 + t dz), its axes'
+/// signs and inverse, and the tile k holding its start (base: the tile's
+/// first cell).
+struct Walk {
+    texels: IVec2,
+    cells: IVec2,
+    top: i32,
+    x0: Vec2,
+    d: Vec2,
+    z0: f32,
+    dz: f32,
+    p: Vec2,
+    dir: IVec2,
+    moving: [bool; 2],
+    ahead: [bool; 2],
+    inv_d: Vec2,
+    k: IVec2,
+    base: Vec2,
+}
+
+impl Walk {
+    fn new(map: &HeightMap, mip: &MaxMip, mode: AddressMode, ray: &PlaneRay) -> Walk {
+        assert_ne!(
+            mode,
+            AddressMode::Clamp,
+            "the replay walks periodic maps only"
+        );
+        let texels = IVec2::new(map.width() as i32, map.height() as i32);
+        let cells = IVec2::new(mip.cells[0] as i32, mip.cells[1] as i32);
+        let size = texels.as_vec2();
+        let x0 = ray.uv0 * size - 0.5;
+        let d = ray.dir * size;
+        let p = cells.as_vec2();
+        let sign = |x: f32| (x > 0.0) as i32 - (x < 0.0) as i32;
+        let moving = [d.x != 0.0, d.y != 0.0];
+        let k = IVec2::new((x0.x / p.x).floor() as i32, (x0.y / p.y).floor() as i32);
+        Walk {
+            texels,
+            cells,
+            top: mip.side.trailing_zeros() as i32,
+            x0,
+            d,
+            z0: 1.0,
+            dz: -1.0,
+            p,
+            dir: IVec2::new(sign(d.x), sign(d.y)),
+            moving,
+            ahead: [d.x > 0.0, d.y > 0.0],
+            inv_d: Vec2::new(
+                if moving[0] { 1.0 / d.x } else { 0.0 },
+                if moving[1] { 1.0 / d.y } else { 0.0 },
+            ),
+            k,
+            base: k.as_vec2() * p,
+        }
+    }
+}
+
 /// maxmip's traversal of the whole slab (mode 0: from the shell at t = 0 to
 /// the lowest level at t = 1) with its default budget, measurement sampling,
 /// on a `repeat` or `mirror-repeat` map; then the finish.
@@ -260,39 +320,24 @@ pub fn maxmip(
     budget: i32,
     reads: Reads,
 ) -> Replayed {
-    assert_ne!(
-        mode,
-        AddressMode::Clamp,
-        "the replay walks periodic maps only"
-    );
+    let Walk {
+        texels,
+        cells,
+        top,
+        x0,
+        d,
+        z0,
+        dz,
+        p,
+        dir,
+        moving,
+        ahead,
+        inv_d,
+        mut k,
+        mut base,
+    } = Walk::new(map, mip, mode, ray);
     let mut c = Counts::default();
     let mut margin = Margin::new();
-    let texels = IVec2::new(map.width() as i32, map.height() as i32);
-    let cells = IVec2::new(mip.cells[0] as i32, mip.cells[1] as i32);
-    let top = mip.side.trailing_zeros() as i32;
-    let size = texels.as_vec2();
-    let x0 = ray.uv0 * size - 0.5;
-    let d = ray.dir * size;
-    let (z0, dz) = (1.0f32, -1.0f32);
-    let p = cells.as_vec2();
-    let sign = |x: f32| {
-        if x > 0.0 {
-            1
-        } else if x < 0.0 {
-            -1
-        } else {
-            0
-        }
-    };
-    let dir = IVec2::new(sign(d.x), sign(d.y));
-    let moving = [d.x != 0.0, d.y != 0.0];
-    let ahead = [d.x > 0.0, d.y > 0.0];
-    let inv_d = Vec2::new(
-        if moving[0] { 1.0 / d.x } else { 0.0 },
-        if moving[1] { 1.0 / d.y } else { 0.0 },
-    );
-    let mut k = IVec2::new((x0.x / p.x).floor() as i32, (x0.y / p.y).floor() as i32);
-    let mut base = k.as_vec2() * p;
     let reach = d.x.abs().max(d.y.abs());
     let msb = |v: i32| {
         if v <= 0 {
@@ -453,6 +498,216 @@ pub fn maxmip(
     if missed {
         // Only rounding gets here on the whole slab (lambda = 1 is inside):
         // the end's inside test samples the height once more.
+        c.steps += 1;
+        reads.height(&mut c);
+    }
+    reads.finish(&mut c);
+    Replayed { counts: c, margin }
+}
+
+/// `asp_maxmip_may_root` (`ASP_MAXMIP_MAYBE_ROOT`): whether the quadratic
+/// in tau from the cell's entry t may have a root in [lo, hi], noting each
+/// comparison's margin. The quadratic is the ray's gap over the patch, so
+/// its value at a window end moves with the ray's direction through the
+/// patch under that point (`slope`: the patch's height change per unit
+/// t of the ray, an upper bound) and, where that end is an entry or exit
+/// face (not the shell's t = 0 or the slab's t = 1), through the end's t.
+fn may_root(
+    (qa, qb, qc): (f32, f32, f32),
+    lo: f32,
+    hi: f32,
+    t: f32,
+    slope: f32,
+    exit_moves: bool,
+    m: &mut Margin,
+) -> bool {
+    const MAYBE: f32 = 1e-5;
+    let f_lo = (qa * lo + qb) * lo + qc;
+    let f_hi = (qa * hi + qb) * hi + qc;
+    let two_a = 2.0 * qa;
+    let scale = |x: f32, moves: bool| {
+        let at = t + x;
+        let face = if moves {
+            ((two_a * x + qb) * at).abs()
+        } else {
+            0.0
+        };
+        slope * at.abs() + face
+    };
+    let (low, s) = if f_lo <= f_hi {
+        (f_lo, scale(lo, t > 0.0))
+    } else {
+        (f_hi, scale(hi, exit_moves))
+    };
+    m.note("may root", low - MAYBE, s);
+    let inner = qa > 0.0 && -qb >= two_a * lo && -qb <= two_a * hi;
+    if qa > 0.0 {
+        m.note("may root", -qb - two_a * lo, qb.abs().max(two_a.abs()));
+        m.note("may root", two_a * hi - -qb, qb.abs().max(two_a.abs()));
+    }
+    let v = 4.0 * qa * qc - qb * qb;
+    if inner {
+        m.note(
+            "may root",
+            v - 4.0 * qa * MAYBE,
+            (qb * qb).max((4.0 * qa * qc).abs()),
+        );
+    }
+    let dip = inner && v <= 4.0 * qa * MAYBE;
+    f_lo.min(f_hi) <= MAYBE || dip
+}
+
+/// maxmip's fixed-level skip walk (`walk = 1`, `asp_maxmip_trace_skip`) of
+/// the whole slab at `skip_level` `level`, as [`maxmip`] replays the
+/// descent: every step reads the node over its cell (one fetch) and the
+/// cell's corners, and skips the node, passes the cell or stops at a
+/// candidate, solved after the loop.
+pub fn maxmip_skip(
+    map: &HeightMap,
+    mip: &MaxMip,
+    mode: AddressMode,
+    ray: &PlaneRay,
+    budget: i32,
+    level: i32,
+    reads: Reads,
+) -> Replayed {
+    let Walk {
+        texels,
+        cells,
+        top,
+        x0,
+        d,
+        z0,
+        dz,
+        p,
+        dir,
+        moving,
+        ahead,
+        inv_d,
+        mut k,
+        mut base,
+    } = Walk::new(map, mip, mode, ray);
+    let mut c = Counts::default();
+    let mut margin = Margin::new();
+    let level = level.clamp(0, top);
+    let start = (x0 - base).floor();
+    let mut cell = IVec2::new(start.x as i32, start.y as i32).clamp(IVec2::ZERO, cells - 1);
+    let exits_of = |lo: Vec2, hi: Vec2| {
+        let e = |a: usize| {
+            if moving[a] {
+                ((if ahead[a] { hi[a] } else { lo[a] }) - x0[a]) * inv_d[a]
+            } else {
+                BIG
+            }
+        };
+        Vec2::new(e(0), e(1))
+    };
+    let mut t = 0.0f32;
+    let mut missed = false;
+    for it in 0..1024 {
+        if it >= budget {
+            break;
+        }
+        c.steps += 1;
+        let z = z0 + t * dz;
+        let node_n = cell >> level;
+        let first = node_n << level;
+        let last = (first + (1 << level)).min(cells);
+        let lo = base + first.as_vec2();
+        let clo = base + cell.as_vec2();
+        let exits_n = exits_of(lo, base + last.as_vec2());
+        let te_n = exits_n.min_element().min(1.0).max(t);
+        let exits_c = exits_of(clo, clo + 1.0);
+        let te_c = exits_c.min_element().min(1.0).max(t);
+        let h = node(mip, level, node_n);
+        c.fetches += 1;
+        let end_n = exits_n.min_element() >= 1.0;
+        let zn = z.min(z0 + te_n * dz);
+        margin.note(
+            "node test",
+            zn - (h + NODE_PAD),
+            if end_n { 0.0 } else { te_n * dz },
+        );
+        let node_clear = zn > h + NODE_PAD;
+        let ta = corner(mode, texels, cells, cell);
+        let tb = corner(mode, texels, cells, cell + 1);
+        let f = |i: i32, j: i32| map.value(i as u32, j as u32) as f32;
+        reads.height(&mut c);
+        let (h00, h10, h01, h11) = (f(ta.x, ta.y), f(tb.x, ta.y), f(ta.x, tb.y), f(tb.x, tb.y));
+        let apex = h00.max(h10).max(h01.max(h11));
+        let end_c = exits_c.min_element() >= 1.0;
+        let zc = z.min(z0 + te_c * dz);
+        margin.note(
+            "cell test",
+            zc - (apex + NODE_PAD),
+            if end_c { 0.0 } else { te_c * dz },
+        );
+        let cell_clear = zc > apex + NODE_PAD;
+        let pxy = (x0 - (base + cell.as_vec2())) + t * d;
+        let (cb, cc, ce) = (h10 - h00, h01 - h00, h00 - h10 - h01 + h11);
+        let qa = -ce * d.x * d.y;
+        let qb = dz - (cb * d.x + cc * d.y + ce * (pxy.x * d.y + pxy.y * d.x));
+        let qc = z - (h00 + cb * pxy.x + cc * pxy.y + ce * pxy.x * pxy.y);
+        let span = te_c - t;
+        let slope = (cb.abs() + ce.abs()) * d.x.abs() + (cc.abs() + ce.abs()) * d.y.abs();
+        let may = !cell_clear
+            && may_root(
+                (qa, qb, qc),
+                -ROOT_PAD,
+                span + ROOT_PAD,
+                t,
+                slope,
+                !end_c,
+                &mut margin,
+            );
+        if !node_clear && may {
+            let window = Window {
+                t0: t,
+                exit_scale: if end_c { 0.0 } else { te_c },
+                flat: cb == 0.0 && cc == 0.0 && ce == 0.0,
+            };
+            if root(qa, qb, qc, -ROOT_PAD, span + ROOT_PAD, &window, &mut margin) {
+                break;
+            }
+            // No root: on past the candidate cell, not a step (the
+            // shader's outer loop), then the walk's next step.
+        }
+        let skip_node = node_clear;
+        let (te, exits) = if skip_node {
+            (te_n, exits_n)
+        } else {
+            (te_c, exits_c)
+        };
+        margin.note("slab end", exits.min_element() - 1.0, 1.0);
+        if te >= 1.0 {
+            missed = true;
+            break;
+        }
+        for a in 0..2 {
+            if exits[a] != te {
+                margin.note("exit face", exits[a] - te, exits[a].abs().max(te.abs()));
+            }
+            let crossing = exits[a] <= te;
+            cell[a] = if !skip_node {
+                cell[a] + if crossing { dir[a] } else { 0 }
+            } else if crossing {
+                if ahead[a] { last[a] } else { first[a] - 1 }
+            } else {
+                let x = x0[a] + te * d[a] - base[a];
+                let frac = x - x.floor();
+                margin.note("along", frac.min(1.0 - frac), (te * d[a]).abs());
+                (x.floor() as i32).clamp(first[a], last[a] - 1)
+            };
+        }
+        t = te;
+        for a in 0..2 {
+            let shift = (cell[a] >= cells[a]) as i32 - (cell[a] < 0) as i32;
+            k[a] += shift;
+            cell[a] -= shift * cells[a];
+        }
+        base = k.as_vec2() * p;
+    }
+    if missed {
         c.steps += 1;
         reads.height(&mut c);
     }
