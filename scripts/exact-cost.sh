@@ -16,7 +16,10 @@
 # same rounds; EXACT_COST_TABLE_ONLY=1 writes the table again from OUT.jsonl
 # and OUT.meta (the run's commit, load and device). Configurations: the CONFIGS list below ("label|technique|
 # tunable=value ...", tunables of the scene's one material);
-# EXACT_COST_ONLY="label;label" keeps those (and normal).
+# EXACT_COST_ONLY="label;label" keeps those (and normal). "pom 1, gradient"
+# (one layer) is the march's fixed cost without a search; the "maxmip skip"
+# rows are maxmip's skip walk (walk = 1), set beside its descent (the
+# "maxmip" row with the same shading) in the same round.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/env.sh
