@@ -12,7 +12,8 @@
 //! (scene, image side, camera elevation in degrees or `-` for the
 //! scene's, timed frames, `patch_texels` list, `max_error_px` list, and
 //! optionally a `domain` list, default `triangles`: with `quads`, texel
-//! mode in the quad domain is measured too).
+//! mode in the quad domain is measured too; then optionally further
+//! `KEY=VALUE` overrides for every error-mode row, `;`-separated).
 
 use asperity::accuracy::{AccuracyOptions, measure};
 use asperity::gpu::{Context, ContextDesc};
@@ -34,6 +35,12 @@ fn main() -> anyhow::Result<()> {
     let pts: Vec<String> = arg(4, "16,32,64").split(',').map(String::from).collect();
     let errs: Vec<String> = arg(5, "0.5,1").split(',').map(String::from).collect();
     let domains: Vec<String> = arg(6, "triangles").split(',').map(String::from).collect();
+    // Further `KEY=VALUE` overrides for every error-mode row, `;`-separated.
+    let extra: Vec<String> = arg(7, "")
+        .split(';')
+        .filter(|s| !s.is_empty())
+        .map(String::from)
+        .collect();
     let ctx = Context::new(&ContextDesc {
         validation: false,
         adapter: None,
@@ -67,15 +74,14 @@ fn main() -> anyhow::Result<()> {
     for d in &domains {
         for pt in &pts {
             for e in &errs {
-                configs.push((
-                    format!("error {e} px, patch_texels {pt}, {d}"),
-                    vec![
-                        "tess-displacement.mode=\"error\"".into(),
-                        format!("tess-displacement.max_error_px={e}"),
-                        format!("tess-displacement.patch_texels={pt}"),
-                        format!("tess-displacement.domain=\"{d}\""),
-                    ],
-                ));
+                let mut sets = vec![
+                    "tess-displacement.mode=\"error\"".into(),
+                    format!("tess-displacement.max_error_px={e}"),
+                    format!("tess-displacement.patch_texels={pt}"),
+                    format!("tess-displacement.domain=\"{d}\""),
+                ];
+                sets.extend(extra.iter().cloned());
+                configs.push((format!("error {e} px, patch_texels {pt}, {d}"), sets));
             }
         }
     }
