@@ -54,6 +54,8 @@ fn main() -> anyhow::Result<()> {
     let viewport = DVec2::new(camera.width as f64, camera.height as f64);
     let (lo, hi) = o.surface.uv_bounds();
     let view = tess::ErrorView {
+        max_error_world: 0.0,
+        scale: s as f32,
         uv_bounds: [lo[0] as f32, lo[1] as f32, hi[0] as f32, hi[1] as f32],
         px_per_unit: tess::pixels_per_unit(&camera.projection(), viewport, s),
         pad: (s * m.height_scale.abs() * m.z0.max(1.0 - m.z0)) as f32,

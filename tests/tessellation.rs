@@ -763,6 +763,40 @@ fn the_cpu_twin_predicts_the_gpus_triangles() {
             assert_eq!(t.triangles, Some(gpu), "{} {domain}", sets[3]);
         }
     }
+    // The terrain on 2-texel quads and 16-texel triangles, the screen
+    // target alone and with a world target (`max_error_world`) that binds
+    // at this size: the twin follows the world target and the quad
+    // domain's inner pair (the fewest triangles the tessellator emits),
+    // and the world target adds triangles.
+    for (domain, pt, tight) in [("quads", "2.0", "0.002"), ("triangles", "16.0", "0.006")] {
+        let mut counts = Vec::new();
+        for world in ["0.0", tight] {
+            let sets = [
+                "image.size=[64,64]".to_string(),
+                "tess-displacement.mode=\"error\"".to_string(),
+                "tess-displacement.max_error_px=0.5".to_string(),
+                format!("tess-displacement.patch_texels={pt}"),
+                format!("tess-displacement.max_error_world={world}"),
+                format!("tess-displacement.domain=\"{domain}\""),
+                "tess-displacement.cull=false".to_string(),
+                "objects.0.relief_sides=\"open\"".to_string(),
+            ];
+            let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
+            let out = render(&r, &shipped("terrain", &sets), RenderOptions::default());
+            let t = &out.plan.tessellation[0];
+            let gpu = stat(&out, "clipping_invocations");
+            println!(
+                "terrain {domain}, patch_texels {pt}, max_error_world {world}: twin {:?} triangles, GPU {gpu}; levels {:?}",
+                t.triangles, t.edge_levels
+            );
+            assert_eq!(t.triangles, Some(gpu), "terrain {domain} {pt} {world}");
+            counts.push(gpu);
+        }
+        assert!(
+            counts[1] > counts[0] * 3 / 2,
+            "terrain {domain} {pt}: the world target adds triangles: {counts:?}"
+        );
+    }
     assert_clean(&ctx);
 }
 

@@ -8,7 +8,8 @@
 // clamp to [1, the device's maxTessellationGenerationLevel] (frame.counts.z).
 // The CPU twin is src/render/tess.rs (it counts the clamped patches).
 // Error mode: each edge takes the smallest power of two whose precomputed
-// bound projects within max_error_px (data both patches see: the two
+// bound projects within max_error_px and is within max_error_world (world
+// units, when set; data both patches see: the two
 // endpoints and the table texel of the edge's grid cell); the inner level
 // is the largest of the three and the patch's own interior bound's.
 //
@@ -65,6 +66,7 @@ layout(location = 5) out vec4 t_base_shape_w[];
 #define ASP_EDGE_PX 3
 #define ASP_TEXELS_PER_SEGMENT 4
 #define ASP_MAX_ERROR_PX 5
+#define ASP_MAX_ERROR_WORLD 6
 
 // Error mode's bound (src/surface/tess_bound.rs, src/render/tess.rs): one
 // texel per patch-grid vertex (i, j) and level 1 << k, row k (nv + 1) + j,
@@ -123,9 +125,20 @@ float asp_px_per_unit() {
     return k * sqrt(1.0 + 1.0 / (fx * fx) + 1.0 / (fy * fy)) * object.scale.x;
 }
 
+// Error mode's target in object units at depth `d`: max_error_px
+// projected back, and at most max_error_world (world units; 0: off).
+float asp_error_target(float d) {
+    float target = asp_tunable(ASP_MAX_ERROR_PX) * d / asp_px_per_unit();
+    float world = asp_tunable(ASP_MAX_ERROR_WORLD);
+    if (world > 0.0) {
+        target = min(target, world / object.scale.x);
+    }
+    return target;
+}
+
 // The smallest level 1 << k whose bound (texel `cell`, channel `c`)
 // projects within max_error_px at `depth` (the nearer endpoint, less the
-// displacement's reach toward the eye).
+// displacement's reach toward the eye) and is within max_error_world.
 float asp_error_level(ivec2 cell, int c, float depth) {
     float pad = object.scale.x * abs(material.relief.x) * max(material.relief.y, 1.0 - material.relief.y);
     float d = depth - pad;
@@ -142,7 +155,7 @@ float asp_error_level(ivec2 cell, int c, float depth) {
     ivec2 size = textureSize(tess_bound, 0);
     int rows = size.y / ASP_BOUND_LAYERS;
     ivec2 at = clamp(cell, ivec2(0), ivec2(size.x - 1, rows - 1));
-    float target = asp_tunable(ASP_MAX_ERROR_PX) * d / asp_px_per_unit();
+    float target = asp_error_target(d);
     int k = 0;
     while (k < ASP_BOUND_LEVELS - 1 && texelFetch(tess_bound, ivec2(at.x, k * rows + at.y), 0)[c] > target) {
         k += 1;
@@ -161,10 +174,19 @@ float asp_error_edge(vec3 pa, vec3 pb, vec2 ua, vec2 ub) {
 
 // The quad patch's inner levels (src/render/tess.rs anisotropic_inner):
 // each at least `outer` (its two parallel outer levels' largest), the pair
-// whose anisotropic interior bound projects within max_error_px with the
-// fewest Lu Lv (for each ku the smallest kv meeting it; the first ku of
-// equal cost wins); 64 x 64 where none does.
-vec2 asp_error_inner_quad(vec2 outer) {
+// whose anisotropic interior bound meets the target with the fewest
+// triangles the tessellator emits (equal spacing, outer levels summing to
+// `outer_sum`, all 1 where `outer_ones`: asp_quad_triangles); of equal
+// cost the one with the smaller bound, then the first in (ku, kv) order;
+// 64 x 64 where none does.
+float asp_quad_triangles(float lu, float lv, float outer_sum, bool outer_ones) {
+    if (outer_ones && lu <= 1.0 && lv <= 1.0) {
+        return 2.0;
+    }
+    return outer_sum + 2.0 * ((max(lu, 2.0) - 1.0) * (max(lv, 2.0) - 1.0) - 1.0);
+}
+
+vec2 asp_error_inner_quad(vec2 outer, float outer_sum, bool outer_ones) {
     ivec2 n = asp_grid_size();
     ivec2 q = asp_grid_vertex(c_uv[0], n);
     float depth = -c_view[0].z;
@@ -185,20 +207,23 @@ vec2 asp_error_inner_quad(vec2 outer) {
     ivec2 size = textureSize(tess_bound, 0);
     int rows = size.y / ASP_BOUND_LAYERS;
     ivec2 at = clamp(q, ivec2(0), ivec2(size.x - 1, rows - 1));
-    float target = asp_tunable(ASP_MAX_ERROR_PX) * d / asp_px_per_unit();
+    float target = asp_error_target(d);
     vec2 best = vec2(64.0);
-    float best_cost = 64.0 * 64.0;
+    float best_cost = 1e30;
+    float best_bound = 1e30;
     for (int ku = 0; ku < ASP_BOUND_LEVELS; ++ku) {
         float lu = max(float(1 << ku), outer.x);
         for (int kv = 0; kv < ASP_BOUND_LEVELS; ++kv) {
             int layer = ASP_BOUND_LEVELS + 2 * ku + kv / 4;
-            if (texelFetch(tess_bound, ivec2(at.x, layer * rows + at.y), 0)[kv % 4] <= target) {
+            float b = texelFetch(tess_bound, ivec2(at.x, layer * rows + at.y), 0)[kv % 4];
+            if (b <= target) {
                 float lv = max(float(1 << kv), outer.y);
-                if (lu * lv < best_cost) {
+                float cost = asp_quad_triangles(lu, lv, outer_sum, outer_ones);
+                if (cost < best_cost || (cost == best_cost && b < best_bound)) {
                     best = vec2(lu, lv);
-                    best_cost = lu * lv;
+                    best_cost = cost;
+                    best_bound = b;
                 }
-                break;
             }
         }
     }
@@ -368,7 +393,8 @@ void main() {
             float inner_u = max(o1, o3);
             float inner_v = max(o0, o2);
             if (MODE == ASP_MODE_ERROR) {
-                vec2 e = min(asp_error_inner_quad(vec2(inner_u, inner_v)), vec2(float(frame.counts.z)));
+                vec2 e = asp_error_inner_quad(vec2(inner_u, inner_v), o0 + o1 + o2 + o3, max(max(o0, o1), max(o2, o3)) <= 1.0);
+                e = min(e, vec2(float(frame.counts.z)));
                 inner_u = max(inner_u, e.x);
                 inner_v = max(inner_v, e.y);
             }

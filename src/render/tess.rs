@@ -462,6 +462,10 @@ impl ErrorTable {
 /// rectangle, its uniform scale and the projection's pixels per unit.
 #[derive(Clone, Copy, Debug)]
 pub struct ErrorView {
+    /// The `max_error_world` tunable (world units; 0: off), as uploaded.
+    pub max_error_world: f32,
+    /// The object's uniform scale (`object.scale.x`), as uploaded.
+    pub scale: f32,
     /// `object.uv_bounds`: u_min, v_min, u_max, v_max (f32, as uploaded).
     pub uv_bounds: [f32; 4],
     /// Pixels a unit (object units) displacement at depth 1 can move on
@@ -469,6 +473,18 @@ pub struct ErrorView {
     pub px_per_unit: f32,
     /// The displacement's reach toward the eye, `scale * |s| max(z0, 1 - z0)`.
     pub pad: f32,
+}
+
+/// The TCS's `asp_error_target`: the target in object units at depth `d`
+/// (the nearer corner less the reach), `max_error_px` projected back and,
+/// where `max_error_world` is set, at most it in object units.
+fn error_target(v: &ErrorView, max_error_px: f32, d: f32) -> f32 {
+    let target = max_error_px * d / v.px_per_unit;
+    if v.max_error_world > 0.0 {
+        target.min(v.max_error_world / v.scale)
+    } else {
+        target
+    }
 }
 
 /// The TCS's `asp_px_per_unit` in f32: `max(fx W, fy H) / 2` (a length
@@ -539,16 +555,18 @@ pub fn error_levels_quad(
         quad,
         depth,
         [o[1].max(o[3]), o[0].max(o[2])],
+        o,
     );
     [o[0], o[1], o[2], o[3], iu, iv]
 }
 
 /// The quad TCS's `asp_error_inner_quad`: the inner levels `(Lu, Lv)`,
 /// each at least `outer[a]` (the largest of its two parallel outer
-/// levels), whose anisotropic interior bound projects within
-/// `max_error_px` at `depth` with the fewest `Lu Lv`: for each `ku` the
-/// smallest `kv` meeting it (the first `ku` of equal cost wins); 64 x 64
-/// where none does.
+/// levels), whose anisotropic interior bound meets the target at `depth`
+/// ([`error_target`]) with the fewest triangles the tessellator emits
+/// given the outer levels `edges` ([`quad_triangles_f32`]); of equal cost
+/// the one with the smaller bound, then the first in `(ku, kv)` order;
+/// 64 x 64 where none does.
 fn anisotropic_inner(
     t: &ErrorTable,
     v: &ErrorView,
@@ -556,29 +574,45 @@ fn anisotropic_inner(
     cell: [i64; 2],
     depth: f32,
     outer: [f32; 2],
+    edges: [f32; 4],
 ) -> [f32; 2] {
     let d = depth - v.pad;
     if d <= 0.0 {
         return [64.0; 2];
     }
-    let target = max_error_px * d / v.px_per_unit;
+    let target = error_target(v, max_error_px, d);
+    let outer_sum = edges[0] + edges[1] + edges[2] + edges[3];
+    let outer_ones = edges[0].max(edges[1]).max(edges[2].max(edges[3])) <= 1.0;
     let mut best = [64.0f32; 2];
-    let mut best_cost = 64.0f32 * 64.0;
+    let (mut best_cost, mut best_bound) = (1e30f32, 1e30f32);
     for ku in 0..LEVELS {
         let lu = ((1u32 << ku) as f32).max(outer[0]);
         for kv in 0..LEVELS {
             let layer = LEVELS + 2 * ku + kv / 4;
-            if t.fetch(layer, cell[0], cell[1], kv % 4) <= target {
+            let b = t.fetch(layer, cell[0], cell[1], kv % 4);
+            if b <= target {
                 let lv = ((1u32 << kv) as f32).max(outer[1]);
-                if lu * lv < best_cost {
+                let cost = quad_triangles_f32(lu, lv, outer_sum, outer_ones);
+                if cost < best_cost || (cost == best_cost && b < best_bound) {
                     best = [lu, lv];
-                    best_cost = lu * lv;
+                    best_cost = cost;
+                    best_bound = b;
                 }
-                break;
             }
         }
     }
     best
+}
+
+/// The TCS's `asp_quad_triangles`: the triangles a quad patch emits at
+/// inner levels `lu`, `lv` (equal spacing) with outer levels summing to
+/// `outer_sum` (all 1 where `outer_ones`), in f32 as the TCS ranks them;
+/// [`triangles_of_quad`] for integer levels.
+fn quad_triangles_f32(lu: f32, lv: f32, outer_sum: f32, outer_ones: bool) -> f32 {
+    if outer_ones && lu <= 1.0 && lv <= 1.0 {
+        return 2.0;
+    }
+    outer_sum + 2.0 * ((lu.max(2.0) - 1.0) * (lv.max(2.0) - 1.0) - 1.0)
 }
 
 /// Triangles the tessellator emits for a quad patch with integer levels
@@ -609,7 +643,7 @@ fn error_level(
     if d <= 0.0 {
         return 64.0;
     }
-    let target = max_error_px * d / v.px_per_unit;
+    let target = error_target(v, max_error_px, d);
     let mut k = 0;
     while k < LEVELS - 1 && t.fetch(k, cell[0], cell[1], c) > target {
         k += 1;
@@ -729,6 +763,8 @@ pub struct FactorParams {
     pub map_size: DVec2,
     /// Error mode's target, the largest projected deviation in pixels.
     pub max_error_px: f64,
+    /// Error mode's world target (world units; 0: off).
+    pub max_error_world: f64,
     /// The spacing tunable's index (0: equal).
     pub spacing: usize,
 }
@@ -746,6 +782,11 @@ impl FactorParams {
             texels_per_segment: param("texels_per_segment"),
             map_size: DVec2::new(map.0 as f64, map.1 as f64),
             max_error_px: param("max_error_px"),
+            max_error_world: if tunables.has("max_error_world") {
+                param("max_error_world")
+            } else {
+                0.0
+            },
             spacing: param("spacing") as usize,
         }
     }

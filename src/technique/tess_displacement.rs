@@ -24,9 +24,15 @@
 //! `domain = "quads"` draws quad patches (the tessellator's quad domain)
 //! on a grid whose inner lines lie on texel centres, where the bilinear
 //! height's kinks are, so a level of one segment per texel leaves only each
-//! cell's twist; in error mode the inner levels `(Lu, Lv)` are the pair of
-//! fewest sub-quads whose anisotropic interior bound is within the target
+//! cell's twist; in error mode the inner levels `(Lu, Lv)` are the pair
+//! whose anisotropic interior bound is within the target with the fewest
+//! triangles the tessellator emits, of equal count the smaller bound
 //! (`render::tess::anisotropic_inner`, the TCS's `asp_error_inner_quad`).
+//!
+//! `max_error_world` (0: off) adds a target in world units to the screen
+//! one: every edge and interior then also keeps its bound within it,
+//! however small it projects (a view-independent accuracy, as texel mode's
+//! one segment per texel is, but only where the relief bends).
 
 use super::{
     BaseMesh, ChoiceIs, DerivedIf, DerivedMapKind, ErrorBound, MapKind, ParamBinding, ParamKind,
@@ -142,6 +148,13 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
             default: 1.0,
             binding: ParamBinding::Uniform(5),
             doc: "error: the largest screen deviation (pixels) the bound may project to; each edge takes the smallest power-of-two level meeting it",
+        },
+        ParamSpec {
+            name: "max_error_world",
+            kind: ParamKind::Float { min: 0.0, max: 1e6 },
+            default: 0.0,
+            binding: ParamBinding::Uniform(6),
+            doc: "error: also keep the bound within this many world units wherever it projects (0: off; the screen target holds either way)",
         },
         PATCH_TEXELS,
     ],
