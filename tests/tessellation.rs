@@ -763,12 +763,12 @@ fn the_cpu_twin_predicts_the_gpus_triangles() {
             assert_eq!(t.triangles, Some(gpu), "{} {domain}", sets[3]);
         }
     }
-    // The terrain on 2-texel quads and 16-texel triangles, the screen
+    // The terrain on 4-texel quads and 16-texel triangles, the screen
     // target alone and with a world target (`max_error_world`) that binds
     // at this size: the twin follows the world target and the quad
     // domain's inner pair (the fewest triangles the tessellator emits),
     // and the world target adds triangles.
-    for (domain, pt, tight) in [("quads", "2.0", "0.002"), ("triangles", "16.0", "0.006")] {
+    for (domain, pt, tight) in [("quads", "4.0", "0.004"), ("triangles", "16.0", "0.01")] {
         let mut counts = Vec::new();
         for world in ["0.0", tight] {
             let sets = [
