@@ -197,16 +197,10 @@ fn discontinuous_map() -> Vec<u8> {
     support::png16_bytes(&img)
 }
 
-/// cone-step on relief with cliffs and "no data" zeros, at 20 and 45
-/// degrees: within a texel p99 of the truth at its defaults (it landed 52
-/// texels off when the walk ran out of steps among the cliffs' narrow
-/// cones).
-#[test]
-fn defaults_land_within_a_texel_on_a_discontinuous_depth_map() {
-    let ctx = context();
-    let renderer = Renderer::new(ctx.clone(), shaders());
-    let cache = scratch("cone-step-depth");
-    std::fs::write(cache.join("depth.png"), discontinuous_map()).unwrap();
+/// bricks-plane's scene text with [`discontinuous_map`] (written to
+/// `dir/depth.png`) as its height map, clamped, one tile, 1 unit tall.
+fn depth_scene(dir: &std::path::Path) -> String {
+    std::fs::write(dir.join("depth.png"), discontinuous_map()).unwrap();
     let text = std::fs::read_to_string(support::scene_path("bricks-plane"))
         .unwrap()
         .replace(
@@ -217,6 +211,19 @@ fn defaults_land_within_a_texel_on_a_discontinuous_depth_map() {
         .replace("tile = [2.0, 2.0]", "tile = [1.0, 1.0]")
         .replace("height_scale = 0.04", "height_scale = 1.0");
     assert!(text.contains("depth.png") && text.contains("tile = [1.0, 1.0]"));
+    text
+}
+
+/// cone-step on relief with cliffs and "no data" zeros, at 20 and 45
+/// degrees: within a texel p99 of the truth at its defaults (it landed 52
+/// texels off when the walk ran out of steps among the cliffs' narrow
+/// cones).
+#[test]
+fn defaults_land_within_a_texel_on_a_discontinuous_depth_map() {
+    let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    let cache = scratch("cone-step-depth");
+    let text = depth_scene(&cache);
     // Left in target/tmp/cone-step-depth/ for the cost runs in
     // docs/techniques.md.
     std::fs::write(cache.join("depth.toml"), &text).unwrap();
@@ -245,6 +252,65 @@ fn defaults_land_within_a_texel_on_a_discontinuous_depth_map() {
             "{elevation} deg: too few pixels compared"
         );
         assert!(d <= 1.0, "{elevation} deg: uv p99 {d} texels");
+    }
+    assert_clean(&ctx);
+}
+
+/// A view ray out of `cone_steps` before its first crossing reports
+/// status 8 (`OUT_OF_STEPS`, a hit) and the render warns in one line with
+/// the share of the object's pixels: on the discontinuous depth map at 20
+/// degrees, none at the defaults (no warning), and with 4 steps the share
+/// the warning states is the count of those pixels over the drawn ones.
+#[test]
+fn rays_out_of_cone_steps_are_counted_and_warned_of() {
+    use asperity::metrics::geometry::status;
+    let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    let cache = scratch("cone-step-out");
+    let text = depth_scene(&cache);
+    for steps in [None, Some(4)] {
+        let mut sets = vec![
+            "technique=\"cone-step\"".to_string(),
+            "image.size=[96,96]".to_string(),
+            "camera.elevation_deg=20".to_string(),
+        ];
+        sets.extend(steps.map(|n| format!("materials.bricks.params.cone-step.cone_steps={n}")));
+        let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
+        let out =
+            support::render_analysis(&renderer, &support::inline("depth", &text, &sets, &cache));
+        let landed = out.landed.as_ref().unwrap();
+        let base = out.base_uv.as_ref().unwrap();
+        let drawn = base.iter().filter(|b| b[2] == 1.0).count() as u64;
+        let ran_out = landed
+            .iter()
+            .zip(base)
+            .filter(|(l, b)| b[2] == 1.0 && l[3].round() as u32 == status::OUT_OF_STEPS)
+            .count() as u64;
+        assert_eq!(out.cone_steps_out(), Some(vec![(0, ran_out, drawn)]));
+        let warnings: Vec<String> = out
+            .coverage_warnings()
+            .into_iter()
+            .filter(|w| w.contains("ran out of its cone_steps"))
+            .collect();
+        let share = ran_out as f64 / drawn as f64;
+        println!(
+            "cone_steps {steps:?}: {ran_out} of {drawn} pixels out of steps ({share:.4}); {warnings:?}"
+        );
+        assert!(drawn > 2000, "{drawn} pixels drawn");
+        match steps {
+            None => assert!(ran_out == 0 && warnings.is_empty(), "{warnings:?}"),
+            Some(_) => {
+                assert!(share > 0.05, "{share}");
+                let [w] = warnings.as_slice() else {
+                    panic!("one warning expected: {warnings:?}");
+                };
+                assert!(
+                    w.contains(&format!("{share:.4} of its {drawn} pixels ({ran_out})"))
+                        && !w.contains('\n'),
+                    "{w}"
+                );
+            }
+        }
     }
     assert_clean(&ctx);
 }

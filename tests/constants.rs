@@ -184,7 +184,13 @@ fn status_codes_match_outputs_glsl() {
         ("FALLBACK", status::FALLBACK),
         ("NO_TANGENT", status::NO_TANGENT),
         ("WALL", status::WALL),
+        ("OUT_OF_STEPS", status::OUT_OF_STEPS),
     ];
+    assert_eq!(
+        asperity::render::renderer::STATUS_OUT_OF_STEPS,
+        status::OUT_OF_STEPS as f32,
+        "src/render/renderer.rs STATUS_OUT_OF_STEPS"
+    );
     let rust: Vec<(&str, f64)> = codes.iter().map(|(n, v)| (*n, f64::from(*v))).collect();
     same_family(
         "common/outputs.glsl",

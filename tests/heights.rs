@@ -295,9 +295,12 @@ fn tall_scene(dir: &Path, elevation: f64) -> LoadedScene {
 
 /// vdm on a tall 16-bit relief: either its hit/miss disagreement with the
 /// truth is at most 0.1, or it warns in one line with the figure; and the
-/// frame's own check (`--explain`'s "vdm view check") agrees within 0.05
-/// with the share of pixels the truth finds landing over 1 px off on
-/// screen. On the shipped bricks plane, where vdm is within a pixel, the
+/// frame's own check (`--explain`'s "vdm view check") reports the pixel
+/// hit/miss disagreement, within 0.05 of `accuracy`'s figure against the
+/// truth on the same frame, and the share of the pixels both hit landing
+/// over 1 px off on screen within 0.05 of the truth's. Its warning is there
+/// exactly where one of its figures is over 0.1, and names the hit/miss
+/// figure. On the shipped bricks plane, where vdm is within a pixel, the
 /// check says so and nothing warns.
 #[test]
 fn vdm_on_a_tall_relief_meets_the_truth_or_warns_and_its_check_agrees() {
@@ -354,13 +357,28 @@ fn vdm_on_a_tall_relief_meets_the_truth_or_warns_and_its_check_agrees() {
             );
         };
         println!(
-            "{elevation} deg: hit/miss {hit_miss:.3}, measured off {measured_off:.3} of {both}, check {:.3} (p99 {:.2} px, {:.2} texels); warning {warning:?}",
-            check.off_fraction, check.p99_px, check.p99_texels
+            "{elevation} deg: hit/miss {hit_miss:.3}, measured off {measured_off:.3} of {both}; {}; warning {warning:?}",
+            check.line()
         );
+        assert!(
+            (check.hit_miss_disagreement - hit_miss).abs() <= 0.05,
+            "{elevation}: the check says hit/miss {}, the truth {hit_miss}",
+            check.hit_miss_disagreement
+        );
+        let over = check.hit_miss_disagreement > 0.1 || check.off_fraction > 0.1;
+        assert_eq!(
+            warning.is_some(),
+            over,
+            "{elevation}: {check:?} {warning:?}"
+        );
+        if let Some(w) = warning {
+            let figure = format!("{:.3}", check.hit_miss_disagreement);
+            assert!(w.contains(&figure) && !w.contains('\n'), "{w}");
+        }
         let warned = out
             .coverage_warnings()
             .iter()
-            .any(|w| w.contains("vdm's table lands") && !w.contains('\n'));
+            .any(|w| w.contains("vdm's table disagrees") && !w.contains('\n'));
         assert!(
             hit_miss <= 0.1 || warned,
             "{elevation}: hit/miss {hit_miss} and no warning"
@@ -377,7 +395,21 @@ fn vdm_on_a_tall_relief_meets_the_truth_or_warns_and_its_check_agrees() {
         panic!("bricks: one view check expected: {:?}", out.view_checks);
     };
     println!("bricks-plane: {}", check.line());
-    assert!(check.off_fraction <= 0.1 && warning.is_none(), "{check:?}");
+    assert!(
+        check.off_fraction <= 0.1 && check.hit_miss_disagreement <= 0.1 && warning.is_none(),
+        "{check:?}"
+    );
+    // A curved base is not checked, and `--explain` says so.
+    let sphere = support::shipped_as("cobble-sphere", "vdm", 64, &[]);
+    let out = render_analysis(&renderer, &sphere);
+    assert!(out.view_checks.is_empty(), "{:?}", out.view_checks);
+    let [line] = out.unchecked_views.as_slice() else {
+        panic!("one unchecked line expected: {:?}", out.unchecked_views);
+    };
+    assert!(
+        line.contains("not checked") && line.contains("not a plane"),
+        "{line}"
+    );
     assert_clean(&ctx);
 }
 

@@ -34,6 +34,10 @@
 #define ASP_STATUS_FALLBACK 5.0
 #define ASP_STATUS_NO_TANGENT 6.0
 #define ASP_STATUS_WALL 7.0
+// Hit, where a search ran out of its step budget before it found the first
+// crossing (cone-step's cone_steps): it landed where the walk stopped, or on
+// a crossing the bracket to the span's end held, maybe not the first.
+#define ASP_STATUS_OUT_OF_STEPS 8.0
 
 // Loop iterations of this fragment (written to o_base.w).
 float asp_iterations = 0.0;

@@ -58,7 +58,9 @@
 // rays keep
 // binary_steps: their error is a penumbra's position, not a landing). A
 // ray out of steps whose span ends inside the relief refines [t, 1] (a
-// crossing, maybe not the first); otherwise it lands where it stands. Mode 0 and 1
+// crossing, maybe not the first); otherwise it lands where it stands; either
+// way the view ray's pixel reports ASP_STATUS_OUT_OF_STEPS (a hit), which the
+// renderer counts and warns of (src/render/renderer.rs). Mode 0 and 1
 // always hit (lambda = 1 is inside); from inside the shell looking up or
 // sideways a ray meeting nothing is a miss (discarded), as in relief.
 //
@@ -204,6 +206,9 @@ bool asp_cone_may_root(float qa, float qb, float qc, float lo, float hi) {
 // per unit t of the trace; budget 0 (shadow rays, or the budget off):
 // binary_steps.
 float asp_cone_budget_px = 0.0;
+// Set where a trace ran out of steps (or cell visits) before its first
+// crossing: the view ray's status then says so (ASP_STATUS_OUT_OF_STEPS).
+bool asp_cone_out_of_steps = false;
 AspPixelScale asp_cone_scale;
 float asp_cone_span = 1.0;
 
@@ -387,6 +392,7 @@ int asp_cone_trace(AspCone m, vec2 x0, vec2 d, float z0, float dz, int budget, i
     // the paper's search always ends in its binary search); else the ray
     // lands where it stands.
     t_hit = t;
+    asp_cone_out_of_steps = true;
     float g_end = asp_cone_gap(m, x0, d, z0, dz, 1.0);
     if (g_end <= 0.0) {
         float g_t = asp_cone_gap(m, x0, d, z0, dz, t);
@@ -440,12 +446,14 @@ void main() {
                              clamp(int(asp_tunable(0)), 1, ASP_CONE_MAX_STEPS),
                              clamp(int(asp_tunable(1)), 0, ASP_CONE_MAX_BINARY), t);
     asp_cone_budget_px = 0.0;
+    bool out_of_steps = asp_cone_out_of_steps;
     if (res == ASP_CONE_MISS && !asp_relief_end_inside(r, asp_relief_height(r, r.uv0 +
                                                                             r.lambda_to * dir))) {
         asp_relief_miss(r);
     }
     float lambda = res == ASP_CONE_MISS ? r.lambda_to : mix(r.lambda_from, r.lambda_to, t);
     vec2 uv = r.uv0 + lambda * dir;
-    asp_relief_extras_finish(r, uv, lambda,
-                             clamped ? ASP_STATUS_CLAMPED : ASP_STATUS_HIT, SHADING, fade_w);
+    float status = out_of_steps ? ASP_STATUS_OUT_OF_STEPS
+                                : (clamped ? ASP_STATUS_CLAMPED : ASP_STATUS_HIT);
+    asp_relief_extras_finish(r, uv, lambda, status, SHADING, fade_w);
 }

@@ -71,6 +71,9 @@ pub fn run(cli: &Cli, args: &RenderArgs) -> anyhow::Result<()> {
         for (c, _) in &out.view_checks {
             println!("  {}", c.line());
         }
+        for line in &out.unchecked_views {
+            println!("  {line}");
+        }
     }
     if *stats {
         for (name, value) in &out.statistics {

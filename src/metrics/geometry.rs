@@ -134,6 +134,9 @@ pub mod status {
     /// Hit on a plane's side wall (`relief_sides = "walls"`): the view ray reached the uv
     /// boundary below the surface; landed uv is the boundary uv, shaded with the wall's normal.
     pub const WALL: u32 = 7;
+    /// Hit, where the search ran out of its step budget before the first crossing (cone-step's
+    /// `cone_steps`): landed where the walk stopped, or on a crossing that may not be the first.
+    pub const OUT_OF_STEPS: u32 = 8;
 
     /// Statuses that put a surface point in the pixel.
     pub fn is_hit(s: u32) -> bool {

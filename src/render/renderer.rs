@@ -62,6 +62,9 @@ pub struct RenderOutput {
     /// targets), per plane object drawn with it, with its warning where
     /// the table cannot represent the relief there.
     pub view_checks: Vec<(ViewCheck, Option<String>)>,
+    /// One line for each object drawn with vdm that the view check does not
+    /// check (its base is not a plane): [`crate::render::vdm::unchecked_line`].
+    pub unchecked_views: Vec<String>,
 }
 
 impl RenderOutput {
@@ -101,15 +104,55 @@ impl RenderOutput {
         )
     }
 
+    /// Per object drawn with cone-step, the pixels whose view ray ran out
+    /// of `cone_steps` before its first crossing (status
+    /// [`STATUS_OUT_OF_STEPS`]) and the pixels it drew, in plan order;
+    /// `None` without the analysis targets.
+    pub fn cone_steps_out(&self) -> Option<Vec<(usize, u64, u64)>> {
+        let (landed, base) = (self.landed.as_ref()?, self.base_uv.as_ref()?);
+        let mut counts = vec![(0u64, 0u64); self.plan.objects.len()];
+        for (l, b) in landed.iter().zip(base) {
+            let id = b[2].round() as i64 - 1;
+            if let Some(c) = usize::try_from(id).ok().and_then(|i| counts.get_mut(i)) {
+                c.0 += u64::from(l[3].round() == STATUS_OUT_OF_STEPS);
+                c.1 += 1;
+            }
+        }
+        Some(
+            counts
+                .into_iter()
+                .enumerate()
+                .filter(|(i, _)| {
+                    let o = &self.plan.objects[*i];
+                    self.plan.materials[o.material_index].technique == "cone-step"
+                })
+                .map(|(i, (out, drawn))| (i, out, drawn))
+                .collect(),
+        )
+    }
+
     /// One line for each object that drew no pixel in the frame (see
     /// [`RenderOutput::object_pixels`]; none without the analysis targets),
     /// then one for each vdm object whose table the frame's own views
-    /// found wanting ([`RenderOutput::view_checks`]).
+    /// found wanting ([`RenderOutput::view_checks`]), then one for each
+    /// cone-step object where over [`CONE_STEPS_OUT_LIMIT`] of its pixels
+    /// ran out of `cone_steps` ([`RenderOutput::cone_steps_out`]).
     pub fn coverage_warnings(&self) -> Vec<String> {
         let Some(counts) = self.object_pixels() else {
             return Vec::new();
         };
         let checks = self.view_checks.iter().filter_map(|(_, w)| w.clone());
+        let cone = self.cone_steps_out().unwrap_or_default().into_iter().filter_map(|(i, out, drawn)| {
+            let share = out as f64 / drawn.max(1) as f64;
+            let o = &self.plan.objects[i];
+            let steps = self.plan.materials[o.material_index].tunables.get("cone_steps");
+            (share > CONE_STEPS_OUT_LIMIT).then(|| {
+                format!(
+                    "{}: cone-step ran out of its cone_steps ({steps}) before the first crossing on {share:.4} of its {drawn} pixels ({out}): those land where the walk stopped or on a later crossing; raise cone_steps, or draw it with maxmip",
+                    o.name
+                )
+            })
+        });
         counts
             .iter()
             .zip(&self.plan.objects)
@@ -122,6 +165,7 @@ impl RenderOutput {
                 )
             })
             .chain(checks)
+            .chain(cone)
             .collect()
     }
 
@@ -312,9 +356,9 @@ impl Renderer {
         let prepared = self.prepare(scene, plan, &mut report)?;
         let frames = submit::offscreen(&self.ctx, &prepared, options)?;
         let Prepared { plan, camera, .. } = prepared;
-        let view_checks = match (&frames.landed, &frames.base_uv) {
+        let (view_checks, unchecked_views) = match (&frames.landed, &frames.base_uv) {
             (Some(landed), Some(base)) => vdm_view_checks(scene, &plan, &camera, landed, base)?,
-            _ => Vec::new(),
+            _ => (Vec::new(), Vec::new()),
         };
         Ok(RenderOutput {
             plan,
@@ -328,21 +372,39 @@ impl Renderer {
             statistics: frames.statistics,
             camera,
             view_checks,
+            unchecked_views,
         })
     }
 }
 
+/// The analysis target's status of a hit whose search ran out of its
+/// steps (`ASP_STATUS_OUT_OF_STEPS`, glsl/common/outputs.glsl; cone-step's
+/// view ray out of `cone_steps`).
+pub const STATUS_OUT_OF_STEPS: f32 = 8.0;
+
+/// The share of a cone-step object's pixels out of `cone_steps` above
+/// which [`RenderOutput::coverage_warnings`] warns (a few pixels at grazing
+/// views or cliffs run out on every shipped scene; a tenth of a percent is
+/// what a budget's p99 could not absorb).
+pub const CONE_STEPS_OUT_LIMIT: f64 = 0.001;
+
+/// The view checks of [`RenderOutput`]: a plane object's and the lines of
+/// the vdm objects it does not check.
+type ViewChecks = (Vec<(ViewCheck, Option<String>)>, Vec<String>);
+
 /// vdm's table checked on the frame's own views, for every plane object
 /// drawn with vdm ([`crate::render::vdm::view_check`]), with the warning of
-/// each that cannot represent its relief.
+/// each that cannot represent its relief; a line for each other object
+/// drawn with vdm, which it does not check.
 fn vdm_view_checks(
     scene: &LoadedScene,
     plan: &Plan,
     camera: &Camera,
     landed: &[[f32; 4]],
     base: &[[f32; 4]],
-) -> Result<Vec<(ViewCheck, Option<String>)>, RenderError> {
+) -> Result<ViewChecks, RenderError> {
     let mut checks = Vec::new();
+    let mut unchecked = Vec::new();
     for (i, o) in plan.objects.iter().enumerate() {
         let pm = &plan.materials[o.material_index];
         let Some(table) = pm.derived.iter().find_map(|d| match d {
@@ -351,6 +413,13 @@ fn vdm_view_checks(
         }) else {
             continue;
         };
+        if !matches!(
+            scene.desc.objects[i].surface,
+            crate::scene::surface::BaseSurface::Plane { .. }
+        ) {
+            unchecked.push(crate::render::vdm::unchecked_line(&o.name, &o.material));
+            continue;
+        }
         if let Some(c) = crate::render::vdm::view_check(scene, i, &o.name, camera, landed, base)? {
             let words = format!(
                 "its table is {}x{} from the {}x{} map, S {:.2} table texels",
@@ -364,5 +433,5 @@ fn vdm_view_checks(
             checks.push((c, warning));
         }
     }
-    Ok(checks)
+    Ok((checks, unchecked))
 }

@@ -423,31 +423,46 @@ impl VdmPlan {
 /// (the budget auto and the accuracy reports count in), is off in
 /// [`view_check`].
 pub const VIEW_CHECK_PX: f64 = 1.0;
-/// The share of off pixels above which [`ViewCheck::warning`] warns.
+/// The hit/miss disagreement, or the share of off pixels, above which
+/// [`ViewCheck::warning`] warns.
 pub const VIEW_CHECK_LIMIT: f64 = 0.1;
-/// Most pixels [`view_check`] traces (a stride over the object's pixels
+/// Most pixels [`view_check`] traces (a stride over the shell's pixels
 /// beyond it).
 const VIEW_CHECK_PIXELS: usize = 16_384;
 
-/// vdm's table checked on the frame's own views: for the pixels one plane
-/// object drew, the relief point its table landed on (the analysis
-/// target's uv) against the exact trace of the full-resolution height map
-/// along the same ray from the same shell point, both reprojected by the
-/// camera.
+/// vdm's table checked on the frame's own views: every pixel of the frame
+/// whose camera ray enters one plane object's shell from above inside its
+/// uv bounds (and that no other object covers), the exact trace of the
+/// full-resolution height map along that ray from that shell point against
+/// what the table drew there (the analysis targets: a hit, or nothing where
+/// the table said miss and the fragment was discarded). A ray that meets
+/// the shell's plane past the uv bounds may enter the slab through a side:
+/// it is traced from there too (the map's address mode stands for the
+/// relief beyond the bounds, where the plane has none: a landing there is a
+/// miss), and the table's side-wall hits count as hits on both sides (the
+/// wall rule is the truth's). The hit/miss disagreement is `accuracy`'s
+/// figure over those pixels; where both hit, the landed points are
+/// compared reprojected by the camera.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ViewCheck {
     /// The object's name in the plan.
     pub object: String,
     /// Its material.
     pub material: String,
-    /// Pixels traced.
+    /// Pixels checked: rays where the table or the exact trace hits.
     pub pixels: u64,
-    /// The share of them landing over [`VIEW_CHECK_PX`] from the exact
-    /// relief point on screen (or missing where the exact ray hits).
+    /// Of them, the share where exactly one of the table and the exact
+    /// trace hits (`accuracy`'s `hit_miss_disagreement` on these pixels).
+    pub hit_miss_disagreement: f64,
+    /// Pixels where both hit.
+    pub both_hit: u64,
+    /// Of those, the share landing over [`VIEW_CHECK_PX`] from the exact
+    /// relief point on screen.
     pub off_fraction: f64,
-    /// The 99th percentile of the landing error, screen pixels.
+    /// The 99th percentile of the landing error where both hit, screen
+    /// pixels (0 where none did).
     pub p99_px: f64,
-    /// The 99th percentile of the landing error, height-map texels.
+    /// The same in height-map texels.
     pub p99_texels: f64,
 }
 
@@ -455,38 +470,132 @@ impl ViewCheck {
     /// One line of `--explain`.
     pub fn line(&self) -> String {
         format!(
-            "vdm view check {} ({}): {} of the frame's pixels traced exactly, {:.3} land over {VIEW_CHECK_PX} px from the relief; p99 {:.2} px, {:.2} texels",
+            "vdm view check {} ({}): {} of the frame's pixels checked against the exact relief: hit/miss disagreement {:.3}; of the {} both hit, {:.3} land over {VIEW_CHECK_PX} px from the relief, p99 {:.2} px, {:.2} texels",
             self.object,
             self.material,
             self.pixels,
+            self.hit_miss_disagreement,
+            self.both_hit,
             self.off_fraction,
             self.p99_px,
             self.p99_texels
         )
     }
 
-    /// The warning where more than [`VIEW_CHECK_LIMIT`] of the pixels are
-    /// off: the table cannot represent this relief at these views.
+    /// The warning where the hit/miss disagreement or the share of off
+    /// pixels is over [`VIEW_CHECK_LIMIT`]: the table cannot represent
+    /// this relief at these views.
     pub fn warning(&self, table: &str) -> Option<String> {
-        (self.off_fraction > VIEW_CHECK_LIMIT).then(|| {
-            format!(
-                "{}: vdm's table lands {:.3} of its {} pixels over {VIEW_CHECK_PX} px from the exact relief (p99 {:.2} px, {:.2} texels; {table}): the table cannot represent this relief at these views; draw it with maxmip, or relief or cone-step with max_error_px, or lower height_scale",
-                self.object, self.off_fraction, self.pixels, self.p99_px, self.p99_texels
-            )
-        })
+        (self.hit_miss_disagreement > VIEW_CHECK_LIMIT || self.off_fraction > VIEW_CHECK_LIMIT)
+            .then(|| {
+                format!(
+                    "{}: vdm's table disagrees with the exact relief on hit or miss at {:.3} of its {} pixels and lands {:.3} of the {} both hit over {VIEW_CHECK_PX} px off (p99 {:.2} px, {:.2} texels; {table}): the table cannot represent this relief at these views; draw it with maxmip, or relief or cone-step with max_error_px, or lower height_scale",
+                    self.object,
+                    self.hit_miss_disagreement,
+                    self.pixels,
+                    self.off_fraction,
+                    self.both_hit,
+                    self.p99_px,
+                    self.p99_texels
+                )
+            })
     }
 }
 
+/// The line `--explain` prints for a vdm object [`view_check`] does not
+/// check (a base other than a plane).
+pub fn unchecked_line(name: &str, material: &str) -> String {
+    format!(
+        "vdm view check {name} ({material}): not checked: its base is not a plane (the exact check traces a plane's straight rays only); measure it with `asperity accuracy`"
+    )
+}
+
 fn p99(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
     v.sort_by(f64::total_cmp);
     v[((v.len() - 1) as f64 * 0.99).round() as usize]
+}
+
+/// The frame's pixels whose camera ray meets the plane of a plane object's
+/// shell from above, with the uv there (inside the uv bounds or past them,
+/// where the ray may enter the slab through a side); in object space the plane is
+/// `p(uv) = p0 + u pu + v pv` (`pu`, `pv` orthogonal), the shell `off`
+/// along its normal.
+fn shell_pixels(
+    o: &ObjectDesc,
+    off: f64,
+    camera: &crate::scene::camera::Camera,
+    base: &[[f32; 4]],
+    id: f32,
+) -> Vec<(usize, glam::DVec2)> {
+    use glam::DVec2;
+    let to_local = crate::scene::object_to_world(&o.transform).inverse();
+    let p = o.surface.eval(DVec2::ZERO);
+    let eye = to_local.transform_point3(camera.eye);
+    let top = p.p + p.n * off;
+    let width = camera.width as usize;
+    let mut out = Vec::new();
+    for (k, b) in base.iter().enumerate() {
+        // Another object drew this pixel: it covers the shell there.
+        if b[2] != 0.0 && b[2] != id {
+            continue;
+        }
+        let ray = camera.pixel_ray((k % width) as u32, (k / width) as u32);
+        let d = to_local.transform_vector3(ray.dir);
+        let (above, towards) = ((eye - top).dot(p.n), d.dot(p.n));
+        if !(above > 0.0 && towards < 0.0) {
+            continue;
+        }
+        let q = eye + d * (-above / towards) - p.p;
+        let uv = DVec2::new(
+            q.dot(p.pu) / p.pu.length_squared(),
+            q.dot(p.pv) / p.pv.length_squared(),
+        );
+        out.push((k, uv));
+    }
+    out
+}
+
+/// The smallest `t >= 0` where `start + t along` lies in the box
+/// `[lo, hi]` (0 inside it), `None` where the line never enters it.
+fn entry_param(
+    start: glam::DVec2,
+    along: glam::DVec2,
+    (lo, hi): (glam::DVec2, glam::DVec2),
+) -> Option<f64> {
+    let (mut t0, mut t1) = (0.0_f64, f64::INFINITY);
+    for (s, d, a, b) in [
+        (start.x, along.x, lo.x, hi.x),
+        (start.y, along.y, lo.y, hi.y),
+    ] {
+        if d == 0.0 {
+            if s < a || s > b {
+                return None;
+            }
+            continue;
+        }
+        let (ta, tb) = ((a - s) / d, (b - s) / d);
+        t0 = t0.max(ta.min(tb));
+        t1 = t1.min(ta.max(tb));
+    }
+    (t0 <= t1).then_some(t0)
+}
+
+/// Whether a uv lies inside a plane object's uv bounds.
+fn uv_inside(o: &ObjectDesc) -> impl Fn(glam::DVec2) -> bool {
+    let (lo, hi) = o.surface.uv_bounds();
+    let (u0, u1) = (lo[0].min(hi[0]), lo[0].max(hi[0]));
+    let (v0, v1) = (lo[1].min(hi[1]), lo[1].max(hi[1]));
+    move |uv| (u0..=u1).contains(&uv.x) && (v0..=v1).contains(&uv.y)
 }
 
 /// [`ViewCheck`] of object `index` of `scene` (named `name`, drawn with
 /// vdm) seen by `camera`, from the frame's analysis targets `landed` and
 /// `base` (the object's pixels carry id `index + 1`); `None` for a base
 /// other than a plane (the exact check traces the plane's straight rays
-/// only) or an object that drew no pixel.
+/// only: [`unchecked_line`]) or where no ray entering the shell hits.
 pub fn view_check(
     scene: &LoadedScene,
     index: usize,
@@ -522,19 +631,31 @@ pub fn view_check(
     };
     let id = (index + 1) as f32;
     // The analysis target's statuses (crate::metrics::geometry::status):
-    // hit, miss, clamped hit. A wall hit lies on a side wall, not on the
-    // shell this traces from.
-    let status = |k: usize| landed[k][3].round() as u32;
-    let mine: Vec<usize> = (0..base.len())
-        .filter(|&k| base[k][2] == id && matches!(status(k), 1..=3))
-        .collect();
-    let stride = mine.len().div_ceil(VIEW_CHECK_PIXELS).max(1);
+    // 0 background (the table's miss, discarded), 2 miss; every other code
+    // the object drew is a hit.
+    let drew = |k: usize| base[k][2] == id && !matches!(landed[k][3].round() as u32, 0 | 2);
+    let shell = shell_pixels(o, m.height_scale * (1.0 - m.z0), camera, base, id);
+    let inside = uv_inside(o);
+    let texel_bounds = {
+        let (lo, hi) = o.surface.uv_bounds();
+        let a = DVec2::new(lo[0].min(hi[0]) * w - 0.5, lo[1].min(hi[1]) * h - 0.5);
+        let b = DVec2::new(lo[0].max(hi[0]) * w - 0.5, lo[1].max(hi[1]) * h - 0.5);
+        (a, b)
+    };
+    let stride = shell.len().div_ceil(VIEW_CHECK_PIXELS).max(1);
+    let (mut either, mut one) = (0u64, 0u64);
     let (mut pixels, mut texels) = (Vec::new(), Vec::new());
-    for &k in mine.iter().step_by(stride) {
-        let uv = DVec2::new(f64::from(base[k][0]), f64::from(base[k][1]));
+    for &(k, uv) in shell.iter().step_by(stride) {
+        let top = inside(uv);
+        if !top && landed[k][3].round() as u32 == 7 && base[k][2] == id {
+            // The table drew a side wall (status 7): the truth's wall hit
+            // by the same rule (below the relief at the boundary).
+            either += 1;
+            continue;
+        }
         let p = o.surface.eval(uv);
-        let shell = p.p + p.n * m.height_scale * (1.0 - m.z0);
-        let d = to_local.transform_vector3(to_world.transform_point3(shell) - camera.eye);
+        let entry = p.p + p.n * m.height_scale * (1.0 - m.z0);
+        let d = to_local.transform_vector3(to_world.transform_point3(entry) - camera.eye);
         let dir = DVec3::new(
             w * d.dot(p.pu) / p.pu.length_squared(),
             h * d.dot(p.pv) / p.pv.length_squared(),
@@ -542,36 +663,52 @@ pub fn view_check(
         );
         let (theta, phi) = vdm::direction_angles(dir);
         let start = DVec2::new(uv.x * w - 0.5, uv.y * h - 0.5);
+        // From where the ray's uv path enters the bounds (the shell point
+        // itself inside them; a ray meeting the shell's plane past them
+        // enters through a side, or never); a landing past the bounds is
+        // the ray leaving through a side (the map's address mode extends
+        // the relief there; the plane does not).
+        let along = theta.sin() * DVec2::new(phi.cos(), phi.sin());
+        let exact = entry_param(start, along, texel_bounds)
+            .and_then(|t_in| tracer.depth_from(start.x, start.y, theta, phi, t_in))
+            .map(|t| start + t * along)
+            .filter(|e| inside(DVec2::new((e.x + 0.5) / w, (e.y + 0.5) / h)));
+        // Past the bounds the table draws only walls (counted above).
+        let table = top && drew(k);
+        if exact.is_none() && !table {
+            continue;
+        }
+        either += 1;
+        let Some(e) = exact.filter(|_| table) else {
+            one += 1;
+            continue;
+        };
         let gpu = DVec2::new(
             f64::from(landed[k][0]) * w - 0.5,
             f64::from(landed[k][1]) * h - 0.5,
         );
-        let exact = tracer
-            .depth(start.x, start.y, theta, phi, 0.0)
-            .map(|t| start + t * theta.sin() * DVec2::new(phi.cos(), phi.sin()));
-        let (e_tex, e_px) = match exact {
-            Some(e) if status(k) != 2 => {
-                let px = match (screen(e), screen(gpu)) {
-                    (Some(a), Some(b)) => (a - b).length(),
-                    _ => f64::INFINITY,
-                };
-                ((gpu - e).length(), px)
-            }
-            _ => (f64::INFINITY, f64::INFINITY),
-        };
-        texels.push(e_tex);
-        pixels.push(e_px);
+        pixels.push(match (screen(e), screen(gpu)) {
+            (Some(a), Some(b)) => (a - b).length(),
+            _ => f64::INFINITY,
+        });
+        texels.push((gpu - e).length());
     }
-    if pixels.is_empty() {
+    if either == 0 {
         return Ok(None);
     }
     let off = pixels.iter().filter(|e| **e > VIEW_CHECK_PX).count();
-    let n = pixels.len();
+    let both = pixels.len();
     Ok(Some(ViewCheck {
         object: name.to_string(),
         material: o.material.clone(),
-        pixels: n as u64,
-        off_fraction: off as f64 / n as f64,
+        pixels: either,
+        hit_miss_disagreement: one as f64 / either as f64,
+        both_hit: both as u64,
+        off_fraction: if both == 0 {
+            0.0
+        } else {
+            off as f64 / both as f64
+        },
         p99_px: p99(pixels),
         p99_texels: p99(texels),
     }))

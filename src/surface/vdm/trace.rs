@@ -114,6 +114,20 @@ impl Tracer {
         self.depth_dir(x, y, Dir::new(theta, phi), c)
     }
 
+    /// [`Tracer::depth`] over a flat reference surface (`c = 0`) from ray
+    /// parameter `t_min` on (texels along the ray): the first point of the
+    /// relief at or past it. A ray that enters a bounded relief through its
+    /// side at `t_min` meets nothing before it.
+    pub fn depth_from(&self, x: f64, y: f64, theta: f64, phi: f64, t_min: f64) -> Option<f64> {
+        if !(x.is_finite() && y.is_finite() && t_min.is_finite()) {
+            return None;
+        }
+        if self.scale <= 0.0 {
+            return Some(t_min.max(0.0));
+        }
+        self.depth_line_from(x, y, Dir::new(theta, phi), t_min.max(0.0))
+    }
+
     pub(super) fn depth_dir(&self, x: f64, y: f64, dir: Dir, c: f64) -> Option<f64> {
         if !(x.is_finite() && y.is_finite() && c.is_finite() && dir.ct.is_finite()) {
             return None;
@@ -149,8 +163,12 @@ impl Tracer {
     /// quadratic per cell between texel centres (as in the plane tracer of
     /// the ground truth).
     fn depth_line(&self, x0: f64, y0: f64, dir: Dir) -> Option<f64> {
+        self.depth_line_from(x0, y0, dir, 0.0)
+    }
+
+    fn depth_line_from(&self, x0: f64, y0: f64, dir: Dir, t_min: f64) -> Option<f64> {
         let s = self.scale;
-        let start = Self::reach(dir, 0.0, s * (1.0 - self.h_max))?;
+        let start = Self::reach(dir, 0.0, s * (1.0 - self.h_max))?.max(t_min);
         let stop = Self::reach(dir, 0.0, s * (1.0 - self.h_min))?;
         let (dx, dy, dz) = (dir.st * dir.cp, dir.st * dir.sp, -dir.ct);
         let at = |t: f64| (x0 + t * dx, y0 + t * dy);
