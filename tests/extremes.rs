@@ -326,7 +326,7 @@ fn check(
         );
         let st = l[3].round() as u32;
         assert_eq!(l[3], st as f32, "{what}: status {} is not a code", l[3]);
-        assert!(st <= status::WALL, "{what}: unknown status {st}");
+        assert!(st <= status::OUT_OF_STEPS, "{what}: unknown status {st}");
         if st == status::BACKGROUND {
             continue;
         }
