@@ -104,7 +104,7 @@ impl RenderOutput {
         )
     }
 
-    /// Per object drawn with cone-step, the pixels whose view ray ran out
+    /// Per object drawn with cone-step (a material with a cone map), the pixels whose view ray ran out
     /// of `cone_steps` before its first crossing (status
     /// [`STATUS_OUT_OF_STEPS`]) and the pixels it drew, in plan order;
     /// `None` without the analysis targets.
@@ -123,8 +123,14 @@ impl RenderOutput {
                 .into_iter()
                 .enumerate()
                 .filter(|(i, _)| {
+                    // The techniques that walk the cone map (cone-step).
                     let o = &self.plan.objects[*i];
-                    self.plan.materials[o.material_index].technique == "cone-step"
+                    self.plan.materials[o.material_index]
+                        .derived
+                        .iter()
+                        .any(|d| {
+                            matches!(d, crate::render::derived::PlannedDerived::ConeMap { .. })
+                        })
                 })
                 .map(|(i, (out, drawn))| (i, out, drawn))
                 .collect(),
