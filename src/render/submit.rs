@@ -110,7 +110,7 @@ impl Targets {
                     target(Format::Rgba32Float, "landed", attach)?,
                     target(Format::Rgba32Float, "base-uv", attach)?,
                     target(Format::Rgba32Float, "cost", attach)?,
-                    target(Format::Rgba32Float, "normal", attach)?,
+                    target(Format::Rgba32Float, "shading-normal", attach)?,
                 ])
             } else {
                 None
@@ -236,7 +236,7 @@ pub fn offscreen(
             let cost = ctx.read_rgba32f(c, ImageLayout::ColorAttachment)?;
             check_finite("cost", &pass_names, width, &cost)?;
             let normal = ctx.read_rgba32f(n, ImageLayout::ColorAttachment)?;
-            check_finite("normal", &pass_names, width, &normal)?;
+            check_finite("shading-normal", &pass_names, width, &normal)?;
             (Some(landed), Some(base_uv), Some(cost), Some(normal))
         }
         None => (None, None, None, None),
