@@ -6,9 +6,11 @@
 #   scripts/fuzz.sh [SECONDS_PER_TARGET]   (default 60)
 #
 # With a nightly toolchain, cargo-fuzz (installed here with `cargo install
-# cargo-fuzz` if missing) runs the libFuzzer targets in fuzz/ (scene_parser,
-# height_map), each for SECONDS_PER_TARGET, starting from the committed seed
-# corpus in fuzz/corpus/ (new inputs it finds go to fuzz/corpus/*/ too;
+# cargo-fuzz` if missing) runs the five libFuzzer targets in fuzz/ (scene_parser,
+# height_map, gltf_import, profile, results_line), each for SECONDS_PER_TARGET,
+# starting from the committed seed
+# corpus in fuzz/corpus/ and the target's token dictionary in fuzz/dict/ (new
+# inputs it finds go to fuzz/corpus/*/ too;
 # commit the small interesting ones, crashes land in fuzz/artifacts/).
 #
 # cargo-fuzz needs nightly (-Z sanitizer flags). Where nightly or cargo-fuzz
@@ -36,8 +38,10 @@ elif has_nightly; then
   if cargo fuzz --version >/dev/null 2>&1; then
     for target in scene_parser height_map gltf_import profile results_line; do
       echo "fuzz: cargo +nightly fuzz run $target for ${secs} s"
+      dict=()
+      [[ -f "fuzz/dict/$target.dict" ]] && dict=(-dict="dict/$target.dict")
       (cd fuzz && cargo +nightly fuzz run "$target" "corpus/$target" -- \
-        -max_total_time="$secs" -max_len=65536 -rss_limit_mb=2048)
+        -max_total_time="$secs" -max_len=65536 -rss_limit_mb=2048 "${dict[@]}")
     done
     echo "fuzz: libFuzzer runs finished without a crash"
     exit 0
