@@ -66,15 +66,7 @@ fn main() -> anyhow::Result<()> {
         let p1 = o.surface.eval(DVec2::new(0.5 + 1.0 / w as f64, 0.5)).p;
         (p1 - p0).length() * s
     };
-    // Bands of the patch's nearest depth.
-    let mut bands: Vec<(f64, u64, u64, u64, u64)> = Vec::new();
-    let mut pairs: std::collections::BTreeMap<(u32, u32), (u64, u64)> = Default::default();
-    let (mut total, mut forced, mut aniso_cells) = (0u64, 0u64, 0u64);
-    let (mut patches, mut visible) = (0u64, 0u64);
-    // Per patch, the screen deviation (px) of its interior at one segment
-    // per texel and at one per two texels, projected as the TCS does.
-    let mut at_full: Vec<f64> = Vec::new();
-    let mut at_half: Vec<f64> = Vec::new();
+    let mut t = Tally::default();
     let k_full = (grid.texels[0] as u32).max(1).ilog2() as usize;
     let rows = grid.nv as usize + 1;
     let cols = grid.nu as usize + 1;
@@ -84,7 +76,7 @@ fn main() -> anyhow::Result<()> {
         f64::from(table.values[(layer * rows + j) * cols + i][k % 4])
     };
     for (q, quad) in mesh.indices.chunks_exact(4).enumerate() {
-        patches += 1;
+        t.patches += 1;
         let v = |c: usize| &mesh.vertices[quad[c] as usize];
         let base: Vec<DVec3> = (0..4)
             .map(|c| DVec3::from(v(c).position.map(f64::from)))
@@ -100,9 +92,9 @@ fn main() -> anyhow::Result<()> {
         let ix = |x: f64, n: u32| (x * n as f64 - 0.5).floor() as i64;
         for j in ix(v0, h)..=ix(v1, h) + 1 {
             for i in ix(u0, w)..=ix(u1, w) + 1 {
-                let t = map.fetch(i.rem_euclid(w as i64) as u32, j.rem_euclid(h as i64) as u32);
-                hmin = hmin.min(t);
-                hmax = hmax.max(t);
+                let texel = map.fetch(i.rem_euclid(w as i64) as u32, j.rem_euclid(h as i64) as u32);
+                hmin = hmin.min(texel);
+                hmax = hmax.max(texel);
             }
         }
         let mut inside = false;
@@ -120,7 +112,7 @@ fn main() -> anyhow::Result<()> {
         if !inside {
             continue;
         }
-        visible += 1;
+        t.visible += 1;
         let view_pos: [[f32; 3]; 4] =
             [0, 1, 2, 3].map(|c| mv.transform_point3(base[c]).as_vec3().to_array());
         let l =
@@ -128,13 +120,13 @@ fn main() -> anyhow::Result<()> {
         let ceil = |f: f32| f.ceil() as u32;
         let tris =
             tess::triangles_of_quad([l[0], l[1], l[2], l[3]].map(ceil), [l[4], l[5]].map(ceil));
-        total += tris;
+        t.total += tris;
         let outer_u = l[1].max(l[3]);
         let outer_v = l[0].max(l[2]);
         let by_edges = (l[4] <= outer_u) as u64 + (l[5] <= outer_v) as u64;
-        forced += by_edges;
+        t.forced += by_edges;
         if l[4] != l[5] {
-            aniso_cells += 1;
+            t.aniso_cells += 1;
         }
         let depth = view_pos
             .iter()
@@ -144,71 +136,104 @@ fn main() -> anyhow::Result<()> {
         // Inner patches only (the first and last along an axis are partial).
         let (qi, qj) = (q as u32 % grid.nu, q as u32 / grid.nu);
         if qi > 0 && qj > 0 && qi + 1 < grid.nu && qj + 1 < grid.nv && k_full > 0 {
-            at_full.push(aniso(q, k_full) * px);
-            at_half.push(aniso(q, k_full - 1) * px);
+            t.at_full.push(aniso(q, k_full) * px);
+            t.at_half.push(aniso(q, k_full - 1) * px);
         }
         let band = (depth * 2.0).floor() / 2.0;
         let px_per_texel = view.px_per_unit as f64 / (depth * 1.16) * texel_world;
-        match bands.iter_mut().find(|b| b.0 == band) {
+        match t.bands.iter_mut().find(|b| b.0 == band) {
             Some(b) => {
                 b.1 += 1;
                 b.2 += tris;
                 b.3 += (px_per_texel * 100.0) as u64;
             }
-            None => bands.push((band, 1, tris, (px_per_texel * 100.0) as u64, 0)),
+            None => t
+                .bands
+                .push((band, 1, tris, (px_per_texel * 100.0) as u64, 0)),
         }
-        let e = pairs.entry((ceil(l[4]), ceil(l[5]))).or_default();
+        let e = t.pairs.entry((ceil(l[4]), ceil(l[5]))).or_default();
         e.0 += 1;
         e.1 += tris;
     }
-    bands.sort_by(|a, b| a.0.total_cmp(&b.0));
-    for (name, v) in [
-        ("one segment per texel", &mut at_full),
-        ("one per two texels", &mut at_half),
-    ] {
-        v.sort_by(f64::total_cmp);
-        let q = |f: f64| {
-            v.get(((v.len() as f64 - 1.0) * f).round() as usize)
-                .copied()
-                .unwrap_or(f64::NAN)
-        };
-        println!(
-            "interior bound at {name}, px over {} inner visible patches: min {:.3}, p10 {:.3}, p25 {:.3}, median {:.3}, p75 {:.3}, p90 {:.3}, max {:.3}",
-            v.len(),
-            q(0.0),
-            q(0.1),
-            q(0.25),
-            q(0.5),
-            q(0.75),
-            q(0.9),
-            q(1.0)
-        );
-    }
-    println!(
-        "{scene} {side}x{side} elevation {elevation}, patch_texels {pt} ({}x{} patches, {visible} of {patches} reach the viewport), max_error_px {err}: {total} triangles; {forced} of {} inner levels no finer than their parallel edges; {aniso_cells} anisotropic patches",
-        grid.nu,
-        grid.nv,
-        2 * visible
+    let header = format!(
+        "{scene} {side}x{side} elevation {elevation}, patch_texels {pt} ({}x{} patches, {} of {} reach the viewport), max_error_px {err}",
+        grid.nu, grid.nv, t.visible, t.patches
     );
-    println!("| depth from | patches | triangles | share | px per texel (mean) |");
-    println!("|---|---|---|---|---|");
-    for b in &bands {
-        println!(
-            "| {:.1} | {} | {} | {:.3} | {:.2} |",
-            b.0,
-            b.1,
-            b.2,
-            b.2 as f64 / total as f64,
-            b.3 as f64 / 100.0 / b.1 as f64
-        );
-    }
-    println!("| inner (Lu, Lv) | patches | triangles | share |");
-    println!("|---|---|---|---|");
-    for ((a, b), (n, t)) in &pairs {
-        println!(
-            "| {a} x {b} | {n} | {t} | {:.3} |",
-            *t as f64 / total as f64
-        );
-    }
+    t.print(&header);
     Ok(())
+}
+
+/// What the walk over the patches counts.
+#[derive(Default)]
+struct Tally {
+    /// Per band of the patch's nearest depth: (band, patches, triangles,
+    /// px per texel x 100 summed, unused).
+    bands: Vec<(f64, u64, u64, u64, u64)>,
+    /// Per inner level pair: (patches, triangles).
+    pairs: std::collections::BTreeMap<(u32, u32), (u64, u64)>,
+    total: u64,
+    forced: u64,
+    aniso_cells: u64,
+    patches: u64,
+    visible: u64,
+    /// Per inner patch, the screen deviation (px) of its interior at one
+    /// segment per texel and at one per two texels, projected as the TCS does.
+    at_full: Vec<f64>,
+    at_half: Vec<f64>,
+}
+
+impl Tally {
+    /// Prints the quantiles, the summary line (after `header`) and the two tables.
+    fn print(&mut self, header: &str) {
+        self.bands.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (name, v) in [
+            ("one segment per texel", &mut self.at_full),
+            ("one per two texels", &mut self.at_half),
+        ] {
+            v.sort_by(f64::total_cmp);
+            let q = |f: f64| {
+                v.get(((v.len() as f64 - 1.0) * f).round() as usize)
+                    .copied()
+                    .unwrap_or(f64::NAN)
+            };
+            println!(
+                "interior bound at {name}, px over {} inner visible patches: min {:.3}, p10 {:.3}, p25 {:.3}, median {:.3}, p75 {:.3}, p90 {:.3}, max {:.3}",
+                v.len(),
+                q(0.0),
+                q(0.1),
+                q(0.25),
+                q(0.5),
+                q(0.75),
+                q(0.9),
+                q(1.0)
+            );
+        }
+        println!(
+            "{header}: {} triangles; {} of {} inner levels no finer than their parallel edges; {} anisotropic patches",
+            self.total,
+            self.forced,
+            2 * self.visible,
+            self.aniso_cells
+        );
+        println!("| depth from | patches | triangles | share | px per texel (mean) |");
+        println!("|---|---|---|---|---|");
+        for b in &self.bands {
+            println!(
+                "| {:.1} | {} | {} | {:.3} | {:.2} |",
+                b.0,
+                b.1,
+                b.2,
+                b.2 as f64 / self.total as f64,
+                b.3 as f64 / 100.0 / b.1 as f64
+            );
+        }
+        println!("| inner (Lu, Lv) | patches | triangles | share |");
+        println!("|---|---|---|---|");
+        for ((a, b), (n, t)) in &self.pairs {
+            println!(
+                "| {a} x {b} | {n} | {t} | {:.3} |",
+                *t as f64 / self.total as f64
+            );
+        }
+    }
 }
