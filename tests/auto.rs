@@ -130,7 +130,7 @@ intensity = 2.0
 [materials.bricks]
 technique = "auto"
 height = { kind = "bricks", size = 128, columns = 4, rows = 8, mortar = 0.12, bevel = 0.15 }
-height_scale = 0.05
+height_scale = 0.08
 z0 = 1.0
 
 [materials.bricks.auto]
@@ -150,7 +150,12 @@ transform = { translation = [0.0, 0.6, -6.0], rotation_deg = [90.0, 0.0, 0.0] }
 
 /// Two objects sharing one auto material, one near and grazing, one far
 /// and face-on, get two different techniques (the material is split per
-/// object), and only those two are compiled.
+/// object), and only those two are compiled. The height scale, 0.08, puts
+/// about 8 px of relief on the near object: measured alone at 0.5 px
+/// (docs/results/auto-refit-38c628a/README.md), pom at its defaults is over
+/// budget there (p99 0.70 px) and relief within (0.06 px), while on the far
+/// one pom 4-16 measures 0.00004 px; at 0.05 the refitted profile takes pom
+/// for both.
 #[test]
 fn a_near_grazing_and_a_far_facing_object_get_two_techniques_and_only_they_compile() {
     let base = scratch("auto-two");

@@ -48,7 +48,7 @@ pub const MAX_PROFILE_BYTES: u64 = 64 << 20;
 const SAMPLES: usize = 33;
 
 /// The profile `asperity` ships, measured on lavapipe (docs/bench.md, "The auto
-/// profile and its check"; its fit: docs/results/auto-profile.md): used when a material names none.
+/// profile and its check"; its fit: docs/results/auto-refit-38c628a/README.md): used when a material names none.
 const SHIPPED: &str = include_str!("../../assets/profiles/lavapipe.json");
 
 /// What describes one object's view to the model, computed by
