@@ -437,6 +437,14 @@ fn a_fitted_profile_is_checked_on_held_out_views_against_the_oracle() {
     let rows = read_rows(&dir.join("check")).unwrap();
     let md = std::fs::read_to_string(dir.join("check/auto.md")).expect("auto.md");
     assert!(dir.join("check/auto.png").exists());
+    // auto-views.jsonl: one line per view, the features auto saw and each
+    // setting's measured row.
+    let lines: Vec<serde_json::Value> = std::fs::read_to_string(dir.join("check/auto-views.jsonl"))
+        .expect("auto-views.jsonl")
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 3);
     // The independent count.
     let (mut met, mut ratios) = (0, vec![]);
     for v in &plan.views {
@@ -445,6 +453,24 @@ fn a_fitted_profile_is_checked_on_held_out_views_against_the_oracle() {
         let cost = |k: &str| row(k).cpu_ms.unwrap();
         let cfg = check.configs.iter().find(|c| c.key == v.keys[0]).unwrap();
         let f = view_features(&cfg.load().unwrap(), 0).unwrap().unwrap();
+        let line = lines.iter().find(|l| l["view"] == v.name.as_str()).unwrap();
+        // JSON numbers read back within a few ulps.
+        let near = |a: f64, b: f64| (a - b).abs() <= 1e-12 * a.abs().max(b.abs());
+        let g: asperity::render::auto::ViewFeatures =
+            serde_json::from_value(line["features"].clone()).unwrap();
+        assert!(
+            g.coords().iter().zip(f.coords()).all(|(a, b)| near(*a, b)),
+            "{g:?} vs {f:?}"
+        );
+        for (i, k) in v.keys.iter().enumerate() {
+            let s = &line["settings"][i];
+            assert_eq!(s[0], profile.settings[i].label().as_str());
+            assert!(near(s[1].as_f64().unwrap(), cost(k)), "{k}: {s}");
+            match row(k).screen_p99_pixels {
+                Some(e) => assert!(near(s[2].as_f64().unwrap(), e), "{k}: {s}"),
+                None => assert!(s[2].is_null(), "{k}: {s}"),
+            }
+        }
         let all: Vec<usize> = (0..profile.settings.len()).collect();
         let c = choose(&plan.profile, &all, &f, 1.0, None).unwrap();
         let k = &v.keys[c.setting];

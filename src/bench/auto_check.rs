@@ -16,6 +16,8 @@
 //! - *The oracle* is the cheapest candidate whose measured p99 screen error
 //!   meets the budget at that view.
 //!
+//! `auto-views.jsonl` keeps each view's features and every setting's
+//! measured cost and p99, for studies of the chooser without the scenes.
 //! `auto.md` and `auto.png` (auto's cost against the oracle's) report: the
 //! share of views whose choice met the budget, auto's cost over the
 //! oracle's (median and largest), how often auto chose the oracle's
@@ -239,6 +241,22 @@ pub struct Evaluation {
     /// Of every candidate with a finite measured and predicted p99: the
     /// share whose measured p99 was at most the predicted.
     pub p99_within_prediction: f64,
+    /// Every complete view: its features and each setting's measured figures.
+    pub views: Vec<ViewRecord>,
+}
+
+/// One complete held-out view as `auto-views.jsonl` holds it: what a study
+/// of the chooser needs without the scenes (the features auto saw and every
+/// setting's measured cost and p99).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ViewRecord {
+    /// The view's name (`SCENE~vNNN`).
+    pub view: String,
+    /// The features auto's choice was made on.
+    pub features: crate::render::auto::ViewFeatures,
+    /// Per profile setting, in the profile's order: label, measured cost
+    /// and p99 screen error (`None`: a hit/miss disagreement).
+    pub settings: Vec<(String, f64, Option<f64>)>,
 }
 
 /// Evaluates the check over `rows`, with each view's features computed
@@ -288,6 +306,16 @@ pub fn evaluate(
             continue;
         };
         let m: Vec<(f64, f64)> = measured.into_iter().flatten().collect();
+        ev.views.push(ViewRecord {
+            view: v.name.clone(),
+            features: f,
+            settings: p
+                .settings
+                .iter()
+                .zip(&m)
+                .map(|(s, &(c, e))| (s.label(), c, (e < DISAGREEMENT_PX).then_some(e)))
+                .collect(),
+        });
         let all: Vec<usize> = (0..p.settings.len()).collect();
         for (i, s) in p.settings.iter().enumerate() {
             let pr = s.predict(&f);
@@ -507,7 +535,8 @@ pub fn plot(path: &std::path::Path, ev: &Evaluation) -> Result<(), String> {
     root.present().map_err(|e| err(&e))
 }
 
-/// Writes `auto.md` and `auto.png` into `dir` for the sweep named
+/// Writes `auto.md`, `auto.png` and `auto-views.jsonl` (one [`ViewRecord`]
+/// a line) into `dir` for the sweep named
 /// `sweep_name` with configurations `configs`; returns the headline lines.
 pub fn write(
     dir: &std::path::Path,
@@ -524,6 +553,13 @@ pub fn write(
     let ev = evaluate(plan, configs, rows, cost)?;
     let md = markdown(plan, &ev, sweep_name, cost);
     crate::io::write_atomic(&dir.join("auto.md"), md.as_bytes()).map_err(|e| e.to_string())?;
+    let mut lines = String::new();
+    for v in &ev.views {
+        lines.push_str(&serde_json::to_string(v).map_err(|e| e.to_string())?);
+        lines.push('\n');
+    }
+    crate::io::write_atomic(&dir.join("auto-views.jsonl"), lines.as_bytes())
+        .map_err(|e| e.to_string())?;
     let tmp = dir.join(".auto.png.tmp.png");
     plot(&tmp, &ev)?;
     if tmp.exists() {
