@@ -13,7 +13,9 @@
 # "bricks-plane:15 bricks-plane:30 spikes-grazing:15 spikes-grazing:30")
 # choose the views; EXACT_COST_BEFORE=COMMIT adds that commit's shaders
 # (its glsl/, through ASPERITY_GLSL_DIR) for maxmip and cone-step, in the
-# same rounds; EXACT_COST_TABLE_ONLY=1 writes the table again from OUT.jsonl
+# same rounds; a configuration's "@patch=FILE" runs it with glsl/ patched by
+# FILE (a copy, through ASPERITY_GLSL_DIR: variants measured and not landed,
+# docs/results/exact-variants/); EXACT_COST_TABLE_ONLY=1 writes the table again from OUT.jsonl
 # and OUT.meta (the run's commit, load and device). Configurations: the CONFIGS list below ("label|technique|
 # tunable=value ...", tunables of the scene's one material);
 # EXACT_COST_ONLY="label;label" keeps those (and normal). "pom 1, gradient"
@@ -43,6 +45,9 @@ CONFIGS=(
   "cone-step, gradient|cone-step|shading=0"
   "maxmip skip, gradient|maxmip|walk=1 shading=0"
   "maxmip skip|maxmip|walk=1"
+  "maxmip skip, periodic constant|maxmip|walk=1 shading=0 @patch=docs/results/exact-variants/skip-periodic-const.patch"
+  "maxmip skip, solve after loop|maxmip|walk=1 shading=0 @patch=docs/results/exact-variants/skip-solve-after-loop.patch"
+  "maxmip skip, levels 1+2|maxmip|walk=1 shading=0 skip_level=1 @patch=docs/results/exact-variants/skip-two-levels.patch"
 )
 if [[ -n ${EXACT_COST_ONLY:-} ]]; then
   # Keep only the configurations whose labels EXACT_COST_ONLY lists
@@ -63,6 +68,20 @@ if [[ -n ${EXACT_COST_BEFORE:-} ]]; then
     "before: cone-step, gradient|cone-step|shading=0 @before"
   )
 fi
+# A copy of glsl/ per "@patch=FILE", patched by FILE, made once (removed
+# on exit).
+declare -A patched_dirs=()
+trap 'for d in "${patched_dirs[@]}"; do rm -rf "${d%/glsl}"; done' EXIT
+for config in "${CONFIGS[@]}"; do
+  for p in ${config##*|}; do
+    if [[ $p == @patch=* && -z ${patched_dirs[${p#@patch=}]:-} ]]; then
+      dir=$(mktemp -d /tmp/exact-cost-patch.XXXXXX)
+      cp -r glsl "$dir/glsl"
+      patch -s -p1 -d "$dir/glsl" <"${p#@patch=}"
+      patched_dirs[${p#@patch=}]=$dir/glsl
+    fi
+  done
+done
 material_of() {
   case $1 in
     bricks-plane) echo bricks ;;
@@ -91,6 +110,8 @@ for round in $(seq 1 "$rounds"); do
         for p in $params; do
           if [[ $p == @before ]]; then
             glsl_env=(ASPERITY_GLSL_DIR="$before_dir/glsl")
+          elif [[ $p == @patch=* ]]; then
+            glsl_env=(ASPERITY_GLSL_DIR="${patched_dirs[${p#@patch=}]}")
           else
             sets+=(--set "materials.$material.params.$technique.$p")
           fi
@@ -143,7 +164,9 @@ lines = [
     "median and range over rounds of the ratio to normal in the same round",
     "(and, for a configuration measured with the before commit's shaders",
     "too, to that one in the same round; for maxmip's skip walk, to its",
-    "descent with the same shading); p99 uv error in texels and the hit/miss",
+    "descent with the same shading; for a patched variant of the skip walk",
+    "(\`@patch\`, docs/results/exact-variants/), to the skip walk with the",
+    "gradient normal); p99 uv error in texels and the hit/miss",
     "disagreement against the exact truth; the cost model's figures of",
     "the analysis render (\`cost_model\` in \`accuracy --json\`): search steps",
     "per covered pixel, the mean over 4x2 pixel blocks of the block's",
@@ -172,7 +195,10 @@ for (size, scene, elev) in views:
         hm = first["hit_miss"]
         rng = f"{statistics.median(ratios):.2f} ({min(ratios):.2f}-{max(ratios):.2f})" if ratios else "n/a"
         before = by.get((size, scene, elev, "before: " + label), {})
-        if not before and label.startswith("maxmip skip"):
+        if not before and label.startswith("maxmip skip, ") and label != "maxmip skip, gradient":
+            # A patched variant of the skip walk against the skip walk.
+            before = by.get((size, scene, elev, "maxmip skip, gradient"), {})
+        elif not before and label.startswith("maxmip skip"):
             # The skip walk against maxmip's descent in the same round.
             before = by.get((size, scene, elev, label.replace("maxmip skip", "maxmip")), {})
         vs = [cell[k]["cpu_ms"] / before[k]["cpu_ms"] for k in cell if k in before and cell[k]["cpu_ms"] and before[k]["cpu_ms"]]
