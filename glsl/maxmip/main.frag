@@ -353,7 +353,15 @@ vec2 asp_maxmip_exits(vec2 lo, vec2 hi, vec2 x0, vec2 inv_d, bvec2 ahead, bvec2 
 
 int asp_maxmip_trace_skip(AspMaxMip m, vec2 x0, vec2 d, float z0, float dz, int budget,
                           int level, out float t_hit) {
+#ifdef ASP_HEIGHT_GATHER
+    // The renderer defines the gather for repeat maps only: a constant
+    // folds the clamp axis's selects out of the loop body (llvmpipe runs
+    // them under the mask on every step otherwise; measured in
+    // docs/techniques.md).
+    const bool periodic = true;
+#else
     bool periodic = m.mode != ASP_ADDRESS_CLAMP;
+#endif
     vec2 p = vec2(m.cells);
     ivec2 dir = ivec2(sign(d));
     bvec2 moving = notEqual(d, vec2(0.0));
@@ -363,6 +371,9 @@ int asp_maxmip_trace_skip(AspMaxMip m, vec2 x0, vec2 d, float z0, float dz, int 
     vec2 base = periodic ? vec2(k) * p : vec2(-1.0);
     ivec2 c = clamp(ivec2(floor(x0 - base)), ivec2(0), m.cells - 1);
     level = clamp(level, 0, m.top);
+    // The skip level's origin in the pyramid's atlas (asp_maxmip_node's),
+    // once per walk.
+    ivec2 node_o = level == 0 ? ivec2(0) : ivec2(m.side, m.side - (m.side >> (level - 1)));
     float t = 0.0;
     t_hit = 0.0;
     int steps = 0;
@@ -402,7 +413,8 @@ int asp_maxmip_trace_skip(AspMaxMip m, vec2 x0, vec2 d, float z0, float dz, int 
             exits_c = asp_maxmip_exits(clo, chi, x0, inv_d, ahead, moving);
             te_c = max(min(min(exits_c.x, exits_c.y), 1.0), t);
             bool node_clear =
-                min(z, z0 + te_n * dz) > asp_maxmip_node(m, level, node) + ASP_MAXMIP_NODE_PAD;
+                min(z, z0 + te_n * dz) > texelFetch(maxmip_map, node_o + node, 0).r + ASP_MAXMIP_NODE_PAD;
+            ASP_COUNT_FETCH(1); // the node
             vec4 h = asp_maxmip_cell(m, c);
             float apex = max(max(h.x, h.y), max(h.z, h.w));
             bool cell_clear = min(z, z0 + te_c * dz) > apex + ASP_MAXMIP_NODE_PAD;
