@@ -15,7 +15,9 @@
 # (its glsl/, through ASPERITY_GLSL_DIR) for maxmip and cone-step, in the
 # same rounds; a configuration's "@patch=FILE" runs it with glsl/ patched by
 # FILE (a copy, through ASPERITY_GLSL_DIR: variants measured and not landed,
-# docs/results/exact-variants/); EXACT_COST_TABLE_ONLY=1 writes the table again from OUT.jsonl
+# docs/results/exact-variants/; the "profile:" rows cut maxmip's fragment
+# shader down to its parts, to time them, and land off the truth);
+# EXACT_COST_TABLE_ONLY=1 writes the table again from OUT.jsonl
 # and OUT.meta (the run's commit, load and device). Configurations: the CONFIGS list below ("label|technique|
 # tunable=value ...", tunables of the scene's one material);
 # EXACT_COST_ONLY="label;label" keeps those (and normal). "pom 1, gradient"
@@ -47,6 +49,8 @@ CONFIGS=(
   "maxmip skip|maxmip|walk=1"
   "maxmip skip, solve after loop|maxmip|walk=1 shading=0 @patch=docs/results/exact-variants/skip-solve-after-loop.patch"
   "maxmip skip, levels 1+2|maxmip|walk=1 shading=0 skip_level=1 @patch=docs/results/exact-variants/skip-two-levels.patch"
+  "profile: maxmip, no search|maxmip|walk=1 shading=0 @patch=docs/results/exact-variants/profile-no-search.patch"
+  "profile: maxmip, no search, no finish|maxmip|walk=1 shading=0 @patch=docs/results/exact-variants/profile-no-finish.patch"
 )
 if [[ -n ${EXACT_COST_ONLY:-} ]]; then
   # Keep only the configurations whose labels EXACT_COST_ONLY lists
