@@ -73,6 +73,15 @@ layout(std140, set = 2, binding = 0) uniform AspObject {
     vec4 sides;
 } object;
 
+#ifdef ASP_UV_FRAMES
+// The mesh's uv frames (src/render/uv_frames.rs; a material whose imported
+// mesh's texel density varies, render::derived::UV_FRAMES_DEFINE): one cell
+// per height-map texel over object.uv_bounds, texel (2 i, j) holding
+// (grad u, 1) and (2 i + 1, j) (grad v, 0) of cell (i, j), object units;
+// w = 0 where no triangle lies under the cell.
+layout(set = 1, binding = 11) uniform sampler2D uv_frames_map;
+#endif
+
 // The sampling mode (image.sampling): hardware (texture, textureGrad) or
 // measurement (four texelFetch, the truth's bilinear). A define of the plan
 // (ASP_HARDWARE_SAMPLING), not a uniform: llvmpipe runs both sides of a

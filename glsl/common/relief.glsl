@@ -305,6 +305,95 @@ vec2 asp_relief_march_dir(AspRelief r, out bool clamped) {
     return r.ok ? dir : vec2(0.0);
 }
 
+#ifdef ASP_UV_FRAMES
+// Following the mesh's uv (ASP_UV_FRAMES: an imported mesh whose texel
+// density varies from triangle to triangle, src/render/uv_frames.rs).
+// The ray's travel per unit lambda is the view-space vector
+// D = -s (V_perp / c + n) (c the clamped V . n); the uv travel it makes over
+// the mesh is D's tangent part through the inverse Jacobian of the triangle
+// under the current uv, d uv / d lambda = (D . grad u(uv), D . grad v(uv)),
+// an ODE whose right side is constant over each cell of the map: it is
+// integrated cell by cell, exactly inside a cell, to at most
+// ASP_UV_FOLLOW_CELLS cells a call (the rest at the last cell's frame). What
+// it keeps: the cells' resolution (a triangle edge is placed to the cell
+// holding the cell centre's triangle, half a cell at most), the flat slab
+// (depth lambda along the fragment's normal, not the interpolated normal
+// under the ray: the curvature of the rounded parts), and the secant's
+// linear uv between two layers. A ray that leaves its uv chart (onto the
+// next face of a box) keeps the uv where it entered the chart's last cell
+// from there (within a cell of the border).
+#define ASP_UV_FOLLOW_CELLS 64
+
+// uv per unit lambda over cell c (D through its frame); `last` where the
+// cell holds none before the march has met its chart. Where the march has
+// left its uv chart `chart` (the first cell's with a frame; -1 until then)
+// `chart` becomes ASP_UV_LEFT_CHART: the mesh continues there on another
+// chart, whose place in the atlas says nothing of where, and a uv off every
+// triangle has no surface point.
+#define ASP_UV_LEFT_CHART -2.0
+vec2 asp_relief_cell_dir(AspRelief r, ivec2 c, vec2 last, inout float chart) {
+    ASP_COUNT_FETCH(2);
+    vec4 gu = texelFetch(uv_frames_map, ivec2(2 * c.x, c.y), 0);
+    vec4 gv = texelFetch(uv_frames_map, ivec2(2 * c.x + 1, c.y), 0);
+    if (chart >= 0.0 && (gu.w == 0.0 || gv.w != chart)) {
+        chart = ASP_UV_LEFT_CHART;
+        return last;
+    }
+    if (gu.w == 0.0) {
+        return last;
+    }
+    chart = gv.w;
+    mat3 rot = mat3(object.normal_view);
+    vec3 d = -material.relief.x * (r.v_perp / asp_relief_cos(r) + r.n) / object.scale.x;
+    return vec2(dot(d, rot * gu.xyz), dot(d, rot * gv.xyz));
+}
+
+// The uv the march reaches at lambda b from uv at lambda a, following the
+// mesh's frames; `last` (in: the uv per lambda so far, the fragment's
+// `dir` at first) becomes the last cell's, `chart` the march's uv chart
+// (-1 at first). A degenerate frame (r.ok false) stays where it is, as the
+// linear march does.
+vec2 asp_relief_follow(AspRelief r, vec2 uv, float a, float b, inout vec2 last,
+                       inout float chart) {
+    if (!r.ok || chart == ASP_UV_LEFT_CHART) {
+        return uv;
+    }
+    vec4 bounds = object.uv_bounds;
+    ivec2 size = textureSize(uv_frames_map, 0);
+    vec2 cells = vec2(float(size.x / 2), float(size.y));
+    vec2 per_uv = cells / max(bounds.zw - bounds.xy, vec2(1e-30));
+    float left = abs(b - a);
+    float sgn = b >= a ? 1.0 : -1.0;
+    vec2 entry = uv;
+    for (int k = 0; k < ASP_UV_FOLLOW_CELLS; ++k) {
+        if (!(left > 0.0)) {
+            break;
+        }
+        vec2 f = (uv - bounds.xy) * per_uv;
+        ivec2 c = clamp(ivec2(floor(f)), ivec2(0), ivec2(cells) - 1);
+        last = asp_relief_cell_dir(r, c, last, chart);
+        if (chart == ASP_UV_LEFT_CHART) {
+            // Back to where the march entered its chart's last cell (its
+            // side towards the chart, so on a triangle), and stay there.
+            return entry;
+        }
+        entry = uv;
+        // cells per unit of |lambda|, and the |lambda| to the cell's far
+        // side along it (a thousandth of a cell past, into the next)
+        vec2 v = sgn * last * per_uv;
+        vec2 far = vec2(c) + step(vec2(0.0), v);
+        vec2 t = vec2(abs(v.x) > 1e-30 ? (far.x - f.x) / v.x : 1e30,
+                      abs(v.y) > 1e-30 ? (far.y - f.y) / v.y : 1e30);
+        float reach = max(min(t.x, t.y), 0.0) + 1e-3 / max(max(abs(v.x), abs(v.y)), 1e-30);
+        bool outside = any(lessThan(f, vec2(0.0))) || any(greaterThanEqual(f, cells));
+        float take = outside ? left : min(left, reach);
+        uv += sgn * take * last;
+        left -= take;
+    }
+    return uv + sgn * max(left, 0.0) * last;
+}
+#endif
+
 // A march that met no relief (a ray leaving the slab): discarded, the sky;
 // a degenerate frame's fragment is kept for the fallback shading.
 void asp_relief_miss(AspRelief r) {

@@ -64,30 +64,55 @@ void main() {
     bool hit = false;
     float prev_l = r.lambda_from;
     float prev_g = -1.0;
+#ifdef ASP_UV_FRAMES
+    // The mesh's uv followed from layer to layer (asp_relief_follow); the
+    // secant's point interpolated linearly between the two layers' uvs.
+    vec2 follow = dir;
+    float chart = -1.0;
+    vec2 uv_l = r.uv0 + r.lambda_from * dir;
+    vec2 uv_prev = uv_l;
+    vec2 uv_land = r.uv0 + r.lambda_to * dir;
+#endif
     for (int i = 0; i <= ASP_RELIEF_MAX_STEPS; ++i) {
         if (i > n) {
             break;
         }
         float l = asp_relief_lambda(r, float(i) / float(n));
+#ifdef ASP_UV_FRAMES
+        uv_l = asp_relief_follow(r, uv_l, prev_l, l, follow, chart);
+        uv_land = uv_l;
+        float g = l - (1.0 - asp_relief_height(r, uv_l));
+#else
         float g = l - (1.0 - asp_relief_height(r, r.uv0 + l * dir));
+#endif
         if (g >= 0.0) {
             if (i == 0) {
                 lambda = l;
             } else {
                 lambda = prev_l + (l - prev_l) * (-prev_g) / (g - prev_g);
+#ifdef ASP_UV_FRAMES
+                uv_land = mix(uv_prev, uv_l, (-prev_g) / (g - prev_g));
+#endif
             }
             hit = true;
             break;
         }
         prev_l = l;
         prev_g = g;
+#ifdef ASP_UV_FRAMES
+        uv_prev = uv_l;
+#endif
     }
     // The last layer (i = n) is lambda_to itself: no hit there is a miss
     // (only from behind the shell; below, lambda = 1 is always inside).
     if (!hit) {
         asp_relief_miss(r);
     }
+#ifdef ASP_UV_FRAMES
+    vec2 uv = uv_land;
+#else
     vec2 uv = r.uv0 + lambda * dir;
+#endif
     asp_relief_extras_finish(r, uv, lambda,
                              clamped ? ASP_STATUS_CLAMPED : ASP_STATUS_HIT, SHADING, fade_w);
 }

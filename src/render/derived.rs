@@ -47,6 +47,7 @@ use crate::render::error::RenderError;
 use crate::render::maps::{MapShape, NormalSource};
 use crate::render::report::UploadKind;
 use crate::render::tess;
+use crate::render::uv_frames;
 use crate::render::upload::Uploader;
 use crate::render::vdm::{self, VdmPlan, VdmUniform};
 use crate::scene::desc::{LoadedScene, MaterialDesc, ObjectDesc};
@@ -62,9 +63,23 @@ pub const KINDS: &[DerivedMapKind] = &[
     DerivedMapKind::MaxMip,
     DerivedMapKind::ConeMap,
     DerivedMapKind::TessBound,
+    DerivedMapKind::UvFrames,
     #[cfg(test)]
     DerivedMapKind::TestDummy,
 ];
+
+/// The define of a fragment stage drawn with the mesh's uv frames
+/// (glsl/common/relief.glsl, `asp_relief_follow`): without it no stage
+/// declares the map or follows it.
+pub const UV_FRAMES_DEFINE: &str = "ASP_UV_FRAMES";
+
+/// The define a planned kind adds to its material's fragment stages.
+pub fn define(kind: DerivedMapKind) -> Option<&'static str> {
+    match kind {
+        DerivedMapKind::UvFrames => Some(UV_FRAMES_DEFINE),
+        _ => None,
+    }
+}
 
 /// Binding slots of set 1 (the material set) a kind's textures fill.
 pub fn bindings(kind: DerivedMapKind) -> &'static [u32] {
@@ -79,6 +94,8 @@ pub fn bindings(kind: DerivedMapKind) -> &'static [u32] {
         DerivedMapKind::ConeMap => &[9],
         // The error bound per grid edge and level (read with texelFetch).
         DerivedMapKind::TessBound => &[10],
+        // glsl/common/bindings.glsl: uv_frames_map (ASP_UV_FRAMES only).
+        DerivedMapKind::UvFrames => &[11],
         // None, so the library's own GPU tests bind the set they ship.
         #[cfg(test)]
         DerivedMapKind::TestDummy => &[],
@@ -100,6 +117,8 @@ pub fn uniform_slots(kind: DerivedMapKind) -> &'static [usize] {
         // None: the shader reads the grid from the texture's size and the
         // uv rectangle from the object block.
         DerivedMapKind::TessBound => &[],
+        // The map's domain is the object's uv bounds (object.uv_bounds).
+        DerivedMapKind::UvFrames => &[],
         #[cfg(test)]
         DerivedMapKind::TestDummy => &[],
     }
@@ -121,6 +140,7 @@ pub fn cache_subdir(kind: DerivedMapKind) -> Option<&'static str> {
         DerivedMapKind::ConeMap => Some("cone"),
         // A per-process memory cache only.
         DerivedMapKind::TessBound => None,
+        DerivedMapKind::UvFrames => None,
         #[cfg(test)]
         DerivedMapKind::TestDummy => Some("test-dummy"),
     }
@@ -178,6 +198,9 @@ pub fn texel_cost(kind: DerivedMapKind) -> Option<TexelCost> {
         }),
         // Per object, on its patch grid (the budget's meshes).
         DerivedMapKind::TessBound => None,
+        // Per object, over its uv bounds, where its mesh needs it (the
+        // budget's meshes).
+        DerivedMapKind::UvFrames => None,
         #[cfg(test)]
         DerivedMapKind::TestDummy => Some(TexelCost {
             what: "test dummy",
@@ -196,6 +219,7 @@ fn per_instance(kind: DerivedMapKind) -> bool {
         DerivedMapKind::MaxMip => false,
         DerivedMapKind::ConeMap => false,
         DerivedMapKind::TessBound => false,
+        DerivedMapKind::UvFrames => false,
         #[cfg(test)]
         DerivedMapKind::TestDummy => false,
     }
@@ -278,6 +302,17 @@ pub enum PlannedDerived {
         /// Texture size `[nu + 1, (nv + 1) levels]`.
         texture: [u32; 2],
     },
+    /// The mesh's uv frames over its uv bounds (src/render/uv_frames.rs):
+    /// `cells` of two RGBA32F texels each.
+    UvFrames {
+        /// The base surface the material's objects share (an imported mesh).
+        surface: crate::scene::surface::BaseSurface,
+        /// Its adjacent-triangle texel-density ratio
+        /// ([`crate::render::uv_frames::variation`]).
+        variation: f64,
+        /// Cells `[u, v]` over the uv bounds; the texture is `2 u x v`.
+        cells: [u32; 2],
+    },
     /// The test-only kind over a `map` texel height map.
     #[cfg(test)]
     TestDummy {
@@ -295,6 +330,7 @@ impl PlannedDerived {
             PlannedDerived::MaxMip { .. } => DerivedMapKind::MaxMip,
             PlannedDerived::ConeMap { .. } => DerivedMapKind::ConeMap,
             PlannedDerived::TessBound { .. } => DerivedMapKind::TessBound,
+            PlannedDerived::UvFrames { .. } => DerivedMapKind::UvFrames,
             #[cfg(test)]
             PlannedDerived::TestDummy { .. } => DerivedMapKind::TestDummy,
         }
@@ -307,6 +343,20 @@ fn flat() -> MapShape {
         height: 1,
         bits: 16,
         channels: 1,
+    }
+}
+
+/// Whether the material needs `kind` for its objects: every kind a
+/// technique declares, except [`DerivedMapKind::UvFrames`], which only
+/// objects sharing one imported mesh whose texel density varies need
+/// ([`uv_frames::needed`]).
+pub fn applies(kind: DerivedMapKind, objects: &[&ObjectDesc]) -> bool {
+    match kind {
+        DerivedMapKind::UvFrames => objects.first().is_some_and(|first| {
+            objects.iter().all(|o| o.surface == first.surface)
+                && uv_frames::needed(&first.surface).is_some()
+        }),
+        _ => true,
     }
 }
 
@@ -407,6 +457,24 @@ pub fn plan(kind: DerivedMapKind, i: &PlanInput) -> Result<PlannedDerived, Rende
                 texture: tess::bound_texture_size([grid.nu, grid.nv], grid.quads),
             })
         }
+        DerivedMapKind::UvFrames => {
+            let key = format!("materials.{}.technique", i.material);
+            let needed = i
+                .objects
+                .first()
+                .and_then(|o| uv_frames::needed(&o.surface).map(|(_, v)| (o, v)));
+            let Some((first, variation)) = needed else {
+                return Err(input(i.scene.error(
+                    &key,
+                    "the mesh's uv frames are planned only for an imported mesh whose texel density varies",
+                )));
+            };
+            Ok(PlannedDerived::UvFrames {
+                surface: first.surface.clone(),
+                variation,
+                cells: uv_frames::cells(&first.surface, [height.width, height.height]),
+            })
+        }
         #[cfg(test)]
         DerivedMapKind::TestDummy => Ok(PlannedDerived::TestDummy {
             map: [height.width, height.height],
@@ -474,6 +542,11 @@ pub fn uploads(
             UploadKind::Texture { mips: false },
             u64::from(texture[0]) * u64::from(texture[1]) * 16,
         )],
+        PlannedDerived::UvFrames { cells, .. } => vec![(
+            format!("{material}-uv-frames"),
+            UploadKind::Texture { mips: false },
+            u64::from(cells[0]) * u64::from(cells[1]) * uv_frames::BYTES_PER_CELL,
+        )],
         #[cfg(test)]
         PlannedDerived::TestDummy { .. } => Vec::new(),
     }
@@ -494,6 +567,8 @@ pub fn addressed_sizes(d: &PlannedDerived) -> Vec<[u32; 2]> {
         PlannedDerived::ConeMap { .. } => Vec::new(),
         // Read with texelFetch at the edge's grid cell.
         PlannedDerived::TessBound { .. } => Vec::new(),
+        // Read with texelFetch at the uv's cell, clamped to the bounds.
+        PlannedDerived::UvFrames { .. } => Vec::new(),
         #[cfg(test)]
         PlannedDerived::TestDummy { .. } => Vec::new(),
     }
@@ -567,6 +642,17 @@ pub fn explain(d: &PlannedDerived, material: &str) -> String {
             texture[1],
             u64::from(texture[0]) * u64::from(texture[1]) * 16
         ),
+        PlannedDerived::UvFrames {
+            variation, cells, ..
+        } => format!(
+            "uv frames: the mesh's inverse Jacobian per uv cell ({}x{} cells over its uv bounds, one {}x{} RGBA32F texture, {} bytes), since its texel density changes {variation:.2}-fold between neighbouring triangles (over {}): the march follows the mesh's uv past its first triangle",
+            cells[0],
+            cells[1],
+            2 * cells[0],
+            cells[1],
+            u64::from(cells[0]) * u64::from(cells[1]) * uv_frames::BYTES_PER_CELL,
+            uv_frames::VARIATION
+        ),
         #[cfg(test)]
         PlannedDerived::TestDummy { map } => {
             format!("test dummy: over the {}x{} height map", map[0], map[1])
@@ -634,6 +720,7 @@ pub fn build(
         PlannedDerived::MaxMip { .. } => build_maxmip(i, up),
         PlannedDerived::ConeMap { .. } => build_cone(i, up),
         PlannedDerived::TessBound { .. } => build_tess_bound(d, i, up),
+        PlannedDerived::UvFrames { .. } => build_uv_frames(d, i, up),
         #[cfg(test)]
         PlannedDerived::TestDummy { .. } => Ok(BuiltMap::default()),
     }
@@ -688,6 +775,8 @@ pub fn rebuild_seconds(
         PlannedDerived::TessBound { .. } => {
             tess_error_table(d, height, desc);
         }
+        // Follows the mesh, not the heights.
+        PlannedDerived::UvFrames { .. } => {}
         #[cfg(test)]
         PlannedDerived::TestDummy { .. } => {}
     }
@@ -747,6 +836,47 @@ fn build_tess_bound(
     )?;
     Ok(BuiltMap {
         textures: vec![(bindings(DerivedMapKind::TessBound)[0], Arc::new(image))],
+        uniforms: Vec::new(),
+    })
+}
+
+fn build_uv_frames(
+    d: &PlannedDerived,
+    i: &BuildInput,
+    up: &mut Uploader,
+) -> Result<BuiltMap, RenderError> {
+    let PlannedDerived::UvFrames { surface, cells, .. } = d else {
+        return Err(RenderError::Internal("uv frames without their plan".into()));
+    };
+    let mesh = surface
+        .mesh_base()
+        .ok_or_else(|| RenderError::Internal("uv frames of a surface with no mesh".into()))?;
+    let start = Instant::now();
+    let texels = uv_frames::texels(mesh, *cells);
+    let built = start.elapsed();
+    up.cost(format!("uv frames {}", i.material), start);
+    let bytes: Vec<u8> = texels
+        .iter()
+        .flat_map(|v| v.iter().flat_map(|x| x.to_le_bytes()))
+        .collect();
+    up.precompute(format!(
+        "uv frames {}: {:.2} ms ({}x{} RGBA32F, {} bytes)",
+        i.material,
+        built.as_secs_f64() * 1e3,
+        2 * cells[0],
+        cells[1],
+        bytes.len()
+    ));
+    let image = up.texture(
+        &format!("{}-uv-frames", i.material),
+        Format::Rgba32Float,
+        2 * cells[0],
+        cells[1],
+        &bytes,
+        false,
+    )?;
+    Ok(BuiltMap {
+        textures: vec![(bindings(DerivedMapKind::UvFrames)[0], Arc::new(image))],
         uniforms: Vec::new(),
     })
 }

@@ -39,6 +39,9 @@ pub mod vdm;
 // Mesh densities, patch grids, the tessellation twin and error bound.
 pub mod tess;
 
+// An imported mesh's uv frames in uv space, for a march that follows its uv.
+pub mod uv_frames;
+
 // Every derived-map kind: its plan, build, bindings and uniforms.
 pub mod derived;
 

@@ -406,6 +406,13 @@ pub enum DerivedMapKind {
     /// tessellated surface can stray from the true one, world units
     /// (src/surface/tess_bound.rs), one RGBA32F texture.
     TessBound,
+    /// The mesh's own inverse Jacobian in uv space (`grad u`, `grad v` in
+    /// the tangent plane, object units; src/render/uv_frames.rs), built only
+    /// for an imported mesh whose texel density changes from triangle to
+    /// triangle by more than [`crate::render::uv_frames::VARIATION`], so a
+    /// march follows the mesh's uv past the starting triangle; one RGBA32F
+    /// texture.
+    UvFrames,
     /// A test-only kind (src/render/derived.rs's tests): what a new kind
     /// adds, and where.
     #[cfg(test)]

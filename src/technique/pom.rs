@@ -7,7 +7,8 @@
 //! `glsl/pom/main.frag` and `glsl/common/relief.glsl`.
 
 use super::{
-    ErrorBound, MapKind, ParamBinding, ParamKind, ParamSpec, Processing, STANDARD_ANALYSIS, Stages,
+    DerivedMapKind, ErrorBound, MapKind, ParamBinding, ParamKind, ParamSpec, Processing,
+    STANDARD_ANALYSIS, Stages,
     TechniqueInfo, relief_extras,
 };
 
@@ -79,7 +80,7 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     marches_from_inside: true,
     passes: &[],
     base_mesh: super::BaseMesh::Scene,
-    derived: &[],
+    derived: &[DerivedMapKind::UvFrames],
     derived_if: &[],
     accumulation: None,
     error_bound: ErrorBound::None,

@@ -108,10 +108,11 @@ pub const COST_COUNTERS_DEFINE: &str = "ASP_COST_COUNTERS";
 
 /// The defines only a fragment stage reads (a vertex stage compiled
 /// without them keeps one SPIR-V for every pipeline of its material).
-pub const FRAGMENT_DEFINES: [&str; 3] = [
+pub const FRAGMENT_DEFINES: [&str; 4] = [
     DRAW_MODES_DEFINE,
     HEIGHT_GATHER_DEFINE,
     COST_COUNTERS_DEFINE,
+    crate::render::derived::UV_FRAMES_DEFINE,
 ];
 
 impl PlannedMaterial {

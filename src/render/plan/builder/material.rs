@@ -217,6 +217,7 @@ impl Builder<'_> {
         let planned: Vec<PlannedDerived> = t
             .derived_kinds(tunables)
             .iter()
+            .filter(|k| derived::applies(**k, objects))
             .map(|k| derived::plan(*k, &input_of))
             .collect::<Result<_, _>>()?;
         Ok(MaterialMaps {
@@ -265,6 +266,11 @@ impl Builder<'_> {
             maps.height_map,
         ) {
             defines.push((HEIGHT_GATHER_DEFINE.to_string(), "1".to_string()));
+        }
+        for d in &maps.derived {
+            if let Some(name) = derived::define(d.kind()) {
+                defines.push((name.to_string(), "1".to_string()));
+            }
         }
         let double_sided = m.double_sided == Some(true);
         if double_sided {
