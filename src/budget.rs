@@ -396,6 +396,21 @@ impl Estimate {
                     seconds,
                 );
             }
+            if let Some((w, h)) = map
+                && t.derived_kinds(&tunables)
+                    .contains(&crate::technique::DerivedMapKind::UvFrames)
+                && crate::render::uv_frames::needed(&o.surface).is_some()
+            {
+                // The mesh's uv frames over its uv bounds (one per
+                // material; counted per object, which errs high).
+                let [cu, cv] = crate::render::uv_frames::cells(&o.surface, [w, h]);
+                let cells = u64::from(cu) * u64::from(cv);
+                self.add(
+                    format!("{name}: uv frames on {cu}x{cv} cells"),
+                    cells * crate::render::uv_frames::BYTES_PER_CELL,
+                    cells as f64 * crate::render::uv_frames::SECONDS_PER_CELL,
+                );
+            }
             if let Some(b) = o.surface.mesh_base() {
                 let (v, t) = (b.positions.len() as u64, b.triangles.len() as u64);
                 self.add(

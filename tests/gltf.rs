@@ -1016,12 +1016,63 @@ fn gltf_box_pom_reports_cross_chart_pixels_apart_from_the_texel_error() {
         "uv p99 {texels} texels; cross-chart {} px ({:.4}), distance p99 {:?}",
         c.pixels, c.fraction, c.distance_error.p99
     );
-    assert!(texels < 3.0, "uv error p99 {texels} texels");
+    // The march follows the mesh's uv (the uv frames, built for the box:
+    // its texel density changes 1.9-fold between neighbouring triangles);
+    // extrapolating the fragment's Jacobian read 2.72 texels, with the same
+    // hit/miss disagreement, 0.00697.
+    assert!(texels < 2.0, "uv error p99 {texels} texels");
+    assert!(
+        r.hit_miss_disagreement <= 0.007,
+        "hit/miss {}",
+        r.hit_miss_disagreement
+    );
     assert!(c.pixels > 0 && c.fraction < 0.05, "{c:?}");
     assert_eq!(r.uv_error_texels.count + c.pixels, r.compared_pixels);
     assert_eq!(c.distance_error.count, c.pixels);
     assert_eq!(r.uv_error_pixels.count, r.compared_pixels);
     assert_clean(&ctx);
+}
+
+/// The uv frames are built only for a mesh whose texel density varies
+/// between neighbouring triangles: the shipped box (its vertices crowd
+/// towards the rounded edges with a sine, its uv is linear in the grid
+/// index) and not a uniformly laid-out grid or a plane; the box's frames
+/// invert its triangles' Jacobians (`grad u . P_u = 1`, `grad u . P_v = 0`,
+/// from two points of one triangle).
+#[test]
+fn uv_frames_are_built_only_where_the_texel_density_varies() {
+    use asperity::render::uv_frames;
+    let boxed = support::shipped("gltf-box", &[]);
+    let surface = &boxed.desc.objects[0].surface;
+    let (mesh, variation) = uv_frames::needed(surface).expect("the box needs its uv frames");
+    assert!(variation > 1.5, "variation {variation}");
+    let dir = scratch("gltf/uv-frames-grid");
+    support::gltf::flat_grid(4, 2.0, 1).write_gltf(&dir, "grid");
+    let text = support::gltf::mesh_scene("grid.gltf", "grid", "pom");
+    let grid = support::inline("grid", &text, &[], &dir);
+    let grid_mesh = grid.desc.objects[0].surface.mesh_base().expect("imported");
+    assert_eq!(uv_frames::variation(grid_mesh), 1.0);
+    assert!(uv_frames::needed(&grid.desc.objects[0].surface).is_none());
+    let plane = support::shipped("bricks-plane", &[]);
+    assert!(uv_frames::needed(&plane.desc.objects[0].surface).is_none());
+    // A point of the box's face near a rounded edge and a step along u
+    // and v inside its triangle: the frame maps the world step back.
+    let uv = glam::DVec2::new(0.3, 0.25);
+    let (gu, gv) = uv_frames::frame_at(mesh, uv).expect("a frame");
+    let d = 1e-5;
+    let at = |q: glam::DVec2| surface.eval(q).p;
+    let (pu, pv) = (
+        (at(uv + glam::DVec2::new(d, 0.0)) - at(uv)) / d,
+        (at(uv + glam::DVec2::new(0.0, d)) - at(uv)) / d,
+    );
+    for (got, want) in [
+        (gu.dot(pu), 1.0),
+        (gu.dot(pv), 0.0),
+        (gv.dot(pu), 0.0),
+        (gv.dot(pv), 1.0),
+    ] {
+        assert!((got - want).abs() < 1e-6, "{got} against {want}");
+    }
 }
 
 /// Every registered technique draws a double-sided quad from behind (its

@@ -50,6 +50,7 @@ const RENDERER_DEFINES: &[&str] = &[
     "ASP_ENCODE_SRGB",
     "ASP_DOUBLE_SIDED",
     "ASP_DEPTH_ONLY",
+    "ASP_UV_FRAMES",
 ];
 
 /// The host shading hook's define: its value names a hook registered with

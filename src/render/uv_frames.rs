@@ -38,16 +38,19 @@ pub const MAX_SIDE: u32 = 4096;
 /// Host bytes per cell while building (two RGBA32F texels).
 pub const BYTES_PER_CELL: u64 = 32;
 
-/// Estimated seconds per cell of the build (one triangle lookup and a
-/// frame): measured 0.13 µs on gltf-box's 384x256 map (2 threads busy
-/// elsewhere), rounded up.
+/// Estimated seconds per cell of the build (two triangle lookups and a
+/// frame): 0.36 µs measured on gltf-box's 379x251 cells (34 ms, release
+/// build, one thread of a loaded 2-core machine), rounded up.
 pub const SECONDS_PER_CELL: f64 = 0.5e-6;
 
 /// Triangle `k`'s constant `P_u`, `P_v` (world units per uv, object
 /// space); `None` on a degenerate uv triangle.
 fn triangle_jacobian(m: &MeshBase, k: usize) -> Option<(DVec3, DVec3)> {
     let [a, b, c] = m.triangles[k].map(|i| i as usize);
-    let (e1, e2) = (m.positions[b] - m.positions[a], m.positions[c] - m.positions[a]);
+    let (e1, e2) = (
+        m.positions[b] - m.positions[a],
+        m.positions[c] - m.positions[a],
+    );
     let (d1, d2) = (m.uvs[b] - m.uvs[a], m.uvs[c] - m.uvs[a]);
     let det = d1.x * d2.y - d1.y * d2.x;
     if det == 0.0 || !det.is_finite() {
@@ -70,7 +73,10 @@ fn density(m: &MeshBase, k: usize) -> Option<f64> {
 /// single triangle or a uniform layout.
 pub fn variation(m: &MeshBase) -> f64 {
     let key = |p: DVec2, q: DVec2| {
-        let (a, b) = ([p.x.to_bits(), p.y.to_bits()], [q.x.to_bits(), q.y.to_bits()]);
+        let (a, b) = (
+            [p.x.to_bits(), p.y.to_bits()],
+            [q.x.to_bits(), q.y.to_bits()],
+        );
         let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
         [lo[0], lo[1], hi[0], hi[1]]
     };

@@ -8,8 +8,7 @@
 
 use super::{
     DerivedMapKind, ErrorBound, MapKind, ParamBinding, ParamKind, ParamSpec, Processing,
-    STANDARD_ANALYSIS, Stages,
-    TechniqueInfo, relief_extras,
+    STANDARD_ANALYSIS, Stages, TechniqueInfo, relief_extras,
 };
 
 /// The technique's own tunables, then the shared extras
