@@ -515,3 +515,30 @@ fn a_tessellation_error_bound_over_the_work_budget_is_refused_before_it_is_built
         ],
     );
 }
+
+/// The mesh's uv frames (pom on an imported mesh whose texel density
+/// varies) are counted per object, 32 bytes a cell over the mesh's uv
+/// bounds at the height map's density: gltf-box's 379x251 cells; the same
+/// technique on a plane counts none.
+#[test]
+fn the_uv_frames_are_counted_where_they_are_built() {
+    let uv_frames = |e: &Estimate| -> Vec<(String, u64)> {
+        e.items
+            .iter()
+            .filter(|i| i.what.contains("uv frames"))
+            .map(|i| (i.what.clone(), i.bytes))
+            .collect()
+    };
+    let boxed = support::shipped("gltf-box", &[]);
+    let e = Estimate::for_scene(&boxed, Work::RENDER).unwrap();
+    assert_eq!(
+        uv_frames(&e),
+        vec![(
+            "box: uv frames on 379x251 cells".to_string(),
+            379 * 251 * 32
+        )]
+    );
+    let plane = support::shipped("bricks-plane", &["technique=\"pom\""]);
+    let e = Estimate::for_scene(&plane, Work::RENDER).unwrap();
+    assert_eq!(uv_frames(&e), Vec::new());
+}
