@@ -135,7 +135,7 @@ pub fn frame_at(m: &MeshBase, uv: DVec2) -> Option<(DVec3, DVec3)> {
         .normalize_or_zero();
     let det = n.dot(pu.cross(pv));
     let unit = det / (pu.length() * pv.length());
-    if !(unit.abs() > 1e-6) || !det.is_finite() {
+    if unit.is_nan() || unit.abs() <= 1e-6 || !det.is_finite() {
         return None;
     }
     let (gu, gv) = (pv.cross(n) / det, n.cross(pu) / det);
