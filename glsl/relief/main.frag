@@ -48,12 +48,26 @@ void main() {
     bool hit = false;
     // The gap lambda - (1 - h) at b (>= 0: inside).
     float gap_b = 0.0;
+#ifdef ASP_UV_FRAMES
+    // The mesh's uv followed from layer to layer (asp_relief_follow); the
+    // binary search's points interpolated linearly between the bracket's
+    // two layers' uvs.
+    vec2 follow = dir;
+    float chart = -1.0;
+    vec2 uv_a = r.uv0 + r.lambda_from * dir;
+    vec2 uv_b = r.uv0 + r.lambda_to * dir;
+#endif
     for (int i = 0; i <= ASP_RELIEF_MAX_STEPS; ++i) {
         if (i > n) {
             break;
         }
         float l = asp_relief_lambda(r, float(i) / float(n));
+#ifdef ASP_UV_FRAMES
+        uv_b = asp_relief_follow(r, uv_a, a, l, follow, chart);
+        float g = l - (1.0 - asp_relief_height(r, uv_b));
+#else
         float g = l - (1.0 - asp_relief_height(r, r.uv0 + l * dir));
+#endif
         if (g >= 0.0) {
             b = l;
             gap_b = g;
@@ -61,6 +75,9 @@ void main() {
             break;
         }
         a = l;
+#ifdef ASP_UV_FRAMES
+        uv_a = uv_b;
+#endif
     }
     // From behind the shell a ray meeting nothing is a miss; below it the
     // last step, lambda = 1, is always inside.
@@ -76,6 +93,18 @@ void main() {
                 break;
             }
             float m = 0.5 * (a + b);
+#ifdef ASP_UV_FRAMES
+            vec2 uv_m = mix(uv_a, uv_b, 0.5);
+            float g = m - (1.0 - asp_relief_height(r, uv_m));
+            if (g >= 0.0) {
+                b = m;
+                gap_b = g;
+                uv_b = uv_m;
+            } else {
+                a = m;
+                uv_a = uv_m;
+            }
+#else
             float g = m - (1.0 - asp_relief_height(r, r.uv0 + m * dir));
             if (g >= 0.0) {
                 b = m;
@@ -83,6 +112,7 @@ void main() {
             } else {
                 a = m;
             }
+#endif
         }
     } else {
         for (int j = 0; j < ASP_RELIEF_MAX_BINARY; ++j) {
@@ -90,14 +120,29 @@ void main() {
                 break;
             }
             float m = 0.5 * (a + b);
+#ifdef ASP_UV_FRAMES
+            vec2 uv_m = mix(uv_a, uv_b, 0.5);
+            if (m >= 1.0 - asp_relief_height(r, uv_m)) {
+                b = m;
+                uv_b = uv_m;
+            } else {
+                a = m;
+                uv_a = uv_m;
+            }
+#else
             if (asp_inside(r, dir, m)) {
                 b = m;
             } else {
                 a = m;
             }
+#endif
         }
     }
+#ifdef ASP_UV_FRAMES
+    vec2 uv = uv_b;
+#else
     vec2 uv = r.uv0 + b * dir;
+#endif
     asp_relief_extras_finish(r, uv, b,
                              clamped ? ASP_STATUS_CLAMPED : ASP_STATUS_HIT, SHADING, fade_w);
 }

@@ -29,21 +29,44 @@ void main() {
     int n = clamp(int(asp_tunable(0)), 1, ASP_RELIEF_MAX_STEPS);
     float lambda = r.lambda_to;
     bool hit = false;
+#ifdef ASP_UV_FRAMES
+    // The mesh's uv followed from step to step (asp_relief_follow).
+    vec2 follow = dir;
+    float chart = -1.0;
+    float at = r.lambda_from;
+    vec2 uv_at = r.uv0 + r.lambda_from * dir;
+#endif
     for (int i = 0; i <= ASP_RELIEF_MAX_STEPS; ++i) {
         if (i >= n) {
             break;
         }
         float l = asp_relief_lambda(r, float(i) / float(n));
+#ifdef ASP_UV_FRAMES
+        uv_at = asp_relief_follow(r, uv_at, at, l, follow, chart);
+        at = l;
+        if (l >= 1.0 - asp_relief_height(r, uv_at)) {
+#else
         if (l >= 1.0 - asp_relief_height(r, r.uv0 + l * dir)) {
+#endif
             lambda = l;
             hit = true;
             break;
         }
     }
+#ifdef ASP_UV_FRAMES
+    if (!hit) {
+        uv_at = asp_relief_follow(r, uv_at, at, lambda, follow, chart);
+    }
+    if (!hit && !asp_relief_end_inside(r, asp_relief_height(r, uv_at))) {
+        asp_relief_miss(r);
+    }
+    vec2 uv = uv_at;
+#else
     if (!hit && !asp_relief_end_inside(r, asp_relief_height(r, r.uv0 + lambda * dir))) {
         asp_relief_miss(r);
     }
     vec2 uv = r.uv0 + lambda * dir;
+#endif
     asp_relief_extras_finish(r, uv, lambda,
                              clamped ? ASP_STATUS_CLAMPED : ASP_STATUS_HIT, SHADING, fade_w);
 }

@@ -4,8 +4,8 @@
 //! `glsl/common/relief.glsl`.
 
 use super::{
-    ErrorBound, MapKind, ParamBinding, ParamKind, ParamSpec, Processing, STANDARD_ANALYSIS, Stages,
-    TechniqueInfo, relief_extras,
+    DerivedMapKind, ErrorBound, MapKind, ParamBinding, ParamKind, ParamSpec, Processing,
+    STANDARD_ANALYSIS, Stages, TechniqueInfo, relief_extras,
 };
 
 /// The technique's own tunables, then the shared extras
@@ -47,7 +47,7 @@ pub static INFO: TechniqueInfo = TechniqueInfo {
     marches_from_inside: true,
     passes: &[],
     base_mesh: super::BaseMesh::Scene,
-    derived: &[],
+    derived: &[DerivedMapKind::UvFrames],
     derived_if: &[],
     accumulation: None,
     error_bound: ErrorBound::None,
