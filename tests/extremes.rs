@@ -717,6 +717,7 @@ fn one_factor_at_a_time_around_the_base_for_every_technique() {
             ));
         }
         for (factor, spec, overrides, frame) in &cases {
+            let started = std::time::Instant::now();
             let what = format!("{} / {factor}", t.name);
             let scene = spec
                 .load(&dir, overrides)
@@ -735,12 +736,16 @@ fn one_factor_at_a_time_around_the_base_for_every_technique() {
                 assert!(c.drawn > 1000, "{what}: drew {} px", c.drawn);
             }
             table.push(format!(
-                "{what}: {} px {:?} worst offset/bound {:.3}",
-                c.drawn, c.by_status, c.worst_ratio
+                "{what}: {} px {:?} worst offset/bound {:.3}; {:.2} s",
+                c.drawn,
+                c.by_status,
+                c.worst_ratio,
+                started.elapsed().as_secs_f64()
             ));
         }
         // The sphere: its limb is where 0 degrees incidence rasterises.
         for el in [10.0, 90.0] {
+            let started = std::time::Instant::now();
             let what = format!("{} / sphere limb, elevation {el}", t.name);
             let scene = shipped(
                 "cobble-sphere",
@@ -751,8 +756,11 @@ fn one_factor_at_a_time_around_the_base_for_every_technique() {
             let c = check(&scene, t, &out, Frame::Curved, &what);
             assert!(c.drawn > 1000, "{what}: drew {} px", c.drawn);
             table.push(format!(
-                "{what}: {} px {:?} worst offset/bound {:.3}",
-                c.drawn, c.by_status, c.worst_ratio
+                "{what}: {} px {:?} worst offset/bound {:.3}; {:.2} s",
+                c.drawn,
+                c.by_status,
+                c.worst_ratio,
+                started.elapsed().as_secs_f64()
             ));
         }
     }

@@ -631,8 +631,9 @@ pub fn view_check(
     };
     let id = (index + 1) as f32;
     // The analysis target's statuses (crate::metrics::geometry::status):
-    // 0 background (the table's miss, discarded), 2 miss; every other code
-    // the object drew is a hit.
+    // 0 background (the table's miss, discarded), 2 miss, 6 no tangent
+    // (not the table's: skipped below); every other code the object drew
+    // is a hit.
     let drew = |k: usize| base[k][2] == id && !matches!(landed[k][3].round() as u32, 0 | 2);
     let shell = shell_pixels(o, m.height_scale * (1.0 - m.z0), camera, base, id);
     let inside = uv_inside(o);
@@ -646,6 +647,13 @@ pub fn view_check(
     let (mut either, mut one) = (0u64, 0u64);
     let (mut pixels, mut texels) = (Vec::new(), Vec::new());
     for &(k, uv) in shell.iter().step_by(stride) {
+        if base[k][2] == id && landed[k][3].round() as u32 == 6 {
+            // No tangent frame (status 6): the relief family's fallback
+            // drew the rasterised uv without the table, so the pixel says
+            // nothing of it; and a degenerate frame's texel scale makes
+            // the exact trace walk its whole cell limit (minutes a frame).
+            continue;
+        }
         let top = inside(uv);
         if !top && landed[k][3].round() as u32 == 7 && base[k][2] == id {
             // The table drew a side wall (status 7): the truth's wall hit
