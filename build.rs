@@ -42,6 +42,16 @@
 //! Every file under `glsl/` becomes one entry of a generated table,
 //! `$OUT_DIR/glsl_table.rs`: (path relative to `glsl/`, `include_str!` of the
 //! absolute path), sorted by path. `src/shader/mod.rs` reads it.
+//!
+//! # The commit
+//!
+//! `ASPERITY_BUILD_COMMIT` (a `rustc-env`, `asperity::bench::BUILD_COMMIT`)
+//! is the commit the library is built from, so a sweep's `meta.json` names
+//! it wherever the binary runs: `git rev-parse HEAD` in the package's
+//! folder, with `-dirty` where the files the build reads ([`BUILD_INPUTS`])
+//! differ from it; the variable itself where the environment sets it (a
+//! build from an exported tree); else `unknown`. The script reruns when
+//! HEAD, the branch it names or those files change.
 
 use std::path::{Path, PathBuf};
 
@@ -57,10 +67,62 @@ const DEBIAN_ARCHIVES: [(&str, &str); 8] = [
     ("-bundle", "SPIRV-Tools"),
 ];
 
+/// What the build reads from the checkout: a change to these makes a
+/// build `-dirty` (tests/bench.rs checks the same list).
+const BUILD_INPUTS: [&str; 5] = ["src", "glsl", "build.rs", "Cargo.toml", "Cargo.lock"];
+
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
     link_shaderc();
     embed_glsl();
+    record_commit();
+}
+
+/// Sets `ASPERITY_BUILD_COMMIT` (see the module docs).
+fn record_commit() {
+    println!("cargo:rerun-if-env-changed=ASPERITY_BUILD_COMMIT");
+    if let Ok(given) = std::env::var("ASPERITY_BUILD_COMMIT") {
+        println!("cargo:rustc-env=ASPERITY_BUILD_COMMIT={given}");
+        return;
+    }
+    let manifest = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets it"));
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .args(args)
+            .current_dir(&manifest)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    // HEAD, the branch it is on and the packed refs, wherever this
+    // checkout's git folder is (a worktree's is not `.git/`). Only those
+    // that exist: cargo reruns a script whose trigger is missing on every
+    // build (a loose ref that gets packed is then missing once, and the
+    // rerun names packed-refs).
+    let mut names = vec!["HEAD".to_string(), "packed-refs".to_string()];
+    names.extend(git(&["symbolic-ref", "-q", "HEAD"]));
+    for name in &names {
+        if let Some(p) = git(&["rev-parse", "--git-path", name]) {
+            let path = manifest.join(p);
+            if path.exists() {
+                println!("cargo:rerun-if-changed={}", path.display());
+            }
+        }
+    }
+    for input in BUILD_INPUTS {
+        println!("cargo:rerun-if-changed={}", manifest.join(input).display());
+    }
+    let commit = match git(&["rev-parse", "HEAD"]) {
+        Some(head) if !head.is_empty() => {
+            let mut status = vec!["status", "--porcelain", "--untracked-files=no", "--"];
+            status.extend(BUILD_INPUTS);
+            let dirty = git(&status).is_some_and(|s| !s.is_empty());
+            if dirty { format!("{head}-dirty") } else { head }
+        }
+        _ => "unknown".into(),
+    };
+    println!("cargo:rustc-env=ASPERITY_BUILD_COMMIT={commit}");
 }
 
 fn link_shaderc() {

@@ -101,7 +101,7 @@ fn resumed_sweep_has_exactly_the_keys_of_an_uninterrupted_one() {
     assert_eq!(meta["validation"], serde_json::Value::Bool(true));
     // Two earlier runs wrote meta.json; the refused one left it untouched.
     assert_eq!(meta["previous_runs"].as_array().map(Vec::len), Some(2));
-    assert!(meta["commit"].as_str().is_some_and(|c| !c.is_empty()));
+    assert_eq!(meta["commit"], asperity::bench::BUILD_COMMIT);
     assert!(meta["device"].as_str().is_some_and(|c| !c.is_empty()));
 
     // claims.md: an entry for every claim, each with a number or an honest
@@ -694,6 +694,62 @@ fn second_concurrent_sweep_in_one_folder_refuses_naming_the_holder() {
     assert_eq!(keys.len(), 1, "{keys:?}");
     assert_eq!(unique.len(), keys.len(), "duplicate keys: {keys:?}");
     assert_eq!(csv_rows, keys.len());
+}
+
+/// What build.rs records for this checkout: HEAD, `-dirty` where the files
+/// the build reads (its `BUILD_INPUTS`) differ from it; `None` outside a
+/// git checkout.
+fn checkout_commit() -> Option<String> {
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    let head = git(&["rev-parse", "HEAD"])?;
+    let status = git(&[
+        "status",
+        "--porcelain",
+        "--untracked-files=no",
+        "--",
+        "src",
+        "glsl",
+        "build.rs",
+        "Cargo.toml",
+        "Cargo.lock",
+    ])?;
+    Some(if status.is_empty() {
+        head
+    } else {
+        format!("{head}-dirty")
+    })
+}
+
+/// A binary run where no git and no checkout can be found (no `PATH`, a
+/// scratch folder as its working directory) still records the commit it
+/// was built from: build.rs's, which is this checkout's.
+#[test]
+fn a_sweep_run_away_from_its_checkout_records_the_commit_it_was_built_from() {
+    let built = asperity::bench::BUILD_COMMIT;
+    match checkout_commit() {
+        Some(expected) => assert_eq!(built, expected),
+        None => assert!(!built.is_empty(), "an empty build commit"),
+    }
+    let dir = support::scratch("bench-commit");
+    let sweep = tiny_sweep(&dir);
+    let out = dir.join("out");
+    let run = bench_cmd(&sweep, &out, &dir.join("cache"))
+        .env("PATH", "")
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{run:?}");
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("meta.json")).unwrap()).unwrap();
+    assert_eq!(meta["commit"], built);
 }
 
 #[test]

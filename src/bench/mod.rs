@@ -113,7 +113,8 @@ pub struct BenchOptions {
     pub progress: crate::io::ProgressSink,
     /// Skip plots, `frontier.md` and `claims.md`.
     pub no_report: bool,
-    /// The git checkout whose commit `meta.json` records (`None`: "unknown").
+    /// The git checkout whose commit `meta.json` records (`None`: the
+    /// commit the library was built from, [`BUILD_COMMIT`]).
     pub source_dir: Option<PathBuf>,
     /// Run only this part of the sweep ([`shard::Shard`]; `None`: all of it).
     pub shard: Option<shard::Shard>,
@@ -357,6 +358,12 @@ pub fn measure_config(
     })
 }
 
+/// The commit the library was built from (build.rs: `git rev-parse HEAD`
+/// of its checkout, `-dirty` where the files the build reads differed from
+/// it; the environment's `ASPERITY_BUILD_COMMIT` at build time where set;
+/// else "unknown"), wherever the binary runs.
+pub const BUILD_COMMIT: &str = env!("ASPERITY_BUILD_COMMIT");
+
 /// The commit the git checkout at `dir` is at (`git rev-parse`, `-dirty`
 /// with uncommitted changes to tracked files), or "unknown".
 pub fn commit(dir: &Path) -> String {
@@ -445,7 +452,7 @@ fn write_meta(
         "api_version": info.api_version,
         "timestamp_period_ns": info.timestamp_period_ns,
         "lp_num_threads": std::env::var("LP_NUM_THREADS").ok(),
-        "commit": source_dir.map_or_else(|| "unknown".into(), commit),
+        "commit": source_dir.map_or_else(|| BUILD_COMMIT.into(), commit),
         "date": utc_now(),
         "asperity_version": env!("CARGO_PKG_VERSION"),
         "timed_frames": sweep.timed_frames,

@@ -1,8 +1,6 @@
 //! `asperity bench`: a benchmark sweep, or with `--list` its
 //! configurations.
 
-use std::path::PathBuf;
-
 use super::args::{BenchArgs, Cli};
 use super::common::{check_output_dir, check_validation, cli_renderer, context, user};
 use super::progress::cli_progress;
@@ -75,9 +73,9 @@ pub fn run(cli: &Cli, args: &BenchArgs) -> anyhow::Result<()> {
             truth_cache: (!no_cache).then(asperity::io::default_cache_dir),
             progress: cli_progress(),
             no_report: false,
-            // The checkout this binary was built from ("unknown"
-            // once it has moved away).
-            source_dir: Some(PathBuf::from(env!("CARGO_MANIFEST_DIR"))),
+            // The commit this binary was built from, recorded at build
+            // time (`bench::BUILD_COMMIT`): right wherever it runs.
+            source_dir: None,
             shard: *shard,
         },
     )
