@@ -22,7 +22,7 @@ use asperity::glam::{DVec3, Mat4, Vec3};
 use asperity::gpu::{
     ClearValue, Format, Image, ImageDesc, ImageLayout, ImageUsage, RenderTarget, RenderingDesc,
 };
-use asperity::prelude::{FrameInputs, HostDepthTarget, HostPass, HostTarget, HostViewport, vk};
+use asperity::prelude::{FrameInputs, HostDepthTarget, HostPass, HostTarget, vk};
 use asperity::reference::truth::GroundTruth;
 use asperity::render::host_depth::directional_shadow_camera;
 use asperity::render::renderer::Renderer;
@@ -64,19 +64,7 @@ fn light_camera() -> (Mat4, Mat4) {
 
 /// Frame 0 of the light's view into a `side` x `side` map, dynamic rendering.
 fn light_inputs(side: f32) -> FrameInputs {
-    let (view, projection) = light_camera();
-    FrameInputs {
-        view,
-        projection,
-        viewport: HostViewport {
-            x: 0.0,
-            y: 0.0,
-            width: side,
-            height: side,
-        },
-        frame: 0,
-        pass: HostPass::Dynamic,
-    }
+    FrameInputs::full(light_camera(), (side, side), 0, HostPass::Dynamic)
 }
 
 /// The scene's shadow map through `HostScene::record_depth`, row-major

@@ -104,6 +104,37 @@ pub struct FrameInputs {
     pub pass: HostPass,
 }
 
+impl HostViewport {
+    /// The whole of a `width` x `height` target, from its top-left corner.
+    pub const fn full(width: f32, height: f32) -> HostViewport {
+        HostViewport {
+            x: 0.0,
+            y: 0.0,
+            width,
+            height,
+        }
+    }
+}
+
+impl FrameInputs {
+    /// Frame `frame` seen through `view` and `projection`, drawn over the
+    /// whole `width` x `height` target ([`HostViewport::full`]) in `pass`.
+    pub const fn full(
+        (view, projection): (Mat4, Mat4),
+        (width, height): (f32, f32),
+        frame: u64,
+        pass: HostPass,
+    ) -> FrameInputs {
+        FrameInputs {
+            view,
+            projection,
+            viewport: HostViewport::full(width, height),
+            frame,
+            pass,
+        }
+    }
+}
+
 /// The old name of [`HostViewport`].
 #[deprecated(note = "renamed HostViewport (it is not vk::Viewport)")]
 pub type Viewport = HostViewport;

@@ -15,7 +15,7 @@ use asperity::prelude::*;
 use gpu_allocator::MemoryLocation;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
 
-use crate::engine::{Engine, Error};
+use crate::engine::{DEPTH_FORMAT, Engine, Error, clear_store_pass};
 
 /// The G-buffer's colour formats: attachment 0 (albedo), then the
 /// `HostTarget::color_attachments` (normal, material).
@@ -39,8 +39,6 @@ pub const GBUFFER_FORMATS_WITH_CHECKS: [vk::Format; 5] = [
     CHECK_FORMAT,
     CHECK_FORMAT,
 ];
-
-const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 
 /// The shading hook that writes the engine's G-buffer (and, with
 /// `GBUFFER_CHECKS` defined at its top, the landed position and the
@@ -463,49 +461,9 @@ pub struct GBufferRenderPass {
 
 impl GBufferRenderPass {
     pub fn new(engine: &Engine, formats: &[vk::Format]) -> Result<GBufferRenderPass, Error> {
-        let attachment = |format, layout| {
-            vk::AttachmentDescription::default()
-                .format(format)
-                .samples(vk::SampleCountFlags::TYPE_1)
-                .load_op(vk::AttachmentLoadOp::CLEAR)
-                .store_op(vk::AttachmentStoreOp::STORE)
-                .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
-                .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
-                .initial_layout(layout)
-                .final_layout(layout)
-        };
-        let mut attachments: Vec<vk::AttachmentDescription> = formats
-            .iter()
-            .map(|f| attachment(*f, vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL))
-            .collect();
-        attachments.push(attachment(
-            DEPTH_FORMAT,
-            vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
-        ));
-        let color: Vec<vk::AttachmentReference> = (0..formats.len() as u32)
-            .map(|attachment| vk::AttachmentReference {
-                attachment,
-                layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-            })
-            .collect();
-        let depth = vk::AttachmentReference {
-            attachment: formats.len() as u32,
-            layout: vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
-        };
-        let subpasses = [vk::SubpassDescription::default()
-            .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
-            .color_attachments(&color)
-            .depth_stencil_attachment(&depth)];
         let device = engine.external().device;
         // SAFETY: plain object creation on the engine's device.
-        let render_pass = unsafe {
-            device.create_render_pass(
-                &vk::RenderPassCreateInfo::default()
-                    .attachments(&attachments)
-                    .subpasses(&subpasses),
-                None,
-            )?
-        };
+        let render_pass = unsafe { clear_store_pass(&device, formats)? };
         Ok(GBufferRenderPass {
             device,
             render_pass,
@@ -532,20 +490,9 @@ fn host_pass(pass: Option<&GBufferRenderPass>) -> HostPass {
     }
 }
 
-/// The inputs of a record over the whole `size` with `matrices`.
-fn inputs((view, projection): (Mat4, Mat4), size: (u32, u32), pass: HostPass) -> FrameInputs {
-    FrameInputs {
-        view,
-        projection,
-        viewport: HostViewport {
-            x: 0.0,
-            y: 0.0,
-            width: size.0 as f32,
-            height: size.1 as f32,
-        },
-        frame: 0,
-        pass,
-    }
+/// The inputs of frame `frame`'s record over the whole `size` with `matrices`.
+fn inputs(matrices: (Mat4, Mat4), size: (u32, u32), frame: u64, pass: HostPass) -> FrameInputs {
+    FrameInputs::full(matrices, (size.0 as f32, size.1 as f32), frame, pass)
 }
 
 /// One deferred frame of `scene_gpu` (prepared with [`gbuffer_target`] and
@@ -611,7 +558,7 @@ pub fn frame(
             record_gbuffer_pass(o, cmd, (&gbuffer, depth), size, pass, |cmd| {
                 scene_gpu.record(
                     cmd,
-                    &inputs((view, projection), size, host_pass(render_pass)),
+                    &inputs((view, projection), size, 0, host_pass(render_pass)),
                 )
             })?;
             record_lighting_pass(o, cmd, set, (&gbuffer, depth, lit), size);
@@ -1039,10 +986,7 @@ pub fn depth_map(
         .clear_value(clear);
     o.submit(engine, |o, cmd| {
         let d = &o.device;
-        let inputs = FrameInputs {
-            frame,
-            ..inputs(matrices, size, host_pass(render_pass))
-        };
+        let inputs = inputs(matrices, size, frame, host_pass(render_pass));
         // SAFETY: `cmd` is recording; the image and framebuffer are this
         // map's, `scene_gpu` the engine device's.
         unsafe {

@@ -424,49 +424,13 @@ impl Engine {
         }
     }
 
-    /// The main pass as a `VkRenderPass`: colour and depth cleared and
-    /// stored, kept in their attachment layouts (the frame's barriers move
-    /// them there first), one subpass; and its framebuffer.
+    /// The main pass as a `VkRenderPass` ([`clear_store_pass`] of the
+    /// colour format); and its framebuffer.
     unsafe fn create_main_pass(&self) -> Result<(vk::RenderPass, vk::Framebuffer), Error> {
-        let attachments = [
-            vk::AttachmentDescription::default()
-                .format(self.desc.color_format)
-                .samples(vk::SampleCountFlags::TYPE_1)
-                .load_op(vk::AttachmentLoadOp::CLEAR)
-                .store_op(vk::AttachmentStoreOp::STORE)
-                .initial_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-                .final_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL),
-            vk::AttachmentDescription::default()
-                .format(DEPTH_FORMAT)
-                .samples(vk::SampleCountFlags::TYPE_1)
-                .load_op(vk::AttachmentLoadOp::CLEAR)
-                .store_op(vk::AttachmentStoreOp::STORE)
-                .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
-                .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
-                .initial_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL)
-                .final_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL),
-        ];
-        let color = [vk::AttachmentReference {
-            attachment: 0,
-            layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-        }];
-        let depth = vk::AttachmentReference {
-            attachment: 1,
-            layout: vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
-        };
-        let subpasses = [vk::SubpassDescription::default()
-            .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
-            .color_attachments(&color)
-            .depth_stencil_attachment(&depth)];
         let d = &self.device;
         // SAFETY: plain object creation on the engine's device.
         unsafe {
-            let pass = d.create_render_pass(
-                &vk::RenderPassCreateInfo::default()
-                    .attachments(&attachments)
-                    .subpasses(&subpasses),
-                None,
-            )?;
+            let pass = clear_store_pass(d, &[self.desc.color_format])?;
             let views = [self.color.view, self.depth.view];
             let framebuffer = d.create_framebuffer(
                 &vk::FramebufferCreateInfo::default()
@@ -739,12 +703,7 @@ impl Engine {
     /// pass and submits. Waits only on the fence of the frame that last
     /// used this frame's command buffer.
     pub fn frame(&mut self, scene: &HostScene, view: Mat4, projection: Mat4) -> Result<(), Error> {
-        let full = HostViewport {
-            x: 0.0,
-            y: 0.0,
-            width: self.desc.width as f32,
-            height: self.desc.height as f32,
-        };
+        let full = HostViewport::full(self.desc.width as f32, self.desc.height as f32);
         self.frame_views(scene, &[(view, projection, full)], &FrameWorld::default())
     }
 
@@ -757,12 +716,7 @@ impl Engine {
         projection: Mat4,
         world: &FrameWorld,
     ) -> Result<(), Error> {
-        let full = HostViewport {
-            x: 0.0,
-            y: 0.0,
-            width: self.desc.width as f32,
-            height: self.desc.height as f32,
-        };
+        let full = HostViewport::full(self.desc.width as f32, self.desc.height as f32);
         self.frame_views(scene, &[(view, projection, full)], world)
     }
 
@@ -1174,4 +1128,59 @@ pub fn describe(e: &dyn std::error::Error) -> String {
         source = inner.source();
     }
     s
+}
+
+/// A `VkRenderPass` of one subpass: a colour attachment per format of
+/// `colors` (none: a depth-only pass) and a [`DEPTH_FORMAT`] depth
+/// attachment after them, each cleared and stored and kept in its
+/// attachment layout (the frame's barriers move them there first).
+///
+/// # Safety
+/// `device` is a live device; the caller destroys the pass.
+pub unsafe fn clear_store_pass(
+    device: &ash::Device,
+    colors: &[vk::Format],
+) -> Result<vk::RenderPass, Error> {
+    let attachment = |format, layout| {
+        vk::AttachmentDescription::default()
+            .format(format)
+            .samples(vk::SampleCountFlags::TYPE_1)
+            .load_op(vk::AttachmentLoadOp::CLEAR)
+            .store_op(vk::AttachmentStoreOp::STORE)
+            .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
+            .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
+            .initial_layout(layout)
+            .final_layout(layout)
+    };
+    let mut attachments: Vec<vk::AttachmentDescription> = colors
+        .iter()
+        .map(|f| attachment(*f, vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL))
+        .collect();
+    attachments.push(attachment(
+        DEPTH_FORMAT,
+        vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+    ));
+    let color: Vec<vk::AttachmentReference> = (0..colors.len() as u32)
+        .map(|attachment| vk::AttachmentReference {
+            attachment,
+            layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+        })
+        .collect();
+    let depth = vk::AttachmentReference {
+        attachment: colors.len() as u32,
+        layout: vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+    };
+    let subpasses = [vk::SubpassDescription::default()
+        .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
+        .color_attachments(&color)
+        .depth_stencil_attachment(&depth)];
+    // SAFETY: plain object creation on the caller's live device.
+    Ok(unsafe {
+        device.create_render_pass(
+            &vk::RenderPassCreateInfo::default()
+                .attachments(&attachments)
+                .subpasses(&subpasses),
+            None,
+        )?
+    })
 }

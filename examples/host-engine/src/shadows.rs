@@ -468,18 +468,12 @@ impl Shadows {
             }
             scene.record_depth(
                 cmd,
-                &FrameInputs {
-                    view: self.light.0,
-                    projection: self.light.1,
-                    viewport: HostViewport {
-                        x: 0.0,
-                        y: 0.0,
-                        width: SHADOW_MAP as f32,
-                        height: SHADOW_MAP as f32,
-                    },
+                &FrameInputs::full(
+                    self.light,
+                    (SHADOW_MAP as f32, SHADOW_MAP as f32),
                     frame,
-                    pass: HostPass::Dynamic,
-                },
+                    HostPass::Dynamic,
+                ),
             )?;
             d.cmd_end_rendering(cmd);
             let to_sampled = [vk::ImageMemoryBarrier2::default()
@@ -625,12 +619,7 @@ pub fn run_shadows(
     let view = camera.view_matrix().as_mat4();
     let projection = camera.projection().as_mat4();
     let cube = engine.cube_vertices().ok_or("the cube is built")?;
-    let full = HostViewport {
-        x: 0.0,
-        y: 0.0,
-        width: engine.desc.width as f32,
-        height: engine.desc.height as f32,
-    };
+    let full = HostViewport::full(engine.desc.width as f32, engine.desc.height as f32);
     let views = [(view, projection, full)];
     let before = |d: &ash::Device, cmd: vk::CommandBuffer, frame: u64| {
         shadows.record(d, cmd, frame, &prepared, Some(cube))
