@@ -23,6 +23,10 @@ use asperity::prelude::*;
 use std::path::Path;
 use std::time::Duration;
 
+#[path = "support/args.rs"]
+mod args;
+use args::Args;
+
 /// (label, technique, overrides): pom and maxmip with their depth offset
 /// on (as the colour pass would draw them beside host geometry), and
 /// tess-displacement at its defaults.
@@ -132,10 +136,10 @@ fn run(
 }
 
 fn main() -> anyhow::Result<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let size: u32 = args.first().map_or(Ok(512), |a| a.parse())?;
-    let map: u32 = args.get(1).map_or(Ok(1024), |a| a.parse())?;
-    let frames: u32 = args.get(2).map_or(Ok(10), |a| a.parse())?;
+    let args = Args::from_env();
+    let size: u32 = args.parse(0, "512")?;
+    let map: u32 = args.parse(1, "1024")?;
+    let frames: u32 = args.parse(2, "10")?;
     let ctx = Context::new(&ContextDesc {
         validation: false,
         adapter: std::env::var("ASPERITY_ADAPTER").ok(),

@@ -22,15 +22,16 @@ use asperity::scene::desc::SceneDesc;
 use asperity::shader::ShaderCompiler;
 use asperity::technique::Catalog;
 
+#[path = "support/args.rs"]
+mod args;
+use args::Args;
+
 fn main() -> anyhow::Result<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let scene = args
-        .first()
-        .cloned()
-        .unwrap_or_else(|| "assets/scenes/bricks-plane.toml".into());
-    let side: u32 = args.get(1).map_or(Ok(512), |s| s.parse())?;
-    let elevation: f64 = args.get(2).map_or(Ok(30.0), |s| s.parse())?;
-    let frames: u32 = args.get(3).map_or(Ok(5), |s| s.parse())?;
+    let args = Args::from_env();
+    let scene = args.text(0, "assets/scenes/bricks-plane.toml");
+    let side: u32 = args.parse(1, "512")?;
+    let elevation: f64 = args.parse(2, "30")?;
+    let frames: u32 = args.parse(3, "5")?;
     let ctx = Context::new(&ContextDesc {
         validation: false,
         adapter: None,
@@ -79,7 +80,7 @@ fn main() -> anyhow::Result<()> {
             ]),
         ),
     ];
-    for level in args.get(4).map_or("10,12,24", |s| s.as_str()).split(',') {
+    for level in args.list(4, "10,12,24", ',') {
         configs.push((
             format!("mesh level {level}"),
             vec![

@@ -25,35 +25,29 @@ use asperity::scene::desc::SceneDesc;
 use asperity::shader::ShaderCompiler;
 use asperity::technique::Catalog;
 
+#[path = "support/args.rs"]
+mod args;
+use args::{Args, view_sets};
+
 fn main() -> anyhow::Result<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let arg = |i: usize, d: &str| args.get(i).cloned().unwrap_or_else(|| d.to_string());
-    let scene = arg(0, "assets/scenes/bricks-plane.toml");
-    let side: u32 = arg(1, "512").parse()?;
-    let elevation = arg(2, "30");
-    let frames: u32 = arg(3, "5").parse()?;
-    let pts: Vec<String> = arg(4, "16,32,64").split(',').map(String::from).collect();
-    let errs: Vec<String> = arg(5, "0.5,1").split(',').map(String::from).collect();
-    let domains: Vec<String> = arg(6, "triangles").split(',').map(String::from).collect();
+    let args = Args::from_env();
+    let scene = args.text(0, "assets/scenes/bricks-plane.toml");
+    let side: u32 = args.parse(1, "512")?;
+    let elevation = args.text(2, "30");
+    let frames: u32 = args.parse(3, "5")?;
+    let pts = args.list(4, "16,32,64", ',');
+    let errs = args.list(5, "0.5,1", ',');
+    let domains = args.list(6, "triangles", ',');
     // Further `KEY=VALUE` overrides for every error-mode row, `;`-separated.
-    let extra: Vec<String> = arg(7, "")
-        .split(';')
-        .filter(|s| !s.is_empty())
-        .map(String::from)
-        .collect();
+    let extra = args.list(7, "", ';');
     let ctx = Context::new(&ContextDesc {
         validation: false,
         adapter: None,
         ..Default::default()
     })?;
     let renderer = Renderer::new(ctx.clone(), ShaderCompiler::from_env()?);
-    let mut base = vec![
-        format!("image.size=[{side},{side}]"),
-        "technique=\"tess-displacement\"".to_string(),
-    ];
-    if elevation != "-" {
-        base.push(format!("camera.elevation_deg={elevation}"));
-    }
+    let mut base = view_sets(side, &elevation);
+    base.push("technique=\"tess-displacement\"".to_string());
     let mut configs: Vec<(String, Vec<String>)> = vec![(
         "texel 1/texel".into(),
         vec![

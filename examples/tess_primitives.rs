@@ -26,18 +26,18 @@ use asperity::surface::tess_bound;
 use asperity::technique::Catalog;
 use glam::{DVec2, DVec3};
 
+#[path = "support/args.rs"]
+mod args;
+use args::{Args, view_sets};
+
 fn main() -> anyhow::Result<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let arg = |i: usize, d: &str| args.get(i).cloned().unwrap_or_else(|| d.to_string());
-    let scene = arg(0, "assets/scenes/terrain.toml");
-    let side: u32 = arg(1, "512").parse()?;
-    let elevation = arg(2, "-");
-    let pt: f64 = arg(3, "8").parse()?;
-    let err: f32 = arg(4, "0.5").parse()?;
-    let mut sets = vec![format!("image.size=[{side},{side}]")];
-    if elevation != "-" {
-        sets.push(format!("camera.elevation_deg={elevation}"));
-    }
+    let args = Args::from_env();
+    let scene = args.text(0, "assets/scenes/terrain.toml");
+    let side: u32 = args.parse(1, "512")?;
+    let elevation = args.text(2, "-");
+    let pt: f64 = args.parse(3, "8")?;
+    let err: f32 = args.parse(4, "0.5")?;
+    let sets = view_sets(side, &elevation);
     let loaded = SceneDesc::load(std::path::Path::new(&scene), &sets, &Catalog)?;
     let camera = asperity::scene::camera(&loaded.desc);
     let o = &loaded.desc.objects[0];
