@@ -214,6 +214,25 @@ fn depth_scene(dir: &std::path::Path) -> String {
     text
 }
 
+/// [`depth_scene`]'s `text` (its files in `dir`) drawn with cone-step,
+/// `side` x `side`, from `elevation` degrees, then `extra`.
+fn depth_view(
+    text: &str,
+    dir: &std::path::Path,
+    side: u32,
+    elevation: u32,
+    extra: Option<String>,
+) -> asperity::scene::desc::LoadedScene {
+    let mut sets = vec![
+        "technique=\"cone-step\"".to_string(),
+        format!("image.size=[{side},{side}]"),
+        format!("camera.elevation_deg={elevation}"),
+    ];
+    sets.extend(extra);
+    let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
+    support::inline("depth", text, &sets, dir)
+}
+
 /// cone-step on relief with cliffs and "no data" zeros, at 20 and 45
 /// degrees: within a texel p99 of the truth at its defaults (it landed 52
 /// texels off when the walk ran out of steps among the cliffs' narrow
@@ -228,13 +247,7 @@ fn defaults_land_within_a_texel_on_a_discontinuous_depth_map() {
     // docs/techniques.md.
     std::fs::write(cache.join("depth.toml"), &text).unwrap();
     for elevation in [12, 20, 45] {
-        let sets = [
-            "technique=\"cone-step\"".to_string(),
-            format!("image.size=[{SIZE},{SIZE}]"),
-            format!("camera.elevation_deg={elevation}"),
-        ];
-        let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
-        let scene = support::inline("depth", &text, &sets, &cache);
+        let scene = depth_view(&text, &cache, SIZE, elevation, None);
         let a = accuracy(&renderer, &scene, &cache);
         let r = &a.report;
         let d = r.uv_error_texels.p99.unwrap();
@@ -269,15 +282,8 @@ fn rays_out_of_cone_steps_are_counted_and_warned_of() {
     let cache = scratch("cone-step-out");
     let text = depth_scene(&cache);
     for steps in [None, Some(4)] {
-        let mut sets = vec![
-            "technique=\"cone-step\"".to_string(),
-            "image.size=[96,96]".to_string(),
-            "camera.elevation_deg=20".to_string(),
-        ];
-        sets.extend(steps.map(|n| format!("materials.bricks.params.cone-step.cone_steps={n}")));
-        let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
-        let out =
-            support::render_analysis(&renderer, &support::inline("depth", &text, &sets, &cache));
+        let set = steps.map(|n| format!("materials.bricks.params.cone-step.cone_steps={n}"));
+        let out = support::render_analysis(&renderer, &depth_view(&text, &cache, 96, 20, set));
         let landed = out.landed.as_ref().unwrap();
         let base = out.base_uv.as_ref().unwrap();
         let drawn = base.iter().filter(|b| b[2] == 1.0).count() as u64;
