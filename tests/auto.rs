@@ -470,3 +470,92 @@ fn a_fitted_profile_is_checked_on_held_out_views_against_the_oracle() {
         );
     }
 }
+
+/// Outside the profile's measured views the guard takes the cheapest
+/// candidate whose error is bounded within the budget: by construction
+/// (maxmip), or on this view by the bound its levels imply (the closure
+/// stands for `render::auto::implied_bound`). Within the budget the
+/// cheaper tessellation qualifies and the line gives its figure; over it,
+/// or without one, it does not. Inside the region no bound is asked for.
+#[test]
+fn outside_the_profile_a_candidate_whose_levels_imply_a_bound_within_budget_qualifies() {
+    use asperity::render::auto::{
+        ProfilePoint, ProfileSource, Setting, ViewFeatures, choose_guarded,
+    };
+    use asperity::render::tess::ImpliedBound;
+    let at = |elevation_deg: f64, sharpness: f64| ViewFeatures {
+        elevation_deg,
+        texels_per_pixel: 1.0,
+        relief_px: 4.0,
+        sharpness,
+        curvature: 0.0,
+        coverage_px: 200.0,
+    };
+    let setting = |technique: &str, cost_ms: f64| Setting {
+        technique: technique.into(),
+        params: Default::default(),
+        preset: None,
+        points: [20.0, 30.0]
+            .map(|e| ProfilePoint {
+                view: format!("v{e}"),
+                features: at(e, 0.1),
+                cost_ms,
+                p99_px: Some(0.5),
+            })
+            .to_vec(),
+    };
+    let profile = Profile {
+        format: "asperity-auto-profile".into(),
+        version: 1,
+        cost: "cpu_ms".into(),
+        margin: 1.0,
+        source: ProfileSource::default(),
+        settings: vec![
+            setting("pom", 1.0),
+            setting("tess-displacement", 2.0),
+            setting("maxmip", 4.0),
+        ],
+        fit: Default::default(),
+    };
+    let all = [0, 1, 2];
+    // Four times sharper than any measured view: outside.
+    let outside = at(25.0, 0.4);
+    let bound = |max_px: f64| ImpliedBound {
+        max_px,
+        patches: 12,
+        over: u64::from(max_px > 1.0),
+    };
+    let mut asked = vec![];
+    let g = choose_guarded(&profile, &all, &outside, 1.0, None, "o", &mut |i| {
+        asked.push(i);
+        (i == 1).then(|| bound(0.5))
+    })
+    .unwrap();
+    assert_eq!(asked, [0, 1], "maxmip is bounded by construction");
+    assert_eq!(g.choice.setting, 1, "{g:?}");
+    let w = g.warning.unwrap();
+    assert!(
+        w.contains("took tess-displacement, whose levels on this view imply an error bound of 0.500 px over its 12 patches in view"),
+        "{w}"
+    );
+    assert_eq!(g.implied.get(&1), Some(&bound(0.5)));
+    for b in [Some(bound(1.5)), None] {
+        let g = choose_guarded(&profile, &all, &outside, 1.0, None, "o", &mut |i| {
+            b.filter(|_| i == 1)
+        })
+        .unwrap();
+        assert_eq!(g.choice.setting, 2, "{b:?}: {g:?}");
+        assert!(
+            g.warning
+                .unwrap()
+                .contains("took maxmip, whose error is bounded by construction")
+        );
+    }
+    let mut asked = 0;
+    let g = choose_guarded(&profile, &all, &at(25.0, 0.1), 1.0, None, "o", &mut |_| {
+        asked += 1;
+        None
+    })
+    .unwrap();
+    assert_eq!((g.choice.setting, g.warning, asked), (0, None, 0));
+}

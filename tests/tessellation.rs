@@ -900,3 +900,110 @@ fn the_adaptive_dense_mesh_is_watertight_and_meets_its_bound() {
     }
     assert_clean(&ctx);
 }
+
+/// A minified fBm terrain (a 512² map on a 4x4 plane at 28 degrees, 1.9
+/// texels a pixel): the stand-in for the tall elevation model on which
+/// auto's guard used to force a costly pick. `TECHNIQUE` is replaced.
+const FBM_TERRAIN: &str = r#"
+[image]
+size = [192, 192]
+
+[camera]
+kind = "orbit"
+elevation_deg = 28
+azimuth_deg = 35
+distance = 4.2
+target = [0.0, 0.2, 0.0]
+fov_deg = 45
+
+[[lights]]
+kind = "directional"
+direction = [-0.4, 0.7, 0.5]
+intensity = 2.8
+
+[materials.ground]
+technique = "TECHNIQUE"
+height = { kind = "fbm", size = 512, seed = 5, frequency = 4, octaves = 7, gain = 0.5 }
+height_scale = 0.3
+z0 = 0.0
+address = "repeat"
+
+[[objects]]
+name = "terrain"
+surface = { kind = "plane", size = [4.0, 4.0], tile = [1.0, 1.0] }
+material = "ground"
+"#;
+
+/// The default screen mode on the minified fBm terrain: the error mode's
+/// own bound at the levels the screen mode emits
+/// (`render::auto::implied_bound`) is within 1 px on every patch in view,
+/// and the measured p99 screen error keeps within it; level 1 everywhere
+/// implies a far larger bound, and the error mode has none of its own to
+/// imply. auto there, outside the shipped profile's measured views, counts
+/// the screen mode as bounded and says so with its figure.
+#[test]
+fn screen_mode_levels_imply_a_bound_the_measured_error_keeps() {
+    use asperity::render::auto::{Setting, implied_bound, resolve};
+    let dir = scratch("tess-implied");
+    let scene_as = |t: &str| inline("fbm", &FBM_TERRAIN.replace("TECHNIQUE", t), &[], &dir);
+    let scene = scene_as("tess-displacement");
+    let setting = |params: &[(&str, serde_json::Value)]| Setting {
+        technique: "tess-displacement".into(),
+        params: params
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.clone()))
+            .collect(),
+        preset: None,
+        points: vec![],
+    };
+    let screen = implied_bound(&scene, 0, &setting(&[]), 1.0).expect("screen mode has one");
+    let level1 = implied_bound(
+        &scene,
+        0,
+        &setting(&[("mode", "fixed".into()), ("level", 1.0.into())]),
+        1.0,
+    )
+    .expect("fixed mode has one");
+    println!("implied: screen {screen:?}, level 1 {level1:?}");
+    assert!(screen.patches > 100, "{screen:?}");
+    assert!(screen.max_px <= 1.0 && screen.over == 0, "{screen:?}");
+    assert!(level1.max_px > 4.0 * screen.max_px, "{level1:?}");
+    assert_eq!(
+        implied_bound(&scene, 0, &setting(&[("mode", "error".into())]), 1.0),
+        None
+    );
+    let ctx = context();
+    let r = Renderer::new(ctx.clone(), shaders());
+    let options = AccuracyOptions {
+        timed_frames: 0,
+        ..support::truth_options(&dir)
+    };
+    let a = measure(&r, &scene, &options).unwrap_or_else(|e| panic!("{e}"));
+    let p99 = a.report.screen_error_pixels.p99.unwrap();
+    println!(
+        "screen mode: measured p99 {p99:.3} px over {} pixels",
+        a.report.screen_error_pixels.count
+    );
+    assert!(a.report.screen_error_pixels.count > 10_000);
+    assert!(
+        p99 <= screen.max_px,
+        "p99 {p99} px over the bound {screen:?}"
+    );
+    assert_clean(&ctx);
+    let auto = resolve(&scene_as("auto"), &Default::default()).unwrap_or_else(|e| panic!("{e}"));
+    let d = &auto.decisions[0];
+    let guard = d.guard.as_deref().expect("outside the measured views");
+    println!("{guard}");
+    assert!(
+        d.implied
+            .iter()
+            .any(|(l, b)| l == "tess-displacement" && *b == screen),
+        "{:?}",
+        d.implied
+    );
+    assert!(
+        d.ranked.iter().any(|r| r.label == "tess-displacement"),
+        "the screen mode is among the bounded candidates: {:?}",
+        d.ranked
+    );
+}

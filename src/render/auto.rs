@@ -24,6 +24,7 @@
 //! technique: the candidates are the profile's settings that the registry
 //! holds and the material's maps feed.
 
+use crate::render::tess;
 use crate::scene::desc::{AUTO, AutoDesc, LoadedScene, MaterialDesc};
 use crate::surface::HeightMap;
 use crate::technique::{self, MapKind};
@@ -668,9 +669,12 @@ impl Region {
 
 /// [`choose`], guarded by the profile's measured region: where `f` lies
 /// outside it ([`Region::outside`]), the cheapest predicted of the
-/// candidates whose error is bounded by construction within `budget_px`
-/// ([`technique::TechniqueInfo::bounds_error`]), when there is one; and
-/// the one-line reason (`object` names the object in it).
+/// candidates whose error is bounded within `budget_px`, when there is
+/// one: by construction ([`technique::TechniqueInfo::bounds_error`]), or on
+/// this view by what its levels imply (`implied`: a setting's
+/// [`tess::ImpliedBound`] on the object's view, `None` where it has none;
+/// every patch that reaches the viewport within the budget); and the
+/// one-line reason (`object` names the object in it).
 pub fn choose_guarded(
     profile: &Profile,
     candidates: &[usize],
@@ -678,40 +682,147 @@ pub fn choose_guarded(
     budget_px: f64,
     current: Option<usize>,
     object: &str,
-) -> Option<(Choice, Option<String>)> {
+    implied: &mut dyn FnMut(usize) -> Option<tess::ImpliedBound>,
+) -> Option<Guarded> {
     let choice = choose(profile, candidates, f, budget_px, current)?;
     let Some(why) = Region::of(profile, candidates).outside(f) else {
-        return Some((choice, None));
+        return Some(Guarded {
+            choice,
+            warning: None,
+            implied: BTreeMap::new(),
+        });
     };
+    let mut on_view = BTreeMap::new();
     let bounded: Vec<usize> = candidates
         .iter()
         .copied()
         .filter(|&i| {
             let s = &profile.settings[i];
-            technique::find(&s.technique).is_some_and(|t| t.bounds_error(&s.params, budget_px))
+            if technique::find(&s.technique).is_some_and(|t| t.bounds_error(&s.params, budget_px)) {
+                return true;
+            }
+            let b = implied(i);
+            let within = b.is_some_and(|b| b.patches > 0 && b.max_px <= budget_px);
+            if let Some(b) = b {
+                on_view.insert(i, b);
+            }
+            within
         })
         .collect();
     let Some(b) = choose(profile, &bounded, f, budget_px, current) else {
         let label = profile.settings[choice.setting].label();
-        return Some((
+        return Some(Guarded {
             choice,
-            Some(format!(
-                "auto: object {object}: its view lies outside the profile's measured region ({why}) and no candidate bounds its error by construction; {label}'s predicted error is an extrapolation"
+            warning: Some(format!(
+                "auto: object {object}: its view lies outside the profile's measured region ({why}) and no candidate bounds its error by construction{}; {label}'s predicted error is an extrapolation",
+                implied_over(profile, &on_view)
             )),
-        ));
+            implied: on_view,
+        });
     };
     let pick = b.ranked[0].setting;
     let label = profile.settings[pick].label();
-    Some((
-        Choice {
+    let how = match on_view.get(&pick) {
+        Some(v) => format!(
+            "whose levels on this view imply an error bound of {:.3} px over its {} patches in view (the error mode's bound at the levels it emits), within p99 {budget_px} px",
+            v.max_px, v.patches
+        ),
+        None => format!("whose error is bounded by construction within p99 {budget_px} px"),
+    };
+    Some(Guarded {
+        choice: Choice {
             setting: pick,
             ranked: b.ranked,
             met: true,
         },
-        Some(format!(
-            "auto: object {object}: its view lies outside the profile's measured region ({why}); took {label}, whose error is bounded by construction within p99 {budget_px} px"
+        warning: Some(format!(
+            "auto: object {object}: its view lies outside the profile's measured region ({why}); took {label}, {how}"
         )),
-    ))
+        implied: on_view,
+    })
+}
+
+/// What [`choose_guarded`] decided.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Guarded {
+    /// The choice.
+    pub choice: Choice,
+    /// The one-line warning where the view lies outside the measured region.
+    pub warning: Option<String>,
+    /// Outside it, the bound each candidate's levels imply on the view
+    /// (index into the profile's settings), where it has one.
+    pub implied: BTreeMap<usize, tess::ImpliedBound>,
+}
+
+/// `" or on this view (A's levels imply 2.1 px, ...)"`: the candidates
+/// whose levels imply a bound on this view over the budget; empty where
+/// none has one.
+fn implied_over(profile: &Profile, on_view: &BTreeMap<usize, tess::ImpliedBound>) -> String {
+    if on_view.is_empty() {
+        return String::new();
+    }
+    let v: Vec<String> = on_view
+        .iter()
+        .map(|(&i, b)| {
+            format!(
+                "{}'s levels imply {:.3} px",
+                profile.settings[i].label(),
+                b.max_px
+            )
+        })
+        .collect();
+    format!(" or on this view ({})", v.join(", "))
+}
+
+/// What setting `s`'s levels imply on object `index`'s view of `scene`
+/// ([`tess::implied_bound`]) against `budget_px`: `None` for a setting
+/// without tessellation stages, in a mode or on a base that has no such
+/// bound, or whose material has no height map. Factors clamp at 64, the
+/// least `maxTessellationGenerationLevel` Vulkan allows.
+pub fn implied_bound(
+    scene: &LoadedScene,
+    index: usize,
+    s: &Setting,
+    budget_px: f64,
+) -> Option<tess::ImpliedBound> {
+    let t = technique::find(&s.technique)?;
+    t.stages.tess_control?;
+    let o = &scene.desc.objects[index];
+    let m = with_setting(scene.desc.materials.get(&o.material)?, s);
+    let tunables = technique::ResolvedTunables::resolve(t, &o.material, &m).ok()?;
+    if t.quad_patches(&tunables) {
+        return None;
+    }
+    let map = crate::scene::maps::material_height(scene, &o.material, &m).ok()??;
+    let size = (map.width(), map.height());
+    let density = tess::base_density(t, &tunables, o, Some(size));
+    let camera = crate::scene::camera(&scene.desc);
+    tess::implied_bound(
+        &tess::FactorParams::of(&tunables, size),
+        &o.surface,
+        density,
+        &map,
+        &m,
+        &tess::object_model_view(&camera, o),
+        &camera,
+        o.transform.scale.unwrap_or(1.0),
+        64,
+        budget_px,
+    )
+    .ok()?
+}
+
+/// Material `m` drawn with setting `s`: its technique, and its tunables
+/// over the material's own for that technique.
+fn with_setting(m: &MaterialDesc, s: &Setting) -> MaterialDesc {
+    let mut m = m.clone();
+    m.technique = s.technique.clone();
+    let p = m.params.entry(s.technique.clone()).or_default();
+    for (k, v) in s.toml_params() {
+        p.insert(k, v);
+    }
+    m.auto = None;
+    m
 }
 
 /// One candidate as ranked for a view.
@@ -856,6 +967,10 @@ pub struct Decision {
     /// Where the view lies outside the profile's measured region: the
     /// one-line warning saying so and what was taken ([`choose_guarded`]).
     pub guard: Option<String>,
+    /// Outside the measured region, the error bound each tessellated
+    /// candidate's levels imply on the view (its label), where it has one
+    /// ([`tess::implied_bound`]).
+    pub implied: Vec<(String, tess::ImpliedBound)>,
 }
 
 impl Decision {
@@ -891,6 +1006,12 @@ impl Decision {
         }
         if !self.skipped.is_empty() {
             v.push(format!("  not candidates: {}", self.skipped.join(", ")));
+        }
+        for (label, b) in &self.implied {
+            v.push(format!(
+                "  implied on this view: {label}: {:.3} px at most over {} patches in view ({} over the budget)",
+                b.max_px, b.patches, b.over
+            ));
         }
         if let Some(g) = &self.guard {
             v.push(format!("  guard: {g}"));
@@ -1041,18 +1162,25 @@ pub fn resolve(
         let budget = auto.max_error_px.unwrap_or(1.0);
         let features = view_features(scene, i)?;
         let object = o.name.clone().unwrap_or_else(|| format!("objects[{i}]"));
-        let (setting, met, ranked, guard) = match &features {
+        let (setting, met, ranked, guard, implied) = match &features {
             Some(f) => {
-                let (c, guard) = choose_guarded(
+                let g = choose_guarded(
                     &profile,
                     &cands,
                     f,
                     budget,
                     current.get(&i).copied(),
                     &object,
+                    &mut |k| implied_bound(scene, i, &profile.settings[k], budget),
                 )
                 .expect("candidates is not empty");
-                (c.setting, c.met, c.ranked, guard)
+                let implied = g
+                    .implied
+                    .iter()
+                    .map(|(&k, b)| (profile.settings[k].label(), *b))
+                    .collect();
+                let c = g.choice;
+                (c.setting, c.met, c.ranked, g.warning, implied)
             }
             // Nothing to get wrong: the cheapest candidate anywhere.
             None => {
@@ -1067,7 +1195,7 @@ pub fn resolve(
                         mean(&profile.settings[a]).total_cmp(&mean(&profile.settings[b]))
                     })
                     .expect("candidates is not empty");
-                (cheapest, true, vec![], None)
+                (cheapest, true, vec![], None, vec![])
             }
         };
         let s = profile.settings[setting].clone();
@@ -1087,19 +1215,13 @@ pub fn resolve(
             ranked,
             skipped,
             guard,
+            implied,
         });
         chosen.entry(o.material.clone()).or_default().push((i, s));
     }
     for (name, picks) in &chosen {
         let base = scene.desc.materials[name].clone();
-        let apply = |m: &mut MaterialDesc, s: &Setting| {
-            m.technique = s.technique.clone();
-            let p = m.params.entry(s.technique.clone()).or_default();
-            for (k, v) in s.toml_params() {
-                p.insert(k, v);
-            }
-            m.auto = None;
-        };
+        let apply = |m: &mut MaterialDesc, s: &Setting| *m = with_setting(m, s);
         let all_same = picks
             .iter()
             .all(|(_, s)| s.technique == picks[0].1.technique && s.params == picks[0].1.params);

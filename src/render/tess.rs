@@ -1012,3 +1012,203 @@ fn predict_quads(
     }
     tally.report(name, p, mesh.indices.len() / 4, max_level)
 }
+
+/// What a tessellated object's levels imply on one view: the error mode's
+/// own bound (the regular-grid interpolant's largest deviation from the
+/// bilinear height, [`LevelProbe`], times `s` plus the base's chord error)
+/// evaluated at the levels another factor mode emits there, and projected
+/// as the error mode projects it ([`error_level`]: at the nearer corner,
+/// less the displacement's reach).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ImpliedBound {
+    /// The largest projected bound of the patches that reach the viewport,
+    /// pixels (every pixel they draw is within it).
+    pub max_px: f64,
+    /// The patches that reach the viewport.
+    pub patches: u64,
+    /// Of them, those whose projected bound is over the target asked for.
+    pub over: u64,
+}
+
+/// The patch grid's vertex of unwrapped `uv` (f64; [`grid_vertex`]).
+fn grid_cell(g: &PatchGrid, uv: [f32; 2]) -> [u32; 2] {
+    let at = |a: usize, n: u32| {
+        let t = (f64::from(uv[a]) - g.lo[a]) / (g.hi[a] - g.lo[a]);
+        ((t * f64::from(n) + 0.5).floor().max(0.0) as u32).min(n)
+    };
+    [at(0, g.nu), at(1, g.nv)]
+}
+
+/// The figure of the edge between grid vertices `a` and `b` at `level`:
+/// along u, along v (from the quad on either side that has it) or the
+/// quad's diagonal.
+fn edge_deviation(
+    dev: &mut impl FnMut(u32, u32, u32) -> crate::surface::tess_bound::Deviation,
+    g: &PatchGrid,
+    [a, b]: [[u32; 2]; 2],
+    level: u32,
+) -> f64 {
+    let (i, j) = (a[0].min(b[0]), a[1].min(b[1]));
+    if a[1] == b[1] {
+        let i = i.min(g.nu - 1);
+        return if j < g.nv {
+            dev(i, j, level).bottom
+        } else {
+            dev(i, j - 1, level).top
+        };
+    }
+    if a[0] == b[0] {
+        let j = j.min(g.nv - 1);
+        return if i < g.nu {
+            dev(i, j, level).left
+        } else {
+            dev(i - 1, j, level).right
+        };
+    }
+    dev(i.min(g.nu - 1), j.min(g.nv - 1), level).diagonal
+}
+
+/// Whether a patch with these view-space corners, each moved along its
+/// normal anywhere in `reach` (object units), can reach the viewport: the
+/// bounding box of the projected prism corners meets it, or a corner lies
+/// behind the eye.
+fn reaches_viewport(
+    proj: &DMat4,
+    viewport: DVec2,
+    corners: &[(DVec3, DVec3)],
+    reach: [f64; 2],
+) -> bool {
+    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    for (p, n) in corners {
+        for r in reach {
+            let c = *proj * (*p + *n * r).extend(1.0);
+            if c.w <= 1e-9 {
+                return true;
+            }
+            let s = (c.truncate().truncate() / c.w + DVec2::ONE) * (0.5 * viewport);
+            lo = lo.min(s);
+            hi = hi.max(s);
+        }
+    }
+    hi.x >= 0.0 && hi.y >= 0.0 && lo.x <= viewport.x && lo.y <= viewport.y
+}
+
+/// The bound the factor mode of `p` implies on this view for an object on
+/// `surface` drawn as the `[nu, nv]` grid of triangle patches, with
+/// height map `map` and material `m` (object scale `scale`; `model_view`
+/// and `camera` the view; factors clamp at `max_level`), against the
+/// target `target_px`; `None` where it has no such bound: the error mode
+/// (its own bound holds), the fractional spacings (no integer level), an
+/// imported mesh (no patch grid).
+#[allow(clippy::too_many_arguments)]
+pub fn implied_bound(
+    p: &FactorParams,
+    surface: &BaseSurface,
+    [nu, nv]: [u32; 2],
+    map: &HeightMap,
+    m: &MaterialDesc,
+    model_view: &DMat4,
+    camera: &Camera,
+    scale: f64,
+    max_level: u32,
+    target_px: f64,
+) -> Result<Option<ImpliedBound>, MeshError> {
+    if tess_modes().get(p.mode) == Some(&"error")
+        || p.spacing != 0
+        || matches!(surface, BaseSurface::Gltf(_))
+    {
+        return Ok(None);
+    }
+    let mesh = Mesh::tessellate(surface, nu, nv)?;
+    let g = patch_grid(surface, [nu, nv]);
+    let probe = crate::surface::tess_bound::LevelProbe::new(map, m.address, &g);
+    let g = *probe.grid();
+    let chord = level_chords(surface, g.nu, g.nv)?;
+    let mut memo = std::collections::HashMap::new();
+    let mut dev =
+        |i: u32, j: u32, l: u32| *memo.entry((i, j, l)).or_insert_with(|| probe.quad(i, j, l));
+    let proj = camera.projection();
+    let viewport = DVec2::new(camera.width as f64, camera.height as f64);
+    let ppu = f64::from(pixels_per_unit(&proj, viewport, scale));
+    let s = m.height_scale.abs();
+    let pad = scale * s * m.z0.max(1.0 - m.z0);
+    let reach = [-m.height_scale * m.z0, m.height_scale * (1.0 - m.z0)];
+    let view: Vec<(DVec3, DVec3)> = mesh
+        .vertices
+        .iter()
+        .map(|v| {
+            let p = DVec3::from(v.position.map(f64::from));
+            let n = DVec3::from(v.normal.map(f64::from));
+            (
+                model_view.transform_point3(p),
+                model_view.transform_vector3(n),
+            )
+        })
+        .collect();
+    let uvs: Vec<DVec2> = mesh
+        .vertices
+        .iter()
+        .map(|v| DVec2::new(v.uv[0] as f64, v.uv[1] as f64))
+        .collect();
+    // Projected: object units at the nearer depth, less the reach.
+    let px = |figure: f64, level: u32, depth: f64| {
+        let d = depth - pad;
+        if d <= 0.0 {
+            return f64::INFINITY;
+        }
+        (s * figure * (1.0 + 1e-6) + chord[level.max(1).ilog2().min(LEVELS as u32 - 1) as usize])
+            * ppu
+            / d
+    };
+    let max = f64::from(max_level);
+    let mut out = ImpliedBound {
+        max_px: 0.0,
+        patches: 0,
+        over: 0,
+    };
+    for tri in mesh.indices.chunks_exact(3) {
+        let c = [0, 1, 2].map(|k| tri[k] as usize);
+        if !reaches_viewport(&proj, viewport, &c.map(|k| view[k]), reach) {
+            continue;
+        }
+        let cells = c.map(|k| grid_cell(&g, mesh.vertices[k].uv));
+        let depth = |a: usize, b: usize| (-view[c[a]].0.z).min(-view[c[b]].0.z);
+        let mut worst = 0.0f64;
+        let mut inner = 1;
+        for (a, b) in [(1, 2), (2, 0), (0, 1)] {
+            let f = edge_factor(
+                p,
+                &proj,
+                viewport,
+                view[c[a]].0,
+                view[c[b]].0,
+                uvs[c[a]],
+                uvs[c[b]],
+            );
+            let level = f.clamp(1.0, max).ceil() as u32;
+            inner = inner.max(level);
+            let e = edge_deviation(&mut dev, &g, [cells[a], cells[b]], level);
+            worst = worst.max(px(e, level, depth(a, b)));
+        }
+        let q = [
+            cells.iter().map(|x| x[0]).min().unwrap_or(0).min(g.nu - 1),
+            cells.iter().map(|x| x[1]).min().unwrap_or(0).min(g.nv - 1),
+        ];
+        let nearest = depth(0, 1).min(-view[c[2]].0.z);
+        worst = worst.max(px(dev(q[0], q[1], inner).interior, inner, nearest));
+        out.patches += 1;
+        out.over += u64::from(worst > target_px);
+        out.max_px = out.max_px.max(worst);
+    }
+    Ok(Some(out))
+}
+
+/// The view matrix of object `o` (its translation, rotation and uniform
+/// scale) under `camera`: object space to view space.
+pub fn object_model_view(camera: &Camera, o: &ObjectDesc) -> DMat4 {
+    let rotation = crate::scene::rotation(&o.transform);
+    let scale = o.transform.scale.unwrap_or(1.0);
+    camera.view_from_offset(DVec3::from(o.transform.translation))
+        * DMat4::from_mat3(rotation)
+        * DMat4::from_scale(DVec3::splat(scale))
+}

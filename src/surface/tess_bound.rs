@@ -200,23 +200,8 @@ impl TessBound {
         let (nu, nv) = (grid.nu.max(1), grid.nv.max(1));
         let grid = PatchGrid { nu, nv, ..*grid };
         let (w, h) = (map.width(), map.height());
-        let texels: Vec<f64> = (0..h)
-            .flat_map(|j| (0..w).map(move |i| (i, j)))
-            .map(|(i, j)| map.fetch(i, j))
-            .collect();
-        let (lo_h, hi_h) = texels
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-                (a.min(v), b.max(v))
-            });
-        let range = (hi_h - lo_h).max(0.0);
-        let sampler = Window {
-            texels: &texels,
-            w,
-            h,
-            address,
-            range,
-        };
+        let texels = Texels::of(map);
+        let sampler = texels.window(address);
         let mut out = TessBound {
             grid,
             values: vec![[0.0; 4]; LEVELS * (nu as usize + 1) * (nv as usize + 1)],
@@ -261,32 +246,7 @@ impl TessBound {
                     }
                 }
                 for (k, d) in per_level.iter_mut().enumerate() {
-                    let l = 1u32 << k;
-                    let sx = du * f64::from(w) / f64::from(l);
-                    let sy = dv * f64::from(h) / f64::from(l);
-                    for b in 0..l {
-                        for a in 0..l {
-                            let x = [x0 + sx * f64::from(a), x0 + sx * f64::from(a + 1)];
-                            let y = [y0 + sy * f64::from(b), y0 + sy * f64::from(b + 1)];
-                            let e = sampler.sub_cell(x, y, grid.quads);
-                            d.interior = d.interior.max(e.interior);
-                            if b == 0 {
-                                d.bottom = d.bottom.max(e.bottom);
-                            }
-                            if b == l - 1 {
-                                d.top = d.top.max(e.top);
-                            }
-                            if a == 0 {
-                                d.left = d.left.max(e.left);
-                            }
-                            if a == l - 1 {
-                                d.right = d.right.max(e.right);
-                            }
-                            if a == b {
-                                d.diagonal = d.diagonal.max(e.diagonal);
-                            }
-                        }
-                    }
+                    *d = sampler.quad(&grid, qi, qj, 1 << k);
                     aniso[k][k] = d.interior;
                 }
                 (per_level, aniso)
@@ -334,16 +294,104 @@ impl TessBound {
     }
 }
 
-/// The largest `|h - I h|` of one sub-cell (or quad) at one level: over
-/// its two triangles, along each of its sides and its diagonal.
-#[derive(Clone, Copy, Debug, Default)]
-struct Deviation {
-    interior: f64,
-    bottom: f64,
-    top: f64,
-    left: f64,
-    right: f64,
-    diagonal: f64,
+/// The largest `|h - I h|`, height units, of one sub-cell (or quad) at one
+/// level: over its two triangles, along each of its sides and its diagonal.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Deviation {
+    /// Over the interior (both triangles).
+    pub interior: f64,
+    /// Along the side at the quad's lower v line (vertex `(i, j)` to `(i + 1, j)`).
+    pub bottom: f64,
+    /// Along the side at its upper v line.
+    pub top: f64,
+    /// Along the side at its lower u line (vertex `(i, j)` to `(i, j + 1)`).
+    pub left: f64,
+    /// Along the side at its upper u line.
+    pub right: f64,
+    /// Along its `(i, j)-(i + 1, j + 1)` diagonal.
+    pub diagonal: f64,
+}
+
+/// A map's texels as the bound reads them, and their range (what a
+/// sub-cell too large to walk takes).
+struct Texels {
+    values: Vec<f64>,
+    w: u32,
+    h: u32,
+    range: f64,
+}
+
+impl Texels {
+    fn of<M: TexelSource + ?Sized>(map: &M) -> Texels {
+        let (w, h) = (map.width(), map.height());
+        let values: Vec<f64> = (0..h)
+            .flat_map(|j| (0..w).map(move |i| (i, j)))
+            .map(|(i, j)| map.fetch(i, j))
+            .collect();
+        let (lo, hi) = values
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
+        Texels {
+            values,
+            w,
+            h,
+            range: (hi - lo).max(0.0),
+        }
+    }
+
+    fn window(&self, address: AddressMode) -> Window<'_> {
+        Window {
+            texels: &self.values,
+            w: self.w,
+            h: self.h,
+            address,
+            range: self.range,
+        }
+    }
+}
+
+/// The bound's figure at any integer level, not only the table's powers of
+/// two: what a rule that emits other levels (tess-displacement's screen
+/// mode) implies on a grid ([`LevelProbe::quad`]).
+pub struct LevelProbe {
+    texels: Texels,
+    address: AddressMode,
+    grid: PatchGrid,
+}
+
+impl LevelProbe {
+    /// The probe of `map` (sampled with `address`) on `grid`.
+    pub fn new<M: TexelSource + ?Sized>(
+        map: &M,
+        address: AddressMode,
+        grid: &PatchGrid,
+    ) -> LevelProbe {
+        LevelProbe {
+            texels: Texels::of(map),
+            address,
+            grid: PatchGrid {
+                nu: grid.nu.max(1),
+                nv: grid.nv.max(1),
+                ..*grid
+            },
+        }
+    }
+
+    /// The grid it probes.
+    pub fn grid(&self) -> &PatchGrid {
+        &self.grid
+    }
+
+    /// Quad `(i, j)`'s figure at level `level` (at least 1): its `level x
+    /// level` sub-cells, as [`TessBound::build`] takes them at the powers
+    /// of two (the same figure there).
+    pub fn quad(&self, i: u32, j: u32, level: u32) -> Deviation {
+        self.texels
+            .window(self.address)
+            .quad(&self.grid, i, j, level.max(1))
+    }
 }
 
 /// The texels of one map, read as the sampler does.
@@ -356,6 +404,43 @@ struct Window<'a> {
 }
 
 impl Window<'_> {
+    /// Quad `(qi, qj)` of `grid` at level `l`: the largest figure of its
+    /// `l x l` sub-cells (split along the quad's diagonal, or either on a
+    /// quad-domain grid), its sides' from the sub-cells beside them.
+    fn quad(&self, grid: &PatchGrid, qi: u32, qj: u32, l: u32) -> Deviation {
+        let (w, h) = (f64::from(self.w), f64::from(self.h));
+        // The quad in texel coordinates (x = u W - 0.5).
+        let x0 = grid.line(0, qi) * w - 0.5;
+        let y0 = grid.line(1, qj) * h - 0.5;
+        let sx = (grid.line(0, qi + 1) - grid.line(0, qi)) * w / f64::from(l);
+        let sy = (grid.line(1, qj + 1) - grid.line(1, qj)) * h / f64::from(l);
+        let mut d = Deviation::default();
+        for b in 0..l {
+            for a in 0..l {
+                let x = [x0 + sx * f64::from(a), x0 + sx * f64::from(a + 1)];
+                let y = [y0 + sy * f64::from(b), y0 + sy * f64::from(b + 1)];
+                let e = self.sub_cell(x, y, grid.quads);
+                d.interior = d.interior.max(e.interior);
+                if b == 0 {
+                    d.bottom = d.bottom.max(e.bottom);
+                }
+                if b == l - 1 {
+                    d.top = d.top.max(e.top);
+                }
+                if a == 0 {
+                    d.left = d.left.max(e.left);
+                }
+                if a == l - 1 {
+                    d.right = d.right.max(e.right);
+                }
+                if a == b {
+                    d.diagonal = d.diagonal.max(e.diagonal);
+                }
+            }
+        }
+        d
+    }
+
     /// The texel at unwrapped column `i`, row `j`.
     fn texel(&self, i: i64, j: i64) -> f64 {
         let (i, j) = (

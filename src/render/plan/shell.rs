@@ -193,9 +193,5 @@ pub(super) fn slab_warning(
 
 /// Camera-relative model-view of an object (f64), as its UBO holds it.
 pub fn object_model_view(camera: &Camera, o: &ObjectDesc) -> DMat4 {
-    let rotation = crate::scene::rotation(&o.transform);
-    let scale = o.transform.scale.unwrap_or(1.0);
-    camera.view_from_offset(DVec3::from(o.transform.translation))
-        * DMat4::from_mat3(rotation)
-        * DMat4::from_scale(DVec3::splat(scale))
+    crate::render::tess::object_model_view(camera, o)
 }
