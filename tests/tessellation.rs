@@ -6,7 +6,8 @@
 //! mixed levels on a closed surface and on terrain, the bound holds against
 //! the truth (p99 screen-space landing error within `max_error_px`), flat
 //! and linear relief tessellates at level 1, and the CPU twin's triangle
-//! count is the GPU's. Every render runs under the validation layer at
+//! count is the GPU's; the bound the screen mode's levels imply on a
+//! minified terrain holds against the truth. Every render runs under the validation layer at
 //! 192x192 or smaller (128x128 or smaller outside the error mode).
 
 mod support;
@@ -901,38 +902,33 @@ fn the_adaptive_dense_mesh_is_watertight_and_meets_its_bound() {
     assert_clean(&ctx);
 }
 
-/// A minified fBm terrain (a 512² map on a 4x4 plane at 28 degrees, 1.9
-/// texels a pixel): the stand-in for the tall elevation model on which
-/// auto's guard used to force a costly pick. `TECHNIQUE` is replaced.
-const FBM_TERRAIN: &str = r#"
-[image]
-size = [192, 192]
-
-[camera]
-kind = "orbit"
-elevation_deg = 28
-azimuth_deg = 35
-distance = 4.2
-target = [0.0, 0.2, 0.0]
-fov_deg = 45
-
-[[lights]]
-kind = "directional"
-direction = [-0.4, 0.7, 0.5]
-intensity = 2.8
-
-[materials.ground]
-technique = "TECHNIQUE"
-height = { kind = "fbm", size = 512, seed = 5, frequency = 4, octaves = 7, gain = 0.5 }
-height_scale = 0.3
-z0 = 0.0
-address = "repeat"
-
-[[objects]]
-name = "terrain"
-surface = { kind = "plane", size = [4.0, 4.0], tile = [1.0, 1.0] }
-material = "ground"
-"#;
+/// The shipped terrain scene drawn with `technique`, its map replaced by a
+/// 512² fBm (1.9 texels a pixel at 192x192), height scale 0.3, no
+/// tessellation tunables: the stand-in for the tall elevation model on
+/// which auto's guard used to force a costly pick.
+fn fbm_terrain(technique: &str, dir: &Path) -> LoadedScene {
+    let shipped = std::fs::read_to_string(support::scene_path("terrain")).expect("terrain.toml");
+    let mut text = shipped.clone();
+    for (from, to) in [
+        (
+            r#"height_map = "../maps/terrain-16.png""#,
+            r#"height = { kind = "fbm", size = 512, seed = 5, frequency = 4, octaves = 7, gain = 0.5 }"#,
+        ),
+        ("height_scale = 0.6", "height_scale = 0.3"),
+        (
+            "[materials.ground.params.tess-displacement]\nmode = \"screen\"\nedge_px = 6.0\n",
+            "",
+        ),
+        (
+            r#"technique = "tess-displacement""#,
+            &format!(r#"technique = "{technique}""#),
+        ),
+    ] {
+        assert!(text.contains(from), "terrain.toml has no {from:?}");
+        text = text.replace(from, to);
+    }
+    inline("fbm-terrain", &text, &["image.size=[192,192]"], dir)
+}
 
 /// The default screen mode on the minified fBm terrain: the error mode's
 /// own bound at the levels the screen mode emits
@@ -945,8 +941,7 @@ material = "ground"
 fn screen_mode_levels_imply_a_bound_the_measured_error_keeps() {
     use asperity::render::auto::{Setting, implied_bound, resolve};
     let dir = scratch("tess-implied");
-    let scene_as = |t: &str| inline("fbm", &FBM_TERRAIN.replace("TECHNIQUE", t), &[], &dir);
-    let scene = scene_as("tess-displacement");
+    let scene = fbm_terrain("tess-displacement", &dir);
     let setting = |params: &[(&str, serde_json::Value)]| Setting {
         technique: "tess-displacement".into(),
         params: params
@@ -990,7 +985,8 @@ fn screen_mode_levels_imply_a_bound_the_measured_error_keeps() {
         "p99 {p99} px over the bound {screen:?}"
     );
     assert_clean(&ctx);
-    let auto = resolve(&scene_as("auto"), &Default::default()).unwrap_or_else(|e| panic!("{e}"));
+    let auto =
+        resolve(&fbm_terrain("auto", &dir), &Default::default()).unwrap_or_else(|e| panic!("{e}"));
     let d = &auto.decisions[0];
     let guard = d.guard.as_deref().expect("outside the measured views");
     println!("{guard}");

@@ -722,6 +722,15 @@ pub fn choose_guarded(
     };
     let pick = b.ranked[0].setting;
     let label = profile.settings[pick].label();
+    // Each is bounded within the budget, whatever the neighbours predict.
+    let ranked = b
+        .ranked
+        .into_iter()
+        .map(|r| Ranked {
+            qualifies: true,
+            ..r
+        })
+        .collect();
     let how = match on_view.get(&pick) {
         Some(v) => format!(
             "whose levels on this view imply an error bound of {:.3} px over its {} patches in view (the error mode's bound at the levels it emits), within p99 {budget_px} px",
@@ -732,7 +741,7 @@ pub fn choose_guarded(
     Some(Guarded {
         choice: Choice {
             setting: pick,
-            ranked: b.ranked,
+            ranked,
             met: true,
         },
         warning: Some(format!(
@@ -834,7 +843,9 @@ pub struct Ranked {
     pub setting: usize,
     /// The prediction.
     pub predicted: Prediction,
-    /// Whether it qualifies (predicted p99 within margin x budget).
+    /// Whether it qualifies (predicted p99 within margin x budget; outside
+    /// the measured region, [`choose_guarded`]'s candidates are each
+    /// bounded within the budget and qualify).
     pub qualifies: bool,
 }
 
@@ -1350,6 +1361,74 @@ mod tests {
         // "dear" is 2.2x "middle2": a current "dear" gives way.
         let moved = choose(&p, &all, &f(60.0), 1.0, Some(2)).unwrap();
         assert_eq!(p.settings[moved.setting].technique, "middle2");
+    }
+
+    /// Outside the profile's measured views the guard takes the cheapest
+    /// candidate whose error is bounded within the budget: by construction
+    /// (maxmip), or on this view by the bound its levels imply (the closure
+    /// stands for [`implied_bound`]). Within the budget the cheaper
+    /// tessellation qualifies and the line gives its figure; over it, or
+    /// without one, it does not. Inside the region no bound is asked for.
+    #[test]
+    fn outside_the_profile_a_candidate_whose_levels_imply_a_bound_within_budget_qualifies() {
+        let mut p = profile();
+        p.settings = vec![
+            setting("pom", (1.0, 0.5), (1.0, 0.5)),
+            setting("tess-displacement", (2.0, 0.5), (2.0, 0.5)),
+            setting("maxmip", (4.0, 0.0), (4.0, 0.0)),
+        ];
+        let all = [0, 1, 2];
+        // Four times sharper than any measured view: outside.
+        let outside = ViewFeatures {
+            sharpness: 0.4,
+            ..f(40.0)
+        };
+        let bound = |max_px: f64| tess::ImpliedBound {
+            max_px,
+            patches: 12,
+            over: u64::from(max_px > 1.0),
+        };
+        let mut asked = vec![];
+        let g = choose_guarded(&p, &all, &outside, 1.0, None, "o", &mut |i| {
+            asked.push(i);
+            (i == 1).then(|| bound(0.5))
+        })
+        .unwrap();
+        assert_eq!(asked, [0, 1], "maxmip is bounded by construction");
+        assert_eq!(g.choice.setting, 1, "{g:?}");
+        // Ranked: the bounded ones, each qualifying whatever the neighbours say.
+        let ranked: Vec<(usize, bool)> = g
+            .choice
+            .ranked
+            .iter()
+            .map(|r| (r.setting, r.qualifies))
+            .collect();
+        assert_eq!(ranked, [(1, true), (2, true)]);
+        let w = g.warning.unwrap();
+        assert!(
+            w.contains("took tess-displacement, whose levels on this view imply an error bound of 0.500 px over its 12 patches in view"),
+            "{w}"
+        );
+        assert_eq!(g.implied.get(&1), Some(&bound(0.5)));
+        for b in [Some(bound(1.5)), None] {
+            let g = choose_guarded(&p, &all, &outside, 1.0, None, "o", &mut |i| {
+                b.filter(|_| i == 1)
+            })
+            .unwrap();
+            assert_eq!(g.choice.setting, 2, "{b:?}: {g:?}");
+            let w = g.warning.unwrap();
+            assert!(
+                w.contains("took maxmip, whose error is bounded by construction"),
+                "{w}"
+            );
+        }
+        let mut asked = 0;
+        let g = choose_guarded(&p, &all, &f(40.0), 1.0, None, "o", &mut |_| {
+            asked += 1;
+            None
+        })
+        .unwrap();
+        assert_eq!((g.choice.setting, g.warning, asked), (0, None, 0));
     }
 
     #[test]
