@@ -1015,10 +1015,10 @@ fn predict_quads(
 
 /// What a tessellated object's levels imply on one view: the error mode's
 /// own bound (the regular-grid interpolant's largest deviation from the
-/// bilinear height, [`LevelProbe`], times `s` plus the base's chord error)
-/// evaluated at the levels another factor mode emits there, and projected
-/// as the error mode projects it ([`error_level`]: at the nearer corner,
-/// less the displacement's reach).
+/// bilinear height, [`crate::surface::tess_bound::LevelProbe`], times `s`
+/// plus the base's chord error) evaluated at the levels another factor mode
+/// emits there, and projected as the error mode projects it (the TCS's
+/// `asp_error_level`: at the nearer corner, less the displacement's reach).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct ImpliedBound {
     /// The largest projected bound of the patches that reach the viewport,
