@@ -633,6 +633,44 @@ mod tests {
         assert!(corner > 1e-3, "the clamped border bends the ramp: {corner}");
     }
 
+    /// The probe's figure at a power of two is the table's (each quad's
+    /// interior and diagonal are raised from that quad alone); between
+    /// the powers it is the figure of the level's own sub-cells, 0 on a
+    /// linear map's inner quads at any level.
+    #[test]
+    fn the_probe_at_a_power_of_two_is_the_tables_figure() {
+        let map = HeightMap::from_fn(24, 24, BitDepth::Sixteen, |i, j| {
+            ((i as f64 * 0.7).sin() * (j as f64 * 0.45).cos()) * 0.5 + 0.5
+        })
+        .unwrap();
+        let g = grid(3, 3);
+        let b = TessBound::build(&map, AddressMode::Repeat, &g);
+        let probe = LevelProbe::new(&map, AddressMode::Repeat, &g);
+        for k in 0..LEVELS {
+            for (i, j) in [(0, 0), (1, 2), (2, 1)] {
+                let d = probe.quad(i, j, 1 << k);
+                let t = b.get(k, i, j);
+                assert_eq!(
+                    [d.interior, d.diagonal],
+                    [t[INTERIOR], t[DIAGONAL]],
+                    "level {k}"
+                );
+                assert!(d.bottom <= t[ALONG_U] && d.left <= t[ALONG_V], "level {k}");
+            }
+        }
+        let three = probe.quad(1, 1, 3);
+        assert!(three.interior > 0.0 && three.interior < probe.quad(1, 1, 1).interior);
+        let ramp = HeightMap::from_fn(32, 32, BitDepth::Sixteen, |i, j| {
+            0.01 * i as f64 + 0.005 * j as f64
+        })
+        .unwrap();
+        let probe = LevelProbe::new(&ramp, AddressMode::Clamp, &grid(4, 4));
+        for level in [1, 3, 5, 7] {
+            let e = probe.quad(1, 2, level).interior;
+            assert!(e <= 2.5 / 65535.0, "level {level}: {e}");
+        }
+    }
+
     #[test]
     fn the_edge_figure_is_the_interpolants_and_falls_with_the_level() {
         let map = HeightMap::from_fn(16, 16, BitDepth::Sixteen, |i, j| {
