@@ -25,7 +25,7 @@
 //! holds and the material's maps feed.
 
 use crate::render::tess;
-use crate::scene::desc::{AUTO, AutoDesc, LoadedScene, MaterialDesc};
+use crate::scene::desc::{AUTO, AutoDesc, LoadedScene, MaterialDesc, ObjectDesc};
 use crate::surface::HeightMap;
 use crate::technique::{self, MapKind};
 use glam::DVec2;
@@ -674,7 +674,10 @@ impl Region {
 /// this view by what its levels imply (`implied`: a setting's
 /// [`tess::ImpliedBound`] on the object's view, `None` where it has none;
 /// every patch that reaches the viewport within the budget); and the
-/// one-line reason (`object` names the object in it).
+/// one-line reason (`object` names the object in it). Of two or more
+/// bounded settings of one technique whose emitted triangles on the view
+/// are known (`figures.triangles`), only those with the fewest stay in the
+/// ranking ([`fewest_triangles`]).
 pub fn choose_guarded(
     profile: &Profile,
     candidates: &[usize],
@@ -682,8 +685,9 @@ pub fn choose_guarded(
     budget_px: f64,
     current: Option<usize>,
     object: &str,
-    implied: &mut dyn FnMut(usize) -> Option<tess::ImpliedBound>,
+    figures: &mut ViewFigures<'_>,
 ) -> Option<Guarded> {
+    let implied = &mut *figures.implied;
     let choice = choose(profile, candidates, f, budget_px, current)?;
     let Some(why) = Region::of(profile, candidates).outside(f) else {
         return Some(Guarded {
@@ -709,6 +713,7 @@ pub fn choose_guarded(
             within
         })
         .collect();
+    let (bounded, triangles) = fewest_triangles(profile, &bounded, &mut *figures.triangles);
     let Some(b) = choose(profile, &bounded, f, budget_px, current) else {
         let label = profile.settings[choice.setting].label();
         return Some(Guarded {
@@ -738,6 +743,7 @@ pub fn choose_guarded(
         ),
         None => format!("whose error is bounded by construction within p99 {budget_px} px"),
     };
+    let fewer = fewer_than(profile, pick, &triangles);
     Some(Guarded {
         choice: Choice {
             setting: pick,
@@ -745,10 +751,85 @@ pub fn choose_guarded(
             met: true,
         },
         warning: Some(format!(
-            "auto: object {object}: its view lies outside the profile's measured region ({why}); took {label}, {how}"
+            "auto: object {object}: its view lies outside the profile's measured region ({why}); took {label}, {how}{fewer}"
         )),
         implied: on_view,
     })
+}
+
+/// What [`choose_guarded`] asks of the object's view, per candidate (index
+/// into the profile's settings): the bound its levels imply
+/// ([`implied_bound`]) and the triangles they emit ([`emitted_triangles`]),
+/// `None` where it has none.
+pub struct ViewFigures<'a> {
+    /// The bound a setting's levels imply on the view.
+    pub implied: &'a mut dyn FnMut(usize) -> Option<tess::ImpliedBound>,
+    /// The triangles a setting's levels emit on the view.
+    pub triangles: &'a mut dyn FnMut(usize) -> Option<u64>,
+}
+
+/// `bounded` less, within each technique with two or more settings there
+/// whose emitted triangles on the view `triangles` knows, those that emit
+/// more than the fewest: the same technique over the same coverage runs
+/// the same fragment work, so the one that emits fewer triangles costs no
+/// more, an exact comparison where the profile's cost would extrapolate.
+/// Also the counts asked for (setting, triangles). Asked only outside the
+/// measured region.
+pub fn fewest_triangles(
+    profile: &Profile,
+    bounded: &[usize],
+    triangles: &mut dyn FnMut(usize) -> Option<u64>,
+) -> (Vec<usize>, BTreeMap<usize, u64>) {
+    let mut counts = BTreeMap::new();
+    for &i in bounded {
+        let t = &profile.settings[i].technique;
+        let peers = bounded
+            .iter()
+            .filter(|&&k| &profile.settings[k].technique == t)
+            .count();
+        if peers > 1 {
+            if let Some(n) = triangles(i) {
+                counts.insert(i, n);
+            }
+        }
+    }
+    let kept = bounded
+        .iter()
+        .copied()
+        .filter(|&i| {
+            let Some(&n) = counts.get(&i) else {
+                return true;
+            };
+            let t = &profile.settings[i].technique;
+            counts
+                .iter()
+                .all(|(&k, &m)| &profile.settings[k].technique != t || m >= n)
+        })
+        .collect();
+    (kept, counts)
+}
+
+/// `"; of its technique's bounded settings it emits the fewest triangles on
+/// this view (N; B: M)"` where [`fewest_triangles`] counted `pick`'s
+/// against others; empty otherwise.
+fn fewer_than(profile: &Profile, pick: usize, counts: &BTreeMap<usize, u64>) -> String {
+    let Some(n) = counts.get(&pick) else {
+        return String::new();
+    };
+    let others: Vec<String> = counts
+        .iter()
+        .filter(|&(&k, _)| {
+            k != pick && profile.settings[k].technique == profile.settings[pick].technique
+        })
+        .map(|(&k, m)| format!("{}: {m}", profile.settings[k].label()))
+        .collect();
+    if others.is_empty() {
+        return String::new();
+    }
+    format!(
+        "; of its technique's bounded settings it emits the fewest triangles on this view ({n}; {})",
+        others.join(", ")
+    )
 }
 
 /// What [`choose_guarded`] decided.
@@ -794,31 +875,91 @@ pub fn implied_bound(
     s: &Setting,
     budget_px: f64,
 ) -> Option<tess::ImpliedBound> {
-    let t = technique::find(&s.technique)?;
-    t.stages.tess_control?;
-    let o = &scene.desc.objects[index];
-    let m = with_setting(scene.desc.materials.get(&o.material)?, s);
-    let tunables = technique::ResolvedTunables::resolve(t, &o.material, &m).ok()?;
-    if t.quad_patches(&tunables) {
-        return None;
-    }
-    let map = crate::scene::maps::material_height(scene, &o.material, &m).ok()??;
-    let size = (map.width(), map.height());
-    let density = tess::base_density(t, &tunables, o, Some(size));
-    let camera = crate::scene::camera(&scene.desc);
+    let v = TessOnView::of(scene, index, s)?;
     tess::implied_bound(
-        &tess::FactorParams::of(&tunables, size),
-        &o.surface,
-        density,
-        &map,
-        &m,
-        &tess::object_model_view(&camera, o),
-        &camera,
-        o.transform.scale.unwrap_or(1.0),
-        64,
+        &v.params,
+        &v.object.surface,
+        v.density,
+        &v.map,
+        &v.material,
+        &tess::object_model_view(&v.camera, v.object),
+        &v.camera,
+        v.object.transform.scale.unwrap_or(1.0),
+        MAX_LEVEL,
         budget_px,
     )
     .ok()?
+}
+
+/// The triangles setting `s`'s levels emit on object `index`'s view of
+/// `scene` over the patches that reach the viewport
+/// ([`tess::triangles_in_view`]: the error mode's levels at its
+/// `max_error_px`, another factor mode's as [`implied_bound`] lays them
+/// out), clamped at 64; `None` where [`implied_bound`] has no view or the
+/// spacing is fractional.
+pub fn emitted_triangles(scene: &LoadedScene, index: usize, s: &Setting) -> Option<u64> {
+    let v = TessOnView::of(scene, index, s)?;
+    let o = v.object;
+    let error = if technique::tess_modes().get(v.params.mode) == Some(&"error") {
+        Some(tess::error_table_for(&o.surface, v.density, &v.map, &v.material).ok()?)
+    } else {
+        None
+    };
+    let view = tess::ErrorView::of(&v.camera, o, &v.material, v.params.max_error_world);
+    tess::triangles_in_view(
+        &v.params,
+        error.as_ref().map(|t| (t, view)),
+        &o.surface,
+        v.density,
+        &v.material,
+        &tess::object_model_view(&v.camera, o),
+        &v.camera,
+        MAX_LEVEL,
+    )
+    .ok()?
+}
+
+/// The level factors clamp at in [`implied_bound`] and
+/// [`emitted_triangles`]: 64, the least `maxTessellationGenerationLevel`
+/// Vulkan allows.
+const MAX_LEVEL: u32 = 64;
+
+/// A tessellated setting on triangle patches on one object's view: what
+/// the CPU twin reads.
+struct TessOnView<'a> {
+    object: &'a ObjectDesc,
+    material: MaterialDesc,
+    params: tess::FactorParams,
+    map: HeightMap,
+    density: [u32; 2],
+    camera: crate::scene::camera::Camera,
+}
+
+impl<'a> TessOnView<'a> {
+    /// Setting `s` on object `index` of `scene`; `None` for a setting
+    /// without tessellation stages or on quad patches, or a material
+    /// without a height map.
+    fn of(scene: &'a LoadedScene, index: usize, s: &Setting) -> Option<TessOnView<'a>> {
+        let t = technique::find(&s.technique)?;
+        t.stages.tess_control?;
+        let object = &scene.desc.objects[index];
+        let material = with_setting(scene.desc.materials.get(&object.material)?, s);
+        let tunables = technique::ResolvedTunables::resolve(t, &object.material, &material).ok()?;
+        if t.quad_patches(&tunables) {
+            return None;
+        }
+        let map =
+            crate::scene::maps::material_height(scene, &object.material, &material).ok()??;
+        let size = (map.width(), map.height());
+        Some(TessOnView {
+            object,
+            params: tess::FactorParams::of(&tunables, size),
+            density: tess::base_density(t, &tunables, object, Some(size)),
+            camera: crate::scene::camera(&scene.desc),
+            material,
+            map,
+        })
+    }
 }
 
 /// Material `m` drawn with setting `s`: its technique, and its tunables
@@ -1182,7 +1323,10 @@ pub fn resolve(
                     budget,
                     current.get(&i).copied(),
                     &object,
-                    &mut |k| implied_bound(scene, i, &profile.settings[k], budget),
+                    &mut ViewFigures {
+                        implied: &mut |k| implied_bound(scene, i, &profile.settings[k], budget),
+                        triangles: &mut |k| emitted_triangles(scene, i, &profile.settings[k]),
+                    },
                 )
                 .expect("candidates is not empty");
                 let implied = g
@@ -1389,11 +1533,10 @@ mod tests {
             over: u64::from(max_px > 1.0),
         };
         let mut asked = vec![];
-        let g = choose_guarded(&p, &all, &outside, 1.0, None, "o", &mut |i| {
+        let g = guarded(&p, &all, &outside, &mut |i| {
             asked.push(i);
             (i == 1).then(|| bound(0.5))
-        })
-        .unwrap();
+        });
         assert_eq!(asked, [0, 1], "maxmip is bounded by construction");
         assert_eq!(g.choice.setting, 1, "{g:?}");
         // Ranked: the bounded ones, each qualifying whatever the neighbours say.
@@ -1411,10 +1554,7 @@ mod tests {
         );
         assert_eq!(g.implied.get(&1), Some(&bound(0.5)));
         for b in [Some(bound(1.5)), None] {
-            let g = choose_guarded(&p, &all, &outside, 1.0, None, "o", &mut |i| {
-                b.filter(|_| i == 1)
-            })
-            .unwrap();
+            let g = guarded(&p, &all, &outside, &mut |i| b.filter(|_| i == 1));
             assert_eq!(g.choice.setting, 2, "{b:?}: {g:?}");
             let w = g.warning.unwrap();
             assert!(
@@ -1423,12 +1563,95 @@ mod tests {
             );
         }
         let mut asked = 0;
-        let g = choose_guarded(&p, &all, &f(40.0), 1.0, None, "o", &mut |_| {
+        let g = guarded(&p, &all, &f(40.0), &mut |_| {
             asked += 1;
             None
-        })
-        .unwrap();
+        });
         assert_eq!((g.choice.setting, g.warning, asked), (0, None, 0));
+    }
+
+    /// [`choose_guarded`] at budget 1 px with `implied` and no triangle counts.
+    fn guarded(
+        p: &Profile,
+        all: &[usize],
+        f: &ViewFeatures,
+        implied: &mut dyn FnMut(usize) -> Option<tess::ImpliedBound>,
+    ) -> Guarded {
+        let figures = &mut ViewFigures {
+            implied,
+            triangles: &mut |_| None,
+        };
+        choose_guarded(p, all, f, 1.0, None, "o", figures).unwrap()
+    }
+
+    /// Outside the measured views, of two bounded settings of one
+    /// technique (the screen mode, bounded by its implied bound, and the
+    /// error mode, by construction) the one whose levels emit fewer
+    /// triangles on the view stays, whichever the profile predicts the
+    /// cheaper; other techniques are ranked by the profile as before, and
+    /// the counts are asked only of the technique with two bounded settings.
+    #[test]
+    fn outside_the_profile_the_tess_setting_that_emits_fewer_triangles_wins() {
+        let mut p = profile();
+        let error = {
+            let mut s = setting("tess-displacement", (3.0, 0.5), (3.0, 0.5));
+            s.params.insert("mode".into(), "error".into());
+            s.params.insert("max_error_px".into(), 1.0.into());
+            s
+        };
+        p.settings = vec![
+            setting("pom", (1.0, 0.5), (1.0, 0.5)),
+            // Predicted the cheaper of the two.
+            setting("tess-displacement", (2.0, 0.5), (2.0, 0.5)),
+            error,
+            setting("maxmip", (4.0, 0.0), (4.0, 0.0)),
+        ];
+        let all = [0, 1, 2, 3];
+        let outside = ViewFeatures {
+            sharpness: 0.4,
+            ..f(40.0)
+        };
+        let within = tess::ImpliedBound {
+            max_px: 0.8,
+            patches: 12,
+            over: 0,
+        };
+        let pick = |screen: u64, error: u64| {
+            let mut asked = vec![];
+            let g = choose_guarded(
+                &p,
+                &all,
+                &outside,
+                1.0,
+                None,
+                "o",
+                &mut ViewFigures {
+                    implied: &mut |i| (i == 1).then_some(within),
+                    triangles: &mut |i| {
+                        asked.push(i);
+                        [None, Some(screen), Some(error), None][i]
+                    },
+                },
+            )
+            .unwrap();
+            let ranked: Vec<usize> = g.choice.ranked.iter().map(|r| r.setting).collect();
+            (g.choice.setting, ranked, asked, g.warning.unwrap())
+        };
+        let (s, ranked, asked, w) = pick(4000, 900);
+        assert_eq!((s, ranked, asked), (2, vec![2, 3], vec![1, 2]));
+        assert!(
+            w.contains("took tess-displacement(max_error_px=1.0, mode=\"error\"), whose error is bounded by construction within p99 1 px; of its technique's bounded settings it emits the fewest triangles on this view (900; tess-displacement: 4000)"),
+            "{w}"
+        );
+        let (s, ranked, _, w) = pick(600, 900);
+        assert_eq!((s, ranked), (1, vec![1, 3]));
+        assert!(
+            w.contains("emits the fewest triangles on this view (600; tess-displacement(max_error_px=1.0, mode=\"error\"): 900)"),
+            "{w}"
+        );
+        // A tie keeps both, ranked by the profile.
+        let (s, ranked, _, _) = pick(900, 900);
+        assert_eq!((s, ranked), (1, vec![1, 2, 3]));
     }
 
     #[test]

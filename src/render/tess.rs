@@ -475,6 +475,23 @@ pub struct ErrorView {
     pub pad: f32,
 }
 
+impl ErrorView {
+    /// What the error mode reads of object `o` (material `m`) at
+    /// `camera`, with the `max_error_world` target `world` (0: off).
+    pub fn of(camera: &Camera, o: &ObjectDesc, m: &MaterialDesc, world: f64) -> ErrorView {
+        let s = o.transform.scale.unwrap_or(1.0);
+        let (lo, hi) = o.surface.uv_bounds();
+        let viewport = DVec2::new(camera.width as f64, camera.height as f64);
+        ErrorView {
+            max_error_world: world as f32,
+            scale: s as f32,
+            uv_bounds: [lo[0] as f32, lo[1] as f32, hi[0] as f32, hi[1] as f32],
+            px_per_unit: pixels_per_unit(&camera.projection(), viewport, s),
+            pad: (s * m.height_scale.abs() * m.z0.max(1.0 - m.z0)) as f32,
+        }
+    }
+}
+
 /// The TCS's `asp_error_target`: the target in object units at depth `d`
 /// (the nearer corner less the reach), `max_error_px` projected back and,
 /// where `max_error_world` is set, at most it in object units.
@@ -850,45 +867,51 @@ pub fn predict(
         .iter()
         .map(|v| model_view.transform_point3(DVec3::from(v.position.map(f64::from))))
         .collect();
-    let uv: Vec<DVec2> = mesh
-        .vertices
-        .iter()
-        .map(|v| DVec2::new(v.uv[0] as f64, v.uv[1] as f64))
-        .collect();
+    let uv = unwrapped_uvs(mesh);
     let max = max_level as f64;
     let mut tally = Tally::new(error.is_some());
     for tri in mesh.indices.chunks_exact(3) {
-        let mut over = false;
-        let mut outer = [0.0_f64; 3];
-        let mut inner = 0.0_f64;
-        if let Some((t, v)) = &error {
-            let corner = |c: usize| tri[c] as usize;
-            let levels = error_levels(
-                t,
-                v,
-                p.max_error_px as f32,
-                [0, 1, 2].map(|c| view[corner(c)].as_vec3().to_array()),
-                [0, 1, 2].map(|c| mesh.vertices[corner(c)].uv),
-            );
-            for (slot, f) in outer.iter_mut().zip(levels) {
-                let f = f as f64;
-                over |= f > max;
-                *slot = f.clamp(1.0, max);
-            }
-            inner = (levels[3] as f64).clamp(1.0, max);
-        } else {
-            for (slot, (a, b)) in outer.iter_mut().zip([(1, 2), (2, 0), (0, 1)]) {
-                let (ia, ib) = (tri[a] as usize, tri[b] as usize);
-                let f = edge_factor(p, &proj, viewport, view[ia], view[ib], uv[ia], uv[ib]);
-                over |= f > max;
-                *slot = f.clamp(1.0, max);
-                inner = inner.max(*slot);
-            }
-        }
+        let c = [0, 1, 2].map(|k| tri[k] as usize);
+        let raw = triangle_factors(p, error.as_ref(), &proj, viewport, mesh, &view, &uv, c);
+        let over = raw[..3].iter().any(|&f| f > max);
+        let [outer @ .., inner] = raw.map(|f| f.clamp(1.0, max));
         let ceil = |f: f64| f.ceil() as u32;
         tally.patch(&outer, over, triangles_of(outer.map(ceil), ceil(inner)));
     }
     tally.report(name, p, mesh.indices.len() / 3, max_level)
+}
+
+/// The TCS's factors of triangle patch `c` (corner indices into `mesh`;
+/// `view`, `uv` its vertices' view positions and unwrapped uvs) before
+/// clamping: outer 0..2 and inner; the error mode's from `error`, else
+/// each edge's [`edge_factor`] and, inner, their largest.
+#[allow(clippy::too_many_arguments)]
+fn triangle_factors(
+    p: &FactorParams,
+    error: Option<&(&ErrorTable, ErrorView)>,
+    proj: &DMat4,
+    viewport: DVec2,
+    mesh: &Mesh,
+    view: &[DVec3],
+    uv: &[DVec2],
+    c: [usize; 3],
+) -> [f64; 4] {
+    if let Some((t, v)) = error {
+        return error_levels(
+            t,
+            v,
+            p.max_error_px as f32,
+            c.map(|k| view[k].as_vec3().to_array()),
+            c.map(|k| mesh.vertices[k].uv),
+        )
+        .map(f64::from);
+    }
+    let o = [(1, 2), (2, 0), (0, 1)].map(|(a, b)| {
+        edge_factor(
+            p, proj, viewport, view[c[a]], view[c[b]], uv[c[a]], uv[c[b]],
+        )
+    });
+    [o[0], o[1], o[2], o[0].max(o[1]).max(o[2])]
 }
 
 /// What [`predict`] adds up over the patches.
@@ -1133,23 +1156,8 @@ pub fn implied_bound(
     let s = m.height_scale.abs();
     let pad = scale * s * m.z0.max(1.0 - m.z0);
     let reach = [-m.height_scale * m.z0, m.height_scale * (1.0 - m.z0)];
-    let view: Vec<(DVec3, DVec3)> = mesh
-        .vertices
-        .iter()
-        .map(|v| {
-            let p = DVec3::from(v.position.map(f64::from));
-            let n = DVec3::from(v.normal.map(f64::from));
-            (
-                model_view.transform_point3(p),
-                model_view.transform_vector3(n),
-            )
-        })
-        .collect();
-    let uvs: Vec<DVec2> = mesh
-        .vertices
-        .iter()
-        .map(|v| DVec2::new(v.uv[0] as f64, v.uv[1] as f64))
-        .collect();
+    let view = view_vertices(&mesh, model_view);
+    let uvs = unwrapped_uvs(&mesh);
     // Projected: object units at the nearer depth, less the reach.
     let px = |figure: f64, level: u32, depth: f64| {
         let d = depth - pad;
@@ -1201,6 +1209,73 @@ pub fn implied_bound(
         out.max_px = out.max_px.max(worst);
     }
     Ok(Some(out))
+}
+
+/// The triangles the tessellator emits (equal spacing) for the patches
+/// of an object on `surface`, drawn as the `[nu, nv]` grid of triangle
+/// patches with material `m` (object scale `scale`; `model_view` and
+/// `camera` the view; factors clamp at `max_level`), that reach the
+/// viewport ([`implied_bound`]'s patches), at the levels factor mode `p`
+/// gives them: [`predict`]'s per-patch levels (the error mode's from
+/// `error`, its table and view), without the patches the frustum culls.
+/// `None` for the fractional spacings (no integer level) and an imported
+/// mesh.
+#[allow(clippy::too_many_arguments)]
+pub fn triangles_in_view(
+    p: &FactorParams,
+    error: Option<(&ErrorTable, ErrorView)>,
+    surface: &BaseSurface,
+    [nu, nv]: [u32; 2],
+    m: &MaterialDesc,
+    model_view: &DMat4,
+    camera: &Camera,
+    max_level: u32,
+) -> Result<Option<u64>, MeshError> {
+    if p.spacing != 0 || matches!(surface, BaseSurface::Gltf(_)) {
+        return Ok(None);
+    }
+    let mesh = Mesh::tessellate(surface, nu, nv)?;
+    let proj = camera.projection();
+    let viewport = DVec2::new(camera.width as f64, camera.height as f64);
+    let reach = [-m.height_scale * m.z0, m.height_scale * (1.0 - m.z0)];
+    let view = view_vertices(&mesh, model_view);
+    let pos: Vec<DVec3> = view.iter().map(|v| v.0).collect();
+    let uvs = unwrapped_uvs(&mesh);
+    let max = f64::from(max_level);
+    let mut triangles = 0;
+    for tri in mesh.indices.chunks_exact(3) {
+        let c = [0, 1, 2].map(|k| tri[k] as usize);
+        if !reaches_viewport(&proj, viewport, &c.map(|k| view[k]), reach) {
+            continue;
+        }
+        let raw = triangle_factors(p, error.as_ref(), &proj, viewport, &mesh, &pos, &uvs, c);
+        let [o0, o1, o2, inner] = raw.map(|f| f.clamp(1.0, max).ceil() as u32);
+        triangles += triangles_of([o0, o1, o2], inner);
+    }
+    Ok(Some(triangles))
+}
+
+/// `mesh`'s vertices in view space under `model_view`: position, normal.
+fn view_vertices(mesh: &Mesh, model_view: &DMat4) -> Vec<(DVec3, DVec3)> {
+    mesh.vertices
+        .iter()
+        .map(|v| {
+            let p = DVec3::from(v.position.map(f64::from));
+            let n = DVec3::from(v.normal.map(f64::from));
+            (
+                model_view.transform_point3(p),
+                model_view.transform_vector3(n),
+            )
+        })
+        .collect()
+}
+
+/// `mesh`'s unwrapped uvs, f64.
+fn unwrapped_uvs(mesh: &Mesh) -> Vec<DVec2> {
+    mesh.vertices
+        .iter()
+        .map(|v| DVec2::new(v.uv[0] as f64, v.uv[1] as f64))
+        .collect()
 }
 
 /// The view matrix of object `o` (its translation, rotation and uniform

@@ -114,26 +114,6 @@ fn height_pixels(
     }
 }
 
-/// What the error mode reads of object `o` (scale `s`) at the scene's
-/// camera, with the `max_error_world` target `world` (0: off).
-fn error_view(
-    camera: &Camera,
-    o: &ObjectDesc,
-    m: &MaterialDesc,
-    s: f64,
-    world: f64,
-) -> tess::ErrorView {
-    let (lo, hi) = o.surface.uv_bounds();
-    let viewport = glam::DVec2::new(camera.width as f64, camera.height as f64);
-    tess::ErrorView {
-        max_error_world: world as f32,
-        scale: s as f32,
-        uv_bounds: [lo[0] as f32, lo[1] as f32, hi[0] as f32, hi[1] as f32],
-        px_per_unit: tess::pixels_per_unit(&camera.projection(), viewport, s),
-        pad: (s * m.height_scale.abs() * m.z0.max(1.0 - m.z0)) as f32,
-    }
-}
-
 impl Builder<'_> {
     /// Every object, in scene order.
     pub(super) fn objects(&mut self, camera: &Camera) -> Result<(), RenderError> {
@@ -279,7 +259,7 @@ impl Builder<'_> {
                 tess::error_table_for(&o.surface, g, &height, m).map_err(mesh_error(name))?;
             let levels = tess::adaptive_levels(
                 &table,
-                &error_view(camera, o, m, s, 0.0),
+                &tess::ErrorView::of(camera, o, m, 0.0),
                 pm.tunables.get(a.max_error_px) as f32,
                 &o.surface,
                 &object_model_view(camera, o),
@@ -340,10 +320,9 @@ impl Builder<'_> {
             Some(d) => derived::tess_error_table(d, &height_pixels(self.scene, pm, m)?, m),
             None => None,
         };
-        let s = o.transform.scale.unwrap_or(1.0);
         let view = table
             .as_ref()
-            .map(|t| (t, error_view(camera, o, m, s, p.max_error_world)));
+            .map(|t| (t, tess::ErrorView::of(camera, o, m, p.max_error_world)));
         self.plan.tessellation.push(tess::predict(
             name,
             &p,
