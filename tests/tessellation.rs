@@ -936,10 +936,12 @@ fn fbm_terrain(technique: &str, dir: &Path) -> LoadedScene {
 /// and the measured p99 screen error keeps within it; level 1 everywhere
 /// implies a far larger bound, and the error mode has none of its own to
 /// imply. auto there, outside the shipped profile's measured views, counts
-/// the screen mode as bounded and says so with its figure.
+/// the screen mode as bounded and lists its figure, then keeps of the two
+/// bounded tessellations the error mode, whose levels emit fewer triangles
+/// on the view (`render::auto::emitted_triangles`).
 #[test]
 fn screen_mode_levels_imply_a_bound_the_measured_error_keeps() {
-    use asperity::render::auto::{Setting, implied_bound, resolve};
+    use asperity::render::auto::{Setting, emitted_triangles, implied_bound, resolve};
     let dir = scratch("tess-implied");
     let scene = fbm_terrain("tess-displacement", &dir);
     let setting = |params: &[(&str, serde_json::Value)]| Setting {
@@ -997,9 +999,27 @@ fn screen_mode_levels_imply_a_bound_the_measured_error_keeps() {
         "{:?}",
         d.implied
     );
+    // Of the two bounded tessellations, the one whose levels emit fewer
+    // triangles on the view stays: here the error mode's mostly level-1
+    // patches, not the screen mode's 4-pixel segments.
+    let error = setting(&[
+        ("mode", "error".into()),
+        ("max_error_px", 1.0.into()),
+        ("patch_texels", 16.0.into()),
+    ]);
+    let screen_tris = emitted_triangles(&scene, 0, &setting(&[])).expect("equal spacing");
+    let error_tris = emitted_triangles(&scene, 0, &error).expect("equal spacing");
+    println!("triangles in view: screen {screen_tris}, error {error_tris}");
+    assert!(error_tris > 0 && screen_tris > 2 * error_tris);
     assert!(
-        d.ranked.iter().any(|r| r.label == "tess-displacement"),
-        "the screen mode is among the bounded candidates: {:?}",
-        d.ranked
+        guard.contains(&format!(
+            "it emits the fewest triangles on this view ({error_tris}; tess-displacement: {screen_tris})"
+        )),
+        "{guard}"
+    );
+    let labels: Vec<&str> = d.ranked.iter().map(|r| r.label.as_str()).collect();
+    assert!(
+        labels.contains(&error.label().as_str()) && !labels.contains(&"tess-displacement"),
+        "{labels:?}"
     );
 }
