@@ -6,7 +6,8 @@
 //! mixed levels on a closed surface and on terrain, the bound holds against
 //! the truth (p99 screen-space landing error within `max_error_px`), flat
 //! and linear relief tessellates at level 1, and the CPU twin's triangle
-//! count is the GPU's. Every render runs under the validation layer at
+//! count is the GPU's; the bound the screen mode's levels imply on a
+//! minified terrain holds against the truth. Every render runs under the validation layer at
 //! 192x192 or smaller (128x128 or smaller outside the error mode).
 
 mod support;
@@ -899,4 +900,126 @@ fn the_adaptive_dense_mesh_is_watertight_and_meets_its_bound() {
         last = Some(tris);
     }
     assert_clean(&ctx);
+}
+
+/// The shipped terrain scene drawn with `technique`, its map replaced by a
+/// 512² fBm (1.9 texels a pixel at 192x192), height scale 0.3, no
+/// tessellation tunables: the stand-in for the tall elevation model on
+/// which auto's guard used to force a costly pick.
+fn fbm_terrain(technique: &str, dir: &Path) -> LoadedScene {
+    let shipped = std::fs::read_to_string(support::scene_path("terrain")).expect("terrain.toml");
+    let mut text = shipped.clone();
+    for (from, to) in [
+        (
+            r#"height_map = "../maps/terrain-16.png""#,
+            r#"height = { kind = "fbm", size = 512, seed = 5, frequency = 4, octaves = 7, gain = 0.5 }"#,
+        ),
+        ("height_scale = 0.6", "height_scale = 0.3"),
+        (
+            "[materials.ground.params.tess-displacement]\nmode = \"screen\"\nedge_px = 6.0\n",
+            "",
+        ),
+        (
+            r#"technique = "tess-displacement""#,
+            &format!(r#"technique = "{technique}""#),
+        ),
+    ] {
+        assert!(text.contains(from), "terrain.toml has no {from:?}");
+        text = text.replace(from, to);
+    }
+    inline("fbm-terrain", &text, &["image.size=[192,192]"], dir)
+}
+
+/// The default screen mode on the minified fBm terrain: the error mode's
+/// own bound at the levels the screen mode emits
+/// (`render::auto::implied_bound`) is within 1 px on every patch in view,
+/// and the measured p99 screen error keeps within it; level 1 everywhere
+/// implies a far larger bound, and the error mode has none of its own to
+/// imply. auto there, outside the shipped profile's measured views, counts
+/// the screen mode as bounded and lists its figure, then keeps of the two
+/// bounded tessellations the error mode, whose levels emit fewer triangles
+/// on the view (`render::auto::emitted_triangles`).
+#[test]
+fn screen_mode_levels_imply_a_bound_the_measured_error_keeps() {
+    use asperity::render::auto::{Setting, emitted_triangles, implied_bound, resolve};
+    let dir = scratch("tess-implied");
+    let scene = fbm_terrain("tess-displacement", &dir);
+    let setting = |params: &[(&str, serde_json::Value)]| Setting {
+        technique: "tess-displacement".into(),
+        params: params
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.clone()))
+            .collect(),
+        preset: None,
+        points: vec![],
+    };
+    let screen = implied_bound(&scene, 0, &setting(&[]), 1.0).expect("screen mode has one");
+    let level1 = implied_bound(
+        &scene,
+        0,
+        &setting(&[("mode", "fixed".into()), ("level", 1.0.into())]),
+        1.0,
+    )
+    .expect("fixed mode has one");
+    println!("implied: screen {screen:?}, level 1 {level1:?}");
+    assert!(screen.patches > 100, "{screen:?}");
+    assert!(screen.max_px <= 1.0 && screen.over == 0, "{screen:?}");
+    assert!(level1.max_px > 4.0 * screen.max_px, "{level1:?}");
+    assert_eq!(
+        implied_bound(&scene, 0, &setting(&[("mode", "error".into())]), 1.0),
+        None
+    );
+    let ctx = context();
+    let r = Renderer::new(ctx.clone(), shaders());
+    let options = AccuracyOptions {
+        timed_frames: 0,
+        ..support::truth_options(&dir)
+    };
+    let a = measure(&r, &scene, &options).unwrap_or_else(|e| panic!("{e}"));
+    let p99 = a.report.screen_error_pixels.p99.unwrap();
+    println!(
+        "screen mode: measured p99 {p99:.3} px over {} pixels",
+        a.report.screen_error_pixels.count
+    );
+    assert!(a.report.screen_error_pixels.count > 10_000);
+    assert!(
+        p99 <= screen.max_px,
+        "p99 {p99} px over the bound {screen:?}"
+    );
+    assert_clean(&ctx);
+    let auto =
+        resolve(&fbm_terrain("auto", &dir), &Default::default()).unwrap_or_else(|e| panic!("{e}"));
+    let d = &auto.decisions[0];
+    let guard = d.guard.as_deref().expect("outside the measured views");
+    println!("{guard}");
+    assert!(
+        d.implied
+            .iter()
+            .any(|(l, b)| l == "tess-displacement" && *b == screen),
+        "{:?}",
+        d.implied
+    );
+    // Of the two bounded tessellations, the one whose levels emit fewer
+    // triangles on the view stays: here the error mode's mostly level-1
+    // patches, not the screen mode's 4-pixel segments.
+    let error = setting(&[
+        ("mode", "error".into()),
+        ("max_error_px", 1.0.into()),
+        ("patch_texels", 16.0.into()),
+    ]);
+    let screen_tris = emitted_triangles(&scene, 0, &setting(&[])).expect("equal spacing");
+    let error_tris = emitted_triangles(&scene, 0, &error).expect("equal spacing");
+    println!("triangles in view: screen {screen_tris}, error {error_tris}");
+    assert!(error_tris > 0 && screen_tris > 2 * error_tris);
+    assert!(
+        guard.contains(&format!(
+            "it emits the fewest triangles on this view ({error_tris}; tess-displacement: {screen_tris})"
+        )),
+        "{guard}"
+    );
+    let labels: Vec<&str> = d.ranked.iter().map(|r| r.label.as_str()).collect();
+    assert!(
+        labels.contains(&error.label().as_str()) && !labels.contains(&"tess-displacement"),
+        "{labels:?}"
+    );
 }

@@ -24,7 +24,8 @@
 //! technique: the candidates are the profile's settings that the registry
 //! holds and the material's maps feed.
 
-use crate::scene::desc::{AUTO, AutoDesc, LoadedScene, MaterialDesc};
+use crate::render::tess;
+use crate::scene::desc::{AUTO, AutoDesc, LoadedScene, MaterialDesc, ObjectDesc};
 use crate::surface::HeightMap;
 use crate::technique::{self, MapKind};
 use glam::DVec2;
@@ -668,9 +669,15 @@ impl Region {
 
 /// [`choose`], guarded by the profile's measured region: where `f` lies
 /// outside it ([`Region::outside`]), the cheapest predicted of the
-/// candidates whose error is bounded by construction within `budget_px`
-/// ([`technique::TechniqueInfo::bounds_error`]), when there is one; and
-/// the one-line reason (`object` names the object in it).
+/// candidates whose error is bounded within `budget_px`, when there is
+/// one: by construction ([`technique::TechniqueInfo::bounds_error`]), or on
+/// this view by what its levels imply (`implied`: a setting's
+/// [`tess::ImpliedBound`] on the object's view, `None` where it has none;
+/// every patch that reaches the viewport within the budget); and the
+/// one-line reason (`object` names the object in it). Of two or more
+/// bounded settings of one technique whose emitted triangles on the view
+/// are known (`figures.triangles`), only those with the fewest stay in the
+/// ranking ([`fewest_triangles`]).
 pub fn choose_guarded(
     profile: &Profile,
     candidates: &[usize],
@@ -678,40 +685,294 @@ pub fn choose_guarded(
     budget_px: f64,
     current: Option<usize>,
     object: &str,
-) -> Option<(Choice, Option<String>)> {
+    figures: &mut ViewFigures<'_>,
+) -> Option<Guarded> {
+    let implied = &mut *figures.implied;
     let choice = choose(profile, candidates, f, budget_px, current)?;
     let Some(why) = Region::of(profile, candidates).outside(f) else {
-        return Some((choice, None));
+        return Some(Guarded {
+            choice,
+            warning: None,
+            implied: BTreeMap::new(),
+        });
     };
+    let mut on_view = BTreeMap::new();
     let bounded: Vec<usize> = candidates
         .iter()
         .copied()
         .filter(|&i| {
             let s = &profile.settings[i];
-            technique::find(&s.technique).is_some_and(|t| t.bounds_error(&s.params, budget_px))
+            if technique::find(&s.technique).is_some_and(|t| t.bounds_error(&s.params, budget_px)) {
+                return true;
+            }
+            let b = implied(i);
+            let within = b.is_some_and(|b| b.patches > 0 && b.max_px <= budget_px);
+            if let Some(b) = b {
+                on_view.insert(i, b);
+            }
+            within
         })
         .collect();
+    let (bounded, triangles) = fewest_triangles(profile, &bounded, &mut *figures.triangles);
     let Some(b) = choose(profile, &bounded, f, budget_px, current) else {
         let label = profile.settings[choice.setting].label();
-        return Some((
+        return Some(Guarded {
             choice,
-            Some(format!(
-                "auto: object {object}: its view lies outside the profile's measured region ({why}) and no candidate bounds its error by construction; {label}'s predicted error is an extrapolation"
+            warning: Some(format!(
+                "auto: object {object}: its view lies outside the profile's measured region ({why}) and no candidate bounds its error by construction{}; {label}'s predicted error is an extrapolation",
+                implied_over(profile, &on_view)
             )),
-        ));
+            implied: on_view,
+        });
     };
     let pick = b.ranked[0].setting;
     let label = profile.settings[pick].label();
-    Some((
-        Choice {
+    // Each is bounded within the budget, whatever the neighbours predict.
+    let ranked = b
+        .ranked
+        .into_iter()
+        .map(|r| Ranked {
+            qualifies: true,
+            ..r
+        })
+        .collect();
+    let how = match on_view.get(&pick) {
+        Some(v) => format!(
+            "whose levels on this view imply an error bound of {:.3} px over its {} patches in view (the error mode's bound at the levels it emits), within p99 {budget_px} px",
+            v.max_px, v.patches
+        ),
+        None => format!("whose error is bounded by construction within p99 {budget_px} px"),
+    };
+    let fewer = fewer_than(profile, pick, &triangles);
+    Some(Guarded {
+        choice: Choice {
             setting: pick,
-            ranked: b.ranked,
+            ranked,
             met: true,
         },
-        Some(format!(
-            "auto: object {object}: its view lies outside the profile's measured region ({why}); took {label}, whose error is bounded by construction within p99 {budget_px} px"
+        warning: Some(format!(
+            "auto: object {object}: its view lies outside the profile's measured region ({why}); took {label}, {how}{fewer}"
         )),
-    ))
+        implied: on_view,
+    })
+}
+
+/// What [`choose_guarded`] asks of the object's view, per candidate (index
+/// into the profile's settings): the bound its levels imply
+/// ([`implied_bound`]) and the triangles they emit ([`emitted_triangles`]),
+/// `None` where it has none.
+pub struct ViewFigures<'a> {
+    /// The bound a setting's levels imply on the view.
+    pub implied: &'a mut dyn FnMut(usize) -> Option<tess::ImpliedBound>,
+    /// The triangles a setting's levels emit on the view.
+    pub triangles: &'a mut dyn FnMut(usize) -> Option<u64>,
+}
+
+/// `bounded` less, within each technique with two or more settings there
+/// whose emitted triangles on the view `triangles` knows, those that emit
+/// more than the fewest: the same technique over the same coverage runs
+/// the same fragment work, so the one that emits fewer triangles costs no
+/// more, an exact comparison where the profile's cost would extrapolate.
+/// Also the counts asked for (setting, triangles). Asked only outside the
+/// measured region.
+pub fn fewest_triangles(
+    profile: &Profile,
+    bounded: &[usize],
+    triangles: &mut dyn FnMut(usize) -> Option<u64>,
+) -> (Vec<usize>, BTreeMap<usize, u64>) {
+    let mut counts = BTreeMap::new();
+    for &i in bounded {
+        let t = &profile.settings[i].technique;
+        let peers = bounded
+            .iter()
+            .filter(|&&k| &profile.settings[k].technique == t)
+            .count();
+        if peers > 1 {
+            if let Some(n) = triangles(i) {
+                counts.insert(i, n);
+            }
+        }
+    }
+    let kept = bounded
+        .iter()
+        .copied()
+        .filter(|&i| {
+            let Some(&n) = counts.get(&i) else {
+                return true;
+            };
+            let t = &profile.settings[i].technique;
+            counts
+                .iter()
+                .all(|(&k, &m)| &profile.settings[k].technique != t || m >= n)
+        })
+        .collect();
+    (kept, counts)
+}
+
+/// `"; of its technique's bounded settings it emits the fewest triangles on
+/// this view (N; B: M)"` where [`fewest_triangles`] counted `pick`'s
+/// against others; empty otherwise.
+fn fewer_than(profile: &Profile, pick: usize, counts: &BTreeMap<usize, u64>) -> String {
+    let Some(n) = counts.get(&pick) else {
+        return String::new();
+    };
+    let others: Vec<String> = counts
+        .iter()
+        .filter(|&(&k, _)| {
+            k != pick && profile.settings[k].technique == profile.settings[pick].technique
+        })
+        .map(|(&k, m)| format!("{}: {m}", profile.settings[k].label()))
+        .collect();
+    if others.is_empty() {
+        return String::new();
+    }
+    format!(
+        "; of its technique's bounded settings it emits the fewest triangles on this view ({n}; {})",
+        others.join(", ")
+    )
+}
+
+/// What [`choose_guarded`] decided.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Guarded {
+    /// The choice.
+    pub choice: Choice,
+    /// The one-line warning where the view lies outside the measured region.
+    pub warning: Option<String>,
+    /// Outside it, the bound each candidate's levels imply on the view
+    /// (index into the profile's settings), where it has one.
+    pub implied: BTreeMap<usize, tess::ImpliedBound>,
+}
+
+/// `" or on this view (A's levels imply 2.1 px, ...)"`: the candidates
+/// whose levels imply a bound on this view over the budget; empty where
+/// none has one.
+fn implied_over(profile: &Profile, on_view: &BTreeMap<usize, tess::ImpliedBound>) -> String {
+    if on_view.is_empty() {
+        return String::new();
+    }
+    let v: Vec<String> = on_view
+        .iter()
+        .map(|(&i, b)| {
+            format!(
+                "{}'s levels imply {:.3} px",
+                profile.settings[i].label(),
+                b.max_px
+            )
+        })
+        .collect();
+    format!(" or on this view ({})", v.join(", "))
+}
+
+/// What setting `s`'s levels imply on object `index`'s view of `scene`
+/// ([`tess::implied_bound`]) against `budget_px`: `None` for a setting
+/// without tessellation stages, in a mode or on a base that has no such
+/// bound, or whose material has no height map. Factors clamp at 64, the
+/// least `maxTessellationGenerationLevel` Vulkan allows.
+pub fn implied_bound(
+    scene: &LoadedScene,
+    index: usize,
+    s: &Setting,
+    budget_px: f64,
+) -> Option<tess::ImpliedBound> {
+    let v = TessOnView::of(scene, index, s)?;
+    tess::implied_bound(
+        &v.params,
+        &v.object.surface,
+        v.density,
+        &v.map,
+        &v.material,
+        &tess::object_model_view(&v.camera, v.object),
+        &v.camera,
+        v.object.transform.scale.unwrap_or(1.0),
+        MAX_LEVEL,
+        budget_px,
+    )
+    .ok()?
+}
+
+/// The triangles setting `s`'s levels emit on object `index`'s view of
+/// `scene` over the patches that reach the viewport
+/// ([`tess::triangles_in_view`]: the error mode's levels at its
+/// `max_error_px`, another factor mode's as [`implied_bound`] lays them
+/// out), clamped at 64; `None` where [`implied_bound`] has no view or the
+/// spacing is fractional.
+pub fn emitted_triangles(scene: &LoadedScene, index: usize, s: &Setting) -> Option<u64> {
+    let v = TessOnView::of(scene, index, s)?;
+    let o = v.object;
+    let error = if technique::tess_modes().get(v.params.mode) == Some(&"error") {
+        Some(tess::error_table_for(&o.surface, v.density, &v.map, &v.material).ok()?)
+    } else {
+        None
+    };
+    let view = tess::ErrorView::of(&v.camera, o, &v.material, v.params.max_error_world);
+    tess::triangles_in_view(
+        &v.params,
+        error.as_ref().map(|t| (t, view)),
+        &o.surface,
+        v.density,
+        &v.material,
+        &tess::object_model_view(&v.camera, o),
+        &v.camera,
+        MAX_LEVEL,
+    )
+    .ok()?
+}
+
+/// The level factors clamp at in [`implied_bound`] and
+/// [`emitted_triangles`]: 64, the least `maxTessellationGenerationLevel`
+/// Vulkan allows.
+const MAX_LEVEL: u32 = 64;
+
+/// A tessellated setting on triangle patches on one object's view: what
+/// the CPU twin reads.
+struct TessOnView<'a> {
+    object: &'a ObjectDesc,
+    material: MaterialDesc,
+    params: tess::FactorParams,
+    map: HeightMap,
+    density: [u32; 2],
+    camera: crate::scene::camera::Camera,
+}
+
+impl<'a> TessOnView<'a> {
+    /// Setting `s` on object `index` of `scene`; `None` for a setting
+    /// without tessellation stages or on quad patches, or a material
+    /// without a height map.
+    fn of(scene: &'a LoadedScene, index: usize, s: &Setting) -> Option<TessOnView<'a>> {
+        let t = technique::find(&s.technique)?;
+        t.stages.tess_control?;
+        let object = &scene.desc.objects[index];
+        let material = with_setting(scene.desc.materials.get(&object.material)?, s);
+        let tunables = technique::ResolvedTunables::resolve(t, &object.material, &material).ok()?;
+        if t.quad_patches(&tunables) {
+            return None;
+        }
+        let map =
+            crate::scene::maps::material_height(scene, &object.material, &material).ok()??;
+        let size = (map.width(), map.height());
+        Some(TessOnView {
+            object,
+            params: tess::FactorParams::of(&tunables, size),
+            density: tess::base_density(t, &tunables, object, Some(size)),
+            camera: crate::scene::camera(&scene.desc),
+            material,
+            map,
+        })
+    }
+}
+
+/// Material `m` drawn with setting `s`: its technique, and its tunables
+/// over the material's own for that technique.
+fn with_setting(m: &MaterialDesc, s: &Setting) -> MaterialDesc {
+    let mut m = m.clone();
+    m.technique = s.technique.clone();
+    let p = m.params.entry(s.technique.clone()).or_default();
+    for (k, v) in s.toml_params() {
+        p.insert(k, v);
+    }
+    m.auto = None;
+    m
 }
 
 /// One candidate as ranked for a view.
@@ -723,7 +984,9 @@ pub struct Ranked {
     pub setting: usize,
     /// The prediction.
     pub predicted: Prediction,
-    /// Whether it qualifies (predicted p99 within margin x budget).
+    /// Whether it qualifies (predicted p99 within margin x budget; outside
+    /// the measured region, [`choose_guarded`]'s candidates are each
+    /// bounded within the budget and qualify).
     pub qualifies: bool,
 }
 
@@ -856,6 +1119,10 @@ pub struct Decision {
     /// Where the view lies outside the profile's measured region: the
     /// one-line warning saying so and what was taken ([`choose_guarded`]).
     pub guard: Option<String>,
+    /// Outside the measured region, the error bound each tessellated
+    /// candidate's levels imply on the view (its label), where it has one
+    /// ([`tess::implied_bound`]).
+    pub implied: Vec<(String, tess::ImpliedBound)>,
 }
 
 impl Decision {
@@ -891,6 +1158,12 @@ impl Decision {
         }
         if !self.skipped.is_empty() {
             v.push(format!("  not candidates: {}", self.skipped.join(", ")));
+        }
+        for (label, b) in &self.implied {
+            v.push(format!(
+                "  implied on this view: {label}: {:.3} px at most over {} patches in view ({} over the budget)",
+                b.max_px, b.patches, b.over
+            ));
         }
         if let Some(g) = &self.guard {
             v.push(format!("  guard: {g}"));
@@ -1041,18 +1314,28 @@ pub fn resolve(
         let budget = auto.max_error_px.unwrap_or(1.0);
         let features = view_features(scene, i)?;
         let object = o.name.clone().unwrap_or_else(|| format!("objects[{i}]"));
-        let (setting, met, ranked, guard) = match &features {
+        let (setting, met, ranked, guard, implied) = match &features {
             Some(f) => {
-                let (c, guard) = choose_guarded(
+                let g = choose_guarded(
                     &profile,
                     &cands,
                     f,
                     budget,
                     current.get(&i).copied(),
                     &object,
+                    &mut ViewFigures {
+                        implied: &mut |k| implied_bound(scene, i, &profile.settings[k], budget),
+                        triangles: &mut |k| emitted_triangles(scene, i, &profile.settings[k]),
+                    },
                 )
                 .expect("candidates is not empty");
-                (c.setting, c.met, c.ranked, guard)
+                let implied = g
+                    .implied
+                    .iter()
+                    .map(|(&k, b)| (profile.settings[k].label(), *b))
+                    .collect();
+                let c = g.choice;
+                (c.setting, c.met, c.ranked, g.warning, implied)
             }
             // Nothing to get wrong: the cheapest candidate anywhere.
             None => {
@@ -1067,7 +1350,7 @@ pub fn resolve(
                         mean(&profile.settings[a]).total_cmp(&mean(&profile.settings[b]))
                     })
                     .expect("candidates is not empty");
-                (cheapest, true, vec![], None)
+                (cheapest, true, vec![], None, vec![])
             }
         };
         let s = profile.settings[setting].clone();
@@ -1087,19 +1370,13 @@ pub fn resolve(
             ranked,
             skipped,
             guard,
+            implied,
         });
         chosen.entry(o.material.clone()).or_default().push((i, s));
     }
     for (name, picks) in &chosen {
         let base = scene.desc.materials[name].clone();
-        let apply = |m: &mut MaterialDesc, s: &Setting| {
-            m.technique = s.technique.clone();
-            let p = m.params.entry(s.technique.clone()).or_default();
-            for (k, v) in s.toml_params() {
-                p.insert(k, v);
-            }
-            m.auto = None;
-        };
+        let apply = |m: &mut MaterialDesc, s: &Setting| *m = with_setting(m, s);
         let all_same = picks
             .iter()
             .all(|(_, s)| s.technique == picks[0].1.technique && s.params == picks[0].1.params);
@@ -1228,6 +1505,153 @@ mod tests {
         // "dear" is 2.2x "middle2": a current "dear" gives way.
         let moved = choose(&p, &all, &f(60.0), 1.0, Some(2)).unwrap();
         assert_eq!(p.settings[moved.setting].technique, "middle2");
+    }
+
+    /// Outside the profile's measured views the guard takes the cheapest
+    /// candidate whose error is bounded within the budget: by construction
+    /// (maxmip), or on this view by the bound its levels imply (the closure
+    /// stands for [`implied_bound`]). Within the budget the cheaper
+    /// tessellation qualifies and the line gives its figure; over it, or
+    /// without one, it does not. Inside the region no bound is asked for.
+    #[test]
+    fn outside_the_profile_a_candidate_whose_levels_imply_a_bound_within_budget_qualifies() {
+        let mut p = profile();
+        p.settings = vec![
+            setting("pom", (1.0, 0.5), (1.0, 0.5)),
+            setting("tess-displacement", (2.0, 0.5), (2.0, 0.5)),
+            setting("maxmip", (4.0, 0.0), (4.0, 0.0)),
+        ];
+        let all = [0, 1, 2];
+        // Four times sharper than any measured view: outside.
+        let outside = ViewFeatures {
+            sharpness: 0.4,
+            ..f(40.0)
+        };
+        let bound = |max_px: f64| tess::ImpliedBound {
+            max_px,
+            patches: 12,
+            over: u64::from(max_px > 1.0),
+        };
+        let mut asked = vec![];
+        let g = guarded(&p, &all, &outside, &mut |i| {
+            asked.push(i);
+            (i == 1).then(|| bound(0.5))
+        });
+        assert_eq!(asked, [0, 1], "maxmip is bounded by construction");
+        assert_eq!(g.choice.setting, 1, "{g:?}");
+        // Ranked: the bounded ones, each qualifying whatever the neighbours say.
+        let ranked: Vec<(usize, bool)> = g
+            .choice
+            .ranked
+            .iter()
+            .map(|r| (r.setting, r.qualifies))
+            .collect();
+        assert_eq!(ranked, [(1, true), (2, true)]);
+        let w = g.warning.unwrap();
+        assert!(
+            w.contains("took tess-displacement, whose levels on this view imply an error bound of 0.500 px over its 12 patches in view"),
+            "{w}"
+        );
+        assert_eq!(g.implied.get(&1), Some(&bound(0.5)));
+        for b in [Some(bound(1.5)), None] {
+            let g = guarded(&p, &all, &outside, &mut |i| b.filter(|_| i == 1));
+            assert_eq!(g.choice.setting, 2, "{b:?}: {g:?}");
+            let w = g.warning.unwrap();
+            assert!(
+                w.contains("took maxmip, whose error is bounded by construction"),
+                "{w}"
+            );
+        }
+        let mut asked = 0;
+        let g = guarded(&p, &all, &f(40.0), &mut |_| {
+            asked += 1;
+            None
+        });
+        assert_eq!((g.choice.setting, g.warning, asked), (0, None, 0));
+    }
+
+    /// [`choose_guarded`] at budget 1 px with `implied` and no triangle counts.
+    fn guarded(
+        p: &Profile,
+        all: &[usize],
+        f: &ViewFeatures,
+        implied: &mut dyn FnMut(usize) -> Option<tess::ImpliedBound>,
+    ) -> Guarded {
+        let figures = &mut ViewFigures {
+            implied,
+            triangles: &mut |_| None,
+        };
+        choose_guarded(p, all, f, 1.0, None, "o", figures).unwrap()
+    }
+
+    /// Outside the measured views, of two bounded settings of one
+    /// technique (the screen mode, bounded by its implied bound, and the
+    /// error mode, by construction) the one whose levels emit fewer
+    /// triangles on the view stays, whichever the profile predicts the
+    /// cheaper; other techniques are ranked by the profile as before, and
+    /// the counts are asked only of the technique with two bounded settings.
+    #[test]
+    fn outside_the_profile_the_tess_setting_that_emits_fewer_triangles_wins() {
+        let mut p = profile();
+        let error = {
+            let mut s = setting("tess-displacement", (3.0, 0.5), (3.0, 0.5));
+            s.params.insert("mode".into(), "error".into());
+            s.params.insert("max_error_px".into(), 1.0.into());
+            s
+        };
+        p.settings = vec![
+            setting("pom", (1.0, 0.5), (1.0, 0.5)),
+            // Predicted the cheaper of the two.
+            setting("tess-displacement", (2.0, 0.5), (2.0, 0.5)),
+            error,
+            setting("maxmip", (4.0, 0.0), (4.0, 0.0)),
+        ];
+        let all = [0, 1, 2, 3];
+        let outside = ViewFeatures {
+            sharpness: 0.4,
+            ..f(40.0)
+        };
+        let within = tess::ImpliedBound {
+            max_px: 0.8,
+            patches: 12,
+            over: 0,
+        };
+        let pick = |screen: u64, error: u64| {
+            let mut asked = vec![];
+            let g = choose_guarded(
+                &p,
+                &all,
+                &outside,
+                1.0,
+                None,
+                "o",
+                &mut ViewFigures {
+                    implied: &mut |i| (i == 1).then_some(within),
+                    triangles: &mut |i| {
+                        asked.push(i);
+                        [None, Some(screen), Some(error), None][i]
+                    },
+                },
+            )
+            .unwrap();
+            let ranked: Vec<usize> = g.choice.ranked.iter().map(|r| r.setting).collect();
+            (g.choice.setting, ranked, asked, g.warning.unwrap())
+        };
+        let (s, ranked, asked, w) = pick(4000, 900);
+        assert_eq!((s, ranked, asked), (2, vec![2, 3], vec![1, 2]));
+        assert!(
+            w.contains("took tess-displacement(max_error_px=1.0, mode=\"error\"), whose error is bounded by construction within p99 1 px; of its technique's bounded settings it emits the fewest triangles on this view (900; tess-displacement: 4000)"),
+            "{w}"
+        );
+        let (s, ranked, _, w) = pick(600, 900);
+        assert_eq!((s, ranked), (1, vec![1, 3]));
+        assert!(
+            w.contains("emits the fewest triangles on this view (600; tess-displacement(max_error_px=1.0, mode=\"error\"): 900)"),
+            "{w}"
+        );
+        // A tie keeps both, ranked by the profile.
+        let (s, ranked, _, _) = pick(900, 900);
+        assert_eq!((s, ranked), (1, vec![1, 2, 3]));
     }
 
     #[test]
