@@ -1507,6 +1507,41 @@ mod tests {
         assert_eq!(p.settings[moved.setting].technique, "middle2");
     }
 
+    /// A registered technique's name found by what the guard reads of it
+    /// (src/render/ names no technique: `tests/plan.rs`).
+    fn named(pred: impl Fn(&crate::technique::TechniqueInfo) -> bool) -> &'static str {
+        let t = crate::technique::REGISTRY.iter().find(|t| pred(t));
+        t.expect("a registered technique").name
+    }
+
+    /// The exact search (bounded by construction at its default cap).
+    fn exact() -> &'static str {
+        named(|t| matches!(t.error_bound, crate::technique::ErrorBound::Exact { .. }))
+    }
+
+    /// The tessellated technique whose error mode is bounded.
+    fn tessellated() -> &'static str {
+        named(|t| {
+            t.stages.tess_control.is_some()
+                && matches!(
+                    t.error_bound,
+                    crate::technique::ErrorBound::Within {
+                        choice: Some(_),
+                        ..
+                    }
+                )
+        })
+    }
+
+    /// A fragment march with no error bound.
+    fn unbounded() -> &'static str {
+        named(|t| {
+            t.stages.tess_control.is_none()
+                && t.view_dependent
+                && matches!(t.error_bound, crate::technique::ErrorBound::None)
+        })
+    }
+
     /// Outside the profile's measured views the guard takes the cheapest
     /// candidate whose error is bounded within the budget: by construction
     /// (maxmip), or on this view by the bound its levels imply (the closure
@@ -1517,9 +1552,9 @@ mod tests {
     fn outside_the_profile_a_candidate_whose_levels_imply_a_bound_within_budget_qualifies() {
         let mut p = profile();
         p.settings = vec![
-            setting("pom", (1.0, 0.5), (1.0, 0.5)),
-            setting("tess-displacement", (2.0, 0.5), (2.0, 0.5)),
-            setting("maxmip", (4.0, 0.0), (4.0, 0.0)),
+            setting(unbounded(), (1.0, 0.5), (1.0, 0.5)),
+            setting(tessellated(), (2.0, 0.5), (2.0, 0.5)),
+            setting(exact(), (4.0, 0.0), (4.0, 0.0)),
         ];
         let all = [0, 1, 2];
         // Four times sharper than any measured view: outside.
@@ -1594,17 +1629,17 @@ mod tests {
     fn outside_the_profile_the_tess_setting_that_emits_fewer_triangles_wins() {
         let mut p = profile();
         let error = {
-            let mut s = setting("tess-displacement", (3.0, 0.5), (3.0, 0.5));
+            let mut s = setting(tessellated(), (3.0, 0.5), (3.0, 0.5));
             s.params.insert("mode".into(), "error".into());
             s.params.insert("max_error_px".into(), 1.0.into());
             s
         };
         p.settings = vec![
-            setting("pom", (1.0, 0.5), (1.0, 0.5)),
+            setting(unbounded(), (1.0, 0.5), (1.0, 0.5)),
             // Predicted the cheaper of the two.
-            setting("tess-displacement", (2.0, 0.5), (2.0, 0.5)),
+            setting(tessellated(), (2.0, 0.5), (2.0, 0.5)),
             error,
-            setting("maxmip", (4.0, 0.0), (4.0, 0.0)),
+            setting(exact(), (4.0, 0.0), (4.0, 0.0)),
         ];
         let all = [0, 1, 2, 3];
         let outside = ViewFeatures {
