@@ -209,6 +209,37 @@ fn finite(v: f64) -> Option<f64> {
     v.is_finite().then_some(v)
 }
 
+/// `technique = "auto"`'s measurer ([`crate::render::auto::MeasureFn`]): a
+/// candidate scene rendered with the analysis targets by `renderer` against
+/// its exact truth (traced with `truth`), its p99 screen error in pixels
+/// (`None`: a hit/miss disagreement), as a sweep's row counts it.
+pub fn auto_measurer<'a>(
+    renderer: &'a Renderer,
+    truth: &'a TruthOptions,
+) -> impl FnMut(&LoadedScene) -> Result<Option<f64>, String> + 'a {
+    move |scene| {
+        let opts = AccuracyOptions {
+            truth: truth.clone(),
+            timed_frames: 0,
+        };
+        let a = measure(renderer, scene, &opts).map_err(|e| e.to_string())?;
+        Ok(a.report.screen_error_pixels.p99.filter(|e| e.is_finite()))
+    }
+}
+
+/// `scene` with every `technique = "auto"` material resolved, auto
+/// measuring where its prediction is uncertain ([`auto_measurer`]); the
+/// scene as given when it has none.
+pub fn resolve_auto(
+    renderer: &Renderer,
+    scene: &LoadedScene,
+    truth: &TruthOptions,
+) -> Result<crate::render::auto::Resolved, RenderError> {
+    let mut m = auto_measurer(renderer, truth);
+    crate::render::auto::resolve_measured(scene, &Default::default(), Some(&mut m))
+        .map_err(|e| RenderError::Input(e.0))
+}
+
 /// Renders `scene` with analysis, traces the truth, and compares them.
 pub fn measure(
     renderer: &Renderer,

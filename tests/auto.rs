@@ -4,8 +4,10 @@
 
 mod support;
 
-use asperity::accuracy::{AccuracyOptions, measure};
-use asperity::render::auto::{DISAGREEMENT_PX, Profile, choose, view_features};
+use asperity::accuracy::{AccuracyOptions, auto_measurer, measure};
+use asperity::render::auto::{
+    DISAGREEMENT_PX, MEASURE_CAP, Profile, choose, measure_choice, resolve_measured, view_features,
+};
 use asperity::render::plan::{DeviceLimits, Plan};
 use asperity::render::renderer::{RenderOptions, Renderer};
 use support::{assert_clean, context, inline, scratch, shaders, shipped, truth_options};
@@ -488,9 +490,16 @@ fn a_fitted_profile_is_checked_on_held_out_views_against_the_oracle() {
         }
     }
     ratios.sort_by(f64::total_cmp);
+    // The prediction alone's row (the measuring chooser's row beside it
+    // scores the same views).
+    assert!(
+        md.lines()
+            .any(|l| l.starts_with("| measuring where uncertain | 1 px | 3 |")),
+        "{md}"
+    );
     let line = md
         .lines()
-        .find(|l| l.starts_with("| 1 px |"))
+        .find(|l| l.starts_with("| the prediction alone | 1 px |"))
         .unwrap_or_else(|| panic!("{md}"));
     let expect_met = format!("| 3 | {met} (");
     assert!(line.contains(&expect_met), "{line} vs {expect_met}");
@@ -500,4 +509,131 @@ fn a_fitted_profile_is_checked_on_held_out_views_against_the_oracle() {
             "{line} vs {max:.3}"
         );
     }
+}
+
+/// Where the profile's prediction is uncertain, auto measures: on the
+/// cobblestone sphere (a curved base, so uncertain) at 128x128, height
+/// scale 0.015, 55 deg, the prediction alone takes parallax-offset-limited
+/// (normal mapping, predicted cheaper, is predicted over the 1 px budget:
+/// the worst of its nearest measured views); measured against the exact
+/// truth normal mapping is within it (0.966 px on lavapipe), so auto takes
+/// it, and its render is the measured candidate: the same p99. The scene
+/// key `auto.measure = false` keeps the prediction's pick.
+#[test]
+fn measuring_takes_the_cheaper_candidate_the_truth_finds_within_budget() {
+    let ctx = context();
+    let r = Renderer::new(ctx.clone(), shaders());
+    let cache = scratch("auto-measure");
+    let base = [
+        "technique=\"auto\"",
+        "image.size=[128,128]",
+        "camera.elevation_deg=55",
+        "materials.cobble.height_scale=0.015",
+    ];
+    let scene = shipped("cobble-sphere", &base);
+    let model = &plan(&scene).auto[0];
+    let truth = truth_options(&cache).truth;
+    let mut m = auto_measurer(&r, &truth);
+    let res = resolve_measured(&scene, &Default::default(), Some(&mut m))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let d = &res.decisions[0];
+    let measured = d.measured.as_ref().expect("a curved base is uncertain");
+    assert!(measured.why.contains("curved base"), "{}", measured.why);
+    assert!(measured.met && measured.error.is_none(), "{measured:?}");
+    assert!(measured.trials.len() <= MEASURE_CAP);
+    let pick = measured.trials.last().expect("measured one at least");
+    assert_eq!(pick.label, d.chosen);
+    let e = pick
+        .p99_px
+        .expect("normal mapping hits where the truth does");
+    assert!(e <= 1.0, "{e}");
+    // The model's pick differs, and for the stated reason: the chosen one is
+    // ranked cheaper and predicted over the budget.
+    assert_ne!(d.chosen, model.chosen);
+    let rank = |label: &str| {
+        model
+            .ranked
+            .iter()
+            .position(|x| x.label == label)
+            .expect("ranked")
+    };
+    assert!(rank(&d.chosen) < rank(&model.chosen));
+    assert!(model.ranked[rank(&d.chosen)].predicted.p99_px > 1.0);
+    // The render of the resolved scene is the measured candidate.
+    assert_eq!(p99(&r, &res.scene, &cache), e);
+    // Opted out, the prediction's pick stands and nothing is measured.
+    let mut off = base.to_vec();
+    off.push("auto.measure=false");
+    let mut m = auto_measurer(&r, &truth);
+    let res = resolve_measured(
+        &shipped("cobble-sphere", &off),
+        &Default::default(),
+        Some(&mut m),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert!(res.decisions[0].measured.is_none());
+    assert_eq!(res.decisions[0].chosen, model.chosen);
+    assert_clean(&ctx);
+}
+
+/// `measure_choice` on a ranking, with measurements given: the cheaper
+/// candidates in doubt first, then the pick, then, where the pick measured
+/// over, the dearer ones whose prediction scaled by the pick's measured
+/// over predicted still qualifies; at most `MEASURE_CAP`; a failed
+/// measurement keeps the model's pick.
+#[test]
+fn measuring_walks_the_ranking_in_predicted_cost_and_stops_at_the_cap() {
+    let p = Profile::shipped();
+    let f = asperity::render::auto::ViewFeatures {
+        elevation_deg: 30.0,
+        texels_per_pixel: 0.5,
+        relief_px: 6.0,
+        sharpness: 0.05,
+        curvature: 0.0,
+        coverage_px: 128.0,
+    };
+    let all: Vec<usize> = (0..p.settings.len()).collect();
+    let c = choose(&p, &all, &f, 1.0, None).expect("settings");
+    let pos = c
+        .ranked
+        .iter()
+        .position(|r| r.setting == c.setting)
+        .expect("the pick is ranked");
+    // Every candidate measures 1.1 px, over the budget: the pick and the
+    // others worth it are tried in ascending predicted cost up to the cap
+    // (this view's ranking has more than MEASURE_CAP worth it).
+    let mut asked = vec![];
+    let m = measure_choice(&p, &c, 1.0, "test".into(), &mut |k| {
+        asked.push(k);
+        Ok(Some(1.1))
+    });
+    assert!(!m.met);
+    assert!(
+        asked.len() == MEASURE_CAP && asked.contains(&c.setting),
+        "{asked:?}"
+    );
+    let order: Vec<usize> = asked
+        .iter()
+        .map(|k| c.ranked.iter().position(|r| r.setting == *k).unwrap())
+        .collect();
+    assert!(order.windows(2).all(|w| w[0] < w[1]), "{order:?}");
+    // Measured over at the pick: only dearer candidates whose prediction
+    // scaled by the pick's measured over predicted qualifies are measured.
+    for &i in order.iter().filter(|&&i| i > pos) {
+        let ratio = 1.1 / c.ranked[pos].predicted.p99_px;
+        assert!(c.ranked[i].predicted.p99_px * ratio <= p.margin, "{i}");
+    }
+    // Nothing met: the most accurate predicted of the rest is taken.
+    assert!(!asked.contains(&m.setting));
+    // The pick measures within: it is kept and nothing dearer is measured.
+    let m = measure_choice(&p, &c, 1.0, "test".into(), &mut |k| {
+        Ok(Some(if k == c.setting { 0.5 } else { 5.0 }))
+    });
+    assert!(m.met);
+    assert_eq!(m.setting, c.setting);
+    assert_eq!(m.trials.last().map(|t| t.setting), Some(c.setting));
+    // A measurement that fails stops measuring and keeps the pick.
+    let m = measure_choice(&p, &c, 1.0, "test".into(), &mut |_| Err("no device".into()));
+    assert_eq!((m.setting, m.met, m.trials.len()), (c.setting, false, 0));
+    assert_eq!(m.error.as_deref(), Some("no device"));
 }

@@ -8,11 +8,17 @@
 //!   same file gives the same views. They vary the camera distance and
 //!   azimuth, which the profile's grid never does, and none can be one of
 //!   the profile's measured views (their keys differ; the report checks).
-//! - *Auto's choice* at a view is [`crate::render::auto::choose`] on the
-//!   view's features, exactly as the plan makes it: the same function on
-//!   the same scene (a test renders `technique = "auto"` and the chosen
-//!   configuration and finds them byte-identical). Its measured figures
-//!   are the chosen configuration's row.
+//! - *Auto's choice* at a view is [`choose_measured`] on the view's
+//!   features, as the `render` and `accuracy` commands make it: the
+//!   profile's prediction and its guard, and where the prediction is
+//!   uncertain the candidates measured on the view, each measurement the
+//!   setting's own row there (the check's frame is at most
+//!   [`crate::render::auto::MEASURE_MAX_SIDE`] and its scenes have one
+//!   object, so the row is what auto's measurer computes). Its measured
+//!   figures are the chosen configuration's row. The prediction alone
+//!   ([`choose`], the plan's choice without a measurer: a test renders
+//!   `technique = "auto"` and the chosen configuration and finds them
+//!   byte-identical) is scored beside it from the same rows.
 //! - *The oracle* is the cheapest candidate whose measured p99 screen error
 //!   meets the budget at that view.
 //!
@@ -26,7 +32,7 @@
 use super::config::Config;
 use super::crossover::CostFigure;
 use super::record::Row;
-use crate::render::auto::{DISAGREEMENT_PX, Profile, choose};
+use crate::render::auto::{DISAGREEMENT_PX, Profile, ViewFigures, choose, choose_measured};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -223,6 +229,8 @@ pub struct Outcome {
     pub p99: f64,
     /// Whether auto predicted it within budget.
     pub predicted_met: bool,
+    /// Candidates auto measured on the view (0: the prediction was certain).
+    pub measured: usize,
     /// The oracle's setting, cost (`None`: nothing met the budget).
     pub oracle: Option<(String, f64)>,
 }
@@ -230,8 +238,13 @@ pub struct Outcome {
 /// Everything the report shows.
 #[derive(Clone, Debug, Default)]
 pub struct Evaluation {
-    /// Per budget.
+    /// Per budget: auto as [`crate::render::auto::resolve_measured`]
+    /// decides with a measurer ([`choose_measured`]: the guard, and where
+    /// the prediction is uncertain the candidates measured, each
+    /// measurement the setting's own row at the view).
     pub budgets: Vec<BudgetFigures>,
+    /// Per budget: the profile's prediction alone ([`choose`]).
+    pub model: Vec<BudgetFigures>,
     /// Per view and budget.
     pub outcomes: Vec<Outcome>,
     /// Views left out: some candidate not measured yet, or no features.
@@ -280,6 +293,7 @@ pub fn evaluate(
             ..Default::default()
         })
         .collect();
+    let mut models = figures.clone();
     let (mut within, mut compared) = (0usize, 0usize);
     for v in &plan.views {
         let measured: Vec<Option<(f64, f64)>> = v
@@ -327,44 +341,77 @@ pub fn evaluate(
                 }
             }
         }
-        for fig in &mut figures {
+        for (fig, model) in figures.iter_mut().zip(&mut models) {
             let b = fig.budget_px;
             let c = choose(p, &all, &f, b, None).ok_or("the profile has no settings")?;
-            let (cost_c, err_c) = m[c.setting];
-            fig.views += 1;
-            if err_c <= b {
-                fig.met += 1;
-            }
-            let oracle = (0..m.len())
-                .filter(|&i| m[i].1 <= b)
-                .min_by(|&i, &j| m[i].0.total_cmp(&m[j].0));
-            if let Some(o) = oracle {
-                fig.oracle_views += 1;
-                if o == c.setting {
-                    fig.oracle_match += 1;
-                }
-                if err_c <= b {
-                    fig.ratios.push(cost_c / m[o].0);
-                }
-            }
+            score(model, &m, c.setting);
+            // Measuring the setting on this view: its row's p99 (the
+            // check's frame is at most MEASURE_MAX_SIDE, the object alone).
+            let mut from_rows = |k: usize| Ok((m[k].1 < DISAGREEMENT_PX).then_some(m[k].1));
+            let g = choose_measured(
+                p,
+                &all,
+                &f,
+                b,
+                None,
+                &v.name,
+                &mut ViewFigures {
+                    implied: &mut |k| {
+                        crate::render::auto::implied_bound(&scene, 0, &p.settings[k], b)
+                    },
+                    triangles: &mut |k| {
+                        crate::render::auto::emitted_triangles(&scene, 0, &p.settings[k])
+                    },
+                    measure: Some(&mut from_rows),
+                },
+            )
+            .ok_or("the profile has no settings")?;
+            let pick = g.choice.setting;
+            let oracle = score(fig, &m, pick);
             ev.outcomes.push(Outcome {
                 view: v.name.clone(),
                 budget_px: b,
-                chosen: p.settings[c.setting].label(),
-                cost: cost_c,
-                p99: err_c,
-                predicted_met: c.met,
+                chosen: p.settings[pick].label(),
+                cost: m[pick].0,
+                p99: m[pick].1,
+                predicted_met: g.choice.met,
+                measured: g.measured.map_or(0, |x| x.trials.len()),
                 oracle: oracle.map(|o| (p.settings[o].label(), m[o].0)),
             });
         }
     }
-    for f in &mut figures {
+    for f in figures.iter_mut().chain(&mut models) {
         f.ratios.sort_by(f64::total_cmp);
     }
     ev.cost_log_errors.sort_by(f64::total_cmp);
     ev.p99_within_prediction = within as f64 / compared.max(1) as f64;
     ev.budgets = figures;
+    ev.model = models;
     Ok(ev)
+}
+
+/// Counts setting `pick`'s measured figures `m[pick]` (cost, p99) into
+/// `fig`; returns the oracle (the cheapest setting within the budget).
+fn score(fig: &mut BudgetFigures, m: &[(f64, f64)], pick: usize) -> Option<usize> {
+    let b = fig.budget_px;
+    let (cost_c, err_c) = m[pick];
+    fig.views += 1;
+    if err_c <= b {
+        fig.met += 1;
+    }
+    let oracle = (0..m.len())
+        .filter(|&i| m[i].1 <= b)
+        .min_by(|&i, &j| m[i].0.total_cmp(&m[j].0));
+    if let Some(o) = oracle {
+        fig.oracle_views += 1;
+        if o == pick {
+            fig.oracle_match += 1;
+        }
+        if err_c <= b {
+            fig.ratios.push(cost_c / m[o].0);
+        }
+    }
+    oracle
 }
 
 fn quantile(v: &[f64], q: f64) -> f64 {
@@ -401,10 +448,15 @@ pub fn markdown(
         ev.incomplete,
         cost.name(),
     );
-    s.push_str("| budget | views | auto met the budget | oracle exists | auto = oracle | cost / oracle, median | largest |\n|---|---|---|---|---|---|---|\n");
-    for f in &ev.budgets {
+    s.push_str("| chooser | budget | views | auto met the budget | oracle exists | auto = oracle | cost / oracle, median | largest |\n|---|---|---|---|---|---|---|---|\n");
+    let rows = ev
+        .budgets
+        .iter()
+        .map(|f| ("measuring where uncertain", f))
+        .chain(ev.model.iter().map(|f| ("the prediction alone", f)));
+    for (chooser, f) in rows {
         s.push_str(&format!(
-            "| {} px | {} | {} ({:.1} %) | {} | {} ({:.1} %) | {:.3} | {:.3} |\n",
+            "| {chooser} | {} px | {} | {} ({:.1} %) | {} | {} ({:.1} %) | {:.3} | {:.3} |\n",
             f.budget_px,
             f.views,
             f.met,
@@ -416,6 +468,21 @@ pub fn markdown(
             f.max_ratio()
         ));
     }
+    for b in &plan.budgets_px {
+        let n: Vec<usize> = ev
+            .outcomes
+            .iter()
+            .filter(|o| o.budget_px == *b)
+            .map(|o| o.measured)
+            .collect();
+        s.push_str(&format!(
+            "\nAt {b} px auto measured {} of {} views, {} candidates in all, at most {} on one view; each measurement is the setting's own row at the view (the check's frame is the measured frame, the object alone).\n",
+            n.iter().filter(|&&k| k > 0).count(),
+            n.len(),
+            n.iter().sum::<usize>(),
+            n.iter().max().copied().unwrap_or(0)
+        ));
+    }
     s.push_str(&format!(
         "\nGoals (of the auto choice): met in >= 95 % of views; median cost within 1.15x of the oracle's; never above 2x where the oracle meets the budget.\n\n\
          The model on these views: cost predicted within a factor of 2^{:.3} (median) and 2^{:.3} (p90) of the measured; \
@@ -424,14 +491,14 @@ pub fn markdown(
         quantile(&ev.cost_log_errors, 0.9),
         100.0 * ev.p99_within_prediction
     ));
-    s.push_str("## Every view\n\n| view | budget | auto's choice | its p99 px | its cost | oracle | oracle's cost | ratio |\n|---|---|---|---|---|---|---|---|\n");
+    s.push_str("## Every view\n\n| view | budget | auto's choice | measured | its p99 px | its cost | oracle | oracle's cost | ratio |\n|---|---|---|---|---|---|---|---|---|\n");
     for o in &ev.outcomes {
         let (oname, ocost, ratio) = match &o.oracle {
             Some((n, c)) => (n.clone(), format!("{c:.2}"), format!("{:.3}", o.cost / c)),
             None => ("(none within budget)".into(), "-".into(), "-".into()),
         };
         s.push_str(&format!(
-            "| {} | {} | {}{} | {} | {:.2} | {} | {} | {} |\n",
+            "| {} | {} | {}{} | {} | {} | {:.2} | {} | {} | {} |\n",
             o.view,
             o.budget_px,
             o.chosen,
@@ -440,6 +507,7 @@ pub fn markdown(
             } else {
                 " (nothing predicted within)"
             },
+            o.measured,
             if o.p99 >= DISAGREEMENT_PX {
                 "disagreement".into()
             } else {

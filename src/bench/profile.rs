@@ -20,6 +20,7 @@ use super::record::{Row, read_meta, read_rows};
 use super::sweep::Sweep;
 use crate::render::auto::{
     DISAGREEMENT_PX, Profile, ProfilePoint, ProfileSource, Setting, ViewFeatures, choose_with,
+    measure_choice, uncertain,
 };
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -77,10 +78,25 @@ fn json_value(v: &toml::Value) -> serde_json::Value {
 pub struct LooFigures {
     /// `(budget, met share, median cost ratio, max cost ratio, views)`.
     pub per_budget: Vec<(f64, f64, f64, f64, usize)>,
+    /// Per budget, measuring where uncertain: `(views measured, candidates
+    /// measured, most on one view)`; empty without measuring.
+    pub measured: Vec<(usize, usize, usize)>,
 }
 
 /// Runs the leave-one-view-out check of `profile` at `margin`.
 pub fn leave_one_out(profile: &Profile, margin: f64) -> LooFigures {
+    loo(profile, margin, false)
+}
+
+/// [`leave_one_out`] with auto measuring where the prediction from the
+/// other views is [`uncertain`] ([`measure_choice`]), each measurement the
+/// setting's own measured p99 at the left-out view. The region guard is
+/// left out here, as in [`leave_one_out`].
+pub fn leave_one_out_measured(profile: &Profile, margin: f64) -> LooFigures {
+    loo(profile, margin, true)
+}
+
+fn loo(profile: &Profile, margin: f64, measuring: bool) -> LooFigures {
     let all: Vec<usize> = (0..profile.settings.len()).collect();
     let mut views: BTreeMap<&str, &ViewFeatures> = BTreeMap::new();
     for s in &profile.settings {
@@ -97,7 +113,7 @@ pub fn leave_one_out(profile: &Profile, margin: f64) -> LooFigures {
     };
     let mut out = LooFigures::default();
     for budget in FIT_BUDGETS {
-        let (mut met, mut n, mut ratios) = (0usize, 0usize, vec![]);
+        let (mut met, mut n, mut ratios, mut tried) = (0usize, 0usize, vec![], vec![]);
         for (view, f) in &views {
             // Candidates measured at this view (the check needs their truth).
             let here: Vec<usize> = all
@@ -108,7 +124,20 @@ pub fn leave_one_out(profile: &Profile, margin: f64) -> LooFigures {
             let Some(c) = choose_with(profile, &here, f, budget, margin, None, Some(view)) else {
                 continue;
             };
-            let (cost, err) = measured(c.setting, view).expect("measured here");
+            let mut pick = c.setting;
+            let why = measuring
+                .then(|| uncertain(profile, &c, f, budget, None))
+                .flatten();
+            if let Some(why) = why {
+                let m = measure_choice(profile, &c, budget, why, &mut |k| {
+                    Ok(measured(k, view)
+                        .map(|m| m.1)
+                        .filter(|&e| e < DISAGREEMENT_PX))
+                });
+                pick = m.setting;
+                tried.push(m.trials.len());
+            }
+            let (cost, err) = measured(pick, view).expect("measured here");
             n += 1;
             if err <= budget {
                 met += 1;
@@ -130,6 +159,11 @@ pub fn leave_one_out(profile: &Profile, margin: f64) -> LooFigures {
         let max = ratios.last().copied().unwrap_or(f64::NAN);
         out.per_budget
             .push((budget, met as f64 / n.max(1) as f64, med, max, n));
+        if measuring {
+            let most = tried.iter().copied().max().unwrap_or(0);
+            out.measured
+                .push((tried.len(), tried.iter().sum::<usize>(), most));
+        }
     }
     out
 }
@@ -256,6 +290,13 @@ pub fn summary(profile: &Profile) -> Vec<String> {
     for (b, met, med, max, n) in loo.per_budget {
         v.push(format!(
             "  leave-one-view-out at {b} px: budget met in {:.1} % of {n} views; cost / oracle median {med:.3}, max {max:.3}",
+            100.0 * met
+        ));
+    }
+    let m = leave_one_out_measured(profile, profile.margin);
+    for ((b, met, med, max, n), (views, tried, most)) in m.per_budget.into_iter().zip(m.measured) {
+        v.push(format!(
+            "  leave-one-view-out at {b} px, measuring where uncertain: budget met in {:.1} % of {n} views; cost / oracle median {med:.3}, max {max:.3}; measured {views} views, {tried} candidates, at most {most} on one",
             100.0 * met
         ));
     }

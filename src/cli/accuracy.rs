@@ -33,6 +33,17 @@ pub fn run(cli: &Cli, args: &AccuracyArgs) -> anyhow::Result<()> {
     let ctx = context(cli)?;
     let renderer = cli_renderer(cli, &ctx)?;
     let truth = truth_options(*shadows, *exact_normals, *no_cache);
+    // technique = "auto": resolved first, measuring its candidates where its
+    // prediction is uncertain (a material's `auto.measure = false` opts out).
+    let loaded = if asperity::render::auto::has_auto(&loaded) {
+        let r = asperity::accuracy::resolve_auto(&renderer, &loaded, &truth).map_err(user)?;
+        for w in r.decisions.iter().filter_map(|d| d.warning()) {
+            eprintln!("warning: {w}");
+        }
+        r.scene
+    } else {
+        loaded
+    };
     let mut acc = asperity::accuracy::measure(
         &renderer,
         &loaded,

@@ -56,7 +56,17 @@ pub fn run(cli: &Cli, args: &RenderArgs) -> anyhow::Result<()> {
     let estimate = check_budget(&loaded, work)?;
     let ctx = context(cli)?;
     let renderer = cli_renderer(cli, &ctx)?;
-    let out = renderer.render(&loaded, &options).map_err(user)?;
+    // technique = "auto" measures its candidates against the exact truth
+    // where its prediction is uncertain (a material's `auto.measure = false`
+    // opts out); the dry run plans from the prediction alone.
+    let out = if asperity::render::auto::has_auto(&loaded) {
+        let truth = super::common::truth_options(false, false, false);
+        let mut measure = asperity::accuracy::auto_measurer(&renderer, &truth);
+        renderer.render_measured(&loaded, &options, &mut measure)
+    } else {
+        renderer.render(&loaded, &options)
+    }
+    .map_err(user)?;
     for w in out.plan.warnings.iter().chain(&out.coverage_warnings()) {
         eprintln!("warning: {w}");
     }

@@ -23,6 +23,12 @@
 //! plan compiles and uploads only what was chosen. Nothing here names a
 //! technique: the candidates are the profile's settings that the registry
 //! holds and the material's maps feed.
+//!
+//! Where the prediction is [`uncertain`] and the caller gives a measurer
+//! ([`resolve_measured`]: the accuracy layer's, which renders a candidate
+//! against the exact truth), [`choose_measured`] measures at most
+//! [`MEASURE_CAP`] candidates on the view ([`measure_choice`]) and takes
+//! the first in ascending predicted cost that meets the budget.
 
 use crate::render::tess;
 use crate::scene::desc::{AUTO, AutoDesc, LoadedScene, MaterialDesc, ObjectDesc};
@@ -342,16 +348,19 @@ impl Setting {
             .collect();
         near.sort_by(|a, b| a.0.total_cmp(&b.0));
         near.truncate(NEIGHBOURS);
-        let (mut sw, mut sc, mut worst) = (0.0, 0.0, 0.0f64);
+        let (mut sw, mut sc, mut worst, mut best) = (0.0, 0.0, 0.0f64, f64::INFINITY);
         for (d2, p) in &near {
             let wgt = 1.0 / (d2 + 0.05);
             sw += wgt;
             sc += wgt * p.cost_ms.max(1e-6).ln();
-            worst = worst.max(p.p99_px.unwrap_or(DISAGREEMENT_PX));
+            let e = p.p99_px.unwrap_or(DISAGREEMENT_PX);
+            worst = worst.max(e);
+            best = best.min(e);
         }
         Prediction {
             cost_ms: (sc / sw).exp(),
             p99_px: worst,
+            best_px: best,
             nearest: near.first().map_or(f64::INFINITY, |n| n.0.sqrt()),
         }
     }
@@ -378,6 +387,10 @@ pub struct Prediction {
     pub cost_ms: f64,
     /// p99 screen error, pixels.
     pub p99_px: f64,
+    /// The best (smallest) p99 of the same nearest views, pixels: whether
+    /// any of them met a budget ([`uncertain`]).
+    #[serde(default)]
+    pub best_px: f64,
     /// Distance to the nearest measured view, coordinate units.
     pub nearest: f64,
 }
@@ -694,6 +707,7 @@ pub fn choose_guarded(
             choice,
             warning: None,
             implied: BTreeMap::new(),
+            measured: None,
         });
     };
     let mut on_view = BTreeMap::new();
@@ -723,6 +737,7 @@ pub fn choose_guarded(
                 implied_over(profile, &on_view)
             )),
             implied: on_view,
+            measured: None,
         });
     };
     let pick = b.ranked[0].setting;
@@ -754,7 +769,261 @@ pub fn choose_guarded(
             "auto: object {object}: its view lies outside the profile's measured region ({why}); took {label}, {how}{fewer}"
         )),
         implied: on_view,
+        measured: None,
     })
+}
+
+/// The most candidates auto measures on one object's view ([`measure_choice`]).
+pub const MEASURE_CAP: usize = 4;
+/// The longest side, pixels, of the frame a candidate is measured at
+/// ([`candidate_scene`]): a larger frame is scaled down to it and the
+/// measured p99 scaled back up by the same factor.
+pub const MEASURE_MAX_SIDE: u32 = 256;
+/// A prediction within this factor of the budget is in doubt
+/// ([`uncertain`]): the neighbours' p99 of one setting differ by more than
+/// that between the grid views around a held-out view
+/// (docs/results/auto-refit-38c628a).
+pub const NEAR_BUDGET: f64 = 1.25;
+
+/// Measures setting `k` (index into the profile's settings) on the view:
+/// its p99 screen error against the exact truth, pixels (`None`: a hit/miss
+/// disagreement), or why it could not be measured.
+pub type MeasureSetting<'a> = dyn FnMut(usize) -> Result<Option<f64>, String> + 'a;
+
+/// One candidate measured on the view.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Trial {
+    /// Index into the profile's settings.
+    pub setting: usize,
+    /// Its label.
+    pub label: String,
+    /// The measured p99 screen error, pixels (`None`: a hit/miss disagreement).
+    pub p99_px: Option<f64>,
+}
+
+/// What measuring decided on one object's view ([`measure_choice`]).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Measured {
+    /// Why the view was measured ([`uncertain`]).
+    pub why: String,
+    /// The candidates measured, in order.
+    pub trials: Vec<Trial>,
+    /// The pick after measuring.
+    pub setting: usize,
+    /// Whether the pick measured within the budget.
+    pub met: bool,
+    /// Wall time the measuring took, ms.
+    pub ms: f64,
+    /// A measurement that failed (measuring stopped there; the model's pick
+    /// kept).
+    pub error: Option<String>,
+}
+
+impl Measured {
+    /// The one `log` line: `auto: object O: measured N candidates (why):
+    /// A 1.2 px, B 0.8 px; took B, within p99 1 px; 840 ms`.
+    pub fn line(&self, profile: &Profile, object: &str, budget_px: f64) -> String {
+        let label = profile.settings[self.setting].label();
+        let how = match (&self.error, self.met) {
+            (Some(e), _) => format!("measuring failed ({e}); kept {label}"),
+            (None, true) => format!("took {label}, within p99 {budget_px} px"),
+            (None, false) => {
+                format!(
+                    "none within p99 {budget_px} px; took {label}, the most accurate predicted of the rest"
+                )
+            }
+        };
+        format!(
+            "auto: object {object}: measured {} candidates ({}): {}; {how}; {:.0} ms",
+            self.trials.len(),
+            self.why,
+            self.tried(),
+            self.ms
+        )
+    }
+
+    /// `A 1.2 px, B hit/miss disagreement`: each candidate measured.
+    pub fn tried(&self) -> String {
+        let v: Vec<String> = self
+            .trials
+            .iter()
+            .map(|t| match t.p99_px {
+                Some(e) => format!("{} {e:.3} px", t.label),
+                None => format!("{} hit/miss disagreement", t.label),
+            })
+            .collect();
+        v.join(", ")
+    }
+}
+
+/// Whether ranked candidate `r`, its prediction scaled by `scale`, is in
+/// doubt against `budget_px` (margin x budget `limit`): one of its nearest
+/// measured views met the budget within [`NEAR_BUDGET`], or its predicted
+/// p99 lies within [`NEAR_BUDGET`] of the limit.
+fn in_doubt(r: &Ranked, scale: f64, budget_px: f64, limit: f64) -> bool {
+    r.predicted.best_px * scale <= NEAR_BUDGET * budget_px
+        || r.predicted.p99_px * scale <= NEAR_BUDGET * limit
+}
+
+/// Why the profile's prediction for `choice` at `f` is uncertain (one
+/// phrase), `None` where it is not: the view lies outside the measured
+/// region (`outside`: [`Region::outside`]'s phrase), on a curved base
+/// (where the error also depends on where the uv layout's poles and seam
+/// sit in the view, which no feature carries), the pick's predicted p99
+/// within [`NEAR_BUDGET`] of the limit, or a candidate ranked cheaper in
+/// doubt (one of its nearest measured views met the budget, or its
+/// predicted p99 is near the limit).
+pub fn uncertain(
+    profile: &Profile,
+    choice: &Choice,
+    f: &ViewFeatures,
+    budget_px: f64,
+    outside: Option<&str>,
+) -> Option<String> {
+    if let Some(w) = outside {
+        return Some(format!("outside the measured region: {w}"));
+    }
+    if f.curvature > 0.0 {
+        return Some(format!("a curved base, curvature {:.4}", f.curvature));
+    }
+    let limit = profile.margin * budget_px;
+    let pos = choice
+        .ranked
+        .iter()
+        .position(|r| r.setting == choice.setting)?;
+    let pick = &choice.ranked[pos];
+    if pick.predicted.p99_px * NEAR_BUDGET > limit {
+        return Some(format!(
+            "{}'s predicted p99 {:.3} px is within {NEAR_BUDGET}x of the limit {limit:.3} px or over",
+            pick.label, pick.predicted.p99_px
+        ));
+    }
+    let r = choice.ranked[..pos]
+        .iter()
+        .find(|r| in_doubt(r, 1.0, budget_px, limit))?;
+    Some(format!(
+        "{}, ranked cheaper, is in doubt: its nearest measured views' p99 {:.3}-{:.3} px",
+        r.label,
+        r.predicted.best_px,
+        r.predicted.p99_px.min(DISAGREEMENT_PX)
+    ))
+}
+
+/// Measures the candidates of `choice` on the view (`measure`), in
+/// ascending predicted cost, and takes the first whose measured p99 meets
+/// `budget_px`: those ranked cheaper than the pick that are in doubt, the
+/// pick, then, where the pick measured over the budget, dearer ones whose
+/// predicted p99 scaled by the worst measured-over-predicted ratio seen at
+/// or after the pick still qualifies; at most [`MEASURE_CAP`]. Where none
+/// meets it and the pick was measured over, the most accurate predicted of
+/// the rest; otherwise the model's pick. `why` is [`uncertain`]'s phrase.
+pub fn measure_choice(
+    profile: &Profile,
+    choice: &Choice,
+    budget_px: f64,
+    why: String,
+    measure: &mut MeasureSetting<'_>,
+) -> Measured {
+    let start = std::time::Instant::now();
+    let limit = profile.margin * budget_px;
+    let pos = choice
+        .ranked
+        .iter()
+        .position(|r| r.setting == choice.setting)
+        .unwrap_or(0);
+    let (mut scale, mut trials, mut error) = (1.0f64, Vec::new(), None);
+    let mut met = None;
+    for (k, r) in choice.ranked.iter().enumerate() {
+        if trials.len() >= MEASURE_CAP {
+            break;
+        }
+        let worth = match k.cmp(&pos) {
+            std::cmp::Ordering::Less => in_doubt(r, scale, budget_px, limit),
+            std::cmp::Ordering::Equal => true,
+            std::cmp::Ordering::Greater => r.predicted.p99_px * scale <= limit,
+        };
+        if !worth {
+            continue;
+        }
+        let e = match measure(r.setting) {
+            Ok(e) => e,
+            Err(why) => {
+                error = Some(why);
+                break;
+            }
+        };
+        trials.push(Trial {
+            setting: r.setting,
+            label: r.label.clone(),
+            p99_px: e,
+        });
+        if e.is_some_and(|e| e <= budget_px) {
+            met = Some(r.setting);
+            break;
+        }
+        if k >= pos && r.predicted.p99_px < DISAGREEMENT_PX {
+            let e = e.unwrap_or(DISAGREEMENT_PX);
+            scale = scale.max(e / r.predicted.p99_px.max(1e-9));
+        }
+    }
+    let tried = |s: usize| trials.iter().any(|t: &Trial| t.setting == s);
+    let setting = match met {
+        Some(s) => s,
+        None if error.is_none() && tried(choice.setting) => choice
+            .ranked
+            .iter()
+            .filter(|r| !tried(r.setting))
+            .min_by(|a, b| a.predicted.p99_px.total_cmp(&b.predicted.p99_px))
+            .map_or(choice.setting, |r| r.setting),
+        None => choice.setting,
+    };
+    Measured {
+        why,
+        trials,
+        setting,
+        met: met.is_some(),
+        ms: start.elapsed().as_secs_f64() * 1e3,
+        error,
+    }
+}
+
+/// [`choose_guarded`], then, where `figures.measure` is given and the
+/// prediction is [`uncertain`], [`measure_choice`] over the unguarded
+/// ranking: a candidate measured within the budget is taken (and
+/// [`Guarded::warning`] is then the measuring's line where nothing met
+/// the budget, none otherwise); outside the measured region with nothing
+/// measured within it, the guard's pick stands.
+pub fn choose_measured(
+    profile: &Profile,
+    candidates: &[usize],
+    f: &ViewFeatures,
+    budget_px: f64,
+    current: Option<usize>,
+    object: &str,
+    figures: &mut ViewFigures<'_>,
+) -> Option<Guarded> {
+    let outside = Region::of(profile, candidates).outside(f);
+    let mut g = choose_guarded(profile, candidates, f, budget_px, current, object, figures)?;
+    let Some(measure) = figures.measure.as_mut() else {
+        return Some(g);
+    };
+    let model = choose(profile, candidates, f, budget_px, current)?;
+    let Some(why) = uncertain(profile, &model, f, budget_px, outside.as_deref()) else {
+        return Some(g);
+    };
+    let m = measure_choice(profile, &model, budget_px, why, &mut **measure);
+    let line = m.line(profile, object, budget_px);
+    log::info!("{line}");
+    if m.met || outside.is_none() {
+        g.warning = (!m.met).then_some(line);
+        g.choice = Choice {
+            setting: m.setting,
+            met: m.met,
+            ranked: model.ranked,
+        };
+    }
+    g.measured = Some(m);
+    Some(g)
 }
 
 /// What [`choose_guarded`] asks of the object's view, per candidate (index
@@ -766,6 +1035,9 @@ pub struct ViewFigures<'a> {
     pub implied: &'a mut dyn FnMut(usize) -> Option<tess::ImpliedBound>,
     /// The triangles a setting's levels emit on the view.
     pub triangles: &'a mut dyn FnMut(usize) -> Option<u64>,
+    /// Measures a setting on the view against the exact truth
+    /// ([`choose_measured`]); `None`: the profile's prediction alone.
+    pub measure: Option<&'a mut MeasureSetting<'a>>,
 }
 
 /// `bounded` less, within each technique with two or more settings there
@@ -842,6 +1114,8 @@ pub struct Guarded {
     /// Outside it, the bound each candidate's levels imply on the view
     /// (index into the profile's settings), where it has one.
     pub implied: BTreeMap<usize, tess::ImpliedBound>,
+    /// What measuring found, where the view was measured ([`choose_measured`]).
+    pub measured: Option<Measured>,
 }
 
 /// `" or on this view (A's levels imply 2.1 px, ...)"`: the candidates
@@ -1123,6 +1397,9 @@ pub struct Decision {
     /// candidate's levels imply on the view (its label), where it has one
     /// ([`tess::implied_bound`]).
     pub implied: Vec<(String, tess::ImpliedBound)>,
+    /// Where the prediction was uncertain and a measurer was given: the
+    /// candidates measured against the exact truth ([`choose_measured`]).
+    pub measured: Option<Measured>,
 }
 
 impl Decision {
@@ -1167,6 +1444,14 @@ impl Decision {
         }
         if let Some(g) = &self.guard {
             v.push(format!("  guard: {g}"));
+        }
+        if let Some(m) = &self.measured {
+            v.push(format!(
+                "  measured ({}): {}; {:.0} ms",
+                m.why,
+                m.tried(),
+                m.ms
+            ));
         }
         v.push(format!(
             "  chosen: {}{}",
@@ -1274,11 +1559,156 @@ fn profile_of(scene: &LoadedScene, auto: &AutoDesc) -> Result<(Arc<Profile>, Str
     }
 }
 
+/// The decision for auto object `index` of `scene` and the setting it
+/// draws with ([`resolve_measured`]).
+fn decide(
+    scene: &LoadedScene,
+    i: usize,
+    current: Option<usize>,
+    measure: Option<&mut MeasureFn<'_>>,
+) -> Result<(Decision, Setting), AutoError> {
+    let o = &scene.desc.objects[i];
+    let m = &scene.desc.materials[&o.material];
+    let auto = m.auto.clone().unwrap_or_default();
+    let key = |k: &str| format!("materials.{}.auto.{k}", o.material);
+    let (profile, profile_name) =
+        profile_of(scene, &auto).map_err(|e| AutoError(format!("{}: {e}", key("profile"))))?;
+    let has_height = crate::scene::maps::material_height_shape(scene, &o.material, m)
+        .map_err(|e| AutoError(e.to_string()))?
+        .is_some();
+    let (cands, skipped) = candidates(&profile, &auto, m, has_height);
+    if cands.is_empty() {
+        return Err(AutoError(format!(
+            "{}: no candidate the profile {} measured can draw this material{}",
+            key("candidates"),
+            profile_name,
+            if skipped.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", skipped.join("; "))
+            }
+        )));
+    }
+    let budget = auto.max_error_px.unwrap_or(1.0);
+    let features = view_features(scene, i)?;
+    let object = o.name.clone().unwrap_or_else(|| format!("objects[{i}]"));
+    let settings = &profile.settings;
+    let mut by_setting = measure.map(|f| {
+        move |k: usize| {
+            let (c, factor) = candidate_scene(scene, i, &settings[k]);
+            f(&c).map(|e| e.map(|e| e * factor))
+        }
+    });
+    let (setting, met, ranked, guard, implied, measured) = match &features {
+        Some(f) => {
+            let g = choose_measured(
+                &profile,
+                &cands,
+                f,
+                budget,
+                current,
+                &object,
+                &mut ViewFigures {
+                    implied: &mut |k| implied_bound(scene, i, &profile.settings[k], budget),
+                    triangles: &mut |k| emitted_triangles(scene, i, &profile.settings[k]),
+                    measure: by_setting.as_mut().map(|f| f as &mut MeasureSetting<'_>),
+                },
+            )
+            .expect("candidates is not empty");
+            let implied = g
+                .implied
+                .iter()
+                .map(|(&k, b)| (profile.settings[k].label(), *b))
+                .collect();
+            let c = g.choice;
+            (c.setting, c.met, c.ranked, g.warning, implied, g.measured)
+        }
+        // Nothing to get wrong: the cheapest candidate anywhere.
+        None => {
+            let cheapest = cands
+                .iter()
+                .copied()
+                .min_by(|&a, &b| {
+                    let mean = |s: &Setting| {
+                        s.points.iter().map(|p| p.cost_ms.ln()).sum::<f64>()
+                            / s.points.len().max(1) as f64
+                    };
+                    mean(&profile.settings[a]).total_cmp(&mean(&profile.settings[b]))
+                })
+                .expect("candidates is not empty");
+            (cheapest, true, vec![], None, vec![], None)
+        }
+    };
+    let s = profile.settings[setting].clone();
+    let d = Decision {
+        index: i,
+        object,
+        material: o.material.clone(),
+        drawn_as: o.material.clone(),
+        budget_px: budget,
+        margin: profile.margin,
+        profile: profile_name,
+        features,
+        chosen: s.label(),
+        setting,
+        technique: s.technique.clone(),
+        met,
+        ranked,
+        skipped,
+        guard,
+        implied,
+        measured,
+    };
+    Ok((d, s))
+}
+
+/// Measures a candidate scene ([`candidate_scene`]: one object drawn with
+/// one setting, the frame at most [`MEASURE_MAX_SIDE`]) against the exact
+/// truth: its p99 screen error, pixels, at that frame (`None`: a hit/miss
+/// disagreement), or why it could not. The accuracy layer supplies it
+/// (`accuracy::auto_measurer`): this layer has no truth tracer.
+pub type MeasureFn<'a> = dyn FnMut(&LoadedScene) -> Result<Option<f64>, String> + 'a;
+
+/// Object `index` of `scene` alone, drawn with setting `s`, at a frame
+/// whose longest side is at most [`MEASURE_MAX_SIDE`]; and the factor from
+/// that frame's pixels to the scene's (1 or more).
+pub fn candidate_scene(scene: &LoadedScene, index: usize, s: &Setting) -> (LoadedScene, f64) {
+    let mut c = scene.clone();
+    let object = c.desc.objects[index].clone();
+    let name = object.material.clone();
+    c.desc.objects = vec![object];
+    c.desc.materials.retain(|k, _| *k == name);
+    if let Some(m) = c.desc.materials.get_mut(&name) {
+        *m = with_setting(m, s);
+    }
+    let [w, h] = c.desc.image.size;
+    let long = w.max(h).max(1);
+    if long <= MEASURE_MAX_SIDE {
+        return (c, 1.0);
+    }
+    let k = MEASURE_MAX_SIDE as f64 / long as f64;
+    let side = |v: u32| ((v as f64 * k).round() as u32).max(1);
+    c.desc.image.size = [side(w), side(h)];
+    let now = c.desc.image.size[0].max(c.desc.image.size[1]);
+    (c, long as f64 / now as f64)
+}
+
 /// Resolves every auto material of `scene` (see the module docs); `current`
 /// holds a viewer's previous choice per object index, for hysteresis.
 pub fn resolve(
     scene: &LoadedScene,
     current: &BTreeMap<usize, usize>,
+) -> Result<Resolved, AutoError> {
+    resolve_measured(scene, current, None)
+}
+
+/// [`resolve`], measuring where the prediction is uncertain
+/// ([`choose_measured`]) with `measure` on each candidate's scene
+/// ([`candidate_scene`]), unless the material says `auto.measure = false`.
+pub fn resolve_measured(
+    scene: &LoadedScene,
+    current: &BTreeMap<usize, usize>,
+    mut measure: Option<&mut MeasureFn<'_>>,
 ) -> Result<Resolved, AutoError> {
     let mut out = scene.clone();
     let mut decisions = vec![];
@@ -1291,87 +1721,13 @@ pub fn resolve(
         if m.technique != AUTO {
             continue;
         }
-        let auto = m.auto.clone().unwrap_or_default();
-        let key = |k: &str| format!("materials.{}.auto.{k}", o.material);
-        let (profile, profile_name) =
-            profile_of(scene, &auto).map_err(|e| AutoError(format!("{}: {e}", key("profile"))))?;
-        let has_height = crate::scene::maps::material_height_shape(scene, &o.material, m)
-            .map_err(|e| AutoError(e.to_string()))?
-            .is_some();
-        let (cands, skipped) = candidates(&profile, &auto, m, has_height);
-        if cands.is_empty() {
-            return Err(AutoError(format!(
-                "{}: no candidate the profile {} measured can draw this material{}",
-                key("candidates"),
-                profile_name,
-                if skipped.is_empty() {
-                    String::new()
-                } else {
-                    format!(" ({})", skipped.join("; "))
-                }
-            )));
-        }
-        let budget = auto.max_error_px.unwrap_or(1.0);
-        let features = view_features(scene, i)?;
-        let object = o.name.clone().unwrap_or_else(|| format!("objects[{i}]"));
-        let (setting, met, ranked, guard, implied) = match &features {
-            Some(f) => {
-                let g = choose_guarded(
-                    &profile,
-                    &cands,
-                    f,
-                    budget,
-                    current.get(&i).copied(),
-                    &object,
-                    &mut ViewFigures {
-                        implied: &mut |k| implied_bound(scene, i, &profile.settings[k], budget),
-                        triangles: &mut |k| emitted_triangles(scene, i, &profile.settings[k]),
-                    },
-                )
-                .expect("candidates is not empty");
-                let implied = g
-                    .implied
-                    .iter()
-                    .map(|(&k, b)| (profile.settings[k].label(), *b))
-                    .collect();
-                let c = g.choice;
-                (c.setting, c.met, c.ranked, g.warning, implied)
-            }
-            // Nothing to get wrong: the cheapest candidate anywhere.
-            None => {
-                let cheapest = cands
-                    .iter()
-                    .copied()
-                    .min_by(|&a, &b| {
-                        let mean = |s: &Setting| {
-                            s.points.iter().map(|p| p.cost_ms.ln()).sum::<f64>()
-                                / s.points.len().max(1) as f64
-                        };
-                        mean(&profile.settings[a]).total_cmp(&mean(&profile.settings[b]))
-                    })
-                    .expect("candidates is not empty");
-                (cheapest, true, vec![], None, vec![])
-            }
+        let measure = match &mut measure {
+            Some(f) if m.auto.as_ref().and_then(|a| a.measure) != Some(false) => Some(&mut **f),
+            _ => None,
         };
-        let s = profile.settings[setting].clone();
-        decisions.push(Decision {
-            index: i,
-            object,
-            material: o.material.clone(),
-            drawn_as: o.material.clone(),
-            budget_px: budget,
-            margin: profile.margin,
-            profile: profile_name,
-            features,
-            chosen: s.label(),
-            setting,
-            technique: s.technique.clone(),
-            met,
-            ranked,
-            skipped,
-            guard,
-            implied,
-        });
+        let d = decide(scene, i, current.get(&i).copied(), measure)?;
+        let s = d.1;
+        decisions.push(d.0);
         chosen.entry(o.material.clone()).or_default().push((i, s));
     }
     for (name, picks) in &chosen {
@@ -1615,6 +1971,7 @@ mod tests {
         let figures = &mut ViewFigures {
             implied,
             triangles: &mut |_| None,
+            measure: None,
         };
         choose_guarded(p, all, f, 1.0, None, "o", figures).unwrap()
     }
@@ -1666,6 +2023,7 @@ mod tests {
                         asked.push(i);
                         [None, Some(screen), Some(error), None][i]
                     },
+                    measure: None,
                 },
             )
             .unwrap();

@@ -362,6 +362,30 @@ impl Renderer {
         options: &RenderOptions,
     ) -> Result<RenderOutput, RenderError> {
         let plan = self.plan(scene, options)?;
+        self.render_plan(scene, plan, options)
+    }
+
+    /// [`Renderer::render`] with `technique = "auto"` measuring its
+    /// candidates against the exact truth where its prediction is uncertain
+    /// (`measure`: [`crate::render::auto::resolve_measured`]).
+    pub fn render_measured(
+        &self,
+        scene: &LoadedScene,
+        options: &RenderOptions,
+        measure: &mut crate::render::auto::MeasureFn<'_>,
+    ) -> Result<RenderOutput, RenderError> {
+        let current = Default::default();
+        let plan = Plan::new_measured(scene, &self.limits(), options, &current, Some(measure))?;
+        self.render_plan(scene, plan, options)
+    }
+
+    /// Prepares `plan` (of `scene`) and renders its offscreen frames.
+    fn render_plan(
+        &self,
+        scene: &LoadedScene,
+        plan: Plan,
+        options: &RenderOptions,
+    ) -> Result<RenderOutput, RenderError> {
         let mut report = RenderReport::default();
         let prepared = self.prepare(scene, plan, &mut report)?;
         let frames = submit::offscreen(&self.ctx, &prepared, options)?;

@@ -531,6 +531,12 @@ pub struct AutoDesc {
     /// (default: the one built in, measured on lavapipe).
     #[serde(default)]
     pub profile: Option<PathBuf>,
+    /// Whether auto may measure the candidates on the view against the exact
+    /// truth where the profile's prediction is uncertain (default: yes,
+    /// where the command supplies a measurer: `render`, `accuracy`;
+    /// `render::auto::choose_measured`).
+    #[serde(default)]
+    pub measure: Option<bool>,
 }
 
 /// A scene file: image, camera, lights, materials and objects.

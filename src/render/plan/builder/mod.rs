@@ -156,10 +156,23 @@ impl Plan {
         options: &RenderOptions,
         current: &std::collections::BTreeMap<usize, usize>,
     ) -> Result<Plan, RenderError> {
+        Plan::new_measured(scene, limits, options, current, None)
+    }
+
+    /// [`Plan::new_with_choices`], auto measuring its candidates on the view
+    /// where its prediction is uncertain, with `measure`
+    /// ([`crate::render::auto::resolve_measured`]).
+    pub fn new_measured(
+        scene: &LoadedScene,
+        limits: &DeviceLimits,
+        options: &RenderOptions,
+        current: &std::collections::BTreeMap<usize, usize>,
+        measure: Option<&mut crate::render::auto::MeasureFn<'_>>,
+    ) -> Result<Plan, RenderError> {
         if !crate::render::auto::has_auto(scene) {
             return Plan::new_resolved(scene, limits, options);
         }
-        let r = crate::render::auto::resolve(scene, current).map_err(input)?;
+        let r = crate::render::auto::resolve_measured(scene, current, measure).map_err(input)?;
         let mut plan = Plan::new_resolved(&r.scene, limits, options)?;
         plan.warnings
             .extend(r.decisions.iter().filter_map(|d| d.warning()));
