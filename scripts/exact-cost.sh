@@ -47,6 +47,7 @@ CONFIGS=(
   "cone-step, gradient|cone-step|shading=0"
   "maxmip skip, gradient|maxmip|walk=1 shading=0"
   "maxmip skip|maxmip|walk=1"
+  "maxmip skip, lazy cell|maxmip|walk=1 shading=0 @patch=docs/results/exact-variants/skip-lazy-cell.patch"
   "maxmip skip, solve after loop|maxmip|walk=1 shading=0 @patch=docs/results/exact-variants/skip-solve-after-loop.patch"
   "maxmip skip, levels 1+2|maxmip|walk=1 shading=0 skip_level=1 @patch=docs/results/exact-variants/skip-two-levels.patch"
   "profile: maxmip, no search|maxmip|walk=1 shading=0 @patch=docs/results/exact-variants/profile-no-search.patch"
