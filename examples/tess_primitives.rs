@@ -10,7 +10,10 @@
 //! partial first and last along an axis), the quantiles of the interior
 //! bound projected to pixels at one segment per texel and at one per two
 //! texels, as the TCS projects it (nearest corner, less the displacement's
-//! reach).
+//! reach); and the patches whose outer levels are all 1 but whose
+//! interior refines them (the level-1 bound takes the worse of the quad's
+//! two diagonals, the implementation's choice), with how many of those the
+//! better diagonal alone would serve (sampled over the patch).
 //!
 //! Run: `cargo run --release --example tess_primitives -- assets/scenes/terrain.toml 512 28 8 0.5`
 //! (scene, image side, camera elevation in degrees or `-`, `patch_texels`,
