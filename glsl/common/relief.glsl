@@ -835,14 +835,23 @@ void asp_relief_extras_fallback(AspRelief r) {
 // lambda, uv; fade_w from asp_relief_fade_weight. A degenerate frame takes
 // the fallback's inputs here, as in asp_relief_finish (no silhouette
 // clipping, shadows, fade or depth offset: the rasterised depth).
-void asp_relief_extras_finish(AspRelief r, vec2 uv, float lambda, float status, int shading,
-                              float fade_w) {
-    bool ok = r.ok;
+//
+// wall (asp_relief_wall_below true: a mode-4 fragment below the surface at
+// its boundary uv) takes the wall's inputs here instead, the values
+// asp_relief_wall shades and writes: the boundary uv v_uv, the fragment's
+// own point and depth, the wall's normal, no clipping, shadows or fade,
+// status wall. A technique whose march skips its samples for such a
+// fragment (pom) then pays one albedo, shading and write for it, not the
+// wall's own and then the finish's under llvmpipe's execution mask (an
+// early return only masks the lanes that take it).
+void asp_relief_extras_finish_wall(AspRelief r, vec2 uv, float lambda, float status, int shading,
+                                   float fade_w, bool wall) {
+    bool ok = r.ok && !wall;
     if (ok && (ASP_SILHOUETTE || asp_relief_closed()) && asp_relief_outside_bounds(uv)) {
         discard;
     }
-    vec2 at = ok ? uv : r.uv0;
-    vec3 point = ok ? asp_relief_march_point(r, lambda) : r.p0;
+    vec2 at = wall ? v_uv : (ok ? uv : r.uv0);
+    vec3 point = wall ? v_position : (ok ? asp_relief_march_point(r, lambda) : r.p0);
 #ifdef ASP_DEPTH_ONLY
     // Depth only: the landed point's depth (the depth offset is on in
     // every depth-only variant of a marcher), no shading.
@@ -851,7 +860,16 @@ void asp_relief_extras_finish(AspRelief r, vec2 uv, float lambda, float status, 
 #endif
     AspMaterial m = material.brdf;
     m.albedo_ks.rgb = asp_relief_albedo(r, at);
-    vec3 shading_n = ok ? asp_relief_normal(r, at, shading) : r.n;
+    vec3 shading_n = r.n;
+    if (wall) {
+        shading_n = r.wall_n;
+    } else if (ok) {
+        shading_n = asp_relief_normal(r, at, shading);
+    }
+    float landed = ok ? status : ASP_STATUS_NO_TANGENT;
+    if (wall) {
+        landed = ASP_STATUS_WALL;
+    }
 #ifdef ASP_HOST_HOOK
     // With a hook a partly faded fragment is its landed surface (status
     // faded): the hook has no colour to mix with the flat one.
@@ -859,8 +877,7 @@ void asp_relief_extras_finish(AspRelief r, vec2 uv, float lambda, float status, 
     asp_relief_depth(point, ok);
     bool faded = ASP_FADE && fade_w > 0.0;
     asp_relief_hook(r, at, point, shading_n, m.albedo_ks.rgb, vis,
-                    ok ? (faded ? ASP_STATUS_FADED : status) : ASP_STATUS_NO_TANGENT,
-                    gl_FragDepth - gl_FragCoord.z);
+                    ok && faded ? ASP_STATUS_FADED : landed, gl_FragDepth - gl_FragCoord.z);
     return;
 #endif
     vec3 c;
@@ -873,9 +890,15 @@ void asp_relief_extras_finish(AspRelief r, vec2 uv, float lambda, float status, 
     if (ASP_FADE && fade_w > 0.0) {
         c = mix(c, asp_relief_flat_color(r, shading), fade_w);
         status = ASP_STATUS_FADED;
+        landed = ok ? status : landed;
     }
     asp_relief_depth(point, ok);
-    asp_write(c, at, length(point), ok ? status : ASP_STATUS_NO_TANGENT, v_uv);
+    asp_write(c, at, length(point), landed, v_uv);
+}
+
+void asp_relief_extras_finish(AspRelief r, vec2 uv, float lambda, float status, int shading,
+                              float fade_w) {
+    asp_relief_extras_finish_wall(r, uv, lambda, status, shading, fade_w, false);
 }
 #endif // ASP_RELIEF_EXTRAS
 
@@ -885,14 +908,22 @@ void asp_relief_extras_finish(AspRelief r, vec2 uv, float lambda, float status, 
 // writing ASP_STATUS_WALL with landed uv = the boundary uv; false where
 // the march goes on inward (and in every other mode). Call right after
 // asp_relief_setup and return when it is true.
-bool asp_relief_wall(AspRelief r) {
+//
+// asp_relief_wall_below is its test alone (no shading, no output), for a
+// technique that lands such a fragment in its one finish
+// (asp_relief_extras_finish_wall).
+bool asp_relief_wall_below(AspRelief r) {
     if (r.mode != ASP_DRAW_OUTSIDE_WALL) {
         return false;
     }
     // The wall's top is the exact bilinear h at the boundary in either
     // sampling mode (a geometric decision, as the truth's).
     asp_iterations += 1.0;
-    if (r.lambda_from < 1.0 - asp_bilinear_red(height_map, v_uv, material.maps.x)) {
+    return !(r.lambda_from < 1.0 - asp_bilinear_red(height_map, v_uv, material.maps.x));
+}
+
+bool asp_relief_wall(AspRelief r) {
+    if (!asp_relief_wall_below(r)) {
         return false;
     }
 #ifdef ASP_RELIEF_EXTRAS

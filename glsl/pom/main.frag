@@ -30,9 +30,10 @@ layout(constant_id = 1) const int LAYER_MODE = 0;
 
 void main() {
     AspRelief r = asp_relief_setup();
-    if (asp_relief_wall(r)) {
-        return;
-    }
+    // A wall hit (mode 4, below the surface at its boundary) takes no
+    // sample and lands in the one finish as the wall
+    // (asp_relief_extras_finish_wall).
+    bool wall = asp_relief_wall_below(r);
     float fade_w = asp_relief_fade_weight(r);
     if (fade_w >= 1.0) {
         asp_relief_extras_faded(r, SHADING);
@@ -61,7 +62,7 @@ void main() {
     }
     n = clamp(n, n_min, n_max);
     float lambda = r.lambda_to;
-    bool hit = false;
+    bool hit = wall;
     float prev_l = r.lambda_from;
     float prev_g = -1.0;
 #ifdef ASP_UV_FRAMES
@@ -74,7 +75,7 @@ void main() {
     vec2 uv_land = r.uv0 + r.lambda_to * dir;
 #endif
     for (int i = 0; i <= ASP_RELIEF_MAX_STEPS; ++i) {
-        if (i > n) {
+        if (i > n || wall) {
             break;
         }
         float l = asp_relief_lambda(r, float(i) / float(n));
@@ -113,6 +114,6 @@ void main() {
 #else
     vec2 uv = r.uv0 + lambda * dir;
 #endif
-    asp_relief_extras_finish(r, uv, lambda,
-                             clamped ? ASP_STATUS_CLAMPED : ASP_STATUS_HIT, SHADING, fade_w);
+    asp_relief_extras_finish_wall(r, uv, lambda, clamped ? ASP_STATUS_CLAMPED : ASP_STATUS_HIT,
+                                  SHADING, fade_w, wall);
 }
