@@ -550,6 +550,9 @@ fn graphics_desc(
     if v.skirt {
         label.push_str(" (skirt)");
     }
+    if v.walls {
+        label.push_str(" (side walls)");
+    }
     let pass = match v.pass {
         Some(i) => Some(t.passes.get(i).ok_or_else(|| {
             RenderError::Input(format!("technique '{}' has no pass {i}", t.name))

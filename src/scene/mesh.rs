@@ -441,9 +441,13 @@ impl<'a> Adaptive<'a> {
 
 impl Mesh {
     /// The four side walls of a plane's relief slab: quads standing on the
-    /// plane's edges from `lo` to `hi` object units along its normal, each
-    /// vertex carrying the plane's frame and its edge's uv (a wall point
-    /// lies over the edge). `None` for curved bases, which have no edge.
+    /// plane's edges from `lo` to `hi` (`lo < hi`) object units along its
+    /// normal, each vertex carrying the plane's frame and its edge's uv (a
+    /// wall point lies over the edge). Wound counter-clockwise seen from
+    /// outside the slab, as the module's front faces (reversed where the
+    /// frame is left-handed, whose uv corners run the other way round), so a
+    /// pipeline that culls back faces rasterises only the walls facing the
+    /// eye. `None` for curved bases, which have no edge.
     pub fn slab_walls(surface: &BaseSurface, lo: f64, hi: f64) -> Option<Mesh> {
         if !matches!(surface, BaseSurface::Plane { .. }) {
             return None;
@@ -459,7 +463,12 @@ impl Mesh {
                 let at = surface.eval(uv);
                 vertices.push(vertex(at.p + h * at.n, at.n, &at, uv));
             }
-            indices.extend([0, 1, 2, 0, 2, 3].map(|i| base + i));
+            let order = if surface.handedness() > 0.0 {
+                [0, 1, 2, 0, 2, 3]
+            } else {
+                [0, 2, 1, 0, 3, 2]
+            };
+            indices.extend(order.map(|i| base + i));
         }
         Some(Mesh { vertices, indices })
     }
@@ -879,6 +888,32 @@ mod tests {
             assert_eq!(v.normal, [0.0, 1.0, 0.0]);
         }
         assert!(Mesh::slab_walls(&BaseSurface::Sphere { radius: 1.0 }, 0.0, 0.1).is_none());
+    }
+
+    #[test]
+    fn slab_walls_face_out_of_the_slab_under_any_mirror() {
+        // Each triangle's counter-clockwise normal points away from the
+        // plane's centre (the front face seen from outside), so culling
+        // back faces keeps the walls facing the eye.
+        for (mirror_u, mirror_v) in [(false, false), (true, false), (false, true), (true, true)] {
+            let plane = BaseSurface::Plane {
+                size: [4.0, 2.0],
+                tile: [2.0, 1.0],
+                mirror_u,
+                mirror_v,
+            };
+            let w = Mesh::slab_walls(&plane, -0.1, 0.3).expect("a plane has walls");
+            for t in w.indices.chunks(3) {
+                let [a, b, c] = [0, 1, 2].map(|k| pos(&w.vertices[t[k] as usize]));
+                let normal = (b - a).cross(c - a);
+                let centre = (a + b + c) / 3.0;
+                let outward = DVec3::new(centre.x, 0.0, centre.z);
+                assert!(
+                    normal.dot(outward) > 0.0,
+                    "mirror ({mirror_u}, {mirror_v}): triangle {t:?} faces into the slab"
+                );
+            }
+        }
     }
 
     #[test]

@@ -61,7 +61,8 @@ pub struct PlannedMaterial {
     /// With the eye inside an object's shell, or side walls drawn from
     /// outside by a marcher: the both-faces pipeline.
     pub inside: Option<usize>,
-    /// The pipeline of [`DrawMode::OutsideWall`]: the both-faces one for a
+    /// The pipeline of [`DrawMode::OutsideWall`]: the draw modes' stages
+    /// with the walls facing away culled (`Variant::walls`) for a
     /// shell-riding technique, the skirt for a true-displacement one.
     pub walls: Option<usize>,
     /// With `--wireframe`: the line overlay.
@@ -266,6 +267,13 @@ pub struct Variant {
     /// through `glsl/skirt/` instead of the technique's stages (both faces
     /// rasterised, the fragment keeps the wall facing the eye).
     pub skirt: bool,
+    /// A shell-riding technique's side walls of a plane seen from outside
+    /// ([`DrawMode::OutsideWall`]): the draw modes' stages (as `inside`)
+    /// with back faces culled. The walls are wound counter-clockwise seen
+    /// from outside (`Mesh::slab_walls`), so only those facing the eye are
+    /// rasterised: the fragment stage discarded the others, but llvmpipe
+    /// ran the whole stage for them under its execution mask first.
+    pub walls: bool,
     /// A double-sided material: culls nothing, back faces shaded with the
     /// flipped normal (`DOUBLE_SIDED_DEFINE`).
     pub double_sided: bool,
@@ -326,6 +334,7 @@ impl Variant {
             (self.wireframe, " (wireframe)"),
             (self.inside, " (both faces: inside the shell, side walls)"),
             (self.skirt, " (skirt: side walls)"),
+            (self.walls, " (side walls from outside, back faces culled)"),
             (self.double_sided, " (double-sided)"),
             (
                 matches!(self.vertex, VertexInput::Host(_)),

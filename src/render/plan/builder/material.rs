@@ -286,6 +286,7 @@ impl Builder<'_> {
             wireframe: false,
             inside: false,
             skirt: false,
+            walls: false,
             double_sided,
             target: self.options.target,
             accumulation: None,
@@ -378,14 +379,23 @@ impl Builder<'_> {
         let host = self.options.target.is_host();
         // A host frame's camera moves: it records the outside draws only.
         let held = !host && objects.iter().any(|o| eye_inside_shell(camera, o, m));
-        // The walls from outside: the fragment stage picks the faces, so a
-        // host frame's moving camera draws them too.
+        // The walls from outside: the rasteriser culls those facing away
+        // in every frame, so a host frame's moving camera draws them too.
         let walled = objects.iter().any(|o| draws_walls_outside(o, m));
         let mut mode_defines = base.defines.clone();
         mode_defines.push((DRAW_MODES_DEFINE.to_string(), "1".to_string()));
-        let inside = ((held || walled) && !t.is_multi_pass()).then(|| {
+        let inside = (held && !t.is_multi_pass()).then(|| {
             self.variant(Variant {
                 inside: true,
+                defines: mode_defines.clone(),
+                ..base.clone()
+            })
+        });
+        // The walls from outside: the same stages, the walls facing away
+        // culled (only the walls draw with it).
+        let outside_walls = (walled && !t.is_multi_pass()).then(|| {
+            self.variant(Variant {
+                walls: true,
                 defines: mode_defines.clone(),
                 ..base.clone()
             })
@@ -397,7 +407,7 @@ impl Builder<'_> {
                 ..base.clone()
             })
         });
-        let walls = skirt.or(inside.filter(|_| walled));
+        let walls = skirt.or(outside_walls);
         let overlay = self.options.wireframe.then(|| {
             self.variant(Variant {
                 wireframe: true,
