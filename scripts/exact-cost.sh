@@ -12,11 +12,15 @@
 # EXACT_COST_SIZES (default "512 1024") and EXACT_COST_VIEWS (default
 # "bricks-plane:15 bricks-plane:30 spikes-grazing:15 spikes-grazing:30")
 # choose the views; EXACT_COST_BEFORE=COMMIT adds that commit's shaders
-# (its glsl/, through ASPERITY_GLSL_DIR) for maxmip and cone-step, in the
+# (its glsl/, through ASPERITY_GLSL_DIR) for maxmip, cone-step and pom (1 and 16 layers, gradient), in the
 # same rounds; a configuration's "@patch=FILE" runs it with glsl/ patched by
 # FILE (a copy, through ASPERITY_GLSL_DIR: variants measured and not landed,
 # docs/results/exact-variants/; the "profile:" rows cut maxmip's fragment
 # shader down to its parts, to time them, and land off the truth);
+# "pom texels S" is pom's layer_mode 1 (S layers per texel the ray
+# crosses, 1-32 layers); the "profile: pom 1" rows cut pom's one-layer march (the fixed cost) down
+# to its parts the same way, and "profile: normal, bare" normal mapping to
+# its rasterisation and write;
 # EXACT_COST_TABLE_ONLY=1 writes the table again from OUT.jsonl
 # and OUT.meta (the run's commit, load and device). Configurations: the CONFIGS list below ("label|technique|
 # tunable=value ...", tunables of the scene's one material);
@@ -40,6 +44,8 @@ CONFIGS=(
   "pom 1, gradient|pom|min_layers=1 max_layers=1 shading=0"
   "pom 12, gradient|pom|min_layers=12 max_layers=12 shading=0"
   "pom 16, gradient|pom|min_layers=16 max_layers=16 shading=0"
+  "pom texels 0.35, gradient|pom|layer_mode=1 steps_per_texel=0.35 min_layers=1 max_layers=32 shading=0"
+  "pom texels 0.4, gradient|pom|layer_mode=1 steps_per_texel=0.4 min_layers=1 max_layers=32 shading=0"
   "pom-fixed-48|pom|min_layers=48 max_layers=48"
   "maxmip|maxmip|"
   "maxmip, gradient|maxmip|shading=0"
@@ -51,6 +57,14 @@ CONFIGS=(
   "maxmip skip, levels 1+2|maxmip|walk=1 shading=0 skip_level=1 @patch=docs/results/exact-variants/skip-two-levels.patch"
   "profile: maxmip, no search|maxmip|walk=1 shading=0 @patch=docs/results/exact-variants/profile-no-search.patch"
   "profile: maxmip, no search, no finish|maxmip|walk=1 shading=0 @patch=docs/results/exact-variants/profile-no-finish.patch"
+  "profile: pom 1, no search|pom|min_layers=1 max_layers=1 shading=0 @patch=docs/results/exact-variants/pom-profile-no-search.patch"
+  "profile: pom 1, no normal|pom|min_layers=1 max_layers=1 shading=0 @patch=docs/results/exact-variants/pom-profile-no-normal.patch"
+  "profile: pom 1, no lighting|pom|min_layers=1 max_layers=1 shading=0 @patch=docs/results/exact-variants/pom-profile-no-shade.patch"
+  "profile: pom 1, no bounds test|pom|min_layers=1 max_layers=1 shading=0 @patch=docs/results/exact-variants/pom-profile-no-bounds.patch"
+  "profile: pom 1, no depth write|pom|min_layers=1 max_layers=1 shading=0 @patch=docs/results/exact-variants/pom-profile-no-depth.patch"
+  "profile: pom 1, setup only|pom|min_layers=1 max_layers=1 shading=0 @patch=docs/results/exact-variants/pom-profile-setup-only.patch"
+  "profile: pom 1, bare|pom|min_layers=1 max_layers=1 shading=0 @patch=docs/results/exact-variants/pom-profile-bare.patch"
+  "profile: normal, bare|normal|@patch=docs/results/exact-variants/normal-profile-bare.patch"
 )
 if [[ -n ${EXACT_COST_ONLY:-} ]]; then
   # Keep only the configurations whose labels EXACT_COST_ONLY lists
@@ -69,7 +83,18 @@ if [[ -n ${EXACT_COST_BEFORE:-} ]]; then
   CONFIGS+=(
     "before: maxmip, gradient|maxmip|shading=0 @before"
     "before: cone-step, gradient|cone-step|shading=0 @before"
+    "before: pom 1, gradient|pom|min_layers=1 max_layers=1 shading=0 @before"
+    "before: pom 16, gradient|pom|min_layers=16 max_layers=16 shading=0 @before"
   )
+  # A "before:" row only beside its configuration (kept by EXACT_COST_ONLY).
+  labels=";"
+  for config in "${CONFIGS[@]}"; do labels+="${config%%|*};"; done
+  kept=()
+  for config in "${CONFIGS[@]}"; do
+    label=${config%%|*}
+    if [[ $label != "before: "* || $labels == *";${label#before: };"* ]]; then kept+=("$config"); fi
+  done
+  CONFIGS=("${kept[@]}")
 fi
 # A copy of glsl/ per "@patch=FILE", patched by FILE, made once (removed
 # on exit).
