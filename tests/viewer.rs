@@ -44,49 +44,43 @@ fn xvfb() -> Option<Xvfb> {
         eprintln!("SKIP: Xvfb is not installed (scripts/setup.sh installs the xvfb package)");
         return None;
     }
-    // Test binaries run their tests in parallel: spread the numbers by
-    // process id and, within one process (cargo test's threads), by call,
-    // so two tests never take one server for their own; try until a server
-    // stays up.
-    static CALLS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
-    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let start = 100 + (std::process::id() % 400) + 37 * call;
-    for n in (start..start + 200).map(|n| n % 600 + 100) {
-        if Path::new(&format!("/tmp/.X{n}-lock")).exists()
-            || Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
-        {
-            continue;
+    // The server picks a display number nothing holds and writes it on
+    // its stdout (`-displayfd`): it takes the number's lock itself, so two
+    // tests starting at once (nextest runs each in its own process) never
+    // share a server, which a number chosen here and checked against the
+    // lock files could (the second server exits, the test finds the first
+    // one's socket, and loses it when the first test kills it).
+    let mut child = Command::new("Xvfb")
+        .args([
+            "-displayfd",
+            "1",
+            "-screen",
+            "0",
+            "640x480x24",
+            "-nolisten",
+            "tcp",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("Xvfb starts");
+    let mut line = String::new();
+    let read = std::io::BufRead::read_line(
+        &mut std::io::BufReader::new(child.stdout.take().expect("Xvfb's stdout is piped")),
+        &mut line,
+    );
+    let n: u32 = match (read, line.trim().parse()) {
+        (Ok(_), Ok(n)) => n,
+        (read, _) => {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("Xvfb wrote no display number ({read:?}, {line:?})");
         }
-        let mut child = Command::new("Xvfb")
-            .args([
-                format!(":{n}").as_str(),
-                "-screen",
-                "0",
-                "640x480x24",
-                "-nolisten",
-                "tcp",
-            ])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("Xvfb starts");
-        // Up once its socket exists; gone if the number was taken meanwhile.
-        for _ in 0..100 {
-            if Path::new(&format!("/tmp/.X11-unix/X{n}")).exists() {
-                return Some(Xvfb {
-                    child,
-                    display: format!(":{n}"),
-                });
-            }
-            if let Ok(Some(_)) = child.try_wait() {
-                break;
-            }
-            std::thread::sleep(std::time::Duration::from_millis(50));
-        }
-        let _ = child.kill();
-        let _ = child.wait();
-    }
-    panic!("no free X display number for Xvfb");
+    };
+    Some(Xvfb {
+        child,
+        display: format!(":{n}"),
+    })
 }
 
 fn asperity(display: Option<&str>, args: &[&str]) -> (i32, String, String) {
