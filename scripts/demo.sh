@@ -16,9 +16,11 @@ echo "demo: wrote out/selftest.png"
 echo "demo: gallery in out/gallery/<scene>__<technique>.png"
 echo "demo: contact sheet (rows = scenes, columns = techniques): out/gallery/contact-sheet.png"
 # technique = "auto": the cheapest technique within 1 px p99 per object,
-# chosen from the shipped profile; --explain shows the features and the choice.
+# chosen from the shipped profile, measured against the truth where the
+# prediction is uncertain; --explain shows the features, what auto measured
+# and the choice.
 for e in 60 15; do
   "$bin" render --validation assets/scenes/bricks-plane.toml --set technique='"auto"' \
-    --set camera.elevation_deg=$e -o out/auto-bricks-$e.png --explain | grep -E '^  (auto|  features|  chosen)'
+    --set camera.elevation_deg=$e -o out/auto-bricks-$e.png --explain | grep -E '^  (auto|  features|  measured|  chosen)'
   echo "demo: wrote out/auto-bricks-$e.png"
 done
