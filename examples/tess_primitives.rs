@@ -303,6 +303,7 @@ impl<'a> Twin<'a> {
             let view_pos: [[f32; 3]; 4] =
                 [0, 1, 2, 3].map(|c| mv.transform_point3(base[c]).as_vec3().to_array());
             let l = tess::error_levels_quad(&table, &self.view, err, view_pos, uv)
+                .0
                 .map(|x| x.clamp(1.0, 64.0));
             let ceil = |f: f32| f.ceil() as u32;
             let triangles =

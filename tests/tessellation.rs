@@ -581,6 +581,101 @@ fn error_mode_is_watertight_with_mixed_levels_on_the_torus_and_terrain() {
     assert_clean(&ctx);
 }
 
+/// A quad patch at level 1 is two triangles along the diagonal the device
+/// picks; error mode draws such a patch along its better diagonal (turning
+/// the domain where the device would draw the other). On the terrain's
+/// 2-texel quads at 10 degrees: the probe reads the device's diagonal
+/// (lavapipe's is the domain's (1, 0)-(0, 1)), patches stay at level 1
+/// only by it, the twin still counts the GPU's triangles, the surface stays
+/// watertight and the p99 screen error within `max_error_px`. Told the
+/// other diagonal, the GPU draws the same triangles along the worse
+/// diagonals, and the error grows.
+#[test]
+fn level_one_quads_are_drawn_along_their_better_diagonal() {
+    use asperity::render::quad_diagonal::{self, QuadDiagonal};
+    let ctx = context();
+    let r = Renderer::new(ctx.clone(), shaders());
+    let pixels = quad_diagonal::probe_pixels(&ctx, &shaders()).unwrap();
+    let d = r.quad_diagonal().unwrap();
+    println!("probe pixels {pixels:?}: {d:?}");
+    assert_eq!(quad_diagonal::classify(pixels), Some(d));
+    if ctx.info().is_lavapipe {
+        assert_eq!(d, QuadDiagonal::Anti);
+    }
+    let sets = [
+        "image.size=[160,160]",
+        "camera.elevation_deg=10",
+        "tess-displacement.mode=\"error\"",
+        "tess-displacement.max_error_px=0.5",
+        "tess-displacement.patch_texels=2.0",
+        "tess-displacement.domain=\"quads\"",
+        "tess-displacement.cull=false",
+    ];
+    // Steep, with the terrain's border out of frame: no facet of the
+    // relief turns from the eye there, so a flagged pixel is a crack.
+    let steep = shipped(
+        "terrain",
+        &[
+            sets.as_slice(),
+            &["camera.elevation_deg=60", "camera.distance=2.0"],
+        ]
+        .concat(),
+    );
+    let (out, _, _) = watertight_render(&r, "terrain, 2-texel quads, 60 deg", &steep);
+    let turned = out.plan.tessellation[0].better_diagonal;
+    assert!(
+        turned >= 100,
+        "60 deg: {turned} patches by their better diagonal"
+    );
+    // Open sides: the patches' triangles alone.
+    let open = shipped(
+        "terrain",
+        &[sets.as_slice(), &["objects.0.relief_sides=\"open\""]].concat(),
+    );
+    let out = render(&r, &open, RenderOptions::default());
+    let t = &out.plan.tessellation[0];
+    let gpu = stat(&out, "clipping_invocations");
+    println!(
+        "{} patches, {} at level 1 by their better diagonal; twin {:?} triangles, GPU {gpu}",
+        t.patches, t.better_diagonal, t.triangles
+    );
+    assert_eq!(out.plan.device.quad_diagonal, Some(d));
+    assert!(t.better_diagonal >= 100, "{t:?}");
+    assert_eq!(t.triangles, Some(gpu));
+    let options = AccuracyOptions {
+        truth: TruthOptions {
+            exact_normals: true,
+            cache_dir: Some(scratch("tess-diagonal-truth")),
+            ..Default::default()
+        },
+        timed_frames: 0,
+    };
+    // With its walls (open sides show the relief's underside at 10 deg).
+    let scene = shipped("terrain", &sets);
+    let right = measure(&r, &scene, &options).unwrap_or_else(|e| panic!("{e}"));
+    let other = Renderer::new(ctx.clone(), shaders()).with_quad_diagonal(d.other());
+    let wrong = measure(&other, &scene, &options).unwrap_or_else(|e| panic!("{e}"));
+    let p99 = |a: &asperity::accuracy::Accuracy| a.report.uv_error_pixels.p99.unwrap();
+    let tris = |a: &asperity::accuracy::Accuracy| stat(&a.render, "clipping_invocations");
+    println!(
+        "uv p99: {:.4} px along the better diagonals, {:.4} px along the worse; {} and {} triangles",
+        p99(&right),
+        p99(&wrong),
+        tris(&right),
+        tris(&wrong)
+    );
+    assert!(right.report.uv_error_pixels.count > 5_000);
+    assert!(p99(&right) <= 0.5, "p99 {} px", p99(&right));
+    assert_eq!(tris(&right), tris(&wrong));
+    assert!(
+        p99(&wrong) > 1.1 * p99(&right),
+        "the worse diagonals: p99 {} px against {}",
+        p99(&wrong),
+        p99(&right)
+    );
+    assert_clean(&ctx);
+}
+
 #[test]
 fn error_mode_keeps_the_p99_screen_error_within_max_error_px() {
     let ctx = context();

@@ -20,6 +20,16 @@
 // patch's interior level. The grid's inner lines lie on texel centres
 // (src/surface/tess_bound.rs PatchGrid::aligned); a corner's grid vertex
 // comes from its uv and the lines row of the bound texture.
+//
+// A quad patch at level 1 is two triangles along the diagonal the device
+// picks (Vulkan leaves it open; src/render/quad_diagonal.rs probes it into
+// frame.counts.w: 0 the domain's (0,0)-(1,1), 1 its (1,0)-(0,1), -1 not
+// probed). In error mode with equal spacing, where every outer level is 1
+// and the better diagonal's level-1 figure meets the target, the patch is
+// drawn at level 1 along that diagonal: the TES turns the domain a quarter
+// (t_rotate) where the device would draw the other one. Only the four
+// corners are emitted at level 1, each at its own corner's uv, so the
+// patch's edges are the same either way.
 #ifndef ASP_DOMAIN
 #define ASP_DOMAIN 0
 #endif
@@ -58,6 +68,14 @@ layout(location = 2) out vec3 t_base_n[];
 layout(location = 3) out vec3 t_base_pu[];
 layout(location = 4) out vec3 t_base_pv[];
 layout(location = 5) out vec4 t_base_shape_w[];
+#if ASP_DOMAIN == 1
+// 1: the TES turns the domain a quarter (a level-1 patch drawn along the
+// diagonal the device would not draw).
+layout(location = 6) patch out float t_rotate;
+#endif
+#ifndef ASP_SPACING
+#define ASP_SPACING 0
+#endif
 
 // Tunable slots (src/technique/tess_displacement.rs).
 #define ASP_LEVEL 0
@@ -80,7 +98,10 @@ layout(set = 1, binding = 10) uniform sampler2D tess_bound;
 #define ASP_BOUND_LEVELS 7
 // A quad grid's table adds two layers per level along u after the levels:
 // the interior at levels (1 << ku) x (1 << kv), layer 7 + 2 ku + kv / 4,
-// channel kv % 4, at the quad's (i, j) entry.
+// channel kv % 4, at the quad's (i, j) entry; and at level 1 along each
+// diagonal in the free channel w of layers 7 + 1 (the split along grid
+// vertices (i, j)-(i + 1, j + 1)) and 7 + 3 (along (i + 1, j)-(i, j + 1))
+// (src/render/tess.rs LEVEL_ONE_LAYERS).
 #if ASP_DOMAIN == 1
 #define ASP_BOUND_LAYERS (3 * ASP_BOUND_LEVELS)
 #else
@@ -178,7 +199,9 @@ float asp_error_edge(vec3 pa, vec3 pb, vec2 ua, vec2 ub) {
 // triangles the tessellator emits (equal spacing, outer levels summing to
 // `outer_sum`, all 1 where `outer_ones`: asp_quad_triangles); of equal
 // cost the one with the smaller bound, then the first in (ku, kv) order;
-// 64 x 64 where none does.
+// 64 x 64 where none does. Then the level-1 split (level_one_split there):
+// with every outer level 1, level 1 wherever the better diagonal meets the
+// target; z: 1 where the TES turns the domain to draw it.
 float asp_quad_triangles(float lu, float lv, float outer_sum, bool outer_ones) {
     if (outer_ones && lu <= 1.0 && lv <= 1.0) {
         return 2.0;
@@ -186,7 +209,22 @@ float asp_quad_triangles(float lu, float lv, float outer_sum, bool outer_ones) {
     return outer_sum + 2.0 * ((max(lu, 2.0) - 1.0) * (max(lv, 2.0) - 1.0) - 1.0);
 }
 
-vec2 asp_error_inner_quad(vec2 outer, float outer_sum, bool outer_ones) {
+// 1 where the domain must turn for a level-1 patch to be drawn along the
+// diagonal of the smaller figure (`major`: along grid vertices (i, j)-(i + 1,
+// j + 1), `minor`: the other), given the device's diagonal (frame.counts.w)
+// and the patch's corners 0 and 2 (the domain's (0,0) and (1,1)).
+float asp_turn(float major, float minor) {
+    if (major == minor) {
+        return 0.0;
+    }
+    ivec2 n = asp_grid_size();
+    ivec2 d = asp_grid_vertex(c_uv[2], n) - asp_grid_vertex(c_uv[0], n);
+    bool corners02_major = d.x * d.y > 0;
+    bool drawn_major = (frame.counts.w == 0) == corners02_major;
+    return drawn_major == (major < minor) ? 0.0 : 1.0;
+}
+
+vec3 asp_error_inner_quad(vec2 outer, float outer_sum, bool outer_ones) {
     ivec2 n = asp_grid_size();
     ivec2 q = asp_grid_vertex(c_uv[0], n);
     float depth = -c_view[0].z;
@@ -197,7 +235,7 @@ vec2 asp_error_inner_quad(vec2 outer, float outer_sum, bool outer_ones) {
     float pad = object.scale.x * abs(material.relief.x) * max(material.relief.y, 1.0 - material.relief.y);
     float d = depth - pad;
     if (d <= 0.0) {
-        return vec2(64.0);
+        return vec3(64.0, 64.0, 0.0);
     }
 #ifdef ASP_DEPTH_ONLY
     if (frame.proj[2][3] == 0.0) {
@@ -208,6 +246,15 @@ vec2 asp_error_inner_quad(vec2 outer, float outer_sum, bool outer_ones) {
     int rows = size.y / ASP_BOUND_LAYERS;
     ivec2 at = clamp(q, ivec2(0), ivec2(size.x - 1, rows - 1));
     float target = asp_error_target(d);
+#if ASP_SPACING == 0
+    if (outer_ones && frame.counts.w >= 0) {
+        float major = texelFetch(tess_bound, ivec2(at.x, (ASP_BOUND_LEVELS + 1) * rows + at.y), 0).w;
+        float minor = texelFetch(tess_bound, ivec2(at.x, (ASP_BOUND_LEVELS + 3) * rows + at.y), 0).w;
+        if (min(major, minor) <= target) {
+            return vec3(1.0, 1.0, asp_turn(major, minor));
+        }
+    }
+#endif
     vec2 best = vec2(64.0);
     float best_cost = 1e30;
     float best_bound = 1e30;
@@ -227,7 +274,7 @@ vec2 asp_error_inner_quad(vec2 outer, float outer_sum, bool outer_ones) {
             }
         }
     }
-    return best;
+    return vec3(best, 0.0);
 }
 
 float asp_error_inner() {
@@ -373,6 +420,9 @@ void main() {
     t_base_pv[gl_InvocationID] = c_base_pv[gl_InvocationID];
     t_base_shape_w[gl_InvocationID] = c_base_shape_w[gl_InvocationID];
     if (gl_InvocationID == 0) {
+#if ASP_DOMAIN == 1
+        t_rotate = 0.0;
+#endif
         if (CULL && asp_patch_culled()) {
             gl_TessLevelOuter[0] = 0.0;
             gl_TessLevelOuter[1] = 0.0;
@@ -393,10 +443,11 @@ void main() {
             float inner_u = max(o1, o3);
             float inner_v = max(o0, o2);
             if (MODE == ASP_MODE_ERROR) {
-                vec2 e = asp_error_inner_quad(vec2(inner_u, inner_v), o0 + o1 + o2 + o3, max(max(o0, o1), max(o2, o3)) <= 1.0);
-                e = min(e, vec2(float(frame.counts.z)));
-                inner_u = max(inner_u, e.x);
-                inner_v = max(inner_v, e.y);
+                vec3 e = asp_error_inner_quad(vec2(inner_u, inner_v), o0 + o1 + o2 + o3, max(max(o0, o1), max(o2, o3)) <= 1.0);
+                vec2 l = min(e.xy, vec2(float(frame.counts.z)));
+                inner_u = max(inner_u, l.x);
+                inner_v = max(inner_v, l.y);
+                t_rotate = e.z;
             }
             gl_TessLevelInner[0] = inner_u;
             gl_TessLevelInner[1] = inner_v;

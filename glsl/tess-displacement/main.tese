@@ -11,7 +11,8 @@
 // ASP_DOMAIN 1, quad patches (an analytic base only): uv is the bilinear
 // mix of the corners (0,0), (1,0), (1,1), (0,1) of the domain, exact on the
 // patch's edges (a weight of 0 or 1 takes that corner's value), so both
-// patches of an edge give its points one uv.
+// patches of an edge give its points one uv. A level-1 patch may come
+// turned a quarter (t_rotate, main.tesc), which draws its other diagonal.
 #ifndef ASP_DOMAIN
 #define ASP_DOMAIN 0
 #endif
@@ -37,6 +38,9 @@ layout(location = 2) in vec3 t_base_n[];
 layout(location = 3) in vec3 t_base_pu[];
 layout(location = 4) in vec3 t_base_pv[];
 layout(location = 5) in vec4 t_base_shape_w[];
+#if ASP_DOMAIN == 1
+layout(location = 6) patch in float t_rotate;
+#endif
 
 layout(location = 0) out vec3 e_view;
 layout(location = 1) out vec2 e_uv;
@@ -79,6 +83,12 @@ vec2 asp_bilerp_uv(vec2 t) {
 #if ASP_DOMAIN == 1
 void main() {
     vec2 t = gl_TessCoord.xy;
+    // A level-1 patch the TCS turned (main.tesc: drawn along the other
+    // diagonal than the device's); only corners reach here then, and the
+    // turn maps each to a corner (exact 0 and 1).
+    if (t_rotate > 0.5) {
+        t = vec2(t.y, 1.0 - t.x);
+    }
     precise vec2 uv = asp_bilerp_uv(t);
     precise vec3 p = asp_displaced_position(uv);
     e_base_n = vec3(0.0);

@@ -12,6 +12,9 @@
 // Why a render failed (the one error of every phase).
 pub mod error;
 
+// The diagonal the device's tessellator splits a level-1 quad patch along.
+pub mod quad_diagonal;
+
 // The colour target's format; the exact sRGB encode and decode on the CPU.
 pub mod color;
 

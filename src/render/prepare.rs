@@ -23,6 +23,7 @@ use crate::render::pipelines::{self, ALBEDO_BINDING, HEIGHT_BINDING, PipelineCac
 use crate::render::plan::{
     self, DrawMode, Plan, PlannedMaterial, PlannedObject, object_model_view,
 };
+use crate::render::quad_diagonal::QuadDiagonal;
 use crate::render::report::{RenderReport, UploadKind};
 use crate::render::tess;
 use crate::render::uniforms::{Std140, view_lights_with};
@@ -284,6 +285,23 @@ pub struct PrepareContext<'a> {
     /// A host's meshes and maps, drawn and sampled where they are (the
     /// plan went through [`host_mesh`]'s `apply` with them).
     pub host: Option<&'a HostResources>,
+    /// The device's level-1 quad diagonal (the renderer's cached probe),
+    /// asked only by a plan that draws quad patches in error mode.
+    pub quad_diagonal: &'a dyn Fn() -> Result<QuadDiagonal, RenderError>,
+}
+
+/// Whether `plan` draws quad patches in error mode with equal spacing (a
+/// material with the bound on a quad grid), whose TCS draws a level-1
+/// patch along its better diagonal and so reads the device's
+/// (`frame.counts.w`).
+fn splits_level_one(plan: &Plan) -> bool {
+    plan.materials.iter().any(|m| {
+        let equal = !m.tunables.has("spacing") || m.tunables.get("spacing") == 0.0;
+        equal
+            && m.derived
+                .iter()
+                .any(|d| matches!(d, derived::PlannedDerived::TessBound { grid, .. } if grid.quads))
+    })
 }
 
 /// Builds everything `plan` names for `scene`.
@@ -298,6 +316,10 @@ pub fn prepare(
     let scene = resolved.as_deref().unwrap_or(scene);
     // A feature the device lacks stops before anything is built.
     plan.check_features(c.ctx.info().features)?;
+    let mut plan = plan;
+    if splits_level_one(&plan) {
+        plan.device.quad_diagonal = Some((c.quad_diagonal)()?);
+    }
     // Pipelines first: a shader error stops before any map is built.
     let pipelines: Vec<Arc<GraphicsPipeline>> = plan
         .variants
@@ -830,7 +852,14 @@ fn frame_bytes(
     let mut b = Std140::default();
     b.dmat4(view.projection())
         .vec4([bg[0] as f32, bg[1] as f32, bg[2] as f32, 1.0])
-        .ivec4([0, 0, plan.device.max_tessellation_level as i32, 0])
+        .ivec4([
+            0,
+            0,
+            plan.device.max_tessellation_level as i32,
+            plan.device
+                .quad_diagonal
+                .map_or(-1, QuadDiagonal::shader_value),
+        ])
         .vec4([w, h, 1.0 / w, 1.0 / h]);
     let mut bytes = b.bytes().to_vec();
     bytes.extend_from_slice(&set.std140_bytes());

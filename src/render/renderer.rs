@@ -16,6 +16,7 @@ pub use crate::render::pipelines::shared_set_layouts;
 use crate::render::plan::{DeviceLimits, Plan};
 pub use crate::render::plan::{PATCHES_PER_DRAW, eye_inside_shell, object_model_view};
 use crate::render::prepare::{PrepareContext, Prepared, prepare};
+use crate::render::quad_diagonal::QuadDiagonal;
 use crate::render::report::RenderReport;
 use crate::render::submit;
 use crate::render::vdm::ViewCheck;
@@ -226,6 +227,10 @@ pub struct Renderer {
     /// The root of the precomputed maps' disk caches (None: memory caches
     /// only).
     cache_dir: Option<std::path::PathBuf>,
+    /// The device's level-1 quad diagonal, probed on first need
+    /// ([`crate::render::quad_diagonal`]) or given
+    /// ([`Renderer::with_quad_diagonal`]).
+    quad_diagonal: std::sync::OnceLock<QuadDiagonal>,
 }
 
 /// A pipeline cache on `ctx` started from `file` (`None`: memory only);
@@ -252,7 +257,33 @@ impl Renderer {
             ctx,
             shaders,
             cache_dir: None,
+            quad_diagonal: std::sync::OnceLock::new(),
         }
+    }
+
+    /// Takes `diagonal` as the diagonal this device's tessellator splits a
+    /// level-1 quad patch along, instead of probing it on first need (a
+    /// device whose choice is known; a test drawing as a device of the
+    /// other diagonal would). A wrong one draws tess-displacement's
+    /// level-1 patches in error mode along their worse diagonal.
+    pub fn with_quad_diagonal(self, diagonal: QuadDiagonal) -> Renderer {
+        let quad_diagonal = std::sync::OnceLock::new();
+        let _ = quad_diagonal.set(diagonal);
+        Renderer {
+            quad_diagonal,
+            ..self
+        }
+    }
+
+    /// The diagonal this device's tessellator splits a level-1 quad patch
+    /// along: probed once ([`crate::render::quad_diagonal::probe`]), then
+    /// kept.
+    pub fn quad_diagonal(&self) -> Result<QuadDiagonal, RenderError> {
+        if let Some(d) = self.quad_diagonal.get() {
+            return Ok(*d);
+        }
+        let d = crate::render::quad_diagonal::probe(&self.ctx, &self.shaders)?;
+        Ok(*self.quad_diagonal.get_or_init(|| d))
     }
 
     /// Caches the precomputed maps whose kinds keep a disk cache (VDM
@@ -340,6 +371,7 @@ impl Renderer {
         host: Option<&HostResources>,
     ) -> Result<Prepared, RenderError> {
         let c = PrepareContext {
+            quad_diagonal: &|| self.quad_diagonal(),
             ctx: &self.ctx,
             shaders: &self.shaders,
             pipelines: &self.pipelines,

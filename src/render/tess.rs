@@ -278,6 +278,14 @@ pub fn cull_pad(chord_max_world: f64, m: &MaterialDesc, radius_world: f64) -> f6
 /// second's), at the quad's `(i, j)` entry.
 pub const ANISO_LAYERS: usize = 2 * LEVELS;
 
+/// Where a quad grid's table keeps the level-1 figure of each split
+/// ([`crate::surface::tess_bound::TessBound::level_one`]): the free fourth
+/// channel of layer `LEVELS + LEVEL_ONE_LAYERS[d]` (`ku = 0` and `ku = 1`'s
+/// second layers, whose `kv = 7` would be past the levels), at the quad's
+/// `(i, j)` entry; `d` = 0 the split along `(i, j)-(i + 1, j + 1)`, 1 along
+/// `(i + 1, j)-(i, j + 1)`.
+pub const LEVEL_ONE_LAYERS: [usize; 2] = [1, 3];
+
 /// Layers of rows of a grid's bound texture.
 pub fn bound_layers(quads: bool) -> usize {
     if quads { LEVELS + ANISO_LAYERS } else { LEVELS }
@@ -419,6 +427,12 @@ pub fn error_table(
                 }
             }
         }
+        for (q, figures) in b.level_one.iter().enumerate() {
+            let (i, j) = (q % g.nu as usize, q / g.nu as usize);
+            for (layer, x) in LEVEL_ONE_LAYERS.iter().zip(figures) {
+                extra[(layer * rows + j) * w + i][3] = ((s * x + chord[0]) * (1.0 + 1e-6)) as f32;
+            }
+        }
         values.extend(extra);
     }
     // The lines row ([`bound_texture_size`]).
@@ -473,6 +487,12 @@ pub struct ErrorView {
     pub px_per_unit: f32,
     /// The displacement's reach toward the eye, `scale * |s| max(z0, 1 - z0)`.
     pub pad: f32,
+    /// A quad patch at level 1 is drawn along the diagonal whose figure is
+    /// the smaller (the TCS turns the domain where the device would draw
+    /// the other one), so its interior needs only that one within the
+    /// target: equal spacing only ([`ErrorView::of`]'s default; off for the
+    /// fractional spacings, whose levels are not the powers of two).
+    pub level_one_split: bool,
 }
 
 impl ErrorView {
@@ -488,6 +508,7 @@ impl ErrorView {
             uv_bounds: [lo[0] as f32, lo[1] as f32, hi[0] as f32, hi[1] as f32],
             px_per_unit: pixels_per_unit(&camera.projection(), viewport, s),
             pad: (s * m.height_scale.abs() * m.z0.max(1.0 - m.z0)) as f32,
+            level_one_split: true,
         }
     }
 }
@@ -546,14 +567,16 @@ fn grid_vertex_lines(t: &ErrorTable, v: &ErrorView, n: [u32; 2], uv: [f32; 2]) -
 /// as the TCS sees them): outer 0..3 (the edges u = 0, v = 0, u = 1,
 /// v = 1 of the domain: corners 0-3, 0-1, 1-2, 3-2) and inner 0, 1 (each
 /// the interior's level and at least its two parallel outer levels),
-/// before clamping.
+/// before clamping; and whether the patch stays at level 1 only by being
+/// drawn along its better diagonal ([`ErrorView::level_one_split`]: the
+/// worse one would miss the target).
 pub fn error_levels_quad(
     t: &ErrorTable,
     v: &ErrorView,
     max_error_px: f32,
     view: [[f32; 3]; 4],
     uv: [[f32; 2]; 4],
-) -> [f32; 6] {
+) -> ([f32; 6], bool) {
     let cells = uv.map(|u| grid_vertex_lines(t, v, t.grid_size(), u));
     let edge = |a: usize, b: usize| {
         let depth = (-view[a][2]).min(-view[b][2]);
@@ -565,7 +588,7 @@ pub fn error_levels_quad(
         cells.iter().map(|c| c[1]).min().unwrap_or(0),
     ];
     let depth = view.iter().map(|p| -p[2]).fold(f32::INFINITY, f32::min);
-    let [iu, iv] = anisotropic_inner(
+    let [mut iu, mut iv] = anisotropic_inner(
         t,
         v,
         max_error_px,
@@ -574,7 +597,33 @@ pub fn error_levels_quad(
         [o[1].max(o[3]), o[0].max(o[2])],
         o,
     );
-    [o[0], o[1], o[2], o[3], iu, iv]
+    let mut better = false;
+    if level_one_split(t, v, max_error_px, quad, depth, o) {
+        better = iu > 1.0 || iv > 1.0;
+        (iu, iv) = (1.0, 1.0);
+    }
+    ([o[0], o[1], o[2], o[3], iu, iv], better)
+}
+
+/// The TCS's level-1 split (`asp_level_one_split`): every outer level is
+/// 1 and the better diagonal's level-1 figure (table entry `cell`,
+/// [`LEVEL_ONE_LAYERS`]) meets the target at `depth`, so the patch is
+/// drawn at level 1 along that diagonal (two triangles, the fewest a quad
+/// emits); false where [`ErrorView::level_one_split`] is off.
+fn level_one_split(
+    t: &ErrorTable,
+    v: &ErrorView,
+    max_error_px: f32,
+    cell: [i64; 2],
+    depth: f32,
+    outer: [f32; 4],
+) -> bool {
+    let d = depth - v.pad;
+    if !v.level_one_split || d <= 0.0 || outer.iter().any(|&o| o > 1.0) {
+        return false;
+    }
+    let f = LEVEL_ONE_LAYERS.map(|k| t.fetch(LEVELS + k, cell[0], cell[1], 3));
+    f[0].min(f[1]) <= error_target(v, max_error_px, d)
 }
 
 /// The quad TCS's `asp_error_inner_quad`: the inner levels `(Lu, Lv)`,
@@ -759,6 +808,10 @@ pub struct TessReport {
     /// `error` mode: `(level, patch edges)` after clamping, by level (each
     /// shared edge counted once per patch); empty in other modes.
     pub edge_levels: Vec<(u32, u64)>,
+    /// `error` mode on quads: patches kept at level 1 (two triangles) by
+    /// being drawn along their better diagonal, where the worse one would
+    /// have needed the interior refined ([`ErrorView::level_one_split`]).
+    pub better_diagonal: u64,
 }
 
 /// The factor inputs of one material (its tunables), as the TCS reads them.
@@ -922,6 +975,8 @@ struct Tally {
     triangles: u64,
     /// Edges by level, `1 << k` at `k` (error mode only).
     histogram: Option<[u64; 32]>,
+    /// Quad patches kept at level 1 by their better diagonal.
+    better_diagonal: u64,
 }
 
 impl Tally {
@@ -932,6 +987,7 @@ impl Tally {
             hi: 0.0,
             triangles: 0,
             histogram: error.then_some([0; 32]),
+            better_diagonal: 0,
         }
     }
 
@@ -969,6 +1025,7 @@ impl Tally {
                 .filter(|(_, n)| **n > 0)
                 .map(|(k, n)| (1u32 << k, *n))
                 .collect(),
+            better_diagonal: self.better_diagonal,
         }
     }
 }
@@ -994,18 +1051,26 @@ fn predict_quads(
         .collect();
     let max = max_level as f64;
     let mut tally = Tally::new(error.is_some());
+    let error = error.map(|(t, v)| {
+        let v = ErrorView {
+            level_one_split: p.spacing == 0,
+            ..v
+        };
+        (t, v)
+    });
     const EDGES: [(usize, usize); 4] = [(0, 3), (0, 1), (1, 2), (3, 2)];
     for quad in mesh.indices.chunks_exact(4) {
         let corner = |c: usize| quad[c] as usize;
         let raw: [f64; 6] = if let Some((t, v)) = &error {
-            error_levels_quad(
+            let (levels, better) = error_levels_quad(
                 t,
                 v,
                 p.max_error_px as f32,
                 [0, 1, 2, 3].map(|c| view[corner(c)].as_vec3().to_array()),
                 [0, 1, 2, 3].map(|c| mesh.vertices[corner(c)].uv),
-            )
-            .map(f64::from)
+            );
+            tally.better_diagonal += u64::from(better);
+            levels.map(f64::from)
         } else {
             let uv = |c: usize| {
                 let u = mesh.vertices[corner(c)].uv;

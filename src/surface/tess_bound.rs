@@ -13,9 +13,14 @@
 //! bilinear, so on each triangle's piece `h - I h` is bilinear and its
 //! extremes lie on the pieces' corners (the sub-cell's sides and cell
 //! lines crossing, and the cell lines' crossings of the diagonal) or, on
-//! the diagonal, where its quadratic turns (sampled halfway between
-//! crossings). Along an axis-aligned edge `h` is linear between cell
-//! lines, so an edge's figure is exact there.
+//! the diagonal, where its quadratic turns (found from three samples
+//! between consecutive crossings). Along an axis-aligned edge `h` is
+//! linear between cell lines, so an edge's figure is exact there.
+//!
+//! A quad-domain patch at level 1 is two triangles along the diagonal the
+//! tessellator picks; [`TessBound::level_one`] keeps the figure of each
+//! split, so the renderer can draw the better one (turning the domain
+//! where the device would draw the other).
 //!
 //! A patch's interior at level `L` takes the largest figure of its quad's
 //! sub-cells; an edge the largest along it (of the sub-cells beside it in
@@ -177,7 +182,22 @@ pub struct TessBound {
     /// i`), the interior's figure at levels `1 << ku` along u and `1 << kv`
     /// along v, `[ku][kv]` (the diagonal `[k][k]` is [`INTERIOR`]'s).
     pub anisotropic: Vec<[[f64; LEVELS]; LEVELS]>,
+    /// Quad-domain grids only (else empty): per quad, the interior's figure
+    /// at level 1 (the quad as two triangles) split along each diagonal:
+    /// `[0]` along its `(i, j)-(i + 1, j + 1)` one ([`SPLIT_MAJOR`]), `[1]`
+    /// along `(i + 1, j)-(i, j + 1)` ([`SPLIT_MINOR`]). `anisotropic[q][0][0]`
+    /// is the larger of the two: the tessellator's choice of diagonal, where
+    /// the renderer does not choose it (`glsl/tess-displacement/main.tesc`
+    /// turns a level-1 patch so the smaller one is drawn).
+    pub level_one: Vec<[f64; 2]>,
 }
+
+/// [`TessBound::level_one`]'s figure split along a quad's `(i, j)-(i + 1,
+/// j + 1)` diagonal.
+pub const SPLIT_MAJOR: usize = 0;
+/// [`TessBound::level_one`]'s figure split along a quad's `(i + 1, j)-(i,
+/// j + 1)` diagonal.
+pub const SPLIT_MINOR: usize = 1;
 
 impl TessBound {
     /// Index of vertex `(i, j)` in level `k`'s layer.
@@ -206,6 +226,7 @@ impl TessBound {
             grid,
             values: vec![[0.0; 4]; LEVELS * (nu as usize + 1) * (nv as usize + 1)],
             anisotropic: Vec::new(),
+            level_one: Vec::new(),
         };
         // Each quad's deviations at every level, in parallel where the
         // `parallel` feature is on (quads are independent; collected in
@@ -213,7 +234,7 @@ impl TessBound {
         // the table is the same either way).
         use crate::surface::vdm::par::*;
         type Aniso = [[f64; LEVELS]; LEVELS];
-        let quads: Vec<([Deviation; LEVELS], Aniso)> = (0..nu * nv)
+        let quads: Vec<([Deviation; LEVELS], Aniso, [f64; 2])> = (0..nu * nv)
             .into_par_iter()
             .map(|q| {
                 let (qi, qj) = (q % nu, q / nu);
@@ -224,9 +245,17 @@ impl TessBound {
                 let dv = grid.line(1, qj + 1) - grid.line(1, qj);
                 let mut per_level = [Deviation::default(); LEVELS];
                 let mut aniso: Aniso = [[0.0; LEVELS]; LEVELS];
+                let mut level_one = [0.0; 2];
                 // A quad-domain patch's interior at every pair of levels
-                // (the isotropic pairs below give the edges too).
+                // (the isotropic pairs below give the edges too), and at
+                // level 1 along each diagonal.
                 if grid.quads {
+                    let x = [x0, x0 + du * f64::from(w)];
+                    let y = [y0, y0 + dv * f64::from(h)];
+                    level_one = [
+                        sampler.split_cell(x, y).interior,
+                        sampler.split_cell([x[1], x[0]], y).interior,
+                    ];
                     for (ku, row) in aniso.iter_mut().enumerate() {
                         for (kv, slot) in row.iter_mut().enumerate() {
                             if ku == kv {
@@ -249,13 +278,14 @@ impl TessBound {
                     *d = sampler.quad(&grid, qi, qj, 1 << k);
                     aniso[k][k] = d.interior;
                 }
-                (per_level, aniso)
+                (per_level, aniso, level_one)
             })
             .collect();
         if grid.quads {
-            out.anisotropic = quads.iter().map(|(_, a)| *a).collect();
+            out.anisotropic = quads.iter().map(|(_, a, _)| *a).collect();
+            out.level_one = quads.iter().map(|(_, _, l)| *l).collect();
         }
-        for (q, (per_level, _)) in quads.iter().enumerate() {
+        for (q, (per_level, _, _)) in quads.iter().enumerate() {
             let (qi, qj) = (q as u32 % nu, q as u32 / nu);
             for (k, d) in per_level.iter().enumerate() {
                 let mut raise = |i: u32, j: u32, c: usize, v: f64| {
@@ -467,9 +497,9 @@ impl Window<'_> {
     /// Inside a cell between texel centres `h - I h` is bilinear on each
     /// triangle's piece, so on the sides and the rectangle's pieces its
     /// extremes lie on the grid of the sides and the cell lines; along the
-    /// diagonal `h` is quadratic between cell-line crossings, sampled at
-    /// the crossings and halfway between them (where the quadratic's
-    /// extreme is when it is symmetric; elsewhere an estimate).
+    /// diagonal `h` is quadratic between cell-line crossings, taken at the
+    /// crossings and at each quadratic's turning point between them, so
+    /// the figure is the largest deviation itself (to rounding).
     ///
     /// With `both_diagonals` (a quad-domain sub-quad, split along either
     /// diagonal by the implementation) the interior and sides take the
@@ -571,16 +601,31 @@ impl Window<'_> {
                 }
             }
         }
-        // The diagonal: crossings of both families of cell lines, and the
-        // midpoints between consecutive crossings.
+        // The diagonal: crossings of both families of cell lines, and
+        // between consecutive crossings (one cell, where `h - I h` along it
+        // is a quadratic in t) the quadratic's turning point where it lies
+        // inside, found from the ends and the middle.
         let mut ts: Vec<f64> = tu.iter().chain(tv.iter()).copied().collect();
         ts.sort_by(f64::total_cmp);
         ts.dedup();
-        let mids: Vec<f64> = ts.windows(2).map(|p| 0.5 * (p[0] + p[1])).collect();
-        for t in ts.into_iter().chain(mids) {
-            let e = (at(t, t) - (h00 + (h11 - h00) * t)).abs();
-            d.diagonal = d.diagonal.max(e);
-            d.interior = d.interior.max(e);
+        let e_at = |t: f64| at(t, t) - (h00 + (h11 - h00) * t);
+        let mut extremes: Vec<f64> = ts.iter().map(|&t| e_at(t)).collect();
+        for p in ts.windows(2) {
+            let (e0, em, e1) = (e_at(p[0]), e_at(0.5 * (p[0] + p[1])), e_at(p[1]));
+            // e(s) = e0 + b s + a s^2 on s in 0..1.
+            let a = 2.0 * e0 - 4.0 * em + 2.0 * e1;
+            let b = -3.0 * e0 + 4.0 * em - e1;
+            extremes.push(em);
+            if a.abs() > 1e-300 {
+                let s = -b / (2.0 * a);
+                if s > 0.0 && s < 1.0 {
+                    extremes.push(e_at(p[0] + s * (p[1] - p[0])));
+                }
+            }
+        }
+        for e in extremes {
+            d.diagonal = d.diagonal.max(e.abs());
+            d.interior = d.interior.max(e.abs());
         }
         // Off the rectangle's grid the triangle pieces' extremes lie on the
         // diagonal's crossings too (sampled above); values within rounding
@@ -781,6 +826,83 @@ mod tests {
                 (0.0, 0.0, 0.0, 0.0)
             );
         }
+    }
+
+    /// The level-1 figure of each diagonal is the largest deviation of
+    /// `h` from that split's two triangles (dense samples never exceed it
+    /// and come within a hair of it), the worse one is the table's level-1
+    /// interior, and on a bumpy map the two differ.
+    #[test]
+    fn the_level_one_figures_are_each_splits_largest_deviation() {
+        let map = HeightMap::from_fn(16, 16, BitDepth::Sixteen, |i, j| {
+            ((i as f64 * 1.7).sin() * (j as f64 * 1.1 + 0.3).cos()) * 0.5 + 0.5
+        })
+        .unwrap();
+        let g = PatchGrid::aligned([0.0; 2], [1.0; 2], [false; 2], [16, 16], [2.0, 2.0]);
+        let b = TessBound::build(&map, AddressMode::Repeat, &g);
+        assert_eq!(b.level_one.len(), (g.nu * g.nv) as usize);
+        let h = |x: f64, y: f64| {
+            sample_bilinear(
+                &map,
+                DVec2::new((x + 0.5) / 16.0, (y + 0.5) / 16.0),
+                AddressMode::Repeat,
+            )
+        };
+        let mut differ = 0;
+        for qj in 1..g.nv - 1 {
+            for qi in 1..g.nu - 1 {
+                let x0 = g.line(0, qi) * 16.0 - 0.5;
+                let y0 = g.line(1, qj) * 16.0 - 0.5;
+                let (c00, c10, c01, c11) = (
+                    h(x0, y0),
+                    h(x0 + 2.0, y0),
+                    h(x0, y0 + 2.0),
+                    h(x0 + 2.0, y0 + 2.0),
+                );
+                let (mut major, mut minor) = (0.0f64, 0.0f64);
+                let n = 256;
+                for b_ in 0..=n {
+                    for a_ in 0..=n {
+                        let (s, t) = (a_ as f64 / n as f64, b_ as f64 / n as f64);
+                        let v = h(x0 + 2.0 * s, y0 + 2.0 * t);
+                        let along_major = if t <= s {
+                            c00 + (c10 - c00) * s + (c11 - c10) * t
+                        } else {
+                            c00 + (c11 - c01) * s + (c01 - c00) * t
+                        };
+                        let along_minor = if s + t <= 1.0 {
+                            c00 + (c10 - c00) * s + (c01 - c00) * t
+                        } else {
+                            c11 + (c01 - c11) * (1.0 - s) + (c10 - c11) * (1.0 - t)
+                        };
+                        major = major.max((v - along_major).abs());
+                        minor = minor.max((v - along_minor).abs());
+                    }
+                }
+                let q = (qj * g.nu + qi) as usize;
+                let [fa, fb] = b.level_one[q];
+                for (sampled, figure) in [(major, fa), (minor, fb)] {
+                    assert!(
+                        sampled <= figure + 1e-12,
+                        "quad {q}: sampled {sampled} > {figure}"
+                    );
+                    assert!(
+                        figure <= sampled * 1.001 + 1e-9,
+                        "quad {q}: {figure} far above {sampled}"
+                    );
+                }
+                let worse = b.anisotropic[q][0][0];
+                assert!(
+                    (worse - fa.max(fb)).abs() <= 1e-9 * worse.max(1e-12),
+                    "quad {q}"
+                );
+                differ += usize::from(fa.min(fb) < 0.75 * fa.max(fb));
+            }
+        }
+        assert!(
+            differ >= 5,
+            "{differ} quads whose better split is under 3/4 of the worse"
+        );
     }
 
     #[test]

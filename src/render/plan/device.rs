@@ -2,6 +2,7 @@
 //! workarounds it may apply.
 
 use crate::gpu::AdapterInfo;
+use crate::render::quad_diagonal::QuadDiagonal;
 use serde::Serialize;
 
 /// What the plan knows of the device: the limits its decisions use.
@@ -21,6 +22,10 @@ pub struct DeviceLimits {
     pub max_memory_allocation_size: u64,
     /// The largest device-local heap, in bytes (`u64::MAX`: unknown).
     pub device_memory_bytes: u64,
+    /// The diagonal the tessellator splits a level-1 quad patch along,
+    /// probed on the device ([`crate::render::quad_diagonal`]) when
+    /// prepare draws quad patches in error mode; `None` before or without.
+    pub quad_diagonal: Option<QuadDiagonal>,
 }
 
 impl DeviceLimits {
@@ -34,6 +39,7 @@ impl DeviceLimits {
             lavapipe: info.is_lavapipe,
             max_memory_allocation_size: info.max_memory_allocation_size,
             device_memory_bytes: info.device_local_heap_bytes,
+            quad_diagonal: None,
         }
     }
 
@@ -47,6 +53,7 @@ impl DeviceLimits {
             lavapipe: true,
             max_memory_allocation_size: 1 << 31,
             device_memory_bytes: u64::MAX,
+            quad_diagonal: None,
         }
     }
 }
