@@ -205,6 +205,51 @@ fn a_shadow_map_from_record_depth_holds_the_relief_the_truth_shadows_with() {
     );
 }
 
+/// tess-displacement's culling in the depth-only pass (main.tesc: under
+/// the light's orthographic projection the frustum tests alone, the
+/// patches' own height range included) leaves the shadow map bit for bit
+/// as it is without culling: 8-texel error-mode quads on the plane made
+/// 4 x 4 (one tile), so its outer half lies outside the light's frustum.
+#[test]
+fn tessellation_culling_leaves_the_shadow_map_unchanged() {
+    let ctx = context();
+    let renderer = Renderer::new(ctx.clone(), shaders());
+    let map = |cull: bool| {
+        let cull = format!("tess-displacement.cull={cull}");
+        let extra = [
+            "objects.0.surface.size=[4.0,4.0]",
+            "objects.0.surface.tile=[1.0,1.0]",
+            "tess-displacement.mode=\"error\"",
+            "tess-displacement.domain=\"quads\"",
+            "tess-displacement.patch_texels=8.0",
+            "tess-displacement.max_error_px=1.0",
+            cull.as_str(),
+        ];
+        shadow_map(&renderer, &scene("tess-displacement", &extra))
+    };
+    let (on, off) = (map(true), map(false));
+    let covered = off.iter().filter(|d| **d < 1.0).count();
+    let differ = on
+        .iter()
+        .zip(&off)
+        .filter(|(a, b)| a.to_bits() != b.to_bits())
+        .count();
+    eprintln!(
+        "{covered} of {} map texels covered, {differ} differ",
+        off.len()
+    );
+    // The plane fills the light's frustum.
+    assert!(covered > off.len() / 2, "{covered}");
+    assert_eq!(differ, 0, "culling changed {differ} shadow-map texels");
+    let report = ctx.validation_report();
+    assert_eq!(
+        report.errors,
+        0,
+        "validation errors:\n{}",
+        report.messages.join("\n")
+    );
+}
+
 /// The figure's colours: agree lit, agree shadowed, the map shadows what
 /// the truth lights, the map lights what the truth shadows, no relief.
 const AGREE_LIT: [u8; 4] = [214, 214, 206, 255];

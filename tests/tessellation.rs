@@ -173,6 +173,46 @@ surface = { kind = "sphere", radius = 1.0 }
 material = "m"
 "#;
 
+/// `scene` drawn in the analysis variant with tess-displacement's `cull`
+/// set on every material.
+fn analysed(r: &Renderer, scene: &LoadedScene, cull: bool) -> RenderOutput {
+    let mut s = scene.clone();
+    for m in s.desc.materials.values_mut() {
+        m.params
+            .entry("tess-displacement".into())
+            .or_default()
+            .insert("cull".into(), toml::Value::Boolean(cull));
+    }
+    render(
+        r,
+        &s,
+        RenderOptions {
+            analysis: true,
+            ..Default::default()
+        },
+    )
+}
+
+/// Pixels whose colour differs between two analysis renders, and pixels
+/// whose landed uv does.
+fn differing(a: &RenderOutput, b: &RenderOutput) -> (usize, usize) {
+    let colour = a
+        .color
+        .pixels()
+        .zip(b.color.pixels())
+        .filter(|(x, y)| x != y)
+        .count();
+    let landed = a
+        .landed
+        .as_ref()
+        .unwrap()
+        .iter()
+        .zip(b.landed.as_ref().unwrap())
+        .filter(|(x, y)| x != y)
+        .count();
+    (colour, landed)
+}
+
 #[test]
 fn culling_never_changes_a_pixel_and_drops_hidden_patches() {
     let ctx = context();
@@ -209,38 +249,8 @@ fn culling_never_changes_a_pixel_and_drops_hidden_patches() {
         ),
     ];
     for scene in &cases {
-        let with = |cull: bool| {
-            let mut s = scene.clone();
-            for m in s.desc.materials.values_mut() {
-                m.params
-                    .entry("tess-displacement".into())
-                    .or_default()
-                    .insert("cull".into(), toml::Value::Boolean(cull));
-            }
-            render(
-                &r,
-                &s,
-                RenderOptions {
-                    analysis: true,
-                    ..Default::default()
-                },
-            )
-        };
-        let (on, off) = (with(true), with(false));
-        let differ = on
-            .color
-            .pixels()
-            .zip(off.color.pixels())
-            .filter(|(a, b)| a != b)
-            .count();
-        let landed_differ = on
-            .landed
-            .as_ref()
-            .unwrap()
-            .iter()
-            .zip(off.landed.as_ref().unwrap())
-            .filter(|(a, b)| a != b)
-            .count();
+        let (on, off) = (analysed(&r, scene, true), analysed(&r, scene, false));
+        let (differ, landed_differ) = differing(&on, &off);
         let tes = |o: &RenderOutput| stat(o, "tessellation_evaluation_shader_invocations");
         println!(
             "{}: TES invocations {} culled vs {} not, {differ} colour / {landed_differ} analysis pixels differ",
@@ -263,6 +273,147 @@ fn culling_never_changes_a_pixel_and_drops_hidden_patches() {
             tes(&off)
         );
     }
+    assert_clean(&ctx);
+}
+
+/// The error mode on 2-texel patches (issue 39's terrain configuration):
+/// `domain`, `max_error_px` and `max_error_world`.
+fn two_texel(domain: &str, px: f64, world: f64) -> [String; 6] {
+    [
+        "technique=\"tess-displacement\"".into(),
+        "tess-displacement.mode=\"error\"".into(),
+        "tess-displacement.patch_texels=2.0".into(),
+        format!("tess-displacement.domain=\"{domain}\""),
+        format!("tess-displacement.max_error_px={px}"),
+        format!("tess-displacement.max_error_world={world}"),
+    ]
+}
+
+/// A shipped scene at 128 x 128 with `tess` and then `extra` overrides.
+fn small(name: &str, tess: &[String], extra: &[&str]) -> LoadedScene {
+    let mut all: Vec<&str> = vec!["image.size=[128,128]"];
+    all.extend(tess.iter().map(String::as_str));
+    all.extend_from_slice(extra);
+    shipped(name, &all)
+}
+
+/// Culling from the patch's own texels (main.tesc's asp_own_culled: the
+/// prism of its own height range against the frustum, and on quads at
+/// levels of at most 2 every triangle they can emit behind the eye) on
+/// the plane cases the shipped scenes draw with tess-displacement: the
+/// terrain at 10 and 28 degrees in both domains, tiled with mirror-repeat
+/// addressing, a mirrored v and a scaled object, double-sided; the tiled
+/// bricks plane, the mirrored-u plane and the clamped photo. Culling
+/// changes no pixel and no landed uv, and drops clipping primitives; on
+/// the terrain at 10 degrees past what the object's bound alone culls.
+#[test]
+fn culling_from_the_patchs_own_texels_changes_no_pixel() {
+    let ctx = context();
+    let r = Renderer::new(ctx.clone(), shaders());
+    let quads10 = two_texel("quads", 0.5, 0.0033);
+    let quads28 = two_texel("quads", 64.0, 0.002);
+    // 8-texel patches (a cheaper bound table): the frustum test and, where
+    // all levels stay at most 2, the back faces.
+    let mut triangles = two_texel("triangles", 1.0, 0.0);
+    triangles[2] = "tess-displacement.patch_texels=8.0".into();
+    let mut quads8 = two_texel("quads", 1.0, 0.0);
+    quads8[2] = "tess-displacement.patch_texels=8.0".into();
+    let low = "camera.elevation_deg=10";
+    let cases = [
+        ("terrain, 10 deg, quads", small("terrain", &quads10, &[low])),
+        ("terrain, 28 deg, quads", small("terrain", &quads28, &[])),
+        (
+            "terrain, 10 deg, double-sided",
+            small(
+                "terrain",
+                &quads10,
+                &[low, "materials.ground.double_sided=true"],
+            ),
+        ),
+        (
+            "terrain, 10 deg, mirrored v, scaled",
+            small(
+                "terrain",
+                &quads10,
+                &[
+                    low,
+                    "objects.0.surface.mirror_v=true",
+                    "objects.0.transform.scale=1.25",
+                ],
+            ),
+        ),
+        (
+            "terrain, 28 deg, triangles",
+            small("terrain", &triangles, &[]),
+        ),
+        (
+            "terrain, 10 deg, tiled, mirror-repeat",
+            small(
+                "terrain",
+                &quads8,
+                &[
+                    low,
+                    "materials.ground.address=\"mirror-repeat\"",
+                    "objects.0.surface.tile=[1.5,1.5]",
+                ],
+            ),
+        ),
+        (
+            "bricks-plane, mirrored u, clamp",
+            small(
+                "bricks-plane",
+                &quads8,
+                &[
+                    "camera.elevation_deg=15",
+                    "materials.bricks.address=\"clamp\"",
+                    "objects.0.surface.mirror_u=true",
+                    "objects.0.surface.tile=[1.0,1.0]",
+                ],
+            ),
+        ),
+    ];
+    let mut ratios = Vec::new();
+    for (name, scene) in &cases {
+        let (on, off) = (analysed(&r, scene, true), analysed(&r, scene, false));
+        let (differ, landed_differ) = differing(&on, &off);
+        let prims = |o: &RenderOutput| stat(o, "clipping_primitives");
+        let tes = |o: &RenderOutput| stat(o, "tessellation_evaluation_shader_invocations");
+        ratios.push((prims(&on) as f64 / prims(&off) as f64, tes(&on), tes(&off)));
+        println!(
+            "{name}: clipping primitives {} culled vs {} not ({:.3}), TES {} vs {}, {differ} colour / {landed_differ} landed pixels differ",
+            prims(&on),
+            prims(&off),
+            prims(&on) as f64 / prims(&off) as f64,
+            tes(&on),
+            tes(&off)
+        );
+        assert_eq!(differ, 0, "{name}: culling changed {differ} pixels");
+        assert_eq!(
+            landed_differ, 0,
+            "{name}: culling changed {landed_differ} landed uvs"
+        );
+    }
+    for ((name, _), (_, on, off)) in cases.iter().zip(&ratios) {
+        assert!(
+            on < off,
+            "{name}: culling dropped nothing ({on} TES invocations of {off})"
+        );
+    }
+    // The back faces of the patches' own triangles: clipping primitives
+    // culled over not, measured 1.001 at 10 degrees and 1.000 at 28 with
+    // the object's bound alone (the shaders before asp_own_culled), 0.836
+    // and 0.959 with it. (Patches outside the frustum add no clipping
+    // primitives either way: the frustum test shows in the TES count.)
+    assert!(
+        ratios[0].0 < 0.9,
+        "terrain at 10 degrees: {:.3} of the primitives left",
+        ratios[0].0
+    );
+    assert!(
+        ratios[1].0 < 0.98,
+        "terrain at 28 degrees: {:.3} of the primitives left",
+        ratios[1].0
+    );
     assert_clean(&ctx);
 }
 

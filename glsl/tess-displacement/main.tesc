@@ -31,6 +31,8 @@
 layout(vertices = ASP_CORNERS) out;
 
 #include <common/bindings.glsl>
+#include <common/height.glsl>
+#include <common/surface.glsl>
 
 #define ASP_MODE_FIXED 0
 #define ASP_MODE_DISTANCE 1
@@ -291,7 +293,7 @@ float asp_angle(vec3 a, vec3 b) {
 // frustum widened by the object's bound (object.scale.y: the base surface's
 // bulge beyond the flat triangle plus the largest |s (h - z0)|), or with its
 // whole normal cone facing away from every eye ray into that bound.
-bool asp_patch_culled() {
+bool asp_patch_culled_by_object() {
     vec3 c = c_view[0];
     for (int i = 1; i < ASP_CORNERS; ++i) {
         c += c_view[i];
@@ -363,6 +365,255 @@ bool asp_patch_culled() {
     float sigma = asin(clamp(r / len_c, 0.0, 1.0));
     float theta = asp_angle(axis, c / len_c);
     return theta + spread + 0.25 * pair + widen + sigma < 0.5 * 3.14159265 - 1e-3;
+}
+
+// Culling from the patch's own texels (issue 39, item 3): on a plane base,
+// what the patch's own heights allow, where asp_patch_culled_by_object
+// takes the whole map's bound. Only for patches whose texel window is at
+// most ASP_OWN_WINDOW texels a side (texel mode's large patches keep the
+// object's tests alone).
+//
+// Why it culls nothing visible. On a plane every vertex the TES emits is
+// B(uv) + s (h(uv) - z0) n: B affine in uv, n the plane's one unit normal
+// (c_normal, view space; the object's uniform scale is in model_view), h
+// asp_bilinear's mix of the map's texels through asp_address, uv a convex
+// mix of the corners' (main.tese). The window holds every texel such a uv
+// reads, one more each side for rounding.
+// - Frustum: every emitted vertex, so every triangle, lies in the convex
+//   prism of the corners moved along n by [dlo, dhi] (the range of
+//   s (h - z0) over the window's texels). A prism whose corners all lie
+//   outside one clip plane is clipped away whole. Any domain, any levels.
+// - Back faces: the pipeline culls them (all variants but double-sided
+//   materials and the back-face flag, which draw them, and so get no test
+//   here). Each emitted triangle projects along n onto a triangle of the
+//   flat patch's own triangulation of the domain, so its front side is the
+//   flat patch's, +n (its normal's n component is that projection's
+//   area). It is culled when the eye (the view-space origin; an
+//   orthographic projection, a depth-only pass's, has none and gets no
+//   test) lies behind its plane. A triangle's plane is not the surface's
+//   tangent plane: a thin triangle across a kink can tilt past every
+//   gradient under it, so no bound from the gradients alone holds for an
+//   unknown triangulation. The test therefore runs only where the
+//   triangles are known: quads at equal spacing whose inner levels round
+//   to at most 2 (main()'s rule, checked by asp_own_low_levels; the outer
+//   levels are at most the inner ones). Vulkan then emits either the
+//   two halves of the patch cut along a diagonal (all six levels 1; either
+//   diagonal, the implementation's or a turned domain's) or, the inner
+//   ring being the patch's centre, one triangle per outer segment and the
+//   centre, a side being whole (level 1) or halved (level 2). Their
+//   vertices are the corners, the sides' midpoints and the centre, whose
+//   heights the TCS reads as the TES does: the test takes every such
+//   triangle (the four corner triples, each side whole and halved with the
+//   centre), so whichever of them the levels pick, each is behind the eye.
+//   A rule that only lowers levels (a level-1 diagonal) keeps this true.
+// - Margins: 1e-4 of the view-space extent for the frustum (the VS's mesh
+//   corners against the TES's surface formula), and for the back faces the
+//   eye at least 1e-3 of the vertices' distance behind each plane (height
+//   rounding, and the rasteriser's snapped facing of a nearly edge-on
+//   triangle).
+#define ASP_OWN_WINDOW 16
+
+// The range of s (h - z0) over the window's texels, false where the window
+// is wider than ASP_OWN_WINDOW texels.
+bool asp_own_relief(out vec2 range) {
+    vec2 lo = c_uv[0];
+    vec2 hi = c_uv[0];
+    for (int i = 1; i < ASP_CORNERS; ++i) {
+        lo = min(lo, c_uv[i]);
+        hi = max(hi, c_uv[i]);
+    }
+    ivec2 size = textureSize(height_map, 0);
+    // asp_bilinear_cell reads texels floor(uv size - 0.5) and one more.
+    ivec2 a = ivec2(floor(lo * vec2(size) - 0.5)) - 1;
+    ivec2 b = ivec2(floor(hi * vec2(size) - 0.5)) + 2;
+    range = vec2(0.0);
+    if (any(greaterThan(b - a, ivec2(ASP_OWN_WINDOW)))) {
+        return false;
+    }
+    int mode = material.maps.x;
+    float hmin = 1e30;
+    float hmax = -1e30;
+    for (int j = a.y; j <= b.y; ++j) {
+        int tj = asp_address(j, size.y, mode);
+        for (int i = a.x; i <= b.x; ++i) {
+            float h = texelFetch(height_map, ivec2(asp_address(i, size.x, mode), tj), 0).r;
+            hmin = min(hmin, h);
+            hmax = max(hmax, h);
+        }
+    }
+    float s = material.relief.x;
+    float z0 = material.relief.y;
+    // A hair for the bilinear mix's rounding past its texels.
+    float hair = 1e-5 * abs(s);
+    range = vec2(min(s * (hmin - z0), s * (hmax - z0)) - hair, max(s * (hmin - z0), s * (hmax - z0)) + hair);
+    return true;
+}
+
+// Every corner of the prism (the corners moved by range.x and range.y
+// along n) outside one clip plane.
+bool asp_own_outside_frustum(vec2 range) {
+    mat4 m = frame.proj;
+    vec4 row0 = vec4(m[0][0], m[1][0], m[2][0], m[3][0]);
+    vec4 row1 = vec4(m[0][1], m[1][1], m[2][1], m[3][1]);
+    vec4 row2 = vec4(m[0][2], m[1][2], m[2][2], m[3][2]);
+    vec4 row3 = vec4(m[0][3], m[1][3], m[2][3], m[3][3]);
+    vec4 planes[6] = vec4[6](row3 + row0, row3 - row0, row3 + row1, row3 - row1, row2, row3 - row2);
+    float reach = max(abs(range.x), abs(range.y));
+    float extent = 0.0;
+    for (int i = 0; i < ASP_CORNERS; ++i) {
+        extent = max(extent, length(c_view[i]) + reach);
+    }
+    float tol = 1e-4 * extent;
+    for (int k = 0; k < 6; ++k) {
+        vec4 pl = planes[k];
+        float margin = -tol * length(pl.xyz);
+        bool out_all = true;
+        for (int i = 0; i < ASP_CORNERS; ++i) {
+            vec3 n = c_normal[i];
+            if (dot(pl, vec4(c_view[i] + range.x * n, 1.0)) >= margin ||
+                dot(pl, vec4(c_view[i] + range.y * n, 1.0)) >= margin) {
+                out_all = false;
+            }
+        }
+        if (out_all) {
+            return true;
+        }
+    }
+    return false;
+}
+
+#if ASP_DOMAIN == 1
+// Whether main()'s levels of a quad patch are all at most 2. The outer
+// levels are asp_edge_factor's; the inner ones the largest parallel outer
+// level and, in error mode, asp_error_inner_quad's pick: with every outer
+// level at most 2, a pair (ku, kv) in {0, 1}^2 costs outer_sum triangles
+// (2 at all ones), fewer than any pair with a level of 4 or more, so the
+// pick stays at most 2 exactly when one of those four meets the target
+// (read here as asp_error_inner_quad reads it).
+bool asp_own_low_levels() {
+    // One call in a loop (the factor takes its endpoints in canonical
+    // order, so each edge's is main()'s).
+    for (int k = 0; k < 4; ++k) {
+        int e = (k + 1) % 4;
+        if (asp_edge_factor(c_view[k], c_view[e], c_uv[k], c_uv[e]) > 2.0) {
+            return false;
+        }
+    }
+    if (MODE != ASP_MODE_ERROR) {
+        return true;
+    }
+    ivec2 n = asp_grid_size();
+    ivec2 q = asp_grid_vertex(c_uv[0], n);
+    float depth = -c_view[0].z;
+    for (int i = 1; i < ASP_CORNERS; ++i) {
+        q = min(q, asp_grid_vertex(c_uv[i], n));
+        depth = min(depth, -c_view[i].z);
+    }
+    float pad = object.scale.x * abs(material.relief.x) * max(material.relief.y, 1.0 - material.relief.y);
+    float d = depth - pad;
+    if (d <= 0.0) {
+        return false;
+    }
+    ivec2 size = textureSize(tess_bound, 0);
+    int rows = size.y / ASP_BOUND_LAYERS;
+    ivec2 at = clamp(q, ivec2(0), ivec2(size.x - 1, rows - 1));
+    float target = asp_error_target(d);
+    for (int ku = 0; ku < 2; ++ku) {
+        vec4 b = texelFetch(tess_bound, ivec2(at.x, (ASP_BOUND_LEVELS + 2 * ku) * rows + at.y), 0);
+        if (b.x <= target || b.y <= target) {
+            return true;
+        }
+    }
+    return false;
+}
+
+// a + (b - a) t, exactly a at t = 0 and b at t = 1 (main.tese's mix).
+vec2 asp_own_lerp(vec2 a, vec2 b, float t) {
+    return t == 0.0 ? a : (t == 1.0 ? b : a + (b - a) * t);
+}
+
+// The displaced point at domain t (0, 1/2 or 1 each way), view space.
+vec3 asp_own_point(vec2 t) {
+    vec2 uv = asp_own_lerp(asp_own_lerp(c_uv[0], c_uv[1], t.x), asp_own_lerp(c_uv[3], c_uv[2], t.x), t.y);
+    vec3 b0 = mix(c_view[0], c_view[1], t.x);
+    vec3 b1 = mix(c_view[3], c_view[2], t.x);
+    float h = asp_bilinear(height_map, uv, material.maps.x).r;
+    return mix(b0, b1, t.y) + material.relief.x * (h - material.relief.y) * c_normal[0];
+}
+
+// The eye at least the margin behind the plane of (a, b, c), front +n.
+bool asp_own_behind(vec3 a, vec3 b, vec3 c) {
+    vec3 nt = cross(b - a, c - a);
+    if (dot(nt, c_normal[0]) < 0.0) {
+        nt = -nt;
+    }
+    float len = length(nt);
+    if (!(len > 0.0)) {
+        return false;
+    }
+    float dist = max(length(a), max(length(b), length(c)));
+    return dot(nt / len, a) > 1e-3 * dist;
+}
+
+// Every triangle a quad patch at levels of at most 2 can emit (the
+// corners, the sides' midpoints, the centre) behind the eye.
+bool asp_own_faces_away() {
+#if !defined(ASP_SPACING) || ASP_SPACING == 0
+    if (!asp_own_low_levels()) {
+        return false;
+    }
+    vec3 p[9];
+    for (int j = 0; j < 3; ++j) {
+        for (int i = 0; i < 3; ++i) {
+            p[3 * j + i] = asp_own_point(vec2(float(i), float(j)) * 0.5);
+        }
+    }
+    // Corners 0, 2, 8, 6 (domain (0,0), (1,0), (1,1), (0,1)), centre 4.
+    if (!asp_own_behind(p[0], p[2], p[8]) || !asp_own_behind(p[0], p[8], p[6]) ||
+        !asp_own_behind(p[0], p[2], p[6]) || !asp_own_behind(p[2], p[8], p[6])) {
+        return false;
+    }
+    int corner[4] = int[4](0, 2, 8, 6);
+    int middle[4] = int[4](1, 5, 7, 3);
+    for (int k = 0; k < 4; ++k) {
+        vec3 a = p[corner[k]];
+        vec3 b = p[corner[(k + 1) % 4]];
+        vec3 m = p[middle[k]];
+        if (!asp_own_behind(a, b, p[4]) || !asp_own_behind(a, m, p[4]) || !asp_own_behind(m, b, p[4])) {
+            return false;
+        }
+    }
+    return true;
+#else
+    return false;
+#endif
+}
+#endif
+
+bool asp_own_culled() {
+    if (object.surface.x != ASP_SURFACE_PLANE) {
+        return false;
+    }
+    vec2 range;
+    if (!asp_own_relief(range)) {
+        return false;
+    }
+    if (asp_own_outside_frustum(range)) {
+        return true;
+    }
+#if ASP_DOMAIN == 1 && !defined(ASP_DOUBLE_SIDED) && !defined(ASP_FLAG_BACK_FACES)
+    // An orthographic projection (a depth-only pass's) has no eye point.
+    if (frame.proj[2][3] == 0.0) {
+        return false;
+    }
+    return asp_own_faces_away();
+#else
+    return false;
+#endif
+}
+
+bool asp_patch_culled() {
+    return asp_patch_culled_by_object() || asp_own_culled();
 }
 
 void main() {
