@@ -396,11 +396,13 @@ bool asp_patch_culled_by_object() {
 //   unknown triangulation. The test therefore runs only where the
 //   triangles are known: quads at equal spacing whose inner levels round
 //   to at most 2 (main()'s rule, checked by asp_own_low_levels; the outer
-//   levels are at most the inner ones). Vulkan then emits either the
-//   two halves of the patch cut along a diagonal (all six levels 1; either
-//   diagonal, the implementation's or a turned domain's) or, the inner
-//   ring being the patch's centre, one triangle per outer segment and the
-//   centre, a side being whole (level 1) or halved (level 2). Their
+//   levels are at most the inner ones). The tessellator then emits
+//   either the two halves of the patch cut along a diagonal (all six
+//   levels 1; either diagonal, the implementation's or a turned domain's)
+//   or, the inner ring being the one centre vertex, one triangle per outer
+//   segment and the centre (the ring rule's triangles, two vertices on one
+//   ring and one on the other; lavapipe's), a side being whole (level 1)
+//   or halved (level 2). Their
 //   vertices are the corners, the sides' midpoints and the centre, whose
 //   heights the TCS reads as the TES does: the test takes every such
 //   triangle (the four corner triples, each side whole and halved with the

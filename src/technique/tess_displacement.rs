@@ -10,7 +10,13 @@
 //! construction; inner factors are the largest outer one. The TCS culls
 //! patches outside the frustum widened by the largest displacement and
 //! patches whose normal cone, widened by atan(s max|grad h|), is entirely
-//! back-facing. The CPU twin of the factors is `render::tess`.
+//! back-facing; on a plane, from the patch's own texels as well (windows of
+//! at most 16 texels): the prism of its own height range against the
+//! frustum, and, on quads at levels of at most 2, every triangle those
+//! levels can emit behind the eye (main.tesc's `asp_own_culled`; the
+//! reasoning, docs/results/terrain-quarter.md). The CPU twin of the factors
+//! is `render::tess` (it keeps the patches the displaced box puts in the
+//! viewport and models neither back-face test nor the own-texel prism).
 //!
 //! `mode = "error"` reads a precomputed bound (the derived map
 //! `TessBound`, built only for materials in that mode): per patch-grid
