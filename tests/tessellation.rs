@@ -792,6 +792,11 @@ fn level_one_quads_are_drawn_along_their_better_diagonal() {
     );
     assert_eq!(out.plan.device.quad_diagonal, Some(d));
     assert!(t.better_diagonal >= 100, "{t:?}");
+    let said = format!(
+        "{} quad patches kept at level 1 by their better diagonal",
+        t.better_diagonal
+    );
+    assert!(out.plan.explain().contains(&said), "--explain says: {said}");
     assert_eq!(t.triangles, Some(gpu));
     let options = AccuracyOptions {
         truth: TruthOptions {

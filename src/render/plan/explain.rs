@@ -145,6 +145,12 @@ impl Plan {
                         bins.join(", ")
                     ));
                 }
+                if t.better_diagonal > 0 {
+                    s.push_str(&format!(
+                        "      {} quad patches kept at level 1 by their better diagonal (drawn along it: the device's level-1 diagonal is probed at prepare)\n",
+                        t.better_diagonal
+                    ));
+                }
             }
         }
     }
